@@ -1,0 +1,29 @@
+"""hosmc: adaptive higher-order sliding mode control, simulated fast and reported honestly.
+
+Public API (the layers of DESIGN.md, top to bottom):
+
+* model: :class:`Plant`, :func:`inverted_pendulum`, :class:`PendulumParams`; signals
+  :class:`Signal`, :func:`constant`, :func:`sine`, :func:`pulse`; :class:`Sensor`, :class:`Actuator`;
+* controllers: :class:`APIDTOSMC`, :class:`APIDSOSMC`, :class:`ATOSMC`, :class:`SMC`,
+  :class:`SuperTwisting`, :data:`CONTROLLERS`, :func:`make_controller`;
+* simulate: :func:`simulate` -> :class:`SimResult`;
+* metrics: :mod:`hosmc.metrics`.
+"""
+
+__version__ = "0.1.0"
+
+from . import metrics
+from .controllers import APIDSOSMC, APIDTOSMC, ATOSMC, SMC, SuperTwisting, get_controller, make_controller
+from .controllers import REGISTRY as CONTROLLERS
+from .pendulum import PendulumParams, inverted_pendulum
+from .plant import Plant
+from .realism import Actuator, Sensor
+from .results import SimResult
+from .signals import Pulse, Signal, Sine, constant, pulse, sine, zero
+from .simulate import simulate
+
+__all__ = [
+    "__version__", "metrics", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "CONTROLLERS",
+    "get_controller", "make_controller", "PendulumParams", "inverted_pendulum", "Plant", "Actuator",
+    "Sensor", "SimResult", "Pulse", "Signal", "Sine", "constant", "pulse", "sine", "zero", "simulate",
+]  # fmt: skip

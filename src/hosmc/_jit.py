@@ -1,0 +1,77 @@
+"""One switch between compiled (numba) and plain-Python execution of the same step math.
+
+Every kernel in hosmc is a plain Python function. At import time it is compiled with numba unless
+``HOSMC_DISABLE_JIT=1`` (or numba's own ``NUMBA_DISABLE_JIT=1``) is set, in which case the very same
+function runs as Python. Nothing is written twice, so the two paths can be compared bit for bit.
+
+Plant functions and controller steps enter the simulation loop as numba first-class functions
+(``cfunc`` objects of a fixed signature). The loop is then compiled once, cached on disk, and reused for
+every plant and controller, including user-defined ones: a new plant compiles only its own small
+functions, never the loop again.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numba
+from numba import types
+
+__all__ = ["JIT_ENABLED", "njit", "cfunc", "PLANT_FN_SIG", "CTRL_STEP_SIG"]
+
+
+def _env_flag(name: str) -> bool:
+    return os.environ.get(name, "").strip() not in ("", "0", "false", "False")
+
+
+#: True when kernels are compiled; False under HOSMC_DISABLE_JIT=1 or NUMBA_DISABLE_JIT=1.
+JIT_ENABLED: bool = not (_env_flag("HOSMC_DISABLE_JIT") or bool(numba.config.DISABLE_JIT))
+
+#: Signature of a plant function F, G or the valid-region test: ``f(t, x, x_dot, p) -> float``,
+#: ``p`` the plant's primary parameters packed as a float64 array in dataclass field order.
+PLANT_FN_SIG = types.float64(types.float64, types.float64, types.float64, types.float64[::1])
+
+#: Signature of a controller step kernel, see :mod:`hosmc.controllers.base`.
+CTRL_STEP_SIG = types.float64(
+    types.float64[::1],  # controller parameters
+    types.float64[::1],  # controller state, updated in place
+    types.float64,  # t [s]
+    types.float64,  # dt = Ts [s]
+    types.float64,  # measured x
+    types.float64,  # measured x'
+    types.float64,  # x_d
+    types.float64,  # x_d'
+    types.float64,  # x_d''
+    types.float64,  # F_n at the measured state
+    types.float64,  # G_n at the measured state
+    types.float64[::1],  # info signals, written
+)
+
+
+def njit(fn: Callable[..., Any] | None = None, *, cache: bool = True, **kw: Any) -> Any:
+    """Compile ``fn`` with ``numba.njit`` unless JIT is disabled; then return ``fn`` itself."""
+
+    def deco(f: Callable[..., Any]) -> Any:
+        if not JIT_ENABLED:
+            return f
+        return numba.njit(cache=cache, **kw)(f)
+
+    return deco if fn is None else deco(fn)
+
+
+def cfunc(sig: Any, fn: Callable[..., Any], *, cache: bool = True) -> Any:
+    """Compile ``fn`` as a numba first-class function of signature ``sig`` (or return ``fn``).
+
+    Functions defined without a source file (an interactive session, generated code) cannot be cached;
+    for those the compilation is redone once per process.
+    """
+    if not JIT_ENABLED:
+        return fn
+    if cache:
+        try:
+            return numba.cfunc(sig, cache=True)(fn)
+        except RuntimeError:  # no cache locator for this function
+            pass
+    return numba.cfunc(sig, cache=False)(fn)

@@ -1,0 +1,118 @@
+"""ATOSMC: adaptive super-twisting control on a PID surface, a placeholder for ref. [29] of the paper.
+
+RECONSTRUCTION: ref. [29] (Van, Ge, Ren, IEEE TSMC:Systems 47(2), 2017) could not be obtained and the
+paper gives none of its parameters. This is the plausible structure of SPEC 2.3 (a GUESS): a fixed PID
+surface, a super-twisting reaching law and the Shtessel-type adaptive gain. Every result that uses it says
+"reconstructed guess of [29]".
+
+* ``s = k_d e' + k_p e + k_i z_I``;
+* ``r = (k_d (x_d'' - F_n) - k_p e' - k_i e - alpha |s|^(1/2) sgn(s) + v) / (k_d G_n)``;
+* ``v' = -beta_st sgn(s)``, ``beta_st = 2 eps_st alpha``;
+* ``alpha' = omega sqrt(gamma_st / 2) sgn(|s| - mu_st)`` while ``alpha > alpha_min``, else ``eta``.
+
+Closed loop: ``s' = -alpha |s|^(1/2) sgn(s) + v + k_d mu``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from .base import ControllerParams, check_layout, sgn
+
+__all__ = ["ATOSMC", "atosmc_step"]
+
+
+def atosmc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+    """One ATOSMC sample. See :mod:`hosmc.controllers.base` for the contract."""
+    k_p = cp[0]
+    k_i = cp[1]
+    k_d = cp[2]
+    omega = cp[4]
+    gamma_st = cp[5]
+    mu_st = cp[6]
+    eps_st = cp[7]
+    alpha_min = cp[8]
+    eta = cp[9]
+
+    z_I = state[0]
+    v = state[1]
+    alpha = state[2]
+
+    e = x - x_d
+    e_d = x_dot - x_d_dot
+    s = k_d * e_d + k_p * e + k_i * z_I
+    den = k_d * G_n
+    r_eq = (k_d * (x_d_ddot - F_n) - k_p * e_d - k_i * e) / den
+    r_s = (-alpha * math.sqrt(abs(s)) * sgn(s) + v) / den
+    u = r_eq + r_s
+    beta_st = 2.0 * eps_st * alpha
+
+    info[0] = s
+    info[1] = v
+    info[2] = alpha
+    info[3] = beta_st
+    info[4] = r_eq
+    info[5] = r_s
+    info[6] = z_I
+
+    state[0] = z_I + dt * e
+    state[1] = v - dt * beta_st * sgn(s)
+    if alpha > alpha_min:
+        state[2] = alpha + dt * omega * math.sqrt(0.5 * gamma_st) * sgn(abs(s) - mu_st)
+    else:
+        state[2] = alpha + dt * eta
+    return u
+
+
+@dataclass(frozen=True)
+class ATOSMC(ControllerParams):
+    """Parameters of the ATOSMC placeholder (SPEC 2.3). Every value is a GUESS.
+
+    Attributes
+    ----------
+    k_p, k_i, k_d : float
+        Fixed PID surface gains. GUESS: 10, 5, 1 (``k_d > 0``).
+    alpha0 : float
+        Initial super-twisting gain. GUESS: 5.
+    omega, gamma_st, mu_st : float
+        Gain adaptation rate, its scaling and the dead band on ``|s|``. GUESS: 20, 2, 0.01.
+    eps_st : float
+        ``beta_st = 2 eps_st alpha``. GUESS: 0.5.
+    alpha_min, eta : float
+        Floor of ``alpha`` and the rate at which it is pushed back above it. GUESS: 0.1, 1.
+    """
+
+    NAME: ClassVar[str] = "atosmc"
+    LABEL: ClassVar[str] = "ATOSMC"
+    RECONSTRUCTION: ClassVar[str | None] = "reconstructed guess of ref. [29] (unavailable): structure and gains"
+    STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "v", "alpha")
+    INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "v", "alpha", "beta_st", "r_eq", "r_s", "z_I")
+    step = staticmethod(atosmc_step)
+
+    k_p: float = 10.0
+    k_i: float = 5.0
+    k_d: float = 1.0
+    alpha0: float = 5.0
+    omega: float = 20.0
+    gamma_st: float = 2.0
+    mu_st: float = 0.01
+    eps_st: float = 0.5
+    alpha_min: float = 0.1
+    eta: float = 1.0
+
+    def _validate(self) -> None:
+        self._require("k_d", self.k_d > 0.0, "> 0 (it divides the control)")
+        for n in ("k_p", "k_i", "omega", "gamma_st", "mu_st", "eps_st", "alpha_min", "eta"):
+            self._require(n, getattr(self, n) >= 0.0, ">= 0")
+        self._require("alpha0", self.alpha0 > 0.0, "> 0")
+
+    def initial_state(self) -> np.ndarray:
+        """``[z_I, v, alpha]`` at ``t0``."""
+        return np.array([0.0, 0.0, self.alpha0])
+
+
+check_layout(ATOSMC, atosmc_step)

@@ -1,0 +1,83 @@
+"""Classic first-order sliding mode control with equivalent control (the textbook baseline).
+
+``s = e' + lam e``; ``u = (x_d'' - F_n - lam e' - K sw(s) - k_s s) / G_n`` with ``sw`` the signum or a
+boundary layer ``sat(s/phi)``. Closed loop: ``s' = -K sw(s) - k_s s + mu``; sliding needs
+``K > |mu|``. Gains are generic defaults chosen for the pendulum, not from the paper.
+
+References
+----------
+V. Utkin, J. Guldner, J. Shi, *Sliding Mode Control in Electro-Mechanical Systems*, 2nd ed., 2009;
+J.-J. Slotine, W. Li, *Applied Nonlinear Control*, 1991, ch. 7 (boundary layer).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from .base import SWITCHING, ControllerParams, check_layout, switch_fn
+
+__all__ = ["SMC", "smc_step"]
+
+
+def smc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+    """One classic SMC sample (stateless). See :mod:`hosmc.controllers.base` for the contract."""
+    lam = cp[0]
+    K = cp[1]
+    k_s = cp[2]
+    phi = cp[3]
+    switching = cp[4]
+    e = x - x_d
+    e_d = x_dot - x_d_dot
+    s = e_d + lam * e
+    u_eq = (x_d_ddot - F_n - lam * e_d) / G_n
+    u_s = -(K * switch_fn(s, switching, phi) + k_s * s) / G_n
+    info[0] = s
+    info[1] = u_eq
+    info[2] = u_s
+    return u_eq + u_s
+
+
+@dataclass(frozen=True)
+class SMC(ControllerParams):
+    """Parameters of classic SMC.
+
+    Attributes
+    ----------
+    lam : float
+        Surface slope [1/s]; the error decays as ``exp(-lam t)`` on ``s = 0``. Default 10.
+    K : float
+        Switching gain [x-units/s^2], must exceed the lumped disturbance. Default 5.
+    k_s : float
+        Proportional reaching gain [1/s]. Default 0.
+    phi : float
+        Boundary-layer half-width for ``switching="sat"`` [x-units/s]. Default 0.05.
+    switching : {"sign", "sat"}
+        Switching function. Default ``"sign"``.
+    """
+
+    NAME: ClassVar[str] = "smc"
+    LABEL: ClassVar[str] = "SMC"
+    INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "u_eq", "u_s")
+    OPTIONS: ClassVar[dict[str, dict]] = {"switching": SWITCHING}
+    step = staticmethod(smc_step)
+
+    lam: float = 10.0
+    K: float = 5.0
+    k_s: float = 0.0
+    phi: float = 0.05
+    switching: str = "sign"
+
+    def _validate(self) -> None:
+        for n in ("lam", "K", "k_s"):
+            self._require(n, getattr(self, n) >= 0.0, ">= 0")
+        self._require("phi", self.phi > 0.0, "> 0")
+
+    def initial_state(self) -> np.ndarray:
+        """Classic SMC has no state."""
+        return np.zeros(0)
+
+
+check_layout(SMC, smc_step)
