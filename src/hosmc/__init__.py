@@ -20,7 +20,7 @@ from .plant import Plant
 from .realism import Actuator, Sensor
 from .results import SimResult
 from .signals import Pulse, Signal, Sine, constant, pulse, sine, zero
-from .simulate import simulate
+from .simulator import simulate
 
 __all__ = [
     "__version__", "metrics", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "CONTROLLERS",

@@ -49,6 +49,10 @@ class PlantKernels:
     F: Any
     G: Any
     valid: Any
+    #: the same wrappers as ordinary jitted functions, for loops specialised (inlined) per plant
+    F_inline: Any = None
+    G_inline: Any = None
+    valid_inline: Any = None
 
 
 _KERNEL_CACHE: dict[tuple[Any, ...], PlantKernels] = {}
@@ -88,10 +92,14 @@ def _compile_kernels(F: Callable, G: Callable, valid: Callable | None, param_typ
     else:
         Fj, Gj, Vj = F, G, valid_fn
     n = len(names)
+    wF, wG, wV = _wrap(Fj, nt, n, False), _wrap(Gj, nt, n, False), _wrap(Vj, nt, n, True)
     kern = PlantKernels(
-        F=_jit.cfunc(_jit.PLANT_FN_SIG, _wrap(Fj, nt, n, False), cache=False),
-        G=_jit.cfunc(_jit.PLANT_FN_SIG, _wrap(Gj, nt, n, False), cache=False),
-        valid=_jit.cfunc(_jit.PLANT_FN_SIG, _wrap(Vj, nt, n, True), cache=False),
+        F=_jit.cfunc(_jit.PLANT_FN_SIG, wF, cache=False),
+        G=_jit.cfunc(_jit.PLANT_FN_SIG, wG, cache=False),
+        valid=_jit.cfunc(_jit.PLANT_FN_SIG, wV, cache=False),
+        F_inline=_jit.njit(wF, cache=False),
+        G_inline=_jit.njit(wG, cache=False),
+        valid_inline=_jit.njit(wV, cache=False),
     )
     _KERNEL_CACHE[key] = kern
     return kern

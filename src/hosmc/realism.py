@@ -1,6 +1,6 @@
 """Sensor and actuator imperfections and actuator faults. Every one is off by default.
 
-Order in the loop at sample ``t_k`` (see :mod:`hosmc.simulate`):
+Order in the loop at sample ``t_k`` (see :mod:`hosmc.simulator`):
 
 * sensor: ``m_k = quantise(x_k + sigma n_k)`` with ``n_k`` standard normal from a seeded MRG32k3a stream,
   then the controller sees ``m_{k - delay}`` (whole samples; before the first ``delay`` samples it sees

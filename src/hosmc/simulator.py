@@ -30,13 +30,13 @@ import numpy as np
 
 from . import rng
 from ._jit import njit
-from .controllers import ControllerParams, get_controller, kernel_of
+from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .plant import Plant
 from .realism import Actuator, Sensor
 from .results import STATUS_NAMES, SimResult
 from .signals import Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
 
-__all__ = ["simulate", "LoopSetup", "prepare", "closed_loop", "n_samples"]
+__all__ = ["simulate", "LoopSetup", "prepare", "run_setup", "closed_loop", "closed_loop_specialized", "n_samples"]
 
 OK = 0
 DIVERGED = 1
@@ -54,8 +54,7 @@ def _accel(F, G, p, t, x, xd, u, rho, du, pa_rho, pa_du):
     )
 
 
-@njit
-def closed_loop(
+def _closed_loop(
     F, G, valid, ctrl,
     p_true, p_nom, cp, cstate, x0, xd0, t0, Ts, n_steps, n_sub, blowup,
     ref, rho, du, act, sens, rng_state,
@@ -174,6 +173,13 @@ def closed_loop(
     return OK, n_steps + 1, math.nan, x, xd
 
 
+#: The loop compiled once for every plant and controller (first-class function arguments), cached on disk.
+closed_loop = njit(_closed_loop)
+#: The same loop specialised per plant and controller (callees inlined): faster steps, compiled per
+#: process. Selected by ``simulate(..., specialize=True)``.
+closed_loop_specialized = njit(_closed_loop, cache=False)
+
+
 def n_samples(T: float, Ts: float) -> int:
     """Number of control periods in ``T``; ``T`` must be a whole multiple of ``Ts``."""
     for name, v in (("Ts", Ts), ("T", T)):
@@ -266,10 +272,19 @@ def prepare(
     )  # fmt: skip
 
 
-def run_setup(setup: LoopSetup) -> SimResult:
+def loop_functions(setup: LoopSetup, specialize: bool) -> tuple[Any, Any, Any, Any, Any]:
+    """The loop and the plant/controller functions to pass it (first-class or inlinable)."""
+    kern = setup.plant.kernels
+    cls = type(setup.controller)
+    if specialize:
+        return closed_loop_specialized, kern.F_inline, kern.G_inline, kern.valid_inline, njit_step_of(cls)
+    return closed_loop, kern.F, kern.G, kern.valid, kernel_of(cls)
+
+
+def run_setup(setup: LoopSetup, specialize: bool = False) -> SimResult:
     """Simulate a prepared run and return its traces and status."""
     c = setup.controller
-    kern = setup.plant.kernels
+    loop, F, G, valid, ctrl = loop_functions(setup, specialize)
     a = setup.arrays()
     n = setup.n_steps + 1
     n_info = len(c.INFO_NAMES)
@@ -278,8 +293,8 @@ def run_setup(setup: LoopSetup) -> SimResult:
     T_info = np.full((n, n_info), np.nan)
     cstate = c.initial_state().astype(np.float64)
     wall0 = time.perf_counter()
-    status, n_rec, t_fail, x_fail, xd_fail = closed_loop(
-        kern.F, kern.G, kern.valid, kernel_of(type(c)),
+    status, n_rec, t_fail, x_fail, xd_fail = loop(
+        F, G, valid, ctrl,
         a["p_true"], a["p_nom"], a["cp"], cstate, setup.x0[0], setup.x0[1], setup.t0, setup.Ts,
         setup.n_steps, setup.n_sub, setup.blowup,
         a["ref"], a["rho"], a["du"], a["act"], a["sens"], rng.seed_state(setup.seed),
@@ -310,7 +325,9 @@ def run_setup(setup: LoopSetup) -> SimResult:
     )
 
 
-def simulate(plant: Plant, controller: ControllerParams | str, **kwargs: Any) -> SimResult:
+def simulate(
+    plant: Plant, controller: ControllerParams | str, *, specialize: bool = False, **kwargs: Any
+) -> SimResult:
     """Simulate one closed-loop run.
 
     Parameters
@@ -337,10 +354,14 @@ def simulate(plant: Plant, controller: ControllerParams | str, **kwargs: Any) ->
         Seed of the sensor-noise stream.
     blowup : float, optional
         ``|x|`` or ``|x'|`` above this counts as divergence (default 1e8).
+    specialize : bool, optional
+        False (default): the loop compiled once for all plants and controllers and cached on disk, so a
+        new process starts fast. True: a loop specialised to this plant and controller, with their
+        functions inlined; each step is cheaper, but it compiles once per process. Results are identical.
 
     Returns
     -------
     SimResult
         Time-major traces and the run's status (``ok``, ``diverged`` or ``left_valid_region``).
     """
-    return run_setup(prepare(plant, controller, **kwargs))
+    return run_setup(prepare(plant, controller, **kwargs), specialize=specialize)
