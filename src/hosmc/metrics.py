@@ -19,6 +19,8 @@ The kernels are compiled; a single run and a batch compute metrics with the very
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -26,7 +28,8 @@ from ._jit import njit
 
 __all__ = [
     "window_slice", "iae", "itae", "ise", "sum_metrics", "control_effort", "max_abs", "total_variation",
-    "hf_power_share", "settling_time", "peak_after", "recovery_time", "trapezoid",
+    "hf_power_share", "settling_time", "peak_after", "recovery_time", "trapezoid", "MetricSpec", "evaluate",
+    "integral_metrics",
 ]  # fmt: skip
 
 
@@ -205,3 +208,59 @@ def recovery_time(t: np.ndarray, e: np.ndarray, t_event: float, tol: float) -> f
     """Time from ``t_event`` until ``|e| <= tol`` for good [s]; NaN if it never recovers."""
     ts = settling_time(t, e, tol, (t_event, float(t[-1])))
     return ts - t_event if math.isfinite(ts) else math.nan
+
+
+# -- the standard set, as used by the CLI, the reproduction and the batch engine ----------------------
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    """Which metrics to report and over what. Every field is explicit; nothing is inferred from data.
+
+    Attributes
+    ----------
+    sum_period : float
+        Sampling period [s] of the paper's sum convention (SPEC 4.3). Default 0.01 s.
+    window : (float, float) or None
+        Window of IAE/ITAE/ISE and of the sums [s]; ``None`` = the whole run.
+    chattering_window : (float, float) or None
+        Window of total variation, high-frequency share and effort [s]; ``None`` = the whole run.
+    hf_cut : float
+        Cut-off frequency [Hz] of the high-frequency power share. Default 50 Hz.
+    settle_tol : float
+        Absolute band on ``|e|`` [x-units] for settling and recovery times. Default 0.01.
+    event_time : float or None
+        Time [s] of a disturbance event for peak error and recovery time; ``None`` = none.
+    """
+
+    sum_period: float = 0.01
+    window: tuple[float, float] | None = None
+    chattering_window: tuple[float, float] | None = None
+    hf_cut: float = 50.0
+    settle_tol: float = 0.01
+    event_time: float | None = None
+
+    #: names of the metrics :func:`evaluate` returns, in order
+    NAMES: ClassVar[tuple[str, ...]] = (
+        "IAE", "ITAE", "ISE", "IAE_sum", "ITAE_sum", "ISE_sum", "effort", "u_max", "TV", "hf_share",
+        "settling_time", "peak_after_event", "recovery_time",
+    )  # fmt: skip
+
+
+def evaluate(t: np.ndarray, e: np.ndarray, u: np.ndarray, spec: MetricSpec) -> dict[str, float]:
+    """The standard metric set of one run (see :class:`MetricSpec`); ``u`` is the controller output."""
+    out = integral_metrics(t, e, spec.window)
+    out |= sum_metrics(t, e, spec.sum_period, spec.window)
+    cw = spec.chattering_window
+    out["effort"] = control_effort(t, u, cw)
+    out["u_max"] = max_abs(t, u, cw)
+    out["TV"] = total_variation(t, u, cw)
+    out["hf_share"] = hf_power_share(t, u, spec.hf_cut, cw)
+    out["settling_time"] = settling_time(t, e, spec.settle_tol, spec.window)
+    if spec.event_time is None:
+        out["peak_after_event"] = math.nan
+        out["recovery_time"] = math.nan
+    else:
+        out["peak_after_event"] = peak_after(t, e, spec.event_time)
+        out["recovery_time"] = recovery_time(t, e, spec.event_time, spec.settle_tol)
+    return {k: float(out[k]) for k in MetricSpec.NAMES}
