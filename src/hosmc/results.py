@@ -69,6 +69,7 @@ class SimResult:
     controller_state: dict[str, float]
     setup: Any = None
     wall_time_s: float = float("nan")
+    fail_reason: str = ""
     extra_meta: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -91,7 +92,8 @@ class SimResult:
         if self.ok:
             return f"ok ({len(self.t)} samples to t = {self.t[-1]:.6g} s)"
         x, xd = self.state_fail or (float("nan"), float("nan"))
-        return f"{self.status} at t = {self.t_fail:.6g} s, state = ({x:.6g}, {xd:.6g})"
+        why = f" ({self.fail_reason})" if self.fail_reason else ""
+        return f"{self.status}{why} at t = {self.t_fail:.6g} s, state = ({x:.6g}, {xd:.6g})"
 
     def meta(self) -> dict[str, Any]:
         """Plain-data metadata: what was run, with which parameters, and how it ended."""
@@ -99,6 +101,7 @@ class SimResult:
         out: dict[str, Any] = {
             "status": self.status,
             "t_fail": self.t_fail,
+            "fail_reason": self.fail_reason,
             "state_fail": self.state_fail,
             "samples": len(self.t),
             "wall_time_s": self.wall_time_s,

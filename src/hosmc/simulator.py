@@ -312,6 +312,11 @@ def run_setup(setup: LoopSetup, specialize: bool = False) -> SimResult:
     for i, name in enumerate(c.INFO_NAMES):
         signals[f"ctrl.{name}"] = T_info[:m, i]
     st = STATUS_NAMES[int(status)]
+    reason = ""
+    if st == "diverged":
+        reason = "non-finite control" if not np.isfinite(T_u[m - 1]) else "state non-finite or beyond blowup"
+    elif st == "left_valid_region":
+        reason = f"outside the valid region of plant '{setup.plant.name}'"
     return SimResult(
         t=t,
         signals=signals,
@@ -322,6 +327,7 @@ def run_setup(setup: LoopSetup, specialize: bool = False) -> SimResult:
         controller_state=dict(zip(c.STATE_NAMES, map(float, cstate), strict=True)),
         setup=setup,
         wall_time_s=wall,
+        fail_reason=reason,
     )
 
 

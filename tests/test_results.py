@@ -1,0 +1,83 @@
+"""Result files: the CSV holds every signal losslessly, the JSON says what was run and how it ended."""
+
+import json
+import math
+
+import numpy as np
+
+import hosmc
+
+
+def _run(**kw):
+    plant = hosmc.inverted_pendulum()
+    return hosmc.simulate(plant, hosmc.APIDTOSMC(), x0=(math.pi / 8, 0.0), T=0.5, Ts=1e-3, **kw)
+
+
+def test_csv_round_trip_is_lossless(tmp_path):
+    res = _run(rho=hosmc.sine(1.0, 2.0))
+    csv, js = res.save(tmp_path / "run")
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header == ["t", *res.signals]
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert np.array_equal(data[:, 0], res.t)
+    for i, name in enumerate(res.signals, start=1):
+        assert np.array_equal(data[:, i], res[name]), name
+
+
+def test_json_metadata_names_scenario_parameters_and_versions(tmp_path):
+    res = _run(d_u=hosmc.pulse(1000.0, 0.25))
+    _, js = res.save(tmp_path / "run")
+    meta = json.loads(js.read_text())
+    assert meta["status"] == "ok"
+    assert meta["controller"]["name"] == "apid_tosmc"
+    assert meta["controller"]["params"]["k3"] == 50.0
+    assert meta["plant"]["params"] == {"mc": 1.0, "m": 0.1, "l": 0.5, "g": 9.8}
+    assert meta["d_u"]["pulses"] == [{"magnitude": 1000.0, "start": 0.25, "duration": 1e-3}]
+    assert meta["Ts"] == 1e-3 and meta["samples"] == 501
+    assert set(meta["versions"]) >= {"hosmc", "numpy", "numba", "python"}
+
+
+def test_failed_run_metadata_has_status_time_and_state(tmp_path):
+    plant = hosmc.inverted_pendulum()
+    dead = hosmc.Actuator(loe=1.0, loe_onset=0.0)  # no control reaches the cart: the pole falls
+    res = hosmc.simulate(plant, hosmc.SMC(), x0=(math.pi / 8, 0.0), T=2.0, Ts=1e-3, actuator=dead)
+    assert res.status == "left_valid_region"
+    _, js = res.save(tmp_path / "fell")
+    meta = json.loads(js.read_text())
+    assert meta["status"] == "left_valid_region"
+    assert meta["t_fail"] == res.t_fail and abs(meta["state_fail"][0]) >= math.pi / 2
+    assert "pi/2" in meta["fail_reason"] or "valid region" in meta["fail_reason"]
+
+
+def test_controller_blow_up_is_diverged_with_reason():
+    # APID-TOSMC keeps adapting while its output has no effect: its states overflow and u is not finite
+    res = _run(actuator=hosmc.Actuator(loe=1.0, loe_onset=0.0))
+    assert res.status == "diverged"
+    assert res.fail_reason == "non-finite control"
+    assert not np.isfinite(res["u"][-1]) and np.isfinite(res["u"][-2])
+    assert res.t_fail == res.t[-1]
+
+
+def test_unknown_signal_lists_available():
+    res = _run()
+    try:
+        res["nope"]
+    except KeyError as err:
+        assert "ctrl.k_d_hat" in str(err)
+    else:  # pragma: no cover
+        raise AssertionError("no KeyError")
+
+
+def test_lambda_valid_region_compiles_and_stops_the_run():
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class P:
+        a: float = 1.0
+
+    plant = hosmc.Plant("runaway", lambda t, x, xd, p: p.a * x, lambda t, x, xd, p: 0.0, P(),
+                        valid=lambda t, x, xd, p: abs(x) < 2.0)  # fmt: skip
+    res = hosmc.simulate(plant, hosmc.SMC(), x0=(1.0, 0.0), T=5.0, Ts=1e-3)
+    # x'' = x from (1, 0): x = cosh t reaches 2 at t = acosh 2 = 1.3170 s
+    assert res.status == "left_valid_region"
+    assert abs(res.t_fail - math.acosh(2.0)) <= 1e-3
