@@ -75,9 +75,23 @@ def test_lambda_valid_region_compiles_and_stops_the_run():
     class P:
         a: float = 1.0
 
-    plant = hosmc.Plant("runaway", lambda t, x, xd, p: p.a * x, lambda t, x, xd, p: 0.0, P(),
+    plant = hosmc.Plant("runaway", lambda t, x, xd, p: p.a * x, lambda t, x, xd, p: 1.0, P(),
                         valid=lambda t, x, xd, p: abs(x) < 2.0)  # fmt: skip
-    res = hosmc.simulate(plant, hosmc.SMC(), x0=(1.0, 0.0), T=5.0, Ts=1e-3)
+    dead = hosmc.Actuator(loe=1.0, loe_onset=0.0)
+    res = hosmc.simulate(plant, hosmc.SMC(), x0=(1.0, 0.0), T=5.0, Ts=1e-3, actuator=dead)
     # x'' = x from (1, 0): x = cosh t reaches 2 at t = acosh 2 = 1.3170 s
     assert res.status == "left_valid_region"
     assert abs(res.t_fail - math.acosh(2.0)) <= 1e-3
+
+
+def test_division_by_zero_in_a_plant_is_diverged_not_swallowed():
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class P:
+        a: float = 1.0
+
+    # G = 0: every controller divides by G_n, so u is not finite at the first sample
+    plant = hosmc.Plant("no_input", lambda t, x, xd, p: -p.a * x, lambda t, x, xd, p: 0.0, P())
+    res = hosmc.simulate(plant, hosmc.SMC(), x0=(1.0, 0.0), T=1.0, Ts=1e-3)
+    assert res.status == "diverged" and res.fail_reason == "non-finite control" and res.t_fail == 0.0

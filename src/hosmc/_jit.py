@@ -50,13 +50,20 @@ CTRL_STEP_SIG = types.float64(
 )
 
 
+#: IEEE arithmetic in compiled code: ``x / 0`` gives inf or NaN, which the loop reports as ``diverged``.
+#: (numba's default "python" model raises, and an exception raised inside a first-class function is
+#: printed and swallowed, which would hide the failure.) In plain-Python mode the same division raises
+#: ZeroDivisionError, with a traceback to the line: that mode is for debugging.
+ERROR_MODEL = "numpy"
+
+
 def njit(fn: Callable[..., Any] | None = None, *, cache: bool = True, **kw: Any) -> Any:
     """Compile ``fn`` with ``numba.njit`` unless JIT is disabled; then return ``fn`` itself."""
 
     def deco(f: Callable[..., Any]) -> Any:
         if not JIT_ENABLED:
             return f
-        return numba.njit(cache=cache, **kw)(f)
+        return numba.njit(cache=cache, error_model=ERROR_MODEL, **kw)(f)
 
     return deco if fn is None else deco(fn)
 
@@ -71,7 +78,7 @@ def cfunc(sig: Any, fn: Callable[..., Any], *, cache: bool = True) -> Any:
         return fn
     if cache:
         try:
-            return numba.cfunc(sig, cache=True)(fn)
+            return numba.cfunc(sig, cache=True, error_model=ERROR_MODEL)(fn)
         except RuntimeError:  # no cache locator for this function
             pass
-    return numba.cfunc(sig, cache=False)(fn)
+    return numba.cfunc(sig, cache=False, error_model=ERROR_MODEL)(fn)

@@ -86,9 +86,7 @@ def _compile_kernels(F: Callable, G: Callable, valid: Callable | None, param_typ
     nt = namedtuple(f"{param_type.__name__}Tuple", names)  # noqa: PYI024
     valid_fn = valid if valid is not None else _always_valid
     if _jit.JIT_ENABLED:
-        import numba
-
-        Fj, Gj, Vj = (numba.njit(f) for f in (F, G, valid_fn))
+        Fj, Gj, Vj = (_jit.njit(f, cache=False) for f in (F, G, valid_fn))
     else:
         Fj, Gj, Vj = F, G, valid_fn
     n = len(names)
