@@ -177,6 +177,10 @@ def hf_power_share(
     if len(y) < 4:
         raise ValueError("hf_power_share needs at least four samples in the window")
     P = np.abs(np.fft.rfft(y)) ** 2
+    if len(y) % 2 == 0:
+        # each one-sided bin stands for two two-sided bins, except the Nyquist bin, which stands for one;
+        # sign switching at every sample is exactly that bin, so counting it twice would inflate chattering
+        P[-1] *= 0.5
     f = np.fft.rfftfreq(len(y), d=float(t[1] - t[0]))
     total = float(P[1:].sum())
     return float(P[f > f_cut].sum() / total) if total > 0.0 else 0.0

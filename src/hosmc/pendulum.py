@@ -14,6 +14,7 @@ every controller divides by ``G_n``; that is the edge of the valid region.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from .plant import Plant
@@ -45,7 +46,7 @@ class PendulumParams:
     def __post_init__(self) -> None:
         for name in ("mc", "m", "l", "g"):
             v = getattr(self, name)
-            if not isinstance(v, int | float) or isinstance(v, bool) or not v > 0.0:
+            if not isinstance(v, numbers.Real) or isinstance(v, bool) or not v > 0.0:
                 raise ValueError(f"pendulum parameter '{name}' must be a positive number, got {v!r}")
 
 

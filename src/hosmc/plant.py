@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections import namedtuple
 from collections.abc import Callable
 from typing import Any
@@ -31,7 +32,7 @@ def _check_params(params: Any, where: str) -> None:
         raise TypeError(f"{where}: plant parameters must be a dataclass instance, got {type(params).__name__}")
     for f in dataclasses.fields(params):
         v = getattr(params, f.name)
-        if isinstance(v, bool) or not isinstance(v, int | float):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
             raise TypeError(f"{where}: parameter '{f.name}' must be a real number, got {v!r}")
         if not math.isfinite(float(v)):
             raise ValueError(f"{where}: parameter '{f.name}' must be finite, got {v!r}")

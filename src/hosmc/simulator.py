@@ -22,6 +22,7 @@ compiled once (and cached on disk) for every plant and controller.
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -183,7 +184,7 @@ closed_loop_specialized = njit(_closed_loop, cache=False)
 def n_samples(T: float, Ts: float) -> int:
     """Number of control periods in ``T``; ``T`` must be a whole multiple of ``Ts``."""
     for name, v in (("Ts", Ts), ("T", T)):
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not v > 0.0:
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) or not v > 0.0:
             raise ValueError(f"simulation parameter '{name}' must be a positive finite number of seconds, got {v!r}")
     n = round(T / Ts)
     if n < 1 or abs(n * Ts - T) > 1e-9 * max(T, 1.0):
@@ -249,9 +250,10 @@ def prepare(
     if not isinstance(controller, ControllerParams):
         raise TypeError(f"'controller' must be controller parameters or a name, got {type(controller).__name__}")
     n_steps = n_samples(T, Ts)
-    if isinstance(n_sub, bool) or not isinstance(n_sub, int) or n_sub < 1:
+    if isinstance(n_sub, bool) or not isinstance(n_sub, numbers.Integral) or n_sub < 1:
         raise ValueError(f"simulation parameter 'n_sub' must be an integer >= 1, got {n_sub!r}")
-    if len(x0) != 2 or not all(isinstance(v, int | float) and math.isfinite(v) for v in x0):
+    n_sub = int(n_sub)
+    if len(x0) != 2 or not all(isinstance(v, numbers.Real) and math.isfinite(v) for v in x0):
         raise ValueError(f"simulation parameter 'x0' must be two finite numbers (x, x_dot), got {x0!r}")
     if not math.isfinite(t0):
         raise ValueError(f"simulation parameter 't0' must be finite, got {t0!r}")

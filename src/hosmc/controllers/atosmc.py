@@ -8,7 +8,8 @@ surface, a super-twisting reaching law and the Shtessel-type adaptive gain. Ever
 * ``s = k_d e' + k_p e + k_i z_I``;
 * ``r = (k_d (x_d'' - F_n) - k_p e' - k_i e - alpha |s|^(1/2) sgn(s) + v) / (k_d G_n)``;
 * ``v' = -beta_st sgn(s)``, ``beta_st = 2 eps_st alpha``;
-* ``alpha' = omega sqrt(gamma_st / 2) sgn(|s| - mu_st)`` while ``alpha > alpha_min``, else ``eta``.
+* ``alpha' = omega sqrt(gamma_st / 2) sgn(|s| - mu_st)`` while ``alpha > alpha_min``, else ``eta``;
+  after each Euler step ``alpha`` is kept ``>= 0`` (guard).
 
 Closed loop: ``s' = -alpha |s|^(1/2) sgn(s) + v + k_d mu``.
 """
@@ -62,9 +63,12 @@ def atosmc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, in
     state[0] = z_I + dt * e
     state[1] = v - dt * beta_st * sgn(s)
     if alpha > alpha_min:
-        state[2] = alpha + dt * omega * math.sqrt(0.5 * gamma_st) * sgn(abs(s) - mu_st)
+        alpha_new = alpha + dt * omega * math.sqrt(0.5 * gamma_st) * sgn(abs(s) - mu_st)
     else:
-        state[2] = alpha + dt * eta
+        alpha_new = alpha + dt * eta
+    # one Euler step from just above alpha_min can overshoot below it; a negative alpha would flip the
+    # sign of the square-root term, so alpha is kept >= 0 (guard, not in the continuous-time law)
+    state[2] = alpha_new if alpha_new > 0.0 else 0.0
     return u
 
 
@@ -106,8 +110,9 @@ class ATOSMC(ControllerParams):
 
     def _validate(self) -> None:
         self._require("k_d", self.k_d > 0.0, "> 0 (it divides the control)")
-        for n in ("k_p", "k_i", "omega", "gamma_st", "mu_st", "eps_st", "alpha_min", "eta"):
+        for n in ("k_p", "k_i", "omega", "gamma_st", "mu_st", "eps_st", "eta"):
             self._require(n, getattr(self, n) >= 0.0, ">= 0")
+        self._require("alpha_min", self.alpha_min > 0.0, "> 0")
         self._require("alpha0", self.alpha0 > 0.0, "> 0")
 
     def initial_state(self) -> np.ndarray:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 from collections.abc import Callable
 from typing import Any, ClassVar
 
@@ -82,7 +83,7 @@ class ControllerParams:
                         f"{self.LABEL} parameter '{f.name}' must be one of {sorted(allowed)}, got {v!r}"
                     )
                 continue
-            if isinstance(v, bool) or not isinstance(v, int | float):
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
                 raise ValueError(f"{self.LABEL} parameter '{f.name}' must be a real number, got {v!r}")
             if not math.isfinite(v):
                 raise ValueError(f"{self.LABEL} parameter '{f.name}' must be finite, got {v!r}")
