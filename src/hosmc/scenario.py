@@ -356,7 +356,7 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
                 src, "metrics.sum_period", f"must be a whole multiple of Ts = {Ts!r} s", mt["sum_period"]
             )
     if "event_time" not in mkw:
-        starts = [p.start for p in (*rho.pulses, *d_u.pulses)]
+        starts = [p.start for p in (*rho.pulses, *d_u.pulses) if p.start <= T]  # a pulse after T never acts
         if starts:
             mkw["event_time"] = min(starts)
     elif not 0.0 <= mkw["event_time"] <= T:
