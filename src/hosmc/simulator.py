@@ -44,17 +44,6 @@ DIVERGED = 1
 LEFT_VALID_REGION = 2
 
 
-@njit
-def _accel(F, G, p, t, x, xd, u, rho, du, pa_rho, pa_du):
-    """``x'' = F + G (u + d_u) + rho`` at one RK4 stage; pulse averages ``pa_*`` held over the sub-step."""
-    return (
-        F(t, x, xd, p)
-        + G(t, x, xd, p) * (u + signal_smooth(du, t) + pa_du)
-        + signal_smooth(rho, t)
-        + pa_rho
-    )
-
-
 def _closed_loop(
     F, G, valid, ctrl,
     p_true, p_nom, cp, cstate, x0, xd0, t0, Ts, n_steps, n_sub, blowup,
@@ -64,7 +53,8 @@ def _closed_loop(
     """Run the closed loop in place; return ``(status, n_recorded, t_fail, x_fail, x_dot_fail)``.
 
     Traces ``T_*`` have ``n_steps + 1`` rows (samples ``t_0 .. t_N``); the first ``n_recorded`` are
-    filled. ``cstate`` is advanced in place. See the module docstring for the order of operations.
+    filled. ``cstate`` is advanced in place; a completed run leaves it as the controller state at ``t_N``.
+    See the module docstring for the order of operations.
     """
     h = Ts / n_sub
     x = x0
@@ -86,6 +76,10 @@ def _closed_loop(
     nb = delay + 1
     buf_x = np.empty(nb)
     buf_xd = np.empty(nb)
+    # The controller writes its info signals into one scratch row that is copied into the trace: a view
+    # ``T_info[k]`` per sample would cost a reference-count round trip (two atomics) at every step.
+    n_info = T_info.shape[1]
+    info = np.empty(n_info)
     u_prev = 0.0
     stuck_hold = 0.0
     stuck_set = False
@@ -111,8 +105,14 @@ def _closed_loop(
         Fn = F(t, mx, mxd, p_nom)
         Gn = G(t, mx, mxd, p_nom)
         # 3. controller
-        info = T_info[k]
-        u = ctrl(cp, cstate, t, Ts, mx, mxd, r0, r1, r2, Fn, Gn, info)
+        if k < n_steps:
+            u = ctrl(cp, cstate, t, Ts, mx, mxd, r0, r1, r2, Fn, Gn, info)
+        else:
+            # the last sample's control is recorded but never applied: step a copy, so that cstate ends
+            # as the controller state at t_N (and a run resumed from it continues exactly)
+            u = ctrl(cp, cstate.copy(), t, Ts, mx, mxd, r0, r1, r2, Fn, Gn, info)
+        for j in range(n_info):
+            T_info[k, j] = info[j]
         # 4. actuator
         ua = u
         if ua > u_max:
@@ -157,14 +157,37 @@ def _closed_loop(
             pr = signal_pulse_average(rho, ta, tb)
             pd = signal_pulse_average(du, ta, tb)
             tm = ta + 0.5 * h
+            # x'' = F + G (u_a + d_u) + rho at each RK4 stage, written out: passing the plant functions on
+            # to a second jitted function kept it from being inlined and made every stage a slow generic
+            # call (the cached first-class-function loop ran 2.5x slower).
             k1x = xd
-            k1v = _accel(F, G, p_true, ta, x, xd, ua, rho, du, pr, pd)
+            k1v = (
+                F(ta, x, xd, p_true)
+                + G(ta, x, xd, p_true) * (ua + signal_smooth(du, ta) + pd)
+                + signal_smooth(rho, ta)
+                + pr
+            )
             k2x = xd + 0.5 * h * k1v
-            k2v = _accel(F, G, p_true, tm, x + 0.5 * h * k1x, k2x, ua, rho, du, pr, pd)
+            k2v = (
+                F(tm, x + 0.5 * h * k1x, k2x, p_true)
+                + G(tm, x + 0.5 * h * k1x, k2x, p_true) * (ua + signal_smooth(du, tm) + pd)
+                + signal_smooth(rho, tm)
+                + pr
+            )
             k3x = xd + 0.5 * h * k2v
-            k3v = _accel(F, G, p_true, tm, x + 0.5 * h * k2x, k3x, ua, rho, du, pr, pd)
+            k3v = (
+                F(tm, x + 0.5 * h * k2x, k3x, p_true)
+                + G(tm, x + 0.5 * h * k2x, k3x, p_true) * (ua + signal_smooth(du, tm) + pd)
+                + signal_smooth(rho, tm)
+                + pr
+            )
             k4x = xd + h * k3v
-            k4v = _accel(F, G, p_true, tb, x + h * k3x, k4x, ua, rho, du, pr, pd)
+            k4v = (
+                F(tb, x + h * k3x, k4x, p_true)
+                + G(tb, x + h * k3x, k4x, p_true) * (ua + signal_smooth(du, tb) + pd)
+                + signal_smooth(rho, tb)
+                + pr
+            )
             x = x + (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
             xd = xd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
             if not (math.isfinite(x) and math.isfinite(xd)) or abs(x) > blowup or abs(xd) > blowup:
@@ -290,9 +313,10 @@ def run_setup(setup: LoopSetup, specialize: bool = False) -> SimResult:
     a = setup.arrays()
     n = setup.n_steps + 1
     n_info = len(c.INFO_NAMES)
-    T_x, T_xd, T_xm, T_xdm, T_u, T_ua, T_rho, T_du = (np.full(n, np.nan) for _ in range(8))
-    T_ref = np.full((n, 3), np.nan)
-    T_info = np.full((n, n_info), np.nan)
+    # np.empty, not a NaN fill: the loop writes every row it reports, and the result keeps only those
+    T_x, T_xd, T_xm, T_xdm, T_u, T_ua, T_rho, T_du = (np.empty(n) for _ in range(8))
+    T_ref = np.empty((n, 3))
+    T_info = np.empty((n, n_info))
     cstate = c.initial_state().astype(np.float64)
     wall0 = time.perf_counter()
     status, n_rec, t_fail, x_fail, xd_fail = loop(

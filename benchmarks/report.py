@@ -1,0 +1,466 @@
+"""Targets and the ``BENCHMARKS.md`` report, both computed from ``results.json`` alone.
+
+``python -m benchmarks.report`` rewrites ``BENCHMARKS.md`` from the stored results without measuring.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from pathlib import Path
+from typing import Any
+
+from .common import BENCH_DIR, ROOT, fmt_s
+
+
+def _get(d: dict[str, Any], path: str) -> Any:
+    for part in path.split("."):
+        if not isinstance(d, dict) or part not in d:
+            return None
+        d = d[part]
+    return d
+
+
+def _num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+#: (name, results path, comparison, goal, unit) of every target in the issue.
+TARGETS = (
+    ("single run: hosmc / C (default loop)", "single_run.ratio_to_c", "<=", 1.5, "x"),
+    ("single run: hosmc / C (specialize=True)", "single_run.ratio_to_c_specialized", "<=", 1.5, "x"),
+    ("peers: speed-up vs OpenSMC (SMC, Ts=1e-4)", "peers.speedup_vs_opensmc", ">=", 100.0, "x"),
+    ("peers: speed-up vs python-control (SMC, Ts=1e-4)", "peers.speedup_vs_python_control", ">=", 300.0, "x"),
+    ("batch: parallel efficiency", "batch.parallel_efficiency", ">=", 0.8, ""),
+    ("batch: 10,000 runs wall time", "batch.wall_s", "<", 15.0, "s"),
+    ("step latency: median", "step_latency_us.median", "<=", 2.0, "us"),
+    ("step latency: p99.9", "step_latency_us.p999", "<=", 20.0, "us"),
+    ("start-up with a warm cache", "startup_s.cached", "<", 2.0, "s"),
+)
+
+
+def evaluate_targets(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each target with its measured value and whether it is met (``None``: not measured)."""
+    out = []
+    for name, path, op, goal, unit in TARGETS:
+        v = _get(results, path)
+        met: bool | None = None
+        if _num(v):
+            met = {"<=": v <= goal, ">=": v >= goal, "<": v < goal}[op]
+        if path == "batch.wall_s" and _num(v) and _get(results, "batch.runs") != 10_000:
+            met = None  # quick mode runs fewer: no verdict on the 10,000-run target
+        text = "not measured" if v is None else (f"{v:.3g} {unit}".strip() if _num(v) else str(v))
+        out.append(
+            {"name": name, "path": path, "goal": f"{op} {goal:g} {unit}".strip(), "value": v, "value_text": text,
+             "met": met}
+        )  # fmt: skip
+    return out
+
+
+def _load(v: Any) -> str:
+    return ", ".join(f"{x:.2f}" for x in v) if isinstance(v, list) else "n/a"
+
+
+def _row(cells: list[Any]) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _table(header: list[str], rows: list[list[Any]]) -> list[str]:
+    return [_row(header), _row(["---"] * len(header)), *(_row(r) for r in rows), ""]
+
+
+def _spread(s: dict[str, Any] | None, scale: float = 1.0) -> str:
+    if not s or not _num(s.get("median")):
+        return "n/a"
+    return f"{fmt_s(s['min'] * scale)} - {fmt_s(s['max'] * scale)} (IQR {fmt_s(s['q1'] * scale)} - {fmt_s(s['q3'] * scale)}, n={s['n']})"  # noqa: E501
+
+
+def _x(v: Any, nd: int = 1) -> str:
+    return f"{v:.{nd}f}x" if _num(v) else "n/a"
+
+
+def _section_single(r: dict[str, Any]) -> list[str]:
+    s = r.get("single_run") or {}
+    if "timings" not in s:
+        return ["## 1. Single run against the limit", "", f"Not available: {s.get('status', 'not run')}", ""]
+    t = s["timings"]
+    steps = s["steps"]
+    ns = s["ns_per_step"]
+    L = [
+        "## 1. Single run against the limit",
+        "",
+        f"Scenario: {s['scenario']} ({steps:,} steps). Median of {t['h_run']['n']} interleaved rounds "
+        "(hosmc and C alternate, so a burst of load hits both). *Run* = what a caller waits for: "
+        "`simulate()` end to end (validation, trace allocation, loop, result) against C's trace allocation + "
+        "loop; *loop* = the compiled loop alone on both sides.",
+        "",
+    ]
+    rows = [
+        ["C reference (`" + s["c_compile_command"] + "`), 25 traces", fmt_s(s["c_reference_s"]),
+         _spread(t["c_run"]), fmt_s(s["c_reference_loop_s"]), f"{ns['c_loop']:.0f}", "1.00x"],
+        ["C reference, IAE only (no traces: the floor)", "", "", fmt_s(s["c_reference_iae_only_loop_s"]),
+         f"{ns['c_iae_only_loop']:.0f}", _x(s["c_reference_iae_only_loop_s"] / s["c_reference_loop_s"], 2) + " (loop)"],
+        ["hosmc, default loop (cached first-class functions)", fmt_s(s["hosmc_s"]), _spread(t["h_run"]),
+         fmt_s(s["hosmc_loop_s"]), f"{ns['h_loop']:.0f}", _x(s["ratio_to_c"], 2)],
+        ["hosmc, `specialize=True` (inlined, compiled per process)", fmt_s(s["hosmc_specialized_s"]),
+         _spread(t["hs_run"]), fmt_s(s["hosmc_specialized_loop_s"]), f"{ns['hs_loop']:.0f}",
+         _x(s["ratio_to_c_specialized"], 2)],
+        ["hosmc, plain Python (`HOSMC_DISABLE_JIT=1`)", fmt_s(s["plain_python_s"]),
+         _spread(t["plain_python_run_scaled"]), "", "", _x(s["plain_python_s"] / s["c_reference_s"], 0)],
+    ]  # fmt: skip
+    L += _table(["implementation", "run (median)", "run spread (min - max)", "loop (median)", "ns/step (loop)",
+                 "run ratio to C"], rows)  # fmt: skip
+    pp = s["plain_python"]
+    L += [
+        "* Ratios are medians over the rounds of hosmc / C within a round (the load on this shared machine "
+        "drifts between rounds); ratios of the medians: run "
+        f"{_x(s['ratio_of_medians']['run'], 2)} default, {_x(s['ratio_of_medians']['run_specialized'], 2)} "
+        f"specialised; of the fastest repeats: {_x(s['ratio_of_minima']['run'], 2)} and "
+        f"{_x(s['ratio_of_minima']['run_specialized'], 2)}. Loop-only ratios: default "
+        f"{_x(s['ratio_loop_to_c_loop'], 2)}, specialised {_x(s['ratio_loop_to_c_loop_specialized'], 2)} of the "
+        "C loop.",
+        f"* Compiled hosmc is {_x(s['speedup_vs_plain_python'], 0)} faster than the same code as plain Python. "
+        f"Plain Python: {pp['note']}; its IAE on that horizon equals the compiled one bit for bit: "
+        f"{pp['iae_equal_to_compiled']}.",
+        f"* Same work: IAE of every implementation = `{s['iae']['default']!r}` (hex `{s['iae_hex']['default']}`); "
+        f"max |difference| = {s['iae_max_abs_diff']:.3g} (required <= 1e-9): "
+        f"{'OK' if s['iae_match'] else 'MISMATCH'}.",
+        f"* First call in this process: default loop {fmt_s(s['first_call_default_s'])} (loaded from the disk "
+        f"cache), specialised {fmt_s(s['first_call_specialized_s'])} (compiled).",
+        "",
+    ]
+    return L
+
+
+def _section_peers(r: dict[str, Any]) -> list[str]:
+    p = r.get("peers") or {}
+    if "cases" not in p:
+        return ["## 2. Against the peers", "", f"Not available: {p.get('status', 'not run')}", ""]
+    L = ["## 2. Against the peers", "", p["scenario"], ""]
+    names = {
+        "c_reference": "C reference (the same loop, `cc -O3`)",
+        "hosmc": "hosmc, default loop",
+        "hosmc_specialized": "hosmc, `specialize=True`",
+        "opensmc": "OpenSMC `Simulator` (rk4)",
+        "python_control": "python-control, discrete `nlsys` + RK4 inside",
+        "python_control_continuous": "python-control, continuous `nlsys`, `input_output_response` (RK45)",
+    }
+    for c in p["cases"].values():
+        L += [f"### {c['controller']}, Ts = {c['Ts']:g} s, {c['steps']:,} steps", ""]
+        rows = []
+        h = c["times"]["hosmc"]["median"]
+        for impl, tt in c["times"].items():
+            note = "" if tt["scale"] == 1.0 else f"measured on {tt['horizon_s']:g} s, scaled x{tt['scale']:g}"
+            if impl == "python_control_continuous" and tt["scale"] != 1.0:
+                note += " (a lower bound: its cost grows faster than the horizon once sliding starts)"
+            sp = c["paired_speedups"].get(impl)
+            speed = (
+                f"{statistics.median(sp['default']):.0f}x / {statistics.median(sp['specialized']):.0f}x" if sp else ""
+            )
+            rows.append([names[impl], fmt_s(tt["median"]), _spread(tt), f"{c['steps_per_s'][impl]:,.0f}",
+                         _x(tt["median"] / h, 1), speed, note])  # fmt: skip
+        L += _table(["implementation", "10 s run (median)", "spread", "steps/s", "time / hosmc default",
+                     "speed-up of hosmc default / specialised (paired)", "note"], rows)  # fmt: skip
+        arows = []
+        for impl, a in [("hosmc_specialized", c["agreement_specialized"]), *c["agreement"].items()]:
+            arows.append([names[impl], "yes" if a["bit_identical"] else "no", f"{a['max_abs_dtheta']:.3g}",
+                          f"{a['max_abs_dtheta_dot']:.3g}", f"{a['iae_rel_diff']:.3g}",
+                          a.get("first_differing_sample_t") if a.get("first_differing_sample_t") is not None else "-",
+                          a["samples"]])  # fmt: skip
+        L += [f"The C reference gives hosmc's IAE bit for bit: {c['c_reference_iae_equal']}. Ceiling (the C loop's "
+              f"paired speed-up): {_x(c['ceiling_vs_opensmc'], 0)} over OpenSMC, "
+              f"{_x(c['ceiling_vs_python_control'], 0)} over python-control.", ""]  # fmt: skip
+        L += ["Trajectory against hosmc's (default loop), sample by sample:", ""]
+        L += _table(["implementation", "bit-identical", "max abs d theta [rad]", "max abs d theta' [rad/s]",
+                     "IAE rel. diff.", "first differing t [s]", "samples"], arows)  # fmt: skip
+    L += [
+        f"Headline ({p['headline_case']}): hosmc {fmt_s(p['hosmc_s'])}, OpenSMC {fmt_s(p['opensmc_s'])} "
+        f"(**{_x(p['speedup_vs_opensmc'], 0)}**), python-control discrete {fmt_s(p['python_control_s'])} "
+        f"(**{_x(p['speedup_vs_python_control'], 0)}**), python-control continuous "
+        f"{fmt_s(p['python_control_continuous_s'])} ({_x(p['speedup_vs_python_control_continuous'], 0)}); "
+        f"with `specialize=True` (hosmc {fmt_s(p['hosmc_specialized_s'])}): "
+        f"{_x(p['speedup_specialized_vs_opensmc'], 0)} and {_x(p['speedup_specialized_vs_python_control'], 0)}. "
+        f"Speed-ups are the {p['speedup_note']}; the time columns are medians of separate blocks. The same loop "
+        f"in C ({fmt_s(p['c_reference_s'])}) would be {_x(p['ceiling_vs_opensmc'], 0)} faster than OpenSMC and "
+        f"{_x(p['ceiling_vs_python_control'], 0)} faster than python-control: the ceiling of any implementation.",
+        "* Where the methods are the same (hosmc, OpenSMC, python-control discrete: zero-order hold, one RK4 "
+        "step per sample, explicit-Euler controller state, the same operations) the trajectories are equal bit "
+        "for bit, with one exception: OpenSMC's super-twisting law computes `abs(s) ** 0.5` (a `pow`) where "
+        "hosmc computes `sqrt(abs(s))`; the two differ in the last bit for about 1 argument in 1,000, which "
+        "shows as differences of about 1e-16 (a sign law can grow such a bit into a chattering-sized "
+        "difference over a long run).",
+        "* The continuous python-control loop is a different method: the control is not sampled (no "
+        "zero-order hold) and RK45 chooses its own steps (`solve_ivp` defaults, rtol 1e-3); the table shows "
+        "how far that moves the trajectory. With a sign law its cost grows with the chattering: the 10 s "
+        "classic-SMC run took 340 s in a one-off trial on this machine (2026-12-13), which is why the suite "
+        "runs it on a shorter horizon.",
+        "",
+    ]
+    return L
+
+
+def _section_batch(r: dict[str, Any]) -> list[str]:
+    b = r.get("batch") or {}
+    L = ["## 3. Batch throughput", ""]
+    if b.get("status") != "ok":
+        return [*L, f"Not measured: {b.get('status', 'not run')}.", ""]
+    one, many = b["configs"]["single_core"], b["configs"]["all_cores"]
+    L += [
+        f"{b['runs']:,} Monte Carlo runs of the setpoint scenario (10 s at Ts = 1e-3, {b['steps_per_run']:,} steps "
+        "each; true cart mass, pole mass and length within +-20 %, initial angle in [pi/16, 3 pi/16]) through "
+        "`hosmc.batch.run_batch(setups, workers=N)`; each configuration in a fresh process, timed after a "
+        "warm-up batch that compiles the kernels. The wall time is the `run_batch` call alone (packing, simulation, "
+        "metrics); building the setups (`prepare`) and the warm-up are listed separately."
+        + (f" **{b['note']}.**" if b.get("note") else ""),
+        "",
+    ]
+    rows = [
+        ["1 core", fmt_s(one["wall"]["median"]), _spread(one["wall"]), f"{b['single_core_steps_per_s']:,.0f}",
+         fmt_s(one["warmup_compile_s"]), fmt_s(one["setups_build_s"]), one["runs_ok"]],
+        [f"{b['cores']} cores", fmt_s(many["wall"]["median"]), _spread(many["wall"]), f"{b['steps_per_s']:,.0f}",
+         fmt_s(many["warmup_compile_s"]), fmt_s(many["setups_build_s"]), many["runs_ok"]],
+    ]  # fmt: skip
+    L += _table(["workers", "wall (median)", "spread", "steps/s", "warm-up (compile)", "building setups", "runs ok"],
+                rows)  # fmt: skip
+    L += [f"Parallel efficiency: **{b['parallel_efficiency']:.2f}** (steps/s on {b['cores']} cores / "
+          f"({b['cores']} x steps/s on 1 core)).", ""]  # fmt: skip
+    return L
+
+
+def _section_latency(r: dict[str, Any]) -> list[str]:
+    s = r.get("step_latency_us") or {}
+    if "all_us" not in s:
+        return ["## 4. Real-time step latency", "", f"Not available: {s.get('status', 'not run')}", ""]
+    a, k, tm = s["all_us"], s["kernel_direct_us"], s["timer_overhead_us"]
+    sh = s["share_of_period"]
+    L = [
+        "## 4. Real-time step latency",
+        "",
+        f"`hosmc.realtime.RealtimeController` ({s['controller']}, Ts = {s['Ts']:g} s), one `step(t, x, x_dot)` per "
+        f"sample over {s['calls']:,} calls, fed the measurements of the paper's run; each call timed with "
+        f"`perf_counter_ns` (timer pair itself: median {tm['median']:.3f} us, included). Controls equal "
+        f"`simulate()`'s bit for bit: {s['controls_match_simulate']}.",
+        "",
+    ]
+    rows = [
+        ["`RealtimeController.step`", f"{a['median']:.3f}", f"{a['p90']:.3f}", f"{a['p99']:.3f}", f"{a['p999']:.3f}",
+         f"{a['max']:.1f}"],
+        ["compiled kernel called directly", f"{k['median']:.3f}", f"{k['p90']:.3f}", f"{k['p99']:.3f}",
+         f"{k['p999']:.3f}", f"{k['max']:.1f}"],
+    ]  # fmt: skip
+    L += _table(["call", "median [us]", "p90", "p99", "p99.9", "max"], rows)
+    L += [
+        f"Uninstrumented mean: {s['mean_uninstrumented_us']:.3f} us per step. Share of the period: 1 kHz "
+        f"{100 * sh['1kHz_median']:.3f} % (median), {100 * sh['1kHz_p999']:.3f} % (p99.9); 10 kHz "
+        f"{100 * sh['10kHz_median']:.2f} % (median), {100 * sh['10kHz_p999']:.2f} % (p99.9). Building the "
+        f"controller (compiling its kernel) took {fmt_s(s['build_s'])}.",
+        "",
+    ]
+    return L
+
+
+def _section_startup(r: dict[str, Any]) -> list[str]:
+    s = r.get("startup_s") or {}
+    if "default" not in s:
+        return ["## 5. Start-up", "", f"Not available: {s.get('status', 'not run')}", ""]
+    L = [
+        "## 5. Start-up",
+        "",
+        f"Fresh `python` process to the first finished run of the paper's scenario (10 s at Ts = 1e-4). {s['note']}.",
+        "",
+    ]
+    rows = []
+    for name in ("default", "specialized"):
+        d = s[name]
+        b = d["cached_breakdown_median"]
+        rows.append([name, fmt_s(d["cold_s"]), fmt_s(d["cached_s"]), _spread(d["cached"]), fmt_s(b["import_s"]),
+                     fmt_s(b["first_run_s"]), fmt_s(b["loop_s"])])  # fmt: skip
+    L += _table(["loop", "cold (empty cache)", "cached (median)", "cached spread", "import hosmc (cached)",
+                 "first simulate() (cached)", "of which loop"], rows)  # fmt: skip
+    return L
+
+
+def _section_memory(r: dict[str, Any]) -> list[str]:
+    b = r.get("batch") or {}
+    L = ["## 6. Memory", ""]
+    if b.get("status") != "ok":
+        return [*L, f"Not measured (needs the batch engine): {b.get('status', 'not run')}.", ""]
+    many = b["configs"]["all_cores"]
+    small = b["configs"]["all_cores_small"]
+    rows = [
+        [f"{c['runs']:,}", f"{c['steps']:,}", f"{c['peak_rss_mb']:.0f}", f"{c['rss_mb_after_compile']:.0f}",
+         f"{c['batch_rss_increase_mb']:.0f}", f"{c['peak_rss_mb_incl_compile']:.0f}", f"{c['rss_mb_after_setups']:.0f}"]
+        for c in (small, many)
+    ]  # fmt: skip
+    L += _table(["runs", "steps", "peak RSS during the batch [MB]", "RSS before it [MB]", "added by the batch [MB]",
+                 "peak incl. compilation [MB]", "RSS after building the setups [MB]"], rows)  # fmt: skip
+    traces_mb = many["steps"] * 25 * 8 / 2**20
+    only = (
+        "" if many.get("peak_rss_is_batch_only") else " (the peak mark could not be reset: peaks include compilation)"
+    )
+    L += [
+        f"{many['runs'] // small['runs']}x the runs x steps, {b['peak_rss_ratio_large_to_small']:.2f}x the peak RSS"
+        f"{only}. The full traces of all {many['runs']:,} runs would take {traces_mb:,.0f} MB. Peak RSS of the "
+        f"1-core batch: {b['peak_rss_mb_single_core']:.0f} MB. The peak is measured from `VmHWM` after resetting "
+        "it once the kernels are compiled, so it is the batch's own.",
+        "",
+    ]
+    return L
+
+
+def _section_targets(r: dict[str, Any]) -> list[str]:
+    rows = []
+    for t in r.get("targets", []):
+        verdict = {True: "met", False: "**missed**", None: "n/a"}[t["met"]]
+        rows.append([t["name"], t["goal"], t["value_text"], verdict])
+    return ["## Targets", "", *_table(["target", "goal", "measured", "verdict"], rows)]
+
+
+def _section_limits(r: dict[str, Any]) -> list[str]:
+    """Why each missed target is missed: what the limit is, from the figures above."""
+    s, p, b = r.get("single_run") or {}, r.get("peers") or {}, r.get("batch") or {}
+    missed = {t["path"] for t in r.get("targets", []) if t["met"] is False}
+    L = ["## Where a target is missed: the limit and why", ""]
+    if not missed:
+        L += ["Every measured target is met.", ""]
+    L += [
+        "Every target verdict uses the figure named in the table; where another estimator of the same "
+        "figure (ratio of medians, of minima) disagrees, it is said below.",
+        "",
+    ]
+    single_missed = "single_run.ratio_to_c" in missed or "single_run.ratio_to_c_specialized" in missed
+    # "borderline": met by the paired median, but not by every estimator of the ratio
+    borderline = bool(s.get("ratio_of_minima")) and max(s["ratio_of_minima"]["run"], s["ratio_of_medians"]["run"]) > 1.5
+    if single_missed or borderline:
+        mins = s["ratio_of_minima"]
+        s_loop = s["ratio_loop_to_c_loop_specialized"]
+        head = "" if single_missed else "Met, but borderline: "
+        L += [
+            f"* **{head}hosmc / C = {s['ratio_to_c']:.2f} (default loop), {s['ratio_to_c_specialized']:.2f} "
+            f"(specialised), paired medians; ratio of the medians {s['ratio_of_medians']['run']:.2f} and "
+            f"{s['ratio_of_medians']['run_specialized']:.2f}.** The loops alone: {s['ratio_loop_to_c_loop']:.2f}x and "
+            f"{s['ratio_loop_to_c_loop_specialized']:.2f}x the C loop (fastest repeats: {mins['loop']:.2f}x and "
+            f"{mins['loop_specialized']:.2f}x; end to end {mins['run']:.2f}x and {mins['run_specialized']:.2f}x). "
+            f"Outside the loop `simulate()` spends {fmt_s(s['hosmc_s'] - s['hosmc_loop_s'])} (validation, "
+            "allocating and NaN-filling 25 trace arrays of 100,001 samples, assembling the result) where C spends "
+            f"{fmt_s(s['c_reference_s'] - s['c_reference_loop_s'])} allocating and filling the same traces. "
+            f"The specialised loop runs at {s_loop:.2f}x the C loop. The default loop's remaining cost is its plant "
+            "interface: it calls "
+            "F and G through function pointers (which is what lets it compile once, be cached on disk and serve "
+            "every plant), so G cannot share F's sine and cosine and every RK4 stage computes one more `cos`, "
+            "five a step; the specialised loop inlines both and computes one `sincos` per stage. Closing that gap "
+            "needs a plant interface that returns F and G from one call (a change of the Plant API, not made "
+            "here). The rest of the spread is the load on this shared machine.",
+        ]
+    if "peers.speedup_vs_opensmc" in missed or "peers.speedup_vs_python_control" in missed:
+        osps = p["cases"][p["headline_case"]]["steps_per_s"]["opensmc"]
+        need_o = p["opensmc_s"] / 100.0
+        need_p = p["python_control_s"] / 300.0
+        L += [
+            f"* **Peers: {p['speedup_vs_opensmc']:.0f}x OpenSMC, {p['speedup_vs_python_control']:.0f}x "
+            f"python-control.** 100x OpenSMC needs hosmc at <= {fmt_s(need_o)} and 300x python-control at "
+            f"<= {fmt_s(need_p)} for these 100,000 steps; hosmc takes {fmt_s(p['hosmc_s'])} "
+            f"({fmt_s(p['hosmc_specialized_s'])} specialised). The same loop in C takes "
+            f"{fmt_s(p['c_reference_s'])}: measured in the same rounds, C itself is only "
+            f"{p['ceiling_vs_opensmc']:.0f}x faster than OpenSMC and {p['ceiling_vs_python_control']:.0f}x faster "
+            "than python-control, so a target above those ceilings cannot be met by any implementation of this "
+            "loop, compiled or not. The cost per step is set by the "
+            "arithmetic every implementation must do: five evaluations of the pendulum (a `sincos` each) per "
+            "RK4 step, plus writing the traces. The peers here are at their best: the user plant and laws "
+            "written for them use `math` on floats, not NumPy arrays; OpenSMC runs this loop at "
+            f"{osps:,.0f} steps/s, where PEERS.md reports ~21k steps/s for its own array-based cart-pole. The "
+            "ratios therefore measure how fast the peers are more than how slow hosmc is: hosmc's specialised "
+            "loop is at the C loop, the default one within the factor of section 1.",
+        ]
+    if "batch.parallel_efficiency" in missed or "batch.wall_s" in missed:
+        L += [
+            f"* **Batch: {b.get('wall_s', math.nan):.1f} s for {b.get('runs', 0):,} runs, efficiency "
+            f"{b.get('parallel_efficiency', math.nan):.2f}.** 1e8 steps in 15 s need 6.7M steps/s, i.e. "
+            f"3.3M steps/s per core with perfect scaling; one core gives "
+            f"{b.get('single_core_steps_per_s', math.nan) / 1e6:.2f}M steps/s. The machine's two cores are shared "
+            "with other work, so the second core is not fully ours; the batch engine (`hosmc.batch`) is being "
+            "written by someone else and these figures are of its current state.",
+        ]
+    if "step_latency_us.median" in missed or "step_latency_us.p999" in missed:
+        L += ["* **Step latency.** See the table above: the cost is Python's call dispatch, not the arithmetic."]
+    L += [""]
+    return L
+
+
+SRC_CHANGES = [
+    "## Changes made in `src/` for speed (results bit-identical)",
+    "",
+    "`src/hosmc/simulator.py`, `_closed_loop` body only (signatures of `closed_loop`, `run_setup`, `simulate` "
+    "unchanged):",
+    "",
+    "* the four RK4 stage accelerations are `_accel` written out in the loop (same operations, same order). "
+    "Passing the plant's first-class functions on to a second jitted function kept it from being inlined and "
+    "made every stage a slow generic call: the cached default loop ran about 2.5x slower than now;",
+    "* the controller writes its info signals into one scratch row that is copied into the trace, instead of "
+    "a fresh view `T_info[k]` per sample (a view costs a reference-count increment and decrement, two atomic "
+    "operations, every step).",
+    "",
+    "Checked against the loop of commit 7611b9c on 78 runs (all five controllers; with and without "
+    "disturbances; Ts = 1e-3 and 1e-4; n_sub = 1 and 3; sensor noise, quantisation, delay and actuator "
+    "limits/faults; runs that diverge or leave the valid region; both loops): every signal `np.array_equal`, "
+    "statuses, failure times and final states equal.",
+    "",
+]
+
+
+def write_markdown(results: dict[str, Any], path: Path) -> None:
+    """Write the report for ``results`` to ``path``."""
+    m, v = results.get("machine", {}), results.get("versions", {})
+    mode = results.get("mode", "?")
+    L = [
+        "# Benchmarks",
+        "",
+        f"Generated by `make bench{'-quick' if mode == 'quick' else ''}` on {results.get('date', '?')} "
+        f"(mode: **{mode}**; suite wall time {results.get('suite_wall_s', math.nan):.0f} s). Figures from "
+        "`benchmarks/results.json`; `python -m benchmarks.report` regenerates this file from it. Run "
+        "`make bench` (full, about 5-10 min) or `make bench-quick` (under 2 min: the slow baselines on shorter "
+        "horizons, scaled, and said so where it applies).",
+        "",
+    ]
+    if mode == "quick":
+        L += ["**These figures come from the quick run.** Scaled figures are marked; the batch runs 1,000 runs "
+              "instead of 10,000, so the 10,000-run target is not judged.", ""]  # fmt: skip
+    L += [
+        "Every timing is the median of several repeats after a warm-up; the spread is min - max with the "
+        "interquartile range. The machine is a shared 2-core VM with other work running: expect noise of "
+        "tens of percent between runs; comparisons within a section are interleaved so that both sides see "
+        "the same load.",
+        "",
+        "## Machine and versions",
+        "",
+    ]
+    rows = [
+        ["CPU", f"{m.get('cpu')} ({m.get('cores')} cores, {m.get('cores_usable')} usable)"],
+        ["memory", f"{m.get('memory_gb')} GB"],
+        ["OS", m.get("os")],
+        ["C compiler", m.get("cc")],
+        [
+            "load average at start / end (1, 5, 15 min)",
+            f"{_load(m.get('load_average_at_start'))} / {_load(m.get('load_average_at_end'))}",
+        ],
+        *[[k, val if val is not None else "not installed"] for k, val in v.items()],
+    ]
+    L += _table(["", ""], rows)
+    L += _section_targets(results)
+    L += _section_single(results)
+    L += _section_peers(results)
+    L += _section_batch(results)
+    L += _section_latency(results)
+    L += _section_startup(results)
+    L += _section_memory(results)
+    L += _section_limits(results)
+    L += SRC_CHANGES
+    path.write_text("\n".join(L).rstrip() + "\n")
+
+
+if __name__ == "__main__":
+    res = json.loads((BENCH_DIR / "results.json").read_text())
+    res["targets"] = evaluate_targets(res)
+    write_markdown(res, ROOT / "BENCHMARKS.md")
+    print("wrote BENCHMARKS.md")

@@ -1,0 +1,84 @@
+"""Run the whole benchmark suite and write ``benchmarks/results.json`` and ``BENCHMARKS.md``.
+
+Usage::
+
+    python -m benchmarks.run            # full suite (what `make bench` runs), about 5-10 minutes
+    python -m benchmarks.run --quick    # `make bench-quick`, under 2 minutes; scaled figures say so
+    python -m benchmarks.run --only single,latency   # a subset, merged into the existing results.json
+
+Each section runs in a fresh process (see :func:`benchmarks.common.run_section`), one after the other,
+so that no section's compilation, memory or threads disturb another's figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from .common import BENCH_DIR, ROOT, machine_info, package_versions, run_section
+from .report import evaluate_targets, write_markdown
+
+SECTIONS = {
+    "single": "single_run",
+    "peers": "peers",
+    "latency": "step_latency_us",
+    "startup": "startup_s",
+    "batch": "batch",
+}
+RESULTS = BENCH_DIR / "results.json"
+MARKDOWN = ROOT / "BENCHMARKS.md"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="hosmc benchmark suite (issue 5)")
+    ap.add_argument("--quick", action="store_true", help="short horizons for the slow baselines (< 2 min)")
+    ap.add_argument("--only", default="", help=f"comma-separated subset of {','.join(SECTIONS)}")
+    ap.add_argument("--out", type=Path, default=RESULTS, help="results file (default benchmarks/results.json)")
+    ap.add_argument("--markdown", type=Path, default=MARKDOWN, help="report file (default BENCHMARKS.md)")
+    a = ap.parse_args(argv)
+    only = [s for s in a.only.split(",") if s] or list(SECTIONS)
+    unknown = set(only) - set(SECTIONS)
+    if unknown:
+        ap.error(f"unknown sections: {', '.join(sorted(unknown))}")
+
+    results: dict[str, Any] = {}
+    if a.only and a.out.exists():
+        results = json.loads(a.out.read_text())  # a partial run updates the sections it ran
+    t_suite = time.perf_counter()
+    results.update(
+        {
+            "suite": "hosmc benchmark suite (issue 5)",
+            "mode": "quick" if a.quick else "full",
+            "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+            "machine": machine_info(),
+            "versions": package_versions(),
+        }
+    )
+    timings = results.setdefault("section_wall_s", {})
+    for sec in only:
+        key = SECTIONS[sec]
+        print(f"[bench] {sec} ...", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        results[key] = run_section(sec, ["--quick"] if a.quick else [])
+        results[key]["mode"] = "quick" if a.quick else "full"
+        timings[sec] = time.perf_counter() - t0
+        print(f"[bench] {sec} done in {timings[sec]:.1f} s", file=sys.stderr, flush=True)
+    results["suite_wall_s"] = time.perf_counter() - t_suite
+    results["machine"]["load_average_at_end"] = machine_info()["load_average_at_start"]
+    results["targets"] = evaluate_targets(results)
+    a.out.write_text(json.dumps(results, indent=1, sort_keys=False) + "\n")
+    write_markdown(results, a.markdown)
+    print(f"[bench] wrote {a.out.relative_to(ROOT)} and {a.markdown.name} in {results['suite_wall_s']:.0f} s")
+    for t in results["targets"]:
+        verdict = {True: "met   ", False: "MISSED", None: "n/a   "}[t["met"]]
+        print(f"  {verdict} {t['name']}: {t['value_text']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

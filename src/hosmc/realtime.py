@@ -1,0 +1,168 @@
+"""A controller to call from a real-time loop: measurement in, control out, state kept.
+
+:class:`RealtimeController` is a thin stateful wrapper with no control logic of its own. Each
+:meth:`~RealtimeController.step` makes one compiled call that evaluates the nominal model ``F_n, G_n`` at
+the measurement (the plant's *nominal* parameters, as the simulator does) and runs the controller's step
+kernel, the very function the simulator's loop calls (:func:`hosmc.controllers.njit_step_of`). Driving it
+sample by sample with a plant integrated elsewhere therefore reproduces :func:`hosmc.simulate` of the
+same scenario bit for bit (``tests/test_realtime.py`` checks this for every controller).
+
+Why one call: the per-call cost from Python is dominated by argument dispatch, which grows with the number
+of arguments and of array arguments. The controller parameters, its state, the nominal plant parameters
+and the info signals therefore live in one float64 buffer, and the compiled kernel slices its views out of
+it; a step passes one array and seven floats. The kernel is compiled when the controller is built, so the
+first real step does not pay for compilation.
+
+Example
+-------
+>>> import hosmc
+>>> from hosmc.realtime import RealtimeController
+>>> rt = RealtimeController(hosmc.APIDTOSMC(), hosmc.inverted_pendulum(), Ts=1e-3)
+>>> u = rt.step(0.0, 0.39, 0.0)        # t [s], theta [rad], theta' [rad/s]  ->  force [N]
+>>> rt.info["s_ddot"], rt.state["k_d_hat"]  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from . import _jit
+from .controllers import ControllerParams, get_controller, njit_step_of
+from .plant import Plant
+
+__all__ = ["RealtimeController"]
+
+#: Compiled step kernels by (controller class, plant F, plant G, buffer layout); one per process.
+_KERNELS: dict[tuple[Any, ...], Callable[..., float]] = {}
+
+
+def _build_kernel(step: Callable[..., float], F: Callable, G: Callable, layout: tuple[int, int, int, int]) -> Any:
+    """Compile ``u = step(cp, state, ..., F_n, G_n, info)`` with ``F_n, G_n`` at the measurement, one call."""
+    o1, o2, o3, o4 = layout  # ends of the cp, state, p_nom and info slices of the buffer
+
+    def rt_step(buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot):
+        cp = buf[:o1]
+        state = buf[o1:o2]
+        p_nom = buf[o2:o3]
+        info = buf[o3:o4]
+        F_n = F(t, x, x_dot, p_nom)
+        G_n = G(t, x, x_dot, p_nom)
+        return step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info)
+
+    if not _jit.JIT_ENABLED:
+        return rt_step
+    import numba
+    from numba import types
+
+    sig = types.float64(types.float64[::1], *([types.float64] * 7))
+    # eager compilation with an explicit signature: the first step is not slowed by compilation, and
+    # integer arguments (x = 0) are converted instead of triggering a second specialisation
+    return numba.njit(sig, cache=False, error_model=_jit.ERROR_MODEL)(rt_step)
+
+
+class RealtimeController:
+    """Stateful controller for real-time use: one compiled call per sample.
+
+    Parameters
+    ----------
+    controller_params : ControllerParams or str
+        Controller parameters (e.g. ``hosmc.APIDTOSMC()``) or a registered controller name (its defaults).
+    plant : Plant
+        The plant whose *nominal* parameters give the controller's model ``F_n, G_n`` (paper Eq. 2).
+    Ts : float
+        Sample period [s]: the controller's internal states advance by explicit Euler over ``Ts`` at every
+        :meth:`step`, as in the simulator.
+
+    Attributes
+    ----------
+    controller : ControllerParams
+        The controller parameters.
+    plant : Plant
+        The plant (only its nominal model is used).
+    Ts : float
+        Sample period [s].
+
+    Notes
+    -----
+    Call :meth:`step` exactly once per sample period: the state update assumes a period of ``Ts``. The
+    wrapper adds no saturation, filtering or timing of its own; the control is returned as computed.
+    """
+
+    __slots__ = ("controller", "plant", "Ts", "_kernel", "_buf", "_state", "_info", "_state0")
+
+    def __init__(self, controller_params: ControllerParams | str, plant: Plant, Ts: float) -> None:
+        if isinstance(controller_params, str):
+            controller_params = get_controller(controller_params)()
+        if not isinstance(controller_params, ControllerParams):
+            raise TypeError(
+                f"'controller_params' must be controller parameters or a name, got {type(controller_params).__name__}"
+            )
+        if not isinstance(plant, Plant):
+            raise TypeError(f"'plant' must be a hosmc Plant, got {type(plant).__name__}")
+        if isinstance(Ts, bool) or not isinstance(Ts, int | float) or not math.isfinite(Ts) or not Ts > 0.0:
+            raise ValueError(f"'Ts' must be a positive finite number of seconds, got {Ts!r}")
+        self.controller = controller_params
+        self.plant = plant
+        self.Ts = float(Ts)
+        cls = type(controller_params)
+        cp = controller_params.pack()
+        state0 = controller_params.initial_state().astype(np.float64)
+        p_nom = plant.p_nominal
+        n_info = len(cls.INFO_NAMES)
+        layout = (len(cp), len(cp) + len(state0), len(cp) + len(state0) + len(p_nom))
+        layout = (*layout, layout[2] + n_info)
+        self._buf = np.concatenate([cp, state0, p_nom, np.full(n_info, np.nan)])
+        # views into the buffer: the kernel writes the state and info in place, these read them
+        self._state = self._buf[layout[0] : layout[1]]
+        self._info = self._buf[layout[2] : layout[3]]
+        self._state0 = state0.copy()
+        kern = plant.kernels
+        key = (cls, plant.F, plant.G, type(plant.params), layout)
+        kernel = _KERNELS.get(key)
+        if kernel is None:
+            kernel = _build_kernel(njit_step_of(cls), kern.F_inline, kern.G_inline, layout)
+            _KERNELS[key] = kernel
+        self._kernel = kernel
+
+    def step(
+        self, t: float, x: float, x_dot: float, x_d: float = 0.0, x_d_dot: float = 0.0, x_d_ddot: float = 0.0
+    ) -> float:
+        """Compute the control for one sample and advance the controller state by ``Ts``.
+
+        Parameters
+        ----------
+        t : float
+            Sample time ``t_k`` [s].
+        x, x_dot : float
+            Measured plant state at ``t_k`` [x-units, x-units/s] (for the pendulum: rad, rad/s).
+        x_d, x_d_dot, x_d_ddot : float, optional
+            Reference and its first two derivatives at ``t_k`` [x-units, /s, /s^2]; default 0 (regulation).
+
+        Returns
+        -------
+        float
+            The control ``u(t_k)`` [input units; N for the pendulum], to be held until the next sample.
+        """
+        return self._kernel(self._buf, t, self.Ts, x, x_dot, x_d, x_d_dot, x_d_ddot)
+
+    def reset(self) -> None:
+        """Restore the controller state of ``t0`` and clear the info signals (NaN until the next step)."""
+        self._state[:] = self._state0
+        self._info[:] = np.nan
+
+    @property
+    def state(self) -> dict[str, float]:
+        """The controller state that the next :meth:`step` will use, by ``STATE_NAMES`` (a copy)."""
+        return dict(zip(self.controller.STATE_NAMES, self._state.tolist(), strict=True))
+
+    @property
+    def info(self) -> dict[str, float]:
+        """Internal signals of the last step, by ``INFO_NAMES`` (NaN before the first step; a copy)."""
+        return dict(zip(self.controller.INFO_NAMES, self._info.tolist(), strict=True))
+
+    def __repr__(self) -> str:
+        return f"RealtimeController({self.controller.LABEL}, plant={self.plant.name!r}, Ts={self.Ts!r})"
