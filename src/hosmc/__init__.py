@@ -13,7 +13,7 @@ Public API (the layers of DESIGN.md, top to bottom):
 __version__ = "0.1.0"
 
 from . import metrics
-from .controllers import APIDSOSMC, APIDTOSMC, ATOSMC, SMC, SuperTwisting, get_controller, make_controller
+from .controllers import APIDSOSMC, APIDTOSMC, ATOSMC, SMC, OpenLoop, SuperTwisting, get_controller, make_controller
 from .controllers import REGISTRY as CONTROLLERS
 from .pendulum import PendulumParams, inverted_pendulum
 from .plant import Plant
@@ -23,7 +23,7 @@ from .signals import Pulse, Signal, Sine, constant, pulse, sine, zero
 from .simulator import simulate
 
 __all__ = [
-    "__version__", "metrics", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "CONTROLLERS",
+    "__version__", "metrics", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "OpenLoop", "CONTROLLERS",
     "get_controller", "make_controller", "PendulumParams", "inverted_pendulum", "Plant", "Actuator",
     "Sensor", "SimResult", "Pulse", "Signal", "Sine", "constant", "pulse", "sine", "zero", "simulate",
 ]  # fmt: skip

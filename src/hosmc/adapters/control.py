@@ -1,0 +1,102 @@
+"""hosmc controllers and loops as python-control systems (``pip install hosmc[control]``).
+
+* :func:`controller_nlsys`: a hosmc controller as a discrete-time ``nlsys`` (``dt = Ts``), inputs
+  ``x, x_dot, x_d, x_d_dot, x_d_ddot``, output ``u``, states the controller's own (named as in hosmc).
+  Interconnect it with your own discrete-time plant model.
+* :func:`closed_loop_nlsys`: the whole sampled-data loop of :func:`hosmc.simulate` as one discrete-time
+  ``nlsys`` with no inputs, states ``[x, x_dot, <controller states>]`` and outputs ``[x, x_dot, u]``; its
+  update is one period of the simulator's own loop, so ``input_output_response`` reproduces
+  :func:`hosmc.simulate` and hands you python-control's ``TimeResponseData`` (``.to_pandas()``, ``.plot()``).
+
+python-control cannot join a continuous plant and a discrete controller in one system (its maintainers'
+advice is to step the plant yourself); :func:`closed_loop_nlsys` is exactly that.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import control as ct
+import numpy as np
+
+from ..controllers import ControllerParams, get_controller, kernel_of, njit_step_of
+from ..plant import Plant
+from ..rng import seed_state
+from ..signals import Signal, constant
+from ..simulator import closed_loop, prepare
+
+__all__ = ["controller_nlsys", "closed_loop_nlsys"]
+
+_INPUTS = ["x", "x_dot", "x_d", "x_d_dot", "x_d_ddot"]
+
+
+def _params(controller: ControllerParams | str) -> ControllerParams:
+    return get_controller(controller)() if isinstance(controller, str) else controller
+
+
+def controller_nlsys(controller: ControllerParams | str, plant: Plant, Ts: float, name: str | None = None) -> Any:
+    """The controller as a discrete-time ``control.nlsys`` with sample time ``Ts`` [s].
+
+    ``F_n, G_n`` come from the plant's nominal parameters at the measured state, as in the simulator.
+    """
+    c = _params(controller)
+    step = njit_step_of(type(c))
+    kern = plant.kernels
+    cp, p_nom = c.pack(), plant.p_nominal
+    info = np.empty(len(c.INFO_NAMES))
+
+    def _step(t: float, xc: np.ndarray, w: np.ndarray) -> tuple[float, np.ndarray]:
+        state = np.array(xc, dtype=np.float64)  # the kernel advances its state in place: work on a copy
+        x, xd, r0, r1, r2 = (float(v) for v in w)
+        Fn = kern.F_inline(t, x, xd, p_nom)
+        Gn = kern.G_inline(t, x, xd, p_nom)
+        u = step(cp, state, float(t), float(Ts), x, xd, r0, r1, r2, Fn, Gn, info)
+        return u, state
+
+    return ct.nlsys(
+        lambda t, xc, w, params: _step(t, xc, w)[1],
+        lambda t, xc, w, params: np.array([_step(t, xc, w)[0]]),
+        inputs=_INPUTS, outputs=["u"], states=list(c.STATE_NAMES), dt=Ts, name=name or c.NAME,
+    )  # fmt: skip
+
+
+def closed_loop_nlsys(
+    plant: Plant, controller: ControllerParams | str, Ts: float, *, n_sub: int = 1,
+    reference: Signal | None = None, rho: Signal | None = None, d_u: Signal | None = None, name: str = "hosmc_loop",
+) -> Any:  # fmt: skip
+    """The sampled-data closed loop as a discrete-time ``control.nlsys`` (no inputs).
+
+    Use ``X0 = [x0, x_dot0, *controller.initial_state()]`` with ``control.input_output_response``.
+    A run that leaves the valid region or diverges makes the state NaN from then on.
+    """
+    c = _params(controller)
+    reference = constant(0.0) if reference is None else reference
+    setup = prepare(plant, c, x0=(0.0, 0.0), T=Ts, Ts=Ts, n_sub=n_sub, reference=reference, rho=rho, d_u=d_u)
+    a = setup.arrays()
+
+    fns = (plant.kernels.F, plant.kernels.G, plant.kernels.valid, kernel_of(type(c)))
+    n_info = len(c.INFO_NAMES)
+
+    def _advance(t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
+        cstate = np.array(z[2:], dtype=np.float64)
+        T = [np.empty(2) for _ in range(8)]
+        T_ref, T_info = np.empty((2, 3)), np.empty((2, n_info))
+        status, _, _, _, _ = closed_loop(
+            *fns, a["p_true"], a["p_nom"], a["cp"], cstate, float(z[0]), float(z[1]), float(t), float(Ts), 1,
+            setup.n_sub, setup.blowup, a["ref"], a["rho"], a["du"], a["act"], a["sens"], seed_state(0),
+            T[0], T[1], T[2], T[3], T_ref, T[4], T[5], T[6], T[7], T_info,
+        )  # fmt: skip
+        if status != 0:
+            return np.full(len(z), np.nan), float(T[4][0])
+        return np.concatenate(([T[0][1], T[1][1]], cstate)), float(T[4][0])
+
+    def _out(t: float, z: np.ndarray) -> np.ndarray:
+        if not np.all(np.isfinite(z)):
+            return np.full(3, np.nan)
+        return np.array([z[0], z[1], _advance(t, z)[1]])
+
+    return ct.nlsys(
+        lambda t, z, w, params: _advance(t, z)[0] if np.all(np.isfinite(z)) else z,
+        lambda t, z, w, params: _out(t, z),
+        inputs=0, outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES], dt=Ts, name=name,
+    )  # fmt: skip

@@ -1,0 +1,110 @@
+"""Adapters: Gymnasium env and python-control systems reproduce hosmc.simulate, and pass their checkers."""
+
+import math
+
+import numpy as np
+import pytest
+
+import hosmc
+
+gym = pytest.importorskip("gymnasium")
+ct = pytest.importorskip("control")
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+from hosmc.adapters.control import closed_loop_nlsys, controller_nlsys  # noqa: E402
+from hosmc.adapters.gym import SlidingModeEnv  # noqa: E402
+from hosmc.controllers import njit_step_of  # noqa: E402
+
+RHO = hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, math.pi / 2),))
+KICK = hosmc.pulse(1000.0, 0.3004, 1e-3)  # off the sample grid on purpose
+
+
+def _env(**kw):
+    return SlidingModeEnv(hosmc.inverted_pendulum(), Ts=1e-3, T=0.5, x0=(math.pi / 8, 0.0), rho=RHO, d_u=KICK, **kw)
+
+
+@pytest.mark.filterwarnings("ignore:.*(normalized space|infinity):UserWarning")
+def test_env_passes_gymnasium_checker():
+    check_env(_env(), skip_render_check=True)
+
+
+def test_env_reset_is_seeded():
+    a, _ = _env(x0_spread=(0.1, 0.1)).reset(seed=3)
+    b, _ = _env(x0_spread=(0.1, 0.1)).reset(seed=3)
+    c, _ = _env(x0_spread=(0.1, 0.1)).reset(seed=4)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def _policy_episode(env, params):
+    """Drive the env with a hosmc controller computed from the observation, as an agent would."""
+    step = njit_step_of(type(params))
+    plant = env.plant
+    cp, st, info = params.pack(), params.initial_state(), np.empty(len(params.INFO_NAMES))
+    obs, _ = env.reset(options={"x0": (math.pi / 8, 0.0)})
+    xs, us, k, done = [obs[0]], [], 0, False
+    while not done:
+        t = k * env.Ts
+        Fn, Gn = plant.evaluate(t, obs[0], obs[1], nominal=True)
+        u = step(cp, st, t, env.Ts, obs[0], obs[1], obs[2], obs[3], obs[4], Fn, Gn, info)
+        obs, _, term, trunc, inf = env.step(np.array([u]))
+        xs.append(obs[0])
+        us.append(u)
+        k += 1
+        done = term or trunc
+    return np.array(xs), np.array(us), inf
+
+
+@pytest.mark.parametrize("name", ["apid_tosmc", "super_twisting"])
+def test_env_episode_under_a_hosmc_policy_reproduces_simulate(name):
+    params = hosmc.get_controller(name)()
+    env = _env(u_max=1e9)
+    xs, us, info = _policy_episode(env, params)
+    ref = hosmc.simulate(env.plant, params, x0=(math.pi / 8, 0.0), T=0.5, Ts=1e-3, rho=RHO, d_u=KICK)
+    assert info["status"] == "ok"
+    assert np.array_equal(xs, ref["x"])
+    assert np.array_equal(us, ref["u"][:-1])
+
+
+def test_env_terminates_when_the_pendulum_falls():
+    env = _env()
+    env.reset(options={"x0": (1.2, 0.0)})
+    for _ in range(500):
+        _, _, term, trunc, info = env.step(np.array([0.0]))
+        if term or trunc:
+            break
+    assert term and not trunc and info["status"] == "left_valid_region"
+    assert 0.0 < info["t_fail"] < 0.5
+
+
+def test_env_rejects_stateful_actuator_effects():
+    with pytest.raises(ValueError, match="rate_max"):
+        _env(actuator=hosmc.Actuator(rate_max=10.0))
+
+
+def test_closed_loop_nlsys_reproduces_simulate():
+    params = hosmc.APIDTOSMC()
+    plant = hosmc.inverted_pendulum()
+    sys = closed_loop_nlsys(plant, params, 1e-3, rho=RHO, d_u=KICK)
+    t = np.arange(501) * 1e-3
+    resp = ct.input_output_response(sys, t, 0, X0=[math.pi / 8, 0.0, *params.initial_state()])
+    ref = hosmc.simulate(plant, params, x0=(math.pi / 8, 0.0), T=0.5, Ts=1e-3, rho=RHO, d_u=KICK)
+    assert np.array_equal(resp.outputs[0], ref["x"])
+    assert np.array_equal(resp.outputs[2], ref["u"])
+    assert np.array_equal(resp.states[2 + 5], ref["ctrl.k_d_hat"])  # k_d_hat, the 6th controller state
+
+
+def test_controller_nlsys_matches_the_kernel_one_sample():
+    params = hosmc.APIDTOSMC()
+    plant = hosmc.inverted_pendulum()
+    sys = controller_nlsys(params, plant, 1e-3)
+    assert sys.isdtime() and sys.ninputs == 5 and sys.noutputs == 1
+    xc = params.initial_state()
+    w = np.array([0.3, -0.2, 0.05, 0.1, -0.05])
+    u = sys._out(0.0, xc, w)[0]
+    x_next = sys._rhs(0.0, xc, w)
+    st = xc.copy()
+    Fn, Gn = plant.evaluate(0.0, 0.3, -0.2, nominal=True)
+    u_ref = params.step(params.pack(), st, 0.0, 1e-3, *w, Fn, Gn, np.empty(len(params.INFO_NAMES)))
+    assert u == u_ref and np.array_equal(x_next, st)
+    assert np.array_equal(xc, params.initial_state())  # the system's functions must not mutate their input
