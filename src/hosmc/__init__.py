@@ -18,12 +18,13 @@ from .controllers import REGISTRY as CONTROLLERS
 from .pendulum import PendulumParams, inverted_pendulum
 from .plant import Plant
 from .realism import Actuator, Sensor
+from .realtime import RealtimeController
 from .results import SimResult
 from .signals import Pulse, Signal, Sine, constant, pulse, sine, zero
 from .simulator import simulate
 
 __all__ = [
     "__version__", "metrics", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "OpenLoop", "CONTROLLERS",
-    "get_controller", "make_controller", "PendulumParams", "inverted_pendulum", "Plant", "Actuator",
-    "Sensor", "SimResult", "Pulse", "Signal", "Sine", "constant", "pulse", "sine", "zero", "simulate",
+    "get_controller", "make_controller", "PendulumParams", "inverted_pendulum", "Plant", "RealtimeController",
+    "Actuator", "Sensor", "SimResult", "Pulse", "Signal", "Sine", "constant", "pulse", "sine", "zero", "simulate",
 ]  # fmt: skip
