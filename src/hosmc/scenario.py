@@ -34,7 +34,9 @@ from .results import SimResult
 from .signals import Pulse, Signal, Sine
 from .simulator import LoopSetup, n_samples, prepare, run_setup
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "apply_override", "load_document"]
+__all__ = [
+    "Scenario", "ScenarioError", "load_scenario", "parse_scenario", "apply_override", "load_document", "read_toml",
+]  # fmt: skip
 
 
 class ScenarioError(ValueError):
@@ -100,18 +102,25 @@ _TOP = {"base", "scenario", "plant", "initial", "reference", "disturbance", "sen
 _SCENARIO = {"name", "description", "T", "Ts", "n_sub", "controllers", "seed", "notes"}
 
 
-def load_document(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
-    """Read a TOML file, resolving ``base = "..."`` chains; errors name the file."""
+def read_toml(path: str | Path, what: str = "file") -> dict[str, Any]:
+    """Parse a TOML file; a missing file, a syntax error or a non-UTF-8 file is a one-line ScenarioError."""
     p = Path(path)
     src = str(path)
     if not p.is_file():
-        raise ScenarioError(src, "", "file not found")
+        raise ScenarioError(src, "", f"{what} not found")
     try:
-        doc = tomllib.loads(p.read_text())
+        return tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(src, "", f"TOML syntax error: {err}") from None
     except UnicodeDecodeError:
         raise ScenarioError(src, "", "not a UTF-8 text file") from None
+
+
+def load_document(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """Read a TOML file, resolving ``base = "..."`` chains; errors name the file."""
+    p = Path(path)
+    src = str(path)
+    doc = read_toml(p)
     base = doc.pop("base", None)
     if base is None:
         return doc

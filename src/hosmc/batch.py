@@ -1,0 +1,608 @@
+"""The batch engine: many closed-loop runs in one compiled, multi-core call, one row of metrics per run.
+
+:func:`run_batch` takes prepared runs (:class:`hosmc.simulator.LoopSetup`, e.g. from
+:meth:`hosmc.scenario.Scenario.setup`) that may differ in every parameter array: true and nominal plant
+parameters, controller gains, reference, disturbances, actuator and sensor settings, noise seed, initial
+state. Runs that share the plant model, the controller type, ``Ts``, the horizon and ``n_sub`` form a
+group; each group is packed into 2-D arrays (one row per run, padded) and simulated by a numba ``prange``
+over runs, every thread calling the very same ``_closed_loop`` body as :func:`hosmc.simulator.run_setup`.
+
+Memory does not grow with runs x steps: each thread owns one set of trace buffers, reused run after run,
+so the working set is ``threads x steps`` (plus, for the high-frequency share, the control inside the
+chattering window of one block of runs). Full traces are kept only with ``keep_traces=True``.
+
+Metrics are those of :func:`hosmc.metrics.evaluate`, computed in the same compiled call from the
+thread's buffers with the same kernels (``_integrals``, ``_sums``, ``trapezoid``, ``_tv``) and the same
+window indices (:func:`hosmc.metrics.window_slice`), so a run alone and the same run inside a batch give
+bit-identical metrics. The FFT-based ``hf_share`` cannot run inside numba; it is computed afterwards by
+:func:`hosmc.metrics.hf_power_share` itself from the control in the chattering window, which the kernel
+copies out per run, in blocks of runs (``hf_share=False`` skips it and reports NaN).
+
+Runs that stopped early (``diverged``, ``left_valid_region``) get each metric of their recorded samples,
+computed exactly as the metric's own function in :mod:`hosmc.metrics` would; where that function would
+raise (fewer samples than it needs, or the run ended before ``event_time``) the value is NaN.
+:func:`~hosmc.metrics.evaluate` itself raises for such runs, because it computes all metrics at once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+import types
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numba
+import numpy as np
+from numba import prange
+from numba.core.errors import NumbaExperimentalFeatureWarning
+
+from . import _jit, rng
+from ._jit import njit
+from .metrics import MetricSpec, _integrals, _sums, _tv, hf_power_share, trapezoid, window_slice
+from .results import STATUS_NAMES, SimResult
+from .simulator import LoopSetup, closed_loop, closed_loop_specialized, loop_functions
+
+__all__ = ["BatchResult", "run_batch", "KERNEL_METRICS", "max_workers"]
+
+#: Metrics computed inside the compiled call, in the order of the kernel's output columns.
+KERNEL_METRICS: tuple[str, ...] = tuple(n for n in MetricSpec.NAMES if n != "hf_share")
+
+# window-slice style index parameters per run: window [i0, i1), sum stride, chattering window [c0, c1)
+_I0, _I1, _STRIDE, _C0, _C1 = range(5)
+# float parameters per run: t0, blowup, settle tolerance, event time (NaN = none)
+_T0, _BLOWUP, _TOL, _EVENT = range(4)
+# the kernel's per-run float outputs besides the metrics
+_TFAIL, _XEND, _XDEND = range(3)
+
+#: Upper bound [bytes] of the per-block buffer that carries the chattering-window control to the FFT.
+_HF_BLOCK_BYTES = 32 * 2**20
+
+
+def max_workers() -> int:
+    """The number of threads a batch can use (numba's thread pool size, by default the core count)."""
+    return int(numba.config.NUMBA_NUM_THREADS) if _jit.JIT_ENABLED else 1
+
+
+# -- the compiled kernels ------------------------------------------------------------------------
+
+
+@njit
+def _max_abs(y: np.ndarray) -> float:
+    """``np.max(np.abs(y))`` for a non-empty ``y``, NaN-propagating like NumPy (``max`` is exact)."""
+    acc = abs(y[0])
+    if acc != acc:
+        return math.nan
+    for k in range(1, len(y)):
+        v = abs(y[k])
+        if v != v:
+            return math.nan
+        if v > acc:
+            acc = v
+    return acc
+
+
+@njit
+def _settling(t: np.ndarray, e: np.ndarray, tol: float, i0: int, i1: int) -> float:
+    """:func:`hosmc.metrics.settling_time` on the samples ``[i0, i1)``."""
+    if i1 <= i0 or abs(e[i1 - 1]) > tol:
+        return math.nan
+    last = -1
+    for k in range(i1 - 1, i0 - 1, -1):
+        if abs(e[k]) > tol:
+            last = k
+            break
+    return t[i0] if last < 0 else t[last + 1]
+
+
+@njit
+def _metrics_of(t, e, u, uu, m, ip, fp, out):
+    """The kernel metrics (:data:`KERNEL_METRICS` order) of the first ``m`` samples, into ``out``.
+
+    Mirrors :func:`hosmc.metrics.evaluate` on ``t[:m], e[:m], u[:m]``: the window indices ``ip`` were found
+    by :func:`~hosmc.metrics.window_slice` on the full time grid, and a slice of a sorted prefix is the full
+    slice clipped to ``m``.
+    """
+    i0 = min(ip[_I0], m)
+    i1 = min(ip[_I1], m)
+    c0 = min(ip[_C0], m)
+    c1 = min(ip[_C1], m)
+    a, b, c = _integrals(t[i0:i1], e[i0:i1])
+    out[0] = a
+    out[1] = b
+    out[2] = c
+    if m >= 2:  # sum_metrics needs two samples to know Ts
+        a, b, c = _sums(t[i0:i1], e[i0:i1], ip[_STRIDE])
+        out[3] = a
+        out[4] = b
+        out[5] = c
+    else:
+        out[3] = math.nan
+        out[4] = math.nan
+        out[5] = math.nan
+    for k in range(c0, c1):
+        uu[k] = u[k] * u[k]
+    out[6] = trapezoid(t[c0:c1], uu[c0:c1])
+    out[7] = _max_abs(u[c0:c1]) if c1 > c0 else math.nan
+    out[8] = _tv(u[c0:c1])
+    tol = fp[_TOL]
+    out[9] = _settling(t, e, tol, i0, i1)
+    t_event = fp[_EVENT]
+    t_end = t[m - 1]
+    if math.isnan(t_event) or t_end < t_event:  # no event, or the run ended before it (window_slice raises)
+        out[10] = math.nan
+        out[11] = math.nan
+    else:
+        # window_slice(t, (t_event, t_end)) with its rounding tolerance
+        wtol = 1e-9 * max(1.0, abs(t_end))
+        j0 = np.searchsorted(t[:m], t_event - wtol, side="left")
+        j1 = np.searchsorted(t[:m], t_end + wtol, side="right")
+        out[10] = _max_abs(e[j0:j1]) if j1 > j0 else math.nan
+        ts = _settling(t, e, tol, j0, j1)
+        out[11] = ts - t_event if math.isfinite(ts) else math.nan
+
+
+def _batch_body(
+    F, G, valid, ctrl,
+    PT, PN, CP, CS, X0, FP, IP, Ts, n_steps, n_sub, REF, RHO, DU, ACT, SENS, RNG,
+    keep, TR, TREF, TINFO, WT, WE, WUU, UW,
+    out_status, out_nrec, out_f, out_m,
+):  # fmt: skip
+    """Simulate runs ``0 .. len(PT)-1`` in parallel and write one row of outputs per run.
+
+    ``TR`` (slots x 8 x n), ``TREF`` (slots x n x 3) and ``TINFO`` (slots x n x n_info) are the traces: one
+    slot per thread (``keep`` False) or per run (``keep`` True). ``WT, WE, WUU`` (threads x n) are the
+    time, error and ``u^2`` work rows; ``UW`` (runs x L) receives the control in the chattering window.
+    """
+    N = PT.shape[0]
+    for i in prange(N):
+        tid = np.int64(_THREAD_ID())
+        s = np.int64(i) if keep else tid
+        tr = TR[s]
+        st, m, t_fail, x_end, xd_end = _LOOP(
+            F, G, valid, ctrl,
+            PT[i], PN[i], CP[i], CS[i], X0[i, 0], X0[i, 1], FP[i, _T0], Ts, n_steps, n_sub, FP[i, _BLOWUP],
+            REF[i], RHO[i], DU[i], ACT[i], SENS[i], RNG[i],
+            tr[0], tr[1], tr[2], tr[3], TREF[s], tr[4], tr[5], tr[6], tr[7], TINFO[s],
+        )  # fmt: skip
+        out_status[i] = st
+        out_nrec[i] = m
+        out_f[i, _TFAIL] = t_fail
+        out_f[i, _XEND] = x_end
+        out_f[i, _XDEND] = xd_end
+        t = WT[tid]
+        e = WE[tid]
+        x = tr[0]
+        ref = TREF[s]
+        t0 = FP[i, _T0]
+        for k in range(m):
+            t[k] = t0 + k * Ts  # the time grid of run_setup: t0 + arange(m) * Ts
+            e[k] = x[k] - ref[k, 0]
+        _metrics_of(t, e, tr[4], WUU[tid], m, IP[i], FP[i], out_m[i])
+        if UW.shape[1] > 0:
+            c0 = min(IP[i, _C0], m)
+            c1 = min(IP[i, _C1], m)
+            u = tr[4]
+            for k in range(c0, c1):
+                UW[i, k - c0] = u[k]
+
+
+# Builds of one body. The parallel ones use several threads; the serial ones serve workers=1, so that a
+# caller that is itself multi-threaded (a Dask worker) never enters numba's thread pool twice.
+# First-class builds: ``_LOOP`` is the disk-cached loop and F, G, valid, ctrl are numba first-class
+# functions, so one kernel, compiled once and cached on disk, serves every plant and controller.
+# Specialised builds: the loop that inlines the plant's and controller's jitted functions, passed as
+# arguments; they compile once per process and controller. (The loop itself cannot be an argument of a
+# cached kernel: numba treats a function value as a dynamic global.)
+# Each build is its own copy of the code object, under its own name: numba's disk cache is keyed by the
+# function's name and line, not by the parallel flag, so two builds of one function would overwrite each
+# other's cache entries. The specialised copies bind ``_LOOP`` to the inlinable loop.
+
+
+@njit
+def _thread_zero() -> int:
+    return 0
+
+
+def _build(name: str, loop: Any, **flags: Any) -> Any:
+    # a serial build has one thread, slot 0; numba.get_thread_id compiled into a serial function that is
+    # then loaded from the disk cache crashes (it is meant for parallel regions), so it is not used there
+    tid = numba.get_thread_id if flags.get("parallel") else _thread_zero
+    fn = types.FunctionType(_batch_body.__code__, {**globals(), "_LOOP": loop, "_THREAD_ID": tid}, name)
+    fn.__qualname__ = name
+    fn.__doc__ = _batch_body.__doc__
+    return _jit.njit(fn, nogil=True, **flags)
+
+
+_LOOP = closed_loop
+_THREAD_ID = numba.get_thread_id
+_batch_parallel_fc = _build("_batch_parallel_fc", closed_loop, parallel=True)
+_batch_serial_fc = _build("_batch_serial_fc", closed_loop)
+_batch_parallel = _build("_batch_parallel", closed_loop_specialized, parallel=True, cache=False)
+_batch_serial = _build("_batch_serial", closed_loop_specialized, cache=False)
+
+
+# -- results ------------------------------------------------------------------------------------
+
+
+@dataclass
+class BatchResult:
+    """One row per run, in the order of the setups given to :func:`run_batch`.
+
+    Attributes
+    ----------
+    status : ndarray of int8, shape (N,)
+        Status code: index into :data:`hosmc.results.STATUS_NAMES` (0 ok, 1 diverged, 2 left_valid_region).
+    t_fail : ndarray of float64
+        Time [s] at which a failed run stopped; NaN for ``ok`` runs.
+    n_samples : ndarray of int64
+        Samples recorded (``n_steps + 1`` for a complete run).
+    final_x, final_x_dot : ndarray of float64
+        State at the end of the run (or where it stopped).
+    metrics : dict of str to ndarray of float64
+        Every metric of :attr:`hosmc.metrics.MetricSpec.NAMES` (``hf_share`` NaN when skipped).
+    traces : list of SimResult or None
+        The full traces of every run (``keep_traces=True``), laid out as :func:`hosmc.simulator.run_setup`
+        returns them (``wall_time_s`` is NaN: runs are not timed one by one).
+    wall_time_s : float
+        Wall time of the whole batch [s], packing and metrics included.
+    workers : int
+        Threads used.
+    """
+
+    status: np.ndarray
+    t_fail: np.ndarray
+    n_samples: np.ndarray
+    final_x: np.ndarray
+    final_x_dot: np.ndarray
+    metrics: dict[str, np.ndarray]
+    traces: list[SimResult] | None = None
+    wall_time_s: float = math.nan
+    workers: int = 1
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    @property
+    def status_name(self) -> np.ndarray:
+        """Status names (``"ok"``, ``"diverged"``, ``"left_valid_region"``), an object array."""
+        return np.array(STATUS_NAMES, dtype=object)[self.status]
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Boolean mask of the runs that reached their horizon."""
+        return self.status == 0
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The per-run table: ``status``, ``status_code``, ``t_fail``, then every metric."""
+        out: dict[str, np.ndarray] = {
+            "status": self.status_name,
+            "status_code": self.status,
+            "t_fail": self.t_fail,
+        }
+        out.update({k: self.metrics[k] for k in MetricSpec.NAMES})
+        return out
+
+    def row(self, i: int) -> dict[str, Any]:
+        """One run as plain Python values."""
+        return {k: (v[i].item() if isinstance(v[i], np.generic) else v[i]) for k, v in self.columns().items()}
+
+
+# -- packing ------------------------------------------------------------------------------------
+
+
+def _pad_rows(rows: list[np.ndarray], dtype: Any = np.float64, *, written: bool = False) -> np.ndarray:
+    """Stack 1-D arrays into a C-contiguous 2-D array, zero-padded to the longest (kernels read counts).
+
+    ``written``: rows the kernel updates at every step (controller and noise states). Their rows are then
+    padded by at least one 64-byte cache line, so that two threads simulating neighbouring runs never
+    write into the same line (false sharing would serialise them).
+    """
+    width = max((len(r) for r in rows), default=0)
+    width = max(width, 1)
+    if written:
+        width = (width + 8 + 7) // 8 * 8
+    out = np.zeros((len(rows), width), dtype=dtype)
+    for i, r in enumerate(rows):
+        out[i, : len(r)] = r
+    return out
+
+
+def _metric_params(setup: LoopSetup, spec: MetricSpec, cache: dict[Any, Any]) -> tuple[list[int], list[float]]:
+    """Window indices, sum stride and scalars of one run, found with the functions of :mod:`metrics`."""
+    key = (setup.t0, setup.Ts, setup.n_steps, spec.window, spec.chattering_window, spec.sum_period)
+    hit = cache.get(key)
+    if hit is None:
+        t = setup.t0 + np.arange(setup.n_steps + 1) * setup.Ts  # the grid run_setup reports
+        w = window_slice(t, spec.window)
+        cw = window_slice(t, spec.chattering_window)
+        Ts_ = float(t[1] - t[0])  # as sum_metrics derives it
+        period = spec.sum_period
+        stride = round(period / Ts_) if period > 0 else 0
+        if stride < 1 or abs(stride * Ts_ - period) > 1e-6 * period:
+            raise ValueError(f"metric parameter 'period' = {period!r} s is not a whole multiple of Ts = {Ts_!r} s")
+        if not spec.settle_tol > 0.0:
+            raise ValueError(f"metric parameter 'tol' must be > 0, got {spec.settle_tol!r}")
+        if not spec.hf_cut > 0.0:
+            raise ValueError(f"metric parameter 'f_cut' must be > 0 Hz, got {spec.hf_cut!r}")
+        hit = ([w.start, w.stop, stride, cw.start, cw.stop], t)
+        cache[key] = hit
+    ev = math.nan if spec.event_time is None else float(spec.event_time)
+    return hit[0], [setup.t0, setup.blowup, float(spec.settle_tol), ev]
+
+
+def _arrays(s: LoopSetup, memo: dict[int, Any]) -> dict[str, np.ndarray]:
+    """``LoopSetup.arrays()``, packing each plant, controller, signal, actuator and sensor object once.
+
+    Runs of a study share these objects (a sample's plant and disturbances serve every controller);
+    packing is pure, so a packed array can be reused for the same object (the setups keep them alive).
+    """
+
+    def once(obj: Any, pack: Any) -> Any:
+        hit = memo.get(id(obj))
+        if hit is None:
+            hit = memo[id(obj)] = pack()
+        return hit
+
+    p_true, p_nom = once(s.plant, lambda: (s.plant.p_true, s.plant.p_nominal))
+    return {
+        "p_true": p_true,
+        "p_nom": p_nom,
+        "cp": once(s.controller, s.controller.pack),
+        "ref": once(s.reference, s.reference.pack),
+        "rho": once(s.rho, s.rho.pack),
+        "du": once(s.d_u, s.d_u.pack),
+        "act": once(s.actuator, s.actuator.pack),
+        "sens": once(s.sensor, s.sensor.pack),
+    }
+
+
+def _group_key(s: LoopSetup) -> tuple[Any, ...]:
+    p = s.plant
+    return (p.F, p.G, p.valid, type(p.params), type(s.controller), s.Ts, s.n_steps, s.n_sub)
+
+
+# -- the engine ---------------------------------------------------------------------------------
+
+
+def _resolve_workers(workers: int | None) -> int:
+    cap = max_workers()
+    if workers is None:
+        return cap
+    if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
+        raise ValueError(f"batch parameter 'workers' must be an integer >= 1, got {workers!r}")
+    if workers > cap:
+        raise ValueError(
+            f"batch parameter 'workers' = {workers} exceeds numba's thread pool ({cap}); set NUMBA_NUM_THREADS"
+        )
+    return int(workers)
+
+
+def run_batch(
+    setups: Sequence[LoopSetup],
+    *,
+    metrics: MetricSpec | Sequence[MetricSpec] | None = None,
+    workers: int | None = None,
+    keep_traces: bool = False,
+    specialize: bool = True,
+    hf_share: bool = True,
+) -> BatchResult:
+    """Simulate many prepared runs in one compiled multi-core call per group; one row of metrics each.
+
+    Parameters
+    ----------
+    setups : sequence of LoopSetup
+        Prepared runs (:func:`hosmc.simulator.prepare`, :meth:`hosmc.scenario.Scenario.setup`). They may
+        differ in every parameter; runs sharing plant model, controller type, ``Ts``, horizon and ``n_sub``
+        are simulated together.
+    metrics : MetricSpec or sequence of MetricSpec, optional
+        Metric windows and tolerances, one for all runs or one per run. Default ``MetricSpec()``.
+    workers : int, optional
+        Threads (default: all of numba's thread pool, i.e. every core). ``1`` runs a serial build of the
+        same kernel, which is safe to call from several threads at once.
+    keep_traces : bool, optional
+        Also return every run's full traces (memory then grows with runs x steps). Default False.
+    specialize : bool, optional
+        True (default): the loop specialised to the plant and controller, inlined, compiled once per
+        process. False: the first-class-function loop (cached on disk, slower per step). Results are
+        identical.
+    hf_share : bool, optional
+        Compute the FFT-based high-frequency share (default True); False reports NaN and saves its cost.
+
+    Returns
+    -------
+    BatchResult
+        Status, failure time, final state and every metric per run, in input order.
+
+    Notes
+    -----
+    A run alone (:func:`~hosmc.simulator.run_setup` then :func:`~hosmc.metrics.evaluate`) and the same run
+    in a batch give bit-identical traces and metrics, whatever ``workers`` and however runs are grouped.
+    """
+    wall0 = time.perf_counter()
+    setups = list(setups)
+    for i, s in enumerate(setups):
+        if not isinstance(s, LoopSetup):
+            raise TypeError(f"batch: setups[{i}] must be a LoopSetup, got {type(s).__name__}")
+    N = len(setups)
+    if metrics is None:
+        specs: list[MetricSpec] = [MetricSpec()] * N
+    elif isinstance(metrics, MetricSpec):
+        specs = [metrics] * N
+    else:
+        specs = list(metrics)
+        if len(specs) != N or not all(isinstance(m, MetricSpec) for m in specs):
+            raise ValueError(f"batch parameter 'metrics' must be one MetricSpec or {N} of them")
+    nw = _resolve_workers(workers)
+
+    status = np.zeros(N, dtype=np.int8)
+    nrec = np.zeros(N, dtype=np.int64)
+    fout = np.full((N, 3), np.nan)
+    mout = {k: np.full(N, np.nan) for k in MetricSpec.NAMES}
+    traces: list[SimResult | None] | None = [None] * N if keep_traces else None
+
+    groups: dict[tuple[Any, ...], list[int]] = {}
+    for i, s in enumerate(setups):
+        groups.setdefault(_group_key(s), []).append(i)
+    prev = numba.get_num_threads() if (_jit.JIT_ENABLED and nw > 1) else None
+    try:
+        if prev is not None:
+            numba.set_num_threads(nw)
+        for idx in groups.values():
+            _run_group(setups, specs, idx, nw, keep_traces, specialize, hf_share, status, nrec, fout, mout, traces)
+    finally:
+        if prev is not None:
+            numba.set_num_threads(prev)
+    return BatchResult(
+        status=status,
+        t_fail=np.where(status == 0, np.nan, fout[:, _TFAIL]),
+        n_samples=nrec,
+        final_x=fout[:, _XEND].copy(),
+        final_x_dot=fout[:, _XDEND].copy(),
+        metrics=mout,
+        traces=traces,  # type: ignore[arg-type]
+        wall_time_s=time.perf_counter() - wall0,
+        workers=nw,
+    )
+
+
+def _run_group(
+    setups: list[LoopSetup], specs: list[MetricSpec], idx: list[int], nw: int, keep: bool, specialize: bool,
+    hf: bool,
+    status: np.ndarray, nrec: np.ndarray, fout: np.ndarray, mout: dict[str, np.ndarray],
+    traces: list[SimResult | None] | None,
+) -> None:  # fmt: skip
+    """Pack one group (same plant model, controller type, Ts, horizon, n_sub) and simulate it in blocks."""
+    first = setups[idx[0]]
+    _, F, G, valid, ctrl = loop_functions(first, specialize)
+    n = first.n_steps + 1
+    n_info = len(first.controller.INFO_NAMES)
+    cache: dict[Any, Any] = {}
+    memo: dict[int, Any] = {}
+    arrays = [_arrays(setups[i], memo) for i in idx]
+    params = [_metric_params(setups[i], specs[i], cache) for i in idx]
+    IP = np.array([p[0] for p in params], dtype=np.int64).reshape(len(idx), 5)
+    FP = np.array([p[1] for p in params], dtype=np.float64).reshape(len(idx), 4)
+    PT, PN, CP, REF, RHO, DU, ACT, SENS = (
+        _pad_rows([a[k] for a in arrays]) for k in ("p_true", "p_nom", "cp", "ref", "rho", "du", "act", "sens")
+    )
+    CS = _pad_rows([setups[i].controller.initial_state().astype(np.float64) for i in idx], written=True)
+    RNG = _pad_rows([rng.seed_state(setups[i].seed) for i in idx], np.int64, written=True)
+    X0 = np.array([setups[i].x0 for i in idx], dtype=np.float64).reshape(len(idx), 2)
+    lw = int((IP[:, _C1] - IP[:, _C0]).max()) if hf and not keep else 0
+    if specialize:
+        kern = _batch_parallel if nw > 1 else _batch_serial
+    else:
+        kern = _batch_parallel_fc if nw > 1 else _batch_serial_fc
+    n_runs = len(idx)
+    if keep:
+        block = n_runs  # every trace is kept anyway; one call
+    elif lw > 0:
+        block = max(4 * nw, min(n_runs, _HF_BLOCK_BYTES // (8 * lw)))  # bounds the buffer of the FFTs
+    else:
+        block = n_runs
+    if not keep:
+        TR = np.empty((nw, 8, n))
+        TREF = np.empty((nw, n, 3))
+        TINFO = np.empty((nw, n, n_info))
+    WT, WE, WUU = (np.empty((nw, n)) for _ in range(3))
+    for b0 in range(0, n_runs, block):
+        b1 = min(n_runs, b0 + block)
+        nb = b1 - b0
+        if keep:
+            TR = np.full((nb, 8, n), np.nan)
+            TREF = np.full((nb, n, 3), np.nan)
+            TINFO = np.full((nb, n, n_info), np.nan)
+        UW = np.empty((nb, lw))
+        st = np.empty(nb, dtype=np.int64)
+        nr = np.empty(nb, dtype=np.int64)
+        fo = np.empty((nb, 3))
+        mo = np.empty((nb, len(KERNEL_METRICS)))
+        sl = slice(b0, b1)
+        CSb = CS[sl].copy()  # the kernel advances the controller states in place
+        RNGb = RNG[sl].copy()
+        sched = numba.parallel_chunksize(1) if (_jit.JIT_ENABLED and nw > 1) else contextlib.nullcontext()
+        # chunks of one run handed out dynamically: runs that stop early do not leave a thread idle
+        with sched, warnings.catch_warnings():
+            # numba notes at compile time that first-class functions are "experimental": nothing to act on
+            warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+            kern(
+                F, G, valid, ctrl,
+                PT[sl], PN[sl], CP[sl], CSb, X0[sl], FP[sl], IP[sl], first.Ts, first.n_steps, first.n_sub,
+                REF[sl], RHO[sl], DU[sl], ACT[sl], SENS[sl], RNGb,
+                keep, TR, TREF, TINFO, WT, WE, WUU, UW, st, nr, fo, mo,
+            )  # fmt: skip
+        rows = idx[b0:b1]
+        status[rows] = st
+        nrec[rows] = nr
+        fout[rows] = fo
+        for j, name in enumerate(KERNEL_METRICS):
+            mout[name][rows] = mo[:, j]
+        if keep:
+            for j, i in enumerate(rows):
+                traces[i] = _sim_result(setups[i], TR[j], TREF[j], TINFO[j], CSb[j], int(nr[j]), int(st[j]), fo[j])  # type: ignore[index]
+        if hf:
+            if keep:
+                jobs = [(specs[i], traces[i].t, traces[i]["u"]) for i in rows]  # type: ignore[index,union-attr]
+            else:
+                jobs = []
+                for j, i in enumerate(rows):
+                    t_full = cache[(setups[i].t0, setups[i].Ts, setups[i].n_steps, specs[i].window,
+                                    specs[i].chattering_window, specs[i].sum_period)][1]  # fmt: skip
+                    jobs.append((specs[i], t_full, (UW[j], int(nr[j]), int(IP[b0 + j, _C0]), int(IP[b0 + j, _C1]))))
+            # In this thread, after the compiled call: on this 2-core machine, the same FFTs on a 2-thread pool
+            # (beside the kernel or after it) cost 1.2-2.3x the CPU time and were not reliably faster.
+            mout["hf_share"][rows] = [_hf_job(jb) for jb in jobs]
+
+
+def _hf_job(job: tuple[MetricSpec, np.ndarray, Any]) -> float:
+    """``hf_share`` of one run by :func:`hosmc.metrics.hf_power_share` itself; NaN where it would raise."""
+    spec, t, u = job
+    if isinstance(u, tuple):
+        # rebuild u[:m] around the chattering window (the only part hf_power_share reads)
+        uw, m, c0, c1 = u
+        c0, c1 = min(c0, m), min(c1, m)
+        full = np.zeros(m)
+        full[c0:c1] = uw[: c1 - c0]
+        t, u = t[:m], full
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)  # a diverged run's NaN control
+            return hf_power_share(t, u, spec.hf_cut, spec.chattering_window)
+    except ValueError:
+        return math.nan
+
+
+def _sim_result(
+    setup: LoopSetup, tr: np.ndarray, tref: np.ndarray, tinfo: np.ndarray, cstate: np.ndarray, m: int,
+    st: int, fo: np.ndarray,
+) -> SimResult:  # fmt: skip
+    """A kept run's traces in the layout of :func:`hosmc.simulator.run_setup`."""
+    c = setup.controller
+    t = setup.t0 + np.arange(m) * setup.Ts
+    T_x, T_xd, T_xm, T_xdm, T_u, T_ua, T_rho, T_du = tr
+    signals = {
+        "x": T_x[:m], "x_dot": T_xd[:m], "x_d": tref[:m, 0], "x_d_dot": tref[:m, 1],
+        "x_d_ddot": tref[:m, 2], "e": T_x[:m] - tref[:m, 0], "e_dot": T_xd[:m] - tref[:m, 1],
+        "u": T_u[:m], "u_applied": T_ua[:m], "rho": T_rho[:m], "d_u": T_du[:m],
+        "x_meas": T_xm[:m], "x_dot_meas": T_xdm[:m],
+    }  # fmt: skip
+    for i, name in enumerate(c.INFO_NAMES):
+        signals[f"ctrl.{name}"] = tinfo[:m, i]
+    name = STATUS_NAMES[st]
+    xf, xdf = float(fo[_XEND]), float(fo[_XDEND])
+    return SimResult(
+        t=t,
+        signals=signals,
+        status=name,
+        t_fail=None if name == "ok" else float(fo[_TFAIL]),
+        state_fail=None if name == "ok" else (xf, xdf),
+        final_state=(xf, xdf),
+        controller_state=dict(zip(c.STATE_NAMES, map(float, cstate[: len(c.STATE_NAMES)]), strict=True)),
+        setup=setup,
+        wall_time_s=math.nan,
+    )
