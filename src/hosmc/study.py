@@ -70,7 +70,7 @@ from .batch import max_workers, run_batch
 from .controllers import REGISTRY as CONTROLLERS
 from .metrics import MetricSpec
 from .results import STATUS_NAMES, atomic_write_text
-from .scenario import Scenario, ScenarioError, _number, apply_override, load_document, parse_scenario, read_toml
+from .scenario import Scenario, ScenarioError, _merge, _number, apply_override, load_document, parse_scenario, read_toml
 
 __all__ = [
     "Vary",
@@ -553,14 +553,6 @@ def parse_study(
     if validate:
         _validate_samples(study)
     return study
-
-
-def _merge(into: dict[str, Any], over: dict[str, Any]) -> None:
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(into.get(k), dict):
-            _merge(into[k], v)
-        else:
-            into[k] = copy.deepcopy(v)
 
 
 def _validate_samples(study: Study) -> None:
