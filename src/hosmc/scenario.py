@@ -90,6 +90,18 @@ def _table(src: str, key: str, v: Any) -> dict[str, Any]:
     return v
 
 
+def controller_names(src: str, key: str, v: Any) -> list[str]:
+    """A non-empty array of distinct registered controller names, or a ScenarioError naming ``key``."""
+    if not isinstance(v, list) or not v or not all(isinstance(n, str) for n in v):
+        raise ScenarioError(src, key, "expected a non-empty array of controller names", v)
+    for n in v:
+        if n not in CONTROLLERS:
+            raise ScenarioError(src, key, f"unknown controller; valid: {', '.join(sorted(CONTROLLERS))}", n)
+    if len(set(v)) != len(v):
+        raise ScenarioError(src, key, "lists a controller twice", v)
+    return v
+
+
 def _keys(src: str, prefix: str, table: dict[str, Any], allowed: set[str] | list[str]) -> None:
     for k in table:
         if k not in allowed:
@@ -294,16 +306,7 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
     seed = _integer(src, "scenario.seed", sc.get("seed", 0))
     if seed < 0:
         raise ScenarioError(src, "scenario.seed", "must be >= 0", seed)
-    names = sc["controllers"]
-    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
-        raise ScenarioError(src, "scenario.controllers", "expected a non-empty array of controller names", names)
-    for n in names:
-        if n not in CONTROLLERS:
-            raise ScenarioError(
-                src, "scenario.controllers", f"unknown controller; valid: {', '.join(sorted(CONTROLLERS))}", n
-            )
-    if len(set(names)) != len(names):
-        raise ScenarioError(src, "scenario.controllers", "lists a controller twice", names)
+    names = controller_names(src, "scenario.controllers", sc["controllers"])
 
     pl = _table(src, "plant", doc.get("plant", {}))
     _keys(src, "plant", pl, {"model", "true", "nominal"})

@@ -70,7 +70,17 @@ from .batch import max_workers, run_batch
 from .controllers import REGISTRY as CONTROLLERS
 from .metrics import MetricSpec
 from .results import STATUS_NAMES, atomic_write_text
-from .scenario import Scenario, ScenarioError, _merge, _number, apply_override, load_document, parse_scenario, read_toml
+from .scenario import (
+    Scenario,
+    ScenarioError,
+    _merge,
+    _number,
+    apply_override,
+    controller_names,
+    load_document,
+    parse_scenario,
+    read_toml,
+)
 
 __all__ = [
     "Vary",
@@ -457,16 +467,7 @@ def parse_study(
         raise ScenarioError(src, "study.base", f"base scenario not found: {base_path}", base_rel)
     base_doc = load_document(base_path)  # errors name the base file
     base_sc = parse_scenario(base_doc, str(base_path))
-    ctrls = st.get("controllers", list(base_sc.controllers))
-    if not isinstance(ctrls, list) or not ctrls or not all(isinstance(c, str) for c in ctrls):
-        raise ScenarioError(src, "study.controllers", "expected a non-empty array of controller names", ctrls)
-    for c in ctrls:
-        if c not in CONTROLLERS:
-            raise ScenarioError(
-                src, "study.controllers", f"unknown controller; valid: {', '.join(sorted(CONTROLLERS))}", c
-            )
-    if len(set(ctrls)) != len(ctrls):
-        raise ScenarioError(src, "study.controllers", "lists a controller twice", ctrls)
+    ctrls = controller_names(src, "study.controllers", st.get("controllers", list(base_sc.controllers)))
     seed = _int(src, "study.seed", st.get("seed", 0), 0)
     chunk = _int(src, "study.chunk_size", st.get("chunk_size", _DEFAULT_CHUNK), 1)
     entries = doc.get("vary", [])
