@@ -1,0 +1,148 @@
+"""One place for every input rule: structured errors, number checks and named tolerances.
+
+Every validator in hosmc (plants, controllers, signals, sensors, actuators, the simulator, scenario and
+study files) raises :class:`ParameterError`, which carries *what* was checked (``owner``), *which*
+parameter, the *problem* and the offending *value* as data. The scenario layer turns it into a
+:class:`hosmc.scenario.ScenarioError` by prefixing the file and the table of the key, without reading the
+message text; the command line reports every :class:`InputError` as one line with exit code 2 and lets
+any other exception (a bug) keep its traceback.
+
+Examples
+--------
+>>> from hosmc.validation import ParameterError, check_number
+>>> check_number("Actuator", "u_max", 20, lo=0.0, lo_open=True)
+20.0
+>>> try:
+...     check_number("Actuator", "u_max", -1.0, lo=0.0, lo_open=True)
+... except ParameterError as err:
+...     print(err.parameter, "|", err)
+u_max | Actuator parameter 'u_max' must be > 0, got -1.0
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Iterable
+from typing import Any
+
+__all__ = [
+    "InputError", "ParameterError", "MISSING", "short_repr", "check_number", "check_integer", "check_choice",
+    "check_bool", "TIME_GRID_RTOL", "SUM_PERIOD_RTOL", "MAX_SAMPLES", "MAX_SUBSTEPS", "MAX_REPR",
+]  # fmt: skip
+
+#: Relative tolerance with which a horizon must be a whole multiple of the sample period (``T = n Ts``).
+TIME_GRID_RTOL = 1e-9
+#: Relative tolerance with which a metric's sum period must be a whole multiple of the sample period.
+SUM_PERIOD_RTOL = 1e-6
+#: Largest number of control periods one run may have (``T / Ts``); 10^8 samples of traces is ~13 GB.
+MAX_SAMPLES = 10**8
+#: Largest number of RK4 sub-steps per control period.
+MAX_SUBSTEPS = 10**4
+#: Longest echo of a bad value in an error message, in characters.
+MAX_REPR = 80
+
+
+class _Missing:
+    def __repr__(self) -> str:
+        return "MISSING"
+
+
+#: Marker for "no value to echo" in :class:`ParameterError`.
+MISSING: Any = _Missing()
+
+
+def short_repr(value: Any, limit: int = MAX_REPR) -> str:
+    """``repr(value)`` cut to ``limit`` characters (an error must stay one readable line)."""
+    text = repr(value)
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 5] + "[...]"
+
+
+class InputError(ValueError):
+    """Bad input from a user: a file, a parameter, a command-line value. Reported as one line, exit 2."""
+
+
+class ParameterError(InputError):
+    """A parameter failed a check.
+
+    Parameters
+    ----------
+    owner : str
+        What the parameter belongs to, e.g. ``"APID-TOSMC"``, ``"Actuator"``, ``"simulation"``.
+    parameter : str
+        The parameter's name as the user writes it (a dataclass field, a keyword argument).
+    problem : str
+        What is wrong, phrased to follow "must", e.g. ``"be > 0"``.
+    value : object, optional
+        The offending value, echoed (cut to :data:`MAX_REPR` characters).
+    """
+
+    def __init__(self, owner: str, parameter: str, problem: str, value: Any = MISSING) -> None:
+        self.owner, self.parameter, self.problem, self.value = owner, parameter, problem, value
+        got = "" if value is MISSING else f", got {short_repr(value)}"
+        super().__init__(f"{owner} parameter '{parameter}' must {problem}{got}")
+
+
+def check_number(
+    owner: str,
+    name: str,
+    value: Any,
+    *,
+    finite: bool = True,
+    allow_nan: bool = False,
+    lo: float | None = None,
+    lo_open: bool = False,
+    hi: float | None = None,
+    hi_open: bool = False,
+) -> float:
+    """``value`` as a float if it is a real number within the bounds; otherwise :class:`ParameterError`.
+
+    Any real number is accepted (``int``, ``float``, NumPy scalars of every float and integer type);
+    ``bool`` is not a number here. ``finite`` rejects ``inf``; ``allow_nan`` admits NaN (as a marker),
+    which then skips the bounds.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(owner, name, "be a real number", value)
+    try:
+        v = float(value)
+    except (OverflowError, ValueError):  # an integer beyond the float range
+        raise ParameterError(owner, name, "be a real number within the float range", value) from None
+    if math.isnan(v):
+        if allow_nan:
+            return v
+        raise ParameterError(owner, name, "be a number (not NaN)", value)
+    if finite and math.isinf(v):
+        raise ParameterError(owner, name, "be finite", value)
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise ParameterError(owner, name, f"be {'>' if lo_open else '>='} {lo:g}", value)
+    if hi is not None and (v >= hi if hi_open else v > hi):
+        raise ParameterError(owner, name, f"be {'<' if hi_open else '<='} {hi:g}", value)
+    return v
+
+
+def check_integer(owner: str, name: str, value: Any, *, lo: int | None = None, hi: int | None = None) -> int:
+    """``value`` as an int if it is an integer (not a bool, not a float) in ``[lo, hi]``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ParameterError(owner, name, "be an integer", value)
+    v = int(value)
+    if lo is not None and v < lo:
+        raise ParameterError(owner, name, f"be an integer >= {lo}", value)
+    if hi is not None and v > hi:
+        raise ParameterError(owner, name, f"be an integer <= {hi}", value)
+    return v
+
+
+def check_choice(owner: str, name: str, value: Any, allowed: Iterable[Any]) -> Any:
+    """``value`` if it is one of ``allowed`` (same type, so ``1`` is not ``True``)."""
+    allowed = list(allowed)
+    if not any(type(value) is type(a) and value == a for a in allowed):
+        raise ParameterError(owner, name, f"be one of {', '.join(map(repr, allowed))}", value)
+    return value
+
+
+def check_bool(owner: str, name: str, value: Any) -> bool:
+    """``value`` if it is a bool."""
+    if not isinstance(value, bool):
+        raise ParameterError(owner, name, "be true or false", value)
+    return value
