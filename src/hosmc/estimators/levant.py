@@ -1,0 +1,166 @@
+"""Levant's arbitrary-order robust exact differentiator, explicit Euler and homogeneous (Livne-Levant) steps.
+
+For a signal ``f`` whose ``(n+1)``-th derivative is bounded by ``L``, the differentiator of order ``n``
+estimates ``f, f', ..., f^(n)`` by ``z_0, ..., z_n`` with the recursive form (Levant 2003, Eq. 5)::
+
+    v_{-1} = f
+    v_i    = -lam_{n-i} L^(1/(n-i+1)) |z_i - v_{i-1}|^((n-i)/(n-i+1)) sgn(z_i - v_{i-1}) + z_{i+1},  i < n
+    v_n    = -lam_0 L sgn(z_n - v_{n-1})
+    z_i'   = v_i
+
+with Levant's coefficients ``lam = (1.1, 1.5, 2, 3, 5, 8)`` for orders up to 5. In continuous time it is exact
+after a finite transient. Sampled at period ``tau`` without noise its error is ``|z_i - f^(i)| ~ L tau^(n-i+1)``;
+with measurement noise of amplitude ``eps`` it is ``~ L^(i/(n+1)) eps^((n-i+1)/(n+1))``, the best possible
+orders for any differentiator (Levant 2003, Theorem 6).
+
+Two discrete steps from ``t_k`` to ``t_k + tau`` are provided, every right-hand side evaluated at ``t_k``:
+
+* ``"euler"``: ``z_i += tau v_i``, the textbook implementation;
+* ``"homogeneous"``: ``z_i += tau v_i + sum_{j=2}^{n-i} tau^j / j! z_{i+j}``, the Taylor terms of Livne and
+  Levant (2014), which make the discrete system homogeneous so that the sampled accuracy orders above
+  hold for the discrete differentiator itself.
+
+Both are compiled kernels over a state array of length ``n + 1``; ``differentiate`` runs one over a sampled
+signal.
+
+References
+----------
+A. Levant, "Higher-order sliding modes, differentiation and output-feedback control", International
+Journal of Control 76(9-10), 2003, pp. 924-941.
+M. Livne, A. Levant, "Proper discretization of homogeneous differentiators", Automatica 50(8), 2014,
+pp. 2007-2014.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._jit import njit
+from ..validation import check_choice, check_integer, check_number
+
+__all__ = ["LAMBDA", "MAX_ORDER", "DISCRETIZATIONS", "levant_step", "differentiate"]
+
+#: Levant's recursive coefficients ``lam_0 .. lam_5`` (Levant 2003), valid for orders up to 5.
+LAMBDA = np.array([1.1, 1.5, 2.0, 3.0, 5.0, 8.0])
+#: Highest order with published coefficients.
+MAX_ORDER = 5
+#: Discrete steps by name, as the kernels encode them.
+DISCRETIZATIONS = {"euler": 0, "homogeneous": 1}
+
+
+@njit
+def _sgn_pow(w: float, p: float) -> float:
+    """``|w|^p sgn(w)`` (0 at ``w = 0``)."""
+    if w > 0.0:
+        return w**p
+    if w < 0.0:
+        return -((-w) ** p)
+    return 0.0
+
+
+@njit
+def levant_step(z: np.ndarray, f: float, tau: float, L: float, lam: np.ndarray, mode: int, v: np.ndarray) -> None:
+    """Advance the differentiator state ``z`` (length ``n + 1``) over one period ``tau`` in place.
+
+    Parameters
+    ----------
+    z : ndarray, shape (n + 1,)
+        Estimates ``z_i ~ f^(i)`` at ``t_k``; overwritten with those at ``t_k + tau``.
+    f : float
+        The measured signal at ``t_k``.
+    tau : float
+        Sample period [s].
+    L : float
+        Bound of ``|f^(n+1)|`` [f-units / s^(n+1)].
+    lam : ndarray
+        Coefficients ``lam_0 .. lam_n`` (:data:`LAMBDA`).
+    mode : int
+        0 explicit Euler, 1 homogeneous with Taylor terms (:data:`DISCRETIZATIONS`).
+    v : ndarray, shape (n + 1,)
+        Work array for the right-hand sides ``v_i`` (its content is overwritten).
+    """
+    n = len(z) - 1
+    prev = f
+    for i in range(n):
+        m = n - i  # the i-th equation has the homogeneity of an order-m differentiator
+        v[i] = -lam[m] * L ** (1.0 / (m + 1)) * _sgn_pow(z[i] - prev, m / (m + 1.0)) + z[i + 1]
+        prev = v[i]
+    v[n] = -lam[0] * L * (1.0 if z[n] - prev > 0.0 else (-1.0 if z[n] - prev < 0.0 else 0.0))
+    # all right-hand sides are at t_k: update from the lowest index, whose Taylor terms read only higher
+    # indices, which are still the values at t_k
+    for i in range(n + 1):
+        acc = z[i] + tau * v[i]
+        if mode == 1:
+            c = tau
+            for j in range(2, n - i + 1):
+                c = c * tau / j  # tau^j / j!
+                acc += c * z[i + j]
+        z[i] = acc
+
+
+def differentiate(
+    f: np.ndarray,
+    tau: float,
+    *,
+    order: int,
+    L: float,
+    discretization: str = "homogeneous",
+    z0: np.ndarray | None = None,
+) -> np.ndarray:
+    """Run the differentiator over samples ``f_k = f(t_0 + k tau)``; return the estimates at every sample.
+
+    Parameters
+    ----------
+    f : array_like, shape (N,)
+        The sampled signal.
+    tau : float
+        Sample period [s].
+    order : int
+        Differentiator order ``n`` (1 to :data:`MAX_ORDER`): estimates ``f, ..., f^(n)``.
+    L : float
+        Bound of ``|f^(n+1)|``, > 0.
+    discretization : {"homogeneous", "euler"}
+        The discrete step (module docstring).
+    z0 : array_like, shape (n + 1,), optional
+        Initial estimates; default ``[f_0, 0, ..., 0]``.
+
+    Returns
+    -------
+    ndarray, shape (N, n + 1)
+        Row ``k`` holds ``z_0 .. z_n`` at ``t_k`` (before the sample ``f_k`` is used).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hosmc.estimators.levant import differentiate
+    >>> t = np.arange(0.0, 10.0, 1e-3)
+    >>> z = differentiate(np.sin(t), 1e-3, order=2, L=2.0)
+    >>> bool(abs(z[-1, 1] - np.cos(t[-1])) < 1e-3)
+    True
+    """
+    owner = "Levant differentiator"
+    n = check_integer(owner, "order", order, lo=1, hi=MAX_ORDER)
+    tau = check_number(owner, "tau", tau, lo=0.0, lo_open=True)
+    L = check_number(owner, "L", L, lo=0.0, lo_open=True)
+    mode = DISCRETIZATIONS[check_choice(owner, "discretization", discretization, DISCRETIZATIONS)]
+    f = np.ascontiguousarray(f, dtype=np.float64)
+    if f.ndim != 1 or len(f) == 0:
+        raise ValueError(f"{owner}: 'f' must be a non-empty 1-D array, got shape {f.shape}")
+    z = np.zeros(n + 1)
+    z[0] = f[0]
+    if z0 is not None:
+        z = np.array(z0, dtype=np.float64)
+        if z.shape != (n + 1,) or not np.all(np.isfinite(z)):
+            raise ValueError(f"{owner}: 'z0' must be {n + 1} finite numbers, got {z0!r}")
+    return _run(f, tau, L, LAMBDA[: n + 1].copy(), mode, z)
+
+
+@njit
+def _run(f: np.ndarray, tau: float, L: float, lam: np.ndarray, mode: int, z: np.ndarray) -> np.ndarray:
+    out = np.empty((len(f), len(z)))
+    v = np.empty(len(z))
+    for k in range(len(f)):
+        out[k] = z
+        levant_step(z, f[k], tau, L, lam, mode, v)
+    return out
+
