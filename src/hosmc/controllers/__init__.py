@@ -10,19 +10,21 @@ from .apid_sosmc import APIDSOSMC
 from .apid_tosmc import APIDTOSMC
 from .atosmc import ATOSMC
 from .base import ControllerParams, kernel_of, njit_step_of
+from .levant_hosm import NestedHOSM3, QuasiContinuousHOSM3
 from .open_loop import OpenLoop
 from .smc import SMC
 from .super_twisting import SuperTwisting
 
 __all__ = [
-    "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "OpenLoop", "ControllerParams", "REGISTRY",
+    "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "NestedHOSM3", "QuasiContinuousHOSM3", "OpenLoop",
+    "ControllerParams", "REGISTRY",
     "get_controller", "make_controller", "kernel_of", "njit_step_of",
 ]  # fmt: skip
 
 #: Registered controllers by name: the feedback laws to compare. ``OpenLoop`` is not one of them; it is
 #: how external agents (adapters) feed an input into the loop.
 REGISTRY: dict[str, type[ControllerParams]] = {
-    c.NAME: c for c in (APIDTOSMC, APIDSOSMC, ATOSMC, SMC, SuperTwisting)
+    c.NAME: c for c in (APIDTOSMC, APIDSOSMC, ATOSMC, SMC, SuperTwisting, NestedHOSM3, QuasiContinuousHOSM3)
 }
 
 

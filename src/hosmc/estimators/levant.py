@@ -59,13 +59,16 @@ def _sgn_pow(w: float, p: float) -> float:
 
 
 @njit
-def levant_step(z: np.ndarray, f: float, tau: float, L: float, lam: np.ndarray, mode: int, v: np.ndarray) -> None:
-    """Advance the differentiator state ``z`` (length ``n + 1``) over one period ``tau`` in place.
+def levant_step(z: np.ndarray, off: int, n: int, f: float, tau: float, L: float, lam: np.ndarray, mode: int) -> None:
+    """Advance the differentiator state ``z[off : off + n + 1]`` over one period ``tau`` in place.
 
     Parameters
     ----------
-    z : ndarray, shape (n + 1,)
-        Estimates ``z_i ~ f^(i)`` at ``t_k``; overwritten with those at ``t_k + tau``.
+    z : ndarray
+        Holds the estimates ``z_i ~ f^(i)`` at ``t_k`` in ``z[off + i]``, ``i = 0 .. n``; overwritten with
+        those at ``t_k + tau``. (An offset, so that a controller can keep a differentiator inside its state.)
+    off, n : int
+        Offset of ``z_0`` in ``z`` and the differentiator order.
     f : float
         The measured signal at ``t_k``.
     tau : float
@@ -76,26 +79,25 @@ def levant_step(z: np.ndarray, f: float, tau: float, L: float, lam: np.ndarray, 
         Coefficients ``lam_0 .. lam_n`` (:data:`LAMBDA`).
     mode : int
         0 explicit Euler, 1 homogeneous with Taylor terms (:data:`DISCRETIZATIONS`).
-    v : ndarray, shape (n + 1,)
-        Work array for the right-hand sides ``v_i`` (its content is overwritten).
     """
-    n = len(z) - 1
+    # One pass from the lowest index: v_i needs z_i, z_{i+1} and v_{i-1}, and the Taylor terms of z_i read
+    # only higher indices, so every right-hand side still sees the values at t_k when it is used.
     prev = f
-    for i in range(n):
-        m = n - i  # the i-th equation has the homogeneity of an order-m differentiator
-        v[i] = -lam[m] * L ** (1.0 / (m + 1)) * _sgn_pow(z[i] - prev, m / (m + 1.0)) + z[i + 1]
-        prev = v[i]
-    v[n] = -lam[0] * L * (1.0 if z[n] - prev > 0.0 else (-1.0 if z[n] - prev < 0.0 else 0.0))
-    # all right-hand sides are at t_k: update from the lowest index, whose Taylor terms read only higher
-    # indices, which are still the values at t_k
     for i in range(n + 1):
-        acc = z[i] + tau * v[i]
+        w = z[off + i] - prev
+        m = n - i  # the i-th equation has the homogeneity of an order-m differentiator
+        if m > 0:
+            v = -lam[m] * L ** (1.0 / (m + 1)) * _sgn_pow(w, m / (m + 1.0)) + z[off + i + 1]
+        else:
+            v = -lam[0] * L * (1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0))
+        acc = z[off + i] + tau * v
         if mode == 1:
             c = tau
-            for j in range(2, n - i + 1):
+            for j in range(2, m + 1):
                 c = c * tau / j  # tau^j / j!
-                acc += c * z[i + j]
-        z[i] = acc
+                acc += c * z[off + i + j]
+        z[off + i] = acc
+        prev = v
 
 
 def differentiate(
@@ -158,9 +160,9 @@ def differentiate(
 @njit
 def _run(f: np.ndarray, tau: float, L: float, lam: np.ndarray, mode: int, z: np.ndarray) -> np.ndarray:
     out = np.empty((len(f), len(z)))
-    v = np.empty(len(z))
+    n = len(z) - 1
     for k in range(len(f)):
         out[k] = z
-        levant_step(z, f[k], tau, L, lam, mode, v)
+        levant_step(z, 0, n, f[k], tau, L, lam, mode)
     return out
 
