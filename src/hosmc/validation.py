@@ -28,7 +28,8 @@ from typing import Any
 
 __all__ = [
     "InputError", "ParameterError", "MISSING", "short_repr", "check_number", "check_integer", "check_choice",
-    "check_bool", "TIME_GRID_RTOL", "SUM_PERIOD_RTOL", "MAX_SAMPLES", "MAX_SUBSTEPS", "MAX_REPR",
+    "check_bool", "check_name", "NAME_MAX", "TIME_GRID_RTOL", "SUM_PERIOD_RTOL", "MAX_SAMPLES", "MAX_SUBSTEPS",
+    "MAX_REPR",
 ]  # fmt: skip
 
 #: Relative tolerance with which a horizon must be a whole multiple of the sample period (``T = n Ts``).
@@ -41,6 +42,8 @@ MAX_SAMPLES = 10**8
 MAX_SUBSTEPS = 10**4
 #: Longest echo of a bad value in an error message, in characters.
 MAX_REPR = 80
+#: Longest name (scenario, study) accepted by :func:`check_name`, in characters.
+NAME_MAX = 100
 
 
 class _Missing:
@@ -145,4 +148,32 @@ def check_bool(owner: str, name: str, value: Any) -> bool:
     """``value`` if it is a bool."""
     if not isinstance(value, bool):
         raise ParameterError(owner, name, "be true or false", value)
+    return value
+
+
+_NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._+-")
+
+
+def check_name(owner: str, name: str, value: Any) -> str:
+    """``value`` if it is a name that is safe as one file or directory name, on every platform.
+
+    A name is a non-empty string of at most :data:`NAME_MAX` ASCII letters, digits, ``.``, ``_``, ``+``
+    and ``-`` that starts with a letter or a digit: no path separator, never ``.`` or ``..``, no hidden
+    (leading-dot) or option-like (leading-dash) name. Names become output paths (``results/<name>``), so
+    anything else could steer a write outside the output tree.
+    """
+    problem = (
+        f"be a name of at most {NAME_MAX} letters, digits, '.', '_', '+' or '-' starting with a letter or "
+        "digit (no path separators, not '.' or '..')"
+    )
+    if not isinstance(value, str):
+        raise ParameterError(owner, name, "be a string (a name)", value)
+    if (
+        not value
+        or len(value) > NAME_MAX
+        or not value[0].isascii()
+        or not value[0].isalnum()
+        or not set(value) <= _NAME_CHARS
+    ):
+        raise ParameterError(owner, name, problem, value)
     return value
