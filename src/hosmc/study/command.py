@@ -1,0 +1,89 @@
+"""``hosmc sweep``: its options and the command (called by :mod:`hosmc.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .spec import load_study
+from .summary import _fmt, summary_rows
+from .sweep import run_sweep
+
+
+def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``hosmc sweep`` to ``parser``."""
+    parser.add_argument("study", help="study file (TOML; see docs/studies.md)")
+    parser.add_argument("--out", metavar="DIR", default=None, help="output directory (default: results/<study name>)")
+    parser.add_argument(
+        "--backend",
+        choices=("local", "dask"),
+        default="local",
+        help="local: this process, all cores (default); dask: a dask.distributed cluster",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="address of a running Dask scheduler (default: start a LocalCluster)",
+    )
+    parser.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        default=None,
+        help="local: threads; Dask LocalCluster: worker processes (default: every core)",
+    )
+    parser.add_argument(
+        "--chunk-size",
+        metavar="RUNS",
+        type=int,
+        default=None,
+        help="runs per result chunk (default: the study's chunk_size); results do not depend on it",
+    )
+    parser.add_argument(
+        "--specialize",
+        action="store_true",
+        help="compile the loop specialised per controller: faster steps, slower start (same results)",
+    )
+    parser.add_argument("--no-plots", action="store_true", help="do not write plots")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """Run ``hosmc sweep``: validate the study, run or resume it, write the results; return the exit code."""
+    study = load_study(args.study)
+    out = Path(args.out) if args.out else Path("results") / study.name
+    t0 = time.perf_counter()
+    try:
+        res = run_sweep(
+            study,
+            out,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            chunk_size=args.chunk_size,
+            specialize=args.specialize,
+            progress=not args.quiet,
+            plots=not args.no_plots,
+        )
+    except KeyboardInterrupt:
+        n = len(list((out / "chunks").glob("chunk-*.parquet"))) if (out / "chunks").is_dir() else 0
+        print(
+            f"hosmc sweep: interrupted after {time.perf_counter() - t0:.1f} s; {n} chunk file(s) kept in "
+            f"{out / 'chunks'}; rerun the same command to resume",
+            file=sys.stderr,
+        )
+        raise
+    rate = f", {res.runs_per_s:.0f} runs/s" if res.computed else ""
+    print(f"{study.name}: {res.n_runs} runs ({res.computed} computed) in {res.wall_time_s:.1f} s{rate}")
+    for r in summary_rows(study, res.runs):
+        print(
+            f"  {r['label']:<30} stable {100 * r['stable_share']:5.1f}%  IAE median {_fmt(r['IAE_median'])}  "
+            f"p90 {_fmt(r['IAE_p90'])}  worst {_fmt(r['IAE_worst'])}"
+        )
+    print(
+        f"wrote {res.runs}, {res.summary_csv}, {res.summary_md}" + (f", {len(res.plots)} plot(s)" if res.plots else "")
+    )
+    return 0

@@ -1,0 +1,143 @@
+"""Where chunks run: this process (pipelined threads) or a dask.distributed cluster."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..batch import run_batch
+from ..metrics import MetricSpec
+from ..results import STATUS_NAMES
+from ..scenario import (
+    Scenario,
+    ScenarioError,
+)
+from .spec import Study
+
+
+@dataclass
+class _Chunk:
+    """The prepared runs of one chunk and its columns other than the results."""
+
+    start: int
+    stop: int
+    setups: list[Any]
+    specs: list[MetricSpec]
+    cols: dict[str, Any]
+
+
+def _prepare_chunk(study: Study, start: int, stop: int) -> _Chunk:
+    """Parse the samples of runs ``start .. stop-1`` and prepare their setups (pure Python, holds the GIL)."""
+    nc = len(study.controllers)
+    rids = np.arange(start, stop, dtype=np.int64)
+    samples = rids // nc
+    cidx = rids % nc
+    setups = []
+    specs = []
+    values: dict[str, list[Any]] = {v.key: [] for v in study.vary}
+    cache: dict[int, tuple[Scenario, dict[str, Any]]] = {}
+    for j, c in zip(samples.tolist(), cidx.tolist(), strict=True):
+        if j not in cache:
+            cache = {j: (study.scenario(j), study.sample_values(j))}  # runs are sample-major: keep one
+        sc, vals = cache[j]
+        setups.append(sc.setup(study.controllers[c]))
+        specs.append(sc.metrics)
+        for k, v in vals.items():
+            values[k].append(v)
+    cols: dict[str, Any] = {
+        "run_id": rids,
+        "sample": samples,
+        "point": samples // study.repeats,
+        "repeat": samples % study.repeats,
+        "controller": [study.controllers[c] for c in cidx.tolist()],
+    }
+    return _Chunk(start, stop, setups, specs, cols | values)
+
+
+def _compute_chunk(ch: _Chunk, workers: int, specialize: bool) -> dict[str, Any]:
+    """Simulate a prepared chunk (the compiled kernel releases the GIL) and add the result columns."""
+    res = run_batch(ch.setups, metrics=ch.specs, workers=workers, specialize=specialize)
+    cols = dict(ch.cols)
+    cols["status"] = [STATUS_NAMES[s] for s in res.status.tolist()]
+    cols["status_code"] = res.status
+    cols["t_fail"] = res.t_fail
+    for m in MetricSpec.NAMES:
+        cols[m] = res.metrics[m]
+    return cols
+
+
+def run_chunk(study: Study, start: int, stop: int, workers: int = 1, specialize: bool = False) -> dict[str, Any]:
+    """Simulate runs ``start .. stop-1`` of ``study``; return their columns (see :func:`columns_of`).
+
+    Module-level and deterministic, so a Dask worker can run it: the result depends only on the study and
+    the run ids. ``workers`` threads (1: the serial kernel, safe inside a multi-threaded worker).
+    """
+    return _compute_chunk(_prepare_chunk(study, start, stop), workers, specialize)
+
+
+def _run_local(
+    study: Study,
+    todo: list[tuple[int, int]],
+    workers: int,
+    specialize: bool,
+    finished: Callable[[int, int, dict[str, Any]], None],
+) -> None:
+    """Chunks in order, pipelined: the next chunk's scenarios are parsed (Python) while the current one is
+    simulated (compiled, in a helper thread, without the GIL); results are written in order."""
+    with ThreadPoolExecutor(1, thread_name_prefix="hosmc-sweep") as pool:
+        running: tuple[int, int, Any] | None = None
+        for a, b in todo:
+            ch = _prepare_chunk(study, a, b)
+            if running is not None:
+                finished(running[0], running[1], running[2].result())
+            running = (a, b, pool.submit(_compute_chunk, ch, workers, specialize))
+        if running is not None:
+            finished(running[0], running[1], running[2].result())
+
+
+def _run_dask(
+    study: Study,
+    todo: list[tuple[int, int]],
+    scheduler: str | None,
+    workers: int | None,
+    specialize: bool,
+    finished: Callable[[int, int, dict[str, Any]], None],
+) -> None:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ScenarioError(
+            "--backend", "backend", "'dask' needs the optional extra: pip install 'hosmc[dask]'", "dask"
+        ) from None
+    cluster = None
+    if scheduler is None:
+        n = workers or os.cpu_count() or 1
+        # one single-threaded process per core: each chunk runs the serial kernel, numba never nests
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        st = client.scatter(study, broadcast=True)
+        spans: dict[str, tuple[int, int]] = {}
+        pending = []
+        for a, b in todo:
+            # retries: a task whose worker died is rescheduled (the scheduler also does so on its own)
+            f = client.submit(
+                run_chunk, st, a, b, 1, specialize, key=f"hosmc-{study.hash[:12]}-{a}-{b}", retries=3, pure=False
+            )
+            spans[f.key] = (a, b)
+            pending.append(f)
+        for fut, cols in as_completed(pending, with_results=True):
+            a, b = spans[fut.key]
+            finished(a, b, cols)
+            fut.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,141 @@
+"""Run or resume a study: plan the chunks, execute them, assemble ``runs.parquet``, summarise."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..batch import max_workers
+from ..scenario import (
+    ScenarioError,
+)
+from .executors import _run_dask, _run_local
+from .spec import Study
+from .store import _assemble, _check_out, _chunk_name, _plan, _table, _write_parquet
+from .summary import _plots, summarize
+
+
+@dataclass
+class SweepResult:
+    """What :func:`run_sweep` did and where it wrote it."""
+
+    out: Path
+    runs: Path
+    summary_csv: Path
+    summary_md: Path
+    n_runs: int
+    computed: int
+    wall_time_s: float
+    plots: list[Path] = dataclasses.field(default_factory=list)
+
+    @property
+    def runs_per_s(self) -> float:
+        return self.computed / self.wall_time_s if self.wall_time_s > 0 else math.nan
+
+
+def run_sweep(
+    study: Study,
+    out: str | os.PathLike[str],
+    *,
+    backend: str = "local",
+    scheduler: str | None = None,
+    workers: int | None = None,
+    chunk_size: int | None = None,
+    specialize: bool = False,
+    progress: bool = True,
+    plots: bool = True,
+    on_chunk: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Run (or resume) a study and write its results (see the module docstring for the layout).
+
+    Parameters
+    ----------
+    study : Study
+        From :func:`load_study`.
+    out : path
+        Output directory; a rerun into it computes only the chunks that are missing.
+    backend : {"local", "dask"}
+        ``local``: chunks one after another in this process, each a multi-threaded batch. ``dask``: chunks
+        as tasks on a dask.distributed cluster (a LocalCluster of ``workers`` single-threaded processes
+        unless ``scheduler`` is given).
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``); dask backend only.
+    workers : int, optional
+        Local: threads (default every core). Dask LocalCluster: worker processes (default every core).
+    chunk_size : int, optional
+        Runs per chunk (default: the study's ``chunk_size``); it does not change the results.
+    specialize : bool
+        Use the per-process specialised loop (faster steps, a few seconds of compilation per controller and
+        process) instead of the disk-cached one. Results are identical.
+    progress : bool
+        Show a progress bar (runs done, rate, ETA) on stderr.
+    plots : bool
+        Write the plots.
+    on_chunk : callable, optional
+        Called as ``on_chunk(start, stop)`` after each chunk file is written (monitoring, tests).
+
+    Returns
+    -------
+    SweepResult
+    """
+    t0 = time.perf_counter()
+    if backend not in ("local", "dask"):
+        raise ScenarioError("--backend", "backend", "must be 'local' or 'dask'", backend)
+    if scheduler is not None and backend != "dask":
+        raise ScenarioError("--scheduler", "scheduler", "needs --backend dask", scheduler)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ScenarioError("--workers", "workers", "must be an integer >= 1", workers)
+    if backend == "local" and workers is not None and workers > max_workers():
+        raise ScenarioError(
+            "--workers", "workers", f"at most {max_workers()} threads here (NUMBA_NUM_THREADS)", workers
+        )
+    cs = study.chunk_size if chunk_size is None else chunk_size
+    if isinstance(cs, bool) or not isinstance(cs, int) or cs < 1:
+        raise ScenarioError("--chunk-size", "chunk_size", "must be an integer >= 1", cs)
+    outp = Path(out)
+    _check_out(study, outp, cs)
+    chunk_dir = outp / "chunks"
+    todo, done = _plan(study, chunk_dir, cs)
+    bar = _progress(study, done, progress)
+    try:
+        if todo:
+
+            def finished(a: int, b: int, cols: dict[str, Any]) -> None:
+                _write_parquet(_table(study, cols), chunk_dir / _chunk_name(a, b))
+                bar.update(b - a)
+                if on_chunk is not None:
+                    on_chunk(a, b)
+
+            if backend == "local":
+                _run_local(study, todo, max_workers() if workers is None else workers, specialize, finished)
+            else:
+                _run_dask(study, todo, scheduler, workers, specialize, finished)
+    finally:
+        bar.close()
+    runs = _assemble(study, outp, chunk_dir)
+    summary_csv, summary_md = summarize(study, runs, outp)
+    pl = _plots(study, runs, outp) if plots else []
+    wall = time.perf_counter() - t0
+    return SweepResult(outp, runs, summary_csv, summary_md, study.n_runs, study.n_runs - done, wall, pl)
+
+
+def _progress(study: Study, done: int, enabled: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(
+        total=study.n_runs,
+        initial=done,
+        unit="run",
+        desc=study.name,
+        disable=None if enabled else True,  # None: shown on a terminal, silent in logs and pipes
+        file=sys.stderr,
+        smoothing=0.1,
+        dynamic_ncols=True,
+    )
