@@ -261,9 +261,9 @@ def test_same_runs_parquet_on_a_dask_local_cluster(mc, tmp_path):
     assert len(list((tmp_path / "dask" / "chunks").glob("chunk-*.parquet"))) == 3
 
 
-def test_interrupted_sweep_computes_only_the_missing_chunks(mc, tmp_path):
-    """Ctrl-C after two chunks, a torn chunk file and a stale temporary file: the rerun computes the rest
-    and the final runs.parquet is byte-identical to the uninterrupted one."""
+def test_interrupted_sweep_computes_only_the_missing_chunks(mc, tmp_path, capsys):
+    """Ctrl-C after two chunks, then one of them truncated: the rerun recomputes it and the rest, and the
+    final runs.parquet is byte-identical to the uninterrupted one; files it did not write are kept."""
     study, ref, _ = mc
     out = tmp_path / "run"
     seen = []
@@ -277,15 +277,22 @@ def test_interrupted_sweep_computes_only_the_missing_chunks(mc, tmp_path):
         sweep(study, out, on_chunk=stop_after_two)
     chunks = out / "chunks"
     assert sorted(p.name for p in chunks.iterdir()) == ["chunk-0000000000-0000000005.parquet",
-                                                        "chunk-0000000005-0000000010.parquet"]  # fmt: skip
+                                                        "chunk-0000000005-0000000010.parquet",
+                                                        "manifest.jsonl"]  # fmt: skip
     assert not (out / "runs.parquet").exists()
-    (chunks / "chunk-0000000010-0000000015.parquet").write_bytes(b"PAR1 torn by a kill")
-    (chunks / ".chunk-0000000015-0000000020.parquet.tmp123").write_bytes(b"half")
+    torn = chunks / "chunk-0000000005-0000000010.parquet"
+    torn.write_bytes(torn.read_bytes()[:100])
+    foreign = [chunks / "notes.txt", chunks / ".chunk-0000000015-0000000020.parquet.tmp123"]
+    for f in foreign:
+        f.write_bytes(b"not the sweep's")
+    capsys.readouterr()
     done = []
     res = sweep(study, out, on_chunk=lambda a, b: done.append((a, b)))
-    assert done[0] == (10, 15) and res.computed == 36 - 10
+    assert done[0] == (5, 10) and res.computed == 36 - 5
     assert res.runs.read_bytes() == ref
-    assert not list(chunks.glob(".*"))
+    err = capsys.readouterr().err.splitlines()
+    assert any(str(torn) in line and "checksum" in line for line in err), err
+    assert all(f.read_bytes() == b"not the sweep's" for f in foreign)
     # a complete directory: nothing to compute, same file
     again = sweep(study, out, chunk_size=4)
     assert again.computed == 0 and again.runs.read_bytes() == ref
@@ -321,8 +328,12 @@ def test_killed_process_resumes_to_the_same_file(mc, tmp_path):
 def test_refuses_to_resume_another_study(mc, tmp_path):
     study, _, d = mc
     other = load_study(write(tmp_path, MC.replace("samples = 12", "samples = 3")))
-    with pytest.raises(ScenarioError, match=r"study\.json: key 'hash': the output directory holds a different study"):
+    with pytest.raises(ScenarioError, match=r"study\.json: key 'hash': the output directory holds a different study") as e:
         sweep(other, d / "ref")
+    # both hashes whole to 16 digits (the message once cut the old one inside its quotes)
+    msg = str(e.value)
+    assert f"hash {study.hash[:16]}..." in msg and f"this study has hash {other.hash[:16]}..." in msg, msg
+    assert msg.count("'") % 2 == 0 and "\n" not in msg
 
 
 def test_dask_worker_lost_mid_sweep(mc, tmp_path):

@@ -47,6 +47,12 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="compile the loop specialised per controller: faster steps, slower start (same results)",
     )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write into --out even though it holds files and is not a study (no study.json): the sweep's own "
+        "output files are replaced, other files are kept",
+    )
     parser.add_argument("--no-plots", action="store_true", help="do not write plots")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -67,11 +73,11 @@ def sweep_command(args: argparse.Namespace) -> int:
             specialize=args.specialize,
             progress=not args.quiet,
             plots=not args.no_plots,
+            force=args.force,
         )
     except KeyboardInterrupt:
-        n = len(list((out / "chunks").glob("chunk-*.parquet"))) if (out / "chunks").is_dir() else 0
         print(
-            f"hosmc sweep: interrupted after {time.perf_counter() - t0:.1f} s; {n} chunk file(s) kept in "
+            f"hosmc sweep: interrupted after {time.perf_counter() - t0:.1f} s; the finished chunks are kept in "
             f"{out / 'chunks'}; rerun the same command to resume",
             file=sys.stderr,
         )

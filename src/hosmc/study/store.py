@@ -1,27 +1,65 @@
-"""The output directory of a sweep: the columns of ``runs.parquet``, chunk files, ``study.json`` and the
-assembly of the chunks into ``runs.parquet``."""
+"""The output directory of a sweep: ``study.json``, a lock, checksummed chunk files, ``runs.parquet``.
+
+Layout of ``OUT``::
+
+    sweep.lock               held (``flock``) by the sweep writing into OUT; a second sweep fails at once
+    study.json               the resolved study and its hash: a sweep resumes only the same study
+    chunks/manifest.jsonl    one line per chunk file the sweep wrote: file, run range, size, SHA-256
+    chunks/chunk-A-B.parquet runs A .. B-1, written through chunks/.chunk-A-B.parquet.tmp and a rename
+    runs.parquet             the chunks in run-id order, written with fixed settings (no timestamps)
+
+Writing a chunk: its Parquet bytes are made in memory, their SHA-256 is appended to the manifest (flushed
+to disk), then the bytes go to the temporary file, which is renamed into place. On resume a chunk is
+reused only if its manifest entry is intact and its bytes have that size and checksum; anything else
+(a flipped byte, a truncated or missing file, a temporary file left by a killed process) is recomputed,
+with a one-line warning naming the file. The manifest is also the record of what the sweep owns: a file
+in ``chunks/`` that no entry names was not written by the sweep and is never deleted or overwritten (if
+the sweep needs its name, it stops and names the file).
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import os
+import re
+import sys
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
 from ..metrics import MetricSpec
 from ..results import atomic_write_text
-from ..scenario import (
-    ScenarioError,
-)
+from ..scenario import ScenarioError
+from ..validation import InputError
 from .spec import Study, _vary_types
 
+__all__ = ["StoreError", "ChunkStore", "columns_of", "STUDY_JSON", "LOCK_FILE", "MANIFEST"]
+
 _META_HASH = b"hosmc.study_hash"
+#: Names inside the output directory (and ``chunks/``) that the sweep writes.
+STUDY_JSON, LOCK_FILE, MANIFEST = "study.json", "sweep.lock", "manifest.jsonl"
+#: Files the sweep writes directly into the output directory (replaced on every sweep).
+OUTPUTS = (STUDY_JSON, LOCK_FILE, "runs.parquet", "summary.csv", "summary.md", "levels.csv", "chunks", "plots")
+_SHA_RE = re.compile(r"^[0-9a-f]{64}$")
+
+
+class StoreError(ScenarioError, InputError):
+    """The output directory cannot be used as it is (locked, not a study, corrupt). One line, exit 2."""
+
+    def __init__(self, path: str | os.PathLike[str], problem: str, key: str = "") -> None:
+        super().__init__(str(path), key, problem)
+
+
+def _warn(message: str) -> None:
+    """One line on stderr: the sweep carries on (it recomputes what it could not trust)."""
+    print(f"hosmc sweep: warning: {message}", file=sys.stderr, flush=True)
 
 
 def columns_of(study: Study) -> list[tuple[str, str]]:
-    """``(name, type)`` of every column of ``runs.parquet``, in order."""
+    """``(name, type)`` of every column of ``runs.parquet``, in order (metrics: ``MetricSpec.NAMES``)."""
     cols = [("run_id", "int64"), ("sample", "int64"), ("point", "int64"), ("repeat", "int64"), ("controller", "string")]
     cols += list(_vary_types(study).items())
     cols += [("status", "string"), ("status_code", "int8"), ("t_fail", "float64")]
@@ -41,12 +79,19 @@ def _table(study: Study, cols: dict[str, Any]) -> Any:
     return pa.Table.from_arrays(arrays, schema=schema)
 
 
-def _write_parquet(table: Any, path: Path) -> None:
-    """Write atomically (temporary file + rename) with fixed settings, so equal tables give equal bytes."""
+def _parquet_bytes(table: Any) -> bytes:
+    """The Parquet file of ``table`` with fixed settings (no timestamps), so equal tables give equal bytes."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
+    sink = pa.BufferOutputStream()
+    pq.write_table(table.combine_chunks(), sink, compression="zstd", row_group_size=1 << 20)
+    return sink.getvalue().to_pybytes()
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    pq.write_table(table.combine_chunks(), tmp, compression="zstd", row_group_size=1 << 20)
+    tmp.write_bytes(data)
     os.replace(tmp, path)
 
 
@@ -54,48 +99,70 @@ def _chunk_name(a: int, b: int) -> str:
     return f"chunk-{a:010d}-{b:010d}.parquet"
 
 
-def _read_chunk(study: Study, path: Path) -> tuple[int, int] | None:
-    """``(start, stop)`` of a chunk file that is complete and belongs to this study, else None."""
-    import pyarrow.parquet as pq
+def _tmp_name(name: str) -> str:
+    return f".{name}.tmp"
 
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+@dataclasses.dataclass(frozen=True)
+class _Entry:
+    """One manifest line: a chunk file the sweep wrote."""
+
+    file: str
+    start: int
+    stop: int
+    size: int
+    sha256: str
+
+    def line(self, study_hash: str) -> str:
+        d = {"file": self.file, "start": self.start, "stop": self.stop, "size": self.size, "sha256": self.sha256}
+        return json.dumps(d | {"study": study_hash}, sort_keys=True, separators=(",", ":")) + "\n"
+
+
+def _parse_line(line: str, study_hash: str) -> _Entry | None:
+    """The entry of a manifest line if it is complete and consistent (its name is its range), else None."""
     try:
-        a_s, b_s = path.stem.split("-")[1:3]
-        a, b = int(a_s), int(b_s)
-        pf = pq.ParquetFile(path)
-        meta = pf.schema_arrow.metadata or {}
-        if meta.get(_META_HASH) != study.hash.encode() or pf.metadata.num_rows != b - a:
-            return None
-        if [f.name for f in pf.schema_arrow] != [n for n, _ in columns_of(study)]:
-            return None
-        rid = pf.read(columns=["run_id"]).column(0).to_numpy()
-        if not np.array_equal(rid, np.arange(a, b)):
-            return None
-        return a, b
-    except Exception:  # noqa: BLE001 - a half-written or foreign file is simply recomputed
+        d = json.loads(line)
+        e = _Entry(d["file"], d["start"], d["stop"], d["size"], d["sha256"])
+        ok = (
+            d.get("study") == study_hash
+            and all(isinstance(x, int) and not isinstance(x, bool) for x in (e.start, e.stop, e.size))
+            and isinstance(e.sha256, str)
+            and _SHA_RE.match(e.sha256) is not None
+            and 0 <= e.start < e.stop
+            and e.file == _chunk_name(e.start, e.stop)
+        )
+        return e if ok else None
+    except (ValueError, KeyError, TypeError):
         return None
 
 
-def _plan(study: Study, chunk_dir: Path, chunk_size: int) -> tuple[list[tuple[int, int]], int]:
-    """Chunks still to run, and the number of runs already done (valid chunk files are kept)."""
-    for tmp in chunk_dir.glob(".chunk-*.tmp*"):
-        tmp.unlink(missing_ok=True)  # left by a killed process
-    done: list[tuple[int, int]] = []
-    for f in sorted(chunk_dir.glob("chunk-*.parquet")):
-        rng_ = _read_chunk(study, f)
-        if rng_ is None or rng_[1] > study.n_runs or any(rng_[0] < b and a < rng_[1] for a, b in done):
-            f.unlink(missing_ok=True)  # invalid, foreign or overlapping: recompute that range
-            continue
-        done.append(rng_)
-    done.sort()
-    todo = []
-    cur = 0
-    for a, b in [*done, (study.n_runs, study.n_runs)]:
-        while cur < a:  # split the gap at multiples of the chunk size
-            nxt = min(a, (cur // chunk_size + 1) * chunk_size)
-            todo.append((cur, nxt))
-            cur = nxt
-        cur = max(cur, b)
-    return todo, sum(b - a for a, b in done)
+def _ends_with_newline(path: Path) -> bool:
+    with open(path, "rb") as f:
+        f.seek(-1, os.SEEK_END)
+        return f.read(1) == b"\n"
+
+
+def _lock(handle: IO[bytes]) -> bool:
+    """Try to take an exclusive lock on an open file without waiting; True if taken."""
+    try:
+        import fcntl
+    except ImportError:  # Windows
+        import msvcrt
+
+        try:
+            msvcrt.locking(handle.fileno(), msvcrt.LK_NBLCK, 1)
+            return True
+        except OSError:
+            return False
+    try:
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except OSError:
+        return False
 
 
 def _study_json(study: Study, chunk_size: int) -> str:
@@ -108,40 +175,251 @@ def _study_json(study: Study, chunk_size: int) -> str:
         "chunk_size": chunk_size,
         "study": study.describe(),
     }
-    return json.dumps(d, indent=2, sort_keys=True, default=str) + "\n"
+    return json.dumps(d, indent=2, sort_keys=True, default=str, allow_nan=False) + "\n"
 
 
-def _check_out(study: Study, out: Path, chunk_size: int) -> None:
-    sj = out / "study.json"
-    if sj.exists():
-        try:
-            old = json.loads(sj.read_text()).get("hash")
-        except (OSError, ValueError):
-            old = None
-        if old != study.hash:
-            raise ScenarioError(
-                str(sj),
-                "hash",
-                f"the output directory holds a different study ({old!r:.20}); use another --out or delete it",
-                study.hash[:16],
+def _recorded_hash(sj: Path) -> str:
+    """The hash recorded in a ``study.json``; a StoreError naming the file if it cannot be read as one."""
+    try:
+        rec = json.loads(sj.read_bytes())
+    except OSError as err:
+        raise StoreError(sj, f"cannot be read ({err.strerror or err})") from None
+    except ValueError as err:  # JSON syntax or encoding
+        reason = " ".join(str(err).split())[:80]
+        raise StoreError(
+            sj, f"is corrupt (not valid JSON: {reason}); delete it or the directory to start over, or use another --out"
+        ) from None
+    digest = rec.get("hash") if isinstance(rec, dict) else None
+    if not isinstance(digest, str) or _SHA_RE.match(digest) is None:
+        raise StoreError(
+            sj,
+            "is corrupt (no study hash in it); delete it or the directory to start over, or use another --out",
+            key="hash",
+        )
+    return digest
+
+
+class ChunkStore:
+    """The output directory of one sweep, locked while it is open (use as a context manager).
+
+    Parameters
+    ----------
+    study : Study
+        The study whose runs are stored.
+    out : path
+        Output directory. It must not exist, be empty, or hold this study (``study.json`` with the same
+        hash); a directory with other files is refused unless ``force``.
+    chunk_size : int
+        Recorded in ``study.json`` (informative: chunks of any size are reused).
+    force : bool
+        Write into a directory that holds files but no ``study.json``: the sweep's own outputs
+        (:data:`OUTPUTS`) are replaced, every other file is kept.
+
+    Raises
+    ------
+    StoreError
+        The directory is locked by another sweep, is not a directory, holds other files (without
+        ``force``), holds another study, or its ``study.json`` is corrupt.
+    """
+
+    def __init__(self, study: Study, out: str | os.PathLike[str], chunk_size: int, *, force: bool = False) -> None:
+        self.study, self.out, self.force = study, Path(out), force
+        self.chunks = self.out / "chunks"
+        self.manifest = self.chunks / MANIFEST
+        self._chunk_size = chunk_size
+        self._handle: IO[bytes] | None = None
+        self._mf: IO[str] | None = None
+        #: chunk files of this study that the sweep wrote (every name a manifest entry has held)
+        self._owned: set[str] = set()
+        #: verified chunks: (start, stop) -> entry
+        self.done: dict[tuple[int, int], _Entry] = {}
+
+    # -- opening: checks, lock, study.json ---------------------------------------------------------
+
+    def __enter__(self) -> ChunkStore:
+        self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def open(self) -> None:
+        out, sj = self.out, self.out / STUDY_JSON
+        if out.exists() and not out.is_dir():
+            raise StoreError(out, "the output directory exists and is not a directory")
+        if out.is_dir() and not sj.exists():
+            other = sorted(p.name for p in out.iterdir() if p.name != LOCK_FILE)
+            if other and not self.force:
+                shown = ", ".join(other[:3]) + (", ..." if len(other) > 3 else "")
+                raise StoreError(
+                    out,
+                    f"the output directory is not a study (no {STUDY_JSON}) but holds {len(other)} file(s) "
+                    f"({shown}); use another --out, or --force to write into it anyway",
+                )
+        out.mkdir(parents=True, exist_ok=True)
+        handle = open(out / LOCK_FILE, "ab")  # noqa: SIM115 - held open until close()
+        if not _lock(handle):
+            handle.close()
+            raise StoreError(
+                out,
+                f"another sweep is writing into this directory (it holds {out / LOCK_FILE}); wait for it to "
+                "finish or use another --out",
             )
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "chunks").mkdir(exist_ok=True)
-    atomic_write_text(sj, _study_json(study, chunk_size))
+        self._handle = handle
+        try:
+            if sj.exists():  # checked again under the lock: another sweep may just have finished
+                old = _recorded_hash(sj)
+                if old != self.study.hash:
+                    raise StoreError(
+                        sj,
+                        f"the output directory holds a different study (hash {old[:16]}...; this study has hash "
+                        f"{self.study.hash[:16]}...); use another --out or delete the directory",
+                        key="hash",
+                    )
+            self.chunks.mkdir(exist_ok=True)
+            atomic_write_text(sj, _study_json(self.study, self._chunk_size))
+        except BaseException:
+            self.close()
+            raise
 
+    def close(self) -> None:
+        if self._mf is not None:
+            self._mf.close()
+            self._mf = None
+        if self._handle is not None:
+            self._handle.close()  # releases the lock; the lock file stays (removing it would race)
+            self._handle = None
 
-def _assemble(study: Study, out: Path, chunk_dir: Path) -> Path:
-    """Concatenate the chunk files in run-id order into ``runs.parquet`` (atomically); check completeness."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    # -- resuming ----------------------------------------------------------------------------------
 
-    files = sorted(chunk_dir.glob("chunk-*.parquet"))
-    tables = [pq.read_table(f) for f in files]
-    table = pa.concat_tables(tables) if tables else _table(study, {n: [] for n, _ in columns_of(study)})
-    rid = table.column("run_id").to_numpy()
-    if not np.array_equal(rid, np.arange(study.n_runs)):
-        raise RuntimeError(f"{out}: chunks do not cover runs 0..{study.n_runs - 1} exactly once; rerun the sweep")
-    table = table.replace_schema_metadata({_META_HASH: study.hash.encode()})
-    path = out / "runs.parquet"
-    _write_parquet(table, path)
-    return path
+    def _read_manifest(self) -> dict[str, _Entry]:
+        entries: dict[str, _Entry] = {}
+        if not self.manifest.exists():
+            return entries
+        bad = 0
+        with open(self.manifest, "rb") as f:
+            raw = f.read()
+        lines = raw.split(b"\n")
+        torn_tail = lines[-1] != b""  # the last append did not finish (a kill or a power cut)
+        for i, line in enumerate(lines):
+            if not line:
+                continue
+            e = _parse_line(line.decode("utf-8", "replace"), self.study.hash)
+            if e is None:
+                bad += not (torn_tail and i == len(lines) - 1)
+                continue
+            entries[e.file] = e  # the last entry of a file is the one written last
+            self._owned.add(e.file)
+        if bad:
+            _warn(f"{self.manifest}: {bad} unreadable line(s) skipped; their chunks are recomputed")
+        return entries
+
+    def _verify(self, e: _Entry) -> bool:
+        path = self.chunks / e.file
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            return False  # killed before the rename: nothing to warn about
+        except OSError as err:
+            _warn(f"{path}: cannot be read ({err.strerror or err}); recomputing runs {e.start}..{e.stop - 1}")
+            return False
+        if len(data) != e.size or _sha256(data) != e.sha256:
+            _warn(
+                f"{path}: content does not match its checksum in {MANIFEST} (corrupted); recomputing runs "
+                f"{e.start}..{e.stop - 1}"
+            )
+            path.unlink(missing_ok=True)  # ours (the manifest names it), and wrong
+            return False
+        return True
+
+    def plan(self, chunk_size: int) -> tuple[list[tuple[int, int]], int]:
+        """Chunks still to run (gaps split at multiples of ``chunk_size``) and the runs already done."""
+        entries = self._read_manifest()
+        for name in self._owned:
+            (self.chunks / _tmp_name(name)).unlink(missing_ok=True)  # left by a killed process
+        self.done = {}
+        taken: list[tuple[int, int]] = []
+        for e in sorted(entries.values(), key=lambda e: (e.start, e.stop)):
+            if e.stop > self.study.n_runs or any(e.start < b and a < e.stop for a, b in taken):
+                (self.chunks / e.file).unlink(missing_ok=True)  # ours, but not part of this plan
+                continue
+            if self._verify(e):
+                self.done[(e.start, e.stop)] = e
+                taken.append((e.start, e.stop))
+        foreign = sorted(
+            p.name
+            for p in self.chunks.iterdir()
+            if p.name != MANIFEST and p.name not in self._owned and p.name not in {_tmp_name(n) for n in self._owned}
+        )
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+            _warn(f"{self.chunks}: {len(foreign)} file(s) not written by this sweep kept and not used ({shown})")
+        todo = []
+        cur = 0
+        for a, b in [*sorted(taken), (self.study.n_runs, self.study.n_runs)]:
+            while cur < a:
+                nxt = min(a, (cur // chunk_size + 1) * chunk_size)
+                todo.append((cur, nxt))
+                cur = nxt
+            cur = max(cur, b)
+        return todo, sum(b - a for a, b in taken)
+
+    # -- writing -----------------------------------------------------------------------------------
+
+    def write_chunk(self, start: int, stop: int, cols: dict[str, Any]) -> Path:
+        """Record the checksum of runs ``start .. stop-1`` in the manifest, then write the chunk file."""
+        name = _chunk_name(start, stop)
+        path, tmp = self.chunks / name, self.chunks / _tmp_name(name)
+        if name not in self._owned:
+            for p in (path, tmp):
+                if p.exists():
+                    raise StoreError(
+                        p,
+                        f"was not written by this sweep (not in {MANIFEST}) and the sweep needs its name; move it "
+                        "away and rerun",
+                    )
+        data = _parquet_bytes(_table(self.study, cols))
+        e = _Entry(name, start, stop, len(data), _sha256(data))
+        if self._mf is None:
+            torn = self.manifest.exists() and self.manifest.stat().st_size > 0 and not _ends_with_newline(self.manifest)
+            self._mf = open(self.manifest, "a", encoding="utf-8")  # noqa: SIM115 - kept open while writing
+            if torn:
+                self._mf.write("\n")  # end a line torn by a kill, so that the next entry stands on its own
+        self._mf.write(e.line(self.study.hash))
+        self._mf.flush()
+        os.fsync(self._mf.fileno())
+        self._owned.add(name)
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+        self.done[(start, stop)] = e
+        return path
+
+    def assemble(self) -> Path:
+        """Concatenate the verified chunks in run-id order into ``runs.parquet`` (atomically)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        tables = []
+        for _, e in sorted(self.done.items()):
+            path = self.chunks / e.file
+            try:
+                data = path.read_bytes()
+            except OSError as err:
+                raise StoreError(path, f"cannot be read ({err.strerror or err}); rerun the sweep") from None
+            if len(data) != e.size or _sha256(data) != e.sha256:
+                raise StoreError(path, "changed while the sweep ran (checksum mismatch); rerun the sweep")
+            tables.append(pq.read_table(pa.BufferReader(data)))
+        table = pa.concat_tables(tables) if tables else _table(self.study, {n: [] for n, _ in columns_of(self.study)})
+        rid = table.column("run_id").to_numpy()
+        if not np.array_equal(rid, np.arange(self.study.n_runs)):
+            raise StoreError(
+                self.chunks, f"the chunks do not cover runs 0..{self.study.n_runs - 1} exactly once; rerun the sweep"
+            )
+        table = table.replace_schema_metadata({_META_HASH: self.study.hash.encode()})
+        path = self.out / "runs.parquet"
+        _write_atomic(path, _parquet_bytes(table))
+        return path
+
+    def n_chunk_files(self) -> int:
+        """Chunk files the sweep has written and verified (for messages)."""
+        return len(self.done)

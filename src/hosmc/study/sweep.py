@@ -18,7 +18,7 @@ from ..scenario import (
 )
 from .executors import _run_dask, _run_local
 from .spec import Study
-from .store import _assemble, _check_out, _chunk_name, _plan, _table, _write_parquet
+from .store import ChunkStore
 from .summary import _plots, summarize
 
 
@@ -52,6 +52,7 @@ def run_sweep(
     progress: bool = True,
     plots: bool = True,
     on_chunk: Callable[[int, int], None] | None = None,
+    force: bool = False,
 ) -> SweepResult:
     """Run (or resume) a study and write its results (see the module docstring for the layout).
 
@@ -60,7 +61,8 @@ def run_sweep(
     study : Study
         From :func:`load_study`.
     out : path
-        Output directory; a rerun into it computes only the chunks that are missing.
+        Output directory; a rerun into it computes only the chunks that are missing (or fail their
+        checksum). It is locked while the sweep runs: a second sweep into it fails at once.
     backend : {"local", "dask"}
         ``local``: chunks one after another in this process, each a multi-threaded batch. ``dask``: chunks
         as tasks on a dask.distributed cluster (a LocalCluster of ``workers`` single-threaded processes
@@ -80,10 +82,19 @@ def run_sweep(
         Write the plots.
     on_chunk : callable, optional
         Called as ``on_chunk(start, stop)`` after each chunk file is written (monitoring, tests).
+    force : bool
+        Write into ``out`` even though it holds files and no ``study.json`` (it is not a study): the
+        sweep's own output files are replaced, every other file is kept.
 
     Returns
     -------
     SweepResult
+
+    Raises
+    ------
+    hosmc.study.StoreError
+        ``out`` is locked by another sweep, is not a study (without ``force``), holds another study, or a
+        file in it cannot be recovered (the message names the file).
     """
     t0 = time.perf_counter()
     if backend not in ("local", "dask"):
@@ -100,28 +111,27 @@ def run_sweep(
     if isinstance(cs, bool) or not isinstance(cs, int) or cs < 1:
         raise ScenarioError("--chunk-size", "chunk_size", "must be an integer >= 1", cs)
     outp = Path(out)
-    _check_out(study, outp, cs)
-    chunk_dir = outp / "chunks"
-    todo, done = _plan(study, chunk_dir, cs)
-    bar = _progress(study, done, progress)
-    try:
-        if todo:
+    with ChunkStore(study, outp, cs, force=force) as store:
+        todo, done = store.plan(cs)
+        bar = _progress(study, done, progress)
+        try:
+            if todo:
 
-            def finished(a: int, b: int, cols: dict[str, Any]) -> None:
-                _write_parquet(_table(study, cols), chunk_dir / _chunk_name(a, b))
-                bar.update(b - a)
-                if on_chunk is not None:
-                    on_chunk(a, b)
+                def finished(a: int, b: int, cols: dict[str, Any]) -> None:
+                    store.write_chunk(a, b, cols)
+                    bar.update(b - a)
+                    if on_chunk is not None:
+                        on_chunk(a, b)
 
-            if backend == "local":
-                _run_local(study, todo, max_workers() if workers is None else workers, specialize, finished)
-            else:
-                _run_dask(study, todo, scheduler, workers, specialize, finished)
-    finally:
-        bar.close()
-    runs = _assemble(study, outp, chunk_dir)
-    summary_csv, summary_md = summarize(study, runs, outp)
-    pl = _plots(study, runs, outp) if plots else []
+                if backend == "local":
+                    _run_local(study, todo, max_workers() if workers is None else workers, specialize, finished)
+                else:
+                    _run_dask(study, todo, scheduler, workers, specialize, finished)
+        finally:
+            bar.close()
+        runs = store.assemble()
+        summary_csv, summary_md = summarize(study, runs, outp)
+        pl = _plots(study, runs, outp) if plots else []
     wall = time.perf_counter() - t0
     return SweepResult(outp, runs, summary_csv, summary_md, study.n_runs, study.n_runs - done, wall, pl)
 
