@@ -44,6 +44,8 @@ STUDY_JSON, LOCK_FILE, MANIFEST = "study.json", "sweep.lock", "manifest.jsonl"
 #: Files the sweep writes directly into the output directory (replaced on every sweep).
 OUTPUTS = (STUDY_JSON, LOCK_FILE, "runs.parquet", "summary.csv", "summary.md", "levels.csv", "chunks", "plots")
 _SHA_RE = re.compile(r"^[0-9a-f]{64}$")
+_NAME_IN_LINE = re.compile(r"chunk-\d{10}-\d{10}\.parquet")
+_RANGE_IN_LINE = re.compile(r'"start":(\d+),"stop":(\d+)')
 
 
 class StoreError(ScenarioError, InputError):
@@ -304,9 +306,14 @@ class ChunkStore:
         for i, line in enumerate(lines):
             if not line:
                 continue
-            e = _parse_line(line.decode("utf-8", "replace"), self.study.hash)
+            text = line.decode("utf-8", "replace")
+            e = _parse_line(text, self.study.hash)
             if e is None:
                 bad += not (torn_tail and i == len(lines) - 1)
+                # a damaged line still says which file the sweep wrote (its name, or its range): that file
+                # is recomputed, and may be replaced, since it is the sweep's own
+                self._owned.update(_NAME_IN_LINE.findall(text))
+                self._owned.update(_chunk_name(int(a), int(b)) for a, b in _RANGE_IN_LINE.findall(text))
                 continue
             entries[e.file] = e  # the last entry of a file is the one written last
             self._owned.add(e.file)
