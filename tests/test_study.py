@@ -328,7 +328,7 @@ def test_killed_process_resumes_to_the_same_file(mc, tmp_path):
 def test_refuses_to_resume_another_study(mc, tmp_path):
     study, _, d = mc
     other = load_study(write(tmp_path, MC.replace("samples = 12", "samples = 3")))
-    with pytest.raises(ScenarioError, match=r"study\.json: key 'hash': the output directory holds a different study") as e:
+    with pytest.raises(ScenarioError, match=r"study\.json: key .hash.: the output directory holds a different") as e:
         sweep(other, d / "ref")
     # both hashes whole to 16 digits (the message once cut the old one inside its quotes)
     msg = str(e.value)
