@@ -59,7 +59,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Run ``hosmc sweep``: validate the study, run or resume it, write the results; return the exit code."""
-    study = load_study(args.study)
+    study = load_study(args.study, progress=not args.quiet)
     out = Path(args.out) if args.out else Path("results") / study.name
     t0 = time.perf_counter()
     try:

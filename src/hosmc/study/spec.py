@@ -29,6 +29,8 @@ from ..scenario import (
     parse_scenario,
     read_toml,
 )
+from ..validation import ParameterError, check_name, short_repr
+from .progress import progress_bar
 
 _STUDY_KEYS = {"name", "description", "base", "controllers", "mode", "samples", "seed", "chunk_size"}
 _TOP_KEYS = {"study", "set", "vary"}
@@ -40,6 +42,14 @@ _DISTS: dict[str, tuple[str, ...]] = {
 }
 _VARY_KEYS = {"key", "label", "values", "linspace", "dist", "low", "high", "mean", "std", "pct"}
 _MODES = ("grid", "monte_carlo")
+#: Largest number of parameter samples (grid points x repeats) of a study; each one is validated first.
+MAX_STUDY_SAMPLES = 10**8
+#: Largest number of values of one grid entry (``values`` or ``linspace``).
+MAX_GRID_VALUES = 10**6
+#: Bounds of ``dist = "integers"``: the ``int64`` column of ``runs.parquet``; draws are exact integers.
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
+#: Integers beyond this magnitude are not exact as floats (2^53), so they cannot join a list of floats.
+_FLOAT_EXACT = 2**53
 
 
 _DEFAULT_CHUNK = 256
@@ -64,8 +74,9 @@ class Vary:
         Grid values (``values`` or ``linspace``); ``None`` for a distribution.
     dist : str or None
         ``"uniform"``, ``"normal"``, ``"relative"`` or ``"integers"``; ``None`` for a grid entry.
-    a, b : float
-        Distribution parameters: (low, high), (mean, std), (pct, nominal value) or (low, high).
+    a, b : float or int
+        Distribution parameters: (low, high), (mean, std), (pct, nominal value) or, exact ints,
+        (low, high) of ``integers``.
     """
 
     index: int
@@ -73,8 +84,8 @@ class Vary:
     label: str
     values: tuple[Any, ...] | None = None
     dist: str | None = None
-    a: float = math.nan
-    b: float = math.nan
+    a: float | int = math.nan
+    b: float | int = math.nan
 
     @property
     def is_grid(self) -> bool:
@@ -89,7 +100,8 @@ class Vary:
             return float(g.normal(self.a, self.b))
         if self.dist == "relative":
             return float(self.b * (1.0 + g.uniform(-self.a / 100.0, self.a / 100.0)))
-        return int(g.integers(int(self.a), int(self.b), endpoint=True))
+        # int64 bounds, exact: the draw never passes through a float
+        return int(g.integers(int(self.a), int(self.b), endpoint=True, dtype=np.int64))
 
     def describe(self) -> dict[str, Any]:
         d: dict[str, Any] = {"key": self.key, "label": self.label}
@@ -222,11 +234,13 @@ def _canonical(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str, allow_nan=True)
 
 
-def _int(src: str, key: str, v: Any, lo: int) -> int:
+def _int(src: str, key: str, v: Any, lo: int, hi: int | None = None) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise ScenarioError(src, key, "expected an integer", v)
     if v < lo:
         raise ScenarioError(src, key, f"must be >= {lo}", v)
+    if hi is not None and v > hi:
+        raise ScenarioError(src, key, f"must be <= {hi}", v)
     return int(v)
 
 
@@ -281,19 +295,41 @@ def _grid_values(src: str, key: str, entry: dict[str, Any]) -> tuple[Any, ...]:
         }
         if len(kinds) != 1 or not kinds <= {"number", "str", "bool"}:
             raise ScenarioError(src, f"{key}.values", "values must be all numbers, all strings or all booleans", vals)
+        if len(vals) > MAX_GRID_VALUES:
+            raise ScenarioError(src, f"{key}.values", f"has {len(vals)} values; at most {MAX_GRID_VALUES}")
         if kinds == {"number"} and any(isinstance(v, float) for v in vals):
+            for v in vals:
+                if isinstance(v, int) and abs(v) > _FLOAT_EXACT:
+                    raise ScenarioError(
+                        src, f"{key}.values", "mixes floats with an integer beyond 2^53 (not exact as a float)", v
+                    )
             vals = [float(v) for v in vals]
         for v in vals:
             if isinstance(v, float) and not math.isfinite(v):
                 raise ScenarioError(src, f"{key}.values", "values must be finite", v)
+        _no_repeats(src, f"{key}.values", vals)
         return tuple(vals)
     ls = entry["linspace"]
     if not isinstance(ls, list) or len(ls) != 3:
         raise ScenarioError(src, f"{key}.linspace", "expected [start, stop, count]", ls)
     a = _finite(src, f"{key}.linspace", ls[0])
     b = _finite(src, f"{key}.linspace", ls[1])
-    n = _int(src, f"{key}.linspace", ls[2], 1)
-    return tuple(float(x) for x in np.linspace(a, b, n))
+    n = _int(src, f"{key}.linspace", ls[2], 1, MAX_GRID_VALUES)
+    vals = [float(x) for x in np.linspace(a, b, n)]
+    if not all(math.isfinite(x) for x in vals):
+        raise ScenarioError(src, f"{key}.linspace", "gives values beyond the float range", ls)
+    _no_repeats(src, f"{key}.linspace", vals)
+    return tuple(vals)
+
+
+def _no_repeats(src: str, key: str, vals: Sequence[Any]) -> None:
+    """A grid level listed twice would run twice and count twice in ``levels.csv``: an error instead."""
+    seen: set[Any] = set()
+    for v in vals:
+        k = (type(v), v)  # True is not 1 here, -0.0 is 0.0
+        if k in seen:
+            raise ScenarioError(src, key, "lists a value twice (each grid level once)", v)
+        seen.add(k)
 
 
 def _vary_entry(src: str, i: int, entry: Any, base_sc: Scenario) -> Vary:
@@ -331,9 +367,9 @@ def _vary_entry(src: str, i: int, entry: Any, base_sc: Scenario) -> Vary:
         if k not in entry:
             raise ScenarioError(src, f"{key}.{k}", f"is required by dist '{dist}'")
     if dist == "integers":
-        a = _int(src, f"{key}.low", entry["low"], 0 if dotted == "scenario.seed" else -(2**62))
-        b = _int(src, f"{key}.high", entry["high"], a)
-        return Vary(i, dotted, label, dist=dist, a=float(a), b=float(b))
+        a = _int(src, f"{key}.low", entry["low"], 0 if dotted == "scenario.seed" else INT64_MIN, INT64_MAX)
+        b = _int(src, f"{key}.high", entry["high"], a, INT64_MAX)
+        return Vary(i, dotted, label, dist=dist, a=a, b=b)
     if dist == "relative":
         pct = _finite(src, f"{key}.pct", entry["pct"])
         if not pct > 0.0:
@@ -353,20 +389,30 @@ def _vary_entry(src: str, i: int, entry: Any, base_sc: Scenario) -> Vary:
     b = _finite(src, f"{key}.{need[1]}", entry[need[1]])
     if dist == "uniform" and not a <= b:
         raise ScenarioError(src, f"{key}.high", f"must be >= low = {a!r}", entry["high"])
+    if dist == "uniform" and not math.isfinite(b - a):
+        raise ScenarioError(src, f"{key}.high", f"high - low must be a finite number (low = {a!r})", entry["high"])
     if dist == "normal" and not b >= 0.0:
         raise ScenarioError(src, f"{key}.std", "must be >= 0", entry["std"])
     return Vary(i, dotted, label, dist=dist, a=a, b=b)
 
 
-def load_study(path: str | os.PathLike[str], *, validate: bool = True) -> Study:
-    """Read and validate a study file (see the module docstring); errors are one-line ScenarioErrors."""
+def load_study(path: str | os.PathLike[str], *, validate: bool = True, progress: bool = False) -> Study:
+    """Read and validate a study file (see the module docstring); errors are one-line ScenarioErrors.
+
+    ``progress`` shows a bar on stderr (on a terminal) while every sample is validated.
+    """
     p = Path(path)
     doc = read_toml(p, "study file")
-    return parse_study(doc, str(path), p.parent, validate=validate)
+    return parse_study(doc, str(path), p.parent, validate=validate, progress=progress)
 
 
 def parse_study(
-    doc: dict[str, Any], source: str, root: str | os.PathLike[str] = ".", *, validate: bool = True
+    doc: dict[str, Any],
+    source: str,
+    root: str | os.PathLike[str] = ".",
+    *,
+    validate: bool = True,
+    progress: bool = False,
 ) -> Study:
     """Validate a study document; ``root`` is the directory ``base`` is relative to.
 
@@ -386,9 +432,10 @@ def parse_study(
     for req in ("name", "base", "mode"):
         if req not in st:
             raise ScenarioError(src, f"study.{req}", "is required")
-    name = _str(src, "study.name", st["name"])
-    if not name or any(c in name for c in "/\\\0"):
-        raise ScenarioError(src, "study.name", "must be a non-empty name without path separators", name)
+    try:
+        name = check_name("study", "name", st["name"])
+    except ParameterError as err:  # the name becomes the output directory results/<name>
+        raise ScenarioError(src, "study.name", f"must {err.problem}", st["name"]) from None
     description = _str(src, "study.description", st.get("description", ""))
     mode = st["mode"]
     if mode not in _MODES:
@@ -413,6 +460,8 @@ def parse_study(
         raise ScenarioError(src, "set", "expected a table (a partial scenario merged over the base)", set_tab)
     if "base" in set_tab:
         raise ScenarioError(src, "set.base", "is not allowed here; use study.base")
+    if isinstance(set_tab.get("scenario"), dict) and "controllers" in set_tab["scenario"]:
+        raise ScenarioError(src, "set.scenario.controllers", "is not allowed here; use study.controllers")
     _merge(document, set_tab)
     document.setdefault("scenario", {})["controllers"] = list(ctrls)
     ctab = document.get("controllers")
@@ -464,6 +513,15 @@ def parse_study(
         for k, val in nominal.items():
             pinned.setdefault(k, val)
     grid_shape = tuple(len(v.values) for v in grid)  # type: ignore[arg-type]
+    n_samples = math.prod(grid_shape) * repeats
+    if n_samples > MAX_STUDY_SAMPLES:
+        raise ScenarioError(
+            src,
+            "study.samples",
+            f"the study has {n_samples} samples ({' x '.join(map(str, grid_shape)) or '1'} grid point(s) x "
+            f"{repeats}); at most {MAX_STUDY_SAMPLES}",
+            repeats,
+        )
     base_str = os.path.relpath(base_path, Path(root).resolve()) if root else str(base_path)
     desc = _describe(name, base_str, ctrls, mode, repeats, seed, document, vary)
     digest = hashlib.sha256(_canonical(desc).encode()).hexdigest()
@@ -484,29 +542,37 @@ def parse_study(
         digest,
     )
     if validate:
-        _validate_samples(study)
+        _validate_samples(study, progress)
     return study
 
 
-def _validate_samples(study: Study) -> None:
+def _validate_samples(study: Study, progress: bool = False) -> None:
     """Parse every sample's scenario; the first one rejected names the vary entry, the sample and the value."""
-    for j in range(study.n_samples):
-        try:
-            study.scenario(j)
-        except ScenarioError as err:
-            vals = study.sample_values(j)
-            hit = next((v for v in study.vary if err.key == v.key or err.key.startswith(v.key + ".")), None)
-            if hit is None:
-                hit = next((v for v in study.vary if v.key.startswith(err.key)), None)
-            if hit is not None:
-                raise ScenarioError(
-                    study.source,
-                    f"vary.{hit.index}",
-                    f"'{hit.key}' = {vals[hit.key]!r} (sample {j}) is rejected by the scenario: {err.problem}",
-                ) from None
+    with progress_bar(study.n_samples, f"{study.name}: validating", "sample", progress) as bar:
+        for j in range(study.n_samples):
+            _validate_sample(study, j)
+            bar.update(1)
+
+
+def _validate_sample(study: Study, j: int) -> None:
+    try:
+        study.scenario(j)
+    except ScenarioError as err:
+        vals = study.sample_values(j)
+        hit = next((v for v in study.vary if err.key == v.key or err.key.startswith(v.key + ".")), None)
+        if hit is None and err.key:
+            hit = next((v for v in study.vary if v.key.startswith(err.key + ".")), None)
+        if hit is not None:
             raise ScenarioError(
-                study.source, "vary", f"sample {j} ({vals}) is rejected by the scenario: {err}"
+                study.source,
+                f"vary.{hit.index}",
+                f"{short_repr(hit.key)} = {short_repr(vals[hit.key])} (sample {j}) is rejected by the scenario: "
+                f"{err.problem}",
             ) from None
+        where = f"key '{err.key}': " if err.key else ""
+        raise ScenarioError(
+            study.source, "vary", f"sample {j} ({short_repr(vals)}) is rejected by the scenario: {where}{err.problem}"
+        ) from None
 
 
 def _value_type(values: Sequence[Any]) -> str:

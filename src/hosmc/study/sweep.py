@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -17,6 +16,7 @@ from ..scenario import (
     ScenarioError,
 )
 from .executors import _run_dask, _run_local
+from .progress import progress_bar
 from .spec import Study
 from .store import ChunkStore
 from .summary import _plots, summarize
@@ -137,15 +137,4 @@ def run_sweep(
 
 
 def _progress(study: Study, done: int, enabled: bool) -> Any:
-    from tqdm import tqdm
-
-    return tqdm(
-        total=study.n_runs,
-        initial=done,
-        unit="run",
-        desc=study.name,
-        disable=None if enabled else True,  # None: shown on a terminal, silent in logs and pipes
-        file=sys.stderr,
-        smoothing=0.1,
-        dynamic_ncols=True,
-    )
+    return progress_bar(study.n_runs, study.name, "run", enabled, initial=done)
