@@ -31,27 +31,34 @@ sample's overrides (:func:`hosmc.scenario.apply_override`), then :func:`hosmc.sc
 the base scenario's values (the study writes them all into ``plant.nominal``), so the variation is a
 model error as in the paper's Eq. (2). Every sample is validated before anything runs.
 
-Output directory::
+Output directory (see :mod:`hosmc.study.store`)::
 
+    sweep.lock            locked while a sweep writes here: a second sweep into it fails at once
     study.json            the resolved study and its hash (a sweep refuses to resume a different study)
-    chunks/*.parquet      one file per finished chunk, written atomically, reused on rerun
+    chunks/*.parquet      one file per finished chunk, written atomically, reused on rerun if intact
+    chunks/manifest.jsonl size and SHA-256 of every chunk file the sweep wrote (verified on resume)
     runs.parquet          one row per run, sorted by run id: run_id, sample, point, repeat, controller,
-                          every varied value, status, status_code, t_fail, every metric
+                          every varied value, status, status_code, t_fail, every metric (MetricSpec.NAMES)
     summary.csv, .md      per controller: stable share, median / 90th percentile / worst IAE, ISE, TV
     levels.csv            grid studies: stable share per controller and grid level
     plots/*.png           metric distributions per controller; stable share against each grid level
 
-An interrupted sweep rerun with the same command computes only the missing chunks; the final
-``runs.parquet`` is byte-identical to that of an uninterrupted run, whatever the backend, the number of
-workers or the chunk size.
+An interrupted sweep rerun with the same command computes only the missing chunks (and any whose bytes
+fail their checksum); the final ``runs.parquet`` is byte-identical to that of an uninterrupted run,
+whatever the backend, the number of workers or the chunk size.
+
+Modules, each importing only those before it: :mod:`~hosmc.study.progress`, :mod:`~hosmc.study.spec`
+(study files, sampling), :mod:`~hosmc.study.store` (the output directory), :mod:`~hosmc.study.executors`
+(local threads, Dask), :mod:`~hosmc.study.summary` (tables, plots), :mod:`~hosmc.study.sweep`
+(:func:`run_sweep`), :mod:`~hosmc.study.command` (``hosmc sweep``).
 """
 
 from __future__ import annotations
 
 from .command import add_sweep_arguments, sweep_command
 from .executors import run_chunk
-from .spec import Study, Vary, load_study, parse_study
-from .store import columns_of
+from .spec import MAX_STUDY_SAMPLES, Study, Vary, load_study, parse_study
+from .store import StoreError, columns_of
 from .summary import SUMMARY_METRICS, level_rows, summarize, summary_rows
 from .sweep import SweepResult, run_sweep
 
@@ -59,6 +66,8 @@ __all__ = [
     "Vary",
     "Study",
     "SweepResult",
+    "StoreError",
+    "MAX_STUDY_SAMPLES",
     "load_study",
     "parse_study",
     "columns_of",
