@@ -3,6 +3,7 @@ directories that are not studies, corrupt study.json, and files the sweep did no
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import textwrap
@@ -250,3 +251,20 @@ def test_corrupt_study_json_is_named_as_corrupt(small, tmp_path, content, proble
     msg = str(err.value)
     assert msg.startswith(str(out / "study.json")) and problem in msg and "\n" not in msg, msg
     assert "different study" not in msg
+
+
+def test_study_json_is_strict_json(small, tmp_path):
+    """A study may hold ``inf`` (no actuator rate limit): study.json writes it as the string "inf", not
+    the bare token ``Infinity`` that strict JSON readers reject."""
+    _, _, path = small
+    p = tmp_path / "inf.toml"
+    p.write_text(path.read_text().replace("[set.scenario]", "[set.actuator]\nrate_max = inf\n\n[set.scenario]"))
+    study = load_study(p)
+    out = tmp_path / "inf"
+    sweep(study, out)
+
+    def reject(token):
+        raise AssertionError(f"bare {token} in study.json")
+
+    rec = json.loads((out / "study.json").read_text(), parse_constant=reject)
+    assert rec["study"]["document"]["actuator"]["rate_max"] == "inf" and rec["hash"] == study.hash

@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import os
 import re
 import sys
@@ -177,7 +178,19 @@ def _study_json(study: Study, chunk_size: int) -> str:
         "chunk_size": chunk_size,
         "study": study.describe(),
     }
-    return json.dumps(d, indent=2, sort_keys=True, default=str, allow_nan=False) + "\n"
+    return json.dumps(_strict_json(d), indent=2, sort_keys=True, default=str, allow_nan=False) + "\n"
+
+
+def _strict_json(obj: Any) -> Any:
+    """``obj`` with non-finite floats (a TOML ``inf``, e.g. no actuator limit) as the strings "inf", "-inf",
+    "nan": strict JSON has no such numbers."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    if isinstance(obj, dict):
+        return {k: _strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_strict_json(v) for v in obj]
+    return obj
 
 
 def _recorded_hash(sj: Path) -> str:
