@@ -104,14 +104,16 @@ def test_integers_beyond_2_53_are_drawn_exactly(tmp_path):
       r"key 'study.samples': the study has 1000000000 samples .* at most 100000000"),
      ("[[vary]]\nkey = 'actuator.loe'\nlinspace = [0.0, 0.5, 100000000]\n", r"key 'vary.0.linspace': must be <= "),
      ("[set.scenario]\ncontrollers = ['atosmc']\n[[vary]]\nkey = 'actuator.loe'\nvalues = [0.1]\n",
-      "key 'set.scenario.controllers': is not allowed here; use study.controllers")],
-    ids=["int64", "float-exact", "uniform-range", "samples", "linspace-count", "set-controllers"],
+      "key 'set.scenario.controllers': is not allowed here; use study.controllers"),
+     ("[[vary]]\nkey = '" + "a." * 3000 + "b'\nvalues = [1.0]\n", r"key 'vary.0.key': expected a dotted scenario key"),
+    ],
+    ids=["int64", "float-exact", "uniform-range", "samples", "linspace-count", "set-controllers", "deep-key"],
 )  # fmt: skip
 def test_out_of_range_study_values(tmp_path, text, match):
     """Bounds a study must keep; each one an immediate one-line error (no hang, no silent override)."""
     head = HEAD.replace('mode = "grid"\n', "") if "mode =" in text else HEAD
     msg = error_of(write(tmp_path, head + text))
-    assert re.search(match, msg), msg
+    assert re.search(match, msg) and len(msg) < 400, msg
 
 
 class _Tty(io.StringIO):

@@ -9,6 +9,7 @@ import hashlib
 import json
 import math
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +43,10 @@ _DISTS: dict[str, tuple[str, ...]] = {
 }
 _VARY_KEYS = {"key", "label", "values", "linspace", "dist", "low", "high", "mean", "std", "pct"}
 _MODES = ("grid", "monte_carlo")
+#: A dotted key has at most this many parts (the deepest scenario key, ``disturbance.rho.sines.0.amplitude``,
+#: has 5); a deeper one would only build a deeper document before the scenario rejects it.
+_MAX_KEY_PARTS = 8
+_KEY_PART = re.compile(r"^[A-Za-z0-9_]+$")
 #: Largest number of parameter samples (grid points x repeats) of a study; each one is validated first.
 MAX_STUDY_SAMPLES = 10**8
 #: Largest number of values of one grid entry (``values`` or ``linspace``).
@@ -234,6 +239,11 @@ def _canonical(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str, allow_nan=True)
 
 
+def _cut(text: str, limit: int = 80) -> str:
+    """A long string from a file cut for an error message (the message must stay one readable line)."""
+    return text if len(text) <= limit else text[: limit - 5] + "[...]"
+
+
 def _int(src: str, key: str, v: Any, lo: int, hi: int | None = None) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise ScenarioError(src, key, "expected an integer", v)
@@ -343,8 +353,14 @@ def _vary_entry(src: str, i: int, entry: Any, base_sc: Scenario) -> Vary:
         raise ScenarioError(src, f"{key}.key", "is required (a dotted scenario key such as 'plant.true.mc')")
     dotted = _str(src, f"{key}.key", entry["key"])
     parts = dotted.split(".")
-    if len(parts) < 2 or not all(parts):
-        raise ScenarioError(src, f"{key}.key", "expected a dotted scenario key such as 'plant.true.mc'", dotted)
+    if not 2 <= len(parts) <= _MAX_KEY_PARTS or not all(_KEY_PART.match(p) for p in parts):
+        raise ScenarioError(
+            src,
+            f"{key}.key",
+            f"expected a dotted scenario key such as 'plant.true.mc' (2 to {_MAX_KEY_PARTS} names of letters, digits "
+            "and '_')",
+            _cut(dotted),
+        )
     if dotted in ("scenario.controllers", "scenario.name") or parts[0] == "base":
         raise ScenarioError(src, f"{key}.key", "cannot be varied (the study sets it)", dotted)
     label = _str(src, f"{key}.label", entry.get("label", dotted))
