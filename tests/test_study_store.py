@@ -77,13 +77,13 @@ def test_flipped_bytes_anywhere_in_a_chunk_are_recomputed(small, tmp_path, capsy
     files = chunk_files(out)
     assert len(files) == study.n_runs == 18
     original = {f.name: f.read_bytes() for f in files}
-    rounds = 8
+    rounds = 17
     total = rounds * len(files)
     for r in range(rounds):
         for i, f in enumerate(files):
             k = r * len(files) + i
             data = bytearray(original[f.name])
-            pos = k * len(data) // total  # 144 positions from the first byte to the last
+            pos = k * len(data) // total  # 306 positions from the first byte to the last
             data[pos] ^= 0xFF if k % 2 else 1 << (k % 8)
             f.write_bytes(bytes(data))
         capsys.readouterr()
