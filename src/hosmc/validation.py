@@ -151,20 +151,20 @@ def check_bool(owner: str, name: str, value: Any) -> bool:
     return value
 
 
-_NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._+-")
+_NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-")
 
 
 def check_name(owner: str, name: str, value: Any) -> str:
     """``value`` if it is a name that is safe as one file or directory name, on every platform.
 
-    A name is a non-empty string of at most :data:`NAME_MAX` ASCII letters, digits, ``.``, ``_``, ``+``
-    and ``-`` that starts with a letter or a digit: no path separator, never ``.`` or ``..``, no hidden
+    A name is a non-empty string of at most :data:`NAME_MAX` ASCII letters, digits, ``.``, ``_`` and
+    ``-`` that starts with a letter or a digit: no path separator, never ``.`` or ``..``, no hidden
     (leading-dot) or option-like (leading-dash) name. Names become output paths (``results/<name>``), so
     anything else could steer a write outside the output tree.
     """
     problem = (
-        f"be a name of at most {NAME_MAX} letters, digits, '.', '_', '+' or '-' starting with a letter or "
-        "digit (no path separators, not '.' or '..')"
+        f"be a name of at most {NAME_MAX} letters, digits, '.', '_' or '-' starting with a letter or digit "
+        "(no path separators, not '.' or '..')"
     )
     if not isinstance(value, str):
         raise ParameterError(owner, name, "be a string (a name)", value)
