@@ -41,7 +41,7 @@ def error_of(path: Path) -> str:
     return msg
 
 
-@pytest.mark.parametrize("name", ["..", ".", "", "../../x", "/abs", "a/b", "a\\\\b", ".hidden", "-rf", "x y"])
+@pytest.mark.parametrize("name", ["..", ".", "", "../../x", "/abs", "a/b", "a\\\\b", ".hidden", "-rf", "x y", "a+b"])
 def test_study_names_are_names(tmp_path, name):
     """``study.name`` becomes results/<name>: '..' once sent summary.csv into the working directory."""
     p = write(
