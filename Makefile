@@ -3,9 +3,11 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: venv test lint reproduce clean
+.PHONY: venv test test-all test-wheel lint docs reproduce clean
 
+# what `make test` and `make reproduce` need: the package editable, the CLI, the adapters, the test tools
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
@@ -14,19 +16,38 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# ruff, then every test not marked slow, the docstring examples (src/hosmc) and the README's examples
 test: $(STAMP)
-	$(VENV)/bin/ruff check src tests examples benchmarks
+	$(VENV)/bin/ruff check src tests examples benchmarks docs
+	$(PY) -m pytest -q -m "not slow"
+
+# everything, the slow tests included (a wheel installed in a fresh venv)
+test-all: $(STAMP)
+	$(VENV)/bin/ruff check src tests examples benchmarks docs
 	$(PY) -m pytest -q
 
+# the wheel check alone: build, install into a fresh venv, run `hosmc list` and `hosmc reproduce` elsewhere
+test-wheel: $(STAMP)
+	$(PY) -m pytest -q -m slow tests/test_package.py
+
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests examples benchmarks
+	$(VENV)/bin/ruff check src tests examples benchmarks docs
+
+$(DOCS_STAMP): pyproject.toml $(STAMP)
+	$(PY) -m pip install --quiet -e ".[docs]"
+	touch $(DOCS_STAMP)
+
+# the HTML API reference from the numpydoc docstrings: docs/_build/html/index.html
+docs: $(DOCS_STAMP)
+	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	@echo "wrote docs/_build/html/index.html"
 
 reproduce: $(STAMP)
 	$(VENV)/bin/hosmc reproduce --out results/paper
 
 .PHONY: bench bench-quick
 
-# Benchmark suite (benchmarks/, issue 5): writes benchmarks/results.json and BENCHMARKS.md.
+# Benchmark suite (benchmarks/): writes benchmarks/results.json and BENCHMARKS.md.
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[bench]"
 	$(PY) -m benchmarks.run
@@ -36,4 +57,4 @@ bench-quick: $(STAMP)
 	$(PY) -m benchmarks.run --quick
 
 clean:
-	rm -rf $(VENV) results build src/*.egg-info
+	rm -rf $(VENV) results build dist docs/_build src/*.egg-info

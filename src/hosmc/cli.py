@@ -333,7 +333,23 @@ def cmd_list(args: argparse.Namespace) -> int:
         except (ScenarioError, ValueError) as err:
             desc = f"INVALID: {_one_line(str(err))}"
         print(f"  {s:<{w}}  {desc}")
+    _list_studies()
     return 0
+
+
+def _list_studies() -> None:
+    """The study files shipped with hosmc (``hosmc sweep``), one line each: path and the study's description."""
+    from . import reproduce as rp
+    from .resources import study_dir
+
+    print("studies:")
+    for f in sorted(study_dir().glob("*.toml")):
+        try:
+            with open(f, "rb") as fh:
+                desc = tomllib.load(fh).get("study", {}).get("description") or "(no description)"
+        except (OSError, tomllib.TOMLDecodeError) as err:
+            desc = f"INVALID: {_one_line(str(err))}"
+        print(f"  {rp.display_path(f)}  {_one_line(desc)}")
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -381,6 +397,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"hosmc: error: {_one_line(str(err))}", file=sys.stderr)
         return EXIT_USAGE
+    except ModuleNotFoundError as err:
+        from ._optional import install_hint
+
+        hint = install_hint(err)
+        if hint is None or debug:
+            raise  # not an optional dependency: a bug or a broken installation, keep the traceback
+        print(f"hosmc: error: {hint} (needed by 'hosmc {_command_of(args) or ''}')", file=sys.stderr)
+        return 1
     except BrokenPipeError:
         # the reader went away (``hosmc list | head``): stop quietly, as a tool killed by SIGPIPE would
         try:

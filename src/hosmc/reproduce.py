@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from . import metrics as hm
+from . import resources
 from .controllers import REGISTRY as CONTROLLERS
 from .results import SimResult, atomic_write_text, versions
 from .scenario import Scenario, ScenarioError, apply_override, load_document, parse_scenario
@@ -197,8 +198,8 @@ def _pct(v: float) -> str:
 def find_scenario_dir(explicit: str | os.PathLike[str] | None = None) -> Path:
     """The directory holding ``setpoint.toml`` and ``path_following.toml``.
 
-    Order: ``explicit``; ``$HOSMC_SCENARIOS``; ``./scenarios``; the repository's ``scenarios/`` next to
-    this source tree (an editable install). Raises ValueError naming the places it looked.
+    Order: ``explicit``; ``$HOSMC_SCENARIOS``; ``./scenarios``; the scenarios shipped in the package
+    (:func:`hosmc.resources.scenario_dir`). Raises ValueError naming the places it looked.
     """
     cands: list[Path] = []
     if explicit is not None:
@@ -206,7 +207,7 @@ def find_scenario_dir(explicit: str | os.PathLike[str] | None = None) -> Path:
     elif os.environ.get("HOSMC_SCENARIOS"):
         cands.append(Path(os.environ["HOSMC_SCENARIOS"]))
     else:
-        cands += [Path.cwd() / "scenarios", Path(__file__).resolve().parents[2] / "scenarios"]
+        cands += [Path.cwd() / "scenarios", resources.scenario_dir()]
     for c in cands:
         if all((c / b.file).is_file() for b in BASE_SCENARIOS):
             return c
@@ -1755,7 +1756,7 @@ def _report_copy_target(report_copy: Any, out: Path, sdir: Path, horizon: float 
     if report_copy is None or report_copy is False:
         return None
     if report_copy is True:
-        root = sdir.resolve().parent
+        root = sdir.absolute().parent  # not resolve(): ./scenarios links into src/hosmc/data
         if horizon is not None or not (root / "pyproject.toml").is_file():
             return None
         # only the default output makes the committed copy: its links point into results/paper

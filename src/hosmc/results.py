@@ -31,20 +31,25 @@ STATUS_NAMES = ("ok", "diverged", "left_valid_region")
 
 
 def versions() -> dict[str, str]:
-    """Versions of hosmc, Python and the numerical packages (for metadata)."""
-    import matplotlib
-    import numba
-    import scipy
+    """Versions of hosmc, Python and the numerical packages (for metadata); ``"not installed"`` for an
+    optional one that is absent (the core needs numpy and numba only)."""
+    from importlib import metadata
 
     from . import __version__
+
+    def dist(name: str) -> str:
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return "not installed"
 
     return {
         "hosmc": __version__,
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "numba": numba.__version__,
-        "matplotlib": matplotlib.__version__,
+        "scipy": dist("scipy"),
+        "numba": dist("numba"),
+        "matplotlib": dist("matplotlib"),
     }
 
 
