@@ -2,7 +2,8 @@
 installed in a fresh environment runs the command line from any directory.
 
 The wheel test builds and installs the package (about a minute or two) and is marked ``slow``: ``make test``
-skips it, ``make test-wheel`` / ``make test-all`` (and CI) run it.
+skips it, ``make test-wheel`` / ``make test-all`` (and CI) run it. It runs the whole reproduction (about 1.5
+min on 2 cores, most of it installing and compiling).
 """
 
 from __future__ import annotations
@@ -162,7 +163,7 @@ def _sh(cmd: list[str], cwd: Path, timeout: float = 600) -> subprocess.Completed
 
 
 @pytest.mark.slow
-def test_wheel_in_a_fresh_venv_lists_and_reproduces(tmp_path: Path) -> None:
+def test_wheel_in_a_fresh_venv_lists_and_reproduces_from_elsewhere(tmp_path: Path) -> None:
     dist, venv, elsewhere = tmp_path / "dist", tmp_path / "venv", tmp_path / "elsewhere"
     elsewhere.mkdir()
     _sh([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(dist), str(ROOT)], cwd=tmp_path)
@@ -185,7 +186,11 @@ def test_wheel_in_a_fresh_venv_lists_and_reproduces(tmp_path: Path) -> None:
     assert "INVALID" not in listing
 
     out = elsewhere / "X"
-    proc = _sh([str(hosmc_exe), "reproduce", "--out", str(out), "--horizon", "1", "--no-variants", "-q"], cwd=elsewhere)
+    proc = _sh([str(hosmc_exe), "reproduce", "--out", str(out), "-q"], cwd=elsewhere)
     assert "wrote" in proc.stdout
     assert (out / "REPORT.md").is_file() and (out / "fig02_angle_setpoint.png").is_file()
+    # every shipped variant ran: one row per variant (and controller) in the sensitivity table
+    sensitivity = (out / "sensitivity.csv").read_text()
+    for v in sorted((resources.scenario_dir() / "variants").glob("*.toml")):
+        assert v.stem in sensitivity, f"variant {v.stem} missing from sensitivity.csv"
     assert sorted(p.name for p in elsewhere.iterdir()) == ["X"]  # nothing written beside the output directory
