@@ -343,13 +343,16 @@ def _list_studies() -> None:
     from .resources import study_dir
 
     print("studies:")
-    for f in sorted(study_dir().glob("*.toml")):
+    files = sorted(study_dir().glob("*.toml"))
+    w = max((len(rp.display_path(f)) for f in files), default=0)
+    for f in files:
         try:
             with open(f, "rb") as fh:
-                desc = tomllib.load(fh).get("study", {}).get("description") or "(no description)"
+                table = tomllib.load(fh).get("study")
+            desc = str(table.get("description") or "(no description)") if isinstance(table, dict) else "(no [study])"
         except (OSError, tomllib.TOMLDecodeError) as err:
             desc = f"INVALID: {_one_line(str(err))}"
-        print(f"  {rp.display_path(f)}  {_one_line(desc)}")
+        print(f"  {rp.display_path(f):<{w}}  {_one_line(desc)}")
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
