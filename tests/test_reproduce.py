@@ -5,20 +5,39 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hosmc import cli
-from hosmc import reproduce as rp
+from hosmc.metrics import MetricSpec
+from hosmc.paper import claims as pc
+from hosmc.paper import data as pd
+from hosmc.paper import fmt, regen, tables
+from hosmc.paper.pipeline import reproduce
+from hosmc.paper.runs import Run, ranking, run_scenario
+from hosmc.scenario_io import load
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"
+VARIANTS = sorted((ROOT / "scenarios" / "variants").glob("*.toml"))
 
 #: Tolerance of the regression tables (stated in tests/data/README.md).
 RTOL = 1e-6
 ATOL = 1e-12
+
+
+def _strict_json(path: Path) -> object:
+    """Parse JSON refusing the non-standard tokens NaN, Infinity and -Infinity."""
+
+    def bad(token: str) -> None:
+        raise AssertionError(f"{path.name}: bare {token} token")
+
+    return json.loads(path.read_text(), parse_constant=bad)
 
 
 # -- end to end -----------------------------------------------------------------------------------
@@ -27,16 +46,12 @@ ATOL = 1e-12
 @pytest.fixture(scope="module")
 def short_repro(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("repro") / "paper"
-    root_report = ROOT / "REPRODUCTION.md"
-    before = root_report.stat().st_mtime_ns if root_report.exists() else None
     assert cli.main(["reproduce", "--out", str(out), "--horizon", "1", "-q"]) == 0
-    after = root_report.stat().st_mtime_ns if root_report.exists() else None
-    assert before == after, "a shortened run must not overwrite REPRODUCTION.md"
     return out
 
 
 def test_pipeline_writes_every_file(short_repro: Path) -> None:
-    expected = [f"{f.stem}.{ext}" for f in rp.FIGURES for ext in ("png", "pdf")]
+    expected = [f"{f.stem}.{ext}" for f in pd.FIGURES for ext in ("png", "pdf")]
     expected += ["table1_setpoint.csv", "table1_setpoint.md", "table2_path_following.csv",
                  "table2_path_following.md", "sensitivity.csv", "sensitivity.md", "claims.json", "metrics.json",
                  "REPORT.md"]  # fmt: skip
@@ -46,27 +61,61 @@ def test_pipeline_writes_every_file(short_repro: Path) -> None:
     missing = [f for f in expected if not (short_repro / f).is_file() or (short_repro / f).stat().st_size == 0]
     assert not missing
     # the paper's numbering: Figs. 2 to 13, each once
-    assert [f.number for f in rp.FIGURES] == list(range(2, 14))
-    assert {p.name for p in short_repro.glob("fig*.png")} == {f"{f.stem}.png" for f in rp.FIGURES}
+    assert [f.number for f in pd.FIGURES] == list(range(2, 14))
+    assert {p.name for p in short_repro.glob("fig*.png")} == {f"{f.stem}.png" for f in pd.FIGURES}
+
+
+def test_writes_nothing_outside_out(tmp_path: Path) -> None:
+    """At the default settings (full horizon, out = <repo>/results/paper) only ``out`` is written.
+
+    The scenario directory sits in a copy of a repository (it has a pyproject.toml), the layout in which
+    the reproduction used to write REPRODUCTION.md and docs/reproduction/ next to it.
+    """
+    repo = tmp_path / "repo"
+    (repo / "scenarios").mkdir(parents=True)
+    (repo / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text())
+    for f in ("setpoint.toml", "path_following.toml"):
+        (repo / "scenarios" / f).write_text((ROOT / "scenarios" / f).read_text())
+    before = {p for p in repo.rglob("*")}
+    out = repo / "results" / "paper"
+    res = reproduce(out, scenario_dir=repo / "scenarios", formats=("png",), variants=False, traces=False,
+                    progress=False)  # fmt: skip
+    new = {p for p in repo.rglob("*")} - before
+    inside = {out, *out.parents}
+    outside = sorted(str(p.relative_to(repo)) for p in new if out not in p.parents and p not in inside)
+    assert not outside
+    assert all(out in p.parents for p in res.files)
 
 
 def test_report_covers_every_claim_figure_and_variant(short_repro: Path) -> None:
     report = (short_repro / "REPORT.md").read_text()
     assert report.splitlines()[2].startswith("> **Not the paper's experiment:**")
-    claims = json.loads((short_repro / "claims.json").read_text())
+    claims = _strict_json(short_repro / "claims.json")
     assert [c["key"] for c in claims] == ["table1", "table2", "chattering", "robustness", "gains", "stability",
                                           "tracking"]  # fmt: skip
     for c in claims:
-        assert c["verdict"] in ("supported", "partly", "not supported")
+        assert c["verdict"] in pc.VERDICTS
         assert f"{c['title']}: **{c['verdict']}**" in report
-    for f in rp.FIGURES:
+    for f in pd.FIGURES:
         assert f"]({f.stem}.png)" in report
-    for v in sorted((ROOT / "scenarios" / "variants").glob("*.toml")):
+    for v in VARIANTS:
         assert f"`{v.stem}`" in report, v.stem
     # baselines carry their reconstruction marks, and the paper's values are shown as "paper"
     assert "APID-SOSMC†" in report and "ATOSMC‡" in report and "**paper** IAE" in report
-    for spec_item in range(1, 29):
-        assert f"\n| {spec_item} | " in report, f"SPEC 5 #{spec_item} missing from the assumptions"
+    for item in range(1, 29):
+        assert f"\n| {item} | " in report, f"reconstruction §5 #{item} missing from the assumptions"
+
+
+def test_report_cites_the_paper_and_stands_alone(short_repro: Path) -> None:
+    report = (short_repro / "REPORT.md").read_text()
+    assert "10.32604/cmc.2022.025247" in report.splitlines()[0]
+    assert "https://doi.org/10.32604/cmc.2022.025247" in report
+    for word in ("SPEC", "../shared", "DESIGN.md", "PEERS.md", "this machine"):
+        assert word not in report, word
+    assert re.search(r"\bissue\s*#?\d", report, re.IGNORECASE) is None
+    assert "reconstruction §2.1.7" in report and "docs/reconstruction.md" in report
+    history = report[report.index("\n## History\n") :]
+    assert len(re.findall(r"^\d+\. ", history, re.MULTILINE)) == len(pd.HISTORY)
 
 
 def test_report_numbers_are_the_tables_numbers(short_repro: Path) -> None:
@@ -76,10 +125,11 @@ def test_report_numbers_are_the_tables_numbers(short_repro: Path) -> None:
         with (short_repro / f"{stem}.csv").open() as f:
             rows = list(csv.DictReader(f))
         for row in rows:
-            label = rp.label(row["controller"])
+            label = fmt.label(row["controller"])
             (line,) = [x for x in report.splitlines() if x.startswith(f"| {label} | ") and stem in _section(report, x)]
             cells = [c.strip() for c in line.strip("|").split("|")]
-            for col, idx in (("IAE", 2), ("ITAE", 3), ("ISE", 4), ("IAE_sum", 5), ("paper_IAE", 8)):
+            cols = {"IAE": 2, "ITAE": 3, "ISE": 4, "IAE_sum": 5, "paper_IAE": 8, "u_max": 14, "u_applied_max": 15}
+            for col, idx in cols.items():
                 digits = 6 if col.startswith("paper") else 4
                 assert cells[idx] == f"{float(row[col]):.{digits}g}", (stem, label, col)
 
@@ -90,46 +140,106 @@ def _section(report: str, line: str) -> str:
     return "table1_setpoint" if head.rfind("**Table 1") > head.rfind("**Table 2") else "table2_path_following"
 
 
+def test_max_u_covers_the_whole_run_commanded_and_applied(short_repro: Path) -> None:
+    """max |u| of Tables 1-2 is over the whole run (it was over the chattering window), commanded and applied."""
+    for key, stem in (("setpoint", "table1_setpoint"), ("path_following", "table2_path_following")):
+        with (short_repro / f"{stem}.csv").open() as f:
+            rows = {r["controller"]: r for r in csv.DictReader(f)}
+        for n, row in rows.items():
+            trace = np.genfromtxt(short_repro / "runs" / key / f"{n}.csv", delimiter=",", names=True)
+            assert float(row["u_max"]) == np.max(np.abs(trace["u"])), (key, n)
+            assert float(row["u_applied_max"]) == np.max(np.abs(trace["u_applied"])), (key, n)
+    # the largest control of the setpoint runs is at t = 0, outside the chattering window
+    sc = load(ROOT / "scenarios" / "setpoint.toml", horizon=1.0)
+    assert sc.metrics.chattering_window[0] > 0.0
+
+
+def test_every_metric_header_says_what_and_where(short_repro: Path) -> None:
+    """Each metric column names its signal and its span (whole run or a window), as METRIC_INFO says."""
+    md = (short_repro / "table1_setpoint.md").read_text()
+    header = [c.strip() for c in re.split(r"(?<!\\)\|", md.splitlines()[2].strip("|"))]
+    sc = load(ROOT / "scenarios" / "setpoint.toml", horizon=1.0)
+    for m in tables.TABLE_METRICS:
+        h = fmt.metric_header(m, sc).replace("|", "\\|")
+        assert h in header, m
+    by_name = dict(zip(tables.TABLE_METRICS, [fmt.metric_header(m, sc) for m in tables.TABLE_METRICS], strict=True))
+    assert by_name["u_max"].endswith("(commanded u, whole run)")
+    assert by_name["u_applied_max"].endswith("(applied u, whole run)")
+    assert by_name["TV"].endswith("(commanded u, t ∈ [0.5, 1] s)")
+    assert "over the whole run" in md and "t ∈ [0.5, 1] s" in md
+
+
+def test_json_files_have_no_nan_tokens_and_claims_no_markdown(short_repro: Path) -> None:
+    runs = _strict_json(short_repro / "metrics.json")
+    assert any(r["metrics"]["peak_after_event"] is None or r["t_fail"] is None for r in runs)  # NaN/None -> null
+    claims = _strict_json(short_repro / "claims.json")
+
+    def strings(v: object) -> list[str]:
+        if isinstance(v, str):
+            return [v]
+        if isinstance(v, dict):
+            return [s for x in v.values() for s in strings(x)] + [k for k in v if isinstance(k, str)]
+        if isinstance(v, list):
+            return [s for x in v for s in strings(x)]
+        return []
+
+    for c in claims:
+        for s in strings(c):
+            assert "\\|" not in s and "**" not in s and "\n" not in s, (c["key"], s)
+        assert set(c) >= {"key", "title", "paper", "verdict", "rule", "thresholds", "numbers"}
+
+
 def test_metrics_json_has_every_run(short_repro: Path) -> None:
-    runs = json.loads((short_repro / "metrics.json").read_text())
-    n_var = len(list((ROOT / "scenarios" / "variants").glob("*.toml")))
-    assert len(runs) == 3 * (2 + 2 + n_var)  # base, base without pulses, variants
+    runs = _strict_json(short_repro / "metrics.json")
+    assert len(runs) == 3 * (2 + 2 + len(VARIANTS))  # base, base without pulses, variants
     assert {r["status"] for r in runs} <= {"ok", "diverged", "left_valid_region"}
 
 
+def test_makefile_copy_keeps_the_figure_links(short_repro: Path, tmp_path: Path) -> None:
+    """``make publish-report`` (the second half of ``make reproduce``) copies the report with working links."""
+    if shutil.which("make") is None:
+        pytest.skip("make is not installed")
+    subprocess.run(["make", "-s", "-C", str(tmp_path), "-f", str(ROOT / "Makefile"), "publish-report",
+                    f"PAPER_OUT={short_repro}"], check=True, capture_output=True)  # fmt: skip
+    copy = (tmp_path / "REPRODUCTION.md").read_text()
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", copy)
+    assert len(links) == len(pd.FIGURES)
+    for link in links:
+        assert link.startswith("docs/reproduction/") and (tmp_path / link).is_file(), link
+    assert re.sub(r"\]\(docs/reproduction/(fig)", r"](\1", copy) == (short_repro / "REPORT.md").read_text()
+
+
 def test_sensitivity_table_reports_failed_runs(tmp_path: Path) -> None:
-    # at the full horizon the literal singular term fails on path following (SPEC 2.1.5); it must be shown
+    # at the full horizon the literal singular term fails on path following (reconstruction §2.1.5)
     sdir = tmp_path / "scen"
     (sdir / "variants").mkdir(parents=True)
     for f in ("setpoint.toml", "path_following.toml"):
         (sdir / f).write_text((ROOT / "scenarios" / f).read_text())
     (sdir / "variants" / "path_singular_paper.toml").write_text(
         (ROOT / "scenarios" / "variants" / "path_singular_paper.toml").read_text())
-    res = rp.reproduce(tmp_path / "out", scenario_dir=sdir, formats=("png",), traces=False, progress=False,
-                       report_copy=False)  # fmt: skip
+    reproduce(tmp_path / "out", scenario_dir=sdir, formats=("png",), traces=False, progress=False)
     rows = list(csv.DictReader((tmp_path / "out" / "sensitivity.csv").open()))
     (row,) = [r for r in rows if r["variant"] == "path_singular_paper"]
     assert row["status_apid_tosmc"] == "left_valid_region"
     assert 5.0 < float(row["t_fail_apid_tosmc"]) < 10.0
     assert row["rank_IAE"].endswith("apid_tosmc")  # a failed run ranks last
     assert "APID-TOSMC (failed)" in (tmp_path / "out" / "sensitivity.md").read_text()
-    assert res.report_copy is None
 
 
 # -- regression -----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("bs", rp.BASE_SCENARIOS, ids=lambda b: b.key)
-def test_tables_match_regression_data(bs: rp.BaseScenario) -> None:
+@pytest.mark.parametrize("bs", pd.BASE_SCENARIOS, ids=lambda b: b.key)
+def test_tables_match_regression_data(bs: pd.BaseScenario) -> None:
     """Tables 1 and 2 at the default settings vs tests/data (regenerate: see tests/data/README.md)."""
-    runs = rp.run_scenario(rp.load(ROOT / "scenarios" / bs.file), keep=False)
-    got = rp.table_rows(bs.key, runs)
+    runs = run_scenario(load(ROOT / "scenarios" / bs.file), keep=False)
+    got = tables.table_rows(bs.key, runs)
     with (DATA / f"{bs.table_stem}.csv").open() as f:
         ref = list(csv.DictReader(f))
-    assert list(ref[0]) == list(rp.TABLE_COLUMNS)
+    assert list(ref[0]) == list(tables.TABLE_COLUMNS)
     assert [r["controller"] for r in ref] == [r["controller"] for r in got]
     for g, r in zip(got, ref, strict=True):
-        for col in rp.TABLE_COLUMNS:
+        for col in tables.TABLE_COLUMNS:
             if isinstance(g[col], float):
                 want = float(r[col])
                 if math.isnan(want):
@@ -141,101 +251,81 @@ def test_tables_match_regression_data(bs: rp.BaseScenario) -> None:
 
 
 def test_paper_values_are_the_papers_tables() -> None:
-    # SPEC 4.2 (EXACT): the only hand-typed numbers of the report
-    t1, t2 = rp.PAPER_TABLES["setpoint"], rp.PAPER_TABLES["path_following"]
+    # reconstruction §4.2 (EXACT): the only hand-typed numbers of the report
+    t1, t2 = pd.PAPER_TABLES["setpoint"], pd.PAPER_TABLES["path_following"]
     assert t1["apid_tosmc"] == {"IAE": 15.1146, "ITAE": 20.6926, "ISE": 1.1023}
     assert t2["apid_sosmc"] == {"IAE": 24.0608, "ITAE": 128.4390, "ISE": 0.1741}
-    for key, table in rp.PAPER_TABLES.items():
-        with (DATA / f"{dict((b.key, b.table_stem) for b in rp.BASE_SCENARIOS)[key]}.csv").open() as f:
+    for key, table in pd.PAPER_TABLES.items():
+        with (DATA / f"{pd.base_scenario(key).table_stem}.csv").open() as f:
             for row in csv.DictReader(f):
                 for m in ("IAE", "ITAE", "ISE"):
                     assert float(row[f"paper_{m}"]) == table[row["controller"]][m]
 
 
+def test_regen_writes_the_tables_and_refuses_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    assert regen.main(["--bogus"]) == 2
+    assert regen.main([str(tmp_path / "a"), str(tmp_path / "b")]) == 2
+    assert regen.main([str(tmp_path)]) == 0
+    for bs in pd.BASE_SCENARIOS:
+        with (tmp_path / f"{bs.table_stem}.csv").open() as f:
+            assert next(csv.reader(f)) == list(tables.TABLE_COLUMNS)
+    assert regen.main([str(tmp_path)]) == 0  # idempotent into an existing directory
+    capsys.readouterr()
+
+
 # -- decision rules on synthetic numbers ----------------------------------------------------------
 
 
-def _runs(values: dict[str, dict[str, float]], status: dict[str, str] | None = None) -> dict[str, rp.Run]:
+def _runs(values: dict[str, dict[str, float]], status: dict[str, str] | None = None) -> dict[str, Run]:
     out = {}
     for n, v in values.items():
-        m = dict.fromkeys(("IAE", "ITAE", "ISE", "IAE_sum", "ITAE_sum", "ISE_sum", "TV", "hf_share"), math.nan)
+        m = dict.fromkeys(MetricSpec.NAMES, math.nan) | dict.fromkeys(("u_applied_max", "TV_applied"), math.nan)
         m.update(v)
         st = (status or {}).get(n, "ok")
-        out[n] = rp.Run("setpoint", n, st, None if st == "ok" else 1.0, m)
+        out[n] = Run("setpoint", n, st, None if st == "ok" else 1.0, m)
     return out
 
 
 def _paper_like(scale: float) -> dict[str, dict[str, float]]:
-    p = rp.PAPER_TABLES["setpoint"]
+    p = pd.PAPER_TABLES["setpoint"]
     return {n: {k: scale * v for k, v in p[n].items()} | {f"{k}_sum": v for k, v in p[n].items()} for n in p}
 
 
 def test_ranking_rule() -> None:
-    bs = rp.BASE_SCENARIOS[0]
-    assert rp.claim_ranking(bs, _runs(_paper_like(0.01))).verdict == "supported"
+    bs = pd.BASE_SCENARIOS[0]
+    assert pc.claim_ranking(bs, _runs(_paper_like(0.01))).verdict == "supported"
     v = _paper_like(0.01)
     v["apid_sosmc"]["IAE"] = 0.0  # APID-SOSMC best on one metric: the order differs, APID-TOSMC still first elsewhere
-    assert rp.claim_ranking(bs, _runs(v)).verdict == "partly"
+    assert pc.claim_ranking(bs, _runs(v)).verdict == "partly"
     worst = {n: {k: (100.0 if n == "apid_tosmc" else 1.0) for k in ("IAE", "ITAE", "ISE", "IAE_sum", "ITAE_sum",
                                                                     "ISE_sum")} for n in v}  # fmt: skip
-    assert rp.claim_ranking(bs, _runs(worst)).verdict == "not supported"
+    assert pc.claim_ranking(bs, _runs(worst)).verdict == "not supported"
     # a failed APID-TOSMC run is never "first", whatever its partial metrics
     failed = _runs(_paper_like(0.01), {"apid_tosmc": "diverged"})
-    assert rp.ranking(failed, "IAE")[-1] == "apid_tosmc"
-    assert rp.claim_ranking(bs, failed).verdict == "not supported"
+    assert ranking(failed, "IAE")[-1] == "apid_tosmc"
+    c = pc.claim_ranking(bs, failed)
+    assert c.verdict == "not supported" and c.numbers["failed"] == ["apid_tosmc"]
 
 
 def test_chattering_rule() -> None:
     from types import SimpleNamespace
-
-    from hosmc.metrics import MetricSpec
 
     sc = SimpleNamespace(metrics=MetricSpec(chattering_window=(5.0, 10.0)))  # only the metric spec is read
     names = ("apid_tosmc", "apid_sosmc", "atosmc")
 
     def verdict(tv: tuple[float, ...], hf: tuple[float, ...]) -> str:
         runs = _runs({n: {"TV": a, "hf_share": b, "u_max": 1.0} for n, a, b in zip(names, tv, hf, strict=True)})
-        return rp.claim_chattering({"setpoint": (sc, runs)}, {}).verdict
+        return pc.claim_chattering({"setpoint": (sc, runs)}, {}).verdict
 
     assert verdict((1.0, 2.0, 3.0), (0.1, 0.2, 0.3)) == "supported"
     assert verdict((1.0, 2.0, 3.0), (0.5, 0.2, 0.3)) == "partly"
     assert verdict((9.0, 2.0, 3.0), (0.5, 0.2, 0.3)) == "not supported"
 
 
-def test_horizon_overrides_scale_events_and_windows() -> None:
-    from hosmc.scenario import load_document
-
-    doc = load_document(ROOT / "scenarios" / "setpoint.toml")
-    ov = rp.horizon_overrides(doc, 2.0)
-    assert ov["scenario.T"] == 2.0
-    assert ov["disturbance.d_u.pulses.0.start"] == pytest.approx(0.5)
-    assert ov["metrics.chattering_window"] == pytest.approx([1.0, 2.0])
-    sc = rp.load(ROOT / "scenarios" / "setpoint.toml", horizon=2.0)
-    assert sc.T == 2.0 and sc.metrics.event_time == pytest.approx(0.5)
-    assert np.isclose(sc.d_u.pulses[0].duration, 1e-3)  # durations are not scaled: the impulse is the paper's
-
-
-def test_metrics_of_a_run_that_stopped_before_the_chattering_window() -> None:
-    """A failed run gets NaN for what it has no samples for, never an exception or a made-up number."""
-    sc = rp.load(ROOT / "scenarios" / "variants" / "path_singular_paper.toml",
-                 overrides={"metrics.chattering_window": [8.0, 10.0]})  # fmt: skip
-    res = sc.run("apid_tosmc")
-    assert res.status == "left_valid_region" and res.t[-1] < 8.0
-    m = rp.run_metrics(res, sc.metrics)
-    assert all(math.isnan(m[k]) for k in ("TV", "hf_share", "effort", "u_max"))
-    assert m["IAE"] > 0.0 and math.isfinite(m["peak_after_event"])  # the error metrics cover t <= t_fail
-    # an event after the last sample has no "peak after the event"
-    sc2 = rp.load(ROOT / "scenarios" / "setpoint.toml",
-                  overrides={"scenario.T": 2.0, "metrics.chattering_window": [0.0, 2.0]})  # fmt: skip
-    m2 = rp.run_metrics(sc2.run("atosmc"), sc2.metrics)
-    assert math.isnan(m2["peak_after_event"]) and math.isfinite(m2["TV"])
-
-
-def test_root_copy_only_for_the_default_run(tmp_path: Path) -> None:
-    sdir = ROOT / "scenarios"
-    default = ROOT / "results" / "paper"
-    assert rp._report_copy_target(True, default, sdir, None) == ROOT / "REPRODUCTION.md"
-    assert rp._report_copy_target(True, default, sdir, 1.0) is None  # shortened: not the paper's experiment
-    assert rp._report_copy_target(True, tmp_path, sdir, None) is None  # its figure links would point elsewhere
-    assert rp._report_copy_target(False, default, sdir, None) is None
-    assert rp._report_copy_target(str(tmp_path / "R.md"), tmp_path, sdir, None) == tmp_path / "R.md"
+def test_run_metrics_of_a_failed_run_cover_the_whole_run() -> None:
+    """The paper's runs take their metrics from hosmc.metrics.evaluate: max |u| of a failed run is its trace's."""
+    sc = load(ROOT / "scenarios" / "variants" / "path_singular_paper.toml")
+    r = run_scenario(sc, keep=True)["apid_tosmc"]
+    assert r.status == "left_valid_region" and r.t_fail is not None and 5.0 < r.t_fail < 10.0
+    assert r.metrics["u_max"] == float(np.max(np.abs(r.result["u"])))
+    assert r.metrics["u_applied_max"] == float(np.max(np.abs(r.result["u_applied"])))

@@ -17,7 +17,7 @@ from hosmc.controllers import REGISTRY
 from hosmc.metrics import MetricSpec
 from hosmc.realism import Actuator, Sensor
 from hosmc.registry import PLANTS
-from hosmc.reproduce import load
+from hosmc.scenario_io import load
 from hosmc.signals import Pulse, Sine
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -123,8 +123,8 @@ def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
         "reproduce",
         help="reproduce the paper: figures, tables, sensitivity, REPORT.md",
         description="Run the paper's two experiments and every variant in scenarios/variants/, "
-        "and write figures, tables and a claim-by-claim report (REPORT.md) into DIR. At the default "
-        "settings the report is also copied to REPRODUCTION.md at the repository root.",
+        "and write figures, tables and a claim-by-claim report (REPORT.md) into DIR, and nowhere else "
+        "('make reproduce' copies the report into the repository).",
     )
     rp.add_argument("--out", default="results/paper", help="output directory (default results/paper)")
     rp.add_argument("--scenarios", metavar="DIR", help="directory of setpoint.toml, path_following.toml, variants/")
@@ -137,9 +137,6 @@ def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
     rp.add_argument("--no-pdf", action="store_true", help="write PNG figures only")
     rp.add_argument("--no-variants", action="store_true", help="skip the sensitivity variants")
     rp.add_argument("--no-traces", action="store_true", help="do not write the traces of the base runs")
-    grp = rp.add_mutually_exclusive_group()
-    grp.add_argument("--report-copy", metavar="PATH", help="also write the report to PATH")
-    grp.add_argument("--no-report-copy", action="store_true", help="do not update REPRODUCTION.md")
     rp.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
     sub.add_parser("list", help="the registered controllers, plants and scenarios, one line each")
@@ -172,7 +169,8 @@ def _progress(total: int, desc: str, quiet: bool) -> Any:
 def cmd_run(args: argparse.Namespace) -> int:
     """``hosmc run``: simulate, then write traces, metrics and plots."""
     from . import metrics as hm
-    from . import reproduce as rp
+    from . import scenario_io as rp
+    from .paper._contract import evaluate, to_jsonable  # TEMPORARY: hosmc.metrics / hosmc.results once merged
     from .results import atomic_write_text
 
     sc = rp.load(args.scenario, horizon=args.horizon, overrides=parse_set(args.overrides))
@@ -191,7 +189,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         for n in names:
             bar.set_postfix_str(n, refresh=False)
             res = sc.run(n)
-            m = rp.run_metrics(res, sc.metrics)
+            m = evaluate(res, sc.metrics)
             res.extra_meta["metrics"] = m
             res.save(out / n)
             results[n] = res
@@ -214,7 +212,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         "metric_spec": {k: getattr(sc.metrics, k) for k in hm.MetricSpec.__dataclass_fields__},
         "controllers": summary,
     }
-    atomic_write_text(out / "metrics.json", json.dumps(rp.to_jsonable(doc), indent=2) + "\n")
+    atomic_write_text(out / "metrics.json", json.dumps(to_jsonable(doc), indent=2) + "\n")
     if not args.no_plots:
         _run_plots(out, results, ("png",) if args.no_pdf else ("png", "pdf"))
     w = max(len(n) for n in names)
@@ -263,7 +261,7 @@ def _run_plots(out: Path, results: dict[str, Any], formats: Sequence[str]) -> No
 
 def cmd_check(args: argparse.Namespace) -> int:
     """``hosmc check``: validate each file; the first bad one is the error."""
-    from . import reproduce as rp
+    from . import scenario_io as rp
 
     ov = parse_set(args.overrides)
     for f in args.scenarios:
@@ -276,35 +274,31 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    """``hosmc reproduce``: the whole paper."""
-    from . import reproduce as rp
+    """``hosmc reproduce``: the whole paper, written only under ``--out``."""
+    from .paper import reproduce
 
-    copy: Any = False if args.no_report_copy else (args.report_copy or True)
-    cmd = "hosmc reproduce" + ("" if args.out == "results/paper" else f" --out {args.out}")
+    cmd = f"hosmc reproduce --out {args.out}"
     if args.horizon is not None:
         cmd += f" --horizon {args.horizon:g}"
-    res = rp.reproduce(
+    res = reproduce(
         args.out,
         scenario_dir=args.scenarios,
         horizon=args.horizon,
         formats=("png",) if args.no_pdf else ("png", "pdf"),
         variants=not args.no_variants,
         traces=not args.no_traces,
-        report_copy=copy,
         progress=not args.quiet,
         command=cmd,
     )
     for c in res.claims:
         print(f"{c.verdict:>13}  {c.title}")
     print(f"wrote {len(res.files)} files to {res.out}/ in {res.wall_time_s:.1f} s")
-    if res.report_copy is not None:
-        print(f"wrote {res.report_copy}")
     return 0
 
 
 def cmd_list(args: argparse.Namespace) -> int:
     """``hosmc list``: controllers, plants and scenario files, one line each."""
-    from . import reproduce as rp
+    from . import scenario_io as rp
     from .controllers import REGISTRY
     from .registry import PLANTS
     from .scenario import ScenarioError

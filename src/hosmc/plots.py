@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .results import SimResult
+from .validation import ParameterError
 
 __all__ = [
     "Event",
@@ -49,6 +50,8 @@ GREEK = {"theta": "θ", "theta_dot": "θ'", "force": "force r"}
 #: dimensionless (the paper does not say; any common scale factor would do).
 GAIN_UNITS = {"k_p_hat": "1/s", "k_i_hat": "1/s²", "k_d_hat": "dimensionless"}
 _GAIN_SYMBOL = {"k_p_hat": "k̂_p", "k_i_hat": "k̂_i", "k_d_hat": "k̂_d"}
+#: The control signals :func:`plot_control` draws, and how the axis names them.
+_CONTROL_SIGNALS = {"u": "commanded", "u_applied": "applied"}
 
 # One colour per controller, stable across figures (the paper's three, then the classics).
 _COLOURS = {
@@ -212,8 +215,9 @@ def plot_control(
     *,
     window: tuple[float, float] | None = None,
     envelope: float | None = None,
+    signal: str = "u",
 ) -> list[Artist]:
-    """Controller output ``u(t)`` of each run, and the events.
+    """The control of each run, commanded ``u(t)`` or applied ``u_applied(t)``, and the events.
 
     Parameters
     ----------
@@ -228,19 +232,24 @@ def plot_control(
         over consecutive bins of this width (edges drawn as lines). A control that switches at every
         sample (the sign term) is otherwise a solid block of ink that hides the other runs. When None the
         samples are drawn as held steps (zero-order hold), which is what the plant receives.
+    signal : {"u", "u_applied"}
+        The controller's output (commanded) or what the actuator delivered (applied: after saturation,
+        rate limit and faults). The y-axis label says which.
 
     Returns
     -------
     list of Artist
     """
+    if signal not in _CONTROL_SIGNALS:
+        raise ParameterError("plot_control", "signal", f"be one of {', '.join(map(repr, _CONTROL_SIGNALS))}", signal)
     first = next(iter(results.values()))
     _, _, un, uu, _ = axis_names(first)
     arts: list[Artist] = []
     if envelope is None:
-        arts += plot_signal(ax, results, "u", window=window, drawstyle="steps-post", linewidth=0.8)
+        arts += plot_signal(ax, results, signal, window=window, drawstyle="steps-post", linewidth=0.8)
     else:
         for name, res in results.items():
-            t, u = res.t, res["u"]
+            t, u = res.t, res[signal]
             if window is not None:
                 k = (t >= window[0]) & (t <= window[1])
                 t, u = t[k], u[k]
@@ -270,7 +279,7 @@ def plot_control(
         ax.grid(True, alpha=0.3)
     evs = [ev for ev in events_of(first) if window is None or window[0] <= ev.t <= window[1]]
     arts += mark_events(ax, evs)
-    ax.set_ylabel(f"control {un} [{uu}]")
+    ax.set_ylabel(f"{_CONTROL_SIGNALS[signal]} control {un} [{uu}]")
     return arts
 
 
@@ -308,12 +317,15 @@ def new_figure(nrows: int = 1, *, height: float = 3.8, width: float = 7.5) -> tu
 def save_figure(
     fig: Figure, stem: str | os.PathLike[str], formats: Sequence[str] = ("png", "pdf"), dpi: int = 130
 ) -> list[Path]:
-    """Write ``stem.<fmt>`` for each format; return the paths written."""
+    """Write ``stem.<fmt>`` for each format; return the paths written.
+
+    The format is appended to the whole stem, so a stem with a dot (``out/run_Ts0.001``) keeps it.
+    """
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     out = []
     for fmt in formats:
-        p = stem.with_suffix(f".{fmt}")
+        p = stem.with_name(f"{stem.name}.{fmt}")
         fig.savefig(p, dpi=dpi)
         out.append(p)
     return out

@@ -1,0 +1,45 @@
+"""The reproduction of Elmogy, Sarhan, Elawady (CMC 72(3), 2022, doi:10.32604/cmc.2022.025247).
+
+One concept per module; imports go downwards only (no module here imports :mod:`hosmc.cli`)::
+
+    pipeline      reproduce(out, ...): runs everything, writes only under ``out``
+      ├── report      Markdown of the tables, claims, sensitivity, assumptions, history
+      │     ├── fmt          numbers, labels, metric names (from hosmc.metrics.METRIC_INFO), Markdown tables
+      │     └── assumptions  the readings of reconstruction §5 with the values used
+      ├── figures     the paper's Figs. 2-13 (hosmc.plots)
+      ├── tables      Tables 1-2 and the sensitivity table as rows and CSV
+      ├── claims      each claim's verdict and numbers, as data
+      ├── runs        runs of a scenario with hosmc.metrics.evaluate; rankings; the no-force counterfactual
+      └── data        the paper's citation, tables, experiments, figures; rule thresholds; history
+    regen         ``python -m hosmc.paper.regen``: the regression data of tests/data
+
+Scenario files are read through :mod:`hosmc.scenario_io`.
+"""
+
+from __future__ import annotations
+
+from .claims import Claim, decide_claims
+from .data import BASE_SCENARIOS, CITATION, DOI, FIGURES, PAPER_TABLES, RULES, BaseScenario, FigureSpec
+from .pipeline import ReproduceResult, reproduce
+from .runs import Run, ranking, run_scenario
+from .tables import TABLE_COLUMNS, table_rows
+
+__all__ = [
+    "BASE_SCENARIOS",
+    "CITATION",
+    "DOI",
+    "FIGURES",
+    "PAPER_TABLES",
+    "RULES",
+    "BaseScenario",
+    "FigureSpec",
+    "Claim",
+    "decide_claims",
+    "ReproduceResult",
+    "reproduce",
+    "Run",
+    "ranking",
+    "run_scenario",
+    "TABLE_COLUMNS",
+    "table_rows",
+]

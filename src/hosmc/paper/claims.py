@@ -1,0 +1,484 @@
+"""The paper's claims, decided by code from the runs: each function returns a :class:`Claim` as data.
+
+A claim carries the paper's statement, the decision rule (plain text, with its thresholds from
+:data:`hosmc.paper.data.RULES`), the verdict, and every number behind it. Nothing here formats a number
+or writes Markdown: :mod:`hosmc.paper.report` renders claims, and ``claims.json`` stores them as they are.
+
+Verdicts are ``"supported"``, ``"partly"`` or ``"not supported"``. A run that failed (diverged, or left
+the valid region) never counts in favour of a claim.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import metrics as hm
+from ..results import SimResult
+from ..scenario import Scenario
+from .data import BASE_SCENARIOS, PAPER_TABLES, PROPOSED, RULES, BaseScenario
+from .runs import Run, ranking
+
+__all__ = [
+    "VERDICTS",
+    "Claim",
+    "ranking",
+    "claim_ranking",
+    "claim_chattering",
+    "claim_robustness",
+    "claim_gains",
+    "claim_stability",
+    "claim_tracking",
+    "decide_claims",
+    "GAINS",
+    "CHATTERING_FIGURES",
+]
+
+#: The possible verdicts, best first.
+VERDICTS = ("supported", "partly", "not supported")
+
+#: The adaptive gains of APID-TOSMC (signal ``ctrl.<name>``).
+GAINS = ("k_p_hat", "k_i_hat", "k_d_hat")
+
+#: Per scenario: the paper's figure of the control, and the controllers it compares APID-TOSMC with.
+CHATTERING_FIGURES: dict[str, tuple[int, tuple[str, ...]]] = {
+    "setpoint": (7, ("apid_sosmc", "atosmc")),
+    "path_following": (13, ("apid_sosmc",)),
+}
+
+#: ``base[key] = (scenario, runs by controller)``
+Base = Mapping[str, tuple[Scenario, Mapping[str, Run]]]
+#: ``variants[base key][variant name] = (scenario, runs by controller)``
+Variants = Mapping[str, Mapping[str, tuple[Scenario, Mapping[str, Run]]]]
+
+
+@dataclass
+class Claim:
+    """One claim of the paper, our verdict, and the numbers the verdict was decided from.
+
+    Attributes
+    ----------
+    key : str
+        Short identifier (``"table1"``, ``"chattering"`` ...).
+    title : str
+        What the claim is about, with the paper's figure or table numbers.
+    paper : str
+        The paper's statement (quoted or paraphrased).
+    verdict : str
+        One of :data:`VERDICTS`.
+    rule : str
+        The decision rule, in words, with its thresholds.
+    thresholds : dict of str to float
+        The entries of :data:`~hosmc.paper.data.RULES` the rule uses.
+    numbers : dict
+        Everything the verdict was decided from, and what the report shows with it (plain data).
+    """
+
+    key: str
+    title: str
+    paper: str
+    verdict: str
+    rule: str
+    thresholds: dict[str, float] = field(default_factory=dict)
+    numbers: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data for ``claims.json``."""
+        return {
+            "key": self.key,
+            "title": self.title,
+            "paper": self.paper,
+            "verdict": self.verdict,
+            "rule": self.rule,
+            "thresholds": self.thresholds,
+            "numbers": self.numbers,
+        }
+
+
+def _verdict(all_ok: bool, some_ok: bool) -> str:
+    return "supported" if all_ok else "partly" if some_ok else "not supported"
+
+
+def _combine(verdicts: Sequence[str]) -> str:
+    """Overall verdict of per-scenario verdicts: supported (not supported) only if every one is."""
+    if not verdicts:
+        return "not supported"
+    if all(v == "supported" for v in verdicts):
+        return "supported"
+    if all(v == "not supported" for v in verdicts):
+        return "not supported"
+    return "partly"
+
+
+def _rel_pct(a: float, b: float) -> float:
+    """``100 (a - b) / b`` [%]; NaN when ``b`` is zero."""
+    return 100.0 * (a - b) / b if b != 0.0 else math.nan
+
+
+def _failed(runs: Mapping[str, Run]) -> list[str]:
+    return [n for n, r in runs.items() if not r.ok]
+
+
+def _status(r: Run) -> dict[str, Any]:
+    return {"status": r.status, "t_fail": r.t_fail}
+
+
+# -- Tables 1 and 2 -------------------------------------------------------------------------------
+
+
+def claim_ranking(bs: BaseScenario, runs: Mapping[str, Run]) -> Claim:
+    """Table 1/2: APID-TOSMC < ATOSMC < APID-SOSMC on IAE, ITAE, ISE (the paper's order)."""
+    paper = PAPER_TABLES[bs.key]
+    matches, firsts, per_metric = [], [], {}
+    for m in ("IAE", "ITAE", "ISE"):
+        p_order = sorted(paper, key=lambda n: paper[n][m])
+        ours_i = ranking(runs, m)
+        ours_s = ranking(runs, f"{m}_sum")
+        matches += [ours_i == p_order, ours_s == p_order]
+        firsts += [ours_i[0] == PROPOSED and runs[PROPOSED].ok, ours_s[0] == PROPOSED and runs[PROPOSED].ok]
+        others = [n for n in paper if n != PROPOSED]
+        best_p = min(others, key=lambda n: paper[n][m])
+        ok_others = [n for n in others if n in runs and runs[n].ok]
+        if ok_others and runs[PROPOSED].ok:
+            best_o: str | None = min(ok_others, key=lambda n: runs[n].metrics[m])
+            margin_o = _rel_pct(runs[PROPOSED].metrics[m], runs[best_o].metrics[m])
+        else:
+            best_o, margin_o = None, math.nan
+        per_metric[m] = {
+            "paper_order": p_order,
+            "ours_integral": ours_i,
+            "ours_sum": ours_s,
+            "best_other_paper": best_p,
+            "margin_paper_pct": _rel_pct(paper[PROPOSED][m], paper[best_p][m]),
+            "best_other_ours": best_o,
+            "margin_ours_pct": margin_o,
+        }
+    return Claim(
+        f"table{bs.table}",
+        f"Ranking of Table {bs.table} ({bs.title})",
+        f"APID-TOSMC has the lowest IAE, ITAE and ISE, then ATOSMC, then APID-SOSMC (Table {bs.table}).",
+        _verdict(all(matches), any(firsts)),
+        "supported if our order equals the paper's for all three metrics in both conventions; partly if "
+        "APID-TOSMC is first in at least one (metric, convention); otherwise not supported",
+        {},
+        {
+            "scenario": bs.key,
+            "controllers": list(runs),
+            "failed": _failed(runs),
+            **per_metric,
+            "first_pairs": sum(firsts),
+            "matching_pairs": sum(matches),
+            "pairs": len(firsts),
+        },
+    )
+
+
+# -- chattering (Figs. 7 and 13) ------------------------------------------------------------------
+
+
+def _per_sample(res: SimResult | None, tv: float, window: tuple[float, float] | None) -> float:
+    """Mean ``|Δu|`` per sample interval of a run that reached its horizon: its TV over the intervals."""
+    if res is None or not res.ok or not math.isfinite(tv):
+        return math.nan
+    a, b = window if window is not None else (float(res.t[0]), float(res.t[-1]))
+    n = round((b - a) / float(res.t[1] - res.t[0]))
+    return tv / n if n > 0 else math.nan
+
+
+def claim_chattering(base: Base, variants: Variants) -> Claim:
+    """Figs. 7 and 13: the control of APID-TOSMC chatters less than the others'.
+
+    Chattering is measured on the commanded control ``u`` (what the controller's law produces) by its
+    total variation and its high-frequency power share over the chattering window.
+    """
+    verdicts, per_scn = [], {}
+    for key, (sc, runs) in base.items():
+        if PROPOSED not in runs:
+            continue
+        fig, compared = CHATTERING_FIGURES.get(key, (None, ()))
+        others = [n for n in compared if n in runs]
+        me = runs[PROPOSED]
+        lower_tv = all(me.metrics["TV"] < runs[n].metrics["TV"] for n in others)
+        lower_hf = all(me.metrics["hf_share"] < runs[n].metrics["hf_share"] for n in others)
+        v = "supported" if (lower_tv and lower_hf) else "partly" if (lower_tv or lower_hf) else "not supported"
+        verdicts.append(v)
+        cw = sc.metrics.chattering_window
+        per_scn[key] = {
+            "verdict": v,
+            "figure": fig,
+            "compared": others,
+            "lower_TV": lower_tv,
+            "lower_hf_share": lower_hf,
+            "chattering_window": cw,
+            "hf_cut": sc.metrics.hf_cut,
+            "controllers": {
+                n: {
+                    "role": "proposed" if n == PROPOSED else "compared" if n in others else "not in the figure",
+                    **_status(r),
+                    "TV": r.metrics["TV"],
+                    "hf_share": r.metrics["hf_share"],
+                    "mean_jump": _per_sample(r.result, r.metrics["TV"], cw),
+                    "u_max": r.metrics["u_max"],
+                    "u_applied_max": r.metrics["u_applied_max"],
+                }
+                for n, r in runs.items()
+            },
+        }
+    # the variants that smooth APID-TOSMC's switching: does the claim hold then?
+    sat = {}
+    for key, vmap in variants.items():
+        for vname, (vsc, vruns) in vmap.items():
+            c = vsc.controllers.get(PROPOSED)
+            if c is None or getattr(c, "switching", "sign") != "sat" or not vruns[PROPOSED].ok:
+                continue
+            others = [n for n in CHATTERING_FIGURES.get(key, (None, ()))[1] if n in vruns]
+            me = vruns[PROPOSED].metrics
+            sat[vname] = {
+                "scenario": key,
+                "TV": me["TV"],
+                "hf_share": me["hf_share"],
+                "compared": {
+                    n: {"TV": vruns[n].metrics["TV"], "hf_share": vruns[n].metrics["hf_share"]} for n in others
+                },
+                "lower_in_both": all(
+                    me["TV"] < vruns[n].metrics["TV"] and me["hf_share"] < vruns[n].metrics["hf_share"] for n in others
+                ),
+            }
+    return Claim(
+        "chattering",
+        "Less chattering (Figs. 7 and 13)",
+        "The control signal of APID-TOSMC has less chattering than APID-SOSMC and ATOSMC (Fig. 7, setpoint) "
+        "and than APID-SOSMC (Fig. 13, path following).",
+        _combine(verdicts),
+        "per scenario: supported if APID-TOSMC has both the lowest total variation and the lowest HF share "
+        "of its commanded control among the controllers of the paper's figure, partly if one of the two, "
+        "otherwise not supported; overall: supported only if both scenarios are",
+        {},
+        {"scenarios": per_scn, "sat_variants": sat},
+    )
+
+
+# -- robustness to the force ----------------------------------------------------------------------
+
+
+def _deviation(res: SimResult, ref: SimResult, t_event: float, tol: float) -> tuple[float, float]:
+    """Max ``|e - e_nf|`` after the event and the time until it stays within ``tol`` [rad, s]."""
+    n = min(len(res.t), len(ref.t))
+    t = res.t[:n]
+    d = res["e"][:n] - ref["e"][:n]
+    if t[-1] < t_event:
+        return math.nan, math.nan
+    return hm.peak_after(t, d, t_event), hm.recovery_time(t, d, t_event, tol)
+
+
+def claim_robustness(base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants) -> Claim:
+    """Robustness to the 1000 N force: the run stays ok and recovers; APID-TOSMC deviates least.
+
+    ``nof`` holds the same runs without the pulses (:func:`hosmc.paper.runs.without_force`), so that
+    ``e - e_nf`` is what the force itself caused.
+    """
+    verdicts, per_scn = [], {}
+    for key, (sc, runs) in base.items():
+        t_ev = sc.metrics.event_time
+        if t_ev is None or PROPOSED not in runs:
+            continue
+        tol = sc.metrics.settle_tol
+        ctrl = {}
+        for n, r in runs.items():
+            ref = nof[key][n]
+            dev = (math.nan, math.nan)
+            if r.result is not None and ref.result is not None:
+                dev = _deviation(r.result, ref.result, t_ev, tol)
+            e_ev = float(np.interp(t_ev, r.result.t, np.abs(r.result["e"]))) if r.result is not None else math.nan
+            ctrl[n] = {
+                **_status(r),
+                "abs_e_at_event": e_ev,
+                "peak_after_event": r.metrics["peak_after_event"],
+                "recovery_time": r.metrics["recovery_time"],
+                "max_deviation": dev[0],
+                "deviation_recovery": dev[1],
+            }
+        me = runs[PROPOSED]
+        recovered = me.ok and math.isfinite(me.metrics["recovery_time"])
+        finite = {n: d["max_deviation"] for n, d in ctrl.items() if math.isfinite(d["max_deviation"]) and runs[n].ok}
+        smallest = bool(finite) and PROPOSED in finite and finite[PROPOSED] <= min(finite.values())
+        v = "supported" if (recovered and smallest) else "partly" if recovered else "not supported"
+        verdicts.append(v)
+        pulses = [*sc.d_u.pulses, *sc.rho.pulses]
+        per_scn[key] = {
+            "verdict": v,
+            "recovered": recovered,
+            "smallest_deviation": smallest,
+            "event_time": t_ev,
+            "settle_tol": tol,
+            "pulse": {"magnitude": pulses[0].magnitude, "duration": pulses[0].duration} if pulses else None,
+            "controllers": ctrl,
+        }
+    pulse_variants = {}
+    for key, vmap in variants.items():
+        base_p = base[key][0].d_u.pulses if key in base else ()
+        for vname, (vsc, vruns) in vmap.items():
+            if not vsc.d_u.pulses or not base_p or vsc.d_u.pulses == base_p:
+                continue
+            if vsc.d_u.pulses[0].duration == base_p[0].duration:
+                continue
+            p = vsc.d_u.pulses[0]
+            pulse_variants[vname] = {
+                "scenario": key,
+                "pulse": {"magnitude": p.magnitude, "duration": p.duration},
+                "controllers": {
+                    n: {
+                        **_status(r),
+                        "peak_after_event": r.metrics["peak_after_event"],
+                        "recovery_time": r.metrics["recovery_time"],
+                    }
+                    for n, r in vruns.items()
+                },
+            }
+    return Claim(
+        "robustness",
+        "Robustness to the abrupt 1000 N force (Figs. 2-3, 8-9)",
+        'APID-TOSMC is "very robust even in the existence of external perturbations and uncertainties '
+        'compared to other approaches".',
+        _combine(verdicts),
+        "per scenario: supported if APID-TOSMC stays ok, recovers into the band, and the force moves its error "
+        "least (max |e − e_nf|) of the three; partly if it stays ok and recovers; otherwise not supported",
+        {},
+        {"scenarios": per_scn, "pulse_variants": pulse_variants},
+    )
+
+
+# -- adaptive gains -------------------------------------------------------------------------------
+
+
+def claim_gains(base: Base) -> Claim:
+    """Figs. 4-6, 10-12: the PID gains of APID-TOSMC adapt online."""
+    verdicts, per_scn = [], {}
+    for key, (_sc, runs) in base.items():
+        r = runs.get(PROPOSED)
+        if r is None or r.result is None:
+            continue
+        res = r.result
+        gains, moved = {}, []
+        for g in GAINS:
+            y = res[f"ctrl.{g}"]
+            k0, kT = float(y[0]), float(y[-1])
+            exc = float(np.max(np.abs(y - k0)) / abs(k0)) if k0 != 0.0 else math.nan
+            change = abs(kT - k0)
+            hit = np.nonzero(np.abs(y - k0) >= RULES["gain_t_share"] * change)[0] if change > 0 else []
+            moved.append(exc)
+            gains[g] = {
+                "initial": k0,
+                "final": kT,
+                "min": float(y.min()),
+                "max": float(y.max()),
+                "max_rel_excursion": exc,
+                "t_share": float(res.t[hit[0]]) if len(hit) else math.nan,
+            }
+        v = _verdict(all(m >= RULES["gain_supported"] for m in moved), any(m >= RULES["gain_partly"] for m in moved))
+        verdicts.append(v)
+        per_scn[key] = {"verdict": v, "gains": gains}
+    return Claim(
+        "gains",
+        "Adaptive PID gains (Figs. 4-6 and 10-12)",
+        'The PID sliding-surface gains are "adaptively changing over time", tuned online towards an optimal estimate.',
+        _combine(verdicts),
+        f"per scenario: supported if every gain moves by at least {100 * RULES['gain_supported']:g} % of its "
+        f"initial value, partly if at least one moves by {100 * RULES['gain_partly']:g} % or more, otherwise "
+        "not supported",
+        {k: RULES[k] for k in ("gain_supported", "gain_partly", "gain_t_share")},
+        {"scenarios": per_scn},
+    )
+
+
+# -- stability proof ------------------------------------------------------------------------------
+
+
+def claim_stability(base: Base, variants: Variants) -> Claim:
+    """Eq. (18) / "global stability": reconstruction §2.1.7 shows the inequality is false; test V numerically."""
+    per_scn, any_increase = {}, False
+    for key, (_sc, runs) in base.items():
+        r = runs.get(PROPOSED)
+        if r is None or r.result is None:
+            continue
+        res = r.result
+        V = res["ctrl.V"]
+        V = V[np.isfinite(V)]
+        dV = np.diff(V)
+        tol = RULES["v_increase_rel_tol"] * float(np.max(np.abs(V))) if len(V) else 0.0
+        inc = dV > tol
+        # Eqs. (17)-(18) bound -s''^2 (k_d e' + k_p e + k_i z_I) by a non-positive number; evaluated with the
+        # estimated gains (the ideal ones are undefined) it is positive whenever P_hat < 0 and s'' != 0
+        term = -(res["ctrl.s_ddot"] ** 2) * res["ctrl.P_hat"]
+        any_increase |= bool(np.any(inc))
+        per_scn[key] = {
+            "V0": float(V[0]),
+            "VT": float(V[-1]),
+            "Vmax": float(V.max()),
+            "share_increase": float(np.mean(inc)) if len(dV) else math.nan,
+            "sum_increase": float(np.sum(dV[inc])),
+            "share_term_positive": float(np.mean(term > 0.0)),
+        }
+    literal = {}
+    for vmap in variants.values():
+        for vname, (vsc, vruns) in vmap.items():
+            c = vsc.controllers.get(PROPOSED)
+            if c is not None and getattr(c, "singular", "") == "paper":
+                rr = vruns[PROPOSED]
+                literal[vname] = {**_status(rr), "u_max": rr.metrics["u_max"]}
+    return Claim(
+        "stability",
+        "Stability proof (Eqs. 9-18)",
+        "Lyapunov theory validates the stability; with k3 > k̂_d|μ| the system is globally stable and reaches "
+        "the sliding surface in finite time.",
+        "not supported" if any_increase else "partly",
+        "not supported if the proof's function V increases on any sample of our runs (V' ≤ 0 fails); "
+        "partly if V never increased (the proof is still invalid, reconstruction §2.1.7)",
+        {"v_increase_rel_tol": RULES["v_increase_rel_tol"]},
+        {"scenarios": per_scn, "literal_singular": literal},
+    )
+
+
+# -- tracking -------------------------------------------------------------------------------------
+
+
+def claim_tracking(base: Base) -> Claim:
+    """Figs. 2-3, 8-9: APID-TOSMC stabilises / tracks (settles into the band and stays)."""
+    verdicts, per_scn = [], {}
+    for key, (sc, runs) in base.items():
+        ctrl = {}
+        for n, r in runs.items():
+            tail = math.nan
+            if r.result is not None and r.ok:
+                t1 = float(r.result.t[-1])
+                tail = hm.max_abs(r.result.t, r.result["e"], (max(0.0, t1 - RULES["tail_s"]), t1))
+            ctrl[n] = {**_status(r), "settling_time": r.metrics["settling_time"], "tail_max_abs_e": tail}
+        me = runs.get(PROPOSED)
+        ok = me is not None and me.ok and math.isfinite(me.metrics["settling_time"])
+        verdicts.append("supported" if ok else "not supported")
+        per_scn[key] = {"settle_tol": sc.metrics.settle_tol, "controllers": ctrl}
+    return Claim(
+        "tracking",
+        "Stabilisation and tracking (Figs. 2-3 and 8-9)",
+        'APID-TOSMC "can achieve favorable and satisfied trajectory tracking control performance" and '
+        '"perfectly control[s] the inverted pendulum".',
+        _combine(verdicts),
+        "supported if APID-TOSMC stays ok and settles into the band for good in both scenarios",
+        {"tail_s": RULES["tail_s"]},
+        {"scenarios": per_scn},
+    )
+
+
+def decide_claims(base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants) -> list[Claim]:
+    """Every claim, decided from the runs: rankings, chattering, robustness, gains, stability, tracking."""
+    claims = [claim_ranking(bs, base[bs.key][1]) for bs in BASE_SCENARIOS if bs.key in base]
+    claims.append(claim_chattering(base, variants))
+    claims.append(claim_robustness(base, nof, variants))
+    claims.append(claim_gains(base))
+    claims.append(claim_stability(base, variants))
+    claims.append(claim_tracking(base))
+    return claims

@@ -1,0 +1,182 @@
+"""The paper's data: its citation, Tables 1 and 2, its two experiments and its figures, and the rules' thresholds.
+
+These are the only numbers of the reproduction typed by hand. Everything else in the report is computed
+by the run that writes it. The reconstruction of the paper (equations, readings, guesses) is
+docs/reconstruction.md; section numbers below refer to it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = [
+    "CITATION",
+    "DOI",
+    "PAPER_TABLES",
+    "RULES",
+    "PROPOSED",
+    "BaseScenario",
+    "BASE_SCENARIOS",
+    "FigureSpec",
+    "FIGURES",
+    "base_scenario",
+    "HISTORY",
+]
+
+#: The paper's DOI.
+DOI = "10.32604/cmc.2022.025247"
+
+#: The paper, as the report cites it.
+CITATION = (
+    'Elmogy, Sarhan, Elawady, "An Adaptive Real-Time Third Order Sliding Mode Control for Nonlinear '
+    f'Systems", Computers, Materials & Continua 72(3), 2022, doi:{DOI}'
+)
+
+#: The paper's Tables 1 and 2 (section 3; reconstruction §4.2, EXACT). Units and sampling are not stated;
+#: reconstruction §4.3 shows they fit plain sums of samples better than integrals.
+PAPER_TABLES: dict[str, dict[str, dict[str, float]]] = {
+    # Table 1: "Performance comparison for set point control problem"
+    "setpoint": {
+        "apid_sosmc": {"IAE": 20.8461, "ITAE": 47.0039, "ISE": 1.2669},
+        "apid_tosmc": {"IAE": 15.1146, "ITAE": 20.6926, "ISE": 1.1023},
+        "atosmc": {"IAE": 15.9854, "ITAE": 21.3514, "ISE": 1.2016},
+    },
+    # Table 2: "Performance comparison for path following control problem"
+    "path_following": {
+        "apid_sosmc": {"IAE": 24.0608, "ITAE": 128.4390, "ISE": 0.1741},
+        "apid_tosmc": {"IAE": 17.7851, "ITAE": 93.4210, "ISE": 0.1012},
+        "atosmc": {"IAE": 19.9854, "ITAE": 95.3514, "ISE": 0.1416},
+    },
+}
+
+#: Thresholds of the decision rules. They are choices, not results, and the report prints each one
+#: with its verdict.
+RULES: dict[str, float] = {
+    # a gain that moved by at least this share of its initial value "visibly adapts" (Figs. 4-6, 10-12)
+    "gain_supported": 0.05,
+    # ... and one that moved by less than this share did not adapt at all
+    "gain_partly": 0.01,
+    # a V increase counts only above this share of max V (float rounding in V is ~1e-16 relative)
+    "v_increase_rel_tol": 1e-12,
+    # share of the total change of a gain used for "time by which the gain had moved"
+    "gain_t_share": 0.9,
+    # tail [T - tail, T] of the run over which the final tracking error is measured [s]
+    "tail_s": 1.0,
+}
+
+#: The paper's proposed controller; the others are its baselines.
+PROPOSED = "apid_tosmc"
+
+
+@dataclass(frozen=True)
+class BaseScenario:
+    """One of the paper's experiments: its key, scenario file, table number, table file stem and title."""
+
+    key: str
+    file: str
+    table: int
+    table_stem: str
+    title: str
+
+
+BASE_SCENARIOS: tuple[BaseScenario, ...] = (
+    BaseScenario("setpoint", "setpoint.toml", 1, "table1_setpoint", "setpoint control (paper section 3.1)"),
+    BaseScenario(
+        "path_following", "path_following.toml", 2, "table2_path_following", "path following (paper section 3.2)"
+    ),
+)
+
+
+def base_scenario(key: str) -> BaseScenario:
+    """The :class:`BaseScenario` of ``key`` (``"setpoint"``, ``"path_following"``)."""
+    for b in BASE_SCENARIOS:
+        if b.key == key:
+            return b
+    raise KeyError(f"no base scenario '{key}'; known: {', '.join(b.key for b in BASE_SCENARIOS)}")
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """One figure of the paper: number, file stem, scenario, kind and (for gains) the gain.
+
+    ``kind`` is ``"angle"``, ``"error"``, ``"gain"`` or ``"control"``; ``controllers`` None means every
+    controller of the scenario.
+    """
+
+    number: int
+    stem: str
+    scenario: str
+    kind: str
+    what: str
+    gain: str | None = None
+    controllers: tuple[str, ...] | None = None
+
+
+FIGURES: tuple[FigureSpec, ...] = (
+    FigureSpec(2, "fig02_angle_setpoint", "setpoint", "angle", "angular position θ"),
+    FigureSpec(3, "fig03_error_setpoint", "setpoint", "error", "angular position error"),
+    FigureSpec(4, "fig04_kp_setpoint", "setpoint", "gain", "adaptive k̂_p of APID-TOSMC", "k_p_hat"),
+    FigureSpec(5, "fig05_ki_setpoint", "setpoint", "gain", "adaptive k̂_i of APID-TOSMC", "k_i_hat"),
+    FigureSpec(6, "fig06_kd_setpoint", "setpoint", "gain", "adaptive k̂_d of APID-TOSMC", "k_d_hat"),
+    FigureSpec(7, "fig07_control_setpoint", "setpoint", "control", "total control signal"),
+    FigureSpec(8, "fig08_angle_path", "path_following", "angle", "angular position θ"),
+    FigureSpec(9, "fig09_error_path", "path_following", "error", "angular position error"),
+    FigureSpec(10, "fig10_kp_path", "path_following", "gain", "adaptive k̂_p of APID-TOSMC", "k_p_hat"),
+    FigureSpec(11, "fig11_ki_path", "path_following", "gain", "adaptive k̂_i of APID-TOSMC", "k_i_hat"),
+    FigureSpec(12, "fig12_kd_path", "path_following", "gain", "adaptive k̂_d of APID-TOSMC", "k_d_hat"),
+    # the paper's Fig. 13 shows only APID-SOSMC and APID-TOSMC
+    FigureSpec(
+        13,
+        "fig13_control_path",
+        "path_following",
+        "control",
+        "control signal",
+        controllers=("apid_sosmc", "apid_tosmc"),
+    ),
+)
+
+
+#: What changed in the report, and why (its "History" section), oldest first. Each entry is
+#: ``(what changed, why)``. Earlier values quoted here are a record, not results of the current run.
+HISTORY: tuple[tuple[str, str], ...] = (
+    (
+        "The column \"max |u|\" of Tables 1 and 2 is now the largest commanded control over the whole run. It was "
+        "taken over the chattering window t ∈ [5, 10] s only, while its header did not say so (APID-TOSMC on "
+        "the setpoint scenario: 39.27 N over [5, 10] s, 54.82 N over the run).",
+        "A metric must be what its name says; in most of these runs the largest control comes at t = 0, "
+        "before the chattering window.",
+    ),
+    (
+        "Every table header and caption names each metric by its signal (error e, commanded u, applied u), "
+        "where it is taken (whole run, metric window, chattering window, after the event) and its unit, "
+        "from one description of the metrics (hosmc.metrics.METRIC_INFO).",
+        "The same word (\"max |u|\", \"TV\") meant different spans in different places.",
+    ),
+    (
+        "The applied control (after the actuator) is reported beside the commanded one: max |u_applied| over "
+        "the whole run in Tables 1 and 2 and in the chattering claim, and a panel of the applied control in "
+        "Figs. 7 and 13 whenever it differs from the commanded control.",
+        "With a saturating actuator the commanded control can be far larger than what the plant receives.",
+    ),
+    (
+        "The stability claim quotes the max |u| of the literal singular term's runs over the whole run, as "
+        "everywhere else (it was over the chattering window).",
+        "One metric, one definition.",
+    ),
+    (
+        "All metrics of the report come from hosmc.metrics.evaluate, the one metric entry of hosmc; JSON "
+        "files are written by one encoder, which writes a non-finite number as null (never a bare NaN).",
+        "The report had its own rule for runs that stopped early, and two JSON encoders used opposite "
+        "conventions.",
+    ),
+    (
+        "hosmc reproduce writes only under its --out directory; make reproduce copies the report to "
+        "REPRODUCTION.md and its figures to docs/reproduction/.",
+        "A command must not write outside the directory it is given.",
+    ),
+    (
+        "References to the paper's reconstruction point to docs/reconstruction.md (\"reconstruction §x.y\"), "
+        "and the paper is cited with its DOI.",
+        "The report must be readable without files outside the repository.",
+    ),
+)

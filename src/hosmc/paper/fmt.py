@@ -1,0 +1,136 @@
+"""Text of the report: numbers, controller labels with their reconstruction marks, metric names, Markdown tables.
+
+Every metric is named by what it measures and where, from :data:`hosmc.metrics.METRIC_INFO`: the signal
+(error, commanded control ``u``, applied control ``u_applied``), the span (the metric window, the
+chattering window, the whole run, after the event) and the unit, with the plant's units filled in.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from ..controllers import REGISTRY as CONTROLLERS
+from ..scenario import Scenario
+from ._contract import metric_info
+
+__all__ = [
+    "g",
+    "never",
+    "pct",
+    "label",
+    "marks",
+    "footnotes",
+    "rank_text",
+    "status_text",
+    "span",
+    "metric_where",
+    "metric_unit",
+    "metric_header",
+    "md_table",
+]
+
+_MARKS = ("†", "‡", "§", "¶")
+
+#: How a metric's signal is named in headers.
+SIGNAL_TEXT = {"e": "error e", "u": "commanded u", "u_applied": "applied u"}
+
+
+def g(v: float | None, digits: int = 4) -> str:
+    """A number for the report: ``digits`` significant digits; NaN/None as a dash."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    return f"{v:.{digits}g}"
+
+
+def never(v: float | None) -> str:
+    """A recovery time; NaN means the signal never stayed inside the band until the end of the run."""
+    return "never" if v is None or not math.isfinite(v) else g(v)
+
+
+def pct(v: float) -> str:
+    """A signed percentage with one decimal."""
+    return "–" if not math.isfinite(v) else f"{v:+.1f} %"
+
+
+def marks() -> dict[str, str]:
+    """A footnote mark for each registered controller that is a reconstruction, in registry order."""
+    names = [n for n, c in CONTROLLERS.items() if c.RECONSTRUCTION]
+    return {n: _MARKS[i % len(_MARKS)] * (1 + i // len(_MARKS)) for i, n in enumerate(names)}
+
+
+def label(name: str) -> str:
+    """A controller's label with its reconstruction mark (``APID-SOSMC†``)."""
+    return CONTROLLERS[name].LABEL + marks().get(name, "")
+
+
+def footnotes(names: Iterable[str]) -> str:
+    """The footnotes of the reconstruction marks of ``names`` (one sentence each)."""
+    m = marks()
+    return " ".join(
+        f"{m[n]} {CONTROLLERS[n].LABEL}: {CONTROLLERS[n].RECONSTRUCTION}." for n in dict.fromkeys(names) if n in m
+    )
+
+
+def status_text(status: str, t_fail: float | None) -> str:
+    """``"ok"`` or ``"diverged at t = 5.66 s"``."""
+    return "ok" if status == "ok" else f"{status} at t = {g(t_fail)} s"
+
+
+def rank_text(order: Sequence[str], failed: Iterable[str] = ()) -> str:
+    """``"A < B < C (failed)"``: a ranking, best first, with failed runs marked."""
+    bad = set(failed)
+    return " < ".join(label(n) + (" (failed)" if n in bad else "") for n in order)
+
+
+def span(window: tuple[float, float] | None) -> str:
+    """A time window in words: ``"t ∈ [5, 10] s"``, or ``"whole run"`` for None."""
+    return "whole run" if window is None else f"t ∈ [{g(window[0])}, {g(window[1])}] s"
+
+
+def metric_where(name: str, sc: Scenario) -> str:
+    """Where metric ``name`` is taken in scenario ``sc``.
+
+    ``"whole run"``, ``"t ∈ [5, 10] s"`` (a window), or ``"t ≥ 2.5 s"`` (after the event).
+    """
+    over = metric_info(name)[3]
+    spec = sc.metrics
+    if over == "metric window":
+        return span(spec.window)
+    if over == "chattering window":
+        return span(spec.chattering_window)
+    if over == "after the event":
+        return "after the event" if spec.event_time is None else f"t ≥ {g(spec.event_time)} s"
+    return over
+
+
+def metric_unit(name: str, sc: Scenario) -> str:
+    """The unit of metric ``name`` with the plant's units filled in (``"rad·s"``, ``"N"``); ``""`` if none."""
+    units = sc.plant.units
+    return metric_info(name)[1].format(x=units[0] or "x-units", u=units[2] or "input units")
+
+
+def metric_header(name: str, sc: Scenario) -> str:
+    """A column header that says what a metric is, of which signal, where, in which unit.
+
+    ``"max |u| [N] (commanded u, whole run)"``, ``"TV [N] (commanded u, t ∈ [5, 10] s)"``.
+    """
+    lab, _, sig, _ = metric_info(name)
+    unit = metric_unit(name, sc)
+    return f"{lab}{f' [{unit}]' if unit else ''} ({SIGNAL_TEXT.get(sig, sig)}, {metric_where(name, sc)})"
+
+
+_PIPE = re.compile(r"(?<!\\)\|")
+
+
+def md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A Markdown table; a ``|`` inside a cell is escaped (unless it already is)."""
+
+    def cells(r: Sequence[Any]) -> str:
+        return "| " + " | ".join(_PIPE.sub(r"\\|", str(c)) for c in r) + " |"
+
+    lines = [cells(header), "|" + "|".join("---" for _ in header) + "|"]
+    lines += [cells(r) for r in rows]
+    return "\n".join(lines) + "\n"

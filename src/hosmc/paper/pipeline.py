@@ -1,0 +1,214 @@
+"""Reproduce the paper with one call: run the scenarios, write the figures, tables, data files and the report.
+
+:func:`reproduce` (``hosmc reproduce --out DIR``) runs the paper's two experiments (``setpoint.toml``,
+``path_following.toml``) with APID-TOSMC and its two baselines, each also without its force pulse (the
+counterfactual of the robustness claim), and every variant in ``variants/`` (the readings reconstruction
+§5 leaves open). It writes, only under ``DIR``:
+
+* ``fig02_angle_setpoint.png`` ... ``fig13_control_path.png`` (and PDF), one per figure of the paper;
+* ``table1_setpoint.csv|md``, ``table2_path_following.csv|md``: our metrics and the paper's values;
+* ``sensitivity.csv|md``: the ranking and status of each controller under every variant;
+* ``claims.json``, ``metrics.json``: the verdicts and every metric, as data (NaN written as ``null``);
+* ``runs/<scenario>/<controller>.csv|json``: the traces and metadata of the base runs;
+* ``REPORT.md``: all of the above with a claim-by-claim account; figures are linked by file name.
+
+``make reproduce`` then copies ``REPORT.md`` to the repository's ``REPRODUCTION.md`` and the PNG figures
+to ``docs/reproduction/``, rewriting the figure links.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..results import atomic_write_text
+from ..scenario import Scenario
+from ..scenario_io import find_scenario_dir, load
+from . import report as rep
+from ._contract import to_jsonable
+from .assumptions import assumption_rows
+from .claims import Claim, decide_claims
+from .data import BASE_SCENARIOS, FIGURES
+from .figures import make_figures
+from .runs import Run, base_of, run_scenario, without_force
+from .tables import sensitivity_rows, table_rows, write_sensitivity_csv, write_table_csv
+
+__all__ = ["ReproduceResult", "reproduce", "write_json"]
+
+
+@dataclass
+class ReproduceResult:
+    """What :func:`reproduce` wrote and decided.
+
+    Attributes
+    ----------
+    out : Path
+        The output directory.
+    files : list of Path
+        Every file written (all under ``out``).
+    claims : list of Claim
+        The decided claims.
+    report : str
+        The report (``out/REPORT.md``).
+    wall_time_s : float
+        Wall time of the whole reproduction [s].
+    """
+
+    out: Path
+    files: list[Path]
+    claims: list[Claim]
+    report: str
+    wall_time_s: float
+
+
+def write_json(path: Path, data: Any) -> Path:
+    """Write ``data`` as JSON through :func:`hosmc.results.to_jsonable`; a bare NaN token is an error."""
+    atomic_write_text(path, json.dumps(to_jsonable(data), indent=1, allow_nan=False) + "\n")
+    return path
+
+
+def _progress(total: int, enabled: bool) -> tuple[Any, Callable[[str], None]]:
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=total,
+        desc="hosmc reproduce",
+        unit="step",
+        file=sys.stderr,
+        disable=not enabled,
+        dynamic_ncols=True,
+        leave=True,
+    )
+
+    def tick(what: str) -> None:
+        bar.set_postfix_str(what, refresh=False)
+        bar.update(1)
+
+    return bar, tick
+
+
+def _load_all(
+    sdir: Path, horizon: float | None, variants: bool
+) -> tuple[dict[str, Scenario], dict[str, dict[str, Scenario]]]:
+    """The base scenarios by key and the variants by base key and name; a bad file fails here, before any run."""
+    base_sc = {b.key: load(sdir / b.file, horizon=horizon) for b in BASE_SCENARIOS}
+    base_paths = {(sdir / b.file).resolve(): b.key for b in BASE_SCENARIOS}
+    var_sc: dict[str, dict[str, Scenario]] = {}
+    for vf in sorted((sdir / "variants").glob("*.toml")) if variants else []:
+        sc = load(vf, horizon=horizon)
+        var_sc.setdefault(base_of(vf, base_paths) or "other", {})[sc.name] = sc
+    return base_sc, var_sc
+
+
+def reproduce(
+    out: str | os.PathLike[str],
+    *,
+    scenario_dir: str | os.PathLike[str] | None = None,
+    horizon: float | None = None,
+    formats: Sequence[str] = ("png", "pdf"),
+    variants: bool = True,
+    traces: bool = True,
+    progress: bool = True,
+    command: str | None = None,
+) -> ReproduceResult:
+    """Run the whole reproduction and write figures, tables, data files and the report into ``out``.
+
+    Nothing is written outside ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output directory (created).
+    scenario_dir : path, optional
+        Directory of ``setpoint.toml``, ``path_following.toml`` and ``variants/``
+        (:func:`hosmc.scenario_io.find_scenario_dir`).
+    horizon : float, optional
+        Shorten every scenario to this horizon [s], scaling event times and windows (smoke tests). The
+        report then says it is not the paper's experiment.
+    formats : sequence of str
+        Figure formats (``"png"``, ``"pdf"``).
+    variants : bool
+        Run the variant files (the sensitivity table).
+    traces : bool
+        Write the traces of the base runs under ``out/runs/``.
+    progress : bool
+        Show a progress bar on stderr.
+    command : str, optional
+        The command line quoted in the report; default ``hosmc reproduce --out <out>``.
+
+    Returns
+    -------
+    ReproduceResult
+    """
+    t_start = time.perf_counter()
+    out = Path(out)
+    sdir = find_scenario_dir(scenario_dir, required=tuple(b.file for b in BASE_SCENARIOS))
+    base_sc, var_sc = _load_all(sdir, horizon, variants)
+    nof_sc = {k: without_force(sc) for k, sc in base_sc.items()}
+    out.mkdir(parents=True, exist_ok=True)
+
+    n_runs = 2 * sum(len(sc.controllers) for sc in base_sc.values())
+    n_runs += sum(len(sc.controllers) for m in var_sc.values() for sc in m.values())
+    bar, tick = _progress(n_runs + sum(1 for f in FIGURES if f.scenario in base_sc) + 1, progress)
+    try:
+        base: dict[str, tuple[Scenario, Mapping[str, Run]]] = {
+            k: (sc, run_scenario(sc, keep=True, tick=tick)) for k, sc in base_sc.items()
+        }
+        nof = {k: run_scenario(sc, keep=True, tick=tick) for k, sc in nof_sc.items()}
+        var = {k: {n: (sc, run_scenario(sc, keep=False, tick=tick)) for n, sc in m.items()} for k, m in var_sc.items()}
+        # a variant that derives from no base experiment is run and recorded, but compared with nothing
+        var_of_base = {k: v for k, v in var.items() if k in base}
+        files = make_figures(out, base, formats, tick)
+
+        tables_md = {}
+        for bs in BASE_SCENARIOS:
+            sc, runs = base[bs.key]
+            rows = table_rows(bs.key, runs)
+            write_table_csv(out / f"{bs.table_stem}.csv", rows)
+            tables_md[bs.key] = rep.table_markdown(bs, sc, rows)
+            atomic_write_text(out / f"{bs.table_stem}.md", tables_md[bs.key])
+            files += [out / f"{bs.table_stem}.csv", out / f"{bs.table_stem}.md"]
+
+        claims = decide_claims(base, nof, var_of_base)
+        srows = sensitivity_rows(base, var_of_base)
+        sens_md = rep.sensitivity_markdown(srows, next(iter(base_sc.values())))
+        write_sensitivity_csv(out / "sensitivity.csv", srows)
+        atomic_write_text(out / "sensitivity.md", sens_md)
+        files += [out / "sensitivity.csv", out / "sensitivity.md"]
+
+        if traces:
+            for key, (_sc, runs) in base.items():
+                for n, r in runs.items():
+                    if r.result is not None:
+                        files += list(r.result.save(out / "runs" / key / n))
+        all_runs = [r.as_dict() for _, rr in base.values() for r in rr.values()]
+        all_runs += [
+            dict(r.as_dict(), scenario=f"{r.scenario} (without pulses)") for rr in nof.values() for r in rr.values()
+        ]
+        all_runs += [r.as_dict() for m in var.values() for _, rr in m.values() for r in rr.values()]
+        files.append(write_json(out / "metrics.json", all_runs))
+        files.append(write_json(out / "claims.json", [c.as_dict() for c in claims]))
+
+        report = rep.render_report(
+            scenarios=base_sc,
+            tables=tables_md,
+            claims=claims,
+            sensitivity=sens_md,
+            assumptions=rep.assumptions_markdown(assumption_rows(base_sc, {k: list(m) for k, m in var_sc.items()})),
+            horizon=horizon,
+            command=command or f"hosmc reproduce --out {out}",
+            n_runs=n_runs,
+            formats=formats,
+        )
+        atomic_write_text(out / "REPORT.md", report)
+        files.append(out / "REPORT.md")
+        tick("report")
+    finally:
+        bar.close()
+    return ReproduceResult(out, files, claims, report, time.perf_counter() - t_start)

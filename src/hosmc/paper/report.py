@@ -1,0 +1,633 @@
+"""The reproduction report as Markdown, rendered from the tables, the claims and the scenarios.
+
+Nothing here decides anything: verdicts and numbers come from :mod:`hosmc.paper.claims` and
+:mod:`hosmc.paper.tables`; this module only formats them. Every metric is named by its signal and span
+(:func:`hosmc.paper.fmt.metric_header`). Section numbers "§" refer to docs/reconstruction.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+from ..controllers import REGISTRY as CONTROLLERS
+from ..results import versions
+from ..scenario import Scenario
+from .assumptions import ASSUMPTION_COLUMNS
+from .claims import GAINS, Claim
+from .data import CITATION, DOI, FIGURES, HISTORY, PAPER_TABLES, PROPOSED, RULES, BaseScenario
+from .fmt import footnotes, g, label, md_table, metric_header, metric_unit, metric_where, never, pct, rank_text
+from .fmt import status_text as _status_text
+from .runs import Run
+
+__all__ = [
+    "table_markdown",
+    "sensitivity_markdown",
+    "assumptions_markdown",
+    "claim_evidence",
+    "claim_summary",
+    "history_markdown",
+    "render_report",
+]
+
+_GAIN_SYM = {"k_p_hat": "k̂_p", "k_i_hat": "k̂_i", "k_d_hat": "k̂_d"}
+_ROLE = {"proposed": "proposed", "compared": "compared in the paper's figure", "not in the figure": "not in the figure"}
+
+
+def _st(d: Mapping[str, Any]) -> str:
+    return _status_text(d["status"], d["t_fail"])
+
+
+def _verdict_badge(v: str) -> str:
+    return f"**{v}**"
+
+
+# -- tables ---------------------------------------------------------------------------------------
+
+
+def table_markdown(bs: BaseScenario, sc: Scenario, rows: Sequence[Mapping[str, Any]]) -> str:
+    """Table 1 or 2 as Markdown: ours (integral and sum conventions), the paper's values, chattering, max |u|."""
+    ours = ("IAE", "ITAE", "ISE", "IAE_sum", "ITAE_sum", "ISE_sum")
+    control = ("TV", "hf_share", "u_max", "u_applied_max")
+    head = [
+        "controller",
+        "status",
+        *(metric_header(m, sc) for m in ours),
+        "**paper** IAE",
+        "**paper** ITAE",
+        "**paper** ISE",
+        "IAE_sum / paper IAE",
+        *(metric_header(m, sc) for m in control),
+    ]
+    body = []
+    for r in rows:
+        body.append(
+            [label(r["controller"]), _status_text(r["status"], r["t_fail"])]
+            + [g(r[m]) for m in ours]
+            + [g(r[f"paper_{m}"], 6) for m in ("IAE", "ITAE", "ISE")]
+            + [g(r["IAE_sum"] / r["paper_IAE"], 3) if math.isfinite(r["paper_IAE"]) else "–"]
+            + [g(r[m]) for m in control]
+        )
+    same = all(r["u_max"] == r["u_applied_max"] for r in rows)
+    u_unit = metric_unit("u_max", sc)
+    notes = (
+        f"IAE, ITAE, ISE: trapezoid integrals of the error on the {g(sc.Ts)} s grid, over the "
+        f"{metric_where('IAE', sc)}. *_sum: plain sums of error samples every {g(sc.metrics.sum_period)} s, over "
+        f"the {metric_where('IAE_sum', sc)} (reconstruction §4.3). TV = Σ|u_(k+1) − u_k| and HF share = share of "
+        f"the power above {g(sc.metrics.hf_cut)} Hz, both of the commanded control u over "
+        f"{metric_where('TV', sc)}. max |u|: the largest commanded control u and the largest applied control "
+        f"u_applied [{u_unit}], over the {metric_where('u_max', sc)}"
+        + ("; they are equal in every run of this table." if same else ".")
+        + f" Paper: Table {bs.table}, units and sampling not stated. "
+        + footnotes([r["controller"] for r in rows])
+    )
+    return f"**Table {bs.table}, {bs.title}** (source `{sc.source}`)\n\n" + md_table(head, body) + "\n" + notes + "\n"
+
+
+def _paper_ratio(key: str, runs: Mapping[str, Run]) -> str:
+    """APID-TOSMC's IAE_sum over the paper's IAE: are the magnitudes of the paper's table reached?"""
+    p = PAPER_TABLES.get(key, {}).get(PROPOSED, {}).get("IAE")
+    if p is None or PROPOSED not in runs or not runs[PROPOSED].ok:
+        return "–"
+    return g(runs[PROPOSED].metrics["IAE_sum"] / p, 3)
+
+
+def sensitivity_markdown(rows: Sequence[Mapping[str, Any]], sc: Scenario) -> str:
+    """The sensitivity table: how the ranking and the statuses move under each open reading.
+
+    ``sc`` (a base scenario) gives the units and spans of the metric headers.
+    """
+    names = list(dict.fromkeys(n for r in rows for n in r["runs"]))
+    head = (
+        ["scenario", "variant", "what changes"]
+        + [f"{label(n)} status" for n in names]
+        + [
+            f"{metric_header('IAE', sc)}: " + " / ".join(label(n) for n in names),
+            "APID-TOSMC IAE_sum / paper IAE",
+            "ranking by IAE",
+            "ranking by IAE_sum",
+            f"ranking by TV ({metric_where('TV', sc)}, chattering)",
+            "APID-TOSMC first by IAE?",
+        ]
+    )
+    body = []
+    for r in rows:
+        runs = r["runs"]
+        failed = [n for n, x in runs.items() if not x.ok]
+        first = r["rank_IAE"][0] == PROPOSED and runs[PROPOSED].ok if PROPOSED in runs else False
+        body.append(
+            [
+                r["scenario"],
+                "base" if r["variant"] == "base" else f"`{r['variant']}`",
+                "the base scenario" if r["variant"] == "base" else r["description"],
+            ]
+            + [_status_text(runs[n].status, runs[n].t_fail) if n in runs else "–" for n in names]
+            + [
+                " / ".join(g(runs[n].metrics["IAE"]) if n in runs else "–" for n in names),
+                _paper_ratio(r["scenario"], runs),
+                rank_text(r["rank_IAE"], failed),
+                rank_text(r["rank_IAE_sum"], failed),
+                rank_text(r["rank_TV"], failed),
+                "yes" if first else "no",
+            ]
+        )
+    return (
+        md_table(head, body) + "\nA failed run (diverged or left |θ| < π/2) is ranked last and marked; its "
+        "metrics cover only the time before it stopped. The windows are scaled with a variant's horizon. "
+        + footnotes(names)
+        + "\n"
+    )
+
+
+def assumptions_markdown(rows: Sequence[Sequence[str]]) -> str:
+    """The table of readings (:func:`hosmc.paper.assumptions.assumption_rows`) as Markdown."""
+    return md_table(ASSUMPTION_COLUMNS, rows)
+
+
+# -- claims ---------------------------------------------------------------------------------------
+
+
+def _ranking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    n = c.numbers
+    rows = []
+    for m in ("IAE", "ITAE", "ISE"):
+        d = n[m]
+        rows.append(
+            [
+                m,
+                rank_text(d["paper_order"]),
+                rank_text(d["ours_integral"], n["failed"]),
+                rank_text(d["ours_sum"], n["failed"]),
+                f"{pct(d['margin_paper_pct'])} vs {label(d['best_other_paper'])}",
+                f"{pct(d['margin_ours_pct'])} vs {label(d['best_other_ours'])}" if d["best_other_ours"] else "–",
+            ]
+        )
+    head = [
+        "metric",
+        "paper order",
+        "our order (integral)",
+        "our order (sum)",
+        "paper: APID-TOSMC vs best other",
+        "ours: APID-TOSMC vs best other",
+    ]
+    return md_table(head, rows) + (
+        f"\nAPID-TOSMC ranks first in {n['first_pairs']} of {n['pairs']} (metric, convention) pairs; our order "
+        f"equals the paper's in {n['matching_pairs']} of {n['pairs']}. " + footnotes(n["controllers"])
+    )
+
+
+def _ranking_summary(c: Claim) -> str:
+    n = c.numbers
+    return (
+        f"IAE ours: {rank_text(n['IAE']['ours_integral'], n['failed'])}; paper: {rank_text(n['IAE']['paper_order'])}"
+        f"; APID-TOSMC first in {n['first_pairs']} of {n['pairs']} (metric, convention)"
+    )
+
+
+def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    per = c.numbers["scenarios"]
+    sc0 = next(iter(scs.values()))
+    rows = []
+    for key, d in per.items():
+        for name, x in d["controllers"].items():
+            rows.append(
+                [
+                    f"{key} (Fig. {d['figure'] if d['figure'] is not None else '–'})",
+                    label(name),
+                    _ROLE[x["role"]],
+                    g(x["TV"]),
+                    g(x["hf_share"]),
+                    g(x["mean_jump"]),
+                    g(x["u_max"]),
+                    g(x["u_applied_max"]),
+                ]
+            )
+    u_unit = metric_unit("TV", sc0)
+    head = [
+        "scenario",
+        "controller",
+        "role",
+        metric_header("TV", sc0),
+        metric_header("hf_share", sc0),
+        f"mean |Δu| per sample [{u_unit}] (commanded u, {metric_where('TV', sc0)})",
+        metric_header("u_max", sc0),
+        metric_header("u_applied_max", sc0),
+    ]
+    ev = md_table(head, rows)
+    ev += (
+        f"\nChattering window: {metric_where('TV', sc0)}; HF share = share of the power of the commanded control "
+        f"above {g(sc0.metrics.hf_cut)} Hz. The literal law has k3·sign(s'') directly in r (reconstruction §2.1.7), "
+        "so its control switches by about 2·k3/(k̂_d·G) at every sample. Per scenario: "
+        + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items())
+        + "."
+    )
+    sat = c.numbers["sat_variants"]
+    if sat:
+        sat_rows = [
+            [
+                vname,
+                g(d["TV"]),
+                g(d["hf_share"]),
+                ", ".join(f"{label(n)}: {g(x['TV'])} / {g(x['hf_share'])}" for n, x in d["compared"].items()),
+                "yes" if d["lower_in_both"] else "no",
+            ]
+            for vname, d in sat.items()
+        ]
+        ev += "\n\nWith sign(s'') replaced by sat(s''/φ) in APID-TOSMC only (variants `*_sat`):\n\n" + md_table(
+            [
+                "variant",
+                f"APID-TOSMC TV [{u_unit}]",
+                "APID-TOSMC HF share",
+                "compared: TV / HF share",
+                "APID-TOSMC lower in both?",
+            ],
+            sat_rows,
+        )
+    return ev + "\n" + footnotes(CONTROLLERS)
+
+
+def _chattering_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    return "; ".join(
+        f"{k}: TV "
+        + " / ".join(f"{label(n)} {g(x['TV'], 3)} {metric_unit('TV', scs[k])}" for n, x in d["controllers"].items())
+        for k, d in c.numbers["scenarios"].items()
+    )
+
+
+def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    per = c.numbers["scenarios"]
+    sc0 = next(iter(scs.values()))
+    xu = sc0.plant.units[0] or "x-units"
+    rows = [
+        [
+            key,
+            label(n),
+            _st(x),
+            g(x["abs_e_at_event"]),
+            g(x["peak_after_event"]),
+            never(x["recovery_time"]),
+            g(x["max_deviation"]),
+            never(x["deviation_recovery"]),
+        ]
+        for key, d in per.items()
+        for n, x in d["controllers"].items()
+    ]
+    head = [
+        "scenario",
+        "controller",
+        "status",
+        f"|e| at the event [{xu}]",
+        metric_header("peak_after_event", sc0),
+        metric_header("recovery_time", sc0),
+        f"max |e − e_nf| [{xu}] (t ≥ event)",
+        "deviation back within band [s]",
+    ]
+    tol = next(iter(per.values()))["settle_tol"] if per else sc0.metrics.settle_tol
+    ev = md_table(head, rows)
+    ev += (
+        f"\ne_nf: the same run without the pulse, so e − e_nf is what the force itself caused. Recovery: time "
+        f"from the event until |e| (or |e − e_nf|) stays within {g(tol)} {xu} until the end of the run "
+        '("never": it did not). Per scenario: ' + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items()) + ". "
+    )
+    pulse = next((d["pulse"] for d in per.values() if d["pulse"] is not None), None)
+    if pulse is not None:
+        ev += (
+            f"The force is a GUESS: a {g(pulse['magnitude'])} N rectangular pulse of {g(pulse['duration'] * 1e3)} ms "
+            f"(impulse {g(pulse['magnitude'] * pulse['duration'])} N·s), reconstruction §1.3."
+        )
+    pv = c.numbers["pulse_variants"]
+    if pv:
+        pv_rows = [
+            [
+                f"`{vname}`",
+                f"{g(d['pulse']['duration'] * 1e3)} ms ({g(d['pulse']['magnitude'] * d['pulse']['duration'])} N·s)",
+                label(n),
+                _st(x),
+                g(x["peak_after_event"]),
+                never(x["recovery_time"]),
+            ]
+            for vname, d in pv.items()
+            for n, x in d["controllers"].items()
+        ]
+        ev += "\n\nUnder a longer pulse (variants):\n\n" + md_table(
+            [
+                "variant",
+                "pulse",
+                "controller",
+                "status",
+                metric_header("peak_after_event", sc0).split(" (")[0],
+                metric_header("recovery_time", sc0).split(" (")[0],
+            ],
+            pv_rows,
+        )
+    return ev + "\n" + footnotes(CONTROLLERS)
+
+
+def _robustness_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    return "; ".join(
+        f"{k}: max |e − e_nf| "
+        + " / ".join(f"{label(n)} {g(x['max_deviation'])}" for n, x in d["controllers"].items())
+        + f" {scs[k].plant.units[0] or 'x-units'}"
+        for k, d in c.numbers["scenarios"].items()
+    )
+
+
+def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    per = c.numbers["scenarios"]
+    rows = [
+        [
+            key,
+            _GAIN_SYM[gn],
+            g(x["initial"]),
+            g(x["final"], 6),
+            g(x["min"], 6),
+            g(x["max"], 6),
+            g(100.0 * x["max_rel_excursion"], 3) + " %",
+            g(x["t_share"]),
+        ]
+        for key, d in per.items()
+        for gn, x in d["gains"].items()
+    ]
+    head = [
+        "scenario",
+        "gain",
+        "initial (GUESS)",
+        "final",
+        "min",
+        "max",
+        "max |k − k(0)| / k(0)",
+        f"t by which {g(100 * RULES['gain_t_share'])} % of the final change was reached [s]",
+    ]
+    return md_table(head, rows) + (
+        "\nThe expectation of reconstruction §4.3 (reading 4): the gains barely move, because the adaptation "
+        "laws of Eq. (16) are proportional to s''², which the switching term keeps near zero. The \"optimal "
+        "estimation\" the paper mentions cannot be checked: the ideal gains k_p, k_i, k_d of Eq. (9) are never "
+        "defined. The paper's Figs. 4-6 and 10-12 are not in the available text, so their shapes cannot be "
+        "compared. Per scenario: " + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items()) + "."
+    )
+
+
+def _gains_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    return "; ".join(
+        f"{k}: "
+        + ", ".join(f"{_GAIN_SYM[gn]} {g(d['gains'][gn]['initial'])} → {g(d['gains'][gn]['final'], 5)}" for gn in GAINS)
+        for k, d in c.numbers["scenarios"].items()
+    )
+
+
+def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    per = c.numbers["scenarios"]
+    sc0 = next(iter(scs.values()))
+    ev = (
+        "Reconstruction §2.1.7: Eq. (18) replaces −s''²(k_d e' + k_p e + k_i ∫e) by −s''²(k_d|e'| + k_p|e| + "
+        "k_i∫|e|), which is not a valid bound: the first term is not sign-definite (e = −0.1, e' = ∫e = 0 "
+        "gives +0.1·k_p·s''²). Even granting V' ≤ 0, it would bound s'', s', s and the gain errors, not make "
+        "e converge. The cancellation behind Eq. (17) also needs the singular term k1 s s'/(s'' − ε), which "
+        "the regularisation used here (a deviation) does not cancel exactly.\n\n"
+    )
+    rows = [
+        [
+            key,
+            g(d["V0"]),
+            g(d["VT"]),
+            g(d["Vmax"]),
+            g(100 * d["share_increase"], 3) + " %",
+            g(d["sum_increase"]),
+            g(100 * d["share_term_positive"], 3) + " %",
+        ]
+        for key, d in per.items()
+    ]
+    ev += md_table(
+        [
+            "scenario",
+            "V(0)",
+            "V(T)",
+            "max V",
+            "samples where V increased",
+            "sum of the increases",
+            "samples where the Eq. (18) term −s''²·P̂ > 0",
+        ],
+        rows,
+    )
+    ev += (
+        "\nV is Eq. (9), with the undefined ideal gains set to the initial ones (GUESS), as reported by the "
+        "controller (`ctrl.V`). An increase counts when V_(k+1) − V_k exceeds "
+        f"{g(c.thresholds['v_increase_rel_tol'])}·max V."
+    )
+    lit = c.numbers["literal_singular"]
+    if lit:
+        u_unit = metric_unit("u_max", sc0)
+        ev += (
+            " With the literal singular term of Eq. (14): "
+            + "; ".join(
+                f"`{v}`: {_st(d)}, max |u| = {g(d['u_max'])} {u_unit} (commanded u, {metric_where('u_max', sc0)})"
+                for v, d in lit.items()
+            )
+            + "."
+        )
+    return ev
+
+
+def _stability_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    return "V increased on " + ", ".join(
+        f"{g(100 * d['share_increase'], 3)} % of the samples ({k})" for k, d in c.numbers["scenarios"].items()
+    )
+
+
+def _tracking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    per = c.numbers["scenarios"]
+    sc0 = next(iter(scs.values()))
+    xu = sc0.plant.units[0] or "x-units"
+    tol = next(iter(per.values()))["settle_tol"] if per else sc0.metrics.settle_tol
+    rows = [
+        [key, label(n), _st(x), g(x["settling_time"]), g(x["tail_max_abs_e"])]
+        for key, d in per.items()
+        for n, x in d["controllers"].items()
+    ]
+    head = [
+        "scenario",
+        "controller",
+        "status",
+        f"settling time into |e| ≤ {g(tol)} {xu} [s] ({metric_where('settling_time', sc0)})",
+        f"max |e| over the last {g(c.thresholds['tail_s'])} s [{xu}]",
+    ]
+    return md_table(head, rows) + "\n" + footnotes(CONTROLLERS)
+
+
+def _tracking_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    per = c.numbers["scenarios"]
+    mine = {k: d["controllers"][PROPOSED] for k, d in per.items() if PROPOSED in d["controllers"]}
+    return (
+        "APID-TOSMC settles at "
+        + ", ".join(f"{g(x['settling_time'])} s ({k})" for k, x in mine.items())
+        + f"; max |e| over the last {g(c.thresholds['tail_s'])} s "
+        + ", ".join(f"{g(x['tail_max_abs_e'], 3)} {scs[k].plant.units[0] or 'x-units'}" for k, x in mine.items())
+    )
+
+
+_Renderer = Callable[[Claim, Mapping[str, Scenario]], str]
+
+_EVIDENCE: dict[str, _Renderer] = {
+    "chattering": _chattering_evidence,
+    "robustness": _robustness_evidence,
+    "gains": _gains_evidence,
+    "stability": _stability_evidence,
+    "tracking": _tracking_evidence,
+}
+_SUMMARY: dict[str, _Renderer] = {
+    "chattering": _chattering_summary,
+    "robustness": _robustness_summary,
+    "gains": _gains_summary,
+    "stability": _stability_summary,
+    "tracking": _tracking_summary,
+}
+
+
+def claim_evidence(c: Claim, scenarios: Mapping[str, Scenario]) -> str:
+    """The evidence of a claim (tables and text) as Markdown; ``scenarios`` gives units and windows."""
+    if c.key.startswith("table"):
+        return _ranking_evidence(c, scenarios)
+    return _EVIDENCE[c.key](c, scenarios)
+
+
+def claim_summary(c: Claim, scenarios: Mapping[str, Scenario]) -> str:
+    """The key numbers of a claim, one line, for the overview table."""
+    if c.key.startswith("table"):
+        return _ranking_summary(c)
+    return _SUMMARY[c.key](c, scenarios)
+
+
+# -- the report -----------------------------------------------------------------------------------
+
+
+def history_markdown() -> str:
+    """The "History" section: what changed in the report and why (:data:`hosmc.paper.data.HISTORY`)."""
+    return "\n".join(f"{i + 1}. {what} *Why:* {why}" for i, (what, why) in enumerate(HISTORY)) + "\n"
+
+
+def render_report(
+    *,
+    scenarios: Mapping[str, Scenario],
+    tables: Mapping[str, str],
+    claims: Sequence[Claim],
+    sensitivity: str,
+    assumptions: str,
+    horizon: float | None,
+    command: str,
+    n_runs: int,
+    formats: Sequence[str],
+) -> str:
+    """The report as Markdown. Figures are linked by file name (they sit next to the report).
+
+    Parameters
+    ----------
+    scenarios : mapping of str to Scenario
+        The base scenarios that ran, by key.
+    tables : mapping of str to str
+        Tables 1 and 2 as Markdown (:func:`table_markdown`), by scenario key.
+    claims : sequence of Claim
+        The decided claims, in report order.
+    sensitivity, assumptions : str
+        The sensitivity and assumption tables as Markdown.
+    horizon : float or None
+        The shortened horizon [s], if any: the report then says it is not the paper's experiment.
+    command : str
+        The command line that wrote the report.
+    n_runs : int
+        Number of simulation runs.
+    formats : sequence of str
+        Figure formats written.
+    """
+    ver = versions()
+    lines = [
+        '# Reproduction report: Elmogy, Sarhan, Elawady, "An Adaptive Real-Time Third Order Sliding Mode '
+        f'Control for Nonlinear Systems" (CMC 72(3), 2022, doi:{DOI})',
+        "",
+    ]
+    if horizon is not None:
+        lines += [
+            f"> **Not the paper's experiment:** shortened to a horizon of {g(horizon)} s (`--horizon`), with "
+            "event times and windows scaled. Use it for smoke tests only.",
+            "",
+        ]
+    lines += [
+        f"Paper: {CITATION}, <https://doi.org/{DOI}>. Its reconstruction (every equation with its reading, "
+        "every error and ambiguity, each default and why) is `docs/reconstruction.md` in the hosmc "
+        "repository; \"reconstruction §x.y\" below refers to its sections.",
+        "",
+        f"Generated by `{command}` with hosmc {ver['hosmc']} (Python {ver['python']}, numpy {ver['numpy']}, "
+        f"numba {ver['numba']}, matplotlib {ver['matplotlib']}); {n_runs} simulation runs. Do not edit this file: "
+        "the command regenerates it. Every number below was computed by that run. The only numbers typed into "
+        "the code are the paper's Tables 1 and 2 (columns marked **paper**), the thresholds of the decision "
+        "rules, which are printed with each verdict, and the earlier values quoted in *History*.",
+        "",
+        "Baselines. " + footnotes(CONTROLLERS) + " Their results are shown wherever APID-TOSMC's are, always "
+        "with these marks. They are not the paper's implementations, so a ranking against them tests our "
+        "reconstructions as much as the paper.",
+        "",
+        "Guessed settings (details in *Assumptions*): ε, the initial gains, the force pulse (duration, channel), "
+        "the horizon, Ts, the path-following reference, and every baseline gain.",
+        "",
+        "Metrics are named by their signal and span: the error e, the commanded control u (the controller's "
+        "output) or the applied control u_applied (what the actuator delivered); over the whole run, the "
+        "metric window, the chattering window or after the event.",
+        "",
+        "## Claims at a glance",
+        "",
+        md_table(
+            ["#", "claim", "verdict", "key numbers (details below)"],
+            [[i + 1, c.title, _verdict_badge(c.verdict), claim_summary(c, scenarios)] for i, c in enumerate(claims)],
+        ),
+        "## Tables",
+        "",
+    ]
+    for key in scenarios:
+        if key in tables:
+            lines += [tables[key], ""]
+    lines += ["## Figures", ""]
+    for f in FIGURES:
+        if f.scenario in scenarios:
+            what = f.what
+            if f.kind == "control":
+                what += " (commanded u; a panel of the applied u is added when it differs)"
+            link = f"![Fig. {f.number}: {f.what}]({f.stem}.png)"
+            lines += [f"**Fig. {f.number}** ({f.scenario}): {what}.", "", link, ""]
+    if "pdf" in formats:
+        lines += ["Each figure is also written as PDF under the same name.", ""]
+    lines += ["## Claims, one by one", ""]
+    for i, c in enumerate(claims):
+        lines += [
+            f"### {i + 1}. {c.title}: {_verdict_badge(c.verdict)}",
+            "",
+            f"*The paper:* {c.paper}",
+            "",
+            f"*Rule:* {c.rule}.",
+            "",
+            claim_evidence(c, scenarios),
+            "",
+        ]
+    lines += [
+        "## Sensitivity to the open readings (reconstruction §5)",
+        "",
+        "Each variant changes one reading of the base scenario (file in `scenarios/variants/`).",
+        "",
+        sensitivity,
+        "",
+        "## Assumptions (reconstruction §5)",
+        "",
+        assumptions,
+        "",
+        "## Files",
+        "",
+        "Written by the command above into its output directory: `REPORT.md` (this report), "
+        "`table1_setpoint.csv|md`, `table2_path_following.csv|md` (one row per controller, ours and the paper's), "
+        "`sensitivity.csv|md`, `claims.json` (verdicts, rules, thresholds and their numbers), `metrics.json` "
+        "(every metric of every run), `runs/<scenario>/<controller>.csv|json` (traces and metadata of the base "
+        "runs), and the figures above. In JSON files a number that does not exist (NaN) is `null`.",
+        "",
+        "## History",
+        "",
+        history_markdown(),
+    ]
+    return "\n".join(lines)

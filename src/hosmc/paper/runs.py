@@ -1,0 +1,141 @@
+"""Runs of the paper's scenarios: one :class:`Run` per (scenario, controller), with its metrics.
+
+Metrics come from :func:`hosmc.metrics.evaluate` and nothing else: the paper pipeline has no metric rule of
+its own. This module also derives the counterfactual of a scenario (the same run without its disturbance
+pulses) and finds the base experiment a variant file derives from.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..results import SimResult
+from ..scenario import Scenario, parse_scenario
+from ._contract import evaluate
+
+__all__ = ["Run", "run_scenario", "ranking", "without_force", "base_of"]
+
+
+@dataclass
+class Run:
+    """One controller on one scenario: status, metrics and (when kept) the traces.
+
+    Attributes
+    ----------
+    scenario, controller : str
+        Scenario name and controller name.
+    status : str
+        ``"ok"``, ``"diverged"`` or ``"left_valid_region"``.
+    t_fail : float or None
+        Time [s] at which a failed run stopped; None for a run that reached its horizon.
+    metrics : dict of str to float
+        :func:`hosmc.metrics.evaluate` of the run.
+    result : SimResult or None
+        The traces, when kept.
+    """
+
+    scenario: str
+    controller: str
+    status: str
+    t_fail: float | None
+    metrics: dict[str, float]
+    result: SimResult | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when the run reached its horizon."""
+        return self.status == "ok"
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data for ``metrics.json`` (no traces)."""
+        return {
+            "scenario": self.scenario,
+            "controller": self.controller,
+            "status": self.status,
+            "t_fail": self.t_fail,
+            "metrics": self.metrics,
+        }
+
+
+def _status(res: SimResult) -> str:
+    # a str-valued enum (or a plain str): the value, so that files and messages read "ok", not "Status.OK"
+    return str(getattr(res.status, "value", res.status))
+
+
+def _t_fail(res: SimResult) -> float | None:
+    t = res.t_fail
+    return None if t is None or not math.isfinite(t) else float(t)
+
+
+def run_scenario(sc: Scenario, *, keep: bool = True, tick: Callable[[str], None] | None = None) -> dict[str, Run]:
+    """Run every controller of ``sc`` and evaluate its metrics (reconstruction §4.1).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The validated scenario.
+    keep : bool
+        Keep the traces (``Run.result``); variants need only the metrics.
+    tick : callable, optional
+        Called with a short text after each run (progress).
+
+    Returns
+    -------
+    dict of str to Run
+        By controller name, in the scenario's order.
+    """
+    out = {}
+    for name in sc.controllers:
+        res = sc.run(name)
+        out[name] = Run(sc.name, name, _status(res), _t_fail(res), evaluate(res, sc.metrics), res if keep else None)
+        if tick is not None:
+            tick(f"{sc.name}/{name}")
+    return out
+
+
+def ranking(runs: Mapping[str, Run], metric: str) -> list[str]:
+    """Controllers sorted by ``metric`` (ascending, best first); failed runs last, in run order.
+
+    A failed run is never ranked by its partial metrics (they cover only the time before it stopped).
+    """
+    ok = [n for n, r in runs.items() if r.ok and math.isfinite(r.metrics[metric])]
+    bad = [n for n in runs if n not in ok]
+    return sorted(ok, key=lambda n: runs[n].metrics[metric]) + bad
+
+
+def without_force(sc: Scenario) -> Scenario:
+    """The same scenario with every disturbance pulse removed: the counterfactual of the 1000 N force."""
+    doc = copy.deepcopy(sc.document)
+    for ch in ("rho", "d_u"):
+        tab = doc.get("disturbance", {}).get(ch)
+        if isinstance(tab, dict) and "pulses" in tab:
+            tab["pulses"] = []
+    return parse_scenario(doc, f"{sc.source} (without pulses)")
+
+
+def base_of(path: Path, bases: Mapping[Path, str]) -> str | None:
+    """The base experiment (a key of ``bases``, by resolved path) a variant file derives from via ``base``.
+
+    Follows the chain of ``base = "..."`` keys; None when it reaches no file of ``bases`` (or a file that
+    cannot be read, or a loop).
+    """
+    seen: set[Path] = set()
+    p = path.resolve()
+    while p not in seen:
+        seen.add(p)
+        if p in bases:
+            return bases[p]
+        try:
+            b = tomllib.loads(p.read_text()).get("base")
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            return None
+        if not isinstance(b, str):
+            return None
+        p = (p.parent / b).resolve()
+    return None

@@ -1,0 +1,99 @@
+"""Scenario file I/O (hosmc.scenario_io): the shipped directory, overrides, shortened horizons, no import cycle."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hosmc.scenario import load_document
+from hosmc.scenario_io import MARKER_FILES, display_path, find_scenario_dir, horizon_overrides, load
+from hosmc.validation import InputError, ParameterError
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src" / "hosmc"
+
+
+def test_horizon_overrides_scale_events_and_windows() -> None:
+    doc = load_document(ROOT / "scenarios" / "setpoint.toml")
+    ov = horizon_overrides(doc, 2.0)
+    assert ov["scenario.T"] == 2.0
+    assert ov["disturbance.d_u.pulses.0.start"] == pytest.approx(0.5)
+    assert ov["metrics.chattering_window"] == pytest.approx([1.0, 2.0])
+    sc = load(ROOT / "scenarios" / "setpoint.toml", horizon=2.0)
+    assert sc.T == 2.0 and sc.metrics.event_time == pytest.approx(0.5)
+    assert np.isclose(sc.d_u.pulses[0].duration, 1e-3)  # durations are not scaled: the impulse is the paper's
+
+
+def test_overrides_apply_before_the_horizon() -> None:
+    sc = load(ROOT / "scenarios" / "setpoint.toml", overrides={"disturbance.d_u.pulses.0.start": 5.0}, horizon=2.0)
+    assert sc.T == 2.0 and sc.d_u.pulses[0].start == pytest.approx(5.0 * 2.0 / 10.0)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("inf"), float("nan"), "1", True])
+def test_bad_horizon_is_a_parameter_error_without_flag_names(bad: object) -> None:
+    with pytest.raises(ParameterError) as err:
+        load(ROOT / "scenarios" / "setpoint.toml", horizon=bad)  # type: ignore[arg-type]
+    assert err.value.parameter == "horizon" and "--" not in str(err.value)
+
+
+def test_find_scenario_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    assert find_scenario_dir(ROOT / "scenarios") == ROOT / "scenarios"
+    with pytest.raises(InputError, match="cannot find the scenario directory"):
+        find_scenario_dir(tmp_path)
+    for f in MARKER_FILES:
+        (tmp_path / f).write_text("")
+    monkeypatch.setenv("HOSMC_SCENARIOS", str(tmp_path))
+    assert find_scenario_dir() == tmp_path
+    (tmp_path / "x.toml").write_text("")
+    assert find_scenario_dir(required=("x.toml",)) == tmp_path
+    monkeypatch.delenv("HOSMC_SCENARIOS")
+    monkeypatch.chdir(tmp_path)  # no ./scenarios here: the installed or the repository's directory is found
+    assert (find_scenario_dir() / "setpoint.toml").is_file()
+
+
+def test_display_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert display_path(tmp_path / "a" / "b.toml") == str(Path("a") / "b.toml")
+    assert display_path("/elsewhere/b.toml") == "/elsewhere/b.toml"
+
+
+def _imports(path: Path, package: str) -> set[str]:
+    """Every module a source file imports (function-level imports included), as absolute names."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            out.add(mod)
+            out |= {f"{mod}.{a.name}" for a in node.names}
+    return out
+
+
+def test_no_import_cycle_between_cli_and_the_paper() -> None:
+    """paper/ and scenario_io never import the command line; cli imports them (one direction)."""
+    files = [*(SRC / "paper").glob("*.py"), SRC / "scenario_io.py"]
+    for f in files:
+        pkg = "hosmc.paper" if f.parent.name == "paper" else "hosmc"
+        bad = {m for m in _imports(f, pkg) if m == "hosmc.cli" or m.startswith("hosmc.cli.")}
+        assert not bad, (f.name, bad)
+    assert not (SRC / "reproduce.py").exists()
+    cli_imports = _imports(SRC / "cli.py", "hosmc")
+    assert "hosmc.scenario_io" in cli_imports and not any(m.startswith("hosmc.reproduce") for m in cli_imports)
+
+
+def test_no_metric_rule_in_the_paper_package() -> None:
+    """The paper takes every metric from hosmc.metrics.evaluate; no window slicing or spectra of its own."""
+    for f in (SRC / "paper").glob("*.py"):
+        if f.name == "_contract.py":  # TEMPORARY adapter to the metrics contract
+            continue
+        text = f.read_text()
+        for word in ("window_slice", "np.fft", "rfft", "trapezoid(", "hm.evaluate("):
+            assert word not in text, (f.name, word)
