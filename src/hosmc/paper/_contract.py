@@ -1,14 +1,14 @@
-"""TEMPORARY: the metric and JSON entries of the shared contracts, until they land on this branch.
+"""TEMPORARY adapters: the one metric entry and the one JSON encoder, as the paper pipeline uses them.
 
-The paper pipeline uses exactly three things from other modules that are being reshaped in parallel:
+The paper pipeline uses exactly three things from other modules:
 
 * ``hosmc.metrics.evaluate(res, spec)``: the one metric entry for a run (also for runs that stopped early);
 * ``hosmc.metrics.METRIC_INFO[name]``: what each metric measures (``label``, ``unit``, ``signal``, ``over``);
 * ``hosmc.results.to_jsonable``: the one JSON encoder (no bare ``NaN`` tokens).
 
-Each is taken from its module when that module provides it. The fallbacks below keep this branch working
-until then; they follow the contract's definitions and are deleted, with this file, once the real entries
-are merged (then import them from :mod:`hosmc.metrics` and :mod:`hosmc.results` directly).
+Each is taken from its module when that module provides it. The fallbacks below have the same
+definitions and exist only while those modules do not yet provide them; then this file goes, and the
+paper modules import from :mod:`hosmc.metrics` and :mod:`hosmc.results` directly.
 """
 
 from __future__ import annotations
