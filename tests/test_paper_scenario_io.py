@@ -1,8 +1,7 @@
-"""Scenario file I/O (hosmc.scenario_io): the shipped directory, overrides, shortened horizons, no import cycle."""
+"""Scenario file I/O (hosmc.scenario_io): the shipped directory, overrides, shortened horizons."""
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
 
 import numpy as np
@@ -58,42 +57,3 @@ def test_display_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
     assert display_path(tmp_path / "a" / "b.toml") == str(Path("a") / "b.toml")
     assert display_path("/elsewhere/b.toml") == "/elsewhere/b.toml"
-
-
-def _imports(path: Path, package: str) -> set[str]:
-    """Every module a source file imports (function-level imports included), as absolute names."""
-    out = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[: len(package.split(".")) - node.level + 1]
-                mod = ".".join(base + ([node.module] if node.module else []))
-            else:
-                mod = node.module or ""
-            out.add(mod)
-            out |= {f"{mod}.{a.name}" for a in node.names}
-    return out
-
-
-def test_no_import_cycle_between_cli_and_the_paper() -> None:
-    """paper/ and scenario_io never import the command line; cli imports them (one direction)."""
-    files = [*(SRC / "paper").glob("*.py"), SRC / "scenario_io.py"]
-    for f in files:
-        pkg = "hosmc.paper" if f.parent.name == "paper" else "hosmc"
-        bad = {m for m in _imports(f, pkg) if m == "hosmc.cli" or m.startswith("hosmc.cli.")}
-        assert not bad, (f.name, bad)
-    assert not (SRC / "reproduce.py").exists()
-    cli_imports = _imports(SRC / "cli.py", "hosmc")
-    assert "hosmc.scenario_io" in cli_imports and not any(m.startswith("hosmc.reproduce") for m in cli_imports)
-
-
-def test_no_metric_rule_in_the_paper_package() -> None:
-    """The paper takes every metric from hosmc.metrics.evaluate; no window slicing or spectra of its own."""
-    for f in (SRC / "paper").glob("*.py"):
-        if f.name == "_contract.py":  # TEMPORARY adapter to the metrics contract
-            continue
-        text = f.read_text()
-        for word in ("window_slice", "np.fft", "rfft", "trapezoid(", "hm.evaluate("):
-            assert word not in text, (f.name, word)

@@ -1,17 +1,19 @@
 """The reproduction of Elmogy, Sarhan, Elawady (CMC 72(3), 2022, doi:10.32604/cmc.2022.025247).
 
-One concept per module; imports go downwards only (no module here imports :mod:`hosmc.cli`)::
+One concept per module, in layers: a module imports only modules listed below it, and none imports
+:mod:`hosmc.cli` (the command line imports this package, never the reverse)::
 
     pipeline      reproduce(out, ...): runs everything, writes only under ``out``
-      ├── report      Markdown of the tables, claims, sensitivity, assumptions, history
-      │     ├── fmt          numbers, labels, metric names (from hosmc.metrics.METRIC_INFO), Markdown tables
-      │     └── assumptions  the readings of reconstruction §5 with the values used
-      ├── figures     the paper's Figs. 2-13 (hosmc.plots)
-      ├── tables      Tables 1-2 and the sensitivity table as rows and CSV
-      ├── claims      each claim's verdict and numbers, as data
-      ├── runs        runs of a scenario with hosmc.metrics.evaluate; rankings; the no-force counterfactual
-      └── data        the paper's citation, tables, experiments, figures; rule thresholds; history
     regen         ``python -m hosmc.paper.regen``: the regression data of tests/data
+    report        Markdown of the tables, claims, sensitivity, assumptions and history
+    figures       the paper's Figs. 2-13 (hosmc.plots)
+    assumptions   the readings of reconstruction §5, with the values used
+    tables        Tables 1-2 and the sensitivity table as rows and CSV
+    claims        each claim's verdict, rule, thresholds and numbers, as data
+    fmt           numbers, labels, metric names (from hosmc.metrics.METRIC_INFO), Markdown tables
+    runs          runs of a scenario with hosmc.metrics.evaluate; rankings; the no-force counterfactual
+    data          the paper's citation, tables, experiments and figures; rule thresholds; history
+    _contract     TEMPORARY adapters to hosmc.metrics.evaluate / METRIC_INFO and hosmc.results.to_jsonable
 
 Scenario files are read through :mod:`hosmc.scenario_io`.
 """
