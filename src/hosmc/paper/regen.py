@@ -31,12 +31,24 @@ def regen_test_data(
     Parameters
     ----------
     data_dir : path, optional
-        Where to write; default ``tests/data`` next to the scenario directory's parent (the repository).
+        Where to write; default the ``tests/data`` of the repository this module is in (an editable
+        install). An installed package has no such directory: then ``data_dir`` is required.
     scenario_dir : path, optional
         The scenario directory (:func:`hosmc.scenario_io.find_scenario_dir`).
+
+    Raises
+    ------
+    InputError
+        No ``data_dir`` given and hosmc does not run from its repository.
     """
     sdir = find_scenario_dir(scenario_dir, required=tuple(b.file for b in BASE_SCENARIOS))
-    ddir = Path(data_dir) if data_dir is not None else sdir.resolve().parent / "tests" / "data"
+    if data_dir is None:
+        repo = Path(__file__).resolve().parents[3]  # src/hosmc/paper/regen.py -> the repository
+        if not (repo / "pyproject.toml").is_file() or not (repo / "tests").is_dir():
+            raise InputError("hosmc does not run from its repository: give the data directory, "
+                             "python -m hosmc.paper.regen DATA_DIR")  # fmt: skip
+        data_dir = repo / "tests" / "data"
+    ddir = Path(data_dir)
     ddir.mkdir(parents=True, exist_ok=True)
     out = []
     for bs in BASE_SCENARIOS:
