@@ -57,3 +57,10 @@ def test_display_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
     assert display_path(tmp_path / "a" / "b.toml") == str(Path("a") / "b.toml")
     assert display_path("/elsewhere/b.toml") == "/elsewhere/b.toml"
+
+
+def test_display_path_of_a_symlink_loop(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a.toml").symlink_to(tmp_path / "b.toml")
+    (tmp_path / "b.toml").symlink_to(tmp_path / "a.toml")
+    assert display_path(tmp_path / "a.toml") == "a.toml"

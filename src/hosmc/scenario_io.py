@@ -71,12 +71,20 @@ def find_scenario_dir(
 
 
 def display_path(path: str | os.PathLike[str]) -> str:
-    """A path relative to the working directory when it is below it (shorter, stable messages)."""
+    """A path relative to the working directory when it is below it (shorter, stable messages).
+
+    A path that cannot be resolved (a symlink loop) is shown relative as written, or as given.
+    """
     p = Path(path)
     try:
         return str(p.resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
+    except ValueError:  # not below the working directory
         return str(p)
+    except (OSError, RuntimeError):  # a symlink loop cannot be resolved
+        try:
+            return str(p.absolute().relative_to(Path.cwd()))
+        except ValueError:
+            return str(p)
 
 
 def horizon_overrides(doc: dict[str, Any], horizon: float, source: str = "<scenario>") -> dict[str, Any]:
