@@ -164,8 +164,10 @@ HISTORY: tuple[tuple[str, str], ...] = (
         "One metric, one definition.",
     ),
     (
-        "All metrics of the report come from hosmc.metrics.evaluate, the one metric entry of hosmc; JSON "
-        "files are written by one encoder, which writes a non-finite number as null (never a bare NaN).",
+        "Every metric of a run comes from hosmc.metrics.evaluate, the one metric entry of hosmc, and the "
+        "derived quantities (the deviation e − e_nf caused by the force, the error over the last second) "
+        "from the functions of hosmc.metrics; the report has no metric rule of its own. JSON files are "
+        "written by one encoder, which writes a non-finite number as null (never a bare NaN).",
         "The report had its own rule for runs that stopped early, and two JSON encoders used opposite "
         "conventions.",
     ),
