@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: venv test test-all test-wheel lint docs reproduce clean
+.PHONY: venv test test-all test-wheel lint docs reproduce publish-report clean
 
 # what `make test` and `make reproduce` need: the package editable, the CLI, the adapters, the test tools
 $(STAMP): pyproject.toml
@@ -42,8 +42,22 @@ docs: $(DOCS_STAMP)
 	$(PY) -m sphinx --keep-going -q -b html docs docs/_build/html
 	@echo "wrote docs/_build/html/index.html"
 
+# The paper: `hosmc reproduce` writes only under $(PAPER_OUT); `publish-report` then copies the report to
+# REPRODUCTION.md and its PNG figures to docs/reproduction/, pointing the figure links there.
+PAPER_OUT ?= results/paper
+FIG_DIR   := docs/reproduction
+
 reproduce: $(STAMP)
-	$(VENV)/bin/hosmc reproduce --out results/paper
+	$(VENV)/bin/hosmc reproduce --out $(PAPER_OUT)
+	$(MAKE) --no-print-directory publish-report PAPER_OUT=$(PAPER_OUT)
+
+publish-report:
+	test -f $(PAPER_OUT)/REPORT.md
+	mkdir -p $(FIG_DIR)
+	rm -f $(FIG_DIR)/fig*.png
+	cp $(PAPER_OUT)/fig*.png $(FIG_DIR)/
+	sed -e 's#](\(fig[0-9][0-9]_[A-Za-z0-9_]*\.png\))#]($(FIG_DIR)/\1)#' $(PAPER_OUT)/REPORT.md > REPRODUCTION.md.tmp
+	mv REPRODUCTION.md.tmp REPRODUCTION.md
 
 .PHONY: bench bench-quick
 

@@ -68,7 +68,7 @@ def test_resources_give_the_paper_scenarios_variants_and_studies() -> None:
 
 
 def test_scenario_dir_falls_back_to_the_shipped_data(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from hosmc.reproduce import find_scenario_dir
+    from hosmc.scenario_io import find_scenario_dir
 
     monkeypatch.chdir(tmp_path)  # no ./scenarios here
     monkeypatch.delenv("HOSMC_SCENARIOS", raising=False)
