@@ -23,12 +23,14 @@ from __future__ import annotations
 
 import math
 import numbers
+import re
 from collections.abc import Iterable
 from typing import Any
 
 __all__ = [
     "InputError", "ParameterError", "MISSING", "short_repr", "check_number", "check_integer", "check_choice",
-    "check_bool", "TIME_GRID_RTOL", "SUM_PERIOD_RTOL", "MAX_SAMPLES", "MAX_SUBSTEPS", "MAX_REPR",
+    "check_bool", "check_name", "TIME_GRID_RTOL", "SUM_PERIOD_RTOL", "MAX_SAMPLES", "MAX_SUBSTEPS", "MAX_RK4_STEPS",
+    "MAX_TRACE_BYTES", "MAX_REPR", "MAX_NAME",
 ]  # fmt: skip
 
 #: Relative tolerance with which a horizon must be a whole multiple of the sample period (``T = n Ts``).
@@ -39,8 +41,16 @@ SUM_PERIOD_RTOL = 1e-6
 MAX_SAMPLES = 10**8
 #: Largest number of RK4 sub-steps per control period.
 MAX_SUBSTEPS = 10**4
+#: Largest number of RK4 sub-steps of one run (``T / Ts * n_sub``): beyond this a run takes hours.
+MAX_RK4_STEPS = 10**10
+#: Largest estimated size of one run's traces in memory (float64 samples of every signal), in bytes.
+MAX_TRACE_BYTES = 8 * 2**30
 #: Longest echo of a bad value in an error message, in characters.
 MAX_REPR = 80
+#: Longest name of a scenario or study (it becomes a file or directory name).
+MAX_NAME = 100
+
+_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
 class _Missing:
@@ -145,4 +155,30 @@ def check_bool(owner: str, name: str, value: Any) -> bool:
     """``value`` if it is a bool."""
     if not isinstance(value, bool):
         raise ParameterError(owner, name, "be true or false", value)
+    return value
+
+
+def check_name(owner: str, name: str, value: Any) -> str:
+    """``value`` if it can name a file or directory of its own: one path component, never a path.
+
+    A name is 1 to :data:`MAX_NAME` ASCII letters, digits, ``.``, ``_`` or ``-`` and starts with a letter
+    or a digit. So ``""``, ``"."``, ``".."``, ``"../x"``, ``"/abs"``, ``"a/b"``, ``"a\\b"``, hidden names and
+    names that read as command-line options are refused: a name never steers a write outside the
+    directory it is joined to.
+
+    Examples
+    --------
+    >>> check_name("scenario", "name", "setpoint_T5")
+    'setpoint_T5'
+    >>> try:
+    ...     check_name("scenario", "name", "../../x")
+    ... except ParameterError as err:
+    ...     print(err.parameter, "|", err.value)
+    name | ../../x
+    """
+    if not isinstance(value, str) or len(value) > MAX_NAME or not _NAME_RE.fullmatch(value):
+        raise ParameterError(
+            owner, name, "be a name of letters, digits, '.', '_' or '-' starting with a letter or digit "
+            f"(at most {MAX_NAME} characters; it names files)", value,
+        )  # fmt: skip
     return value
