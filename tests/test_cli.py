@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
 import sys
 import types
 from pathlib import Path
@@ -14,6 +15,7 @@ import pytest
 from hosmc import cli, metrics
 from hosmc.controllers import REGISTRY
 from hosmc.registry import PLANTS
+from hosmc.validation import ParameterError
 
 ROOT = Path(__file__).resolve().parents[1]
 SETPOINT = ROOT / "scenarios" / "setpoint.toml"
@@ -88,15 +90,18 @@ def test_run_subset_of_controllers(tmp_path: Path, capsys: pytest.CaptureFixture
 
 
 def test_run_reports_a_failed_run_without_hiding_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    # the literal singular term on path following leaves |theta| < pi/2 (SPEC 2.1.5): status and time reported
+    # the literal singular term on path following leaves |theta| < pi/2 (reconstruction §2.1.5): status and
+    # time reported, the results written, and the exit code says that a run failed
     variant = ROOT / "scenarios" / "variants" / "path_singular_paper.toml"
     code = cli.main(["run", str(variant), "--out", str(tmp_path), "--controllers", "apid_tosmc", "--no-plots", "-q"])
-    assert code == 0
+    assert code == cli.EXIT_RUN_FAILED == 3
     doc = json.loads((tmp_path / "metrics.json").read_text())
     entry = doc["controllers"]["apid_tosmc"]
     assert entry["status"] == "left_valid_region"
     assert 5.0 < entry["t_fail"] < 10.0
-    assert "left_valid_region at t =" in capsys.readouterr().out
+    out = capsys.readouterr()
+    assert "left_valid_region at t =" in out.out
+    assert out.err.strip() == "hosmc: 1 of 1 runs failed: apid_tosmc"
 
 
 # -- usage errors ---------------------------------------------------------------------------------
@@ -134,17 +139,40 @@ def test_keyboard_interrupt_exits_130(monkeypatch: pytest.MonkeyPatch, capsys: p
     assert err.strip() == "hosmc: interrupted"
 
 
-def test_value_error_is_one_line_unless_debugging(monkeypatch: pytest.MonkeyPatch,
+def test_input_error_is_one_line_unless_debugging(monkeypatch: pytest.MonkeyPatch,
                                                   capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
     def bad(args: object) -> int:
-        raise ValueError("first line\nsecond line")
+        raise ParameterError("Actuator", "u_max", "be > 0", "first line\nsecond line")
 
     monkeypatch.setitem(cli._COMMANDS, "list", bad)
     assert cli.main(["list"]) == 2
-    assert _one_error_line(capsys.readouterr().err) == "hosmc: error: first line second line"
+    line = _one_error_line(capsys.readouterr().err)
+    assert line == "hosmc: error: Actuator parameter 'u_max' must be > 0, got 'first line\\nsecond line'"
     monkeypatch.setenv("HOSMC_DEBUG", "1")
-    with pytest.raises(ValueError, match="first line"):
+    with pytest.raises(ParameterError, match="u_max"):
         cli.main(["list"])
+
+
+@pytest.mark.parametrize("exc", [ValueError("a bug"), TypeError("a bug"), ZeroDivisionError("a bug")])
+def test_a_bug_keeps_its_traceback(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+                                   exc: Exception) -> None:  # fmt: skip
+    """Only bad input is turned into one line: any other exception, a ValueError too, propagates."""
+
+    def bug(args: object) -> int:
+        raise exc
+
+    monkeypatch.setitem(cli._COMMANDS, "list", bug)
+    with pytest.raises(type(exc), match="a bug"):
+        cli.main(["list"])
+    assert capsys.readouterr().err == ""
+
+
+def test_a_bug_through_the_real_entry_point_prints_a_traceback(tmp_path: Path) -> None:
+    code = "import sys, hosmc.cli as c; c._COMMANDS['list'] = lambda a: int('x'); sys.exit(c.main(['list']))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 1
+    assert "Traceback" in proc.stderr and "invalid literal for int()" in proc.stderr
+    assert "hosmc: error" not in proc.stderr
 
 
 def test_parse_set_reads_toml_values() -> None:

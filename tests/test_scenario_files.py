@@ -41,7 +41,7 @@ def test_variants_derive_from_a_base_file_and_say_why(path: Path) -> None:
     text = path.read_text()
     assert re.search(r'^base = "\.\./(setpoint|path_following)\.toml"', text, re.M), path.name
     assert re.search(r"\b(GUESS|RECON|INFERRED|EXACT)\b", text), f"{path.name}: no confidence tag"
-    assert "SPEC" in text, f"{path.name}: cite the SPEC section of the reading"
+    assert re.search(r"reconstruction §\d", text), f"{path.name}: cite the section of docs/reconstruction.md"
 
 
 def _pair(variant: str) -> tuple[scn.Scenario, scn.Scenario]:

@@ -2,15 +2,31 @@
 
 Subcommands::
 
-    hosmc run SCENARIO.toml [--out DIR] [--set KEY=VALUE ...] [--horizon T] [--no-plots]
+    hosmc run SCENARIO.toml [--out DIR] [--force] [--set KEY=VALUE ...] [--horizon T] [--no-plots]
     hosmc check SCENARIO.toml ...
     hosmc reproduce [--out DIR] [--horizon T] [--no-pdf] [--no-variants]
     hosmc list
     hosmc sweep ...            (robustness studies, see hosmc.study)
 
-Errors in what the user gave (a scenario file, an option) are one line on stderr, ``hosmc: error: ...``,
-and exit code 2, never a traceback. Ctrl-C exits with 130. ``HOSMC_DEBUG=1`` re-raises instead, for
-debugging hosmc itself.
+``hosmc run`` validates everything (the file, the overrides, ``--controllers``, the output directory)
+before it simulates or writes anything. It writes into a fresh directory: an ``--out`` that exists and is
+not empty is refused, unless ``--force`` is given and it holds the output of an earlier ``hosmc run``
+(its ``metrics.json``), which is then replaced as a whole once the new run has finished. The results
+are assembled in a hidden directory next to ``--out`` and moved into place at the end, so an
+interrupted or failed run never leaves a mix of old and new files.
+
+Exit codes:
+
+* 0: done, every run ended ``ok``;
+* 2: bad input (a scenario file, an option, a value): one line on stderr, ``hosmc: error: ...``, naming
+  the file, the key and the value; nothing is written;
+* 3: ``hosmc run`` ran, but at least one run failed (diverged or left the plant's valid region); the
+  results are written, and the failed runs are named on stdout;
+* 1: a file could not be read or written (one line);
+* 130: interrupted (Ctrl-C).
+
+Only bad input (:class:`hosmc.validation.InputError`) is reported as one line; any other exception is a
+bug of hosmc and keeps its traceback. ``HOSMC_DEBUG=1`` re-raises bad input too, for debugging.
 """
 
 from __future__ import annotations
@@ -19,20 +35,28 @@ import argparse
 import json
 import math
 import os
+import shutil
 import sys
+import tempfile
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-__all__ = ["main", "build_parser", "parse_set"]
+from .validation import InputError, short_repr
 
+__all__ = ["main", "build_parser", "parse_set", "EXIT_OK", "EXIT_USAGE", "EXIT_RUN_FAILED", "UsageError"]
+
+EXIT_OK = 0
+EXIT_IO = 1
 EXIT_USAGE = 2
+#: ``hosmc run`` ran, but at least one run diverged or left the valid region.
+EXIT_RUN_FAILED = 3
 EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE
 
 
-class UsageError(ValueError):
+class UsageError(InputError):
     """A command-line mistake; reported like every other bad input (one line, exit code 2)."""
 
 
@@ -58,11 +82,13 @@ def parse_set(items: Sequence[str] | None) -> dict[str, Any]:
         key, sep, raw = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise UsageError(f"--set expects KEY=VALUE, got {item!r}")
+            raise UsageError(f"--set expects KEY=VALUE, got {short_repr(item)}")
         try:
             value = tomllib.loads(f"v = {raw.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             value = raw.strip()
+        except RecursionError:  # tomllib recurses into nested arrays
+            raise UsageError(f"--set {key}: the value is nested too deeply, got {short_repr(raw)}") from None
         out[key] = value
     return out
 
@@ -96,7 +122,12 @@ def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
         "(traces, metadata), DIR/metrics.json and the plots (PNG and PDF).",
     )
     r.add_argument("scenario", help="scenario TOML file (docs/scenarios.md)")
-    r.add_argument("--out", help="output directory (default results/<scenario name>)")
+    r.add_argument("--out", help="output directory, new or empty (default results/<scenario name>)")
+    r.add_argument(
+        "--force",
+        action="store_true",
+        help="replace --out if it holds the output of an earlier 'hosmc run' (the whole directory)",
+    )
     r.add_argument(
         "--set",
         action="append",
@@ -169,54 +200,126 @@ def _progress(total: int, desc: str, quiet: bool) -> Any:
 # -- subcommands ----------------------------------------------------------------------------------
 
 
+def _controller_subset(text: str | None, sc: Any) -> list[str]:
+    """The controllers ``--controllers`` selects (all of the scenario's when not given)."""
+    names = list(sc.controllers)
+    if text is None:
+        return names
+    wanted = [n.strip() for n in text.split(",")]
+    if not all(wanted):
+        raise UsageError(f"--controllers expects names separated by commas, got {short_repr(text)}")
+    for n in wanted:
+        if n not in sc.controllers:
+            raise UsageError(f"--controllers: '{n}' is not in scenario '{sc.name}' (it has {', '.join(names)})")
+    if len(set(wanted)) != len(wanted):
+        raise UsageError(f"--controllers names a controller twice, got {short_repr(text)}")
+    return wanted
+
+
+def _is_run_output(d: Path) -> bool:
+    """Whether ``d`` holds what ``hosmc run`` writes (its ``metrics.json``); only such a directory is replaced."""
+    try:
+        doc = json.loads((d / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and {"scenario", "controllers"} <= doc.keys()
+
+
+def _check_out(out: Path, force: bool) -> Path:
+    """The resolved output directory, if ``hosmc run`` may write it; otherwise a UsageError.
+
+    A new or empty directory is fine; an existing one only with ``--force`` and only if it holds an
+    earlier run's output. The working directory and its parents are never replaced.
+    """
+    try:
+        real = out.resolve()
+    except (OSError, RuntimeError) as err:  # a symlink loop
+        raise UsageError(f"--out {out}: cannot be resolved ({_one_line(str(err))})") from None
+    if real.exists() and not real.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a directory")
+    if not real.exists() or not any(real.iterdir()):
+        return real
+    if not force:
+        raise UsageError(
+            f"--out {out}: the directory exists and is not empty; choose a new one, or pass --force to replace "
+            "an earlier run's output"
+        )
+    cwd = Path.cwd().resolve()
+    if real == cwd or real in cwd.parents:
+        raise UsageError(f"--out {out}: is the working directory or one of its parents; refusing to replace it")
+    if not _is_run_output(real):
+        raise UsageError(
+            f"--out {out}: does not hold the output of 'hosmc run' (no metrics.json of a run); refusing to "
+            "replace it, even with --force"
+        )
+    return real
+
+
+def _publish(staging: Path, out: Path) -> None:
+    """Move the finished ``staging`` directory to ``out``, replacing what ``_check_out`` allowed."""
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        os.rename(out, old)
+    try:
+        os.rename(staging, out)
+    except OSError:
+        if old is not None:
+            os.rename(old, out)  # put the earlier result back
+        raise
+    if old is not None:
+        shutil.rmtree(old)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    """``hosmc run``: simulate, then write traces, metrics and plots."""
+    """``hosmc run``: validate everything, simulate, then write traces, metrics and plots into a fresh directory."""
     from . import metrics as hm
     from . import reproduce as rp
     from .results import atomic_write_text
+    from .scenario_io import load
 
-    sc = rp.load(args.scenario, horizon=args.horizon, overrides=parse_set(args.overrides))
-    names = list(sc.controllers)
-    if args.controllers:
-        wanted = [n.strip() for n in args.controllers.split(",") if n.strip()]
-        for n in wanted:
-            if n not in sc.controllers:
-                raise UsageError(f"--controllers: '{n}' is not in scenario '{sc.name}' (it has {', '.join(names)})")
-        names = wanted
-    out = Path(args.out) if args.out else Path("results") / sc.name
-    out.mkdir(parents=True, exist_ok=True)
+    sc = load(args.scenario, horizon=args.horizon, overrides=parse_set(args.overrides))
+    names = _controller_subset(args.controllers, sc)
+    out_arg = Path(args.out) if args.out else Path("results") / sc.name  # sc.name is checked to be a name
+    out = _check_out(out_arg, args.force)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     results, summary = {}, {}
-    bar = _progress(len(names), f"hosmc run {sc.name}", args.quiet)
     try:
-        for n in names:
-            bar.set_postfix_str(n, refresh=False)
-            res = sc.run(n)
-            m = rp.run_metrics(res, sc.metrics)
-            res.extra_meta["metrics"] = m
-            res.save(out / n)
-            results[n] = res
-            cls = type(sc.controllers[n])
-            summary[n] = {
-                "label": cls.LABEL,
-                "reconstruction": cls.RECONSTRUCTION,
-                "status": res.status,
-                "t_fail": res.t_fail,
-                "metrics": m,
-            }
-            bar.update(1)
+        bar = _progress(len(names), f"hosmc run {sc.name}", args.quiet)
+        try:
+            for n in names:
+                bar.set_postfix_str(n, refresh=False)
+                res = sc.run(n)
+                m = rp.run_metrics(res, sc.metrics)
+                res.extra_meta["metrics"] = m
+                res.save(staging / n)
+                results[n] = res
+                cls = type(sc.controllers[n])
+                summary[n] = {
+                    "label": cls.LABEL,
+                    "reconstruction": cls.RECONSTRUCTION,
+                    "status": res.status,
+                    "t_fail": res.t_fail,
+                    "metrics": m,
+                }
+                bar.update(1)
+        finally:
+            bar.close()
+        doc = {
+            "scenario": sc.name,
+            "source": sc.source,
+            "T": sc.T,
+            "Ts": sc.Ts,
+            "metric_spec": {k: getattr(sc.metrics, k) for k in hm.MetricSpec.__dataclass_fields__},
+            "controllers": summary,
+        }
+        atomic_write_text(staging / "metrics.json", json.dumps(rp.to_jsonable(doc), indent=2) + "\n")
+        if not args.no_plots:
+            _run_plots(staging, results, ("png",) if args.no_pdf else ("png", "pdf"))
+        _publish(staging, out)
     finally:
-        bar.close()
-    doc = {
-        "scenario": sc.name,
-        "source": sc.source,
-        "T": sc.T,
-        "Ts": sc.Ts,
-        "metric_spec": {k: getattr(sc.metrics, k) for k in hm.MetricSpec.__dataclass_fields__},
-        "controllers": summary,
-    }
-    atomic_write_text(out / "metrics.json", json.dumps(rp.to_jsonable(doc), indent=2) + "\n")
-    if not args.no_plots:
-        _run_plots(out, results, ("png",) if args.no_pdf else ("png", "pdf"))
+        shutil.rmtree(staging, ignore_errors=True)  # gone already once published
     w = max(len(n) for n in names)
     print(f"{'controller':<{w}}  {'status':<32} {'IAE':>10} {'ISE':>10} {'IAE_sum':>10} {'TV':>10}")
     for n in names:
@@ -224,15 +327,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         res = results[n]
         st = "ok" if res.ok else f"{res.status} at t = {res.t_fail:.4g} s"
         print(f"{n:<{w}}  {st:<32} {m['IAE']:>10.4g} {m['ISE']:>10.4g} {m['IAE_sum']:>10.4g} {m['TV']:>10.4g}")
-    for n in names:
-        if not results[n].ok:
-            # a failed run is never a success: its metrics cover only the time before it stopped
-            print(f"note: {n} stopped early: {results[n].status_line()}; metrics cover t <= {results[n].t[-1]:.4g} s")
+    failed = [n for n in names if not results[n].ok]
+    for n in failed:
+        # a failed run is never a success: its metrics cover only the time before it stopped
+        print(f"note: {n} stopped early: {results[n].status_line()}; metrics cover t <= {results[n].t[-1]:.4g} s")
     for n in names:
         if summary[n]["reconstruction"]:
             print(f"note: {summary[n]['label']}: {summary[n]['reconstruction']}")
-    print(f"wrote {out}/")
-    return 0
+    print(f"wrote {out_arg}/")
+    if failed:
+        print(f"hosmc: {len(failed)} of {len(names)} runs failed: {', '.join(failed)}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    return EXIT_OK
 
 
 def _run_plots(out: Path, results: dict[str, Any], formats: Sequence[str]) -> None:
@@ -263,11 +369,11 @@ def _run_plots(out: Path, results: dict[str, Any], formats: Sequence[str]) -> No
 
 def cmd_check(args: argparse.Namespace) -> int:
     """``hosmc check``: validate each file; the first bad one is the error."""
-    from . import reproduce as rp
+    from .scenario_io import load
 
     ov = parse_set(args.overrides)
     for f in args.scenarios:
-        sc = rp.load(f, overrides=ov)
+        sc = load(f, overrides=ov)
         print(
             f"ok: {sc.source}: scenario '{sc.name}', T = {sc.T:g} s, Ts = {sc.Ts:g} s, "
             f"controllers {', '.join(sc.controllers)}"
@@ -278,6 +384,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``hosmc reproduce``: the whole paper."""
     from . import reproduce as rp
+    from .scenario_io import find_scenario_dir
+
+    find_scenario_dir(args.scenarios)  # bad input before anything runs
 
     copy: Any = False if args.no_report_copy else (args.report_copy or True)
     cmd = "hosmc reproduce" + ("" if args.out == "results/paper" else f" --out {args.out}")
@@ -302,12 +411,20 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _shown(path: Path) -> str:
+    from .scenario_io import display_path
+
+    try:
+        return display_path(path)
+    except (OSError, RuntimeError):  # a symlink loop cannot be resolved; show the path as found
+        return str(path)
+
+
 def cmd_list(args: argparse.Namespace) -> int:
-    """``hosmc list``: controllers, plants and scenario files, one line each."""
-    from . import reproduce as rp
+    """``hosmc list``: controllers, plants and scenario files, one line each (an invalid file says why)."""
     from .controllers import REGISTRY
     from .registry import PLANTS
-    from .scenario import ScenarioError
+    from .scenario_io import find_scenario_dir, load
 
     print("controllers:")
     w = max(len(n) for n in REGISTRY)
@@ -320,20 +437,20 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"  {n:<{w}}  {e.description}")
     print("scenarios:")
     try:
-        sdir = rp.find_scenario_dir()
-    except ValueError as err:
-        print(f"  (none found: {err})")
-        return 0
+        sdir = find_scenario_dir()
+    except InputError as err:
+        print(f"  (none found: {_one_line(str(err))})")
+        return EXIT_OK
     files = sorted(sdir.glob("*.toml")) + sorted((sdir / "variants").glob("*.toml"))
-    shown = [rp.display_path(f) for f in files]
+    shown = [_shown(f) for f in files]
     w = max((len(s) for s in shown), default=0)
     for f, s in zip(files, shown, strict=True):
         try:
-            desc = rp.load(f).description or "(no description)"
-        except (ScenarioError, ValueError) as err:
+            desc = _one_line(load(f).description) or "(no description)"
+        except InputError as err:
             desc = f"INVALID: {_one_line(str(err))}"
         print(f"  {s:<{w}}  {desc}")
-    return 0
+    return EXIT_OK
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -363,11 +480,12 @@ def _dispatch(argv: list[str]) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``hosmc``; returns the exit code.
+    """Entry point of ``hosmc``; returns the exit code (see the module docstring).
 
-    Bad input (:class:`hosmc.scenario.ScenarioError`, ValueError, a usage mistake) is reported as one line
-    on stderr, ``hosmc: error: <message>``, with exit code 2; Ctrl-C as one line with exit code 130; a
-    file that cannot be written as one line with exit code 1.
+    Bad input (:class:`hosmc.validation.InputError`: a scenario or study file, a parameter, a usage
+    mistake) is reported as one line on stderr, ``hosmc: error: <message>``, with exit code 2; Ctrl-C as
+    one line with exit code 130; a file that cannot be read or written as one line with exit code 1. Any
+    other exception is a bug and propagates with its traceback.
     """
     args = list(sys.argv[1:] if argv is None else argv)
     debug = os.environ.get("HOSMC_DEBUG", "").strip() not in ("", "0")
@@ -376,7 +494,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hosmc: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except ValueError as err:  # ScenarioError and UsageError are ValueErrors
+    except InputError as err:  # ScenarioError, ParameterError, UsageError; never a bug's ValueError
         if debug:
             raise
         print(f"hosmc: error: {_one_line(str(err))}", file=sys.stderr)
@@ -392,7 +510,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if debug:
             raise
         print(f"hosmc: error: {_one_line(str(err))}", file=sys.stderr)
-        return 1
+        return EXIT_IO
 
 
 if __name__ == "__main__":

@@ -19,20 +19,14 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .validation import MAX_SAMPLES, check_integer, check_number
+
 __all__ = ["Sensor", "Actuator"]
 
 
-def _check(obj: object, name: str, ok: bool, what: str) -> None:
-    if not ok:
-        raise ValueError(f"{type(obj).__name__} parameter '{name}' must be {what}, got {getattr(obj, name)!r}")
-
-
-def _numbers(obj: object, allow_nan: tuple[str, ...] = ()) -> None:
-    for f in fields(obj):  # type: ignore[arg-type]
-        v = getattr(obj, f.name)
-        _check(obj, f.name, isinstance(v, int | float) and not isinstance(v, bool), "a number")
-        if f.name not in allow_nan:
-            _check(obj, f.name, not math.isnan(v), "a number (not NaN)")
+def _store(obj: object, name: str, value: float | int) -> None:
+    """Keep the checked value as a plain float/int (a NumPy scalar in, a Python number stored)."""
+    object.__setattr__(obj, name, value)
 
 
 @dataclass(frozen=True)
@@ -56,10 +50,10 @@ class Sensor:
     delay: int = 0
 
     def __post_init__(self) -> None:
-        _numbers(self)
         for n in ("sigma_x", "sigma_x_dot", "quant_x", "quant_x_dot"):
-            _check(self, n, math.isfinite(getattr(self, n)) and getattr(self, n) >= 0.0, "finite and >= 0")
-        _check(self, "delay", isinstance(self.delay, int) and self.delay >= 0, "an integer >= 0")
+            _store(self, n, check_number("Sensor", n, getattr(self, n), lo=0.0))
+        # the delay line holds delay + 1 samples: a delay longer than any admissible run is a mistake
+        _store(self, "delay", check_integer("Sensor", "delay", self.delay, lo=0, hi=MAX_SAMPLES))
 
     def pack(self) -> np.ndarray:
         return np.array([self.sigma_x, self.sigma_x_dot, self.quant_x, self.quant_x_dot, float(self.delay)])
@@ -93,12 +87,15 @@ class Actuator:
     stuck_value: float = math.nan
 
     def __post_init__(self) -> None:
-        _numbers(self, allow_nan=("stuck_value",))
-        _check(self, "u_max", self.u_max > 0.0, "> 0")
-        _check(self, "rate_max", self.rate_max > 0.0, "> 0")
-        _check(self, "loe", 0.0 <= self.loe <= 1.0, "in [0, 1]")
-        _check(self, "bias", math.isfinite(self.bias), "finite")
-        _check(self, "stuck_value", not math.isinf(self.stuck_value), "finite or NaN")
+        # inf switches a limit or a fault off, so limits and onsets may be infinite; NaN never
+        for n in ("u_max", "rate_max"):
+            _store(self, n, check_number("Actuator", n, getattr(self, n), finite=False, lo=0.0, lo_open=True))
+        _store(self, "loe", check_number("Actuator", "loe", self.loe, lo=0.0, hi=1.0))
+        _store(self, "bias", check_number("Actuator", "bias", self.bias))
+        for n in ("loe_onset", "bias_onset", "stuck_onset"):
+            _store(self, n, check_number("Actuator", n, getattr(self, n), finite=False))
+        # NaN is the marker for "hold the last applied value"
+        _store(self, "stuck_value", check_number("Actuator", "stuck_value", self.stuck_value, allow_nan=True))
 
     def pack(self) -> np.ndarray:
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)

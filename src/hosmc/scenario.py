@@ -6,8 +6,16 @@ and the metrics. Every field, its unit and its default is listed in ``docs/scena
 below is the single source of truth for both.
 
 Strictness: an unknown key, a wrong type or an out-of-range value raises :class:`ScenarioError`, whose
-one-line message names the file, the dotted key and the value. A file may start from another with
-``base = "other.toml"`` (path relative to the file): tables are merged key by key, arrays replaced.
+one-line message names the file, the dotted key and the value. A parameter object that refuses a value
+raises :class:`hosmc.validation.ParameterError`; it is re-keyed here by its ``parameter`` attribute (the
+message text is never parsed). A file may start from another with ``base = "other.toml"`` (path relative
+to the file): tables are merged key by key, arrays replaced.
+
+Sizes are checked before anything runs, so that ``hosmc check`` refuses what would exhaust the machine:
+the number of samples (:data:`hosmc.validation.MAX_SAMPLES`), the RK4 work
+(:data:`hosmc.validation.MAX_RK4_STEPS`), the memory of the traces (:func:`trace_bytes`,
+:data:`hosmc.validation.MAX_TRACE_BYTES`), the length of a ``base`` chain (:data:`MAX_BASE_CHAIN`), the size
+of a file (:data:`MAX_FILE_BYTES`) and the nesting of its tables (:data:`MAX_NESTING`).
 
 Numbers may be written as multiples of pi (``"pi/8"``, ``"-pi/60"``, ``"0.5*pi"``) since the paper states
 angles that way; nothing else is evaluated.
@@ -17,8 +25,10 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import errno
 import math
 import re
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,48 +43,106 @@ from .registry import PLANTS, get_plant
 from .results import SimResult
 from .signals import Pulse, Signal, Sine
 from .simulator import LoopSetup, n_samples, prepare, run_setup
+from .validation import (
+    MAX_REPR,
+    MAX_RK4_STEPS,
+    MAX_SAMPLES,
+    MAX_SUBSTEPS,
+    MAX_TRACE_BYTES,
+    MISSING,
+    SUM_PERIOD_RTOL,
+    InputError,
+    ParameterError,
+    check_name,
+    short_repr,
+)
 
 __all__ = [
     "Scenario", "ScenarioError", "load_scenario", "parse_scenario", "apply_override", "load_document", "read_toml",
+    "controller_names", "trace_bytes", "TRACE_SIGNALS", "MAX_BASE_CHAIN", "MAX_FILE_BYTES", "MAX_NESTING",
 ]  # fmt: skip
 
+#: Longest ``base`` chain: a file and at most this many files it starts from, directly or not.
+MAX_BASE_CHAIN = 32
+#: Largest scenario or study file, in bytes (the shipped ones are below 5 kB).
+MAX_FILE_BYTES = 1_000_000
+#: Deepest nesting of tables and arrays in a file (the schema needs 5: disturbance.rho.pulses.0.start).
+MAX_NESTING = 16
+#: Signals recorded at every sample besides the controller's ``ctrl.*`` ones: x, x_dot, x_d, x_d_dot,
+#: x_d_ddot, e, e_dot, u, u_applied, rho, d_u, x_meas, x_dot_meas (see :func:`hosmc.simulator.run_setup`).
+TRACE_SIGNALS = 13
 
-class ScenarioError(ValueError):
-    """A scenario or study file is invalid. ``str(err)`` is one line: file, key, problem, value."""
 
-    def __init__(self, source: str, key: str, problem: str, value: Any = dataclasses.MISSING) -> None:
+class ScenarioError(InputError):
+    """A scenario or study file is invalid. ``str(err)`` is one line: file, key, problem, value.
+
+    Parameters
+    ----------
+    source : str
+        The file (or ``"<override>"``) the error is in.
+    key : str
+        The dotted key, e.g. ``"scenario.T"``; empty for the file as a whole.
+    problem : str
+        What is wrong, e.g. ``"must be > 0"``.
+    value : object, optional
+        The offending value, echoed cut to :data:`hosmc.validation.MAX_REPR` characters.
+    """
+
+    def __init__(self, source: str, key: str, problem: str, value: Any = MISSING) -> None:
         self.source, self.key, self.problem, self.value = source, key, problem, value
-        got = "" if value is dataclasses.MISSING else f" (got {value!r})"
-        where = f"key '{key}': " if key else ""
-        super().__init__(f"{source}: {where}{problem}{got}")
+        got = "" if value is MISSING or value is dataclasses.MISSING else f" (got {short_repr(value)})"
+        shown = key if len(key) <= MAX_REPR else key[: MAX_REPR - 5] + "[...]"
+        where = f"key '{shown}': " if key else ""
+        super().__init__(" ".join(f"{source}: {where}{problem}{got}".split()))
+
+
+def _rekeyed(src: str, prefix: str, err: ParameterError, names: set[str] | None = None) -> ScenarioError:
+    """The ScenarioError of a refused parameter: key ``prefix.parameter``, from the error's attributes."""
+    if names is None or err.parameter in names:
+        key = f"{prefix}.{err.parameter}" if prefix else err.parameter
+        return ScenarioError(src, key, f"must {err.problem}", err.value)
+    # a check of a derived quantity: the table is the key, the parameter is named in the problem
+    return ScenarioError(src, prefix, f"{err.owner} parameter '{err.parameter}' must {err.problem}", err.value)
 
 
 _PI_RE = re.compile(r"^\s*([+-])?\s*(\d+(?:\.\d*)?(?:[eE][+-]?\d+)?)?\s*\*?\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$")
 
 
-def _number(src: str, key: str, v: Any) -> float:
+def _number(src: str, key: str, v: Any, *, finite: bool = False) -> float:
+    """A TOML number (or a multiple of pi) as a float. NaN is refused; ``inf`` too when ``finite``."""
     if isinstance(v, bool):
         raise ScenarioError(src, key, "expected a number, not a boolean", v)
     if isinstance(v, int | float):
-        if math.isnan(v):
-            raise ScenarioError(src, key, "expected a number, not NaN", v)
-        return float(v)
-    if isinstance(v, str):
-        m = _PI_RE.match(v)
-        if m:
-            sign = -1.0 if m.group(1) == "-" else 1.0
-            factor = float(m.group(2)) if m.group(2) else 1.0
-            div = float(m.group(3)) if m.group(3) else 1.0
-            if div == 0.0:
-                raise ScenarioError(src, key, "division by zero", v)
-            return sign * factor * math.pi / div
-        raise ScenarioError(src, key, "expected a number or a multiple of pi such as 'pi/8'", v)
-    raise ScenarioError(src, key, f"expected a number, got a {type(v).__name__}", v)
+        try:
+            x = float(v)
+        except OverflowError:  # TOML integers are unbounded in Python
+            raise ScenarioError(src, key, "must be a number within the float range (about 1.8e308)", v) from None
+    elif isinstance(v, str):
+        m = _PI_RE.match(v) if len(v) <= MAX_REPR else None
+        if not m:
+            raise ScenarioError(src, key, "expected a number or a multiple of pi such as 'pi/8'", v)
+        sign = -1.0 if m.group(1) == "-" else 1.0
+        factor = float(m.group(2)) if m.group(2) else 1.0
+        div = float(m.group(3)) if m.group(3) else 1.0
+        if div == 0.0:
+            raise ScenarioError(src, key, "division by zero", v)
+        x = sign * factor * math.pi / div
+    else:
+        raise ScenarioError(src, key, f"expected a number, got a {type(v).__name__}", v)
+    if math.isnan(x):
+        raise ScenarioError(src, key, "expected a number, not NaN", v)
+    if finite and math.isinf(x):
+        raise ScenarioError(src, key, "must be finite", v)
+    return x
 
 
-def _integer(src: str, key: str, v: Any) -> int:
+def _integer(src: str, key: str, v: Any, lo: int | None = None, hi: int | None = None) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise ScenarioError(src, key, "expected an integer", v)
+    if lo is not None and v < lo:
+        raise ScenarioError(src, key, f"must be >= {lo}", v)
+    if hi is not None and v > hi:
+        raise ScenarioError(src, key, f"must be <= {hi}", v)
     return int(v)
 
 
@@ -88,6 +156,23 @@ def _table(src: str, key: str, v: Any) -> dict[str, Any]:
     if not isinstance(v, dict):
         raise ScenarioError(src, key, "expected a table", v)
     return v
+
+
+def trace_bytes(n_steps: int, n_info: int) -> int:
+    """Memory of one run's traces [bytes]: ``n_steps + 1`` float64 samples of every recorded signal.
+
+    Parameters
+    ----------
+    n_steps : int
+        Control periods of the run (``T / Ts``).
+    n_info : int
+        The controller's ``ctrl.*`` signals (``len(cls.INFO_NAMES)``).
+    """
+    return (int(n_steps) + 1) * (TRACE_SIGNALS + int(n_info)) * 8
+
+
+def _gib(nbytes: float) -> str:
+    return f"{nbytes / 2**30:.3g} GiB"
 
 
 def controller_names(src: str, key: str, v: Any) -> list[str]:
@@ -114,63 +199,151 @@ _TOP = {"base", "scenario", "plant", "initial", "reference", "disturbance", "sen
 _SCENARIO = {"name", "description", "T", "Ts", "n_sub", "controllers", "seed", "notes"}
 
 
+def _depth(doc: Any) -> int:
+    """Nesting depth of tables and arrays, counted without recursion (a hostile file may be deep)."""
+    deepest, stack = 0, [(doc, 0)]
+    while stack:
+        node, d = stack.pop()
+        if isinstance(node, dict | list):
+            deepest = max(deepest, d + 1)
+            if deepest > MAX_NESTING:
+                return deepest
+            stack.extend((v, d + 1) for v in (node.values() if isinstance(node, dict) else node))
+    return deepest
+
+
 def read_toml(path: str | Path, what: str = "file") -> dict[str, Any]:
-    """Parse a TOML file; a missing file, a syntax error or a non-UTF-8 file is a one-line ScenarioError."""
+    """Parse a TOML file into a dict; every problem with it is a one-line :class:`ScenarioError`.
+
+    A missing file, a directory, a symlink loop, an unreadable file, a file over :data:`MAX_FILE_BYTES`,
+    a non-UTF-8 file, a syntax error and nesting deeper than :data:`MAX_NESTING` are all refused here,
+    before anything else reads the document.
+    """
     p = Path(path)
     src = str(path)
-    if not p.is_file():
-        raise ScenarioError(src, "", f"{what} not found")
     try:
-        return tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(src, "", f"TOML syntax error: {err}") from None
+        st = p.stat()
+    except (FileNotFoundError, NotADirectoryError):
+        raise ScenarioError(src, "", f"{what} not found") from None
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise ScenarioError(src, "", f"{what} is a symlink loop") from None
+        raise ScenarioError(src, "", f"cannot read the {what}: {err.strerror}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError(src, "", f"{what} is not a regular file")
+    if st.st_size > MAX_FILE_BYTES:
+        raise ScenarioError(src, "", f"{what} has {st.st_size} bytes, more than {MAX_FILE_BYTES}; not a scenario")
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except OSError as err:
+        raise ScenarioError(src, "", f"cannot read the {what}: {err.strerror}") from None
     except UnicodeDecodeError:
         raise ScenarioError(src, "", "not a UTF-8 text file") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(src, "", f"TOML syntax error: {err}") from None
+    except RecursionError:  # tomllib recurses into nested arrays and inline tables
+        raise ScenarioError(src, "", f"tables or arrays nested deeper than {MAX_NESTING} levels") from None
+    if _depth(doc) > MAX_NESTING:
+        raise ScenarioError(src, "", f"tables or arrays nested deeper than {MAX_NESTING} levels")
+    return doc
 
 
-def load_document(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
-    """Read a TOML file, resolving ``base = "..."`` chains; errors name the file."""
-    p = Path(path)
-    src = str(path)
-    doc = read_toml(p)
-    base = doc.pop("base", None)
-    if base is None:
-        return doc
-    base_path = (p.parent / _string(src, "base", base)).resolve()
-    if base_path in _seen or base_path == p.resolve():
-        raise ScenarioError(src, "base", "circular base chain", base)
-    if not base_path.is_file():
-        raise ScenarioError(src, "base", f"base file not found: {base_path}", base)
-    merged = load_document(base_path, (*_seen, p.resolve()))
-    _merge(merged, doc)
+def _real_path(path: Path) -> tuple[Path | None, str]:
+    """``path`` with every symlink resolved, or ``(None, why)`` when it is missing or a symlink loop."""
+    try:
+        return path.resolve(strict=True), ""
+    except (FileNotFoundError, NotADirectoryError):
+        return None, "not found"
+    except RuntimeError:  # Python < 3.13 reports a symlink loop as RuntimeError
+        return None, "a symlink loop"
+    except OSError as err:
+        return None, "a symlink loop" if err.errno == errno.ELOOP else f"unreadable ({err.strerror})"
+
+
+def load_document(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file and the ``base = "..."`` chain it starts from, merged; errors name the file.
+
+    The chain is followed in a loop, not by recursion: at most :data:`MAX_BASE_CHAIN` base files, each
+    at most once (a file that is its own base, directly or through symlinks, is a circular chain).
+    Each ``base`` is relative to the directory of the file that names it. A broken chain is reported
+    for key ``base`` of ``path`` (the file the user gave), naming the file where it breaks; a base file
+    that is not valid TOML is reported for that file. The merge starts from the last file of the chain:
+    tables are merged key by key and arrays replaced.
+    """
+    top = str(path)
+    current, src = Path(path), top
+    doc = read_toml(current)
+    top_base = doc.get("base", MISSING)
+    chain = [doc]
+    real, _ = _real_path(current)
+    seen = {real}
+
+    def broken(problem: str, base: Any) -> ScenarioError:
+        if src == top:
+            return ScenarioError(top, "base", problem, base)
+        return ScenarioError(top, "base", f"{problem} (in {src}: base = {short_repr(base)})", top_base)
+
+    while "base" in doc:
+        base = doc.pop("base")
+        if not isinstance(base, str) or not base:
+            raise broken("expected the path of a scenario file", base)
+        if len(chain) > MAX_BASE_CHAIN:
+            raise broken(f"the base chain is longer than {MAX_BASE_CHAIN} files", base)
+        nxt = current.parent / base
+        real, why = _real_path(nxt)
+        if real is None:
+            raise broken(f"base file {why}: {nxt}", base)
+        if real in seen:
+            raise broken("circular base chain", base)
+        seen.add(real)
+        current, src = real, str(real)
+        doc = read_toml(real, "base file")
+        chain.append(doc)
+    merged = chain.pop()
+    while chain:
+        _merge(merged, chain.pop())
     return merged
 
 
 def _merge(into: dict[str, Any], over: dict[str, Any]) -> None:
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(into.get(k), dict):
-            _merge(into[k], v)
-        else:
-            into[k] = copy.deepcopy(v)
+    """Merge ``over`` into ``into``: tables key by key, everything else (arrays too) replaced."""
+    stack = [(into, over)]
+    while stack:
+        dst, src = stack.pop()
+        for k, v in src.items():
+            if isinstance(v, dict) and isinstance(dst.get(k), dict):
+                stack.append((dst[k], v))
+            else:
+                dst[k] = copy.deepcopy(v)
 
 
 def apply_override(doc: dict[str, Any], key: str, value: Any, source: str = "<override>") -> None:
     """Set the dotted ``key`` (``"plant.true.mc"``, ``"disturbance.rho.sines.0.amplitude"``) in ``doc``.
 
     Missing tables are created; list elements are addressed by index. The result is validated later by
-    :func:`parse_scenario`, so a misspelt key is still an error there.
+    :func:`parse_scenario`, so a misspelt key is still an error there. ``base`` cannot be overridden:
+    it is resolved when the file is read, so setting it afterwards would be silently ignored.
     """
-    parts = key.split(".")
+    parts = key.split(".") if isinstance(key, str) else []
+    if not parts or any(not part for part in parts):
+        raise ScenarioError(source, "", "expected a dotted key such as 'plant.true.mc'", key)
+    if parts[0] == "base":
+        raise ScenarioError(
+            source, key, "cannot be overridden (it is resolved when the file is read); write a file with "
+            "base = \"...\" instead", value,
+        )  # fmt: skip
     node: Any = doc
     for i, part in enumerate(parts[:-1]):
         if isinstance(node, list):
             node = _list_item(node, part, ".".join(parts[: i + 1]), source)
-            continue
-        if part not in node:
-            node[part] = {}
-        node = node[part]
+        else:
+            if part not in node:
+                node[part] = {}
+            node = node[part]
         if not isinstance(node, dict | list):
-            raise ScenarioError(source, ".".join(parts[: i + 1]), "is not a table or array")
+            raise ScenarioError(source, ".".join(parts[: i + 1]), "is not a table or array, so it has no keys", node)
     last = parts[-1]
     if isinstance(node, list):
         idx = _index(last, key, source, len(node))
@@ -180,7 +353,7 @@ def apply_override(doc: dict[str, Any], key: str, value: Any, source: str = "<ov
 
 
 def _index(part: str, key: str, source: str, n: int) -> int:
-    if not part.isdigit() or int(part) >= n:
+    if not (part.isascii() and part.isdigit()) or int(part) >= n:
         raise ScenarioError(source, key, f"array index must be an integer below {n}", part)
     return int(part)
 
@@ -189,8 +362,16 @@ def _list_item(node: list[Any], part: str, key: str, source: str) -> Any:
     return node[_index(part, key, source, len(node))]
 
 
-def _dataclass_from(src: str, prefix: str, cls: type, table: dict[str, Any], base: Any | None = None) -> Any:
-    """Build (or update ``base`` of) dataclass ``cls`` from a table, with per-key type checks."""
+def _dataclass_from(
+    src: str, prefix: str, cls: type, table: dict[str, Any], base: Any | None = None, *, finite: bool = True
+) -> Any:
+    """Build (or update ``base`` of) dataclass ``cls`` from a table, with per-key type checks.
+
+    ``finite=False`` lets ``inf`` through to the class (where it switches a limit off). A
+    :class:`~hosmc.validation.ParameterError` of the class is re-keyed by its ``parameter``; a plain
+    ValueError of a parameter class that does not use :mod:`hosmc.validation` (a third-party plant or
+    controller) is reported for the whole table.
+    """
     fields = {f.name: f for f in dataclasses.fields(cls)}
     _keys(src, prefix, table, set(fields))
     kwargs: dict[str, Any] = {}
@@ -207,21 +388,21 @@ def _dataclass_from(src: str, prefix: str, cls: type, table: dict[str, Any], bas
         elif "str" in ftype and "float" not in ftype:
             kwargs[k] = _string(src, key, v)
         else:
-            kwargs[k] = _number(src, key, v)
+            kwargs[k] = _number(src, key, v, finite=finite)
     try:
         return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
-    except ValueError as err:
-        m = re.search(r"parameter '(\w+)'", str(err))
-        name = m.group(1) if m else ""
-        key = f"{prefix}.{name}" if name else prefix
-        value = kwargs.get(name, dataclasses.MISSING) if name else dataclasses.MISSING
-        raise ScenarioError(src, key, str(err).split(", got ")[0], value) from None
+    except ParameterError as err:
+        raise _rekeyed(src, prefix, err, set(fields)) from None
+    except ScenarioError:
+        raise
+    except ValueError as err:  # InputError, or a class that does not use hosmc.validation
+        raise ScenarioError(src, prefix, str(err)) from None
 
 
 def _signal(src: str, prefix: str, table: dict[str, Any], allow_pulses: bool) -> Signal:
     allowed = {"offset", "sines", "pulses"} if allow_pulses else {"offset", "sines"}
     _keys(src, prefix, table, allowed)
-    offset = _number(src, f"{prefix}.offset", table.get("offset", 0.0))
+    offset = _number(src, f"{prefix}.offset", table.get("offset", 0.0), finite=True)
     out = []
     for kind, cls in (("sines", Sine), ("pulses", Pulse)):
         items = table.get(kind, [])
@@ -259,10 +440,10 @@ class Scenario:
     def setup(self, controller: str) -> LoopSetup:
         """The prepared run of one of the scenario's controllers."""
         if controller not in self.controllers:
-            raise ValueError(
-                f"{self.source}: controller '{controller}' is not in this scenario; it has "
-                f"{', '.join(self.controllers)}"
-            )
+            raise ScenarioError(
+                self.source, "scenario.controllers", f"has no controller '{controller}'; it has "
+                f"{', '.join(self.controllers)}",
+            )  # fmt: skip
         return prepare(
             self.plant, self.controllers[controller], x0=self.x0, T=self.T, Ts=self.Ts, n_sub=self.n_sub,
             reference=self.reference, rho=self.rho, d_u=self.d_u, actuator=self.actuator, sensor=self.sensor,
@@ -276,37 +457,71 @@ class Scenario:
         return res
 
 
-def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
-    """Validate a scenario document (a dict as read from TOML) into a :class:`Scenario`."""
-    src = source
-    doc = copy.deepcopy(doc)
-    doc.pop("base", None)
-    _keys(src, "", doc, _TOP)
-    sc = _table(src, "scenario", doc.get("scenario", {}))
-    _keys(src, "scenario", sc, _SCENARIO)
-    for req in ("name", "T", "Ts", "controllers"):
-        if req not in sc:
-            raise ScenarioError(src, f"scenario.{req}", "is required")
-    name = _string(src, "scenario.name", sc["name"])
-    description = _string(src, "scenario.description", sc.get("description", ""))
-    _string(src, "scenario.notes", sc.get("notes", ""))
+def _sampling(src: str, sc: dict[str, Any], names: list[str]) -> tuple[float, float, int, int]:
+    """``(T, Ts, n_sub, n_steps)``, with the run's size checked before anything is allocated."""
     T = _number(src, "scenario.T", sc["T"])
     Ts = _number(src, "scenario.Ts", sc["Ts"])
     if not (math.isfinite(Ts) and Ts > 0.0):
         raise ScenarioError(src, "scenario.Ts", "must be a positive number of seconds", sc["Ts"])
     if not (math.isfinite(T) and T > 0.0):
         raise ScenarioError(src, "scenario.T", "must be a positive number of seconds", sc["T"])
+    n_info = max(len(CONTROLLERS[n].INFO_NAMES) for n in names)
+    ratio = T / Ts  # may be inf: the estimate must not overflow where the run would
+    if not ratio <= MAX_SAMPLES * (1.0 + 1e-9):
+        if math.isfinite(ratio):
+            count, need = f"{ratio:.3g}", f"~{_gib(trace_bytes(int(ratio), n_info))}"
+        else:
+            count, need = "more than 1e308", "more than 1e308 bytes"
+        raise ScenarioError(
+            src, "scenario.T", f"gives {count} samples at Ts = {Ts:g} s ({need} of traces per run); at most "
+            f"{MAX_SAMPLES:.0e} samples per run are allowed", sc["T"],
+        )  # fmt: skip
     try:
-        n_samples(T, Ts)
+        n_steps = n_samples(T, Ts)
     except ValueError:
         raise ScenarioError(src, "scenario.T", f"must be a whole multiple of Ts = {Ts!r} s", sc["T"]) from None
-    n_sub = _integer(src, "scenario.n_sub", sc.get("n_sub", 1))
-    if n_sub < 1:
-        raise ScenarioError(src, "scenario.n_sub", "must be >= 1", n_sub)
-    seed = _integer(src, "scenario.seed", sc.get("seed", 0))
-    if seed < 0:
-        raise ScenarioError(src, "scenario.seed", "must be >= 0", seed)
+    nbytes = trace_bytes(n_steps, n_info)
+    if nbytes > MAX_TRACE_BYTES:
+        raise ScenarioError(
+            src, "scenario.T", f"gives {n_steps} samples at Ts = {Ts:g} s, ~{_gib(nbytes)} of traces per run; at "
+            f"most {_gib(MAX_TRACE_BYTES)} are allowed", sc["T"],
+        )  # fmt: skip
+    n_sub = _integer(src, "scenario.n_sub", sc.get("n_sub", 1), lo=1, hi=MAX_SUBSTEPS)
+    if n_steps * n_sub > MAX_RK4_STEPS:
+        raise ScenarioError(
+            src, "scenario.n_sub", f"gives {n_steps} x {n_sub} = {n_steps * n_sub:.3g} RK4 steps per run; at most "
+            f"{MAX_RK4_STEPS:.0e} are allowed", n_sub,
+        )  # fmt: skip
+    return T, Ts, n_sub, n_steps
+
+
+def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
+    """Validate a scenario document (a dict as read from TOML) into a :class:`Scenario`.
+
+    ``doc`` must be resolved (:func:`load_document` follows ``base``); a ``base`` key left in it is an
+    error rather than silently ignored.
+    """
+    src = source
+    doc = copy.deepcopy(doc)
+    if "base" in doc:
+        raise ScenarioError(src, "base", "must be resolved before validation (read the file with load_document)",
+                            doc["base"])  # fmt: skip
+    _keys(src, "", doc, _TOP)
+    sc = _table(src, "scenario", doc.get("scenario", {}))
+    _keys(src, "scenario", sc, _SCENARIO)
+    for req in ("name", "T", "Ts", "controllers"):
+        if req not in sc:
+            raise ScenarioError(src, f"scenario.{req}", "is required")
+    try:
+        # the name becomes a directory (results/<name>) and file names: it must not be a path
+        name = check_name("scenario", "name", sc["name"])
+    except ParameterError as err:
+        raise _rekeyed(src, "scenario", err) from None
+    description = _string(src, "scenario.description", sc.get("description", ""))
+    _string(src, "scenario.notes", sc.get("notes", ""))
     names = controller_names(src, "scenario.controllers", sc["controllers"])
+    T, Ts, n_sub, n_steps = _sampling(src, sc, names)
+    seed = _integer(src, "scenario.seed", sc.get("seed", 0), lo=0)
 
     pl = _table(src, "plant", doc.get("plant", {}))
     _keys(src, "plant", pl, {"model", "true", "nominal"})
@@ -322,7 +537,7 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
 
     ini = _table(src, "initial", doc.get("initial", {}))
     _keys(src, "initial", ini, {"x", "x_dot"})
-    x0 = (_number(src, "initial.x", ini.get("x", 0.0)), _number(src, "initial.x_dot", ini.get("x_dot", 0.0)))
+    x0 = tuple(_number(src, f"initial.{k}", ini.get(k, 0.0), finite=True) for k in ("x", "x_dot"))
     if not plant.is_valid(0.0, *x0):
         raise ScenarioError(src, "initial.x", f"outside the valid region of plant '{model}'", ini.get("x", 0.0))
 
@@ -332,7 +547,13 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
     rho = _signal(src, "disturbance.rho", _table(src, "disturbance.rho", dist.get("rho", {})), True)
     d_u = _signal(src, "disturbance.d_u", _table(src, "disturbance.d_u", dist.get("d_u", {})), True)
     sensor = _dataclass_from(src, "sensor", Sensor, _table(src, "sensor", doc.get("sensor", {})))
-    actuator = _dataclass_from(src, "actuator", Actuator, _table(src, "actuator", doc.get("actuator", {})))
+    if sensor.delay >= n_steps:
+        raise ScenarioError(
+            src, "sensor.delay", f"must be shorter than the run ({n_steps} samples of Ts = {Ts:g} s): the controller "
+            "would never see a measurement", sensor.delay,
+        )  # fmt: skip
+    actuator = _dataclass_from(src, "actuator", Actuator, _table(src, "actuator", doc.get("actuator", {})),
+                               finite=False)  # fmt: skip
 
     ctab = _table(src, "controllers", doc.get("controllers", {}))
     _keys(src, "controllers", ctab, set(CONTROLLERS))
@@ -344,7 +565,15 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
         if n not in names:
             raise ScenarioError(src, f"controllers.{n}", "has parameters but is not in scenario.controllers")
 
-    mt = _table(src, "metrics", doc.get("metrics", {}))
+    metrics = _metric_spec(src, _table(src, "metrics", doc.get("metrics", {})), T, Ts, rho, d_u)
+    return Scenario(
+        name, description, source, doc, plant, (x0[0], x0[1]), T, Ts, n_sub, seed, reference, rho, d_u, sensor,
+        actuator, controllers, metrics,
+    )  # fmt: skip
+
+
+def _metric_spec(src: str, mt: dict[str, Any], T: float, Ts: float, rho: Signal, d_u: Signal) -> MetricSpec:
+    """The ``[metrics]`` table as a :class:`MetricSpec`, checked against the horizon and the sample period."""
     _keys(src, "metrics", mt, {f.name for f in dataclasses.fields(MetricSpec)})
     mkw: dict[str, Any] = {}
     for k, v in mt.items():
@@ -354,16 +583,18 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
                 raise ScenarioError(src, key, "expected [t_start, t_end] in seconds", v)
             a, b = (_number(src, key, x) for x in v)
             if not (0.0 <= a <= b <= T):
-                raise ScenarioError(src, key, f"must satisfy 0 <= t_start <= t_end <= T = {T}", v)
+                raise ScenarioError(src, key, f"must satisfy 0 <= t_start <= t_end <= T = {T:g}", v)
             mkw[k] = (a, b)
         else:
-            mkw[k] = _number(src, key, v)
+            mkw[k] = _number(src, key, v, finite=True)
     for k in ("sum_period", "hf_cut", "settle_tol"):
         if k in mkw and not mkw[k] > 0.0:
             raise ScenarioError(src, f"metrics.{k}", "must be > 0", mt[k])
     if "sum_period" in mkw:
-        m = round(mkw["sum_period"] / Ts)
-        if m < 1 or abs(m * Ts - mkw["sum_period"]) > 1e-6 * mkw["sum_period"]:
+        if mkw["sum_period"] > T:
+            raise ScenarioError(src, "metrics.sum_period", f"must be at most T = {T:g} s", mt["sum_period"])
+        m = round(mkw["sum_period"] / Ts)  # finite: sum_period <= T and T / Ts <= MAX_SAMPLES
+        if m < 1 or abs(m * Ts - mkw["sum_period"]) > SUM_PERIOD_RTOL * mkw["sum_period"]:
             raise ScenarioError(
                 src, "metrics.sum_period", f"must be a whole multiple of Ts = {Ts!r} s", mt["sum_period"]
             )
@@ -372,13 +603,11 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
         if starts:
             mkw["event_time"] = min(starts)
     elif not 0.0 <= mkw["event_time"] <= T:
-        raise ScenarioError(src, "metrics.event_time", f"must be within [0, T = {T}]", mt["event_time"])
-    metrics = MetricSpec(**mkw)
-
-    return Scenario(
-        name, description, source, doc, plant, x0, T, Ts, n_sub, seed, reference, rho, d_u, sensor, actuator,
-        controllers, metrics,
-    )  # fmt: skip
+        raise ScenarioError(src, "metrics.event_time", f"must be within [0, T = {T:g}]", mt["event_time"])
+    try:
+        return MetricSpec(**mkw)
+    except ParameterError as err:
+        raise _rekeyed(src, "metrics", err, set(mkw)) from None
 
 
 def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:

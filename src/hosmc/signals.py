@@ -13,19 +13,27 @@ over the sub-step is held), so the impulse a pulse delivers is the same for any 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ._jit import njit
+from .validation import ParameterError, check_number
 
 __all__ = ["Sine", "Pulse", "Signal", "constant", "sine", "pulse", "zero"]
 
 
-def _finite(name: str, v: float) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ValueError(f"signal parameter '{name}' must be a finite number, got {v!r}")
-    return float(v)
+def _finite_fields(obj: object, positive: tuple[str, ...] = ()) -> None:
+    """Check every field of a frozen signal dataclass as a finite number and store it as a float.
+
+    Any real number is accepted (NumPy scalars included); storing plain floats keeps equality, hashing
+    and the JSON metadata independent of the type the caller used.
+    """
+    owner = type(obj).__name__
+    for f in fields(obj):  # type: ignore[arg-type]
+        v = check_number(owner, f.name, getattr(obj, f.name), lo=0.0 if f.name in positive else None,
+                         lo_open=True)  # fmt: skip
+        object.__setattr__(obj, f.name, v)
 
 
 @dataclass(frozen=True)
@@ -37,8 +45,7 @@ class Sine:
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        for n in ("amplitude", "omega", "phase"):
-            _finite(n, getattr(self, n))
+        _finite_fields(self)
 
 
 @dataclass(frozen=True)
@@ -50,10 +57,7 @@ class Pulse:
     duration: float = 1e-3
 
     def __post_init__(self) -> None:
-        for n in ("magnitude", "start", "duration"):
-            _finite(n, getattr(self, n))
-        if not self.duration > 0.0:
-            raise ValueError(f"signal parameter 'duration' must be > 0 s, got {self.duration!r}")
+        _finite_fields(self, positive=("duration",))
 
 
 @dataclass(frozen=True)
@@ -65,9 +69,16 @@ class Signal:
     pulses: tuple[Pulse, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
-        _finite("offset", self.offset)
-        object.__setattr__(self, "sines", tuple(self.sines))
-        object.__setattr__(self, "pulses", tuple(self.pulses))
+        object.__setattr__(self, "offset", check_number("Signal", "offset", self.offset))
+        for name, cls in (("sines", Sine), ("pulses", Pulse)):
+            items = getattr(self, name)
+            if isinstance(items, str | bytes) or not hasattr(items, "__iter__"):
+                raise ParameterError("Signal", name, f"be a sequence of {cls.__name__}", items)
+            items = tuple(items)
+            for item in items:
+                if not isinstance(item, cls):
+                    raise ParameterError("Signal", name, f"hold only {cls.__name__} items", item)
+            object.__setattr__(self, name, items)
 
     def __add__(self, other: Signal) -> Signal:
         return Signal(self.offset + other.offset, self.sines + other.sines, self.pulses + other.pulses)
@@ -122,7 +133,7 @@ def sine(amplitude: float, omega: float, phase: float = 0.0, offset: float = 0.0
 
 
 def pulse(magnitude: float, start: float, duration: float = 1e-3) -> Signal:
-    """A single rectangular pulse (default 1 ms, SPEC 1.3)."""
+    """A single rectangular pulse (default 1 ms, reconstruction §1.3)."""
     return Signal(pulses=(Pulse(magnitude, start, duration),))
 
 
