@@ -115,7 +115,7 @@ def test_unknown_parameter_name_for_make_controller():
 @pytest.mark.parametrize("name", ["mc", "m", "l", "g"])
 @pytest.mark.parametrize("v", [-0.1, 0.0])
 def test_non_positive_pendulum_parameter(name, v):
-    with pytest.raises(ValueError, match=rf"pendulum parameter '{name}' must be a positive"):
+    with pytest.raises(ValueError, match=rf"pendulum parameter '{name}' must be > 0"):
         hosmc.PendulumParams(**{name: v})
 
 

@@ -14,10 +14,10 @@ every controller divides by ``G_n``; that is the edge of the valid region.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 from .plant import Plant
+from .validation import check_number
 
 __all__ = ["PendulumParams", "pendulum_F", "pendulum_G", "pendulum_valid", "inverted_pendulum"]
 
@@ -45,9 +45,7 @@ class PendulumParams:
 
     def __post_init__(self) -> None:
         for name in ("mc", "m", "l", "g"):
-            v = getattr(self, name)
-            if not isinstance(v, numbers.Real) or isinstance(v, bool) or not v > 0.0:
-                raise ValueError(f"pendulum parameter '{name}' must be a positive number, got {v!r}")
+            check_number("pendulum", name, getattr(self, name), lo=0.0, lo_open=True)
 
 
 def pendulum_F(t: float, x: float, xd: float, p: PendulumParams) -> float:
