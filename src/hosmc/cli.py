@@ -3,7 +3,7 @@
 Subcommands::
 
     hosmc run SCENARIO.toml [--out DIR] [--force] [--set KEY=VALUE ...] [--horizon T] [--no-plots]
-    hosmc check SCENARIO.toml ...
+    hosmc check SCENARIO.toml ... [--set KEY=VALUE ...] [--horizon T]
     hosmc reproduce [--out DIR] [--horizon T] [--no-pdf] [--no-variants]
     hosmc list
     hosmc sweep ...            (robustness studies, see hosmc.study)
@@ -149,6 +149,7 @@ def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate scenario files without simulating")
     c.add_argument("scenarios", nargs="+", help="scenario TOML files")
     c.add_argument("--set", action="append", metavar="KEY=VALUE", dest="overrides", help="as for 'run'")
+    c.add_argument("--horizon", type=_positive_float, metavar="T", help="as for 'run'")
 
     rp = sub.add_parser(
         "reproduce",
@@ -373,7 +374,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     ov = parse_set(args.overrides)
     for f in args.scenarios:
-        sc = load(f, overrides=ov)
+        sc = load(f, horizon=args.horizon, overrides=ov)
         print(
             f"ok: {sc.source}: scenario '{sc.name}', T = {sc.T:g} s, Ts = {sc.Ts:g} s, "
             f"controllers {', '.join(sc.controllers)}"
@@ -411,20 +412,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _shown(path: Path) -> str:
-    from .scenario_io import display_path
-
-    try:
-        return display_path(path)
-    except (OSError, RuntimeError):  # a symlink loop cannot be resolved; show the path as found
-        return str(path)
-
-
 def cmd_list(args: argparse.Namespace) -> int:
     """``hosmc list``: controllers, plants and scenario files, one line each (an invalid file says why)."""
     from .controllers import REGISTRY
     from .registry import PLANTS
-    from .scenario_io import find_scenario_dir, load
+    from .scenario_io import display_path, find_scenario_dir, load
 
     print("controllers:")
     w = max(len(n) for n in REGISTRY)
@@ -442,7 +434,7 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"  (none found: {_one_line(str(err))})")
         return EXIT_OK
     files = sorted(sdir.glob("*.toml")) + sorted((sdir / "variants").glob("*.toml"))
-    shown = [_shown(f) for f in files]
+    shown = [display_path(f) for f in files]
     w = max((len(s) for s in shown), default=0)
     for f, s in zip(files, shown, strict=True):
         try:

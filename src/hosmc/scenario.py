@@ -212,15 +212,15 @@ def _depth(doc: Any) -> int:
     return deepest
 
 
-def read_toml(path: str | Path, what: str = "file") -> dict[str, Any]:
+def read_toml(path: str | Path, what: str = "file", *, name: str | None = None) -> dict[str, Any]:
     """Parse a TOML file into a dict; every problem with it is a one-line :class:`ScenarioError`.
 
     A missing file, a directory, a symlink loop, an unreadable file, a file over :data:`MAX_FILE_BYTES`,
     a non-UTF-8 file, a syntax error and nesting deeper than :data:`MAX_NESTING` are all refused here,
-    before anything else reads the document.
+    before anything else reads the document. ``name`` names the file in errors (default ``str(path)``).
     """
     p = Path(path)
-    src = str(path)
+    src = str(path) if name is None else name
     try:
         st = p.stat()
     except (FileNotFoundError, NotADirectoryError):
@@ -257,12 +257,12 @@ def _real_path(path: Path) -> tuple[Path | None, str]:
     except (FileNotFoundError, NotADirectoryError):
         return None, "not found"
     except RuntimeError:  # Python < 3.13 reports a symlink loop as RuntimeError
-        return None, "a symlink loop"
+        return None, "is a symlink loop"
     except OSError as err:
-        return None, "a symlink loop" if err.errno == errno.ELOOP else f"unreadable ({err.strerror})"
+        return None, "is a symlink loop" if err.errno == errno.ELOOP else f"cannot be read ({err.strerror})"
 
 
-def load_document(path: str | Path) -> dict[str, Any]:
+def load_document(path: str | Path, *, source: str | None = None) -> dict[str, Any]:
     """Read a TOML file and the ``base = "..."`` chain it starts from, merged; errors name the file.
 
     The chain is followed in a loop, not by recursion: at most :data:`MAX_BASE_CHAIN` base files, each
@@ -270,18 +270,19 @@ def load_document(path: str | Path) -> dict[str, Any]:
     Each ``base`` is relative to the directory of the file that names it. A broken chain is reported
     for key ``base`` of ``path`` (the file the user gave), naming the file where it breaks; a base file
     that is not valid TOML is reported for that file. The merge starts from the last file of the chain:
-    tables are merged key by key and arrays replaced.
+    tables are merged key by key and arrays replaced. ``source`` names ``path`` in errors (default
+    ``str(path)``).
     """
-    top = str(path)
+    top = str(path) if source is None else source
     current, src = Path(path), top
-    doc = read_toml(current)
+    doc = read_toml(current, name=top)
     top_base = doc.get("base", MISSING)
     chain = [doc]
     real, _ = _real_path(current)
     seen = {real}
 
     def broken(problem: str, base: Any) -> ScenarioError:
-        if src == top:
+        if len(chain) == 1:  # the file the user gave
             return ScenarioError(top, "base", problem, base)
         return ScenarioError(top, "base", f"{problem} (in {src}: base = {short_repr(base)})", top_base)
 
