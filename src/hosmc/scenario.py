@@ -68,9 +68,9 @@ MAX_BASE_CHAIN = 32
 MAX_FILE_BYTES = 1_000_000
 #: Deepest nesting of tables and arrays in a file (the schema needs 5: disturbance.rho.pulses.0.start).
 MAX_NESTING = 16
-#: Signals recorded at every sample besides the controller's ``ctrl.*`` ones: x, x_dot, x_d, x_d_dot,
+#: Traces of every run besides the controller's ``ctrl.*`` signals: the time t and x, x_dot, x_d, x_d_dot,
 #: x_d_ddot, e, e_dot, u, u_applied, rho, d_u, x_meas, x_dot_meas (see :func:`hosmc.simulator.run_setup`).
-TRACE_SIGNALS = 13
+TRACE_SIGNALS = 14
 
 
 class ScenarioError(InputError):
