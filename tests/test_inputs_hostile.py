@@ -134,6 +134,10 @@ CASES = {
                               argv=("--set", "scenario.controllers.0.x=1")),  # fmt: skip
     "set_base": Case(_good, "base", "'other.toml'", argv=("--set", "base=other.toml"),
                      words=("cannot be overridden",)),  # fmt: skip
+    "set_deep_key": Case(_good, None, "1", argv=("--set", ".".join(["x"] * 3000) + "=1"),
+                         words=("key 'x.x.x.x.x.x", "[...]'", f"deeper than {MAX_NESTING}")),  # fmt: skip
+    "set_deep_value": Case(_good, "scenario.T", "[[[[", argv=("--set", "scenario.T=" + "[" * 100 + "]" * 100),
+                           words=(f"deeper than {MAX_NESTING}",)),  # fmt: skip
     "set_empty_key_part": Case(_good, None, "'scenario..T'", argv=("--set", "scenario..T=1")),
     "name_parent": Case(_sub('name = "setpoint"', 'name = "../../x"'), "scenario.name", "'../../x'"),
     "name_absolute": Case(_sub('name = "setpoint"', 'name = "/tmp/x"'), "scenario.name", "'/tmp/x'"),
@@ -183,6 +187,13 @@ def test_hostile_input_is_one_line_exit_2(tmp_path: Path, capsys: pytest.Capture
     if command == "run":
         assert not out.exists()  # refused before anything is written
         assert not any(p.name.startswith(".out.") for p in tmp_path.iterdir())
+
+
+def test_a_set_value_too_deep_for_the_toml_parser(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["check", str(SCEN / "setpoint.toml"), "--set", "scenario.T=" + "[" * 5000 + "]" * 5000]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line.startswith("hosmc: error: --set scenario.T: the value is nested too deeply, got '[[[")
+    assert len(line) < 200
 
 
 def test_long_values_are_cut_to_max_repr(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -53,7 +53,10 @@ from .validation import (
     SUM_PERIOD_RTOL,
     InputError,
     ParameterError,
+    check_choice,
+    check_integer,
     check_name,
+    check_number,
     short_repr,
 )
 
@@ -109,15 +112,12 @@ _PI_RE = re.compile(r"^\s*([+-])?\s*(\d+(?:\.\d*)?(?:[eE][+-]?\d+)?)?\s*\*?\s*pi
 
 
 def _number(src: str, key: str, v: Any, *, finite: bool = False) -> float:
-    """A TOML number (or a multiple of pi) as a float. NaN is refused; ``inf`` too when ``finite``."""
-    if isinstance(v, bool):
-        raise ScenarioError(src, key, "expected a number, not a boolean", v)
-    if isinstance(v, int | float):
-        try:
-            x = float(v)
-        except OverflowError:  # TOML integers are unbounded in Python
-            raise ScenarioError(src, key, "must be a number within the float range (about 1.8e308)", v) from None
-    elif isinstance(v, str):
+    """A TOML number (or a multiple of pi) as a float, by :func:`hosmc.validation.check_number`.
+
+    NaN is refused; ``inf`` too when ``finite``.
+    """
+    x = v
+    if isinstance(v, str):
         m = _PI_RE.match(v) if len(v) <= MAX_REPR else None
         if not m:
             raise ScenarioError(src, key, "expected a number or a multiple of pi such as 'pi/8'", v)
@@ -127,23 +127,18 @@ def _number(src: str, key: str, v: Any, *, finite: bool = False) -> float:
         if div == 0.0:
             raise ScenarioError(src, key, "division by zero", v)
         x = sign * factor * math.pi / div
-    else:
-        raise ScenarioError(src, key, f"expected a number, got a {type(v).__name__}", v)
-    if math.isnan(x):
-        raise ScenarioError(src, key, "expected a number, not NaN", v)
-    if finite and math.isinf(x):
-        raise ScenarioError(src, key, "must be finite", v)
-    return x
+    try:
+        return check_number("scenario", key, x, finite=finite)
+    except ParameterError as err:
+        raise ScenarioError(src, key, f"must {err.problem}", v) from None
 
 
 def _integer(src: str, key: str, v: Any, lo: int | None = None, hi: int | None = None) -> int:
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise ScenarioError(src, key, "expected an integer", v)
-    if lo is not None and v < lo:
-        raise ScenarioError(src, key, f"must be >= {lo}", v)
-    if hi is not None and v > hi:
-        raise ScenarioError(src, key, f"must be <= {hi}", v)
-    return int(v)
+    """A TOML integer within ``[lo, hi]``, by :func:`hosmc.validation.check_integer`."""
+    try:
+        return check_integer("scenario", key, v, lo=lo, hi=hi)
+    except ParameterError as err:
+        raise ScenarioError(src, key, f"must {err.problem}", v) from None
 
 
 def _string(src: str, key: str, v: Any) -> str:
@@ -330,6 +325,8 @@ def apply_override(doc: dict[str, Any], key: str, value: Any, source: str = "<ov
     parts = key.split(".") if isinstance(key, str) else []
     if not parts or any(not part for part in parts):
         raise ScenarioError(source, "", "expected a dotted key such as 'plant.true.mc'", key)
+    if len(parts) + _depth(value) > MAX_NESTING:
+        raise ScenarioError(source, key, f"nests tables or arrays deeper than {MAX_NESTING} levels", value)
     if parts[0] == "base":
         raise ScenarioError(
             source, key, "cannot be overridden (it is resolved when the file is read); write a file with "
@@ -381,9 +378,10 @@ def _dataclass_from(
         ftype = str(fields[k].type)
         opts = getattr(cls, "OPTIONS", {}).get(k)
         if opts is not None:
-            if not isinstance(v, str | bool) or v not in opts or type(v) is not type(next(iter(opts))):
-                raise ScenarioError(src, key, f"must be one of {sorted(map(repr, opts))}", v)
-            kwargs[k] = v
+            try:
+                kwargs[k] = check_choice(prefix, k, v, opts)
+            except ParameterError as err:
+                raise ScenarioError(src, key, f"must {err.problem}", v) from None
         elif ftype == "int":
             kwargs[k] = _integer(src, key, v)
         elif "str" in ftype and "float" not in ftype:
