@@ -122,6 +122,25 @@ def test_an_interrupted_run_leaves_the_earlier_output_intact(earlier: Path, monk
     assert sorted(p.name for p in earlier.parent.iterdir()) == ["D"]
 
 
+def test_a_directory_appearing_during_the_run_is_kept(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    from hosmc.scenario import Scenario
+
+    out = tmp_path / "D"
+    real_run = Scenario.run
+
+    def run_while_someone_writes(self: Scenario, controller: str, **kw: object) -> object:
+        out.mkdir(exist_ok=True)
+        (out / "theirs.txt").write_text("theirs\n")
+        return real_run(self, controller, **kw)
+
+    monkeypatch.setattr(Scenario, "run", run_while_someone_writes)
+    assert _run(out, "--controllers", "atosmc") == 2
+    assert "not empty" in _one_error(capsys.readouterr().err)
+    assert _snapshot(out) == {"theirs.txt": b"theirs\n"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["D"]
+
+
 def test_default_output_is_results_slash_name_and_not_reused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                              capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
     monkeypatch.chdir(tmp_path)

@@ -256,11 +256,13 @@ def _check_out(out: Path, force: bool) -> Path:
     return real
 
 
-def _publish(staging: Path, out: Path) -> None:
-    """Move the finished ``staging`` directory to ``out``, replacing what ``_check_out`` allowed."""
+def _publish(staging: Path, out: Path, out_arg: Path, force: bool) -> None:
+    """Move the finished ``staging`` directory to ``out``, replacing what ``_check_out`` allows."""
+    _check_out(out_arg, force)  # again: the directory may have changed while the runs ran
     old = None
     if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))  # a unique name
+        old.rmdir()
         os.rename(out, old)
     try:
         os.rename(staging, out)
@@ -318,7 +320,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         atomic_write_text(staging / "metrics.json", json.dumps(rp.to_jsonable(doc), indent=2) + "\n")
         if not args.no_plots:
             _run_plots(staging, results, ("png",) if args.no_pdf else ("png", "pdf"))
-        _publish(staging, out)
+        _publish(staging, out, out_arg, args.force)
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # gone already once published
     w = max(len(n) for n in names)
