@@ -21,7 +21,7 @@ Exit codes:
 * 2: bad input (a scenario file, an option, a value): one line on stderr, ``hosmc: error: ...``, naming
   the file, the key and the value; nothing is written;
 * 3: ``hosmc run`` ran, but at least one run failed (diverged or left the plant's valid region); the
-  results are written, and the failed runs are named on stdout;
+  results are written, and the failed runs are named (stdout and stderr);
 * 1: a file could not be read or written (one line);
 * 130: interrupted (Ctrl-C).
 
