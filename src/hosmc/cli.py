@@ -211,7 +211,8 @@ def _controller_subset(text: str | None, sc: Any) -> list[str]:
         raise UsageError(f"--controllers expects names separated by commas, got {short_repr(text)}")
     for n in wanted:
         if n not in sc.controllers:
-            raise UsageError(f"--controllers: '{n}' is not in scenario '{sc.name}' (it has {', '.join(names)})")
+            has = ", ".join(names)
+            raise UsageError(f"--controllers: {short_repr(n)} is not in scenario '{sc.name}' (it has {has})")
     if len(set(wanted)) != len(wanted):
         raise UsageError(f"--controllers names a controller twice, got {short_repr(text)}")
     return wanted
