@@ -138,7 +138,7 @@ def load(
     """
     p = Path(path)
     src = display_path(p)
-    doc = load_document(p)
+    doc = load_document(p, source=src)
     for k, v in (overrides or {}).items():
         apply_override(doc, k, v, src)
     if horizon is not None:
