@@ -1,24 +1,44 @@
 """Registered plants, by name, so scenario files and the CLI can refer to them.
 
 A plant entry is its parameter dataclass and a factory ``factory(params, nominal) -> Plant``. A user plant
-becomes available to scenario files with :func:`register_plant`.
+becomes available to scenario files with :func:`register_plant` (in the same process), or from another
+installed package by an entry point in the group ``hosmc.plants`` that names a :class:`PlantEntry`
+(``docs/extending.md``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from .pendulum import PendulumParams, inverted_pendulum
 from .plant import Plant
+from .plugins import PluginError, Registry
+from .validation import InputError
 
-__all__ = ["PlantEntry", "PLANTS", "register_plant", "get_plant"]
+__all__ = ["PlantEntry", "PLANTS", "ENTRY_POINT_GROUP", "register_plant", "get_plant"]
+
+#: Entry-point group in which other installed packages declare their plants (each a :class:`PlantEntry`).
+ENTRY_POINT_GROUP = "hosmc.plants"
 
 
 @dataclass(frozen=True)
 class PlantEntry:
-    """A registered plant: parameter type, factory and a one-line description."""
+    """A registered plant: parameter type, factory and a one-line description.
+
+    Attributes
+    ----------
+    name : str
+        How scenario files name it (``[plant] model = "..."``); an identifier.
+    params_type : type
+        The parameter dataclass; every field has a default (the plant's nominal values).
+    factory : callable
+        ``factory(params, nominal) -> Plant``: the plant with true and nominal parameters.
+    description : str
+        One line for ``hosmc list``.
+    """
 
     name: str
     params_type: type
@@ -26,20 +46,43 @@ class PlantEntry:
     description: str
 
 
-PLANTS: dict[str, PlantEntry] = {}
+def _check_entry(entry: Any) -> PlantEntry:
+    if not isinstance(entry, PlantEntry):
+        raise PluginError(f"a plant must be a hosmc.registry.PlantEntry, got {type(entry).__name__}")
+    where = f"plant '{entry.name}'"
+    if not (isinstance(entry.name, str) and entry.name.isidentifier()):
+        raise PluginError(f"a plant name must be an identifier such as 'my_arm', got {entry.name!r}")
+    if not (isinstance(entry.params_type, type) and dataclasses.is_dataclass(entry.params_type)):
+        raise PluginError(f"{where}: params_type must be a dataclass, got {entry.params_type!r}")
+    if not callable(entry.factory):
+        raise PluginError(f"{where}: factory must be callable, got {entry.factory!r}")
+    if not isinstance(entry.description, str):
+        raise PluginError(f"{where}: description must be a string, got {entry.description!r}")
+    return entry
+
+
+def _adopt(name: str, obj: Any) -> PlantEntry:
+    entry = _check_entry(obj)
+    if entry.name != name:
+        raise PluginError(f"the entry is named '{entry.name}'; the entry point must be named so too")
+    return entry
+
+
+#: Registered plants by name; other installed packages' plants (entry points of
+#: :data:`ENTRY_POINT_GROUP`) appear here when first looked up.
+PLANTS: Registry[PlantEntry] = Registry("plant", ENTRY_POINT_GROUP, _adopt)
 
 
 def register_plant(name: str, params_type: type, factory: Callable[[Any, Any], Plant], description: str) -> None:
     """Make a plant available to scenario files under ``name`` (re-registering replaces it)."""
-    PLANTS[name] = PlantEntry(name, params_type, factory, description)
+    PLANTS[name] = _check_entry(PlantEntry(name, params_type, factory, description))
 
 
 def get_plant(name: str) -> PlantEntry:
     """The registered plant ``name``; unknown names list the valid ones."""
-    try:
-        return PLANTS[name]
-    except KeyError:
-        raise ValueError(f"unknown plant '{name}'; valid: {', '.join(sorted(PLANTS))}") from None
+    if name not in PLANTS:
+        raise InputError(f"unknown plant '{name}'; valid: {', '.join(sorted(PLANTS))}")
+    return PLANTS[name]
 
 
 register_plant(

@@ -1,46 +1,129 @@
 """Controllers: the paper's APID-TOSMC, its two (reconstructed) baselines and the classic SMC family.
 
-A new controller is one module with a parameter dataclass and a step kernel (contract in
-:mod:`hosmc.controllers.base`) plus one entry in :data:`REGISTRY`.
+A controller is one module with a parameter dataclass and a step kernel (contract in
+:mod:`hosmc.controllers.base`), made available by name with :func:`register_controller`, or, from
+another installed package, by an entry point in the group ``hosmc.controllers`` (``docs/extending.md``).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any
+
+from ..plugins import PluginError, Registry
+from ..validation import InputError
 from .apid_sosmc import APIDSOSMC
 from .apid_tosmc import APIDTOSMC
 from .atosmc import ATOSMC
-from .base import ControllerParams, kernel_of, njit_step_of
+from .base import ControllerParams, fields_view, kernel_of, njit_step_of
 from .open_loop import OpenLoop
 from .smc import SMC
 from .super_twisting import SuperTwisting
 
 __all__ = [
     "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "OpenLoop", "ControllerParams", "REGISTRY",
-    "get_controller", "make_controller", "kernel_of", "njit_step_of",
+    "ENTRY_POINT_GROUP", "get_controller", "make_controller", "register_controller", "kernel_of", "njit_step_of",
+    "fields_view",
 ]  # fmt: skip
 
+#: Entry-point group in which other installed packages declare their controller classes.
+ENTRY_POINT_GROUP = "hosmc.controllers"
+
+
+def _check_names(cls: type, attr: str) -> None:
+    names = getattr(cls, attr, None)
+    if not isinstance(names, tuple) or not all(isinstance(n, str) and n.isidentifier() for n in names):
+        raise PluginError(f"controller {cls.__name__}: {attr} must be a tuple of identifiers, got {names!r}")
+    if len(set(names)) != len(names):
+        raise PluginError(f"controller {cls.__name__}: {attr} repeats a name: {names!r}")
+
+
+def check_controller_class(cls: Any) -> type[ControllerParams]:
+    """``cls`` if it satisfies the controller contract's shape; otherwise :class:`PluginError` saying why.
+
+    Checked: a dataclass subclassing :class:`ControllerParams`, a ``NAME`` that is an identifier, a
+    ``LABEL``, a step (``kernel`` or ``step``), ``STATE_NAMES`` / ``INFO_NAMES`` tuples of distinct
+    identifiers, ``OPTIONS`` naming fields and, when every field has a default, defaults that validate
+    and an initial state of ``len(STATE_NAMES)``.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, ControllerParams)):
+        raise PluginError(f"a controller must be a subclass of hosmc.controllers.ControllerParams, got {cls!r}")
+    where = f"controller {cls.__name__}"
+    if "__dataclass_fields__" not in cls.__dict__:
+        raise PluginError(f"{where}: must be decorated with @dataclasses.dataclass(frozen=True)")
+    if not (isinstance(cls.NAME, str) and cls.NAME.isidentifier()):
+        raise PluginError(f"{where}: NAME must be an identifier such as 'my_pid', got {cls.NAME!r}")
+    if not (isinstance(cls.LABEL, str) and cls.LABEL):
+        raise PluginError(f"{where}: LABEL must be a non-empty string, got {cls.LABEL!r}")
+    try:
+        cls.step  # noqa: B018 - derives the packed step from ``kernel`` (or finds the class's own ``step``)
+    except AttributeError:
+        raise PluginError(f"{where}: has no step kernel; set kernel = staticmethod(my_kernel)") from None
+    _check_names(cls, "STATE_NAMES")
+    _check_names(cls, "INFO_NAMES")
+    fields = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(cls.OPTIONS) - fields)
+    if unknown:
+        raise PluginError(f"{where}: OPTIONS name no field: {', '.join(unknown)}")
+    if all(f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+           for f in dataclasses.fields(cls)):  # fmt: skip
+        try:
+            state = cls().initial_state()
+        except InputError as err:
+            raise PluginError(f"{where}: its defaults are invalid: {err}") from None
+        if len(state) != len(cls.STATE_NAMES):
+            raise PluginError(f"{where}: initial_state() has {len(state)} entries, STATE_NAMES {len(cls.STATE_NAMES)}")
+    return cls
+
+
+def _adopt(name: str, obj: Any) -> type[ControllerParams]:
+    cls = check_controller_class(obj)
+    if cls.NAME != name:
+        raise PluginError(f"the class {cls.__name__} is named '{cls.NAME}'; the entry point must be named so too")
+    return cls
+
+
 #: Registered controllers by name: the feedback laws to compare. ``OpenLoop`` is not one of them; it is
-#: how external agents (adapters) feed an input into the loop.
-REGISTRY: dict[str, type[ControllerParams]] = {
-    c.NAME: c for c in (APIDTOSMC, APIDSOSMC, ATOSMC, SMC, SuperTwisting)
-}
+#: how external agents (adapters) feed an input into the loop. Other installed packages' controllers
+#: (entry points of :data:`ENTRY_POINT_GROUP`) appear here when first looked up.
+REGISTRY: Registry[type[ControllerParams]] = Registry("controller", ENTRY_POINT_GROUP, _adopt)
+
+
+def register_controller(cls: type[ControllerParams]) -> type[ControllerParams]:
+    """Make controller ``cls`` available by its ``NAME`` to scenario files, study files and the CLI.
+
+    Usable as a class decorator. Registering the same class again does nothing; another class under a
+    name already taken is a :class:`~hosmc.plugins.PluginError` (a subclass of
+    :class:`~hosmc.validation.InputError`), as is a class that does not satisfy the contract of
+    :mod:`hosmc.controllers.base` (see :func:`check_controller_class`).
+    """
+    check_controller_class(cls)
+    taken = REGISTRY.registered(cls.NAME)
+    if taken is not None and taken is not cls:
+        raise PluginError(
+            f"controller name '{cls.NAME}' is taken by {taken.__module__}.{taken.__qualname__}; "
+            f"choose another NAME for {cls.__module__}.{cls.__qualname__}"
+        )
+    REGISTRY[cls.NAME] = cls
+    return cls
+
+
+for _cls in (APIDTOSMC, APIDSOSMC, ATOSMC, SMC, SuperTwisting):
+    register_controller(_cls)
 
 
 def get_controller(name: str) -> type[ControllerParams]:
     """The parameter class registered as ``name``; unknown names list the valid ones."""
-    try:
-        return REGISTRY[name]
-    except KeyError:
-        raise ValueError(f"unknown controller '{name}'; valid: {', '.join(sorted(REGISTRY))}") from None
+    if name not in REGISTRY:
+        raise InputError(f"unknown controller '{name}'; valid: {', '.join(sorted(REGISTRY))}")
+    return REGISTRY[name]
 
 
 def make_controller(name: str, **params: object) -> ControllerParams:
     """Build the parameters of controller ``name``; unknown parameter names are errors."""
-    import dataclasses
-
     cls = get_controller(name)
     valid = {f.name for f in dataclasses.fields(cls)}
     for k in params:
         if k not in valid:
-            raise ValueError(f"unknown parameter '{k}' for controller '{name}'; valid: {', '.join(sorted(valid))}")
+            raise InputError(f"unknown parameter '{k}' for controller '{name}'; valid: {', '.join(sorted(valid))}")
     return cls(**params)  # type: ignore[arg-type]

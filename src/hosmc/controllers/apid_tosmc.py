@@ -1,6 +1,6 @@
 """APID-TOSMC: third-order sliding mode on an adaptive PID sliding surface (the paper's controller).
 
-Equations as reconstructed in SPEC section 2.1 (the paper's PDF text is garbled; equation numbers are the
+Equations as reconstructed in reconstruction §2.1 (the paper's PDF text is garbled; equation numbers are the
 paper's). With ``e = x - x_d``, ``z_I = int e dt`` and ``P_hat = k_d_hat e' + k_p_hat e + k_i_hat z_I``:
 
 * surface, Eq. (4):  ``s'' + beta2 s' + beta1 s = P_hat``, so ``s`` is the state of a second-order filter
@@ -15,14 +15,14 @@ paper's). With ``e = x - x_d``, ``z_I = int e dt`` and ``P_hat = k_d_hat e' + k_
   ``V = s''^2/2 + k2 s'^2/2 + k1 s^2/2 + sum (k_hat - k_star)^2 / (2 gamma)``.
 
 With ``r = r_eq + r_s`` the surface obeys
-``s''' = -k2 s' - k3 sw(s'') - s'' P_hat - k1 s s' R(s'') + k_d_hat mu`` (SPEC 2.1.5; ``mu`` the lumped
+``s''' = -k2 s' - k3 sw(s'') - s'' P_hat - k1 s s' R(s'') + k_d_hat mu`` (reconstruction §2.1.5; ``mu`` the lumped
 uncertainty of Eq. 3), which the test suite checks.
 
 Choices where the paper is silent or wrong (all selectable):
 
 * ``singular``: the term ``k1 s s' / (s'' - eps)`` of Eq. (14) is unbounded at ``s'' = eps``.
-  ``"paper"`` keeps it literally (expected to blow up, SPEC 2.1.5); ``"bounded"`` uses
-  ``1/(s'' + eps sgn+(s''))`` (``sgn+(0) = +1``); ``"smooth"`` (default, SPEC's recommendation) uses
+  ``"paper"`` keeps it literally (expected to blow up, reconstruction §2.1.5); ``"bounded"`` uses
+  ``1/(s'' + eps sgn+(s''))`` (``sgn+(0) = +1``); ``"smooth"`` (default, the reconstruction's recommendation) uses
   ``R = s''/(s''^2 + eps^2)``, bounded by ``1/(2 eps)``. Both regularisations are deviations from the paper.
 * ``switching``: ``"sign"`` (paper) or ``"sat"``, a boundary layer ``sat(s''/phi)``.
 * ``eps = 0.01``, ``phi = 0.1`` and the initial gains ``(10, 5, 1)`` are GUESSES (not in the paper).
@@ -33,7 +33,7 @@ Choices where the paper is silent or wrong (all selectable):
 References
 ----------
 A. M. Elmogy, A. Sarhan, W. M. Elawady, "An Adaptive Real-Time Third Order Sliding Mode Control for
-Nonlinear Systems", CMC 72(3), 2022, Eqs. (4)-(16).
+Nonlinear Systems", CMC 72(3), 2022, Eqs. (4)-(16). DOI 10.32604/cmc.2022.025247.
 """
 
 from __future__ import annotations
@@ -44,7 +44,8 @@ from typing import ClassVar
 import numpy as np
 
 from .._jit import njit
-from .base import ONOFF, SWITCHING, ControllerParams, check_layout, switch_fn
+from .adaptive_pid import ADAPTIVE_OPTIONS, AdaptivePIDParams, adapt_gains, lyapunov, pid_drive
+from .base import SWITCHING, switch_fn
 
 __all__ = ["APIDTOSMC", "SINGULAR", "singular_term", "apid_tosmc_step"]
 
@@ -62,26 +63,8 @@ def singular_term(s_dd: float, eps: float, mode: float) -> float:
     return s_dd / (s_dd * s_dd + eps * eps)
 
 
-def apid_tosmc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
-    """One APID-TOSMC sample (SPEC 2.1.10). See :mod:`hosmc.controllers.base` for the contract."""
-    beta1 = cp[0]
-    beta2 = cp[1]
-    k1 = cp[2]
-    k2 = cp[3]
-    k3 = cp[4]
-    gamma_p = cp[5]
-    gamma_i = cp[6]
-    gamma_d = cp[7]
-    eps = cp[8]
-    phi = cp[9]
-    singular = cp[10]
-    switching = cp[11]
-    k_d_min = cp[15]
-    projection = cp[16]
-    k_p_star = cp[19]
-    k_i_star = cp[20]
-    k_d_star = cp[21]
-
+def apid_tosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+    """One APID-TOSMC sample (reconstruction §2.1.10). See :mod:`hosmc.controllers.base` for the contract."""
     z_I = state[0]
     s = state[1]
     s_d = state[2]
@@ -91,21 +74,16 @@ def apid_tosmc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n
 
     e = x - x_d
     e_d = x_dot - x_d_dot
-    P_hat = k_d_hat * e_d + k_p_hat * e + k_i_hat * z_I  # right-hand side of Eq. (4)
-    s_dd = P_hat - beta2 * s_d - beta1 * s  # Eq. (4) solved for s''
+    P_hat = pid_drive(e, e_d, z_I, k_p_hat, k_i_hat, k_d_hat)  # right-hand side of Eq. (4)
+    s_dd = P_hat - p.beta2 * s_d - p.beta1 * s  # Eq. (4) solved for s''
     den = k_d_hat * G_n
-    r_eq = (beta1 * s_d + beta2 * s_dd - k_d_hat * F_n + k_d_hat * x_d_ddot - k_p_hat * e_d - k_i_hat * e) / den
-    R = singular_term(s_dd, eps, singular)
-    r_s = -(k2 * s_d + k3 * switch_fn(s_dd, switching, phi) + s_dd * P_hat + k1 * s * s_d * R) / den
+    r_eq = (p.beta1 * s_d + p.beta2 * s_dd - k_d_hat * F_n + k_d_hat * x_d_ddot - k_p_hat * e_d - k_i_hat * e) / den
+    R = singular_term(s_dd, p.eps, p.singular)
+    r_s = -(p.k2 * s_d + p.k3 * switch_fn(s_dd, p.switching, p.phi) + s_dd * P_hat + p.k1 * s * s_d * R) / den
     u = r_eq + r_s
 
-    V_s = 0.5 * s_dd * s_dd + 0.5 * k2 * s_d * s_d + 0.5 * k1 * s * s
-    V = (
-        V_s
-        + (k_p_hat - k_p_star) ** 2 / (2.0 * gamma_p)
-        + (k_i_hat - k_i_star) ** 2 / (2.0 * gamma_i)
-        + (k_d_hat - k_d_star) ** 2 / (2.0 * gamma_d)
-    )
+    V_s = 0.5 * s_dd * s_dd + 0.5 * p.k2 * s_d * s_d + 0.5 * p.k1 * s * s
+    V = lyapunov(p, V_s, k_p_hat, k_i_hat, k_d_hat)
     info[0] = s
     info[1] = s_d
     info[2] = s_dd
@@ -119,23 +97,21 @@ def apid_tosmc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n
     info[10] = V_s
     info[11] = z_I
 
-    # explicit Euler on every state, all right-hand sides at t_k (SPEC 2.1.10 step 9)
-    w = s_dd * s_dd
+    # explicit Euler on every state, all right-hand sides at t_k (reconstruction §2.1.10 step 9)
     state[0] = z_I + dt * e
     state[1] = s + dt * s_d
     state[2] = s_d + dt * s_dd
-    state[3] = k_p_hat + dt * gamma_p * e * w
-    state[4] = k_i_hat + dt * gamma_i * z_I * w
-    k_d_new = k_d_hat + dt * gamma_d * e_d * w
-    if projection != 0.0 and k_d_new < k_d_min:
-        k_d_new = k_d_min  # keeps the divisor k_d_hat G_n away from zero (deviation, SPEC 2.1.6)
-    state[5] = k_d_new
+    adapt_gains(p, state, 3, dt, s_dd * s_dd, e, e_d, z_I, k_p_hat, k_i_hat, k_d_hat)
     return u
 
 
 @dataclass(frozen=True)
-class APIDTOSMC(ControllerParams):
-    """Parameters of APID-TOSMC (paper section 3, SPEC 2.1.8). Defaults are the paper's values.
+class APIDTOSMC(AdaptivePIDParams):
+    """Parameters of APID-TOSMC (paper section 3, reconstruction §2.1.8). Defaults are the paper's values.
+
+    The adaptive gains (``gamma_*``, ``k_*_hat0``, ``k_d_min``, ``projection``, ``k_*_star``) are those of
+    :class:`~hosmc.controllers.adaptive_pid.AdaptivePIDParams`; APID-TOSMC's rates are EXACT (1.1, 0.06,
+    0.036), its initial gains a GUESS (10, 5, 1).
 
     Attributes
     ----------
@@ -143,8 +119,6 @@ class APIDTOSMC(ControllerParams):
         Surface filter coefficients of Eq. (4) [1/s^2, 1/s]. EXACT: 0.008, 0.005.
     k1, k2, k3 : float
         Lyapunov weights (k1, k2) and switching gain k3 of Eq. (14). EXACT: 1, 1, 50.
-    gamma_p, gamma_i, gamma_d : float
-        Adaptation rates of Eq. (16). EXACT: 1.1, 0.06, 0.036.
     eps : float
         The paper's "very small positive number" of Eq. (14). GUESS: 0.01.
     phi : float
@@ -153,16 +127,8 @@ class APIDTOSMC(ControllerParams):
         Reading of ``1/(s'' - eps)``; ``"smooth"`` is the default (deviation, see module docstring).
     switching : {"sign", "sat"}
         Switching function of Eq. (14); ``"sign"`` is the paper's.
-    k_p_hat0, k_i_hat0, k_d_hat0 : float
-        Initial adaptive gains. GUESS: 10, 5, 1 (``k_d_hat0 > 0`` is required: it divides ``r``).
-    k_d_min : float
-        Projection floor for ``k_d_hat`` (deviation, SPEC 2.1.6). GUESS: 0.1.
-    projection : bool
-        Apply the projection ``k_d_hat >= k_d_min`` (True) or the paper's unguarded law (False).
     s0, s_dot0 : float
         Initial surface filter state ``s(0), s'(0)``. GUESS: 0, 0.
-    k_p_star, k_i_star, k_d_star : float or None
-        "Ideal" gains in ``V`` (Eq. 9, undefined by the paper); ``None`` means the initial gains.
     """
 
     NAME: ClassVar[str] = "apid_tosmc"
@@ -171,53 +137,28 @@ class APIDTOSMC(ControllerParams):
     INFO_NAMES: ClassVar[tuple[str, ...]] = (
         "s", "s_dot", "s_ddot", "P_hat", "r_eq", "r_s", "k_p_hat", "k_i_hat", "k_d_hat", "V", "V_s", "z_I",
     )  # fmt: skip
-    OPTIONS: ClassVar[dict[str, dict]] = {"singular": SINGULAR, "switching": SWITCHING, "projection": ONOFF}
-    step = staticmethod(apid_tosmc_step)
+    OPTIONS: ClassVar[dict[str, dict]] = {"singular": SINGULAR, "switching": SWITCHING, **ADAPTIVE_OPTIONS}
+    kernel = staticmethod(apid_tosmc_step)
 
     beta1: float = 0.008
     beta2: float = 0.005
     k1: float = 1.0
     k2: float = 1.0
     k3: float = 50.0
-    gamma_p: float = 1.1
-    gamma_i: float = 0.06
-    gamma_d: float = 0.036
     eps: float = 0.01
     phi: float = 0.1
     singular: str = "smooth"
     switching: str = "sign"
-    k_p_hat0: float = 10.0
-    k_i_hat0: float = 5.0
-    k_d_hat0: float = 1.0
-    k_d_min: float = 0.1
-    projection: bool = True
     s0: float = 0.0
     s_dot0: float = 0.0
-    k_p_star: float | None = None
-    k_i_star: float | None = None
-    k_d_star: float | None = None
-
-    def __post_init__(self) -> None:
-        for name, init in (("k_p_star", "k_p_hat0"), ("k_i_star", "k_i_hat0"), ("k_d_star", "k_d_hat0")):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, getattr(self, init))
-        super().__post_init__()
 
     def _validate(self) -> None:
-        self._require("k_d_hat0", self.k_d_hat0 > 0.0, "> 0 (k_d_hat divides the control, Eq. 8)")
-        for n in ("gamma_p", "gamma_i", "gamma_d"):
-            self._require(n, getattr(self, n) > 0.0, "> 0 (it divides V, Eq. 9)")
+        super()._validate()
         for n in ("k1", "k2", "k3", "beta1", "beta2"):
             self._require(n, getattr(self, n) >= 0.0, ">= 0")
         self._require("eps", self.eps > 0.0, "> 0")
         self._require("phi", self.phi > 0.0, "> 0")
-        self._require("k_d_min", self.k_d_min > 0.0, "> 0")
-        if self.projection:
-            self._require("k_d_hat0", self.k_d_hat0 >= self.k_d_min, ">= k_d_min when projection is on")
 
     def initial_state(self) -> np.ndarray:
         """``[z_I, s, s', k_p_hat, k_i_hat, k_d_hat]`` at ``t0``."""
-        return np.array([0.0, self.s0, self.s_dot0, self.k_p_hat0, self.k_i_hat0, self.k_d_hat0])
-
-
-check_layout(APIDTOSMC, apid_tosmc_step)
+        return np.array([0.0, self.s0, self.s_dot0, *self.initial_gains])

@@ -1,7 +1,7 @@
 """ATOSMC: adaptive super-twisting control on a PID surface, a placeholder for ref. [29] of the paper.
 
 RECONSTRUCTION: ref. [29] (Van, Ge, Ren, IEEE TSMC:Systems 47(2), 2017) could not be obtained and the
-paper gives none of its parameters. This is the plausible structure of SPEC 2.3 (a GUESS): a fixed PID
+paper gives none of its parameters. This is the plausible structure of reconstruction §2.3 (a GUESS): a fixed PID
 surface, a super-twisting reaching law and the Shtessel-type adaptive gain. Every result that uses it says
 "reconstructed guess of [29]".
 
@@ -22,35 +22,25 @@ from typing import ClassVar
 
 import numpy as np
 
-from .base import ControllerParams, check_layout, sgn
+from .base import ControllerParams, sgn
 
 __all__ = ["ATOSMC", "atosmc_step"]
 
 
-def atosmc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def atosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
     """One ATOSMC sample. See :mod:`hosmc.controllers.base` for the contract."""
-    k_p = cp[0]
-    k_i = cp[1]
-    k_d = cp[2]
-    omega = cp[4]
-    gamma_st = cp[5]
-    mu_st = cp[6]
-    eps_st = cp[7]
-    alpha_min = cp[8]
-    eta = cp[9]
-
     z_I = state[0]
     v = state[1]
     alpha = state[2]
 
     e = x - x_d
     e_d = x_dot - x_d_dot
-    s = k_d * e_d + k_p * e + k_i * z_I
-    den = k_d * G_n
-    r_eq = (k_d * (x_d_ddot - F_n) - k_p * e_d - k_i * e) / den
+    s = p.k_d * e_d + p.k_p * e + p.k_i * z_I
+    den = p.k_d * G_n
+    r_eq = (p.k_d * (x_d_ddot - F_n) - p.k_p * e_d - p.k_i * e) / den
     r_s = (-alpha * math.sqrt(abs(s)) * sgn(s) + v) / den
     u = r_eq + r_s
-    beta_st = 2.0 * eps_st * alpha
+    beta_st = 2.0 * p.eps_st * alpha
 
     info[0] = s
     info[1] = v
@@ -62,10 +52,10 @@ def atosmc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, in
 
     state[0] = z_I + dt * e
     state[1] = v - dt * beta_st * sgn(s)
-    if alpha > alpha_min:
-        alpha_new = alpha + dt * omega * math.sqrt(0.5 * gamma_st) * sgn(abs(s) - mu_st)
+    if alpha > p.alpha_min:
+        alpha_new = alpha + dt * p.omega * math.sqrt(0.5 * p.gamma_st) * sgn(abs(s) - p.mu_st)
     else:
-        alpha_new = alpha + dt * eta
+        alpha_new = alpha + dt * p.eta
     # one Euler step from just above alpha_min can overshoot below it; a negative alpha would flip the
     # sign of the square-root term, so alpha is kept >= 0 (guard, not in the continuous-time law)
     state[2] = alpha_new if alpha_new > 0.0 else 0.0
@@ -74,7 +64,7 @@ def atosmc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, in
 
 @dataclass(frozen=True)
 class ATOSMC(ControllerParams):
-    """Parameters of the ATOSMC placeholder (SPEC 2.3). Every value is a GUESS.
+    """Parameters of the ATOSMC placeholder (reconstruction §2.3). Every value is a GUESS.
 
     Attributes
     ----------
@@ -95,7 +85,7 @@ class ATOSMC(ControllerParams):
     RECONSTRUCTION: ClassVar[str | None] = "reconstructed guess of ref. [29] (unavailable): structure and gains"
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "v", "alpha")
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "v", "alpha", "beta_st", "r_eq", "r_s", "z_I")
-    step = staticmethod(atosmc_step)
+    kernel = staticmethod(atosmc_step)
 
     k_p: float = 10.0
     k_i: float = 5.0
@@ -118,6 +108,3 @@ class ATOSMC(ControllerParams):
     def initial_state(self) -> np.ndarray:
         """``[z_I, v, alpha]`` at ``t0``."""
         return np.array([0.0, 0.0, self.alpha0])
-
-
-check_layout(ATOSMC, atosmc_step)

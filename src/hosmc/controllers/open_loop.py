@@ -9,15 +9,14 @@ from typing import ClassVar
 
 import numpy as np
 
-from .base import ControllerParams, check_layout
+from .base import ControllerParams
 
 __all__ = ["OpenLoop", "open_loop_step"]
 
 
-def open_loop_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def open_loop_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
     """``u = u0`` whatever the measurement. See :mod:`hosmc.controllers.base` for the contract."""
-    u0 = cp[0]
-    return u0
+    return p.u0
 
 
 @dataclass(frozen=True)
@@ -32,13 +31,10 @@ class OpenLoop(ControllerParams):
 
     NAME: ClassVar[str] = "open_loop"
     LABEL: ClassVar[str] = "open loop"
-    step = staticmethod(open_loop_step)
+    kernel = staticmethod(open_loop_step)
 
     u0: float = 0.0
 
     def initial_state(self) -> np.ndarray:
         """No state."""
         return np.zeros(0)
-
-
-check_layout(OpenLoop, open_loop_step)

@@ -17,23 +17,18 @@ from typing import ClassVar
 
 import numpy as np
 
-from .base import SWITCHING, ControllerParams, check_layout, switch_fn
+from .base import SWITCHING, ControllerParams, switch_fn
 
 __all__ = ["SMC", "smc_step"]
 
 
-def smc_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def smc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
     """One classic SMC sample (stateless). See :mod:`hosmc.controllers.base` for the contract."""
-    lam = cp[0]
-    K = cp[1]
-    k_s = cp[2]
-    phi = cp[3]
-    switching = cp[4]
     e = x - x_d
     e_d = x_dot - x_d_dot
-    s = e_d + lam * e
-    u_eq = (x_d_ddot - F_n - lam * e_d) / G_n
-    u_s = -(K * switch_fn(s, switching, phi) + k_s * s) / G_n
+    s = e_d + p.lam * e
+    u_eq = (x_d_ddot - F_n - p.lam * e_d) / G_n
+    u_s = -(p.K * switch_fn(s, p.switching, p.phi) + p.k_s * s) / G_n
     info[0] = s
     info[1] = u_eq
     info[2] = u_s
@@ -62,7 +57,7 @@ class SMC(ControllerParams):
     LABEL: ClassVar[str] = "SMC"
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "u_eq", "u_s")
     OPTIONS: ClassVar[dict[str, dict]] = {"switching": SWITCHING}
-    step = staticmethod(smc_step)
+    kernel = staticmethod(smc_step)
 
     lam: float = 10.0
     K: float = 5.0
@@ -78,6 +73,3 @@ class SMC(ControllerParams):
     def initial_state(self) -> np.ndarray:
         """Classic SMC has no state."""
         return np.zeros(0)
-
-
-check_layout(SMC, smc_step)

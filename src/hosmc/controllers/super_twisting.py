@@ -19,27 +19,24 @@ from typing import ClassVar
 
 import numpy as np
 
-from .base import ControllerParams, check_layout, sgn
+from .base import ControllerParams, sgn
 
 __all__ = ["SuperTwisting", "super_twisting_step"]
 
 
-def super_twisting_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def super_twisting_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
     """One super-twisting sample. See :mod:`hosmc.controllers.base` for the contract."""
-    lam = cp[0]
-    alpha = cp[1]
-    beta = cp[2]
     v = state[0]
     e = x - x_d
     e_d = x_dot - x_d_dot
-    s = e_d + lam * e
-    u_eq = (x_d_ddot - F_n - lam * e_d) / G_n
-    u_s = (-alpha * math.sqrt(abs(s)) * sgn(s) + v) / G_n
+    s = e_d + p.lam * e
+    u_eq = (x_d_ddot - F_n - p.lam * e_d) / G_n
+    u_s = (-p.alpha * math.sqrt(abs(s)) * sgn(s) + v) / G_n
     info[0] = s
     info[1] = v
     info[2] = u_eq
     info[3] = u_s
-    state[0] = v - dt * beta * sgn(s)
+    state[0] = v - dt * p.beta * sgn(s)
     return u_eq + u_s
 
 
@@ -63,7 +60,7 @@ class SuperTwisting(ControllerParams):
     LABEL: ClassVar[str] = "Super-twisting"
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("v",)
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "v", "u_eq", "u_s")
-    step = staticmethod(super_twisting_step)
+    kernel = staticmethod(super_twisting_step)
 
     lam: float = 10.0
     alpha: float = 1.5 * math.sqrt(5.0)
@@ -77,6 +74,3 @@ class SuperTwisting(ControllerParams):
     def initial_state(self) -> np.ndarray:
         """``[v]`` at ``t0``."""
         return np.array([self.v0])
-
-
-check_layout(SuperTwisting, super_twisting_step)

@@ -1,0 +1,130 @@
+"""Registries of named extensions, filled by the package and by other installed packages (entry points).
+
+A registry maps a name (as written in scenario files and on the command line) to an object: a plant entry
+(:data:`hosmc.registry.PLANTS`) or a controller class (:data:`hosmc.controllers.REGISTRY`). hosmc
+registers its own at import; another installed package adds its own by declaring an entry point in the
+group of the registry (``hosmc.plants``, ``hosmc.controllers``), see ``docs/extending.md``:
+
+.. code-block:: toml
+
+    [project.entry-points."hosmc.controllers"]
+    my_pid = "my_package.controllers:MyPID"
+
+Entry points are discovered once, the first time a registry is read, without importing anything; an entry
+point is imported (loaded) the first time its name is looked up, or when the registry's values are
+listed. A failure to load one is a :class:`PluginError` naming the entry point, its distribution and the
+cause, raised whenever that name is used (it never hides the names that do load).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from collections.abc import Callable, Iterator, MutableMapping
+from typing import Any, Generic, TypeVar
+
+from .validation import InputError, short_repr
+
+__all__ = ["PluginError", "Registry"]
+
+T = TypeVar("T")
+
+
+class PluginError(InputError):
+    """An extension could not be registered: a broken entry point, a clash of names, a malformed object."""
+
+
+def _describe(ep: importlib.metadata.EntryPoint) -> str:
+    dist = getattr(ep, "dist", None)
+    origin = f" of distribution '{dist.name}'" if dist is not None and getattr(dist, "name", None) else ""
+    return f"{ep.group} entry point '{ep.name}' ({ep.value}){origin}"
+
+
+class Registry(MutableMapping[str, T], Generic[T]):
+    """Names to extensions, completed lazily from the entry points of ``group``.
+
+    Parameters
+    ----------
+    kind : str
+        What is registered, for messages (``"plant"``, ``"controller"``).
+    group : str
+        Entry-point group read for other packages' extensions.
+    adopt : callable
+        ``adopt(name, obj) -> T``: checks an object loaded from an entry point named ``name`` and returns
+        what to store, or raises :class:`PluginError` (without the entry point's name; it is added).
+    """
+
+    def __init__(self, kind: str, group: str, adopt: Callable[[str, Any], T]) -> None:
+        self.kind, self.group, self._adopt = kind, group, adopt
+        self._items: dict[str, T] = {}
+        self._pending: dict[str, importlib.metadata.EntryPoint] | None = None
+        self._errors: dict[str, PluginError] = {}
+
+    # -- entry points ---------------------------------------------------------------------------
+    def _discover(self) -> dict[str, importlib.metadata.EntryPoint]:
+        if self._pending is None:
+            pending: dict[str, importlib.metadata.EntryPoint] = {}
+            for ep in importlib.metadata.entry_points(group=self.group):
+                if ep.name in pending and pending[ep.name].value != ep.value:
+                    self._errors[ep.name] = PluginError(
+                        f"{_describe(ep)} clashes with {_describe(pending[ep.name])}: two {self.kind}s named "
+                        f"'{ep.name}'; uninstall one of the distributions"
+                    )
+                pending.setdefault(ep.name, ep)
+            self._pending = pending
+        return self._pending
+
+    def _load(self, name: str) -> None:
+        """Import the entry point ``name`` if it is pending; raise its :class:`PluginError` if broken."""
+        if name in self._errors:
+            raise self._errors[name]
+        ep = self._discover().pop(name, None)
+        if ep is None:
+            return
+        try:
+            if name in self._items:
+                raise PluginError(
+                    f"a {self.kind} named '{name}' is already registered by {short_repr(self._items[name])}"
+                )
+            try:
+                obj = ep.load()
+            except Exception as err:  # noqa: BLE001 - any failure of a foreign import is reported as one line
+                raise PluginError(f"cannot import it: {type(err).__name__}: {err}") from err
+            self._items[name] = self._adopt(name, obj)
+        except PluginError as err:
+            self._errors[name] = PluginError(f"{_describe(ep)}: {err}")
+            raise self._errors[name] from err.__cause__
+
+    def load_all(self) -> None:
+        """Import every pending entry point (the first broken one raises)."""
+        for name in sorted(set(self._discover()) | set(self._errors)):
+            self._load(name)
+
+    def registered(self, name: str) -> T | None:
+        """What is registered as ``name`` so far (``None`` if nothing), without loading entry points."""
+        return self._items.get(name)
+
+    # -- mapping --------------------------------------------------------------------------------
+    def __getitem__(self, name: str) -> T:
+        self._load(name)
+        return self._items[name]
+
+    def __setitem__(self, name: str, value: T) -> None:
+        self._items[name] = value
+
+    def __delitem__(self, name: str) -> None:
+        del self._items[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._items or name in self._discover() or name in self._errors
+
+    def __iter__(self) -> Iterator[str]:
+        names = dict.fromkeys(self._items)
+        names.update(dict.fromkeys(self._discover()))
+        names.update(dict.fromkeys(self._errors))
+        return iter(list(names))
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+    def __repr__(self) -> str:
+        return f"Registry({self.kind}s: {', '.join(self)})"
