@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import inspect
+import math
 from collections import namedtuple
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -114,7 +115,8 @@ class ControllerParams:
                 if not any(type(v) is type(a) and v == a for a in allowed):
                     raise ParameterError(owner, f.name, f"be one of {', '.join(map(repr, allowed))}", v)
                 continue
-            check_number(owner, f.name, v)
+            if math.isnan(check_number(owner, f.name, v, allow_nan=True)):
+                raise ParameterError(owner, f.name, "be finite", v)  # as for inf: a gain has no "missing" value
         self._validate()
 
     def _validate(self) -> None:  # pragma: no cover - overridden
