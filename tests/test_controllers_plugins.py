@@ -235,3 +235,35 @@ def test_entry_point_with_wrong_object(tmp_path, monkeypatch, value, message):
     assert message in str(err.value)
     with pytest.raises(PluginError):  # the failure is kept, not retried into another error
         list(reg.values())
+
+
+def _blocks(text: str, lang: str) -> list[str]:
+    return [b.split("\n", 1)[1] for b in text.split("```")[1::2] if b.startswith(lang + "\n")]
+
+
+def test_worked_example_of_the_docs(tmp_path):
+    """docs/extending.md: its package, entry points and scenario work as shown."""
+    import tomllib
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "extending.md").read_text()
+    module = next(b for b in _blocks(doc, "python") if "class PIDFL" in b)
+    tomls = _blocks(doc, "toml")
+    project = tomllib.loads(next(b for b in tomls if "[project]" in b))["project"]
+    scenario = next(b for b in tomls if "[scenario]" in b)
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "hosmc_arm.py").write_text(module)
+    info = site / "hosmc_arm-0.1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {project['name']}\nVersion: {project['version']}\n")
+    eps = "".join(
+        f"[{group}]\n" + "".join(f"{k} = {v}\n" for k, v in table.items())
+        for group, table in project["entry-points"].items()
+    )
+    (info / "entry_points.txt").write_text(eps)
+    (tmp_path / "arm.toml").write_text(scenario)
+    run = hosmc_cli(["run", "arm.toml", "--out", "out", "--no-plots", "-q"], tmp_path, site)
+    assert run.returncode == 0, run.stderr
+    header, *rows = (tmp_path / "out" / "pid_fl.csv").read_text().splitlines()
+    last = dict(zip(header.split(","), rows[-1].split(","), strict=True))
+    assert abs(float(last["x"]) - 0.5) < 1e-3  # PID-FL with integral action reaches the 0.5 rad setpoint
