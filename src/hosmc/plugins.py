@@ -19,6 +19,7 @@ cause, raised whenever that name is used (it never hides the names that do load)
 from __future__ import annotations
 
 import importlib.metadata
+import threading
 from collections.abc import Callable, Iterator, MutableMapping
 from typing import Any, Generic, TypeVar
 
@@ -58,9 +59,15 @@ class Registry(MutableMapping[str, T], Generic[T]):
         self._items: dict[str, T] = {}
         self._pending: dict[str, importlib.metadata.EntryPoint] | None = None
         self._errors: dict[str, PluginError] = {}
+        # a batch may look names up from several threads; an entry point is imported by one of them
+        self._lock = threading.RLock()
 
     # -- entry points ---------------------------------------------------------------------------
     def _discover(self) -> dict[str, importlib.metadata.EntryPoint]:
+        with self._lock:
+            return self._discover_locked()
+
+    def _discover_locked(self) -> dict[str, importlib.metadata.EntryPoint]:
         if self._pending is None:
             pending: dict[str, importlib.metadata.EntryPoint] = {}
             for ep in importlib.metadata.entry_points(group=self.group):
@@ -75,6 +82,12 @@ class Registry(MutableMapping[str, T], Generic[T]):
 
     def _load(self, name: str) -> None:
         """Import the entry point ``name`` if it is pending; raise its :class:`PluginError` if broken."""
+        if name in self._items and self._pending is not None and name not in self._pending and name not in self._errors:
+            return  # the common case: a name already known, no entry point left to import for it
+        with self._lock:
+            self._load_locked(name)
+
+    def _load_locked(self, name: str) -> None:
         if name in self._errors:
             raise self._errors[name]
         ep = self._discover().pop(name, None)
@@ -93,11 +106,6 @@ class Registry(MutableMapping[str, T], Generic[T]):
         except PluginError as err:
             self._errors[name] = PluginError(f"{_describe(ep)}: {err}")
             raise self._errors[name] from err.__cause__
-
-    def load_all(self) -> None:
-        """Import every pending entry point (the first broken one raises)."""
-        for name in sorted(set(self._discover()) | set(self._errors)):
-            self._load(name)
 
     def registered(self, name: str) -> T | None:
         """What is registered as ``name`` so far (``None`` if nothing), without loading entry points."""

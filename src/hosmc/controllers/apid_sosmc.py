@@ -1,15 +1,16 @@
 """APID-SOSMC: second-order sliding mode on an adaptive PID surface, ref. [28] of the paper.
 
 RECONSTRUCTION: ref. [28] (Moawad, Elawady, Sarhan, ICCES 2017) could not be obtained. This is the
-second-order analogue to which the paper's own derivation reduces (reconstruction §2.2, INFERRED structure); every
-gain is a GUESS. Results that use it must say so, and every output of hosmc does.
+second-order analogue to which the paper's own derivation reduces (reconstruction §2.2, INFERRED
+structure); every gain is a GUESS. Results that use it must say so, and every output of hosmc does.
 
 With ``P_hat = k_d_hat e' + k_p_hat e + k_i_hat z_I``:
 
 * surface: ``s' + beta s = P_hat`` (``s`` is a first-order filter state, ``s'`` algebraic);
 * ``r_eq = (beta s' - k_d_hat F_n + k_d_hat x_d'' - k_p_hat e' - k_i_hat e) / (k_d_hat G_n)``;
 * ``r_s = -(k1 s + k2 sw(s') + s' P_hat) / (k_d_hat G_n)``;
-* ``k_p_hat' = gamma_p e s'^2``, ``k_i_hat' = gamma_i z_I s'^2``, ``k_d_hat' = gamma_d e' s'^2``;
+* ``k_p_hat' = gamma_p e s'^2``, ``k_i_hat' = gamma_i z_I s'^2``, ``k_d_hat' = gamma_d e' s'^2``, with the
+  projection ``k_d_hat >= k_d_min`` (shared with APID-TOSMC: :mod:`hosmc.controllers.adaptive_pid`);
 * ``V = s'^2/2 + k1 s^2/2 + sum (k_hat - k_star)^2/(2 gamma)``.
 
 Closed loop with ``r = r_eq + r_s``: ``s'' = -k1 s - k2 sw(s') - s' P_hat + k_d_hat mu``.

@@ -1,7 +1,7 @@
 """APID-TOSMC: third-order sliding mode on an adaptive PID sliding surface (the paper's controller).
 
-Equations as reconstructed in reconstruction §2.1 (the paper's PDF text is garbled; equation numbers are the
-paper's). With ``e = x - x_d``, ``z_I = int e dt`` and ``P_hat = k_d_hat e' + k_p_hat e + k_i_hat z_I``:
+Equations as read in docs/reconstruction.md §2.1 (the paper's PDF text is garbled; equation numbers are
+the paper's). With ``e = x - x_d``, ``z_I = int e dt`` and ``P_hat = k_d_hat e' + k_p_hat e + k_i_hat z_I``:
 
 * surface, Eq. (4):  ``s'' + beta2 s' + beta1 s = P_hat``, so ``s`` is the state of a second-order filter
   driven by ``P_hat`` and ``s''`` is algebraic (no numerical differentiation);
@@ -10,20 +10,21 @@ paper's). With ``e = x - x_d``, ``z_I = int e dt`` and ``P_hat = k_d_hat e' + k_
 * switching control, Eq. (14):
   ``r_s = -(k2 s' + k3 sw(s'') + s'' P_hat + k1 s s' R(s'')) / (k_d_hat G_n)``;
 * adaptation, Eq. (16): ``k_p_hat' = gamma_p e s''^2``, ``k_i_hat' = gamma_i z_I s''^2``,
-  ``k_d_hat' = gamma_d e' s''^2``;
+  ``k_d_hat' = gamma_d e' s''^2`` (shared with APID-SOSMC: :mod:`hosmc.controllers.adaptive_pid`);
 * Lyapunov function, Eq. (9):
   ``V = s''^2/2 + k2 s'^2/2 + k1 s^2/2 + sum (k_hat - k_star)^2 / (2 gamma)``.
 
 With ``r = r_eq + r_s`` the surface obeys
-``s''' = -k2 s' - k3 sw(s'') - s'' P_hat - k1 s s' R(s'') + k_d_hat mu`` (reconstruction §2.1.5; ``mu`` the lumped
-uncertainty of Eq. 3), which the test suite checks.
+``s''' = -k2 s' - k3 sw(s'') - s'' P_hat - k1 s s' R(s'') + k_d_hat mu`` (reconstruction §2.1.5; ``mu``
+the lumped uncertainty of Eq. 3), which the test suite checks.
 
 Choices where the paper is silent or wrong (all selectable):
 
 * ``singular``: the term ``k1 s s' / (s'' - eps)`` of Eq. (14) is unbounded at ``s'' = eps``.
   ``"paper"`` keeps it literally (expected to blow up, reconstruction §2.1.5); ``"bounded"`` uses
-  ``1/(s'' + eps sgn+(s''))`` (``sgn+(0) = +1``); ``"smooth"`` (default, the reconstruction's recommendation) uses
-  ``R = s''/(s''^2 + eps^2)``, bounded by ``1/(2 eps)``. Both regularisations are deviations from the paper.
+  ``1/(s'' + eps sgn+(s''))`` (``sgn+(0) = +1``); ``"smooth"`` (default, recommended by the
+  reconstruction) uses ``R = s''/(s''^2 + eps^2)``, bounded by ``1/(2 eps)``. Both regularisations are
+  deviations from the paper.
 * ``switching``: ``"sign"`` (paper) or ``"sat"``, a boundary layer ``sat(s''/phi)``.
 * ``eps = 0.01``, ``phi = 0.1`` and the initial gains ``(10, 5, 1)`` are GUESSES (not in the paper).
 * ``k_d_hat`` divides the control; it is projected onto ``k_d_hat >= k_d_min`` (deviation, on by default).
