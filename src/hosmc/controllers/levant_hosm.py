@@ -42,7 +42,7 @@ import numpy as np
 
 from .._jit import njit
 from ..estimators.levant import LAMBDA, levant_step
-from .base import ControllerParams, check_layout, sgn
+from .base import ControllerParams, sgn
 
 #: Discretisations of the internal differentiator (:data:`hosmc.estimators.levant.DISCRETIZATIONS`).
 DIFF_DISCRETIZATION = {"euler": 0.0, "homogeneous": 1.0}
@@ -75,14 +75,9 @@ def qc3_law(s0: float, s1: float, s2: float, beta1: float, beta2: float) -> floa
     return -num / den
 
 
-@njit
-def _hosm3_step(nested, cp, state, dt, x, x_d, G_n, info):
+@njit(inline="always")
+def _hosm3_step(nested, p, state, dt, x, x_d, G_n, info):
     """The step shared by both laws: differentiator estimates at ``t_k``, the law, then the updates."""
-    alpha = cp[0]
-    beta1 = cp[1]
-    beta2 = cp[2]
-    L = cp[3]
-    disc = cp[4]
     u = state[0]
     if state[4] == 0.0:
         # the differentiator starts from the first measured sigma (its derivatives from the initial estimates),
@@ -93,27 +88,27 @@ def _hosm3_step(nested, cp, state, dt, x, x_d, G_n, info):
     s1 = state[2]
     s2 = state[3]
     if nested:
-        v = alpha * nested3_law(s0, s1, s2, beta1, beta2) / G_n
+        v = p.alpha * nested3_law(s0, s1, s2, p.beta1, p.beta2) / G_n
     else:
-        v = alpha * qc3_law(s0, s1, s2, beta1, beta2) / G_n
+        v = p.alpha * qc3_law(s0, s1, s2, p.beta1, p.beta2) / G_n
     info[0] = s0
     info[1] = s1
     info[2] = s2
     info[3] = v
     info[4] = x - x_d - s0
     state[0] = u + dt * v
-    levant_step(state, 1, 2, x - x_d, dt, L, LAMBDA, disc)  # sigma = e, measured; estimates for t_k+1
+    levant_step(state, 1, 2, x - x_d, dt, p.L, LAMBDA, p.discretization)  # sigma = e, measured; estimates for t_k+1
     return u
 
 
-def nested3_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def nested3_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
     """One sample of the nested 3-sliding controller. See :mod:`hosmc.controllers.base` for the contract."""
-    return _hosm3_step(True, cp, state, dt, x, x_d, G_n, info)
+    return _hosm3_step(True, p, state, dt, x, x_d, G_n, info)
 
 
-def quasi_continuous3_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def quasi_continuous3_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
     """One sample of the quasi-continuous 3-sliding controller (contract in :mod:`hosmc.controllers.base`)."""
-    return _hosm3_step(False, cp, state, dt, x, x_d, G_n, info)
+    return _hosm3_step(False, p, state, dt, x, x_d, G_n, info)
 
 
 @dataclass(frozen=True)
@@ -165,7 +160,7 @@ class NestedHOSM3(_HOSM3):
 
     NAME: ClassVar[str] = "nested_hosm3"
     LABEL: ClassVar[str] = "nested 3-SM"
-    step = staticmethod(nested3_step)
+    kernel = staticmethod(nested3_step)
 
 
 @dataclass(frozen=True)
@@ -174,8 +169,4 @@ class QuasiContinuousHOSM3(_HOSM3):
 
     NAME: ClassVar[str] = "qc_hosm3"
     LABEL: ClassVar[str] = "quasi-continuous 3-SM"
-    step = staticmethod(quasi_continuous3_step)
-
-
-check_layout(NestedHOSM3, nested3_step)
-check_layout(QuasiContinuousHOSM3, quasi_continuous3_step)
+    kernel = staticmethod(quasi_continuous3_step)
