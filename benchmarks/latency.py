@@ -44,7 +44,7 @@ def main(quick: bool) -> dict[str, Any]:
     u_ref = ref["u"]
 
     t_build = time.perf_counter()
-    rt = RealtimeController(C, P, Ts)
+    rt = RealtimeController(P, C, Ts)
     t_build = time.perf_counter() - t_build
     step = rt.step  # bound once, as a control loop would
     clock = time.perf_counter_ns

@@ -97,7 +97,7 @@ def test_closed_loop_nlsys_reproduces_simulate():
 def test_controller_nlsys_matches_the_kernel_one_sample():
     params = hosmc.APIDTOSMC()
     plant = hosmc.inverted_pendulum()
-    sys = controller_nlsys(params, plant, 1e-3)
+    sys = controller_nlsys(plant, params, 1e-3)
     assert sys.isdtime() and sys.ninputs == 5 and sys.noutputs == 1
     xc = params.initial_state()
     w = np.array([0.3, -0.2, 0.05, 0.1, -0.05])

@@ -74,7 +74,7 @@ def test_reproduces_simulate_bit_for_bit(name: str, disturbed: bool) -> None:
     ref = hosmc.simulate(plant, ctrl, x0=X0, T=T, Ts=TS, rho=rho, d_u=d_u)
     assert ref.ok
     n = ref.setup.n_steps
-    got = drive(RealtimeController(ctrl, plant, TS), plant, n, rho, d_u)
+    got = drive(RealtimeController(plant, ctrl, TS), plant, n, rho, d_u)
 
     assert np.array_equal(got["u"], ref["u"])
     assert np.array_equal(got["x"], ref["x"])
@@ -92,18 +92,18 @@ def test_nominal_model_is_used() -> None:
     mismatched = true.with_true(m=0.3)  # same nominal model, heavier true pole
     ctrl = hosmc.APIDTOSMC()
     ref = hosmc.simulate(mismatched, ctrl, x0=X0, T=1.0, Ts=TS)
-    got = drive(RealtimeController(ctrl, mismatched, TS), mismatched, ref.setup.n_steps, hosmc.Signal(), hosmc.Signal())
+    got = drive(RealtimeController(mismatched, ctrl, TS), mismatched, ref.setup.n_steps, hosmc.Signal(), hosmc.Signal())
     assert np.array_equal(got["u"], ref["u"])
     # and a controller given the heavier pole as its *nominal* model computes a different control
-    other = RealtimeController(ctrl, true.with_nominal(m=0.3), TS)
-    assert other.step(0.0, *X0) != RealtimeController(ctrl, true, TS).step(0.0, *X0)
+    other = RealtimeController(true.with_nominal(m=0.3), ctrl, TS)
+    assert other.step(0.0, *X0) != RealtimeController(true, ctrl, TS).step(0.0, *X0)
 
 
 @pytest.mark.parametrize("name", sorted(hosmc.CONTROLLERS))
 def test_reset_restores_initial_state(name: str) -> None:
     plant = hosmc.inverted_pendulum()
     ctrl = hosmc.get_controller(name)()
-    rt = RealtimeController(ctrl, plant, TS)
+    rt = RealtimeController(plant, ctrl, TS)
     initial = rt.state
     assert initial == dict(zip(ctrl.STATE_NAMES, ctrl.initial_state().tolist(), strict=True))
     assert all(math.isnan(v) for v in rt.info.values())
@@ -122,8 +122,8 @@ def test_reset_restores_initial_state(name: str) -> None:
 
 def test_accepts_names_and_integer_inputs() -> None:
     plant = hosmc.inverted_pendulum()
-    a = RealtimeController("smc", plant, TS)
-    b = RealtimeController(hosmc.SMC(), plant, TS)
+    a = RealtimeController(plant, "smc", TS)
+    b = RealtimeController(plant, hosmc.SMC(), TS)
     assert a.step(0, 0, 1) == b.step(0.0, 0.0, 1.0)
     assert isinstance(a.step(0.0, 0.1, 0.0), float)
     assert set(a.info) == set(hosmc.SMC.INFO_NAMES)
@@ -134,7 +134,7 @@ def test_accepts_names_and_integer_inputs() -> None:
     ("args", "exc", "match"),
     [
         ((hosmc.SMC(), "pendulum", 1e-3), TypeError, "plant"),
-        ((42, None, 1e-3), TypeError, "controller_params"),
+        ((42, None, 1e-3), TypeError, "controller"),
         ((hosmc.SMC(), None, 0.0), ValueError, "Ts"),
         ((hosmc.SMC(), None, math.nan), ValueError, "Ts"),
         ((hosmc.SMC(), None, True), ValueError, "Ts"),
@@ -144,4 +144,4 @@ def test_accepts_names_and_integer_inputs() -> None:
 def test_invalid_arguments(args: tuple, exc: type, match: str) -> None:
     ctrl, plant, Ts = args
     with pytest.raises(exc, match=match):
-        RealtimeController(ctrl, hosmc.inverted_pendulum() if plant is None else plant, Ts)
+        RealtimeController(hosmc.inverted_pendulum() if plant is None else plant, ctrl, Ts)

@@ -33,7 +33,7 @@ import types
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -43,8 +43,18 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 from . import _jit, rng
 from ._jit import njit
 from .metrics import MetricSpec, _integrals, _sums, _tv, hf_power_share, trapezoid, window_slice
-from .results import STATUS_NAMES, SimResult
-from .simulator import LoopSetup, closed_loop, closed_loop_specialized, loop_functions
+from .results import Reason, SimResult, Status
+from .simulator import (
+    DEFAULT_SPECIALIZE,
+    LoopInputs,
+    LoopSetup,
+    LoopTraces,
+    closed_loop,
+    closed_loop_specialized,
+    loop_functions,
+    result_of,
+    with_flag_slot,
+)  # fmt: skip
 
 __all__ = ["BatchResult", "run_batch", "KERNEL_METRICS", "max_workers"]
 
@@ -57,6 +67,37 @@ _I0, _I1, _STRIDE, _C0, _C1 = range(5)
 _T0, _BLOWUP, _TOL, _EVENT = range(4)
 # the kernel's per-run float outputs besides the metrics
 _TFAIL, _XEND, _XDEND = range(3)
+
+#: Status code (index into STATUS_NAMES) of every Reason code.
+_REASON_STATUS = np.array([r.status_code for r in Reason], dtype=np.int8)
+
+
+class _Group(NamedTuple):
+    """A group's packed inputs: one row per run (see :class:`hosmc.simulator.LoopInputs`)."""
+
+    PT: np.ndarray
+    PN: np.ndarray
+    CP: np.ndarray
+    CS: np.ndarray
+    X0: np.ndarray
+    FP: np.ndarray
+    IP: np.ndarray
+    Ts: float
+    n_steps: int
+    n_sub: int
+    REF: np.ndarray
+    RHO: np.ndarray
+    DU: np.ndarray
+    ACT: np.ndarray
+    SENS: np.ndarray
+    RNG: np.ndarray
+
+    def rows(self, sl: slice, CS: np.ndarray, RNG: np.ndarray) -> _Group:
+        """The runs ``sl`` of the group, with their own copies of the states the kernel advances."""
+        return _Group(
+            self.PT[sl], self.PN[sl], self.CP[sl], CS, self.X0[sl], self.FP[sl], self.IP[sl], self.Ts,
+            self.n_steps, self.n_sub, self.REF[sl], self.RHO[sl], self.DU[sl], self.ACT[sl], self.SENS[sl], RNG,
+        )  # fmt: skip
 
 #: Upper bound [bytes] of the per-block buffer that carries the chattering-window control to the FFT.
 _HF_BLOCK_BYTES = 32 * 2**20
@@ -145,34 +186,33 @@ def _metrics_of(t, e, u, uu, m, ip, fp, out):
         out[11] = ts - t_event if math.isfinite(ts) else math.nan
 
 
-def _batch_body(
-    F, G, valid, ctrl,
-    PT, PN, CP, CS, X0, FP, IP, Ts, n_steps, n_sub, REF, RHO, DU, ACT, SENS, RNG,
-    keep, TR, TREF, TINFO, WT, WE, WUU, UW,
-    out_status, out_nrec, out_f, out_m,
-):  # fmt: skip
-    """Simulate runs ``0 .. len(PT)-1`` in parallel and write one row of outputs per run.
+def _batch_body(F, G, valid, ctrl, g, keep, TR, TREF, TINFO, TFIN, WT, WE, WUU, UW, out_status, out_nrec, out_f, out_m):
+    """Simulate runs ``0 .. len(g.PT)-1`` of a packed group ``g`` (:class:`_Group`) in parallel; one row of
+    outputs per run (``out_status`` holds the kernel's :class:`hosmc.results.Reason` codes).
 
     ``TR`` (slots x 8 x n), ``TREF`` (slots x n x 3) and ``TINFO`` (slots x n x n_info) are the traces: one
-    slot per thread (``keep`` False) or per run (``keep`` True). ``WT, WE, WUU`` (threads x n) are the
-    time, error and ``u^2`` work rows; ``UW`` (runs x L) receives the control in the chattering window.
+    slot per thread (``keep`` False) or per run (``keep`` True); ``TFIN`` (runs x 2) the final states.
+    ``WT, WE, WUU`` (threads x n) are the time, error and ``u^2`` work rows; ``UW`` (runs x L) receives the
+    control in the chattering window.
     """
-    N = PT.shape[0]
+    N = g.PT.shape[0]
+    FP = g.FP
+    IP = g.IP
+    Ts = g.Ts
     for i in prange(N):
         tid = np.int64(_THREAD_ID())
         s = np.int64(i) if keep else tid
         tr = TR[s]
-        st, m, t_fail, x_end, xd_end = _LOOP(
-            F, G, valid, ctrl,
-            PT[i], PN[i], CP[i], CS[i], X0[i, 0], X0[i, 1], FP[i, _T0], Ts, n_steps, n_sub, FP[i, _BLOWUP],
-            REF[i], RHO[i], DU[i], ACT[i], SENS[i], RNG[i],
-            tr[0], tr[1], tr[2], tr[3], TREF[s], tr[4], tr[5], tr[6], tr[7], TINFO[s],
+        inp = LoopInputs(
+            g.PT[i], g.PN[i], g.CP[i], g.CS[i], g.X0[i], FP[i, _T0], Ts, g.n_steps, g.n_sub, FP[i, _BLOWUP],
+            g.REF[i], g.RHO[i], g.DU[i], g.ACT[i], g.SENS[i], g.RNG[i],
         )  # fmt: skip
-        out_status[i] = st
+        reason, m, t_end = _LOOP(F, G, valid, ctrl, inp, LoopTraces(tr, TREF[s], TINFO[s], TFIN[i]))
+        out_status[i] = reason
         out_nrec[i] = m
-        out_f[i, _TFAIL] = t_fail
-        out_f[i, _XEND] = x_end
-        out_f[i, _XDEND] = xd_end
+        out_f[i, _TFAIL] = t_end
+        out_f[i, _XEND] = TFIN[i, 0]
+        out_f[i, _XDEND] = TFIN[i, 1]
         t = WT[tid]
         e = WE[tid]
         x = tr[0]
@@ -235,7 +275,10 @@ class BatchResult:
     Attributes
     ----------
     status : ndarray of int8, shape (N,)
-        Status code: index into :data:`hosmc.results.STATUS_NAMES` (0 ok, 1 diverged, 2 left_valid_region).
+        Status code: index into :data:`hosmc.results.STATUS_NAMES` (0 ok, 1 diverged, 2 left_valid_region,
+        3 user_error), i.e. of the members of :class:`hosmc.results.Status` in order.
+    reason : ndarray of int8, shape (N,)
+        Why each run ended, a :class:`hosmc.results.Reason` code (:attr:`fail_reason` in words).
     t_fail : ndarray of float64
         Time [s] at which a failed run stopped; NaN for ``ok`` runs.
     n_samples : ndarray of int64
@@ -254,6 +297,7 @@ class BatchResult:
     """
 
     status: np.ndarray
+    reason: np.ndarray
     t_fail: np.ndarray
     n_samples: np.ndarray
     final_x: np.ndarray
@@ -263,14 +307,22 @@ class BatchResult:
     wall_time_s: float = math.nan
     workers: int = 1
     extra: dict[str, Any] = field(default_factory=dict)
+    #: plant name of each run (for :attr:`fail_reason`)
+    plants: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.status)
 
     @property
     def status_name(self) -> np.ndarray:
-        """Status names (``"ok"``, ``"diverged"``, ``"left_valid_region"``), an object array."""
-        return np.array(STATUS_NAMES, dtype=object)[self.status]
+        """Statuses as :class:`hosmc.results.Status` members (equal to ``"ok"``, ``"diverged"`` ...), an
+        object array."""
+        return np.array(list(Status), dtype=object)[self.status]
+
+    @property
+    def fail_reason(self) -> list[str]:
+        """Why each run ended, in the words of :attr:`hosmc.results.SimResult.fail_reason` ("" for ok)."""
+        return [Reason(int(r)).describe(self.plants[i]) for i, r in enumerate(self.reason.tolist())]
 
     @property
     def ok(self) -> np.ndarray:
@@ -388,7 +440,7 @@ def run_batch(
     metrics: MetricSpec | Sequence[MetricSpec] | None = None,
     workers: int | None = None,
     keep_traces: bool = False,
-    specialize: bool = True,
+    specialize: bool = DEFAULT_SPECIALIZE,
     hf_share: bool = True,
 ) -> BatchResult:
     """Simulate many prepared runs in one compiled multi-core call per group; one row of metrics each.
@@ -407,9 +459,9 @@ def run_batch(
     keep_traces : bool, optional
         Also return every run's full traces (memory then grows with runs x steps). Default False.
     specialize : bool, optional
-        True (default): the loop specialised to the plant and controller, inlined, compiled once per
-        process. False: the first-class-function loop (cached on disk, slower per step). Results are
-        identical.
+        False (default, :data:`hosmc.simulator.DEFAULT_SPECIALIZE`): the first-class-function loop, cached
+        on disk. True: the loop specialised to the plant and controller, inlined, compiled once per
+        process (cheaper steps for large batches). Results are identical.
     hf_share : bool, optional
         Compute the FFT-based high-frequency share (default True); False reports NaN and saves its cost.
 
@@ -440,6 +492,7 @@ def run_batch(
     nw = _resolve_workers(workers)
 
     status = np.zeros(N, dtype=np.int8)
+    reason = np.zeros(N, dtype=np.int8)
     nrec = np.zeros(N, dtype=np.int64)
     fout = np.full((N, 3), np.nan)
     mout = {k: np.full(N, np.nan) for k in MetricSpec.NAMES}
@@ -453,12 +506,15 @@ def run_batch(
         if prev is not None:
             numba.set_num_threads(nw)
         for idx in groups.values():
-            _run_group(setups, specs, idx, nw, keep_traces, specialize, hf_share, status, nrec, fout, mout, traces)
+            _run_group(
+                setups, specs, idx, nw, keep_traces, specialize, hf_share, status, reason, nrec, fout, mout, traces
+            )
     finally:
         if prev is not None:
             numba.set_num_threads(prev)
     return BatchResult(
         status=status,
+        reason=reason,
         t_fail=np.where(status == 0, np.nan, fout[:, _TFAIL]),
         n_samples=nrec,
         final_x=fout[:, _XEND].copy(),
@@ -467,13 +523,14 @@ def run_batch(
         traces=traces,  # type: ignore[arg-type]
         wall_time_s=time.perf_counter() - wall0,
         workers=nw,
+        plants=[s.plant.name for s in setups],
     )
 
 
 def _run_group(
     setups: list[LoopSetup], specs: list[MetricSpec], idx: list[int], nw: int, keep: bool, specialize: bool,
     hf: bool,
-    status: np.ndarray, nrec: np.ndarray, fout: np.ndarray, mout: dict[str, np.ndarray],
+    status: np.ndarray, reason: np.ndarray, nrec: np.ndarray, fout: np.ndarray, mout: dict[str, np.ndarray],
     traces: list[SimResult | None] | None,
 ) -> None:  # fmt: skip
     """Pack one group (same plant model, controller type, Ts, horizon, n_sub) and simulate it in blocks."""
@@ -487,12 +544,19 @@ def _run_group(
     params = [_metric_params(setups[i], specs[i], cache) for i in idx]
     IP = np.array([p[0] for p in params], dtype=np.int64).reshape(len(idx), 5)
     FP = np.array([p[1] for p in params], dtype=np.float64).reshape(len(idx), 4)
-    PT, PN, CP, REF, RHO, DU, ACT, SENS = (
-        _pad_rows([a[k] for a in arrays]) for k in ("p_true", "p_nom", "cp", "ref", "rho", "du", "act", "sens")
+    PT, PN = (_pad_rows([with_flag_slot(a[k]) for a in arrays]) for k in ("p_true", "p_nom"))
+    # the plant wrappers' error flag is the last slot of each row: rows of one group have one width
+    assert PT.shape[1] == len(arrays[0]["p_true"]) + 1 and PN.shape[1] == PT.shape[1]
+    CP, REF, RHO, DU, ACT, SENS = (
+        _pad_rows([a[k] for a in arrays]) for k in ("cp", "ref", "rho", "du", "act", "sens")
     )
     CS = _pad_rows([setups[i].controller.initial_state().astype(np.float64) for i in idx], written=True)
     RNG = _pad_rows([rng.seed_state(setups[i].seed) for i in idx], np.int64, written=True)
     X0 = np.array([setups[i].x0 for i in idx], dtype=np.float64).reshape(len(idx), 2)
+    group = _Group(
+        PT, PN, CP, CS, X0, FP, IP, float(first.Ts), int(first.n_steps), int(first.n_sub), REF, RHO, DU, ACT,
+        SENS, RNG,
+    )  # fmt: skip
     lw = int((IP[:, _C1] - IP[:, _C0]).max()) if hf and not keep else 0
     if specialize:
         kern = _batch_parallel if nw > 1 else _batch_serial
@@ -523,28 +587,26 @@ def _run_group(
         fo = np.empty((nb, 3))
         mo = np.empty((nb, len(KERNEL_METRICS)))
         sl = slice(b0, b1)
-        CSb = CS[sl].copy()  # the kernel advances the controller states in place
-        RNGb = RNG[sl].copy()
+        # the kernel advances the controller and noise states in place: each block works on copies
+        gb = group.rows(sl, CS[sl].copy(), RNG[sl].copy())
+        TFIN = np.full((nb, 2), np.nan)
         sched = numba.parallel_chunksize(1) if (_jit.JIT_ENABLED and nw > 1) else contextlib.nullcontext()
         # chunks of one run handed out dynamically: runs that stop early do not leave a thread idle
         with sched, warnings.catch_warnings():
             # numba notes at compile time that first-class functions are "experimental": nothing to act on
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
-            kern(
-                F, G, valid, ctrl,
-                PT[sl], PN[sl], CP[sl], CSb, X0[sl], FP[sl], IP[sl], first.Ts, first.n_steps, first.n_sub,
-                REF[sl], RHO[sl], DU[sl], ACT[sl], SENS[sl], RNGb,
-                keep, TR, TREF, TINFO, WT, WE, WUU, UW, st, nr, fo, mo,
-            )  # fmt: skip
+            kern(F, G, valid, ctrl, gb, keep, TR, TREF, TINFO, TFIN, WT, WE, WUU, UW, st, nr, fo, mo)
         rows = idx[b0:b1]
-        status[rows] = st
+        status[rows] = _REASON_STATUS[st]
+        reason[rows] = st
         nrec[rows] = nr
         fout[rows] = fo
         for j, name in enumerate(KERNEL_METRICS):
             mout[name][rows] = mo[:, j]
         if keep:
             for j, i in enumerate(rows):
-                traces[i] = _sim_result(setups[i], TR[j], TREF[j], TINFO[j], CSb[j], int(nr[j]), int(st[j]), fo[j])  # type: ignore[index]
+                tr = LoopTraces(TR[j], TREF[j], TINFO[j], TFIN[j])
+                traces[i] = result_of(setups[i], tr, int(st[j]), int(nr[j]), float(fo[j, _TFAIL]), gb.CS[j])  # type: ignore[index]
         if hf:
             if keep:
                 jobs = [(specs[i], traces[i].t, traces[i]["u"]) for i in rows]  # type: ignore[index,union-attr]
@@ -575,34 +637,3 @@ def _hf_job(job: tuple[MetricSpec, np.ndarray, Any]) -> float:
             return hf_power_share(t, u, spec.hf_cut, spec.chattering_window)
     except ValueError:
         return math.nan
-
-
-def _sim_result(
-    setup: LoopSetup, tr: np.ndarray, tref: np.ndarray, tinfo: np.ndarray, cstate: np.ndarray, m: int,
-    st: int, fo: np.ndarray,
-) -> SimResult:  # fmt: skip
-    """A kept run's traces in the layout of :func:`hosmc.simulator.run_setup`."""
-    c = setup.controller
-    t = setup.t0 + np.arange(m) * setup.Ts
-    T_x, T_xd, T_xm, T_xdm, T_u, T_ua, T_rho, T_du = tr
-    signals = {
-        "x": T_x[:m], "x_dot": T_xd[:m], "x_d": tref[:m, 0], "x_d_dot": tref[:m, 1],
-        "x_d_ddot": tref[:m, 2], "e": T_x[:m] - tref[:m, 0], "e_dot": T_xd[:m] - tref[:m, 1],
-        "u": T_u[:m], "u_applied": T_ua[:m], "rho": T_rho[:m], "d_u": T_du[:m],
-        "x_meas": T_xm[:m], "x_dot_meas": T_xdm[:m],
-    }  # fmt: skip
-    for i, name in enumerate(c.INFO_NAMES):
-        signals[f"ctrl.{name}"] = tinfo[:m, i]
-    name = STATUS_NAMES[st]
-    xf, xdf = float(fo[_XEND]), float(fo[_XDEND])
-    return SimResult(
-        t=t,
-        signals=signals,
-        status=name,
-        t_fail=None if name == "ok" else float(fo[_TFAIL]),
-        state_fail=None if name == "ok" else (xf, xdf),
-        final_state=(xf, xdf),
-        controller_state=dict(zip(c.STATE_NAMES, map(float, cstate[: len(c.STATE_NAMES)]), strict=True)),
-        setup=setup,
-        wall_time_s=math.nan,
-    )

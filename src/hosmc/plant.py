@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 
 from . import _jit
+from .validation import InputError, short_repr
 
-__all__ = ["Plant", "PlantKernels", "pack_params"]
+__all__ = ["Plant", "PlantKernels", "PlantFunctionError", "pack_params", "error_flag_slot"]
 
 
 def _check_params(params: Any, where: str) -> None:
@@ -43,9 +44,26 @@ def pack_params(params: Any) -> np.ndarray:
     return np.array([float(getattr(params, f.name)) for f in dataclasses.fields(params)], dtype=np.float64)
 
 
+class PlantFunctionError(InputError):
+    """A user plant function (``F``, ``G`` or ``valid``) that cannot run: a missing field, a wrong return
+    type, a name error, or code numba cannot compile. Raised before the first run, naming the function."""
+
+    def __init__(self, plant: str, function: str, problem: str) -> None:
+        self.plant, self.function, self.problem = plant, function, problem
+        super().__init__(f"plant '{plant}': {function} {problem}")
+
+
 @dataclasses.dataclass(frozen=True)
 class PlantKernels:
-    """Compiled (or plain-Python) F, G and valid-region functions taking packed parameter arrays."""
+    """Compiled (or plain-Python) F, G and valid-region functions taking packed parameter arrays.
+
+    Each wrapper catches an exception raised by the user's function, returns NaN (``valid``: 0.0) and,
+    when the parameter array has the extra error-flag slot (:func:`error_flag_slot`) and the arguments
+    were finite, writes 1 (F), 2 (G) or 3 (valid) there; the loop turns that into ``user_error``. An
+    exception with non-finite arguments is left to the loop's divergence check. In plain-Python mode,
+    float errors (ZeroDivisionError, OverflowError, "math domain error") give NaN without the flag, as
+    IEEE arithmetic does compiled, and the text of any other exception is kept (:meth:`last_error`).
+    """
 
     F: Any
     G: Any
@@ -54,23 +72,65 @@ class PlantKernels:
     F_inline: Any = None
     G_inline: Any = None
     valid_inline: Any = None
+    #: plain-Python mode: the last exception text per function ("F", "G", "valid")
+    errors: dict[str, str] = dataclasses.field(default_factory=dict)
+
+    def last_error(self, function: str | None) -> str | None:
+        """The text of the last exception ``function`` raised (plain-Python mode only), or None."""
+        return None if function is None else self.errors.get(function)
+
+    def clear_errors(self) -> None:
+        """Forget the recorded exception texts (before a run)."""
+        self.errors.clear()
+
+
+def error_flag_slot(n_fields: int) -> int:
+    """Index of the error flag in a packed parameter array of a plant with ``n_fields`` fields: the slot
+    after the last field. Arrays without it (``Plant.p_true``) are never written."""
+    return n_fields
 
 
 _KERNEL_CACHE: dict[tuple[Any, ...], PlantKernels] = {}
+_FLAGS = {"F": 1.0, "G": 2.0, "valid": 3.0}
 
-_WRAP_SRC = """
+_WRAP_JIT = """
 def wrapped(t, x, xd, p):
-    return {ret}
+    try:
+        r = {ret}
+    except Exception:
+        if p.shape[0] > {n} and math.isfinite(x) and math.isfinite(xd):
+            p[{n}] = {flag}
+        r = {fail}
+    return r
+"""
+
+_WRAP_PY = """
+def wrapped(t, x, xd, p):
+    try:
+        r = {ret}
+    except ArithmeticError:
+        r = {fail}
+    except Exception as err:
+        if not (isinstance(err, ValueError) and str(err) == "math domain error"):
+            if p.shape[0] > {n} and math.isfinite(x) and math.isfinite(xd):
+                p[{n}] = {flag}
+                errors[{name!r}] = f"{{type(err).__name__}}: {{err}}"
+        r = {fail}
+    return r
 """
 
 
-def _wrap(fn: Callable[..., Any], nt: type, n: int, as_valid: bool) -> Callable[..., float]:
+def _wrap(fn: Callable[..., Any], nt: type, n: int, which: str, errors: dict[str, str]) -> Callable[..., float]:
     """Turn ``fn(t, x, xd, params)`` into ``wrapped(t, x, xd, p_array)`` for a fixed arity ``n``."""
     args = ", ".join(f"p[{i}]" for i in range(n))
     call = f"fn(t, x, xd, NT({args}))"
-    ret = f"1.0 if {call} else 0.0" if as_valid else f"float({call})" if not _jit.JIT_ENABLED else call
-    ns: dict[str, Any] = {"fn": fn, "NT": nt}
-    exec(_WRAP_SRC.format(ret=ret), ns)  # noqa: S102 - generated from field names only, never user text
+    as_valid = which == "valid"
+    ret = f"1.0 if {call} else 0.0" if as_valid else call if _jit.JIT_ENABLED else f"float({call})"
+    src = (_WRAP_JIT if _jit.JIT_ENABLED else _WRAP_PY).format(
+        ret=ret, n=n, flag=_FLAGS[which], fail="0.0" if as_valid else "math.nan", name=which
+    )
+    ns: dict[str, Any] = {"fn": fn, "NT": nt, "math": math, "errors": errors}
+    exec(src, ns)  # noqa: S102 - generated from field names only, never user text
     return ns["wrapped"]
 
 
@@ -78,30 +138,83 @@ def _always_valid(t: float, x: float, xd: float, p: Any) -> bool:
     return True
 
 
-def _compile_kernels(F: Callable, G: Callable, valid: Callable | None, param_type: type) -> PlantKernels:
+def _check_functions(
+    plant: str, fns: dict[str, Callable | None], params: Any, nt: type, sample: tuple[float, float, float]
+) -> None:
+    """Call each user function once in plain Python at ``sample = (t, x, x_dot)``; name what cannot work.
+
+    Catches before compilation what numba would report as a long typing error: a field that does not
+    exist, a name error, a call with wrong types, a return value that is not a number. An exception of
+    another kind (a float error, the user's own ``raise``) is not an error of the function's form: it is
+    reported by the run that meets it (status ``user_error`` or ``diverged``).
+    """
+    names = [f.name for f in dataclasses.fields(params)]
+    p = nt(*(float(getattr(params, k)) for k in names))
+    t, x, xd = sample
+    for which, fn in fns.items():
+        if fn is None:
+            continue
+        try:
+            r = fn(t, x, xd, p)
+        except AttributeError as err:
+            if getattr(err, "obj", None) is p and err.name:
+                owner = type(params).__name__
+                problem = f"reads 'p.{err.name}', which is not a field of {owner}; fields: {', '.join(names)}"
+                raise PlantFunctionError(plant, which, problem) from None
+            raise PlantFunctionError(plant, which, f"raises AttributeError at {sample}: {err}") from None
+        except (TypeError, NameError, LookupError) as err:
+            raise PlantFunctionError(plant, which, f"raises {type(err).__name__} at {sample}: {err}") from None
+        except Exception:  # noqa: S112 - a runtime failure at this state, reported by the run that meets it
+            continue
+        if which == "valid":
+            ok = isinstance(r, bool | np.bool_ | numbers.Real)
+        else:
+            ok = isinstance(r, numbers.Real) and not isinstance(r, bool | np.bool_)
+        if not ok:
+            what = "a bool" if which == "valid" else "a real number"
+            raise PlantFunctionError(plant, which, f"must return {what}, got {type(r).__name__}")
+
+
+def _compile_kernels(
+    name: str, F: Callable, G: Callable, valid: Callable | None, params: Any,
+    sample: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> PlantKernels:  # fmt: skip
+    param_type = type(params)
     key = (F, G, valid, param_type)
     hit = _KERNEL_CACHE.get(key)
     if hit is not None:
         return hit
     names = [f.name for f in dataclasses.fields(param_type)]
     nt = namedtuple(f"{param_type.__name__}Tuple", names)  # noqa: PYI024
+    _check_functions(name, {"F": F, "G": G, "valid": valid}, params, nt, sample)
     valid_fn = valid if valid is not None else _always_valid
-    if _jit.JIT_ENABLED:
-        Fj, Gj, Vj = (_jit.njit(f, cache=False) for f in (F, G, valid_fn))
-    else:
-        Fj, Gj, Vj = F, G, valid_fn
     n = len(names)
-    wF, wG, wV = _wrap(Fj, nt, n, False), _wrap(Gj, nt, n, False), _wrap(Vj, nt, n, True)
+    errors: dict[str, str] = {}
+    built: dict[str, tuple[Any, Any]] = {}
+    for which, fn in (("F", F), ("G", G), ("valid", valid_fn)):
+        fj = _jit.njit(fn, cache=False) if _jit.JIT_ENABLED else fn
+        w = _wrap(fj, nt, n, which, errors)
+        try:
+            built[which] = (_jit.cfunc(_jit.PLANT_FN_SIG, w, cache=False), _jit.njit(w, cache=False))
+        except Exception as err:
+            if not _is_numba_error(err):
+                raise
+            msg = short_repr(" ".join(str(err).split()), 240)[1:-1]
+            raise PlantFunctionError(name, which, f"cannot be compiled by numba: {msg}") from None
     kern = PlantKernels(
-        F=_jit.cfunc(_jit.PLANT_FN_SIG, wF, cache=False),
-        G=_jit.cfunc(_jit.PLANT_FN_SIG, wG, cache=False),
-        valid=_jit.cfunc(_jit.PLANT_FN_SIG, wV, cache=False),
-        F_inline=_jit.njit(wF, cache=False),
-        G_inline=_jit.njit(wG, cache=False),
-        valid_inline=_jit.njit(wV, cache=False),
-    )
+        F=built["F"][0], G=built["G"][0], valid=built["valid"][0],
+        F_inline=built["F"][1], G_inline=built["G"][1], valid_inline=built["valid"][1], errors=errors,
+    )  # fmt: skip
     _KERNEL_CACHE[key] = kern
     return kern
+
+
+def _is_numba_error(err: BaseException) -> bool:
+    try:
+        from numba.core.errors import NumbaError
+    except ImportError:  # pragma: no cover - numba is a dependency
+        return False
+    return isinstance(err, NumbaError)
 
 
 class Plant:
@@ -160,7 +273,12 @@ class Plant:
     @property
     def kernels(self) -> PlantKernels:
         """The compiled kernels (compiled once per process for a given F, G, valid and dataclass)."""
-        return _compile_kernels(self.F, self.G, self.valid, type(self.params))
+        return self.compile()
+
+    def compile(self, t: float = 0.0, x: float = 0.0, x_dot: float = 0.0) -> PlantKernels:
+        """The compiled kernels; before the first compilation, check F, G and valid once in plain Python
+        at the state ``(t, x, x_dot)`` and raise :class:`PlantFunctionError` naming what cannot work."""
+        return _compile_kernels(self.name, self.F, self.G, self.valid, self.params, (t, x, x_dot))
 
     @property
     def p_true(self) -> np.ndarray:

@@ -17,14 +17,13 @@ Example
 -------
 >>> import hosmc
 >>> from hosmc.realtime import RealtimeController
->>> rt = RealtimeController(hosmc.APIDTOSMC(), hosmc.inverted_pendulum(), Ts=1e-3)
+>>> rt = RealtimeController(hosmc.inverted_pendulum(), hosmc.APIDTOSMC(), Ts=1e-3)
 >>> u = rt.step(0.0, 0.39, 0.0)        # t [s], theta [rad], theta' [rad/s]  ->  force [N]
 >>> rt.info["s_ddot"], rt.state["k_d_hat"]  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -33,6 +32,7 @@ import numpy as np
 from . import _jit
 from .controllers import ControllerParams, get_controller, njit_step_of
 from .plant import Plant
+from .validation import check_number
 
 __all__ = ["RealtimeController"]
 
@@ -69,10 +69,10 @@ class RealtimeController:
 
     Parameters
     ----------
-    controller_params : ControllerParams or str
-        Controller parameters (e.g. ``hosmc.APIDTOSMC()``) or a registered controller name (its defaults).
     plant : Plant
         The plant whose *nominal* parameters give the controller's model ``F_n, G_n`` (paper Eq. 2).
+    controller : ControllerParams or str
+        Controller parameters (e.g. ``hosmc.APIDTOSMC()``) or a registered controller name (its defaults).
     Ts : float
         Sample period [s]: the controller's internal states advance by explicit Euler over ``Ts`` at every
         :meth:`step`, as in the simulator.
@@ -94,17 +94,15 @@ class RealtimeController:
 
     __slots__ = ("controller", "plant", "Ts", "_kernel", "_buf", "_state", "_info", "_state0")
 
-    def __init__(self, controller_params: ControllerParams | str, plant: Plant, Ts: float) -> None:
-        if isinstance(controller_params, str):
-            controller_params = get_controller(controller_params)()
-        if not isinstance(controller_params, ControllerParams):
-            raise TypeError(
-                f"'controller_params' must be controller parameters or a name, got {type(controller_params).__name__}"
-            )
+    def __init__(self, plant: Plant, controller: ControllerParams | str, Ts: float) -> None:
+        if isinstance(controller, str):
+            controller = get_controller(controller)()
+        if not isinstance(controller, ControllerParams):
+            raise TypeError(f"'controller' must be controller parameters or a name, got {type(controller).__name__}")
+        controller_params = controller
         if not isinstance(plant, Plant):
             raise TypeError(f"'plant' must be a hosmc Plant, got {type(plant).__name__}")
-        if isinstance(Ts, bool) or not isinstance(Ts, int | float) or not math.isfinite(Ts) or not Ts > 0.0:
-            raise ValueError(f"'Ts' must be a positive finite number of seconds, got {Ts!r}")
+        Ts = check_number("RealtimeController", "Ts", Ts, lo=0.0, lo_open=True)
         self.controller = controller_params
         self.plant = plant
         self.Ts = float(Ts)

@@ -11,12 +11,16 @@ Layout: ``t`` (shape ``(n,)``, seconds) and ``signals[name]`` (shape ``(n,)`` ea
 ``ctrl.<name>``         the controller's internal signals (surfaces, gains, ``r_eq``, ``r_s``, ``V`` ...)
 
 ``save(prefix)`` writes ``prefix.csv`` (one column per signal) and ``prefix.json`` (scenario, parameters,
-status, package versions).
+status, package versions; non-finite numbers as ``null``, see :func:`to_jsonable`). ``to_pandas()`` gives
+the same table as a DataFrame. A result is frozen; :meth:`SimResult.with_meta` copies it with more metadata.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import enum
 import json
+import math
 import os
 import platform
 from dataclasses import dataclass, field
@@ -25,27 +29,129 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SimResult", "STATUS_NAMES", "versions", "atomic_write_text"]
+__all__ = [
+    "SimResult", "Status", "Reason", "STATUS_NAMES", "versions", "atomic_write_text", "to_jsonable", "dumps_json",
+]  # fmt: skip
 
-STATUS_NAMES = ("ok", "diverged", "left_valid_region")
+
+class Status(enum.StrEnum):
+    """How a run ended; a ``str`` enum, so ``res.status == "ok"`` holds. Shared by single runs and batches
+    (:attr:`hosmc.batch.BatchResult.status` holds the index of a member in this order)."""
+
+    OK = "ok"
+    DIVERGED = "diverged"
+    LEFT_VALID_REGION = "left_valid_region"
+    USER_ERROR = "user_error"
+
+
+#: Status names in code order (``STATUS_NAMES[code]``), the codes of batch results and ``runs.parquet``.
+STATUS_NAMES: tuple[str, ...] = tuple(s.value for s in Status)
+_STATUS_CODE = {s: i for i, s in enumerate(Status)}
+
+
+class Reason(enum.IntEnum):
+    """Why a run ended, as the simulation kernel returns it; each reason belongs to one :class:`Status`."""
+
+    OK = 0
+    NON_FINITE_CONTROL = 1
+    STATE_DIVERGED = 2
+    LEFT_VALID_REGION = 3
+    F_RAISED = 4
+    G_RAISED = 5
+    VALID_RAISED = 6
+
+    @property
+    def status(self) -> Status:
+        """The status this reason belongs to."""
+        return _REASON_STATUS[self]
+
+    @property
+    def status_code(self) -> int:
+        """Index of :attr:`status` in :data:`STATUS_NAMES`."""
+        return _STATUS_CODE[_REASON_STATUS[self]]
+
+    @property
+    def function(self) -> str | None:
+        """The plant function that raised (``"F"``, ``"G"``, ``"valid"``), or None."""
+        return {Reason.F_RAISED: "F", Reason.G_RAISED: "G", Reason.VALID_RAISED: "valid"}.get(self)
+
+    def describe(self, plant: str = "", error: str | None = None) -> str:
+        """One phrase for :attr:`SimResult.fail_reason` (empty for ``OK``); ``error``: the exception text
+        when it is known (plain-Python mode keeps it; compiled code cannot)."""
+        if self is Reason.OK:
+            return ""
+        if self is Reason.NON_FINITE_CONTROL:
+            return "non-finite control"
+        if self is Reason.STATE_DIVERGED:
+            return "state non-finite or beyond blowup"
+        if self is Reason.LEFT_VALID_REGION:
+            return f"outside the valid region of plant '{plant}'"
+        what = f"plant '{plant}': {self.function} raised an exception"
+        if error:
+            return f"{what}: {error}"
+        return f"{what} (run with HOSMC_DISABLE_JIT=1 to see it)"
+
+
+_REASON_STATUS = {
+    Reason.OK: Status.OK,
+    Reason.NON_FINITE_CONTROL: Status.DIVERGED,
+    Reason.STATE_DIVERGED: Status.DIVERGED,
+    Reason.LEFT_VALID_REGION: Status.LEFT_VALID_REGION,
+    Reason.F_RAISED: Status.USER_ERROR,
+    Reason.G_RAISED: Status.USER_ERROR,
+    Reason.VALID_RAISED: Status.USER_ERROR,
+}
+
+
+def to_jsonable(obj: Any) -> Any:
+    """``obj`` as plain JSON data, with the project's one convention for numbers JSON cannot hold.
+
+    Non-finite floats (NaN, +inf, -inf) become ``null``: JSON has no such tokens, and a file with bare
+    ``NaN`` is not JSON. NumPy scalars and arrays become Python numbers and lists, tuples lists, enums
+    their values, paths strings; dict keys strings. Every JSON writer of hosmc goes through this function
+    (or :func:`dumps_json`).
+    """
+    if isinstance(obj, enum.Enum):
+        obj = obj.value
+    if isinstance(obj, bool | None | str):
+        return obj
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, int):
+        return obj
+    if isinstance(obj, dict):
+        return {str(to_jsonable(k)): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return [to_jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, list | tuple | set | frozenset):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return to_jsonable(dataclasses.asdict(obj))
+    raise TypeError(f"cannot write {type(obj).__name__} as JSON")
+
+
+def dumps_json(obj: Any, **kw: Any) -> str:
+    """``json.dumps`` of :func:`to_jsonable` ``(obj)``; refuses NaN/Infinity (``allow_nan=False``)."""
+    return json.dumps(to_jsonable(obj), allow_nan=False, **kw)
 
 
 def versions() -> dict[str, str]:
-    """Versions of hosmc, Python and the numerical packages (for metadata)."""
-    import matplotlib
-    import numba
-    import scipy
+    """Versions of hosmc, Python and the numerical packages that are installed (for metadata)."""
+    import importlib
 
     from . import __version__
 
-    return {
-        "hosmc": __version__,
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "numba": numba.__version__,
-        "matplotlib": matplotlib.__version__,
-    }
+    out = {"hosmc": __version__, "python": platform.python_version(), "numpy": np.__version__}
+    for mod in ("numba", "scipy", "matplotlib"):
+        try:
+            out[mod] = importlib.import_module(mod).__version__
+        except ImportError:
+            continue
+    return out
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
@@ -56,13 +162,17 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     os.replace(tmp, path)
 
 
-@dataclass
+@dataclass(frozen=True)
 class SimResult:
-    """One run: traces, status and metadata. See the module docstring for the signal names."""
+    """One run: traces, status and metadata. See the module docstring for the signal names.
+
+    Frozen: build a copy with more metadata by :meth:`with_meta`. (``extra_meta`` is the one mutable
+    part, a plain dict kept for callers that add metadata before saving.)
+    """
 
     t: np.ndarray
     signals: dict[str, np.ndarray]
-    status: str
+    status: Status
     t_fail: float | None
     state_fail: tuple[float, float] | None
     final_state: tuple[float, float]
@@ -71,11 +181,29 @@ class SimResult:
     wall_time_s: float = float("nan")
     fail_reason: str = ""
     extra_meta: dict[str, Any] = field(default_factory=dict)
+    reason: Reason | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", Status(self.status))
 
     @property
     def ok(self) -> bool:
         """True when the run reached its horizon inside the valid region with finite values."""
-        return self.status == "ok"
+        return self.status is Status.OK
+
+    @property
+    def success(self) -> bool:
+        """Same as :attr:`ok` (the name python-control and SciPy users expect)."""
+        return self.ok
+
+    @property
+    def message(self) -> str:
+        """One line: how the run ended (see :meth:`status_line`)."""
+        return self.status_line()
+
+    def with_meta(self, **meta: Any) -> SimResult:
+        """A copy whose metadata (:meth:`meta`) also holds ``meta`` (same arrays, no copy of the traces)."""
+        return dataclasses.replace(self, extra_meta={**self.extra_meta, **meta})
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -85,7 +213,7 @@ class SimResult:
 
     def __repr__(self) -> str:
         where = "" if self.ok else f" at t={self.t_fail:.6g} s, state={self.state_fail}"
-        return f"SimResult(status={self.status!r}{where}, samples={len(self.t)})"
+        return f"SimResult(status={self.status.value!r}{where}, samples={len(self.t)})"
 
     def status_line(self) -> str:
         """One line: the status, and the time and state where a failed run stopped."""
@@ -93,8 +221,20 @@ class SimResult:
             return f"ok ({len(self.t)} samples to t = {self.t[-1]:.6g} s)"
         x, xd = self.state_fail or (float("nan"), float("nan"))
         why = f" ({self.fail_reason})" if self.fail_reason else ""
-        return f"{self.status}{why} at t = {self.t_fail:.6g} s, state = ({x:.6g}, {xd:.6g})"
+        return f"{self.status.value}{why} at t = {self.t_fail:.6g} s, state = ({x:.6g}, {xd:.6g})"
 
+    def to_pandas(self) -> Any:
+        """The traces as a ``pandas.DataFrame``: column ``t`` [s], then one column per signal.
+
+        Needs pandas (``pip install pandas``; the ``control`` extra installs it).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError(
+                "SimResult.to_pandas() needs pandas: pip install pandas (or pip install 'hosmc[control]')"
+            ) from None
+        return pd.DataFrame({"t": self.t, **self.signals})
     def meta(self) -> dict[str, Any]:
         """Plain-data metadata: what was run, with which parameters, and how it ended."""
         s = self.setup
@@ -119,7 +259,7 @@ class SimResult:
                 "reference": s.reference.describe(),
                 "rho": s.rho.describe(),
                 "d_u": s.d_u.describe(),
-                "actuator": {k: _jsonable(v) for k, v in vars(s.actuator).items()},
+                "actuator": dict(vars(s.actuator)),
                 "sensor": dict(vars(s.sensor)),
                 "seed": s.seed,
             }
@@ -127,25 +267,20 @@ class SimResult:
         return out
 
     def save(self, prefix: str | os.PathLike[str]) -> tuple[Path, Path]:
-        """Write ``prefix.csv`` (traces) and ``prefix.json`` (metadata); return both paths."""
+        """Write ``prefix.csv`` (traces) and ``prefix.json`` (metadata); return both paths.
+
+        The suffixes are appended to ``prefix`` as given (``run_Ts0.001`` -> ``run_Ts0.001.csv``), never
+        substituted for a dotted part of its name. Non-finite numbers in the metadata are written as
+        ``null`` (:func:`to_jsonable`).
+        """
         prefix = Path(prefix)
         prefix.parent.mkdir(parents=True, exist_ok=True)
         names = ["t", *self.signals]
         data = np.column_stack([self.t, *self.signals.values()])
-        csv = prefix.with_suffix(".csv")
+        csv = prefix.with_name(prefix.name + ".csv")
         tmp = csv.with_name(f".{csv.name}.tmp{os.getpid()}")
         np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
         os.replace(tmp, csv)
-        js = prefix.with_suffix(".json")
-        atomic_write_text(js, json.dumps(self.meta(), indent=2, default=_jsonable) + "\n")
+        js = prefix.with_name(prefix.name + ".json")
+        atomic_write_text(js, dumps_json(self.meta(), indent=2) + "\n")
         return csv, js
-
-
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, float) and not np.isfinite(v):
-        return str(v)
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, tuple):
-        return list(v)
-    return v

@@ -6,17 +6,27 @@ At ``t_k = t0 + k Ts`` (computed, never accumulated) the loop
 2. evaluates the reference ``x_d, x_d', x_d''`` analytically and the nominal model ``F_n, G_n`` at the
    measured state;
 3. calls the controller's step kernel, which returns ``u(t_k)`` and advances its own state to ``t_{k+1}``;
-4. passes ``u`` through the actuator (saturation, rate limit, faults, :class:`hosmc.realism.Actuator`);
+4. passes ``u`` through the actuator chain of :mod:`hosmc.realism` (clip, rate limit, loss of
+   effectiveness, bias, stuck);
 5. integrates ``x'' = F + G (u_a + d_u) + rho`` with the true parameters over ``[t_k, t_{k+1}]`` by
    ``n_sub`` RK4 sub-steps, ``u_a`` held. Smooth disturbances are evaluated at the RK4 stages; pulses
    are integrated exactly over each sub-step, so their impulse does not depend on ``Ts``.
 
-After every sub-step the state is checked: non-finite or beyond ``blowup`` is ``diverged``; outside the
-plant's valid region is ``left_valid_region``. The run then stops and reports the time and the state.
-A non-finite control stops the run as ``diverged`` at that sample.
+How a run ends is one :class:`hosmc.results.Reason` code returned by the kernel:
+
+* a non-finite control stops the run as ``diverged`` at that sample;
+* after every sub-step, a state that is non-finite or beyond ``blowup`` is ``diverged``; outside the
+  plant's valid region is ``left_valid_region``;
+* a plant function (``F``, ``G`` or ``valid``) that raised is ``user_error``, naming the function; the run
+  stops at the start of the sub-step (or at the sample) where it raised, with the state there. A function
+  that raises while its arguments are already non-finite is divergence, not a user error (``math.cos(inf)``
+  raises in plain Python and gives NaN compiled).
 
 The loop kernel takes the plant functions and the controller step as numba first-class functions, so it is
-compiled once (and cached on disk) for every plant and controller.
+compiled once (and cached on disk) for every plant and controller. Its inputs are one
+:class:`LoopInputs` and its outputs one :class:`LoopTraces`, both built here (:func:`loop_inputs`,
+:func:`new_traces`) and turned into a :class:`~hosmc.results.SimResult` in one place
+(:func:`result_of`) for single runs, batches and the adapters alike.
 """
 
 from __future__ import annotations
@@ -25,40 +35,127 @@ import math
 import numbers
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import rng
+from . import _jit, rng
 from ._jit import njit
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .plant import Plant
 from .realism import Actuator, Sensor
-from .results import STATUS_NAMES, SimResult
+from .results import Reason, SimResult, Status
 from .signals import Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
+from .validation import MAX_SAMPLES, MAX_SUBSTEPS, TIME_GRID_RTOL, InputError, ParameterError, check_number
 
-__all__ = ["simulate", "LoopSetup", "prepare", "run_setup", "closed_loop", "closed_loop_specialized", "n_samples"]
+__all__ = [
+    "simulate", "LoopSetup", "LoopInputs", "LoopTraces", "prepare", "run_setup", "loop_inputs", "new_traces",
+    "result_of", "closed_loop", "closed_loop_specialized", "n_samples", "DEFAULT_SPECIALIZE", "SIGNAL_ROWS",
+]  # fmt: skip
 
-OK = 0
-DIVERGED = 1
-LEFT_VALID_REGION = 2
+#: The one default of ``specialize`` for :func:`simulate`, :func:`run_setup`, :func:`hosmc.batch.run_batch`
+#: and :meth:`hosmc.scenario.Scenario.run`: the loop compiled once and cached on disk, so a new process
+#: starts fast. ``True`` trades a per-process compilation for cheaper steps; results are identical.
+DEFAULT_SPECIALIZE = False
+
+#: Rows of :attr:`LoopTraces.sig`, in order (the remaining traces are ``ref`` and ``info``).
+SIGNAL_ROWS = ("x", "x_dot", "x_meas", "x_dot_meas", "u", "u_applied", "rho", "d_u")
+_X, _XD, _XM, _XDM, _U, _UA, _RHO, _DU = range(len(SIGNAL_ROWS))
+
+# Reason codes as plain ints for the compiled kernel (see hosmc.results.Reason)
+_OK = int(Reason.OK)
+_CONTROL = int(Reason.NON_FINITE_CONTROL)
+_STATE = int(Reason.STATE_DIVERGED)
+_REGION = int(Reason.LEFT_VALID_REGION)
+_USER0 = int(Reason.F_RAISED) - 1  # + the plant wrapper's flag (1 F, 2 G, 3 valid)
 
 
-def _closed_loop(
-    F, G, valid, ctrl,
-    p_true, p_nom, cp, cstate, x0, xd0, t0, Ts, n_steps, n_sub, blowup,
-    ref, rho, du, act, sens, rng_state,
-    T_x, T_xd, T_xm, T_xdm, T_ref, T_u, T_ua, T_rho, T_du, T_info,
-):  # fmt: skip
-    """Run the closed loop in place; return ``(status, n_recorded, t_fail, x_fail, x_dot_fail)``.
+class LoopInputs(NamedTuple):
+    """Everything the loop reads, as arrays and scalars (one run; a batch builds one per run).
 
-    Traces ``T_*`` have ``n_steps + 1`` rows (samples ``t_0 .. t_N``); the first ``n_recorded`` are
-    filled. ``cstate`` is advanced in place; a completed run leaves it as the controller state at ``t_N``.
-    See the module docstring for the order of operations.
+    ``p_true`` and ``p_nom`` are the packed plant parameters with one extra last slot, the error flag that
+    the plant wrappers set when a user function raises (:func:`hosmc.plant.error_flag_slot`). ``cstate``
+    and ``rng`` are advanced in place. ``x0`` is the initial state ``(x, x')``.
     """
+
+    p_true: np.ndarray
+    p_nom: np.ndarray
+    cp: np.ndarray
+    cstate: np.ndarray
+    x0: np.ndarray
+    t0: float
+    Ts: float
+    n_steps: int
+    n_sub: int
+    blowup: float
+    ref: np.ndarray
+    rho: np.ndarray
+    du: np.ndarray
+    act: np.ndarray
+    sens: np.ndarray
+    rng: np.ndarray
+
+
+class LoopTraces(NamedTuple):
+    """What the loop writes: ``sig`` (rows :data:`SIGNAL_ROWS` x samples), ``ref`` (samples x 3: ``x_d``
+    and two derivatives), ``info`` (samples x controller info signals) and ``final``, the state where the
+    run ended (its last state, or where it stopped)."""
+
+    sig: np.ndarray
+    ref: np.ndarray
+    info: np.ndarray
+    final: np.ndarray
+
+
+def _flag(p_true: np.ndarray, p_nom: np.ndarray) -> int:
+    """The user-error reason set by a plant wrapper in either parameter array, or 0."""
+    f = p_true[p_true.shape[0] - 1]
+    if f == 0.0:
+        f = p_nom[p_nom.shape[0] - 1]
+    return 0 if f == 0.0 else _USER0 + int(f)
+
+
+_flag = njit(_flag)
+
+
+def _closed_loop(F, G, valid, ctrl, inp, tr):
+    """Run the closed loop of one :class:`LoopInputs` into :class:`LoopTraces`; return ``(reason, n, t_end)``.
+
+    Traces have ``n_steps + 1`` samples (``t_0 .. t_N``); the first ``n`` are filled. ``reason`` is a
+    :class:`hosmc.results.Reason` code, ``t_end`` the time where a failed run stopped (NaN for a complete
+    run) and ``tr.final`` the state there. ``inp.cstate`` is advanced in place; a completed run leaves it
+    as the controller state at ``t_N``. See the module docstring for the order of operations.
+    """
+    p_true = inp.p_true
+    p_nom = inp.p_nom
+    cp = inp.cp
+    cstate = inp.cstate
+    t0 = inp.t0
+    Ts = inp.Ts
+    n_steps = inp.n_steps
+    n_sub = inp.n_sub
+    blowup = inp.blowup
+    ref = inp.ref
+    rho = inp.rho
+    du = inp.du
+    act = inp.act
+    sens = inp.sens
+    rng_state = inp.rng
+    T_x = tr.sig[_X]
+    T_xd = tr.sig[_XD]
+    T_xm = tr.sig[_XM]
+    T_xdm = tr.sig[_XDM]
+    T_u = tr.sig[_U]
+    T_ua = tr.sig[_UA]
+    T_rho = tr.sig[_RHO]
+    T_du = tr.sig[_DU]
+    T_ref = tr.ref
+    T_info = tr.info
+    final = tr.final
+    flag_nom = p_nom.shape[0] - 1
     h = Ts / n_sub
-    x = x0
-    xd = xd0
+    x = inp.x0[0]
+    xd = inp.x0[1]
     u_max = act[0]
     rate_max = act[1]
     loe = act[2]
@@ -80,7 +177,8 @@ def _closed_loop(
     # ``T_info[k]`` per sample would cost a reference-count round trip (two atomics) at every step.
     n_info = T_info.shape[1]
     info = np.empty(n_info)
-    u_prev = 0.0
+    u_rl = 0.0  # the rate limiter's own output at the previous sample (its memory; from rest)
+    ua_prev = 0.0  # the input applied at the previous sample (what a stuck actuator holds)
     stuck_hold = 0.0
     stuck_set = False
     for k in range(n_steps + 1):
@@ -113,7 +211,7 @@ def _closed_loop(
             u = ctrl(cp, cstate.copy(), t, Ts, mx, mxd, r0, r1, r2, Fn, Gn, info)
         for j in range(n_info):
             T_info[k, j] = info[j]
-        # 4. actuator
+        # 4. actuator (hosmc.realism): clip -> rate limit (own memory) -> loss of effectiveness -> bias -> stuck
         ua = u
         if ua > u_max:
             ua = u_max
@@ -121,20 +219,21 @@ def _closed_loop(
             ua = -u_max
         if rate_max < math.inf:
             dmax = rate_max * Ts
-            if ua > u_prev + dmax:
-                ua = u_prev + dmax
-            elif ua < u_prev - dmax:
-                ua = u_prev - dmax
+            if ua > u_rl + dmax:
+                ua = u_rl + dmax
+            elif ua < u_rl - dmax:
+                ua = u_rl - dmax
+            u_rl = ua
         if t >= loe_onset:
             ua = (1.0 - loe) * ua
         if t >= bias_onset:
             ua = ua + bias
         if t >= stuck_onset:
             if not stuck_set:
-                stuck_hold = u_prev if math.isnan(stuck_value) else stuck_value
+                stuck_hold = ua_prev if math.isnan(stuck_value) else stuck_value
                 stuck_set = True
             ua = stuck_hold
-        u_prev = ua
+        ua_prev = ua
         T_x[k] = x
         T_xd[k] = xd
         T_xm[k] = mx
@@ -146,8 +245,12 @@ def _closed_loop(
         T_ua[k] = ua
         T_rho[k] = signal_point(rho, t)
         T_du[k] = signal_point(du, t)
+        final[0] = x
+        final[1] = xd
+        if p_nom[flag_nom] != 0.0:  # the nominal model raised at the measurement
+            return _flag(p_true, p_nom), k + 1, t
         if not (math.isfinite(u) and math.isfinite(ua)):
-            return DIVERGED, k + 1, t, x, xd
+            return _CONTROL, k + 1, t
         if k == n_steps:
             break
         # 5. plant over [t_k, t_k+1]
@@ -188,13 +291,27 @@ def _closed_loop(
                 + signal_smooth(rho, tb)
                 + pr
             )
-            x = x + (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-            xd = xd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-            if not (math.isfinite(x) and math.isfinite(xd)) or abs(x) > blowup or abs(xd) > blowup:
-                return DIVERGED, k + 1, tb, x, xd
+            xn = x + (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+            xdn = xd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            if not (math.isfinite(xn) and math.isfinite(xdn)) or abs(xn) > blowup or abs(xdn) > blowup:
+                code = _flag(p_true, p_nom)
+                if code != 0:  # a plant function raised during this sub-step: report where it started
+                    final[0] = x
+                    final[1] = xd
+                    return code, k + 1, ta
+                final[0] = xn
+                final[1] = xdn
+                return _STATE, k + 1, tb
+            x = xn
+            xd = xdn
             if valid(tb, x, xd, p_true) < 0.5:
-                return LEFT_VALID_REGION, k + 1, tb, x, xd
-    return OK, n_steps + 1, math.nan, x, xd
+                final[0] = x
+                final[1] = xd
+                code = _flag(p_true, p_nom)
+                return (_REGION if code == 0 else code), k + 1, tb
+    final[0] = x
+    final[1] = xd
+    return _OK, n_steps + 1, math.nan
 
 
 #: The loop compiled once for every plant and controller (first-class function arguments), cached on disk.
@@ -205,19 +322,24 @@ closed_loop_specialized = njit(_closed_loop, cache=False)
 
 
 def n_samples(T: float, Ts: float) -> int:
-    """Number of control periods in ``T``; ``T`` must be a whole multiple of ``Ts``."""
+    """Number of control periods in ``T``; ``T`` must be a whole multiple of ``Ts`` (at most ``MAX_SAMPLES``)."""
     for name, v in (("Ts", Ts), ("T", T)):
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) or not v > 0.0:
-            raise ValueError(f"simulation parameter '{name}' must be a positive finite number of seconds, got {v!r}")
-    n = round(T / Ts)
-    if n < 1 or abs(n * Ts - T) > 1e-9 * max(T, 1.0):
-        raise ValueError(f"simulation parameter 'T' = {T!r} s is not a whole multiple of Ts = {Ts!r} s")
+            raise ParameterError("simulation", name, "be a positive finite number of seconds", v)
+    ratio = T / Ts
+    if not ratio <= MAX_SAMPLES + 0.5:
+        raise ParameterError(
+            "simulation", "T", f"be at most {MAX_SAMPLES:.0e} control periods (T / Ts = {ratio:.3g}) long", T
+        )
+    n = round(ratio)
+    if n < 1 or abs(n * Ts - T) > TIME_GRID_RTOL * max(T, 1.0):
+        raise InputError(f"simulation parameter 'T' = {T!r} s is not a whole multiple of Ts = {Ts!r} s")
     return int(n)
 
 
 @dataclass(frozen=True)
 class LoopSetup:
-    """Everything :func:`closed_loop` needs, packed as arrays (shared by single runs and batches)."""
+    """A validated run (from :func:`prepare`): what :func:`loop_inputs` packs for the kernel."""
 
     plant: Plant
     controller: ControllerParams
@@ -236,6 +358,7 @@ class LoopSetup:
     blowup: float
 
     def arrays(self) -> dict[str, Any]:
+        """The packed parameter arrays (plant parameters without the error-flag slot)."""
         return {
             "p_true": self.plant.p_true,
             "p_nom": self.plant.p_nominal,
@@ -246,6 +369,138 @@ class LoopSetup:
             "act": self.actuator.pack(),
             "sens": self.sensor.pack(),
         }
+
+
+def with_flag_slot(p: np.ndarray) -> np.ndarray:
+    """``p`` with the plant wrappers' error-flag slot (0.0) appended (see :func:`hosmc.plant.error_flag_slot`)."""
+    out = np.zeros(len(p) + 1)
+    out[: len(p)] = p
+    return out
+
+
+def loop_inputs(
+    setup: LoopSetup, *, arrays: dict[str, np.ndarray] | None = None, cstate: np.ndarray | None = None,
+    x0: tuple[float, float] | None = None, t0: float | None = None, n_steps: int | None = None,
+) -> LoopInputs:  # fmt: skip
+    """The kernel's :class:`LoopInputs` of a prepared run (the one place that packs them).
+
+    ``arrays`` reuses packed arrays (:meth:`LoopSetup.arrays`); ``cstate``, ``x0``, ``t0`` and ``n_steps``
+    override the setup's (the adapters advance a run one sample at a time from a given state).
+    """
+    a = setup.arrays() if arrays is None else arrays
+    c = setup.controller
+    return LoopInputs(
+        p_true=with_flag_slot(a["p_true"]),
+        p_nom=with_flag_slot(a["p_nom"]),
+        cp=a["cp"],
+        cstate=c.initial_state().astype(np.float64) if cstate is None else cstate,
+        x0=np.array(setup.x0 if x0 is None else x0, dtype=np.float64),
+        t0=float(setup.t0 if t0 is None else t0),
+        Ts=float(setup.Ts),
+        n_steps=int(setup.n_steps if n_steps is None else n_steps),
+        n_sub=int(setup.n_sub),
+        blowup=float(setup.blowup),
+        ref=a["ref"],
+        rho=a["rho"],
+        du=a["du"],
+        act=a["act"],
+        sens=a["sens"],
+        rng=rng.seed_state(setup.seed),
+    )
+
+
+def new_traces(n_samples_: int, n_info: int, fill: float | None = None) -> LoopTraces:
+    """Trace buffers for ``n_samples_`` samples (``np.empty``: the loop writes every row it reports)."""
+    make = np.empty if fill is None else (lambda shape: np.full(shape, fill))
+    return LoopTraces(
+        sig=make((len(SIGNAL_ROWS), n_samples_)), ref=make((n_samples_, 3)), info=make((n_samples_, n_info)),
+        final=np.full(2, np.nan),
+    )  # fmt: skip
+
+
+def _py_safe(step: Any) -> Any:
+    """Plain-Python mode only: a controller step whose float errors give NaN, as IEEE arithmetic compiled does.
+
+    Compiled, ``x / 0`` is inf or NaN and the loop reports a non-finite control as ``diverged``; plain
+    Python raises ZeroDivisionError (or OverflowError, or "math domain error"). Mapping those to NaN gives
+    both paths the same status instead of a traceback in one of them. Other exceptions are bugs and raise.
+    """
+
+    def safe(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+        try:
+            return step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info)
+        except ArithmeticError:
+            return math.nan
+        except ValueError as err:
+            if str(err) == "math domain error":
+                return math.nan
+            raise
+
+    return safe
+
+
+def loop_functions(setup: LoopSetup, specialize: bool) -> tuple[Any, Any, Any, Any, Any]:
+    """The loop and the plant/controller functions to pass it (first-class or inlinable)."""
+    kern = setup.plant.kernels
+    cls = type(setup.controller)
+    if specialize:
+        loop, fns = closed_loop_specialized, (kern.F_inline, kern.G_inline, kern.valid_inline, njit_step_of(cls))
+    else:
+        loop, fns = closed_loop, (kern.F, kern.G, kern.valid, kernel_of(cls))
+    if not _jit.JIT_ENABLED:
+        fns = (*fns[:3], _py_safe(fns[3]))
+    return (loop, *fns)
+
+
+def result_of(
+    setup: LoopSetup, tr: LoopTraces, reason: int, n_rec: int, t_end: float, cstate: np.ndarray,
+    wall_time_s: float = math.nan,
+) -> SimResult:  # fmt: skip
+    """The :class:`SimResult` of one run from the kernel's outputs: the one place results are built.
+
+    Single runs (:func:`run_setup`), kept batch traces (:func:`hosmc.batch.run_batch`) and the adapters
+    all come through here, so their signals, status, failure time, state and reason agree.
+    """
+    c = setup.controller
+    m = int(n_rec)
+    t = setup.t0 + np.arange(m) * setup.Ts
+    sig, ref = tr.sig, tr.ref
+    signals = {
+        "x": sig[_X, :m], "x_dot": sig[_XD, :m], "x_d": ref[:m, 0], "x_d_dot": ref[:m, 1],
+        "x_d_ddot": ref[:m, 2], "e": sig[_X, :m] - ref[:m, 0], "e_dot": sig[_XD, :m] - ref[:m, 1],
+        "u": sig[_U, :m], "u_applied": sig[_UA, :m], "rho": sig[_RHO, :m], "d_u": sig[_DU, :m],
+        "x_meas": sig[_XM, :m], "x_dot_meas": sig[_XDM, :m],
+    }  # fmt: skip
+    for i, name in enumerate(c.INFO_NAMES):
+        signals[f"ctrl.{name}"] = tr.info[:m, i]
+    code = Reason(int(reason))
+    status = code.status
+    final = (float(tr.final[0]), float(tr.final[1]))
+    return SimResult(
+        t=t,
+        signals=signals,
+        status=status,
+        t_fail=None if status is Status.OK else float(t_end),
+        state_fail=None if status is Status.OK else final,
+        final_state=final,
+        controller_state=dict(zip(c.STATE_NAMES, map(float, cstate[: len(c.STATE_NAMES)]), strict=True)),
+        setup=setup,
+        wall_time_s=wall_time_s,
+        fail_reason=code.describe(setup.plant.name, setup.plant.kernels.last_error(code.function)),
+        reason=code,
+    )
+
+
+def run_setup(setup: LoopSetup, specialize: bool = DEFAULT_SPECIALIZE) -> SimResult:
+    """Simulate a prepared run and return its traces and status."""
+    loop, F, G, valid, ctrl = loop_functions(setup, specialize)
+    inp = loop_inputs(setup)
+    tr = new_traces(setup.n_steps + 1, len(setup.controller.INFO_NAMES))
+    setup.plant.kernels.clear_errors()
+    wall0 = time.perf_counter()
+    reason, n_rec, t_end = loop(F, G, valid, ctrl, inp, tr)
+    wall = time.perf_counter() - wall0
+    return result_of(setup, tr, reason, n_rec, t_end, inp.cstate, wall)
 
 
 def prepare(
@@ -265,7 +520,10 @@ def prepare(
     seed: int = 0,
     blowup: float = 1e8,
 ) -> LoopSetup:
-    """Validate a run's inputs; every error names the offending parameter."""
+    """Validate a run's inputs into a :class:`LoopSetup`; every error names the offending parameter.
+
+    The parameters are those of :func:`simulate` (without ``specialize``), documented there.
+    """
     if not isinstance(plant, Plant):
         raise TypeError(f"'plant' must be a hosmc Plant, got {type(plant).__name__}")
     if isinstance(controller, str):
@@ -273,22 +531,29 @@ def prepare(
     if not isinstance(controller, ControllerParams):
         raise TypeError(f"'controller' must be controller parameters or a name, got {type(controller).__name__}")
     n_steps = n_samples(T, Ts)
-    if isinstance(n_sub, bool) or not isinstance(n_sub, numbers.Integral) or n_sub < 1:
-        raise ValueError(f"simulation parameter 'n_sub' must be an integer >= 1, got {n_sub!r}")
+    if isinstance(n_sub, bool) or not isinstance(n_sub, numbers.Integral) or not 1 <= n_sub <= MAX_SUBSTEPS:
+        raise ParameterError("simulation", "n_sub", f"be an integer in [1, {MAX_SUBSTEPS}]", n_sub)
     n_sub = int(n_sub)
-    if len(x0) != 2 or not all(isinstance(v, numbers.Real) and math.isfinite(v) for v in x0):
-        raise ValueError(f"simulation parameter 'x0' must be two finite numbers (x, x_dot), got {x0!r}")
-    if not math.isfinite(t0):
-        raise ValueError(f"simulation parameter 't0' must be finite, got {t0!r}")
+    if (
+        isinstance(x0, str | bytes)
+        or not hasattr(x0, "__len__")
+        or len(x0) != 2
+        or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) for v in x0)
+    ):
+        raise ParameterError("simulation", "x0", "be two finite numbers (x, x_dot)", x0)
+    t0 = check_number("simulation", "t0", t0)
     reference = constant(0.0) if reference is None else reference
+    for name, sig in (("reference", reference), ("rho", rho), ("d_u", d_u)):
+        if sig is not None and not isinstance(sig, Signal):
+            raise TypeError(f"simulation parameter '{name}' must be a hosmc Signal, got {type(sig).__name__}")
     if not reference.is_smooth:
-        raise ValueError("simulation parameter 'reference' must not contain pulses (it needs derivatives)")
+        raise ParameterError("simulation", "reference", "not contain pulses (it needs derivatives)")
     x0 = (float(x0[0]), float(x0[1]))
+    plant.compile(t0, *x0)  # checks F, G and valid once in plain Python at x0, then compiles them
     if not plant.is_valid(t0, *x0):
-        raise ValueError(f"simulation parameter 'x0' = {x0} is outside the valid region of plant '{plant.name}'")
+        raise InputError(f"simulation parameter 'x0' = {x0} is outside the valid region of plant '{plant.name}'")
     rng.seed_state(seed)  # validates the seed
-    if not (blowup > 0.0):
-        raise ValueError(f"simulation parameter 'blowup' must be > 0, got {blowup!r}")
+    blowup = check_number("simulation", "blowup", blowup, lo=0.0, lo_open=True, finite=False)
     return LoopSetup(
         plant, controller, x0, float(T), float(Ts), n_sub, n_steps, float(t0), reference,
         Signal() if rho is None else rho, Signal() if d_u is None else d_u,
@@ -297,68 +562,23 @@ def prepare(
     )  # fmt: skip
 
 
-def loop_functions(setup: LoopSetup, specialize: bool) -> tuple[Any, Any, Any, Any, Any]:
-    """The loop and the plant/controller functions to pass it (first-class or inlinable)."""
-    kern = setup.plant.kernels
-    cls = type(setup.controller)
-    if specialize:
-        return closed_loop_specialized, kern.F_inline, kern.G_inline, kern.valid_inline, njit_step_of(cls)
-    return closed_loop, kern.F, kern.G, kern.valid, kernel_of(cls)
-
-
-def run_setup(setup: LoopSetup, specialize: bool = False) -> SimResult:
-    """Simulate a prepared run and return its traces and status."""
-    c = setup.controller
-    loop, F, G, valid, ctrl = loop_functions(setup, specialize)
-    a = setup.arrays()
-    n = setup.n_steps + 1
-    n_info = len(c.INFO_NAMES)
-    # np.empty, not a NaN fill: the loop writes every row it reports, and the result keeps only those
-    T_x, T_xd, T_xm, T_xdm, T_u, T_ua, T_rho, T_du = (np.empty(n) for _ in range(8))
-    T_ref = np.empty((n, 3))
-    T_info = np.empty((n, n_info))
-    cstate = c.initial_state().astype(np.float64)
-    wall0 = time.perf_counter()
-    status, n_rec, t_fail, x_fail, xd_fail = loop(
-        F, G, valid, ctrl,
-        a["p_true"], a["p_nom"], a["cp"], cstate, setup.x0[0], setup.x0[1], setup.t0, setup.Ts,
-        setup.n_steps, setup.n_sub, setup.blowup,
-        a["ref"], a["rho"], a["du"], a["act"], a["sens"], rng.seed_state(setup.seed),
-        T_x, T_xd, T_xm, T_xdm, T_ref, T_u, T_ua, T_rho, T_du, T_info,
-    )  # fmt: skip
-    wall = time.perf_counter() - wall0
-    m = int(n_rec)
-    t = setup.t0 + np.arange(m) * setup.Ts
-    signals = {
-        "x": T_x[:m], "x_dot": T_xd[:m], "x_d": T_ref[:m, 0], "x_d_dot": T_ref[:m, 1],
-        "x_d_ddot": T_ref[:m, 2], "e": T_x[:m] - T_ref[:m, 0], "e_dot": T_xd[:m] - T_ref[:m, 1],
-        "u": T_u[:m], "u_applied": T_ua[:m], "rho": T_rho[:m], "d_u": T_du[:m],
-        "x_meas": T_xm[:m], "x_dot_meas": T_xdm[:m],
-    }  # fmt: skip
-    for i, name in enumerate(c.INFO_NAMES):
-        signals[f"ctrl.{name}"] = T_info[:m, i]
-    st = STATUS_NAMES[int(status)]
-    reason = ""
-    if st == "diverged":
-        reason = "non-finite control" if not np.isfinite(T_u[m - 1]) else "state non-finite or beyond blowup"
-    elif st == "left_valid_region":
-        reason = f"outside the valid region of plant '{setup.plant.name}'"
-    return SimResult(
-        t=t,
-        signals=signals,
-        status=st,
-        t_fail=None if st == "ok" else float(t_fail),
-        state_fail=None if st == "ok" else (float(x_fail), float(xd_fail)),
-        final_state=(float(x_fail), float(xd_fail)),
-        controller_state=dict(zip(c.STATE_NAMES, map(float, cstate), strict=True)),
-        setup=setup,
-        wall_time_s=wall,
-        fail_reason=reason,
-    )
-
-
 def simulate(
-    plant: Plant, controller: ControllerParams | str, *, specialize: bool = False, **kwargs: Any
+    plant: Plant,
+    controller: ControllerParams | str,
+    *,
+    x0: tuple[float, float],
+    T: float,
+    Ts: float,
+    n_sub: int = 1,
+    t0: float = 0.0,
+    reference: Signal | None = None,
+    rho: Signal | None = None,
+    d_u: Signal | None = None,
+    actuator: Actuator | None = None,
+    sensor: Sensor | None = None,
+    seed: int = 0,
+    blowup: float = 1e8,
+    specialize: bool = DEFAULT_SPECIALIZE,
 ) -> SimResult:
     """Simulate one closed-loop run.
 
@@ -387,13 +607,19 @@ def simulate(
     blowup : float, optional
         ``|x|`` or ``|x'|`` above this counts as divergence (default 1e8).
     specialize : bool, optional
-        False (default): the loop compiled once for all plants and controllers and cached on disk, so a
-        new process starts fast. True: a loop specialised to this plant and controller, with their
-        functions inlined; each step is cheaper, but it compiles once per process. Results are identical.
+        False (default, :data:`DEFAULT_SPECIALIZE`): the loop compiled once for all plants and controllers
+        and cached on disk, so a new process starts fast. True: a loop specialised to this plant and
+        controller, with their functions inlined; each step is cheaper, but it compiles once per process.
+        Results are identical.
 
     Returns
     -------
     SimResult
-        Time-major traces and the run's status (``ok``, ``diverged`` or ``left_valid_region``).
+        Time-major traces and the run's :class:`~hosmc.results.Status` (``ok``, ``diverged``,
+        ``left_valid_region`` or ``user_error``) with the time, state and reason where a run stopped.
     """
-    return run_setup(prepare(plant, controller, **kwargs), specialize=specialize)
+    setup = prepare(
+        plant, controller, x0=x0, T=T, Ts=Ts, n_sub=n_sub, t0=t0, reference=reference, rho=rho, d_u=d_u,
+        actuator=actuator, sensor=sensor, seed=seed, blowup=blowup,
+    )  # fmt: skip
+    return run_setup(setup, specialize=specialize)

@@ -9,15 +9,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from .. import rng
 from ..controllers import OpenLoop, kernel_of
 from ..plant import Plant
 from ..realism import Actuator, Sensor
-from ..results import STATUS_NAMES
+from ..results import Reason, Status
 from ..signals import Signal
-from ..simulator import closed_loop
+from ..simulator import LoopSetup, closed_loop, loop_inputs, new_traces
+from ..validation import ParameterError, check_integer, check_number
 
 
 class SampleStepper:
@@ -45,39 +43,34 @@ class SampleStepper:
         actuator: Actuator | None = None, blowup: float = 1e8,
     ) -> None:  # fmt: skip
         actuator = Actuator() if actuator is None else actuator
-        if math.isfinite(actuator.rate_max) or math.isfinite(actuator.stuck_onset):
-            raise ValueError("adapter actuator: 'rate_max' and 'stuck_onset' need the input history; not supported")
-        if not (isinstance(Ts, int | float) and math.isfinite(Ts) and Ts > 0.0):
-            raise ValueError(f"adapter parameter 'Ts' must be a positive number of seconds, got {Ts!r}")
-        if isinstance(n_sub, bool) or not isinstance(n_sub, int) or n_sub < 1:
-            raise ValueError(f"adapter parameter 'n_sub' must be an integer >= 1, got {n_sub!r}")
-        self.plant, self.Ts, self.n_sub, self.blowup = plant, float(Ts), int(n_sub), float(blowup)
+        for name in ("rate_max", "stuck_onset"):
+            if math.isfinite(getattr(actuator, name)):
+                raise ParameterError(
+                    "adapter actuator", name, "be inf: it needs the input history, which one period does not carry",
+                    getattr(actuator, name),
+                )  # fmt: skip
+        Ts = check_number("adapter", "Ts", Ts, lo=0.0, lo_open=True)
+        n_sub = check_integer("adapter", "n_sub", n_sub, lo=1)
+        self.plant, self.Ts, self.n_sub, self.blowup = plant, Ts, n_sub, float(blowup)
         k = plant.kernels
         self._fns = (k.F, k.G, k.valid, kernel_of(OpenLoop))
-        self._p_true, self._p_nom = plant.p_true, plant.p_nominal
-        self._ref = Signal().pack()
-        self._rho = (Signal() if rho is None else rho).pack()
-        self._du = (Signal() if d_u is None else d_u).pack()
-        self._act = actuator.pack()
-        self._sens = Sensor().pack()
-        self._rng = rng.seed_state(0)  # unused: the sensor is ideal
-        self._cp = np.zeros(1)
-        self._cstate = np.zeros(0)
-        self._T = [np.empty(2) for _ in range(8)]
-        self._T_ref = np.empty((2, 3))
-        self._T_info = np.empty((2, 0))
-
-    def advance(self, t: float, x: float, x_dot: float, u: float) -> tuple[str, float, float, float, float]:
-        """Return ``(status, x(t+Ts), x'(t+Ts), u_applied, t_fail)``; on failure the state where it stopped."""
-        self._cp[0] = u
-        T = self._T
-        status, n_rec, t_fail, x_f, xd_f = closed_loop(
-            *self._fns, self._p_true, self._p_nom, self._cp, self._cstate, float(x), float(x_dot), float(t),
-            self.Ts, 1, self.n_sub, self.blowup, self._ref, self._rho, self._du, self._act, self._sens, self._rng,
-            T[0], T[1], T[2], T[3], self._T_ref, T[4], T[5], T[6], T[7], self._T_info,
+        self._setup = LoopSetup(
+            plant, OpenLoop(), (0.0, 0.0), Ts, Ts, n_sub, 1, 0.0, Signal(), Signal() if rho is None else rho,
+            Signal() if d_u is None else d_u, actuator, Sensor(), 0, float(blowup),
         )  # fmt: skip
-        name = STATUS_NAMES[int(status)]
-        u_applied = float(T[5][0])
-        if name != "ok":
-            return name, float(x_f), float(xd_f), u_applied, float(t_fail)
-        return name, float(T[0][1]), float(T[1][1]), u_applied, math.nan
+        self._inp = loop_inputs(self._setup)
+        self._tr = new_traces(2, 0)
+
+    def advance(self, t: float, x: float, x_dot: float, u: float) -> tuple[Status, float, float, float, float]:
+        """Return ``(status, x(t+Ts), x'(t+Ts), u_applied, t_fail)``; on failure the state where it stopped."""
+        inp = self._inp._replace(t0=float(t))
+        inp.cp[0] = u
+        inp.x0[0] = x
+        inp.x0[1] = x_dot
+        inp.p_true[-1] = 0.0  # clear a plant error flag of an earlier period
+        inp.p_nom[-1] = 0.0
+        tr = self._tr
+        reason, _, t_end = closed_loop(*self._fns, inp, tr)
+        status = Reason(int(reason)).status
+        u_applied = float(tr.sig[5, 0])
+        return status, float(tr.final[0]), float(tr.final[1]), u_applied, float(t_end)

@@ -1,12 +1,14 @@
 """hosmc controllers and loops as python-control systems (``pip install hosmc[control]``).
 
-* :func:`controller_nlsys`: a hosmc controller as a discrete-time ``nlsys`` (``dt = Ts``), inputs
-  ``x, x_dot, x_d, x_d_dot, x_d_ddot``, output ``u``, states the controller's own (named as in hosmc).
-  Interconnect it with your own discrete-time plant model.
-* :func:`closed_loop_nlsys`: the whole sampled-data loop of :func:`hosmc.simulate` as one discrete-time
-  ``nlsys`` with no inputs, states ``[x, x_dot, <controller states>]`` and outputs ``[x, x_dot, u]``; its
-  update is one period of the simulator's own loop, so ``input_output_response`` reproduces
-  :func:`hosmc.simulate` and hands you python-control's ``TimeResponseData`` (``.to_pandas()``, ``.plot()``).
+* :func:`controller_nlsys` ``(plant, controller, Ts)``: a hosmc controller as a discrete-time ``nlsys``
+  (``dt = Ts``), inputs ``x, x_dot, x_d, x_d_dot, x_d_ddot``, output ``u``, states the controller's own
+  (named as in hosmc). Interconnect it with your own discrete-time plant model.
+* :func:`closed_loop_nlsys` ``(plant, controller, Ts)``: the whole sampled-data loop of
+  :func:`hosmc.simulate` as one discrete-time ``nlsys`` with no inputs, states
+  ``[x, x_dot, <controller states>]`` and outputs ``[x, x_dot, u]``; its update is one period of the
+  simulator's own loop, so ``input_output_response`` reproduces :func:`hosmc.simulate` and hands you
+  python-control's ``TimeResponseData`` (``.to_pandas()``, ``.plot()``; the ``control`` extra installs
+  pandas for the former).
 
 python-control cannot join a continuous plant and a discrete controller in one system (its maintainers'
 advice is to step the plant yourself); :func:`closed_loop_nlsys` is exactly that.
@@ -21,9 +23,8 @@ import numpy as np
 
 from ..controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from ..plant import Plant
-from ..rng import seed_state
 from ..signals import Signal, constant
-from ..simulator import closed_loop, prepare
+from ..simulator import SIGNAL_ROWS, closed_loop, loop_inputs, new_traces, prepare
 
 __all__ = ["controller_nlsys", "closed_loop_nlsys"]
 
@@ -34,7 +35,7 @@ def _params(controller: ControllerParams | str) -> ControllerParams:
     return get_controller(controller)() if isinstance(controller, str) else controller
 
 
-def controller_nlsys(controller: ControllerParams | str, plant: Plant, Ts: float, name: str | None = None) -> Any:
+def controller_nlsys(plant: Plant, controller: ControllerParams | str, Ts: float, name: str | None = None) -> Any:
     """The controller as a discrete-time ``control.nlsys`` with sample time ``Ts`` [s].
 
     ``F_n, G_n`` come from the plant's nominal parameters at the measured state, as in the simulator.
@@ -76,19 +77,16 @@ def closed_loop_nlsys(
 
     fns = (plant.kernels.F, plant.kernels.G, plant.kernels.valid, kernel_of(type(c)))
     n_info = len(c.INFO_NAMES)
+    iu = SIGNAL_ROWS.index("u")
 
     def _advance(t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
         cstate = np.array(z[2:], dtype=np.float64)
-        T = [np.empty(2) for _ in range(8)]
-        T_ref, T_info = np.empty((2, 3)), np.empty((2, n_info))
-        status, _, _, _, _ = closed_loop(
-            *fns, a["p_true"], a["p_nom"], a["cp"], cstate, float(z[0]), float(z[1]), float(t), float(Ts), 1,
-            setup.n_sub, setup.blowup, a["ref"], a["rho"], a["du"], a["act"], a["sens"], seed_state(0),
-            T[0], T[1], T[2], T[3], T_ref, T[4], T[5], T[6], T[7], T_info,
-        )  # fmt: skip
-        if status != 0:
-            return np.full(len(z), np.nan), float(T[4][0])
-        return np.concatenate(([T[0][1], T[1][1]], cstate)), float(T[4][0])
+        inp = loop_inputs(setup, arrays=a, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1)
+        tr = new_traces(2, n_info)
+        reason, _, _ = closed_loop(*fns, inp, tr)
+        if reason != 0:
+            return np.full(len(z), np.nan), float(tr.sig[iu, 0])
+        return np.concatenate((tr.final, cstate)), float(tr.sig[iu, 0])
 
     def _out(t: float, z: np.ndarray) -> np.ndarray:
         if not np.all(np.isfinite(z)):

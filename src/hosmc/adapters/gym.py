@@ -7,7 +7,7 @@ so an episode driven by a hosmc controller reproduces :func:`hosmc.simulate` bit
 =============  =======================================================================================
 observation    ``[x, x', x_d, x_d', x_d'']`` at ``t_k`` (float64; the reference comes with its derivatives so
                that a sliding-mode policy has all it needs)
-action         ``[u]``, float64, clipped to ``[-u_max, u_max]``
+action         ``[u]``, float64, clipped to ``[-u_max, u_max]`` (one bound: see ``u_max`` below)
 reward         ``-(w_e e^2 + w_de e'^2 + w_u u^2) Ts``: minus the running quadratic cost over the period
 terminated     the plant left its valid region or diverged (``info["status"]`` says which, and when)
 truncated      the horizon ``T`` is reached
@@ -28,9 +28,13 @@ from ..plant import Plant
 from ..realism import Actuator
 from ..signals import Signal, constant, reference_eval
 from ..simulator import n_samples
+from ..validation import InputError, ParameterError, check_number
 from ._stepper import SampleStepper
 
-__all__ = ["SlidingModeEnv"]
+__all__ = ["SlidingModeEnv", "DEFAULT_U_MAX"]
+
+#: The action bound when neither the env nor its actuator gives one [input units].
+DEFAULT_U_MAX = 100.0
 
 
 class SlidingModeEnv(gym.Env):
@@ -48,8 +52,10 @@ class SlidingModeEnv(gym.Env):
         Smooth reference ``x_d(t)`` (default 0).
     rho, d_u : Signal, optional
         Disturbances, as in :func:`hosmc.simulate`.
-    u_max : float
-        Action bound [input units].
+    u_max : float, optional
+        Action bound [input units]. There is one bound, not two that combine: when ``actuator`` has a
+        finite ``u_max`` it is that bound, and passing a different ``u_max`` here is an error; without
+        either the bound is 100.
     n_sub : int
         RK4 sub-steps per period.
     weights : (float, float, float)
@@ -63,15 +69,21 @@ class SlidingModeEnv(gym.Env):
     def __init__(
         self, plant: Plant, *, Ts: float = 1e-3, T: float = 10.0, x0: tuple[float, float] = (0.1, 0.0),
         x0_spread: tuple[float, float] = (0.05, 0.0), reference: Signal | None = None, rho: Signal | None = None,
-        d_u: Signal | None = None, u_max: float = 100.0, n_sub: int = 1,
+        d_u: Signal | None = None, u_max: float | None = None, n_sub: int = 1,
         weights: tuple[float, float, float] = (1.0, 0.01, 1e-5), actuator: Actuator | None = None,
     ) -> None:  # fmt: skip
         self.n_steps = n_samples(T, Ts)
-        if not (u_max > 0.0 and math.isfinite(u_max)):
-            raise ValueError(f"env parameter 'u_max' must be a positive finite number, got {u_max!r}")
+        act_max = math.inf if actuator is None else actuator.u_max
+        if u_max is None:
+            u_max = act_max if math.isfinite(act_max) else DEFAULT_U_MAX
+        u_max = check_number("env", "u_max", u_max, lo=0.0, lo_open=True)
+        if math.isfinite(act_max) and u_max != act_max:
+            raise ParameterError(
+                "env", "u_max", f"equal the actuator's u_max = {act_max!r} (or be left out): there is one bound", u_max
+            )
         self.reference = constant(0.0) if reference is None else reference
         if not self.reference.is_smooth:
-            raise ValueError("env parameter 'reference' must not contain pulses")
+            raise ParameterError("env", "reference", "not contain pulses")
         self.plant, self.Ts, self.T = plant, float(Ts), float(T)
         self.x0 = (float(x0[0]), float(x0[1]))
         self.x0_spread = (float(x0_spread[0]), float(x0_spread[1]))
@@ -96,7 +108,7 @@ class SlidingModeEnv(gym.Env):
             x = self.x0[0] + self.x0_spread[0] * (2.0 * self.np_random.random() - 1.0)
             xd = self.x0[1] + self.x0_spread[1] * (2.0 * self.np_random.random() - 1.0)
         if not self.plant.is_valid(0.0, x, xd):
-            raise ValueError(f"env reset: x0 = {(x, xd)} is outside the valid region of plant '{self.plant.name}'")
+            raise InputError(f"env reset: x0 = {(x, xd)} is outside the valid region of plant '{self.plant.name}'")
         self._k = 0
         self._x = (x, xd)
         return self._obs(), {"t": 0.0}
