@@ -12,14 +12,17 @@ functions, never the loop again.
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Callable
+import sys
+import threading
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numba
 from numba import types
 
-__all__ = ["JIT_ENABLED", "njit", "cfunc", "PLANT_FN_SIG", "CTRL_STEP_SIG"]
+__all__ = ["JIT_ENABLED", "njit", "cfunc", "PLANT_FN_SIG", "CTRL_STEP_SIG", "capture_cfunc_errors"]
 
 
 def _env_flag(name: str) -> bool:
@@ -82,3 +85,54 @@ def cfunc(sig: Any, fn: Callable[..., Any], *, cache: bool = True) -> Any:
         except RuntimeError:  # no cache locator for this function
             pass
     return numba.cfunc(sig, cache=False, error_model=ERROR_MODEL)(fn)
+
+
+# -- exceptions inside first-class functions ------------------------------------------------------------
+# numba cannot propagate an exception out of a ``cfunc``: its wrapper reports it through
+# ``sys.unraisablehook`` ("Exception ignored in: <numba.core.cpu.CPUContext ...>") and returns 0.0. The
+# plant wrappers count such a call (hosmc.plant), so the loop stops the run as ``user_error``; this hook
+# keeps the exception's text for the result instead of printing it, once per call, on stderr.
+
+_capture = threading.local()
+_active = 0
+_hook_lock = threading.Lock()
+_previous_hook: Any = None
+
+
+def _is_cfunc_event(unraisable: Any) -> bool:
+    obj = getattr(unraisable, "object", None)
+    return isinstance(obj, str) and obj.startswith("<numba.core.") and "Context" in obj
+
+
+def _hook(unraisable: Any) -> None:
+    if _active and _is_cfunc_event(unraisable):
+        found = getattr(_capture, "found", None)
+        if found is not None:  # this thread runs a loop: keep the text for its result
+            exc = unraisable.exc_value
+            found.append(f"{type(exc).__name__}: {exc}" if exc is not None else "exception")
+        return  # another thread's (a parallel batch's worker): the run reports it by its status
+    (_previous_hook or sys.__unraisablehook__)(unraisable)
+
+
+@contextlib.contextmanager
+def capture_cfunc_errors() -> Iterator[list[str]]:
+    """Within the block, exceptions swallowed by numba first-class functions are collected, not printed.
+
+    Yields the list of their texts (``"ValueError: ..."``) raised in this thread, in order. Events from
+    other threads (numba's workers in a parallel batch) are silenced while any block is active.
+    """
+    global _active, _previous_hook
+    with _hook_lock:
+        if sys.unraisablehook is not _hook:
+            _previous_hook = sys.unraisablehook
+            sys.unraisablehook = _hook
+        _active += 1
+    outer = getattr(_capture, "found", None)
+    found: list[str] = []
+    _capture.found = found
+    try:
+        yield found
+    finally:
+        _capture.found = outer
+        with _hook_lock:
+            _active -= 1

@@ -43,6 +43,7 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 from . import _jit, rng
 from ._jit import njit
 from .metrics import MetricSpec, _integrals, _sums, _tv, hf_power_share, trapezoid, window_slice
+from .plant import N_ERROR_SLOTS
 from .results import Reason, SimResult, Status
 from .simulator import (
     DEFAULT_SPECIALIZE,
@@ -545,8 +546,8 @@ def _run_group(
     IP = np.array([p[0] for p in params], dtype=np.int64).reshape(len(idx), 5)
     FP = np.array([p[1] for p in params], dtype=np.float64).reshape(len(idx), 4)
     PT, PN = (_pad_rows([with_flag_slot(a[k]) for a in arrays]) for k in ("p_true", "p_nom"))
-    # the plant wrappers' error flag is the last slot of each row: rows of one group have one width
-    assert PT.shape[1] == len(arrays[0]["p_true"]) + 1 and PN.shape[1] == PT.shape[1]
+    # the plant wrappers' error counters are the last slots of each row: rows of one group have one width
+    assert PT.shape[1] == len(arrays[0]["p_true"]) + N_ERROR_SLOTS and PN.shape[1] == PT.shape[1]
     CP, REF, RHO, DU, ACT, SENS = (
         _pad_rows([a[k] for a in arrays]) for k in ("cp", "ref", "rho", "du", "act", "sens")
     )

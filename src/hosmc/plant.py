@@ -25,7 +25,7 @@ import numpy as np
 from . import _jit
 from .validation import InputError, short_repr
 
-__all__ = ["Plant", "PlantKernels", "PlantFunctionError", "pack_params", "error_flag_slot"]
+__all__ = ["Plant", "PlantKernels", "PlantFunctionError", "pack_params", "error_slots", "N_ERROR_SLOTS"]
 
 
 def _check_params(params: Any, where: str) -> None:
@@ -57,18 +57,28 @@ class PlantFunctionError(InputError):
 class PlantKernels:
     """Compiled (or plain-Python) F, G and valid-region functions taking packed parameter arrays.
 
-    Each wrapper catches an exception raised by the user's function, returns NaN (``valid``: 0.0) and,
-    when the parameter array has the extra error-flag slot (:func:`error_flag_slot`) and the arguments
-    were finite, writes 1 (F), 2 (G) or 3 (valid) there; the loop turns that into ``user_error``. An
-    exception with non-finite arguments is left to the loop's divergence check. In plain-Python mode,
-    float errors (ZeroDivisionError, OverflowError, "math domain error") give NaN without the flag, as
-    IEEE arithmetic does compiled, and the text of any other exception is kept (:meth:`last_error`).
+    A parameter array may carry three error counters after the fields (:data:`N_ERROR_SLOTS`, one per
+    function F, G, valid; :func:`error_slots`). Each wrapper leaves its counter non-zero when the user's
+    function raised, so the loop can stop the run as ``user_error`` naming the function:
+
+    * first-class (``F``, ``G``, ``valid``, numba ``cfunc``): the counter is incremented before the call
+      and decremented after it, so it stays up when the call raised. (numba prints and swallows an
+      exception inside a ``cfunc`` and returns 0.0; :func:`hosmc._jit.capture_cfunc_errors` keeps its text
+      instead of printing it. A ``try`` block would cost several times the call itself.)
+    * inlinable (``*_inline``, for specialised loops): ``try``/``except``, returning NaN (``valid``: 0.0);
+      inlined, it costs nothing measurable.
+    * plain Python (``HOSMC_DISABLE_JIT=1``): ``try``/``except``; float errors (ZeroDivisionError,
+      OverflowError, "math domain error") give NaN without a flag, as IEEE arithmetic does compiled, and
+      any exception raised while the arguments are already non-finite is left to the loop's divergence
+      check. The text of the exception is kept (:meth:`last_error`).
+
+    Arrays without the counters (``Plant.p_true``) are never written.
     """
 
     F: Any
     G: Any
     valid: Any
-    #: the same wrappers as ordinary jitted functions, for loops specialised (inlined) per plant
+    #: the same functions as ordinary jitted functions, for loops specialised (inlined) per plant
     F_inline: Any = None
     G_inline: Any = None
     valid_inline: Any = None
@@ -84,22 +94,35 @@ class PlantKernels:
         self.errors.clear()
 
 
-def error_flag_slot(n_fields: int) -> int:
-    """Index of the error flag in a packed parameter array of a plant with ``n_fields`` fields: the slot
-    after the last field. Arrays without it (``Plant.p_true``) are never written."""
-    return n_fields
+#: Error counters after the fields of a packed parameter array: F, G, valid (in this order).
+N_ERROR_SLOTS = 3
+_SLOT = {"F": 0, "G": 1, "valid": 2}
+
+
+def error_slots(n_fields: int) -> tuple[int, int, int]:
+    """Indices of the F, G and valid error counters in a packed array of a plant with ``n_fields`` fields."""
+    return (n_fields, n_fields + 1, n_fields + 2)
 
 
 _KERNEL_CACHE: dict[tuple[Any, ...], PlantKernels] = {}
-_FLAGS = {"F": 1.0, "G": 2.0, "valid": 3.0}
 
-_WRAP_JIT = """
+_WRAP_CFUNC = """
+def wrapped(t, x, xd, p):
+    if p.shape[0] > {last}:
+        p[{slot}] += 1.0
+        r = {ret}
+        p[{slot}] -= 1.0
+        return r
+    return {ret}
+"""
+
+_WRAP_TRY = """
 def wrapped(t, x, xd, p):
     try:
         r = {ret}
     except Exception:
-        if p.shape[0] > {n} and math.isfinite(x) and math.isfinite(xd):
-            p[{n}] = {flag}
+        if p.shape[0] > {last}:
+            p[{slot}] += 1.0
         r = {fail}
     return r
 """
@@ -112,23 +135,26 @@ def wrapped(t, x, xd, p):
         r = {fail}
     except Exception as err:
         if not (isinstance(err, ValueError) and str(err) == "math domain error"):
-            if p.shape[0] > {n} and math.isfinite(x) and math.isfinite(xd):
-                p[{n}] = {flag}
+            if p.shape[0] > {last} and math.isfinite(x) and math.isfinite(xd):
+                p[{slot}] += 1.0
                 errors[{name!r}] = f"{{type(err).__name__}}: {{err}}"
         r = {fail}
     return r
 """
 
 
-def _wrap(fn: Callable[..., Any], nt: type, n: int, which: str, errors: dict[str, str]) -> Callable[..., float]:
+def _wrap(
+    fn: Callable[..., Any], nt: type, n: int, which: str, errors: dict[str, str], template: str
+) -> Callable[..., float]:
     """Turn ``fn(t, x, xd, params)`` into ``wrapped(t, x, xd, p_array)`` for a fixed arity ``n``."""
     args = ", ".join(f"p[{i}]" for i in range(n))
     call = f"fn(t, x, xd, NT({args}))"
     as_valid = which == "valid"
     ret = f"1.0 if {call} else 0.0" if as_valid else call if _jit.JIT_ENABLED else f"float({call})"
-    src = (_WRAP_JIT if _jit.JIT_ENABLED else _WRAP_PY).format(
-        ret=ret, n=n, flag=_FLAGS[which], fail="0.0" if as_valid else "math.nan", name=which
-    )
+    src = template.format(
+        ret=ret, last=n + N_ERROR_SLOTS - 1, slot=n + _SLOT[which], fail="0.0" if as_valid else "math.nan",
+        name=which,
+    )  # fmt: skip
     ns: dict[str, Any] = {"fn": fn, "NT": nt, "math": math, "errors": errors}
     exec(src, ns)  # noqa: S102 - generated from field names only, never user text
     return ns["wrapped"]
@@ -192,15 +218,20 @@ def _compile_kernels(
     errors: dict[str, str] = {}
     built: dict[str, tuple[Any, Any]] = {}
     for which, fn in (("F", F), ("G", G), ("valid", valid_fn)):
-        fj = _jit.njit(fn, cache=False) if _jit.JIT_ENABLED else fn
-        w = _wrap(fj, nt, n, which, errors)
         try:
-            built[which] = (_jit.cfunc(_jit.PLANT_FN_SIG, w, cache=False), _jit.njit(w, cache=False))
+            if _jit.JIT_ENABLED:
+                fj = _jit.njit(fn, cache=False)
+                cf = _jit.cfunc(_jit.PLANT_FN_SIG, _wrap(fj, nt, n, which, errors, _WRAP_CFUNC), cache=False)
+                # compiled when a specialised loop first needs it (the cfunc above has checked fn compiles)
+                inl = _jit.njit(_wrap(fj, nt, n, which, errors, _WRAP_TRY), cache=False)
+            else:
+                cf = inl = _wrap(fn, nt, n, which, errors, _WRAP_PY)
         except Exception as err:
             if not _is_numba_error(err):
                 raise
             msg = short_repr(" ".join(str(err).split()), 240)[1:-1]
             raise PlantFunctionError(name, which, f"cannot be compiled by numba: {msg}") from None
+        built[which] = (cf, inl)
     kern = PlantKernels(
         F=built["F"][0], G=built["G"][0], valid=built["valid"][0],
         F_inline=built["F"][1], G_inline=built["G"][1], valid_inline=built["valid"][1], errors=errors,

@@ -89,7 +89,7 @@ class Reason(enum.IntEnum):
         what = f"plant '{plant}': {self.function} raised an exception"
         if error:
             return f"{what}: {error}"
-        return f"{what} (run with HOSMC_DISABLE_JIT=1 to see it)"
+        return f"{what} (its message is not kept on this path; HOSMC_DISABLE_JIT=1 shows it)"
 
 
 _REASON_STATUS = {

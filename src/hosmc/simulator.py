@@ -42,7 +42,7 @@ import numpy as np
 from . import _jit, rng
 from ._jit import njit
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
-from .plant import Plant
+from .plant import N_ERROR_SLOTS, Plant
 from .realism import Actuator, Sensor
 from .results import Reason, SimResult, Status
 from .signals import Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
@@ -67,15 +67,15 @@ _OK = int(Reason.OK)
 _CONTROL = int(Reason.NON_FINITE_CONTROL)
 _STATE = int(Reason.STATE_DIVERGED)
 _REGION = int(Reason.LEFT_VALID_REGION)
-_USER0 = int(Reason.F_RAISED) - 1  # + the plant wrapper's flag (1 F, 2 G, 3 valid)
+_USER0 = int(Reason.F_RAISED)  # + 0 F, 1 G, 2 valid: the plant wrappers' error counters, in order
 
 
 class LoopInputs(NamedTuple):
     """Everything the loop reads, as arrays and scalars (one run; a batch builds one per run).
 
-    ``p_true`` and ``p_nom`` are the packed plant parameters with one extra last slot, the error flag that
-    the plant wrappers set when a user function raises (:func:`hosmc.plant.error_flag_slot`). ``cstate``
-    and ``rng`` are advanced in place. ``x0`` is the initial state ``(x, x')``.
+    ``p_true`` and ``p_nom`` are the packed plant parameters followed by the plant wrappers' three error
+    counters (F, G, valid; :func:`hosmc.plant.error_slots`), non-zero once a user function raised.
+    ``cstate`` and ``rng`` are advanced in place. ``x0`` is the initial state ``(x, x')``.
     """
 
     p_true: np.ndarray
@@ -108,11 +108,13 @@ class LoopTraces(NamedTuple):
 
 
 def _flag(p_true: np.ndarray, p_nom: np.ndarray) -> int:
-    """The user-error reason set by a plant wrapper in either parameter array, or 0."""
-    f = p_true[p_true.shape[0] - 1]
-    if f == 0.0:
-        f = p_nom[p_nom.shape[0] - 1]
-    return 0 if f == 0.0 else _USER0 + int(f)
+    """The user-error reason of the first plant function (F, G, valid) whose error counter is up, or 0."""
+    it = p_true.shape[0] - N_ERROR_SLOTS
+    inom = p_nom.shape[0] - N_ERROR_SLOTS
+    for j in range(N_ERROR_SLOTS):
+        if p_true[it + j] != 0.0 or p_nom[inom + j] != 0.0:
+            return _USER0 + j
+    return 0
 
 
 _flag = njit(_flag)
@@ -152,7 +154,8 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     T_ref = tr.ref
     T_info = tr.info
     final = tr.final
-    flag_nom = p_nom.shape[0] - 1
+    e_true = p_true.shape[0] - N_ERROR_SLOTS  # error counters of F and G (then valid) on each array
+    e_nom = p_nom.shape[0] - N_ERROR_SLOTS
     h = Ts / n_sub
     x = inp.x0[0]
     xd = inp.x0[1]
@@ -209,6 +212,13 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
             # the last sample's control is recorded but never applied: step a copy, so that cstate ends
             # as the controller state at t_N (and a run resumed from it continues exactly)
             u = ctrl(cp, cstate.copy(), t, Ts, mx, mxd, r0, r1, r2, Fn, Gn, info)
+        code = _OK
+        if p_nom[e_nom] + p_nom[e_nom + 1] != 0.0:
+            # the nominal model raised at the measurement: this sample's control is undefined
+            code = _flag(p_true, p_nom)
+            u = math.nan
+            for j in range(n_info):
+                info[j] = math.nan
         for j in range(n_info):
             T_info[k, j] = info[j]
         # 4. actuator (hosmc.realism): clip -> rate limit (own memory) -> loss of effectiveness -> bias -> stuck
@@ -245,12 +255,10 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         T_ua[k] = ua
         T_rho[k] = signal_point(rho, t)
         T_du[k] = signal_point(du, t)
-        final[0] = x
-        final[1] = xd
-        if p_nom[flag_nom] != 0.0:  # the nominal model raised at the measurement
-            return _flag(p_true, p_nom), k + 1, t
-        if not (math.isfinite(u) and math.isfinite(ua)):
-            return _CONTROL, k + 1, t
+        if code != _OK or not (math.isfinite(u) and math.isfinite(ua)):
+            final[0] = x
+            final[1] = xd
+            return (_CONTROL if code == _OK else code), k + 1, t
         if k == n_steps:
             break
         # 5. plant over [t_k, t_k+1]
@@ -293,12 +301,12 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
             )
             xn = x + (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
             xdn = xd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            if p_true[e_true] + p_true[e_true + 1] != 0.0:
+                # F or G raised during this sub-step: report where the sub-step started
+                final[0] = x
+                final[1] = xd
+                return _flag(p_true, p_nom), k + 1, ta
             if not (math.isfinite(xn) and math.isfinite(xdn)) or abs(xn) > blowup or abs(xdn) > blowup:
-                code = _flag(p_true, p_nom)
-                if code != 0:  # a plant function raised during this sub-step: report where it started
-                    final[0] = x
-                    final[1] = xd
-                    return code, k + 1, ta
                 final[0] = xn
                 final[1] = xdn
                 return _STATE, k + 1, tb
@@ -307,8 +315,9 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
             if valid(tb, x, xd, p_true) < 0.5:
                 final[0] = x
                 final[1] = xd
-                code = _flag(p_true, p_nom)
-                return (_REGION if code == 0 else code), k + 1, tb
+                if p_true[e_true + 2] != 0.0:  # valid itself raised
+                    return _USER0 + 2, k + 1, tb
+                return _REGION, k + 1, tb
     final[0] = x
     final[1] = xd
     return _OK, n_steps + 1, math.nan
@@ -372,8 +381,8 @@ class LoopSetup:
 
 
 def with_flag_slot(p: np.ndarray) -> np.ndarray:
-    """``p`` with the plant wrappers' error-flag slot (0.0) appended (see :func:`hosmc.plant.error_flag_slot`)."""
-    out = np.zeros(len(p) + 1)
+    """``p`` with the plant wrappers' error counters (zeros) appended (see :func:`hosmc.plant.error_slots`)."""
+    out = np.zeros(len(p) + N_ERROR_SLOTS)
     out[: len(p)] = p
     return out
 
@@ -454,12 +463,13 @@ def loop_functions(setup: LoopSetup, specialize: bool) -> tuple[Any, Any, Any, A
 
 def result_of(
     setup: LoopSetup, tr: LoopTraces, reason: int, n_rec: int, t_end: float, cstate: np.ndarray,
-    wall_time_s: float = math.nan,
+    wall_time_s: float = math.nan, error: str | None = None,
 ) -> SimResult:  # fmt: skip
     """The :class:`SimResult` of one run from the kernel's outputs: the one place results are built.
 
     Single runs (:func:`run_setup`), kept batch traces (:func:`hosmc.batch.run_batch`) and the adapters
-    all come through here, so their signals, status, failure time, state and reason agree.
+    all come through here, so their signals, status, failure time, state and reason agree. ``error`` is
+    the text of the exception a plant function raised, when it is known.
     """
     c = setup.controller
     m = int(n_rec)
@@ -486,7 +496,7 @@ def result_of(
         controller_state=dict(zip(c.STATE_NAMES, map(float, cstate[: len(c.STATE_NAMES)]), strict=True)),
         setup=setup,
         wall_time_s=wall_time_s,
-        fail_reason=code.describe(setup.plant.name, setup.plant.kernels.last_error(code.function)),
+        fail_reason=code.describe(setup.plant.name, error or setup.plant.kernels.last_error(code.function)),
         reason=code,
     )
 
@@ -496,11 +506,13 @@ def run_setup(setup: LoopSetup, specialize: bool = DEFAULT_SPECIALIZE) -> SimRes
     loop, F, G, valid, ctrl = loop_functions(setup, specialize)
     inp = loop_inputs(setup)
     tr = new_traces(setup.n_steps + 1, len(setup.controller.INFO_NAMES))
-    setup.plant.kernels.clear_errors()
-    wall0 = time.perf_counter()
-    reason, n_rec, t_end = loop(F, G, valid, ctrl, inp, tr)
-    wall = time.perf_counter() - wall0
-    return result_of(setup, tr, reason, n_rec, t_end, inp.cstate, wall)
+    kern = setup.plant.kernels
+    kern.clear_errors()
+    with _jit.capture_cfunc_errors() as raised:
+        wall0 = time.perf_counter()
+        reason, n_rec, t_end = loop(F, G, valid, ctrl, inp, tr)
+        wall = time.perf_counter() - wall0
+    return result_of(setup, tr, reason, n_rec, t_end, inp.cstate, wall, raised[0] if raised else None)
 
 
 def prepare(
