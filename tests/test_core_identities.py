@@ -1,10 +1,11 @@
-"""Closed-loop identities of every controller at random states (SPEC 2.1.5, 2.2, 2.3), with model error.
+"""Closed-loop identities of every controller at random states (reconstruction §2.1.5, §2.2, §2.3), with model
+error.
 
 Each controller's step kernel is called directly with the nominal model ``F_n, G_n``. The true acceleration comes
 from a *different* plant (``m = 0.13, l = 0.45`` instead of 0.1, 0.5) plus an extra ``rho``, and
 ``mu = x'' - F_n - G_n u`` is the lumped uncertainty of Eqs. (2)-(3). The surface derivative formed from its
 definition (e.g. Eq. 6) must equal the closed-loop right-hand side the design promises. Everything on the
-expected side is recomputed here from the SPEC, not taken from the kernel.
+expected side is recomputed here from the reconstruction (docs/reconstruction.md), not taken from the kernel.
 """
 
 from __future__ import annotations
@@ -126,7 +127,7 @@ def test_apid_tosmc_closed_loop_identity(singular, switching, impl):
         assert I["V_s"] == pytest.approx(V_s, rel=1e-12)
         assert I["V"] == pytest.approx(V, rel=1e-12)
 
-        # explicit Euler of SPEC 2.1.10 and the adaptation laws Eq. (16), projection k_d_hat >= k_d_min
+        # explicit Euler of reconstruction §2.1.10 and the adaptation laws Eq. (16), projection k_d_hat >= k_d_min
         dt, w = c["dt"], s2 * s2
         kd_new = max(kd + dt * g["gamma_d"] * e1 * w, ctrl.k_d_min)
         expected = [zI + dt * e, s + dt * s1, s1 + dt * s2, kp + dt * g["gamma_p"] * e * w,
@@ -155,7 +156,7 @@ def test_apid_tosmc_projection_floor_and_off():
 @pytest.mark.parametrize("impl", ["python", "compiled"])
 @pytest.mark.parametrize("switching", ["sign", "sat"])
 def test_apid_sosmc_closed_loop_identity(switching, impl):
-    """s'' = -k1 s - k2 sw(s') - s' P + k_d_hat mu (SPEC 2.2), with V and the Euler/adaptation update."""
+    """s'' = -k1 s - k2 sw(s') - s' P + k_d_hat mu (reconstruction §2.2), with V and the Euler/adaptation update."""
     rng = np.random.default_rng(7 if switching == "sign" else 8)
     step = step_fn(hosmc.APIDSOSMC, impl)
     names = hosmc.APIDSOSMC.INFO_NAMES
@@ -200,7 +201,7 @@ def test_apid_sosmc_closed_loop_identity(switching, impl):
 
 @pytest.mark.parametrize("impl", ["python", "compiled"])
 def test_atosmc_closed_loop_identity(impl):
-    """s' = -alpha |s|^0.5 sgn(s) + v + k_d mu (SPEC 2.3), and the v / alpha updates."""
+    """s' = -alpha |s|^0.5 sgn(s) + v + k_d mu (reconstruction §2.3), and the v / alpha updates."""
     rng = np.random.default_rng(11)
     step = step_fn(hosmc.ATOSMC, impl)
     names = hosmc.ATOSMC.INFO_NAMES

@@ -1,8 +1,8 @@
 """Smooth APID-TOSMC against scipy's solve_ivp on the continuous closed loop: the sampled loop converges at O(Ts).
 
-The continuous right-hand side is written here from SPEC 1.1 and 2.1 (plant, Eqs. 4, 8, 14, 16), independent of
-the kernel: state (theta, theta', z_I, s, s', k_p_hat, k_i_hat, k_d_hat). hosmc's sampled-data loop (zero-order
-hold of u, explicit Euler of the controller states, RK4 plant) differs from it by O(Ts).
+The continuous right-hand side is written here from reconstruction §1.1 and §2.1 (plant, Eqs. 4, 8, 14, 16),
+independent of the kernel: state (theta, theta', z_I, s, s', k_p_hat, k_i_hat, k_d_hat). hosmc's sampled-data
+loop (zero-order hold of u, explicit Euler of the controller states, RK4 plant) differs from it by O(Ts).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The pendulum's F, G against the cart-pole Lagrange equations solved numerically (SPEC 1.1)."""
+"""The pendulum's F, G against the cart-pole Lagrange equations solved numerically (reconstruction §1.1)."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def lagrange_theta_ddot(th, thd, f, mc, m, l, g):
 
 
 def test_reference_values_spec_1_1():
-    """SPEC 1.1 numbers: G(0) = 1.46341, F(pi/8, 0) = 5.973, G(pi/8) = 1.3377, G(pi/6) = 1.2446."""
+    """reconstruction §1.1 numbers: G(0) = 1.46341, F(pi/8, 0) = 5.973, G(pi/8) = 1.3377, G(pi/6) = 1.2446."""
     p = hosmc.inverted_pendulum()
     F0, G0 = p.evaluate(0.0, 0.0, 0.0)
     assert F0 == 0.0

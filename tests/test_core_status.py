@@ -75,9 +75,9 @@ def test_non_finite_control_is_reported_as_diverged_at_that_sample():
 
 
 def test_literal_singular_law_fails_on_path_following():
-    """SPEC 2.1.5: the literal 1/(s'' - eps) diverges on path following. In hosmc (eps = 0.01, Ts = 1 ms) the run
-    does not reach NaN; the pendulum falls (left_valid_region) after the pulse at 5 s, while the smooth reading holds
-    it with a small error. Test what is true of this implementation."""
+    """reconstruction §2.1.5: the literal 1/(s'' - eps) diverges on path following. In hosmc (eps = 0.01,
+    Ts = 1 ms) the run does not reach NaN; the pendulum falls (left_valid_region) after the pulse at 5 s, while
+    the smooth reading holds it with a small error. Test what is true of this implementation."""
     kw = dict(
         x0=(math.pi / 6, 0.0), T=10.0, Ts=1e-3, reference=hosmc.sine(0.1, 1.0), rho=hosmc.sine(0.2, 0.25),
         d_u=hosmc.pulse(1000.0, 5.0, 1e-3),

@@ -1,4 +1,4 @@
-"""The single inverted pendulum on a cart used by the paper (Liu's benchmark model), SPEC section 1.
+"""The single inverted pendulum on a cart used by the paper (Liu's benchmark model), reconstruction §1.
 
 State ``x = [theta, theta']`` (rad, rad/s), ``theta = 0`` upright; input ``u`` = horizontal force on the
 cart [N]. With ``S = l (4/3 - m cos^2(theta) / (mc + m))``::
@@ -51,7 +51,7 @@ class PendulumParams:
 
 
 def pendulum_F(t: float, x: float, xd: float, p: PendulumParams) -> float:
-    """Drift term ``F(theta, theta')`` [rad/s^2], SPEC 1.1."""
+    """Drift term ``F(theta, theta')`` [rad/s^2], reconstruction §1.1."""
     c = math.cos(x)
     s = math.sin(x)
     mt = p.mc + p.m
@@ -60,7 +60,7 @@ def pendulum_F(t: float, x: float, xd: float, p: PendulumParams) -> float:
 
 
 def pendulum_G(t: float, x: float, xd: float, p: PendulumParams) -> float:
-    """Input gain ``G(theta)`` [rad/s^2 per N], SPEC 1.1."""
+    """Input gain ``G(theta)`` [rad/s^2 per N], reconstruction §1.1."""
     c = math.cos(x)
     mt = p.mc + p.m
     S = p.l * (4.0 / 3.0 - p.m * c * c / mt)
