@@ -593,7 +593,7 @@ def _run_group(
         TFIN = np.full((nb, 2), np.nan)
         sched = numba.parallel_chunksize(1) if (_jit.JIT_ENABLED and nw > 1) else contextlib.nullcontext()
         # chunks of one run handed out dynamically: runs that stop early do not leave a thread idle
-        with sched, warnings.catch_warnings():
+        with sched, warnings.catch_warnings(), _jit.capture_cfunc_errors():
             # numba notes at compile time that first-class functions are "experimental": nothing to act on
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
             kern(F, G, valid, ctrl, gb, keep, TR, TREF, TINFO, TFIN, WT, WE, WUU, UW, st, nr, fo, mo)

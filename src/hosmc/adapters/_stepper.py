@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from .._jit import capture_cfunc_errors
 from ..controllers import OpenLoop, kernel_of
 from ..plant import Plant
 from ..realism import Actuator, Sensor
@@ -70,7 +71,8 @@ class SampleStepper:
         inp.p_true[-1] = 0.0  # clear a plant error flag of an earlier period
         inp.p_nom[-1] = 0.0
         tr = self._tr
-        reason, _, t_end = closed_loop(*self._fns, inp, tr)
+        with capture_cfunc_errors():
+            reason, _, t_end = closed_loop(*self._fns, inp, tr)
         status = Reason(int(reason)).status
         u_applied = float(tr.sig[5, 0])
         return status, float(tr.final[0]), float(tr.final[1]), u_applied, float(t_end)

@@ -21,6 +21,7 @@ from typing import Any
 import control as ct
 import numpy as np
 
+from .._jit import capture_cfunc_errors
 from ..controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from ..plant import Plant
 from ..signals import Signal, constant
@@ -83,7 +84,8 @@ def closed_loop_nlsys(
         cstate = np.array(z[2:], dtype=np.float64)
         inp = loop_inputs(setup, arrays=a, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1)
         tr = new_traces(2, n_info)
-        reason, _, _ = closed_loop(*fns, inp, tr)
+        with capture_cfunc_errors():
+            reason, _, _ = closed_loop(*fns, inp, tr)
         if reason != 0:
             return np.full(len(z), np.nan), float(tr.sig[iu, 0])
         return np.concatenate((tr.final, cstate)), float(tr.sig[iu, 0])
