@@ -160,7 +160,8 @@ def test_missing_field_is_named_before_compiling():
 def test_wrong_return_type_is_named(which, fn, got):
     kw = {"F": arm_F, "G": arm_G, "valid": None} | {which: fn}
     plant = hosmc.Plant("arm", kw["F"], kw["G"], ArmParams(), valid=kw["valid"])
-    with pytest.raises(PlantFunctionError, match=rf"^plant 'arm': {which} must return a (real number|bool), got {got}$"):
+    pattern = rf"^plant 'arm': {which} must return a (real number|bool), got {got}$"
+    with pytest.raises(PlantFunctionError, match=pattern):
         plant.compile()
 
 
