@@ -2,14 +2,22 @@
 
 Order in the loop at sample ``t_k`` (see :mod:`hosmc.simulator`):
 
-* sensor: ``m_k = quantise(x_k + sigma n_k)`` with ``n_k`` standard normal from a seeded MRG32k3a stream,
-  then the controller sees ``m_{k - delay}`` (whole samples; before the first ``delay`` samples it sees
-  ``m_0``);
-* actuator: ``u -> clip(u, -u_max, u_max) -> rate limit`` (``|du/dt| <= rate_max``, starting from rest at 0),
-  then the faults of fault-tolerant SMC (ref. [29] of the paper): loss of effectiveness
-  ``u <- (1 - loe) u`` for ``t >= loe_onset``; bias ``u <- u + bias`` for ``t >= bias_onset``; a stuck
-  actuator that, from ``stuck_onset`` on, holds ``stuck_value`` or, when that is NaN, the value it applied
-  at the last sample before the onset.
+* sensor: ``m_k = quantise(x_k + sigma n_k)`` with ``n_k`` standard normal from a seeded MRG32k3a stream
+  (one draw for ``x``, then one for ``x'``, at every sample, when either sigma is non-zero), then the
+  controller sees ``m_{k - delay}`` (whole samples; before the first ``delay`` samples it sees ``m_0``);
+* actuator: the commanded ``u_k`` passes, in this order,
+
+  1. saturation ``c_k = clip(u_k, -u_max, u_max)``;
+  2. rate limit ``r_k = clip(c_k, r_{k-1} - rate_max Ts, r_{k-1} + rate_max Ts)``, from rest
+     (``r_{-1} = 0``). Its memory ``r_{k-1}`` is its *own* previous output, the force the actuator
+     produces before any fault, so faults never feed back into the slope;
+  3. the faults of fault-tolerant SMC (ref. [29] of the paper), each from its onset on: loss of
+     effectiveness ``a_k = (1 - loe) r_k`` for ``t_k >= loe_onset``, then bias ``a_k <- a_k + bias`` for
+     ``t_k >= bias_onset``;
+  4. a stuck actuator: from ``stuck_onset`` on, ``a_k`` is ``stuck_value``, or, when that is NaN, the
+     value applied (faults included) at the last sample before the onset (0 if the onset is ``t_0``).
+
+  ``a_k`` is ``u_applied``, held over ``[t_k, t_{k+1})``.
 """
 
 from __future__ import annotations
