@@ -108,3 +108,43 @@ def test_controller_nlsys_matches_the_kernel_one_sample():
     u_ref = params.step(params.pack(), st, 0.0, 1e-3, *w, Fn, Gn, np.empty(len(params.INFO_NAMES)))
     assert u == u_ref and np.array_equal(x_next, st)
     assert np.array_equal(xc, params.initial_state())  # the system's functions must not mutate their input
+
+
+def test_env_has_one_action_bound_shared_with_the_actuator():
+    from hosmc.validation import ParameterError
+
+    assert _env().action_space.high[0] == 100.0  # neither gives one: the default
+    assert _env(u_max=30.0).action_space.high[0] == 30.0
+    env = _env(actuator=hosmc.Actuator(u_max=20.0))  # the actuator's bound is the action bound
+    assert env.u_max == 20.0 and env.action_space.high[0] == 20.0
+    assert _env(u_max=20.0, actuator=hosmc.Actuator(u_max=20.0)).u_max == 20.0
+    with pytest.raises(ParameterError, match=r"'u_max' must equal the actuator's u_max = 20.0.*got 100"):
+        _env(u_max=100.0, actuator=hosmc.Actuator(u_max=20.0))
+
+
+def test_time_response_to_pandas_and_plot_work():
+    pytest.importorskip("pandas")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    params = hosmc.SMC()
+    sys = closed_loop_nlsys(hosmc.inverted_pendulum(), params, 1e-3)
+    t = np.arange(101) * 1e-3
+    resp = ct.input_output_response(sys, t, 0, X0=[0.2, 0.0, *params.initial_state()])
+    df = resp.to_pandas()
+    assert {"time", "x", "x_dot", "u"} <= set(df.columns) and len(df) == 101
+    ref = hosmc.simulate(hosmc.inverted_pendulum(), params, x0=(0.2, 0.0), T=0.1, Ts=1e-3)
+    assert np.array_equal(df["x"].to_numpy(), ref["x"])
+    cplt = resp.plot()
+    assert len(cplt.lines.flatten()) > 0 or len(cplt.axes.flatten()) > 0
+
+
+def test_closed_loop_input_is_an_input_channel_disturbance():
+    """w = 5 N held over every period is exactly d_u = constant(5) in hosmc.simulate."""
+    params = hosmc.APIDTOSMC()
+    plant = hosmc.inverted_pendulum()
+    t = np.arange(201) * 1e-3
+    sys = closed_loop_nlsys(plant, params, 1e-3)
+    resp = ct.input_output_response(sys, t, 5.0, X0=[0.3, 0.0, *params.initial_state()])
+    ref = hosmc.simulate(plant, params, x0=(0.3, 0.0), T=0.2, Ts=1e-3, d_u=hosmc.constant(5.0))
+    assert np.array_equal(resp.outputs[0], ref["x"]) and np.array_equal(resp.outputs[2], ref["u"])

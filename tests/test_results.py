@@ -95,3 +95,85 @@ def test_division_by_zero_in_a_plant_is_diverged_not_swallowed():
     plant = hosmc.Plant("no_input", lambda t, x, xd, p: -p.a * x, lambda t, x, xd, p: 0.0, P())
     res = hosmc.simulate(plant, hosmc.SMC(), x0=(1.0, 0.0), T=1.0, Ts=1e-3)
     assert res.status == "diverged" and res.fail_reason == "non-finite control" and res.t_fail == 0.0
+
+
+# -- a frozen result with a status enum ------------------------------------------------------------
+
+
+def test_result_is_frozen_and_with_meta_copies():
+    import dataclasses
+
+    import pytest
+
+    res = _run()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.status = "diverged"
+    tagged = res.with_meta(scenario={"name": "x"})
+    assert tagged.meta()["scenario"] == {"name": "x"} and "scenario" not in res.meta()
+    assert tagged.t is res.t and tagged.signals is res.signals  # no copy of the traces
+
+
+def test_status_is_a_str_enum_shared_with_batches():
+    from hosmc.results import STATUS_NAMES, Status
+
+    res = _run()
+    assert res.status is Status.OK and res.status == "ok" and res.success and res.ok
+    assert STATUS_NAMES == ("ok", "diverged", "left_valid_region", "user_error")
+    assert [s.value for s in Status] == list(STATUS_NAMES)
+    assert res.message == f"ok (501 samples to t = {res.t[-1]:.6g} s)"
+    dead = _run(actuator=hosmc.Actuator(loe=1.0, loe_onset=0.0))
+    assert not dead.success and dead.status is Status.DIVERGED
+    assert dead.message.startswith("diverged (non-finite control) at t = ") and "\n" not in dead.message
+
+
+def test_to_pandas_has_time_and_every_signal():
+    pd = __import__("pytest").importorskip("pandas")
+    res = _run()
+    df = res.to_pandas()
+    assert isinstance(df, pd.DataFrame)
+    assert list(df.columns) == ["t", *res.signals]
+    assert np.array_equal(df["t"].to_numpy(), res.t) and np.array_equal(df["ctrl.V"].to_numpy(), res["ctrl.V"])
+
+
+def test_to_pandas_without_pandas_names_the_extra(monkeypatch):
+    import builtins
+
+    import pytest
+
+    real = builtins.__import__
+
+    def no_pandas(name, *a, **k):
+        if name == "pandas":
+            raise ImportError("no pandas")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_pandas)
+    with pytest.raises(ImportError, match=r"pip install pandas.*hosmc\[control\]"):
+        _run().to_pandas()
+
+
+def test_save_appends_suffixes_to_dotted_prefixes(tmp_path):
+    a = _run()
+    b = _run(rho=hosmc.sine(1.0, 2.0))
+    ca, ja = a.save(tmp_path / "run_Ts0.001")
+    cb, jb = b.save(tmp_path / "run_Ts0.002")
+    assert (ca.name, ja.name, cb.name, jb.name) == (
+        "run_Ts0.001.csv", "run_Ts0.001.json", "run_Ts0.002.csv", "run_Ts0.002.json",
+    )  # fmt: skip
+    assert np.array_equal(np.loadtxt(ca, delimiter=",", skiprows=1)[:, 0], a.t)
+    assert json.loads(jb.read_text())["rho"]["sines"] == [{"amplitude": 1.0, "omega": 2.0, "phase": 0.0}]
+
+
+def test_json_metadata_has_no_bare_nan_or_infinity(tmp_path):
+    from hosmc.results import dumps_json, to_jsonable
+
+    res = _run(actuator=hosmc.Actuator(loe=1.0, loe_onset=0.0)).with_meta(metrics={"IAE": math.nan, "x": -math.inf})
+    _, js = res.save(tmp_path / "dead")
+    text = js.read_text()
+    for token in ("NaN", "Infinity"):
+        assert token not in text
+    meta = json.loads(text)
+    assert meta["actuator"]["u_max"] is None and meta["actuator"]["stuck_value"] is None  # inf and NaN: null
+    assert meta["metrics"] == {"IAE": None, "x": None}
+    assert to_jsonable({"a": (np.float32(1.5), np.int64(2)), 3: [math.nan]}) == {"a": [1.5, 2], "3": [None]}
+    assert dumps_json({"v": np.inf}) == '{"v": null}'

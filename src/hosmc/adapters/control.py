@@ -66,9 +66,12 @@ def closed_loop_nlsys(
     plant: Plant, controller: ControllerParams | str, Ts: float, *, n_sub: int = 1,
     reference: Signal | None = None, rho: Signal | None = None, d_u: Signal | None = None, name: str = "hosmc_loop",
 ) -> Any:  # fmt: skip
-    """The sampled-data closed loop as a discrete-time ``control.nlsys`` (no inputs).
+    """The sampled-data closed loop as a discrete-time ``control.nlsys``.
 
-    Use ``X0 = [x0, x_dot0, *controller.initial_state()]`` with ``control.input_output_response``.
+    One input ``w`` [input units]: an input-channel disturbance held over each period and added to
+    ``d_u`` (``w = 0`` is exactly :func:`hosmc.simulate`; with no input at all, python-control's
+    ``TimeResponseData.plot()`` refuses to plot). Outputs ``x, x_dot, u``. Use
+    ``X0 = [x0, x_dot0, *controller.initial_state()]`` with ``control.input_output_response``.
     A run that leaves the valid region or diverges makes the state NaN from then on.
     """
     c = _params(controller)
@@ -80,9 +83,13 @@ def closed_loop_nlsys(
     n_info = len(c.INFO_NAMES)
     iu = SIGNAL_ROWS.index("u")
 
-    def _advance(t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
+    def _advance(t: float, z: np.ndarray, w: float = 0.0) -> tuple[np.ndarray, float]:
         cstate = np.array(z[2:], dtype=np.float64)
-        inp = loop_inputs(setup, arrays=a, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1)
+        du = a["du"].copy()
+        du[0] += w  # the packed signal's offset (hosmc.signals.Signal.pack): a constant over the period
+        inp = loop_inputs(
+            setup, arrays=a | {"du": du}, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1
+        )  # fmt: skip
         tr = new_traces(2, n_info)
         with capture_cfunc_errors():
             reason, _, _ = closed_loop(*fns, inp, tr)
@@ -96,7 +103,7 @@ def closed_loop_nlsys(
         return np.array([z[0], z[1], _advance(t, z)[1]])
 
     return ct.nlsys(
-        lambda t, z, w, params: _advance(t, z)[0] if np.all(np.isfinite(z)) else z,
+        lambda t, z, w, params: _advance(t, z, float(np.ravel(w)[0]))[0] if np.all(np.isfinite(z)) else z,
         lambda t, z, w, params: _out(t, z),
-        inputs=0, outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES], dt=Ts, name=name,
+        inputs=["w"], outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES], dt=Ts, name=name,
     )  # fmt: skip
