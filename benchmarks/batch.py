@@ -56,7 +56,7 @@ def child(runs: int, workers: int, repeats: int) -> dict[str, Any]:
     t_setups = time.perf_counter() - t0
     rss_setups = peak_rss_mb()
     t0 = time.perf_counter()
-    hb.run_batch(setups[: max(2 * workers, 4)], workers=workers)  # compiles the kernels
+    hb.run_batch(setups[: max(2 * workers, 4)], workers=workers, specialize=True)  # compiles the kernels
     t_warm = time.perf_counter() - t0
     rss_compiled = current_rss_mb()
     peak_compile = peak_rss_mb()
@@ -67,7 +67,7 @@ def child(runs: int, workers: int, repeats: int) -> dict[str, Any]:
     for _ in range(repeats):
         res = None  # free the previous result before the next batch
         t0 = time.perf_counter()
-        res = hb.run_batch(setups, workers=workers)
+        res = hb.run_batch(setups, workers=workers, specialize=True)
         times.append(time.perf_counter() - t0)
     n_ok = int(np.sum(np.asarray(res.status) == 0)) if hasattr(res, "status") else None
     steps = sum(s.n_steps for s in setups)

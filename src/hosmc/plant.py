@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import _jit
-from .validation import InputError, short_repr
+from .validation import InputError, check_number, short_repr
 
 __all__ = ["Plant", "PlantKernels", "PlantFunctionError", "pack_params", "error_slots", "N_ERROR_SLOTS"]
 
@@ -32,11 +32,7 @@ def _check_params(params: Any, where: str) -> None:
     if not dataclasses.is_dataclass(params) or isinstance(params, type):
         raise TypeError(f"{where}: plant parameters must be a dataclass instance, got {type(params).__name__}")
     for f in dataclasses.fields(params):
-        v = getattr(params, f.name)
-        if isinstance(v, bool) or not isinstance(v, numbers.Real):
-            raise TypeError(f"{where}: parameter '{f.name}' must be a real number, got {v!r}")
-        if not math.isfinite(float(v)):
-            raise ValueError(f"{where}: parameter '{f.name}' must be finite, got {v!r}")
+        check_number(where, f.name, getattr(params, f.name))
 
 
 def pack_params(params: Any) -> np.ndarray:

@@ -337,9 +337,9 @@ def n_samples(T: float, Ts: float) -> int:
             raise ParameterError("simulation", name, "be a positive finite number of seconds", v)
     ratio = T / Ts
     if not ratio <= MAX_SAMPLES + 0.5:
-        raise ParameterError(
-            "simulation", "T", f"be at most {MAX_SAMPLES:.0e} control periods (T / Ts = {ratio:.3g}) long", T
-        )
+        # what the traces alone would take: 11 float64 signals per sample plus the controller's (~10)
+        est = f"T / Ts = {ratio:.3g} samples, about {ratio * 21 * 8 / 1e9:.3g} GB of traces"
+        raise ParameterError("simulation", "T", f"be at most {MAX_SAMPLES:.0e} control periods long ({est})", T)
     n = round(ratio)
     if n < 1 or abs(n * Ts - T) > TIME_GRID_RTOL * max(T, 1.0):
         raise InputError(f"simulation parameter 'T' = {T!r} s is not a whole multiple of Ts = {Ts!r} s")
