@@ -148,3 +148,29 @@ def test_closed_loop_input_is_an_input_channel_disturbance():
     resp = ct.input_output_response(sys, t, 5.0, X0=[0.3, 0.0, *params.initial_state()])
     ref = hosmc.simulate(plant, params, x0=(0.3, 0.0), T=0.2, Ts=1e-3, d_u=hosmc.constant(5.0))
     assert np.array_equal(resp.outputs[0], ref["x"]) and np.array_equal(resp.outputs[2], ref["u"])
+
+
+def test_env_episode_after_a_plant_error_starts_clean():
+    """A plant function that raised ends the episode as user_error; the next episode is not tainted."""
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class P:
+        k: float = 1.0
+
+    def F(t, x, xd, p):
+        if x > 0.3:
+            raise ValueError("too far")
+        return -p.k * x
+
+    env = SlidingModeEnv(hosmc.Plant("spring", F, lambda t, x, xd, p: 1.0, P()), Ts=1e-3, T=0.2, x0=(0.0, 0.0),
+                         x0_spread=(0.0, 0.0))  # fmt: skip
+    env.reset()
+    for _ in range(200):
+        _, _, term, trunc, info = env.step(np.array([50.0]))
+        if term or trunc:
+            break
+    assert term and info["status"] == "user_error"
+    env.reset()
+    _, _, term, trunc, info = env.step(np.array([0.0]))
+    assert info["status"] == "ok" and not term

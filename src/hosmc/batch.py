@@ -54,7 +54,7 @@ from .simulator import (
     closed_loop_specialized,
     loop_functions,
     result_of,
-    with_flag_slot,
+    with_error_counters,
 )  # fmt: skip
 
 __all__ = ["BatchResult", "run_batch", "KERNEL_METRICS", "max_workers"]
@@ -545,7 +545,7 @@ def _run_group(
     params = [_metric_params(setups[i], specs[i], cache) for i in idx]
     IP = np.array([p[0] for p in params], dtype=np.int64).reshape(len(idx), 5)
     FP = np.array([p[1] for p in params], dtype=np.float64).reshape(len(idx), 4)
-    PT, PN = (_pad_rows([with_flag_slot(a[k]) for a in arrays]) for k in ("p_true", "p_nom"))
+    PT, PN = (_pad_rows([with_error_counters(a[k]) for a in arrays]) for k in ("p_true", "p_nom"))
     # the plant wrappers' error counters are the last slots of each row: rows of one group have one width
     assert PT.shape[1] == len(arrays[0]["p_true"]) + N_ERROR_SLOTS and PN.shape[1] == PT.shape[1]
     CP, REF, RHO, DU, ACT, SENS = (

@@ -380,7 +380,7 @@ class LoopSetup:
         }
 
 
-def with_flag_slot(p: np.ndarray) -> np.ndarray:
+def with_error_counters(p: np.ndarray) -> np.ndarray:
     """``p`` with the plant wrappers' error counters (zeros) appended (see :func:`hosmc.plant.error_slots`)."""
     out = np.zeros(len(p) + N_ERROR_SLOTS)
     out[: len(p)] = p
@@ -399,8 +399,8 @@ def loop_inputs(
     a = setup.arrays() if arrays is None else arrays
     c = setup.controller
     return LoopInputs(
-        p_true=with_flag_slot(a["p_true"]),
-        p_nom=with_flag_slot(a["p_nom"]),
+        p_true=with_error_counters(a["p_true"]),
+        p_nom=with_error_counters(a["p_nom"]),
         cp=a["cp"],
         cstate=c.initial_state().astype(np.float64) if cstate is None else cstate,
         x0=np.array(setup.x0 if x0 is None else x0, dtype=np.float64),

@@ -11,7 +11,7 @@ import math
 
 from .._jit import capture_cfunc_errors
 from ..controllers import OpenLoop, kernel_of
-from ..plant import Plant
+from ..plant import N_ERROR_SLOTS, Plant
 from ..realism import Actuator, Sensor
 from ..results import Reason, Status
 from ..signals import Signal
@@ -68,8 +68,8 @@ class SampleStepper:
         inp.cp[0] = u
         inp.x0[0] = x
         inp.x0[1] = x_dot
-        inp.p_true[-1] = 0.0  # clear a plant error flag of an earlier period
-        inp.p_nom[-1] = 0.0
+        inp.p_true[-N_ERROR_SLOTS:] = 0.0  # clear the plant wrappers' error counters of an earlier period
+        inp.p_nom[-N_ERROR_SLOTS:] = 0.0
         tr = self._tr
         with capture_cfunc_errors():
             reason, _, t_end = closed_loop(*self._fns, inp, tr)
