@@ -10,6 +10,10 @@ Layout: ``t`` (shape ``(n,)``, seconds) and ``signals[name]`` (shape ``(n,)`` ea
 ``x_meas, x_dot_meas``  what the controller saw (after noise, quantisation, delay)
 ``ctrl.<name>``         the controller's internal signals (surfaces, gains, ``r_eq``, ``r_s``, ``V`` ...)
 
+How a run ended is a :class:`Status` (``ok``, ``diverged``, ``left_valid_region``, ``user_error``; a
+``str`` enum shared with batch results) with a :class:`Reason` (which check stopped it, and for
+``user_error`` which plant function raised) and a one-line :attr:`SimResult.message`.
+
 ``save(prefix)`` writes ``prefix.csv`` (one column per signal) and ``prefix.json`` (scenario, parameters,
 status, package versions; non-finite numbers as ``null``, see :func:`to_jsonable`). ``to_pandas()`` gives
 the same table as a DataFrame. A result is frozen; :meth:`SimResult.with_meta` copies it with more metadata.
