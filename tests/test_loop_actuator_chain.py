@@ -183,3 +183,34 @@ def test_random_compositions_match_the_reference_chain(
                          bias_onset=bias_onset, stuck_onset=stuck_onset, stuck_value=stuck_value)  # fmt: skip
     sensor = hosmc.Sensor(sigma_x=sigma, sigma_x_dot=10 * sigma, quant_x=quant, quant_x_dot=quant, delay=delay)
     check_run(act, sensor, seed=seed, T=0.3)
+
+
+ALL_EFFECTS = (
+    "hosmc.Actuator(u_max=8.0, rate_max=2000.0, loe=0.4, loe_onset=0.1, bias=-1.5, bias_onset=0.15, stuck_onset=0.3)",
+    "hosmc.Sensor(sigma_x=1e-3, sigma_x_dot=1e-2, quant_x=2e-3, quant_x_dot=1e-2, delay=3)",
+)
+CHILD = f"""
+import math, sys
+import numpy as np
+import hosmc
+assert not hosmc._jit.JIT_ENABLED
+r = hosmc.simulate(hosmc.inverted_pendulum(), "apid_tosmc", x0=(math.pi / 8, 0.0), T=0.4, Ts=1e-3,
+                   actuator={ALL_EFFECTS[0]}, sensor={ALL_EFFECTS[1]}, seed=3)
+np.savez(sys.argv[1], **r.signals)
+"""
+
+
+@pytest.mark.skipif(not hosmc._jit.JIT_ENABLED, reason="this process must run compiled")
+def test_plain_python_path_composes_the_same_way(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "plain.npz"
+    env = dict(os.environ, HOSMC_DISABLE_JIT="1")
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(out)], env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    r = check_run(eval(ALL_EFFECTS[0]), eval(ALL_EFFECTS[1]))  # noqa: S307 - the test's own literals
+    with np.load(out) as z:
+        for k in r.signals:
+            np.testing.assert_allclose(z[k], r[k], rtol=1e-12, atol=1e-12, err_msg=k)
