@@ -250,3 +250,44 @@ def test_plain_python_path_gives_the_same_statuses():
     assert "RuntimeError: G gave up" in plain["G"][3]
     assert plain["cubic"][0] == "diverged" and plain["cubic"][2] == "state non-finite or beyond blowup"
     assert plain["zero_div"] == ["diverged", 0.0, "non-finite control"]
+
+
+# -- a controller that raises is a bug: it is never a silent success ----------------------------------
+
+
+def bad_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+    if t > 0.1:
+        raise ValueError("controller gave up")
+    return -cp[0] * x
+
+
+@dataclass(frozen=True)
+class RaisingController(hosmc.controllers.ControllerParams):
+    NAME = "raising"
+    LABEL = "raising"
+    step = staticmethod(bad_step)
+    k: float = 10.0
+
+    def initial_state(self):
+        return np.zeros(0)
+
+
+def test_controller_that_raises_in_compiled_code_is_an_error_not_ok(capfd):
+    from hosmc.simulator import ControllerError
+
+    plant = hosmc.inverted_pendulum()
+    with pytest.raises(ControllerError, match=r"controller 'raising' raised during the run \(ValueError: controller"):
+        hosmc.simulate(plant, RaisingController(), x0=(0.1, 0.0), T=0.3, Ts=1e-3)
+    with pytest.raises(ValueError, match="controller gave up"):  # specialised: numba propagates it
+        hosmc.simulate(plant, RaisingController(), x0=(0.1, 0.0), T=0.3, Ts=1e-3, specialize=True)
+    assert "Exception ignored" not in capfd.readouterr().err
+
+
+@pytest.mark.parametrize("workers", [1, None])
+def test_controller_that_raises_in_a_batch_is_an_error(workers):
+    from hosmc.batch import run_batch
+    from hosmc.simulator import ControllerError
+
+    setups = [hosmc.simulator.prepare(hosmc.inverted_pendulum(), RaisingController(), x0=(0.1, 0.0), T=0.3, Ts=1e-3)]
+    with pytest.raises(ControllerError, match="controller 'raising' raised"):
+        run_batch(setups * 4, workers=workers, hf_share=False)

@@ -22,7 +22,7 @@ from typing import Any
 import numba
 from numba import types
 
-__all__ = ["JIT_ENABLED", "njit", "cfunc", "PLANT_FN_SIG", "CTRL_STEP_SIG", "capture_cfunc_errors"]
+__all__ = ["JIT_ENABLED", "njit", "cfunc", "PLANT_FN_SIG", "CTRL_STEP_SIG", "capture_cfunc_errors", "CfuncErrors"]
 
 
 def _env_flag(name: str) -> bool:
@@ -94,9 +94,21 @@ def cfunc(sig: Any, fn: Callable[..., Any], *, cache: bool = True) -> Any:
 # keeps the exception's text for the result instead of printing it, once per call, on stderr.
 
 _capture = threading.local()
-_active = 0
+_blocks: list[CfuncErrors] = []  # the active capture blocks, of every thread
 _hook_lock = threading.Lock()
 _previous_hook: Any = None
+
+
+class CfuncErrors:
+    """Texts of the exceptions numba swallowed inside first-class functions during a capture block:
+    ``here`` raised in the block's own thread, ``elsewhere`` in other threads (numba's workers)."""
+
+    def __init__(self) -> None:
+        self.here: list[str] = []
+        self.elsewhere: list[str] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.here or self.elsewhere)
 
 
 def _is_cfunc_event(unraisable: Any) -> bool:
@@ -105,34 +117,39 @@ def _is_cfunc_event(unraisable: Any) -> bool:
 
 
 def _hook(unraisable: Any) -> None:
-    if _active and _is_cfunc_event(unraisable):
-        found = getattr(_capture, "found", None)
-        if found is not None:  # this thread runs a loop: keep the text for its result
-            exc = unraisable.exc_value
-            found.append(f"{type(exc).__name__}: {exc}" if exc is not None else "exception")
-        return  # another thread's (a parallel batch's worker): the run reports it by its status
+    if _blocks and _is_cfunc_event(unraisable):
+        exc = unraisable.exc_value
+        text = f"{type(exc).__name__}: {exc}" if exc is not None else "exception"
+        mine = getattr(_capture, "block", None)
+        if mine is not None:
+            mine.here.append(text)
+        else:  # a worker thread of a parallel batch: every active block hears of it
+            for b in list(_blocks):
+                b.elsewhere.append(text)
+        return
     (_previous_hook or sys.__unraisablehook__)(unraisable)
 
 
 @contextlib.contextmanager
-def capture_cfunc_errors() -> Iterator[list[str]]:
+def capture_cfunc_errors() -> Iterator[CfuncErrors]:
     """Within the block, exceptions swallowed by numba first-class functions are collected, not printed.
 
-    Yields the list of their texts (``"ValueError: ..."``) raised in this thread, in order. Events from
-    other threads (numba's workers in a parallel batch) are silenced while any block is active.
+    Yields a :class:`CfuncErrors`. The loop learns of a plant function that raised by its own counters
+    (:mod:`hosmc.plant`); the texts serve its message, and any other such exception (a controller's) is
+    turned into an error by the caller rather than lost.
     """
-    global _active, _previous_hook
+    global _previous_hook
+    found = CfuncErrors()
     with _hook_lock:
         if sys.unraisablehook is not _hook:
             _previous_hook = sys.unraisablehook
             sys.unraisablehook = _hook
-        _active += 1
-    outer = getattr(_capture, "found", None)
-    found: list[str] = []
-    _capture.found = found
+        _blocks.append(found)
+    outer = getattr(_capture, "block", None)
+    _capture.block = found
     try:
         yield found
     finally:
-        _capture.found = outer
+        _capture.block = outer
         with _hook_lock:
-            _active -= 1
+            _blocks.remove(found)

@@ -50,6 +50,7 @@ from .simulator import (
     LoopInputs,
     LoopSetup,
     LoopTraces,
+    check_controller_errors,
     closed_loop,
     closed_loop_specialized,
     loop_functions,
@@ -71,6 +72,7 @@ _TFAIL, _XEND, _XDEND = range(3)
 
 #: Status code (index into STATUS_NAMES) of every Reason code.
 _REASON_STATUS = np.array([r.status_code for r in Reason], dtype=np.int8)
+_USER_ERROR = list(Status).index(Status.USER_ERROR)
 
 
 class _Group(NamedTuple):
@@ -593,10 +595,13 @@ def _run_group(
         TFIN = np.full((nb, 2), np.nan)
         sched = numba.parallel_chunksize(1) if (_jit.JIT_ENABLED and nw > 1) else contextlib.nullcontext()
         # chunks of one run handed out dynamically: runs that stop early do not leave a thread idle
-        with sched, warnings.catch_warnings(), _jit.capture_cfunc_errors():
+        with sched, warnings.catch_warnings(), _jit.capture_cfunc_errors() as raised:
             # numba notes at compile time that first-class functions are "experimental": nothing to act on
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
             kern(F, G, valid, ctrl, gb, keep, TR, TREF, TINFO, TFIN, WT, WE, WUU, UW, st, nr, fo, mo)
+        if raised and not np.any(_REASON_STATUS[st] == _USER_ERROR):
+            # swallowed exceptions that no plant function accounts for: a controller raised
+            check_controller_errors(Reason.OK, raised.here + raised.elsewhere, first.controller)
         rows = idx[b0:b1]
         status[rows] = _REASON_STATUS[st]
         reason[rows] = st

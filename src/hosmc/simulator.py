@@ -51,6 +51,7 @@ from .validation import MAX_SAMPLES, MAX_SUBSTEPS, TIME_GRID_RTOL, InputError, P
 __all__ = [
     "simulate", "LoopSetup", "LoopInputs", "LoopTraces", "prepare", "run_setup", "loop_inputs", "new_traces",
     "result_of", "closed_loop", "closed_loop_specialized", "n_samples", "DEFAULT_SPECIALIZE", "SIGNAL_ROWS",
+    "ControllerError",
 ]  # fmt: skip
 
 #: The one default of ``specialize`` for :func:`simulate`, :func:`run_setup`, :func:`hosmc.batch.run_batch`
@@ -512,7 +513,23 @@ def run_setup(setup: LoopSetup, specialize: bool = DEFAULT_SPECIALIZE) -> SimRes
         wall0 = time.perf_counter()
         reason, n_rec, t_end = loop(F, G, valid, ctrl, inp, tr)
         wall = time.perf_counter() - wall0
-    return result_of(setup, tr, reason, n_rec, t_end, inp.cstate, wall, raised[0] if raised else None)
+    check_controller_errors(reason, raised.here, setup.controller)
+    return result_of(setup, tr, reason, n_rec, t_end, inp.cstate, wall, raised.here[0] if raised.here else None)
+
+
+class ControllerError(RuntimeError):
+    """A controller's step raised inside compiled code, where numba could not stop the run: a bug in the
+    controller (its traceback shows under ``specialize=True`` or ``HOSMC_DISABLE_JIT=1``)."""
+
+
+def check_controller_errors(reason: int, texts: list[str], controller: ControllerParams) -> None:
+    """Raise :class:`ControllerError` when exceptions were swallowed during a run that no plant function
+    accounts for (the loop stops at the first plant error, so those come from the controller)."""
+    if texts and Reason(int(reason)).status is not Status.USER_ERROR:
+        raise ControllerError(
+            f"controller '{controller.NAME}' raised during the run ({texts[0]}); the first-class loop cannot stop "
+            "there, so the run has no result (specialize=True or HOSMC_DISABLE_JIT=1 shows the traceback)"
+        )
 
 
 def prepare(

@@ -71,7 +71,7 @@ class SampleStepper:
         inp.p_true[-N_ERROR_SLOTS:] = 0.0  # clear the plant wrappers' error counters of an earlier period
         inp.p_nom[-N_ERROR_SLOTS:] = 0.0
         tr = self._tr
-        with capture_cfunc_errors():
+        with capture_cfunc_errors():  # plant errors are counted by the loop; OpenLoop cannot raise
             reason, _, t_end = closed_loop(*self._fns, inp, tr)
         status = Reason(int(reason)).status
         u_applied = float(tr.sig[5, 0])

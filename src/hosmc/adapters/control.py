@@ -25,7 +25,7 @@ from .._jit import capture_cfunc_errors
 from ..controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from ..plant import Plant
 from ..signals import Signal, constant
-from ..simulator import SIGNAL_ROWS, closed_loop, loop_inputs, new_traces, prepare
+from ..simulator import SIGNAL_ROWS, check_controller_errors, closed_loop, loop_inputs, new_traces, prepare
 
 __all__ = ["controller_nlsys", "closed_loop_nlsys"]
 
@@ -91,8 +91,9 @@ def closed_loop_nlsys(
             setup, arrays=a | {"du": du}, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1
         )  # fmt: skip
         tr = new_traces(2, n_info)
-        with capture_cfunc_errors():
+        with capture_cfunc_errors() as raised:
             reason, _, _ = closed_loop(*fns, inp, tr)
+        check_controller_errors(reason, raised.here, c)
         if reason != 0:
             return np.full(len(z), np.nan), float(tr.sig[iu, 0])
         return np.concatenate((tr.final, cstate)), float(tr.sig[iu, 0])
