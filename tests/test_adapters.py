@@ -97,7 +97,7 @@ def test_closed_loop_nlsys_reproduces_simulate():
 def test_controller_nlsys_matches_the_kernel_one_sample():
     params = hosmc.APIDTOSMC()
     plant = hosmc.inverted_pendulum()
-    sys = controller_nlsys(params, plant, 1e-3)
+    sys = controller_nlsys(plant, params, 1e-3)
     assert sys.isdtime() and sys.ninputs == 5 and sys.noutputs == 1
     xc = params.initial_state()
     w = np.array([0.3, -0.2, 0.05, 0.1, -0.05])
@@ -108,3 +108,69 @@ def test_controller_nlsys_matches_the_kernel_one_sample():
     u_ref = params.step(params.pack(), st, 0.0, 1e-3, *w, Fn, Gn, np.empty(len(params.INFO_NAMES)))
     assert u == u_ref and np.array_equal(x_next, st)
     assert np.array_equal(xc, params.initial_state())  # the system's functions must not mutate their input
+
+
+def test_env_has_one_action_bound_shared_with_the_actuator():
+    from hosmc.validation import ParameterError
+
+    assert _env().action_space.high[0] == 100.0  # neither gives one: the default
+    assert _env(u_max=30.0).action_space.high[0] == 30.0
+    env = _env(actuator=hosmc.Actuator(u_max=20.0))  # the actuator's bound is the action bound
+    assert env.u_max == 20.0 and env.action_space.high[0] == 20.0
+    assert _env(u_max=20.0, actuator=hosmc.Actuator(u_max=20.0)).u_max == 20.0
+    with pytest.raises(ParameterError, match=r"'u_max' must equal the actuator's u_max = 20.0.*got 100"):
+        _env(u_max=100.0, actuator=hosmc.Actuator(u_max=20.0))
+
+
+def test_time_response_to_pandas_and_plot_work():
+    pytest.importorskip("pandas")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    params = hosmc.SMC()
+    sys = closed_loop_nlsys(hosmc.inverted_pendulum(), params, 1e-3)
+    t = np.arange(101) * 1e-3
+    resp = ct.input_output_response(sys, t, 0, X0=[0.2, 0.0, *params.initial_state()])
+    df = resp.to_pandas()
+    assert {"time", "x", "x_dot", "u"} <= set(df.columns) and len(df) == 101
+    ref = hosmc.simulate(hosmc.inverted_pendulum(), params, x0=(0.2, 0.0), T=0.1, Ts=1e-3)
+    assert np.array_equal(df["x"].to_numpy(), ref["x"])
+    cplt = resp.plot()
+    assert len(cplt.lines.flatten()) > 0 or len(cplt.axes.flatten()) > 0
+
+
+def test_closed_loop_input_is_an_input_channel_disturbance():
+    """w = 5 N held over every period is exactly d_u = constant(5) in hosmc.simulate."""
+    params = hosmc.APIDTOSMC()
+    plant = hosmc.inverted_pendulum()
+    t = np.arange(201) * 1e-3
+    sys = closed_loop_nlsys(plant, params, 1e-3)
+    resp = ct.input_output_response(sys, t, 5.0, X0=[0.3, 0.0, *params.initial_state()])
+    ref = hosmc.simulate(plant, params, x0=(0.3, 0.0), T=0.2, Ts=1e-3, d_u=hosmc.constant(5.0))
+    assert np.array_equal(resp.outputs[0], ref["x"]) and np.array_equal(resp.outputs[2], ref["u"])
+
+
+def test_env_episode_after_a_plant_error_starts_clean():
+    """A plant function that raised ends the episode as user_error; the next episode is not tainted."""
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class P:
+        k: float = 1.0
+
+    def F(t, x, xd, p):
+        if x > 0.3:
+            raise ValueError("too far")
+        return -p.k * x
+
+    env = SlidingModeEnv(hosmc.Plant("spring", F, lambda t, x, xd, p: 1.0, P()), Ts=1e-3, T=0.2, x0=(0.0, 0.0),
+                         x0_spread=(0.0, 0.0))  # fmt: skip
+    env.reset()
+    for _ in range(200):
+        _, _, term, trunc, info = env.step(np.array([50.0]))
+        if term or trunc:
+            break
+    assert term and info["status"] == "user_error"
+    env.reset()
+    _, _, term, trunc, info = env.step(np.array([0.0]))
+    assert info["status"] == "ok" and not term

@@ -12,14 +12,17 @@ functions, never the loop again.
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Callable
+import sys
+import threading
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numba
 from numba import types
 
-__all__ = ["JIT_ENABLED", "njit", "cfunc", "PLANT_FN_SIG", "CTRL_STEP_SIG"]
+__all__ = ["JIT_ENABLED", "njit", "cfunc", "PLANT_FN_SIG", "CTRL_STEP_SIG", "capture_cfunc_errors", "CfuncErrors"]
 
 
 def _env_flag(name: str) -> bool:
@@ -82,3 +85,71 @@ def cfunc(sig: Any, fn: Callable[..., Any], *, cache: bool = True) -> Any:
         except RuntimeError:  # no cache locator for this function
             pass
     return numba.cfunc(sig, cache=False, error_model=ERROR_MODEL)(fn)
+
+
+# -- exceptions inside first-class functions ------------------------------------------------------------
+# numba cannot propagate an exception out of a ``cfunc``: its wrapper reports it through
+# ``sys.unraisablehook`` ("Exception ignored in: <numba.core.cpu.CPUContext ...>") and returns 0.0. The
+# plant wrappers count such a call (hosmc.plant), so the loop stops the run as ``user_error``; this hook
+# keeps the exception's text for the result instead of printing it, once per call, on stderr.
+
+_capture = threading.local()
+_blocks: list[CfuncErrors] = []  # the active capture blocks, of every thread
+_hook_lock = threading.Lock()
+_previous_hook: Any = None
+
+
+class CfuncErrors:
+    """Texts of the exceptions numba swallowed inside first-class functions during a capture block:
+    ``here`` raised in the block's own thread, ``elsewhere`` in other threads (numba's workers)."""
+
+    def __init__(self) -> None:
+        self.here: list[str] = []
+        self.elsewhere: list[str] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.here or self.elsewhere)
+
+
+def _is_cfunc_event(unraisable: Any) -> bool:
+    obj = getattr(unraisable, "object", None)
+    return isinstance(obj, str) and obj.startswith("<numba.core.") and "Context" in obj
+
+
+def _hook(unraisable: Any) -> None:
+    if _blocks and _is_cfunc_event(unraisable):
+        exc = unraisable.exc_value
+        text = f"{type(exc).__name__}: {exc}" if exc is not None else "exception"
+        mine = getattr(_capture, "block", None)
+        if mine is not None:
+            mine.here.append(text)
+        else:  # a worker thread of a parallel batch: every active block hears of it
+            for b in list(_blocks):
+                b.elsewhere.append(text)
+        return
+    (_previous_hook or sys.__unraisablehook__)(unraisable)
+
+
+@contextlib.contextmanager
+def capture_cfunc_errors() -> Iterator[CfuncErrors]:
+    """Within the block, exceptions swallowed by numba first-class functions are collected, not printed.
+
+    Yields a :class:`CfuncErrors`. The loop learns of a plant function that raised by its own counters
+    (:mod:`hosmc.plant`); the texts serve its message, and any other such exception (a controller's) is
+    turned into an error by the caller rather than lost.
+    """
+    global _previous_hook
+    found = CfuncErrors()
+    with _hook_lock:
+        if sys.unraisablehook is not _hook:
+            _previous_hook = sys.unraisablehook
+            sys.unraisablehook = _hook
+        _blocks.append(found)
+    outer = getattr(_capture, "block", None)
+    _capture.block = found
+    try:
+        yield found
+    finally:
+        _capture.block = outer
+        with _hook_lock:
+            _blocks.remove(found)

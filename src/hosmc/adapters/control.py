@@ -1,12 +1,14 @@
 """hosmc controllers and loops as python-control systems (``pip install hosmc[control]``).
 
-* :func:`controller_nlsys`: a hosmc controller as a discrete-time ``nlsys`` (``dt = Ts``), inputs
-  ``x, x_dot, x_d, x_d_dot, x_d_ddot``, output ``u``, states the controller's own (named as in hosmc).
-  Interconnect it with your own discrete-time plant model.
-* :func:`closed_loop_nlsys`: the whole sampled-data loop of :func:`hosmc.simulate` as one discrete-time
-  ``nlsys`` with no inputs, states ``[x, x_dot, <controller states>]`` and outputs ``[x, x_dot, u]``; its
-  update is one period of the simulator's own loop, so ``input_output_response`` reproduces
-  :func:`hosmc.simulate` and hands you python-control's ``TimeResponseData`` (``.to_pandas()``, ``.plot()``).
+* :func:`controller_nlsys` ``(plant, controller, Ts)``: a hosmc controller as a discrete-time ``nlsys``
+  (``dt = Ts``), inputs ``x, x_dot, x_d, x_d_dot, x_d_ddot``, output ``u``, states the controller's own
+  (named as in hosmc). Interconnect it with your own discrete-time plant model.
+* :func:`closed_loop_nlsys` ``(plant, controller, Ts)``: the whole sampled-data loop of
+  :func:`hosmc.simulate` as one discrete-time ``nlsys`` with no inputs, states
+  ``[x, x_dot, <controller states>]`` and outputs ``[x, x_dot, u]``; its update is one period of the
+  simulator's own loop, so ``input_output_response`` reproduces :func:`hosmc.simulate` and hands you
+  python-control's ``TimeResponseData`` (``.to_pandas()``, ``.plot()``; the ``control`` extra installs
+  pandas for the former).
 
 python-control cannot join a continuous plant and a discrete controller in one system (its maintainers'
 advice is to step the plant yourself); :func:`closed_loop_nlsys` is exactly that.
@@ -19,11 +21,11 @@ from typing import Any
 import control as ct
 import numpy as np
 
+from .._jit import capture_cfunc_errors
 from ..controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from ..plant import Plant
-from ..rng import seed_state
 from ..signals import Signal, constant
-from ..simulator import closed_loop, prepare
+from ..simulator import SIGNAL_ROWS, check_controller_errors, closed_loop, loop_inputs, new_traces, prepare
 
 __all__ = ["controller_nlsys", "closed_loop_nlsys"]
 
@@ -34,7 +36,7 @@ def _params(controller: ControllerParams | str) -> ControllerParams:
     return get_controller(controller)() if isinstance(controller, str) else controller
 
 
-def controller_nlsys(controller: ControllerParams | str, plant: Plant, Ts: float, name: str | None = None) -> Any:
+def controller_nlsys(plant: Plant, controller: ControllerParams | str, Ts: float, name: str | None = None) -> Any:
     """The controller as a discrete-time ``control.nlsys`` with sample time ``Ts`` [s].
 
     ``F_n, G_n`` come from the plant's nominal parameters at the measured state, as in the simulator.
@@ -64,9 +66,12 @@ def closed_loop_nlsys(
     plant: Plant, controller: ControllerParams | str, Ts: float, *, n_sub: int = 1,
     reference: Signal | None = None, rho: Signal | None = None, d_u: Signal | None = None, name: str = "hosmc_loop",
 ) -> Any:  # fmt: skip
-    """The sampled-data closed loop as a discrete-time ``control.nlsys`` (no inputs).
+    """The sampled-data closed loop as a discrete-time ``control.nlsys``.
 
-    Use ``X0 = [x0, x_dot0, *controller.initial_state()]`` with ``control.input_output_response``.
+    One input ``w`` [input units]: an input-channel disturbance held over each period and added to
+    ``d_u`` (``w = 0`` is exactly :func:`hosmc.simulate`; with no input at all, python-control's
+    ``TimeResponseData.plot()`` refuses to plot). Outputs ``x, x_dot, u``. Use
+    ``X0 = [x0, x_dot0, *controller.initial_state()]`` with ``control.input_output_response``.
     A run that leaves the valid region or diverges makes the state NaN from then on.
     """
     c = _params(controller)
@@ -76,19 +81,22 @@ def closed_loop_nlsys(
 
     fns = (plant.kernels.F, plant.kernels.G, plant.kernels.valid, kernel_of(type(c)))
     n_info = len(c.INFO_NAMES)
+    iu = SIGNAL_ROWS.index("u")
 
-    def _advance(t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
+    def _advance(t: float, z: np.ndarray, w: float = 0.0) -> tuple[np.ndarray, float]:
         cstate = np.array(z[2:], dtype=np.float64)
-        T = [np.empty(2) for _ in range(8)]
-        T_ref, T_info = np.empty((2, 3)), np.empty((2, n_info))
-        status, _, _, _, _ = closed_loop(
-            *fns, a["p_true"], a["p_nom"], a["cp"], cstate, float(z[0]), float(z[1]), float(t), float(Ts), 1,
-            setup.n_sub, setup.blowup, a["ref"], a["rho"], a["du"], a["act"], a["sens"], seed_state(0),
-            T[0], T[1], T[2], T[3], T_ref, T[4], T[5], T[6], T[7], T_info,
+        du = a["du"].copy()
+        du[0] += w  # the packed signal's offset (hosmc.signals.Signal.pack): a constant over the period
+        inp = loop_inputs(
+            setup, arrays=a | {"du": du}, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1
         )  # fmt: skip
-        if status != 0:
-            return np.full(len(z), np.nan), float(T[4][0])
-        return np.concatenate(([T[0][1], T[1][1]], cstate)), float(T[4][0])
+        tr = new_traces(2, n_info)
+        with capture_cfunc_errors() as raised:
+            reason, _, _ = closed_loop(*fns, inp, tr)
+        check_controller_errors(reason, raised.here, c)
+        if reason != 0:
+            return np.full(len(z), np.nan), float(tr.sig[iu, 0])
+        return np.concatenate((tr.final, cstate)), float(tr.sig[iu, 0])
 
     def _out(t: float, z: np.ndarray) -> np.ndarray:
         if not np.all(np.isfinite(z)):
@@ -96,7 +104,7 @@ def closed_loop_nlsys(
         return np.array([z[0], z[1], _advance(t, z)[1]])
 
     return ct.nlsys(
-        lambda t, z, w, params: _advance(t, z)[0] if np.all(np.isfinite(z)) else z,
+        lambda t, z, w, params: _advance(t, z, float(np.ravel(w)[0]))[0] if np.all(np.isfinite(z)) else z,
         lambda t, z, w, params: _out(t, z),
-        inputs=0, outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES], dt=Ts, name=name,
+        inputs=["w"], outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES], dt=Ts, name=name,
     )  # fmt: skip
