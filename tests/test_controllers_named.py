@@ -93,7 +93,7 @@ def test_user_controller_in_the_loop_and_in_realtime():
     b = hosmc.simulate(plant, SmallBig(big=0.5, small=0.0), x0=(0.1, 0.0), T=0.05, Ts=1e-3, specialize=True)
     np.testing.assert_array_equal(a["u"], b["u"])
     assert a["u"][0] == 0.5 - 0.1 and np.array_equal(a["ctrl.big"], np.full(len(a.t), 0.5))
-    rt = hosmc.RealtimeController(SmallBig(big=0.5, small=0.0), plant, 1e-3)
+    rt = hosmc.RealtimeController(plant, SmallBig(big=0.5, small=0.0), 1e-3)
     assert rt.step(0.0, 0.1, 0.0) == a["u"][0]
 
 
