@@ -43,6 +43,11 @@ CASES = [
     # (controller, what is measured, its name, theory)
     (hosmc.SMC(), s_of(10.0), "s", 1.0),
     (hosmc.SuperTwisting(), s_of(10.0), "s", 2.0),
+    (hosmc.SMC(discretization="implicit"), s_of(10.0), "s", 1.0),
+    # measured, not the theory: inside its band the implicit super-twisting step lands its *nominal* prediction
+    # on s = 0 (a dead-beat command -s_k / Ts), which discards v's estimate of the disturbance; the unknown
+    # rho then leaves |s| ~ Ts |rho| (docs/implicit.md). The test pins that first order so a change shows.
+    (hosmc.SuperTwisting(discretization="implicit"), s_of(10.0), "s", 1.0),
     (NestedHOSM3(), lambda r: r["e"], "sigma", 3.0),
     (NestedHOSM3(), lambda r: r["e_dot"], "sigma'", 2.0),
     (QuasiContinuousHOSM3(), lambda r: r["e"], "sigma", 3.0),
@@ -53,7 +58,8 @@ CASES = [
 @pytest.mark.parametrize(("ctrl", "signal", "what", "theory"), CASES, ids=lambda v: getattr(v, "NAME", None))
 def test_accuracy_order(ctrl, signal, what, theory):
     got = slope(ctrl, signal)
-    print(f"{ctrl.LABEL}: |{what}| ~ tau^{got:.2f} over tau in [{TAUS[0]:g}, {TAUS[-1]:g}] s (theory {theory:g})")
+    disc = getattr(ctrl, "discretization", "explicit")
+    print(f"{ctrl.LABEL} ({disc}): |{what}| ~ tau^{got:.2f}, tau in [{TAUS[0]:g}, {TAUS[-1]:g}] s (theory {theory:g})")
     assert abs(got - theory) < 0.15, got
 
 

@@ -30,6 +30,18 @@ def sw(v: float, switching: str, phi: float) -> float:
     return float(np.clip(v / phi, -1.0, 1.0))
 
 
+def proj(a: float, tau_K: float) -> float:
+    """The implicit sign: the projection of ``a / (tau K)`` onto [-1, 1] (docs/implicit.md)."""
+    return float(np.clip(a / tau_K, -1.0, 1.0)) if tau_K > 0.0 else float(np.sign(a))
+
+
+def options(switching: str) -> dict[str, str]:
+    """``"implicit"`` stands for the implicit discretisation of the sign law."""
+    if switching == "implicit":
+        return {"switching": "sign", "discretization": "implicit"}
+    return {"switching": switching}
+
+
 def R_of(s2: float, eps: float, mode: str) -> float:
     if mode == "paper":
         return 1.0 / (s2 - eps)
@@ -78,11 +90,15 @@ def assert_identity(lhs, rhs, terms):
 
 
 @pytest.mark.parametrize("impl", ["python", "compiled"])
-@pytest.mark.parametrize("switching", ["sign", "sat"])
+@pytest.mark.parametrize("switching", ["sign", "sat", "implicit"])
 @pytest.mark.parametrize("singular", ["paper", "bounded", "smooth"])
 def test_apid_tosmc_closed_loop_identity(singular, switching, impl):
-    """s''' from Eq. (6) equals -k2 s' - k3 sw(s'') - s'' P - k1 s s' R(s'') + k_d_hat mu; info, Eq. (8), (9), (16)."""
-    rng = np.random.default_rng([["paper", "bounded", "smooth"].index(singular), ["sign", "sat"].index(switching)])
+    """s''' from Eq. (6) equals -k2 s' - k3 sw(s'') - s'' P - k1 s s' R(s'') + k_d_hat mu; info, Eq. (8), (9), (16).
+
+    ``implicit``: ``sw`` is the projection of the predicted free motion of ``s''`` (docs/implicit.md).
+    """
+    modes = ["sign", "sat", "implicit"]
+    rng = np.random.default_rng([["paper", "bounded", "smooth"].index(singular), modes.index(switching)])
     step = step_fn(hosmc.APIDTOSMC, impl)
     names = hosmc.APIDTOSMC.INFO_NAMES
     for _ in range(N_DRAWS):
@@ -93,7 +109,7 @@ def test_apid_tosmc_closed_loop_identity(singular, switching, impl):
             "phi": 10 ** rng.uniform(-1.3, 1.7), "k_p_star": rng.uniform(1, 20), "k_i_star": rng.uniform(0, 10),
             "k_d_star": rng.uniform(0.2, 3),
         }  # fmt: skip
-        ctrl = hosmc.APIDTOSMC(singular=singular, switching=switching, **g)
+        ctrl = hosmc.APIDTOSMC(singular=singular, **options(switching), **g)
         zI, s, s1 = rng.uniform(-1, 1), rng.uniform(-2, 2), rng.uniform(-2, 2)
         kp, ki, kd = rng.uniform(1, 20), rng.uniform(0, 10), rng.uniform(0.2, 3)
         state = np.array([zI, s, s1, kp, ki, kd])
@@ -105,8 +121,11 @@ def test_apid_tosmc_closed_loop_identity(singular, switching, impl):
         P = kd * e1 + kp * e + ki * zI
         s2 = P - g["beta2"] * s1 - g["beta1"] * s  # Eq. (4), algebraic
         s3 = -g["beta1"] * s1 - g["beta2"] * s2 + kd * e2 + kp * e1 + ki * e  # Eq. (6)
-        sw_ = sw(s2, switching, g["phi"])
         Rv = R_of(s2, g["eps"], singular)
+        if switching == "implicit":
+            sw_ = proj(s2 + c["dt"] * (-g["k2"] * s1 - s2 * P - g["k1"] * s * s1 * Rv), c["dt"] * g["k3"])
+        else:
+            sw_ = sw(s2, switching, g["phi"])
         rhs = -g["k2"] * s1 - g["k3"] * sw_ - s2 * P - g["k1"] * s * s1 * Rv + kd * mu
         assert_identity(s3, rhs, [g["k2"] * s1, g["k3"], s2 * P, g["k1"] * s * s1 * Rv, kd * mu, kd * c["Gn"] * u])
 
@@ -154,10 +173,10 @@ def test_apid_tosmc_projection_floor_and_off():
 
 
 @pytest.mark.parametrize("impl", ["python", "compiled"])
-@pytest.mark.parametrize("switching", ["sign", "sat"])
+@pytest.mark.parametrize("switching", ["sign", "sat", "implicit"])
 def test_apid_sosmc_closed_loop_identity(switching, impl):
     """s'' = -k1 s - k2 sw(s') - s' P + k_d_hat mu (reconstruction §2.2), with V and the Euler/adaptation update."""
-    rng = np.random.default_rng(7 if switching == "sign" else 8)
+    rng = np.random.default_rng({"sign": 7, "sat": 8, "implicit": 9}[switching])
     step = step_fn(hosmc.APIDSOSMC, impl)
     names = hosmc.APIDSOSMC.INFO_NAMES
     for _ in range(N_DRAWS):
@@ -167,7 +186,7 @@ def test_apid_sosmc_closed_loop_identity(switching, impl):
             "phi": 10 ** rng.uniform(-1.3, 1.7), "k_p_star": rng.uniform(1, 20), "k_i_star": rng.uniform(0, 10),
             "k_d_star": rng.uniform(0.2, 3),
         }  # fmt: skip
-        ctrl = hosmc.APIDSOSMC(switching=switching, **g)
+        ctrl = hosmc.APIDSOSMC(**options(switching), **g)
         zI, s = rng.uniform(-1, 1), rng.uniform(-2, 2)
         kp, ki, kd = rng.uniform(1, 20), rng.uniform(0, 10), rng.uniform(0.2, 3)
         state = np.array([zI, s, kp, ki, kd])
@@ -179,7 +198,10 @@ def test_apid_sosmc_closed_loop_identity(switching, impl):
         P = kd * e1 + kp * e + ki * zI
         s1 = P - g["beta"] * s
         s2 = -g["beta"] * s1 + kd * e2 + kp * e1 + ki * e  # derivative of s' + beta s = P (gains frozen)
-        sw_ = sw(s1, switching, g["phi"])
+        if switching == "implicit":
+            sw_ = proj(s1 + c["dt"] * (-g["k1"] * s - s1 * P), c["dt"] * g["k2"])
+        else:
+            sw_ = sw(s1, switching, g["phi"])
         rhs = -g["k1"] * s - g["k2"] * sw_ - s1 * P + kd * mu
         assert_identity(s2, rhs, [g["k1"] * s, g["k2"], s1 * P, kd * mu, kd * c["Gn"] * u])
 
@@ -241,19 +263,20 @@ def test_atosmc_closed_loop_identity(impl):
 
 
 @pytest.mark.parametrize("impl", ["python", "compiled"])
-@pytest.mark.parametrize("switching", ["sign", "sat"])
+@pytest.mark.parametrize("switching", ["sign", "sat", "implicit"])
 def test_smc_closed_loop_identity(switching, impl):
     """s = e' + lam e obeys s' = -K sw(s) - k_s s + mu."""
     rng = np.random.default_rng(21)
     step = step_fn(hosmc.SMC, impl)
     for _ in range(N_DRAWS):
         lam, K, k_s, phi = rng.uniform(0, 20), rng.uniform(0, 50), rng.uniform(0, 10), 10 ** rng.uniform(-2, 1)
-        ctrl = hosmc.SMC(lam=lam, K=K, k_s=k_s, phi=phi, switching=switching)
+        ctrl = hosmc.SMC(lam=lam, K=K, k_s=k_s, phi=phi, **options(switching))
         c = random_context(rng)
         u, new, info, x_dd, mu = call(step, ctrl.pack(), np.zeros(0), c, len(ctrl.INFO_NAMES))
         e, e1, e2 = c["x"] - c["r0"], c["xd"] - c["r1"], x_dd - c["r2"]
         s = e1 + lam * e
-        rhs = -K * sw(s, switching, phi) - k_s * s + mu
+        xi = proj(s - c["dt"] * k_s * s, c["dt"] * K) if switching == "implicit" else sw(s, switching, phi)
+        rhs = -K * xi - k_s * s + mu
         assert_identity(e2 + lam * e1, rhs, [K, k_s * s, mu, c["Gn"] * u])
         assert info[0] == pytest.approx(s, rel=1e-12, abs=1e-12)
         assert new.size == 0
@@ -275,3 +298,38 @@ def test_super_twisting_closed_loop_identity(impl):
         rhs = -alpha * math.sqrt(abs(s)) * np.sign(s) + v + mu
         assert_identity(e2 + lam * e1, rhs, [alpha * math.sqrt(abs(s)), v, mu, c["Gn"] * u])
         assert new[0] == pytest.approx(v - c["dt"] * beta * np.sign(s), rel=1e-13, abs=1e-15)
+
+
+@pytest.mark.parametrize("impl", ["python", "compiled"])
+def test_implicit_super_twisting_closed_loop_identity(impl):
+    """Implicit super-twisting (Brogliato, Polyakov, Efimov 2020; docs/implicit.md).
+
+    With the nominal prediction ``s_{k+1} = s_k + dt (s' - mu)``: ``s' = -alpha |s_{k+1}|^0.5 xi + v_{k+1} + mu``,
+    ``v_{k+1} = v_k - dt beta xi`` and ``xi`` in ``Sgn(s_{k+1})``.
+    """
+    rng = np.random.default_rng(32)
+    step = step_fn(hosmc.SuperTwisting, impl)
+    n_band = 0
+    for _ in range(N_DRAWS):
+        lam, alpha, beta = rng.uniform(0, 20), rng.uniform(0, 10), rng.uniform(0.1, 10)
+        ctrl = hosmc.SuperTwisting(lam=lam, alpha=alpha, beta=beta, discretization="implicit")
+        c = random_context(rng)
+        dt = c["dt"]
+        e, e1 = c["x"] - c["r0"], c["xd"] - c["r1"]
+        s = e1 + lam * e
+        # half the draws put s_k + dt v_k inside the band |.| <= dt^2 beta, where the prediction lands on 0
+        v = (-s + rng.uniform(-1, 1) * dt * dt * beta) / dt if rng.uniform() < 0.5 else rng.uniform(-5, 5)
+        u, new, info, x_dd, mu = call(step, ctrl.pack(), np.array([v]), c, len(ctrl.INFO_NAMES))
+        e2 = x_dd - c["r2"]
+        v1 = new[0]
+        xi = (v - v1) / (dt * beta)
+        scale = abs(s) + dt * abs(v) + 1e-12
+        s_next = s + dt * (e2 + lam * e1 - mu)  # the nominal prediction the command was chosen for
+        in_band = abs(s_next) <= 1e-9 * scale
+        n_band += in_band
+        rhs = -alpha * math.sqrt(abs(s_next)) * xi + v1 + mu
+        assert_identity(e2 + lam * e1, rhs, [alpha * math.sqrt(abs(s_next)), abs(v) + abs(v1), mu, c["Gn"] * u])
+        assert -1.0 - 1e-9 <= xi <= 1.0 + 1e-9
+        if not in_band:
+            assert xi == pytest.approx(np.sign(s_next), abs=1e-9)  # xi in Sgn(s_{k+1})
+    assert 0 < n_band < N_DRAWS

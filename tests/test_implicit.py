@@ -58,3 +58,56 @@ def test_implicit_super_twisting_solves_its_step(seed):
         assert in_Sgn(xi, s1)
         n_zero += s1 == 0.0
     assert 0 < n_zero < 2000
+
+
+# -- in the closed loop ---------------------------------------------------------------------------------------------
+
+
+def _double_integrator():
+    import hosmc
+    from hosmc.pendulum import PendulumParams  # any dataclass of reals would do: F, G ignore it
+
+    return hosmc.Plant("double_integrator", lambda t, x, xd, p: 0.0, lambda t, x, xd, p: 1.0, PendulumParams())
+
+
+def test_implicit_smc_reaches_the_surface_exactly_and_stays_without_switching():
+    """On its nominal model with ``s' `` constant over a sample (``lam = 0`` on ``x'' = u``) the prediction is
+    exact: ``s = x'`` reaches 0 in finitely many samples and the control then stays at 0. The explicit law
+    switches at every sample instead, with ``|s|`` of order ``Ts K``."""
+    import hosmc
+
+    plant = _double_integrator()
+    Ts, K = 1e-3, 5.0
+    kw = {"x0": (0.0, 0.3), "T": 1.0, "Ts": Ts}
+    imp = hosmc.simulate(plant, hosmc.SMC(lam=0.0, K=K, discretization="implicit"), **kw)
+    exp = hosmc.simulate(plant, hosmc.SMC(lam=0.0, K=K), **kw)
+    n_reach = int(np.ceil(0.3 / (Ts * K)))  # samples the explicit part needs at full authority K
+    after = slice(n_reach + 1, None)
+    assert np.max(np.abs(imp["x_dot"][after])) < 1e-15
+    assert np.max(np.abs(imp["u"][after])) < 1e-12
+    assert np.abs(imp["x_dot"][n_reach - 2]) > 0.0  # it was not there earlier
+    flips = np.sum(np.diff(np.sign(exp["u"][after])) != 0)
+    assert flips > 0.9 * len(exp["u"][after])  # explicit: a switch at (almost) every sample
+    assert np.max(np.abs(exp["x_dot"][after])) == pytest.approx(Ts * K, rel=0.5)
+
+
+def test_implicit_laws_keep_the_explicit_accuracy_with_far_less_chattering():
+    """The paper's setpoint experiment (model error-free, rho and the 1000 N pulse): the same IAE within 5 %
+    and a total variation of the control over [5, 10] s at least 1000 times smaller, for every sign law."""
+    import math
+
+    import hosmc
+    from hosmc import metrics as hm
+
+    plant = hosmc.inverted_pendulum()
+    rho = hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, math.pi / 2),))
+    kw = {"x0": (math.pi / 8, 0.0), "T": 10.0, "Ts": 1e-3, "rho": rho, "d_u": hosmc.pulse(1000.0, 2.5)}
+    for name in ("apid_tosmc", "apid_sosmc", "smc"):
+        out = {}
+        for disc in ("explicit", "implicit"):
+            r = hosmc.simulate(plant, hosmc.make_controller(name, discretization=disc), **kw)
+            assert r.ok, r.status_line()
+            out[disc] = (hm.iae(r.t, r["e"]), hm.total_variation(r.t, r["u"], (5.0, 10.0)))
+        print(name, out)
+        assert out["implicit"][0] == pytest.approx(out["explicit"][0], rel=0.05)
+        assert out["implicit"][1] < 1e-3 * out["explicit"][1]

@@ -24,7 +24,8 @@ from typing import ClassVar
 import numpy as np
 
 from .adaptive_pid import ADAPTIVE_OPTIONS, AdaptivePIDParams, adapt_gains, lyapunov, pid_drive
-from .base import SWITCHING, switch_fn
+from .base import DISCRETIZATION, SWITCHING, switch_fn
+from .implicit import implicit_sgn
 
 __all__ = ["APIDSOSMC", "apid_sosmc_step"]
 
@@ -43,7 +44,12 @@ def apid_sosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n,
     s_d = P_hat - p.beta * s
     den = k_d_hat * G_n
     r_eq = (p.beta * s_d - k_d_hat * F_n + k_d_hat * x_d_ddot - k_p_hat * e_d - k_i_hat * e) / den
-    r_s = -(p.k1 * s + p.k2 * switch_fn(s_d, p.switching, p.phi) + s_d * P_hat) / den
+    if p.discretization == 1.0:
+        # implicit: s'_{k+1} = s'_k + dt (-k1 s - s' P_hat - k2 xi) with xi in Sgn(s'_{k+1}) (docs/implicit.md)
+        xi = implicit_sgn(s_d + dt * (-p.k1 * s - s_d * P_hat), dt * p.k2)
+    else:
+        xi = switch_fn(s_d, p.switching, p.phi)
+    r_s = -(p.k1 * s + p.k2 * xi + s_d * P_hat) / den
     u = r_eq + r_s
 
     V_s = 0.5 * s_d * s_d + 0.5 * p.k1 * s * s
@@ -84,6 +90,9 @@ class APIDSOSMC(AdaptivePIDParams):
         Boundary-layer half-width for ``switching="sat"``. GUESS: 0.1.
     switching : {"sign", "sat"}
         Switching function.
+    discretization : {"explicit", "implicit"}
+        Sampling of the sign term ``k2 sgn(s')``: explicit, or the implicit selection of ``docs/implicit.md``
+        (needs ``switching = "sign"``).
     s0 : float
         Initial filter state. GUESS: 0.
     """
@@ -97,7 +106,7 @@ class APIDSOSMC(AdaptivePIDParams):
     INFO_NAMES: ClassVar[tuple[str, ...]] = (
         "s", "s_dot", "P_hat", "r_eq", "r_s", "k_p_hat", "k_i_hat", "k_d_hat", "V", "V_s", "z_I",
     )  # fmt: skip
-    OPTIONS: ClassVar[dict[str, dict]] = {"switching": SWITCHING, **ADAPTIVE_OPTIONS}
+    OPTIONS: ClassVar[dict[str, dict]] = {"switching": SWITCHING, "discretization": DISCRETIZATION, **ADAPTIVE_OPTIONS}
     kernel = staticmethod(apid_sosmc_step)
 
     beta: float = 0.005
@@ -105,6 +114,7 @@ class APIDSOSMC(AdaptivePIDParams):
     k2: float = 50.0
     phi: float = 0.1
     switching: str = "sign"
+    discretization: str = "explicit"
     s0: float = 0.0
 
     def _validate(self) -> None:
@@ -112,6 +122,10 @@ class APIDSOSMC(AdaptivePIDParams):
         for n in ("beta", "k1", "k2"):
             self._require(n, getattr(self, n) >= 0.0, ">= 0")
         self._require("phi", self.phi > 0.0, "> 0")
+        self._require(
+            "discretization", self.discretization == "explicit" or self.switching == "sign",
+            "be 'explicit' with switching = 'sat' (the implicit law discretises the sign)",
+        )  # fmt: skip
 
     def initial_state(self) -> np.ndarray:
         """``[z_I, s, k_p_hat, k_i_hat, k_d_hat]`` at ``t0``."""

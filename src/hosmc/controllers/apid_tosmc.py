@@ -46,7 +46,8 @@ import numpy as np
 
 from .._jit import njit
 from .adaptive_pid import ADAPTIVE_OPTIONS, AdaptivePIDParams, adapt_gains, lyapunov, pid_drive
-from .base import SWITCHING, switch_fn
+from .base import DISCRETIZATION, SWITCHING, switch_fn
+from .implicit import implicit_sgn
 
 __all__ = ["APIDTOSMC", "SINGULAR", "singular_term", "apid_tosmc_step"]
 
@@ -80,7 +81,13 @@ def apid_tosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n,
     den = k_d_hat * G_n
     r_eq = (p.beta1 * s_d + p.beta2 * s_dd - k_d_hat * F_n + k_d_hat * x_d_ddot - k_p_hat * e_d - k_i_hat * e) / den
     R = singular_term(s_dd, p.eps, p.singular)
-    r_s = -(p.k2 * s_d + p.k3 * switch_fn(s_dd, p.switching, p.phi) + s_dd * P_hat + p.k1 * s * s_d * R) / den
+    if p.discretization == 1.0:
+        # implicit: the element of Sgn(s''_{k+1}) consistent with the nominal closed loop's prediction
+        # s''_{k+1} = s''_k + dt (-k2 s' - s'' P_hat - k1 s s' R - k3 xi) (docs/implicit.md)
+        xi = implicit_sgn(s_dd + dt * (-p.k2 * s_d - s_dd * P_hat - p.k1 * s * s_d * R), dt * p.k3)
+    else:
+        xi = switch_fn(s_dd, p.switching, p.phi)
+    r_s = -(p.k2 * s_d + p.k3 * xi + s_dd * P_hat + p.k1 * s * s_d * R) / den
     u = r_eq + r_s
 
     V_s = 0.5 * s_dd * s_dd + 0.5 * p.k2 * s_d * s_d + 0.5 * p.k1 * s * s
@@ -128,6 +135,9 @@ class APIDTOSMC(AdaptivePIDParams):
         Reading of ``1/(s'' - eps)``; ``"smooth"`` is the default (deviation, see module docstring).
     switching : {"sign", "sat"}
         Switching function of Eq. (14); ``"sign"`` is the paper's.
+    discretization : {"explicit", "implicit"}
+        How the sign term ``k3 sgn(s'')`` is sampled: ``"explicit"`` (the paper's ``sgn(s''_k)``) or
+        ``"implicit"`` (the Acary-Brogliato selection, ``docs/implicit.md``; needs ``switching = "sign"``).
     s0, s_dot0 : float
         Initial surface filter state ``s(0), s'(0)``. GUESS: 0, 0.
     """
@@ -138,7 +148,9 @@ class APIDTOSMC(AdaptivePIDParams):
     INFO_NAMES: ClassVar[tuple[str, ...]] = (
         "s", "s_dot", "s_ddot", "P_hat", "r_eq", "r_s", "k_p_hat", "k_i_hat", "k_d_hat", "V", "V_s", "z_I",
     )  # fmt: skip
-    OPTIONS: ClassVar[dict[str, dict]] = {"singular": SINGULAR, "switching": SWITCHING, **ADAPTIVE_OPTIONS}
+    OPTIONS: ClassVar[dict[str, dict]] = {
+        "singular": SINGULAR, "switching": SWITCHING, "discretization": DISCRETIZATION, **ADAPTIVE_OPTIONS,
+    }  # fmt: skip
     kernel = staticmethod(apid_tosmc_step)
 
     beta1: float = 0.008
@@ -150,6 +162,7 @@ class APIDTOSMC(AdaptivePIDParams):
     phi: float = 0.1
     singular: str = "smooth"
     switching: str = "sign"
+    discretization: str = "explicit"
     s0: float = 0.0
     s_dot0: float = 0.0
 
@@ -159,6 +172,10 @@ class APIDTOSMC(AdaptivePIDParams):
             self._require(n, getattr(self, n) >= 0.0, ">= 0")
         self._require("eps", self.eps > 0.0, "> 0")
         self._require("phi", self.phi > 0.0, "> 0")
+        self._require(
+            "discretization", self.discretization == "explicit" or self.switching == "sign",
+            "be 'explicit' with switching = 'sat' (the implicit law discretises the sign)",
+        )  # fmt: skip
 
     def initial_state(self) -> np.ndarray:
         """``[z_I, s, s', k_p_hat, k_i_hat, k_d_hat]`` at ``t0``."""

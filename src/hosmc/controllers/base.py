@@ -44,12 +44,15 @@ from .._jit import njit
 from ..validation import ParameterError, check_number
 
 __all__ = [
-    "ControllerParams", "SWITCHING", "ONOFF", "sgn", "switch_fn", "kernel_of", "njit_step_of", "fields_view",
-    "packed_step",
+    "ControllerParams", "SWITCHING", "DISCRETIZATION", "ONOFF", "sgn", "switch_fn", "kernel_of", "njit_step_of",
+    "fields_view", "packed_step",
 ]  # fmt: skip
 
 #: Switching functions: the paper's signum, or a boundary layer ``sat(s / phi)``.
 SWITCHING = {"sign": 0.0, "sat": 1.0}
+#: Discretisation of a sign law: the paper's explicit ``sgn(sigma_k)`` or the implicit (Acary-Brogliato)
+#: selection of ``Sgn(sigma_{k+1})`` consistent with a one-step prediction (:mod:`hosmc.controllers.implicit`).
+DISCRETIZATION = {"explicit": 0.0, "implicit": 1.0}
 #: Boolean options as kernel numbers.
 ONOFF = {True: 1.0, False: 0.0}
 

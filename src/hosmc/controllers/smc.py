@@ -17,7 +17,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from .base import SWITCHING, ControllerParams, switch_fn
+from .base import DISCRETIZATION, SWITCHING, ControllerParams, switch_fn
+from .implicit import implicit_sgn
 
 __all__ = ["SMC", "smc_step"]
 
@@ -28,7 +29,12 @@ def smc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
     e_d = x_dot - x_d_dot
     s = e_d + p.lam * e
     u_eq = (x_d_ddot - F_n - p.lam * e_d) / G_n
-    u_s = -(p.K * switch_fn(s, p.switching, p.phi) + p.k_s * s) / G_n
+    if p.discretization == 1.0:
+        # implicit: s_{k+1} = s_k - dt (k_s s_k + K xi) with xi in Sgn(s_{k+1}) (docs/implicit.md)
+        xi = implicit_sgn(s - dt * p.k_s * s, dt * p.K)
+    else:
+        xi = switch_fn(s, p.switching, p.phi)
+    u_s = -(p.K * xi + p.k_s * s) / G_n
     info[0] = s
     info[1] = u_eq
     info[2] = u_s
@@ -51,12 +57,15 @@ class SMC(ControllerParams):
         Boundary-layer half-width for ``switching="sat"`` [x-units/s]. Default 0.05.
     switching : {"sign", "sat"}
         Switching function. Default ``"sign"``.
+    discretization : {"explicit", "implicit"}
+        Sampling of the sign law: explicit ``sgn(s_k)`` (default) or the implicit selection of
+        ``Sgn(s_{k+1})`` (``docs/implicit.md``; needs ``switching = "sign"``).
     """
 
     NAME: ClassVar[str] = "smc"
     LABEL: ClassVar[str] = "SMC"
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "u_eq", "u_s")
-    OPTIONS: ClassVar[dict[str, dict]] = {"switching": SWITCHING}
+    OPTIONS: ClassVar[dict[str, dict]] = {"switching": SWITCHING, "discretization": DISCRETIZATION}
     kernel = staticmethod(smc_step)
 
     lam: float = 10.0
@@ -64,11 +73,16 @@ class SMC(ControllerParams):
     k_s: float = 0.0
     phi: float = 0.05
     switching: str = "sign"
+    discretization: str = "explicit"
 
     def _validate(self) -> None:
         for n in ("lam", "K", "k_s"):
             self._require(n, getattr(self, n) >= 0.0, ">= 0")
         self._require("phi", self.phi > 0.0, "> 0")
+        self._require(
+            "discretization", self.discretization == "explicit" or self.switching == "sign",
+            "be 'explicit' with switching = 'sat' (the implicit law discretises the sign)",
+        )  # fmt: skip
 
     def initial_state(self) -> np.ndarray:
         """Classic SMC has no state."""

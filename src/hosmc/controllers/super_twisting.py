@@ -19,7 +19,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from .base import ControllerParams, sgn
+from .base import DISCRETIZATION, ControllerParams, sgn
+from .implicit import implicit_super_twisting
 
 __all__ = ["SuperTwisting", "super_twisting_step"]
 
@@ -31,12 +32,18 @@ def super_twisting_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, 
     e_d = x_dot - x_d_dot
     s = e_d + p.lam * e
     u_eq = (x_d_ddot - F_n - p.lam * e_d) / G_n
-    u_s = (-p.alpha * math.sqrt(abs(s)) * sgn(s) + v) / G_n
+    if p.discretization == 1.0:
+        # implicit (Brogliato-Polyakov-Efimov): command the s' that lands on the predicted s_{k+1}
+        s_next, v_next, xi = implicit_super_twisting(s, v, dt, p.alpha, p.beta)
+        u_s = ((s_next - s) / dt) / G_n
+    else:
+        v_next = v - dt * p.beta * sgn(s)
+        u_s = (-p.alpha * math.sqrt(abs(s)) * sgn(s) + v) / G_n
     info[0] = s
     info[1] = v
     info[2] = u_eq
     info[3] = u_s
-    state[0] = v - dt * p.beta * sgn(s)
+    state[0] = v_next
     return u_eq + u_s
 
 
@@ -54,18 +61,23 @@ class SuperTwisting(ControllerParams):
         Gain of the integral (twisting) term. Default ``1.1 * 5 = 5.5``.
     v0 : float
         Initial integral state. Default 0.
+    discretization : {"explicit", "implicit"}
+        Explicit Euler (default) or the implicit discretisation of Brogliato, Polyakov and Efimov (2020),
+        ``docs/implicit.md``.
     """
 
     NAME: ClassVar[str] = "super_twisting"
     LABEL: ClassVar[str] = "Super-twisting"
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("v",)
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "v", "u_eq", "u_s")
+    OPTIONS: ClassVar[dict[str, dict]] = {"discretization": DISCRETIZATION}
     kernel = staticmethod(super_twisting_step)
 
     lam: float = 10.0
     alpha: float = 1.5 * math.sqrt(5.0)
     beta: float = 5.5
     v0: float = 0.0
+    discretization: str = "explicit"
 
     def _validate(self) -> None:
         for n in ("lam", "alpha", "beta"):
