@@ -9,7 +9,6 @@ import os
 import subprocess
 import sys
 import tracemalloc
-import warnings
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from hosmc import batch, metrics
 from hosmc.batch import run_batch
 from hosmc.metrics import MetricSpec
 from hosmc.simulator import prepare, run_setup
+from hosmc.validation import ParameterError
 
 SPEC = MetricSpec(window=(0.0, 1.0), chattering_window=(0.5, 1.0), event_time=0.5, settle_tol=0.01)
 RHO = hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, math.pi / 2),))
@@ -56,34 +56,24 @@ def varied_setups(name: str = "apid_tosmc", T: float = 1.0, Ts: float = 1e-3):
     return out
 
 
-def safe(fn, *args):
-    try:
-        return float(fn(*args))
-    except ValueError:
-        return math.nan
-
-
 def reference_metrics(r, spec: MetricSpec) -> dict[str, float]:
-    """Each metric by its own function on the recorded samples; NaN where that function raises.
-    For a complete run this is metrics.evaluate (checked too)."""
+    """The single run's metrics (metrics.evaluate), checked against NumPy on the windows the run covers."""
+    out = metrics.evaluate(r, spec)
     t, e, u = r.t, r["e"], r["u"]
-    w, cw, ev, tol = spec.window, spec.chattering_window, spec.event_time, spec.settle_tol
-    out = dict(zip(("IAE", "ITAE", "ISE"), metrics.integral_metrics(t, e, w).values(), strict=True))
-    try:
-        out |= metrics.sum_metrics(t, e, spec.sum_period, w)
-    except ValueError:
-        out |= {"IAE_sum": math.nan, "ITAE_sum": math.nan, "ISE_sum": math.nan}
-    out["effort"] = metrics.control_effort(t, u, cw)
-    out["u_max"] = metrics.max_abs(t, u, cw)
-    out["TV"] = metrics.total_variation(t, u, cw)
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a diverged run's non-finite u
-        out["hf_share"] = safe(metrics.hf_power_share, t, u, spec.hf_cut, cw)
-    out["settling_time"] = metrics.settling_time(t, e, tol, w)
-    out["peak_after_event"] = safe(metrics.peak_after, t, e, ev)
-    out["recovery_time"] = safe(metrics.recovery_time, t, e, ev, tol)
+    w = (t >= spec.window[0] - 1e-9) & (t <= spec.window[1] + 1e-9)
+    cw = (t >= spec.chattering_window[0] - 1e-9) & (t <= spec.chattering_window[1] + 1e-9)
+    if t[-1] >= spec.window[1] - 1e-9:
+        assert out["IAE"] == pytest.approx(np.trapezoid(np.abs(e[w]), t[w]), rel=1e-12)
+    else:
+        assert math.isnan(out["IAE"])
+    if t[-1] >= spec.chattering_window[1] - 1e-9:
+        assert out["TV"] == pytest.approx(np.abs(np.diff(u[cw])).sum(), rel=1e-12, nan_ok=True)
+    else:
+        assert math.isnan(out["TV"]) and math.isnan(out["effort"]) and math.isnan(out["hf_share"])
     if r.ok:
-        assert out == pytest.approx(metrics.evaluate(t, e, u, spec), nan_ok=True, rel=0, abs=0)
+        assert out["u_max"] == np.max(np.abs(u))
+    else:
+        assert math.isnan(out["u_max"]) and math.isnan(out["peak_after_event"])
     return out
 
 
@@ -157,17 +147,6 @@ def test_mixed_groups_keep_input_order():
             assert np.array_equal(one.metrics[k][0], res.metrics[k][i], equal_nan=True), (i, k)
 
 
-def test_blocks_do_not_change_results(monkeypatch):
-    """The chattering-window buffer is bounded by blocking the runs; tiny blocks give the same bits."""
-    setups = varied_setups("atosmc") * 3
-    whole = run_batch(setups, metrics=SPEC, specialize=False)
-    monkeypatch.setattr(batch, "_HF_BLOCK_BYTES", 8 * 501 * 2)  # two runs per block
-    blocked = run_batch(setups, metrics=SPEC, specialize=False)
-    for k in MetricSpec.NAMES:
-        assert np.array_equal(whole.metrics[k], blocked.metrics[k], equal_nan=True), k
-    assert np.array_equal(whole.status, blocked.status)
-
-
 def test_memory_does_not_grow_with_runs_times_steps():
     """Peak traced memory of 300 runs stays near that of 30: per-thread trace buffers, no per-run traces."""
     s = varied_setups("smc", T=2.0)[0]
@@ -186,7 +165,7 @@ def test_memory_does_not_grow_with_runs_times_steps():
     assert per_run < 4000  # packed parameters and their Python objects: a few kB per run
     assert per_run < one_trace / 50  # traces (368 kB a run here) are not kept
     assert p300 < 10 * one_trace
-    with_hf = run_batch([s] * 300, workers=1, specialize=False)  # its block buffer is capped, not per run
+    with_hf = run_batch([s] * 300, workers=1, specialize=False)  # its scratch is per thread, not per run
     assert np.isfinite(with_hf.metrics["hf_share"]).all()
 
 
@@ -211,7 +190,7 @@ def test_bad_arguments_name_the_parameter():
         run_batch(s, metrics=[SPEC])
     with pytest.raises(TypeError, match=r"setups\[1\] must be a LoopSetup"):
         run_batch([s[0], "run"])
-    with pytest.raises(ValueError, match="'period' = 0.0015 s is not a whole multiple"):
+    with pytest.raises(ParameterError, match="'sum_period' must be a whole multiple of Ts = 0.001 s, got 0.0015"):
         run_batch(s, metrics=MetricSpec(sum_period=0.0015))
     assert len(run_batch([])) == 0
 
@@ -234,12 +213,18 @@ print(repr({k: [float(x).hex() for x in v] for k, v in res.metrics.items()} | {"
 
 
 def test_plain_python_batch_equals_compiled(tmp_path):
-    """HOSMC_DISABLE_JIT=1 runs the very same batch body as Python: the same bits."""
+    """HOSMC_DISABLE_JIT=1 runs the very same batch body as Python: the same bits, except the high-frequency
+    share, whose FFT is then NumPy's instead of the compiled one (they agree to rounding)."""
     script = tmp_path / "sub.py"
     script.write_text(SUB)
     env = dict(os.environ, HOSMC_DISABLE_JIT="1")
     out = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     ns: dict = {}
-    exec(SUB.replace("assert not hosmc._jit.JIT_ENABLED", "").replace("print(", "RESULT = ("), ns)  # noqa: S102
-    assert ns["RESULT"] == out.stdout.strip()  # every metric's bits, as hex floats
+    exec(SUB.replace("assert not hosmc._jit.JIT_ENABLED", "").replace("print(repr(", "RESULT = (("), ns)  # noqa: S102
+    compiled = ns["RESULT"]
+    plain = eval(out.stdout.strip())  # noqa: S307 - the repr of a dict of str lists, written by SUB
+    hf_c, hf_p = ([float.fromhex(x) for x in d.pop("hf_share")] for d in (compiled, plain))
+    assert compiled == plain  # every other metric's bits, as hex floats
+    assert np.isfinite(hf_c).sum() == 2  # two complete runs, one that fell
+    np.testing.assert_allclose(hf_c, hf_p, rtol=1e-12, atol=1e-14)

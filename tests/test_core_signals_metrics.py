@@ -10,6 +10,7 @@ import pytest
 import hosmc
 from hosmc import metrics
 from hosmc.signals import reference_eval, signal_point
+from hosmc.validation import ParameterError
 
 # --- pulses -------------------------------------------------------------------------------------------------------
 
@@ -108,7 +109,7 @@ def test_sum_metrics_by_hand():
 @pytest.mark.parametrize("period", [0.15, 0.05, 0.0, -0.2])
 def test_sum_metrics_bad_period(period):
     t = np.arange(11) * 0.1
-    with pytest.raises(ValueError, match=r"'period'.*not a whole multiple"):
+    with pytest.raises(ParameterError, match=r"'sum_period' must be (a whole multiple|> 0)"):
         metrics.sum_metrics(t, np.ones(11), period)
 
 
@@ -161,8 +162,9 @@ def test_settling_time_of_exponential():
 
 
 def test_settling_and_recovery_after_an_event():
-    """A bump leaves the band on [2.0, 2.5) and a smaller one on [3.0, 3.2): the settling is at 3.2 (for good),
-    recovery after the event at 2.0 takes 1.2 s; with a wider band only the first bump counts."""
+    """A bump of 1 on [2.0, 2.5) and one of -0.3 on [3.0, 3.2): the settling into |e| <= 0.2 is at 3.2 (for good).
+    Recovery from the event at 2.0 into 20 % of the peak |e| (1.0) takes 1.2 s, into 50 % only the first bump
+    counts (0.5 s); an offset of 1 that never decays is never recovered from."""
     t = np.arange(0, 5001) * 1e-3
     e = np.where((t >= 2.0) & (t < 2.5 - 1e-9), 1.0, 0.0) + np.where((t >= 3.0) & (t < 3.2 - 1e-9), -0.3, 0.0)
     assert metrics.settling_time(t, e, 0.2) == pytest.approx(3.2, abs=1e-12)
@@ -173,5 +175,9 @@ def test_settling_and_recovery_after_an_event():
     assert metrics.settling_time(t, e, 0.2, (0.0, 1.5)) == 0.0  # in the band on the whole window
     assert math.isnan(metrics.settling_time(t, e, 0.2, (0.0, 2.2)))  # still outside at the window's end
     assert math.isnan(metrics.recovery_time(t, 1.0 + e, 2.0, 0.2))
-    with pytest.raises(ValueError, match=r"'tol'"):
+    assert metrics.recovery_time(t, np.zeros_like(t), 2.0) == 0.0  # nothing to recover from
+    assert math.isnan(metrics.recovery_time(t, np.where(t >= 2.0, 1.0, 0.0), 2.0))  # a step: never back
+    with pytest.raises(ParameterError, match=r"'settle_tol' must be > 0"):
         metrics.settling_time(t, e, 0.0)
+    with pytest.raises(ParameterError, match=r"'recovery_fraction' must be < 1"):
+        metrics.recovery_time(t, e, 2.0, 1.0)

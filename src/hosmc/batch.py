@@ -7,21 +7,15 @@ state. Runs that share the plant model, the controller type, ``Ts``, the horizon
 group; each group is packed into 2-D arrays (one row per run, padded) and simulated by a numba ``prange``
 over runs, every thread calling the very same ``_closed_loop`` body as :func:`hosmc.simulator.run_setup`.
 
-Memory does not grow with runs x steps: each thread owns one set of trace buffers, reused run after run,
-so the working set is ``threads x steps`` (plus, for the high-frequency share, the control inside the
-chattering window of one block of runs). Full traces are kept only with ``keep_traces=True``.
+Memory does not grow with runs x steps: each thread owns one set of trace and work buffers, reused run
+after run, so the working set is ``threads x steps``. Full traces are kept only with ``keep_traces=True``.
 
-Metrics are those of :func:`hosmc.metrics.evaluate`, computed in the same compiled call from the
-thread's buffers with the same kernels (``_integrals``, ``_sums``, ``trapezoid``, ``_tv``) and the same
-window indices (:func:`hosmc.metrics.window_slice`), so a run alone and the same run inside a batch give
-bit-identical metrics. The FFT-based ``hf_share`` cannot run inside numba; it is computed afterwards by
-:func:`hosmc.metrics.hf_power_share` itself from the control in the chattering window, which the kernel
-copies out per run, in blocks of runs (``hf_share=False`` skips it and reports NaN).
-
-Runs that stopped early (``diverged``, ``left_valid_region``) get each metric of their recorded samples,
-computed exactly as the metric's own function in :mod:`hosmc.metrics` would; where that function would
-raise (fewer samples than it needs, or the run ended before ``event_time``) the value is NaN.
-:func:`~hosmc.metrics.evaluate` itself raises for such runs, because it computes all metrics at once.
+Metrics are those of :func:`hosmc.metrics.evaluate`: each thread calls the very same compiled
+:func:`hosmc.metrics.metrics_row` on its buffers, with the window indices of
+:func:`hosmc.metrics.metric_params`, inside the parallel loop, the FFT of the high-frequency share
+included (``hf_share=False`` skips it and reports NaN). A run alone and the same run inside a batch give
+bit-identical metrics, and runs that stopped early follow the one rule of :mod:`hosmc.metrics`: a metric
+whose window the run did not record is NaN.
 """
 
 from __future__ import annotations
@@ -42,24 +36,19 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from . import _jit, rng
 from ._jit import njit
-from .metrics import MetricSpec, _integrals, _sums, _tv, hf_power_share, trapezoid, window_slice
+from .metrics import MetricSpec, metric_params, metrics_row
 from .results import STATUS_NAMES, SimResult
 from .simulator import LoopSetup, closed_loop, closed_loop_specialized, loop_functions
 
 __all__ = ["BatchResult", "run_batch", "KERNEL_METRICS", "max_workers"]
 
-#: Metrics computed inside the compiled call, in the order of the kernel's output columns.
-KERNEL_METRICS: tuple[str, ...] = tuple(n for n in MetricSpec.NAMES if n != "hf_share")
+#: Metrics computed inside the compiled call, in the order of the kernel's output columns: all of them.
+KERNEL_METRICS: tuple[str, ...] = MetricSpec.NAMES
 
-# window-slice style index parameters per run: window [i0, i1), sum stride, chattering window [c0, c1)
-_I0, _I1, _STRIDE, _C0, _C1 = range(5)
-# float parameters per run: t0, blowup, settle tolerance, event time (NaN = none)
-_T0, _BLOWUP, _TOL, _EVENT = range(4)
+# float parameters of the loop per run: t0, blowup
+_T0, _BLOWUP = range(2)
 # the kernel's per-run float outputs besides the metrics
 _TFAIL, _XEND, _XDEND = range(3)
-
-#: Upper bound [bytes] of the per-block buffer that carries the chattering-window control to the FFT.
-_HF_BLOCK_BYTES = 32 * 2**20
 
 
 def max_workers() -> int:
@@ -70,92 +59,17 @@ def max_workers() -> int:
 # -- the compiled kernels ------------------------------------------------------------------------
 
 
-@njit
-def _max_abs(y: np.ndarray) -> float:
-    """``np.max(np.abs(y))`` for a non-empty ``y``, NaN-propagating like NumPy (``max`` is exact)."""
-    acc = abs(y[0])
-    if acc != acc:
-        return math.nan
-    for k in range(1, len(y)):
-        v = abs(y[k])
-        if v != v:
-            return math.nan
-        if v > acc:
-            acc = v
-    return acc
-
-
-@njit
-def _settling(t: np.ndarray, e: np.ndarray, tol: float, i0: int, i1: int) -> float:
-    """:func:`hosmc.metrics.settling_time` on the samples ``[i0, i1)``."""
-    if i1 <= i0 or abs(e[i1 - 1]) > tol:
-        return math.nan
-    last = -1
-    for k in range(i1 - 1, i0 - 1, -1):
-        if abs(e[k]) > tol:
-            last = k
-            break
-    return t[i0] if last < 0 else t[last + 1]
-
-
-@njit
-def _metrics_of(t, e, u, uu, m, ip, fp, out):
-    """The kernel metrics (:data:`KERNEL_METRICS` order) of the first ``m`` samples, into ``out``.
-
-    Mirrors :func:`hosmc.metrics.evaluate` on ``t[:m], e[:m], u[:m]``: the window indices ``ip`` were found
-    by :func:`~hosmc.metrics.window_slice` on the full time grid, and a slice of a sorted prefix is the full
-    slice clipped to ``m``.
-    """
-    i0 = min(ip[_I0], m)
-    i1 = min(ip[_I1], m)
-    c0 = min(ip[_C0], m)
-    c1 = min(ip[_C1], m)
-    a, b, c = _integrals(t[i0:i1], e[i0:i1])
-    out[0] = a
-    out[1] = b
-    out[2] = c
-    if m >= 2:  # sum_metrics needs two samples to know Ts
-        a, b, c = _sums(t[i0:i1], e[i0:i1], ip[_STRIDE])
-        out[3] = a
-        out[4] = b
-        out[5] = c
-    else:
-        out[3] = math.nan
-        out[4] = math.nan
-        out[5] = math.nan
-    for k in range(c0, c1):
-        uu[k] = u[k] * u[k]
-    out[6] = trapezoid(t[c0:c1], uu[c0:c1])
-    out[7] = _max_abs(u[c0:c1]) if c1 > c0 else math.nan
-    out[8] = _tv(u[c0:c1])
-    tol = fp[_TOL]
-    out[9] = _settling(t, e, tol, i0, i1)
-    t_event = fp[_EVENT]
-    t_end = t[m - 1]
-    if math.isnan(t_event) or t_end < t_event:  # no event, or the run ended before it (window_slice raises)
-        out[10] = math.nan
-        out[11] = math.nan
-    else:
-        # window_slice(t, (t_event, t_end)) with its rounding tolerance
-        wtol = 1e-9 * max(1.0, abs(t_end))
-        j0 = np.searchsorted(t[:m], t_event - wtol, side="left")
-        j1 = np.searchsorted(t[:m], t_end + wtol, side="right")
-        out[10] = _max_abs(e[j0:j1]) if j1 > j0 else math.nan
-        ts = _settling(t, e, tol, j0, j1)
-        out[11] = ts - t_event if math.isfinite(ts) else math.nan
-
-
 def _batch_body(
     F, G, valid, ctrl,
-    PT, PN, CP, CS, X0, FP, IP, Ts, n_steps, n_sub, REF, RHO, DU, ACT, SENS, RNG,
-    keep, TR, TREF, TINFO, WT, WE, WUU, UW,
+    PT, PN, CP, CS, X0, FP, Ts, n_steps, n_sub, REF, RHO, DU, ACT, SENS, RNG,
+    keep, TR, TREF, TINFO, WT, WE, WORK, MIP, MFP,
     out_status, out_nrec, out_f, out_m,
 ):  # fmt: skip
     """Simulate runs ``0 .. len(PT)-1`` in parallel and write one row of outputs per run.
 
     ``TR`` (slots x 8 x n), ``TREF`` (slots x n x 3) and ``TINFO`` (slots x n x n_info) are the traces: one
-    slot per thread (``keep`` False) or per run (``keep`` True). ``WT, WE, WUU`` (threads x n) are the
-    time, error and ``u^2`` work rows; ``UW`` (runs x L) receives the control in the chattering window.
+    slot per thread (``keep`` False) or per run (``keep`` True). ``WT, WE`` (threads x n) are the time and
+    error rows, ``WORK`` (threads x L) the metrics' scratch; ``MIP, MFP`` the runs' metric parameters.
     """
     N = PT.shape[0]
     for i in prange(N):
@@ -181,13 +95,7 @@ def _batch_body(
         for k in range(m):
             t[k] = t0 + k * Ts  # the time grid of run_setup: t0 + arange(m) * Ts
             e[k] = x[k] - ref[k, 0]
-        _metrics_of(t, e, tr[4], WUU[tid], m, IP[i], FP[i], out_m[i])
-        if UW.shape[1] > 0:
-            c0 = min(IP[i, _C0], m)
-            c1 = min(IP[i, _C1], m)
-            u = tr[4]
-            for k in range(c0, c1):
-                UW[i, k - c0] = u[k]
+        metrics_row(t, e, tr[4], tr[5], m, MIP[i], MFP[i], WORK[tid], out_m[i])
 
 
 # Builds of one body. The parallel ones use several threads; the serial ones serve workers=1, so that a
@@ -312,27 +220,15 @@ def _pad_rows(rows: list[np.ndarray], dtype: Any = np.float64, *, written: bool 
     return out
 
 
-def _metric_params(setup: LoopSetup, spec: MetricSpec, cache: dict[Any, Any]) -> tuple[list[int], list[float]]:
-    """Window indices, sum stride and scalars of one run, found with the functions of :mod:`metrics`."""
-    key = (setup.t0, setup.Ts, setup.n_steps, spec.window, spec.chattering_window, spec.sum_period)
+def _metric_params(
+    setup: LoopSetup, spec: MetricSpec, hf: bool, cache: dict[Any, Any]
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`hosmc.metrics.metric_params` of one run, once per distinct grid and spec."""
+    key = (setup.t0, setup.Ts, setup.n_steps, spec, hf)
     hit = cache.get(key)
     if hit is None:
-        t = setup.t0 + np.arange(setup.n_steps + 1) * setup.Ts  # the grid run_setup reports
-        w = window_slice(t, spec.window)
-        cw = window_slice(t, spec.chattering_window)
-        Ts_ = float(t[1] - t[0])  # as sum_metrics derives it
-        period = spec.sum_period
-        stride = round(period / Ts_) if period > 0 else 0
-        if stride < 1 or abs(stride * Ts_ - period) > 1e-6 * period:
-            raise ValueError(f"metric parameter 'period' = {period!r} s is not a whole multiple of Ts = {Ts_!r} s")
-        if not spec.settle_tol > 0.0:
-            raise ValueError(f"metric parameter 'tol' must be > 0, got {spec.settle_tol!r}")
-        if not spec.hf_cut > 0.0:
-            raise ValueError(f"metric parameter 'f_cut' must be > 0 Hz, got {spec.hf_cut!r}")
-        hit = ([w.start, w.stop, stride, cw.start, cw.stop], t)
-        cache[key] = hit
-    ev = math.nan if spec.event_time is None else float(spec.event_time)
-    return hit[0], [setup.t0, setup.blowup, float(spec.settle_tol), ev]
+        hit = cache[key] = metric_params(spec, setup.t0, setup.Ts, setup.n_steps, hf_share=hf)
+    return hit
 
 
 def _arrays(s: LoopSetup, memo: dict[int, Any]) -> dict[str, np.ndarray]:
@@ -476,7 +372,7 @@ def _run_group(
     status: np.ndarray, nrec: np.ndarray, fout: np.ndarray, mout: dict[str, np.ndarray],
     traces: list[SimResult | None] | None,
 ) -> None:  # fmt: skip
-    """Pack one group (same plant model, controller type, Ts, horizon, n_sub) and simulate it in blocks."""
+    """Pack one group (same plant model, controller type, Ts, horizon, n_sub) and simulate it."""
     first = setups[idx[0]]
     _, F, G, valid, ctrl = loop_functions(first, specialize)
     n = first.n_steps + 1
@@ -484,32 +380,28 @@ def _run_group(
     cache: dict[Any, Any] = {}
     memo: dict[int, Any] = {}
     arrays = [_arrays(setups[i], memo) for i in idx]
-    params = [_metric_params(setups[i], specs[i], cache) for i in idx]
-    IP = np.array([p[0] for p in params], dtype=np.int64).reshape(len(idx), 5)
-    FP = np.array([p[1] for p in params], dtype=np.float64).reshape(len(idx), 4)
+    params = [_metric_params(setups[i], specs[i], hf, cache) for i in idx]
+    MIP = np.array([p.ip for p in params], dtype=np.int64)
+    MFP = np.array([p.fp for p in params], dtype=np.float64)
+    FP = np.array([(setups[i].t0, setups[i].blowup) for i in idx], dtype=np.float64).reshape(len(idx), 2)
     PT, PN, CP, REF, RHO, DU, ACT, SENS = (
         _pad_rows([a[k] for a in arrays]) for k in ("p_true", "p_nom", "cp", "ref", "rho", "du", "act", "sens")
     )
     CS = _pad_rows([setups[i].controller.initial_state().astype(np.float64) for i in idx], written=True)
     RNG = _pad_rows([rng.seed_state(setups[i].seed) for i in idx], np.int64, written=True)
     X0 = np.array([setups[i].x0 for i in idx], dtype=np.float64).reshape(len(idx), 2)
-    lw = int((IP[:, _C1] - IP[:, _C0]).max()) if hf and not keep else 0
     if specialize:
         kern = _batch_parallel if nw > 1 else _batch_serial
     else:
         kern = _batch_parallel_fc if nw > 1 else _batch_serial_fc
     n_runs = len(idx)
-    if keep:
-        block = n_runs  # every trace is kept anyway; one call
-    elif lw > 0:
-        block = max(4 * nw, min(n_runs, _HF_BLOCK_BYTES // (8 * lw)))  # bounds the buffer of the FFTs
-    else:
-        block = n_runs
+    block = n_runs  # one compiled call: per-thread buffers bound the memory, whatever the number of runs
     if not keep:
         TR = np.empty((nw, 8, n))
         TREF = np.empty((nw, n, 3))
         TINFO = np.empty((nw, n, n_info))
-    WT, WE, WUU = (np.empty((nw, n)) for _ in range(3))
+    WT, WE = (np.empty((nw, n)) for _ in range(2))
+    WORK = np.empty((nw, max(p.n_work for p in params)))  # the metrics' scratch (the FFT's input)
     for b0 in range(0, n_runs, block):
         b1 = min(n_runs, b0 + block)
         nb = b1 - b0
@@ -517,7 +409,6 @@ def _run_group(
             TR = np.full((nb, 8, n), np.nan)
             TREF = np.full((nb, n, 3), np.nan)
             TINFO = np.full((nb, n, n_info), np.nan)
-        UW = np.empty((nb, lw))
         st = np.empty(nb, dtype=np.int64)
         nr = np.empty(nb, dtype=np.int64)
         fo = np.empty((nb, 3))
@@ -532,9 +423,9 @@ def _run_group(
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
             kern(
                 F, G, valid, ctrl,
-                PT[sl], PN[sl], CP[sl], CSb, X0[sl], FP[sl], IP[sl], first.Ts, first.n_steps, first.n_sub,
+                PT[sl], PN[sl], CP[sl], CSb, X0[sl], FP[sl], first.Ts, first.n_steps, first.n_sub,
                 REF[sl], RHO[sl], DU[sl], ACT[sl], SENS[sl], RNGb,
-                keep, TR, TREF, TINFO, WT, WE, WUU, UW, st, nr, fo, mo,
+                keep, TR, TREF, TINFO, WT, WE, WORK, MIP[sl], MFP[sl], st, nr, fo, mo,
             )  # fmt: skip
         rows = idx[b0:b1]
         status[rows] = st
@@ -545,36 +436,6 @@ def _run_group(
         if keep:
             for j, i in enumerate(rows):
                 traces[i] = _sim_result(setups[i], TR[j], TREF[j], TINFO[j], CSb[j], int(nr[j]), int(st[j]), fo[j])  # type: ignore[index]
-        if hf:
-            if keep:
-                jobs = [(specs[i], traces[i].t, traces[i]["u"]) for i in rows]  # type: ignore[index,union-attr]
-            else:
-                jobs = []
-                for j, i in enumerate(rows):
-                    t_full = cache[(setups[i].t0, setups[i].Ts, setups[i].n_steps, specs[i].window,
-                                    specs[i].chattering_window, specs[i].sum_period)][1]  # fmt: skip
-                    jobs.append((specs[i], t_full, (UW[j], int(nr[j]), int(IP[b0 + j, _C0]), int(IP[b0 + j, _C1]))))
-            # In this thread, after the compiled call: on this 2-core machine, the same FFTs on a 2-thread pool
-            # (beside the kernel or after it) cost 1.2-2.3x the CPU time and were not reliably faster.
-            mout["hf_share"][rows] = [_hf_job(jb) for jb in jobs]
-
-
-def _hf_job(job: tuple[MetricSpec, np.ndarray, Any]) -> float:
-    """``hf_share`` of one run by :func:`hosmc.metrics.hf_power_share` itself; NaN where it would raise."""
-    spec, t, u = job
-    if isinstance(u, tuple):
-        # rebuild u[:m] around the chattering window (the only part hf_power_share reads)
-        uw, m, c0, c1 = u
-        c0, c1 = min(c0, m), min(c1, m)
-        full = np.zeros(m)
-        full[c0:c1] = uw[: c1 - c0]
-        t, u = t[:m], full
-    try:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore", RuntimeWarning)  # a diverged run's NaN control
-            return hf_power_share(t, u, spec.hf_cut, spec.chattering_window)
-    except ValueError:
-        return math.nan
 
 
 def _sim_result(

@@ -1,49 +1,117 @@
-"""Performance metrics of a run. Every metric takes the signal and the window explicitly; none guesses.
+"""Performance metrics of a run: one compiled kernel for single runs, batches, sweeps and the report.
 
-Integral metrics (SPEC 4.1), by the trapezoid rule on the sample grid, over ``window = (t_start, t_end)``
-(inclusive; ``None`` = the whole run):
+:func:`evaluate` gives the standard metric set of one :class:`~hosmc.results.SimResult`;
+:func:`hosmc.batch.run_batch` calls the very same compiled :func:`metrics_row` inside its parallel loop,
+so a run alone and the same run in a batch or a sweep give bit-identical metrics (the high-frequency share
+included: its FFT runs inside numba, see below). :func:`metric_params` validates a :class:`MetricSpec`
+against a run's time grid and finds every window's sample indices once.
 
-* ``IAE = int |e| dt`` [x-units s], ``ITAE = int t |e| dt`` (absolute time ``t``) [x-units s^2],
-  ``ISE = int e^2 dt`` [x-units^2 s].
+Metrics (:attr:`MetricSpec.NAMES`; label, unit, signal and window of each in :data:`METRIC_INFO`)
+-------------------------------------------------------------------------------------------------
+Over the **metric window** (``MetricSpec.window``), on the error ``e = x - x_d``
+(see docs/reconstruction.md §4.1):
 
-The paper's apparent convention (SPEC 4.3) is a plain sum of samples taken every ``period`` seconds, with
-no ``dt`` factor: ``IAE_sum = sum |e_k|``, ``ITAE_sum = sum t_k |e_k|``, ``ISE_sum = sum e_k^2``.
+* ``IAE = int |e| dt`` [x·s], ``ITAE = int t |e| dt`` (absolute time ``t``) [x·s²], ``ISE = int e² dt``
+  [x²·s], by the trapezoid rule on the sample grid;
+* ``IAE_sum = sum |e_k|``, ``ITAE_sum = sum t_k |e_k|``, ``ISE_sum = sum e_k²``: the paper's apparent
+  convention (reconstruction §4.3), plain sums of the samples taken every ``sum_period`` seconds, no
+  ``dt`` factor;
+* ``settling_time``: the first time after which ``|e| <= settle_tol`` until the window's end [s].
 
-Control: ``effort = int u^2 dt``, ``max |u|``; chattering as the total variation ``sum |u_{k+1} - u_k|``
-and as the share of the (mean-removed) control's power above a cut-off frequency. Transients: settling
-time into an absolute band, and peak error and recovery time after an event (a disturbance pulse).
+Over the **chattering window** (``MetricSpec.chattering_window``): ``effort = int u² dt`` [u²·s],
+``TV = sum |u_{k+1} - u_k|`` [u] and ``hf_share`` (share of the power of the mean-removed ``u`` above
+``hf_cut``, 0..1) of the *commanded* control ``u``; ``TV_applied``, the total variation of the *applied*
+control ``u_applied`` (what the actuator delivered after saturation, rate limit and faults).
 
-The kernels are compiled; a single run and a batch compute metrics with the very same functions.
+Over the **whole run** (the horizon ``[t0, t0 + T]``): ``u_max = max |u|`` (commanded) and
+``u_applied_max = max |u_applied|`` [u]; ``saturated_share``, the share of samples at which the applied
+control differs from the commanded one (saturation, rate limit or a fault acted), 0..1.
+
+**After the event** (``[event_time, t0 + T]``): ``peak_after_event = max |e|`` [x] and
+``recovery_time`` [s], the time from the event until ``|e|`` returns *for good* into
+``recovery_fraction`` times that peak (default 0.1: back to 10 % of the worst error after the event). The
+band is relative to the peak, so the time measures the recovery whatever the size of the disturbance: an
+absolute band (``settle_tol``) wider than the peak would give 0 (the paper's setpoint kick at 2.5 s never
+leaves 0.01 rad), and the peak sample itself is always outside its band, so the time is never 0 unless
+``e`` is 0 throughout. An error still outside the band at the end (a disturbance whose effect does not
+decay below chattering or an offset) gives NaN. Whatever else drives ``e`` after the event (a transient
+still decaying, a persistent disturbance) counts too: isolating the event's own effect needs a twin run
+without it, which a single run does not have.
+
+A window ``(t_start, t_end)`` is in absolute time and includes its ends (tolerant to the rounding of the
+grid ``t_k = t0 + k Ts``); ``None`` is the whole run.
+
+Runs that stopped early
+-----------------------
+**Rule: a metric is a number only if the run recorded every sample of its window; otherwise it is NaN,
+never a partial value and never 0. The run's status and failure time say why.** A window is covered when
+the last recorded sample is at or after the window's end, so a run that fell at ``t_fail`` keeps every
+metric whose window ends before ``t_fail`` (an IAE over [0, 2] s of a run that fell at 7 s), and has NaN
+for every metric of a window it did not reach: TV, effort and HF share of a pendulum that fell before the
+chattering window are NaN, not 0, and the whole-run and after-the-event metrics of any failed run are NaN.
+The same rule, in the same compiled function, serves :func:`evaluate`, batches and ``runs.parquet``.
+
+A spec that cannot fit the run's grid (a window past the horizon or holding no sample, a chattering window
+of fewer than four samples, a ``sum_period`` that is not a whole multiple of ``Ts``, an event after the
+horizon) is an error (:class:`hosmc.validation.ParameterError`) for every run, not a NaN.
+
+High-frequency share
+--------------------
+``P_k = |rfft(u - mean u)|²`` on the window's samples; each one-sided bin stands for two two-sided bins
+except the Nyquist bin (even length), which stands for one and is halved: sign switching at every sample is
+exactly that bin, and counting it twice would inflate chattering. ``hf_share = sum_{f_k > hf_cut} P_k /
+sum_{k >= 1} P_k`` (0 for a constant control, NaN for a non-finite one). The FFT is numpy.fft's ``rfft``
+compiled by numba through the ``rocket-fft`` package (DUCC0, the library behind ``scipy.fft``): it runs in
+every batch thread, deterministic for a given length, so single runs and batches agree bit for bit. Under
+``HOSMC_DISABLE_JIT=1`` NumPy's own FFT runs instead; the two agree to rounding (about 1e-15).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
 from ._jit import njit
+from .validation import SUM_PERIOD_RTOL, InputError, ParameterError, check_number
 
 __all__ = [
     "window_slice", "iae", "itae", "ise", "sum_metrics", "control_effort", "max_abs", "total_variation",
-    "hf_power_share", "settling_time", "peak_after", "recovery_time", "trapezoid", "MetricSpec", "evaluate",
-    "integral_metrics",
+    "hf_power_share", "settling_time", "peak_after", "recovery_time", "saturated_share", "trapezoid",
+    "integral_metrics", "MetricSpec", "MetricInfo", "METRIC_INFO", "metric_unit", "MetricParams",
+    "metric_params", "metrics_row", "evaluate",
 ]  # fmt: skip
+
+#: Relative rounding tolerance of a window's ends against the sample grid (scaled by max(1, |t|)).
+WINDOW_TOL = 1e-9
 
 
 def window_slice(t: np.ndarray, window: tuple[float, float] | None) -> slice:
     """Indices of the samples with ``t_start <= t_k <= t_end`` (tolerant to rounding of ``t_k``)."""
     if window is None:
         return slice(0, len(t))
-    t_start, t_end = (float(w) for w in window)
-    if not (math.isfinite(t_start) and math.isfinite(t_end)) or t_end < t_start:
-        raise ValueError(f"metric window must be (t_start, t_end) with t_start <= t_end, got {window!r}")
-    tol = 1e-9 * max(1.0, abs(t_end))
+    t_start, t_end = _window("metrics", "window", window)
+    tol = WINDOW_TOL * max(1.0, abs(t_end))
     i0 = int(np.searchsorted(t, t_start - tol, side="left"))
     i1 = int(np.searchsorted(t, t_end + tol, side="right"))
     return slice(i0, i1)
+
+
+def _window(owner: str, name: str, window: Any) -> tuple[float, float]:
+    try:
+        a, b = window
+    except (TypeError, ValueError):
+        raise ParameterError(owner, name, "be (t_start, t_end) in seconds", window) from None
+    a = check_number(owner, name, a)
+    b = check_number(owner, name, b)
+    if b < a:
+        raise ParameterError(owner, name, "satisfy t_start <= t_end", window)
+    return a, b
+
+
+# -- the compiled kernels: each metric once ------------------------------------------------------------
 
 
 @njit
@@ -56,11 +124,12 @@ def trapezoid(t: np.ndarray, y: np.ndarray) -> float:
 
 
 @njit
-def _integrals(t: np.ndarray, e: np.ndarray) -> tuple[float, float, float]:
+def _integrals(t: np.ndarray, e: np.ndarray, i0: int, i1: int) -> tuple[float, float, float]:
+    """IAE, ITAE, ISE by the trapezoid rule on the samples ``[i0, i1)``."""
     iae_ = 0.0
     itae_ = 0.0
     ise_ = 0.0
-    for k in range(len(t) - 1):
+    for k in range(i0, i1 - 1):
         dt = t[k + 1] - t[k]
         a0 = abs(e[k])
         a1 = abs(e[k + 1])
@@ -70,19 +139,432 @@ def _integrals(t: np.ndarray, e: np.ndarray) -> tuple[float, float, float]:
     return iae_, itae_, ise_
 
 
+@njit
+def _sums(t: np.ndarray, e: np.ndarray, i0: int, i1: int, stride: int) -> tuple[float, float, float]:
+    """The paper's plain sums of every ``stride``-th sample of ``[i0, i1)``, starting at ``i0``."""
+    a = 0.0
+    b = 0.0
+    c = 0.0
+    for k in range(i0, i1, stride):
+        v = abs(e[k])
+        a += v
+        b += t[k] * v
+        c += e[k] * e[k]
+    return a, b, c
+
+
+@njit
+def _effort(t: np.ndarray, u: np.ndarray, i0: int, i1: int) -> float:
+    """``int u² dt`` on ``[i0, i1)``: :func:`trapezoid` of ``u²``, the same operations."""
+    acc = 0.0
+    for k in range(i0, i1 - 1):
+        acc += 0.5 * (t[k + 1] - t[k]) * (u[k] * u[k] + u[k + 1] * u[k + 1])
+    return acc
+
+
+@njit
+def _tv(u: np.ndarray, i0: int, i1: int) -> float:
+    """``sum |u_{k+1} - u_k|`` on ``[i0, i1)``."""
+    acc = 0.0
+    for k in range(i0, i1 - 1):
+        acc += abs(u[k + 1] - u[k])
+    return acc
+
+
+@njit
+def _max_abs(y: np.ndarray, i0: int, i1: int) -> float:
+    """``max |y|`` on the non-empty ``[i0, i1)``; NaN if any sample is NaN (``max`` is exact)."""
+    acc = abs(y[i0])
+    if acc != acc:
+        return math.nan
+    for k in range(i0 + 1, i1):
+        v = abs(y[k])
+        if v != v:
+            return math.nan
+        if v > acc:
+            acc = v
+    return acc
+
+
+@njit
+def _differ_share(u: np.ndarray, ua: np.ndarray, i0: int, i1: int) -> float:
+    """Share of the samples of ``[i0, i1)`` with ``ua != u`` (NaN if either is NaN there)."""
+    n = 0
+    for k in range(i0, i1):
+        if u[k] != u[k] or ua[k] != ua[k]:
+            return math.nan
+        if ua[k] != u[k]:
+            n += 1
+    return n / (i1 - i0)
+
+
+@njit
+def _hf_share(u: np.ndarray, i0: int, i1: int, d: float, f_cut: float, work: np.ndarray) -> float:
+    """High-frequency power share of ``u[i0:i1]`` (sample period ``d``) above ``f_cut``; ``work`` >= i1 - i0."""
+    n = i1 - i0
+    lo = u[i0]
+    hi = u[i0]
+    s = 0.0
+    for k in range(i0, i1):
+        v = u[k]
+        s += v
+        lo = min(lo, v)
+        hi = max(hi, v)
+    if not (math.isfinite(s) and math.isfinite(lo) and math.isfinite(hi)):
+        return math.nan
+    if lo == hi:
+        return 0.0  # constant: no power at all (the rounding of a mean must not invent some)
+    mean = s / n
+    for k in range(n):
+        work[k] = u[i0 + k] - mean
+    X = np.fft.rfft(work[:n])
+    nb = len(X)
+    val = 1.0 / (n * d)  # numpy.fft.rfftfreq: f_k = k * (1 / (n d))
+    total = 0.0
+    high = 0.0
+    for k in range(1, nb):
+        p = X[k].real * X[k].real + X[k].imag * X[k].imag
+        if k == nb - 1 and n % 2 == 0:
+            p *= 0.5  # the Nyquist bin stands for one two-sided bin, not two
+        total += p
+        if k * val > f_cut:
+            high += p
+    return high / total if total > 0.0 else 0.0
+
+
+@njit
+def _settling(t: np.ndarray, e: np.ndarray, tol: float, i0: int, i1: int) -> float:
+    """First ``t_k`` of ``[i0, i1)`` after which ``|e| <= tol`` to ``i1``; NaN if outside at the end."""
+    if i1 <= i0 or not abs(e[i1 - 1]) <= tol:
+        return math.nan
+    for k in range(i1 - 1, i0 - 1, -1):
+        if not abs(e[k]) <= tol:
+            return t[k + 1]
+    return t[i0]
+
+
+@njit
+def _recovery(t: np.ndarray, e: np.ndarray, t_event: float, fraction: float, j0: int, j1: int) -> float:
+    """Time from ``t_event`` until ``|e| <= fraction * max |e|`` on ``[j0, j1)`` for good (module notes)."""
+    peak = _max_abs(e, j0, j1)
+    if peak != peak:
+        return math.nan
+    if peak == 0.0:
+        return 0.0
+    band = fraction * peak
+    if abs(e[j1 - 1]) > band:
+        return math.nan  # not recovered by the end
+    for k in range(j1 - 1, j0 - 1, -1):
+        if abs(e[k]) > band:  # the last exit; the peak itself is outside the band, so there is one
+            return t[k + 1] - t_event
+    return math.nan  # unreachable: the peak sample is outside the band
+
+
+# -- the standard set ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    """Which metrics to report and over what. Every field is explicit; nothing is inferred from data.
+
+    Attributes
+    ----------
+    sum_period : float
+        Sampling period [s] of the paper's sum convention (reconstruction §4.3); a whole multiple of
+        ``Ts``. Default 0.01 s.
+    window : (float, float) or None
+        Metric window of IAE/ITAE/ISE, of the sums and of the settling time [s]; ``None`` = the whole run.
+    chattering_window : (float, float) or None
+        Window of effort, total variations and high-frequency share [s]; ``None`` = the whole run.
+    hf_cut : float
+        Cut-off frequency [Hz] of the high-frequency power share. Default 50 Hz.
+    settle_tol : float
+        Absolute band on ``|e|`` [x-units] of the settling time. Default 0.01.
+    event_time : float or None
+        Time [s] of a disturbance event, for the peak error and the recovery time; ``None`` = none (NaN).
+    recovery_fraction : float
+        Recovery band as a fraction of the peak ``|e|`` after the event, in (0, 1). Default 0.1.
+    """
+
+    sum_period: float = 0.01
+    window: tuple[float, float] | None = None
+    chattering_window: tuple[float, float] | None = None
+    hf_cut: float = 50.0
+    settle_tol: float = 0.01
+    event_time: float | None = None
+    recovery_fraction: float = 0.1
+
+    #: names of the metrics :func:`evaluate` returns, in order (the columns of :func:`metrics_row`)
+    NAMES: ClassVar[tuple[str, ...]] = (
+        "IAE", "ITAE", "ISE", "IAE_sum", "ITAE_sum", "ISE_sum", "effort", "TV", "hf_share", "TV_applied",
+        "u_max", "u_applied_max", "saturated_share", "settling_time", "peak_after_event", "recovery_time",
+    )  # fmt: skip
+
+
+(_IAE, _ITAE, _ISE, _IAE_SUM, _ITAE_SUM, _ISE_SUM, _EFFORT, _TV, _HF, _TVA, _UMAX, _UAMAX, _SAT, _SETTLE, _PEAK,
+ _RECOV) = range(len(MetricSpec.NAMES))  # fmt: skip
+N_METRICS = len(MetricSpec.NAMES)
+
+
+@dataclass(frozen=True)
+class MetricInfo:
+    """What a metric is: for table headers and captions, so none hard-codes what a metric covers.
+
+    Attributes
+    ----------
+    label : str
+        Short label, e.g. ``"max |u|"``.
+    unit : str
+        Unit template: ``{x}`` stands for the unit of the state ``x``, ``{u}`` for that of the input
+        (:func:`metric_unit` fills them in); ``"1"`` for a share, ``"s"`` for a time.
+    signal : str
+        The signal it is computed from: ``"e"``, ``"u"`` (commanded) or ``"u_applied"``.
+    over : str
+        Where: ``"metric window"``, ``"chattering window"``, ``"whole run"`` or ``"after the event"``.
+    """
+
+    label: str
+    unit: str
+    signal: str
+    over: str
+
+    def __getitem__(self, key: str) -> str:
+        return str(getattr(self, key))
+
+
+_MW, _CW, _RUN, _EV = "metric window", "chattering window", "whole run", "after the event"
+
+#: Description of every metric of :attr:`MetricSpec.NAMES`.
+METRIC_INFO: dict[str, MetricInfo] = {
+    "IAE": MetricInfo("IAE", "{x}·s", "e", _MW),
+    "ITAE": MetricInfo("ITAE", "{x}·s²", "e", _MW),
+    "ISE": MetricInfo("ISE", "{x}²·s", "e", _MW),
+    "IAE_sum": MetricInfo("IAE (sum)", "{x}", "e", _MW),
+    "ITAE_sum": MetricInfo("ITAE (sum)", "{x}·s", "e", _MW),
+    "ISE_sum": MetricInfo("ISE (sum)", "{x}²", "e", _MW),
+    "effort": MetricInfo("control effort ∫u² dt", "{u}²·s", "u", _CW),
+    "TV": MetricInfo("total variation of u", "{u}", "u", _CW),
+    "hf_share": MetricInfo("HF power share of u", "1", "u", _CW),
+    "TV_applied": MetricInfo("total variation of applied u", "{u}", "u_applied", _CW),
+    "u_max": MetricInfo("max |u|", "{u}", "u", _RUN),
+    "u_applied_max": MetricInfo("max |applied u|", "{u}", "u_applied", _RUN),
+    "saturated_share": MetricInfo("share of samples with applied u ≠ u", "1", "u_applied", _RUN),
+    "settling_time": MetricInfo("settling time", "s", "e", _MW),
+    "peak_after_event": MetricInfo("peak |e| after the event", "{x}", "e", _EV),
+    "recovery_time": MetricInfo("recovery time after the event", "s", "e", _EV),
+}
+if tuple(METRIC_INFO) != MetricSpec.NAMES:  # one list of names
+    raise RuntimeError("METRIC_INFO must describe MetricSpec.NAMES, in order")
+
+
+def metric_unit(name: str, x: str = "x-units", u: str = "input units") -> str:
+    """The unit of metric ``name`` with the state's unit ``x`` and the input's unit ``u``, e.g. ``"rad·s"``."""
+    return METRIC_INFO[name].unit.format(x=x, u=u)
+
+
+# index parameters (int64) and float parameters of metrics_row
+(_I0, _I1, _NEED_W, _STRIDE, _C0, _C1, _NEED_C, _NEED_RUN, _J0, _HAS_EVENT, _DO_HF) = range(11)
+N_IP = 11
+_TOL, _EVENT, _FCUT, _FRAC, _DT = range(5)
+N_FP = 5
+
+
+class MetricParams(NamedTuple):
+    """What :func:`metrics_row` needs besides the samples: from :func:`metric_params`."""
+
+    ip: np.ndarray  #: int64 window indices, sum stride, samples needed per window, flags
+    fp: np.ndarray  #: float64 settle tolerance, event time, cut-off, recovery fraction, sample period
+
+    @property
+    def n_work(self) -> int:
+        """Length of the work buffer :func:`metrics_row` needs (the chattering window's samples)."""
+        return max(1, int(self.ip[_C1] - self.ip[_C0]))
+
+
+def metric_params(spec: MetricSpec, t0: float, Ts: float, n_steps: int, *, hf_share: bool = True) -> MetricParams:
+    """Validate ``spec`` for the grid ``t_k = t0 + k Ts``, ``k = 0 .. n_steps``, and find its window indices.
+
+    Parameters
+    ----------
+    spec : MetricSpec
+        The metric set.
+    t0, Ts : float
+        Start time and sample period of the run [s].
+    n_steps : int
+        Control periods of the horizon (``n_steps + 1`` samples for a complete run).
+    hf_share : bool, optional
+        Compute the high-frequency share (default True); False leaves it NaN.
+
+    Raises
+    ------
+    ParameterError
+        A field of ``spec`` that does not fit the grid (see the module notes), named.
+    """
+    if not isinstance(spec, MetricSpec):
+        raise InputError(f"metrics: expected a MetricSpec, got {type(spec).__name__}")
+    own = "metrics"
+    n = int(n_steps) + 1
+    t = t0 + np.arange(n) * Ts  # the grid run_setup reports
+    t_end = float(t[-1])
+    dt = float(t[1] - t[0]) if n >= 2 else float(Ts)  # as the recorded grid gives it
+    period = check_number(own, "sum_period", spec.sum_period, lo=0.0, lo_open=True)
+    stride = round(period / dt)
+    if stride < 1 or abs(stride * dt - period) > SUM_PERIOD_RTOL * period:
+        raise ParameterError(own, "sum_period", f"be a whole multiple of Ts = {dt!r} s", period)
+    f_cut = check_number(own, "hf_cut", spec.hf_cut, lo=0.0, lo_open=True)
+    tol = check_number(own, "settle_tol", spec.settle_tol, lo=0.0, lo_open=True)
+    frac = check_number(own, "recovery_fraction", spec.recovery_fraction, lo=0.0, lo_open=True, hi=1.0, hi_open=True)
+
+    def indices(name: str, window: Any) -> tuple[int, int, int]:
+        """``[i0, i1)`` of the window and the samples a run must record to cover it."""
+        if window is None:
+            return 0, n, n
+        a, b = _window(own, name, window)
+        w_tol = WINDOW_TOL * max(1.0, abs(b))
+        if b - w_tol > t_end:
+            raise ParameterError(own, name, f"end within the run's horizon [{t0!r}, {t_end!r}] s", window)
+        i0 = int(np.searchsorted(t, a - w_tol, side="left"))
+        i1 = int(np.searchsorted(t, b + w_tol, side="right"))
+        if i1 <= i0:
+            raise ParameterError(own, name, f"hold at least one sample of the grid t0 + k·Ts (Ts = {Ts!r} s)", window)
+        need = int(np.searchsorted(t, b - w_tol, side="left")) + 1  # up to the first sample at or after b
+        return i0, i1, need
+
+    i0, i1, need_w = indices("window", spec.window)
+    c0, c1, need_c = indices("chattering_window", spec.chattering_window)
+    if hf_share and c1 - c0 < 4:
+        raise ParameterError(
+            own, "chattering_window", "hold at least 4 samples for the HF share", spec.chattering_window
+        )
+    if spec.event_time is None:
+        ev, j0, has_ev = math.nan, 0, 0
+    else:
+        ev = check_number(own, "event_time", spec.event_time)
+        e_tol = WINDOW_TOL * max(1.0, abs(ev))
+        if ev - e_tol > t_end:
+            raise ParameterError(own, "event_time", f"be within the run's horizon [{t0!r}, {t_end!r}] s", ev)
+        j0 = int(np.searchsorted(t, ev - e_tol, side="left"))
+        has_ev = 1
+    ip = np.array([i0, i1, need_w, stride, c0, c1, need_c, n, j0, has_ev, int(hf_share)], dtype=np.int64)
+    fp = np.array([tol, ev, f_cut, frac, dt], dtype=np.float64)
+    return MetricParams(ip, fp)
+
+
+@njit
+def metrics_row(
+    t: np.ndarray, e: np.ndarray, u: np.ndarray, u_applied: np.ndarray, m: int, ip: np.ndarray, fp: np.ndarray,
+    work: np.ndarray, out: np.ndarray,
+) -> None:  # fmt: skip
+    """Every metric of :attr:`MetricSpec.NAMES` of a run's first ``m`` samples, into ``out``.
+
+    Parameters
+    ----------
+    t, e, u, u_applied : ndarray of float64
+        Time [s], error, commanded and applied control; at least ``m`` samples each (more are ignored).
+    m : int
+        Samples the run recorded.
+    ip, fp : ndarray
+        :attr:`MetricParams.ip` and :attr:`MetricParams.fp` from :func:`metric_params`.
+    work : ndarray of float64
+        Scratch of at least :attr:`MetricParams.n_work` samples (the high-frequency share).
+    out : ndarray of float64
+        Receives the metrics, in :attr:`MetricSpec.NAMES` order; NaN where the rule of the module notes
+        says so (a window the ``m`` samples do not cover).
+    """
+    for k in range(len(out)):
+        out[k] = math.nan
+    if m >= ip[_NEED_W]:
+        i0 = ip[_I0]
+        i1 = ip[_I1]
+        out[_IAE], out[_ITAE], out[_ISE] = _integrals(t, e, i0, i1)
+        out[_IAE_SUM], out[_ITAE_SUM], out[_ISE_SUM] = _sums(t, e, i0, i1, ip[_STRIDE])
+        out[_SETTLE] = _settling(t, e, fp[_TOL], i0, i1)
+    if m >= ip[_NEED_C]:
+        c0 = ip[_C0]
+        c1 = ip[_C1]
+        out[_EFFORT] = _effort(t, u, c0, c1)
+        out[_TV] = _tv(u, c0, c1)
+        out[_TVA] = _tv(u_applied, c0, c1)
+        if ip[_DO_HF] != 0:
+            out[_HF] = _hf_share(u, c0, c1, fp[_DT], fp[_FCUT], work)
+    if m >= ip[_NEED_RUN]:
+        out[_UMAX] = _max_abs(u, 0, m)
+        out[_UAMAX] = _max_abs(u_applied, 0, m)
+        out[_SAT] = _differ_share(u, u_applied, 0, m)
+        if ip[_HAS_EVENT] != 0:
+            out[_PEAK] = _max_abs(e, ip[_J0], m)
+            out[_RECOV] = _recovery(t, e, fp[_EVENT], fp[_FRAC], ip[_J0], m)
+
+
+def _f64(y: Any) -> np.ndarray:
+    return np.ascontiguousarray(y, dtype=np.float64)
+
+
+def evaluate(res: Any, spec: MetricSpec, *legacy: Any) -> dict[str, float]:
+    """The standard metric set of one run (:attr:`MetricSpec.NAMES`), valid for runs that stopped early.
+
+    Parameters
+    ----------
+    res : SimResult
+        The run (its ``t``, ``e``, ``u``, ``u_applied`` and, for the horizon, its ``setup``).
+    spec : MetricSpec
+        The windows and tolerances.
+
+    Returns
+    -------
+    dict of str to float
+        Every metric, NaN where the run did not record its window (the rule of the module notes).
+
+    Notes
+    -----
+    Transitional form ``evaluate(t, e, u, spec)`` (arrays, as before the result form existed): the samples
+    are taken as a complete run, and the metrics of the applied control are NaN. It is kept only until
+    every caller passes a result.
+    """
+    if legacy:
+        t, e, u, spec = _f64(res), _f64(spec), _f64(legacy[0]), legacy[1]
+        if not (t.ndim == 1 and t.shape == e.shape == u.shape and len(t) >= 1):
+            raise InputError(
+                f"metrics: t, e and u must be 1-D arrays of one length, got {t.shape}, {e.shape}, {u.shape}"
+            )
+        Ts = float(t[1] - t[0]) if len(t) >= 2 else 1.0
+        out = _row(t, e, u, u, metric_params(spec, float(t[0]), Ts, len(t) - 1))
+        for k in ("TV_applied", "u_applied_max", "saturated_share"):
+            out[k] = math.nan
+        return out
+    t = _f64(res.t)
+    setup = getattr(res, "setup", None)
+    if setup is not None:
+        mp = metric_params(spec, setup.t0, setup.Ts, setup.n_steps)
+    elif res.ok and len(t) >= 2:  # a complete run: its samples are the horizon
+        mp = metric_params(spec, float(t[0]), float(t[1] - t[0]), len(t) - 1)
+    else:
+        raise InputError("metrics: a run that stopped early needs its setup (the horizon) to be evaluated")
+    return _row(t, _f64(res["e"]), _f64(res["u"]), _f64(res["u_applied"]), mp)
+
+
+def _row(t: np.ndarray, e: np.ndarray, u: np.ndarray, ua: np.ndarray, mp: MetricParams) -> dict[str, float]:
+    out = np.empty(N_METRICS)
+    metrics_row(t, e, u, ua, len(t), mp.ip, mp.fp, np.empty(mp.n_work), out)
+    return {k: float(v) for k, v in zip(MetricSpec.NAMES, out, strict=True)}
+
+
+# -- single metrics on arrays: thin wrappers of the same kernels -----------------------------------------
+
+
 def _check_pair(t: np.ndarray, y: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
-    t = np.ascontiguousarray(t, dtype=np.float64)
-    y = np.ascontiguousarray(y, dtype=np.float64)
+    t = _f64(t)
+    y = _f64(y)
     if t.ndim != 1 or t.shape != y.shape:
-        raise ValueError(f"metric input '{name}' must have the shape of t {t.shape}, got {y.shape}")
+        raise InputError(f"metric input '{name}' must have the shape of t {t.shape}, got {y.shape}")
     return t, y
 
 
 def integral_metrics(t: np.ndarray, e: np.ndarray, window: tuple[float, float] | None = None) -> dict[str, float]:
-    """``{"IAE", "ITAE", "ISE"}`` by the trapezoid rule over ``window``."""
+    """``{"IAE", "ITAE", "ISE"}`` by the trapezoid rule over ``window`` (reconstruction §4.1)."""
     t, e = _check_pair(t, e, "e")
     w = window_slice(t, window)
-    a, b, c = _integrals(t[w], e[w])
+    a, b, c = _integrals(t, e, w.start, w.stop)
     return {"IAE": a, "ITAE": b, "ISE": c}
 
 
@@ -101,36 +583,24 @@ def ise(t: np.ndarray, e: np.ndarray, window: tuple[float, float] | None = None)
     return integral_metrics(t, e, window)["ISE"]
 
 
-@njit
-def _sums(t: np.ndarray, e: np.ndarray, stride: int) -> tuple[float, float, float]:
-    a = 0.0
-    b = 0.0
-    c = 0.0
-    for k in range(0, len(t), stride):
-        v = abs(e[k])
-        a += v
-        b += t[k] * v
-        c += e[k] * e[k]
-    return a, b, c
-
-
 def sum_metrics(
     t: np.ndarray, e: np.ndarray, period: float, window: tuple[float, float] | None = None
 ) -> dict[str, float]:
-    """The paper's apparent convention (SPEC 4.3): plain sums of samples taken every ``period`` s.
+    """The paper's apparent convention (reconstruction §4.3): plain sums of samples every ``period`` s.
 
     ``period`` must be a whole multiple of the sample period of ``t``. Returns
     ``{"IAE_sum", "ITAE_sum", "ISE_sum"}``.
     """
     t, e = _check_pair(t, e, "e")
     if len(t) < 2:
-        raise ValueError("sum metrics need at least two samples")
+        raise InputError("sum metrics need at least two samples")
     Ts = float(t[1] - t[0])
-    stride = round(period / Ts) if period > 0 else 0
-    if stride < 1 or abs(stride * Ts - period) > 1e-6 * period:
-        raise ValueError(f"metric parameter 'period' = {period!r} s is not a whole multiple of Ts = {Ts!r} s")
+    period = check_number("metrics", "sum_period", period, lo=0.0, lo_open=True)
+    stride = round(period / Ts)
+    if stride < 1 or abs(stride * Ts - period) > SUM_PERIOD_RTOL * period:
+        raise ParameterError("metrics", "sum_period", f"be a whole multiple of Ts = {Ts!r} s", period)
     w = window_slice(t, window)
-    a, b, c = _sums(t[w], e[w], stride)
+    a, b, c = _sums(t, e, w.start, w.stop, stride)
     return {"IAE_sum": a, "ITAE_sum": b, "ISE_sum": c}
 
 
@@ -138,67 +608,53 @@ def control_effort(t: np.ndarray, u: np.ndarray, window: tuple[float, float] | N
     """``int u^2 dt`` over ``window`` [input-units^2 s]."""
     t, u = _check_pair(t, u, "u")
     w = window_slice(t, window)
-    return trapezoid(t[w], u[w] * u[w])
+    return _effort(t, u, w.start, w.stop)
 
 
 def max_abs(t: np.ndarray, y: np.ndarray, window: tuple[float, float] | None = None) -> float:
-    """``max |y|`` over ``window``."""
+    """``max |y|`` over ``window``; NaN for a window without samples."""
     t, y = _check_pair(t, y, "y")
     w = window_slice(t, window)
-    return float(np.max(np.abs(y[w]))) if len(y[w]) else math.nan
-
-
-@njit
-def _tv(u: np.ndarray) -> float:
-    acc = 0.0
-    for k in range(len(u) - 1):
-        acc += abs(u[k + 1] - u[k])
-    return acc
+    return _max_abs(y, w.start, w.stop) if w.stop > w.start else math.nan
 
 
 def total_variation(t: np.ndarray, u: np.ndarray, window: tuple[float, float] | None = None) -> float:
     """Chattering as total variation ``sum |u_{k+1} - u_k|`` over ``window`` [input units]."""
     t, u = _check_pair(t, u, "u")
-    return _tv(u[window_slice(t, window)])
+    w = window_slice(t, window)
+    return _tv(u, w.start, w.stop)
 
 
-def hf_power_share(
-    t: np.ndarray, u: np.ndarray, f_cut: float, window: tuple[float, float] | None = None
+def saturated_share(
+    t: np.ndarray, u: np.ndarray, u_applied: np.ndarray, window: tuple[float, float] | None = None
 ) -> float:
+    """Share of the samples in ``window`` where ``u_applied != u`` (0..1); NaN for an empty window."""
+    t, u = _check_pair(t, u, "u")
+    _, ua = _check_pair(t, u_applied, "u_applied")
+    w = window_slice(t, window)
+    return _differ_share(u, ua, w.start, w.stop) if w.stop > w.start else math.nan
+
+
+def hf_power_share(t: np.ndarray, u: np.ndarray, f_cut: float, window: tuple[float, float] | None = None) -> float:
     """Share of the mean-removed control's power above ``f_cut`` [Hz] over ``window`` (0..1).
 
-    The power spectrum is ``|rfft(u - mean u)|^2`` on the sample grid; 0 when ``u`` is constant.
+    The power spectrum is ``|rfft(u - mean u)|^2`` on the sample grid, the Nyquist bin halved (module
+    notes); 0 when ``u`` is constant, NaN when it is not finite.
     """
     t, u = _check_pair(t, u, "u")
-    if not f_cut > 0.0:
-        raise ValueError(f"metric parameter 'f_cut' must be > 0 Hz, got {f_cut!r}")
+    f_cut = check_number("metrics", "hf_cut", f_cut, lo=0.0, lo_open=True)
     w = window_slice(t, window)
-    y = u[w] - np.mean(u[w])
-    if len(y) < 4:
-        raise ValueError("hf_power_share needs at least four samples in the window")
-    P = np.abs(np.fft.rfft(y)) ** 2
-    if len(y) % 2 == 0:
-        # each one-sided bin stands for two two-sided bins, except the Nyquist bin, which stands for one;
-        # sign switching at every sample is exactly that bin, so counting it twice would inflate chattering
-        P[-1] *= 0.5
-    f = np.fft.rfftfreq(len(y), d=float(t[1] - t[0]))
-    total = float(P[1:].sum())
-    return float(P[f > f_cut].sum() / total) if total > 0.0 else 0.0
+    if w.stop - w.start < 4 or len(t) < 2:
+        raise InputError("hf_power_share needs at least four samples in the window")
+    return _hf_share(u, w.start, w.stop, float(t[1] - t[0]), f_cut, np.empty(w.stop - w.start))
 
 
-def settling_time(
-    t: np.ndarray, e: np.ndarray, tol: float, window: tuple[float, float] | None = None
-) -> float:
+def settling_time(t: np.ndarray, e: np.ndarray, tol: float, window: tuple[float, float] | None = None) -> float:
     """First time in ``window`` after which ``|e| <= tol`` [x-units] until the window's end; NaN if never."""
     t, e = _check_pair(t, e, "e")
-    if not tol > 0.0:
-        raise ValueError(f"metric parameter 'tol' must be > 0, got {tol!r}")
+    tol = check_number("metrics", "settle_tol", tol, lo=0.0, lo_open=True)
     w = window_slice(t, window)
-    tw, ew = t[w], np.abs(e[w])
-    if len(tw) == 0 or ew[-1] > tol:
-        return math.nan
-    outside = np.nonzero(ew > tol)[0]
-    return float(tw[0] if len(outside) == 0 else tw[outside[-1] + 1])
+    return _settling(t, e, tol, w.start, w.stop)
 
 
 def peak_after(t: np.ndarray, e: np.ndarray, t_event: float, t_end: float | None = None) -> float:
@@ -208,63 +664,15 @@ def peak_after(t: np.ndarray, e: np.ndarray, t_event: float, t_end: float | None
     return max_abs(t, e, (t_event, end))
 
 
-def recovery_time(t: np.ndarray, e: np.ndarray, t_event: float, tol: float) -> float:
-    """Time from ``t_event`` until ``|e| <= tol`` for good [s]; NaN if it never recovers."""
-    ts = settling_time(t, e, tol, (t_event, float(t[-1])))
-    return ts - t_event if math.isfinite(ts) else math.nan
+def recovery_time(t: np.ndarray, e: np.ndarray, t_event: float, fraction: float = 0.1) -> float:
+    """Time [s] from ``t_event`` until ``|e|`` stays within ``fraction`` of its peak after the event.
 
-
-# -- the standard set, as used by the CLI, the reproduction and the batch engine ----------------------
-
-
-@dataclass(frozen=True)
-class MetricSpec:
-    """Which metrics to report and over what. Every field is explicit; nothing is inferred from data.
-
-    Attributes
-    ----------
-    sum_period : float
-        Sampling period [s] of the paper's sum convention (SPEC 4.3). Default 0.01 s.
-    window : (float, float) or None
-        Window of IAE/ITAE/ISE and of the sums [s]; ``None`` = the whole run.
-    chattering_window : (float, float) or None
-        Window of total variation, high-frequency share and effort [s]; ``None`` = the whole run.
-    hf_cut : float
-        Cut-off frequency [Hz] of the high-frequency power share. Default 50 Hz.
-    settle_tol : float
-        Absolute band on ``|e|`` [x-units] for settling and recovery times. Default 0.01.
-    event_time : float or None
-        Time [s] of a disturbance event for peak error and recovery time; ``None`` = none.
+    0 if ``e`` is 0 after the event; NaN if it is still outside the band at the last sample (module notes).
     """
-
-    sum_period: float = 0.01
-    window: tuple[float, float] | None = None
-    chattering_window: tuple[float, float] | None = None
-    hf_cut: float = 50.0
-    settle_tol: float = 0.01
-    event_time: float | None = None
-
-    #: names of the metrics :func:`evaluate` returns, in order
-    NAMES: ClassVar[tuple[str, ...]] = (
-        "IAE", "ITAE", "ISE", "IAE_sum", "ITAE_sum", "ISE_sum", "effort", "u_max", "TV", "hf_share",
-        "settling_time", "peak_after_event", "recovery_time",
-    )  # fmt: skip
-
-
-def evaluate(t: np.ndarray, e: np.ndarray, u: np.ndarray, spec: MetricSpec) -> dict[str, float]:
-    """The standard metric set of one run (see :class:`MetricSpec`); ``u`` is the controller output."""
-    out = integral_metrics(t, e, spec.window)
-    out |= sum_metrics(t, e, spec.sum_period, spec.window)
-    cw = spec.chattering_window
-    out["effort"] = control_effort(t, u, cw)
-    out["u_max"] = max_abs(t, u, cw)
-    out["TV"] = total_variation(t, u, cw)
-    out["hf_share"] = hf_power_share(t, u, spec.hf_cut, cw)
-    out["settling_time"] = settling_time(t, e, spec.settle_tol, spec.window)
-    if spec.event_time is None:
-        out["peak_after_event"] = math.nan
-        out["recovery_time"] = math.nan
-    else:
-        out["peak_after_event"] = peak_after(t, e, spec.event_time)
-        out["recovery_time"] = recovery_time(t, e, spec.event_time, spec.settle_tol)
-    return {k: float(out[k]) for k in MetricSpec.NAMES}
+    t, e = _check_pair(t, e, "e")
+    t_event = check_number("metrics", "event_time", t_event)
+    fraction = check_number("metrics", "recovery_fraction", fraction, lo=0.0, lo_open=True, hi=1.0, hi_open=True)
+    w = window_slice(t, (t_event, max(t_event, float(t[-1]))))
+    if w.stop <= w.start:
+        raise InputError(f"metrics: no sample at or after the event time {t_event!r} s")
+    return _recovery(t, e, t_event, fraction, w.start, w.stop)
