@@ -238,7 +238,7 @@ def test_rows_are_the_single_runs(mc):
     sc = study.scenario(4)
     assert row["plant.true.mc"] == sc.plant.params.mc and row["scenario.seed"] == sc.seed
     r = run_setup(sc.setup(study.controllers[2]))
-    m = metrics.evaluate(r.t, r["e"], r["u"], sc.metrics)
+    m = metrics.evaluate(r, sc.metrics)
     assert row["status"] == r.status == "ok"
     for k, v in m.items():
         assert np.array_equal(row[k], v, equal_nan=True), k
