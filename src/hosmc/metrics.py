@@ -6,10 +6,12 @@ so a run alone and the same run in a batch or a sweep give bit-identical metrics
 included: its FFT runs inside numba, see below). :func:`metric_params` validates a :class:`MetricSpec`
 against a run's time grid and finds every window's sample indices once.
 
-Metrics (:attr:`MetricSpec.NAMES`; label, unit, signal and window of each in :data:`METRIC_INFO`)
--------------------------------------------------------------------------------------------------
-Over the **metric window** (``MetricSpec.window``), on the error ``e = x - x_d``
-(see docs/reconstruction.md §4.1):
+Metrics
+-------
+:attr:`MetricSpec.NAMES`; the label, unit, signal and window of each are in :data:`METRIC_INFO`.
+
+Over the **metric window** (``MetricSpec.window``), on the error ``e = x - x_d`` (see
+docs/reconstruction.md §4.1):
 
 * ``IAE = int |e| dt`` [x·s], ``ITAE = int t |e| dt`` (absolute time ``t``) [x·s²], ``ISE = int e² dt``
   [x²·s], by the trapezoid rule on the sample grid;
