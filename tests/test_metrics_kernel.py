@@ -169,21 +169,42 @@ def test_hf_share_edge_cases():
     [
         (MetricSpec(window=(0.0, 1.5)), "window", "end within the run's horizon"),
         (MetricSpec(window=(0.5004, 0.5008)), "window", "hold at least one sample"),
-        (MetricSpec(window=(0.6, 0.5)), "window", "satisfy t_start <= t_end"),
-        (MetricSpec(window=(0.0, math.inf)), "window", "be finite"),
         (MetricSpec(chattering_window=(0.9, 0.902)), "chattering_window", "hold at least 4 samples"),
         (MetricSpec(event_time=1.2), "event_time", "be within the run's horizon"),
         (MetricSpec(sum_period=0.0015), "sum_period", "be a whole multiple of Ts"),
-        (MetricSpec(sum_period=math.inf), "sum_period", "be finite"),
-        (MetricSpec(hf_cut=0.0), "hf_cut", "be > 0"),
-        (MetricSpec(settle_tol=-1.0), "settle_tol", "be > 0"),
-        (MetricSpec(recovery_fraction=1.0), "recovery_fraction", "be < 1"),
     ],
 )
 def test_spec_that_does_not_fit_the_grid_is_an_error(spec, param, problem):
     with pytest.raises(ParameterError, match=problem) as err:
         metric_params(spec, 0.0, 1e-3, 1000)
     assert err.value.parameter == param
+
+
+@pytest.mark.parametrize(
+    ("kw", "problem"),
+    [
+        ({"window": (0.6, 0.5)}, "satisfy t_start <= t_end"),
+        ({"window": (0.0, math.inf)}, "be finite"),
+        ({"chattering_window": (0.0,)}, r"be \(t_start, t_end\)"),
+        ({"sum_period": math.inf}, "be finite"),
+        ({"hf_cut": 0.0}, "be > 0"),
+        ({"settle_tol": -1.0}, "be > 0"),
+        ({"recovery_fraction": 1.0}, "be < 1"),
+        ({"event_time": math.nan}, "not NaN"),
+        ({"settle_tol": "0.01"}, "be a real number"),
+    ],
+)
+def test_spec_fields_are_checked_when_made(kw, problem):
+    (param,) = kw
+    with pytest.raises(ParameterError, match=problem) as err:
+        MetricSpec(**kw)
+    assert err.value.parameter == param
+
+
+def test_spec_normalises_windows():
+    spec = MetricSpec(window=[0, 1], chattering_window=(np.float32(0.5), 1))
+    assert spec.window == (0.0, 1.0) and type(spec.window[0]) is float and spec.chattering_window == (0.5, 1.0)
+    assert hash(spec) == hash(MetricSpec(window=(0.0, 1.0), chattering_window=(0.5, 1.0)))
 
 
 def test_metric_params_indices():

@@ -296,6 +296,21 @@ class MetricSpec:
     event_time: float | None = None
     recovery_fraction: float = 0.1
 
+    def __post_init__(self) -> None:
+        # the checks that need no time grid, here once (those against a run's grid: metric_params)
+        own = "metrics"
+        for name in ("sum_period", "hf_cut", "settle_tol"):
+            object.__setattr__(self, name, check_number(own, name, getattr(self, name), lo=0.0, lo_open=True))
+        frac = check_number(
+            own, "recovery_fraction", self.recovery_fraction, lo=0.0, lo_open=True, hi=1.0, hi_open=True
+        )
+        object.__setattr__(self, "recovery_fraction", frac)
+        for name in ("window", "chattering_window"):
+            w = getattr(self, name)
+            object.__setattr__(self, name, None if w is None else _window(own, name, w))
+        if self.event_time is not None:
+            object.__setattr__(self, "event_time", check_number(own, "event_time", self.event_time))
+
     #: names of the metrics :func:`evaluate` returns, in order (the columns of :func:`metrics_row`)
     NAMES: ClassVar[tuple[str, ...]] = (
         "IAE", "ITAE", "ISE", "IAE_sum", "ITAE_sum", "ISE_sum", "effort", "TV", "hf_share", "TV_applied",
