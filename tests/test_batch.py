@@ -20,7 +20,7 @@ from hosmc.metrics import MetricSpec
 from hosmc.simulator import prepare, run_setup
 from hosmc.validation import ParameterError
 
-SPEC = MetricSpec(window=(0.0, 1.0), chattering_window=(0.5, 1.0), event_time=0.5, settle_tol=0.01)
+MSPEC = MetricSpec(window=(0.0, 1.0), chattering_window=(0.5, 1.0), event_time=0.5, settle_tol=0.01)
 RHO = hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, math.pi / 2),))
 
 
@@ -77,7 +77,7 @@ def reference_metrics(r, spec: MetricSpec) -> dict[str, float]:
     return out
 
 
-def assert_matches_single_runs(setups, res, spec=SPEC):
+def assert_matches_single_runs(setups, res, spec=MSPEC):
     assert len(res) == len(setups)
     for i, s in enumerate(setups):
         r = run_setup(s)
@@ -91,7 +91,7 @@ def assert_matches_single_runs(setups, res, spec=SPEC):
 
 
 def test_varied_setups_cover_every_status():
-    res = run_batch(varied_setups(), metrics=SPEC, workers=1, specialize=False)
+    res = run_batch(varied_setups(), metrics=MSPEC, workers=1, specialize=False)
     names = set(res.status_name)
     assert "ok" in names and len(names) >= 2
     assert not res.ok[-2:].any()
@@ -105,22 +105,22 @@ def test_batch_equals_single_runs_bit_for_bit(name, workers):
     if workers > batch.max_workers():
         pytest.skip("needs two threads")
     setups = varied_setups(name)
-    assert_matches_single_runs(setups, run_batch(setups, metrics=SPEC, workers=workers, specialize=False))
+    assert_matches_single_runs(setups, run_batch(setups, metrics=MSPEC, workers=workers, specialize=False))
 
 
 def test_specialized_batch_equals_single_runs():
     """The default build (specialised loop, all threads) gives the same bits as the cached loop."""
     setups = varied_setups("apid_tosmc")
-    res = run_batch(setups, metrics=SPEC)
+    res = run_batch(setups, metrics=MSPEC)
     assert_matches_single_runs(setups, res)
-    fc = run_batch(setups, metrics=SPEC, specialize=False)
+    fc = run_batch(setups, metrics=MSPEC, specialize=False)
     for k in MetricSpec.NAMES:
         assert np.array_equal(res.metrics[k], fc.metrics[k], equal_nan=True), k
 
 
 def test_kept_traces_equal_run_setup():
     setups = varied_setups("apid_sosmc")
-    res = run_batch(setups, metrics=SPEC, workers=batch.max_workers(), keep_traces=True, specialize=False)
+    res = run_batch(setups, metrics=MSPEC, workers=batch.max_workers(), keep_traces=True, specialize=False)
     for s, tr in zip(setups, res.traces, strict=True):
         r = run_setup(s)
         for attr in ("status", "t_fail", "state_fail", "final_state", "controller_state"):
@@ -129,7 +129,7 @@ def test_kept_traces_equal_run_setup():
         assert list(tr.signals) == list(r.signals)
         for k in r.signals:
             assert np.array_equal(tr[k], r[k], equal_nan=True), k
-    assert run_batch(setups, metrics=SPEC, specialize=False).traces is None
+    assert run_batch(setups, metrics=MSPEC, specialize=False).traces is None
 
 
 def test_mixed_groups_keep_input_order():
@@ -138,7 +138,7 @@ def test_mixed_groups_keep_input_order():
     b = varied_setups("smc", T=0.6)[:3]
     c = varied_setups("apid_tosmc", Ts=2e-3)[:3]
     mixed = [a[0], b[0], c[0], a[1], b[1], c[1], a[2], b[2], c[2], a[3]]
-    specs = [SPEC if s.T == 1.0 else MetricSpec(window=(0.0, 0.6), chattering_window=(0.3, 0.6)) for s in mixed]
+    specs = [MSPEC if s.T == 1.0 else MetricSpec(window=(0.0, 0.6), chattering_window=(0.3, 0.6)) for s in mixed]
     res = run_batch(mixed, metrics=specs, specialize=False)
     for i, s in enumerate(mixed):
         one = run_batch([s], metrics=specs[i], workers=1, specialize=False)
@@ -170,7 +170,7 @@ def test_memory_does_not_grow_with_runs_times_steps():
 
 
 def test_result_table():
-    res = run_batch(varied_setups("smc")[-3:], metrics=SPEC, workers=1, specialize=False)
+    res = run_batch(varied_setups("smc")[-3:], metrics=MSPEC, workers=1, specialize=False)
     cols = res.columns()
     assert list(cols) == ["status", "status_code", "t_fail", *MetricSpec.NAMES]
     row = res.row(0)
@@ -187,7 +187,7 @@ def test_bad_arguments_name_the_parameter():
     with pytest.raises(ValueError, match="exceeds numba's thread pool"):
         run_batch(s, workers=batch.max_workers() + 1)
     with pytest.raises(ValueError, match="'metrics' must be one MetricSpec or 2 of them"):
-        run_batch(s, metrics=[SPEC])
+        run_batch(s, metrics=[MSPEC])
     with pytest.raises(TypeError, match=r"setups\[1\] must be a LoopSetup"):
         run_batch([s[0], "run"])
     with pytest.raises(ParameterError, match="'sum_period' must be a whole multiple of Ts = 0.001 s, got 0.0015"):

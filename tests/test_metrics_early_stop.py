@@ -16,7 +16,7 @@ from hosmc.batch import run_batch
 from hosmc.metrics import METRIC_INFO, MetricSpec
 from hosmc.simulator import prepare, run_setup
 
-SPEC = MetricSpec(window=(0.0, 0.4), chattering_window=(0.5, 1.0), event_time=0.6)
+MSPEC = MetricSpec(window=(0.0, 0.4), chattering_window=(0.5, 1.0), event_time=0.6)
 
 
 def falling_setup(onset: float, x0: float, controller: str = "apid_tosmc"):
@@ -35,8 +35,8 @@ def test_a_pendulum_that_fell_before_the_chattering_window_has_no_chattering():
     s = falling_setup(0.0, 0.3)
     r = run_setup(s)
     assert not r.ok and 0.4 < r.t_fail < 0.5
-    single = metrics.evaluate(r, SPEC)
-    row = run_batch([s], metrics=SPEC, workers=1).row(0)
+    single = metrics.evaluate(r, MSPEC)
+    row = run_batch([s], metrics=MSPEC, workers=1).row(0)
     for k in ("TV", "TV_applied", "effort", "hf_share", "u_max", "u_applied_max", "saturated_share",
               "peak_after_event", "recovery_time"):  # fmt: skip
         assert math.isnan(single[k]) and math.isnan(row[k]), k
@@ -56,14 +56,14 @@ def test_run_and_batch_agree_on_failed_runs(onsets, x0, controller):
     """Runs that fail anywhere (or not at all): batch rows equal metrics.evaluate bit for bit, and a metric is
     NaN exactly when the recorded samples do not reach its window's end."""
     setups = [falling_setup(o, x0, controller) for o in onsets]
-    res = run_batch(setups, metrics=SPEC, workers=min(2, hosmc.batch.max_workers()))
+    res = run_batch(setups, metrics=MSPEC, workers=min(2, hosmc.batch.max_workers()))
     for i, s in enumerate(setups):
         r = run_setup(s)
-        single = metrics.evaluate(r, SPEC)
+        single = metrics.evaluate(r, MSPEC)
         assert res.status_name[i] == r.status
         for k in MetricSpec.NAMES:
             assert np.array_equal(res.metrics[k][i], single[k], equal_nan=True), (k, res.metrics[k][i], single[k])
-            covered = r.t[-1] >= window_end(SPEC, METRIC_INFO[k].over, 1.0) - 1e-9
+            covered = r.t[-1] >= window_end(MSPEC, METRIC_INFO[k].over, 1.0) - 1e-9
             if not covered:
                 assert math.isnan(single[k]), k
             elif k in ("IAE", "ISE", "effort", "TV", "TV_applied", "u_max", "u_applied_max", "saturated_share"):
