@@ -36,7 +36,7 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from . import _jit, rng
 from ._jit import njit
-from .metrics import MetricSpec, metric_params, metrics_row
+from .metrics import MetricParams, MetricSpec, metric_params, metrics_row
 from .results import STATUS_NAMES, SimResult
 from .simulator import LoopSetup, closed_loop, closed_loop_specialized, loop_functions
 
@@ -220,9 +220,7 @@ def _pad_rows(rows: list[np.ndarray], dtype: Any = np.float64, *, written: bool 
     return out
 
 
-def _metric_params(
-    setup: LoopSetup, spec: MetricSpec, hf: bool, cache: dict[Any, Any]
-) -> tuple[np.ndarray, np.ndarray]:
+def _metric_params(setup: LoopSetup, spec: MetricSpec, hf: bool, cache: dict[Any, Any]) -> MetricParams:
     """:func:`hosmc.metrics.metric_params` of one run, once per distinct grid and spec."""
     key = (setup.t0, setup.Ts, setup.n_steps, spec, hf)
     hit = cache.get(key)
