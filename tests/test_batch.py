@@ -56,6 +56,15 @@ def varied_setups(name: str = "apid_tosmc", T: float = 1.0, Ts: float = 1e-3):
     return out
 
 
+def numpy_hf_share(t: np.ndarray, u: np.ndarray, f_cut: float) -> float:
+    """The high-frequency share with NumPy's FFT, Nyquist bin halved."""
+    P = np.abs(np.fft.rfft(u - np.mean(u))) ** 2
+    if len(u) % 2 == 0:
+        P[-1] *= 0.5
+    f = np.fft.rfftfreq(len(u), d=float(t[1] - t[0]))
+    return float(P[f > f_cut].sum() / P[1:].sum())
+
+
 def reference_metrics(r, spec: MetricSpec) -> dict[str, float]:
     """The single run's metrics (metrics.evaluate), checked against NumPy on the windows the run covers."""
     out = metrics.evaluate(r, spec)
@@ -68,6 +77,7 @@ def reference_metrics(r, spec: MetricSpec) -> dict[str, float]:
         assert math.isnan(out["IAE"])
     if t[-1] >= spec.chattering_window[1] - 1e-9:
         assert out["TV"] == pytest.approx(np.abs(np.diff(u[cw])).sum(), rel=1e-12, nan_ok=True)
+        assert out["hf_share"] == pytest.approx(numpy_hf_share(t[cw], u[cw], spec.hf_cut), rel=1e-12, abs=1e-14)
     else:
         assert math.isnan(out["TV"]) and math.isnan(out["effort"]) and math.isnan(out["hf_share"])
     if r.ok:
