@@ -70,14 +70,18 @@ every batch thread, deterministic for a given length, so single runs and batches
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import JIT_ENABLED, njit
 from .validation import SUM_PERIOD_RTOL, InputError, ParameterError, check_number
+
+if JIT_ENABLED and importlib.util.find_spec("rocket_fft") is None:  # numba cannot compile np.fft without it
+    raise ImportError("hosmc needs the package 'rocket-fft' (numpy.fft inside numba): pip install 'rocket-fft>=0.4'")
 
 __all__ = [
     "window_slice", "iae", "itae", "ise", "sum_metrics", "control_effort", "max_abs", "total_variation",
