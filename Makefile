@@ -3,9 +3,11 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: venv test lint reproduce clean
+.PHONY: venv test test-all test-wheel lint docs reproduce publish-report clean
 
+# what `make test` and `make reproduce` need: the package editable, the CLI, the adapters, the test tools
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
@@ -14,19 +16,52 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# ruff, then every test not marked slow, the docstring examples (src/hosmc) and the README's examples
 test: $(STAMP)
-	$(VENV)/bin/ruff check src tests examples benchmarks
+	$(VENV)/bin/ruff check src tests examples benchmarks docs
+	$(PY) -m pytest -q -m "not slow"
+
+# everything, the slow tests included (a wheel installed in a fresh venv)
+test-all: $(STAMP)
+	$(VENV)/bin/ruff check src tests examples benchmarks docs
 	$(PY) -m pytest -q
 
+# the wheel check alone: build, install into a fresh venv, run `hosmc list` and `hosmc reproduce` elsewhere
+test-wheel: $(STAMP)
+	$(PY) -m pytest -q -m slow tests/test_package.py
+
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests examples benchmarks
+	$(VENV)/bin/ruff check src tests examples benchmarks docs
+
+$(DOCS_STAMP): pyproject.toml $(STAMP)
+	$(PY) -m pip install --quiet -e ".[docs]"
+	touch $(DOCS_STAMP)
+
+# the HTML API reference from the numpydoc docstrings: docs/_build/html/index.html
+docs: $(DOCS_STAMP)
+	$(PY) -m sphinx --keep-going -q -b html docs docs/_build/html
+	@echo "wrote docs/_build/html/index.html"
+
+# The paper: `hosmc reproduce` writes only under $(PAPER_OUT); `publish-report` then copies the report to
+# REPRODUCTION.md and its PNG figures to docs/reproduction/, pointing the figure links there.
+PAPER_OUT ?= results/paper
+FIG_DIR   := docs/reproduction
 
 reproduce: $(STAMP)
-	$(VENV)/bin/hosmc reproduce --out results/paper
+	$(VENV)/bin/hosmc reproduce --out $(PAPER_OUT)
+	$(MAKE) --no-print-directory publish-report PAPER_OUT=$(PAPER_OUT)
+
+publish-report:
+	test -f $(PAPER_OUT)/REPORT.md
+	mkdir -p $(FIG_DIR)
+	rm -f $(FIG_DIR)/fig*.png
+	cp $(PAPER_OUT)/fig*.png $(FIG_DIR)/
+	sed -e 's#](\(fig[0-9][0-9]_[A-Za-z0-9_]*\.png\))#]($(FIG_DIR)/\1)#' $(PAPER_OUT)/REPORT.md > REPRODUCTION.md.tmp
+	mv REPRODUCTION.md.tmp REPRODUCTION.md
 
 .PHONY: bench bench-quick
 
-# Benchmark suite (benchmarks/, issue 5): writes benchmarks/results.json and BENCHMARKS.md.
+# Benchmark suite (benchmarks/): writes benchmarks/results.json and BENCHMARKS.md.
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[bench]"
 	$(PY) -m benchmarks.run
@@ -36,4 +71,4 @@ bench-quick: $(STAMP)
 	$(PY) -m benchmarks.run --quick
 
 clean:
-	rm -rf $(VENV) results build src/*.egg-info
+	rm -rf $(VENV) results build dist docs/_build src/*.egg-info

@@ -17,7 +17,7 @@ from hosmc.controllers import REGISTRY
 from hosmc.metrics import MetricSpec
 from hosmc.realism import Actuator, Sensor
 from hosmc.registry import PLANTS
-from hosmc.reproduce import load
+from hosmc.scenario_io import load
 from hosmc.signals import Pulse, Sine
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,7 +41,7 @@ def test_variants_derive_from_a_base_file_and_say_why(path: Path) -> None:
     text = path.read_text()
     assert re.search(r'^base = "\.\./(setpoint|path_following)\.toml"', text, re.M), path.name
     assert re.search(r"\b(GUESS|RECON|INFERRED|EXACT)\b", text), f"{path.name}: no confidence tag"
-    assert "SPEC" in text, f"{path.name}: cite the SPEC section of the reading"
+    assert re.search(r"reconstruction §\d", text), f"{path.name}: cite the section of docs/reconstruction.md"
 
 
 def _pair(variant: str) -> tuple[scn.Scenario, scn.Scenario]:

@@ -521,7 +521,7 @@ def _f64(y: Any) -> np.ndarray:
     return np.ascontiguousarray(y, dtype=np.float64)
 
 
-def evaluate(res: Any, spec: MetricSpec, *legacy: Any) -> dict[str, float]:
+def evaluate(res: Any, spec: MetricSpec) -> dict[str, float]:
     """The standard metric set of one run (:attr:`MetricSpec.NAMES`), valid for runs that stopped early.
 
     Parameters
@@ -536,23 +536,11 @@ def evaluate(res: Any, spec: MetricSpec, *legacy: Any) -> dict[str, float]:
     dict of str to float
         Every metric, NaN where the run did not record its window (the rule of the module notes).
 
-    Notes
-    -----
-    Transitional form ``evaluate(t, e, u, spec)`` (arrays, as before the result form existed): the samples
-    are taken as a complete run, and the metrics of the applied control are NaN. It is kept only until
-    every caller passes a result.
+    Raises
+    ------
+    ParameterError
+        ``spec`` does not fit the run's time grid (see :func:`metric_params`).
     """
-    if legacy:
-        t, e, u, spec = _f64(res), _f64(spec), _f64(legacy[0]), legacy[1]
-        if not (t.ndim == 1 and t.shape == e.shape == u.shape and len(t) >= 1):
-            raise InputError(
-                f"metrics: t, e and u must be 1-D arrays of one length, got {t.shape}, {e.shape}, {u.shape}"
-            )
-        Ts = float(t[1] - t[0]) if len(t) >= 2 else 1.0
-        out = _row(t, e, u, u, metric_params(spec, float(t[0]), Ts, len(t) - 1))
-        for k in ("TV_applied", "u_applied_max", "saturated_share"):
-            out[k] = math.nan
-        return out
     t = _f64(res.t)
     setup = getattr(res, "setup", None)
     if setup is not None:
