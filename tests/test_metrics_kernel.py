@@ -44,7 +44,8 @@ def test_metric_info_describes_every_metric():
     assert METRIC_INFO["TV"].over == "chattering window" and METRIC_INFO["TV_applied"].signal == "u_applied"
     assert metric_unit("ITAE", x="rad") == "rad·s²"
     assert metric_unit("effort", u="N") == "N²·s"
-    assert metric_unit("hf_share") == "1" and metric_unit("recovery_time") == "s"
+    assert metric_unit("hf_share") == "" and metric_unit("recovery_time") == "s"
+    assert {METRIC_INFO[k].label for k in ("u_max", "u_applied_max")} == {"max |u|"}  # the signal tells them apart
 
 
 # -- commanded and applied control (max |u| over the whole run) --------------------------------------

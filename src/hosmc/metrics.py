@@ -334,10 +334,11 @@ class MetricInfo:
     Attributes
     ----------
     label : str
-        Short label, e.g. ``"max |u|"``.
+        Short label of the quantity, e.g. ``"max |u|"``; which signal and where are :attr:`signal` and
+        :attr:`over` (``u_max`` and ``u_applied_max`` share the label and differ in the signal).
     unit : str
         Unit template: ``{x}`` stands for the unit of the state ``x``, ``{u}`` for that of the input
-        (:func:`metric_unit` fills them in); ``"1"`` for a share, ``"s"`` for a time.
+        (:func:`metric_unit` fills them in); ``""`` for a share (dimensionless), ``"s"`` for a time.
     signal : str
         The signal it is computed from: ``"e"``, ``"u"`` (commanded) or ``"u_applied"``.
     over : str
@@ -360,19 +361,19 @@ METRIC_INFO: dict[str, MetricInfo] = {
     "IAE": MetricInfo("IAE", "{x}·s", "e", _MW),
     "ITAE": MetricInfo("ITAE", "{x}·s²", "e", _MW),
     "ISE": MetricInfo("ISE", "{x}²·s", "e", _MW),
-    "IAE_sum": MetricInfo("IAE (sum)", "{x}", "e", _MW),
-    "ITAE_sum": MetricInfo("ITAE (sum)", "{x}·s", "e", _MW),
-    "ISE_sum": MetricInfo("ISE (sum)", "{x}²", "e", _MW),
-    "effort": MetricInfo("control effort ∫u² dt", "{u}²·s", "u", _CW),
-    "TV": MetricInfo("total variation of u", "{u}", "u", _CW),
-    "hf_share": MetricInfo("HF power share of u", "1", "u", _CW),
-    "TV_applied": MetricInfo("total variation of applied u", "{u}", "u_applied", _CW),
+    "IAE_sum": MetricInfo("IAE_sum", "{x}", "e", _MW),
+    "ITAE_sum": MetricInfo("ITAE_sum", "{x}·s", "e", _MW),
+    "ISE_sum": MetricInfo("ISE_sum", "{x}²", "e", _MW),
+    "effort": MetricInfo("effort ∫u² dt", "{u}²·s", "u", _CW),
+    "TV": MetricInfo("TV", "{u}", "u", _CW),
+    "hf_share": MetricInfo("HF share", "", "u", _CW),
+    "TV_applied": MetricInfo("TV", "{u}", "u_applied", _CW),
     "u_max": MetricInfo("max |u|", "{u}", "u", _RUN),
-    "u_applied_max": MetricInfo("max |applied u|", "{u}", "u_applied", _RUN),
-    "saturated_share": MetricInfo("share of samples with applied u ≠ u", "1", "u_applied", _RUN),
+    "u_applied_max": MetricInfo("max |u|", "{u}", "u_applied", _RUN),
+    "saturated_share": MetricInfo("saturated share", "", "u_applied", _RUN),
     "settling_time": MetricInfo("settling time", "s", "e", _MW),
     "peak_after_event": MetricInfo("peak |e| after the event", "{x}", "e", _EV),
-    "recovery_time": MetricInfo("recovery time after the event", "s", "e", _EV),
+    "recovery_time": MetricInfo("recovery time", "s", "e", _EV),
 }
 if tuple(METRIC_INFO) != MetricSpec.NAMES:  # one list of names
     raise RuntimeError("METRIC_INFO must describe MetricSpec.NAMES, in order")
