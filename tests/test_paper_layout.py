@@ -8,8 +8,7 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src" / "hosmc"
 
 #: The layers of hosmc.paper, top first, as its package docstring lists them.
-LAYERS = ("pipeline", "regen", "report", "figures", "assumptions", "tables", "claims", "fmt", "runs", "data",
-          "_contract")  # fmt: skip
+LAYERS = ("pipeline", "regen", "report", "figures", "assumptions", "tables", "claims", "fmt", "runs", "data")
 
 
 def _imports(path: Path, package: str) -> set[str]:
@@ -44,8 +43,6 @@ def test_no_import_cycle_between_cli_and_the_paper() -> None:
 def test_no_metric_rule_in_the_paper_package() -> None:
     """The paper takes every metric from hosmc.metrics.evaluate; no window slicing or spectra of its own."""
     for f in (SRC / "paper").glob("*.py"):
-        if f.name == "_contract.py":  # TEMPORARY adapter to the metrics contract
-            continue
         text = f.read_text()
         for word in ("window_slice", "np.fft", "rfft", "trapezoid(", "hm.evaluate("):
             assert word not in text, (f.name, word)

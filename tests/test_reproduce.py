@@ -324,10 +324,14 @@ def test_chattering_rule() -> None:
     assert verdict((9.0, 2.0, 3.0), (0.5, 0.2, 0.3)) == "not supported"
 
 
-def test_run_metrics_of_a_failed_run_cover_the_whole_run() -> None:
-    """The paper's runs take their metrics from hosmc.metrics.evaluate: max |u| of a failed run is its trace's."""
+def test_run_metrics_of_a_failed_run_follow_the_early_stop_rule() -> None:
+    """The paper's runs take their metrics from hosmc.metrics.evaluate: a run that failed at 5-10 s did not record
+    the end of any of its windows (metric window and whole run to 10 s, chattering window [5, 10] s), so every
+    metric is NaN, never a partial value; its status and failure time say why."""
+    from hosmc.metrics import evaluate
+
     sc = load(ROOT / "scenarios" / "variants" / "path_singular_paper.toml")
     r = run_scenario(sc, keep=True)["apid_tosmc"]
     assert r.status == "left_valid_region" and r.t_fail is not None and 5.0 < r.t_fail < 10.0
-    assert r.metrics["u_max"] == float(np.max(np.abs(r.result["u"])))
-    assert r.metrics["u_applied_max"] == float(np.max(np.abs(r.result["u_applied"])))
+    assert r.metrics.keys() == evaluate(r.result, sc.metrics).keys() == set(MetricSpec.NAMES)
+    assert all(math.isnan(v) for v in r.metrics.values())

@@ -275,8 +275,8 @@ def _publish(staging: Path, out: Path, out_arg: Path, force: bool) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     """``hosmc run``: validate everything, simulate, then write traces, metrics and plots into a fresh directory."""
     from . import metrics as hm
-    from .paper._contract import evaluate, to_jsonable  # TEMPORARY: hosmc.metrics / hosmc.results once merged
-    from .results import atomic_write_text
+    from .metrics import evaluate
+    from .results import atomic_write_text, to_jsonable
     from .scenario_io import load
 
     sc = load(args.scenario, horizon=args.horizon, overrides=parse_set(args.overrides))

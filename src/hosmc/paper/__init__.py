@@ -13,7 +13,6 @@ One concept per module, in layers: a module imports only modules listed below it
     fmt           numbers, labels, metric names (from hosmc.metrics.METRIC_INFO), Markdown tables
     runs          runs of a scenario with hosmc.metrics.evaluate; rankings; the no-force counterfactual
     data          the paper's citation, tables, experiments and figures; rule thresholds; history
-    _contract     TEMPORARY adapters to hosmc.metrics.evaluate / METRIC_INFO and hosmc.results.to_jsonable
 
 Scenario files are read through :mod:`hosmc.scenario_io`.
 """

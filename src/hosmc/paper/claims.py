@@ -272,7 +272,7 @@ def _deviation(res: SimResult, ref: SimResult, t_event: float, tol: float) -> tu
     d = res["e"][:n] - ref["e"][:n]
     if t[-1] < t_event:
         return math.nan, math.nan
-    return hm.peak_after(t, d, t_event), hm.recovery_time(t, d, t_event, tol)
+    return hm.peak_after(t, d, t_event), hm.settling_time(t, d, tol, (t_event, float(t[-1]))) - t_event
 
 
 def claim_robustness(base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants) -> Claim:

@@ -13,8 +13,9 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 from ..controllers import REGISTRY as CONTROLLERS
+from ..metrics import METRIC_INFO
+from ..metrics import metric_unit as hm_metric_unit
 from ..scenario import Scenario
-from ._contract import metric_info
 
 __all__ = [
     "g",
@@ -95,7 +96,7 @@ def metric_where(name: str, sc: Scenario) -> str:
 
     ``"whole run"``, ``"t ∈ [5, 10] s"`` (a window), or ``"t ≥ 2.5 s"`` (after the event).
     """
-    over = metric_info(name)[3]
+    over = METRIC_INFO[name].over
     spec = sc.metrics
     if over == "metric window":
         return span(spec.window)
@@ -109,7 +110,7 @@ def metric_where(name: str, sc: Scenario) -> str:
 def metric_unit(name: str, sc: Scenario) -> str:
     """The unit of metric ``name`` with the plant's units filled in (``"rad·s"``, ``"N"``); ``""`` if none."""
     units = sc.plant.units
-    return metric_info(name)[1].format(x=units[0] or "x-units", u=units[2] or "input units")
+    return hm_metric_unit(name, x=units[0] or "x-units", u=units[2] or "input units")
 
 
 def metric_header(name: str, sc: Scenario) -> str:
@@ -117,7 +118,8 @@ def metric_header(name: str, sc: Scenario) -> str:
 
     ``"max |u| [N] (commanded u, whole run)"``, ``"TV [N] (commanded u, t ∈ [5, 10] s)"``.
     """
-    lab, _, sig, _ = metric_info(name)
+    info = METRIC_INFO[name]
+    lab, sig = info.label, info.signal
     unit = metric_unit(name, sc)
     return f"{lab}{f' [{unit}]' if unit else ''} ({SIGNAL_TEXT.get(sig, sig)}, {metric_where(name, sc)})"
 

@@ -27,11 +27,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..results import atomic_write_text
+from ..results import atomic_write_text, to_jsonable
 from ..scenario import Scenario
 from ..scenario_io import find_scenario_dir, load
 from . import report as rep
-from ._contract import to_jsonable
 from .assumptions import assumption_rows
 from .claims import Claim, decide_claims
 from .data import BASE_SCENARIOS, FIGURES

@@ -286,8 +286,9 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     tol = next(iter(per.values()))["settle_tol"] if per else sc0.metrics.settle_tol
     ev = md_table(head, rows)
     ev += (
-        f"\ne_nf: the same run without the pulse, so e − e_nf is what the force itself caused. Recovery: time "
-        f"from the event until |e| (or |e − e_nf|) stays within {g(tol)} {xu} until the end of the run "
+        f"\ne_nf: the same run without the pulse, so e − e_nf is what the force itself caused. Recovery time: "
+        f"from the event until |e| stays within {g(sc0.metrics.recovery_fraction)} of its peak after the event; "
+        f"deviation back within band: until |e − e_nf| stays within {g(tol)} {xu}; both until the end of the run "
         '("never": it did not). Per scenario: ' + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items()) + ". "
     )
     pulse = next((d["pulse"] for d in per.values() if d["pulse"] is not None), None)

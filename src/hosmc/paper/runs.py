@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..metrics import evaluate
 from ..results import SimResult
 from ..scenario import Scenario, parse_scenario
-from ._contract import evaluate
 
 __all__ = ["Run", "run_scenario", "ranking", "without_force", "base_of"]
 
