@@ -1,4 +1,4 @@
-"""hosmc benchmark suite (issue 5): one run measures everything, on one machine, and writes
+"""hosmc benchmark suite: one run measures everything, on one machine, and writes
 ``benchmarks/results.json`` and the tables of ``BENCHMARKS.md``.
 
 Run ``make bench`` (full) or ``make bench-quick`` (shorter horizons for the slow baselines, each scaled

@@ -23,7 +23,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 BENCH_DIR = ROOT / "benchmarks"
 
-#: The paper's setpoint scenario (SPEC 3.1): APID-TOSMC on the pendulum, x0 = (pi/8, 0), rho(t) = 1 +
+#: The paper's setpoint scenario (reconstruction §3.1): APID-TOSMC on the pendulum, x0 = (pi/8, 0), rho(t) = 1 +
 #: sin(pi t / 2) rad/s^2 and a 1000 N, 1 ms force pulse at t = 2.5 s.
 SETPOINT_X0 = (math.pi / 8, 0.0)
 

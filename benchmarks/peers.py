@@ -1,6 +1,6 @@
 """Item 2: the closed loop that hosmc, OpenSMC and python-control can all express, side by side.
 
-The loop: Liu's pendulum (hosmc's, SPEC 1.1) from ``x0 = (pi/8, 0)``, regulated to 0 under a constant
+The loop: Liu's pendulum (hosmc's, reconstruction §1.1) from ``x0 = (pi/8, 0)``, regulated to 0 under a constant
 acceleration disturbance ``rho = 1 rad/s^2``, by classic SMC (``s = e' + 10 e``, ``K = 5``, signum) or by
 super-twisting (``alpha = 1.5 sqrt 5``, ``beta = 5.5``), both with the model-based equivalent control of
 :mod:`hosmc.controllers.smc` / :mod:`hosmc.controllers.super_twisting`; 10 s at ``Ts = 1e-3`` and ``1e-4``.

@@ -193,7 +193,7 @@ def _section_peers(r: dict[str, Any]) -> list[str]:
         "* The continuous python-control loop is a different method: the control is not sampled (no "
         "zero-order hold) and RK45 chooses its own steps (`solve_ivp` defaults, rtol 1e-3); the table shows "
         "how far that moves the trajectory. With a sign law its cost grows with the chattering: the 10 s "
-        "classic-SMC run took 340 s in a one-off trial on this machine (2026-12-13), which is why the suite "
+        "classic-SMC run took 340 s in a one-off trial on a 2-core machine (2026-12-13), which is why the suite "
         "runs it on a shorter horizon.",
         "",
     ]
@@ -369,7 +369,7 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
             "arithmetic every implementation must do: five evaluations of the pendulum (a `sincos` each) per "
             "RK4 step, plus writing the traces. The peers here are at their best: the user plant and laws "
             "written for them use `math` on floats, not NumPy arrays; OpenSMC runs this loop at "
-            f"{osps:,.0f} steps/s, where PEERS.md reports ~21k steps/s for its own array-based cart-pole. The "
+            f"{osps:,.0f} steps/s. The "
             "ratios therefore measure how fast the peers are more than how slow hosmc is: hosmc's specialised "
             "loop is at the C loop, the default one within the factor of section 1.",
         ]

@@ -35,7 +35,7 @@ MARKDOWN = ROOT / "BENCHMARKS.md"
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description="hosmc benchmark suite (issue 5)")
+    ap = argparse.ArgumentParser(description="hosmc benchmark suite")
     ap.add_argument("--quick", action="store_true", help="short horizons for the slow baselines (< 2 min)")
     ap.add_argument("--only", default="", help=f"comma-separated subset of {','.join(SECTIONS)}")
     ap.add_argument("--out", type=Path, default=RESULTS, help="results file (default benchmarks/results.json)")
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     t_suite = time.perf_counter()
     results.update(
         {
-            "suite": "hosmc benchmark suite (issue 5)",
+            "suite": "hosmc benchmark suite",
             "mode": "quick" if a.quick else "full",
             "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
             "machine": machine_info(),

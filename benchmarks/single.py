@@ -150,8 +150,8 @@ def main(quick: bool) -> dict[str, Any]:
     iae_ok = all(abs(iae[k] - iae["default"]) <= IAE_TOL for k in iae)
     results.update(
         {
-            "scenario": "setpoint (SPEC 3.1): APID-TOSMC, pendulum, x0=(pi/8,0), rho=1+sin(pi t/2), 1000 N x 1 ms "
-            "pulse at 2.5 s; T=10 s, Ts=1e-4, RK4, n_sub=1",
+            "scenario": "setpoint (reconstruction §3.1): APID-TOSMC, pendulum, x0=(pi/8,0), rho=1+sin(pi t/2), "
+            "1000 N x 1 ms pulse at 2.5 s; T=10 s, Ts=1e-4, RK4, n_sub=1",
             "steps": steps,
             "hosmc_s": med["h_run"],
             "hosmc_loop_s": med["h_loop"],

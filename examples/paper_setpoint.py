@@ -1,8 +1,8 @@
 """The paper's setpoint case (section 3.1) through the Python API.
 
 Pendulum from theta(0) = pi/8, theta_d = 0, rho(t) = 1 + sin(pi t/2) rad/s^2 added to theta'', and a
-1000 N cart-force pulse of 1 ms (duration GUESSED, SPEC 1.3) at t = 2.5 s. APID-TOSMC with the paper's
-gains; eps = 0.01 and the initial gains (10, 5, 1) are GUESSES (SPEC 2.1.8).
+1000 N cart-force pulse of 1 ms (duration GUESSED, reconstruction §1.3) at t = 2.5 s. APID-TOSMC with the paper's
+gains; eps = 0.01 and the initial gains (10, 5, 1) are GUESSES (reconstruction §2.1.8).
 
 Run: ``python examples/paper_setpoint.py``
 """
@@ -23,7 +23,8 @@ m = metrics.integral_metrics(res.t, res["e"])
 s = metrics.sum_metrics(res.t, res["e"], period=0.01)
 print(f"integral  IAE={m['IAE']:.4f} rad s  ITAE={m['ITAE']:.4f} rad s^2  ISE={m['ISE']:.5f} rad^2 s")
 print(f"sum@10ms  IAE={s['IAE_sum']:.3f}  ITAE={s['ITAE_sum']:.3f}  ISE={s['ISE_sum']:.4f}")
-print("paper Table 1 (APID-TOSMC): IAE=15.1146  ITAE=20.6926  ISE=1.1023 (units and sampling unstated, SPEC 4.3)")
+print("paper Table 1 (APID-TOSMC): IAE=15.1146  ITAE=20.6926  ISE=1.1023")
+print("(the paper states neither units nor sampling: docs/reconstruction.md §4.3)")
 print(f"k_p_hat: {res['ctrl.k_p_hat'][0]:.3f} -> {res['ctrl.k_p_hat'][-1]:.3f}")
 print(f"final |theta| = {abs(res['x'][-1]):.2e} rad")
 if not res.ok or abs(res["x"][-1]) > 0.01:

@@ -1,4 +1,4 @@
-"""The package stands alone: its data ships inside it, its core needs numpy and numba only, and a wheel
+"""The package stands alone: its data ships inside it, its core needs numpy, numba, rocket-fft only, and a wheel
 installed in a fresh environment runs the command line from any directory.
 
 The wheel test builds and installs the package (about a minute or two) and is marked ``slow``: ``make test``

@@ -1,36 +1,49 @@
 """hosmc: adaptive higher-order sliding mode control, simulated fast and reported honestly.
 
-Public API, top to bottom:
+Public API, by layer (the README's layer diagram):
 
-* model: :class:`Plant`, :func:`inverted_pendulum`, :class:`PendulumParams`; signals
+* model: :class:`Plant`, :func:`inverted_pendulum`, :class:`PendulumParams`, :func:`register_plant`; signals
   :class:`Signal`, :func:`constant`, :func:`sine`, :func:`pulse`; :class:`Sensor`, :class:`Actuator`;
-* controllers: :class:`APIDTOSMC`, :class:`APIDSOSMC`, :class:`ATOSMC`, :class:`SMC`,
-  :class:`SuperTwisting`, :data:`CONTROLLERS`, :func:`make_controller`;
-* simulate: :func:`simulate` -> :class:`SimResult`;
-* metrics: :mod:`hosmc.metrics`;
+* controllers: :class:`APIDTOSMC`, :class:`APIDSOSMC`, :class:`ATOSMC`, :class:`SMC`, :class:`SuperTwisting`,
+  :class:`NestedHOSM3`, :class:`QuasiContinuousHOSM3`, :data:`CONTROLLERS`, :func:`make_controller`,
+  :func:`register_controller`;
+* simulate: :func:`simulate` -> :class:`SimResult` (:class:`Status`), :mod:`hosmc.metrics`,
+  :func:`hosmc.batch.run_batch`, :class:`RealtimeController`;
+* studies: :mod:`hosmc.scenario`, :mod:`hosmc.study`, :mod:`hosmc.paper`;
 * shipped data: :mod:`hosmc.resources` (the paper's scenarios, the example studies).
 
-The core needs numpy and numba only; the command line, plots, studies and adapters need the extras
-(``pip install 'hosmc[cli]'``, ``[control]``, ``[gym]``, ``[dask]``; ``[all]`` for everything).
+The core needs numpy, numba and rocket-fft only; the command line, plots, studies and adapters need the
+extras (``pip install 'hosmc[cli]'``, ``[control]``, ``[gym]``, ``[dask]``; ``[all]`` for everything).
 """
 
-# The one version source: pyproject.toml reads it (``[tool.setuptools.dynamic]``), so does ``hosmc --version``.
-__version__ = "0.1.0"
-
 from . import metrics, resources
-from .controllers import APIDSOSMC, APIDTOSMC, ATOSMC, SMC, OpenLoop, SuperTwisting, get_controller, make_controller
+from ._version import __version__
+from .controllers import (
+    APIDSOSMC,
+    APIDTOSMC,
+    ATOSMC,
+    SMC,
+    NestedHOSM3,
+    OpenLoop,
+    QuasiContinuousHOSM3,
+    SuperTwisting,
+    get_controller,
+    make_controller,
+    register_controller,
+)  # fmt: skip
 from .controllers import REGISTRY as CONTROLLERS
 from .pendulum import PendulumParams, inverted_pendulum
 from .plant import Plant
 from .realism import Actuator, Sensor
 from .realtime import RealtimeController
-from .results import SimResult
+from .registry import register_plant
+from .results import SimResult, Status
 from .signals import Pulse, Signal, Sine, constant, pulse, sine, zero
 from .simulator import simulate
 
 __all__ = [
-    "__version__", "metrics", "resources", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "OpenLoop",
-    "CONTROLLERS", "get_controller", "make_controller", "PendulumParams", "inverted_pendulum", "Plant",
-    "RealtimeController", "Actuator", "Sensor", "SimResult", "Pulse", "Signal", "Sine", "constant", "pulse", "sine",
-    "zero", "simulate",
+    "__version__", "metrics", "resources", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "NestedHOSM3",
+    "QuasiContinuousHOSM3", "OpenLoop", "CONTROLLERS", "get_controller", "make_controller", "register_controller",
+    "register_plant", "PendulumParams", "inverted_pendulum", "Plant", "RealtimeController", "Actuator", "Sensor",
+    "SimResult", "Status", "Pulse", "Signal", "Sine", "constant", "pulse", "sine", "zero", "simulate",
 ]  # fmt: skip

@@ -1,7 +1,7 @@
 """Which extra of ``pip install hosmc[...]`` brings each optional dependency (one table, read by the CLI).
 
-The core (``import hosmc``, :func:`hosmc.simulate`, the metrics, the batch engine) needs numpy and numba
-only. Everything else is imported where it is used, and a missing one is reported with the extra to install.
+The core (``import hosmc``, :func:`hosmc.simulate`, the metrics, the batch engine) needs numpy, numba and
+rocket-fft only. Everything else is imported where it is used, and a missing one is reported with the extra to install.
 The extras themselves are declared in ``pyproject.toml``; this table must name the same ones.
 """
 

@@ -105,7 +105,7 @@ def _positive_float(text: str) -> float:
 
 def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
     """The argument parser; ``with_sweep`` imports :mod:`hosmc.study` to add the sweep options."""
-    from . import __version__
+    from ._version import __version__
 
     p = _Parser(
         prog="hosmc",

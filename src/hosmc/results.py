@@ -145,10 +145,10 @@ def dumps_json(obj: Any, **kw: Any) -> str:
 
 def versions() -> dict[str, str]:
     """Versions of hosmc, Python and the numerical packages (for metadata); ``"not installed"`` for an
-    optional one that is absent (the core needs numpy and numba only)."""
+    optional one that is absent (the core needs numpy, numba and rocket-fft only)."""
     from importlib import metadata
 
-    from . import __version__
+    from ._version import __version__
 
     def dist(name: str) -> str:
         try:

@@ -172,6 +172,20 @@ HISTORY: tuple[tuple[str, str], ...] = (
         "conventions.",
     ),
     (
+        "Recovery time after the force is measured from the event until |e| stays within a tenth of its peak "
+        "after the event (hosmc.metrics, recovery_fraction = 0.1). It was the time until |e| stayed within "
+        "the absolute settling band of 0.01 rad, which the setpoint runs never left (recovery 0 s for "
+        "APID-TOSMC, now 5.364 s).",
+        "A recovery time of 0 s measured nothing: the band was already met at the event.",
+    ),
+    (
+        "A metric whose window a failed run did not record is NaN (printed –), never a value over the part "
+        "it did record; so the literal singular term's failed path-following run has no max |u| over the "
+        "whole run any more (it was 7.688e+04 N over the 5.66 s it ran).",
+        "One written rule for runs that stopped early, the same in single runs, batches, sweeps and the "
+        "report; a partial value under a whole-run header misstates what it covers.",
+    ),
+    (
         "hosmc reproduce writes only under its --out directory; make reproduce copies the report to "
         "REPRODUCTION.md and its figures to docs/reproduction/.",
         "A command must not write outside the directory it is given.",
