@@ -47,9 +47,33 @@ def compile_reference(workdir: Path) -> tuple[Path, list[str]]:
     return exe, cmd
 
 
+#: The controller parameters the C program reads, by name, in the positions it reads them: the C reference
+#: is a separate implementation with its own layout, so the packed array is re-ordered by field name here
+#: (hosmc's own field order is free to change). It implements the explicit sign laws only.
+C_PARAMS: dict[str, tuple[str, ...]] = {
+    "apid_tosmc": (
+        "beta1", "beta2", "k1", "k2", "k3", "gamma_p", "gamma_i", "gamma_d", "eps", "phi", "singular", "switching",
+        "k_p_hat0", "k_i_hat0", "k_d_hat0", "k_d_min", "projection", "s0", "s_dot0", "k_p_star", "k_i_star",
+        "k_d_star",
+    ),
+    "smc": ("lam", "K", "k_s", "phi", "switching"),
+    "super_twisting": ("lam", "alpha", "beta", "v0"),
+}  # fmt: skip
+
+
+def c_params(controller: Any) -> list[float]:
+    """The packed parameters of ``controller`` in the C program's layout (:data:`C_PARAMS`)."""
+    import dataclasses
+
+    if getattr(controller, "discretization", "explicit") != "explicit":
+        raise ValueError("the C reference implements the explicit sign laws only")
+    packed = dict(zip((f.name for f in dataclasses.fields(controller)), controller.pack(), strict=True))
+    return [float(packed[n]) for n in C_PARAMS[controller.NAME]]
+
+
 def c_input(setup: Any, mode: str, repeats: int) -> str:
     """The C program's stdin for a prepared hosmc run: every number as a C99 hex float (exact)."""
-    a = setup.arrays()
+    a = {**setup.arrays(), "cp": c_params(setup.controller)}
     toks = [mode, str(repeats), setup.controller.NAME]
     toks += [float(v).hex() for v in (setup.x0[0], setup.x0[1], setup.t0, setup.Ts)]
     toks += [str(setup.n_steps), str(setup.n_sub), float(setup.blowup).hex()]
