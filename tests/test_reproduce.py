@@ -92,7 +92,7 @@ def test_report_covers_every_claim_figure_and_variant(short_repro: Path) -> None
     assert report.splitlines()[2].startswith("> **Not the paper's experiment:**")
     claims = _strict_json(short_repro / "claims.json")
     assert [c["key"] for c in claims] == ["table1", "table2", "chattering", "robustness", "gains", "stability",
-                                          "tracking"]  # fmt: skip
+                                          "tracking", "third_order"]  # fmt: skip
     for c in claims:
         assert c["verdict"] in pc.VERDICTS
         assert f"{c['title']}: **{c['verdict']}**" in report
@@ -335,3 +335,24 @@ def test_run_metrics_of_a_failed_run_follow_the_early_stop_rule() -> None:
     assert r.status == "left_valid_region" and r.t_fail is not None and 5.0 < r.t_fail < 10.0
     assert r.metrics.keys() == evaluate(r.result, sc.metrics).keys() == set(MetricSpec.NAMES)
     assert all(math.isnan(v) for v in r.metrics.values())
+
+
+def test_third_order_claim_measures_the_accuracy_orders():
+    """The title's claim is decided from Levant's accuracy orders: a controller that keeps a true 3-sliding
+    mode would pass the rule; APID-TOSMC's own orders are measured on the base scenarios (no pulse)."""
+    from hosmc.paper.claims import claim_third_order
+    from hosmc.paper.runs import ORDER_PERIODS, order_runs
+    from hosmc.scenario_io import find_scenario_dir, load
+
+    sc = load(find_scenario_dir() / "setpoint.toml", horizon=2.0)
+    o = order_runs(sc, "explicit")
+    assert [r["Ts"] for r in o["rows"]] == list(ORDER_PERIODS) and all(r["status"] == "ok" for r in o["rows"])
+    # the sign term acts on s'' directly: a first-order sliding mode on s'' (|s''| ~ Ts)
+    assert abs(o["slopes"]["s_ddot"] - 1.0) < 0.3, o["slopes"]
+    c = claim_third_order({"setpoint": [o]})
+    assert c.verdict == "not supported"
+    # the rule itself: orders (3, 2, 1) pass, and one order short fails
+    good = {"discretization": "explicit", "rows": [], "slopes": {"s": 2.9, "s_dot": 1.95, "s_ddot": 1.0}}
+    assert claim_third_order({"x": [good]}).verdict == "supported"
+    short = {**good, "slopes": {"s": 2.9, "s_dot": 1.0, "s_ddot": 1.0}}
+    assert claim_third_order({"x": [short]}).verdict == "not supported"

@@ -254,8 +254,9 @@ def test_corrupt_study_json_is_named_as_corrupt(small, tmp_path, content, proble
 
 
 def test_study_json_is_strict_json(small, tmp_path):
-    """A study may hold ``inf`` (no actuator rate limit): study.json writes it as the string "inf", not
-    the bare token ``Infinity`` that strict JSON readers reject."""
+    """A study may hold ``inf`` (no actuator rate limit): study.json is written by hosmc's one JSON encoder
+    (:func:`hosmc.results.to_jsonable`), which writes a non-finite number as null, never the bare token
+    ``Infinity`` that strict JSON readers reject."""
     _, _, path = small
     p = tmp_path / "inf.toml"
     p.write_text(path.read_text().replace("[set.scenario]", "[set.actuator]\nrate_max = inf\n\n[set.scenario]"))
@@ -267,4 +268,4 @@ def test_study_json_is_strict_json(small, tmp_path):
         raise AssertionError(f"bare {token} in study.json")
 
     rec = json.loads((out / "study.json").read_text(), parse_constant=reject)
-    assert rec["study"]["document"]["actuator"]["rate_max"] == "inf" and rec["hash"] == study.hash
+    assert rec["study"]["document"]["actuator"]["rate_max"] is None and rec["hash"] == study.hash

@@ -21,7 +21,7 @@ from .. import metrics as hm
 from ..results import SimResult
 from ..scenario import Scenario
 from .data import BASE_SCENARIOS, PAPER_TABLES, PROPOSED, RULES, BaseScenario
-from .runs import Run, ranking
+from .runs import ORDER_PERIODS, ORDER_SIGNALS, Run, ranking
 
 __all__ = [
     "VERDICTS",
@@ -473,12 +473,45 @@ def claim_tracking(base: Base) -> Claim:
     )
 
 
-def decide_claims(base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants) -> list[Claim]:
-    """Every claim, decided from the runs: rankings, chattering, robustness, gains, stability, tracking."""
+# -- third order --------------------------------------------------------------------------------------------
+
+
+def claim_third_order(orders: Mapping[str, Sequence[Mapping[str, Any]]]) -> Claim:
+    """The title's "third order": do ``s, s', s''`` of APID-TOSMC have the accuracy orders 3, 2, 1 of a
+    third-order sliding mode under sampling (Levant)? ``orders[scenario]`` holds :func:`order_runs` results
+    (the explicit law first)."""
+    tol = RULES["order_tol"]
+    want = dict(ORDER_SIGNALS)
+    verdicts = []
+    for per in orders.values():
+        explicit = next(o for o in per if o["discretization"] == "explicit")
+        sl = explicit["slopes"]
+        verdicts.append("supported" if all(sl[n] >= w - tol for n, w in want.items()) else "not supported")
+    return Claim(
+        "third_order",
+        "Third-order sliding mode (the title)",
+        "APID-TOSMC is a third-order sliding mode controller (title, abstract, section 2).",
+        _combine(verdicts),
+        f"supported if, with the paper's explicit sign, the log-log slopes of max |s|, |s'|, |s''| against Ts "
+        f"(Ts from {ORDER_PERIODS[0]:g} to {ORDER_PERIODS[-1]:g} s) are at least 3, 2, 1 minus {tol:g} in every "
+        "scenario: Levant's accuracy orders of a third-order sliding mode",
+        {"order_tol": tol},
+        {"scenarios": {k: list(v) for k, v in orders.items()}, "periods": list(ORDER_PERIODS)},
+    )
+
+
+def decide_claims(
+    base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants,
+    orders: Mapping[str, Sequence[Mapping[str, Any]]] | None = None,
+) -> list[Claim]:  # fmt: skip
+    """Every claim, decided from the runs: rankings, chattering, robustness, gains, stability, tracking and,
+    given ``orders``, the accuracy orders of the title's "third order"."""
     claims = [claim_ranking(bs, base[bs.key][1]) for bs in BASE_SCENARIOS if bs.key in base]
     claims.append(claim_chattering(base, variants))
     claims.append(claim_robustness(base, nof, variants))
     claims.append(claim_gains(base))
     claims.append(claim_stability(base, variants))
     claims.append(claim_tracking(base))
+    if orders:
+        claims.append(claim_third_order(orders))
     return claims

@@ -62,6 +62,8 @@ RULES: dict[str, float] = {
     "gain_t_share": 0.9,
     # tail [T - tail, T] of the run over which the final tracking error is measured [s]
     "tail_s": 1.0,
+    # a fitted accuracy order within this of Levant's (3, 2, 1 for s, s', s'') counts as that order
+    "order_tol": 0.3,
 }
 
 #: The paper's proposed controller; the others are its baselines.

@@ -35,7 +35,7 @@ from .assumptions import assumption_rows
 from .claims import Claim, decide_claims
 from .data import BASE_SCENARIOS, FIGURES
 from .figures import make_figures
-from .runs import Run, base_of, run_scenario, without_force
+from .runs import ORDER_PERIODS, Run, base_of, order_runs, run_scenario, without_force
 from .tables import sensitivity_rows, table_rows, write_sensitivity_csv, write_table_csv
 
 __all__ = ["ReproduceResult", "reproduce", "write_json"]
@@ -154,7 +154,8 @@ def reproduce(
 
     n_runs = 2 * sum(len(sc.controllers) for sc in base_sc.values())
     n_runs += sum(len(sc.controllers) for m in var_sc.values() for sc in m.values())
-    bar, tick = _progress(n_runs + sum(1 for f in FIGURES if f.scenario in base_sc) + 1, progress)
+    n_runs += 2 * len(ORDER_PERIODS) * len(nof_sc)  # the accuracy-order runs, explicit and implicit
+    bar, tick = _progress(n_runs + sum(1 for f in FIGURES if f.scenario in base_sc) + 2, progress)
     try:
         base: dict[str, tuple[Scenario, Mapping[str, Run]]] = {
             k: (sc, run_scenario(sc, keep=True, tick=tick)) for k, sc in base_sc.items()
@@ -174,7 +175,10 @@ def reproduce(
             atomic_write_text(out / f"{bs.table_stem}.md", tables_md[bs.key])
             files += [out / f"{bs.table_stem}.csv", out / f"{bs.table_stem}.md"]
 
-        claims = decide_claims(base, nof, var_of_base)
+        # the title's "third order": accuracy orders of s, s', s'' against Ts, without the pulse
+        orders = {k: [order_runs(sc, d) for d in ("explicit", "implicit")] for k, sc in nof_sc.items()}
+        tick("accuracy orders")
+        claims = decide_claims(base, nof, var_of_base, orders)
         srows = sensitivity_rows(base, var_of_base)
         sens_md = rep.sensitivity_markdown(srows, next(iter(base_sc.values())))
         write_sensitivity_csv(out / "sensitivity.csv", srows)

@@ -467,6 +467,40 @@ def _tracking_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     )
 
 
+_ORDER_NAMES = {"s": "s", "s_dot": "s'", "s_ddot": "s''"}
+
+
+def _third_order_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    rows = []
+    for key, per in c.numbers["scenarios"].items():
+        for o in per:
+            sl = o["slopes"]
+            rows.append([key, o["discretization"], *(g(sl[n], 3) for n in _ORDER_NAMES)])
+    head = ["scenario (without the pulse)", "sign term", *(f"order of max |{v}|" for v in _ORDER_NAMES.values())]
+    per_ts = []
+    for key, per in c.numbers["scenarios"].items():
+        for o in per:
+            for r in o["rows"]:
+                per_ts.append([key, o["discretization"], g(r["Ts"]), r["status"], *(g(r[n], 4) for n in _ORDER_NAMES)])
+    head_ts = ["scenario", "sign term", "Ts [s]", "status", *(f"max |{v}| (t ≥ T/2)" for v in _ORDER_NAMES.values())]
+    return (
+        md_table(head, rows)
+        + "\nLevant's accuracy orders of a third-order sliding mode on s: 3, 2, 1. Orders are the fitted slopes of "
+        "log max |.| over the second half of each run against log Ts; the runs are the base scenarios without "
+        "the 1000 N pulse (rho kept), APID-TOSMC only, with the paper's explicit sign term and with the "
+        "implicit one (docs/implicit.md).\n\n"
+        + md_table(head_ts, per_ts)
+    )
+
+
+def _third_order_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    parts = []
+    for key, per in c.numbers["scenarios"].items():
+        sl = next(o for o in per if o["discretization"] == "explicit")["slopes"]
+        parts.append(f"{key}: " + ", ".join(f"|{v}| ~ Ts^{g(sl[n], 2)}" for n, v in _ORDER_NAMES.items()))
+    return "explicit sign: " + "; ".join(parts) + " (a third-order sliding mode: 3, 2, 1)"
+
+
 _Renderer = Callable[[Claim, Mapping[str, Scenario]], str]
 
 _EVIDENCE: dict[str, _Renderer] = {
@@ -475,6 +509,7 @@ _EVIDENCE: dict[str, _Renderer] = {
     "gains": _gains_evidence,
     "stability": _stability_evidence,
     "tracking": _tracking_evidence,
+    "third_order": _third_order_evidence,
 }
 _SUMMARY: dict[str, _Renderer] = {
     "chattering": _chattering_summary,
@@ -482,6 +517,7 @@ _SUMMARY: dict[str, _Renderer] = {
     "gains": _gains_summary,
     "stability": _stability_summary,
     "tracking": _tracking_summary,
+    "third_order": _third_order_summary,
 }
 
 

@@ -19,7 +19,7 @@ from ..metrics import evaluate
 from ..results import SimResult
 from ..scenario import Scenario, parse_scenario
 
-__all__ = ["Run", "run_scenario", "ranking", "without_force", "base_of"]
+__all__ = ["Run", "run_scenario", "ranking", "without_force", "base_of", "order_runs", "ORDER_PERIODS", "ORDER_SIGNALS"]
 
 
 @dataclass
@@ -139,3 +139,44 @@ def base_of(path: Path, bases: Mapping[Path, str]) -> str | None:
             return None
         p = (p.parent / b).resolve()
     return None
+
+
+#: Sample periods [s] of the accuracy-order runs: 1.3 decades, each a divisor of the paper's horizons.
+ORDER_PERIODS: tuple[float, ...] = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3)
+#: The sliding variables whose accuracy orders are measured, and the orders of a third-order sliding mode.
+ORDER_SIGNALS: tuple[tuple[str, int], ...] = (("s", 3), ("s_dot", 2), ("s_ddot", 1))
+
+
+def order_runs(sc: Scenario, discretization: str) -> dict[str, Any]:
+    """APID-TOSMC on ``sc`` at every period of :data:`ORDER_PERIODS`: ``max |s|, |s'|, |s''|`` over the
+    second half of the run and their log-log slopes against ``Ts``.
+
+    Levant's accuracy orders of an r-th order sliding mode under sampling, ``|s| ~ Ts^r``, ``|s'| ~ Ts^(r-1)``,
+    ..., say what order a sliding mode is in fact; for a third-order sliding mode on ``s`` they are 3, 2, 1.
+    Only ``Ts`` changes between the runs (and the discretisation of the sign term).
+    """
+    import dataclasses
+
+    import numpy as np
+
+    from ..simulator import simulate
+
+    ctrl = dataclasses.replace(sc.controllers["apid_tosmc"], discretization=discretization)
+    rows = []
+    for Ts in ORDER_PERIODS:
+        res = simulate(
+            sc.plant, ctrl, x0=sc.x0, T=sc.T, Ts=Ts, n_sub=sc.n_sub, reference=sc.reference, rho=sc.rho,
+            d_u=sc.d_u, actuator=sc.actuator, sensor=sc.sensor, seed=sc.seed,
+        )  # fmt: skip
+        late = res.t >= 0.5 * sc.T
+        row: dict[str, Any] = {"Ts": Ts, "status": str(res.status)}
+        for name, _ in ORDER_SIGNALS:
+            row[name] = float(np.max(np.abs(res[f"ctrl.{name}"][late]))) if res.ok else math.nan
+        rows.append(row)
+    slopes = {}
+    for name, _ in ORDER_SIGNALS:
+        y = np.array([r[name] for r in rows])
+        ok = np.isfinite(y) & (y > 0)
+        fit = np.polyfit(np.log(np.array(ORDER_PERIODS)[ok]), np.log(y[ok]), 1)[0] if ok.sum() >= 3 else math.nan
+        slopes[name] = float(fit)
+    return {"discretization": discretization, "rows": rows, "slopes": slopes}

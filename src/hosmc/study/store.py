@@ -22,7 +22,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
 import os
 import re
 import sys
@@ -32,7 +31,7 @@ from typing import IO, Any
 import numpy as np
 
 from ..metrics import MetricSpec
-from ..results import atomic_write_text
+from ..results import atomic_write_text, dumps_json
 from ..scenario import ScenarioError
 from ..validation import InputError
 from .spec import Study, _vary_types
@@ -178,19 +177,8 @@ def _study_json(study: Study, chunk_size: int) -> str:
         "chunk_size": chunk_size,
         "study": study.describe(),
     }
-    return json.dumps(_strict_json(d), indent=2, sort_keys=True, default=str, allow_nan=False) + "\n"
-
-
-def _strict_json(obj: Any) -> Any:
-    """``obj`` with non-finite floats (a TOML ``inf``, e.g. no actuator limit) as the strings "inf", "-inf",
-    "nan": strict JSON has no such numbers."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return str(obj)
-    if isinstance(obj, dict):
-        return {k: _strict_json(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_strict_json(v) for v in obj]
-    return obj
+    # the project's one JSON encoder: strict JSON, a non-finite number (a TOML inf, no actuator limit) as null
+    return dumps_json(d, indent=2, sort_keys=True) + "\n"
 
 
 def _recorded_hash(sj: Path) -> str:
