@@ -39,7 +39,7 @@ $(DOCS_STAMP): pyproject.toml $(STAMP)
 
 # the HTML API reference from the numpydoc docstrings: docs/_build/html/index.html
 docs: $(DOCS_STAMP)
-	$(PY) -m sphinx --keep-going -q -b html docs docs/_build/html
+	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
 	@echo "wrote docs/_build/html/index.html"
 
 # The paper: `hosmc reproduce` writes only under $(PAPER_OUT); `publish-report` then copies the report to

@@ -47,7 +47,7 @@ def _verdict_badge(v: str) -> str:
 
 
 def table_markdown(bs: BaseScenario, sc: Scenario, rows: Sequence[Mapping[str, Any]]) -> str:
-    """Table 1 or 2 as Markdown: ours (integral and sum conventions), the paper's values, chattering, max |u|."""
+    """Table 1 or 2 as Markdown: ours (integral and sum conventions), the paper's values, chattering, ``max |u|``."""
     ours = ("IAE", "ITAE", "ISE", "IAE_sum", "ITAE_sum", "ISE_sum")
     control = ("TV", "hf_share", "u_max", "u_applied_max")
     head = [
