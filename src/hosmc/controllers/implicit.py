@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 
 from .._jit import njit
-from .base import sgn
+from .base import sgn, switch_fn
 
 __all__ = ["implicit_sgn", "implicit_super_twisting"]
 
@@ -60,12 +60,7 @@ def implicit_sgn(a: float, tau_K: float) -> float:
     """
     if tau_K <= 0.0:
         return sgn(a)
-    y = a / tau_K
-    if y > 1.0:
-        return 1.0
-    if y < -1.0:
-        return -1.0
-    return y
+    return switch_fn(a, 1.0, tau_K)  # the projection onto [-1, 1] is the boundary layer sat(a / (tau K))
 
 
 @njit
