@@ -420,8 +420,12 @@ int main(void) {
     double blowup = read_num();
     vec p_true = read_vec(), p_nom = read_vec(), cp = read_vec(), ref = read_vec();
     vec rho = read_vec(), du = read_vec(), act = read_vec(), sens = read_vec();
-    if (p_true.n != 4 || p_nom.n != 4 || cp.n != n_cp[cid] || act.n != 8 || sens.n != 5) {
+    if (p_true.n != 4 || p_nom.n != 4 || cp.n != n_cp[cid] || act.n != 9 || sens.n != 5) {
         fprintf(stderr, "closed_loop_ref: unexpected array lengths (pendulum and the named controller only)\n");
+        return 2;
+    }
+    if (act.v[8] != 0.0) {
+        fprintf(stderr, "closed_loop_ref: the actuator lag is not implemented\n");
         return 2;
     }
     for (int i = 0; i < sens.n; i++)

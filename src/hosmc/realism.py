@@ -11,13 +11,16 @@ Order in the loop at sample ``t_k`` (see :mod:`hosmc.simulator`):
   2. rate limit ``r_k = clip(c_k, r_{k-1} - rate_max Ts, r_{k-1} + rate_max Ts)``, from rest
      (``r_{-1} = 0``). Its memory ``r_{k-1}`` is its *own* previous output, the force the actuator
      produces before any fault, so faults never feed back into the slope;
-  3. the faults of fault-tolerant SMC (ref. [29] of the paper), each from its onset on: loss of
-     effectiveness ``a_k = (1 - loe) r_k`` for ``t_k >= loe_onset``, then bias ``a_k <- a_k + bias`` for
+  3. optionally a first-order lag ``l' = (r_k - l) / lag`` (``lag > 0``; ``l(t_0) = 0``), integrated
+     exactly with ``r_k`` held: its output ``l(t)`` varies within the period (default off: ``l = r_k``);
+  4. the faults of fault-tolerant SMC (ref. [29] of the paper), each from its onset on: loss of
+     effectiveness ``a = (1 - loe) l`` for ``t_k >= loe_onset``, then bias ``a <- a + bias`` for
      ``t_k >= bias_onset``;
-  4. a stuck actuator: from ``stuck_onset`` on, ``a_k`` is ``stuck_value``, or, when that is NaN, the
+  5. a stuck actuator: from ``stuck_onset`` on, ``a`` is ``stuck_value``, or, when that is NaN, the
      value applied (faults included) at the last sample before the onset (0 if the onset is ``t_0``).
 
-  ``a_k`` is ``u_applied``, held over ``[t_k, t_{k+1})``.
+  ``a_k = a(t_k)`` is ``u_applied``; without a lag it is held over ``[t_k, t_{k+1})``, with one the plant
+  sees ``a(t)`` at every RK4 stage.
 """
 
 from __future__ import annotations
@@ -83,6 +86,11 @@ class Actuator:
         Additive bias [input units] and its onset [s].
     stuck_onset, stuck_value : float
         Onset [s] of a stuck actuator and the value it sticks at (NaN: the last applied value).
+    lag : float
+        Time constant [s] of a first-order actuator lag ``u_l' = (u_c - u_l) / lag`` between the rate
+        limiter and the faults (parasitic actuator dynamics, the physical source of chattering); 0 = none.
+        Its output starts from rest at 0 and is integrated exactly over each RK4 sub-step (the command
+        ``u_c`` is held), so the plant sees it continuously, not as a held value.
     """
 
     u_max: float = math.inf
@@ -93,6 +101,7 @@ class Actuator:
     bias_onset: float = math.inf
     stuck_onset: float = math.inf
     stuck_value: float = math.nan
+    lag: float = 0.0
 
     def __post_init__(self) -> None:
         # inf switches a limit or a fault off, so limits and onsets may be infinite; NaN never
@@ -104,6 +113,7 @@ class Actuator:
             _store(self, n, check_number("Actuator", n, getattr(self, n), finite=False))
         # NaN is the marker for "hold the last applied value"
         _store(self, "stuck_value", check_number("Actuator", "stuck_value", self.stuck_value, allow_nan=True))
+        _store(self, "lag", check_number("Actuator", "lag", self.lag, lo=0.0))
 
     def pack(self) -> np.ndarray:
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)

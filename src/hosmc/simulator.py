@@ -121,6 +121,18 @@ def _flag(p_true: np.ndarray, p_nom: np.ndarray) -> int:
 _flag = njit(_flag)
 
 
+@njit(inline="always")
+def _faults(v, loe_on, loe, bias_on, bias, stuck, hold):
+    """The faults of :mod:`hosmc.realism` on the lag's output ``v``: loss of effectiveness, bias, stuck."""
+    if stuck:
+        return hold
+    if loe_on:
+        v = (1.0 - loe) * v
+    if bias_on:
+        v = v + bias
+    return v
+
+
 def _closed_loop(F, G, valid, ctrl, inp, tr):
     """Run the closed loop of one :class:`LoopInputs` into :class:`LoopTraces`; return ``(reason, n, t_end)``.
 
@@ -168,6 +180,10 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     bias_onset = act[5]
     stuck_onset = act[6]
     stuck_value = act[7]
+    lag = act[8]
+    # a first-order lag over a sub-step of length h with its input held: u_l(ta + s) = c + (u_l(ta) - c) e^(-s/lag)
+    e_half = math.exp(-0.5 * h / lag) if lag > 0.0 else 0.0
+    e_full = e_half * e_half
     sig_x = sens[0]
     sig_xd = sens[1]
     q_x = sens[2]
@@ -182,6 +198,7 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     n_info = T_info.shape[1]
     info = np.empty(n_info)
     u_rl = 0.0  # the rate limiter's own output at the previous sample (its memory; from rest)
+    u_l = 0.0  # the lag's output (its state; from rest)
     ua_prev = 0.0  # the input applied at the previous sample (what a stuck actuator holds)
     stuck_hold = 0.0
     stuck_set = False
@@ -222,7 +239,8 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
                 info[j] = math.nan
         for j in range(n_info):
             T_info[k, j] = info[j]
-        # 4. actuator (hosmc.realism): clip -> rate limit (own memory) -> loss of effectiveness -> bias -> stuck
+        # 4. actuator (hosmc.realism): clip -> rate limit (own memory) -> lag -> loss of effectiveness -> bias
+        # -> stuck
         ua = u
         if ua > u_max:
             ua = u_max
@@ -235,9 +253,14 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
             elif ua < u_rl - dmax:
                 ua = u_rl - dmax
             u_rl = ua
-        if t >= loe_onset:
+        u_c = ua  # the command into the lag, held over the period
+        if lag > 0.0:
+            ua = u_l
+        loe_on = t >= loe_onset
+        bias_on = t >= bias_onset
+        if loe_on:
             ua = (1.0 - loe) * ua
-        if t >= bias_onset:
+        if bias_on:
             ua = ua + bias
         if t >= stuck_onset:
             if not stuck_set:
@@ -245,6 +268,10 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
                 stuck_set = True
             ua = stuck_hold
         ua_prev = ua
+        # the applied input at the RK4 stages of a sub-step (start, middle, end): ua itself without a lag
+        ua_a = ua
+        ua_m = ua
+        ua_b = ua
         T_x[k] = x
         T_xd[k] = xd
         T_xm[k] = mx
@@ -266,6 +293,13 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         for i in range(n_sub):
             ta = t + i * h
             tb = t + (i + 1) * h
+            if lag > 0.0:
+                u_m = u_c + (u_l - u_c) * e_half
+                u_b = u_c + (u_l - u_c) * e_full
+                ua_a = _faults(u_l, loe_on, loe, bias_on, bias, stuck_set, stuck_hold)
+                ua_m = _faults(u_m, loe_on, loe, bias_on, bias, stuck_set, stuck_hold)
+                ua_b = _faults(u_b, loe_on, loe, bias_on, bias, stuck_set, stuck_hold)
+                u_l = u_b
             pr = signal_pulse_average(rho, ta, tb)
             pd = signal_pulse_average(du, ta, tb)
             tm = ta + 0.5 * h
@@ -275,28 +309,28 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
             k1x = xd
             k1v = (
                 F(ta, x, xd, p_true)
-                + G(ta, x, xd, p_true) * (ua + signal_smooth(du, ta) + pd)
+                + G(ta, x, xd, p_true) * (ua_a + signal_smooth(du, ta) + pd)
                 + signal_smooth(rho, ta)
                 + pr
             )
             k2x = xd + 0.5 * h * k1v
             k2v = (
                 F(tm, x + 0.5 * h * k1x, k2x, p_true)
-                + G(tm, x + 0.5 * h * k1x, k2x, p_true) * (ua + signal_smooth(du, tm) + pd)
+                + G(tm, x + 0.5 * h * k1x, k2x, p_true) * (ua_m + signal_smooth(du, tm) + pd)
                 + signal_smooth(rho, tm)
                 + pr
             )
             k3x = xd + 0.5 * h * k2v
             k3v = (
                 F(tm, x + 0.5 * h * k2x, k3x, p_true)
-                + G(tm, x + 0.5 * h * k2x, k3x, p_true) * (ua + signal_smooth(du, tm) + pd)
+                + G(tm, x + 0.5 * h * k2x, k3x, p_true) * (ua_m + signal_smooth(du, tm) + pd)
                 + signal_smooth(rho, tm)
                 + pr
             )
             k4x = xd + h * k3v
             k4v = (
                 F(tb, x + h * k3x, k4x, p_true)
-                + G(tb, x + h * k3x, k4x, p_true) * (ua + signal_smooth(du, tb) + pd)
+                + G(tb, x + h * k3x, k4x, p_true) * (ua_b + signal_smooth(du, tb) + pd)
                 + signal_smooth(rho, tb)
                 + pr
             )
