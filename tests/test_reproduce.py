@@ -122,7 +122,8 @@ def test_report_cites_the_paper_and_stands_alone(short_repro: Path) -> None:
 
 def test_report_numbers_are_the_tables_numbers(short_repro: Path) -> None:
     """Every number of the report's tables is the CSV value, formatted: nothing is typed by hand."""
-    report = (short_repro / "REPORT.md").read_text()
+    full = (short_repro / "REPORT.md").read_text()
+    report = full[full.index("\n## Tables\n") : full.index("\n## Figures\n")]  # other tables list controllers too
     for stem in ("table1_setpoint", "table2_path_following"):
         with (short_repro / f"{stem}.csv").open() as f:
             rows = list(csv.DictReader(f))
@@ -356,3 +357,25 @@ def test_third_order_claim_measures_the_accuracy_orders():
     assert claim_third_order({"x": [good]}).verdict == "supported"
     short = {**good, "slopes": {"s": 2.9, "s_dot": 1.0, "s_ddot": 1.0}}
     assert claim_third_order({"x": [short]}).verdict == "not supported"
+
+
+def test_chattering_study_rows_and_what_they_show():
+    """Every configuration at every period and lag; the implicit sign law removes the numerical chattering of
+    the explicit one (TV at least 100 times smaller) for each sign law, and a lag makes the applied control
+    differ from the commanded one."""
+    from hosmc.paper.runs import CHATTERING_CONFIGS, CHATTERING_LAGS, CHATTERING_PERIODS, chattering_runs
+    from hosmc.scenario_io import find_scenario_dir, load
+
+    sc = load(find_scenario_dir() / "setpoint.toml", horizon=2.0)
+    rows = chattering_runs(sc)
+    assert len(rows) == len(CHATTERING_CONFIGS) * len(CHATTERING_PERIODS) * len(CHATTERING_LAGS)
+    assert all(r["status"] == "ok" for r in rows), [r for r in rows if r["status"] != "ok"]
+    by = {(r["controller"], r["option"], r["Ts"], r["lag"]): r for r in rows}
+    for name in ("apid_tosmc", "apid_sosmc", "smc"):
+        for Ts in CHATTERING_PERIODS:
+            explicit = by[(name, "sign, explicit", Ts, 0.0)]
+            implicit = by[(name, "sign, implicit", Ts, 0.0)]
+            assert implicit["TV"] < 1e-2 * explicit["TV"], (name, Ts, explicit["TV"], implicit["TV"])
+            assert implicit["IAE"] == pytest.approx(explicit["IAE"], rel=0.1)
+    lagged = by[("apid_tosmc", "sign, explicit", 1e-3, 2e-3)]
+    assert lagged["TV_applied"] < lagged["TV"]  # the lag filters what reaches the plant

@@ -35,7 +35,18 @@ from .assumptions import assumption_rows
 from .claims import Claim, decide_claims
 from .data import BASE_SCENARIOS, FIGURES
 from .figures import make_figures
-from .runs import ORDER_PERIODS, Run, base_of, order_runs, run_scenario, without_force
+from .runs import (
+    CHATTERING_CONFIGS,
+    CHATTERING_LAGS,
+    CHATTERING_PERIODS,
+    ORDER_PERIODS,
+    Run,
+    base_of,
+    chattering_runs,
+    order_runs,
+    run_scenario,
+    without_force,
+)  # fmt: skip
 from .tables import sensitivity_rows, table_rows, write_sensitivity_csv, write_table_csv
 
 __all__ = ["ReproduceResult", "reproduce", "write_json"]
@@ -155,7 +166,9 @@ def reproduce(
     n_runs = 2 * sum(len(sc.controllers) for sc in base_sc.values())
     n_runs += sum(len(sc.controllers) for m in var_sc.values() for sc in m.values())
     n_runs += 2 * len(ORDER_PERIODS) * len(nof_sc)  # the accuracy-order runs, explicit and implicit
-    bar, tick = _progress(n_runs + sum(1 for f in FIGURES if f.scenario in base_sc) + 2, progress)
+    if "setpoint" in base_sc:  # the chattering study
+        n_runs += len(CHATTERING_CONFIGS) * len(CHATTERING_PERIODS) * len(CHATTERING_LAGS)
+    bar, tick = _progress(n_runs + sum(1 for f in FIGURES if f.scenario in base_sc) + 3, progress)
     try:
         base: dict[str, tuple[Scenario, Mapping[str, Run]]] = {
             k: (sc, run_scenario(sc, keep=True, tick=tick)) for k, sc in base_sc.items()
@@ -179,6 +192,11 @@ def reproduce(
         orders = {k: [order_runs(sc, d) for d in ("explicit", "implicit")] for k, sc in nof_sc.items()}
         tick("accuracy orders")
         claims = decide_claims(base, nof, var_of_base, orders)
+        # the chattering study on the setpoint experiment (the paper's chattering figure, Fig. 7)
+        chat_sc = base_sc.get("setpoint")
+        chat_rows = chattering_runs(chat_sc) if chat_sc is not None else []
+        tick("chattering study")
+        chat_md = rep.chattering_markdown(chat_rows, chat_sc) if chat_sc is not None else ""
         srows = sensitivity_rows(base, var_of_base)
         sens_md = rep.sensitivity_markdown(srows, next(iter(base_sc.values())))
         write_sensitivity_csv(out / "sensitivity.csv", srows)
@@ -197,6 +215,7 @@ def reproduce(
         all_runs += [r.as_dict() for m in var.values() for _, rr in m.values() for r in rr.values()]
         files.append(write_json(out / "metrics.json", all_runs))
         files.append(write_json(out / "claims.json", [c.as_dict() for c in claims]))
+        files.append(write_json(out / "chattering.json", chat_rows))
 
         report = rep.render_report(
             scenarios=base_sc,
@@ -208,6 +227,7 @@ def reproduce(
             command=command or f"hosmc reproduce --out {out}",
             n_runs=n_runs,
             formats=formats,
+            chattering=chat_md,
         )
         atomic_write_text(out / "REPORT.md", report)
         files.append(out / "REPORT.md")

@@ -538,6 +538,31 @@ def claim_summary(c: Claim, scenarios: Mapping[str, Scenario]) -> str:
 # -- the report -----------------------------------------------------------------------------------
 
 
+def chattering_markdown(rows: Sequence[Mapping[str, Any]], sc: Scenario) -> str:
+    """The chattering study (:func:`hosmc.paper.runs.chattering_runs`) as a Markdown table with its caption."""
+    u = sc.plant.units[2] or "input units"
+    head = [
+        "controller", "switching term", "Ts [s]", "actuator lag [s]", "status",
+        *(metric_header(m, sc) for m in ("IAE", "TV", "TV_applied", "hf_share")),
+    ]  # fmt: skip
+    body = [
+        [label(r["controller"]), r["option"], g(r["Ts"]), g(r["lag"]) if r["lag"] > 0 else "none",
+         _st(r), g(r["IAE"]), g(r["TV"]), g(r["TV_applied"]), g(r["hf_share"], 3)]
+        for r in rows
+    ]  # fmt: skip
+    return (
+        md_table(head, body)
+        + f"\nThe {sc.name} experiment as in Table 1 (the 1000 N pulse included), every controller with the "
+        "sampling options of its switching term, at two sample periods and with and without a first-order "
+        f"actuator lag (unmodelled fast dynamics, `[actuator] lag`). TV sums |u_(k+1) − u_k| over the chattering "
+        f"window [{u}], so a law that switches at every sample has a TV that grows as 1/Ts; the HF share is the "
+        "share of the control's power above the cut-off. The implicit laws are derived in docs/implicit.md; the "
+        "3-sliding controllers switch the derivative of u and estimate their sliding variables with a Levant "
+        "differentiator (output feedback). Failed runs are marked; their window metrics are –. "
+        + footnotes(CONTROLLERS)
+    )
+
+
 def history_markdown() -> str:
     """The "History" section: what changed in the report and why (:data:`hosmc.paper.data.HISTORY`)."""
     return "\n".join(f"{i + 1}. {what} *Why:* {why}" for i, (what, why) in enumerate(HISTORY)) + "\n"
@@ -554,6 +579,7 @@ def render_report(
     command: str,
     n_runs: int,
     formats: Sequence[str],
+    chattering: str = "",
 ) -> str:
     """The report as Markdown. Figures are linked by file name (they sit next to the report).
 
@@ -575,6 +601,8 @@ def render_report(
         Number of simulation runs.
     formats : sequence of str
         Figure formats written.
+    chattering : str
+        The chattering study as Markdown (:func:`chattering_markdown`); empty leaves the section out.
     """
     ver = versions()
     lines = [
@@ -645,6 +673,8 @@ def render_report(
             claim_evidence(c, scenarios),
             "",
         ]
+    if chattering:
+        lines += ["## Chattering: explicit sign, boundary layer, implicit, actuator lag", "", chattering, ""]
     lines += [
         "## Sensitivity to the open readings (reconstruction §5)",
         "",
@@ -660,7 +690,8 @@ def render_report(
         "",
         "Written by the command above into its output directory: `REPORT.md` (this report), "
         "`table1_setpoint.csv|md`, `table2_path_following.csv|md` (one row per controller, ours and the paper's), "
-        "`sensitivity.csv|md`, `claims.json` (verdicts, rules, thresholds and their numbers), `metrics.json` "
+        "`sensitivity.csv|md`, `claims.json` (verdicts, rules, thresholds and their numbers), `chattering.json` "
+        "(the chattering study), `metrics.json` "
         "(every metric of every run), `runs/<scenario>/<controller>.csv|json` (traces and metadata of the base "
         "runs), and the figures above. In JSON files a number that does not exist (NaN) is `null`.",
         "",

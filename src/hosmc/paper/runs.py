@@ -19,7 +19,10 @@ from ..metrics import evaluate
 from ..results import SimResult
 from ..scenario import Scenario, parse_scenario
 
-__all__ = ["Run", "run_scenario", "ranking", "without_force", "base_of", "order_runs", "ORDER_PERIODS", "ORDER_SIGNALS"]
+__all__ = [
+    "Run", "run_scenario", "ranking", "without_force", "base_of", "order_runs", "ORDER_PERIODS", "ORDER_SIGNALS",
+    "chattering_runs", "CHATTERING_CONFIGS", "CHATTERING_PERIODS", "CHATTERING_LAGS",
+]  # fmt: skip
 
 
 @dataclass
@@ -180,3 +183,55 @@ def order_runs(sc: Scenario, discretization: str) -> dict[str, Any]:
         fit = np.polyfit(np.log(np.array(ORDER_PERIODS)[ok]), np.log(y[ok]), 1)[0] if ok.sum() >= 3 else math.nan
         slopes[name] = float(fit)
     return {"discretization": discretization, "rows": rows, "slopes": slopes}
+
+
+#: The chattering study: each controller with the sampling options of its switching term (label, overrides).
+CHATTERING_CONFIGS: tuple[tuple[str, str, tuple[tuple[str, Any], ...]], ...] = (
+    ("apid_tosmc", "sign, explicit", ()),
+    ("apid_tosmc", "sat(s''/φ), φ = 0.1", (("switching", "sat"),)),
+    ("apid_tosmc", "sign, implicit", (("discretization", "implicit"),)),
+    ("apid_sosmc", "sign, explicit", ()),
+    ("apid_sosmc", "sat(s'/φ), φ = 0.1", (("switching", "sat"),)),
+    ("apid_sosmc", "sign, implicit", (("discretization", "implicit"),)),
+    ("atosmc", "super-twisting, explicit", ()),
+    ("smc", "sign, explicit", ()),
+    ("smc", "sat(s/φ), φ = 0.05", (("switching", "sat"),)),
+    ("smc", "sign, implicit", (("discretization", "implicit"),)),
+    ("super_twisting", "explicit", ()),
+    ("super_twisting", "implicit", (("discretization", "implicit"),)),
+    ("nested_hosm3", "sign on u', differentiator", ()),
+    ("qc_hosm3", "quasi-continuous on u', differentiator", ()),
+)
+#: Sample periods [s] and actuator lags [s] of the chattering study.
+CHATTERING_PERIODS: tuple[float, ...] = (1e-3, 1e-4)
+CHATTERING_LAGS: tuple[float, ...] = (0.0, 2e-3)
+
+
+def chattering_runs(sc: Scenario) -> list[dict[str, Any]]:
+    """Every controller of :data:`CHATTERING_CONFIGS` on ``sc`` at each period and actuator lag; one row each.
+
+    A row holds the status and the metrics of :func:`hosmc.metrics.evaluate` that chattering is judged by
+    (IAE over the metric window; TV of the commanded and applied control and the HF share over the chattering
+    window). Controllers the scenario does not list run with their registered defaults.
+    """
+    import dataclasses
+
+    from ..controllers import make_controller
+    from ..simulator import simulate
+
+    rows = []
+    for name, option, over in CHATTERING_CONFIGS:
+        base = sc.controllers.get(name) or make_controller(name)
+        ctrl = dataclasses.replace(base, **dict(over))
+        for Ts in CHATTERING_PERIODS:
+            for lag in CHATTERING_LAGS:
+                res = simulate(
+                    sc.plant, ctrl, x0=sc.x0, T=sc.T, Ts=Ts, n_sub=sc.n_sub, reference=sc.reference, rho=sc.rho,
+                    d_u=sc.d_u, actuator=dataclasses.replace(sc.actuator, lag=lag), sensor=sc.sensor, seed=sc.seed,
+                )  # fmt: skip
+                m = evaluate(res, sc.metrics)
+                rows.append({
+                    "controller": name, "option": option, "Ts": Ts, "lag": lag, "status": str(res.status),
+                    "t_fail": res.t_fail, **{k: m[k] for k in ("IAE", "TV", "TV_applied", "hf_share")},
+                })  # fmt: skip
+    return rows
