@@ -37,6 +37,7 @@ TARGETS = (
     ("step latency: median", "step_latency_us.median", "<=", 2.0, "us"),
     ("step latency: p99.9", "step_latency_us.p999", "<=", 20.0, "us"),
     ("start-up with a warm cache", "startup_s.cached", "<", 2.0, "s"),
+    ("implicit / explicit sign law, worst of four", "implicit_laws.worst_ratio", "<=", 1.5, "x"),
 )
 
 
@@ -260,6 +261,27 @@ def _section_latency(r: dict[str, Any]) -> list[str]:
     return L
 
 
+def _section_implicit(r: dict[str, Any]) -> list[str]:
+    s = r.get("implicit_laws") or {}
+    if "laws" not in s:
+        return ["## 4b. Implicit against explicit sign laws", "", f"Not available: {s.get('status', 'not run')}", ""]
+    L = [
+        "## 4b. Implicit against explicit sign laws",
+        "",
+        f"Each sign law on the setpoint scenario ({s['steps']:,} steps, `specialize=True`), explicit and implicit "
+        f"alternating in each of {s['rounds']} rounds; ratio = median over rounds of implicit / explicit run time "
+        "(`benchmarks/implicit.py`; the laws in docs/implicit.md).",
+        "",
+    ]
+    rows = [
+        [f"`{n}`", fmt_s(v["explicit_s"]["median"]), fmt_s(v["implicit_s"]["median"]), f"{v['ratio']:.3f}",
+         f"{v['extra_ns_per_step']:+.1f}"]
+        for n, v in s["laws"].items()
+    ]  # fmt: skip
+    L += _table(["law", "explicit", "implicit", "implicit / explicit", "extra ns per step"], rows)
+    return L
+
+
 def _section_startup(r: dict[str, Any]) -> list[str]:
     s = r.get("startup_s") or {}
     if "default" not in s:
@@ -452,6 +474,7 @@ def write_markdown(results: dict[str, Any], path: Path) -> None:
     L += _section_peers(results)
     L += _section_batch(results)
     L += _section_latency(results)
+    L += _section_implicit(results)
     L += _section_startup(results)
     L += _section_memory(results)
     L += _section_limits(results)

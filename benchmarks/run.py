@@ -29,6 +29,7 @@ SECTIONS = {
     "latency": "step_latency_us",
     "startup": "startup_s",
     "batch": "batch",
+    "implicit": "implicit_laws",
 }
 RESULTS = BENCH_DIR / "results.json"
 MARKDOWN = ROOT / "BENCHMARKS.md"
