@@ -38,9 +38,11 @@ from . import _jit, rng
 from ._jit import njit
 from .metrics import MetricParams, MetricSpec, metric_params, metrics_row
 from .plant import N_ERROR_SLOTS
+from .realism import ESTIMATOR_STATE
 from .results import Reason, SimResult, Status
 from .simulator import (
     DEFAULT_SPECIALIZE,
+    SIGNAL_ROWS,
     LoopInputs,
     LoopSetup,
     LoopTraces,
@@ -87,12 +89,15 @@ class _Group(NamedTuple):
     ACT: np.ndarray
     SENS: np.ndarray
     RNG: np.ndarray
+    EST: np.ndarray
+    ESTS: np.ndarray
 
-    def rows(self, sl: slice, CS: np.ndarray, RNG: np.ndarray) -> _Group:
+    def rows(self, sl: slice, CS: np.ndarray, RNG: np.ndarray, ESTS: np.ndarray) -> _Group:
         """The runs ``sl`` of the group, with their own copies of the states the kernel advances."""
         return _Group(
             self.PT[sl], self.PN[sl], self.CP[sl], CS, self.X0[sl], self.FP[sl], self.MIP[sl], self.MFP[sl], self.Ts,
             self.n_steps, self.n_sub, self.REF[sl], self.RHO[sl], self.DU[sl], self.ACT[sl], self.SENS[sl], RNG,
+            self.EST[sl], ESTS,
         )  # fmt: skip
 
 
@@ -122,7 +127,7 @@ def _batch_body(F, G, valid, ctrl, g, keep, TR, TREF, TINFO, TFIN, WT, WE, WORK,
         tr = TR[s]
         inp = LoopInputs(
             g.PT[i], g.PN[i], g.CP[i], g.CS[i], g.X0[i], FP[i, _T0], Ts, g.n_steps, g.n_sub, FP[i, _BLOWUP],
-            g.REF[i], g.RHO[i], g.DU[i], g.ACT[i], g.SENS[i], g.RNG[i],
+            g.REF[i], g.RHO[i], g.DU[i], g.ACT[i], g.SENS[i], g.RNG[i], g.EST[i], g.ESTS[i],
         )  # fmt: skip
         reason, m, t_end = _LOOP(F, G, valid, ctrl, inp, LoopTraces(tr, TREF[s], TINFO[s], TFIN[i]))
         out_status[i] = reason
@@ -307,6 +312,7 @@ def _arrays(s: LoopSetup, memo: dict[int, Any]) -> dict[str, np.ndarray]:
         "du": once(s.d_u, s.d_u.pack),
         "act": once(s.actuator, s.actuator.pack),
         "sens": once(s.sensor, s.sensor.pack),
+        "est": once(s.estimator, s.estimator.pack),
     }
 
 
@@ -445,15 +451,16 @@ def _run_group(
     PT, PN = (_pad_rows([with_error_counters(a[k]) for a in arrays]) for k in ("p_true", "p_nom"))
     # the plant wrappers' error counters are the last slots of each row: rows of one group have one width
     assert PT.shape[1] == len(arrays[0]["p_true"]) + N_ERROR_SLOTS and PN.shape[1] == PT.shape[1]
-    CP, REF, RHO, DU, ACT, SENS = (
-        _pad_rows([a[k] for a in arrays]) for k in ("cp", "ref", "rho", "du", "act", "sens")
+    CP, REF, RHO, DU, ACT, SENS, EST = (
+        _pad_rows([a[k] for a in arrays]) for k in ("cp", "ref", "rho", "du", "act", "sens", "est")
     )
     CS = _pad_rows([setups[i].controller.initial_state().astype(np.float64) for i in idx], written=True)
     RNG = _pad_rows([rng.seed_state(setups[i].seed) for i in idx], np.int64, written=True)
     X0 = np.array([setups[i].x0 for i in idx], dtype=np.float64).reshape(len(idx), 2)
+    ESTS = _pad_rows([np.zeros(ESTIMATOR_STATE) for _ in idx], written=True)  # the estimators' states
     group = _Group(
         PT, PN, CP, CS, X0, FP, MIP, MFP, float(first.Ts), int(first.n_steps), int(first.n_sub), REF, RHO, DU, ACT,
-        SENS, RNG,
+        SENS, RNG, EST, ESTS,
     )  # fmt: skip
     if specialize:
         kern = _batch_parallel if nw > 1 else _batch_serial
@@ -462,7 +469,7 @@ def _run_group(
     n_runs = len(idx)
     block = n_runs  # one compiled call: per-thread buffers bound the memory, whatever the number of runs
     if not keep:
-        TR = np.empty((nw, 8, n))
+        TR = np.empty((nw, len(SIGNAL_ROWS), n))
         TREF = np.empty((nw, n, 3))
         TINFO = np.empty((nw, n, n_info))
     WT, WE = (np.empty((nw, n)) for _ in range(2))
@@ -471,7 +478,7 @@ def _run_group(
         b1 = min(n_runs, b0 + block)
         nb = b1 - b0
         if keep:
-            TR = np.full((nb, 8, n), np.nan)
+            TR = np.full((nb, len(SIGNAL_ROWS), n), np.nan)
             TREF = np.full((nb, n, 3), np.nan)
             TINFO = np.full((nb, n, n_info), np.nan)
         st = np.empty(nb, dtype=np.int64)
@@ -480,7 +487,7 @@ def _run_group(
         mo = np.empty((nb, len(KERNEL_METRICS)))
         sl = slice(b0, b1)
         # the kernel advances the controller and noise states in place: each block works on copies
-        gb = group.rows(sl, CS[sl].copy(), RNG[sl].copy())
+        gb = group.rows(sl, CS[sl].copy(), RNG[sl].copy(), ESTS[sl].copy())
         TFIN = np.full((nb, 2), np.nan)
         sched = numba.parallel_chunksize(1) if (_jit.JIT_ENABLED and nw > 1) else contextlib.nullcontext()
         # chunks of one run handed out dynamically: runs that stop early do not leave a thread idle

@@ -30,9 +30,15 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .validation import MAX_SAMPLES, check_integer, check_number
+from .estimators.levant import DISCRETIZATIONS, MAX_ORDER
+from .validation import MAX_SAMPLES, check_choice, check_integer, check_number
 
-__all__ = ["Sensor", "Actuator"]
+__all__ = ["Sensor", "Estimator", "Actuator", "ESTIMATOR_KINDS", "ESTIMATOR_STATE"]
+
+#: Estimator kinds as the loop encodes them.
+ESTIMATOR_KINDS = {"none": 0.0, "levant": 1.0, "finite_difference": 2.0}
+#: Length of the estimator's state in the loop (a Levant differentiator of the highest order, 5).
+ESTIMATOR_STATE = 6
 
 
 def _store(obj: object, name: str, value: float | int) -> None:
@@ -68,6 +74,49 @@ class Sensor:
 
     def pack(self) -> np.ndarray:
         return np.array([self.sigma_x, self.sigma_x_dot, self.quant_x, self.quant_x_dot, float(self.delay)])
+
+
+@dataclass(frozen=True)
+class Estimator:
+    """What turns the measured ``x`` into the ``x_hat, x_hat'`` the controller sees (output feedback).
+
+    Between the sensor and the controller, at every sample: ``"none"`` passes the measured ``x, x'`` (full
+    state feedback, the default); ``"levant"`` runs Levant's robust exact differentiator of ``order`` on the
+    measured ``x`` alone (:mod:`hosmc.estimators.levant`; its state starts at the first measurement, the
+    derivatives at 0) and gives its estimates ``z_0, z_1`` at ``t_k``; ``"finite_difference"`` gives the
+    measured ``x`` and ``(x_k - x_(k-1)) / Ts`` (0 at the first sample). The nominal model ``F_n, G_n`` is
+    evaluated at the estimates, and the traces record them as ``x_hat``, ``x_dot_hat``.
+
+    Attributes
+    ----------
+    kind : {"none", "levant", "finite_difference"}
+        The estimator.
+    order : int
+        Order of the differentiator (1 to 5): it estimates ``x, x', ..., x^(order)``. Default 2.
+    L : float
+        Bound of ``|x^(order+1)|`` [x-units/s^(order+1)] of the differentiator, > 0. Default 100.
+    discretization : {"homogeneous", "euler"}
+        The differentiator's discrete step. Default ``"homogeneous"`` (Livne and Levant).
+    """
+
+    OPTIONS = {"kind": ESTIMATOR_KINDS, "discretization": {k: float(v) for k, v in DISCRETIZATIONS.items()}}
+
+    kind: str = "none"
+    order: int = 2
+    L: float = 100.0
+    discretization: str = "homogeneous"
+
+    def __post_init__(self) -> None:
+        check_choice("Estimator", "kind", self.kind, ESTIMATOR_KINDS)
+        _store(self, "order", check_integer("Estimator", "order", self.order, lo=1, hi=MAX_ORDER))
+        _store(self, "L", check_number("Estimator", "L", self.L, lo=0.0, lo_open=True))
+        check_choice("Estimator", "discretization", self.discretization, DISCRETIZATIONS)
+
+    def pack(self) -> np.ndarray:
+        """``[kind, order, L, discretization]`` as the loop reads them."""
+        return np.array(
+            [ESTIMATOR_KINDS[self.kind], float(self.order), self.L, float(DISCRETIZATIONS[self.discretization])]
+        )
 
 
 @dataclass(frozen=True)

@@ -38,11 +38,11 @@ from .controllers import REGISTRY as CONTROLLERS
 from .controllers import ControllerParams
 from .metrics import MetricSpec
 from .plant import Plant
-from .realism import Actuator, Sensor
+from .realism import Actuator, Estimator, Sensor
 from .registry import PLANTS, get_plant
 from .results import SimResult
 from .signals import Pulse, Signal, Sine
-from .simulator import LoopSetup, n_samples, prepare, run_setup
+from .simulator import SIGNAL_ROWS, LoopSetup, n_samples, prepare, run_setup
 from .validation import (
     MAX_REPR,
     MAX_RK4_STEPS,
@@ -71,9 +71,9 @@ MAX_BASE_CHAIN = 32
 MAX_FILE_BYTES = 1_000_000
 #: Deepest nesting of tables and arrays in a file (the schema needs 5: disturbance.rho.pulses.0.start).
 MAX_NESTING = 16
-#: Traces of every run besides the controller's ``ctrl.*`` signals: the time t and x, x_dot, x_d, x_d_dot,
-#: x_d_ddot, e, e_dot, u, u_applied, rho, d_u, x_meas, x_dot_meas (see :func:`hosmc.simulator.run_setup`).
-TRACE_SIGNALS = 14
+#: Traces of every run besides the controller's ``ctrl.*`` signals: the time t, the loop's recorded rows
+#: (:data:`hosmc.simulator.SIGNAL_ROWS`), the reference x_d and its two derivatives, and e, e_dot.
+TRACE_SIGNALS = 1 + len(SIGNAL_ROWS) + 3 + 2
 
 
 class ScenarioError(InputError):
@@ -189,8 +189,8 @@ def _keys(src: str, prefix: str, table: dict[str, Any], allowed: set[str] | list
             raise ScenarioError(src, key, f"unknown key; valid keys here: {', '.join(sorted(allowed))}")
 
 
-_TOP = {"base", "scenario", "plant", "initial", "reference", "disturbance", "sensor", "actuator", "controllers",
-        "metrics"}  # fmt: skip
+_TOP = {"base", "scenario", "plant", "initial", "reference", "disturbance", "sensor", "estimator", "actuator",
+        "controllers", "metrics"}  # fmt: skip
 _SCENARIO = {"name", "description", "T", "Ts", "n_sub", "controllers", "seed", "notes"}
 
 
@@ -435,6 +435,7 @@ class Scenario:
     actuator: Actuator
     controllers: dict[str, ControllerParams]
     metrics: MetricSpec
+    estimator: Estimator = Estimator()
 
     def setup(self, controller: str) -> LoopSetup:
         """The prepared run of one of the scenario's controllers."""
@@ -446,7 +447,7 @@ class Scenario:
         return prepare(
             self.plant, self.controllers[controller], x0=self.x0, T=self.T, Ts=self.Ts, n_sub=self.n_sub,
             reference=self.reference, rho=self.rho, d_u=self.d_u, actuator=self.actuator, sensor=self.sensor,
-            seed=self.seed,
+            seed=self.seed, estimator=self.estimator,
         )  # fmt: skip
 
     def run(self, controller: str, specialize: bool = False) -> SimResult:
@@ -553,6 +554,7 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
         )  # fmt: skip
     actuator = _dataclass_from(src, "actuator", Actuator, _table(src, "actuator", doc.get("actuator", {})),
                                finite=False)  # fmt: skip
+    estimator = _dataclass_from(src, "estimator", Estimator, _table(src, "estimator", doc.get("estimator", {})))
 
     ctab = _table(src, "controllers", doc.get("controllers", {}))
     _keys(src, "controllers", ctab, set(CONTROLLERS))
@@ -567,7 +569,7 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
     metrics = _metric_spec(src, _table(src, "metrics", doc.get("metrics", {})), T, Ts, rho, d_u)
     return Scenario(
         name, description, source, doc, plant, (x0[0], x0[1]), T, Ts, n_sub, seed, reference, rho, d_u, sensor,
-        actuator, controllers, metrics,
+        actuator, controllers, metrics, estimator,
     )  # fmt: skip
 
 

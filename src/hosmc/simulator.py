@@ -42,8 +42,9 @@ import numpy as np
 from . import _jit, rng
 from ._jit import njit
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
+from .estimators.levant import LAMBDA, levant_step
 from .plant import N_ERROR_SLOTS, Plant
-from .realism import Actuator, Sensor
+from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor
 from .results import Reason, SimResult, Status
 from .signals import Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
 from .validation import MAX_SAMPLES, MAX_SUBSTEPS, TIME_GRID_RTOL, InputError, ParameterError, check_number
@@ -60,8 +61,8 @@ __all__ = [
 DEFAULT_SPECIALIZE = False
 
 #: Rows of :attr:`LoopTraces.sig`, in order (the remaining traces are ``ref`` and ``info``).
-SIGNAL_ROWS = ("x", "x_dot", "x_meas", "x_dot_meas", "u", "u_applied", "rho", "d_u")
-_X, _XD, _XM, _XDM, _U, _UA, _RHO, _DU = range(len(SIGNAL_ROWS))
+SIGNAL_ROWS = ("x", "x_dot", "x_meas", "x_dot_meas", "u", "u_applied", "rho", "d_u", "x_hat", "x_dot_hat")
+_X, _XD, _XM, _XDM, _U, _UA, _RHO, _DU, _XH, _XDH = range(len(SIGNAL_ROWS))
 
 # Reason codes as plain ints for the compiled kernel (see hosmc.results.Reason)
 _OK = int(Reason.OK)
@@ -95,6 +96,8 @@ class LoopInputs(NamedTuple):
     act: np.ndarray
     sens: np.ndarray
     rng: np.ndarray
+    est: np.ndarray
+    est_state: np.ndarray
 
 
 class LoopTraces(NamedTuple):
@@ -156,6 +159,12 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     act = inp.act
     sens = inp.sens
     rng_state = inp.rng
+    est = inp.est
+    z = inp.est_state  # the estimator's state, advanced in place
+    est_kind = est[0]
+    est_order = int(est[1])
+    est_L = est[2]
+    est_mode = int(est[3])
     T_x = tr.sig[_X]
     T_xd = tr.sig[_XD]
     T_xm = tr.sig[_XM]
@@ -164,6 +173,8 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     T_ua = tr.sig[_UA]
     T_rho = tr.sig[_RHO]
     T_du = tr.sig[_DU]
+    T_xh = tr.sig[_XH]
+    T_xdh = tr.sig[_XDH]
     T_ref = tr.ref
     T_info = tr.info
     final = tr.final
@@ -219,17 +230,29 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         j = (k - delay) % nb if k >= delay else 0
         mx = buf_x[j]
         mxd = buf_xd[j]
+        # 1b. estimator (hosmc.realism.Estimator): what the controller sees
+        xh = mx
+        xdh = mxd
+        if est_kind == 1.0:  # Levant's differentiator of the measured x: its estimates at t_k
+            if k == 0:
+                z[0] = mx
+            xh = z[0]
+            xdh = z[1]
+            levant_step(z, 0, est_order, mx, Ts, est_L, LAMBDA, est_mode)
+        elif est_kind == 2.0:  # backward difference of the measured x
+            xdh = (mx - z[0]) / Ts if k > 0 else 0.0
+            z[0] = mx
         # 2. reference and nominal model
         r0, r1, r2 = reference_eval(ref, t)
-        Fn = F(t, mx, mxd, p_nom)
-        Gn = G(t, mx, mxd, p_nom)
+        Fn = F(t, xh, xdh, p_nom)
+        Gn = G(t, xh, xdh, p_nom)
         # 3. controller
         if k < n_steps:
-            u = ctrl(cp, cstate, t, Ts, mx, mxd, r0, r1, r2, Fn, Gn, info)
+            u = ctrl(cp, cstate, t, Ts, xh, xdh, r0, r1, r2, Fn, Gn, info)
         else:
             # the last sample's control is recorded but never applied: step a copy, so that cstate ends
             # as the controller state at t_N (and a run resumed from it continues exactly)
-            u = ctrl(cp, cstate.copy(), t, Ts, mx, mxd, r0, r1, r2, Fn, Gn, info)
+            u = ctrl(cp, cstate.copy(), t, Ts, xh, xdh, r0, r1, r2, Fn, Gn, info)
         code = _OK
         if p_nom[e_nom] + p_nom[e_nom + 1] != 0.0:
             # the nominal model raised at the measurement: this sample's control is undefined
@@ -276,6 +299,8 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         T_xd[k] = xd
         T_xm[k] = mx
         T_xdm[k] = mxd
+        T_xh[k] = xh
+        T_xdh[k] = xdh
         T_ref[k, 0] = r0
         T_ref[k, 1] = r1
         T_ref[k, 2] = r2
@@ -400,6 +425,7 @@ class LoopSetup:
     sensor: Sensor
     seed: int
     blowup: float
+    estimator: Estimator = Estimator()
 
     def arrays(self) -> dict[str, Any]:
         """The packed parameter arrays (plant parameters without the error-flag slot)."""
@@ -412,6 +438,7 @@ class LoopSetup:
             "du": self.d_u.pack(),
             "act": self.actuator.pack(),
             "sens": self.sensor.pack(),
+            "est": self.estimator.pack(),
         }
 
 
@@ -450,6 +477,8 @@ def loop_inputs(
         act=a["act"],
         sens=a["sens"],
         rng=rng.seed_state(setup.seed),
+        est=a["est"],
+        est_state=np.zeros(ESTIMATOR_STATE),
     )
 
 
@@ -514,7 +543,7 @@ def result_of(
         "x": sig[_X, :m], "x_dot": sig[_XD, :m], "x_d": ref[:m, 0], "x_d_dot": ref[:m, 1],
         "x_d_ddot": ref[:m, 2], "e": sig[_X, :m] - ref[:m, 0], "e_dot": sig[_XD, :m] - ref[:m, 1],
         "u": sig[_U, :m], "u_applied": sig[_UA, :m], "rho": sig[_RHO, :m], "d_u": sig[_DU, :m],
-        "x_meas": sig[_XM, :m], "x_dot_meas": sig[_XDM, :m],
+        "x_meas": sig[_XM, :m], "x_dot_meas": sig[_XDM, :m], "x_hat": sig[_XH, :m], "x_dot_hat": sig[_XDH, :m],
     }  # fmt: skip
     for i, name in enumerate(c.INFO_NAMES):
         signals[f"ctrl.{name}"] = tr.info[:m, i]
@@ -582,6 +611,7 @@ def prepare(
     sensor: Sensor | None = None,
     seed: int = 0,
     blowup: float = 1e8,
+    estimator: Estimator | None = None,
 ) -> LoopSetup:
     """Validate a run's inputs into a :class:`LoopSetup`; every error names the offending parameter.
 
@@ -617,11 +647,13 @@ def prepare(
         raise InputError(f"simulation parameter 'x0' = {x0} is outside the valid region of plant '{plant.name}'")
     rng.seed_state(seed)  # validates the seed
     blowup = check_number("simulation", "blowup", blowup, lo=0.0, lo_open=True, finite=False)
+    if estimator is not None and not isinstance(estimator, Estimator):
+        raise TypeError(f"simulation parameter 'estimator' must be a hosmc Estimator, got {type(estimator).__name__}")
     return LoopSetup(
         plant, controller, x0, float(T), float(Ts), n_sub, n_steps, float(t0), reference,
         Signal() if rho is None else rho, Signal() if d_u is None else d_u,
         Actuator() if actuator is None else actuator, Sensor() if sensor is None else sensor,
-        int(seed), float(blowup),
+        int(seed), float(blowup), Estimator() if estimator is None else estimator,
     )  # fmt: skip
 
 
@@ -641,6 +673,7 @@ def simulate(
     sensor: Sensor | None = None,
     seed: int = 0,
     blowup: float = 1e8,
+    estimator: Estimator | None = None,
     specialize: bool = DEFAULT_SPECIALIZE,
 ) -> SimResult:
     """Simulate one closed-loop run.
@@ -665,6 +698,9 @@ def simulate(
         Acceleration-channel and input-channel disturbances (default none).
     actuator, sensor : Actuator, Sensor, optional
         Actuator limits/faults and sensor imperfections (default ideal).
+    estimator : Estimator, optional
+        What turns the measured ``x`` into the controller's ``x_hat, x_hat'`` (default none: the measured
+        state; ``Estimator("levant", order, L)`` for output feedback).
     seed : int, optional
         Seed of the sensor-noise stream.
     blowup : float, optional
@@ -683,6 +719,6 @@ def simulate(
     """
     setup = prepare(
         plant, controller, x0=x0, T=T, Ts=Ts, n_sub=n_sub, t0=t0, reference=reference, rho=rho, d_u=d_u,
-        actuator=actuator, sensor=sensor, seed=seed, blowup=blowup,
+        actuator=actuator, sensor=sensor, seed=seed, blowup=blowup, estimator=estimator,
     )  # fmt: skip
     return run_setup(setup, specialize=specialize)

@@ -169,7 +169,7 @@ def order_runs(sc: Scenario, discretization: str) -> dict[str, Any]:
     for Ts in ORDER_PERIODS:
         res = simulate(
             sc.plant, ctrl, x0=sc.x0, T=sc.T, Ts=Ts, n_sub=sc.n_sub, reference=sc.reference, rho=sc.rho,
-            d_u=sc.d_u, actuator=sc.actuator, sensor=sc.sensor, seed=sc.seed,
+            d_u=sc.d_u, actuator=sc.actuator, sensor=sc.sensor, seed=sc.seed, estimator=sc.estimator,
         )  # fmt: skip
         late = res.t >= 0.5 * sc.T
         row: dict[str, Any] = {"Ts": Ts, "status": str(res.status)}
@@ -228,6 +228,7 @@ def chattering_runs(sc: Scenario) -> list[dict[str, Any]]:
                 res = simulate(
                     sc.plant, ctrl, x0=sc.x0, T=sc.T, Ts=Ts, n_sub=sc.n_sub, reference=sc.reference, rho=sc.rho,
                     d_u=sc.d_u, actuator=dataclasses.replace(sc.actuator, lag=lag), sensor=sc.sensor, seed=sc.seed,
+                    estimator=sc.estimator,
                 )  # fmt: skip
                 m = evaluate(res, sc.metrics)
                 rows.append({
