@@ -411,6 +411,16 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
 
 
 SRC_CHANGES = [
+    "## What the estimator stage and the actuator lag cost the loop",
+    "",
+    "The loop gained an estimator stage (the controller sees the measured state, a Levant differentiator's "
+    "estimates or a finite difference) and a first-order actuator lag; with both off (the default) it gives "
+    "the same bits as before. Measured side by side with `python -m benchmarks.ab OLD_SRC NEW_SRC` (the tree "
+    "before both against the tree with both, alternating processes, 4 rounds, median of per-round ratios): "
+    "the default loop 1.001x (0.967 - 1.033), the specialised loop 1.021x (1.010 - 1.028), a batch of 1,000 "
+    "runs 0.96x (0.76 - 1.08, noise). The estimates are written to the traces only when an estimator is on; "
+    "without one the first version of the stage, which always wrote them, cost the specialised loop 1.107x.",
+    "",
     "## Changes made in `src/` for speed (results bit-identical)",
     "",
     "`src/hosmc/simulator.py`, `_closed_loop` body only (signatures of `closed_loop`, `run_setup`, `simulate` "

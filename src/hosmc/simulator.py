@@ -299,8 +299,9 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         T_xd[k] = xd
         T_xm[k] = mx
         T_xdm[k] = mxd
-        T_xh[k] = xh
-        T_xdh[k] = xdh
+        if est_kind != 0.0:  # without an estimator the controller saw x_meas: result_of reuses those rows
+            T_xh[k] = xh
+            T_xdh[k] = xdh
         T_ref[k, 0] = r0
         T_ref[k, 1] = r1
         T_ref[k, 2] = r2
@@ -543,8 +544,12 @@ def result_of(
         "x": sig[_X, :m], "x_dot": sig[_XD, :m], "x_d": ref[:m, 0], "x_d_dot": ref[:m, 1],
         "x_d_ddot": ref[:m, 2], "e": sig[_X, :m] - ref[:m, 0], "e_dot": sig[_XD, :m] - ref[:m, 1],
         "u": sig[_U, :m], "u_applied": sig[_UA, :m], "rho": sig[_RHO, :m], "d_u": sig[_DU, :m],
-        "x_meas": sig[_XM, :m], "x_dot_meas": sig[_XDM, :m], "x_hat": sig[_XH, :m], "x_dot_hat": sig[_XDH, :m],
+        "x_meas": sig[_XM, :m], "x_dot_meas": sig[_XDM, :m],
     }  # fmt: skip
+    # the loop writes the estimates only when there is an estimator; otherwise they are the measurements
+    estimated = setup.estimator.kind != "none"
+    signals["x_hat"] = sig[_XH, :m] if estimated else signals["x_meas"]
+    signals["x_dot_hat"] = sig[_XDH, :m] if estimated else signals["x_dot_meas"]
     for i, name in enumerate(c.INFO_NAMES):
         signals[f"ctrl.{name}"] = tr.info[:m, i]
     code = Reason(int(reason))
