@@ -38,6 +38,8 @@ TARGETS = (
     ("step latency: p99.9", "step_latency_us.p999", "<=", 20.0, "us"),
     ("start-up with a warm cache", "startup_s.cached", "<", 2.0, "s"),
     ("implicit / explicit sign law, worst of four", "implicit_laws.worst_ratio", "<=", 1.5, "x"),
+    ("3rd-order differentiator: extra ns per sample",
+     "implicit_laws.estimator.levant_order3_super_twisting.extra_ns_per_sample", "<=", 100.0, "ns"),
 )
 
 
@@ -279,6 +281,21 @@ def _section_implicit(r: dict[str, Any]) -> list[str]:
         for n, v in s["laws"].items()
     ]  # fmt: skip
     L += _table(["law", "explicit", "implicit", "implicit / explicit", "extra ns per step"], rows)
+    est = s.get("estimator") or {}
+    if est:
+        L += [
+            "The estimator stage (`[estimator]`, a Levant differentiator of the measured angle instead of the "
+            "measured velocity), 10,000 samples at Ts = 1e-3 s, state feedback and output feedback alternating:",
+            "",
+        ]
+        erows = []
+        for n, v in est.items():
+            if "ratio" in v:
+                erows.append([f"`{n}`", fmt_s(v["state_s"]["median"]), fmt_s(v["estimated_s"]["median"]),
+                              f"{v['ratio']:.3f}", f"{v['extra_ns_per_sample']:+.1f}"])  # fmt: skip
+            else:
+                erows.append([f"`{n}`", v.get("status", "?"), "", "", ""])
+        L += _table(["case", "state feedback", "output feedback", "ratio", "extra ns per sample"], erows)
     return L
 
 

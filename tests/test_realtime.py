@@ -145,3 +145,23 @@ def test_invalid_arguments(args: tuple, exc: type, match: str) -> None:
     ctrl, plant, Ts = args
     with pytest.raises(exc, match=match):
         RealtimeController(hosmc.inverted_pendulum() if plant is None else plant, ctrl, Ts)
+
+
+@pytest.mark.parametrize(
+    "estimator",
+    [hosmc.realism.Estimator("levant", order=2, L=1000.0), hosmc.realism.Estimator("finite_difference")],
+    ids=["levant", "finite_difference"],
+)
+def test_estimator_stage_reproduces_simulate_bit_for_bit(estimator) -> None:
+    """The same estimator function runs in the real-time step: output feedback gives simulate()'s controls,
+    and reset() starts the estimator again at the next measurement."""
+    plant, ctrl = hosmc.inverted_pendulum(), hosmc.SuperTwisting()
+    ref = hosmc.simulate(plant, ctrl, x0=X0, T=T, Ts=TS, rho=RHO, d_u=D_U, estimator=estimator)
+    assert ref.ok
+    rt = RealtimeController(plant, ctrl, TS, estimator=estimator)
+    got = drive(rt, plant, ref.setup.n_steps, RHO, D_U)
+    assert np.array_equal(got["u"], ref["u"])
+    assert not np.array_equal(ref["u"], hosmc.simulate(plant, ctrl, x0=X0, T=T, Ts=TS, rho=RHO, d_u=D_U)["u"])
+    rt.reset()
+    again = drive(rt, plant, ref.setup.n_steps, RHO, D_U)
+    assert np.array_equal(again["u"], ref["u"])

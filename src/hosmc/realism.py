@@ -30,10 +30,11 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .estimators.levant import DISCRETIZATIONS, MAX_ORDER
+from ._jit import njit
+from .estimators.levant import DISCRETIZATIONS, LAMBDA, MAX_ORDER, levant_step
 from .validation import MAX_SAMPLES, check_choice, check_integer, check_number
 
-__all__ = ["Sensor", "Estimator", "Actuator", "ESTIMATOR_KINDS", "ESTIMATOR_STATE"]
+__all__ = ["Sensor", "Estimator", "Actuator", "ESTIMATOR_KINDS", "ESTIMATOR_STATE", "estimate"]
 
 #: Estimator kinds as the loop encodes them.
 ESTIMATOR_KINDS = {"none": 0.0, "levant": 1.0, "finite_difference": 2.0}
@@ -117,6 +118,26 @@ class Estimator:
         return np.array(
             [ESTIMATOR_KINDS[self.kind], float(self.order), self.L, float(DISCRETIZATIONS[self.discretization])]
         )
+
+
+@njit(inline="always")
+def estimate(est: np.ndarray, z: np.ndarray, first: bool, mx: float, mxd: float, Ts: float) -> tuple[float, float]:
+    """One sample of the estimator stage (:class:`Estimator`): ``(x_hat, x_hat')`` at ``t_k`` from the
+    measurement ``mx, mxd``; ``z`` (length :data:`ESTIMATOR_STATE`) is advanced in place. The one
+    implementation, used by the simulator's loop and by :class:`hosmc.realtime.RealtimeController`."""
+    kind = est[0]
+    if kind == 1.0:  # Levant's differentiator of the measured x: its estimates at t_k, then the update
+        if first:
+            z[0] = mx
+        xh = z[0]
+        xdh = z[1]
+        levant_step(z, 0, int(est[1]), mx, Ts, est[2], LAMBDA, int(est[3]))
+        return xh, xdh
+    if kind == 2.0:  # backward difference of the measured x
+        xdh = 0.0 if first else (mx - z[0]) / Ts
+        z[0] = mx
+        return mx, xdh
+    return mx, mxd
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ import numpy as np
 from . import _jit
 from .controllers import ControllerParams, get_controller, njit_step_of
 from .plant import Plant
+from .realism import ESTIMATOR_STATE, Estimator, estimate
 from .validation import check_number
 
 __all__ = ["RealtimeController"]
@@ -40,18 +41,25 @@ __all__ = ["RealtimeController"]
 _KERNELS: dict[tuple[Any, ...], Callable[..., float]] = {}
 
 
-def _build_kernel(step: Callable[..., float], F: Callable, G: Callable, layout: tuple[int, int, int, int]) -> Any:
-    """Compile ``u = step(cp, state, ..., F_n, G_n, info)`` with ``F_n, G_n`` at the measurement, one call."""
-    o1, o2, o3, o4 = layout  # ends of the cp, state, p_nom and info slices of the buffer
+def _build_kernel(step: Callable[..., float], F: Callable, G: Callable, layout: tuple[int, ...]) -> Any:
+    """Compile ``u = step(cp, state, ..., F_n, G_n, info)`` after the estimator stage, with ``F_n, G_n`` at
+    what the controller sees, in one call."""
+    o1, o2, o3, o4, o5, o6 = layout  # ends of cp, state, p_nom, info, estimator params, estimator state
 
     def rt_step(buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot):
         cp = buf[:o1]
         state = buf[o1:o2]
         p_nom = buf[o2:o3]
         info = buf[o3:o4]
-        F_n = F(t, x, x_dot, p_nom)
-        G_n = G(t, x, x_dot, p_nom)
-        return step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info)
+        est = buf[o4:o5]
+        xh = x
+        xdh = x_dot
+        if est[0] != 0.0:  # the estimator stage of the simulator's loop, the same function
+            xh, xdh = estimate(est, buf[o5:o6], buf[o6] == 0.0, x, x_dot, dt)
+        buf[o6] += 1.0  # samples seen
+        F_n = F(t, xh, xdh, p_nom)
+        G_n = G(t, xh, xdh, p_nom)
+        return step(cp, state, t, dt, xh, xdh, x_d, x_d_dot, x_d_ddot, F_n, G_n, info)
 
     if not _jit.JIT_ENABLED:
         return rt_step
@@ -76,6 +84,10 @@ class RealtimeController:
     Ts : float
         Sample period [s]: the controller's internal states advance by explicit Euler over ``Ts`` at every
         :meth:`step`, as in the simulator.
+    estimator : Estimator, optional
+        The estimator stage of the simulator (:class:`hosmc.realism.Estimator`), run on the measurements
+        given to :meth:`step` before the controller: with ``Estimator("levant", ...)`` only ``x`` is used
+        (output feedback). Default none: the controller sees ``x, x_dot`` as given.
 
     Attributes
     ----------
@@ -92,9 +104,11 @@ class RealtimeController:
     wrapper adds no saturation, filtering or timing of its own; the control is returned as computed.
     """
 
-    __slots__ = ("controller", "plant", "Ts", "_kernel", "_buf", "_state", "_info", "_state0")
+    __slots__ = ("controller", "plant", "Ts", "estimator", "_kernel", "_buf", "_state", "_info", "_state0", "_est")
 
-    def __init__(self, plant: Plant, controller: ControllerParams | str, Ts: float) -> None:
+    def __init__(
+        self, plant: Plant, controller: ControllerParams | str, Ts: float, *, estimator: Estimator | None = None
+    ) -> None:
         if isinstance(controller, str):
             controller = get_controller(controller)()
         if not isinstance(controller, ControllerParams):
@@ -103,6 +117,10 @@ class RealtimeController:
         if not isinstance(plant, Plant):
             raise TypeError(f"'plant' must be a hosmc Plant, got {type(plant).__name__}")
         Ts = check_number("RealtimeController", "Ts", Ts, lo=0.0, lo_open=True)
+        estimator = Estimator() if estimator is None else estimator
+        if not isinstance(estimator, Estimator):
+            raise TypeError(f"'estimator' must be a hosmc Estimator, got {type(estimator).__name__}")
+        self.estimator = estimator
         self.controller = controller_params
         self.plant = plant
         self.Ts = float(Ts)
@@ -111,13 +129,18 @@ class RealtimeController:
         state0 = controller_params.initial_state().astype(np.float64)
         p_nom = plant.p_nominal
         n_info = len(cls.INFO_NAMES)
-        layout = (len(cp), len(cp) + len(state0), len(cp) + len(state0) + len(p_nom))
-        layout = (*layout, layout[2] + n_info)
-        self._buf = np.concatenate([cp, state0, p_nom, np.full(n_info, np.nan)])
+        est = estimator.pack()
+        ends = np.cumsum([len(cp), len(state0), len(p_nom), n_info, len(est), ESTIMATOR_STATE])
+        layout = tuple(int(v) for v in ends)
+        # the last slot counts the samples seen (the estimator starts at the first measurement)
+        self._buf = np.concatenate(
+            [cp, state0, p_nom, np.full(n_info, np.nan), est, np.zeros(ESTIMATOR_STATE), np.zeros(1)]
+        )
         # views into the buffer: the kernel writes the state and info in place, these read them
         self._state = self._buf[layout[0] : layout[1]]
         self._info = self._buf[layout[2] : layout[3]]
         self._state0 = state0.copy()
+        self._est = self._buf[layout[4] :]  # the estimator's state and the sample count
         kern = plant.kernels
         key = (cls, plant.F, plant.G, type(plant.params), layout)
         kernel = _KERNELS.get(key)
@@ -151,6 +174,7 @@ class RealtimeController:
         """Restore the controller state of ``t0`` and clear the info signals (NaN until the next step)."""
         self._state[:] = self._state0
         self._info[:] = np.nan
+        self._est[:] = 0.0  # the estimator starts again at the next measurement
 
     @property
     def state(self) -> dict[str, float]:

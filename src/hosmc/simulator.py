@@ -42,9 +42,8 @@ import numpy as np
 from . import _jit, rng
 from ._jit import njit
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
-from .estimators.levant import LAMBDA, levant_step
 from .plant import N_ERROR_SLOTS, Plant
-from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor
+from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor, estimate
 from .results import Reason, SimResult, Status
 from .signals import Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
 from .validation import MAX_SAMPLES, MAX_SUBSTEPS, TIME_GRID_RTOL, InputError, ParameterError, check_number
@@ -162,9 +161,6 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     est = inp.est
     z = inp.est_state  # the estimator's state, advanced in place
     est_kind = est[0]
-    est_order = int(est[1])
-    est_L = est[2]
-    est_mode = int(est[3])
     T_x = tr.sig[_X]
     T_xd = tr.sig[_XD]
     T_xm = tr.sig[_XM]
@@ -233,15 +229,8 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         # 1b. estimator (hosmc.realism.Estimator): what the controller sees
         xh = mx
         xdh = mxd
-        if est_kind == 1.0:  # Levant's differentiator of the measured x: its estimates at t_k
-            if k == 0:
-                z[0] = mx
-            xh = z[0]
-            xdh = z[1]
-            levant_step(z, 0, est_order, mx, Ts, est_L, LAMBDA, est_mode)
-        elif est_kind == 2.0:  # backward difference of the measured x
-            xdh = (mx - z[0]) / Ts if k > 0 else 0.0
-            z[0] = mx
+        if est_kind != 0.0:
+            xh, xdh = estimate(est, z, k == 0, mx, mxd, Ts)
         # 2. reference and nominal model
         r0, r1, r2 = reference_eval(ref, t)
         Fn = F(t, xh, xdh, p_nom)
