@@ -7,7 +7,9 @@ Layout: ``t`` (shape ``(n,)``, seconds) and ``signals[name]`` (shape ``(n,)`` ea
 ``e, e_dot``            tracking error ``x - x_d`` and its derivative
 ``u``                   controller output; ``u_applied`` what the actuator delivered
 ``rho, d_u``            disturbances at the sample instants (acceleration channel, input channel)
-``x_meas, x_dot_meas``  what the controller saw (after noise, quantisation, delay)
+``x_meas, x_dot_meas``  what the sensor gave (after noise, quantisation, delay)
+``x_hat, x_dot_hat``    what the controller saw (after the estimator; the measurement without one)
+``x_hat_error, ...``    ``x_hat - x`` and ``x_dot_hat - x_dot``: how far the controller's view is off
 ``ctrl.<name>``         the controller's internal signals (surfaces, gains, ``r_eq``, ``r_s``, ``V`` ...)
 
 How a run ended is a :class:`Status` (``ok``, ``diverged``, ``left_valid_region``, ``user_error``; a

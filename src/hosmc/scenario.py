@@ -72,8 +72,9 @@ MAX_FILE_BYTES = 1_000_000
 #: Deepest nesting of tables and arrays in a file (the schema needs 5: disturbance.rho.pulses.0.start).
 MAX_NESTING = 16
 #: Traces of every run besides the controller's ``ctrl.*`` signals: the time t, the loop's recorded rows
-#: (:data:`hosmc.simulator.SIGNAL_ROWS`), the reference x_d and its two derivatives, and e, e_dot.
-TRACE_SIGNALS = 1 + len(SIGNAL_ROWS) + 3 + 2
+#: (:data:`hosmc.simulator.SIGNAL_ROWS`), the reference x_d and its two derivatives, e, e_dot, and the errors
+#: of the controller's view x_hat_error, x_dot_hat_error.
+TRACE_SIGNALS = 1 + len(SIGNAL_ROWS) + 3 + 2 + 2
 
 
 class ScenarioError(InputError):

@@ -539,6 +539,9 @@ def result_of(
     estimated = setup.estimator.kind != "none"
     signals["x_hat"] = sig[_XH, :m] if estimated else signals["x_meas"]
     signals["x_dot_hat"] = sig[_XDH, :m] if estimated else signals["x_dot_meas"]
+    # what the controller's view is off by (sensor and estimator together)
+    signals["x_hat_error"] = signals["x_hat"] - signals["x"]
+    signals["x_dot_hat_error"] = signals["x_dot_hat"] - signals["x_dot"]
     for i, name in enumerate(c.INFO_NAMES):
         signals[f"ctrl.{name}"] = tr.info[:m, i]
     code = Reason(int(reason))

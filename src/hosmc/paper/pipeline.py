@@ -166,8 +166,7 @@ def reproduce(
     n_runs = 2 * sum(len(sc.controllers) for sc in base_sc.values())
     n_runs += sum(len(sc.controllers) for m in var_sc.values() for sc in m.values())
     n_runs += 2 * len(ORDER_PERIODS) * len(nof_sc)  # the accuracy-order runs, explicit and implicit
-    if "setpoint" in base_sc:  # the chattering study
-        n_runs += len(CHATTERING_CONFIGS) * len(CHATTERING_PERIODS) * len(CHATTERING_LAGS)
+    n_runs += len(base_sc) * len(CHATTERING_CONFIGS) * len(CHATTERING_PERIODS) * len(CHATTERING_LAGS)
     bar, tick = _progress(n_runs + sum(1 for f in FIGURES if f.scenario in base_sc) + 3, progress)
     try:
         base: dict[str, tuple[Scenario, Mapping[str, Run]]] = {
@@ -192,11 +191,11 @@ def reproduce(
         orders = {k: [order_runs(sc, d) for d in ("explicit", "implicit")] for k, sc in nof_sc.items()}
         tick("accuracy orders")
         claims = decide_claims(base, nof, var_of_base, orders)
-        # the chattering study on the setpoint experiment (the paper's chattering figure, Fig. 7)
-        chat_sc = base_sc.get("setpoint")
-        chat_rows = chattering_runs(chat_sc) if chat_sc is not None else []
+        # the chattering study on both experiments, and the output-feedback variants beside the base runs
+        chat_rows = {k: chattering_runs(sc) for k, sc in base_sc.items()}
         tick("chattering study")
-        chat_md = rep.chattering_markdown(chat_rows, chat_sc) if chat_sc is not None else ""
+        chat_md = rep.chattering_markdown(chat_rows, base_sc)
+        of_md = rep.output_feedback_markdown(base, var_of_base)
         srows = sensitivity_rows(base, var_of_base)
         sens_md = rep.sensitivity_markdown(srows, next(iter(base_sc.values())))
         write_sensitivity_csv(out / "sensitivity.csv", srows)
@@ -228,6 +227,7 @@ def reproduce(
             n_runs=n_runs,
             formats=formats,
             chattering=chat_md,
+            output_feedback=of_md,
         )
         atomic_write_text(out / "REPORT.md", report)
         files.append(out / "REPORT.md")

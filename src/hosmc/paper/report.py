@@ -538,21 +538,25 @@ def claim_summary(c: Claim, scenarios: Mapping[str, Scenario]) -> str:
 # -- the report -----------------------------------------------------------------------------------
 
 
-def chattering_markdown(rows: Sequence[Mapping[str, Any]], sc: Scenario) -> str:
-    """The chattering study (:func:`hosmc.paper.runs.chattering_runs`) as a Markdown table with its caption."""
-    u = sc.plant.units[2] or "input units"
-    head = [
-        "controller", "switching term", "Ts [s]", "actuator lag [s]", "status",
-        *(metric_header(m, sc) for m in ("IAE", "TV", "TV_applied", "hf_share")),
-    ]  # fmt: skip
-    body = [
-        [label(r["controller"]), r["option"], g(r["Ts"]), g(r["lag"]) if r["lag"] > 0 else "none",
-         _st(r), g(r["IAE"]), g(r["TV"]), g(r["TV_applied"]), g(r["hf_share"], 3)]
-        for r in rows
-    ]  # fmt: skip
-    return (
-        md_table(head, body)
-        + f"\nThe {sc.name} experiment as in Table 1 (the 1000 N pulse included), every controller with the "
+def chattering_markdown(rows: Mapping[str, Sequence[Mapping[str, Any]]], scenarios: Mapping[str, Scenario]) -> str:
+    """The chattering study (:func:`hosmc.paper.runs.chattering_runs`) of each experiment as Markdown tables."""
+    out = []
+    for key, rr in rows.items():
+        sc = scenarios[key]
+        head = [
+            "controller", "switching term", "Ts [s]", "actuator lag [s]", "status",
+            *(metric_header(m, sc) for m in ("IAE", "TV", "TV_applied", "hf_share")),
+        ]  # fmt: skip
+        body = [
+            [label(r["controller"]), r["option"], g(r["Ts"]), g(r["lag"]) if r["lag"] > 0 else "none",
+             _st(r), g(r["IAE"]), g(r["TV"]), g(r["TV_applied"]), g(r["hf_share"], 3)]
+            for r in rr
+        ]  # fmt: skip
+        out += [f"**{key}**", "", md_table(head, body)]
+    sc0 = next(iter(scenarios.values()))
+    u = sc0.plant.units[2] or "input units"
+    return "\n".join(out) + (
+        "\nEach experiment as in Tables 1 and 2 (the 1000 N pulse included), every controller with the "
         "sampling options of its switching term, at two sample periods and with and without a first-order "
         f"actuator lag (unmodelled fast dynamics, `[actuator] lag`). TV sums |u_(k+1) − u_k| over the chattering "
         f"window [{u}], so a law that switches at every sample has a TV that grows as 1/Ts; the HF share is the "
@@ -561,6 +565,36 @@ def chattering_markdown(rows: Sequence[Mapping[str, Any]], sc: Scenario) -> str:
         "differentiator (output feedback). Failed runs are marked; their window metrics are –. "
         + footnotes(CONTROLLERS)
     )
+
+
+def output_feedback_markdown(base: Mapping[str, Any], variants: Mapping[str, Mapping[str, Any]]) -> str:
+    """Each controller with state feedback (the base run) beside output feedback (the variant of the same
+    experiment whose ``[estimator]`` is not none), as Markdown; empty when no such variant ran."""
+    out = []
+    for key, (sc, runs) in base.items():
+        for vname, (vsc, vruns) in variants.get(key, {}).items():
+            if vsc.estimator.kind == "none":
+                continue
+            est = vsc.estimator
+            head = [
+                "controller", "state feedback: status", metric_header("IAE", sc), metric_header("TV", sc),
+                "output feedback: status", metric_header("IAE", vsc), metric_header("TV", vsc),
+            ]  # fmt: skip
+            body = []
+            for n, r in runs.items():
+                v = vruns.get(n)
+                if v is None:
+                    continue
+                body.append([label(n), _status_text(r.status, r.t_fail), g(r.metrics["IAE"]), g(r.metrics["TV"]),
+                             _status_text(v.status, v.t_fail), g(v.metrics["IAE"]), g(v.metrics["TV"])])  # fmt: skip
+            out += [
+                f"**{key}** against `{vname}`: the controllers see the measured angle and the estimates of a "
+                f"{est.kind} differentiator of order {est.order}, L = {g(est.L)} (GUESS), "
+                f"{est.discretization} step, instead of the measured velocity.",
+                "",
+                md_table(head, body),
+            ]
+    return "\n".join(out) + ("\n" + footnotes(CONTROLLERS) if out else "")
 
 
 def history_markdown() -> str:
@@ -580,6 +614,7 @@ def render_report(
     n_runs: int,
     formats: Sequence[str],
     chattering: str = "",
+    output_feedback: str = "",
 ) -> str:
     """The report as Markdown. Figures are linked by file name (they sit next to the report).
 
@@ -603,6 +638,8 @@ def render_report(
         Figure formats written.
     chattering : str
         The chattering study as Markdown (:func:`chattering_markdown`); empty leaves the section out.
+    output_feedback : str
+        State against output feedback as Markdown (:func:`output_feedback_markdown`); empty leaves it out.
     """
     ver = versions()
     lines = [
@@ -675,6 +712,8 @@ def render_report(
         ]
     if chattering:
         lines += ["## Chattering: explicit sign, boundary layer, implicit, actuator lag", "", chattering, ""]
+    if output_feedback:
+        lines += ["## Output feedback beside state feedback", "", output_feedback, ""]
     lines += [
         "## Sensitivity to the open readings (reconstruction §5)",
         "",
