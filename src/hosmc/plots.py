@@ -40,6 +40,7 @@ __all__ = [
     "new_figure",
     "save_figure",
     "GAIN_UNITS",
+    "GAIN_SYMBOL",
     "GREEK",
 ]
 
@@ -49,7 +50,8 @@ GREEK = {"theta": "θ", "theta_dot": "θ'", "force": "force r"}
 #: Units of the adaptive gains of the PID surface ``P = k_d e' + k_p e + k_i z_I``, taking ``k_d``
 #: dimensionless (the paper does not say; any common scale factor would do).
 GAIN_UNITS = {"k_p_hat": "1/s", "k_i_hat": "1/s²", "k_d_hat": "dimensionless"}
-_GAIN_SYMBOL = {"k_p_hat": "k̂_p", "k_i_hat": "k̂_i", "k_d_hat": "k̂_d"}
+#: Symbols of the adaptive gains in labels, tables and captions.
+GAIN_SYMBOL = {"k_p_hat": "k̂_p", "k_i_hat": "k̂_i", "k_d_hat": "k̂_d"}
 #: The control signals :func:`plot_control` draws, and how the axis names them.
 _CONTROL_SIGNALS = {"u": "commanded", "u_applied": "applied"}
 
@@ -296,7 +298,7 @@ def plot_gain(ax: Axes, res: SimResult, gain: str) -> list[Artist]:
         ``"k_p_hat"``, ``"k_i_hat"`` or ``"k_d_hat"``.
     """
     y = res[f"ctrl.{gain}"]
-    sym = _GAIN_SYMBOL.get(gain, gain)
+    sym = GAIN_SYMBOL.get(gain, gain)
     arts: list[Artist] = list(plot_signal(ax, {_name_of(res): res}, f"ctrl.{gain}"))
     arts.append(ax.axhline(y[0], color="0.5", linestyle="--", linewidth=0.8, label=f"initial value {y[0]:g} (GUESS)"))
     arts += mark_events(ax, events_of(res))

@@ -12,6 +12,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from ..controllers import REGISTRY as CONTROLLERS
+from ..plots import GAIN_SYMBOL
 from ..results import versions
 from ..scenario import Scenario
 from .assumptions import ASSUMPTION_COLUMNS
@@ -31,7 +32,6 @@ __all__ = [
     "render_report",
 ]
 
-_GAIN_SYM = {"k_p_hat": "k̂_p", "k_i_hat": "k̂_i", "k_d_hat": "k̂_d"}
 _ROLE = {"proposed": "proposed", "compared": "compared in the paper's figure", "not in the figure": "not in the figure"}
 
 
@@ -339,7 +339,7 @@ def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     rows = [
         [
             key,
-            _GAIN_SYM[gn],
+            GAIN_SYMBOL[gn],
             g(x["initial"]),
             g(x["final"], 6),
             g(x["min"], 6),
@@ -372,7 +372,9 @@ def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
 def _gains_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "; ".join(
         f"{k}: "
-        + ", ".join(f"{_GAIN_SYM[gn]} {g(d['gains'][gn]['initial'])} → {g(d['gains'][gn]['final'], 5)}" for gn in GAINS)
+        + ", ".join(
+            f"{GAIN_SYMBOL[gn]} {g(d['gains'][gn]['initial'])} → {g(d['gains'][gn]['final'], 5)}" for gn in GAINS
+        )
         for k, d in c.numbers["scenarios"].items()
     )
 
