@@ -43,11 +43,13 @@ def _policy_episode(env, params):
     cp, st, info = params.pack(), params.initial_state(), np.empty(len(params.INFO_NAMES))
     obs, _ = env.reset(options={"x0": (math.pi / 8, 0.0)})
     xs, us, k, done = [obs[0]], [], 0, False
+    u_prev = 0.0  # what the env applied at the previous sample, as the simulator passes it
     while not done:
         t = k * env.Ts
         Fn, Gn = plant.evaluate(t, obs[0], obs[1], nominal=True)
-        u = step(cp, st, t, env.Ts, obs[0], obs[1], obs[2], obs[3], obs[4], Fn, Gn, info)
+        u = step(cp, st, t, env.Ts, obs[0], obs[1], obs[2], obs[3], obs[4], Fn, Gn, u_prev, info)
         obs, _, term, trunc, inf = env.step(np.array([u]))
+        u_prev = inf["u_applied"]
         xs.append(obs[0])
         us.append(u)
         k += 1
@@ -87,7 +89,7 @@ def test_closed_loop_nlsys_reproduces_simulate():
     plant = hosmc.inverted_pendulum()
     sys = closed_loop_nlsys(plant, params, 1e-3, rho=RHO, d_u=KICK)
     t = np.arange(501) * 1e-3
-    resp = ct.input_output_response(sys, t, 0, X0=[math.pi / 8, 0.0, *params.initial_state()])
+    resp = ct.input_output_response(sys, t, 0, X0=[math.pi / 8, 0.0, *params.initial_state(), 0.0])
     ref = hosmc.simulate(plant, params, x0=(math.pi / 8, 0.0), T=0.5, Ts=1e-3, rho=RHO, d_u=KICK)
     assert np.array_equal(resp.outputs[0], ref["x"])
     assert np.array_equal(resp.outputs[2], ref["u"])
@@ -98,14 +100,14 @@ def test_controller_nlsys_matches_the_kernel_one_sample():
     params = hosmc.APIDTOSMC()
     plant = hosmc.inverted_pendulum()
     sys = controller_nlsys(plant, params, 1e-3)
-    assert sys.isdtime() and sys.ninputs == 5 and sys.noutputs == 1
+    assert sys.isdtime() and sys.ninputs == 6 and sys.noutputs == 1
     xc = params.initial_state()
-    w = np.array([0.3, -0.2, 0.05, 0.1, -0.05])
+    w = np.array([0.3, -0.2, 0.05, 0.1, -0.05, 1.5])
     u = sys._out(0.0, xc, w)[0]
     x_next = sys._rhs(0.0, xc, w)
     st = xc.copy()
     Fn, Gn = plant.evaluate(0.0, 0.3, -0.2, nominal=True)
-    u_ref = params.step(params.pack(), st, 0.0, 1e-3, *w, Fn, Gn, np.empty(len(params.INFO_NAMES)))
+    u_ref = params.step(params.pack(), st, 0.0, 1e-3, *w[:5], Fn, Gn, w[5], np.empty(len(params.INFO_NAMES)))
     assert u == u_ref and np.array_equal(x_next, st)
     assert np.array_equal(xc, params.initial_state())  # the system's functions must not mutate their input
 
@@ -130,7 +132,7 @@ def test_time_response_to_pandas_and_plot_work():
     params = hosmc.SMC()
     sys = closed_loop_nlsys(hosmc.inverted_pendulum(), params, 1e-3)
     t = np.arange(101) * 1e-3
-    resp = ct.input_output_response(sys, t, 0, X0=[0.2, 0.0, *params.initial_state()])
+    resp = ct.input_output_response(sys, t, 0, X0=[0.2, 0.0, *params.initial_state(), 0.0])
     df = resp.to_pandas()
     assert {"time", "x", "x_dot", "u"} <= set(df.columns) and len(df) == 101
     ref = hosmc.simulate(hosmc.inverted_pendulum(), params, x0=(0.2, 0.0), T=0.1, Ts=1e-3)
@@ -145,7 +147,7 @@ def test_closed_loop_input_is_an_input_channel_disturbance():
     plant = hosmc.inverted_pendulum()
     t = np.arange(201) * 1e-3
     sys = closed_loop_nlsys(plant, params, 1e-3)
-    resp = ct.input_output_response(sys, t, 5.0, X0=[0.3, 0.0, *params.initial_state()])
+    resp = ct.input_output_response(sys, t, 5.0, X0=[0.3, 0.0, *params.initial_state(), 0.0])
     ref = hosmc.simulate(plant, params, x0=(0.3, 0.0), T=0.2, Ts=1e-3, d_u=hosmc.constant(5.0))
     assert np.array_equal(resp.outputs[0], ref["x"]) and np.array_equal(resp.outputs[2], ref["u"])
 

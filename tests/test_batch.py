@@ -43,7 +43,7 @@ def varied_setups(name: str = "apid_tosmc", T: float = 1.0, Ts: float = 1e-3):
         dict(actuator=hosmc.Actuator(u_max=40.0, rate_max=5e4, bias=2.0, bias_onset=0.3)),
         dict(actuator=hosmc.Actuator(loe=0.4, loe_onset=0.6, stuck_onset=0.9)),
         dict(actuator=hosmc.Actuator(loe=1.0, loe_onset=0.2)),  # some controllers fall after the event
-        dict(actuator=hosmc.Actuator(u_max=1.0)),  # falls before the event (t < 0.5 s)
+        dict(x0=(0.6, 0.0), actuator=hosmc.Actuator(u_max=1.0)),  # falls before the event (t < 0.5 s)
         dict(x0=(1.2, 3.0), actuator=hosmc.Actuator(loe=1.0, loe_onset=0.0)),  # falls within a few samples
     ]
     out = []

@@ -29,7 +29,7 @@ from hosmc.validation import InputError, ParameterError
 # -- a user controller written against named fields --------------------------------------------------
 
 
-def offset_kernel(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def offset_kernel(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """``u = big - 2 small - x``: wrong if a field were read at another field's position."""
     info[0] = p.big
     state[0] = state[0] + dt
@@ -70,7 +70,7 @@ class SmallBig(ControllerParams):
 
 def call(step, ctrl):
     state, info = ctrl.initial_state(), np.zeros(len(ctrl.INFO_NAMES))
-    u = step(ctrl.pack(), state, 0.0, 0.5, 3.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, info)
+    u = step(ctrl.pack(), state, 0.0, 0.5, 3.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, info)
     return u, state, info
 
 
@@ -131,11 +131,11 @@ def test_adaptive_pid_part_is_shared(cls):
     shared = {f.name for f in dataclasses.fields(AdaptivePIDParams)}
     assert shared == {
         "gamma_p", "gamma_i", "gamma_d", "k_p_hat0", "k_i_hat0", "k_d_hat0", "k_d_min", "projection",
-        "k_p_star", "k_i_star", "k_d_star",
+        "k_p_star", "k_i_star", "k_d_star", "anti_windup",
     }  # fmt: skip
     c = cls(k_i_hat0=3.0, k_d_star=0.5)
     assert (c.k_p_star, c.k_i_star, c.k_d_star) == (10.0, 3.0, 0.5)  # None means the initial gain
-    assert list(c.initial_state()[-3:]) == [10.0, 3.0, 1.0]
+    assert list(c.initial_state()[-4:]) == [10.0, 3.0, 1.0, 0.0]  # the gains, then u_cmd
     with pytest.raises(ParameterError, match=r"'k_d_hat0' must be >= k_d_min when projection is on, got 0.05"):
         cls(k_d_hat0=0.05)
     assert cls(k_d_hat0=0.05, projection=False).k_d_hat0 == 0.05
@@ -149,8 +149,8 @@ def test_projection_floor_in_both_kernels(cls):
     for c in (on, off):
         state, info = c.initial_state(), np.zeros(len(c.INFO_NAMES))
         # e' = -1 with a large surface derivative: k_d_hat' = gamma_d e' w is strongly negative
-        njit_step_of(cls)(c.pack(), state, 0.0, 1e-2, 0.0, -1.0, 0.0, 0.0, 0.0, 10.0, 1.0, info)
-        kd.append(state[-1])
+        njit_step_of(cls)(c.pack(), state, 0.0, 1e-2, 0.0, -1.0, 0.0, 0.0, 0.0, 10.0, 1.0, 0.0, info)
+        kd.append(state[cls.STATE_NAMES.index("k_d_hat")])
     assert kd[0] == 0.9 and kd[1] < 0.9
 
 

@@ -56,7 +56,7 @@ def spring(params, nominal):
 SPRING = PlantEntry("demo_spring", SpringParams, spring, "a mass on a spring (demo plug-in)")
 
 
-def pd_kernel(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def pd_kernel(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     e = x - x_d
     info[0] = e
     state[0] = state[0] + dt * e

@@ -72,10 +72,11 @@ def random_context(rng):
     return c
 
 
-def call(step, cp, state, c, n_info):
+def call(step, cp, state, c, n_info, u_prev=0.0):
+    """One step; ``u_prev`` is the last command applied (pass the state's ``u_cmd``: the actuator did not limit)."""
     info = np.full(n_info, np.nan)
     st = state.copy()  # the kernel advances the state in place
-    u = step(cp, st, c["t"], c["dt"], c["x"], c["xd"], c["r0"], c["r1"], c["r2"], c["Fn"], c["Gn"], info)
+    u = step(cp, st, c["t"], c["dt"], c["x"], c["xd"], c["r0"], c["r1"], c["r2"], c["Fn"], c["Gn"], u_prev, info)
     x_dd = c["Ft"] + c["Gt"] * u + c["rho"]  # true acceleration
     mu = x_dd - c["Fn"] - c["Gn"] * u  # lumped uncertainty, Eqs. (2)-(3)
     return u, st, info, x_dd, mu
@@ -112,9 +113,11 @@ def test_apid_tosmc_closed_loop_identity(singular, switching, impl):
         ctrl = hosmc.APIDTOSMC(singular=singular, **options(switching), **g)
         zI, s, s1 = rng.uniform(-1, 1), rng.uniform(-2, 2), rng.uniform(-2, 2)
         kp, ki, kd = rng.uniform(1, 20), rng.uniform(0, 10), rng.uniform(0.2, 3)
-        state = np.array([zI, s, s1, kp, ki, kd])
+        u_cmd = rng.uniform(-50, 50)  # the previous command, applied as computed
+        state = np.array([zI, s, s1, kp, ki, kd, u_cmd])
         c = random_context(rng)
-        u, new, info, x_dd, mu = call(step, ctrl.pack(), state, c, len(names))
+        u, new, info, x_dd, mu = call(step, ctrl.pack(), state, c, len(names), u_prev=u_cmd)
+        assert new[6] == u  # the command is remembered for the next sample's anti-windup test
         I = dict(zip(names, info, strict=True))
 
         e, e1, e2 = c["x"] - c["r0"], c["xd"] - c["r1"], x_dd - c["r2"]
@@ -150,7 +153,7 @@ def test_apid_tosmc_closed_loop_identity(singular, switching, impl):
         dt, w = c["dt"], s2 * s2
         kd_new = max(kd + dt * g["gamma_d"] * e1 * w, ctrl.k_d_min)
         expected = [zI + dt * e, s + dt * s1, s1 + dt * s2, kp + dt * g["gamma_p"] * e * w,
-                    ki + dt * g["gamma_i"] * zI * w, kd_new]  # fmt: skip
+                    ki + dt * g["gamma_i"] * zI * w, kd_new, u]  # fmt: skip
         np.testing.assert_allclose(new, expected, rtol=1e-12, atol=1e-12)
 
 
@@ -159,7 +162,7 @@ def test_apid_tosmc_projection_floor_and_off():
     c = {"t": 0.0, "dt": 0.01, "x": 0.0, "xd": -2.0, "r0": 0.0, "r1": 0.0, "r2": 0.0, "rho": 0.0}
     c["Fn"], c["Gn"] = NOMINAL.evaluate(0.0, 0.0, -2.0, nominal=True)
     c["Ft"], c["Gt"] = c["Fn"], c["Gn"]
-    state = np.array([0.0, 0.0, 0.0, 10.0, 5.0, 0.15])  # e = 0, so s'' = P = k_d_hat e' = -0.3
+    state = np.array([0.0, 0.0, 0.0, 10.0, 5.0, 0.15, 0.0])  # e = 0, so s'' = P = k_d_hat e' = -0.3
     ctrl = hosmc.APIDTOSMC(gamma_d=100.0, k_d_hat0=1.0)
     # unprojected: k_d_hat + dt gamma_d e' s''^2 = 0.15 + 0.01 * 100 * (-2) * 0.09 = -0.03 < k_d_min
     _, new, *_ = call(njit_step_of(hosmc.APIDTOSMC), ctrl.pack(), state, c, len(ctrl.INFO_NAMES))
@@ -189,9 +192,11 @@ def test_apid_sosmc_closed_loop_identity(switching, impl):
         ctrl = hosmc.APIDSOSMC(**options(switching), **g)
         zI, s = rng.uniform(-1, 1), rng.uniform(-2, 2)
         kp, ki, kd = rng.uniform(1, 20), rng.uniform(0, 10), rng.uniform(0.2, 3)
-        state = np.array([zI, s, kp, ki, kd])
+        u_cmd = rng.uniform(-50, 50)  # the previous command, applied as computed
+        state = np.array([zI, s, kp, ki, kd, u_cmd])
         c = random_context(rng)
-        u, new, info, x_dd, mu = call(step, ctrl.pack(), state, c, len(names))
+        u, new, info, x_dd, mu = call(step, ctrl.pack(), state, c, len(names), u_prev=u_cmd)
+        assert new[5] == u
         I = dict(zip(names, info, strict=True))
 
         e, e1, e2 = c["x"] - c["r0"], c["xd"] - c["r1"], x_dd - c["r2"]
@@ -214,7 +219,8 @@ def test_apid_sosmc_closed_loop_identity(switching, impl):
         assert I["V"] == pytest.approx(V, rel=1e-12)
         dt, w = c["dt"], s1 * s1
         kd_new = max(kd + dt * g["gamma_d"] * e1 * w, ctrl.k_d_min)
-        expected = [zI + dt * e, s + dt * s1, kp + dt * g["gamma_p"] * e * w, ki + dt * g["gamma_i"] * zI * w, kd_new]
+        expected = [zI + dt * e, s + dt * s1, kp + dt * g["gamma_p"] * e * w, ki + dt * g["gamma_i"] * zI * w,
+                    kd_new, u]  # fmt: skip
         np.testing.assert_allclose(new, expected, rtol=1e-12, atol=1e-12)
 
 
@@ -237,9 +243,10 @@ def test_atosmc_closed_loop_identity(impl):
         ctrl = hosmc.ATOSMC(**g)
         zI, v, alpha = rng.uniform(-1, 1), rng.uniform(-5, 5), rng.uniform(0.0, 10)
         n_low += alpha <= g["alpha_min"]
-        state = np.array([zI, v, alpha])
+        u_cmd = rng.uniform(-50, 50)  # the previous command, applied as computed
+        state = np.array([zI, v, alpha, u_cmd])
         c = random_context(rng)
-        u, new, info, x_dd, mu = call(step, ctrl.pack(), state, c, len(names))
+        u, new, info, x_dd, mu = call(step, ctrl.pack(), state, c, len(names), u_prev=u_cmd)
         I = dict(zip(names, info, strict=True))
 
         e, e1, e2 = c["x"] - c["r0"], c["xd"] - c["r1"], x_dd - c["r2"]
@@ -255,7 +262,8 @@ def test_atosmc_closed_loop_identity(impl):
             a_new = alpha + dt * g["omega"] * math.sqrt(g["gamma_st"] / 2) * np.sign(abs(s) - g["mu_st"])
         else:
             a_new = alpha + dt * g["eta"]
-        np.testing.assert_allclose(new, [zI + dt * e, v - dt * beta_st * np.sign(s), a_new], rtol=1e-12, atol=1e-14)
+        expected = [zI + dt * e, v - dt * beta_st * np.sign(s), max(a_new, 0.0), u]
+        np.testing.assert_allclose(new, expected, rtol=1e-12, atol=1e-14)
     assert n_low > 0  # the alpha <= alpha_min branch was exercised
 
 

@@ -255,7 +255,7 @@ def test_plain_python_path_gives_the_same_statuses():
 # -- a controller that raises is a bug: it is never a silent success ----------------------------------
 
 
-def bad_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def bad_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     if t > 0.1:
         raise ValueError("controller gave up")
     return -cp[0] * x

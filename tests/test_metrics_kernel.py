@@ -55,8 +55,9 @@ def test_u_max_is_the_whole_run_and_applied_control_is_reported_apart():
     """The actuator saturates at 20 N: u_max is the commanded maximum over the whole run (not the chattering
     window), u_applied_max the delivered one (<= 20 N), saturated_share the share of samples where they differ."""
     spec = MetricSpec(window=(0.0, 2.0), chattering_window=(1.0, 2.0))
-    r = hosmc.simulate(hosmc.inverted_pendulum(), "apid_tosmc", x0=(math.pi / 8, 0.0), T=2.0, Ts=1e-3,
-                       actuator=hosmc.Actuator(u_max=20.0))  # fmt: skip
+    # the unguarded law: the guarded ones hold z_I while saturated, which this metrics check does not need
+    r = hosmc.simulate(hosmc.inverted_pendulum(), hosmc.APIDTOSMC(anti_windup="none"), x0=(math.pi / 8, 0.0),
+                       T=2.0, Ts=1e-3, actuator=hosmc.Actuator(u_max=20.0))  # fmt: skip
     assert r.ok
     m = evaluate(r, spec)
     u, ua = r["u"], r["u_applied"]

@@ -49,6 +49,7 @@ CTRL_STEP_SIG = types.float64(
     types.float64,  # x_d''
     types.float64,  # F_n at the measured state
     types.float64,  # G_n at the measured state
+    types.float64,  # u_prev: the actuator limiter's output over the previous sample
     types.float64[::1],  # info signals, written
 )
 

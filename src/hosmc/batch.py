@@ -127,7 +127,7 @@ def _batch_body(F, G, valid, ctrl, g, keep, TR, TREF, TINFO, TFIN, WT, WE, WORK,
         tr = TR[s]
         inp = LoopInputs(
             g.PT[i], g.PN[i], g.CP[i], g.CS[i], g.X0[i], FP[i, _T0], Ts, g.n_steps, g.n_sub, FP[i, _BLOWUP],
-            g.REF[i], g.RHO[i], g.DU[i], g.ACT[i], g.SENS[i], g.RNG[i], g.EST[i], g.ESTS[i],
+            g.REF[i], g.RHO[i], g.DU[i], g.ACT[i], g.SENS[i], g.RNG[i], g.EST[i], g.ESTS[i], 0.0,
         )  # fmt: skip
         reason, m, t_end = _LOOP(F, G, valid, ctrl, inp, LoopTraces(tr, TREF[s], TINFO[s], TFIN[i]))
         out_status[i] = reason

@@ -303,6 +303,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                     "status": res.status,
                     "t_fail": res.t_fail,
                     "metrics": m,
+                    "saturation_warning": hm.saturation_warning(m, sc.metrics),
                 }
                 bar.update(1)
         finally:
@@ -322,16 +323,22 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # gone already once published
     w = max(len(n) for n in names)
-    print(f"{'controller':<{w}}  {'status':<32} {'IAE':>10} {'ISE':>10} {'IAE_sum':>10} {'TV':>10}")
+    print(f"{'controller':<{w}}  {'status':<32} {'IAE':>10} {'ISE':>10} {'IAE_sum':>10} {'TV':>10} {'sat.':>6}")
     for n in names:
         m = summary[n]["metrics"]
         res = results[n]
         st = "ok" if res.ok else f"{res.status} at t = {res.t_fail:.4g} s"
-        print(f"{n:<{w}}  {st:<32} {m['IAE']:>10.4g} {m['ISE']:>10.4g} {m['IAE_sum']:>10.4g} {m['TV']:>10.4g}")
+        if summary[n]["saturation_warning"]:
+            st += " (saturated)"
+        sat = f"{100.0 * m['saturated_share']:.0f}%"
+        print(f"{n:<{w}}  {st:<32} {m['IAE']:>10.4g} {m['ISE']:>10.4g} {m['IAE_sum']:>10.4g} {m['TV']:>10.4g} {sat:>6}")
     failed = [n for n in names if not results[n].ok]
     for n in failed:
         # a failed run is never a success: its metrics cover only the time before it stopped
         print(f"note: {n} stopped early: {results[n].status_line()}; metrics cover t <= {results[n].t[-1]:.4g} s")
+    for n in names:
+        if summary[n]["saturation_warning"]:
+            print(f"warning: {n}: {summary[n]['saturation_warning']}")
     for n in names:
         if summary[n]["reconstruction"]:
             print(f"note: {summary[n]['label']}: {summary[n]['reconstruction']}")

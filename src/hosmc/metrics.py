@@ -87,7 +87,7 @@ __all__ = [
     "window_slice", "iae", "itae", "ise", "sum_metrics", "control_effort", "max_abs", "total_variation",
     "hf_power_share", "settling_time", "peak_after", "recovery_time", "saturated_share", "trapezoid",
     "integral_metrics", "MetricSpec", "MetricInfo", "METRIC_INFO", "metric_unit", "MetricParams",
-    "metric_params", "metrics_row", "evaluate",
+    "metric_params", "metrics_row", "evaluate", "saturation_warning",
 ]  # fmt: skip
 
 #: Relative rounding tolerance of a window's ends against the sample grid (scaled by max(1, |t|)).
@@ -290,6 +290,9 @@ class MetricSpec:
         Time [s] of a disturbance event, for the peak error and the recovery time; ``None`` = none (NaN).
     recovery_fraction : float
         Recovery band as a fraction of the peak ``|e|`` after the event, in (0, 1). Default 0.1.
+    saturation_warn : float
+        A run whose ``saturated_share`` exceeds this share (in [0, 1]) is flagged as saturated
+        (:func:`saturation_warning`): its control was not what the law computed. Default 0.05.
     """
 
     sum_period: float = 0.01
@@ -299,6 +302,7 @@ class MetricSpec:
     settle_tol: float = 0.01
     event_time: float | None = None
     recovery_fraction: float = 0.1
+    saturation_warn: float = 0.05
 
     def __post_init__(self) -> None:
         # the checks that need no time grid, here once (those against a run's grid: metric_params)
@@ -309,6 +313,8 @@ class MetricSpec:
             own, "recovery_fraction", self.recovery_fraction, lo=0.0, lo_open=True, hi=1.0, hi_open=True
         )
         object.__setattr__(self, "recovery_fraction", frac)
+        warn = check_number(own, "saturation_warn", self.saturation_warn, lo=0.0, hi=1.0)
+        object.__setattr__(self, "saturation_warn", warn)
         for name in ("window", "chattering_window"):
             w = getattr(self, name)
             object.__setattr__(self, name, None if w is None else _window(own, name, w))
@@ -686,3 +692,17 @@ def recovery_time(t: np.ndarray, e: np.ndarray, t_event: float, fraction: float 
     if w.stop <= w.start:
         raise InputError(f"metrics: no sample at or after the event time {t_event!r} s")
     return _recovery(t, e, t_event, fraction, w.start, w.stop)
+
+
+def saturation_warning(m: dict[str, float], spec: MetricSpec) -> str | None:
+    """The flag of a run whose actuator changed the control more than ``spec.saturation_warn`` of the time.
+
+    ``m`` is a run's metrics (:func:`evaluate`). Returns one line for tables and logs, or ``None``.
+    """
+    share = m.get("saturated_share", math.nan)
+    if not share > spec.saturation_warn:
+        return None
+    return (
+        f"saturated: the applied control differed from the commanded one {100.0 * share:.1f} % of the time "
+        f"(above {100.0 * spec.saturation_warn:g} %)"
+    )

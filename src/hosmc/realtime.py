@@ -24,6 +24,7 @@ Example
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -46,7 +47,7 @@ def _build_kernel(step: Callable[..., float], F: Callable, G: Callable, layout: 
     what the controller sees, in one call."""
     o1, o2, o3, o4, o5, o6 = layout  # ends of cp, state, p_nom, info, estimator params, estimator state
 
-    def rt_step(buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot):
+    def rt_step(buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev):
         cp = buf[:o1]
         state = buf[o1:o2]
         p_nom = buf[o2:o3]
@@ -57,16 +58,20 @@ def _build_kernel(step: Callable[..., float], F: Callable, G: Callable, layout: 
         if est[0] != 0.0:  # the estimator stage of the simulator's loop, the same function
             xh, xdh = estimate(est, buf[o5:o6], buf[o6] == 0.0, x, x_dot, dt)
         buf[o6] += 1.0  # samples seen
+        if math.isnan(u_prev):  # not given: the previous command was applied as computed
+            u_prev = buf[o6 + 1]
         F_n = F(t, xh, xdh, p_nom)
         G_n = G(t, xh, xdh, p_nom)
-        return step(cp, state, t, dt, xh, xdh, x_d, x_d_dot, x_d_ddot, F_n, G_n, info)
+        u = step(cp, state, t, dt, xh, xdh, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
+        buf[o6 + 1] = u
+        return u
 
     if not _jit.JIT_ENABLED:
         return rt_step
     import numba
     from numba import types
 
-    sig = types.float64(types.float64[::1], *([types.float64] * 7))
+    sig = types.float64(types.float64[::1], *([types.float64] * 8))
     # eager compilation with an explicit signature: the first step is not slowed by compilation, and
     # integer arguments (x = 0) are converted instead of triggering a second specialisation
     return numba.njit(sig, cache=False, error_model=_jit.ERROR_MODEL)(rt_step)
@@ -132,9 +137,10 @@ class RealtimeController:
         est = estimator.pack()
         ends = np.cumsum([len(cp), len(state0), len(p_nom), n_info, len(est), ESTIMATOR_STATE])
         layout = tuple(int(v) for v in ends)
-        # the last slot counts the samples seen (the estimator starts at the first measurement)
+        # the last two slots: the samples seen (the estimator starts at the first measurement) and the
+        # last control returned (u_prev of the next step when the caller does not give it)
         self._buf = np.concatenate(
-            [cp, state0, p_nom, np.full(n_info, np.nan), est, np.zeros(ESTIMATOR_STATE), np.zeros(1)]
+            [cp, state0, p_nom, np.full(n_info, np.nan), est, np.zeros(ESTIMATOR_STATE), np.zeros(2)]
         )
         # views into the buffer: the kernel writes the state and info in place, these read them
         self._state = self._buf[layout[0] : layout[1]]
@@ -150,7 +156,8 @@ class RealtimeController:
         self._kernel = kernel
 
     def step(
-        self, t: float, x: float, x_dot: float, x_d: float = 0.0, x_d_dot: float = 0.0, x_d_ddot: float = 0.0
+        self, t: float, x: float, x_dot: float, x_d: float = 0.0, x_d_dot: float = 0.0, x_d_ddot: float = 0.0,
+        u_prev: float | None = None,
     ) -> float:
         """Compute the control for one sample and advance the controller state by ``Ts``.
 
@@ -162,19 +169,25 @@ class RealtimeController:
             Measured plant state at ``t_k`` [x-units, x-units/s] (for the pendulum: rad, rad/s).
         x_d, x_d_dot, x_d_ddot : float, optional
             Reference and its first two derivatives at ``t_k`` [x-units, /s, /s^2]; default 0 (regulation).
+        u_prev : float, optional
+            The control the actuator actually applied over the previous sample (after its saturation and
+            rate limit) [input units]. Default: the control this method returned last (0 at the first
+            step), i.e. an actuator that never limits. Saturation-aware controllers (``anti_windup``)
+            freeze their integrators when it differs from their last command.
 
         Returns
         -------
         float
             The control ``u(t_k)`` [input units; N for the pendulum], to be held until the next sample.
         """
-        return self._kernel(self._buf, t, self.Ts, x, x_dot, x_d, x_d_dot, x_d_ddot)
+        return self._kernel(self._buf, t, self.Ts, x, x_dot, x_d, x_d_dot, x_d_ddot,
+                            math.nan if u_prev is None else u_prev)  # fmt: skip
 
     def reset(self) -> None:
         """Restore the controller state of ``t0`` and clear the info signals (NaN until the next step)."""
         self._state[:] = self._state0
         self._info[:] = np.nan
-        self._est[:] = 0.0  # the estimator starts again at the next measurement
+        self._est[:] = 0.0  # the estimator starts again at the next measurement; no previous control
 
     @property
     def state(self) -> dict[str, float]:

@@ -6,8 +6,10 @@ At ``t_k = t0 + k Ts`` (computed, never accumulated) the loop
 2. evaluates the reference ``x_d, x_d', x_d''`` analytically and the nominal model ``F_n, G_n`` at the
    measured state;
 3. calls the controller's step kernel, which returns ``u(t_k)`` and advances its own state to ``t_{k+1}``;
-4. passes ``u`` through the actuator chain of :mod:`hosmc.realism` (clip, rate limit, loss of
-   effectiveness, bias, stuck);
+   the kernel also receives ``u_prev``, the limiter's output of the previous sample (below), so that a
+   saturation-aware controller knows what its last command became;
+4. passes ``u`` through the actuator chain of :mod:`hosmc.realism` (clip, rate limit, lag, loss of
+   effectiveness, bias, stuck); the output of clip and rate limit is the next sample's ``u_prev``;
 5. integrates ``x'' = F + G (u_a + d_u) + rho`` with the true parameters over ``[t_k, t_{k+1}]`` by
    ``n_sub`` RK4 sub-steps, ``u_a`` held. Smooth disturbances are evaluated at the RK4 stages; pulses
    are integrated exactly over each sub-step, so their impulse does not depend on ``Ts``.
@@ -76,7 +78,9 @@ class LoopInputs(NamedTuple):
 
     ``p_true`` and ``p_nom`` are the packed plant parameters followed by the plant wrappers' three error
     counters (F, G, valid; :func:`hosmc.plant.error_slots`), non-zero once a user function raised.
-    ``cstate`` and ``rng`` are advanced in place. ``x0`` is the initial state ``(x, x')``.
+    ``cstate`` and ``rng`` are advanced in place. ``x0`` is the initial state ``(x, x')``; ``u_prev0`` the
+    controller's ``u_prev`` at the first sample (0 for a run from rest; the adapters that advance a run one
+    sample at a time pass the previous sample's).
     """
 
     p_true: np.ndarray
@@ -97,6 +101,7 @@ class LoopInputs(NamedTuple):
     rng: np.ndarray
     est: np.ndarray
     est_state: np.ndarray
+    u_prev0: float = 0.0
 
 
 class LoopTraces(NamedTuple):
@@ -206,6 +211,9 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     info = np.empty(n_info)
     u_rl = 0.0  # the rate limiter's own output at the previous sample (its memory; from rest)
     u_l = 0.0  # the lag's output (its state; from rest)
+    # the limiter's output (clip, rate limit), held over the period as the lag's input; at the next sample
+    # the controller receives it as u_prev (zero before the first sample)
+    u_c = inp.u_prev0
     ua_prev = 0.0  # the input applied at the previous sample (what a stuck actuator holds)
     stuck_hold = 0.0
     stuck_set = False
@@ -237,11 +245,11 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         Gn = G(t, xh, xdh, p_nom)
         # 3. controller
         if k < n_steps:
-            u = ctrl(cp, cstate, t, Ts, xh, xdh, r0, r1, r2, Fn, Gn, info)
+            u = ctrl(cp, cstate, t, Ts, xh, xdh, r0, r1, r2, Fn, Gn, u_c, info)
         else:
             # the last sample's control is recorded but never applied: step a copy, so that cstate ends
             # as the controller state at t_N (and a run resumed from it continues exactly)
-            u = ctrl(cp, cstate.copy(), t, Ts, xh, xdh, r0, r1, r2, Fn, Gn, info)
+            u = ctrl(cp, cstate.copy(), t, Ts, xh, xdh, r0, r1, r2, Fn, Gn, u_c, info)
         code = _OK
         if p_nom[e_nom] + p_nom[e_nom + 1] != 0.0:
             # the nominal model raised at the measurement: this sample's control is undefined
@@ -265,7 +273,7 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
             elif ua < u_rl - dmax:
                 ua = u_rl - dmax
             u_rl = ua
-        u_c = ua  # the command into the lag, held over the period
+        u_c = ua
         if lag > 0.0:
             ua = u_l
         loe_on = t >= loe_onset
@@ -442,6 +450,7 @@ def with_error_counters(p: np.ndarray) -> np.ndarray:
 def loop_inputs(
     setup: LoopSetup, *, arrays: dict[str, np.ndarray] | None = None, cstate: np.ndarray | None = None,
     x0: tuple[float, float] | None = None, t0: float | None = None, n_steps: int | None = None,
+    u_prev0: float = 0.0,
 ) -> LoopInputs:  # fmt: skip
     """The kernel's :class:`LoopInputs` of a prepared run (the one place that packs them).
 
@@ -469,6 +478,7 @@ def loop_inputs(
         rng=rng.seed_state(setup.seed),
         est=a["est"],
         est_state=np.zeros(ESTIMATOR_STATE),
+        u_prev0=float(u_prev0),
     )
 
 
@@ -489,9 +499,9 @@ def _py_safe(step: Any) -> Any:
     both paths the same status instead of a traceback in one of them. Other exceptions are bugs and raise.
     """
 
-    def safe(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+    def safe(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
         try:
-            return step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info)
+            return step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
         except ArithmeticError:
             return math.nan
         except ValueError as err:

@@ -1,11 +1,13 @@
 """hosmc controllers and loops as python-control systems (``pip install hosmc[control]``).
 
 * :func:`controller_nlsys` ``(plant, controller, Ts)``: a hosmc controller as a discrete-time ``nlsys``
-  (``dt = Ts``), inputs ``x, x_dot, x_d, x_d_dot, x_d_ddot``, output ``u``, states the controller's own
-  (named as in hosmc). Interconnect it with your own discrete-time plant model.
+  (``dt = Ts``), inputs ``x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev``, output ``u``, states the
+  controller's own (named as in hosmc). ``u_prev`` is the control your actuator applied at the previous
+  sample (feed back the saturated ``u``, or ``u`` itself for an actuator without limits). Interconnect it
+  with your own discrete-time plant model.
 * :func:`closed_loop_nlsys` ``(plant, controller, Ts)``: the whole sampled-data loop of
-  :func:`hosmc.simulate` as one discrete-time ``nlsys`` with no inputs, states
-  ``[x, x_dot, <controller states>]`` and outputs ``[x, x_dot, u]``; its update is one period of the
+  :func:`hosmc.simulate` as one discrete-time ``nlsys`` with one input (a disturbance), states
+  ``[x, x_dot, <controller states>, u_prev]`` and outputs ``[x, x_dot, u]``; its update is one period of the
   simulator's own loop, so ``input_output_response`` reproduces :func:`hosmc.simulate` and hands you
   python-control's ``TimeResponseData`` (``.to_pandas()``, ``.plot()``; the ``control`` extra installs
   pandas for the former).
@@ -29,7 +31,7 @@ from ..simulator import SIGNAL_ROWS, check_controller_errors, closed_loop, loop_
 
 __all__ = ["controller_nlsys", "closed_loop_nlsys"]
 
-_INPUTS = ["x", "x_dot", "x_d", "x_d_dot", "x_d_ddot"]
+_INPUTS = ["x", "x_dot", "x_d", "x_d_dot", "x_d_ddot", "u_prev"]
 
 
 def _params(controller: ControllerParams | str) -> ControllerParams:
@@ -49,10 +51,10 @@ def controller_nlsys(plant: Plant, controller: ControllerParams | str, Ts: float
 
     def _step(t: float, xc: np.ndarray, w: np.ndarray) -> tuple[float, np.ndarray]:
         state = np.array(xc, dtype=np.float64)  # the kernel advances its state in place: work on a copy
-        x, xd, r0, r1, r2 = (float(v) for v in w)
+        x, xd, r0, r1, r2, u_prev = (float(v) for v in w)
         Fn = kern.F_inline(t, x, xd, p_nom)
         Gn = kern.G_inline(t, x, xd, p_nom)
-        u = step(cp, state, float(t), float(Ts), x, xd, r0, r1, r2, Fn, Gn, info)
+        u = step(cp, state, float(t), float(Ts), x, xd, r0, r1, r2, Fn, Gn, u_prev, info)
         return u, state
 
     return ct.nlsys(
@@ -71,7 +73,9 @@ def closed_loop_nlsys(
     One input ``w`` [input units]: an input-channel disturbance held over each period and added to
     ``d_u`` (``w = 0`` is exactly :func:`hosmc.simulate`; with no input at all, python-control's
     ``TimeResponseData.plot()`` refuses to plot). Outputs ``x, x_dot, u``. Use
-    ``X0 = [x0, x_dot0, *controller.initial_state()]`` with ``control.input_output_response``.
+    ``X0 = [x0, x_dot0, *controller.initial_state(), 0.0]`` with ``control.input_output_response``; the
+    last state is the controller's ``u_prev``, the previous sample's control (the loop has no actuator
+    limits, so it is the control itself; 0 at rest).
     A run that leaves the valid region or diverges makes the state NaN from then on.
     """
     c = _params(controller)
@@ -84,11 +88,12 @@ def closed_loop_nlsys(
     iu = SIGNAL_ROWS.index("u")
 
     def _advance(t: float, z: np.ndarray, w: float = 0.0) -> tuple[np.ndarray, float]:
-        cstate = np.array(z[2:], dtype=np.float64)
+        cstate = np.array(z[2:-1], dtype=np.float64)
         du = a["du"].copy()
         du[0] += w  # the packed signal's offset (hosmc.signals.Signal.pack): a constant over the period
         inp = loop_inputs(
-            setup, arrays=a | {"du": du}, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1
+            setup, arrays=a | {"du": du}, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1,
+            u_prev0=float(z[-1]),
         )  # fmt: skip
         tr = new_traces(2, n_info)
         with capture_cfunc_errors() as raised:
@@ -96,7 +101,8 @@ def closed_loop_nlsys(
         check_controller_errors(reason, raised.here, c)
         if reason != 0:
             return np.full(len(z), np.nan), float(tr.sig[iu, 0])
-        return np.concatenate((tr.final, cstate)), float(tr.sig[iu, 0])
+        u = float(tr.sig[iu, 0])
+        return np.concatenate((tr.final, cstate, [u])), u
 
     def _out(t: float, z: np.ndarray) -> np.ndarray:
         if not np.all(np.isfinite(z)):
@@ -106,5 +112,6 @@ def closed_loop_nlsys(
     return ct.nlsys(
         lambda t, z, w, params: _advance(t, z, float(np.ravel(w)[0]))[0] if np.all(np.isfinite(z)) else z,
         lambda t, z, w, params: _out(t, z),
-        inputs=["w"], outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES], dt=Ts, name=name,
+        inputs=["w"], outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES, "u_prev"], dt=Ts,
+        name=name,
     )  # fmt: skip

@@ -30,12 +30,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from .._jit import njit
+from .antiwindup import ANTI_WINDUP
 from .base import ONOFF, ControllerParams
 
 __all__ = ["AdaptivePIDParams", "ADAPTIVE_OPTIONS", "pid_drive", "lyapunov", "adapt_gains"]
 
 #: Options of the shared part, to merge into a controller's ``OPTIONS``.
-ADAPTIVE_OPTIONS: dict[str, dict[Any, float]] = {"projection": ONOFF}
+ADAPTIVE_OPTIONS: dict[str, dict[Any, float]] = {"projection": ONOFF, "anti_windup": ANTI_WINDUP}
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,10 @@ class AdaptivePIDParams(ControllerParams):
         Apply the projection ``k_d_hat >= k_d_min`` (True) or the paper's unguarded law (False).
     k_p_star, k_i_star, k_d_star : float or None
         "Ideal" gains in ``V`` (Eq. 9, undefined by the paper); ``None`` means the initial gains.
+    anti_windup : {"conditional", "freeze_adaptation", "none"}
+        Guard of ``z_I`` (and with ``"freeze_adaptation"`` of the adaptation) while the actuator limits the
+        control (:mod:`hosmc.controllers.antiwindup`). ``"conditional"`` is the default, a deviation that
+        changes nothing when the actuator never limits; ``"none"`` is the paper's unguarded law.
     """
 
     gamma_p: float = 1.1
@@ -68,6 +73,7 @@ class AdaptivePIDParams(ControllerParams):
     k_p_star: float | None = None
     k_i_star: float | None = None
     k_d_star: float | None = None
+    anti_windup: str = "conditional"
 
     def __post_init__(self) -> None:
         for name, init in (("k_p_star", "k_p_hat0"), ("k_i_star", "k_i_hat0"), ("k_d_star", "k_d_hat0")):

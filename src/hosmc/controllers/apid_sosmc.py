@@ -24,19 +24,21 @@ from typing import ClassVar
 import numpy as np
 
 from .adaptive_pid import ADAPTIVE_OPTIONS, AdaptivePIDParams, adapt_gains, lyapunov, pid_drive
+from .antiwindup import freeze_adaptation, guarded_step, limited
 from .base import DISCRETIZATION, SWITCHING, switch_fn
 from .implicit import implicit_sgn
 
 __all__ = ["APIDSOSMC", "apid_sosmc_step"]
 
 
-def apid_sosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def apid_sosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """One APID-SOSMC sample. See :mod:`hosmc.controllers.base` for the contract."""
     z_I = state[0]
     s = state[1]
     k_p_hat = state[2]
     k_i_hat = state[3]
     k_d_hat = state[4]
+    lim = limited(p.anti_windup, u_prev, state[5])  # the last command was clipped or rate-limited
 
     e = x - x_d
     e_d = x_dot - x_d_dot
@@ -66,9 +68,11 @@ def apid_sosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n,
     info[9] = V_s
     info[10] = z_I
 
-    state[0] = z_I + dt * e
+    state[0] = guarded_step(p.anti_windup, lim, z_I, e, dt)  # antiwindup: guarded while limited
     state[1] = s + dt * s_d
-    adapt_gains(p, state, 2, dt, s_d * s_d, e, e_d, z_I, k_p_hat, k_i_hat, k_d_hat)
+    adapt_gains(p, state, 2, dt, 0.0 if freeze_adaptation(p.anti_windup, lim) else s_d * s_d, e, e_d, z_I,
+                k_p_hat, k_i_hat, k_d_hat)  # fmt: skip
+    state[5] = u
     return u
 
 
@@ -102,7 +106,7 @@ class APIDSOSMC(AdaptivePIDParams):
     RECONSTRUCTION: ClassVar[str | None] = (
         "reconstruction of ref. [28] (unavailable): structure inferred from the paper, every gain guessed"
     )
-    STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "s", "k_p_hat", "k_i_hat", "k_d_hat")
+    STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "s", "k_p_hat", "k_i_hat", "k_d_hat", "u_cmd")
     INFO_NAMES: ClassVar[tuple[str, ...]] = (
         "s", "s_dot", "P_hat", "r_eq", "r_s", "k_p_hat", "k_i_hat", "k_d_hat", "V", "V_s", "z_I",
     )  # fmt: skip
@@ -128,5 +132,5 @@ class APIDSOSMC(AdaptivePIDParams):
         )  # fmt: skip
 
     def initial_state(self) -> np.ndarray:
-        """``[z_I, s, k_p_hat, k_i_hat, k_d_hat]`` at ``t0``."""
-        return np.array([0.0, self.s0, *self.initial_gains])
+        """``[z_I, s, k_p_hat, k_i_hat, k_d_hat, u_cmd]`` at ``t0`` (``u_cmd``: the last command, 0 at rest)."""
+        return np.array([0.0, self.s0, *self.initial_gains, 0.0])

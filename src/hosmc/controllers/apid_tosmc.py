@@ -46,6 +46,7 @@ import numpy as np
 
 from .._jit import njit
 from .adaptive_pid import ADAPTIVE_OPTIONS, AdaptivePIDParams, adapt_gains, lyapunov, pid_drive
+from .antiwindup import freeze_adaptation, guarded_step, limited
 from .base import DISCRETIZATION, SWITCHING, switch_fn
 from .implicit import implicit_sgn
 
@@ -65,7 +66,7 @@ def singular_term(s_dd: float, eps: float, mode: float) -> float:
     return s_dd / (s_dd * s_dd + eps * eps)
 
 
-def apid_tosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def apid_tosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """One APID-TOSMC sample (reconstruction §2.1.10). See :mod:`hosmc.controllers.base` for the contract."""
     z_I = state[0]
     s = state[1]
@@ -73,6 +74,7 @@ def apid_tosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n,
     k_p_hat = state[3]
     k_i_hat = state[4]
     k_d_hat = state[5]
+    lim = limited(p.anti_windup, u_prev, state[6])  # the last command was clipped or rate-limited
 
     e = x - x_d
     e_d = x_dot - x_d_dot
@@ -105,11 +107,14 @@ def apid_tosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n,
     info[10] = V_s
     info[11] = z_I
 
-    # explicit Euler on every state, all right-hand sides at t_k (reconstruction §2.1.10 step 9)
-    state[0] = z_I + dt * e
+    # explicit Euler on every state, all right-hand sides at t_k (reconstruction §2.1.10 step 9); while the
+    # actuator limits, z_I is guarded and, if so chosen, the gains hold (w = 0 makes their steps exactly zero)
+    state[0] = guarded_step(p.anti_windup, lim, z_I, e, dt)
     state[1] = s + dt * s_d
     state[2] = s_d + dt * s_dd
-    adapt_gains(p, state, 3, dt, s_dd * s_dd, e, e_d, z_I, k_p_hat, k_i_hat, k_d_hat)
+    adapt_gains(p, state, 3, dt, 0.0 if freeze_adaptation(p.anti_windup, lim) else s_dd * s_dd, e, e_d, z_I,
+                k_p_hat, k_i_hat, k_d_hat)  # fmt: skip
+    state[6] = u
     return u
 
 
@@ -144,7 +149,7 @@ class APIDTOSMC(AdaptivePIDParams):
 
     NAME: ClassVar[str] = "apid_tosmc"
     LABEL: ClassVar[str] = "APID-TOSMC"
-    STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "s", "s_dot", "k_p_hat", "k_i_hat", "k_d_hat")
+    STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "s", "s_dot", "k_p_hat", "k_i_hat", "k_d_hat", "u_cmd")
     INFO_NAMES: ClassVar[tuple[str, ...]] = (
         "s", "s_dot", "s_ddot", "P_hat", "r_eq", "r_s", "k_p_hat", "k_i_hat", "k_d_hat", "V", "V_s", "z_I",
     )  # fmt: skip
@@ -178,5 +183,5 @@ class APIDTOSMC(AdaptivePIDParams):
         )  # fmt: skip
 
     def initial_state(self) -> np.ndarray:
-        """``[z_I, s, s', k_p_hat, k_i_hat, k_d_hat]`` at ``t0``."""
-        return np.array([0.0, self.s0, self.s_dot0, *self.initial_gains])
+        """``[z_I, s, s', k_p_hat, k_i_hat, k_d_hat, u_cmd]`` at ``t0`` (``u_cmd``: the last command, 0 at rest)."""
+        return np.array([0.0, self.s0, self.s_dot0, *self.initial_gains, 0.0])

@@ -22,16 +22,18 @@ from typing import ClassVar
 
 import numpy as np
 
+from .antiwindup import ANTI_WINDUP, freeze_adaptation, guarded_step, limited
 from .base import ControllerParams, sgn
 
 __all__ = ["ATOSMC", "atosmc_step"]
 
 
-def atosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def atosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """One ATOSMC sample. See :mod:`hosmc.controllers.base` for the contract."""
     z_I = state[0]
     v = state[1]
     alpha = state[2]
+    lim = limited(p.anti_windup, u_prev, state[3])  # the last command was clipped or rate-limited
 
     e = x - x_d
     e_d = x_dot - x_d_dot
@@ -50,8 +52,12 @@ def atosmc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, inf
     info[5] = r_s
     info[6] = z_I
 
-    state[0] = z_I + dt * e
-    state[1] = v - dt * beta_st * sgn(s)
+    state[0] = guarded_step(p.anti_windup, lim, z_I, e, dt)  # antiwindup: guarded while limited
+    state[1] = guarded_step(p.anti_windup, lim, v, -(beta_st * sgn(s)), dt)
+    state[3] = u
+    if freeze_adaptation(p.anti_windup, lim):
+        state[2] = alpha  # the gain adaptation holds while the actuator limits
+        return u
     if alpha > p.alpha_min:
         alpha_new = alpha + dt * p.omega * math.sqrt(0.5 * p.gamma_st) * sgn(abs(s) - p.mu_st)
     else:
@@ -78,12 +84,16 @@ class ATOSMC(ControllerParams):
         ``beta_st = 2 eps_st alpha``. GUESS: 0.5.
     alpha_min, eta : float
         Floor of ``alpha`` and the rate at which it is pushed back above it. GUESS: 0.1, 1.
+    anti_windup : {"conditional", "freeze_adaptation", "none"}
+        Guard of ``z_I`` and ``v`` (and with ``"freeze_adaptation"`` of ``alpha``) while the actuator limits
+        the control (:mod:`hosmc.controllers.antiwindup`); ``"none"`` is the unguarded law.
     """
 
     NAME: ClassVar[str] = "atosmc"
     LABEL: ClassVar[str] = "ATOSMC"
     RECONSTRUCTION: ClassVar[str | None] = "reconstructed guess of ref. [29] (unavailable): structure and gains"
-    STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "v", "alpha")
+    STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "v", "alpha", "u_cmd")
+    OPTIONS: ClassVar[dict[str, dict]] = {"anti_windup": ANTI_WINDUP}
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "v", "alpha", "beta_st", "r_eq", "r_s", "z_I")
     kernel = staticmethod(atosmc_step)
 
@@ -97,6 +107,7 @@ class ATOSMC(ControllerParams):
     eps_st: float = 0.5
     alpha_min: float = 0.1
     eta: float = 1.0
+    anti_windup: str = "conditional"
 
     def _validate(self) -> None:
         self._require("k_d", self.k_d > 0.0, "> 0 (it divides the control)")
@@ -106,5 +117,5 @@ class ATOSMC(ControllerParams):
         self._require("alpha0", self.alpha0 > 0.0, "> 0")
 
     def initial_state(self) -> np.ndarray:
-        """``[z_I, v, alpha]`` at ``t0``."""
-        return np.array([0.0, 0.0, self.alpha0])
+        """``[z_I, v, alpha, u_cmd]`` at ``t0`` (``u_cmd``: the last command, 0 at rest)."""
+        return np.array([0.0, 0.0, self.alpha0, 0.0])

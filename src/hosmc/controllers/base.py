@@ -9,14 +9,17 @@ worked example):
 2. ``NAME`` (how scenario files and the command line call it), ``LABEL`` (tables, messages),
    ``STATE_NAMES`` / ``INFO_NAMES``: names of the state vector and of the internal signals it reports.
 3. ``initial_state()``: the state at ``t0`` as a float64 array of ``len(STATE_NAMES)``.
-4. A module-level kernel ``kernel(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info) -> u``
+4. A module-level kernel
+   ``kernel(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info) -> u``
    in which ``p`` has the dataclass's fields as attributes (``p.k3``; an option reads as its number in
-   ``OPTIONS``). It reads ``state`` at ``t_k`` and overwrites it with the state at ``t_k + dt`` (explicit
-   Euler, reconstruction §2.1.10), writes ``info`` (signals at ``t_k``) and returns the control
-   ``u(t_k)``, held by the simulator over ``[t_k, t_k + dt)``. All of ``state`` is read before any of it
-   is written. The sample period ``dt`` is an argument: no controller keeps a copy of it. The class
-   names it as ``kernel = staticmethod(my_kernel)``; define both in one module (numba's disk cache
-   follows the kernel's source file).
+   ``OPTIONS``) and ``u_prev`` is the control the actuator's limiter let through at the previous sample (clip
+   and rate limit; 0 at the first sample; equal to the previous returned ``u`` when nothing limited it), so a
+   controller can guard its integrators against windup. It reads ``state`` at ``t_k`` and overwrites it with the
+   state at ``t_k + dt`` (explicit Euler, reconstruction §2.1.10), writes ``info`` (signals at ``t_k``) and
+   returns the control ``u(t_k)``, held by the simulator over ``[t_k, t_k + dt)``. All of ``state`` is read
+   before any of it is written. The sample period ``dt`` is an argument: no controller keeps a copy of it. The
+   class names it as ``kernel = staticmethod(my_kernel)``; define both in one module (numba's disk cache follows
+   the kernel's source file).
 5. ``pack()``: the parameters as the float64 array ``cp`` the loop passes around, one entry per field in
    declaration order (options encoded as numbers).
 
@@ -163,8 +166,8 @@ def fields_view(cls: type[ControllerParams]) -> type:
 
 
 _STEP_SRC = """
-def step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
-    return kernel(View({args}), state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info)
+def step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
+    return kernel(View({args}), state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
 """
 
 

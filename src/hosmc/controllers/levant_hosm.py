@@ -101,12 +101,12 @@ def _hosm3_step(nested, p, state, dt, x, x_d, G_n, info):
     return u
 
 
-def nested3_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def nested3_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """One sample of the nested 3-sliding controller. See :mod:`hosmc.controllers.base` for the contract."""
     return _hosm3_step(True, p, state, dt, x, x_d, G_n, info)
 
 
-def quasi_continuous3_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def quasi_continuous3_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """One sample of the quasi-continuous 3-sliding controller (contract in :mod:`hosmc.controllers.base`)."""
     return _hosm3_step(False, p, state, dt, x, x_d, G_n, info)
 

@@ -14,7 +14,7 @@ from .base import ControllerParams
 __all__ = ["OpenLoop", "open_loop_step"]
 
 
-def open_loop_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def open_loop_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """``u = u0`` whatever the measurement. See :mod:`hosmc.controllers.base` for the contract."""
     return p.u0
 

@@ -23,7 +23,7 @@ from .implicit import implicit_sgn
 __all__ = ["SMC", "smc_step"]
 
 
-def smc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def smc_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """One classic SMC sample (stateless). See :mod:`hosmc.controllers.base` for the contract."""
     e = x - x_d
     e_d = x_dot - x_d_dot

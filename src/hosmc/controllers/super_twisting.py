@@ -25,7 +25,7 @@ from .implicit import implicit_super_twisting
 __all__ = ["SuperTwisting", "super_twisting_step"]
 
 
-def super_twisting_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
+def super_twisting_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """One super-twisting sample. See :mod:`hosmc.controllers.base` for the contract."""
     v = state[0]
     e = x - x_d
