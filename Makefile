@@ -11,7 +11,7 @@ DOCS_STAMP := $(VENV)/.installed-docs
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[test,dask,gym,control]"
+	$(PY) -m pip install --quiet -e ".[test,dask,gym,control,tune]"
 	touch $(STAMP)
 
 venv: $(STAMP)

@@ -2,7 +2,8 @@
 
 Public API, by layer (the README's layer diagram):
 
-* model: :class:`Plant`, :func:`inverted_pendulum`, :class:`PendulumParams`, :func:`register_plant`; signals
+* model: :class:`Plant`, :func:`inverted_pendulum`, :class:`PendulumParams`, :func:`dc_motor`,
+  :class:`MotorParams`, :func:`register_plant`; signals
   :class:`Signal`, :func:`constant`, :func:`sine`, :func:`pulse`; :class:`Sensor`, :class:`Actuator`;
 * controllers: :class:`APIDTOSMC`, :class:`APIDSOSMC`, :class:`ATOSMC`, :class:`SMC`, :class:`SuperTwisting`,
   :class:`NestedHOSM3`, :class:`QuasiContinuousHOSM3`, :data:`CONTROLLERS`, :func:`make_controller`,
@@ -32,6 +33,7 @@ from .controllers import (
     register_controller,
 )  # fmt: skip
 from .controllers import REGISTRY as CONTROLLERS
+from .motor import MotorParams, dc_motor
 from .pendulum import PendulumParams, inverted_pendulum
 from .plant import Plant
 from .realism import Actuator, Sensor
@@ -44,6 +46,6 @@ from .simulator import simulate
 __all__ = [
     "__version__", "metrics", "resources", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "NestedHOSM3",
     "QuasiContinuousHOSM3", "OpenLoop", "CONTROLLERS", "get_controller", "make_controller", "register_controller",
-    "register_plant", "PendulumParams", "inverted_pendulum", "Plant", "RealtimeController", "Actuator", "Sensor",
+    "register_plant", "PendulumParams", "inverted_pendulum", "MotorParams", "dc_motor", "Plant", "RealtimeController", "Actuator", "Sensor",
     "SimResult", "Status", "Pulse", "Signal", "Sine", "constant", "pulse", "sine", "zero", "simulate",
 ]  # fmt: skip

@@ -7,6 +7,7 @@ Subcommands::
     hosmc reproduce [--out DIR] [--horizon T] [--no-pdf] [--no-variants]
     hosmc list
     hosmc sweep ...            (robustness studies, see hosmc.study)
+    hosmc tune STUDY.toml --out DIR [--workers N] [--force]   (gain tuning, see hosmc.study.tune)
 
 ``hosmc run`` validates everything (the file, the overrides, ``--controllers``, the output directory)
 before it simulates or writes anything. It writes into a fresh directory: an ``--out`` that exists and is
@@ -178,6 +179,11 @@ def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
         from . import study
 
         study.add_sweep_arguments(sw)
+    tu = sub.add_parser("tune", help="tune a controller's parameters over a study's draws (hosmc.study.tune)")
+    if with_sweep:
+        from .study import tune
+
+        tune.add_tune_arguments(tu)
     return p
 
 
@@ -471,11 +477,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return int(study.sweep_command(args))
 
 
-_COMMANDS = {"run": cmd_run, "check": cmd_check, "reproduce": cmd_reproduce, "list": cmd_list, "sweep": cmd_sweep}
+def cmd_tune(args: argparse.Namespace) -> int:
+    """``hosmc tune``: delegated to :func:`hosmc.study.tune.tune_command`."""
+    from .study import tune
+
+    return int(tune.tune_command(args))
+
+
+_COMMANDS = {"run": cmd_run, "check": cmd_check, "reproduce": cmd_reproduce, "list": cmd_list, "sweep": cmd_sweep,
+             "tune": cmd_tune}  # fmt: skip
 
 
 def _dispatch(argv: list[str]) -> int:
-    with_sweep = _command_of(argv) == "sweep"
+    with_sweep = _command_of(argv) in ("sweep", "tune")
     if with_sweep:
         try:
             import hosmc.study  # noqa: F401  (imported only for this subcommand: it may not exist yet)

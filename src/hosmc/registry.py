@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from .motor import MotorParams, dc_motor
 from .pendulum import PendulumParams, inverted_pendulum
 from .plant import Plant
 from .plugins import PluginError, Registry
@@ -90,4 +91,10 @@ register_plant(
     PendulumParams,
     inverted_pendulum,
     "cart-pole of Liu's benchmark (mc=1 kg, m=0.1 kg, l=0.5 m, g=9.8), the paper's plant (INFERRED)",
+)
+register_plant(
+    "dc_motor",
+    MotorParams,
+    dc_motor,
+    "DC motor position loop (J=0.01 kg m^2, b=0.1 N m s/rad, K_t=0.05 N m/A, Coulomb friction GUESS), input current [A]",
 )

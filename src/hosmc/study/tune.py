@@ -1,0 +1,717 @@
+"""``hosmc tune``: robust gain tuning of a controller over a study's draws, with Optuna, resumable.
+
+A tuning study (:mod:`hosmc.study.tune_spec`) names a controller, the parameters to tune with their
+bounds, a cost and a budget. Every candidate set of parameters is simulated on every training draw by one
+call of the batch engine (:func:`hosmc.batch.run_batch`); the candidates of one round (``batch`` of them,
+asked of the sampler together) share that call, so the compiled loop runs ``batch x draws`` runs on all
+cores at once.
+
+Cost
+----
+Per run: ``c = sum_m w_m * metric_m`` over the metrics of ``[tune.cost]`` (:mod:`hosmc.metrics`), or the
+``penalty`` when the run failed (diverged, left the valid region, raised) or any weighted metric is not a
+finite number (e.g. a settling time the run never reached). Per candidate, over the ``N`` runs:
+``mean(c) + w * max(c)`` (``aggregate = "mean_worst"``) or ``CVaR_alpha(c)``, the mean of the
+``ceil((1 - alpha) N)`` largest costs (``aggregate = "cvar"``). A candidate the controller refuses
+(a ``ParameterError``) costs the penalty on every run.
+
+Determinism and resuming
+------------------------
+The trials live in Optuna's SQLite storage ``DIR/optuna.db`` (``optuna.load_study(study_name="hosmc-tune",
+storage="sqlite:///DIR/optuna.db")`` opens it). Trial ``n`` is asked of a sampler created afresh and
+seeded with ``SeedSequence(seed, spawn_key=(n,))``, so what it proposes depends only on the seed, ``n`` and
+the trials in storage. Round ``r`` holds trials ``r * batch .. (r + 1) * batch - 1``: all are asked before
+any is evaluated, and they are told in order. A killed run leaves a prefix of told trials and asked ones
+(state RUNNING, their parameters stored); rerunning the same command asks the rest of the open round,
+evaluates the asked ones and goes on, so the trials, their values and the best parameters equal those of
+an uninterrupted run with the same seed. Trial 0 is the starting point (the scenario's parameters) when it
+lies within the bounds, so the best is never worse on the training set than where the tuning started.
+
+Output directory::
+
+    tune.lock        held while a tuning run writes here: a second one fails at once
+    tune.json        the resolved tuning study and its hash (a rerun resumes only the same study)
+    optuna.db        Optuna's storage (every trial, its parameters and value)
+    trials.csv       one row per finished trial: number, cost, parameters
+    best.toml        the best parameters as a scenario (base = the study's base scenario) for hosmc run
+    summary.json     training and held-out cost of the best and of the starting parameters, per metric
+    summary.md       the same for a reader
+    plots/convergence.png, plots/parameters.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from ..batch import max_workers, run_batch
+from ..metrics import METRIC_INFO, MetricSpec
+from ..results import atomic_write_text, dumps_json
+from ..scenario import ScenarioError
+from ..validation import ParameterError
+from .progress import progress_bar
+from .spec import Study
+from .store import StoreError, _lock, _recorded_hash
+from .tune_spec import TuneSpec, is_within, load_tune
+
+__all__ = [
+    "TuneResult", "tune", "evaluate_candidates", "candidate_cost", "add_tune_arguments", "tune_command",
+    "TUNE_JSON", "TUNE_LOCK", "STORAGE", "STUDY_NAME", "REPORT_METRICS",
+]  # fmt: skip
+
+TUNE_JSON, TUNE_LOCK, STORAGE, STUDY_NAME = "tune.json", "tune.lock", "optuna.db", "hosmc-tune"
+#: Files and directories a tuning run writes into its output directory (and only these).
+OUTPUTS = (TUNE_JSON, TUNE_LOCK, STORAGE, "trials.csv", "best.toml", "summary.json", "summary.md", "plots")
+#: Metrics of the per-metric tables of the summary (besides those of the cost).
+REPORT_METRICS: tuple[str, ...] = ("IAE", "ITAE", "ISE", "TV", "effort", "u_max", "saturated_share", "settling_time")
+
+
+# -- evaluating candidates -------------------------------------------------------------------------
+
+
+@dataclass
+class _RunSet:
+    """The prepared runs of a study (one per draw) for the tuned controller."""
+
+    study: Study
+    setups: list[Any]
+    specs: list[MetricSpec]
+
+    @classmethod
+    def of(cls, study: Study, controller: str) -> _RunSet:
+        setups, specs = [], []
+        for j in range(study.n_samples):
+            sc = study.scenario(j)
+            setups.append(sc.setup(controller))
+            specs.append(sc.metrics)
+        return cls(study, setups, specs)
+
+
+@dataclass
+class CandidateEval:
+    """One candidate on a set of runs: the cost of each run, their statuses and metrics, the aggregate."""
+
+    params: dict[str, float]
+    cost: float
+    run_costs: np.ndarray
+    status: np.ndarray
+    metrics: dict[str, np.ndarray]
+    refused: str = ""
+
+
+def candidate_cost(spec: TuneSpec, status: np.ndarray, metrics: dict[str, np.ndarray]) -> tuple[float, np.ndarray]:
+    """The aggregate cost of a candidate and the cost of each of its runs (see the module docstring)."""
+    n = len(status)
+    c = np.zeros(n)
+    for m, w in spec.cost.items():
+        if w > 0.0:
+            c = c + w * metrics[m]
+    bad = (status != 0) | ~np.isfinite(c)
+    c = np.where(bad, spec.penalty, c)
+    if spec.aggregate == "mean_worst":
+        agg = float(np.mean(c) + spec.worst_weight * np.max(c))
+    else:
+        k = max(1, math.ceil((1.0 - spec.cvar_level) * n - 1e-9))
+        agg = float(np.mean(np.sort(c)[n - k :]))
+    return agg, c
+
+
+def evaluate_candidates(
+    spec: TuneSpec,
+    runs: _RunSet,
+    candidates: Sequence[dict[str, float]],
+    *,
+    workers: int | None = None,
+    specialize: bool = False,
+    hf_share: bool = False,
+) -> list[CandidateEval]:
+    """Simulate every candidate on every run of ``runs`` in one batch call; the cost of each candidate."""
+    n = len(runs.setups)
+    setups: list[Any] = []
+    specs: list[MetricSpec] = []
+    accepted: list[int] = []
+    refused: dict[int, str] = {}
+    for i, cand in enumerate(candidates):
+        memo: dict[Any, Any] = {}  # one controller object per distinct base controller: packed once
+        try:
+            mine = []
+            for s in runs.setups:
+                ctrl = memo.get(s.controller)
+                if ctrl is None:
+                    ctrl = memo[s.controller] = dataclasses.replace(s.controller, **cand)
+                mine.append(dataclasses.replace(s, controller=ctrl))
+        except ParameterError as err:
+            refused[i] = str(err)
+            continue
+        accepted.append(i)
+        setups += mine
+        specs += runs.specs
+    res = run_batch(setups, metrics=specs, workers=workers, specialize=specialize, hf_share=hf_share) if setups else None
+    out = []
+    for i, cand in enumerate(candidates):
+        if i in refused:
+            status = np.full(n, 3, dtype=np.int8)
+            mets = {m: np.full(n, np.nan) for m in MetricSpec.NAMES}
+        else:
+            assert res is not None
+            k = accepted.index(i)
+            sl = slice(k * n, (k + 1) * n)
+            status = res.status[sl]
+            mets = {m: res.metrics[m][sl] for m in MetricSpec.NAMES}
+        agg, c = candidate_cost(spec, status, mets)
+        out.append(CandidateEval(dict(cand), agg, c, status, mets, refused.get(i, "")))
+    return out
+
+
+# -- the output directory ----------------------------------------------------------------------------
+
+
+class _TuneDir:
+    """The output directory of a tuning run, locked while open (see the module docstring)."""
+
+    def __init__(self, spec: TuneSpec, out: Path, force: bool) -> None:
+        self.spec, self.out, self.force = spec, out, force
+        self._handle: IO[bytes] | None = None
+
+    def __enter__(self) -> _TuneDir:
+        out, tj = self.out, self.out / TUNE_JSON
+        if out.exists() and not out.is_dir():
+            raise StoreError(out, "the output directory exists and is not a directory")
+        if out.is_dir() and not tj.exists():
+            other = sorted(p.name for p in out.iterdir() if p.name != TUNE_LOCK)
+            if (out / STORAGE).exists():
+                raise StoreError(out, f"holds {STORAGE} but no {TUNE_JSON}: not a complete tuning run; use another "
+                                 "--out or move it away")  # fmt: skip
+            if other and not self.force:
+                shown = ", ".join(other[:3]) + (", ..." if len(other) > 3 else "")
+                raise StoreError(
+                    out,
+                    f"the output directory is not a tuning run (no {TUNE_JSON}) but holds {len(other)} file(s) "
+                    f"({shown}); use another --out, or --force to write into it anyway",
+                )
+        out.mkdir(parents=True, exist_ok=True)
+        handle = open(out / TUNE_LOCK, "ab")  # noqa: SIM115 - held open until __exit__
+        if not _lock(handle):
+            handle.close()
+            raise StoreError(out, f"another tuning run is writing into this directory (it holds {out / TUNE_LOCK}); "
+                             "wait for it to finish or use another --out")  # fmt: skip
+        self._handle = handle
+        try:
+            if tj.exists():
+                old = _recorded_hash(tj)
+                if old != self.spec.hash:
+                    raise StoreError(
+                        tj,
+                        f"the output directory holds a different tuning run (hash {old[:16]}...; this one has "
+                        f"{self.spec.hash[:16]}...); use another --out or delete the directory",
+                        key="hash",
+                    )
+            doc = {"hash": self.spec.hash, "source": self.spec.source, "tune": self.spec.describe()}
+            atomic_write_text(tj, dumps_json(doc, indent=2, sort_keys=True) + "\n")
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._handle is not None:
+            self._handle.close()
+            self._handle = None
+
+
+# -- the optimiser -----------------------------------------------------------------------------------
+
+
+def _optuna() -> Any:
+    try:
+        import optuna
+    except ImportError:
+        raise ScenarioError("hosmc tune", "", "needs the optional extra: pip install 'hosmc[tune]'") from None
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    return optuna
+
+
+def _sampler(optuna: Any, spec: TuneSpec, number: int) -> Any:
+    """A fresh sampler for trial ``number``, seeded from (seed, number): the same on every rerun."""
+    s = int(np.random.SeedSequence(spec.seed, spawn_key=(number,)).generate_state(1)[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # ExperimentalWarning of options, nothing to act on
+        if spec.sampler == "tpe":
+            return optuna.samplers.TPESampler(
+                seed=s, n_startup_trials=min(10, max(1, spec.budget // 4)), multivariate=True, constant_liar=True,
+                warn_independent_sampling=False,
+            )  # fmt: skip
+        x0 = spec.start if is_within(spec, spec.start) else None
+        return optuna.samplers.CmaEsSampler(
+            x0=x0, seed=s, n_startup_trials=0, warn_independent_sampling=False,
+            independent_sampler=optuna.samplers.RandomSampler(seed=s),
+        )  # fmt: skip
+
+
+def _distributions(optuna: Any, spec: TuneSpec) -> dict[str, Any]:
+    return {p.name: optuna.distributions.FloatDistribution(p.low, p.high, log=p.log) for p in spec.params}
+
+
+def _optimise(
+    optuna: Any,
+    spec: TuneSpec,
+    study: Any,
+    train: _RunSet,
+    workers: int | None,
+    specialize: bool,
+    bar: Any,
+    on_round: Callable[[int], None] | None,
+) -> int:
+    """Run the rounds still missing; return the number of trials computed by this call."""
+    TS = optuna.trial.TrialState
+    dists = _distributions(optuna, spec)
+    computed = 0
+    if not study.get_trials(deepcopy=False) and is_within(spec, spec.start):
+        study.enqueue_trial(dict(spec.start))  # trial 0: the starting point
+    while True:
+        trials = sorted(study.get_trials(deepcopy=False), key=lambda t: t.number)
+        finished = [t for t in trials if t.state.is_finished()]
+        n_fin = len(finished)
+        if n_fin >= spec.budget:
+            return computed
+        if [t.number for t in finished] != list(range(n_fin)):
+            raise StoreError(spec.source, "the trials in storage are not those of a hosmc tuning run")
+        end = min((n_fin // spec.batch + 1) * spec.batch, spec.budget)
+        running = [t for t in trials if t.state == TS.RUNNING]
+        for number in range(n_fin + len(running), end):
+            study.sampler = _sampler(optuna, spec, number)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                t = study.ask(dists)
+            if t.number != number:
+                raise StoreError(spec.source, f"trial {t.number} was created where {number} was expected")
+        batch = [t for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number) if n_fin <= t.number < end]
+        evals = evaluate_candidates(spec, train, [dict(t.params) for t in batch], workers=workers,
+                                    specialize=specialize)  # fmt: skip
+        for t, ev in zip(batch, evals, strict=True):
+            study.tell(t.number, ev.cost)
+            computed += 1
+            bar.update(1)
+        if on_round is not None:
+            on_round(end)
+
+
+# -- outputs -------------------------------------------------------------------------------------------
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string with ASCII escapes is a TOML basic string
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} as TOML")
+
+
+def _toml_tables(doc: dict[str, Any], prefix: str = "") -> list[str]:
+    """``doc`` as TOML: plain keys first, then one ``[table]`` per nested table."""
+    lines = [f"{k} = {_toml_value(v)}" for k, v in doc.items() if not isinstance(v, dict)]
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            name = f"{prefix}.{k}" if prefix else k
+            sub = _toml_tables(v, name)
+            if any(not isinstance(x, dict) for x in v.values()):
+                lines += ["", f"[{name}]"]
+            lines += sub
+    return lines
+
+
+def best_toml(spec: TuneSpec, best: dict[str, float], out: Path, set_table: dict[str, Any]) -> str:
+    """The text of ``best.toml``: the study's base scenario, its ``[set]`` table, the tuned parameters."""
+    base = Path(spec.root) / spec.train.base
+    try:
+        rel = os.path.relpath(base.resolve(), out.resolve())
+    except ValueError:  # another drive (Windows)
+        rel = str(base.resolve())
+    doc = copy_dict(set_table)
+    doc.setdefault("scenario", {})
+    doc["scenario"]["name"] = f"{spec.train.name}_tuned"
+    doc["scenario"]["description"] = (
+        f"{spec.train.name}: {spec.controller} with the parameters tuned by hosmc tune (budget {spec.budget}, "
+        f"seed {spec.seed})"
+    )
+    doc["scenario"]["controllers"] = [spec.controller]
+    ctab = doc.setdefault("controllers", {})
+    for c in list(ctab):
+        if c != spec.controller:
+            del ctab[c]
+    ctab.setdefault(spec.controller, {}).update({k: float(v) for k, v in best.items()})
+    head = [
+        f"# The best parameters of {spec.controller} found by 'hosmc tune {spec.source}' (hash {spec.hash[:16]}).",
+        "# Run it: hosmc run best.toml; or start a scenario of your own from it with base = \"<path to this file>\".",
+        f"base = {_toml_value(rel)}",
+    ]
+    return "\n".join(head + _toml_tables(doc)) + "\n"
+
+
+def copy_dict(d: dict[str, Any]) -> dict[str, Any]:
+    return json.loads(json.dumps(d))
+
+
+def _stats(x: np.ndarray) -> dict[str, float | None]:
+    x = x[np.isfinite(x)]
+    if len(x) == 0:
+        return {"mean": None, "median": None, "worst": None}
+    return {"mean": float(np.mean(x)), "median": float(np.median(x)), "worst": float(np.max(x))}
+
+
+def _table_of(ev: CandidateEval, names: Sequence[str]) -> dict[str, Any]:
+    ok = ev.status == 0
+    return {
+        "cost": ev.cost,
+        "runs": len(ev.status),
+        "failed": int((~ok).sum()),
+        "metrics": {m: _stats(ev.metrics[m][ok]) for m in names},
+    }
+
+
+@dataclass
+class TuneResult:
+    """What :func:`tune` found and where it wrote it.
+
+    Attributes
+    ----------
+    best_params, start_params : dict of str to float
+        The best parameters (lowest training cost) and the starting ones.
+    train_cost, test_cost : float
+        Aggregate cost of the best parameters on the training and the held-out draws.
+    start_train_cost, start_test_cost : float
+        The same for the starting parameters.
+    tables : dict
+        Per-metric statistics (mean, median, worst over the runs that did not fail) and failed runs:
+        ``tables[set][which]`` with set ``"train"``/``"test"`` and which ``"start"``/``"best"``.
+    n_trials, computed : int
+        Trials in storage, and trials computed by this call (the others were resumed).
+    out, best_toml, summary_json, summary_md : Path
+    plots : list of Path
+    wall_time_s : float
+    """
+
+    best_params: dict[str, float]
+    start_params: dict[str, float]
+    train_cost: float
+    test_cost: float
+    start_train_cost: float
+    start_test_cost: float
+    tables: dict[str, dict[str, Any]]
+    n_trials: int
+    computed: int
+    out: Path
+    best_toml: Path
+    summary_json: Path
+    summary_md: Path
+    plots: list[Path] = field(default_factory=list)
+    wall_time_s: float = math.nan
+    trial_values: list[float] = field(default_factory=list)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return "-" if not math.isfinite(v) else f"{v:.4g}"
+    return str(v)
+
+
+def _summary_md(spec: TuneSpec, summary: dict[str, Any]) -> str:
+    lines = [
+        f"# Tuning `{spec.controller}` on `{spec.train.name}`",
+        "",
+        f"Study `{spec.source}`; {spec.budget} trials ({spec.sampler}, seed {spec.seed}, {spec.batch} per round); "
+        f"training set {spec.train.n_samples} draws (seed {spec.train.seed}), held-out set {spec.test.n_samples} "
+        f"draws (seed {spec.test.seed}, never seen by the optimiser).",
+        "",
+        "Cost per run: " + " + ".join(f"{w:g} x {m}" for m, w in spec.cost.items()) + f", or {spec.penalty:g} for a "
+        "failed run; per candidate: "
+        + (f"mean + {spec.worst_weight:g} x worst" if spec.aggregate == "mean_worst"
+           else f"CVaR at {spec.cvar_level:g} (mean of the worst {100 * (1 - spec.cvar_level):.3g} %)")
+        + ".",
+        "",
+        "| parameter | start | best | low | high | scale |",
+        "|---|---:|---:|---:|---:|---|",
+    ]  # fmt: skip
+    for p in spec.params:
+        lines.append(
+            f"| {p.name} | {_fmt(spec.start[p.name])} | {_fmt(summary['best_params'][p.name])} | {p.low:g} | "
+            f"{p.high:g} | {'log' if p.log else 'linear'} |"
+        )
+    lines += ["", "| cost | start | best |", "|---|---:|---:|"]
+    for s in ("train", "test"):
+        t = summary["tables"][s]
+        lines.append(f"| {s} ({t['start']['runs']} runs) | {_fmt(t['start']['cost'])} | {_fmt(t['best']['cost'])} |")
+    for s in ("train", "test"):
+        t = summary["tables"][s]
+        lines += [
+            "",
+            f"Per metric, {'training' if s == 'train' else 'held-out'} set: mean / worst over the runs that did not "
+            f"fail (start: {t['start']['failed']} failed, best: {t['best']['failed']} failed)",
+            "",
+            "| metric | over | start mean | best mean | start worst | best worst |",
+            "|---|---|---:|---:|---:|---:|",
+        ]
+        for m in summary["metrics"]:
+            a, b = t["start"]["metrics"][m], t["best"]["metrics"][m]
+            lines.append(
+                f"| {m} | {METRIC_INFO[m].over} | {_fmt(a['mean'])} | {_fmt(b['mean'])} | {_fmt(a['worst'])} | "
+                f"{_fmt(b['worst'])} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def _plots(optuna: Any, spec: TuneSpec, study: Any, out: Path) -> list[Path]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    pdir = out / "plots"
+    pdir.mkdir(exist_ok=True)
+    trials = sorted((t for t in study.get_trials(deepcopy=False) if t.value is not None), key=lambda t: t.number)
+    vals = np.array([t.value for t in trials])
+    best = np.minimum.accumulate(vals)
+    fig = Figure(figsize=(7.0, 4.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ax.plot(np.arange(len(vals)), vals, ".", color="0.6", label="trial")
+    ax.step(np.arange(len(vals)), best, where="post", color="C0", label="best so far")
+    if len(vals) and vals.min() > 0 and vals.max() / vals.min() > 30:
+        ax.set_yscale("log")
+    ax.set_xlabel("evaluation (trial)")
+    ax.set_ylabel("training cost")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(f"{spec.controller} on {spec.train.name}: convergence")
+    p1 = pdir / "convergence.png"
+    fig.savefig(p1, dpi=110)
+
+    names = [p.name for p in spec.params]
+    importances: dict[str, float] = {}
+    if len(trials) >= 4 and len(names) > 1:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                importances = optuna.importance.get_param_importances(
+                    study, evaluator=optuna.importance.PedAnovaImportanceEvaluator()
+                )
+        except (ValueError, RuntimeError, ImportError, ZeroDivisionError):
+            importances = {}
+    fig = Figure(figsize=(11.0, 4.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax1, ax2 = fig.subplots(1, 2, width_ratios=(1, 2.2))
+    if importances:
+        ax1.barh(list(importances), list(importances.values()))
+        ax1.invert_yaxis()
+        ax1.set_xlabel("importance (PED-ANOVA)")
+    else:
+        ax1.text(0.5, 0.5, "too few trials for importances", ha="center", va="center", transform=ax1.transAxes)
+    order = np.argsort(-vals)  # the best drawn last, on top
+    ranks = np.empty(len(vals))
+    ranks[np.argsort(vals)] = np.arange(len(vals))
+    for i in order:
+        t = trials[i]
+        ys = []
+        for p in spec.params:
+            v = t.params[p.name]
+            ys.append((math.log(v / p.low) / math.log(p.high / p.low)) if p.log else (v - p.low) / (p.high - p.low))
+        ax2.plot(range(len(names)), ys, color=_color(ranks[i] / max(1, len(vals) - 1)), alpha=0.6, lw=1)
+    ax2.set_xticks(range(len(names)), names, rotation=30)
+    ax2.set_ylabel("position within the bounds (log scale where log)")
+    ax2.set_title("parallel coordinates: dark = low cost")
+    ax2.grid(alpha=0.3)
+    p2 = pdir / "parameters.png"
+    fig.savefig(p2, dpi=110)
+    return [p1, p2]
+
+
+def _color(x: float) -> tuple[float, float, float]:
+    """Dark blue for the best (x = 0) to pale grey for the worst (x = 1)."""
+    x = min(1.0, max(0.0, float(x)))
+    return (0.1 + 0.75 * x, 0.2 + 0.65 * x, 0.5 + 0.35 * x)
+
+
+def _trials_csv(spec: TuneSpec, study: Any) -> str:
+    names = [p.name for p in spec.params]
+    rows = ["number,cost," + ",".join(names)]
+    for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number):
+        if t.value is None:
+            continue
+        rows.append(f"{t.number},{t.value!r}," + ",".join(repr(float(t.params[n])) for n in names))
+    return "\n".join(rows) + "\n"
+
+
+# -- the API ---------------------------------------------------------------------------------------
+
+
+def tune(
+    study: str | os.PathLike[str] | TuneSpec,
+    out_dir: str | os.PathLike[str],
+    *,
+    workers: int | None = None,
+    progress: bool = False,
+    force: bool = False,
+    specialize: bool = False,
+    plots: bool = True,
+    budget: int | None = None,
+    on_round: Callable[[int], None] | None = None,
+) -> TuneResult:
+    """Tune a controller's parameters for the robust cost of a tuning study, or resume a tuning run.
+
+    Parameters
+    ----------
+    study : path or TuneSpec
+        A tuning study file (a study file with a ``[tune]`` table) or :func:`load_tune`'s result.
+    out_dir : path
+        Output directory (see the module docstring). A rerun into it resumes the trials in its storage.
+    workers : int, optional
+        Threads of the batch engine (default every core). The results do not depend on it.
+    progress : bool
+        Show a progress bar of the trials on stderr (on a terminal).
+    force : bool
+        Write into a directory that holds other files and is not a tuning run (they are kept).
+    specialize : bool
+        Use the loop specialised per controller (faster steps, compiled per process); same results.
+    plots : bool
+        Write the plots.
+    budget : int, optional
+        Stop after this many trials (at most the study's budget) without writing the summary: a partial
+        run that a later call resumes (tests, staged runs). Default: the study's budget.
+    on_round : callable, optional
+        Called as ``on_round(n_trials)`` after each round is told (monitoring, tests).
+
+    Returns
+    -------
+    TuneResult
+    """
+    t0 = time.perf_counter()
+    spec = study if isinstance(study, TuneSpec) else load_tune(study)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ScenarioError("--workers", "workers", "must be an integer >= 1", workers)
+    if workers is not None and workers > max_workers():
+        raise ScenarioError("--workers", "workers", f"at most {max_workers()} threads here (NUMBA_NUM_THREADS)",
+                            workers)  # fmt: skip
+    stop = spec.budget if budget is None else budget
+    if isinstance(stop, bool) or not isinstance(stop, int) or not 1 <= stop <= spec.budget:
+        raise ScenarioError("budget", "budget", f"must be an integer in [1, {spec.budget}]", budget)
+    optuna = _optuna()
+    out = Path(out_dir)
+    with _TuneDir(spec, out, force):
+        storage = f"sqlite:///{(out / STORAGE).resolve()}"
+        ostudy = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction="minimize",
+                                     load_if_exists=True)  # fmt: skip
+        train = _RunSet.of(spec.train, spec.controller)
+        n0 = sum(t.state.is_finished() for t in ostudy.get_trials(deepcopy=False))
+        bar = progress_bar(spec.budget, f"tune {spec.controller}", "trial", progress, initial=min(n0, spec.budget))
+        try:
+            run_spec = spec if stop == spec.budget else dataclasses.replace(spec, budget=stop)
+            computed = _optimise(optuna, run_spec, ostudy, train, workers, specialize, bar, on_round)
+        finally:
+            bar.close()
+        trials = sorted((t for t in ostudy.get_trials(deepcopy=False) if t.value is not None), key=lambda t: t.number)
+        atomic_write_text(out / "trials.csv", _trials_csv(spec, ostudy))
+        best_t = min(trials, key=lambda t: (t.value, t.number))
+        best = {p.name: float(best_t.params[p.name]) for p in spec.params}
+        names = list(dict.fromkeys([*spec.cost, *REPORT_METRICS]))
+        paths = (out / "best.toml", out / "summary.json", out / "summary.md")
+        if stop < spec.budget:  # a partial run: the trials are stored, nothing is summarised yet
+            return TuneResult(best, dict(spec.start), best_t.value, math.nan, math.nan, math.nan, {}, len(trials),
+                              computed, out, *paths, [], time.perf_counter() - t0,
+                              [t.value for t in trials])  # fmt: skip
+        # the held-out draws are prepared and run only now, after the last trial was told
+        tables: dict[str, dict[str, Any]] = {}
+        costs: dict[str, dict[str, float]] = {}
+        for name, runs in (("train", train), ("test", _RunSet.of(spec.test, spec.controller))):
+            start_ev, best_ev = evaluate_candidates(spec, runs, [spec.start, best], workers=workers,
+                                                    specialize=specialize, hf_share=True)  # fmt: skip
+            tables[name] = {"start": _table_of(start_ev, names), "best": _table_of(best_ev, names)}
+            costs[name] = {"start": start_ev.cost, "best": best_ev.cost}
+        summary = {
+            "controller": spec.controller,
+            "source": spec.source,
+            "hash": spec.hash,
+            "trials": len(trials),
+            "best_trial": best_t.number,
+            "best_params": best,
+            "start_params": dict(spec.start),
+            "cost": costs,
+            "metrics": names,
+            "tables": tables,
+            "tune": spec.describe(),
+        }
+        atomic_write_text(paths[0], best_toml(spec, best, out, _set_table(spec)))
+        atomic_write_text(paths[1], dumps_json(summary, indent=2) + "\n")
+        atomic_write_text(paths[2], _summary_md(spec, summary))
+        pl = _plots(optuna, spec, ostudy, out) if plots else []
+    return TuneResult(
+        best, dict(spec.start), costs["train"]["best"], costs["test"]["best"], costs["train"]["start"],
+        costs["test"]["start"], tables, len(trials), computed, out, *paths, pl, time.perf_counter() - t0,
+        [t.value for t in trials],
+    )  # fmt: skip
+
+
+def _set_table(spec: TuneSpec) -> dict[str, Any]:
+    """The study file's ``[set]`` table (what best.toml adds to the base scenario)."""
+    from ..scenario import read_toml
+
+    doc = read_toml(spec.source, "study file")
+    st = doc.get("set", {})
+    return st if isinstance(st, dict) else {}
+
+
+# -- the command -----------------------------------------------------------------------------------
+
+
+def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``hosmc tune`` to ``parser``."""
+    parser.add_argument("study", help="tuning study file (a study file with a [tune] table; docs/tuning.md)")
+    parser.add_argument("--out", metavar="DIR", required=True, help="output directory; rerun the same command to resume")
+    parser.add_argument("--workers", metavar="N", type=int, default=None, help="threads (default: every core)")
+    parser.add_argument("--force", action="store_true",
+                        help="write into --out even though it holds other files and is not a tuning run (they are kept)")  # fmt: skip
+    parser.add_argument("--specialize", action="store_true", help="specialised compiled loop (same results)")
+    parser.add_argument("--no-plots", action="store_true", help="do not write plots")
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
+                        help="progress bar on stderr (default: on, on a terminal)")  # fmt: skip
+
+
+def tune_command(args: argparse.Namespace) -> int:
+    """Run ``hosmc tune``; return the exit code."""
+    t0 = time.perf_counter()
+    try:
+        res = tune(args.study, args.out, workers=args.workers, progress=args.progress, force=args.force,
+                   specialize=args.specialize, plots=not args.no_plots)  # fmt: skip
+    except KeyboardInterrupt:
+        print(f"hosmc tune: interrupted after {time.perf_counter() - t0:.1f} s; the trials are kept in "
+              f"{Path(args.out) / STORAGE}; rerun the same command to resume", file=sys.stderr)  # fmt: skip
+        raise
+    print(f"{res.n_trials} trials ({res.computed} computed) in {res.wall_time_s:.1f} s")
+    print(f"  cost   start  train {_fmt(res.start_train_cost)}  held-out {_fmt(res.start_test_cost)}")
+    print(f"         best   train {_fmt(res.train_cost)}  held-out {_fmt(res.test_cost)}")
+    print("  best: " + ", ".join(f"{k} = {v:.6g}" for k, v in res.best_params.items()))
+    print(f"wrote {res.best_toml}, {res.summary_json}, {res.summary_md}" + (f", {len(res.plots)} plot(s)" if res.plots else ""))  # fmt: skip
+    return 0

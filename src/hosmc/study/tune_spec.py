@@ -1,0 +1,385 @@
+"""The ``[tune]`` table of a study file: what is tuned, within which bounds, for which cost (``docs/tuning.md``).
+
+A tuning study is a study file (:mod:`hosmc.study.spec`) with one more table. The study's draws are the
+*training set*: every candidate runs on all of them. The *held-out set* is the same study drawn with
+another seed (``test_seed``), so its random draws differ from the training ones; the optimiser never sees
+it. Example::
+
+    [tune]
+    controller = "apid_tosmc"      # a registered controller
+    budget = 60                    # candidate evaluations (Optuna trials)
+    batch = 4                      # candidates asked at once, evaluated in one batch call
+    sampler = "cmaes"              # or "tpe"
+    seed = 1                       # of the sampler
+    test_seed = 2                  # of the held-out draws (default: the study seed + 1)
+    test_samples = 64              # held-out draws (default: the study's samples)
+    aggregate = "mean_worst"       # cost of a candidate: mean + worst_weight * worst over the runs
+    worst_weight = 0.5             # ... or aggregate = "cvar", cvar_level = 0.9 (mean of the worst 10 %)
+    penalty = 1e3                  # cost of a run that failed (diverged, left the valid region)
+
+    [tune.cost]                    # weights of metrics of hosmc.metrics (MetricSpec.NAMES)
+    IAE = 1.0
+    saturated_share = 0.5
+
+    [tune.params.k3]               # a tuned parameter: bounds, and log scale for a gain spanning decades
+    low = 1.0
+    high = 500.0
+    log = true
+
+Without ``[tune.params]`` the controller's default search space is tuned (:data:`DEFAULT_SPACES`, or a
+controller class's own ``TUNE_SPACE``). Every key is checked here, before anything runs: an error is one
+line naming the file, the key and the value.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..controllers import REGISTRY as CONTROLLERS
+from ..metrics import MetricSpec
+from ..scenario import ScenarioError, read_toml
+from ..validation import MISSING, ParameterError
+from .spec import Study, _canonical, _finite, _int, _str, parse_study
+
+__all__ = ["Param", "TuneSpec", "DEFAULT_SPACES", "default_space", "load_tune", "parse_tune", "SAMPLERS", "AGGREGATES"]
+
+SAMPLERS = ("cmaes", "tpe")
+AGGREGATES = ("mean_worst", "cvar")
+_TUNE_KEYS = {
+    "controller", "budget", "batch", "sampler", "seed", "test_seed", "test_samples", "aggregate", "worst_weight",
+    "cvar_level", "penalty", "cost", "params",
+}  # fmt: skip
+_PARAM_KEYS = {"low", "high", "log"}
+#: Largest budget (trials) of one tuning run; each trial is a batch over the whole training set.
+MAX_BUDGET = 100_000
+#: Largest number of candidates asked at once.
+MAX_BATCH = 1024
+
+#: Default search spaces ``{controller: {parameter: (low, high, log)}}``: the gains that shape each law,
+#: wide enough to hold the paper's values and those of plants a few decades away (log scale where a gain
+#: spans decades). Units are those of the controller's parameters (``docs/tuning.md``). A controller class
+#: of one's own may define ``TUNE_SPACE`` in the same form instead.
+DEFAULT_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
+    "apid_tosmc": {
+        "beta1": (1e-3, 1e3, True),  # surface filter s'' + beta2 s' + beta1 s = P_hat [1/s^2]
+        "beta2": (1e-3, 1e2, True),  # [1/s]
+        "k1": (1e-2, 1e2, True),  # Lyapunov weight of s
+        "k2": (1e-2, 1e2, True),  # Lyapunov weight of s'
+        "k3": (1e-1, 1e3, True),  # switching gain
+        "k_p_hat0": (1e-1, 1e3, True),  # initial adaptive gains [1/s], [1/s^2], [1]
+        "k_i_hat0": (1e-2, 1e3, True),
+        "k_d_hat0": (1e-1, 1e2, True),
+    },
+    "apid_sosmc": {
+        "beta": (1e-3, 1e2, True),
+        "k1": (1e-2, 1e3, True),
+        "k2": (1e-1, 1e3, True),
+        "k_p_hat0": (1e-1, 1e3, True),
+        "k_i_hat0": (1e-2, 1e3, True),
+        "k_d_hat0": (1e-1, 1e2, True),
+    },
+    "atosmc": {
+        "k_p": (1e-1, 1e3, True),
+        "k_i": (1e-2, 1e3, True),
+        "k_d": (1e-1, 1e2, True),
+        "alpha0": (1e-1, 1e3, True),
+        "omega": (1e-1, 1e3, True),
+        "gamma_st": (1e-2, 1e2, True),
+    },
+    "smc": {
+        "lam": (1e-1, 1e3, True),  # surface slope [1/s]
+        "K": (1e-2, 1e4, True),  # switching gain [x/s^2]
+        "k_s": (0.0, 1e2, False),  # proportional reaching gain [1/s] (0 allowed: linear scale)
+    },
+    "super_twisting": {
+        "lam": (1e-1, 1e3, True),  # [1/s]
+        "alpha": (1e-2, 1e3, True),  # [sqrt(x)/s^(3/2)]... of the surface
+        "beta": (1e-2, 1e4, True),
+    },
+    "nested_hosm3": {"alpha": (1e-1, 1e5, True), "beta1": (1e-1, 1e2, True), "beta2": (1e-1, 1e2, True)},
+    "qc_hosm3": {"alpha": (1e-1, 1e5, True), "beta1": (1e-1, 1e2, True), "beta2": (1e-1, 1e2, True)},
+}
+
+
+def default_space(controller: str) -> dict[str, tuple[float, float, bool]]:
+    """The default search space of a registered controller: its class's ``TUNE_SPACE`` or
+    :data:`DEFAULT_SPACES`; an empty dict when neither has one."""
+    cls = CONTROLLERS[controller]
+    own = getattr(cls, "TUNE_SPACE", None)
+    if isinstance(own, dict):
+        return dict(own)
+    return dict(DEFAULT_SPACES.get(controller, {}))
+
+
+@dataclass(frozen=True)
+class Param:
+    """One tuned parameter: a numeric field of the controller and its bounds (in the field's unit)."""
+
+    name: str
+    low: float
+    high: float
+    log: bool
+
+    def describe(self) -> dict[str, Any]:
+        return {"low": self.low, "high": self.high, "log": self.log}
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """A validated tuning study: the training and held-out studies and the ``[tune]`` table.
+
+    Attributes
+    ----------
+    source : str
+        The study file.
+    controller : str
+        The tuned controller.
+    params : tuple of Param
+        The tuned parameters, in file order (or the default space's order).
+    start : dict of str to float
+        The starting value of every tuned parameter: the base scenario's (with the study's ``[set]``).
+    cost : dict of str to float
+        Metric weights (names of :attr:`hosmc.metrics.MetricSpec.NAMES`).
+    aggregate : {"mean_worst", "cvar"}
+    worst_weight : float
+        ``w`` of ``mean + w * worst`` (>= 0).
+    cvar_level : float
+        ``alpha`` in [0, 1) of CVaR: the mean of the worst ``1 - alpha`` share of the runs.
+    penalty : float
+        Cost of one failed run (> 0); it must exceed the cost of any acceptable run.
+    budget, batch, seed : int
+        Trials, candidates per round, sampler seed.
+    sampler : {"cmaes", "tpe"}
+    train, test : Study
+        The training study (the file's draws) and the held-out one (``test_seed``, ``test_samples``).
+    hash : str
+        SHA-256 of everything that determines the trials (a tuning run resumes only the same hash).
+    """
+
+    source: str
+    controller: str
+    params: tuple[Param, ...]
+    start: dict[str, float]
+    cost: dict[str, float]
+    aggregate: str
+    worst_weight: float
+    cvar_level: float
+    penalty: float
+    budget: int
+    batch: int
+    seed: int
+    sampler: str
+    train: Study
+    test: Study
+    root: str
+    hash: str
+
+    def describe(self) -> dict[str, Any]:
+        """Plain data of the ``[tune]`` table as resolved (hashed, with the two studies' hashes)."""
+        return {
+            "controller": self.controller,
+            "params": {p.name: p.describe() for p in self.params},
+            "start": self.start,
+            "cost": self.cost,
+            "aggregate": self.aggregate,
+            "worst_weight": self.worst_weight,
+            "cvar_level": self.cvar_level,
+            "penalty": self.penalty,
+            "budget": self.budget,
+            "batch": self.batch,
+            "seed": self.seed,
+            "sampler": self.sampler,
+            "train": {"hash": self.train.hash, "samples": self.train.n_samples, "seed": self.train.seed},
+            "test": {"hash": self.test.hash, "samples": self.test.n_samples, "seed": self.test.seed},
+        }
+
+
+def _bool(src: str, key: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise ScenarioError(src, key, "expected true or false", v)
+    return v
+
+
+def _table(src: str, key: str, v: Any) -> dict[str, Any]:
+    if not isinstance(v, dict):
+        raise ScenarioError(src, key, "expected a table", v)
+    return v
+
+
+def _params(src: str, controller: str, table: Any, start: Any) -> tuple[Param, ...]:
+    cls = CONTROLLERS[controller]
+    numeric = [f.name for f in dataclasses.fields(cls) if f.name not in cls.OPTIONS]
+    if table is MISSING:
+        space = default_space(controller)
+        if not space:
+            raise ScenarioError(
+                src, "tune.params", f"is required: controller '{controller}' has no default search space", MISSING
+            )
+        out = tuple(Param(n, float(lo), float(hi), bool(lg)) for n, (lo, hi, lg) in space.items())
+    else:
+        table = _table(src, "tune.params", table)
+        if not table:
+            raise ScenarioError(src, "tune.params", "names no parameter; leave it out for the default search space")
+        out_l = []
+        for name, spec in table.items():
+            key = f"tune.params.{name}"
+            if name not in numeric:
+                why = "is an option, not a number" if name in cls.OPTIONS else "is not a parameter"
+                raise ScenarioError(
+                    src, key, f"{why} of controller '{controller}'; numeric parameters: {', '.join(numeric)}"
+                )
+            spec = _table(src, key, spec)
+            for k in spec:
+                if k not in _PARAM_KEYS:
+                    raise ScenarioError(
+                        src, f"{key}.{k}", f"unknown key; valid keys here: {', '.join(sorted(_PARAM_KEYS))}"
+                    )
+            for k in ("low", "high"):
+                if k not in spec:
+                    raise ScenarioError(src, f"{key}.{k}", "is required")
+            lo = _finite(src, f"{key}.low", spec["low"])
+            hi = _finite(src, f"{key}.high", spec["high"])
+            log = _bool(src, f"{key}.log", spec.get("log", False))
+            if not hi > lo:
+                raise ScenarioError(src, f"{key}.high", f"must be > low = {lo!r}", spec["high"])
+            if log and not lo > 0.0:
+                raise ScenarioError(src, f"{key}.low", "must be > 0 on a log scale (log = true)", spec["low"])
+            out_l.append(Param(name, lo, hi, log))
+        out = tuple(out_l)
+    # each bound must be a value the controller accepts (with the other parameters at their start)
+    for p in out:
+        for which, v in (("low", p.low), ("high", p.high)):
+            try:
+                dataclasses.replace(start, **{p.name: v})
+            except ParameterError as err:
+                raise ScenarioError(
+                    src, f"tune.params.{p.name}.{which}", f"is refused by the controller: {err.parameter} must "
+                    f"{err.problem}", v,
+                ) from None  # fmt: skip
+    return out
+
+
+def _cost(src: str, table: Any) -> dict[str, float]:
+    if table is MISSING:
+        return {"IAE": 1.0}
+    table = _table(src, "tune.cost", table)
+    out = {}
+    for name, w in table.items():
+        key = f"tune.cost.{name}"
+        if name not in MetricSpec.NAMES:
+            raise ScenarioError(src, key, f"unknown metric; valid: {', '.join(MetricSpec.NAMES)}")
+        x = _finite(src, key, w)
+        if x < 0.0:
+            raise ScenarioError(src, key, "must be a weight >= 0", w)
+        out[name] = x
+    if not any(w > 0.0 for w in out.values()):
+        raise ScenarioError(src, "tune.cost", "needs at least one metric with a weight > 0", table)
+    return out
+
+
+def load_tune(path: str | os.PathLike[str], *, validate: bool = True) -> TuneSpec:
+    """Read and validate a tuning study file (a study file with a ``[tune]`` table)."""
+    p = Path(path)
+    doc = read_toml(p, "study file")
+    return parse_tune(doc, str(path), p.parent, validate=validate)
+
+
+def parse_tune(
+    doc: dict[str, Any], source: str, root: str | os.PathLike[str] = ".", *, validate: bool = True
+) -> TuneSpec:
+    """Validate a tuning study document; ``root`` is the directory its ``base`` is relative to.
+
+    The training study is the document with ``study.controllers = [controller]``; the held-out study the
+    same with ``study.seed = test_seed`` and ``study.samples = test_samples``.
+    """
+    src = source
+    if "tune" not in doc:
+        raise ScenarioError(src, "tune", "a [tune] table is required (this is a study file without one)")
+    tt = _table(src, "tune", doc["tune"])
+    for k in tt:
+        if k not in _TUNE_KEYS:
+            raise ScenarioError(src, f"tune.{k}", f"unknown key; valid keys here: {', '.join(sorted(_TUNE_KEYS))}")
+    if "controller" not in tt:
+        raise ScenarioError(src, "tune.controller", "is required (the controller to tune)")
+    controller = _str(src, "tune.controller", tt["controller"])
+    if controller not in CONTROLLERS:
+        raise ScenarioError(src, "tune.controller", f"unknown controller; valid: {', '.join(sorted(CONTROLLERS))}",
+                            controller)  # fmt: skip
+    st = doc.get("study")
+    if isinstance(st, dict) and "controllers" in st:
+        given = st["controllers"]
+        if not isinstance(given, list) or controller not in given:
+            raise ScenarioError(src, "study.controllers", f"must include the tuned controller '{controller}'", given)
+    if "budget" not in tt:
+        raise ScenarioError(src, "tune.budget", "is required (the number of candidate evaluations)")
+    budget = _int(src, "tune.budget", tt["budget"], 1, MAX_BUDGET)
+    batch = _int(src, "tune.batch", tt.get("batch", 4), 1, MAX_BATCH)
+    seed = _int(src, "tune.seed", tt.get("seed", 0), 0, 2**63 - 1)
+    sampler = tt.get("sampler", "cmaes")
+    if sampler not in SAMPLERS:
+        raise ScenarioError(src, "tune.sampler", f"must be one of {', '.join(map(repr, SAMPLERS))}", sampler)
+    aggregate = tt.get("aggregate", "mean_worst")
+    if aggregate not in AGGREGATES:
+        raise ScenarioError(src, "tune.aggregate", f"must be one of {', '.join(map(repr, AGGREGATES))}", aggregate)
+    if aggregate == "cvar" and "worst_weight" in tt:
+        raise ScenarioError(src, "tune.worst_weight", "belongs to aggregate = 'mean_worst', not 'cvar'")
+    if aggregate == "mean_worst" and "cvar_level" in tt:
+        raise ScenarioError(src, "tune.cvar_level", "belongs to aggregate = 'cvar', not 'mean_worst'")
+    w = _finite(src, "tune.worst_weight", tt.get("worst_weight", 0.5))
+    if w < 0.0:
+        raise ScenarioError(src, "tune.worst_weight", "must be >= 0", tt["worst_weight"])
+    level = _finite(src, "tune.cvar_level", tt.get("cvar_level", 0.9))
+    if not 0.0 <= level < 1.0:
+        raise ScenarioError(src, "tune.cvar_level", "must be in [0, 1) (0: the mean; 0.9: the worst 10 %)",
+                            tt["cvar_level"])  # fmt: skip
+    penalty = _finite(src, "tune.penalty", tt.get("penalty", 1e3))
+    if not penalty > 0.0:
+        raise ScenarioError(src, "tune.penalty", "must be > 0 (the cost of a failed run)", tt["penalty"])
+    cost = _cost(src, tt.get("cost", MISSING))
+
+    # the training study: the file's study, running the tuned controller only
+    sdoc = {k: copy.deepcopy(v) for k, v in doc.items() if k != "tune"}
+    if isinstance(sdoc.get("study"), dict):
+        sdoc["study"]["controllers"] = [controller]
+    train = parse_study(sdoc, src, root, validate=validate)
+    if not train.random:
+        raise ScenarioError(
+            src, "vary", "a tuning study needs at least one random entry ('dist'): the held-out set is a second "
+            "draw of them (a grid alone would give the optimiser the held-out runs)",
+        )  # fmt: skip
+    test_seed = _int(src, "tune.test_seed", tt.get("test_seed", train.seed + 1), 0)
+    if test_seed == train.seed:
+        raise ScenarioError(src, "tune.test_seed", f"must differ from study.seed = {train.seed} (the held-out "
+                            "draws would be the training draws)", test_seed)  # fmt: skip
+    test_samples = _int(src, "tune.test_samples", tt.get("test_samples", train.repeats), 1)
+    tdoc = copy.deepcopy(sdoc)
+    tdoc["study"]["seed"], tdoc["study"]["samples"] = test_seed, test_samples
+    test = parse_study(tdoc, src, root, validate=validate)
+
+    for v in train.vary:
+        if v.key.startswith(f"controllers.{controller}."):
+            name = v.key.split(".")[2]
+            tuned = tt.get("params", default_space(controller))
+            if name in tuned:
+                raise ScenarioError(src, f"vary.{v.index}.key", "varies a parameter that is tuned", v.key)
+    start_ctrl = train.scenario(0).controllers[controller]
+    params = _params(src, controller, tt.get("params", MISSING), start_ctrl)
+    start = {p.name: float(getattr(start_ctrl, p.name)) for p in params}
+    root_s = str(Path(root).resolve())
+    spec = TuneSpec(
+        src, controller, params, start, cost, aggregate, w, level, penalty, budget, batch, seed, sampler, train,
+        test, root_s, "",
+    )  # fmt: skip
+    digest = hashlib.sha256(_canonical(spec.describe()).encode()).hexdigest()
+    return dataclasses.replace(spec, hash=digest)
+
+
+def is_within(spec: TuneSpec, values: dict[str, float]) -> bool:
+    """Whether every value lies within its parameter's bounds."""
+    return all(p.low <= values[p.name] <= p.high for p in spec.params)
