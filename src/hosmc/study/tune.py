@@ -8,9 +8,10 @@ cores at once.
 
 Cost
 ----
-Per run: ``c = sum_m w_m * metric_m`` over the metrics of ``[tune.cost]`` (:mod:`hosmc.metrics`), or the
-``penalty`` when the run failed (diverged, left the valid region, raised) or any weighted metric is not a
-finite number (e.g. a settling time the run never reached). Per candidate, over the ``N`` runs:
+Per run: ``c = min(sum_m w_m * metric_m, penalty)`` over the metrics of ``[tune.cost]``
+(:mod:`hosmc.metrics`), or the ``penalty`` when the run failed (diverged, left the valid region, raised) or
+any weighted metric is not a finite number (e.g. a settling time the run never reached): a failed run is
+never cheaper than a completed one. Per candidate, over the ``N`` runs:
 ``mean(c) + w * max(c)`` (``aggregate = "mean_worst"``) or ``CVaR_alpha(c)``, the mean of the
 ``ceil((1 - alpha) N)`` largest costs (``aggregate = "cvar"``). A candidate the controller refuses
 (a ``ParameterError``) costs the penalty on every run.
@@ -119,7 +120,8 @@ def candidate_cost(spec: TuneSpec, status: np.ndarray, metrics: dict[str, np.nda
         if w > 0.0:
             c = c + w * metrics[m]
     bad = (status != 0) | ~np.isfinite(c)
-    c = np.where(bad, spec.penalty, c)
+    # a failed run costs the penalty and a completed one at most that: failing is never preferred
+    c = np.where(bad, spec.penalty, np.minimum(c, spec.penalty))
     if spec.aggregate == "mean_worst":
         agg = float(np.mean(c) + spec.worst_weight * np.max(c))
     else:
@@ -273,8 +275,10 @@ def _optimise(
     specialize: bool,
     bar: Any,
     on_round: Callable[[int], None] | None,
+    stop: int,
 ) -> int:
-    """Run the rounds still missing; return the number of trials computed by this call."""
+    """Run the rounds still missing, until ``stop`` trials are told (whole rounds); return the number of
+    trials computed by this call."""
     TS = optuna.trial.TrialState
     dists = _distributions(optuna, spec)
     computed = 0
@@ -284,7 +288,7 @@ def _optimise(
         trials = sorted(study.get_trials(deepcopy=False), key=lambda t: t.number)
         finished = [t for t in trials if t.state.is_finished()]
         n_fin = len(finished)
-        if n_fin >= spec.budget:
+        if n_fin >= min(stop, spec.budget):
             return computed
         if [t.number for t in finished] != list(range(n_fin)):
             raise StoreError(spec.source, "the trials in storage are not those of a hosmc tuning run")
@@ -599,8 +603,9 @@ def tune(
     plots : bool
         Write the plots.
     budget : int, optional
-        Stop after this many trials (at most the study's budget) without writing the summary: a partial
-        run that a later call resumes (tests, staged runs). Default: the study's budget.
+        Stop once this many trials are told (at the end of the round that reaches it; at most the study's
+        budget), without writing the summary unless the study's budget is reached: a partial run that a
+        later call resumes (tests, staged runs). Default: the study's budget.
     on_round : callable, optional
         Called as ``on_round(n_trials)`` after each round is told (monitoring, tests).
 
@@ -628,8 +633,7 @@ def tune(
         n0 = sum(t.state.is_finished() for t in ostudy.get_trials(deepcopy=False))
         bar = progress_bar(spec.budget, f"tune {spec.controller}", "trial", progress, initial=min(n0, spec.budget))
         try:
-            run_spec = spec if stop == spec.budget else dataclasses.replace(spec, budget=stop)
-            computed = _optimise(optuna, run_spec, ostudy, train, workers, specialize, bar, on_round)
+            computed = _optimise(optuna, spec, ostudy, train, workers, specialize, bar, on_round, stop)
         finally:
             bar.close()
         trials = sorted((t for t in ostudy.get_trials(deepcopy=False) if t.value is not None), key=lambda t: t.number)
@@ -638,7 +642,7 @@ def tune(
         best = {p.name: float(best_t.params[p.name]) for p in spec.params}
         names = list(dict.fromkeys([*spec.cost, *REPORT_METRICS]))
         paths = (out / "best.toml", out / "summary.json", out / "summary.md")
-        if stop < spec.budget:  # a partial run: the trials are stored, nothing is summarised yet
+        if len(trials) < spec.budget:  # a partial run: the trials are stored, nothing is summarised yet
             return TuneResult(best, dict(spec.start), best_t.value, math.nan, math.nan, math.nan, {}, len(trials),
                               computed, out, *paths, [], time.perf_counter() - t0,
                               [t.value for t in trials])  # fmt: skip
@@ -663,7 +667,7 @@ def tune(
             "tables": tables,
             "tune": spec.describe(),
         }
-        atomic_write_text(paths[0], best_toml(spec, best, out, _set_table(spec)))
+        atomic_write_text(paths[0], best_toml(spec, best, out, spec.set_table))
         atomic_write_text(paths[1], dumps_json(summary, indent=2) + "\n")
         atomic_write_text(paths[2], _summary_md(spec, summary))
         pl = _plots(optuna, spec, ostudy, out) if plots else []
@@ -672,15 +676,6 @@ def tune(
         costs["test"]["start"], tables, len(trials), computed, out, *paths, pl, time.perf_counter() - t0,
         [t.value for t in trials],
     )  # fmt: skip
-
-
-def _set_table(spec: TuneSpec) -> dict[str, Any]:
-    """The study file's ``[set]`` table (what best.toml adds to the base scenario)."""
-    from ..scenario import read_toml
-
-    doc = read_toml(spec.source, "study file")
-    st = doc.get("set", {})
-    return st if isinstance(st, dict) else {}
 
 
 # -- the command -----------------------------------------------------------------------------------

@@ -158,6 +158,10 @@ class TuneSpec:
     sampler : {"cmaes", "tpe"}
     train, test : Study
         The training study (the file's draws) and the held-out one (``test_seed``, ``test_samples``).
+    root : str
+        The directory the study's ``base`` is relative to.
+    set_table : dict
+        The study file's ``[set]`` table (``best.toml`` applies it over the base scenario).
     hash : str
         SHA-256 of everything that determines the trials (a tuning run resumes only the same hash).
     """
@@ -178,6 +182,7 @@ class TuneSpec:
     train: Study
     test: Study
     root: str
+    set_table: dict[str, Any]
     hash: str
 
     def describe(self) -> dict[str, Any]:
@@ -374,7 +379,7 @@ def parse_tune(
     root_s = str(Path(root).resolve())
     spec = TuneSpec(
         src, controller, params, start, cost, aggregate, w, level, penalty, budget, batch, seed, sampler, train,
-        test, root_s, "",
+        test, root_s, copy.deepcopy(doc.get("set", {})), "",
     )  # fmt: skip
     digest = hashlib.sha256(_canonical(spec.describe()).encode()).hexdigest()
     return dataclasses.replace(spec, hash=digest)

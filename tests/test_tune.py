@@ -1,0 +1,228 @@
+"""``hosmc tune``: resuming equals an uninterrupted run, the held-out set is never seen by the optimiser,
+best.toml runs with ``hosmc run``, tuning improves the motor study, failed runs are penalised, and the
+output directory is guarded."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("optuna")
+
+from hosmc import cli  # noqa: E402
+from hosmc.resources import study_dir  # noqa: E402
+from hosmc.scenario import ScenarioError  # noqa: E402
+from hosmc.study import tune as tm  # noqa: E402
+from hosmc.study.store import StoreError  # noqa: E402
+from hosmc.study.tune_spec import load_tune, parse_tune  # noqa: E402
+
+from test_tune_spec import STUDY  # noqa: E402
+
+
+def _spec(tmp_path: Path, sampler: str = "cmaes", **tune: object):
+    doc = tomllib.loads(STUDY)
+    doc["tune"]["sampler"] = sampler
+    doc["tune"].update(tune)
+    return parse_tune(doc, str(tmp_path / "study.toml"), tmp_path)
+
+
+class _Killed(Exception):
+    pass
+
+
+@pytest.mark.parametrize("sampler", ["cmaes", "tpe"])
+def test_resumed_after_a_kill_equals_an_uninterrupted_run(tmp_path: Path, monkeypatch, sampler: str) -> None:
+    spec = _spec(tmp_path, sampler, budget=14, batch=4)
+    full = tm.tune(spec, tmp_path / "full", plots=False)
+
+    # a kill in the middle of round 2 (trials 8..11 asked, not told): the evaluation raises
+    real = tm.evaluate_candidates
+    calls = {"n": 0}
+
+    def dying(*a, **k):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise _Killed
+        return real(*a, **k)
+
+    monkeypatch.setattr(tm, "evaluate_candidates", dying)
+    with pytest.raises(_Killed):
+        tm.tune(spec, tmp_path / "resumed", plots=False)
+    monkeypatch.setattr(tm, "evaluate_candidates", real)
+    import optuna
+
+    left = optuna.load_study(study_name=tm.STUDY_NAME, storage=f"sqlite:///{tmp_path / 'resumed' / tm.STORAGE}")
+    states = [t.state.name for t in sorted(left.get_trials(), key=lambda t: t.number)]
+    assert states == ["COMPLETE"] * 8 + ["RUNNING"] * 4  # really interrupted mid-round
+    # a partial run (whole rounds), then the rest: the same command resumes
+    part = tm.tune(spec, tmp_path / "resumed", budget=12, plots=False)
+    assert part.computed == 4 and part.n_trials == 12
+    res = tm.tune(spec, tmp_path / "resumed", plots=False)
+    assert res.computed == 2 and res.n_trials == full.n_trials == 14
+    assert res.trial_values == full.trial_values  # every trial, bit for bit
+    assert res.best_params == full.best_params
+    assert (tmp_path / "resumed" / "trials.csv").read_bytes() == (tmp_path / "full" / "trials.csv").read_bytes()
+    assert res.test_cost == full.test_cost
+    # and the trials are not all alike: the sampler moved
+    assert len(set(full.trial_values)) > 5
+
+
+def test_held_out_runs_are_never_evaluated_by_the_optimiser(tmp_path: Path, monkeypatch) -> None:
+    import optuna
+
+    spec = _spec(tmp_path, budget=8)
+    told = {"n": 0}
+    real_tell = optuna.Study.tell
+
+    def tell(self, *a, **k):
+        told["n"] += 1
+        return real_tell(self, *a, **k)
+
+    calls: list[tuple[int, set]] = []
+    real_batch = tm.run_batch
+
+    def batch(setups, **k):
+        calls.append((told["n"], {s.plant.params for s in setups}))
+        return real_batch(setups, **k)
+
+    monkeypatch.setattr(optuna.Study, "tell", tell)
+    monkeypatch.setattr(tm, "run_batch", batch)
+    tm.tune(spec, tmp_path / "out", plots=False)
+    train = {spec.train.scenario(j).plant.params for j in range(spec.train.n_samples)}
+    test = {spec.test.scenario(j).plant.params for j in range(spec.test.n_samples)}
+    assert train.isdisjoint(test)
+    during = [p for n, p in calls if n < spec.budget]
+    after = [p for n, p in calls if n >= spec.budget]
+    assert len(during) == spec.budget // spec.batch  # one batch call per round
+    assert all(p == train for p in during)  # every candidate on the whole training set, nothing else
+    assert test in after  # the held-out set ran, after the last trial was told
+
+
+def test_best_toml_runs_the_tuned_gains_with_hosmc_run(tmp_path: Path, capsys) -> None:
+    spec = _spec(tmp_path, budget=8)
+    res = tm.tune(spec, tmp_path / "t", plots=False)
+    doc = tomllib.loads(res.best_toml.read_text())
+    assert doc["controllers"]["smc"] == res.best_params and doc["scenario"]["controllers"] == ["smc"]
+    assert cli.main(["run", str(res.best_toml), "--out", str(tmp_path / "run"), "--no-plots", "-q"]) == 0
+    meta = json.loads((tmp_path / "run" / "smc.json").read_text())
+    params = meta["controller"]["params"]
+    for k, v in res.best_params.items():
+        assert params[k] == v
+    assert res.best_params != res.start_params
+    # the run uses the study's [set] (T = 2 s) on the base scenario
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["T"] == 2.0
+
+
+def test_tuning_improves_the_motor_study(tmp_path: Path) -> None:
+    spec = load_tune(study_dir() / "tune_motor.toml")
+    spec = dataclasses.replace(spec, budget=24)
+    res = tm.tune(spec, tmp_path / "motor", plots=True)
+    tr, te = res.tables["train"], res.tables["test"]
+    print(
+        f"\nmotor, {res.n_trials} trials: train cost {res.start_train_cost:.4g} -> {res.train_cost:.4g}, "
+        f"held-out {res.start_test_cost:.4g} -> {res.test_cost:.4g}; mean IAE train "
+        f"{tr['start']['metrics']['IAE']['mean']:.4g} -> {tr['best']['metrics']['IAE']['mean']:.4g} rad s, held-out "
+        f"{te['start']['metrics']['IAE']['mean']:.4g} -> {te['best']['metrics']['IAE']['mean']:.4g} rad s"
+    )
+    assert res.train_cost < 0.7 * res.start_train_cost
+    assert res.test_cost < 0.7 * res.start_test_cost  # the gain holds on draws the optimiser never saw
+    assert te["best"]["failed"] == 0
+    assert te["best"]["metrics"]["IAE"]["mean"] < te["start"]["metrics"]["IAE"]["mean"]
+    assert {p.name for p in res.plots} == {"convergence.png", "parameters.png"}
+    summary = json.loads(res.summary_json.read_text())
+    assert summary["cost"]["test"]["best"] == res.test_cost and summary["best_params"] == res.best_params
+
+
+def test_a_failed_run_costs_more_than_any_completed_one(tmp_path: Path) -> None:
+    spec = _spec(tmp_path, budget=8, penalty=100.0)
+    mets = {"IAE": np.array([1.0, 1e9, np.nan, 2.0])}
+    status = np.array([0, 0, 1, 0], dtype=np.int8)
+    agg, c = tm.candidate_cost(spec, status, mets)
+    assert c.tolist() == [1.0, 100.0, 100.0, 2.0]  # capped at the penalty; the diverged run costs it
+    assert agg == pytest.approx(np.mean(c) + 0.5 * 100.0)
+    cvar = dataclasses.replace(spec, aggregate="cvar", cvar_level=0.5)
+    assert tm.candidate_cost(cvar, status, mets)[0] == pytest.approx(100.0)  # the worst half
+
+
+PENDULUM = """
+[study]
+name = "tiny_pendulum"
+base = "{base}"
+mode = "monte_carlo"
+samples = 4
+seed = 3
+
+[set.scenario]
+T = 3.0
+
+[set.metrics]
+chattering_window = [1.5, 3.0]
+
+[[vary]]
+key = "plant.true.mc"
+dist = "relative"
+pct = 10.0
+
+[tune]
+controller = "smc"
+sampler = "tpe"
+budget = 12
+seed = 2
+penalty = 100.0
+
+[tune.params.K]     # a switching gain below the disturbance's bound lets the pendulum fall
+low = 1e-3
+high = 1e3
+log = true
+
+[tune.params.lam]
+low = 1e-3
+high = 1e2
+log = true
+"""
+
+
+def test_a_diverging_candidate_is_never_the_best(tmp_path: Path) -> None:
+    from hosmc.resources import scenario_dir
+
+    base = (scenario_dir() / "setpoint.toml").resolve().as_posix()
+    spec = parse_tune(tomllib.loads(PENDULUM.format(base=base)), "pendulum.toml", tmp_path)
+    res = tm.tune(spec, tmp_path / "out", plots=False)
+    runs = tm._RunSet.of(spec.train, "smc")
+    import optuna
+
+    st = optuna.load_study(study_name=tm.STUDY_NAME, storage=f"sqlite:///{tmp_path / 'out' / tm.STORAGE}")
+    evs = tm.evaluate_candidates(spec, runs, [dict(t.params) for t in st.trials])
+    failed = [ev for ev in evs if (ev.status != 0).any()]
+    assert failed, "no candidate failed: the test shows nothing"
+    assert all(ev.cost >= spec.penalty for ev in failed)  # mean + 0.5 worst, the worst a penalty
+    assert res.tables["train"]["best"]["failed"] == 0
+    assert res.train_cost < min(ev.cost for ev in failed)
+
+
+def test_the_output_directory_is_guarded(tmp_path: Path) -> None:
+    spec = _spec(tmp_path, budget=4)
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    with pytest.raises(StoreError, match="not a tuning run"):
+        tm.tune(spec, foreign, plots=False)
+    assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
+    tm.tune(spec, foreign, plots=False, force=True)
+    assert (foreign / "notes.txt").read_text() == "mine" and (foreign / "best.toml").exists()
+    other = _spec(tmp_path, budget=4, seed=9)
+    with pytest.raises(StoreError, match="different tuning run"):
+        tm.tune(other, foreign, plots=False)
+    # a second tuning run while the first holds the lock
+    with tm._TuneDir(spec, foreign, False), pytest.raises(StoreError, match="another tuning run"):
+        tm.tune(spec, foreign, plots=False)
+
+
+def test_workers_are_checked(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="workers"):
+        tm.tune(_spec(tmp_path, budget=4), tmp_path / "o", workers=0)
