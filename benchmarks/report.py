@@ -40,6 +40,7 @@ TARGETS = (
     ("implicit / explicit sign law, worst of four", "implicit_laws.worst_ratio", "<=", 1.5, "x"),
     ("3rd-order differentiator: extra ns per sample",
      "implicit_laws.estimator.levant_order3_super_twisting.extra_ns_per_sample", "<=", 100.0, "ns"),
+    ("tune: a round / the batch engine on the same runs", "tune.round_over_batch", "<=", 1.2, "x"),
 )
 
 
@@ -299,6 +300,48 @@ def _section_implicit(r: dict[str, Any]) -> list[str]:
     return L
 
 
+def _section_tune(r: dict[str, Any]) -> list[str]:
+    t = r.get("tune") or {}
+    L = ["## 4c. Tuning throughput", ""]
+    if t.get("status") != "ok":
+        return [*L, f"Not measured: {t.get('status', 'not run')}.", ""]
+    w = t["wall"]
+    L += [
+        f"`hosmc tune` on the shipped motor study (`studies/tune_motor.toml`): a round of "
+        f"{t['candidates_per_round']} candidates x {t['draws']} training draws = {t['runs_per_round']} runs "
+        f"({t['steps_per_round']:,} steps), {t['rounds']} interleaved rounds, {t['cores']} threads unless stated "
+        "(`benchmarks/tune.py`; `python -m benchmarks.run --only tune`). Every way of doing the work gives the "
+        f"same cost for every candidate, bit for bit: **{t['same_costs']}**."
+        + (f" Measured on {t['date']}, load average {_load(t['load_average_at_start_end'][0])} at the start."
+           if t.get("date") else "")
+        + (f" **{t['note']}.**" if t.get("note") else ""),
+        "",
+    ]
+    names = {
+        "round": "a round of `hosmc tune`: one batch call of all candidates",
+        "round_1_core": "the same on one thread",
+        "per_candidate": "one batch call per candidate",
+        "batch": "`run_batch` alone on the same prepared runs (the floor)",
+        "simulate_loop": "a Python loop of `hosmc.simulate` + `metrics.evaluate`",
+    }
+    rows = [[n, fmt_s(w[k]["median"]), _spread(w[k]), f"{t[k + '_evals_per_s']:.1f}", f"{t[k + '_runs_per_s']:,.0f}"]
+            for k, n in names.items()]  # fmt: skip
+    L += _table(["the same 64 runs as", "wall (median)", "spread", "candidates/s", "runs/s"], rows)
+    L += [
+        f"* Ratios (medians of the per-round ratios): a round is **{t['speedup_round_vs_simulate_loop']:.2f}x** "
+        f"faster than the loop of `simulate` calls and costs **{t['round_over_batch']:.3f}x** the batch engine "
+        f"alone; one call per candidate costs {t['per_candidate_over_round']:.3f}x one call per round; "
+        f"{t['cores']} threads are {t['parallel_speedup_round']:.2f}x one thread (the two cores are shared with "
+        "other work).",
+        f"* `tune()` end to end with a budget of {t['tune_budget']} (Optuna's CMA-ES sampler and SQLite storage, "
+        f"the held-out evaluation, the summary files): {fmt_s(w['tune']['median'])}, "
+        f"{t['tune_trials_per_s']:.1f} trials/s; one trial costs {t['tune_trial_over_round_candidate']:.2f}x one "
+        "candidate of a round (the sampler, the storage, parsing the draws and the final evaluations are the rest).",
+        "",
+    ]
+    return L
+
+
 def _section_startup(r: dict[str, Any]) -> list[str]:
     s = r.get("startup_s") or {}
     if "default" not in s:
@@ -502,6 +545,7 @@ def write_markdown(results: dict[str, Any], path: Path) -> None:
     L += _section_batch(results)
     L += _section_latency(results)
     L += _section_implicit(results)
+    L += _section_tune(results)
     L += _section_startup(results)
     L += _section_memory(results)
     L += _section_limits(results)

@@ -32,7 +32,8 @@ Output directory::
 
     tune.lock        held while a tuning run writes here: a second one fails at once
     tune.json        the resolved tuning study and its hash (a rerun resumes only the same study)
-    optuna.db        Optuna's storage (every trial, its parameters and value)
+    optuna.db        Optuna's storage (every trial, its parameters and value; SQLite in WAL mode, so
+                     optuna.db-wal and optuna.db-shm exist while it is open)
     trials.csv       one row per finished trial: number, cost, parameters
     best.toml        the best parameters as a scenario (base = the study's base scenario) for hosmc run
     summary.json     training and held-out cost of the best and of the starting parameters, per metric
@@ -74,7 +75,7 @@ __all__ = [
 
 TUNE_JSON, TUNE_LOCK, STORAGE, STUDY_NAME = "tune.json", "tune.lock", "optuna.db", "hosmc-tune"
 #: Files and directories a tuning run writes into its output directory (and only these).
-OUTPUTS = (TUNE_JSON, TUNE_LOCK, STORAGE, "trials.csv", "best.toml", "summary.json", "summary.md", "plots")
+OUTPUTS = (TUNE_JSON, TUNE_LOCK, STORAGE, f"{STORAGE}-wal", f"{STORAGE}-shm", "trials.csv", "best.toml", "summary.json", "summary.md", "plots")
 #: Metrics of the per-metric tables of the summary (besides those of the cost).
 REPORT_METRICS: tuple[str, ...] = ("IAE", "ITAE", "ISE", "TV", "effort", "u_max", "saturated_share", "settling_time")
 
@@ -245,9 +246,36 @@ def _optuna() -> Any:
     return optuna
 
 
+def _sampler_seed(spec: TuneSpec, number: int) -> int:
+    return int(np.random.SeedSequence(spec.seed, spawn_key=(number,)).generate_state(1)[0])
+
+
+def _storage(optuna: Any, path: Path) -> Any:
+    """Optuna's SQLite storage at ``path``, in write-ahead-log mode with ``synchronous = NORMAL``.
+
+    Every trial commits several times (its parameters one by one); with SQLite's default rollback journal
+    each commit waits for the disk, which made the storage cost more than the simulation of a small
+    training set (benchmarks/tune.py). In WAL mode a commit survives a killed process; only a power loss
+    may lose the last trials (never the database), and those are recomputed identically on resume.
+    """
+    import sqlalchemy
+
+    st = optuna.storages.RDBStorage(f"sqlite:///{path.resolve()}")
+
+    def pragmas(conn: Any, _record: Any) -> None:
+        cur = conn.cursor()
+        cur.execute("PRAGMA journal_mode=WAL")
+        cur.execute("PRAGMA synchronous=NORMAL")
+        cur.close()
+
+    sqlalchemy.event.listen(st.engine, "connect", pragmas)
+    st.engine.dispose()  # connections opened before the listener reconnect with the pragmas
+    return st
+
+
 def _sampler(optuna: Any, spec: TuneSpec, number: int) -> Any:
     """A fresh sampler for trial ``number``, seeded from (seed, number): the same on every rerun."""
-    s = int(np.random.SeedSequence(spec.seed, spawn_key=(number,)).generate_state(1)[0])
+    s = _sampler_seed(spec, number)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # ExperimentalWarning of options, nothing to act on
         if spec.sampler == "tpe":
@@ -626,7 +654,7 @@ def tune(
     optuna = _optuna()
     out = Path(out_dir)
     with _TuneDir(spec, out, force):
-        storage = f"sqlite:///{(out / STORAGE).resolve()}"
+        storage = _storage(optuna, out / STORAGE)
         ostudy = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction="minimize",
                                      load_if_exists=True)  # fmt: skip
         train = _RunSet.of(spec.train, spec.controller)
