@@ -140,6 +140,7 @@ def main(quick: bool) -> dict[str, Any]:
         out[f"{k}_evals_per_s"] = len(cands) / med[k]
         out[f"{k}_runs_per_s"] = n_runs / med[k]
     out["tune_trials_per_s"] = 12 / med["tune"]
+
     # ratios within each round of the comparison (the load drifts between rounds)
     def ratio(a: str, b: str) -> float:
         return float(np.median(np.array(times[a]) / np.array(times[b])))

@@ -78,9 +78,18 @@ def test_scenario_dir_falls_back_to_the_shipped_data(tmp_path: Path, monkeypatch
 def test_shipped_studies_load_with_their_base_inside_the_package() -> None:
     from hosmc.study import load_study
 
+    tuning = {"tune_motor.toml": "motor/step.toml", "tune_setpoint.toml": "setpoint.toml",
+              "tune_path.toml": "path_following.toml"}  # fmt: skip
     for f in sorted(resources.study_dir().glob("*.toml")):
+        if f.name in tuning:
+            continue
         st = load_study(f)
         assert st.base == "../scenarios/setpoint.toml", f
+    pytest.importorskip("optuna")
+    from hosmc.study import load_tune
+
+    for name, base in tuning.items():
+        assert load_tune(resources.study_dir() / name).train.base == f"../scenarios/{base}", name
 
 
 def test_one_version_source() -> None:
@@ -147,6 +156,9 @@ def test_list_shows_the_shipped_studies(capsys: pytest.CaptureFixture[str]) -> N
     assert [line.split()[0].rsplit("/", 1)[-1] for line in studies] == [
         "fault_tolerance.toml",
         "monte_carlo_setpoint.toml",
+        "tune_motor.toml",
+        "tune_path.toml",
+        "tune_setpoint.toml",
     ]
     assert "Loss of actuator effectiveness" in studies[0]
 

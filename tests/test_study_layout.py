@@ -13,7 +13,7 @@ import hosmc.study
 
 PKG = Path(hosmc.study.__file__).parent
 # the documented layer order (hosmc.study's docstring): a module imports only modules before it
-ORDER = ["progress", "spec", "store", "executors", "summary", "sweep", "command"]
+ORDER = ["progress", "spec", "store", "executors", "summary", "sweep", "command", "tune_spec", "tune"]
 
 
 def _siblings(module: str) -> set[str]:

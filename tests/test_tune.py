@@ -14,14 +14,14 @@ import pytest
 
 pytest.importorskip("optuna")
 
+from test_tune_spec import STUDY  # noqa: E402
+
 from hosmc import cli  # noqa: E402
 from hosmc.resources import study_dir  # noqa: E402
 from hosmc.scenario import ScenarioError  # noqa: E402
 from hosmc.study import tune as tm  # noqa: E402
 from hosmc.study.store import StoreError  # noqa: E402
 from hosmc.study.tune_spec import load_tune, parse_tune  # noqa: E402
-
-from test_tune_spec import STUDY  # noqa: E402
 
 
 def _spec(tmp_path: Path, sampler: str = "cmaes", **tune: object):
@@ -31,7 +31,7 @@ def _spec(tmp_path: Path, sampler: str = "cmaes", **tune: object):
     return parse_tune(doc, str(tmp_path / "study.toml"), tmp_path)
 
 
-class _Killed(Exception):
+class _KilledError(Exception):
     pass
 
 
@@ -47,11 +47,11 @@ def test_resumed_after_a_kill_equals_an_uninterrupted_run(tmp_path: Path, monkey
     def dying(*a, **k):
         calls["n"] += 1
         if calls["n"] == 3:
-            raise _Killed
+            raise _KilledError
         return real(*a, **k)
 
     monkeypatch.setattr(tm, "evaluate_candidates", dying)
-    with pytest.raises(_Killed):
+    with pytest.raises(_KilledError):
         tm.tune(spec, tmp_path / "resumed", plots=False)
     monkeypatch.setattr(tm, "evaluate_candidates", real)
     import optuna

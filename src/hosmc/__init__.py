@@ -46,6 +46,7 @@ from .simulator import simulate
 __all__ = [
     "__version__", "metrics", "resources", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "NestedHOSM3",
     "QuasiContinuousHOSM3", "OpenLoop", "CONTROLLERS", "get_controller", "make_controller", "register_controller",
-    "register_plant", "PendulumParams", "inverted_pendulum", "MotorParams", "dc_motor", "Plant", "RealtimeController", "Actuator", "Sensor",
+    "register_plant", "PendulumParams", "inverted_pendulum", "MotorParams", "dc_motor", "Plant", "RealtimeController",
+    "Actuator", "Sensor",
     "SimResult", "Status", "Pulse", "Signal", "Sine", "constant", "pulse", "sine", "zero", "simulate",
 ]  # fmt: skip

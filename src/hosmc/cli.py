@@ -439,7 +439,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     except InputError as err:
         print(f"  (none found: {_one_line(str(err))})")
         return EXIT_OK
-    files = sorted(sdir.glob("*.toml")) + sorted((sdir / "variants").glob("*.toml"))
+    files = sorted(sdir.glob("*.toml")) + sorted(sdir.glob("*/*.toml"))  # variants/, motor/
     shown = [display_path(f) for f in files]
     w = max((len(s) for s in shown), default=0)
     for f, s in zip(files, shown, strict=True):

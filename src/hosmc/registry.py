@@ -96,5 +96,6 @@ register_plant(
     "dc_motor",
     MotorParams,
     dc_motor,
-    "DC motor position loop (J=0.01 kg m^2, b=0.1 N m s/rad, K_t=0.05 N m/A, Coulomb friction GUESS), input current [A]",
+    "DC motor position loop (J=0.01 kg m^2, b=0.1 N m s/rad, K_t=0.05 N m/A, Coulomb friction GUESS), "
+    "input current [A]",
 )

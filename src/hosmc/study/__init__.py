@@ -50,7 +50,9 @@ whatever the backend, the number of workers or the chunk size.
 Modules, each importing only those before it: :mod:`~hosmc.study.progress`, :mod:`~hosmc.study.spec`
 (study files, sampling), :mod:`~hosmc.study.store` (the output directory), :mod:`~hosmc.study.executors`
 (local threads, Dask), :mod:`~hosmc.study.summary` (tables, plots), :mod:`~hosmc.study.sweep`
-(:func:`run_sweep`), :mod:`~hosmc.study.command` (``hosmc sweep``).
+(:func:`run_sweep`), :mod:`~hosmc.study.command` (``hosmc sweep``); gain tuning over a study's draws:
+:mod:`~hosmc.study.tune_spec` (the ``[tune]`` table) and :mod:`~hosmc.study.tune`
+(``hosmc tune``; ``from hosmc.study.tune import tune``).
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ from .spec import MAX_STUDY_SAMPLES, Study, Vary, load_study, parse_study
 from .store import StoreError, columns_of
 from .summary import SUMMARY_METRICS, level_rows, summarize, summary_rows
 from .sweep import SweepResult, run_sweep
+from .tune import TuneResult
+from .tune_spec import DEFAULT_SPACES, TuneSpec, load_tune
 
 __all__ = [
     "Vary",
@@ -79,4 +83,8 @@ __all__ = [
     "add_sweep_arguments",
     "sweep_command",
     "SUMMARY_METRICS",
+    "TuneResult",
+    "TuneSpec",
+    "load_tune",
+    "DEFAULT_SPACES",
 ]

@@ -436,6 +436,8 @@ def parse_study(
     rejects is reported, naming the ``[[vary]]`` entry and the sample, before anything runs.
     """
     src = source
+    if "tune" in doc:  # a tuning study: its draws are run by hosmc tune, which reads [tune] too
+        raise ScenarioError(src, "tune", "this is a tuning study (it has a [tune] table); run it with hosmc tune")
     for k in doc:
         if k not in _TOP_KEYS:
             raise ScenarioError(src, k, f"unknown key; valid keys here: {', '.join(sorted(_TOP_KEYS))}")

@@ -75,7 +75,18 @@ __all__ = [
 
 TUNE_JSON, TUNE_LOCK, STORAGE, STUDY_NAME = "tune.json", "tune.lock", "optuna.db", "hosmc-tune"
 #: Files and directories a tuning run writes into its output directory (and only these).
-OUTPUTS = (TUNE_JSON, TUNE_LOCK, STORAGE, f"{STORAGE}-wal", f"{STORAGE}-shm", "trials.csv", "best.toml", "summary.json", "summary.md", "plots")
+OUTPUTS = (
+    TUNE_JSON,
+    TUNE_LOCK,
+    STORAGE,
+    f"{STORAGE}-wal",
+    f"{STORAGE}-shm",
+    "trials.csv",
+    "best.toml",
+    "summary.json",
+    "summary.md",
+    "plots",
+)
 #: Metrics of the per-metric tables of the summary (besides those of the cost).
 REPORT_METRICS: tuple[str, ...] = ("IAE", "ITAE", "ISE", "TV", "effort", "u_max", "saturated_share", "settling_time")
 
@@ -161,7 +172,9 @@ def evaluate_candidates(
         accepted.append(i)
         setups += mine
         specs += runs.specs
-    res = run_batch(setups, metrics=specs, workers=workers, specialize=specialize, hf_share=hf_share) if setups else None
+    res = (
+        run_batch(setups, metrics=specs, workers=workers, specialize=specialize, hf_share=hf_share) if setups else None
+    )
     out = []
     for i, cand in enumerate(candidates):
         if i in refused:
@@ -398,7 +411,7 @@ def best_toml(spec: TuneSpec, best: dict[str, float], out: Path, set_table: dict
     ctab.setdefault(spec.controller, {}).update({k: float(v) for k, v in best.items()})
     head = [
         f"# The best parameters of {spec.controller} found by 'hosmc tune {spec.source}' (hash {spec.hash[:16]}).",
-        "# Run it: hosmc run best.toml; or start a scenario of your own from it with base = \"<path to this file>\".",
+        '# Run it: hosmc run best.toml; or start a scenario of your own from it with base = "<path to this file>".',
         f"base = {_toml_value(rel)}",
     ]
     return "\n".join(head + _toml_tables(doc)) + "\n"
@@ -712,10 +725,15 @@ def tune(
 def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``hosmc tune`` to ``parser``."""
     parser.add_argument("study", help="tuning study file (a study file with a [tune] table; docs/tuning.md)")
-    parser.add_argument("--out", metavar="DIR", required=True, help="output directory; rerun the same command to resume")
+    parser.add_argument(
+        "--out", metavar="DIR", required=True, help="output directory; rerun the same command to resume"
+    )
     parser.add_argument("--workers", metavar="N", type=int, default=None, help="threads (default: every core)")
-    parser.add_argument("--force", action="store_true",
-                        help="write into --out even though it holds other files and is not a tuning run (they are kept)")  # fmt: skip
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write into --out even though it holds other files and is not a tuning run (they are kept)",
+    )
     parser.add_argument("--specialize", action="store_true", help="specialised compiled loop (same results)")
     parser.add_argument("--no-plots", action="store_true", help="do not write plots")
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
@@ -736,5 +754,6 @@ def tune_command(args: argparse.Namespace) -> int:
     print(f"  cost   start  train {_fmt(res.start_train_cost)}  held-out {_fmt(res.start_test_cost)}")
     print(f"         best   train {_fmt(res.train_cost)}  held-out {_fmt(res.test_cost)}")
     print("  best: " + ", ".join(f"{k} = {v:.6g}" for k, v in res.best_params.items()))
-    print(f"wrote {res.best_toml}, {res.summary_json}, {res.summary_md}" + (f", {len(res.plots)} plot(s)" if res.plots else ""))  # fmt: skip
+    plots = f", {len(res.plots)} plot(s)" if res.plots else ""
+    print(f"wrote {res.best_toml}, {res.summary_json}, {res.summary_md}{plots}")
     return 0
