@@ -226,3 +226,17 @@ def test_the_output_directory_is_guarded(tmp_path: Path) -> None:
 def test_workers_are_checked(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match="workers"):
         tm.tune(_spec(tmp_path, budget=4), tmp_path / "o", workers=0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["tune_setpoint", "tune_path", "tune_motor"])
+def test_shipped_tuning_study_from_the_command_line(tmp_path: Path, capsys, name: str) -> None:
+    out = tmp_path / name
+    assert cli.main(["tune", str(study_dir() / f"{name}.toml"), "--out", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    print(f"\n{name}: {printed}")
+    cost = summary["cost"]
+    assert cost["train"]["best"] < cost["train"]["start"] and cost["test"]["best"] < cost["test"]["start"]
+    assert summary["tables"]["test"]["best"]["failed"] == 0
+    assert cli.main(["run", str(out / "best.toml"), "--out", str(tmp_path / "run"), "--no-plots", "-q"]) == 0

@@ -88,7 +88,9 @@ OUTPUTS = (
     "plots",
 )
 #: Metrics of the per-metric tables of the summary (besides those of the cost).
-REPORT_METRICS: tuple[str, ...] = ("IAE", "ITAE", "ISE", "TV", "effort", "u_max", "saturated_share", "settling_time")
+REPORT_METRICS: tuple[str, ...] = (
+    "IAE", "ITAE", "ISE", "TV", "effort", "u_max", "saturated_share", "settling_time", "peak_after_event",
+)  # fmt: skip
 
 
 # -- evaluating candidates -------------------------------------------------------------------------
