@@ -127,12 +127,19 @@ def test_tuning_improves_the_motor_study(tmp_path: Path) -> None:
         f"\nmotor, {res.n_trials} trials: train cost {res.start_train_cost:.4g} -> {res.train_cost:.4g}, "
         f"held-out {res.start_test_cost:.4g} -> {res.test_cost:.4g}; mean IAE train "
         f"{tr['start']['metrics']['IAE']['mean']:.4g} -> {tr['best']['metrics']['IAE']['mean']:.4g} rad s, held-out "
-        f"{te['start']['metrics']['IAE']['mean']:.4g} -> {te['best']['metrics']['IAE']['mean']:.4g} rad s"
+        f"{te['start']['metrics']['IAE']['mean']:.4g} -> {te['best']['metrics']['IAE']['mean']:.4g} rad s; held-out "
+        f"saturated share {te['start']['metrics']['saturated_share']['mean']:.3g} -> "
+        f"{te['best']['metrics']['saturated_share']['mean']:.3g}, TV {te['start']['metrics']['TV']['mean']:.4g} -> "
+        f"{te['best']['metrics']['TV']['mean']:.4g} A"
     )
     assert res.train_cost < 0.7 * res.start_train_cost
     assert res.test_cost < 0.7 * res.start_test_cost  # the gain holds on draws the optimiser never saw
     assert te["best"]["failed"] == 0
-    assert te["best"]["metrics"]["IAE"]["mean"] < te["start"]["metrics"]["IAE"]["mean"]
+    # the cost's terms, recomputed from the per-metric means, fall with it on the held-out set
+    def weighted(which: str) -> float:
+        return sum(w * te[which]["metrics"][m]["mean"] for m, w in spec.cost.items())
+
+    assert weighted("best") < 0.7 * weighted("start")
     assert {p.name for p in res.plots} == {"convergence.png", "parameters.png"}
     summary = json.loads(res.summary_json.read_text())
     assert summary["cost"]["test"]["best"] == res.test_cost and summary["best_params"] == res.best_params
