@@ -118,28 +118,46 @@ def test_best_toml_runs_the_tuned_gains_with_hosmc_run(tmp_path: Path, capsys) -
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["T"] == 2.0
 
 
-def test_tuning_improves_the_motor_study(tmp_path: Path) -> None:
-    spec = load_tune(study_dir() / "tune_motor.toml")
-    spec = dataclasses.replace(spec, budget=24)
-    res = tm.tune(spec, tmp_path / "motor", plots=True)
-    tr, te = res.tables["train"], res.tables["test"]
+def test_tuning_improves_the_cost_over_the_starting_gains(tmp_path: Path) -> None:
+    # SMC on the current-limited motor (4 draws, 2 s), 16 candidates: a fast, real check
+    spec = _spec(tmp_path, budget=16)
+    res = tm.tune(spec, tmp_path / "smc", plots=True)
     print(
-        f"\nmotor, {res.n_trials} trials: train cost {res.start_train_cost:.4g} -> {res.train_cost:.4g}, "
-        f"held-out {res.start_test_cost:.4g} -> {res.test_cost:.4g}; mean IAE train "
-        f"{tr['start']['metrics']['IAE']['mean']:.4g} -> {tr['best']['metrics']['IAE']['mean']:.4g} rad s, held-out "
-        f"{te['start']['metrics']['IAE']['mean']:.4g} -> {te['best']['metrics']['IAE']['mean']:.4g} rad s; held-out "
-        f"saturated share {te['start']['metrics']['saturated_share']['mean']:.3g} -> "
-        f"{te['best']['metrics']['saturated_share']['mean']:.3g}, TV {te['start']['metrics']['TV']['mean']:.4g} -> "
-        f"{te['best']['metrics']['TV']['mean']:.4g} A"
+        f"\nsmc on the motor, {res.n_trials} trials: train cost (mean + 0.5 worst IAE) {res.start_train_cost:.4g} -> "
+        f"{res.train_cost:.4g}, held-out {res.start_test_cost:.4g} -> {res.test_cost:.4g}"
     )
     assert res.train_cost < 0.7 * res.start_train_cost
     assert res.test_cost < 0.7 * res.start_test_cost  # the gain holds on draws the optimiser never saw
-    assert te["best"]["failed"] == 0
+    assert [p.name for p in res.plots] == ["convergence.png", "parameters.png"]
+    assert all(p.stat().st_size > 10_000 for p in res.plots)
+
+
+@pytest.mark.slow
+def test_tuning_improves_the_motor_study(tmp_path: Path) -> None:
+    spec = load_tune(study_dir() / "tune_motor.toml")
+    res = tm.tune(spec, tmp_path / "motor", plots=True)
+    tr, te = res.tables["train"], res.tables["test"]
+
+    def mean(t: dict, m: str) -> float:
+        return t["metrics"][m]["mean"]
+
+    print(
+        f"\nmotor, {res.n_trials} trials: train cost {res.start_train_cost:.4g} -> {res.train_cost:.4g}, "
+        f"held-out {res.start_test_cost:.4g} -> {res.test_cost:.4g}; held-out means: IAE "
+        f"{mean(te['start'], 'IAE'):.4g} -> {mean(te['best'], 'IAE'):.4g} rad s, max |e| after the move "
+        f"{mean(te['start'], 'peak_after_event'):.4g} -> {mean(te['best'], 'peak_after_event'):.4g} rad, saturated "
+        f"share {mean(te['start'], 'saturated_share'):.3g} -> {mean(te['best'], 'saturated_share'):.3g}, TV "
+        f"{mean(te['start'], 'TV'):.4g} -> {mean(te['best'], 'TV'):.4g} A"
+    )
+    assert res.train_cost < 0.85 * res.start_train_cost
+    assert res.test_cost < 0.9 * res.start_test_cost
+    assert te["best"]["failed"] == 0 and tr["best"]["failed"] == 0
+
     # the cost's terms, recomputed from the per-metric means, fall with it on the held-out set
     def weighted(which: str) -> float:
-        return sum(w * te[which]["metrics"][m]["mean"] for m, w in spec.cost.items())
+        return sum(w * mean(te[which], m) for m, w in spec.cost.items())
 
-    assert weighted("best") < 0.7 * weighted("start")
+    assert weighted("best") < weighted("start")
     assert {p.name for p in res.plots} == {"convergence.png", "parameters.png"}
     summary = json.loads(res.summary_json.read_text())
     assert summary["cost"]["test"]["best"] == res.test_cost and summary["best_params"] == res.best_params

@@ -202,6 +202,55 @@ def _recorded_hash(sj: Path) -> str:
     return digest
 
 
+def lock_output_dir(out: Path, marker: str, lock_name: str, force: bool, noun: str, writer: str) -> IO[bytes]:
+    """Check that a ``writer`` (a sweep, a tuning run) may write into ``out`` and take its lock.
+
+    ``out`` may be missing, empty (its lock file aside), or hold ``marker`` (the identity file of an earlier
+    run of the same kind, checked by the caller under the lock with :func:`check_recorded_hash`); a
+    directory holding other files is refused unless ``force`` (they are then kept). Returns the open lock
+    file, held until the caller closes it.
+
+    Raises
+    ------
+    StoreError
+        ``out`` is not a directory, is not a ``noun`` and holds files (without ``force``), or another
+        ``writer`` holds the lock.
+    """
+    if out.exists() and not out.is_dir():
+        raise StoreError(out, "the output directory exists and is not a directory")
+    if out.is_dir() and not (out / marker).exists():
+        other = sorted(p.name for p in out.iterdir() if p.name != lock_name)
+        if other and not force:
+            shown = ", ".join(other[:3]) + (", ..." if len(other) > 3 else "")
+            raise StoreError(
+                out,
+                f"the output directory is not a {noun} (no {marker}) but holds {len(other)} file(s) ({shown}); "
+                "use another --out, or --force to write into it anyway",
+            )
+    out.mkdir(parents=True, exist_ok=True)
+    handle = open(out / lock_name, "ab")  # noqa: SIM115 - held open by the caller
+    if not _lock(handle):
+        handle.close()
+        raise StoreError(
+            out,
+            f"another {writer} is writing into this directory (it holds {out / lock_name}); wait for it to finish "
+            "or use another --out",
+        )
+    return handle
+
+
+def check_recorded_hash(path: Path, expected: str, noun: str) -> None:
+    """A StoreError unless the identity file ``path`` records the hash ``expected`` (the same run)."""
+    old = _recorded_hash(path)
+    if old != expected:
+        raise StoreError(
+            path,
+            f"the output directory holds a different {noun} (hash {old[:16]}...; this {noun} has hash "
+            f"{expected[:16]}...); use another --out or delete the directory",
+            key="hash",
+        )
+
+
 class ChunkStore:
     """The output directory of one sweep, locked while it is open (use as a context manager).
 
@@ -248,37 +297,10 @@ class ChunkStore:
 
     def open(self) -> None:
         out, sj = self.out, self.out / STUDY_JSON
-        if out.exists() and not out.is_dir():
-            raise StoreError(out, "the output directory exists and is not a directory")
-        if out.is_dir() and not sj.exists():
-            other = sorted(p.name for p in out.iterdir() if p.name != LOCK_FILE)
-            if other and not self.force:
-                shown = ", ".join(other[:3]) + (", ..." if len(other) > 3 else "")
-                raise StoreError(
-                    out,
-                    f"the output directory is not a study (no {STUDY_JSON}) but holds {len(other)} file(s) "
-                    f"({shown}); use another --out, or --force to write into it anyway",
-                )
-        out.mkdir(parents=True, exist_ok=True)
-        handle = open(out / LOCK_FILE, "ab")  # noqa: SIM115 - held open until close()
-        if not _lock(handle):
-            handle.close()
-            raise StoreError(
-                out,
-                f"another sweep is writing into this directory (it holds {out / LOCK_FILE}); wait for it to "
-                "finish or use another --out",
-            )
-        self._handle = handle
+        self._handle = lock_output_dir(out, STUDY_JSON, LOCK_FILE, self.force, "study", "sweep")
         try:
             if sj.exists():  # checked again under the lock: another sweep may just have finished
-                old = _recorded_hash(sj)
-                if old != self.study.hash:
-                    raise StoreError(
-                        sj,
-                        f"the output directory holds a different study (hash {old[:16]}...; this study has hash "
-                        f"{self.study.hash[:16]}...); use another --out or delete the directory",
-                        key="hash",
-                    )
+                check_recorded_hash(sj, self.study.hash, "study")
             self.chunks.mkdir(exist_ok=True)
             atomic_write_text(sj, _study_json(self.study, self._chunk_size))
         except BaseException:

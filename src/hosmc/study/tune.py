@@ -65,7 +65,7 @@ from ..scenario import ScenarioError
 from ..validation import ParameterError
 from .progress import progress_bar
 from .spec import Study
-from .store import StoreError, _lock, _recorded_hash
+from .store import StoreError, check_recorded_hash, lock_output_dir
 from .tune_spec import TuneSpec, is_within, load_tune
 
 __all__ = [
@@ -205,37 +205,13 @@ class _TuneDir:
 
     def __enter__(self) -> _TuneDir:
         out, tj = self.out, self.out / TUNE_JSON
-        if out.exists() and not out.is_dir():
-            raise StoreError(out, "the output directory exists and is not a directory")
-        if out.is_dir() and not tj.exists():
-            other = sorted(p.name for p in out.iterdir() if p.name != TUNE_LOCK)
-            if (out / STORAGE).exists():
-                raise StoreError(out, f"holds {STORAGE} but no {TUNE_JSON}: not a complete tuning run; use another "
-                                 "--out or move it away")  # fmt: skip
-            if other and not self.force:
-                shown = ", ".join(other[:3]) + (", ..." if len(other) > 3 else "")
-                raise StoreError(
-                    out,
-                    f"the output directory is not a tuning run (no {TUNE_JSON}) but holds {len(other)} file(s) "
-                    f"({shown}); use another --out, or --force to write into it anyway",
-                )
-        out.mkdir(parents=True, exist_ok=True)
-        handle = open(out / TUNE_LOCK, "ab")  # noqa: SIM115 - held open until __exit__
-        if not _lock(handle):
-            handle.close()
-            raise StoreError(out, f"another tuning run is writing into this directory (it holds {out / TUNE_LOCK}); "
-                             "wait for it to finish or use another --out")  # fmt: skip
-        self._handle = handle
+        if (out / STORAGE).exists() and not tj.exists():
+            raise StoreError(out, f"holds {STORAGE} but no {TUNE_JSON}: not a complete tuning run; use another --out "
+                             "or move it away")  # fmt: skip
+        self._handle = lock_output_dir(out, TUNE_JSON, TUNE_LOCK, self.force, "tuning run", "tuning run")
         try:
             if tj.exists():
-                old = _recorded_hash(tj)
-                if old != self.spec.hash:
-                    raise StoreError(
-                        tj,
-                        f"the output directory holds a different tuning run (hash {old[:16]}...; this one has "
-                        f"{self.spec.hash[:16]}...); use another --out or delete the directory",
-                        key="hash",
-                    )
+                check_recorded_hash(tj, self.spec.hash, "tuning run")
             doc = {"hash": self.spec.hash, "source": self.spec.source, "tune": self.spec.describe()}
             atomic_write_text(tj, dumps_json(doc, indent=2, sort_keys=True) + "\n")
         except BaseException:

@@ -43,7 +43,7 @@ from typing import Any
 
 from ..controllers import REGISTRY as CONTROLLERS
 from ..metrics import MetricSpec
-from ..scenario import ScenarioError, read_toml
+from ..scenario import ScenarioError, _table, read_toml
 from ..validation import MISSING, ParameterError
 from .spec import Study, _canonical, _finite, _int, _str, parse_study
 
@@ -208,12 +208,6 @@ class TuneSpec:
 def _bool(src: str, key: str, v: Any) -> bool:
     if not isinstance(v, bool):
         raise ScenarioError(src, key, "expected true or false", v)
-    return v
-
-
-def _table(src: str, key: str, v: Any) -> dict[str, Any]:
-    if not isinstance(v, dict):
-        raise ScenarioError(src, key, "expected a table", v)
     return v
 
 
