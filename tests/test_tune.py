@@ -107,7 +107,8 @@ def test_best_toml_runs_the_tuned_gains_with_hosmc_run(tmp_path: Path, capsys) -
     spec = _spec(tmp_path, budget=8)
     res = tm.tune(spec, tmp_path / "t", plots=False)
     doc = tomllib.loads(res.best_toml.read_text())
-    assert doc["controllers"]["smc"] == res.best_params and doc["scenario"]["controllers"] == ["smc"]
+    assert doc["controllers"]["smc"] == res.best_params
+    assert "controllers" not in doc["scenario"]  # smc is one of the base's: its list is kept
     assert cli.main(["run", str(res.best_toml), "--out", str(tmp_path / "run"), "--no-plots", "-q"]) == 0
     meta = json.loads((tmp_path / "run" / "smc.json").read_text())
     params = meta["controller"]["params"]
@@ -116,6 +117,22 @@ def test_best_toml_runs_the_tuned_gains_with_hosmc_run(tmp_path: Path, capsys) -
     assert res.best_params != res.start_params
     # the run uses the study's [set] (T = 2 s) on the base scenario
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["T"] == 2.0
+    # the base's other controllers keep their parameters
+    assert json.loads((tmp_path / "run" / "super_twisting.json").read_text())["controller"]["params"]["lam"] == 10.0
+
+
+def test_best_toml_adds_a_controller_the_base_does_not_list(tmp_path: Path) -> None:
+    from hosmc.resources import scenario_dir
+    from hosmc.scenario_io import load
+
+    base = (scenario_dir() / "setpoint.toml").resolve().as_posix()
+    spec = parse_tune(tomllib.loads(PENDULUM.format(base=base)), "pendulum.toml", tmp_path)
+    text = tm.best_toml(spec, {"K": 7.0, "lam": 3.0}, tmp_path / "o", spec.set_table)
+    (tmp_path / "o").mkdir()
+    (tmp_path / "o" / "best.toml").write_text(text)
+    sc = load(tmp_path / "o" / "best.toml")
+    assert list(sc.controllers) == ["apid_tosmc", "apid_sosmc", "atosmc", "smc"]
+    assert (sc.controllers["smc"].K, sc.controllers["smc"].lam, sc.T) == (7.0, 3.0, 3.0)
 
 
 def test_tuning_improves_the_cost_over_the_starting_gains(tmp_path: Path) -> None:

@@ -5,7 +5,9 @@ links pointing there), so an installed wheel has them as well as the repository:
 
     data/scenarios/setpoint.toml, path_following.toml   the paper's two experiments
     data/scenarios/variants/*.toml                      one open reading of the paper changed each
-    data/studies/*.toml                                 robustness studies (``hosmc sweep``)
+    data/scenarios/motor/*.toml                         a current-limited DC motor (step, sine)
+    data/studies/*.toml                                 robustness studies (``hosmc sweep``) and tuning
+                                                        studies (``tune_*.toml``, ``hosmc tune``)
 
 They are read through :mod:`importlib.resources`, never through a path relative to the source file.
 
@@ -15,7 +17,7 @@ Examples
 >>> (resources.scenario_dir() / "setpoint.toml").is_file()
 True
 >>> sorted(p.name for p in resources.study_dir().glob("*.toml"))
-['fault_tolerance.toml', 'monte_carlo_setpoint.toml']
+['fault_tolerance.toml', 'monte_carlo_setpoint.toml', 'tune_motor.toml', 'tune_path.toml', 'tune_setpoint.toml']
 """
 
 from __future__ import annotations

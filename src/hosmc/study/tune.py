@@ -35,7 +35,8 @@ Output directory::
     optuna.db        Optuna's storage (every trial, its parameters and value; SQLite in WAL mode, so
                      optuna.db-wal and optuna.db-shm exist while it is open)
     trials.csv       one row per finished trial: number, cost, parameters
-    best.toml        the best parameters as a scenario (base = the study's base scenario) for hosmc run
+    best.toml        the best parameters as a scenario for hosmc run: base = the study's base scenario, its
+                     [set] table, [controllers.NAME] (the base's controllers run, the tuned one added)
     summary.json     training and held-out cost of the best and of the starting parameters, per metric
     summary.md       the same for a reader
     plots/convergence.png, plots/parameters.png
@@ -44,6 +45,7 @@ Output directory::
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import json
 import math
@@ -61,7 +63,7 @@ import numpy as np
 from ..batch import max_workers, run_batch
 from ..metrics import METRIC_INFO, MetricSpec
 from ..results import atomic_write_text, dumps_json
-from ..scenario import ScenarioError
+from ..scenario import ScenarioError, load_document
 from ..validation import ParameterError
 from .progress import progress_bar
 from .spec import Study
@@ -174,9 +176,8 @@ def evaluate_candidates(
         accepted.append(i)
         setups += mine
         specs += runs.specs
-    res = (
-        run_batch(setups, metrics=specs, workers=workers, specialize=specialize, hf_share=hf_share) if setups else None
-    )
+    hf = hf_share or spec.cost.get("hf_share", 0.0) > 0.0  # the FFT only when something reads it
+    res = run_batch(setups, metrics=specs, workers=workers, specialize=specialize, hf_share=hf) if setups else None
     out = []
     for i, cand in enumerate(candidates):
         if i in refused:
@@ -374,18 +375,18 @@ def best_toml(spec: TuneSpec, best: dict[str, float], out: Path, set_table: dict
         rel = os.path.relpath(base.resolve(), out.resolve())
     except ValueError:  # another drive (Windows)
         rel = str(base.resolve())
-    doc = copy_dict(set_table)
+    doc = copy.deepcopy(set_table)
     doc.setdefault("scenario", {})
     doc["scenario"]["name"] = f"{spec.train.name}_tuned"
     doc["scenario"]["description"] = (
         f"{spec.train.name}: {spec.controller} with the parameters tuned by hosmc tune (budget {spec.budget}, "
         f"seed {spec.seed})"
     )
-    doc["scenario"]["controllers"] = [spec.controller]
+    # the base scenario's controllers, with the tuned one (a [controllers.NAME] table needs NAME listed)
+    listed = list(load_document(base).get("scenario", {}).get("controllers", []))
+    if spec.controller not in listed:
+        doc["scenario"]["controllers"] = [*listed, spec.controller]
     ctab = doc.setdefault("controllers", {})
-    for c in list(ctab):
-        if c != spec.controller:
-            del ctab[c]
     ctab.setdefault(spec.controller, {}).update({k: float(v) for k, v in best.items()})
     head = [
         f"# The best parameters of {spec.controller} found by 'hosmc tune {spec.source}' (hash {spec.hash[:16]}).",
@@ -393,10 +394,6 @@ def best_toml(spec: TuneSpec, best: dict[str, float], out: Path, set_table: dict
         f"base = {_toml_value(rel)}",
     ]
     return "\n".join(head + _toml_tables(doc)) + "\n"
-
-
-def copy_dict(d: dict[str, Any]) -> dict[str, Any]:
-    return json.loads(json.dumps(d))
 
 
 def _stats(x: np.ndarray) -> dict[str, float | None]:
