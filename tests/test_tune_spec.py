@@ -158,3 +158,19 @@ def test_held_out_draws_are_disjoint_from_the_training_draws(tmp_path: Path) -> 
     # not even one coordinate of a held-out draw equals a training one
     for i in range(2):
         assert {t[i] for t in train}.isdisjoint({t[i] for t in test})
+
+
+def test_the_tune_extra_is_declared_and_named_when_missing(tmp_path: Path, monkeypatch, capsys) -> None:
+    from hosmc._optional import EXTRA_OF
+
+    with open(Path(__file__).parents[1] / "pyproject.toml", "rb") as fh:
+        extras = tomllib.load(fh)["project"]["optional-dependencies"]
+    assert {d.split(">=")[0] for d in extras["tune"]} == {"optuna", "cmaes"}
+    assert all(">=" in d for d in extras["tune"])  # lower bounds
+    assert EXTRA_OF["optuna"] == EXTRA_OF["cmaes"] == "tune"
+    monkeypatch.setitem(__import__("sys").modules, "optuna", None)  # as if it were not installed
+    code = cli.main(["tune", str(_write(tmp_path, STUDY)), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert code == 1
+    assert err == "hosmc: error: optuna is not installed: pip install 'hosmc[tune]' (needed by 'hosmc tune')"
+    assert not (tmp_path / "out").exists()

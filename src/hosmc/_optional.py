@@ -19,6 +19,8 @@ EXTRA_OF: dict[str, str] = {
     "gymnasium": "gym",
     "dask": "dask",
     "distributed": "dask",
+    "optuna": "tune",
+    "cmaes": "tune",
 }
 
 

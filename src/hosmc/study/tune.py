@@ -230,10 +230,9 @@ class _TuneDir:
 
 
 def _optuna() -> Any:
-    try:
-        import optuna
-    except ImportError:
-        raise ScenarioError("hosmc tune", "", "needs the optional extra: pip install 'hosmc[tune]'") from None
+    """Optuna, quiet (a missing extra is a ModuleNotFoundError that the CLI turns into an install hint)."""
+    import optuna
+
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     return optuna
 
