@@ -73,6 +73,9 @@ def c_params(controller: Any) -> list[float]:
 
 def c_input(setup: Any, mode: str, repeats: int) -> str:
     """The C program's stdin for a prepared hosmc run: every number as a C99 hex float (exact)."""
+    act = setup.actuator
+    if getattr(setup.controller, "anti_windup", "none") != "none" and (act.u_max < math.inf or act.rate_max < math.inf):
+        raise ValueError("the C reference has no anti-windup: with a limiting actuator use anti_windup = 'none'")
     a = {**setup.arrays(), "cp": c_params(setup.controller)}
     toks = [mode, str(repeats), setup.controller.NAME]
     toks += [float(v).hex() for v in (setup.x0[0], setup.x0[1], setup.t0, setup.Ts)]

@@ -300,7 +300,7 @@ def test_super_twisting_closed_loop_identity(impl):
         ctrl = hosmc.SuperTwisting(lam=lam, alpha=alpha, beta=beta)
         v = rng.uniform(-5, 5)
         c = random_context(rng)
-        u, new, info, x_dd, mu = call(step, ctrl.pack(), np.array([v]), c, len(ctrl.INFO_NAMES))
+        u, new, info, x_dd, mu = call(step, ctrl.pack(), np.array([v, 0.0, 0.0, 0.0]), c, len(ctrl.INFO_NAMES))
         e, e1, e2 = c["x"] - c["r0"], c["xd"] - c["r1"], x_dd - c["r2"]
         s = e1 + lam * e
         rhs = -alpha * math.sqrt(abs(s)) * np.sign(s) + v + mu
@@ -327,7 +327,7 @@ def test_implicit_super_twisting_closed_loop_identity(impl):
         s = e1 + lam * e
         # half the draws put s_k + dt v_k inside the band |.| <= dt^2 beta, where the prediction lands on 0
         v = (-s + rng.uniform(-1, 1) * dt * dt * beta) / dt if rng.uniform() < 0.5 else rng.uniform(-5, 5)
-        u, new, info, x_dd, mu = call(step, ctrl.pack(), np.array([v]), c, len(ctrl.INFO_NAMES))
+        u, new, info, x_dd, mu = call(step, ctrl.pack(), np.array([v, 0.0, 0.0, 0.0]), c, len(ctrl.INFO_NAMES))
         e2 = x_dd - c["r2"]
         v1 = new[0]
         xi = (v - v1) / (dt * beta)
@@ -341,3 +341,28 @@ def test_implicit_super_twisting_closed_loop_identity(impl):
         if not in_band:
             assert xi == pytest.approx(np.sign(s_next), abs=1e-9)  # xi in Sgn(s_{k+1})
     assert 0 < n_band < N_DRAWS
+
+
+@pytest.mark.parametrize("impl", ["python", "compiled"])
+def test_compensated_implicit_super_twisting_subtracts_the_last_samples_disturbance(impl):
+    """``implicit_compensated``: the implicit command less ``mu_hat = (s_k - s_{k-1}) / dt - c_{k-1}``; at the
+    first sample (nothing to difference) it is the implicit law itself."""
+    rng = np.random.default_rng(33)
+    step = step_fn(hosmc.SuperTwisting, impl)
+    for _ in range(N_DRAWS):
+        lam, alpha, beta = rng.uniform(0, 20), rng.uniform(0, 10), rng.uniform(0.1, 10)
+        imp = hosmc.SuperTwisting(lam=lam, alpha=alpha, beta=beta, discretization="implicit")
+        comp = hosmc.SuperTwisting(lam=lam, alpha=alpha, beta=beta, discretization="implicit_compensated")
+        c = random_context(rng)
+        v, s_prev, c_prev = rng.uniform(-5, 5), rng.uniform(-1, 1), rng.uniform(-5, 5)
+        n = len(imp.INFO_NAMES)
+        u_i, new_i, _, _, _ = call(step, imp.pack(), np.array([v, s_prev, c_prev, 1.0]), c, n)
+        u_c, new_c, info, _, _ = call(step, comp.pack(), np.array([v, s_prev, c_prev, 1.0]), c, n)
+        s = c["xd"] - c["r1"] + lam * (c["x"] - c["r0"])
+        mu_hat = (s - s_prev) / c["dt"] - c_prev
+        assert info[4] == pytest.approx(mu_hat, rel=1e-12, abs=1e-9)
+        assert u_c == pytest.approx(u_i - mu_hat / c["Gn"], rel=1e-10, abs=1e-9)
+        assert new_c[0] == new_i[0] and new_c[1] == s and new_c[3] == 1.0  # v as the implicit law's
+        assert new_c[2] == pytest.approx(new_i[2] - mu_hat, rel=1e-12, abs=1e-9)
+        u_0, *_ = call(step, comp.pack(), np.array([v, s_prev, c_prev, 0.0]), c, n)  # not primed
+        assert u_0 == u_i

@@ -22,28 +22,45 @@ import numpy as np
 from .base import DISCRETIZATION, ControllerParams, sgn
 from .implicit import implicit_super_twisting
 
-__all__ = ["SuperTwisting", "super_twisting_step"]
+__all__ = ["SuperTwisting", "super_twisting_step", "ST_DISCRETIZATION"]
+
+#: Discretisations of super-twisting: those of every sign law, and the implicit step with the disturbance
+#: of the last sample compensated (docs/implicit.md).
+ST_DISCRETIZATION = {**DISCRETIZATION, "implicit_compensated": 2.0}
 
 
 def super_twisting_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
     """One super-twisting sample. See :mod:`hosmc.controllers.base` for the contract."""
     v = state[0]
+    s_prev = state[1]
+    c_prev = state[2]
+    primed = state[3]
     e = x - x_d
     e_d = x_dot - x_d_dot
     s = e_d + p.lam * e
     u_eq = (x_d_ddot - F_n - p.lam * e_d) / G_n
-    if p.discretization == 1.0:
+    mu_hat = 0.0
+    if p.discretization != 0.0:
         # implicit (Brogliato-Polyakov-Efimov): command the s' that lands on the predicted s_{k+1}
         s_next, v_next, xi = implicit_super_twisting(s, v, dt, p.alpha, p.beta)
-        u_s = ((s_next - s) / dt) / G_n
+        c = (s_next - s) / dt
+        if p.discretization == 2.0 and primed != 0.0:
+            # what moved s over the last sample besides the command: the disturbance, compensated now
+            mu_hat = (s - s_prev) / dt - c_prev
+        u_s = (c - mu_hat) / G_n
     else:
         v_next = v - dt * p.beta * sgn(s)
-        u_s = (-p.alpha * math.sqrt(abs(s)) * sgn(s) + v) / G_n
+        c = -p.alpha * math.sqrt(abs(s)) * sgn(s) + v
+        u_s = c / G_n
     info[0] = s
     info[1] = v
     info[2] = u_eq
     info[3] = u_s
+    info[4] = mu_hat
     state[0] = v_next
+    state[1] = s
+    state[2] = c - mu_hat  # the s' commanded over this sample
+    state[3] = 1.0
     return u_eq + u_s
 
 
@@ -61,16 +78,20 @@ class SuperTwisting(ControllerParams):
         Gain of the integral (twisting) term. Default ``1.1 * 5 = 5.5``.
     v0 : float
         Initial integral state. Default 0.
-    discretization : {"explicit", "implicit"}
-        Explicit Euler (default) or the implicit discretisation of Brogliato, Polyakov and Efimov (2020),
-        ``docs/implicit.md``.
+    discretization : {"explicit", "implicit", "implicit_compensated"}
+        Explicit Euler (default), the implicit discretisation of Brogliato, Polyakov and Efimov (2020), or
+        that implicit step with the last sample's disturbance compensated
+        (``mu_hat_k = (s_k - s_{k-1}) / Ts - c_{k-1}``, ``c`` the commanded ``s'``), which restores the
+        explicit law's ``|s| ~ Ts^2`` under a smooth unknown disturbance at the price of differencing the
+        measurement (``docs/implicit.md``).
     """
 
     NAME: ClassVar[str] = "super_twisting"
     LABEL: ClassVar[str] = "Super-twisting"
-    STATE_NAMES: ClassVar[tuple[str, ...]] = ("v",)
-    INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "v", "u_eq", "u_s")
-    OPTIONS: ClassVar[dict[str, dict]] = {"discretization": DISCRETIZATION}
+    #: ``v``; then the last sample's ``s`` and commanded ``s'`` and whether there was one (the compensation)
+    STATE_NAMES: ClassVar[tuple[str, ...]] = ("v", "s_prev", "c_prev", "primed")
+    INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "v", "u_eq", "u_s", "mu_hat")
+    OPTIONS: ClassVar[dict[str, dict]] = {"discretization": ST_DISCRETIZATION}
     kernel = staticmethod(super_twisting_step)
 
     lam: float = 10.0
@@ -84,5 +105,5 @@ class SuperTwisting(ControllerParams):
             self._require(n, getattr(self, n) >= 0.0, ">= 0")
 
     def initial_state(self) -> np.ndarray:
-        """``[v]`` at ``t0``."""
-        return np.array([self.v0])
+        """``[v, s_prev, c_prev, primed]`` at ``t0`` (no previous sample yet)."""
+        return np.array([self.v0, 0.0, 0.0, 0.0])

@@ -199,6 +199,7 @@ CHATTERING_CONFIGS: tuple[tuple[str, str, tuple[tuple[str, Any], ...]], ...] = (
     ("smc", "sign, implicit", (("discretization", "implicit"),)),
     ("super_twisting", "explicit", ()),
     ("super_twisting", "implicit", (("discretization", "implicit"),)),
+    ("super_twisting", "implicit, disturbance compensated", (("discretization", "implicit_compensated"),)),
     ("nested_hosm3", "sign on u', differentiator", ()),
     ("qc_hosm3", "quasi-continuous on u', differentiator", ()),
 )
