@@ -14,6 +14,7 @@ EXTRA_OF: dict[str, str] = {
     "matplotlib": "cli",
     "tqdm": "cli",
     "pyarrow": "cli",
+    "scipy": "stats",
     "pandas": "pandas",
     "control": "control",
     "gymnasium": "gym",
