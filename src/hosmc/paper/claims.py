@@ -5,7 +5,10 @@ A claim carries the paper's statement, the decision rule (plain text, with its t
 or writes Markdown: :mod:`hosmc.paper.report` renders claims, and ``claims.json`` stores them as they are.
 
 Verdicts are ``"supported"``, ``"partly"`` or ``"not supported"``. A run that failed (diverged, or left
-the valid region) never counts in favour of a claim.
+the valid region) never counts in favour of a claim. Every comparison of two runs (a ranking, "lowest",
+"moves least") and every comparison of a value with a threshold goes through :mod:`hosmc.stats` with the
+values' measured numerical sensitivity (:mod:`hosmc.paper.envelope`): a margin inside it is a tie, and a
+tie never counts as "lower" or "first". Without envelopes (``envelopes=None``) the sensitivity is 0.
 """
 
 from __future__ import annotations
@@ -20,8 +23,11 @@ import numpy as np
 from .. import metrics as hm
 from ..results import SimResult
 from ..scenario import Scenario
+from ..stats import compare_single
+from .compare import beats, outcome, ranked, relations_text, versus
 from .data import BASE_SCENARIOS, PAPER_TABLES, PROPOSED, RULES, BaseScenario
-from .runs import ORDER_PERIODS, ORDER_SIGNALS, Run, ranking
+from .envelope import GAIN_SIGNALS, Envelopes, spread
+from .runs import ORDER_PERIODS, ORDER_SIGNALS, Run, force_deviation, gain_excursion, ranking
 
 __all__ = [
     "VERDICTS",
@@ -38,11 +44,18 @@ __all__ = [
     "CHATTERING_FIGURES",
 ]
 
+#: The tie rule, as the report states it with every verdict that compares values.
+TIE_RULE = (
+    "a comparison of two runs is a tie when |a − b| does not exceed the sum of the two values' numerical "
+    "sensitivities (their spreads over reruns perturbed at rounding level, see *Numerical sensitivity*); a "
+    "tie is neither lower nor first"
+)
+
 #: The possible verdicts, best first.
 VERDICTS = ("supported", "partly", "not supported")
 
 #: The adaptive gains of APID-TOSMC (signal ``ctrl.<name>``).
-GAINS = ("k_p_hat", "k_i_hat", "k_d_hat")
+GAINS = GAIN_SIGNALS
 
 #: Per scenario: the paper's figure of the control, and the controllers it compares APID-TOSMC with.
 CHATTERING_FIGURES: dict[str, tuple[int, tuple[str, ...]]] = {
@@ -119,6 +132,10 @@ def _rel_pct(a: float, b: float) -> float:
     return 100.0 * (a - b) / b if b != 0.0 else math.nan
 
 
+def _as_dict(v: Any) -> dict[str, Any] | None:
+    return None if v is None else v.as_dict()
+
+
 def _failed(runs: Mapping[str, Run]) -> list[str]:
     return [n for n, r in runs.items() if not r.ok]
 
@@ -130,47 +147,71 @@ def _status(r: Run) -> dict[str, Any]:
 # -- Tables 1 and 2 -------------------------------------------------------------------------------
 
 
-def claim_ranking(bs: BaseScenario, runs: Mapping[str, Run]) -> Claim:
-    """Table 1/2: APID-TOSMC < ATOSMC < APID-SOSMC on IAE, ITAE, ISE (the paper's order)."""
-    paper = PAPER_TABLES[bs.key]
-    matches, firsts, per_metric = [], [], {}
+def claim_ranking(bs: BaseScenario, runs: Mapping[str, Run], envelopes: Envelopes | None = None) -> Claim:
+    """Table 1/2: APID-TOSMC < ATOSMC < APID-SOSMC on IAE, ITAE, ISE (the paper's order).
+
+    Every pair is compared through :mod:`hosmc.stats` with the runs' envelopes (``envelopes[bs.key]``): our
+    order matches the paper's only if every pair the paper orders is decided the same way (no tie), and
+    APID-TOSMC is first only if it is better than each other controller (no tie).
+    """
+    case = bs.key
+    paper = PAPER_TABLES[case]
+    matches, firsts, tied, per_metric = [], [], [], {}
     for m in ("IAE", "ITAE", "ISE"):
         p_order = sorted(paper, key=lambda n: paper[n][m])
-        ours_i = ranking(runs, m)
-        ours_s = ranking(runs, f"{m}_sum")
-        matches += [ours_i == p_order, ours_s == p_order]
-        firsts += [ours_i[0] == PROPOSED and runs[PROPOSED].ok, ours_s[0] == PROPOSED and runs[PROPOSED].ok]
         others = [n for n in paper if n != PROPOSED]
+        d: dict[str, Any] = {"paper_order": p_order}
+        for conv, metric in (("integral", m), ("sum", f"{m}_sum")):
+            order = ranked(runs, case, metric, envelopes)
+            d[f"ours_{conv}"] = [n for n, _ in order]
+            d[f"ours_{conv}_relations"] = relations_text(order)
+            match = all(
+                outcome(runs, case, p_order[i], p_order[j], metric, envelopes) == "better"
+                for i in range(len(p_order))
+                for j in range(i + 1, len(p_order))
+                if p_order[i] in runs and p_order[j] in runs
+            ) and all(n in runs for n in p_order)
+            mine = [n for n in others if n in runs]
+            first = PROPOSED in runs and runs[PROPOSED].ok and beats(runs, case, PROPOSED, mine, metric, envelopes)
+            tie_first = (
+                PROPOSED in runs and runs[PROPOSED].ok and not first
+                and all(outcome(runs, case, o, PROPOSED, metric, envelopes) != "better" for o in mine)
+            )  # fmt: skip
+            matches.append(match)
+            firsts.append(first)
+            tied.append(tie_first)
         best_p = min(others, key=lambda n: paper[n][m])
         ok_others = [n for n in others if n in runs and runs[n].ok]
+        v = None
         if ok_others and runs[PROPOSED].ok:
             best_o: str | None = min(ok_others, key=lambda n: runs[n].metrics[m])
-            margin_o = _rel_pct(runs[PROPOSED].metrics[m], runs[best_o].metrics[m])
+            v = versus(runs, case, PROPOSED, best_o, m, envelopes)
         else:
-            best_o, margin_o = None, math.nan
-        per_metric[m] = {
-            "paper_order": p_order,
-            "ours_integral": ours_i,
-            "ours_sum": ours_s,
+            best_o = None
+        d |= {
             "best_other_paper": best_p,
             "margin_paper_pct": _rel_pct(paper[PROPOSED][m], paper[best_p][m]),
             "best_other_ours": best_o,
-            "margin_ours_pct": margin_o,
+            "margin_ours_pct": 100.0 * v.margin if v is not None else math.nan,
+            "verdict_ours": v.as_dict() if v is not None else None,
         }
+        per_metric[m] = d
     return Claim(
         f"table{bs.table}",
         f"Ranking of Table {bs.table} ({bs.title})",
         f"APID-TOSMC has the lowest IAE, ITAE and ISE, then ATOSMC, then APID-SOSMC (Table {bs.table}).",
         _verdict(all(matches), any(firsts)),
-        "supported if our order equals the paper's for all three metrics in both conventions; partly if "
-        "APID-TOSMC is first in at least one (metric, convention); otherwise not supported",
+        "supported if our order equals the paper's, every pair decided, for all three metrics in both "
+        "conventions; partly if APID-TOSMC is better than each other controller in at least one (metric, "
+        f"convention); otherwise not supported; {TIE_RULE}",
         {},
         {
-            "scenario": bs.key,
+            "scenario": case,
             "controllers": list(runs),
             "failed": _failed(runs),
             **per_metric,
             "first_pairs": sum(firsts),
+            "tied_first_pairs": sum(tied),
             "matching_pairs": sum(matches),
             "pairs": len(firsts),
         },
@@ -189,7 +230,7 @@ def _per_sample(res: SimResult | None, tv: float, window: tuple[float, float] | 
     return tv / n if n > 0 else math.nan
 
 
-def claim_chattering(base: Base, variants: Variants) -> Claim:
+def claim_chattering(base: Base, variants: Variants, envelopes: Envelopes | None = None) -> Claim:
     """Figs. 7 and 13: the control of APID-TOSMC chatters less than the others'.
 
     Chattering is measured on the commanded control ``u`` (what the controller's law produces) by its
@@ -201,9 +242,8 @@ def claim_chattering(base: Base, variants: Variants) -> Claim:
             continue
         fig, compared = CHATTERING_FIGURES.get(key, (None, ()))
         others = [n for n in compared if n in runs]
-        me = runs[PROPOSED]
-        lower_tv = all(me.metrics["TV"] < runs[n].metrics["TV"] for n in others)
-        lower_hf = all(me.metrics["hf_share"] < runs[n].metrics["hf_share"] for n in others)
+        lower_tv = beats(runs, key, PROPOSED, others, "TV", envelopes)
+        lower_hf = beats(runs, key, PROPOSED, others, "hf_share", envelopes)
         v = "supported" if (lower_tv and lower_hf) else "partly" if (lower_tv or lower_hf) else "not supported"
         verdicts.append(v)
         cw = sc.metrics.chattering_window
@@ -213,6 +253,10 @@ def claim_chattering(base: Base, variants: Variants) -> Claim:
             "compared": others,
             "lower_TV": lower_tv,
             "lower_hf_share": lower_hf,
+            "verdicts": {
+                n: {m: _as_dict(versus(runs, key, PROPOSED, n, m, envelopes)) for m in ("TV", "hf_share")}
+                for n in others
+            },
             "chattering_window": cw,
             "hf_cut": sc.metrics.hf_cut,
             "controllers": {
@@ -242,11 +286,17 @@ def claim_chattering(base: Base, variants: Variants) -> Claim:
                 "TV": me["TV"],
                 "hf_share": me["hf_share"],
                 "compared": {
-                    n: {"TV": vruns[n].metrics["TV"], "hf_share": vruns[n].metrics["hf_share"]} for n in others
+                    n: {
+                        "TV": vruns[n].metrics["TV"],
+                        "hf_share": vruns[n].metrics["hf_share"],
+                        "verdicts": {
+                            m: _as_dict(versus(vruns, vname, PROPOSED, n, m, envelopes)) for m in ("TV", "hf_share")
+                        },
+                    }
+                    for n in others
                 },
-                "lower_in_both": all(
-                    me["TV"] < vruns[n].metrics["TV"] and me["hf_share"] < vruns[n].metrics["hf_share"] for n in others
-                ),
+                "lower_in_both": beats(vruns, vname, PROPOSED, others, "TV", envelopes)
+                and beats(vruns, vname, PROPOSED, others, "hf_share", envelopes),
             }
     return Claim(
         "chattering",
@@ -256,7 +306,7 @@ def claim_chattering(base: Base, variants: Variants) -> Claim:
         _combine(verdicts),
         "per scenario: supported if APID-TOSMC has both the lowest total variation and the lowest HF share "
         "of its commanded control among the controllers of the paper's figure, partly if one of the two, "
-        "otherwise not supported; overall: supported only if both scenarios are",
+        f"otherwise not supported; overall: supported only if both scenarios are; {TIE_RULE}",
         {},
         {"scenarios": per_scn, "sat_variants": sat},
     )
@@ -265,17 +315,9 @@ def claim_chattering(base: Base, variants: Variants) -> Claim:
 # -- robustness to the force ----------------------------------------------------------------------
 
 
-def _deviation(res: SimResult, ref: SimResult, t_event: float, tol: float) -> tuple[float, float]:
-    """Max ``|e - e_nf|`` after the event and the time until it stays within ``tol`` [rad, s]."""
-    n = min(len(res.t), len(ref.t))
-    t = res.t[:n]
-    d = res["e"][:n] - ref["e"][:n]
-    if t[-1] < t_event:
-        return math.nan, math.nan
-    return hm.peak_after(t, d, t_event), hm.settling_time(t, d, tol, (t_event, float(t[-1]))) - t_event
-
-
-def claim_robustness(base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants) -> Claim:
+def claim_robustness(
+    base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants, envelopes: Envelopes | None = None
+) -> Claim:
     """Robustness to the 1000 N force: the run stays ok and recovers; APID-TOSMC deviates least.
 
     ``nof`` holds the same runs without the pulses (:func:`hosmc.paper.runs.without_force`), so that
@@ -292,7 +334,7 @@ def claim_robustness(base: Base, nof: Mapping[str, Mapping[str, Run]], variants:
             ref = nof[key][n]
             dev = (math.nan, math.nan)
             if r.result is not None and ref.result is not None:
-                dev = _deviation(r.result, ref.result, t_ev, tol)
+                dev = force_deviation(r.result, ref.result, t_ev, tol)
             e_ev = float(np.interp(t_ev, r.result.t, np.abs(r.result["e"]))) if r.result is not None else math.nan
             ctrl[n] = {
                 **_status(r),
@@ -304,8 +346,14 @@ def claim_robustness(base: Base, nof: Mapping[str, Mapping[str, Run]], variants:
             }
         me = runs[PROPOSED]
         recovered = me.ok and math.isfinite(me.metrics["recovery_time"])
-        finite = {n: d["max_deviation"] for n, d in ctrl.items() if math.isfinite(d["max_deviation"]) and runs[n].ok}
-        smallest = bool(finite) and PROPOSED in finite and finite[PROPOSED] <= min(finite.values())
+        devs = {n: d["max_deviation"] for n, d in ctrl.items()}
+        others = [n for n in runs if n != PROPOSED]
+        smallest = beats(runs, key, PROPOSED, others, "max_deviation", envelopes, values=devs)
+        for n in others:
+            v_n = versus(runs, key, PROPOSED, n, "max_deviation", envelopes, values=devs)
+            ctrl[n]["verdict_proposed"] = _as_dict(v_n)
+        for n in ctrl:
+            ctrl[n]["max_deviation_sensitivity"] = spread(envelopes, key, n, "max_deviation")
         v = "supported" if (recovered and smallest) else "partly" if recovered else "not supported"
         verdicts.append(v)
         pulses = [*sc.d_u.pulses, *sc.rho.pulses]
@@ -346,7 +394,7 @@ def claim_robustness(base: Base, nof: Mapping[str, Mapping[str, Run]], variants:
         'compared to other approaches".',
         _combine(verdicts),
         "per scenario: supported if APID-TOSMC stays ok, recovers into the band, and the force moves its error "
-        "least (max |e − e_nf|) of the three; partly if it stays ok and recovers; otherwise not supported",
+        f"least (max |e − e_nf|) of the three; partly if it stays ok and recovers; otherwise not supported; {TIE_RULE}",
         {},
         {"scenarios": per_scn, "pulse_variants": pulse_variants},
     )
@@ -355,7 +403,16 @@ def claim_robustness(base: Base, nof: Mapping[str, Mapping[str, Run]], variants:
 # -- adaptive gains -------------------------------------------------------------------------------
 
 
-def claim_gains(base: Base) -> Claim:
+def _meets(value: float, threshold: float, sensitivity: float) -> dict[str, Any]:
+    """``value >= threshold``, decided through :mod:`hosmc.stats`: a margin inside the sensitivity is a tie
+    (it does not meet the threshold)."""
+    if not math.isfinite(value):
+        return {"meets": False, "verdict": None}
+    v = compare_single(value, threshold, sensitivity, 0.0, lower_is_better=False)
+    return {"meets": v.outcome == "better", "verdict": v.as_dict()}
+
+
+def claim_gains(base: Base, envelopes: Envelopes | None = None) -> Claim:
     """Figs. 4-6, 10-12: the PID gains of APID-TOSMC adapt online."""
     verdicts, per_scn = [], {}
     for key, (_sc, runs) in base.items():
@@ -363,15 +420,21 @@ def claim_gains(base: Base) -> Claim:
         if r is None or r.result is None:
             continue
         res = r.result
-        gains, moved = {}, []
+        gains, sup, part = {}, [], []
         for g in GAINS:
             y = res[f"ctrl.{g}"]
             k0, kT = float(y[0]), float(y[-1])
-            exc = float(np.max(np.abs(y - k0)) / abs(k0)) if k0 != 0.0 else math.nan
+            exc = gain_excursion(res, g)
             change = abs(kT - k0)
             hit = np.nonzero(np.abs(y - k0) >= RULES["gain_t_share"] * change)[0] if change > 0 else []
-            moved.append(exc)
+            sens = spread(envelopes, key, PROPOSED, f"excursion_{g}")
+            m_sup, m_part = _meets(exc, RULES["gain_supported"], sens), _meets(exc, RULES["gain_partly"], sens)
+            sup.append(m_sup["meets"])
+            part.append(m_part["meets"])
             gains[g] = {
+                "sensitivity": sens,
+                "vs_supported": m_sup["verdict"],
+                "vs_partly": m_part["verdict"],
                 "initial": k0,
                 "final": kT,
                 "min": float(y.min()),
@@ -379,7 +442,7 @@ def claim_gains(base: Base) -> Claim:
                 "max_rel_excursion": exc,
                 "t_share": float(res.t[hit[0]]) if len(hit) else math.nan,
             }
-        v = _verdict(all(m >= RULES["gain_supported"] for m in moved), any(m >= RULES["gain_partly"] for m in moved))
+        v = _verdict(all(sup), any(part))
         verdicts.append(v)
         per_scn[key] = {"verdict": v, "gains": gains}
     return Claim(
@@ -389,7 +452,8 @@ def claim_gains(base: Base) -> Claim:
         _combine(verdicts),
         f"per scenario: supported if every gain moves by at least {100 * RULES['gain_supported']:g} % of its "
         f"initial value, partly if at least one moves by {100 * RULES['gain_partly']:g} % or more, otherwise "
-        "not supported",
+        "not supported; an excursion within its numerical sensitivity of a threshold is a tie and does not "
+        "meet it",
         {k: RULES[k] for k in ("gain_supported", "gain_partly", "gain_t_share")},
         {"scenarios": per_scn},
     )
@@ -502,14 +566,15 @@ def claim_third_order(orders: Mapping[str, Sequence[Mapping[str, Any]]]) -> Clai
 
 def decide_claims(
     base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants,
-    orders: Mapping[str, Sequence[Mapping[str, Any]]] | None = None,
+    orders: Mapping[str, Sequence[Mapping[str, Any]]] | None = None, envelopes: Envelopes | None = None,
 ) -> list[Claim]:  # fmt: skip
     """Every claim, decided from the runs: rankings, chattering, robustness, gains, stability, tracking and,
-    given ``orders``, the accuracy orders of the title's "third order"."""
-    claims = [claim_ranking(bs, base[bs.key][1]) for bs in BASE_SCENARIOS if bs.key in base]
-    claims.append(claim_chattering(base, variants))
-    claims.append(claim_robustness(base, nof, variants))
-    claims.append(claim_gains(base))
+    given ``orders``, the accuracy orders of the title's "third order". ``envelopes`` (by base key and by
+    variant name, :func:`hosmc.paper.envelope.measure`) are the numerical sensitivities of the comparisons."""
+    claims = [claim_ranking(bs, base[bs.key][1], envelopes) for bs in BASE_SCENARIOS if bs.key in base]
+    claims.append(claim_chattering(base, variants, envelopes))
+    claims.append(claim_robustness(base, nof, variants, envelopes))
+    claims.append(claim_gains(base, envelopes))
     claims.append(claim_stability(base, variants))
     claims.append(claim_tracking(base))
     if orders:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from ..controllers import REGISTRY as CONTROLLERS
@@ -25,6 +25,7 @@ __all__ = [
     "marks",
     "footnotes",
     "rank_text",
+    "verdict_text",
     "status_text",
     "span",
     "metric_where",
@@ -80,10 +81,48 @@ def status_text(status: str, t_fail: float | None) -> str:
     return "ok" if status == "ok" else f"{status} at t = {g(t_fail)} s"
 
 
-def rank_text(order: Sequence[str], failed: Iterable[str] = ()) -> str:
-    """``"A < B < C (failed)"``: a ranking, best first, with failed runs marked."""
+def rank_text(order: Sequence[str], failed: Iterable[str] = (), relations: Sequence[str] | None = None) -> str:
+    """``"A < B ≈ C (failed)"``: a ranking, best first, with failed runs marked.
+
+    ``relations[i]`` is ``"<"`` or ``"≈"`` (a tie, :mod:`hosmc.stats`) between ``order[i-1]`` and
+    ``order[i]``; without it every relation is ``"<"``.
+    """
     bad = set(failed)
-    return " < ".join(label(n) + (" (failed)" if n in bad else "") for n in order)
+    out = ""
+    for i, n in enumerate(order):
+        if i:
+            out += f" {relations[i] if relations is not None else '<'} "
+        out += label(n) + (" (failed)" if n in bad else "")
+    return out
+
+
+def verdict_text(v: Mapping[str, Any] | None, digits: int = 2) -> str:
+    """A verdict of :mod:`hosmc.stats` in words, with its margin and the sensitivity it was judged against.
+
+    Single runs: ``"tie (margin +0.1 %, |margin| ≤ sensitivity 0.3 %)"``, ``"worse (margin +2.6 %, |margin| >
+    sensitivity 3e-10 %)"``; paired: ``"better (mean −3.1 %, 95 % CI [−4.2, −2.0] %, sensitivity 0.1 %)"``. Margins are
+    relative to the second value; ``"–"`` for no verdict.
+    """
+    if v is None:
+        return "–"
+    b = abs(v["b"]) if v["b"] else math.nan
+
+    def rel(x: float) -> str:
+        return f"{100 * x / b:+.{digits}g} %" if math.isfinite(b) and math.isfinite(x) else g(x)
+
+    def sens(x: float) -> str:
+        if x == math.inf:
+            return "∞ (a perturbation lost the value)"
+        return f"{100 * x / b:.{digits}g} %" if math.isfinite(b) else g(x)
+
+    s = v["sensitivity"]
+    if v.get("ci") is not None:
+        lo, hi = v["ci"]
+        conf = g(100 * v["confidence"], 3)
+        ci = f"{conf} % CI [{rel(lo)}, {rel(hi)}]"
+        return f"{v['outcome']} (mean {rel(v['difference'])}, {ci}, sensitivity {sens(s)})"
+    op = "≤" if v["outcome"] == "tie" else ">"
+    return f"{v['outcome']} (margin {rel(v['difference'])}, |margin| {op} sensitivity {sens(s)})"
 
 
 def span(window: tuple[float, float] | None) -> str:

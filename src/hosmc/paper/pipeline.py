@@ -9,6 +9,8 @@ counterfactual of the robustness claim), and every variant in ``variants/`` (the
 * ``table1_setpoint.csv|md``, ``table2_path_following.csv|md``: our metrics and the paper's values;
 * ``sensitivity.csv|md``: the ranking and status of each controller under every variant;
 * ``claims.json``, ``metrics.json``: the verdicts and every metric, as data (NaN written as ``null``);
+* ``envelope.json``: the numerical sensitivity of every metric of every compared run (perturbed reruns,
+  :mod:`hosmc.paper.envelope`), which the verdicts' tie rule uses (:mod:`hosmc.stats`);
 * ``runs/<scenario>/<controller>.csv|json``: the traces and metadata of the base runs;
 * ``REPORT.md``: all of the above with a claim-by-claim account; figures are linked by file name.
 
@@ -27,11 +29,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..metrics import MetricSpec
 from ..results import atomic_write_text, to_jsonable
 from ..scenario import Scenario
 from ..scenario_io import find_scenario_dir, load
 from . import report as rep
 from .assumptions import assumption_rows
+from . import envelope as env
 from .claims import Claim, decide_claims
 from .data import BASE_SCENARIOS, FIGURES
 from .figures import make_figures
@@ -167,7 +171,10 @@ def reproduce(
     n_runs += sum(len(sc.controllers) for m in var_sc.values() for sc in m.values())
     n_runs += 2 * len(ORDER_PERIODS) * len(nof_sc)  # the accuracy-order runs, explicit and implicit
     n_runs += len(base_sc) * len(CHATTERING_CONFIGS) * len(CHATTERING_PERIODS) * len(CHATTERING_LAGS)
-    bar, tick = _progress(n_runs + sum(1 for f in FIGURES if f.scenario in base_sc) + 3, progress)
+    n_env = sum(len(sc.controllers) for sc in base_sc.values()) + sum(
+        len(sc.controllers) for m in var_sc.values() for sc in m.values()
+    )
+    bar, tick = _progress(n_runs + n_env + sum(1 for f in FIGURES if f.scenario in base_sc) + 3, progress)
     try:
         base: dict[str, tuple[Scenario, Mapping[str, Run]]] = {
             k: (sc, run_scenario(sc, keep=True, tick=tick)) for k, sc in base_sc.items()
@@ -176,6 +183,19 @@ def reproduce(
         var = {k: {n: (sc, run_scenario(sc, keep=False, tick=tick)) for n, sc in m.items()} for k, m in var_sc.items()}
         # a variant that derives from no base experiment is run and recorded, but compared with nothing
         var_of_base = {k: v for k, v in var.items() if k in base}
+        # the numerical sensitivity of every compared metric: perturbed reruns, one batch per controller
+        t_env = time.perf_counter()
+        envelopes: dict[str, Any] = {
+            k: env.measure(sc, runs, nof=nof[k], traces=True, tick=tick) for k, (sc, runs) in base.items()
+        }
+        for m in var_of_base.values():
+            for vname, (vsc, vruns) in m.items():
+                envelopes[vname] = env.measure(vsc, vruns, tick=tick)
+        env_runs = sum(len(env.perturbed_setups(sc.setup(n))) for k, (sc, rr) in base.items() for n in rr)
+        env_runs += sum(
+            len(env.perturbed_setups(vsc.setup(n))) for m in var_of_base.values() for vsc, rr in m.values() for n in rr
+        )
+        env_wall = time.perf_counter() - t_env
         files = make_figures(out, base, formats, tick)
 
         tables_md = {}
@@ -190,13 +210,13 @@ def reproduce(
         # the title's "third order": accuracy orders of s, s', s'' against Ts, without the pulse
         orders = {k: [order_runs(sc, d) for d in ("explicit", "implicit")] for k, sc in nof_sc.items()}
         tick("accuracy orders")
-        claims = decide_claims(base, nof, var_of_base, orders)
+        claims = decide_claims(base, nof, var_of_base, orders, envelopes)
         # the chattering study on both experiments, and the output-feedback variants beside the base runs
         chat_rows = {k: chattering_runs(sc) for k, sc in base_sc.items()}
         tick("chattering study")
         chat_md = rep.chattering_markdown(chat_rows, base_sc)
         of_md = rep.output_feedback_markdown(base, var_of_base)
-        srows = sensitivity_rows(base, var_of_base)
+        srows = sensitivity_rows(base, var_of_base, envelopes)
         sens_md = rep.sensitivity_markdown(srows, next(iter(base_sc.values())))
         write_sensitivity_csv(out / "sensitivity.csv", srows)
         atomic_write_text(out / "sensitivity.md", sens_md)
@@ -215,6 +235,16 @@ def reproduce(
         files.append(write_json(out / "metrics.json", all_runs))
         files.append(write_json(out / "claims.json", [c.as_dict() for c in claims]))
         files.append(write_json(out / "chattering.json", chat_rows))
+        files.append(
+            write_json(
+                out / "envelope.json",
+                {
+                    "epsilon": env.EPSILON, "steps": list(env.STEPS), "knobs": list(env.KNOBS), "runs": env_runs,
+                    "wall_time_s": env_wall,
+                    "rows": env.envelope_rows(envelopes, (*MetricSpec.NAMES, *env.DERIVED)),
+                },
+            )
+        )  # fmt: skip
 
         report = rep.render_report(
             scenarios=base_sc,
@@ -224,10 +254,11 @@ def reproduce(
             assumptions=rep.assumptions_markdown(assumption_rows(base_sc, {k: list(m) for k, m in var_sc.items()})),
             horizon=horizon,
             command=command or f"hosmc reproduce --out {out}",
-            n_runs=n_runs,
+            n_runs=n_runs + env_runs,
             formats=formats,
             chattering=chat_md,
             output_feedback=of_md,
+            sensitivity_envelope=rep.envelope_markdown(envelopes, base_sc, list(env.KNOBS), env.EPSILON, env.STEPS),
         )
         atomic_write_text(out / "REPORT.md", report)
         files.append(out / "REPORT.md")

@@ -19,6 +19,7 @@ from .assumptions import ASSUMPTION_COLUMNS
 from .claims import GAINS, Claim
 from .data import CITATION, DOI, FIGURES, HISTORY, PAPER_TABLES, PROPOSED, RULES, BaseScenario
 from .fmt import footnotes, g, label, md_table, metric_header, metric_unit, metric_where, never, pct, rank_text
+from .fmt import verdict_text
 from .fmt import status_text as _status_text
 from .runs import Run
 
@@ -29,6 +30,7 @@ __all__ = [
     "claim_evidence",
     "claim_summary",
     "history_markdown",
+    "envelope_markdown",
     "render_report",
 ]
 
@@ -115,7 +117,6 @@ def sensitivity_markdown(rows: Sequence[Mapping[str, Any]], sc: Scenario) -> str
     for r in rows:
         runs = r["runs"]
         failed = [n for n, x in runs.items() if not x.ok]
-        first = r["rank_IAE"][0] == PROPOSED and runs[PROPOSED].ok if PROPOSED in runs else False
         body.append(
             [
                 r["scenario"],
@@ -126,15 +127,18 @@ def sensitivity_markdown(rows: Sequence[Mapping[str, Any]], sc: Scenario) -> str
             + [
                 " / ".join(g(runs[n].metrics["IAE"]) if n in runs else "–" for n in names),
                 _paper_ratio(r["scenario"], runs),
-                rank_text(r["rank_IAE"], failed),
-                rank_text(r["rank_IAE_sum"], failed),
-                rank_text(r["rank_TV"], failed),
-                "yes" if first else "no",
+                rank_text(r["rank_IAE"], failed, r.get("rel_IAE")),
+                rank_text(r["rank_IAE_sum"], failed, r.get("rel_IAE_sum")),
+                rank_text(r["rank_TV"], failed, r.get("rel_TV")),
+                r.get("first_IAE", "–"),
             ]
         )
     return (
         md_table(head, body) + "\nA failed run (diverged or left |θ| < π/2) is ranked last and marked; its "
         "metrics cover only the time before it stopped. The windows are scaled with a variant's horizon. "
+        "≈ marks a tie: the two values differ by no more than their numerical sensitivities (measured on each "
+        "variant, see *Numerical sensitivity*); \"tie\" in the last column: no controller is better than "
+        "APID-TOSMC, but at least one ties with it. "
         + footnotes(names)
         + "\n"
     )
@@ -157,10 +161,10 @@ def _ranking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             [
                 m,
                 rank_text(d["paper_order"]),
-                rank_text(d["ours_integral"], n["failed"]),
-                rank_text(d["ours_sum"], n["failed"]),
+                rank_text(d["ours_integral"], n["failed"], d.get("ours_integral_relations")),
+                rank_text(d["ours_sum"], n["failed"], d.get("ours_sum_relations")),
                 f"{pct(d['margin_paper_pct'])} vs {label(d['best_other_paper'])}",
-                f"{pct(d['margin_ours_pct'])} vs {label(d['best_other_ours'])}" if d["best_other_ours"] else "–",
+                f"vs {label(d['best_other_ours'])}: {verdict_text(d.get('verdict_ours'))}" if d["best_other_ours"] else "–",
             ]
         )
     head = [
@@ -172,17 +176,37 @@ def _ranking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         "ours: APID-TOSMC vs best other",
     ]
     return md_table(head, rows) + (
-        f"\nAPID-TOSMC ranks first in {n['first_pairs']} of {n['pairs']} (metric, convention) pairs; our order "
-        f"equals the paper's in {n['matching_pairs']} of {n['pairs']}. " + footnotes(n["controllers"])
+        f"\nAPID-TOSMC ranks first (better than each other controller) in {n['first_pairs']} of {n['pairs']} "
+        f"(metric, convention) pairs and ties for first in {n.get('tied_first_pairs', 0)}; our order equals the "
+        f"paper's, every pair decided, in {n['matching_pairs']} of {n['pairs']}. ≈ marks a tie; margins are "
+        "relative to the other controller's value, sensitivities are the sum of the two runs' envelopes "
+        "(*Numerical sensitivity*). " + footnotes(n["controllers"])
     )
 
 
 def _ranking_summary(c: Claim) -> str:
     n = c.numbers
     return (
-        f"IAE ours: {rank_text(n['IAE']['ours_integral'], n['failed'])}; paper: {rank_text(n['IAE']['paper_order'])}"
-        f"; APID-TOSMC first in {n['first_pairs']} of {n['pairs']} (metric, convention)"
+        f"IAE ours: {rank_text(n['IAE']['ours_integral'], n['failed'], n['IAE'].get('ours_integral_relations'))}; "
+        f"paper: {rank_text(n['IAE']['paper_order'])}; APID-TOSMC first in {n['first_pairs']} of {n['pairs']} "
+        f"(metric, convention), tied for first in {n.get('tied_first_pairs', 0)}"
     )
+
+
+def _sens_pct(s: float | None, value: float) -> str:
+    """A sensitivity [value unit] as a share of ``value``, in %; ``–`` when not measured."""
+    if s is None or not math.isfinite(value) or value == 0.0:
+        return "–"
+    if s == math.inf:
+        return "∞"
+    return f"{g(100 * s / abs(value), 2)} %"
+
+
+def _threshold_text(v: Mapping[str, Any] | None, threshold: float) -> str:
+    """``yes`` / ``no`` / ``tie`` of a value against a threshold (:func:`hosmc.stats.compare_single`)."""
+    if v is None:
+        return "–"
+    return {"better": "yes", "worse": "no", "tie": "tie"}[v["outcome"]]
 
 
 def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
@@ -215,6 +239,15 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         metric_header("u_applied_max", sc0),
     ]
     ev = md_table(head, rows)
+    vrows = [
+        [key, label(n), verdict_text(v["TV"]), verdict_text(v["hf_share"])]
+        for key, d in per.items()
+        for n, v in d.get("verdicts", {}).items()
+    ]
+    if vrows:
+        ev += "\nAPID-TOSMC against each controller of the paper's figure:\n\n" + md_table(
+            ["scenario", "against", "TV", "HF share"], vrows
+        )
     ev += (
         f"\nChattering window: {metric_where('TV', sc0)}; HF share = share of the power of the commanded control "
         f"above {g(sc0.metrics.hf_cut)} Hz. The literal law has k3·sign(s'') directly in r (reconstruction §2.1.7), "
@@ -229,7 +262,13 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
                 vname,
                 g(d["TV"]),
                 g(d["hf_share"]),
-                ", ".join(f"{label(n)}: {g(x['TV'])} / {g(x['hf_share'])}" for n, x in d["compared"].items()),
+                ", ".join(
+                    f"{label(n)}: {g(x['TV'])} / {g(x['hf_share'])} (TV {verdict_text(x['verdicts']['TV'])}; "
+                    f"HF share {verdict_text(x['verdicts']['hf_share'])})"
+                    if "verdicts" in x
+                    else f"{label(n)}: {g(x['TV'])} / {g(x['hf_share'])}"
+                    for n, x in d["compared"].items()
+                ),
                 "yes" if d["lower_in_both"] else "no",
             ]
             for vname, d in sat.items()
@@ -251,6 +290,7 @@ def _chattering_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "; ".join(
         f"{k}: TV "
         + " / ".join(f"{label(n)} {g(x['TV'], 3)} {metric_unit('TV', scs[k])}" for n, x in d["controllers"].items())
+        + _against({n: v["TV"] for n, v in d.get("verdicts", {}).items()})
         for k, d in c.numbers["scenarios"].items()
     )
 
@@ -268,7 +308,9 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             g(x["peak_after_event"]),
             never(x["recovery_time"]),
             g(x["max_deviation"]),
+            _sens_pct(x.get("max_deviation_sensitivity"), x["max_deviation"]),
             never(x["deviation_recovery"]),
+            verdict_text(x["verdict_proposed"]) if "verdict_proposed" in x else "–",
         ]
         for key, d in per.items()
         for n, x in d["controllers"].items()
@@ -281,7 +323,9 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         metric_header("peak_after_event", sc0),
         metric_header("recovery_time", sc0),
         f"max |e − e_nf| [{xu}] (t ≥ event)",
+        "its numerical sensitivity",
         "deviation back within band [s]",
+        "APID-TOSMC against it (max |e − e_nf|)",
     ]
     tol = next(iter(per.values()))["settle_tol"] if per else sc0.metrics.settle_tol
     ev = md_table(head, rows)
@@ -330,8 +374,18 @@ def _robustness_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
         f"{k}: max |e − e_nf| "
         + " / ".join(f"{label(n)} {g(x['max_deviation'])}" for n, x in d["controllers"].items())
         + f" {scs[k].plant.units[0] or 'x-units'}"
+        + _against(
+            {n: x.get("verdict_proposed") for n, x in d["controllers"].items() if "verdict_proposed" in x}
+        )
         for k, d in c.numbers["scenarios"].items()
     )
+
+
+def _against(verdicts: Mapping[str, Mapping[str, Any] | None]) -> str:
+    """`` (APID-TOSMC: tie with APID-SOSMC†, better than ATOSMC‡)``: the outcomes of a claim's comparisons."""
+    words = {"better": "better than", "worse": "worse than", "tie": "tie with"}
+    parts = [f"{words[v['outcome']]} {label(n)}" for n, v in verdicts.items() if v is not None]
+    return f" (APID-TOSMC: {', '.join(parts)})" if parts else ""
 
 
 def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
@@ -345,6 +399,9 @@ def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             g(x["min"], 6),
             g(x["max"], 6),
             g(100.0 * x["max_rel_excursion"], 3) + " %",
+            _sens_pct(x.get("sensitivity"), x["max_rel_excursion"]),
+            _threshold_text(x.get("vs_partly"), RULES["gain_partly"]),
+            _threshold_text(x.get("vs_supported"), RULES["gain_supported"]),
             g(x["t_share"]),
         ]
         for key, d in per.items()
@@ -358,6 +415,9 @@ def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         "min",
         "max",
         "max |k − k(0)| / k(0)",
+        "its numerical sensitivity",
+        f"≥ {g(100 * RULES['gain_partly'])} %?",
+        f"≥ {g(100 * RULES['gain_supported'])} %?",
         f"t by which {g(100 * RULES['gain_t_share'])} % of the final change was reached [s]",
     ]
     return md_table(head, rows) + (
@@ -599,6 +659,97 @@ def output_feedback_markdown(base: Mapping[str, Any], variants: Mapping[str, Map
     return "\n".join(out) + ("\n" + footnotes(CONTROLLERS) if out else "")
 
 
+#: The metrics of the envelope tables: those the base scenarios' claims compare, and those of the variants.
+ENVELOPE_BASE_METRICS: tuple[str, ...] = (
+    "IAE", "ITAE", "ISE", "IAE_sum", "ITAE_sum", "ISE_sum", "TV", "hf_share", "max_deviation",
+    *(f"excursion_{gn}" for gn in GAINS),
+)  # fmt: skip
+ENVELOPE_VARIANT_METRICS: tuple[str, ...] = ("IAE", "IAE_sum", "TV", "hf_share")
+
+
+def _envelope_header(m: str, sc: Scenario) -> str:
+    if m == "max_deviation":
+        return "max |e − e_nf| (t ≥ event)"
+    if m.startswith("excursion_"):
+        return f"max |k − k(0)| / k(0) of {GAIN_SYMBOL[m.removeprefix('excursion_')]}"
+    return metric_header(m, sc).split(" (")[0] + f" ({metric_where(m, sc)})"
+
+
+def _rel_cell(e: Any) -> str:
+    if e is None:
+        return ""
+    s = e.spread
+    if s == math.inf:
+        return f"∞ ({e.lost} lost)"
+    r = e.relative
+    if not math.isfinite(r):
+        return "–" if not math.isfinite(s) else f"{g(s, 2)} (abs.)"
+    return f"{g(100 * r, 2)} %"
+
+
+def envelope_markdown(
+    envelopes: Mapping[str, Mapping[str, Mapping[str, Any]]], scenarios: Mapping[str, Scenario],
+    knobs: Sequence[str], epsilon: float, steps: Sequence[int],
+) -> str:  # fmt: skip
+    """The numerical sensitivity of every compared metric: one table for the base scenarios (every metric
+    their claims compare), one for the variants (the metrics of the sensitivity table and the ``sat`` rows).
+
+    ``envelopes[case][controller][metric]`` are :class:`hosmc.stats.Envelope`; a case is a base key or a
+    variant name (:func:`hosmc.paper.envelope.measure`).
+    """
+    sc0 = next(iter(scenarios.values()))
+    ks = ", ".join(f"{k:+d}" for k in steps)
+    out = [
+        f"Every run that a verdict compares was rerun with one input at a time scaled by 1 + k·ε, ε = "
+        f"{g(epsilon)}, k ∈ {{{ks}}}: {', '.join(knobs)} (an input that is zero is not perturbed). These "
+        "perturbations are at rounding level: they change no sampling instant, window or modelled quantity. "
+        "The numerical sensitivity of a metric is its spread (max − min) over the run and its perturbed "
+        "reruns, shown here relative to the run's value; ∞ when a perturbed rerun failed where the run did "
+        "not (or the reverse), – for a run that failed.",
+        "",
+        "*Rule* (hosmc.stats, docs/verdicts.md): two runs compared on a metric tie when |a − b| does not "
+        "exceed the sum of their two spreads; otherwise the lower value is better. A value compared with a "
+        "threshold ties when it is within its own spread of it. A tie is never \"lower\", \"least\" or "
+        "\"first\". The spread is a measured lower bound of the numerical sensitivity: more perturbations can "
+        "only widen it.",
+        "",
+    ]
+    base_keys = [k for k in envelopes if k in scenarios]
+    if base_keys:
+        metrics = [m for m in ENVELOPE_BASE_METRICS if any(m in e for k in base_keys for e in envelopes[k].values())]
+        head = ["scenario", "controller", "perturbed runs", *(_envelope_header(m, sc0) for m in metrics)]
+        rows = [
+            [k, label(n), next(iter(env.values())).n if env else 0, *(_rel_cell(env.get(m)) for m in metrics)]
+            for k in base_keys
+            for n, env in envelopes[k].items()
+        ]
+        out += ["**The paper's experiments**", "", md_table(head, rows)]
+    var_keys = [k for k in envelopes if k not in scenarios]
+    if var_keys:
+        metrics = list(ENVELOPE_VARIANT_METRICS)
+        head = ["variant", "controller", "perturbed runs", *(_envelope_header(m, sc0) for m in metrics)]
+        rows = [
+            [f"`{k}`", label(n), next(iter(env.values())).n if env else 0, *(_rel_cell(env.get(m)) for m in metrics)]
+            for k in var_keys
+            for n, env in envelopes[k].items()
+        ]
+        out += ["**The variants**", "", md_table(head, rows)]
+    largest = [
+        (e.relative, k, n, m)
+        for k, per in envelopes.items()
+        for n, env in per.items()
+        for m, e in env.items()
+        if math.isfinite(e.relative) and m in (ENVELOPE_BASE_METRICS if k in scenarios else ENVELOPE_VARIANT_METRICS)
+    ]
+    if largest:
+        r, k, n, m = max(largest)
+        out += [
+            f"Largest finite relative spread: {g(100 * r, 2)} % ({m}, {label(n)}, {k}). " + footnotes(CONTROLLERS),
+            "",
+        ]
+    return "\n".join(out)
+
+
 def history_markdown() -> str:
     """The "History" section: what changed in the report and why (:data:`hosmc.paper.data.HISTORY`)."""
     return "\n".join(f"{i + 1}. {what} *Why:* {why}" for i, (what, why) in enumerate(HISTORY)) + "\n"
@@ -617,6 +768,8 @@ def render_report(
     formats: Sequence[str],
     chattering: str = "",
     output_feedback: str = "",
+    sensitivity_envelope: str = "",
+    fair: str = "",
 ) -> str:
     """The report as Markdown. Figures are linked by file name (they sit next to the report).
 
@@ -642,6 +795,10 @@ def render_report(
         The chattering study as Markdown (:func:`chattering_markdown`); empty leaves the section out.
     output_feedback : str
         State against output feedback as Markdown (:func:`output_feedback_markdown`); empty leaves it out.
+    sensitivity_envelope : str
+        The numerical sensitivity of the metrics (:func:`envelope_markdown`); empty leaves it out.
+    fair : str
+        The paired comparison on held-out draws (:func:`hosmc.paper.fair.fair_markdown`); empty leaves it out.
     """
     ver = versions()
     lines = [
@@ -700,6 +857,8 @@ def render_report(
             lines += [f"**Fig. {f.number}** ({f.scenario}): {what}.", "", link, ""]
     if "pdf" in formats:
         lines += ["Each figure is also written as PDF under the same name.", ""]
+    if sensitivity_envelope:
+        lines += ["## Numerical sensitivity: how verdicts are decided", "", sensitivity_envelope, ""]
     lines += ["## Claims, one by one", ""]
     for i, c in enumerate(claims):
         lines += [
@@ -716,6 +875,8 @@ def render_report(
         lines += ["## Chattering: explicit sign, boundary layer, implicit, actuator lag", "", chattering, ""]
     if output_feedback:
         lines += ["## Output feedback beside state feedback", "", output_feedback, ""]
+    if fair:
+        lines += ["## Paired comparison on held-out draws", "", fair, ""]
     lines += [
         "## Sensitivity to the open readings (reconstruction §5)",
         "",

@@ -15,13 +15,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from .. import metrics as hm
 from ..metrics import evaluate
 from ..results import SimResult
 from ..scenario import Scenario, parse_scenario
 
 __all__ = [
     "Run", "run_scenario", "ranking", "without_force", "base_of", "order_runs", "ORDER_PERIODS", "ORDER_SIGNALS",
-    "chattering_runs", "CHATTERING_CONFIGS", "CHATTERING_PERIODS", "CHATTERING_LAGS",
+    "chattering_runs", "CHATTERING_CONFIGS", "CHATTERING_PERIODS", "CHATTERING_LAGS", "force_deviation",
+    "gain_excursion",
 ]  # fmt: skip
 
 
@@ -112,6 +116,25 @@ def ranking(runs: Mapping[str, Run], metric: str) -> list[str]:
     return sorted(ok, key=lambda n: runs[n].metrics[metric]) + bad
 
 
+def force_deviation(res: SimResult, ref: SimResult, t_event: float, tol: float) -> tuple[float, float]:
+    """What the force itself did to a run: ``max |e - e_nf|`` after the event [x-units] and the time [s] from
+    the event until ``|e - e_nf|`` stays within ``tol``; ``ref`` is the same run without the force
+    (:func:`without_force`). Both NaN when ``res`` stopped before the event."""
+    n = min(len(res.t), len(ref.t))
+    t = res.t[:n]
+    d = res["e"][:n] - ref["e"][:n]
+    if t[-1] < t_event:
+        return math.nan, math.nan
+    return hm.peak_after(t, d, t_event), hm.settling_time(t, d, tol, (t_event, float(t[-1]))) - t_event
+
+
+def gain_excursion(res: SimResult, gain: str) -> float:
+    """``max |k(t) - k(0)| / |k(0)|`` of the recorded gain ``ctrl.<gain>`` (dimensionless); NaN if ``k(0) = 0``."""
+    y = res[f"ctrl.{gain}"]
+    k0 = float(y[0])
+    return float(np.max(np.abs(y - k0)) / abs(k0)) if k0 != 0.0 else math.nan
+
+
 def without_force(sc: Scenario) -> Scenario:
     """The same scenario with every disturbance pulse removed: the counterfactual of the 1000 N force."""
     doc = copy.deepcopy(sc.document)
@@ -159,8 +182,6 @@ def order_runs(sc: Scenario, discretization: str) -> dict[str, Any]:
     Only ``Ts`` changes between the runs (and the discretisation of the sign term).
     """
     import dataclasses
-
-    import numpy as np
 
     from ..simulator import simulate
 

@@ -17,8 +17,10 @@ from typing import Any
 from ..controllers import REGISTRY as CONTROLLERS
 from ..results import atomic_write_text
 from ..scenario import Scenario
-from .data import PAPER_TABLES
-from .runs import Run, ranking
+from .compare import outcome, ranked, relations_text
+from .data import PAPER_TABLES, PROPOSED
+from .envelope import Envelopes
+from .runs import Run
 
 __all__ = [
     "TABLE_METRICS",
@@ -29,6 +31,7 @@ __all__ = [
     "sensitivity_rows",
     "sensitivity_columns",
     "write_sensitivity_csv",
+    "first_text",
 ]
 
 #: Our metrics in Tables 1 and 2 (names of :func:`hosmc.metrics.evaluate`), in column order: the error
@@ -75,6 +78,9 @@ def table_rows(scenario_key: str, runs: Mapping[str, Run]) -> list[dict[str, Any
 def _cell(v: Any) -> Any:
     if isinstance(v, list):
         return " < ".join(v)
+    if isinstance(v, tuple):  # (names, relations): a ranking with ties
+        names, rels = v
+        return "".join((f" {r} " if i else "") + n for i, (n, r) in enumerate(zip(names, rels, strict=True)))
     return repr(float(v)) if isinstance(v, float) else v
 
 
@@ -92,13 +98,26 @@ def write_table_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
     _write_csv(path, TABLE_COLUMNS, rows)
 
 
+def first_text(runs: Mapping[str, Run], case: str, metric: str, envelopes: Envelopes | None) -> str:
+    """Is APID-TOSMC first by ``metric``? ``"yes"`` (better than each other), ``"tie"`` (no other is better,
+    one at least ties) or ``"no"``, through :mod:`hosmc.stats` (:mod:`hosmc.paper.compare`)."""
+    if PROPOSED not in runs or not runs[PROPOSED].ok:
+        return "no"
+    res = [outcome(runs, case, PROPOSED, o, metric, envelopes) for o in runs if o != PROPOSED]
+    return "yes" if all(r == "better" for r in res) else "no" if "worse" in res else "tie"
+
+
 def sensitivity_rows(
     base: Mapping[str, tuple[Scenario, Mapping[str, Run]]],
     variants: Mapping[str, Mapping[str, tuple[Scenario, Mapping[str, Run]]]],
+    envelopes: Envelopes | None = None,
 ) -> list[dict[str, Any]]:
     """One row per (scenario, variant): statuses, :data:`SENSITIVITY_METRICS` and the rankings.
 
-    Each row also holds its runs under ``"runs"`` (for the report; not written to CSV).
+    Rankings go through :mod:`hosmc.stats` with ``envelopes[case]`` (``case`` the base key or the variant's
+    name): ``rank_<m>`` the names best first, ``rel_<m>`` their relations (``"<"`` or ``"≈"``, a tie),
+    ``first_IAE`` whether APID-TOSMC is first by IAE (:func:`first_text`). Each row also holds its runs under
+    ``"runs"`` (for the report; not written to CSV).
     """
     out = []
     for key, (sc, runs) in base.items():
@@ -114,7 +133,12 @@ def sensitivity_rows(
                 row[f"status_{n}"] = r.status
                 row[f"t_fail_{n}"] = r.t_fail if r.t_fail is not None else math.nan
                 row |= {f"{m}_{n}": r.metrics[m] for m in SENSITIVITY_METRICS}
-            row |= {f"rank_{m}": ranking(vr, m) for m in SENSITIVITY_METRICS}
+            case = key if vname == "base" else vname
+            for m in SENSITIVITY_METRICS:
+                order = ranked(vr, case, m, envelopes)
+                row[f"rank_{m}"] = [n for n, _ in order]
+                row[f"rel_{m}"] = relations_text(order)
+            row["first_IAE"] = first_text(vr, case, "IAE", envelopes)
             row["runs"] = vr
             out.append(row)
     return out
@@ -126,9 +150,13 @@ def sensitivity_columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     cols = ["scenario", "variant", "source"]
     for n in names:
         cols += [f"status_{n}", f"t_fail_{n}", *(f"{m}_{n}" for m in SENSITIVITY_METRICS)]
-    return cols + [f"rank_{m}" for m in SENSITIVITY_METRICS]
+    return cols + [f"rank_{m}" for m in SENSITIVITY_METRICS] + ["first_IAE"]
 
 
 def write_sensitivity_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
-    """Write the sensitivity rows as CSV; a ranking is written ``a < b < c``."""
+    """Write the sensitivity rows as CSV; a ranking is written ``a < b ≈ c`` (``≈`` a tie)."""
+    rows = [
+        {**r, **{f"rank_{m}": (r[f"rank_{m}"], r[f"rel_{m}"]) for m in SENSITIVITY_METRICS if f"rel_{m}" in r}}
+        for r in rows
+    ]
     _write_csv(path, sensitivity_columns(rows), rows)
