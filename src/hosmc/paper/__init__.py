@@ -5,12 +5,15 @@ One concept per module, in layers: a module imports only modules listed below it
 
     pipeline      reproduce(out, ...): runs everything, writes only under ``out``
     regen         ``python -m hosmc.paper.regen``: the regression data of tests/data
-    report        Markdown of the tables, claims, sensitivity, assumptions and history
+    report        Markdown of the tables, claims, sensitivity, envelope, assumptions and history
+    fair          every controller with its own (tuned) parameters on held-out draws: paired verdicts
     figures       the paper's Figs. 2-13 (hosmc.plots)
     assumptions   the readings of reconstruction §5, with the values used
     tables        Tables 1-2 and the sensitivity table as rows and CSV
     claims        each claim's verdict, rule, thresholds and numbers, as data
-    fmt           numbers, labels, metric names (from hosmc.metrics.METRIC_INFO), Markdown tables
+    compare       two runs compared through hosmc.stats with their envelopes; rankings with ties
+    envelope      the numerical sensitivity of every metric: reruns perturbed at rounding level (batch)
+    fmt           numbers, labels, metric names (from hosmc.metrics.METRIC_INFO), verdicts, Markdown tables
     runs          runs of a scenario with hosmc.metrics.evaluate; rankings; the no-force counterfactual
     data          the paper's citation, tables, experiments and figures; rule thresholds; history
 
@@ -21,11 +24,20 @@ from __future__ import annotations
 
 from .claims import Claim, decide_claims
 from .data import BASE_SCENARIOS, CITATION, DOI, FIGURES, PAPER_TABLES, RULES, BaseScenario, FigureSpec
+from .envelope import measure as measure_envelope
+from .fair import PairedComparison, PairedSpec, compare_on_heldout, heldout_study, read_parameters, with_draws
 from .pipeline import ReproduceResult, reproduce
 from .runs import Run, ranking, run_scenario
 from .tables import TABLE_COLUMNS, table_rows
 
 __all__ = [
+    "measure_envelope",
+    "PairedComparison",
+    "PairedSpec",
+    "compare_on_heldout",
+    "heldout_study",
+    "read_parameters",
+    "with_draws",
     "BASE_SCENARIOS",
     "CITATION",
     "DOI",

@@ -33,11 +33,12 @@ from ..metrics import MetricSpec
 from ..results import atomic_write_text, to_jsonable
 from ..scenario import Scenario
 from ..scenario_io import find_scenario_dir, load
+from . import envelope as env
 from . import report as rep
 from .assumptions import assumption_rows
-from . import envelope as env
 from .claims import Claim, decide_claims
 from .data import BASE_SCENARIOS, FIGURES
+from .fair import PairedSpec, fair_markdown, run_paired
 from .figures import make_figures
 from .runs import (
     CHATTERING_CONFIGS,
@@ -130,6 +131,7 @@ def reproduce(
     traces: bool = True,
     progress: bool = True,
     command: str | None = None,
+    paired: PairedSpec | None = None,
 ) -> ReproduceResult:
     """Run the whole reproduction and write figures, tables, data files and the report into ``out``.
 
@@ -155,6 +157,11 @@ def reproduce(
         Show a progress bar on stderr.
     command : str, optional
         The command line quoted in the report; default ``hosmc reproduce --out <out>``.
+    paired : PairedSpec, optional
+        Also compare the controllers, each with its parameters (tuned ones, :class:`hosmc.paper.fair.
+        PairedSpec`), on each experiment's held-out draws (``studies/heldout/``, full horizon whatever
+        ``horizon``): paired verdicts with bootstrap intervals, written to ``paired.json`` and a report
+        section. Default: not run.
 
     Returns
     -------
@@ -174,7 +181,8 @@ def reproduce(
     n_env = sum(len(sc.controllers) for sc in base_sc.values()) + sum(
         len(sc.controllers) for m in var_sc.values() for sc in m.values()
     )
-    bar, tick = _progress(n_runs + n_env + sum(1 for f in FIGURES if f.scenario in base_sc) + 3, progress)
+    n_steps = n_runs + n_env + sum(1 for f in FIGURES if f.scenario in base_sc) + 3 + (paired is not None)
+    bar, tick = _progress(n_steps, progress)
     try:
         base: dict[str, tuple[Scenario, Mapping[str, Run]]] = {
             k: (sc, run_scenario(sc, keep=True, tick=tick)) for k, sc in base_sc.items()
@@ -246,6 +254,13 @@ def reproduce(
             )
         )  # fmt: skip
 
+        fair_md, paired_runs = "", 0
+        if paired is not None:
+            comps = run_paired(list(base_sc), paired)
+            paired_runs = sum(c.runs for c in comps)
+            files.append(write_json(out / "paired.json", [c.as_dict() for c in comps]))
+            fair_md = fair_markdown(comps)
+            tick("paired comparison")
         report = rep.render_report(
             scenarios=base_sc,
             tables=tables_md,
@@ -254,11 +269,12 @@ def reproduce(
             assumptions=rep.assumptions_markdown(assumption_rows(base_sc, {k: list(m) for k, m in var_sc.items()})),
             horizon=horizon,
             command=command or f"hosmc reproduce --out {out}",
-            n_runs=n_runs + env_runs,
+            n_runs=n_runs + env_runs + paired_runs,
             formats=formats,
             chattering=chat_md,
             output_feedback=of_md,
             sensitivity_envelope=rep.envelope_markdown(envelopes, base_sc, list(env.KNOBS), env.EPSILON, env.STEPS),
+            fair=fair_md,
         )
         atomic_write_text(out / "REPORT.md", report)
         files.append(out / "REPORT.md")

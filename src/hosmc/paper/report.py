@@ -18,8 +18,19 @@ from ..scenario import Scenario
 from .assumptions import ASSUMPTION_COLUMNS
 from .claims import GAINS, Claim
 from .data import CITATION, DOI, FIGURES, HISTORY, PAPER_TABLES, PROPOSED, RULES, BaseScenario
-from .fmt import footnotes, g, label, md_table, metric_header, metric_unit, metric_where, never, pct, rank_text
-from .fmt import verdict_text
+from .fmt import (
+    footnotes,
+    g,
+    label,
+    md_table,
+    metric_header,
+    metric_unit,
+    metric_where,
+    never,
+    pct,
+    rank_text,
+    verdict_text,
+)
 from .fmt import status_text as _status_text
 from .runs import Run
 
@@ -164,7 +175,11 @@ def _ranking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
                 rank_text(d["ours_integral"], n["failed"], d.get("ours_integral_relations")),
                 rank_text(d["ours_sum"], n["failed"], d.get("ours_sum_relations")),
                 f"{pct(d['margin_paper_pct'])} vs {label(d['best_other_paper'])}",
-                f"vs {label(d['best_other_ours'])}: {verdict_text(d.get('verdict_ours'))}" if d["best_other_ours"] else "–",
+                (
+                    f"vs {label(d['best_other_ours'])}: {verdict_text(d.get('verdict_ours'))}"
+                    if d["best_other_ours"]
+                    else "–"
+                ),
             ]
         )
     head = [

@@ -1,0 +1,397 @@
+"""A fair comparison: every controller with its own (tuned) parameters on the same held-out draws, paired.
+
+The held-out set of each paper experiment is a Monte Carlo study around it (``studies/heldout/<key>.toml``:
+plant parameters, disturbance amplitude, initial angle and force drawn around the paper's values), the
+same draws for every controller (common random numbers, :mod:`hosmc.study`). Each controller runs with its
+parameter set (``params[name]``, the ``[controllers.NAME]`` table of a tuning result such as
+``best.toml``; the registered defaults where none is given) on every draw, in **one batch call per
+controller** (:func:`hosmc.batch.run_batch`), which also holds the rounding-level reruns
+(:mod:`hosmc.paper.envelope`) of the first few draws that measure each metric's numerical sensitivity.
+
+APID-TOSMC is then compared with each other controller on each metric by :func:`hosmc.stats.compare_paired`:
+the mean of the per-draw differences with a seeded bootstrap interval, a tie when the interval covers 0 or
+the mean difference is within the numerical sensitivity (the measured relative spreads of the two
+controllers times their means: conservative, since a mean over draws averages the noise of single runs).
+Draws on which either controller failed are left out of that pair's comparison and counted.
+
+A held-out set must not be the set the parameters were tuned on: :func:`compare_on_heldout` refuses a study
+whose seed is the training study's (``training_seed``), and :func:`with_draws` makes new draws of the same
+distribution.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..batch import run_batch
+from ..controllers import REGISTRY as CONTROLLERS
+from ..resources import study_dir
+from ..scenario import Scenario, ScenarioError, apply_override, parse_scenario, read_toml
+from ..stats import DEFAULT_CONFIDENCE, Verdict, compare_paired, envelope
+from ..study.spec import Study, _canonical, load_study
+from .data import PROPOSED
+from .envelope import perturbed_setups
+from .fmt import footnotes, g, label, md_table, verdict_text
+
+__all__ = [
+    "FAIR_CONTROLLERS",
+    "FAIR_METRICS",
+    "HELDOUT_STUDIES",
+    "heldout_study",
+    "with_draws",
+    "read_parameters",
+    "PairedComparison",
+    "compare_on_heldout",
+    "fair_markdown",
+    "PairedSpec",
+    "run_paired",
+]
+
+#: The controllers of the fair comparison: APID-TOSMC, its two baselines and the two textbook laws.
+FAIR_CONTROLLERS: tuple[str, ...] = ("apid_tosmc", "apid_sosmc", "atosmc", "smc", "super_twisting")
+#: The metrics compared (names of :func:`hosmc.metrics.evaluate`; lower is better for each).
+FAIR_METRICS: tuple[str, ...] = ("IAE", "ITAE", "ISE", "TV")
+#: The held-out study of each paper experiment, relative to :func:`hosmc.resources.study_dir`.
+HELDOUT_STUDIES: dict[str, str] = {
+    "setpoint": "heldout/setpoint.toml",
+    "path_following": "heldout/path_following.toml",
+}
+
+
+def heldout_study(key: str, *, directory: str | os.PathLike[str] | None = None) -> Study:
+    """The held-out study of paper experiment ``key`` (``"setpoint"``, ``"path_following"``)."""
+    if key not in HELDOUT_STUDIES:
+        raise ScenarioError("held-out set", "scenario", f"no held-out study; known: {', '.join(HELDOUT_STUDIES)}", key)
+    root = Path(directory) if directory is not None else study_dir()
+    return load_study(root / HELDOUT_STUDIES[key])
+
+
+def with_draws(study: Study, *, seed: int | None = None, samples: int | None = None) -> Study:
+    """The same study (base, controllers, distributions) with other draws: another ``seed`` and/or number of
+    ``samples`` (Monte Carlo draws). Draw ``j`` depends only on the seed and ``j``, so fewer samples are the
+    first draws of the full set."""
+    if study.mode != "monte_carlo":
+        raise ScenarioError(study.source, "study.mode", "new draws need a Monte Carlo study", study.mode)
+    s = dataclasses.replace(
+        study,
+        seed=study.seed if seed is None else int(seed),
+        repeats=study.repeats if samples is None else int(samples),
+    )
+    if s.repeats < 2:
+        raise ScenarioError(study.source, "study.samples", "a paired comparison needs at least 2 draws", s.repeats)
+    return dataclasses.replace(s, hash=hashlib.sha256(_canonical(s.describe()).encode()).hexdigest())
+
+
+def read_parameters(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
+    """The ``[controllers.NAME]`` tables of a parameter override file (a tuning result such as ``best.toml``).
+
+    Returns ``{controller: {parameter: value}}``; an unknown controller or a file without a ``controllers``
+    table is a one-line :class:`hosmc.scenario.ScenarioError` naming the file and the key. The values are
+    validated when they are applied (:func:`compare_on_heldout`).
+    """
+    doc = read_toml(Path(path), "parameter file")
+    tab = doc.get("controllers")
+    if not isinstance(tab, dict) or not tab:
+        raise ScenarioError(str(path), "controllers", "a [controllers.NAME] table is required")
+    out = {}
+    for name, over in tab.items():
+        if name not in CONTROLLERS:
+            valid = ", ".join(CONTROLLERS)
+            raise ScenarioError(str(path), f"controllers.{name}", f"unknown controller; valid: {valid}")
+        if not isinstance(over, dict):
+            raise ScenarioError(str(path), f"controllers.{name}", "expected a table of parameters", over)
+        out[name] = dict(over)
+    return out
+
+
+@dataclass
+class PairedComparison:
+    """APID-TOSMC against each other controller on held-out draws, per metric.
+
+    Attributes
+    ----------
+    scenario : str
+        The paper experiment (base scenario name).
+    study : str
+        The held-out study's name; ``seed`` and ``samples`` its draws.
+    seed, samples : int
+    parameters : dict
+        ``{controller: {parameter: value}}`` applied over the base scenario (empty: registered defaults).
+    label : str
+        Where the parameters come from (``"tuned"``, ``"registered defaults, untuned"``).
+    failed : dict of str to int
+        Draws on which each controller did not reach the horizon.
+    means : dict
+        ``{controller: {metric: mean over its ok draws}}``.
+    sensitivity : dict
+        ``{controller: {metric: relative numerical sensitivity}}``: the largest relative spread over the
+        perturbed reruns of the first ``sensitivity_draws`` draws.
+    verdicts : dict
+        ``{other controller: {metric: Verdict}}``: APID-TOSMC (``a``) against it (``b``); None where fewer
+        than 2 draws had both ok.
+    pairs : dict
+        ``{other controller: draws on which both were ok}``.
+    runs : int
+        Simulation runs (draws x controllers, and the perturbed reruns).
+    """
+
+    scenario: str
+    study: str
+    seed: int
+    samples: int
+    parameters: dict[str, dict[str, Any]]
+    label: str
+    failed: dict[str, int]
+    means: dict[str, dict[str, float]]
+    sensitivity: dict[str, dict[str, float]]
+    verdicts: dict[str, dict[str, Verdict | None]]
+    pairs: dict[str, int]
+    runs: int
+    sensitivity_draws: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data (JSON)."""
+        d = dataclasses.asdict(self)
+        d["verdicts"] = {
+            o: {m: (v.as_dict() if v is not None else None) for m, v in per.items()} for o, per in self.verdicts.items()
+        }
+        return d
+
+
+def _document(study: Study, params: Mapping[str, Mapping[str, Any]], source: str) -> dict[str, Any]:
+    """The study's document with each controller's parameters merged over its ``[controllers.NAME]`` table;
+    checked once against the base scenario so that a bad value names ``source`` and the key."""
+    doc = copy.deepcopy(study.document)
+    for name, over in params.items():
+        if name not in study.controllers:
+            raise ScenarioError(source, f"controllers.{name}", f"is not a controller of study '{study.name}'")
+        for k, v in over.items():
+            apply_override(doc, f"controllers.{name}.{k}", v, source)
+    parse_scenario(doc, source)
+    return doc
+
+
+def _scenario(study: Study, doc: dict[str, Any], j: int) -> Scenario:
+    d = copy.deepcopy(doc)
+    for k, v in study.sample_values(j).items():
+        apply_override(d, k, v, study.source)
+    return parse_scenario(d, study.source)
+
+
+def compare_on_heldout(
+    study: Study,
+    params: Mapping[str, Mapping[str, Any]] | None = None,
+    *,
+    label: str = "registered defaults, untuned",
+    source: str = "<parameters>",
+    metrics: Sequence[str] = FAIR_METRICS,
+    proposed: str = PROPOSED,
+    training_seed: int | None = None,
+    sensitivity_draws: int = 2,
+    confidence: float = DEFAULT_CONFIDENCE,
+    n_resamples: int = 4999,
+    seed: int = 0,
+) -> PairedComparison:
+    """Run every controller of ``study`` on its draws with its parameters and compare ``proposed`` with each.
+
+    Parameters
+    ----------
+    study : Study
+        The held-out set (:func:`heldout_study`, :func:`with_draws`); a Monte Carlo study.
+    params : mapping, optional
+        ``{controller: {parameter: value}}`` (:func:`read_parameters`); controllers not in it keep their
+        parameters of the base scenario (or the registered defaults).
+    label : str
+        Where the parameters come from, for the report.
+    source : str
+        Named in the error when a parameter is rejected (the override file).
+    metrics : sequence of str
+        Metrics compared; lower is better for each.
+    proposed : str
+        The controller compared with every other.
+    training_seed : int, optional
+        Seed of the study the parameters were tuned on: equal to the held-out seed is an error.
+    sensitivity_draws : int
+        Draws whose rounding-level reruns measure the numerical sensitivity (0: none, the floor is 0).
+    confidence, n_resamples, seed
+        Of the bootstrap (:func:`hosmc.stats.compare_paired`).
+
+    Returns
+    -------
+    PairedComparison
+    """
+    if training_seed is not None and int(training_seed) == study.seed:
+        raise ScenarioError(
+            study.source, "study.seed", "is the training study's seed: held-out draws must be new draws", study.seed
+        )
+    if proposed not in study.controllers:
+        raise ScenarioError(study.source, "study.controllers", f"must include '{proposed}'", list(study.controllers))
+    params = {k: dict(v) for k, v in (params or {}).items()}
+    doc = _document(study, params, source)
+    n = study.n_samples
+    scenarios = [_scenario(study, doc, j) for j in range(n)]
+    k_sens = min(max(0, int(sensitivity_draws)), n)
+    values: dict[str, dict[str, np.ndarray]] = {}
+    ok: dict[str, np.ndarray] = {}
+    sens: dict[str, dict[str, float]] = {}
+    n_runs = 0
+    for name in study.controllers:
+        setups = [sc.setup(name) for sc in scenarios]
+        specs = [sc.metrics for sc in scenarios]
+        pert: list[tuple[int, int]] = []  # (draw, index into the batch) of every perturbed rerun
+        for j in range(k_sens):
+            for _, _, p in perturbed_setups(setups[j]):
+                pert.append((j, len(setups)))
+                setups.append(p)
+                specs.append(scenarios[j].metrics)
+        b = run_batch(setups, metrics=specs)  # one compiled call per controller: the draws and the reruns
+        n_runs += len(setups)
+        ok[name] = b.ok[:n].copy()
+        values[name] = {m: b.metrics[m][:n].copy() for m in metrics}
+        sens[name] = {}
+        for m in metrics:
+            rel = 0.0
+            for j in range(k_sens):
+                idx = [i for jj, i in pert if jj == j]
+                e = envelope(b.metrics[m][j], b.metrics[m][idx])
+                r = e.relative if e.lost == 0 else math.inf
+                if not math.isnan(r):
+                    rel = max(rel, r)
+            sens[name][m] = rel
+    means = {
+        c: {m: float(np.mean(values[c][m][ok[c]])) if ok[c].any() else math.nan for m in metrics}
+        for c in study.controllers
+    }
+    verdicts: dict[str, dict[str, Verdict | None]] = {}
+    pairs: dict[str, int] = {}
+    for other in study.controllers:
+        if other == proposed:
+            continue
+        both = ok[proposed] & ok[other]
+        pairs[other] = int(both.sum())
+        verdicts[other] = {}
+        for m in metrics:
+            a, b_ = values[proposed][m][both], values[other][m][both]
+            fin = np.isfinite(a) & np.isfinite(b_)
+            a, b_ = a[fin], b_[fin]
+            if a.size < 2:
+                verdicts[other][m] = None
+                continue
+            floor = sens[proposed][m] * abs(float(np.mean(a))) + sens[other][m] * abs(float(np.mean(b_)))
+            verdicts[other][m] = compare_paired(
+                a, b_, floor, confidence=confidence, n_resamples=n_resamples, seed=seed
+            )
+    return PairedComparison(
+        scenario=scenarios[0].name,
+        study=study.name,
+        seed=study.seed,
+        samples=n,
+        parameters=params,
+        label=label,
+        failed={c: int(n - ok[c].sum()) for c in study.controllers},
+        means=means,
+        sensitivity=sens,
+        verdicts=verdicts,
+        pairs=pairs,
+        runs=n_runs,
+        sensitivity_draws=k_sens,
+    )
+
+
+def _params_text(c: PairedComparison, name: str) -> str:
+    p = c.parameters.get(name)
+    if not p:
+        return "base scenario / registered defaults"
+    return ", ".join(f"{k} = {g(v) if isinstance(v, float) else v}" for k, v in p.items())
+
+
+def fair_markdown(comparisons: Sequence[PairedComparison]) -> str:
+    """The report section: per held-out set, the parameters, failures, means and APID-TOSMC's verdicts."""
+    out = []
+    for c in comparisons:
+        names = list(c.failed)
+        out += [
+            f"**{c.scenario}**: held-out study `{c.study}`, {c.samples} draws (seed {c.seed}), parameters: "
+            f"{c.label}.",
+            "",
+            md_table(
+                ["controller", "parameters", "failed draws", *(f"mean {m}" for m in c.means[names[0]]),
+                 *(f"numerical sensitivity of {m}" for m in c.means[names[0]])],
+                [
+                    [label(n), _params_text(c, n), c.failed[n], *(g(v) for v in c.means[n].values()),
+                     *(f"{g(100 * v, 2)} %" if math.isfinite(v) else "∞" for v in c.sensitivity[n].values())]
+                    for n in names
+                ],
+            ),  # fmt: skip
+        ]
+        metrics = list(c.means[names[0]])
+        rows = [
+            [label(o), c.pairs[o], *(verdict_text(None if v is None else v.as_dict()) for v in c.verdicts[o].values())]
+            for o in c.verdicts
+        ]
+        out += [
+            "APID-TOSMC against each controller: mean of the per-draw differences (APID-TOSMC − other, relative to "
+            "the other's mean) with its bootstrap interval; draws on which either failed are left out.",
+            "",
+            md_table(["against", "draws with both ok", *metrics], rows),
+        ]
+    if not out:
+        return ""
+    out.append(
+        "Rule (hosmc.stats, docs/verdicts.md): a tie when the interval covers 0 or the mean difference is within "
+        "the numerical sensitivity (each controller's largest relative spread over rounding-level reruns of the "
+        f"first {comparisons[0].sensitivity_draws} draws, times its mean). " + footnotes(CONTROLLERS)
+    )
+    return "\n".join(out) + "\n"
+
+
+@dataclass(frozen=True)
+class PairedSpec:
+    """What the reproduction's paired section runs: parameters per experiment and where they come from.
+
+    Attributes
+    ----------
+    params : mapping
+        ``{experiment key: {controller: {parameter: value}}}`` (e.g. each controller's ``best.toml`` of a
+        tuning on that experiment's training study); an experiment or controller not in it keeps the
+        defaults.
+    label : str
+        Where the parameters come from, for the report (``"tuned, equal budget"``).
+    samples : int, optional
+        Held-out draws (default: the held-out study's ``samples``).
+    training_seeds : mapping of str to int
+        Seed of the training study of each experiment: a held-out study with that seed is refused.
+    source : str
+        Named in an error about a parameter.
+    """
+
+    params: Mapping[str, Mapping[str, Mapping[str, Any]]] = field(default_factory=dict)
+    label: str = "registered defaults, untuned"
+    samples: int | None = None
+    training_seeds: Mapping[str, int] = field(default_factory=dict)
+    source: str = "<parameters>"
+
+
+def run_paired(keys: Sequence[str], spec: PairedSpec) -> list[PairedComparison]:
+    """:func:`compare_on_heldout` on the held-out study of each experiment of ``keys`` with ``spec``."""
+    out = []
+    for k in keys:
+        study = with_draws(heldout_study(k), samples=spec.samples)
+        out.append(
+            compare_on_heldout(
+                study, spec.params.get(k), label=spec.label, source=spec.source,
+                training_seed=spec.training_seeds.get(k),
+            )
+        )  # fmt: skip
+    return out
