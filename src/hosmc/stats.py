@@ -4,12 +4,12 @@ Two kinds of evidence, one rule.
 
 *Paired draws* (a Monte Carlo study: both controllers ran on the same ``n`` draws of plant, disturbance and
 initial state). The per-draw differences ``d_j = a_j - b_j`` are paired, so the comparison is on their mean
-``d̄`` with a bootstrap confidence interval (:func:`scipy.stats.bootstrap`, resampling the draws with the
-pairs kept together, BCa interval by default, seeded):
+``mean(d)`` with a bootstrap confidence interval (:func:`scipy.stats.bootstrap`, resampling the draws with
+the pairs kept together, BCa interval by default, seeded)::
 
-    tie      if the interval covers 0, or |d̄| <= the numerical sensitivity of the metric,
-    better   if d̄ < 0 (for a metric where lower is better) and neither holds,
-    worse    if d̄ > 0 and neither holds.
+    tie      if the interval covers 0, or |mean(d)| <= the numerical sensitivity of the metric,
+    better   if mean(d) < 0 (for a metric where lower is better) and neither holds,
+    worse    if mean(d) > 0 and neither holds.
 
 *Single runs* (one run per controller, as in a paper's table). There is no sampling distribution, only the
 numerical sensitivity: ``tie`` when ``|a - b|`` does not exceed it, otherwise the sign decides.

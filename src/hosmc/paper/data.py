@@ -197,4 +197,17 @@ HISTORY: tuple[tuple[str, str], ...] = (
         "and the paper is cited with its DOI.",
         "The report must be readable without files outside the repository.",
     ),
+    (
+        "Every comparison of two runs (rankings, \"lowest\", \"moves least\", \"first by IAE\") and every "
+        "comparison of a value with a threshold is decided by hosmc.stats against the numerical sensitivity of "
+        "the values, measured by rerunning each compared run with its inputs perturbed at rounding level "
+        "(section *Numerical sensitivity*); a margin inside it is a tie. Rankings were decided by the sign of "
+        "the difference alone. The verdicts this changed: in the sensitivity table, \"APID-TOSMC first by "
+        "IAE?\" of the 10 ms pulse variants (was yes) and of the setpoint output-feedback variant (was no) "
+        "are now tie, and rankings there show ties (≈); in the robustness claim, APID-TOSMC against "
+        "APID-SOSMC on the path-following force deviation (was a smaller value for APID-SOSMC, the claim "
+        "already partly) is a tie. The claims' overall verdicts did not change.",
+        "With sign switching a change of an input in the 13th digit moves some metrics by percents; a "
+        "ranking that turns on a smaller margin says nothing about the controllers.",
+    ),
 )
