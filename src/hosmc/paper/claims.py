@@ -462,7 +462,7 @@ def claim_gains(base: Base, envelopes: Envelopes | None = None) -> Claim:
 # -- stability proof ------------------------------------------------------------------------------
 
 
-def claim_stability(base: Base, variants: Variants) -> Claim:
+def claim_stability(base: Base, variants: Variants, envelopes: Envelopes | None = None) -> Claim:
     """Eq. (18) / "global stability": reconstruction §2.1.7 shows the inequality is false; test V numerically."""
     per_scn, any_increase = {}, False
     for key, (_sc, runs) in base.items():
@@ -494,6 +494,9 @@ def claim_stability(base: Base, variants: Variants) -> Claim:
             if c is not None and getattr(c, "singular", "") == "paper":
                 rr = vruns[PROPOSED]
                 literal[vname] = {**_status(rr), "u_max": rr.metrics["u_max"]}
+                st = (envelopes or {}).get(vname, {}).get(PROPOSED, {}).get("status")
+                if st is not None:  # how many rounding-level reruns ended otherwise than this run
+                    literal[vname] |= {"reruns": st.n, "reruns_status_changed": st.lost}
     return Claim(
         "stability",
         "Stability proof (Eqs. 9-18)",
@@ -575,7 +578,7 @@ def decide_claims(
     claims.append(claim_chattering(base, variants, envelopes))
     claims.append(claim_robustness(base, nof, variants, envelopes))
     claims.append(claim_gains(base, envelopes))
-    claims.append(claim_stability(base, variants))
+    claims.append(claim_stability(base, variants, envelopes))
     claims.append(claim_tracking(base))
     if orders:
         claims.append(claim_third_order(orders))

@@ -22,6 +22,8 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
+import numpy as np
+
 from ..batch import run_batch
 from ..metrics import MetricSpec
 from ..scenario import Scenario
@@ -140,8 +142,9 @@ def measure(
     Returns
     -------
     dict
-        ``{controller: {metric: Envelope}}``: every metric of :attr:`hosmc.metrics.MetricSpec.NAMES`, and
-        with ``traces`` the derived quantities the traces allow.
+        ``{controller: {metric: Envelope}}``: every metric of :attr:`hosmc.metrics.MetricSpec.NAMES`, with
+        ``traces`` the derived quantities the traces allow, and ``"status"``, whose ``lost`` counts the
+        reruns that failed where the run did not (or the reverse).
     """
     out: dict[str, dict[str, Envelope]] = {}
     spec: MetricSpec = sc.metrics
@@ -150,6 +153,8 @@ def measure(
         pert = perturbed_setups(sc.setup(name))
         b = run_batch([p for _, _, p in pert], metrics=spec, keep_traces=traces)
         env = {m: envelope(run.metrics[m], b.metrics[m]) for m in MetricSpec.NAMES}
+        # the status as a value that a failed run loses: ``lost`` counts the reruns whose status differs
+        env["status"] = envelope(1.0 if run.ok else math.nan, np.where(b.ok, 1.0, math.nan))
         if traces and b.traces is not None and run.result is not None:
             res = run.result
             ref = nof.get(name) if nof is not None else None

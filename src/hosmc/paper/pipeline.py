@@ -249,7 +249,7 @@ def reproduce(
                 {
                     "epsilon": env.EPSILON, "steps": list(env.STEPS), "knobs": list(env.KNOBS), "runs": env_runs,
                     "wall_time_s": env_wall,
-                    "rows": env.envelope_rows(envelopes, (*MetricSpec.NAMES, *env.DERIVED)),
+                    "rows": env.envelope_rows(envelopes, (*MetricSpec.NAMES, *env.DERIVED, "status")),
                 },
             )
         )  # fmt: skip

@@ -500,6 +500,12 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             " With the literal singular term of Eq. (14): "
             + "; ".join(
                 f"`{v}`: {_st(d)}, max |u| = {g(d['u_max'])} {u_unit} (commanded u, {metric_where('u_max', sc0)})"
+                + (
+                    f", and {d['reruns_status_changed']} of its {d['reruns']} reruns perturbed at rounding level "
+                    "ended with another status"
+                    if "reruns" in d
+                    else ""
+                )
                 for v, d in lit.items()
             )
             + "."
