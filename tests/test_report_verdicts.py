@@ -227,6 +227,17 @@ def test_paired_comparison_is_deterministic_and_uses_the_given_parameters(
     assert "alpha = 40" in fair.fair_markdown([tuned])
 
 
+def test_paired_spec_from_tuning_results(tmp_path: Path) -> None:
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text("[controllers.smc]\nK = 30.0\n")
+    b.write_text("[controllers.super_twisting]\nalpha = 12.0\n")
+    spec = fair.PairedSpec.from_files({"setpoint": [a, b]}, samples=4, training_seeds={"setpoint": 7})
+    assert spec.params == {"setpoint": {"smc": {"K": 30.0}, "super_twisting": {"alpha": 12.0}}}
+    assert spec.label == "tuned" and spec.training_seeds == {"setpoint": 7} and str(a) in spec.source
+    with pytest.raises(ScenarioError, match=r"controllers\.smc.*also set by"):
+        fair.PairedSpec.from_files({"setpoint": [a, a]})
+
+
 def test_bad_parameter_files_name_the_file_and_key(tmp_path: Path) -> None:
     study = fair.with_draws(fair.heldout_study("setpoint"), samples=2)
     bad = tmp_path / "bad.toml"

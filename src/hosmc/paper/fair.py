@@ -382,6 +382,28 @@ class PairedSpec:
     training_seeds: Mapping[str, int] = field(default_factory=dict)
     source: str = "<parameters>"
 
+    @classmethod
+    def from_files(
+        cls, files: Mapping[str, Sequence[str | os.PathLike[str]]], *, label: str = "tuned",
+        samples: int | None = None, training_seeds: Mapping[str, int] | None = None,
+    ) -> PairedSpec:  # fmt: skip
+        """The parameters of each experiment from override files (one ``best.toml`` per tuned controller):
+        ``files[experiment key] = [path, ...]``, their ``[controllers.NAME]`` tables merged. Two files of one
+        experiment that set the same controller are an error naming both."""
+        params: dict[str, dict[str, dict[str, Any]]] = {}
+        for key, paths in files.items():
+            seen: dict[str, str] = {}
+            per: dict[str, dict[str, Any]] = {}
+            for p in paths:
+                for name, over in read_parameters(p).items():
+                    if name in seen:
+                        raise ScenarioError(str(p), f"controllers.{name}", f"is also set by {seen[name]}")
+                    seen[name] = str(p)
+                    per[name] = over
+            params[key] = per
+        src = ", ".join(str(p) for paths in files.values() for p in paths) or "<parameters>"
+        return cls(params, label, samples, dict(training_seeds or {}), src)
+
 
 def run_paired(keys: Sequence[str], spec: PairedSpec) -> list[PairedComparison]:
     """:func:`compare_on_heldout` on the held-out study of each experiment of ``keys`` with ``spec``."""

@@ -843,7 +843,10 @@ def render_report(
         "the command regenerates it (and `make reproduce` copies it to the repository's REPRODUCTION.md). "
         "Every number below was computed by that run. The only numbers typed into "
         "the code are the paper's Tables 1 and 2 (columns marked **paper**), the thresholds of the decision "
-        "rules, which are printed with each verdict, and the earlier values quoted in *History*.",
+        "rules, which are printed with each verdict, the sizes of the rounding-level perturbations that measure "
+        "the numerical sensitivity, printed with it, and the earlier values quoted in *History*. Every verdict "
+        "that compares two values is better, worse or a tie by one rule (*Numerical sensitivity: how verdicts "
+        "are decided*).",
         "",
         "Baselines. " + footnotes(CONTROLLERS) + " Their results are shown wherever APID-TOSMC's are, always "
         "with these marks. They are not the paper's implementations, so a ranking against them tests our "
