@@ -8,7 +8,10 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src" / "hosmc"
 
 #: The layers of hosmc.paper, top first, as its package docstring lists them.
-LAYERS = ("pipeline", "regen", "report", "figures", "assumptions", "tables", "claims", "fmt", "runs", "data")
+LAYERS = (
+    "pipeline", "regen", "report", "fair", "figures", "assumptions", "tables", "claims", "compare", "envelope", "fmt",
+    "runs", "data",
+)  # fmt: skip
 
 
 def _imports(path: Path, package: str) -> set[str]:
