@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .._jit import capture_cfunc_errors
 from ..controllers import OpenLoop, kernel_of
 from ..plant import N_ERROR_SLOTS, Plant
@@ -33,8 +35,9 @@ class SampleStepper:
     rho, d_u : Signal
         Disturbances in the acceleration and input channels (absolute time).
     actuator : Actuator
-        Only its memoryless parts (saturation, loss of effectiveness, bias) are allowed: a rate limit or a
-        stuck actuator needs the input history, which a single-period call does not carry.
+        Only its memoryless parts (saturation, loss of effectiveness, bias) are allowed: a rate limit, a lag
+        or a stuck actuator needs the input history (or the lag's state), which a single-period call does not
+        carry.
     blowup : float
         Divergence threshold on ``|x|`` and ``|x'|``.
     """
@@ -50,6 +53,11 @@ class SampleStepper:
                     "adapter actuator", name, "be inf: it needs the input history, which one period does not carry",
                     getattr(actuator, name),
                 )  # fmt: skip
+        if actuator.lag > 0.0:
+            raise ParameterError(
+                "adapter actuator", "lag", "be 0: the lag's state does not carry from one period to the next",
+                actuator.lag,
+            )  # fmt: skip
         Ts = check_number("adapter", "Ts", Ts, lo=0.0, lo_open=True)
         n_sub = check_integer("adapter", "n_sub", n_sub, lo=1)
         self.plant, self.Ts, self.n_sub, self.blowup = plant, Ts, n_sub, float(blowup)
@@ -61,6 +69,13 @@ class SampleStepper:
         )  # fmt: skip
         self._inp = loop_inputs(self._setup)
         self._tr = new_traces(2, 0)
+        #: The :class:`~hosmc.results.Reason` of the last :meth:`advance`.
+        self.reason = Reason.OK
+
+    def recorded(self) -> np.ndarray:
+        """The signals the loop recorded at the start of the last :meth:`advance` (rows
+        :data:`hosmc.simulator.SIGNAL_ROWS`: ``x, x_dot, x_meas, x_dot_meas, u, u_applied, rho, d_u, ...``)."""
+        return self._tr.sig[:, 0].copy()
 
     def advance(self, t: float, x: float, x_dot: float, u: float) -> tuple[Status, float, float, float, float]:
         """Return ``(status, x(t+Ts), x'(t+Ts), u_applied, t_fail)``; on failure the state where it stopped."""
@@ -73,6 +88,7 @@ class SampleStepper:
         tr = self._tr
         with capture_cfunc_errors():  # plant errors are counted by the loop; OpenLoop cannot raise
             reason, _, t_end = closed_loop(*self._fns, inp, tr)
-        status = Reason(int(reason)).status
+        self.reason = Reason(int(reason))
+        status = self.reason.status
         u_applied = float(tr.sig[5, 0])
         return status, float(tr.final[0]), float(tr.final[1]), u_applied, float(t_end)

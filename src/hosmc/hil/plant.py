@@ -1,0 +1,318 @@
+"""The plant side of the real-time loop: a scenario's plant stepped at ``Ts`` behind a UDP socket.
+
+Lock-step with a deadline
+-------------------------
+The plant keeps absolute deadlines ``d_k = d_0 + k Ts`` on :func:`time.perf_counter_ns` (never an
+accumulated sleep). At sample ``k`` it
+
+1. waits until ``d_k`` (sleeps until ``spin`` before it, then spins), takes ``s_k``;
+2. sends the measurement ``(k, t_k, x, x', u_prev)``, ``u_prev`` being the limited control it applied
+   over the previous period (0 at ``k = 0``);
+3. waits for the control of sample ``k`` until ``s_k + timeout``. A control that comes, however late, is
+   applied *at its sample*: the simulated time waits for it and the wall clock slips, which is counted as a
+   deadline miss, never silently absorbed. Only when ``timeout`` passes without it is the fallback applied
+   (``hold``: the command of the previous sample, 0 at the first; ``zero``: 0), and the sample is counted
+   as lost. A control of an earlier sample that arrives afterwards is counted as late and dropped;
+4. integrates ``[t_k, t_{k+1}]`` with the simulator's own loop for one period
+   (:class:`hosmc.adapters._stepper.SampleStepper`: zero-order hold, ``n_sub`` RK4 sub-steps, the actuator's
+   saturation, the same validity checks), and goes on with ``k + 1``; after a missed deadline the next
+   samples leave at once until the schedule is caught up (no sample is skipped).
+
+So with no packet lost the trajectory is :func:`hosmc.simulate`'s, bit for bit, whatever the timing; the
+timing shows in the statistics (:mod:`hosmc.hil.stats`) and not in the trajectory. The last sample
+``t_N`` is measured and its control recorded (as the simulator records it), but not integrated.
+
+What the plant side cannot run: the sensor's noise, quantisation and delay, the actuator's rate limit, lag,
+faults and stuck state need the simulator's memory across periods (or, for the faults, would make the
+``u_prev`` sent back differ from the limiter's output). A scenario that sets them is refused, naming the key.
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+import time
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ..adapters._stepper import SampleStepper
+from ..realism import Actuator, Sensor
+from ..results import Reason, SimResult
+from ..scenario import Scenario, ScenarioError
+from ..signals import reference_eval
+from ..simulator import SIGNAL_ROWS, LoopSetup, new_traces, result_of
+from ..validation import check_choice, check_number
+from .link import Endpoint, Impairment
+from .protocol import FLAG_FALLBACK, Kind, Packet, ProtocolError, decode, session_of
+from .stats import HilStats, load_average, timing_stats
+
+__all__ = ["PlantServer", "HilRun", "FALLBACKS", "check_scenario", "scenario_session", "wait_until"]
+
+#: What the plant applies when a control does not arrive in time.
+FALLBACKS = ("hold", "zero")
+#: Default timeout in sample periods (the command line's ``--timeout``).
+DEFAULT_TIMEOUT_PERIODS = 10
+_ACTUATOR_OK = {"u_max"}  # the memoryless part whose output is the limiter's (what u_prev must be)
+
+
+def check_scenario(sc: Scenario) -> None:
+    """Refuse what the real-time loop cannot run (see the module docstring), naming the scenario key."""
+    for f in fields(Sensor):
+        v, default = getattr(sc.sensor, f.name), f.default
+        if v != default:
+            raise ScenarioError(
+                sc.source, f"sensor.{f.name}", "is not supported by 'hosmc hil' (the plant sends the true state; "
+                "sensor effects need the simulator's memory across periods)", v,
+            )  # fmt: skip
+    for f in fields(Actuator):
+        v, default = getattr(sc.actuator, f.name), f.default
+        same = v == default or (isinstance(v, float) and math.isnan(v) and math.isnan(default))
+        if f.name not in _ACTUATOR_OK and not same:
+            raise ScenarioError(
+                sc.source, f"actuator.{f.name}", "is not supported by 'hosmc hil' (only u_max: the rate limit, lag "
+                "and faults need the simulator's memory across periods)", v,
+            )  # fmt: skip
+
+
+def scenario_session(sc: Scenario, setup: LoopSetup) -> int:
+    """The session digest of a scenario's run (:func:`hosmc.hil.protocol.session_of`)."""
+    return session_of(sc.name, setup.t0, setup.Ts, setup.n_steps)
+
+
+def wait_until(deadline_ns: int, spin_ns: int) -> int:
+    """Sleep until ``spin_ns`` before ``deadline_ns``, spin to it, and return the time [ns] (never earlier)."""
+    rem = deadline_ns - time.perf_counter_ns()
+    if rem > spin_ns:
+        time.sleep((rem - spin_ns) * 1e-9)
+    now = time.perf_counter_ns()
+    while now < deadline_ns:
+        now = time.perf_counter_ns()
+    return now
+
+
+@dataclass(frozen=True)
+class HilRun:
+    """What a real-time run gives: the trace, the statistics, and the samples that took the fallback.
+
+    ``result`` is a :class:`~hosmc.results.SimResult` (saved as ``hosmc run`` saves one) with three more
+    signals: ``hil.fallback`` (1 where the fallback was applied), ``hil.latency`` (round trip [s], NaN when
+    lost) and ``hil.jitter`` (lateness of the sample instant [s]). The controller's internal signals and
+    state are not known on the plant side and are NaN.
+    """
+
+    result: SimResult
+    stats: HilStats
+    fallback_samples: list[int] = field(default_factory=list)
+
+
+class PlantServer:
+    """The plant side: bind a UDP socket, wait for a controller's hello, run the scenario in real time.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (``hosmc.scenario_io.load``); its plant is simulated with its true parameters.
+    controller : str, optional
+        Which of the scenario's controllers the trace's metadata names (default: its first). The plant does
+        not run it: the controller side does.
+    host, port : str, int
+        Where to listen (port 0: a free port, see :attr:`address`).
+    timeout : float, optional
+        How long after sending a measurement the plant waits for its control before the fallback [s]
+        (default ``10 Ts``).
+    fallback : {"hold", "zero"}
+        What a lost sample applies: the previous command, or 0.
+    startup_timeout : float
+        How long to wait for the controller's hello [s].
+    spin : float
+        How long before each deadline the plant stops sleeping and spins [s] (sleep overshoots by tens of
+        microseconds to milliseconds on a loaded machine; spinning costs CPU).
+    impairment : Impairment, optional
+        Injected loss, corruption and delay of the measurements sent (testing).
+    """
+
+    def __init__(
+        self, scenario: Scenario, controller: str | None = None, *, host: str = "127.0.0.1", port: int = 0,
+        timeout: float | None = None, fallback: str = "hold", startup_timeout: float = 30.0, spin: float = 2e-4,
+        impairment: Impairment | None = None,
+    ) -> None:  # fmt: skip
+        check_scenario(scenario)
+        name = next(iter(scenario.controllers)) if controller is None else controller
+        self.scenario = scenario
+        self.setup = scenario.setup(name)
+        self.controller_name = name
+        Ts = self.setup.Ts
+        self.timeout = check_number(
+            "hil plant", "timeout", DEFAULT_TIMEOUT_PERIODS * Ts if timeout is None else timeout, lo=0.0, lo_open=True
+        )
+        self.fallback = check_choice("hil plant", "fallback", fallback, FALLBACKS)
+        self.startup_timeout = check_number("hil plant", "startup_timeout", startup_timeout, lo=0.0, lo_open=True)
+        self.spin = check_number("hil plant", "spin", spin, lo=0.0)
+        self.session = scenario_session(scenario, self.setup)
+        self._stepper = SampleStepper(
+            scenario.plant, Ts, scenario.n_sub, scenario.rho, scenario.d_u, scenario.actuator
+        )
+        self._stepper.advance(self.setup.t0, *self.setup.x0, 0.0)  # load the compiled loop before the clock runs
+        self.endpoint = Endpoint(host, port, impairment)
+        self.rejected: dict[str, int] = dict.fromkeys(
+            ("size", "checksum", "magic", "version", "kind", "foreign", "out_of_order"), 0
+        )
+        self.late = 0
+        self._last_seq = -1
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """The ``(host, port)`` the plant listens on."""
+        return self.endpoint.address
+
+    def close(self) -> None:
+        """Close the socket."""
+        self.endpoint.close()
+
+    def _receive(self, deadline_ns: int, peer: tuple[str, int] | None) -> tuple[Packet, tuple[str, int], int] | None:
+        """The next valid packet of this session before ``deadline_ns`` (from ``peer`` once known), or None."""
+        ep = self.endpoint
+        while True:
+            got = ep.recv((deadline_ns - time.perf_counter_ns()) * 1e-9)
+            if got is None:
+                return None
+            t_rx = time.perf_counter_ns()
+            data, addr = got
+            try:
+                p = decode(data)
+            except ProtocolError as err:
+                self.rejected[err.reason] += 1
+                continue
+            if p.session != self.session or (peer is not None and addr != peer):
+                self.rejected["foreign"] += 1
+                continue
+            if peer is not None:
+                if p.seq <= self._last_seq:
+                    self.rejected["out_of_order"] += 1
+                    continue
+                self._last_seq = p.seq
+            return p, addr, t_rx
+
+    def _await_hello(self) -> tuple[str, int]:
+        end = time.perf_counter_ns() + int(self.startup_timeout * 1e9)
+        while True:
+            got = self._receive(end, None)
+            if got is None:
+                host, port = self.address
+                seen = f" ({self.rejected['foreign']} packets of another scenario or run)" if self.rejected["foreign"] else ""
+                raise TimeoutError(
+                    f"hil plant on {host}:{port}: no controller said hello within {self.startup_timeout:g} s{seen}"
+                )
+            p, addr, _ = got
+            if p.kind is Kind.HELLO:
+                self._last_seq = p.seq
+                return addr
+
+    def _await_control(self, k: int, deadline_ns: int, peer: tuple[str, int]) -> tuple[Packet | None, int]:
+        while True:
+            got = self._receive(deadline_ns, peer)
+            if got is None:
+                return None, 0
+            p, _, t_rx = got
+            if p.kind is not Kind.CONTROL:
+                continue  # a repeated hello sent before the first measurement arrived
+            if p.k < k:
+                self.late += 1  # its sample already took the fallback
+                continue
+            if p.k > k:
+                self.rejected["out_of_order"] += 1
+                continue
+            return p, t_rx
+
+    def run(self) -> HilRun:
+        """Wait for the controller, run the scenario in real time, tell the controller to stop.
+
+        Raises
+        ------
+        TimeoutError
+            No controller said hello within ``startup_timeout``.
+        """
+        setup, ep = self.setup, self.endpoint
+        peer = self._await_hello()
+        n, Ts, t0 = setup.n_steps, setup.Ts, setup.t0
+        Ts_ns = round(Ts * 1e9)
+        timeout_ns = round(self.timeout * 1e9)
+        spin_ns = round(self.spin * 1e9)
+        n_info = len(setup.controller.INFO_NAMES)
+        tr = new_traces(n + 1, n_info, fill=math.nan)
+        ref = setup.reference.pack()
+        sent = np.zeros(n + 1, dtype=np.int64)
+        done = np.zeros(n, dtype=np.int64)
+        rtt = np.full(n + 1, math.nan)
+        compute = np.full(n + 1, math.nan)
+        fb = np.zeros(n + 1)
+        x, xd = setup.x0
+        u_hold = 0.0  # what "hold" applies: the command of the previous sample (0 before the first)
+        u_prev, prev_fb = 0.0, False
+        reason, t_end, n_rec = Reason.OK, math.nan, 0
+        lost = 0
+        zero = self.fallback == "zero"
+        stepper = self._stepper
+        meas = Kind.MEASUREMENT
+        load_before = load_average()
+        d0 = time.perf_counter_ns() + 2 * Ts_ns  # a little lead, so that sample 0 is paced like the others
+        deadlines = d0 + Ts_ns * np.arange(n + 1, dtype=np.int64)
+        gc_on = gc.isenabled()
+        gc.disable()  # a collection in the paced loop would be a deadline miss of our own making
+        try:
+            for k in range(n + 1):
+                t = t0 + k * Ts
+                s_k = wait_until(int(deadlines[k]), spin_ns)
+                sent[k] = s_k
+                ep.send(Packet(meas, self.session, 0, k, t, x, xd, u_prev, FLAG_FALLBACK if prev_fb else 0), peer)
+                p, t_rx = self._await_control(k, s_k + timeout_ns, peer)
+                if p is None:
+                    lost += 1
+                    fb[k] = 1.0
+                    u = 0.0 if zero else u_hold
+                else:
+                    u = p.a
+                    rtt[k] = t_rx - s_k
+                    compute[k] = p.b
+                _, x1, xd1, ua, t_fail = stepper.advance(t, x, xd, u)
+                tr.sig[:, k] = stepper.recorded()
+                tr.ref[k] = reference_eval(ref, t)
+                n_rec = k + 1
+                if stepper.reason is Reason.NON_FINITE_CONTROL or (k < n and stepper.reason is not Reason.OK):
+                    reason, t_end = stepper.reason, t_fail
+                    tr.final[:] = (x1, xd1)
+                    break
+                if k == n:  # the last sample is recorded, not integrated
+                    tr.final[:] = (x, xd)
+                    break
+                done[k] = time.perf_counter_ns()
+                x, xd = x1, xd1
+                u_hold, u_prev, prev_fb = u, ua, p is None
+        finally:
+            if gc_on:
+                gc.enable()
+        for _ in range(3):  # UDP: the stop may be lost; the controller also ends on its idle timeout
+            ep.send(Packet(Kind.STOP, self.session, 0, n_rec, t0 + n_rec * Ts, float(reason.status_code)), peer)
+        load_after = load_average()
+        m = n_rec
+        integrated = min(m, n) if reason is Reason.OK else m - 1
+        stats = timing_stats(
+            Ts=Ts, deadlines_ns=deadlines[:m], sent_ns=sent[:m], done_ns=done[: max(integrated, 0)],
+            rtt_ns=rtt[:m][~np.isnan(rtt[:m])], compute_s=compute[:m][~np.isnan(compute[:m])], lost=lost,
+            late=self.late, rejected=self.rejected, load_before=load_before, load_after=load_after,
+            fallback=self.fallback, timeout=self.timeout,
+        )  # fmt: skip
+        if setup.estimator.kind != "none":  # the estimates live on the controller side
+            for row in ("x_hat", "x_dot_hat"):
+                tr.sig[SIGNAL_ROWS.index(row)] = math.nan
+        cstate = np.full(len(setup.controller.STATE_NAMES), math.nan)
+        res = result_of(setup, tr, int(reason), m, t_end, cstate)
+        res.signals["hil.fallback"] = fb[:m]
+        res.signals["hil.latency"] = rtt[:m] * 1e-9
+        res.signals["hil.jitter"] = (sent[:m] - deadlines[:m]) * 1e-9
+        res.extra_meta["scenario"] = {
+            "name": self.scenario.name, "source": self.scenario.source, "document": self.scenario.document
+        }
+        res.extra_meta["hil"] = stats.as_dict()
+        return HilRun(res, stats, [int(k) for k in np.flatnonzero(fb[:m])])
