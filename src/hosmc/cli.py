@@ -7,6 +7,7 @@ Subcommands::
     hosmc reproduce [--out DIR] [--horizon T] [--no-pdf] [--no-variants]
     hosmc list
     hosmc sweep ...            (robustness studies, see hosmc.study)
+    hosmc hil plant|control    (a real-time loop over UDP, see hosmc.hil)
 
 ``hosmc run`` validates everything (the file, the overrides, ``--controllers``, the output directory)
 before it simulates or writes anything. It writes into a fresh directory: an ``--out`` that exists and is
@@ -103,8 +104,9 @@ def _positive_float(text: str) -> float:
     return v
 
 
-def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
-    """The argument parser; ``with_sweep`` imports :mod:`hosmc.study` to add the sweep options."""
+def build_parser(with_sweep: bool = False, with_hil: bool = False) -> argparse.ArgumentParser:
+    """The argument parser; ``with_sweep`` imports :mod:`hosmc.study` to add the sweep options, ``with_hil``
+    :mod:`hosmc.hil.command` for the real-time loop's."""
     from ._version import __version__
 
     p = _Parser(
@@ -178,6 +180,11 @@ def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
         from . import study
 
         study.add_sweep_arguments(sw)
+    hl = sub.add_parser("hil", help="a real-time loop over UDP: 'hosmc hil plant' and 'hosmc hil control'")
+    if with_hil:
+        from .hil.command import add_hil_arguments
+
+        add_hil_arguments(hl)
     return p
 
 
@@ -471,7 +478,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return int(study.sweep_command(args))
 
 
-_COMMANDS = {"run": cmd_run, "check": cmd_check, "reproduce": cmd_reproduce, "list": cmd_list, "sweep": cmd_sweep}
+def cmd_hil(args: argparse.Namespace) -> int:
+    """``hosmc hil plant|control``: delegated to :func:`hosmc.hil.command.hil_command`."""
+    from .hil.command import hil_command
+
+    return hil_command(args)
+
+
+_COMMANDS = {
+    "run": cmd_run, "check": cmd_check, "reproduce": cmd_reproduce, "list": cmd_list, "sweep": cmd_sweep,
+    "hil": cmd_hil,
+}  # fmt: skip
 
 
 def _dispatch(argv: list[str]) -> int:
@@ -482,7 +499,7 @@ def _dispatch(argv: list[str]) -> int:
         except ImportError as err:
             print(f"hosmc: error: 'sweep' is not available: {_one_line(str(err))}", file=sys.stderr)
             return EXIT_USAGE
-    parser = build_parser(with_sweep=with_sweep)
+    parser = build_parser(with_sweep=with_sweep, with_hil=_command_of(argv) == "hil")
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()

@@ -150,9 +150,7 @@ class PlantServer:
         self.startup_timeout = check_number("hil plant", "startup_timeout", startup_timeout, lo=0.0, lo_open=True)
         self.spin = check_number("hil plant", "spin", spin, lo=0.0)
         self.session = scenario_session(scenario, self.setup)
-        self._stepper = SampleStepper(
-            scenario.plant, Ts, scenario.n_sub, scenario.rho, scenario.d_u, scenario.actuator
-        )
+        self._stepper = SampleStepper(scenario.plant, Ts, scenario.n_sub, scenario.rho, scenario.d_u, scenario.actuator)
         self._stepper.advance(self.setup.t0, *self.setup.x0, 0.0)  # load the compiled loop before the clock runs
         self.endpoint = Endpoint(host, port, impairment)
         self.rejected: dict[str, int] = dict.fromkeys(
@@ -200,7 +198,8 @@ class PlantServer:
             got = self._receive(end, None)
             if got is None:
                 host, port = self.address
-                seen = f" ({self.rejected['foreign']} packets of another scenario or run)" if self.rejected["foreign"] else ""
+                n_foreign = self.rejected["foreign"]
+                seen = f" ({n_foreign} packets of another scenario or run)" if n_foreign else ""
                 raise TimeoutError(
                     f"hil plant on {host}:{port}: no controller said hello within {self.startup_timeout:g} s{seen}"
                 )
@@ -312,7 +311,9 @@ class PlantServer:
         res.signals["hil.latency"] = rtt[:m] * 1e-9
         res.signals["hil.jitter"] = (sent[:m] - deadlines[:m]) * 1e-9
         res.extra_meta["scenario"] = {
-            "name": self.scenario.name, "source": self.scenario.source, "document": self.scenario.document
+            "name": self.scenario.name,
+            "source": self.scenario.source,
+            "document": self.scenario.document,
         }
         res.extra_meta["hil"] = stats.as_dict()
         return HilRun(res, stats, [int(k) for k in np.flatnonzero(fb[:m])])

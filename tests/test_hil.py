@@ -1,0 +1,311 @@
+"""The real-time loop over UDP (hosmc.hil): wire format, statistics, and the loop on loopback.
+
+The loop tests run the plant and the controller in two threads of this process on 127.0.0.1. Timing is
+never asserted (the machine is shared); what is asserted holds whatever the timing: with no packet lost the
+trajectory is ``hosmc.simulate``'s bit for bit (the plant waits for the control of each sample), and with
+injected loss exactly the injected samples take the fallback.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import struct
+import threading
+import zlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hosmc import cli
+from hosmc.hil import ControlClient, Impairment, PlantServer
+from hosmc.hil.protocol import SIZE, Kind, Packet, ProtocolError, decode, encode, session_of
+from hosmc.hil.stats import deadline_misses, spread, timing_stats
+from hosmc.realtime import RealtimeController
+from hosmc.scenario import ScenarioError
+from hosmc.scenario_io import load
+
+ROOT = Path(__file__).resolve().parents[1]
+SETPOINT = ROOT / "scenarios" / "setpoint.toml"
+COMPARED = ("x", "x_dot", "u", "u_applied", "x_d", "x_d_dot", "x_d_ddot", "e", "rho", "d_u")
+
+
+# -- wire format ----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kind", list(Kind))
+def test_packet_round_trip_is_exact(kind: Kind) -> None:
+    p = Packet(kind, 0xDEADBEEF, 2**32 - 1, 123456, 1.2345678901234567, -0.0, math.pi, -1e-300, 1)
+    data = encode(p)
+    assert len(data) == SIZE == 56
+    q = decode(data)
+    assert q == p and math.copysign(1.0, q.a) == -1.0  # every field, the sign of zero included
+    assert isinstance(q.kind, Kind)
+
+
+def test_every_single_byte_corruption_is_rejected_by_the_checksum() -> None:
+    data = encode(Packet(Kind.MEASUREMENT, 7, 3, 4, 0.004, 0.1, 0.2, 0.3))
+    for i in range(SIZE):
+        for flip in (0x01, 0x80, 0xFF):
+            bad = data[:i] + bytes([data[i] ^ flip]) + data[i + 1 :]
+            with pytest.raises(ProtocolError) as err:
+                decode(bad)
+            assert err.value.reason == "checksum", (i, flip)
+
+
+def _with_crc(body: bytes) -> bytes:
+    return body + struct.pack("<I", zlib.crc32(body))
+
+
+@pytest.mark.parametrize(
+    ("data", "reason"),
+    [
+        (b"", "size"),
+        (encode(Packet(Kind.HELLO, 1, 0, 0, 0.0)) + b"\x00", "size"),
+        (_with_crc(struct.pack("<2sBBIIIddddI", b"XX", 1, 2, 0, 0, 0, 0, 0, 0, 0, 0)), "magic"),
+        (_with_crc(struct.pack("<2sBBIIIddddI", b"HM", 2, 2, 0, 0, 0, 0, 0, 0, 0, 0)), "version"),
+        (_with_crc(struct.pack("<2sBBIIIddddI", b"HM", 1, 9, 0, 0, 0, 0, 0, 0, 0, 0)), "kind"),
+    ],
+)
+def test_malformed_datagrams_name_their_reason(data: bytes, reason: str) -> None:
+    with pytest.raises(ProtocolError) as err:
+        decode(data)
+    assert err.value.reason == reason
+
+
+def test_session_digest_separates_runs() -> None:
+    base = session_of("setpoint", 0.0, 1e-3, 1000)
+    assert base == session_of("setpoint", 0.0, 1e-3, 1000)
+    others = {session_of("path", 0.0, 1e-3, 1000), session_of("setpoint", 0.0, 1e-4, 1000),
+              session_of("setpoint", 0.0, 1e-3, 999), session_of("setpoint", 1.0, 1e-3, 1000)}  # fmt: skip
+    assert base not in others and len(others) == 4
+
+
+# -- statistics -----------------------------------------------------------------------------------
+
+
+def test_stats_on_known_inputs() -> None:
+    d = np.array([0, 10, 20, 30, 40], dtype=np.int64)  # deadlines [ns]
+    sent = np.array([1, 10, 25, 30, 41], dtype=np.int64)
+    done = np.array([5, 21, 28, 45], dtype=np.int64)  # sample 1 ends after d_2, sample 3 after d_4
+    assert deadline_misses(d, done).tolist() == [False, True, False, True]
+    st = timing_stats(
+        Ts=1e-8, deadlines_ns=d, sent_ns=sent, done_ns=done, rtt_ns=np.array([2.0, 4.0, 6.0]),
+        compute_s=np.array([1e-6]), lost=2, late=1, rejected={"checksum": 3}, load_before=(1.0, 2.0, 3.0),
+        load_after=(1.5, 2.0, 3.0), fallback="zero", timeout=0.5,
+    )  # fmt: skip
+    assert (st.samples, st.integrated, st.deadline_misses, st.miss_share) == (5, 4, 2, 0.5)
+    # lateness of the instants: 1, 0, 5, 0, 1 ns
+    assert st.jitter["p50"] == pytest.approx(1e-9) and st.jitter["max"] == pytest.approx(5e-9)
+    assert st.jitter["p99"] == pytest.approx((1 + 0.96 * 4) * 1e-9)  # linear interpolation between 1 and 5
+    assert st.latency["p50"] == pytest.approx(4e-9) and st.latency["n"] == 3
+    assert st.wall_s == pytest.approx(45e-9)
+    assert (st.lost, st.late, st.rejected) == (2, 1, {"checksum": 3})
+    assert any("2 of 4 (50.00 %)" in line for line in st.lines())
+
+
+def test_spread_percentiles_and_empty() -> None:
+    s = spread(np.arange(1.0, 101.0))
+    assert (s["p50"], s["max"], s["n"]) == (50.5, 100.0, 100)
+    assert s["p99"] == pytest.approx(99.01)
+    e = spread([])
+    assert math.isnan(e["p50"]) and e["n"] == 0
+
+
+# -- the loop on loopback -------------------------------------------------------------------------
+
+
+def run_loop(
+    sc: Any, name: str = "apid_tosmc", *, plant_kw: dict | None = None, ctrl_kw: dict | None = None,
+    controller: Any = None, before_controller: Any = None,
+) -> tuple[Any, Any]:  # fmt: skip
+    """Run a plant server and a control client in two threads; return (HilRun, ControlReport)."""
+    server = PlantServer(sc, name, **({"timeout": 5.0} | (plant_kw or {})))
+    client = ControlClient(sc, name if controller is None else controller, plant=server.address, **(ctrl_kw or {}))
+    out: dict[str, Any] = {}
+
+    def side(key: str, fn: Any) -> None:
+        try:
+            out[key] = fn()
+        except BaseException as err:  # noqa: BLE001  (re-raised in the test's thread)
+            out[key + "_error"] = err
+
+    tp = threading.Thread(target=side, args=("plant", server.run))
+    tp.start()
+    if before_controller is not None:
+        before_controller(server.address)
+    tc = threading.Thread(target=side, args=("control", client.run))
+    tc.start()
+    tp.join(120)
+    tc.join(120)
+    server.close()
+    client.close()
+    for k in ("plant_error", "control_error"):
+        if k in out:
+            raise out[k]
+    return out["plant"], out["control"]
+
+
+def assert_equal_to_simulate(run: Any, sc: Any, name: str = "apid_tosmc") -> None:
+    ref = sc.run(name)
+    res = run.result
+    assert res.status == ref.status and len(res.t) == len(ref.t)
+    assert np.array_equal(res.t, ref.t)
+    for s in COMPARED:
+        assert np.array_equal(res[s], ref[s]), s
+    assert res.final_state == ref.final_state
+
+
+def test_one_second_at_1khz_equals_simulate_bit_for_bit() -> None:
+    sc = load(SETPOINT, horizon=1.0)  # the 1000 N pulse moves to t = 0.25 s: it is inside the run
+    run, rep = run_loop(sc)
+    assert_equal_to_simulate(run, sc)
+    st = run.stats
+    assert (st.samples, st.integrated, st.lost, st.late) == (1001, 1000, 0, 0)
+    assert st.latency["n"] == 1001 and rep.measurements == 1001 and rep.gaps == 0 and rep.stopped
+    assert np.all(run.result["hil.fallback"] == 0.0)
+    assert np.all(run.result["hil.jitter"] >= 0.0)  # the pacing never sends early
+    assert 0 <= st.deadline_misses <= st.integrated
+
+
+def test_late_controls_miss_deadlines_but_keep_the_trajectory() -> None:
+    """Lock-step with a deadline: every reply is 2 ms late at Ts = 1 ms, each sample misses its deadline,
+    and the trajectory is still simulate()'s because the plant waits for the control of each sample."""
+    sc = load(SETPOINT, horizon=0.2)
+    run, _ = run_loop(sc, ctrl_kw={"impairment": Impairment(delay=2e-3)})
+    assert_equal_to_simulate(run, sc)
+    assert run.stats.deadline_misses == run.stats.integrated == 200
+    assert run.stats.latency["p50"] >= 2e-3
+
+
+@pytest.mark.parametrize("fallback", ["hold", "zero"])
+def test_injected_loss_takes_the_fallback_at_exactly_those_samples(fallback: str) -> None:
+    sc = load(SETPOINT, horizon=0.3)
+    imp = Impairment(loss=0.01, seed=3)
+    run, rep = run_loop(sc, plant_kw={"timeout": 0.3, "fallback": fallback}, ctrl_kw={"impairment": imp})
+    lost = rep.dropped
+    assert 1 <= len(lost) <= 10  # the seeded draws, whatever they are, as long as some are lost
+    assert run.fallback_samples == lost and run.stats.lost == len(lost)
+    res, ref = run.result, sc.run("apid_tosmc")
+    first = lost[0]
+    u = res["u"]
+    for k in lost:
+        assert u[k] == (0.0 if fallback == "zero" else u[k - 1] if k > 0 else 0.0)
+    # up to the first lost sample the run is simulate()'s; from the sample after it the state differs
+    assert np.array_equal(res["u"][:first], ref["u"][:first])
+    assert np.array_equal(res["x"][: first + 1], ref["x"][: first + 1])
+    assert res["x"][first + 1] != ref["x"][first + 1]
+    assert np.flatnonzero(res["hil.fallback"]).tolist() == lost
+    assert np.all(np.isnan(res["hil.latency"][lost]))
+
+
+def test_corrupted_and_stray_datagrams_are_counted_and_dropped() -> None:
+    """A corrupted control is rejected by its checksum (its sample takes the fallback); junk from elsewhere
+    is counted by reason and changes nothing."""
+    sc = load(SETPOINT, horizon=0.3)
+
+    def junk(addr: tuple[str, int]) -> None:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.sendto(b"short", addr)
+            s.sendto(_with_crc(struct.pack("<2sBBIIIddddI", b"HM", 7, 2, 0, 0, 0, 0, 0, 0, 0, 0)), addr)
+            s.sendto(encode(Packet(Kind.HELLO, 12345, 0, 0, 0.0)), addr)  # another session
+
+    run, rep = run_loop(sc, before_controller=junk, plant_kw={"timeout": 0.3},
+                        ctrl_kw={"impairment": Impairment(corrupt=0.01, seed=5)})  # fmt: skip
+    rej = run.stats.rejected
+    assert (rej["size"], rej["version"], rej["foreign"]) == (1, 1, 1)
+    assert rej["checksum"] == len(rep.corrupted) >= 1
+    assert run.fallback_samples == rep.corrupted
+
+
+def test_plant_sends_back_the_limited_control_as_u_prev() -> None:
+    """A controller object with the step interface plugs in; u_prev is the saturated control applied over
+    the previous period (0 at the first sample), or the fallback after a lost sample."""
+    sc = load(SETPOINT, horizon=0.3, overrides={"actuator.u_max": 20.0})
+
+    class Recording:
+        def __init__(self) -> None:
+            self.rt = RealtimeController(sc.plant, sc.controllers["apid_tosmc"], sc.Ts)
+            self.u_prev: list[float] = []
+
+        def step(self, t, x, x_dot, x_d=0.0, x_d_dot=0.0, x_d_ddot=0.0, u_prev=None):
+            self.u_prev.append(u_prev)
+            return self.rt.step(t, x, x_dot, x_d, x_d_dot, x_d_ddot)
+
+    ctl = Recording()
+    run, _ = run_loop(sc, controller=ctl)
+    ua = run.result["u_applied"]
+    assert np.max(np.abs(run.result["u"])) > 20.0  # the saturation is active
+    assert ctl.u_prev[0] == 0.0 and ctl.u_prev[1:] == ua[:-1].tolist()
+    assert_equal_to_simulate(run, sc)
+
+
+def test_unsupported_scenario_features_are_refused_by_key() -> None:
+    sc = load(SETPOINT, horizon=0.1, overrides={"sensor.sigma_x": 1e-3})
+    with pytest.raises(ScenarioError, match=r"sensor\.sigma_x"):
+        PlantServer(sc)
+    sc = load(SETPOINT, horizon=0.1, overrides={"actuator.rate_max": 1e3})
+    with pytest.raises(ScenarioError, match=r"actuator\.rate_max"):
+        ControlClient(sc, plant=("127.0.0.1", 9))
+
+
+# -- command line ---------------------------------------------------------------------------------
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_cli_pair_writes_the_trace_in_the_run_layout(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    port = _free_port()
+    out = tmp_path / "hil"
+    common = [str(SETPOINT), "--horizon", "0.2"]
+    codes: dict[str, int] = {}
+    tp = threading.Thread(target=lambda: codes.setdefault("plant", cli.main(
+        ["hil", "plant", *common, "--listen", f"127.0.0.1:{port}", "--timeout", "5", "--out", str(out)])))  # fmt: skip
+    tp.start()
+    ctrl = ["hil", "control", *common, "--controller", "apid_tosmc", "--plant", f"127.0.0.1:{port}"]
+    codes["control"] = cli.main(ctrl)
+    tp.join(60)
+    assert codes == {"plant": 0, "control": 0}
+    text = capsys.readouterr().out
+    assert "deadline misses:" in text and "round-trip latency:" in text and "load average" in text
+    data = np.loadtxt(out / "apid_tosmc.csv", delimiter=",", skiprows=1)
+    header = (out / "apid_tosmc.csv").read_text().splitlines()[0].split(",")
+    ref = load(SETPOINT, horizon=0.2).run("apid_tosmc")
+    assert np.array_equal(data[:, header.index("x")], ref["x"])
+    assert np.array_equal(data[:, header.index("u")], ref["u"])
+    import json
+
+    meta = json.loads((out / "apid_tosmc.json").read_text())
+    stats = json.loads((out / "hil.json").read_text())
+    assert meta["hil"]["samples"] == stats["samples"] == 201 and meta["status"] == "ok"
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["hil"], "name a side"),
+        (["hil", "plant", str(SETPOINT), "--listen", "nowhere"], "--listen"),
+        (["hil", "plant", str(SETPOINT), "--fallback", "keep"], "invalid choice"),
+        (["hil", "plant", str(SETPOINT), "--loss", "1.5"], "loss"),
+        (["hil", "plant", str(SETPOINT), "--set", "x=1"], "unrecognized"),
+        (["hil", "control", str(SETPOINT), "--controller", "smc"], "--controller"),
+        (["hil", "control", str(SETPOINT), "--controller", "apid_tosmc", "--factory", "nosuchmodule:f"], "--factory"),
+    ],
+)
+def test_cli_bad_input_is_one_line_exit_2(argv: list[str], match: str, capsys: pytest.CaptureFixture) -> None:
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith("hosmc: error: ") and match in err, err
+
+
+def test_cli_refuses_a_non_empty_out(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    (tmp_path / "keep.txt").write_text("earlier result")
+    assert cli.main(["hil", "plant", str(SETPOINT), "--out", str(tmp_path)]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert (tmp_path / "keep.txt").read_text() == "earlier result"
