@@ -309,3 +309,23 @@ def test_cli_refuses_a_non_empty_out(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert cli.main(["hil", "plant", str(SETPOINT), "--out", str(tmp_path)]) == 2
     assert "--out" in capsys.readouterr().err
     assert (tmp_path / "keep.txt").read_text() == "earlier result"
+
+
+def test_specialised_period_equals_the_generic_loop_through_a_failure() -> None:
+    """The plant side's one-period call (SampleStepper(specialize=True)) is the generic loop's, bit for bit,
+    up to and including the period where the plant leaves its valid region."""
+    from hosmc.adapters._stepper import SampleStepper
+
+    sc = load(SETPOINT, horizon=1.0)
+    a = SampleStepper(sc.plant, sc.Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator)
+    b = SampleStepper(sc.plant, sc.Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator, specialize=True)
+    xa = xb = (0.3, 0.0)
+    for k in range(1000):
+        u = 40.0 * math.sin(0.01 * k)  # pushes the pole over within the horizon
+        ra, rb = a.advance(k * sc.Ts, *xa, u), b.advance(k * sc.Ts, *xb, u)
+        assert ra[:4] == rb[:4] and np.array_equal(ra[4], rb[4], equal_nan=True), k
+        assert np.array_equal(a.recorded()[:8], b.recorded()[:8]) and a.reason is b.reason
+        if ra[0] != "ok":
+            break
+        xa, xb = ra[1:3], rb[1:3]
+    assert ra[0] == "left_valid_region" and math.isfinite(ra[4])

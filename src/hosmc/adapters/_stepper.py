@@ -11,14 +11,56 @@ import math
 
 import numpy as np
 
+from .. import _jit
 from .._jit import capture_cfunc_errors
-from ..controllers import OpenLoop, kernel_of
+from ..controllers import OpenLoop, kernel_of, njit_step_of
 from ..plant import N_ERROR_SLOTS, Plant
 from ..realism import Actuator, Sensor
 from ..results import Reason, Status
 from ..signals import Signal
-from ..simulator import LoopSetup, closed_loop, loop_inputs, new_traces
+from ..simulator import (
+    SIGNAL_ROWS,
+    LoopInputs,
+    LoopSetup,
+    LoopTraces,
+    closed_loop,
+    closed_loop_specialized,
+    loop_inputs,
+    new_traces,
+)
 from ..validation import ParameterError, check_integer, check_number
+
+#: The float arrays of :class:`LoopInputs`, in the order they share one buffer (``rng`` is int64, apart).
+_BUFFERED = ("p_true", "p_nom", "cp", "cstate", "x0", "ref", "rho", "du", "act", "sens", "est", "est_state")
+_N_SIG = len(SIGNAL_ROWS)
+#: Compiled one-period calls by (plant kernels, buffer layout); one per process.
+_PERIODS: dict[tuple, object] = {}
+
+
+def _build_period(F, G, valid, ctrl, ends: tuple[int, ...]):  # noqa: ANN001, ANN202  (numba objects)
+    """The loop for one period as one compiled call taking one float buffer (few arguments: cheap dispatch).
+
+    It builds the :class:`LoopInputs` views inside compiled code and runs :func:`closed_loop_specialized`,
+    the simulator's loop; ``out`` receives the recorded signals at ``t``, the final state and ``t_end``.
+    """
+    e0, e1, e2, e3, e4, e5, e6, e7, e8, e9, e10, e11 = ends
+    loop = closed_loop_specialized
+
+    def period(buf, rng_state, out, t0, Ts, n_sub, blowup):
+        inp = LoopInputs(
+            buf[0:e0], buf[e0:e1], buf[e1:e2], buf[e2:e3], buf[e3:e4], t0, Ts, 1, n_sub, blowup, buf[e4:e5],
+            buf[e5:e6], buf[e6:e7], buf[e7:e8], buf[e8:e9], rng_state, buf[e9:e10], buf[e10:e11],
+        )  # fmt: skip
+        tr = LoopTraces(np.empty((_N_SIG, 2)), np.empty((2, 3)), np.empty((2, 0)), np.full(2, np.nan))
+        reason, _, t_end = loop(F, G, valid, ctrl, inp, tr)
+        for i in range(_N_SIG):
+            out[i] = tr.sig[i, 0]
+        out[_N_SIG] = tr.final[0]
+        out[_N_SIG + 1] = tr.final[1]
+        out[_N_SIG + 2] = t_end
+        return reason
+
+    return _jit.njit(period, cache=False)
 
 
 class SampleStepper:
@@ -40,11 +82,16 @@ class SampleStepper:
         carry.
     blowup : float
         Divergence threshold on ``|x|`` and ``|x'|``.
+    specialize : bool
+        False (default): each :meth:`advance` calls the simulator's generic loop (:func:`closed_loop`, cached
+        on disk; tens of microseconds per call, most of it argument dispatch). True: one call compiled per
+        process around the specialised loop (:func:`closed_loop_specialized`), a few microseconds per period,
+        for real-time use (:mod:`hosmc.hil`). The results are the same bit for bit.
     """
 
     def __init__(
         self, plant: Plant, Ts: float, n_sub: int = 1, rho: Signal | None = None, d_u: Signal | None = None,
-        actuator: Actuator | None = None, blowup: float = 1e8,
+        actuator: Actuator | None = None, blowup: float = 1e8, specialize: bool = False,
     ) -> None:  # fmt: skip
         actuator = Actuator() if actuator is None else actuator
         for name in ("rate_max", "stuck_onset"):
@@ -67,18 +114,51 @@ class SampleStepper:
             plant, OpenLoop(), (0.0, 0.0), Ts, Ts, n_sub, 1, 0.0, Signal(), Signal() if rho is None else rho,
             Signal() if d_u is None else d_u, actuator, Sensor(), 0, float(blowup),
         )  # fmt: skip
-        self._inp = loop_inputs(self._setup)
+        inp = loop_inputs(self._setup)
+        # the float inputs live in one buffer and LoopInputs holds views of it, so that both calls see one state
+        parts = [getattr(inp, n) for n in _BUFFERED]
+        self._buf = np.concatenate(parts).astype(np.float64)
+        ends = tuple(int(v) for v in np.cumsum([len(a) for a in parts]))
+        starts = (0, *ends[:-1])
+        self._inp = inp._replace(**{n: self._buf[a:b] for n, a, b in zip(_BUFFERED, starts, ends, strict=True)})
         self._tr = new_traces(2, 0)
+        self._period = None
+        self._out = np.empty(_N_SIG + 3)
+        if specialize and _jit.JIT_ENABLED:
+            key = (k.F_inline, k.G_inline, k.valid_inline, ends)
+            self._period = _PERIODS.get(key)
+            if self._period is None:
+                self._period = _build_period(k.F_inline, k.G_inline, k.valid_inline, njit_step_of(OpenLoop), ends)
+                _PERIODS[key] = self._period
         #: The :class:`~hosmc.results.Reason` of the last :meth:`advance`.
         self.reason = Reason.OK
 
     def recorded(self) -> np.ndarray:
         """The signals the loop recorded at the start of the last :meth:`advance` (rows
         :data:`hosmc.simulator.SIGNAL_ROWS`: ``x, x_dot, x_meas, x_dot_meas, u, u_applied, rho, d_u, ...``)."""
+        if self._period is not None:
+            return self._out[:_N_SIG].copy()
         return self._tr.sig[:, 0].copy()
+
+    def _advance_compiled(
+        self, t: float, x: float, x_dot: float, u: float
+    ) -> tuple[Status, float, float, float, float]:
+        inp = self._inp
+        inp.cp[0] = u
+        inp.x0[0] = x
+        inp.x0[1] = x_dot
+        inp.p_true[-N_ERROR_SLOTS:] = 0.0
+        inp.p_nom[-N_ERROR_SLOTS:] = 0.0
+        out = self._out
+        with capture_cfunc_errors():
+            reason = self._period(self._buf, inp.rng, out, float(t), inp.Ts, inp.n_sub, inp.blowup)
+        self.reason = Reason(int(reason))
+        return self.reason.status, float(out[_N_SIG]), float(out[_N_SIG + 1]), float(out[5]), float(out[_N_SIG + 2])
 
     def advance(self, t: float, x: float, x_dot: float, u: float) -> tuple[Status, float, float, float, float]:
         """Return ``(status, x(t+Ts), x'(t+Ts), u_applied, t_fail)``; on failure the state where it stopped."""
+        if self._period is not None:
+            return self._advance_compiled(t, x, x_dot, u)
         inp = self._inp._replace(t0=float(t))
         inp.cp[0] = u
         inp.x0[0] = x
