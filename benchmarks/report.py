@@ -263,6 +263,45 @@ def _section_latency(r: dict[str, Any]) -> list[str]:
     return L
 
 
+def _section_hil(r: dict[str, Any]) -> list[str]:
+    s = r.get("hil_loop") or {}
+    title = "## 4c. Real-time loop over UDP (loopback)"
+    if "runs" not in s:
+        return [title, "", f"Not available: {s.get('status', 'not run')}", ""]
+    L = [
+        title,
+        "",
+        f"`hosmc hil`: the plant (`PlantServer`) in one process, the controller (`ControlClient` with a "
+        f"`RealtimeController`, {s['controller']}) in another, on 127.0.0.1; the paper's {s['scenario']} case for "
+        f"{s['duration_s']:g} s per run (`python -m benchmarks.run --only hil`, run on {s.get('date', '?')}"
+        f"). *lock-step*: "
+        "a 1 s timeout that only a lost packet reaches, so every sample waits for its control and the trajectory "
+        "is checked against `simulate()`; *deadline*: a timeout of one period, after which the plant holds the "
+        "last command (the lost share is what a hard deadline would drop). Jitter is the lateness of the sample "
+        "instants; a deadline miss is a sample finished after the next sample instant (docs/hil.md). The load "
+        f"average (1 min) before and after each run is the machine's ({s['cores']} cores, shared with other work).",
+        "",
+    ]
+    def trio(d: dict[str, float]) -> str:
+        return f"{d['p50']:.0f} / {d['p99']:.0f} / {d['max']:.0f}"
+
+    rows = []
+    for x in s["runs"]:
+        eq = {True: "yes", False: "**no**", None: "-"}[x.get("equals_simulate")]
+        rows.append([
+            f"{x['rate_hz']:,} Hz", x["mode"], f"{x['samples']:,}", f"{100 * x['miss_share']:.1f} %",
+            trio(x["jitter_us"]), trio(x["latency_us"]),
+            f"{x['lost']} ({100 * x['lost_share']:.2f} %)", f"{x['wall_s']:.2f}", eq,
+            f"{x['load_before'][0]:.2f} / {x['load_after'][0]:.2f}",
+        ])  # fmt: skip
+    L += _table(
+        ["rate", "timeout", "samples", "deadline misses", "jitter p50 / p99 / max [us]",
+         "round trip p50 / p99 / max [us]", "lost", "wall [s]", "= simulate()", "load before / after"],
+        rows,
+    )  # fmt: skip
+    return L
+
+
 def _section_implicit(r: dict[str, Any]) -> list[str]:
     s = r.get("implicit_laws") or {}
     if "laws" not in s:
@@ -502,6 +541,7 @@ def write_markdown(results: dict[str, Any], path: Path) -> None:
     L += _section_batch(results)
     L += _section_latency(results)
     L += _section_implicit(results)
+    L += _section_hil(results)
     L += _section_startup(results)
     L += _section_memory(results)
     L += _section_limits(results)
