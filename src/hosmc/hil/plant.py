@@ -150,7 +150,9 @@ class PlantServer:
         self.startup_timeout = check_number("hil plant", "startup_timeout", startup_timeout, lo=0.0, lo_open=True)
         self.spin = check_number("hil plant", "spin", spin, lo=0.0)
         self.session = scenario_session(scenario, self.setup)
-        self._stepper = SampleStepper(scenario.plant, Ts, scenario.n_sub, scenario.rho, scenario.d_u, scenario.actuator)
+        # the specialised one-period call: a few microseconds a period instead of tens (compiled here, once)
+        sc = scenario
+        self._stepper = SampleStepper(sc.plant, Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator, specialize=True)
         self._stepper.advance(self.setup.t0, *self.setup.x0, 0.0)  # load the compiled loop before the clock runs
         self.endpoint = Endpoint(host, port, impairment)
         self.rejected: dict[str, int] = dict.fromkeys(
