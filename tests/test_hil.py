@@ -117,6 +117,13 @@ def test_spread_percentiles_and_empty() -> None:
 # -- the loop on loopback -------------------------------------------------------------------------
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _compiled_once() -> None:
+    """Build one plant side before the loop tests: its one-period call is compiled once per process (a few
+    seconds), which would otherwise be charged to whichever test comes first."""
+    PlantServer(load(SETPOINT, horizon=0.1)).close()
+
+
 def run_loop(
     sc: Any, name: str = "apid_tosmc", *, plant_kw: dict | None = None, ctrl_kw: dict | None = None,
     controller: Any = None, before_controller: Any = None,
@@ -311,8 +318,8 @@ def test_cli_refuses_a_non_empty_out(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert (tmp_path / "keep.txt").read_text() == "earlier result"
 
 
-def test_specialised_period_equals_the_generic_loop_through_a_failure() -> None:
-    """The plant side's one-period call (SampleStepper(specialize=True)) is the generic loop's, bit for bit,
+def test_compiled_period_equals_the_python_call_through_a_failure() -> None:
+    """The plant side's one-period call (SampleStepper(specialize=True)) gives what the call from Python gives,
     up to and including the period where the plant leaves its valid region."""
     from hosmc.adapters._stepper import SampleStepper
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import _jit
 from .._jit import capture_cfunc_errors
-from ..controllers import OpenLoop, kernel_of, njit_step_of
+from ..controllers import OpenLoop, kernel_of
 from ..plant import N_ERROR_SLOTS, Plant
 from ..realism import Actuator, Sensor
 from ..results import Reason, Status
@@ -24,7 +24,6 @@ from ..simulator import (
     LoopSetup,
     LoopTraces,
     closed_loop,
-    closed_loop_specialized,
     loop_inputs,
     new_traces,
 )
@@ -40,11 +39,12 @@ _PERIODS: dict[tuple, object] = {}
 def _build_period(F, G, valid, ctrl, ends: tuple[int, ...]):  # noqa: ANN001, ANN202  (numba objects)
     """The loop for one period as one compiled call taking one float buffer (few arguments: cheap dispatch).
 
-    It builds the :class:`LoopInputs` views inside compiled code and runs :func:`closed_loop_specialized`,
-    the simulator's loop; ``out`` receives the recorded signals at ``t``, the final state and ``t_end``.
+    It builds the :class:`LoopInputs` views inside compiled code and runs :func:`closed_loop`, the
+    simulator's loop (cached on disk: only this small wrapper is compiled); ``out`` receives the recorded
+    signals at ``t``, the final state and ``t_end``.
     """
     e0, e1, e2, e3, e4, e5, e6, e7, e8, e9, e10, e11 = ends
-    loop = closed_loop_specialized
+    loop = closed_loop
 
     def period(buf, rng_state, out, t0, Ts, n_sub, blowup):
         inp = LoopInputs(
@@ -83,10 +83,11 @@ class SampleStepper:
     blowup : float
         Divergence threshold on ``|x|`` and ``|x'|``.
     specialize : bool
-        False (default): each :meth:`advance` calls the simulator's generic loop (:func:`closed_loop`, cached
-        on disk; tens of microseconds per call, most of it argument dispatch). True: one call compiled per
-        process around the specialised loop (:func:`closed_loop_specialized`), a few microseconds per period,
-        for real-time use (:mod:`hosmc.hil`). The results are the same bit for bit.
+        False (default): each :meth:`advance` calls the simulator's loop (:func:`closed_loop`) from Python
+        with a :class:`LoopInputs`: tens of microseconds per call, nearly all of it numba's argument
+        dispatch. True: a small wrapper, compiled once per process (a second or two), passes one buffer to
+        the same loop: a few microseconds per period, for real-time use (:mod:`hosmc.hil`). The results are
+        the same bit for bit.
     """
 
     def __init__(
@@ -125,10 +126,10 @@ class SampleStepper:
         self._period = None
         self._out = np.empty(_N_SIG + 3)
         if specialize and _jit.JIT_ENABLED:
-            key = (k.F_inline, k.G_inline, k.valid_inline, ends)
+            key = (*self._fns, ends)
             self._period = _PERIODS.get(key)
             if self._period is None:
-                self._period = _build_period(k.F_inline, k.G_inline, k.valid_inline, njit_step_of(OpenLoop), ends)
+                self._period = _build_period(*self._fns, ends)
                 _PERIODS[key] = self._period
         #: The :class:`~hosmc.results.Reason` of the last :meth:`advance`.
         self.reason = Reason.OK

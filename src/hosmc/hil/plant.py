@@ -150,7 +150,7 @@ class PlantServer:
         self.startup_timeout = check_number("hil plant", "startup_timeout", startup_timeout, lo=0.0, lo_open=True)
         self.spin = check_number("hil plant", "spin", spin, lo=0.0)
         self.session = scenario_session(scenario, self.setup)
-        # the specialised one-period call: a few microseconds a period instead of tens (compiled here, once)
+        # the one-period call through one buffer: a few microseconds a period instead of tens (compiled here, once)
         sc = scenario
         self._stepper = SampleStepper(sc.plant, Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator, specialize=True)
         self._stepper.advance(self.setup.t0, *self.setup.x0, 0.0)  # load the compiled loop before the clock runs
