@@ -239,14 +239,20 @@ def test_plant_sends_back_the_limited_control_as_u_prev() -> None:
 
         def step(self, t, x, x_dot, x_d=0.0, x_d_dot=0.0, x_d_ddot=0.0, u_prev=None):
             self.u_prev.append(u_prev)
-            return self.rt.step(t, x, x_dot, x_d, x_d_dot, x_d_ddot)
+            return self.rt.step(t, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev=u_prev)
 
     ctl = Recording()
     run, _ = run_loop(sc, controller=ctl)
     ua = run.result["u_applied"]
     assert np.max(np.abs(run.result["u"])) > 20.0  # the saturation is active
     assert ctl.u_prev[0] == 0.0 and ctl.u_prev[1:] == ua[:-1].tolist()
-    assert_equal_to_simulate(run, sc)
+    assert_equal_to_simulate(run, sc)  # the anti-windup (on by default) saw what simulate()'s loop passes
+    # and it matters: the same measurements without u_prev give other controls
+    blind = RealtimeController(sc.plant, sc.controllers["apid_tosmc"], sc.Ts)
+    res = run.result
+    u_blind = [blind.step(t, x, xd, r, rd, rdd) for t, x, xd, r, rd, rdd in zip(
+        res.t, res["x"], res["x_dot"], res["x_d"], res["x_d_dot"], res["x_d_ddot"], strict=True)]  # fmt: skip
+    assert not np.array_equal(u_blind, res["u"])
 
 
 def test_unsupported_scenario_features_are_refused_by_key() -> None:

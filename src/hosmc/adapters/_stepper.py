@@ -49,7 +49,7 @@ def _build_period(F, G, valid, ctrl, ends: tuple[int, ...]):  # noqa: ANN001, AN
     def period(buf, rng_state, out, t0, Ts, n_sub, blowup):
         inp = LoopInputs(
             buf[0:e0], buf[e0:e1], buf[e1:e2], buf[e2:e3], buf[e3:e4], t0, Ts, 1, n_sub, blowup, buf[e4:e5],
-            buf[e5:e6], buf[e6:e7], buf[e7:e8], buf[e8:e9], rng_state, buf[e9:e10], buf[e10:e11],
+            buf[e5:e6], buf[e6:e7], buf[e7:e8], buf[e8:e9], rng_state, buf[e9:e10], buf[e10:e11], 0.0,
         )  # fmt: skip
         tr = LoopTraces(np.empty((_N_SIG, 2)), np.empty((2, 3)), np.empty((2, 0)), np.full(2, np.nan))
         reason, _, t_end = loop(F, G, valid, ctrl, inp, tr)
