@@ -290,15 +290,25 @@ def _section_hil(r: dict[str, Any]) -> list[str]:
         eq = {True: "yes", False: "**no**", None: "-"}[x.get("equals_simulate")]
         rows.append([
             f"{x['rate_hz']:,} Hz", x["mode"], f"{x['samples']:,}", f"{100 * x['miss_share']:.1f} %",
-            trio(x["jitter_us"]), trio(x["latency_us"]),
+            trio(x["jitter_us"]), trio(x["latency_us"]), trio(x["plant_work_us"]) if "plant_work_us" in x else "-",
             f"{x['lost']} ({100 * x['lost_share']:.2f} %)", f"{x['wall_s']:.2f}", eq,
             f"{x['load_before'][0]:.2f} / {x['load_after'][0]:.2f}",
         ])  # fmt: skip
     L += _table(
         ["rate", "timeout", "samples", "deadline misses", "jitter p50 / p99 / max [us]",
-         "round trip p50 / p99 / max [us]", "lost", "wall [s]", "= simulate()", "load before / after"],
+         "round trip p50 / p99 / max [us]", "plant work p50 / p99 / max [us]", "lost", "wall [s]", "= simulate()",
+         "load before / after"],
         rows,
     )  # fmt: skip
+    L += [
+        "Reading the table: the plant's own work per sample (one compiled period of the simulator's loop, the "
+        "packet codec, the socket calls) and the median round trip are small against the period; the tails of "
+        "the round trip are the scheduler's, since every sample needs both processes to run in turn and a load "
+        "above the core count means they queue behind other work. In lock-step a slow round trip delays the "
+        "samples after it until the schedule catches up, so a few long stalls make many misses; with a "
+        "one-period deadline those samples take the fallback instead and the schedule holds.",
+        "",
+    ]
     return L
 
 

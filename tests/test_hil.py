@@ -94,7 +94,7 @@ def test_stats_on_known_inputs() -> None:
     st = timing_stats(
         Ts=1e-8, deadlines_ns=d, sent_ns=sent, done_ns=done, rtt_ns=np.array([2.0, 4.0, 6.0]),
         compute_s=np.array([1e-6]), lost=2, late=1, rejected={"checksum": 3}, load_before=(1.0, 2.0, 3.0),
-        load_after=(1.5, 2.0, 3.0), fallback="zero", timeout=0.5,
+        load_after=(1.5, 2.0, 3.0), fallback="zero", timeout=0.5, work_ns=np.array([3, 1, 2, 4]),
     )  # fmt: skip
     assert (st.samples, st.integrated, st.deadline_misses, st.miss_share) == (5, 4, 2, 0.5)
     # lateness of the instants: 1, 0, 5, 0, 1 ns
@@ -102,6 +102,7 @@ def test_stats_on_known_inputs() -> None:
     assert st.jitter["p99"] == pytest.approx((1 + 0.96 * 4) * 1e-9)  # linear interpolation between 1 and 5
     assert st.latency["p50"] == pytest.approx(4e-9) and st.latency["n"] == 3
     assert st.wall_s == pytest.approx(45e-9)
+    assert st.plant["p50"] == pytest.approx(2.5e-9) and st.plant["max"] == pytest.approx(4e-9)
     assert (st.lost, st.late, st.rejected) == (2, 1, {"checksum": 3})
     assert any("2 of 4 (50.00 %)" in line for line in st.lines())
 
@@ -172,6 +173,7 @@ def test_one_second_at_1khz_equals_simulate_bit_for_bit() -> None:
     st = run.stats
     assert (st.samples, st.integrated, st.lost, st.late) == (1001, 1000, 0, 0)
     assert st.latency["n"] == 1001 and rep.measurements == 1001 and rep.gaps == 0 and rep.stopped
+    assert st.plant["n"] == 1000 and st.plant["p50"] > 0.0
     assert np.all(run.result["hil.fallback"] == 0.0)
     assert np.all(run.result["hil.jitter"] >= 0.0)  # the pacing never sends early
     assert 0 <= st.deadline_misses <= st.integrated

@@ -245,6 +245,7 @@ class PlantServer:
         ref = setup.reference.pack()
         sent = np.zeros(n + 1, dtype=np.int64)
         done = np.zeros(n, dtype=np.int64)
+        got = np.zeros(n + 1, dtype=np.int64)  # when the control (or the timeout) came
         rtt = np.full(n + 1, math.nan)
         compute = np.full(n + 1, math.nan)
         fb = np.zeros(n + 1)
@@ -268,6 +269,7 @@ class PlantServer:
                 sent[k] = s_k
                 ep.send(Packet(meas, self.session, 0, k, t, x, xd, u_prev, FLAG_FALLBACK if prev_fb else 0), peer)
                 p, t_rx = self._await_control(k, s_k + timeout_ns, peer)
+                got[k] = t_rx if p is not None else time.perf_counter_ns()
                 if p is None:
                     lost += 1
                     fb[k] = 1.0
@@ -298,11 +300,12 @@ class PlantServer:
         load_after = load_average()
         m = n_rec
         integrated = min(m, n) if reason is Reason.OK else m - 1
+        n_done = max(integrated, 0)
         stats = timing_stats(
             Ts=Ts, deadlines_ns=deadlines[:m], sent_ns=sent[:m], done_ns=done[: max(integrated, 0)],
             rtt_ns=rtt[:m][~np.isnan(rtt[:m])], compute_s=compute[:m][~np.isnan(compute[:m])], lost=lost,
             late=self.late, rejected=self.rejected, load_before=load_before, load_after=load_after,
-            fallback=self.fallback, timeout=self.timeout,
+            fallback=self.fallback, timeout=self.timeout, work_ns=done[:n_done] - got[:n_done],
         )  # fmt: skip
         if setup.estimator.kind != "none":  # the estimates live on the controller side
             for row in ("x_hat", "x_dot_hat"):

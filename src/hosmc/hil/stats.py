@@ -82,6 +82,9 @@ class HilStats:
         ``p50, p99, max, n`` of the round-trip latency [s].
     compute : dict
         ``p50, p99, max, n`` of the controller's compute time, as the controller reports it [s].
+    plant : dict
+        ``p50, p99, max, n`` of the plant side's own work per integrated sample, from the receipt of the
+        control (or the timeout) to the end of the period's integration and recording [s].
     lost : int
         Samples whose control did not arrive before the timeout (the fallback was applied).
     late : int
@@ -105,6 +108,7 @@ class HilStats:
     jitter: dict[str, float]
     latency: dict[str, float]
     compute: dict[str, float]
+    plant: dict[str, float]
     lost: int
     late: int
     rejected: dict[str, int] = field(default_factory=dict)
@@ -131,6 +135,7 @@ class HilStats:
             f"jitter of the sample instants: {us(self.jitter)}",
             f"round-trip latency: {us(self.latency)}",
             f"controller compute time: {us(self.compute)}",
+            f"plant work per sample: {us(self.plant)}",
             f"packets: {self.lost} lost (fallback '{self.fallback}' after {self.timeout:g} s), {self.late} late, "
             f"rejected: {rej}",
             f"load average (1, 5, 15 min): before {self.load_before}, after {self.load_after}",
@@ -140,14 +145,15 @@ class HilStats:
 def timing_stats(
     *, Ts: float, deadlines_ns: np.ndarray, sent_ns: np.ndarray, done_ns: np.ndarray, rtt_ns: np.ndarray,
     compute_s: np.ndarray, lost: int, late: int, rejected: dict[str, int], load_before: tuple[float, float, float],
-    load_after: tuple[float, float, float], fallback: str, timeout: float,
+    load_after: tuple[float, float, float], fallback: str, timeout: float, work_ns: np.ndarray | None = None,
 ) -> HilStats:  # fmt: skip
     """The :class:`HilStats` of a run from its raw timestamps.
 
     ``deadlines_ns`` holds ``d_0 .. d_N`` of the samples sent (``n`` of them), ``sent_ns`` the ``n`` send
     instants, ``done_ns`` when each integrated sample was finished (``n - 1`` for a complete run, where the
     last sample is not integrated), ``rtt_ns`` the round trips of the controls received (NaN-free) and
-    ``compute_s`` the controller's reported compute times.
+    ``compute_s`` the controller's reported compute times, ``work_ns`` the plant side's own work per
+    integrated sample (optional).
     """
     d = np.asarray(deadlines_ns, dtype=np.int64)
     s = np.asarray(sent_ns, dtype=np.int64)
@@ -164,6 +170,7 @@ def timing_stats(
         jitter=spread((s - d[: len(s)]) * 1e-9),
         latency=spread(np.asarray(rtt_ns, dtype=np.float64) * 1e-9),
         compute=spread(compute_s),
+        plant=spread(np.zeros(0) if work_ns is None else np.asarray(work_ns, dtype=np.float64) * 1e-9),
         lost=int(lost),
         late=int(late),
         rejected=dict(rejected),
