@@ -301,12 +301,12 @@ def _section_hil(r: dict[str, Any]) -> list[str]:
         rows,
     )  # fmt: skip
     L += [
-        "Reading the table: the plant's own work per sample (one compiled period of the simulator's loop, the "
-        "packet codec, the socket calls) and the median round trip are small against the period; the tails of "
-        "the round trip are the scheduler's, since every sample needs both processes to run in turn and a load "
-        "above the core count means they queue behind other work. In lock-step a slow round trip delays the "
-        "samples after it until the schedule catches up, so a few long stalls make many misses; with a "
-        "one-period deadline those samples take the fallback instead and the schedule holds.",
+        "Reading the table: a sample costs the plant's own work plus the round trip; compare their sum with the "
+        "period (1,000 us at 1 kHz, 100 us at 10 kHz). Every sample needs both processes to run in turn, so with "
+        "a load above the core count they queue behind other work and the tails of the round trip are the "
+        "scheduler's. In lock-step a slow round trip delays the samples after it until the schedule catches up; "
+        "a run whose mean cost per sample exceeds the period never catches up (its wall time exceeds its "
+        "duration). With a one-period deadline the late samples take the fallback instead.",
         "",
     ]
     return L
