@@ -127,10 +127,12 @@ def _compiled_once() -> None:
 
 def run_loop(
     sc: Any, name: str = "apid_tosmc", *, plant_kw: dict | None = None, ctrl_kw: dict | None = None,
-    controller: Any = None, before_controller: Any = None,
+    controller: Any = None, before_controller: Any = None, servers: dict[str, Any] | None = None,
 ) -> tuple[Any, Any]:  # fmt: skip
     """Run a plant server and a control client in two threads; return (HilRun, ControlReport)."""
     server = PlantServer(sc, name, **({"timeout": 5.0} | (plant_kw or {})))
+    if servers is not None:
+        servers["server"] = server
     client = ControlClient(sc, name if controller is None else controller, plant=server.address, **(ctrl_kw or {}))
     out: dict[str, Any] = {}
 
@@ -344,3 +346,48 @@ def test_compiled_period_equals_the_python_call_through_a_failure() -> None:
             break
         xa, xb = ra[1:3], rb[1:3]
     assert ra[0] == "left_valid_region" and math.isfinite(ra[4])
+
+
+def test_lost_measurements_are_gaps_on_the_controller_side() -> None:
+    """A measurement the plant's link drops never reaches the controller (a gap there); its sample times out
+    on the plant side and takes the fallback."""
+    sc = load(SETPOINT, horizon=0.3)
+    seen: dict[str, Any] = {}
+    run, rep = run_loop(
+        sc, plant_kw={"timeout": 0.3, "impairment": Impairment(loss=0.01, seed=11)}, ctrl_kw={"idle_timeout": 2.0},
+        servers=seen,
+    )  # fmt: skip
+    n = len(run.result.t) - 1
+    dropped = [k for k in seen["server"].endpoint.dropped if k <= n]  # the stop packets may be dropped too
+    assert 1 <= len(dropped) <= 10
+    assert run.fallback_samples == dropped and run.stats.lost == len(dropped)
+    assert rep.gaps == len([k for k in dropped if k < n])  # a gap is seen when a later measurement arrives
+    assert rep.measurements == n + 1 - len(dropped)
+
+
+@pytest.mark.slow
+def test_the_two_commands_in_two_processes(tmp_path: Path) -> None:
+    """``hosmc hil plant`` and ``hosmc hil control`` as two processes (each compiles its side: slow)."""
+    import subprocess
+    import sys
+
+    port = _free_port()
+    out = tmp_path / "hil"
+    run = [sys.executable, "-c", "import sys; from hosmc.cli import main; sys.exit(main(sys.argv[1:]))"]
+    common = [str(SETPOINT), "--horizon", "0.5"]
+    plant = subprocess.Popen(
+        [*run, "hil", "plant", *common, "--listen", f"127.0.0.1:{port}", "--timeout", "5", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    ctrl = subprocess.run(
+        [*run, "hil", "control", *common, "--controller", "apid_tosmc", "--plant", f"127.0.0.1:{port}"],
+        capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    p_out, p_err = plant.communicate(timeout=300)
+    assert plant.returncode == 0 and ctrl.returncode == 0, (p_err, ctrl.stderr)
+    assert "answered 501 measurements" in ctrl.stdout and "deadline misses:" in p_out
+    data = np.loadtxt(out / "apid_tosmc.csv", delimiter=",", skiprows=1)
+    header = (out / "apid_tosmc.csv").read_text().splitlines()[0].split(",")
+    ref = load(SETPOINT, horizon=0.5).run("apid_tosmc")
+    for s in ("x", "x_dot", "u", "u_applied"):
+        assert np.array_equal(data[:, header.index(s)], ref[s]), s
