@@ -391,3 +391,36 @@ def test_the_two_commands_in_two_processes(tmp_path: Path) -> None:
     ref = load(SETPOINT, horizon=0.5).run("apid_tosmc")
     for s in ("x", "x_dot", "u", "u_applied"):
         assert np.array_equal(data[:, header.index(s)], ref[s]), s
+
+
+def test_plant_drops_replayed_stale_and_future_controls() -> None:
+    """On the plant side: a sequence number not above the last is out of order, a control of an earlier
+    sample is late, one of a later sample is out of order; only the control of the awaited sample acts."""
+    import time
+
+    sc = load(SETPOINT, horizon=0.1)
+    server = PlantServer(sc)
+    sess = server.session
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as ctl:
+        ctl.bind(("127.0.0.1", 0))
+        me = ctl.getsockname()
+
+        def send(kind: Kind, seq: int, k: int, u: float = 0.0) -> None:
+            ctl.sendto(encode(Packet(kind, sess, seq, k, k * sc.Ts, u)), server.address)
+
+        send(Kind.HELLO, 5, 0)
+        assert server._await_hello() == me
+        send(Kind.CONTROL, 4, 0, 1.0)  # replayed: seq not above the hello's
+        send(Kind.CONTROL, 6, 3, 2.0)  # a later sample's
+        send(Kind.CONTROL, 7, 0, 3.0)  # the awaited one
+        end = time.perf_counter_ns() + 2_000_000_000
+        p, _ = server._await_control(0, end, me)
+        assert p is not None and (p.k, p.a) == (0, 3.0)
+        send(Kind.CONTROL, 8, 0, 4.0)  # sample 0 again, while sample 1 is awaited: late
+        send(Kind.CONTROL, 9, 1, 5.0)
+        p, _ = server._await_control(1, time.perf_counter_ns() + 2_000_000_000, me)
+        assert p is not None and (p.k, p.a) == (1, 5.0)
+        assert server.rejected["out_of_order"] == 2 and server.late == 1
+        p, _ = server._await_control(2, time.perf_counter_ns() + 50_000_000, me)  # nothing comes: None
+        assert p is None
+    server.close()
