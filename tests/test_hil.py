@@ -76,11 +76,12 @@ def test_malformed_datagrams_name_their_reason(data: bytes, reason: str) -> None
 
 
 def test_session_digest_separates_runs() -> None:
-    base = session_of("setpoint", 0.0, 1e-3, 1000)
-    assert base == session_of("setpoint", 0.0, 1e-3, 1000)
-    others = {session_of("path", 0.0, 1e-3, 1000), session_of("setpoint", 0.0, 1e-4, 1000),
-              session_of("setpoint", 0.0, 1e-3, 999), session_of("setpoint", 1.0, 1e-3, 1000)}  # fmt: skip
-    assert base not in others and len(others) == 4
+    base = session_of("setpoint", "smc", 0.0, 1e-3, 1000)
+    assert base == session_of("setpoint", "smc", 0.0, 1e-3, 1000)
+    others = {session_of("path", "smc", 0.0, 1e-3, 1000), session_of("setpoint", "smc", 0.0, 1e-4, 1000),
+              session_of("setpoint", "smc", 0.0, 1e-3, 999), session_of("setpoint", "smc", 1.0, 1e-3, 1000),
+              session_of("setpoint", "atosmc", 0.0, 1e-3, 1000)}  # fmt: skip
+    assert base not in others and len(others) == 5
 
 
 # -- statistics -----------------------------------------------------------------------------------
@@ -424,3 +425,10 @@ def test_plant_drops_replayed_stale_and_future_controls() -> None:
         p, _ = server._await_control(2, time.perf_counter_ns() + 50_000_000, me)  # nothing comes: None
         assert p is None
     server.close()
+
+
+def test_a_controller_of_another_name_is_not_answered() -> None:
+    """The session names the controller: a plant for APID-TOSMC ignores a client running ATOSMC and says so."""
+    sc = load(SETPOINT, horizon=0.1)
+    with pytest.raises(TimeoutError, match=r"no controller said hello .* packets of another scenario, controller"):
+        run_loop(sc, plant_kw={"startup_timeout": 1.0}, ctrl_kw={"startup_timeout": 1.5}, controller="atosmc")

@@ -53,7 +53,10 @@ def add_hil_arguments(parser: argparse.ArgumentParser) -> None:
     )
     pl.add_argument("scenario", help="scenario TOML file (docs/scenarios.md)")
     pl.add_argument("--controller", help="the scenario's controller the trace names (default: its first)")
-    pl.add_argument("--listen", default=f"127.0.0.1:{DEFAULT_PORT}", metavar="HOST:PORT", help="UDP address")
+    pl.add_argument(
+        "--listen", default=f"127.0.0.1:{DEFAULT_PORT}", metavar="HOST:PORT",
+        help=f"UDP address to listen on (default 127.0.0.1:{DEFAULT_PORT})",
+    )  # fmt: skip
     pl.add_argument("--timeout", type=float, metavar="S", help="wait for a control before the fallback [s] (10 Ts)")
     pl.add_argument("--fallback", choices=FALLBACKS, default="hold", help="hold the last command, or zero")
     pl.add_argument("--startup-timeout", type=float, default=60.0, metavar="S", help="wait for a hello [s] (60)")
@@ -68,7 +71,10 @@ def add_hil_arguments(parser: argparse.ArgumentParser) -> None:
     )
     ct.add_argument("scenario", help="the same scenario file as the plant's")
     ct.add_argument("--controller", required=True, help="one of the scenario's controllers")
-    ct.add_argument("--plant", default=f"127.0.0.1:{DEFAULT_PORT}", metavar="HOST:PORT", help="the plant's address")
+    ct.add_argument(
+        "--plant", default=f"127.0.0.1:{DEFAULT_PORT}", metavar="HOST:PORT",
+        help=f"the plant's address (default 127.0.0.1:{DEFAULT_PORT})",
+    )  # fmt: skip
     ct.add_argument(
         "--factory",
         metavar="MODULE:FUNCTION",
@@ -149,7 +155,7 @@ def _control(args: argparse.Namespace) -> int:
     for opt in ("startup_timeout", "idle_timeout"):
         check_number("hil control", f"--{opt.replace('_', '-')}", getattr(args, opt), lo=0.0, lo_open=True)
     client = ControlClient(
-        sc, ctrl, plant=parse_address(args.plant, "--plant"), impairment=_impairment(args),
+        sc, ctrl, plant=parse_address(args.plant, "--plant"), name=args.controller, impairment=_impairment(args),
         startup_timeout=args.startup_timeout, idle_timeout=args.idle_timeout,
     )  # fmt: skip
     try:

@@ -112,6 +112,9 @@ class ControlClient:
     controller : str or SampleController, optional
         One of the scenario's controllers by name (a :class:`RealtimeController` is built), or an object
         with the :class:`SampleController` interface. Default: the scenario's first controller.
+    name : str, optional
+        With an object as ``controller``: which of the scenario's controllers it stands for (the plant side
+        must name the same one); default the scenario's first.
     plant : (str, int)
         The plant's address.
     host, port : str, int
@@ -126,17 +129,21 @@ class ControlClient:
 
     def __init__(
         self, scenario: Scenario, controller: str | SampleController | None = None, *,
-        plant: tuple[str, int], host: str = "127.0.0.1", port: int = 0, impairment: Impairment | None = None,
-        startup_timeout: float = 30.0, idle_timeout: float = 10.0, hello_interval: float = 0.1,
+        plant: tuple[str, int], name: str | None = None, host: str = "127.0.0.1", port: int = 0,
+        impairment: Impairment | None = None, startup_timeout: float = 30.0, idle_timeout: float = 10.0,
+        hello_interval: float = 0.1,
     ) -> None:  # fmt: skip
         check_scenario(scenario)
-        name = controller if isinstance(controller, str) or controller is None else None
-        setup = scenario.setup(next(iter(scenario.controllers)) if name is None else name)
-        self.controller = controller_of(scenario, name) if name is not None or controller is None else controller
+        is_object = not (isinstance(controller, str) or controller is None)
+        if not is_object:
+            name = controller
+        name = next(iter(scenario.controllers)) if name is None else name
+        setup = scenario.setup(name)
+        self.controller = controller if is_object else controller_of(scenario, name)
         if not callable(getattr(self.controller, "step", None)):
             raise TypeError(f"'controller' must have a step method, got {type(self.controller).__name__}")
         self.scenario = scenario
-        self.session = scenario_session(scenario, setup)
+        self.session = scenario_session(scenario, name, setup)
         self.plant = plant
         self.startup_timeout, self.idle_timeout, self.hello_interval = startup_timeout, idle_timeout, hello_interval
         self.endpoint = Endpoint(host, port, impairment)

@@ -75,9 +75,9 @@ def check_scenario(sc: Scenario) -> None:
             )  # fmt: skip
 
 
-def scenario_session(sc: Scenario, setup: LoopSetup) -> int:
-    """The session digest of a scenario's run (:func:`hosmc.hil.protocol.session_of`)."""
-    return session_of(sc.name, setup.t0, setup.Ts, setup.n_steps)
+def scenario_session(sc: Scenario, controller: str, setup: LoopSetup) -> int:
+    """The session digest of a scenario's run of one of its controllers (:func:`hosmc.hil.protocol.session_of`)."""
+    return session_of(sc.name, controller, setup.t0, setup.Ts, setup.n_steps)
 
 
 def wait_until(deadline_ns: int, spin_ns: int) -> int:
@@ -149,7 +149,7 @@ class PlantServer:
         self.fallback = check_choice("hil plant", "fallback", fallback, FALLBACKS)
         self.startup_timeout = check_number("hil plant", "startup_timeout", startup_timeout, lo=0.0, lo_open=True)
         self.spin = check_number("hil plant", "spin", spin, lo=0.0)
-        self.session = scenario_session(scenario, self.setup)
+        self.session = scenario_session(scenario, name, self.setup)
         # the one-period call through one buffer: a few microseconds a period instead of tens (compiled here, once)
         sc = scenario
         self._stepper = SampleStepper(sc.plant, Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator, specialize=True)
@@ -201,7 +201,7 @@ class PlantServer:
             if got is None:
                 host, port = self.address
                 n_foreign = self.rejected["foreign"]
-                seen = f" ({n_foreign} packets of another scenario or run)" if n_foreign else ""
+                seen = f" ({n_foreign} packets of another scenario, controller or run)" if n_foreign else ""
                 raise TimeoutError(
                     f"hil plant on {host}:{port}: no controller said hello within {self.startup_timeout:g} s{seen}"
                 )

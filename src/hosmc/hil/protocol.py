@@ -105,10 +105,11 @@ def decode(data: bytes) -> Packet:
     return Packet(kind, session, seq, k, t, a, b, c, flags)
 
 
-def session_of(name: str, t0: float, Ts: float, n_steps: int) -> int:
-    """The session digest: crc32 of what both sides must share (scenario name, start, period, length).
+def session_of(name: str, controller: str, t0: float, Ts: float, n_steps: int) -> int:
+    """The session digest: crc32 of what both sides must share (scenario and controller names, start,
+    period, length).
 
-    A datagram of another session (a controller started on another scenario, or a stray sender) is counted
-    as ``foreign`` and dropped.
+    A datagram of another session (a controller started on another scenario or as another of its
+    controllers, or a stray sender) is counted as ``foreign`` and dropped.
     """
-    return zlib.crc32(f"{name}|{float(t0)!r}|{float(Ts)!r}|{int(n_steps)}".encode())
+    return zlib.crc32(f"{name}|{controller}|{float(t0)!r}|{float(Ts)!r}|{int(n_steps)}".encode())
