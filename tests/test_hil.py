@@ -359,7 +359,7 @@ def test_lost_measurements_are_gaps_on_the_controller_side() -> None:
         servers=seen,
     )  # fmt: skip
     n = len(run.result.t) - 1
-    dropped = [k for k in seen["server"].endpoint.dropped if k <= n]  # the stop packets may be dropped too
+    dropped = seen["server"].endpoint.dropped
     assert 1 <= len(dropped) <= 10
     assert run.fallback_samples == dropped and run.stats.lost == len(dropped)
     assert rep.gaps == len([k for k in dropped if k < n])  # a gap is seen when a later measurement arrives
@@ -432,3 +432,27 @@ def test_a_controller_of_another_name_is_not_answered() -> None:
     sc = load(SETPOINT, horizon=0.1)
     with pytest.raises(TimeoutError, match=r"no controller said hello .* packets of another scenario, controller"):
         run_loop(sc, plant_kw={"startup_timeout": 1.0}, ctrl_kw={"startup_timeout": 1.5}, controller="atosmc")
+
+
+def test_impairment_draws_depend_on_the_seed_and_the_samples_only() -> None:
+    """The same seed drops and corrupts the same samples, however many hellos went before; another seed
+    others. Loss and corruption rates come out near their probabilities."""
+    from hosmc.hil.link import Endpoint
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sink:
+        sink.bind(("127.0.0.1", 0))
+        to = sink.getsockname()
+
+        def draws(seed: int, hellos: int) -> tuple[list[int], list[int]]:
+            ep = Endpoint(impairment=Impairment(loss=0.05, corrupt=0.05, seed=seed))
+            for _ in range(hellos):
+                ep.send(Packet(Kind.HELLO, 1, 0, 0, 0.0), to)
+            for k in range(2000):
+                ep.send(Packet(Kind.CONTROL, 1, 0, k, 0.0, 1.0), to)
+            ep.close()
+            return ep.dropped, ep.corrupted
+
+        a, b, c = draws(7, 0), draws(7, 5), draws(8, 0)
+    assert a == b and a != c
+    assert 50 <= len(a[0]) <= 150 and 50 <= len(a[1]) <= 150  # 2000 x 0.05 = 100 expected of each
+    assert not set(a[0]) & set(a[1])  # a dropped packet is not also counted as corrupted

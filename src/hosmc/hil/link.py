@@ -1,11 +1,12 @@
 """The UDP end of each side, and the impairments injected on its outgoing packets for testing.
 
-An :class:`Impairment` acts on what a side *sends*: each packet is dropped with probability ``loss``,
-corrupted (one byte flipped, so the receiver's checksum rejects it) with probability ``corrupt``, and sent
-after ``delay`` plus a uniform ``[0, jitter]`` extra wait. The draws come from a seeded
-``numpy.random.Generator`` (PCG64), one stream per side, in the order the packets are sent, so a run with
-the same seed and the same traffic drops the same packets. The delay is a wait of the sender before it
-sends, so packets are never reordered by it.
+An :class:`Impairment` acts on the sampled traffic a side *sends* (measurements, controls; the hello and
+the stop are sent as they are): each packet is dropped with probability ``loss``, corrupted (one byte
+flipped, so the receiver's checksum rejects it) with probability ``corrupt``, and sent after ``delay``
+plus a uniform ``[0, jitter]`` extra wait. The draws come from a seeded ``numpy.random.Generator``
+(PCG64), one stream per side, four draws per packet in the order the packets are sent, so a run with the
+same seed drops and corrupts the same samples whatever the timing. The delay is a wait of the sender
+before it sends, so packets are never reordered by it.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..validation import ParameterError, check_integer, check_number
-from .protocol import Packet, encode
+from .protocol import Kind, Packet, encode
 
 __all__ = ["Impairment", "Endpoint", "parse_address"]
 
@@ -99,12 +100,12 @@ class Endpoint:
         return self.sock.getsockname()[:2]
 
     def send(self, packet: Packet, to: tuple[str, int]) -> None:
-        """Give ``packet`` the next sequence number and send it, impaired."""
+        """Give ``packet`` the next sequence number and send it (impaired, if it is a measurement or a control)."""
         p = packet._replace(seq=self.seq & 0xFFFFFFFF)
         self.seq += 1
         data = encode(p)
         imp = self.impairment
-        if imp.active:
+        if imp.active and p.kind in (Kind.MEASUREMENT, Kind.CONTROL):
             # four draws per packet whatever is on, so the stream of one impairment does not depend on another
             r_loss, r_corrupt, r_byte, r_jitter = self._rng.random(4)
             wait = imp.delay + imp.jitter * r_jitter
