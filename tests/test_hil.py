@@ -456,3 +456,18 @@ def test_impairment_draws_depend_on_the_seed_and_the_samples_only() -> None:
     assert a == b and a != c
     assert 50 <= len(a[0]) <= 150 and 50 <= len(a[1]) <= 150  # 2000 x 0.05 = 100 expected of each
     assert not set(a[0]) & set(a[1])  # a dropped packet is not also counted as corrupted
+
+
+def test_a_run_that_leaves_the_valid_region_ends_as_simulate_ends_it() -> None:
+    """A kick no controller can reject: the real-time run stops at the same sample, with the same status,
+    time and state as simulate(), and the controller side gets the stop with that status."""
+    kick = [{"magnitude": 2e5, "start": 0.1, "duration": 1e-3}]
+    sc = load(SETPOINT, horizon=0.5, overrides={"disturbance.d_u.pulses": kick})
+    ref = sc.run("apid_tosmc")
+    assert ref.status == "left_valid_region"
+    run, rep = run_loop(sc)
+    assert_equal_to_simulate(run, sc)
+    res = run.result
+    assert (res.t_fail, res.state_fail, res.fail_reason) == (ref.t_fail, ref.state_fail, ref.fail_reason)
+    assert rep.stopped and rep.status_code == ref.reason.status_code != 0
+    assert run.stats.integrated == len(res.t) - 1
