@@ -31,6 +31,7 @@ SECTIONS = {
     "batch": "batch",
     "implicit": "implicit_laws",
     "tune": "tune",
+    "hil": "hil_loop",
 }
 RESULTS = BENCH_DIR / "results.json"
 MARKDOWN = ROOT / "BENCHMARKS.md"
