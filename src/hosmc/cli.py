@@ -105,6 +105,16 @@ def _positive_float(text: str) -> float:
     return v
 
 
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 1 <= v <= 100_000:
+        raise argparse.ArgumentTypeError(f"must be a whole number in [1, 100000], got {text!r}")
+    return v
+
+
 def build_parser(with_sweep: bool = False, with_hil: bool = False) -> argparse.ArgumentParser:
     """The argument parser; ``with_sweep`` imports :mod:`hosmc.study` to add the sweep options, ``with_hil``
     :mod:`hosmc.hil.command` for the real-time loop's."""
@@ -173,6 +183,13 @@ def build_parser(with_sweep: bool = False, with_hil: bool = False) -> argparse.A
     rp.add_argument("--no-variants", action="store_true", help="skip the sensitivity variants")
     rp.add_argument("--no-traces", action="store_true", help="do not write the traces of the base runs")
     rp.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    rp.add_argument(
+        "--tuned", action="store_true",
+        help="also tune every controller with the same budget on the same training draws (under DIR/tuned) and "
+        "compare them on held-out draws with paired statistics (needs the 'tune' extra; minutes)",
+    )  # fmt: skip
+    rp.add_argument("--tuned-budget", type=_positive_int, default=None, metavar="N",
+                    help="trials per controller and experiment for --tuned (default 64)")  # fmt: skip
 
     sub.add_parser("list", help="the registered controllers, plants and scenarios, one line each")
 
@@ -409,6 +426,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     cmd = f"hosmc reproduce --out {args.out}"
     if args.horizon is not None:
         cmd += f" --horizon {args.horizon:g}"
+    paired = None
+    if args.tuned_budget is not None and not args.tuned:
+        raise InputError("--tuned-budget needs --tuned")
+    if args.tuned:
+        from .paper.tuned import TUNED_BUDGET, tune_all
+
+        budget = TUNED_BUDGET if args.tuned_budget is None else args.tuned_budget
+        cmd += " --tuned" + ("" if args.tuned_budget is None else f" --tuned-budget {budget}")
+        say = None if args.quiet else (lambda m: print(m, file=sys.stderr))
+        paired = tune_all(Path(args.out) / "tuned", budget=budget, progress=say)
     res = reproduce(
         args.out,
         scenario_dir=args.scenarios,
@@ -418,6 +445,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         traces=not args.no_traces,
         progress=not args.quiet,
         command=cmd,
+        paired=paired,
     )
     for c in res.claims:
         print(f"{c.verdict:>13}  {c.title}")

@@ -1,0 +1,96 @@
+"""Every controller tuned alike: the training half of the reproduction's fair comparison.
+
+The paper's gains were chosen for APID-TOSMC on one pendulum. Its baselines are reconstructed with guessed
+gains, and classic SMC and super-twisting with textbook ones. A ranking of such sets compares the tuning
+effort as much as the laws. Here each controller of :data:`hosmc.paper.fair.FAIR_CONTROLLERS` is tuned by
+:func:`hosmc.study.tune.tune` on each paper experiment, and every tuning gets the same things:
+
+* the same training draws: the held-out study's distribution (``studies/heldout/<key>.toml``) with its own
+  seed (:data:`TRAIN_SEEDS`) and :data:`TRAIN_SAMPLES` draws, so the held-out draws of the comparison are
+  never seen by the optimiser;
+* the same ``[tune]`` table: the cost, robust aggregate, penalty, sampler and rounds of the experiment's
+  shipped tuning study (``studies/tune_setpoint.toml``, ``studies/tune_path.toml``), with only the
+  controller changed;
+* the same budget (trials), and each controller's default search space
+  (:data:`hosmc.study.tune_spec.DEFAULT_SPACES`), started at the experiment's parameters.
+
+The result is a :class:`hosmc.paper.fair.PairedSpec` of the ``best.toml`` files, which
+:func:`hosmc.paper.reproduce` compares on the held-out draws (``hosmc reproduce --tuned``).
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..resources import study_dir
+from ..scenario import read_toml
+from .fair import FAIR_CONTROLLERS, HELDOUT_STUDIES, PairedSpec
+
+__all__ = ["TRAIN_SEEDS", "TRAIN_SAMPLES", "TUNED_BUDGET", "TUNE_STUDIES", "comparison_tuning", "tune_all"]
+
+#: Seeds of the training draws per experiment (the held-out studies use 90001 and 90002).
+TRAIN_SEEDS = {"setpoint": 91001, "path_following": 91002}
+#: Training draws per tuning (every candidate runs all of them).
+TRAIN_SAMPLES = 16
+#: Trials per controller and experiment (the same for every controller).
+TUNED_BUDGET = 64
+#: The shipped tuning study whose ``[tune]`` table (cost, aggregate, penalty, sampler) each experiment uses.
+TUNE_STUDIES = {"setpoint": "tune_setpoint.toml", "path_following": "tune_path.toml"}
+
+
+def comparison_tuning(key: str, controller: str, *, budget: int = TUNED_BUDGET) -> Any:
+    """The tuning study of ``controller`` on experiment ``key`` for the fair comparison (a ``TuneSpec``).
+
+    Built from two shipped files, so that nothing here restates a distribution or a cost: the draws and base
+    of ``studies/heldout/<key>.toml`` with the training seed, and the ``[tune]`` table of
+    ``studies/<TUNE_STUDIES[key]>`` with ``controller`` and ``budget`` set and the default search space.
+    """
+    from ..study.tune_spec import parse_tune
+
+    held_path = study_dir() / HELDOUT_STUDIES[key]
+    doc = copy.deepcopy(read_toml(held_path, "study file"))
+    tune_doc = read_toml(study_dir() / TUNE_STUDIES[key], "study file")
+    seed = TRAIN_SEEDS[key]
+    doc["study"].update(
+        name=f"fair_{key}_{controller}",
+        description=f"{controller} tuned for the fair comparison on the {key} experiment",
+        controllers=[controller],
+        samples=TRAIN_SAMPLES,
+        seed=seed,
+    )
+    doc["study"].pop("chunk_size", None)
+    tt = {k: copy.deepcopy(v) for k, v in tune_doc["tune"].items() if k != "params"}
+    tt.update(controller=controller, budget=int(budget), test_seed=seed + 100, test_samples=TRAIN_SAMPLES)
+    doc["tune"] = tt
+    return parse_tune(doc, f"{held_path} (training draws, seed {seed}) + [tune] of {TUNE_STUDIES[key]}",
+                      held_path.parent)  # fmt: skip
+
+
+def tune_all(
+    out: str | os.PathLike[str], *, keys: Sequence[str] = tuple(HELDOUT_STUDIES), budget: int = TUNED_BUDGET,
+    controllers: Sequence[str] = FAIR_CONTROLLERS, progress: Callable[[str], None] | None = None,
+) -> PairedSpec:  # fmt: skip
+    """Tune every controller on every experiment into ``out/<key>/<controller>/``; the comparison's spec.
+
+    A rerun resumes the tunings it finds (:func:`hosmc.study.tune.tune`); nothing outside ``out`` is
+    written. ``progress(message)`` is called before each tuning.
+    """
+    from ..study.tune import tune
+
+    out = Path(out)
+    files: dict[str, list[Path]] = {}
+    for key in keys:
+        files[key] = []
+        for name in controllers:
+            if progress is not None:
+                progress(f"tuning {name} on {key} ({budget} trials)")
+            res = tune(comparison_tuning(key, name, budget=budget), out / key / name, plots=False)
+            files[key].append(Path(res.best_toml))
+    return PairedSpec.from_files(
+        files, label=f"each tuned with {budget} trials on the same {TRAIN_SAMPLES} training draws",
+        training_seeds={k: TRAIN_SEEDS[k] for k in keys},
+    )  # fmt: skip
