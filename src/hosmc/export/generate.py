@@ -1,0 +1,343 @@
+"""The exported C module of one controller: header, source, test harness, Makefile fragment, manifest.
+
+:func:`export_c` writes, for controller parameters ``ctrl`` (and optionally a plant's nominal model and
+the estimator stage), the files ``NAME.h``, ``NAME.c``, ``NAME_harness.c``, ``NAME.mk`` and ``NAME.json``
+into a directory. Every line of control law in ``NAME.c`` is translated from the Python kernel the
+simulator runs (:mod:`hosmc.export.translate`); what is written here is only the glue of the simulator's
+sample (estimator stage, nominal model at what the controller sees, then the kernel), the structs and the
+initial values, which come from the parameter object itself.
+
+The C API (``docs/export_c.md``)::
+
+    void NAME_init(NAME_params *p, NAME_state *s);      exported parameters and the initial state
+    void NAME_reset(NAME_state *s);                      initial state only
+    NAME_real NAME_step(const NAME_params *p, NAME_state *s, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot,
+                        F_n, G_n, [u_prev,] NAME_real *info);   the kernel, argument for argument
+    NAME_real NAME_step_model(const NAME_params *p, NAME_state *s, t, dt, x, x_dot, x_d, x_d_dot,
+                        x_d_ddot, [u_prev,] NAME_real *info);   with the plant's nominal model (--plant)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._version import __version__
+from ..controllers import ControllerParams
+from ..plant import Plant
+from ..realism import ESTIMATOR_STATE, Estimator, estimate
+from .translate import ExportError, OpCount, Translator, real_literal
+
+__all__ = ["export_c", "ExportResult", "kernel_arguments", "CFLAGS", "generate_sources"]
+
+#: The compiler flags the export is verified with (no contraction into FMA, no fast-math).
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off", "-O2")
+
+#: The kernel arguments that are numbers (the rest: ``p`` first, then ``state``, and ``info`` last).
+_FIXED_HEAD = ("p", "state")
+
+
+@dataclasses.dataclass(frozen=True)
+class ExportResult:
+    """What :func:`export_c` wrote and what the step costs in operations."""
+
+    name: str
+    directory: Path
+    files: tuple[Path, ...]
+    manifest: dict[str, Any]
+    ops: dict[str, int]
+
+
+def _kernel_fn(cls: type[ControllerParams]) -> Any:
+    k = cls.__dict__.get("kernel")
+    if k is None:
+        k = getattr(cls, "kernel", None)
+    if isinstance(k, staticmethod):
+        k = k.__func__
+    if not callable(k):
+        raise ExportError(f"controller {cls.__name__}: has no kernel function to translate (a 'step' of its own)")
+    return k
+
+
+def kernel_arguments(cls: type[ControllerParams]) -> list[str]:
+    """The numeric arguments of ``cls``'s kernel, in order, read from the function (``t`` .. ``G_n``, and
+    ``u_prev`` where the kernel takes it): the exported step takes the same."""
+    names = list(inspect.signature(_kernel_fn(cls)).parameters)
+    if names[:2] != list(_FIXED_HEAD) or names[-1] != "info":
+        raise ExportError(
+            f"controller {cls.__name__}: kernel arguments must be (p, state, ..., info), got ({', '.join(names)})"
+        )
+    return names[2:-1]
+
+
+def _fields(obj: Any) -> list[tuple[str, float]]:
+    """(name, number) of every field of a packed parameter object, in declaration order."""
+    names = [f.name for f in dataclasses.fields(obj)]
+    vals = obj.pack() if hasattr(obj, "pack") else np.array([float(getattr(obj, n)) for n in names])
+    return list(zip(names, (float(v) for v in vals), strict=True))
+
+
+def _check_ident(name: str) -> str:
+    if not name.isidentifier() or not name.isascii():
+        raise ExportError(f"export name must be a C identifier, got {name!r}")
+    return name
+
+
+def generate_sources(
+    ctrl: ControllerParams, *, name: str | None = None, plant: Plant | None = None,
+    estimator: Estimator | None = None, real: str = "double",
+) -> tuple[dict[str, str], dict[str, Any], OpCount]:  # fmt: skip
+    """The file texts (by file name), the manifest and the step's operation count, without writing."""
+    if not isinstance(ctrl, ControllerParams):
+        raise ExportError(f"'ctrl' must be controller parameters, got {type(ctrl).__name__}")
+    if real not in ("double", "float"):
+        raise ExportError(f"real type must be 'double' or 'float', got {real!r}")
+    est = Estimator() if estimator is None else estimator
+    if est.kind != "none" and plant is None:
+        raise ExportError("exporting the estimator stage needs the plant's nominal model (F_n, G_n at the estimates)")
+    cls = type(ctrl)
+    N = _check_ident(name or cls.NAME)
+    P = N.upper()
+    cfields = _fields(ctrl)
+    args = kernel_arguments(cls)
+    pstruct, plstruct = f"{N}_params", f"{N}_plant"
+    plfields = _fields(plant.nominal) if plant is not None else []
+    reserved = {"plant", "estimator"}
+    for f, _ in cfields:
+        if f in reserved:
+            raise ExportError(f"controller {cls.__name__}: a field named '{f}' clashes with the exported struct")
+    tr = Translator(N, {pstruct: tuple(f for f, _ in cfields), plstruct: tuple(f for f, _ in plfields)})
+    kernel = tr.function(_kernel_fn(cls), ["params:" + pstruct, "arr", *["real"] * len(args), "arr"],
+                         name=f"{N}_kernel")  # fmt: skip
+    ops = OpCount()
+    ops += kernel.ops
+    if plant is not None:
+        pt = ["real", "real", "real", "params:" + plstruct]
+        fF = tr.function(plant.F, pt, name=f"{N}_F_n")
+        fG = tr.function(plant.G, pt, name=f"{N}_G_n")
+        for f in (fF, fG):
+            if f.returns not in ("real", "int", "bool"):
+                raise ExportError(f"plant '{plant.name}': {f.name} must return a number")
+        ops_model = OpCount()
+        ops_model += kernel.ops
+        ops_model += fF.ops
+        ops_model += fG.ops
+        if est.kind != "none":
+            fE = tr.function(estimate, ["carr", "arr", "bool", "real", "real", "real"], name=f"{N}_estimate")
+            ops_model += fE.ops
+    n_state = len(cls.STATE_NAMES)
+    n_info = len(cls.INFO_NAMES)
+    state0 = np.asarray(ctrl.initial_state(), dtype=np.float64)
+    if state0.shape != (n_state,):
+        raise ExportError(f"controller {cls.__name__}: initial_state() has shape {state0.shape}, not ({n_state},)")
+    R = f"{N}_real"
+    L = f"{P}_R"
+    step_args = ", ".join(f"{R} {a}" for a in args)
+    model_args = [a for a in args if a not in ("F_n", "G_n")]
+    missing = {"t", "dt", "x", "x_dot", "F_n", "G_n"} - set(args)
+    if plant is not None and missing:
+        raise ExportError(f"controller {cls.__name__}: kernel lacks {', '.join(sorted(missing))}; cannot add the model")
+    float_default = f"#define {P}_USE_FLOAT 1\n" if real == "float" else ""
+
+    # -- header ------------------------------------------------------------------------------------
+    h: list[str] = [
+        f"/* {N}.h: {cls.LABEL} ({cls.__module__}.{cls.__qualname__}) exported by hosmc {__version__}.",
+        "   Generated from the Python kernel the simulator runs; do not edit (re-export instead). */",
+        f"#ifndef {P}_H", f"#define {P}_H", "",
+        float_default + f"#ifdef {P}_USE_FLOAT", f"typedef float {R};", "#else", f"typedef double {R};", "#endif", "",
+        f"#define {P}_N_PARAMS {len(cfields)}", f"#define {P}_N_STATE {n_state}", f"#define {P}_N_INFO {n_info}",
+    ]  # fmt: skip
+    h += [f"#define {P}_STATE_{s} {i}" for i, s in enumerate(cls.STATE_NAMES)]
+    h += [f"#define {P}_INFO_{s} {i}" for i, s in enumerate(cls.INFO_NAMES)]
+    for opt, table in cls.OPTIONS.items():
+        for label, num in table.items():
+            h.append(f"#define {P}_{opt.upper()}_{str(label).upper()} {float(num)!r}  /* {opt} = {label!r} */")
+    h += ["", "/* controller parameters, in the declaration order of the Python class (options as numbers) */"]
+    if plant is not None:
+        h += [f"typedef struct {{"] + [f"    {R} {f};" for f, _ in plfields] + [f"}} {plstruct};"]  # noqa: F541
+        h += ["/* the plant's nominal parameters (the model F_n, G_n of the controller) */"]
+    h += ["typedef struct {"] + [f"    {R} {f};" for f, _ in cfields]
+    if plant is not None:
+        h.append(f"    {plstruct} plant;")
+    if est.kind != "none":
+        h.append(f"    {R} estimator[4]; /* kind, order, L, discretization (hosmc.realism.Estimator.pack) */")
+    h += [f"}} {pstruct};", ""]
+    h += ["typedef struct {", f"    {R} x[{max(n_state, 1)}]; /* {', '.join(cls.STATE_NAMES) or 'no state'} */"]
+    if est.kind != "none":
+        h += [
+            f"    {R} est[{ESTIMATOR_STATE}]; /* the estimator's state */",
+            "    int started; /* a sample was seen */",
+        ]
+    h += [f"}} {N}_state;", ""]
+    h += [
+        f"void {N}_init({pstruct} *p, {N}_state *s);",
+        f"void {N}_reset({N}_state *s);",
+        f"{R} {N}_step(const {pstruct} *p, {N}_state *s, {step_args}, {R} *info);",
+    ]
+    if plant is not None:
+        h.append(f"{R} {N}_step_model(const {pstruct} *p, {N}_state *s, {', '.join(f'{R} {a}' for a in model_args)}, "
+                 f"{R} *info);")  # fmt: skip
+    h += ["", f"#endif /* {P}_H */", ""]
+
+    # -- source ------------------------------------------------------------------------------------
+    c: list[str] = [
+        f"/* {N}.c: {cls.LABEL} exported by hosmc {__version__}; every control-law line is translated from",
+        f"   the Python kernel {_kernel_fn(cls).__module__}.{_kernel_fn(cls).__qualname__}. Compile with",
+        f"   {' '.join(CFLAGS)}: bit-identical to hosmc in double. */",
+        f'#include "{N}.h"', "#include <math.h>", "#include <stddef.h>", "",
+        f"#ifdef {P}_USE_FLOAT", f"#define {L}(v) ((float)(v))", f"#define {P}_M(f) f##f", f"#define {P}_POW powf",
+        "#else", f"#define {L}(v) (v)", f"#define {P}_M(f) f", f"#define {P}_POW pow", "#endif", "",
+    ]  # fmt: skip
+    c.append(tr.emit_support())
+    c.append(tr.emit_functions())
+    c.append(f"void {N}_reset({N}_state *s)\n{{")
+    c += [f"    s->x[{i}] = {real_literal(v, L)};" for i, v in enumerate(state0)]
+    if n_state == 0:
+        c.append(f"    s->x[0] = {L}(0.0);")
+    if est.kind != "none":
+        c += [f"    s->est[{i}] = {L}(0.0);" for i in range(ESTIMATOR_STATE)] + ["    s->started = 0;"]
+    c.append("}\n")
+    c.append(f"void {N}_init({pstruct} *p, {N}_state *s)\n{{")
+    c += [f"    p->{f} = {real_literal(v, L)}; /* {getattr(ctrl, f)!r} */" for f, v in cfields]
+    c += [f"    p->plant.{f} = {real_literal(v, L)};" for f, v in plfields]
+    if est.kind != "none":
+        c += [f"    p->estimator[{i}] = {real_literal(v, L)};" for i, v in enumerate(est.pack())]
+    c += [f"    {N}_reset(s);", "}\n"]
+    call = ", ".join(["p", "s->x", *args, "info"])
+    c += [
+        f"{R} {N}_step(const {pstruct} *p, {N}_state *s, {step_args}, {R} *info)", "{",
+        f"    {R} scratch[{max(n_info, 1)}];", "    if (info == NULL) {", "        info = scratch;", "    }",
+        f"    return {N}_kernel({call});", "}\n",
+    ]  # fmt: skip
+    if plant is not None:
+        mcall = ", ".join(["p", "s", *[{"x": "xh", "x_dot": "xdh"}.get(a, a) for a in args], "info"])
+        c += [f"{R} {N}_step_model(const {pstruct} *p, {N}_state *s, {', '.join(f'{R} {a}' for a in model_args)}, "
+              f"{R} *info)", "{", f"    {R} xh = x;", f"    {R} xdh = x_dot;", f"    {R} F_n;", f"    {R} G_n;"]  # fmt: skip
+        if est.kind != "none":
+            # the simulator's estimator stage: the estimates at t_k, then the update (hosmc.realism.estimate)
+            c += [f"    if (p->estimator[0] != {L}(0.0)) {{",
+                  f"        {N}_estimate(p->estimator, s->est, s->started == 0, x, x_dot, dt, &xh, &xdh);",
+                  "    }", "    s->started = 1;"]  # fmt: skip
+        c += [f"    F_n = {fF.name}(t, xh, xdh, &p->plant);", f"    G_n = {fG.name}(t, xh, xdh, &p->plant);",
+              f"    return {N}_step({mcall});", "}\n"]  # fmt: skip
+    src = "\n".join(c)
+
+    # -- harness -----------------------------------------------------------------------------------
+    harness = _harness(N, P, R, args, model_args if plant is not None else None, n_info)
+    mk = _makefile(N, P)
+    manifest = {
+        "hosmc_version": __version__, "name": N, "controller": cls.NAME, "label": cls.LABEL,
+        "params": [f for f, _ in cfields], "values": [v for _, v in cfields],
+        "options": {k: {str(a): float(b) for a, b in t.items()} for k, t in cls.OPTIONS.items()},
+        "state_names": list(cls.STATE_NAMES), "info_names": list(cls.INFO_NAMES),
+        "initial_state": [float(v) for v in state0], "step_args": args,
+        "plant": None if plant is None else {"name": plant.name, "params": [f for f, _ in plfields],
+                                              "values": [v for _, v in plfields]},
+        "estimator": None if est.kind == "none" else dataclasses.asdict(est),
+        "estimator_state": ESTIMATOR_STATE, "real": real, "cflags": list(CFLAGS),
+        "ops_step": kernel.ops.as_dict(), "ops_step_model": ops_model.as_dict() if plant is not None else None,
+    }  # fmt: skip
+    files = {f"{N}.h": "\n".join(h), f"{N}.c": src, f"{N}_harness.c": harness, f"{N}.mk": mk,
+             f"{N}.json": json.dumps(manifest, indent=2) + "\n"}  # fmt: skip
+    return files, manifest, ops
+
+
+def _harness(N: str, P: str, R: str, args: list[str], model_args: list[str] | None, n_info: int) -> str:
+    """A stdin/stdout driver: one sample per input line, ``u`` and the info signals out in ``%a``."""
+    k = len(args)
+    lines = [
+        f"/* {N}_harness.c: reads one sample per line from stdin, writes u and the info signals as exact",
+        "   hexadecimal floats (%a) to stdout, one line per sample. Input columns (any strtod number):",
+        f"     {' '.join(args)}"
+        + (f"\n   or, with the argument 'model', the nominal model compiled in:\n     {' '.join(model_args)}"
+           if model_args is not None else "") + " */",  # fmt: skip
+        "#include <stdio.h>", "#include <stdlib.h>", "#include <string.h>", f'#include "{N}.h"', "",
+        "int main(int argc, char **argv)", "{",
+        f"    {N}_params p;", f"    {N}_state s;", f"    {R} info[{max(n_info, 1)}];", f"    double in[{k}];",
+        "    char line[4096];", "    int model = argc > 1 && strcmp(argv[1], \"model\") == 0;",
+        f"    int need = model ? {len(model_args) if model_args is not None else k} : {k};",
+        f"    {N}_init(&p, &s);",
+        "    while (fgets(line, sizeof line, stdin) != NULL) {",
+        "        char *cur = line;", "        char *end;", "        int i;", f"        {R} u;", "        int j;",
+        "        for (i = 0; i < need; ++i) {", "            in[i] = strtod(cur, &end);",
+        "            if (end == cur) {", "                break;", "            }", "            cur = end;", "        }",
+        "        if (i == 0) {", "            continue; /* blank line */", "        }",
+        "        if (i < need) {",
+        '            fprintf(stderr, "%s: need %d numbers per line, got %d\\n", argv[0], need, i);',
+        "            return 2;", "        }",
+    ]  # fmt: skip
+    call = ", ".join(f"({R})in[{i}]" for i in range(k))
+    if model_args is not None:
+        mcall = ", ".join(f"({R})in[{i}]" for i in range(len(model_args)))
+        lines += ["        if (model) {", f"            u = {N}_step_model(&p, &s, {mcall}, info);",
+                  "        } else {", f"            u = {N}_step(&p, &s, {call}, info);", "        }"]  # fmt: skip
+    else:
+        lines += ["        if (model) {", '            fprintf(stderr, "exported without a plant model\\n");',
+                  "            return 2;", "        }", f"        u = {N}_step(&p, &s, {call}, info);"]  # fmt: skip
+    lines += [
+        '        printf("%a", (double)u);',
+        f"        for (j = 0; j < {n_info}; ++j) {{", '            printf(" %a", (double)info[j]);', "        }",
+        '        printf("\\n");', "    }", "    return 0;", "}", "",
+    ]  # fmt: skip
+    return "\n".join(lines)
+
+
+def _makefile(N: str, P: str) -> str:
+    flags = " ".join(CFLAGS)
+    return (
+        f"# {N}.mk: include from your Makefile, or run `make -f {N}.mk`. The flags are the ones the export is\n"
+        "# verified with: keep -ffp-contract=off and never add -ffast-math, or the results are no longer\n"
+        "# bit-identical to hosmc.\n"
+        f"{P}_CC ?= cc\n{P}_CFLAGS ?= {flags}\n\n"
+        f"all: {N}_harness {N}_harness_float lib{N}.so\n\n"
+        f"{N}.o: {N}.c {N}.h\n\t$({P}_CC) $({P}_CFLAGS) -c -o $@ {N}.c\n\n"
+        f"{N}_harness: {N}_harness.c {N}.c {N}.h\n\t$({P}_CC) $({P}_CFLAGS) -o $@ {N}_harness.c {N}.c -lm\n\n"
+        f"{N}_harness_float: {N}_harness.c {N}.c {N}.h\n"
+        f"\t$({P}_CC) $({P}_CFLAGS) -D{P}_USE_FLOAT -o $@ {N}_harness.c {N}.c -lm\n\n"
+        f"lib{N}.so: {N}.c {N}.h\n\t$({P}_CC) $({P}_CFLAGS) -fPIC -shared -o $@ {N}.c -lm\n\n"
+        f".PHONY: all\n"
+    )
+
+
+def export_c(
+    ctrl: ControllerParams, out: str | os.PathLike[str], *, name: str | None = None, plant: Plant | None = None,
+    estimator: Estimator | None = None, real: str = "double",
+) -> ExportResult:  # fmt: skip
+    """Write the C99 module of controller ``ctrl`` into directory ``out`` (created; files replaced).
+
+    Parameters
+    ----------
+    ctrl : ControllerParams
+        The controller parameters; their values become ``NAME_init``'s and the initial state ``NAME_reset``'s.
+    out : path
+        Output directory.
+    name : str, optional
+        Module name and prefix of every C identifier (default: the controller's ``NAME``).
+    plant : Plant, optional
+        Compile the plant's nominal model in (``NAME_step_model``).
+    estimator : Estimator, optional
+        Compile the estimator stage in (output feedback); needs ``plant``.
+    real : {"double", "float"}
+        The default real type of the module (``-DNAME_USE_FLOAT`` selects float in any case).
+
+    Returns
+    -------
+    ExportResult
+    """
+    files, manifest, ops = generate_sources(ctrl, name=name, plant=plant, estimator=estimator, real=real)
+    d = Path(out)
+    d.mkdir(parents=True, exist_ok=True)
+    written = []
+    for fname, text in files.items():
+        path = d / fname
+        tmp = d / f".{fname}.tmp"
+        tmp.write_text(text)
+        tmp.replace(path)
+        written.append(path)
+    return ExportResult(manifest["name"], d, tuple(written), manifest, ops.as_dict())

@@ -1,0 +1,218 @@
+"""Compile an exported C module and call it from Python through ``ctypes``.
+
+:class:`CController` is the exported C controller with the step interface of
+:class:`hosmc.realtime.RealtimeController` (``step(t, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev=None)``,
+``state``, ``info``, ``reset``), so a loop written for one runs the other. It is how the tests prove the C
+is the same controller (bit for bit in ``double``) and how a hardware-in-the-loop runner drives it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from ..controllers import ControllerParams
+from ..plant import Plant
+from ..realism import Estimator
+from .generate import CFLAGS, export_c
+from .translate import ExportError
+
+__all__ = ["CController", "compile_shared", "find_cc"]
+
+
+def find_cc() -> str | None:
+    """The C compiler to use: ``$CC`` or ``cc`` on the PATH, or None."""
+    cc = os.environ.get("CC", "cc")
+    return shutil.which(cc)
+
+
+def compile_shared(directory: str | os.PathLike[str], name: str, *, real: str = "double",
+                   cflags: tuple[str, ...] = CFLAGS) -> Path:  # fmt: skip
+    """Compile ``directory/name.c`` into a shared library (beside it; reused while the source is unchanged).
+
+    Raises :class:`ExportError` with the compiler's first lines of output when it fails (warnings are
+    errors under the export's flags).
+    """
+    cc = find_cc()
+    if cc is None:
+        raise ExportError("no C compiler found (set CC or install cc)")
+    d = Path(directory)
+    src = d / f"{name}.c"
+    digest = hashlib.sha256(src.read_bytes() + (d / f"{name}.h").read_bytes() + real.encode()
+                            + " ".join(cflags).encode()).hexdigest()[:16]  # fmt: skip
+    lib = d / f"lib{name}_{real}_{digest}.so"
+    if lib.exists():
+        return lib
+    extra = [f"-D{name.upper()}_USE_FLOAT"] if real == "float" else []
+    tmp = d / f".{lib.name}.tmp"
+    proc = subprocess.run(  # noqa: S603 - the compiler found above, on files this package wrote
+        [cc, *cflags, *extra, "-fPIC", "-shared", "-o", str(tmp), str(src), "-lm"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    if proc.returncode != 0:
+        msg = " | ".join((proc.stderr or proc.stdout).strip().splitlines()[:4])
+        raise ExportError(f"{src}: the C compiler failed: {msg}")
+    tmp.replace(lib)
+    return lib
+
+
+class CController:
+    """The exported C controller, compiled and loaded, with :class:`~hosmc.realtime.RealtimeController`'s step.
+
+    Parameters
+    ----------
+    source : ControllerParams or path
+        Controller parameters (exported now into ``workdir``) or the directory (or ``NAME.json``) of an
+        earlier export.
+    Ts : float
+        Sample period [s] passed as ``dt`` at every step.
+    plant : Plant, optional
+        With ``source`` parameters: the plant whose nominal model is compiled in.
+    estimator : Estimator, optional
+        With ``source`` parameters: the estimator stage compiled in (needs ``plant``).
+    real : {"double", "float"}
+        The real type the library is compiled with.
+    workdir : path, optional
+        Where to export parameters (default: a fresh temporary directory).
+
+    Notes
+    -----
+    :meth:`step` needs the nominal model compiled in; :meth:`step_kernel` is the bare kernel with
+    ``F_n, G_n`` given. ``u_prev=None`` means the previous returned control was applied (0 at the first
+    sample), as in :class:`~hosmc.realtime.RealtimeController`.
+    """
+
+    def __init__(
+        self, source: ControllerParams | str | os.PathLike[str], Ts: float, *, plant: Plant | None = None,
+        estimator: Estimator | None = None, real: str = "double", workdir: str | os.PathLike[str] | None = None,
+    ) -> None:  # fmt: skip
+        if isinstance(source, ControllerParams):
+            d = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="hosmc_export_"))
+            res = export_c(source, d, plant=plant, estimator=estimator)
+            manifest_path = d / f"{res.name}.json"
+        else:
+            if plant is not None or estimator is not None:
+                raise ExportError("plant and estimator are fixed by the export; give them with parameters only")
+            p = Path(source)
+            if p.is_dir():
+                found = sorted(p.glob("*.json"))
+                if len(found) != 1:
+                    raise ExportError(f"{p}: expected one NAME.json of an export, found {len(found)}")
+                p = found[0]
+            manifest_path = p
+        if not (isinstance(Ts, float | int) and math.isfinite(Ts) and Ts > 0):
+            raise ExportError(f"'Ts' must be a positive number of seconds, got {Ts!r}")
+        m = json.loads(Path(manifest_path).read_text())
+        self.manifest: dict[str, Any] = m
+        self.name: str = m["name"]
+        self.Ts = float(Ts)
+        self.real = real
+        self.directory = Path(manifest_path).parent
+        lib = compile_shared(self.directory, self.name, real=real)
+        self._lib = ctypes.CDLL(str(lib))
+        cr = ctypes.c_float if real == "float" else ctypes.c_double
+        self._cr = cr
+        plant_fields = (m["plant"] or {}).get("params", [])
+
+        class PlantStruct(ctypes.Structure):
+            _fields_ = [(f, cr) for f in plant_fields]
+
+        fields: list[tuple[str, Any]] = [(f, cr) for f in m["params"]]
+        if m["plant"] is not None:
+            fields.append(("plant", PlantStruct))
+        if m["estimator"] is not None:
+            fields.append(("estimator", cr * 4))
+
+        class Params(ctypes.Structure):
+            _fields_ = fields
+
+        sfields: list[tuple[str, Any]] = [("x", cr * max(len(m["state_names"]), 1))]
+        if m["estimator"] is not None:
+            sfields += [("est", cr * m["estimator_state"]), ("started", ctypes.c_int)]
+
+        class State(ctypes.Structure):
+            _fields_ = sfields
+
+        self.params = Params()
+        self._state = State()
+        n_info = len(m["info_names"])
+        self._info = (cr * max(n_info, 1))()
+        self._n_info = n_info
+        args = m["step_args"]
+        self._args = args
+        self._has_u_prev = "u_prev" in args
+        self._model_args = [a for a in args if a not in ("F_n", "G_n")]
+        lib_ = self._lib
+        lib_[f"{self.name}_init"].argtypes = [ctypes.POINTER(Params), ctypes.POINTER(State)]
+        lib_[f"{self.name}_init"].restype = None
+        lib_[f"{self.name}_reset"].argtypes = [ctypes.POINTER(State)]
+        lib_[f"{self.name}_reset"].restype = None
+        self._step = lib_[f"{self.name}_step"]
+        self._step.argtypes = [ctypes.POINTER(Params), ctypes.POINTER(State), *[cr] * len(args), ctypes.POINTER(cr)]
+        self._step.restype = cr
+        self._step_model = None
+        if m["plant"] is not None:
+            self._step_model = lib_[f"{self.name}_step_model"]
+            self._step_model.argtypes = [ctypes.POINTER(Params), ctypes.POINTER(State), *[cr] * len(self._model_args),
+                                         ctypes.POINTER(cr)]  # fmt: skip
+            self._step_model.restype = cr
+        self._pp = ctypes.byref(self.params)
+        self._sp = ctypes.byref(self._state)
+        lib_[f"{self.name}_init"](self._pp, self._sp)
+        self.reset()
+
+    # -- stepping --------------------------------------------------------------------------------------
+    def step(self, t: float, x: float, x_dot: float, x_d: float = 0.0, x_d_dot: float = 0.0, x_d_ddot: float = 0.0,
+             u_prev: float | None = None) -> float:  # fmt: skip
+        """One sample through ``NAME_step_model`` (nominal model compiled in); returns ``u(t_k)``.
+
+        Parameters are those of :meth:`hosmc.realtime.RealtimeController.step`.
+        """
+        if self._step_model is None:
+            raise ExportError(f"{self.name}: exported without a plant model; use step_kernel(..., F_n, G_n)")
+        vals = {"t": t, "dt": self.Ts, "x": x, "x_dot": x_dot, "x_d": x_d, "x_d_dot": x_d_dot, "x_d_ddot": x_d_ddot,
+                "u_prev": self._u_last if u_prev is None else u_prev}  # fmt: skip
+        u = self._step_model(self._pp, self._sp, *[vals[a] for a in self._model_args], self._info)
+        self._u_last = u
+        return float(u)
+
+    def step_kernel(self, t: float, x: float, x_dot: float, x_d: float, x_d_dot: float, x_d_ddot: float,
+                    F_n: float, G_n: float, u_prev: float | None = None) -> float:  # fmt: skip
+        """One sample through ``NAME_step``, the bare kernel with the model values given."""
+        vals = {"t": t, "dt": self.Ts, "x": x, "x_dot": x_dot, "x_d": x_d, "x_d_dot": x_d_dot, "x_d_ddot": x_d_ddot,
+                "F_n": F_n, "G_n": G_n, "u_prev": self._u_last if u_prev is None else u_prev}  # fmt: skip
+        u = self._step(self._pp, self._sp, *[vals[a] for a in self._args], self._info)
+        self._u_last = u
+        return float(u)
+
+    def reset(self) -> None:
+        """The initial state again (``NAME_reset``); the info signals read NaN until the next step."""
+        self._lib[f"{self.name}_reset"](self._sp)
+        for i in range(self._n_info):
+            self._info[i] = math.nan
+        self._u_last = 0.0
+
+    @property
+    def state(self) -> dict[str, float]:
+        """The controller state the next step will use, by name (a copy)."""
+        return {n: float(self._state.x[i]) for i, n in enumerate(self.manifest["state_names"])}
+
+    @property
+    def info(self) -> dict[str, float]:
+        """The info signals of the last step, by name (a copy)."""
+        return {n: float(self._info[i]) for i, n in enumerate(self.manifest["info_names"])}
+
+    def info_array(self) -> list[float]:
+        """The info signals of the last step in ``INFO_NAMES`` order."""
+        return [float(self._info[i]) for i in range(self._n_info)]
+
+    def __repr__(self) -> str:
+        return f"CController({self.manifest['label']}, {self.real}, Ts={self.Ts!r}, dir={str(self.directory)!r})"

@@ -1,0 +1,905 @@
+"""Translation of the restricted Python subset of hosmc's kernels to C99, via their syntax tree.
+
+The kernels the simulator compiles with numba (controller steps, the helpers they call, plant functions,
+the estimator stage) are plain Python over floats, integers and float64 arrays. :class:`Translator`
+turns such a function, and every function it calls (looked up in the caller's module globals, numba
+dispatchers unwrapped to their Python source), into C functions over a real type ``R`` that is
+``double`` or ``float``.
+
+Rules that keep the C bit-identical to the compiled Python in ``double``:
+
+* every operation is emitted fully parenthesised in the order of the syntax tree (left to right, as
+  Python and numba evaluate it); the C must be compiled without contraction (``-ffp-contract=off``) or
+  fast-math;
+* ``x ** n`` with an integer literal ``n`` is the product sequence numba unrolls (binary powering:
+  ``x**2 = x*x``, ``x**3 = x*(x*x)``), any other power is ``pow``;
+* ``abs``, ``math.sqrt`` and the other ``math`` functions map to their ``<math.h>`` namesakes, which
+  numba calls too (LLVM intrinsics lowered to the same instructions or libm);
+* every constant is written as a hexadecimal float literal (exact).
+
+Anything outside the subset raises :class:`ExportError` naming the construct, the file and the line.
+"""
+
+from __future__ import annotations
+
+import ast
+import inspect
+import math
+import textwrap
+import types
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..validation import InputError
+
+__all__ = ["ExportError", "Translator", "CType", "OpCount", "real_literal"]
+
+
+class ExportError(InputError):
+    """A kernel uses a construct the C translator does not support (or the export is misconfigured)."""
+
+
+# -- types ---------------------------------------------------------------------------------------------
+# "real", "int", "bool", "arr" (R *), "carr" (const R *), "params:<struct>" (const struct *), and tuples
+# of reals as return types only.
+CType = str
+
+#: C keywords and <math.h> names a Python local must not take.
+_RESERVED = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if inline int long "
+    "register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while "
+    "_Bool _Complex _Imaginary sin cos tan asin acos atan atan2 sinh cosh tanh exp log log10 log2 sqrt pow fabs "
+    "floor ceil fmod hypot cbrt y0 y1 yn j0 j1 jn gamma main errno".split()
+)
+
+#: ``math.<name>`` -> (C double name, arity). The float variant appends ``f`` (``sqrtf``).
+MATH_FUNCS = {
+    "sqrt": 1, "sin": 1, "cos": 1, "tan": 1, "asin": 1, "acos": 1, "atan": 1, "atan2": 2, "sinh": 1,
+    "cosh": 1, "tanh": 1, "exp": 1, "log": 1, "log10": 1, "log2": 1, "floor": 1, "ceil": 1, "fabs": 1,
+    "pow": 2, "hypot": 2, "cbrt": 1, "expm1": 1, "log1p": 1, "copysign": 2,
+}  # fmt: skip
+MATH_CONSTS = {"pi": math.pi, "e": math.e, "tau": math.tau, "inf": math.inf, "nan": math.nan}
+
+
+def real_literal(v: float, macro: str) -> str:
+    """Exact C literal of the double ``v`` (hexadecimal, C99), wrapped in the real-type macro ``macro``."""
+    v = float(v)
+    if math.isnan(v):
+        return "NAN"
+    if math.isinf(v):
+        return "INFINITY" if v > 0 else "(-INFINITY)"
+    h = v.hex()
+    return f"{macro}({h})" if not h.startswith("-") else f"(-{macro}({h[1:]}))"
+
+
+@dataclass
+class OpCount:
+    """Floating-point operations of one call, counted on the translated syntax tree (static, every branch
+    counted once, loops counted once per iteration when their bounds are constants, else once)."""
+
+    add: int = 0  # + and -
+    mul: int = 0
+    div: int = 0
+    calls: int = 0  # math functions and pow
+    compare: int = 0
+
+    def __iadd__(self, other: OpCount) -> OpCount:
+        for k in ("add", "mul", "div", "calls", "compare"):
+            setattr(self, k, getattr(self, k) + getattr(other, k))
+        return self
+
+    def as_dict(self) -> dict[str, int]:
+        return {"add_sub": self.add, "mul": self.mul, "div": self.div, "calls": self.calls, "compare": self.compare}
+
+
+@dataclass
+class CFunction:
+    """One emitted C function."""
+
+    name: str
+    code: str
+    ops: OpCount
+    returns: CType
+    n_out: int = 0  # outputs of a tuple-valued function (pointers after its arguments)
+
+
+@dataclass
+class _Scope:
+    fn: Callable[..., Any]
+    where: str  # "file" for messages
+    line0: int
+    globals: dict[str, Any]
+    args: dict[str, CType]
+    consts: dict[str, Any]  # arguments bound to Python constants (literals at the call site)
+    locals: dict[str, CType] = field(default_factory=dict)
+    returns: CType | None = None
+    n_out: int = 0  # > 0: returns a tuple through out-pointers
+    ops: OpCount = field(default_factory=OpCount)
+    values: dict[str, Any] = field(default_factory=dict)  # locals whose value is known when translating
+    tmp: int = 0
+    loop_depth: int = 0
+
+
+def _unwrap(obj: Any) -> Any:
+    """The Python function behind a numba dispatcher (or ``obj`` itself)."""
+    py = getattr(obj, "py_func", None)
+    return py if callable(py) else obj
+
+
+class Translator:
+    """Collects the C functions reachable from one or more entry functions.
+
+    Parameters
+    ----------
+    prefix : str
+        Prefix of every emitted name (the module name), e.g. ``"apid_tosmc"``.
+    struct_fields : dict
+        For each parameter struct type name (``"apid_tosmc_params"``), the field names a kernel may read
+        as ``p.name``.
+    """
+
+    def __init__(self, prefix: str, struct_fields: dict[str, tuple[str, ...]]) -> None:
+        self.prefix = prefix
+        self.R = f"{prefix}_real"
+        self.lit = f"{prefix.upper()}_R"
+        self.struct_fields = struct_fields
+        self.functions: dict[tuple[Any, ...], CFunction] = {}
+        self.order: list[tuple[Any, ...]] = []
+        self.tables: dict[int, tuple[str, np.ndarray]] = {}
+        self.powi: set[int] = set()
+        self.pow_half = False
+        self._names: set[str] = set()
+        self._in_progress: set[tuple[Any, ...]] = set()
+
+    # -- entry points --------------------------------------------------------------------------------
+    def function(self, fn: Callable[..., Any], arg_types: list[CType], consts: dict[str, Any] | None = None,
+                 name: str | None = None) -> CFunction:  # fmt: skip
+        """Translate ``fn`` specialised to ``arg_types`` (and constant arguments ``consts``); cached."""
+        fn = _unwrap(fn)
+        consts = consts or {}
+        key = (fn, tuple(arg_types), tuple(sorted((k, repr(v)) for k, v in consts.items())))
+        if key in self.functions:
+            return self.functions[key]
+        if key in self._in_progress:
+            raise self._error_at(fn, None, "recursion", "a recursive call")
+        self._in_progress.add(key)
+        try:
+            cf = self._translate(fn, arg_types, consts, name)
+        finally:
+            self._in_progress.discard(key)
+        self.functions[key] = cf
+        self.order.append(key)
+        return cf
+
+    def ops_of(self, cf: CFunction) -> OpCount:
+        return cf.ops
+
+    def emit_support(self) -> str:
+        """Static tables and integer-power helpers used by the translated functions."""
+        out = []
+        for name, arr in self.tables.values():
+            vals = ", ".join(real_literal(v, self.lit) for v in arr)
+            out.append(f"static const {self.R} {name}[{len(arr)}] = {{{vals}}};")
+        for n in sorted(self.powi):
+            out.append(self._powi_code(n))
+        if self.pow_half:
+            P = self.prefix.upper()
+            out.append(
+                f"/* pow(v, 0.5) as LLVM simplifies it: sqrt, +0 for -0, +inf for -inf */\n"
+                f"static {self.R} {self.prefix}_pow_half({self.R} v)\n{{\n"
+                f"    return (v == -INFINITY) ? INFINITY : {P}_M(fabs)({P}_M(sqrt)(v));\n}}"
+            )
+        return "\n".join(out) + ("\n" if out else "")
+
+    def emit_functions(self) -> str:
+        return "\n".join(self.functions[k].code for k in self.order)
+
+    # -- helpers -------------------------------------------------------------------------------------
+    def _powi_code(self, n: int) -> str:
+        """``v ** n`` as numba unrolls it: binary powering from ``res = 1`` (the first ``1 * v`` is exact)."""
+        body = []
+        exp = abs(n)
+        res = None
+        cur = "v"
+        body.append(f"    {self.R} b = v;")
+        body.append(f"    {self.R} r = {self.lit}(1.0);")
+        first = True
+        while exp:
+            if exp & 1:
+                if first:
+                    body.append("    r = b;")
+                    first = False
+                else:
+                    body.append("    r = (r * b);")
+            exp >>= 1
+            if exp:
+                body.append("    b = (b * b);")
+        del res, cur
+        if n < 0:
+            body.append(f"    r = ({self.lit}(1.0) / r);")
+        body.append("    return r;")
+        name = f"{self.prefix}_powi_{'m' if n < 0 else ''}{abs(n)}"
+        return f"static {self.R} {name}({self.R} v)\n{{\n" + "\n".join(body) + "\n}"
+
+    def _error_at(self, fn: Any, node: ast.AST | None, construct: str, what: str) -> ExportError:
+        try:
+            file = inspect.getsourcefile(fn) or "<unknown>"
+            _, line0 = inspect.getsourcelines(fn)
+        except (TypeError, OSError):
+            file, line0 = "<unknown>", 1
+        line = line0 + (getattr(node, "lineno", 1) - 1) if node is not None else line0
+        return ExportError(f"{file}:{line}: cannot translate to C: {what} ({construct}) in {fn.__qualname__}")
+
+    def _cname(self, base: str) -> str:
+        name = f"{self.prefix}_{base.lstrip('_')}"
+        out, i = name, 2
+        while out in self._names:
+            out, i = f"{name}_{i}", i + 1
+        self._names.add(out)
+        return out
+
+    def _ctype(self, t: CType) -> str:
+        if t == "real":
+            return self.R
+        if t in ("int",):
+            return "long"
+        if t == "bool":
+            return "int"
+        if t == "arr":
+            return f"{self.R} *"
+        if t == "carr":
+            return f"const {self.R} *"
+        if t.startswith("params:"):
+            return f"const {t[7:]} *"
+        raise AssertionError(t)
+
+    # -- the function ---------------------------------------------------------------------------------
+    def _translate(self, fn: Callable[..., Any], arg_types: list[CType], consts: dict[str, Any],
+                   name: str | None) -> CFunction:  # fmt: skip
+        if not isinstance(fn, types.FunctionType):
+            raise ExportError(f"cannot translate {fn!r} to C: not a Python function")
+        try:
+            src = textwrap.dedent(inspect.getsource(fn))
+        except (OSError, TypeError):
+            raise ExportError(f"cannot translate {fn.__qualname__} to C: its source is not available") from None
+        tree = ast.parse(src)
+        fdef = tree.body[0]
+        if not isinstance(fdef, ast.FunctionDef):
+            raise self._error_at(fn, fdef, type(fdef).__name__, "not a function definition")
+        a = fdef.args
+        if a.vararg or a.kwarg or a.kwonlyargs or a.posonlyargs or a.defaults:
+            raise self._error_at(fn, fdef, "arguments", "only plain positional arguments without defaults")
+        names = [x.arg for x in a.args]
+        if len(names) != len(arg_types):
+            raise self._error_at(fn, fdef, "call", f"{len(arg_types)} arguments given, {len(names)} expected")
+        if fn.__closure__:
+            raise self._error_at(fn, fdef, "closure", "a function reading variables of an enclosing function")
+        file = inspect.getsourcefile(fn) or "<unknown>"
+        _, line0 = inspect.getsourcelines(fn)
+        argmap = dict(zip(names, arg_types, strict=True))
+        # a fixed point over the local variables' types: a variable first bound to an int and later to
+        # a real is a real from its first assignment on, so translate again until no type changes
+        known: dict[str, CType] = {}
+        for _ in range(5):
+            sc = _Scope(fn, file, line0, fn.__globals__, argmap, consts, dict(known))
+            body = self._block(sc, fdef.body, 1)
+            if sc.locals == known:
+                break
+            known = dict(sc.locals)
+        ret = sc.returns or "void"
+        cname = name or self._cname(fn.__name__)
+        params = []
+        for n, t in argmap.items():
+            if n in consts:
+                continue
+            params.append(f"{self._ctype(t)}{'' if t.endswith('arr') or t.startswith('params') else ' '}{self._var(n)}")
+        if sc.n_out:
+            params += [f"{self.R} *out_{i}" for i in range(sc.n_out)]
+            cret = "void"
+        else:
+            cret = "void" if ret == "void" else self._ctype(ret)
+        decl_lines = [f"    {self._ctype(t)} {self._var(n)};" for n, t in sc.locals.items() if n not in argmap]
+        sig = ", ".join(params) if params else "void"
+        # arguments and locals the folded code may no longer read (a constant propagated in their place)
+        unused = [f"    (void){self._var(n)};" for n in argmap if n not in consts and not _uses(fdef, n)]
+        unused += [f"    (void){self._var(n)};" for n in sc.locals if n not in argmap]
+        code = (
+            f"/* translated from {fn.__module__}.{fn.__qualname__} ({_short(file)}:{line0}) */\n"
+            f"static {cret} {cname}({sig})\n{{\n" + "\n".join(decl_lines + unused + body) + "\n}\n"
+        )
+        return CFunction(cname, code, sc.ops, "tuple" if sc.n_out else ret, sc.n_out)
+
+    @staticmethod
+    def _var(n: str) -> str:
+        return f"{n}_" if n in _RESERVED else n
+
+    # -- statements -----------------------------------------------------------------------------------
+    def _block(self, sc: _Scope, stmts: list[ast.stmt], depth: int) -> list[str]:
+        out: list[str] = []
+        for st in stmts:
+            out += self._stmt(sc, st, depth)
+        return out
+
+    def _stmt(self, sc: _Scope, st: ast.stmt, depth: int) -> list[str]:
+        ind = "    " * depth
+        if isinstance(st, ast.Expr):
+            if isinstance(st.value, ast.Constant) and isinstance(st.value.value, str):
+                return []  # docstring
+            if isinstance(st.value, ast.Call):
+                code, t = self._call(sc, st.value, statement=True)
+                return [f"{ind}{code};"]
+            raise self._error_at(sc.fn, st, "expression statement", "an expression whose value is unused")
+        if isinstance(st, ast.Pass):
+            return []
+        if isinstance(st, ast.Assign):
+            if len(st.targets) != 1:
+                raise self._error_at(sc.fn, st, "chained assignment", "a = b = ...")
+            return self._assign(sc, st.targets[0], st.value, st, ind)
+        if isinstance(st, ast.AnnAssign) and st.value is not None:
+            return self._assign(sc, st.target, st.value, st, ind)
+        if isinstance(st, ast.AugAssign):
+            opname = type(st.op).__name__
+            binop = ast.BinOp(left=_load(st.target), op=st.op, right=st.value)
+            ast.copy_location(binop, st)
+            if not isinstance(st.op, (ast.Add, ast.Sub, ast.Mult, ast.Div)):
+                raise self._error_at(sc.fn, st, f"augmented assignment {opname}", "only +=, -=, *=, /=")
+            return self._assign(sc, st.target, binop, st, ind)
+        if isinstance(st, ast.If):
+            known = self._const(sc, st.test)
+            if known is not _NC:
+                # a condition fixed by constants: only the branch taken exists (as after numba's inlining)
+                return self._block(sc, st.body if known else st.orelse, depth)
+            cond, _ = self._expr(sc, st.test)
+            before = dict(sc.values)
+            out = [f"{ind}if ({_strip(cond)}) {{"] + self._block(sc, st.body, depth + 1)
+            sc.values = dict(before)
+            if st.orelse:
+                out += [f"{ind}}} else {{"] + self._block(sc, st.orelse, depth + 1)
+            gone = _assigned(st)
+            sc.values = {k: v for k, v in before.items() if k not in gone}
+            return out + [f"{ind}}}"]
+        if isinstance(st, ast.For):
+            return self._for(sc, st, depth)
+        if isinstance(st, ast.Return):
+            return self._return(sc, st, ind)
+        raise self._error_at(sc.fn, st, type(st).__name__, "a statement outside the supported subset")
+
+    def _for(self, sc: _Scope, st: ast.For, depth: int) -> list[str]:
+        ind = "    " * depth
+        it = st.iter
+        if not (isinstance(st.target, ast.Name) and isinstance(it, ast.Call) and isinstance(it.func, ast.Name)
+                and it.func.id == "range" and not st.orelse and not it.keywords and 1 <= len(it.args) <= 3):  # fmt: skip
+            raise self._error_at(sc.fn, st, "for", "only 'for i in range(...)' without else")
+        args = [self._expr(sc, a) for a in it.args]
+        for (_, t), a in zip(args, it.args, strict=True):
+            if t != "int":
+                raise self._error_at(sc.fn, a, "range", "range() of a non-integer")
+        start, stop = ("0", args[0][0]) if len(args) == 1 else (args[0][0], args[1][0])
+        step = 1
+        if len(args) == 3:
+            s = it.args[2]
+            neg = isinstance(s, ast.UnaryOp) and isinstance(s.op, ast.USub)
+            lit = s.operand if neg else s
+            if not (isinstance(lit, ast.Constant) and type(lit.value) is int and lit.value != 0):
+                raise self._error_at(sc.fn, s, "range", "a range step that is not a non-zero integer literal")
+            step = -lit.value if neg else lit.value
+        var = st.target.id
+        self._bind(sc, var, "int", st)
+        v = self._var(var)
+        bounds = [self._const(sc, a) for a in it.args]
+        for node in ast.walk(st):
+            if isinstance(node, (ast.Break, ast.Continue)):
+                raise self._error_at(sc.fn, node, type(node).__name__.lower(), "break/continue")
+        if all(type(b) is int for b in bounds):
+            rng = range(bounds[0]) if len(bounds) == 1 else range(bounds[0], bounds[1], step)
+            if len(rng) <= 32:
+                # constant bounds: unrolled with the index known, as LLVM unrolls numba's loop, so that
+                # powers whose exponents follow from the index fold as they do there
+                out = []
+                for i in rng:
+                    sc.values[var] = i
+                    out += [f"{ind}{{"] + self._block(sc, st.body, depth + 1) + [f"{ind}}}"]
+                sc.values.pop(var, None)
+                return out
+        gone = _assigned(st)
+        sc.values = {k: val for k, val in sc.values.items() if k not in gone}
+        sc.tmp += 1
+        end = f"end_{sc.tmp}"
+        cmp = "<" if step > 0 else ">"
+        sc.loop_depth += 1
+        body = self._block(sc, st.body, depth + 2)
+        sc.loop_depth -= 1
+        sc.values = {k: val for k, val in sc.values.items() if k not in gone}
+        return (
+            [f"{ind}{{", f"{ind}    const long {end} = {_strip(stop)};",
+             f"{ind}    for ({v} = {_strip(start)}; {v} {cmp} {end}; {v} += {step}) {{"]
+            + body + [f"{ind}    }}", f"{ind}}}"]
+        )  # fmt: skip
+
+    def _return(self, sc: _Scope, st: ast.Return, ind: str) -> list[str]:
+        val = st.value
+        if val is None:
+            self._set_return(sc, "void", st)
+            return [f"{ind}return;"]
+        if isinstance(val, ast.Tuple):
+            n = len(val.elts)
+            self._set_tuple(sc, n, st)
+            out = []
+            codes = []
+            for e in val.elts:
+                c, t = self._expr(sc, e)
+                if t not in ("real", "int", "bool"):
+                    raise self._error_at(sc.fn, e, "tuple", "a tuple element that is not a number")
+                codes.append(c)
+            for i, c in enumerate(codes):
+                out.append(f"{ind}*out_{i} = {_strip(c)};")
+            return out + [f"{ind}return;"]
+        if isinstance(val, ast.Call):
+            callee = self._resolve_callee(sc, val)
+            if callee is not None:
+                cf, argcodes = self._user_call(sc, val, callee)
+                if cf.returns == "tuple":
+                    n = self._n_out_of(cf)
+                    self._set_tuple(sc, n, st)
+                    outs = ", ".join(f"out_{i}" for i in range(n))
+                    return [f"{ind}{cf.name}({', '.join([*argcodes, outs])});", f"{ind}return;"]
+        code, t = self._expr(sc, val)
+        if t not in ("real", "int", "bool"):
+            raise self._error_at(sc.fn, val, "return", "returning something that is not a number")
+        self._set_return(sc, "real", st)
+        return [f"{ind}return {_strip(code)};"]
+
+    def _set_return(self, sc: _Scope, t: CType, node: ast.AST) -> None:
+        if sc.n_out:
+            raise self._error_at(sc.fn, node, "return", "a function returning a tuple on one path and not on another")
+        if sc.returns is not None and sc.returns != t:
+            raise self._error_at(sc.fn, node, "return", "a function returning a value on one path and not another")
+        sc.returns = t
+
+    def _set_tuple(self, sc: _Scope, n: int, node: ast.AST) -> None:
+        if sc.returns not in (None, "tuple") or (sc.n_out and sc.n_out != n):
+            raise self._error_at(sc.fn, node, "return", "tuples of different lengths or mixed returns")
+        sc.returns = "tuple"
+        sc.n_out = n
+
+    def _n_out_of(self, cf: CFunction) -> int:
+        return cf.n_out
+
+    def _bind(self, sc: _Scope, name: str, t: CType, node: ast.AST) -> None:
+        if name in sc.args:
+            if sc.args[name] != t and not (sc.args[name] == "real" and t in ("int", "bool")):
+                raise self._error_at(sc.fn, node, "assignment", f"assigning a {t} to the argument '{name}'")
+            if name in sc.consts:
+                raise self._error_at(sc.fn, node, "assignment", f"assigning to the constant argument '{name}'")
+            return
+        if t not in ("real", "int", "bool"):
+            raise self._error_at(sc.fn, node, "assignment", f"binding '{name}' to an array or parameter view")
+        old = sc.locals.get(name)
+        if old is None or old == t:
+            sc.locals[name] = t
+        elif {old, t} <= {"real", "int", "bool"}:
+            sc.locals[name] = "real"  # numba unifies int and float to float64
+        else:
+            raise self._error_at(sc.fn, node, "assignment", f"'{name}' takes types {old} and {t}")
+
+    def _assign(self, sc: _Scope, target: ast.expr, value: ast.expr, st: ast.stmt, ind: str) -> list[str]:
+        if isinstance(target, ast.Tuple):
+            names = []
+            for e in target.elts:
+                if not isinstance(e, ast.Name):
+                    raise self._error_at(sc.fn, e, "tuple assignment", "unpacking into something other than names")
+                names.append(e.id)
+            if isinstance(value, ast.Call):
+                callee = self._resolve_callee(sc, value)
+                if callee is None:
+                    raise self._error_at(sc.fn, value, "tuple assignment", "unpacking a call that is not a kernel")
+                cf, argcodes = self._user_call(sc, value, callee)
+                if cf.returns != "tuple" or self._n_out_of(cf) != len(names):
+                    raise self._error_at(
+                        sc.fn, value, "tuple assignment", "the callee returns another number of values"
+                    )
+                for n in names:
+                    self._bind(sc, n, "real", st)
+                    sc.values.pop(n, None)
+                outs = [f"&{self._var(n)}" for n in names]
+                return [f"{ind}{cf.name}({', '.join(argcodes + outs)});"]
+            if isinstance(value, ast.Tuple) and len(value.elts) == len(names):
+                vals = [self._expr(sc, e) for e in value.elts]
+                out = []
+                tmps = []
+                for c, t in vals:
+                    sc.tmp += 1
+                    tn = f"tmp_{sc.tmp}"
+                    sc.locals[tn] = "real" if t == "real" else t
+                    tmps.append((tn, t))
+                    out.append(f"{ind}{tn} = {_strip(c)};")
+                for n, (tn, t) in zip(names, tmps, strict=True):
+                    self._bind(sc, n, t, st)
+                    sc.values.pop(n, None)
+                    out.append(f"{ind}{self._var(n)} = {tn};")
+                return out
+            raise self._error_at(sc.fn, st, "tuple assignment", "unpacking something other than a call or a tuple")
+        code, t = self._expr(sc, value)
+        if t not in ("real", "int", "bool"):
+            raise self._error_at(sc.fn, value, "assignment", "assigning something that is not a number")
+        if isinstance(target, ast.Name):
+            self._bind(sc, target.id, t, st)
+            known = self._const(sc, value)
+            if known is _NC:
+                sc.values.pop(target.id, None)
+            else:
+                sc.values[target.id] = known
+            return [f"{ind}{self._var(target.id)} = {_strip(code)};"]
+        if isinstance(target, ast.Subscript):
+            base, bt = self._expr(sc, target.value)
+            if bt != "arr":
+                raise self._error_at(
+                    sc.fn, target, "item assignment", "writing into something that is not a mutable array"
+                )
+            idx, it = self._expr(sc, target.slice)
+            if it != "int":
+                raise self._error_at(sc.fn, target, "subscript", "an index that is not an integer")
+            return [f"{ind}{base}[{_strip(idx)}] = {_strip(code)};"]
+        raise self._error_at(sc.fn, target, type(target).__name__, "an assignment target outside the subset")
+
+    # -- expressions ----------------------------------------------------------------------------------
+    def _expr(self, sc: _Scope, e: ast.expr) -> tuple[str, CType]:
+        if not isinstance(e, ast.Constant):
+            known = self._const(sc, e)
+            if known is not _NC:
+                return self._expr(sc, ast.copy_location(ast.Constant(known), e))
+        if isinstance(e, ast.Constant):
+            v = e.value
+            if isinstance(v, bool):
+                return ("1" if v else "0"), "bool"
+            if isinstance(v, int):
+                return (f"{v}L" if v >= 0 else f"({v}L)"), "int"
+            if isinstance(v, float):
+                return real_literal(v, self.lit), "real"
+            raise self._error_at(sc.fn, e, f"constant {type(v).__name__}", "a constant that is not a number")
+        if isinstance(e, ast.Name):
+            return self._name(sc, e)
+        if isinstance(e, ast.Attribute):
+            return self._attribute(sc, e)
+        if isinstance(e, ast.BinOp):
+            return self._binop(sc, e)
+        if isinstance(e, ast.UnaryOp):
+            c, t = self._expr(sc, e.operand)
+            if isinstance(e.op, ast.USub):
+                self._num(sc, e.operand, t)
+                return f"(-{c})", t if t != "bool" else "int"
+            if isinstance(e.op, ast.UAdd):
+                return c, t
+            if isinstance(e.op, ast.Not):
+                return f"(!{c})", "bool"
+            raise self._error_at(sc.fn, e, type(e.op).__name__, "a unary operator outside the subset")
+        if isinstance(e, ast.Compare):
+            parts = []
+            left = e.left
+            for op, right in zip(e.ops, e.comparators, strict=True):
+                cmap = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
+                cop = cmap.get(type(op))
+                if cop is None:
+                    raise self._error_at(sc.fn, e, type(op).__name__, "a comparison outside <, <=, >, >=, ==, !=")
+                lc, lt = self._expr(sc, left)
+                rc, rt = self._expr(sc, right)
+                self._num(sc, left, lt)
+                self._num(sc, right, rt)
+                sc.ops.compare += 1
+                parts.append(f"({lc} {cop} {rc})")
+                left = right
+            return (parts[0] if len(parts) == 1 else "(" + " && ".join(parts) + ")"), "bool"
+        if isinstance(e, ast.BoolOp):
+            op = " && " if isinstance(e.op, ast.And) else " || "
+            cs = [self._expr(sc, v)[0] for v in e.values]
+            return "(" + op.join(cs) + ")", "bool"
+        if isinstance(e, ast.IfExp):
+            c, _ = self._expr(sc, e.test)
+            a, at = self._expr(sc, e.body)
+            b, bt = self._expr(sc, e.orelse)
+            self._num(sc, e.body, at)
+            self._num(sc, e.orelse, bt)
+            t = at if at == bt else "real"
+            return f"({c} ? {a} : {b})", t
+        if isinstance(e, ast.Call):
+            return self._call(sc, e)
+        if isinstance(e, ast.Subscript):
+            base, bt = self._expr(sc, e.value)
+            if bt not in ("arr", "carr"):
+                raise self._error_at(sc.fn, e, "subscript", "indexing something that is not a float64 array")
+            if isinstance(e.slice, ast.Slice):
+                raise self._error_at(sc.fn, e, "slice", "array slicing")
+            idx, it = self._expr(sc, e.slice)
+            if it != "int":
+                raise self._error_at(sc.fn, e, "subscript", "an index that is not an integer")
+            return f"{base}[{_strip(idx)}]", "real"
+        raise self._error_at(sc.fn, e, type(e).__name__, "an expression outside the supported subset")
+
+    def _const(self, sc: _Scope, e: ast.expr) -> Any:
+        """The Python value of ``e`` when it is fixed by constants here (``_NC`` otherwise)."""
+        if isinstance(e, ast.Constant):
+            return e.value if isinstance(e.value, (bool, int, float)) else _NC
+        if isinstance(e, ast.Name):
+            n = e.id
+            if n in sc.consts:
+                return sc.consts[n]
+            if n in sc.values:
+                return sc.values[n]
+            if n in sc.args or n in sc.locals:
+                return _NC
+            g = sc.globals.get(n, _NC)
+            return g if isinstance(g, (bool, int, float)) else _NC
+        if isinstance(e, ast.Attribute) and isinstance(e.value, ast.Name):
+            if sc.globals.get(e.value.id) is math and e.value.id not in sc.args and e.attr in MATH_CONSTS:
+                return MATH_CONSTS[e.attr]
+            return _NC
+        if isinstance(e, ast.UnaryOp):
+            v = self._const(sc, e.operand)
+            if v is _NC:
+                return _NC
+            if isinstance(e.op, ast.USub):
+                return -v
+            if isinstance(e.op, ast.UAdd):
+                return v
+            if isinstance(e.op, ast.Not):
+                return not v
+            return _NC
+        if isinstance(e, ast.BinOp) and isinstance(e.op, (ast.Add, ast.Sub, ast.Mult, ast.Div)):
+            a, b = self._const(sc, e.left), self._const(sc, e.right)
+            if a is _NC or b is _NC:
+                return _NC
+            try:
+                v = (
+                    {ast.Add: a + b, ast.Sub: a - b, ast.Mult: a * b}.get(type(e.op))
+                    if not isinstance(e.op, ast.Div)
+                    else a / b
+                )
+            except ZeroDivisionError:
+                return _NC
+            return v
+        if isinstance(e, ast.Compare) and len(e.ops) == 1:
+            a, b = self._const(sc, e.left), self._const(sc, e.comparators[0])
+            if a is _NC or b is _NC:
+                return _NC
+            ops = {ast.Lt: a < b, ast.LtE: a <= b, ast.Gt: a > b, ast.GtE: a >= b, ast.Eq: a == b, ast.NotEq: a != b}
+            return ops.get(type(e.ops[0]), _NC)
+        return _NC
+
+    def _num(self, sc: _Scope, node: ast.AST, t: CType) -> None:
+        if t not in ("real", "int", "bool"):
+            raise self._error_at(sc.fn, node, "arithmetic", f"arithmetic on a {t.split(':')[0]}")
+
+    def _name(self, sc: _Scope, e: ast.Name) -> tuple[str, CType]:
+        n = e.id
+        if n in sc.consts:
+            v = sc.consts[n]
+            return self._expr(sc, ast.copy_location(ast.Constant(v), e))
+        if n in sc.args:
+            return self._var(n), sc.args[n]
+        if n in sc.locals:
+            return self._var(n), sc.locals[n]
+        if n in sc.globals:
+            return self._global(sc, e, sc.globals[n], n)
+        if n in ("True", "False"):
+            return ("1" if n == "True" else "0"), "bool"
+        raise self._error_at(sc.fn, e, f"name '{n}'", "a name that is neither a local, an argument nor a global")
+
+    def _global(self, sc: _Scope, e: ast.AST, v: Any, n: str) -> tuple[str, CType]:
+        if isinstance(v, bool):
+            return ("1" if v else "0"), "bool"
+        if isinstance(v, int):
+            return f"{v}L", "int"
+        if isinstance(v, float):
+            return real_literal(v, self.lit), "real"
+        if isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype == np.float64:
+            key = id(v)
+            if key not in self.tables:
+                self.tables[key] = (self._cname(n.lower()), v.copy())
+            return self.tables[key][0], "carr"
+        raise self._error_at(sc.fn, e, f"global '{n}'", f"a global of type {type(v).__name__} used as a value")
+
+    def _attribute(self, sc: _Scope, e: ast.Attribute) -> tuple[str, CType]:
+        if isinstance(e.value, ast.Name):
+            base = e.value.id
+            if base in sc.args and sc.args[base].startswith("params:"):
+                struct = sc.args[base][7:]
+                if e.attr not in self.struct_fields[struct]:
+                    raise self._error_at(sc.fn, e, f"p.{e.attr}", f"a parameter that {struct} does not have")
+                return f"{self._var(base)}->{e.attr}", "real"
+            mod = sc.globals.get(base) if base not in sc.args and base not in sc.locals else None
+            if mod is math:
+                if e.attr in MATH_CONSTS:
+                    return real_literal(MATH_CONSTS[e.attr], self.lit), "real"
+                raise self._error_at(sc.fn, e, f"math.{e.attr}", "a math attribute used as a value")
+        raise self._error_at(sc.fn, e, "attribute", "an attribute other than p.<parameter> or math.<constant>")
+
+    def _binop(self, sc: _Scope, e: ast.BinOp) -> tuple[str, CType]:
+        if isinstance(e.op, ast.Pow):
+            return self._pow(sc, e)
+        lc, lt = self._expr(sc, e.left)
+        rc, rt = self._expr(sc, e.right)
+        self._num(sc, e.left, lt)
+        self._num(sc, e.right, rt)
+        both_int = lt in ("int", "bool") and rt in ("int", "bool")
+        ops = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
+        cop = ops.get(type(e.op))
+        if cop is None:
+            raise self._error_at(sc.fn, e, type(e.op).__name__, "an operator outside +, -, *, /, **")
+        if isinstance(e.op, ast.Div):
+            if both_int:  # Python's true division of integers gives a float
+                lc, rc = f"(({self.R}){lc})", f"(({self.R}){rc})"
+            if not both_int or True:
+                sc.ops.div += 1
+            return f"({lc} / {rc})", "real"
+        if not both_int:
+            if cop in "+-":
+                sc.ops.add += 1
+            else:
+                sc.ops.mul += 1
+        return f"({lc} {cop} {rc})", "int" if both_int else "real"
+
+    def _pow(self, sc: _Scope, e: ast.BinOp) -> tuple[str, CType]:
+        lc, lt = self._expr(sc, e.left)
+        self._num(sc, e.left, lt)
+        r = e.right
+        neg = isinstance(r, ast.UnaryOp) and isinstance(r.op, ast.USub)
+        lit = r.operand if neg else r
+        if isinstance(lit, ast.Constant) and type(lit.value) is int:
+            n = -lit.value if neg else lit.value
+            if lt != "real":
+                raise self._error_at(sc.fn, e, "**", "an integer power of an integer")
+            if n == 0:
+                return f"{self.lit}(1.0)", "real"
+            if abs(n) > 64:
+                raise self._error_at(sc.fn, e, "**", "an integer power above 64")
+            self.powi.add(n)
+            k = abs(n)
+            sc.ops.mul += (k.bit_length() - 1) + bin(k).count("1") - 1
+            sc.ops.div += 1 if n < 0 else 0
+            return f"{self.prefix}_powi_{'m' if n < 0 else ''}{abs(n)}({_strip(lc)})", "real"
+        y = self._const(sc, r)
+        if y is not _NC and type(y) is int:
+            return self._pow(sc, ast.copy_location(ast.BinOp(e.left, ast.Pow(), ast.Constant(y)), e))
+        if isinstance(y, float):
+            # LLVM's simplification of pow with a constant exponent (exact identities, and pow(x, 0.5) as
+            # sqrt with its -0 and -inf cases): numba's code has them, so the C spells them out
+            if y == 2.0:
+                self.powi.add(2)
+                sc.ops.mul += 1
+                return f"{self.prefix}_powi_2({_strip(lc)})", "real"
+            if y == 1.0:
+                return lc, "real"
+            if y == 0.5:
+                self.pow_half = True
+                sc.ops.calls += 1
+                return f"{self.prefix}_pow_half({_strip(lc)})", "real"
+            if y == -1.0:
+                sc.ops.div += 1
+                return f"({self.lit}(1.0) / {lc})", "real"
+        rc, rt = self._expr(sc, r)
+        self._num(sc, r, rt)
+        sc.ops.calls += 1
+        return f"{self.prefix.upper()}_POW({_strip(lc)}, {_strip(rc)})", "real"
+
+    def _resolve_callee(self, sc: _Scope, call: ast.Call) -> Callable[..., Any] | None:
+        f = call.func
+        if isinstance(f, ast.Name) and f.id in sc.globals and f.id not in sc.locals and f.id not in sc.args:
+            obj = _unwrap(sc.globals[f.id])
+            if isinstance(obj, types.FunctionType):
+                return obj
+        return None
+
+    def _arg_type_and_const(self, sc: _Scope, a: ast.expr) -> tuple[str, CType, Any]:
+        known = self._const(sc, a)
+        if known is not _NC:
+            # a number known here is a constant in the callee too (numba inlines it there)
+            t = "bool" if isinstance(known, bool) else ("int" if isinstance(known, int) else "real")
+            return "", t, known
+        c, t = self._expr(sc, a)
+        return c, t, None
+
+    def _user_call(self, sc: _Scope, call: ast.Call, callee: Callable[..., Any]) -> tuple[CFunction, list[str]]:
+        if call.keywords or any(isinstance(a, ast.Starred) for a in call.args):
+            raise self._error_at(sc.fn, call, "call", "keyword or starred arguments")
+        codes, typs, consts = [], [], {}
+        pnames = list(inspect.signature(callee).parameters)
+        if len(pnames) != len(call.args):
+            raise self._error_at(sc.fn, call, "call", f"{callee.__name__} takes {len(pnames)} arguments")
+        for pn, a in zip(pnames, call.args, strict=True):
+            c, t, k = self._arg_type_and_const(sc, a)
+            typs.append(t)
+            if k is not None:
+                consts[pn] = k
+            else:
+                codes.append(_strip(c))
+        cf = self.function(callee, typs, consts)
+        sc.ops += cf.ops
+        sc.ops.calls += 0
+        return cf, codes
+
+    def _call(self, sc: _Scope, call: ast.Call, statement: bool = False) -> tuple[str, CType]:
+        f = call.func
+        if call.keywords:
+            raise self._error_at(sc.fn, call, "call", "keyword arguments")
+        callee = self._resolve_callee(sc, call)
+        if callee is not None:
+            cf, codes = self._user_call(sc, call, callee)
+            if cf.returns == "tuple":
+                raise self._error_at(sc.fn, call, "tuple", "a tuple-valued call used inside an expression")
+            if cf.returns == "void" and not statement:
+                raise self._error_at(sc.fn, call, "call", f"the value of {callee.__name__}, which returns nothing")
+            return f"{cf.name}({', '.join(codes)})", cf.returns
+        args = [self._expr(sc, a) for a in call.args]
+        for (_, t), a in zip(args, call.args, strict=True):
+            self._num(sc, a, t)
+        P = self.prefix.upper()
+        if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name) and sc.globals.get(f.value.id) is math:
+            name = f.attr
+            if name not in MATH_FUNCS or MATH_FUNCS[name] != len(args):
+                raise self._error_at(sc.fn, call, f"math.{name}", "a math function the translator does not map")
+            sc.ops.calls += 1
+            cargs = ", ".join(_strip(self._as_real(c, t)) for c, t in args)
+            return f"{P}_M({name})({cargs})", "real"
+        if isinstance(f, ast.Name):
+            n = f.id
+            if n == "abs" and len(args) == 1:
+                c, t = args[0]
+                if t == "real":
+                    return f"{P}_M(fabs)({_strip(c)})", "real"
+                return f"labs({_strip(c)})", "int"
+            if n in ("min", "max") and len(args) == 2:
+                (a, at), (b, bt) = args
+                sc.ops.compare += 1
+                t = at if at == bt else "real"
+                # Python: min(a, b) is b if b < a else a (the first of equals); max likewise with >
+                cmp = "<" if n == "min" else ">"
+                return f"(({b} {cmp} {a}) ? {b} : {a})", t
+            if n == "float" and len(args) == 1:
+                return self._as_real(*args[0]), "real"
+            if n == "int" and len(args) == 1:
+                return f"((long){args[0][0]})", "int"
+        what = ast.unparse(f)
+        raise self._error_at(
+            sc.fn, call, f"call of {what}", "a call of something that is not a kernel function or math"
+        )
+
+    def _as_real(self, c: str, t: CType) -> str:
+        return c if t == "real" else f"(({self.R}){c})"
+
+
+_NC = object()  # "not a constant"
+
+
+def _assigned(st: ast.AST) -> set[str]:
+    """Names bound anywhere inside ``st``."""
+    return {n.id for n in ast.walk(st) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
+
+
+def _load(target: ast.expr) -> ast.expr:
+    node = ast.parse(ast.unparse(target), mode="eval").body
+    return ast.copy_location(node, target)
+
+
+def _strip(c: str) -> str:
+    """Drop one pair of outer parentheses when they enclose the whole expression."""
+    if c.startswith("(") and c.endswith(")"):
+        depth = 0
+        for i, ch in enumerate(c):
+            depth += ch == "("
+            depth -= ch == ")"
+            if depth == 0 and i < len(c) - 1:
+                return c
+        return c[1:-1]
+    return c
+
+
+def _uses(fdef: ast.FunctionDef, name: str) -> bool:
+    return any(isinstance(n, ast.Name) and n.id == name for n in ast.walk(fdef))
+
+
+def _short(path: str) -> str:
+    parts = path.replace("\\", "/").split("/")
+    return "/".join(parts[parts.index("hosmc") :]) if "hosmc" in parts else parts[-1]
