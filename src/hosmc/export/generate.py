@@ -191,8 +191,8 @@ def generate_sources(
         f"   the Python kernel {_kernel_fn(cls).__module__}.{_kernel_fn(cls).__qualname__}. Compile with",
         f"   {' '.join(CFLAGS)}: bit-identical to hosmc in double. */",
         f'#include "{N}.h"', "#include <math.h>", "#include <stddef.h>", "",
-        f"#ifdef {P}_USE_FLOAT", f"#define {L}(v) ((float)(v))", f"#define {P}_M(f) f##f", f"#define {P}_POW powf",
-        "#else", f"#define {L}(v) (v)", f"#define {P}_M(f) f", f"#define {P}_POW pow", "#endif", "",
+        f"#ifdef {P}_USE_FLOAT", f"#define {L}(v) ((float)(v))", f"#define {P}_M(fn) fn##f", f"#define {P}_POW powf",
+        "#else", f"#define {L}(v) (v)", f"#define {P}_M(fn) fn", f"#define {P}_POW pow", "#endif", "",
     ]  # fmt: skip
     c.append(tr.emit_support())
     c.append(tr.emit_functions())

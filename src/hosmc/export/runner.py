@@ -169,6 +169,17 @@ class CController:
         lib_[f"{self.name}_init"](self._pp, self._sp)
         self.reset()
 
+    def set_params(self, ctrl: ControllerParams) -> None:
+        """Load other parameters of the same controller into the struct and restart from their initial state
+        (options are numbers in the struct, so one compiled module serves every option value)."""
+        if not isinstance(ctrl, ControllerParams) or ctrl.NAME != self.manifest["controller"]:
+            raise ExportError(f"{self.name}: parameters of '{self.manifest['controller']}' expected, got {ctrl!r}")
+        for f, v in zip(self.manifest["params"], ctrl.pack().tolist(), strict=True):
+            setattr(self.params, f, v)
+        self.reset()
+        for i, v in enumerate(ctrl.initial_state().tolist()):
+            self._state.x[i] = v
+
     # -- stepping --------------------------------------------------------------------------------------
     def step(self, t: float, x: float, x_dot: float, x_d: float = 0.0, x_d_dot: float = 0.0, x_d_ddot: float = 0.0,
              u_prev: float | None = None) -> float:  # fmt: skip

@@ -1,0 +1,265 @@
+"""The exported C controller against hosmc: bit-identical in double over the paper's scenarios, bounded in float.
+
+Each controller is exported once (with the pendulum's nominal model compiled in), compiled with the export's
+warning-free flags (``-Werror``) and loaded through ctypes (:class:`hosmc.export.CController`). The C step then
+closes the loop around hosmc's own plant stepping (:class:`hosmc.adapters._stepper.SampleStepper`, the
+simulator's loop for one period), and every control and info signal must equal :func:`hosmc.simulate`'s to the
+bit. Options are numbers in the parameter struct, so one compiled module serves all their values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import hosmc
+from hosmc import scenario_io
+from hosmc.adapters._stepper import SampleStepper
+from hosmc.controllers import ControllerParams
+from hosmc.export import CFLAGS, CController, ExportError, export_c, generate_sources
+from hosmc.metrics import integral_metrics
+from hosmc.realism import Estimator
+from hosmc.signals import reference_eval
+from hosmc.validation import ParameterError
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc)")
+
+NAMES = sorted(hosmc.CONTROLLERS)
+
+
+@pytest.fixture(scope="module")
+def paper() -> dict[str, hosmc.Scenario]:
+    d = scenario_io.find_scenario_dir()
+    return {n: scenario_io.load(d / f"{n}.toml") for n in ("setpoint", "path_following")}
+
+
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory: pytest.TempPathFactory, paper: dict) -> dict:
+    """One export and compilation per controller (and real type), shared by the tests of this module."""
+    cache: dict = {}
+    plant = paper["setpoint"].plant
+    root = tmp_path_factory.mktemp("export")
+
+    def get(name: str, real: str = "double", estimator: Estimator | None = None) -> CController:
+        key = (name, real, estimator)
+        if key not in cache:
+            d = root / f"{name}_{real}_{'est' if estimator else 'state'}"
+            cache[key] = CController(hosmc.get_controller(name)(), 1e-3, plant=plant, estimator=estimator, real=real,
+                                     workdir=d)  # fmt: skip
+        return cache[key]
+
+    return get  # type: ignore[return-value]
+
+
+def closed_loop(cc: CController, sc: hosmc.Scenario, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(u, info, x)`` of ``n`` samples of the C controller in the loop with hosmc's plant stepping."""
+    st = SampleStepper(sc.plant, sc.Ts, sc.n_sub, sc.rho, sc.d_u)
+    x, xd = sc.x0
+    rp = sc.reference.pack()
+    U = np.empty(n)
+    X = np.empty(n)
+    I = np.empty((n, len(cc.manifest["info_names"])))  # noqa: E741
+    for k in range(n):
+        t = 0.0 + k * sc.Ts
+        r0, r1, r2 = reference_eval(rp, t)
+        X[k] = x
+        U[k] = cc.step(t, x, xd, r0, r1, r2)
+        I[k] = cc.info_array()
+        if k + 1 < n:
+            _, x, xd, _, _ = st.advance(t, x, xd, U[k])
+    return U, I, X
+
+
+def simulate(sc: hosmc.Scenario, ctrl: ControllerParams, estimator: Estimator | None = None,
+             T: float | None = None) -> hosmc.SimResult:  # fmt: skip
+    return hosmc.simulate(
+        sc.plant, ctrl, x0=sc.x0, T=sc.T if T is None else T, Ts=sc.Ts, n_sub=sc.n_sub, reference=sc.reference,
+        rho=sc.rho, d_u=sc.d_u, estimator=sc.estimator if estimator is None else estimator,
+    )  # fmt: skip
+
+
+def assert_bit_identical(cc: CController, sc: hosmc.Scenario, ctrl: ControllerParams,
+                         estimator: Estimator | None = None, T: float | None = None) -> None:  # fmt: skip
+    ref = simulate(sc, ctrl, estimator, T)
+    cc.set_params(ctrl)
+    n = len(ref["u"])  # a run that diverges stops early: compare what it recorded
+    u, info, x = closed_loop(cc, sc, n)
+    assert u.view(np.int64).tolist() == ref["u"].view(np.int64).tolist() or np.array_equal(u, ref["u"], equal_nan=True)
+    assert np.array_equal(x, ref["x"][:n])
+    for i, sig in enumerate(ctrl.INFO_NAMES):
+        assert np.array_equal(info[:, i], ref[f"ctrl.{sig}"], equal_nan=True), sig
+
+
+def option_values(name: str) -> list[ControllerParams]:
+    """The defaults, then each option value on its own (the others at their defaults), valid ones only."""
+    cls = hosmc.get_controller(name)
+    out = [cls()]
+    for opt, table in cls.OPTIONS.items():
+        for v in table:
+            if v == getattr(cls(), opt):
+                continue
+            try:
+                out.append(cls(**{opt: v}))
+            except ParameterError:  # e.g. implicit with sat: a combination the class refuses
+                out.append(cls(**{opt: v, "switching": "sign"}))
+    return out
+
+
+def option_matrix(name: str) -> list[ControllerParams]:
+    cls = hosmc.get_controller(name)
+    out = []
+    for combo in itertools.product(*[list(t) for t in cls.OPTIONS.values()]):
+        try:
+            out.append(cls(**dict(zip(cls.OPTIONS, combo, strict=True))))
+        except ParameterError:
+            pass
+    return out
+
+
+# -- double: bit for bit ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("scenario", ["setpoint", "path_following"])
+@pytest.mark.parametrize("name", NAMES)
+def test_double_bit_identical_full_paper_scenario(name: str, scenario: str, paper: dict, compiled) -> None:
+    assert_bit_identical(compiled(name), paper[scenario], hosmc.get_controller(name)())
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_double_bit_identical_every_option_value(name: str, paper: dict, compiled) -> None:
+    """Every option value once, over the setpoint scenario's first 3 s (the 1000 N kick at 2.5 s included)."""
+    for ctrl in option_values(name)[1:] or [hosmc.get_controller(name)()]:
+        assert_bit_identical(compiled(name), paper["setpoint"], ctrl, T=3.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES)
+def test_double_bit_identical_option_matrix(name: str, paper: dict, compiled) -> None:
+    """Every valid combination of option values, both paper scenarios in full."""
+    for ctrl in option_matrix(name):
+        for sc in paper.values():
+            assert_bit_identical(compiled(name), sc, ctrl)
+
+
+@pytest.mark.parametrize("kind", ["levant", "finite_difference"])
+@pytest.mark.parametrize("name", ["apid_tosmc", "super_twisting"])
+def test_output_feedback_bit_identical(name: str, kind: str, paper: dict, compiled) -> None:
+    """The estimator stage compiled in: the controller sees x_hat, x_hat' from the measured x only."""
+    est = Estimator(kind, order=2, L=5000.0)
+    assert_bit_identical(compiled(name, estimator=est), paper["path_following"], hosmc.get_controller(name)(), est)
+
+
+def test_kernel_entry_equals_model_entry(paper: dict, compiled) -> None:
+    """``NAME_step`` with F_n, G_n computed by hosmc gives what ``NAME_step_model`` computes inside."""
+    sc = paper["setpoint"]
+    a = compiled("apid_tosmc")
+    a.set_params(hosmc.APIDTOSMC())
+    ua = [a.step(k * 1e-3, 0.3 - 1e-4 * k, 0.1) for k in range(50)]
+    a.set_params(hosmc.APIDTOSMC())
+    ub = []
+    for k in range(50):
+        F, G = sc.plant.evaluate(k * 1e-3, 0.3 - 1e-4 * k, 0.1, nominal=True)
+        ub.append(a.step_kernel(k * 1e-3, 0.3 - 1e-4 * k, 0.1, 0.0, 0.0, 0.0, F, G))
+    assert ua == ub
+
+
+# -- float: bounded deviation ----------------------------------------------------------------------------
+#: Bounds of the float variant against double over a full paper scenario: the trajectory within the
+#: scenario's own settling band (``settle_tol``, 0.01 rad: what the study calls "the same place"), and
+#: IAE / ITAE / ISE within 2 % (the metric tables print three significant digits).
+FLOAT_REL_METRIC = 0.02
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_float_variant_deviation_bounded(name: str, paper: dict, compiled) -> None:
+    sc = paper["setpoint"]
+    ctrl = hosmc.get_controller(name)()
+    ref = simulate(sc, ctrl)
+    cc = compiled(name, "float")
+    cc.set_params(ctrl)
+    n = len(ref["u"])
+    u, _, x = closed_loop(cc, sc, n)
+    assert np.all(np.isfinite(u))
+    t = ref.t
+    dev = np.max(np.abs(x - ref["x"]))
+    assert dev <= sc.metrics.settle_tol
+    assert dev > 0.0  # float arithmetic does change the trajectory: the comparison is not vacuous
+    m_f = integral_metrics(t, x - ref["x_d"])
+    m_d = integral_metrics(t, ref["e"])
+    for k in ("IAE", "ITAE", "ISE"):
+        assert abs(m_f[k] - m_d[k]) <= FLOAT_REL_METRIC * abs(m_d[k]), k
+
+
+# -- the generated files ---------------------------------------------------------------------------------
+def test_harness_and_makefile(tmp_path, paper: dict) -> None:
+    """The Makefile fragment builds the harness; its output (exact %a) equals the library's step."""
+    if shutil.which("make") is None:
+        pytest.skip("no make")
+    res = export_c(hosmc.SuperTwisting(), tmp_path, plant=paper["setpoint"].plant)
+    assert {p.name for p in res.files} >= {"super_twisting.h", "super_twisting.c", "super_twisting_harness.c",
+                                           "super_twisting.mk"}  # fmt: skip
+    subprocess.run(["make", "-s", "-f", "super_twisting.mk", "super_twisting_harness"], cwd=tmp_path, check=True)
+    rows = [(k * 1e-3, 1e-3, 0.2 - 1e-3 * k, -0.1, 0.0, 0.0, 0.0) for k in range(20)]
+    text = "\n".join(" ".join(v.hex() for v in r) for r in rows) + "\n"
+    out = subprocess.run([str(tmp_path / "super_twisting_harness"), "model"], input=text, capture_output=True,
+                         text=True, check=True).stdout.split("\n")  # fmt: skip
+    cc = CController(tmp_path, 1e-3)
+    for r, line in zip(rows, out, strict=False):
+        u = cc.step(r[0], r[2], r[3])
+        got = [float.fromhex(v) for v in line.split()]
+        assert got == [u, *cc.info_array()]
+
+
+def test_initial_state_and_params_exact(tmp_path) -> None:
+    """Non-default parameters and initial state survive the export to the last bit (hex literals)."""
+    ctrl = hosmc.APIDTOSMC(k3=0.1 + 0.2, s0=1 / 3, k_p_hat0=math.pi, eps=1e-300)
+    cc = CController(ctrl, 1e-3, workdir=tmp_path)
+    assert [getattr(cc.params, f.name) for f in dataclasses.fields(ctrl)] == ctrl.pack().tolist()
+    assert list(cc.state.values()) == ctrl.initial_state().tolist()
+
+
+def test_generated_c_only_math_no_allocation() -> None:
+    files, manifest, _ = generate_sources(hosmc.NestedHOSM3(), plant=hosmc.inverted_pendulum(),
+                                          estimator=Estimator("levant"))  # fmt: skip
+    src = files["nested_hosm3.c"] + files["nested_hosm3.h"]
+    includes = {line.split()[1] for line in src.splitlines() if line.startswith("#include")}
+    assert includes == {'"nested_hosm3.h"', "<math.h>", "<stddef.h>"}
+    for banned in ("malloc", "calloc", "free(", "static double", "static float"):
+        assert banned not in src.replace("static const", ""), banned
+    assert manifest["step_args"] == ["t", "dt", "x", "x_dot", "x_d", "x_d_dot", "x_d_ddot", "F_n", "G_n"][
+        : len(manifest["step_args"])] or "u_prev" in manifest["step_args"]  # fmt: skip
+
+
+def test_unsupported_construct_names_file_and_line(tmp_path) -> None:
+    """A kernel outside the subset is refused with the construct, the file and the line."""
+    mod = tmp_path / "bad_kernel.py"
+    mod.write_text(
+        "def bad_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):\n"
+        "    e = x - x_d\n"
+        "    while e > 1.0:\n"
+        "        e = e - 1.0\n"
+        "    return e\n"
+    )
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bad_kernel", mod)
+    m = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(m)
+
+    @dataclasses.dataclass(frozen=True)
+    class Bad(ControllerParams):
+        NAME = "bad"
+        LABEL = "bad"
+        kernel = staticmethod(m.bad_step)
+
+    with pytest.raises(ExportError, match=r"bad_kernel\.py:3: .*\(While\)"):
+        generate_sources(Bad())
+
+
+def test_compile_flags_are_the_stated_ones() -> None:
+    assert set(CFLAGS) >= {"-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off", "-O2"}
+    assert not any("fast-math" in f for f in CFLAGS)
