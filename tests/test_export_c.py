@@ -263,3 +263,55 @@ def test_unsupported_construct_names_file_and_line(tmp_path) -> None:
 def test_compile_flags_are_the_stated_ones() -> None:
     assert set(CFLAGS) >= {"-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off", "-O2"}
     assert not any("fast-math" in f for f in CFLAGS)
+
+
+# -- the command line ------------------------------------------------------------------------------------
+def test_cli_export_writes_compilable_module(tmp_path, capsys) -> None:
+    from hosmc.cli import main
+
+    out = tmp_path / "out"
+    assert main(["export-c", "smc", "--set", "K=7.5", "--set", "switching=sat", "--plant", "--out", str(out)]) == 0
+    cc = CController(out, 1e-3)
+    assert cc.params.K == 7.5 and cc.params.switching == hosmc.SMC.OPTIONS["switching"]["sat"]
+    # the same step as the library's, with these parameters
+    rt = hosmc.RealtimeController(hosmc.inverted_pendulum(), hosmc.SMC(K=7.5, switching="sat"), 1e-3)
+    assert [cc.step(k * 1e-3, 0.2, -0.05 * k) for k in range(5)] == [
+        rt.step(k * 1e-3, 0.2, -0.05 * k) for k in range(5)
+    ]
+    # a second export into the same directory is refused (no earlier result lost) unless --force
+    before = (out / "smc.c").read_text()
+    assert main(["export-c", "smc", "--set", "K=9", "--out", str(out)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (out / "smc.c").read_text() == before
+
+
+def test_cli_export_from_override_table(tmp_path) -> None:
+    from hosmc.cli import main
+
+    f = tmp_path / "best.toml"
+    f.write_text('[controllers.apid_tosmc]\nk3 = 42.0\nsingular = "bounded"\n')
+    assert main(["export-c", "apid_tosmc", "--from", str(f), "--set", "eps=0.02", "--out", str(tmp_path / "o")]) == 0
+    m = CController(tmp_path / "o", 1e-3).params
+    assert (m.k3, m.eps, m.singular) == (42.0, 0.02, hosmc.APIDTOSMC.OPTIONS["singular"]["bounded"])
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["export-c", "nope", "--out", "X"], "unknown controller"),
+        (["export-c", "smc", "--set", "K=-1", "--out", "X"], "K"),
+        (["export-c", "smc", "--set", "Q=1", "--out", "X"], "unknown parameter 'Q'"),
+        (["export-c", "smc", "--estimator", "--out", "X"], "--plant"),
+        (["export-c", "smc", "--set", "plant.zz=1", "--plant", "--out", "X"], "plant.zz"),
+        (["export-c", "smc", "--from", "missing.toml", "--out", "X"], "missing.toml"),
+        (["export-c", "smc", "--name", "9bad", "--out", "X"], "identifier"),
+    ],
+)
+def test_cli_export_bad_input_one_line(argv, match, tmp_path, capsys, monkeypatch) -> None:
+    from hosmc.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and match in err
+    assert not (tmp_path / "X").exists()

@@ -7,6 +7,7 @@ Subcommands::
     hosmc reproduce [--out DIR] [--horizon T] [--no-pdf] [--no-variants]
     hosmc list
     hosmc sweep ...            (robustness studies, see hosmc.study)
+    hosmc export-c NAME --out DIR ...   (the controller as C99 code, see hosmc.export)
 
 ``hosmc run`` validates everything (the file, the overrides, ``--controllers``, the output directory)
 before it simulates or writes anything. It writes into a fresh directory: an ``--out`` that exists and is
@@ -103,7 +104,7 @@ def _positive_float(text: str) -> float:
     return v
 
 
-def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
+def build_parser(with_sweep: bool = False, with_export: bool = False) -> argparse.ArgumentParser:
     """The argument parser; ``with_sweep`` imports :mod:`hosmc.study` to add the sweep options."""
     from ._version import __version__
 
@@ -178,6 +179,11 @@ def build_parser(with_sweep: bool = False) -> argparse.ArgumentParser:
         from . import study
 
         study.add_sweep_arguments(sw)
+    ex = sub.add_parser("export-c", help="write a controller as a C99 module, bit-identical to hosmc (hosmc.export)")
+    if with_export:
+        from .export.command import add_export_arguments
+
+        add_export_arguments(ex)
     return p
 
 
@@ -464,7 +470,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return int(study.sweep_command(args))
 
 
-_COMMANDS = {"run": cmd_run, "check": cmd_check, "reproduce": cmd_reproduce, "list": cmd_list, "sweep": cmd_sweep}
+def cmd_export_c(args: argparse.Namespace) -> int:
+    """``hosmc export-c``: delegated to :func:`hosmc.export.command.export_command`."""
+    from .export.command import export_command
+
+    return export_command(args)
+
+
+_COMMANDS = {"run": cmd_run, "check": cmd_check, "reproduce": cmd_reproduce, "list": cmd_list, "sweep": cmd_sweep,
+             "export-c": cmd_export_c}  # fmt: skip
 
 
 def _dispatch(argv: list[str]) -> int:
@@ -475,7 +489,7 @@ def _dispatch(argv: list[str]) -> int:
         except ImportError as err:
             print(f"hosmc: error: 'sweep' is not available: {_one_line(str(err))}", file=sys.stderr)
             return EXIT_USAGE
-    parser = build_parser(with_sweep=with_sweep)
+    parser = build_parser(with_sweep=with_sweep, with_export=_command_of(argv) == "export-c")
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()

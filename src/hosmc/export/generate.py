@@ -218,7 +218,8 @@ def generate_sources(
     if plant is not None:
         mcall = ", ".join(["p", "s", *[{"x": "xh", "x_dot": "xdh"}.get(a, a) for a in args], "info"])
         c += [f"{R} {N}_step_model(const {pstruct} *p, {N}_state *s, {', '.join(f'{R} {a}' for a in model_args)}, "
-              f"{R} *info)", "{", f"    {R} xh = x;", f"    {R} xdh = x_dot;", f"    {R} F_n;", f"    {R} G_n;"]  # fmt: skip
+              f"{R} *info)", "{", f"    {R} xh = x;", f"    {R} xdh = x_dot;",
+              f"    {R} F_n;", f"    {R} G_n;"]  # fmt: skip
         if est.kind != "none":
             # the simulator's estimator stage: the estimates at t_k, then the update (hosmc.realism.estimate)
             c += [f"    if (p->estimator[0] != {L}(0.0)) {{",
@@ -266,7 +267,8 @@ def _harness(N: str, P: str, R: str, args: list[str], model_args: list[str] | No
         "    while (fgets(line, sizeof line, stdin) != NULL) {",
         "        char *cur = line;", "        char *end;", "        int i;", f"        {R} u;", "        int j;",
         "        for (i = 0; i < need; ++i) {", "            in[i] = strtod(cur, &end);",
-        "            if (end == cur) {", "                break;", "            }", "            cur = end;", "        }",
+        "            if (end == cur) {", "                break;", "            }",
+        "            cur = end;", "        }",
         "        if (i == 0) {", "            continue; /* blank line */", "        }",
         "        if (i < need) {",
         '            fprintf(stderr, "%s: need %d numbers per line, got %d\\n", argv[0], need, i);',

@@ -174,9 +174,6 @@ class Translator:
         self.order.append(key)
         return cf
 
-    def ops_of(self, cf: CFunction) -> OpCount:
-        return cf.ops
-
     def emit_support(self) -> str:
         """Static tables and integer-power helpers used by the translated functions."""
         out = []
@@ -202,8 +199,6 @@ class Translator:
         """``v ** n`` as numba unrolls it: binary powering from ``res = 1`` (the first ``1 * v`` is exact)."""
         body = []
         exp = abs(n)
-        res = None
-        cur = "v"
         body.append(f"    {self.R} b = v;")
         body.append(f"    {self.R} r = {self.lit}(1.0);")
         first = True
@@ -217,7 +212,6 @@ class Translator:
             exp >>= 1
             if exp:
                 body.append("    b = (b * b);")
-        del res, cur
         if n < 0:
             body.append(f"    r = ({self.lit}(1.0) / r);")
         body.append("    return r;")
@@ -370,8 +364,9 @@ class Translator:
     def _for(self, sc: _Scope, st: ast.For, depth: int) -> list[str]:
         ind = "    " * depth
         it = st.iter
-        if not (isinstance(st.target, ast.Name) and isinstance(it, ast.Call) and isinstance(it.func, ast.Name)
-                and it.func.id == "range" and not st.orelse and not it.keywords and 1 <= len(it.args) <= 3):  # fmt: skip
+        is_range = isinstance(it, ast.Call) and isinstance(it.func, ast.Name) and it.func.id == "range"
+        if not (isinstance(st.target, ast.Name) and is_range and not st.orelse and not it.keywords
+                and 1 <= len(it.args) <= 3):  # fmt: skip
             raise self._error_at(sc.fn, st, "for", "only 'for i in range(...)' without else")
         args = [self._expr(sc, a) for a in it.args]
         for (_, t), a in zip(args, it.args, strict=True):
@@ -731,8 +726,7 @@ class Translator:
         if isinstance(e.op, ast.Div):
             if both_int:  # Python's true division of integers gives a float
                 lc, rc = f"(({self.R}){lc})", f"(({self.R}){rc})"
-            if not both_int or True:
-                sc.ops.div += 1
+            sc.ops.div += 1
             return f"({lc} / {rc})", "real"
         if not both_int:
             if cop in "+-":
@@ -817,7 +811,6 @@ class Translator:
                 codes.append(_strip(c))
         cf = self.function(callee, typs, consts)
         sc.ops += cf.ops
-        sc.ops.calls += 0
         return cf, codes
 
     def _call(self, sc: _Scope, call: ast.Call, statement: bool = False) -> tuple[str, CType]:

@@ -1,0 +1,144 @@
+"""``hosmc export-c``: the command line of the C export (:func:`hosmc.export.export_c`).
+
+::
+
+    hosmc export-c NAME --out DIR [--set KEY=VALUE ...] [--from FILE.toml] [--plant [PLANT]]
+                   [--estimator] [--real double|float] [--name CNAME] [--force]
+
+``--set k3=40`` sets a controller parameter, ``--set plant.m=0.2`` a nominal plant parameter and
+``--set estimator.kind=levant`` a field of the estimator stage. ``--from`` reads the ``[controllers.NAME]``
+table of a TOML file: a scenario (then its plant and ``[estimator]`` are the defaults of ``--plant`` and
+``--estimator``) or an override file such as the ``best.toml`` that tuning writes. Everything is validated
+before a file is written; existing exported files in ``DIR`` are replaced only with ``--force``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..controllers import ControllerParams, get_controller, make_controller
+from ..plant import Plant
+from ..realism import Estimator
+from ..validation import InputError
+from .generate import export_c, generate_sources
+
+__all__ = ["add_export_arguments", "export_command", "resolve"]
+
+
+def add_export_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``hosmc export-c``."""
+    p.add_argument("controller", help="registered controller name (hosmc list)")
+    p.add_argument("--out", required=True, help="output directory (created)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="controller parameter (k3=40), nominal plant parameter (plant.m=0.2) or estimator "
+                        "field (estimator.kind=levant)")  # fmt: skip
+    p.add_argument("--from", dest="source", metavar="FILE", help="TOML file with a [controllers.NAME] table")
+    p.add_argument("--plant", nargs="?", const="", default=None, metavar="PLANT",
+                   help="compile the nominal model in (the --from scenario's plant or a registered plant)")  # fmt: skip
+    p.add_argument("--estimator", action="store_true",
+                   help="compile the estimator stage in (output feedback; needs --plant)")  # fmt: skip
+    p.add_argument("--real", choices=("double", "float"), default="double", help="default real type")
+    p.add_argument("--name", default=None, help="C module name and prefix (default: the controller name)")
+    p.add_argument("--force", action="store_true", help="replace earlier exported files in --out")
+
+
+def _read_toml(path: str) -> dict[str, Any]:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except OSError as err:
+        raise InputError(f"{path}: cannot read: {err.strerror}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{path}: not valid TOML: {err}") from None
+
+
+def resolve(args: argparse.Namespace) -> tuple[ControllerParams, Plant | None, Estimator | None]:
+    """The controller parameters, plant and estimator the arguments describe (validated)."""
+    from ..cli import parse_set
+
+    name = args.controller
+    cls = get_controller(name)
+    sets = parse_set(args.set)
+    ctrl_sets = {k: v for k, v in sets.items() if "." not in k}
+    plant_sets = {k[6:]: v for k, v in sets.items() if k.startswith("plant.")}
+    est_sets = {k[10:]: v for k, v in sets.items() if k.startswith("estimator.")}
+    other = sorted(k for k in sets if "." in k and not k.startswith(("plant.", "estimator.")))
+    if other:
+        raise InputError(f"--set {other[0]}: keys are PARAM, plant.PARAM or estimator.FIELD")
+    plant: Plant | None = None
+    estimator = Estimator()
+    table: dict[str, Any] = {}
+    if args.source is not None:
+        doc = _read_toml(args.source)
+        if "scenario" in doc or "base" in doc:
+            from .. import scenario_io
+
+            sc = scenario_io.load(args.source, overrides={f"controllers.{name}.{k}": v for k, v in ctrl_sets.items()})
+            if name not in sc.controllers:
+                raise InputError(f"{args.source}: scenario.controllers has no '{name}' ({', '.join(sc.controllers)})")
+            ctrl = sc.controllers[name]
+            ctrl_sets = {}
+            plant, estimator = sc.plant, sc.estimator
+        else:
+            tables = doc.get("controllers", {})
+            if not isinstance(tables, dict) or not isinstance(tables.get(name, {}), dict):
+                raise InputError(f"{args.source}: [controllers.{name}] must be a table")
+            if name not in tables:
+                raise InputError(f"{args.source}: has no [controllers.{name}] table (found: {', '.join(tables)})")
+            table = dict(tables[name])
+    if args.source is None or table:
+        try:
+            ctrl = make_controller(name, **{**table, **ctrl_sets})
+        except TypeError as err:
+            raise InputError(f"controller '{name}': {err}") from None
+    if args.plant is not None:
+        if args.plant != "" or plant is None:
+            from ..registry import get_plant
+
+            entry = get_plant(args.plant or "inverted_pendulum")
+            plant = entry.factory(entry.params_type(), entry.params_type())
+        if plant_sets:
+            valid = {f.name for f in dataclasses.fields(plant.nominal)}
+            for k in plant_sets:
+                if k not in valid:
+                    raise InputError(f"--set plant.{k}: plant '{plant.name}' has {', '.join(sorted(valid))}")
+            plant = plant.with_nominal(**plant_sets)
+    elif plant_sets or args.estimator:
+        raise InputError("--set plant.* and --estimator need --plant (the nominal model is compiled in)")
+    else:
+        plant = None
+    if args.estimator:
+        fields = {f.name: getattr(estimator, f.name) for f in dataclasses.fields(estimator)}
+        for k in est_sets:
+            if k not in fields:
+                raise InputError(f"--set estimator.{k}: the estimator has {', '.join(fields)}")
+        estimator = Estimator(**{**fields, **est_sets})
+        if estimator.kind == "none":
+            raise InputError("--estimator: the estimator kind is 'none'; set estimator.kind=levant (or from --from)")
+    elif est_sets:
+        raise InputError("--set estimator.* needs --estimator")
+    assert isinstance(ctrl, cls)
+    return ctrl, plant, (estimator if args.estimator else None)
+
+
+def export_command(args: argparse.Namespace) -> int:
+    """Run ``hosmc export-c``; returns the exit code (bad input raises :class:`InputError`)."""
+    ctrl, plant, estimator = resolve(args)
+    # generate first (every translation error is raised before anything is written)
+    files, manifest, _ = generate_sources(ctrl, name=args.name, plant=plant, estimator=estimator, real=args.real)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a directory")
+    clash = [f for f in files if (out / f).exists()]
+    if clash and not args.force:
+        raise InputError(f"--out {out}: already holds {', '.join(clash)}; use --force to replace them")
+    res = export_c(ctrl, out, name=args.name, plant=plant, estimator=estimator, real=args.real)
+    ops = manifest["ops_step"]
+    print(f"wrote {', '.join(p.name for p in res.files)} to {out}")
+    print(f"step: {ops['add_sub']} add/sub, {ops['mul']} mul, {ops['div']} div, {ops['calls']} math calls; "
+          f"build the harness with: make -C {out} -f {res.name}.mk")  # fmt: skip
+    return 0
