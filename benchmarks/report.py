@@ -263,6 +263,53 @@ def _section_latency(r: dict[str, Any]) -> list[str]:
     return L
 
 
+def _section_export_c(r: dict[str, Any]) -> list[str]:
+    s = r.get("export_c") or {}
+    head = "## 4c. The exported C step (`hosmc export-c`)"
+    if "controllers" not in s:
+        return [head, "", f"Not available: {s.get('status', 'not run')}", ""]
+    L = [
+        head,
+        "",
+        f"Each controller's step over the {s['samples_per_round']:,} inputs (10,000 samples of the setpoint scenario "
+        f"at Ts = 1e-3 s, repeated) it saw in a `hosmc.simulate` run; median ns per call of {s['rounds']} "
+        "interleaved rounds (`benchmarks/export_c.py`). C: `NAME_step` compiled with "
+        f"`{' '.join(s['cflags'])}` and timed by a C loop; *model*: `NAME_step_model` (pendulum model compiled in); "
+        "numba in the loop: the njit step inlined into a compiled loop (as `specialize=True`) and the cfunc kernel "
+        "through its pointer (as the default loop); from Python: one call per sample from a Python loop (njit "
+        "dispatch, and the exported library through ctypes). Ratios are medians over rounds of each / C `NAME_step`.",
+        "",
+    ]
+    rows = []
+    for n, v in s["controllers"].items():
+        t, q = v["ns_per_call"], v["ratio_to_c_step"]
+        o = v["ops_step"]
+        rows.append([
+            f"`{n}`", f"{t['c_step']['median']:.1f}", f"{t['c_step_model']['median']:.1f}",
+            f"{t['c_step_float']['median']:.1f}",
+            f"{t['numba_inlined_loop']['median']:.1f} ({q['numba_inlined_loop']:.2f}x)",
+            f"{t['numba_pointer_loop']['median']:.1f} ({q['numba_pointer_loop']:.2f}x)",
+            f"{t['numba_from_python']['median']:.0f} ({q['numba_from_python']:.0f}x)",
+            f"{t['ctypes_from_python']['median']:.0f} ({q['ctypes_from_python']:.0f}x)",
+            f"{o['add_sub']} / {o['mul']} / {o['div']} / {o['calls']} / {o['compare']}",
+        ])  # fmt: skip
+    L += _table(["controller", "C step", "C step + model", "C float", "numba, inlined loop", "numba, pointer loop",
+                 "numba from Python", "ctypes from Python", "ops: +- / * / div / calls / cmp"], rows)  # fmt: skip
+    L += [
+        "The float variant (`-DNAME_USE_FLOAT`) in the closed loop of the full setpoint scenario against hosmc's "
+        "double run (the bound the test suite checks: |d theta| <= the scenario's settle_tol 0.01 rad, metrics "
+        "within 2 %):",
+        "",
+    ]
+    frows = [
+        [f"`{n}`", f"{v['float_deviation']['max_abs_dtheta_rad']:.3g}",
+         *[f"{v['float_deviation'][f'{k}_rel_diff']:.3g}" for k in ("IAE", "ITAE", "ISE")]]
+        for n, v in s["controllers"].items()
+    ]  # fmt: skip
+    L += _table(["controller", "max abs d theta [rad]", "IAE rel. diff.", "ITAE rel. diff.", "ISE rel. diff."], frows)
+    return L
+
+
 def _section_implicit(r: dict[str, Any]) -> list[str]:
     s = r.get("implicit_laws") or {}
     if "laws" not in s:
@@ -502,6 +549,7 @@ def write_markdown(results: dict[str, Any], path: Path) -> None:
     L += _section_batch(results)
     L += _section_latency(results)
     L += _section_implicit(results)
+    L += _section_export_c(results)
     L += _section_startup(results)
     L += _section_memory(results)
     L += _section_limits(results)

@@ -30,6 +30,7 @@ SECTIONS = {
     "startup": "startup_s",
     "batch": "batch",
     "implicit": "implicit_laws",
+    "export_c": "export_c",
 }
 RESULTS = BENCH_DIR / "results.json"
 MARKDOWN = ROOT / "BENCHMARKS.md"

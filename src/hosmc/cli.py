@@ -474,6 +474,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     """``hosmc export-c``: delegated to :func:`hosmc.export.command.export_command`."""
     from .export.command import export_command
 
+    args.set = parse_set(args.set)
     return export_command(args)
 
 

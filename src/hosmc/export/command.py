@@ -58,11 +58,9 @@ def _read_toml(path: str) -> dict[str, Any]:
 
 def resolve(args: argparse.Namespace) -> tuple[ControllerParams, Plant | None, Estimator | None]:
     """The controller parameters, plant and estimator the arguments describe (validated)."""
-    from ..cli import parse_set
-
     name = args.controller
     cls = get_controller(name)
-    sets = parse_set(args.set)
+    sets = dict(args.set)  # KEY=VALUE parsed by the command line (hosmc.cli.parse_set)
     ctrl_sets = {k: v for k, v in sets.items() if "." not in k}
     plant_sets = {k[6:]: v for k, v in sets.items() if k.startswith("plant.")}
     est_sets = {k[10:]: v for k, v in sets.items() if k.startswith("estimator.")}

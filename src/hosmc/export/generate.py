@@ -158,10 +158,11 @@ def generate_sources(
     for opt, table in cls.OPTIONS.items():
         for label, num in table.items():
             h.append(f"#define {P}_{opt.upper()}_{str(label).upper()} {float(num)!r}  /* {opt} = {label!r} */")
-    h += ["", "/* controller parameters, in the declaration order of the Python class (options as numbers) */"]
+    h.append("")
     if plant is not None:
-        h += [f"typedef struct {{"] + [f"    {R} {f};" for f, _ in plfields] + [f"}} {plstruct};"]  # noqa: F541
-        h += ["/* the plant's nominal parameters (the model F_n, G_n of the controller) */"]
+        h += [f"/* the nominal parameters of plant '{plant.name}' (the controller's model F_n, G_n) */"]
+        h += ["typedef struct {"] + [f"    {R} {f};" for f, _ in plfields] + [f"}} {plstruct};", ""]
+    h += ["/* controller parameters, in the declaration order of the Python class (options as numbers) */"]
     h += ["typedef struct {"] + [f"    {R} {f};" for f, _ in cfields]
     if plant is not None:
         h.append(f"    {plstruct} plant;")
@@ -176,11 +177,16 @@ def generate_sources(
         ]
     h += [f"}} {N}_state;", ""]
     h += [
+        "/* the exported parameter values into p, the initial state into s */",
         f"void {N}_init({pstruct} *p, {N}_state *s);",
+        "/* the initial state of the exported parameters into s */",
         f"void {N}_reset({N}_state *s);",
+        f"/* one sample at t = t_k: returns u(t_k), advances s to t_k + dt, writes {N.upper()}_N_INFO signals to info",
+        "   (info may be NULL); the arguments are those of the Python kernel */",
         f"{R} {N}_step(const {pstruct} *p, {N}_state *s, {step_args}, {R} *info);",
     ]
     if plant is not None:
+        h.append("/* the same sample with F_n, G_n from the compiled-in nominal model at what the controller sees */")
         h.append(f"{R} {N}_step_model(const {pstruct} *p, {N}_state *s, {', '.join(f'{R} {a}' for a in model_args)}, "
                  f"{R} *info);")  # fmt: skip
     h += ["", f"#endif /* {P}_H */", ""]
