@@ -165,10 +165,105 @@ def _float_deviation(name: str, workdir: Path) -> dict[str, Any]:
     }
 
 
-def main(quick: bool) -> dict[str, Any]:
+def _bench_one(name: str, rounds: int, reps: int, work: Path, cc_path: str) -> tuple[dict[str, Any], int]:
+    """The timings, ratios, operation counts and float deviation of one controller."""
     import hosmc
     from hosmc.controllers import njit_step_of
-    from hosmc.export import CFLAGS, CController, export_c, find_cc, kernel_arguments
+    from hosmc.export import CFLAGS, CController, export_c, kernel_arguments
+
+    cls = hosmc.get_controller(name)
+    args = kernel_arguments(cls)
+    inp, sc = _inputs(name)
+    n = inp.shape[0]
+    d = work / name
+    res = export_c(cls(), d, plant=sc.plant)
+    N = res.name
+
+    def carg(a: str, N: str = N) -> str:
+        return f"({N}_real){sc.Ts!r}" if a == "dt" else f"({N}_real)v[{_COL[a]}]"
+
+    kargs = ", ".join(carg(a) for a in args)
+    margs = ", ".join(carg(a) for a in args if a not in ("F_n", "G_n"))
+    (d / "timer.c").write_text(_C_TIMER.format(N=N, NI=max(len(cls.INFO_NAMES), 1), KARGS=kargs, MARGS=margs))
+    binfile = d / "inputs.bin"
+    binfile.write_bytes(inp.tobytes())
+    exes = {}
+    for real in ("double", "float"):
+        exe = d / f"timer_{real}"
+        extra = [f"-D{N.upper()}_USE_FLOAT"] if real == "float" else []
+        subprocess.run([cc_path, *CFLAGS, *extra, "-o", str(exe), str(d / "timer.c"), str(d / f"{N}.c"), "-lm"],
+                       check=True)  # fmt: skip
+        exes[real] = exe
+
+    def c_time(real: str, mode: int, exes: dict = exes, binfile: Path = binfile, n: int = n) -> float:
+        p = subprocess.run([str(exes[real]), str(binfile), str(n), str(reps), str(mode)], capture_output=True,
+                           text=True, check=True)  # fmt: skip
+        return float(p.stdout.strip())
+
+    cp = cls().pack()
+    state0 = cls().initial_state()
+    info = np.zeros(max(len(cls.INFO_NAMES), 1))
+    inlined, pointer = _numba_loops(cls, args)
+    inlined(cp, state0.copy(), info, inp[:10], 1, sc.Ts)  # compile
+    pointer(cp, state0.copy(), info, inp[:10], 1, sc.Ts)
+    step = njit_step_of(cls)
+    cols = [(_COL[a] if a != "dt" else None) for a in args]
+    rows = [[sc.Ts if c is None else float(inp[k, c]) for c in cols] for k in range(n)]
+
+    def py_time() -> float:
+        st = state0.copy()
+        t0 = time.perf_counter()
+        for row in rows:
+            step(cp, st, *row, info)
+        return (time.perf_counter() - t0) / n * 1e9
+
+    ctl = CController(cls(), sc.Ts, plant=sc.plant, workdir=d / "ctypes")
+
+    def ctypes_time() -> float:
+        t0 = time.perf_counter()
+        for row in rows:
+            ctl._step(ctl._pp, ctl._sp, *row, ctl._info)
+        return (time.perf_counter() - t0) / n * 1e9
+
+    def nb_time(fn: Any) -> float:
+        st = state0.copy()
+        t0 = time.perf_counter()
+        fn(cp, st, info, inp, reps, sc.Ts)
+        return (time.perf_counter() - t0) / (n * reps) * 1e9
+
+    py_time()
+    ctypes_time()
+    kinds = ("c_step", "c_step_model", "c_step_float", "numba_inlined_loop", "numba_pointer_loop",
+             "numba_from_python", "ctypes_from_python")  # fmt: skip
+    series: dict[str, list[float]] = {k: [] for k in kinds}
+    ratios: dict[str, list[float]] = {"numba_inlined_loop": [], "numba_pointer_loop": [], "numba_from_python": [],
+                                      "ctypes_from_python": [], "c_step_float": []}  # fmt: skip
+    for _ in range(rounds):
+        got = {
+            "c_step": c_time("double", 0),
+            "c_step_model": c_time("double", 1),
+            "c_step_float": c_time("float", 0),
+            "numba_inlined_loop": nb_time(inlined),
+            "numba_pointer_loop": nb_time(pointer),
+            "numba_from_python": py_time(),
+            "ctypes_from_python": ctypes_time(),
+        }
+        for k, v in got.items():
+            series[k].append(v)
+        for k in ratios:
+            ratios[k].append(got[k] / got["c_step"])
+    return {
+        "ns_per_call": {k: summary(v) for k, v in series.items()},
+        "ratio_to_c_step": {k: statistics.median(v) for k, v in ratios.items()},
+        "ops_step": res.manifest["ops_step"],
+        "ops_step_model": res.manifest["ops_step_model"],
+        "float_deviation": _float_deviation(name, work),
+    }, n * reps
+
+
+def main(quick: bool) -> dict[str, Any]:
+    import hosmc
+    from hosmc.export import CFLAGS, find_cc
 
     cc_path = find_cc()
     if cc_path is None:
@@ -178,94 +273,7 @@ def main(quick: bool) -> dict[str, Any]:
     work = Path(tempfile.mkdtemp(prefix="hosmc_bench_export_"))
     out: dict[str, Any] = {"rounds": rounds, "samples_per_round": None, "cflags": list(CFLAGS), "controllers": {}}
     for name in sorted(hosmc.CONTROLLERS):
-        cls = hosmc.get_controller(name)
-        args = kernel_arguments(cls)
-        inp, sc = _inputs(name)
-        n = inp.shape[0]
-        out["samples_per_round"] = n * reps
-        d = work / name
-        res = export_c(cls(), d, plant=sc.plant)
-        N = res.name
-        def carg(a: str, N: str = N) -> str:
-            return f"({N}_real){sc.Ts!r}" if a == "dt" else f"({N}_real)v[{_COL[a]}]"
-
-        kargs = ", ".join(carg(a) for a in args)
-        margs = ", ".join(carg(a) for a in args if a not in ("F_n", "G_n"))
-        (d / "timer.c").write_text(_C_TIMER.format(N=N, NI=max(len(cls.INFO_NAMES), 1), KARGS=kargs, MARGS=margs))
-        binfile = d / "inputs.bin"
-        binfile.write_bytes(inp.tobytes())
-        exes = {}
-        for real in ("double", "float"):
-            exe = d / f"timer_{real}"
-            extra = [f"-D{N.upper()}_USE_FLOAT"] if real == "float" else []
-            subprocess.run([cc_path, *CFLAGS, *extra, "-o", str(exe), str(d / "timer.c"), str(d / f"{N}.c"), "-lm"],
-                           check=True)  # fmt: skip
-            exes[real] = exe
-
-        def c_time(real: str, mode: int, exes: dict = exes, binfile: Path = binfile, n: int = n) -> float:
-            p = subprocess.run([str(exes[real]), str(binfile), str(n), str(reps), str(mode)], capture_output=True,
-                               text=True, check=True)  # fmt: skip
-            return float(p.stdout.strip())
-
-        cp = cls().pack()
-        state0 = cls().initial_state()
-        info = np.zeros(max(len(cls.INFO_NAMES), 1))
-        inlined, pointer = _numba_loops(cls, args)
-        inlined(cp, state0.copy(), info, inp[:10], 1, sc.Ts)  # compile
-        pointer(cp, state0.copy(), info, inp[:10], 1, sc.Ts)
-        step = njit_step_of(cls)
-        cols = [(_COL[a] if a != "dt" else None) for a in args]
-        rows = [[sc.Ts if c is None else float(inp[k, c]) for c in cols] for k in range(n)]
-
-        def py_time() -> float:
-            st = state0.copy()
-            t0 = time.perf_counter()
-            for row in rows:
-                step(cp, st, *row, info)
-            return (time.perf_counter() - t0) / n * 1e9
-
-        ctl = CController(cls(), sc.Ts, plant=sc.plant, workdir=d / "ctypes")
-
-        def ctypes_time() -> float:
-            t0 = time.perf_counter()
-            for row in rows:
-                ctl._step(ctl._pp, ctl._sp, *row, ctl._info)
-            return (time.perf_counter() - t0) / n * 1e9
-
-        def nb_time(fn: Any) -> float:
-            st = state0.copy()
-            t0 = time.perf_counter()
-            fn(cp, st, info, inp, reps, sc.Ts)
-            return (time.perf_counter() - t0) / (n * reps) * 1e9
-
-        py_time()
-        ctypes_time()
-        series: dict[str, list[float]] = {k: [] for k in ("c_step", "c_step_model", "c_step_float", "numba_inlined_loop",
-                                                          "numba_pointer_loop", "numba_from_python",
-                                                          "ctypes_from_python")}  # fmt: skip
-        ratios: dict[str, list[float]] = {"numba_inlined_loop": [], "numba_pointer_loop": [], "numba_from_python": [],
-                                          "ctypes_from_python": [], "c_step_float": []}  # fmt: skip
-        for _ in range(rounds):
-            got = {
-                "c_step": c_time("double", 0),
-                "c_step_model": c_time("double", 1),
-                "c_step_float": c_time("float", 0),
-                "numba_inlined_loop": nb_time(inlined),
-                "numba_pointer_loop": nb_time(pointer),
-                "numba_from_python": py_time(),
-                "ctypes_from_python": ctypes_time(),
-            }
-            for k, v in got.items():
-                series[k].append(v)
-            for k in ratios:
-                ratios[k].append(got[k] / got["c_step"])
-        out["controllers"][name] = {
-            "ns_per_call": {k: summary(v) for k, v in series.items()},
-            "ratio_to_c_step": {k: statistics.median(v) for k, v in ratios.items()},
-            "ops_step": res.manifest["ops_step"],
-            "ops_step_model": res.manifest["ops_step_model"],
-            "float_deviation": _float_deviation(name, work),
-        }
+        out["controllers"][name], out["samples_per_round"] = _bench_one(name, rounds, reps, work, cc_path)
     c = out["controllers"]
     out["worst_c_step_ns"] = max(v["ns_per_call"]["c_step"]["median"] for v in c.values())
     out["worst_float_max_abs_dtheta_rad"] = max(v["float_deviation"]["max_abs_dtheta_rad"] for v in c.values())
