@@ -5,7 +5,8 @@ state, reference and nominal model ``F_n, G_n`` that the controller saw in the p
 Ts = 1e-3 s (taken from a ``hosmc.simulate`` run), repeated. Four ways of calling it, in interleaved rounds:
 
 * **C**: the exported ``NAME_step``, compiled with the export's flags (``-O2``, no contraction), timed by a C
-  loop (``clock_gettime``) over the inputs; also ``NAME_step_model`` with the pendulum's nominal model
+  loop (``clock_gettime``) over the inputs, each pass from the initial state (so the controller state follows
+  the simulated run exactly: replaying the inputs from a drifted state would time other branches); also ``NAME_step_model`` with the pendulum's nominal model
   compiled in, and the ``float`` variant of ``NAME_step``;
 * **numba, in the compiled loop**: the njit step called from a numba loop over the same arrays (inlined,
   as in ``simulate(..., specialize=True)``), and the cfunc kernel called through its function pointer (as
@@ -70,6 +71,7 @@ int main(int argc, char **argv)
     {N}_init(&p, &s);
     t0 = now();
     for (r = 0; r < reps; ++r) {{
+        {N}_reset(&s); /* every pass replays the simulated run from its initial state */
         for (k = 0; k < n; ++k) {{
             const double *v = in + 9 * k;
             if (mode == 0) {{
@@ -121,7 +123,9 @@ def _numba_loops(cls: Any, args: list[str]) -> tuple[Any, Any]:
     src = (
         "def loop(step, cp, state, info, inp, reps, dt):\n"
         "    acc = 0.0\n"
+        "    state0 = state.copy()\n"
         "    for r in range(reps):\n"
+        "        state[:] = state0\n"
         "        for k in range(inp.shape[0]):\n"
         f"            acc += step(cp, state, {call}, info)\n"
         "    return acc\n"

@@ -10,6 +10,7 @@ bit. Options are numbers in the parameter struct, so one compiled module serves 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import itertools
 import math
 import shutil
@@ -230,8 +231,14 @@ def test_generated_c_only_math_no_allocation() -> None:
     assert includes == {'"nested_hosm3.h"', "<math.h>", "<stddef.h>"}
     for banned in ("malloc", "calloc", "free(", "static double", "static float"):
         assert banned not in src.replace("static const", ""), banned
-    assert manifest["step_args"] == ["t", "dt", "x", "x_dot", "x_d", "x_d_dot", "x_d_ddot", "F_n", "G_n"][
-        : len(manifest["step_args"])] or "u_prev" in manifest["step_args"]  # fmt: skip
+    # the exported step takes the kernel's own numeric arguments, in the kernel's order
+    kernel_args = list(inspect.signature(hosmc.NestedHOSM3.kernel).parameters)
+    assert manifest["step_args"] == kernel_args[2:-1]
+    proto = next(
+        ln for ln in files["nested_hosm3.h"].splitlines() if ln.startswith("nested_hosm3_real nested_hosm3_step(")
+    )
+    assert [a.split()[-1] for a in proto.split("(", 1)[1].rstrip(");").split(", ")] == ["*p", "*s", *kernel_args[2:-1],
+                                                                                      "*info"]  # fmt: skip
 
 
 def test_unsupported_construct_names_file_and_line(tmp_path) -> None:

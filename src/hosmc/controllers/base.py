@@ -45,7 +45,7 @@ from ..validation import ParameterError, check_number
 
 __all__ = [
     "ControllerParams", "SWITCHING", "DISCRETIZATION", "ONOFF", "sgn", "switch_fn", "kernel_of", "njit_step_of",
-    "fields_view", "packed_step",
+    "fields_view", "packed_step", "kernel_function",
 ]  # fmt: skip
 
 #: Switching functions: the paper's signum, or a boundary layer ``sat(s / phi)``.
@@ -168,6 +168,16 @@ def step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):
 """
 
 
+def kernel_function(cls: type[ControllerParams]) -> Callable[..., float] | None:
+    """The Python function named by ``cls.kernel`` (a staticmethod unwrapped), or None if there is none."""
+    kernel = cls.__dict__.get("kernel")
+    if kernel is None:
+        kernel = getattr(cls, "kernel", None)
+    if isinstance(kernel, staticmethod):
+        kernel = kernel.__func__
+    return kernel if callable(kernel) else None
+
+
 @functools.cache
 def packed_step(cls: type[ControllerParams]) -> Callable[..., float]:
     """``cls.step``: ``cls.kernel`` behind a wrapper that builds the attribute view from ``cp``.
@@ -176,12 +186,8 @@ def packed_step(cls: type[ControllerParams]) -> Callable[..., float]:
     is attributed to the kernel's source file, so numba caches its compiled form there and invalidates it
     when that file changes, exactly as for a function written in it.
     """
-    kernel = cls.__dict__.get("kernel")
+    kernel = kernel_function(cls)
     if kernel is None:
-        kernel = getattr(cls, "kernel", None)
-    if isinstance(kernel, staticmethod):
-        kernel = kernel.__func__
-    if not callable(kernel):
         raise AttributeError(f"controller {cls.__name__} defines neither 'kernel' nor 'step'")
     n = len(dataclasses.fields(cls))
     # inlined at the level of numba IR, so the compiled step is the kernel itself, with no call between

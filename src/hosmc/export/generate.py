@@ -30,6 +30,7 @@ import numpy as np
 
 from .._version import __version__
 from ..controllers import ControllerParams
+from ..controllers.base import kernel_function
 from ..plant import Plant
 from ..realism import ESTIMATOR_STATE, Estimator, estimate
 from .translate import ExportError, OpCount, Translator, real_literal
@@ -55,12 +56,8 @@ class ExportResult:
 
 
 def _kernel_fn(cls: type[ControllerParams]) -> Any:
-    k = cls.__dict__.get("kernel")
+    k = kernel_function(cls)
     if k is None:
-        k = getattr(cls, "kernel", None)
-    if isinstance(k, staticmethod):
-        k = k.__func__
-    if not callable(k):
         raise ExportError(f"controller {cls.__name__}: has no kernel function to translate (a 'step' of its own)")
     return k
 
