@@ -6,8 +6,8 @@ Ts = 1e-3 s (taken from a ``hosmc.simulate`` run), repeated. Four ways of callin
 
 * **C**: the exported ``NAME_step``, compiled with the export's flags (``-O2``, no contraction), timed by a C
   loop (``clock_gettime``) over the inputs, each pass from the initial state (so the controller state follows
-  the simulated run exactly: replaying the inputs from a drifted state would time other branches); also ``NAME_step_model`` with the pendulum's nominal model
-  compiled in, and the ``float`` variant of ``NAME_step``;
+  the simulated run exactly: replaying the inputs from a drifted state would time other branches); also
+  ``NAME_step_model`` with the pendulum's nominal model compiled in, and the ``float`` variant of ``NAME_step``;
 * **numba, in the compiled loop**: the njit step called from a numba loop over the same arrays (inlined,
   as in ``simulate(..., specialize=True)``), and the cfunc kernel called through its function pointer (as
   in the default loop);
