@@ -33,7 +33,7 @@ from ..controllers import ControllerParams
 from ..controllers.base import kernel_function
 from ..plant import Plant
 from ..realism import ESTIMATOR_STATE, Estimator, estimate
-from .translate import ExportError, OpCount, Translator, real_literal
+from .translate import C_KEYWORDS, ExportError, OpCount, Translator, real_literal
 
 __all__ = ["export_c", "ExportResult", "kernel_arguments", "CFLAGS", "generate_sources"]
 
@@ -105,10 +105,10 @@ def generate_sources(
     args = kernel_arguments(cls)
     pstruct, plstruct = f"{N}_params", f"{N}_plant"
     plfields = _fields(plant.nominal) if plant is not None else []
-    reserved = {"plant", "estimator"}
-    for f, _ in cfields:
-        if f in reserved:
-            raise ExportError(f"controller {cls.__name__}: a field named '{f}' clashes with the exported struct")
+    for owner, fields in ((f"controller {cls.__name__}", cfields), (f"plant '{getattr(plant, 'name', '')}'", plfields)):
+        for f, _ in fields:
+            if f in C_KEYWORDS or (fields is cfields and f in ("plant", "estimator")):
+                raise ExportError(f"{owner}: a parameter named '{f}' cannot be a C struct field; rename it")
     tr = Translator(N, {pstruct: tuple(f for f, _ in cfields), plstruct: tuple(f for f, _ in plfields)})
     kernel = tr.function(_kernel_fn(cls), ["params:" + pstruct, "arr", *["real"] * len(args), "arr"],
                          name=f"{N}_kernel")  # fmt: skip

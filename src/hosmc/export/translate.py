@@ -47,11 +47,15 @@ class ExportError(InputError):
 # of reals as return types only.
 CType = str
 
-#: C keywords and <math.h> names a Python local must not take.
-_RESERVED = frozenset(
+#: The keywords of C99.
+C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if inline int long "
     "register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while "
-    "_Bool _Complex _Imaginary sin cos tan asin acos atan atan2 sinh cosh tanh exp log log10 log2 sqrt pow fabs "
+    "_Bool _Complex _Imaginary".split()
+)
+#: C keywords and <math.h> names a Python local must not take (such a local is renamed with a trailing _).
+_RESERVED = C_KEYWORDS | frozenset(
+    "sin cos tan asin acos atan atan2 sinh cosh tanh exp log log10 log2 sqrt pow fabs "
     "floor ceil fmod hypot cbrt y0 y1 yn j0 j1 jn gamma main errno".split()
 )
 
@@ -151,7 +155,9 @@ class Translator:
         self.tables: dict[int, tuple[str, np.ndarray]] = {}
         self.powi: set[int] = set()
         self.pow_half = False
-        self._names: set[str] = set()
+        # the module's public functions and helpers: a translated function never takes their names
+        public = ("init", "reset", "step", "step_model", "kernel", "F_n", "G_n", "estimate")
+        self._names: set[str] = {f"{prefix}_{n}" for n in public}
         self._in_progress: set[tuple[Any, ...]] = set()
 
     # -- entry points --------------------------------------------------------------------------------
@@ -228,7 +234,8 @@ class Translator:
         return ExportError(f"{file}:{line}: cannot translate to C: {what} ({construct}) in {fn.__qualname__}")
 
     def _cname(self, base: str) -> str:
-        name = f"{self.prefix}_{base.lstrip('_')}"
+        name = f"{self.prefix}_fn_{base.lstrip('_')}" if base.startswith(("pow", "powi")) else \
+            f"{self.prefix}_{base.lstrip('_')}"
         out, i = name, 2
         while out in self._names:
             out, i = f"{name}_{i}", i + 1
