@@ -60,9 +60,10 @@ def compiled(tmp_path_factory: pytest.TempPathFactory, paper: dict) -> dict:
 
 def closed_loop(cc: CController, sc: hosmc.Scenario, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(u, info, x)`` of ``n`` samples of the C controller in the loop with hosmc's plant stepping."""
-    st = SampleStepper(sc.plant, sc.Ts, sc.n_sub, sc.rho, sc.d_u)
+    st = SampleStepper(sc.plant, sc.Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator)
     x, xd = sc.x0
     rp = sc.reference.pack()
+    u_applied = 0.0  # the limiter's output at the previous sample: the kernel's u_prev (0 at the first)
     U = np.empty(n)
     X = np.empty(n)
     I = np.empty((n, len(cc.manifest["info_names"])))  # noqa: E741
@@ -70,10 +71,10 @@ def closed_loop(cc: CController, sc: hosmc.Scenario, n: int) -> tuple[np.ndarray
         t = 0.0 + k * sc.Ts
         r0, r1, r2 = reference_eval(rp, t)
         X[k] = x
-        U[k] = cc.step(t, x, xd, r0, r1, r2)
+        U[k] = cc.step(t, x, xd, r0, r1, r2, u_prev=u_applied)
         I[k] = cc.info_array()
         if k + 1 < n:
-            _, x, xd, _, _ = st.advance(t, x, xd, U[k])
+            _, x, xd, u_applied, _ = st.advance(t, x, xd, U[k])
     return U, I, X
 
 
@@ -81,7 +82,7 @@ def simulate(sc: hosmc.Scenario, ctrl: ControllerParams, estimator: Estimator | 
              T: float | None = None) -> hosmc.SimResult:  # fmt: skip
     return hosmc.simulate(
         sc.plant, ctrl, x0=sc.x0, T=sc.T if T is None else T, Ts=sc.Ts, n_sub=sc.n_sub, reference=sc.reference,
-        rho=sc.rho, d_u=sc.d_u, estimator=sc.estimator if estimator is None else estimator,
+        rho=sc.rho, d_u=sc.d_u, actuator=sc.actuator, estimator=sc.estimator if estimator is None else estimator,
     )  # fmt: skip
 
 
@@ -154,6 +155,20 @@ def test_output_feedback_bit_identical(name: str, kind: str, paper: dict, compil
     assert_bit_identical(compiled(name, estimator=est), paper["path_following"], hosmc.get_controller(name)(), est)
 
 
+@pytest.mark.parametrize("name", [n for n in NAMES if "anti_windup" in hosmc.get_controller(n).OPTIONS])
+def test_anti_windup_bit_identical_under_saturation(name: str, compiled) -> None:
+    """With a force limit the kernel's u_prev differs from its command, and every anti-windup mode acts."""
+    sc = scenario_io.load(scenario_io.find_scenario_dir() / "setpoint.toml", overrides={"actuator.u_max": 10.0})
+    cls = hosmc.get_controller(name)
+    traces = {}
+    for mode in cls.OPTIONS["anti_windup"]:
+        ctrl = cls(anti_windup=mode)
+        assert_bit_identical(compiled(name), sc, ctrl, T=3.0)
+        traces[mode] = simulate(sc, ctrl, T=3.0)["u"]
+    # the limit is active: the modes give different controls, so the comparison covers their branches
+    assert len({tuple(v.tolist()) for v in traces.values()}) == len(traces)
+
+
 def test_kernel_entry_equals_model_entry(paper: dict, compiled) -> None:
     """``NAME_step`` with F_n, G_n computed by hosmc gives what ``NAME_step_model`` computes inside."""
     sc = paper["setpoint"]
@@ -204,14 +219,17 @@ def test_harness_and_makefile(tmp_path, paper: dict) -> None:
     assert {p.name for p in res.files} >= {"super_twisting.h", "super_twisting.c", "super_twisting_harness.c",
                                            "super_twisting.mk"}  # fmt: skip
     subprocess.run(["make", "-s", "-f", "super_twisting.mk", "super_twisting_harness"], cwd=tmp_path, check=True)
-    rows = [(k * 1e-3, 1e-3, 0.2 - 1e-3 * k, -0.1, 0.0, 0.0, 0.0) for k in range(20)]
-    text = "\n".join(" ".join(v.hex() for v in r) for r in rows) + "\n"
+    # the columns are the kernel's arguments without F_n, G_n (u_prev too, where the kernel takes it)
+    cols = [a for a in res.manifest["step_args"] if a not in ("F_n", "G_n")]
+    vals = [{"t": k * 1e-3, "dt": 1e-3, "x": 0.2 - 1e-3 * k, "x_dot": -0.1, "x_d": 0.0, "x_d_dot": 0.0,
+             "x_d_ddot": 0.0, "u_prev": 0.5 * k} for k in range(20)]  # fmt: skip
+    text = "\n".join(" ".join(v[c].hex() for c in cols) for v in vals) + "\n"
     out = subprocess.run([str(tmp_path / "super_twisting_harness"), "model"], input=text, capture_output=True,
                          text=True, check=True).stdout.split("\n")  # fmt: skip
     cc = CController(tmp_path, 1e-3)
-    for r, line in zip(rows, out, strict=False):
-        u = cc.step(r[0], r[2], r[3])
-        got = [float.fromhex(v) for v in line.split()]
+    for v, line in zip(vals, out, strict=False):
+        u = cc.step(v["t"], v["x"], v["x_dot"], u_prev=v["u_prev"])
+        got = [float.fromhex(x) for x in line.split()]
         assert got == [u, *cc.info_array()]
 
 

@@ -451,14 +451,18 @@ class Translator:
         code, t = self._expr(sc, val)
         if t not in ("real", "int", "bool"):
             raise self._error_at(sc.fn, val, "return", "returning something that is not a number")
-        self._set_return(sc, "real", st)
+        self._set_return(sc, t, st)
         return [f"{ind}return {_strip(code)};"]
 
     def _set_return(self, sc: _Scope, t: CType, node: ast.AST) -> None:
         if sc.n_out:
             raise self._error_at(sc.fn, node, "return", "a function returning a tuple on one path and not on another")
+        nums = ("real", "int", "bool")
         if sc.returns is not None and sc.returns != t:
-            raise self._error_at(sc.fn, node, "return", "a function returning a value on one path and not another")
+            if sc.returns in nums and t in nums:
+                t = "real"  # numba unifies the return types of the paths to float64
+            else:
+                raise self._error_at(sc.fn, node, "return", "a function returning a value on one path and not another")
         sc.returns = t
 
     def _set_tuple(self, sc: _Scope, n: int, node: ast.AST) -> None:
