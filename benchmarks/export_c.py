@@ -2,7 +2,9 @@
 
 For every registered controller the step is driven over the same inputs: the 10,000 samples of measured
 state, reference and nominal model ``F_n, G_n`` that the controller saw in the paper's setpoint scenario at
-Ts = 1e-3 s (taken from a ``hosmc.simulate`` run), repeated. Four ways of calling it, in interleaved rounds:
+Ts = 1e-3 s (taken from a ``hosmc.simulate`` run), repeated. Four ways of calling it, in interleaved
+rounds; in each round a figure is the fastest of several passes over the 10,000 samples (the machine is
+shared: load only ever adds time), and the table shows the median over rounds:
 
 * **C**: the exported ``NAME_step``, compiled with the export's flags (``-O2``, no contraction), timed by a C
   loop (``clock_gettime``) over the inputs, each pass from the initial state (so the controller state follows
@@ -59,7 +61,7 @@ int main(int argc, char **argv)
     {N}_state s;
     {N}_real info[{NI}];
     volatile {N}_real sink = 0;
-    double t0, t1;
+    double t0, t1, best = 1e300;
     if (argc < 4) return 2;
     n = atol(argv[2]);
     reps = atol(argv[3]);
@@ -69,9 +71,9 @@ int main(int argc, char **argv)
     if (f == NULL || fread(in, sizeof(double), (size_t)n * 9, f) != (size_t)n * 9) return 3;
     fclose(f);
     {N}_init(&p, &s);
-    t0 = now();
     for (r = 0; r < reps; ++r) {{
         {N}_reset(&s); /* every pass replays the simulated run from its initial state */
+        t0 = now();
         for (k = 0; k < n; ++k) {{
             const double *v = in + 9 * k;
             if (mode == 0) {{
@@ -80,9 +82,10 @@ int main(int argc, char **argv)
                 sink = {N}_step_model(&p, &s, {MARGS}, info);
             }}
         }}
+        t1 = now();
+        if (t1 - t0 < best) best = t1 - t0; /* the fastest pass: load on the machine only ever adds time */
     }}
-    t1 = now();
-    printf("%.6f\n", (t1 - t0) / (double)(n * reps) * 1e9);
+    printf("%.6f\n", best / (double)n * 1e9);
     (void)sink;
     free(in);
     return 0;
@@ -215,25 +218,34 @@ def _bench_one(name: str, rounds: int, reps: int, work: Path, cc_path: str) -> t
     rows = [[sc.Ts if c is None else float(inp[k, c]) for c in cols] for k in range(n)]
 
     def py_time() -> float:
-        st = state0.copy()
-        t0 = time.perf_counter()
-        for row in rows:
-            step(cp, st, *row, info)
-        return (time.perf_counter() - t0) / n * 1e9
+        best = float("inf")
+        for _ in range(3):
+            st = state0.copy()
+            t0 = time.perf_counter()
+            for row in rows:
+                step(cp, st, *row, info)
+            best = min(best, time.perf_counter() - t0)
+        return best / n * 1e9
 
     ctl = CController(cls(), sc.Ts, plant=sc.plant, workdir=d / "ctypes")
 
     def ctypes_time() -> float:
-        t0 = time.perf_counter()
-        for row in rows:
-            ctl._step(ctl._pp, ctl._sp, *row, ctl._info)
-        return (time.perf_counter() - t0) / n * 1e9
+        best = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for row in rows:
+                ctl._step(ctl._pp, ctl._sp, *row, ctl._info)
+            best = min(best, time.perf_counter() - t0)
+        return best / n * 1e9
 
     def nb_time(fn: Any) -> float:
-        st = state0.copy()
-        t0 = time.perf_counter()
-        fn(cp, st, info, inp, reps, sc.Ts)
-        return (time.perf_counter() - t0) / (n * reps) * 1e9
+        best = float("inf")
+        for _ in range(reps):
+            st = state0.copy()
+            t0 = time.perf_counter()
+            fn(cp, st, info, inp, 1, sc.Ts)
+            best = min(best, time.perf_counter() - t0)
+        return best / n * 1e9
 
     py_time()
     ctypes_time()

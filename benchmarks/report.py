@@ -271,9 +271,9 @@ def _section_export_c(r: dict[str, Any]) -> list[str]:
     L = [
         head,
         "",
-        f"Each controller's step over the {s['samples_per_round']:,} inputs (10,000 samples of the setpoint scenario "
-        f"at Ts = 1e-3 s, repeated) it saw in a `hosmc.simulate` run; median ns per call of {s['rounds']} "
-        "interleaved rounds (`benchmarks/export_c.py`). C: `NAME_step` compiled with "
+        "Each controller's step over the inputs it saw in a `hosmc.simulate` run (10,000 samples of the setpoint "
+        f"scenario at Ts = 1e-3 s); median ns per call of {s['rounds']} interleaved rounds, each the fastest of "
+        "several passes over the samples (`benchmarks/export_c.py`). C: `NAME_step` compiled with "
         f"`{' '.join(s['cflags'])}` and timed by a C loop; *model*: `NAME_step_model` (pendulum model compiled in); "
         "numba in the loop: the njit step inlined into a compiled loop (as `specialize=True`) and the cfunc kernel "
         "through its pointer (as the default loop); from Python: one call per sample from a Python loop (njit "

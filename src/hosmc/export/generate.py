@@ -184,8 +184,8 @@ def generate_sources(
     ]
     if plant is not None:
         h.append("/* the same sample with F_n, G_n from the compiled-in nominal model at what the controller sees */")
-        h.append(f"{R} {N}_step_model(const {pstruct} *p, {N}_state *s, {', '.join(f'{R} {a}' for a in model_args)}, "
-                 f"{R} *info);")  # fmt: skip
+        h.append(f"{R} {N}_step_model(const {pstruct} *p, {N}_state *s, "
+                 f"{', '.join(f'{R} {a}' for a in model_args)}, {R} *info);")  # fmt: skip
     h += ["", f"#endif /* {P}_H */", ""]
 
     # -- source ------------------------------------------------------------------------------------
@@ -220,9 +220,9 @@ def generate_sources(
     ]  # fmt: skip
     if plant is not None:
         mcall = ", ".join(["p", "s", *[{"x": "xh", "x_dot": "xdh"}.get(a, a) for a in args], "info"])
-        c += [f"{R} {N}_step_model(const {pstruct} *p, {N}_state *s, {', '.join(f'{R} {a}' for a in model_args)}, "
-              f"{R} *info)", "{", f"    {R} xh = x;", f"    {R} xdh = x_dot;",
-              f"    {R} F_n;", f"    {R} G_n;"]  # fmt: skip
+        c += [f"{R} {N}_step_model(const {pstruct} *p, {N}_state *s, "
+              f"{', '.join(f'{R} {a}' for a in model_args)}, {R} *info)", "{",
+              f"    {R} xh = x;", f"    {R} xdh = x_dot;", f"    {R} F_n;", f"    {R} G_n;"]  # fmt: skip
         if est.kind != "none":
             # the simulator's estimator stage: the estimates at t_k, then the update (hosmc.realism.estimate)
             c += [f"    if (p->estimator[0] != {L}(0.0)) {{",

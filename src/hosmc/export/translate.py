@@ -234,8 +234,10 @@ class Translator:
         return ExportError(f"{file}:{line}: cannot translate to C: {what} ({construct}) in {fn.__qualname__}")
 
     def _cname(self, base: str) -> str:
-        name = f"{self.prefix}_fn_{base.lstrip('_')}" if base.startswith(("pow", "powi")) else \
-            f"{self.prefix}_{base.lstrip('_')}"
+        # "pow..." helpers are the translator's own (NAME_powi_2, NAME_pow_half): a kernel's function so named
+        # gets another prefix
+        stem = base.lstrip("_")
+        name = f"{self.prefix}_fn_{stem}" if stem.startswith("pow") else f"{self.prefix}_{stem}"
         out, i = name, 2
         while out in self._names:
             out, i = f"{name}_{i}", i + 1
