@@ -239,6 +239,11 @@ def test_initial_state_and_params_exact(tmp_path) -> None:
     cc = CController(ctrl, 1e-3, workdir=tmp_path)
     assert [getattr(cc.params, f.name) for f in dataclasses.fields(ctrl)] == ctrl.pack().tolist()
     assert list(cc.state.values()) == ctrl.initial_state().tolist()
+    # the parameters read back from the struct, options decoded, are the exported ones
+    other = CController(tmp_path, 1e-3)
+    assert other.controller == ctrl
+    other.set_params(hosmc.APIDTOSMC(singular="paper", anti_windup="freeze_adaptation"))
+    assert other.controller == hosmc.APIDTOSMC(singular="paper", anti_windup="freeze_adaptation")
 
 
 def test_generated_c_only_math_no_allocation() -> None:

@@ -19,7 +19,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from ..controllers import ControllerParams
+from ..controllers import ControllerParams, get_controller
 from ..plant import Plant
 from ..realism import Estimator
 from .generate import CFLAGS, export_c
@@ -179,6 +179,19 @@ class CController:
         self.reset()
         for i, v in enumerate(ctrl.initial_state().tolist()):
             self._state.x[i] = v
+
+    @property
+    def controller(self) -> ControllerParams:
+        """The controller parameters the compiled module holds now (options decoded from their numbers)."""
+        cls = get_controller(self.manifest["controller"])
+        kw: dict[str, Any] = {}
+        for f in self.manifest["params"]:
+            v = float(getattr(self.params, f))
+            if f in cls.OPTIONS:
+                kw[f] = next(k for k, num in cls.OPTIONS[f].items() if float(num) == v)
+            else:
+                kw[f] = v
+        return cls(**kw)
 
     # -- stepping --------------------------------------------------------------------------------------
     def step(self, t: float, x: float, x_dot: float, x_d: float = 0.0, x_d_dot: float = 0.0, x_d_ddot: float = 0.0,
