@@ -345,3 +345,93 @@ def test_cli_export_bad_input_one_line(argv, match, tmp_path, capsys, monkeypatc
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and match in err
     assert not (tmp_path / "X").exists()
+
+
+_SUBSET_KERNEL = '''
+import math
+
+from numba import njit
+
+TABLE_SIZE = 3
+
+
+@njit
+def helper(a, b):
+    if a > b:
+        return a - b, 1.0
+    elif a < b:
+        return b - a, -1.0
+    return 0.0, 0.0
+
+
+@njit
+def powers(w, n):
+    acc = 0.0
+    for j in range(1, n + 1):
+        acc += abs(w) ** j / j
+    return acc + abs(w) ** 0.5 + abs(w) ** (1.0 / 3.0) + w ** -2 + abs(w) ** 2.0
+
+
+def subset_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
+    d, sg = helper(x, x_d)
+    m = min(x, x_dot)
+    M = max(x, x_dot)
+    total = 0.0
+    for i in range(TABLE_SIZE):
+        total = total + state[i] * (i + 1) / TABLE_SIZE
+    k = int(p.n)
+    q = powers(x - x_d + 0.25, k) if k > 0 else -1.0
+    r = math.atan2(x_dot, 1.0 + x * x) + math.exp(-abs(x)) - math.log1p(abs(x_dot))
+    flag = (x > 0.0 and x_dot < 0.0) or not (m < M)
+    info[0] = d * sg
+    info[1] = q
+    info[2] = total
+    info[3] = 1.0 if flag else 0.0
+    for i in range(TABLE_SIZE - 1, 0, -1):
+        state[i] = state[i - 1]
+    state[0] = r + p.gain * (m - M) + u_prev
+    if state[0] > 10.0:
+        return 10.0
+    return state[0] + d
+'''
+
+
+def test_translated_subset_equals_numba_bit_for_bit(tmp_path) -> None:
+    """Constructs beyond the built-in kernels (tuples, elif, min/max, int(), loops with a negative step,
+    integer and float powers, math functions, boolean logic, early return) against the numba-compiled step."""
+    import importlib.util
+
+    from hosmc.controllers import njit_step_of
+
+    mod = tmp_path / "subset_kernel.py"
+    mod.write_text(_SUBSET_KERNEL)
+    spec = importlib.util.spec_from_file_location("subset_kernel", mod)
+    m = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(m)
+
+    @dataclasses.dataclass(frozen=True)
+    class Subset(ControllerParams):
+        NAME = "subset"
+        LABEL = "subset"
+        STATE_NAMES = ("a", "b", "c")
+        INFO_NAMES = ("d", "q", "total", "flag")
+        kernel = staticmethod(m.subset_step)
+        gain: float = 0.7
+        n: float = 4.0
+
+        def initial_state(self) -> np.ndarray:
+            return np.array([0.1, -0.2, 0.3])
+
+    ctrl = Subset()
+    cc = CController(ctrl, 1e-3, workdir=tmp_path / "out")
+    step = njit_step_of(Subset)
+    cp, st, info = ctrl.pack(), ctrl.initial_state(), np.zeros(4)
+    rng = np.random.default_rng(1)
+    for k in range(300):
+        x, xd, xref = rng.normal(size=3)
+        u_prev = float(rng.normal())
+        want = step(cp, st, k * 1e-3, 1e-3, x, xd, xref, 0.0, 0.0, 1.0, 2.0, u_prev, info)
+        got = cc.step_kernel(k * 1e-3, x, xd, xref, 0.0, 0.0, 1.0, 2.0, u_prev=u_prev)
+        assert got == want
+        assert cc.info_array() == info.tolist()
+        assert list(cc.state.values()) == st.tolist()

@@ -155,6 +155,7 @@ class Translator:
         self.tables: dict[int, tuple[str, np.ndarray]] = {}
         self.powi: set[int] = set()
         self.pow_half = False
+        self.powi_runtime = False
         # the module's public functions and helpers: a translated function never takes their names
         public = ("init", "reset", "step", "step_model", "kernel", "F_n", "G_n", "estimate")
         self._names: set[str] = {f"{prefix}_{n}" for n in public}
@@ -188,6 +189,17 @@ class Translator:
             out.append(f"static const {self.R} {name}[{len(arr)}] = {{{vals}}};")
         for n in sorted(self.powi):
             out.append(self._powi_code(n))
+        if self.powi_runtime:
+            P, R = self.prefix.upper(), self.R
+            out.append(
+                f"/* a ** n for an integer n known at run time, by numba's loop (binary powering from r = 1) */\n"
+                f"static {R} {self.prefix}_powi_rt({R} a, long b)\n{{\n"
+                f"    {R} r = {self.lit}(1.0);\n    long e = b < 0 ? -b : b;\n"
+                f"    if (e > 65536L) {{\n        return {P}_POW(a, ({R})b);\n    }}\n"
+                f"    while (e != 0) {{\n        if (e & 1L) {{\n            r = r * a;\n        }}\n"
+                f"        e >>= 1;\n        a = a * a;\n    }}\n"
+                f"    return b < 0 ? {self.lit}(1.0) / r : r;\n}}"
+            )
         if self.pow_half:
             P = self.prefix.upper()
             out.append(
@@ -789,6 +801,10 @@ class Translator:
         rc, rt = self._expr(sc, r)
         self._num(sc, r, rt)
         sc.ops.calls += 1
+        if rt in ("int", "bool"):
+            # a real to an integer known only at run time: numba's binary powering loop, not pow
+            self.powi_runtime = True
+            return f"{self.prefix}_powi_rt({_strip(lc)}, {_strip(rc)})", "real"
         return f"{self.prefix.upper()}_POW({_strip(lc)}, {_strip(rc)})", "real"
 
     def _resolve_callee(self, sc: _Scope, call: ast.Call) -> Callable[..., Any] | None:
