@@ -284,12 +284,19 @@ def main(quick: bool) -> dict[str, Any]:
     cc_path = find_cc()
     if cc_path is None:
         return {"status": "failed: no C compiler"}
+    import datetime as dt
+    import os
+
+    load0 = list(os.getloadavg())
     rounds = 3 if quick else 7
     reps = 5 if quick else 20
     work = Path(tempfile.mkdtemp(prefix="hosmc_bench_export_"))
     out: dict[str, Any] = {"rounds": rounds, "samples_per_round": None, "cflags": list(CFLAGS), "controllers": {}}
     for name in sorted(hosmc.CONTROLLERS):
         out["controllers"][name], out["samples_per_round"] = _bench_one(name, rounds, reps, work, cc_path)
+    out["date"] = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    out["load_average_at_start"] = load0
+    out["load_average_at_end"] = list(os.getloadavg())
     c = out["controllers"]
     out["worst_c_step_ns"] = max(v["ns_per_call"]["c_step"]["median"] for v in c.values())
     out["worst_float_max_abs_dtheta_rad"] = max(v["float_deviation"]["max_abs_dtheta_rad"] for v in c.values())

@@ -40,6 +40,7 @@ TARGETS = (
     ("implicit / explicit sign law, worst of four", "implicit_laws.worst_ratio", "<=", 1.5, "x"),
     ("3rd-order differentiator: extra ns per sample",
      "implicit_laws.estimator.levant_order3_super_twisting.extra_ns_per_sample", "<=", 100.0, "ns"),
+    ("tune: a round / the batch engine on the same runs", "tune.round_over_batch", "<=", 1.2, "x"),
 )
 
 
@@ -265,7 +266,7 @@ def _section_latency(r: dict[str, Any]) -> list[str]:
 
 def _section_export_c(r: dict[str, Any]) -> list[str]:
     s = r.get("export_c") or {}
-    head = "## 4c. The exported C step (`hosmc export-c`)"
+    head = "## 4e. The exported C step (`hosmc export-c`)"
     if "controllers" not in s:
         return [head, "", f"Not available: {s.get('status', 'not run')}", ""]
     L = [
@@ -277,7 +278,9 @@ def _section_export_c(r: dict[str, Any]) -> list[str]:
         f"`{' '.join(s['cflags'])}` and timed by a C loop; *model*: `NAME_step_model` (pendulum model compiled in); "
         "numba in the loop: the njit step inlined into a compiled loop (as `specialize=True`) and the cfunc kernel "
         "through its pointer (as the default loop); from Python: one call per sample from a Python loop (njit "
-        "dispatch, and the exported library through ctypes). Ratios are medians over rounds of each / C `NAME_step`.",
+        "dispatch, and the exported library through ctypes). Ratios are medians over rounds of each / C `NAME_step`."
+        + (f" Run on {s['date']}; load average (1, 5, 15 min) at start {_load(s['load_average_at_start'])}, at end "
+           f"{_load(s['load_average_at_end'])} on the shared 2-core machine." if "load_average_at_start" in s else ""),
         "",
     ]
     rows = []
@@ -307,6 +310,55 @@ def _section_export_c(r: dict[str, Any]) -> list[str]:
         for n, v in s["controllers"].items()
     ]  # fmt: skip
     L += _table(["controller", "max abs d theta [rad]", "IAE rel. diff.", "ITAE rel. diff.", "ISE rel. diff."], frows)
+    return L
+
+
+def _section_hil(r: dict[str, Any]) -> list[str]:
+    s = r.get("hil_loop") or {}
+    title = "## 4d. Real-time loop over UDP (loopback)"
+    if "runs" not in s:
+        return [title, "", f"Not available: {s.get('status', 'not run')}", ""]
+    L = [
+        title,
+        "",
+        f"`hosmc hil`: the plant (`PlantServer`) in one process, the controller (`ControlClient` with a "
+        f"`RealtimeController`, {s['controller']}) in another, on 127.0.0.1; the paper's {s['scenario']} case for "
+        f"{s['duration_s']:g} s per run (`python -m benchmarks.run --only hil`, run on {s.get('date', '?')}"
+        f"). *lock-step*: "
+        "a 1 s timeout that only a lost packet reaches, so every sample waits for its control and the trajectory "
+        "is checked against `simulate()`; *deadline*: a timeout of one period, after which the plant holds the "
+        "last command (the lost share is what a hard deadline would drop). Jitter is the lateness of the sample "
+        "instants; a deadline miss is a sample finished after the next sample instant (docs/hil.md). The load "
+        f"average (1 min) before and after each run is the machine's ({s['cores']} cores, shared with other work).",
+        "",
+    ]
+    def trio(d: dict[str, float]) -> str:
+        return f"{d['p50']:.0f} / {d['p99']:.0f} / {d['max']:.0f}"
+
+    rows = []
+    for x in s["runs"]:
+        eq = {True: "yes", False: "**no**", None: "-"}[x.get("equals_simulate")]
+        rows.append([
+            f"{x['rate_hz']:,} Hz", x["mode"], f"{x['samples']:,}", f"{100 * x['miss_share']:.1f} %",
+            trio(x["jitter_us"]), trio(x["latency_us"]), trio(x["plant_work_us"]) if "plant_work_us" in x else "-",
+            f"{x['lost']} ({100 * x['lost_share']:.2f} %)", f"{x['wall_s']:.2f}", eq,
+            f"{x['load_before'][0]:.2f} / {x['load_after'][0]:.2f}",
+        ])  # fmt: skip
+    L += _table(
+        ["rate", "timeout", "samples", "deadline misses", "jitter p50 / p99 / max [us]",
+         "round trip p50 / p99 / max [us]", "plant work p50 / p99 / max [us]", "lost", "wall [s]", "= simulate()",
+         "load before / after"],
+        rows,
+    )  # fmt: skip
+    L += [
+        "Reading the table: a sample costs the plant's own work plus the round trip; compare their sum with the "
+        "period (1,000 us at 1 kHz, 100 us at 10 kHz). Every sample needs both processes to run in turn, so with "
+        "a load above the core count they queue behind other work and the tails of the round trip are the "
+        "scheduler's. In lock-step a slow round trip delays the samples after it until the schedule catches up; "
+        "a run whose mean cost per sample exceeds the period never catches up (its wall time exceeds its "
+        "duration). With a one-period deadline the late samples take the fallback instead.",
+        "",
+    ]
     return L
 
 
@@ -343,6 +395,48 @@ def _section_implicit(r: dict[str, Any]) -> list[str]:
             else:
                 erows.append([f"`{n}`", v.get("status", "?"), "", "", ""])
         L += _table(["case", "state feedback", "output feedback", "ratio", "extra ns per sample"], erows)
+    return L
+
+
+def _section_tune(r: dict[str, Any]) -> list[str]:
+    t = r.get("tune") or {}
+    L = ["## 4c. Tuning throughput", ""]
+    if t.get("status") != "ok":
+        return [*L, f"Not measured: {t.get('status', 'not run')}.", ""]
+    w = t["wall"]
+    L += [
+        f"`hosmc tune` on the shipped motor study (`studies/tune_motor.toml`): a round of "
+        f"{t['candidates_per_round']} candidates x {t['draws']} training draws = {t['runs_per_round']} runs "
+        f"({t['steps_per_round']:,} steps), {t['rounds']} interleaved rounds, {t['cores']} threads unless stated "
+        "(`benchmarks/tune.py`; `python -m benchmarks.run --only tune`). Every way of doing the work gives the "
+        f"same cost for every candidate, bit for bit: **{t['same_costs']}**."
+        + (f" Measured on {t['date']}, load average {_load(t['load_average_at_start_end'][0])} at the start."
+           if t.get("date") else "")
+        + (f" **{t['note']}.**" if t.get("note") else ""),
+        "",
+    ]
+    names = {
+        "round": "a round of `hosmc tune`: one batch call of all candidates",
+        "round_1_core": "the same on one thread",
+        "per_candidate": "one batch call per candidate",
+        "batch": "`run_batch` alone on the same prepared runs (the floor)",
+        "simulate_loop": "a Python loop of `hosmc.simulate` + `metrics.evaluate`",
+    }
+    rows = [[n, fmt_s(w[k]["median"]), _spread(w[k]), f"{t[k + '_evals_per_s']:.1f}", f"{t[k + '_runs_per_s']:,.0f}"]
+            for k, n in names.items()]  # fmt: skip
+    L += _table(["the same 64 runs as", "wall (median)", "spread", "candidates/s", "runs/s"], rows)
+    L += [
+        f"* Ratios (medians of the per-round ratios): a round is **{t['speedup_round_vs_simulate_loop']:.2f}x** "
+        f"faster than the loop of `simulate` calls and costs **{t['round_over_batch']:.3f}x** the batch engine "
+        f"alone; one call per candidate costs {t['per_candidate_over_round']:.3f}x one call per round; "
+        f"{t['cores']} threads are {t['parallel_speedup_round']:.2f}x one thread (the two cores are shared with "
+        "other work).",
+        f"* `tune()` end to end with a budget of {t['tune_budget']} (Optuna's CMA-ES sampler and SQLite storage, "
+        f"the held-out evaluation, the summary files): {fmt_s(w['tune']['median'])}, "
+        f"{t['tune_trials_per_s']:.1f} trials/s; one trial costs {t['tune_trial_over_round_candidate']:.2f}x one "
+        "candidate of a round (the sampler, the storage, parsing the draws and the final evaluations are the rest).",
+        "",
+    ]
     return L
 
 
@@ -549,6 +643,8 @@ def write_markdown(results: dict[str, Any], path: Path) -> None:
     L += _section_batch(results)
     L += _section_latency(results)
     L += _section_implicit(results)
+    L += _section_tune(results)
+    L += _section_hil(results)
     L += _section_export_c(results)
     L += _section_startup(results)
     L += _section_memory(results)

@@ -30,6 +30,8 @@ SECTIONS = {
     "startup": "startup_s",
     "batch": "batch",
     "implicit": "implicit_laws",
+    "tune": "tune",
+    "hil": "hil_loop",
     "export_c": "export_c",
 }
 RESULTS = BENCH_DIR / "results.json"

@@ -7,6 +7,8 @@ Subcommands::
     hosmc reproduce [--out DIR] [--horizon T] [--no-pdf] [--no-variants]
     hosmc list
     hosmc sweep ...            (robustness studies, see hosmc.study)
+    hosmc tune STUDY.toml --out DIR [--workers N] [--force]   (gain tuning, see hosmc.study.tune)
+    hosmc hil plant|control    (a real-time loop over UDP, see hosmc.hil)
     hosmc export-c NAME --out DIR ...   (the controller as C99 code, see hosmc.export)
 
 ``hosmc run`` validates everything (the file, the overrides, ``--controllers``, the output directory)
@@ -104,8 +106,11 @@ def _positive_float(text: str) -> float:
     return v
 
 
-def build_parser(with_sweep: bool = False, with_export: bool = False) -> argparse.ArgumentParser:
-    """The argument parser; ``with_sweep`` imports :mod:`hosmc.study` to add the sweep options."""
+def build_parser(
+    with_sweep: bool = False, with_hil: bool = False, with_export: bool = False
+) -> argparse.ArgumentParser:
+    """The argument parser; ``with_sweep`` imports :mod:`hosmc.study` to add the sweep options, ``with_hil``
+    :mod:`hosmc.hil.command` for the real-time loop's, ``with_export`` :mod:`hosmc.export.command`."""
     from ._version import __version__
 
     p = _Parser(
@@ -179,6 +184,16 @@ def build_parser(with_sweep: bool = False, with_export: bool = False) -> argpars
         from . import study
 
         study.add_sweep_arguments(sw)
+    tu = sub.add_parser("tune", help="tune a controller's parameters over a study's draws (hosmc.study.tune)")
+    if with_sweep:
+        from .study import tune
+
+        tune.add_tune_arguments(tu)
+    hl = sub.add_parser("hil", help="a real-time loop over UDP: 'hosmc hil plant' and 'hosmc hil control'")
+    if with_hil:
+        from .hil.command import add_hil_arguments
+
+        add_hil_arguments(hl)
     ex = sub.add_parser("export-c", help="write a controller as a C99 module, bit-identical to hosmc (hosmc.export)")
     if with_export:
         from .export.command import add_export_arguments
@@ -439,7 +454,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     except InputError as err:
         print(f"  (none found: {_one_line(str(err))})")
         return EXIT_OK
-    files = sorted(sdir.glob("*.toml")) + sorted((sdir / "variants").glob("*.toml"))
+    files = sorted(sdir.glob("*.toml")) + sorted(sdir.glob("*/*.toml"))  # variants/, motor/
     shown = [display_path(f) for f in files]
     w = max((len(s) for s in shown), default=0)
     for f, s in zip(files, shown, strict=True):
@@ -485,19 +500,36 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     return export_command(args)
 
 
-_COMMANDS = {"run": cmd_run, "check": cmd_check, "reproduce": cmd_reproduce, "list": cmd_list, "sweep": cmd_sweep,
-             "export-c": cmd_export_c}  # fmt: skip
+def cmd_tune(args: argparse.Namespace) -> int:
+    """``hosmc tune``: delegated to :func:`hosmc.study.tune.tune_command`."""
+    from .study import tune
+
+    return int(tune.tune_command(args))
+
+
+def cmd_hil(args: argparse.Namespace) -> int:
+    """``hosmc hil plant|control``: delegated to :func:`hosmc.hil.command.hil_command`."""
+    from .hil.command import hil_command
+
+    return hil_command(args)
+
+
+_COMMANDS = {
+    "run": cmd_run, "check": cmd_check, "reproduce": cmd_reproduce, "list": cmd_list, "sweep": cmd_sweep,
+    "tune": cmd_tune, "hil": cmd_hil, "export-c": cmd_export_c,
+}  # fmt: skip
 
 
 def _dispatch(argv: list[str]) -> int:
-    with_sweep = _command_of(argv) == "sweep"
+    with_sweep = _command_of(argv) in ("sweep", "tune")
     if with_sweep:
         try:
             import hosmc.study  # noqa: F401  (imported only for this subcommand: it may not exist yet)
         except ImportError as err:
             print(f"hosmc: error: 'sweep' is not available: {_one_line(str(err))}", file=sys.stderr)
             return EXIT_USAGE
-    parser = build_parser(with_sweep=with_sweep, with_export=_command_of(argv) == "export-c")
+    parser = build_parser(with_sweep=with_sweep, with_hil=_command_of(argv) == "hil",
+                          with_export=_command_of(argv) == "export-c")
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
