@@ -8,7 +8,7 @@ of :class:`hosmc.realtime.RealtimeController`. ``docs/export_c.md`` describes th
 from __future__ import annotations
 
 from .generate import CFLAGS, ExportResult, export_c, generate_sources, kernel_arguments
-from .runner import CController, compile_shared, find_cc
+from .runner import CController, compile_shared, find_cc, scenario_controller
 from .translate import ExportError, Translator
 
 __all__ = [
@@ -22,4 +22,5 @@ __all__ = [
     "export_c",
     "generate_sources",
     "kernel_arguments",
+    "scenario_controller",
 ]

@@ -25,7 +25,7 @@ from ..realism import Estimator
 from .generate import CFLAGS, export_c
 from .translate import ExportError
 
-__all__ = ["CController", "compile_shared", "find_cc"]
+__all__ = ["CController", "compile_shared", "find_cc", "scenario_controller"]
 
 
 def find_cc() -> str | None:
@@ -240,3 +240,17 @@ class CController:
 
     def __repr__(self) -> str:
         return f"CController({self.manifest['label']}, {self.real}, Ts={self.Ts!r}, dir={str(self.directory)!r})"
+
+
+def scenario_controller(scenario: Any, name: str | None = None, *, real: str = "double",
+                        workdir: str | os.PathLike[str] | None = None) -> CController:  # fmt: skip
+    """The exported C controller of one of a scenario's controllers (default its first): its parameters, the
+    plant's nominal model and the scenario's estimator compiled in, the scenario's ``Ts``.
+
+    Its signature is that of a ``hosmc hil control --factory`` function, so the real-time loop runs the C:
+    ``hosmc hil control SCENARIO --controller NAME --factory hosmc.export:scenario_controller``.
+    """
+    name = next(iter(scenario.controllers)) if name is None else name
+    setup = scenario.setup(name)
+    est = setup.estimator if setup.estimator.kind != "none" else None
+    return CController(setup.controller, setup.Ts, plant=setup.plant, estimator=est, real=real, workdir=workdir)
