@@ -264,21 +264,37 @@ def test_generated_c_only_math_no_allocation() -> None:
                                                                                       "*info"]  # fmt: skip
 
 
-def test_unsupported_construct_names_file_and_line(tmp_path) -> None:
-    """A kernel outside the subset is refused with the construct, the file and the line."""
-    mod = tmp_path / "bad_kernel.py"
-    mod.write_text(
-        "def bad_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):\n"
-        "    e = x - x_d\n"
-        "    while e > 1.0:\n"
-        "        e = e - 1.0\n"
-        "    return e\n"
-    )
+def _module(path, text: str):
+    """Import ``text`` as a module from the file ``path`` (a kernel needs a source file to be translated)."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("bad_kernel", mod)
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location(path.stem, path)
     m = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(m)
+    return m
+
+
+@pytest.mark.parametrize(
+    ("line", "construct"),
+    [
+        ("    while e > 1.0:\n        e = e - 1.0", r"\(While\)"),
+        ("    e = np.sin(e)", r"\(call of np\.sin\)"),
+        ("    e = state[0:2]", r"\(slice\)"),
+        ("    e = e % 2.0", r"\(Mod\)"),
+        ("    e = p.missing", r"\(p\.missing\)"),
+    ],
+)
+def test_unsupported_construct_names_file_and_line(tmp_path, line: str, construct: str) -> None:
+    """A kernel outside the subset is refused with the construct, the file and the line."""
+    m = _module(
+        tmp_path / "bad_kernel.py",
+        "import numpy as np\n\n\n"
+        "def bad_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, info):\n"
+        "    e = x - x_d\n"
+        f"{line}\n"
+        "    return e\n",
+    )
 
     @dataclasses.dataclass(frozen=True)
     class Bad(ControllerParams):
@@ -286,7 +302,7 @@ def test_unsupported_construct_names_file_and_line(tmp_path) -> None:
         LABEL = "bad"
         kernel = staticmethod(m.bad_step)
 
-    with pytest.raises(ExportError, match=r"bad_kernel\.py:3: .*\(While\)"):
+    with pytest.raises(ExportError, match=rf"bad_kernel\.py:6: .*{construct}"):
         generate_sources(Bad())
 
 
@@ -399,15 +415,9 @@ def subset_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_p
 def test_translated_subset_equals_numba_bit_for_bit(tmp_path) -> None:
     """Constructs beyond the built-in kernels (tuples, elif, min/max, int(), loops with a negative step,
     integer and float powers, math functions, boolean logic, early return) against the numba-compiled step."""
-    import importlib.util
-
     from hosmc.controllers import njit_step_of
 
-    mod = tmp_path / "subset_kernel.py"
-    mod.write_text(_SUBSET_KERNEL)
-    spec = importlib.util.spec_from_file_location("subset_kernel", mod)
-    m = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(m)
+    m = _module(tmp_path / "subset_kernel.py", _SUBSET_KERNEL)
 
     @dataclasses.dataclass(frozen=True)
     class Subset(ControllerParams):
