@@ -251,7 +251,7 @@ def test_generated_c_only_math_no_allocation() -> None:
                                           estimator=Estimator("levant"))  # fmt: skip
     src = files["nested_hosm3.c"] + files["nested_hosm3.h"]
     includes = {line.split()[1] for line in src.splitlines() if line.startswith("#include")}
-    assert includes == {'"nested_hosm3.h"', "<math.h>", "<stddef.h>"}
+    assert includes == {'"nested_hosm3.h"', "<math.h>"}
     for banned in ("malloc", "calloc", "free(", "static double", "static float"):
         assert banned not in src.replace("static const", ""), banned
     # the exported step takes the kernel's own numeric arguments, in the kernel's order

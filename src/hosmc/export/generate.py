@@ -193,7 +193,7 @@ def generate_sources(
         f"/* {N}.c: {cls.LABEL} exported by hosmc {__version__}; every control-law line is translated from",
         f"   the Python kernel {_kernel_fn(cls).__module__}.{_kernel_fn(cls).__qualname__}. Compile with",
         f"   {' '.join(CFLAGS)}: bit-identical to hosmc in double. */",
-        f'#include "{N}.h"', "#include <math.h>", "#include <stddef.h>", "",
+        f'#include "{N}.h"', "#include <math.h>", "",
         f"#ifdef {P}_USE_FLOAT", f"#define {L}(v) ((float)(v))", f"#define {P}_M(fn) fn##f", f"#define {P}_POW powf",
         "#else", f"#define {L}(v) (v)", f"#define {P}_M(fn) fn", f"#define {P}_POW pow", "#endif", "",
     ]  # fmt: skip
@@ -215,7 +215,9 @@ def generate_sources(
     call = ", ".join(["p", "s->x", *args, "info"])
     c += [
         f"{R} {N}_step(const {pstruct} *p, {N}_state *s, {step_args}, {R} *info)", "{",
-        f"    {R} scratch[{max(n_info, 1)}];", "    if (info == NULL) {", "        info = scratch;", "    }",
+        f"    {R} scratch[{max(n_info, 1)}];",
+        "    if (info == 0) { /* no info wanted: a scratch array (only <math.h> is included: no NULL) */",
+        "        info = scratch;", "    }",
         f"    return {N}_kernel({call});", "}\n",
     ]  # fmt: skip
     if plant is not None:
