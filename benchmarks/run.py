@@ -32,6 +32,7 @@ SECTIONS = {
     "implicit": "implicit_laws",
     "tune": "tune",
     "hil": "hil_loop",
+    "export_c": "export_c",
 }
 RESULTS = BENCH_DIR / "results.json"
 MARKDOWN = ROOT / "BENCHMARKS.md"

@@ -9,6 +9,7 @@ Subcommands::
     hosmc sweep ...            (robustness studies, see hosmc.study)
     hosmc tune STUDY.toml --out DIR [--workers N] [--force]   (gain tuning, see hosmc.study.tune)
     hosmc hil plant|control    (a real-time loop over UDP, see hosmc.hil)
+    hosmc export-c NAME --out DIR ...   (the controller as C99 code, see hosmc.export)
 
 ``hosmc run`` validates everything (the file, the overrides, ``--controllers``, the output directory)
 before it simulates or writes anything. It writes into a fresh directory: an ``--out`` that exists and is
@@ -115,9 +116,11 @@ def _positive_int(text: str) -> int:
     return v
 
 
-def build_parser(with_sweep: bool = False, with_hil: bool = False) -> argparse.ArgumentParser:
+def build_parser(
+    with_sweep: bool = False, with_hil: bool = False, with_export: bool = False
+) -> argparse.ArgumentParser:
     """The argument parser; ``with_sweep`` imports :mod:`hosmc.study` to add the sweep options, ``with_hil``
-    :mod:`hosmc.hil.command` for the real-time loop's."""
+    :mod:`hosmc.hil.command` for the real-time loop's, ``with_export`` :mod:`hosmc.export.command`."""
     from ._version import __version__
 
     p = _Parser(
@@ -208,6 +211,11 @@ def build_parser(with_sweep: bool = False, with_hil: bool = False) -> argparse.A
         from .hil.command import add_hil_arguments
 
         add_hil_arguments(hl)
+    ex = sub.add_parser("export-c", help="write a controller as a C99 module, bit-identical to hosmc (hosmc.export)")
+    if with_export:
+        from .export.command import add_export_arguments
+
+        add_export_arguments(ex)
     return p
 
 
@@ -512,6 +520,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return int(study.sweep_command(args))
 
 
+def cmd_export_c(args: argparse.Namespace) -> int:
+    """``hosmc export-c``: delegated to :func:`hosmc.export.command.export_command`."""
+    from .export.command import export_command
+
+    args.set = parse_set(args.set)
+    return export_command(args)
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """``hosmc tune``: delegated to :func:`hosmc.study.tune.tune_command`."""
     from .study import tune
@@ -528,7 +544,7 @@ def cmd_hil(args: argparse.Namespace) -> int:
 
 _COMMANDS = {
     "run": cmd_run, "check": cmd_check, "reproduce": cmd_reproduce, "list": cmd_list, "sweep": cmd_sweep,
-    "tune": cmd_tune, "hil": cmd_hil,
+    "tune": cmd_tune, "hil": cmd_hil, "export-c": cmd_export_c,
 }  # fmt: skip
 
 
@@ -540,7 +556,8 @@ def _dispatch(argv: list[str]) -> int:
         except ImportError as err:
             print(f"hosmc: error: 'sweep' is not available: {_one_line(str(err))}", file=sys.stderr)
             return EXIT_USAGE
-    parser = build_parser(with_sweep=with_sweep, with_hil=_command_of(argv) == "hil")
+    parser = build_parser(with_sweep=with_sweep, with_hil=_command_of(argv) == "hil",
+                          with_export=_command_of(argv) == "export-c")
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
