@@ -2,11 +2,12 @@
 
 Usage::
 
-    python -m benchmarks.ab OLD_SRC NEW_SRC [--rounds 4]
+    python -m benchmarks.ab OLD_SRC NEW_SRC [--rounds 4] [--reference sine]
 
 Each round runs one child process per tree (their order alternating), each timing the paper's setpoint
 run (100,000 steps; default loop and ``specialize=True``, best of 7) and a batch of 1,000 such runs of 1 s
-on all cores (best of 2). The figure is the median over rounds of the per-round ratio. Used to measure what a
+on all cores (best of 2); ``--reference sine`` tracks ``x_d = 0.5 sin 2t`` instead of the set-point 0 (what a
+reference of sines costs). The figure is the median over rounds of the per-round ratio. Used to measure what a
 change to the loop costs before it lands (a tree is a ``src`` directory, e.g. of a ``git worktree``).
 """
 
@@ -20,13 +21,15 @@ import subprocess
 import sys
 
 CHILD = r"""
-import json, math, time
+import json, math, os, time
 import hosmc
 from hosmc.batch import run_batch
 from hosmc.simulator import prepare
 P, C = hosmc.inverted_pendulum(), hosmc.APIDTOSMC()
 kw = dict(x0=(math.pi / 8, 0.0), T=10.0, Ts=1e-4, rho=hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, math.pi / 2),)),
           d_u=hosmc.pulse(1000.0, 2.5))
+if os.environ.get("AB_REFERENCE") == "sine":
+    kw["reference"] = hosmc.sine(0.5, 2.0)
 out = {}
 for spec in (False, True):
     hosmc.simulate(P, C, specialize=spec, **kw)
@@ -44,8 +47,8 @@ print(json.dumps(out))
 """
 
 
-def run(src: str) -> dict[str, float]:
-    env = dict(os.environ, PYTHONPATH=src)
+def run(src: str, reference: str = "") -> dict[str, float]:
+    env = dict(os.environ, PYTHONPATH=src, AB_REFERENCE=reference)
     p = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
     return json.loads(p.stdout.strip().splitlines()[-1])
 
@@ -55,12 +58,14 @@ def main() -> None:
     ap.add_argument("old")
     ap.add_argument("new")
     ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument("--reference", choices=("setpoint", "sine"), default="setpoint")
     a = ap.parse_args()
-    run(a.old), run(a.new)  # compile and fill both trees' numba caches first
+    ref = "" if a.reference == "setpoint" else a.reference
+    run(a.old, ref), run(a.new, ref)  # compile and fill both trees' numba caches first
     ratios: dict[str, list[float]] = {}
     for r in range(a.rounds):
         pair = (a.old, a.new) if r % 2 == 0 else (a.new, a.old)
-        got = {src: run(src) for src in pair}
+        got = {src: run(src, ref) for src in pair}
         for k in got[a.old]:
             ratios.setdefault(k, []).append(got[a.new][k] / got[a.old][k])
     print(json.dumps({k: {"median_ratio": statistics.median(v), "ratios": v} for k, v in ratios.items()}, indent=1))

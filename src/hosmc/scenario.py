@@ -41,7 +41,7 @@ from .plant import Plant
 from .realism import Actuator, Estimator, Sensor
 from .registry import PLANTS, get_plant
 from .results import SimResult
-from .signals import Pulse, Signal, Sine
+from .signals import NO_PULSES, OUTSIDE, SPLINE_BC, Piecewise, Profile, Pulse, Ramp, Signal, Sine, Step, Table
 from .simulator import SIGNAL_ROWS, LoopSetup, n_samples, prepare, run_setup
 from .validation import (
     MAX_REPR,
@@ -272,6 +272,7 @@ def load_document(path: str | Path, *, source: str | None = None) -> dict[str, A
     top = str(path) if source is None else source
     current, src = Path(path), top
     doc = read_toml(current, name=top)
+    _anchor_files(doc, current.parent)
     top_base = doc.get("base", MISSING)
     chain = [doc]
     real, _ = _real_path(current)
@@ -297,6 +298,7 @@ def load_document(path: str | Path, *, source: str | None = None) -> dict[str, A
         seen.add(real)
         current, src = real, str(real)
         doc = read_toml(real, "base file")
+        _anchor_files(doc, real.parent)
         chain.append(doc)
     merged = chain.pop()
     while chain:
@@ -399,20 +401,129 @@ def _dataclass_from(
         raise ScenarioError(src, prefix, str(err)) from None
 
 
-def _signal(src: str, prefix: str, table: dict[str, Any], allow_pulses: bool) -> Signal:
-    allowed = {"offset", "sines", "pulses"} if allow_pulses else {"offset", "sines"}
+def _signal(
+    src: str, prefix: str, table: dict[str, Any], allow_pulses: bool, extra: frozenset[str] = frozenset()
+) -> Signal:
+    allowed = ({"offset", "sines", "pulses"} if allow_pulses else {"offset", "sines"}) | extra
     _keys(src, prefix, table, allowed)
     offset = _number(src, f"{prefix}.offset", table.get("offset", 0.0), finite=True)
     out = []
     for kind, cls in (("sines", Sine), ("pulses", Pulse)):
-        items = table.get(kind, [])
-        if not isinstance(items, list):
-            raise ScenarioError(src, f"{prefix}.{kind}", "expected an array of tables", items)
         built = []
-        for i, item in enumerate(items):
+        for i, item in enumerate(_array(src, f"{prefix}.{kind}", table.get(kind, []))):
             built.append(_dataclass_from(src, f"{prefix}.{kind}.{i}", cls, _table(src, f"{prefix}.{kind}.{i}", item)))
         out.append(tuple(built))
     return Signal(offset, out[0], out[1])
+
+
+def _array(src: str, key: str, v: Any) -> list[Any]:
+    if not isinstance(v, list):
+        raise ScenarioError(src, key, "expected an array of tables", v)
+    return v
+
+
+_PIECE_KEYS = frozenset({"steps", "ramps", "piecewise", "tables"})
+
+
+def _numbers(src: str, key: str, v: Any) -> tuple[float, ...]:
+    if not isinstance(v, list):
+        raise ScenarioError(src, key, "expected an array of numbers", v)
+    return tuple(_number(src, f"{key}.{i}", x, finite=True) for i, x in enumerate(v))
+
+
+def _piece_error(src: str, prefix: str, err: ParameterError) -> ScenarioError:
+    """A piece's refusal, keyed by its parameter (``breaks[2]`` becomes ``prefix.breaks.2``)."""
+    key = f"{prefix}.{err.parameter.replace('[', '.').rstrip(']')}"
+    return ScenarioError(src, key, f"must {err.problem}", err.value)
+
+
+def _choice(src: str, key: str, v: Any, choices: tuple[str, ...]) -> str:
+    try:
+        return check_choice("scenario", key, v, choices)
+    except ParameterError as err:
+        raise ScenarioError(src, key, f"must {err.problem}", v) from None
+
+
+def _reference(src: str, table: dict[str, Any]) -> Signal:
+    """``[reference]``: offset and sines, and the pieces of :mod:`hosmc.signals` (docs/references.md).
+
+    ``steps`` and ``ramps`` are the moves of one :class:`~hosmc.signals.Profile` that starts at ``offset``,
+    taken in time order; ``piecewise`` and ``tables`` add to it.
+    """
+    if "pulses" in table:
+        raise ScenarioError(src, "reference.pulses", f"a reference must {NO_PULSES}", table["pulses"])
+    base = _signal(src, "reference", table, False, _PIECE_KEYS)
+    moves: list[tuple[str, Step | Ramp]] = []
+    for kind, cls in (("steps", Step), ("ramps", Ramp)):
+        for i, item in enumerate(_array(src, f"reference.{kind}", table.get(kind, []))):
+            key = f"reference.{kind}.{i}"
+            moves.append((key, _dataclass_from(src, key, cls, _table(src, key, item))))
+    moves.sort(key=lambda km: km[1].at)
+    pieces: list[Profile | Piecewise | Table] = []
+    if moves:
+        try:
+            pieces.append(Profile(base.offset, tuple(m for _, m in moves)))
+        except ParameterError as err:  # parameter "moves.<i>.at": the i-th move in time order
+            i = int(err.parameter.split(".")[1])
+            problem = f"must {err.problem}; the previous move is {moves[i - 1][0]}"
+            raise ScenarioError(src, f"{moves[i][0]}.at", problem, err.value) from None
+    for i, item in enumerate(_array(src, "reference.piecewise", table.get("piecewise", []))):
+        key = f"reference.piecewise.{i}"
+        pw = _table(src, key, item)
+        _keys(src, key, pw, {"breaks", "coefficients", "continuity", "outside"})
+        for k in ("breaks", "coefficients"):
+            if k not in pw:
+                raise ScenarioError(src, f"{key}.{k}", "is required")
+        rows = pw["coefficients"]
+        if not isinstance(rows, list):
+            raise ScenarioError(src, f"{key}.coefficients", "expected an array of arrays of numbers", rows)
+        rows = tuple(_numbers(src, f"{key}.coefficients.{j}", r) for j, r in enumerate(rows))
+        try:
+            pieces.append(Piecewise(
+                _numbers(src, f"{key}.breaks", pw["breaks"]), rows,
+                _integer(src, f"{key}.continuity", pw.get("continuity", 2)),
+                _choice(src, f"{key}.outside", pw.get("outside", "hold"), OUTSIDE),
+            ))  # fmt: skip
+        except ParameterError as err:
+            raise _piece_error(src, key, err) from None
+    for i, item in enumerate(_array(src, "reference.tables", table.get("tables", []))):
+        key = f"reference.tables.{i}"
+        tb = _table(src, key, item)
+        _keys(src, key, tb, {"times", "values", "file", "bc", "outside"})
+        bc, outside = (
+            _choice(src, f"{key}.{k}", tb.get(k, default), choices)
+            for k, default, choices in (("bc", "not-a-knot", SPLINE_BC), ("outside", "hold", OUTSIDE))
+        )
+        if ("file" in tb) == ("times" in tb or "values" in tb):
+            raise ScenarioError(src, key, "needs either 'file' (a CSV file) or 'times' and 'values'")
+        try:
+            if "file" in tb:
+                path = _string(src, f"{key}.file", tb["file"])
+                try:
+                    pieces.append(Table.from_csv(path, bc=bc, outside=outside))
+                except InputError as err:
+                    raise ScenarioError(src, f"{key}.file", str(err), path) from None
+            else:
+                for k in ("times", "values"):
+                    if k not in tb:
+                        raise ScenarioError(src, f"{key}.{k}", "is required")
+                times, values = (_numbers(src, f"{key}.{k}", tb[k]) for k in ("times", "values"))
+                pieces.append(Table(times, values, bc, outside))
+        except ParameterError as err:
+            raise _piece_error(src, key, err) from None
+    if not pieces:
+        return base
+    offset = 0.0 if moves else base.offset  # with moves, the offset is the profile's start level
+    return Signal(offset, base.sines, (), tuple(pieces))
+
+
+def _anchor_files(doc: dict[str, Any], directory: Path) -> None:
+    """Make the ``reference.tables.*.file`` paths of one file of a base chain relative to that file's directory."""
+    ref = doc.get("reference")
+    tables = ref.get("tables") if isinstance(ref, dict) else None
+    for item in tables if isinstance(tables, list) else []:
+        if isinstance(item, dict) and isinstance(item.get("file"), str) and item["file"]:
+            item["file"] = str(directory / item["file"])  # an absolute path stays as it is
 
 
 @dataclass(frozen=True)
@@ -542,7 +653,7 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
     if not plant.is_valid(0.0, *x0):
         raise ScenarioError(src, "initial.x", f"outside the valid region of plant '{model}'", ini.get("x", 0.0))
 
-    reference = _signal(src, "reference", _table(src, "reference", doc.get("reference", {})), allow_pulses=False)
+    reference = _reference(src, _table(src, "reference", doc.get("reference", {})))
     dist = _table(src, "disturbance", doc.get("disturbance", {}))
     _keys(src, "disturbance", dist, {"rho", "d_u"})
     rho = _signal(src, "disturbance.rho", _table(src, "disturbance.rho", dist.get("rho", {})), True)

@@ -1,26 +1,45 @@
-"""References and disturbances as data: an offset, a sum of sines and rectangular pulses.
+"""References and disturbances as data: an offset, sines, pulses and piecewise-polynomial parts.
 
-A :class:`Signal` is ``offset + sum_i A_i sin(w_i t + phi_i) + sum_j pulse_j(t)``. References use the
-smooth part only and give ``x_d, x_d', x_d''`` analytically. Disturbances enter the plant in two places
+A :class:`Signal` is ``offset + sum_i A_i sin(w_i t + phi_i) + sum_j pulse_j(t) + sum_k piece_k(t)``.
+References use the smooth part (everything but the pulses) and get ``x_d, x_d', x_d''`` analytically from
+:func:`reference_eval`, the one evaluator of the compiled loop, the batch engine, the adapters and of
+:meth:`Signal.evaluate` in Python. Disturbances (offset, sines, pulses) enter the plant in two places
 (see :mod:`hosmc.plant`): ``rho`` adds to ``x''`` (the paper's gamma(t), rad/s^2 for the pendulum) and
 ``d_u`` adds to the input (a force, N).
 
+The pieces, all packed as one piecewise polynomial each (docs/references.md lists them with units):
+
+* :class:`Profile`: a level that moves by smooth steps (:class:`Step`, a polynomial transition of a given
+  rise time whose first ``smoothness`` derivatives vanish at both ends) and ramps (:class:`Ramp`, linear,
+  with corners rounded over ``blend`` seconds, or sharp);
+* :class:`Piecewise`: breakpoints and polynomial coefficients, continuity checked at the breakpoints;
+* :class:`Table`: times and values, interpolated by a cubic spline (SciPy's ``CubicSpline``).
+
 Pulses are defined by start and duration in seconds, never by "one step". Inside the simulator the smooth
 part is evaluated at every RK4 stage, while a pulse is integrated exactly over each sub-step (its average
-over the sub-step is held), so the impulse a pulse delivers is the same for any ``Ts``.
+over the sub-step is held), so the impulse a pulse delivers is the same for any ``Ts``. A pulse has no
+derivatives, so a reference may not contain one (:data:`NO_PULSES`); pieces are for references only.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ._jit import njit
-from .validation import ParameterError, check_number
+from .validation import InputError, ParameterError, check_choice, check_integer, check_number, short_repr
 
-__all__ = ["Sine", "Pulse", "Signal", "constant", "sine", "pulse", "zero"]
+__all__ = [
+    "Sine", "Pulse", "Step", "Ramp", "Profile", "Piecewise", "Table", "PPoly", "Signal", "constant", "sine", "pulse",
+    "zero", "smooth_step", "ramp", "profile", "piecewise", "table", "from_description", "reference_eval",
+    "reference_many", "NO_PULSES", "PIECES", "OUTSIDE", "SPLINE_BC", "CONTINUITY_RTOL", "MAX_POINTS", "MAX_DEGREE",
+    "MAX_CSV_BYTES",
+]  # fmt: skip
 
 
 def _finite_fields(obj: object, positive: tuple[str, ...] = ()) -> None:
@@ -60,61 +79,476 @@ class Pulse:
         _finite_fields(self, positive=("duration",))
 
 
+#: Why a reference refuses pulses, phrased to follow "must" (one text for every place that checks it).
+NO_PULSES = (
+    "contain no pulses: a rectangular pulse has no derivatives, and the controllers need x_d' and x_d''; "
+    "write a smooth step (signals.smooth_step, scenario key reference.steps) instead"
+)
+#: Relative tolerance of the continuity check of a :class:`Piecewise` at its breakpoints.
+CONTINUITY_RTOL = 1e-9
+#: Largest number of points of a :class:`Table` (and of breakpoints of a :class:`Piecewise`).
+MAX_POINTS = 10**6
+#: Highest polynomial degree of a :class:`Piecewise` interval.
+MAX_DEGREE = 15
+#: What a piece is outside its breakpoints: ``"hold"`` the end value (derivatives 0), ``"extend"`` the end
+#: polynomials continued.
+OUTSIDE = ("hold", "extend")
+#: Boundary conditions of a :class:`Table`'s cubic spline (SciPy's ``CubicSpline`` ``bc_type``).
+SPLINE_BC = ("not-a-knot", "natural", "clamped")
+
+# S_n(u) on [0, 1] in increasing powers: S(0) = 0, S(1) = 1, derivatives 1..n zero at both ends (degree 2n+1).
+# n = 1 blends a ramp's corners at smoothness 2; n = 2 is the quintic ("minimum jerk"), n = 3 the septic.
+_SMOOTHSTEP = {
+    1: (0.0, 0.0, 3.0, -2.0),
+    2: (0.0, 0.0, 0.0, 10.0, -15.0, 6.0),
+    3: (0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0),
+}
+
+
+class PPoly(NamedTuple):
+    """A piecewise polynomial as packed: coefficients in increasing powers of ``t - breaks[i]``, one row each.
+
+    ``extend``: outside ``[breaks[0], breaks[-1]]`` the end polynomials continue; otherwise the value is held
+    at ``left`` (before) and ``right`` (after), derivatives 0.
+    """
+
+    breaks: np.ndarray
+    coefs: np.ndarray
+    extend: bool
+    left: float
+    right: float
+
+
+def _floats(owner: str, name: str, values: Any, *, min_len: int = 1) -> tuple[float, ...]:
+    """A sequence of finite numbers as a tuple of floats (``min_len`` to :data:`MAX_POINTS` of them)."""
+    if isinstance(values, str | bytes) or not hasattr(values, "__len__"):
+        raise ParameterError(owner, name, "be a sequence of numbers", values)
+    if not min_len <= len(values) <= MAX_POINTS:
+        raise ParameterError(owner, name, f"hold {min_len} to {MAX_POINTS} numbers (it has {len(values)})", values)
+    return tuple(check_number(owner, f"{name}[{i}]", v) for i, v in enumerate(values))
+
+
+def _increasing(owner: str, name: str, t: tuple[float, ...]) -> None:
+    for i in range(1, len(t)):
+        if not t[i] > t[i - 1]:
+            raise ParameterError(owner, f"{name}[{i}]", f"be > {name}[{i - 1}] = {t[i - 1]!r} (strictly increasing)",
+                                 t[i])  # fmt: skip
+
+
+def _poly_derivs(c: np.ndarray, tau: float, n: int) -> list[float]:
+    """Value and the first ``n`` derivatives at ``tau`` of a polynomial in increasing powers (for checks)."""
+    P = np.polynomial.polynomial
+    out = []
+    for _ in range(n + 1):
+        out.append(float(P.polyval(tau, c)))
+        c = P.polyder(c) if len(c) > 1 else np.zeros(1)
+    return out
+
+
+def _items(owner: str, name: str, items: Any, classes: tuple[type, ...]) -> tuple:
+    what = " or ".join(c.__name__ for c in classes)
+    if isinstance(items, str | bytes) or not hasattr(items, "__iter__"):
+        raise ParameterError(owner, name, f"be a sequence of {what}", items)
+    items = tuple(items)
+    for item in items:
+        if not isinstance(item, classes):
+            raise ParameterError(owner, name, f"hold only {what} items", item)
+    return items
+
+
+def _pp_pack(breaks: list[float], coefs: list[np.ndarray], extend: bool, left: float, right: float) -> PPoly:
+    nc = max(len(c) for c in coefs)
+    C = np.zeros((len(coefs), nc))
+    for i, c in enumerate(coefs):
+        C[i, : len(c)] = c
+    return PPoly(np.array(breaks, dtype=np.float64), C, bool(extend), float(left), float(right))
+
+
+@dataclass(frozen=True)
+class Step:
+    """A smooth move of a :class:`Profile` to level ``to`` [x-units] over ``[at, at + rise]`` [s].
+
+    ``x(t) = a + (to - a) S_n((t - at) / rise)``, ``a`` the level before the move, ``S_n`` the polynomial of
+    degree ``2n + 1`` whose derivatives 1..n vanish at both ends, ``n = smoothness``: 2 is the quintic
+    ``10u^3 - 15u^4 + 6u^5`` ("minimum jerk": ``x, x', x''`` continuous), 3 the septic (``x'''`` also).
+    ``rise`` is the whole transition (0 to 100 %), > 0; the 10-90 % rise time of the quintic is 0.41 rise.
+    """
+
+    at: float
+    to: float
+    rise: float
+    smoothness: int = 2
+
+    def __post_init__(self) -> None:
+        for name, lo in (("at", None), ("to", None), ("rise", 0.0)):
+            object.__setattr__(self, name, check_number("Step", name, getattr(self, name), lo=lo, lo_open=True))
+        object.__setattr__(self, "smoothness", check_integer("Step", "smoothness", self.smoothness, lo=2, hi=3))
+
+    @property
+    def end(self) -> float:
+        """Time the move reaches ``to`` [s]."""
+        return self.at + self.rise
+
+    def intervals(self, a: float) -> list[tuple[float, np.ndarray]]:
+        """``[(start [s], coefficients)]`` of the move from level ``a`` (increasing powers of local time)."""
+        c = np.array(_SMOOTHSTEP[self.smoothness]) * (self.to - a) / self.rise ** np.arange(2 * self.smoothness + 2)
+        c[0] = a
+        return [(self.at, c)]
+
+    def describe(self) -> dict:
+        """Plain data (``kind`` ``"step"``)."""
+        return {"kind": "step"} | vars(self)
+
+
+@dataclass(frozen=True)
+class Ramp:
+    """A linear move of a :class:`Profile` to level ``to`` [x-units] over ``[at, at + duration]`` [s].
+
+    ``blend = 0`` (the default): sharp corners; ``x'`` jumps at ``at`` and ``at + duration`` and ``x''`` is
+    taken as 0 everywhere (at a corner, the interval that starts there gives the value), so a controller sees
+    a bounded ``x''`` where the true one is an impulse. ``0 < blend <= duration / 2`` [s]: each corner is
+    rounded inside the move, ``x'`` rising from 0 to the slope ``(to - a) / (duration - blend)`` over
+    ``[at, at + blend]`` as ``S_{n-1}`` (see :class:`Step`, ``n = smoothness``) and falling back over the
+    last ``blend`` seconds, so that ``x, x', x''`` are continuous.
+    """
+
+    at: float
+    to: float
+    duration: float
+    blend: float = 0.0
+    smoothness: int = 2
+
+    def __post_init__(self) -> None:
+        for name, lo in (("at", None), ("to", None), ("duration", 0.0)):
+            object.__setattr__(self, name, check_number("Ramp", name, getattr(self, name), lo=lo, lo_open=True))
+        object.__setattr__(self, "blend", check_number("Ramp", "blend", self.blend, lo=0.0, hi=0.5 * self.duration))
+        object.__setattr__(self, "smoothness", check_integer("Ramp", "smoothness", self.smoothness, lo=2, hi=3))
+
+    @property
+    def end(self) -> float:
+        """Time the move reaches ``to`` [s]."""
+        return self.at + self.duration
+
+    def intervals(self, a: float) -> list[tuple[float, np.ndarray]]:
+        """``[(start [s], coefficients)]`` of the move from level ``a`` (increasing powers of local time)."""
+        d, w = self.duration, self.blend
+        if w == 0.0:
+            return [(self.at, np.array([a, (self.to - a) / d]))]
+        s = (self.to - a) / (d - w)
+        # first corner: x' = s S(tau / w), so x = a + s w Pi(tau / w), Pi the integral of S from 0 (Pi(1) = 1/2);
+        # the second corner mirrors it: x = x2 + s tau - s w Pi(tau / w)
+        pi_ = np.polynomial.polynomial.polyint(np.array(_SMOOTHSTEP[self.smoothness - 1]))
+        scaled = s * w * pi_ / w ** np.arange(len(pi_), dtype=float)
+        first = scaled.copy()
+        first[0] = a
+        last = -scaled
+        last[0] = a + s * (d - 1.5 * w)
+        last[1] += s
+        out = [(self.at, first)]
+        if d > 2.0 * w:
+            out.append((self.at + w, np.array([a + 0.5 * s * w, s])))
+        out.append((self.at + d - w, last))
+        return out
+
+    def describe(self) -> dict:
+        """Plain data (``kind`` ``"ramp"``)."""
+        return {"kind": "ramp"} | vars(self)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A level [x-units] that starts at ``start`` and moves by smooth steps and ramps, in time order.
+
+    Each move goes from the level the previous one reached to its ``to``. A move starts at or after the end
+    of the previous one, so every ``to`` is reached exactly at its move's end. Before the first move the
+    level is ``start`` and after the last one the last ``to``, both with zero derivatives.
+    """
+
+    start: float = 0.0
+    moves: tuple[Step | Ramp, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", check_number("Profile", "start", self.start))
+        moves = _items("Profile", "moves", self.moves, (Step, Ramp))
+        for i in range(1, len(moves)):
+            prev = moves[i - 1].end
+            if not moves[i].at >= prev:
+                raise ParameterError(
+                    "Profile", f"moves.{i}.at", f"be >= {prev!r} s, the end of the previous move (moves are in time "
+                    "order and do not overlap)", moves[i].at,
+                )  # fmt: skip
+        object.__setattr__(self, "moves", moves)
+
+    def ppoly(self) -> PPoly:
+        """The profile as one piecewise polynomial, held at ``start`` before and at the last level after."""
+        if not self.moves:
+            return _pp_pack([0.0, 1.0], [np.array([self.start])], False, self.start, self.start)
+        starts: list[float] = []
+        coefs: list[np.ndarray] = []
+        level, end = self.start, -math.inf
+        for mv in self.moves:
+            if starts and mv.at > end:
+                starts.append(end)
+                coefs.append(np.array([level]))  # the level held between two moves
+            for t, c in mv.intervals(level):
+                starts.append(t)
+                coefs.append(c)
+            level, end = mv.to, mv.end
+        return _pp_pack([*starts, end], coefs, False, self.start, level)
+
+    def describe(self) -> dict:
+        """Plain data (``kind`` ``"profile"``)."""
+        return {"kind": "profile", "start": self.start, "moves": [m.describe() for m in self.moves]}
+
+
+@dataclass(frozen=True)
+class Piecewise:
+    """A piecewise polynomial: on ``[breaks[i], breaks[i+1])`` the value is ``sum_k c[i][k] (t - breaks[i])^k``.
+
+    ``breaks`` [s]: strictly increasing, at least 2. ``coefficients``: one row per interval in increasing
+    powers (value [x-units], slope [x-units/s], half the second derivative [x-units/s^2], ...), at most
+    degree :data:`MAX_DEGREE`. ``continuity`` (0, 1 or 2): the value and the derivatives up to this order
+    must agree at every interior breakpoint, to :data:`CONTINUITY_RTOL` relative; a higher derivative may
+    jump there, and the interval that starts at a breakpoint gives its value. ``outside``: ``"hold"`` the
+    end values with zero derivatives, or ``"extend"`` the end polynomials (:data:`OUTSIDE`).
+    """
+
+    breaks: tuple[float, ...]
+    coefficients: tuple[tuple[float, ...], ...]
+    continuity: int = 2
+    outside: str = "hold"
+
+    def __post_init__(self) -> None:
+        own = "Piecewise"
+        br = _floats(own, "breaks", self.breaks, min_len=2)
+        _increasing(own, "breaks", br)
+        rows = self.coefficients
+        if isinstance(rows, str | bytes) or not hasattr(rows, "__len__") or len(rows) != len(br) - 1:
+            raise ParameterError(own, "coefficients", f"hold one row per interval ({len(br) - 1})", rows)
+        rows = tuple(_floats(own, f"coefficients[{i}]", r) for i, r in enumerate(rows))
+        for i, r in enumerate(rows):
+            if len(r) > MAX_DEGREE + 1:
+                raise ParameterError(own, f"coefficients[{i}]", f"have at most {MAX_DEGREE + 1} coefficients", r)
+        object.__setattr__(self, "breaks", br)
+        object.__setattr__(self, "coefficients", rows)
+        object.__setattr__(self, "continuity", check_integer(own, "continuity", self.continuity, lo=0, hi=2))
+        object.__setattr__(self, "outside", check_choice(own, "outside", self.outside, OUTSIDE))
+        for i in range(1, len(rows)):
+            left = _poly_derivs(np.array(rows[i - 1]), br[i] - br[i - 1], self.continuity)
+            right = _poly_derivs(np.array(rows[i]), 0.0, self.continuity)
+            for k, (a, b) in enumerate(zip(left, right, strict=True)):
+                if abs(a - b) > CONTINUITY_RTOL * max(1.0, abs(a), abs(b)):
+                    what = ("value", "first derivative", "second derivative")[k]
+                    raise ParameterError(
+                        own, f"coefficients[{i}]", f"continue the {what} at breaks[{i}] = {br[i]!r} s ({a!r} on the "
+                        f"left, {b!r} on the right; continuity = {self.continuity})", list(rows[i]),
+                    )  # fmt: skip
+
+    def ppoly(self) -> PPoly:
+        """The packed form."""
+        rows = [np.array(r) for r in self.coefficients]
+        right = float(np.polynomial.polynomial.polyval(self.breaks[-1] - self.breaks[-2], rows[-1]))
+        return _pp_pack(list(self.breaks), rows, self.outside == "extend", rows[0][0], right)
+
+    def describe(self) -> dict:
+        """Plain data (``kind`` ``"piecewise"``)."""
+        return {"kind": "piecewise", "breaks": list(self.breaks), "coefficients": [list(r) for r in self.coefficients],
+                "continuity": self.continuity, "outside": self.outside}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Table:
+    """Tabulated ``times`` [s] and ``values`` [x-units], interpolated by a cubic spline (``x, x', x''`` continuous).
+
+    At least 2 points, times strictly increasing, values finite. The spline is SciPy's
+    ``CubicSpline(times, values, bc_type=bc)``, ``bc`` one of :data:`SPLINE_BC` (``"natural"``: ``x'' = 0``
+    at the ends; ``"clamped"``: ``x' = 0`` at the ends); it passes through every point, and its coefficients
+    are what the loop evaluates. ``outside``: ``"hold"`` the first and last values (derivatives 0) or
+    ``"extend"`` the end cubics. ``source``: where the points were read from (metadata only).
+    """
+
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+    bc: str = "not-a-knot"
+    outside: str = "hold"
+    source: str = field(default="", compare=False)
+    _pp: PPoly | None = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        t = _floats("Table", "times", self.times, min_len=2)
+        _increasing("Table", "times", t)
+        x = _floats("Table", "values", self.values, min_len=2)
+        if len(x) != len(t):
+            raise ParameterError("Table", "values", f"hold one value per time ({len(t)})", f"{len(x)} values")
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "values", x)
+        object.__setattr__(self, "bc", check_choice("Table", "bc", self.bc, SPLINE_BC))
+        object.__setattr__(self, "outside", check_choice("Table", "outside", self.outside, OUTSIDE))
+        if not isinstance(self.source, str):
+            raise ParameterError("Table", "source", "be a string", self.source)
+        from scipy.interpolate import CubicSpline  # the extra hosmc[spline], imported where it is used
+
+        cs = CubicSpline(np.array(t), np.array(x), bc_type=self.bc)
+        coefs = [cs.c[::-1, i].copy() for i in range(cs.c.shape[1])]  # SciPy stores decreasing powers
+        object.__setattr__(self, "_pp", _pp_pack(list(t), coefs, self.outside == "extend", x[0], x[-1]))
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike[str], *, bc: str = "not-a-knot", outside: str = "hold") -> Table:
+        """Read two comma-separated columns, time [s] and value; a first line that is not numbers is a header.
+
+        ``#`` starts a comment. A file that cannot be read or a malformed line raises
+        :class:`hosmc.validation.InputError` naming the file and the line.
+        """
+        p = Path(path)
+        try:
+            size = p.stat().st_size
+            if size > MAX_CSV_BYTES:
+                raise InputError(f"reference table {p}: {size} bytes, at most {MAX_CSV_BYTES}")
+            lines = p.read_text(encoding="utf-8").splitlines()
+        except OSError as err:
+            raise InputError(f"reference table {p}: cannot be read ({err.strerror or type(err).__name__})") from None
+        except UnicodeDecodeError:
+            raise InputError(f"reference table {p}: not a UTF-8 text file") from None
+        t: list[float] = []
+        x: list[float] = []
+        header_ok = True
+        for n, line in enumerate(lines, 1):
+            text = line.split("#", 1)[0].strip()
+            if not text:
+                continue
+            cells = text.split(",")
+            try:
+                if len(cells) != 2:
+                    raise ValueError(text)
+                tv, xv = float(cells[0]), float(cells[1])
+            except ValueError:
+                if header_ok:
+                    header_ok = False
+                    continue  # the header
+                raise InputError(
+                    f"reference table {p}: line {n}: expected two numbers 'time, value' (got {short_repr(line)})"
+                ) from None
+            header_ok = False
+            t.append(tv)
+            x.append(xv)
+        try:
+            return cls(tuple(t), tuple(x), bc, outside, str(p))
+        except ParameterError as err:
+            raise InputError(f"reference table {p}: {err}") from None
+
+    def ppoly(self) -> PPoly:
+        """The spline's packed form."""
+        assert self._pp is not None
+        return self._pp
+
+    def describe(self) -> dict:
+        """Plain data (``kind`` ``"table"``)."""
+        return {"kind": "table", "times": list(self.times), "values": list(self.values), "bc": self.bc,
+                "outside": self.outside, "source": self.source}  # fmt: skip
+
+
+#: Largest CSV file of a :class:`Table`, in bytes.
+MAX_CSV_BYTES = 64 * 2**20
+#: The kinds of piece a signal may hold, by the ``kind`` of their :meth:`describe`.
+PIECES: dict[str, type] = {"profile": Profile, "piecewise": Piecewise, "table": Table}
+
+
 @dataclass(frozen=True)
 class Signal:
-    """``offset + sum of sines + sum of pulses``. ``Signal()`` is identically zero."""
+    """``offset + sines + pulses + pieces``. ``Signal()`` is identically zero.
+
+    ``pieces`` (:class:`Profile`, :class:`Piecewise`, :class:`Table`) are for references: the simulator
+    refuses them in a disturbance.
+    """
 
     offset: float = 0.0
     sines: tuple[Sine, ...] = field(default_factory=tuple)
     pulses: tuple[Pulse, ...] = field(default_factory=tuple)
+    pieces: tuple[Profile | Piecewise | Table, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "offset", check_number("Signal", "offset", self.offset))
-        for name, cls in (("sines", Sine), ("pulses", Pulse)):
-            items = getattr(self, name)
-            if isinstance(items, str | bytes) or not hasattr(items, "__iter__"):
-                raise ParameterError("Signal", name, f"be a sequence of {cls.__name__}", items)
-            items = tuple(items)
-            for item in items:
-                if not isinstance(item, cls):
-                    raise ParameterError("Signal", name, f"hold only {cls.__name__} items", item)
-            object.__setattr__(self, name, items)
+        for name, cls in (("sines", (Sine,)), ("pulses", (Pulse,)), ("pieces", tuple(PIECES.values()))):
+            object.__setattr__(self, name, _items("Signal", name, getattr(self, name), cls))
 
     def __add__(self, other: Signal) -> Signal:
-        return Signal(self.offset + other.offset, self.sines + other.sines, self.pulses + other.pulses)
+        return Signal(
+            self.offset + other.offset, self.sines + other.sines, self.pulses + other.pulses, self.pieces + other.pieces
+        )
 
     def pack(self) -> np.ndarray:
-        """Layout ``[offset, n_s, (A, w, phi) * n_s, n_p, (M, start, duration) * n_p]`` (float64)."""
+        """Layout ``[offset, n_s, (A, w, phi) * n_s, n_p, (M, start, duration) * n_p, n_pc, piece * n_pc]``.
+
+        A piece is ``[m, n_c, extend, left, right, breaks (m + 1), coefficients (m x n_c, row-major)]``
+        (:class:`PPoly`), float64. A row zero-padded at its end (as the batch engine pads) reads the same.
+        """
         out = [self.offset, float(len(self.sines))]
         for s in self.sines:
             out += [s.amplitude, s.omega, s.phase]
         out.append(float(len(self.pulses)))
         for p in self.pulses:
             out += [p.magnitude, p.start, p.duration]
-        return np.array(out, dtype=np.float64)
+        out.append(float(len(self.pieces)))
+        parts = [np.array(out, dtype=np.float64)]
+        for pc in self.pieces:
+            pp = pc.ppoly()
+            m, nc = pp.coefs.shape
+            parts += [np.array([m, nc, float(pp.extend), pp.left, pp.right]), pp.breaks, pp.coefs.ravel()]
+        return np.concatenate(parts)
 
     @property
     def is_smooth(self) -> bool:
         """True when the signal has no pulses (so it can be a reference)."""
         return not self.pulses
 
+    def evaluate(self, t: np.ndarray | float) -> np.ndarray:
+        """``x, x', x''`` of the smooth part (all but the pulses) at times ``t`` [s], shape ``t.shape + (3,)``.
+
+        The numbers are the simulation loop's, bit for bit: the same :func:`reference_eval` computes them.
+        """
+        t = np.asarray(t, dtype=np.float64)
+        out = np.empty((t.size, 3))
+        reference_many(self.pack(), np.ascontiguousarray(t.ravel()), out)
+        return out.reshape(*t.shape, 3)
+
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         """Point values at times ``t`` (pulses included; for plots and checks)."""
         t = np.asarray(t, dtype=float)
-        y = np.full_like(t, self.offset)
-        for s in self.sines:
-            y = y + s.amplitude * np.sin(s.omega * t + s.phase)
+        y = self.evaluate(t)[..., 0]
         for p in self.pulses:
             y = y + np.where((t >= p.start) & (t < p.start + p.duration), p.magnitude, 0.0)
         return y
 
     def describe(self) -> dict:
-        """Plain-data description for metadata."""
-        return {
+        """Plain-data description for metadata; :func:`from_description` rebuilds the signal from it."""
+        out = {
             "offset": self.offset,
             "sines": [vars(s) | {} for s in self.sines],
             "pulses": [vars(p) | {} for p in self.pulses],
         }
+        if self.pieces:
+            out["pieces"] = [pc.describe() for pc in self.pieces]
+        return out
+
+
+def from_description(d: dict) -> Signal:
+    """The :class:`Signal` of a :meth:`Signal.describe` dictionary (as read back from run metadata)."""
+
+    def move(m: dict) -> Step | Ramp:
+        m = dict(m)
+        return (Step if m.pop("kind") == "step" else Ramp)(**m)
+
+    pieces: list[Profile | Piecewise | Table] = []
+    for pc in d.get("pieces", []):
+        if pc["kind"] == "profile":
+            pieces.append(Profile(pc["start"], tuple(move(m) for m in pc["moves"])))
+        elif pc["kind"] == "piecewise":
+            rows = tuple(tuple(r) for r in pc["coefficients"])
+            pieces.append(Piecewise(tuple(pc["breaks"]), rows, pc["continuity"], pc["outside"]))
+        else:
+            pieces.append(Table(tuple(pc["times"]), tuple(pc["values"]), pc["bc"], pc["outside"], pc["source"]))
+    sines = tuple(Sine(**s) for s in d["sines"])
+    return Signal(d["offset"], sines, tuple(Pulse(**p) for p in d["pulses"]), tuple(pieces))
 
 
 def zero() -> Signal:
@@ -135,6 +569,38 @@ def sine(amplitude: float, omega: float, phase: float = 0.0, offset: float = 0.0
 def pulse(magnitude: float, start: float, duration: float = 1e-3) -> Signal:
     """A single rectangular pulse (default 1 ms, reconstruction §1.3)."""
     return Signal(pulses=(Pulse(magnitude, start, duration),))
+
+
+def smooth_step(to: float, at: float = 0.0, rise: float = 1.0, start: float = 0.0, smoothness: int = 2) -> Signal:
+    """A smooth step from ``start`` to ``to`` [x-units] over ``[at, at + rise]`` [s] (:class:`Step`).
+
+    Examples
+    --------
+    >>> r = smooth_step(1.0, at=0.5, rise=0.2)
+    >>> r.evaluate([0.5, 0.6, 0.7]).round(6).tolist()
+    [[0.0, 0.0, 0.0], [0.5, 9.375, 0.0], [1.0, 0.0, 0.0]]
+    """
+    return Signal(pieces=(Profile(start, (Step(at, to, rise, smoothness),)),))
+
+
+def ramp(to: float, at: float = 0.0, duration: float = 1.0, blend: float = 0.0, start: float = 0.0) -> Signal:
+    """A ramp from ``start`` to ``to`` [x-units] over ``[at, at + duration]`` [s], corners rounded over ``blend``."""
+    return Signal(pieces=(Profile(start, (Ramp(at, to, duration, blend),)),))
+
+
+def profile(start: float, *moves: Step | Ramp) -> Signal:
+    """A sequence of smooth steps and ramps from level ``start`` (:class:`Profile`)."""
+    return Signal(pieces=(Profile(start, moves),))
+
+
+def piecewise(breaks: Any, coefficients: Any, continuity: int = 2, outside: str = "hold") -> Signal:
+    """A piecewise polynomial (:class:`Piecewise`; coefficients in increasing powers of ``t - breaks[i]``)."""
+    return Signal(pieces=(Piecewise(tuple(breaks), tuple(tuple(r) for r in coefficients), continuity, outside),))
+
+
+def table(times: Any, values: Any, bc: str = "not-a-knot", outside: str = "hold") -> Signal:
+    """A cubic spline through ``(times [s], values)`` (:class:`Table`)."""
+    return Signal(pieces=(Table(tuple(times), tuple(values), bc, outside),))
 
 
 # -- kernels --------------------------------------------------------------------------------------
@@ -182,8 +648,63 @@ def signal_point(sig: np.ndarray, t: float) -> float:
 
 
 @njit
+def _pieces_eval(sig: np.ndarray, j: int, t: float) -> tuple[float, float, float]:
+    """Sum of ``(x, x', x'')`` at ``t`` of the packed pieces whose count is at ``sig[j]`` (layout of
+    :meth:`Signal.pack`): the interval by bisection, then Horner's scheme for the value and two derivatives."""
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    n_pc = int(sig[j])
+    j += 1
+    for _ in range(n_pc):
+        m = int(sig[j])
+        nc = int(sig[j + 1])
+        extend = sig[j + 2] != 0.0
+        tb = j + 5
+        cb = tb + m + 1
+        j = cb + m * nc
+        if t < sig[tb]:
+            if not extend:
+                r0 += sig[tb - 2]
+                continue
+            i = 0
+        elif t >= sig[tb + m]:
+            if not extend:
+                r0 += sig[tb - 1]
+                continue
+            i = m - 1
+        else:
+            lo = 0
+            hi = m  # invariant: breaks[lo] <= t < breaks[hi]
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if t >= sig[tb + mid]:
+                    lo = mid
+                else:
+                    hi = mid
+            i = lo
+        tau = t - sig[tb + i]
+        c = cb + i * nc
+        p = 0.0
+        d1 = 0.0
+        d2 = 0.0
+        for k in range(nc - 1, -1, -1):
+            d2 = d2 * tau + d1
+            d1 = d1 * tau + p
+            p = p * tau + sig[c + k]
+        r0 += p
+        r1 += d1
+        r2 += 2.0 * d2
+    return r0, r1, r2
+
+
+@njit
 def reference_eval(sig: np.ndarray, t: float) -> tuple[float, float, float]:
-    """``(x_d, x_d', x_d'')`` of the smooth part, analytically."""
+    """``(x_d, x_d', x_d'')`` of the smooth part (offset, sines, pieces) of a packed signal, analytically.
+
+    The one evaluator of references: the simulation loop, the batch engine, the adapters and
+    :meth:`Signal.evaluate` call it. A signal without pieces costs one more read than offset and sines.
+    """
     r0 = sig[0]
     r1 = 0.0
     r2 = 0.0
@@ -197,4 +718,21 @@ def reference_eval(sig: np.ndarray, t: float) -> tuple[float, float, float]:
         r0 += a * s
         r1 += a * w * math.cos(ph)
         r2 -= a * w * w * s
+    j = 2 + 3 * ns
+    j += 1 + 3 * int(sig[j])  # past the pulses: the count of the pieces
+    if sig[j] != 0.0:
+        p0, p1, p2 = _pieces_eval(sig, j, t)
+        r0 += p0
+        r1 += p1
+        r2 += p2
     return r0, r1, r2
+
+
+@njit
+def reference_many(sig: np.ndarray, t: np.ndarray, out: np.ndarray) -> None:
+    """:func:`reference_eval` at every time of ``t``, into the rows of ``out`` (shape ``(len(t), 3)``)."""
+    for k in range(t.shape[0]):
+        r0, r1, r2 = reference_eval(sig, t[k])
+        out[k, 0] = r0
+        out[k, 1] = r1
+        out[k, 2] = r2

@@ -47,7 +47,7 @@ from .controllers import ControllerParams, get_controller, kernel_of, njit_step_
 from .plant import N_ERROR_SLOTS, Plant
 from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor, estimate
 from .results import Reason, SimResult, Status
-from .signals import Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
+from .signals import NO_PULSES, Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
 from .validation import MAX_SAMPLES, MAX_SUBSTEPS, TIME_GRID_RTOL, InputError, ParameterError, check_number
 
 __all__ = [
@@ -647,7 +647,10 @@ def prepare(
         if sig is not None and not isinstance(sig, Signal):
             raise TypeError(f"simulation parameter '{name}' must be a hosmc Signal, got {type(sig).__name__}")
     if not reference.is_smooth:
-        raise ParameterError("simulation", "reference", "not contain pulses (it needs derivatives)")
+        raise ParameterError("simulation", "reference", NO_PULSES, reference.pulses)
+    for name, sig in (("rho", rho), ("d_u", d_u)):
+        if sig is not None and sig.pieces:  # the disturbance kernels evaluate offset, sines and pulses only
+            raise ParameterError("simulation", name, "have no pieces (steps, ramps, tables are references)", sig.pieces)
     x0 = (float(x0[0]), float(x0[1]))
     plant.compile(t0, *x0)  # checks F, G and valid once in plain Python at x0, then compiles them
     if not plant.is_valid(t0, *x0):

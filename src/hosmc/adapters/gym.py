@@ -26,7 +26,7 @@ from gymnasium import spaces
 
 from ..plant import Plant
 from ..realism import Actuator
-from ..signals import Signal, constant, reference_eval
+from ..signals import NO_PULSES, Signal, constant, reference_eval
 from ..simulator import n_samples
 from ..validation import InputError, ParameterError, check_number
 from ._stepper import SampleStepper
@@ -83,7 +83,7 @@ class SlidingModeEnv(gym.Env):
             )
         self.reference = constant(0.0) if reference is None else reference
         if not self.reference.is_smooth:
-            raise ParameterError("env", "reference", "not contain pulses")
+            raise ParameterError("env", "reference", NO_PULSES, self.reference.pulses)
         self.plant, self.Ts, self.T = plant, float(Ts), float(T)
         self.x0 = (float(x0[0]), float(x0[1]))
         self.x0_spread = (float(x0_spread[0]), float(x0_spread[1]))
