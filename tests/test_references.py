@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -390,3 +391,26 @@ def test_shipped_example_uses_the_new_references(capsys: pytest.CaptureFixture[s
     assert cli.main(["check", str(EXAMPLE)]) == 0
     assert cli.main(["list"]) == 0
     assert "examples/setpoint_profile.toml" in capsys.readouterr().out
+
+
+def test_horizon_scales_steps_and_ramps_whole() -> None:
+    """``--horizon``: the same profile, faster; each level is reached at the scaled time."""
+    full, short = load(EXAMPLE), load(EXAMPLE, horizon=2.0)
+    k = 2.0 / full.T
+    a, b = full.reference.pieces[0], short.reference.pieces[0]
+    assert [m.to for m in a.moves] == [m.to for m in b.moves]
+    t = np.linspace(0.0, full.T, 501)
+    np.testing.assert_allclose(short.reference.evaluate(k * t)[:, 0], full.reference.evaluate(t)[:, 0], atol=1e-12)
+
+
+def test_the_python_examples_of_the_docs_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    text = (ROOT / "docs" / "references.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert blocks
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "theta_d.csv").write_text("t,theta\n0,0\n1,0.1\n2,0\n")
+    ns: dict = {}
+    for code in blocks:
+        exec(compile(code, "docs/references.md", "exec"), ns)  # noqa: S102 - the documentation's own example
+    assert ns["xs"].shape == (201, 3)
+    np.testing.assert_allclose(ns["xs"][:, 0], ns["r"].evaluate(np.linspace(0.0, 2.0, 201))[:, 0])

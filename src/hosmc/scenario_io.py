@@ -22,6 +22,7 @@ from typing import Any
 
 from . import resources
 from .scenario import Scenario, apply_override, load_document, parse_scenario
+from .scenario import _number as number  # the scenario files' reading of a number ("pi/8" included)
 from .validation import InputError, check_number
 
 __all__ = ["MARKER_FILES", "find_scenario_dir", "display_path", "horizon_overrides", "load"]
@@ -86,8 +87,10 @@ def horizon_overrides(doc: dict[str, Any], horizon: float, source: str = "<scena
 
     The horizon is replaced, and every pulse start, metric window and event time is scaled by
     ``horizon / T``, so the force still happens inside the run and the windows stay valid. Pulse
-    durations and frequencies are unchanged (the impulse stays the paper's). The result is not the
-    paper's experiment: the report of such a run says so in its first line.
+    durations and frequencies are unchanged (the impulse stays the paper's). The reference's steps and
+    ramps are scaled whole (start, rise, duration, blend: the same profile, faster); sines, piecewise
+    polynomials and tables are not. The result is not the paper's experiment: the report of such a run
+    says so in its first line.
 
     Parameters
     ----------
@@ -104,6 +107,13 @@ def horizon_overrides(doc: dict[str, Any], horizon: float, source: str = "<scena
     for ch, sig in (("rho", sc.rho), ("d_u", sc.d_u)):
         for i, p in enumerate(sig.pulses):
             ov[f"disturbance.{ch}.pulses.{i}.start"] = p.start * scale
+    ref = doc.get("reference", {})
+    for kind in ("steps", "ramps"):
+        for i, move in enumerate(ref.get(kind, [])):
+            for k in ("at", "rise", "duration", "blend"):
+                if k in move:
+                    key = f"reference.{kind}.{i}.{k}"
+                    ov[key] = number(source, key, move[k]) * scale
     mt = doc.get("metrics", {})
     spec = sc.metrics
     for key in ("window", "chattering_window"):

@@ -171,7 +171,7 @@ class Step:
     ``x(t) = a + (to - a) S_n((t - at) / rise)``, ``a`` the level before the move, ``S_n`` the polynomial of
     degree ``2n + 1`` whose derivatives 1..n vanish at both ends, ``n = smoothness``: 2 is the quintic
     ``10u^3 - 15u^4 + 6u^5`` ("minimum jerk": ``x, x', x''`` continuous), 3 the septic (``x'''`` also).
-    ``rise`` is the whole transition (0 to 100 %), > 0; the 10-90 % rise time of the quintic is 0.41 rise.
+    ``rise`` is the whole transition (0 to 100 %), > 0; the 10-90 % rise time of the quintic is 0.51 rise.
     """
 
     at: float
