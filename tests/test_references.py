@@ -271,7 +271,7 @@ def test_simulator_refuses_pulses_in_a_reference_and_pieces_in_a_disturbance() -
         hosmc.simulate(P, "smc", x0=(0.0, 0.0), T=0.1, Ts=1e-3, reference=hosmc.pulse(1.0, 0.05))
     assert info.value.parameter == "reference" and "smooth step" in str(info.value)
     with pytest.raises(ParameterError) as info:
-        hosmc.simulate(P, "smc", x0=(0.0, 0.0), T=0.1, Ts=1e-3, rho=signals.smooth_step(1.0))
+        hosmc.simulate(P, "smc", x0=(0.0, 0.0), T=0.1, Ts=1e-3, rho=signals.smooth_step(1.0, rise=0.1))
     assert info.value.parameter == "rho"
 
 
@@ -351,7 +351,7 @@ BAD = [
     ("reference.steps.0.rise=0", "reference.steps.0.rise", "must be > 0"),
     ("reference.steps.0.at=1.3", "reference.ramps.0.at", "the previous move is reference.steps.0"),
     ("reference.steps.0.smoothness=4", "reference.steps.0.smoothness", "<= 3"),
-    ("reference.ramps.0.blend=0.6", "reference.ramps.0.blend", "<= 0.5"),
+    ("reference.ramps.0.blend=0.6", "reference.ramps.0.blend", "be in [0, duration / 2 = 0.5] s"),
     ("reference.ramps.0.kind=\"x\"", "reference.ramps.0.kind", "unknown key"),
     ("reference.pulses=[{magnitude=1.0,start=0.1}]", "reference.pulses", "no derivatives"),
     ("reference.piecewise.0.breaks=[0,2,1]", "reference.piecewise.0.breaks.2", "strictly increasing"),

@@ -221,7 +221,10 @@ class Ramp:
     def __post_init__(self) -> None:
         for name, lo in (("at", None), ("to", None), ("duration", 0.0)):
             object.__setattr__(self, name, check_number("Ramp", name, getattr(self, name), lo=lo, lo_open=True))
-        object.__setattr__(self, "blend", check_number("Ramp", "blend", self.blend, lo=0.0, hi=0.5 * self.duration))
+        blend = check_number("Ramp", "blend", self.blend)
+        if not 0.0 <= blend <= 0.5 * self.duration:
+            raise ParameterError("Ramp", "blend", f"be in [0, duration / 2 = {0.5 * self.duration:g}] s", self.blend)
+        object.__setattr__(self, "blend", blend)
         object.__setattr__(self, "smoothness", check_integer("Ramp", "smoothness", self.smoothness, lo=2, hi=3))
 
     @property
@@ -571,7 +574,7 @@ def pulse(magnitude: float, start: float, duration: float = 1e-3) -> Signal:
     return Signal(pulses=(Pulse(magnitude, start, duration),))
 
 
-def smooth_step(to: float, at: float = 0.0, rise: float = 1.0, start: float = 0.0, smoothness: int = 2) -> Signal:
+def smooth_step(to: float, *, rise: float, at: float = 0.0, start: float = 0.0, smoothness: int = 2) -> Signal:
     """A smooth step from ``start`` to ``to`` [x-units] over ``[at, at + rise]`` [s] (:class:`Step`).
 
     Examples
@@ -583,9 +586,14 @@ def smooth_step(to: float, at: float = 0.0, rise: float = 1.0, start: float = 0.
     return Signal(pieces=(Profile(start, (Step(at, to, rise, smoothness),)),))
 
 
-def ramp(to: float, at: float = 0.0, duration: float = 1.0, blend: float = 0.0, start: float = 0.0) -> Signal:
-    """A ramp from ``start`` to ``to`` [x-units] over ``[at, at + duration]`` [s], corners rounded over ``blend``."""
-    return Signal(pieces=(Profile(start, (Ramp(at, to, duration, blend),)),))
+def ramp(
+    to: float, *, duration: float, at: float = 0.0, blend: float = 0.0, start: float = 0.0, smoothness: int = 2
+) -> Signal:
+    """A ramp from ``start`` to ``to`` [x-units] over ``[at, at + duration]`` [s], corners rounded over ``blend``.
+
+    See :class:`Ramp` for the corners (sharp with ``blend = 0``: ``x''`` taken as 0).
+    """
+    return Signal(pieces=(Profile(start, (Ramp(at, to, duration, blend, smoothness),)),))
 
 
 def profile(start: float, *moves: Step | Ramp) -> Signal:
