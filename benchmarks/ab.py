@@ -2,19 +2,27 @@
 
 Usage::
 
-    python -m benchmarks.ab OLD_SRC NEW_SRC [--rounds 4] [--reference sine]
+    python -m benchmarks.ab OLD_SRC NEW_SRC [--rounds 4] [--reference sine] [--same-process]
 
 Each round runs one child process per tree (their order alternating), each timing the paper's setpoint
 run (100,000 steps; default loop and ``specialize=True``, best of 7) and a batch of 1,000 such runs of 1 s
 on all cores (best of 2); ``--reference sine`` tracks ``x_d = 0.5 sin 2t`` instead of the set-point 0 (what a
 reference of sines costs). The figure is the median over rounds of the per-round ratio. Used to measure what a
 change to the loop costs before it lands (a tree is a ``src`` directory, e.g. of a ``git worktree``).
+
+``--same-process`` (for a loaded machine, where load moves between processes by more than the change):
+one child imports both trees, each copied under another package name (the package imports itself
+relatively; both copies compile afresh, since code loaded from numba's disk cache is not inlined into the
+specialised loop), and times the two single runs alternately, ``--rounds`` times each (default 20). The tree
+compiled second runs a few % slower even against the same code, so this is done in both orders and the figure
+is the geometric mean of the two median per-round ratios. The batch is not timed in this mode.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -53,14 +61,73 @@ def run(src: str, reference: str = "") -> dict[str, float]:
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
+SAME_PROCESS_CHILD = r"""
+import json, math, os, shutil, statistics, sys, tempfile, time
+old, new, rounds, first = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+tmp = tempfile.mkdtemp(prefix="hosmc_ab_")
+for name, src in (("old", old), ("new", new)):  # both copied: both compile afresh (a disk cache changes inlining)
+    shutil.copytree(os.path.join(src, "hosmc"), os.path.join(tmp, f"hosmc_ab_{name}"),
+                    ignore=shutil.ignore_patterns("__pycache__"))
+sys.path.insert(0, tmp)
+import importlib
+order = (first, "new" if first == "old" else "old")  # which tree is imported and compiled first
+trees = {n: importlib.import_module(f"hosmc_ab_{n}") for n in order}
+out = {}
+for spec in (False, True):
+    kws = {}
+    for name in order:
+        h = trees[name]
+        kw = dict(x0=(math.pi / 8, 0.0), T=10.0, Ts=1e-4, rho=h.Signal(offset=1.0, sines=(h.Sine(1.0, math.pi / 2),)),
+                  d_u=h.pulse(1000.0, 2.5))
+        if os.environ.get("AB_REFERENCE") == "sine":
+            kw["reference"] = h.sine(0.5, 2.0)
+        kws[name] = (h.inverted_pendulum(), h.APIDTOSMC(), kw)
+        h.simulate(kws[name][0], kws[name][1], specialize=spec, **kw)
+    ts = {"old": [], "new": []}
+    for r in range(rounds):
+        for name in (("old", "new") if r % 2 == 0 else ("new", "old")):
+            P, C, kw = kws[name]
+            t0 = time.perf_counter(); trees[name].simulate(P, C, specialize=spec, **kw)
+            ts[name].append(time.perf_counter() - t0)
+    key = "single_specialized" if spec else "single"
+    out[key] = {"median_ratio": statistics.median(a / b for a, b in zip(ts["new"], ts["old"])),
+                "ratio_of_minima": min(ts["new"]) / min(ts["old"]), "old_min_s": min(ts["old"]),
+                "new_min_s": min(ts["new"])}
+shutil.rmtree(tmp)
+print(json.dumps(out))
+"""
+
+
+def same_process(old: str, new: str, rounds: int, reference: str) -> dict:
+    """Both orders of import and compilation (the tree compiled second runs a few % slower even when the two
+    are the same code): the figure is the geometric mean of the two orders' median ratios."""
+    env = dict(os.environ, AB_REFERENCE=reference)
+    env.pop("PYTHONPATH", None)
+    got = {}
+    for first in ("old", "new"):
+        cmd = [sys.executable, "-c", SAME_PROCESS_CHILD, os.path.abspath(old), os.path.abspath(new), str(rounds), first]
+        p = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+        got[first] = json.loads(p.stdout.strip().splitlines()[-1])
+    return {
+        k: {"median_ratio": math.sqrt(got["old"][k]["median_ratio"] * got["new"][k]["median_ratio"]),
+            "old_compiled_first": got["old"][k], "new_compiled_first": got["new"][k]}
+        for k in got["old"]
+    }  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("old")
     ap.add_argument("new")
-    ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument("--rounds", type=int)
     ap.add_argument("--reference", choices=("setpoint", "sine"), default="setpoint")
+    ap.add_argument("--same-process", action="store_true")
     a = ap.parse_args()
     ref = "" if a.reference == "setpoint" else a.reference
+    if a.same_process:
+        print(json.dumps(same_process(a.old, a.new, a.rounds or 20, ref), indent=1))
+        return
+    a.rounds = a.rounds or 4
     run(a.old, ref), run(a.new, ref)  # compile and fill both trees' numba caches first
     ratios: dict[str, list[float]] = {}
     for r in range(a.rounds):
