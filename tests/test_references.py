@@ -414,3 +414,16 @@ def test_the_python_examples_of_the_docs_run(tmp_path: Path, monkeypatch: pytest
         exec(compile(code, "docs/references.md", "exec"), ns)  # noqa: S102 - the documentation's own example
     assert ns["xs"].shape == (201, 3)
     np.testing.assert_allclose(ns["xs"][:, 0], ns["r"].evaluate(np.linspace(0.0, 2.0, 201))[:, 0])
+
+
+def test_a_study_varies_a_step_relative_to_the_file(tmp_path: Path) -> None:
+    """``relative`` on ``reference.steps.0.to`` and ``reference.offset`` reads the values the file states."""
+    from hosmc.study.spec import load_study
+
+    (tmp_path / "s.toml").write_text(
+        f'[study]\nname = "s"\nbase = "{EXAMPLE.as_posix()}"\ncontrollers = ["apid_tosmc"]\nmode = "monte_carlo"\n'
+        'samples = 8\nseed = 1\n[[vary]]\nkey = "reference.steps.0.to"\ndist = "relative"\npct = 10.0\n'
+    )
+    study = load_study(tmp_path / "s.toml")
+    tos = [study.scenario(j).reference.pieces[0].moves[0].to for j in range(study.n_samples)]
+    assert len(set(tos)) == 8 and all(0.09 <= v <= 0.11 for v in tos)

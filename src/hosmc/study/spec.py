@@ -282,6 +282,14 @@ def _nominal_value(sc: Scenario, key: str) -> Any:
         return getattr(sc.controllers[rest[0]], rest[1])
     if top == "scenario" and len(rest) == 1 and rest[0] in ("T", "Ts", "n_sub", "seed"):
         return getattr(sc, rest[0])
+    if top == "reference" and rest and rest[0] in ("offset", "steps", "ramps"):
+        # the file's values: with steps or ramps the offset is their start level, not Signal.offset
+        node: Any = sc.document.get("reference", {})
+        if rest == ["offset"]:
+            return _number(sc.source, key, node.get("offset", 0.0))
+        if len(rest) != 3 or not rest[1].isdigit():
+            raise KeyError(key)
+        return _number(sc.source, key, node[rest[0]][int(rest[1])][rest[2]])
     sig = None
     if top == "reference":
         sig = sc.reference
