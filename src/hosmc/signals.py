@@ -389,7 +389,7 @@ class Table:
         object.__setattr__(self, "outside", check_choice("Table", "outside", self.outside, OUTSIDE))
         if not isinstance(self.source, str):
             raise ParameterError("Table", "source", "be a string", self.source)
-        from scipy.interpolate import CubicSpline  # the extra hosmc[spline], imported where it is used
+        from scipy.interpolate import CubicSpline  # SciPy (extras cli, stats), imported where it is used
 
         cs = CubicSpline(np.array(t), np.array(x), bc_type=self.bc)
         coefs = [cs.c[::-1, i].copy() for i in range(cs.c.shape[1])]  # SciPy stores decreasing powers
