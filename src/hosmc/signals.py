@@ -706,7 +706,7 @@ def _pieces_eval(sig: np.ndarray, j: int, t: float) -> tuple[float, float, float
     return r0, r1, r2
 
 
-@njit
+@njit(inline="always")  # numba inlines it into the loop, where LLVM would not (it calls _pieces_eval)
 def reference_eval(sig: np.ndarray, t: float) -> tuple[float, float, float]:
     """``(x_d, x_d', x_d'')`` of the smooth part (offset, sines, pieces) of a packed signal, analytically.
 
