@@ -9,8 +9,8 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "hosmc"
 
 #: The layers of hosmc.paper, top first, as its package docstring lists them.
 LAYERS = (
-    "pipeline", "regen", "report", "fair", "figures", "assumptions", "tables", "claims", "compare", "envelope", "fmt",
-    "runs", "data",
+    "pipeline", "regen", "report", "tuned", "fair", "figures", "assumptions", "tables", "claims", "compare",
+    "envelope", "fmt", "runs", "data",
 )  # fmt: skip
 
 

@@ -6,6 +6,7 @@ One concept per module, in layers: a module imports only modules listed below it
     pipeline      reproduce(out, ...): runs everything, writes only under ``out``
     regen         ``python -m hosmc.paper.regen``: the regression data of tests/data
     report        Markdown of the tables, claims, sensitivity, envelope, assumptions and history
+    tuned         every controller tuned alike (hosmc.study.tune) for the fair comparison
     fair          every controller with its own (tuned) parameters on held-out draws: paired verdicts
     figures       the paper's Figs. 2-13 (hosmc.plots)
     assumptions   the readings of reconstruction §5, with the values used
