@@ -48,7 +48,7 @@ PAPER_OUT ?= results/paper
 FIG_DIR   := docs/reproduction
 
 reproduce: $(STAMP)
-	$(VENV)/bin/hosmc reproduce --out $(PAPER_OUT)
+	$(VENV)/bin/hosmc reproduce --tuned --out $(PAPER_OUT)
 	$(MAKE) --no-print-directory publish-report PAPER_OUT=$(PAPER_OUT)
 
 publish-report:

@@ -210,4 +210,23 @@ HISTORY: tuple[tuple[str, str], ...] = (
         "With sign switching a change of an input in the 13th digit moves some metrics by percents; a "
         "ranking that turns on a smaller margin says nothing about the controllers.",
     ),
+    (
+        "The loop passes every controller the control its actuator's limiter let through at the previous "
+        "sample, and APID-TOSMC, APID-SOSMC and ATOSMC guard their integrators while it differs from their "
+        "command (anti_windup, default conditional integration; docs/antiwindup.md). No run of the "
+        "reproduction has a limiting actuator, so its numbers are unchanged to the bit.",
+        "A controller that does not know its actuator saturates winds up its integrators.",
+    ),
+    (
+        "The chattering study also runs super-twisting with the implicit step and the last sample's "
+        "disturbance compensated (discretization = \"implicit_compensated\"), which keeps |s| ~ Ts^2.",
+        "The plain implicit super-twisting loses one order of accuracy under an unknown disturbance.",
+    ),
+    (
+        "hosmc reproduce --tuned (run by make reproduce) tunes every compared controller with the same budget "
+        "on the same training draws and compares them on held-out draws with paired bootstrap statistics "
+        "(section *Paired comparison on held-out draws*).",
+        "The paper's gains were tuned for its controller only; a ranking of unequally tuned controllers "
+        "compares the tuning effort as much as the laws.",
+    ),
 )

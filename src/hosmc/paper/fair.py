@@ -316,6 +316,26 @@ def _params_text(c: PairedComparison, name: str) -> str:
     return ", ".join(f"{k} = {g(v) if isinstance(v, float) else v}" for k, v in p.items())
 
 
+def _summary_line(c: PairedComparison, metrics: Sequence[str]) -> str:
+    """One sentence of the verdicts of APID-TOSMC against the others: how many comparisons of each outcome."""
+    counts = {"better": 0, "worse": 0, "tie": 0}
+    undecided = 0
+    for per in c.verdicts.values():
+        for v in per.values():
+            if v is None:
+                undecided += 1
+            else:
+                counts[v.outcome] = counts.get(v.outcome, 0) + 1
+    n = sum(counts.values()) + undecided
+    parts = [f"{k} in {v}" for k, v in counts.items() if v]
+    if undecided:
+        parts.append(f"undecided in {undecided}")
+    return (
+        f"In short: of the {n} comparisons of APID-TOSMC with the {len(c.verdicts)} other controllers on "
+        f"{', '.join(metrics)}, APID-TOSMC is " + ", ".join(parts) + "."
+    )
+
+
 def fair_markdown(comparisons: Sequence[PairedComparison]) -> str:
     """The report section: per held-out set, the parameters, failures, means and APID-TOSMC's verdicts."""
     out = []
@@ -336,6 +356,7 @@ def fair_markdown(comparisons: Sequence[PairedComparison]) -> str:
             ),  # fmt: skip
         ]
         metrics = list(c.means[names[0]])
+        out += [_summary_line(c, metrics), ""]
         rows = [
             [label(o), c.pairs[o], *(verdict_text(None if v is None else v.as_dict()) for v in c.verdicts[o].values())]
             for o in c.verdicts
