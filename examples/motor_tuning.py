@@ -40,10 +40,10 @@ U_LIMIT = 2.0  # [A]
 worst = {}
 for gains, over in GAINS.items():
     print(f"APID-TOSMC, {gains} gains {over or '(the paper: beta 0.008/0.005, k 1/1/50, sign switching)'}")
-    for motor, (fJ, fb, fc) in MOTORS.items():
-        nominal = {"J": 0.01, "b": 0.1, "tau_c": 0.005}
+    for motor, factors in MOTORS.items():
+        nominal = {"J": 0.01, "b": 0.1, "tau_c": 0.005}  # step.toml's [plant.nominal]
         ov = {f"controllers.apid_tosmc.{k}": v for k, v in over.items()}
-        ov |= {f"plant.true.{k}": v * f for (k, v), f in zip(nominal.items(), (fJ, fb, fc), strict=True)}
+        ov |= {f"plant.true.{k}": v * f for (k, v), f in zip(nominal.items(), factors, strict=True)}
         sc = load(STEP, overrides={"scenario.controllers": ["apid_tosmc"], **ov})
         res = sc.run("apid_tosmc")
         m = metrics.evaluate(res, sc.metrics)

@@ -30,6 +30,7 @@ T = 2.0
 
 [set.metrics]
 chattering_window = [1.0, 2.0]
+event_time = 2.0   # the base's 3 s lies beyond this horizon
 
 [[vary]]
 key = "plant.true.J"

@@ -1,4 +1,4 @@
-"""A DC motor position loop: a plant a user brings to the controllers (``docs/tuning.md``).
+"""A DC motor position loop: a plant a user brings to the controllers (``docs/tuning_guide.md``).
 
 State ``x = [theta, theta']`` (rad, rad/s), input ``u`` = armature current [A] (a current-controlled
 drive: the electrical time constant is neglected). Newton's law for the rotor, ``J theta'' = K_t u -

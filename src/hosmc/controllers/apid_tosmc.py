@@ -39,18 +39,29 @@ Nonlinear Systems", CMC 72(3), 2022, Eqs. (4)-(16). DOI 10.32604/cmc.2022.025247
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
 from .._jit import njit
+from ..validation import check_number
 from .adaptive_pid import ADAPTIVE_OPTIONS, AdaptivePIDParams, adapt_gains, lyapunov, pid_drive
 from .antiwindup import freeze_adaptation, guarded_step, limited
 from .base import DISCRETIZATION, SWITCHING, switch_fn
 from .implicit import implicit_sgn
 
-__all__ = ["APIDTOSMC", "SINGULAR", "singular_term", "apid_tosmc_step"]
+__all__ = ["APIDTOSMC", "SINGULAR", "TIME_EXPONENTS", "singular_term", "apid_tosmc_step"]
+
+#: Exponent ``n`` of each parameter that scales as ``c**n`` when the plant runs ``c`` times faster
+#: (:meth:`APIDTOSMC.time_scaled`; derived in docs/tuning_guide.md, "Time scaling"). Parameters not listed
+#: (``k_d_hat0``, ``k_d_min``, ``gamma_p``, ``s_dot0``, the options) do not change.
+TIME_EXPONENTS: dict[str, int] = {
+    "k_p_hat0": 1, "k_i_hat0": 2, "k_p_star": 1, "k_i_star": 2,
+    "beta1": 2, "beta2": 1, "k1": 4, "k2": 2, "k3": 2, "eps": 1, "phi": 1,
+    "gamma_i": 2, "gamma_d": -2, "s0": -1,
+}  # fmt: skip
 
 #: Readings of ``1/(s'' - eps)`` in Eq. (14).
 SINGULAR = {"paper": 0.0, "bounded": 1.0, "smooth": 2.0}
@@ -181,6 +192,28 @@ class APIDTOSMC(AdaptivePIDParams):
             "discretization", self.discretization == "explicit" or self.switching == "sign",
             "be 'explicit' with switching = 'sat' (the implicit law discretises the sign)",
         )  # fmt: skip
+
+    def time_scaled(self, c: float) -> APIDTOSMC:
+        """The same law for a plant ``c`` times faster: each parameter times ``c**n`` (:data:`TIME_EXPONENTS`).
+
+        If the plant's ``x(t)`` becomes ``x(c t)`` (``F`` and ``G`` times ``c**2`` at the scaled speeds, the
+        reference ``x_d(c t)``), the closed loop with these parameters and the sample period ``Ts / c`` is the
+        original one at ``c`` times the speed, sample for sample: ``P_hat`` and ``s''`` scale as ``c``, ``s'``
+        not at all, ``s`` as ``1/c``, the control not at all. The input gain needs no rule: ``G_n`` divides
+        the whole control (Eqs. 8, 14). docs/tuning_guide.md derives it; the tests check it on the motor.
+
+        Parameters
+        ----------
+        c : float
+            Time-scale factor [-], > 0: the new closed-loop bandwidth over the old one.
+
+        Returns
+        -------
+        APIDTOSMC
+            A copy with the scaled parameters (options unchanged).
+        """
+        c = check_number("APID-TOSMC.time_scaled", "c", c, lo=0.0, lo_open=True)
+        return dataclasses.replace(self, **{n: getattr(self, n) * c**k for n, k in TIME_EXPONENTS.items()})
 
     def initial_state(self) -> np.ndarray:
         """``[z_I, s, s', k_p_hat, k_i_hat, k_d_hat, u_cmd]`` at ``t0`` (``u_cmd``: the last command, 0 at rest)."""
