@@ -2,7 +2,8 @@
 
 The motor of ``scenarios/motor/step.toml``, ``theta'' = -(b/J) theta' + (K_t/J) i - friction`` with the
 current clipped at 2 A, follows a smooth 1 rad step over 3 s. APID-TOSMC runs twice: with the paper's gains
-(tuned for the cart-pendulum) and with the gains the guide's rules give for this motor:
+(tuned for the cart-pendulum) and with the gains the guide's rules give for this motor
+(``scenarios/motor/step_guide.toml``):
 
 * ``switching = "sat"``: the paper's sign switch has an amplitude ``k3 / (k_d_hat G_n)`` = 50 / 5 = 10 A in
   the current, five times the limit; the boundary layer makes the control continuous;
@@ -24,10 +25,9 @@ from hosmc import metrics
 from hosmc.resources import scenario_dir
 from hosmc.scenario_io import load
 
-STEP = scenario_dir() / "motor" / "step.toml"
-GAINS = {
-    "paper": {},
-    "guide": {"switching": "sat", "k3": 2.5, "phi": 0.005, "k_p_hat0": 20.0, "k_i_hat0": 100.0},
+FILES = {  # the paper's gains (step.toml) and the guide's (step_guide.toml: the same step, other gains)
+    "paper": scenario_dir() / "motor" / "step.toml",
+    "guide": scenario_dir() / "motor" / "step_guide.toml",
 }
 MOTORS = {  # true plant / nominal model (J, b, tau_c): the controller always has the nominal
     "nominal": (1.0, 1.0, 1.0),
@@ -38,13 +38,16 @@ E_AFTER = 1e-4  # [rad] max |e| after the move, the stated accuracy (the guide: 
 U_LIMIT = 2.0  # [A]
 
 worst = {}
-for gains, over in GAINS.items():
-    print(f"APID-TOSMC, {gains} gains {over or '(the paper: beta 0.008/0.005, k 1/1/50, sign switching)'}")
+for gains, path in FILES.items():
+    c = load(path).controllers["apid_tosmc"]
+    print(
+        f"APID-TOSMC, {gains} gains ({path.name}): switching {c.switching!r}, k3 = {c.k3:g}, phi = {c.phi:g}, "
+        f"(k_p, k_i, k_d)_hat0 = ({c.k_p_hat0:g}, {c.k_i_hat0:g}, {c.k_d_hat0:g}), beta = ({c.beta1:g}, {c.beta2:g})"
+    )
     for motor, factors in MOTORS.items():
         nominal = {"J": 0.01, "b": 0.1, "tau_c": 0.005}  # step.toml's [plant.nominal]
-        ov = {f"controllers.apid_tosmc.{k}": v for k, v in over.items()}
-        ov |= {f"plant.true.{k}": v * f for (k, v), f in zip(nominal.items(), factors, strict=True)}
-        sc = load(STEP, overrides={"scenario.controllers": ["apid_tosmc"], **ov})
+        ov = {f"plant.true.{k}": v * f for (k, v), f in zip(nominal.items(), factors, strict=True)}
+        sc = load(path, overrides={"scenario.controllers": ["apid_tosmc"], **ov})
         res = sc.run("apid_tosmc")
         m = metrics.evaluate(res, sc.metrics)
         print(

@@ -17,7 +17,7 @@ from hosmc.signals import smooth_step
 from hosmc.validation import ParameterError
 
 MOTOR = scenario_dir() / "motor"
-GUIDE = {"switching": "sat", "k3": 2.5, "phi": 0.005, "k_p_hat0": 20.0, "k_i_hat0": 100.0}
+GUIDE = load(MOTOR / "step_guide.toml").controllers["apid_tosmc"]  # the guide's gains
 
 
 def _motor_run(ctrl: hosmc.APIDTOSMC, c: float = 1.0, g: float = 1.0) -> hosmc.SimResult:
@@ -34,21 +34,21 @@ def _motor_run(ctrl: hosmc.APIDTOSMC, c: float = 1.0, g: float = 1.0) -> hosmc.S
 
 @pytest.mark.parametrize("c", [3.0, 0.5])
 def test_time_scaled_gains_give_the_same_loop_on_a_faster_or_slower_plant(c: float) -> None:
-    for gains in ({}, GUIDE):  # the paper's (sign switching, saturated) and the guide's
-        ref = _motor_run(hosmc.APIDTOSMC(**gains))
-        scaled = _motor_run(hosmc.APIDTOSMC(**gains).time_scaled(c), c=c)
+    for ctrl in (hosmc.APIDTOSMC(), GUIDE):  # the paper's (sign switching, saturated) and the guide's
+        ref = _motor_run(ctrl)
+        scaled = _motor_run(ctrl.time_scaled(c), c=c)
         assert ref.ok and scaled.ok and len(ref.t) == len(scaled.t)
         scale = np.abs(ref["e"]).max()
         assert np.abs(scaled["e"] - ref["e"]).max() <= 1e-8 * scale  # sample for sample, to rounding
         assert np.abs(scaled["u"] - ref["u"]).max() <= 1e-8 * np.abs(ref["u"]).max()
         # ... and the rule is needed: the unscaled gains on the scaled plant give another loop
-        plain = _motor_run(hosmc.APIDTOSMC(**gains), c=c)
+        plain = _motor_run(ctrl, c=c)
         assert np.abs(plain["e"] - ref["e"]).max() > 0.1 * scale
 
 
 def test_the_input_gain_scales_only_the_control() -> None:
-    ref = _motor_run(hosmc.APIDTOSMC(**GUIDE))
-    other = _motor_run(hosmc.APIDTOSMC(**GUIDE), g=4.0)  # K_t x 4, limit / 4: the same gains
+    ref = _motor_run(GUIDE)
+    other = _motor_run(GUIDE, g=4.0)  # K_t x 4, limit / 4: the same gains
     assert np.abs(other["e"] - ref["e"]).max() <= 1e-12 * np.abs(ref["e"]).max()
     assert np.abs(4.0 * other["u"] - ref["u"]).max() <= 1e-12 * np.abs(ref["u"]).max()
 
@@ -59,7 +59,7 @@ def test_time_scaled_checks_its_factor() -> None:
 
 
 def _run(overrides: dict) -> tuple:
-    sc = load(MOTOR / "step.toml", overrides={"scenario.controllers": ["apid_tosmc"], **overrides})
+    sc = load(MOTOR / "step_guide.toml", overrides=overrides)
     res = sc.run("apid_tosmc")
     return sc, res, hosmc.metrics.evaluate(res, sc.metrics)
 
@@ -67,8 +67,7 @@ def _run(overrides: dict) -> tuple:
 def test_switching_gain_must_exceed_the_bound_of_the_uncertainty() -> None:
     # J 30 % below, b and tau_c 30 % above the controller's model; mu = (F - F_n) + (G - G_n) u [rad/s^2]
     off = {"plant.true.J": 0.007, "plant.true.b": 0.13, "plant.true.tau_c": 0.0065}
-    gains = {f"controllers.apid_tosmc.{k}": v for k, v in GUIDE.items()}
-    sc, res, m = _run(off | gains)
+    sc, res, m = _run(off)
     pt, pn = sc.plant.params, sc.plant.nominal
     v, u = res["x_dot"], res["u_applied"]
     mu = [motor_F(0, 0, a, pt) - motor_F(0, 0, a, pn) + (motor_G(0, 0, a, pt) - motor_G(0, 0, a, pn)) * b
@@ -77,7 +76,7 @@ def test_switching_gain_must_exceed_the_bound_of_the_uncertainty() -> None:
     k_d_hat = res["ctrl.k_d_hat"]
     assert 1.0 < k_d_hat.max() * sup_mu < 2.5  # the bound lies between the two k3 below
     assert m["peak_after_event"] < 1e-4 and m["saturated_share"] == 0.0  # k3 = 2.5 > k_d_hat sup|mu|
-    _, _, low = _run(off | gains | {"controllers.apid_tosmc.k3": 1.0})  # k3 = 1 < k_d_hat sup|mu|
+    _, _, low = _run(off | {"controllers.apid_tosmc.k3": 1.0})  # k3 = 1 < k_d_hat sup|mu|
     assert low["peak_after_event"] > 0.1 and low["saturated_share"] > 0.1
 
 
