@@ -39,10 +39,12 @@ def test_time_scaled_gains_give_the_same_loop_on_a_faster_or_slower_plant(c: flo
         scaled = _motor_run(ctrl.time_scaled(c), c=c)
         assert ref.ok and scaled.ok and len(ref.t) == len(scaled.t)
         scale = np.abs(ref["e"]).max()
+        plain = _motor_run(ctrl, c=c)
+        d_scaled, d_plain = np.abs(scaled["e"] - ref["e"]).max(), np.abs(plain["e"] - ref["e"]).max()
+        print(f"\nc = {c}: max |e difference| / max |e| = {d_scaled / scale:.3g} scaled, {d_plain / scale:.3g} not")
         assert np.abs(scaled["e"] - ref["e"]).max() <= 1e-8 * scale  # sample for sample, to rounding
         assert np.abs(scaled["u"] - ref["u"]).max() <= 1e-8 * np.abs(ref["u"]).max()
         # ... and the rule is needed: the unscaled gains on the scaled plant give another loop
-        plain = _motor_run(ctrl, c=c)
         assert np.abs(plain["e"] - ref["e"]).max() > 0.1 * scale
 
 
@@ -74,9 +76,14 @@ def test_switching_gain_must_exceed_the_bound_of_the_uncertainty() -> None:
           for a, b in zip(v, u, strict=True)]  # fmt: skip
     sup_mu = max(abs(x) for x in mu)
     k_d_hat = res["ctrl.k_d_hat"]
+    s_dd = np.abs(res["ctrl.s_ddot"]).max()
+    print(f"\nsup|mu| = {sup_mu:.3g} rad/s^2, max k_d_hat = {k_d_hat.max():.4g}, max |s''| = {s_dd:.3g}; "
+          f"k3 = 2.5: max |e| after the move {m['peak_after_event']:.3g} rad")  # fmt: skip
     assert 1.0 < k_d_hat.max() * sup_mu < 2.5  # the bound lies between the two k3 below
     assert m["peak_after_event"] < 1e-4 and m["saturated_share"] == 0.0  # k3 = 2.5 > k_d_hat sup|mu|
     _, _, low = _run(off | {"controllers.apid_tosmc.k3": 1.0})  # k3 = 1 < k_d_hat sup|mu|
+    print(f"k3 = 1: max |e| after the move {low['peak_after_event']:.3g} rad, saturated {low['saturated_share']:.3g}, "
+          f"max |u| {low['u_max']:.3g} A")  # fmt: skip
     assert low["peak_after_event"] > 0.1 and low["saturated_share"] > 0.1
 
 
@@ -90,6 +97,8 @@ def _feedforward_current(path: str, **true: float) -> float:
 
 def test_which_references_the_current_limit_allows() -> None:
     # the numbers of the files' comments and of the guide
+    print("\nmax |u_ff| [A]: step", *(round(_feedforward_current(f), 3) for f in ("step.toml", "sine.toml")),
+          "sine_feasible", round(_feedforward_current("sine_feasible.toml"), 3))  # fmt: skip
     assert _feedforward_current("step.toml") == pytest.approx(1.36, abs=0.005)
     assert _feedforward_current("step.toml", J=1.3, b=1.3, tau_c=1.3) == pytest.approx(1.77, abs=0.005)
     assert _feedforward_current("sine.toml") == pytest.approx(2.14, abs=0.005)  # beyond the 2 A limit
