@@ -5,7 +5,8 @@ links pointing there), so an installed wheel has them as well as the repository:
 
     data/scenarios/setpoint.toml, path_following.toml   the paper's two experiments
     data/scenarios/variants/*.toml                      one open reading of the paper changed each
-    data/scenarios/motor/*.toml                         a current-limited DC motor (step, sine)
+    data/scenarios/motor/*.toml                         a current-limited DC motor (step, step_guide, sine,
+                                                        sine_feasible)
     data/studies/*.toml                                 robustness studies (``hosmc sweep``) and tuning
                                                         studies (``tune_*.toml``, ``hosmc tune``)
 
