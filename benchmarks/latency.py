@@ -11,6 +11,7 @@ controls are checked against the simulation's, bit for bit: the timed calls did 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from typing import Any
 
@@ -80,7 +81,7 @@ def main(quick: bool) -> dict[str, Any]:
     direct = np.empty(N_CALLS, dtype=np.int64)
     for k in range(N_CALLS):
         t0 = clock()
-        kern(buf, t_s[k], Ts, x_s[k], xd_s[k], 0.0, 0.0, 0.0)
+        kern(buf, t_s[k], Ts, x_s[k], xd_s[k], 0.0, 0.0, 0.0, math.nan)  # u_prev not given, as step() passes it
         direct[k] = clock() - t0
 
     p = _percentiles(lat)

@@ -26,7 +26,7 @@ def _num(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
-#: (name, results path, comparison, goal, unit) of every target in the issue.
+#: (name, results path, comparison, goal, unit) of every performance target the suite checks.
 TARGETS = (
     ("single run: hosmc / C (default loop)", "single_run.ratio_to_c", "<=", 1.5, "x"),
     ("single run: hosmc / C (specialize=True)", "single_run.ratio_to_c_specialized", "<=", 1.5, "x"),
@@ -564,6 +564,19 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
         ]
     if "step_latency_us.median" in missed or "step_latency_us.p999" in missed:
         L += ["* **Step latency.** See the table above: the cost is Python's call dispatch, not the arithmetic."]
+    dpath = "implicit_laws.estimator.levant_order3_super_twisting.extra_ns_per_sample"
+    if dpath in missed:
+        d = ((r.get("implicit_laws") or {}).get("estimator") or {}).get("levant_order3_super_twisting") or {}
+        n = 10_000  # samples of the run the section times (10 s at Ts = 1e-3)
+        lo = (d["estimated_s"]["min"] - d["state_s"]["min"]) / n * 1e9 if d else math.nan
+        L += [
+            f"* **3rd-order differentiator: {d.get('extra_ns_per_sample', math.nan):.0f} ns per sample "
+            f"(difference of the medians; {lo:.0f} ns between the fastest runs).** Its step evaluates six real "
+            "powers per sample: `L^(1/(m+1))` and `|w|^(m/(m+1))` for m = 1, 2, 3. The first three depend only on "
+            "`L` and could be computed once per run, which is the next step; the whole loop also became a few "
+            "percent slower with saturation-aware control and the richer references (section above), which "
+            "moves this difference of two loop times by as much.",
+        ]
     L += [""]
     return L
 
@@ -578,6 +591,19 @@ SRC_CHANGES = [
     "the default loop 1.001x (0.967 - 1.033), the specialised loop 1.021x (1.010 - 1.028), a batch of 1,000 "
     "runs 0.96x (0.76 - 1.08, noise). The estimates are written to the traces only when an estimator is on; "
     "without one the first version of the stage, which always wrote them, cost the specialised loop 1.107x.",
+    "",
+    "## What saturation-aware control and the richer references cost the loop",
+    "",
+    "The loop passes each controller `u_prev` (the limiter's output at the previous sample) and the adaptive "
+    "controllers keep their last command and test it against `u_prev` (anti-windup); references gained "
+    "piecewise-polynomial pieces (smooth steps, ramps, splines) evaluated by the same `reference_eval`. Both "
+    "give the same bits as before on the paper's runs. Measured with `python -m benchmarks.ab OLD_SRC NEW_SRC "
+    "--same-process --rounds 20` on the setpoint run (100,000 steps; both trees in one process, timed "
+    "alternately in both compilation orders, median of per-pair ratios): `u_prev` and anti-windup alone "
+    "1.031x (default loop) and 1.005x (specialised); with the references too 1.043x and 1.053x. The "
+    "references' share, measured on its own, is about 1.03x (`benchmarks/references_ab.json`). Both are "
+    "features the loop must have (a controller that does not know its actuator saturates winds up; a step "
+    "reference could not be written), and a few percent is what they cost.",
     "",
     "## Changes made in `src/` for speed (results bit-identical)",
     "",
