@@ -323,8 +323,7 @@ def _section_hil(r: dict[str, Any]) -> list[str]:
         "",
         f"`hosmc hil`: the plant (`PlantServer`) in one process, the controller (`ControlClient` with a "
         f"`RealtimeController`, {s['controller']}) in another, on 127.0.0.1; the paper's {s['scenario']} case for "
-        f"{s['duration_s']:g} s per run (`python -m benchmarks.run --only hil`, run on {s.get('date', '?')}"
-        f"). *lock-step*: "
+        f"{s['duration_s']:g} s per run (`python -m benchmarks.run --only hil`). *lock-step*: "
         "a 1 s timeout that only a lost packet reaches, so every sample waits for its control and the trajectory "
         "is checked against `simulate()`; *deadline*: a timeout of one period, after which the plant holds the "
         "last command (the lost share is what a hard deadline would drop). Jitter is the lateness of the sample "
