@@ -30,7 +30,7 @@ from ..scenario import Scenario
 from ..signals import reference_eval
 from .link import Endpoint, Impairment
 from .plant import check_scenario, scenario_session
-from .protocol import Kind, Packet, ProtocolError, decode
+from .protocol import REJECT_REASONS, Kind, Packet, accept
 from .stats import spread
 
 __all__ = ["SampleController", "ControlClient", "ControlReport", "accepts_u_prev", "controller_of"]
@@ -147,9 +147,7 @@ class ControlClient:
         self.plant = plant
         self.startup_timeout, self.idle_timeout, self.hello_interval = startup_timeout, idle_timeout, hello_interval
         self.endpoint = Endpoint(host, port, impairment)
-        self.rejected: dict[str, int] = dict.fromkeys(
-            ("size", "checksum", "magic", "version", "kind", "foreign", "out_of_order"), 0
-        )
+        self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
 
     def close(self) -> None:
         """Close the socket."""
@@ -162,16 +160,9 @@ class ControlClient:
             got = self.endpoint.recv(end - time.perf_counter())
             if got is None:
                 return None
-            data, addr = got
-            try:
-                p = decode(data)
-            except ProtocolError as err:
-                self.rejected[err.reason] += 1
-                continue
-            if p.session != self.session or addr != self.plant:
-                self.rejected["foreign"] += 1
-                continue
-            return p
+            p = accept(*got, self.session, self.plant, self.rejected)
+            if p is not None:
+                return p
 
     def run(self) -> ControlReport:
         """Answer measurements until the plant's stop (or the idle timeout).

@@ -44,7 +44,7 @@ from ..signals import reference_eval
 from ..simulator import SIGNAL_ROWS, LoopSetup, new_traces, result_of
 from ..validation import check_choice, check_number
 from .link import Endpoint, Impairment
-from .protocol import FLAG_FALLBACK, Kind, Packet, ProtocolError, decode, session_of
+from .protocol import FLAG_FALLBACK, REJECT_REASONS, Kind, Packet, accept, session_of
 from .stats import HilStats, load_average, timing_stats
 
 __all__ = ["PlantServer", "HilRun", "FALLBACKS", "check_scenario", "scenario_session", "wait_until"]
@@ -155,9 +155,7 @@ class PlantServer:
         self._stepper = SampleStepper(sc.plant, Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator, specialize=True)
         self._stepper.advance(self.setup.t0, *self.setup.x0, 0.0)  # load the compiled loop before the clock runs
         self.endpoint = Endpoint(host, port, impairment)
-        self.rejected: dict[str, int] = dict.fromkeys(
-            ("size", "checksum", "magic", "version", "kind", "foreign", "out_of_order"), 0
-        )
+        self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
         self.late = 0
         self._last_seq = -1
 
@@ -178,15 +176,10 @@ class PlantServer:
             if got is None:
                 return None
             t_rx = time.perf_counter_ns()
-            data, addr = got
-            try:
-                p = decode(data)
-            except ProtocolError as err:
-                self.rejected[err.reason] += 1
+            p = accept(*got, self.session, peer, self.rejected)
+            if p is None:
                 continue
-            if p.session != self.session or (peer is not None and addr != peer):
-                self.rejected["foreign"] += 1
-                continue
+            addr = got[1]
             if peer is not None:
                 if p.seq <= self._last_seq:
                     self.rejected["out_of_order"] += 1

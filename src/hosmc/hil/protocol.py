@@ -30,7 +30,7 @@ from typing import NamedTuple
 
 __all__ = [
     "VERSION", "MAGIC", "SIZE", "Kind", "Packet", "ProtocolError", "encode", "decode", "session_of",
-    "FLAG_FALLBACK",
+    "FLAG_FALLBACK", "REJECT_REASONS", "accept",
 ]  # fmt: skip
 
 MAGIC = b"HM"
@@ -103,6 +103,27 @@ def decode(data: bytes) -> Packet:
     except ValueError:
         raise ProtocolError("kind", str(kind)) from None
     return Packet(kind, session, seq, k, t, a, b, c, flags)
+
+
+#: Why a datagram is dropped: :class:`ProtocolError`'s reasons, another session or sender, a stale sequence.
+REJECT_REASONS = ("size", "checksum", "magic", "version", "kind", "foreign", "out_of_order")
+
+
+def accept(
+    data: bytes, addr: tuple[str, int], session: int, peer: tuple[str, int] | None, rejected: dict[str, int]
+) -> Packet | None:
+    """The packet in ``data`` if it is valid and of ``session`` (and from ``peer``, when given); otherwise
+    count the reason in ``rejected`` (keys :data:`REJECT_REASONS`) and return None. The one receive rule of
+    both sides of the loop."""
+    try:
+        p = decode(data)
+    except ProtocolError as err:
+        rejected[err.reason] += 1
+        return None
+    if p.session != session or (peer is not None and addr != peer):
+        rejected["foreign"] += 1
+        return None
+    return p
 
 
 def session_of(name: str, controller: str, t0: float, Ts: float, n_steps: int) -> int:
