@@ -54,11 +54,15 @@ def main(argv: list[str] | None = None) -> int:
     if a.only and a.out.exists():
         results = json.loads(a.out.read_text())  # a partial run updates the sections it ran
     t_suite = time.perf_counter()
+    now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    if not a.only:  # the date and wall time of the whole suite, which a partial run keeps
+        results.update({"full_date": now, "full_wall_s": None})
     results.update(
         {
             "suite": "hosmc benchmark suite",
             "mode": "quick" if a.quick else "full",
-            "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+            "date": now,
+            "rerun_sections": only if a.only else [],
             "machine": machine_info(),
             "versions": package_versions(),
         }
@@ -73,6 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         timings[sec] = time.perf_counter() - t0
         print(f"[bench] {sec} done in {timings[sec]:.1f} s", file=sys.stderr, flush=True)
     results["suite_wall_s"] = time.perf_counter() - t_suite
+    if not a.only:
+        results["full_wall_s"] = results["suite_wall_s"]
     results["machine"]["load_average_at_end"] = machine_info()["load_average_at_start"]
     results["targets"] = evaluate_targets(results)
     a.out.write_text(json.dumps(results, indent=1, sort_keys=False) + "\n")

@@ -7,6 +7,8 @@ with the homogeneous step of Livne & Levant 2014). With bounded noise ``eps`` an
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -84,3 +86,51 @@ def test_bad_parameters_name_themselves():
         differentiate(np.zeros(3), 1e-3, order=2, L=0.0)
     with pytest.raises(ParameterError, match="'discretization' must be one of 'euler', 'homogeneous'"):
         differentiate(np.zeros(3), 1e-3, order=2, L=1.0, discretization="implicit")
+
+
+def reference_step(z: list[float], f: float, tau: float, L: float, homogeneous: bool) -> list[float]:
+    """The recursion of Levant (2003, Eq. 5) in plain Python, powers by ``**``, every right-hand side at t_k."""
+    lam = (1.1, 1.5, 2.0, 3.0, 5.0, 8.0)
+    n = len(z) - 1
+    v, prev = [], f
+    for i in range(n + 1):
+        m, w = n - i, z[i] - prev
+        sgn = (w > 0) - (w < 0)
+        if m > 0:
+            v.append(-lam[m] * L ** (1 / (m + 1)) * abs(w) ** (m / (m + 1)) * sgn + z[i + 1])
+        else:
+            v.append(-lam[0] * L * sgn)
+        prev = v[-1]
+    out = []
+    for i in range(n + 1):
+        taylor = sum(tau**j / math.factorial(j) * z[i + j] for j in range(2, n - i + 1)) if homogeneous else 0.0
+        out.append(z[i] + tau * v[i] + taylor)
+    return out
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+@pytest.mark.parametrize("disc", ["euler", "homogeneous"])
+def test_compiled_step_is_the_recursion(n, disc):
+    """The kernel (gains once per run, square roots for the exponents 1/2 and 3/4) against the formula."""
+    tau, L = 1e-3, 50.0
+    t = np.arange(0.0, 0.2, tau)
+    f = signal(t, 0)
+    z_ref = [float(f[0])] + [0.0] * n
+    rows = []
+    for fk in f:
+        rows.append(z_ref)
+        z_ref = reference_step(z_ref, float(fk), tau, L, disc == "homogeneous")
+    got = differentiate(f, tau, order=n, L=L, discretization=disc)
+    # a short horizon, before rounding differences of a few ulp can grow through the sign switching
+    np.testing.assert_allclose(got, np.array(rows), rtol=1e-11, atol=1e-11)
+
+
+def test_homogeneity_powers_are_within_two_ulp_of_pow():
+    from hosmc.estimators.levant import _hom_pow
+
+    a = np.concatenate([np.logspace(-300, 300, 2001), np.random.default_rng(1).uniform(0, 10, 2000)])
+    for m in range(1, 6):
+        got = np.array([_hom_pow(x, m) for x in a])
+        want = a ** (m / (m + 1.0))
+        ulps = np.abs(got - want) / np.spacing(want)
+        assert ulps.max() <= 2.0, (m, ulps.max())

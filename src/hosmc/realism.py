@@ -31,15 +31,16 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ._jit import njit
-from .estimators.levant import DISCRETIZATIONS, LAMBDA, MAX_ORDER, levant_step
+from .estimators.levant import DISCRETIZATIONS, MAX_ORDER, levant_gains, levant_step
 from .validation import MAX_SAMPLES, check_choice, check_integer, check_number
 
 __all__ = ["Sensor", "Estimator", "Actuator", "ESTIMATOR_KINDS", "ESTIMATOR_STATE", "estimate"]
 
 #: Estimator kinds as the loop encodes them.
 ESTIMATOR_KINDS = {"none": 0.0, "levant": 1.0, "finite_difference": 2.0}
-#: Length of the estimator's state in the loop (a Levant differentiator of the highest order, 5).
-ESTIMATOR_STATE = 6
+#: Length of the estimator's state in the loop: a Levant differentiator of the highest order, 5, holds its six
+#: estimates, then its six gains (:func:`hosmc.estimators.levant.levant_gains`).
+ESTIMATOR_STATE = 2 * (MAX_ORDER + 1)
 
 
 def _store(obj: object, name: str, value: float | int) -> None:
@@ -127,11 +128,13 @@ def estimate(est: np.ndarray, z: np.ndarray, first: bool, mx: float, mxd: float,
     implementation, used by the simulator's loop and by :class:`hosmc.realtime.RealtimeController`."""
     kind = est[0]
     if kind == 1.0:  # Levant's differentiator of the measured x: its estimates at t_k, then the update
-        if first:
+        n = int(est[1])
+        if first:  # the estimate starts at the first measurement; the gains depend on L alone
             z[0] = mx
+            levant_gains(z, MAX_ORDER + 1, n, est[2])
         xh = z[0]
         xdh = z[1]
-        levant_step(z, 0, int(est[1]), mx, Ts, est[2], LAMBDA, int(est[3]))
+        levant_step(z, 0, n, mx, Ts, MAX_ORDER + 1, int(est[3]))
         return xh, xdh
     if kind == 2.0:  # backward difference of the measured x
         xdh = 0.0 if first else (mx - z[0]) / Ts

@@ -41,7 +41,7 @@ from typing import ClassVar
 import numpy as np
 
 from .._jit import njit
-from ..estimators.levant import LAMBDA, levant_step
+from ..estimators.levant import levant_gains, levant_step
 from .base import ControllerParams, sgn
 
 #: Discretisations of the internal differentiator (:data:`hosmc.estimators.levant.DISCRETIZATIONS`).
@@ -84,6 +84,7 @@ def _hosm3_step(nested, p, state, dt, x, x_d, G_n, info):
         # so the finite-time transient does not begin with an error of the size of e(0)
         state[1] = x - x_d
         state[4] = 1.0
+        levant_gains(state, 5, 2, p.L)
     s0 = state[1]
     s1 = state[2]
     s2 = state[3]
@@ -97,7 +98,7 @@ def _hosm3_step(nested, p, state, dt, x, x_d, G_n, info):
     info[3] = v
     info[4] = x - x_d - s0
     state[0] = u + dt * v
-    levant_step(state, 1, 2, x - x_d, dt, p.L, LAMBDA, p.discretization)  # sigma = e, measured; estimates for t_k+1
+    levant_step(state, 1, 2, x - x_d, dt, 5, p.discretization)  # sigma = e, measured; estimates for t_k+1
     return u
 
 
@@ -132,7 +133,7 @@ class _HOSM3(ControllerParams):
         at the first measurement. Default 0.
     """
 
-    STATE_NAMES: ClassVar[tuple[str, ...]] = ("u", "z0", "z1", "z2", "started")
+    STATE_NAMES: ClassVar[tuple[str, ...]] = ("u", "z0", "z1", "z2", "started", "k0", "k1", "k2")
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("sigma_hat", "sigma_dot_hat", "sigma_ddot_hat", "u_dot", "sigma_err")
     OPTIONS: ClassVar[dict[str, dict]] = {"discretization": DIFF_DISCRETIZATION}
 
@@ -150,8 +151,9 @@ class _HOSM3(ControllerParams):
             self._require(n, getattr(self, n) > 0.0, "> 0")
 
     def initial_state(self) -> np.ndarray:
-        """``[u, z0, z1, z2, started]`` at ``t0`` (``z0`` is set at the first sample)."""
-        return np.array([self.u0, 0.0, self.sigma_dot0, self.sigma_ddot0, 0.0])
+        """``[u, z0, z1, z2, started, k0, k1, k2]`` at ``t0``: ``z0`` and the differentiator's gains
+        ``k_m = lam_m L^(1/(m+1))`` are set at the first sample."""
+        return np.array([self.u0, 0.0, self.sigma_dot0, self.sigma_ddot0, 0.0, 0.0, 0.0, 0.0])
 
 
 @dataclass(frozen=True)

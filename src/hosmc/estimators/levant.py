@@ -20,8 +20,9 @@ Two discrete steps from ``t_k`` to ``t_k + tau`` are provided, every right-hand 
   Levant (2014), which make the discrete system homogeneous so that the sampled accuracy orders above
   hold for the discrete differentiator itself.
 
-Both are compiled kernels over a state array of length ``n + 1``; ``differentiate`` runs one over a sampled
-signal.
+Both are compiled kernels over a state array that holds the ``n + 1`` estimates and the ``n + 1`` gains
+``lam_m L^(1/(m+1))`` (:func:`levant_gains`, computed once per run); ``differentiate`` runs one over a
+sampled signal.
 
 References
 ----------
@@ -33,12 +34,14 @@ pp. 2007-2014.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._jit import njit
 from ..validation import check_choice, check_integer, check_number
 
-__all__ = ["LAMBDA", "MAX_ORDER", "DISCRETIZATIONS", "levant_step", "differentiate"]
+__all__ = ["LAMBDA", "MAX_ORDER", "DISCRETIZATIONS", "levant_gains", "levant_step", "differentiate"]
 
 #: Levant's recursive coefficients ``lam_0 .. lam_5`` (Levant 2003), valid for orders up to 5.
 LAMBDA = np.array([1.1, 1.5, 2.0, 3.0, 5.0, 8.0])
@@ -48,18 +51,54 @@ MAX_ORDER = 5
 DISCRETIZATIONS = {"euler": 0, "homogeneous": 1}
 
 
+@njit(inline="always")
+def _hom_pow(a: float, m: int) -> float:
+    """``a^(m/(m+1))`` for ``a >= 0``, the power of the order-``m`` equation.
+
+    The exponents 1/2 and 3/4 are taken with square roots, which cost a few ns where ``pow`` costs tens
+    and are within 2 ulp of it; the others with ``pow``.
+    """
+    if m == 1:
+        return math.sqrt(a)
+    if m == 3:
+        r = math.sqrt(a)
+        return r * math.sqrt(r)
+    return a ** (m / (m + 1.0))
+
+
 @njit
-def _sgn_pow(w: float, p: float) -> float:
-    """``|w|^p sgn(w)`` (0 at ``w = 0``)."""
+def _sgn_pow(w: float, m: int) -> float:
+    """``|w|^(m/(m+1)) sgn(w)`` (0 at ``w = 0``)."""
     if w > 0.0:
-        return w**p
+        return _hom_pow(w, m)
     if w < 0.0:
-        return -((-w) ** p)
+        return -_hom_pow(-w, m)
     return 0.0
 
 
+@njit(inline="always")
+def levant_gains(z: np.ndarray, koff: int, n: int, L: float) -> None:
+    """Write the gains ``k_m = lam_m L^(1/(m+1))``, ``m = 0 .. n``, of an order-``n`` differentiator to
+    ``z[koff : koff + n + 1]`` (``k_0 = lam_0 L``).
+
+    They depend on ``L`` alone, so a run computes them once, at its first sample, rather than ``n``
+    powers per sample in :func:`levant_step`.
+
+    Parameters
+    ----------
+    z : ndarray
+        The array that holds the gains (a differentiator's state, after its estimates).
+    koff, n : int
+        Offset of ``k_0`` in ``z`` and the differentiator order.
+    L : float
+        Bound of ``|f^(n+1)|`` [f-units / s^(n+1)].
+    """
+    for m in range(n + 1):
+        z[koff + m] = LAMBDA[m] * L ** (1.0 / (m + 1))
+
+
 @njit
-def levant_step(z: np.ndarray, off: int, n: int, f: float, tau: float, L: float, lam: np.ndarray, mode: int) -> None:
+def levant_step(z: np.ndarray, off: int, n: int, f: float, tau: float, koff: int, mode: int) -> None:
     """Advance the differentiator state ``z[off : off + n + 1]`` over one period ``tau`` in place.
 
     Parameters
@@ -67,16 +106,15 @@ def levant_step(z: np.ndarray, off: int, n: int, f: float, tau: float, L: float,
     z : ndarray
         Holds the estimates ``z_i ~ f^(i)`` at ``t_k`` in ``z[off + i]``, ``i = 0 .. n``; overwritten with
         those at ``t_k + tau``. (An offset, so that a controller can keep a differentiator inside its state.)
+        Also holds the gains of :func:`levant_gains` at ``z[koff + m]``, ``m = 0 .. n``.
     off, n : int
         Offset of ``z_0`` in ``z`` and the differentiator order.
     f : float
         The measured signal at ``t_k``.
     tau : float
         Sample period [s].
-    L : float
-        Bound of ``|f^(n+1)|`` [f-units / s^(n+1)].
-    lam : ndarray
-        Coefficients ``lam_0 .. lam_n`` (:data:`LAMBDA`).
+    koff : int
+        Offset of the gain ``k_0`` in ``z``.
     mode : int
         0 explicit Euler, 1 homogeneous with Taylor terms (:data:`DISCRETIZATIONS`).
     """
@@ -87,9 +125,9 @@ def levant_step(z: np.ndarray, off: int, n: int, f: float, tau: float, L: float,
         w = z[off + i] - prev
         m = n - i  # the i-th equation has the homogeneity of an order-m differentiator
         if m > 0:
-            v = -lam[m] * L ** (1.0 / (m + 1)) * _sgn_pow(w, m / (m + 1.0)) + z[off + i + 1]
+            v = -z[koff + m] * _sgn_pow(w, m) + z[off + i + 1]
         else:
-            v = -lam[0] * L * (1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0))
+            v = -z[koff] * (1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0))
         acc = z[off + i] + tau * v
         if mode == 1:
             c = tau
@@ -154,15 +192,16 @@ def differentiate(
         z = np.array(z0, dtype=np.float64)
         if z.shape != (n + 1,) or not np.all(np.isfinite(z)):
             raise ValueError(f"{owner}: 'z0' must be {n + 1} finite numbers, got {z0!r}")
-    return _run(f, tau, L, LAMBDA[: n + 1].copy(), mode, z)
+    return _run(f, tau, L, mode, np.concatenate((z, np.zeros(n + 1))))
 
 
 @njit
-def _run(f: np.ndarray, tau: float, L: float, lam: np.ndarray, mode: int, z: np.ndarray) -> np.ndarray:
-    out = np.empty((len(f), len(z)))
-    n = len(z) - 1
+def _run(f: np.ndarray, tau: float, L: float, mode: int, z: np.ndarray) -> np.ndarray:
+    """``z`` holds the initial estimates, then room for the gains."""
+    n = len(z) // 2 - 1
+    levant_gains(z, n + 1, n, L)
+    out = np.empty((len(f), n + 1))
     for k in range(len(f)):
-        out[k] = z
-        levant_step(z, 0, n, f[k], tau, L, lam, mode)
+        out[k] = z[: n + 1]
+        levant_step(z, 0, n, f[k], tau, n + 1, mode)
     return out
-
