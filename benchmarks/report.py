@@ -591,8 +591,11 @@ SRC_CHANGES = [
     "10,000 samples at Ts = 1e-3 s, 40 rounds each, extra time per sample of a third-order differentiator "
     "over state feedback, medians): 109 and 110 ns before, 45 and 50 ns after. `differentiate` alone "
     "(1e6 samples, best of 5): order 3 from 103 to 44 ns per sample, order 1 from 38 to 18, order 2 from 69 "
-    "to 41. The runs compared with orders 1 and 2 (the paper's output-feedback runs among them) and with the "
-    "3-sliding controllers gave the same bits as before; orders 3 to 5 differ from the last bits of `|w|^(3/4)` on.",
+    "to 41. The C library's `pow(x, 0.5)` differs from the correctly rounded square root in the last bit "
+    "for about 1 argument in 1,000 (176 of 200,000 drawn over 24 decades), and `|w|^(3/4)` by up to 2 ulp, so "
+    "runs may differ from before from the last bits on: the paper's output-feedback runs and the 3-sliding "
+    "controllers gave the same bits, and of the reproduction report only the numerical-sensitivity row of the "
+    "output-feedback setpoint run under APID-TOSMC moved (TV 1.1 % to 1 %, high-frequency share 1.4 % to 1.6 %).",
     "",
     "## What the estimator stage and the actuator lag cost the loop",
     "",
