@@ -3,12 +3,15 @@
 Usage::
 
     python -m benchmarks.ab OLD_SRC NEW_SRC [--rounds 4] [--reference sine] [--same-process]
+                            [--controller NAME] [--estimator-order N]
 
 Each round runs one child process per tree (their order alternating), each timing the paper's setpoint
 run (100,000 steps; default loop and ``specialize=True``, best of 7) and a batch of 1,000 such runs of 1 s
 on all cores (best of 2); ``--reference sine`` tracks ``x_d = 0.5 sin 2t`` instead of the set-point 0 (what a
-reference of sines costs). The figure is the median over rounds of the per-round ratio. Used to measure what a
-change to the loop costs before it lands (a tree is a ``src`` directory, e.g. of a ``git worktree``).
+reference of sines costs). ``--controller`` runs another registered controller than APID-TOSMC, and
+``--estimator-order N`` puts a Levant differentiator of order ``N`` (L = 2000) in the estimator stage. The
+figure is the median over rounds of the per-round ratio. Used to measure what a change to the loop costs
+before it lands (a tree is a ``src`` directory, e.g. of a ``git worktree``).
 
 ``--same-process`` (for a loaded machine, where load moves between processes by more than the change):
 one child imports both trees, each copied under another package name (the package imports itself
@@ -33,11 +36,13 @@ import json, math, os, time
 import hosmc
 from hosmc.batch import run_batch
 from hosmc.simulator import prepare
-P, C = hosmc.inverted_pendulum(), hosmc.APIDTOSMC()
+P, C = hosmc.inverted_pendulum(), hosmc.make_controller(os.environ["AB_CONTROLLER"])
 kw = dict(x0=(math.pi / 8, 0.0), T=10.0, Ts=1e-4, rho=hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, math.pi / 2),)),
           d_u=hosmc.pulse(1000.0, 2.5))
 if os.environ.get("AB_REFERENCE") == "sine":
     kw["reference"] = hosmc.sine(0.5, 2.0)
+if int(os.environ["AB_EST_ORDER"]):
+    kw["estimator"] = hosmc.realism.Estimator("levant", order=int(os.environ["AB_EST_ORDER"]), L=2000.0)
 out = {}
 for spec in (False, True):
     hosmc.simulate(P, C, specialize=spec, **kw)
@@ -55,8 +60,9 @@ print(json.dumps(out))
 """
 
 
-def run(src: str, reference: str = "") -> dict[str, float]:
-    env = dict(os.environ, PYTHONPATH=src, AB_REFERENCE=reference)
+def run(src: str, reference: str = "", controller: str = "apid_tosmc", est_order: int = 0) -> dict[str, float]:
+    env = dict(os.environ, PYTHONPATH=src, AB_REFERENCE=reference, AB_CONTROLLER=controller,
+               AB_EST_ORDER=str(est_order))
     p = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
     return json.loads(p.stdout.strip().splitlines()[-1])
 
@@ -81,7 +87,9 @@ for spec in (False, True):
                   d_u=h.pulse(1000.0, 2.5))
         if os.environ.get("AB_REFERENCE") == "sine":
             kw["reference"] = h.sine(0.5, 2.0)
-        kws[name] = (h.inverted_pendulum(), h.APIDTOSMC(), kw)
+        if int(os.environ["AB_EST_ORDER"]):
+            kw["estimator"] = h.realism.Estimator("levant", order=int(os.environ["AB_EST_ORDER"]), L=2000.0)
+        kws[name] = (h.inverted_pendulum(), h.make_controller(os.environ["AB_CONTROLLER"]), kw)
         h.simulate(kws[name][0], kws[name][1], specialize=spec, **kw)
     ts = {"old": [], "new": []}
     for r in range(rounds):
@@ -98,10 +106,11 @@ print(json.dumps(out))
 """
 
 
-def same_process(old: str, new: str, rounds: int, reference: str) -> dict:
+def same_process(old: str, new: str, rounds: int, reference: str, controller: str = "apid_tosmc",
+                 est_order: int = 0) -> dict:
     """Both orders of import and compilation (the tree compiled second runs a few % slower even when the two
     are the same code): the figure is the geometric mean of the two orders' median ratios."""
-    env = dict(os.environ, AB_REFERENCE=reference)
+    env = dict(os.environ, AB_REFERENCE=reference, AB_CONTROLLER=controller, AB_EST_ORDER=str(est_order))
     env.pop("PYTHONPATH", None)
     got = {}
     for first in ("old", "new"):
@@ -122,17 +131,20 @@ def main() -> None:
     ap.add_argument("--rounds", type=int)
     ap.add_argument("--reference", choices=("setpoint", "sine"), default="setpoint")
     ap.add_argument("--same-process", action="store_true")
+    ap.add_argument("--controller", default="apid_tosmc", help="a registered controller name")
+    ap.add_argument("--estimator-order", type=int, default=0, choices=range(6), help="0: state feedback")
     a = ap.parse_args()
     ref = "" if a.reference == "setpoint" else a.reference
+    case = (a.controller, a.estimator_order)
     if a.same_process:
-        print(json.dumps(same_process(a.old, a.new, a.rounds or 20, ref), indent=1))
+        print(json.dumps(same_process(a.old, a.new, a.rounds or 20, ref, *case), indent=1))
         return
     a.rounds = a.rounds or 4
-    run(a.old, ref), run(a.new, ref)  # compile and fill both trees' numba caches first
+    run(a.old, ref, *case), run(a.new, ref, *case)  # compile and fill both trees' numba caches first
     ratios: dict[str, list[float]] = {}
     for r in range(a.rounds):
         pair = (a.old, a.new) if r % 2 == 0 else (a.new, a.old)
-        got = {src: run(src, ref) for src in pair}
+        got = {src: run(src, ref, *case) for src in pair}
         for k in got[a.old]:
             ratios.setdefault(k, []).append(got[a.new][k] / got[a.old][k])
     print(json.dumps({k: {"median_ratio": statistics.median(v), "ratios": v} for k, v in ratios.items()}, indent=1))

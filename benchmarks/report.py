@@ -585,17 +585,30 @@ SRC_CHANGES = [
     "Levant's differentiator of order n evaluates `lam_m L^(1/(m+1)) |w|^(m/(m+1))` in each of its equations "
     "m = 1 .. n. Its first version took both powers with `pow` at every sample: six calls for order 3. The "
     "gains `lam_m L^(1/(m+1))` depend on L alone and are now computed once, at a run's first sample, and kept "
-    "after the estimates in the estimator's state; `|w|^(1/2)` is a square root and `|w|^(3/4)` the square "
-    "root of a square root times it (within 2 ulp of `pow`, tested), which leaves one `pow` for order 3. "
-    "Measured before and after in alternating processes (the paper's setpoint run under super-twisting, "
-    "10,000 samples at Ts = 1e-3 s, 40 rounds each, extra time per sample of a third-order differentiator "
-    "over state feedback, medians): 109 and 110 ns before, 45 and 50 ns after. `differentiate` alone "
-    "(1e6 samples, best of 5): order 3 from 103 to 44 ns per sample, order 1 from 38 to 18, order 2 from 69 "
-    "to 41. The C library's `pow(x, 0.5)` differs from the correctly rounded square root in the last bit "
-    "for about 1 argument in 1,000 (176 of 200,000 drawn over 24 decades), and `|w|^(3/4)` by up to 2 ulp, so "
-    "runs may differ from before from the last bits on: the paper's output-feedback runs and the 3-sliding "
-    "controllers gave the same bits, and of the reproduction report only the numerical-sensitivity row of the "
-    "output-feedback setpoint run under APID-TOSMC moved (TV 1.1 % to 1 %, high-frequency share 1.4 % to 1.6 %).",
+    "after the estimates in the state (the estimator's, and the 3-sliding controllers' as `k0 k1 k2`); "
+    "`|w|^(1/2)` is a square root and `|w|^(3/4)` the square root of a square root times it (within 2 ulp of "
+    "`pow`, tested), which leaves one `pow` for order 3. The signed power is inlined by numba: left as a call, "
+    "LLVM did not inline it into the 3-sliding controllers' kernels, which then ran 8-10 % slower in the "
+    "default loop.",
+    "",
+    "Measured before and after:",
+    "",
+    "* the extra time per sample of a third-order differentiator over state feedback (the paper's setpoint "
+    "run under super-twisting, 10,000 samples at Ts = 1e-3 s, alternating processes, 40 rounds, medians): "
+    "109 and 110 ns before, 45 and 50 ns after;",
+    "* `differentiate` alone (1e6 samples, best of 5): order 3 from 103 to 44 ns per sample, order 2 from 69 "
+    "to 41, order 1 from 38 to 18;",
+    "* whole runs, `python -m benchmarks.ab OLD_SRC NEW_SRC --same-process --rounds 20 --controller NAME "
+    "[--estimator-order 3]` (the setpoint run, 100,000 steps; geometric mean of both compilation orders, new / "
+    "old): super-twisting with a third-order differentiator 0.865x (default loop) and 0.805x (specialised); "
+    "`qc_hosm3` 0.985x and 0.961x; `nested_hosm3` 0.965x and 0.958x.",
+    "",
+    "The C library's `pow(x, 0.5)` differs from the correctly rounded square root in the last bit for about 1 "
+    "argument in 1,000 (176 of 200,000 drawn over 24 decades), and `|w|^(3/4)` by up to 2 ulp, so runs may "
+    "differ from before from the last bits on: the paper's output-feedback runs and the 3-sliding controllers "
+    "gave the same bits, and of the reproduction report only the numerical-sensitivity row of the "
+    "output-feedback setpoint run under APID-TOSMC moved (TV 1.1 % to 1 %, high-frequency share 1.4 % to "
+    "1.6 %). The exported C follows, bit for bit (tested).",
     "",
     "## What the estimator stage and the actuator lag cost the loop",
     "",

@@ -66,7 +66,7 @@ def _hom_pow(a: float, m: int) -> float:
     return a ** (m / (m + 1.0))
 
 
-@njit
+@njit(inline="always")  # a call left to LLVM was not inlined into the 3-sliding controllers' kernels (+8 %)
 def _sgn_pow(w: float, m: int) -> float:
     """``|w|^(m/(m+1)) sgn(w)`` (0 at ``w = 0``)."""
     if w > 0.0:
