@@ -4,8 +4,11 @@ resuming after an interruption or a killed process, a Dask worker lost mid-sweep
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
+import runpy
+import shutil
 import signal
 import subprocess
 import sys
@@ -16,7 +19,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+import hosmc
 from hosmc import metrics
+from hosmc._version import code_fingerprint
 from hosmc.batch import max_workers
 from hosmc.scenario import ScenarioError
 from hosmc.simulator import run_setup
@@ -334,6 +339,40 @@ def test_refuses_to_resume_another_study(mc, tmp_path):
     msg = str(e.value)
     assert f"hash {study.hash[:16]}..." in msg and f"this study has hash {other.hash[:16]}..." in msg, msg
     assert msg.count("'") % 2 == 0 and "\n" not in msg
+
+
+def test_refuses_to_resume_a_sweep_of_other_code(mc, tmp_path):
+    """A directory as another version of hosmc leaves it: the same study, another code fingerprint (so
+    another hash). The rerun is refused, and the error says why; nothing in the directory changes."""
+    study, _, d = mc
+    out = tmp_path / "old_code"
+    sweep(study, out)
+    sj = out / "study.json"
+    rec = json.loads(sj.read_text())
+    assert rec["code"] == code_fingerprint() == rec["study"]["code"]
+    rec["code"] = rec["study"]["code"] = "0" * 64
+    rec["hash"] = "f" * 64
+    sj.write_text(json.dumps(rec))
+    before = {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "sweep.lock"}
+    with pytest.raises(ScenarioError, match=r"study\.json: key .code.: .* computed by other hosmc code") as e:
+        sweep(study, out)
+    assert f"this code {code_fingerprint()[:12]}..." in str(e.value) and "000000000000..." in str(e.value)
+    assert {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "sweep.lock"} == before
+
+
+def test_the_code_fingerprint_follows_the_sources(tmp_path):
+    """Equal sources give the installed fingerprint; any edited, added or renamed file another."""
+    src = Path(hosmc.__file__).parent
+    copy = tmp_path / "hosmc"
+    shutil.copytree(src, copy, ignore=shutil.ignore_patterns("__pycache__", "*.so", "*.nb*"))
+    fp = lambda: runpy.run_path(str(copy / "_version.py"))["code_fingerprint"]()  # noqa: E731 - a fresh cache each call
+    assert fp() == code_fingerprint()
+    law = copy / "controllers" / "smc.py"
+    law.write_text(law.read_text() + "\n")
+    edited = fp()
+    assert edited != code_fingerprint()
+    law.rename(copy / "controllers" / "smc2.py")
+    assert fp() not in (edited, code_fingerprint())
 
 
 # slow: it kills a worker process and waits for Dask to reschedule; in two full-suite runs out of about ten it

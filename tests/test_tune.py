@@ -17,6 +17,7 @@ pytest.importorskip("optuna")
 from test_tune_spec import STUDY  # noqa: E402
 
 from hosmc import cli  # noqa: E402
+from hosmc._version import code_fingerprint  # noqa: E402
 from hosmc.resources import study_dir  # noqa: E402
 from hosmc.scenario import ScenarioError  # noqa: E402
 from hosmc.study import tune as tm  # noqa: E402
@@ -260,6 +261,14 @@ def test_the_output_directory_is_guarded(tmp_path: Path) -> None:
     other = _spec(tmp_path, budget=4, seed=9)
     with pytest.raises(StoreError, match="different tuning run"):
         tm.tune(other, foreign, plots=False)
+    # the same study begun by other code (another fingerprint, so another hash): refused, and the error says so
+    tj = foreign / tm.TUNE_JSON
+    rec = json.loads(tj.read_text())
+    assert rec["code"] == code_fingerprint()
+    tj.write_text(json.dumps(rec | {"code": "1" * 64, "hash": "e" * 64}))
+    with pytest.raises(StoreError, match="tuning run computed by other hosmc code"):
+        tm.tune(spec, foreign, plots=False)
+    tj.write_text(json.dumps(rec))
     # a second tuning run while the first holds the lock
     with tm._TuneDir(spec, foreign, False), pytest.raises(StoreError, match="another tuning run"):
         tm.tune(spec, foreign, plots=False)

@@ -7,6 +7,7 @@ import pytest
 
 pytest.importorskip("optuna")
 
+from hosmc._version import code_fingerprint  # noqa: E402
 from hosmc.cli import main  # noqa: E402
 from hosmc.paper import fair  # noqa: E402
 from hosmc.paper.tuned import TRAIN_SEEDS, comparison_tuning, tune_all  # noqa: E402
@@ -45,7 +46,8 @@ def test_tune_all_gives_the_comparison_its_parameters(tmp_path):
     spec = tune_all(tmp_path, keys=("setpoint",), budget=2, controllers=("smc", "super_twisting"))
     assert set(spec.params["setpoint"]) == {"smc", "super_twisting"}
     assert spec.training_seeds == {"setpoint": TRAIN_SEEDS["setpoint"]}
-    assert (tmp_path / "setpoint" / "smc" / "best.toml").is_file()
+    # keyed by the code: another version of the laws tunes afresh beside it, never resumes it
+    assert (tmp_path / code_fingerprint()[:12] / "setpoint" / "smc" / "best.toml").is_file()
     # the held-out comparison refuses the training draws
     with pytest.raises(Exception, match="seed"):
         fair.compare_on_heldout(

@@ -919,7 +919,9 @@ def render_report(
         "`sensitivity.csv|md`, `claims.json` (verdicts, rules, thresholds and their numbers), `chattering.json` "
         "(the chattering study), `metrics.json` "
         "(every metric of every run), `runs/<scenario>/<controller>.csv|json` (traces and metadata of the base "
-        "runs), and the figures above. In JSON files a number that does not exist (NaN) is `null`.",
+        "runs), and the figures above; with `--tuned`, the tuning runs in `tuned/<code>/<experiment>/<controller>/` "
+        "(`<code>` the start of the fingerprint of hosmc's code: a rerun by the same code resumes them, other code "
+        "tunes afresh beside them). In JSON files a number that does not exist (NaN) is `null`.",
         "",
         "## History",
         "",

@@ -26,6 +26,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from .._version import code_fingerprint
 from ..resources import study_dir
 from ..scenario import read_toml
 from .fair import FAIR_CONTROLLERS, HELDOUT_STUDIES, PairedSpec
@@ -74,14 +75,16 @@ def tune_all(
     out: str | os.PathLike[str], *, keys: Sequence[str] = tuple(HELDOUT_STUDIES), budget: int = TUNED_BUDGET,
     controllers: Sequence[str] = FAIR_CONTROLLERS, progress: Callable[[str], None] | None = None,
 ) -> PairedSpec:  # fmt: skip
-    """Tune every controller on every experiment into ``out/<key>/<controller>/``; the comparison's spec.
+    """Tune every controller on every experiment into ``out/<code>/<key>/<controller>/``; the comparison's spec.
 
-    A rerun resumes the tunings it finds (:func:`hosmc.study.tune.tune`); nothing outside ``out`` is
+    ``<code>`` is the first 12 digits of :func:`hosmc._version.code_fingerprint`: a rerun by the same code
+    resumes the tunings it finds (:func:`hosmc.study.tune.tune`), other code tunes afresh beside them (a
+    tuning is never resumed with another version of the laws, nor deleted). Nothing outside ``out`` is
     written. ``progress(message)`` is called before each tuning.
     """
     from ..study.tune import tune
 
-    out = Path(out)
+    out = Path(out) / code_fingerprint()[:12]
     files: dict[str, list[Path]] = {}
     for key in keys:
         files[key] = []

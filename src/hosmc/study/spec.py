@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .._version import __version__
+from .._version import __version__, code_fingerprint
 from ..metrics import MetricSpec
 from ..scenario import (
     Scenario,
@@ -224,6 +224,7 @@ def _describe(
 ) -> dict[str, Any]:
     return {
         "hosmc": __version__,
+        "code": code_fingerprint(),  # a resumed sweep or tuning run never mixes two versions of the code
         "name": name,
         "base": base,
         "controllers": list(controllers),

@@ -3,7 +3,7 @@
 Layout of ``OUT``::
 
     sweep.lock               held (``flock``) by the sweep writing into OUT; a second sweep fails at once
-    study.json               the resolved study and its hash: a sweep resumes only the same study
+    study.json               the resolved study and its hash: a sweep resumes only the same study, same code
     chunks/manifest.jsonl    one line per chunk file the sweep wrote: file, run range, size, SHA-256
     chunks/chunk-A-B.parquet runs A .. B-1, written through chunks/.chunk-A-B.parquet.tmp and a rename
     runs.parquet             the chunks in run-id order, written with fixed settings (no timestamps)
@@ -30,6 +30,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from .._version import code_fingerprint
 from ..metrics import MetricSpec
 from ..results import atomic_write_text, dumps_json
 from ..scenario import ScenarioError
@@ -170,6 +171,7 @@ def _lock(handle: IO[bytes]) -> bool:
 def _study_json(study: Study, chunk_size: int) -> str:
     d = {
         "hash": study.hash,
+        "code": code_fingerprint(),  # also inside the hashed study; here for the error of a mismatch
         "source": study.source,
         "description": study.description,
         "n_runs": study.n_runs,
@@ -181,8 +183,9 @@ def _study_json(study: Study, chunk_size: int) -> str:
     return dumps_json(d, indent=2, sort_keys=True) + "\n"
 
 
-def _recorded_hash(sj: Path) -> str:
-    """The hash recorded in a ``study.json``; a StoreError naming the file if it cannot be read as one."""
+def _recorded(sj: Path) -> tuple[str, dict[str, Any]]:
+    """The hash recorded in an identity file (``study.json``, ``tune.json``) and the file's content; a
+    StoreError naming the file if it cannot be read as one."""
     try:
         rec = json.loads(sj.read_bytes())
     except OSError as err:
@@ -199,7 +202,7 @@ def _recorded_hash(sj: Path) -> str:
             "is corrupt (no study hash in it); delete it or the directory to start over, or use another --out",
             key="hash",
         )
-    return digest
+    return digest, rec
 
 
 def lock_output_dir(out: Path, marker: str, lock_name: str, force: bool, noun: str, writer: str) -> IO[bytes]:
@@ -240,15 +243,28 @@ def lock_output_dir(out: Path, marker: str, lock_name: str, force: bool, noun: s
 
 
 def check_recorded_hash(path: Path, expected: str, noun: str) -> None:
-    """A StoreError unless the identity file ``path`` records the hash ``expected`` (the same run)."""
-    old = _recorded_hash(path)
-    if old != expected:
+    """A StoreError unless the identity file ``path`` records the hash ``expected`` (the same run).
+
+    The hash covers the code (:func:`hosmc._version.code_fingerprint`); when the recorded run was computed
+    by other code, the error says so."""
+    old, rec = _recorded(path)
+    if old == expected:
+        return
+    code = rec.get("code")
+    if isinstance(code, str) and code != code_fingerprint():
         raise StoreError(
             path,
-            f"the output directory holds a different {noun} (hash {old[:16]}...; this {noun} has hash "
-            f"{expected[:16]}...); use another --out or delete the directory",
-            key="hash",
+            f"the output directory holds a {noun} computed by other hosmc code (code fingerprint {code[:12]}..., "
+            f"this code {code_fingerprint()[:12]}...), whose results this code would not reproduce; use another "
+            "--out or delete the directory",
+            key="code",
         )
+    raise StoreError(
+        path,
+        f"the output directory holds a different {noun} (hash {old[:16]}...; this {noun} has hash "
+        f"{expected[:16]}...); use another --out or delete the directory",
+        key="hash",
+    )
 
 
 class ChunkStore:

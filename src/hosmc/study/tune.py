@@ -31,7 +31,7 @@ lies within the bounds, so the best is never worse on the training set than wher
 Output directory::
 
     tune.lock        held while a tuning run writes here: a second one fails at once
-    tune.json        the resolved tuning study and its hash (a rerun resumes only the same study)
+    tune.json        the resolved tuning study and its hash (a rerun resumes only the same study, same code)
     optuna.db        Optuna's storage (every trial, its parameters and value; SQLite in WAL mode, so
                      optuna.db-wal and optuna.db-shm exist while it is open)
     trials.csv       one row per finished trial: number, cost, parameters
@@ -60,6 +60,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from .._version import code_fingerprint
 from ..batch import max_workers, run_batch
 from ..metrics import METRIC_INFO, MetricSpec
 from ..results import atomic_write_text, dumps_json
@@ -213,7 +214,8 @@ class _TuneDir:
         try:
             if tj.exists():
                 check_recorded_hash(tj, self.spec.hash, "tuning run")
-            doc = {"hash": self.spec.hash, "source": self.spec.source, "tune": self.spec.describe()}
+            doc = {"hash": self.spec.hash, "code": code_fingerprint(), "source": self.spec.source,
+                   "tune": self.spec.describe()}  # fmt: skip
             atomic_write_text(tj, dumps_json(doc, indent=2, sort_keys=True) + "\n")
         except BaseException:
             self.__exit__()
