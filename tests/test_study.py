@@ -358,6 +358,11 @@ def test_refuses_to_resume_a_sweep_of_other_code(mc, tmp_path):
         sweep(study, out)
     assert f"this code {code_fingerprint()[:12]}..." in str(e.value) and "000000000000..." in str(e.value)
     assert {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "sweep.lock"} == before
+    # as a hosmc from before the fingerprint left it: no code recorded
+    del rec["code"], rec["study"]["code"]
+    sj.write_text(json.dumps(rec))
+    with pytest.raises(ScenarioError, match=r"other hosmc code \(an earlier hosmc, no fingerprint; this code"):
+        sweep(study, out)
 
 
 def test_the_code_fingerprint_follows_the_sources(tmp_path):

@@ -251,12 +251,14 @@ def check_recorded_hash(path: Path, expected: str, noun: str) -> None:
     if old == expected:
         return
     code = rec.get("code")
-    if isinstance(code, str) and code != code_fingerprint():
+    if code != code_fingerprint():
+        # identity files written before the fingerprint existed record no code: an earlier hosmc
+        was = f"code fingerprint {code[:12]}..." if isinstance(code, str) else "an earlier hosmc, no fingerprint"
         raise StoreError(
             path,
-            f"the output directory holds a {noun} computed by other hosmc code (code fingerprint {code[:12]}..., "
-            f"this code {code_fingerprint()[:12]}...), whose results this code would not reproduce; use another "
-            "--out or delete the directory",
+            f"the output directory holds a {noun} computed by other hosmc code ({was}; this code "
+            f"{code_fingerprint()[:12]}...), whose results this code would not reproduce; use another --out or "
+            "delete the directory",
             key="code",
         )
     raise StoreError(
