@@ -610,6 +610,17 @@ SRC_CHANGES = [
     "output-feedback setpoint run under APID-TOSMC moved (TV 1.1 % to 1 %, high-frequency share 1.4 % to "
     "1.6 %). The exported C follows, bit for bit (tested).",
     "",
+    "## What carrying the actuator's memory costs the loop",
+    "",
+    "The loop reads the actuator chain's memory (the limiter's last output, the rate limiter's, the lag's "
+    "state, the stuck actuator's) from its inputs instead of starting from rest, and writes it back once, at "
+    "the last sample, so that the Gymnasium environment and the HIL plant, which advance the loop one period "
+    "at a time, run rate limits, lags and faults as `hosmc.simulate` does. Results are bit-identical. "
+    "Measured with `python -m benchmarks.ab OLD_SRC NEW_SRC --same-process --rounds 20` (the setpoint run, "
+    "100,000 steps), twice: the default loop 1.010x and 0.996x, the specialised loop 1.014x and 0.996x; in "
+    "alternating processes (`--rounds 4`) a batch of 1,000 runs 1.02x (per-round 0.96 - 1.12, noise). No "
+    "measurable cost.",
+    "",
     "## What the estimator stage and the actuator lag cost the loop",
     "",
     "The loop gained an estimator stage (the controller sees the measured state, a Levant differentiator's "

@@ -43,13 +43,13 @@ def _policy_episode(env, params):
     cp, st, info = params.pack(), params.initial_state(), np.empty(len(params.INFO_NAMES))
     obs, _ = env.reset(options={"x0": (math.pi / 8, 0.0)})
     xs, us, k, done = [obs[0]], [], 0, False
-    u_prev = 0.0  # what the env applied at the previous sample, as the simulator passes it
+    u_prev = 0.0  # the actuator limiter's output at the previous sample, as the simulator passes it
     while not done:
         t = k * env.Ts
         Fn, Gn = plant.evaluate(t, obs[0], obs[1], nominal=True)
         u = step(cp, st, t, env.Ts, obs[0], obs[1], obs[2], obs[3], obs[4], Fn, Gn, u_prev, info)
         obs, _, term, trunc, inf = env.step(np.array([u]))
-        u_prev = inf["u_applied"]
+        u_prev = inf["u_prev"]
         xs.append(obs[0])
         us.append(u)
         k += 1
@@ -79,9 +79,35 @@ def test_env_terminates_when_the_pendulum_falls():
     assert 0.0 < info["t_fail"] < 0.5
 
 
-def test_env_rejects_stateful_actuator_effects():
-    with pytest.raises(ValueError, match="rate_max"):
-        _env(actuator=hosmc.Actuator(rate_max=10.0))
+#: Every effect of the actuator chain, each with memory from one sample to the next: a rate limit that
+#: binds, a lag, and faults that switch on inside the episode (the stuck one holding the last applied input).
+STATEFUL = hosmc.Actuator(u_max=40.0, rate_max=3e3, lag=0.004, loe=0.3, loe_onset=0.1, bias=1.5, bias_onset=0.2,
+                          stuck_onset=0.45)  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["apid_tosmc", "super_twisting"])
+def test_env_with_a_stateful_actuator_reproduces_simulate(name):
+    """The actuator's memory is carried from step to step and cleared at reset: two episodes, each the
+    simulator's run bit for bit; ``info["u_prev"]`` is the limiter's output the simulator's controller sees."""
+    params = hosmc.get_controller(name)()
+    env = _env(actuator=STATEFUL)
+    ref = hosmc.simulate(env.plant, params, x0=(math.pi / 8, 0.0), T=0.5, Ts=1e-3, rho=RHO, d_u=KICK,
+                         actuator=STATEFUL)  # fmt: skip
+    assert ref.ok
+    # the effects are active: the rate limit binds (its output, recomputed here, is not the clipped command)
+    # and the stuck actuator holds
+    clipped = np.clip(ref["u"][:-1], -40.0, 40.0)
+    limited, prev = [], 0.0
+    for c in clipped:
+        prev = min(max(c, prev - 3e3 * 1e-3), prev + 3e3 * 1e-3)
+        limited.append(prev)
+    assert np.any(np.array(limited) != clipped) and np.ptp(ref["u_applied"][-40:]) == 0.0
+    for _ in range(2):
+        xs, us, info = _policy_episode(env, params)
+        assert info["status"] == "ok"
+        assert np.array_equal(xs, ref["x"])
+        assert np.array_equal(us, ref["u"][:-1])
+        assert info["u_prev"] == limited[-1]
 
 
 def test_closed_loop_nlsys_reproduces_simulate():

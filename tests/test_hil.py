@@ -264,9 +264,38 @@ def test_unsupported_scenario_features_are_refused_by_key() -> None:
     sc = load(SETPOINT, horizon=0.1, overrides={"sensor.sigma_x": 1e-3})
     with pytest.raises(ScenarioError, match=r"sensor\.sigma_x"):
         PlantServer(sc)
-    sc = load(SETPOINT, horizon=0.1, overrides={"actuator.rate_max": 1e3})
-    with pytest.raises(ScenarioError, match=r"actuator\.rate_max"):
+    sc = load(SETPOINT, horizon=0.1, overrides={"sensor.delay": 2})
+    with pytest.raises(ScenarioError, match=r"sensor\.delay"):
         ControlClient(sc, plant=("127.0.0.1", 9))
+
+
+def test_the_whole_actuator_chain_runs_on_the_plant_side() -> None:
+    """Rate limit, lag and faults keep their memory from period to period: the run is simulate()'s bit for
+    bit, and the u_prev sent back is the limiter's output (clip, then rate limit), recomputed here."""
+    act = {"actuator.u_max": 25.0, "actuator.rate_max": 1e4, "actuator.lag": 0.003, "actuator.bias": 2.0,
+           "actuator.bias_onset": 0.1, "actuator.stuck_onset": 0.25}  # fmt: skip
+    sc = load(SETPOINT, horizon=0.3, overrides=act)
+
+    class Recording:
+        def __init__(self) -> None:
+            self.rt = RealtimeController(sc.plant, sc.controllers["apid_tosmc"], sc.Ts)
+            self.u_prev: list[float] = []
+
+        def step(self, t, x, x_dot, x_d=0.0, x_d_dot=0.0, x_d_ddot=0.0, u_prev=None):
+            self.u_prev.append(u_prev)
+            return self.rt.step(t, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev=u_prev)
+
+    ctl = Recording()
+    run, _ = run_loop(sc, controller=ctl)
+    assert_equal_to_simulate(run, sc)
+    u = run.result["u"]
+    limited, prev = [], 0.0
+    for v in u[:-1]:
+        c = min(max(v, -25.0), 25.0)
+        prev = min(max(c, prev - 1e4 * sc.Ts), prev + 1e4 * sc.Ts)
+        limited.append(prev)
+    assert ctl.u_prev == [0.0, *limited]
+    assert any(abs(a - min(max(v, -25.0), 25.0)) > 0 for a, v in zip(limited, u, strict=False))  # the rate binds
 
 
 # -- command line ---------------------------------------------------------------------------------

@@ -38,7 +38,7 @@ from . import _jit, rng
 from ._jit import njit
 from .metrics import MetricParams, MetricSpec, metric_params, metrics_row
 from .plant import N_ERROR_SLOTS
-from .realism import ESTIMATOR_STATE
+from .realism import ESTIMATOR_STATE, actuator_memory
 from .results import Reason, SimResult, Status
 from .simulator import (
     DEFAULT_SPECIALIZE,
@@ -91,13 +91,14 @@ class _Group(NamedTuple):
     RNG: np.ndarray
     EST: np.ndarray
     ESTS: np.ndarray
+    AM: np.ndarray
 
-    def rows(self, sl: slice, CS: np.ndarray, RNG: np.ndarray, ESTS: np.ndarray) -> _Group:
+    def rows(self, sl: slice, CS: np.ndarray, RNG: np.ndarray, ESTS: np.ndarray, AM: np.ndarray) -> _Group:
         """The runs ``sl`` of the group, with their own copies of the states the kernel advances."""
         return _Group(
             self.PT[sl], self.PN[sl], self.CP[sl], CS, self.X0[sl], self.FP[sl], self.MIP[sl], self.MFP[sl], self.Ts,
             self.n_steps, self.n_sub, self.REF[sl], self.RHO[sl], self.DU[sl], self.ACT[sl], self.SENS[sl], RNG,
-            self.EST[sl], ESTS,
+            self.EST[sl], ESTS, AM,
         )  # fmt: skip
 
 
@@ -127,7 +128,7 @@ def _batch_body(F, G, valid, ctrl, g, keep, TR, TREF, TINFO, TFIN, WT, WE, WORK,
         tr = TR[s]
         inp = LoopInputs(
             g.PT[i], g.PN[i], g.CP[i], g.CS[i], g.X0[i], FP[i, _T0], Ts, g.n_steps, g.n_sub, FP[i, _BLOWUP],
-            g.REF[i], g.RHO[i], g.DU[i], g.ACT[i], g.SENS[i], g.RNG[i], g.EST[i], g.ESTS[i], 0.0,
+            g.REF[i], g.RHO[i], g.DU[i], g.ACT[i], g.SENS[i], g.RNG[i], g.EST[i], g.ESTS[i], g.AM[i],
         )  # fmt: skip
         reason, m, t_end = _LOOP(F, G, valid, ctrl, inp, LoopTraces(tr, TREF[s], TINFO[s], TFIN[i]))
         out_status[i] = reason
@@ -458,9 +459,10 @@ def _run_group(
     RNG = _pad_rows([rng.seed_state(setups[i].seed) for i in idx], np.int64, written=True)
     X0 = np.array([setups[i].x0 for i in idx], dtype=np.float64).reshape(len(idx), 2)
     ESTS = _pad_rows([np.zeros(ESTIMATOR_STATE) for _ in idx], written=True)  # the estimators' states
+    AM = _pad_rows([actuator_memory() for _ in idx], written=True)  # the actuators' memories, from rest
     group = _Group(
         PT, PN, CP, CS, X0, FP, MIP, MFP, float(first.Ts), int(first.n_steps), int(first.n_sub), REF, RHO, DU, ACT,
-        SENS, RNG, EST, ESTS,
+        SENS, RNG, EST, ESTS, AM,
     )  # fmt: skip
     if specialize:
         kern = _batch_parallel if nw > 1 else _batch_serial
@@ -487,7 +489,7 @@ def _run_group(
         mo = np.empty((nb, len(KERNEL_METRICS)))
         sl = slice(b0, b1)
         # the kernel advances the controller and noise states in place: each block works on copies
-        gb = group.rows(sl, CS[sl].copy(), RNG[sl].copy(), ESTS[sl].copy())
+        gb = group.rows(sl, CS[sl].copy(), RNG[sl].copy(), ESTS[sl].copy(), AM[sl].copy())
         TFIN = np.full((nb, 2), np.nan)
         sched = numba.parallel_chunksize(1) if (_jit.JIT_ENABLED and nw > 1) else contextlib.nullcontext()
         # chunks of one run handed out dynamically: runs that stop early do not leave a thread idle

@@ -34,13 +34,28 @@ from ._jit import njit
 from .estimators.levant import DISCRETIZATIONS, MAX_ORDER, levant_gains, levant_step
 from .validation import MAX_SAMPLES, check_choice, check_integer, check_number
 
-__all__ = ["Sensor", "Estimator", "Actuator", "ESTIMATOR_KINDS", "ESTIMATOR_STATE", "estimate"]
+__all__ = [
+    "Sensor", "Estimator", "Actuator", "ESTIMATOR_KINDS", "ESTIMATOR_STATE", "ACTUATOR_MEMORY", "actuator_memory",
+    "estimate",
+]
 
 #: Estimator kinds as the loop encodes them.
 ESTIMATOR_KINDS = {"none": 0.0, "levant": 1.0, "finite_difference": 2.0}
 #: Length of the estimator's state in the loop: a Levant differentiator of the highest order, 5, holds its six
 #: estimates, then its six gains (:func:`hosmc.estimators.levant.levant_gains`).
 ESTIMATOR_STATE = 2 * (MAX_ORDER + 1)
+#: The actuator chain's memory from one sample to the next, in the loop's order: the limiter's output
+#: (the controller's ``u_prev``), the rate limiter's own output, the lag's output, the input applied at the
+#: previous sample (what a stuck actuator holds), the stuck value and whether it is set (1.0) or not (0.0).
+ACTUATOR_MEMORY = ("u_prev", "u_rate", "u_lag", "u_applied_prev", "stuck_hold", "stuck_set")
+
+
+def actuator_memory(u_prev: float = 0.0) -> np.ndarray:
+    """The actuator's memory (:data:`ACTUATOR_MEMORY`) of a run from rest whose controller sees ``u_prev``
+    at its first sample."""
+    m = np.zeros(len(ACTUATOR_MEMORY))
+    m[0] = u_prev
+    return m
 
 
 def _store(obj: object, name: str, value: float | int) -> None:

@@ -45,7 +45,7 @@ from . import _jit, rng
 from ._jit import njit
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .plant import N_ERROR_SLOTS, Plant
-from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor, estimate
+from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor, actuator_memory, estimate
 from .results import Reason, SimResult, Status
 from .signals import NO_PULSES, Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
 from .validation import MAX_SAMPLES, MAX_SUBSTEPS, TIME_GRID_RTOL, InputError, ParameterError, check_number
@@ -78,9 +78,11 @@ class LoopInputs(NamedTuple):
 
     ``p_true`` and ``p_nom`` are the packed plant parameters followed by the plant wrappers' three error
     counters (F, G, valid; :func:`hosmc.plant.error_slots`), non-zero once a user function raised.
-    ``cstate`` and ``rng`` are advanced in place. ``x0`` is the initial state ``(x, x')``; ``u_prev0`` the
-    controller's ``u_prev`` at the first sample (0 for a run from rest; the adapters that advance a run one
-    sample at a time pass the previous sample's).
+    ``cstate`` and ``rng`` are advanced in place. ``x0`` is the initial state ``(x, x')``; ``act_mem`` the
+    actuator chain's memory (:data:`hosmc.realism.ACTUATOR_MEMORY`, the controller's ``u_prev`` first) at
+    the first sample, zeros for a run from rest, which a completed run leaves as it is at ``t_N`` (before
+    the last control, recorded but not applied): the adapters that advance a run one sample at a time
+    carry it from one call to the next.
     """
 
     p_true: np.ndarray
@@ -101,7 +103,7 @@ class LoopInputs(NamedTuple):
     rng: np.ndarray
     est: np.ndarray
     est_state: np.ndarray
-    u_prev0: float = 0.0
+    act_mem: np.ndarray
 
 
 class LoopTraces(NamedTuple):
@@ -209,14 +211,15 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     # ``T_info[k]`` per sample would cost a reference-count round trip (two atomics) at every step.
     n_info = T_info.shape[1]
     info = np.empty(n_info)
-    u_rl = 0.0  # the rate limiter's own output at the previous sample (its memory; from rest)
-    u_l = 0.0  # the lag's output (its state; from rest)
+    am = inp.act_mem  # the actuator's memory (hosmc.realism.ACTUATOR_MEMORY): zeros for a run from rest
     # the limiter's output (clip, rate limit), held over the period as the lag's input; at the next sample
-    # the controller receives it as u_prev (zero before the first sample)
-    u_c = inp.u_prev0
-    ua_prev = 0.0  # the input applied at the previous sample (what a stuck actuator holds)
-    stuck_hold = 0.0
-    stuck_set = False
+    # the controller receives it as u_prev
+    u_c = am[0]
+    u_rl = am[1]  # the rate limiter's own output at the previous sample
+    u_l = am[2]  # the lag's output (its state)
+    ua_prev = am[3]  # the input applied at the previous sample (what a stuck actuator holds)
+    stuck_hold = am[4]
+    stuck_set = am[5] != 0.0
     for k in range(n_steps + 1):
         t = t0 + k * Ts
         # 1. measurement
@@ -261,6 +264,15 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
             T_info[k, j] = info[j]
         # 4. actuator (hosmc.realism): clip -> rate limit (own memory) -> lag -> loss of effectiveness -> bias
         # -> stuck
+        if k == n_steps:
+            # its memory at t_N, before the last control (recorded, never applied): a run resumed from it,
+            # one period at a time in the adapters, continues exactly
+            am[0] = u_c
+            am[1] = u_rl
+            am[2] = u_l
+            am[3] = ua_prev
+            am[4] = stuck_hold
+            am[5] = 1.0 if stuck_set else 0.0
         ua = u
         if ua > u_max:
             ua = u_max
@@ -450,12 +462,13 @@ def with_error_counters(p: np.ndarray) -> np.ndarray:
 def loop_inputs(
     setup: LoopSetup, *, arrays: dict[str, np.ndarray] | None = None, cstate: np.ndarray | None = None,
     x0: tuple[float, float] | None = None, t0: float | None = None, n_steps: int | None = None,
-    u_prev0: float = 0.0,
+    u_prev0: float = 0.0, act_mem: np.ndarray | None = None,
 ) -> LoopInputs:  # fmt: skip
     """The kernel's :class:`LoopInputs` of a prepared run (the one place that packs them).
 
     ``arrays`` reuses packed arrays (:meth:`LoopSetup.arrays`); ``cstate``, ``x0``, ``t0`` and ``n_steps``
-    override the setup's (the adapters advance a run one sample at a time from a given state).
+    override the setup's (the adapters advance a run one sample at a time from a given state); ``act_mem``
+    the actuator's memory (default: from rest, the controller seeing ``u_prev0`` at its first sample).
     """
     a = setup.arrays() if arrays is None else arrays
     c = setup.controller
@@ -478,7 +491,7 @@ def loop_inputs(
         rng=rng.seed_state(setup.seed),
         est=a["est"],
         est_state=np.zeros(ESTIMATOR_STATE),
-        u_prev0=float(u_prev0),
+        act_mem=actuator_memory(float(u_prev0)) if act_mem is None else act_mem,
     )
 
 

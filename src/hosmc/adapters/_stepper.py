@@ -2,12 +2,12 @@
 
 The adapters must not integrate the plant differently from :func:`hosmc.simulate`, so they call the same
 compiled loop (:func:`hosmc.simulator.closed_loop`) for one sample with the :class:`OpenLoop` input
-``u0 = u``: zero-order hold, RK4 sub-steps, pulses integrated exactly, the same validity checks.
+``u0 = u``: zero-order hold, RK4 sub-steps, pulses integrated exactly, the same validity checks, and the
+whole actuator chain, whose memory (rate limiter, lag, stuck actuator) the loop leaves at the period's end
+and the stepper carries to the next call: a run advanced period by period is :func:`hosmc.simulate`'s.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -27,10 +27,12 @@ from ..simulator import (
     loop_inputs,
     new_traces,
 )
-from ..validation import ParameterError, check_integer, check_number
+from ..validation import check_integer, check_number
 
 #: The float arrays of :class:`LoopInputs`, in the order they share one buffer (``rng`` is int64, apart).
-_BUFFERED = ("p_true", "p_nom", "cp", "cstate", "x0", "ref", "rho", "du", "act", "sens", "est", "est_state")
+_BUFFERED = (
+    "p_true", "p_nom", "cp", "cstate", "x0", "ref", "rho", "du", "act", "sens", "est", "est_state", "act_mem",
+)  # fmt: skip
 _N_SIG = len(SIGNAL_ROWS)
 #: Compiled one-period calls by (plant kernels, buffer layout); one per process.
 _PERIODS: dict[tuple, object] = {}
@@ -43,13 +45,13 @@ def _build_period(F, G, valid, ctrl, ends: tuple[int, ...]):  # noqa: ANN001, AN
     simulator's loop (cached on disk: only this small wrapper is compiled); ``out`` receives the recorded
     signals at ``t``, the final state and ``t_end``.
     """
-    e0, e1, e2, e3, e4, e5, e6, e7, e8, e9, e10, e11 = ends
+    e0, e1, e2, e3, e4, e5, e6, e7, e8, e9, e10, e11, e12 = ends
     loop = closed_loop
 
     def period(buf, rng_state, out, t0, Ts, n_sub, blowup):
         inp = LoopInputs(
             buf[0:e0], buf[e0:e1], buf[e1:e2], buf[e2:e3], buf[e3:e4], t0, Ts, 1, n_sub, blowup, buf[e4:e5],
-            buf[e5:e6], buf[e6:e7], buf[e7:e8], buf[e8:e9], rng_state, buf[e9:e10], buf[e10:e11], 0.0,
+            buf[e5:e6], buf[e6:e7], buf[e7:e8], buf[e8:e9], rng_state, buf[e9:e10], buf[e10:e11], buf[e11:e12],
         )  # fmt: skip
         tr = LoopTraces(np.empty((_N_SIG, 2)), np.empty((2, 3)), np.empty((2, 0)), np.full(2, np.nan))
         reason, _, t_end = loop(F, G, valid, ctrl, inp, tr)
@@ -77,9 +79,8 @@ class SampleStepper:
     rho, d_u : Signal
         Disturbances in the acceleration and input channels (absolute time).
     actuator : Actuator
-        Only its memoryless parts (saturation, loss of effectiveness, bias) are allowed: a rate limit, a lag
-        or a stuck actuator needs the input history (or the lag's state), which a single-period call does not
-        carry.
+        The whole chain (:class:`hosmc.realism.Actuator`). Its memory starts from rest and is carried from
+        one :meth:`advance` to the next; :meth:`reset` returns it to rest.
     blowup : float
         Divergence threshold on ``|x|`` and ``|x'|``.
     specialize : bool
@@ -95,17 +96,6 @@ class SampleStepper:
         actuator: Actuator | None = None, blowup: float = 1e8, specialize: bool = False,
     ) -> None:  # fmt: skip
         actuator = Actuator() if actuator is None else actuator
-        for name in ("rate_max", "stuck_onset"):
-            if math.isfinite(getattr(actuator, name)):
-                raise ParameterError(
-                    "adapter actuator", name, "be inf: it needs the input history, which one period does not carry",
-                    getattr(actuator, name),
-                )  # fmt: skip
-        if actuator.lag > 0.0:
-            raise ParameterError(
-                "adapter actuator", "lag", "be 0: the lag's state does not carry from one period to the next",
-                actuator.lag,
-            )  # fmt: skip
         Ts = check_number("adapter", "Ts", Ts, lo=0.0, lo_open=True)
         n_sub = check_integer("adapter", "n_sub", n_sub, lo=1)
         self.plant, self.Ts, self.n_sub, self.blowup = plant, Ts, n_sub, float(blowup)
@@ -133,6 +123,16 @@ class SampleStepper:
                 _PERIODS[key] = self._period
         #: The :class:`~hosmc.results.Reason` of the last :meth:`advance`.
         self.reason = Reason.OK
+
+    def reset(self) -> None:
+        """Return the actuator to rest (its memory to zeros), as at the start of a run."""
+        self._inp.act_mem[:] = 0.0
+
+    @property
+    def u_prev(self) -> float:
+        """The limiter's output (clip, rate limit) of the last :meth:`advance`: what a controller receives as
+        ``u_prev`` at the next sample (0 before the first)."""
+        return float(self._inp.act_mem[0])
 
     def recorded(self) -> np.ndarray:
         """The signals the loop recorded at the start of the last :meth:`advance` (rows

@@ -61,7 +61,8 @@ class SlidingModeEnv(gym.Env):
     weights : (float, float, float)
         ``(w_e, w_de, w_u)`` of the reward.
     actuator : Actuator, optional
-        Memoryless actuator effects (loss of effectiveness, bias) applied after the action.
+        The actuator chain between the action and the plant, as in :func:`hosmc.simulate` (saturation, rate
+        limit, lag, loss of effectiveness, bias, stuck); its memory starts from rest at every reset.
     """
 
     metadata = {"render_modes": []}
@@ -111,6 +112,7 @@ class SlidingModeEnv(gym.Env):
             raise InputError(f"env reset: x0 = {(x, xd)} is outside the valid region of plant '{self.plant.name}'")
         self._k = 0
         self._x = (x, xd)
+        self._stepper.reset()
         return self._obs(), {"t": 0.0}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -124,7 +126,8 @@ class SlidingModeEnv(gym.Env):
         status, x, xd, u_applied, t_fail = self._stepper.advance(t, self._x[0], self._x[1], u)
         self._x = (x, xd)
         self._k += 1
-        info = {"t": self._k * self.Ts, "status": status, "u_applied": u_applied}
+        # u_prev: the limiter's output (clip, rate limit), what a saturation-aware policy is fed back
+        info = {"t": self._k * self.Ts, "status": status, "u_applied": u_applied, "u_prev": self._stepper.u_prev}
         if status != "ok":
             info["t_fail"] = t_fail
             return self._obs(), float(reward), True, False, info

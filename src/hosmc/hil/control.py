@@ -6,8 +6,8 @@ wrapper with the same ``step``. The reference is evaluated here, from the scenar
 evaluator (:func:`hosmc.signals.reference_eval`) at the sample time the measurement carries, as a
 controller on a target generates its own reference; the plant sends only what it measures.
 
-When the controller's ``step`` takes ``u_prev`` it gets the control the plant applied over the previous
-period (after saturation, or the fallback), as the measurement carries it: an adaptive law with
+When the controller's ``step`` takes ``u_prev`` it gets the plant's actuator limiter output (clip, rate
+limit) of the previous sample, or the fallback, as the measurement carries it: an adaptive law with
 anti-windup then sees what really acted, lost samples included.
 
 The controller steps once per measurement received, in the order of the sample indices; a measurement
@@ -42,7 +42,7 @@ class SampleController(Protocol):
 
     ``step(t, x, x_dot, x_d, x_d_dot, x_d_ddot)`` returns the control ``u(t_k)`` [input units] and advances
     the controller's own state by one period; it may also take ``u_prev`` [input units] by keyword, the
-    limited control applied over the previous period.
+    actuator limiter's output at the previous sample.
     """
 
     def step(

@@ -6,25 +6,25 @@ The plant keeps absolute deadlines ``d_k = d_0 + k Ts`` on :func:`time.perf_coun
 accumulated sleep). At sample ``k`` it
 
 1. waits until ``d_k`` (sleeps until ``spin`` before it, then spins), takes ``s_k``;
-2. sends the measurement ``(k, t_k, x, x', u_prev)``, ``u_prev`` being the limited control it applied
-   over the previous period (0 at ``k = 0``);
+2. sends the measurement ``(k, t_k, x, x', u_prev)``, ``u_prev`` being the actuator limiter's output
+   (clip, rate limit) of the previous sample, as the simulator's controllers receive it (0 at ``k = 0``);
 3. waits for the control of sample ``k`` until ``s_k + timeout``. A control that comes, however late, is
    applied *at its sample*: the simulated time waits for it and the wall clock slips, which is counted as a
    deadline miss, never silently absorbed. Only when ``timeout`` passes without it is the fallback applied
    (``hold``: the command of the previous sample, 0 at the first; ``zero``: 0), and the sample is counted
    as lost. A control of an earlier sample that arrives afterwards is counted as late and dropped;
 4. integrates ``[t_k, t_{k+1}]`` with the simulator's own loop for one period
-   (:class:`hosmc.adapters._stepper.SampleStepper`: zero-order hold, ``n_sub`` RK4 sub-steps, the actuator's
-   saturation, the same validity checks), and goes on with ``k + 1``; after a missed deadline the next
+   (:class:`hosmc.adapters._stepper.SampleStepper`: zero-order hold, ``n_sub`` RK4 sub-steps, the whole
+   actuator chain with its memory carried from period to period, the same validity checks), and goes on
+   with ``k + 1``; after a missed deadline the next
    samples leave at once until the schedule is caught up (no sample is skipped).
 
 So with no packet lost the trajectory is :func:`hosmc.simulate`'s, bit for bit, whatever the timing; the
 timing shows in the statistics (:mod:`hosmc.hil.stats`) and not in the trajectory. The last sample
 ``t_N`` is measured and its control recorded (as the simulator records it), but not integrated.
 
-What the plant side cannot run: the sensor's noise, quantisation and delay, the actuator's rate limit, lag,
-faults and stuck state need the simulator's memory across periods (or, for the faults, would make the
-``u_prev`` sent back differ from the limiter's output). A scenario that sets them is refused, naming the key.
+What the plant side cannot run: the sensor's noise, quantisation and delay (it sends the true state). A
+scenario that sets them is refused, naming the key.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ..adapters._stepper import SampleStepper
-from ..realism import Actuator, Sensor
+from ..realism import Sensor
 from ..results import Reason, SimResult
 from ..scenario import Scenario, ScenarioError
 from ..signals import reference_eval
@@ -53,7 +53,6 @@ __all__ = ["PlantServer", "HilRun", "FALLBACKS", "check_scenario", "scenario_ses
 FALLBACKS = ("hold", "zero")
 #: Default timeout in sample periods (the command line's ``--timeout``).
 DEFAULT_TIMEOUT_PERIODS = 10
-_ACTUATOR_OK = {"u_max"}  # the memoryless part whose output is the limiter's (what u_prev must be)
 
 
 def check_scenario(sc: Scenario) -> None:
@@ -62,16 +61,7 @@ def check_scenario(sc: Scenario) -> None:
         v, default = getattr(sc.sensor, f.name), f.default
         if v != default:
             raise ScenarioError(
-                sc.source, f"sensor.{f.name}", "is not supported by 'hosmc hil' (the plant sends the true state; "
-                "sensor effects need the simulator's memory across periods)", v,
-            )  # fmt: skip
-    for f in fields(Actuator):
-        v, default = getattr(sc.actuator, f.name), f.default
-        same = v == default or (isinstance(v, float) and math.isnan(v) and math.isnan(default))
-        if f.name not in _ACTUATOR_OK and not same:
-            raise ScenarioError(
-                sc.source, f"actuator.{f.name}", "is not supported by 'hosmc hil' (only u_max: the rate limit, lag "
-                "and faults need the simulator's memory across periods)", v,
+                sc.source, f"sensor.{f.name}", "is not supported by 'hosmc hil' (the plant sends the true state)", v,
             )  # fmt: skip
 
 
@@ -154,6 +144,7 @@ class PlantServer:
         sc = scenario
         self._stepper = SampleStepper(sc.plant, Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator, specialize=True)
         self._stepper.advance(self.setup.t0, *self.setup.x0, 0.0)  # load the compiled loop before the clock runs
+        self._stepper.reset()  # and forget what that period did to the actuator
         self.endpoint = Endpoint(host, port, impairment)
         self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
         self.late = 0
@@ -271,7 +262,7 @@ class PlantServer:
                     u = p.a
                     rtt[k] = t_rx - s_k
                     compute[k] = p.b
-                _, x1, xd1, ua, t_fail = stepper.advance(t, x, xd, u)
+                _, x1, xd1, _, t_fail = stepper.advance(t, x, xd, u)
                 tr.sig[:, k] = stepper.recorded()
                 tr.ref[k] = reference_eval(ref, t)
                 n_rec = k + 1
@@ -284,7 +275,7 @@ class PlantServer:
                     break
                 done[k] = time.perf_counter_ns()
                 x, xd = x1, xd1
-                u_hold, u_prev, prev_fb = u, ua, p is None
+                u_hold, u_prev, prev_fb = u, stepper.u_prev, p is None
         finally:
             if gc_on:
                 gc.enable()

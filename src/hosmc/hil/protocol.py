@@ -13,7 +13,7 @@ Every message is :data:`SIZE` = 56 bytes, little-endian, packed with :mod:`struc
     16      8     t         float64  sample time t_k = t0 + k Ts [s]
     24      8     a         float64  MEASUREMENT: x;  CONTROL: u;  STOP: status code
     32      8     b         float64  MEASUREMENT: x';  CONTROL: the controller's compute time [s]
-    40      8     c         float64  MEASUREMENT: u_prev, the limited control applied over the last period
+    40      8     c         float64  MEASUREMENT: u_prev, the actuator limiter's output at the previous sample
     48      4     flags     uint32   MEASUREMENT: FLAG_FALLBACK when u_prev was the fallback
     52      4     crc       uint32   zlib.crc32 of bytes 0..51
 
