@@ -16,8 +16,8 @@ accumulated sleep). At sample ``k`` it
 4. integrates ``[t_k, t_{k+1}]`` with the simulator's own loop for one period
    (:class:`hosmc.adapters._stepper.SampleStepper`: zero-order hold, ``n_sub`` RK4 sub-steps, the whole
    actuator chain with its memory carried from period to period, the same validity checks), and goes on
-   with ``k + 1``; after a missed deadline the next
-   samples leave at once until the schedule is caught up (no sample is skipped).
+   with ``k + 1``; after a missed deadline the next samples leave at once until the schedule is caught up
+   (no sample is skipped).
 
 So with no packet lost the trajectory is :func:`hosmc.simulate`'s, bit for bit, whatever the timing; the
 timing shows in the statistics (:mod:`hosmc.hil.stats`) and not in the trajectory. The last sample
