@@ -15,6 +15,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 from hosmc.adapters.control import closed_loop_nlsys, controller_nlsys  # noqa: E402
 from hosmc.adapters.gym import SlidingModeEnv  # noqa: E402
 from hosmc.controllers import njit_step_of  # noqa: E402
+from hosmc.realism import ACTUATOR_MEMORY, actuator_memory  # noqa: E402
 
 RHO = hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, math.pi / 2),))
 KICK = hosmc.pulse(1000.0, 0.3004, 1e-3)  # off the sample grid on purpose
@@ -115,11 +116,25 @@ def test_closed_loop_nlsys_reproduces_simulate():
     plant = hosmc.inverted_pendulum()
     sys = closed_loop_nlsys(plant, params, 1e-3, rho=RHO, d_u=KICK)
     t = np.arange(501) * 1e-3
-    resp = ct.input_output_response(sys, t, 0, X0=[math.pi / 8, 0.0, *params.initial_state(), 0.0])
+    resp = ct.input_output_response(sys, t, 0, X0=[math.pi / 8, 0.0, *params.initial_state(), *actuator_memory()])
     ref = hosmc.simulate(plant, params, x0=(math.pi / 8, 0.0), T=0.5, Ts=1e-3, rho=RHO, d_u=KICK)
     assert np.array_equal(resp.outputs[0], ref["x"])
     assert np.array_equal(resp.outputs[2], ref["u"])
     assert np.array_equal(resp.states[2 + 5], ref["ctrl.k_d_hat"])  # k_d_hat, the 6th controller state
+
+
+def test_closed_loop_nlsys_with_a_stateful_actuator_reproduces_simulate():
+    """The actuator's memory is the system's last states: rate limit, lag and faults as in simulate()."""
+    params = hosmc.APIDTOSMC()
+    plant = hosmc.inverted_pendulum()
+    sys = closed_loop_nlsys(plant, params, 1e-3, rho=RHO, d_u=KICK, actuator=STATEFUL)
+    assert sys.state_labels[-len(ACTUATOR_MEMORY):] == list(ACTUATOR_MEMORY)
+    t = np.arange(501) * 1e-3
+    resp = ct.input_output_response(sys, t, 0, X0=[math.pi / 8, 0.0, *params.initial_state(), *actuator_memory()])
+    ref = hosmc.simulate(plant, params, x0=(math.pi / 8, 0.0), T=0.5, Ts=1e-3, rho=RHO, d_u=KICK, actuator=STATEFUL)
+    assert np.array_equal(resp.outputs[0], ref["x"]) and np.array_equal(resp.outputs[2], ref["u"])
+    u_prev = resp.states[-len(ACTUATOR_MEMORY)]
+    assert u_prev[0] == 0.0 and np.any(u_prev[1:] != np.clip(ref["u"][:-1], -40.0, 40.0))  # the rate limit binds
 
 
 def test_controller_nlsys_matches_the_kernel_one_sample():
@@ -158,7 +173,7 @@ def test_time_response_to_pandas_and_plot_work():
     params = hosmc.SMC()
     sys = closed_loop_nlsys(hosmc.inverted_pendulum(), params, 1e-3)
     t = np.arange(101) * 1e-3
-    resp = ct.input_output_response(sys, t, 0, X0=[0.2, 0.0, *params.initial_state(), 0.0])
+    resp = ct.input_output_response(sys, t, 0, X0=[0.2, 0.0, *params.initial_state(), *actuator_memory()])
     df = resp.to_pandas()
     assert {"time", "x", "x_dot", "u"} <= set(df.columns) and len(df) == 101
     ref = hosmc.simulate(hosmc.inverted_pendulum(), params, x0=(0.2, 0.0), T=0.1, Ts=1e-3)
@@ -173,7 +188,7 @@ def test_closed_loop_input_is_an_input_channel_disturbance():
     plant = hosmc.inverted_pendulum()
     t = np.arange(201) * 1e-3
     sys = closed_loop_nlsys(plant, params, 1e-3)
-    resp = ct.input_output_response(sys, t, 5.0, X0=[0.3, 0.0, *params.initial_state(), 0.0])
+    resp = ct.input_output_response(sys, t, 5.0, X0=[0.3, 0.0, *params.initial_state(), *actuator_memory()])
     ref = hosmc.simulate(plant, params, x0=(0.3, 0.0), T=0.2, Ts=1e-3, d_u=hosmc.constant(5.0))
     assert np.array_equal(resp.outputs[0], ref["x"]) and np.array_equal(resp.outputs[2], ref["u"])
 

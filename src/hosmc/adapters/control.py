@@ -7,8 +7,9 @@
   with your own discrete-time plant model.
 * :func:`closed_loop_nlsys` ``(plant, controller, Ts)``: the whole sampled-data loop of
   :func:`hosmc.simulate` as one discrete-time ``nlsys`` with one input (a disturbance), states
-  ``[x, x_dot, <controller states>, u_prev]`` and outputs ``[x, x_dot, u]``; its update is one period of the
-  simulator's own loop, so ``input_output_response`` reproduces :func:`hosmc.simulate` and hands you
+  ``[x, x_dot, <controller states>, <actuator memory>]`` (:data:`hosmc.realism.ACTUATOR_MEMORY`, ``u_prev``
+  first) and outputs ``[x, x_dot, u]``; its update is one period of the simulator's own loop, actuator
+  included, so ``input_output_response`` reproduces :func:`hosmc.simulate` and hands you
   python-control's ``TimeResponseData`` (``.to_pandas()``, ``.plot()``; the ``control`` extra installs
   pandas for the former).
 
@@ -26,6 +27,7 @@ import numpy as np
 from .._jit import capture_cfunc_errors
 from ..controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from ..plant import Plant
+from ..realism import ACTUATOR_MEMORY, Actuator
 from ..signals import Signal, constant
 from ..simulator import SIGNAL_ROWS, check_controller_errors, closed_loop, loop_inputs, new_traces, prepare
 
@@ -66,34 +68,41 @@ def controller_nlsys(plant: Plant, controller: ControllerParams | str, Ts: float
 
 def closed_loop_nlsys(
     plant: Plant, controller: ControllerParams | str, Ts: float, *, n_sub: int = 1,
-    reference: Signal | None = None, rho: Signal | None = None, d_u: Signal | None = None, name: str = "hosmc_loop",
+    reference: Signal | None = None, rho: Signal | None = None, d_u: Signal | None = None,
+    actuator: Actuator | None = None, name: str = "hosmc_loop",
 ) -> Any:  # fmt: skip
     """The sampled-data closed loop as a discrete-time ``control.nlsys``.
 
     One input ``w`` [input units]: an input-channel disturbance held over each period and added to
     ``d_u`` (``w = 0`` is exactly :func:`hosmc.simulate`; with no input at all, python-control's
-    ``TimeResponseData.plot()`` refuses to plot). Outputs ``x, x_dot, u``. Use
-    ``X0 = [x0, x_dot0, *controller.initial_state(), 0.0]`` with ``control.input_output_response``; the
-    last state is the controller's ``u_prev``, the previous sample's control (the loop has no actuator
-    limits, so it is the control itself; 0 at rest).
+    ``TimeResponseData.plot()`` refuses to plot). Outputs ``x, x_dot, u``. ``actuator`` is the actuator
+    chain between the control and the plant, as in :func:`hosmc.simulate` (default: none). Use
+    ``X0 = [x0, x_dot0, *controller.initial_state(), *hosmc.realism.actuator_memory()]`` with
+    ``control.input_output_response``: the last states are the actuator's memory from rest, named as in
+    :data:`hosmc.realism.ACTUATOR_MEMORY`; the first of them is the controller's ``u_prev``, the limiter's
+    output at the previous sample.
     A run that leaves the valid region or diverges makes the state NaN from then on.
     """
     c = _params(controller)
     reference = constant(0.0) if reference is None else reference
-    setup = prepare(plant, c, x0=(0.0, 0.0), T=Ts, Ts=Ts, n_sub=n_sub, reference=reference, rho=rho, d_u=d_u)
+    setup = prepare(plant, c, x0=(0.0, 0.0), T=Ts, Ts=Ts, n_sub=n_sub, reference=reference, rho=rho, d_u=d_u,
+                    actuator=actuator)  # fmt: skip
     a = setup.arrays()
 
     fns = (plant.kernels.F, plant.kernels.G, plant.kernels.valid, kernel_of(type(c)))
     n_info = len(c.INFO_NAMES)
     iu = SIGNAL_ROWS.index("u")
 
+    n_mem = len(ACTUATOR_MEMORY)
+
     def _advance(t: float, z: np.ndarray, w: float = 0.0) -> tuple[np.ndarray, float]:
-        cstate = np.array(z[2:-1], dtype=np.float64)
+        cstate = np.array(z[2:-n_mem], dtype=np.float64)
+        mem = np.array(z[-n_mem:], dtype=np.float64)  # the loop leaves it at t + Ts
         du = a["du"].copy()
         du[0] += w  # the packed signal's offset (hosmc.signals.Signal.pack): a constant over the period
         inp = loop_inputs(
             setup, arrays=a | {"du": du}, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1,
-            u_prev0=float(z[-1]),
+            act_mem=mem,
         )  # fmt: skip
         tr = new_traces(2, n_info)
         with capture_cfunc_errors() as raised:
@@ -102,7 +111,7 @@ def closed_loop_nlsys(
         if reason != 0:
             return np.full(len(z), np.nan), float(tr.sig[iu, 0])
         u = float(tr.sig[iu, 0])
-        return np.concatenate((tr.final, cstate, [u])), u
+        return np.concatenate((tr.final, cstate, mem)), u
 
     def _out(t: float, z: np.ndarray) -> np.ndarray:
         if not np.all(np.isfinite(z)):
@@ -112,6 +121,6 @@ def closed_loop_nlsys(
     return ct.nlsys(
         lambda t, z, w, params: _advance(t, z, float(np.ravel(w)[0]))[0] if np.all(np.isfinite(z)) else z,
         lambda t, z, w, params: _out(t, z),
-        inputs=["w"], outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES, "u_prev"], dt=Ts,
+        inputs=["w"], outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES, *ACTUATOR_MEMORY], dt=Ts,
         name=name,
     )  # fmt: skip
