@@ -264,6 +264,19 @@ def test_generated_c_only_math_no_allocation() -> None:
                                                                                       "*info"]  # fmt: skip
 
 
+@pytest.mark.parametrize("name", NAMES)
+def test_generated_c_has_no_statement_after_a_return(name: str) -> None:
+    """A branch the constants fix (a helper specialised for its argument) leaves no unreachable code, whose
+    operations the manifest would also count."""
+    files, _, _ = generate_sources(hosmc.get_controller(name)(), plant=hosmc.inverted_pendulum(),
+                                   estimator=Estimator("levant", order=5))  # fmt: skip
+    lines = files[f"{name}.c"].splitlines()
+    for a, b in zip(lines, lines[1:], strict=False):
+        if a.strip().startswith("return"):
+            indent = len(a) - len(a.lstrip())
+            assert len(b) - len(b.lstrip()) < indent or not b.strip(), (name, a, b)
+
+
 def _module(path, text: str):
     """Import ``text`` as a module from the file ``path`` (a kernel needs a source file to be translated)."""
     import importlib.util

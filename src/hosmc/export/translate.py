@@ -335,8 +335,23 @@ class Translator:
     def _block(self, sc: _Scope, stmts: list[ast.stmt], depth: int) -> list[str]:
         out: list[str] = []
         for st in stmts:
+            ends = self._always_returns(sc, st)  # judged before the statement, as _stmt folds its test
             out += self._stmt(sc, st, depth)
+            if ends:
+                break  # the rest cannot run (numba's compiler drops it too): no dead code, no counted ops
         return out
+
+    def _always_returns(self, sc: _Scope, st: ast.stmt) -> bool:
+        """Whether ``st`` returns on every path: a ``return``, or an ``if`` whose test the constants fix and
+        whose branch taken is a single statement that always returns."""
+        if isinstance(st, ast.Return):
+            return True
+        if isinstance(st, ast.If):
+            known = self._const(sc, st.test)
+            if known is not _NC:
+                body = st.body if known else st.orelse
+                return len(body) == 1 and self._always_returns(sc, body[0])
+        return False
 
     def _stmt(self, sc: _Scope, st: ast.stmt, depth: int) -> list[str]:
         ind = "    " * depth
