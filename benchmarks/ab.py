@@ -31,18 +31,26 @@ import statistics
 import subprocess
 import sys
 
-CHILD = r"""
+#: The timed run, for both child scripts: ``case(h)`` gives plant, controller and ``simulate`` keywords of the
+#: hosmc package ``h`` (a tree), as the environment chooses them.
+CASE = r"""
+import math, os
+def case(h):
+    kw = dict(x0=(math.pi / 8, 0.0), T=10.0, Ts=1e-4, rho=h.Signal(offset=1.0, sines=(h.Sine(1.0, math.pi / 2),)),
+              d_u=h.pulse(1000.0, 2.5))
+    if os.environ.get("AB_REFERENCE") == "sine":
+        kw["reference"] = h.sine(0.5, 2.0)
+    if int(os.environ["AB_EST_ORDER"]):
+        kw["estimator"] = h.realism.Estimator("levant", order=int(os.environ["AB_EST_ORDER"]), L=2000.0)
+    return h.inverted_pendulum(), h.make_controller(os.environ["AB_CONTROLLER"]), kw
+"""
+
+CHILD = CASE + r"""
 import json, math, os, time
 import hosmc
 from hosmc.batch import run_batch
 from hosmc.simulator import prepare
-P, C = hosmc.inverted_pendulum(), hosmc.make_controller(os.environ["AB_CONTROLLER"])
-kw = dict(x0=(math.pi / 8, 0.0), T=10.0, Ts=1e-4, rho=hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, math.pi / 2),)),
-          d_u=hosmc.pulse(1000.0, 2.5))
-if os.environ.get("AB_REFERENCE") == "sine":
-    kw["reference"] = hosmc.sine(0.5, 2.0)
-if int(os.environ["AB_EST_ORDER"]):
-    kw["estimator"] = hosmc.realism.Estimator("levant", order=int(os.environ["AB_EST_ORDER"]), L=2000.0)
+P, C, kw = case(hosmc)
 out = {}
 for spec in (False, True):
     hosmc.simulate(P, C, specialize=spec, **kw)
@@ -67,7 +75,7 @@ def run(src: str, reference: str = "", controller: str = "apid_tosmc", est_order
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-SAME_PROCESS_CHILD = r"""
+SAME_PROCESS_CHILD = CASE + r"""
 import json, math, os, shutil, statistics, sys, tempfile, time
 old, new, rounds, first = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
 tmp = tempfile.mkdtemp(prefix="hosmc_ab_")
@@ -82,15 +90,8 @@ out = {}
 for spec in (False, True):
     kws = {}
     for name in order:
-        h = trees[name]
-        kw = dict(x0=(math.pi / 8, 0.0), T=10.0, Ts=1e-4, rho=h.Signal(offset=1.0, sines=(h.Sine(1.0, math.pi / 2),)),
-                  d_u=h.pulse(1000.0, 2.5))
-        if os.environ.get("AB_REFERENCE") == "sine":
-            kw["reference"] = h.sine(0.5, 2.0)
-        if int(os.environ["AB_EST_ORDER"]):
-            kw["estimator"] = h.realism.Estimator("levant", order=int(os.environ["AB_EST_ORDER"]), L=2000.0)
-        kws[name] = (h.inverted_pendulum(), h.make_controller(os.environ["AB_CONTROLLER"]), kw)
-        h.simulate(kws[name][0], kws[name][1], specialize=spec, **kw)
+        kws[name] = case(trees[name])
+        trees[name].simulate(kws[name][0], kws[name][1], specialize=spec, **kws[name][2])
     ts = {"old": [], "new": []}
     for r in range(rounds):
         for name in (("old", "new") if r % 2 == 0 else ("new", "old")):

@@ -232,21 +232,23 @@ def test_corrupted_and_stray_datagrams_are_counted_and_dropped() -> None:
     assert run.fallback_samples == rep.corrupted
 
 
+class Recording:
+    """A controller object with the step interface, recording the ``u_prev`` it is given."""
+
+    def __init__(self, sc: Any) -> None:
+        self.rt = RealtimeController(sc.plant, sc.controllers["apid_tosmc"], sc.Ts)
+        self.u_prev: list[float] = []
+
+    def step(self, t, x, x_dot, x_d=0.0, x_d_dot=0.0, x_d_ddot=0.0, u_prev=None):
+        self.u_prev.append(u_prev)
+        return self.rt.step(t, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev=u_prev)
+
+
 def test_plant_sends_back_the_limited_control_as_u_prev() -> None:
     """A controller object with the step interface plugs in; u_prev is the saturated control applied over
     the previous period (0 at the first sample), or the fallback after a lost sample."""
     sc = load(SETPOINT, horizon=0.3, overrides={"actuator.u_max": 20.0})
-
-    class Recording:
-        def __init__(self) -> None:
-            self.rt = RealtimeController(sc.plant, sc.controllers["apid_tosmc"], sc.Ts)
-            self.u_prev: list[float] = []
-
-        def step(self, t, x, x_dot, x_d=0.0, x_d_dot=0.0, x_d_ddot=0.0, u_prev=None):
-            self.u_prev.append(u_prev)
-            return self.rt.step(t, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev=u_prev)
-
-    ctl = Recording()
+    ctl = Recording(sc)
     run, _ = run_loop(sc, controller=ctl)
     ua = run.result["u_applied"]
     assert np.max(np.abs(run.result["u"])) > 20.0  # the saturation is active
@@ -275,17 +277,7 @@ def test_the_whole_actuator_chain_runs_on_the_plant_side() -> None:
     act = {"actuator.u_max": 25.0, "actuator.rate_max": 1e4, "actuator.lag": 0.003, "actuator.bias": 2.0,
            "actuator.bias_onset": 0.1, "actuator.stuck_onset": 0.25}  # fmt: skip
     sc = load(SETPOINT, horizon=0.3, overrides=act)
-
-    class Recording:
-        def __init__(self) -> None:
-            self.rt = RealtimeController(sc.plant, sc.controllers["apid_tosmc"], sc.Ts)
-            self.u_prev: list[float] = []
-
-        def step(self, t, x, x_dot, x_d=0.0, x_d_dot=0.0, x_d_ddot=0.0, u_prev=None):
-            self.u_prev.append(u_prev)
-            return self.rt.step(t, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev=u_prev)
-
-    ctl = Recording()
+    ctl = Recording(sc)
     run, _ = run_loop(sc, controller=ctl)
     assert_equal_to_simulate(run, sc)
     u = run.result["u"]
