@@ -464,35 +464,12 @@ def test_translated_subset_equals_numba_bit_for_bit(tmp_path) -> None:
 def test_hil_loop_with_the_exported_controller_equals_simulate(tmp_path) -> None:
     """``hosmc hil``'s plant server and control client on loopback, the client running the exported C (the
     ``--factory`` function :func:`hosmc.export.scenario_controller`): 1 s at 1 kHz equals ``simulate()``."""
-    import threading
+    from test_hil import assert_equal_to_simulate, run_loop
 
     from hosmc.export import scenario_controller
-    from hosmc.hil import ControlClient, PlantServer
 
     sc = scenario_io.load(scenario_io.find_scenario_dir() / "setpoint.toml", horizon=1.0)
     cc = scenario_controller(sc, "apid_tosmc", workdir=tmp_path)
-    server = PlantServer(sc, "apid_tosmc", timeout=5.0)
-    client = ControlClient(sc, cc, plant=server.address, name="apid_tosmc")
-    out: dict = {}
-
-    def side(key: str, fn) -> None:
-        try:
-            out[key] = fn()
-        except BaseException as err:  # noqa: BLE001 - re-raised below, in the test's thread
-            out[key + "_error"] = err
-
-    threads = [threading.Thread(target=side, args=("plant", server.run)),
-               threading.Thread(target=side, args=("control", client.run))]  # fmt: skip
-    for th in threads:
-        th.start()
-    for th in threads:
-        th.join(120)
-    server.close()
-    client.close()
-    for k in ("plant_error", "control_error"):
-        if k in out:
-            raise out[k]
-    res, ref = out["plant"].result, sc.run("apid_tosmc")
-    assert out["plant"].stats.lost == 0
-    for sig in ("x", "x_dot", "u", "u_applied"):
-        assert np.array_equal(res[sig], ref[sig]), sig
+    run, _ = run_loop(sc, controller=cc, ctrl_kw={"name": "apid_tosmc"})
+    assert run.stats.lost == 0
+    assert_equal_to_simulate(run, sc)
