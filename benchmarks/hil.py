@@ -38,12 +38,13 @@ SCENARIO = ROOT / "scenarios" / "setpoint.toml"
 RATES_HZ = (1000, 10000)
 
 _CHILD = """
-import json, sys
+import json, os, sys
 from hosmc.hil import ControlClient
 from hosmc.scenario_io import load
 path, horizon, Ts, port = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
 sc = load(path, horizon=horizon, overrides={"scenario.Ts": Ts})
-client = ControlClient(sc, "apid_tosmc", plant=("127.0.0.1", port), startup_timeout=300.0, idle_timeout=30.0)
+client = ControlClient(sc, "apid_tosmc", plant=("127.0.0.1", port), token=os.environ["HOSMC_HIL_BENCH_TOKEN"],
+                       startup_timeout=300.0, idle_timeout=30.0)
 print(json.dumps(client.run().as_dict()))
 """
 
@@ -63,6 +64,7 @@ def one_run(Ts: float, duration: float, timeout: float, mode: str) -> dict[str, 
     child = subprocess.Popen(
         [sys.executable, "-c", _CHILD, str(SCENARIO), repr(duration), repr(Ts), str(port)],
         stdout=subprocess.PIPE, text=True, cwd=ROOT,
+        env={**os.environ, "HOSMC_HIL_BENCH_TOKEN": server.token},  # not on the command line, which others can read
     )  # fmt: skip
     try:
         run = server.run()

@@ -21,7 +21,7 @@ import pytest
 
 from hosmc import cli
 from hosmc.hil import ControlClient, Impairment, PlantServer
-from hosmc.hil.protocol import SIZE, Kind, Packet, ProtocolError, decode, encode, session_of
+from hosmc.hil.protocol import SIZE, Kind, Packet, ProtocolError, decode, encode, key_of, session_of
 from hosmc.hil.stats import deadline_misses, spread, timing_stats
 from hosmc.realtime import RealtimeController
 from hosmc.scenario import ScenarioError
@@ -30,6 +30,7 @@ from hosmc.scenario_io import load
 ROOT = Path(__file__).resolve().parents[1]
 SETPOINT = ROOT / "scenarios" / "setpoint.toml"
 COMPARED = ("x", "x_dot", "u", "u_applied", "x_d", "x_d_dot", "x_d_ddot", "e", "rho", "d_u")
+KEY = bytes(range(16))
 
 
 # -- wire format ----------------------------------------------------------------------------------
@@ -38,40 +39,44 @@ COMPARED = ("x", "x_dot", "u", "u_applied", "x_d", "x_d_dot", "x_d_ddot", "e", "
 @pytest.mark.parametrize("kind", list(Kind))
 def test_packet_round_trip_is_exact(kind: Kind) -> None:
     p = Packet(kind, 0xDEADBEEF, 2**32 - 1, 123456, 1.2345678901234567, -0.0, math.pi, -1e-300, 1)
-    data = encode(p)
-    assert len(data) == SIZE == 56
-    q = decode(data)
+    data = encode(p, KEY)
+    assert len(data) == SIZE == 72
+    q = decode(data, KEY)
     assert q == p and math.copysign(1.0, q.a) == -1.0  # every field, the sign of zero included
     assert isinstance(q.kind, Kind)
 
 
 def test_every_single_byte_corruption_is_rejected_by_the_checksum() -> None:
-    data = encode(Packet(Kind.MEASUREMENT, 7, 3, 4, 0.004, 0.1, 0.2, 0.3))
+    data = encode(Packet(Kind.MEASUREMENT, 7, 3, 4, 0.004, 0.1, 0.2, 0.3), KEY)
     for i in range(SIZE):
         for flip in (0x01, 0x80, 0xFF):
             bad = data[:i] + bytes([data[i] ^ flip]) + data[i + 1 :]
             with pytest.raises(ProtocolError) as err:
-                decode(bad)
+                decode(bad, KEY)
             assert err.value.reason == "checksum", (i, flip)
 
 
 def _with_crc(body: bytes) -> bytes:
-    return body + struct.pack("<I", zlib.crc32(body))
+    """A datagram of ``body`` with a valid checksum (its tag: 16 zero bytes)."""
+    signed = body + bytes(16)
+    return signed + struct.pack("<I", zlib.crc32(signed))
 
 
 @pytest.mark.parametrize(
     ("data", "reason"),
     [
         (b"", "size"),
-        (encode(Packet(Kind.HELLO, 1, 0, 0, 0.0)) + b"\x00", "size"),
-        (_with_crc(struct.pack("<2sBBIIIddddI", b"XX", 1, 2, 0, 0, 0, 0, 0, 0, 0, 0)), "magic"),
-        (_with_crc(struct.pack("<2sBBIIIddddI", b"HM", 2, 2, 0, 0, 0, 0, 0, 0, 0, 0)), "version"),
-        (_with_crc(struct.pack("<2sBBIIIddddI", b"HM", 1, 9, 0, 0, 0, 0, 0, 0, 0, 0)), "kind"),
+        (encode(Packet(Kind.HELLO, 1, 0, 0, 0.0), KEY) + b"\x00", "size"),
+        (_with_crc(struct.pack("<2sBBIIIddddI", b"XX", 2, 2, 0, 0, 0, 0, 0, 0, 0, 0)), "magic"),
+        (_with_crc(struct.pack("<2sBBIIIddddI", b"HM", 1, 2, 0, 0, 0, 0, 0, 0, 0, 0)), "version"),
+        (_with_crc(struct.pack("<2sBBIIIddddI", b"HM", 2, 9, 0, 0, 0, 0, 0, 0, 0, 0)), "kind"),
+        (_with_crc(struct.pack("<2sBBIIIddddI", b"HM", 2, 2, 0, 0, 0, 0, 0, 0, 0, 0)), "unauthenticated"),
+        (encode(Packet(Kind.HELLO, 1, 0, 0, 0.0), bytes(16)), "unauthenticated"),  # another run's token
     ],
 )
 def test_malformed_datagrams_name_their_reason(data: bytes, reason: str) -> None:
     with pytest.raises(ProtocolError) as err:
-        decode(data)
+        decode(data, KEY)
     assert err.value.reason == reason
 
 
@@ -134,7 +139,10 @@ def run_loop(
     server = PlantServer(sc, name, **({"timeout": 5.0} | (plant_kw or {})))
     if servers is not None:
         servers["server"] = server
-    client = ControlClient(sc, name if controller is None else controller, plant=server.address, **(ctrl_kw or {}))
+    client = ControlClient(sc, name if controller is None else controller, plant=server.address,
+                           **({"token": server.token} | (ctrl_kw or {})))  # fmt: skip
+    if servers is not None:
+        servers["client"] = client
     out: dict[str, Any] = {}
 
     def side(key: str, fn: Any) -> None:
@@ -217,14 +225,16 @@ def test_corrupted_and_stray_datagrams_are_counted_and_dropped() -> None:
     """A corrupted control is rejected by its checksum (its sample takes the fallback); junk from elsewhere
     is counted by reason and changes nothing."""
     sc = load(SETPOINT, horizon=0.3)
+    seen: dict[str, Any] = {}
 
     def junk(addr: tuple[str, int]) -> None:
+        key = key_of(seen["server"].token)
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             s.sendto(b"short", addr)
             s.sendto(_with_crc(struct.pack("<2sBBIIIddddI", b"HM", 7, 2, 0, 0, 0, 0, 0, 0, 0, 0)), addr)
-            s.sendto(encode(Packet(Kind.HELLO, 12345, 0, 0, 0.0)), addr)  # another session
+            s.sendto(encode(Packet(Kind.HELLO, 12345, 0, 0, 0.0), key), addr)  # another session
 
-    run, rep = run_loop(sc, before_controller=junk, plant_kw={"timeout": 0.3},
+    run, rep = run_loop(sc, before_controller=junk, plant_kw={"timeout": 0.3}, servers=seen,
                         ctrl_kw={"impairment": Impairment(corrupt=0.01, seed=5)})  # fmt: skip
     rej = run.stats.rejected
     assert (rej["size"], rej["version"], rej["foreign"]) == (1, 1, 1)
@@ -268,7 +278,7 @@ def test_unsupported_scenario_features_are_refused_by_key() -> None:
         PlantServer(sc)
     sc = load(SETPOINT, horizon=0.1, overrides={"sensor.delay": 2})
     with pytest.raises(ScenarioError, match=r"sensor\.delay"):
-        ControlClient(sc, plant=("127.0.0.1", 9))
+        ControlClient(sc, plant=("127.0.0.1", 9), token="00" * 16)
 
 
 def test_the_whole_actuator_chain_runs_on_the_plant_side() -> None:
@@ -299,20 +309,37 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def wait_for_file(path: Path, seconds: float = 120.0) -> None:
+    """Wait until the plant has published its token file (it compiles its side first)."""
+    import time
+
+    end = time.monotonic() + seconds
+    while not path.exists():
+        assert time.monotonic() < end, f"{path} did not appear"
+        time.sleep(0.02)
+
+
 def test_cli_pair_writes_the_trace_in_the_run_layout(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     port = _free_port()
     out = tmp_path / "hil"
+    tok = tmp_path / "token"
     common = [str(SETPOINT), "--horizon", "0.2"]
     codes: dict[str, int] = {}
     tp = threading.Thread(target=lambda: codes.setdefault("plant", cli.main(
-        ["hil", "plant", *common, "--listen", f"127.0.0.1:{port}", "--timeout", "5", "--out", str(out)])))  # fmt: skip
+        ["hil", "plant", *common, "--listen", f"127.0.0.1:{port}", "--timeout", "5", "--out", str(out),
+         "--token-file", str(tok)])))  # fmt: skip
     tp.start()
-    ctrl = ["hil", "control", *common, "--controller", "apid_tosmc", "--plant", f"127.0.0.1:{port}"]
+    wait_for_file(tok)
+    assert tok.stat().st_mode & 0o777 == 0o600  # only its user can read it
+    ctrl = ["hil", "control", *common, "--controller", "apid_tosmc", "--plant", f"127.0.0.1:{port}",
+            "--token-file", str(tok)]  # fmt: skip
     codes["control"] = cli.main(ctrl)
     tp.join(60)
     assert codes == {"plant": 0, "control": 0}
+    assert not tok.exists()  # removed at the end of the run
     text = capsys.readouterr().out
     assert "deadline misses:" in text and "round-trip latency:" in text and "load average" in text
+    assert f"--token-file {tok}" in text  # the controller's command line, printed by the plant
     data = np.loadtxt(out / "apid_tosmc.csv", delimiter=",", skiprows=1)
     header = (out / "apid_tosmc.csv").read_text().splitlines()[0].split(",")
     ref = load(SETPOINT, horizon=0.2).run("apid_tosmc")
@@ -333,8 +360,9 @@ def test_cli_pair_writes_the_trace_in_the_run_layout(tmp_path: Path, capsys: pyt
         (["hil", "plant", str(SETPOINT), "--fallback", "keep"], "invalid choice"),
         (["hil", "plant", str(SETPOINT), "--loss", "1.5"], "loss"),
         (["hil", "plant", str(SETPOINT), "--set", "x=1"], "unrecognized"),
-        (["hil", "control", str(SETPOINT), "--controller", "smc"], "--controller"),
-        (["hil", "control", str(SETPOINT), "--controller", "apid_tosmc", "--factory", "nosuchmodule:f"], "--factory"),
+        (["hil", "control", str(SETPOINT), "--controller", "smc", "--token", "0" * 32], "--controller"),
+        (["hil", "control", str(SETPOINT), "--controller", "apid_tosmc", "--token", "0" * 32,
+          "--factory", "nosuchmodule:f"], "--factory"),  # fmt: skip
     ],
 )
 def test_cli_bad_input_is_one_line_exit_2(argv: list[str], match: str, capsys: pytest.CaptureFixture) -> None:
@@ -397,12 +425,16 @@ def test_the_two_commands_in_two_processes(tmp_path: Path) -> None:
     out = tmp_path / "hil"
     run = [sys.executable, "-c", "import sys; from hosmc.cli import main; sys.exit(main(sys.argv[1:]))"]
     common = [str(SETPOINT), "--horizon", "0.5"]
+    tok = tmp_path / "token"
     plant = subprocess.Popen(
-        [*run, "hil", "plant", *common, "--listen", f"127.0.0.1:{port}", "--timeout", "5", "--out", str(out)],
+        [*run, "hil", "plant", *common, "--listen", f"127.0.0.1:{port}", "--timeout", "5", "--out", str(out),
+         "--token-file", str(tok)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
+    wait_for_file(tok, 300.0)
     ctrl = subprocess.run(
-        [*run, "hil", "control", *common, "--controller", "apid_tosmc", "--plant", f"127.0.0.1:{port}"],
+        [*run, "hil", "control", *common, "--controller", "apid_tosmc", "--plant", f"127.0.0.1:{port}",
+         "--token-file", str(tok)],
         capture_output=True, text=True, timeout=300, check=False,
     )  # fmt: skip
     p_out, p_err = plant.communicate(timeout=300)
@@ -422,13 +454,13 @@ def test_plant_drops_replayed_stale_and_future_controls() -> None:
 
     sc = load(SETPOINT, horizon=0.1)
     server = PlantServer(sc)
-    sess = server.session
+    sess, key = server.session, key_of(server.token)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as ctl:
         ctl.bind(("127.0.0.1", 0))
         me = ctl.getsockname()
 
         def send(kind: Kind, seq: int, k: int, u: float = 0.0) -> None:
-            ctl.sendto(encode(Packet(kind, sess, seq, k, k * sc.Ts, u)), server.address)
+            ctl.sendto(encode(Packet(kind, sess, seq, k, k * sc.Ts, u), key), server.address)
 
         send(Kind.HELLO, 5, 0)
         assert server._await_hello() == me
@@ -436,14 +468,14 @@ def test_plant_drops_replayed_stale_and_future_controls() -> None:
         send(Kind.CONTROL, 6, 3, 2.0)  # a later sample's
         send(Kind.CONTROL, 7, 0, 3.0)  # the awaited one
         end = time.perf_counter_ns() + 2_000_000_000
-        p, _ = server._await_control(0, end, me)
+        p, _ = server._await_control(0, end)
         assert p is not None and (p.k, p.a) == (0, 3.0)
         send(Kind.CONTROL, 8, 0, 4.0)  # sample 0 again, while sample 1 is awaited: late
         send(Kind.CONTROL, 9, 1, 5.0)
-        p, _ = server._await_control(1, time.perf_counter_ns() + 2_000_000_000, me)
+        p, _ = server._await_control(1, time.perf_counter_ns() + 2_000_000_000)
         assert p is not None and (p.k, p.a) == (1, 5.0)
         assert server.rejected["out_of_order"] == 2 and server.late == 1
-        p, _ = server._await_control(2, time.perf_counter_ns() + 50_000_000, me)  # nothing comes: None
+        p, _ = server._await_control(2, time.perf_counter_ns() + 50_000_000)  # nothing comes: None
         assert p is None
     server.close()
 
@@ -451,7 +483,7 @@ def test_plant_drops_replayed_stale_and_future_controls() -> None:
 def test_a_controller_of_another_name_is_not_answered() -> None:
     """The session names the controller: a plant for APID-TOSMC ignores a client running ATOSMC and says so."""
     sc = load(SETPOINT, horizon=0.1)
-    with pytest.raises(TimeoutError, match=r"no controller said hello .* packets of another scenario, controller"):
+    with pytest.raises(TimeoutError, match=r"no controller said hello .* packets of another scenario or controller"):
         run_loop(sc, plant_kw={"startup_timeout": 1.0}, ctrl_kw={"startup_timeout": 1.5}, controller="atosmc")
 
 
@@ -465,7 +497,7 @@ def test_impairment_draws_depend_on_the_seed_and_the_samples_only() -> None:
         to = sink.getsockname()
 
         def draws(seed: int, hellos: int) -> tuple[list[int], list[int]]:
-            ep = Endpoint(impairment=Impairment(loss=0.05, corrupt=0.05, seed=seed))
+            ep = Endpoint(impairment=Impairment(loss=0.05, corrupt=0.05, seed=seed), key=KEY)
             for _ in range(hellos):
                 ep.send(Packet(Kind.HELLO, 1, 0, 0, 0.0), to)
             for k in range(2000):

@@ -2,10 +2,16 @@
 
 ::
 
-    hosmc hil plant SCENARIO [--controller NAME] [--listen HOST:PORT] [--timeout S] [--fallback hold|zero]
-                             [--out DIR] [--horizon T] [--loss P] [--corrupt P] [--delay S] [--jitter S] [--seed N]
-    hosmc hil control SCENARIO --controller NAME [--plant HOST:PORT] [--factory MODULE:FUNCTION] [--horizon T]
-                             [--loss P] [--corrupt P] [--delay S] [--jitter S] [--seed N]
+    hosmc hil plant SCENARIO [--controller NAME] [--listen HOST:PORT] [--token-file PATH] [--timeout S]
+                             [--fallback hold|zero] [--out DIR] [--horizon T] [--loss P] [--corrupt P]
+                             [--delay S] [--jitter S] [--seed N]
+    hosmc hil control SCENARIO --controller NAME (--token TOKEN | --token-file PATH) [--plant HOST:PORT]
+                             [--factory MODULE:FUNCTION] [--horizon T] [--loss P] [--corrupt P] [--delay S]
+                             [--jitter S] [--seed N]
+
+The plant draws a fresh token for each run and prints it (and writes it to ``--token-file``, a new file only
+its user can read, removed at the end of the run); the controller must be given it: datagrams without its
+tag are dropped (:mod:`hosmc.hil.protocol`).
 
 The plant writes its trace as ``hosmc run`` writes one (``DIR/<controller>.csv`` and ``.json``, the
 statistics in the JSON's ``hil`` entry) and the statistics alone as ``DIR/hil.json``, into a new or
@@ -17,20 +23,51 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
+import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ..results import atomic_write_text, to_jsonable
 from ..scenario_io import load
 from ..validation import InputError, ParameterError, check_number
-from .link import Impairment, parse_address
+from .link import MAX_SPIN_S, MAX_WAIT_S, Impairment, format_address, is_loopback, parse_address
 from .plant import FALLBACKS, PlantServer
+from .protocol import key_of
 
-__all__ = ["add_hil_arguments", "hil_command", "DEFAULT_PORT"]
+__all__ = ["add_hil_arguments", "hil_command", "DEFAULT_PORT", "listen_warning"]
 
 #: The plant's default UDP port.
 DEFAULT_PORT = 47011
+
+
+def _seconds(owner: str, option: str, *, lo_open: bool = True, hi: float = MAX_WAIT_S) -> Callable[[str], float]:
+    """An argparse type: a number of seconds in ``(0, hi]`` (``[0, hi]`` without ``lo_open``), checked while the
+    command line is read, so a bad value is a one-line error naming the option before anything runs."""
+
+    def seconds(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{owner} {option} must be a number of seconds, got {text!r}") from None
+        try:
+            return check_number(owner, option, v, lo=0.0, lo_open=lo_open, hi=hi)
+        except ParameterError as err:
+            raise argparse.ArgumentTypeError(str(err)) from None
+
+    return seconds
+
+
+def listen_warning(host: str, port: int) -> str | None:
+    """The warning printed when the plant listens on an address other hosts can reach (None on loopback)."""
+    if is_loopback(host):
+        return None
+    return (
+        f"hil plant: warning: listening on {format_address(host, port)}, not a loopback address: other hosts can "
+        "send to the plant; only a controller with this run's token can drive it, and the traffic is not encrypted"
+    )
 
 
 def _impairment_arguments(p: argparse.ArgumentParser, what: str) -> None:
@@ -55,12 +92,21 @@ def add_hil_arguments(parser: argparse.ArgumentParser) -> None:
     pl.add_argument("--controller", help="the scenario's controller the trace names (default: its first)")
     pl.add_argument(
         "--listen", default=f"127.0.0.1:{DEFAULT_PORT}", metavar="HOST:PORT",
-        help=f"UDP address to listen on (default 127.0.0.1:{DEFAULT_PORT})",
+        help=f"UDP address to listen on, [HOST]:PORT for IPv6 (default 127.0.0.1:{DEFAULT_PORT}); another than "
+        "loopback is warned about",
     )  # fmt: skip
-    pl.add_argument("--timeout", type=float, metavar="S", help="wait for a control before the fallback [s] (10 Ts)")
+    pl.add_argument(
+        "--token-file", metavar="PATH",
+        help="also write the run's token to PATH, a new file only you can read (removed when the run ends), for "
+        "'hosmc hil control --token-file PATH'",
+    )  # fmt: skip
+    pl.add_argument("--timeout", type=_seconds("hil plant", "--timeout"), metavar="S",
+                    help="wait for a control before the fallback [s] (10 Ts; at most a day)")  # fmt: skip
     pl.add_argument("--fallback", choices=FALLBACKS, default="hold", help="hold the last command, or zero")
-    pl.add_argument("--startup-timeout", type=float, default=60.0, metavar="S", help="wait for a hello [s] (60)")
-    pl.add_argument("--spin", type=float, default=2e-4, metavar="S", help="spin before each deadline [s] (2e-4)")
+    pl.add_argument("--startup-timeout", type=_seconds("hil plant", "--startup-timeout"), default=60.0, metavar="S",
+                    help="wait for a hello [s] (60; at most a day)")  # fmt: skip
+    pl.add_argument("--spin", type=_seconds("hil plant", "--spin", lo_open=False, hi=MAX_SPIN_S), default=2e-4,
+                    metavar="S", help="spin before each deadline [s] (2e-4; at most 1)")  # fmt: skip
     pl.add_argument("--out", help="output directory, new or empty (default results/hil_<scenario name>)")
     pl.add_argument("--horizon", type=float, metavar="T", help="shorten the run to T seconds")
     _impairment_arguments(pl, "measurements")
@@ -71,9 +117,12 @@ def add_hil_arguments(parser: argparse.ArgumentParser) -> None:
     )
     ct.add_argument("scenario", help="the same scenario file as the plant's")
     ct.add_argument("--controller", required=True, help="one of the scenario's controllers")
+    tok = ct.add_mutually_exclusive_group(required=True)
+    tok.add_argument("--token", help="the token 'hosmc hil plant' printed for this run")
+    tok.add_argument("--token-file", metavar="PATH", help="read the token from the plant's --token-file")
     ct.add_argument(
         "--plant", default=f"127.0.0.1:{DEFAULT_PORT}", metavar="HOST:PORT",
-        help=f"the plant's address (default 127.0.0.1:{DEFAULT_PORT})",
+        help=f"the plant's address, [HOST]:PORT for IPv6 (default 127.0.0.1:{DEFAULT_PORT})",
     )  # fmt: skip
     ct.add_argument(
         "--factory",
@@ -81,8 +130,10 @@ def add_hil_arguments(parser: argparse.ArgumentParser) -> None:
         help="build the controller with FUNCTION(scenario, name), an object with a step method (e.g. a compiled "
         "controller's wrapper); default a hosmc.realtime.RealtimeController",
     )
-    ct.add_argument("--startup-timeout", type=float, default=60.0, metavar="S", help="wait for the plant [s] (60)")
-    ct.add_argument("--idle-timeout", type=float, default=10.0, metavar="S", help="wait for a packet [s] (10)")
+    ct.add_argument("--startup-timeout", type=_seconds("hil control", "--startup-timeout"), default=60.0,
+                    metavar="S", help="wait for the plant [s] (60; at most a day)")  # fmt: skip
+    ct.add_argument("--idle-timeout", type=_seconds("hil control", "--idle-timeout"), default=10.0, metavar="S",
+                    help="wait for a packet [s] (10; at most a day)")  # fmt: skip
     ct.add_argument("--horizon", type=float, metavar="T", help="as for the plant (both sides must agree)")
     _impairment_arguments(ct, "controls")
 
@@ -96,6 +147,56 @@ def _out_dir(text: str | None, name: str) -> Path:
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise ParameterError("hil plant", "--out", "be a new or empty directory", str(out))
     return out
+
+
+def _write_token_file(text: str, token: str) -> Path:
+    """Publish ``token`` at ``text``: a new file, whole or not at all, readable by its user only."""
+    path = Path(text)
+    problem = "be a new file in an existing directory (the plant writes a fresh token there for each run)"
+    if path.exists() or path.is_symlink() or not path.parent.is_dir():
+        raise ParameterError("hil plant", "--token-file", problem, text)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)  # mode 0600
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(token + "\n")
+        os.link(tmp, path)  # refuses a path that appeared meanwhile
+    except FileExistsError:
+        raise ParameterError("hil plant", "--token-file", problem, text) from None
+    finally:
+        os.unlink(tmp)
+    return path
+
+
+def _remove_token_file(path: Path, token: str) -> None:
+    """Remove the token file at the end of the run, unless someone replaced it meanwhile."""
+    try:
+        with path.open() as f:
+            mine = f.read(256).strip() == token
+        if mine:
+            path.unlink()
+    except OSError:
+        pass
+
+
+def _read_token(args: argparse.Namespace) -> str:
+    """The token of ``--token`` or ``--token-file``, checked (a one-line error naming the option)."""
+    if args.token is not None:
+        key_of(args.token, "--token")
+        return str(args.token).strip()
+    path = Path(args.token_file)
+    if not path.is_file():
+        raise ParameterError("hil control", "--token-file", "be an existing file (the plant's --token-file)", str(path))
+    with path.open("rb") as f:
+        raw = f.read(256)  # a token is 33 bytes: a larger file is not one
+    try:
+        text = raw.decode("ascii").strip()
+    except UnicodeDecodeError:
+        text = "<not text>"
+    try:
+        key_of(text, "--token-file")
+    except ParameterError:
+        raise ParameterError("hil control", "--token-file", "hold the token the plant wrote", str(path)) from None
+    return text
 
 
 def _factory(text: str) -> Any:
@@ -115,19 +216,29 @@ def _plant(args: argparse.Namespace) -> int:
     sc = load(args.scenario, horizon=args.horizon)
     out = _out_dir(args.out, sc.name)
     host, port = parse_address(args.listen, "--listen")
-    if args.timeout is not None:
-        check_number("hil plant", "--timeout", args.timeout, lo=0.0, lo_open=True)
+    warning = listen_warning(host, port)
+    if warning:
+        print(warning, file=sys.stderr, flush=True)
     server = PlantServer(
         sc, args.controller, host=host, port=port, timeout=args.timeout, fallback=args.fallback,
         startup_timeout=args.startup_timeout, spin=args.spin, impairment=_impairment(args),
     )  # fmt: skip
+    token_file = None
     try:
-        h, p = server.address
+        if args.token_file:
+            token_file = _write_token_file(args.token_file, server.token)
+        addr = format_address(*server.address)
         print(f"hil plant: scenario '{sc.name}', {server.setup.n_steps + 1} samples at Ts = {sc.Ts:g} s; "
-              f"waiting for a controller on {h}:{p}", flush=True)  # fmt: skip
+              f"waiting for a controller on {addr}", flush=True)  # fmt: skip
+        given = f"--token-file {args.token_file}" if token_file else f"--token {server.token}"
+        print(f"hil plant: this run's token is {server.token}; start the controller with\n"
+              f"  hosmc hil control {args.scenario} --controller {server.controller_name} --plant {addr} {given}",
+              flush=True)  # fmt: skip
         run = server.run()
     finally:
         server.close()
+        if token_file is not None:
+            _remove_token_file(token_file, server.token)
     res, name = run.result, server.controller_name
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
@@ -152,14 +263,15 @@ def _control(args: argparse.Namespace) -> int:
     ctrl: Any = args.controller
     if args.factory:
         ctrl = _factory(args.factory)(sc, args.controller)
-    for opt in ("startup_timeout", "idle_timeout"):
-        check_number("hil control", f"--{opt.replace('_', '-')}", getattr(args, opt), lo=0.0, lo_open=True)
+    token = _read_token(args)
+    plant = parse_address(args.plant, "--plant")
     client = ControlClient(
-        sc, ctrl, plant=parse_address(args.plant, "--plant"), name=args.controller, impairment=_impairment(args),
+        sc, ctrl, plant=plant, token=token, name=args.controller, impairment=_impairment(args),
         startup_timeout=args.startup_timeout, idle_timeout=args.idle_timeout,
     )  # fmt: skip
     try:
-        print(f"hil control: '{args.controller}' of scenario '{sc.name}' against {args.plant}", flush=True)
+        print(f"hil control: '{args.controller}' of scenario '{sc.name}' against {format_address(*plant)}",
+              flush=True)  # fmt: skip
         rep = client.run()
     finally:
         client.close()
@@ -167,6 +279,9 @@ def _control(args: argparse.Namespace) -> int:
     print(f"answered {rep.measurements} measurements ({rep.gaps} never received); injected: {len(rep.dropped)} "
           f"dropped, {len(rep.corrupted)} corrupted replies")  # fmt: skip
     print(f"step compute time: p50 {c['p50'] * 1e6:.1f} us, p99 {c['p99'] * 1e6:.1f} us, max {c['max'] * 1e6:.1f} us")
+    rej = ", ".join(f"{k} {v}" for k, v in rep.rejected.items() if v)
+    if rej:
+        print(f"dropped datagrams: {rej}")
     if not rep.stopped:
         print(f"hil control: the plant's stop did not arrive (idle for {args.idle_timeout:g} s)")
         return 1

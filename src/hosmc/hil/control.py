@@ -12,7 +12,9 @@ anti-windup then sees what really acted, lost samples included.
 
 The controller steps once per measurement received, in the order of the sample indices; a measurement
 older than one already answered is dropped (counted as out of order), and missing indices are counted as
-gaps (the controller's state then skips those samples, as a target's would).
+gaps (the controller's state then skips those samples, as a target's would). What the receive rule drops
+(:class:`hosmc.hil.protocol.Receiver`: another token, a number that is not finite, a sample index beyond the
+run, ...) never reaches the controller's state.
 """
 
 from __future__ import annotations
@@ -28,9 +30,10 @@ import numpy as np
 from ..realtime import RealtimeController
 from ..scenario import Scenario
 from ..signals import reference_eval
-from .link import Endpoint, Impairment
+from ..validation import check_number
+from .link import MAX_WAIT_S, Endpoint, Impairment, local_for
 from .plant import check_scenario, scenario_session
-from .protocol import REJECT_REASONS, Kind, Packet, accept
+from .protocol import Kind, Packet, Receiver, key_of
 from .stats import spread
 
 __all__ = ["SampleController", "ControlClient", "ControlReport", "accepts_u_prev", "controller_of"]
@@ -116,20 +119,24 @@ class ControlClient:
         With an object as ``controller``: which of the scenario's controllers it stands for (the plant side
         must name the same one); default the scenario's first.
     plant : (str, int)
-        The plant's address.
+        The plant's address (numeric, :func:`hosmc.hil.link.parse_address`).
+    token : str
+        The plant's token for this run (:attr:`PlantServer.token`, printed by ``hosmc hil plant``).
     host, port : str, int
-        Where this side binds (port 0: any).
+        Where this side binds (port 0: any); default the loopback address of the plant's family when the
+        plant is on loopback, else the wildcard address (:func:`hosmc.hil.link.local_for`).
     impairment : Impairment, optional
         Injected loss, corruption and delay of the controls sent (testing).
     startup_timeout, idle_timeout : float
-        How long to wait for the first measurement, and for any packet once running [s].
+        How long to wait for the first measurement, and for any packet once running [s] (at most
+        :data:`~hosmc.hil.link.MAX_WAIT_S`, a day).
     hello_interval : float
         Period of the hello until the first measurement arrives [s].
     """
 
     def __init__(
         self, scenario: Scenario, controller: str | SampleController | None = None, *,
-        plant: tuple[str, int], name: str | None = None, host: str = "127.0.0.1", port: int = 0,
+        plant: tuple[str, int], token: str, name: str | None = None, host: str | None = None, port: int = 0,
         impairment: Impairment | None = None, startup_timeout: float = 30.0, idle_timeout: float = 10.0,
         hello_interval: float = 0.1,
     ) -> None:  # fmt: skip
@@ -145,9 +152,15 @@ class ControlClient:
         self.scenario = scenario
         self.session = scenario_session(scenario, name, setup)
         self.plant = plant
-        self.startup_timeout, self.idle_timeout, self.hello_interval = startup_timeout, idle_timeout, hello_interval
-        self.endpoint = Endpoint(host, port, impairment)
-        self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
+        self.startup_timeout, self.idle_timeout, self.hello_interval = (
+            check_number("hil control", n, v, lo=0.0, lo_open=True, hi=MAX_WAIT_S)
+            for n, v in (("startup_timeout", startup_timeout), ("idle_timeout", idle_timeout),
+                         ("hello_interval", hello_interval))
+        )  # fmt: skip
+        key = key_of(token)
+        self.endpoint = Endpoint(local_for(plant[0]) if host is None else host, port, impairment, key=key)
+        self.receiver = Receiver(key, self.session, setup.n_steps + 1, peer=plant)
+        self.rejected = self.receiver.rejected
 
     def close(self) -> None:
         """Close the socket."""
@@ -156,11 +169,12 @@ class ControlClient:
     def _next(self, timeout: float) -> Packet | None:
         """The next valid packet of this session from the plant within ``timeout`` [s], or None."""
         end = time.perf_counter() + timeout
+        accept = self.receiver.accept
         while True:
             got = self.endpoint.recv(end - time.perf_counter())
             if got is None:
                 return None
-            p = accept(*got, self.session, self.plant, self.rejected)
+            p = accept(*got)
             if p is not None:
                 return p
 
@@ -181,7 +195,8 @@ class ControlClient:
         while p is None or p.kind is not Kind.MEASUREMENT:
             if time.perf_counter() > end:
                 raise TimeoutError(
-                    f"hil control: no measurement from {plant[0]}:{plant[1]} within {self.startup_timeout:g} s"
+                    f"hil control: no measurement from {plant[0]}:{plant[1]} within {self.startup_timeout:g} s "
+                    "(is the plant running, for this scenario and controller, and is the token the one it printed?)"
                 )
             ep.send(Packet(Kind.HELLO, sess, 0, 0, 0.0), plant)
             p = self._next(self.hello_interval)

@@ -11,6 +11,7 @@ before it sends, so packets are never reordered by it.
 
 from __future__ import annotations
 
+import ipaddress
 import math
 import socket
 import time
@@ -21,7 +22,15 @@ import numpy as np
 from ..validation import ParameterError, check_integer, check_number
 from .protocol import Kind, Packet, encode
 
-__all__ = ["Impairment", "Endpoint", "parse_address"]
+__all__ = [
+    "Impairment", "Endpoint", "parse_address", "format_address", "is_loopback", "local_for", "MAX_WAIT_S",
+    "MAX_SPIN_S",
+]  # fmt: skip
+
+#: The longest wait a side accepts for one event (a hello, a control, any packet) [s]: a day.
+MAX_WAIT_S = 86400.0
+#: The longest spin before a deadline [s].
+MAX_SPIN_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -69,9 +78,11 @@ class Endpoint:
     Parameters
     ----------
     host, port : str, int
-        Where to bind (port 0: any free port).
+        Where to bind (port 0: any free port): a numeric IPv4 or IPv6 address (:func:`parse_address`).
     impairment : Impairment, optional
         Injected on every :meth:`send`.
+    key : bytes
+        The run's key: every datagram sent carries its tag (:func:`hosmc.hil.protocol.encode`).
 
     Attributes
     ----------
@@ -81,13 +92,17 @@ class Endpoint:
         Packets handed to :meth:`send` so far (the next packet's sequence number).
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 0, impairment: Impairment | None = None) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    def __init__(
+        self, host: str = "127.0.0.1", port: int = 0, impairment: Impairment | None = None, *, key: bytes
+    ) -> None:
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        self.sock = socket.socket(family, socket.SOCK_DGRAM)
         try:
             self.sock.bind((host, port))
         except OSError:
             self.sock.close()
             raise
+        self.key = key
         self.impairment = Impairment() if impairment is None else impairment
         self._rng = np.random.Generator(np.random.PCG64(self.impairment.seed))
         self.dropped: list[int] = []
@@ -103,7 +118,7 @@ class Endpoint:
         """Give ``packet`` the next sequence number and send it (impaired, if it is a measurement or a control)."""
         p = packet._replace(seq=self.seq & 0xFFFFFFFF)
         self.seq += 1
-        data = encode(p)
+        data = encode(p, self.key)
         imp = self.impairment
         if imp.active and p.kind in (Kind.MEASUREMENT, Kind.CONTROL):
             # four draws per packet whatever is on, so the stream of one impairment does not depend on another
@@ -134,8 +149,48 @@ class Endpoint:
 
 
 def parse_address(text: str, what: str) -> tuple[str, int]:
-    """``"HOST:PORT"`` -> ``(host, port)``; a one-line error naming ``what`` otherwise."""
-    host, sep, port = str(text).rpartition(":")
+    """``"HOST:PORT"`` or ``"[IPV6]:PORT"`` -> ``(numeric host, port)``; a one-line error naming ``what`` otherwise.
+
+    The host is resolved here (``localhost`` becomes ``127.0.0.1`` or ``::1``, as the system orders them), so
+    that the address compares equal to the one the datagrams come from.
+    """
+    raw = str(text)
+    host, sep, port = raw.rpartition(":")
+    if host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    elif ":" in host:
+        raise ParameterError("hil", what, "write an IPv6 address in brackets, [HOST]:PORT", raw)
     if not sep or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
-        raise ParameterError("hil", what, "be HOST:PORT with a port in [0, 65535]", text)
-    return host, int(port)
+        raise ParameterError("hil", what, "be HOST:PORT with a port in [0, 65535]", raw)
+    try:
+        infos = socket.getaddrinfo(host, int(port), type=socket.SOCK_DGRAM, proto=socket.IPPROTO_UDP)
+    except (OSError, UnicodeError) as err:
+        why = getattr(err, "strerror", None) or str(err)
+        raise ParameterError("hil", what, f"name a host that resolves ({why})", raw) from None
+    family = {socket.AF_INET, socket.AF_INET6}
+    numeric = [info[4][0] for info in infos if info[0] in family]
+    if not numeric:
+        raise ParameterError("hil", what, "name an IPv4 or IPv6 host", raw)
+    return numeric[0], int(port)
+
+
+def format_address(host: str, port: int) -> str:
+    """``HOST:PORT``, or ``[HOST]:PORT`` for an IPv6 host (what :func:`parse_address` reads back)."""
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def is_loopback(host: str) -> bool:
+    """Whether the numeric ``host`` is a loopback address (``127.0.0.0/8``, ``::1``)."""
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def local_for(peer_host: str) -> str:
+    """Where a side that talks to ``peer_host`` binds: the loopback address of its family when the peer is on
+    loopback (nothing else can then reach this side), otherwise the wildcard address of its family."""
+    v6 = ":" in peer_host
+    if is_loopback(peer_host):
+        return "::1" if v6 else "127.0.0.1"
+    return "::" if v6 else "0.0.0.0"

@@ -43,8 +43,8 @@ from ..scenario import Scenario, ScenarioError
 from ..signals import reference_eval
 from ..simulator import SIGNAL_ROWS, LoopSetup, new_traces, result_of
 from ..validation import check_choice, check_number
-from .link import Endpoint, Impairment
-from .protocol import FLAG_FALLBACK, REJECT_REASONS, Kind, Packet, accept, session_of
+from .link import MAX_SPIN_S, MAX_WAIT_S, Endpoint, Impairment
+from .protocol import FLAG_FALLBACK, Kind, Packet, Receiver, key_of, new_token, session_of
 from .stats import HilStats, load_average, timing_stats
 
 __all__ = ["PlantServer", "HilRun", "FALLBACKS", "check_scenario", "scenario_session", "wait_until"]
@@ -120,12 +120,18 @@ class PlantServer:
         microseconds to milliseconds on a loaded machine; spinning costs CPU).
     impairment : Impairment, optional
         Injected loss, corruption and delay of the measurements sent (testing).
+    token : str, optional
+        The run's token (:func:`hosmc.hil.protocol.key_of`); default a fresh one (:attr:`token`), which the
+        controller side must be given.
+
+    The waits are at most :data:`~hosmc.hil.link.MAX_WAIT_S` (a day), ``spin`` at most
+    :data:`~hosmc.hil.link.MAX_SPIN_S`.
     """
 
     def __init__(
         self, scenario: Scenario, controller: str | None = None, *, host: str = "127.0.0.1", port: int = 0,
         timeout: float | None = None, fallback: str = "hold", startup_timeout: float = 30.0, spin: float = 2e-4,
-        impairment: Impairment | None = None,
+        impairment: Impairment | None = None, token: str | None = None,
     ) -> None:  # fmt: skip
         check_scenario(scenario)
         name = next(iter(scenario.controllers)) if controller is None else controller
@@ -134,21 +140,26 @@ class PlantServer:
         self.controller_name = name
         Ts = self.setup.Ts
         self.timeout = check_number(
-            "hil plant", "timeout", DEFAULT_TIMEOUT_PERIODS * Ts if timeout is None else timeout, lo=0.0, lo_open=True
-        )
+            "hil plant", "timeout", DEFAULT_TIMEOUT_PERIODS * Ts if timeout is None else timeout, lo=0.0,
+            lo_open=True, hi=MAX_WAIT_S,
+        )  # fmt: skip
         self.fallback = check_choice("hil plant", "fallback", fallback, FALLBACKS)
-        self.startup_timeout = check_number("hil plant", "startup_timeout", startup_timeout, lo=0.0, lo_open=True)
-        self.spin = check_number("hil plant", "spin", spin, lo=0.0)
+        self.startup_timeout = check_number(
+            "hil plant", "startup_timeout", startup_timeout, lo=0.0, lo_open=True, hi=MAX_WAIT_S
+        )
+        self.spin = check_number("hil plant", "spin", spin, lo=0.0, hi=MAX_SPIN_S)
+        self.token = new_token() if token is None else token
+        key = key_of(self.token)
         self.session = scenario_session(scenario, name, self.setup)
         # the one-period call through one buffer: a few microseconds a period instead of tens (compiled here, once)
         sc = scenario
         self._stepper = SampleStepper(sc.plant, Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator, specialize=True)
         self._stepper.advance(self.setup.t0, *self.setup.x0, 0.0)  # load the compiled loop before the clock runs
         self._stepper.reset()  # and forget what that period did to the actuator
-        self.endpoint = Endpoint(host, port, impairment)
-        self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
+        self.endpoint = Endpoint(host, port, impairment, key=key)
+        self.receiver = Receiver(key, self.session, self.setup.n_steps + 1)
+        self.rejected = self.receiver.rejected
         self.late = 0
-        self._last_seq = -1
 
     @property
     def address(self) -> tuple[str, int]:
@@ -159,44 +170,39 @@ class PlantServer:
         """Close the socket."""
         self.endpoint.close()
 
-    def _receive(self, deadline_ns: int, peer: tuple[str, int] | None) -> tuple[Packet, tuple[str, int], int] | None:
-        """The next valid packet of this session before ``deadline_ns`` (from ``peer`` once known), or None."""
-        ep = self.endpoint
+    def _receive(self, deadline_ns: int) -> tuple[Packet, tuple[str, int], int] | None:
+        """The next packet the receive rule accepts before ``deadline_ns`` (from the controller once known)."""
+        ep, accept = self.endpoint, self.receiver.accept
         while True:
             got = ep.recv((deadline_ns - time.perf_counter_ns()) * 1e-9)
             if got is None:
                 return None
             t_rx = time.perf_counter_ns()
-            p = accept(*got, self.session, peer, self.rejected)
-            if p is None:
-                continue
-            addr = got[1]
-            if peer is not None:
-                if p.seq <= self._last_seq:
-                    self.rejected["out_of_order"] += 1
-                    continue
-                self._last_seq = p.seq
-            return p, addr, t_rx
+            p = accept(*got)
+            if p is not None:
+                return p, got[1], t_rx
 
     def _await_hello(self) -> tuple[str, int]:
         end = time.perf_counter_ns() + int(self.startup_timeout * 1e9)
         while True:
-            got = self._receive(end, None)
+            got = self._receive(end)
             if got is None:
                 host, port = self.address
-                n_foreign = self.rejected["foreign"]
-                seen = f" ({n_foreign} packets of another scenario, controller or run)" if n_foreign else ""
+                n_foreign, n_auth = self.rejected["foreign"], self.rejected["unauthenticated"]
+                seen = [f"{n_foreign} packets of another scenario or controller"] if n_foreign else []
+                seen += [f"{n_auth} packets with another token"] if n_auth else []
                 raise TimeoutError(
-                    f"hil plant on {host}:{port}: no controller said hello within {self.startup_timeout:g} s{seen}"
+                    f"hil plant on {host}:{port}: no controller said hello within {self.startup_timeout:g} s"
+                    + (f" ({', '.join(seen)})" if seen else "")
                 )
             p, addr, _ = got
             if p.kind is Kind.HELLO:
-                self._last_seq = p.seq
+                self.receiver.bind(addr, p.seq)
                 return addr
 
-    def _await_control(self, k: int, deadline_ns: int, peer: tuple[str, int]) -> tuple[Packet | None, int]:
+    def _await_control(self, k: int, deadline_ns: int) -> tuple[Packet | None, int]:
         while True:
-            got = self._receive(deadline_ns, peer)
+            got = self._receive(deadline_ns)
             if got is None:
                 return None, 0
             p, _, t_rx = got
@@ -252,7 +258,7 @@ class PlantServer:
                 s_k = wait_until(int(deadlines[k]), spin_ns)
                 sent[k] = s_k
                 ep.send(Packet(meas, self.session, 0, k, t, x, xd, u_prev, FLAG_FALLBACK if prev_fb else 0), peer)
-                p, t_rx = self._await_control(k, s_k + timeout_ns, peer)
+                p, t_rx = self._await_control(k, s_k + timeout_ns)
                 got[k] = t_rx if p is not None else time.perf_counter_ns()
                 if p is None:
                     lost += 1

@@ -1,47 +1,70 @@
-"""The wire format of the real-time loop: one fixed-size, checksummed UDP datagram per message.
+"""The wire format of the real-time loop: one fixed-size, authenticated, checksummed UDP datagram per message.
 
-Every message is :data:`SIZE` = 56 bytes, little-endian, packed with :mod:`struct`
+Every message is :data:`SIZE` = 72 bytes, little-endian, packed with :mod:`struct`
 (``docs/hil.md`` has the table)::
 
     offset  size  field     type     meaning
     0       2     magic     2 bytes  b"HM"
-    2       1     version   uint8    VERSION (1)
+    2       1     version   uint8    VERSION (2)
     3       1     kind      uint8    HELLO, MEASUREMENT, CONTROL or STOP
     4       4     session   uint32   digest of the run both sides must agree on (:func:`session_of`)
-    8       4     seq       uint32   the sender's packet counter, +1 per packet sent
+    8       4     seq       uint32   the sender's packet counter, +1 per packet sent, modulo 2^32
     12      4     k         uint32   sample index
     16      8     t         float64  sample time t_k = t0 + k Ts [s]
     24      8     a         float64  MEASUREMENT: x;  CONTROL: u;  STOP: status code
     32      8     b         float64  MEASUREMENT: x';  CONTROL: the controller's compute time [s]
     40      8     c         float64  MEASUREMENT: u_prev, the actuator limiter's output at the previous sample
     48      4     flags     uint32   MEASUREMENT: FLAG_FALLBACK when u_prev was the fallback
-    52      4     crc       uint32   zlib.crc32 of bytes 0..51
+    52      16    tag       bytes    keyed BLAKE2b (16 bytes) of bytes 0..51 under the run's token
+    68      4     crc       uint32   zlib.crc32 of bytes 0..67
 
-A datagram of another size, a wrong checksum, magic, version or kind raises :class:`ProtocolError`
-naming which; the receivers count each reason and drop the datagram (they never act on a corrupt one).
+The session digest names *which* run a datagram belongs to (scenario, controller, period, length: public
+names, so it tells a mistake apart, it keeps no one out). What keeps other senders out is the **token**: 16
+random bytes the plant draws for each run (:func:`new_token`, printed as 32 hexadecimal digits) and the
+controller is given; every datagram of both sides carries a tag of its content under that key, so only a
+holder of the token can take the plant's place or the controller's, and a datagram of an earlier run (another
+token) is refused. The crc32 is only there to tell a damaged datagram (``checksum``) from a forged one
+(``unauthenticated``).
+
+:class:`Receiver` is the one receive rule of both sides: it decodes, authenticates, checks the session and
+the sender, the payload (finite numbers, a sample index within the run, a known status code) and the
+sequence window (serial-number arithmetic, RFC 1982, so the counter wraps from 2^32 - 1 to 0), and counts
+every datagram it drops by reason (:data:`REJECT_REASONS`); the receivers never act on a dropped one.
 """
 
 from __future__ import annotations
 
 import enum
+import hashlib
+import hmac
+import math
+import secrets
 import struct
 import zlib
 from typing import NamedTuple
 
+from ..results import Status
+from ..validation import ParameterError
+
 __all__ = [
     "VERSION", "MAGIC", "SIZE", "Kind", "Packet", "ProtocolError", "encode", "decode", "session_of",
-    "FLAG_FALLBACK", "REJECT_REASONS", "accept",
+    "FLAG_FALLBACK", "REJECT_REASONS", "Receiver", "seq_after", "new_token", "key_of", "TOKEN_BYTES",
 ]  # fmt: skip
 
 MAGIC = b"HM"
-VERSION = 1
+VERSION = 2
 #: MEASUREMENT flag: the control applied over the previous period was the fallback, not the controller's.
 FLAG_FALLBACK = 1
+#: Length of a run's token [bytes] (its text form has twice as many hexadecimal digits).
+TOKEN_BYTES = 16
 
 _BODY = struct.Struct("<2sBBIIIddddI")
+_TAG = 16
 _CRC = struct.Struct("<I")
 #: Size of every datagram [bytes].
-SIZE = _BODY.size + _CRC.size
+SIZE = _BODY.size + _TAG + _CRC.size
+#: Sequence numbers count modulo this.
+SEQ_MODULUS = 2**32
 
 
 class Kind(enum.IntEnum):
@@ -69,30 +92,55 @@ class Packet(NamedTuple):
 
 class ProtocolError(ValueError):
     """A datagram that is not a valid message; ``reason`` is one of ``size``, ``checksum``, ``magic``,
-    ``version``, ``kind``."""
+    ``version``, ``kind``, ``unauthenticated``."""
 
     def __init__(self, reason: str, detail: str) -> None:
         super().__init__(f"{reason}: {detail}")
         self.reason = reason
 
 
-def encode(p: Packet) -> bytes:
-    """The 56-byte datagram of ``p`` with its checksum."""
+def new_token() -> str:
+    """A fresh token for one run: :data:`TOKEN_BYTES` bytes from :mod:`secrets`, as hexadecimal text."""
+    return secrets.token_hex(TOKEN_BYTES)
+
+
+def key_of(token: str, what: str = "token") -> bytes:
+    """The key of a token's text (``2 * TOKEN_BYTES`` hexadecimal digits); a one-line error naming ``what``."""
+    text = str(token).strip()
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b""
+    if len(key) != TOKEN_BYTES or len(text) != 2 * TOKEN_BYTES:
+        raise ParameterError("hil", what, f"be the {2 * TOKEN_BYTES} hexadecimal digits the plant printed", text)
+    return key
+
+
+def _tag(key: bytes, body: bytes) -> bytes:
+    # keyed BLAKE2b is a MAC by design (RFC 7693) and about 4x cheaper here than HMAC-SHA256
+    return hashlib.blake2b(body, key=key, digest_size=_TAG).digest()
+
+
+def encode(p: Packet, key: bytes) -> bytes:
+    """The datagram of ``p``, with its tag under ``key`` and its checksum."""
     body = _BODY.pack(MAGIC, VERSION, int(p.kind), p.session, p.seq, p.k, p.t, p.a, p.b, p.c, p.flags)
-    return body + _CRC.pack(zlib.crc32(body))
+    signed = body + _tag(key, body)
+    return signed + _CRC.pack(zlib.crc32(signed))
 
 
-def decode(data: bytes) -> Packet:
+def decode(data: bytes, key: bytes) -> Packet:
     """Check and unpack one datagram; raise :class:`ProtocolError` when it is not a valid message.
 
-    The checksum is checked first, so a corrupted header is reported as ``checksum``, not as a bad field.
+    The checksum is checked first, so a corrupted header is reported as ``checksum``, not as a bad field;
+    the tag last, so a datagram of another version is reported as such, not as ``unauthenticated``.
     """
     if len(data) != SIZE:
         raise ProtocolError("size", f"{len(data)} bytes, expected {SIZE}")
-    body = data[: _BODY.size]
-    (crc,) = _CRC.unpack_from(data, _BODY.size)
-    if zlib.crc32(body) != crc:
-        raise ProtocolError("checksum", f"crc32 {zlib.crc32(body):#010x} != {crc:#010x}")
+    signed = data[: SIZE - _CRC.size]
+    (crc,) = _CRC.unpack_from(data, SIZE - _CRC.size)
+    if zlib.crc32(signed) != crc:
+        raise ProtocolError("checksum", f"crc32 {zlib.crc32(signed):#010x} != {crc:#010x}")
+    body = signed[: _BODY.size]
     magic, version, kind, session, seq, k, t, a, b, c, flags = _BODY.unpack(body)
     if magic != MAGIC:
         raise ProtocolError("magic", repr(magic))
@@ -102,28 +150,106 @@ def decode(data: bytes) -> Packet:
         kind = Kind(kind)
     except ValueError:
         raise ProtocolError("kind", str(kind)) from None
+    if not hmac.compare_digest(signed[_BODY.size :], _tag(key, body)):
+        raise ProtocolError("unauthenticated", "the tag does not match this run's token")
     return Packet(kind, session, seq, k, t, a, b, c, flags)
 
 
-#: Why a datagram is dropped: :class:`ProtocolError`'s reasons, another session or sender, a stale sequence.
-REJECT_REASONS = ("size", "checksum", "magic", "version", "kind", "foreign", "out_of_order")
+#: Why a datagram is dropped: :class:`ProtocolError`'s reasons, another session or sender, a number that is
+#: not finite, a sample index or status beyond the run's, a sequence number outside the window.
+REJECT_REASONS = (
+    "size", "checksum", "magic", "version", "kind", "unauthenticated", "foreign", "non_finite", "out_of_range",
+    "out_of_order",
+)  # fmt: skip
 
 
-def accept(
-    data: bytes, addr: tuple[str, int], session: int, peer: tuple[str, int] | None, rejected: dict[str, int]
-) -> Packet | None:
-    """The packet in ``data`` if it is valid and of ``session`` (and from ``peer``, when given); otherwise
-    count the reason in ``rejected`` (keys :data:`REJECT_REASONS`) and return None. The one receive rule of
-    both sides of the loop."""
-    try:
-        p = decode(data)
-    except ProtocolError as err:
-        rejected[err.reason] += 1
-        return None
-    if p.session != session or (peer is not None and addr != peer):
-        rejected["foreign"] += 1
-        return None
-    return p
+def seq_after(seq: int, last: int) -> bool:
+    """Whether sequence number ``seq`` comes after ``last`` (RFC 1982 serial-number arithmetic on 32 bits).
+
+    ``seq`` is after ``last`` when it is ahead by 1 to ``2^31 - 1`` modulo ``2^32``, so the counter wraps from
+    ``2^32 - 1`` to 0 and goes on. The window keeps out replayed and duplicated datagrams of the peer; what
+    keeps out a sender that would jump the counter ahead is the tag (only the peer holds the token, and its
+    counter goes up by one per datagram).
+    """
+    return 0 < (seq - last) % SEQ_MODULUS < SEQ_MODULUS // 2
+
+
+_N_STATUS = len(Status)
+
+
+def _payload_problem(p: Packet) -> str | None:
+    """``non_finite``, ``out_of_range`` or None for what a packet of its kind carries.
+
+    A CONTROL's ``u`` may be non-finite: it is the controller's result, and the plant then stops the run
+    with the status ``non_finite_control`` as :func:`hosmc.simulate` stops it.
+    """
+    if p.kind is Kind.MEASUREMENT:
+        values: tuple[float, ...] = (p.t, p.a, p.b, p.c)
+    elif p.kind is Kind.CONTROL:
+        values = (p.t, p.b)
+    else:
+        values = (p.t, p.a)
+    if not all(math.isfinite(v) for v in values):
+        return "non_finite"
+    if p.kind is Kind.STOP and not (p.a == int(p.a) and 0 <= p.a < _N_STATUS):
+        return "out_of_range"
+    return None
+
+
+class Receiver:
+    """The receive rule of one side of the loop: which datagrams are acted on, and why the others are not.
+
+    Parameters
+    ----------
+    key : bytes
+        The run's key (:func:`key_of`).
+    session : int
+        The run's session digest (:func:`session_of`).
+    k_max : int
+        The largest sample index of the run (``N + 1``: the stop after the last sample carries it).
+    peer : (str, int), optional
+        The only sender accepted; None until it is known (:meth:`bind`).
+
+    Attributes
+    ----------
+    rejected : dict
+        Datagrams dropped, by reason (keys :data:`REJECT_REASONS`).
+    last_seq : int or None
+        The sequence number of the last datagram accepted from the peer.
+    """
+
+    def __init__(self, key: bytes, session: int, k_max: int, peer: tuple[str, int] | None = None) -> None:
+        self.key, self.session, self.k_max, self.peer = key, session, int(k_max), peer
+        self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
+        self.last_seq: int | None = None
+
+    def bind(self, peer: tuple[str, int], seq: int) -> None:
+        """From now on accept only ``peer``, with sequence numbers after ``seq``."""
+        self.peer, self.last_seq = peer, seq
+
+    def accept(self, data: bytes, addr: tuple[str, int]) -> Packet | None:
+        """The packet in ``data`` if it is to be acted on; otherwise count the reason and return None."""
+        rejected = self.rejected
+        try:
+            p = decode(data, self.key)
+        except ProtocolError as err:
+            rejected[err.reason] += 1
+            return None
+        if p.session != self.session or (self.peer is not None and addr != self.peer):
+            rejected["foreign"] += 1
+            return None
+        problem = _payload_problem(p)
+        if problem is None and p.k > self.k_max:
+            problem = "out_of_range"
+        if problem is not None:
+            rejected[problem] += 1
+            return None
+        if self.peer is not None:
+            if self.last_seq is not None and not seq_after(p.seq, self.last_seq):
+                rejected["out_of_order"] += 1
+                return None
+            self.last_seq = p.seq
+        return p
 
 
 def session_of(name: str, controller: str, t0: float, Ts: float, n_steps: int) -> int:
@@ -131,6 +257,7 @@ def session_of(name: str, controller: str, t0: float, Ts: float, n_steps: int) -
     period, length).
 
     A datagram of another session (a controller started on another scenario or as another of its
-    controllers, or a stray sender) is counted as ``foreign`` and dropped.
+    controllers) is counted as ``foreign`` and dropped. The digest is public: it separates runs, the
+    token (:func:`new_token`) keeps other senders out.
     """
     return zlib.crc32(f"{name}|{controller}|{float(t0)!r}|{float(Ts)!r}|{int(n_steps)}".encode())
