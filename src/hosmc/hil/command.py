@@ -54,8 +54,8 @@ def _seconds(owner: str, option: str, *, lo_open: bool = True, hi: float = MAX_W
             raise argparse.ArgumentTypeError(f"{owner} {option} must be a number of seconds, got {text!r}") from None
         try:
             return check_number(owner, option, v, lo=0.0, lo_open=lo_open, hi=hi)
-        except ParameterError as err:
-            raise argparse.ArgumentTypeError(str(err)) from None
+        except ParameterError as err:  # echo the value as it was typed
+            raise argparse.ArgumentTypeError(f"{owner} {option} must {err.problem}, got {text}") from None
 
     return seconds
 
@@ -149,19 +149,27 @@ def _out_dir(text: str | None, name: str) -> Path:
     return out
 
 
+_TOKEN_FILE = "be a new file in an existing directory (the plant writes a fresh token there for each run)"
+
+
+def _check_token_file(text: str) -> Path:
+    """``--token-file`` of the plant: a path that does not exist yet, in a directory that does."""
+    path = Path(text)
+    if path.exists() or path.is_symlink() or not path.parent.is_dir():
+        raise ParameterError("hil plant", "--token-file", _TOKEN_FILE, text)
+    return path
+
+
 def _write_token_file(text: str, token: str) -> Path:
     """Publish ``token`` at ``text``: a new file, whole or not at all, readable by its user only."""
-    path = Path(text)
-    problem = "be a new file in an existing directory (the plant writes a fresh token there for each run)"
-    if path.exists() or path.is_symlink() or not path.parent.is_dir():
-        raise ParameterError("hil plant", "--token-file", problem, text)
+    path = _check_token_file(text)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)  # mode 0600
     try:
         with os.fdopen(fd, "w") as f:
             f.write(token + "\n")
         os.link(tmp, path)  # refuses a path that appeared meanwhile
     except FileExistsError:
-        raise ParameterError("hil plant", "--token-file", problem, text) from None
+        raise ParameterError("hil plant", "--token-file", _TOKEN_FILE, text) from None
     finally:
         os.unlink(tmp)
     return path
@@ -216,6 +224,8 @@ def _plant(args: argparse.Namespace) -> int:
     sc = load(args.scenario, horizon=args.horizon)
     out = _out_dir(args.out, sc.name)
     host, port = parse_address(args.listen, "--listen")
+    if args.token_file:
+        _check_token_file(args.token_file)  # before the plant side is built: a mistake costs no compile
     warning = listen_warning(host, port)
     if warning:
         print(warning, file=sys.stderr, flush=True)

@@ -156,12 +156,12 @@ def parse_address(text: str, what: str) -> tuple[str, int]:
     """
     raw = str(text)
     host, sep, port = raw.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ParameterError("hil", what, "be HOST:PORT with a port in [0, 65535]", raw)
     if host.startswith("[") and host.endswith("]"):
         host = host[1:-1]
     elif ":" in host:
         raise ParameterError("hil", what, "write an IPv6 address in brackets, [HOST]:PORT", raw)
-    if not sep or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
-        raise ParameterError("hil", what, "be HOST:PORT with a port in [0, 65535]", raw)
     try:
         infos = socket.getaddrinfo(host, int(port), type=socket.SOCK_DGRAM, proto=socket.IPPROTO_UDP)
     except (OSError, UnicodeError) as err:

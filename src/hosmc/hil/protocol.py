@@ -48,7 +48,7 @@ from ..validation import ParameterError
 
 __all__ = [
     "VERSION", "MAGIC", "SIZE", "Kind", "Packet", "ProtocolError", "encode", "decode", "session_of",
-    "FLAG_FALLBACK", "REJECT_REASONS", "Receiver", "seq_after", "new_token", "key_of", "TOKEN_BYTES",
+    "FLAG_FALLBACK", "REJECT_REASONS", "Receiver", "seq_after", "new_token", "key_of", "TOKEN_BYTES", "SEQ_MODULUS",
 ]  # fmt: skip
 
 MAGIC = b"HM"
@@ -181,7 +181,7 @@ def _payload_problem(p: Packet) -> str | None:
     """``non_finite``, ``out_of_range`` or None for what a packet of its kind carries.
 
     A CONTROL's ``u`` may be non-finite: it is the controller's result, and the plant then stops the run
-    with the status ``non_finite_control`` as :func:`hosmc.simulate` stops it.
+    as a non-finite control (status ``diverged``), as :func:`hosmc.simulate` stops it.
     """
     if p.kind is Kind.MEASUREMENT:
         values: tuple[float, ...] = (p.t, p.a, p.b, p.c)
