@@ -90,8 +90,9 @@ class HilStats:
     late : int
         Controls that arrived after their sample's timeout (dropped).
     rejected : dict
-        Datagrams dropped as not valid, by reason: ``size``, ``checksum``, ``magic``, ``version``, ``kind``,
-        ``foreign`` (another session or sender), ``out_of_order`` (a sequence number not above the last).
+        Datagrams dropped, by reason (:data:`hosmc.hil.protocol.REJECT_REASONS`, ``docs/hil.md`` says what each
+        means): ``size``, ``checksum``, ``magic``, ``version``, ``kind``, ``unauthenticated`` (not this run's
+        token), ``foreign`` (another session or sender), ``non_finite``, ``out_of_range``, ``out_of_order``.
     load_before, load_after : tuple of float
         ``os.getloadavg()`` at the start and at the end of the run.
     wall_s : float
