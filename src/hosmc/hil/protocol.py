@@ -27,20 +27,22 @@ token) is refused. The crc32 is only there to tell a damaged datagram (``checksu
 (``unauthenticated``).
 
 :class:`Receiver` is the one receive rule of both sides: it decodes, authenticates, checks the session and
-the sender, the payload (finite numbers, a sample index within the run, a known status code) and the
-sequence window (serial-number arithmetic, RFC 1982, so the counter wraps from 2^32 - 1 to 0), and counts
-every datagram it drops by reason (:data:`REJECT_REASONS`); the receivers never act on a dropped one.
+the sender, the payload (finite numbers and a known status code, :func:`decode`; a sample index within
+the run) and the sequence window (serial-number arithmetic, RFC 1982, so the counter wraps from 2^32 - 1
+to 0), and counts every datagram it drops by reason (:data:`REJECT_REASONS`); the receivers never act on a
+dropped one.
 """
 
 from __future__ import annotations
 
 import enum
+import functools
 import hashlib
 import hmac
-import math
 import secrets
 import struct
 import zlib
+from math import isfinite
 from typing import NamedTuple
 
 from ..results import Status
@@ -92,7 +94,7 @@ class Packet(NamedTuple):
 
 class ProtocolError(ValueError):
     """A datagram that is not a valid message; ``reason`` is one of ``size``, ``checksum``, ``magic``,
-    ``version``, ``kind``, ``unauthenticated``."""
+    ``version``, ``kind``, ``unauthenticated``, ``non_finite``, ``out_of_range``."""
 
     def __init__(self, reason: str, detail: str) -> None:
         super().__init__(f"{reason}: {detail}")
@@ -116,9 +118,17 @@ def key_of(token: str, what: str = "token") -> bytes:
     return key
 
 
+@functools.lru_cache(maxsize=16)
+def _keyed(key: bytes) -> hashlib.blake2b:
+    # keyed BLAKE2b is a MAC by design (RFC 7693) and several times cheaper here than HMAC-SHA256; the keyed
+    # state is made once per key and copied per datagram (half the cost of keying each time)
+    return hashlib.blake2b(key=key, digest_size=_TAG)
+
+
 def _tag(key: bytes, body: bytes) -> bytes:
-    # keyed BLAKE2b is a MAC by design (RFC 7693) and about 4x cheaper here than HMAC-SHA256
-    return hashlib.blake2b(body, key=key, digest_size=_TAG).digest()
+    h = _keyed(key).copy()
+    h.update(body)
+    return h.digest()
 
 
 def encode(p: Packet, key: bytes) -> bytes:
@@ -128,11 +138,22 @@ def encode(p: Packet, key: bytes) -> bytes:
     return signed + _CRC.pack(zlib.crc32(signed))
 
 
+_KINDS = {int(k): k for k in Kind}
+_N_STATUS = len(Status)
+
+
 def decode(data: bytes, key: bytes) -> Packet:
     """Check and unpack one datagram; raise :class:`ProtocolError` when it is not a valid message.
 
     The checksum is checked first, so a corrupted header is reported as ``checksum``, not as a bad field;
-    the tag last, so a datagram of another version is reported as such, not as ``unauthenticated``.
+    the tag after the fields, so a datagram of another version is reported as such, not as
+    ``unauthenticated``; then what the datagram carries:
+
+    * ``non_finite``: a number that is not finite (a measurement's ``t``, ``x``, ``x'``, ``u_prev``; a
+      control's ``t`` and compute time; a hello's or a stop's ``t`` and ``a``). A control's ``u`` may be
+      non-finite: it is the controller's result, and the plant then ends the run as a non-finite control
+      (status ``diverged``), as :func:`hosmc.simulate` ends it;
+    * ``out_of_range``: a stop whose status is not one of the status codes.
     """
     if len(data) != SIZE:
         raise ProtocolError("size", f"{len(data)} bytes, expected {SIZE}")
@@ -141,17 +162,26 @@ def decode(data: bytes, key: bytes) -> Packet:
     if zlib.crc32(signed) != crc:
         raise ProtocolError("checksum", f"crc32 {zlib.crc32(signed):#010x} != {crc:#010x}")
     body = signed[: _BODY.size]
-    magic, version, kind, session, seq, k, t, a, b, c, flags = _BODY.unpack(body)
+    magic, version, code, session, seq, k, t, a, b, c, flags = _BODY.unpack(body)
     if magic != MAGIC:
         raise ProtocolError("magic", repr(magic))
     if version != VERSION:
         raise ProtocolError("version", f"{version}, expected {VERSION}")
-    try:
-        kind = Kind(kind)
-    except ValueError:
-        raise ProtocolError("kind", str(kind)) from None
+    kind = _KINDS.get(code)
+    if kind is None:
+        raise ProtocolError("kind", str(code))
     if not hmac.compare_digest(signed[_BODY.size :], _tag(key, body)):
         raise ProtocolError("unauthenticated", "the tag does not match this run's token")
+    if kind is Kind.MEASUREMENT:
+        finite = isfinite(t) and isfinite(a) and isfinite(b) and isfinite(c)
+    elif kind is Kind.CONTROL:
+        finite = isfinite(t) and isfinite(b)
+    else:
+        finite = isfinite(t) and isfinite(a)
+    if not finite:
+        raise ProtocolError("non_finite", f"{kind.name} t={t!r} a={a!r} b={b!r} c={c!r}")
+    if kind is Kind.STOP and not (a == int(a) and 0 <= a < _N_STATUS):
+        raise ProtocolError("out_of_range", f"status {a!r}")
     return Packet(kind, session, seq, k, t, a, b, c, flags)
 
 
@@ -172,28 +202,6 @@ def seq_after(seq: int, last: int) -> bool:
     counter goes up by one per datagram).
     """
     return 0 < (seq - last) % SEQ_MODULUS < SEQ_MODULUS // 2
-
-
-_N_STATUS = len(Status)
-
-
-def _payload_problem(p: Packet) -> str | None:
-    """``non_finite``, ``out_of_range`` or None for what a packet of its kind carries.
-
-    A CONTROL's ``u`` may be non-finite: it is the controller's result, and the plant then stops the run
-    as a non-finite control (status ``diverged``), as :func:`hosmc.simulate` stops it.
-    """
-    if p.kind is Kind.MEASUREMENT:
-        values: tuple[float, ...] = (p.t, p.a, p.b, p.c)
-    elif p.kind is Kind.CONTROL:
-        values = (p.t, p.b)
-    else:
-        values = (p.t, p.a)
-    if not all(math.isfinite(v) for v in values):
-        return "non_finite"
-    if p.kind is Kind.STOP and not (p.a == int(p.a) and 0 <= p.a < _N_STATUS):
-        return "out_of_range"
-    return None
 
 
 class Receiver:
@@ -238,11 +246,8 @@ class Receiver:
         if p.session != self.session or (self.peer is not None and addr != self.peer):
             rejected["foreign"] += 1
             return None
-        problem = _payload_problem(p)
-        if problem is None and p.k > self.k_max:
-            problem = "out_of_range"
-        if problem is not None:
-            rejected[problem] += 1
+        if p.k > self.k_max:
+            rejected["out_of_range"] += 1
             return None
         if self.peer is not None:
             if self.last_seq is not None and not seq_after(p.seq, self.last_seq):
