@@ -340,6 +340,16 @@ def test_an_address_that_does_not_resolve_names_the_option(
     assert len(err.splitlines()) == 1 and option in err and value in err and problem in err, err
 
 
+def test_a_port_in_use_names_the_option(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        addr = f"127.0.0.1:{taken.getsockname()[1]}"
+        argv = ["hil", "plant", str(SETPOINT), "--listen", addr, "--out", str(tmp_path / "o")]
+        assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "--listen" in err and addr in err and "in use" in err, err
+
+
 def test_addresses_resolve_to_what_the_datagrams_come_from() -> None:
     assert parse_address("[::1]:47011", "--plant") == ("::1", 47011)
     assert parse_address("127.0.0.1:0", "--plant") == ("127.0.0.1", 0)

@@ -229,10 +229,15 @@ def _plant(args: argparse.Namespace) -> int:
     warning = listen_warning(host, port)
     if warning:
         print(warning, file=sys.stderr, flush=True)
-    server = PlantServer(
-        sc, args.controller, host=host, port=port, timeout=args.timeout, fallback=args.fallback,
-        startup_timeout=args.startup_timeout, spin=args.spin, impairment=_impairment(args),
-    )  # fmt: skip
+    try:
+        server = PlantServer(
+            sc, args.controller, host=host, port=port, timeout=args.timeout, fallback=args.fallback,
+            startup_timeout=args.startup_timeout, spin=args.spin, impairment=_impairment(args),
+        )  # fmt: skip
+    except OSError as err:  # the bind: an address of another machine, a port in use
+        why = err.strerror or str(err)
+        raise ParameterError("hil plant", "--listen", f"be an address this machine can listen on ({why})",
+                             args.listen) from None  # fmt: skip
     token_file = None
     try:
         if args.token_file:

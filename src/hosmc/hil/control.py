@@ -31,7 +31,7 @@ from ..realtime import RealtimeController
 from ..scenario import Scenario
 from ..signals import reference_eval
 from ..validation import check_number
-from .link import MAX_WAIT_S, Endpoint, Impairment, local_for
+from .link import MAX_WAIT_S, Endpoint, Impairment, format_address, local_for
 from .plant import check_scenario, scenario_session
 from .protocol import Kind, Packet, Receiver, key_of
 from .stats import spread
@@ -195,7 +195,7 @@ class ControlClient:
         while p is None or p.kind is not Kind.MEASUREMENT:
             if time.perf_counter() > end:
                 raise TimeoutError(
-                    f"hil control: no measurement from {plant[0]}:{plant[1]} within {self.startup_timeout:g} s "
+                    f"hil control: no measurement from {format_address(*plant)} within {self.startup_timeout:g} s "
                     "(is the plant running, for this scenario and controller, and is the token the one it printed?)"
                 )
             ep.send(Packet(Kind.HELLO, sess, 0, 0, 0.0), plant)

@@ -43,7 +43,7 @@ from ..scenario import Scenario, ScenarioError
 from ..signals import reference_eval
 from ..simulator import SIGNAL_ROWS, LoopSetup, new_traces, result_of
 from ..validation import check_choice, check_number
-from .link import MAX_SPIN_S, MAX_WAIT_S, Endpoint, Impairment
+from .link import MAX_SPIN_S, MAX_WAIT_S, Endpoint, Impairment, format_address
 from .protocol import FLAG_FALLBACK, Kind, Packet, Receiver, key_of, new_token, session_of
 from .stats import HilStats, load_average, timing_stats
 
@@ -151,12 +151,16 @@ class PlantServer:
         self.token = new_token() if token is None else token
         key = key_of(self.token)
         self.session = scenario_session(scenario, name, self.setup)
+        self.endpoint = Endpoint(host, port, impairment, key=key)  # bound first: a taken port costs no compile
         # the one-period call through one buffer: a few microseconds a period instead of tens (compiled here, once)
         sc = scenario
-        self._stepper = SampleStepper(sc.plant, Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator, specialize=True)
-        self._stepper.advance(self.setup.t0, *self.setup.x0, 0.0)  # load the compiled loop before the clock runs
+        try:
+            self._stepper = SampleStepper(sc.plant, Ts, sc.n_sub, sc.rho, sc.d_u, sc.actuator, specialize=True)
+            self._stepper.advance(self.setup.t0, *self.setup.x0, 0.0)  # load the compiled loop before the clock runs
+        except BaseException:
+            self.endpoint.close()
+            raise
         self._stepper.reset()  # and forget what that period did to the actuator
-        self.endpoint = Endpoint(host, port, impairment, key=key)
         self.receiver = Receiver(key, self.session, self.setup.n_steps + 1)
         self.rejected = self.receiver.rejected
         self.late = 0
@@ -187,12 +191,12 @@ class PlantServer:
         while True:
             got = self._receive(end)
             if got is None:
-                host, port = self.address
                 n_foreign, n_auth = self.rejected["foreign"], self.rejected["unauthenticated"]
                 seen = [f"{n_foreign} packets of another scenario or controller"] if n_foreign else []
                 seen += [f"{n_auth} packets with another token"] if n_auth else []
                 raise TimeoutError(
-                    f"hil plant on {host}:{port}: no controller said hello within {self.startup_timeout:g} s"
+                    f"hil plant on {format_address(*self.address)}: no controller said hello within "
+                    f"{self.startup_timeout:g} s"
                     + (f" ({', '.join(seen)})" if seen else "")
                 )
             p, addr, _ = got
