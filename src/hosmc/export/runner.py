@@ -248,7 +248,7 @@ def scenario_controller(scenario: Any, name: str | None = None, *, real: str = "
     plant's nominal model and the scenario's estimator compiled in, the scenario's ``Ts``.
 
     Its signature is that of a ``hosmc hil control --factory`` function, so the real-time loop runs the C:
-    ``hosmc hil control SCENARIO --controller NAME --factory hosmc.export:scenario_controller``.
+    ``hosmc hil control SCENARIO --controller NAME --token TOKEN --factory hosmc.export:scenario_controller``.
     """
     name = next(iter(scenario.controllers)) if name is None else name
     setup = scenario.setup(name)
