@@ -307,13 +307,12 @@ def test_a_wait_no_socket_can_take_is_refused_while_reading_the_command_line(
     else:
         argv = ["hil", "control", str(SETPOINT), "--controller", "apid_tosmc", "--plant", "127.0.0.1:9",
                 "--token", "0" * 32, *fast]  # fmt: skip
-    t0 = time.perf_counter()
     assert cli.main([*argv, option, value]) == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and err.startswith("hosmc: error: ") and option in err, err
     shown = value if value in err else format(float(value), "g")
     assert shown in err, err
-    assert time.perf_counter() - t0 < 5.0  # refused up front: no compile, no wait
+    assert "argument " + option in err  # refused by the parser, before anything is built, bound or awaited
 
 
 @pytest.mark.parametrize(
@@ -357,6 +356,16 @@ def test_addresses_resolve_to_what_the_datagrams_come_from() -> None:
     assert host in ("127.0.0.1", "::1")
 
 
+def _ipv6_loopback() -> bool:
+    try:
+        with socket.socket(socket.AF_INET6, socket.SOCK_DGRAM) as s:
+            s.bind(("::1", 0))
+        return True
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not _ipv6_loopback(), reason="this host has no IPv6 loopback (::1)")
 def test_the_loop_runs_over_ipv6_loopback() -> None:
     sc = load(SETPOINT, horizon=0.05)
     run, rep = run_loop(sc, plant_kw={"host": "::1"})
