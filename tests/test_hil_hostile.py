@@ -62,6 +62,47 @@ def test_a_hello_without_the_token_does_not_take_the_plant_over() -> None:
     assert rep.measurements == len(run.result.t) and rep.stopped
 
 
+def test_a_flood_during_the_run_changes_nothing_but_the_counts() -> None:
+    """While the loop runs, another local process sends junk of every kind at the plant: short and long
+    datagrams, random bytes, well-formed ones without the token, the right token from another address. The
+    trajectory is still simulate()'s, and what the plant counts is only ever the reason the junk has."""
+    sc = load(SETPOINT, horizon=0.2)
+    seen: dict[str, Any] = {}
+    sent: dict[str, int] = {}
+    rng = np.random.default_rng(1)
+
+    def flood(addr: tuple[str, int]) -> None:
+        server = seen["server"]
+        key, sess = key_of(server.token), server.session
+
+        def run() -> None:
+            junk = {
+                "size": lambda i: bytes(rng.integers(0, 256, int(rng.integers(0, 200)), dtype=np.uint8)),
+                "unauthenticated": lambda i: encode(Packet(Kind.CONTROL, sess, i, i % 200, 0.0, 1e3), bytes(16)),
+                "foreign": lambda i: encode(Packet(Kind.CONTROL, sess, 10**6 + i, i % 200, 0.0, 1e3), key),
+            }
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+                for i in range(300):
+                    reason = ("size", "unauthenticated", "foreign")[i % 3]
+                    data = junk[reason](i)
+                    if reason == "size" and len(data) == 72:
+                        continue
+                    s.sendto(data, addr)
+                    sent[reason] = sent.get(reason, 0) + 1
+                    time.sleep(5e-4)
+
+        seen["flood"] = threading.Thread(target=run)
+        seen["flood"].start()
+
+    run, rep = run_loop(sc, before_controller=flood, servers=seen)
+    seen["flood"].join(30)
+    assert_equal_to_simulate(run, sc)
+    assert run.stats.lost == 0 and rep.measurements == len(run.result.t)
+    rej = {k: v for k, v in run.stats.rejected.items() if v}
+    assert set(rej) <= set(sent) and all(rej[k] <= sent[k] for k in rej), (rej, sent)
+    assert sum(rej.values()) >= 50  # most of it arrived while the plant listened (the rest after its stop)
+
+
 def test_a_controller_with_another_token_is_told_so() -> None:
     sc = load(SETPOINT, horizon=0.1)
     with pytest.raises(TimeoutError, match=r"no controller said hello .* packets with another token"):
