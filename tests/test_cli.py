@@ -197,6 +197,20 @@ def test_list_names_controllers_plants_and_scenarios(capsys: pytest.CaptureFixtu
         assert len(line.split(maxsplit=1)) == 2  # one line each, with a description
 
 
+def test_list_describes_each_controller_by_its_own_line(capsys: pytest.CaptureFixture[str]) -> None:
+    """Two controllers of one module (Levant's nested and quasi-continuous laws) are told apart."""
+    assert cli.main(["list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    start = lines.index("controllers:")
+    stop = next(i for i, x in enumerate(lines) if i > start and not x.startswith("  "))
+    desc = {x.split(maxsplit=1)[0]: x.split(maxsplit=1)[1] for x in lines[start + 1 : stop]}
+    assert set(desc) == set(REGISTRY)
+    assert len(set(desc.values())) == len(desc), desc
+    assert "nested" in desc["nested_hosm3"] and "quasi-continuous" in desc["qc_hosm3"]
+    for name, cls in REGISTRY.items():
+        assert desc[name].removesuffix(" [reconstruction]") == cls.summary()
+
+
 # -- sweep delegation -----------------------------------------------------------------------------
 
 

@@ -470,7 +470,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     print("controllers:")
     w = max(len(n) for n in REGISTRY)
     for n, cls in REGISTRY.items():
-        doc = (sys.modules[cls.__module__].__doc__ or cls.LABEL).strip().splitlines()[0]
+        doc = cls.summary()
         mark = " [reconstruction]" if cls.RECONSTRUCTION else ""
         print(f"  {n:<{w}}  {doc}{mark}")
     print("plants:")

@@ -57,6 +57,8 @@ def check_controller_class(cls: Any) -> type[ControllerParams]:
         raise PluginError(f"{where}: NAME must be an identifier such as 'my_pid', got {cls.NAME!r}")
     if not (isinstance(cls.LABEL, str) and cls.LABEL):
         raise PluginError(f"{where}: LABEL must be a non-empty string, got {cls.LABEL!r}")
+    if not isinstance(cls.DESCRIPTION, str):
+        raise PluginError(f"{where}: DESCRIPTION must be a string (one line for 'hosmc list'), got {cls.DESCRIPTION!r}")
     try:
         cls.step  # noqa: B018 - derives the packed step from ``kernel`` (or finds the class's own ``step``)
     except AttributeError:

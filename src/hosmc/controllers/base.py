@@ -7,7 +7,9 @@ worked example):
    field is a real number (NumPy scalars included) or one of the values listed in ``OPTIONS``; its
    ``_validate`` raises :class:`hosmc.validation.ParameterError` (use :meth:`ControllerParams._require`).
 2. ``NAME`` (how scenario files and the command line call it), ``LABEL`` (tables, messages),
-   ``STATE_NAMES`` / ``INFO_NAMES``: names of the state vector and of the internal signals it reports.
+   ``STATE_NAMES`` / ``INFO_NAMES``: names of the state vector and of the internal signals it reports;
+   optionally ``DESCRIPTION``, the one line ``hosmc list`` shows (by default the first line of the module's
+   docstring: set it when a module defines several controllers).
 3. ``initial_state()``: the state at ``t0`` as a float64 array of ``len(STATE_NAMES)``.
 4. A module-level kernel
    ``kernel(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info) -> u``
@@ -36,6 +38,7 @@ import dataclasses
 import functools
 import inspect
 import math
+import sys
 from collections import namedtuple
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -98,6 +101,8 @@ class ControllerParams:
 
     NAME: ClassVar[str] = ""
     LABEL: ClassVar[str] = ""
+    #: one line for ``hosmc list``; empty: the first line of the module's docstring (see ``describe``)
+    DESCRIPTION: ClassVar[str] = ""
     #: ``None`` for a controller implemented from a complete source; otherwise why it is a reconstruction.
     RECONSTRUCTION: ClassVar[str | None] = None
     STATE_NAMES: ClassVar[tuple[str, ...]] = ()
@@ -144,6 +149,15 @@ class ControllerParams:
     def initial_state(self) -> np.ndarray:  # pragma: no cover - overridden
         """State at ``t0`` (float64 array of ``len(STATE_NAMES)``)."""
         return np.zeros(len(self.STATE_NAMES))
+
+    @classmethod
+    def summary(cls) -> str:
+        """The one line ``hosmc list`` shows: ``DESCRIPTION``, else the module docstring's first line, else
+        ``LABEL``."""
+        if cls.DESCRIPTION:
+            return " ".join(cls.DESCRIPTION.split())
+        doc = (sys.modules[cls.__module__].__doc__ or "").strip() if cls.__module__ in sys.modules else ""
+        return doc.splitlines()[0].strip() if doc else cls.LABEL
 
     def describe(self) -> dict[str, Any]:
         """Plain-data description for metadata files."""

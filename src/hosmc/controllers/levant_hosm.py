@@ -162,6 +162,9 @@ class NestedHOSM3(_HOSM3):
 
     NAME: ClassVar[str] = "nested_hosm3"
     LABEL: ClassVar[str] = "nested 3-SM"
+    DESCRIPTION: ClassVar[str] = (
+        "Levant's nested 3-sliding controller: third-order sliding mode on e with u' = v, discontinuous v"
+    )
     kernel = staticmethod(nested3_step)
 
 
@@ -171,4 +174,8 @@ class QuasiContinuousHOSM3(_HOSM3):
 
     NAME: ClassVar[str] = "qc_hosm3"
     LABEL: ClassVar[str] = "quasi-continuous 3-SM"
+    DESCRIPTION: ClassVar[str] = (
+        "Levant's quasi-continuous 3-sliding controller: third-order sliding mode on e with u' = v, v continuous "
+        "except at the origin"
+    )
     kernel = staticmethod(quasi_continuous3_step)
