@@ -51,7 +51,7 @@ def test_run_writes_traces_metrics_and_plots(short_run: Path) -> None:
     for n in ("apid_tosmc", "apid_sosmc", "atosmc"):
         assert (short_run / f"{n}.csv").stat().st_size > 0
         assert (short_run / f"{n}.json").stat().st_size > 0
-    for stem in ("angle", "error", "control", "gains_apid_tosmc", "gains_apid_sosmc"):
+    for stem in ("theta", "error", "control", "gains_apid_tosmc", "gains_apid_sosmc"):  # theta: the plant's label
         for ext in ("png", "pdf"):
             assert (short_run / f"{stem}.{ext}").stat().st_size > 1000, stem
     assert not (short_run / "gains_atosmc.png").exists()  # ATOSMC has no adaptive PID gains

@@ -41,6 +41,7 @@ import os
 import shutil
 import sys
 import tempfile
+import time
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
@@ -388,19 +389,19 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run_plots(out: Path, results: dict[str, Any], formats: Sequence[str]) -> None:
+    """The plots of ``hosmc run``: the output (named by the plant's label), the error, the control, the gains."""
     from . import plots
 
+    first = next(iter(results.values()))
     fig, (ax,) = plots.new_figure(1)
     plots.plot_angle(ax, results)
     ax.legend(fontsize=8)
-    plots.save_figure(fig, out / "angle", formats)
+    plots.save_figure(fig, out / plots.file_stem(first.setup.plant.labels[0]), formats)
     fig, (ax,) = plots.new_figure(1)
     plots.plot_error(ax, results)
     ax.legend(fontsize=8)
     plots.save_figure(fig, out / "error", formats)
-    fig, (ax,) = plots.new_figure(1)
-    plots.plot_control(ax, results, envelope=0.01 if len(next(iter(results.values())).t) > 2000 else None)
-    ax.legend(fontsize=7)
+    fig, _ = plots.control_figure(results, envelope=0.01 if len(first.t) > 2000 else None)
     plots.save_figure(fig, out / "control", formats)
     for n, res in results.items():
         gains = [g for g in ("k_p_hat", "k_i_hat", "k_d_hat") if f"ctrl.{g}" in res.signals]
@@ -430,6 +431,16 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``hosmc reproduce``: the whole paper, written only under ``--out``."""
     from .paper import reproduce
+    from .paper.pipeline import broken_plugins
+    from .study.progress import format_duration
+
+    t0 = time.perf_counter()
+    shown: set[str] = set()
+
+    def warn(msg: str) -> None:
+        if msg not in shown:  # the check runs before the tunings and again in the reproduction
+            shown.add(msg)
+            print(f"hosmc: warning: {_one_line(msg)}", file=sys.stderr)
 
     cmd = f"hosmc reproduce --out {args.out}"
     if args.horizon is not None:
@@ -442,8 +453,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
         budget = TUNED_BUDGET if args.tuned_budget is None else args.tuned_budget
         cmd += " --tuned" + ("" if args.tuned_budget is None else f" --tuned-budget {budget}")
-        say = None if args.quiet else (lambda m: print(m, file=sys.stderr))
-        paired = tune_all(Path(args.out) / "tuned", budget=budget, progress=say)
+        for m in broken_plugins():  # before the tunings write anything
+            warn(f"{m} (not used by the reproduction, which goes on without it)")
+        say = None if args.quiet else (lambda m: print(f"hosmc reproduce: {m}", file=sys.stderr))
+        paired = tune_all(Path(args.out) / "tuned", budget=budget, progress=say, bars=not args.quiet)
+    t_tune = time.perf_counter() - t0
     res = reproduce(
         args.out,
         scenario_dir=args.scenarios,
@@ -454,10 +468,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         command=cmd,
         paired=paired,
+        on_warning=warn,
     )
     for c in res.claims:
         print(f"{c.verdict:>13}  {c.title}")
-    print(f"wrote {len(res.files)} files to {res.out}/ in {res.wall_time_s:.1f} s")
+    total = time.perf_counter() - t0
+    parts = f" (tunings {format_duration(t_tune)}, reproduction {format_duration(res.wall_time_s)})"
+    parts = parts if args.tuned else ""
+    print(f"wrote {len(res.files)} files to {res.out}/ in {format_duration(total)}{parts}")
     return 0
 
 

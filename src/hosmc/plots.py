@@ -5,12 +5,17 @@ Nothing here opens a window or touches pyplot's global state: figures are built 
 from any process (headless CI included) and never call ``show()``.
 
 Conventions: time on the x-axis in seconds; the plant's labels and units (``Plant.labels``,
-``Plant.units``) on the y-axis; a controller whose ``RECONSTRUCTION`` is set is labelled
-"(reconstruction)" in every legend; disturbance events are dotted vertical lines.
+``Plant.units``) on the y-axis and in file names (:func:`file_stem`); a controller whose ``RECONSTRUCTION`` is
+set is labelled "(reconstruction)" in every legend; disturbance events are dotted vertical lines. Runs are
+drawn in the order given: the first on top and thinnest, each later one wider and below it, so that runs
+which nearly coincide stay visible (a thin line is never hidden under a thick one); the dashed reference is
+drawn over every run.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -28,7 +33,12 @@ from .validation import ParameterError
 
 __all__ = [
     "Event",
+    "colours",
     "controller_label",
+    "file_stem",
+    "actuator_limits",
+    "control_figure",
+    "initial_value_note",
     "events_of",
     "axis_names",
     "mark_events",
@@ -55,7 +65,8 @@ GAIN_SYMBOL = {"k_p_hat": "k̂_p", "k_i_hat": "k̂_i", "k_d_hat": "k̂_d"}
 #: The control signals :func:`plot_control` draws, and how the axis names them.
 _CONTROL_SIGNALS = {"u": "commanded", "u_applied": "applied"}
 
-# One colour per controller, stable across figures (the paper's three, then the classics).
+# One colour per controller, stable across figures (the paper's three, then the classics); other
+# controllers get the remaining colours of the tab10 cycle in the order they are drawn.
 _COLOURS = {
     "apid_tosmc": "tab:red",
     "apid_sosmc": "tab:blue",
@@ -63,6 +74,27 @@ _COLOURS = {
     "smc": "tab:purple",
     "super_twisting": "tab:orange",
 }
+_SPARE = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
+#: z-order of the runs' lines (the first run; later ones just below), of the reference above them, and of the
+#: actuator limits (a wide grey line) above the commanded control and below the applied one, which runs along
+#: them while saturated.
+_Z_RUNS, _Z_REFERENCE, _Z_LIMITS, _Z_APPLIED = 3.0, 4.0, 3.2, 3.5
+
+
+def colours(names: Iterable[str]) -> dict[str, str]:
+    """A colour per controller name: the fixed one of a known controller, otherwise the next spare one."""
+    spare = iter(c for c in (*_SPARE, *_COLOURS.values()) if c not in {_COLOURS.get(n) for n in names})
+    return {n: _COLOURS[n] if n in _COLOURS else next(spare, "black") for n in names}
+
+
+def file_stem(label: str, default: str = "x") -> str:
+    """A file name (no suffix) from a plant's label: letters, digits, ``_`` and ``-`` kept, anything else ``_``.
+
+    >>> file_stem("gap"), file_stem("theta"), file_stem("x [m]"), file_stem("")
+    ('gap', 'theta', 'x__m_', 'x')
+    """
+    stem = "".join(c if (c.isascii() and (c.isalnum() or c in "_-")) else "_" for c in label.strip())
+    return stem or default
 
 
 @dataclass(frozen=True)
@@ -87,6 +119,32 @@ def controller_label(result_or_params: Any) -> str:
 
 def _name_of(res: SimResult) -> str:
     return res.setup.controller.NAME if res.setup is not None else ""
+
+
+def _run_label(res: SimResult) -> str:
+    label = controller_label(res)
+    return label if res.ok else f"{label} [{res.status} at {res.t_fail:.3g} s]"
+
+
+def _windowed(res: SimResult, signal: str, window: tuple[float, float] | None) -> tuple[Any, Any]:
+    t, y = res.t, res[signal]
+    if window is None:
+        return t, y
+    k = (t >= window[0]) & (t <= window[1])
+    return t[k], y[k]
+
+
+def actuator_limits(res: SimResult) -> tuple[float, float] | None:
+    """``(u_min, u_max)`` of a run's actuator [input units], or None when it has no finite limit.
+
+    ``u_min`` is the actuator's own when it has one, otherwise ``-u_max`` (a symmetric limit).
+    """
+    act = getattr(res.setup, "actuator", None)
+    if act is None:
+        return None
+    hi = float(act.u_max)
+    lo = float(getattr(act, "u_min", -hi))
+    return (lo, hi) if (math.isfinite(hi) or math.isfinite(lo)) else None
 
 
 def events_of(res: SimResult) -> list[Event]:
@@ -138,6 +196,7 @@ def plot_signal(
     window: tuple[float, float] | None = None,
     drawstyle: str = "default",
     linewidth: float = 1.2,
+    palette: Mapping[str, str] | None = None,
 ) -> list[Line2D]:
     """One line per run of ``signal`` against time.
 
@@ -146,9 +205,9 @@ def plot_signal(
     ax : Axes
         Where to draw.
     results : mapping of str to SimResult
-        Runs by controller name. The first one is drawn on top with the given width and the others below
-        it twice as wide, so that runs which nearly coincide (APID-TOSMC and APID-SOSMC) stay visible as a
-        thin line inside a wider one.
+        Runs by controller name. The first one is drawn on top with the given width, each later one wider
+        (up to three times) and below the earlier ones, so that runs which nearly coincide (APID-TOSMC and
+        APID-SOSMC) stay visible as a thin line inside a wider one.
     signal : str
         A signal name of :class:`SimResult` (``"x"``, ``"e"``, ``"u"``, ``"ctrl.k_p_hat"`` ...).
     window : (float, float), optional
@@ -156,30 +215,26 @@ def plot_signal(
     drawstyle : str
         ``"steps-post"`` for zero-order-hold signals such as the control.
     linewidth : float
-        Line width [pt].
+        Line width [pt] of the first run.
+    palette : mapping of str to str, optional
+        Colour by controller name; default :func:`colours` of ``results``.
 
     Returns
     -------
     list of Line2D
     """
     lines = []
+    col = dict(palette) if palette is not None else colours(results)
     for i, (name, res) in enumerate(results.items()):
-        t = res.t
-        y = res[signal]
-        if window is not None:
-            k = (t >= window[0]) & (t <= window[1])
-            t, y = t[k], y[k]
-        label = controller_label(res)
-        if not res.ok:
-            label += f" [{res.status} at {res.t_fail:.3g} s]"
+        t, y = _windowed(res, signal, window)
         (line,) = ax.plot(
             t,
             y,
-            label=label,
-            color=_COLOURS.get(name),
+            label=_run_label(res),
+            color=col[name],
             drawstyle=drawstyle,
-            linewidth=linewidth if i == 0 else 2.0 * linewidth,
-            zorder=3.0 - 0.01 * i,
+            linewidth=linewidth * min(1.0 + i, 3.0),
+            zorder=_Z_RUNS - 0.01 * i,
         )
         lines.append(line)
     ax.set_xlabel("time t [s]")
@@ -188,12 +243,17 @@ def plot_signal(
 
 
 def plot_angle(ax: Axes, results: Mapping[str, SimResult], *, reference: bool = True) -> list[Artist]:
-    """Plant output ``x(t)`` of each run, the reference ``x_d(t)`` dashed, and the disturbance events."""
+    """Plant output ``x(t)`` of each run, the reference ``x_d(t)`` dashed over the runs, and the events.
+
+    The output is named by the plant's label (``Plant.labels[0]``: θ for the pendulum, any name for a user's
+    plant); the name ``plot_angle`` is the pendulum's.
+    """
     first = next(iter(results.values()))
     xn, xu, *_ = axis_names(first)
     arts: list[Artist] = list(plot_signal(ax, results, "x"))
     if reference:
-        (ref,) = ax.plot(first.t, first["x_d"], color="black", linestyle="--", linewidth=1.0, label=f"reference {xn}_d")
+        (ref,) = ax.plot(first.t, first["x_d"], color="black", linestyle="--", linewidth=1.0, label=f"reference {xn}_d",
+                         zorder=_Z_REFERENCE)  # fmt: skip
         arts.append(ref)
     arts += mark_events(ax, events_of(first))
     ax.set_ylabel(f"{xn} [{xu}]")
@@ -211,6 +271,24 @@ def plot_error(ax: Axes, results: Mapping[str, SimResult]) -> list[Artist]:
     return arts
 
 
+def _bands(
+    ax: Axes, t: Any, u: Any, n: int, colour: str | None, label: str | None, *, fill: bool, **line: Any
+) -> list[Artist]:
+    """The min..max of ``u`` over consecutive bins of ``n`` samples: edges as held steps, filled if ``fill``."""
+    m = len(u) // n
+    if m == 0:
+        return []
+    tb = t[: m * n].reshape(m, n)[:, 0]
+    ub = u[: m * n].reshape(m, n)
+    lo, hi = ub.min(axis=1), ub.max(axis=1)
+    arts: list[Artist] = []
+    if fill:
+        arts.append(ax.fill_between(tb, lo, hi, step="post", color=colour, alpha=0.2, linewidth=0))
+    arts += ax.plot(tb, hi, drawstyle="steps-post", color=colour, label=label, **line)
+    arts += ax.plot(tb, lo, drawstyle="steps-post", color=colour, **line)
+    return arts
+
+
 def plot_control(
     ax: Axes,
     results: Mapping[str, SimResult],
@@ -218,6 +296,9 @@ def plot_control(
     window: tuple[float, float] | None = None,
     envelope: float | None = None,
     signal: str = "u",
+    applied: bool = False,
+    limits: bool = False,
+    palette: Mapping[str, str] | None = None,
 ) -> list[Artist]:
     """The control of each run, commanded ``u(t)`` or applied ``u_applied(t)``, and the events.
 
@@ -226,7 +307,7 @@ def plot_control(
     ax : Axes
         Where to draw.
     results : mapping of str to SimResult
-        Runs by controller name.
+        Runs by controller name; the first is drawn on top (see :func:`plot_signal`).
     window : (float, float), optional
         Time window [s]; default the whole run.
     envelope : float, optional
@@ -237,6 +318,13 @@ def plot_control(
     signal : {"u", "u_applied"}
         The controller's output (commanded) or what the actuator delivered (applied: after saturation,
         rate limit and faults). The y-axis label says which.
+    applied : bool
+        With ``signal="u"``, also draw the applied control of every run in which it differs from the
+        commanded one (dashed, over the commanded control).
+    limits : bool
+        Draw the actuator's finite limits ``u_min``, ``u_max`` (:func:`actuator_limits`) as wide grey lines.
+    palette : mapping of str to str, optional
+        Colour by controller name; default :func:`colours` of ``results``.
 
     Returns
     -------
@@ -246,47 +334,124 @@ def plot_control(
         raise ParameterError("plot_control", "signal", f"be one of {', '.join(map(repr, _CONTROL_SIGNALS))}", signal)
     first = next(iter(results.values()))
     _, _, un, uu, _ = axis_names(first)
+    col = dict(palette) if palette is not None else colours(results)
+    shown_applied = []
+    if applied and signal == "u":
+        for name, res in results.items():
+            _, u = _windowed(res, "u", window)
+            _, ua = _windowed(res, "u_applied", window)
+            if len(u) and bool((u != ua).any()):
+                shown_applied.append(name)
     arts: list[Artist] = []
+    suffix = " commanded" if shown_applied else ""
     if envelope is None:
-        arts += plot_signal(ax, results, signal, window=window, drawstyle="steps-post", linewidth=0.8)
+        arts += plot_signal(ax, results, signal, window=window, drawstyle="steps-post", linewidth=0.8, palette=col)
+        for line in arts:
+            line.set_label(f"{line.get_label()}{suffix}")
+        for i, name in enumerate(shown_applied):
+            t, ua = _windowed(results[name], "u_applied", window)
+            arts += ax.plot(t, ua, drawstyle="steps-post", color=col[name], linestyle="--", linewidth=0.9,
+                            label=f"{_run_label(results[name])} applied", zorder=_Z_APPLIED - 0.01 * i)  # fmt: skip
     else:
         for name, res in results.items():
-            t, u = res.t, res[signal]
-            if window is not None:
-                k = (t >= window[0]) & (t <= window[1])
-                t, u = t[k], u[k]
             n = max(1, round(envelope / float(res.setup.Ts))) if res.setup is not None else 10
-            m = len(u) // n
-            if m == 0:
-                continue
-            tb = t[: m * n].reshape(m, n)[:, 0]
-            ub = u[: m * n].reshape(m, n)
-            colour = _COLOURS.get(name)
-            label = controller_label(res)
-            if not res.ok:
-                label += f" [{res.status} at {res.t_fail:.3g} s]"
-            lo, hi = ub.min(axis=1), ub.max(axis=1)
-            arts.append(ax.fill_between(tb, lo, hi, step="post", color=colour, alpha=0.2, linewidth=0))
-            (line,) = ax.plot(
-                tb,
-                hi,
-                drawstyle="steps-post",
-                color=colour,
-                linewidth=0.9,
-                label=f"{label}: min..max per {envelope * 1e3:g} ms",
-            )
-            arts.append(line)
-            arts += ax.plot(tb, lo, drawstyle="steps-post", color=colour, linewidth=0.9)
+            t, u = _windowed(res, signal, window)
+            arts += _bands(ax, t, u, n, col[name], f"{_run_label(res)}{suffix}, min..max per {envelope * 1e3:g} ms",
+                           fill=True, linewidth=0.9)  # fmt: skip
+            if name in shown_applied:
+                t, ua = _windowed(res, "u_applied", window)
+                arts += _bands(ax, t, ua, n, "black", f"{_run_label(res)} applied, min..max per {envelope * 1e3:g} ms",
+                               fill=False, linewidth=0.8, linestyle="--", zorder=_Z_APPLIED)  # fmt: skip
         ax.set_xlabel("time t [s]")
         ax.grid(True, alpha=0.3)
+    if limits:
+        seen: set[tuple[float, float]] = set()
+        for res in results.values():
+            lim = actuator_limits(res)
+            if lim is None or lim in seen:
+                continue
+            seen.add(lim)
+            text = f"actuator limits [{lim[0]:g}, {lim[1]:g}] {uu}"
+            for i, v in enumerate(x for x in lim if math.isfinite(x)):
+                arts.append(ax.axhline(v, color="0.6", linestyle="-", linewidth=2.5, alpha=0.7, zorder=_Z_LIMITS,
+                                       label=text if i == 0 else None))  # fmt: skip
     evs = [ev for ev in events_of(first) if window is None or window[0] <= ev.t <= window[1]]
     arts += mark_events(ax, evs)
-    ax.set_ylabel(f"{_CONTROL_SIGNALS[signal]} control {un} [{uu}]")
+    # with both signals drawn the legend says which is which; a shorter label fits a panel of a stack
+    ax.set_ylabel(f"control {un} [{uu}]" if shown_applied else f"{_CONTROL_SIGNALS[signal]} control {un} [{uu}]")
     return arts
 
 
-def plot_gain(ax: Axes, res: SimResult, gain: str) -> list[Artist]:
-    """An adaptive gain ``ctrl.<gain>`` of one run over time, with its initial value dotted.
+def control_figure(
+    results: Mapping[str, SimResult],
+    *,
+    envelope: float | None = None,
+    zoom: tuple[float, float] | None = None,
+    height: float = 2.6,
+) -> tuple[Figure, list[Axes]]:
+    """The control of every run: one panel per run (shared time axis), then an optional zoom with every run.
+
+    Each run's panel shows the commanded control, the applied one where it differs (an actuator limit, rate
+    limit, lag or fault) and the actuator's limits, so a saturated actuator is never hidden behind the
+    commanded signal, and the bands of two switching controllers never merge into one. Each panel has its own
+    y-scale, so a run whose command is far larger than the others' does not flatten them.
+
+    Parameters
+    ----------
+    results : mapping of str to SimResult
+        Runs by controller name, the one to show first (and on top in the zoom) first.
+    envelope : float, optional
+        Bin width [s] of the min..max bands in the run panels (:func:`plot_control`); None: held steps.
+    zoom : (float, float), optional
+        A time window [s] drawn below, every run's samples as held steps.
+    height : float
+        Height of one panel [in].
+
+    Returns
+    -------
+    (Figure, list of Axes)
+        The run panels in the order of ``results``, then the zoom.
+    """
+    names = list(results)
+    fig, axes = new_figure(len(names) + (zoom is not None), height=height)
+    col = colours(names)
+    for i, (ax, name) in enumerate(zip(axes, names, strict=False)):
+        if i:
+            ax.sharex(axes[0])
+        plot_control(ax, {name: results[name]}, envelope=envelope, applied=True, limits=True, palette=col)
+        if i < len(names) - 1:
+            ax.set_xlabel("")  # the time axis is shared: named once, under the last run panel
+        ax.legend(fontsize=7, loc="best")
+    if zoom is not None:
+        axz = axes[-1]
+        plot_control(axz, results, window=zoom, applied=True, limits=True, palette=col)
+        axz.set_title(f"zoom on t ∈ [{zoom[0]:.3g}, {zoom[1]:.3g}] s: the samples as held by the ZOH", fontsize=9)
+    return fig, axes
+
+
+def initial_value_note(res: SimResult, gain: str) -> str:
+    """Where the initial value of the adaptive gain ``ctrl.<gain>`` of a run comes from, in a few true words.
+
+    The controller's parameter ``<gain>0`` (``k_p_hat0`` for ``k_p_hat``) is "set by scenario NAME" when the
+    run's scenario sets it (its file, a ``base`` it inherits from, or ``--set``), "the default of LABEL" when
+    it is the class's default, and "set by the caller" otherwise (a run built in Python).
+    """
+    c = res.setup.controller if res.setup is not None else None
+    field = f"{gain}0"
+    if c is None or field not in {f.name for f in dataclasses.fields(c)}:
+        return "its value at the first sample"
+    scen = res.extra_meta.get("scenario") or {}
+    table = ((scen.get("document") or {}).get("controllers") or {}).get(c.NAME) or {}
+    if field in table:
+        return f"{field} set by scenario '{scen.get('name', '?')}'"
+    default = next(f.default for f in dataclasses.fields(c) if f.name == field)
+    if getattr(c, field) == default:
+        return f"the default {field} of {c.LABEL}"
+    return f"{field} set by the caller"
+
+
+def plot_gain(ax: Axes, res: SimResult, gain: str, *, note: str | None = None) -> list[Artist]:
+    """An adaptive gain ``ctrl.<gain>`` of one run over time, with its initial value dashed.
 
     Parameters
     ----------
@@ -296,11 +461,15 @@ def plot_gain(ax: Axes, res: SimResult, gain: str) -> list[Artist]:
         A run of a controller that reports the gain (APID-TOSMC, APID-SOSMC).
     gain : str
         ``"k_p_hat"``, ``"k_i_hat"`` or ``"k_d_hat"``.
+    note : str, optional
+        Where the initial value comes from, for the legend; default :func:`initial_value_note`.
     """
     y = res[f"ctrl.{gain}"]
     sym = GAIN_SYMBOL.get(gain, gain)
+    note = initial_value_note(res, gain) if note is None else note
     arts: list[Artist] = list(plot_signal(ax, {_name_of(res): res}, f"ctrl.{gain}"))
-    arts.append(ax.axhline(y[0], color="0.5", linestyle="--", linewidth=0.8, label=f"initial value {y[0]:g} (GUESS)"))
+    arts.append(ax.axhline(y[0], color="0.5", linestyle="--", linewidth=0.8, label=f"initial value {y[0]:g}: {note}",
+                           zorder=_Z_REFERENCE))  # fmt: skip
     arts += mark_events(ax, events_of(res))
     # the gains move by a few percent: an offset axis ("+1e1") would hide the actual values
     ax.ticklabel_format(axis="y", useOffset=False)
