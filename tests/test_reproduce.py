@@ -2,24 +2,31 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import json
 import math
 import re
 import shutil
 import subprocess
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hosmc import cli
+from hosmc.controllers import REGISTRY as CONTROLLERS
 from hosmc.metrics import MetricSpec
 from hosmc.paper import claims as pc
 from hosmc.paper import data as pd
 from hosmc.paper import fmt, regen, tables
-from hosmc.paper.pipeline import reproduce
+from hosmc.paper.pipeline import ReproduceResult, reproduce
 from hosmc.paper.runs import Run, ranking, run_scenario
+from hosmc.paper.tuned import tune_all
+from hosmc.registry import PLANTS
 from hosmc.scenario_io import load
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,11 +50,92 @@ def _strict_json(path: Path) -> object:
 # -- end to end -----------------------------------------------------------------------------------
 
 
+BROKEN_PLUGIN = "hosmc_broken_plugin"
+
+
+def _broken_plugin_site(root: Path) -> Path:
+    """An installed distribution (as pip lays it out) whose controller and plant entry points raise on import."""
+    root.mkdir(parents=True, exist_ok=True)
+    (root / f"{BROKEN_PLUGIN}.py").write_text('raise RuntimeError("broken on purpose")\n')
+    info = root / f"{BROKEN_PLUGIN}-0.1.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: hosmc-broken-plugin\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(
+        f"[hosmc.controllers]\nbroken_ctrl = {BROKEN_PLUGIN}:Ctrl\n"
+        f"[hosmc.plants]\nbroken_plant = {BROKEN_PLUGIN}:plant\n"
+    )
+    return root
+
+
+@contextlib.contextmanager
+def broken_plugin_installed(root: Path) -> Iterator[None]:
+    """The broken distribution on ``sys.path``, the registries rediscovering their entry points (then restored)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.syspath_prepend(str(_broken_plugin_site(root)))
+        for reg in (CONTROLLERS, PLANTS):
+            mp.setattr(reg, "_pending", None)
+            mp.setattr(reg, "_errors", {})
+        yield
+
+
+@dataclass
+class Repro:
+    out: Path
+    stdout: str
+    stderr: str
+
+
 @pytest.fixture(scope="module")
-def short_repro(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("repro") / "paper"
-    assert cli.main(["reproduce", "--out", str(out), "--horizon", "1", "-q"]) == 0
-    return out
+def short_repro_run(tmp_path_factory: pytest.TempPathFactory) -> Repro:
+    """``hosmc reproduce --horizon 1`` with its progress bar, in an environment with a broken plug-in installed."""
+    tmp = tmp_path_factory.mktemp("repro")
+    out = tmp / "paper"
+    o, e = io.StringIO(), io.StringIO()
+    with broken_plugin_installed(tmp / "site"), contextlib.redirect_stdout(o), contextlib.redirect_stderr(e):
+        code = cli.main(["reproduce", "--out", str(out), "--horizon", "1"])
+    assert code == 0, e.getvalue()
+    return Repro(out, o.getvalue(), e.getvalue())
+
+
+@pytest.fixture(scope="module")
+def short_repro(short_repro_run: Repro) -> Path:
+    return short_repro_run.out
+
+
+def test_progress_ends_at_100_percent_and_the_total_time_is_printed(short_repro_run: Repro) -> None:
+    lines = [x.strip() for x in short_repro_run.stderr.replace("\r", "\n").splitlines() if x.strip()]
+    bars = [x for x in lines if x.startswith("hosmc reproduce:")]
+    done, total = map(int, re.search(r"(\d+)/(\d+)", bars[-1]).groups())
+    assert done == total and " 100%|" in bars[-1] and bars[-1].endswith("report]"), bars[-1]
+    assert re.fullmatch(r"wrote \d+ files to .+/ in [0-9.]+ s", short_repro_run.stdout.splitlines()[-1])
+
+
+def test_a_broken_plugin_is_a_warning_and_the_reproduction_goes_on(short_repro_run: Repro, tmp_path: Path) -> None:
+    """The paper's controllers and plant are hosmc's own: a plug-in that does not import is reported, not fatal."""
+    warned = [x for x in short_repro_run.stderr.splitlines() if x.startswith("hosmc: warning: ")]
+    assert len(warned) == 2, short_repro_run.stderr  # the controller and the plant entry point, once each
+    assert all(BROKEN_PLUGIN in w and "RuntimeError: broken on purpose" in w for w in warned)
+    assert "Traceback" not in short_repro_run.stderr
+    assert (short_repro_run.out / "REPORT.md").is_file()
+    # the warning comes before anything is written
+    seen: list[bool] = []
+
+    def stop(msg: str) -> None:
+        seen.append((tmp_path / "out").exists())
+        raise KeyboardInterrupt
+
+    with broken_plugin_installed(tmp_path / "site"), pytest.raises(KeyboardInterrupt):
+        reproduce(tmp_path / "out", horizon=1, formats=("png",), progress=False, on_warning=stop)
+    assert seen == [False]
+
+
+def test_tunings_say_when_they_are_resumed(tmp_path: Path) -> None:
+    said: list[str] = []
+    for _ in range(2):
+        tune_all(tmp_path, keys=("setpoint",), budget=2, controllers=("smc",), progress=said.append)
+    assert said[0].startswith("[1/1] tuning smc on setpoint (2 trials)")
+    assert re.fullmatch(r"\[1/1\] smc on setpoint: 2 trials computed, [0-9.]+ s", said[1]), said[1]
+    assert re.fullmatch(r"\[1/1\] smc on setpoint: resumed: all 2 trials were stored, [0-9.]+ s", said[3]), said[3]
 
 
 def test_pipeline_writes_every_file(short_repro: Path) -> None:
@@ -65,21 +153,27 @@ def test_pipeline_writes_every_file(short_repro: Path) -> None:
     assert {p.name for p in short_repro.glob("fig*.png")} == {f"{f.stem}.png" for f in pd.FIGURES}
 
 
-def test_writes_nothing_outside_out(tmp_path: Path) -> None:
-    """At the default settings (full horizon, out = <repo>/results/paper) only ``out`` is written.
+@pytest.fixture(scope="module")
+def full_repro(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, set[Path], ReproduceResult]:
+    """The default settings (full horizon, out = <repo>/results/paper) in a copy of a repository, with one
+    variant (the literal singular term, which fails on path following): ``(repo, out, files before, result)``.
 
     The scenario directory sits in a copy of a repository (it has a pyproject.toml), the layout in which
     the reproduction used to write REPRODUCTION.md and docs/reproduction/ next to it.
     """
-    repo = tmp_path / "repo"
-    (repo / "scenarios").mkdir(parents=True)
+    repo = tmp_path_factory.mktemp("full") / "repo"
+    (repo / "scenarios" / "variants").mkdir(parents=True)
     (repo / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text())
-    for f in ("setpoint.toml", "path_following.toml"):
+    for f in ("setpoint.toml", "path_following.toml", "variants/path_singular_paper.toml"):
         (repo / "scenarios" / f).write_text((ROOT / "scenarios" / f).read_text())
     before = {p for p in repo.rglob("*")}
     out = repo / "results" / "paper"
-    res = reproduce(out, scenario_dir=repo / "scenarios", formats=("png",), variants=False, traces=False,
-                    progress=False)  # fmt: skip
+    res = reproduce(out, scenario_dir=repo / "scenarios", formats=("png",), traces=False, progress=False)
+    return repo, out, before, res
+
+
+def test_writes_nothing_outside_out(full_repro: tuple[Path, Path, set[Path], ReproduceResult]) -> None:
+    repo, out, before, res = full_repro
     new = {p for p in repo.rglob("*")} - before
     inside = {out, *out.parents}
     outside = sorted(str(p.relative_to(repo)) for p in new if out not in p.parents and p not in inside)
@@ -212,21 +306,15 @@ def test_makefile_copy_keeps_the_figure_links(short_repro: Path, tmp_path: Path)
     assert re.sub(r"\]\(docs/reproduction/(fig)", r"](\1", copy) == (short_repro / "REPORT.md").read_text()
 
 
-def test_sensitivity_table_reports_failed_runs(tmp_path: Path) -> None:
+def test_sensitivity_table_reports_failed_runs(full_repro: tuple[Path, Path, set[Path], ReproduceResult]) -> None:
     # at the full horizon the literal singular term fails on path following (reconstruction §2.1.5)
-    sdir = tmp_path / "scen"
-    (sdir / "variants").mkdir(parents=True)
-    for f in ("setpoint.toml", "path_following.toml"):
-        (sdir / f).write_text((ROOT / "scenarios" / f).read_text())
-    (sdir / "variants" / "path_singular_paper.toml").write_text(
-        (ROOT / "scenarios" / "variants" / "path_singular_paper.toml").read_text())
-    reproduce(tmp_path / "out", scenario_dir=sdir, formats=("png",), traces=False, progress=False)
-    rows = list(csv.DictReader((tmp_path / "out" / "sensitivity.csv").open()))
+    out = full_repro[1]
+    rows = list(csv.DictReader((out / "sensitivity.csv").open()))
     (row,) = [r for r in rows if r["variant"] == "path_singular_paper"]
     assert row["status_apid_tosmc"] == "left_valid_region"
     assert 5.0 < float(row["t_fail_apid_tosmc"]) < 10.0
     assert row["rank_IAE"].endswith("apid_tosmc")  # a failed run ranks last
-    assert "APID-TOSMC (failed)" in (tmp_path / "out" / "sensitivity.md").read_text()
+    assert "APID-TOSMC (failed)" in (out / "sensitivity.md").read_text()
 
 
 # -- regression -----------------------------------------------------------------------------------

@@ -107,6 +107,27 @@ class Registry(MutableMapping[str, T], Generic[T]):
             self._errors[name] = PluginError(f"{_describe(ep)}: {err}")
             raise self._errors[name] from err.__cause__
 
+    def load_all(self) -> list[PluginError]:
+        """Import every entry point not imported yet; the errors of those that cannot be used.
+
+        A broken entry point does not stop the others from loading, and its error is raised again whenever
+        its name is used. A command that needs no plug-in calls this first to report the broken ones as
+        warnings, before it writes anything.
+        """
+        with self._lock:
+            for name in list(self._discover()):
+                try:
+                    self._load_locked(name)
+                except PluginError:
+                    pass  # recorded in self._errors, returned below
+            return list(self._errors.values())
+
+    def usable(self) -> dict[str, T]:
+        """Every extension that can be used, by name (entry points imported, the broken ones left out)."""
+        with self._lock:
+            self.load_all()
+            return dict(self._items)
+
     def registered(self, name: str) -> T | None:
         """What is registered as ``name`` so far (``None`` if nothing), without loading entry points."""
         return self._items.get(name)

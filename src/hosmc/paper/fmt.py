@@ -58,8 +58,11 @@ def pct(v: float) -> str:
 
 
 def marks() -> dict[str, str]:
-    """A footnote mark for each registered controller that is a reconstruction, in registry order."""
-    names = [n for n, c in CONTROLLERS.items() if c.RECONSTRUCTION]
+    """A footnote mark for each registered controller that is a reconstruction, in registry order.
+
+    A plug-in that cannot be imported has no mark (it is reported by the command, and ran nowhere).
+    """
+    names = [n for n, c in CONTROLLERS.usable().items() if c.RECONSTRUCTION]
     return {n: _MARKS[i % len(_MARKS)] * (1 + i // len(_MARKS)) for i, n in enumerate(names)}
 
 

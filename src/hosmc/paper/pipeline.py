@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,7 +54,7 @@ from .runs import (
 )  # fmt: skip
 from .tables import sensitivity_rows, table_rows, write_sensitivity_csv, write_table_csv
 
-__all__ = ["ReproduceResult", "reproduce", "write_json"]
+__all__ = ["ReproduceResult", "broken_plugins", "reproduce", "write_json"]
 
 
 @dataclass
@@ -89,23 +89,43 @@ def write_json(path: Path, data: Any) -> Path:
 
 
 def _progress(total: int, enabled: bool) -> tuple[Any, Callable[[str], None]]:
-    from tqdm import tqdm
+    """The reproduction's bar (shown in logs too, not only on a terminal) and its ``tick(what)``."""
+    from ..study.progress import progress_bar
 
-    bar = tqdm(
-        total=total,
-        desc="hosmc reproduce",
-        unit="step",
-        file=sys.stderr,
-        disable=not enabled,
-        dynamic_ncols=True,
-        leave=True,
-    )
+    bar = progress_bar(total, "hosmc reproduce", "step", enabled, terminal_only=False)
 
     def tick(what: str) -> None:
         bar.set_postfix_str(what, refresh=False)
         bar.update(1)
 
     return bar, tick
+
+
+def broken_plugins() -> list[str]:
+    """One line per installed plug-in (an entry point of ``hosmc.controllers`` or ``hosmc.plants``) that cannot
+    be used. The reproduction needs none: its controllers and plants are hosmc's own, and a scenario that names
+    a plug-in fails when it is loaded."""
+    from ..controllers import REGISTRY
+    from ..registry import PLANTS
+
+    return [str(err) for reg in (REGISTRY, PLANTS) for err in reg.load_all()]
+
+
+def _steps(
+    base_sc: Mapping[str, Scenario], var_of_base: Mapping[str, Mapping[str, Scenario]], n_other: int, paired: bool
+) -> dict[str, int]:
+    """The reproduction's steps by stage, each one call of the bar's ``tick``: the bar ends at 100 %."""
+    n_ctrl = sum(len(sc.controllers) for sc in base_sc.values())
+    n_var = sum(len(sc.controllers) for m in var_of_base.values() for sc in m.values())
+    return {
+        "runs": 2 * n_ctrl + n_var + n_other,  # base, without the pulses, variants (and variants of no base)
+        "envelopes": n_ctrl + n_var,  # one batch of perturbed reruns per compared controller
+        "figures": sum(1 for f in FIGURES if f.scenario in base_sc),
+        "orders": 2 * len(ORDER_PERIODS) * len(base_sc),  # explicit and implicit
+        "chattering": len(base_sc) * len(CHATTERING_CONFIGS) * len(CHATTERING_PERIODS) * len(CHATTERING_LAGS),
+        "paired": len(base_sc) if paired else 0,
+        "report": 1,
+    }
 
 
 def _load_all(
@@ -132,6 +152,7 @@ def reproduce(
     progress: bool = True,
     command: str | None = None,
     paired: PairedSpec | None = None,
+    on_warning: Callable[[str], None] | None = None,
 ) -> ReproduceResult:
     """Run the whole reproduction and write figures, tables, data files and the report into ``out``.
 
@@ -162,6 +183,10 @@ def reproduce(
         PairedSpec`), on each experiment's held-out draws (``studies/heldout/``, full horizon whatever
         ``horizon``): paired verdicts with bootstrap intervals, written to ``paired.json`` and a report
         section. Default: not run.
+    on_warning : callable, optional
+        Called with one line per installed plug-in that cannot be imported (:func:`broken_plugins`), before
+        anything is written; the reproduction does not use plug-ins and goes on. Default:
+        :func:`warnings.warn`.
 
     Returns
     -------
@@ -172,17 +197,16 @@ def reproduce(
     sdir = find_scenario_dir(scenario_dir, required=tuple(b.file for b in BASE_SCENARIOS))
     base_sc, var_sc = _load_all(sdir, horizon, variants)
     nof_sc = {k: without_force(sc) for k, sc in base_sc.items()}
+    warn = on_warning if on_warning is not None else (lambda m: warnings.warn(m, stacklevel=3))
+    for msg in broken_plugins():
+        warn(f"{msg} (not used by the reproduction, which goes on without it)")
     out.mkdir(parents=True, exist_ok=True)
 
-    n_runs = 2 * sum(len(sc.controllers) for sc in base_sc.values())
-    n_runs += sum(len(sc.controllers) for m in var_sc.values() for sc in m.values())
-    n_runs += 2 * len(ORDER_PERIODS) * len(nof_sc)  # the accuracy-order runs, explicit and implicit
-    n_runs += len(base_sc) * len(CHATTERING_CONFIGS) * len(CHATTERING_PERIODS) * len(CHATTERING_LAGS)
-    n_env = sum(len(sc.controllers) for sc in base_sc.values()) + sum(
-        len(sc.controllers) for m in var_sc.values() for sc in m.values()
-    )
-    n_steps = n_runs + n_env + sum(1 for f in FIGURES if f.scenario in base_sc) + 3 + (paired is not None)
-    bar, tick = _progress(n_steps, progress)
+    var_of_base_sc = {k: m for k, m in var_sc.items() if k in base_sc}
+    n_other = sum(len(sc.controllers) for k, m in var_sc.items() if k not in base_sc for sc in m.values())
+    steps = _steps(base_sc, var_of_base_sc, n_other, paired is not None)
+    n_runs = steps["runs"] + steps["orders"] + steps["chattering"]
+    bar, tick = _progress(sum(steps.values()), progress)
     try:
         base: dict[str, tuple[Scenario, Mapping[str, Run]]] = {
             k: (sc, run_scenario(sc, keep=True, tick=tick)) for k, sc in base_sc.items()
@@ -216,12 +240,10 @@ def reproduce(
             files += [out / f"{bs.table_stem}.csv", out / f"{bs.table_stem}.md"]
 
         # the title's "third order": accuracy orders of s, s', s'' against Ts, without the pulse
-        orders = {k: [order_runs(sc, d) for d in ("explicit", "implicit")] for k, sc in nof_sc.items()}
-        tick("accuracy orders")
+        orders = {k: [order_runs(sc, d, tick) for d in ("explicit", "implicit")] for k, sc in nof_sc.items()}
         claims = decide_claims(base, nof, var_of_base, orders, envelopes)
         # the chattering study on both experiments, and the output-feedback variants beside the base runs
-        chat_rows = {k: chattering_runs(sc) for k, sc in base_sc.items()}
-        tick("chattering study")
+        chat_rows = {k: chattering_runs(sc, tick) for k, sc in base_sc.items()}
         chat_md = rep.chattering_markdown(chat_rows, base_sc)
         of_md = rep.output_feedback_markdown(base, var_of_base)
         srows = sensitivity_rows(base, var_of_base, envelopes)
@@ -256,11 +278,13 @@ def reproduce(
 
         fair_md, paired_runs = "", 0
         if paired is not None:
-            comps = run_paired(list(base_sc), paired)
+            comps = []
+            for k in base_sc:  # one experiment at a time, for the bar
+                comps += run_paired([k], paired)
+                tick(f"paired comparison on {k}")
             paired_runs = sum(c.runs for c in comps)
             files.append(write_json(out / "paired.json", [c.as_dict() for c in comps]))
             fair_md = fair_markdown(comps)
-            tick("paired comparison")
         report = rep.render_report(
             scenarios=base_sc,
             tables=tables_md,

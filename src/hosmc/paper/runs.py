@@ -173,9 +173,9 @@ ORDER_PERIODS: tuple[float, ...] = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3)
 ORDER_SIGNALS: tuple[tuple[str, int], ...] = (("s", 3), ("s_dot", 2), ("s_ddot", 1))
 
 
-def order_runs(sc: Scenario, discretization: str) -> dict[str, Any]:
+def order_runs(sc: Scenario, discretization: str, tick: Callable[[str], None] | None = None) -> dict[str, Any]:
     """APID-TOSMC on ``sc`` at every period of :data:`ORDER_PERIODS`: ``max |s|, |s'|, |s''|`` over the
-    second half of the run and their log-log slopes against ``Ts``.
+    second half of the run and their log-log slopes against ``Ts``. ``tick(text)`` is called after each run.
 
     Levant's accuracy orders of an r-th order sliding mode under sampling, ``|s| ~ Ts^r``, ``|s'| ~ Ts^(r-1)``,
     ..., say what order a sliding mode is in fact; for a third-order sliding mode on ``s`` they are 3, 2, 1.
@@ -197,6 +197,8 @@ def order_runs(sc: Scenario, discretization: str) -> dict[str, Any]:
         for name, _ in ORDER_SIGNALS:
             row[name] = float(np.max(np.abs(res[f"ctrl.{name}"][late]))) if res.ok else math.nan
         rows.append(row)
+        if tick is not None:
+            tick(f"{sc.name}: accuracy order, {discretization}, Ts = {Ts:g} s")
     slopes = {}
     for name, _ in ORDER_SIGNALS:
         y = np.array([r[name] for r in rows])
@@ -229,8 +231,10 @@ CHATTERING_PERIODS: tuple[float, ...] = (1e-3, 1e-4)
 CHATTERING_LAGS: tuple[float, ...] = (0.0, 2e-3)
 
 
-def chattering_runs(sc: Scenario) -> list[dict[str, Any]]:
+def chattering_runs(sc: Scenario, tick: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
     """Every controller of :data:`CHATTERING_CONFIGS` on ``sc`` at each period and actuator lag; one row each.
+
+    ``tick(text)`` is called after each run.
 
     A row holds the status and the metrics of :func:`hosmc.metrics.evaluate` that chattering is judged by
     (IAE over the metric window; TV of the commanded and applied control and the HF share over the chattering
@@ -257,4 +261,6 @@ def chattering_runs(sc: Scenario) -> list[dict[str, Any]]:
                     "controller": name, "option": option, "Ts": Ts, "lag": lag, "status": str(res.status),
                     "t_fail": res.t_fail, **{k: m[k] for k in ("IAE", "TV", "TV_applied", "hf_share")},
                 })  # fmt: skip
+                if tick is not None:
+                    tick(f"{sc.name}: chattering, {name} ({option}), Ts = {Ts:g} s, lag = {lag:g} s")
     return rows

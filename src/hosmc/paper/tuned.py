@@ -74,24 +74,35 @@ def comparison_tuning(key: str, controller: str, *, budget: int = TUNED_BUDGET) 
 def tune_all(
     out: str | os.PathLike[str], *, keys: Sequence[str] = tuple(HELDOUT_STUDIES), budget: int = TUNED_BUDGET,
     controllers: Sequence[str] = FAIR_CONTROLLERS, progress: Callable[[str], None] | None = None,
+    bars: bool = False,
 ) -> PairedSpec:  # fmt: skip
     """Tune every controller on every experiment into ``out/<code>/<key>/<controller>/``; the comparison's spec.
 
     ``<code>`` is the first 12 digits of :func:`hosmc._version.code_fingerprint`: a rerun by the same code
     resumes the tunings it finds (:func:`hosmc.study.tune.tune`), other code tunes afresh beside them (a
     tuning is never resumed with another version of the laws, nor deleted). Nothing outside ``out`` is
-    written. ``progress(message)`` is called before each tuning.
+    written. ``progress(message)`` is called before each tuning and after it (whether its trials were computed
+    or resumed from an earlier run, and its wall time); ``bars`` shows each tuning's bar of trials (on a
+    terminal).
     """
+    from ..study.progress import format_duration
     from ..study.tune import tune
 
     out = Path(out) / code_fingerprint()[:12]
     files: dict[str, list[Path]] = {}
+    n_all, i = len(keys) * len(controllers), 0
     for key in keys:
         files[key] = []
         for name in controllers:
+            i += 1
             if progress is not None:
-                progress(f"tuning {name} on {key} ({budget} trials)")
-            res = tune(comparison_tuning(key, name, budget=budget), out / key / name, plots=False)
+                progress(f"[{i}/{n_all}] tuning {name} on {key} ({budget} trials) in {out / key / name}")
+            res = tune(comparison_tuning(key, name, budget=budget), out / key / name, plots=False, progress=bars)
+            if progress is not None:
+                resumed = res.n_trials - res.computed
+                how = (f"resumed: all {res.n_trials} trials were stored" if res.computed == 0 else
+                       f"{res.computed} trials computed" + (f", {resumed} resumed" if resumed else ""))  # fmt: skip
+                progress(f"[{i}/{n_all}] {name} on {key}: {how}, {format_duration(res.wall_time_s)}")
             files[key].append(Path(res.best_toml))
     return PairedSpec.from_files(
         files, label=f"each tuned with {budget} trials on the same {TRAIN_SAMPLES} training draws",
