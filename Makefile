@@ -16,15 +16,16 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-# ruff, then every test not marked slow, the docstring examples (src/hosmc) and the README's examples
+# ruff, then every test not marked slow, the docstring examples (src/hosmc) and the README's examples;
+# one progress line per test file (its tests as dots, the share done), then the ten slowest tests
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests examples benchmarks docs
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -m "not slow" --durations=10
 
 # everything, the slow tests included (a wheel installed in a fresh venv)
 test-all: $(STAMP)
 	$(VENV)/bin/ruff check src tests examples benchmarks docs
-	$(PY) -m pytest -q
+	$(PY) -m pytest --durations=10
 
 # the wheel check alone: build, install into a fresh venv, run `hosmc list` and `hosmc reproduce` elsewhere
 test-wheel: $(STAMP)

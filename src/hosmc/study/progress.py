@@ -48,7 +48,11 @@ def progress_bar(
 
 
 def format_duration(seconds: float) -> str:
-    """A wall time for people: ``"42.0 s"`` below a minute, ``"8 min 45 s"`` above."""
+    """A wall time for people: ``"42.0 s"`` below a minute, ``"8 min 45 s"`` above.
+
+    >>> format_duration(42.04), format_duration(525.4)
+    ('42.0 s', '8 min 45 s')
+    """
     if not seconds >= 60.0:
         return f"{seconds:.1f} s"
     m, s = divmod(round(seconds), 60)
