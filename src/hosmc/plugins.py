@@ -13,7 +13,9 @@ group of the registry (``hosmc.plants``, ``hosmc.controllers``), see ``docs/exte
 Entry points are discovered once, the first time a registry is read, without importing anything; an entry
 point is imported (loaded) the first time its name is looked up, or when the registry's values are
 listed. A failure to load one is a :class:`PluginError` naming the entry point, its distribution and the
-cause, raised whenever that name is used (it never hides the names that do load).
+cause, raised whenever that name is used (it never hides the names that do load). A command that uses no
+plug-in (``hosmc reproduce``) imports them all first (:meth:`Registry.load_all`) and reports the broken ones
+as warnings before it writes anything.
 """
 
 from __future__ import annotations
