@@ -467,3 +467,23 @@ def test_chattering_study_rows_and_what_they_show():
             assert implicit["IAE"] == pytest.approx(explicit["IAE"], rel=0.1)
     lagged = by[("apid_tosmc", "sign, explicit", 1e-3, 2e-3)]
     assert lagged["TV_applied"] < lagged["TV"]  # the lag filters what reaches the plant
+
+
+def test_tuned_reproduction_validates_the_scenarios_before_tuning(tmp_path: Path, monkeypatch, capsys) -> None:
+    """A bad scenario file is the one-line error before the tunings (minutes of work) write anything."""
+    import hosmc.paper.tuned
+
+    def no_tuning(*a: object, **k: object) -> None:
+        raise AssertionError("tuned before the scenario files were validated")
+
+    monkeypatch.setattr(hosmc.paper.tuned, "tune_all", no_tuning)
+    sdir = tmp_path / "scen"
+    sdir.mkdir()
+    bad = (ROOT / "scenarios" / "setpoint.toml").read_text().replace("Ts = 1e-3", "Ts = -1")
+    (sdir / "setpoint.toml").write_text(bad)
+    (sdir / "path_following.toml").write_text((ROOT / "scenarios" / "path_following.toml").read_text())
+    out = tmp_path / "out"
+    assert cli.main(["reproduce", "--tuned", "--scenarios", str(sdir), "--out", str(out), "-q"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "setpoint.toml" in line and "scenario.Ts" in line and "-1" in line
+    assert not out.exists()

@@ -431,7 +431,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``hosmc reproduce``: the whole paper, written only under ``--out``."""
     from .paper import reproduce
-    from .paper.pipeline import broken_plugins
+    from .paper.pipeline import broken_plugins, check_inputs
     from .study.progress import format_duration
 
     t0 = time.perf_counter()
@@ -453,8 +453,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
         budget = TUNED_BUDGET if args.tuned_budget is None else args.tuned_budget
         cmd += " --tuned" + ("" if args.tuned_budget is None else f" --tuned-budget {budget}")
-        for m in broken_plugins():  # before the tunings write anything
-            warn(f"{m} (not used by the reproduction, which goes on without it)")
+        # before the tunings write anything: the scenario files, then the plug-ins
+        check_inputs(args.scenarios, args.horizon, not args.no_variants)
+        for m in broken_plugins():
+            warn(m)
         say = None if args.quiet else (lambda m: print(f"hosmc reproduce: {m}", file=sys.stderr))
         paired = tune_all(Path(args.out) / "tuned", budget=budget, progress=say, bars=not args.quiet)
     t_tune = time.perf_counter() - t0

@@ -54,7 +54,7 @@ from .runs import (
 )  # fmt: skip
 from .tables import sensitivity_rows, table_rows, write_sensitivity_csv, write_table_csv
 
-__all__ = ["ReproduceResult", "broken_plugins", "reproduce", "write_json"]
+__all__ = ["ReproduceResult", "broken_plugins", "check_inputs", "reproduce", "write_json"]
 
 
 @dataclass
@@ -102,13 +102,26 @@ def _progress(total: int, enabled: bool) -> tuple[Any, Callable[[str], None]]:
 
 
 def broken_plugins() -> list[str]:
-    """One line per installed plug-in (an entry point of ``hosmc.controllers`` or ``hosmc.plants``) that cannot
+    """One warning per installed plug-in (an entry point of ``hosmc.controllers`` or ``hosmc.plants``) that cannot
     be used. The reproduction needs none: its controllers and plants are hosmc's own, and a scenario that names
-    a plug-in fails when it is loaded."""
+    a plug-in fails when it is loaded (:func:`check_inputs`), before anything is written."""
     from ..controllers import REGISTRY
     from ..registry import PLANTS
 
-    return [str(err) for reg in (REGISTRY, PLANTS) for err in reg.load_all()]
+    return [f"{err} (not used by the reproduction, which goes on without it)"
+            for reg in (REGISTRY, PLANTS) for err in reg.load_all()]  # fmt: skip
+
+
+def check_inputs(
+    scenario_dir: str | os.PathLike[str] | None = None, horizon: float | None = None, variants: bool = True
+) -> None:
+    """Load and validate every scenario file :func:`reproduce` would run; the first bad one is the error.
+
+    For a caller with work to do before the reproduction (the tunings of ``hosmc reproduce --tuned``), so that
+    a bad file is reported before anything is written.
+    """
+    sdir = find_scenario_dir(scenario_dir, required=tuple(b.file for b in BASE_SCENARIOS))
+    _load_all(sdir, horizon, variants)
 
 
 def _steps(
@@ -199,7 +212,7 @@ def reproduce(
     nof_sc = {k: without_force(sc) for k, sc in base_sc.items()}
     warn = on_warning if on_warning is not None else (lambda m: warnings.warn(m, stacklevel=3))
     for msg in broken_plugins():
-        warn(f"{msg} (not used by the reproduction, which goes on without it)")
+        warn(msg)
     out.mkdir(parents=True, exist_ok=True)
 
     var_of_base_sc = {k: m for k, m in var_sc.items() if k in base_sc}
