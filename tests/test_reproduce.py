@@ -51,6 +51,8 @@ def _strict_json(path: Path) -> object:
 
 
 BROKEN_PLUGIN = "hosmc_broken_plugin"
+#: A wall time as hosmc.study.progress.format_duration writes it.
+DURATION = r"(\d+ min \d+|\d+\.\d) s"
 
 
 def _broken_plugin_site(root: Path) -> Path:
@@ -107,7 +109,7 @@ def test_progress_ends_at_100_percent_and_the_total_time_is_printed(short_repro_
     bars = [x for x in lines if x.startswith("hosmc reproduce:")]
     done, total = map(int, re.search(r"(\d+)/(\d+)", bars[-1]).groups())
     assert done == total and " 100%|" in bars[-1] and bars[-1].endswith("report]"), bars[-1]
-    assert re.fullmatch(r"wrote \d+ files to .+/ in [0-9.]+ s", short_repro_run.stdout.splitlines()[-1])
+    assert re.fullmatch(rf"wrote \d+ files to .+/ in {DURATION}", short_repro_run.stdout.splitlines()[-1])
 
 
 def test_a_broken_plugin_is_a_warning_and_the_reproduction_goes_on(short_repro_run: Repro, tmp_path: Path) -> None:
@@ -134,8 +136,8 @@ def test_tunings_say_when_they_are_resumed(tmp_path: Path) -> None:
     for _ in range(2):
         tune_all(tmp_path, keys=("setpoint",), budget=2, controllers=("smc",), progress=said.append)
     assert said[0].startswith("[1/1] tuning smc on setpoint (2 trials)")
-    assert re.fullmatch(r"\[1/1\] smc on setpoint: 2 trials computed, [0-9.]+ s", said[1]), said[1]
-    assert re.fullmatch(r"\[1/1\] smc on setpoint: resumed: all 2 trials were stored, [0-9.]+ s", said[3]), said[3]
+    assert re.fullmatch(rf"\[1/1\] smc on setpoint: 2 trials computed, {DURATION}", said[1]), said[1]
+    assert re.fullmatch(rf"\[1/1\] smc on setpoint: resumed: all 2 trials were stored, {DURATION}", said[3]), said[3]
 
 
 def test_pipeline_writes_every_file(short_repro: Path) -> None:
