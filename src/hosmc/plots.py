@@ -387,7 +387,7 @@ def control_figure(
     *,
     envelope: float | None = None,
     zoom: tuple[float, float] | None = None,
-    height: float = 2.6,
+    height: float = 2.9,
 ) -> tuple[Figure, list[Axes]]:
     """The control of every run: one panel per run (shared time axis), then an optional zoom with every run.
 

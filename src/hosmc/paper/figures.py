@@ -57,7 +57,7 @@ def make_figures(
         if f.kind == "control":
             ev = sc.metrics.event_time if sc.metrics.event_time is not None else 0.5 * sc.T
             w = (max(0.0, ev - 0.025 * sc.T / 10.0), min(sc.T, ev + 0.075 * sc.T / 10.0))
-            fig, axes = plots.control_figure(results, envelope=ENVELOPE_S, zoom=w, height=2.4)
+            fig, axes = plots.control_figure(results, envelope=ENVELOPE_S, zoom=w, height=2.9)
             ax = axes[0]
         else:
             if f.kind == "gain" and PROPOSED not in results:
