@@ -119,9 +119,9 @@ def test_batch_equals_single_runs_bit_for_bit(name, workers):
 
 
 def test_specialized_batch_equals_single_runs():
-    """The default build (specialised loop, all threads) gives the same bits as the cached loop."""
+    """The specialised build (all threads) gives the same bits as the cached loop."""
     setups = varied_setups("apid_tosmc")
-    res = run_batch(setups, metrics=MSPEC)
+    res = run_batch(setups, metrics=MSPEC, specialize=True)
     assert_matches_single_runs(setups, res)
     fc = run_batch(setups, metrics=MSPEC, specialize=False)
     for k in MetricSpec.NAMES:
