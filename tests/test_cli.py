@@ -51,7 +51,7 @@ def test_run_writes_traces_metrics_and_plots(short_run: Path) -> None:
     for n in ("apid_tosmc", "apid_sosmc", "atosmc"):
         assert (short_run / f"{n}.csv").stat().st_size > 0
         assert (short_run / f"{n}.json").stat().st_size > 0
-    for stem in ("angle", "error", "control", "gains_apid_tosmc", "gains_apid_sosmc"):
+    for stem in ("theta", "error", "control", "gains_apid_tosmc", "gains_apid_sosmc"):  # theta: the plant's label
         for ext in ("png", "pdf"):
             assert (short_run / f"{stem}.{ext}").stat().st_size > 1000, stem
     assert not (short_run / "gains_atosmc.png").exists()  # ATOSMC has no adaptive PID gains
@@ -195,6 +195,20 @@ def test_list_names_controllers_plants_and_scenarios(capsys: pytest.CaptureFixtu
     for f in ["scenarios/setpoint.toml", "scenarios/path_following.toml", "scenarios/variants/path_sat.toml"]:
         (line,) = [x for x in lines if f in x]
         assert len(line.split(maxsplit=1)) == 2  # one line each, with a description
+
+
+def test_list_describes_each_controller_by_its_own_line(capsys: pytest.CaptureFixture[str]) -> None:
+    """Two controllers of one module (Levant's nested and quasi-continuous laws) are told apart."""
+    assert cli.main(["list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    start = lines.index("controllers:")
+    stop = next(i for i, x in enumerate(lines) if i > start and not x.startswith("  "))
+    desc = {x.split(maxsplit=1)[0]: x.split(maxsplit=1)[1] for x in lines[start + 1 : stop]}
+    assert set(desc) == set(REGISTRY)
+    assert len(set(desc.values())) == len(desc), desc
+    assert "nested" in desc["nested_hosm3"] and "quasi-continuous" in desc["qc_hosm3"]
+    for name, cls in REGISTRY.items():
+        assert desc[name].removesuffix(" [reconstruction]") == cls.summary()
 
 
 # -- sweep delegation -----------------------------------------------------------------------------
