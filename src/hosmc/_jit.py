@@ -8,21 +8,38 @@ Plant functions and controller steps enter the simulation loop as numba first-cl
 (``cfunc`` objects of a fixed signature). The loop is then compiled once, cached on disk, and reused for
 every plant and controller, including user-defined ones: a new plant compiles only its own small
 functions, never the loop again.
+
+The disk cache follows the code (:func:`cache_dir`). numba's own cache checks only the source file of the
+function it compiles, not the modules whose functions it calls (and inlines): after an edit of
+``signals.py`` the loop would run the old ``reference_eval``. Every function compiled here is cached under
+a directory named by :func:`hosmc._version.code_fingerprint`, so an edit anywhere in the package starts an
+empty cache and nothing stale can ever be loaded.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
+import shutil
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import numba
 from numba import types
+from numba.core import caching, sigutils
+from numba.core.ccallback import CFunc
 
-__all__ = ["JIT_ENABLED", "njit", "cfunc", "PLANT_FN_SIG", "CTRL_STEP_SIG", "capture_cfunc_errors", "CfuncErrors"]
+from ._version import code_fingerprint
+
+__all__ = [
+    "JIT_ENABLED", "njit", "cfunc", "PLANT_FN_SIG", "CTRL_STEP_SIG", "capture_cfunc_errors", "CfuncErrors",
+    "cache_dir",
+]  # fmt: skip
 
 
 def _env_flag(name: str) -> bool:
@@ -61,13 +78,114 @@ CTRL_STEP_SIG = types.float64(
 ERROR_MODEL = "numpy"
 
 
+# -- a disk cache keyed by the code ---------------------------------------------------------------------
+#: Name of a cache directory: the first hex digits of the code fingerprint.
+_CACHE_PREFIX = "numba-"
+#: Cache directories of earlier code not used for this long are removed when a new one is made [s].
+_CACHE_KEEP_S = 3600.0
+
+
+def _writable_dir(path: Path) -> bool:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError:
+        return False
+    return True
+
+
+def _prune(parent: Path, keep: Path) -> None:
+    """Remove the cache directories of earlier code in ``parent`` that no process has used for an hour.
+
+    A process still running earlier code whose directory is removed only recompiles what it has not yet
+    loaded (numba recreates the directory before it saves).
+    """
+    now = time.time()
+    for old in parent.glob(_CACHE_PREFIX + "*"):
+        try:
+            if old != keep and old.is_dir() and now - old.stat().st_mtime > _CACHE_KEEP_S:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            continue
+
+
+@functools.cache
+def cache_dir() -> Path | None:
+    """The directory of hosmc's compiled cache in this process: ``numba-<fingerprint>`` under a base.
+
+    The base is ``$NUMBA_CACHE_DIR/hosmc`` if numba's cache directory is set, else the package's own
+    ``__pycache__``, else (a read-only installation) ``hosmc`` in the user's cache directory. ``None``
+    when none is writable: then nothing is cached.
+    """
+    name = _CACHE_PREFIX + code_fingerprint()[:20]
+    if numba.config.CACHE_DIR:
+        bases = [Path(numba.config.CACHE_DIR) / "hosmc"]
+    else:
+        from numba.misc.appdirs import AppDirs
+
+        bases = [Path(__file__).parent / "__pycache__", Path(AppDirs("hosmc", appauthor=False).user_cache_dir)]
+    for base in bases:
+        target = base / name
+        fresh = not target.exists()
+        if _writable_dir(target):
+            if fresh:
+                _prune(base, target)
+            return target
+    return None
+
+
+class _CodeKeyedLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
+    """numba cache locator: ``cache_dir() / <source directory>``; as numba's own, the entry of a function is
+    also stamped with its source file's hash (which covers a user's kernel edited in its own file)."""
+
+    def __init__(self, py_func: Any, py_file: str) -> None:
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = str(cache_dir() / self.get_suitable_cache_subpath(py_file))
+
+    def get_cache_path(self) -> str:
+        return self._cache_path
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        if cache_dir() is None:
+            return None
+        return super().from_function(py_func, py_file)
+
+
+class _CodeKeyedImpl(caching.CompileResultCacheImpl):
+    # the only locator: a function it cannot place is compiled without a cache, never cached elsewhere
+    _locator_classes = [_CodeKeyedLocator]
+
+
+class _CodeKeyedCache(caching.FunctionCache):
+    _impl_class = _CodeKeyedImpl
+
+
+def _code_keyed_cache(py_func: Callable[..., Any]) -> Any:
+    """numba's function cache with the code-keyed locator; RuntimeError when the function has no source
+    file (an interactive session, generated code) or no cache directory is writable."""
+    if getattr(numba.config, "CACHE_LOCATOR_CLASSES", ""):  # numba would use those, ignoring ours
+        raise RuntimeError("NUMBA_CACHE_LOCATOR_CLASSES is set: hosmc's kernels are not cached")
+    return _CodeKeyedCache(py_func)
+
+
 def njit(fn: Callable[..., Any] | None = None, *, cache: bool = True, **kw: Any) -> Any:
-    """Compile ``fn`` with ``numba.njit`` unless JIT is disabled; then return ``fn`` itself."""
+    """Compile ``fn`` with ``numba.njit`` unless JIT is disabled; then return ``fn`` itself.
+
+    ``cache=True``: cached on disk under :func:`cache_dir` (when the function has a source file).
+    """
 
     def deco(f: Callable[..., Any]) -> Any:
         if not JIT_ENABLED:
             return f
-        return numba.njit(cache=cache, error_model=ERROR_MODEL, **kw)(f)
+        disp = numba.njit(cache=False, error_model=ERROR_MODEL, **kw)(f)
+        if cache:
+            with contextlib.suppress(RuntimeError):  # no locator: compiled in every process
+                disp._cache = _code_keyed_cache(f)  # what numba's enable_caching() does, with our locator
+        return disp
 
     return deco if fn is None else deco(fn)
 
@@ -75,17 +193,19 @@ def njit(fn: Callable[..., Any] | None = None, *, cache: bool = True, **kw: Any)
 def cfunc(sig: Any, fn: Callable[..., Any], *, cache: bool = True) -> Any:
     """Compile ``fn`` as a numba first-class function of signature ``sig`` (or return ``fn``).
 
-    Functions defined without a source file (an interactive session, generated code) cannot be cached;
-    for those the compilation is redone once per process.
+    ``cache=True``: cached on disk under :func:`cache_dir`. Functions defined without a source file (an
+    interactive session, generated code) cannot be cached; for those the compilation is redone once per
+    process.
     """
     if not JIT_ENABLED:
         return fn
+    # numba.cfunc(sig, cache=True) with the code-keyed cache in place of numba's own
+    res = CFunc(fn, sigutils.normalize_signature(sig), locals={}, options={"error_model": ERROR_MODEL})
     if cache:
-        try:
-            return numba.cfunc(sig, cache=True, error_model=ERROR_MODEL)(fn)
-        except RuntimeError:  # no cache locator for this function
-            pass
-    return numba.cfunc(sig, cache=False, error_model=ERROR_MODEL)(fn)
+        with contextlib.suppress(RuntimeError):
+            res._cache = _code_keyed_cache(fn)
+    res.compile()
+    return res
 
 
 # -- exceptions inside first-class functions ------------------------------------------------------------

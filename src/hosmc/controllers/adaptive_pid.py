@@ -15,8 +15,8 @@ of the surface's highest derivative (``s''`` for APID-TOSMC, ``s'`` for APID-SOS
 :func:`pid_drive`, :func:`lyapunov` and :func:`adapt_gains`. Each helper keeps the order of the floating
 point operations the controllers had when they wrote them out, so results are identical to the bit, and
 is inlined into the kernel when compiled (a call would pass the parameter view and count references to
-``state``, which made the step twice as slow). numba's disk cache of a kernel follows the kernel's own
-source file only: after editing this module, delete the ``__pycache__`` directory of this package.
+``state``, which made the step twice as slow). The disk cache of the kernels follows the code of the whole
+package (:func:`hosmc._jit.cache_dir`), so an edit here reaches every kernel that inlines these helpers.
 
 References
 ----------
