@@ -296,6 +296,9 @@ def _module(path, text: str):
         ("    e = state[0:2]", r"\(slice\)"),
         ("    e = e % 2.0", r"\(Mod\)"),
         ("    e = p.missing", r"\(p\.missing\)"),
+        ("    e = state[-1]", r"\(negative index\)"),
+        ("    info[-1] = e", r"\(negative index\)"),
+        ("    e = state[2 - 3]", r"index -1 .*\(negative index\)"),
     ],
 )
 def test_unsupported_construct_names_file_and_line(tmp_path, line: str, construct: str) -> None:
@@ -317,6 +320,55 @@ def test_unsupported_construct_names_file_and_line(tmp_path, line: str, construc
 
     with pytest.raises(ExportError, match=rf"bad_kernel\.py:6: .*{construct}"):
         generate_sources(Bad())
+
+
+def _one_kernel_controller(tmp_path, body: str, prelude: str = "") -> ControllerParams:
+    m = _module(
+        tmp_path / "one_kernel.py",
+        f"import numpy as np\n{prelude}\n\n"
+        "def one_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):\n" + body,
+    )
+
+    @dataclasses.dataclass(frozen=True)
+    class One(ControllerParams):
+        NAME = "one"
+        LABEL = "one"
+        STATE_NAMES = ("a", "b")
+        kernel = staticmethod(m.one_step)
+
+        def initial_state(self) -> np.ndarray:
+            return np.zeros(2)
+
+    return One()
+
+
+def test_negative_index_into_a_table_counts_from_its_end(tmp_path) -> None:
+    """``TABLE[-1]`` reads the last entry, as in Python (C would read before the array)."""
+    ctrl = _one_kernel_controller(tmp_path, "    return TABLE[-1] + TABLE[-3]\n", "TABLE = np.array([1.0, 2.0, 4.0])")
+    files, _, _ = generate_sources(ctrl)
+    code = files["one.c"]
+    assert "[2L]" in code and "[0L]" in code and "-1L" not in code and "-3L" not in code
+    with pytest.raises(ExportError, match=r"one_kernel\.py:5: .*index -4 .*\(negative index\)"):
+        generate_sources(_one_kernel_controller(tmp_path, "    return TABLE[-4]\n", "TABLE = np.array([1.0])"))
+
+
+# each local becomes a real one pass after the next one: the types settle only after six passes
+_CHAIN = (
+    "    a = int(x)\n    b = int(x)\n    c = int(x)\n    d = int(x)\n    e = int(x)\n    f = int(x)\n"
+    "    f = e\n    e = d\n    d = c\n    c = b\n    b = a\n    a = x\n"
+    "    return f\n"
+)
+
+
+def test_local_types_settle_or_the_export_is_refused(tmp_path, monkeypatch) -> None:
+    """Type inference runs until the types settle; it never stops early with a guess (``f`` an integer)."""
+    import hosmc.export.translate as translate
+
+    files, _, _ = generate_sources(_one_kernel_controller(tmp_path, _CHAIN))
+    assert "    one_real f;" in files["one.c"] and "    long f;" not in files["one.c"]
+    monkeypatch.setattr(translate, "MAX_TYPE_PASSES", 3)
+    with pytest.raises(ExportError, match=r"one_kernel\.py:4: .*do not settle.*\(types\)"):
+        generate_sources(_one_kernel_controller(tmp_path, _CHAIN))
 
 
 def test_compile_flags_are_the_stated_ones() -> None:
