@@ -107,6 +107,24 @@ class Registry(MutableMapping[str, T], Generic[T]):
             self._errors[name] = PluginError(f"{_describe(ep)}: {err}")
             raise self._errors[name] from err.__cause__
 
+    def register(self, name: str, value: T, owner: Callable[[T], str], *, replace: bool = False) -> None:
+        """Register ``value`` as ``name``: the one rule of every registry.
+
+        Registering the same value again does nothing. Another value under a name already taken is a
+        :class:`PluginError` naming both (``owner(value)`` says where each comes from), unless
+        ``replace=True``, which says the caller means to replace it.
+        """
+        with self._lock:
+            taken = self._items.get(name)
+            if taken is not None and taken == value:
+                return
+            if taken is not None and not replace:
+                raise PluginError(
+                    f"{self.kind} name '{name}' is taken by {owner(taken)}; choose another name for "
+                    f"{owner(value)} (or pass replace=True to replace it)"
+                )
+            self._items[name] = value
+
     def registered(self, name: str) -> T | None:
         """What is registered as ``name`` so far (``None`` if nothing), without loading entry points."""
         return self._items.get(name)

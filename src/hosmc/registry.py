@@ -74,9 +74,20 @@ def _adopt(name: str, obj: Any) -> PlantEntry:
 PLANTS: Registry[PlantEntry] = Registry("plant", ENTRY_POINT_GROUP, _adopt)
 
 
-def register_plant(name: str, params_type: type, factory: Callable[[Any, Any], Plant], description: str) -> None:
-    """Make a plant available to scenario files under ``name`` (re-registering replaces it)."""
-    PLANTS[name] = _check_entry(PlantEntry(name, params_type, factory, description))
+def _origin(entry: PlantEntry) -> str:
+    f = entry.factory
+    return f"{getattr(f, '__module__', '?')}.{getattr(f, '__qualname__', type(f).__name__)}"
+
+
+def register_plant(
+    name: str, params_type: type, factory: Callable[[Any, Any], Plant], description: str, *, replace: bool = False
+) -> None:
+    """Make a plant available to scenario files under ``name``.
+
+    Registering the same plant again does nothing; another plant under a name already taken is a
+    :class:`~hosmc.plugins.PluginError` unless ``replace=True`` (the rule of :func:`register_controller`).
+    """
+    PLANTS.register(name, _check_entry(PlantEntry(name, params_type, factory, description)), _origin, replace=replace)
 
 
 def get_plant(name: str) -> PlantEntry:

@@ -15,7 +15,7 @@ from ..validation import InputError
 from .apid_sosmc import APIDSOSMC
 from .apid_tosmc import APIDTOSMC
 from .atosmc import ATOSMC
-from .base import ControllerParams, fields_view, kernel_of, njit_step_of
+from .base import ControllerParams, fields_view, kernel_of, njit_step_of, trial_step
 from .levant_hosm import NestedHOSM3, QuasiContinuousHOSM3
 from .open_loop import OpenLoop
 from .smc import SMC
@@ -75,6 +75,7 @@ def check_controller_class(cls: Any) -> type[ControllerParams]:
             raise PluginError(f"{where}: its defaults are invalid: {err}") from None
         if len(state) != len(cls.STATE_NAMES):
             raise PluginError(f"{where}: initial_state() has {len(state)} entries, STATE_NAMES {len(cls.STATE_NAMES)}")
+        trial_step(cls)
     return cls
 
 
@@ -91,22 +92,16 @@ def _adopt(name: str, obj: Any) -> type[ControllerParams]:
 REGISTRY: Registry[type[ControllerParams]] = Registry("controller", ENTRY_POINT_GROUP, _adopt)
 
 
-def register_controller(cls: type[ControllerParams]) -> type[ControllerParams]:
+def register_controller(cls: type[ControllerParams], *, replace: bool = False) -> type[ControllerParams]:
     """Make controller ``cls`` available by its ``NAME`` to scenario files, study files and the CLI.
 
     Usable as a class decorator. Registering the same class again does nothing; another class under a
     name already taken is a :class:`~hosmc.plugins.PluginError` (a subclass of
-    :class:`~hosmc.validation.InputError`), as is a class that does not satisfy the contract of
-    :mod:`hosmc.controllers.base` (see :func:`check_controller_class`).
+    :class:`~hosmc.validation.InputError`) unless ``replace=True``, as is a class that does not satisfy the
+    contract of :mod:`hosmc.controllers.base` (see :func:`check_controller_class`).
     """
     check_controller_class(cls)
-    taken = REGISTRY.registered(cls.NAME)
-    if taken is not None and taken is not cls:
-        raise PluginError(
-            f"controller name '{cls.NAME}' is taken by {taken.__module__}.{taken.__qualname__}; "
-            f"choose another NAME for {cls.__module__}.{cls.__qualname__}"
-        )
-    REGISTRY[cls.NAME] = cls
+    REGISTRY.register(cls.NAME, cls, lambda c: f"{c.__module__}.{c.__qualname__}", replace=replace)
     return cls
 
 

@@ -36,6 +36,8 @@ import dataclasses
 import functools
 import inspect
 import math
+import numbers
+import types
 from collections import namedtuple
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -44,11 +46,12 @@ import numpy as np
 
 from .. import _jit
 from .._jit import njit
+from ..plugins import PluginError
 from ..validation import ParameterError, check_number
 
 __all__ = [
     "ControllerParams", "SWITCHING", "DISCRETIZATION", "ONOFF", "sgn", "switch_fn", "kernel_of", "njit_step_of",
-    "fields_view", "packed_step", "kernel_function",
+    "fields_view", "packed_step", "kernel_function", "trial_step", "TRIAL_SAMPLE",
 ]  # fmt: skip
 
 #: Switching functions: the paper's signum, or a boundary layer ``sat(s / phi)``.
@@ -210,11 +213,120 @@ def packed_step(cls: type[ControllerParams]) -> Callable[..., float]:
 
 @functools.cache
 def kernel_of(cls: type[ControllerParams]) -> Any:
-    """The step kernel as a numba first-class function (compiled once, cached on disk)."""
+    """The step kernel as a numba first-class function (compiled once, cached on disk), after its
+    :func:`trial_step` (a class used without being registered is tried here)."""
+    trial_step(cls)
     return _jit.cfunc(_jit.CTRL_STEP_SIG, cls.step, cache=True)
 
 
 @functools.cache
 def njit_step_of(cls: type[ControllerParams]) -> Any:
-    """The step kernel as an ordinary jitted function, cheap to call from Python (real-time use)."""
+    """The step kernel as an ordinary jitted function, cheap to call from Python (real-time use), after
+    its :func:`trial_step`."""
+    trial_step(cls)
     return _jit.njit(cls.step)
+
+
+# -- the trial step of registration ---------------------------------------------------------------------
+#: The sample of the trial step: ``(t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev)``.
+TRIAL_SAMPLE = (0.0, 1e-3, 0.1, -0.05, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+
+
+class _OutOfBounds(Exception):
+    def __init__(self, array: str, index: Any, size: int, write: bool) -> None:
+        self.array, self.index, self.size, self.write = array, index, size, write
+        super().__init__(f"{array}[{index}]")
+
+
+class _Bounded(np.ndarray):
+    """A float64 array whose integer indices are checked against its length, naming the array.
+
+    Compiled code does not check them: a kernel writing ``info[3]`` with one info signal writes over other
+    memory and the run still reports ``ok``."""
+
+    label = "array"
+
+    @classmethod
+    def of(cls, values: np.ndarray, label: str) -> _Bounded:
+        out = np.array(values, dtype=np.float64).view(cls)
+        out.label = label
+        return out
+
+    def _check(self, i: Any, write: bool) -> None:
+        idx = i if isinstance(i, tuple) else (i,)
+        for k in idx:
+            if isinstance(k, numbers.Integral) and not -self.shape[0] <= int(k) < self.shape[0]:
+                raise _OutOfBounds(self.label, int(k), self.shape[0], write)
+
+    def __getitem__(self, i: Any) -> Any:
+        self._check(i, False)
+        return super().__getitem__(i)
+
+    def __setitem__(self, i: Any, v: Any) -> None:
+        self._check(i, True)
+        super().__setitem__(i, v)
+
+
+def _plain(fn: Any, memo: dict[Any, Any]) -> Any:
+    """``fn`` as plain Python: a numba dispatcher is replaced by its Python function, in ``fn`` and in the
+    module-level functions it calls, so the trial step compiles nothing and sees every array access."""
+    py = getattr(fn, "py_func", None)
+    if py is not None and isinstance(py, types.FunctionType):
+        fn = py
+    if not isinstance(fn, types.FunctionType):
+        return fn
+    if fn in memo:
+        return memo[fn]
+    g = dict(fn.__globals__)
+    new = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
+    memo[fn] = new
+    for name in fn.__code__.co_names:
+        v = g.get(name)
+        if isinstance(v, types.FunctionType) or isinstance(getattr(v, "py_func", None), types.FunctionType):
+            g[name] = _plain(v, memo)
+    return new
+
+
+def trial_step(cls: type[ControllerParams]) -> None:
+    """Run one step of ``cls`` (its defaults) in plain Python at :data:`TRIAL_SAMPLE`; refuse what breaks
+    its contract with a :class:`~hosmc.plugins.PluginError` naming the controller.
+
+    Refused: an index of ``state``, ``info`` or ``cp`` outside their declared lengths (``STATE_NAMES``,
+    ``INFO_NAMES``, the fields), which compiled code would not notice; a kernel that raises (other than a
+    float error, which compiled code turns into inf or NaN, reported by the run that meets it); a return
+    value that is not a real number (a tuple fails to compile in the loop, ``None`` too). A class whose
+    fields lack defaults is not tried (nothing to build it from).
+    """
+    if not all(f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+               for f in dataclasses.fields(cls)):  # fmt: skip
+        return
+    where = f"controller {cls.__name__} ('{cls.NAME}')"
+    ctrl = cls()
+    cp = _Bounded.of(ctrl.pack(), "p")
+    state = _Bounded.of(ctrl.initial_state(), "state")
+    info = _Bounded.of(np.zeros(len(cls.INFO_NAMES)), "info")
+    kernel = kernel_function(cls)
+    memo: dict[Any, Any] = {}
+    try:
+        if kernel is not None and "step" not in cls.__dict__:
+            u = _plain(kernel, memo)(fields_view(cls)(*ctrl.pack()), state, *TRIAL_SAMPLE, info)
+        else:
+            u = _plain(cls.step, memo)(cp, state, *TRIAL_SAMPLE, info)
+    except _OutOfBounds as err:
+        declared = {"state": ("STATE_NAMES", cls.STATE_NAMES), "info": ("INFO_NAMES", cls.INFO_NAMES),
+                    "p": ("fields", tuple(f.name for f in dataclasses.fields(cls)))}[err.array]  # fmt: skip
+        raise PluginError(
+            f"{where}: its kernel {'writes' if err.write else 'reads'} {err.array}[{err.index}], outside the "
+            f"{err.size} entries its {declared[0]} declare ({', '.join(declared[1]) or 'none'})"
+        ) from None
+    except ArithmeticError:
+        return
+    except Exception as err:  # noqa: BLE001 - a user's kernel: any failure is reported as one line
+        if isinstance(err, ValueError) and str(err) == "math domain error":
+            return
+        raise PluginError(
+            f"{where}: its kernel raises {type(err).__name__}: {err} at the trial step "
+            f"(t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev) = {TRIAL_SAMPLE}"
+        ) from None
+    if not isinstance(u, numbers.Real) or isinstance(u, np.ndarray):
+        raise PluginError(f"{where}: its kernel must return the control u as one real number, got {type(u).__name__}")
