@@ -232,7 +232,7 @@ def njit_step_of(cls: type[ControllerParams]) -> Any:
 TRIAL_SAMPLE = (0.0, 1e-3, 0.1, -0.05, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
 
 
-class _OutOfBounds(Exception):
+class _OutOfBoundsError(Exception):
     def __init__(self, array: str, index: Any, size: int, write: bool) -> None:
         self.array, self.index, self.size, self.write = array, index, size, write
         super().__init__(f"{array}[{index}]")
@@ -256,7 +256,7 @@ class _Bounded(np.ndarray):
         idx = i if isinstance(i, tuple) else (i,)
         for k in idx:
             if isinstance(k, numbers.Integral) and not -self.shape[0] <= int(k) < self.shape[0]:
-                raise _OutOfBounds(self.label, int(k), self.shape[0], write)
+                raise _OutOfBoundsError(self.label, int(k), self.shape[0], write)
 
     def __getitem__(self, i: Any) -> Any:
         self._check(i, False)
@@ -312,7 +312,7 @@ def trial_step(cls: type[ControllerParams]) -> None:
             u = _plain(kernel, memo)(fields_view(cls)(*ctrl.pack()), state, *TRIAL_SAMPLE, info)
         else:
             u = _plain(cls.step, memo)(cp, state, *TRIAL_SAMPLE, info)
-    except _OutOfBounds as err:
+    except _OutOfBoundsError as err:
         declared = {"state": ("STATE_NAMES", cls.STATE_NAMES), "info": ("INFO_NAMES", cls.INFO_NAMES),
                     "p": ("fields", tuple(f.name for f in dataclasses.fields(cls)))}[err.array]  # fmt: skip
         raise PluginError(
