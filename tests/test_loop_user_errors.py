@@ -60,6 +60,14 @@ def nominal_F_raising(t, x, xd, p):
     return -p.b * xd
 
 
+#: a lookup table of the plant's: x beyond 0.3 reads past its end
+ARM_TABLE = np.array([0.0, -0.01, -0.02])
+
+
+def arm_F_table(t, x, xd, p):
+    return ARM_TABLE[int(x * 10.0)] - p.b * xd
+
+
 def _arm(F=arm_F, G=arm_G, valid=None, **kw):
     return hosmc.Plant("arm", F, G, ArmParams(), valid=valid, **kw)
 
@@ -221,6 +229,7 @@ assert not hosmc._jit.JIT_ENABLED
 out = {}
 r = T._push(T._arm()); out["F"] = [r.status.value, r.t_fail, list(r.state_fail), r.fail_reason]
 r = T._push(T._arm(G=T.arm_G_raising)); out["G"] = [r.status.value, r.t_fail, list(r.state_fail), r.fail_reason]
+r = T._push(T._arm(F=T.arm_F_table)); out["table"] = [r.status.value, r.t_fail, list(r.state_fail), r.fail_reason]
 plant = hosmc.Plant("cubic", T.cubic_F, T.cubic_G, T.CubicParams())
 r = hosmc.simulate(plant, hosmc.OpenLoop(), x0=(10.0, 0.0), T=1.0, Ts=1e-2, blowup=math.inf)
 out["cubic"] = [r.status.value, r.t_fail, r.fail_reason]
@@ -250,6 +259,12 @@ def test_plain_python_path_gives_the_same_statuses():
     assert "RuntimeError: G gave up" in plain["G"][3]
     assert plain["cubic"][0] == "diverged" and plain["cubic"][2] == "state non-finite or beyond blowup"
     assert plain["zero_div"] == ["diverged", 0.0, "non-finite control"]
+    # a read past the end of a table: an IndexError on both paths, never garbage and "ok" compiled
+    for specialize in (False, True):
+        compiled_table = _push(_arm(F=arm_F_table), specialize=specialize)
+        assert plain["table"][:3] == ["user_error", compiled_table.t_fail, list(compiled_table.state_fail)]
+        assert compiled_table.status == "user_error" and "F" in compiled_table.fail_reason
+    assert "IndexError" in plain["table"][3]
 
 
 # -- a controller that raises is a bug: it is never a silent success ----------------------------------

@@ -216,7 +216,9 @@ def _compile_kernels(
     for which, fn in (("F", F), ("G", G), ("valid", valid_fn)):
         try:
             if _jit.JIT_ENABLED:
-                fj = _jit.njit(fn, cache=False)
+                # indices checked as plain Python does: a read past a table of the user's is an IndexError
+                # (status user_error), not garbage; a function that indexes nothing compiles as before
+                fj = _jit.njit(fn, cache=False, boundscheck=True)
                 cf = _jit.cfunc(_jit.PLANT_FN_SIG, _wrap(fj, nt, n, which, errors, _WRAP_CFUNC), cache=False)
                 # compiled when a specialised loop first needs it (the cfunc above has checked fn compiles)
                 inl = _jit.njit(_wrap(fj, nt, n, which, errors, _WRAP_TRY), cache=False)
