@@ -371,6 +371,19 @@ def test_local_types_settle_or_the_export_is_refused(tmp_path, monkeypatch) -> N
         generate_sources(_one_kernel_controller(tmp_path, _CHAIN))
 
 
+def test_float_export_refuses_what_float_cannot_hold() -> None:
+    """``--real float`` turns 1e39 into inf and 1e-50 into 0: refused, naming the parameter; double keeps them."""
+    for bad, name in ((hosmc.SMC(K=1e39), "K"), (hosmc.SMC(phi=1e-50, switching="sat"), "phi"),
+                      (hosmc.SMC(lam=5e38), "lam")):  # fmt: skip
+        with pytest.raises(ExportError, match=rf"controller SMC: {name} = .* outside the range of float"):
+            generate_sources(bad, real="float")
+        generate_sources(bad, real="double")
+    plant = hosmc.inverted_pendulum().with_nominal(m=1e-40)
+    with pytest.raises(ExportError, match=r"plant 'inverted_pendulum': m = 1e-40 is outside the range of float"):
+        generate_sources(hosmc.SMC(), plant=plant, real="float")
+    generate_sources(hosmc.SMC(K=3e38, phi=2e-38), real="float")  # inside: exported
+
+
 def test_compile_flags_are_the_stated_ones() -> None:
     assert set(CFLAGS) >= {"-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off", "-O2"}
     assert not any("fast-math" in f for f in CFLAGS)
@@ -416,6 +429,10 @@ def test_cli_export_from_override_table(tmp_path) -> None:
         (["export-c", "smc", "--set", "plant.zz=1", "--plant", "--out", "X"], "plant.zz"),
         (["export-c", "smc", "--from", "missing.toml", "--out", "X"], "missing.toml"),
         (["export-c", "smc", "--name", "9bad", "--out", "X"], "identifier"),
+        (["export-c", "smc", "--name", "_", "--out", "X"], "starts with a letter"),
+        (["export-c", "smc", "--name", "_smc", "--out", "X"], "starts with a letter"),
+        (["export-c", "smc", "--real", "float", "--set", "K=1e39", "--out", "X"], "K = 1e+39 is outside the range"),
+        (["export-c", "smc", "--real", "float", "--set", "phi=1e-50", "--out", "X"], "phi = 1e-50 is outside"),
     ],
 )
 def test_cli_export_bad_input_one_line(argv, match, tmp_path, capsys, monkeypatch) -> None:

@@ -81,9 +81,27 @@ def _fields(obj: Any) -> list[tuple[str, float]]:
 
 
 def _check_ident(name: str) -> str:
-    if not name.isidentifier() or not name.isascii():
-        raise ExportError(f"export name must be a C identifier, got {name!r}")
+    # every emitted name starts with it (NAME_step, NAME_R): a leading underscore gives names C reserves
+    # ("_" makes __R and __params) that the compiler's own headers may define
+    if not (name.isidentifier() and name.isascii() and name[0].isalpha()):
+        raise ExportError(f"export name must be a C identifier that starts with a letter, got {name!r}")
     return name
+
+
+#: The magnitudes a C float holds as a normal number: below the smallest, a parameter loses its precision or
+#: becomes 0; above the largest, it becomes inf.
+_FLOAT_RANGE = (float(np.finfo(np.float32).tiny), float(np.finfo(np.float32).max))
+
+
+def _check_float_range(owner: str, values: list[tuple[str, float]]) -> None:
+    """Refuse a nonzero value a C float cannot hold (``--real float``), naming the parameter."""
+    lo, hi = _FLOAT_RANGE
+    for name, v in values:
+        if v != 0.0 and not lo <= abs(v) <= hi:
+            raise ExportError(
+                f"{owner}: {name} = {v!r} is outside the range of float (magnitude {lo:.6g} to {hi:.6g}, or 0); "
+                "export it in double"
+            )
 
 
 def generate_sources(
@@ -133,6 +151,13 @@ def generate_sources(
     state0 = np.asarray(ctrl.initial_state(), dtype=np.float64)
     if state0.shape != (n_state,):
         raise ExportError(f"controller {cls.__name__}: initial_state() has shape {state0.shape}, not ({n_state},)")
+    if real == "float":
+        _check_float_range(f"controller {cls.__name__}", cfields)
+        _check_float_range(f"controller {cls.__name__}", [(f"initial {n}", float(v))
+                                                          for n, v in zip(cls.STATE_NAMES, state0, strict=True)])
+        _check_float_range(f"plant '{getattr(plant, 'name', '')}'", plfields)
+        if est.kind != "none":
+            _check_float_range("estimator", [("L", float(est.L))])
     R = f"{N}_real"
     L = f"{P}_R"
     step_args = ", ".join(f"{R} {a}" for a in args)
