@@ -445,6 +445,44 @@ def test_cli_export_bad_input_one_line(argv, match, tmp_path, capsys, monkeypatc
     assert not (tmp_path / "X").exists()
 
 
+def test_cli_export_from_a_binary_file_is_one_line(tmp_path, capsys) -> None:
+    from hosmc.cli import main
+
+    f = tmp_path / "best.toml"
+    f.write_bytes(bytes(range(256)))
+    assert main(["export-c", "smc", "--from", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"{f}: not valid TOML: not UTF-8 text" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_full_disk_leaves_the_earlier_export_whole_and_no_temporary_file(tmp_path, monkeypatch) -> None:
+    """Every file goes to the disk before any replaces its earlier version; a failure removes the temporaries."""
+    import errno
+    import os
+
+    import hosmc.results
+
+    out = tmp_path / "o"
+    export_c(hosmc.SMC(K=1.0), out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real_fsync, calls = os.fsync, []
+
+    def fsync(fd: int) -> None:
+        calls.append(fd)
+        if len(calls) == 2:  # the second file: the first is already written in full
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real_fsync(fd)
+
+    monkeypatch.setattr(hosmc.results.os, "fsync", fsync)
+    with pytest.raises(ExportError, match=rf"{out}: cannot write the exported module: No space left on device"):
+        export_c(hosmc.SMC(K=2.0), out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing of the failed export, no .tmp
+    monkeypatch.setattr(hosmc.results.os, "fsync", real_fsync)
+    export_c(hosmc.SMC(K=2.0), out)
+    assert "0x1.0000000000000p+1" in (out / "smc.c").read_text()
+
+
 _SUBSET_KERNEL = '''
 import math
 

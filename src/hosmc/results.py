@@ -36,7 +36,8 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "SimResult", "Status", "Reason", "STATUS_NAMES", "versions", "atomic_write_text", "to_jsonable", "dumps_json",
+    "SimResult", "Status", "Reason", "STATUS_NAMES", "versions", "atomic_write_text", "atomic_write_texts",
+    "to_jsonable", "dumps_json",
 ]  # fmt: skip
 
 
@@ -170,10 +171,29 @@ def versions() -> dict[str, str]:
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file and a rename (never a half-written file)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    atomic_write_texts({path: text})
+
+
+def atomic_write_texts(files: dict[str | os.PathLike[str], str]) -> None:
+    """Write several files so that either all are replaced or none is: each text goes to a temporary file
+    in its target's directory and to the disk (fsync) first, then every one is renamed into place. On a
+    failure (a full disk) the temporary files are removed and the targets are as they were."""
+    staged: list[tuple[Path, Path]] = []
+    try:
+        for target, text in files.items():
+            path = Path(target)
+            tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+            staged.append((tmp, path))
+            with open(tmp, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+    except BaseException:
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)
+        raise
+    for tmp, path in staged:
+        os.replace(tmp, path)
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,8 @@ def _read_toml(path: str) -> dict[str, Any]:
         raise InputError(f"{path}: cannot read: {err.strerror}") from None
     except tomllib.TOMLDecodeError as err:
         raise InputError(f"{path}: not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:  # a binary file: tomllib decodes before it parses
+        raise InputError(f"{path}: not valid TOML: not UTF-8 text (byte {err.start})") from None
 
 
 def resolve(args: argparse.Namespace) -> tuple[ControllerParams, Plant | None, Estimator | None]:

@@ -33,6 +33,7 @@ from ..controllers import ControllerParams
 from ..controllers.base import kernel_function
 from ..plant import Plant
 from ..realism import ESTIMATOR_STATE, Estimator, estimate
+from ..results import atomic_write_texts
 from .translate import C_KEYWORDS, ExportError, OpCount, Translator, real_literal
 
 __all__ = ["export_c", "ExportResult", "kernel_arguments", "CFLAGS", "generate_sources"]
@@ -364,12 +365,11 @@ def export_c(
     """
     files, manifest, ops = generate_sources(ctrl, name=name, plant=plant, estimator=estimator, real=real)
     d = Path(out)
-    d.mkdir(parents=True, exist_ok=True)
-    written = []
-    for fname, text in files.items():
-        path = d / fname
-        tmp = d / f".{fname}.tmp"
-        tmp.write_text(text)
-        tmp.replace(path)
-        written.append(path)
+    written = [d / fname for fname in files]
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        # all files or none: a header of this export next to a source of an earlier one would not compile
+        atomic_write_texts({d / fname: text for fname, text in files.items()})
+    except OSError as err:
+        raise ExportError(f"{d}: cannot write the exported module: {err.strerror or err}") from None
     return ExportResult(manifest["name"], d, tuple(written), manifest, ops.as_dict())
