@@ -68,6 +68,12 @@ def arm_F_table(t, x, xd, p):
     return ARM_TABLE[int(x * 10.0)] - p.b * xd
 
 
+def arm_F_none(t, x, xd, p):
+    if x > 0.3:
+        return None  # a path without a number: the plant's error, never the controller's
+    return -p.b * xd
+
+
 def _arm(F=arm_F, G=arm_G, valid=None, **kw):
     return hosmc.Plant("arm", F, G, ArmParams(), valid=valid, **kw)
 
@@ -230,6 +236,7 @@ out = {}
 r = T._push(T._arm()); out["F"] = [r.status.value, r.t_fail, list(r.state_fail), r.fail_reason]
 r = T._push(T._arm(G=T.arm_G_raising)); out["G"] = [r.status.value, r.t_fail, list(r.state_fail), r.fail_reason]
 r = T._push(T._arm(F=T.arm_F_table)); out["table"] = [r.status.value, r.t_fail, list(r.state_fail), r.fail_reason]
+r = T._push(T._arm(F=T.arm_F_none)); out["none"] = [r.status.value, r.t_fail, list(r.state_fail), r.fail_reason]
 plant = hosmc.Plant("cubic", T.cubic_F, T.cubic_G, T.CubicParams())
 r = hosmc.simulate(plant, hosmc.OpenLoop(), x0=(10.0, 0.0), T=1.0, Ts=1e-2, blowup=math.inf)
 out["cubic"] = [r.status.value, r.t_fail, r.fail_reason]
@@ -265,6 +272,12 @@ def test_plain_python_path_gives_the_same_statuses():
         assert plain["table"][:3] == ["user_error", compiled_table.t_fail, list(compiled_table.state_fail)]
         assert compiled_table.status == "user_error" and "F" in compiled_table.fail_reason
     assert "IndexError" in plain["table"][3]
+    # F returning None: the plant's user_error at the same sample on every path (it was blamed on the controller)
+    for specialize in (False, True):
+        compiled_none = _push(_arm(F=arm_F_none), specialize=specialize)
+        assert plain["none"][:3] == ["user_error", compiled_none.t_fail, list(compiled_none.state_fail)]
+        assert compiled_none.fail_reason.startswith("plant 'arm': F raised")
+    assert "F returned None" in _push(_arm(F=arm_F_none)).fail_reason
 
 
 # -- a controller that raises is a bug: it is never a silent success ----------------------------------

@@ -20,6 +20,7 @@ from collections import namedtuple
 from collections.abc import Callable
 from typing import Any
 
+import numba
 import numpy as np
 
 from . import _jit
@@ -107,6 +108,8 @@ def wrapped(t, x, xd, p):
     if p.shape[0] > {last}:
         p[{slot}] += 1.0
         r = {ret}
+        if r is None:  # a path of the user's returning None: its counter stays up, not the controller's
+            raise TypeError("{name} returned None, not a number")
         p[{slot}] -= 1.0
         return r
     return {ret}
@@ -121,6 +124,21 @@ def wrapped(t, x, xd, p):
             p[{slot}] += 1.0
         r = {fail}
     return r
+"""
+
+# the inlinable wrapper of a function that returns None on some path (numba types it Optional): None is
+# the user's error, and the product by 1.0 (exact for every float) makes the value a float64 again
+_WRAP_TRY_OPTIONAL = """
+def wrapped(t, x, xd, p):
+    try:
+        v = {ret}
+    except Exception:
+        v = None
+    if v is None:
+        if p.shape[0] > {last}:
+            p[{slot}] += 1.0
+        return {fail}
+    return v * 1.0
 """
 
 _WRAP_PY = """
@@ -221,7 +239,9 @@ def _compile_kernels(
                 fj = _jit.njit(fn, cache=False, boundscheck=True)
                 cf = _jit.cfunc(_jit.PLANT_FN_SIG, _wrap(fj, nt, n, which, errors, _WRAP_CFUNC), cache=False)
                 # compiled when a specialised loop first needs it (the cfunc above has checked fn compiles)
-                inl = _jit.njit(_wrap(fj, nt, n, which, errors, _WRAP_TRY), cache=False)
+                optional = any(isinstance(sig.return_type, numba.types.Optional) for sig in fj.nopython_signatures)
+                template = _WRAP_TRY_OPTIONAL if optional and which != "valid" else _WRAP_TRY
+                inl = _jit.njit(_wrap(fj, nt, n, which, errors, template), cache=False)
             else:
                 cf = inl = _wrap(fn, nt, n, which, errors, _WRAP_PY)
         except Exception as err:
