@@ -42,6 +42,9 @@ class ExportError(InputError):
     """A kernel uses a construct the C translator does not support (or the export is misconfigured)."""
 
 
+#: Passes of the local type inference before it gives up with an error (None: one per local, plus one).
+MAX_TYPE_PASSES: int | None = None
+
 # -- types ---------------------------------------------------------------------------------------------
 # "real", "int", "bool", "arr" (R *), "carr" (const R *), "params:<struct>" (const struct *), and tuples
 # of reals as return types only.
@@ -298,12 +301,20 @@ class Translator:
         # a fixed point over the local variables' types: a variable first bound to an int and later to
         # a real is a real from its first assignment on, so translate again until no type changes
         known: dict[str, CType] = {}
-        for _ in range(5):
+        # a pass that does not settle widens at least one local, so one pass per local (and a last to
+        # confirm) always suffices for code in the subset; past that, the types are never guessed
+        n_locals = len({n.id for n in ast.walk(fdef) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)})
+        for _ in range(n_locals + 2 if MAX_TYPE_PASSES is None else MAX_TYPE_PASSES):
             sc = _Scope(fn, file, line0, fn.__globals__, argmap, consts, dict(known))
             body = self._block(sc, fdef.body, 1)
             if sc.locals == known:
                 break
             known = dict(sc.locals)
+        else:
+            changed = sorted(n for n in sc.locals if known.get(n) != sc.locals[n])
+            raise self._error_at(
+                fn, fdef, "types", f"the types of the locals {', '.join(changed)} do not settle; give each one type"
+            )
         ret = sc.returns or "void"
         cname = name or self._cname(fn.__name__)
         params = []
@@ -574,10 +585,8 @@ class Translator:
                 raise self._error_at(
                     sc.fn, target, "item assignment", "writing into something that is not a mutable array"
                 )
-            idx, it = self._expr(sc, target.slice)
-            if it != "int":
-                raise self._error_at(sc.fn, target, "subscript", "an index that is not an integer")
-            return [f"{ind}{base}[{_strip(idx)}] = {_strip(code)};"]
+            idx = self._index(sc, target, base)
+            return [f"{ind}{base}[{idx}] = {_strip(code)};"]
         raise self._error_at(sc.fn, target, type(target).__name__, "an assignment target outside the subset")
 
     # -- expressions ----------------------------------------------------------------------------------
@@ -647,11 +656,27 @@ class Translator:
                 raise self._error_at(sc.fn, e, "subscript", "indexing something that is not a float64 array")
             if isinstance(e.slice, ast.Slice):
                 raise self._error_at(sc.fn, e, "slice", "array slicing")
-            idx, it = self._expr(sc, e.slice)
-            if it != "int":
-                raise self._error_at(sc.fn, e, "subscript", "an index that is not an integer")
-            return f"{base}[{_strip(idx)}]", "real"
+            return f"{base}[{self._index(sc, e, base)}]", "real"
         raise self._error_at(sc.fn, e, type(e).__name__, "an expression outside the supported subset")
+
+    def _index(self, sc: _Scope, e: ast.Subscript, base: str) -> str:
+        """The C index of ``base[...]``. Python counts a negative index from the end, C reads before the
+        array: a constant negative index becomes ``length + index`` on a table (whose length is known) and
+        is refused anywhere else (an argument's length is not known here)."""
+        idx, it = self._expr(sc, e.slice)
+        if it != "int":
+            raise self._error_at(sc.fn, e, "subscript", "an index that is not an integer")
+        k = self._const(sc, e.slice)
+        if isinstance(k, int) and not isinstance(k, bool) and k < 0:
+            length = next((len(arr) for name, arr in self.tables.values() if name == base), None)
+            if length is None or k < -length:
+                raise self._error_at(
+                    sc.fn, e, "negative index",
+                    f"index {k} counts from the end of an array whose length is not known here; "
+                    "write it from the start (state[n - 1] for the last of n)",
+                )  # fmt: skip
+            return f"{length + k}L"
+        return _strip(idx)
 
     def _const(self, sc: _Scope, e: ast.expr) -> Any:
         """The Python value of ``e`` when it is fixed by constants here (``_NC`` otherwise)."""
