@@ -27,7 +27,7 @@ from hosmc.export import CFLAGS, CController, ExportError, export_c, generate_so
 from hosmc.metrics import integral_metrics
 from hosmc.realism import Estimator
 from hosmc.signals import reference_eval
-from hosmc.validation import ParameterError
+from hosmc.validation import InputError, ParameterError
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc)")
 
@@ -340,6 +340,21 @@ def _one_kernel_controller(tmp_path, body: str, prelude: str = "") -> Controller
             return np.zeros(2)
 
     return One()
+
+
+@pytest.mark.parametrize(
+    ("body", "error", "message"),
+    [
+        ("    return x, 0.0\n", ExportError, r"controller One: its kernel must return the control u as one number"),
+        ("    info[0] = x\n    return x\n", InputError, r"its kernel writes info\[0\], outside the 0 entries"),
+        ("    if x > 0.0:\n        return state[2]\n    return x\n", InputError, r"reads state\[2\], outside the 2"),
+    ],
+)
+def test_export_refuses_a_kernel_the_loop_would_refuse(tmp_path, body: str, error: type, message: str) -> None:
+    """An unregistered controller is checked as registration checks one (the C did not compile, or wrote
+    outside its arrays)."""
+    with pytest.raises(error, match=message):
+        generate_sources(_one_kernel_controller(tmp_path, body))
 
 
 def test_negative_index_into_a_table_counts_from_its_end(tmp_path) -> None:

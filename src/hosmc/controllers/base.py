@@ -230,6 +230,7 @@ def njit_step_of(cls: type[ControllerParams]) -> Any:
 # -- the trial step of registration ---------------------------------------------------------------------
 #: The sample of the trial step: ``(t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev)``.
 TRIAL_SAMPLE = (0.0, 1e-3, 0.1, -0.05, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+_SAMPLE_NAMES = ("t", "dt", "x", "x_dot", "x_d", "x_d_dot", "x_d_ddot", "F_n", "G_n", "u_prev")
 
 
 class _OutOfBoundsError(Exception):
@@ -287,21 +288,23 @@ def _plain(fn: Any, memo: dict[Any, Any]) -> Any:
     return new
 
 
-def trial_step(cls: type[ControllerParams]) -> None:
-    """Run one step of ``cls`` (its defaults) in plain Python at :data:`TRIAL_SAMPLE`; refuse what breaks
-    its contract with a :class:`~hosmc.plugins.PluginError` naming the controller.
+def trial_step(cls: type[ControllerParams], ctrl: ControllerParams | None = None) -> None:
+    """Run one step of ``cls`` (with the parameters ``ctrl``, by default its defaults) in plain Python at
+    :data:`TRIAL_SAMPLE`; refuse what breaks its contract with a :class:`~hosmc.plugins.PluginError` naming
+    the controller.
 
     Refused: an index of ``state``, ``info`` or ``cp`` outside their declared lengths (``STATE_NAMES``,
     ``INFO_NAMES``, the fields), which compiled code would not notice; a kernel that raises (other than a
     float error, which compiled code turns into inf or NaN, reported by the run that meets it); a return
-    value that is not a real number (a tuple fails to compile in the loop, ``None`` too). A class whose
-    fields lack defaults is not tried (nothing to build it from).
+    value that is not a real number (a tuple fails to compile in the loop, ``None`` too). Without ``ctrl``, a
+    class whose fields lack defaults is not tried (nothing to build it from).
     """
-    if not all(f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
-               for f in dataclasses.fields(cls)):  # fmt: skip
-        return
+    if ctrl is None:
+        if not all(f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+                   for f in dataclasses.fields(cls)):  # fmt: skip
+            return
+        ctrl = cls()
     where = f"controller {cls.__name__} ('{cls.NAME}')"
-    ctrl = cls()
     cp = _Bounded.of(ctrl.pack(), "p")
     state = _Bounded.of(ctrl.initial_state(), "state")
     info = _Bounded.of(np.zeros(len(cls.INFO_NAMES)), "info")
@@ -309,7 +312,11 @@ def trial_step(cls: type[ControllerParams]) -> None:
     memo: dict[Any, Any] = {}
     try:
         if kernel is not None and "step" not in cls.__dict__:
-            u = _plain(kernel, memo)(fields_view(cls)(*ctrl.pack()), state, *TRIAL_SAMPLE, info)
+            # by the kernel's own argument names: a kernel may leave out u_prev (the export reads them so)
+            sample = dict(zip(_SAMPLE_NAMES, TRIAL_SAMPLE, strict=True))
+            names = list(inspect.signature(kernel).parameters)[2:-1]
+            args = [sample[n] if n in sample else math.nan for n in names]
+            u = _plain(kernel, memo)(fields_view(cls)(*ctrl.pack()), state, *args, info)
         else:
             u = _plain(cls.step, memo)(cp, state, *TRIAL_SAMPLE, info)
     except _OutOfBoundsError as err:
@@ -329,4 +336,5 @@ def trial_step(cls: type[ControllerParams]) -> None:
             f"(t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev) = {TRIAL_SAMPLE}"
         ) from None
     if not isinstance(u, numbers.Real) or isinstance(u, np.ndarray):
-        raise PluginError(f"{where}: its kernel must return the control u as one real number, got {type(u).__name__}")
+        got = "an array" if isinstance(u, np.ndarray) else type(u).__name__
+        raise PluginError(f"{where}: its kernel must return the control u as one real number, got {got}")

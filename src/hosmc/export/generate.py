@@ -30,7 +30,7 @@ import numpy as np
 
 from .._version import __version__
 from ..controllers import ControllerParams
-from ..controllers.base import kernel_function
+from ..controllers.base import kernel_function, trial_step
 from ..plant import Plant
 from ..realism import ESTIMATOR_STATE, Estimator, estimate
 from ..results import atomic_write_texts
@@ -131,6 +131,11 @@ def generate_sources(
     tr = Translator(N, {pstruct: tuple(f for f, _ in cfields), plstruct: tuple(f for f, _ in plfields)})
     kernel = tr.function(_kernel_fn(cls), ["params:" + pstruct, "arr", *["real"] * len(args), "arr"],
                          name=f"{N}_kernel")  # fmt: skip
+    if kernel.returns not in ("real", "int", "bool"):
+        raise ExportError(f"controller {cls.__name__}: its kernel must return the control u as one number")
+    # after the translation (its errors name the file and the line): what the loop would refuse too, an
+    # index outside state or info (C would write over other memory), a raise on the trial sample
+    trial_step(cls, ctrl)
     ops = OpCount()
     ops += kernel.ops
     if plant is not None:
