@@ -15,6 +15,7 @@ import itertools
 import math
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -399,9 +400,42 @@ def test_float_export_refuses_what_float_cannot_hold() -> None:
     generate_sources(hosmc.SMC(K=3e38, phi=2e-38), real="float")  # inside: exported
 
 
-def test_compile_flags_are_the_stated_ones() -> None:
-    assert set(CFLAGS) >= {"-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off", "-O2"}
-    assert not any("fast-math" in f for f in CFLAGS)
+_FLAGS_PROBE = r"""
+#include <stdio.h>
+int main(int argc, char **argv)
+{
+    (void)argv;
+    /* from argc, so the compiler cannot fold them: a = b = 1 + 2^-30, c = -(1 + 2^-29) */
+    volatile double one = (double)argc, zero = (double)(argc - 1);
+    double a = one + 0x1p-30, c = -(one + 0x1p-29);
+    double r = a * a + c;       /* rounded product: 0; fused (FMA): 2^-60 */
+    double q = zero / zero;     /* NaN; fast-math would assume there is none */
+    printf("%a %d\n", r, q != q);
+    return 0;
+}
+"""
+
+
+def test_compile_flags_give_ieee_arithmetic_and_refuse_warnings(tmp_path) -> None:
+    """What the flags the exported C is compiled with must do: round every product (no fused multiply-add,
+    even on a target that has one), keep NaN (no fast-math), and turn a warning or a construct outside C99
+    into an error. numba rounds every product, so a contracted ``a * b + c`` would end bit identity."""
+    cc = shutil.which("cc")
+    cpuinfo = Path("/proc/cpuinfo")
+    extra = ["-mfma"] if cpuinfo.exists() and "fma" in cpuinfo.read_text().split() else []
+    (tmp_path / "probe.c").write_text(_FLAGS_PROBE)
+    subprocess.run([cc, *CFLAGS, *extra, "-o", str(tmp_path / "probe"), str(tmp_path / "probe.c")], check=True)
+    r, nan_kept = subprocess.run([str(tmp_path / "probe")], capture_output=True, text=True, check=True).stdout.split()
+    a, c = 1.0 + 2.0**-30, -(1.0 + 2.0**-29)
+    assert float.fromhex(r) == a * a + c == 0.0  # as Python (and numba) compute it
+    assert nan_kept == "1"
+    unused_variable = "int main(void) { int unused; return 0; }\n"
+    c11_only = "_Static_assert(1, \"c11\");\nint main(void) { return 0; }\n"
+    for bad in (unused_variable, c11_only):
+        (tmp_path / "bad.c").write_text(bad)
+        proc = subprocess.run([cc, *CFLAGS, "-c", "-o", str(tmp_path / "bad.o"), str(tmp_path / "bad.c")],
+                              capture_output=True, text=True)  # fmt: skip
+        assert proc.returncode != 0, bad
 
 
 # -- the command line ------------------------------------------------------------------------------------
