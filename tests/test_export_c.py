@@ -125,11 +125,20 @@ def option_matrix(name: str) -> list[ControllerParams]:
     return out
 
 
+#: Horizons of the fast tests [s]: each paper scenario up to its 1000 N pulse (2.5 s, 5 s) and the response
+#: to it; the slow tests run the scenarios in full.
+FAST_T = {"setpoint": 3.0, "path_following": 6.0}
+#: ``full`` parameter of a test that runs fast to FAST_T and slow over the whole scenario
+FULL = pytest.mark.parametrize("full", [False, pytest.param(True, marks=pytest.mark.slow)], ids=["fast", "full"])
+
+
 # -- double: bit for bit ---------------------------------------------------------------------------------
+@FULL
 @pytest.mark.parametrize("scenario", ["setpoint", "path_following"])
 @pytest.mark.parametrize("name", NAMES)
-def test_double_bit_identical_full_paper_scenario(name: str, scenario: str, paper: dict, compiled) -> None:
-    assert_bit_identical(compiled(name), paper[scenario], hosmc.get_controller(name)())
+def test_double_bit_identical_paper_scenario(name: str, scenario: str, full: bool, paper: dict, compiled) -> None:
+    T = None if full else FAST_T[scenario]
+    assert_bit_identical(compiled(name), paper[scenario], hosmc.get_controller(name)(), T=T)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -148,12 +157,15 @@ def test_double_bit_identical_option_matrix(name: str, paper: dict, compiled) ->
             assert_bit_identical(compiled(name), sc, ctrl)
 
 
+@FULL
 @pytest.mark.parametrize("kind", ["levant", "finite_difference"])
 @pytest.mark.parametrize("name", ["apid_tosmc", "super_twisting"])
-def test_output_feedback_bit_identical(name: str, kind: str, paper: dict, compiled) -> None:
+def test_output_feedback_bit_identical(name: str, kind: str, full: bool, paper: dict, compiled) -> None:
     """The estimator stage compiled in: the controller sees x_hat, x_hat' from the measured x only."""
     est = Estimator(kind, order=2, L=5000.0)
-    assert_bit_identical(compiled(name, estimator=est), paper["path_following"], hosmc.get_controller(name)(), est)
+    T = None if full else FAST_T["path_following"]
+    assert_bit_identical(compiled(name, estimator=est), paper["path_following"], hosmc.get_controller(name)(), est,
+                         T=T)  # fmt: skip
 
 
 @pytest.mark.parametrize("name", [n for n in NAMES if "anti_windup" in hosmc.get_controller(n).OPTIONS])
@@ -191,11 +203,12 @@ def test_kernel_entry_equals_model_entry(paper: dict, compiled) -> None:
 FLOAT_REL_METRIC = 0.02
 
 
+@FULL
 @pytest.mark.parametrize("name", NAMES)
-def test_float_variant_deviation_bounded(name: str, paper: dict, compiled) -> None:
+def test_float_variant_deviation_bounded(name: str, full: bool, paper: dict, compiled) -> None:
     sc = paper["setpoint"]
     ctrl = hosmc.get_controller(name)()
-    ref = simulate(sc, ctrl)
+    ref = simulate(sc, ctrl, T=None if full else FAST_T["setpoint"])
     cc = compiled(name, "float")
     cc.set_params(ctrl)
     n = len(ref["u"])
