@@ -197,7 +197,7 @@ def test_kernel_entry_equals_model_entry(paper: dict, compiled) -> None:
 
 
 # -- float: bounded deviation ----------------------------------------------------------------------------
-#: Bounds of the float variant against double over a full paper scenario: the trajectory within the
+#: Bounds of the float variant against double over the setpoint scenario: the trajectory within the
 #: scenario's own settling band (``settle_tol``, 0.01 rad: what the study calls "the same place"), and
 #: IAE / ITAE / ISE within 2 % (the metric tables print three significant digits).
 FLOAT_REL_METRIC = 0.02

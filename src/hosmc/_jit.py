@@ -113,13 +113,16 @@ def _prune(parent: Path, keep: Path) -> None:
 
 @functools.cache
 def cache_dir() -> Path | None:
-    """The directory of hosmc's compiled cache in this process: ``numba-<fingerprint>`` under a base.
+    """The directory of hosmc's compiled cache in this process: ``numba-<fingerprint>`` under a base
+    (``-boundscheck`` appended under ``NUMBA_BOUNDSCHECK=1``).
 
     The base is ``$NUMBA_CACHE_DIR/hosmc`` if numba's cache directory is set, else the package's own
     ``__pycache__``, else (a read-only installation) ``hosmc`` in the user's cache directory. ``None``
     when none is writable: then nothing is cached.
     """
     name = _CACHE_PREFIX + code_fingerprint()[:20]
+    if numba.config.BOUNDSCHECK:  # numba's cache index does not tell code with bounds checks from code without
+        name += "-boundscheck"
     if numba.config.CACHE_DIR:
         bases = [Path(numba.config.CACHE_DIR) / "hosmc"]
     else:
