@@ -148,3 +148,37 @@ def test_register_controller_replace_is_explicit(clean_registries) -> None:
         register_controller(MySMC)
     assert register_controller(MySMC, replace=True) is MySMC
     assert REGISTRY["smc"] is MySMC
+
+
+# -- plants: the functions are tried in plain Python when registered --------------------------------------
+@dataclasses.dataclass(frozen=True)
+class TableParams:
+    b: float = 0.1
+
+
+TABLE = np.array([0.0, 1.0])
+
+
+def table_F(t, x, xd, p):
+    return TABLE[2] - p.b * xd  # past the end at every state
+
+
+def table_G(t, x, xd, p):
+    return 1.0
+
+
+def _table_plant(params, nominal):
+    return hosmc.Plant("table_arm", table_F, table_G, params, nominal=nominal)
+
+
+def _not_a_plant(params, nominal):
+    return None
+
+
+def test_register_plant_refuses_a_function_reading_past_a_table(clean_registries) -> None:
+    with pytest.raises(hosmc.plant.PlantFunctionError, match=r"plant 'table_arm': F raises IndexError at "
+                                                             r"\(0\.0, 0\.0, 0\.0\): index 2 is out of bounds"):  # fmt: skip
+        register_plant("table_arm", TableParams, _table_plant, "reads past its table")
+    assert "table_arm" not in PLANTS
+    with pytest.raises(PluginError, match=r"plant 'not_a_plant': its factory must return a hosmc.Plant, got NoneType"):
+        register_plant("not_a_plant", TableParams, _not_a_plant, "returns nothing")

@@ -324,6 +324,14 @@ class Plant:
         """The compiled kernels (compiled once per process for a given F, G, valid and dataclass)."""
         return self.compile()
 
+    def check(self, t: float = 0.0, x: float = 0.0, x_dot: float = 0.0) -> None:
+        """Call F, G and valid once in plain Python at the state ``(t, x, x_dot)`` (true parameters) and raise
+        :class:`PlantFunctionError` naming what cannot work: a missing field, a name error, an index outside a
+        table, a return value that is not a number. Nothing is compiled (registration calls it)."""
+        names = [f.name for f in dataclasses.fields(self.params)]
+        nt = namedtuple(f"{type(self.params).__name__}Tuple", names)  # noqa: PYI024
+        _check_functions(self.name, {"F": self.F, "G": self.G, "valid": self.valid}, self.params, nt, (t, x, x_dot))
+
     def compile(self, t: float = 0.0, x: float = 0.0, x_dot: float = 0.0) -> PlantKernels:
         """The compiled kernels; before the first compilation, check F, G and valid once in plain Python
         at the state ``(t, x, x_dot)`` and raise :class:`PlantFunctionError` naming what cannot work."""

@@ -59,7 +59,23 @@ def _check_entry(entry: Any) -> PlantEntry:
         raise PluginError(f"{where}: factory must be callable, got {entry.factory!r}")
     if not isinstance(entry.description, str):
         raise PluginError(f"{where}: description must be a string, got {entry.description!r}")
+    _trial(entry, where)
     return entry
+
+
+def _trial(entry: PlantEntry, where: str) -> None:
+    """Build the plant from its defaults and call its functions once in plain Python (:meth:`Plant.check`):
+    a function that cannot work is refused when it is registered, not when a scenario first runs it."""
+    try:
+        params = entry.params_type()
+        plant = entry.factory(params, params)
+    except InputError as err:
+        raise PluginError(f"{where}: cannot be built from its defaults: {err}") from None
+    except Exception as err:  # noqa: BLE001 - a user's factory: any failure is reported as one line
+        raise PluginError(f"{where}: its factory raises {type(err).__name__}: {err}") from None
+    if not isinstance(plant, Plant):
+        raise PluginError(f"{where}: its factory must return a hosmc.Plant, got {type(plant).__name__}")
+    plant.check()
 
 
 def _adopt(name: str, obj: Any) -> PlantEntry:
