@@ -176,8 +176,8 @@ def _not_a_plant(params, nominal):
 
 
 def test_register_plant_refuses_a_function_reading_past_a_table(clean_registries) -> None:
-    with pytest.raises(hosmc.plant.PlantFunctionError, match=r"plant 'table_arm': F raises IndexError at "
-                                                             r"\(0\.0, 0\.0, 0\.0\): index 2 is out of bounds"):  # fmt: skip
+    message = r"plant 'table_arm': F raises IndexError at \(0\.0, 0\.0, 0\.0\): index 2 is out of bounds"
+    with pytest.raises(hosmc.plant.PlantFunctionError, match=message):
         register_plant("table_arm", TableParams, _table_plant, "reads past its table")
     assert "table_arm" not in PLANTS
     with pytest.raises(PluginError, match=r"plant 'not_a_plant': its factory must return a hosmc.Plant, got NoneType"):
