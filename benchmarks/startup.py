@@ -5,7 +5,8 @@ parent takes ``time.monotonic()`` just before starting the process; the child ta
 ``simulate()`` has returned (CLOCK_MONOTONIC is system-wide on Linux, so the two are comparable), and
 reports its own breakdown. The numba cache lives in a temporary ``NUMBA_CACHE_DIR``: empty for the
 "cold" start (everything compiled), then populated by that run for the "cached" starts. The repository's
-own ``__pycache__`` is never touched.
+own ``__pycache__`` is never touched. hosmc keys its cache by the code (``hosmc._jit.cache_dir``), so the
+cold start is also what the first process after any edit of the package pays.
 
 Both loops are measured: the default one is cached on disk; ``specialize=True`` is compiled in every
 process by design, so its start-up pays the compilation whatever the cache holds.
