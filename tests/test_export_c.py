@@ -15,6 +15,7 @@ import itertools
 import math
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,7 +28,7 @@ from hosmc.export import CFLAGS, CController, ExportError, export_c, generate_so
 from hosmc.metrics import integral_metrics
 from hosmc.realism import Estimator
 from hosmc.signals import reference_eval
-from hosmc.validation import ParameterError
+from hosmc.validation import InputError, ParameterError
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc)")
 
@@ -124,11 +125,20 @@ def option_matrix(name: str) -> list[ControllerParams]:
     return out
 
 
+#: Horizons of the fast tests [s]: each paper scenario up to its 1000 N pulse (2.5 s, 5 s) and the response
+#: to it; the slow tests run the scenarios in full.
+FAST_T = {"setpoint": 3.0, "path_following": 6.0}
+#: ``full`` parameter of a test that runs fast to FAST_T and slow over the whole scenario
+FULL = pytest.mark.parametrize("full", [False, pytest.param(True, marks=pytest.mark.slow)], ids=["fast", "full"])
+
+
 # -- double: bit for bit ---------------------------------------------------------------------------------
+@FULL
 @pytest.mark.parametrize("scenario", ["setpoint", "path_following"])
 @pytest.mark.parametrize("name", NAMES)
-def test_double_bit_identical_full_paper_scenario(name: str, scenario: str, paper: dict, compiled) -> None:
-    assert_bit_identical(compiled(name), paper[scenario], hosmc.get_controller(name)())
+def test_double_bit_identical_paper_scenario(name: str, scenario: str, full: bool, paper: dict, compiled) -> None:
+    T = None if full else FAST_T[scenario]
+    assert_bit_identical(compiled(name), paper[scenario], hosmc.get_controller(name)(), T=T)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -147,12 +157,15 @@ def test_double_bit_identical_option_matrix(name: str, paper: dict, compiled) ->
             assert_bit_identical(compiled(name), sc, ctrl)
 
 
+@FULL
 @pytest.mark.parametrize("kind", ["levant", "finite_difference"])
 @pytest.mark.parametrize("name", ["apid_tosmc", "super_twisting"])
-def test_output_feedback_bit_identical(name: str, kind: str, paper: dict, compiled) -> None:
+def test_output_feedback_bit_identical(name: str, kind: str, full: bool, paper: dict, compiled) -> None:
     """The estimator stage compiled in: the controller sees x_hat, x_hat' from the measured x only."""
     est = Estimator(kind, order=2, L=5000.0)
-    assert_bit_identical(compiled(name, estimator=est), paper["path_following"], hosmc.get_controller(name)(), est)
+    T = None if full else FAST_T["path_following"]
+    assert_bit_identical(compiled(name, estimator=est), paper["path_following"], hosmc.get_controller(name)(), est,
+                         T=T)  # fmt: skip
 
 
 @pytest.mark.parametrize("name", [n for n in NAMES if "anti_windup" in hosmc.get_controller(n).OPTIONS])
@@ -184,17 +197,18 @@ def test_kernel_entry_equals_model_entry(paper: dict, compiled) -> None:
 
 
 # -- float: bounded deviation ----------------------------------------------------------------------------
-#: Bounds of the float variant against double over a full paper scenario: the trajectory within the
+#: Bounds of the float variant against double over the setpoint scenario: the trajectory within the
 #: scenario's own settling band (``settle_tol``, 0.01 rad: what the study calls "the same place"), and
 #: IAE / ITAE / ISE within 2 % (the metric tables print three significant digits).
 FLOAT_REL_METRIC = 0.02
 
 
+@FULL
 @pytest.mark.parametrize("name", NAMES)
-def test_float_variant_deviation_bounded(name: str, paper: dict, compiled) -> None:
+def test_float_variant_deviation_bounded(name: str, full: bool, paper: dict, compiled) -> None:
     sc = paper["setpoint"]
     ctrl = hosmc.get_controller(name)()
-    ref = simulate(sc, ctrl)
+    ref = simulate(sc, ctrl, T=None if full else FAST_T["setpoint"])
     cc = compiled(name, "float")
     cc.set_params(ctrl)
     n = len(ref["u"])
@@ -296,6 +310,9 @@ def _module(path, text: str):
         ("    e = state[0:2]", r"\(slice\)"),
         ("    e = e % 2.0", r"\(Mod\)"),
         ("    e = p.missing", r"\(p\.missing\)"),
+        ("    e = state[-1]", r"\(negative index\)"),
+        ("    info[-1] = e", r"\(negative index\)"),
+        ("    e = state[2 - 3]", r"index -1 .*\(negative index\)"),
     ],
 )
 def test_unsupported_construct_names_file_and_line(tmp_path, line: str, construct: str) -> None:
@@ -319,9 +336,119 @@ def test_unsupported_construct_names_file_and_line(tmp_path, line: str, construc
         generate_sources(Bad())
 
 
-def test_compile_flags_are_the_stated_ones() -> None:
-    assert set(CFLAGS) >= {"-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off", "-O2"}
-    assert not any("fast-math" in f for f in CFLAGS)
+def _one_kernel_controller(tmp_path, body: str, prelude: str = "") -> ControllerParams:
+    m = _module(
+        tmp_path / "one_kernel.py",
+        f"import numpy as np\n{prelude}\n\n"
+        "def one_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):\n" + body,
+    )
+
+    @dataclasses.dataclass(frozen=True)
+    class One(ControllerParams):
+        NAME = "one"
+        LABEL = "one"
+        STATE_NAMES = ("a", "b")
+        kernel = staticmethod(m.one_step)
+
+        def initial_state(self) -> np.ndarray:
+            return np.zeros(2)
+
+    return One()
+
+
+@pytest.mark.parametrize(
+    ("body", "error", "message"),
+    [
+        ("    return x, 0.0\n", ExportError, r"controller One: its kernel must return the control u as one number"),
+        ("    info[0] = x\n    return x\n", InputError, r"its kernel writes info\[0\], outside the 0 entries"),
+        ("    if x > 0.0:\n        return state[2]\n    return x\n", InputError, r"reads state\[2\], outside the 2"),
+    ],
+)
+def test_export_refuses_a_kernel_the_loop_would_refuse(tmp_path, body: str, error: type, message: str) -> None:
+    """An unregistered controller is checked as registration checks one (the C did not compile, or wrote
+    outside its arrays)."""
+    with pytest.raises(error, match=message):
+        generate_sources(_one_kernel_controller(tmp_path, body))
+
+
+def test_negative_index_into_a_table_counts_from_its_end(tmp_path) -> None:
+    """``TABLE[-1]`` reads the last entry, as in Python (C would read before the array)."""
+    ctrl = _one_kernel_controller(tmp_path, "    return TABLE[-1] + TABLE[-3]\n", "TABLE = np.array([1.0, 2.0, 4.0])")
+    files, _, _ = generate_sources(ctrl)
+    code = files["one.c"]
+    assert "[2L]" in code and "[0L]" in code and "-1L" not in code and "-3L" not in code
+    with pytest.raises(ExportError, match=r"one_kernel\.py:5: .*index -4 .*\(negative index\)"):
+        generate_sources(_one_kernel_controller(tmp_path, "    return TABLE[-4]\n", "TABLE = np.array([1.0])"))
+
+
+# each local becomes a real one pass after the next one: the types settle only after six passes
+_CHAIN = (
+    "    a = int(x)\n    b = int(x)\n    c = int(x)\n    d = int(x)\n    e = int(x)\n    f = int(x)\n"
+    "    f = e\n    e = d\n    d = c\n    c = b\n    b = a\n    a = x\n"
+    "    return f\n"
+)
+
+
+def test_local_types_settle_or_the_export_is_refused(tmp_path, monkeypatch) -> None:
+    """Type inference runs until the types settle; it never stops early with a guess (``f`` an integer)."""
+    import hosmc.export.translate as translate
+
+    files, _, _ = generate_sources(_one_kernel_controller(tmp_path, _CHAIN))
+    assert "    one_real f;" in files["one.c"] and "    long f;" not in files["one.c"]
+    monkeypatch.setattr(translate, "MAX_TYPE_PASSES", 3)
+    with pytest.raises(ExportError, match=r"one_kernel\.py:4: .*do not settle.*\(types\)"):
+        generate_sources(_one_kernel_controller(tmp_path, _CHAIN))
+
+
+def test_float_export_refuses_what_float_cannot_hold() -> None:
+    """``--real float`` turns 1e39 into inf and 1e-50 into 0: refused, naming the parameter; double keeps them."""
+    for bad, name in ((hosmc.SMC(K=1e39), "K"), (hosmc.SMC(phi=1e-50, switching="sat"), "phi"),
+                      (hosmc.SMC(lam=5e38), "lam")):  # fmt: skip
+        with pytest.raises(ExportError, match=rf"controller SMC: {name} = .* outside the range of float"):
+            generate_sources(bad, real="float")
+        generate_sources(bad, real="double")
+    plant = hosmc.inverted_pendulum().with_nominal(m=1e-40)
+    with pytest.raises(ExportError, match=r"plant 'inverted_pendulum': m = 1e-40 is outside the range of float"):
+        generate_sources(hosmc.SMC(), plant=plant, real="float")
+    generate_sources(hosmc.SMC(K=3e38, phi=2e-38), real="float")  # inside: exported
+
+
+_FLAGS_PROBE = r"""
+#include <stdio.h>
+int main(int argc, char **argv)
+{
+    (void)argv;
+    /* from argc, so the compiler cannot fold them: a = b = 1 + 2^-30, c = -(1 + 2^-29) */
+    volatile double one = (double)argc, zero = (double)(argc - 1);
+    double a = one + 0x1p-30, c = -(one + 0x1p-29);
+    double r = a * a + c;       /* rounded product: 0; fused (FMA): 2^-60 */
+    double q = zero / zero;     /* NaN; fast-math would assume there is none */
+    printf("%a %d\n", r, q != q);
+    return 0;
+}
+"""
+
+
+def test_compile_flags_give_ieee_arithmetic_and_refuse_warnings(tmp_path) -> None:
+    """What the flags the exported C is compiled with must do: round every product (no fused multiply-add,
+    even on a target that has one), keep NaN (no fast-math), and turn a warning or a construct outside C99
+    into an error. numba rounds every product, so a contracted ``a * b + c`` would end bit identity."""
+    cc = shutil.which("cc")
+    cpuinfo = Path("/proc/cpuinfo")
+    extra = ["-mfma"] if cpuinfo.exists() and "fma" in cpuinfo.read_text().split() else []
+    (tmp_path / "probe.c").write_text(_FLAGS_PROBE)
+    subprocess.run([cc, *CFLAGS, *extra, "-o", str(tmp_path / "probe"), str(tmp_path / "probe.c")], check=True)
+    r, nan_kept = subprocess.run([str(tmp_path / "probe")], capture_output=True, text=True, check=True).stdout.split()
+    a, c = 1.0 + 2.0**-30, -(1.0 + 2.0**-29)
+    assert float.fromhex(r) == a * a + c == 0.0  # as Python (and numba) compute it
+    assert nan_kept == "1"
+    unused_variable = "int main(void) { int unused; return 0; }\n"
+    c11_only = "_Static_assert(1, \"c11\");\nint main(void) { return 0; }\n"
+    for bad in (unused_variable, c11_only):
+        (tmp_path / "bad.c").write_text(bad)
+        proc = subprocess.run([cc, *CFLAGS, "-c", "-o", str(tmp_path / "bad.o"), str(tmp_path / "bad.c")],
+                              capture_output=True, text=True)  # fmt: skip
+        assert proc.returncode != 0, bad
 
 
 # -- the command line ------------------------------------------------------------------------------------
@@ -364,6 +491,10 @@ def test_cli_export_from_override_table(tmp_path) -> None:
         (["export-c", "smc", "--set", "plant.zz=1", "--plant", "--out", "X"], "plant.zz"),
         (["export-c", "smc", "--from", "missing.toml", "--out", "X"], "missing.toml"),
         (["export-c", "smc", "--name", "9bad", "--out", "X"], "identifier"),
+        (["export-c", "smc", "--name", "_", "--out", "X"], "starts with a letter"),
+        (["export-c", "smc", "--name", "_smc", "--out", "X"], "starts with a letter"),
+        (["export-c", "smc", "--real", "float", "--set", "K=1e39", "--out", "X"], "K = 1e+39 is outside the range"),
+        (["export-c", "smc", "--real", "float", "--set", "phi=1e-50", "--out", "X"], "phi = 1e-50 is outside"),
     ],
 )
 def test_cli_export_bad_input_one_line(argv, match, tmp_path, capsys, monkeypatch) -> None:
@@ -374,6 +505,44 @@ def test_cli_export_bad_input_one_line(argv, match, tmp_path, capsys, monkeypatc
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and match in err
     assert not (tmp_path / "X").exists()
+
+
+def test_cli_export_from_a_binary_file_is_one_line(tmp_path, capsys) -> None:
+    from hosmc.cli import main
+
+    f = tmp_path / "best.toml"
+    f.write_bytes(bytes(range(256)))
+    assert main(["export-c", "smc", "--from", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"{f}: not valid TOML: not UTF-8 text" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_full_disk_leaves_the_earlier_export_whole_and_no_temporary_file(tmp_path, monkeypatch) -> None:
+    """Every file goes to the disk before any replaces its earlier version; a failure removes the temporaries."""
+    import errno
+    import os
+
+    import hosmc.results
+
+    out = tmp_path / "o"
+    export_c(hosmc.SMC(K=1.0), out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real_fsync, calls = os.fsync, []
+
+    def fsync(fd: int) -> None:
+        calls.append(fd)
+        if len(calls) == 2:  # the second file: the first is already written in full
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real_fsync(fd)
+
+    monkeypatch.setattr(hosmc.results.os, "fsync", fsync)
+    with pytest.raises(ExportError, match=rf"{out}: cannot write the exported module: No space left on device"):
+        export_c(hosmc.SMC(K=2.0), out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing of the failed export, no .tmp
+    monkeypatch.setattr(hosmc.results.os, "fsync", real_fsync)
+    export_c(hosmc.SMC(K=2.0), out)
+    assert "0x1.0000000000000p+1" in (out / "smc.c").read_text()
 
 
 _SUBSET_KERNEL = '''

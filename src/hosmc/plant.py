@@ -20,6 +20,7 @@ from collections import namedtuple
 from collections.abc import Callable
 from typing import Any
 
+import numba
 import numpy as np
 
 from . import _jit
@@ -107,6 +108,8 @@ def wrapped(t, x, xd, p):
     if p.shape[0] > {last}:
         p[{slot}] += 1.0
         r = {ret}
+        if r is None:  # a path of the user's returning None: its counter stays up, not the controller's
+            raise TypeError("{name} returned None, not a number")
         p[{slot}] -= 1.0
         return r
     return {ret}
@@ -121,6 +124,21 @@ def wrapped(t, x, xd, p):
             p[{slot}] += 1.0
         r = {fail}
     return r
+"""
+
+# the inlinable wrapper of a function that returns None on some path (numba types it Optional): None is
+# the user's error, and the product by 1.0 (exact for every float) makes the value a float64 again
+_WRAP_TRY_OPTIONAL = """
+def wrapped(t, x, xd, p):
+    try:
+        v = {ret}
+    except Exception:
+        v = None
+    if v is None:
+        if p.shape[0] > {last}:
+            p[{slot}] += 1.0
+        return {fail}
+    return v * 1.0
 """
 
 _WRAP_PY = """
@@ -216,10 +234,14 @@ def _compile_kernels(
     for which, fn in (("F", F), ("G", G), ("valid", valid_fn)):
         try:
             if _jit.JIT_ENABLED:
-                fj = _jit.njit(fn, cache=False)
+                # indices checked as plain Python does: a read past a table of the user's is an IndexError
+                # (status user_error), not garbage; a function that indexes nothing compiles as before
+                fj = _jit.njit(fn, cache=False, boundscheck=True)
                 cf = _jit.cfunc(_jit.PLANT_FN_SIG, _wrap(fj, nt, n, which, errors, _WRAP_CFUNC), cache=False)
                 # compiled when a specialised loop first needs it (the cfunc above has checked fn compiles)
-                inl = _jit.njit(_wrap(fj, nt, n, which, errors, _WRAP_TRY), cache=False)
+                optional = any(isinstance(sig.return_type, numba.types.Optional) for sig in fj.nopython_signatures)
+                template = _WRAP_TRY_OPTIONAL if optional and which != "valid" else _WRAP_TRY
+                inl = _jit.njit(_wrap(fj, nt, n, which, errors, template), cache=False)
             else:
                 cf = inl = _wrap(fn, nt, n, which, errors, _WRAP_PY)
         except Exception as err:
@@ -301,6 +323,14 @@ class Plant:
     def kernels(self) -> PlantKernels:
         """The compiled kernels (compiled once per process for a given F, G, valid and dataclass)."""
         return self.compile()
+
+    def check(self, t: float = 0.0, x: float = 0.0, x_dot: float = 0.0) -> None:
+        """Call F, G and valid once in plain Python at the state ``(t, x, x_dot)`` (true parameters) and raise
+        :class:`PlantFunctionError` naming what cannot work: a missing field, a name error, an index outside a
+        table, a return value that is not a number. Nothing is compiled (registration calls it)."""
+        names = [f.name for f in dataclasses.fields(self.params)]
+        nt = namedtuple(f"{type(self.params).__name__}Tuple", names)  # noqa: PYI024
+        _check_functions(self.name, {"F": self.F, "G": self.G, "valid": self.valid}, self.params, nt, (t, x, x_dot))
 
     def compile(self, t: float = 0.0, x: float = 0.0, x_dot: float = 0.0) -> PlantKernels:
         """The compiled kernels; before the first compilation, check F, G and valid once in plain Python

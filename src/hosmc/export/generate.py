@@ -30,9 +30,10 @@ import numpy as np
 
 from .._version import __version__
 from ..controllers import ControllerParams
-from ..controllers.base import kernel_function
+from ..controllers.base import kernel_function, trial_step
 from ..plant import Plant
 from ..realism import ESTIMATOR_STATE, Estimator, estimate
+from ..results import atomic_write_texts
 from .translate import C_KEYWORDS, ExportError, OpCount, Translator, real_literal
 
 __all__ = ["export_c", "ExportResult", "kernel_arguments", "CFLAGS", "generate_sources"]
@@ -81,9 +82,27 @@ def _fields(obj: Any) -> list[tuple[str, float]]:
 
 
 def _check_ident(name: str) -> str:
-    if not name.isidentifier() or not name.isascii():
-        raise ExportError(f"export name must be a C identifier, got {name!r}")
+    # every emitted name starts with it (NAME_step, NAME_R): a leading underscore gives names C reserves
+    # ("_" makes __R and __params) that the compiler's own headers may define
+    if not (name.isidentifier() and name.isascii() and name[0].isalpha()):
+        raise ExportError(f"export name must be a C identifier that starts with a letter, got {name!r}")
     return name
+
+
+#: The magnitudes a C float holds as a normal number: below the smallest, a parameter loses its precision or
+#: becomes 0; above the largest, it becomes inf.
+_FLOAT_RANGE = (float(np.finfo(np.float32).tiny), float(np.finfo(np.float32).max))
+
+
+def _check_float_range(owner: str, values: list[tuple[str, float]]) -> None:
+    """Refuse a nonzero value a C float cannot hold (``--real float``), naming the parameter."""
+    lo, hi = _FLOAT_RANGE
+    for name, v in values:
+        if v != 0.0 and not lo <= abs(v) <= hi:
+            raise ExportError(
+                f"{owner}: {name} = {v!r} is outside the range of float (magnitude {lo:.6g} to {hi:.6g}, or 0); "
+                "export it in double"
+            )
 
 
 def generate_sources(
@@ -112,6 +131,11 @@ def generate_sources(
     tr = Translator(N, {pstruct: tuple(f for f, _ in cfields), plstruct: tuple(f for f, _ in plfields)})
     kernel = tr.function(_kernel_fn(cls), ["params:" + pstruct, "arr", *["real"] * len(args), "arr"],
                          name=f"{N}_kernel")  # fmt: skip
+    if kernel.returns not in ("real", "int", "bool"):
+        raise ExportError(f"controller {cls.__name__}: its kernel must return the control u as one number")
+    # after the translation (its errors name the file and the line): what the loop would refuse too, an
+    # index outside state or info (C would write over other memory), a raise on the trial sample
+    trial_step(cls, ctrl)
     ops = OpCount()
     ops += kernel.ops
     if plant is not None:
@@ -133,6 +157,13 @@ def generate_sources(
     state0 = np.asarray(ctrl.initial_state(), dtype=np.float64)
     if state0.shape != (n_state,):
         raise ExportError(f"controller {cls.__name__}: initial_state() has shape {state0.shape}, not ({n_state},)")
+    if real == "float":
+        _check_float_range(f"controller {cls.__name__}", cfields)
+        _check_float_range(f"controller {cls.__name__}", [(f"initial {n}", float(v))
+                                                          for n, v in zip(cls.STATE_NAMES, state0, strict=True)])
+        _check_float_range(f"plant '{getattr(plant, 'name', '')}'", plfields)
+        if est.kind != "none":
+            _check_float_range("estimator", [("L", float(est.L))])
     R = f"{N}_real"
     L = f"{P}_R"
     step_args = ", ".join(f"{R} {a}" for a in args)
@@ -339,12 +370,11 @@ def export_c(
     """
     files, manifest, ops = generate_sources(ctrl, name=name, plant=plant, estimator=estimator, real=real)
     d = Path(out)
-    d.mkdir(parents=True, exist_ok=True)
-    written = []
-    for fname, text in files.items():
-        path = d / fname
-        tmp = d / f".{fname}.tmp"
-        tmp.write_text(text)
-        tmp.replace(path)
-        written.append(path)
+    written = [d / fname for fname in files]
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        # all files or none: a header of this export next to a source of an earlier one would not compile
+        atomic_write_texts({d / fname: text for fname, text in files.items()})
+    except OSError as err:
+        raise ExportError(f"{d}: cannot write the exported module: {err.strerror or err}") from None
     return ExportResult(manifest["name"], d, tuple(written), manifest, ops.as_dict())
