@@ -57,12 +57,15 @@ def varied_setups(name: str = "apid_tosmc", T: float = 1.0, Ts: float = 1e-3):
 
 
 def numpy_hf_share(t: np.ndarray, u: np.ndarray, f_cut: float) -> float:
-    """The high-frequency share with NumPy's FFT, Nyquist bin halved."""
-    P = np.abs(np.fft.rfft(u - np.mean(u))) ** 2
+    """The high-frequency share with NumPy: line removed, periodic Hann window, DC and Nyquist bins halved."""
+    k = np.arange(len(u))
+    y = (u - np.polyval(np.polyfit(k, u, 1), k)) * np.sin(np.pi * k / len(u)) ** 2
+    P = np.abs(np.fft.rfft(y)) ** 2
+    P[0] *= 0.5
     if len(u) % 2 == 0:
         P[-1] *= 0.5
     f = np.fft.rfftfreq(len(u), d=float(t[1] - t[0]))
-    return float(P[f > f_cut].sum() / P[1:].sum())
+    return float(P[f > f_cut].sum() / P.sum())
 
 
 def reference_metrics(r, spec: MetricSpec) -> dict[str, float]:

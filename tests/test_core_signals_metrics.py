@@ -128,9 +128,14 @@ N = 1000
 TF = np.arange(N) * DT
 
 
+TC = TF - 0.5 * (N - 1) * DT  # time from the window's centre: a cosine of it is orthogonal to any line
+
+
 def test_hf_power_share_of_two_sines():
-    """Sines at 5 Hz (amplitude 2) and 200 Hz (amplitude 0.5) on whole periods: share = 0.5^2 / (0.5^2 + 2^2)."""
-    u = 3.0 + 2.0 * np.sin(2 * np.pi * 5 * TF) + 0.5 * np.sin(2 * np.pi * 200 * TF + 0.3)
+    """Cosines at 5 Hz (amplitude 2) and 200 Hz (amplitude 0.5) on whole periods, centred so that the removed
+    line is the offset alone: the Hann window spreads each over three bins by the same factors, so the share is
+    0.5^2 / (0.5^2 + 2^2)."""
+    u = 3.0 + 2.0 * np.cos(2 * np.pi * 5 * TC) + 0.5 * np.cos(2 * np.pi * 200 * TC)
     assert metrics.hf_power_share(TF, u, 50.0) == pytest.approx(0.25 / 4.25, rel=1e-10)
     assert metrics.hf_power_share(TF, u, 300.0) == pytest.approx(0.0, abs=1e-20)
     assert metrics.hf_power_share(TF, u, 1.0) == pytest.approx(1.0, rel=1e-12)
@@ -139,14 +144,15 @@ def test_hf_power_share_of_two_sines():
 
 def test_hf_power_share_of_sample_rate_chattering():
     """Chattering that flips sign every sample (u_k = a (-1)^k, the Nyquist frequency: what sgn produces) plus a
-    5 Hz sine. The time-domain power of the two parts is a^2 and b^2/2 (Parseval), so the share is
-    a^2 / (a^2 + b^2/2)."""
+    5 Hz cosine. Windowed, the two parts keep their bins apart, so the share is the windowed energy of the
+    switching over the total (Parseval): a^2 / (a^2 + b^2/2) up to the Hann window's edge bins and the line the
+    fit takes from the switching (relative 1e-5)."""
     a, b = 0.5, 2.0
-    u = b * np.sin(2 * np.pi * 5 * TF) + a * (-1.0) ** np.arange(N)
-    hf = u - b * np.sin(2 * np.pi * 5 * TF)
-    expected = np.mean(hf**2) / np.mean((u - u.mean()) ** 2)
-    assert expected == pytest.approx(a * a / (a * a + b * b / 2), rel=1e-12)
-    assert metrics.hf_power_share(TF, u, 50.0) == pytest.approx(expected, rel=1e-9)
+    u = b * np.cos(2 * np.pi * 5 * TC) + a * (-1.0) ** np.arange(N)
+    w = np.sin(np.pi * np.arange(N) / N) ** 2
+    expected = np.sum((w * a * (-1.0) ** np.arange(N)) ** 2) / np.sum((w * u) ** 2)
+    assert expected == pytest.approx(a * a / (a * a + b * b / 2), rel=1e-3)
+    assert metrics.hf_power_share(TF, u, 50.0) == pytest.approx(expected, rel=1e-4)
 
 
 # --- transients ---------------------------------------------------------------------------------------------------

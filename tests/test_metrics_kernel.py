@@ -20,13 +20,20 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def numpy_hf_share(t: np.ndarray, u: np.ndarray, f_cut: float) -> float:
-    """The high-frequency share as NumPy computes it (the reference the compiled kernel must match)."""
-    y = u - np.mean(u)
+    """The high-frequency share as NumPy computes it (the reference the compiled kernel must match): the
+    least-squares line removed (np.polyfit), a periodic Hann window, DC and Nyquist bins halved."""
+    n = len(u)
+    k = np.arange(n)
+    y = u - np.polyval(np.polyfit(k, u, 1), k)
+    if np.max(np.abs(y)) <= metrics.HF_ROUNDING * np.max(np.abs(u)):
+        return 0.0
+    y = y * np.sin(np.pi * k / n) ** 2
     P = np.abs(np.fft.rfft(y)) ** 2
-    if len(y) % 2 == 0:
+    P[0] *= 0.5
+    if n % 2 == 0:
         P[-1] *= 0.5  # the Nyquist bin stands for one two-sided bin
-    f = np.fft.rfftfreq(len(y), d=float(t[1] - t[0]))
-    total = float(P[1:].sum())
+    f = np.fft.rfftfreq(n, d=float(t[1] - t[0]))
+    total = float(P.sum())
     return float(P[f > f_cut].sum() / total) if total > 0.0 else 0.0
 
 
@@ -157,10 +164,30 @@ def test_hf_share_matches_numpy(n, amps, freqs, offset, f_cut, seed):
 def test_hf_share_edge_cases():
     t = np.arange(8) * 1e-3
     assert metrics.hf_power_share(t, np.full(8, 0.1), 50.0) == 0.0  # constant, whatever the rounding of its mean
-    assert metrics.hf_power_share(t, (-1.0) ** np.arange(8), 50.0) == 1.0  # all power at Nyquist
+    assert metrics.hf_power_share(t, 3.0 - 0.7 * t, 50.0) == 0.0  # a line: detrended, nothing is left
+    # sample-rate switching: the Hann window spreads the Nyquist bin over its neighbours, all above the cut;
+    # on 8 samples the fitted line takes a little of it to DC (0.9985)
+    assert 0.99 < metrics.hf_power_share(t, (-1.0) ** np.arange(8), 50.0) < 1.0
     u = np.sin(np.arange(8.0))
     u[3] = np.nan
     assert math.isnan(metrics.hf_power_share(t, u, 50.0))  # not 0: a NaN control has no share
+
+
+def test_hf_share_of_a_smooth_control_has_no_leakage_floor():
+    """A smooth control that is not periodic in its window (an offset, a ramp, a slow transient and a slow
+    sine, as a tuned law's control after a kick) has no power above 50 Hz: its share is below 1e-8. Without the
+    line and the window, the jump between the window's ends scored 1e-4 to 1e-3."""
+    t = 5.0 + np.arange(5001) * 1e-3  # the paper's chattering window [5, 10] s at Ts = 1e-3
+    u = 12.0 + 0.8 * (t - 5.0) + 3.0 * np.exp(-(t - 5.0) / 0.7) + 0.4 * np.sin(2 * np.pi * 0.37 * t + 0.2)
+    share = metrics.hf_power_share(t, u, 50.0)
+    assert 0.0 <= share < 1e-8
+    bare = u - u.mean()  # what the share was without detrending and window: the leakage floor
+    P = np.abs(np.fft.rfft(bare)) ** 2
+    f = np.fft.rfftfreq(len(u), 1e-3)
+    assert P[f > 50.0].sum() / P[1:].sum() > 1e-5
+    # sign switching at every sample on top of the same control: near 1 (its power dwarfs the slow part's)
+    chatter = u + 20.0 * (-1.0) ** np.arange(len(u))
+    assert metrics.hf_power_share(t, chatter, 50.0) > 0.95
 
 
 # -- the spec against the grid -------------------------------------------------------------------------

@@ -21,8 +21,8 @@ docs/reconstruction.md §4.1):
 * ``settling_time``: the first time after which ``|e| <= settle_tol`` until the window's end [s].
 
 Over the **chattering window** (``MetricSpec.chattering_window``): ``effort = int u² dt`` [u²·s],
-``TV = sum |u_{k+1} - u_k|`` [u] and ``hf_share`` (share of the power of the mean-removed ``u`` above
-``hf_cut``, 0..1) of the *commanded* control ``u``; ``TV_applied``, the total variation of the *applied*
+``TV = sum |u_{k+1} - u_k|`` [u] and ``hf_share`` (share of the power of the detrended, Hann-windowed ``u``
+above ``hf_cut``, 0..1) of the *commanded* control ``u``; ``TV_applied``, the total variation of the *applied*
 control ``u_applied`` (what the actuator delivered after saturation, rate limit and faults).
 
 Over the **whole run** (the horizon ``[t0, t0 + T]``): ``u_max = max |u|`` (commanded) and
@@ -59,10 +59,16 @@ horizon) is an error (:class:`hosmc.validation.ParameterError`) for every run, n
 
 High-frequency share
 --------------------
-``P_k = |rfft(u - mean u)|²`` on the window's samples; each one-sided bin stands for two two-sided bins
-except the Nyquist bin (even length), which stands for one and is halved: sign switching at every sample is
-exactly that bin, and counting it twice would inflate chattering. ``hf_share = sum_{f_k > hf_cut} P_k /
-sum_{k >= 1} P_k`` (0 for a constant control, NaN for a non-finite one). The FFT is numpy.fft's ``rfft``
+The window's samples are detrended (their least-squares line ``a + b k`` removed) and tapered by the periodic
+Hann window ``w_k = sin²(π k / n)``: ``P_k = |rfft(w (u - a - b k))|²``. A finite window of a smooth control
+that is not periodic in it jumps between its ends; without the line and the taper that jump leaks power into
+every bin, and a control with no high frequency at all scores 1e-4 to 1e-3 (the floor the smooth laws of the
+paper's experiments sat on). With both, such a control scores below 1e-8 (Hann side lobes fall as ``f^-3``)
+and sign switching at every sample still scores about 1. Each one-sided bin stands for two two-sided bins
+except DC and the Nyquist bin (even length), which stand for one and are halved: sign switching at every
+sample is the Nyquist bin, and counting it twice would inflate chattering. ``hf_share = sum_{f_k > hf_cut} P_k
+/ sum_k P_k``: 0 for a line (a residual within :data:`HF_ROUNDING` of ``max |u|`` is the rounding of the fit,
+not power; a constant is a line), NaN for a non-finite control. The FFT is numpy.fft's ``rfft``
 compiled by numba through the ``rocket-fft`` package (DUCC0, the library behind ``scipy.fft``): it runs in
 every batch thread, deterministic for a given length, so single runs and batches agree bit for bit. Under
 ``HOSMC_DISABLE_JIT=1`` NumPy's own FFT runs instead; the two agree to rounding (about 1e-15).
@@ -204,34 +210,54 @@ def _differ_share(u: np.ndarray, ua: np.ndarray, i0: int, i1: int) -> float:
     return n / (i1 - i0)
 
 
+#: A detrended control whose residual is within this share of ``max |u|`` is rounding, not power: its HF
+#: share is 0 (a ramp, or a constant whose mean does not round exactly, has no fluctuation to share out).
+HF_ROUNDING = 1e-12
+
+
 @njit
 def _hf_share(u: np.ndarray, i0: int, i1: int, d: float, f_cut: float, work: np.ndarray) -> float:
-    """High-frequency power share of ``u[i0:i1]`` (sample period ``d``) above ``f_cut``; ``work`` >= i1 - i0."""
+    """High-frequency power share of ``u[i0:i1]`` (sample period ``d``) above ``f_cut``; ``work`` >= i1 - i0.
+
+    The samples are detrended (least-squares line removed) and tapered by a periodic Hann window before the
+    FFT (module notes): without both, the jump between the window's ends leaks a smooth control's power into
+    every bin, a floor of 1e-4 to 1e-3 on the share of a control with no high frequency at all.
+    """
     n = i1 - i0
-    lo = u[i0]
-    hi = u[i0]
     s = 0.0
-    for k in range(i0, i1):
-        v = u[k]
-        s += v
-        lo = min(lo, v)
-        hi = max(hi, v)
-    if not (math.isfinite(s) and math.isfinite(lo) and math.isfinite(hi)):
-        return math.nan
-    if lo == hi:
-        return 0.0  # constant: no power at all (the rounding of a mean must not invent some)
-    mean = s / n
+    scale = 0.0
     for k in range(n):
-        work[k] = u[i0 + k] - mean
+        v = u[i0 + k]
+        s += v
+        scale = max(scale, abs(v))
+    if not (math.isfinite(s) and math.isfinite(scale)):
+        return math.nan
+    # least-squares line a + b (k - kbar), from centred sums (no cancellation of large offsets)
+    kbar = 0.5 * (n - 1)
+    a = s / n
+    sk = 0.0
+    for k in range(n):
+        sk += (k - kbar) * (u[i0 + k] - a)
+    b = sk / (n * (n * n - 1.0) / 12.0)  # sum (k - kbar)^2, exactly
+    peak = 0.0
+    for k in range(n):
+        r = u[i0 + k] - a - b * (k - kbar)
+        work[k] = r
+        peak = max(peak, abs(r))
+    if not peak > HF_ROUNDING * scale:
+        return 0.0  # a line (a constant included): no fluctuation beyond the rounding of its fit
+    for k in range(n):
+        w = math.sin(math.pi * k / n)  # periodic Hann window sin^2(pi k / n)
+        work[k] *= w * w
     X = np.fft.rfft(work[:n])
     nb = len(X)
     val = 1.0 / (n * d)  # numpy.fft.rfftfreq: f_k = k * (1 / (n d))
     total = 0.0
     high = 0.0
-    for k in range(1, nb):
+    for k in range(nb):
         p = X[k].real * X[k].real + X[k].imag * X[k].imag
-        if k == nb - 1 and n % 2 == 0:
-            p *= 0.5  # the Nyquist bin stands for one two-sided bin, not two
+        if k == 0 or (k == nb - 1 and n % 2 == 0):
+            p *= 0.5  # DC and Nyquist bins stand for one two-sided bin, the others for two
         total += p
         if k * val > f_cut:
             high += p
@@ -652,10 +678,11 @@ def saturated_share(
 
 
 def hf_power_share(t: np.ndarray, u: np.ndarray, f_cut: float, window: tuple[float, float] | None = None) -> float:
-    """Share of the mean-removed control's power above ``f_cut`` [Hz] over ``window`` (0..1).
+    """Share of the detrended, Hann-windowed control's power above ``f_cut`` [Hz] over ``window`` (0..1).
 
-    The power spectrum is ``|rfft(u - mean u)|^2`` on the sample grid, the Nyquist bin halved (module
-    notes); 0 when ``u`` is constant, NaN when it is not finite.
+    The power spectrum is ``|rfft(w (u - a - b k))|^2`` on the sample grid (least-squares line removed,
+    periodic Hann window ``w``), DC and Nyquist bins halved (module notes); 0 when ``u`` is a line (a
+    constant included), NaN when it is not finite.
     """
     t, u = _check_pair(t, u, "u")
     f_cut = check_number("metrics", "hf_cut", f_cut, lo=0.0, lo_open=True)
