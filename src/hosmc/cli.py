@@ -189,10 +189,12 @@ def build_parser(
     rp.add_argument(
         "--tuned", action="store_true",
         help="also tune every controller with the same budget on the same training draws (under DIR/tuned) and "
-        "compare them on held-out draws with paired statistics (needs the 'tune' extra; minutes)",
+        "compare them on held-out draws with paired statistics, then again with APID-TOSMC at 4x the trials "
+        "(needs the 'tune' extra; minutes)",
     )  # fmt: skip
     rp.add_argument("--tuned-budget", type=_positive_int, default=None, metavar="N",
-                    help="trials per controller and experiment for --tuned (default 64)")  # fmt: skip
+                    help="trials per controller and experiment for --tuned (default 64; APID-TOSMC's second "
+                         "budget is 4x)")  # fmt: skip
 
     sub.add_parser("list", help="the registered controllers, plants and scenarios, one line each")
 
@@ -438,12 +440,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.tuned_budget is not None and not args.tuned:
         raise InputError("--tuned-budget needs --tuned")
     if args.tuned:
-        from .paper.tuned import TUNED_BUDGET, tune_all
+        from .paper.tuned import TUNED_BUDGET, tune_budgets
 
         budget = TUNED_BUDGET if args.tuned_budget is None else args.tuned_budget
         cmd += " --tuned" + ("" if args.tuned_budget is None else f" --tuned-budget {budget}")
         say = None if args.quiet else (lambda m: print(m, file=sys.stderr))
-        paired = tune_all(Path(args.out) / "tuned", budget=budget, progress=say)
+        paired = tune_budgets(Path(args.out) / "tuned", budget=budget, progress=say)
     res = reproduce(
         args.out,
         scenario_dir=args.scenarios,

@@ -55,6 +55,7 @@ __all__ = [
     "ordering",
     "DEFAULT_CONFIDENCE",
     "DEFAULT_RESAMPLES",
+    "DEFAULT_SEED",
 ]
 
 #: The possible outcomes of a comparison of ``a`` against ``b``.
@@ -63,8 +64,10 @@ OUTCOMES: tuple[str, ...] = ("better", "worse", "tie")
 REASONS: tuple[str, ...] = ("", "interval covers 0", "below sensitivity")
 #: Default confidence level of the bootstrap interval.
 DEFAULT_CONFIDENCE = 0.95
-#: Default number of bootstrap resamples.
+#: Default number of bootstrap resamples (the reproduction's paired verdicts use it too, and state it).
 DEFAULT_RESAMPLES = 9999
+#: Default seed of the bootstrap's resampling (the same seed gives the same interval).
+DEFAULT_SEED = 0
 
 
 # -- the numerical sensitivity ------------------------------------------------------------------------
@@ -310,7 +313,7 @@ def paired_difference(
     *,
     confidence: float = DEFAULT_CONFIDENCE,
     n_resamples: int = DEFAULT_RESAMPLES,
-    seed: int = 0,
+    seed: int = DEFAULT_SEED,
     method: str = "BCa",
 ) -> tuple[float, tuple[float, float]]:
     """Mean of the paired differences ``a_j - b_j`` and its bootstrap confidence interval.
@@ -369,7 +372,7 @@ def compare_paired(
     lower_is_better: bool = True,
     confidence: float = DEFAULT_CONFIDENCE,
     n_resamples: int = DEFAULT_RESAMPLES,
-    seed: int = 0,
+    seed: int = DEFAULT_SEED,
     method: str = "BCa",
 ) -> Verdict:
     """``a`` against ``b`` over paired draws: bootstrap interval of the mean difference and the tie rule.

@@ -230,11 +230,34 @@ def _per_sample(res: SimResult | None, tv: float, window: tuple[float, float] | 
     return tv / n if n > 0 else math.nan
 
 
-def claim_chattering(base: Base, variants: Variants, envelopes: Envelopes | None = None) -> Claim:
+def _pulse_response(sc: Scenario, r: Run, ref: Run | None) -> dict[str, Any]:
+    """Does the chattering window hold the response to the scenario's event? The twin run without the pulse
+    (``ref``) gives the time by which the force's effect on ``e`` has decayed (:func:`force_deviation`) and the
+    TV of the same window without the force."""
+    t_ev, cw = sc.metrics.event_time, sc.metrics.chattering_window
+    out: dict[str, Any] = {"recovered_at": math.nan, "in_window": None, "TV_without_pulse": math.nan}
+    if t_ev is None or ref is None or r.result is None or ref.result is None or not (r.ok and ref.ok):
+        return out
+    rec = force_deviation(r.result, ref.result, t_ev, sc.metrics.recovery_fraction)[1]
+    start = cw[0] if cw is not None else float(r.result.t[0])
+    end = cw[1] if cw is not None else float(r.result.t[-1])
+    out["recovered_at"] = t_ev + rec if math.isfinite(rec) else math.nan
+    # inside: the event falls in the window and its effect had not decayed by the window's start
+    out["in_window"] = bool(t_ev <= end and not (t_ev + rec <= start))
+    out["TV_without_pulse"] = ref.metrics["TV"]
+    return out
+
+
+def claim_chattering(
+    base: Base, variants: Variants, envelopes: Envelopes | None = None,
+    nof: Mapping[str, Mapping[str, Run]] | None = None,
+) -> Claim:  # fmt: skip
     """Figs. 7 and 13: the control of APID-TOSMC chatters less than the others'.
 
     Chattering is measured on the commanded control ``u`` (what the controller's law produces) by its
-    total variation and its high-frequency power share over the chattering window.
+    total variation and its high-frequency power share over the chattering window. With ``nof`` (the runs
+    without the pulses) each run also says whether the window holds the pulse response (it must not: a
+    chattering window that starts at the pulse measures the response to it, not chattering).
     """
     verdicts, per_scn = [], {}
     for key, (sc, runs) in base.items():
@@ -258,6 +281,7 @@ def claim_chattering(base: Base, variants: Variants, envelopes: Envelopes | None
                 for n in others
             },
             "chattering_window": cw,
+            "event_time": sc.metrics.event_time,
             "hf_cut": sc.metrics.hf_cut,
             "controllers": {
                 n: {
@@ -268,6 +292,7 @@ def claim_chattering(base: Base, variants: Variants, envelopes: Envelopes | None
                     "mean_jump": _per_sample(r.result, r.metrics["TV"], cw),
                     "u_max": r.metrics["u_max"],
                     "u_applied_max": r.metrics["u_applied_max"],
+                    **_pulse_response(sc, r, (nof or {}).get(key, {}).get(n)),
                 }
                 for n, r in runs.items()
             },
@@ -328,24 +353,24 @@ def claim_robustness(
         t_ev = sc.metrics.event_time
         if t_ev is None or PROPOSED not in runs:
             continue
-        tol = sc.metrics.settle_tol
+        frac = sc.metrics.recovery_fraction
         ctrl = {}
         for n, r in runs.items():
             ref = nof[key][n]
             dev = (math.nan, math.nan)
             if r.result is not None and ref.result is not None:
-                dev = force_deviation(r.result, ref.result, t_ev, tol)
+                dev = force_deviation(r.result, ref.result, t_ev, frac)
             e_ev = float(np.interp(t_ev, r.result.t, np.abs(r.result["e"]))) if r.result is not None else math.nan
             ctrl[n] = {
                 **_status(r),
                 "abs_e_at_event": e_ev,
                 "peak_after_event": r.metrics["peak_after_event"],
-                "recovery_time": r.metrics["recovery_time"],
+                "error_recovery": r.metrics["recovery_time"],
                 "max_deviation": dev[0],
-                "deviation_recovery": dev[1],
+                "recovery_time": dev[1],
             }
         me = runs[PROPOSED]
-        recovered = me.ok and math.isfinite(me.metrics["recovery_time"])
+        recovered = me.ok and math.isfinite(ctrl[PROPOSED]["recovery_time"])
         devs = {n: d["max_deviation"] for n, d in ctrl.items()}
         others = [n for n in runs if n != PROPOSED]
         smallest = beats(runs, key, PROPOSED, others, "max_deviation", envelopes, values=devs)
@@ -362,7 +387,7 @@ def claim_robustness(
             "recovered": recovered,
             "smallest_deviation": smallest,
             "event_time": t_ev,
-            "settle_tol": tol,
+            "recovery_fraction": frac,
             "pulse": {"magnitude": pulses[0].magnitude, "duration": pulses[0].duration} if pulses else None,
             "controllers": ctrl,
         }
@@ -382,7 +407,7 @@ def claim_robustness(
                     n: {
                         **_status(r),
                         "peak_after_event": r.metrics["peak_after_event"],
-                        "recovery_time": r.metrics["recovery_time"],
+                        "error_recovery": r.metrics["recovery_time"],
                     }
                     for n, r in vruns.items()
                 },
@@ -393,8 +418,9 @@ def claim_robustness(
         'APID-TOSMC is "very robust even in the existence of external perturbations and uncertainties '
         'compared to other approaches".',
         _combine(verdicts),
-        "per scenario: supported if APID-TOSMC stays ok, recovers into the band, and the force moves its error "
-        f"least (max |e − e_nf|) of the three; partly if it stays ok and recovers; otherwise not supported; {TIE_RULE}",
+        "per scenario: supported if APID-TOSMC stays ok, recovers (|e − e_nf| back within its recovery band for "
+        "good), and the force moves its error least (max |e − e_nf|) of the three; partly if it stays ok and "
+        f"recovers; otherwise not supported; {TIE_RULE}",
         {},
         {"scenarios": per_scn, "pulse_variants": pulse_variants},
     )
@@ -462,31 +488,50 @@ def claim_gains(base: Base, envelopes: Envelopes | None = None) -> Claim:
 # -- stability proof ------------------------------------------------------------------------------
 
 
-def claim_stability(base: Base, variants: Variants, envelopes: Envelopes | None = None) -> Claim:
-    """Eq. (18) / "global stability": reconstruction §2.1.7 shows the inequality is false; test V numerically."""
+def _v_increase(res: SimResult) -> dict[str, float]:
+    """How often the proof's function V (``ctrl.V``) increases over one run: the share of the sample steps on
+    which ``V_(k+1) - V_k`` exceeds ``RULES["v_increase_rel_tol"] · max |V|``, and the sum of the increases."""
+    V = res["ctrl.V"]
+    V = V[np.isfinite(V)]
+    dV = np.diff(V)
+    tol = RULES["v_increase_rel_tol"] * float(np.max(np.abs(V))) if len(V) else 0.0
+    inc = dV > tol
+    return {
+        "V0": float(V[0]) if len(V) else math.nan,
+        "VT": float(V[-1]) if len(V) else math.nan,
+        "Vmax": float(V.max()) if len(V) else math.nan,
+        "share_increase": float(np.mean(inc)) if len(dV) else math.nan,
+        "sum_increase": float(np.sum(dV[inc])),
+    }
+
+
+def claim_stability(
+    base: Base, variants: Variants, envelopes: Envelopes | None = None,
+    implicit: Mapping[str, SimResult] | None = None,
+) -> Claim:  # fmt: skip
+    """Eq. (18) / "global stability": reconstruction §2.1.7 shows the inequality is false; test V numerically.
+
+    ``implicit[key]`` (:func:`hosmc.paper.runs.implicit_run`) is APID-TOSMC with the implicit sign term on the
+    same scenario: V is counted on it too, so that the verdict does not rest on the explicit law's
+    sample-rate switching alone.
+    """
     per_scn, any_increase = {}, False
     for key, (_sc, runs) in base.items():
         r = runs.get(PROPOSED)
         if r is None or r.result is None:
             continue
         res = r.result
-        V = res["ctrl.V"]
-        V = V[np.isfinite(V)]
-        dV = np.diff(V)
-        tol = RULES["v_increase_rel_tol"] * float(np.max(np.abs(V))) if len(V) else 0.0
-        inc = dV > tol
+        d = _v_increase(res)
         # Eqs. (17)-(18) bound -s''^2 (k_d e' + k_p e + k_i z_I) by a non-positive number; evaluated with the
         # estimated gains (the ideal ones are undefined) it is positive whenever P_hat < 0 and s'' != 0
         term = -(res["ctrl.s_ddot"] ** 2) * res["ctrl.P_hat"]
-        any_increase |= bool(np.any(inc))
-        per_scn[key] = {
-            "V0": float(V[0]),
-            "VT": float(V[-1]),
-            "Vmax": float(V.max()),
-            "share_increase": float(np.mean(inc)) if len(dV) else math.nan,
-            "sum_increase": float(np.sum(dV[inc])),
-            "share_term_positive": float(np.mean(term > 0.0)),
-        }
+        any_increase |= d["share_increase"] > 0.0
+        d["share_term_positive"] = float(np.mean(term > 0.0))
+        imp = (implicit or {}).get(key)
+        if imp is not None:
+            d["implicit"] = {"status": str(getattr(imp.status, "value", imp.status)), **_v_increase(imp)}
+            any_increase |= d["implicit"]["share_increase"] > 0.0
+        per_scn[key] = d
     literal = {}
     for vmap in variants.values():
         for vname, (vsc, vruns) in vmap.items():
@@ -503,8 +548,9 @@ def claim_stability(base: Base, variants: Variants, envelopes: Envelopes | None 
         "Lyapunov theory validates the stability; with k3 > k̂_d|μ| the system is globally stable and reaches "
         "the sliding surface in finite time.",
         "not supported" if any_increase else "partly",
-        "not supported if the proof's function V increases on any sample of our runs (V' ≤ 0 fails); "
-        "partly if V never increased (the proof is still invalid, reconstruction §2.1.7)",
+        "not supported if the proof's function V increases on any sample of our runs (V' ≤ 0 fails), counted "
+        "with the paper's explicit sign term and with the implicit one (no sample-rate switching); partly if V "
+        "never increased (the proof is still invalid, reconstruction §2.1.7)",
         {"v_increase_rel_tol": RULES["v_increase_rel_tol"]},
         {"scenarios": per_scn, "literal_singular": literal},
     )
@@ -543,43 +589,67 @@ def claim_tracking(base: Base) -> Claim:
 # -- third order --------------------------------------------------------------------------------------------
 
 
-def claim_third_order(orders: Mapping[str, Sequence[Mapping[str, Any]]]) -> Claim:
-    """The title's "third order": do ``s, s', s''`` of APID-TOSMC have the accuracy orders 3, 2, 1 of a
-    third-order sliding mode under sampling (Levant)? ``orders[scenario]`` holds :func:`order_runs` results
-    (the explicit law first)."""
+def claim_third_order(
+    orders: Mapping[str, Sequence[Mapping[str, Any]]], sliding: Mapping[str, Mapping[str, Any]] | None = None
+) -> Claim:
+    """The title's "third order": is APID-TOSMC in a third-order sliding mode on ``s`` (``s = s' = s'' = 0``)?
+
+    ``sliding[scenario]`` is :func:`hosmc.paper.runs.sliding_run` (a long run with a short ``Ts``): a
+    third-order sliding mode keeps ``s`` and ``s'`` near 0 with ``s''``; if ``s`` grows over the run, only
+    ``s''`` slides (first-order sliding on ``s''``) and the log-log slopes of ``max |s|`` and ``max |s'|``
+    against ``Ts`` (``orders[scenario]``, :func:`order_runs`, the explicit law first) are not accuracy orders
+    at all. Supported if in every scenario ``s`` does not grow (``|s(T)| <= |s(T/10)|``; not checked without
+    ``sliding``) and the slopes are at least 3, 2, 1 minus ``order_tol``; otherwise not supported.
+    """
     tol = RULES["order_tol"]
     want = dict(ORDER_SIGNALS)
     verdicts = []
-    for per in orders.values():
+    drift: dict[str, bool] = {}
+    for key, per in orders.items():
         explicit = next(o for o in per if o["discretization"] == "explicit")
         sl = explicit["slopes"]
-        verdicts.append("supported" if all(sl[n] >= w - tol for n, w in want.items()) else "not supported")
+        orders_ok = all(sl[n] >= w - tol for n, w in want.items())
+        sr = (sliding or {}).get(key)
+        if sr is not None and "s_end" in sr:
+            drift[key] = bool(abs(sr["s_end"]) > abs(sr["s_early"]))
+        converges = not drift.get(key, False)
+        verdicts.append("supported" if converges and orders_ok else "not supported")
     return Claim(
         "third_order",
         "Third-order sliding mode (the title)",
         "APID-TOSMC is a third-order sliding mode controller (title, abstract, section 2).",
         _combine(verdicts),
-        f"supported if, with the paper's explicit sign, the log-log slopes of max |s|, |s'|, |s''| against Ts "
-        f"(Ts from {ORDER_PERIODS[0]:g} to {ORDER_PERIODS[-1]:g} s) are at least 3, 2, 1 minus {tol:g} in every "
-        "scenario: Levant's accuracy orders of a third-order sliding mode",
+        "a third-order sliding mode on s keeps s, s' and s'' at 0 together. Per scenario: not supported if s "
+        "grows over a long run (|s(T)| > |s(T/10)|: first-order sliding on s'' only, s and s' do not converge); "
+        f"otherwise supported if the log-log slopes of max |s|, |s'|, |s''| against Ts (Ts from {ORDER_PERIODS[0]:g} "
+        f"to {ORDER_PERIODS[-1]:g} s, explicit sign) are at least 3, 2, 1 minus {tol:g} (Levant's accuracy orders), "
+        "not supported if not",
         {"order_tol": tol},
-        {"scenarios": {k: list(v) for k, v in orders.items()}, "periods": list(ORDER_PERIODS)},
+        {
+            "scenarios": {k: list(v) for k, v in orders.items()},
+            "periods": list(ORDER_PERIODS),
+            "sliding": {k: dict(v) for k, v in (sliding or {}).items()},
+            "s_grows": drift,
+        },
     )
 
 
 def decide_claims(
     base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants,
     orders: Mapping[str, Sequence[Mapping[str, Any]]] | None = None, envelopes: Envelopes | None = None,
+    implicit: Mapping[str, SimResult] | None = None, sliding: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> list[Claim]:  # fmt: skip
     """Every claim, decided from the runs: rankings, chattering, robustness, gains, stability, tracking and,
-    given ``orders``, the accuracy orders of the title's "third order". ``envelopes`` (by base key and by
-    variant name, :func:`hosmc.paper.envelope.measure`) are the numerical sensitivities of the comparisons."""
+    given ``orders``, the accuracy orders of the title's "third order" (with ``sliding``, the long runs of
+    :func:`hosmc.paper.runs.sliding_run`). ``envelopes`` (by base key and by variant name,
+    :func:`hosmc.paper.envelope.measure`) are the numerical sensitivities of the comparisons; ``implicit`` (by
+    base key, :func:`hosmc.paper.runs.implicit_run`) the runs of the implicit law for the stability claim."""
     claims = [claim_ranking(bs, base[bs.key][1], envelopes) for bs in BASE_SCENARIOS if bs.key in base]
-    claims.append(claim_chattering(base, variants, envelopes))
+    claims.append(claim_chattering(base, variants, envelopes, nof))
     claims.append(claim_robustness(base, nof, variants, envelopes))
     claims.append(claim_gains(base, envelopes))
-    claims.append(claim_stability(base, variants, envelopes))
+    claims.append(claim_stability(base, variants, envelopes, implicit))
     claims.append(claim_tracking(base))
     if orders:
-        claims.append(claim_third_order(orders))
+        claims.append(claim_third_order(orders, sliding))
     return claims

@@ -229,4 +229,38 @@ HISTORY: tuple[tuple[str, str], ...] = (
         "The paper's gains were tuned for its controller only; a ranking of unequally tuned controllers "
         "compares the tuning effort as much as the laws.",
     ),
+    (
+        "The HF share removes the window's least-squares line and applies a Hann window before the FFT "
+        "(ATOSMC on the setpoint scenario: 3.2e-4 before, 5.4e-7 now).",
+        "Without them, the jump between the ends of the window leaked a smooth control's power into every bin: "
+        "a control with no high frequency at all scored 1e-4 to 1e-3, the values the smooth laws were reported "
+        "with.",
+    ),
+    (
+        "The chattering window of the path-following case is [7, 10] s; it was [5, 10] s, starting at the 1000 N "
+        "pulse (ATOSMC's TV: 30.1 N with the pulse, 4.1 N in the same window without it). The chattering claim "
+        "now says for each run whether its window holds the pulse response.",
+        "A chattering window that starts at the pulse measures the response to the pulse, not chattering: "
+        "57-96 % of the smooth laws' TV was the pulse response.",
+    ),
+    (
+        "The recovery time of the robustness claim is measured on |e − e_nf|, against the same run without the "
+        "pulse; the recovery of |e| itself (APID-TOSMC on the setpoint scenario: 5.364 s) is shown beside it.",
+        "|e| after the kick also holds the transient still decaying from the initial state, so its recovery "
+        "time measured that transient, not the kick.",
+    ),
+    (
+        "The paired comparison uses hosmc.stats' default of 9999 bootstrap resamples (it used 4999), states "
+        "them and the seed, writes every draw's metrics to paired_draws.parquet, shows the median and a "
+        "trimmed mean of TV beside the mean, and runs again with APID-TOSMC tuned at 4x the trials.",
+        "A reader must be able to recompute every interval; a mean of TV can be one draw's; and equal trials "
+        "are not equal effort for controllers with 3 and 8 parameters.",
+    ),
+    (
+        "The title's claim is decided on a 100 s run at Ts = 1e-4 s: only s'' slides, s' settles at a non-zero "
+        "value and s grows linearly. The stability claim also counts the increases of V with the implicit sign "
+        "term.",
+        "The log-log slopes of max |s| and |s'| were read as accuracy orders, but s and s' do not converge; and "
+        "an increase of V with the explicit law alone could be an artefact of its sample-rate switching.",
+    ),
 )

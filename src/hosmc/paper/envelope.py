@@ -159,9 +159,9 @@ def measure(
             res = run.result
             ref = nof.get(name) if nof is not None else None
             if ref is not None and ref.result is not None and t_ev is not None:
-                tol = spec.settle_tol
-                nominal = force_deviation(res, ref.result, t_ev, tol)[0] if run.ok else math.nan
-                vals = [force_deviation(tr, ref.result, t_ev, tol)[0] if tr.ok else math.nan for tr in b.traces]
+                frac = spec.recovery_fraction
+                nominal = force_deviation(res, ref.result, t_ev, frac)[0] if run.ok else math.nan
+                vals = [force_deviation(tr, ref.result, t_ev, frac)[0] if tr.ok else math.nan for tr in b.traces]
                 env["max_deviation"] = envelope(nominal, vals)
             for g in GAIN_SIGNALS:
                 if f"ctrl.{g}" in res.signals:

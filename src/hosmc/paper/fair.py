@@ -37,7 +37,7 @@ from ..batch import run_batch
 from ..controllers import REGISTRY as CONTROLLERS
 from ..resources import study_dir
 from ..scenario import Scenario, ScenarioError, apply_override, parse_scenario, read_toml
-from ..stats import DEFAULT_CONFIDENCE, Verdict, compare_paired, envelope
+from ..stats import DEFAULT_CONFIDENCE, DEFAULT_RESAMPLES, DEFAULT_SEED, Verdict, compare_paired, envelope
 from ..study.spec import Study, _canonical, load_study
 from .data import PROPOSED
 from .envelope import perturbed_setups
@@ -55,6 +55,12 @@ __all__ = [
     "fair_markdown",
     "PairedSpec",
     "run_paired",
+    "write_draws",
+    "budget_changes",
+    "budget_headline",
+    "trimmed_mean",
+    "TRIM",
+    "DRAW_COLUMNS",
 ]
 
 #: The controllers of the fair comparison: APID-TOSMC, its two baselines and the two textbook laws.
@@ -143,6 +149,18 @@ class PairedComparison:
         ``{other controller: draws on which both were ok}``.
     runs : int
         Simulation runs (draws x controllers, and the perturbed reruns).
+    sensitivity_draws : int
+        Draws whose perturbed reruns measured the sensitivity.
+    confidence, n_resamples, bootstrap_seed
+        Of the bootstrap intervals (:func:`hosmc.stats.compare_paired`), stated in the report.
+    medians, trimmed_means : dict
+        ``{controller: {metric: median / trimmed mean over its ok draws}}``: a mean over draws can be one draw's
+        (one diverging gain reached 4e8 N of TV); the trimmed mean drops :data:`TRIM` of each tail.
+    budget : str
+        The tuning budget of the parameters (:class:`PairedSpec`).
+    draws : dict
+        ``{controller: {"ok": bool array, metric: float array}}``, every draw's metrics in draw order: what
+        every interval is computed from (:func:`write_draws` stores them; not in :meth:`as_dict`).
     """
 
     scenario: str
@@ -158,11 +176,18 @@ class PairedComparison:
     pairs: dict[str, int]
     runs: int
     sensitivity_draws: int = 0
+    confidence: float = DEFAULT_CONFIDENCE
+    n_resamples: int = DEFAULT_RESAMPLES
+    bootstrap_seed: int = DEFAULT_SEED
+    medians: dict[str, dict[str, float]] = field(default_factory=dict)
+    trimmed_means: dict[str, dict[str, float]] = field(default_factory=dict)
+    draws: dict[str, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
+    budget: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain data (JSON)."""
-        d = dataclasses.asdict(self)
+        """Plain data (JSON), without the per-draw arrays (:func:`write_draws`)."""
+        d = {f.name: copy.deepcopy(getattr(self, f.name)) for f in dataclasses.fields(self) if f.name != "draws"}
         d["verdicts"] = {
             o: {m: (v.as_dict() if v is not None else None) for m, v in per.items()} for o, per in self.verdicts.items()
         }
@@ -200,8 +225,9 @@ def compare_on_heldout(
     training_seed: int | None = None,
     sensitivity_draws: int = 2,
     confidence: float = DEFAULT_CONFIDENCE,
-    n_resamples: int = 4999,
-    seed: int = 0,
+    n_resamples: int = DEFAULT_RESAMPLES,
+    seed: int = DEFAULT_SEED,
+    budget: str = "",
 ) -> PairedComparison:
     """Run every controller of ``study`` on its draws with its parameters and compare ``proposed`` with each.
 
@@ -226,6 +252,8 @@ def compare_on_heldout(
         Draws whose rounding-level reruns measure the numerical sensitivity (0: none, the floor is 0).
     confidence, n_resamples, seed
         Of the bootstrap (:func:`hosmc.stats.compare_paired`).
+    budget : str
+        The tuning budget of ``params``, for the report (:class:`PairedSpec`).
 
     Returns
     -------
@@ -269,10 +297,12 @@ def compare_on_heldout(
                 if not math.isnan(r):
                     rel = max(rel, r)
             sens[name][m] = rel
-    means = {
-        c: {m: float(np.mean(values[c][m][ok[c]])) if ok[c].any() else math.nan for m in metrics}
-        for c in study.controllers
-    }
+    def over_ok(c: str, f: Any) -> dict[str, float]:
+        return {m: float(f(values[c][m][ok[c]])) if ok[c].any() else math.nan for m in metrics}
+
+    means = {c: over_ok(c, np.mean) for c in study.controllers}
+    medians = {c: over_ok(c, np.median) for c in study.controllers}
+    trimmed = {c: over_ok(c, trimmed_mean) for c in study.controllers}
     verdicts: dict[str, dict[str, Verdict | None]] = {}
     pairs: dict[str, int] = {}
     for other in study.controllers:
@@ -306,7 +336,56 @@ def compare_on_heldout(
         pairs=pairs,
         runs=n_runs,
         sensitivity_draws=k_sens,
+        confidence=float(confidence),
+        n_resamples=int(n_resamples),
+        bootstrap_seed=int(seed),
+        medians=medians,
+        trimmed_means=trimmed,
+        draws={c: {"ok": ok[c], **values[c]} for c in study.controllers},
+        budget=budget,
     )
+
+
+#: Share of each tail that :func:`trimmed_mean` drops.
+TRIM = 0.1
+
+
+def trimmed_mean(x: np.ndarray) -> float:
+    """Mean of ``x`` without the lowest and the highest :data:`TRIM` of its values (``scipy.stats.trim_mean``)."""
+    from scipy.stats import trim_mean
+
+    return float(trim_mean(np.asarray(x, dtype=float), TRIM)) if len(x) else math.nan
+
+
+#: Columns of ``paired_draws.parquet`` besides the metrics, in order.
+DRAW_COLUMNS: tuple[str, ...] = ("scenario", "study", "seed", "budget", "label", "draw", "controller", "ok")
+
+
+def write_draws(path: str | os.PathLike[str], comparisons: Sequence[PairedComparison]) -> Path:
+    """Every draw's metrics of every comparison as one Parquet table, one row per (comparison, draw,
+    controller): :data:`DRAW_COLUMNS` and one column per compared metric (NaN where the run did not record
+    it). A reader recomputes every interval from it: the pairs of APID-TOSMC and another controller are the
+    rows of the same comparison and draw with ``ok`` true for both, and the bootstrap's resamples, seed and
+    confidence are in ``paired.json``."""
+    import pyarrow as pa
+
+    from ..study.store import _parquet_bytes, _write_atomic
+
+    cols: dict[str, list[Any]] = {k: [] for k in DRAW_COLUMNS}
+    metrics = list(dict.fromkeys(m for c in comparisons for per in c.draws.values() for m in per if m != "ok"))
+    for m in metrics:
+        cols[m] = []
+    for c in comparisons:
+        for name, per in c.draws.items():
+            for j in range(len(per["ok"])):
+                row = (c.scenario, c.study, c.seed, c.budget, c.label, j, name, bool(per["ok"][j]))
+                for k, v in zip(DRAW_COLUMNS, row, strict=True):
+                    cols[k].append(v)
+                for m in metrics:
+                    cols[m].append(float(per[m][j]) if m in per else math.nan)
+    path = Path(path)
+    _write_atomic(path, _parquet_bytes(pa.table(cols)))
+    return path
 
 
 def _params_text(c: PairedComparison, name: str) -> str:
@@ -336,26 +415,71 @@ def _summary_line(c: PairedComparison, metrics: Sequence[str]) -> str:
     )
 
 
-def fair_markdown(comparisons: Sequence[PairedComparison]) -> str:
-    """The report section: per held-out set, the parameters, failures, means and APID-TOSMC's verdicts."""
+def budget_changes(comparisons: Sequence[PairedComparison]) -> list[tuple[str, str, str, str, str, str, str]]:
+    """The verdicts that change with the budget: for each experiment, each pair of comparisons with different
+    budgets (the first against each later one), every (other controller, metric) whose outcome differs.
+    Rows ``(scenario, budget a, budget b, other, metric, outcome at a, outcome at b)``."""
     out = []
+    by_scn: dict[str, list[PairedComparison]] = {}
+    for c in comparisons:
+        by_scn.setdefault(c.scenario, []).append(c)
+    for scn, cs in by_scn.items():
+        first = cs[0]
+        for c in cs[1:]:
+            if c.budget == first.budget:
+                continue
+            for other, per in first.verdicts.items():
+                for m, v in per.items():
+                    w = c.verdicts.get(other, {}).get(m)
+                    a = v.outcome if v is not None else "undecided"
+                    b = w.outcome if w is not None else "undecided"
+                    if a != b:
+                        out.append((scn, first.budget, c.budget, other, m, a, b))
+    return out
+
+
+def budget_headline(comparisons: Sequence[PairedComparison]) -> str:
+    """One sentence: which of APID-TOSMC's paired verdicts change with the tuning budget (empty with one budget)."""
+    budgets = list(dict.fromkeys(c.budget for c in comparisons))
+    if len(budgets) < 2:
+        return ""
+    ch = budget_changes(comparisons)
+    if not ch:
+        return f"No paired verdict of APID-TOSMC changes between the budgets ({'; '.join(budgets)})."
+    return (
+        f"{len(ch)} paired verdicts of APID-TOSMC change with the tuning budget ({budgets[0]} → {budgets[1]}): "
+        + "; ".join(f"{scn}, {m} against {label(o)}: {a} → {b}" for scn, _, _, o, m, a, b in ch)
+        + "."
+    )
+
+
+def fair_markdown(comparisons: Sequence[PairedComparison]) -> str:
+    """The report section: per held-out set and budget, the parameters, failures, means (and median and trimmed
+    mean of TV), APID-TOSMC's verdicts, and the verdicts that change with the budget."""
+    out = []
+    head = budget_headline(comparisons)
+    if head:
+        out += [f"**Budget.** {head}", ""]
     for c in comparisons:
         names = list(c.failed)
+        metrics = list(c.means[names[0]])
+        robust = [m for m in ("TV",) if m in metrics]
         out += [
             f"**{c.scenario}**: held-out study `{c.study}`, {c.samples} draws (seed {c.seed}), parameters: "
             f"{c.label}.",
             "",
             md_table(
-                ["controller", "parameters", "failed draws", *(f"mean {m}" for m in c.means[names[0]]),
-                 *(f"numerical sensitivity of {m}" for m in c.means[names[0]])],
+                ["controller", "parameters", "failed draws", *(f"mean {m}" for m in metrics),
+                 *(f"{w} {m}" for m in robust for w in ("median", f"{g(100 * TRIM)} % trimmed mean")),
+                 *(f"numerical sensitivity of {m}" for m in metrics)],
                 [
-                    [label(n), _params_text(c, n), c.failed[n], *(g(v) for v in c.means[n].values()),
+                    [label(n), _params_text(c, n), c.failed[n], *(g(c.means[n][m]) for m in metrics),
+                     *(g(x[n][m]) for m in robust for x in (c.medians, c.trimmed_means)),
                      *(f"{g(100 * v, 2)} %" if math.isfinite(v) else "∞" for v in c.sensitivity[n].values())]
                     for n in names
                 ],
             ),  # fmt: skip
         ]
-        metrics = list(c.means[names[0]])
         out += [_summary_line(c, metrics), ""]
         rows = [
             [label(o), c.pairs[o], *(verdict_text(None if v is None else v.as_dict()) for v in c.verdicts[o].values())]
@@ -363,16 +487,30 @@ def fair_markdown(comparisons: Sequence[PairedComparison]) -> str:
         ]
         out += [
             "APID-TOSMC against each controller: mean of the per-draw differences (APID-TOSMC − other, relative to "
-            "the other's mean) with its bootstrap interval; draws on which either failed are left out.",
+            f"the other's mean) with its {g(100 * c.confidence)} % bootstrap interval (BCa, {c.n_resamples} "
+            f"resamples, seed {c.bootstrap_seed}); draws on which either failed are left out.",
             "",
             md_table(["against", "draws with both ok", *metrics], rows),
         ]
     if not out:
         return ""
+    ch = budget_changes(comparisons)
+    if ch:
+        out += [
+            "",
+            "Verdicts that change with the budget:",
+            "",
+            md_table(
+                ["experiment", "budget", "other budget", "against", "metric", "verdict", "other verdict"],
+                [[scn, a_b, b_b, label(o), m, a, b] for scn, a_b, b_b, o, m, a, b in ch],
+            ),
+        ]
     out.append(
         "Rule (hosmc.stats, docs/verdicts.md): a tie when the interval covers 0 or the mean difference is within "
         "the numerical sensitivity (each controller's largest relative spread over rounding-level reruns of the "
-        f"first {comparisons[0].sensitivity_draws} draws, times its mean). " + footnotes(CONTROLLERS)
+        f"first {comparisons[0].sensitivity_draws} draws, times its mean). Every draw's metrics are in "
+        "`paired_draws.parquet` (one row per comparison, draw and controller), so each interval can be "
+        "recomputed; the mean, not the median, is what the verdict compares. " + footnotes(CONTROLLERS)
     )
     return "\n".join(out) + "\n"
 
@@ -395,6 +533,9 @@ class PairedSpec:
         Seed of the training study of each experiment: a held-out study with that seed is refused.
     source : str
         Named in an error about a parameter.
+    budget : str
+        The tuning budget the parameters had (``"equal"``, or each controller's trials), for the report; the
+        report compares the verdicts of specs with different budgets.
     """
 
     params: Mapping[str, Mapping[str, Mapping[str, Any]]] = field(default_factory=dict)
@@ -402,11 +543,12 @@ class PairedSpec:
     samples: int | None = None
     training_seeds: Mapping[str, int] = field(default_factory=dict)
     source: str = "<parameters>"
+    budget: str = ""
 
     @classmethod
     def from_files(
         cls, files: Mapping[str, Sequence[str | os.PathLike[str]]], *, label: str = "tuned",
-        samples: int | None = None, training_seeds: Mapping[str, int] | None = None,
+        samples: int | None = None, training_seeds: Mapping[str, int] | None = None, budget: str = "",
     ) -> PairedSpec:  # fmt: skip
         """The parameters of each experiment from override files (one ``best.toml`` per tuned controller):
         ``files[experiment key] = [path, ...]``, their ``[controllers.NAME]`` tables merged. Two files of one
@@ -423,7 +565,7 @@ class PairedSpec:
                     per[name] = over
             params[key] = per
         src = ", ".join(str(p) for paths in files.values() for p in paths) or "<parameters>"
-        return cls(params, label, samples, dict(training_seeds or {}), src)
+        return cls(params, label, samples, dict(training_seeds or {}), src, budget)
 
 
 def run_paired(keys: Sequence[str], spec: PairedSpec) -> list[PairedComparison]:
@@ -434,7 +576,7 @@ def run_paired(keys: Sequence[str], spec: PairedSpec) -> list[PairedComparison]:
         out.append(
             compare_on_heldout(
                 study, spec.params.get(k), label=spec.label, source=spec.source,
-                training_seed=spec.training_seeds.get(k),
+                training_seed=spec.training_seeds.get(k), budget=spec.budget,
             )
         )  # fmt: skip
     return out

@@ -38,7 +38,7 @@ from . import report as rep
 from .assumptions import assumption_rows
 from .claims import Claim, decide_claims
 from .data import BASE_SCENARIOS, FIGURES
-from .fair import PairedSpec, fair_markdown, run_paired
+from .fair import PairedSpec, fair_markdown, run_paired, write_draws
 from .figures import make_figures
 from .runs import (
     CHATTERING_CONFIGS,
@@ -48,8 +48,10 @@ from .runs import (
     Run,
     base_of,
     chattering_runs,
+    implicit_run,
     order_runs,
     run_scenario,
+    sliding_run,
     without_force,
 )  # fmt: skip
 from .tables import sensitivity_rows, table_rows, write_sensitivity_csv, write_table_csv
@@ -131,7 +133,7 @@ def reproduce(
     traces: bool = True,
     progress: bool = True,
     command: str | None = None,
-    paired: PairedSpec | None = None,
+    paired: PairedSpec | Sequence[PairedSpec] | None = None,
 ) -> ReproduceResult:
     """Run the whole reproduction and write figures, tables, data files and the report into ``out``.
 
@@ -157,10 +159,11 @@ def reproduce(
         Show a progress bar on stderr.
     command : str, optional
         The command line quoted in the report; default ``hosmc reproduce --out <out>``.
-    paired : PairedSpec, optional
+    paired : PairedSpec or sequence of PairedSpec, optional
         Also compare the controllers, each with its parameters (tuned ones, :class:`hosmc.paper.fair.
-        PairedSpec`), on each experiment's held-out draws (``studies/heldout/``, full horizon whatever
-        ``horizon``): paired verdicts with bootstrap intervals, written to ``paired.json`` and a report
+        PairedSpec`; several: one comparison per spec, e.g. per tuning budget), on each experiment's held-out
+        draws (``studies/heldout/``, full horizon whatever ``horizon``): paired verdicts with bootstrap
+        intervals, written to ``paired.json``, every draw's metrics to ``paired_draws.parquet``, and a report
         section. Default: not run.
 
     Returns
@@ -177,6 +180,7 @@ def reproduce(
     n_runs = 2 * sum(len(sc.controllers) for sc in base_sc.values())
     n_runs += sum(len(sc.controllers) for m in var_sc.values() for sc in m.values())
     n_runs += 2 * len(ORDER_PERIODS) * len(nof_sc)  # the accuracy-order runs, explicit and implicit
+    n_runs += 2 * len(nof_sc)  # the implicit law for the stability claim, the long sliding run
     n_runs += len(base_sc) * len(CHATTERING_CONFIGS) * len(CHATTERING_PERIODS) * len(CHATTERING_LAGS)
     n_env = sum(len(sc.controllers) for sc in base_sc.values()) + sum(
         len(sc.controllers) for m in var_sc.values() for sc in m.values()
@@ -217,8 +221,10 @@ def reproduce(
 
         # the title's "third order": accuracy orders of s, s', s'' against Ts, without the pulse
         orders = {k: [order_runs(sc, d) for d in ("explicit", "implicit")] for k, sc in nof_sc.items()}
+        sliding = {k: sliding_run(sc) for k, sc in nof_sc.items()}
+        implicit = {k: implicit_run(sc) for k, sc in base_sc.items()}
         tick("accuracy orders")
-        claims = decide_claims(base, nof, var_of_base, orders, envelopes)
+        claims = decide_claims(base, nof, var_of_base, orders, envelopes, implicit, sliding)
         # the chattering study on both experiments, and the output-feedback variants beside the base runs
         chat_rows = {k: chattering_runs(sc) for k, sc in base_sc.items()}
         tick("chattering study")
@@ -256,7 +262,9 @@ def reproduce(
 
         fair_md, paired_runs = "", 0
         if paired is not None:
-            comps = run_paired(list(base_sc), paired)
+            specs = [paired] if isinstance(paired, PairedSpec) else list(paired)
+            comps = [c for spec in specs for c in run_paired(list(base_sc), spec)]
+            files.append(write_draws(out / "paired_draws.parquet", comps))
             paired_runs = sum(c.runs for c in comps)
             files.append(write_json(out / "paired.json", [c.as_dict() for c in comps]))
             fair_md = fair_markdown(comps)

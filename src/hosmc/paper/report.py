@@ -236,6 +236,8 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
                     label(name),
                     _ROLE[x["role"]],
                     g(x["TV"]),
+                    g(x.get("TV_without_pulse", math.nan)),
+                    _in_window_text(x),
                     g(x["hf_share"]),
                     g(x["mean_jump"]),
                     g(x["u_max"]),
@@ -248,6 +250,8 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         "controller",
         "role",
         metric_header("TV", sc0),
+        f"TV of the same run without the pulse [{u_unit}]",
+        "pulse response in the window?",
         metric_header("hf_share", sc0),
         f"mean |Δu| per sample [{u_unit}] (commanded u, {metric_where('TV', sc0)})",
         metric_header("u_max", sc0),
@@ -263,8 +267,18 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         ev += "\nAPID-TOSMC against each controller of the paper's figure:\n\n" + md_table(
             ["scenario", "against", "TV", "HF share"], vrows
         )
+    windows = "; ".join(
+        f"{k}: {metric_where('TV', scs[k])}"
+        + (f", the pulse at {g(d['event_time'])} s" if d.get("event_time") is not None else "")
+        for k, d in per.items()
+        if k in scs
+    )
     ev += (
-        f"\nChattering window: {metric_where('TV', sc0)}; HF share = share of the power of the commanded control "
+        f"\nChattering windows: {windows}. A window must not hold the response to the pulse: \"pulse response in "
+        "the window?\" is yes when the pulse falls in the window and |e − e_nf| (e_nf: the same run without the "
+        "pulse) had not yet come back within its recovery band (robustness claim) at the window's start; the TV "
+        "without the pulse shows how much of the TV is the response. "
+        f"HF share = share of the power of the commanded control "
         f"above {g(sc0.metrics.hf_cut)} Hz. The literal law has k3·sign(s'') directly in r (reconstruction §2.1.7), "
         "so its control switches by about 2·k3/(k̂_d·G) at every sample. Per scenario: "
         + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items())
@@ -301,6 +315,16 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return ev + "\n" + footnotes(CONTROLLERS)
 
 
+def _in_window_text(x: Mapping[str, Any]) -> str:
+    v = x.get("in_window")
+    if v is None:
+        return "–"
+    if not v:
+        return "no"
+    at = x.get("recovered_at", math.nan)
+    return f"yes (recovered at {g(at)} s)" if math.isfinite(at) else "yes (never recovered)"
+
+
 def _chattering_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "; ".join(
         f"{k}: TV "
@@ -321,34 +345,35 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             _st(x),
             g(x["abs_e_at_event"]),
             g(x["peak_after_event"]),
-            never(x["recovery_time"]),
             g(x["max_deviation"]),
             _sens_pct(x.get("max_deviation_sensitivity"), x["max_deviation"]),
-            never(x["deviation_recovery"]),
+            never(x["recovery_time"]),
+            never(x["error_recovery"]),
             verdict_text(x["verdict_proposed"]) if "verdict_proposed" in x else "–",
         ]
         for key, d in per.items()
         for n, x in d["controllers"].items()
     ]
+    frac = next(iter(per.values()))["recovery_fraction"] if per else sc0.metrics.recovery_fraction
     head = [
         "scenario",
         "controller",
         "status",
         f"|e| at the event [{xu}]",
         metric_header("peak_after_event", sc0),
-        metric_header("recovery_time", sc0),
         f"max |e − e_nf| [{xu}] (t ≥ event)",
         "its numerical sensitivity",
-        "deviation back within band [s]",
+        f"recovery time [s]: |e − e_nf| within {g(100 * frac)} % of its peak",
+        f"|e| within {g(100 * frac)} % of its peak after the event [s] (transient included)",
         "APID-TOSMC against it (max |e − e_nf|)",
     ]
-    tol = next(iter(per.values()))["settle_tol"] if per else sc0.metrics.settle_tol
     ev = md_table(head, rows)
     ev += (
-        f"\ne_nf: the same run without the pulse, so e − e_nf is what the force itself caused. Recovery time: "
-        f"from the event until |e| stays within {g(sc0.metrics.recovery_fraction)} of its peak after the event; "
-        f"deviation back within band: until |e − e_nf| stays within {g(tol)} {xu}; both until the end of the run "
-        '("never": it did not). Per scenario: ' + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items()) + ". "
+        "\ne_nf: the same run without the pulse, so e − e_nf is what the force itself caused. Recovery time: from "
+        f"the event until |e − e_nf| stays within {g(frac)} times its peak after the event, to the end of the run "
+        '("never": it did not; docs/verdicts.md). The last time column applies the same band to |e| itself; it '
+        "also counts whatever transient was still decaying at the event, so it is shown for comparison only. "
+        "Per scenario: " + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items()) + ". "
     )
     pulse = next((d["pulse"] for d in per.values() if d["pulse"] is not None), None)
     if pulse is not None:
@@ -365,7 +390,7 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
                 label(n),
                 _st(x),
                 g(x["peak_after_event"]),
-                never(x["recovery_time"]),
+                never(x["error_recovery"]),
             ]
             for vname, d in pv.items()
             for n, x in d["controllers"].items()
@@ -377,7 +402,8 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
                 "controller",
                 "status",
                 metric_header("peak_after_event", sc0).split(" (")[0],
-                metric_header("recovery_time", sc0).split(" (")[0],
+                f"|e| within {g(100 * sc0.metrics.recovery_fraction)} % of its peak after the event [s] (transient "
+                "included: no twin run without the pulse)",
             ],
             pv_rows,
         )
@@ -473,6 +499,7 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             g(100 * d["share_increase"], 3) + " %",
             g(d["sum_increase"]),
             g(100 * d["share_term_positive"], 3) + " %",
+            _implicit_v(d.get("implicit")),
         ]
         for key, d in per.items()
     ]
@@ -485,13 +512,16 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             "samples where V increased",
             "sum of the increases",
             "samples where the Eq. (18) term −s''²·P̂ > 0",
+            "implicit sign term: samples where V increased",
         ],
         rows,
     )
     ev += (
         "\nV is Eq. (9), with the undefined ideal gains set to the initial ones (GUESS), as reported by the "
         "controller (`ctrl.V`). An increase counts when V_(k+1) − V_k exceeds "
-        f"{g(c.thresholds['v_increase_rel_tol'])}·max V."
+        f"{g(c.thresholds['v_increase_rel_tol'])}·max V. The last column is the same count on the same scenario "
+        "with the implicit sign term (docs/implicit.md), which does not switch at every sample: an increase of V "
+        "there is not an artefact of chattering."
     )
     lit = c.numbers["literal_singular"]
     if lit:
@@ -513,9 +543,20 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return ev
 
 
+def _implicit_v(d: Mapping[str, Any] | None) -> str:
+    if d is None:
+        return "–"
+    if d["status"] != "ok":
+        return f"{d['status']}; {g(100 * d['share_increase'], 3)} % before it stopped"
+    return g(100 * d["share_increase"], 3) + " %"
+
+
 def _stability_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "V increased on " + ", ".join(
-        f"{g(100 * d['share_increase'], 3)} % of the samples ({k})" for k, d in c.numbers["scenarios"].items()
+        f"{g(100 * d['share_increase'], 3)} % of the samples ({k}"
+        + (f"; implicit sign term: {_implicit_v(d['implicit'])}" if "implicit" in d else "")
+        + ")"
+        for k, d in c.numbers["scenarios"].items()
     )
 
 
@@ -554,34 +595,83 @@ _ORDER_NAMES = {"s": "s", "s_dot": "s'", "s_ddot": "s''"}
 
 
 def _third_order_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    n = c.numbers
+    out = ""
+    sl_rows = [
+        [
+            key,
+            d["status"],
+            f"{g(d['T'])} s at Ts = {g(d['Ts'])} s",
+            f"{g(d['s_early'], 3)} → {g(d['s_end'], 3)}" if "s_end" in d else "–",
+            g(d.get("s_slope", math.nan), 3),
+            f"{g(d['s_dot_mean'], 3)} ({g(d['s_dot_min'], 3)} to {g(d['s_dot_max'], 3)})" if "s_dot_mean" in d else "–",
+            g(d.get("s_ddot_max", math.nan), 3),
+            g(d.get("e_mean", math.nan), 3),
+            g(d.get("e_implied", math.nan), 3),
+        ]
+        for key, d in n.get("sliding", {}).items()
+    ]
+    if sl_rows:
+        d0 = next(iter(n["sliding"].values()))
+        out += (
+            md_table(
+                [
+                    "scenario (without the pulse)", "status", "run",
+                    f"s at t = {g(d0.get('t_early', math.nan))} s → at the end", "fitted ds/dt, second half",
+                    "s' over the second half: mean (range)", "max |s''|, second half",
+                    "mean e over the last tenth [rad]", "β1·s'/k̂_i [rad]",
+                ],
+                sl_rows,
+            )  # fmt: skip
+            + "\nA long run of APID-TOSMC with the paper's explicit sign term. A third-order sliding mode on s keeps "
+            "s, s' and s'' at 0 together. Here only s'' stays near 0: s' settles at a non-zero value and s grows "
+            "linearly, so this is first-order sliding on s'', and s and s' do not converge. With s'' = 0 and s' "
+            "constant, Eq. (4) makes P̂ grow as β1·s'·t, which only the integral term k̂_i·∫e can follow, so the "
+            "error settles at e ≈ β1·s'/k̂_i (last two columns, both computed from the run).\n\n"
+        )
     rows = []
-    for key, per in c.numbers["scenarios"].items():
+    for key, per in n["scenarios"].items():
         for o in per:
             sl = o["slopes"]
-            rows.append([key, o["discretization"], *(g(sl[n], 3) for n in _ORDER_NAMES)])
-    head = ["scenario (without the pulse)", "sign term", *(f"order of max |{v}|" for v in _ORDER_NAMES.values())]
+            rows.append([key, o["discretization"], *(g(sl[m], 3) for m in _ORDER_NAMES)])
+    head = ["scenario (without the pulse)", "sign term", *(f"slope of max |{v}|" for v in _ORDER_NAMES.values())]
     per_ts = []
-    for key, per in c.numbers["scenarios"].items():
+    for key, per in n["scenarios"].items():
         for o in per:
             for r in o["rows"]:
-                per_ts.append([key, o["discretization"], g(r["Ts"]), r["status"], *(g(r[n], 4) for n in _ORDER_NAMES)])
+                per_ts.append([key, o["discretization"], g(r["Ts"]), r["status"], *(g(r[m], 4) for m in _ORDER_NAMES)])
     head_ts = ["scenario", "sign term", "Ts [s]", "status", *(f"max |{v}| (t ≥ T/2)" for v in _ORDER_NAMES.values())]
     return (
-        md_table(head, rows)
-        + "\nLevant's accuracy orders of a third-order sliding mode on s: 3, 2, 1. Orders are the fitted slopes of "
+        out
+        + md_table(head, rows)
+        + "\nLevant's accuracy orders of a third-order sliding mode on s would be 3, 2, 1. The slopes are fitted to "
         "log max |.| over the second half of each run against log Ts; the runs are the base scenarios without "
         "the 1000 N pulse (rho kept), APID-TOSMC only, with the paper's explicit sign term and with the "
-        "implicit one (docs/implicit.md).\n\n"
+        "implicit one (docs/implicit.md). Where s and s' do not converge (above), their slopes are not accuracy "
+        "orders: they describe a drift, not a sliding accuracy.\n\n"
         + md_table(head_ts, per_ts)
     )
 
 
 def _third_order_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     parts = []
-    for key, per in c.numbers["scenarios"].items():
-        sl = next(o for o in per if o["discretization"] == "explicit")["slopes"]
-        parts.append(f"{key}: " + ", ".join(f"|{v}| ~ Ts^{g(sl[n], 2)}" for n, v in _ORDER_NAMES.items()))
-    return "explicit sign: " + "; ".join(parts) + " (a third-order sliding mode: 3, 2, 1)"
+    for key, d in c.numbers.get("sliding", {}).items():
+        if "s_end" not in d:
+            parts.append(f"{key}: long run {d['status']}")
+            continue
+        parts.append(
+            f"{key}: max |s''| {g(d['s_ddot_max'], 2)}, s' ≈ {g(d['s_dot_mean'], 2)}, s {g(d['s_early'], 3)} → "
+            f"{g(d['s_end'], 3)} over {g(d['t_early'])}-{g(d['T'])} s at Ts = {g(d['Ts'])} s, e ≈ {g(d['e_mean'], 2)} "
+            f"rad (β1·s'/k̂_i = {g(d['e_implied'], 2)})"
+        )
+    grows = [k for k, v in c.numbers.get("s_grows", {}).items() if v]
+    head = "first-order sliding on s''; s and s' do not converge" if grows else "s does not grow"
+    if not parts:
+        for key, per in c.numbers["scenarios"].items():
+            sl = next(o for o in per if o["discretization"] == "explicit")["slopes"]
+            parts.append(f"{key}: " + ", ".join(f"|{v}| ~ Ts^{g(sl[m], 2)}" for m, v in _ORDER_NAMES.items()))
+        head = "explicit sign"
+    return head + ": " + "; ".join(parts)
 
 
 _Renderer = Callable[[Claim, Mapping[str, Scenario]], str]
@@ -920,8 +1010,10 @@ def render_report(
         "(the chattering study), `metrics.json` "
         "(every metric of every run), `runs/<scenario>/<controller>.csv|json` (traces and metadata of the base "
         "runs), and the figures above; with `--tuned`, the tuning runs in `tuned/<code>/<experiment>/<controller>/` "
-        "(`<code>` the start of the fingerprint of hosmc's code: a rerun by the same code resumes them, other code "
-        "tunes afresh beside them). In JSON files a number that does not exist (NaN) is `null`.",
+        "(`<controller>@<trials>/` for a second budget; `<code>` the start of the fingerprint of hosmc's code: a "
+        "rerun by the same code resumes them, other code tunes afresh beside them), `paired.json` (the paired "
+        "verdicts) and `paired_draws.parquet` (every held-out draw's metrics, from which every interval can be "
+        "recomputed). In JSON files a number that does not exist (NaN) is `null`.",
         "",
         "## History",
         "",

@@ -25,7 +25,7 @@ from ..scenario import Scenario, parse_scenario
 __all__ = [
     "Run", "run_scenario", "ranking", "without_force", "base_of", "order_runs", "ORDER_PERIODS", "ORDER_SIGNALS",
     "chattering_runs", "CHATTERING_CONFIGS", "CHATTERING_PERIODS", "CHATTERING_LAGS", "force_deviation",
-    "gain_excursion",
+    "gain_excursion", "implicit_run", "sliding_run", "SLIDING_HORIZONS", "SLIDING_TS",
 ]  # fmt: skip
 
 
@@ -116,16 +116,21 @@ def ranking(runs: Mapping[str, Run], metric: str) -> list[str]:
     return sorted(ok, key=lambda n: runs[n].metrics[metric]) + bad
 
 
-def force_deviation(res: SimResult, ref: SimResult, t_event: float, tol: float) -> tuple[float, float]:
-    """What the force itself did to a run: ``max |e - e_nf|`` after the event [x-units] and the time [s] from
-    the event until ``|e - e_nf|`` stays within ``tol``; ``ref`` is the same run without the force
-    (:func:`without_force`). Both NaN when ``res`` stopped before the event."""
+def force_deviation(res: SimResult, ref: SimResult, t_event: float, fraction: float) -> tuple[float, float]:
+    """What the force itself did to a run, against ``ref``, the same run without the force (:func:`without_force`).
+
+    Returns ``max |e - e_nf|`` after the event [x-units] and the **recovery time** [s]: the time from the event
+    until ``|e - e_nf|`` stays within ``fraction`` times that peak to the end of the run (the rule of
+    :func:`hosmc.metrics.recovery_time`, applied to the deviation instead of the error, so a transient that
+    both runs share does not count as the force's). NaN recovery: the deviation was still outside the band at
+    the end. Both NaN when ``res`` stopped before the event.
+    """
     n = min(len(res.t), len(ref.t))
     t = res.t[:n]
     d = res["e"][:n] - ref["e"][:n]
     if t[-1] < t_event:
         return math.nan, math.nan
-    return hm.peak_after(t, d, t_event), hm.settling_time(t, d, tol, (t_event, float(t[-1]))) - t_event
+    return hm.peak_after(t, d, t_event), hm.recovery_time(t, d, t_event, fraction)
 
 
 def gain_excursion(res: SimResult, gain: str) -> float:
@@ -204,6 +209,71 @@ def order_runs(sc: Scenario, discretization: str) -> dict[str, Any]:
         fit = np.polyfit(np.log(np.array(ORDER_PERIODS)[ok]), np.log(y[ok]), 1)[0] if ok.sum() >= 3 else math.nan
         slopes[name] = float(fit)
     return {"discretization": discretization, "rows": rows, "slopes": slopes}
+
+
+#: The long run of the title's "third order": its horizon in horizons of the scenario (100 s for the paper's
+#: 10 s experiments) and its sample period [s].
+SLIDING_HORIZONS, SLIDING_TS = 10, 1e-4
+
+
+def _simulate_as(sc: Scenario, ctrl: Any, **over: Any) -> SimResult:
+    """``sc`` run with controller ``ctrl``, ``over`` replacing ``T`` or ``Ts``."""
+    from ..simulator import simulate
+
+    kw = dict(T=sc.T, Ts=sc.Ts) | over
+    return simulate(
+        sc.plant, ctrl, x0=sc.x0, n_sub=sc.n_sub, reference=sc.reference, rho=sc.rho, d_u=sc.d_u,
+        actuator=sc.actuator, sensor=sc.sensor, seed=sc.seed, estimator=sc.estimator, **kw,
+    )  # fmt: skip
+
+
+def implicit_run(sc: Scenario, name: str = "apid_tosmc") -> SimResult:
+    """Controller ``name`` of ``sc`` with the implicit discretisation of its sign term (docs/implicit.md), the
+    rest of the scenario unchanged: does a verdict on the explicit law survive without sample-rate switching?"""
+    import dataclasses
+
+    return _simulate_as(sc, dataclasses.replace(sc.controllers[name], discretization="implicit"))
+
+
+def sliding_run(sc: Scenario, *, T: float | None = None, Ts: float = SLIDING_TS) -> dict[str, Any]:
+    """What APID-TOSMC's sliding variables do over a long run (``T`` seconds at ``Ts``, explicit sign; ``T``
+    defaults to :data:`SLIDING_HORIZONS` times the scenario's horizon).
+
+    A third-order sliding mode on ``s`` would keep ``s``, ``s'`` and ``s''`` near 0. Returned, from the
+    recorded ``ctrl.*`` signals: ``s`` at ``T/10`` and at ``T`` and its fitted slope over the second half
+    [1/s · s-units], the mean and the range of ``s'`` and the max ``|s''|`` over the second half, the mean error
+    over the last tenth and what ``s'' = 0`` with a constant ``s'`` implies for it, ``beta1 s' / k_i_hat``
+    (Eq. (4): then ``P_hat`` grows as ``beta1 s' t``, which only ``k_i_hat z_I`` can follow, so ``e`` settles
+    at ``beta1 s' / k_i_hat``).
+    """
+    T = float(SLIDING_HORIZONS * sc.T if T is None else T)
+    res = _simulate_as(sc, sc.controllers["apid_tosmc"], T=T, Ts=Ts)
+    out: dict[str, Any] = {"T": T, "Ts": Ts, "status": str(getattr(res.status, "value", res.status))}
+    if not res.ok:
+        return out
+    t = res.t
+    s, sd, sdd = res["ctrl.s"], res["ctrl.s_dot"], res["ctrl.s_ddot"]
+    half = t >= 0.5 * T
+    tail = t >= 0.9 * T
+    k10 = int(np.searchsorted(t, 0.1 * T))
+    beta1 = float(sc.controllers["apid_tosmc"].beta1)
+    sd_tail = float(np.mean(sd[tail]))
+    k_i = float(np.mean(res["ctrl.k_i_hat"][tail]))
+    out |= {
+        "s_early": float(s[k10]),
+        "t_early": float(t[k10]),
+        "s_end": float(s[-1]),
+        "s_slope": float(np.polyfit(t[half], s[half], 1)[0]),
+        "s_dot_mean": float(np.mean(sd[half])),
+        "s_dot_min": float(np.min(sd[half])),
+        "s_dot_max": float(np.max(sd[half])),
+        "s_ddot_max": float(np.max(np.abs(sdd[half]))),
+        "e_mean": float(np.mean(res["e"][tail])),
+        "e_implied": beta1 * sd_tail / k_i if k_i != 0.0 else math.nan,
+        "beta1": beta1,
+        "k_i_hat": k_i,
+    }
+    return out
 
 
 #: The chattering study: each controller with the sampling options of its switching term (label, overrides).

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import copy
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +31,10 @@ from ..resources import study_dir
 from ..scenario import read_toml
 from .fair import FAIR_CONTROLLERS, HELDOUT_STUDIES, PairedSpec
 
-__all__ = ["TRAIN_SEEDS", "TRAIN_SAMPLES", "TUNED_BUDGET", "TUNE_STUDIES", "comparison_tuning", "tune_all"]
+__all__ = [
+    "TRAIN_SEEDS", "TRAIN_SAMPLES", "TUNED_BUDGET", "SECOND_BUDGET", "TUNE_STUDIES", "comparison_tuning", "tune_all",
+    "tune_budgets", "budget_text",
+]  # fmt: skip
 
 #: Seeds of the training draws per experiment (the held-out studies use 90001 and 90002).
 TRAIN_SEEDS = {"setpoint": 91001, "path_following": 91002}
@@ -39,6 +42,11 @@ TRAIN_SEEDS = {"setpoint": 91001, "path_following": 91002}
 TRAIN_SAMPLES = 16
 #: Trials per controller and experiment (the same for every controller).
 TUNED_BUDGET = 64
+#: The second budget of the comparison: equal trials are not equal effort (APID-TOSMC tunes 8 parameters, SMC
+#: 3), so the controller with the most parameters, the one the paper proposes, is tuned again with 4x the trials
+#: (32 per parameter, more per parameter than any other controller gets at the equal budget) while the others
+#: keep their tunings. Only that controller is retuned, so the second comparison costs its tunings alone.
+SECOND_BUDGET: dict[str, int] = {"apid_tosmc": 4 * TUNED_BUDGET}
 #: The shipped tuning study whose ``[tune]`` table (cost, aggregate, penalty, sampler) each experiment uses.
 TUNE_STUDIES = {"setpoint": "tune_setpoint.toml", "path_following": "tune_path.toml"}
 
@@ -71,29 +79,68 @@ def comparison_tuning(key: str, controller: str, *, budget: int = TUNED_BUDGET) 
                       held_path.parent)  # fmt: skip
 
 
+def budget_text(budgets: Mapping[str, int]) -> str:
+    """``"apid_tosmc 256 (32 per parameter), ..."``: the trials of each controller and per tuned parameter."""
+    from ..study.tune_spec import default_space
+
+    parts = []
+    for name, b in budgets.items():
+        dim = len(default_space(name))
+        parts.append(f"{name} {b}" + (f" ({b / dim:.3g} per parameter)" if dim else ""))
+    return ", ".join(parts)
+
+
 def tune_all(
     out: str | os.PathLike[str], *, keys: Sequence[str] = tuple(HELDOUT_STUDIES), budget: int = TUNED_BUDGET,
     controllers: Sequence[str] = FAIR_CONTROLLERS, progress: Callable[[str], None] | None = None,
+    budgets: Mapping[str, int] | None = None,
 ) -> PairedSpec:  # fmt: skip
     """Tune every controller on every experiment into ``out/<code>/<key>/<controller>/``; the comparison's spec.
 
     ``<code>`` is the first 12 digits of :func:`hosmc._version.code_fingerprint`: a rerun by the same code
     resumes the tunings it finds (:func:`hosmc.study.tune.tune`), other code tunes afresh beside them (a
     tuning is never resumed with another version of the laws, nor deleted). Nothing outside ``out`` is
-    written. ``progress(message)`` is called before each tuning.
+    written. ``progress(message)`` is called before each tuning. ``budgets[controller]`` replaces ``budget``
+    for that controller; its tuning goes to ``<controller>@<trials>/`` so that it never mixes with the
+    tuning at ``budget``.
     """
     from ..study.tune import tune
 
     out = Path(out) / code_fingerprint()[:12]
+    per = {name: int((budgets or {}).get(name, budget)) for name in controllers}
     files: dict[str, list[Path]] = {}
     for key in keys:
         files[key] = []
         for name in controllers:
+            b = per[name]
             if progress is not None:
-                progress(f"tuning {name} on {key} ({budget} trials)")
-            res = tune(comparison_tuning(key, name, budget=budget), out / key / name, plots=False)
+                progress(f"tuning {name} on {key} ({b} trials)")
+            where = out / key / (name if b == budget else f"{name}@{b}")
+            res = tune(comparison_tuning(key, name, budget=b), where, plots=False)
             files[key].append(Path(res.best_toml))
+    same = len(set(per.values())) == 1
+    label = (
+        f"each tuned with {budget} trials" if same else f"tuned with {budget_text(per)} trials"
+    ) + f" on the same {TRAIN_SAMPLES} training draws"
     return PairedSpec.from_files(
-        files, label=f"each tuned with {budget} trials on the same {TRAIN_SAMPLES} training draws",
-        training_seeds={k: TRAIN_SEEDS[k] for k in keys},
+        files, label=label, training_seeds={k: TRAIN_SEEDS[k] for k in keys},
+        budget="equal" if same else budget_text(per),
     )  # fmt: skip
+
+
+def tune_budgets(
+    out: str | os.PathLike[str], *, keys: Sequence[str] = tuple(HELDOUT_STUDIES), budget: int = TUNED_BUDGET,
+    second: Mapping[str, int] | None = None, controllers: Sequence[str] = FAIR_CONTROLLERS,
+    progress: Callable[[str], None] | None = None,
+) -> list[PairedSpec]:  # fmt: skip
+    """The fair comparison at two budgets: every controller with ``budget`` trials, then the controllers of
+    ``second`` (default :data:`SECOND_BUDGET`, scaled with ``budget``) with theirs and the others unchanged (their
+    tunings are resumed, not repeated). A ``second`` equal to the first budget gives one spec."""
+    if second is None:
+        second = {k: v * budget // TUNED_BUDGET for k, v in SECOND_BUDGET.items() if k in controllers}
+    specs = [tune_all(out, keys=keys, budget=budget, controllers=controllers, progress=progress)]
+    if any(b != budget for b in second.values()):
+        specs.append(
+            tune_all(out, keys=keys, budget=budget, controllers=controllers, progress=progress, budgets=second)
+        )
+    return specs
