@@ -267,3 +267,85 @@ def test_pipeline_writes_the_paired_section(tmp_path: Path) -> None:
     rows = json.loads((out / "envelope.json").read_text())["rows"]
     assert {r["case"] for r in rows} == {"setpoint", "path_following"}
     assert np.all([r["n"] > 0 for r in rows])
+
+
+def test_paired_draws_on_disk_recompute_every_interval(heldout_small: fair.PairedComparison, tmp_path: Path) -> None:
+    """paired_draws.parquet holds every draw's metrics: the pairs read back from it give each verdict's mean and
+    interval again, with the resamples, seed and confidence the comparison states (and the report prints)."""
+    import pyarrow.parquet as pq
+
+    from hosmc import stats
+
+    c = heldout_small
+    path = fair.write_draws(tmp_path / "paired_draws.parquet", [c])
+    tab = pq.read_table(path).to_pylist()
+    assert len(tab) == c.samples * len(c.failed)
+    assert list(tab[0])[: len(fair.DRAW_COLUMNS)] == list(fair.DRAW_COLUMNS)
+    rows = {(r["controller"], r["draw"]): r for r in tab}
+    for other, per in c.verdicts.items():
+        for m, v in per.items():
+            both = [j for j in range(c.samples) if rows[("apid_tosmc", j)]["ok"] and rows[(other, j)]["ok"]]
+            a = np.array([rows[("apid_tosmc", j)][m] for j in both])
+            b = np.array([rows[(other, j)][m] for j in both])
+            again = stats.compare_paired(
+                a, b, v.sensitivity, confidence=c.confidence, n_resamples=c.n_resamples, seed=c.bootstrap_seed
+            )
+            assert again == v, (other, m)
+    md = fair.fair_markdown([c])
+    assert f"{c.n_resamples} resamples, seed {c.bootstrap_seed}" in md and "paired_draws.parquet" in md
+
+
+def test_paired_comparison_defaults_to_the_stats_resamples_and_reports_robust_means(
+    heldout_small: fair.PairedComparison,
+) -> None:
+    """One source for the bootstrap settings: the comparison's defaults are hosmc.stats'; the median and the
+    trimmed mean of every metric are those of the ok draws, beside the mean."""
+    import inspect
+
+    from hosmc import stats
+
+    sig = inspect.signature(fair.compare_on_heldout).parameters
+    assert sig["n_resamples"].default == stats.DEFAULT_RESAMPLES == 9999
+    assert sig["seed"].default == stats.DEFAULT_SEED
+    c = heldout_small
+    for n, per in c.draws.items():
+        ok = per["ok"]
+        tv = per["TV"][ok]
+        assert c.medians[n]["TV"] == pytest.approx(float(np.median(tv)))
+        k = int(fair.TRIM * len(tv))
+        trimmed = float(np.mean(np.sort(tv)[k : len(tv) - k]))
+        assert c.trimmed_means[n]["TV"] == pytest.approx(trimmed)
+    md = fair.fair_markdown([c])
+    assert "median TV" in md and "trimmed mean TV" in md
+
+
+def _fake_comparison(budget: str, outcome: str) -> fair.PairedComparison:
+    from hosmc.stats import compare_paired
+
+    a = np.linspace(1.0, 2.0, 6)
+    b = a + (0.5 if outcome == "better" else -0.5 if outcome == "worse" else 0.0)
+    v = compare_paired(a, b, 1.0 if outcome == "tie" else 0.0, n_resamples=199)
+    assert v.outcome == outcome
+    return fair.PairedComparison(
+        scenario="setpoint", study="s", seed=1, samples=6, parameters={}, label=f"budget {budget}", failed={
+            "apid_tosmc": 0, "smc": 0}, means={"apid_tosmc": {"IAE": 1.0}, "smc": {"IAE": 1.0}},
+        sensitivity={"apid_tosmc": {"IAE": 0.0}, "smc": {"IAE": 0.0}}, verdicts={"smc": {"IAE": v}},
+        pairs={"smc": 6}, runs=12, medians={"apid_tosmc": {"IAE": 1.0}, "smc": {"IAE": 1.0}},
+        trimmed_means={"apid_tosmc": {"IAE": 1.0}, "smc": {"IAE": 1.0}}, budget=budget,
+    )  # fmt: skip
+
+
+def test_verdicts_that_change_with_the_budget_are_the_headline() -> None:
+    """Two comparisons of one experiment at different budgets: every verdict that differs is listed and the
+    section starts with it; the same budget twice, or equal verdicts, report no change."""
+    worse, better = _fake_comparison("equal", "worse"), _fake_comparison("apid_tosmc 256", "better")
+    assert fair.budget_changes([worse, better]) == [
+        ("setpoint", "equal", "apid_tosmc 256", "smc", "IAE", "worse", "better")
+    ]
+    md = fair.fair_markdown([worse, better])
+    assert md.startswith("**Budget.** 1 paired verdicts of APID-TOSMC change with the tuning budget")
+    assert "IAE against" in md.split("\n")[0] and "worse → better" in md.split("\n")[0]
+    same = _fake_comparison("apid_tosmc 256", "worse")
+    assert fair.budget_changes([worse, same]) == []
+    assert fair.budget_headline([worse, same]).startswith("No paired verdict")
+    assert fair.budget_headline([worse]) == "" and not fair.fair_markdown([worse]).startswith("**Budget.**")

@@ -60,3 +60,22 @@ def test_tuned_budget_needs_tuned(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path / "x"), "--tuned-budget", "4"]) == 2
     assert "--tuned-budget needs --tuned" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_second_budget_retunes_only_its_controllers(tmp_path):
+    """The second budget tunes the named controller again in its own directory with its trials; the others
+    keep the tuning of the first budget (the same best.toml, resumed, not repeated)."""
+    from hosmc.paper.tuned import budget_text, tune_budgets
+
+    specs = tune_budgets(
+        tmp_path, keys=("setpoint",), budget=2, second={"smc": 3}, controllers=("smc", "super_twisting")
+    )
+    assert len(specs) == 2
+    first, second = specs
+    assert first.budget == "equal" and second.budget == budget_text({"smc": 3, "super_twisting": 2})
+    assert "smc 3 (1 per parameter)" in second.budget
+    root = tmp_path / code_fingerprint()[:12] / "setpoint"
+    assert (root / "smc@3" / "best.toml").is_file() and (root / "smc" / "best.toml").is_file()
+    assert second.params["setpoint"]["super_twisting"] == first.params["setpoint"]["super_twisting"]
+    # a second budget equal to the first is the same comparison: one spec
+    assert len(tune_budgets(tmp_path, keys=("setpoint",), budget=2, second={"smc": 2}, controllers=("smc",))) == 1

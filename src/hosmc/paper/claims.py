@@ -231,20 +231,24 @@ def _per_sample(res: SimResult | None, tv: float, window: tuple[float, float] | 
 
 
 def _pulse_response(sc: Scenario, r: Run, ref: Run | None) -> dict[str, Any]:
-    """Does the chattering window hold the response to the scenario's event? The twin run without the pulse
-    (``ref``) gives the time by which the force's effect on ``e`` has decayed (:func:`force_deviation`) and the
-    TV of the same window without the force."""
-    t_ev, cw = sc.metrics.event_time, sc.metrics.chattering_window
-    out: dict[str, Any] = {"recovered_at": math.nan, "in_window": None, "TV_without_pulse": math.nan}
+    """Does the chattering window hold the response to the scenario's event? ``ref`` is the same run without
+    the pulse: the share of the window's TV that the pulse changed, ``|TV - TV_nf| / TV``, above
+    ``RULES["pulse_tv_share"]`` says yes; the time by which ``|e - e_nf|`` was back within its recovery band
+    (:func:`force_deviation`) is shown with it."""
+    t_ev = sc.metrics.event_time
+    out: dict[str, Any] = {"recovered_at": math.nan, "in_window": None, "TV_without_pulse": math.nan,
+                           "pulse_TV_share": math.nan}  # fmt: skip
     if t_ev is None or ref is None or r.result is None or ref.result is None or not (r.ok and ref.ok):
         return out
     rec = force_deviation(r.result, ref.result, t_ev, sc.metrics.recovery_fraction)[1]
-    start = cw[0] if cw is not None else float(r.result.t[0])
-    end = cw[1] if cw is not None else float(r.result.t[-1])
-    out["recovered_at"] = t_ev + rec if math.isfinite(rec) else math.nan
-    # inside: the event falls in the window and its effect had not decayed by the window's start
-    out["in_window"] = bool(t_ev <= end and not (t_ev + rec <= start))
-    out["TV_without_pulse"] = ref.metrics["TV"]
+    tv, tv_nf = r.metrics["TV"], ref.metrics["TV"]
+    share = abs(tv - tv_nf) / tv if tv > 0.0 else 0.0
+    out |= {
+        "recovered_at": t_ev + rec if math.isfinite(rec) else math.nan,
+        "TV_without_pulse": tv_nf,
+        "pulse_TV_share": share,
+        "in_window": bool(share > RULES["pulse_tv_share"]),
+    }
     return out
 
 

@@ -64,6 +64,9 @@ RULES: dict[str, float] = {
     "tail_s": 1.0,
     # a fitted accuracy order within this of Levant's (3, 2, 1 for s, s', s'') counts as that order
     "order_tol": 0.3,
+    # a chattering window holds the pulse response when the pulse changes its TV by more than this share (the
+    # same run without the pulse is the reference; sign-switching runs differ by ~0.1 % from rounding alone)
+    "pulse_tv_share": 0.01,
 }
 
 #: The paper's proposed controller; the others are its baselines.

@@ -181,7 +181,7 @@ class PairedComparison:
     bootstrap_seed: int = DEFAULT_SEED
     medians: dict[str, dict[str, float]] = field(default_factory=dict)
     trimmed_means: dict[str, dict[str, float]] = field(default_factory=dict)
-    draws: dict[str, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
+    draws: dict[str, dict[str, np.ndarray]] = field(default_factory=dict, repr=False, compare=False)
     budget: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
 

@@ -275,9 +275,11 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     )
     ev += (
         f"\nChattering windows: {windows}. A window must not hold the response to the pulse: \"pulse response in "
-        "the window?\" is yes when the pulse falls in the window and |e − e_nf| (e_nf: the same run without the "
-        "pulse) had not yet come back within its recovery band (robustness claim) at the window's start; the TV "
-        "without the pulse shows how much of the TV is the response. "
+        "the window?\" is yes when the pulse changes the window's TV by more than "
+        f"{g(100 * RULES['pulse_tv_share'])} % (against the same run without the pulse); the time at which "
+        "|e − e_nf| was back within its recovery band (robustness claim) is shown with it (an explicit sign law's "
+        "run and its twin drift apart at the level of their chattering, so that band may be reached late or "
+        "never while the TV is unchanged). "
         f"HF share = share of the power of the commanded control "
         f"above {g(sc0.metrics.hf_cut)} Hz. The literal law has k3·sign(s'') directly in r (reconstruction §2.1.7), "
         "so its control switches by about 2·k3/(k̂_d·G) at every sample. Per scenario: "
@@ -319,10 +321,9 @@ def _in_window_text(x: Mapping[str, Any]) -> str:
     v = x.get("in_window")
     if v is None:
         return "–"
-    if not v:
-        return "no"
     at = x.get("recovered_at", math.nan)
-    return f"yes (recovered at {g(at)} s)" if math.isfinite(at) else "yes (never recovered)"
+    rec = f"|e − e_nf| back in its band at {g(at)} s" if math.isfinite(at) else "|e − e_nf| not back in its band"
+    return f"{'yes' if v else 'no'}: the pulse changed TV by {g(100 * x['pulse_TV_share'], 2)} %; {rec}"
 
 
 def _chattering_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
