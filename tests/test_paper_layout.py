@@ -10,7 +10,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "hosmc"
 #: The layers of hosmc.paper, top first, as its package docstring lists them.
 LAYERS = (
     "pipeline", "regen", "report", "tuned", "fair", "figures", "assumptions", "tables", "claims", "compare",
-    "envelope", "fmt", "runs", "data",
+    "envelope", "fmt", "runs", "evidence", "data",
 )  # fmt: skip
 
 

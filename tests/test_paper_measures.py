@@ -60,16 +60,18 @@ def test_path_following_chattering_window_holds_no_pulse_response(path_runs) -> 
     rec = force_deviation(runs["atosmc"].result, nof["atosmc"].result, t_ev, sc.metrics.recovery_fraction)[1]
     assert math.isfinite(rec) and t_ev + rec <= c0
     c = pc.claim_chattering({"path_following": (sc, runs)}, {}, nof={"path_following": nof})
-    ctrl = c.numbers["scenarios"]["path_following"]["controllers"]
-    assert ctrl["atosmc"]["in_window"] is False and ctrl["apid_sosmc"]["in_window"] is False, ctrl
+    ctrl = c.evidence.scenarios["path_following"].controllers
+    assert ctrl["atosmc"].in_window is False and ctrl["apid_sosmc"].in_window is False, ctrl
     for n, x in ctrl.items():
         tv, tv_nf = runs[n].metrics["TV"], nof[n].metrics["TV"]
-        assert x["pulse_TV_share"] == pytest.approx(abs(tv - tv_nf) / tv)
+        assert x.pulse_tv_share == pytest.approx(abs(tv - tv_nf) / tv) and x.TV_without_pulse == tv_nf
+    # claims.json holds the same record as plain data
+    assert c.numbers["scenarios"]["path_following"]["controllers"]["atosmc"]["in_window"] is False
     # the same rule flags a window that starts at the pulse
     at_pulse = load(find_scenario_dir() / "path_following.toml", overrides={"metrics.chattering_window": [5.0, 10.0]})
     twin = {"path_following": run_scenario(without_force(at_pulse))}
     c = pc.claim_chattering({"path_following": (at_pulse, run_scenario(at_pulse))}, {}, nof=twin)
-    assert c.numbers["scenarios"]["path_following"]["controllers"]["atosmc"]["in_window"] is True
+    assert c.evidence.scenarios["path_following"].controllers["atosmc"].in_window is True
 
 
 def test_third_order_claim_rests_on_the_long_run() -> None:
@@ -77,19 +79,19 @@ def test_third_order_claim_rests_on_the_long_run() -> None:
     s'' = 0 puts it, beta1 s' / k_i_hat. Slopes that would pass Levant's orders do not save the claim then."""
     sc = without_force(load(find_scenario_dir() / "setpoint.toml"))
     d = sliding_run(sc, T=30.0)  # at the report's Ts = 1e-4 s; the report runs 100 s
-    assert d["status"] == "ok" and d["T"] == 30.0 and d["Ts"] == 1e-4
-    assert d["s_end"] > d["s_early"] > 0.0 and d["s_slope"] > 0.0
-    assert d["s_dot_min"] > 0.0 and d["s_ddot_max"] < 0.2 * d["s_dot_mean"]
-    assert d["e_mean"] == pytest.approx(d["e_implied"], rel=0.05)
+    assert d.finished and d.T == 30.0 and d.Ts == 1e-4
+    assert d.s_end > d.s_early > 0.0 and d.s_slope > 0.0
+    assert d.s_dot_min > 0.0 and d.s_ddot_max < 0.2 * d.s_dot_mean
+    assert d.e_mean == pytest.approx(d.e_implied, rel=0.05)
     good = {"discretization": "explicit", "rows": [], "slopes": {"s": 3.0, "s_dot": 2.0, "s_ddot": 1.0}}
     assert pc.claim_third_order({"setpoint": [good]}).verdict == "supported"
     c = pc.claim_third_order({"setpoint": [good]}, {"setpoint": d})
-    assert c.verdict == "not supported" and c.numbers["s_grows"] == {"setpoint": True}
+    assert c.verdict == "not supported" and c.evidence.s_grows == {"setpoint": True}
     from hosmc.paper.report import claim_summary
 
     text = claim_summary(c, {"setpoint": sc})
     assert text.startswith("first-order sliding on s''; s and s' do not converge")
-    assert f"{d['s_dot_mean']:.2g}" in text
+    assert f"{d.s_dot_mean:.2g}" in text
 
 
 def test_stability_claim_counts_v_with_the_implicit_law() -> None:
@@ -103,7 +105,31 @@ def test_stability_claim_counts_v_with_the_implicit_law() -> None:
     runs = {"apid_tosmc": Run("setpoint", "apid_tosmc", "ok", None, {}, flat)}
     assert pc.claim_stability({"setpoint": (sc, runs)}, {}).verdict == "partly"
     c = pc.claim_stability({"setpoint": (sc, runs)}, {}, implicit={"setpoint": imp})
-    share = c.numbers["scenarios"]["setpoint"]["implicit"]["share_increase"]
+    share = c.evidence.scenarios["setpoint"].implicit.share_increase
     assert share > 0.0 and c.verdict == "not supported"
     dV = np.diff(imp["ctrl.V"])
     assert share == pytest.approx(np.mean(dV > pc.RULES["v_increase_rel_tol"] * np.max(np.abs(imp["ctrl.V"]))))
+
+
+def test_claims_carry_typed_evidence_and_json_the_same_as_plain_data() -> None:
+    """A claim's evidence is a record of hosmc.paper.evidence (a misspelt field is an error, not a KeyError in
+    a report); claims.json stores it as plain data, verdicts as their as_dict."""
+    import json
+
+    from hosmc.paper import evidence as ev
+    from hosmc.stats import compare_single
+
+    v = compare_single(1.0, 2.0, 0.0, 0.0)
+    run = ev.RobustnessRun("ok", None, 0.1, 0.2, 1.5, 0.05, 0.4, verdict_proposed=v)
+    with pytest.raises(AttributeError):
+        run.recovery_tme  # noqa: B018 - a misspelt field
+    scn = ev.RobustnessScenario("supported", True, True, 2.5, 0.1, ev.Pulse(1000.0, 1e-3), {"smc": run})
+    claim = pc.Claim("robustness", "t", "p", "supported", "r", {}, ev.RobustnessEvidence({"setpoint": scn}, {}))
+    d = claim.as_dict()["numbers"]
+    assert d["scenarios"]["setpoint"]["controllers"]["smc"]["verdict_proposed"] == v.as_dict()
+    assert d["scenarios"]["setpoint"]["pulse"] == {"magnitude": 1000.0, "duration": 1e-3}
+    json.dumps(claim.as_dict(), allow_nan=True)
+    from hosmc.paper.report import claim_summary
+
+    sc = load(find_scenario_dir() / "setpoint.toml", horizon=1.0)
+    assert "better than SMC" in claim_summary(claim, {"setpoint": sc})

@@ -11,11 +11,12 @@ One concept per module, in layers: a module imports only modules listed below it
     figures       the paper's Figs. 2-13 (hosmc.plots)
     assumptions   the readings of reconstruction §5, with the values used
     tables        Tables 1-2 and the sensitivity table as rows and CSV
-    claims        each claim's verdict, rule, thresholds and numbers, as data
+    claims        each claim's verdict, rule and thresholds, decided from the runs, with its evidence
     compare       two runs compared through hosmc.stats with their envelopes; rankings with ties
     envelope      the numerical sensitivity of every metric: reruns perturbed at rounding level (batch)
     fmt           numbers, labels, metric names (from hosmc.metrics.METRIC_INFO), verdicts, Markdown tables
     runs          runs of a scenario with hosmc.metrics.evaluate; rankings; the no-force counterfactual
+    evidence      typed records of what each claim measures (dataclasses), and their plain data for JSON
     data          the paper's citation, tables, experiments and figures; rule thresholds; history
 
 Scenario files are read through :mod:`hosmc.scenario_io`.

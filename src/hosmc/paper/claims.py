@@ -1,8 +1,9 @@
 """The paper's claims, decided by code from the runs: each function returns a :class:`Claim` as data.
 
 A claim carries the paper's statement, the decision rule (plain text, with its thresholds from
-:data:`hosmc.paper.data.RULES`), the verdict, and every number behind it. Nothing here formats a number
-or writes Markdown: :mod:`hosmc.paper.report` renders claims, and ``claims.json`` stores them as they are.
+:data:`hosmc.paper.data.RULES`), the verdict, and every number behind it as a typed record of
+:mod:`hosmc.paper.evidence`. Nothing here formats a number or writes Markdown: :mod:`hosmc.paper.report`
+renders claims from their records, and ``claims.json`` stores them as plain data (:meth:`Claim.as_dict`).
 
 Verdicts are ``"supported"``, ``"partly"`` or ``"not supported"``. A run that failed (diverged, or left
 the valid region) never counts in favour of a claim. Every comparison of two runs (a ranking, "lowest",
@@ -23,10 +24,40 @@ import numpy as np
 from .. import metrics as hm
 from ..results import SimResult
 from ..scenario import Scenario
-from ..stats import compare_single
+from ..stats import Verdict, compare_single
 from .compare import beats, outcome, ranked, relations_text, versus
 from .data import BASE_SCENARIOS, PAPER_TABLES, PROPOSED, RULES, BaseScenario
 from .envelope import GAIN_SIGNALS, Envelopes, spread
+from .evidence import (
+    ChatteringEvidence,
+    ChatteringRun,
+    ChatteringScenario,
+    Evidence,
+    GainRecord,
+    GainsEvidence,
+    GainsScenario,
+    LiteralRun,
+    OrderRuns,
+    Pulse,
+    PulseVariant,
+    PulseVariantRun,
+    RankingEvidence,
+    RankingMetric,
+    RobustnessEvidence,
+    RobustnessRun,
+    RobustnessScenario,
+    SatCompared,
+    SatVariant,
+    SlidingRun,
+    StabilityEvidence,
+    StabilityScenario,
+    ThirdOrderEvidence,
+    TrackingEvidence,
+    TrackingRun,
+    TrackingScenario,
+    VIncrease,
+    plain,
+)  # fmt: skip
 from .runs import ORDER_PERIODS, ORDER_SIGNALS, Run, force_deviation, gain_excursion, ranking
 
 __all__ = [
@@ -87,8 +118,9 @@ class Claim:
         The decision rule, in words, with its thresholds.
     thresholds : dict of str to float
         The entries of :data:`~hosmc.paper.data.RULES` the rule uses.
-    numbers : dict
-        Everything the verdict was decided from, and what the report shows with it (plain data).
+    evidence : Evidence
+        Everything the verdict was decided from, and what the report shows with it: the claim's record of
+        :mod:`hosmc.paper.evidence`.
     """
 
     key: str
@@ -97,7 +129,12 @@ class Claim:
     verdict: str
     rule: str
     thresholds: dict[str, float] = field(default_factory=dict)
-    numbers: dict[str, Any] = field(default_factory=dict)
+    evidence: Evidence | None = None
+
+    @property
+    def numbers(self) -> dict[str, Any]:
+        """The evidence as plain data (what ``claims.json`` stores under ``"numbers"``)."""
+        return plain(self.evidence) if self.evidence is not None else {}
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data for ``claims.json``."""
@@ -132,15 +169,12 @@ def _rel_pct(a: float, b: float) -> float:
     return 100.0 * (a - b) / b if b != 0.0 else math.nan
 
 
-def _as_dict(v: Any) -> dict[str, Any] | None:
-    return None if v is None else v.as_dict()
-
-
 def _failed(runs: Mapping[str, Run]) -> list[str]:
     return [n for n, r in runs.items() if not r.ok]
 
 
 def _status(r: Run) -> dict[str, Any]:
+    """The status fields of a record (``status``, ``t_fail``) of run ``r``."""
     return {"status": r.status, "t_fail": r.t_fail}
 
 
@@ -188,14 +222,10 @@ def claim_ranking(bs: BaseScenario, runs: Mapping[str, Run], envelopes: Envelope
             v = versus(runs, case, PROPOSED, best_o, m, envelopes)
         else:
             best_o = None
-        d |= {
-            "best_other_paper": best_p,
-            "margin_paper_pct": _rel_pct(paper[PROPOSED][m], paper[best_p][m]),
-            "best_other_ours": best_o,
-            "margin_ours_pct": 100.0 * v.margin if v is not None else math.nan,
-            "verdict_ours": v.as_dict() if v is not None else None,
-        }
-        per_metric[m] = d
+        per_metric[m] = RankingMetric(
+            **d, best_other_paper=best_p, margin_paper_pct=_rel_pct(paper[PROPOSED][m], paper[best_p][m]),
+            best_other_ours=best_o, margin_ours_pct=100.0 * v.margin if v is not None else math.nan, verdict_ours=v,
+        )  # fmt: skip
     return Claim(
         f"table{bs.table}",
         f"Ranking of Table {bs.table} ({bs.title})",
@@ -205,16 +235,10 @@ def claim_ranking(bs: BaseScenario, runs: Mapping[str, Run], envelopes: Envelope
         "conventions; partly if APID-TOSMC is better than each other controller in at least one (metric, "
         f"convention); otherwise not supported; {TIE_RULE}",
         {},
-        {
-            "scenario": case,
-            "controllers": list(runs),
-            "failed": _failed(runs),
-            **per_metric,
-            "first_pairs": sum(firsts),
-            "tied_first_pairs": sum(tied),
-            "matching_pairs": sum(matches),
-            "pairs": len(firsts),
-        },
+        RankingEvidence(
+            scenario=case, controllers=list(runs), failed=_failed(runs), metrics=per_metric,
+            first_pairs=sum(firsts), tied_first_pairs=sum(tied), matching_pairs=sum(matches), pairs=len(firsts),
+        ),  # fmt: skip
     )
 
 
@@ -234,22 +258,20 @@ def _pulse_response(sc: Scenario, r: Run, ref: Run | None) -> dict[str, Any]:
     """Does the chattering window hold the response to the scenario's event? ``ref`` is the same run without
     the pulse: the share of the window's TV that the pulse changed, ``|TV - TV_nf| / TV``, above
     ``RULES["pulse_tv_share"]`` says yes; the time by which ``|e - e_nf|`` was back within its recovery band
-    (:func:`force_deviation`) is shown with it."""
+    (:func:`force_deviation`) is shown with it. The fields of :class:`~hosmc.paper.evidence.ChatteringRun`
+    (none without ``ref``)."""
     t_ev = sc.metrics.event_time
-    out: dict[str, Any] = {"recovered_at": math.nan, "in_window": None, "TV_without_pulse": math.nan,
-                           "pulse_TV_share": math.nan}  # fmt: skip
     if t_ev is None or ref is None or r.result is None or ref.result is None or not (r.ok and ref.ok):
-        return out
+        return {}
     rec = force_deviation(r.result, ref.result, t_ev, sc.metrics.recovery_fraction)[1]
     tv, tv_nf = r.metrics["TV"], ref.metrics["TV"]
     share = abs(tv - tv_nf) / tv if tv > 0.0 else 0.0
-    out |= {
+    return {
         "recovered_at": t_ev + rec if math.isfinite(rec) else math.nan,
         "TV_without_pulse": tv_nf,
-        "pulse_TV_share": share,
+        "pulse_tv_share": share,
         "in_window": bool(share > RULES["pulse_tv_share"]),
     }
-    return out
 
 
 def claim_chattering(
@@ -274,33 +296,20 @@ def claim_chattering(
         v = "supported" if (lower_tv and lower_hf) else "partly" if (lower_tv or lower_hf) else "not supported"
         verdicts.append(v)
         cw = sc.metrics.chattering_window
-        per_scn[key] = {
-            "verdict": v,
-            "figure": fig,
-            "compared": others,
-            "lower_TV": lower_tv,
-            "lower_hf_share": lower_hf,
-            "verdicts": {
-                n: {m: _as_dict(versus(runs, key, PROPOSED, n, m, envelopes)) for m in ("TV", "hf_share")}
-                for n in others
-            },
-            "chattering_window": cw,
-            "event_time": sc.metrics.event_time,
-            "hf_cut": sc.metrics.hf_cut,
-            "controllers": {
-                n: {
-                    "role": "proposed" if n == PROPOSED else "compared" if n in others else "not in the figure",
-                    **_status(r),
-                    "TV": r.metrics["TV"],
-                    "hf_share": r.metrics["hf_share"],
-                    "mean_jump": _per_sample(r.result, r.metrics["TV"], cw),
-                    "u_max": r.metrics["u_max"],
-                    "u_applied_max": r.metrics["u_applied_max"],
-                    **_pulse_response(sc, r, (nof or {}).get(key, {}).get(n)),
-                }
+        per_scn[key] = ChatteringScenario(
+            verdict=v, figure=fig, compared=others, lower_tv=lower_tv, lower_hf_share=lower_hf,
+            verdicts={n: {m: versus(runs, key, PROPOSED, n, m, envelopes) for m in ("TV", "hf_share")} for n in others},
+            chattering_window=cw, event_time=sc.metrics.event_time, hf_cut=sc.metrics.hf_cut,
+            controllers={
+                n: ChatteringRun(
+                    role="proposed" if n == PROPOSED else "compared" if n in others else "not in the figure",
+                    **_status(r), TV=r.metrics["TV"], hf_share=r.metrics["hf_share"],
+                    mean_jump=_per_sample(r.result, r.metrics["TV"], cw), u_max=r.metrics["u_max"],
+                    u_applied_max=r.metrics["u_applied_max"], **_pulse_response(sc, r, (nof or {}).get(key, {}).get(n)),
+                )
                 for n, r in runs.items()
             },
-        }
+        )  # fmt: skip
     # the variants that smooth APID-TOSMC's switching: does the claim hold then?
     sat = {}
     for key, vmap in variants.items():
@@ -310,23 +319,18 @@ def claim_chattering(
                 continue
             others = [n for n in CHATTERING_FIGURES.get(key, (None, ()))[1] if n in vruns]
             me = vruns[PROPOSED].metrics
-            sat[vname] = {
-                "scenario": key,
-                "TV": me["TV"],
-                "hf_share": me["hf_share"],
-                "compared": {
-                    n: {
-                        "TV": vruns[n].metrics["TV"],
-                        "hf_share": vruns[n].metrics["hf_share"],
-                        "verdicts": {
-                            m: _as_dict(versus(vruns, vname, PROPOSED, n, m, envelopes)) for m in ("TV", "hf_share")
-                        },
-                    }
+            sat[vname] = SatVariant(
+                scenario=key, TV=me["TV"], hf_share=me["hf_share"],
+                compared={
+                    n: SatCompared(
+                        vruns[n].metrics["TV"], vruns[n].metrics["hf_share"],
+                        {m: versus(vruns, vname, PROPOSED, n, m, envelopes) for m in ("TV", "hf_share")},
+                    )
                     for n in others
                 },
-                "lower_in_both": beats(vruns, vname, PROPOSED, others, "TV", envelopes)
+                lower_in_both=beats(vruns, vname, PROPOSED, others, "TV", envelopes)
                 and beats(vruns, vname, PROPOSED, others, "hf_share", envelopes),
-            }
+            )  # fmt: skip
     return Claim(
         "chattering",
         "Less chattering (Figs. 7 and 13)",
@@ -337,7 +341,7 @@ def claim_chattering(
         "of its commanded control among the controllers of the paper's figure, partly if one of the two, "
         f"otherwise not supported; overall: supported only if both scenarios are; {TIE_RULE}",
         {},
-        {"scenarios": per_scn, "sat_variants": sat},
+        ChatteringEvidence(per_scn, sat),
     )
 
 
@@ -365,36 +369,26 @@ def claim_robustness(
             if r.result is not None and ref.result is not None:
                 dev = force_deviation(r.result, ref.result, t_ev, frac)
             e_ev = float(np.interp(t_ev, r.result.t, np.abs(r.result["e"]))) if r.result is not None else math.nan
-            ctrl[n] = {
-                **_status(r),
-                "abs_e_at_event": e_ev,
-                "peak_after_event": r.metrics["peak_after_event"],
-                "error_recovery": r.metrics["recovery_time"],
-                "max_deviation": dev[0],
-                "recovery_time": dev[1],
-            }
+            ctrl[n] = RobustnessRun(
+                **_status(r), abs_e_at_event=e_ev, peak_after_event=r.metrics["peak_after_event"],
+                error_recovery=r.metrics["recovery_time"], max_deviation=dev[0], recovery_time=dev[1],
+            )  # fmt: skip
         me = runs[PROPOSED]
-        recovered = me.ok and math.isfinite(ctrl[PROPOSED]["recovery_time"])
-        devs = {n: d["max_deviation"] for n, d in ctrl.items()}
+        recovered = me.ok and math.isfinite(ctrl[PROPOSED].recovery_time)
+        devs = {n: d.max_deviation for n, d in ctrl.items()}
         others = [n for n in runs if n != PROPOSED]
         smallest = beats(runs, key, PROPOSED, others, "max_deviation", envelopes, values=devs)
         for n in others:
-            v_n = versus(runs, key, PROPOSED, n, "max_deviation", envelopes, values=devs)
-            ctrl[n]["verdict_proposed"] = _as_dict(v_n)
+            ctrl[n].verdict_proposed = versus(runs, key, PROPOSED, n, "max_deviation", envelopes, values=devs)
         for n in ctrl:
-            ctrl[n]["max_deviation_sensitivity"] = spread(envelopes, key, n, "max_deviation")
+            ctrl[n].max_deviation_sensitivity = spread(envelopes, key, n, "max_deviation")
         v = "supported" if (recovered and smallest) else "partly" if recovered else "not supported"
         verdicts.append(v)
         pulses = [*sc.d_u.pulses, *sc.rho.pulses]
-        per_scn[key] = {
-            "verdict": v,
-            "recovered": recovered,
-            "smallest_deviation": smallest,
-            "event_time": t_ev,
-            "recovery_fraction": frac,
-            "pulse": {"magnitude": pulses[0].magnitude, "duration": pulses[0].duration} if pulses else None,
-            "controllers": ctrl,
-        }
+        per_scn[key] = RobustnessScenario(
+            verdict=v, recovered=recovered, smallest_deviation=smallest, event_time=t_ev, recovery_fraction=frac,
+            pulse=Pulse(pulses[0].magnitude, pulses[0].duration) if pulses else None, controllers=ctrl,
+        )  # fmt: skip
     pulse_variants = {}
     for key, vmap in variants.items():
         base_p = base[key][0].d_u.pulses if key in base else ()
@@ -404,18 +398,14 @@ def claim_robustness(
             if vsc.d_u.pulses[0].duration == base_p[0].duration:
                 continue
             p = vsc.d_u.pulses[0]
-            pulse_variants[vname] = {
-                "scenario": key,
-                "pulse": {"magnitude": p.magnitude, "duration": p.duration},
-                "controllers": {
-                    n: {
-                        **_status(r),
-                        "peak_after_event": r.metrics["peak_after_event"],
-                        "error_recovery": r.metrics["recovery_time"],
-                    }
+            pulse_variants[vname] = PulseVariant(
+                key, Pulse(p.magnitude, p.duration),
+                {
+                    n: PulseVariantRun(**_status(r), peak_after_event=r.metrics["peak_after_event"],
+                                       error_recovery=r.metrics["recovery_time"])
                     for n, r in vruns.items()
                 },
-            }
+            )  # fmt: skip
     return Claim(
         "robustness",
         "Robustness to the abrupt 1000 N force (Figs. 2-3, 8-9)",
@@ -426,20 +416,23 @@ def claim_robustness(
         "good), and the force moves its error least (max |e − e_nf|) of the three; partly if it stays ok and "
         f"recovers; otherwise not supported; {TIE_RULE}",
         {},
-        {"scenarios": per_scn, "pulse_variants": pulse_variants},
+        RobustnessEvidence(per_scn, pulse_variants),
     )
 
 
 # -- adaptive gains -------------------------------------------------------------------------------
 
 
-def _meets(value: float, threshold: float, sensitivity: float) -> dict[str, Any]:
-    """``value >= threshold``, decided through :mod:`hosmc.stats`: a margin inside the sensitivity is a tie
-    (it does not meet the threshold)."""
+def _meets(value: float, threshold: float, sensitivity: float) -> Verdict | None:
+    """``value >= threshold``, decided through :mod:`hosmc.stats` (it meets it when the outcome is "better"):
+    a margin inside the sensitivity is a tie (it does not meet the threshold); None for a non-finite value."""
     if not math.isfinite(value):
-        return {"meets": False, "verdict": None}
-    v = compare_single(value, threshold, sensitivity, 0.0, lower_is_better=False)
-    return {"meets": v.outcome == "better", "verdict": v.as_dict()}
+        return None
+    return compare_single(value, threshold, sensitivity, 0.0, lower_is_better=False)
+
+
+def _met(v: Verdict | None) -> bool:
+    return v is not None and v.outcome == "better"
 
 
 def claim_gains(base: Base, envelopes: Envelopes | None = None) -> Claim:
@@ -459,22 +452,15 @@ def claim_gains(base: Base, envelopes: Envelopes | None = None) -> Claim:
             hit = np.nonzero(np.abs(y - k0) >= RULES["gain_t_share"] * change)[0] if change > 0 else []
             sens = spread(envelopes, key, PROPOSED, f"excursion_{g}")
             m_sup, m_part = _meets(exc, RULES["gain_supported"], sens), _meets(exc, RULES["gain_partly"], sens)
-            sup.append(m_sup["meets"])
-            part.append(m_part["meets"])
-            gains[g] = {
-                "sensitivity": sens,
-                "vs_supported": m_sup["verdict"],
-                "vs_partly": m_part["verdict"],
-                "initial": k0,
-                "final": kT,
-                "min": float(y.min()),
-                "max": float(y.max()),
-                "max_rel_excursion": exc,
-                "t_share": float(res.t[hit[0]]) if len(hit) else math.nan,
-            }
+            sup.append(_met(m_sup))
+            part.append(_met(m_part))
+            gains[g] = GainRecord(
+                sensitivity=sens, vs_supported=m_sup, vs_partly=m_part, initial=k0, final=kT, min=float(y.min()),
+                max=float(y.max()), max_rel_excursion=exc, t_share=float(res.t[hit[0]]) if len(hit) else math.nan,
+            )  # fmt: skip
         v = _verdict(all(sup), any(part))
         verdicts.append(v)
-        per_scn[key] = {"verdict": v, "gains": gains}
+        per_scn[key] = GainsScenario(v, gains)
     return Claim(
         "gains",
         "Adaptive PID gains (Figs. 4-6 and 10-12)",
@@ -485,14 +471,14 @@ def claim_gains(base: Base, envelopes: Envelopes | None = None) -> Claim:
         "not supported; an excursion within its numerical sensitivity of a threshold is a tie and does not "
         "meet it",
         {k: RULES[k] for k in ("gain_supported", "gain_partly", "gain_t_share")},
-        {"scenarios": per_scn},
+        GainsEvidence(per_scn),
     )
 
 
 # -- stability proof ------------------------------------------------------------------------------
 
 
-def _v_increase(res: SimResult) -> dict[str, float]:
+def _v_increase(res: SimResult) -> VIncrease:
     """How often the proof's function V (``ctrl.V``) increases over one run: the share of the sample steps on
     which ``V_(k+1) - V_k`` exceeds ``RULES["v_increase_rel_tol"] · max |V|``, and the sum of the increases."""
     V = res["ctrl.V"]
@@ -500,13 +486,14 @@ def _v_increase(res: SimResult) -> dict[str, float]:
     dV = np.diff(V)
     tol = RULES["v_increase_rel_tol"] * float(np.max(np.abs(V))) if len(V) else 0.0
     inc = dV > tol
-    return {
-        "V0": float(V[0]) if len(V) else math.nan,
-        "VT": float(V[-1]) if len(V) else math.nan,
-        "Vmax": float(V.max()) if len(V) else math.nan,
-        "share_increase": float(np.mean(inc)) if len(dV) else math.nan,
-        "sum_increase": float(np.sum(dV[inc])),
-    }
+    return VIncrease(
+        status=str(getattr(res.status, "value", res.status)),
+        V0=float(V[0]) if len(V) else math.nan,
+        VT=float(V[-1]) if len(V) else math.nan,
+        Vmax=float(V.max()) if len(V) else math.nan,
+        share_increase=float(np.mean(inc)) if len(dV) else math.nan,
+        sum_increase=float(np.sum(dV[inc])),
+    )
 
 
 def claim_stability(
@@ -525,16 +512,16 @@ def claim_stability(
         if r is None or r.result is None:
             continue
         res = r.result
-        d = _v_increase(res)
+        d = StabilityScenario(_v_increase(res), math.nan)
         # Eqs. (17)-(18) bound -s''^2 (k_d e' + k_p e + k_i z_I) by a non-positive number; evaluated with the
         # estimated gains (the ideal ones are undefined) it is positive whenever P_hat < 0 and s'' != 0
         term = -(res["ctrl.s_ddot"] ** 2) * res["ctrl.P_hat"]
-        any_increase |= d["share_increase"] > 0.0
-        d["share_term_positive"] = float(np.mean(term > 0.0))
+        any_increase |= d.explicit.share_increase > 0.0
+        d.share_term_positive = float(np.mean(term > 0.0))
         imp = (implicit or {}).get(key)
         if imp is not None:
-            d["implicit"] = {"status": str(getattr(imp.status, "value", imp.status)), **_v_increase(imp)}
-            any_increase |= d["implicit"]["share_increase"] > 0.0
+            d.implicit = _v_increase(imp)
+            any_increase |= d.implicit.share_increase > 0.0
         per_scn[key] = d
     literal = {}
     for vmap in variants.values():
@@ -542,10 +529,10 @@ def claim_stability(
             c = vsc.controllers.get(PROPOSED)
             if c is not None and getattr(c, "singular", "") == "paper":
                 rr = vruns[PROPOSED]
-                literal[vname] = {**_status(rr), "u_max": rr.metrics["u_max"]}
+                literal[vname] = LiteralRun(**_status(rr), u_max=rr.metrics["u_max"])
                 st = (envelopes or {}).get(vname, {}).get(PROPOSED, {}).get("status")
                 if st is not None:  # how many rounding-level reruns ended otherwise than this run
-                    literal[vname] |= {"reruns": st.n, "reruns_status_changed": st.lost}
+                    literal[vname].reruns, literal[vname].reruns_status_changed = st.n, st.lost
     return Claim(
         "stability",
         "Stability proof (Eqs. 9-18)",
@@ -556,7 +543,7 @@ def claim_stability(
         "with the paper's explicit sign term and with the implicit one (no sample-rate switching); partly if V "
         "never increased (the proof is still invalid, reconstruction §2.1.7)",
         {"v_increase_rel_tol": RULES["v_increase_rel_tol"]},
-        {"scenarios": per_scn, "literal_singular": literal},
+        StabilityEvidence(per_scn, literal),
     )
 
 
@@ -573,11 +560,11 @@ def claim_tracking(base: Base) -> Claim:
             if r.result is not None and r.ok:
                 t1 = float(r.result.t[-1])
                 tail = hm.max_abs(r.result.t, r.result["e"], (max(0.0, t1 - RULES["tail_s"]), t1))
-            ctrl[n] = {**_status(r), "settling_time": r.metrics["settling_time"], "tail_max_abs_e": tail}
+            ctrl[n] = TrackingRun(**_status(r), settling_time=r.metrics["settling_time"], tail_max_abs_e=tail)
         me = runs.get(PROPOSED)
         ok = me is not None and me.ok and math.isfinite(me.metrics["settling_time"])
         verdicts.append("supported" if ok else "not supported")
-        per_scn[key] = {"settle_tol": sc.metrics.settle_tol, "controllers": ctrl}
+        per_scn[key] = TrackingScenario(sc.metrics.settle_tol, ctrl)
     return Claim(
         "tracking",
         "Stabilisation and tracking (Figs. 2-3 and 8-9)",
@@ -586,7 +573,7 @@ def claim_tracking(base: Base) -> Claim:
         _combine(verdicts),
         "supported if APID-TOSMC stays ok and settles into the band for good in both scenarios",
         {"tail_s": RULES["tail_s"]},
-        {"scenarios": per_scn},
+        TrackingEvidence(per_scn),
     )
 
 
@@ -594,7 +581,8 @@ def claim_tracking(base: Base) -> Claim:
 
 
 def claim_third_order(
-    orders: Mapping[str, Sequence[Mapping[str, Any]]], sliding: Mapping[str, Mapping[str, Any]] | None = None
+    orders: Mapping[str, Sequence[OrderRuns | Mapping[str, Any]]],
+    sliding: Mapping[str, SlidingRun | Mapping[str, Any]] | None = None,
 ) -> Claim:
     """The title's "third order": is APID-TOSMC in a third-order sliding mode on ``s`` (``s = s' = s'' = 0``)?
 
@@ -609,13 +597,14 @@ def claim_third_order(
     want = dict(ORDER_SIGNALS)
     verdicts = []
     drift: dict[str, bool] = {}
-    for key, per in orders.items():
-        explicit = next(o for o in per if o["discretization"] == "explicit")
-        sl = explicit["slopes"]
+    recs = {k: [OrderRuns.of(o) for o in per] for k, per in orders.items()}
+    long = {k: SlidingRun.of(v) for k, v in (sliding or {}).items()}
+    for key, per in recs.items():
+        sl = next(o for o in per if o.discretization == "explicit").slopes
         orders_ok = all(sl[n] >= w - tol for n, w in want.items())
-        sr = (sliding or {}).get(key)
-        if sr is not None and "s_end" in sr:
-            drift[key] = bool(abs(sr["s_end"]) > abs(sr["s_early"]))
+        sr = long.get(key)
+        if sr is not None and sr.finished:
+            drift[key] = bool(abs(sr.s_end) > abs(sr.s_early))
         converges = not drift.get(key, False)
         verdicts.append("supported" if converges and orders_ok else "not supported")
     return Claim(
@@ -629,19 +618,14 @@ def claim_third_order(
         f"to {ORDER_PERIODS[-1]:g} s, explicit sign) are at least 3, 2, 1 minus {tol:g} (Levant's accuracy orders), "
         "not supported if not",
         {"order_tol": tol},
-        {
-            "scenarios": {k: list(v) for k, v in orders.items()},
-            "periods": list(ORDER_PERIODS),
-            "sliding": {k: dict(v) for k, v in (sliding or {}).items()},
-            "s_grows": drift,
-        },
+        ThirdOrderEvidence(recs, list(ORDER_PERIODS), long, drift),
     )
 
 
 def decide_claims(
     base: Base, nof: Mapping[str, Mapping[str, Run]], variants: Variants,
-    orders: Mapping[str, Sequence[Mapping[str, Any]]] | None = None, envelopes: Envelopes | None = None,
-    implicit: Mapping[str, SimResult] | None = None, sliding: Mapping[str, Mapping[str, Any]] | None = None,
+    orders: Mapping[str, Sequence[OrderRuns]] | None = None, envelopes: Envelopes | None = None,
+    implicit: Mapping[str, SimResult] | None = None, sliding: Mapping[str, SlidingRun] | None = None,
 ) -> list[Claim]:  # fmt: skip
     """Every claim, decided from the runs: rankings, chattering, robustness, gains, stability, tracking and,
     given ``orders``, the accuracy orders of the title's "third order" (with ``sliding``, the long runs of

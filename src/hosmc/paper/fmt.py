@@ -16,6 +16,7 @@ from ..controllers import REGISTRY as CONTROLLERS
 from ..metrics import METRIC_INFO
 from ..metrics import metric_unit as hm_metric_unit
 from ..scenario import Scenario
+from ..stats import Verdict
 
 __all__ = [
     "g",
@@ -96,7 +97,7 @@ def rank_text(order: Sequence[str], failed: Iterable[str] = (), relations: Seque
     return out
 
 
-def verdict_text(v: Mapping[str, Any] | None, digits: int = 2) -> str:
+def verdict_text(v: Verdict | Mapping[str, Any] | None, digits: int = 2) -> str:
     """A verdict of :mod:`hosmc.stats` in words, with its margin and the sensitivity it was judged against.
 
     Single runs: ``"tie (margin +0.1 %, |margin| ≤ sensitivity 0.3 %)"``, ``"worse (margin +2.6 %, |margin| >
@@ -105,6 +106,8 @@ def verdict_text(v: Mapping[str, Any] | None, digits: int = 2) -> str:
     """
     if v is None:
         return "–"
+    if isinstance(v, Verdict):
+        v = v.as_dict()
     b = abs(v["b"]) if v["b"] else math.nan
 
     def rel(x: float) -> str:

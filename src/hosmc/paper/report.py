@@ -15,9 +15,11 @@ from ..controllers import REGISTRY as CONTROLLERS
 from ..plots import GAIN_SYMBOL
 from ..results import versions
 from ..scenario import Scenario
+from ..stats import Verdict
 from .assumptions import ASSUMPTION_COLUMNS
 from .claims import GAINS, Claim
 from .data import CITATION, DOI, FIGURES, HISTORY, PAPER_TABLES, PROPOSED, RULES, BaseScenario
+from .evidence import ChatteringRun, VIncrease
 from .fmt import (
     footnotes,
     g,
@@ -48,8 +50,9 @@ __all__ = [
 _ROLE = {"proposed": "proposed", "compared": "compared in the paper's figure", "not in the figure": "not in the figure"}
 
 
-def _st(d: Mapping[str, Any]) -> str:
-    return _status_text(d["status"], d["t_fail"])
+def _st(d: Any) -> str:
+    """The status of a record with ``status`` and ``t_fail`` (:mod:`hosmc.paper.evidence`)."""
+    return _status_text(d.status, d.t_fail)
 
 
 def _verdict_badge(v: str) -> str:
@@ -164,20 +167,20 @@ def assumptions_markdown(rows: Sequence[Sequence[str]]) -> str:
 
 
 def _ranking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    n = c.numbers
+    n = c.evidence
     rows = []
     for m in ("IAE", "ITAE", "ISE"):
-        d = n[m]
+        d = n.metrics[m]
         rows.append(
             [
                 m,
-                rank_text(d["paper_order"]),
-                rank_text(d["ours_integral"], n["failed"], d.get("ours_integral_relations")),
-                rank_text(d["ours_sum"], n["failed"], d.get("ours_sum_relations")),
-                f"{pct(d['margin_paper_pct'])} vs {label(d['best_other_paper'])}",
+                rank_text(d.paper_order),
+                rank_text(d.ours_integral, n.failed, d.ours_integral_relations),
+                rank_text(d.ours_sum, n.failed, d.ours_sum_relations),
+                f"{pct(d.margin_paper_pct)} vs {label(d.best_other_paper)}",
                 (
-                    f"vs {label(d['best_other_ours'])}: {verdict_text(d.get('verdict_ours'))}"
-                    if d["best_other_ours"]
+                    f"vs {label(d.best_other_ours)}: {verdict_text(d.verdict_ours)}"
+                    if d.best_other_ours
                     else "–"
                 ),
             ]
@@ -191,20 +194,20 @@ def _ranking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         "ours: APID-TOSMC vs best other",
     ]
     return md_table(head, rows) + (
-        f"\nAPID-TOSMC ranks first (better than each other controller) in {n['first_pairs']} of {n['pairs']} "
-        f"(metric, convention) pairs and ties for first in {n.get('tied_first_pairs', 0)}; our order equals the "
-        f"paper's, every pair decided, in {n['matching_pairs']} of {n['pairs']}. ≈ marks a tie; margins are "
+        f"\nAPID-TOSMC ranks first (better than each other controller) in {n.first_pairs} of {n.pairs} "
+        f"(metric, convention) pairs and ties for first in {n.tied_first_pairs}; our order equals the "
+        f"paper's, every pair decided, in {n.matching_pairs} of {n.pairs}. ≈ marks a tie; margins are "
         "relative to the other controller's value, sensitivities are the sum of the two runs' envelopes "
-        "(*Numerical sensitivity*). " + footnotes(n["controllers"])
+        "(*Numerical sensitivity*). " + footnotes(n.controllers)
     )
 
 
 def _ranking_summary(c: Claim) -> str:
-    n = c.numbers
+    n = c.evidence
     return (
-        f"IAE ours: {rank_text(n['IAE']['ours_integral'], n['failed'], n['IAE'].get('ours_integral_relations'))}; "
-        f"paper: {rank_text(n['IAE']['paper_order'])}; APID-TOSMC first in {n['first_pairs']} of {n['pairs']} "
-        f"(metric, convention), tied for first in {n.get('tied_first_pairs', 0)}"
+        f"IAE ours: {rank_text(n.metrics['IAE'].ours_integral, n.failed, n.metrics['IAE'].ours_integral_relations)}; "
+        f"paper: {rank_text(n.metrics['IAE'].paper_order)}; APID-TOSMC first in {n.first_pairs} of {n.pairs} "
+        f"(metric, convention), tied for first in {n.tied_first_pairs}"
     )
 
 
@@ -217,31 +220,31 @@ def _sens_pct(s: float | None, value: float) -> str:
     return f"{g(100 * s / abs(value), 2)} %"
 
 
-def _threshold_text(v: Mapping[str, Any] | None, threshold: float) -> str:
+def _threshold_text(v: Verdict | None, threshold: float) -> str:
     """``yes`` / ``no`` / ``tie`` of a value against a threshold (:func:`hosmc.stats.compare_single`)."""
     if v is None:
         return "–"
-    return {"better": "yes", "worse": "no", "tie": "tie"}[v["outcome"]]
+    return {"better": "yes", "worse": "no", "tie": "tie"}[v.outcome]
 
 
 def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     sc0 = next(iter(scs.values()))
     rows = []
     for key, d in per.items():
-        for name, x in d["controllers"].items():
+        for name, x in d.controllers.items():
             rows.append(
                 [
-                    f"{key} (Fig. {d['figure'] if d['figure'] is not None else '–'})",
+                    f"{key} (Fig. {d.figure if d.figure is not None else '–'})",
                     label(name),
-                    _ROLE[x["role"]],
-                    g(x["TV"]),
-                    g(x.get("TV_without_pulse", math.nan)),
+                    _ROLE[x.role],
+                    g(x.TV),
+                    g(x.TV_without_pulse),
                     _in_window_text(x),
-                    g(x["hf_share"]),
-                    g(x["mean_jump"]),
-                    g(x["u_max"]),
-                    g(x["u_applied_max"]),
+                    g(x.hf_share),
+                    g(x.mean_jump),
+                    g(x.u_max),
+                    g(x.u_applied_max),
                 ]
             )
     u_unit = metric_unit("TV", sc0)
@@ -261,7 +264,7 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     vrows = [
         [key, label(n), verdict_text(v["TV"]), verdict_text(v["hf_share"])]
         for key, d in per.items()
-        for n, v in d.get("verdicts", {}).items()
+        for n, v in d.verdicts.items()
     ]
     if vrows:
         ev += "\nAPID-TOSMC against each controller of the paper's figure:\n\n" + md_table(
@@ -269,7 +272,7 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         )
     windows = "; ".join(
         f"{k}: {metric_where('TV', scs[k])}"
-        + (f", the pulse at {g(d['event_time'])} s" if d.get("event_time") is not None else "")
+        + (f", the pulse at {g(d.event_time)} s" if d.event_time is not None else "")
         for k, d in per.items()
         if k in scs
     )
@@ -283,24 +286,24 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         f"HF share = share of the power of the commanded control "
         f"above {g(sc0.metrics.hf_cut)} Hz. The literal law has k3·sign(s'') directly in r (reconstruction §2.1.7), "
         "so its control switches by about 2·k3/(k̂_d·G) at every sample. Per scenario: "
-        + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items())
+        + "; ".join(f"{k}: {d.verdict}" for k, d in per.items())
         + "."
     )
-    sat = c.numbers["sat_variants"]
+    sat = c.evidence.sat_variants
     if sat:
         sat_rows = [
             [
                 vname,
-                g(d["TV"]),
-                g(d["hf_share"]),
+                g(d.TV),
+                g(d.hf_share),
                 ", ".join(
-                    f"{label(n)}: {g(x['TV'])} / {g(x['hf_share'])} (TV {verdict_text(x['verdicts']['TV'])}; "
-                    f"HF share {verdict_text(x['verdicts']['hf_share'])})"
-                    if "verdicts" in x
-                    else f"{label(n)}: {g(x['TV'])} / {g(x['hf_share'])}"
-                    for n, x in d["compared"].items()
+                    f"{label(n)}: {g(x.TV)} / {g(x.hf_share)} (TV {verdict_text(x.verdicts['TV'])}; "
+                    f"HF share {verdict_text(x.verdicts['hf_share'])})"
+                    if x.verdicts
+                    else f"{label(n)}: {g(x.TV)} / {g(x.hf_share)}"
+                    for n, x in d.compared.items()
                 ),
-                "yes" if d["lower_in_both"] else "no",
+                "yes" if d.lower_in_both else "no",
             ]
             for vname, d in sat.items()
         ]
@@ -317,26 +320,26 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return ev + "\n" + footnotes(CONTROLLERS)
 
 
-def _in_window_text(x: Mapping[str, Any]) -> str:
-    v = x.get("in_window")
+def _in_window_text(x: ChatteringRun) -> str:
+    v = x.in_window
     if v is None:
         return "–"
-    at = x.get("recovered_at", math.nan)
+    at = x.recovered_at
     rec = f"|e − e_nf| back in its band at {g(at)} s" if math.isfinite(at) else "|e − e_nf| not back in its band"
-    return f"{'yes' if v else 'no'}: the pulse changed TV by {g(100 * x['pulse_TV_share'], 2)} %; {rec}"
+    return f"{'yes' if v else 'no'}: the pulse changed TV by {g(100 * x.pulse_tv_share, 2)} %; {rec}"
 
 
 def _chattering_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "; ".join(
         f"{k}: TV "
-        + " / ".join(f"{label(n)} {g(x['TV'], 3)} {metric_unit('TV', scs[k])}" for n, x in d["controllers"].items())
-        + _against({n: v["TV"] for n, v in d.get("verdicts", {}).items()})
-        for k, d in c.numbers["scenarios"].items()
+        + " / ".join(f"{label(n)} {g(x.TV, 3)} {metric_unit('TV', scs[k])}" for n, x in d.controllers.items())
+        + _against({n: v["TV"] for n, v in d.verdicts.items()})
+        for k, d in c.evidence.scenarios.items()
     )
 
 
 def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     sc0 = next(iter(scs.values()))
     xu = sc0.plant.units[0] or "x-units"
     rows = [
@@ -344,18 +347,18 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             key,
             label(n),
             _st(x),
-            g(x["abs_e_at_event"]),
-            g(x["peak_after_event"]),
-            g(x["max_deviation"]),
-            _sens_pct(x.get("max_deviation_sensitivity"), x["max_deviation"]),
-            never(x["recovery_time"]),
-            never(x["error_recovery"]),
-            verdict_text(x["verdict_proposed"]) if "verdict_proposed" in x else "–",
+            g(x.abs_e_at_event),
+            g(x.peak_after_event),
+            g(x.max_deviation),
+            _sens_pct(x.max_deviation_sensitivity, x.max_deviation),
+            never(x.recovery_time),
+            never(x.error_recovery),
+            verdict_text(x.verdict_proposed) if x.verdict_proposed is not None else "–",
         ]
         for key, d in per.items()
-        for n, x in d["controllers"].items()
+        for n, x in d.controllers.items()
     ]
-    frac = next(iter(per.values()))["recovery_fraction"] if per else sc0.metrics.recovery_fraction
+    frac = next(iter(per.values())).recovery_fraction if per else sc0.metrics.recovery_fraction
     head = [
         "scenario",
         "controller",
@@ -374,27 +377,27 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         f"the event until |e − e_nf| stays within {g(frac)} times its peak after the event, to the end of the run "
         '("never": it did not; docs/verdicts.md). The last time column applies the same band to |e| itself; it '
         "also counts whatever transient was still decaying at the event, so it is shown for comparison only. "
-        "Per scenario: " + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items()) + ". "
+        "Per scenario: " + "; ".join(f"{k}: {d.verdict}" for k, d in per.items()) + ". "
     )
-    pulse = next((d["pulse"] for d in per.values() if d["pulse"] is not None), None)
+    pulse = next((d.pulse for d in per.values() if d.pulse is not None), None)
     if pulse is not None:
         ev += (
-            f"The force is a GUESS: a {g(pulse['magnitude'])} N rectangular pulse of {g(pulse['duration'] * 1e3)} ms "
-            f"(impulse {g(pulse['magnitude'] * pulse['duration'])} N·s), reconstruction §1.3."
+            f"The force is a GUESS: a {g(pulse.magnitude)} N rectangular pulse of {g(pulse.duration * 1e3)} ms "
+            f"(impulse {g(pulse.magnitude * pulse.duration)} N·s), reconstruction §1.3."
         )
-    pv = c.numbers["pulse_variants"]
+    pv = c.evidence.pulse_variants
     if pv:
         pv_rows = [
             [
                 f"`{vname}`",
-                f"{g(d['pulse']['duration'] * 1e3)} ms ({g(d['pulse']['magnitude'] * d['pulse']['duration'])} N·s)",
+                f"{g(d.pulse.duration * 1e3)} ms ({g(d.pulse.magnitude * d.pulse.duration)} N·s)",
                 label(n),
                 _st(x),
-                g(x["peak_after_event"]),
-                never(x["error_recovery"]),
+                g(x.peak_after_event),
+                never(x.error_recovery),
             ]
             for vname, d in pv.items()
-            for n, x in d["controllers"].items()
+            for n, x in d.controllers.items()
         ]
         ev += "\n\nUnder a longer pulse (variants):\n\n" + md_table(
             [
@@ -414,40 +417,40 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
 def _robustness_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "; ".join(
         f"{k}: max |e − e_nf| "
-        + " / ".join(f"{label(n)} {g(x['max_deviation'])}" for n, x in d["controllers"].items())
+        + " / ".join(f"{label(n)} {g(x.max_deviation)}" for n, x in d.controllers.items())
         + f" {scs[k].plant.units[0] or 'x-units'}"
         + _against(
-            {n: x.get("verdict_proposed") for n, x in d["controllers"].items() if "verdict_proposed" in x}
+            {n: x.verdict_proposed for n, x in d.controllers.items() if x.verdict_proposed is not None}
         )
-        for k, d in c.numbers["scenarios"].items()
+        for k, d in c.evidence.scenarios.items()
     )
 
 
-def _against(verdicts: Mapping[str, Mapping[str, Any] | None]) -> str:
+def _against(verdicts: Mapping[str, Verdict | None]) -> str:
     """`` (APID-TOSMC: tie with APID-SOSMC†, better than ATOSMC‡)``: the outcomes of a claim's comparisons."""
     words = {"better": "better than", "worse": "worse than", "tie": "tie with"}
-    parts = [f"{words[v['outcome']]} {label(n)}" for n, v in verdicts.items() if v is not None]
+    parts = [f"{words[v.outcome]} {label(n)}" for n, v in verdicts.items() if v is not None]
     return f" (APID-TOSMC: {', '.join(parts)})" if parts else ""
 
 
 def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     rows = [
         [
             key,
             GAIN_SYMBOL[gn],
-            g(x["initial"]),
-            g(x["final"], 6),
-            g(x["min"], 6),
-            g(x["max"], 6),
-            g(100.0 * x["max_rel_excursion"], 3) + " %",
-            _sens_pct(x.get("sensitivity"), x["max_rel_excursion"]),
-            _threshold_text(x.get("vs_partly"), RULES["gain_partly"]),
-            _threshold_text(x.get("vs_supported"), RULES["gain_supported"]),
-            g(x["t_share"]),
+            g(x.initial),
+            g(x.final, 6),
+            g(x.min, 6),
+            g(x.max, 6),
+            g(100.0 * x.max_rel_excursion, 3) + " %",
+            _sens_pct(x.sensitivity, x.max_rel_excursion),
+            _threshold_text(x.vs_partly, RULES["gain_partly"]),
+            _threshold_text(x.vs_supported, RULES["gain_supported"]),
+            g(x.t_share),
         ]
         for key, d in per.items()
-        for gn, x in d["gains"].items()
+        for gn, x in d.gains.items()
     ]
     head = [
         "scenario",
@@ -467,7 +470,7 @@ def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         "laws of Eq. (16) are proportional to s''², which the switching term keeps near zero. The \"optimal "
         "estimation\" the paper mentions cannot be checked: the ideal gains k_p, k_i, k_d of Eq. (9) are never "
         "defined. The paper's Figs. 4-6 and 10-12 are not in the available text, so their shapes cannot be "
-        "compared. Per scenario: " + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items()) + "."
+        "compared. Per scenario: " + "; ".join(f"{k}: {d.verdict}" for k, d in per.items()) + "."
     )
 
 
@@ -475,14 +478,14 @@ def _gains_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "; ".join(
         f"{k}: "
         + ", ".join(
-            f"{GAIN_SYMBOL[gn]} {g(d['gains'][gn]['initial'])} → {g(d['gains'][gn]['final'], 5)}" for gn in GAINS
+            f"{GAIN_SYMBOL[gn]} {g(d.gains[gn].initial)} → {g(d.gains[gn].final, 5)}" for gn in GAINS
         )
-        for k, d in c.numbers["scenarios"].items()
+        for k, d in c.evidence.scenarios.items()
     )
 
 
 def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     sc0 = next(iter(scs.values()))
     ev = (
         "Reconstruction §2.1.7: Eq. (18) replaces −s''²(k_d e' + k_p e + k_i ∫e) by −s''²(k_d|e'| + k_p|e| + "
@@ -494,13 +497,13 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     rows = [
         [
             key,
-            g(d["V0"]),
-            g(d["VT"]),
-            g(d["Vmax"]),
-            g(100 * d["share_increase"], 3) + " %",
-            g(d["sum_increase"]),
-            g(100 * d["share_term_positive"], 3) + " %",
-            _implicit_v(d.get("implicit")),
+            g(d.explicit.V0),
+            g(d.explicit.VT),
+            g(d.explicit.Vmax),
+            g(100 * d.explicit.share_increase, 3) + " %",
+            g(d.explicit.sum_increase),
+            g(100 * d.share_term_positive, 3) + " %",
+            _implicit_v(d.implicit),
         ]
         for key, d in per.items()
     ]
@@ -524,17 +527,17 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         "with the implicit sign term (docs/implicit.md), which does not switch at every sample: an increase of V "
         "there is not an artefact of chattering."
     )
-    lit = c.numbers["literal_singular"]
+    lit = c.evidence.literal_singular
     if lit:
         u_unit = metric_unit("u_max", sc0)
         ev += (
             " With the literal singular term of Eq. (14): "
             + "; ".join(
-                f"`{v}`: {_st(d)}, max |u| = {g(d['u_max'])} {u_unit} (commanded u, {metric_where('u_max', sc0)})"
+                f"`{v}`: {_st(d)}, max |u| = {g(d.u_max)} {u_unit} (commanded u, {metric_where('u_max', sc0)})"
                 + (
-                    f", and {d['reruns_status_changed']} of its {d['reruns']} reruns perturbed at rounding level "
+                    f", and {d.reruns_status_changed} of its {d.reruns} reruns perturbed at rounding level "
                     "ended with another status"
-                    if "reruns" in d
+                    if d.reruns is not None
                     else ""
                 )
                 for v, d in lit.items()
@@ -544,32 +547,32 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return ev
 
 
-def _implicit_v(d: Mapping[str, Any] | None) -> str:
+def _implicit_v(d: VIncrease | None) -> str:
     if d is None:
         return "–"
-    if d["status"] != "ok":
-        return f"{d['status']}; {g(100 * d['share_increase'], 3)} % before it stopped"
-    return g(100 * d["share_increase"], 3) + " %"
+    if d.status != "ok":
+        return f"{d.status}; {g(100 * d.share_increase, 3)} % before it stopped"
+    return g(100 * d.share_increase, 3) + " %"
 
 
 def _stability_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "V increased on " + ", ".join(
-        f"{g(100 * d['share_increase'], 3)} % of the samples ({k}"
-        + (f"; implicit sign term: {_implicit_v(d['implicit'])}" if "implicit" in d else "")
+        f"{g(100 * d.explicit.share_increase, 3)} % of the samples ({k}"
+        + (f"; implicit sign term: {_implicit_v(d.implicit)}" if d.implicit is not None else "")
         + ")"
-        for k, d in c.numbers["scenarios"].items()
+        for k, d in c.evidence.scenarios.items()
     )
 
 
 def _tracking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     sc0 = next(iter(scs.values()))
     xu = sc0.plant.units[0] or "x-units"
-    tol = next(iter(per.values()))["settle_tol"] if per else sc0.metrics.settle_tol
+    tol = next(iter(per.values())).settle_tol if per else sc0.metrics.settle_tol
     rows = [
-        [key, label(n), _st(x), g(x["settling_time"]), g(x["tail_max_abs_e"])]
+        [key, label(n), _st(x), g(x.settling_time), g(x.tail_max_abs_e)]
         for key, d in per.items()
-        for n, x in d["controllers"].items()
+        for n, x in d.controllers.items()
     ]
     head = [
         "scenario",
@@ -582,13 +585,13 @@ def _tracking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
 
 
 def _tracking_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
-    mine = {k: d["controllers"][PROPOSED] for k, d in per.items() if PROPOSED in d["controllers"]}
+    per = c.evidence.scenarios
+    mine = {k: d.controllers[PROPOSED] for k, d in per.items() if PROPOSED in d.controllers}
     return (
         "APID-TOSMC settles at "
-        + ", ".join(f"{g(x['settling_time'])} s ({k})" for k, x in mine.items())
+        + ", ".join(f"{g(x.settling_time)} s ({k})" for k, x in mine.items())
         + f"; max |e| over the last {g(c.thresholds['tail_s'])} s "
-        + ", ".join(f"{g(x['tail_max_abs_e'], 3)} {scs[k].plant.units[0] or 'x-units'}" for k, x in mine.items())
+        + ", ".join(f"{g(x.tail_max_abs_e, 3)} {scs[k].plant.units[0] or 'x-units'}" for k, x in mine.items())
     )
 
 
@@ -596,29 +599,29 @@ _ORDER_NAMES = {"s": "s", "s_dot": "s'", "s_ddot": "s''"}
 
 
 def _third_order_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    n = c.numbers
+    n = c.evidence
     out = ""
     sl_rows = [
         [
             key,
-            d["status"],
-            f"{g(d['T'])} s at Ts = {g(d['Ts'])} s",
-            f"{g(d['s_early'], 3)} → {g(d['s_end'], 3)}" if "s_end" in d else "–",
-            g(d.get("s_slope", math.nan), 3),
-            f"{g(d['s_dot_mean'], 3)} ({g(d['s_dot_min'], 3)} to {g(d['s_dot_max'], 3)})" if "s_dot_mean" in d else "–",
-            g(d.get("s_ddot_max", math.nan), 3),
-            g(d.get("e_mean", math.nan), 3),
-            g(d.get("e_implied", math.nan), 3),
+            d.status,
+            f"{g(d.T)} s at Ts = {g(d.Ts)} s",
+            f"{g(d.s_early, 3)} → {g(d.s_end, 3)}" if d.finished else "–",
+            g(d.s_slope, 3),
+            f"{g(d.s_dot_mean, 3)} ({g(d.s_dot_min, 3)} to {g(d.s_dot_max, 3)})" if d.finished else "–",
+            g(d.s_ddot_max, 3),
+            g(d.e_mean, 3),
+            g(d.e_implied, 3),
         ]
-        for key, d in n.get("sliding", {}).items()
+        for key, d in n.sliding.items()
     ]
     if sl_rows:
-        d0 = next(iter(n["sliding"].values()))
+        d0 = next(iter(n.sliding.values()))
         out += (
             md_table(
                 [
                     "scenario (without the pulse)", "status", "run",
-                    f"s at t = {g(d0.get('t_early', math.nan))} s → at the end", "fitted ds/dt, second half",
+                    f"s at t = {g(d0.t_early)} s → at the end", "fitted ds/dt, second half",
                     "s' over the second half: mean (range)", "max |s''|, second half",
                     "mean e over the last tenth [rad]", "β1·s'/k̂_i [rad]",
                 ],
@@ -631,16 +634,16 @@ def _third_order_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             "error settles at e ≈ β1·s'/k̂_i (last two columns, both computed from the run).\n\n"
         )
     rows = []
-    for key, per in n["scenarios"].items():
+    for key, per in n.scenarios.items():
         for o in per:
-            sl = o["slopes"]
-            rows.append([key, o["discretization"], *(g(sl[m], 3) for m in _ORDER_NAMES)])
+            sl = o.slopes
+            rows.append([key, o.discretization, *(g(sl[m], 3) for m in _ORDER_NAMES)])
     head = ["scenario (without the pulse)", "sign term", *(f"slope of max |{v}|" for v in _ORDER_NAMES.values())]
     per_ts = []
-    for key, per in n["scenarios"].items():
+    for key, per in n.scenarios.items():
         for o in per:
-            for r in o["rows"]:
-                per_ts.append([key, o["discretization"], g(r["Ts"]), r["status"], *(g(r[m], 4) for m in _ORDER_NAMES)])
+            for r in o.rows:
+                per_ts.append([key, o.discretization, g(r.Ts), r.status, *(g(getattr(r, m), 4) for m in _ORDER_NAMES)])
     head_ts = ["scenario", "sign term", "Ts [s]", "status", *(f"max |{v}| (t ≥ T/2)" for v in _ORDER_NAMES.values())]
     return (
         out
@@ -656,20 +659,20 @@ def _third_order_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
 
 def _third_order_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     parts = []
-    for key, d in c.numbers.get("sliding", {}).items():
-        if "s_end" not in d:
-            parts.append(f"{key}: long run {d['status']}")
+    for key, d in c.evidence.sliding.items():
+        if not d.finished:
+            parts.append(f"{key}: long run {d.status}")
             continue
         parts.append(
-            f"{key}: max |s''| {g(d['s_ddot_max'], 2)}, s' ≈ {g(d['s_dot_mean'], 2)}, s {g(d['s_early'], 3)} → "
-            f"{g(d['s_end'], 3)} over {g(d['t_early'])}-{g(d['T'])} s at Ts = {g(d['Ts'])} s, e ≈ {g(d['e_mean'], 2)} "
-            f"rad (β1·s'/k̂_i = {g(d['e_implied'], 2)})"
+            f"{key}: max |s''| {g(d.s_ddot_max, 2)}, s' ≈ {g(d.s_dot_mean, 2)}, s {g(d.s_early, 3)} → "
+            f"{g(d.s_end, 3)} over {g(d.t_early)}-{g(d.T)} s at Ts = {g(d.Ts)} s, e ≈ {g(d.e_mean, 2)} "
+            f"rad (β1·s'/k̂_i = {g(d.e_implied, 2)})"
         )
-    grows = [k for k, v in c.numbers.get("s_grows", {}).items() if v]
+    grows = [k for k, v in c.evidence.s_grows.items() if v]
     head = "first-order sliding on s''; s and s' do not converge" if grows else "s does not grow"
     if not parts:
-        for key, per in c.numbers["scenarios"].items():
-            sl = next(o for o in per if o["discretization"] == "explicit")["slopes"]
+        for key, per in c.evidence.scenarios.items():
+            sl = next(o for o in per if o.discretization == "explicit").slopes
             parts.append(f"{key}: " + ", ".join(f"|{v}| ~ Ts^{g(sl[m], 2)}" for m, v in _ORDER_NAMES.items()))
         head = "explicit sign"
     return head + ": " + "; ".join(parts)
@@ -723,7 +726,7 @@ def chattering_markdown(rows: Mapping[str, Sequence[Mapping[str, Any]]], scenari
         ]  # fmt: skip
         body = [
             [label(r["controller"]), r["option"], g(r["Ts"]), g(r["lag"]) if r["lag"] > 0 else "none",
-             _st(r), g(r["IAE"]), g(r["TV"]), g(r["TV_applied"]), g(r["hf_share"], 3)]
+             _status_text(r["status"], r["t_fail"]), g(r["IAE"]), g(r["TV"]), g(r["TV_applied"]), g(r["hf_share"], 3)]
             for r in rr
         ]  # fmt: skip
         out += [f"**{key}**", "", md_table(head, body)]

@@ -21,6 +21,7 @@ from .. import metrics as hm
 from ..metrics import evaluate
 from ..results import SimResult
 from ..scenario import Scenario, parse_scenario
+from .evidence import OrderRow, OrderRuns, SlidingRun
 
 __all__ = [
     "Run", "run_scenario", "ranking", "without_force", "base_of", "order_runs", "ORDER_PERIODS", "ORDER_SIGNALS",
@@ -178,7 +179,7 @@ ORDER_PERIODS: tuple[float, ...] = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3)
 ORDER_SIGNALS: tuple[tuple[str, int], ...] = (("s", 3), ("s_dot", 2), ("s_ddot", 1))
 
 
-def order_runs(sc: Scenario, discretization: str) -> dict[str, Any]:
+def order_runs(sc: Scenario, discretization: str) -> OrderRuns:
     """APID-TOSMC on ``sc`` at every period of :data:`ORDER_PERIODS`: ``max |s|, |s'|, |s''|`` over the
     second half of the run and their log-log slopes against ``Ts``.
 
@@ -191,24 +192,22 @@ def order_runs(sc: Scenario, discretization: str) -> dict[str, Any]:
     from ..simulator import simulate
 
     ctrl = dataclasses.replace(sc.controllers["apid_tosmc"], discretization=discretization)
-    rows = []
+    rows: list[OrderRow] = []
     for Ts in ORDER_PERIODS:
         res = simulate(
             sc.plant, ctrl, x0=sc.x0, T=sc.T, Ts=Ts, n_sub=sc.n_sub, reference=sc.reference, rho=sc.rho,
             d_u=sc.d_u, actuator=sc.actuator, sensor=sc.sensor, seed=sc.seed, estimator=sc.estimator,
         )  # fmt: skip
         late = res.t >= 0.5 * sc.T
-        row: dict[str, Any] = {"Ts": Ts, "status": str(res.status)}
-        for name, _ in ORDER_SIGNALS:
-            row[name] = float(np.max(np.abs(res[f"ctrl.{name}"][late]))) if res.ok else math.nan
-        rows.append(row)
+        peak = {n: float(np.max(np.abs(res[f"ctrl.{n}"][late]))) if res.ok else math.nan for n, _ in ORDER_SIGNALS}
+        rows.append(OrderRow(Ts=Ts, status=str(res.status), **peak))
     slopes = {}
     for name, _ in ORDER_SIGNALS:
-        y = np.array([r[name] for r in rows])
+        y = np.array([getattr(r, name) for r in rows])
         ok = np.isfinite(y) & (y > 0)
         fit = np.polyfit(np.log(np.array(ORDER_PERIODS)[ok]), np.log(y[ok]), 1)[0] if ok.sum() >= 3 else math.nan
         slopes[name] = float(fit)
-    return {"discretization": discretization, "rows": rows, "slopes": slopes}
+    return OrderRuns(discretization, rows, slopes)
 
 
 #: The long run of the title's "third order": its horizon in horizons of the scenario (100 s for the paper's
@@ -235,7 +234,7 @@ def implicit_run(sc: Scenario, name: str = "apid_tosmc") -> SimResult:
     return _simulate_as(sc, dataclasses.replace(sc.controllers[name], discretization="implicit"))
 
 
-def sliding_run(sc: Scenario, *, T: float | None = None, Ts: float = SLIDING_TS) -> dict[str, Any]:
+def sliding_run(sc: Scenario, *, T: float | None = None, Ts: float = SLIDING_TS) -> SlidingRun:
     """What APID-TOSMC's sliding variables do over a long run (``T`` seconds at ``Ts``, explicit sign; ``T``
     defaults to :data:`SLIDING_HORIZONS` times the scenario's horizon).
 
@@ -248,9 +247,9 @@ def sliding_run(sc: Scenario, *, T: float | None = None, Ts: float = SLIDING_TS)
     """
     T = float(SLIDING_HORIZONS * sc.T if T is None else T)
     res = _simulate_as(sc, sc.controllers["apid_tosmc"], T=T, Ts=Ts)
-    out: dict[str, Any] = {"T": T, "Ts": Ts, "status": str(getattr(res.status, "value", res.status))}
+    status = str(getattr(res.status, "value", res.status))
     if not res.ok:
-        return out
+        return SlidingRun(T, Ts, status)
     t = res.t
     s, sd, sdd = res["ctrl.s"], res["ctrl.s_dot"], res["ctrl.s_ddot"]
     half = t >= 0.5 * T
@@ -259,21 +258,14 @@ def sliding_run(sc: Scenario, *, T: float | None = None, Ts: float = SLIDING_TS)
     beta1 = float(sc.controllers["apid_tosmc"].beta1)
     sd_tail = float(np.mean(sd[tail]))
     k_i = float(np.mean(res["ctrl.k_i_hat"][tail]))
-    out |= {
-        "s_early": float(s[k10]),
-        "t_early": float(t[k10]),
-        "s_end": float(s[-1]),
-        "s_slope": float(np.polyfit(t[half], s[half], 1)[0]),
-        "s_dot_mean": float(np.mean(sd[half])),
-        "s_dot_min": float(np.min(sd[half])),
-        "s_dot_max": float(np.max(sd[half])),
-        "s_ddot_max": float(np.max(np.abs(sdd[half]))),
-        "e_mean": float(np.mean(res["e"][tail])),
-        "e_implied": beta1 * sd_tail / k_i if k_i != 0.0 else math.nan,
-        "beta1": beta1,
-        "k_i_hat": k_i,
-    }
-    return out
+    return SlidingRun(
+        T, Ts, status, t_early=float(t[k10]), s_early=float(s[k10]), s_end=float(s[-1]),
+        s_slope=float(np.polyfit(t[half], s[half], 1)[0]), s_dot_mean=float(np.mean(sd[half])),
+        s_dot_min=float(np.min(sd[half])), s_dot_max=float(np.max(sd[half])),
+        s_ddot_max=float(np.max(np.abs(sdd[half]))),
+        e_mean=float(np.mean(res["e"][tail])), e_implied=beta1 * sd_tail / k_i if k_i != 0.0 else math.nan,
+        beta1=beta1, k_i_hat=k_i,
+    )  # fmt: skip
 
 
 #: The chattering study: each controller with the sampling options of its switching term (label, overrides).
