@@ -349,3 +349,17 @@ def test_verdicts_that_change_with_the_budget_are_the_headline() -> None:
     assert fair.budget_changes([worse, same]) == []
     assert fair.budget_headline([worse, same]).startswith("No paired verdict")
     assert fair.budget_headline([worse]) == "" and not fair.fair_markdown([worse]).startswith("**Budget.**")
+
+
+def test_budget_headline_goes_under_the_claims_overview() -> None:
+    from hosmc.paper.report import render_report
+
+    worse, better = _fake_comparison("equal", "worse"), _fake_comparison("apid_tosmc 256", "better")
+    head = fair.budget_headline([worse, better])
+    sc = load(find_scenario_dir() / "setpoint.toml", horizon=1.0)
+    md = render_report(
+        scenarios={"setpoint": sc}, tables={}, claims=[], sensitivity="", assumptions="", horizon=1.0, command="x",
+        n_runs=0, formats=(), fair=fair.fair_markdown([worse, better]), fair_headline=head,
+    )  # fmt: skip
+    overview = md[md.index("## Claims at a glance") : md.index("## Tables")]
+    assert head in overview and "worse → better" in overview

@@ -38,7 +38,7 @@ from . import report as rep
 from .assumptions import assumption_rows
 from .claims import Claim, decide_claims
 from .data import BASE_SCENARIOS, FIGURES
-from .fair import PairedSpec, fair_markdown, run_paired, write_draws
+from .fair import PairedSpec, budget_headline, fair_markdown, run_paired, write_draws
 from .figures import make_figures
 from .runs import (
     CHATTERING_CONFIGS,
@@ -260,14 +260,14 @@ def reproduce(
             )
         )  # fmt: skip
 
-        fair_md, paired_runs = "", 0
+        fair_md, fair_head, paired_runs = "", "", 0
         if paired is not None:
             specs = [paired] if isinstance(paired, PairedSpec) else list(paired)
             comps = [c for spec in specs for c in run_paired(list(base_sc), spec)]
             files.append(write_draws(out / "paired_draws.parquet", comps))
             paired_runs = sum(c.runs for c in comps)
             files.append(write_json(out / "paired.json", [c.as_dict() for c in comps]))
-            fair_md = fair_markdown(comps)
+            fair_md, fair_head = fair_markdown(comps), budget_headline(comps)
             tick("paired comparison")
         report = rep.render_report(
             scenarios=base_sc,
@@ -283,6 +283,7 @@ def reproduce(
             output_feedback=of_md,
             sensitivity_envelope=rep.envelope_markdown(envelopes, base_sc, list(env.KNOBS), env.EPSILON, env.STEPS),
             fair=fair_md,
+            fair_headline=fair_head,
         )
         atomic_write_text(out / "REPORT.md", report)
         files.append(out / "REPORT.md")

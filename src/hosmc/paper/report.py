@@ -885,6 +885,7 @@ def render_report(
     output_feedback: str = "",
     sensitivity_envelope: str = "",
     fair: str = "",
+    fair_headline: str = "",
 ) -> str:
     """The report as Markdown. Figures are linked by file name (they sit next to the report).
 
@@ -914,6 +915,9 @@ def render_report(
         The numerical sensitivity of the metrics (:func:`envelope_markdown`); empty leaves it out.
     fair : str
         The paired comparison on held-out draws (:func:`hosmc.paper.fair.fair_markdown`); empty leaves it out.
+    fair_headline : str
+        One sentence under the claims overview: which paired verdicts change with the tuning budget
+        (:func:`hosmc.paper.fair.budget_headline`); empty leaves it out.
     """
     ver = versions()
     lines = [
@@ -959,6 +963,8 @@ def render_report(
             ["#", "claim", "verdict", "key numbers (details below)"],
             [[i + 1, c.title, _verdict_badge(c.verdict), claim_summary(c, scenarios)] for i, c in enumerate(claims)],
         ),
+        *([f"**Tuned controllers, paired on held-out draws:** {fair_headline} Details in *Paired comparison on "
+           "held-out draws*.", ""] if fair_headline else []),
         "## Tables",
         "",
     ]
