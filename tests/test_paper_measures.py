@@ -92,6 +92,15 @@ def test_third_order_claim_rests_on_the_long_run() -> None:
     text = claim_summary(c, {"setpoint": sc})
     assert text.startswith("first-order sliding on s''; s and s' do not converge")
     assert f"{d.s_dot_mean:.2g}" in text
+    from hosmc.paper.report import claim_evidence
+
+    assert "only s'' stays near 0" in claim_evidence(c, {"setpoint": sc})
+    # a long run whose s does not grow: the orders decide, and the evidence does not claim a drift
+    import dataclasses
+
+    calm = dataclasses.replace(d, s_end=0.5 * d.s_early)
+    c = pc.claim_third_order({"setpoint": [good]}, {"setpoint": calm})
+    assert c.verdict == "supported" and "s does not grow" in claim_evidence(c, {"setpoint": sc})
 
 
 def test_stability_claim_counts_v_with_the_implicit_law() -> None:

@@ -347,9 +347,9 @@ def test_third_order_claim_measures_the_accuracy_orders():
 
     sc = load(find_scenario_dir() / "setpoint.toml", horizon=2.0)
     o = order_runs(sc, "explicit")
-    assert [r["Ts"] for r in o["rows"]] == list(ORDER_PERIODS) and all(r["status"] == "ok" for r in o["rows"])
+    assert [r.Ts for r in o.rows] == list(ORDER_PERIODS) and all(r.status == "ok" for r in o.rows)
     # the sign term acts on s'' directly: a first-order sliding mode on s'' (|s''| ~ Ts)
-    assert abs(o["slopes"]["s_ddot"] - 1.0) < 0.3, o["slopes"]
+    assert abs(o.slopes["s_ddot"] - 1.0) < 0.3, o.slopes
     c = claim_third_order({"setpoint": [o]})
     assert c.verdict == "not supported"
     # the rule itself: orders (3, 2, 1) pass, and one order short fails

@@ -72,8 +72,8 @@ def test_second_budget_retunes_only_its_controllers(tmp_path):
     )
     assert len(specs) == 2
     first, second = specs
-    assert first.budget == "equal" and second.budget == budget_text({"smc": 3, "super_twisting": 2})
-    assert "smc 3 (1 per parameter)" in second.budget
+    assert first.budget == "equal" and second.budget == budget_text({"smc": 3}) + " trials, the others 2"
+    assert second.budget == "smc 3 (1 per parameter) trials, the others 2" and "smc 3" in second.label
     root = tmp_path / code_fingerprint()[:12] / "setpoint"
     assert (root / "smc@3" / "best.toml").is_file() and (root / "smc" / "best.toml").is_file()
     assert second.params["setpoint"]["super_twisting"] == first.params["setpoint"]["super_twisting"]

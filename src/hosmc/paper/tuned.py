@@ -118,13 +118,13 @@ def tune_all(
             where = out / key / (name if b == budget else f"{name}@{b}")
             res = tune(comparison_tuning(key, name, budget=b), where, plots=False)
             files[key].append(Path(res.best_toml))
-    same = len(set(per.values())) == 1
+    more = {name: b for name, b in per.items() if b != budget}
+    which = "equal" if not more else f"{budget_text(more)} trials, the others {budget}"
     label = (
-        f"each tuned with {budget} trials" if same else f"tuned with {budget_text(per)} trials"
+        f"each tuned with {budget} trials" if not more else f"tuned with {which}"
     ) + f" on the same {TRAIN_SAMPLES} training draws"
     return PairedSpec.from_files(
-        files, label=label, training_seeds={k: TRAIN_SEEDS[k] for k in keys},
-        budget="equal" if same else budget_text(per),
+        files, label=label, training_seeds={k: TRAIN_SEEDS[k] for k in keys}, budget=which,
     )  # fmt: skip
 
 
