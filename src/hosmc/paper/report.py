@@ -631,7 +631,7 @@ def _third_order_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             + "\nA long run of APID-TOSMC with the paper's explicit sign term. A third-order sliding mode on s keeps "
             "s, s' and s'' at 0 together. "
             + (
-                f"In {', '.join(grows)} only s'' stays near 0: s' settles at a non-zero value and s grows, so this "
+                f"In {' and '.join(grows)}, only s'' stays near 0: s' settles at a non-zero value and s grows, so this "
                 "is first-order sliding on s'', and s and s' do not converge. With s'' = 0 and s' constant, Eq. (4) "
                 "makes P̂ grow as β1·s'·t, which only the integral term k̂_i·∫e can follow, so the error settles at "
                 "e ≈ β1·s'/k̂_i (last two columns, both computed from the run)."
