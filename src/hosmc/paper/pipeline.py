@@ -38,7 +38,7 @@ from . import report as rep
 from .assumptions import assumption_rows
 from .claims import Claim, decide_claims
 from .data import BASE_SCENARIOS, FIGURES
-from .fair import PairedSpec, fair_markdown, run_paired
+from .fair import PairedSpec, budget_headline, fair_markdown, run_paired, write_draws
 from .figures import make_figures
 from .runs import (
     CHATTERING_CONFIGS,
@@ -48,8 +48,10 @@ from .runs import (
     Run,
     base_of,
     chattering_runs,
+    implicit_run,
     order_runs,
     run_scenario,
+    sliding_run,
     without_force,
 )  # fmt: skip
 from .tables import sensitivity_rows, table_rows, write_sensitivity_csv, write_table_csv
@@ -125,7 +127,7 @@ def check_inputs(
 
 
 def _steps(
-    base_sc: Mapping[str, Scenario], var_of_base: Mapping[str, Mapping[str, Scenario]], n_other: int, paired: bool
+    base_sc: Mapping[str, Scenario], var_of_base: Mapping[str, Mapping[str, Scenario]], n_other: int, n_paired: int
 ) -> dict[str, int]:
     """The reproduction's steps by stage, each one call of the bar's ``tick``: the bar ends at 100 %."""
     n_ctrl = sum(len(sc.controllers) for sc in base_sc.values())
@@ -135,8 +137,9 @@ def _steps(
         "envelopes": n_ctrl + n_var,  # one batch of perturbed reruns per compared controller
         "figures": sum(1 for f in FIGURES if f.scenario in base_sc),
         "orders": 2 * len(ORDER_PERIODS) * len(base_sc),  # explicit and implicit
+        "long": 2 * len(base_sc),  # the implicit law for the stability claim, the long sliding run
         "chattering": len(base_sc) * len(CHATTERING_CONFIGS) * len(CHATTERING_PERIODS) * len(CHATTERING_LAGS),
-        "paired": len(base_sc) if paired else 0,
+        "paired": len(base_sc) * n_paired,  # one experiment of one spec at a time
         "report": 1,
     }
 
@@ -164,7 +167,7 @@ def reproduce(
     traces: bool = True,
     progress: bool = True,
     command: str | None = None,
-    paired: PairedSpec | None = None,
+    paired: PairedSpec | Sequence[PairedSpec] | None = None,
     on_warning: Callable[[str], None] | None = None,
 ) -> ReproduceResult:
     """Run the whole reproduction and write figures, tables, data files and the report into ``out``.
@@ -191,10 +194,11 @@ def reproduce(
         Show a progress bar on stderr.
     command : str, optional
         The command line quoted in the report; default ``hosmc reproduce --out <out>``.
-    paired : PairedSpec, optional
+    paired : PairedSpec or sequence of PairedSpec, optional
         Also compare the controllers, each with its parameters (tuned ones, :class:`hosmc.paper.fair.
-        PairedSpec`), on each experiment's held-out draws (``studies/heldout/``, full horizon whatever
-        ``horizon``): paired verdicts with bootstrap intervals, written to ``paired.json`` and a report
+        PairedSpec`; several: one comparison per spec, e.g. per tuning budget), on each experiment's held-out
+        draws (``studies/heldout/``, full horizon whatever ``horizon``): paired verdicts with bootstrap
+        intervals, written to ``paired.json``, every draw's metrics to ``paired_draws.parquet``, and a report
         section. Default: not run.
     on_warning : callable, optional
         Called with one line per installed plug-in that cannot be imported (:func:`broken_plugins`), before
@@ -217,8 +221,9 @@ def reproduce(
 
     var_of_base_sc = {k: m for k, m in var_sc.items() if k in base_sc}
     n_other = sum(len(sc.controllers) for k, m in var_sc.items() if k not in base_sc for sc in m.values())
-    steps = _steps(base_sc, var_of_base_sc, n_other, paired is not None)
-    n_runs = steps["runs"] + steps["orders"] + steps["chattering"]
+    specs = [] if paired is None else [paired] if isinstance(paired, PairedSpec) else list(paired)
+    steps = _steps(base_sc, var_of_base_sc, n_other, len(specs))
+    n_runs = steps["runs"] + steps["orders"] + steps["long"] + steps["chattering"]
     bar, tick = _progress(sum(steps.values()), progress)
     try:
         base: dict[str, tuple[Scenario, Mapping[str, Run]]] = {
@@ -254,7 +259,14 @@ def reproduce(
 
         # the title's "third order": accuracy orders of s, s', s'' against Ts, without the pulse
         orders = {k: [order_runs(sc, d, tick) for d in ("explicit", "implicit")] for k, sc in nof_sc.items()}
-        claims = decide_claims(base, nof, var_of_base, orders, envelopes)
+        sliding, implicit = {}, {}
+        for k, sc in nof_sc.items():
+            sliding[k] = sliding_run(sc)
+            tick(f"{sc.name}: the long sliding run")
+        for k, sc in base_sc.items():
+            implicit[k] = implicit_run(sc)
+            tick(f"{sc.name}: the implicit law's Lyapunov function")
+        claims = decide_claims(base, nof, var_of_base, orders, envelopes, implicit, sliding)
         # the chattering study on both experiments, and the output-feedback variants beside the base runs
         chat_rows = {k: chattering_runs(sc, tick) for k, sc in base_sc.items()}
         chat_md = rep.chattering_markdown(chat_rows, base_sc)
@@ -289,15 +301,17 @@ def reproduce(
             )
         )  # fmt: skip
 
-        fair_md, paired_runs = "", 0
+        fair_md, fair_head, paired_runs = "", "", 0
         if paired is not None:
             comps = []
-            for k in base_sc:  # one experiment at a time, for the bar
-                comps += run_paired([k], paired)
-                tick(f"paired comparison on {k}")
+            for spec in specs:
+                for k in base_sc:  # one experiment at a time, for the bar
+                    comps += run_paired([k], spec)
+                    tick(f"paired comparison on {k}")
+            files.append(write_draws(out / "paired_draws.parquet", comps))
             paired_runs = sum(c.runs for c in comps)
             files.append(write_json(out / "paired.json", [c.as_dict() for c in comps]))
-            fair_md = fair_markdown(comps)
+            fair_md, fair_head = fair_markdown(comps), budget_headline(comps)
         report = rep.render_report(
             scenarios=base_sc,
             tables=tables_md,
@@ -312,6 +326,7 @@ def reproduce(
             output_feedback=of_md,
             sensitivity_envelope=rep.envelope_markdown(envelopes, base_sc, list(env.KNOBS), env.EPSILON, env.STEPS),
             fair=fair_md,
+            fair_headline=fair_head,
         )
         atomic_write_text(out / "REPORT.md", report)
         files.append(out / "REPORT.md")

@@ -15,9 +15,11 @@ from ..controllers import REGISTRY as CONTROLLERS
 from ..plots import GAIN_SYMBOL
 from ..results import versions
 from ..scenario import Scenario
+from ..stats import Verdict
 from .assumptions import ASSUMPTION_COLUMNS
 from .claims import GAINS, Claim
 from .data import CITATION, DOI, FIGURES, HISTORY, PAPER_TABLES, PROPOSED, RULES, BaseScenario
+from .evidence import ChatteringRun, VIncrease
 from .fmt import (
     footnotes,
     g,
@@ -48,8 +50,9 @@ __all__ = [
 _ROLE = {"proposed": "proposed", "compared": "compared in the paper's figure", "not in the figure": "not in the figure"}
 
 
-def _st(d: Mapping[str, Any]) -> str:
-    return _status_text(d["status"], d["t_fail"])
+def _st(d: Any) -> str:
+    """The status of a record with ``status`` and ``t_fail`` (:mod:`hosmc.paper.evidence`)."""
+    return _status_text(d.status, d.t_fail)
 
 
 def _verdict_badge(v: str) -> str:
@@ -164,20 +167,20 @@ def assumptions_markdown(rows: Sequence[Sequence[str]]) -> str:
 
 
 def _ranking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    n = c.numbers
+    n = c.evidence
     rows = []
     for m in ("IAE", "ITAE", "ISE"):
-        d = n[m]
+        d = n.metrics[m]
         rows.append(
             [
                 m,
-                rank_text(d["paper_order"]),
-                rank_text(d["ours_integral"], n["failed"], d.get("ours_integral_relations")),
-                rank_text(d["ours_sum"], n["failed"], d.get("ours_sum_relations")),
-                f"{pct(d['margin_paper_pct'])} vs {label(d['best_other_paper'])}",
+                rank_text(d.paper_order),
+                rank_text(d.ours_integral, n.failed, d.ours_integral_relations),
+                rank_text(d.ours_sum, n.failed, d.ours_sum_relations),
+                f"{pct(d.margin_paper_pct)} vs {label(d.best_other_paper)}",
                 (
-                    f"vs {label(d['best_other_ours'])}: {verdict_text(d.get('verdict_ours'))}"
-                    if d["best_other_ours"]
+                    f"vs {label(d.best_other_ours)}: {verdict_text(d.verdict_ours)}"
+                    if d.best_other_ours
                     else "–"
                 ),
             ]
@@ -191,20 +194,20 @@ def _ranking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         "ours: APID-TOSMC vs best other",
     ]
     return md_table(head, rows) + (
-        f"\nAPID-TOSMC ranks first (better than each other controller) in {n['first_pairs']} of {n['pairs']} "
-        f"(metric, convention) pairs and ties for first in {n.get('tied_first_pairs', 0)}; our order equals the "
-        f"paper's, every pair decided, in {n['matching_pairs']} of {n['pairs']}. ≈ marks a tie; margins are "
+        f"\nAPID-TOSMC ranks first (better than each other controller) in {n.first_pairs} of {n.pairs} "
+        f"(metric, convention) pairs and ties for first in {n.tied_first_pairs}; our order equals the "
+        f"paper's, every pair decided, in {n.matching_pairs} of {n.pairs}. ≈ marks a tie; margins are "
         "relative to the other controller's value, sensitivities are the sum of the two runs' envelopes "
-        "(*Numerical sensitivity*). " + footnotes(n["controllers"])
+        "(*Numerical sensitivity*). " + footnotes(n.controllers)
     )
 
 
 def _ranking_summary(c: Claim) -> str:
-    n = c.numbers
+    n = c.evidence
     return (
-        f"IAE ours: {rank_text(n['IAE']['ours_integral'], n['failed'], n['IAE'].get('ours_integral_relations'))}; "
-        f"paper: {rank_text(n['IAE']['paper_order'])}; APID-TOSMC first in {n['first_pairs']} of {n['pairs']} "
-        f"(metric, convention), tied for first in {n.get('tied_first_pairs', 0)}"
+        f"IAE ours: {rank_text(n.metrics['IAE'].ours_integral, n.failed, n.metrics['IAE'].ours_integral_relations)}; "
+        f"paper: {rank_text(n.metrics['IAE'].paper_order)}; APID-TOSMC first in {n.first_pairs} of {n.pairs} "
+        f"(metric, convention), tied for first in {n.tied_first_pairs}"
     )
 
 
@@ -217,29 +220,31 @@ def _sens_pct(s: float | None, value: float) -> str:
     return f"{g(100 * s / abs(value), 2)} %"
 
 
-def _threshold_text(v: Mapping[str, Any] | None, threshold: float) -> str:
+def _threshold_text(v: Verdict | None, threshold: float) -> str:
     """``yes`` / ``no`` / ``tie`` of a value against a threshold (:func:`hosmc.stats.compare_single`)."""
     if v is None:
         return "–"
-    return {"better": "yes", "worse": "no", "tie": "tie"}[v["outcome"]]
+    return {"better": "yes", "worse": "no", "tie": "tie"}[v.outcome]
 
 
 def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     sc0 = next(iter(scs.values()))
     rows = []
     for key, d in per.items():
-        for name, x in d["controllers"].items():
+        for name, x in d.controllers.items():
             rows.append(
                 [
-                    f"{key} (Fig. {d['figure'] if d['figure'] is not None else '–'})",
+                    f"{key} (Fig. {d.figure if d.figure is not None else '–'})",
                     label(name),
-                    _ROLE[x["role"]],
-                    g(x["TV"]),
-                    g(x["hf_share"]),
-                    g(x["mean_jump"]),
-                    g(x["u_max"]),
-                    g(x["u_applied_max"]),
+                    _ROLE[x.role],
+                    g(x.TV),
+                    g(x.TV_without_pulse),
+                    _in_window_text(x),
+                    g(x.hf_share),
+                    g(x.mean_jump),
+                    g(x.u_max),
+                    g(x.u_applied_max),
                 ]
             )
     u_unit = metric_unit("TV", sc0)
@@ -248,6 +253,8 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         "controller",
         "role",
         metric_header("TV", sc0),
+        f"TV of the same run without the pulse [{u_unit}]",
+        "pulse response in the window?",
         metric_header("hf_share", sc0),
         f"mean |Δu| per sample [{u_unit}] (commanded u, {metric_where('TV', sc0)})",
         metric_header("u_max", sc0),
@@ -257,34 +264,46 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     vrows = [
         [key, label(n), verdict_text(v["TV"]), verdict_text(v["hf_share"])]
         for key, d in per.items()
-        for n, v in d.get("verdicts", {}).items()
+        for n, v in d.verdicts.items()
     ]
     if vrows:
         ev += "\nAPID-TOSMC against each controller of the paper's figure:\n\n" + md_table(
             ["scenario", "against", "TV", "HF share"], vrows
         )
+    windows = "; ".join(
+        f"{k}: {metric_where('TV', scs[k])}"
+        + (f", the pulse at {g(d.event_time)} s" if d.event_time is not None else "")
+        for k, d in per.items()
+        if k in scs
+    )
     ev += (
-        f"\nChattering window: {metric_where('TV', sc0)}; HF share = share of the power of the commanded control "
+        f"\nChattering windows: {windows}. A window must not hold the response to the pulse: \"pulse response in "
+        "the window?\" is yes when the pulse changes the window's TV by more than "
+        f"{g(100 * RULES['pulse_tv_share'])} % (against the same run without the pulse); the time at which "
+        "|e − e_nf| was back within its recovery band (robustness claim) is shown with it (an explicit sign law's "
+        "run and its twin drift apart at the level of their chattering, so that band may be reached late or "
+        "never while the TV is unchanged). "
+        f"HF share = share of the power of the commanded control "
         f"above {g(sc0.metrics.hf_cut)} Hz. The literal law has k3·sign(s'') directly in r (reconstruction §2.1.7), "
         "so its control switches by about 2·k3/(k̂_d·G) at every sample. Per scenario: "
-        + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items())
+        + "; ".join(f"{k}: {d.verdict}" for k, d in per.items())
         + "."
     )
-    sat = c.numbers["sat_variants"]
+    sat = c.evidence.sat_variants
     if sat:
         sat_rows = [
             [
                 vname,
-                g(d["TV"]),
-                g(d["hf_share"]),
+                g(d.TV),
+                g(d.hf_share),
                 ", ".join(
-                    f"{label(n)}: {g(x['TV'])} / {g(x['hf_share'])} (TV {verdict_text(x['verdicts']['TV'])}; "
-                    f"HF share {verdict_text(x['verdicts']['hf_share'])})"
-                    if "verdicts" in x
-                    else f"{label(n)}: {g(x['TV'])} / {g(x['hf_share'])}"
-                    for n, x in d["compared"].items()
+                    f"{label(n)}: {g(x.TV)} / {g(x.hf_share)} (TV {verdict_text(x.verdicts['TV'])}; "
+                    f"HF share {verdict_text(x.verdicts['hf_share'])})"
+                    if x.verdicts
+                    else f"{label(n)}: {g(x.TV)} / {g(x.hf_share)}"
+                    for n, x in d.compared.items()
                 ),
-                "yes" if d["lower_in_both"] else "no",
+                "yes" if d.lower_in_both else "no",
             ]
             for vname, d in sat.items()
         ]
@@ -301,17 +320,26 @@ def _chattering_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return ev + "\n" + footnotes(CONTROLLERS)
 
 
+def _in_window_text(x: ChatteringRun) -> str:
+    v = x.in_window
+    if v is None:
+        return "–"
+    at = x.recovered_at
+    rec = f"|e − e_nf| back in its band at {g(at)} s" if math.isfinite(at) else "|e − e_nf| not back in its band"
+    return f"{'yes' if v else 'no'}: the pulse changed TV by {g(100 * x.pulse_tv_share, 2)} %; {rec}"
+
+
 def _chattering_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "; ".join(
         f"{k}: TV "
-        + " / ".join(f"{label(n)} {g(x['TV'], 3)} {metric_unit('TV', scs[k])}" for n, x in d["controllers"].items())
-        + _against({n: v["TV"] for n, v in d.get("verdicts", {}).items()})
-        for k, d in c.numbers["scenarios"].items()
+        + " / ".join(f"{label(n)} {g(x.TV, 3)} {metric_unit('TV', scs[k])}" for n, x in d.controllers.items())
+        + _against({n: v["TV"] for n, v in d.verdicts.items()})
+        for k, d in c.evidence.scenarios.items()
     )
 
 
 def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     sc0 = next(iter(scs.values()))
     xu = sc0.plant.units[0] or "x-units"
     rows = [
@@ -319,56 +347,57 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             key,
             label(n),
             _st(x),
-            g(x["abs_e_at_event"]),
-            g(x["peak_after_event"]),
-            never(x["recovery_time"]),
-            g(x["max_deviation"]),
-            _sens_pct(x.get("max_deviation_sensitivity"), x["max_deviation"]),
-            never(x["deviation_recovery"]),
-            verdict_text(x["verdict_proposed"]) if "verdict_proposed" in x else "–",
+            g(x.abs_e_at_event),
+            g(x.peak_after_event),
+            g(x.max_deviation),
+            _sens_pct(x.max_deviation_sensitivity, x.max_deviation),
+            never(x.recovery_time),
+            never(x.error_recovery),
+            verdict_text(x.verdict_proposed) if x.verdict_proposed is not None else "–",
         ]
         for key, d in per.items()
-        for n, x in d["controllers"].items()
+        for n, x in d.controllers.items()
     ]
+    frac = next(iter(per.values())).recovery_fraction if per else sc0.metrics.recovery_fraction
     head = [
         "scenario",
         "controller",
         "status",
         f"|e| at the event [{xu}]",
         metric_header("peak_after_event", sc0),
-        metric_header("recovery_time", sc0),
         f"max |e − e_nf| [{xu}] (t ≥ event)",
         "its numerical sensitivity",
-        "deviation back within band [s]",
+        f"recovery time [s]: |e − e_nf| within {g(100 * frac)} % of its peak",
+        f"|e| within {g(100 * frac)} % of its peak after the event [s] (transient included)",
         "APID-TOSMC against it (max |e − e_nf|)",
     ]
-    tol = next(iter(per.values()))["settle_tol"] if per else sc0.metrics.settle_tol
     ev = md_table(head, rows)
     ev += (
-        f"\ne_nf: the same run without the pulse, so e − e_nf is what the force itself caused. Recovery time: "
-        f"from the event until |e| stays within {g(sc0.metrics.recovery_fraction)} of its peak after the event; "
-        f"deviation back within band: until |e − e_nf| stays within {g(tol)} {xu}; both until the end of the run "
-        '("never": it did not). Per scenario: ' + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items()) + ". "
+        "\ne_nf: the same run without the pulse, so e − e_nf is what the force itself caused. Recovery time: from "
+        f"the event until |e − e_nf| stays within {g(frac)} times its peak after the event, to the end of the run "
+        '("never": it did not; docs/verdicts.md). The last time column applies the same band to |e| itself; it '
+        "also counts whatever transient was still decaying at the event, so it is shown for comparison only. "
+        "Per scenario: " + "; ".join(f"{k}: {d.verdict}" for k, d in per.items()) + ". "
     )
-    pulse = next((d["pulse"] for d in per.values() if d["pulse"] is not None), None)
+    pulse = next((d.pulse for d in per.values() if d.pulse is not None), None)
     if pulse is not None:
         ev += (
-            f"The force is a GUESS: a {g(pulse['magnitude'])} N rectangular pulse of {g(pulse['duration'] * 1e3)} ms "
-            f"(impulse {g(pulse['magnitude'] * pulse['duration'])} N·s), reconstruction §1.3."
+            f"The force is a GUESS: a {g(pulse.magnitude)} N rectangular pulse of {g(pulse.duration * 1e3)} ms "
+            f"(impulse {g(pulse.magnitude * pulse.duration)} N·s), reconstruction §1.3."
         )
-    pv = c.numbers["pulse_variants"]
+    pv = c.evidence.pulse_variants
     if pv:
         pv_rows = [
             [
                 f"`{vname}`",
-                f"{g(d['pulse']['duration'] * 1e3)} ms ({g(d['pulse']['magnitude'] * d['pulse']['duration'])} N·s)",
+                f"{g(d.pulse.duration * 1e3)} ms ({g(d.pulse.magnitude * d.pulse.duration)} N·s)",
                 label(n),
                 _st(x),
-                g(x["peak_after_event"]),
-                never(x["recovery_time"]),
+                g(x.peak_after_event),
+                never(x.error_recovery),
             ]
             for vname, d in pv.items()
-            for n, x in d["controllers"].items()
+            for n, x in d.controllers.items()
         ]
         ev += "\n\nUnder a longer pulse (variants):\n\n" + md_table(
             [
@@ -377,7 +406,8 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
                 "controller",
                 "status",
                 metric_header("peak_after_event", sc0).split(" (")[0],
-                metric_header("recovery_time", sc0).split(" (")[0],
+                f"|e| within {g(100 * sc0.metrics.recovery_fraction)} % of its peak after the event [s] (transient "
+                "included: no twin run without the pulse)",
             ],
             pv_rows,
         )
@@ -387,40 +417,40 @@ def _robustness_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
 def _robustness_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "; ".join(
         f"{k}: max |e − e_nf| "
-        + " / ".join(f"{label(n)} {g(x['max_deviation'])}" for n, x in d["controllers"].items())
+        + " / ".join(f"{label(n)} {g(x.max_deviation)}" for n, x in d.controllers.items())
         + f" {scs[k].plant.units[0] or 'x-units'}"
         + _against(
-            {n: x.get("verdict_proposed") for n, x in d["controllers"].items() if "verdict_proposed" in x}
+            {n: x.verdict_proposed for n, x in d.controllers.items() if x.verdict_proposed is not None}
         )
-        for k, d in c.numbers["scenarios"].items()
+        for k, d in c.evidence.scenarios.items()
     )
 
 
-def _against(verdicts: Mapping[str, Mapping[str, Any] | None]) -> str:
+def _against(verdicts: Mapping[str, Verdict | None]) -> str:
     """`` (APID-TOSMC: tie with APID-SOSMC†, better than ATOSMC‡)``: the outcomes of a claim's comparisons."""
     words = {"better": "better than", "worse": "worse than", "tie": "tie with"}
-    parts = [f"{words[v['outcome']]} {label(n)}" for n, v in verdicts.items() if v is not None]
+    parts = [f"{words[v.outcome]} {label(n)}" for n, v in verdicts.items() if v is not None]
     return f" (APID-TOSMC: {', '.join(parts)})" if parts else ""
 
 
 def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     rows = [
         [
             key,
             GAIN_SYMBOL[gn],
-            g(x["initial"]),
-            g(x["final"], 6),
-            g(x["min"], 6),
-            g(x["max"], 6),
-            g(100.0 * x["max_rel_excursion"], 3) + " %",
-            _sens_pct(x.get("sensitivity"), x["max_rel_excursion"]),
-            _threshold_text(x.get("vs_partly"), RULES["gain_partly"]),
-            _threshold_text(x.get("vs_supported"), RULES["gain_supported"]),
-            g(x["t_share"]),
+            g(x.initial),
+            g(x.final, 6),
+            g(x.min, 6),
+            g(x.max, 6),
+            g(100.0 * x.max_rel_excursion, 3) + " %",
+            _sens_pct(x.sensitivity, x.max_rel_excursion),
+            _threshold_text(x.vs_partly, RULES["gain_partly"]),
+            _threshold_text(x.vs_supported, RULES["gain_supported"]),
+            g(x.t_share),
         ]
         for key, d in per.items()
-        for gn, x in d["gains"].items()
+        for gn, x in d.gains.items()
     ]
     head = [
         "scenario",
@@ -440,7 +470,7 @@ def _gains_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
         "laws of Eq. (16) are proportional to s''², which the switching term keeps near zero. The \"optimal "
         "estimation\" the paper mentions cannot be checked: the ideal gains k_p, k_i, k_d of Eq. (9) are never "
         "defined. The paper's Figs. 4-6 and 10-12 are not in the available text, so their shapes cannot be "
-        "compared. Per scenario: " + "; ".join(f"{k}: {d['verdict']}" for k, d in per.items()) + "."
+        "compared. Per scenario: " + "; ".join(f"{k}: {d.verdict}" for k, d in per.items()) + "."
     )
 
 
@@ -448,14 +478,14 @@ def _gains_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "; ".join(
         f"{k}: "
         + ", ".join(
-            f"{GAIN_SYMBOL[gn]} {g(d['gains'][gn]['initial'])} → {g(d['gains'][gn]['final'], 5)}" for gn in GAINS
+            f"{GAIN_SYMBOL[gn]} {g(d.gains[gn].initial)} → {g(d.gains[gn].final, 5)}" for gn in GAINS
         )
-        for k, d in c.numbers["scenarios"].items()
+        for k, d in c.evidence.scenarios.items()
     )
 
 
 def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     sc0 = next(iter(scs.values()))
     ev = (
         "Reconstruction §2.1.7: Eq. (18) replaces −s''²(k_d e' + k_p e + k_i ∫e) by −s''²(k_d|e'| + k_p|e| + "
@@ -467,12 +497,13 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     rows = [
         [
             key,
-            g(d["V0"]),
-            g(d["VT"]),
-            g(d["Vmax"]),
-            g(100 * d["share_increase"], 3) + " %",
-            g(d["sum_increase"]),
-            g(100 * d["share_term_positive"], 3) + " %",
+            g(d.explicit.V0),
+            g(d.explicit.VT),
+            g(d.explicit.Vmax),
+            g(100 * d.explicit.share_increase, 3) + " %",
+            g(d.explicit.sum_increase),
+            g(100 * d.share_term_positive, 3) + " %",
+            _implicit_v(d.implicit),
         ]
         for key, d in per.items()
     ]
@@ -485,25 +516,28 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
             "samples where V increased",
             "sum of the increases",
             "samples where the Eq. (18) term −s''²·P̂ > 0",
+            "implicit sign term: samples where V increased",
         ],
         rows,
     )
     ev += (
         "\nV is Eq. (9), with the undefined ideal gains set to the initial ones (GUESS), as reported by the "
         "controller (`ctrl.V`). An increase counts when V_(k+1) − V_k exceeds "
-        f"{g(c.thresholds['v_increase_rel_tol'])}·max V."
+        f"{g(c.thresholds['v_increase_rel_tol'])}·max V. The last column is the same count on the same scenario "
+        "with the implicit sign term (docs/implicit.md), which does not switch at every sample: an increase of V "
+        "there is not an artefact of chattering."
     )
-    lit = c.numbers["literal_singular"]
+    lit = c.evidence.literal_singular
     if lit:
         u_unit = metric_unit("u_max", sc0)
         ev += (
             " With the literal singular term of Eq. (14): "
             + "; ".join(
-                f"`{v}`: {_st(d)}, max |u| = {g(d['u_max'])} {u_unit} (commanded u, {metric_where('u_max', sc0)})"
+                f"`{v}`: {_st(d)}, max |u| = {g(d.u_max)} {u_unit} (commanded u, {metric_where('u_max', sc0)})"
                 + (
-                    f", and {d['reruns_status_changed']} of its {d['reruns']} reruns perturbed at rounding level "
+                    f", and {d.reruns_status_changed} of its {d.reruns} reruns perturbed at rounding level "
                     "ended with another status"
-                    if "reruns" in d
+                    if d.reruns is not None
                     else ""
                 )
                 for v, d in lit.items()
@@ -513,21 +547,32 @@ def _stability_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return ev
 
 
+def _implicit_v(d: VIncrease | None) -> str:
+    if d is None:
+        return "–"
+    if d.status != "ok":
+        return f"{d.status}; {g(100 * d.share_increase, 3)} % before it stopped"
+    return g(100 * d.share_increase, 3) + " %"
+
+
 def _stability_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     return "V increased on " + ", ".join(
-        f"{g(100 * d['share_increase'], 3)} % of the samples ({k})" for k, d in c.numbers["scenarios"].items()
+        f"{g(100 * d.explicit.share_increase, 3)} % of the samples ({k}"
+        + (f"; implicit sign term: {_implicit_v(d.implicit)}" if d.implicit is not None else "")
+        + ")"
+        for k, d in c.evidence.scenarios.items()
     )
 
 
 def _tracking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
+    per = c.evidence.scenarios
     sc0 = next(iter(scs.values()))
     xu = sc0.plant.units[0] or "x-units"
-    tol = next(iter(per.values()))["settle_tol"] if per else sc0.metrics.settle_tol
+    tol = next(iter(per.values())).settle_tol if per else sc0.metrics.settle_tol
     rows = [
-        [key, label(n), _st(x), g(x["settling_time"]), g(x["tail_max_abs_e"])]
+        [key, label(n), _st(x), g(x.settling_time), g(x.tail_max_abs_e)]
         for key, d in per.items()
-        for n, x in d["controllers"].items()
+        for n, x in d.controllers.items()
     ]
     head = [
         "scenario",
@@ -540,13 +585,13 @@ def _tracking_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
 
 
 def _tracking_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
-    per = c.numbers["scenarios"]
-    mine = {k: d["controllers"][PROPOSED] for k, d in per.items() if PROPOSED in d["controllers"]}
+    per = c.evidence.scenarios
+    mine = {k: d.controllers[PROPOSED] for k, d in per.items() if PROPOSED in d.controllers}
     return (
         "APID-TOSMC settles at "
-        + ", ".join(f"{g(x['settling_time'])} s ({k})" for k, x in mine.items())
+        + ", ".join(f"{g(x.settling_time)} s ({k})" for k, x in mine.items())
         + f"; max |e| over the last {g(c.thresholds['tail_s'])} s "
-        + ", ".join(f"{g(x['tail_max_abs_e'], 3)} {scs[k].plant.units[0] or 'x-units'}" for k, x in mine.items())
+        + ", ".join(f"{g(x.tail_max_abs_e, 3)} {scs[k].plant.units[0] or 'x-units'}" for k, x in mine.items())
     )
 
 
@@ -554,34 +599,90 @@ _ORDER_NAMES = {"s": "s", "s_dot": "s'", "s_ddot": "s''"}
 
 
 def _third_order_evidence(c: Claim, scs: Mapping[str, Scenario]) -> str:
+    n = c.evidence
+    out = ""
+    grows = [k for k, v in n.s_grows.items() if v]
+    sl_rows = [
+        [
+            key,
+            d.status,
+            f"{g(d.T)} s at Ts = {g(d.Ts)} s",
+            f"{g(d.s_early, 3)} → {g(d.s_end, 3)}" if d.finished else "–",
+            g(d.s_slope, 3),
+            f"{g(d.s_dot_mean, 3)} ({g(d.s_dot_min, 3)} to {g(d.s_dot_max, 3)})" if d.finished else "–",
+            g(d.s_ddot_max, 3),
+            g(d.e_mean, 3),
+            g(d.e_implied, 3),
+        ]
+        for key, d in n.sliding.items()
+    ]
+    if sl_rows:
+        d0 = next(iter(n.sliding.values()))
+        out += (
+            md_table(
+                [
+                    "scenario (without the pulse)", "status", "run",
+                    f"s at t = {g(d0.t_early)} s → at the end", "fitted ds/dt, second half",
+                    "s' over the second half: mean (range)", "max |s''|, second half",
+                    "mean e over the last tenth [rad]", "β1·s'/k̂_i [rad]",
+                ],
+                sl_rows,
+            )  # fmt: skip
+            + "\nA long run of APID-TOSMC with the paper's explicit sign term. A third-order sliding mode on s keeps "
+            "s, s' and s'' at 0 together. "
+            + (
+                f"In {' and '.join(grows)}, only s'' stays near 0: s' settles at a non-zero value and s grows, so this "
+                "is first-order sliding on s'', and s and s' do not converge. With s'' = 0 and s' constant, Eq. (4) "
+                "makes P̂ grow as β1·s'·t, which only the integral term k̂_i·∫e can follow, so the error settles at "
+                "e ≈ β1·s'/k̂_i (last two columns, both computed from the run)."
+                if grows
+                else "s does not grow over the run in any scenario."
+            )
+            + "\n\n"
+        )
     rows = []
-    for key, per in c.numbers["scenarios"].items():
+    for key, per in n.scenarios.items():
         for o in per:
-            sl = o["slopes"]
-            rows.append([key, o["discretization"], *(g(sl[n], 3) for n in _ORDER_NAMES)])
-    head = ["scenario (without the pulse)", "sign term", *(f"order of max |{v}|" for v in _ORDER_NAMES.values())]
+            sl = o.slopes
+            rows.append([key, o.discretization, *(g(sl[m], 3) for m in _ORDER_NAMES)])
+    head = ["scenario (without the pulse)", "sign term", *(f"slope of max |{v}|" for v in _ORDER_NAMES.values())]
     per_ts = []
-    for key, per in c.numbers["scenarios"].items():
+    for key, per in n.scenarios.items():
         for o in per:
-            for r in o["rows"]:
-                per_ts.append([key, o["discretization"], g(r["Ts"]), r["status"], *(g(r[n], 4) for n in _ORDER_NAMES)])
+            for r in o.rows:
+                per_ts.append([key, o.discretization, g(r.Ts), r.status, *(g(getattr(r, m), 4) for m in _ORDER_NAMES)])
     head_ts = ["scenario", "sign term", "Ts [s]", "status", *(f"max |{v}| (t ≥ T/2)" for v in _ORDER_NAMES.values())]
     return (
-        md_table(head, rows)
-        + "\nLevant's accuracy orders of a third-order sliding mode on s: 3, 2, 1. Orders are the fitted slopes of "
+        out
+        + md_table(head, rows)
+        + "\nLevant's accuracy orders of a third-order sliding mode on s would be 3, 2, 1. The slopes are fitted to "
         "log max |.| over the second half of each run against log Ts; the runs are the base scenarios without "
         "the 1000 N pulse (rho kept), APID-TOSMC only, with the paper's explicit sign term and with the "
-        "implicit one (docs/implicit.md).\n\n"
+        "implicit one (docs/implicit.md). Where s and s' do not converge (above), their slopes are not accuracy "
+        "orders: they describe a drift, not a sliding accuracy.\n\n"
         + md_table(head_ts, per_ts)
     )
 
 
 def _third_order_summary(c: Claim, scs: Mapping[str, Scenario]) -> str:
     parts = []
-    for key, per in c.numbers["scenarios"].items():
-        sl = next(o for o in per if o["discretization"] == "explicit")["slopes"]
-        parts.append(f"{key}: " + ", ".join(f"|{v}| ~ Ts^{g(sl[n], 2)}" for n, v in _ORDER_NAMES.items()))
-    return "explicit sign: " + "; ".join(parts) + " (a third-order sliding mode: 3, 2, 1)"
+    for key, d in c.evidence.sliding.items():
+        if not d.finished:
+            parts.append(f"{key}: long run {d.status}")
+            continue
+        parts.append(
+            f"{key}: max |s''| {g(d.s_ddot_max, 2)}, s' ≈ {g(d.s_dot_mean, 2)}, s {g(d.s_early, 3)} → "
+            f"{g(d.s_end, 3)} over {g(d.t_early)}-{g(d.T)} s at Ts = {g(d.Ts)} s, e ≈ {g(d.e_mean, 2)} "
+            f"rad (β1·s'/k̂_i = {g(d.e_implied, 2)})"
+        )
+    grows = [k for k, v in c.evidence.s_grows.items() if v]
+    head = "first-order sliding on s''; s and s' do not converge" if grows else "s does not grow"
+    if not parts:
+        for key, per in c.evidence.scenarios.items():
+            sl = next(o for o in per if o.discretization == "explicit").slopes
+            parts.append(f"{key}: " + ", ".join(f"|{v}| ~ Ts^{g(sl[m], 2)}" for m, v in _ORDER_NAMES.items()))
+        head = "explicit sign"
+    return head + ": " + "; ".join(parts)
 
 
 _Renderer = Callable[[Claim, Mapping[str, Scenario]], str]
@@ -632,7 +733,7 @@ def chattering_markdown(rows: Mapping[str, Sequence[Mapping[str, Any]]], scenari
         ]  # fmt: skip
         body = [
             [label(r["controller"]), r["option"], g(r["Ts"]), g(r["lag"]) if r["lag"] > 0 else "none",
-             _st(r), g(r["IAE"]), g(r["TV"]), g(r["TV_applied"]), g(r["hf_share"], 3)]
+             _status_text(r["status"], r["t_fail"]), g(r["IAE"]), g(r["TV"]), g(r["TV_applied"]), g(r["hf_share"], 3)]
             for r in rr
         ]  # fmt: skip
         out += [f"**{key}**", "", md_table(head, body)]
@@ -791,6 +892,7 @@ def render_report(
     output_feedback: str = "",
     sensitivity_envelope: str = "",
     fair: str = "",
+    fair_headline: str = "",
 ) -> str:
     """The report as Markdown. Figures are linked by file name (they sit next to the report).
 
@@ -820,6 +922,9 @@ def render_report(
         The numerical sensitivity of the metrics (:func:`envelope_markdown`); empty leaves it out.
     fair : str
         The paired comparison on held-out draws (:func:`hosmc.paper.fair.fair_markdown`); empty leaves it out.
+    fair_headline : str
+        One sentence under the claims overview: which paired verdicts change with the tuning budget
+        (:func:`hosmc.paper.fair.budget_headline`); empty leaves it out.
     """
     ver = versions()
     lines = [
@@ -865,6 +970,8 @@ def render_report(
             ["#", "claim", "verdict", "key numbers (details below)"],
             [[i + 1, c.title, _verdict_badge(c.verdict), claim_summary(c, scenarios)] for i, c in enumerate(claims)],
         ),
+        *([f"**Tuned controllers, paired on held-out draws:** {fair_headline} Details in *Paired comparison on "
+           "held-out draws*.", ""] if fair_headline else []),
         "## Tables",
         "",
     ]
@@ -920,8 +1027,10 @@ def render_report(
         "(the chattering study), `metrics.json` "
         "(every metric of every run), `runs/<scenario>/<controller>.csv|json` (traces and metadata of the base "
         "runs), and the figures above; with `--tuned`, the tuning runs in `tuned/<code>/<experiment>/<controller>/` "
-        "(`<code>` the start of the fingerprint of hosmc's code: a rerun by the same code resumes them, other code "
-        "tunes afresh beside them). In JSON files a number that does not exist (NaN) is `null`.",
+        "(`<controller>@<trials>/` for a second budget; `<code>` the start of the fingerprint of hosmc's code: a "
+        "rerun by the same code resumes them, other code tunes afresh beside them), `paired.json` (the paired "
+        "verdicts) and `paired_draws.parquet` (every held-out draw's metrics, from which every interval can be "
+        "recomputed). In JSON files a number that does not exist (NaN) is `null`.",
         "",
         "## History",
         "",
