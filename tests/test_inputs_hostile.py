@@ -100,6 +100,22 @@ def _deep_dotted(d: Path) -> Path:
     return p
 
 
+def _fifo_table(d: Path) -> Path:
+    os.mkfifo(d / "table.csv")  # nobody writes: reading it would block for ever
+    p = d / "bad.toml"
+    p.write_text(GOOD + '\n[[reference.tables]]\nfile = "table.csv"\n')
+    return p
+
+
+def _fifo_scenario(d: Path) -> Path:
+    os.mkfifo(d / "bad.toml")
+    return d / "bad.toml"
+
+
+def _table(text: str) -> Callable[[Path], Path]:
+    return _append(f"[[reference.tables]]\n{text}")
+
+
 @dataclass(frozen=True)
 class Case:
     make: Callable[[Path], Path]
@@ -148,6 +164,36 @@ CASES = {
     "base_circular": Case(_circular, "base", "'other.toml'", words=("circular",)),
     "nested_arrays": Case(_deep, None, None, words=(f"deeper than {MAX_NESTING}",)),
     "nested_tables": Case(_deep_dotted, None, None, words=(f"deeper than {MAX_NESTING}",)),
+    # files that are not regular files: refused before a byte is read (no endless read, no hang)
+    "table_file_dev_zero": Case(_table('file = "/dev/zero"'), "reference.tables.0.file", "'/dev/zero'",
+                                words=("not a regular file",)),  # fmt: skip
+    "table_file_dev_urandom": Case(_table('file = "/dev/urandom"'), "reference.tables.0.file", "'/dev/urandom'",
+                                   words=("not a regular file",)),  # fmt: skip
+    "table_file_fifo": Case(_fifo_table, "reference.tables.0.file", "table.csv", words=("not a regular file",)),
+    "scenario_file_fifo": Case(_fifo_scenario, None, None, words=("not a regular file",)),
+    # a required key missing in an array element
+    "sine_without_amplitude": Case(
+        _sub("offset = 0.0\n", "offset = 0.0\nsines = [{ omega = 1.0 }]\n"), "reference.sines.0.amplitude",
+        "{'omega': 1.0}", words=("is required",),
+    ),  # fmt: skip
+    "pulse_without_start": Case(
+        _sub("magnitude = 1000.0, start = 2.5, ", "magnitude = 1000.0, "), "disturbance.d_u.pulses.0.start",
+        "'magnitude': 1000.0", words=("is required",),
+    ),  # fmt: skip
+    # tables SciPy cannot fit
+    "table_times_denormal": Case(_table("times = [0.0, 5e-324, 1.0]\nvalues = [0.0, 0.1, 0.2]"),
+                                 "reference.tables.0.times.1", "5e-324", words=("finite slope",)),  # fmt: skip
+    "table_values_1e308": Case(_table("times = [0.0, 1.0, 2.0]\nvalues = [0.0, 1e308, -1e308]"),
+                               "reference.tables.0.values.2", "-1e+308", words=("finite",)),  # fmt: skip
+    "table_values_1e308_flat": Case(
+        _table("times = [0.0, 1.0, 2.0]\nvalues = [0.0, 1e308, 1e308]"), "reference.tables.0.values.1", "1e+308",
+        words=("finite coefficients",),
+    ),  # fmt: skip
+    # sizes that pass the sample count but not the arithmetic, and a default that does not fit the grid
+    "T_1e308_Ts_1e301": Case(_sub("T = 10.0 ", "T = 1e308 ", "Ts = 1e-3", "Ts = 1e301"), "scenario.T", "1e+308",
+                             words=("T² must be finite",)),  # fmt: skip
+    "default_sum_period_off_grid": Case(_sub("sum_period = 0.01 ", "# ", "Ts = 1e-3", "Ts = 4e-3"),
+                                        "metrics.sum_period", "0.01", words=("the default 0.01 s",)),  # fmt: skip
     "long_value_is_cut": Case(_sub('x = "pi/8"', 'x = "' + "a" * 5000 + '"'), "initial.x", "'aaaa"),
 }
 
@@ -204,9 +250,13 @@ def test_long_values_are_cut_to_max_repr(tmp_path: Path, capsys: pytest.CaptureF
     assert len(echoed) == MAX_REPR and echoed.endswith("[...]")
 
 
-@pytest.mark.parametrize("name", ["n_sub_2^63-1", "sensor_delay_1e9", "T_1e5_at_Ts_1e-5"])
+@pytest.mark.parametrize("name", ["n_sub_2^63-1", "sensor_delay_1e9", "T_1e5_at_Ts_1e-5", "table_file_dev_zero",
+                                  "table_file_fifo", "table_values_1e308", "T_1e308_Ts_1e301"])  # fmt: skip
 def test_hostile_run_through_the_installed_command(tmp_path: Path, name: str) -> None:
-    """The real entry point, in a process of its own: refused at once, not a hang or a MemoryError."""
+    """The real entry point, in a process of its own: refused at once, not a hang or a MemoryError.
+
+    Its whole stderr is the one line: no NumPy or SciPy warning leaks next to it.
+    """
     case = CASES[name]
     path = case.make(tmp_path)
     exe = Path(sys.executable).with_name("hosmc")
@@ -216,6 +266,20 @@ def test_hostile_run_through_the_installed_command(tmp_path: Path, name: str) ->
     assert proc.returncode == 2, proc.stderr
     _check_message(_one_line(proc.stderr, path), case)
     assert not (tmp_path / "o").exists()
+
+
+def test_a_reference_table_larger_than_the_limit_is_refused_unread(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from hosmc import signals
+
+    (tmp_path / "t.csv").write_text("t,x\n0,0\n1,1\n2,0\n")
+    path = _table('file = "t.csv"')(tmp_path)
+    assert cli.main(["check", str(path)]) == 0
+    monkeypatch.setattr(signals, "MAX_CSV_BYTES", 10)
+    assert cli.main(["check", str(path)]) == 2
+    line = _one_line(capsys.readouterr().err, path)
+    assert "key 'reference.tables.0.file'" in line and "more than 10" in line, line
 
 
 def test_list_survives_bad_files_in_the_scenario_directory(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,

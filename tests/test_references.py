@@ -357,7 +357,7 @@ BAD = [
     ("reference.piecewise.0.breaks=[0,2,1]", "reference.piecewise.0.breaks.2", "strictly increasing"),
     ("reference.piecewise.0.coefficients.1=[0.02,0.02,0]", "reference.piecewise.0.coefficients.1", "the value"),
     ("reference.piecewise.0.continuity=3", "reference.piecewise.0.continuity", "<= 2"),
-    ("reference.tables.0.file=\"nope.csv\"", "reference.tables.0.file", "cannot be read"),
+    ("reference.tables.0.file=\"nope.csv\"", "reference.tables.0.file", "file not found"),
     ("reference.tables.0.bc=\"periodic\"", "reference.tables.0.bc", "one of"),
     ("reference.tables.1.times=[0,1,1]", "reference.tables.1.times.2", "strictly increasing"),
     ("reference.tables.1.times=[0]", "reference.tables.1.times", "2 to"),

@@ -11,6 +11,9 @@ Subcommands::
     hosmc hil plant|control    (a real-time loop over UDP, see hosmc.hil)
     hosmc export-c NAME --out DIR ...   (the controller as C99 code, see hosmc.export)
 
+Every command takes ``--plugin FILE`` (repeatable): a Python file whose plant entries and controller classes
+are registered first (:func:`hosmc.sources.load_plugin`), so scenarios can name them.
+
 ``hosmc run`` validates everything (the file, the overrides, ``--controllers``, the output directory)
 before it simulates or writes anything. It writes into a fresh directory: an ``--out`` that exists and is
 not empty is refused, unless ``--force`` is given and it holds the output of an earlier ``hosmc run``
@@ -216,6 +219,14 @@ def build_parser(
         from .export.command import add_export_arguments
 
         add_export_arguments(ex)
+    # every command takes --plugin FILE; it is taken out of argv before parsing (_take_plugins), so it is
+    # declared here for --help only
+    for parser in (p, *sub.choices.values()):
+        parser.add_argument(
+            "--plugin", action="append", metavar="FILE",
+            help="a Python file whose plant entries and controller classes are registered before the command "
+            "runs (repeatable; docs/extending.md)",
+        )  # fmt: skip
     return p
 
 
@@ -499,16 +510,16 @@ def _list_studies() -> None:
     """The study files shipped with hosmc (``hosmc sweep``), one line each: path and the study's description."""
     from . import scenario_io as rp
     from .resources import study_dir
+    from .scenario import read_toml
 
     print("studies:")
     files = sorted(study_dir().glob("*.toml"))
     w = max((len(rp.display_path(f)) for f in files), default=0)
     for f in files:
         try:
-            with open(f, "rb") as fh:
-                table = tomllib.load(fh).get("study")
+            table = read_toml(f, "study file").get("study")
             desc = str(table.get("description") or "(no description)") if isinstance(table, dict) else "(no [study])"
-        except (OSError, tomllib.TOMLDecodeError) as err:
+        except InputError as err:
             desc = f"INVALID: {_one_line(str(err))}"
         print(f"  {rp.display_path(f):<{w}}  {_one_line(desc)}")
 
@@ -548,7 +559,49 @@ _COMMANDS = {
 }  # fmt: skip
 
 
+def _take_plugins(argv: list[str]) -> tuple[list[str], list[str]]:
+    """``argv`` without its ``--plugin FILE`` / ``--plugin=FILE`` options, and those files in order.
+
+    Taken out before parsing so that every command (and ``hil``'s two) accepts the option anywhere, and so
+    that the files' plants and controllers are registered before any name is looked up. Tokens after
+    ``--`` are left alone.
+    """
+    rest: list[str] = []
+    files: list[str] = []
+    it = iter(range(len(argv)))
+    for i in it:
+        a = argv[i]
+        if a == "--":
+            rest.extend(argv[i:])
+            break
+        if a == "--plugin":
+            if i + 1 >= len(argv) or argv[i + 1].startswith("-"):
+                raise UsageError("--plugin expects a Python file, e.g. --plugin maglev.py")
+            files.append(argv[i + 1])
+            next(it)
+        elif a.startswith("--plugin="):
+            files.append(a.partition("=")[2])
+        else:
+            rest.append(a)
+    return rest, files
+
+
+def _load_plugins(files: Sequence[str]) -> None:
+    """Import each ``--plugin`` file once and register what it defines (:func:`hosmc.sources.load_plugin`)."""
+    from .sources import load_plugin
+
+    for f in files:
+        if not f:
+            raise UsageError("--plugin expects a Python file, e.g. --plugin maglev.py")
+        try:
+            load_plugin(f)
+        except InputError as err:
+            raise UsageError(f"--plugin {err}") from None
+
+
 def _dispatch(argv: list[str]) -> int:
+    argv, plugins = _take_plugins(argv)
+    _load_plugins(plugins)
     with_sweep = _command_of(argv) in ("sweep", "tune")
     if with_sweep:
         try:

@@ -27,8 +27,8 @@ import copy
 import dataclasses
 import errno
 import math
+import os
 import re
-import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +43,7 @@ from .registry import PLANTS, get_plant
 from .results import SimResult
 from .signals import NO_PULSES, OUTSIDE, SPLINE_BC, Piecewise, Profile, Pulse, Ramp, Signal, Sine, Step, Table
 from .simulator import SIGNAL_ROWS, LoopSetup, n_samples, prepare, run_setup
+from .sources import SourceError, controller_from_file, plant_from_file, split_source
 from .validation import (
     MAX_REPR,
     MAX_RK4_STEPS,
@@ -51,20 +52,24 @@ from .validation import (
     MAX_TRACE_BYTES,
     MISSING,
     SUM_PERIOD_RTOL,
+    FileInputError,
     InputError,
     ParameterError,
     check_choice,
     check_integer,
     check_name,
     check_number,
+    read_input_file,
     short_repr,
 )
 
 __all__ = [
     "Scenario", "ScenarioError", "load_scenario", "parse_scenario", "apply_override", "load_document", "read_toml",
-    "controller_names", "trace_bytes", "TRACE_SIGNALS", "MAX_BASE_CHAIN", "MAX_FILE_BYTES", "MAX_NESTING",
+    "controller_names", "load_sources", "anchor_paths", "trace_bytes", "TRACE_SIGNALS", "MAX_BASE_CHAIN",
+    "MAX_FILE_BYTES", "MAX_NESTING",
 ]  # fmt: skip
 
+MAX_FLOAT = 1.7976931348623157e308  # sys.float_info.max
 #: Longest ``base`` chain: a file and at most this many files it starts from, directly or not.
 MAX_BASE_CHAIN = 32
 #: Largest scenario or study file, in bytes (the shipped ones are below 5 kB).
@@ -215,24 +220,13 @@ def read_toml(path: str | Path, what: str = "file", *, name: str | None = None) 
     a non-UTF-8 file, a syntax error and nesting deeper than :data:`MAX_NESTING` are all refused here,
     before anything else reads the document. ``name`` names the file in errors (default ``str(path)``).
     """
-    p = Path(path)
     src = str(path) if name is None else name
     try:
-        st = p.stat()
-    except (FileNotFoundError, NotADirectoryError):
-        raise ScenarioError(src, "", f"{what} not found") from None
-    except OSError as err:
-        if err.errno == errno.ELOOP:
-            raise ScenarioError(src, "", f"{what} is a symlink loop") from None
-        raise ScenarioError(src, "", f"cannot read the {what}: {err.strerror}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise ScenarioError(src, "", f"{what} is not a regular file")
-    if st.st_size > MAX_FILE_BYTES:
-        raise ScenarioError(src, "", f"{what} has {st.st_size} bytes, more than {MAX_FILE_BYTES}; not a scenario")
+        data = read_input_file(path, limit=MAX_FILE_BYTES, what=what)
+    except FileInputError as err:
+        raise ScenarioError(src, "", err.problem) from None
     try:
-        text = p.read_bytes().decode("utf-8")
-    except OSError as err:
-        raise ScenarioError(src, "", f"cannot read the {what}: {err.strerror}") from None
+        text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise ScenarioError(src, "", "not a UTF-8 text file") from None
     try:
@@ -375,6 +369,11 @@ def _dataclass_from(
     """
     fields = {f.name: f for f in dataclasses.fields(cls)}
     _keys(src, prefix, table, set(fields))
+    if base is None:
+        for f in fields.values():  # a field without a default must be written (not a TypeError of the class)
+            if f.init and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                if f.name not in table:
+                    raise ScenarioError(src, f"{prefix}.{f.name}", "is required", table)
     kwargs: dict[str, Any] = {}
     for k, v in table.items():
         key = f"{prefix}.{k}"
@@ -518,12 +517,86 @@ def _reference(src: str, table: dict[str, Any]) -> Signal:
 
 
 def _anchor_files(doc: dict[str, Any], directory: Path) -> None:
-    """Make the ``reference.tables.*.file`` paths of one file of a base chain relative to that file's directory."""
+    """Make the paths one file of a base chain names relative to that file's directory.
+
+    ``reference.tables.*.file`` is joined to the directory; ``plant.source`` and ``controllers.*.source``
+    (Python files, :mod:`hosmc.sources`) become absolute, so a document written elsewhere (a tuning's
+    ``best.toml``) still names the same file. An absolute path stays as it is.
+    """
     ref = doc.get("reference")
     tables = ref.get("tables") if isinstance(ref, dict) else None
     for item in tables if isinstance(tables, list) else []:
         if isinstance(item, dict) and isinstance(item.get("file"), str) and item["file"]:
             item["file"] = str(directory / item["file"])  # an absolute path stays as it is
+    for table in _source_tables(doc):
+        if isinstance(table.get("source"), str) and table["source"]:
+            path, name = split_source(table["source"])
+            full = os.path.abspath(directory / path)
+            table["source"] = full if name is None else f"{full}:{name}"
+
+
+def anchor_paths(doc: dict[str, Any], directory: str | os.PathLike[str]) -> None:
+    """Make the file paths of a partial scenario ``doc`` (a study's ``[set]``) relative to ``directory``."""
+    _anchor_files(doc, Path(directory))
+
+
+def _source_tables(doc: dict[str, Any]) -> list[dict[str, Any]]:
+    """The tables of ``doc`` that may hold a ``source`` key: ``[plant]`` and each ``[controllers.NAME]``."""
+    out = []
+    if isinstance(doc.get("plant"), dict):
+        out.append(doc["plant"])
+    ctab = doc.get("controllers")
+    if isinstance(ctab, dict):
+        out.extend(t for t in ctab.values() if isinstance(t, dict))
+    return out
+
+
+def load_sources(doc: dict[str, Any], source: str = "<scenario>", prefix: str = "") -> None:
+    """Import and register the plant and controllers that ``doc`` names by ``source`` (:mod:`hosmc.sources`).
+
+    Each file is imported once per process. A controller's class must have the ``NAME`` of its table
+    (``[controllers.pid_fl] source = "pid.py:PIDFL"`` needs ``PIDFL.NAME == "pid_fl"``); a plant named by
+    ``source`` and ``model`` must have that name. ``prefix`` is put before keys in errors (``"set"``).
+    """
+    pre = f"{prefix}." if prefix else ""
+    pl = doc.get("plant")
+    if isinstance(pl, dict) and "source" in pl:
+        text = _string(source, f"{pre}plant.source", pl["source"])
+        try:
+            entry = plant_from_file(text)
+        except SourceError as err:
+            raise ScenarioError(source, f"{pre}plant.source", err.problem, _shown_source(text)) from None
+        if "model" in pl and pl["model"] != entry.name:
+            raise ScenarioError(
+                source, f"{pre}plant.model", f"names another plant than plant.source, which defines '{entry.name}'",
+                pl["model"],
+            )  # fmt: skip
+    ctab = doc.get("controllers")
+    for n, table in (ctab.items() if isinstance(ctab, dict) else ()):
+        if not (isinstance(table, dict) and "source" in table):
+            continue
+        key = f"{pre}controllers.{n}.source"
+        text = _string(source, key, table["source"])
+        try:
+            cls = controller_from_file(text)
+        except SourceError as err:
+            raise ScenarioError(source, key, err.problem, _shown_source(text)) from None
+        if cls.NAME != n:
+            raise ScenarioError(
+                source, key, f"defines controller '{cls.NAME}' ({cls.__qualname__}.NAME), not '{n}'; name the table "
+                f"[controllers.{cls.NAME}]", _shown_source(text),
+            )  # fmt: skip
+
+
+def _shown_source(text: str) -> str:
+    """A ``source`` value as a user reads it: relative to the working directory when below it."""
+    path, name = split_source(text)
+    try:
+        rel = os.path.relpath(path)
+        path = rel if not rel.startswith("..") else path
+    except ValueError:  # another drive
+        pass
+    return path if name is None else f"{path}:{name}"
 
 
 @dataclass(frozen=True)
@@ -588,6 +661,9 @@ def _sampling(src: str, sc: dict[str, Any], names: list[str]) -> tuple[float, fl
             src, "scenario.T", f"gives {count} samples at Ts = {Ts:g} s ({need} of traces per run); at most "
             f"{MAX_SAMPLES:.0e} samples per run are allowed", sc["T"],
         )  # fmt: skip
+    if not math.isfinite(T * T):  # ITAE integrates t |e| dt and RK4 steps by Ts^2: products of times stay finite
+        raise ScenarioError(src, "scenario.T", f"must be at most {math.sqrt(MAX_FLOAT):.3g} s (T² must be finite)",
+                            sc["T"])  # fmt: skip
     try:
         n_steps = n_samples(T, Ts)
     except ValueError:
@@ -631,13 +707,17 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
         raise _rekeyed(src, "scenario", err) from None
     description = _string(src, "scenario.description", sc.get("description", ""))
     _string(src, "scenario.notes", sc.get("notes", ""))
+    load_sources(doc, src)  # a plant or controller from a Python file: registered before names are checked
     names = controller_names(src, "scenario.controllers", sc["controllers"])
     T, Ts, n_sub, n_steps = _sampling(src, sc, names)
     seed = _integer(src, "scenario.seed", sc.get("seed", 0), lo=0)
 
     pl = _table(src, "plant", doc.get("plant", {}))
-    _keys(src, "plant", pl, {"model", "true", "nominal"})
-    model = _string(src, "plant.model", pl.get("model", "inverted_pendulum"))
+    _keys(src, "plant", pl, {"model", "source", "true", "nominal"})
+    if "source" in pl:
+        model = plant_from_file(pl["source"]).name  # imported and checked by load_sources above
+    else:
+        model = _string(src, "plant.model", pl.get("model", "inverted_pendulum"))
     if model not in PLANTS:
         raise ScenarioError(src, "plant.model", f"unknown plant; valid: {', '.join(sorted(PLANTS))}", model)
     entry = get_plant(model)
@@ -672,7 +752,8 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
     _keys(src, "controllers", ctab, set(CONTROLLERS))
     controllers: dict[str, ControllerParams] = {}
     for n in names:
-        over = _table(src, f"controllers.{n}", ctab.get(n, {}))
+        over = dict(_table(src, f"controllers.{n}", ctab.get(n, {})))
+        over.pop("source", None)  # the class's file (load_sources), not a parameter
         controllers[n] = _dataclass_from(src, f"controllers.{n}", CONTROLLERS[n], over)
     for n in ctab:
         if n not in names:
@@ -703,14 +784,15 @@ def _metric_spec(src: str, mt: dict[str, Any], T: float, Ts: float, rho: Signal,
     for k in ("sum_period", "hf_cut", "settle_tol"):
         if k in mkw and not mkw[k] > 0.0:
             raise ScenarioError(src, f"metrics.{k}", "must be > 0", mt[k])
-    if "sum_period" in mkw:
-        if mkw["sum_period"] > T:
-            raise ScenarioError(src, "metrics.sum_period", f"must be at most T = {T:g} s", mt["sum_period"])
-        m = round(mkw["sum_period"] / Ts)  # finite: sum_period <= T and T / Ts <= MAX_SAMPLES
-        if m < 1 or abs(m * Ts - mkw["sum_period"]) > SUM_PERIOD_RTOL * mkw["sum_period"]:
-            raise ScenarioError(
-                src, "metrics.sum_period", f"must be a whole multiple of Ts = {Ts!r} s", mt["sum_period"]
-            )
+    # the default sum period too: a scenario whose Ts does not divide it must say which one it means
+    period = mkw.get("sum_period", MetricSpec.sum_period)
+    given = "" if "sum_period" in mkw else f" (the default {period:g} s; set metrics.sum_period)"
+    shown = mt.get("sum_period", period)
+    if "sum_period" in mkw and period > T:
+        raise ScenarioError(src, "metrics.sum_period", f"must be at most T = {T:g} s", shown)
+    m = round(period / Ts)  # finite: sum_period <= max(T, 0.01 s) and T / Ts <= MAX_SAMPLES
+    if m < 1 or abs(m * Ts - period) > SUM_PERIOD_RTOL * period:
+        raise ScenarioError(src, "metrics.sum_period", f"must be a whole multiple of Ts = {Ts!r} s{given}", shown)
     if "event_time" not in mkw:
         starts = [p.start for p in (*rho.pulses, *d_u.pulses) if p.start <= T]  # a pulse after T never acts
         if starts:

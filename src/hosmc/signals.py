@@ -32,7 +32,16 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._jit import njit
-from .validation import InputError, ParameterError, check_choice, check_integer, check_number, short_repr
+from .validation import (
+    FileInputError,
+    InputError,
+    ParameterError,
+    check_choice,
+    check_integer,
+    check_number,
+    read_input_file,
+    short_repr,
+)
 
 __all__ = [
     "Sine", "Pulse", "Step", "Ramp", "Profile", "Piecewise", "Table", "PPoly", "Signal", "constant", "sine", "pulse",
@@ -391,7 +400,31 @@ class Table:
             raise ParameterError("Table", "source", "be a string", self.source)
         from scipy.interpolate import CubicSpline  # SciPy (extras cli, stats), imported where it is used
 
-        cs = CubicSpline(np.array(t), np.array(x), bc_type=self.bc)
+        ta, xa = np.array(t), np.array(x)
+        with np.errstate(all="ignore"):  # an overflow is reported below, naming the point, not as a warning
+            dx, dt = np.diff(xa), np.diff(ta)
+            slope = dx / dt
+        bad = np.flatnonzero(~np.isfinite(slope))
+        if bad.size:
+            i = int(bad[0])
+            if not np.isfinite(dx[i]):
+                raise ParameterError("Table", f"values[{i + 1}]", f"differ from values[{i}] by a finite number "
+                                     f"(values[{i}] = {x[i]!r})", x[i + 1])  # fmt: skip
+            raise ParameterError("Table", f"times[{i + 1}]", f"be far enough from times[{i}] = {t[i]!r} for a finite "
+                                 f"slope ({x[i + 1] - x[i]!r} over {float(dt[i])!r} s)", t[i + 1])  # fmt: skip
+        with np.errstate(all="ignore"):
+            try:
+                cs = CubicSpline(ta, xa, bc_type=self.bc)
+            except ValueError:  # SciPy refuses what overflows in its own steps (values near the float range)
+                cs = None
+        if cs is None:
+            big = max(range(len(x)), key=lambda j: abs(x[j]))
+            raise ParameterError("Table", f"values[{big}]", "be small enough for a spline of finite coefficients "
+                                 "(SciPy's CubicSpline overflows)", x[big])  # fmt: skip
+        if not np.all(np.isfinite(cs.c)):
+            i = int(np.flatnonzero(~np.all(np.isfinite(cs.c), axis=0))[0])
+            raise ParameterError("Table", f"times[{i + 1}]", f"give a spline with finite coefficients on [times[{i}], "
+                                 f"times[{i + 1}]] (points too close for their values)", t[i + 1])  # fmt: skip
         coefs = [cs.c[::-1, i].copy() for i in range(cs.c.shape[1])]  # SciPy stores decreasing powers
         object.__setattr__(self, "_pp", _pp_pack(list(t), coefs, self.outside == "extend", x[0], x[-1]))
 
@@ -404,12 +437,9 @@ class Table:
         """
         p = Path(path)
         try:
-            size = p.stat().st_size
-            if size > MAX_CSV_BYTES:
-                raise InputError(f"reference table {p}: {size} bytes, at most {MAX_CSV_BYTES}")
-            lines = p.read_text(encoding="utf-8").splitlines()
-        except OSError as err:
-            raise InputError(f"reference table {p}: cannot be read ({err.strerror or type(err).__name__})") from None
+            lines = read_input_file(p, limit=MAX_CSV_BYTES, what="file").decode("utf-8").splitlines()
+        except FileInputError as err:
+            raise InputError(f"reference table {p}: {err.problem}") from None
         except UnicodeDecodeError:
             raise InputError(f"reference table {p}: not a UTF-8 text file") from None
         t: list[float] = []

@@ -21,16 +21,19 @@ u_max | Actuator parameter 'u_max' must be > 0, got -1.0
 
 from __future__ import annotations
 
+import errno
 import math
 import numbers
+import os
 import re
+import stat
 from collections.abc import Iterable
 from typing import Any
 
 __all__ = [
     "InputError", "ParameterError", "MISSING", "short_repr", "check_number", "check_integer", "check_choice",
     "check_bool", "check_name", "TIME_GRID_RTOL", "SUM_PERIOD_RTOL", "MAX_SAMPLES", "MAX_SUBSTEPS", "MAX_RK4_STEPS",
-    "MAX_TRACE_BYTES", "MAX_REPR", "MAX_NAME",
+    "MAX_TRACE_BYTES", "MAX_REPR", "MAX_NAME", "FileInputError", "read_input_file",
 ]  # fmt: skip
 
 #: Relative tolerance with which a horizon must be a whole multiple of the sample period (``T = n Ts``).
@@ -182,3 +185,70 @@ def check_name(owner: str, name: str, value: Any) -> str:
             f"(at most {MAX_NAME} characters; it names files)", value,
         )  # fmt: skip
     return value
+
+
+class FileInputError(InputError):
+    """An input file that cannot be read as one: ``problem`` follows the file's name (``"not found"``)."""
+
+    def __init__(self, path: str, problem: str) -> None:
+        self.path, self.problem = path, problem
+        super().__init__(f"{path}: {problem}")
+
+
+_READ_CHUNK = 1 << 20
+
+
+def read_input_file(path: str | os.PathLike[str], *, limit: int, what: str = "file") -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them; every input file is read by this.
+
+    Only a regular file is read: a directory, a character device (``/dev/zero``, ``/dev/urandom``), a FIFO
+    or a socket is refused before a byte is read, so an input can neither grow memory without bound nor
+    block. The file is opened without blocking (opening a FIFO for reading would wait for a writer), checked
+    on the open descriptor (no window between the check and the read) and read in chunks up to
+    ``limit + 1`` bytes, so a file that grows while it is read is refused too.
+
+    Parameters
+    ----------
+    path : path
+        The file.
+    limit : int
+        Largest size accepted [bytes].
+    what : str
+        What the file is, for messages (``"scenario file"``, ``"reference table"``).
+
+    Raises
+    ------
+    FileInputError
+        Missing, a symlink loop, unreadable, not a regular file, or larger than ``limit``; ``problem``
+        says which (``str(err)`` is ``"<path>: <problem>"``).
+    """
+    shown = str(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags)
+    except (FileNotFoundError, NotADirectoryError):
+        raise FileInputError(shown, f"{what} not found") from None
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise FileInputError(shown, f"{what} is a symlink loop") from None
+        raise FileInputError(shown, f"cannot read the {what}: {err.strerror}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise FileInputError(shown, f"{what} is not a regular file")
+        if st.st_size > limit:
+            raise FileInputError(shown, f"{what} has {st.st_size} bytes, more than {limit}")
+        chunks, n = [], 0
+        while n <= limit:
+            b = os.read(fd, min(_READ_CHUNK, limit + 1 - n))
+            if not b:
+                break
+            chunks.append(b)
+            n += len(b)
+        if n > limit:
+            raise FileInputError(shown, f"{what} has more than {limit} bytes")
+        return b"".join(chunks)
+    except OSError as err:
+        raise FileInputError(shown, f"cannot read the {what}: {err.strerror}") from None
+    finally:
+        os.close(fd)

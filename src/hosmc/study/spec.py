@@ -24,9 +24,11 @@ from ..scenario import (
     ScenarioError,
     _merge,
     _number,
+    anchor_paths,
     apply_override,
     controller_names,
     load_document,
+    load_sources,
     parse_scenario,
     read_toml,
 )
@@ -473,6 +475,9 @@ def parse_study(
         raise ScenarioError(src, "study.base", f"base scenario not found: {base_path}", base_rel)
     base_doc = load_document(base_path)  # errors name the base file
     base_sc = parse_scenario(base_doc, str(base_path))
+    if isinstance(doc.get("set"), dict):  # [set] may name a plant or controllers by file, relative to the study
+        anchor_paths(doc["set"], root)
+        load_sources(doc["set"], src, prefix="set")
     ctrls = controller_names(src, "study.controllers", st.get("controllers", list(base_sc.controllers)))
     seed = _int(src, "study.seed", st.get("seed", 0), 0)
     chunk = _int(src, "study.chunk_size", st.get("chunk_size", _DEFAULT_CHUNK), 1)
