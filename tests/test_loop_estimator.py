@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -85,3 +86,21 @@ def test_bad_estimators_name_the_parameter():
     doc = {"scenario": {"name": "x", "T": 1.0, "Ts": 1e-3, "controllers": ["smc"]}, "estimator": {"kind": "kalman"}}
     with pytest.raises(scn.ScenarioError, match=r"key 'estimator\.kind'.*kalman"):
         scn.parse_scenario(doc, "f.toml")
+
+
+def test_a_scenario_must_state_L_for_the_levant_differentiator(capsys: pytest.CaptureFixture[str]) -> None:
+    """No plant-independent default: without ``estimator.L`` the file is refused, naming the key; with it, it runs."""
+    from hosmc import cli
+
+    doc = {"scenario": {"name": "x", "T": 1.0, "Ts": 1e-3, "controllers": ["smc"]},
+           "estimator": {"kind": "levant", "order": 3}}  # fmt: skip
+    with pytest.raises(scn.ScenarioError, match=r"key 'estimator\.L': is required with estimator.kind = 'levant'.*"
+                       r"\|x\^\(4\)\| \[x-units/s\^4\]"):  # fmt: skip
+        scn.parse_scenario(doc, "f.toml")
+    doc["estimator"]["L"] = 50.0
+    assert scn.parse_scenario(doc, "f.toml").estimator.L == 50.0
+    # the case that made the default fail: the paper's setpoint with the differentiator switched on
+    setpoint = str(Path(__file__).resolve().parents[1] / "scenarios" / "setpoint.toml")
+    assert cli.main(["check", setpoint, "--set", "estimator.kind=levant"]) == 2
+    assert "key 'estimator.L'" in capsys.readouterr().err
+    assert cli.main(["check", setpoint, "--set", "estimator.kind=levant", "--set", "estimator.L=5000"]) == 0
