@@ -144,6 +144,13 @@ CASES = {
     "sensor_delay_longer_than_run": Case(_append("[sensor]\ndelay = 10000"), "sensor.delay", "10000",
                                          words=("shorter than the run",)),  # fmt: skip
     "sensor_delay_float": Case(_append("[sensor]\ndelay = 1e9"), "sensor.delay", "1000000000.0"),
+    "sensor_delay_s_not_whole": Case(_append("[sensor]\ndelay_s = 0.0015"), "sensor.delay_s", "0.0015",
+                                     words=("whole number of samples of Ts = 0.001 s",)),  # fmt: skip
+    "sensor_delay_s_and_delay": Case(_append("[sensor]\ndelay_s = 0.002\ndelay = 2"), "sensor.delay_s", "0.002",
+                                     words=("write one of them",)),  # fmt: skip
+    "sensor_delay_s_longer_than_run": Case(_append("[sensor]\ndelay_s = 10.0"), "sensor.delay_s", "10.0",
+                                           words=("shorter than the run",)),  # fmt: skip
+    "sensor_delay_s_inf": Case(_append("[sensor]\ndelay_s = inf"), "sensor.delay_s", "inf"),
     "x_dot_inf": Case(_sub("x_dot = 0.0", "x_dot = inf"), "initial.x_dot", "inf", words=("finite",)),
     "x_pi_overflow": Case(_sub('x = "pi/8"', 'x = "1e400*pi"'), "initial.x", "'1e400*pi'", words=("finite",)),
     "set_into_a_string": Case(_good, "scenario.controllers.0", "'apid_tosmc'",

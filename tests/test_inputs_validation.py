@@ -255,3 +255,21 @@ def test_documented_limits_are_the_limits() -> None:
     assert f"nested at most {scn.MAX_NESTING} levels" in text
     assert f"at most {scn.MAX_BASE_CHAIN} files long" in text
     assert f"1 to {v.MAX_NAME} ASCII letters" in text
+
+
+def test_a_sensor_delay_in_seconds_is_the_same_run_as_in_samples() -> None:
+    """``delay_s`` (seconds) is converted to whole samples: 3 ms at Ts = 1 ms is ``delay = 3``, bit for bit."""
+    root = Path(__file__).resolve().parents[1] / "scenarios" / "setpoint.toml"
+    doc = scn.load_document(root)
+    doc["scenario"]["T"] = 0.2
+    doc["metrics"]["chattering_window"] = [0.1, 0.2]
+    runs = []
+    for table in ({"delay": 3}, {"delay_s": 0.003}):
+        d = {**doc, "sensor": table}
+        sc = scn.parse_scenario(d, "f.toml")
+        assert sc.sensor.delay == 3
+        runs.append(sc.run("apid_tosmc"))
+    assert np.array_equal(runs[0]["u"], runs[1]["u"]) and not np.array_equal(runs[0]["x"], runs[0]["x_meas"])
+    assert Sensor.samples_of(0.003, 1e-3) == 3 and Sensor.samples_of(0.0, 1e-3) == 0
+    with pytest.raises(ParameterError, match=r"'delay_s' must be a whole number of samples of Ts = 0\.001 s"):
+        Sensor.samples_of(0.0025, 1e-3)

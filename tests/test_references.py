@@ -35,9 +35,9 @@ EXAMPLE = ROOT / "scenarios" / "examples" / "setpoint_profile.toml"
 # One signal of every kind (and a sum): the breakpoints where x, x', x'' are continuous, and the ends of a
 # held table where x' or x'' may jump (the hold has zero derivatives).
 KINDS: dict[str, tuple[Signal, list[float], list[float]]] = {
-    "step_quintic": (signals.smooth_step(0.3, at=0.5, rise=0.4, start=-0.1), [0.5, 0.9], []),
+    "step_quintic": (signals.smooth_step(0.3, at=0.5, rise=0.4, offset=-0.1), [0.5, 0.9], []),
     "step_septic": (signals.smooth_step(-1.0, at=1.0, rise=0.25, smoothness=3), [1.0, 1.25], []),
-    "ramp_blended": (signals.ramp(2.0, at=1.0, duration=2.0, blend=0.4, start=0.5), [1.0, 1.4, 2.6, 3.0], []),
+    "ramp_blended": (signals.ramp(2.0, at=1.0, duration=2.0, blend=0.4, offset=0.5), [1.0, 1.4, 2.6, 3.0], []),
     "ramp_half_blend": (signals.ramp(-1.0, at=0.2, duration=1.0, blend=0.5), [0.2, 0.7, 1.2], []),
     "profile": (
         signals.profile(0.1, Step(0.5, 0.4, 0.3), Ramp(1.0, -0.2, 1.5, 0.3, smoothness=3), Step(3.0, 0.0, 0.5, 3)),
@@ -96,7 +96,7 @@ def test_a_sharp_ramp_has_the_documented_jumps() -> None:
 def test_smooth_step_ends_exactly(smoothness: int) -> None:
     """From ``start`` with zero derivatives at ``at``; exactly ``to`` with zero derivatives from ``at + rise``."""
     at, rise, a, b = 0.3, 0.7, 0.25, 1.1
-    sig = signals.smooth_step(b, at=at, rise=rise, start=a, smoothness=smoothness)
+    sig = signals.smooth_step(b, at=at, rise=rise, offset=a, smoothness=smoothness)
     before, start, end, after = sig.evaluate([0.0, at, at + rise, 5.0])
     assert before.tolist() == start.tolist() == [a, 0.0, 0.0]
     assert end.tolist() == after.tolist() == [b, 0.0, 0.0]
@@ -199,7 +199,7 @@ import hosmc._jit
 from hosmc import signals
 from hosmc.signals import Ramp, Step
 sigs = [
-    signals.smooth_step(0.3, at=0.5, rise=0.4, start=-0.1),
+    signals.smooth_step(0.3, at=0.5, rise=0.4, offset=-0.1),
     signals.profile(0.1, Step(0.5, 0.4, 0.3), Ramp(1.0, -0.2, 1.5, 0.3, smoothness=3), Step(3.0, 0.0, 0.5, 3)),
     signals.piecewise([0.0, 1.0, 3.0], [[0.0, 0.0, 0.0, 1.0], [1.0, 3.0, 3.0, -0.5]], 2, "extend"),
     signals.table([0.0, 0.4, 1.0, 1.5, 2.5], [0.0, 0.3, -0.2, 0.1, 0.5]),
@@ -427,3 +427,18 @@ def test_a_study_varies_a_step_relative_to_the_file(tmp_path: Path) -> None:
     study = load_study(tmp_path / "s.toml")
     tos = [study.scenario(j).reference.pieces[0].moves[0].to for j in range(study.n_samples)]
     assert len(set(tos)) == 8 and all(0.09 <= v <= 0.11 for v in tos)
+
+
+@pytest.mark.parametrize("make", [
+    lambda **kw: signals.smooth_step(0.3, at=0.5, rise=0.4, **kw),
+    lambda **kw: signals.ramp(2.0, at=1.0, duration=2.0, blend=0.4, **kw),
+    lambda **kw: signals.profile(**kw),
+])  # fmt: skip
+def test_the_level_before_a_move_is_offset_and_start_is_deprecated(make) -> None:
+    """``start`` is a time in ``pulse`` and was a level here: the level is ``offset`` now, ``start`` still works."""
+    new = make(offset=-0.1)
+    with pytest.warns(DeprecationWarning, match=r"start=\.\.\.\) is deprecated.*'offset'"):
+        old = make(start=-0.1)
+    assert old == new and new.evaluate(0.0)[0] == -0.1
+    with pytest.raises(InputError, match="as 'offset' only"):
+        make(offset=0.2, start=-0.1)

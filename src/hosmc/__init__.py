@@ -4,12 +4,13 @@ Public API, by layer (the README's layer diagram):
 
 * model: :class:`Plant`, :func:`inverted_pendulum`, :class:`PendulumParams`, :func:`dc_motor`,
   :class:`MotorParams`, :func:`register_plant`; signals
-  :class:`Signal`, :func:`constant`, :func:`sine`, :func:`pulse`; :class:`Sensor`, :class:`Actuator`;
+  :class:`Signal`, :func:`constant`, :func:`sine`, :func:`pulse`; :class:`Sensor`, :class:`Actuator`,
+  :class:`Estimator` (output feedback);
 * controllers: :class:`APIDTOSMC`, :class:`APIDSOSMC`, :class:`ATOSMC`, :class:`SMC`, :class:`SuperTwisting`,
   :class:`NestedHOSM3`, :class:`QuasiContinuousHOSM3`, :data:`CONTROLLERS`, :func:`make_controller`,
   :func:`register_controller`;
 * simulate: :func:`simulate` -> :class:`SimResult` (:class:`Status`), :mod:`hosmc.metrics`,
-  :func:`hosmc.batch.run_batch`, :class:`RealtimeController`;
+  :func:`run_batch` -> :class:`BatchResult` (many runs in one compiled call), :class:`RealtimeController`;
 * studies: :mod:`hosmc.scenario`, :mod:`hosmc.study`, :mod:`hosmc.paper`;
 * shipped data: :mod:`hosmc.resources` (the paper's scenarios, the example studies).
 
@@ -19,6 +20,7 @@ extras (``pip install 'hosmc[cli]'``, ``[control]``, ``[gym]``, ``[dask]``; ``[a
 
 from . import metrics, resources
 from ._version import __version__
+from .batch import BatchResult, run_batch
 from .controllers import (
     APIDSOSMC,
     APIDTOSMC,
@@ -36,7 +38,7 @@ from .controllers import REGISTRY as CONTROLLERS
 from .motor import MotorParams, dc_motor
 from .pendulum import PendulumParams, inverted_pendulum
 from .plant import Plant
-from .realism import Actuator, Sensor
+from .realism import Actuator, Estimator, Sensor
 from .realtime import RealtimeController
 from .registry import register_plant
 from .results import SimResult, Status
@@ -47,6 +49,6 @@ __all__ = [
     "__version__", "metrics", "resources", "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "NestedHOSM3",
     "QuasiContinuousHOSM3", "OpenLoop", "CONTROLLERS", "get_controller", "make_controller", "register_controller",
     "register_plant", "PendulumParams", "inverted_pendulum", "MotorParams", "dc_motor", "Plant", "RealtimeController",
-    "Actuator", "Sensor",
+    "Actuator", "Sensor", "Estimator", "run_batch", "BatchResult",
     "SimResult", "Status", "Pulse", "Signal", "Sine", "constant", "pulse", "sine", "zero", "simulate",
 ]  # fmt: skip

@@ -114,8 +114,9 @@ def _batch_body(F, G, valid, ctrl, g, keep, TR, TREF, TINFO, TFIN, WT, WE, WORK,
     """Simulate runs ``0 .. len(g.PT)-1`` of a packed group ``g`` (:class:`_Group`) in parallel; one row of
     outputs per run (``out_status`` holds the kernel's :class:`hosmc.results.Reason` codes).
 
-    ``TR`` (slots x 8 x n), ``TREF`` (slots x n x 3) and ``TINFO`` (slots x n x n_info) are the traces: one
-    slot per thread (``keep`` False) or per run (``keep`` True); ``TFIN`` (runs x 2) the final states.
+    ``TR`` (slots x ``len(SIGNAL_ROWS)`` x n: one row per :data:`hosmc.simulator.SIGNAL_ROWS`), ``TREF``
+    (slots x n x 3) and ``TINFO`` (slots x n x n_info) are the traces: one slot per thread (``keep`` False)
+    or per run (``keep`` True); ``TFIN`` (runs x 2) the final states.
     ``WT, WE`` (threads x n) are the time and error rows, ``WORK`` (threads x L) the metrics' scratch;
     ``g.MIP, g.MFP`` the runs' metric parameters (:func:`hosmc.metrics.metric_params`).
     """
@@ -437,7 +438,7 @@ def _run_group(
     status: np.ndarray, reason: np.ndarray, nrec: np.ndarray, fout: np.ndarray, mout: dict[str, np.ndarray],
     traces: list[SimResult | None] | None,
 ) -> None:  # fmt: skip
-    """Pack one group (same plant model, controller type, Ts, horizon, n_sub) and simulate it in blocks."""
+    """Pack one group (same plant model, controller type, Ts, horizon, n_sub) and simulate it in one compiled call."""
     first = setups[idx[0]]
     _, F, G, valid, ctrl = loop_functions(first, specialize)
     n = first.n_steps + 1
@@ -469,7 +470,9 @@ def _run_group(
     else:
         kern = _batch_parallel_fc if nw > 1 else _batch_serial_fc
     n_runs = len(idx)
-    block = n_runs  # one compiled call: per-thread buffers bound the memory, whatever the number of runs
+    # the whole group is one compiled call: per-thread buffers bound the memory whatever the number of runs
+    # (with keep, the traces of every run are kept, as the caller asked), so there is a single "block"
+    block = n_runs
     if not keep:
         TR = np.empty((nw, len(SIGNAL_ROWS), n))
         TREF = np.empty((nw, n, 3))

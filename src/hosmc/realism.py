@@ -32,7 +32,7 @@ import numpy as np
 
 from ._jit import njit
 from .estimators.levant import DISCRETIZATIONS, MAX_ORDER, levant_gains, levant_step
-from .validation import MAX_SAMPLES, check_choice, check_integer, check_number
+from .validation import MAX_SAMPLES, TIME_GRID_RTOL, ParameterError, check_choice, check_integer, check_number
 
 __all__ = [
     "Sensor", "Estimator", "Actuator", "ESTIMATOR_KINDS", "ESTIMATOR_STATE", "ACTUATOR_MEMORY", "actuator_memory",
@@ -74,7 +74,9 @@ class Sensor:
     quant_x, quant_x_dot : float
         Quantisation step (round to nearest multiple). 0 = none.
     delay : int
-        Measurement delay in whole samples. 0 = none.
+        Measurement delay in whole samples (control periods). 0 = none. A delay in seconds is converted by
+        :meth:`samples_of` (``Sensor(delay=Sensor.samples_of(0.002, Ts))``), which refuses one that is not a
+        whole number of samples; scenario files take either ``delay`` (samples) or ``delay_s`` (seconds).
     """
 
     sigma_x: float = 0.0
@@ -88,6 +90,27 @@ class Sensor:
             _store(self, n, check_number("Sensor", n, getattr(self, n), lo=0.0))
         # the delay line holds delay + 1 samples: a delay longer than any admissible run is a mistake
         _store(self, "delay", check_integer("Sensor", "delay", self.delay, lo=0, hi=MAX_SAMPLES))
+
+    @staticmethod
+    def samples_of(delay_s: float, Ts: float) -> int:
+        """The delay ``delay_s`` [s] as whole samples of the control period ``Ts`` [s].
+
+        Raises
+        ------
+        ParameterError
+            (parameter ``delay_s``) ``delay_s`` is negative, not finite, longer than :data:`MAX_SAMPLES`
+            samples or not a whole multiple of ``Ts`` (to :data:`hosmc.validation.TIME_GRID_RTOL`): the loop
+            delays by whole samples, so a fraction would silently be rounded.
+        """
+        Ts = check_number("Sensor", "Ts", Ts, lo=0.0, lo_open=True)
+        d = check_number("Sensor", "delay_s", delay_s, lo=0.0, hi=MAX_SAMPLES * Ts)
+        n = round(d / Ts)
+        if abs(n * Ts - d) > TIME_GRID_RTOL * max(d, Ts):
+            raise ParameterError(
+                "Sensor", "delay_s", f"be a whole number of samples of Ts = {Ts!r} s (e.g. {n * Ts!r} s = {n} "
+                "samples)", delay_s,
+            )  # fmt: skip
+        return int(n)
 
     def pack(self) -> np.ndarray:
         return np.array([self.sigma_x, self.sigma_x_dot, self.quant_x, self.quant_x_dot, float(self.delay)])

@@ -42,7 +42,7 @@ from .realism import Actuator, Estimator, Sensor
 from .registry import PLANTS, get_plant
 from .results import SimResult
 from .signals import NO_PULSES, OUTSIDE, SPLINE_BC, Piecewise, Profile, Pulse, Ramp, Signal, Sine, Step, Table
-from .simulator import SIGNAL_ROWS, LoopSetup, n_samples, prepare, run_setup
+from .simulator import DEFAULT_SPECIALIZE, SIGNAL_ROWS, LoopSetup, n_samples, prepare, run_setup
 from .sources import SourceError, controller_from_file, plant_from_file, split_source
 from .validation import (
     MAX_REPR,
@@ -635,7 +635,7 @@ class Scenario:
             seed=self.seed, estimator=self.estimator,
         )  # fmt: skip
 
-    def run(self, controller: str, specialize: bool = False) -> SimResult:
+    def run(self, controller: str, specialize: bool = DEFAULT_SPECIALIZE) -> SimResult:
         """Simulate one controller; the result's metadata names this scenario."""
         res = run_setup(self.setup(controller), specialize=specialize)
         res.extra_meta["scenario"] = {"name": self.name, "source": self.source, "document": self.document}
@@ -738,11 +738,23 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
     _keys(src, "disturbance", dist, {"rho", "d_u"})
     rho = _signal(src, "disturbance.rho", _table(src, "disturbance.rho", dist.get("rho", {})), True)
     d_u = _signal(src, "disturbance.d_u", _table(src, "disturbance.d_u", dist.get("d_u", {})), True)
-    sensor = _dataclass_from(src, "sensor", Sensor, _table(src, "sensor", doc.get("sensor", {})))
+    sens_tab = dict(_table(src, "sensor", doc.get("sensor", {})))
+    delay_key = "sensor.delay"
+    if "delay_s" in sens_tab:  # the delay in seconds: a whole number of samples (Sensor.samples_of)
+        if "delay" in sens_tab:
+            raise ScenarioError(src, "sensor.delay_s", "gives the delay in seconds; 'delay' gives it in samples: "
+                                "write one of them", sens_tab["delay_s"])  # fmt: skip
+        delay_key, given = "sensor.delay_s", sens_tab.pop("delay_s")
+        try:
+            sens_tab["delay"] = Sensor.samples_of(_number(src, delay_key, given, finite=True), Ts)
+        except ParameterError as err:
+            raise ScenarioError(src, delay_key, f"must {err.problem}", given) from None
+    sensor = _dataclass_from(src, "sensor", Sensor, sens_tab)
     if sensor.delay >= n_steps:
+        shown = sensor.delay if delay_key == "sensor.delay" else doc["sensor"]["delay_s"]
         raise ScenarioError(
-            src, "sensor.delay", f"must be shorter than the run ({n_steps} samples of Ts = {Ts:g} s): the controller "
-            "would never see a measurement", sensor.delay,
+            src, delay_key, f"must be shorter than the run ({n_steps} samples of Ts = {Ts:g} s): the controller "
+            "would never see a measurement", shown,
         )  # fmt: skip
     actuator = _dataclass_from(src, "actuator", Actuator, _table(src, "actuator", doc.get("actuator", {})),
                                finite=False)  # fmt: skip

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -604,8 +605,28 @@ def pulse(magnitude: float, start: float, duration: float = 1e-3) -> Signal:
     return Signal(pulses=(Pulse(magnitude, start, duration),))
 
 
-def smooth_step(to: float, *, rise: float, at: float = 0.0, start: float = 0.0, smoothness: int = 2) -> Signal:
-    """A smooth step from ``start`` to ``to`` [x-units] over ``[at, at + rise]`` [s] (:class:`Step`).
+_UNSET: Any = object()
+
+
+def _offset(func: str, offset: float, start: Any) -> float:
+    """``offset``, or the deprecated ``start`` keyword of the same meaning (with a DeprecationWarning)."""
+    if start is _UNSET:
+        return offset
+    if offset != 0.0:
+        raise InputError(f"{func}: give the level before the move as 'offset' only ('start' is its old name)")
+    warnings.warn(
+        f"{func}(start=...) is deprecated: the level before the move is 'offset' (as reference.offset in "
+        "scenario files); 'start' reads as a time, as in pulse() and Pulse", DeprecationWarning, stacklevel=3,
+    )  # fmt: skip
+    return start
+
+
+def smooth_step(
+    to: float, *, rise: float, at: float = 0.0, offset: float = 0.0, smoothness: int = 2, start: Any = _UNSET
+) -> Signal:
+    """A smooth step from level ``offset`` to ``to`` [x-units] over ``[at, at + rise]`` [s] (:class:`Step`).
+
+    ``start`` is the deprecated name of ``offset`` (a level, where :func:`pulse`'s ``start`` is a time).
 
     Examples
     --------
@@ -613,22 +634,28 @@ def smooth_step(to: float, *, rise: float, at: float = 0.0, start: float = 0.0, 
     >>> r.evaluate([0.5, 0.6, 0.7]).round(6).tolist()
     [[0.0, 0.0, 0.0], [0.5, 9.375, 0.0], [1.0, 0.0, 0.0]]
     """
-    return Signal(pieces=(Profile(start, (Step(at, to, rise, smoothness),)),))
+    level = _offset("smooth_step", offset, start)
+    return Signal(pieces=(Profile(level, (Step(at, to, rise, smoothness),)),))
 
 
 def ramp(
-    to: float, *, duration: float, at: float = 0.0, blend: float = 0.0, start: float = 0.0, smoothness: int = 2
+    to: float, *, duration: float, at: float = 0.0, blend: float = 0.0, offset: float = 0.0, smoothness: int = 2,
+    start: Any = _UNSET,
 ) -> Signal:
-    """A ramp from ``start`` to ``to`` [x-units] over ``[at, at + duration]`` [s], corners rounded over ``blend``.
+    """A ramp from level ``offset`` to ``to`` [x-units] over ``[at, at + duration]`` [s], corners rounded over
+    ``blend``.
 
-    See :class:`Ramp` for the corners (sharp with ``blend = 0``: ``x''`` taken as 0).
+    See :class:`Ramp` for the corners (sharp with ``blend = 0``: ``x''`` taken as 0). ``start`` is the
+    deprecated name of ``offset``.
     """
-    return Signal(pieces=(Profile(start, (Ramp(at, to, duration, blend, smoothness),)),))
+    level = _offset("ramp", offset, start)
+    return Signal(pieces=(Profile(level, (Ramp(at, to, duration, blend, smoothness),)),))
 
 
-def profile(start: float, *moves: Step | Ramp) -> Signal:
-    """A sequence of smooth steps and ramps from level ``start`` (:class:`Profile`)."""
-    return Signal(pieces=(Profile(start, moves),))
+def profile(offset: float = 0.0, *moves: Step | Ramp, start: Any = _UNSET) -> Signal:
+    """A sequence of smooth steps and ramps from level ``offset`` (:class:`Profile`); ``start`` is its
+    deprecated name."""
+    return Signal(pieces=(Profile(_offset("profile", offset, start), moves),))
 
 
 def piecewise(breaks: Any, coefficients: Any, continuity: int = 2, outside: str = "hold") -> Signal:

@@ -56,9 +56,10 @@ __all__ = [
     "ControllerError",
 ]  # fmt: skip
 
-#: The one default of ``specialize`` for :func:`simulate`, :func:`run_setup`, :func:`hosmc.batch.run_batch`
-#: and :meth:`hosmc.scenario.Scenario.run`: the loop compiled once and cached on disk, so a new process
-#: starts fast. ``True`` trades a per-process compilation for cheaper steps; results are identical.
+#: The default of ``specialize`` for :func:`simulate`, :func:`run_setup`, :func:`hosmc.batch.run_batch` and
+#: :meth:`hosmc.scenario.Scenario.run` (which take it from here): the loop compiled once and cached on disk,
+#: so a new process starts fast. ``True`` trades a per-process compilation for cheaper steps; results are
+#: identical.
 DEFAULT_SPECIALIZE = False
 
 #: Rows of :attr:`LoopTraces.sig`, in order (the remaining traces are ``ref`` and ``info``).
