@@ -166,3 +166,32 @@ def test_docs_describe_only_registered_controllers() -> None:
     text = (ROOT / "docs" / "scenarios.md").read_text()
     documented = set(re.findall(r"^### `\[controllers\.(\w+)\]`", text, re.M))
     assert documented == set(REGISTRY), (sorted(documented - set(REGISTRY)), sorted(set(REGISTRY) - documented))
+
+
+def test_run_holds_one_controllers_traces_at_a_time(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Each controller's result is written and its traces released before the next runs: the peak memory of
+    ``hosmc run`` with three controllers exceeds that with one by far less than one run's traces."""
+    import tracemalloc
+
+    from hosmc.scenario import trace_bytes
+
+    def peak(controllers: str, out: str) -> int:
+        argv = ["run", str(SETPOINT), "--out", str(tmp_path / out), "-q", "--no-plots", "--horizon", "5",
+                "--controllers", controllers]  # fmt: skip
+        assert cli.main(argv) == 0  # once untraced: compilation and imports are not what is measured
+        tracemalloc.start()
+        try:
+            assert cli.main([*argv[:2], "--out", str(tmp_path / f"{out}_traced"), *argv[4:]]) == 0
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    one = peak("apid_tosmc", "one")
+    three = peak("apid_tosmc,apid_sosmc,atosmc", "three")
+    per_run = trace_bytes(5000, 10)  # 5 s at Ts = 1 ms, APID-TOSMC's 10 ctrl.* signals
+    assert three - one < 0.5 * per_run, (one, three, per_run)
+    # what is written is complete: every controller's traces and metrics
+    doc = json.loads((tmp_path / "three_traced" / "metrics.json").read_text())
+    assert list(doc["controllers"]) == ["apid_tosmc", "apid_sosmc", "atosmc"]
+    for n in doc["controllers"]:
+        assert (tmp_path / "three_traced" / f"{n}.csv").stat().st_size > 0.2 * per_run

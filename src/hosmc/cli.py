@@ -344,7 +344,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                 m = evaluate(res, sc.metrics)
                 res.extra_meta["metrics"] = m
                 res.save(staging / n)
-                results[n] = res
+                # written: keep only what the plots and the table below read, so that memory holds one run's
+                # traces at a time (the others' plotted signals are copies, free of the run's trace block)
+                results[n] = res = _kept_for_plots(res, plots=not args.no_plots)
                 cls = type(sc.controllers[n])
                 summary[n] = {
                     "label": cls.LABEL,
@@ -396,6 +398,24 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"hosmc: {len(failed)} of {len(names)} runs failed: {', '.join(failed)}", file=sys.stderr)
         return EXIT_RUN_FAILED
     return EXIT_OK
+
+
+#: The signals ``_run_plots`` draws; everything else of a run is released once the run is written.
+_PLOT_SIGNALS = ("x", "x_d", "e", "u", "u_applied", "ctrl.k_p_hat", "ctrl.k_i_hat", "ctrl.k_d_hat")
+
+
+def _kept_for_plots(res: Any, plots: bool) -> Any:
+    """``res`` with copies of the signals the plots draw (none without plots) and no metadata.
+
+    The signals of a run are views of one block of traces; copying the few that are drawn lets the block go.
+    Status, failure time and state, and the setup (labels, units, events) are kept for the summary lines.
+    """
+    import dataclasses
+
+    import numpy as np
+
+    keep = {k: np.array(v) for k, v in res.signals.items() if plots and k in _PLOT_SIGNALS}
+    return dataclasses.replace(res, t=np.array(res.t), signals=keep, extra_meta={})
 
 
 def _run_plots(out: Path, results: dict[str, Any], formats: Sequence[str]) -> None:
