@@ -442,3 +442,24 @@ def test_the_level_before_a_move_is_offset_and_start_is_deprecated(make) -> None
     assert old == new and new.evaluate(0.0)[0] == -0.1
     with pytest.raises(InputError, match="as 'offset' only"):
         make(offset=0.2, start=-0.1)
+
+
+def test_the_packed_layout_has_one_decoder() -> None:
+    """What :meth:`Signal.pack` writes, the accessors every kernel reads through give back, piece count included."""
+    sig = Signal(0.25, (hosmc.Sine(1.0, 2.0, 0.3), hosmc.Sine(-0.5, 7.0)),
+                 (hosmc.Pulse(10.0, 1.0, 0.01), hosmc.Pulse(-3.0, 2.0, 0.5), hosmc.Pulse(1.0, 4.0, 1e-3)))  # fmt: skip
+    with_piece = signals.smooth_step(0.3, at=0.5, rise=0.4) + sig
+    for s in (sig, with_piece):
+        p = s.pack()
+        assert [signals._sine(p, i) for i in range(int(p[1]))] == [(x.amplitude, x.omega, x.phase) for x in s.sines]
+        j0 = signals._pulse_count_at(p)
+        assert int(p[j0]) == len(s.pulses)
+        assert [signals._pulse(p, j0, i) for i in range(int(p[j0]))] == [
+            (x.magnitude, x.start, x.duration) for x in s.pulses
+        ]
+        assert int(p[signals._piece_count_at(p)]) == len(s.pieces)
+    # and the kernels that read through them agree with the definitions
+    p = sig.pack()
+    t = 2.3
+    assert signals.signal_point(p, t) == pytest.approx(0.25 + math.sin(2.0 * t + 0.3) - 0.5 * math.sin(7.0 * t) - 3.0)
+    assert signals.signal_pulse_average(p, 1.0, 1.02) == pytest.approx(10.0 * 0.01 / 0.02)

@@ -516,7 +516,7 @@ class Signal:
         A piece is ``[m, n_c, extend, left, right, breaks (m + 1), coefficients (m x n_c, row-major)]``
         (:class:`PPoly`), float64. A row zero-padded at its end (as the batch engine pads) reads the same.
         """
-        out = [self.offset, float(len(self.sines))]
+        out = [self.offset, float(len(self.sines))]  # read back by _sine, _pulse and the count accessors
         for s in self.sines:
             out += [s.amplitude, s.omega, s.phase]
         out.append(float(len(self.pulses)))
@@ -669,32 +669,62 @@ def table(times: Any, values: Any, bc: str = "not-a-knot", outside: str = "hold"
 
 
 # -- kernels --------------------------------------------------------------------------------------
+# The layout of Signal.pack is read by the four accessors below and nowhere else: a new field changes them
+# and pack, and every kernel follows.
+
+#: Floats per sine (amplitude, omega, phase) and per pulse (magnitude, start, duration) in :meth:`Signal.pack`.
+_SINE_WIDTH = 3
+_PULSE_WIDTH = 3
+
+
+@njit(inline="always")
+def _sine(sig: np.ndarray, i: int) -> tuple[float, float, float]:
+    """``(amplitude, omega, phase)`` of sine ``i`` of a packed signal (``0 <= i < int(sig[1])``)."""
+    j = 2 + _SINE_WIDTH * i
+    return sig[j], sig[j + 1], sig[j + 2]
+
+
+@njit(inline="always")
+def _pulse_count_at(sig: np.ndarray) -> int:
+    """Index of the pulse count in a packed signal (the pulses follow it)."""
+    return 2 + _SINE_WIDTH * int(sig[1])
+
+
+@njit(inline="always")
+def _pulse(sig: np.ndarray, j0: int, i: int) -> tuple[float, float, float]:
+    """``(magnitude, start, duration)`` of pulse ``i``; ``j0`` from :func:`_pulse_count_at`."""
+    j = j0 + 1 + _PULSE_WIDTH * i
+    return sig[j], sig[j + 1], sig[j + 2]
+
+
+@njit(inline="always")
+def _piece_count_at(sig: np.ndarray) -> int:
+    """Index of the piece count in a packed signal (the pieces follow it, see :func:`_pieces_eval`)."""
+    j0 = _pulse_count_at(sig)
+    return j0 + 1 + _PULSE_WIDTH * int(sig[j0])
 
 
 @njit
 def signal_smooth(sig: np.ndarray, t: float) -> float:
     """Smooth part (offset + sines) of a packed signal at time ``t``."""
     y = sig[0]
-    ns = int(sig[1])
-    for i in range(ns):
-        j = 2 + 3 * i
-        y += sig[j] * math.sin(sig[j + 1] * t + sig[j + 2])
+    for i in range(int(sig[1])):
+        a, w, ph = _sine(sig, i)
+        y += a * math.sin(w * t + ph)
     return y
 
 
 @njit
 def signal_pulse_average(sig: np.ndarray, ta: float, tb: float) -> float:
     """Average of the signal's pulses over ``[ta, tb]`` (exact impulse over a sub-step)."""
-    ns = int(sig[1])
-    j0 = 2 + 3 * ns
-    npl = int(sig[j0])
+    j0 = _pulse_count_at(sig)
     acc = 0.0
-    for i in range(npl):
-        j = j0 + 1 + 3 * i
-        lo = max(ta, sig[j + 1])
-        hi = min(tb, sig[j + 1] + sig[j + 2])
+    for i in range(int(sig[j0])):
+        mag, start, dur = _pulse(sig, j0, i)
+        lo = max(ta, start)
+        hi = min(tb, start + dur)
         if hi > lo:
-            acc += sig[j] * (hi - lo)
+            acc += mag * (hi - lo)
     return acc / (tb - ta)
 
 
@@ -702,13 +732,11 @@ def signal_pulse_average(sig: np.ndarray, ta: float, tb: float) -> float:
 def signal_point(sig: np.ndarray, t: float) -> float:
     """Point value, pulses included (recorded in traces)."""
     y = signal_smooth(sig, t)
-    ns = int(sig[1])
-    j0 = 2 + 3 * ns
-    npl = int(sig[j0])
-    for i in range(npl):
-        j = j0 + 1 + 3 * i
-        if sig[j + 1] <= t < sig[j + 1] + sig[j + 2]:
-            y += sig[j]
+    j0 = _pulse_count_at(sig)
+    for i in range(int(sig[j0])):
+        mag, start, dur = _pulse(sig, j0, i)
+        if start <= t < start + dur:
+            y += mag
     return y
 
 
@@ -773,18 +801,14 @@ def reference_eval(sig: np.ndarray, t: float) -> tuple[float, float, float]:
     r0 = sig[0]
     r1 = 0.0
     r2 = 0.0
-    ns = int(sig[1])
-    for i in range(ns):
-        j = 2 + 3 * i
-        a = sig[j]
-        w = sig[j + 1]
-        ph = w * t + sig[j + 2]
+    for i in range(int(sig[1])):
+        a, w, phase = _sine(sig, i)
+        ph = w * t + phase
         s = math.sin(ph)
         r0 += a * s
         r1 += a * w * math.cos(ph)
         r2 -= a * w * w * s
-    j = 2 + 3 * ns
-    j += 1 + 3 * int(sig[j])  # past the pulses: the count of the pieces
+    j = _piece_count_at(sig)
     if sig[j] != 0.0:
         p0, p1, p2 = _pieces_eval(sig, j, t)
         r0 += p0
