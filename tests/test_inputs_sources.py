@@ -306,3 +306,14 @@ def test_an_import_error_is_kept_and_not_retried(tmp_path: Path, monkeypatch: py
         with pytest.raises(sources.SourceError, match="importing it raised RuntimeError: boom"):
             sources.load_plugin(f)
     assert log.read_text() == "x"
+
+
+def test_export_c_of_a_controller_from_a_plugin_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``hosmc export-c NAME --plugin FILE``: a controller defined in a file is exported like a built-in one."""
+    pd = _write(tmp_path, "pd.py", CONTROLLER_FILE)
+    out = tmp_path / "c"
+    assert cli.main(["export-c", "src_pd", "--out", str(out)]) == 2  # not registered without the file
+    assert "src_pd" in _error(capsys)
+    assert cli.main(["export-c", "src_pd", "--out", str(out), "--plugin", str(pd)]) == 0
+    code = (out / "src_pd.c").read_text()
+    assert "(p->kp * e)" in code and "p->kp = SRC_PD_R(0x1.9000000000000p+4); /* 25.0 */" in code
