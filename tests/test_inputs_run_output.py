@@ -176,7 +176,7 @@ def test_run_holds_one_controllers_traces_at_a_time(tmp_path: Path, capsys: pyte
     from hosmc.scenario import trace_bytes
 
     def peak(controllers: str, out: str) -> int:
-        argv = ["run", str(SETPOINT), "--out", str(tmp_path / out), "-q", "--no-plots", "--horizon", "5",
+        argv = ["run", str(SETPOINT), "--out", str(tmp_path / out), "-q", "--no-plots", "--horizon", "2",
                 "--controllers", controllers]  # fmt: skip
         assert cli.main(argv) == 0  # once untraced: compilation and imports are not what is measured
         tracemalloc.start()
@@ -188,8 +188,9 @@ def test_run_holds_one_controllers_traces_at_a_time(tmp_path: Path, capsys: pyte
 
     one = peak("apid_tosmc", "one")
     three = peak("apid_tosmc,apid_sosmc,atosmc", "three")
-    per_run = trace_bytes(5000, 10)  # 5 s at Ts = 1 ms, APID-TOSMC's 10 ctrl.* signals
+    per_run = trace_bytes(2000, 10)  # 2 s at Ts = 1 ms, APID-TOSMC's 10 ctrl.* signals
     assert three - one < 0.5 * per_run, (one, three, per_run)
+    print(f"peak {one} B with one controller, {three} B with three; one run's traces {per_run} B")
     # what is written is complete: every controller's traces and metrics
     doc = json.loads((tmp_path / "three_traced" / "metrics.json").read_text())
     assert list(doc["controllers"]) == ["apid_tosmc", "apid_sosmc", "atosmc"]
