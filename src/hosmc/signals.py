@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -32,7 +33,16 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._jit import njit
-from .validation import InputError, ParameterError, check_choice, check_integer, check_number, short_repr
+from .validation import (
+    FileInputError,
+    InputError,
+    ParameterError,
+    check_choice,
+    check_integer,
+    check_number,
+    read_input_file,
+    short_repr,
+)
 
 __all__ = [
     "Sine", "Pulse", "Step", "Ramp", "Profile", "Piecewise", "Table", "PPoly", "Signal", "constant", "sine", "pulse",
@@ -391,7 +401,31 @@ class Table:
             raise ParameterError("Table", "source", "be a string", self.source)
         from scipy.interpolate import CubicSpline  # SciPy (extras cli, stats), imported where it is used
 
-        cs = CubicSpline(np.array(t), np.array(x), bc_type=self.bc)
+        ta, xa = np.array(t), np.array(x)
+        with np.errstate(all="ignore"):  # an overflow is reported below, naming the point, not as a warning
+            dx, dt = np.diff(xa), np.diff(ta)
+            slope = dx / dt
+        bad = np.flatnonzero(~np.isfinite(slope))
+        if bad.size:
+            i = int(bad[0])
+            if not np.isfinite(dx[i]):
+                raise ParameterError("Table", f"values[{i + 1}]", f"differ from values[{i}] by a finite number "
+                                     f"(values[{i}] = {x[i]!r})", x[i + 1])  # fmt: skip
+            raise ParameterError("Table", f"times[{i + 1}]", f"be far enough from times[{i}] = {t[i]!r} for a finite "
+                                 f"slope ({x[i + 1] - x[i]!r} over {float(dt[i])!r} s)", t[i + 1])  # fmt: skip
+        with np.errstate(all="ignore"):
+            try:
+                cs = CubicSpline(ta, xa, bc_type=self.bc)
+            except ValueError:  # SciPy refuses what overflows in its own steps (values near the float range)
+                cs = None
+        if cs is None:
+            big = max(range(len(x)), key=lambda j: abs(x[j]))
+            raise ParameterError("Table", f"values[{big}]", "be small enough for a spline of finite coefficients "
+                                 "(SciPy's CubicSpline overflows)", x[big])  # fmt: skip
+        if not np.all(np.isfinite(cs.c)):
+            i = int(np.flatnonzero(~np.all(np.isfinite(cs.c), axis=0))[0])
+            raise ParameterError("Table", f"times[{i + 1}]", f"give a spline with finite coefficients on [times[{i}], "
+                                 f"times[{i + 1}]] (points too close for their values)", t[i + 1])  # fmt: skip
         coefs = [cs.c[::-1, i].copy() for i in range(cs.c.shape[1])]  # SciPy stores decreasing powers
         object.__setattr__(self, "_pp", _pp_pack(list(t), coefs, self.outside == "extend", x[0], x[-1]))
 
@@ -404,12 +438,9 @@ class Table:
         """
         p = Path(path)
         try:
-            size = p.stat().st_size
-            if size > MAX_CSV_BYTES:
-                raise InputError(f"reference table {p}: {size} bytes, at most {MAX_CSV_BYTES}")
-            lines = p.read_text(encoding="utf-8").splitlines()
-        except OSError as err:
-            raise InputError(f"reference table {p}: cannot be read ({err.strerror or type(err).__name__})") from None
+            lines = read_input_file(p, limit=MAX_CSV_BYTES, what="file").decode("utf-8").splitlines()
+        except FileInputError as err:
+            raise InputError(f"reference table {p}: {err.problem}") from None
         except UnicodeDecodeError:
             raise InputError(f"reference table {p}: not a UTF-8 text file") from None
         t: list[float] = []
@@ -485,7 +516,7 @@ class Signal:
         A piece is ``[m, n_c, extend, left, right, breaks (m + 1), coefficients (m x n_c, row-major)]``
         (:class:`PPoly`), float64. A row zero-padded at its end (as the batch engine pads) reads the same.
         """
-        out = [self.offset, float(len(self.sines))]
+        out = [self.offset, float(len(self.sines))]  # read back by _sine, _pulse and the count accessors
         for s in self.sines:
             out += [s.amplitude, s.omega, s.phase]
         out.append(float(len(self.pulses)))
@@ -574,8 +605,28 @@ def pulse(magnitude: float, start: float, duration: float = 1e-3) -> Signal:
     return Signal(pulses=(Pulse(magnitude, start, duration),))
 
 
-def smooth_step(to: float, *, rise: float, at: float = 0.0, start: float = 0.0, smoothness: int = 2) -> Signal:
-    """A smooth step from ``start`` to ``to`` [x-units] over ``[at, at + rise]`` [s] (:class:`Step`).
+_UNSET: Any = object()
+
+
+def _offset(func: str, offset: float, start: Any) -> float:
+    """``offset``, or the deprecated ``start`` keyword of the same meaning (with a DeprecationWarning)."""
+    if start is _UNSET:
+        return offset
+    if offset != 0.0:
+        raise InputError(f"{func}: give the level before the move as 'offset' only ('start' is its old name)")
+    warnings.warn(
+        f"{func}(start=...) is deprecated: the level before the move is 'offset' (as reference.offset in "
+        "scenario files); 'start' reads as a time, as in pulse() and Pulse", DeprecationWarning, stacklevel=3,
+    )  # fmt: skip
+    return start
+
+
+def smooth_step(
+    to: float, *, rise: float, at: float = 0.0, offset: float = 0.0, smoothness: int = 2, start: Any = _UNSET
+) -> Signal:
+    """A smooth step from level ``offset`` to ``to`` [x-units] over ``[at, at + rise]`` [s] (:class:`Step`).
+
+    ``start`` is the deprecated name of ``offset`` (a level, where :func:`pulse`'s ``start`` is a time).
 
     Examples
     --------
@@ -583,22 +634,28 @@ def smooth_step(to: float, *, rise: float, at: float = 0.0, start: float = 0.0, 
     >>> r.evaluate([0.5, 0.6, 0.7]).round(6).tolist()
     [[0.0, 0.0, 0.0], [0.5, 9.375, 0.0], [1.0, 0.0, 0.0]]
     """
-    return Signal(pieces=(Profile(start, (Step(at, to, rise, smoothness),)),))
+    level = _offset("smooth_step", offset, start)
+    return Signal(pieces=(Profile(level, (Step(at, to, rise, smoothness),)),))
 
 
 def ramp(
-    to: float, *, duration: float, at: float = 0.0, blend: float = 0.0, start: float = 0.0, smoothness: int = 2
+    to: float, *, duration: float, at: float = 0.0, blend: float = 0.0, offset: float = 0.0, smoothness: int = 2,
+    start: Any = _UNSET,
 ) -> Signal:
-    """A ramp from ``start`` to ``to`` [x-units] over ``[at, at + duration]`` [s], corners rounded over ``blend``.
+    """A ramp from level ``offset`` to ``to`` [x-units] over ``[at, at + duration]`` [s], corners rounded over
+    ``blend``.
 
-    See :class:`Ramp` for the corners (sharp with ``blend = 0``: ``x''`` taken as 0).
+    See :class:`Ramp` for the corners (sharp with ``blend = 0``: ``x''`` taken as 0). ``start`` is the
+    deprecated name of ``offset``.
     """
-    return Signal(pieces=(Profile(start, (Ramp(at, to, duration, blend, smoothness),)),))
+    level = _offset("ramp", offset, start)
+    return Signal(pieces=(Profile(level, (Ramp(at, to, duration, blend, smoothness),)),))
 
 
-def profile(start: float, *moves: Step | Ramp) -> Signal:
-    """A sequence of smooth steps and ramps from level ``start`` (:class:`Profile`)."""
-    return Signal(pieces=(Profile(start, moves),))
+def profile(offset: float = 0.0, *moves: Step | Ramp, start: Any = _UNSET) -> Signal:
+    """A sequence of smooth steps and ramps from level ``offset`` (:class:`Profile`); ``start`` is its
+    deprecated name."""
+    return Signal(pieces=(Profile(_offset("profile", offset, start), moves),))
 
 
 def piecewise(breaks: Any, coefficients: Any, continuity: int = 2, outside: str = "hold") -> Signal:
@@ -612,32 +669,62 @@ def table(times: Any, values: Any, bc: str = "not-a-knot", outside: str = "hold"
 
 
 # -- kernels --------------------------------------------------------------------------------------
+# The layout of Signal.pack is read by the four accessors below and nowhere else: a new field changes them
+# and pack, and every kernel follows.
+
+#: Floats per sine (amplitude, omega, phase) and per pulse (magnitude, start, duration) in :meth:`Signal.pack`.
+_SINE_WIDTH = 3
+_PULSE_WIDTH = 3
+
+
+@njit(inline="always")
+def _sine(sig: np.ndarray, i: int) -> tuple[float, float, float]:
+    """``(amplitude, omega, phase)`` of sine ``i`` of a packed signal (``0 <= i < int(sig[1])``)."""
+    j = 2 + _SINE_WIDTH * i
+    return sig[j], sig[j + 1], sig[j + 2]
+
+
+@njit(inline="always")
+def _pulse_count_at(sig: np.ndarray) -> int:
+    """Index of the pulse count in a packed signal (the pulses follow it)."""
+    return 2 + _SINE_WIDTH * int(sig[1])
+
+
+@njit(inline="always")
+def _pulse(sig: np.ndarray, j0: int, i: int) -> tuple[float, float, float]:
+    """``(magnitude, start, duration)`` of pulse ``i``; ``j0`` from :func:`_pulse_count_at`."""
+    j = j0 + 1 + _PULSE_WIDTH * i
+    return sig[j], sig[j + 1], sig[j + 2]
+
+
+@njit(inline="always")
+def _piece_count_at(sig: np.ndarray) -> int:
+    """Index of the piece count in a packed signal (the pieces follow it, see :func:`_pieces_eval`)."""
+    j0 = _pulse_count_at(sig)
+    return j0 + 1 + _PULSE_WIDTH * int(sig[j0])
 
 
 @njit
 def signal_smooth(sig: np.ndarray, t: float) -> float:
     """Smooth part (offset + sines) of a packed signal at time ``t``."""
     y = sig[0]
-    ns = int(sig[1])
-    for i in range(ns):
-        j = 2 + 3 * i
-        y += sig[j] * math.sin(sig[j + 1] * t + sig[j + 2])
+    for i in range(int(sig[1])):
+        a, w, ph = _sine(sig, i)
+        y += a * math.sin(w * t + ph)
     return y
 
 
 @njit
 def signal_pulse_average(sig: np.ndarray, ta: float, tb: float) -> float:
     """Average of the signal's pulses over ``[ta, tb]`` (exact impulse over a sub-step)."""
-    ns = int(sig[1])
-    j0 = 2 + 3 * ns
-    npl = int(sig[j0])
+    j0 = _pulse_count_at(sig)
     acc = 0.0
-    for i in range(npl):
-        j = j0 + 1 + 3 * i
-        lo = max(ta, sig[j + 1])
-        hi = min(tb, sig[j + 1] + sig[j + 2])
+    for i in range(int(sig[j0])):
+        mag, start, dur = _pulse(sig, j0, i)
+        lo = max(ta, start)
+        hi = min(tb, start + dur)
         if hi > lo:
-            acc += sig[j] * (hi - lo)
+            acc += mag * (hi - lo)
     return acc / (tb - ta)
 
 
@@ -645,13 +732,11 @@ def signal_pulse_average(sig: np.ndarray, ta: float, tb: float) -> float:
 def signal_point(sig: np.ndarray, t: float) -> float:
     """Point value, pulses included (recorded in traces)."""
     y = signal_smooth(sig, t)
-    ns = int(sig[1])
-    j0 = 2 + 3 * ns
-    npl = int(sig[j0])
-    for i in range(npl):
-        j = j0 + 1 + 3 * i
-        if sig[j + 1] <= t < sig[j + 1] + sig[j + 2]:
-            y += sig[j]
+    j0 = _pulse_count_at(sig)
+    for i in range(int(sig[j0])):
+        mag, start, dur = _pulse(sig, j0, i)
+        if start <= t < start + dur:
+            y += mag
     return y
 
 
@@ -716,18 +801,14 @@ def reference_eval(sig: np.ndarray, t: float) -> tuple[float, float, float]:
     r0 = sig[0]
     r1 = 0.0
     r2 = 0.0
-    ns = int(sig[1])
-    for i in range(ns):
-        j = 2 + 3 * i
-        a = sig[j]
-        w = sig[j + 1]
-        ph = w * t + sig[j + 2]
+    for i in range(int(sig[1])):
+        a, w, phase = _sine(sig, i)
+        ph = w * t + phase
         s = math.sin(ph)
         r0 += a * s
         r1 += a * w * math.cos(ph)
         r2 -= a * w * w * s
-    j = 2 + 3 * ns
-    j += 1 + 3 * int(sig[j])  # past the pulses: the count of the pieces
+    j = _piece_count_at(sig)
     if sig[j] != 0.0:
         p0, p1, p2 = _pieces_eval(sig, j, t)
         r0 += p0
