@@ -36,7 +36,7 @@ def numpy_hf_share(t: np.ndarray, u: np.ndarray, f_cut: float) -> float:
 def test_metric_info_describes_every_metric():
     assert tuple(METRIC_INFO) == MetricSpec.NAMES
     for name, info in METRIC_INFO.items():
-        assert info.signal in ("e", "u", "u_applied"), name
+        assert info.signal in ("e", "u", "u_applied", "u_limited"), name
         assert info.over in ("metric window", "chattering window", "whole run", "after the event"), name
         assert info["label"] == info.label
     assert METRIC_INFO["u_max"].over == "whole run" and METRIC_INFO["u_max"].signal == "u"
@@ -105,7 +105,7 @@ class _Res:
 
     def __init__(self, t: np.ndarray, e: np.ndarray) -> None:
         self.t = t
-        self.signals = {"e": e, "u": np.zeros_like(t), "u_applied": np.zeros_like(t)}
+        self.signals = {"e": e, "u": np.zeros_like(t), "u_applied": np.zeros_like(t), "u_limited": np.zeros_like(t)}
 
     def __getitem__(self, k: str) -> np.ndarray:
         return self.signals[k]

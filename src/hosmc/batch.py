@@ -63,6 +63,8 @@ KERNEL_METRICS: tuple[str, ...] = MetricSpec.NAMES
 _T0, _BLOWUP = range(2)
 # the kernel's per-run float outputs besides the metrics
 _TFAIL, _XEND, _XDEND = range(3)
+# the trace rows the metrics read: commanded, applied and limited control
+_U, _UA, _UL = (SIGNAL_ROWS.index(r) for r in ("u", "u_applied", "u_limited"))
 
 #: Status code (index into STATUS_NAMES) of every Reason code.
 _REASON_STATUS = np.array([r.status_code for r in Reason], dtype=np.int8)
@@ -114,8 +116,9 @@ def _batch_body(F, G, valid, ctrl, g, keep, TR, TREF, TINFO, TFIN, WT, WE, WORK,
     """Simulate runs ``0 .. len(g.PT)-1`` of a packed group ``g`` (:class:`_Group`) in parallel; one row of
     outputs per run (``out_status`` holds the kernel's :class:`hosmc.results.Reason` codes).
 
-    ``TR`` (slots x 8 x n), ``TREF`` (slots x n x 3) and ``TINFO`` (slots x n x n_info) are the traces: one
-    slot per thread (``keep`` False) or per run (``keep`` True); ``TFIN`` (runs x 2) the final states.
+    ``TR`` (slots x :data:`~hosmc.simulator.SIGNAL_ROWS` x n), ``TREF`` (slots x n x 3) and ``TINFO``
+    (slots x n x n_info) are the traces: one slot per thread (``keep`` False) or per run (``keep`` True);
+    ``TFIN`` (runs x 2) the final states.
     ``WT, WE`` (threads x n) are the time and error rows, ``WORK`` (threads x L) the metrics' scratch;
     ``g.MIP, g.MFP`` the runs' metric parameters (:func:`hosmc.metrics.metric_params`).
     """
@@ -144,7 +147,7 @@ def _batch_body(F, G, valid, ctrl, g, keep, TR, TREF, TINFO, TFIN, WT, WE, WORK,
         for k in range(m):
             t[k] = t0 + k * Ts  # the time grid of run_setup: t0 + arange(m) * Ts
             e[k] = x[k] - ref[k, 0]
-        metrics_row(t, e, tr[4], tr[5], m, g.MIP[i], g.MFP[i], WORK[tid], out_m[i])
+        metrics_row(t, e, tr[_U], tr[_UA], tr[_UL], m, g.MIP[i], g.MFP[i], WORK[tid], out_m[i])
 
 
 # Builds of one body. The parallel ones use several threads; the serial ones serve workers=1, so that a

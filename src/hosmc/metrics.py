@@ -26,8 +26,9 @@ Over the **chattering window** (``MetricSpec.chattering_window``): ``effort = in
 control ``u_applied`` (what the actuator delivered after saturation, rate limit and faults).
 
 Over the **whole run** (the horizon ``[t0, t0 + T]``): ``u_max = max |u|`` (commanded) and
-``u_applied_max = max |u_applied|`` [u]; ``saturated_share``, the share of samples at which the applied
-control differs from the commanded one (saturation, rate limit or a fault acted), 0..1.
+``u_applied_max = max |u_applied|`` [u]; ``saturated_share``, the share of samples at which the actuator's
+limiter (clip to ``[u_min, u_max]``, rate limit) changed the command, i.e. ``u_limited != u``, 0..1. A lag or
+a fault changes ``u_applied`` without saturating: they do not count (:mod:`hosmc.realism`).
 
 **After the event** (``[event_time, t0 + T]``): ``peak_after_event = max |e|`` [x] and
 ``recovery_time`` [s], the time from the event until ``|e|`` returns *for good* into
@@ -346,7 +347,8 @@ class MetricInfo:
         Unit template: ``{x}`` stands for the unit of the state ``x``, ``{u}`` for that of the input
         (:func:`metric_unit` fills them in); ``""`` for a share (dimensionless), ``"s"`` for a time.
     signal : str
-        The signal it is computed from: ``"e"``, ``"u"`` (commanded) or ``"u_applied"``.
+        The signal it is computed from: ``"e"``, ``"u"`` (commanded), ``"u_applied"`` or ``"u_limited"``
+        (the actuator limiter's output, against ``u``).
     over : str
         Where: ``"metric window"``, ``"chattering window"``, ``"whole run"`` or ``"after the event"``.
     """
@@ -376,7 +378,7 @@ METRIC_INFO: dict[str, MetricInfo] = {
     "TV_applied": MetricInfo("TV", "{u}", "u_applied", _CW),
     "u_max": MetricInfo("max |u|", "{u}", "u", _RUN),
     "u_applied_max": MetricInfo("max |u|", "{u}", "u_applied", _RUN),
-    "saturated_share": MetricInfo("saturated share", "", "u_applied", _RUN),
+    "saturated_share": MetricInfo("saturated share", "", "u_limited", _RUN),
     "settling_time": MetricInfo("settling time", "s", "e", _MW),
     "peak_after_event": MetricInfo("peak |e| after the event", "{x}", "e", _EV),
     "recovery_time": MetricInfo("recovery time", "s", "e", _EV),
@@ -480,15 +482,16 @@ def metric_params(spec: MetricSpec, t0: float, Ts: float, n_steps: int, *, hf_sh
 
 @njit
 def metrics_row(
-    t: np.ndarray, e: np.ndarray, u: np.ndarray, u_applied: np.ndarray, m: int, ip: np.ndarray, fp: np.ndarray,
-    work: np.ndarray, out: np.ndarray,
+    t: np.ndarray, e: np.ndarray, u: np.ndarray, u_applied: np.ndarray, u_limited: np.ndarray, m: int,
+    ip: np.ndarray, fp: np.ndarray, work: np.ndarray, out: np.ndarray,
 ) -> None:  # fmt: skip
     """Every metric of :attr:`MetricSpec.NAMES` of a run's first ``m`` samples, into ``out``.
 
     Parameters
     ----------
-    t, e, u, u_applied : ndarray of float64
-        Time [s], error, commanded and applied control; at least ``m`` samples each (more are ignored).
+    t, e, u, u_applied, u_limited : ndarray of float64
+        Time [s], error, commanded, applied control and the actuator limiter's output; at least ``m``
+        samples each (more are ignored).
     m : int
         Samples the run recorded.
     ip, fp : ndarray
@@ -518,7 +521,7 @@ def metrics_row(
     if m >= ip[_NEED_RUN]:
         out[_UMAX] = _max_abs(u, 0, m)
         out[_UAMAX] = _max_abs(u_applied, 0, m)
-        out[_SAT] = _differ_share(u, u_applied, 0, m)
+        out[_SAT] = _differ_share(u, u_limited, 0, m)
         if ip[_HAS_EVENT] != 0:
             out[_PEAK] = _max_abs(e, ip[_J0], m)
             out[_RECOV] = _recovery(t, e, fp[_EVENT], fp[_FRAC], ip[_J0], m)
@@ -556,12 +559,14 @@ def evaluate(res: Any, spec: MetricSpec) -> dict[str, float]:
         mp = metric_params(spec, float(t[0]), float(t[1] - t[0]), len(t) - 1)
     else:
         raise InputError("metrics: a run that stopped early needs its setup (the horizon) to be evaluated")
-    return _row(t, _f64(res["e"]), _f64(res["u"]), _f64(res["u_applied"]), mp)
+    return _row(t, _f64(res["e"]), _f64(res["u"]), _f64(res["u_applied"]), _f64(res["u_limited"]), mp)
 
 
-def _row(t: np.ndarray, e: np.ndarray, u: np.ndarray, ua: np.ndarray, mp: MetricParams) -> dict[str, float]:
+def _row(
+    t: np.ndarray, e: np.ndarray, u: np.ndarray, ua: np.ndarray, ul: np.ndarray, mp: MetricParams
+) -> dict[str, float]:
     out = np.empty(N_METRICS)
-    metrics_row(t, e, u, ua, len(t), mp.ip, mp.fp, np.empty(mp.n_work), out)
+    metrics_row(t, e, u, ua, ul, len(t), mp.ip, mp.fp, np.empty(mp.n_work), out)
     return {k: float(v) for k, v in zip(MetricSpec.NAMES, out, strict=True)}
 
 
@@ -642,11 +647,13 @@ def total_variation(t: np.ndarray, u: np.ndarray, window: tuple[float, float] | 
 
 
 def saturated_share(
-    t: np.ndarray, u: np.ndarray, u_applied: np.ndarray, window: tuple[float, float] | None = None
+    t: np.ndarray, u: np.ndarray, u_limited: np.ndarray, window: tuple[float, float] | None = None
 ) -> float:
-    """Share of the samples in ``window`` where ``u_applied != u`` (0..1); NaN for an empty window."""
+    """Share of the samples in ``window`` where the limiter changed the command, ``u_limited != u`` (0..1);
+    NaN for an empty window. ``u_limited`` is a run's limiter output (clip, rate limit), not ``u_applied``,
+    which a lag or a fault changes too."""
     t, u = _check_pair(t, u, "u")
-    _, ua = _check_pair(t, u_applied, "u_applied")
+    _, ua = _check_pair(t, u_limited, "u_limited")
     w = window_slice(t, window)
     return _differ_share(u, ua, w.start, w.stop) if w.stop > w.start else math.nan
 
@@ -695,7 +702,7 @@ def recovery_time(t: np.ndarray, e: np.ndarray, t_event: float, fraction: float 
 
 
 def saturation_warning(m: dict[str, float], spec: MetricSpec) -> str | None:
-    """The flag of a run whose actuator changed the control more than ``spec.saturation_warn`` of the time.
+    """The flag of a run whose actuator limited the control more than ``spec.saturation_warn`` of the time.
 
     ``m`` is a run's metrics (:func:`evaluate`). Returns one line for tables and logs, or ``None``.
     """
@@ -703,6 +710,6 @@ def saturation_warning(m: dict[str, float], spec: MetricSpec) -> str | None:
     if not share > spec.saturation_warn:
         return None
     return (
-        f"saturated: the applied control differed from the commanded one {100.0 * share:.1f} % of the time "
+        f"saturated: the actuator's limiter changed the commanded control {100.0 * share:.1f} % of the time "
         f"(above {100.0 * spec.saturation_warn:g} %)"
     )

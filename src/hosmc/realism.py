@@ -7,10 +7,11 @@ Order in the loop at sample ``t_k`` (see :mod:`hosmc.simulator`):
   controller sees ``m_{k - delay}`` (whole samples; before the first ``delay`` samples it sees ``m_0``);
 * actuator: the commanded ``u_k`` passes, in this order,
 
-  1. saturation ``c_k = clip(u_k, -u_max, u_max)``;
+  1. saturation ``c_k = clip(u_k, u_min, u_max)`` (``u_min = -u_max`` unless given);
   2. rate limit ``r_k = clip(c_k, r_{k-1} - rate_max Ts, r_{k-1} + rate_max Ts)``, from rest
      (``r_{-1} = 0``). Its memory ``r_{k-1}`` is its *own* previous output, the force the actuator
-     produces before any fault, so faults never feed back into the slope;
+     produces before any fault, so faults never feed back into the slope. When 0 lies outside
+     ``[u_min, u_max]``, the output ramps from rest into the range;
   3. optionally a first-order lag ``l' = (r_k - l) / lag`` (``lag > 0``; ``l(t_0) = 0``), integrated
      exactly with ``r_k`` held: its output ``l(t)`` varies within the period (default off: ``l = r_k``);
   4. the faults of fault-tolerant SMC (ref. [29] of the paper), each from its onset on: loss of
@@ -20,7 +21,9 @@ Order in the loop at sample ``t_k`` (see :mod:`hosmc.simulator`):
      value applied (faults included) at the last sample before the onset (0 if the onset is ``t_0``).
 
   ``a_k = a(t_k)`` is ``u_applied``; without a lag it is held over ``[t_k, t_{k+1})``, with one the plant
-  sees ``a(t)`` at every RK4 stage.
+  sees ``a(t)`` at every RK4 stage. ``r_k``, the limiter's output, is ``u_limited``: what the controller
+  receives as ``u_prev`` at the next sample, and what ``saturated_share`` compares with ``u_k``
+  (:mod:`hosmc.metrics`): saturation is the limiter's doing, never the lag's or a fault's.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ import numpy as np
 
 from ._jit import njit
 from .estimators.levant import DISCRETIZATIONS, MAX_ORDER, levant_gains, levant_step
-from .validation import MAX_SAMPLES, check_choice, check_integer, check_number
+from .validation import MAX_SAMPLES, ParameterError, check_choice, check_integer, check_number
 
 __all__ = [
     "Sensor", "Estimator", "Actuator", "ESTIMATOR_KINDS", "ESTIMATOR_STATE", "ACTUATOR_MEMORY", "actuator_memory",
@@ -165,7 +168,12 @@ class Actuator:
     Attributes
     ----------
     u_max : float
-        Saturation ``|u| <= u_max`` [input units].
+        Upper saturation limit ``u <= u_max`` [input units] (``inf``: none).
+    u_min : float or None
+        Lower saturation limit ``u >= u_min`` [input units], finite and below ``u_max``; ``None`` (the
+        default) is the symmetric ``-u_max``. A one-sided or asymmetric actuator (a thrust, a brake, a coil
+        current squared) is ``[u_min, u_max]``, e.g. ``u_min = 0``; ``u_max`` may then be any number above
+        ``u_min``.
     rate_max : float
         Rate limit ``|du/dt| <= rate_max`` [input units/s].
     loe, loe_onset : float
@@ -190,11 +198,22 @@ class Actuator:
     stuck_onset: float = math.inf
     stuck_value: float = math.nan
     lag: float = 0.0
+    # last, so that the positional order of the fields above (and their packed slots) is unchanged
+    u_min: float | None = None
 
     def __post_init__(self) -> None:
         # inf switches a limit or a fault off, so limits and onsets may be infinite; NaN never
-        for n in ("u_max", "rate_max"):
-            _store(self, n, check_number("Actuator", n, getattr(self, n), finite=False, lo=0.0, lo_open=True))
+        if self.u_min is None:  # symmetric: the one limit must leave room on both sides of 0
+            _store(self, "u_max", check_number("Actuator", "u_max", self.u_max, finite=False, lo=0.0, lo_open=True))
+        else:
+            u_min = check_number("Actuator", "u_min", self.u_min)
+            _store(self, "u_min", u_min)
+            u_max = check_number("Actuator", "u_max", self.u_max, finite=False)
+            if not u_max > u_min:
+                raise ParameterError("Actuator", "u_min", f"be < u_max = {u_max!r}", self.u_min)
+            _store(self, "u_max", u_max)
+        _store(self, "rate_max", check_number("Actuator", "rate_max", self.rate_max, finite=False, lo=0.0,
+                                              lo_open=True))  # fmt: skip
         _store(self, "loe", check_number("Actuator", "loe", self.loe, lo=0.0, hi=1.0))
         _store(self, "bias", check_number("Actuator", "bias", self.bias))
         for n in ("loe_onset", "bias_onset", "stuck_onset"):
@@ -203,5 +222,12 @@ class Actuator:
         _store(self, "stuck_value", check_number("Actuator", "stuck_value", self.stuck_value, allow_nan=True))
         _store(self, "lag", check_number("Actuator", "lag", self.lag, lo=0.0))
 
+    @property
+    def lower(self) -> float:
+        """The lower limit in force: ``u_min``, or ``-u_max`` when it is not given [input units]."""
+        return -self.u_max if self.u_min is None else self.u_min
+
     def pack(self) -> np.ndarray:
-        return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
+        """The fields in declaration order as the loop reads them, ``u_min`` resolved (:attr:`lower`)."""
+        return np.array([self.lower if f.name == "u_min" else getattr(self, f.name) for f in fields(self)],
+                        dtype=np.float64)  # fmt: skip

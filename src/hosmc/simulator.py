@@ -8,8 +8,9 @@ At ``t_k = t0 + k Ts`` (computed, never accumulated) the loop
 3. calls the controller's step kernel, which returns ``u(t_k)`` and advances its own state to ``t_{k+1}``;
    the kernel also receives ``u_prev``, the limiter's output of the previous sample (below), so that a
    saturation-aware controller knows what its last command became;
-4. passes ``u`` through the actuator chain of :mod:`hosmc.realism` (clip, rate limit, lag, loss of
-   effectiveness, bias, stuck); the output of clip and rate limit is the next sample's ``u_prev``;
+4. passes ``u`` through the actuator chain of :mod:`hosmc.realism` (clip to ``[u_min, u_max]``, rate
+   limit, lag, loss of effectiveness, bias, stuck); the output of clip and rate limit, recorded as
+   ``u_limited``, is the next sample's ``u_prev``;
 5. integrates ``x'' = F + G (u_a + d_u) + rho`` with the true parameters over ``[t_k, t_{k+1}]`` by
    ``n_sub`` RK4 sub-steps, ``u_a`` held. Smooth disturbances are evaluated at the RK4 stages; pulses
    are integrated exactly over each sub-step, so their impulse does not depend on ``Ts``.
@@ -62,8 +63,11 @@ __all__ = [
 DEFAULT_SPECIALIZE = False
 
 #: Rows of :attr:`LoopTraces.sig`, in order (the remaining traces are ``ref`` and ``info``).
-SIGNAL_ROWS = ("x", "x_dot", "x_meas", "x_dot_meas", "u", "u_applied", "rho", "d_u", "x_hat", "x_dot_hat")
-_X, _XD, _XM, _XDM, _U, _UA, _RHO, _DU, _XH, _XDH = range(len(SIGNAL_ROWS))
+#: ``u_limited`` is the limiter's output (clip, rate limit: what the controller receives as ``u_prev`` next).
+SIGNAL_ROWS = (
+    "x", "x_dot", "x_meas", "x_dot_meas", "u", "u_applied", "rho", "d_u", "x_hat", "x_dot_hat", "u_limited",
+)  # fmt: skip
+_X, _XD, _XM, _XDM, _U, _UA, _RHO, _DU, _XH, _XDH, _UL = range(len(SIGNAL_ROWS))
 
 # Reason codes as plain ints for the compiled kernel (see hosmc.results.Reason)
 _OK = int(Reason.OK)
@@ -178,6 +182,7 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     T_du = tr.sig[_DU]
     T_xh = tr.sig[_XH]
     T_xdh = tr.sig[_XDH]
+    T_ul = tr.sig[_UL]
     T_ref = tr.ref
     T_info = tr.info
     final = tr.final
@@ -195,6 +200,7 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     stuck_onset = act[6]
     stuck_value = act[7]
     lag = act[8]
+    u_min = act[9]  # -u_max unless given (hosmc.realism.Actuator.lower)
     # a first-order lag over a sub-step of length h with its input held: u_l(ta + s) = c + (u_l(ta) - c) e^(-s/lag)
     e_half = math.exp(-0.5 * h / lag) if lag > 0.0 else 0.0
     e_full = e_half * e_half
@@ -276,8 +282,8 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         ua = u
         if ua > u_max:
             ua = u_max
-        elif ua < -u_max:
-            ua = -u_max
+        elif ua < u_min:
+            ua = u_min
         if rate_max < math.inf:
             dmax = rate_max * Ts
             if ua > u_rl + dmax:
@@ -316,6 +322,7 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         T_ref[k, 2] = r2
         T_u[k] = u
         T_ua[k] = ua
+        T_ul[k] = u_c
         T_rho[k] = signal_point(rho, t)
         T_du[k] = signal_point(du, t)
         if code != _OK or not (math.isfinite(u) and math.isfinite(ua)):
@@ -407,8 +414,8 @@ def n_samples(T: float, Ts: float) -> int:
             raise ParameterError("simulation", name, "be a positive finite number of seconds", v)
     ratio = T / Ts
     if not ratio <= MAX_SAMPLES + 0.5:
-        # what the traces alone would take: 11 float64 signals per sample plus the controller's (~10)
-        est = f"T / Ts = {ratio:.3g} samples, about {ratio * 21 * 8 / 1e9:.3g} GB of traces"
+        # what the traces alone would take: 12 float64 signals per sample plus the controller's (~10)
+        est = f"T / Ts = {ratio:.3g} samples, about {ratio * 22 * 8 / 1e9:.3g} GB of traces"
         raise ParameterError("simulation", "T", f"be at most {MAX_SAMPLES:.0e} control periods long ({est})", T)
     n = round(ratio)
     if n < 1 or abs(n * Ts - T) > TIME_GRID_RTOL * max(T, 1.0):
@@ -555,7 +562,8 @@ def result_of(
     signals = {
         "x": sig[_X, :m], "x_dot": sig[_XD, :m], "x_d": ref[:m, 0], "x_d_dot": ref[:m, 1],
         "x_d_ddot": ref[:m, 2], "e": sig[_X, :m] - ref[:m, 0], "e_dot": sig[_XD, :m] - ref[:m, 1],
-        "u": sig[_U, :m], "u_applied": sig[_UA, :m], "rho": sig[_RHO, :m], "d_u": sig[_DU, :m],
+        "u": sig[_U, :m], "u_applied": sig[_UA, :m], "u_limited": sig[_UL, :m], "rho": sig[_RHO, :m],
+        "d_u": sig[_DU, :m],
         "x_meas": sig[_XM, :m], "x_dot_meas": sig[_XDM, :m],
     }  # fmt: skip
     # the loop writes the estimates only when there is an estimator; otherwise they are the measurements

@@ -19,6 +19,8 @@ advice is to step the plant yourself); :func:`closed_loop_nlsys` is exactly that
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from typing import Any
 
 import control as ct
@@ -40,6 +42,22 @@ def _params(controller: ControllerParams | str) -> ControllerParams:
     return get_controller(controller)() if isinstance(controller, str) else controller
 
 
+def _once_per_sample(fn: Callable[[float, np.ndarray, np.ndarray], Any]) -> Callable[..., Any]:
+    """``fn(t, z, w)`` computed once per distinct ``(t, z, w)``: python-control asks a discrete system for its
+    output and then for its update at the same sample, and both come from the one period ``fn`` runs (the
+    last result is kept, so the second call costs a comparison)."""
+    last: list[Any] = [None, None]
+
+    def call(t: float, z: np.ndarray, w: np.ndarray) -> Any:
+        key = (float(t), np.asarray(z, dtype=np.float64).tobytes(), np.asarray(w, dtype=np.float64).tobytes())
+        if last[0] != key:
+            last[1] = fn(float(t), np.array(z, dtype=np.float64), np.array(w, dtype=np.float64))
+            last[0] = key
+        return last[1]
+
+    return call
+
+
 def controller_nlsys(plant: Plant, controller: ControllerParams | str, Ts: float, name: str | None = None) -> Any:
     """The controller as a discrete-time ``control.nlsys`` with sample time ``Ts`` [s].
 
@@ -51,16 +69,17 @@ def controller_nlsys(plant: Plant, controller: ControllerParams | str, Ts: float
     cp, p_nom = c.pack(), plant.p_nominal
     info = np.empty(len(c.INFO_NAMES))
 
+    @_once_per_sample
     def _step(t: float, xc: np.ndarray, w: np.ndarray) -> tuple[float, np.ndarray]:
-        state = np.array(xc, dtype=np.float64)  # the kernel advances its state in place: work on a copy
-        x, xd, r0, r1, r2, u_prev = (float(v) for v in w)
+        state = xc  # a copy (_once_per_sample): the kernel advances its state in place
+        x, xd, r0, r1, r2, u_prev = (float(v) for v in np.ravel(w))
         Fn = kern.F_inline(t, x, xd, p_nom)
         Gn = kern.G_inline(t, x, xd, p_nom)
         u = step(cp, state, float(t), float(Ts), x, xd, r0, r1, r2, Fn, Gn, u_prev, info)
         return u, state
 
     return ct.nlsys(
-        lambda t, xc, w, params: _step(t, xc, w)[1],
+        lambda t, xc, w, params: _step(t, xc, w)[1].copy(),
         lambda t, xc, w, params: np.array([_step(t, xc, w)[0]]),
         inputs=_INPUTS, outputs=["u"], states=list(c.STATE_NAMES), dt=Ts, name=name or c.NAME,
     )  # fmt: skip
@@ -95,11 +114,16 @@ def closed_loop_nlsys(
 
     n_mem = len(ACTUATOR_MEMORY)
 
-    def _advance(t: float, z: np.ndarray, w: float = 0.0) -> tuple[np.ndarray, float]:
+    @_once_per_sample
+    def _advance(t: float, z: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float]:
+        """One period from ``z`` at ``t``: the next state and the control ``u(t)`` (which ``w`` cannot change:
+        it enters over the period, after the control)."""
+        if not np.all(np.isfinite(z)):  # a run that stopped stays stopped
+            return z, math.nan
         cstate = np.array(z[2:-n_mem], dtype=np.float64)
         mem = np.array(z[-n_mem:], dtype=np.float64)  # the loop leaves it at t + Ts
         du = a["du"].copy()
-        du[0] += w  # the packed signal's offset (hosmc.signals.Signal.pack): a constant over the period
+        du[0] += float(np.ravel(w)[0])  # the packed signal's offset (hosmc.signals.Signal.pack): held over the period
         inp = loop_inputs(
             setup, arrays=a | {"du": du}, cstate=cstate, x0=(float(z[0]), float(z[1])), t0=float(t), n_steps=1,
             act_mem=mem,
@@ -113,14 +137,14 @@ def closed_loop_nlsys(
         u = float(tr.sig[iu, 0])
         return np.concatenate((tr.final, cstate, mem)), u
 
-    def _out(t: float, z: np.ndarray) -> np.ndarray:
+    def _out(t: float, z: np.ndarray, w: np.ndarray) -> np.ndarray:
         if not np.all(np.isfinite(z)):
             return np.full(3, np.nan)
-        return np.array([z[0], z[1], _advance(t, z)[1]])
+        return np.array([z[0], z[1], _advance(t, z, w)[1]])
 
     return ct.nlsys(
-        lambda t, z, w, params: _advance(t, z, float(np.ravel(w)[0]))[0] if np.all(np.isfinite(z)) else z,
-        lambda t, z, w, params: _out(t, z),
+        lambda t, z, w, params: _advance(t, z, w)[0].copy(),
+        lambda t, z, w, params: _out(t, z, w),
         inputs=["w"], outputs=["x", "x_dot", "u"], states=["x", "x_dot", *c.STATE_NAMES, *ACTUATOR_MEMORY], dt=Ts,
         name=name,
     )  # fmt: skip

@@ -7,7 +7,7 @@ so an episode driven by a hosmc controller reproduces :func:`hosmc.simulate` bit
 =============  =======================================================================================
 observation    ``[x, x', x_d, x_d', x_d'']`` at ``t_k`` (float64; the reference comes with its derivatives so
                that a sliding-mode policy has all it needs)
-action         ``[u]``, float64, clipped to ``[-u_max, u_max]`` (one bound: see ``u_max`` below)
+action         ``[u]``, float64, clipped to ``[u_min, u_max]`` (the actuator's; see ``u_max`` below)
 reward         ``-(w_e e^2 + w_de e'^2 + w_u u^2) Ts``: minus the running quadratic cost over the period
 terminated     the plant left its valid region or diverged (``info["status"]`` says which, and when)
 truncated      the horizon ``T`` is reached
@@ -55,7 +55,8 @@ class SlidingModeEnv(gym.Env):
     u_max : float, optional
         Action bound [input units]. There is one bound, not two that combine: when ``actuator`` has a
         finite ``u_max`` it is that bound, and passing a different ``u_max`` here is an error; without
-        either the bound is 100.
+        either the bound is 100. The lower bound is the actuator's ``u_min`` when it has one (a one-sided
+        or asymmetric actuator), otherwise ``-u_max``.
     n_sub : int
         RK4 sub-steps per period.
     weights : (float, float, float)
@@ -77,21 +78,26 @@ class SlidingModeEnv(gym.Env):
         act_max = math.inf if actuator is None else actuator.u_max
         if u_max is None:
             u_max = act_max if math.isfinite(act_max) else DEFAULT_U_MAX
-        u_max = check_number("env", "u_max", u_max, lo=0.0, lo_open=True)
+        act_min = None if actuator is None else actuator.u_min
+        # a symmetric bound must be positive; with the actuator's own u_min, it must only lie above it
+        u_max = check_number("env", "u_max", u_max, lo=0.0 if act_min is None else None, lo_open=True)
         if math.isfinite(act_max) and u_max != act_max:
             raise ParameterError(
                 "env", "u_max", f"equal the actuator's u_max = {act_max!r} (or be left out): there is one bound", u_max
             )
+        u_min = -u_max if act_min is None else act_min
+        if not u_min < u_max:
+            raise ParameterError("env", "u_max", f"be > the actuator's u_min = {u_min!r}", u_max)
         self.reference = constant(0.0) if reference is None else reference
         if not self.reference.is_smooth:
             raise ParameterError("env", "reference", NO_PULSES, self.reference.pulses)
         self.plant, self.Ts, self.T = plant, float(Ts), float(T)
         self.x0 = (float(x0[0]), float(x0[1]))
         self.x0_spread = (float(x0_spread[0]), float(x0_spread[1]))
-        self.u_max, self.weights = float(u_max), tuple(float(w) for w in weights)
+        self.u_min, self.u_max, self.weights = float(u_min), float(u_max), tuple(float(w) for w in weights)
         self._stepper = SampleStepper(plant, Ts, n_sub, rho, d_u, actuator)
         self._ref = self.reference.pack()
-        self.action_space = spaces.Box(-self.u_max, self.u_max, shape=(1,), dtype=np.float64)
+        self.action_space = spaces.Box(self.u_min, self.u_max, shape=(1,), dtype=np.float64)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(5,), dtype=np.float64)
         self._k = 0
         self._x = self.x0
@@ -117,7 +123,7 @@ class SlidingModeEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         """Hold ``u = clip(action[0])`` over one period and advance the plant."""
-        u = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -self.u_max, self.u_max))
+        u = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], self.u_min, self.u_max))
         t = self._k * self.Ts
         obs0 = self._obs()
         e, de = obs0[0] - obs0[2], obs0[1] - obs0[3]
