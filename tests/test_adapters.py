@@ -137,6 +137,62 @@ def test_closed_loop_nlsys_with_a_stateful_actuator_reproduces_simulate():
     assert u_prev[0] == 0.0 and np.any(u_prev[1:] != np.clip(ref["u"][:-1], -40.0, 40.0))  # the rate limit binds
 
 
+def test_closed_loop_nlsys_simulates_each_period_once(monkeypatch):
+    """python-control asks for the output and then the update at every sample: both come from one run of the
+    loop's period (the update's input ``w`` included), and the response is still simulate()'s."""
+    import hosmc.adapters.control as adapter
+
+    calls = []
+    loop = adapter.closed_loop
+
+    def counted(*args):
+        calls.append(args[-2].t0)
+        return loop(*args)
+
+    monkeypatch.setattr(adapter, "closed_loop", counted)
+    params = hosmc.SMC()
+    plant = hosmc.inverted_pendulum()
+    sys = closed_loop_nlsys(plant, params, 1e-3, rho=RHO, actuator=STATEFUL)
+    t = np.arange(201) * 1e-3
+    w = np.where(t >= 0.1, 2.0, 0.0)  # an input that changes the update, not the output of its sample
+    resp = ct.input_output_response(sys, t, w, X0=[math.pi / 8, 0.0, *params.initial_state(), *actuator_memory()])
+    assert len(calls) == len(t) and len(set(calls)) == len(t)
+    ref = hosmc.simulate(plant, params, x0=(math.pi / 8, 0.0), T=0.2, Ts=1e-3, rho=RHO, actuator=STATEFUL,
+                         d_u=hosmc.Signal(pulses=(hosmc.Pulse(2.0, 0.1, 1.0),)))  # fmt: skip
+    assert np.array_equal(resp.outputs[0], ref["x"]) and np.array_equal(resp.outputs[2], ref["u"])
+
+
+def test_controller_nlsys_steps_the_kernel_once_per_sample(monkeypatch):
+    import hosmc.adapters.control as adapter
+
+    calls = []
+    njit_step = adapter.njit_step_of
+
+    def counting_step_of(cls):
+        step = njit_step(cls)
+
+        def counted(*args):
+            calls.append(args[2])
+            return step(*args)
+
+        return counted
+
+    monkeypatch.setattr(adapter, "njit_step_of", counting_step_of)
+    params = hosmc.APIDTOSMC()
+    sys = controller_nlsys(hosmc.inverted_pendulum(), params, 1e-3)
+    t = np.arange(50) * 1e-3
+    w = np.vstack([0.3 * np.cos(t), -0.2 + t, 0 * t, 0 * t, 0 * t, 0 * t])
+    resp = ct.input_output_response(sys, t, w, X0=params.initial_state())
+    assert len(calls) == len(t)
+    # the states and outputs are those of the kernel stepped once per sample
+    st, us = params.initial_state(), []
+    step, plant = njit_step(type(params)), hosmc.inverted_pendulum()
+    for k in range(len(t)):
+        Fn, Gn = plant.evaluate(t[k], w[0, k], w[1, k], nominal=True)
+        us.append(step(params.pack(), st, t[k], 1e-3, *w[:5, k], Fn, Gn, w[5, k], np.empty(len(params.INFO_NAMES))))
+    assert np.array_equal(np.ravel(resp.outputs), us)
+
+
 def test_controller_nlsys_matches_the_kernel_one_sample():
     params = hosmc.APIDTOSMC()
     plant = hosmc.inverted_pendulum()
@@ -163,6 +219,14 @@ def test_env_has_one_action_bound_shared_with_the_actuator():
     assert _env(u_max=20.0, actuator=hosmc.Actuator(u_max=20.0)).u_max == 20.0
     with pytest.raises(ParameterError, match=r"'u_max' must equal the actuator's u_max = 20.0.*got 100"):
         _env(u_max=100.0, actuator=hosmc.Actuator(u_max=20.0))
+    # a one-sided or asymmetric actuator: its lower limit is the action's
+    env = _env(actuator=hosmc.Actuator(u_min=-5.0, u_max=20.0))
+    assert (env.action_space.low[0], env.action_space.high[0]) == (-5.0, 20.0)
+    env.reset(options={"x0": (0.1, 0.0)})
+    assert env.step(np.array([-50.0]))[4]["u_applied"] == -5.0
+    assert _env(actuator=hosmc.Actuator(u_min=0.0)).action_space.low[0] == 0.0  # upper: the default 100
+    with pytest.raises(ParameterError, match=r"'u_max' must be > the actuator's u_min = 200.0"):
+        _env(actuator=hosmc.Actuator(u_min=200.0))
 
 
 def test_time_response_to_pandas_and_plot_work():
