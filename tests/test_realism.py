@@ -194,13 +194,28 @@ def test_stuck_actuator_holds_its_last_value_or_the_given_one():
         assert not r.ok and r.t_fail > onset, name
 
 
-def test_features_off_by_default_equal_the_ideal_loop():
-    """Explicit neutral settings (infinite limits and onsets, zero faults) are bit-identical to the defaults."""
+def test_actuator_features_off_equal_the_ideal_loop():
+    """Explicit neutral actuator settings (infinite limits and onsets, faults that never start) are
+    bit-identical to the defaults."""
     ideal = setpoint("apid_tosmc", T=1.0)
     neutral = setpoint(
         "apid_tosmc", T=1.0,
-        sensor=hosmc.Sensor(0.0, 0.0, 0.0, 0.0, 0),
         actuator=hosmc.Actuator(u_max=math.inf, rate_max=math.inf, loe=0.7, loe_onset=math.inf, bias=3.0,
                                 bias_onset=math.inf, stuck_onset=math.inf),
     )  # fmt: skip
     assert_same_run(ideal, neutral)
+
+
+def test_default_sensor_gives_the_controller_the_true_state():
+    """With the sensor off (the default), the controller acts on the true state at every sample: the
+    measurements are ``x, x'`` bit for bit, and the run's controls are those of the controller stepped
+    outside the loop on the true states (:class:`hosmc.realtime.RealtimeController`). A hidden delay, noise or
+    rounding would change the measurements and, through the controller, ``u``."""
+    from hosmc.realtime import RealtimeController
+
+    r = setpoint("apid_tosmc", T=1.0, seed=7)
+    assert np.array_equal(r["x_meas"], r["x"]) and np.array_equal(r["x_dot_meas"], r["x_dot"])
+    assert np.all(r["x_hat_error"] == 0.0) and np.all(r["x_dot_hat_error"] == 0.0)
+    rt = RealtimeController(hosmc.inverted_pendulum(), "apid_tosmc", Ts=TS)
+    u = [rt.step(t, x, xd) for t, x, xd in zip(r.t.tolist(), r["x"].tolist(), r["x_dot"].tolist(), strict=True)]
+    assert np.array_equal(u, r["u"])
