@@ -111,3 +111,77 @@ def test_implicit_laws_keep_the_explicit_accuracy_with_far_less_chattering():
         print(name, out)
         assert out["implicit"][0] == pytest.approx(out["explicit"][0], rel=0.05)
         assert out["implicit"][1] < 1e-3 * out["explicit"][1]
+
+
+# -- implicit_compensated: hosmc's own construction, and its envelope (docs/implicit.md) ---------------------
+
+
+def _scenario(path: str, horizon: float | None = None, **overrides):
+    from hosmc import scenario_io
+
+    ov = {"scenario.controllers": ["super_twisting"], **overrides}
+    return scenario_io.load(scenario_io.find_scenario_dir() / path, horizon=horizon, overrides=ov)
+
+
+def _compensated_run_unchecked(path: str, T: float, *, discretization: str = "implicit_compensated", **loop):
+    """The run of the scenario's super-twisting with ``discretization`` over ``[0, T]`` (its events where they
+    are) and a sensor or estimator that validation would refuse: the setup is prepared without them and they
+    are put in afterwards."""
+    import dataclasses
+
+    import hosmc
+
+    sc = _scenario(path, **{"scenario.T": T, "metrics.chattering_window": [0.0, T], "metrics.window": [0.0, T]})
+    ctrl = hosmc.SuperTwisting(discretization=discretization)
+    setup = dataclasses.replace(sc.setup("super_twisting"), controller=ctrl, **loop)
+    return hosmc.simulator.run_setup(setup)
+
+
+def test_compensated_step_falls_on_a_delayed_or_differentiated_measurement():
+    """The envelope the refusal rests on: one sample of sensor delay makes the pendulum fall on the setpoint
+    case, and so does the Levant differentiator of the output-feedback variant, where the plain implicit
+    step holds it."""
+    import hosmc
+
+    delayed = {"sensor": hosmc.Sensor(delay=1)}
+    levant = {"estimator": hosmc.realism.Estimator("levant", 2, 5000.0)}
+    for loop, T in ((delayed, 2.0), (levant, 0.5)):
+        bad = _compensated_run_unchecked("setpoint.toml", T, **loop)
+        assert bad.status == "left_valid_region" and bad.t_fail < T, loop
+        assert _compensated_run_unchecked("setpoint.toml", T, discretization="implicit", **loop).ok, loop
+
+
+def test_compensated_step_is_refused_where_it_falls():
+    """Refused at validation, with the file, the key and why, wherever the loop is built: scenario files,
+    simulate() and the real-time wrapper; without delay or differentiator it runs."""
+    import hosmc
+    from hosmc.realtime import RealtimeController
+    from hosmc.scenario import ScenarioError
+    from hosmc.validation import ParameterError
+
+    comp = {"controllers.super_twisting.discretization": "implicit_compensated"}
+    with pytest.raises(ScenarioError, match=r"setpoint.toml: key 'controllers.super_twisting.discretization': must "
+                       r"not be 'implicit_compensated' with sensor.delay = 1: .*unstable"):  # fmt: skip
+        _scenario("setpoint.toml", **comp, **{"sensor.delay": 1})
+    for variant in ("variants/setpoint_output_feedback.toml", "variants/path_output_feedback.toml"):
+        with pytest.raises(ScenarioError, match=r"with estimator.kind = 'levant'"):
+            _scenario(variant, **comp)
+    ok = _scenario("setpoint.toml", **comp, **{"estimator.kind": "finite_difference", "sensor.sigma_x": 1e-4})
+    assert ok.controllers["super_twisting"].discretization == "implicit_compensated"
+    comp_st = hosmc.SuperTwisting(discretization="implicit_compensated")
+    with pytest.raises(ParameterError, match=r"'discretization' must not be 'implicit_compensated' with sensor.delay"):
+        hosmc.simulate(hosmc.inverted_pendulum(), comp_st, x0=(0.1, 0.0), T=0.01, Ts=1e-3,
+                       sensor=hosmc.Sensor(delay=2))  # fmt: skip
+    with pytest.raises(ParameterError, match=r"with estimator.kind = 'levant'"):
+        RealtimeController(hosmc.inverted_pendulum(), comp_st, 1e-3, estimator=hosmc.realism.Estimator("levant"))
+
+
+def test_compensated_step_answers_a_short_pulse_with_its_opposite():
+    """Its estimate of a 1 ms, 1000 N pulse arrives one sample late, when the pulse is over: it then commands
+    about -1000 N (the plain implicit step: about -12 N); the pendulum survives it."""
+    r = _compensated_run_unchecked("path_following.toml", 5.1)
+    plain = _compensated_run_unchecked("path_following.toml", 5.1, discretization="implicit")
+    k = int(np.searchsorted(r.t, 5.001 - 1e-9))
+    assert r.ok and plain.ok
+    assert -1100.0 < r["u"][k] < -900.0
+    assert abs(plain["u"][k]) < 50.0

@@ -33,7 +33,8 @@ import numpy as np
 from . import _jit
 from .controllers import ControllerParams, get_controller, njit_step_of
 from .plant import Plant
-from .realism import ESTIMATOR_STATE, Estimator, estimate
+from .realism import ESTIMATOR_STATE, Estimator, Sensor, estimate
+from .simulator import check_measurement
 from .validation import check_number
 
 __all__ = ["RealtimeController"]
@@ -125,6 +126,9 @@ class RealtimeController:
         estimator = Estimator() if estimator is None else estimator
         if not isinstance(estimator, Estimator):
             raise TypeError(f"'estimator' must be a hosmc Estimator, got {type(estimator).__name__}")
+        # the loop's own rule: a law that cannot run on this estimator's output is refused here too (the
+        # sensor is the caller's, undelayed as far as this wrapper knows)
+        check_measurement(controller_params, Sensor(), estimator)
         self.estimator = estimator
         self.controller = controller_params
         self.plant = plant

@@ -42,7 +42,7 @@ from .realism import Actuator, Estimator, Sensor
 from .registry import PLANTS, get_plant
 from .results import SimResult
 from .signals import NO_PULSES, OUTSIDE, SPLINE_BC, Piecewise, Profile, Pulse, Ramp, Signal, Sine, Step, Table
-from .simulator import SIGNAL_ROWS, LoopSetup, n_samples, prepare, run_setup
+from .simulator import SIGNAL_ROWS, LoopSetup, check_measurement, n_samples, prepare, run_setup
 from .validation import (
     MAX_REPR,
     MAX_RK4_STEPS,
@@ -677,6 +677,11 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
     for n in ctab:
         if n not in names:
             raise ScenarioError(src, f"controllers.{n}", "has parameters but is not in scenario.controllers")
+    for n, c in controllers.items():  # a law that cannot run on this measurement is refused with the file
+        try:
+            check_measurement(c, sensor, estimator)
+        except ParameterError as err:
+            raise _rekeyed(src, f"controllers.{n}", err) from None
 
     metrics = _metric_spec(src, _table(src, "metrics", doc.get("metrics", {})), T, Ts, rho, d_u)
     return Scenario(

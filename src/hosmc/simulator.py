@@ -623,6 +623,30 @@ def check_controller_errors(reason: int, texts: list[str], controller: Controlle
         )
 
 
+def measurement_conflict(
+    controller: ControllerParams, sensor: Sensor, estimator: Estimator
+) -> tuple[str, str, str] | None:
+    """``(parameter, key, reason)`` when ``controller`` cannot run on what the sensor and the estimator give
+    it (its ``parameter`` conflicts with the loop setting ``key``, e.g. ``"sensor.delay"``), else ``None``.
+
+    A controller declares this with a method ``measurement_conflict(delay, estimator_kind)``
+    (super-twisting's ``"implicit_compensated"`` step does); the loop, the scenario files and the real-time
+    wrapper all ask here.
+    """
+    ask = getattr(controller, "measurement_conflict", None)
+    return None if ask is None else ask(int(sensor.delay), estimator.kind)
+
+
+def check_measurement(controller: ControllerParams, sensor: Sensor, estimator: Estimator) -> None:
+    """Raise :class:`ParameterError`, naming the controller's parameter, on a :func:`measurement_conflict`."""
+    hit = measurement_conflict(controller, sensor, estimator)
+    if hit is not None:
+        param, key, why = hit
+        value = getattr(controller, param)
+        setting = sensor.delay if key == "sensor.delay" else estimator.kind
+        raise ParameterError(controller.LABEL, param, f"not be {value!r} with {key} = {setting!r}: {why}", value)
+
+
 def prepare(
     plant: Plant,
     controller: ControllerParams | str,
@@ -680,6 +704,7 @@ def prepare(
     blowup = check_number("simulation", "blowup", blowup, lo=0.0, lo_open=True, finite=False)
     if estimator is not None and not isinstance(estimator, Estimator):
         raise TypeError(f"simulation parameter 'estimator' must be a hosmc Estimator, got {type(estimator).__name__}")
+    check_measurement(controller, sensor or Sensor(), estimator or Estimator())
     return LoopSetup(
         plant, controller, x0, float(T), float(Ts), n_sub, n_steps, float(t0), reference,
         Signal() if rho is None else rho, Signal() if d_u is None else d_u,

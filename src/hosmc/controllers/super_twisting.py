@@ -1,9 +1,18 @@
-"""Super-twisting sliding mode control with equivalent control (Levant's continuous second-order SMC).
+"""Super-twisting SMC with equivalent control (Levant); implicit_compensated is hosmc's own, unpublished step.
 
 ``s = e' + lam e``; ``u = (x_d'' - F_n - lam e' - alpha |s|^(1/2) sgn(s) + v) / G_n``, ``v' = -beta sgn(s)``.
 Closed loop: ``s' = -alpha |s|^(1/2) sgn(s) + v + mu``; with ``|mu'| <= L`` the common choice
 ``alpha = 1.5 sqrt(L)``, ``beta = 1.1 L`` gives finite-time convergence of ``s, s'``. The defaults take
 ``L = 5`` [x-units/s^3], generic for the pendulum, not from the paper.
+
+Discretisations: explicit Euler; the implicit step of Brogliato, Polyakov and Efimov (2020); and
+``"implicit_compensated"``, that implicit step plus a one-step estimate of the disturbance (time-delay
+estimation). The last is **this project's construction, not a published discretisation**: nothing beyond
+the measurements of ``docs/implicit.md`` backs it. Its envelope, measured there: it needs the state measured
+without delay and without a differentiator's dynamics (a sensor delay of one sample, or the Levant
+estimator, makes the pendulum fall, so :meth:`SuperTwisting.measurement_conflict` refuses both), and one
+sample after a short pulse it commands about minus the pulse (-1017 N after the 1000 N kick of the
+path-following case), because its estimate arrives when the pulse is over.
 
 References
 ----------
@@ -83,7 +92,9 @@ class SuperTwisting(ControllerParams):
         that implicit step with the last sample's disturbance compensated
         (``mu_hat_k = (s_k - s_{k-1}) / Ts - c_{k-1}``, ``c`` the commanded ``s'``), which restores the
         explicit law's ``|s| ~ Ts^2`` under a smooth unknown disturbance at the price of differencing the
-        measurement (``docs/implicit.md``).
+        measurement (``docs/implicit.md``). ``"implicit_compensated"`` is hosmc's own construction, not a
+        published discretisation; it is refused with a delayed sensor or the Levant estimator
+        (:meth:`measurement_conflict`).
     """
 
     NAME: ClassVar[str] = "super_twisting"
@@ -107,3 +118,25 @@ class SuperTwisting(ControllerParams):
     def initial_state(self) -> np.ndarray:
         """``[v, s_prev, c_prev, primed]`` at ``t0`` (no previous sample yet)."""
         return np.array([self.v0, 0.0, 0.0, 0.0])
+
+    def measurement_conflict(self, delay: int, estimator: str) -> tuple[str, str, str] | None:
+        """Why this law cannot run on the loop's measurement: ``("discretization", key, reason)``, or
+        ``None`` when it can (:func:`hosmc.simulator.measurement_conflict`).
+
+        ``"implicit_compensated"`` reads all of the change of ``s`` over the last sample that its own last
+        command does not explain as disturbance. A measurement that reaches it ``delay >= 1`` samples late,
+        or through the dynamics of the Levant differentiator (``estimator = "levant"``), shows the response
+        to an older command instead, which the estimate then cancels again: the loop is unstable (the
+        pendulum falls within 1.5 s on both paper scenarios with one sample of delay, within 0.1 s with the
+        differentiator; ``docs/implicit.md``). ``key`` is the setting that conflicts, as a scenario writes it.
+        """
+        if self.discretization != "implicit_compensated":
+            return None
+        why = ("its one-step disturbance estimate would take the {} response to its own earlier command for a "
+               "disturbance and the loop goes unstable (hosmc's own construction; docs/implicit.md): use "
+               "'implicit' or 'explicit'")  # fmt: skip
+        if delay > 0:
+            return "discretization", "sensor.delay", why.format(f"{delay}-sample delayed")
+        if estimator == "levant":
+            return "discretization", "estimator.kind", why.format("differentiator's lagged")
+        return None
