@@ -288,6 +288,7 @@ static inline __attribute__((always_inline)) outcome closed_loop(step_fn step, i
     double x = x0, xd = xd0;
     double u_max = act[0], rate_max = act[1], loe = act[2], loe_onset = act[3];
     double bias = act[4], bias_onset = act[5], stuck_onset = act[6], stuck_value = act[7];
+    double u_min = act[9]; /* the lower limit, -u_max unless given */
     double u_prev = 0.0, stuck_hold = 0.0;
     int stuck_set = 0;
     double info_scratch[MAX_INFO];
@@ -310,8 +311,8 @@ static inline __attribute__((always_inline)) outcome closed_loop(step_fn step, i
         double ua = u;
         if (ua > u_max)
             ua = u_max;
-        else if (ua < -u_max)
-            ua = -u_max;
+        else if (ua < u_min)
+            ua = u_min;
         if (rate_max < INFINITY) {
             double dmax = rate_max * Ts;
             if (ua > u_prev + dmax)
@@ -420,7 +421,7 @@ int main(void) {
     double blowup = read_num();
     vec p_true = read_vec(), p_nom = read_vec(), cp = read_vec(), ref = read_vec();
     vec rho = read_vec(), du = read_vec(), act = read_vec(), sens = read_vec();
-    if (p_true.n != 4 || p_nom.n != 4 || cp.n != n_cp[cid] || act.n != 9 || sens.n != 5) {
+    if (p_true.n != 4 || p_nom.n != 4 || cp.n != n_cp[cid] || act.n != 10 || sens.n != 5) {
         fprintf(stderr, "closed_loop_ref: unexpected array lengths (pendulum and the named controller only)\n");
         return 2;
     }

@@ -197,3 +197,20 @@ def test_a_fault_is_not_saturation():
     assert evaluate(r, MetricSpec())["saturated_share"] == 0.0
     t, u = r.t, r["u"]
     assert saturated_share(t, u, np.clip(u, -20.0, 30.0)) == np.mean((u < -20.0) | (u > 30.0))
+
+
+def test_hil_plant_applies_the_asymmetric_limiter_and_sends_it_back_as_u_prev():
+    """Over UDP, the plant side carries ``u_min`` as ``simulate`` does: the run is simulate()'s bit for bit,
+    the limiter's output is recorded, and it is what the controller receives as ``u_prev``."""
+    from test_hil import SETPOINT, Recording, assert_equal_to_simulate, run_loop
+
+    from hosmc.scenario_io import load
+
+    sc = load(SETPOINT, horizon=0.3, overrides={"actuator.u_min": -20.0, "actuator.u_max": 30.0})
+    ctl = Recording(sc)
+    run, _ = run_loop(sc, controller=ctl)
+    assert_equal_to_simulate(run, sc)
+    res, ref = run.result, sc.run("apid_tosmc")
+    assert np.array_equal(res["u_limited"], ref["u_limited"])
+    assert np.any(res["u"] < -20.0) and np.all(res["u_applied"] >= -20.0)  # the lower bound binds
+    assert ctl.u_prev == [0.0, *res["u_limited"][:-1].tolist()]
