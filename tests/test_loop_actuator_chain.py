@@ -33,9 +33,12 @@ def free_mass() -> hosmc.Plant:
     return hosmc.Plant("free_mass", lambda t, x, xd, p: 0.0, lambda t, x, xd, p: 1.0 / p.m, MassParams())
 
 
-def reference_actuator(t: np.ndarray, u: np.ndarray, a: hosmc.Actuator, Ts: float) -> np.ndarray:
-    """clip -> rate limit (its own memory, from rest) -> loss of effectiveness -> bias -> stuck."""
+def reference_actuator(t: np.ndarray, u: np.ndarray, a: hosmc.Actuator, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """clip to [u_min, u_max] -> rate limit (its own memory, from rest) -> loss of effectiveness -> bias -> stuck;
+    the applied input and the limiter's output (clip, rate limit)."""
     out = np.empty(len(u))
+    lim = np.empty(len(u))
+    lower = -a.u_max if a.u_min is None else a.u_min
     u_rl = 0.0
     ua_prev = 0.0
     hold = None
@@ -43,8 +46,8 @@ def reference_actuator(t: np.ndarray, u: np.ndarray, a: hosmc.Actuator, Ts: floa
         ua = uk
         if ua > a.u_max:
             ua = a.u_max
-        elif ua < -a.u_max:
-            ua = -a.u_max
+        elif ua < lower:
+            ua = lower
         if a.rate_max < math.inf:
             dmax = a.rate_max * Ts
             if ua > u_rl + dmax:
@@ -52,6 +55,7 @@ def reference_actuator(t: np.ndarray, u: np.ndarray, a: hosmc.Actuator, Ts: floa
             elif ua < u_rl - dmax:
                 ua = u_rl - dmax
             u_rl = ua
+        lim[k] = ua
         if tk >= a.loe_onset:
             ua = (1.0 - a.loe) * ua
         if tk >= a.bias_onset:
@@ -62,7 +66,7 @@ def reference_actuator(t: np.ndarray, u: np.ndarray, a: hosmc.Actuator, Ts: floa
             ua = hold
         ua_prev = ua
         out[k] = ua
-    return out
+    return out, lim
 
 
 def reference_sensor(x: np.ndarray, xd: np.ndarray, s: hosmc.Sensor, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -91,8 +95,9 @@ def check_run(actuator: hosmc.Actuator, sensor: hosmc.Sensor, seed: int = 3, T: 
         hosmc.inverted_pendulum(), "apid_tosmc", x0=(math.pi / 8, 0.0), T=T, Ts=TS, actuator=actuator,
         sensor=sensor, seed=seed,
     )  # fmt: skip
-    expected = reference_actuator(r.t, r["u"], actuator, TS)
+    expected, limited = reference_actuator(r.t, r["u"], actuator, TS)
     assert np.array_equal(r["u_applied"], expected, equal_nan=True)
+    assert np.array_equal(r["u_limited"], limited, equal_nan=True)
     mx, mxd = reference_sensor(r["x"], r["x_dot"], sensor, seed)
     assert np.array_equal(r["x_meas"], mx) and np.array_equal(r["x_dot_meas"], mxd)
     return r
@@ -127,6 +132,7 @@ def test_stuck_actuator_holds_the_applied_value_after_faults():
 
 ACTUATOR_EFFECTS = {
     "clip": {"u_max": 8.0},
+    "floor": {"u_min": -3.0},  # with "clip": the asymmetric range [-3, 8]; alone: a lower limit only
     "rate": {"rate_max": 2000.0},
     "loe": {"loe": 0.4, "loe_onset": 0.1},
     "bias": {"bias": -1.5, "bias_onset": 0.15},
@@ -164,6 +170,7 @@ _onset = st.one_of(st.just(math.inf), st.floats(0.0, 0.4))
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     u_max=st.one_of(st.just(math.inf), st.floats(0.5, 50.0)),
+    u_min=st.one_of(st.none(), st.floats(-50.0, 0.25)),  # below every u_max drawn; may exclude 0 from the range
     rate_max=st.one_of(st.just(math.inf), st.floats(10.0, 1e5)),
     loe=st.floats(0.0, 1.0),
     loe_onset=_onset,
@@ -177,16 +184,17 @@ _onset = st.one_of(st.just(math.inf), st.floats(0.0, 0.4))
     seed=st.integers(0, 2**31),
 )
 def test_random_compositions_match_the_reference_chain(
-    u_max, rate_max, loe, loe_onset, bias, bias_onset, stuck_onset, stuck_value, sigma, quant, delay, seed
+    u_max, u_min, rate_max, loe, loe_onset, bias, bias_onset, stuck_onset, stuck_value, sigma, quant, delay, seed
 ):
-    act = hosmc.Actuator(u_max=u_max, rate_max=rate_max, loe=loe, loe_onset=loe_onset, bias=bias,
+    act = hosmc.Actuator(u_max=u_max, u_min=u_min, rate_max=rate_max, loe=loe, loe_onset=loe_onset, bias=bias,
                          bias_onset=bias_onset, stuck_onset=stuck_onset, stuck_value=stuck_value)  # fmt: skip
     sensor = hosmc.Sensor(sigma_x=sigma, sigma_x_dot=10 * sigma, quant_x=quant, quant_x_dot=quant, delay=delay)
     check_run(act, sensor, seed=seed, T=0.3)
 
 
 ALL_EFFECTS = (
-    "hosmc.Actuator(u_max=8.0, rate_max=2000.0, loe=0.4, loe_onset=0.1, bias=-1.5, bias_onset=0.15, stuck_onset=0.3)",
+    "hosmc.Actuator(u_max=8.0, u_min=-3.0, rate_max=2000.0, loe=0.4, loe_onset=0.1, bias=-1.5, bias_onset=0.15,"
+    " stuck_onset=0.3)",
     "hosmc.Sensor(sigma_x=1e-3, sigma_x_dot=1e-2, quant_x=2e-3, quant_x_dot=1e-2, delay=3)",
 )
 CHILD = f"""

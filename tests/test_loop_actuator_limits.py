@@ -214,3 +214,18 @@ def test_hil_plant_applies_the_asymmetric_limiter_and_sends_it_back_as_u_prev():
     assert np.array_equal(res["u_limited"], ref["u_limited"])
     assert np.any(res["u"] < -20.0) and np.all(res["u_applied"] >= -20.0)  # the lower bound binds
     assert ctl.u_prev == [0.0, *res["u_limited"][:-1].tolist()]
+
+
+def test_cli_set_takes_u_min_and_refuses_a_bad_one_in_one_line(capsys):
+    """``hosmc check --set actuator.u_min=0`` (refused as an unknown key before); ``u_min >= u_max`` is one
+    line naming the file and the key, exit code 2."""
+    from hosmc import cli, scenario_io
+
+    path = str(scenario_io.find_scenario_dir() / "setpoint.toml")
+    assert cli.main(["check", path, "--set", "actuator.u_min=0"]) == 0
+    assert cli.main(["check", path, "--set", "actuator.u_min=0", "--set", "actuator.u_max=50"]) == 0
+    capsys.readouterr()
+    assert cli.main(["check", path, "--set", "actuator.u_min=60", "--set", "actuator.u_max=50"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("hosmc: error: ")
+    assert line.endswith("setpoint.toml: key 'actuator.u_min': must be < u_max = 50.0 (got 60.0)")
