@@ -29,7 +29,7 @@ NUMPY_SCALARS = [np.float32(0.5), np.float64(0.5), np.int64(2), np.int32(2), np.
 def test_numpy_scalars_are_accepted_and_stored_as_python_numbers(v: object) -> None:
     built = [
         Sine(v, v, v), Pulse(v, v, v), Signal(v), Sensor(v, v, v, v),
-        Actuator(u_max=v, rate_max=v, loe=float(v) / 4, loe_onset=v, bias=v, bias_onset=v, stuck_onset=v,
+        Actuator(u_max=v, u_min=-v, rate_max=v, loe=float(v) / 4, loe_onset=v, bias=v, bias_onset=v, stuck_onset=v,
                  stuck_value=v),
     ]  # fmt: skip
     for obj in built:
