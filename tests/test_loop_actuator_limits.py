@@ -229,3 +229,32 @@ def test_cli_set_takes_u_min_and_refuses_a_bad_one_in_one_line(capsys):
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("hosmc: error: ")
     assert line.endswith("setpoint.toml: key 'actuator.u_min': must be < u_max = 50.0 (got 60.0)")
+
+
+def test_a_sweep_over_u_min_is_validated_sample_by_sample(tmp_path):
+    """A study varies the lower limit like any actuator key; a level at or above ``u_max`` is refused before
+    anything runs, naming the vary entry, the sample and why."""
+    import textwrap
+
+    from hosmc import scenario_io
+    from hosmc.study import load_study
+
+    head = f"""
+    [study]
+    name = "floor"
+    base = "{scenario_io.find_scenario_dir() / 'setpoint.toml'}"
+    mode = "grid"
+    [set.actuator]
+    u_max = 40.0
+    [[vary]]
+    key = "actuator.u_min"
+    """
+    good = tmp_path / "good.toml"
+    good.write_text(textwrap.dedent(head + "values = [-40.0, -10.0, 0.0]\n"))
+    st = load_study(good)
+    assert [st.scenario(j).actuator.lower for j in range(st.n_samples)] == [-40.0, -10.0, 0.0]
+    bad = tmp_path / "bad.toml"
+    bad.write_text(textwrap.dedent(head + "values = [0.0, 40.0]\n"))
+    with pytest.raises(ScenarioError, match=r"key 'vary.0': 'actuator.u_min' = 40.0 \(sample 1\) is rejected by the "
+                       r"scenario: must be < u_max = 40.0"):  # fmt: skip
+        load_study(bad)
