@@ -21,8 +21,14 @@ ENVELOPE_S = 0.01
 
 
 def applied_differs(runs: Mapping[str, Run], names: Sequence[str]) -> bool:
-    """True when the applied control differs from the commanded one on some sample of a run in ``names``."""
-    return any(runs[n].metrics["saturated_share"] > 0.0 for n in names)
+    """True when the applied control differs from the commanded one in a run in ``names``: the limiter acted
+    (``saturated_share``), or a lag or a fault changed the applied control's peak or total variation."""
+    def apart(a: float, b: float) -> bool:  # NaN (a window a failed run did not reach) says nothing
+        return a == a and b == b and a != b
+
+    m = [runs[n].metrics for n in names]
+    return any(r["saturated_share"] > 0.0 or apart(r["u_applied_max"], r["u_max"]) or apart(r["TV_applied"], r["TV"])
+               for r in m)  # fmt: skip
 
 
 def _title(f: FigureSpec) -> str:
