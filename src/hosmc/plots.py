@@ -137,13 +137,12 @@ def _windowed(res: SimResult, signal: str, window: tuple[float, float] | None) -
 def actuator_limits(res: SimResult) -> tuple[float, float] | None:
     """``(u_min, u_max)`` of a run's actuator [input units], or None when it has no finite limit.
 
-    ``u_min`` is the actuator's own when it has one, otherwise ``-u_max`` (a symmetric limit).
+    ``u_min`` is :attr:`hosmc.realism.Actuator.lower`: the actuator's own when it has one, otherwise ``-u_max``.
     """
     act = getattr(res.setup, "actuator", None)
     if act is None:
         return None
-    hi = float(act.u_max)
-    lo = float(getattr(act, "u_min", -hi))
+    hi, lo = float(act.u_max), float(act.lower)
     return (lo, hi) if (math.isfinite(hi) or math.isfinite(lo)) else None
 
 
