@@ -69,6 +69,7 @@ from ..validation import ParameterError
 from .progress import progress_bar
 from .spec import Study
 from .store import StoreError, check_recorded_hash, lock_output_dir
+from .tune_record import RECORD, TrialRecord, reconcile
 from .tune_spec import TuneSpec, is_within, load_tune
 
 __all__ = [
@@ -82,6 +83,7 @@ OUTPUTS = (
     TUNE_JSON,
     TUNE_LOCK,
     STORAGE,
+    RECORD,
     f"{STORAGE}-wal",
     f"{STORAGE}-shm",
     "trials.csv",
@@ -287,10 +289,56 @@ def _distributions(optuna: Any, spec: TuneSpec) -> dict[str, Any]:
     return {p.name: optuna.distributions.FloatDistribution(p.low, p.high, log=p.log) for p in spec.params}
 
 
+def _delete_trials(storage: Any, trial_ids: Sequence[int]) -> None:
+    """Delete trials from Optuna's SQLite storage (every table that refers to them), in one transaction.
+
+    Optuna has no API to delete a trial; a trial a killed run left half-asked must go so that asking it
+    again gives it the same number (Optuna numbers a trial by the trials before it)."""
+    import sqlalchemy
+
+    with storage.engine.begin() as conn:
+        tables = [r[0] for r in conn.execute(sqlalchemy.text("SELECT name FROM sqlite_master WHERE type = 'table'"))]
+        for name in tables:
+            cols = [r[1] for r in conn.execute(sqlalchemy.text(f'PRAGMA table_info("{name}")'))]
+            if "trial_id" in cols and name != "trials":
+                for tid in trial_ids:
+                    conn.execute(sqlalchemy.text(f'DELETE FROM "{name}" WHERE trial_id = :t'), {"t": tid})
+        for tid in trial_ids:
+            conn.execute(sqlalchemy.text("DELETE FROM trials WHERE trial_id = :t"), {"t": tid})
+
+
+def _open_study(optuna: Any, spec: TuneSpec, out: Path, record: TrialRecord) -> Any:
+    """Optuna's study in ``out``, created if missing and checked against the run's record.
+
+    A new storage is made under a temporary name and renamed into place once Optuna has set it up, so a
+    kill never leaves a half-made ``optuna.db``. An existing one is reconciled with ``trials.jsonl``
+    (:func:`hosmc.study.tune_record.reconcile`): a trial the record does not know was being asked when
+    the run was killed and is deleted, to be asked again."""
+    db = out / STORAGE
+    if not db.exists():
+        tmp = out / f".{STORAGE}.tmp"
+        for p in (tmp, tmp.with_name(tmp.name + "-journal")):
+            p.unlink(missing_ok=True)
+        st = optuna.storages.RDBStorage(f"sqlite:///{tmp.resolve()}")  # rollback journal: one file once closed
+        optuna.create_study(study_name=STUDY_NAME, storage=st, direction="minimize")
+        st.engine.dispose()
+        os.replace(tmp, db)
+    storage = _storage(optuna, db)
+    study = optuna.load_study(study_name=STUDY_NAME, storage=storage)
+    stale = reconcile(study.get_trials(deepcopy=False), record.read(), db)
+    if stale:
+        _delete_trials(storage, [t._trial_id for t in stale])
+        study = optuna.load_study(study_name=STUDY_NAME, storage=storage)  # a fresh cache of the trials
+    if not study.get_trials(deepcopy=False) and is_within(spec, spec.start):
+        study.enqueue_trial(dict(spec.start))  # trial 0: the starting point (one atomic insert)
+    return study
+
+
 def _optimise(
     optuna: Any,
     spec: TuneSpec,
     study: Any,
+    record: TrialRecord,
     train: _RunSet,
     workers: int | None,
     specialize: bool,
@@ -303,8 +351,6 @@ def _optimise(
     TS = optuna.trial.TrialState
     dists = _distributions(optuna, spec)
     computed = 0
-    if not study.get_trials(deepcopy=False) and is_within(spec, spec.start):
-        study.enqueue_trial(dict(spec.start))  # trial 0: the starting point
     while True:
         trials = sorted(study.get_trials(deepcopy=False), key=lambda t: t.number)
         finished = [t for t in trials if t.state.is_finished()]
@@ -322,9 +368,11 @@ def _optimise(
                 t = study.ask(dists)
             if t.number != number:
                 raise StoreError(spec.source, f"trial {t.number} was created where {number} was expected")
+            record.asked(number, t.params)
         batch = [t for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number) if n_fin <= t.number < end]
         evals = evaluate_candidates(spec, train, [dict(t.params) for t in batch], workers=workers,
                                     specialize=specialize)  # fmt: skip
+        record.told([(t.number, dict(t.params), ev.cost) for t, ev in zip(batch, evals, strict=True)])
         for t, ev in zip(batch, evals, strict=True):
             study.tell(t.number, ev.cost)
             computed += 1
@@ -642,17 +690,33 @@ def tune(
         raise ScenarioError("budget", "budget", f"must be an integer in [1, {spec.budget}]", budget)
     optuna = _optuna()
     out = Path(out_dir)
+    import sqlalchemy.exc
+
+    try:
+        return _tune(optuna, spec, out, t0, workers, progress, force, specialize, plots, stop, on_round)
+    except (sqlalchemy.exc.SQLAlchemyError, optuna.exceptions.StorageInternalError) as err:
+        # a damaged storage file, a full disk: one line naming the file, never the driver's traceback
+        reason = " ".join(str(getattr(err, "orig", None) or err).split())[:160]
+        raise StoreError(out / STORAGE, f"cannot be used ({reason}); free disk space, or delete the output "
+                         "directory to start over, or use another --out") from None  # fmt: skip
+
+
+def _tune(
+    optuna: Any, spec: TuneSpec, out: Path, t0: float, workers: int | None, progress: bool, force: bool,
+    specialize: bool, plots: bool, stop: int, on_round: Callable[[int], None] | None,
+) -> TuneResult:
+    """:func:`tune` once its arguments are checked."""
     with _TuneDir(spec, out, force):
-        storage = _storage(optuna, out / STORAGE)
-        ostudy = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction="minimize",
-                                     load_if_exists=True)  # fmt: skip
+        record = TrialRecord(out / RECORD, spec.hash)
+        ostudy = _open_study(optuna, spec, out, record)
         train = _RunSet.of(spec.train, spec.controller)
         n0 = sum(t.state.is_finished() for t in ostudy.get_trials(deepcopy=False))
         bar = progress_bar(spec.budget, f"tune {spec.controller}", "trial", progress, initial=min(n0, spec.budget))
         try:
-            computed = _optimise(optuna, spec, ostudy, train, workers, specialize, bar, on_round, stop)
+            computed = _optimise(optuna, spec, ostudy, record, train, workers, specialize, bar, on_round, stop)
         finally:
             bar.close()
+            record.close()
         trials = sorted((t for t in ostudy.get_trials(deepcopy=False) if t.value is not None), key=lambda t: t.number)
         atomic_write_text(out / "trials.csv", _trials_csv(spec, ostudy))
         best_t = min(trials, key=lambda t: (t.value, t.number))
