@@ -105,9 +105,12 @@ def test_integers_beyond_2_53_are_drawn_exactly(tmp_path):
      ("[[vary]]\nkey = 'actuator.loe'\nlinspace = [0.0, 0.5, 100000000]\n", r"key 'vary.0.linspace': must be <= "),
      ("[set.scenario]\ncontrollers = ['atosmc']\n[[vary]]\nkey = 'actuator.loe'\nvalues = [0.1]\n",
       "key 'set.scenario.controllers': is not allowed here; use study.controllers"),
+     ("[set]\nscenario = 'x'\n[[vary]]\nkey = 'actuator.loe'\nvalues = [0.1]\n",
+      "key 'set.scenario': expected a table .*got 'x'"),
      ("[[vary]]\nkey = '" + "a." * 3000 + "b'\nvalues = [1.0]\n", r"key 'vary.0.key': expected a dotted scenario key"),
     ],
-    ids=["int64", "float-exact", "uniform-range", "samples", "linspace-count", "set-controllers", "deep-key"],
+    ids=["int64", "float-exact", "uniform-range", "samples", "linspace-count", "set-controllers", "set-not-a-table",
+         "deep-key"],
 )  # fmt: skip
 def test_out_of_range_study_values(tmp_path, text, match):
     """Bounds a study must keep; each one an immediate one-line error (no hang, no silent override)."""

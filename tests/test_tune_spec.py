@@ -86,6 +86,10 @@ BAD = [
     ({"tune": {"params": {"K": {"low": 1.0, "high": 2.0, "log": 1}}}}, "tune.params.K.log", "true or false"),
     ({"tune": {"params": {"K": {"low": -1.0, "high": 2.0}}}}, "tune.params.K.low", "refused by the controller"),
     ({"tune": {"params": {}}}, "tune.params", "names no parameter"),
+    ({"tune": {"controller": "super_twisting", "params": {"v0": {"low": -1e308, "high": 1e308}}}},
+     "tune.params.v0.high", "high - low must be a finite number"),
+    ({"set": {"scenario": "x"}}, "set.scenario", "expected a table"),
+    ({"set": {"plant": 1.0}}, "set.plant", "expected a table"),
     ({"study": {"controllers": ["apid_tosmc"]}}, "study.controllers", "must include"),
 ]
 

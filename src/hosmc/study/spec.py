@@ -487,6 +487,9 @@ def parse_study(
         raise ScenarioError(src, "set", "expected a table (a partial scenario merged over the base)", set_tab)
     if "base" in set_tab:
         raise ScenarioError(src, "set.base", "is not allowed here; use study.base")
+    for k, v in set_tab.items():
+        if not isinstance(v, dict):  # every part of a scenario is a table ([scenario], [plant], ...)
+            raise ScenarioError(src, f"set.{k}", "expected a table (a part of a scenario, e.g. [set.scenario])", v)
     if isinstance(set_tab.get("scenario"), dict) and "controllers" in set_tab["scenario"]:
         raise ScenarioError(src, "set.scenario.controllers", "is not allowed here; use study.controllers")
     _merge(document, set_tab)

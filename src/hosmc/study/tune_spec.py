@@ -36,6 +36,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -247,6 +248,9 @@ def _params(src: str, controller: str, table: Any, start: Any) -> tuple[Param, .
             log = _bool(src, f"{key}.log", spec.get("log", False))
             if not hi > lo:
                 raise ScenarioError(src, f"{key}.high", f"must be > low = {lo!r}", spec["high"])
+            if not math.isfinite(hi - lo):  # the samplers draw uniformly in [low, high]: its width must be a number
+                raise ScenarioError(src, f"{key}.high", f"high - low must be a finite number (low = {lo!r}); narrow "
+                                    "the bounds or use log = true", spec["high"])  # fmt: skip
             if log and not lo > 0.0:
                 raise ScenarioError(src, f"{key}.low", "must be > 0 on a log scale (log = true)", spec["low"])
             out_l.append(Param(name, lo, hi, log))
