@@ -11,10 +11,11 @@ from pathlib import Path
 
 import pytest
 
+from hosmc import outdir
 from hosmc.cli import main
 from hosmc.scenario import ScenarioError
 from hosmc.study import load_study, run_sweep
-from hosmc.study.store import MANIFEST, StoreError
+from hosmc.study.store import MANIFEST, OUTPUTS, StoreError
 
 ROOT = Path(__file__).resolve().parents[1]
 SETPOINT = ROOT / "scenarios" / "setpoint.toml"
@@ -217,8 +218,8 @@ def test_cli_second_sweep_exits_2(small, tmp_path, capsys):
 
 
 def test_out_that_is_not_a_study_is_refused_without_force(small, tmp_path, capsys):
-    """A directory with files but no study.json is not overwritten unless --force; with it, the sweep's
-    outputs are written and the other files stay."""
+    """A directory with files the sweep did not write is refused; with --force the sweep writes beside them,
+    only if none of its outputs would overwrite one (hosmc.outdir: never a mix)."""
     study, ref, path = small
     out = tmp_path / "mine"
     out.mkdir()
@@ -227,10 +228,15 @@ def test_out_that_is_not_a_study_is_refused_without_force(small, tmp_path, capsy
     argv = ["sweep", str(path), "--out", str(out), "--quiet", "--workers", "1", "--no-plots"]
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "is not a study (no study.json)" in err and "--force" in err
+    assert err.count("\n") == 1 and "that 'hosmc sweep' did not write" in err and "--force" in err
+    assert main([*argv, "--force"]) == 2  # summary.csv is the user's and a name the sweep writes
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds summary.csv, which 'hosmc sweep' would overwrite" in err, err
     assert (out / "summary.csv").read_text() == "my own table\n" and not (out / "study.json").exists()
+    (out / "summary.csv").rename(out / "my_summary.csv")
     assert main([*argv, "--force"]) == 0
     assert (out / "runs.parquet").read_bytes() == ref and (out / "thesis.tex").read_text() == "precious"
+    assert (out / "my_summary.csv").read_text() == "my own table\n"
     # an empty directory needs no --force
     (tmp_path / "empty").mkdir()
     assert sweep(study, tmp_path / "empty").runs.read_bytes() == ref
@@ -245,6 +251,7 @@ def test_corrupt_study_json_is_named_as_corrupt(small, tmp_path, content, proble
     study, _, _ = small
     out = tmp_path / "bad"
     out.mkdir()
+    outdir.write_marker(out, "sweep", OUTPUTS)  # a sweep's directory whose study.json was damaged
     (out / "study.json").write_bytes(content)
     with pytest.raises(ScenarioError) as err:
         sweep(study, out)

@@ -18,6 +18,7 @@ from test_tune_spec import STUDY  # noqa: E402
 
 from hosmc import cli  # noqa: E402
 from hosmc._version import code_fingerprint  # noqa: E402
+from hosmc.outdir import OutputDirError  # noqa: E402
 from hosmc.resources import study_dir  # noqa: E402
 from hosmc.scenario import ScenarioError  # noqa: E402
 from hosmc.study import tune as tm  # noqa: E402
@@ -253,11 +254,19 @@ def test_the_output_directory_is_guarded(tmp_path: Path) -> None:
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("mine")
-    with pytest.raises(StoreError, match="not a tuning run"):
+    with pytest.raises(OutputDirError, match="that 'hosmc tune' did not write"):
         tm.tune(spec, foreign, plots=False)
     assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
     tm.tune(spec, foreign, plots=False, force=True)
     assert (foreign / "notes.txt").read_text() == "mine" and (foreign / "best.toml").exists()
+    # a file of the user's under a name the tuning run writes: refused even with --force, and kept
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "best.toml").write_text("# my gains\n")
+    with pytest.raises(OutputDirError, match="holds best.toml, which 'hosmc tune' would overwrite"):
+        tm.tune(spec, mine, plots=False, force=True)
+    assert (mine / "best.toml").read_text() == "# my gains\n"
+    assert sorted(p.name for p in mine.iterdir()) == ["best.toml"]
     other = _spec(tmp_path, budget=4, seed=9)
     with pytest.raises(StoreError, match="different tuning run"):
         tm.tune(other, foreign, plots=False)

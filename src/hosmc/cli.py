@@ -14,9 +14,9 @@ Subcommands::
 ``hosmc run`` validates everything (the file, the overrides, ``--controllers``, the output directory)
 before it simulates or writes anything. It writes into a fresh directory: an ``--out`` that exists and is
 not empty is refused, unless ``--force`` is given and it holds the output of an earlier ``hosmc run``
-(its ``metrics.json``), which is then replaced as a whole once the new run has finished. The results
-are assembled in a hidden directory next to ``--out`` and moved into place at the end, so an
-interrupted or failed run never leaves a mix of old and new files.
+and nothing else (its ownership marker, :mod:`hosmc.outdir`), which is then replaced as a whole once the
+new run has finished. The results are assembled in a hidden directory next to ``--out`` and moved into
+place at the end, so an interrupted or failed run never leaves a mix of old and new files.
 
 Exit codes:
 
@@ -46,6 +46,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from . import outdir
 from .validation import InputError, short_repr
 
 __all__ = ["main", "build_parser", "parse_set", "EXIT_OK", "EXIT_USAGE", "EXIT_RUN_FAILED", "UsageError"]
@@ -253,15 +254,6 @@ def _controller_subset(text: str | None, sc: Any) -> list[str]:
     return wanted
 
 
-def _is_run_output(d: Path) -> bool:
-    """Whether ``d`` holds what ``hosmc run`` writes (its ``metrics.json``); only such a directory is replaced."""
-    try:
-        doc = json.loads((d / "metrics.json").read_text())
-    except (OSError, ValueError):
-        return False
-    return isinstance(doc, dict) and {"scenario", "controllers"} <= doc.keys()
-
-
 def _check_out(out: Path, force: bool) -> Path:
     """The resolved output directory, if ``hosmc run`` may write it; otherwise a UsageError.
 
@@ -284,11 +276,7 @@ def _check_out(out: Path, force: bool) -> Path:
     cwd = Path.cwd().resolve()
     if real == cwd or real in cwd.parents:
         raise UsageError(f"--out {out}: is the working directory or one of its parents; refusing to replace it")
-    if not _is_run_output(real):
-        raise UsageError(
-            f"--out {out}: does not hold the output of 'hosmc run' (no metrics.json of a run); refusing to "
-            "replace it, even with --force"
-        )
+    outdir.check_replaceable(real, "run")  # the rule of every command: only its own files, never a mix
     return real
 
 
@@ -357,6 +345,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         atomic_write_text(staging / "metrics.json", json.dumps(to_jsonable(doc), indent=2) + "\n")
         if not args.no_plots:
             _run_plots(staging, results, ("png",) if args.no_pdf else ("png", "pdf"))
+        outdir.write_marker(staging, "run", [p.name for p in staging.iterdir()])
         _publish(staging, out, out_arg, args.force)
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # gone already once published
@@ -431,6 +420,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """``hosmc reproduce``: the whole paper, written only under ``--out``."""
     from .paper import reproduce
 
+    outdir.claim(args.out, "reproduce", ())  # the rule of every command (hosmc.outdir)
     cmd = f"hosmc reproduce --out {args.out}"
     if args.horizon is not None:
         cmd += f" --horizon {args.horizon:g}"
@@ -455,6 +445,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         command=cmd,
         paired=paired,
     )
+    names = {Path(os.path.relpath(f, res.out)).parts[0] for f in res.files} | ({"tuned"} if args.tuned else set())
+    outdir.record(Path(args.out), "reproduce", names)
     for c in res.claims:
         print(f"{c.verdict:>13}  {c.title}")
     print(f"wrote {len(res.files)} files to {res.out}/ in {res.wall_time_s:.1f} s")

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from ..controllers import ControllerParams, get_controller, make_controller
+from ..outdir import claim
 from ..plant import Plant
 from ..realism import Estimator
 from ..validation import InputError
@@ -129,11 +130,7 @@ def export_command(args: argparse.Namespace) -> int:
     # generate first (every translation error is raised before anything is written)
     files, manifest, _ = generate_sources(ctrl, name=args.name, plant=plant, estimator=estimator, real=args.real)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out}: exists and is not a directory")
-    clash = [f for f in files if (out / f).exists()]
-    if clash and not args.force:
-        raise InputError(f"--out {out}: already holds {', '.join(clash)}; use --force to replace them")
+    claim(out, "export-c", list(files), force=args.force, replace=args.force)  # the rule of every command
     res = export_c(ctrl, out, name=args.name, plant=plant, estimator=estimator, real=args.real)
     ops = manifest["ops_step"]
     print(f"wrote {', '.join(p.name for p in res.files)} to {out}")

@@ -25,6 +25,7 @@ import json
 import os
 import re
 import sys
+from collections.abc import Collection
 from pathlib import Path
 from typing import IO, Any
 
@@ -32,6 +33,7 @@ import numpy as np
 
 from .._version import code_fingerprint
 from ..metrics import MetricSpec
+from ..outdir import claim
 from ..results import atomic_write_text, dumps_json
 from ..scenario import ScenarioError
 from ..validation import InputError
@@ -205,32 +207,24 @@ def _recorded(sj: Path) -> tuple[str, dict[str, Any]]:
     return digest, rec
 
 
-def lock_output_dir(out: Path, marker: str, lock_name: str, force: bool, noun: str, writer: str) -> IO[bytes]:
-    """Check that a ``writer`` (a sweep, a tuning run) may write into ``out`` and take its lock.
+def lock_output_dir(
+    out: Path, lock_name: str, command: str, outputs: Collection[str], force: bool, writer: str
+) -> IO[bytes]:
+    """Check that ``hosmc command`` (a sweep, a tuning run) may write ``outputs`` into ``out`` and take its lock.
 
-    ``out`` may be missing, empty (its lock file aside), or hold ``marker`` (the identity file of an earlier
-    run of the same kind, checked by the caller under the lock with :func:`check_recorded_hash`); a
-    directory holding other files is refused unless ``force`` (they are then kept). Returns the open lock
-    file, held until the caller closes it.
+    The rule is that of every command (:func:`hosmc.outdir.claim`): ``out`` is new or empty, or was made by
+    the same command (its identity file is then checked by the caller under the lock with
+    :func:`check_recorded_hash`); with ``force``, a directory of other files none of which it would
+    overwrite. Returns the open lock file, held until the caller closes it.
 
     Raises
     ------
+    OutputDirError
+        ``out`` is not a directory, belongs to another command, or holds files this one did not write.
     StoreError
-        ``out`` is not a directory, is not a ``noun`` and holds files (without ``force``), or another
-        ``writer`` holds the lock.
+        Another ``writer`` holds the lock.
     """
-    if out.exists() and not out.is_dir():
-        raise StoreError(out, "the output directory exists and is not a directory")
-    if out.is_dir() and not (out / marker).exists():
-        other = sorted(p.name for p in out.iterdir() if p.name != lock_name)
-        if other and not force:
-            shown = ", ".join(other[:3]) + (", ..." if len(other) > 3 else "")
-            raise StoreError(
-                out,
-                f"the output directory is not a {noun} (no {marker}) but holds {len(other)} file(s) ({shown}); "
-                "use another --out, or --force to write into it anyway",
-            )
-    out.mkdir(parents=True, exist_ok=True)
+    claim(out, command, outputs, force=force)
     handle = open(out / lock_name, "ab")  # noqa: SIM115 - held open by the caller
     if not _lock(handle):
         handle.close()
@@ -282,14 +276,16 @@ class ChunkStore:
     chunk_size : int
         Recorded in ``study.json`` (informative: chunks of any size are reused).
     force : bool
-        Write into a directory that holds files but no ``study.json``: the sweep's own outputs
-        (:data:`OUTPUTS`) are replaced, every other file is kept.
+        Write into a directory of other files that none of the sweep's outputs (:data:`OUTPUTS`) would
+        overwrite (:func:`hosmc.outdir.claim`); they are kept.
 
     Raises
     ------
     StoreError
-        The directory is locked by another sweep, is not a directory, holds other files (without
-        ``force``), holds another study, or its ``study.json`` is corrupt.
+        The directory is locked by another sweep, holds another study, or its ``study.json`` is corrupt.
+    hosmc.outdir.OutputDirError
+        The directory is not a directory, belongs to another command, or holds files the sweep did not
+        write (without ``force``, or among its outputs).
     """
 
     def __init__(self, study: Study, out: str | os.PathLike[str], chunk_size: int, *, force: bool = False) -> None:
@@ -315,7 +311,7 @@ class ChunkStore:
 
     def open(self) -> None:
         out, sj = self.out, self.out / STUDY_JSON
-        self._handle = lock_output_dir(out, STUDY_JSON, LOCK_FILE, self.force, "study", "sweep")
+        self._handle = lock_output_dir(out, LOCK_FILE, "sweep", OUTPUTS, self.force, "sweep")
         try:
             if sj.exists():  # checked again under the lock: another sweep may just have finished
                 check_recorded_hash(sj, self.study.hash, "study")

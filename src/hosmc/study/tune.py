@@ -83,6 +83,7 @@ OUTPUTS = (
     TUNE_JSON,
     TUNE_LOCK,
     STORAGE,
+    f".{STORAGE}.tmp",
     RECORD,
     f"{STORAGE}-wal",
     f"{STORAGE}-shm",
@@ -212,7 +213,7 @@ class _TuneDir:
         if (out / STORAGE).exists() and not tj.exists():
             raise StoreError(out, f"holds {STORAGE} but no {TUNE_JSON}: not a complete tuning run; use another --out "
                              "or move it away")  # fmt: skip
-        self._handle = lock_output_dir(out, TUNE_JSON, TUNE_LOCK, self.force, "tuning run", "tuning run")
+        self._handle = lock_output_dir(out, TUNE_LOCK, "tune", OUTPUTS, self.force, "tuning run")
         try:
             if tj.exists():
                 check_recorded_hash(tj, self.spec.hash, "tuning run")

@@ -1,0 +1,154 @@
+"""Output directories: which command owns one, and the one way to write a file into it atomically.
+
+Every command that writes a directory (``hosmc run``, ``sweep``, ``tune``, ``reproduce``, ``export-c``)
+follows one rule, :func:`claim`:
+
+* a missing or empty directory becomes the command's: it writes the ownership marker ``.hosmc-output.json``
+  (``{"command": "tune", "files": [...]}``, the names it writes there) before anything else;
+* a directory whose marker names the same command is written again: the command replaces only the files
+  its marker lists (``replace``; ``hosmc run`` and ``export-c`` only with ``--force``);
+* a directory made by another command is refused, with or without ``--force``;
+* a directory without a marker that holds files is refused; with ``--force`` the command writes into it
+  only if none of its files is there already, so it never overwrites a file it did not write and never
+  leaves a mix of its files and someone else's under the same names.
+
+A refusal is one line naming the directory and the reason (:class:`OutputDirError`, exit code 2).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Collection, Iterable
+from pathlib import Path
+
+from .validation import InputError
+
+__all__ = ["MARKER", "OutputDirError", "claim", "check_replaceable", "owner", "record", "write_marker", "atomic_write"]
+
+#: The ownership marker in every output directory.
+MARKER = ".hosmc-output.json"
+
+
+class OutputDirError(InputError):
+    """An output directory a command may not write (one line, exit code 2)."""
+
+
+def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file in the same directory and a rename.
+
+    A reader (or a rerun after a kill) sees the old file or the new one, never half of one; the temporary
+    file is removed if the write fails (a full disk)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _shown(names: Iterable[str]) -> str:
+    names = sorted(names)
+    return ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+
+
+def owner(out: Path) -> tuple[str, set[str]] | None:
+    """The command that owns ``out`` and the names it wrote there, from its marker; None without one."""
+    m = out / MARKER
+    if not m.is_file():
+        return None
+    try:
+        doc = json.loads(m.read_bytes())
+        command, files = doc["command"], doc["files"]
+        if not isinstance(command, str) or not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+            raise TypeError
+    except (OSError, ValueError, KeyError, TypeError):
+        raise OutputDirError(f"{m}: is not a readable ownership marker; delete the directory or use another "
+                             "--out") from None
+    return command, set(files)
+
+
+def write_marker(out: Path, command: str, files: Iterable[str]) -> None:
+    """Record ``command`` as the owner of ``out`` and of ``files`` (names inside it)."""
+    doc = {"command": command, "files": sorted(set(files) - {MARKER})}
+    atomic_write(out / MARKER, json.dumps(doc, indent=1) + "\n")
+
+
+def record(out: Path, command: str, files: Iterable[str]) -> None:
+    """Add ``files`` to what ``command`` owns in ``out`` (before writing them; ``out`` was claimed)."""
+    have = owner(out)
+    write_marker(out, command, (have[1] if have is not None else set()) | set(files))
+
+
+def claim(
+    out: str | os.PathLike[str],
+    command: str,
+    outputs: Collection[str],
+    *,
+    force: bool = False,
+    replace: bool = True,
+) -> Path:
+    """Check that ``hosmc command`` may write ``outputs`` into ``out`` (see the module docstring); make the
+    directory its own and return it.
+
+    Parameters
+    ----------
+    out : path
+        The output directory.
+    command : str
+        The command's name (``"tune"``).
+    outputs : collection of str
+        Names (files or directories directly inside ``out``) the command writes.
+    force : bool
+        Write into a directory without a marker that holds files (none of ``outputs`` among them).
+    replace : bool
+        Whether the command may replace the files it wrote there earlier (resume, rerun).
+
+    Raises
+    ------
+    OutputDirError
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputDirError(f"--out {out}: exists and is not a directory")
+    have = owner(out) if out.is_dir() else None
+    entries = {p.name for p in out.iterdir()} - {MARKER} if out.is_dir() else set()
+    owned: set[str] = set()
+    if have is not None:
+        cmd, owned = have
+        if cmd != command:
+            raise OutputDirError(f"--out {out}: holds the output of 'hosmc {cmd}', which 'hosmc {command}' does not "
+                                 "write into; use another --out")  # fmt: skip
+        again = entries & owned & set(outputs)
+        if again and not replace:
+            raise OutputDirError(f"--out {out}: already holds {_shown(again)} of an earlier 'hosmc {command}'; use "
+                                 "--force to replace them, or another --out")  # fmt: skip
+    elif entries and not force:
+        raise OutputDirError(f"--out {out}: holds {len(entries)} file(s) that 'hosmc {command}' did not write "
+                             f"({_shown(entries)}); use another --out, or --force to write beside them")  # fmt: skip
+    foreign = (entries - owned) & set(outputs)
+    if foreign:
+        raise OutputDirError(f"--out {out}: holds {_shown(foreign)}, which 'hosmc {command}' would overwrite but did "
+                             "not write; move them away or use another --out")  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    write_marker(out, command, owned | set(outputs))
+    return out
+
+
+def check_replaceable(out: Path, command: str) -> None:
+    """Refuse unless ``command`` may replace ``out`` as a whole (``hosmc run --force``): ``out`` holds the
+    output of the same command and only files its marker lists, so nothing of anyone else's is lost."""
+    have = owner(out)
+    if have is None or have[0] != command:
+        made = "no hosmc command" if have is None else f"'hosmc {have[0]}'"
+        raise OutputDirError(f"--out {out}: was made by {made}, not by 'hosmc {command}'; refusing to replace it, "
+                             "even with --force")  # fmt: skip
+    extra = {p.name for p in out.iterdir()} - have[1] - {MARKER}
+    if extra:
+        raise OutputDirError(f"--out {out}: also holds {_shown(extra)}, which 'hosmc {command}' did not write; "
+                             "move them away, or use another --out")  # fmt: skip
