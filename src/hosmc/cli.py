@@ -283,15 +283,22 @@ def _check_out(out: Path, force: bool) -> Path:
 def _publish(staging: Path, out: Path, out_arg: Path, force: bool) -> None:
     """Move the finished ``staging`` directory to ``out``, replacing what ``_check_out`` allows."""
     _check_out(out_arg, force)  # again: the directory may have changed while the runs ran
-    old = None
+    old, keep = None, set()
+    if out.exists() and any(out.iterdir()):
+        keep = outdir.check_replaceable(out, "run", [p.name for p in staging.iterdir()])  # files not the run's
     if out.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))  # a unique name
         old.rmdir()
         os.rename(out, old)
     try:
+        for name in keep:
+            os.rename(old / name, staging / name)  # type: ignore[operator]
         os.rename(staging, out)
     except OSError:
         if old is not None:
+            for name in keep:
+                if (staging / name).exists():
+                    os.rename(staging / name, old / name)
             os.rename(old, out)  # put the earlier result back
         raise
     if old is not None:
@@ -420,7 +427,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """``hosmc reproduce``: the whole paper, written only under ``--out``."""
     from .paper import reproduce
 
-    outdir.claim(args.out, "reproduce", ())  # the rule of every command (hosmc.outdir)
     cmd = f"hosmc reproduce --out {args.out}"
     if args.horizon is not None:
         cmd += f" --horizon {args.horizon:g}"
@@ -433,6 +439,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         budget = TUNED_BUDGET if args.tuned_budget is None else args.tuned_budget
         cmd += " --tuned" + ("" if args.tuned_budget is None else f" --tuned-budget {budget}")
         say = None if args.quiet else (lambda m: print(m, file=sys.stderr))
+        outdir.claim(args.out, "reproduce", ("tuned",))  # before the tunings write into it (hosmc.outdir)
         paired = tune_all(Path(args.out) / "tuned", budget=budget, progress=say)
     res = reproduce(
         args.out,

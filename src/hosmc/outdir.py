@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
+import secrets
 from collections.abc import Collection, Iterable
 from pathlib import Path
 
@@ -41,7 +41,9 @@ def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
     A reader (or a rerun after a kill) sees the old file or the new one, never half of one; the temporary
     file is removed if the write fails (a full disk)."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    # os.open with 0o666 honours the umask (a mkstemp file would be private to the user)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
@@ -140,15 +142,20 @@ def claim(
     return out
 
 
-def check_replaceable(out: Path, command: str) -> None:
-    """Refuse unless ``command`` may replace ``out`` as a whole (``hosmc run --force``): ``out`` holds the
-    output of the same command and only files its marker lists, so nothing of anyone else's is lost."""
+def check_replaceable(out: Path, command: str, incoming: Collection[str] = ()) -> set[str]:
+    """Check that ``command`` may replace its own files in ``out`` as a whole (``hosmc run --force``); return
+    the names in ``out`` it did not write, which the caller keeps (moves into the new directory).
+
+    ``out`` must hold the output of the same command; a file it did not write that bears one of the
+    ``incoming`` names (those of the new output) is refused: it would be lost or mixed in."""
     have = owner(out)
     if have is None or have[0] != command:
         made = "no hosmc command" if have is None else f"'hosmc {have[0]}'"
-        raise OutputDirError(f"--out {out}: was made by {made}, not by 'hosmc {command}'; refusing to replace it, "
-                             "even with --force")  # fmt: skip
+        raise OutputDirError(f"--out {out}: does not hold the output of 'hosmc {command}' (made by {made}); "
+                             "refusing to replace it, even with --force")  # fmt: skip
     extra = {p.name for p in out.iterdir()} - have[1] - {MARKER}
-    if extra:
-        raise OutputDirError(f"--out {out}: also holds {_shown(extra)}, which 'hosmc {command}' did not write; "
-                             "move them away, or use another --out")  # fmt: skip
+    clash = extra & set(incoming)
+    if clash:
+        raise OutputDirError(f"--out {out}: holds {_shown(clash)}, which 'hosmc {command}' would overwrite but did "
+                             "not write; move them away or use another --out")  # fmt: skip
+    return extra

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from ..metrics import MetricSpec
+from ..outdir import claim
 from ..results import atomic_write_text, to_jsonable
 from ..scenario import Scenario
 from ..scenario_io import find_scenario_dir, load
@@ -172,7 +173,7 @@ def reproduce(
     sdir = find_scenario_dir(scenario_dir, required=tuple(b.file for b in BASE_SCENARIOS))
     base_sc, var_sc = _load_all(sdir, horizon, variants)
     nof_sc = {k: without_force(sc) for k, sc in base_sc.items()}
-    out.mkdir(parents=True, exist_ok=True)
+    claim(out, "reproduce", ())  # the rule of every command (hosmc.outdir); cli records the files at the end
 
     n_runs = 2 * sum(len(sc.controllers) for sc in base_sc.values())
     n_runs += sum(len(sc.controllers) for m in var_sc.values() for sc in m.values())
