@@ -50,8 +50,8 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--force",
         action="store_true",
-        help="write into --out even though it holds files and is not a study (no study.json): the sweep's own "
-        "output files are replaced, other files are kept",
+        help="write into --out even though it holds files no hosmc command wrote (kept; refused if one bears the "
+        "name of an output of the sweep)",
     )
     parser.add_argument("--no-plots", action="store_true", help="do not write plots")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")

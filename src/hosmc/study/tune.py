@@ -25,13 +25,18 @@ the trials in storage. Round ``r`` holds trials ``r * batch .. (r + 1) * batch -
 any is evaluated, and they are told in order. A killed run leaves a prefix of told trials and asked ones
 (state RUNNING, their parameters stored); rerunning the same command asks the rest of the open round,
 evaluates the asked ones and goes on, so the trials, their values and the best parameters equal those of
-an uninterrupted run with the same seed. Trial 0 is the starting point (the scenario's parameters) when it
-lies within the bounds, so the best is never worse on the training set than where the tuning started.
+an uninterrupted run with the same seed. A trial a kill left half-asked (stored before its parameters)
+is deleted and asked again; every other trial in storage is checked against the run's own record,
+``trials.jsonl`` (:mod:`hosmc.study.tune_record`), and an edited one is refused. Trial 0 is the starting
+point (the scenario's parameters) when it lies within the bounds, so the best is never worse on the
+training set than where the tuning started.
 
 Output directory::
 
     tune.lock        held while a tuning run writes here: a second one fails at once
     tune.json        the resolved tuning study and its hash (a rerun resumes only the same study, same code)
+    .hosmc-output.json  the ownership marker (:mod:`hosmc.outdir`)
+    trials.jsonl     the run's record of every trial asked and told (verifies optuna.db on resume)
     optuna.db        Optuna's storage (every trial, its parameters and value; SQLite in WAL mode, so
                      optuna.db-wal and optuna.db-shm exist while it is open)
     trials.csv       one row per finished trial: number, cost, parameters
@@ -663,7 +668,8 @@ def tune(
     progress : bool
         Show a progress bar of the trials on stderr (on a terminal).
     force : bool
-        Write into a directory that holds other files and is not a tuning run (they are kept).
+        Write into a directory of files no hosmc command wrote (kept; refused if one bears the name of an
+        output, :func:`hosmc.outdir.claim`).
     specialize : bool
         Use the loop specialised per controller (faster steps, compiled per process); same results.
     plots : bool
@@ -773,7 +779,8 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--force",
         action="store_true",
-        help="write into --out even though it holds other files and is not a tuning run (they are kept)",
+        help="write into --out even though it holds files no hosmc command wrote (kept; refused if one bears the "
+        "name of an output of the tuning run)",
     )
     parser.add_argument("--specialize", action="store_true", help="specialised compiled loop (same results)")
     parser.add_argument("--no-plots", action="store_true", help="do not write plots")
