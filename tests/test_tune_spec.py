@@ -179,3 +179,43 @@ def test_the_tune_extra_is_declared_and_named_when_missing(tmp_path: Path, monke
     assert code == 1
     assert err == "hosmc: error: optuna is not installed: pip install 'hosmc[tune]' (needed by 'hosmc tune')"
     assert not (tmp_path / "out").exists()
+
+
+def test_huge_work_is_refused_with_its_estimate_before_any_draw_is_validated(tmp_path: Path, monkeypatch) -> None:
+    """test_samples = 1e8 was accepted, then spent a day preparing and running the held-out draws."""
+    from hosmc.study import spec as spec_mod
+    from hosmc.study import tune_spec
+
+    doc = _doc()
+    doc["tune"]["test_samples"] = 10**8
+    calls = {"n": 0}
+    real = spec_mod.parse_scenario
+
+    def counting(*a, **k):
+        calls["n"] += 1
+        return real(*a, **k)
+
+    monkeypatch.setattr(spec_mod, "parse_scenario", counting)
+    with pytest.raises(ScenarioError) as ei:
+        parse_tune(doc, "study.toml", tmp_path)
+    err = ei.value
+    assert err.key == "tune.test_samples" and "\n" not in str(err), str(err)
+    assert "2e+08 runs" in err.problem and "GiB" in err.problem and "--allow-large" in err.problem
+    assert calls["n"] < 10  # refused before the 1e8 draws are parsed
+    # the limits are the module's: a study above a lowered one is refused, and runs with allow_large
+    small = _doc()
+    work = tune_spec.TuneWork.of(8, 4, parse_tune(small, "study.toml", tmp_path).train,
+                                 parse_tune(small, "study.toml", tmp_path).test)  # fmt: skip
+    assert work.runs == 8 * 4 + 2 * (4 + 4) and work.prepared == 5 * 4 + 4
+    monkeypatch.setattr(tune_spec, "MAX_TUNE_SAMPLES", work.samples - 1)
+    with pytest.raises(ScenarioError, match="tune.budget.*above the limit"):
+        parse_tune(_doc(), "study.toml", tmp_path)
+    assert parse_tune(_doc(), "study.toml", tmp_path, allow_large=True).budget == 8
+
+
+def test_cli_allow_large(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    big = _write(tmp_path, STUDY.replace("seed = 5", "seed = 5\ntest_samples = 100000000"))
+    assert cli.main(["tune", str(big), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "simulated samples" in err and "--allow-large" in err
+    assert not (tmp_path / "out").exists()

@@ -654,6 +654,7 @@ def tune(
     plots: bool = True,
     budget: int | None = None,
     on_round: Callable[[int], None] | None = None,
+    allow_large: bool = False,
 ) -> TuneResult:
     """Tune a controller's parameters for the robust cost of a tuning study, or resume a tuning run.
 
@@ -680,13 +681,16 @@ def tune(
         later call resumes (tests, staged runs). Default: the study's budget.
     on_round : callable, optional
         Called as ``on_round(n_trials)`` after each round is told (monitoring, tests).
+    allow_large : bool
+        Run a study whose estimated work exceeds the limits of :class:`hosmc.study.tune_spec.TuneWork`
+        (when ``study`` is a path; a TuneSpec was checked when it was parsed).
 
     Returns
     -------
     TuneResult
     """
     t0 = time.perf_counter()
-    spec = study if isinstance(study, TuneSpec) else load_tune(study)
+    spec = study if isinstance(study, TuneSpec) else load_tune(study, allow_large=allow_large)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ScenarioError("--workers", "workers", "must be an integer >= 1", workers)
     if workers is not None and workers > max_workers():
@@ -784,6 +788,9 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--specialize", action="store_true", help="specialised compiled loop (same results)")
     parser.add_argument("--no-plots", action="store_true", help="do not write plots")
+    parser.add_argument("--allow-large", action="store_true",
+                        help="run a study whose estimated work exceeds the limits (1e11 simulated samples, 1e6 "
+                        "prepared runs); without it such a study is refused with the estimate")  # fmt: skip
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
                         help="progress bar on stderr (default: on, on a terminal)")  # fmt: skip
 
@@ -793,7 +800,7 @@ def tune_command(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         res = tune(args.study, args.out, workers=args.workers, progress=args.progress, force=args.force,
-                   specialize=args.specialize, plots=not args.no_plots)  # fmt: skip
+                   specialize=args.specialize, plots=not args.no_plots, allow_large=args.allow_large)  # fmt: skip
     except KeyboardInterrupt:
         print(f"hosmc tune: interrupted after {time.perf_counter() - t0:.1f} s; the trials are kept in "
               f"{Path(args.out) / STORAGE}; rerun the same command to resume", file=sys.stderr)  # fmt: skip

@@ -48,7 +48,10 @@ from ..scenario import ScenarioError, _table, read_toml
 from ..validation import MISSING, ParameterError
 from .spec import Study, _canonical, _finite, _int, _str, parse_study
 
-__all__ = ["Param", "TuneSpec", "DEFAULT_SPACES", "default_space", "load_tune", "parse_tune", "SAMPLERS", "AGGREGATES"]
+__all__ = [
+    "Param", "TuneSpec", "TuneWork", "MAX_TUNE_SAMPLES", "MAX_PREPARED_RUNS", "DEFAULT_SPACES", "default_space",
+    "load_tune", "parse_tune", "SAMPLERS", "AGGREGATES",
+]  # fmt: skip
 
 SAMPLERS = ("cmaes", "tpe")
 AGGREGATES = ("mean_worst", "cvar")
@@ -286,20 +289,82 @@ def _cost(src: str, table: Any) -> dict[str, float]:
     return out
 
 
-def load_tune(path: str | os.PathLike[str], *, validate: bool = True) -> TuneSpec:
+#: Largest work of one tuning run without ``allow_large`` (``--allow-large``): simulated samples in all runs
+#: (about 3 h on two cores at the batch engine's ~5e6 samples/s per core, BENCHMARKS.md section 3) ...
+MAX_TUNE_SAMPLES = 10**11
+#: ... and prepared runs held at once (about 4 KiB each, measured on the shipped tuning studies).
+MAX_PREPARED_RUNS = 10**6
+#: Rough rates of the estimate: samples per second and core, seconds to prepare one run, bytes per prepared run.
+_RATE, _PREPARE_S, _SETUP_BYTES = 5e6, 5e-3, 4096
+
+
+@dataclass(frozen=True)
+class TuneWork:
+    """The size of a tuning run, estimated before anything is prepared or simulated.
+
+    Attributes
+    ----------
+    runs : int
+        Simulated runs: ``budget`` candidates on every training draw, then the starting and the best
+        parameters on the training and the held-out draws.
+    samples : int
+        Simulated samples of all runs (``runs`` x samples per run of the base scenario).
+    prepared : int
+        Prepared runs held in memory at once (the training and held-out sets, and a round's candidates).
+    """
+
+    runs: int
+    samples: int
+    prepared: int
+
+    @classmethod
+    def of(cls, budget: int, batch: int, train: Study, test: Study) -> TuneWork:
+        sc = train.scenario(0)
+        per_run = max(1, round(sc.T / sc.Ts))
+        runs = budget * train.n_samples + 2 * (train.n_samples + test.n_samples)
+        return cls(runs, runs * per_run, (1 + batch) * train.n_samples + test.n_samples)
+
+    def describe(self) -> str:
+        from ..batch import max_workers
+
+        cores = max_workers()
+        hours = (self.samples / (_RATE * cores) + self.prepared * _PREPARE_S) / 3600.0
+        gib = self.prepared * _SETUP_BYTES / 2**30
+        return (f"{self.runs:.3g} runs, {self.samples:.3g} simulated samples (~{hours:.3g} h on {cores} core(s)), "
+                f"{self.prepared:.3g} runs prepared at once (~{gib:.3g} GiB)")  # fmt: skip
+
+    def check(self, src: str, key: str, value: Any) -> None:
+        """A ScenarioError saying the estimate if the work exceeds :data:`MAX_TUNE_SAMPLES` or
+        :data:`MAX_PREPARED_RUNS`."""
+        if self.samples > MAX_TUNE_SAMPLES or self.prepared > MAX_PREPARED_RUNS:
+            raise ScenarioError(
+                src, key, f"makes a tuning run of {self.describe()}, above the limit of {MAX_TUNE_SAMPLES:.0e} "
+                f"samples and {MAX_PREPARED_RUNS:.0e} prepared runs; reduce it, or pass --allow-large "
+                "(allow_large=True) to run it anyway", value,
+            )  # fmt: skip
+
+
+def load_tune(path: str | os.PathLike[str], *, validate: bool = True, allow_large: bool = False) -> TuneSpec:
     """Read and validate a tuning study file (a study file with a ``[tune]`` table)."""
     p = Path(path)
     doc = read_toml(p, "study file")
-    return parse_tune(doc, str(path), p.parent, validate=validate)
+    return parse_tune(doc, str(path), p.parent, validate=validate, allow_large=allow_large)
 
 
 def parse_tune(
-    doc: dict[str, Any], source: str, root: str | os.PathLike[str] = ".", *, validate: bool = True
+    doc: dict[str, Any],
+    source: str,
+    root: str | os.PathLike[str] = ".",
+    *,
+    validate: bool = True,
+    allow_large: bool = False,
 ) -> TuneSpec:
     """Validate a tuning study document; ``root`` is the directory its ``base`` is relative to.
 
     The training study is the document with ``study.controllers = [controller]``; the held-out study the
-    same with ``study.seed = test_seed`` and ``study.samples = test_samples``.
+    same with ``study.seed = test_seed`` and ``study.samples = test_samples``. Its size (:class:`TuneWork`)
+    is checked before every draw is validated: above :data:`MAX_TUNE_SAMPLES` simulated samples or
+    :data:`MAX_PREPARED_RUNS` prepared runs it is refused, unless ``allow_large``.
     """
     src = source
     if "tune" not in doc:
@@ -350,7 +415,8 @@ def parse_tune(
     sdoc = {k: copy.deepcopy(v) for k, v in doc.items() if k != "tune"}
     if isinstance(sdoc.get("study"), dict):
         sdoc["study"]["controllers"] = [controller]
-    train = parse_study(sdoc, src, root, validate=validate)
+    # parsed without validating every draw first: the size of the work is checked before that work too
+    train = parse_study(sdoc, src, root, validate=False)
     if not train.random:
         raise ScenarioError(
             src, "vary", "a tuning study needs at least one random entry ('dist'): the held-out set is a second "
@@ -363,7 +429,14 @@ def parse_tune(
     test_samples = _int(src, "tune.test_samples", tt.get("test_samples", train.repeats), 1)
     tdoc = copy.deepcopy(sdoc)
     tdoc["study"]["seed"], tdoc["study"]["samples"] = test_seed, test_samples
-    test = parse_study(tdoc, src, root, validate=validate)
+    test = parse_study(tdoc, src, root, validate=False)
+    work = TuneWork.of(budget, batch, train, test)
+    if not allow_large:
+        work.check(src, "tune.test_samples" if test.n_samples > budget * train.n_samples else "tune.budget",
+                   tt.get("test_samples", budget))  # fmt: skip
+    if validate:
+        train = parse_study(sdoc, src, root, validate=True)
+        test = parse_study(tdoc, src, root, validate=True)
 
     for v in train.vary:
         if v.key.startswith(f"controllers.{controller}."):
