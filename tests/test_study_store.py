@@ -129,7 +129,10 @@ def test_torn_manifest_tail_and_temporary_file_of_a_kill(small, tmp_path, monkey
     def replace_then_die(a, b):
         calls.extend([b] if Path(b).parent.name == "chunks" else [])
         if len(calls) == 4:
-            raise KeyboardInterrupt  # the temporary file is written, the rename never happens
+            # a kill: the temporary file is written, the rename never happens (and, unlike after this
+            # exception, nothing removes the temporary file: keep a copy under a name of the same form)
+            Path(a).with_name(Path(a).name[: -len(".tmp")] + ".killed.tmp").write_bytes(Path(a).read_bytes())
+            raise KeyboardInterrupt
         return real_replace(a, b)
 
     monkeypatch.setattr(store.os, "replace", replace_then_die)

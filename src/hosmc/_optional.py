@@ -22,6 +22,8 @@ EXTRA_OF: dict[str, str] = {
     "distributed": "dask",
     "optuna": "tune",
     "cmaes": "tune",
+    "tomli_w": "tune",
+    "filelock": "cli",
 }
 
 

@@ -20,12 +20,14 @@ from __future__ import annotations
 import json
 import os
 import secrets
-from collections.abc import Collection, Iterable
+from collections.abc import Callable, Collection, Iterable
 from pathlib import Path
+from typing import IO
 
 from .validation import InputError
 
-__all__ = ["MARKER", "OutputDirError", "claim", "check_replaceable", "owner", "record", "write_marker", "atomic_write"]
+__all__ = ["MARKER", "OutputDirError", "claim", "check_replaceable", "owner", "record", "write_marker", "atomic_write",
+           "tmp_name"]
 
 #: The ownership marker in every output directory.
 MARKER = ".hosmc-output.json"
@@ -35,18 +37,28 @@ class OutputDirError(InputError):
     """An output directory a command may not write (one line, exit code 2)."""
 
 
-def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> Path:
+def tmp_name(path: Path) -> Path:
+    """A fresh temporary name beside ``path`` (hidden, unique per process and call): ``.NAME.PID.HEX.tmp``."""
+    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+
+
+def atomic_write(path: str | os.PathLike[str], data: str | bytes | Callable[[IO[bytes]], None]) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same directory and a rename.
 
-    A reader (or a rerun after a kill) sees the old file or the new one, never half of one; the temporary
-    file is removed if the write fails (a full disk)."""
+    ``data`` is text (UTF-8), bytes, or a function that writes into the open binary file (a large table
+    streamed by ``numpy.savetxt``). A reader (or a rerun after a kill) sees the old file or the new one,
+    never half of one; the temporary file is removed if the write fails (a full disk). This is the one
+    atomic write of the package."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    tmp = tmp_name(path)
     # os.open with 0o666 honours the umask (a mkstemp file would be private to the user)
     fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
+            if callable(data):
+                data(f)
+            else:
+                f.write(data.encode() if isinstance(data, str) else data)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from .outdir import atomic_write
+
 __all__ = [
     "SimResult", "Status", "Reason", "STATUS_NAMES", "versions", "atomic_write_text", "to_jsonable", "dumps_json",
 ]  # fmt: skip
@@ -169,11 +171,8 @@ def versions() -> dict[str, str]:
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename (never a half-written file)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    """Write ``text`` to ``path`` atomically (:func:`hosmc.outdir.atomic_write`, the one atomic write)."""
+    atomic_write(path, text)
 
 
 @dataclass(frozen=True)
@@ -292,9 +291,8 @@ class SimResult:
         names = ["t", *self.signals]
         data = np.column_stack([self.t, *self.signals.values()])
         csv = prefix.with_name(prefix.name + ".csv")
-        tmp = csv.with_name(f".{csv.name}.tmp{os.getpid()}")
-        np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
-        os.replace(tmp, csv)
+        atomic_write(csv, lambda f: np.savetxt(f, data, delimiter=",", header=",".join(names), comments="",
+                                               fmt="%.17g"))  # fmt: skip
         js = prefix.with_name(prefix.name + ".json")
         atomic_write_text(js, dumps_json(self.meta(), indent=2) + "\n")
         return csv, js

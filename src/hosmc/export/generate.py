@@ -31,6 +31,7 @@ import numpy as np
 from .._version import __version__
 from ..controllers import ControllerParams
 from ..controllers.base import kernel_function
+from ..outdir import atomic_write
 from ..plant import Plant
 from ..realism import ESTIMATOR_STATE, Estimator, estimate
 from .translate import C_KEYWORDS, ExportError, OpCount, Translator, real_literal
@@ -342,9 +343,5 @@ def export_c(
     d.mkdir(parents=True, exist_ok=True)
     written = []
     for fname, text in files.items():
-        path = d / fname
-        tmp = d / f".{fname}.tmp"
-        tmp.write_text(text)
-        tmp.replace(path)
-        written.append(path)
+        written.append(atomic_write(d / fname, text))
     return ExportResult(manifest["name"], d, tuple(written), manifest, ops.as_dict())

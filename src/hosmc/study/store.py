@@ -5,7 +5,7 @@ Layout of ``OUT``::
     sweep.lock               held (``flock``) by the sweep writing into OUT; a second sweep fails at once
     study.json               the resolved study and its hash: a sweep resumes only the same study, same code
     chunks/manifest.jsonl    one line per chunk file the sweep wrote: file, run range, size, SHA-256
-    chunks/chunk-A-B.parquet runs A .. B-1, written through chunks/.chunk-A-B.parquet.tmp and a rename
+    chunks/chunk-A-B.parquet runs A .. B-1, written through a temporary file and a rename
     runs.parquet             the chunks in run-id order, written with fixed settings (no timestamps)
 
 Writing a chunk: its Parquet bytes are made in memory, their SHA-256 is appended to the manifest (flushed
@@ -33,7 +33,7 @@ import numpy as np
 
 from .._version import code_fingerprint
 from ..metrics import MetricSpec
-from ..outdir import claim
+from ..outdir import atomic_write, claim
 from ..results import atomic_write_text, dumps_json
 from ..scenario import ScenarioError
 from ..validation import InputError
@@ -94,18 +94,13 @@ def _parquet_bytes(table: Any) -> bytes:
     return sink.getvalue().to_pybytes()
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def _chunk_name(a: int, b: int) -> str:
     return f"chunk-{a:010d}-{b:010d}.parquet"
 
 
-def _tmp_name(name: str) -> str:
-    return f".{name}.tmp"
+def _is_tmp_of(fname: str, name: str) -> bool:
+    """Whether ``fname`` is a temporary file of ``name`` (:func:`hosmc.outdir.tmp_name`), left by a kill."""
+    return fname.startswith(f".{name}.") and fname.endswith(".tmp")
 
 
 def _sha256(data: bytes) -> str:
@@ -151,25 +146,6 @@ def _ends_with_newline(path: Path) -> bool:
         return f.read(1) == b"\n"
 
 
-def _lock(handle: IO[bytes]) -> bool:
-    """Try to take an exclusive lock on an open file without waiting; True if taken."""
-    try:
-        import fcntl
-    except ImportError:  # Windows
-        import msvcrt
-
-        try:
-            msvcrt.locking(handle.fileno(), msvcrt.LK_NBLCK, 1)
-            return True
-        except OSError:
-            return False
-    try:
-        fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return True
-    except OSError:
-        return False
-
-
 def _study_json(study: Study, chunk_size: int) -> str:
     d = {
         "hash": study.hash,
@@ -209,7 +185,7 @@ def _recorded(sj: Path) -> tuple[str, dict[str, Any]]:
 
 def lock_output_dir(
     out: Path, lock_name: str, command: str, outputs: Collection[str], force: bool, writer: str
-) -> IO[bytes]:
+) -> Any:
     """Check that ``hosmc command`` (a sweep, a tuning run) may write ``outputs`` into ``out`` and take its lock.
 
     The rule is that of every command (:func:`hosmc.outdir.claim`): ``out`` is new or empty, or was made by
@@ -224,16 +200,19 @@ def lock_output_dir(
     StoreError
         Another ``writer`` holds the lock.
     """
+    from filelock import FileLock, Timeout
+
     claim(out, command, outputs, force=force)
-    handle = open(out / lock_name, "ab")  # noqa: SIM115 - held open by the caller
-    if not _lock(handle):
-        handle.close()
+    lock = FileLock(out / lock_name, timeout=0)  # flock on POSIX, LockFileEx on Windows
+    try:
+        lock.acquire()
+    except Timeout:
         raise StoreError(
             out,
             f"another {writer} is writing into this directory (it holds {out / lock_name}); wait for it to finish "
             "or use another --out",
-        )
-    return handle
+        ) from None
+    return lock
 
 
 def check_recorded_hash(path: Path, expected: str, noun: str) -> None:
@@ -293,7 +272,7 @@ class ChunkStore:
         self.chunks = self.out / "chunks"
         self.manifest = self.chunks / MANIFEST
         self._chunk_size = chunk_size
-        self._handle: IO[bytes] | None = None
+        self._lock: Any = None
         self._mf: IO[str] | None = None
         #: chunk files of this study that the sweep wrote (every name a manifest entry has held)
         self._owned: set[str] = set()
@@ -311,7 +290,7 @@ class ChunkStore:
 
     def open(self) -> None:
         out, sj = self.out, self.out / STUDY_JSON
-        self._handle = lock_output_dir(out, LOCK_FILE, "sweep", OUTPUTS, self.force, "sweep")
+        self._lock = lock_output_dir(out, LOCK_FILE, "sweep", OUTPUTS, self.force, "sweep")
         try:
             if sj.exists():  # checked again under the lock: another sweep may just have finished
                 check_recorded_hash(sj, self.study.hash, "study")
@@ -325,9 +304,9 @@ class ChunkStore:
         if self._mf is not None:
             self._mf.close()
             self._mf = None
-        if self._handle is not None:
-            self._handle.close()  # releases the lock; the lock file stays (removing it would race)
-            self._handle = None
+        if self._lock is not None:
+            self._lock.release()  # the lock file stays (removing it would race)
+            self._lock = None
 
     # -- resuming ----------------------------------------------------------------------------------
 
@@ -379,8 +358,9 @@ class ChunkStore:
     def plan(self, chunk_size: int) -> tuple[list[tuple[int, int]], int]:
         """Chunks still to run (gaps split at multiples of ``chunk_size``) and the runs already done."""
         entries = self._read_manifest()
-        for name in self._owned:
-            (self.chunks / _tmp_name(name)).unlink(missing_ok=True)  # left by a killed process
+        for p in list(self.chunks.iterdir()):
+            if any(_is_tmp_of(p.name, name) for name in self._owned):
+                p.unlink(missing_ok=True)  # left by a killed process
         self.done = {}
         taken: list[tuple[int, int]] = []
         for e in sorted(entries.values(), key=lambda e: (e.start, e.stop)):
@@ -393,7 +373,7 @@ class ChunkStore:
         foreign = sorted(
             p.name
             for p in self.chunks.iterdir()
-            if p.name != MANIFEST and p.name not in self._owned and p.name not in {_tmp_name(n) for n in self._owned}
+            if p.name != MANIFEST and p.name not in self._owned
         )
         if foreign:
             shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
@@ -413,15 +393,13 @@ class ChunkStore:
     def write_chunk(self, start: int, stop: int, cols: dict[str, Any]) -> Path:
         """Record the checksum of runs ``start .. stop-1`` in the manifest, then write the chunk file."""
         name = _chunk_name(start, stop)
-        path, tmp = self.chunks / name, self.chunks / _tmp_name(name)
-        if name not in self._owned:
-            for p in (path, tmp):
-                if p.exists():
-                    raise StoreError(
-                        p,
-                        f"was not written by this sweep (not in {MANIFEST}) and the sweep needs its name; move it "
-                        "away and rerun",
-                    )
+        path = self.chunks / name
+        if name not in self._owned and path.exists():
+            raise StoreError(
+                path,
+                f"was not written by this sweep (not in {MANIFEST}) and the sweep needs its name; move it away and "
+                "rerun",
+            )
         data = _parquet_bytes(_table(self.study, cols))
         e = _Entry(name, start, stop, len(data), _sha256(data))
         if self._mf is None:
@@ -433,8 +411,7 @@ class ChunkStore:
         self._mf.flush()
         os.fsync(self._mf.fileno())
         self._owned.add(name)
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
+        atomic_write(path, data)
         self.done[(start, stop)] = e
         return path
 
@@ -461,7 +438,7 @@ class ChunkStore:
             )
         table = table.replace_schema_metadata({_META_HASH: self.study.hash.encode()})
         path = self.out / "runs.parquet"
-        _write_atomic(path, _parquet_bytes(table))
+        atomic_write(path, _parquet_bytes(table))
         return path
 
     def n_chunk_files(self) -> int:

@@ -52,7 +52,6 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
-import json
 import math
 import os
 import sys
@@ -61,7 +60,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
@@ -211,14 +210,14 @@ class _TuneDir:
 
     def __init__(self, spec: TuneSpec, out: Path, force: bool) -> None:
         self.spec, self.out, self.force = spec, out, force
-        self._handle: IO[bytes] | None = None
+        self._lock: Any = None
 
     def __enter__(self) -> _TuneDir:
         out, tj = self.out, self.out / TUNE_JSON
         if (out / STORAGE).exists() and not tj.exists():
             raise StoreError(out, f"holds {STORAGE} but no {TUNE_JSON}: not a complete tuning run; use another --out "
                              "or move it away")  # fmt: skip
-        self._handle = lock_output_dir(out, TUNE_LOCK, "tune", OUTPUTS, self.force, "tuning run")
+        self._lock = lock_output_dir(out, TUNE_LOCK, "tune", OUTPUTS, self.force, "tuning run")
         try:
             if tj.exists():
                 check_recorded_hash(tj, self.spec.hash, "tuning run")
@@ -231,9 +230,9 @@ class _TuneDir:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._handle is not None:
-            self._handle.close()
-            self._handle = None
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
 
 # -- the optimiser -----------------------------------------------------------------------------------
@@ -390,39 +389,6 @@ def _optimise(
 # -- outputs -------------------------------------------------------------------------------------------
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)  # a JSON string with ASCII escapes is a TOML basic string
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {type(v).__name__} as TOML")
-
-
-def _toml_tables(doc: dict[str, Any], prefix: str = "") -> list[str]:
-    """``doc`` as TOML: plain keys first, then one ``[table]`` per nested table."""
-    lines = [f"{k} = {_toml_value(v)}" for k, v in doc.items() if not isinstance(v, dict)]
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            name = f"{prefix}.{k}" if prefix else k
-            sub = _toml_tables(v, name)
-            if any(not isinstance(x, dict) for x in v.values()):
-                lines += ["", f"[{name}]"]
-            lines += sub
-    return lines
-
-
 def best_toml(spec: TuneSpec, best: dict[str, float], out: Path, set_table: dict[str, Any]) -> str:
     """The text of ``best.toml``: the study's base scenario, its ``[set]`` table, the tuned parameters."""
     base = Path(spec.root) / spec.train.base
@@ -443,12 +409,13 @@ def best_toml(spec: TuneSpec, best: dict[str, float], out: Path, set_table: dict
         doc["scenario"]["controllers"] = [*listed, spec.controller]
     ctab = doc.setdefault("controllers", {})
     ctab.setdefault(spec.controller, {}).update({k: float(v) for k, v in best.items()})
+    import tomli_w
+
     head = [
         f"# The best parameters of {spec.controller} found by 'hosmc tune {spec.source}' (hash {spec.hash[:16]}).",
         '# Run it: hosmc run best.toml; or start a scenario of your own from it with base = "<path to this file>".',
-        f"base = {_toml_value(rel)}",
     ]
-    return "\n".join(head + _toml_tables(doc)) + "\n"
+    return "\n".join(head) + "\n" + tomli_w.dumps({"base": rel, **doc})
 
 
 def _stats(x: np.ndarray) -> dict[str, float | None]:
