@@ -84,7 +84,7 @@ def test_run_subset_of_controllers(tmp_path: Path, capsys: pytest.CaptureFixture
     code = cli.main(["run", str(SETPOINT), "--horizon", "0.5", "--out", str(tmp_path), "--controllers", "atosmc",
                      "--no-plots", "-q"])  # fmt: skip
     assert code == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".hosmc-output.json", "atosmc.csv", "atosmc.json",
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".hosmc-output", "atosmc.csv", "atosmc.json",
                                                           "metrics.json"]  # fmt: skip
     out = capsys.readouterr().out
     assert "atosmc" in out and "reconstructed guess of ref. [29]" in out

@@ -61,7 +61,7 @@ def test_existing_output_is_refused_without_force(earlier: Path, capsys: pytest.
 def test_force_replaces_the_whole_directory(earlier: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert _run(earlier, "--force", "--controllers", "atosmc") == 0
     # no stale file of the earlier run (apid_sosmc) and nothing that mixes the two runs; the user's file kept
-    assert sorted(p.name for p in earlier.iterdir()) == [".hosmc-output.json", "atosmc.csv", "atosmc.json",
+    assert sorted(p.name for p in earlier.iterdir()) == [".hosmc-output", "atosmc.csv", "atosmc.json",
                                                          "metrics.json", "notes.txt"]  # fmt: skip
     assert (earlier / "notes.txt").read_text() == "mine\n"
     doc = json.loads((earlier / "metrics.json").read_text())

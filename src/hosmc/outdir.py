@@ -3,7 +3,7 @@
 Every command that writes a directory (``hosmc run``, ``sweep``, ``tune``, ``reproduce``, ``export-c``)
 follows one rule, :func:`claim`:
 
-* a missing or empty directory becomes the command's: it writes the ownership marker ``.hosmc-output.json``
+* a missing or empty directory becomes the command's: it writes the ownership marker ``.hosmc-output`` (JSON)
   (``{"command": "tune", "files": [...]}``, the names it writes there) before anything else;
 * a directory whose marker names the same command is written again: the command replaces only the files
   its marker lists (``replace``; ``hosmc run`` and ``export-c`` only with ``--force``);
@@ -30,7 +30,7 @@ __all__ = ["MARKER", "OutputDirError", "claim", "check_replaceable", "owner", "r
            "tmp_name"]
 
 #: The ownership marker in every output directory.
-MARKER = ".hosmc-output.json"
+MARKER = ".hosmc-output"
 
 
 class OutputDirError(InputError):

@@ -35,7 +35,7 @@ Output directory::
 
     tune.lock        held while a tuning run writes here: a second one fails at once
     tune.json        the resolved tuning study and its hash (a rerun resumes only the same study, same code)
-    .hosmc-output.json  the ownership marker (:mod:`hosmc.outdir`)
+    .hosmc-output    the ownership marker (:mod:`hosmc.outdir`)
     trials.jsonl     the run's record of every trial asked and told (verifies optuna.db on resume)
     optuna.db        Optuna's storage (every trial, its parameters and value; SQLite in WAL mode, so
                      optuna.db-wal and optuna.db-shm exist while it is open)
