@@ -300,3 +300,29 @@ def test_shipped_tuning_study_from_the_command_line(tmp_path: Path, capsys, name
     assert cost["train"]["best"] < cost["train"]["start"] and cost["test"]["best"] < cost["test"]["start"]
     assert summary["tables"]["test"]["best"]["failed"] == 0
     assert cli.main(["run", str(out / "best.toml"), "--out", str(tmp_path / "run"), "--no-plots", "-q"]) == 0
+
+
+def test_estimator_L_reaches_every_run_and_best_toml(tmp_path: Path) -> None:
+    """estimator.L tuned beside a gain: each candidate's L is the one its runs use, best.toml carries it."""
+    from test_tune_spec import EST
+
+    doc = tomllib.loads(EST)
+    doc["tune"]["params"] = {"K": {"low": 0.5, "high": 50.0, "log": True},
+                             "estimator": {"L": {"low": 1.0, "high": 1e5, "log": True}}}  # fmt: skip
+    spec = parse_tune(doc, str(tmp_path / "study.toml"), tmp_path)
+    runs = tm._RunSet.of(spec.train, spec.controller)
+    evs = tm.evaluate_candidates(spec, runs, [{"K": 5.0, "estimator.L": 1.0}, {"K": 5.0, "estimator.L": 1000.0}])
+    assert evs[0].cost != evs[1].cost  # the differentiator's L changes the runs
+    # the same as running the scenario with that L directly
+    import dataclasses as dc
+
+    from hosmc.batch import run_batch
+
+    direct = run_batch([dc.replace(s, estimator=dc.replace(s.estimator, L=1.0)) for s in runs.setups],
+                       metrics=runs.specs)  # fmt: skip
+    assert np.array_equal(evs[0].metrics["IAE"], direct.metrics["IAE"])
+    res = tm.tune(spec, tmp_path / "t", plots=False)
+    best = tomllib.loads(res.best_toml.read_text())
+    assert best["estimator"]["L"] == res.best_params["estimator.L"] and best["estimator"]["kind"] == "levant"
+    assert best["controllers"]["smc"] == {"K": res.best_params["K"]}
+    assert "estimator.L" in (tmp_path / "t" / "trials.csv").read_text().splitlines()[0]

@@ -219,3 +219,54 @@ def test_cli_allow_large(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "simulated samples" in err and "--allow-large" in err
     assert not (tmp_path / "out").exists()
+
+
+EST = STUDY + """
+[set.estimator]
+kind = "levant"
+order = 2
+L = 1000.0
+"""
+
+
+def _est_doc(params: dict) -> dict:
+    doc = tomllib.loads(EST)
+    doc["tune"]["params"] = params
+    return doc
+
+
+def test_estimator_L_is_tuned_with_the_controller(tmp_path: Path) -> None:
+    spec = load_tune(_write(tmp_path, EST + """
+[tune.params.K]
+low = 0.1
+high = 100.0
+log = true
+
+[tune.params.estimator.L]
+low = 10.0
+high = 1e5
+log = true
+"""))
+    assert [(p.name, p.log) for p in spec.params] == [("K", True), ("estimator.L", True)]
+    assert spec.start == {"K": 5.0, "estimator.L": 1000.0}  # the scenario's L, with the study's [set]
+
+
+@pytest.mark.parametrize(
+    ("params", "key", "problem"),
+    [({"estimator": {"order": {"low": 1.0, "high": 3.0}}}, "tune.params.estimator.order", "cannot be tuned"),
+     ({"estimator": {"gain": {"low": 1.0, "high": 3.0}}}, "tune.params.estimator.gain", "is not a field"),
+     ({"estimator": {"L": {"low": 0.0, "high": 3.0}}}, "tune.params.estimator.L.low", "refused"),
+     ({"estimator": {"L": 5.0}}, "tune.params.estimator", "one table per tuned field")],
+)  # fmt: skip
+def test_bad_estimator_params_name_the_key(tmp_path: Path, params: dict, key: str, problem: str) -> None:
+    with pytest.raises(ScenarioError) as ei:
+        parse_tune(_est_doc(params), "study.toml", tmp_path)
+    assert ei.value.key == key and problem in ei.value.problem, str(ei.value)
+
+
+def test_tuning_L_needs_a_levant_estimator(tmp_path: Path) -> None:
+    doc = _doc()
+    doc["tune"]["params"] = {"estimator": {"L": {"low": 10.0, "high": 1e4, "log": True}}}
+    with pytest.raises(ScenarioError, match="the scenario's estimator is 'none'.*kind = 'levant'") as ei:
+        parse_tune(doc, "study.toml", tmp_path)
+    assert ei.value.key == "tune.params.estimator.L"

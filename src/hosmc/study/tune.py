@@ -74,7 +74,7 @@ from .progress import progress_bar
 from .spec import Study
 from .store import StoreError, check_recorded_hash, lock_output_dir
 from .tune_record import RECORD, TrialRecord, reconcile
-from .tune_spec import TuneSpec, is_within, load_tune
+from .tune_spec import TuneSpec, is_within, load_tune, split_params
 
 __all__ = [
     "TuneResult", "tune", "evaluate_candidates", "candidate_cost", "add_tune_arguments", "tune_command",
@@ -171,13 +171,15 @@ def evaluate_candidates(
     refused: dict[int, str] = {}
     for i, cand in enumerate(candidates):
         memo: dict[Any, Any] = {}  # one controller object per distinct base controller: packed once
+        own, est = split_params(cand)
         try:
             mine = []
             for s in runs.setups:
                 ctrl = memo.get(s.controller)
                 if ctrl is None:
-                    ctrl = memo[s.controller] = dataclasses.replace(s.controller, **cand)
-                mine.append(dataclasses.replace(s, controller=ctrl))
+                    ctrl = memo[s.controller] = dataclasses.replace(s.controller, **own)
+                change = {"estimator": dataclasses.replace(s.estimator, **est)} if est else {}
+                mine.append(dataclasses.replace(s, controller=ctrl, **change))
         except ParameterError as err:
             refused[i] = str(err)
             continue
@@ -407,8 +409,11 @@ def best_toml(spec: TuneSpec, best: dict[str, float], out: Path, set_table: dict
     listed = list(load_document(base).get("scenario", {}).get("controllers", []))
     if spec.controller not in listed:
         doc["scenario"]["controllers"] = [*listed, spec.controller]
+    own, est = split_params(best)
     ctab = doc.setdefault("controllers", {})
-    ctab.setdefault(spec.controller, {}).update({k: float(v) for k, v in best.items()})
+    ctab.setdefault(spec.controller, {}).update({k: float(v) for k, v in own.items()})
+    if est:  # the tuned estimator, which every controller of the scenario then runs with
+        doc.setdefault("estimator", {}).update({k: float(v) for k, v in est.items()})
     import tomli_w
 
     head = [

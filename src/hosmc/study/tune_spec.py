@@ -44,13 +44,14 @@ from typing import Any
 
 from ..controllers import REGISTRY as CONTROLLERS
 from ..metrics import MetricSpec
+from ..realism import Estimator
 from ..scenario import ScenarioError, _table, read_toml
 from ..validation import MISSING, ParameterError
 from .spec import Study, _canonical, _finite, _int, _str, parse_study
 
 __all__ = [
     "Param", "TuneSpec", "TuneWork", "MAX_TUNE_SAMPLES", "MAX_PREPARED_RUNS", "DEFAULT_SPACES", "default_space",
-    "load_tune", "parse_tune", "SAMPLERS", "AGGREGATES",
+    "load_tune", "parse_tune", "split_params", "SAMPLERS", "AGGREGATES", "ESTIMATOR_PARAMS",
 ]  # fmt: skip
 
 SAMPLERS = ("cmaes", "tpe")
@@ -215,7 +216,41 @@ def _bool(src: str, key: str, v: Any) -> bool:
     return v
 
 
-def _params(src: str, controller: str, table: Any, start: Any) -> tuple[Param, ...]:
+#: Tunable fields of the estimator (``[tune.params.estimator.L]``): its real-valued ones (``order`` is an
+#: integer and ``kind``, ``discretization`` are options: fix them in ``[set.estimator]``).
+ESTIMATOR_PARAMS = tuple(f.name for f in dataclasses.fields(Estimator) if isinstance(f.default, float))
+#: Estimator kinds whose behaviour the tunable fields change.
+_USES_L = ("levant",)
+
+
+def _flatten_params(src: str, table: dict[str, Any]) -> dict[str, Any]:
+    """``[tune.params]`` with the estimator's nested table ``estimator.NAME`` as names ``"estimator.NAME"``."""
+    out: dict[str, Any] = {}
+    for name, spec in table.items():
+        if name == "estimator":
+            est = _table(src, "tune.params.estimator", spec)
+            if not est or not all(isinstance(v, dict) for v in est.values()):
+                raise ScenarioError(src, "tune.params.estimator", "expected one table per tuned field of the "
+                                    f"estimator, e.g. [tune.params.estimator.L] (fields: "
+                                    f"{', '.join(ESTIMATOR_PARAMS)})", spec)  # fmt: skip
+            out.update({f"estimator.{k}": v for k, v in est.items()})
+        else:
+            out[name] = spec
+    return out
+
+
+def _check_estimator_param(src: str, key: str, name: str, estimator: Estimator) -> None:
+    field = name.split(".", 1)[1]
+    if field not in ESTIMATOR_PARAMS:
+        why = "is not a field" if field not in {f.name for f in dataclasses.fields(Estimator)} else "cannot be tuned"
+        raise ScenarioError(src, key, f"{why} of the estimator; tunable fields: {', '.join(ESTIMATOR_PARAMS)} "
+                            "(fix the others in [set.estimator])")  # fmt: skip
+    if estimator.kind not in _USES_L:
+        raise ScenarioError(src, key, f"tunes the estimator, but the scenario's estimator is '{estimator.kind}', "
+                            f"which has no {field}; set [set.estimator] kind = 'levant'", estimator.kind)  # fmt: skip
+
+
+def _params(src: str, controller: str, table: Any, start: Any, estimator: Estimator) -> tuple[Param, ...]:
     cls = CONTROLLERS[controller]
     numeric = [f.name for f in dataclasses.fields(cls) if f.name not in cls.OPTIONS]
     if table is MISSING:
@@ -230,9 +265,11 @@ def _params(src: str, controller: str, table: Any, start: Any) -> tuple[Param, .
         if not table:
             raise ScenarioError(src, "tune.params", "names no parameter; leave it out for the default search space")
         out_l = []
-        for name, spec in table.items():
+        for name, spec in _flatten_params(src, table).items():
             key = f"tune.params.{name}"
-            if name not in numeric:
+            if name.startswith("estimator."):
+                _check_estimator_param(src, key, name, estimator)
+            elif name not in numeric:
                 why = "is an option, not a number" if name in cls.OPTIONS else "is not a parameter"
                 raise ScenarioError(
                     src, key, f"{why} of controller '{controller}'; numeric parameters: {', '.join(numeric)}"
@@ -262,7 +299,10 @@ def _params(src: str, controller: str, table: Any, start: Any) -> tuple[Param, .
     for p in out:
         for which, v in (("low", p.low), ("high", p.high)):
             try:
-                dataclasses.replace(start, **{p.name: v})
+                if p.name.startswith("estimator."):
+                    dataclasses.replace(estimator, **{p.name.split(".", 1)[1]: v})
+                else:
+                    dataclasses.replace(start, **{p.name: v})
             except ParameterError as err:
                 raise ScenarioError(
                     src, f"tune.params.{p.name}.{which}", f"is refused by the controller: {err.parameter} must "
@@ -438,15 +478,16 @@ def parse_tune(
         train = parse_study(sdoc, src, root, validate=True)
         test = parse_study(tdoc, src, root, validate=True)
 
+    start_sc = train.scenario(0)
+    start_ctrl, start_est = start_sc.controllers[controller], start_sc.estimator
+    params = _params(src, controller, tt.get("params", MISSING), start_ctrl, start_est)
+    tuned = {p.name for p in params}
     for v in train.vary:
-        if v.key.startswith(f"controllers.{controller}."):
-            name = v.key.split(".")[2]
-            tuned = tt.get("params", default_space(controller))
-            if name in tuned:
-                raise ScenarioError(src, f"vary.{v.index}.key", "varies a parameter that is tuned", v.key)
-    start_ctrl = train.scenario(0).controllers[controller]
-    params = _params(src, controller, tt.get("params", MISSING), start_ctrl)
-    start = {p.name: float(getattr(start_ctrl, p.name)) for p in params}
+        parts = v.key.split(".")
+        if v.key.startswith(f"controllers.{controller}.") and parts[2] in tuned or v.key in tuned:
+            raise ScenarioError(src, f"vary.{v.index}.key", "varies a parameter that is tuned", v.key)
+    start = {p.name: float(getattr(start_est, p.name.split(".", 1)[1]) if p.name.startswith("estimator.")
+                           else getattr(start_ctrl, p.name)) for p in params}  # fmt: skip
     root_s = str(Path(root).resolve())
     spec = TuneSpec(
         src, controller, params, start, cost, aggregate, w, level, penalty, budget, batch, seed, sampler, train,
@@ -459,3 +500,11 @@ def parse_tune(
 def is_within(spec: TuneSpec, values: dict[str, float]) -> bool:
     """Whether every value lies within its parameter's bounds."""
     return all(p.low <= values[p.name] <= p.high for p in spec.params)
+
+
+def split_params(values: dict[str, float]) -> tuple[dict[str, float], dict[str, float]]:
+    """A candidate's values as ``(controller fields, estimator fields)``: names ``estimator.NAME`` go to the
+    estimator (without the prefix), every other one to the controller."""
+    ctrl = {k: v for k, v in values.items() if not k.startswith("estimator.")}
+    est = {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith("estimator.")}
+    return ctrl, est
