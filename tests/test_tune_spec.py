@@ -170,9 +170,10 @@ def test_the_tune_extra_is_declared_and_named_when_missing(tmp_path: Path, monke
 
     with open(Path(__file__).parents[1] / "pyproject.toml", "rb") as fh:
         extras = tomllib.load(fh)["project"]["optional-dependencies"]
-    assert {d.split(">=")[0] for d in extras["tune"]} == {"optuna", "cmaes"}
+    assert {d.split(">=")[0] for d in extras["tune"]} == {"optuna", "cmaes", "tomli-w"}
     assert all(">=" in d for d in extras["tune"])  # lower bounds
-    assert EXTRA_OF["optuna"] == EXTRA_OF["cmaes"] == "tune"
+    assert EXTRA_OF["optuna"] == EXTRA_OF["cmaes"] == EXTRA_OF["tomli_w"] == "tune"
+    assert any(d.startswith("filelock>=") for d in extras["cli"]) and EXTRA_OF["filelock"] == "cli"
     monkeypatch.setitem(__import__("sys").modules, "optuna", None)  # as if it were not installed
     code = cli.main(["tune", str(_write(tmp_path, STUDY)), "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err.strip()
@@ -270,3 +271,25 @@ def test_tuning_L_needs_a_levant_estimator(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match="the scenario's estimator is 'none'.*kind = 'levant'") as ei:
         parse_tune(doc, "study.toml", tmp_path)
     assert ei.value.key == "tune.params.estimator.L"
+
+
+def test_a_controller_declares_its_space_where_it_is_defined(tmp_path: Path, monkeypatch) -> None:
+    """Each built-in controller's space is its class's TUNE_SPACE; a new controller is one class and one
+    registration, with nothing to add to the tuning code."""
+    from hosmc.controllers import SMC
+
+    assert set(DEFAULT_SPACES) >= {"apid_tosmc", "apid_sosmc", "atosmc", "smc", "super_twisting", "nested_hosm3",
+                                   "qc_hosm3"}  # fmt: skip
+    for name in DEFAULT_SPACES:
+        assert default_space(name) == REGISTRY[name].TUNE_SPACE  # read from the class, no second table
+
+    class NarrowSMC(SMC):
+        NAME = "narrow_smc_for_tuning"
+        TUNE_SPACE = {"K": (1.0, 20.0, True)}
+
+    monkeypatch.setitem(REGISTRY, NarrowSMC.NAME, NarrowSMC)
+    doc = _doc()
+    doc["tune"]["controller"] = NarrowSMC.NAME
+    spec = parse_tune(doc, "study.toml", tmp_path)
+    assert [(p.name, p.low, p.high, p.log) for p in spec.params] == [("K", 1.0, 20.0, True)]
+    assert NarrowSMC.NAME in DEFAULT_SPACES

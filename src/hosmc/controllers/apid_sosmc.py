@@ -103,6 +103,16 @@ class APIDSOSMC(AdaptivePIDParams):
 
     NAME: ClassVar[str] = "apid_sosmc"
     LABEL: ClassVar[str] = "APID-SOSMC"
+    #: Default search space of hosmc tune {name: (low, high, log)}, wide enough for plants a few decades
+    #: from the paper's (docs/tuning.md).
+    TUNE_SPACE: ClassVar[dict[str, tuple[float, float, bool]]] = {
+        "beta": (1e-3, 1e2, True),
+        "k1": (1e-2, 1e3, True),
+        "k2": (1e-1, 1e3, True),
+        "k_p_hat0": (1e-1, 1e3, True),
+        "k_i_hat0": (1e-2, 1e3, True),
+        "k_d_hat0": (1e-1, 1e2, True),
+    }
     RECONSTRUCTION: ClassVar[str | None] = (
         "reconstruction of ref. [28] (unavailable): structure inferred from the paper, every gain guessed"
     )

@@ -160,6 +160,18 @@ class APIDTOSMC(AdaptivePIDParams):
 
     NAME: ClassVar[str] = "apid_tosmc"
     LABEL: ClassVar[str] = "APID-TOSMC"
+    #: Default search space of hosmc tune {name: (low, high, log)}, wide enough for plants a few decades
+    #: from the paper's (docs/tuning.md).
+    TUNE_SPACE: ClassVar[dict[str, tuple[float, float, bool]]] = {
+        "beta1": (1e-3, 1e3, True),  # surface filter s'' + beta2 s' + beta1 s = P_hat [1/s^2]
+        "beta2": (1e-3, 1e2, True),  # [1/s]
+        "k1": (1e-2, 1e2, True),  # Lyapunov weight of s
+        "k2": (1e-2, 1e2, True),  # Lyapunov weight of s'
+        "k3": (1e-1, 1e3, True),  # switching gain
+        "k_p_hat0": (1e-1, 1e3, True),  # initial adaptive gains [1/s], [1/s^2], [1]
+        "k_i_hat0": (1e-2, 1e3, True),
+        "k_d_hat0": (1e-1, 1e2, True),
+    }
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "s", "s_dot", "k_p_hat", "k_i_hat", "k_d_hat", "u_cmd")
     INFO_NAMES: ClassVar[tuple[str, ...]] = (
         "s", "s_dot", "s_ddot", "P_hat", "r_eq", "r_s", "k_p_hat", "k_i_hat", "k_d_hat", "V", "V_s", "z_I",

@@ -91,6 +91,16 @@ class ATOSMC(ControllerParams):
 
     NAME: ClassVar[str] = "atosmc"
     LABEL: ClassVar[str] = "ATOSMC"
+    #: Default search space of hosmc tune {name: (low, high, log)}, wide enough for plants a few decades
+    #: from the paper's (docs/tuning.md).
+    TUNE_SPACE: ClassVar[dict[str, tuple[float, float, bool]]] = {
+        "k_p": (1e-1, 1e3, True),
+        "k_i": (1e-2, 1e3, True),
+        "k_d": (1e-1, 1e2, True),
+        "alpha0": (1e-1, 1e3, True),
+        "omega": (1e-1, 1e3, True),
+        "gamma_st": (1e-2, 1e2, True),
+    }
     RECONSTRUCTION: ClassVar[str | None] = "reconstructed guess of ref. [29] (unavailable): structure and gains"
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("z_I", "v", "alpha", "u_cmd")
     OPTIONS: ClassVar[dict[str, dict]] = {"anti_windup": ANTI_WINDUP}

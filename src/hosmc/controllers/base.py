@@ -104,6 +104,8 @@ class ControllerParams:
     INFO_NAMES: ClassVar[tuple[str, ...]] = ()
     #: option fields and their allowed values
     OPTIONS: ClassVar[dict[str, dict[Any, float]]] = {}
+    #: Default search space of ``hosmc tune``, ``{name: (low, high, log)}`` (empty: the study must name it).
+    TUNE_SPACE: ClassVar[dict[str, tuple[float, float, bool]]] = {}
     #: the step kernel written against the attribute view of the parameters (contract point 4)
     kernel: ClassVar[Callable[..., float]]
     #: the same kernel taking the packed array ``cp`` (contract point 5), derived from ``kernel``

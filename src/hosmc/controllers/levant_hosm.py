@@ -136,6 +136,13 @@ class _HOSM3(ControllerParams):
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("u", "z0", "z1", "z2", "started", "k0", "k1", "k2")
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("sigma_hat", "sigma_dot_hat", "sigma_ddot_hat", "u_dot", "sigma_err")
     OPTIONS: ClassVar[dict[str, dict]] = {"discretization": DIFF_DISCRETIZATION}
+    #: Default search space of hosmc tune {name: (low, high, log)}, wide enough for plants a few decades
+    #: from the paper's (docs/tuning.md).
+    TUNE_SPACE: ClassVar[dict[str, tuple[float, float, bool]]] = {
+        "alpha": (1e-1, 1e5, True),
+        "beta1": (1e-1, 1e2, True),
+        "beta2": (1e-1, 1e2, True),
+    }
 
     alpha: float = 100.0
     beta1: float = 1.0

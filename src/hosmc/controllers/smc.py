@@ -64,6 +64,13 @@ class SMC(ControllerParams):
 
     NAME: ClassVar[str] = "smc"
     LABEL: ClassVar[str] = "SMC"
+    #: Default search space of hosmc tune {name: (low, high, log)}, wide enough for plants a few decades
+    #: from the paper's (docs/tuning.md).
+    TUNE_SPACE: ClassVar[dict[str, tuple[float, float, bool]]] = {
+        "lam": (1e-1, 1e3, True),  # surface slope [1/s]
+        "K": (1e-2, 1e4, True),  # switching gain [x/s^2]
+        "k_s": (0.0, 1e2, False),  # proportional reaching gain [1/s] (0 allowed: linear scale)
+    }
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "u_eq", "u_s")
     OPTIONS: ClassVar[dict[str, dict]] = {"switching": SWITCHING, "discretization": DISCRETIZATION}
     kernel = staticmethod(smc_step)

@@ -88,6 +88,13 @@ class SuperTwisting(ControllerParams):
 
     NAME: ClassVar[str] = "super_twisting"
     LABEL: ClassVar[str] = "Super-twisting"
+    #: Default search space of hosmc tune {name: (low, high, log)}, wide enough for plants a few decades
+    #: from the paper's (docs/tuning.md).
+    TUNE_SPACE: ClassVar[dict[str, tuple[float, float, bool]]] = {
+        "lam": (1e-1, 1e3, True),  # [1/s]
+        "alpha": (1e-2, 1e3, True),
+        "beta": (1e-2, 1e4, True),
+    }
     #: ``v``; then the last sample's ``s`` and commanded ``s'`` and whether there was one (the compensation)
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("v", "s_prev", "c_prev", "primed")
     INFO_NAMES: ClassVar[tuple[str, ...]] = ("s", "v", "u_eq", "u_s", "mu_hat")

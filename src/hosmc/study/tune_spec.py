@@ -26,9 +26,9 @@ it. Example::
     high = 500.0
     log = true
 
-Without ``[tune.params]`` the controller's default search space is tuned (:data:`DEFAULT_SPACES`, or a
-controller class's own ``TUNE_SPACE``). Every key is checked here, before anything runs: an error is one
-line naming the file, the key and the value.
+Without ``[tune.params]`` the controller's default search space is tuned: the ``TUNE_SPACE`` its class
+declares where it is defined (:data:`DEFAULT_SPACES` lists them). Every key is checked here, before
+anything runs: an error is one line naming the file, the key and the value.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ import dataclasses
 import hashlib
 import math
 import os
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -66,60 +67,32 @@ MAX_BUDGET = 100_000
 #: Largest number of candidates asked at once.
 MAX_BATCH = 1024
 
-#: Default search spaces ``{controller: {parameter: (low, high, log)}}``: the gains that shape each law,
-#: wide enough to hold the paper's values and those of plants a few decades away (log scale where a gain
-#: spans decades). Units are those of the controller's parameters (``docs/tuning.md``). A controller class
-#: of one's own may define ``TUNE_SPACE`` in the same form instead.
-DEFAULT_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
-    "apid_tosmc": {
-        "beta1": (1e-3, 1e3, True),  # surface filter s'' + beta2 s' + beta1 s = P_hat [1/s^2]
-        "beta2": (1e-3, 1e2, True),  # [1/s]
-        "k1": (1e-2, 1e2, True),  # Lyapunov weight of s
-        "k2": (1e-2, 1e2, True),  # Lyapunov weight of s'
-        "k3": (1e-1, 1e3, True),  # switching gain
-        "k_p_hat0": (1e-1, 1e3, True),  # initial adaptive gains [1/s], [1/s^2], [1]
-        "k_i_hat0": (1e-2, 1e3, True),
-        "k_d_hat0": (1e-1, 1e2, True),
-    },
-    "apid_sosmc": {
-        "beta": (1e-3, 1e2, True),
-        "k1": (1e-2, 1e3, True),
-        "k2": (1e-1, 1e3, True),
-        "k_p_hat0": (1e-1, 1e3, True),
-        "k_i_hat0": (1e-2, 1e3, True),
-        "k_d_hat0": (1e-1, 1e2, True),
-    },
-    "atosmc": {
-        "k_p": (1e-1, 1e3, True),
-        "k_i": (1e-2, 1e3, True),
-        "k_d": (1e-1, 1e2, True),
-        "alpha0": (1e-1, 1e3, True),
-        "omega": (1e-1, 1e3, True),
-        "gamma_st": (1e-2, 1e2, True),
-    },
-    "smc": {
-        "lam": (1e-1, 1e3, True),  # surface slope [1/s]
-        "K": (1e-2, 1e4, True),  # switching gain [x/s^2]
-        "k_s": (0.0, 1e2, False),  # proportional reaching gain [1/s] (0 allowed: linear scale)
-    },
-    "super_twisting": {
-        "lam": (1e-1, 1e3, True),  # [1/s]
-        "alpha": (1e-2, 1e3, True),  # [sqrt(x)/s^(3/2)]... of the surface
-        "beta": (1e-2, 1e4, True),
-    },
-    "nested_hosm3": {"alpha": (1e-1, 1e5, True), "beta1": (1e-1, 1e2, True), "beta2": (1e-1, 1e2, True)},
-    "qc_hosm3": {"alpha": (1e-1, 1e5, True), "beta1": (1e-1, 1e2, True), "beta2": (1e-1, 1e2, True)},
-}
-
-
 def default_space(controller: str) -> dict[str, tuple[float, float, bool]]:
-    """The default search space of a registered controller: its class's ``TUNE_SPACE`` or
-    :data:`DEFAULT_SPACES`; an empty dict when neither has one."""
-    cls = CONTROLLERS[controller]
-    own = getattr(cls, "TUNE_SPACE", None)
-    if isinstance(own, dict):
-        return dict(own)
-    return dict(DEFAULT_SPACES.get(controller, {}))
+    """The default search space of a registered controller, declared where it is defined (its class's
+    ``TUNE_SPACE``, built-in or plug-in); an empty dict when it declares none."""
+    own = getattr(CONTROLLERS[controller], "TUNE_SPACE", None)
+    return dict(own) if isinstance(own, dict) else {}
+
+
+class _Spaces(Mapping[str, dict[str, tuple[float, float, bool]]]):
+    """``{controller: default_space(controller)}`` over the registered controllers that declare one, read
+    from the registry on every access (a view, not a second table)."""
+
+    def __getitem__(self, name: str) -> dict[str, tuple[float, float, bool]]:
+        space = default_space(name) if name in CONTROLLERS else {}
+        if not space:
+            raise KeyError(name)
+        return space
+
+    def __iter__(self) -> Iterator[str]:
+        return iter([n for n in CONTROLLERS if default_space(n)])
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+
+#: The default search spaces of the registered controllers (each class's ``TUNE_SPACE``).
+DEFAULT_SPACES: Mapping[str, dict[str, tuple[float, float, bool]]] = _Spaces()
 
 
 @dataclass(frozen=True)
