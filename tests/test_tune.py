@@ -22,6 +22,7 @@ from hosmc.outdir import OutputDirError  # noqa: E402
 from hosmc.resources import study_dir  # noqa: E402
 from hosmc.scenario import ScenarioError  # noqa: E402
 from hosmc.study import tune as tm  # noqa: E402
+from hosmc.study import tune_cost, tune_optuna  # noqa: E402
 from hosmc.study.store import StoreError  # noqa: E402
 from hosmc.study.tune_spec import load_tune, parse_tune  # noqa: E402
 
@@ -52,10 +53,10 @@ def test_resumed_after_a_kill_equals_an_uninterrupted_run(tmp_path: Path, monkey
             raise _KilledError
         return real(*a, **k)
 
-    monkeypatch.setattr(tm, "evaluate_candidates", dying)
+    monkeypatch.setattr(tune_optuna, "evaluate_candidates", dying)  # the optimiser's rounds
     with pytest.raises(_KilledError):
         tm.tune(spec, tmp_path / "resumed", plots=False)
-    monkeypatch.setattr(tm, "evaluate_candidates", real)
+    monkeypatch.setattr(tune_optuna, "evaluate_candidates", real)
     import optuna
 
     left = optuna.load_study(study_name=tm.STUDY_NAME, storage=f"sqlite:///{tmp_path / 'resumed' / tm.STORAGE}")
@@ -86,14 +87,14 @@ def test_held_out_runs_are_never_evaluated_by_the_optimiser(tmp_path: Path, monk
         return real_tell(self, *a, **k)
 
     calls: list[tuple[int, set]] = []
-    real_batch = tm.run_batch
+    real_batch = tune_cost.run_batch
 
     def batch(setups, **k):
         calls.append((told["n"], {s.plant.params for s in setups}))
         return real_batch(setups, **k)
 
     monkeypatch.setattr(optuna.Study, "tell", tell)
-    monkeypatch.setattr(tm, "run_batch", batch)
+    monkeypatch.setattr(tune_cost, "run_batch", batch)
     tm.tune(spec, tmp_path / "out", plots=False)
     train = {spec.train.scenario(j).plant.params for j in range(spec.train.n_samples)}
     test = {spec.test.scenario(j).plant.params for j in range(spec.test.n_samples)}

@@ -52,7 +52,8 @@ Modules, each importing only those before it: :mod:`~hosmc.study.progress`, :mod
 (local threads, Dask), :mod:`~hosmc.study.summary` (tables, plots), :mod:`~hosmc.study.sweep`
 (:func:`run_sweep`), :mod:`~hosmc.study.command` (``hosmc sweep``); gain tuning over a study's draws:
 :mod:`~hosmc.study.tune_spec` (the ``[tune]`` table) and :mod:`~hosmc.study.tune`
-(``hosmc tune``; ``from hosmc.study.tune import tune``).
+(``hosmc tune``; ``from hosmc.study.tune import tune``; its parts: ``tune_cost``, ``tune_record``,
+``tune_optuna``, ``tune_dir``, ``tune_best``, ``tune_summary``, ``tune_plots``).
 """
 
 from __future__ import annotations
