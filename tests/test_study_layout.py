@@ -13,7 +13,8 @@ import hosmc.study
 
 PKG = Path(hosmc.study.__file__).parent
 # the documented layer order (hosmc.study's docstring): a module imports only modules before it
-ORDER = ["progress", "spec", "store", "executors", "summary", "sweep", "command", "tune_spec", "tune"]
+ORDER = ["progress", "spec", "store", "executors", "summary", "sweep", "command", "tune_spec", "tune_record",
+         "tune_cost", "tune_optuna", "tune_dir", "tune_best", "tune_summary", "tune_plots", "tune"]
 
 
 def _siblings(module: str) -> set[str]:

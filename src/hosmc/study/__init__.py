@@ -51,9 +51,10 @@ Modules, each importing only those before it: :mod:`~hosmc.study.progress`, :mod
 (study files, sampling), :mod:`~hosmc.study.store` (the output directory), :mod:`~hosmc.study.executors`
 (local threads, Dask), :mod:`~hosmc.study.summary` (tables, plots), :mod:`~hosmc.study.sweep`
 (:func:`run_sweep`), :mod:`~hosmc.study.command` (``hosmc sweep``); gain tuning over a study's draws:
-:mod:`~hosmc.study.tune_spec` (the ``[tune]`` table) and :mod:`~hosmc.study.tune`
-(``hosmc tune``; ``from hosmc.study.tune import tune``; its parts: ``tune_cost``, ``tune_record``,
-``tune_optuna``, ``tune_dir``, ``tune_best``, ``tune_summary``, ``tune_plots``).
+:mod:`~hosmc.study.tune_spec` (the ``[tune]`` table), ``tune_record`` (``trials.jsonl``), ``tune_cost``
+(candidates and their cost), ``tune_optuna`` (storage, samplers, rounds), ``tune_dir`` (the directory),
+``tune_best`` (``best.toml``), ``tune_summary`` (tables), ``tune_plots`` and :mod:`~hosmc.study.tune`
+(``hosmc tune``; ``from hosmc.study.tune import tune``), in that order.
 """
 
 from __future__ import annotations
