@@ -208,3 +208,55 @@ def test_sigkill_at_random_instants_then_resume(tmp_path: Path, n_kills: int) ->
     assert kills >= 1
     assert res.trial_values == full.trial_values and res.best_params == full.best_params
     assert (out / "trials.csv").read_bytes() == (tmp_path / "full" / "trials.csv").read_bytes()
+
+
+def test_a_full_disk_during_tune_is_a_one_line_error(tmp_path: Path, monkeypatch, capsys) -> None:
+    """SQLite's 'database or disk is full' (SQLAlchemy's OperationalError) and ENOSPC on the record: one line
+    naming the file, exit 2; the rerun after space is freed resumes to the uninterrupted result."""
+    import errno
+
+    import sqlalchemy.exc
+
+    study = tmp_path / "study.toml"
+    study.write_text(STUDY.replace("budget = 8", "budget = 4"))
+    argv = ["tune", str(study), "--no-plots", "--no-progress"]
+    assert cli.main([*argv, "--out", str(tmp_path / "full")]) == 0
+    capsys.readouterr()
+    real = optuna.storages.RDBStorage.set_trial_state_values
+    calls = {"n": 0}
+
+    def full(self, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise sqlalchemy.exc.OperationalError("UPDATE trials", {}, sqlite3.OperationalError("database or disk "
+                                                                                               "is full"))  # fmt: skip
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(optuna.storages.RDBStorage, "set_trial_state_values", full)
+    out = tmp_path / "t"
+    assert cli.main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "optuna.db: cannot be used (database or disk is full)" in err, err
+    monkeypatch.undo()
+
+    def enospc(rec, lines, sync):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(tune_record.TrialRecord, "_write", enospc)
+    assert cli.main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "trials.jsonl: cannot be written (No space left on device)" in err, err
+    monkeypatch.undo()
+    assert cli.main([*argv, "--out", str(out)]) == 0
+    assert (out / "trials.csv").read_bytes() == (tmp_path / "full" / "trials.csv").read_bytes()
+
+
+def test_a_storage_without_the_study_is_named(tmp_path: Path) -> None:
+    spec = _spec(tmp_path)
+    out = tmp_path / "t"
+    tm.tune(spec, out, budget=3, plots=False)
+    db = out / tm.STORAGE
+    db.unlink()
+    sqlite3.connect(db).close()  # an empty SQLite file where the storage was
+    with pytest.raises(StoreError, match=r"optuna\.db: (holds no study|cannot be used)"):
+        tm.tune(spec, out, plots=False)

@@ -113,7 +113,11 @@ def _open_study(optuna: Any, spec: TuneSpec, out: Path, record: TrialRecord) -> 
         st.engine.dispose()
         os.replace(tmp, db)
     storage = _storage(optuna, db)
-    study = optuna.load_study(study_name=STUDY_NAME, storage=storage)
+    try:
+        study = optuna.load_study(study_name=STUDY_NAME, storage=storage)
+    except KeyError:  # a valid SQLite file without the study: not this run's storage
+        raise StoreError(db, f"holds no study '{STUDY_NAME}' (not the storage of a hosmc tuning run); delete the "
+                         "output directory to start over, or use another --out") from None  # fmt: skip
     stale = reconcile(study.get_trials(deepcopy=False), record.read(), db)
     if stale:
         _delete_trials(storage, [t._trial_id for t in stale])
@@ -121,6 +125,13 @@ def _open_study(optuna: Any, spec: TuneSpec, out: Path, record: TrialRecord) -> 
     if not study.get_trials(deepcopy=False) and is_within(spec, spec.start):
         study.enqueue_trial(dict(spec.start))  # trial 0: the starting point (one atomic insert)
     return study
+
+
+def study_path(study: Any) -> str:
+    """The storage file of an Optuna study (for messages)."""
+    url = str(getattr(getattr(study, "_storage", None), "url", "") or getattr(
+        getattr(getattr(study, "_storage", None), "_backend", None), "url", ""))  # fmt: skip
+    return url.removeprefix("sqlite:///") or STORAGE
 
 
 def _optimise(
@@ -147,7 +158,7 @@ def _optimise(
         if n_fin >= min(stop, spec.budget):
             return computed
         if [t.number for t in finished] != list(range(n_fin)):
-            raise StoreError(spec.source, "the trials in storage are not those of a hosmc tuning run")
+            raise StoreError(study_path(study), "the trials in storage are not those of a hosmc tuning run")
         end = min((n_fin // spec.batch + 1) * spec.batch, spec.budget)
         running = [t for t in trials if t.state == TS.RUNNING]
         for number in range(n_fin + len(running), end):
@@ -156,7 +167,7 @@ def _optimise(
                 warnings.simplefilter("ignore")
                 t = study.ask(dists)
             if t.number != number:
-                raise StoreError(spec.source, f"trial {t.number} was created where {number} was expected")
+                raise StoreError(study_path(study), f"trial {t.number} was created where {number} was expected")
             record.asked(number, t.params)
         batch = [t for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number) if n_fin <= t.number < end]
         evals = evaluate_candidates(spec, train, [dict(t.params) for t in batch], workers=workers,

@@ -67,6 +67,13 @@ class TrialRecord:
         return out
 
     def _append(self, lines: list[str], sync: bool) -> None:
+        try:
+            self._write(lines, sync)
+        except OSError as err:  # a full disk: one line naming the file (the trials so far are kept)
+            raise StoreError(self.path, f"cannot be written ({err.strerror or err}); free disk space and rerun the "
+                             "same command to resume") from None  # fmt: skip
+
+    def _write(self, lines: list[str], sync: bool) -> None:
         if self._f is None:
             torn = self.path.exists() and self.path.stat().st_size > 0 and not _ends_with_newline(self.path)
             self._f = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open while the run writes
