@@ -105,3 +105,26 @@ def test_export_refuses_another_commands_directory_and_a_users_file(
     assert cli.main(["export-c", "smc", "--out", str(out)]) == 0
     assert cli.main(["export-c", "smc", "--out", str(out), "--set", "K=9", "--force"]) == 0  # its own files
     assert "K" in (out / "smc.c").read_text()
+
+
+def test_tune_force_refuses_a_sweeps_directory(tmp_path: Path) -> None:
+    """``hosmc tune --force`` into a sweep's output once replaced its summary.md and plots."""
+    pytest.importorskip("optuna")
+    import tomllib
+
+    from test_tune_spec import STUDY
+
+    from hosmc.study import tune as tm
+    from hosmc.study.store import OUTPUTS
+    from hosmc.study.tune_spec import parse_tune
+
+    spec = parse_tune(tomllib.loads(STUDY), str(tmp_path / "study.toml"), tmp_path)
+    d = tmp_path / "sweep_out"
+    d.mkdir()
+    outdir.write_marker(d, "sweep", OUTPUTS)
+    (d / "summary.md").write_text("the sweep's summary\n")
+    (d / "plots").mkdir()
+    before = _snapshot(d)
+    with pytest.raises(OutputDirError, match="holds the output of 'hosmc sweep'"):
+        tm.tune(spec, d, force=True, plots=False)
+    assert _snapshot(d) == before
