@@ -523,7 +523,7 @@ def test_a_full_disk_leaves_the_earlier_export_whole_and_no_temporary_file(tmp_p
     import errno
     import os
 
-    import hosmc.results
+    import hosmc.outdir
 
     out = tmp_path / "o"
     export_c(hosmc.SMC(K=1.0), out)
@@ -536,11 +536,11 @@ def test_a_full_disk_leaves_the_earlier_export_whole_and_no_temporary_file(tmp_p
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         real_fsync(fd)
 
-    monkeypatch.setattr(hosmc.results.os, "fsync", fsync)
+    monkeypatch.setattr(hosmc.outdir.os, "fsync", fsync)
     with pytest.raises(ExportError, match=rf"{out}: cannot write the exported module: No space left on device"):
         export_c(hosmc.SMC(K=2.0), out)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing of the failed export, no .tmp
-    monkeypatch.setattr(hosmc.results.os, "fsync", real_fsync)
+    monkeypatch.setattr(hosmc.outdir.os, "fsync", real_fsync)
     export_c(hosmc.SMC(K=2.0), out)
     assert "0x1.0000000000000p+1" in (out / "smc.c").read_text()
 

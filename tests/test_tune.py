@@ -18,9 +18,11 @@ from test_tune_spec import STUDY  # noqa: E402
 
 from hosmc import cli  # noqa: E402
 from hosmc._version import code_fingerprint  # noqa: E402
+from hosmc.outdir import OutputDirError  # noqa: E402
 from hosmc.resources import study_dir  # noqa: E402
 from hosmc.scenario import ScenarioError  # noqa: E402
 from hosmc.study import tune as tm  # noqa: E402
+from hosmc.study import tune_cost, tune_optuna  # noqa: E402
 from hosmc.study.store import StoreError  # noqa: E402
 from hosmc.study.tune_spec import load_tune, parse_tune  # noqa: E402
 
@@ -51,10 +53,10 @@ def test_resumed_after_a_kill_equals_an_uninterrupted_run(tmp_path: Path, monkey
             raise _KilledError
         return real(*a, **k)
 
-    monkeypatch.setattr(tm, "evaluate_candidates", dying)
+    monkeypatch.setattr(tune_optuna, "evaluate_candidates", dying)  # the optimiser's rounds
     with pytest.raises(_KilledError):
         tm.tune(spec, tmp_path / "resumed", plots=False)
-    monkeypatch.setattr(tm, "evaluate_candidates", real)
+    monkeypatch.setattr(tune_optuna, "evaluate_candidates", real)
     import optuna
 
     left = optuna.load_study(study_name=tm.STUDY_NAME, storage=f"sqlite:///{tmp_path / 'resumed' / tm.STORAGE}")
@@ -85,14 +87,14 @@ def test_held_out_runs_are_never_evaluated_by_the_optimiser(tmp_path: Path, monk
         return real_tell(self, *a, **k)
 
     calls: list[tuple[int, set]] = []
-    real_batch = tm.run_batch
+    real_batch = tune_cost.run_batch
 
     def batch(setups, **k):
         calls.append((told["n"], {s.plant.params for s in setups}))
         return real_batch(setups, **k)
 
     monkeypatch.setattr(optuna.Study, "tell", tell)
-    monkeypatch.setattr(tm, "run_batch", batch)
+    monkeypatch.setattr(tune_cost, "run_batch", batch)
     tm.tune(spec, tmp_path / "out", plots=False)
     train = {spec.train.scenario(j).plant.params for j in range(spec.train.n_samples)}
     test = {spec.test.scenario(j).plant.params for j in range(spec.test.n_samples)}
@@ -253,11 +255,19 @@ def test_the_output_directory_is_guarded(tmp_path: Path) -> None:
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("mine")
-    with pytest.raises(StoreError, match="not a tuning run"):
+    with pytest.raises(OutputDirError, match="that 'hosmc tune' did not write"):
         tm.tune(spec, foreign, plots=False)
     assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
     tm.tune(spec, foreign, plots=False, force=True)
     assert (foreign / "notes.txt").read_text() == "mine" and (foreign / "best.toml").exists()
+    # a file of the user's under a name the tuning run writes: refused even with --force, and kept
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "best.toml").write_text("# my gains\n")
+    with pytest.raises(OutputDirError, match="holds best.toml, which 'hosmc tune' would overwrite"):
+        tm.tune(spec, mine, plots=False, force=True)
+    assert (mine / "best.toml").read_text() == "# my gains\n"
+    assert sorted(p.name for p in mine.iterdir()) == ["best.toml"]
     other = _spec(tmp_path, budget=4, seed=9)
     with pytest.raises(StoreError, match="different tuning run"):
         tm.tune(other, foreign, plots=False)
@@ -291,3 +301,29 @@ def test_shipped_tuning_study_from_the_command_line(tmp_path: Path, capsys, name
     assert cost["train"]["best"] < cost["train"]["start"] and cost["test"]["best"] < cost["test"]["start"]
     assert summary["tables"]["test"]["best"]["failed"] == 0
     assert cli.main(["run", str(out / "best.toml"), "--out", str(tmp_path / "run"), "--no-plots", "-q"]) == 0
+
+
+def test_estimator_L_reaches_every_run_and_best_toml(tmp_path: Path) -> None:
+    """estimator.L tuned beside a gain: each candidate's L is the one its runs use, best.toml carries it."""
+    from test_tune_spec import EST
+
+    doc = tomllib.loads(EST)
+    doc["tune"]["params"] = {"K": {"low": 0.5, "high": 50.0, "log": True},
+                             "estimator": {"L": {"low": 1.0, "high": 1e5, "log": True}}}  # fmt: skip
+    spec = parse_tune(doc, str(tmp_path / "study.toml"), tmp_path)
+    runs = tm._RunSet.of(spec.train, spec.controller)
+    evs = tm.evaluate_candidates(spec, runs, [{"K": 5.0, "estimator.L": 1.0}, {"K": 5.0, "estimator.L": 1000.0}])
+    assert evs[0].cost != evs[1].cost  # the differentiator's L changes the runs
+    # the same as running the scenario with that L directly
+    import dataclasses as dc
+
+    from hosmc.batch import run_batch
+
+    direct = run_batch([dc.replace(s, estimator=dc.replace(s.estimator, L=1.0)) for s in runs.setups],
+                       metrics=runs.specs)  # fmt: skip
+    assert np.array_equal(evs[0].metrics["IAE"], direct.metrics["IAE"])
+    res = tm.tune(spec, tmp_path / "t", plots=False)
+    best = tomllib.loads(res.best_toml.read_text())
+    assert best["estimator"]["L"] == res.best_params["estimator.L"] and best["estimator"]["kind"] == "levant"
+    assert best["controllers"]["smc"] == {"K": res.best_params["K"]}
+    assert "estimator.L" in (tmp_path / "t" / "trials.csv").read_text().splitlines()[0]

@@ -17,9 +17,9 @@ are registered first (:func:`hosmc.sources.load_plugin`), so scenarios can name 
 ``hosmc run`` validates everything (the file, the overrides, ``--controllers``, the output directory)
 before it simulates or writes anything. It writes into a fresh directory: an ``--out`` that exists and is
 not empty is refused, unless ``--force`` is given and it holds the output of an earlier ``hosmc run``
-(its ``metrics.json``), which is then replaced as a whole once the new run has finished. The results
-are assembled in a hidden directory next to ``--out`` and moved into place at the end, so an
-interrupted or failed run never leaves a mix of old and new files.
+and nothing else (its ownership marker, :mod:`hosmc.outdir`), which is then replaced as a whole once the
+new run has finished. The results are assembled in a hidden directory next to ``--out`` and moved into
+place at the end, so an interrupted or failed run never leaves a mix of old and new files.
 
 Exit codes:
 
@@ -50,6 +50,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from . import outdir
 from .validation import InputError, short_repr
 
 __all__ = ["main", "build_parser", "parse_set", "EXIT_OK", "EXIT_USAGE", "EXIT_RUN_FAILED", "UsageError"]
@@ -267,15 +268,6 @@ def _controller_subset(text: str | None, sc: Any) -> list[str]:
     return wanted
 
 
-def _is_run_output(d: Path) -> bool:
-    """Whether ``d`` holds what ``hosmc run`` writes (its ``metrics.json``); only such a directory is replaced."""
-    try:
-        doc = json.loads((d / "metrics.json").read_text())
-    except (OSError, ValueError):
-        return False
-    return isinstance(doc, dict) and {"scenario", "controllers"} <= doc.keys()
-
-
 def _check_out(out: Path, force: bool) -> Path:
     """The resolved output directory, if ``hosmc run`` may write it; otherwise a UsageError.
 
@@ -298,26 +290,29 @@ def _check_out(out: Path, force: bool) -> Path:
     cwd = Path.cwd().resolve()
     if real == cwd or real in cwd.parents:
         raise UsageError(f"--out {out}: is the working directory or one of its parents; refusing to replace it")
-    if not _is_run_output(real):
-        raise UsageError(
-            f"--out {out}: does not hold the output of 'hosmc run' (no metrics.json of a run); refusing to "
-            "replace it, even with --force"
-        )
+    outdir.check_replaceable(real, "run")  # the rule of every command: only its own files, never a mix
     return real
 
 
 def _publish(staging: Path, out: Path, out_arg: Path, force: bool) -> None:
     """Move the finished ``staging`` directory to ``out``, replacing what ``_check_out`` allows."""
     _check_out(out_arg, force)  # again: the directory may have changed while the runs ran
-    old = None
+    old, keep = None, set()
+    if out.exists() and any(out.iterdir()):
+        keep = outdir.check_replaceable(out, "run", [p.name for p in staging.iterdir()])  # files not the run's
     if out.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))  # a unique name
         old.rmdir()
         os.rename(out, old)
     try:
+        for name in keep:
+            os.rename(old / name, staging / name)  # type: ignore[operator]
         os.rename(staging, out)
     except OSError:
         if old is not None:
+            for name in keep:
+                if (staging / name).exists():
+                    os.rename(staging / name, old / name)
             os.rename(old, out)  # put the earlier result back
         raise
     if old is not None:
@@ -373,6 +368,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         atomic_write_text(staging / "metrics.json", json.dumps(to_jsonable(doc), indent=2) + "\n")
         if not args.no_plots:
             _run_plots(staging, results, ("png",) if args.no_pdf else ("png", "pdf"))
+        outdir.write_marker(staging, "run", [p.name for p in staging.iterdir()])
         _publish(staging, out, out_arg, args.force)
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # gone already once published
@@ -490,6 +486,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         check_inputs(args.scenarios, args.horizon, not args.no_variants)
         for m in broken_plugins():
             warn(m)
+        outdir.claim(args.out, "reproduce", ("tuned",))  # before the tunings write into it (hosmc.outdir)
         say = None if args.quiet else (lambda m: print(f"hosmc reproduce: {m}", file=sys.stderr))
         paired = tune_budgets(Path(args.out) / "tuned", budget=budget, progress=say, bars=not args.quiet)
     t_tune = time.perf_counter() - t0
@@ -505,6 +502,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         paired=paired,
         on_warning=warn,
     )
+    names = {Path(os.path.relpath(f, res.out)).parts[0] for f in res.files} | ({"tuned"} if args.tuned else set())
+    outdir.record(Path(args.out), "reproduce", names)
     for c in res.claims:
         print(f"{c.verdict:>13}  {c.title}")
     total = time.perf_counter() - t0

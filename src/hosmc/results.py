@@ -35,9 +35,11 @@ from typing import Any
 
 import numpy as np
 
+from .outdir import atomic_write
+
 __all__ = [
-    "SimResult", "Status", "Reason", "STATUS_NAMES", "versions", "atomic_write_text", "atomic_write_texts",
-    "to_jsonable", "dumps_json",
+    "SimResult", "Status", "Reason", "STATUS_NAMES", "versions", "atomic_write_text", "to_jsonable",
+    "dumps_json",
 ]  # fmt: skip
 
 
@@ -170,30 +172,8 @@ def versions() -> dict[str, str]:
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename (never a half-written file)."""
-    atomic_write_texts({path: text})
-
-
-def atomic_write_texts(files: dict[str | os.PathLike[str], str]) -> None:
-    """Write several files so that either all are replaced or none is: each text goes to a temporary file
-    in its target's directory and to the disk (fsync) first, then every one is renamed into place. On a
-    failure (a full disk) the temporary files are removed and the targets are as they were."""
-    staged: list[tuple[Path, Path]] = []
-    try:
-        for target, text in files.items():
-            path = Path(target)
-            tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-            staged.append((tmp, path))
-            with open(tmp, "w", encoding="utf-8") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-    except BaseException:
-        for tmp, _ in staged:
-            tmp.unlink(missing_ok=True)
-        raise
-    for tmp, path in staged:
-        os.replace(tmp, path)
+    """Write ``text`` to ``path`` atomically (:func:`hosmc.outdir.atomic_write`, the one atomic write)."""
+    atomic_write(path, text)
 
 
 @dataclass(frozen=True)
@@ -312,9 +292,8 @@ class SimResult:
         names = ["t", *self.signals]
         data = np.column_stack([self.t, *self.signals.values()])
         csv = prefix.with_name(prefix.name + ".csv")
-        tmp = csv.with_name(f".{csv.name}.tmp{os.getpid()}")
-        np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
-        os.replace(tmp, csv)
+        atomic_write(csv, lambda f: np.savetxt(f, data, delimiter=",", header=",".join(names), comments="",
+                                               fmt="%.17g"))  # fmt: skip
         js = prefix.with_name(prefix.name + ".json")
         atomic_write_text(js, dumps_json(self.meta(), indent=2) + "\n")
         return csv, js

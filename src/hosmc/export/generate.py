@@ -31,9 +31,9 @@ import numpy as np
 from .._version import __version__
 from ..controllers import ControllerParams
 from ..controllers.base import kernel_function, trial_step
+from ..outdir import atomic_write_all
 from ..plant import Plant
 from ..realism import ESTIMATOR_STATE, Estimator, estimate
-from ..results import atomic_write_texts
 from .translate import C_KEYWORDS, ExportError, OpCount, Translator, real_literal
 
 __all__ = ["export_c", "ExportResult", "kernel_arguments", "CFLAGS", "generate_sources"]
@@ -374,7 +374,7 @@ def export_c(
     try:
         d.mkdir(parents=True, exist_ok=True)
         # all files or none: a header of this export next to a source of an earlier one would not compile
-        atomic_write_texts({d / fname: text for fname, text in files.items()})
+        atomic_write_all({d / fname: text for fname, text in files.items()})
     except OSError as err:
         raise ExportError(f"{d}: cannot write the exported module: {err.strerror or err}") from None
     return ExportResult(manifest["name"], d, tuple(written), manifest, ops.as_dict())

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from ..metrics import MetricSpec
+from ..outdir import claim
 from ..results import atomic_write_text, to_jsonable
 from ..scenario import Scenario
 from ..scenario_io import find_scenario_dir, load
@@ -217,7 +218,7 @@ def reproduce(
     warn = on_warning if on_warning is not None else (lambda m: warnings.warn(m, stacklevel=3))
     for msg in broken_plugins():
         warn(msg)
-    out.mkdir(parents=True, exist_ok=True)
+    claim(out, "reproduce", ())  # the rule of every command (hosmc.outdir); cli records the files at the end
 
     var_of_base_sc = {k: m for k, m in var_sc.items() if k in base_sc}
     n_other = sum(len(sc.controllers) for k, m in var_sc.items() if k not in base_sc for sc in m.values())

@@ -5,7 +5,7 @@ Layout of ``OUT``::
     sweep.lock               held (``flock``) by the sweep writing into OUT; a second sweep fails at once
     study.json               the resolved study and its hash: a sweep resumes only the same study, same code
     chunks/manifest.jsonl    one line per chunk file the sweep wrote: file, run range, size, SHA-256
-    chunks/chunk-A-B.parquet runs A .. B-1, written through chunks/.chunk-A-B.parquet.tmp and a rename
+    chunks/chunk-A-B.parquet runs A .. B-1, written through a temporary file and a rename
     runs.parquet             the chunks in run-id order, written with fixed settings (no timestamps)
 
 Writing a chunk: its Parquet bytes are made in memory, their SHA-256 is appended to the manifest (flushed
@@ -25,6 +25,7 @@ import json
 import os
 import re
 import sys
+from collections.abc import Collection
 from pathlib import Path
 from typing import IO, Any
 
@@ -32,6 +33,7 @@ import numpy as np
 
 from .._version import code_fingerprint
 from ..metrics import MetricSpec
+from ..outdir import atomic_write, claim
 from ..results import atomic_write_text, dumps_json
 from ..scenario import ScenarioError
 from ..validation import InputError
@@ -92,18 +94,13 @@ def _parquet_bytes(table: Any) -> bytes:
     return sink.getvalue().to_pybytes()
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def _chunk_name(a: int, b: int) -> str:
     return f"chunk-{a:010d}-{b:010d}.parquet"
 
 
-def _tmp_name(name: str) -> str:
-    return f".{name}.tmp"
+def _is_tmp_of(fname: str, name: str) -> bool:
+    """Whether ``fname`` is a temporary file of ``name`` (:func:`hosmc.outdir.tmp_name`), left by a kill."""
+    return fname.startswith(f".{name}.") and fname.endswith(".tmp")
 
 
 def _sha256(data: bytes) -> str:
@@ -149,25 +146,6 @@ def _ends_with_newline(path: Path) -> bool:
         return f.read(1) == b"\n"
 
 
-def _lock(handle: IO[bytes]) -> bool:
-    """Try to take an exclusive lock on an open file without waiting; True if taken."""
-    try:
-        import fcntl
-    except ImportError:  # Windows
-        import msvcrt
-
-        try:
-            msvcrt.locking(handle.fileno(), msvcrt.LK_NBLCK, 1)
-            return True
-        except OSError:
-            return False
-    try:
-        fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return True
-    except OSError:
-        return False
-
-
 def _study_json(study: Study, chunk_size: int) -> str:
     d = {
         "hash": study.hash,
@@ -205,41 +183,36 @@ def _recorded(sj: Path) -> tuple[str, dict[str, Any]]:
     return digest, rec
 
 
-def lock_output_dir(out: Path, marker: str, lock_name: str, force: bool, noun: str, writer: str) -> IO[bytes]:
-    """Check that a ``writer`` (a sweep, a tuning run) may write into ``out`` and take its lock.
+def lock_output_dir(
+    out: Path, lock_name: str, command: str, outputs: Collection[str], force: bool, writer: str
+) -> Any:
+    """Check that ``hosmc command`` (a sweep, a tuning run) may write ``outputs`` into ``out`` and take its lock.
 
-    ``out`` may be missing, empty (its lock file aside), or hold ``marker`` (the identity file of an earlier
-    run of the same kind, checked by the caller under the lock with :func:`check_recorded_hash`); a
-    directory holding other files is refused unless ``force`` (they are then kept). Returns the open lock
-    file, held until the caller closes it.
+    The rule is that of every command (:func:`hosmc.outdir.claim`): ``out`` is new or empty, or was made by
+    the same command (its identity file is then checked by the caller under the lock with
+    :func:`check_recorded_hash`); with ``force``, a directory of other files none of which it would
+    overwrite. Returns the open lock file, held until the caller closes it.
 
     Raises
     ------
+    OutputDirError
+        ``out`` is not a directory, belongs to another command, or holds files this one did not write.
     StoreError
-        ``out`` is not a directory, is not a ``noun`` and holds files (without ``force``), or another
-        ``writer`` holds the lock.
+        Another ``writer`` holds the lock.
     """
-    if out.exists() and not out.is_dir():
-        raise StoreError(out, "the output directory exists and is not a directory")
-    if out.is_dir() and not (out / marker).exists():
-        other = sorted(p.name for p in out.iterdir() if p.name != lock_name)
-        if other and not force:
-            shown = ", ".join(other[:3]) + (", ..." if len(other) > 3 else "")
-            raise StoreError(
-                out,
-                f"the output directory is not a {noun} (no {marker}) but holds {len(other)} file(s) ({shown}); "
-                "use another --out, or --force to write into it anyway",
-            )
-    out.mkdir(parents=True, exist_ok=True)
-    handle = open(out / lock_name, "ab")  # noqa: SIM115 - held open by the caller
-    if not _lock(handle):
-        handle.close()
+    from filelock import FileLock, Timeout
+
+    claim(out, command, outputs, force=force)
+    lock = FileLock(out / lock_name, timeout=0)  # flock on POSIX, LockFileEx on Windows
+    try:
+        lock.acquire()
+    except Timeout:
         raise StoreError(
             out,
             f"another {writer} is writing into this directory (it holds {out / lock_name}); wait for it to finish "
             "or use another --out",
-        )
-    return handle
+        ) from None
+    return lock
 
 
 def check_recorded_hash(path: Path, expected: str, noun: str) -> None:
@@ -282,14 +255,16 @@ class ChunkStore:
     chunk_size : int
         Recorded in ``study.json`` (informative: chunks of any size are reused).
     force : bool
-        Write into a directory that holds files but no ``study.json``: the sweep's own outputs
-        (:data:`OUTPUTS`) are replaced, every other file is kept.
+        Write into a directory of other files that none of the sweep's outputs (:data:`OUTPUTS`) would
+        overwrite (:func:`hosmc.outdir.claim`); they are kept.
 
     Raises
     ------
     StoreError
-        The directory is locked by another sweep, is not a directory, holds other files (without
-        ``force``), holds another study, or its ``study.json`` is corrupt.
+        The directory is locked by another sweep, holds another study, or its ``study.json`` is corrupt.
+    hosmc.outdir.OutputDirError
+        The directory is not a directory, belongs to another command, or holds files the sweep did not
+        write (without ``force``, or among its outputs).
     """
 
     def __init__(self, study: Study, out: str | os.PathLike[str], chunk_size: int, *, force: bool = False) -> None:
@@ -297,7 +272,7 @@ class ChunkStore:
         self.chunks = self.out / "chunks"
         self.manifest = self.chunks / MANIFEST
         self._chunk_size = chunk_size
-        self._handle: IO[bytes] | None = None
+        self._lock: Any = None
         self._mf: IO[str] | None = None
         #: chunk files of this study that the sweep wrote (every name a manifest entry has held)
         self._owned: set[str] = set()
@@ -315,7 +290,7 @@ class ChunkStore:
 
     def open(self) -> None:
         out, sj = self.out, self.out / STUDY_JSON
-        self._handle = lock_output_dir(out, STUDY_JSON, LOCK_FILE, self.force, "study", "sweep")
+        self._lock = lock_output_dir(out, LOCK_FILE, "sweep", OUTPUTS, self.force, "sweep")
         try:
             if sj.exists():  # checked again under the lock: another sweep may just have finished
                 check_recorded_hash(sj, self.study.hash, "study")
@@ -329,9 +304,9 @@ class ChunkStore:
         if self._mf is not None:
             self._mf.close()
             self._mf = None
-        if self._handle is not None:
-            self._handle.close()  # releases the lock; the lock file stays (removing it would race)
-            self._handle = None
+        if self._lock is not None:
+            self._lock.release()  # the lock file stays (removing it would race)
+            self._lock = None
 
     # -- resuming ----------------------------------------------------------------------------------
 
@@ -383,8 +358,9 @@ class ChunkStore:
     def plan(self, chunk_size: int) -> tuple[list[tuple[int, int]], int]:
         """Chunks still to run (gaps split at multiples of ``chunk_size``) and the runs already done."""
         entries = self._read_manifest()
-        for name in self._owned:
-            (self.chunks / _tmp_name(name)).unlink(missing_ok=True)  # left by a killed process
+        for p in list(self.chunks.iterdir()):
+            if any(_is_tmp_of(p.name, name) for name in self._owned):
+                p.unlink(missing_ok=True)  # left by a killed process
         self.done = {}
         taken: list[tuple[int, int]] = []
         for e in sorted(entries.values(), key=lambda e: (e.start, e.stop)):
@@ -397,7 +373,7 @@ class ChunkStore:
         foreign = sorted(
             p.name
             for p in self.chunks.iterdir()
-            if p.name != MANIFEST and p.name not in self._owned and p.name not in {_tmp_name(n) for n in self._owned}
+            if p.name != MANIFEST and p.name not in self._owned
         )
         if foreign:
             shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
@@ -417,15 +393,13 @@ class ChunkStore:
     def write_chunk(self, start: int, stop: int, cols: dict[str, Any]) -> Path:
         """Record the checksum of runs ``start .. stop-1`` in the manifest, then write the chunk file."""
         name = _chunk_name(start, stop)
-        path, tmp = self.chunks / name, self.chunks / _tmp_name(name)
-        if name not in self._owned:
-            for p in (path, tmp):
-                if p.exists():
-                    raise StoreError(
-                        p,
-                        f"was not written by this sweep (not in {MANIFEST}) and the sweep needs its name; move it "
-                        "away and rerun",
-                    )
+        path = self.chunks / name
+        if name not in self._owned and path.exists():
+            raise StoreError(
+                path,
+                f"was not written by this sweep (not in {MANIFEST}) and the sweep needs its name; move it away and "
+                "rerun",
+            )
         data = _parquet_bytes(_table(self.study, cols))
         e = _Entry(name, start, stop, len(data), _sha256(data))
         if self._mf is None:
@@ -437,8 +411,7 @@ class ChunkStore:
         self._mf.flush()
         os.fsync(self._mf.fileno())
         self._owned.add(name)
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
+        atomic_write(path, data)
         self.done[(start, stop)] = e
         return path
 
@@ -465,7 +438,7 @@ class ChunkStore:
             )
         table = table.replace_schema_metadata({_META_HASH: self.study.hash.encode()})
         path = self.out / "runs.parquet"
-        _write_atomic(path, _parquet_bytes(table))
+        atomic_write(path, _parquet_bytes(table))
         return path
 
     def n_chunk_files(self) -> int:

@@ -26,9 +26,9 @@ it. Example::
     high = 500.0
     log = true
 
-Without ``[tune.params]`` the controller's default search space is tuned (:data:`DEFAULT_SPACES`, or a
-controller class's own ``TUNE_SPACE``). Every key is checked here, before anything runs: an error is one
-line naming the file, the key and the value.
+Without ``[tune.params]`` the controller's default search space is tuned: the ``TUNE_SPACE`` its class
+declares where it is defined (:data:`DEFAULT_SPACES` lists them). Every key is checked here, before
+anything runs: an error is one line naming the file, the key and the value.
 """
 
 from __future__ import annotations
@@ -36,18 +36,24 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
+import math
 import os
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..controllers import REGISTRY as CONTROLLERS
 from ..metrics import MetricSpec
+from ..realism import Estimator
 from ..scenario import ScenarioError, _table, read_toml
 from ..validation import MISSING, ParameterError
 from .spec import Study, _canonical, _finite, _int, _str, parse_study
 
-__all__ = ["Param", "TuneSpec", "DEFAULT_SPACES", "default_space", "load_tune", "parse_tune", "SAMPLERS", "AGGREGATES"]
+__all__ = [
+    "Param", "TuneSpec", "TuneWork", "MAX_TUNE_SAMPLES", "MAX_PREPARED_RUNS", "DEFAULT_SPACES", "default_space",
+    "load_tune", "parse_tune", "split_params", "SAMPLERS", "AGGREGATES", "ESTIMATOR_PARAMS",
+]  # fmt: skip
 
 SAMPLERS = ("cmaes", "tpe")
 AGGREGATES = ("mean_worst", "cvar")
@@ -61,60 +67,32 @@ MAX_BUDGET = 100_000
 #: Largest number of candidates asked at once.
 MAX_BATCH = 1024
 
-#: Default search spaces ``{controller: {parameter: (low, high, log)}}``: the gains that shape each law,
-#: wide enough to hold the paper's values and those of plants a few decades away (log scale where a gain
-#: spans decades). Units are those of the controller's parameters (``docs/tuning.md``). A controller class
-#: of one's own may define ``TUNE_SPACE`` in the same form instead.
-DEFAULT_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
-    "apid_tosmc": {
-        "beta1": (1e-3, 1e3, True),  # surface filter s'' + beta2 s' + beta1 s = P_hat [1/s^2]
-        "beta2": (1e-3, 1e2, True),  # [1/s]
-        "k1": (1e-2, 1e2, True),  # Lyapunov weight of s
-        "k2": (1e-2, 1e2, True),  # Lyapunov weight of s'
-        "k3": (1e-1, 1e3, True),  # switching gain
-        "k_p_hat0": (1e-1, 1e3, True),  # initial adaptive gains [1/s], [1/s^2], [1]
-        "k_i_hat0": (1e-2, 1e3, True),
-        "k_d_hat0": (1e-1, 1e2, True),
-    },
-    "apid_sosmc": {
-        "beta": (1e-3, 1e2, True),
-        "k1": (1e-2, 1e3, True),
-        "k2": (1e-1, 1e3, True),
-        "k_p_hat0": (1e-1, 1e3, True),
-        "k_i_hat0": (1e-2, 1e3, True),
-        "k_d_hat0": (1e-1, 1e2, True),
-    },
-    "atosmc": {
-        "k_p": (1e-1, 1e3, True),
-        "k_i": (1e-2, 1e3, True),
-        "k_d": (1e-1, 1e2, True),
-        "alpha0": (1e-1, 1e3, True),
-        "omega": (1e-1, 1e3, True),
-        "gamma_st": (1e-2, 1e2, True),
-    },
-    "smc": {
-        "lam": (1e-1, 1e3, True),  # surface slope [1/s]
-        "K": (1e-2, 1e4, True),  # switching gain [x/s^2]
-        "k_s": (0.0, 1e2, False),  # proportional reaching gain [1/s] (0 allowed: linear scale)
-    },
-    "super_twisting": {
-        "lam": (1e-1, 1e3, True),  # [1/s]
-        "alpha": (1e-2, 1e3, True),  # [sqrt(x)/s^(3/2)]... of the surface
-        "beta": (1e-2, 1e4, True),
-    },
-    "nested_hosm3": {"alpha": (1e-1, 1e5, True), "beta1": (1e-1, 1e2, True), "beta2": (1e-1, 1e2, True)},
-    "qc_hosm3": {"alpha": (1e-1, 1e5, True), "beta1": (1e-1, 1e2, True), "beta2": (1e-1, 1e2, True)},
-}
-
-
 def default_space(controller: str) -> dict[str, tuple[float, float, bool]]:
-    """The default search space of a registered controller: its class's ``TUNE_SPACE`` or
-    :data:`DEFAULT_SPACES`; an empty dict when neither has one."""
-    cls = CONTROLLERS[controller]
-    own = getattr(cls, "TUNE_SPACE", None)
-    if isinstance(own, dict):
-        return dict(own)
-    return dict(DEFAULT_SPACES.get(controller, {}))
+    """The default search space of a registered controller, declared where it is defined (its class's
+    ``TUNE_SPACE``, built-in or plug-in); an empty dict when it declares none."""
+    own = getattr(CONTROLLERS[controller], "TUNE_SPACE", None)
+    return dict(own) if isinstance(own, dict) else {}
+
+
+class _Spaces(Mapping[str, dict[str, tuple[float, float, bool]]]):
+    """``{controller: default_space(controller)}`` over the registered controllers that declare one, read
+    from the registry on every access (a view, not a second table)."""
+
+    def __getitem__(self, name: str) -> dict[str, tuple[float, float, bool]]:
+        space = default_space(name) if name in CONTROLLERS else {}
+        if not space:
+            raise KeyError(name)
+        return space
+
+    def __iter__(self) -> Iterator[str]:
+        return iter([n for n in CONTROLLERS if default_space(n)])
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+
+#: The default search spaces of the registered controllers (each class's ``TUNE_SPACE``).
+DEFAULT_SPACES: Mapping[str, dict[str, tuple[float, float, bool]]] = _Spaces()
 
 
 @dataclass(frozen=True)
@@ -211,7 +189,41 @@ def _bool(src: str, key: str, v: Any) -> bool:
     return v
 
 
-def _params(src: str, controller: str, table: Any, start: Any) -> tuple[Param, ...]:
+#: Tunable fields of the estimator (``[tune.params.estimator.L]``): its real-valued ones (``order`` is an
+#: integer and ``kind``, ``discretization`` are options: fix them in ``[set.estimator]``).
+ESTIMATOR_PARAMS = tuple(f.name for f in dataclasses.fields(Estimator) if isinstance(f.default, float))
+#: Estimator kinds whose behaviour the tunable fields change.
+_USES_L = ("levant",)
+
+
+def _flatten_params(src: str, table: dict[str, Any]) -> dict[str, Any]:
+    """``[tune.params]`` with the estimator's nested table ``estimator.NAME`` as names ``"estimator.NAME"``."""
+    out: dict[str, Any] = {}
+    for name, spec in table.items():
+        if name == "estimator":
+            est = _table(src, "tune.params.estimator", spec)
+            if not est or not all(isinstance(v, dict) for v in est.values()):
+                raise ScenarioError(src, "tune.params.estimator", "expected one table per tuned field of the "
+                                    f"estimator, e.g. [tune.params.estimator.L] (fields: "
+                                    f"{', '.join(ESTIMATOR_PARAMS)})", spec)  # fmt: skip
+            out.update({f"estimator.{k}": v for k, v in est.items()})
+        else:
+            out[name] = spec
+    return out
+
+
+def _check_estimator_param(src: str, key: str, name: str, estimator: Estimator) -> None:
+    field = name.split(".", 1)[1]
+    if field not in ESTIMATOR_PARAMS:
+        why = "is not a field" if field not in {f.name for f in dataclasses.fields(Estimator)} else "cannot be tuned"
+        raise ScenarioError(src, key, f"{why} of the estimator; tunable fields: {', '.join(ESTIMATOR_PARAMS)} "
+                            "(fix the others in [set.estimator])")  # fmt: skip
+    if estimator.kind not in _USES_L:
+        raise ScenarioError(src, key, f"tunes the estimator, but the scenario's estimator is '{estimator.kind}', "
+                            f"which has no {field}; set [set.estimator] kind = 'levant'", estimator.kind)  # fmt: skip
+
+
+def _params(src: str, controller: str, table: Any, start: Any, estimator: Estimator) -> tuple[Param, ...]:
     cls = CONTROLLERS[controller]
     numeric = [f.name for f in dataclasses.fields(cls) if f.name not in cls.OPTIONS]
     if table is MISSING:
@@ -226,9 +238,11 @@ def _params(src: str, controller: str, table: Any, start: Any) -> tuple[Param, .
         if not table:
             raise ScenarioError(src, "tune.params", "names no parameter; leave it out for the default search space")
         out_l = []
-        for name, spec in table.items():
+        for name, spec in _flatten_params(src, table).items():
             key = f"tune.params.{name}"
-            if name not in numeric:
+            if name.startswith("estimator."):
+                _check_estimator_param(src, key, name, estimator)
+            elif name not in numeric:
                 why = "is an option, not a number" if name in cls.OPTIONS else "is not a parameter"
                 raise ScenarioError(
                     src, key, f"{why} of controller '{controller}'; numeric parameters: {', '.join(numeric)}"
@@ -247,6 +261,9 @@ def _params(src: str, controller: str, table: Any, start: Any) -> tuple[Param, .
             log = _bool(src, f"{key}.log", spec.get("log", False))
             if not hi > lo:
                 raise ScenarioError(src, f"{key}.high", f"must be > low = {lo!r}", spec["high"])
+            if not math.isfinite(hi - lo):  # the samplers draw uniformly in [low, high]: its width must be a number
+                raise ScenarioError(src, f"{key}.high", f"high - low must be a finite number (low = {lo!r}); narrow "
+                                    "the bounds or use log = true", spec["high"])  # fmt: skip
             if log and not lo > 0.0:
                 raise ScenarioError(src, f"{key}.low", "must be > 0 on a log scale (log = true)", spec["low"])
             out_l.append(Param(name, lo, hi, log))
@@ -255,7 +272,10 @@ def _params(src: str, controller: str, table: Any, start: Any) -> tuple[Param, .
     for p in out:
         for which, v in (("low", p.low), ("high", p.high)):
             try:
-                dataclasses.replace(start, **{p.name: v})
+                if p.name.startswith("estimator."):
+                    dataclasses.replace(estimator, **{p.name.split(".", 1)[1]: v})
+                else:
+                    dataclasses.replace(start, **{p.name: v})
             except ParameterError as err:
                 raise ScenarioError(
                     src, f"tune.params.{p.name}.{which}", f"is refused by the controller: {err.parameter} must "
@@ -282,20 +302,82 @@ def _cost(src: str, table: Any) -> dict[str, float]:
     return out
 
 
-def load_tune(path: str | os.PathLike[str], *, validate: bool = True) -> TuneSpec:
+#: Largest work of one tuning run without ``allow_large`` (``--allow-large``): simulated samples in all runs
+#: (about 3 h on two cores at the batch engine's ~5e6 samples/s per core, BENCHMARKS.md section 3) ...
+MAX_TUNE_SAMPLES = 10**11
+#: ... and prepared runs held at once (about 4 KiB each, measured on the shipped tuning studies).
+MAX_PREPARED_RUNS = 10**6
+#: Rough rates of the estimate: samples per second and core, seconds to prepare one run, bytes per prepared run.
+_RATE, _PREPARE_S, _SETUP_BYTES = 5e6, 5e-3, 4096
+
+
+@dataclass(frozen=True)
+class TuneWork:
+    """The size of a tuning run, estimated before anything is prepared or simulated.
+
+    Attributes
+    ----------
+    runs : int
+        Simulated runs: ``budget`` candidates on every training draw, then the starting and the best
+        parameters on the training and the held-out draws.
+    samples : int
+        Simulated samples of all runs (``runs`` x samples per run of the base scenario).
+    prepared : int
+        Prepared runs held in memory at once (the training and held-out sets, and a round's candidates).
+    """
+
+    runs: int
+    samples: int
+    prepared: int
+
+    @classmethod
+    def of(cls, budget: int, batch: int, train: Study, test: Study) -> TuneWork:
+        sc = train.scenario(0)
+        per_run = max(1, round(sc.T / sc.Ts))
+        runs = budget * train.n_samples + 2 * (train.n_samples + test.n_samples)
+        return cls(runs, runs * per_run, (1 + batch) * train.n_samples + test.n_samples)
+
+    def describe(self) -> str:
+        from ..batch import max_workers
+
+        cores = max_workers()
+        hours = (self.samples / (_RATE * cores) + self.prepared * _PREPARE_S) / 3600.0
+        gib = self.prepared * _SETUP_BYTES / 2**30
+        return (f"{self.runs:.3g} runs, {self.samples:.3g} simulated samples (~{hours:.3g} h on {cores} core(s)), "
+                f"{self.prepared:.3g} runs prepared at once (~{gib:.3g} GiB)")  # fmt: skip
+
+    def check(self, src: str, key: str, value: Any) -> None:
+        """A ScenarioError saying the estimate if the work exceeds :data:`MAX_TUNE_SAMPLES` or
+        :data:`MAX_PREPARED_RUNS`."""
+        if self.samples > MAX_TUNE_SAMPLES or self.prepared > MAX_PREPARED_RUNS:
+            raise ScenarioError(
+                src, key, f"makes a tuning run of {self.describe()}, above the limit of {MAX_TUNE_SAMPLES:.0e} "
+                f"samples and {MAX_PREPARED_RUNS:.0e} prepared runs; reduce it, or pass --allow-large "
+                "(allow_large=True) to run it anyway", value,
+            )  # fmt: skip
+
+
+def load_tune(path: str | os.PathLike[str], *, validate: bool = True, allow_large: bool = False) -> TuneSpec:
     """Read and validate a tuning study file (a study file with a ``[tune]`` table)."""
     p = Path(path)
     doc = read_toml(p, "study file")
-    return parse_tune(doc, str(path), p.parent, validate=validate)
+    return parse_tune(doc, str(path), p.parent, validate=validate, allow_large=allow_large)
 
 
 def parse_tune(
-    doc: dict[str, Any], source: str, root: str | os.PathLike[str] = ".", *, validate: bool = True
+    doc: dict[str, Any],
+    source: str,
+    root: str | os.PathLike[str] = ".",
+    *,
+    validate: bool = True,
+    allow_large: bool = False,
 ) -> TuneSpec:
     """Validate a tuning study document; ``root`` is the directory its ``base`` is relative to.
 
     The training study is the document with ``study.controllers = [controller]``; the held-out study the
-    same with ``study.seed = test_seed`` and ``study.samples = test_samples``.
+    same with ``study.seed = test_seed`` and ``study.samples = test_samples``. Its size (:class:`TuneWork`)
+    is checked before every draw is validated: above :data:`MAX_TUNE_SAMPLES` simulated samples or
+    :data:`MAX_PREPARED_RUNS` prepared runs it is refused, unless ``allow_large``.
     """
     src = source
     if "tune" not in doc:
@@ -346,7 +428,8 @@ def parse_tune(
     sdoc = {k: copy.deepcopy(v) for k, v in doc.items() if k != "tune"}
     if isinstance(sdoc.get("study"), dict):
         sdoc["study"]["controllers"] = [controller]
-    train = parse_study(sdoc, src, root, validate=validate)
+    # parsed without validating every draw first: the size of the work is checked before that work too
+    train = parse_study(sdoc, src, root, validate=False)
     if not train.random:
         raise ScenarioError(
             src, "vary", "a tuning study needs at least one random entry ('dist'): the held-out set is a second "
@@ -359,17 +442,25 @@ def parse_tune(
     test_samples = _int(src, "tune.test_samples", tt.get("test_samples", train.repeats), 1)
     tdoc = copy.deepcopy(sdoc)
     tdoc["study"]["seed"], tdoc["study"]["samples"] = test_seed, test_samples
-    test = parse_study(tdoc, src, root, validate=validate)
+    test = parse_study(tdoc, src, root, validate=False)
+    work = TuneWork.of(budget, batch, train, test)
+    if not allow_large:
+        work.check(src, "tune.test_samples" if test.n_samples > budget * train.n_samples else "tune.budget",
+                   tt.get("test_samples", budget))  # fmt: skip
+    if validate:
+        train = parse_study(sdoc, src, root, validate=True)
+        test = parse_study(tdoc, src, root, validate=True)
 
+    start_sc = train.scenario(0)
+    start_ctrl, start_est = start_sc.controllers[controller], start_sc.estimator
+    params = _params(src, controller, tt.get("params", MISSING), start_ctrl, start_est)
+    tuned = {p.name for p in params}
     for v in train.vary:
-        if v.key.startswith(f"controllers.{controller}."):
-            name = v.key.split(".")[2]
-            tuned = tt.get("params", default_space(controller))
-            if name in tuned:
-                raise ScenarioError(src, f"vary.{v.index}.key", "varies a parameter that is tuned", v.key)
-    start_ctrl = train.scenario(0).controllers[controller]
-    params = _params(src, controller, tt.get("params", MISSING), start_ctrl)
-    start = {p.name: float(getattr(start_ctrl, p.name)) for p in params}
+        parts = v.key.split(".")
+        if v.key.startswith(f"controllers.{controller}.") and parts[2] in tuned or v.key in tuned:
+            raise ScenarioError(src, f"vary.{v.index}.key", "varies a parameter that is tuned", v.key)
+    start = {p.name: float(getattr(start_est, p.name.split(".", 1)[1]) if p.name.startswith("estimator.")
+                           else getattr(start_ctrl, p.name)) for p in params}  # fmt: skip
     root_s = str(Path(root).resolve())
     spec = TuneSpec(
         src, controller, params, start, cost, aggregate, w, level, penalty, budget, batch, seed, sampler, train,
@@ -382,3 +473,11 @@ def parse_tune(
 def is_within(spec: TuneSpec, values: dict[str, float]) -> bool:
     """Whether every value lies within its parameter's bounds."""
     return all(p.low <= values[p.name] <= p.high for p in spec.params)
+
+
+def split_params(values: dict[str, float]) -> tuple[dict[str, float], dict[str, float]]:
+    """A candidate's values as ``(controller fields, estimator fields)``: names ``estimator.NAME`` go to the
+    estimator (without the prefix), every other one to the controller."""
+    ctrl = {k: v for k, v in values.items() if not k.startswith("estimator.")}
+    est = {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith("estimator.")}
+    return ctrl, est
