@@ -62,6 +62,7 @@ def atomic_write_all(files: Mapping[str | os.PathLike[str], Data]) -> list[Path]
     when all are written is each renamed into place. On a failure (a full disk) the temporary files are
     removed and the targets are as they were. Returns the targets' paths in the order given."""
     staged: list[tuple[Path, Path]] = []
+    done = 0  # how many are renamed into place
     try:
         for target, data in files.items():
             path = Path(target)
@@ -76,12 +77,13 @@ def atomic_write_all(files: Mapping[str | os.PathLike[str], Data]) -> list[Path]
                     f.write(data.encode() if isinstance(data, str) else data)
                 f.flush()
                 os.fsync(f.fileno())
+        for i, (tmp, path) in enumerate(staged):
+            os.replace(tmp, path)
+            done = i + 1
     except BaseException:
-        for tmp, _ in staged:
+        for tmp, _ in staged[done:]:
             tmp.unlink(missing_ok=True)
         raise
-    for tmp, path in staged:
-        os.replace(tmp, path)
     return [path for _, path in staged]
 
 
