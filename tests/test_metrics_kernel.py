@@ -151,13 +151,19 @@ def test_setpoint_recovery_time_measures_the_recovery():
 )
 def test_hf_share_matches_numpy(n, amps, freqs, offset, f_cut, seed):
     """Odd and even lengths, sines, sample-rate sign switching and noise: the compiled share equals NumPy's to
-    1e-12 relative (or 1e-14 absolute: the FFT's rounding is relative to the total power)."""
+    1e-12 relative (or 1e-14 absolute: the FFT's rounding is relative to the total power; more where the
+    detrended residual is small against max|u|)."""
     t = np.arange(n) * 1e-3
     rng = np.random.default_rng(seed)
     u = (offset + amps[0] * np.sin(2 * np.pi * freqs[0] * t) + amps[1] * np.sin(2 * np.pi * freqs[1] * t + 0.3)
          + amps[2] * (-1.0) ** np.arange(n) + 1e-3 * rng.standard_normal(n))  # fmt: skip
     got = metrics.hf_power_share(t, u, f_cut)
-    assert got == pytest.approx(numpy_hf_share(t, u, f_cut), rel=1e-12, abs=1e-14)
+    # the fitted line is rounded relative to max|u|, so the residual it leaves (the signal the share is of)
+    # carries an error relative to max|u| / max|residual|: tiny noise on a large offset has a looser bound
+    k = np.arange(n)
+    y = u - np.polyval(np.polyfit(k, u, 1), k)
+    spread = float(np.max(np.abs(u)) / max(float(np.max(np.abs(y))), 1e-300))
+    assert got == pytest.approx(numpy_hf_share(t, u, f_cut), rel=1e-12, abs=1e-14 + 1e-13 * spread)
     assert 0.0 <= got <= 1.0
 
 

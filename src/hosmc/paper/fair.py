@@ -369,7 +369,8 @@ def write_draws(path: str | os.PathLike[str], comparisons: Sequence[PairedCompar
     confidence are in ``paired.json``."""
     import pyarrow as pa
 
-    from ..study.store import _parquet_bytes, _write_atomic
+    from ..outdir import atomic_write
+    from ..study.store import _parquet_bytes
 
     cols: dict[str, list[Any]] = {k: [] for k in DRAW_COLUMNS}
     metrics = list(dict.fromkeys(m for c in comparisons for per in c.draws.values() for m in per if m != "ok"))
@@ -384,7 +385,7 @@ def write_draws(path: str | os.PathLike[str], comparisons: Sequence[PairedCompar
                 for m in metrics:
                     cols[m].append(float(per[m][j]) if m in per else math.nan)
     path = Path(path)
-    _write_atomic(path, _parquet_bytes(pa.table(cols)))
+    atomic_write(path, _parquet_bytes(pa.table(cols)))
     return path
 
 
