@@ -194,8 +194,8 @@ def build_parser(
     rp.add_argument(
         "--tuned", action="store_true",
         help="also tune every controller with the same budget on the same training draws (under DIR/tuned) and "
-        "compare them on held-out draws with paired statistics, then again with APID-TOSMC at 4x the trials "
-        "(needs the 'tune' extra; minutes)",
+        "compare them on held-out draws with paired statistics, then again with the same trials per tuned "
+        "parameter for every controller (needs the 'tune' extra; minutes)",
     )  # fmt: skip
     rp.add_argument("--tuned-budget", type=_positive_int, default=None, metavar="N",
                     help="trials per controller and experiment for --tuned (default 64; APID-TOSMC's second "

@@ -255,7 +255,7 @@ HISTORY: tuple[tuple[str, str], ...] = (
     (
         "The paired comparison uses hosmc.stats' default of 9999 bootstrap resamples (it used 4999), states "
         "them and the seed, writes every draw's metrics to paired_draws.parquet, shows the median and a "
-        "trimmed mean of TV beside the mean, and runs again with APID-TOSMC tuned at 4x the trials.",
+        "trimmed mean of TV beside the mean, and runs again with every controller tuned with 32 trials per parameter.",
         "A reader must be able to recompute every interval; a mean of TV can be one draw's; and equal trials "
         "are not equal effort for controllers with 3 and 8 parameters.",
     ),

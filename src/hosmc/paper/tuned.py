@@ -12,7 +12,8 @@ effort as much as the laws. Here each controller of :data:`hosmc.paper.fair.FAIR
   shipped tuning study (``studies/tune_setpoint.toml``, ``studies/tune_path.toml``), with only the
   controller changed;
 * the same budget (trials), and each controller's default search space
-  (:data:`hosmc.study.tune_spec.DEFAULT_SPACES`), started at the experiment's parameters.
+  (:data:`hosmc.study.tune_spec.DEFAULT_SPACES`), started at the experiment's parameters; then, since equal
+  trials are not equal effort, the same trials per tuned parameter (:func:`second_budget`).
 
 The result is a :class:`hosmc.paper.fair.PairedSpec` of the ``best.toml`` files, which
 :func:`hosmc.paper.reproduce` compares on the held-out draws (``hosmc reproduce --tuned``).
@@ -32,7 +33,8 @@ from ..scenario import read_toml
 from .fair import FAIR_CONTROLLERS, HELDOUT_STUDIES, PairedSpec
 
 __all__ = [
-    "TRAIN_SEEDS", "TRAIN_SAMPLES", "TUNED_BUDGET", "SECOND_BUDGET", "TUNE_STUDIES", "comparison_tuning", "tune_all",
+    "TRAIN_SEEDS", "TRAIN_SAMPLES", "TUNED_BUDGET", "TRIALS_PER_PARAMETER", "second_budget", "TUNE_STUDIES",
+    "comparison_tuning", "tune_all",
     "tune_budgets", "budget_text",
 ]  # fmt: skip
 
@@ -43,10 +45,9 @@ TRAIN_SAMPLES = 16
 #: Trials per controller and experiment (the same for every controller).
 TUNED_BUDGET = 64
 #: The second budget of the comparison: equal trials are not equal effort (APID-TOSMC tunes 8 parameters, SMC
-#: 3), so the controller with the most parameters, the one the paper proposes, is tuned again with 4x the trials
-#: (32 per parameter, more per parameter than any other controller gets at the equal budget) while the others
-#: keep their tunings. Only that controller is retuned, so the second comparison costs its tunings alone.
-SECOND_BUDGET: dict[str, int] = {"apid_tosmc": 4 * TUNED_BUDGET}
+#: 3), so every controller is tuned again with the same trials per tuned parameter (APID-TOSMC 256, APID-SOSMC
+#: and ATOSMC 192, SMC and super-twisting 96), each in a directory of its own beside its equal-budget tuning.
+TRIALS_PER_PARAMETER = 32
 #: The shipped tuning study whose ``[tune]`` table (cost, aggregate, penalty, sampler) each experiment uses.
 TUNE_STUDIES = {"setpoint": "tune_setpoint.toml", "path_following": "tune_path.toml"}
 
@@ -90,6 +91,14 @@ def budget_text(budgets: Mapping[str, int]) -> str:
     return ", ".join(parts)
 
 
+def second_budget(controllers: Sequence[str] = FAIR_CONTROLLERS, budget: int = TUNED_BUDGET) -> dict[str, int]:
+    """Trials per controller at the second budget: :data:`TRIALS_PER_PARAMETER` for each parameter of its
+    tuning space, scaled as ``budget`` is against :data:`TUNED_BUDGET` (a smaller study, a smaller second one)."""
+    from ..study.tune_spec import default_space
+
+    return {c: max(1, TRIALS_PER_PARAMETER * len(default_space(c)) * budget // TUNED_BUDGET) for c in controllers}
+
+
 def tune_all(
     out: str | os.PathLike[str], *, keys: Sequence[str] = tuple(HELDOUT_STUDIES), budget: int = TUNED_BUDGET,
     controllers: Sequence[str] = FAIR_CONTROLLERS, progress: Callable[[str], None] | None = None,
@@ -129,7 +138,8 @@ def tune_all(
                 progress(f"[{i}/{n_all}] {name} on {key}: {how}, {format_duration(res.wall_time_s)}")
             files[key].append(Path(res.best_toml))
     more = {name: b for name, b in per.items() if b != budget}
-    which = "equal" if not more else f"{budget_text(more)} trials, the others {budget}"
+    rest = [name for name in per if name not in more]
+    which = "equal" if not more else f"{budget_text(more)} trials" + (f", the others {budget}" if rest else "")
     label = (
         f"each tuned with {budget} trials" if not more else f"tuned with {which}"
     ) + f" on the same {TRAIN_SAMPLES} training draws"
@@ -144,10 +154,11 @@ def tune_budgets(
     progress: Callable[[str], None] | None = None, bars: bool = False,
 ) -> list[PairedSpec]:  # fmt: skip
     """The fair comparison at two budgets: every controller with ``budget`` trials, then the controllers of
-    ``second`` (default :data:`SECOND_BUDGET`, scaled with ``budget``) with theirs and the others unchanged (their
-    tunings are resumed, not repeated). A ``second`` equal to the first budget gives one spec."""
+    ``second`` (default :func:`second_budget`: the same trials per parameter for every controller) with theirs
+    and the others unchanged (their tunings are resumed, not repeated). A ``second`` equal to the first budget
+    gives one spec."""
     if second is None:
-        second = {k: v * budget // TUNED_BUDGET for k, v in SECOND_BUDGET.items() if k in controllers}
+        second = second_budget(controllers, budget)
     specs = [tune_all(out, keys=keys, budget=budget, controllers=controllers, progress=progress, bars=bars)]
     if any(b != budget for b in second.values()):
         specs.append(
