@@ -414,15 +414,17 @@ def test_the_loop_runs_over_ipv6_loopback() -> None:
     assert rep.stopped and rep.measurements == len(run.result.t)
 
 
-def test_the_token_file_is_new_private_and_read_back(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+def test_the_token_file_is_new_private_and_read_back(
+    tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The controller's --token-file must hold a token; the plant's must not exist yet (never overwritten)."""
-    junk = tmp_path / "junk"
-    junk.write_bytes(b"\x00\xff" * 1000)
+    monkeypatch.chdir(tmp_path)  # short relative names: a long path is shortened in the message
+    Path("junk").write_bytes(b"\x00\xff" * 1000)
     base = ["hil", "control", str(SETPOINT), "--controller", "apid_tosmc", "--startup-timeout", "0.2"]
-    for path in (junk, tmp_path / "missing"):
-        assert cli.main([*base, "--token-file", str(path)]) == 2
+    for path in ("junk", "missing"):
+        assert cli.main([*base, "--token-file", path]) == 2
         err = capsys.readouterr().err
-        assert len(err.splitlines()) == 1 and "--token-file" in err and str(path) in err, err
+        assert len(err.splitlines()) == 1 and "--token-file" in err and f"'{path}'" in err, err
     assert cli.main(base) == 2
     assert "--token" in capsys.readouterr().err
     keep = tmp_path / "keep"
