@@ -46,11 +46,8 @@ class Late(ControllerParams):
         return np.zeros(0)
 
 
-try:
-    r = hosmc.simulate(hosmc.inverted_pendulum(), Late(), x0=(0.1, 0.0), T=0.1, Ts=1e-3)
-    print("status", r.status.value)
-except hosmc.simulator.ControllerError as err:
-    print("error", err)
+r = hosmc.simulate(hosmc.inverted_pendulum(), Late(), x0=(0.1, 0.0), T=0.1, Ts=1e-3)
+print("status", r.status.value, r.fail_reason)
 """
 
 
@@ -84,7 +81,8 @@ def test_loop_tests_pass_with_bounds_checks() -> None:
 @pytest.mark.slow
 @pytest.mark.skipif(not hosmc._jit.JIT_ENABLED, reason="bounds checks of compiled code")
 def test_bounds_checks_catch_what_the_trial_step_cannot_see() -> None:
-    """A write past ``info`` on a later branch: unchecked, the run reports ok; checked, it is an error."""
+    """A write past ``info`` on a later branch: unchecked, the run reports ok; checked, it is the
+    controller's user error."""
     runs = {}
     for flag in ("0", "1"):
         proc = subprocess.run([sys.executable, "-c", LATE_WRITE], env=_env(NUMBA_BOUNDSCHECK=flag),
@@ -92,4 +90,4 @@ def test_bounds_checks_catch_what_the_trial_step_cannot_see() -> None:
         assert proc.returncode == 0, proc.stderr[-2000:]
         runs[flag] = proc.stdout.strip().splitlines()[-1]
     assert runs["0"] == "status ok"
-    assert runs["1"].startswith("error controller 'late' raised during the run (IndexError")
+    assert runs["1"].startswith("status user_error controller 'late': its step raised an exception: IndexError")

@@ -280,7 +280,7 @@ def test_plain_python_path_gives_the_same_statuses():
     assert "F returned None" in _push(_arm(F=arm_F_none)).fail_reason
 
 
-# -- a controller that raises is a bug: it is never a silent success ----------------------------------
+# -- a controller that raises is the user's error: the run stops with a status, never a silent success ---
 
 
 def bad_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
@@ -300,22 +300,90 @@ class RaisingController(hosmc.controllers.ControllerParams):
         return np.zeros(0)
 
 
-def test_controller_that_raises_in_compiled_code_is_an_error_not_ok(capfd):
-    from hosmc.simulator import ControllerError
+def late_kernel(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
+    info[0] = x
+    if t > 0.1:
+        raise ValueError("kernel gave up")
+    return -p.k * x
 
-    plant = hosmc.inverted_pendulum()
-    with pytest.raises(ControllerError, match=r"controller 'raising' raised during the run \(ValueError: controller"):
-        hosmc.simulate(plant, RaisingController(), x0=(0.1, 0.0), T=0.3, Ts=1e-3)
-    with pytest.raises(ValueError, match="controller gave up"):  # specialised: numba propagates it
-        hosmc.simulate(plant, RaisingController(), x0=(0.1, 0.0), T=0.3, Ts=1e-3, specialize=True)
+
+@dataclass(frozen=True)
+class RaisingKernel(hosmc.controllers.ControllerParams):
+    """The same failure written as a ``kernel`` (the attribute view) rather than a packed ``step``."""
+
+    NAME = "raising_kernel"
+    LABEL = "raising kernel"
+    INFO_NAMES = ("x_seen",)
+    kernel = staticmethod(late_kernel)
+    k: float = 10.0
+
+    def initial_state(self):
+        return np.zeros(0)
+
+
+def _raising_run(ctrl, specialize=False):
+    return hosmc.simulate(hosmc.inverted_pendulum(), ctrl, x0=(0.1, 0.0), T=0.3, Ts=1e-3, specialize=specialize)
+
+
+@pytest.mark.parametrize("specialize", [False, True])
+@pytest.mark.parametrize("ctrl", [RaisingController(), RaisingKernel()], ids=["step", "kernel"])
+def test_controller_that_raises_stops_the_run_as_user_error(ctrl, specialize, capfd):
+    r = _raising_run(ctrl, specialize)
+    assert r.status == "user_error" and r.reason is hosmc.results.Reason.CONTROLLER_RAISED
+    assert r.t_fail == pytest.approx(0.101)  # the first sample with t > 0.1, with the state there
+    # the failing sample is recorded with its state and an undefined (NaN) control, as for the nominal model
+    assert len(r.t) == 102 and r.state_fail == (r.signals["x"][-1], r.signals["x_dot"][-1])
+    assert np.isnan(r.signals["u"][-1]) and np.all(np.isfinite(r.signals["u"][:-1]))
+    assert r.fail_reason.startswith(f"controller '{ctrl.NAME}': its step raised an exception")
+    assert "gave up" in r.fail_reason  # the first-class path keeps numba's text
     assert "Exception ignored" not in capfd.readouterr().err
 
 
+@pytest.mark.parametrize("specialize", [False, True])
 @pytest.mark.parametrize("workers", [1, None])
-def test_controller_that_raises_in_a_batch_is_an_error(workers):
+def test_controller_that_raises_in_a_batch_is_a_user_error(workers, specialize):
     from hosmc.batch import run_batch
-    from hosmc.simulator import ControllerError
 
-    setups = [hosmc.simulator.prepare(hosmc.inverted_pendulum(), RaisingController(), x0=(0.1, 0.0), T=0.3, Ts=1e-3)]
-    with pytest.raises(ControllerError, match="controller 'raising' raised"):
-        run_batch(setups * 4, workers=workers, hf_share=False)
+    plant = hosmc.inverted_pendulum()
+    setups = [
+        hosmc.simulator.prepare(plant, c, x0=(0.1, 0.0), T=0.3, Ts=1e-3) for c in (RaisingController(), hosmc.SMC())
+    ]
+    b = run_batch(setups * 2, workers=workers, hf_share=False, specialize=specialize)
+    assert list(b.status_name) == ["user_error", "ok"] * 2
+    assert b.fail_reason[0].startswith("controller 'raising': its step raised") and b.fail_reason[1] == ""
+    single = _raising_run(RaisingController())
+    assert np.all(b.t_fail[::2] == single.t_fail)
+
+
+PLAIN_CONTROLLER = r"""
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import hosmc, hosmc._jit
+import test_loop_user_errors as T
+from hosmc.batch import run_batch
+assert not hosmc._jit.JIT_ENABLED
+out = {}
+for c in (T.RaisingController(), T.RaisingKernel()):
+    r = T._raising_run(c)
+    out[c.NAME] = [r.status.value, r.t_fail, list(r.state_fail), r.fail_reason]
+b = run_batch([hosmc.simulator.prepare(hosmc.inverted_pendulum(), T.RaisingController(), x0=(0.1, 0.0), T=0.3,
+                                       Ts=1e-3)], hf_share=False)
+out["batch"] = [str(b.status_name[0]), float(b.t_fail[0])]
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.skipif(not hosmc._jit.JIT_ENABLED, reason="this process must run compiled")
+def test_controller_that_raises_ends_the_same_way_in_plain_python():
+    env = dict(os.environ, HOSMC_DISABLE_JIT="1")
+    proc = subprocess.run(
+        [sys.executable, "-c", PLAIN_CONTROLLER, os.path.dirname(__file__)], env=env, capture_output=True, text=True,
+        timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    plain = json.loads(proc.stdout.strip().splitlines()[-1])
+    for c in (RaisingController(), RaisingKernel()):
+        r = _raising_run(c)
+        assert plain[c.NAME][:3] == ["user_error", r.t_fail, list(r.state_fail)]
+        assert plain[c.NAME][3] == r.fail_reason  # the same text: the exception's own words
+    assert plain["batch"] == ["user_error", _raising_run(RaisingController()).t_fail]

@@ -165,3 +165,18 @@ def test_estimator_stage_reproduces_simulate_bit_for_bit(estimator) -> None:
     rt.reset()
     again = drive(rt, plant, ref.setup.n_steps, RHO, D_U)
     assert np.array_equal(again["u"], ref["u"])
+
+
+def test_a_step_that_raises_stops_with_the_simulators_status() -> None:
+    """The loop's rule in the real-time wrapper: the step that raised returns NaN and sets ``user_error``
+    (naming the controller, at that time), later steps stay stopped, and reset starts again."""
+    from test_loop_user_errors import RaisingController
+
+    rt = RealtimeController(hosmc.inverted_pendulum(), RaisingController(), Ts=1e-3)
+    assert rt.step(0.05, 0.1, 0.0) == pytest.approx(-1.0) and rt.status == "ok"
+    assert math.isnan(rt.step(0.2, 0.1, 0.0))
+    assert rt.status == "user_error" and rt.t_fail == 0.2
+    assert rt.fail_reason.startswith("controller 'raising': its step raised an exception")
+    assert math.isnan(rt.step(0.05, 0.1, 0.0))  # stopped, although this sample would not raise
+    rt.reset()
+    assert rt.status == "ok" and rt.step(0.05, 0.1, 0.0) == pytest.approx(-1.0)

@@ -46,11 +46,11 @@ from .simulator import (
     LoopInputs,
     LoopSetup,
     LoopTraces,
-    check_controller_errors,
     closed_loop,
     closed_loop_specialized,
     loop_functions,
     result_of,
+    with_controller_counter,
     with_error_counters,
 )  # fmt: skip
 
@@ -68,7 +68,6 @@ _U, _UA, _UL = (SIGNAL_ROWS.index(r) for r in ("u", "u_applied", "u_limited"))
 
 #: Status code (index into STATUS_NAMES) of every Reason code.
 _REASON_STATUS = np.array([r.status_code for r in Reason], dtype=np.int8)
-_USER_ERROR = list(Status).index(Status.USER_ERROR)
 
 
 class _Group(NamedTuple):
@@ -94,14 +93,6 @@ class _Group(NamedTuple):
     EST: np.ndarray
     ESTS: np.ndarray
     AM: np.ndarray
-
-    def rows(self, sl: slice, CS: np.ndarray, RNG: np.ndarray, ESTS: np.ndarray, AM: np.ndarray) -> _Group:
-        """The runs ``sl`` of the group, with their own copies of the states the kernel advances."""
-        return _Group(
-            self.PT[sl], self.PN[sl], self.CP[sl], CS, self.X0[sl], self.FP[sl], self.MIP[sl], self.MFP[sl], self.Ts,
-            self.n_steps, self.n_sub, self.REF[sl], self.RHO[sl], self.DU[sl], self.ACT[sl], self.SENS[sl], RNG,
-            self.EST[sl], ESTS, AM,
-        )  # fmt: skip
 
 
 def max_workers() -> int:
@@ -229,6 +220,8 @@ class BatchResult:
     extra: dict[str, Any] = field(default_factory=dict)
     #: plant name of each run (for :attr:`fail_reason`)
     plants: list[str] = field(default_factory=list)
+    #: controller name of each run (for :attr:`fail_reason`)
+    controllers: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.status)
@@ -242,7 +235,10 @@ class BatchResult:
     @property
     def fail_reason(self) -> list[str]:
         """Why each run ended, in the words of :attr:`hosmc.results.SimResult.fail_reason` ("" for ok)."""
-        return [Reason(int(r)).describe(self.plants[i]) for i, r in enumerate(self.reason.tolist())]
+        names = self.controllers or [""] * len(self.plants)
+        return [
+            Reason(int(r)).describe(self.plants[i], controller=names[i]) for i, r in enumerate(self.reason.tolist())
+        ]
 
     @property
     def ok(self) -> np.ndarray:
@@ -310,7 +306,7 @@ def _arrays(s: LoopSetup, memo: dict[int, Any]) -> dict[str, np.ndarray]:
     return {
         "p_true": p_true,
         "p_nom": p_nom,
-        "cp": once(s.controller, s.controller.pack),
+        "cp": once(s.controller, lambda: with_controller_counter(s.controller.pack())),
         "ref": once(s.reference, s.reference.pack),
         "rho": once(s.rho, s.rho.pack),
         "du": once(s.d_u, s.d_u.pack),
@@ -431,6 +427,7 @@ def run_batch(
         wall_time_s=time.perf_counter() - wall0,
         workers=nw,
         plants=[s.plant.name for s in setups],
+        controllers=[s.controller.NAME for s in setups],
     )
 
 
@@ -473,46 +470,44 @@ def _run_group(
         kern = _batch_parallel_fc if nw > 1 else _batch_serial_fc
     n_runs = len(idx)
     # the whole group is one compiled call: per-thread buffers bound the memory whatever the number of runs
-    # (with keep, the traces of every run are kept, as the caller asked), so there is a single "block"
-    block = n_runs
-    if not keep:
+    # (with keep, the traces of every run are kept, as the caller asked)
+    if keep:
+        TR = np.full((n_runs, len(SIGNAL_ROWS), n), np.nan)
+        TREF = np.full((n_runs, n, 3), np.nan)
+        TINFO = np.full((n_runs, n, n_info), np.nan)
+    else:
         TR = np.empty((nw, len(SIGNAL_ROWS), n))
         TREF = np.empty((nw, n, 3))
         TINFO = np.empty((nw, n, n_info))
     WT, WE = (np.empty((nw, n)) for _ in range(2))
     WORK = np.empty((nw, max(p.n_work for p in params)))  # the metrics' scratch (the FFT's input)
-    for b0 in range(0, n_runs, block):
-        b1 = min(n_runs, b0 + block)
-        nb = b1 - b0
-        if keep:
-            TR = np.full((nb, len(SIGNAL_ROWS), n), np.nan)
-            TREF = np.full((nb, n, 3), np.nan)
-            TINFO = np.full((nb, n, n_info), np.nan)
-        st = np.empty(nb, dtype=np.int64)
-        nr = np.empty(nb, dtype=np.int64)
-        fo = np.empty((nb, 3))
-        mo = np.empty((nb, len(KERNEL_METRICS)))
-        sl = slice(b0, b1)
-        # the kernel advances the controller and noise states in place: each block works on copies
-        gb = group.rows(sl, CS[sl].copy(), RNG[sl].copy(), ESTS[sl].copy(), AM[sl].copy())
-        TFIN = np.full((nb, 2), np.nan)
-        sched = numba.parallel_chunksize(1) if (_jit.JIT_ENABLED and nw > 1) else contextlib.nullcontext()
-        # chunks of one run handed out dynamically: runs that stop early do not leave a thread idle
-        with sched, warnings.catch_warnings(), _jit.capture_cfunc_errors() as raised:
-            # numba notes at compile time that first-class functions are "experimental": nothing to act on
-            warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
-            kern(F, G, valid, ctrl, gb, keep, TR, TREF, TINFO, TFIN, WT, WE, WORK, st, nr, fo, mo)
-        if raised and not np.any(_REASON_STATUS[st] == _USER_ERROR):
-            # swallowed exceptions that no plant function accounts for: a controller raised
-            check_controller_errors(Reason.OK, raised.here + raised.elsewhere, first.controller)
-        rows = idx[b0:b1]
-        status[rows] = _REASON_STATUS[st]
-        reason[rows] = st
-        nrec[rows] = nr
-        fout[rows] = fo
-        for j, name in enumerate(KERNEL_METRICS):
-            mout[name][rows] = mo[:, j]
-        if keep:
-            for j, i in enumerate(rows):
-                tr = LoopTraces(TR[j], TREF[j], TINFO[j], TFIN[j])
-                traces[i] = result_of(setups[i], tr, int(st[j]), int(nr[j]), float(fo[j, _TFAIL]), gb.CS[j])  # type: ignore[index]
+    st = np.empty(n_runs, dtype=np.int64)
+    nr = np.empty(n_runs, dtype=np.int64)
+    fo = np.empty((n_runs, 3))
+    mo = np.empty((n_runs, len(KERNEL_METRICS)))
+    TFIN = np.full((n_runs, 2), np.nan)
+    sched = numba.parallel_chunksize(1) if (_jit.JIT_ENABLED and nw > 1) else contextlib.nullcontext()
+    # chunks of one run handed out dynamically: runs that stop early do not leave a thread idle; the kernel
+    # advances the group's own (freshly packed) controller, noise, estimator and actuator states in place
+    with sched, warnings.catch_warnings(), _jit.capture_cfunc_errors():
+        # numba notes at compile time that first-class functions are "experimental": nothing to act on
+        warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+        try:
+            kern(F, G, valid, ctrl, group, keep, TR, TREF, TINFO, TFIN, WT, WE, WORK, st, nr, fo, mo)
+        except Exception:
+            if not (specialize and _jit.JIT_ENABLED):
+                raise
+            # a controller step raised out of the specialised loop (hosmc.simulator.run_setup): the
+            # first-class loop gives the same results and stops that run as user_error
+            _run_group(setups, specs, idx, nw, keep, False, hf, status, reason, nrec, fout, mout, traces)
+            return
+    status[idx] = _REASON_STATUS[st]
+    reason[idx] = st
+    nrec[idx] = nr
+    fout[idx] = fo
+    for j, name in enumerate(KERNEL_METRICS):
+        mout[name][idx] = mo[:, j]
+    if keep:
+        for j, i in enumerate(idx):
+            tr = LoopTraces(TR[j], TREF[j], TINFO[j], TFIN[j])
+            traces[i] = result_of(setups[i], tr, int(st[j]), int(nr[j]), float(fo[j, _TFAIL]), group.CS[j])  # type: ignore[index]

@@ -34,7 +34,8 @@ from . import _jit
 from .controllers import ControllerParams, get_controller, njit_step_of
 from .plant import Plant
 from .realism import ESTIMATOR_STATE, Estimator, Sensor, estimate
-from .simulator import check_measurement
+from .results import Reason, Status
+from .simulator import check_measurement, is_float_error
 from .validation import check_number
 
 __all__ = ["RealtimeController"]
@@ -54,6 +55,8 @@ def _build_kernel(step: Callable[..., float], F: Callable, G: Callable, layout: 
         p_nom = buf[o2:o3]
         info = buf[o3:o4]
         est = buf[o4:o5]
+        if buf[o6 + 2] != 0.0:  # stopped: the controller's state is undefined after its step raised
+            return math.nan
         xh = x
         xdh = x_dot
         if est[0] != 0.0:  # the estimator stage of the simulator's loop, the same function
@@ -63,11 +66,25 @@ def _build_kernel(step: Callable[..., float], F: Callable, G: Callable, layout: 
             u_prev = buf[o6 + 1]
         F_n = F(t, xh, xdh, p_nom)
         G_n = G(t, xh, xdh, p_nom)
-        u = step(cp, state, t, dt, xh, xdh, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
+        u = math.nan
+        try:  # a real call (the step is not inlined), so the try catches what the step raises
+            u = step(cp, state, t, dt, xh, xdh, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
+        except Exception:  # noqa: BLE001 - the user's step: recorded in the flag, reported by the wrapper
+            buf[o6 + 2] = 1.0
         buf[o6 + 1] = u
         return u
 
     if not _jit.JIT_ENABLED:
+        py_step = step
+
+        def step(*args):  # noqa: ANN002, ANN202 - float errors give NaN, as compiled IEEE arithmetic does
+            try:
+                return py_step(*args)
+            except Exception as err:
+                if is_float_error(err):
+                    return math.nan
+                raise
+
         return rt_step
     import numba
     from numba import types
@@ -110,7 +127,10 @@ class RealtimeController:
     wrapper adds no saturation, filtering or timing of its own; the control is returned as computed.
     """
 
-    __slots__ = ("controller", "plant", "Ts", "estimator", "_kernel", "_buf", "_state", "_info", "_state0", "_est")
+    __slots__ = (
+        "controller", "plant", "Ts", "estimator", "_kernel", "_buf", "_state", "_info", "_state0", "_est", "status",
+        "fail_reason", "t_fail",
+    )  # fmt: skip
 
     def __init__(
         self, plant: Plant, controller: ControllerParams | str, Ts: float, *, estimator: Estimator | None = None
@@ -141,11 +161,17 @@ class RealtimeController:
         est = estimator.pack()
         ends = np.cumsum([len(cp), len(state0), len(p_nom), n_info, len(est), ESTIMATOR_STATE])
         layout = tuple(int(v) for v in ends)
-        # the last two slots: the samples seen (the estimator starts at the first measurement) and the
-        # last control returned (u_prev of the next step when the caller does not give it)
+        # the last three slots: the samples seen (the estimator starts at the first measurement), the
+        # last control returned (u_prev of the next step when the caller does not give it) and the flag of
+        # a step that raised
         self._buf = np.concatenate(
-            [cp, state0, p_nom, np.full(n_info, np.nan), est, np.zeros(ESTIMATOR_STATE), np.zeros(2)]
+            [cp, state0, p_nom, np.full(n_info, np.nan), est, np.zeros(ESTIMATOR_STATE), np.zeros(3)]
         )
+        #: how the controller stands: ``ok``, or ``user_error`` once its step raised (the simulator's rule);
+        #: then :attr:`fail_reason` says why, :attr:`t_fail` when, and every later step returns NaN
+        self.status = Status.OK
+        self.fail_reason = ""
+        self.t_fail: float | None = None
         # views into the buffer: the kernel writes the state and info in place, these read them
         self._state = self._buf[layout[0] : layout[1]]
         self._info = self._buf[layout[2] : layout[3]]
@@ -182,16 +208,30 @@ class RealtimeController:
         Returns
         -------
         float
-            The control ``u(t_k)`` [input units; N for the pendulum], to be held until the next sample.
+            The control ``u(t_k)`` [input units; N for the pendulum], to be held until the next sample. NaN
+            once the controller's step raised: :attr:`status` is then ``user_error`` (the simulator's rule),
+            with :attr:`t_fail` and :attr:`fail_reason`, until :meth:`reset`.
         """
-        return self._kernel(self._buf, t, self.Ts, x, x_dot, x_d, x_d_dot, x_d_ddot,
-                            math.nan if u_prev is None else u_prev)  # fmt: skip
+        u = self._kernel(self._buf, t, self.Ts, x, x_dot, x_d, x_d_dot, x_d_ddot,
+                         math.nan if u_prev is None else u_prev)  # fmt: skip
+        if u != u and self._buf[-1] != 0.0:  # NaN and the flag up: the step raised (a NaN alone is numerics)
+            return self._stop(t)
+        return u
+
+    def _stop(self, t: float) -> float:
+        """Record the step that raised at ``t`` (once) and return NaN."""
+        if self.status is Status.OK:
+            self.status = Status.USER_ERROR
+            self.t_fail = float(t)
+            self.fail_reason = Reason.CONTROLLER_RAISED.describe(controller=self.controller.NAME)
+        return math.nan
 
     def reset(self) -> None:
         """Restore the controller state of ``t0`` and clear the info signals (NaN until the next step)."""
         self._state[:] = self._state0
         self._info[:] = np.nan
-        self._est[:] = 0.0  # the estimator starts again at the next measurement; no previous control
+        self._est[:] = 0.0  # the estimator starts again at the next measurement; no previous control; no error
+        self.status, self.fail_reason, self.t_fail = Status.OK, "", None
 
     @property
     def state(self) -> dict[str, float]:

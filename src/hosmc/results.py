@@ -14,7 +14,7 @@ Layout: ``t`` (shape ``(n,)``, seconds) and ``signals[name]`` (shape ``(n,)`` ea
 
 How a run ended is a :class:`Status` (``ok``, ``diverged``, ``left_valid_region``, ``user_error``; a
 ``str`` enum shared with batch results) with a :class:`Reason` (which check stopped it, and for
-``user_error`` which plant function raised) and a one-line :attr:`SimResult.message`.
+``user_error`` which plant function, or the controller's step, raised) and a one-line :attr:`SimResult.message`.
 
 ``save(prefix)`` writes ``prefix.csv`` (one column per signal) and ``prefix.json`` (scenario, parameters,
 status, package versions; non-finite numbers as ``null``, see :func:`to_jsonable`). ``to_pandas()`` gives
@@ -68,6 +68,7 @@ class Reason(enum.IntEnum):
     F_RAISED = 4
     G_RAISED = 5
     VALID_RAISED = 6
+    CONTROLLER_RAISED = 7
 
     @property
     def status(self) -> Status:
@@ -84,9 +85,10 @@ class Reason(enum.IntEnum):
         """The plant function that raised (``"F"``, ``"G"``, ``"valid"``), or None."""
         return {Reason.F_RAISED: "F", Reason.G_RAISED: "G", Reason.VALID_RAISED: "valid"}.get(self)
 
-    def describe(self, plant: str = "", error: str | None = None) -> str:
+    def describe(self, plant: str = "", error: str | None = None, controller: str = "") -> str:
         """One phrase for :attr:`SimResult.fail_reason` (empty for ``OK``); ``error``: the exception text
-        when it is known (plain-Python mode keeps it; compiled code cannot)."""
+        when it is known (plain-Python mode keeps it; compiled code cannot); ``controller``: the name of
+        the controller, for a controller step that raised."""
         if self is Reason.OK:
             return ""
         if self is Reason.NON_FINITE_CONTROL:
@@ -95,7 +97,10 @@ class Reason(enum.IntEnum):
             return "state non-finite or beyond blowup"
         if self is Reason.LEFT_VALID_REGION:
             return f"outside the valid region of plant '{plant}'"
-        what = f"plant '{plant}': {self.function} raised an exception"
+        if self is Reason.CONTROLLER_RAISED:
+            what = f"controller '{controller}': its step raised an exception"
+        else:
+            what = f"plant '{plant}': {self.function} raised an exception"
         if error:
             return f"{what}: {error}"
         return f"{what} (its message is not kept on this path; HOSMC_DISABLE_JIT=1 shows it)"
@@ -109,6 +114,7 @@ _REASON_STATUS = {
     Reason.F_RAISED: Status.USER_ERROR,
     Reason.G_RAISED: Status.USER_ERROR,
     Reason.VALID_RAISED: Status.USER_ERROR,
+    Reason.CONTROLLER_RAISED: Status.USER_ERROR,
 }
 
 

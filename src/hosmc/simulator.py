@@ -23,7 +23,9 @@ How a run ends is one :class:`hosmc.results.Reason` code returned by the kernel:
 * a plant function (``F``, ``G`` or ``valid``) that raised is ``user_error``, naming the function; the run
   stops at the start of the sub-step (or at the sample) where it raised, with the state there. A function
   that raises while its arguments are already non-finite is divergence, not a user error (``math.cos(inf)``
-  raises in plain Python and gives NaN compiled).
+  raises in plain Python and gives NaN compiled);
+* a controller step that raised is ``user_error`` too, naming the controller, at the sample where it raised
+  (its error counter is the slot after the packed parameters, :func:`hosmc.controllers.base.counted_step`).
 
 The loop kernel takes the plant functions and the controller step as numba first-class functions, so it is
 compiled once (and cached on disk) for every plant and controller. Its inputs are one
@@ -54,7 +56,6 @@ from .validation import MAX_SAMPLES, MAX_SUBSTEPS, TIME_GRID_RTOL, InputError, P
 __all__ = [
     "simulate", "LoopSetup", "LoopInputs", "LoopTraces", "prepare", "run_setup", "loop_inputs", "new_traces",
     "result_of", "closed_loop", "closed_loop_specialized", "n_samples", "DEFAULT_SPECIALIZE", "SIGNAL_ROWS",
-    "ControllerError",
 ]  # fmt: skip
 
 #: The default of ``specialize`` for :func:`simulate`, :func:`run_setup`, :func:`hosmc.batch.run_batch` and
@@ -76,13 +77,15 @@ _CONTROL = int(Reason.NON_FINITE_CONTROL)
 _STATE = int(Reason.STATE_DIVERGED)
 _REGION = int(Reason.LEFT_VALID_REGION)
 _USER0 = int(Reason.F_RAISED)  # + 0 F, 1 G, 2 valid: the plant wrappers' error counters, in order
+_CTRL_RAISED = int(Reason.CONTROLLER_RAISED)
 
 
 class LoopInputs(NamedTuple):
     """Everything the loop reads, as arrays and scalars (one run; a batch builds one per run).
 
     ``p_true`` and ``p_nom`` are the packed plant parameters followed by the plant wrappers' three error
-    counters (F, G, valid; :func:`hosmc.plant.error_slots`), non-zero once a user function raised.
+    counters (F, G, valid; :func:`hosmc.plant.error_slots`), non-zero once a user function raised; ``cp``
+    the packed controller parameters followed by the controller step's error counter.
     ``cstate`` and ``rng`` are advanced in place. ``x0`` is the initial state ``(x, x')``; ``act_mem`` the
     actuator chain's memory (:data:`hosmc.realism.ACTUATOR_MEMORY`, the controller's ``u_prev`` first) at
     the first sample, zeros for a run from rest, which a completed run leaves as it is at ``t_N`` (before
@@ -189,6 +192,7 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     final = tr.final
     e_true = p_true.shape[0] - N_ERROR_SLOTS  # error counters of F and G (then valid) on each array
     e_nom = p_nom.shape[0] - N_ERROR_SLOTS
+    e_ctrl = cp.shape[0] - 1  # the controller step's error counter (hosmc.controllers.base.counted_step)
     h = Ts / n_sub
     x = inp.x0[0]
     xd = inp.x0[1]
@@ -261,9 +265,9 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
             # as the controller state at t_N (and a run resumed from it continues exactly)
             u = ctrl(cp, cstate.copy(), t, Ts, xh, xdh, r0, r1, r2, Fn, Gn, u_c, info)
         code = _OK
-        if p_nom[e_nom] + p_nom[e_nom + 1] != 0.0:
-            # the nominal model raised at the measurement: this sample's control is undefined
-            code = _flag(p_true, p_nom)
+        if p_nom[e_nom] + p_nom[e_nom + 1] != 0.0 or cp[e_ctrl] != 0.0:
+            # the nominal model or the controller raised at this sample: its control is undefined
+            code = _flag(p_true, p_nom) if cp[e_ctrl] == 0.0 else _CTRL_RAISED
             u = math.nan
             for j in range(n_info):
                 info[j] = math.nan
@@ -446,11 +450,12 @@ class LoopSetup:
     estimator: Estimator = Estimator()
 
     def arrays(self) -> dict[str, Any]:
-        """The packed parameter arrays (plant parameters without the error-flag slot)."""
+        """The packed parameter arrays (plant parameters without the error-flag slots, the controller's with
+        its error counter)."""
         return {
             "p_true": self.plant.p_true,
             "p_nom": self.plant.p_nominal,
-            "cp": self.controller.pack(),
+            "cp": with_controller_counter(self.controller.pack()),
             "ref": self.reference.pack(),
             "rho": self.rho.pack(),
             "du": self.d_u.pack(),
@@ -458,6 +463,11 @@ class LoopSetup:
             "sens": self.sensor.pack(),
             "est": self.estimator.pack(),
         }
+
+
+def with_controller_counter(cp: np.ndarray) -> np.ndarray:
+    """``cp`` with the controller step's error counter (zero) appended (:func:`hosmc.controllers.base.counted_step`)."""
+    return np.append(np.asarray(cp, dtype=np.float64), 0.0)
 
 
 def with_error_counters(p: np.ndarray) -> np.ndarray:
@@ -512,24 +522,34 @@ def new_traces(n_samples_: int, n_info: int, fill: float | None = None) -> LoopT
     )  # fmt: skip
 
 
+def is_float_error(err: BaseException) -> bool:
+    """An exception plain Python raises where compiled IEEE arithmetic gives inf or NaN."""
+    return isinstance(err, ArithmeticError) or (isinstance(err, ValueError) and str(err) == "math domain error")
+
+
 def _py_safe(step: Any) -> Any:
     """Plain-Python mode only: a controller step whose float errors give NaN, as IEEE arithmetic compiled does.
 
     Compiled, ``x / 0`` is inf or NaN and the loop reports a non-finite control as ``diverged``; plain
-    Python raises ZeroDivisionError (or OverflowError, or "math domain error"). Mapping those to NaN gives
-    both paths the same status instead of a traceback in one of them. Other exceptions are bugs and raise.
+    Python raises ZeroDivisionError (or OverflowError, or "math domain error"). Mapping those to NaN (and
+    the error counter back to where it was) gives both paths the same status instead of a traceback in
+    one of them. Any other exception is the controller's error: the counter stays up, so the loop stops
+    the run as ``user_error``, and its text is kept in ``safe.errors``.
     """
+    errors: list[str] = []
 
     def safe(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
+        count = cp[cp.shape[0] - 1]
         try:
             return step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
-        except ArithmeticError:
+        except Exception as err:  # noqa: BLE001 - a user's step: any failure becomes the run's status
+            if is_float_error(err):
+                cp[cp.shape[0] - 1] = count
+            else:
+                errors.append(f"{type(err).__name__}: {err}")
             return math.nan
-        except ValueError as err:
-            if str(err) == "math domain error":
-                return math.nan
-            raise
 
+    safe.errors = errors  # type: ignore[attr-defined]
     return safe
 
 
@@ -538,12 +558,12 @@ def loop_functions(setup: LoopSetup, specialize: bool) -> tuple[Any, Any, Any, A
     kern = setup.plant.kernels
     cls = type(setup.controller)
     if specialize:
-        loop, fns = closed_loop_specialized, (kern.F_inline, kern.G_inline, kern.valid_inline, njit_step_of(cls))
+        loop, plant_fns = closed_loop_specialized, (kern.F_inline, kern.G_inline, kern.valid_inline)
     else:
-        loop, fns = closed_loop, (kern.F, kern.G, kern.valid, kernel_of(cls))
+        loop, plant_fns = closed_loop, (kern.F, kern.G, kern.valid)
     if not _jit.JIT_ENABLED:
-        fns = (*fns[:3], _py_safe(fns[3]))
-    return (loop, *fns)
+        return (loop, *plant_fns, _py_safe(kernel_of(cls)))
+    return (loop, *plant_fns, njit_step_of(cls) if specialize else kernel_of(cls))
 
 
 def result_of(
@@ -589,13 +609,20 @@ def result_of(
         controller_state=dict(zip(c.STATE_NAMES, map(float, cstate[: len(c.STATE_NAMES)]), strict=True)),
         setup=setup,
         wall_time_s=wall_time_s,
-        fail_reason=code.describe(setup.plant.name, error or setup.plant.kernels.last_error(code.function)),
+        fail_reason=code.describe(
+            setup.plant.name, error or setup.plant.kernels.last_error(code.function), setup.controller.NAME
+        ),
         reason=code,
     )
 
 
 def run_setup(setup: LoopSetup, specialize: bool = DEFAULT_SPECIALIZE) -> SimResult:
-    """Simulate a prepared run and return its traces and status."""
+    """Simulate a prepared run and return its traces and status.
+
+    A controller step that raises inside the specialised loop (where its exception leaves the compiled
+    code, no ``try`` can catch it in the inlined step and one around it would cost every step) is run again
+    with the first-class loop, whose results are identical and which stops the run as ``user_error``.
+    """
     loop, F, G, valid, ctrl = loop_functions(setup, specialize)
     inp = loop_inputs(setup)
     tr = new_traces(setup.n_steps + 1, len(setup.controller.INFO_NAMES))
@@ -603,25 +630,15 @@ def run_setup(setup: LoopSetup, specialize: bool = DEFAULT_SPECIALIZE) -> SimRes
     kern.clear_errors()
     with _jit.capture_cfunc_errors() as raised:
         wall0 = time.perf_counter()
-        reason, n_rec, t_end = loop(F, G, valid, ctrl, inp, tr)
+        try:
+            reason, n_rec, t_end = loop(F, G, valid, ctrl, inp, tr)
+        except Exception:
+            if not (specialize and _jit.JIT_ENABLED):
+                raise
+            return run_setup(setup, specialize=False)
         wall = time.perf_counter() - wall0
-    check_controller_errors(reason, raised.here, setup.controller)
-    return result_of(setup, tr, reason, n_rec, t_end, inp.cstate, wall, raised.here[0] if raised.here else None)
-
-
-class ControllerError(RuntimeError):
-    """A controller's step raised inside compiled code, where numba could not stop the run: a bug in the
-    controller (its traceback shows under ``specialize=True`` or ``HOSMC_DISABLE_JIT=1``)."""
-
-
-def check_controller_errors(reason: int, texts: list[str], controller: ControllerParams) -> None:
-    """Raise :class:`ControllerError` when exceptions were swallowed during a run that no plant function
-    accounts for (the loop stops at the first plant error, so those come from the controller)."""
-    if texts and Reason(int(reason)).status is not Status.USER_ERROR:
-        raise ControllerError(
-            f"controller '{controller.NAME}' raised during the run ({texts[0]}); the first-class loop cannot stop "
-            "there, so the run has no result (specialize=True or HOSMC_DISABLE_JIT=1 shows the traceback)"
-        )
+    texts = raised.here + getattr(ctrl, "errors", [])  # compiled: numba's swallowed text; plain: the step's
+    return result_of(setup, tr, reason, n_rec, t_end, inp.cstate, wall, texts[0] if texts else None)
 
 
 def measurement_conflict(

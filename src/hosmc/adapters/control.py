@@ -31,7 +31,7 @@ from ..controllers import ControllerParams, get_controller, kernel_of, njit_step
 from ..plant import Plant
 from ..realism import ACTUATOR_MEMORY, Actuator
 from ..signals import Signal, constant
-from ..simulator import SIGNAL_ROWS, check_controller_errors, closed_loop, loop_inputs, new_traces, prepare
+from ..simulator import SIGNAL_ROWS, closed_loop, loop_inputs, new_traces, prepare
 
 __all__ = ["controller_nlsys", "closed_loop_nlsys"]
 
@@ -129,9 +129,8 @@ def closed_loop_nlsys(
             act_mem=mem,
         )  # fmt: skip
         tr = new_traces(2, n_info)
-        with capture_cfunc_errors() as raised:
+        with capture_cfunc_errors():  # a step that raised stops the period like any user error (reason)
             reason, _, _ = closed_loop(*fns, inp, tr)
-        check_controller_errors(reason, raised.here, c)
         if reason != 0:
             return np.full(len(z), np.nan), float(tr.sig[iu, 0])
         u = float(tr.sig[iu, 0])

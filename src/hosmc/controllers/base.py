@@ -54,7 +54,7 @@ from ..validation import ParameterError, check_number
 
 __all__ = [
     "ControllerParams", "SWITCHING", "DISCRETIZATION", "ONOFF", "sgn", "switch_fn", "kernel_of", "njit_step_of",
-    "fields_view", "packed_step", "kernel_function", "trial_step", "TRIAL_SAMPLE",
+    "fields_view", "packed_step", "counted_step", "kernel_function", "trial_step", "TRIAL_SAMPLE",
 ]  # fmt: skip
 
 #: Switching functions: the paper's signum, or a boundary layer ``sat(s / phi)``.
@@ -227,12 +227,48 @@ def packed_step(cls: type[ControllerParams]) -> Callable[..., float]:
     return step
 
 
+# ``cp`` may carry the loop's controller error counter after the fields (hosmc.simulator.loop_inputs). It is
+# incremented before the step and decremented after it, so it stays up when the step raised: numba swallows
+# an exception inside a first-class function (and returns 0.0), and a ``try`` there would cost several times
+# the call. The loop then stops the run as ``user_error``. Arrays without the slot are never written.
+_COUNTED_SRC = """
+def counted_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
+    counted = cp.shape[0] > {n}
+    if counted:
+        cp[{n}] += 1.0
+    u = step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
+    if counted:
+        cp[{n}] -= 1.0
+    return u
+"""
+
+
+@functools.cache
+def counted_step(cls: type[ControllerParams]) -> Callable[..., float]:
+    """``cls.step`` behind the loop's error counter: a ``cp`` with one slot after the fields has that slot
+    left non-zero when the step raised (plain Python, compiled or first-class alike)."""
+    step = getattr(cls.step, "py_func", cls.step)
+    fn = kernel_function(cls) if "step" not in cls.__dict__ else step
+    try:
+        filename = inspect.getfile(getattr(fn, "py_func", fn))
+    except TypeError:
+        filename = "<generated>"
+    ns: dict[str, Any] = {"step": _jit.njit(step, cache=False, inline="always") if _jit.JIT_ENABLED else step}
+    src = _COUNTED_SRC.format(n=len(dataclasses.fields(cls)))
+    exec(compile(src, filename, "exec"), ns)  # noqa: S102 - generated from the number of fields only
+    out = ns["counted_step"]
+    out.__qualname__ = f"{cls.__qualname__}.counted_step"
+    out.__module__ = cls.__module__
+    return out
+
+
 @functools.cache
 def kernel_of(cls: type[ControllerParams]) -> Any:
-    """The step kernel as a numba first-class function (compiled once, cached on disk), after its
-    :func:`trial_step` (a class used without being registered is tried here)."""
+    """The step kernel behind the loop's error counter (:func:`counted_step`) as a numba first-class
+    function (compiled once, cached on disk), after its :func:`trial_step` (a class used without being
+    registered is tried here)."""
     trial_step(cls)
-    return _jit.cfunc(_jit.CTRL_STEP_SIG, cls.step, cache=True)
+    return _jit.cfunc(_jit.CTRL_STEP_SIG, counted_step(cls), cache=True)
 
 
 @functools.cache
