@@ -262,7 +262,7 @@ def test_initial_state_and_params_exact(tmp_path) -> None:
 
 def test_generated_c_only_math_no_allocation() -> None:
     files, manifest, _ = generate_sources(hosmc.NestedHOSM3(), plant=hosmc.inverted_pendulum(),
-                                          estimator=Estimator("levant"))  # fmt: skip
+                                          estimator=Estimator("levant", L=5000.0))  # fmt: skip
     src = files["nested_hosm3.c"] + files["nested_hosm3.h"]
     includes = {line.split()[1] for line in src.splitlines() if line.startswith("#include")}
     assert includes == {'"nested_hosm3.h"', "<math.h>"}
@@ -283,7 +283,7 @@ def test_generated_c_has_no_statement_after_a_return(name: str) -> None:
     """A branch the constants fix (a helper specialised for its argument) leaves no unreachable code, whose
     operations the manifest would also count."""
     files, _, _ = generate_sources(hosmc.get_controller(name)(), plant=hosmc.inverted_pendulum(),
-                                   estimator=Estimator("levant", order=5))  # fmt: skip
+                                   estimator=Estimator("levant", order=5, L=5000.0))  # fmt: skip
     lines = files[f"{name}.c"].splitlines()
     for a, b in zip(lines, lines[1:], strict=False):
         if a.strip().startswith("return"):

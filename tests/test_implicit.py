@@ -173,7 +173,9 @@ def test_compensated_step_is_refused_where_it_falls():
         hosmc.simulate(hosmc.inverted_pendulum(), comp_st, x0=(0.1, 0.0), T=0.01, Ts=1e-3,
                        sensor=hosmc.Sensor(delay=2))  # fmt: skip
     with pytest.raises(ParameterError, match=r"with estimator.kind = 'levant'"):
-        RealtimeController(hosmc.inverted_pendulum(), comp_st, 1e-3, estimator=hosmc.realism.Estimator("levant"))
+        RealtimeController(
+            hosmc.inverted_pendulum(), comp_st, 1e-3, estimator=hosmc.realism.Estimator("levant", L=5000.0)
+        )
 
 
 def test_compensated_step_answers_a_short_pulse_with_its_opposite():

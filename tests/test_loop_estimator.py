@@ -78,6 +78,23 @@ def test_batch_runs_the_same_estimator_bit_for_bit():
             assert np.array_equal(single[name], tr[name]), name
 
 
+def test_the_levant_bound_has_no_default_in_python_or_export(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    """One rule (the Estimator's own) for the Python API, scenario files and export-c: L is plant-dependent."""
+    from hosmc import cli
+
+    with pytest.raises(ParameterError, match=r"Estimator parameter 'L' must be given with kind = 'levant'.*"
+                       r"\|x\^\(3\)\|.*docs/estimators.md"):  # fmt: skip
+        Estimator("levant")
+    assert Estimator("levant", L=5000.0).L == 5000.0 and Estimator("finite_difference").L is None
+    out = tmp_path / "c"
+    args = ["export-c", "smc", "--out", str(out), "--plant", "--estimator", "--set", "estimator.kind=levant"]
+    assert cli.main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Estimator parameter 'L' must be given" in err and len(err.splitlines()) == 1
+    assert not out.exists()
+    assert cli.main([*args, "--set", "estimator.L=5000"]) == 0 and (out / "smc.c").is_file()
+
+
 def test_bad_estimators_name_the_parameter():
     with pytest.raises(ParameterError, match="'kind' must be one of"):
         Estimator("kalman")
@@ -94,7 +111,7 @@ def test_a_scenario_must_state_L_for_the_levant_differentiator(capsys: pytest.Ca
 
     doc = {"scenario": {"name": "x", "T": 1.0, "Ts": 1e-3, "controllers": ["smc"]},
            "estimator": {"kind": "levant", "order": 3}}  # fmt: skip
-    with pytest.raises(scn.ScenarioError, match=r"key 'estimator\.L': is required with estimator.kind = 'levant'.*"
+    with pytest.raises(scn.ScenarioError, match=r"key 'estimator\.L': must be given with kind = 'levant'.*"
                        r"\|x\^\(4\)\| \[x-units/s\^4\]"):  # fmt: skip
         scn.parse_scenario(doc, "f.toml")
     doc["estimator"]["L"] = 50.0

@@ -136,8 +136,10 @@ class Estimator:
         The estimator.
     order : int
         Order of the differentiator (1 to 5): it estimates ``x, x', ..., x^(order)``. Default 2.
-    L : float
-        Bound of ``|x^(order+1)|`` [x-units/s^(order+1)] of the differentiator, > 0. Default 100.
+    L : float or None
+        Bound of ``|x^(order+1)|`` [x-units/s^(order+1)] of the differentiator, > 0. Required with
+        ``kind="levant"``: it depends on the plant's units and bandwidth, and no default suits every plant
+        (``docs/estimators.md`` says how to choose it). Unused, and may be left out, by the other kinds.
     discretization : {"homogeneous", "euler"}
         The differentiator's discrete step. Default ``"homogeneous"`` (Livne and Levant).
     """
@@ -146,19 +148,29 @@ class Estimator:
 
     kind: str = "none"
     order: int = 2
-    L: float = 100.0
+    L: float | None = None
     discretization: str = "homogeneous"
 
     def __post_init__(self) -> None:
         check_choice("Estimator", "kind", self.kind, ESTIMATOR_KINDS)
         _store(self, "order", check_integer("Estimator", "order", self.order, lo=1, hi=MAX_ORDER))
-        _store(self, "L", check_number("Estimator", "L", self.L, lo=0.0, lo_open=True))
+        if self.L is not None:
+            _store(self, "L", check_number("Estimator", "L", self.L, lo=0.0, lo_open=True))
+        elif self.kind == "levant":
+            # the one rule for the Python API, scenario files and export-c: a wrong bound makes the loop fail
+            # (100 rad/s^3 lets APID-TOSMC drop the paper's pendulum), so the caller states it
+            n = self.order + 1
+            raise ParameterError(
+                "Estimator", "L", f"be given with kind = 'levant': the bound of |x^({n})| [x-units/s^{n}] depends on "
+                "the plant (docs/estimators.md says how to choose it)",
+            )  # fmt: skip
         check_choice("Estimator", "discretization", self.discretization, DISCRETIZATIONS)
 
     def pack(self) -> np.ndarray:
-        """``[kind, order, L, discretization]`` as the loop reads them."""
+        """``[kind, order, L, discretization]`` as the loop reads them (``L`` 0 when a kind does not use it)."""
+        L = 0.0 if self.L is None else self.L
         return np.array(
-            [ESTIMATOR_KINDS[self.kind], float(self.order), self.L, float(DISCRETIZATIONS[self.discretization])]
+            [ESTIMATOR_KINDS[self.kind], float(self.order), L, float(DISCRETIZATIONS[self.discretization])]
         )
 
 

@@ -760,14 +760,6 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
                                finite=False)  # fmt: skip
     est_tab = _table(src, "estimator", doc.get("estimator", {}))
     estimator = _dataclass_from(src, "estimator", Estimator, est_tab)
-    n = estimator.order + 1
-    if estimator.kind == "levant" and "L" not in est_tab:
-        # L bounds |x^(order+1)| in the plant's units: no number suits every plant, and a wrong one makes the
-        # loop fail (the class's 100 rad/s^3 lets APID-TOSMC drop the paper's pendulum), so a file states it
-        raise ScenarioError(
-            src, "estimator.L", f"is required with estimator.kind = 'levant': the bound of |x^({n})| [x-units/s^{n}] "
-            "depends on the plant (docs/estimators.md says how to choose it)",
-        )  # fmt: skip
 
     ctab = _table(src, "controllers", doc.get("controllers", {}))
     _keys(src, "controllers", ctab, set(CONTROLLERS))

@@ -191,7 +191,7 @@ def _bool(src: str, key: str, v: Any) -> bool:
 
 #: Tunable fields of the estimator (``[tune.params.estimator.L]``): its real-valued ones (``order`` is an
 #: integer and ``kind``, ``discretization`` are options: fix them in ``[set.estimator]``).
-ESTIMATOR_PARAMS = tuple(f.name for f in dataclasses.fields(Estimator) if isinstance(f.default, float))
+ESTIMATOR_PARAMS = tuple(f.name for f in dataclasses.fields(Estimator) if "float" in str(f.type))
 #: Estimator kinds whose behaviour the tunable fields change.
 _USES_L = ("levant",)
 
