@@ -151,10 +151,11 @@ def test_compensated_step_falls_on_a_delayed_or_differentiated_measurement():
         assert _compensated_run_unchecked("setpoint.toml", T, discretization="implicit", **loop).ok, loop
 
 
-def test_compensated_step_is_refused_where_it_falls():
+def test_compensated_step_is_refused_where_it_falls(tmp_path, capsys):
     """Refused at validation, with the file, the key and why, wherever the loop is built: scenario files,
-    simulate() and the real-time wrapper; without delay or differentiator it runs."""
+    simulate(), the real-time wrapper and export-c; without delay or differentiator it runs."""
     import hosmc
+    from hosmc import cli
     from hosmc.realtime import RealtimeController
     from hosmc.scenario import ScenarioError
     from hosmc.validation import ParameterError
@@ -176,6 +177,16 @@ def test_compensated_step_is_refused_where_it_falls():
         RealtimeController(
             hosmc.inverted_pendulum(), comp_st, 1e-3, estimator=hosmc.realism.Estimator("levant", L=5000.0)
         )
+    out = tmp_path / "c"
+    export = ["export-c", "super_twisting", "--out", str(out), "--plant", "--estimator", "--set",
+              "discretization=implicit_compensated", "--set", "estimator.L=5000"]  # fmt: skip
+    assert cli.main([*export, "--set", "estimator.kind=levant"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "'discretization' must not be 'implicit_compensated' with estimator.kind = 'levant'" in err
+    assert not out.exists()
+    assert cli.main([*export, "--set", "estimator.kind=finite_difference"]) == 0
+    assert (out / "super_twisting.c").is_file()
 
 
 def test_compensated_step_answers_a_short_pulse_with_its_opposite():

@@ -23,7 +23,8 @@ from typing import Any
 from ..controllers import ControllerParams, get_controller, make_controller
 from ..outdir import claim
 from ..plant import Plant
-from ..realism import Estimator
+from ..realism import Estimator, Sensor
+from ..simulator import check_measurement
 from ..validation import InputError
 from .generate import export_c, generate_sources
 
@@ -123,6 +124,10 @@ def resolve(args: argparse.Namespace) -> tuple[ControllerParams, Plant | None, E
     elif est_sets:
         raise InputError("--set estimator.* needs --estimator")
     assert isinstance(ctrl, cls)
+    if args.estimator:
+        # the loop's rule: a law that cannot run on this estimator's output is refused here too (the
+        # target's sensor is its own, undelayed as far as the export knows)
+        check_measurement(ctrl, Sensor(), estimator)
     return ctrl, plant, (estimator if args.estimator else None)
 
 
