@@ -198,3 +198,15 @@ def test_compensated_step_answers_a_short_pulse_with_its_opposite():
     assert r.ok and plain.ok
     assert -1100.0 < r["u"][k] < -900.0
     assert abs(plain["u"][k]) < 50.0
+
+
+def test_compensated_step_is_labelled_as_hosmcs_own_construction():
+    """Wherever the reproduction offers it (the chattering study's rows and the report's history), the
+    label says it is not a published discretisation."""
+    from hosmc.paper.data import HISTORY
+    from hosmc.paper.runs import CHATTERING_CONFIGS
+
+    labels = [option for _, option, over in CHATTERING_CONFIGS if ("discretization", "implicit_compensated") in over]
+    assert labels and all("hosmc's construction" in label for label in labels)
+    notes = [change for change, _ in HISTORY if "implicit_compensated" in change]
+    assert notes and all("hosmc's own construction, not a published discretisation" in n for n in notes)

@@ -31,11 +31,14 @@ import numpy as np
 from .base import DISCRETIZATION, ControllerParams, sgn
 from .implicit import implicit_super_twisting
 
-__all__ = ["SuperTwisting", "super_twisting_step", "ST_DISCRETIZATION"]
+__all__ = ["SuperTwisting", "super_twisting_step", "ST_DISCRETIZATION", "COMPENSATED_LABEL"]
 
 #: Discretisations of super-twisting: those of every sign law, and the implicit step with the disturbance
 #: of the last sample compensated (docs/implicit.md).
 ST_DISCRETIZATION = {**DISCRETIZATION, "implicit_compensated": 2.0}
+#: How tables and reports name ``discretization = "implicit_compensated"``: it is hosmc's own construction,
+#: not a published discretisation, and every place that offers it says so.
+COMPENSATED_LABEL = "implicit + disturbance compensation (hosmc's construction)"
 
 
 def super_twisting_step(p, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):

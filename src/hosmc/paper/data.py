@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..controllers.super_twisting import COMPENSATED_LABEL
+
 __all__ = [
     "CITATION",
     "DOI",
@@ -222,7 +224,9 @@ HISTORY: tuple[tuple[str, str], ...] = (
     ),
     (
         "The chattering study also runs super-twisting with the implicit step and the last sample's "
-        "disturbance compensated (discretization = \"implicit_compensated\"), which keeps |s| ~ Ts^2.",
+        "disturbance compensated (discretization = \"implicit_compensated\", labelled "
+        f"\"{COMPENSATED_LABEL}\": hosmc's own construction, not a published discretisation), which keeps "
+        "|s| ~ Ts^2.",
         "The plain implicit super-twisting loses one order of accuracy under an unknown disturbance.",
     ),
     (

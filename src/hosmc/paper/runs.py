@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .. import metrics as hm
+from ..controllers.super_twisting import COMPENSATED_LABEL
 from ..metrics import evaluate
 from ..results import SimResult
 from ..scenario import Scenario, parse_scenario
@@ -284,7 +285,7 @@ CHATTERING_CONFIGS: tuple[tuple[str, str, tuple[tuple[str, Any], ...]], ...] = (
     ("smc", "sign, implicit", (("discretization", "implicit"),)),
     ("super_twisting", "explicit", ()),
     ("super_twisting", "implicit", (("discretization", "implicit"),)),
-    ("super_twisting", "implicit, disturbance compensated", (("discretization", "implicit_compensated"),)),
+    ("super_twisting", COMPENSATED_LABEL, (("discretization", "implicit_compensated"),)),
     ("nested_hosm3", "sign on u', differentiator", ()),
     ("qc_hosm3", "quasi-continuous on u', differentiator", ()),
 )
