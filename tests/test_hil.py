@@ -350,6 +350,15 @@ def test_cli_pair_writes_the_trace_in_the_run_layout(tmp_path: Path, capsys: pyt
     meta = json.loads((out / "apid_tosmc.json").read_text())
     stats = json.loads((out / "hil.json").read_text())
     assert meta["hil"]["samples"] == stats["samples"] == 201 and meta["status"] == "ok"
+    # the ownership rule of every command: the directory is hil's, with the files it wrote, and another
+    # command does not write into it (hosmc run --force replaces only its own output)
+    from hosmc import outdir
+
+    assert outdir.owner(out) == ("hil", {"apid_tosmc.csv", "apid_tosmc.json", "hil.json"})
+    capsys.readouterr()
+    before = (out / "hil.json").read_bytes()
+    assert cli.main(["run", str(SETPOINT), "--horizon", "0.2", "--out", str(out), "--force", "--no-plots"]) == 2
+    assert "'hosmc hil'" in capsys.readouterr().err and (out / "hil.json").read_bytes() == before
 
 
 @pytest.mark.parametrize(

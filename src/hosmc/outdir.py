@@ -1,6 +1,6 @@
 """Output directories: which command owns one, and the one way to write a file into it atomically.
 
-Every command that writes a directory (``hosmc run``, ``sweep``, ``tune``, ``reproduce``, ``export-c``)
+Every command that writes a directory (``hosmc run``, ``sweep``, ``tune``, ``reproduce``, ``export-c``, ``hil plant``)
 follows one rule, :func:`claim`:
 
 * a missing or empty directory becomes the command's: it writes the ownership marker ``.hosmc-output`` (JSON)

@@ -30,6 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .. import outdir
 from ..results import atomic_write_text, to_jsonable
 from ..scenario_io import load
 from ..validation import InputError, ParameterError, check_number
@@ -259,8 +260,14 @@ def _plant(args: argparse.Namespace) -> int:
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     res.save(staging / name)
     atomic_write_text(staging / "hil.json", json.dumps(to_jsonable(run.stats.as_dict()), indent=2) + "\n")
+    # the rule of every command (hosmc.outdir): the directory says which command wrote it and which files
+    outdir.write_marker(staging, "hil", [p.name for p in staging.iterdir()])
     if out.exists():
-        out.rmdir()  # checked empty above
+        try:
+            out.rmdir()  # checked empty before the run
+        except OSError:
+            raise outdir.OutputDirError(f"--out {out}: was written to during the run; this run's output is kept in "
+                                        f"{staging}") from None  # fmt: skip
     staging.rename(out)
     for line in run.stats.lines():
         print(line)
