@@ -42,7 +42,7 @@ for ctrl in (hosmc.APIDTOSMC(switching="sat"), hosmc.SuperTwisting()):
         arm, ctrl, x0=(0.0, 0.0), T=8.0, Ts=1e-3,
         reference=hosmc.constant(math.pi / 4), actuator=hosmc.Actuator(u_max=30.0),
     )  # fmt: skip
-    ts = metrics.settling_time(r.t, r["e"], tol=0.01)
+    ts = metrics.settling_time(r.t, r["e"], settle_tol=0.01)
     print(f"{ctrl.LABEL}: {r.status_line()}")
     print(f"  settling into +-0.01 rad: {ts:.3f} s; max |tau| applied = {metrics.max_abs(r.t, r['u_applied']):.2f} N m")
     print(f"  IAE = {metrics.iae(r.t, r['e']):.4f} rad s, overshoot = {max(0.0, r['e'].max()):.4f} rad")

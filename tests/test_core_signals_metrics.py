@@ -187,3 +187,35 @@ def test_settling_and_recovery_after_an_event():
         metrics.settling_time(t, e, 0.0)
     with pytest.raises(ParameterError, match=r"'recovery_fraction' must be < 1"):
         metrics.recovery_time(t, e, 2.0, 1.0)
+
+
+def test_metric_keywords_are_the_metric_spec_field_names():
+    """One vocabulary: each function's keyword is the MetricSpec field of the same meaning; the earlier names
+    still give the same result, with a DeprecationWarning, and both at once are refused."""
+    import dataclasses
+    import inspect
+    import warnings
+
+    t = np.linspace(0.0, 4.0, 401)
+    e = np.where(t < 2.0, 0.0, np.exp(-(t - 2.0)) * np.cos(20.0 * t))
+    fields = {f.name for f in dataclasses.fields(metrics.MetricSpec)}
+    calls = [  # function, new keywords, old keywords (same values)
+        (metrics.sum_metrics, {"sum_period": 0.1}, {"period": 0.1}),
+        (metrics.hf_power_share, {"hf_cut": 50.0}, {"f_cut": 50.0}),
+        (metrics.settling_time, {"settle_tol": 0.1}, {"tol": 0.1}),
+        (metrics.peak_after, {"event_time": 2.0}, {"t_event": 2.0}),
+        (metrics.recovery_time, {"event_time": 2.0, "recovery_fraction": 0.2}, {"t_event": 2.0, "fraction": 0.2}),
+    ]
+    for fn, new, old in calls:
+        assert set(new) <= set(inspect.signature(fn).parameters) and set(new) <= fields, fn.__name__
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            want = fn(t, e, **new)
+        with pytest.warns(DeprecationWarning) as rec:
+            got = fn(t, e, **old)
+        said = [str(w.message) for w in rec]
+        for o, n in zip(old, new, strict=True):
+            assert any(f"'{o}' is deprecated; write '{n}'" in m for m in said), (fn.__name__, o)
+        assert got == want, fn.__name__
+    with pytest.raises(TypeError, match="both 'settle_tol' and its deprecated name 'tol'"):
+        metrics.settling_time(t, e, settle_tol=0.1, tol=0.1)

@@ -91,7 +91,7 @@ def test_recovery_time_known_answer():
     e = c + np.where(t < 2.0, 0.0, np.where(t < 2.1, A * (t - 2.0) / 0.1, A * np.exp(-(t - 2.1) / tau)))
     expected = math.ceil((2.1 + tau * math.log(A / (0.1 * (c + A) - c))) / Ts) * Ts - 2.0
     assert 0.2 < expected < 0.3
-    assert metrics.recovery_time(t, e, 2.0, fraction=0.1) == pytest.approx(expected, abs=1e-12)
+    assert metrics.recovery_time(t, e, 2.0, recovery_fraction=0.1) == pytest.approx(expected, abs=1e-12)
     res = evaluate_arrays(t, e, MetricSpec(event_time=2.0, recovery_fraction=0.1, settle_tol=0.05))
     assert res["recovery_time"] == pytest.approx(expected, abs=1e-12)
     assert res["peak_after_event"] == pytest.approx(c + A, rel=1e-12)

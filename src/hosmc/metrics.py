@@ -58,6 +58,12 @@ A spec that cannot fit the run's grid (a window past the horizon or holding no s
 of fewer than four samples, a ``sum_period`` that is not a whole multiple of ``Ts``, an event after the
 horizon) is an error (:class:`hosmc.validation.ParameterError`) for every run, not a NaN.
 
+Keyword names
+-------------
+The functions' keywords are :class:`MetricSpec`'s field names (``sum_period``, ``hf_cut``, ``settle_tol``,
+``event_time``, ``recovery_fraction``). The earlier names ``period``, ``f_cut``, ``tol``, ``t_event`` and
+``fraction`` meant the same and are still accepted, with a ``DeprecationWarning``.
+
 High-frequency share
 --------------------
 The window's samples are detrended (their least-squares line ``a + b k`` removed) and tapered by the periodic
@@ -77,8 +83,11 @@ every batch thread, deterministic for a given length, so single runs and batches
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import math
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
@@ -599,6 +608,33 @@ def _row(
 # -- single metrics on arrays: thin wrappers of the same kernels -----------------------------------------
 
 
+def _renamed_keywords(**renames: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Accept the earlier keyword names ``old=new`` of a metric function, with a DeprecationWarning.
+
+    The functions' keywords are :class:`MetricSpec`'s field names (``sum_period``, ``hf_cut``,
+    ``settle_tol``, ``event_time``, ``recovery_fraction``); the earlier ones (``period``, ``f_cut``, ``tol``,
+    ``t_event``, ``fraction``) meant exactly the same, so a call written with them gives the same result.
+    """
+
+    def deco(fn: Callable[..., Any]) -> Callable[..., Any]:
+        @functools.wraps(fn)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            for old, new in renames.items():
+                if old in kwargs:
+                    if new in kwargs:
+                        raise TypeError(f"{fn.__name__}() got both '{new}' and its deprecated name '{old}'")
+                    warnings.warn(
+                        f"{fn.__name__}(): the keyword '{old}' is deprecated; write '{new}' (the MetricSpec field "
+                        "of the same meaning)", DeprecationWarning, stacklevel=2,
+                    )  # fmt: skip
+                    kwargs[new] = kwargs.pop(old)
+            return fn(*args, **kwargs)
+
+        return wrapper
+
+    return deco
+
+
 def _check_pair(t: np.ndarray, y: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
     t = _f64(t)
     y = _f64(y)
@@ -630,19 +666,20 @@ def ise(t: np.ndarray, e: np.ndarray, window: tuple[float, float] | None = None)
     return integral_metrics(t, e, window)["ISE"]
 
 
+@_renamed_keywords(period="sum_period")
 def sum_metrics(
-    t: np.ndarray, e: np.ndarray, period: float, window: tuple[float, float] | None = None
+    t: np.ndarray, e: np.ndarray, sum_period: float, window: tuple[float, float] | None = None
 ) -> dict[str, float]:
-    """The paper's apparent convention (reconstruction §4.3): plain sums of samples every ``period`` s.
+    """The paper's apparent convention (reconstruction §4.3): plain sums of samples every ``sum_period`` s.
 
-    ``period`` must be a whole multiple of the sample period of ``t``. Returns
+    ``sum_period`` must be a whole multiple of the sample period of ``t``. Returns
     ``{"IAE_sum", "ITAE_sum", "ISE_sum"}``.
     """
     t, e = _check_pair(t, e, "e")
     if len(t) < 2:
         raise InputError("sum metrics need at least two samples")
     Ts = float(t[1] - t[0])
-    period = check_number("metrics", "sum_period", period, lo=0.0, lo_open=True)
+    period = check_number("metrics", "sum_period", sum_period, lo=0.0, lo_open=True)
     stride = round(period / Ts)
     if stride < 1 or abs(stride * Ts - period) > SUM_PERIOD_RTOL * period:
         raise ParameterError("metrics", "sum_period", f"be a whole multiple of Ts = {Ts!r} s", period)
@@ -684,44 +721,50 @@ def saturated_share(
     return _differ_share(u, ua, w.start, w.stop) if w.stop > w.start else math.nan
 
 
-def hf_power_share(t: np.ndarray, u: np.ndarray, f_cut: float, window: tuple[float, float] | None = None) -> float:
-    """Share of the detrended, Hann-windowed control's power above ``f_cut`` [Hz] over ``window`` (0..1).
+@_renamed_keywords(f_cut="hf_cut")
+def hf_power_share(t: np.ndarray, u: np.ndarray, hf_cut: float, window: tuple[float, float] | None = None) -> float:
+    """Share of the detrended, Hann-windowed control's power above ``hf_cut`` [Hz] over ``window`` (0..1).
 
     The power spectrum is ``|rfft(w (u - a - b k))|^2`` on the sample grid (least-squares line removed,
     periodic Hann window ``w``), DC and Nyquist bins halved (module notes); 0 when ``u`` is a line (a
     constant included), NaN when it is not finite.
     """
     t, u = _check_pair(t, u, "u")
-    f_cut = check_number("metrics", "hf_cut", f_cut, lo=0.0, lo_open=True)
+    f_cut = check_number("metrics", "hf_cut", hf_cut, lo=0.0, lo_open=True)
     w = window_slice(t, window)
     if w.stop - w.start < 4 or len(t) < 2:
         raise InputError("hf_power_share needs at least four samples in the window")
     return _hf_share(u, w.start, w.stop, float(t[1] - t[0]), f_cut, np.empty(w.stop - w.start))
 
 
-def settling_time(t: np.ndarray, e: np.ndarray, tol: float, window: tuple[float, float] | None = None) -> float:
-    """First time in ``window`` after which ``|e| <= tol`` [x-units] until the window's end; NaN if never."""
+@_renamed_keywords(tol="settle_tol")
+def settling_time(t: np.ndarray, e: np.ndarray, settle_tol: float, window: tuple[float, float] | None = None) -> float:
+    """First time in ``window`` after which ``|e| <= settle_tol`` [x-units] until the window's end; NaN if never."""
     t, e = _check_pair(t, e, "e")
-    tol = check_number("metrics", "settle_tol", tol, lo=0.0, lo_open=True)
+    tol = check_number("metrics", "settle_tol", settle_tol, lo=0.0, lo_open=True)
     w = window_slice(t, window)
     return _settling(t, e, tol, w.start, w.stop)
 
 
-def peak_after(t: np.ndarray, e: np.ndarray, t_event: float, t_end: float | None = None) -> float:
-    """``max |e|`` on ``[t_event, t_end]`` (default: to the end of the run)."""
+@_renamed_keywords(t_event="event_time")
+def peak_after(t: np.ndarray, e: np.ndarray, event_time: float, t_end: float | None = None) -> float:
+    """``max |e|`` on ``[event_time, t_end]`` [x-units] (default: to the end of the run)."""
     t, e = _check_pair(t, e, "e")
     end = float(t[-1]) if t_end is None else t_end
-    return max_abs(t, e, (t_event, end))
+    return max_abs(t, e, (event_time, end))
 
 
-def recovery_time(t: np.ndarray, e: np.ndarray, t_event: float, fraction: float = 0.1) -> float:
-    """Time [s] from ``t_event`` until ``|e|`` stays within ``fraction`` of its peak after the event.
+@_renamed_keywords(t_event="event_time", fraction="recovery_fraction")
+def recovery_time(t: np.ndarray, e: np.ndarray, event_time: float, recovery_fraction: float = 0.1) -> float:
+    """Time [s] from ``event_time`` until ``|e|`` stays within ``recovery_fraction`` of its peak after the event.
 
     0 if ``e`` is 0 after the event; NaN if it is still outside the band at the last sample (module notes).
     """
     t, e = _check_pair(t, e, "e")
-    t_event = check_number("metrics", "event_time", t_event)
-    fraction = check_number("metrics", "recovery_fraction", fraction, lo=0.0, lo_open=True, hi=1.0, hi_open=True)
+    t_event = check_number("metrics", "event_time", event_time)
+    fraction = check_number(
+        "metrics", "recovery_fraction", recovery_fraction, lo=0.0, lo_open=True, hi=1.0, hi_open=True
+    )
     w = window_slice(t, (t_event, max(t_event, float(t[-1]))))
     if w.stop <= w.start:
         raise InputError(f"metrics: no sample at or after the event time {t_event!r} s")
