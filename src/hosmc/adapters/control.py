@@ -27,11 +27,11 @@ import control as ct
 import numpy as np
 
 from .._jit import capture_cfunc_errors
-from ..controllers import ControllerParams, get_controller, kernel_of, njit_step_of
+from ..controllers import ControllerParams, get_controller, njit_step_of
 from ..plant import Plant
 from ..realism import ACTUATOR_MEMORY, Actuator
 from ..signals import Signal, constant
-from ..simulator import SIGNAL_ROWS, closed_loop, loop_inputs, new_traces, prepare
+from ..simulator import SIGNAL_ROWS, closed_loop, loop_functions, loop_inputs, new_traces, prepare
 
 __all__ = ["controller_nlsys", "closed_loop_nlsys"]
 
@@ -108,7 +108,7 @@ def closed_loop_nlsys(
                     actuator=actuator)  # fmt: skip
     a = setup.arrays()
 
-    fns = (plant.kernels.F, plant.kernels.G, plant.kernels.valid, kernel_of(type(c)))
+    _, *fns = loop_functions(setup, specialize=False)  # the simulator's (a step that raises stops the run)
     n_info = len(c.INFO_NAMES)
     iu = SIGNAL_ROWS.index("u")
 
