@@ -17,10 +17,10 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 # ruff, then every test not marked slow, the docstring examples (src/hosmc) and the README's examples;
-# one progress line per test file (its tests as dots, the share done), then the ten slowest tests
+# on every core (pytest-xdist), a dot per test and the share done, then the ten slowest tests
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests examples benchmarks docs
-	$(PY) -m pytest -m "not slow" --durations=10
+	$(PY) -m pytest -m "not slow" -n auto --durations=10
 
 # everything, the slow tests included (a wheel installed in a fresh venv)
 test-all: $(STAMP)
