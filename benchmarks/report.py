@@ -457,6 +457,11 @@ def _section_startup(r: dict[str, Any]) -> list[str]:
                      fmt_s(b["first_run_s"]), fmt_s(b["loop_s"])])  # fmt: skip
     L += _table(["loop", "cold (empty cache)", "cached (median)", "cached spread", "import hosmc (cached)",
                  "first simulate() (cached)", "of which loop"], rows)  # fmt: skip
+    d = s["default"]
+    L += ["", f"hosmc keys numba's disk cache by a fingerprint of its own sources, so the cold start is also what "
+              f"the first process after any edit of the package pays: {fmt_s(d['cold_s'])} for the default loop "
+              f"against {fmt_s(d['cached_s'])} once cached. An edit never runs machine code compiled from the "
+              "code before it.", ""]  # fmt: skip
     return L
 
 
@@ -580,6 +585,38 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
 
 
 SRC_CHANGES = [
+    "## What one-sided limits, the limiter's trace and the other fixes of this round cost the loop",
+    "",
+    "The actuator gained a lower limit `u_min` (default `-u_max`), the loop records the limiter's output "
+    "(`u_limited`, an eleventh trace row, so that `saturated_share` is the limiter's doing and not a lag's or a "
+    "fault's), the reference kernels read their packed layout through one decoder, and the controllers' "
+    "registration runs a plain-Python trial step. With `u_min` not given every result is bit-identical to "
+    "before. Measured with `python -m benchmarks.ab OLD_SRC NEW_SRC --same-process --rounds 20` (the setpoint "
+    "run, 100,000 steps; both trees in one process, timed alternately in both compilation orders; OLD = the "
+    "tree before this round, NEW = after it, two runs at load average 1-3): the default loop 1.028x and 0.988x, "
+    "the specialised loop 1.034x and 1.037x (the second run includes the controller-error counter below). "
+    "The trace row is the one addition inside the loop (one store per sample); the "
+    "cost is within the 1.05x this kind of change is allowed, and a `saturated_share` that does not count a "
+    "lag as saturation is what tuning costs that use it need.",
+    "",
+    "A controller step that raises during a run now stops it as `user_error` with the time and the state, "
+    "as a plant function that raises does: the default loop's step wrapper counts errors in one slot after "
+    "the controller's parameters and the loop tests it after each call (one compare per sample). The "
+    "specialised loop is unchanged (numba cannot catch a raise in an inlined step, and a `try` around a "
+    "real call made specialised steps about 14 % slower); if a step raises there, the run is repeated "
+    "with the default loop, which gives the same bits.",
+    "",
+    "## What authenticating the HIL datagrams costs",
+    "",
+    "Every HIL datagram now carries a 16-byte keyed BLAKE2b tag under a token the plant draws for each run "
+    "(72-byte datagrams instead of 56), so that no other local process can take over the plant or feed the "
+    "controller, and both sides keep wrap-around sequence windows. Measured per datagram in one process "
+    "(best of 5): encoding about 1.0 to 3.0 us, accepting about 3.0 to 6.0 us; on the 10 kHz lock-step "
+    "loopback run, before against after, round-trip latency p50 55-57 to 83-85 us and the plant's work p50 "
+    "22-24 to 37-39 us (both measured at load average 8-10, so noisy; section 4d above is the current run). "
+    "The 1 kHz rows are within noise. A keyed BLAKE2b measured about 3.5x cheaper than HMAC-SHA256 (1.7 "
+    "against 6.2 us).",
+    "",
     "## What the differentiator's powers cost",
     "",
     "Levant's differentiator of order n evaluates `lam_m L^(1/(m+1)) |w|^(m/(m+1))` in each of its equations "
