@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: venv test test-all test-wheel lint docs reproduce publish-report clean
+.PHONY: venv test test-all test-wheel test-boundscheck lint docs reproduce publish-report clean
 
 # what `make test` and `make reproduce` need: the package editable, the CLI, the adapters, the test tools
 $(STAMP): pyproject.toml
@@ -30,6 +30,11 @@ test-all: $(STAMP)
 # the wheel check alone: build, install into a fresh venv, run `hosmc list` and `hosmc reproduce` elsewhere
 test-wheel: $(STAMP)
 	$(PY) -m pytest -q -m slow tests/test_package.py
+
+# the loop's tests again with numba's bounds checks on (NUMBA_BOUNDSCHECK=1), so that a kernel writing past an
+# array it was given fails instead of running on; CI runs it after make test (about 1.5 min)
+test-boundscheck: $(STAMP)
+	$(PY) -m pytest -q -m slow tests/test_contracts_boundscheck.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests examples benchmarks docs
