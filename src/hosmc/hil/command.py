@@ -237,7 +237,7 @@ def _plant(args: argparse.Namespace) -> int:
         )  # fmt: skip
     except OSError as err:  # the bind: an address of another machine, a port in use
         why = err.strerror or str(err)
-        raise ParameterError("hil plant", "--listen", f"be an address this machine can listen on ({why})",
+        raise ParameterError("hil plant", "--listen", f"be a local address the plant can listen on ({why})",
                              args.listen) from None  # fmt: skip
     token_file = None
     try:
