@@ -80,7 +80,8 @@ class _Faults:
 
 @pytest.mark.parametrize(
     ("sampler", "step"),
-    [("cmaes", 5), ("tpe", 7), pytest.param("cmaes", 1, marks=pytest.mark.slow),
+    # fast: CMA-ES, the shipped studies' sampler; TPE with every write in the slow variant only
+    [("cmaes", 5), pytest.param("tpe", 7, marks=pytest.mark.slow), pytest.param("cmaes", 1, marks=pytest.mark.slow),
      pytest.param("tpe", 1, marks=pytest.mark.slow)],
 )  # fmt: skip
 def test_a_kill_at_every_write_resumes_to_the_uninterrupted_run(
