@@ -603,19 +603,17 @@ SRC_CHANGES = [
     "as a plant function that raises does: the default loop's step wrapper counts errors in one slot after "
     "the controller's parameters and the loop tests it after each call (one compare per sample). The "
     "specialised loop is unchanged (numba cannot catch a raise in an inlined step, and a `try` around a "
-    "real call made specialised steps about 14 % slower); if a step raises there, the run is repeated "
+    "real call would keep the step from being inlined); if a step raises there, the run is repeated "
     "with the default loop, which gives the same bits.",
     "",
     "## What authenticating the HIL datagrams costs",
     "",
     "Every HIL datagram now carries a 16-byte keyed BLAKE2b tag under a token the plant draws for each run "
     "(72-byte datagrams instead of 56), so that no other local process can take over the plant or feed the "
-    "controller, and both sides keep wrap-around sequence windows. Measured per datagram in one process "
-    "(best of 5): encoding about 1.0 to 3.0 us, accepting about 3.0 to 6.0 us; on the 10 kHz lock-step "
-    "loopback run, before against after, round-trip latency p50 55-57 to 83-85 us and the plant's work p50 "
-    "22-24 to 37-39 us (both measured at load average 8-10, so noisy; section 4d above is the current run). "
-    "The 1 kHz rows are within noise. A keyed BLAKE2b measured about 3.5x cheaper than HMAC-SHA256 (1.7 "
-    "against 6.2 us).",
+    "controller, and both sides keep wrap-around sequence windows. Measured with `python -m benchmarks.hil "
+    "--quick` on the tree before and after (two runs each, at load average 8-10, so noisy): on the 10 kHz "
+    "lock-step loopback run the round-trip latency p50 went from 55-57 to 83-85 us and the plant's work p50 "
+    "from 22-24 to 37-39 us; the 1 kHz rows are within noise. Section 4d above is the current tree's run.",
     "",
     "## What the differentiator's powers cost",
     "",
