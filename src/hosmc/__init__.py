@@ -21,7 +21,8 @@ The core needs numpy, numba and rocket-fft only; the command line, plots, studie
 extras (``pip install 'hosmc[cli]'``, ``[control]``, ``[gym]``, ``[dask]``; ``[all]`` for everything).
 """
 
-from . import joint_batch, joint_loop, metrics, resources  # noqa: F401 - they register the loops of the multivariable laws
+# noqa: F401 below - they register the loops of the multivariable and the underactuated laws
+from . import joint_batch, joint_loop, metrics, resources, underactuated_loop  # noqa: F401
 from ._version import __version__
 from .arm import ArmParams, two_link_arm
 from .batch import BatchResult, run_batch

@@ -611,12 +611,26 @@ NORM_ROW = "e_norm"
 NORM_ROW_NAN = ("TV", "TV_applied", "hf_share", "saturated_share")
 
 
+@njit
+def channel_input(c: int, n: int, m: int) -> int:
+    """The input whose metrics (effort, peaks, chattering) stand in channel ``c``'s row of a run with ``n``
+    axes and ``m`` inputs: input ``c`` of a fully actuated plant (``m = n``), the one input when ``m = 1``
+    (a cart-pole's force acts on every axis), else ``-1``: the Euclidean norm of the input vector (whose
+    chattering is NaN, as in the norm row)."""
+    if m == n:
+        return c
+    if m == 1:
+        return 0
+    return -1
+
+
 def evaluate_channels(res: Any, spec: MetricSpec) -> dict[str, dict[str, float]]:
     """The standard metric set of each channel of a run with several axes, and of the error norm.
 
     Channel ``i`` (row named by the plant's label, ``"q1"``) has every metric of :attr:`MetricSpec.NAMES` on its
-    error ``e_i`` and on input ``i`` (``u_i``, ``u_applied,i``, ``u_limited,i``): a fully actuated plant pairs
-    channel ``i`` with input ``i``. The row :data:`NORM_ROW` has the error metrics of ``|e|_2`` (IAE of the
+    error ``e_i`` and on the input :func:`channel_input` pairs with it (``u_i``, ``u_applied,i``,
+    ``u_limited,i``): input ``i`` of a fully actuated plant, the one input of a plant with one. The row
+    :data:`NORM_ROW` has the error metrics of ``|e|_2`` (IAE of the
     Euclidean norm of the error vector, its settling time, peak and recovery after the event) and, of the input
     vector, ``effort = int |u|_2^2 dt`` (the channels' efforts summed) and ``max |u|_2`` (commanded and
     applied); :data:`NORM_ROW_NAN` are NaN there. The same compiled kernel as :func:`evaluate`, with its rule
@@ -639,14 +653,18 @@ def evaluate_channels(res: Any, spec: MetricSpec) -> dict[str, dict[str, float]]
         raise InputError("metrics: evaluate_channels needs a run of a plant with several axes (evaluate: one axis)")
     u, ua, ul = (np.asarray(res[k]) for k in ("u", "u_applied", "u_limited"))
     n, m = e.shape[1], u.shape[1]
-    if m != n:
-        raise InputError(f"metrics: {n} channels and {m} inputs: the channels' metrics pair channel i with input i")
     mp = _params_of(res, spec)
     t = _f64(res.t)
     plant = getattr(getattr(res, "setup", None), "plant", None)
     labels = tuple(plant.labels) if plant is not None else tuple(f"q{i + 1}" for i in range(n))
-    rows = {labels[i]: _row(t, _f64(e[:, i]), _f64(u[:, i]), _f64(ua[:, i]), _f64(ul[:, i]), mp) for i in range(n)}
-    norm = _row(t, _f64(res["e_norm"]), *(_f64(np.sqrt(np.sum(y * y, axis=1))) for y in (u, ua, ul)), mp)
+    norms = [_f64(np.sqrt(np.sum(y * y, axis=1))) for y in (u, ua, ul)]
+    rows = {}
+    for i in range(n):
+        j = channel_input(i, n, m)
+        ins = norms if j < 0 else [_f64(y[:, j]) for y in (u, ua, ul)]
+        row = _row(t, _f64(e[:, i]), *ins, mp)
+        rows[labels[i]] = row | dict.fromkeys(NORM_ROW_NAN, math.nan) if j < 0 else row
+    norm = _row(t, _f64(res["e_norm"]), *norms, mp)
     rows[NORM_ROW] = norm | dict.fromkeys(NORM_ROW_NAN, math.nan)
     return rows
 

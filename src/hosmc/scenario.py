@@ -38,6 +38,7 @@ import numpy as np
 
 from .controllers import REGISTRY as CONTROLLERS
 from .controllers import ControllerParams
+from .controllers.underactuated import is_underactuated
 from .loop_rules import check_measurement, n_samples
 from .metrics import MetricSpec
 from .plant import Plant
@@ -806,9 +807,12 @@ def _vector_scenario(
     one number or n numbers (docs/scenarios.md, "Plants with several axes")."""
     T, Ts, n_sub, n_steps = sampling
     n, m = int(plant.n), int(plant.m)
-    if m != n:
-        raise ScenarioError(src, "plant.model", f"has {n} axes and {m} inputs: the per-channel laws need a fully "
-                            "actuated plant (as many inputs as axes)", plant.name)  # fmt: skip
+    one_law = {c: is_underactuated(CONTROLLERS[c]) for c in names}  # one law on the whole state, else per channel
+    per_channel = [c for c in names if not one_law[c]]
+    if m != n and per_channel:
+        raise ScenarioError(src, "plant.model", f"has {n} axes and {m} inputs: controller '{per_channel[0]}' is a "
+                            "per-channel law, which needs a fully actuated plant (as many inputs as axes)",
+                            plant.name)  # fmt: skip
     n_info = max(len(CONTROLLERS[c].INFO_NAMES) for c in names)
     nbytes = trace_bytes(n_steps, n_info) * n
     if nbytes > MAX_TRACE_BYTES:
@@ -833,10 +837,16 @@ def _vector_scenario(
                       lambda k, t: _dataclass_from(src, k, Actuator, t, finite=False))  # fmt: skip
     estimators = _each(src, "estimator", doc.get("estimator", {}), n, "channel",
                        lambda k, t: _dataclass_from(src, k, Estimator, t))  # fmt: skip
-    laws = {c: _channel_laws(src, f"controllers.{c}", CONTROLLERS[c], over, n)
+    laws = {c: _channel_laws(src, f"controllers.{c}", CONTROLLERS[c], over, 1 if one_law[c] else n)
             for c, over in _controller_tables(src, doc, names).items()}  # fmt: skip
+    for c, row in laws.items():
+        if one_law[c]:
+            try:
+                row[0].check_plant(plant)
+            except InputError as err:
+                raise ScenarioError(src, f"controllers.{c}", str(err), plant.name) from None
     for c, row in laws.items():  # a law that cannot run on a channel's measurement is refused with the file
-        for i, (law, sen, est) in enumerate(zip(row, sensors, estimators, strict=True)):
+        for i, (law, sen, est) in enumerate(zip(row * n if one_law[c] else row, sensors, estimators, strict=True)):
             try:
                 check_measurement(law, sen, est)
             except ParameterError as err:
@@ -894,6 +904,10 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
     plant = entry.factory(p_true, p_nom)
     if is_vector_plant(plant):
         return _vector_scenario(src, doc, plant, names, (T, Ts, n_sub, n_steps), seed, name, description)
+    for c in names:
+        if is_underactuated(CONTROLLERS[c]):
+            raise ScenarioError(src, "scenario.controllers", f"names '{c}', a law for plants with several axes and "
+                                f"fewer inputs; plant '{plant.name}' has one axis", c)  # fmt: skip
 
     ini = _table(src, "initial", doc.get("initial", {}))
     _keys(src, "initial", ini, {"x", "x_dot"})

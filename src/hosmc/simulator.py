@@ -510,6 +510,10 @@ def prepare(
         controller = get_controller(controller)()
     if not isinstance(controller, ControllerParams):
         raise TypeError(f"'controller' must be controller parameters or a name, got {type(controller).__name__}")
+    for kind in ("MULTIVARIABLE", "UNDERACTUATED"):  # laws over every axis of a plant with several
+        if getattr(controller, kind, False):
+            raise InputError(f"{controller.LABEL} ('{controller.NAME}') is a law for a plant with several axes; "
+                             f"plant '{plant.name}' has one")  # fmt: skip
     check_initial_state(type(controller), controller.initial_state())  # of these parameters (the class's is tried)
     n_steps = n_samples(T, Ts)
     if isinstance(n_sub, bool) or not isinstance(n_sub, numbers.Integral) or not 1 <= n_sub <= MAX_SUBSTEPS:

@@ -27,7 +27,7 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from . import _jit
 from .controllers import kernel_of
-from .metrics import NORM_ROW_NAN, MetricSpec, metric_params, metrics_row
+from .metrics import NORM_ROW_NAN, MetricSpec, channel_input, metric_params, metrics_row
 from .results import Reason, SimResult
 from .vector_loop import (
     SIG_M_ROWS,
@@ -83,18 +83,21 @@ def _body(dyn, valid, ctrl, PT, PN, CP, CS, X0, FP, REF, RHO, DU, ACT, SENS, RNG
         for j in range(k):
             t[j] = t0 + j * Ts
         for c in range(n + 1):  # every channel, then the norm row
+            ci = channel_input(c, n, m) if c < n else -1  # the input of channel c's row (-1: the norm)
             for j in range(k):
                 if c < n:
                     e[j] = TN[s, _Q, j, c] - TREF[s, j, c, 0]
-                    u[j] = TM[s, _U, j, c]
-                    ua[j] = TM[s, _UA, j, c]
-                    ul[j] = TM[s, _UL, j, c]
+                if ci >= 0:
+                    u[j] = TM[s, _U, j, ci]
+                    ua[j] = TM[s, _UA, j, ci]
+                    ul[j] = TM[s, _UL, j, ci]
                 else:
-                    a = 0.0
-                    for r in range(n):
-                        d = TN[s, _Q, j, r] - TREF[s, j, r, 0]
-                        a += d * d
-                    e[j] = math.sqrt(a)
+                    if c == n:
+                        a = 0.0
+                        for r in range(n):
+                            d = TN[s, _Q, j, r] - TREF[s, j, r, 0]
+                            a += d * d
+                        e[j] = math.sqrt(a)
                     b0 = 0.0
                     b1 = 0.0
                     b2 = 0.0
@@ -205,6 +208,8 @@ def run_vector_batch(
     dyn, valid = _first_class(plant.kernels)
     if getattr(cls, "MULTIVARIABLE", False):  # a law on the whole sliding vector: the joint loop in each run
         par, ser, ctrl = BATCH_KERNELS["multivariable"](setups)
+    elif getattr(cls, "UNDERACTUATED", False):  # one law on the whole state: its control stage in each run
+        par, ser, ctrl = BATCH_KERNELS["underactuated"](setups)
     else:
         par, ser, ctrl = _batch_parallel, _batch_serial, kernel_of(cls)
     kern = par if nw > 1 else ser
@@ -224,8 +229,9 @@ def run_vector_batch(
     status = _REASON_STATUS[st]
     mout: dict[str, np.ndarray] = {}
     for c, lab in enumerate(plant.labels):
+        on_norm = channel_input(c, n, m) < 0  # the row's input is |u|_2: the norm row's rule for its NaN metrics
         for j, name in enumerate(MetricSpec.NAMES):
-            mout[f"{name}.{lab}"] = mo[:, c, j].copy()
+            mout[f"{name}.{lab}"] = np.full(N, np.nan) if on_norm and name in NORM_ROW_NAN else mo[:, c, j].copy()
     for j, name in enumerate(MetricSpec.NAMES):
         # the norm row: hosmc.metrics.evaluate_channels' rule (the chattering of |u|_2 is not the inputs')
         mout[name] = np.full(N, np.nan) if name in NORM_ROW_NAN else mo[:, n, j].copy()

@@ -38,6 +38,7 @@ import numpy as np
 
 from . import _jit, rng
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
+from .controllers.underactuated import is_underactuated
 from .decoupling import any_limited, previous_virtual, solve_decoupled
 from .loop_rules import check_measurement, n_samples, py_safe
 from .loop_table import with_controller_counter, with_error_counters
@@ -464,8 +465,17 @@ def per_channel(
 
 def channel_laws(plant: Any, controller: Any) -> tuple[ControllerParams, ...]:
     """The ``n`` per-channel laws of ``controller`` (a law or a name: every channel; or ``n`` laws of one
-    class) on a plant with ``n`` axes; refuses a plant that is not fully actuated (``m != n``)."""
+    class) on a plant with ``n`` axes; refuses a plant that is not fully actuated (``m != n``). An underactuated
+    law (:mod:`hosmc.controllers.underactuated`, given as a law or a name) is one law for the whole plant: the
+    result is ``(law,)``, after its :meth:`~hosmc.controllers.underactuated.UnderactuatedLaw.check_plant`."""
     n, m = int(plant.n), int(plant.m)
+    if isinstance(controller, str):
+        controller = get_controller(controller)()
+    if _is_sequence(controller) and len(controller) == 1 and is_underactuated(controller[0]):
+        controller = controller[0]  # the laws of a setup: the one law of the whole plant
+    if is_underactuated(controller) and isinstance(controller, ControllerParams):
+        controller.check_plant(plant)  # one law on the whole state (hosmc.underactuated_loop)
+        return (controller,)
     if m != n:
         raise InputError(
             f"plant '{plant.name}' has {n} axes and {m} inputs: the per-channel laws need a fully actuated plant "
@@ -577,7 +587,7 @@ def prepare_vector(
     acts = _channels("actuator", actuator, m, Actuator, Actuator())
     senss = _channels("sensor", sensor, n, Sensor, Sensor())
     ests = _channels("estimator", estimator, n, Estimator, Estimator())
-    for law, sen, est in zip(laws, senss, ests, strict=True):
+    for law, sen, est in zip(laws * n if len(laws) == 1 else laws, senss, ests, strict=True):
         check_measurement(law, sen, est)
     x0t = (tuple(float(v) for v in q0[0]), tuple(float(v) for v in q0[1]))
     if not plant.is_valid(t0, q0[0], q0[1]):
@@ -652,7 +662,8 @@ vector_loop = _jit.njit(_vector_loop)
 vector_loop_specialized = _jit.njit(_vector_loop, cache=False)
 _FIRST_CLASS: dict[int, tuple[Any, Any]] = {}
 #: Loops of laws that are not per channel, by kind: ``"multivariable"`` (laws on the whole sliding vector) is
-#: filled by :mod:`hosmc.joint_loop`, which builds its loop from this module's body (it imports this module).
+#: filled by :mod:`hosmc.joint_loop`, ``"underactuated"`` (one law on the whole state, ``m <= n``) by
+#: :mod:`hosmc.underactuated_loop`; both build their loops from this module's body (they import this module).
 LAW_LOOPS: dict[str, Any] = {}
 
 
@@ -682,6 +693,8 @@ def _loop_for(setup: VectorSetup, specialize: bool) -> tuple[Any, Any, Any, Any]
     cls = type(setup.laws[0])
     if getattr(cls, "MULTIVARIABLE", False):  # a law on the whole sliding vector: the loop of its joint stage
         return LAW_LOOPS["multivariable"](setup, specialize)
+    if is_underactuated(cls):  # one law on the whole state: the loop of its control stage
+        return LAW_LOOPS["underactuated"](setup, specialize)
     if not _jit.JIT_ENABLED:
         return _vector_loop, kern.dynamics, kern.valid, py_safe(kernel_of(cls))
     if specialize:
@@ -733,14 +746,18 @@ def vector_result(
     sig["e_norm"] = np.sqrt(np.sum(sig["e"] ** 2, axis=1))
     for r, name in enumerate(SIG_M_ROWS):
         sig[name] = sm[r]
+    one_law = is_underactuated(cls)  # one law on the whole state: one row of signals and of state
     for j, name in enumerate(cls.INFO_NAMES):
-        sig[f"ctrl.{name}"] = tr.info[:k, :, j]
+        sig[f"ctrl.{name}"] = tr.info[:k, 0, j] if one_law else tr.info[:k, :, j]
     code = Reason(int(reason))
     status = code.status
     final = (tuple(map(float, tr.final[0])), tuple(map(float, tr.final[1])))
     labels = tuple(plant.labels)
     names = cls.STATE_NAMES
-    state = {f"{name}.{labels[i]}": float(cstate[i, j]) for i in range(plant.n) for j, name in enumerate(names)}
+    if one_law:
+        state = {name: float(cstate[0, j]) for j, name in enumerate(names)}
+    else:
+        state = {f"{name}.{labels[i]}": float(cstate[i, j]) for i in range(plant.n) for j, name in enumerate(names)}
     slot = {Reason.F_RAISED: 0, Reason.G_RAISED: 1, Reason.VALID_RAISED: 2}.get(code)
     fail = code.describe(plant.name, error, cls.NAME, None if slot is None else plant.kernels.slot_names[slot])
     return SimResult(

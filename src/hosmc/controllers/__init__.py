@@ -20,6 +20,7 @@ from .levant_hosm import NestedHOSM3, QuasiContinuousHOSM3
 from .open_loop import OpenLoop
 from .smc import SMC
 from .super_twisting import SuperTwisting
+from .underactuated import UNDERACTUATED_LAWS, trial_ua_step
 
 __all__ = [
     "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "NestedHOSM3", "QuasiContinuousHOSM3", "OpenLoop",
@@ -59,8 +60,10 @@ def check_controller_class(cls: Any) -> type[ControllerParams]:
         raise PluginError(f"{where}: LABEL must be a non-empty string, got {cls.LABEL!r}")
     if not isinstance(cls.DESCRIPTION, str):
         raise PluginError(f"{where}: DESCRIPTION must be a string (one line for 'hosmc list'), got {cls.DESCRIPTION!r}")
+    underactuated = bool(getattr(cls, "UNDERACTUATED", False))
     try:
-        cls.step  # noqa: B018 - derives the packed step from ``kernel`` (or finds the class's own ``step``)
+        if not underactuated:  # an underactuated law has no scalar step: its ua_kernel is tried below
+            cls.step  # noqa: B018 - derives the packed step from ``kernel`` (or finds the class's own ``step``)
     except AttributeError:
         raise PluginError(f"{where}: has no step kernel; set kernel = staticmethod(my_kernel)") from None
     _check_names(cls, "STATE_NAMES")
@@ -75,7 +78,8 @@ def check_controller_class(cls: Any) -> type[ControllerParams]:
             cls()
         except InputError as err:
             raise PluginError(f"{where}: its defaults are invalid: {err}") from None
-        trial_step(cls)  # the initial state's length and type too (hosmc.controllers.base.check_initial_state)
+        # the initial state's length and type too (hosmc.controllers.base.check_initial_state)
+        (trial_ua_step if underactuated else trial_step)(cls)
     return cls
 
 
@@ -105,7 +109,8 @@ def register_controller(cls: type[ControllerParams], *, replace: bool = False) -
     return cls
 
 
-for _cls in (APIDTOSMC, APIDSOSMC, ATOSMC, SMC, SuperTwisting, NestedHOSM3, QuasiContinuousHOSM3):
+for _cls in (APIDTOSMC, APIDSOSMC, ATOSMC, SMC, SuperTwisting, NestedHOSM3, QuasiContinuousHOSM3,
+             *UNDERACTUATED_LAWS):
     register_controller(_cls)
 
 
