@@ -4,8 +4,9 @@
 :class:`hosmc.realtime.RealtimeController` (``step(t, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev=None)``,
 ``state``, ``info``, ``reset``), so a loop written for one runs the other. It is how the tests prove the C
 is the same controller (bit for bit in ``double``) and how a hardware-in-the-loop runner drives it.
-:class:`CVectorController` is the same for the per-channel laws of a plant with several axes (arrays in and
-out, :mod:`hosmc.export.vector`).
+:class:`CVectorController` is the same for the laws of a plant with several axes (arrays in and out): the
+per-channel laws of :mod:`hosmc.export.vector` and the underactuated laws of :mod:`hosmc.export.underactuated`
+(one law on the whole state, one row of signals).
 """
 
 from __future__ import annotations
@@ -289,13 +290,14 @@ def _existing_manifest(source: Any) -> Path:
 
 
 class CVectorController:
-    """The exported C controller of a plant with several axes, compiled and loaded (:mod:`hosmc.export.vector`).
+    """The exported C controller of a plant with several axes, compiled and loaded (:mod:`hosmc.export.vector`,
+    :mod:`hosmc.export.underactuated`).
 
     Parameters
     ----------
     source : ControllerParams, sequence of ControllerParams or path
-        The laws (one for every channel or one per channel; exported now into ``workdir`` with ``plant``) or
-        the directory (or ``NAME.json``) of an earlier export.
+        The laws (one for every channel or one per channel, or one underactuated law; exported now into
+        ``workdir`` with ``plant``) or the directory (or ``NAME.json``) of an earlier export.
     Ts : float
         Sample period [s] passed as ``dt`` at every step.
     plant : VectorPlant, optional
@@ -310,6 +312,8 @@ class CVectorController:
     :meth:`step` is ``NAME_step_model`` (the nominal model compiled in), :meth:`step_kernel` is ``NAME_step``
     with ``F_n``, ``G_n`` given, :meth:`nominal` is ``NAME_model``. ``u_prev=None`` means the previous
     returned control was applied (0 at the first sample). :attr:`code` is the last step's return code.
+    :attr:`underactuated`: the export of one law on the whole state (:attr:`state` is then that law's, and
+    :meth:`info_array` one row).
     """
 
     def __init__(
@@ -328,6 +332,8 @@ class CVectorController:
         self.name: str = m["name"]
         self.n: int = m["vector"]["n"]
         self.m: int = m["vector"]["m"]
+        self.underactuated: bool = bool(m.get("underactuated", False))
+        rows = 1 if self.underactuated else self.n  # the laws: one per channel, or one on the whole state
         self.Ts = float(Ts)
         self.real = real
         self.directory = Path(manifest_path).parent
@@ -343,18 +349,20 @@ class CVectorController:
             _fields_ = [(f, cr) for f in m["plant"]["params"]]
 
         class Params(ctypes.Structure):
-            _fields_ = [("law", Law * n), ("plant", PlantStruct)]
+            _fields_ = [("law", Law if self.underactuated else Law * n), ("plant", PlantStruct)]
 
-        class State(ctypes.Structure):  # NAME_state: the laws' states and the decoupling's memory
-            _fields_ = [("x", (cr * max(n_state, 1)) * n), ("w_prev", cr * n), ("u_cmd", cr * self.m),
-                        ("G_prev", cr * (n * self.m))]  # fmt: skip
+        class State(ctypes.Structure):  # NAME_state: the laws' states (and the decoupling's memory)
+            _fields_ = [("x", cr * max(n_state, 1))] if self.underactuated else [
+                ("x", (cr * max(n_state, 1)) * n), ("w_prev", cr * n), ("u_cmd", cr * self.m),
+                ("G_prev", cr * (n * self.m))]  # fmt: skip
 
         self.params = Params()
         self._state = State()
         self._n_state = n_state
         self._n_info = n_info
-        self._info = np.full(n * max(n_info, 1), np.nan, dtype=self._dtype)
-        self._u = np.full(self.m, np.nan, dtype=self._dtype)
+        self._rows = rows
+        self._info = np.full(rows * max(n_info, 1), np.nan, dtype=self._dtype)
+        self._u = np.full(self.m, np.nan, dtype=self._dtype)  # kept between steps, as the loop's
         self.code = 0
         ptr = ctypes.POINTER(cr)
         self._ptr = ptr
@@ -393,11 +401,10 @@ class CVectorController:
 
     def _call(self, fn: Any, head: list[Any], arrays: list[Any], u_prev: Any) -> np.ndarray:
         up = self._u_last if u_prev is None else self._arr(u_prev, self.m, "u_prev")
-        u = np.empty(self.m, dtype=self._dtype)
-        ptrs = [a.ctypes.data_as(self._ptr) for a in (*arrays, up, u, self._info)]
+        ptrs = [a.ctypes.data_as(self._ptr) for a in (*arrays, up, self._u, self._info)]
         self.code = int(fn(self._pp, self._sp, *head, *ptrs))
-        self._u_last = u.copy()
-        return u.astype(np.float64)
+        self._u_last = self._u.copy()
+        return self._u.astype(np.float64)
 
     def step(self, t: float, q: Any, q_dot: Any, q_d: Any = None, q_d_dot: Any = None, q_d_ddot: Any = None,
              u_prev: Any = None) -> np.ndarray:  # fmt: skip
@@ -421,20 +428,24 @@ class CVectorController:
         return F.astype(np.float64), G.reshape(self.n, self.m).astype(np.float64)
 
     def set_params(self, laws: ControllerParams | Sequence[ControllerParams]) -> None:
-        """Load other parameters of the same law (one for every channel or one per channel) into the struct
-        and restart from their initial states."""
+        """Load other parameters of the same law (one for every channel or one per channel; the one law of an
+        underactuated export) into the struct and restart from their initial states."""
         one = laws if isinstance(laws, ControllerParams) else None
-        seq = [one] * self.n if one is not None else list(laws)
-        if len(seq) != self.n or not all(isinstance(c, ControllerParams) and c.NAME == self.manifest["controller"]
-                                         for c in seq):  # fmt: skip
-            raise ExportError(f"{self.name}: {self.n} laws of '{self.manifest['controller']}' expected, got {laws!r}")
-        for i, c in enumerate(seq):
+        rows = self._rows
+        seq = [one] * rows if one is not None else list(laws)
+        if len(seq) != rows or not all(isinstance(c, ControllerParams) and c.NAME == self.manifest["controller"]
+                                       for c in seq):  # fmt: skip
+            raise ExportError(f"{self.name}: {rows} law{'s' if rows > 1 else ''} of '{self.manifest['controller']}' "
+                              f"expected, got {laws!r}")  # fmt: skip
+        structs = [self.params.law] if self.underactuated else [self.params.law[i] for i in range(rows)]
+        states = [self._state.x] if self.underactuated else [self._state.x[i] for i in range(rows)]
+        for st, c in zip(structs, seq, strict=True):
             for f, v in zip(self.manifest["params"], c.pack().tolist(), strict=True):
-                setattr(self.params.law[i], f, v)
+                setattr(st, f, v)
         self.reset()
-        for i, c in enumerate(seq):
+        for x, c in zip(states, seq, strict=True):
             for j, v in enumerate(c.initial_state().tolist()):
-                self._state.x[i][j] = v
+                x[j] = v
 
     def reset(self) -> None:
         """The initial states again (``NAME_reset``); the info signals read NaN until the next step."""
@@ -444,19 +455,24 @@ class CVectorController:
 
     @property
     def state(self) -> np.ndarray:
-        """The controller states the next step will use, (n, n_state) (a copy)."""
+        """The controller states the next step will use, (n, n_state); (n_state,) for an underactuated law (a
+        copy)."""
+        if self.underactuated:
+            return np.array([float(self._state.x[j]) for j in range(self._n_state)])
         return np.array([[float(self._state.x[i][j]) for j in range(self._n_state)] for i in range(self.n)])
 
     def info_array(self) -> np.ndarray:
-        """The info signals of the last step, (n, n_info) in ``INFO_NAMES`` order (a copy)."""
-        return self._info[: self.n * self._n_info].reshape(self.n, self._n_info).astype(np.float64)
+        """The info signals of the last step, (n, n_info) in ``INFO_NAMES`` order; (n_info,) for an
+        underactuated law (a copy)."""
+        a = self._info[: self._rows * self._n_info].astype(np.float64)
+        return a if self.underactuated else a.reshape(self.n, self._n_info)
 
     @property
     def info(self) -> dict[str, np.ndarray]:
-        """The info signals of the last step by name, each (n,) (a copy)."""
+        """The info signals of the last step by name, each (n,) (a 0-d array for an underactuated law; a copy)."""
         a = self.info_array()
-        return {name: a[:, j].copy() for j, name in enumerate(self.manifest["info_names"])}
+        return {name: a[..., j].copy() for j, name in enumerate(self.manifest["info_names"])}
 
     def __repr__(self) -> str:
-        return (f"CVectorController({self.manifest['label']} x {self.n}, {self.real}, Ts={self.Ts!r}, "
-                f"dir={str(self.directory)!r})")  # fmt: skip
+        laws = self.manifest["label"] if self.underactuated else f"{self.manifest['label']} x {self.n}"
+        return f"CVectorController({laws}, {self.real}, Ts={self.Ts!r}, dir={str(self.directory)!r})"

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..validation import InputError
 
-__all__ = ["ExportError", "Translator", "CType", "OpCount", "array2", "real_literal"]
+__all__ = ["ExportError", "Translator", "CType", "OpCount", "array1", "array2", "real_literal"]
 
 
 class ExportError(InputError):
@@ -47,22 +47,44 @@ MAX_TYPE_PASSES: int | None = None
 
 # -- types ---------------------------------------------------------------------------------------------
 # "real", "int", "bool", "arr" (R *), "carr" (const R *), "params:<struct>" (const struct *), and tuples
-# of reals as return types only. A 2-D array of a known shape is "arr2:<rows>:<cols>" (R *, row-major): its
-# entry out[i, j] is element i * cols + j, and its shape is a constant.
+# of reals as return types only. A 1-D array of a known length is "arr1:<n>" ("carr1:<n>" read-only): its
+# shape[0] is a constant and a constant index is checked against it. A 2-D array of a known shape is
+# "arr2:<rows>:<cols>" ("carr2:..." read-only; R *, row-major): its entry out[i, j] is element i * cols + j,
+# and its shape is a constant.
 CType = str
 
 
-def array2(rows: int, cols: int) -> CType:
-    """The type of a mutable 2-D float64 array of shape ``(rows, cols)``, C-contiguous (``R *``, row-major)."""
-    return f"arr2:{int(rows)}:{int(cols)}"
+def array1(length: int, const: bool = False) -> CType:
+    """The type of a 1-D float64 array of ``length`` entries (``R *``; ``const R *`` when ``const``)."""
+    return f"{'c' if const else ''}arr1:{int(length)}"
+
+
+def array2(rows: int, cols: int, const: bool = False) -> CType:
+    """The type of a 2-D float64 array of shape ``(rows, cols)``, C-contiguous (``R *``, row-major; ``const R *``
+    when ``const``)."""
+    return f"{'c' if const else ''}arr2:{int(rows)}:{int(cols)}"
+
+
+def _shape1(t: CType) -> int | None:
+    """The length of a 1-D array type of a known length, None for any other type."""
+    return int(t.split(":")[1]) if t.startswith(("arr1:", "carr1:")) else None
 
 
 def _shape2(t: CType) -> tuple[int, int] | None:
     """``(rows, cols)`` of a 2-D array type, None for any other type."""
-    if not t.startswith("arr2:"):
+    if not t.startswith(("arr2:", "carr2:")):
         return None
     _, r, c = t.split(":")
     return int(r), int(c)
+
+
+def _is_array1(t: CType) -> bool:
+    return t in ("arr", "carr") or _shape1(t) is not None
+
+
+def _mutable(t: CType) -> bool:
+    """Whether an array type may be written (``R *``, not ``const R *``)."""
+    return t == "arr" or t.startswith(("arr1:", "arr2:"))
 
 #: The keywords of C99.
 C_KEYWORDS = frozenset(
@@ -144,6 +166,11 @@ class _Scope:
     values: dict[str, Any] = field(default_factory=dict)  # locals whose value is known when translating
     tmp: int = 0
     loop_depth: int = 0
+    on_raise: tuple[str, int] | None = None  # a raise sets entry [1] of array argument [0] to 1 and returns
+
+
+#: Where a ``raise`` returns from its function; replaced by the return statement of the function's type.
+_RAISE_RETURN = "@raise-return@"
 
 
 def _unwrap(obj: Any) -> Any:
@@ -186,18 +213,22 @@ class Translator:
         self._names.update(names)
 
     def function(self, fn: Callable[..., Any], arg_types: list[CType], consts: dict[str, Any] | None = None,
-                 name: str | None = None) -> CFunction:  # fmt: skip
-        """Translate ``fn`` specialised to ``arg_types`` (and constant arguments ``consts``); cached."""
+                 name: str | None = None, on_raise: tuple[str, int] | None = None) -> CFunction:  # fmt: skip
+        """Translate ``fn`` specialised to ``arg_types`` (and constant arguments ``consts``); cached.
+
+        ``on_raise = (arg, k)``: a ``raise`` statement in ``fn`` itself (not in the functions it calls) sets
+        ``arg[k] = 1`` and returns (0 of its return type) - the error counter of a law's step, which the loop
+        leaves up when the step raises; without it, a ``raise`` is refused."""
         fn = _unwrap(fn)
         consts = consts or {}
-        key = (fn, tuple(arg_types), tuple(sorted((k, repr(v)) for k, v in consts.items())))
+        key = (fn, tuple(arg_types), tuple(sorted((k, repr(v)) for k, v in consts.items())), on_raise)
         if key in self.functions:
             return self.functions[key]
         if key in self._in_progress:
             raise self._error_at(fn, None, "recursion", "a recursive call")
         self._in_progress.add(key)
         try:
-            cf = self._translate(fn, arg_types, consts, name)
+            cf = self._translate(fn, arg_types, consts, name, on_raise)
         finally:
             self._in_progress.discard(key)
         self.functions[key] = cf
@@ -286,19 +317,15 @@ class Translator:
             return "long"
         if t == "bool":
             return "int"
-        if t == "arr":
-            return f"{self.R} *"
-        if t == "carr":
-            return f"const {self.R} *"
-        if _shape2(t) is not None:
-            return f"{self.R} *"
+        if _is_array1(t) or _shape2(t) is not None:
+            return f"{self.R} *" if _mutable(t) else f"const {self.R} *"
         if t.startswith("params:"):
             return f"const {t[7:]} *"
         raise AssertionError(t)
 
     # -- the function ---------------------------------------------------------------------------------
     def _translate(self, fn: Callable[..., Any], arg_types: list[CType], consts: dict[str, Any],
-                   name: str | None) -> CFunction:  # fmt: skip
+                   name: str | None, on_raise: tuple[str, int] | None = None) -> CFunction:  # fmt: skip
         if not isinstance(fn, types.FunctionType):
             raise ExportError(f"cannot translate {fn!r} to C: not a Python function")
         try:
@@ -320,6 +347,8 @@ class Translator:
         file = inspect.getsourcefile(fn) or "<unknown>"
         _, line0 = inspect.getsourcelines(fn)
         argmap = dict(zip(names, arg_types, strict=True))
+        if on_raise is not None and not _mutable(argmap.get(on_raise[0], "")):
+            raise ExportError(f"{fn.__qualname__}: the error flag of a raise, '{on_raise[0]}', is not a mutable array")
         # a fixed point over the local variables' types: a variable first bound to an int and later to
         # a real is a real from its first assignment on, so translate again until no type changes
         known: dict[str, CType] = {}
@@ -327,7 +356,7 @@ class Translator:
         # confirm) always suffices for code in the subset; past that, the types are never guessed
         n_locals = len({n.id for n in ast.walk(fdef) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)})
         for _ in range(n_locals + 2 if MAX_TYPE_PASSES is None else MAX_TYPE_PASSES):
-            sc = _Scope(fn, file, line0, fn.__globals__, argmap, consts, dict(known))
+            sc = _Scope(fn, file, line0, fn.__globals__, argmap, consts, dict(known), on_raise=on_raise)
             body = self._block(sc, fdef.body, 1)
             if sc.locals == known:
                 break
@@ -338,6 +367,12 @@ class Translator:
                 fn, fdef, "types", f"the types of the locals {', '.join(changed)} do not settle; give each one type"
             )
         ret = sc.returns or "void"
+        if any(_RAISE_RETURN in ln for ln in body):
+            if sc.n_out:
+                raise self._error_at(fn, fdef, "Raise", "a raise in a function returning a tuple")
+            raised = {"void": "return;", "real": f"return {self.lit}(0x0.0p+0);", "int": "return 0L;",
+                      "bool": "return 0;"}[ret]  # fmt: skip
+            body = [ln.replace(_RAISE_RETURN, raised) for ln in body]
         cname = name or self._cname(fn.__name__)
         params = []
         for n, t in argmap.items():
@@ -378,7 +413,7 @@ class Translator:
     def _always_returns(self, sc: _Scope, st: ast.stmt) -> bool:
         """Whether ``st`` returns on every path: a ``return``, or an ``if`` whose test the constants fix and
         whose branch taken is a single statement that always returns."""
-        if isinstance(st, ast.Return):
+        if isinstance(st, ast.Return | ast.Raise):
             return True
         if isinstance(st, ast.If):
             known = self._const(sc, st.test)
@@ -429,6 +464,8 @@ class Translator:
             return self._for(sc, st, depth)
         if isinstance(st, ast.Return):
             return self._return(sc, st, ind)
+        if isinstance(st, ast.Raise):
+            return self._raise(sc, st, ind)
         raise self._error_at(sc.fn, st, type(st).__name__, "a statement outside the supported subset")
 
     def _for(self, sc: _Scope, st: ast.For, depth: int) -> list[str]:
@@ -517,6 +554,16 @@ class Translator:
         self._set_return(sc, t, st)
         return [f"{ind}return {_strip(code)};"]
 
+    def _raise(self, sc: _Scope, st: ast.Raise, ind: str) -> list[str]:
+        """``raise ...`` as the loop sees it from a law's step: its error flag up, the step left (the exception
+        itself is not translated: C has none)."""
+        if sc.on_raise is None:
+            raise self._error_at(sc.fn, st, "Raise", "a raise (C has no exceptions; only the step of an underactuated "
+                                 "law may raise, which sets its error code)")  # fmt: skip
+        arr, k = sc.on_raise
+        return [f"{ind}{self._var(arr)}[{k}L] = {self.lit}(0x1.0000000000000p+0); /* raised: the error flag */",
+                f"{ind}{_RAISE_RETURN}"]  # fmt: skip
+
     def _set_return(self, sc: _Scope, t: CType, node: ast.AST) -> None:
         if sc.n_out:
             raise self._error_at(sc.fn, node, "return", "a function returning a tuple on one path and not on another")
@@ -604,7 +651,7 @@ class Translator:
             return [f"{ind}{self._var(target.id)} = {_strip(code)};"]
         if isinstance(target, ast.Subscript):
             base, bt = self._expr(sc, target.value)
-            if bt != "arr" and _shape2(bt) is None:
+            if not _mutable(bt):
                 raise self._error_at(
                     sc.fn, target, "item assignment", "writing into something that is not a mutable array"
                 )
@@ -675,7 +722,7 @@ class Translator:
             return self._call(sc, e)
         if isinstance(e, ast.Subscript):
             base, bt = self._expr(sc, e.value)
-            if bt not in ("arr", "carr") and _shape2(bt) is None:
+            if not _is_array1(bt) and _shape2(bt) is None:
                 raise self._error_at(sc.fn, e, "subscript", "indexing something that is not a float64 array")
             if isinstance(e.slice, ast.Slice):
                 raise self._error_at(sc.fn, e, "slice", "array slicing")
@@ -684,8 +731,9 @@ class Translator:
 
     def _index(self, sc: _Scope, e: ast.Subscript, base: str, bt: CType = "arr") -> str:
         """The C index of ``base[...]``. Python counts a negative index from the end, C reads before the
-        array: a constant negative index becomes ``length + index`` on a table (whose length is known) and
-        is refused anywhere else (an argument's length is not known here)."""
+        array: a constant negative index becomes ``length + index`` on a table or an array of a known length
+        and is refused anywhere else (an argument's length is not known here); a constant index past a known
+        length is refused."""
         shape = _shape2(bt)
         if shape is not None:
             return self._index2(sc, e, shape)
@@ -695,8 +743,12 @@ class Translator:
         if it != "int":
             raise self._error_at(sc.fn, e, "subscript", "an index that is not an integer")
         k = self._const(sc, e.slice)
-        if isinstance(k, int) and not isinstance(k, bool) and k < 0:
+        length = _shape1(bt)
+        if length is None:
             length = next((len(arr) for name, arr in self.tables.values() if name == base), None)
+        if isinstance(k, int) and not isinstance(k, bool) and length is not None and k >= length:
+            raise self._error_at(sc.fn, e, "index out of range", f"index {k} of an array of {length} entries")
+        if isinstance(k, int) and not isinstance(k, bool) and k < 0:
             if length is None or k < -length:
                 raise self._error_at(
                     sc.fn, e, "negative index",
@@ -745,10 +797,11 @@ class Translator:
             isinstance(e, ast.Subscript) and isinstance(e.value, ast.Attribute) and e.value.attr == "shape"
             and isinstance(e.value.value, ast.Name) and e.value.value.id in sc.args
         ):  # fmt: skip
-            # the shape of a 2-D array is part of its type
-            shape = _shape2(sc.args[e.value.value.id])
+            # the shape of a 2-D array, or the length of a 1-D array, is part of its type
+            at = sc.args[e.value.value.id]
+            shape = _shape2(at) or ((_shape1(at),) if _shape1(at) is not None else None)
             axis = self._const(sc, e.slice) if shape is not None else _NC
-            if type(axis) is int and -2 <= axis < 2:
+            if type(axis) is int and -len(shape) <= axis < len(shape):
                 return shape[axis]
             return _NC
         if isinstance(e, ast.Constant):

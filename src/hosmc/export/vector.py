@@ -28,8 +28,10 @@ The C API (``docs/export_c.md``)::
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,9 +39,10 @@ import numpy as np
 from .._version import __version__
 from ..controllers import ControllerParams
 from ..controllers.base import trial_step
+from ..controllers.underactuated import is_underactuated
 from ..linalg import SINGULAR_TOL, lu_factor, lu_solve, lu_solve_columns
 from ..realism import Estimator
-from ..validation import ParameterError
+from ..validation import InputError
 from ..vector_loop import channel_laws
 from ..vector_plant import VectorPlant
 from .common import CFLAGS, check_float_range, check_ident, kernel_arguments, kernel_fn, makefile, param_fields
@@ -47,8 +50,9 @@ from .translate import C_KEYWORDS, ExportError, OpCount, Translator, array2, rea
 
 __all__ = ["generate_vector_sources", "STEP_CODES"]
 
-#: The return codes of ``NAME_step`` and ``NAME_step_model``.
-STEP_CODES = {"OK": 0, "SINGULAR_INPUT_MAP": 1}
+#: The return codes of ``NAME_step`` and ``NAME_step_model`` of every module of a plant with several axes (one
+#: numbering; each module defines the codes it returns).
+STEP_CODES = {"OK": 0, "SINGULAR_INPUT_MAP": 1, "CONTROLLER_RAISED": 2}
 
 #: What channel ``i`` of the step passes for each argument a scalar kernel may take (C expressions).
 _CHANNEL_ARGS = {
@@ -73,19 +77,262 @@ def _sum(*parts: OpCount) -> OpCount:
     return out
 
 
+@dataclass(frozen=True)
+class ModuleNames:
+    """The C names of a module of a plant with several axes (every one starts with the module name ``N``)."""
+
+    N: str
+    P: str  # N upper-cased: the macros
+    R: str  # the real type
+    L: str  # the real-literal macro
+    NA: str  # the number of axes n
+    NU: str  # the number of inputs m
+    law: str  # the law's parameter struct
+    plant: str  # the plant's nominal parameter struct
+    params: str  # both
+
+    @classmethod
+    def of(cls, name: str) -> ModuleNames:
+        N = check_ident(name)
+        P = N.upper()
+        return cls(N, P, f"{N}_real", f"{P}_R", f"{P}_N_AXES", f"{P}_N_INPUTS", f"{N}_law", f"{N}_plant",
+                   f"{N}_params")  # fmt: skip
+
+    def signatures(self) -> tuple[str, str, str]:
+        """The parameter lists of ``NAME_model``, ``NAME_step`` and ``NAME_step_model``."""
+        R, NA, NU, ps = self.R, self.NA, self.NU, self.params
+        arr_in = ", ".join(f"const {R} {a}[{NA}]" for a in _INPUTS)
+        model = f"const {ps} *p, {R} t, const {R} q[{NA}], const {R} q_dot[{NA}], {R} F_n[{NA}], {R} G_n[{NA} * {NU}]"
+        step = (f"const {ps} *p, {self.N}_state *s, {R} t, {R} dt, {arr_in}, const {R} F_n[{NA}], "
+                f"const {R} G_n[{NA} * {NU}], const {R} u_prev[{NU}], {R} u[{NU}], {R} *info")  # fmt: skip
+        step_model = (f"const {ps} *p, {self.N}_state *s, {R} t, {R} dt, {arr_in}, const {R} u_prev[{NU}], "
+                      f"{R} u[{NU}], {R} *info")  # fmt: skip
+        return model, step, step_model
+
+
+@dataclass
+class PlantModule:
+    """The plant side of a module of a plant with several axes: its nominal parameters and its model
+    ``F_n, G_n`` translated (``NAME_model``), shared by the per-channel and the underactuated exports."""
+
+    plant: VectorPlant
+    names: ModuleNames
+    fields: list[tuple[str, float]]  # the nominal parameters
+    model: list[tuple[str, Any]]  # (which, translated function)
+    lu: tuple[Any, Any] | None  # lu_factor, lu_solve on n x n (the Lagrangian model's solves), else None
+    cols: Any  # lu_solve_columns (the Lagrangian form), else None
+
+    @property
+    def ops(self) -> OpCount:
+        """The operations of one ``NAME_model``."""
+        out = _sum(*(f.ops for _, f in self.model))
+        if self.cols is not None:
+            out += _sum(self.lu[0].ops, self.lu[1].ops, self.cols.ops)
+        return out
+
+
+def check_fields(owner_fields: Sequence[tuple[str, Sequence[str]]]) -> None:
+    """Refuse a parameter named as a C keyword (it becomes a struct field)."""
+    for owner, names in owner_fields:
+        for f in names:
+            if f in C_KEYWORDS:
+                raise ExportError(f"{owner}: a parameter named '{f}' cannot be a C struct field; rename it")
+
+
+def translate_plant(tr: Translator, plant: VectorPlant, nm: ModuleNames) -> PlantModule:
+    """Translate ``plant``'s model functions (and for the Lagrangian form the LU solves of hosmc.linalg)."""
+    n, m, N = int(plant.n), int(plant.m), nm.N
+    pt = "params:" + nm.plant
+    q_types = ["real", "carr"]
+    if plant.form == "lagrangian":
+        model = [
+            ("M", tr.function(plant.M, [*q_types, pt, array2(n, n)], name=f"{N}_M_n")),
+            ("h", tr.function(plant.h, [*q_types, "carr", pt, "arr"], name=f"{N}_h_n")),
+            ("B", tr.function(plant.B, [*q_types, pt, array2(n, m)], name=f"{N}_B_n")),
+        ]
+    else:
+        model = [
+            ("F", tr.function(plant.F, [*q_types, "carr", pt, "arr"], name=f"{N}_F_n")),
+            ("G", tr.function(plant.G, [*q_types, "carr", pt, array2(n, m)], name=f"{N}_G_n")),
+        ]
+    for which, f in model:
+        if f.returns != "void":
+            raise ExportError(f"plant '{plant.name}': {which} must fill its out array and return nothing")
+    lu = cols = None
+    if plant.form == "lagrangian":
+        lu = lu_functions(tr, nm, n)
+        cols = tr.function(lu_solve_columns, [array2(n, n), "arr", array2(n, m)], name=f"{N}_lu_solve_columns")
+    return PlantModule(plant, nm, param_fields(plant.nominal), model, lu, cols)
+
+
+def lu_functions(tr: Translator, nm: ModuleNames, n: int) -> tuple[Any, Any]:
+    """hosmc.linalg's ``lu_factor`` and ``lu_solve`` on an n x n matrix, translated (once per module)."""
+    fac = tr.function(lu_factor, [array2(n, n), "arr", "real"], consts={"tol": SINGULAR_TOL}, name=f"{nm.N}_lu_factor")
+    sol = tr.function(lu_solve, [array2(n, n), "arr", "arr"], name=f"{nm.N}_lu_solve")
+    return fac, sol
+
+
+#: The module's own C names (no translated function takes them).
+OWN_NAMES = ("init", "reset", "model", "step", "step_model", "kernel", "lu_factor", "lu_solve", "lu_solve_columns",
+             "F_n", "G_n", "M_n", "h_n", "B_n")  # fmt: skip
+
+
+def header_head(pm: PlantModule, cls: type, what: str, n_state: int, n_info: int, codes: Sequence[str],
+                real: str) -> list[str]:  # fmt: skip
+    """The header up to the law's own structs: the real type, the sizes, the law's names and options, the
+    return codes ``codes`` and the plant's struct; ``what`` says what the module is (first lines)."""
+    nm, plant = pm.names, pm.plant
+    N, P, R = nm.N, nm.P, nm.R
+    float_default = f"#define {P}_USE_FLOAT 1\n" if real == "float" else ""
+    h: list[str] = [
+        f"/* {N}.h: {cls.LABEL} ({cls.__module__}.{cls.__qualname__})",
+        f"   {what}; exported by hosmc {__version__}.",
+        "   Generated from the Python kernel and the plant's functions the simulator runs; do not edit",
+        "   (re-export instead). */",
+        f"#ifndef {P}_H", f"#define {P}_H", "",
+        float_default + f"#ifdef {P}_USE_FLOAT", f"typedef float {R};", "#else", f"typedef double {R};", "#endif", "",
+        f"#define {nm.NA} {plant.n} /* degrees of freedom: entries of q ({', '.join(plant.labels)}) */",
+        f"#define {nm.NU} {plant.m} /* inputs: entries of u ({', '.join(plant.input_labels)}) */",
+        f"#define {P}_N_PARAMS {len(dataclasses.fields(cls))}", f"#define {P}_N_STATE {n_state}",
+        f"#define {P}_N_INFO {n_info}",
+    ]  # fmt: skip
+    h += [f"#define {P}_STATE_{s} {i}" for i, s in enumerate(cls.STATE_NAMES)]
+    h += [f"#define {P}_INFO_{s} {i}" for i, s in enumerate(cls.INFO_NAMES)]
+    for opt, table in cls.OPTIONS.items():
+        for label, num in table.items():
+            h.append(f"#define {P}_{opt.upper()}_{str(label).upper()} {float(num)!r}  /* {opt} = {label!r} */")
+    h.append("/* the return codes of the steps */")
+    h += [f"#define {P}_{k} {STEP_CODES[k]}" for k in codes]
+    h.append("")
+    h += [f"/* the nominal parameters of plant '{plant.name}' (the controller's model F_n, G_n) */"]
+    h += ["typedef struct {"] + [f"    {R} {f};" for f, _ in pm.fields] + [f"}} {nm.plant};", ""]
+    h += ["/* the law's parameters, in the declaration order of the Python class (options as numbers) */"]
+    h += ["typedef struct {"] + [f"    {R} {f.name};" for f in dataclasses.fields(cls)] + [f"}} {nm.law};", ""]
+    return h
+
+
+def header_functions(nm: ModuleNames, step_doc: list[str]) -> list[str]:
+    """The header's function declarations (``step_doc``: the comment lines of ``NAME_step``) and its end."""
+    N = nm.N
+    model_sig, step_sig, step_model_sig = nm.signatures()
+    return [
+        "/* the exported parameter values into p, the initial state into s */",
+        f"void {N}_init({nm.params} *p, {N}_state *s);",
+        "/* the initial states of the exported parameters into s */",
+        f"void {N}_reset({N}_state *s);",
+        "/* the nominal model at (t, q, q_dot): F_n (N_AXES), G_n (N_AXES x N_INPUTS, row-major), NaN if M is",
+        "   singular */",
+        f"void {N}_model({model_sig});",
+        *step_doc,
+        f"int {N}_step({step_sig});",
+        "/* the same sample with F_n, G_n from the compiled-in nominal model at (t, q, q_dot) */",
+        f"int {N}_step_model({step_model_sig});",
+        "", f"#endif /* {nm.P}_H */", "",
+    ]  # fmt: skip
+
+
+def source_head(pm: PlantModule, tr: Translator, first: list[str]) -> list[str]:
+    """The source up to the module's own functions: ``first`` (the comment), the includes, the real-type
+    macros, the translated functions."""
+    nm = pm.names
+    P, L = nm.P, nm.L
+    c = [
+        *first, f'#include "{nm.N}.h"', "#include <math.h>", "",
+        f"#ifdef {P}_USE_FLOAT", f"#define {L}(v) ((float)(v))", f"#define {P}_M(fn) fn##f", f"#define {P}_POW powf",
+        "#else", f"#define {L}(v) (v)", f"#define {P}_M(fn) fn", f"#define {P}_POW pow", "#endif", "",
+    ]  # fmt: skip
+    c.append(tr.emit_support())
+    c.append(tr.emit_functions())
+    return c
+
+
+def model_code(pm: PlantModule) -> list[str]:
+    """``NAME_model``: hosmc.vector_plant's kernels (out arrays zeroed, then the user's functions; for the
+    Lagrangian form ``F_n = -M^-1 h``, ``G_n = M^-1 B`` by LU solves)."""
+    nm, plant = pm.names, pm.plant
+    N, R, L, NA, NU = nm.N, nm.R, nm.L, nm.NA, nm.NU
+    c = [f"void {N}_model({nm.signatures()[0]})", "{", "    int i;"]
+    if plant.form == "lagrangian":
+        c += [f"    {R} Mw[{NA} * {NA}];", f"    {R} piv[{NA}];",
+              f"    for (i = 0; i < {NA} * {NA}; ++i) {{", f"        Mw[i] = {L}(0.0);", "    }"]  # fmt: skip
+    c += [f"    for (i = 0; i < {NA}; ++i) {{", f"        F_n[i] = {L}(0.0);", "    }",
+          f"    for (i = 0; i < {NA} * {NU}; ++i) {{", f"        G_n[i] = {L}(0.0);", "    }"]  # fmt: skip
+    if plant.form == "lagrangian":
+        c += [f"    {N}_M_n(t, q, &p->plant, Mw);", f"    {N}_h_n(t, q, q_dot, &p->plant, F_n);",
+              f"    {N}_B_n(t, q, &p->plant, G_n);",
+              f"    if (!{N}_lu_factor(Mw, piv)) {{ /* M singular: the model is undefined */",
+              f"        for (i = 0; i < {NA}; ++i) {{", "            F_n[i] = NAN;", "        }",
+              f"        for (i = 0; i < {NA} * {NU}; ++i) {{", "            G_n[i] = NAN;", "        }",
+              "        return;", "    }",
+              f"    {N}_lu_solve(Mw, piv, F_n);",
+              f"    for (i = 0; i < {NA}; ++i) {{", "        F_n[i] = -F_n[i];", "    }",
+              f"    {N}_lu_solve_columns(Mw, piv, G_n);"]  # fmt: skip
+    else:
+        c += [f"    {N}_F_n(t, q, q_dot, &p->plant, F_n);", f"    {N}_G_n(t, q, q_dot, &p->plant, G_n);"]
+    return c + ["}\n"]
+
+
+def step_model_code(nm: ModuleNames) -> list[str]:
+    """``NAME_step_model``: the model at (t, q, q_dot), then ``NAME_step``."""
+    N, R, NA, NU = nm.N, nm.R, nm.NA, nm.NU
+    return [f"int {N}_step_model({nm.signatures()[2]})", "{", f"    {R} F_n[{NA}];", f"    {R} G_n[{NA} * {NU}];",
+            f"    {N}_model(p, t, q, q_dot, F_n, G_n);",
+            f"    return {N}_step(p, s, t, dt, q, q_dot, q_d, q_d_dot, q_d_ddot, F_n, G_n, u_prev, u, info);",
+            "}\n"]  # fmt: skip
+
+
+def module_files(pm: PlantModule, h: list[str], c: list[str], manifest: dict[str, Any],
+                 info_rows: int) -> dict[str, str]:  # fmt: skip
+    """The files of a module: header, source, the harness (``info_rows`` rows of ``N_INFO`` signals), the
+    Makefile fragment and the manifest."""
+    nm = pm.names
+    n, m = int(pm.plant.n), int(pm.plant.m)
+    n_info = len(manifest["info_names"])
+    return {f"{nm.N}.h": "\n".join(h), f"{nm.N}.c": "\n".join(c),
+            f"{nm.N}_harness.c": _harness(nm.N, nm.P, nm.R, n, m, n_info, info_rows),
+            f"{nm.N}.mk": makefile(nm.N, nm.P), f"{nm.N}.json": json.dumps(manifest, indent=2) + "\n"}  # fmt: skip
+
+
+def base_manifest(pm: PlantModule, cls: type, real: str, codes: Sequence[str]) -> dict[str, Any]:
+    """The manifest entries every module of a plant with several axes has."""
+    plant = pm.plant
+    return {
+        "hosmc_version": __version__, "name": pm.names.N, "controller": cls.NAME, "label": cls.LABEL,
+        "vector": {"n": int(plant.n), "m": int(plant.m), "form": plant.form, "labels": list(plant.labels),
+                   "input_labels": list(plant.input_labels)},
+        "params": [f.name for f in dataclasses.fields(cls)],
+        "options": {k: {str(a): float(b) for a, b in t.items()} for k, t in cls.OPTIONS.items()},
+        "state_names": list(cls.STATE_NAMES), "info_names": list(cls.INFO_NAMES),
+        "plant": {"name": plant.name, "params": [f for f, _ in pm.fields], "values": [v for _, v in pm.fields]},
+        "estimator": None, "real": real, "cflags": list(CFLAGS), "step_codes": {k: STEP_CODES[k] for k in codes},
+    }  # fmt: skip
+
+
+def check_module_args(plant: VectorPlant, estimator: Estimator | None, real: str) -> None:
+    """What every module of a plant with several axes refuses: another real type, an estimator."""
+    if real not in ("double", "float"):
+        raise ExportError(f"real type must be 'double' or 'float', got {real!r}")
+    if estimator is not None and estimator.kind != "none":
+        raise ExportError(
+            f"plant '{plant.name}' has {plant.n} axes: the estimator stage is exported for plants with one only"
+        )
+
+
 def generate_vector_sources(
     ctrl: ControllerParams | Sequence[ControllerParams], plant: VectorPlant, *, name: str | None = None,
     estimator: Estimator | None = None, real: str = "double",
 ) -> tuple[dict[str, str], dict[str, Any], OpCount]:  # fmt: skip
-    """The files of the C module of per-channel laws on a vector plant, without writing them.
+    """The files of the C module of the laws of a vector plant, without writing them.
 
     Parameters
     ----------
     ctrl : ControllerParams or sequence of ControllerParams
         One law for every channel, or ``n`` laws of one class (one per channel), as :func:`hosmc.simulate`
-        takes them (:func:`hosmc.vector_loop.channel_laws`).
+        takes them (:func:`hosmc.vector_loop.channel_laws`); or one underactuated law for the whole plant
+        (:mod:`hosmc.export.underactuated`).
     plant : VectorPlant
-        The plant; its nominal parameters and model functions are compiled in. Fully actuated (``m = n``).
+        The plant; its nominal parameters and model functions are compiled in. Fully actuated (``m = n``)
+        for per-channel laws.
     name : str, optional
         Module name and prefix of every C identifier (default: the law's ``NAME``).
     estimator : Estimator, optional
@@ -108,68 +355,39 @@ def generate_vector_sources(
         A law or plant function outside the translatable subset (naming the file and the line), laws the loop
         refuses, a parameter ``float`` cannot hold (``real="float"``), an estimator.
     """
-    if real not in ("double", "float"):
-        raise ExportError(f"real type must be 'double' or 'float', got {real!r}")
-    if estimator is not None and estimator.kind != "none":
-        raise ExportError(
-            f"plant '{plant.name}' has {plant.n} axes: the estimator stage is exported for plants with one only"
-        )
+    check_module_args(plant, estimator, real)
     try:
         laws = channel_laws(plant, ctrl)
-    except ParameterError as err:
+    except InputError as err:  # laws the loop refuses, a plant an underactuated law does not fit (check_plant)
         raise ExportError(f"export of plant '{plant.name}': {err}") from None
+    if is_underactuated(laws[0]):
+        from .underactuated import generate_underactuated_sources
+
+        return generate_underactuated_sources(laws[0], plant, name=name, real=real)
     n, m = int(plant.n), int(plant.m)
     cls = type(laws[0])
-    N = check_ident(name or cls.NAME)
-    P = N.upper()
-    R = f"{N}_real"
-    L = f"{P}_R"
-    NA, NU = f"{P}_N_AXES", f"{P}_N_INPUTS"  # the sizes n and m
-    lawstruct, plstruct, pstruct = f"{N}_law", f"{N}_plant", f"{N}_params"
+    nm = ModuleNames.of(name or cls.NAME)
+    N, P, R, L, NA, NU = nm.N, nm.P, nm.R, nm.L, nm.NA, nm.NU
     cvals = [param_fields(law) for law in laws]
     cnames = [f for f, _ in cvals[0]]
-    plfields = param_fields(plant.nominal)
-    for owner, names in ((f"controller {cls.__name__}", cnames), (f"plant '{plant.name}'", [f for f, _ in plfields])):
-        for f in names:
-            if f in C_KEYWORDS:
-                raise ExportError(f"{owner}: a parameter named '{f}' cannot be a C struct field; rename it")
+    check_fields([(f"controller {cls.__name__}", cnames),
+                  (f"plant '{plant.name}'", [f.name for f in dataclasses.fields(plant.nominal)])])  # fmt: skip
     args = kernel_arguments(cls)
     unknown = [a for a in args if a not in _CHANNEL_ARGS]
     if unknown:
         raise ExportError(f"controller {cls.__name__}: kernel argument '{unknown[0]}' is not one of the loop's "
                           f"({', '.join(_CHANNEL_ARGS)})")  # fmt: skip
-    own = ("init", "reset", "model", "step", "step_model", "kernel", "lu_factor", "lu_solve", "lu_solve_columns",
-           "F_n", "G_n", "M_n", "h_n", "B_n")  # fmt: skip
-    tr = Translator(N, {lawstruct: tuple(cnames), plstruct: tuple(f for f, _ in plfields)})
-    tr.reserve(*(f"{N}_{s}" for s in own))
-    kernel = tr.function(kernel_fn(cls), ["params:" + lawstruct, "arr", *["real"] * len(args), "arr"],
+    tr = Translator(N, {nm.law: tuple(cnames), nm.plant: tuple(f.name for f in dataclasses.fields(plant.nominal))})
+    tr.reserve(*(f"{N}_{s}" for s in OWN_NAMES))
+    kernel = tr.function(kernel_fn(cls), ["params:" + nm.law, "arr", *["real"] * len(args), "arr"],
                          name=f"{N}_kernel")  # fmt: skip
     if kernel.returns not in ("real", "int", "bool"):
         raise ExportError(f"controller {cls.__name__}: its kernel must return the control u as one number")
     for law in dict.fromkeys(laws):  # each distinct parameter set once
         trial_step(cls, law)
-    pt = "params:" + plstruct
-    q_types = ["real", "carr"]
-    if plant.form == "lagrangian":
-        model = [
-            ("M", tr.function(plant.M, [*q_types, pt, array2(n, n)], name=f"{N}_M_n")),
-            ("h", tr.function(plant.h, [*q_types, "carr", pt, "arr"], name=f"{N}_h_n")),
-            ("B", tr.function(plant.B, [*q_types, pt, array2(n, m)], name=f"{N}_B_n")),
-        ]
-    else:
-        model = [
-            ("F", tr.function(plant.F, [*q_types, "carr", pt, "arr"], name=f"{N}_F_n")),
-            ("G", tr.function(plant.G, [*q_types, "carr", pt, array2(n, m)], name=f"{N}_G_n")),
-        ]
-    for which, f in model:
-        if f.returns != "void":
-            raise ExportError(f"plant '{plant.name}': {which} must fill its out array and return nothing")
-    tol = {"tol": SINGULAR_TOL}
-    # the decoupling's solve (n x n: m == n) and, for the Lagrangian form, the model's own
-    fac = tr.function(lu_factor, [array2(n, n), "arr", "real"], consts=tol, name=f"{N}_lu_factor")
-    sol = tr.function(lu_solve, [array2(n, n), "arr", "arr"], name=f"{N}_lu_solve")
-    cols = tr.function(lu_solve_columns, [array2(n, n), "arr", array2(n, m)], name=f"{N}_lu_solve_columns") \
-        if plant.form == "lagrangian" else None
+    pm = translate_plant(tr, plant, nm)
+    # the decoupling's solve (n x n: m == n), the Lagrangian model's own
+    fac, sol = lu_functions(tr, nm, n)
     n_state = len(cls.STATE_NAMES)
     n_info = len(cls.INFO_NAMES)
     states0 = []
@@ -183,87 +401,41 @@ def generate_vector_sources(
             owner = f"controller {cls.__name__} (channel {i + 1})"
             check_float_range(owner, law_vals)
             check_float_range(owner, [(f"initial {s}", float(v)) for s, v in zip(cls.STATE_NAMES, s0, strict=True)])
-        check_float_range(f"plant '{plant.name}'", plfields)
+        check_float_range(f"plant '{plant.name}'", pm.fields)
     uses_u_prev = "u_prev" in args
     ops_step = _sum(_times(kernel.ops, n), fac.ops, sol.ops)
     if uses_u_prev:
         ops_step += OpCount(add=n * m, mul=n * m)
-    ops_model = _sum(*(f.ops for _, f in model))
-    if cols is not None:
-        ops_model += _sum(fac.ops, sol.ops, cols.ops)
     ns1 = max(n_state, 1)
-    float_default = f"#define {P}_USE_FLOAT 1\n" if real == "float" else ""
-    arr_in = ", ".join(f"const {R} {a}[{NA}]" for a in _INPUTS)
-    model_sig = f"const {pstruct} *p, {R} t, const {R} q[{NA}], const {R} q_dot[{NA}], {R} F_n[{NA}], " \
-                f"{R} G_n[{NA} * {NU}]"  # fmt: skip
-    step_sig = (f"const {pstruct} *p, {N}_state *s, {R} t, {R} dt, {arr_in}, const {R} F_n[{NA}], "
-                f"const {R} G_n[{NA} * {NU}], const {R} u_prev[{NU}], {R} u[{NU}], {R} *info")  # fmt: skip
-    step_model_sig = (f"const {pstruct} *p, {N}_state *s, {R} t, {R} dt, {arr_in}, const {R} u_prev[{NU}], "
-                      f"{R} u[{NU}], {R} *info")  # fmt: skip
+    codes = ("OK", "SINGULAR_INPUT_MAP")
+    _, step_sig, _ = nm.signatures()
 
     # -- header ------------------------------------------------------------------------------------
-    h: list[str] = [
-        f"/* {N}.h: {cls.LABEL} ({cls.__module__}.{cls.__qualname__}) on each of the {n} axes of plant "
-        f"'{plant.name}',",
-        f"   decoupled by its nominal model; exported by hosmc {__version__}. Generated from the Python kernel",
-        "   and the plant's functions the simulator runs; do not edit (re-export instead). */",
-        f"#ifndef {P}_H", f"#define {P}_H", "",
-        float_default + f"#ifdef {P}_USE_FLOAT", f"typedef float {R};", "#else", f"typedef double {R};", "#endif", "",
-        f"#define {NA} {n} /* degrees of freedom: channels, entries of q ({', '.join(plant.labels)}) */",
-        f"#define {NU} {m} /* inputs: entries of u ({', '.join(plant.input_labels)}) */",
-        f"#define {P}_N_PARAMS {len(cnames)}", f"#define {P}_N_STATE {n_state}", f"#define {P}_N_INFO {n_info}",
-    ]  # fmt: skip
-    h += [f"#define {P}_STATE_{s} {i}" for i, s in enumerate(cls.STATE_NAMES)]
-    h += [f"#define {P}_INFO_{s} {i}" for i, s in enumerate(cls.INFO_NAMES)]
-    for opt, table in cls.OPTIONS.items():
-        for label, num in table.items():
-            h.append(f"#define {P}_{opt.upper()}_{str(label).upper()} {float(num)!r}  /* {opt} = {label!r} */")
-    h.append("/* the return codes of the steps */")
-    h += [f"#define {P}_{k} {v}" for k, v in STEP_CODES.items()]
-    h.append("")
-    h += [f"/* the nominal parameters of plant '{plant.name}' (the controller's model F_n, G_n) */"]
-    h += ["typedef struct {"] + [f"    {R} {f};" for f, _ in plfields] + [f"}} {plstruct};", ""]
-    h += ["/* one channel's law parameters, in the declaration order of the Python class (options as numbers) */"]
-    h += ["typedef struct {"] + [f"    {R} {f};" for f in cnames] + [f"}} {lawstruct};", ""]
-    h += ["typedef struct {", f"    {lawstruct} law[{NA}]; /* channel i's law */", f"    {plstruct} plant;",
-          f"}} {pstruct};", ""]  # fmt: skip
+    h = header_head(pm, cls, f"on each of the {n} axes of plant '{plant.name}', decoupled by its nominal model",
+                    n_state, n_info, codes, real)  # fmt: skip
+    h += ["typedef struct {", f"    {nm.law} law[{NA}]; /* channel i's law */", f"    {nm.plant} plant;",
+          f"}} {nm.params};", ""]  # fmt: skip
     h += ["typedef struct {", f"    {R} x[{NA}][{ns1}]; /* per channel: {', '.join(cls.STATE_NAMES) or 'no state'} */",
           f"    {R} w_prev[{NA}]; /* the previous sample's virtual inputs w */",
           f"    {R} u_cmd[{NU}]; /* the previous sample's commanded inputs u */",
           f"    {R} G_prev[{NA} * {NU}]; /* the nominal input map the previous sample used (row-major) */",
           f"}} {N}_state;", ""]  # fmt: skip
-    h += [
-        "/* the exported parameter values into p, every channel's initial state into s */",
-        f"void {N}_init({pstruct} *p, {N}_state *s);",
-        "/* the initial states of the exported parameters into s */",
-        f"void {N}_reset({N}_state *s);",
-        "/* the nominal model at (t, q, q_dot): F_n (N_AXES), G_n (N_AXES x N_INPUTS, row-major), NaN if M is",
-        "   singular */",
-        f"void {N}_model({model_sig});",
+    h += header_functions(nm, [
         "/* one sample at t = t_k with the model values given: each channel's law on its virtual input, then",
         f"   u = G_n^-1 w; returns {P}_OK, or {P}_SINGULAR_INPUT_MAP with u NaN. Advances s to t_k + dt, writes",
         f"   {P}_N_INFO signals per channel to info[i * {P}_N_INFO + j] (info may be NULL). u_prev: the inputs",
         "   the actuators applied over the previous sample (0 at the first). */",
-        f"int {N}_step({step_sig});",
-        "/* the same sample with F_n, G_n from the compiled-in nominal model at (t, q, q_dot) */",
-        f"int {N}_step_model({step_model_sig});",
-        "", f"#endif /* {P}_H */", "",
-    ]  # fmt: skip
+    ])  # fmt: skip
 
     # -- source ------------------------------------------------------------------------------------
     kf = kernel_fn(cls)
-    c: list[str] = [
+    c = source_head(pm, tr, [
         f"/* {N}.c: {cls.LABEL} per channel on plant '{plant.name}', exported by hosmc {__version__}; the",
         f"   control law is translated from the Python kernel {kf.__module__}.{kf.__qualname__}, the model from",
         "   the plant's functions, the solves from hosmc.linalg; the glue follows",
         f"   hosmc.vector_loop.control_channels. Compile with {' '.join(CFLAGS)}:",
         "   bit-identical to hosmc in double. */",
-        f'#include "{N}.h"', "#include <math.h>", "",
-        f"#ifdef {P}_USE_FLOAT", f"#define {L}(v) ((float)(v))", f"#define {P}_M(fn) fn##f", f"#define {P}_POW powf",
-        "#else", f"#define {L}(v) (v)", f"#define {P}_M(fn) fn", f"#define {P}_POW pow", "#endif", "",
-    ]  # fmt: skip
-    c.append(tr.emit_support())
-    c.append(tr.emit_functions())
+    ])  # fmt: skip
     c.append(f"void {N}_reset({N}_state *s)\n{{\n    int i;")
     for i, s0 in enumerate(states0):
         c += [f"    s->x[{i}][{j}] = {real_literal(v, L)};" for j, v in enumerate(s0)]
@@ -272,31 +444,12 @@ def generate_vector_sources(
     c += [f"    for (i = 0; i < {NA}; ++i) {{", f"        s->w_prev[i] = {L}(0.0);", "    }",
           f"    for (i = 0; i < {NU}; ++i) {{", f"        s->u_cmd[i] = {L}(0.0);", "    }",
           f"    for (i = 0; i < {NA} * {NU}; ++i) {{", f"        s->G_prev[i] = {L}(0.0);", "    }", "}\n"]
-    c.append(f"void {N}_init({pstruct} *p, {N}_state *s)\n{{")
+    c.append(f"void {N}_init({nm.params} *p, {N}_state *s)\n{{")
     for i, (law, vals) in enumerate(zip(laws, cvals, strict=True)):
         c += [f"    p->law[{i}].{f} = {real_literal(v, L)}; /* {getattr(law, f)!r} */" for f, v in vals]
-    c += [f"    p->plant.{f} = {real_literal(v, L)};" for f, v in plfields]
+    c += [f"    p->plant.{f} = {real_literal(v, L)};" for f, v in pm.fields]
     c += [f"    {N}_reset(s);", "}\n"]
-    # the nominal model: hosmc.vector_plant's kernels (out arrays zeroed, then the user's functions)
-    c += [f"void {N}_model({model_sig})", "{", "    int i;"]
-    if plant.form == "lagrangian":
-        c += [f"    {R} Mw[{NA} * {NA}];", f"    {R} piv[{NA}];",
-              f"    for (i = 0; i < {NA} * {NA}; ++i) {{", f"        Mw[i] = {L}(0.0);", "    }"]  # fmt: skip
-    c += [f"    for (i = 0; i < {NA}; ++i) {{", f"        F_n[i] = {L}(0.0);", "    }",
-          f"    for (i = 0; i < {NA} * {NU}; ++i) {{", f"        G_n[i] = {L}(0.0);", "    }"]  # fmt: skip
-    if plant.form == "lagrangian":
-        c += [f"    {N}_M_n(t, q, &p->plant, Mw);", f"    {N}_h_n(t, q, q_dot, &p->plant, F_n);",
-              f"    {N}_B_n(t, q, &p->plant, G_n);",
-              f"    if (!{N}_lu_factor(Mw, piv)) {{ /* M singular: the model is undefined */",
-              f"        for (i = 0; i < {NA}; ++i) {{", "            F_n[i] = NAN;", "        }",
-              f"        for (i = 0; i < {NA} * {NU}; ++i) {{", "            G_n[i] = NAN;", "        }",
-              "        return;", "    }",
-              f"    {N}_lu_solve(Mw, piv, F_n);",
-              f"    for (i = 0; i < {NA}; ++i) {{", "        F_n[i] = -F_n[i];", "    }",
-              f"    {N}_lu_solve_columns(Mw, piv, G_n);"]  # fmt: skip
-    else:
-        c += [f"    {N}_F_n(t, q, q_dot, &p->plant, F_n);", f"    {N}_G_n(t, q, q_dot, &p->plant, G_n);"]
-    c += ["}\n"]
+    c += model_code(pm)
     # the sample: hosmc.vector_loop.control_channels after its model call
     kargs = ", ".join(["&p->law[i]", "s->x[i]", *[_CHANNEL_ARGS[a] or f"{L}(0x1.0000000000000p+0)" for a in args],
                        f"info + i * {P}_N_INFO"])  # fmt: skip
@@ -335,42 +488,32 @@ def generate_vector_sources(
           f"    for (i = 0; i < {NA}; ++i) {{", "        s->w_prev[i] = w[i];", "    }",
           f"    for (j = 0; j < {NU}; ++j) {{", "        s->u_cmd[j] = u[j];", "    }",
           "    return code;", "}\n"]  # fmt: skip
-    c += [f"int {N}_step_model({step_model_sig})", "{", f"    {R} F_n[{NA}];", f"    {R} G_n[{NA} * {NU}];",
-          f"    {N}_model(p, t, q, q_dot, F_n, G_n);",
-          f"    return {N}_step(p, s, t, dt, q, q_dot, q_d, q_d_dot, q_d_ddot, F_n, G_n, u_prev, u, info);",
-          "}\n"]  # fmt: skip
-    src = "\n".join(c)
+    c += step_model_code(nm)
 
     manifest = {
-        "hosmc_version": __version__, "name": N, "controller": cls.NAME, "label": cls.LABEL,
-        "vector": {"n": n, "m": m, "form": plant.form, "labels": list(plant.labels),
-                   "input_labels": list(plant.input_labels)},
-        "params": cnames, "values": [[v for _, v in vals] for vals in cvals],
-        "options": {k: {str(a): float(b) for a, b in t.items()} for k, t in cls.OPTIONS.items()},
-        "state_names": list(cls.STATE_NAMES), "info_names": list(cls.INFO_NAMES),
+        **base_manifest(pm, cls, real, codes),
+        "values": [[v for _, v in vals] for vals in cvals],
         "initial_state": [[float(v) for v in s0] for s0 in states0], "step_args": args,
-        "plant": {"name": plant.name, "params": [f for f, _ in plfields], "values": [v for _, v in plfields]},
-        "estimator": None, "real": real, "cflags": list(CFLAGS), "step_codes": dict(STEP_CODES),
-        "ops_step": ops_step.as_dict(), "ops_step_model": _sum(ops_step, ops_model).as_dict(),
+        "ops_step": ops_step.as_dict(), "ops_step_model": _sum(ops_step, pm.ops).as_dict(),
     }  # fmt: skip
-    files = {f"{N}.h": "\n".join(h), f"{N}.c": src, f"{N}_harness.c": _harness(N, P, R, n, m, n_info),
-             f"{N}.mk": makefile(N, P), f"{N}.json": json.dumps(manifest, indent=2) + "\n"}  # fmt: skip
-    return files, manifest, ops_step
+    return module_files(pm, h, c, manifest, n), manifest, ops_step
 
 
-def _harness(N: str, P: str, R: str, n: int, m: int, n_info: int) -> str:
+def _harness(N: str, P: str, R: str, n: int, m: int, n_info: int, rows: int) -> str:
     """A stdin/stdout driver of ``NAME_step_model``: one sample per input line, the code, ``u`` and the
-    info signals out in ``%a``."""
+    ``rows`` x ``n_info`` info signals out in ``%a``."""
     k = 2 + 5 * n + m
     NA, NU = f"{P}_N_AXES", f"{P}_N_INPUTS"
+    rc = NA if rows == n else str(rows)  # the rows of info as a C expression
     lines = [
         f"/* {N}_harness.c: reads one sample per line from stdin, writes the step's code, u ({m} numbers) and the",
-        f"   info signals ({n} x {n_info}, channel by channel) as exact hexadecimal floats (%a) to stdout, one line",
+        f"   info signals ({rows} x {n_info}{', channel by channel' if rows > 1 else ''}) as exact hexadecimal floats "
+        "(%a) to stdout, one line",
         f"   per sample. Input columns (any strtod number): t dt q[{n}] q_dot[{n}] q_d[{n}] q_d_dot[{n}]",
         f"   q_d_ddot[{n}] u_prev[{m}] */",
         "#include <stdio.h>", "#include <stdlib.h>", f'#include "{N}.h"', "",
         "int main(int argc, char **argv)", "{",
-        f"    {N}_params p;", f"    {N}_state s;", f"    {R} info[{NA} * {max(n_info, 1)}];",
+        f"    {N}_params p;", f"    {N}_state s;", f"    {R} info[{rc} * {max(n_info, 1)}];",
         f"    {R} in[{k}];", f"    {R} u[{NU}];", "    char line[8192];", "    (void)argc;",
         f"    {N}_init(&p, &s);",
         "    while (fgets(line, sizeof line, stdin) != NULL) {",
@@ -386,7 +529,7 @@ def _harness(N: str, P: str, R: str, n: int, m: int, n_info: int) -> str:
         f"in + 2 + {3 * n}, in + 2 + {4 * n}, in + 2 + {5 * n}, u, info);",
         '        printf("%d", code);',
         f"        for (i = 0; i < {NU}; ++i) {{", '            printf(" %a", (double)u[i]);', "        }",
-        f"        for (i = 0; i < {NA} * {P}_N_INFO; ++i) {{", '            printf(" %a", (double)info[i]);',
+        f"        for (i = 0; i < {rc} * {P}_N_INFO; ++i) {{", '            printf(" %a", (double)info[i]);',
         "        }",
         '        printf("\\n");', "    }", "    return 0;", "}", "",
     ]  # fmt: skip
