@@ -8,7 +8,9 @@
 ``--set k3=40`` sets a controller parameter, ``--set plant.m=0.2`` a nominal plant parameter and
 ``--set estimator.kind=levant`` a field of the estimator stage. With a plant of several axes
 (``--plant two_link_arm``) the law runs on every channel, and a parameter may take one value per channel
-(``--set K=[30, 20]``, :func:`hosmc.vector_loop.per_channel`). ``--from`` reads the ``[controllers.NAME]``
+(``--set K=[30, 20]``, :func:`hosmc.vector_loop.per_channel`); an underactuated law
+(:mod:`hosmc.controllers.underactuated`, e.g. on a cart-pole with ``m < n``) is one law on the whole state.
+``--from`` reads the ``[controllers.NAME]``
 table of a TOML file: a scenario (then its plant and ``[estimator]`` are the defaults of ``--plant`` and
 ``--estimator``) or an override file such as the ``best.toml`` that tuning writes. Everything is validated
 before a file is written; existing exported files in ``DIR`` are replaced only with ``--force``.
@@ -23,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..controllers import ControllerParams, get_controller, make_controller
+from ..controllers.underactuated import is_underactuated
 from ..loop_rules import check_measurement
 from ..outdir import claim
 from ..plant import Plant
@@ -135,7 +138,13 @@ def resolve(
             raise InputError("--estimator: the estimator kind is 'none'; set estimator.kind=levant (or from --from)")
     elif est_sets:
         raise InputError("--set estimator.* needs --estimator")
-    if isinstance(plant, VectorPlant):
+    if isinstance(plant, VectorPlant) and is_underactuated(cls):
+        # one law on the whole state (hosmc.export.underactuated): its parameters are one number each
+        if per:
+            k = next(iter(per))
+            raise InputError(f"--set {k}={per[k]}: {cls.LABEL} is one law on the whole state of plant "
+                             f"'{plant.name}'; its parameters take one value")  # fmt: skip
+    elif isinstance(plant, VectorPlant):
         # one law for every channel, with the values given per channel (a scenario may give the laws already)
         ctrl = per_channel(ctrl, plant.n, **per) if isinstance(ctrl, ControllerParams) else tuple(ctrl)
     elif per:

@@ -17,7 +17,8 @@ The C API (``docs/export_c.md``)::
                         x_d_ddot, [u_prev,] NAME_real *info);   with the plant's nominal model (--plant)
 
 A plant with several degrees of freedom (:class:`hosmc.vector_plant.VectorPlant`) gets the module of
-:mod:`hosmc.export.vector` instead, whose step takes and returns arrays.
+:mod:`hosmc.export.vector` instead, whose step takes and returns arrays, or, for an underactuated law, that of
+:mod:`hosmc.export.underactuated`.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from typing import Any
 from .._version import __version__
 from ..controllers import ControllerParams
 from ..controllers.base import trial_step
+from ..controllers.underactuated import is_underactuated
 from ..plant import Plant
 from ..realism import ESTIMATOR_STATE, Estimator, estimate
 from ..vector_plant import VectorPlant
@@ -58,6 +60,9 @@ def generate_sources(
     """The file texts (by file name), the manifest and the step's operation count, without writing."""
     if isinstance(plant, VectorPlant):
         return generate_vector_sources(ctrl, plant, name=name, estimator=estimator, real=real)
+    if is_underactuated(ctrl):
+        raise ExportError(f"{ctrl.LABEL} ('{ctrl.NAME}') is a law for a plant with several axes: export it with its "
+                          "plant (--plant NAME, or plant= a VectorPlant)")  # fmt: skip
     if not isinstance(ctrl, ControllerParams):
         raise ExportError(f"'ctrl' must be controller parameters, got {type(ctrl).__name__}")
     if real not in ("double", "float"):

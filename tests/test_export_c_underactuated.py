@@ -1,0 +1,333 @@
+"""The exported C module of an underactuated law against the loop: bit-identical in double.
+
+One law on the whole state of a plant with fewer inputs than axes (:mod:`hosmc.export.underactuated`, the
+control stage :func:`hosmc.underactuated_loop.control_underactuated`). A run of :func:`hosmc.simulate` is
+replayed sample by sample through the C step: the controller's view (``q_hat``, ``q_dot_hat``), the references
+and the previous limited inputs go in, and every input, info signal and the law's state must equal the loop's
+to the bit; and the C runs in the loop itself (the loop integrates the plant, the C gives the inputs), whose
+trajectory must be :func:`hosmc.simulate`'s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hosmc
+from hosmc.controllers.underactuated import UnderactuatedLaw, ZeroInput
+from hosmc.export import CController, CVectorController, ExportError, export_c, generate_sources
+from hosmc.realism import Actuator, Sensor
+from hosmc.results import Reason
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _ua_models import FailingLaw, LinearFeedback, test_cart_pole  # noqa: E402
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc)")
+
+Ts = 1e-3
+SRC = Path(__file__).resolve().parents[1] / "src"
+X0 = ((0.2, 0.1), (0.0, 0.0))
+#: a state feedback that holds the test cart-pole up over the short runs here (u = -K (q - q_d, q' - q_d'))
+GAINS = dict(k1=-1.0, k2=-30.0, k3=-2.0, k4=-6.0)
+#: the cart follows a sine, a force limit acts at the start (u_prev differs from u), the sensor quantises
+RUN = dict(x0=X0, T=0.3, Ts=Ts, reference=[hosmc.sine(0.05, 2.0), hosmc.constant(0.0)],
+           actuator=Actuator(u_max=2.0), sensor=[Sensor(quant_x=1e-4), Sensor(quant_x=1e-4)])  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return test_cart_pole()
+
+
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory: pytest.TempPathFactory, plant):
+    """One export and compilation per law class and plant, shared by the tests of this module."""
+    cache: dict = {}
+    root = tmp_path_factory.mktemp("uaexport")
+
+    def get(key: str, law, on=None) -> CVectorController:
+        if key not in cache:
+            cache[key] = CVectorController(law, Ts, plant=plant if on is None else on, workdir=root / key)
+        return cache[key]
+
+    return get
+
+
+def replay(cc: CVectorController, res: hosmc.SimResult) -> list[int]:
+    """Every sample of ``res`` through the C step (``NAME_step_model``): u, the info signals and the law's
+    state bit for bit; returns the step codes."""
+    (law,) = res.setup.laws
+    cc.set_params(law)
+    u_c = np.empty_like(res["u"])
+    info = np.empty((len(res.t), len(law.INFO_NAMES)))
+    codes = []
+    for k in range(len(res.t)):
+        u_prev = res["u_limited"][k - 1] if k else np.zeros(cc.m)
+        u_c[k] = cc.step(float(res.t[k]), res["q_hat"][k], res["q_dot_hat"][k], res["q_d"][k], res["q_d_dot"][k],
+                         res["q_d_ddot"][k], u_prev=u_prev)  # fmt: skip
+        info[k] = cc.info_array()
+        codes.append(cc.code)
+    assert u_c.view(np.int64).tolist() == res["u"].view(np.int64).tolist()
+    for j, sig in enumerate(law.INFO_NAMES):
+        assert np.array_equal(info[:, j], res[f"ctrl.{sig}"], equal_nan=True), sig
+    assert dict(zip(law.STATE_NAMES, cc.state.tolist(), strict=True)) == res.controller_state
+    return codes
+
+
+def test_state_feedback_bit_identical_to_the_loop(plant, compiled) -> None:
+    law = LinearFeedback(**GAINS)
+    res = hosmc.simulate(plant, law, **RUN)
+    assert res.ok, res.status_line()
+    assert np.any(res["u"] != res["u_limited"]) and np.any(res["q_hat"] != res["q"])  # the limit, the sensor act
+    assert replay(compiled("feedback", law), res) == [0] * len(res.t)
+    # the C's info is one row (N_INFO): its G_n[1, 0] is the nominal model's at the controller's view
+    cc = compiled("feedback", law)
+    assert cc.info_array().shape == (2,) and cc.info["b2"] == res["ctrl.b2"][-1]
+
+
+def test_the_law_run_by_the_loop_on_the_c_gives_the_trajectory_of_simulate(plant, compiled) -> None:
+    """Closed loop: the loop (plain Python, which gives the compiled loop's bits) integrates the plant and
+    calls the C step (``NAME_step`` with the loop's own F_n, G_n) as its law; q, q', u equal simulate's."""
+    law = LinearFeedback(**GAINS)
+    cc = compiled("feedback", law)
+    res = hosmc.simulate(plant, law, **{**RUN, "T": 0.2})
+    code = CLOSED_LOOP.format(tests=str(Path(__file__).parent), directory=str(cc.directory), gains=GAINS, Ts=Ts)
+    env = {**os.environ, "HOSMC_DISABLE_JIT": "1", "PYTHONPATH": str(SRC)}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    q, qd, u, calls = json.loads(out.stdout.strip().splitlines()[-1])
+    assert calls == len(res.t)  # every sample's input came from the C
+    assert np.array_equal(np.array(u), res["u"]) and np.array_equal(np.array(q), res["q"])
+    assert np.array_equal(np.array(qd), res["q_dot"])
+
+
+CLOSED_LOOP = """
+import json, sys
+from dataclasses import dataclass
+from typing import ClassVar
+sys.path.insert(0, {tests!r})
+import numpy as np
+import hosmc
+from hosmc.controllers.underactuated import UnderactuatedLaw
+from hosmc.export import CVectorController
+from hosmc.realism import Actuator, Sensor
+from _ua_models import LinearFeedback, test_cart_pole
+
+CC = CVectorController({directory!r}, {Ts!r})
+CALLS = [0]
+
+
+def c_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
+    CALLS[0] += 1
+    u[:] = CC.step_kernel(t, q, q_dot, R[:, 0], R[:, 1], R[:, 2], F_n, G_n, u_prev=u_prev)
+    info[:] = CC.info_array()
+    return 0.0
+
+
+@dataclass(frozen=True)
+class InC(UnderactuatedLaw):
+    NAME: ClassVar[str] = "in_c"
+    LABEL: ClassVar[str] = "the exported law"
+    INFO_NAMES: ClassVar[tuple] = ("s", "b2")
+    ua_kernel = staticmethod(c_step)
+
+    def _validate(self):
+        pass
+
+
+CC.set_params(LinearFeedback(**{gains!r}))
+res = hosmc.simulate(test_cart_pole(), InC(), x0=((0.2, 0.1), (0.0, 0.0)), T=0.2, Ts={Ts!r},
+                     reference=[hosmc.sine(0.05, 2.0), hosmc.constant(0.0)], actuator=Actuator(u_max=2.0),
+                     sensor=[Sensor(quant_x=1e-4), Sensor(quant_x=1e-4)])
+assert res.ok, res.status_line()
+print(json.dumps([res["q"].tolist(), res["q_dot"].tolist(), res["u"].tolist(), CALLS[0]]))
+"""
+
+
+def test_a_law_that_raises_gives_the_loops_code_nan_and_state(plant, compiled) -> None:
+    """The kernel's ``raise`` is the C step's NAME_CONTROLLER_RAISED with u and info NaN, at the sample where
+    the loop stops as controller_raised; the state the law advanced before it raised is the loop's."""
+    law = FailingLaw(t_fail=0.05)
+    res = hosmc.simulate(plant, law, **RUN)
+    assert res.reason is Reason.CONTROLLER_RAISED and res.t_fail == pytest.approx(0.05)
+    cc = compiled("failing", law)
+    codes = replay(cc, res)
+    raised = cc.manifest["step_codes"]["CONTROLLER_RAISED"]
+    assert codes == [0] * (len(res.t) - 1) + [raised] and raised != 0
+    assert np.isnan(cc.step(0.06, [0.0, 0.0], [0.0, 0.0])).all() and cc.code == raised
+
+
+def test_a_non_finite_input_is_returned_as_the_loop_computes_it(plant, compiled) -> None:
+    """A law that writes NaN did not raise: the code is OK and u is NaN, as the stage gives it to the loop
+    (which then stops as non_finite_control)."""
+    law = FailingLaw(t_fail=0.05, how=1.0)
+    res = hosmc.simulate(plant, law, **RUN)
+    assert res.reason is Reason.NON_FINITE_CONTROL
+    assert replay(compiled("failing", law), res) == [0] * len(res.t)
+
+
+def test_constant_input_on_a_fully_actuated_plant(compiled) -> None:
+    """An underactuated law fits a plant with m = n too; ``u.shape[0]`` is the plant's m in the C."""
+    arm = hosmc.two_link_arm()
+    law = ZeroInput(u0=0.75)
+    res = hosmc.simulate(arm, law, x0=((0.1, 0.2), (0.0, 0.0)), T=0.05, Ts=Ts)
+    assert res.ok and np.all(res["u"] == 0.75)
+    cc = compiled("arm_constant", law, arm)
+    assert cc.underactuated and cc.m == 2
+    replay(cc, res)
+
+
+def test_harness_output_equals_the_library_step(plant, compiled, tmp_path) -> None:
+    """The harness (compiled as the Makefile does) prints the code, u and the one row of info."""
+    law = LinearFeedback(**GAINS)
+    res = export_c(law, tmp_path, plant=plant)
+    flags = res.manifest["cflags"]
+    exe = tmp_path / "harness"
+    subprocess.run([shutil.which("cc"), *flags, "-o", str(exe), str(tmp_path / f"{res.name}_harness.c"),
+                    str(tmp_path / f"{res.name}.c"), "-lm"], check=True)  # fmt: skip
+    rng = np.random.default_rng(5)
+    rows = [[k * Ts, Ts, *rng.normal(size=11) * 0.3] for k in range(10)]  # t dt q q_dot q_d q_d_dot q_d_ddot u_prev
+    text = "\n".join(" ".join(float(v).hex() for v in r) for r in rows) + "\n"
+    out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True).stdout.splitlines()
+    cc = compiled("feedback", law)
+    cc.set_params(law)
+    for r, line in zip(rows, out, strict=True):
+        u = cc.step(r[0], r[2:4], r[4:6], r[6:8], r[8:10], r[10:12], u_prev=r[12:13])
+        code, *vals = line.split()
+        assert int(code) == cc.code == 0 and [float.fromhex(v) for v in vals] == [*u, *cc.info_array()]
+
+
+def test_loaders_and_sizes(plant, compiled, tmp_path) -> None:
+    law = LinearFeedback(**GAINS)
+    cc = compiled("feedback", law)
+    assert cc.manifest["underactuated"] and cc.manifest["vector"]["m"] == 1
+    with pytest.raises(ExportError, match="1 law of 'ua_test_feedback' expected"):
+        cc.set_params([law, law])
+    with pytest.raises(ExportError, match="several axes; load it with CVectorController"):
+        CController(cc.directory, Ts)
+    with pytest.raises(ExportError, match="is a law for a plant with several axes: export it with its plant"):
+        generate_sources(law)
+    # the law's check of the plant, as the loop's
+    with pytest.raises(ExportError, match="written for a plant with 2 axes and 1 input; plant 'two_link_arm'"):
+        generate_sources(law, plant=hosmc.two_link_arm())
+
+
+# -- what the translator refuses in a law's kernel ------------------------------------------------------------
+_KERNELS = '''
+import math
+
+
+def past_u(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
+    u[0] = -cp[0] * q[1]
+    u[1] = 0.0
+    return 0.0
+
+
+def helper_raises(v):
+    if v > 1.0:
+        raise ValueError("too big")
+    return v
+
+
+def raise_in_helper(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
+    u[0] = helper_raises(q[0])
+    return 0.0
+
+
+def writes_the_model(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
+    G_n[0, 0] = 2.0
+    u[0] = 0.0
+    return 0.0
+'''
+
+
+def _law(tmp_path, fn_name: str) -> UnderactuatedLaw:
+    import importlib.util
+
+    path = tmp_path / "ua_kernels.py"
+    path.write_text(_KERNELS)
+    spec = importlib.util.spec_from_file_location("ua_kernels", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    @dataclasses.dataclass(frozen=True)
+    class K(UnderactuatedLaw):
+        NAME = "k"
+        LABEL = "k"
+        ua_kernel = staticmethod(getattr(mod, fn_name))
+        gain: float = 1.0
+
+        def _validate(self) -> None:
+            pass
+
+    return K()
+
+
+@pytest.mark.parametrize(
+    ("fn", "line", "match"),
+    [
+        ("past_u", "    u[1] = 0.0", r"index 1 of an array of 1 entries \(index out of range\)"),
+        ("raise_in_helper", '        raise ValueError("too big")', r"only the step of an underactuated law may raise"),
+        ("writes_the_model", "    G_n[0, 0] = 2.0", r"writing into something that is not a mutable array"),
+    ],
+)
+def test_translator_refuses_with_file_and_line(tmp_path, plant, fn: str, line: str, match: str) -> None:
+    """An input past the plant's m (C would write over other memory), a raise outside the law's own kernel
+    (its error flag is the kernel's), a write into the loop's model: refused, naming the file and the line."""
+    law = _law(tmp_path, fn)
+    lineno = _KERNELS.splitlines().index(line)  # the file starts with the string's first (empty) line
+    with pytest.raises(ExportError, match=rf"ua_kernels\.py:{lineno + 1}: .*{match}"):
+        generate_sources(law, plant=plant)
+
+
+# -- the command line -----------------------------------------------------------------------------------------
+@pytest.fixture
+def registered(monkeypatch):
+    """The test cart-pole and state feedback under their names, for this test only (as the shipped plants and
+    laws are registered)."""
+    from _ua_models import CartPoleParams
+
+    from hosmc.controllers import REGISTRY
+    from hosmc.registry import PLANTS, PlantEntry
+
+    entry = PlantEntry("ua_test_cart_pole", CartPoleParams,
+                       lambda p, nom: test_cart_pole(**vars(p)).with_nominal(**vars(nom)), "the test cart-pole")
+    monkeypatch.setitem(PLANTS._items, entry.name, entry)
+    monkeypatch.setitem(REGISTRY._items, LinearFeedback.NAME, LinearFeedback)
+
+
+def test_cli_exports_an_underactuated_law_on_a_plant_with_fewer_inputs(registered, plant, compiled, tmp_path) -> None:
+    from hosmc.cli import main
+
+    out = tmp_path / "out"
+    sets = [a for k, v in GAINS.items() for a in ("--set", f"{k}={v}")]
+    argv = ["export-c", "ua_test_feedback", "--plant", "ua_test_cart_pole", *sets, "--set", "plant.m=0.12",
+            "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    cc = CVectorController(out, Ts)
+    assert cc.underactuated and (cc.n, cc.m) == (2, 1)
+    assert (cc.params.law.k2, cc.params.plant.m) == (GAINS["k2"], 0.12)
+    same = CVectorController(LinearFeedback(**GAINS), Ts, plant=plant.with_nominal(m=0.12), workdir=tmp_path / "api")
+    for k in range(5):
+        args = (k * Ts, [0.2, 0.1 - 0.01 * k], [0.0, -0.3], [0.1, 0.0])
+        assert cc.step(*args).tolist() == same.step(*args).tolist()
+        assert cc.info_array().tolist() == same.info_array().tolist()
+
+
+def test_cli_refuses_a_value_per_channel_for_one_law(registered, tmp_path, capsys, monkeypatch) -> None:
+    from hosmc.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["export-c", "ua_test_feedback", "--plant", "ua_test_cart_pole", "--set", "k1=[1, 2]", "--out", "X"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "one law on the whole state of plant 'ua_test_cart_pole'" in err, err
+    assert not (tmp_path / "X").exists()
