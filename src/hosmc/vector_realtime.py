@@ -5,6 +5,9 @@
 that runs, per channel, the estimator stage (:func:`hosmc.realism.estimate`) and then
 :func:`hosmc.vector_loop.control_channels`, the very function the loop calls (the nominal model
 ``F_n, G_n`` at the estimated state, each channel's law on its virtual input ``w_i``, ``u = G_n^-1 w``).
+An underactuated law (:mod:`hosmc.controllers.underactuated`, one law on the whole state of a plant with
+``m <= n`` inputs) runs through the loop's stage for it instead,
+:func:`hosmc.underactuated_loop.control_underactuated` (the choice the loop makes, by the law's kind).
 Driving it sample by sample with the plant advanced one period by the loop itself
 (:class:`hosmc.adapters.vector_stepper.VectorStepper`) reproduces :func:`hosmc.simulate` of the same
 scenario bit for bit (``tests/test_vector_adapters.py``).
@@ -35,9 +38,11 @@ import numpy as np
 from . import _jit
 from .controllers import ControllerParams
 from .controllers.base import counted_step
+from .controllers.underactuated import is_underactuated, ua_njit_step_of
 from .plant import N_ERROR_SLOTS
 from .realism import Estimator, estimate
 from .results import Reason, Status
+from .underactuated_loop import control_underactuated
 from .validation import InputError, check_number
 from .vector_loop import _loop_for, control_channels, prepare_vector, vector_inputs
 
@@ -85,16 +90,31 @@ def _layout(sizes: Sequence[int]) -> tuple[int, ...]:
     return tuple(int(v) for v in np.cumsum(sizes))
 
 
-def _build_kernel(dyn: Callable, ctrl: Callable, n: int, m: int, widths: tuple[int, ...]) -> Any:
-    """Compile one sample: the estimators, then :func:`control_channels`, on views of one buffer."""
+def _stage_and_step(setup: Any) -> tuple[Callable, Callable]:
+    """The loop's control stage for the setup's law and the law's step as the real-time kernel calls it: the
+    per-channel laws' :func:`control_channels`, or an underactuated law's :func:`control_underactuated` (the
+    same arguments); the step behind its error counter, compiled as an ordinary function (raising, it leaves
+    the counter up and its exception leaves the kernel), or in plain Python as the loop runs it there (float
+    errors give NaN, others are counted)."""
+    cls = type(setup.laws[0])
+    stage = control_underactuated if is_underactuated(cls) else control_channels
+    if not _jit.JIT_ENABLED:
+        return stage, _loop_for(setup, False)[3]
+    return stage, ua_njit_step_of(cls) if is_underactuated(cls) else _counted_njit(cls)
+
+
+def _build_kernel(dyn: Callable, stage: Callable, ctrl: Callable, n: int, m: int, rows: int,
+                  widths: tuple[int, ...]) -> Any:  # fmt: skip
+    """Compile one sample: the estimators, then the control ``stage`` (:func:`control_channels` or
+    :func:`control_underactuated`), on views of one buffer; ``rows`` laws (n per channel, or 1)."""
     kc, ks, kp, ki, ke, kz, kw = widths  # row widths of cp, state, info, estimator, its state; p_nom, work
-    sizes = (n * kc, n * ks, kp, n * ki, n * ke, n * kz, n, n * m, kw, n * n, n, n, m, n * 3, n, n, n * m, m, 3)
+    sizes = (rows * kc, rows * ks, kp, n * ki, n * ke, n * kz, n, n * m, kw, n * n, n, n, m, n * 3, n, n, n * m, m, 3)
     ends = _layout(sizes)
     (e_cp, e_st, e_p, e_in, e_es, e_z, e_fn, e_gn, e_w, e_a, e_pv, e_ww, e_u, e_r, e_qh, e_qdh, e_gp, e_ul, _) = ends
 
     def rt_step(buf, t, dt, q, qd, r0, r1, r2, u_prev):  # noqa: ANN001, ANN202 - numba types
-        cp = buf[:e_cp].reshape((n, kc))
-        state = buf[e_cp:e_st].reshape((n, ks))
+        cp = buf[:e_cp].reshape((rows, kc))
+        state = buf[e_cp:e_st].reshape((rows, ks))
         p_nom = buf[e_st:e_p]
         infos = buf[e_p:e_in].reshape((n, ki))
         est = buf[e_in:e_es].reshape((n, ke))
@@ -133,8 +153,7 @@ def _build_kernel(dyn: Callable, ctrl: Callable, n: int, m: int, widths: tuple[i
             up = u_last
         # a law that raises leaves the compiled call with its exception (caught by the wrapper: no try here,
         # which would cost seconds of compilation per law)
-        code = control_channels(dyn, ctrl, t, dt, qh, qdh, R, p_nom, cp, state, up, False, Fn, Gn, Gp, W, A, piv, w,
-                                u, infos)  # fmt: skip
+        code = stage(dyn, ctrl, t, dt, qh, qdh, R, p_nom, cp, state, up, False, Fn, Gn, Gp, W, A, piv, w, u, infos)
         if code != _OK:
             for j in range(m):
                 u[j] = math.nan
@@ -171,7 +190,8 @@ def _vector(name: str, v: Any, size: int, default: np.ndarray | None) -> np.ndar
 
 
 class VectorRealtimeController:
-    """Stateful per-channel controller of a plant with several axes: one compiled call per sample.
+    """Stateful controller of a plant with several axes (per-channel laws or one underactuated law): one
+    compiled call per sample.
 
     Parameters
     ----------
@@ -179,7 +199,8 @@ class VectorRealtimeController:
         The plant whose *nominal* parameters give the controller's model ``F_n, G_n`` (n axes, m = n inputs).
     controller : ControllerParams, str or sequence of n ControllerParams
         One law for every channel, a registered law's name (its defaults) or n laws of one class
-        (:func:`hosmc.vector_loop.per_channel`), as :func:`hosmc.simulate` takes them.
+        (:func:`hosmc.vector_loop.per_channel`), as :func:`hosmc.simulate` takes them; or one underactuated
+        law for the whole plant (then :attr:`laws`, :attr:`state` and :attr:`info` have one entry).
     Ts : float
         Sample period [s]: each law's internal states advance by explicit Euler over ``Ts`` at every
         :meth:`step`, as in the loop.
@@ -222,7 +243,8 @@ class VectorRealtimeController:
         n_info = len(cls.INFO_NAMES)
         n_state = len(cls.STATE_NAMES)
         self._n, self._m = n, m
-        # the laws' states: the loop packs a stateless law as one zero per channel (never read)
+        rows = len(setup.laws)  # n per-channel laws, or the one underactuated law
+        # the laws' states: the loop packs a stateless law as one zero per law (never read)
         widths = (inp.cp.shape[1], inp.cstate.shape[1], len(inp.p_nom), n_info, inp.est.shape[1],
                   inp.est_state.shape[1], len(inp.work))  # fmt: skip
         kc, ks, kp, ki, ke, kz, kw = widths
@@ -232,9 +254,9 @@ class VectorRealtimeController:
         self._buf = np.concatenate(parts)
         ends = _layout([len(p) for p in parts])
         b = self._buf
-        self._cp = b[: ends[0]].reshape((n, kc))
-        self._state = b[ends[0] : ends[1]].reshape((n, ks))
-        self._info = b[ends[2] : ends[3]].reshape((n, ki))
+        self._cp = b[: ends[0]].reshape((rows, kc))
+        self._state = b[ends[0] : ends[1]].reshape((rows, ks))
+        self._info = b[ends[2] : ends[3]].reshape((n, ki))[:rows]  # one row of signals per law
         off = ends[5] + n + n * m + kw + n * n + n + n  # scratch: Fn, Gn, W, A, piv, w, then u
         self._w = b[off - n : off]
         self._u = b[off : off + m]
@@ -249,17 +271,16 @@ class VectorRealtimeController:
         self.fail_reason = ""
         self.t_fail: float | None = None
         kern = plant.kernels
+        stage, step = _stage_and_step(setup)
         if _jit.JIT_ENABLED:
-            # the law behind its error counter, compiled as an ordinary function: a step that raises leaves
-            # its counter up and its exception leaves the kernel, caught in step()
             key = (cls, id(kern), widths, n, m)
             kernel = _KERNELS.get(key)
             if kernel is None:
-                kernel = _build_kernel(kern.dynamics, _counted_njit(cls), n, m, widths)
+                kernel = _build_kernel(kern.dynamics, stage, step, n, m, rows, widths)
                 _KERNELS[key] = kernel
                 kernel.__hosmc_kernels__ = kern  # type: ignore[attr-defined] - keeps the kernels alive
-        else:  # plain Python: the law as the loop runs it there (float errors give NaN, others are counted)
-            kernel = _build_kernel(kern.dynamics, _loop_for(setup, False)[3], n, m, widths)
+        else:
+            kernel = _build_kernel(kern.dynamics, stage, step, n, m, rows, widths)
         self._kernel = kernel
 
     def step(
@@ -317,27 +338,31 @@ class VectorRealtimeController:
 
     @property
     def state(self) -> list[dict[str, float]]:
-        """Each channel's law state that the next :meth:`step` will use, by ``STATE_NAMES`` (copies)."""
+        """Each channel's law state that the next :meth:`step` will use, by ``STATE_NAMES`` (copies; one entry
+        for an underactuated law)."""
         names = self.laws[0].STATE_NAMES
         return [dict(zip(names, row[: self._n_state].tolist(), strict=True)) for row in self._state]
 
     @property
     def info(self) -> list[dict[str, float]]:
-        """Each channel's internal signals of the last step, by ``INFO_NAMES`` (NaN before the first step)."""
+        """Each channel's internal signals of the last step, by ``INFO_NAMES`` (NaN before the first step; one
+        entry for an underactuated law)."""
         names = self.laws[0].INFO_NAMES
         return [dict(zip(names, row.tolist(), strict=True)) for row in self._info]
 
     @property
     def state_array(self) -> np.ndarray:
-        """The laws' states as an (n, n_state) array, channel by channel (a copy)."""
+        """The laws' states as an (n, n_state) array, channel by channel ((1, n_state) for an underactuated
+        law; a copy)."""
         return self._state[:, : self._n_state].copy()
 
     def load_state(self, state: Any) -> None:
         """Set the laws' states that the next :meth:`step` uses: an (n, n_state) array (see
         :attr:`state_array`); a discrete-time system (:mod:`hosmc.adapters.control`) carries them itself."""
         a = np.asarray(state, dtype=np.float64)
-        if a.shape != (self._n, self._n_state):
-            raise InputError(f"VectorRealtimeController: the state must be {self._n} x {self._n_state}, got {a.shape}")
+        rows = self._state.shape[0]
+        if a.shape != (rows, self._n_state):
+            raise InputError(f"VectorRealtimeController: the state must be {rows} x {self._n_state}, got {a.shape}")
         self._state[:, : self._n_state] = a
 
     @property
