@@ -306,7 +306,8 @@ def _module(path, text: str):
     ("line", "construct"),
     [
         ("    while e > 1.0:\n        e = e - 1.0", r"\(While\)"),
-        ("    e = np.sin(e)", r"\(call of np\.sin\)"),
+        ("    e = np.clip(e, 0.0, 1.0)", r"\(call of np\.clip\)"),
+        ("    e = np.sin(state)", r"arithmetic on a arr"),
         ("    e = state[0:2]", r"\(slice\)"),
         ("    e = e % 2.0", r"\(Mod\)"),
         ("    e = p.missing", r"\(p\.missing\)"),

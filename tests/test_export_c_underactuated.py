@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 import hosmc
+from hosmc.controllers import get_controller
 from hosmc.controllers.underactuated import UnderactuatedLaw, ZeroInput
 from hosmc.export import CController, CVectorController, ExportError, export_c, generate_sources
 from hosmc.realism import Actuator, Sensor
@@ -70,6 +71,7 @@ def replay(cc: CVectorController, res: hosmc.SimResult) -> list[int]:
     info = np.empty((len(res.t), len(law.INFO_NAMES)))
     codes = []
     for k in range(len(res.t)):
+        before = cc.state.tolist()
         u_prev = res["u_limited"][k - 1] if k else np.zeros(cc.m)
         u_c[k] = cc.step(float(res.t[k]), res["q_hat"][k], res["q_dot_hat"][k], res["q_d"][k], res["q_d_dot"][k],
                          res["q_d_ddot"][k], u_prev=u_prev)  # fmt: skip
@@ -78,7 +80,10 @@ def replay(cc: CVectorController, res: hosmc.SimResult) -> list[int]:
     assert u_c.view(np.int64).tolist() == res["u"].view(np.int64).tolist()
     for j, sig in enumerate(law.INFO_NAMES):
         assert np.array_equal(info[:, j], res[f"ctrl.{sig}"], equal_nan=True), sig
-    assert dict(zip(law.STATE_NAMES, cc.state.tolist(), strict=True)) == res.controller_state
+    # the loop's state at the end: a run that reached T does not advance it at its last sample (recorded, never
+    # applied); a run that stopped did at the sample that stopped it
+    final = before if res.ok else cc.state.tolist()
+    assert dict(zip(law.STATE_NAMES, final, strict=True)) == res.controller_state
     return codes
 
 
@@ -218,6 +223,178 @@ def test_loaders_and_sizes(plant, compiled, tmp_path) -> None:
     # the law's check of the plant, as the loop's
     with pytest.raises(ExportError, match="written for a plant with 2 axes and 1 input; plant 'two_link_arm'"):
         generate_sources(law, plant=hosmc.two_link_arm())
+
+
+# -- the shipped laws -----------------------------------------------------------------------------------------
+def _shipped(module: str):  # noqa: ANN202
+    """A module of the shipped underactuated plants and laws (skipped where it is not part of the tree yet)."""
+    return pytest.importorskip(module, reason=f"{module} is not in this tree")
+
+
+CRANE_RUN = dict(x0=((0.0, 0.0), (0.0, 0.0)), T=0.3, Ts=Ts, reference=[hosmc.constant(2.0), hosmc.constant(0.0)],
+                 sensor=[Sensor(quant_x=1e-4), Sensor(quant_x=1e-4)])  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["aggregated_hsmc", "incremental_hsmc", "combining_hsmc"])
+def test_hierarchical_laws_on_the_crane_bit_identical(name: str, compiled) -> None:
+    """The three hierarchical laws (their gains of the crane benchmark), explicit and implicit, on the crane
+    stepping to 2 m: one compiled module per law, the option loaded as a number."""
+    _shipped("hosmc.controllers.hierarchical")
+    crane = _shipped("hosmc.crane").overhead_crane()
+    cls = get_controller(name)
+    for disc in ("explicit", "implicit"):
+        law = cls(discretization=disc)
+        res = hosmc.simulate(crane, law, **CRANE_RUN)
+        assert res.ok, res.status_line()
+        assert replay(compiled(f"crane_{name}", law, crane), res) == [0] * len(res.t)
+
+
+def test_lqr_surface_law_on_the_cart_pole_bit_identical(compiled) -> None:
+    """The LQR-surface law with either reaching law (super-twisting, SMC with sign or boundary layer), explicit
+    and implicit: the scalar kernels it calls on a parameter view are translated with it."""
+    lqr = _shipped("hosmc.controllers.lqr_surface")
+    pytest.importorskip("scipy")
+    cart = _shipped("hosmc.cart_pole").cart_pole()
+    laws = [lqr.lqr_surface(cart, discretization=d) for d in ("explicit", "implicit")]
+    laws += [lqr.lqr_surface(cart, reaching="smc", K=2.0, switching=sw) for sw in ("sign", "sat")]
+    laws.append(lqr.lqr_surface(cart, reaching="smc", K=2.0, discretization="implicit"))
+    for law in laws:
+        res = hosmc.simulate(cart, law, x0=((0.1, 0.1), (0.0, 0.0)), T=0.3, Ts=Ts, actuator=Actuator(u_max=5.0))
+        assert res.ok, res.status_line()
+        assert replay(compiled("cart_lqr", law, cart), res) == [0] * len(res.t)
+
+
+def test_aggregated_apid_tosmc_on_the_crane_bit_identical(compiled) -> None:
+    """hosmc's APID-TOSMC on the aggregated surface: the scalar law's packed step on slices of the state and
+    info, with the previous limited input (a force limit acts)."""
+    _shipped("hosmc.controllers.aggregated_apid")
+    crane = _shipped("hosmc.crane").overhead_crane()
+    for disc in ("explicit", "implicit"):
+        law = get_controller("aggregated_apid_tosmc")(discretization=disc)
+        res = hosmc.simulate(crane, law, x0=((-2.0, 0.0), (0.0, 0.0)), T=0.3, Ts=Ts, actuator=Actuator(u_max=100.0))
+        assert res.ok, res.status_line()
+        assert np.any(res["u"] != res["u_limited"])
+        assert replay(compiled("crane_agg_apid", law, crane), res) == [0] * len(res.t)
+
+
+def test_energy_swing_up_on_the_cart_pole_bit_identical(compiled) -> None:
+    """The energy swing-up from near hanging (its energy through np.cos of a number: numba's math cos)."""
+    _shipped("hosmc.controllers.swing_up")
+    cart = _shipped("hosmc.cart_pole").cart_pole()
+    law = get_controller("energy_swing_up")()
+    res = hosmc.simulate(cart, law, x0=((0.0, 3.0), (0.0, 0.0)), T=0.3, Ts=Ts)
+    assert res.ok, res.status_line()
+    assert replay(compiled("cart_swing_up", law, cart), res) == [0] * len(res.t)
+
+
+def test_a_supervisor_is_refused_in_one_line(compiled) -> None:
+    """A supervisor packs the parameters and initial states of the two laws it switches between after its own
+    fields: refused before anything is translated (its generated step also returns a copy of q, which C
+    cannot)."""
+    sup = _shipped("hosmc.controllers.supervisor")
+    _shipped("hosmc.controllers.swing_up")
+    cart = _shipped("hosmc.cart_pole").cart_pole()
+    law = sup.Supervisor(get_controller("energy_swing_up")(), get_controller("energy_swing_up")())
+    with pytest.raises(ExportError, match=r"packs \d+ numbers for its \d+ fields .*a law composed of laws is not"):
+        generate_sources(law, plant=cart)
+
+
+# -- what a law's kernel may call: the scalar laws (their packed steps, their kernels on a view), slices ---------
+_COMPOSITE = '''
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from hosmc.controllers import SMC, SuperTwisting
+from hosmc.controllers.base import DISCRETIZATION, SWITCHING, fields_view
+from hosmc.controllers.smc import smc_step
+from hosmc.controllers.super_twisting import super_twisting_step
+from hosmc.controllers.underactuated import UnderactuatedLaw, field_index
+
+from hosmc import _jit
+
+# the scalar laws' functions as the shipped underactuated laws call them: inlined where compiled
+_SMC_STEP = _jit.njit(SMC.step, cache=False, inline="always") if _jit.JIT_ENABLED else SMC.step
+_smc = _jit.njit(smc_step, cache=False, inline="always") if _jit.JIT_ENABLED else smc_step
+_st = _jit.njit(super_twisting_step, cache=False, inline="always") if _jit.JIT_ENABLED else super_twisting_step
+_SMC_VIEW = fields_view(SMC)
+_ST_VIEW = fields_view(SuperTwisting)
+
+
+def composite_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
+    if cp[_MODE] == 0.0:
+        u[0] = _SMC_STEP(cp, state[1:], t, dt, q[1], q_dot[1], R[1, 0], R[1, 1], R[1, 2], F_n[1], G_n[1, 0],
+                         u_prev[0], info[1:])
+    elif cp[_MODE] == 1.0:
+        view = _SMC_VIEW(cp[0], cp[1], cp[2], cp[3], cp[4], cp[5])
+        u[0] = _smc(view, state[1:], t, dt, q[1], q_dot[1], R[1, 0], R[1, 1], R[1, 2], F_n[1], G_n[1, 0],
+                        u_prev[0], info[1:4])
+    else:
+        view = _ST_VIEW(cp[0], cp[_ALPHA], cp[_BETA], 0.0, cp[5])
+        u[0] = _st(view, state[1:], t, dt, q[1], q_dot[1], R[1, 0], R[1, 1], R[1, 2], F_n[1],
+                                   G_n[1, 0], u_prev[0], info[1:])
+    if cp[_MODE] != 2.0:  # SMC's three signals: the law writes the rest of its own
+        info[4] = 0.0
+        info[5] = 0.0
+    state[0] = state[0] + dt
+    info[0] = np.cos(q[1])
+    return 0.0
+
+
+@dataclass(frozen=True)
+class Composite(UnderactuatedLaw):
+    NAME: ClassVar[str] = "composite"
+    LABEL: ClassVar[str] = "composite"
+    OPTIONS: ClassVar[dict] = {"switching": SWITCHING, "discretization": DISCRETIZATION}
+    STATE_NAMES: ClassVar[tuple] = ("time", "v", "s_prev", "c_prev", "primed")
+    INFO_NAMES: ClassVar[tuple] = ("cos_theta", "s", "v", "u_eq", "u_s", "mu_hat")
+    ua_kernel = staticmethod(composite_step)
+
+    lam: float = 10.0
+    K: float = 5.0
+    k_s: float = 1.0
+    phi: float = 0.05
+    switching: str = "sign"
+    discretization: str = "explicit"
+    alpha: float = 4.0
+    beta: float = 6.0
+    mode: float = 0.0
+
+    def _validate(self):
+        pass
+
+    def initial_state(self):
+        st = SuperTwisting(lam=self.lam, alpha=self.alpha, beta=self.beta).initial_state()
+        return np.concatenate([[0.0], st]).astype(np.float64)
+
+
+_MODE = field_index(Composite, "mode")
+_ALPHA = field_index(Composite, "alpha")
+_BETA = field_index(Composite, "beta")
+'''
+
+
+def test_scalar_laws_called_from_a_kernel_bit_identical(plant, compiled, tmp_path_factory) -> None:
+    """A law's kernel calling a scalar law three ways, translated with it: SMC's packed step on slices of the
+    state and info (mode 0), SMC's kernel on a parameter view built from cp (mode 1, the same numbers), and
+    super-twisting's kernel on another view bound to the same name (mode 2); np.cos of a number."""
+    import importlib.util
+
+    path = tmp_path_factory.mktemp("composite") / "ua_composite.py"
+    path.write_text(_COMPOSITE)
+    spec = importlib.util.spec_from_file_location("ua_composite", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    us = {}
+    for mode, extra in ((0.0, {}), (1.0, {}), (2.0, {}), (0.0, {"switching": "sat"}),
+                        (2.0, {"discretization": "implicit"})):  # fmt: skip
+        law = mod.Composite(mode=mode, **extra)
+        res = hosmc.simulate(plant, law, **RUN)
+        assert res.ok, res.status_line()
+        assert replay(compiled("composite", law), res) == [0] * len(res.t)
+        us[mode, tuple(extra)] = res["u"]
+    assert np.array_equal(us[0.0, ()], us[1.0, ()]) and not np.array_equal(us[0.0, ()], us[2.0, ()])
 
 
 # -- what the translator refuses in a law's kernel ------------------------------------------------------------

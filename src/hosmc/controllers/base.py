@@ -222,6 +222,7 @@ def packed_step(cls: type[ControllerParams]) -> Callable[..., float]:
     src = _STEP_SRC.format(args=", ".join(f"cp[{i}]" for i in range(n)))
     exec(compile(src, filename, "exec"), ns)  # noqa: S102 - generated from field names only, never user text
     step = ns["step"]
+    step.__hosmc_source__ = src  # type: ignore[attr-defined] - its source for the C export (hosmc.export.translate)
     step.__qualname__ = f"{cls.__qualname__}.step"
     step.__module__ = cls.__module__
     step.__doc__ = f"{cls.__name__}'s kernel on the packed parameters ``cp`` (see ``{cls.__name__}.kernel``)."

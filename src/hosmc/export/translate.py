@@ -104,6 +104,10 @@ MATH_FUNCS = {
     "cosh": 1, "tanh": 1, "exp": 1, "log": 1, "log10": 1, "log2": 1, "floor": 1, "ceil": 1, "fabs": 1,
     "pow": 2, "hypot": 2, "cbrt": 1, "expm1": 1, "log1p": 1, "copysign": 2,
 }  # fmt: skip
+#: ``np.<name>`` of one number -> its <math.h> name: the NumPy functions whose numba implementation for a float64
+#: is the ``math`` function's (numba.np.npyfuncs.np_real_<name>_impl calls mathimpl's); NumPy on arrays is refused.
+NUMPY_SCALAR_FUNCS = {"sin": "sin", "cos": "cos", "tan": "tan", "exp": "exp", "log": "log", "sqrt": "sqrt",
+                      "tanh": "tanh"}  # fmt: skip
 MATH_CONSTS = {"pi": math.pi, "e": math.e, "tau": math.tau, "inf": math.inf, "nan": math.nan}
 #: ``math.<name>`` tests of a real -> their C99 <math.h> macro (an int, 0 or 1, for either real type).
 MATH_PREDICATES = {"isfinite": "isfinite", "isnan": "isnan", "isinf": "isinf"}
@@ -167,6 +171,9 @@ class _Scope:
     tmp: int = 0
     loop_depth: int = 0
     on_raise: tuple[str, int] | None = None  # a raise sets entry [1] of array argument [0] to 1 and returns
+    # a name bound to a parameter view: the C local of that binding (one per view type) and its type; a
+    # name rebound to another view type in another branch is another C local, as numba types each version
+    aliases: dict[str, tuple[str, CType]] = field(default_factory=dict)
 
 
 #: Where a ``raise`` returns from its function; replaced by the return statement of the function's type.
@@ -202,6 +209,7 @@ class Translator:
         self.powi: set[int] = set()
         self.pow_half = False
         self.powi_runtime = False
+        self.views: dict[type, str] = {}  # namedtuples of numbers (a law's parameter view) -> their C struct
         # the module's public functions and helpers: a translated function never takes their names
         public = ("init", "reset", "step", "step_model", "kernel", "F_n", "G_n", "estimate")
         self._names: set[str] = {f"{prefix}_{n}" for n in public}
@@ -238,6 +246,9 @@ class Translator:
     def emit_support(self) -> str:
         """Static tables and integer-power helpers used by the translated functions."""
         out = []
+        for cls, name in self.views.items():
+            out.append("typedef struct {\n" + "".join(f"    {self.R} {f};\n" for f in cls._fields)
+                       + f"}} {name}; /* the fields of {cls.__qualname__} */")  # fmt: skip
         for name, arr in self.tables.values():
             vals = ", ".join(real_literal(v, self.lit) for v in arr)
             out.append(f"static const {self.R} {name}[{len(arr)}] = {{{vals}}};")
@@ -321,6 +332,8 @@ class Translator:
             return f"{self.R} *" if _mutable(t) else f"const {self.R} *"
         if t.startswith("params:"):
             return f"const {t[7:]} *"
+        if t.startswith("view:"):
+            return t[5:]
         raise AssertionError(t)
 
     # -- the function ---------------------------------------------------------------------------------
@@ -328,14 +341,19 @@ class Translator:
                    name: str | None, on_raise: tuple[str, int] | None = None) -> CFunction:  # fmt: skip
         if not isinstance(fn, types.FunctionType):
             raise ExportError(f"cannot translate {fn!r} to C: not a Python function")
+        # a function generated from source text (a law's packed step) carries that text: inspect would read
+        # the lines of the file it is attributed to instead
+        src = getattr(fn, "__hosmc_source__", None)
         try:
-            src = textwrap.dedent(inspect.getsource(fn))
+            src = textwrap.dedent(src if src is not None else inspect.getsource(fn))
         except (OSError, TypeError):
             raise ExportError(f"cannot translate {fn.__qualname__} to C: its source is not available") from None
         tree = ast.parse(src)
         fdef = tree.body[0]
         if not isinstance(fdef, ast.FunctionDef):
             raise self._error_at(fn, fdef, type(fdef).__name__, "not a function definition")
+        if fdef.name != fn.__name__:  # generated code attributed to a file: those lines are not its source
+            raise ExportError(f"cannot translate {fn.__qualname__} to C: its source is not available")
         a = fdef.args
         if a.vararg or a.kwarg or a.kwonlyargs or a.posonlyargs or a.defaults:
             raise self._error_at(fn, fdef, "arguments", "only plain positional arguments without defaults")
@@ -453,12 +471,16 @@ class Translator:
                 return self._block(sc, st.body if known else st.orelse, depth)
             cond, _ = self._expr(sc, st.test)
             before = dict(sc.values)
+            views = dict(sc.aliases)
             out = [f"{ind}if ({_strip(cond)}) {{"] + self._block(sc, st.body, depth + 1)
             sc.values = dict(before)
+            sc.aliases = dict(views)
             if st.orelse:
                 out += [f"{ind}}} else {{"] + self._block(sc, st.orelse, depth + 1)
             gone = _assigned(st)
             sc.values = {k: v for k, v in before.items() if k not in gone}
+            # a view bound in a branch is not known after it (its binding depends on the branch taken)
+            sc.aliases = {k: v for k, v in views.items() if k not in gone}
             return out + [f"{ind}}}"]
         if isinstance(st, ast.For):
             return self._for(sc, st, depth)
@@ -592,7 +614,8 @@ class Translator:
                 raise self._error_at(sc.fn, node, "assignment", f"assigning to the constant argument '{name}'")
             return
         if t not in ("real", "int", "bool"):
-            raise self._error_at(sc.fn, node, "assignment", f"binding '{name}' to an array or parameter view")
+            if not t.startswith("view:"):
+                raise self._error_at(sc.fn, node, "assignment", f"binding '{name}' to an array or parameter view")
         old = sc.locals.get(name)
         if old is None or old == t:
             sc.locals[name] = t
@@ -638,10 +661,18 @@ class Translator:
                     out.append(f"{ind}{self._var(n)} = {tn};")
                 return out
             raise self._error_at(sc.fn, st, "tuple assignment", "unpacking something other than a call or a tuple")
+        if isinstance(value, ast.Subscript) and isinstance(value.slice, ast.Slice):
+            raise self._error_at(sc.fn, value, "slice", "array slicing bound to a name (pass a[lo:hi] to a function)")
         code, t = self._expr(sc, value)
+        if t.startswith("view:") and isinstance(target, ast.Name):
+            cvar = f"{target.id}_{t[5:]}"
+            self._bind(sc, cvar, t, st)
+            sc.aliases[target.id] = (cvar, t)
+            return [f"{ind}{self._var(cvar)} = {_strip(code)};"]
         if t not in ("real", "int", "bool"):
             raise self._error_at(sc.fn, value, "assignment", "assigning something that is not a number")
         if isinstance(target, ast.Name):
+            sc.aliases.pop(target.id, None)
             self._bind(sc, target.id, t, st)
             known = self._const(sc, value)
             if known is _NC:
@@ -725,9 +756,32 @@ class Translator:
             if not _is_array1(bt) and _shape2(bt) is None:
                 raise self._error_at(sc.fn, e, "subscript", "indexing something that is not a float64 array")
             if isinstance(e.slice, ast.Slice):
-                raise self._error_at(sc.fn, e, "slice", "array slicing")
+                return self._slice(sc, e, base, bt)
             return f"{base}[{self._index(sc, e, base, bt)}]", "real"
         raise self._error_at(sc.fn, e, type(e).__name__, "an expression outside the supported subset")
+
+    def _slice(self, sc: _Scope, e: ast.Subscript, base: str, bt: CType) -> tuple[str, CType]:
+        """``a[lo:hi]`` of a 1-D array with constant bounds: the view NumPy gives, a pointer ``a + lo`` in C
+        (of ``hi - lo`` entries, or of the rest of an array of a known length); it is passed to a function,
+        never copied."""
+        sl = e.slice
+        assert isinstance(sl, ast.Slice)
+        if _shape2(bt) is not None or sl.step is not None:
+            raise self._error_at(sc.fn, e, "slice", "array slicing other than a[lo:hi] of a 1-D array")
+        lo = 0 if sl.lower is None else self._const(sc, sl.lower)
+        hi = None if sl.upper is None else self._const(sc, sl.upper)
+        length = _shape1(bt)
+        ok = type(lo) is int and lo >= 0 and (hi is None or (type(hi) is int and hi >= lo))
+        if ok and length is not None:
+            ok = lo <= length and (hi is None or hi <= length)
+        if not ok:
+            known = f"length {length}" if length is not None else "length not known"
+            raise self._error_at(sc.fn, e, "slice", f"slice bounds that are not constants within the array ({known})")
+        if hi is None:
+            hi = length
+        const = "" if _mutable(bt) else "c"
+        t = f"{const}arr" if hi is None else f"{const}arr1:{hi - lo}"
+        return (base if lo == 0 else f"({base} + {lo}L)"), t
 
     def _index(self, sc: _Scope, e: ast.Subscript, base: str, bt: CType = "arr") -> str:
         """The C index of ``base[...]``. Python counts a negative index from the end, C reads before the
@@ -858,6 +912,9 @@ class Translator:
 
     def _name(self, sc: _Scope, e: ast.Name) -> tuple[str, CType]:
         n = e.id
+        if n in sc.aliases:
+            cvar, t = sc.aliases[n]
+            return self._var(cvar), t
         if n in sc.consts:
             v = sc.consts[n]
             return self._expr(sc, ast.copy_location(ast.Constant(v), e))
@@ -979,6 +1036,32 @@ class Translator:
                 return obj
         return None
 
+    def _view_class(self, sc: _Scope, call: ast.Call) -> type | None:
+        """The namedtuple class ``call`` constructs (a law's parameter view), or None."""
+        f = call.func
+        if isinstance(f, ast.Name) and f.id in sc.globals and f.id not in sc.locals and f.id not in sc.args:
+            obj = sc.globals[f.id]
+            if isinstance(obj, type) and issubclass(obj, tuple) and hasattr(obj, "_fields"):
+                return obj
+        return None
+
+    def _view(self, sc: _Scope, call: ast.Call, cls: type) -> tuple[str, CType]:
+        """A namedtuple of numbers (``fields_view(SMC)(...)``) as a C99 compound literal of its struct; a
+        kernel reads its fields as ``p.name`` (``p->name``)."""
+        if call.keywords or len(call.args) != len(cls._fields):
+            raise self._error_at(sc.fn, call, f"{cls.__name__}(...)", f"a view of {len(cls._fields)} numbers given "
+                                 "by position")  # fmt: skip
+        vals = []
+        for a in call.args:
+            c, t = self._expr(sc, a)
+            self._num(sc, a, t)
+            vals.append(_strip(self._as_real(c, t)))
+        if cls not in self.views:
+            self.views[cls] = self._cname(cls.__name__)
+            self.struct_fields[self.views[cls]] = tuple(cls._fields)
+        name = self.views[cls]
+        return f"(({name}){{{', '.join(vals)}}})", f"view:{name}"
+
     def _arg_type_and_const(self, sc: _Scope, a: ast.expr) -> tuple[str, CType, Any]:
         known = self._const(sc, a)
         if known is not _NC:
@@ -997,6 +1080,8 @@ class Translator:
             raise self._error_at(sc.fn, call, "call", f"{callee.__name__} takes {len(pnames)} arguments")
         for pn, a in zip(pnames, call.args, strict=True):
             c, t, k = self._arg_type_and_const(sc, a)
+            if t.startswith("view:"):  # a parameter view is passed as a pointer to its struct
+                t, c = "params:" + t[5:], f"&{c}"
             typs.append(t)
             if k is not None:
                 consts[pn] = k
@@ -1010,6 +1095,9 @@ class Translator:
         f = call.func
         if call.keywords:
             raise self._error_at(sc.fn, call, "call", "keyword arguments")
+        view = self._view_class(sc, call)
+        if view is not None:
+            return self._view(sc, call, view)
         callee = self._resolve_callee(sc, call)
         if callee is not None:
             cf, codes = self._user_call(sc, call, callee)
@@ -1032,6 +1120,10 @@ class Translator:
             sc.ops.calls += 1
             cargs = ", ".join(_strip(self._as_real(c, t)) for c, t in args)
             return f"{P}_M({name})({cargs})", "real"
+        if (isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name) and sc.globals.get(f.value.id) is np
+                and f.attr in NUMPY_SCALAR_FUNCS and len(args) == 1):  # fmt: skip
+            sc.ops.calls += 1
+            return f"{P}_M({NUMPY_SCALAR_FUNCS[f.attr]})({_strip(self._as_real(*args[0]))})", "real"
         if isinstance(f, ast.Name):
             n = f.id
             if n == "abs" and len(args) == 1:

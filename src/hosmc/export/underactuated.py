@@ -70,6 +70,11 @@ def generate_underactuated_sources(
     n, m = int(plant.n), int(plant.m)
     nm = ModuleNames.of(name or cls.NAME)
     N, P, R, L, NA, NU = nm.N, nm.P, nm.R, nm.L, nm.NA, nm.NU
+    n_packed = len(law.pack())
+    if n_packed != len(dataclasses.fields(cls)):  # a law made of laws (a supervisor) packs theirs too
+        raise ExportError(f"controller {cls.__name__}: packs {n_packed} numbers for its "
+                          f"{len(dataclasses.fields(cls))} fields (the laws it is made of); the C module holds one "
+                          "number per field, so a law composed of laws is not exported")  # fmt: skip
     cvals = param_fields(law)
     cnames = [f for f, _ in cvals]
     plnames = [f.name for f in dataclasses.fields(plant.nominal)]
