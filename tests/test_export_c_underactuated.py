@@ -210,6 +210,18 @@ def test_harness_output_equals_the_library_step(plant, compiled, tmp_path) -> No
         assert int(code) == cc.code == 0 and [float.fromhex(v) for v in vals] == [*u, *cc.info_array()]
 
 
+def test_float_build_follows_the_double_one(plant, compiled) -> None:
+    """The module compiled in float (-DNAME_USE_FLOAT) gives the double's inputs to float precision."""
+    law = LinearFeedback(**GAINS)
+    res = hosmc.simulate(plant, law, **RUN)
+    cf = CVectorController(compiled("feedback", law).directory, Ts, real="float")
+    u = np.array([cf.step(float(res.t[k]), res["q_hat"][k], res["q_dot_hat"][k], res["q_d"][k], res["q_d_dot"][k],
+                          res["q_d_ddot"][k], u_prev=res["u_limited"][k - 1] if k else None)
+                  for k in range(len(res.t))])  # fmt: skip
+    err = np.max(np.abs(u - res["u"]))
+    assert 0.0 < err < 1e-5 * np.max(np.abs(res["u"]))  # float, not double: close, not equal
+
+
 def test_loaders_and_sizes(plant, compiled, tmp_path) -> None:
     law = LinearFeedback(**GAINS)
     cc = compiled("feedback", law)
