@@ -5,8 +5,9 @@
 that runs, per channel, the estimator stage (:func:`hosmc.realism.estimate`) and then
 :func:`hosmc.vector_loop.control_channels`, the very function the loop calls (the nominal model
 ``F_n, G_n`` at the estimated state, each channel's law on its virtual input ``w_i``, ``u = G_n^-1 w``).
-An underactuated law (:mod:`hosmc.controllers.underactuated`, one law on the whole state of a plant with
-``m <= n`` inputs) runs through the loop's stage for it instead,
+A multivariable law (:mod:`hosmc.controllers.multivariable`) and an underactuated law
+(:mod:`hosmc.controllers.underactuated`, one law on the whole state of a plant with ``m <= n`` inputs) run
+through the loop's stage for them instead, :func:`hosmc.joint_loop.control_joint` and
 :func:`hosmc.underactuated_loop.control_underactuated` (the choice the loop makes, by the law's kind).
 Driving it sample by sample with the plant advanced one period by the loop itself
 (:class:`hosmc.adapters.vector_stepper.VectorStepper`) reproduces :func:`hosmc.simulate` of the same
@@ -38,7 +39,9 @@ import numpy as np
 from . import _jit
 from .controllers import ControllerParams
 from .controllers.base import counted_step
+from .controllers.multivariable import mv_njit_step_of
 from .controllers.underactuated import is_underactuated, ua_njit_step_of
+from .joint_loop import control_joint
 from .plant import N_ERROR_SLOTS
 from .realism import Estimator, estimate
 from .results import Reason, Status
@@ -91,16 +94,22 @@ def _layout(sizes: Sequence[int]) -> tuple[int, ...]:
 
 
 def _stage_and_step(setup: Any) -> tuple[Callable, Callable]:
-    """The loop's control stage for the setup's law and the law's step as the real-time kernel calls it: the
-    per-channel laws' :func:`control_channels`, or an underactuated law's :func:`control_underactuated` (the
-    same arguments); the step behind its error counter, compiled as an ordinary function (raising, it leaves
-    the counter up and its exception leaves the kernel), or in plain Python as the loop runs it there (float
-    errors give NaN, others are counted)."""
+    """The loop's control stage for the setup's law and the law's step as the real-time kernel calls it, by the
+    law's kind as the loop chooses (:func:`hosmc.vector_loop._loop_for`): the per-channel laws'
+    :func:`control_channels`, a multivariable law's :func:`control_joint` or an underactuated law's
+    :func:`control_underactuated` (the same arguments); the step behind its error counter, compiled as an
+    ordinary function (raising, it leaves the counter up and its exception leaves the kernel), or in plain
+    Python as the loop runs it there (float errors give NaN, others are counted)."""
     cls = type(setup.laws[0])
-    stage = control_underactuated if is_underactuated(cls) else control_channels
+    if is_underactuated(cls):
+        stage, njit_step = control_underactuated, ua_njit_step_of
+    elif getattr(cls, "MULTIVARIABLE", False):
+        stage, njit_step = control_joint, mv_njit_step_of
+    else:
+        stage, njit_step = control_channels, _counted_njit
     if not _jit.JIT_ENABLED:
         return stage, _loop_for(setup, False)[3]
-    return stage, ua_njit_step_of(cls) if is_underactuated(cls) else _counted_njit(cls)
+    return stage, njit_step(cls)
 
 
 def _build_kernel(dyn: Callable, stage: Callable, ctrl: Callable, n: int, m: int, rows: int,

@@ -1,5 +1,6 @@
-"""hosmc.vector_realtime.VectorRealtimeController with an underactuated law: the loop's stage for it
-(control_underactuated), stepped from outside, gives the loop's samples bit for bit."""
+"""hosmc.vector_realtime.VectorRealtimeController with the laws that are not per channel: the loop's stage for
+each kind (control_underactuated for an underactuated law, control_joint for a multivariable one), stepped from
+outside, gives the loop's samples bit for bit."""
 
 from __future__ import annotations
 
@@ -64,3 +65,23 @@ def test_a_law_that_raises_stops_the_controller_as_the_loop_stops_the_run() -> N
     assert np.array_equal(u, res["u"], equal_nan=True) and np.isnan(u[-1]).all()
     assert rt.status is Status.USER_ERROR and rt.t_fail == res.t_fail
     assert rt.state == [res.controller_state]  # the samples it counted, the one that raised included
+
+
+def test_a_multivariable_law_steps_as_the_loop() -> None:
+    """A multivariable law (one law on the sliding vector, through the decoupling): control_joint, with its
+    previous control in channel coordinates under input limits."""
+    from hosmc.controllers.multivariable import MVSuperTwisting
+
+    arm = hosmc.two_link_arm()
+    law = MVSuperTwisting()
+    res = hosmc.simulate(arm, law, x0=([0.2, 0.8], [0.0, 0.0]), T=0.3, Ts=Ts,
+                         reference=[hosmc.sine(1.0, 1.0), hosmc.constant(1.0)],
+                         actuator=[Actuator(u_max=40.0), Actuator(u_max=5.0)])  # fmt: skip
+    assert res.ok and np.any(res["u"] != res["u_limited"])
+    rt = VectorRealtimeController(arm, law, Ts)
+    u = np.empty_like(res["u"])
+    for k in range(len(res.t)):
+        u[k] = rt.step(float(res.t[k]), res["q_hat"][k], res["q_dot_hat"][k], res["q_d"][k], res["q_d_dot"][k],
+                       res["q_d_ddot"][k], u_prev=res["u_limited"][k - 1] if k else None)  # fmt: skip
+    assert u.view(np.int64).tolist() == res["u"].view(np.int64).tolist()
+    assert all(rt.info[i]["s"] == res["ctrl.s"][-1, i] for i in range(2))
