@@ -11,12 +11,14 @@ import pytest
 
 import hosmc
 import hosmc._jit
+from hosmc.controllers import scalar_controllers
 
 # The same source runs in this process (compiled) and in a subprocess under HOSMC_DISABLE_JIT=1.
 SCENARIO_SRC = '''
 import math
 import numpy as np
 import hosmc
+from hosmc.controllers import scalar_controllers
 
 
 def run_all():
@@ -26,7 +28,7 @@ def run_all():
     d_u = hosmc.pulse(1000.0, 0.5, 1e-3)
     return {
         name: hosmc.simulate(plant, name, x0=(math.pi / 8, 0.0), T=2.0, Ts=1e-3, rho=rho, d_u=d_u)
-        for name in sorted(hosmc.CONTROLLERS)
+        for name in sorted(scalar_controllers())
     }
 
 
@@ -77,7 +79,7 @@ def test_compiled_and_python_paths_agree(tmp_path):
         plain = {k: z[k] for k in z.files}
     assert not bool(plain.pop("jit_enabled"))
     assert set(plain) == set(compiled)
-    assert len({k.split("|")[0] for k in compiled}) == len(hosmc.CONTROLLERS)
+    assert len({k.split("|")[0] for k in compiled}) == len(scalar_controllers())
     for key, v in compiled.items():
         if key.endswith("|status"):
             assert str(plain[key]) == str(v) == "ok", key

@@ -23,7 +23,7 @@ import pytest
 import hosmc
 from hosmc import scenario_io
 from hosmc.adapters._stepper import SampleStepper
-from hosmc.controllers import ControllerParams
+from hosmc.controllers import ControllerParams, scalar_controllers
 from hosmc.export import CFLAGS, CController, ExportError, export_c, generate_sources
 from hosmc.metrics import integral_metrics
 from hosmc.realism import Estimator
@@ -32,7 +32,7 @@ from hosmc.validation import InputError, ParameterError
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc)")
 
-NAMES = sorted(hosmc.CONTROLLERS)
+NAMES = sorted(scalar_controllers())
 
 
 @pytest.fixture(scope="module")

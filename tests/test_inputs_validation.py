@@ -12,6 +12,7 @@ import pytest
 
 import hosmc
 from hosmc import scenario as scn
+from hosmc.controllers import scalar_controllers
 from hosmc.realism import Actuator, Sensor
 from hosmc.signals import Pulse, Signal, Sine
 from hosmc.validation import MAX_REPR, MAX_SAMPLES, InputError, ParameterError, check_name
@@ -188,7 +189,7 @@ def test_an_unresolved_base_is_an_error_not_ignored() -> None:
 # -- sizes are estimated before running ----------------------------------------------------------
 
 
-@pytest.mark.parametrize("controller", sorted(hosmc.CONTROLLERS))
+@pytest.mark.parametrize("controller", sorted(scalar_controllers()))
 def test_trace_estimate_is_the_memory_of_the_traces(controller: str) -> None:
     cls = hosmc.CONTROLLERS[controller]
     res = hosmc.simulate(hosmc.inverted_pendulum(), controller, x0=(0.1, 0.0), T=0.02, Ts=1e-3)

@@ -276,6 +276,7 @@ def test_a_batch_gives_the_single_runs_bits():
 def test_a_scalar_plant_refuses_a_multivariable_law_in_one_line():
     from hosmc.pendulum import inverted_pendulum
 
-    with pytest.raises(hosmc.validation.InputError, match="is a multivariable law") as err:
+    msg = "is a law for a plant with several axes; plant .inverted_pendulum. has one"
+    with pytest.raises(hosmc.validation.InputError, match=msg) as err:
         hosmc.simulate(inverted_pendulum(), MVSuperTwisting(), x0=(0.1, 0.0), T=0.1, Ts=1e-3)
     assert "\n" not in str(err.value)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import hosmc
+from hosmc.controllers import scalar_controllers
 from hosmc.realtime import RealtimeController
 from hosmc.signals import signal_pulse_average, signal_smooth
 
@@ -66,7 +67,7 @@ def drive(rt: RealtimeController, plant: hosmc.Plant, n_steps: int, rho: hosmc.S
 
 
 @pytest.mark.parametrize("disturbed", [False, True], ids=["undisturbed", "disturbed"])
-@pytest.mark.parametrize("name", sorted(hosmc.CONTROLLERS))
+@pytest.mark.parametrize("name", sorted(scalar_controllers()))
 def test_reproduces_simulate_bit_for_bit(name: str, disturbed: bool) -> None:
     plant = hosmc.inverted_pendulum()
     ctrl = hosmc.get_controller(name)()
@@ -99,7 +100,7 @@ def test_nominal_model_is_used() -> None:
     assert other.step(0.0, *X0) != RealtimeController(true, ctrl, TS).step(0.0, *X0)
 
 
-@pytest.mark.parametrize("name", sorted(hosmc.CONTROLLERS))
+@pytest.mark.parametrize("name", sorted(scalar_controllers()))
 def test_reset_restores_initial_state(name: str) -> None:
     plant = hosmc.inverted_pendulum()
     ctrl = hosmc.get_controller(name)()

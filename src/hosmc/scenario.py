@@ -845,6 +845,12 @@ def _vector_scenario(
                 row[0].check_plant(plant)
             except InputError as err:
                 raise ScenarioError(src, f"controllers.{c}", str(err), plant.name) from None
+        check_channels = getattr(CONTROLLERS[c], "check_channels", None)
+        if check_channels is not None:  # a multivariable law: its joint gains are one number for every channel
+            try:
+                check_channels(row)
+            except ParameterError as err:
+                raise _rekeyed(src, f"controllers.{c}", err) from None
     for c, row in laws.items():  # a law that cannot run on a channel's measurement is refused with the file
         for i, (law, sen, est) in enumerate(zip(row * n if one_law[c] else row, sensors, estimators, strict=True)):
             try:

@@ -17,6 +17,7 @@ from .apid_tosmc import APIDTOSMC
 from .atosmc import ATOSMC
 from .base import ControllerParams, fields_view, kernel_of, njit_step_of, trial_step
 from .levant_hosm import NestedHOSM3, QuasiContinuousHOSM3
+from .multivariable import MVSuperTwisting, UnitVectorSMC, trial_mv_step
 from .open_loop import OpenLoop
 from .smc import SMC
 from .super_twisting import SuperTwisting
@@ -26,7 +27,7 @@ __all__ = [
     "APIDTOSMC", "APIDSOSMC", "ATOSMC", "SMC", "SuperTwisting", "NestedHOSM3", "QuasiContinuousHOSM3", "OpenLoop",
     "ControllerParams", "REGISTRY",
     "ENTRY_POINT_GROUP", "get_controller", "make_controller", "register_controller", "kernel_of", "njit_step_of",
-    "fields_view",
+    "fields_view", "law_kind", "scalar_controllers",
 ]  # fmt: skip
 
 #: Entry-point group in which other installed packages declare their controller classes.
@@ -61,8 +62,9 @@ def check_controller_class(cls: Any) -> type[ControllerParams]:
     if not isinstance(cls.DESCRIPTION, str):
         raise PluginError(f"{where}: DESCRIPTION must be a string (one line for 'hosmc list'), got {cls.DESCRIPTION!r}")
     underactuated = bool(getattr(cls, "UNDERACTUATED", False))
+    multivariable = bool(getattr(cls, "MULTIVARIABLE", False))
     try:
-        if not underactuated:  # an underactuated law has no scalar step: its ua_kernel is tried below
+        if not (underactuated or multivariable):  # laws over every axis have no scalar step: tried below
             cls.step  # noqa: B018 - derives the packed step from ``kernel`` (or finds the class's own ``step``)
     except AttributeError:
         raise PluginError(f"{where}: has no step kernel; set kernel = staticmethod(my_kernel)") from None
@@ -79,7 +81,7 @@ def check_controller_class(cls: Any) -> type[ControllerParams]:
         except InputError as err:
             raise PluginError(f"{where}: its defaults are invalid: {err}") from None
         # the initial state's length and type too (hosmc.controllers.base.check_initial_state)
-        (trial_ua_step if underactuated else trial_step)(cls)
+        (trial_ua_step if underactuated else trial_mv_step if multivariable else trial_step)(cls)
     return cls
 
 
@@ -110,8 +112,25 @@ def register_controller(cls: type[ControllerParams], *, replace: bool = False) -
 
 
 for _cls in (APIDTOSMC, APIDSOSMC, ATOSMC, SMC, SuperTwisting, NestedHOSM3, QuasiContinuousHOSM3,
-             *UNDERACTUATED_LAWS):
+             MVSuperTwisting, UnitVectorSMC, *UNDERACTUATED_LAWS):
     register_controller(_cls)
+
+
+def law_kind(cls: Any) -> str:
+    """What a law (class or instance) acts on: ``"scalar"`` (one axis, or each channel of a fully actuated plant
+    through the decoupling), ``"multivariable"`` (the sliding vector of every axis at once,
+    :mod:`hosmc.controllers.multivariable`) or ``"underactuated"`` (the whole state of a plant with ``m <= n``
+    inputs, :mod:`hosmc.controllers.underactuated`)."""
+    if getattr(cls, "UNDERACTUATED", False):
+        return "underactuated"
+    if getattr(cls, "MULTIVARIABLE", False):
+        return "multivariable"
+    return "scalar"
+
+
+def scalar_controllers() -> dict[str, type[ControllerParams]]:
+    """The registered laws with a scalar step, by name (those a plant with one axis runs)."""
+    return {n: c for n, c in REGISTRY.items() if law_kind(c) == "scalar"}
 
 
 def get_controller(name: str) -> type[ControllerParams]:

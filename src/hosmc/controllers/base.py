@@ -306,11 +306,16 @@ class _Bounded(np.ndarray):
         out.label = label
         return out
 
+    def __array_finalize__(self, obj: Any) -> None:  # a row of a checked table is checked, under its name
+        self.label = getattr(obj, "label", "array")
+
     def _check(self, i: Any, write: bool) -> None:
         idx = i if isinstance(i, tuple) else (i,)
-        for k in idx:
-            if isinstance(k, numbers.Integral) and not -self.shape[0] <= int(k) < self.shape[0]:
-                raise _OutOfBoundsError(self.label, int(k), self.shape[0], write)
+        for d, k in enumerate(idx[: self.ndim]):  # each index against its own axis (a 2-D table's columns too)
+            size = self.shape[d]
+            if isinstance(k, numbers.Integral) and not -size <= int(k) < size:
+                where = int(k) if self.ndim == 1 else ", ".join(str(v) for v in idx)
+                raise _OutOfBoundsError(self.label, where, size, write)
 
     def __getitem__(self, i: Any) -> Any:
         self._check(i, False)

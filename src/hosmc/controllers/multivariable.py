@@ -50,6 +50,7 @@ import dataclasses
 import functools
 import inspect
 import math
+import numbers
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -57,12 +58,13 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import _jit
+from ..plugins import PluginError
 from ..validation import ParameterError
-from .base import ControllerParams
+from .base import ControllerParams, _Bounded, _OutOfBoundsError, _plain, _where, check_initial_state
 
 __all__ = [
     "MultivariableLaw", "MVSuperTwisting", "UnitVectorSMC", "MV_STEP_SIG", "mv_super_twisting_step",
-    "unit_vector_step", "vector_norm", "counted_mv_step", "mv_kernel_of", "mv_njit_step_of",
+    "unit_vector_step", "vector_norm", "counted_mv_step", "mv_kernel_of", "mv_njit_step_of", "trial_mv_step",
 ]  # fmt: skip
 
 #: Signature of a multivariable law's step: ``(cp, state, t, dt, q, q_dot, R, F_n, w_prev, w, info) -> 0.0``.
@@ -353,3 +355,42 @@ def mv_kernel_of(cls: type[MultivariableLaw]) -> Any:
 def mv_njit_step_of(cls: type[MultivariableLaw]) -> Any:
     """The counted step as an ordinary jitted function (the specialised loop inlines it)."""
     return _jit.njit(counted_mv_step(cls), cache=False)
+
+
+# -- the trial step of registration ---------------------------------------------------------------------
+def trial_mv_step(cls: type[MultivariableLaw], n: int = 2) -> None:
+    """Run one step of ``cls`` with its defaults on ``n`` channels in plain Python with bounds-checked tables;
+    refuse what breaks the contract with a :class:`~hosmc.plugins.PluginError` naming the law (the rule of
+    :func:`hosmc.controllers.base.trial_step` for the multivariable signature: an initial state that is not
+    ``len(STATE_NAMES)`` float64 entries, an index of ``cp``, ``state``, ``info`` or ``w`` outside its
+    declared size, a step that raises other than a float error, a return value that is not a number)."""
+    if not all(f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+               for f in dataclasses.fields(cls)):  # fmt: skip
+        return
+    law = cls()
+    where = _where(cls)
+    state0 = law.initial_state()
+    check_initial_state(cls, state0)
+    cp = _Bounded.of(np.array([law.pack()] * n), "p")
+    state = _Bounded.of(np.array([state0] * n).reshape(n, len(state0)), "state")
+    info = _Bounded.of(np.zeros((n, len(cls.INFO_NAMES))), "info")
+    w = _Bounded.of(np.zeros(n), "w")
+    q = np.array([0.1 * (-1) ** i for i in range(n)])
+    args = (q, np.full(n, 0.02), np.zeros((n, 3)), np.full(n, 0.1), np.zeros(n))
+    try:
+        r = _plain(getattr(cls.__dict__.get("mv_kernel"), "__func__", None) or cls.mv_kernel, {})(
+            cp, state, 0.0, 1e-3, *args, w, info)  # fmt: skip
+    except _OutOfBoundsError as err:
+        declared = {"state": ("STATE_NAMES", cls.STATE_NAMES), "info": ("INFO_NAMES", cls.INFO_NAMES),
+                    "p": ("fields", tuple(f.name for f in dataclasses.fields(cls))),
+                    "w": ("channels", tuple(f"w{i + 1}" for i in range(n)))}[err.array]  # fmt: skip
+        raise PluginError(
+            f"{where}: its kernel {'writes' if err.write else 'reads'} {err.array}[{err.index}], outside the "
+            f"{err.size} entries its {declared[0]} declare ({', '.join(declared[1]) or 'none'})"
+        ) from None
+    except ArithmeticError:
+        return
+    except Exception as err:  # noqa: BLE001 - a user's kernel: any failure is reported as one line
+        raise PluginError(f"{where}: its kernel raises {type(err).__name__}: {err} at the trial step") from None
+    if not isinstance(r, numbers.Real) or isinstance(r, np.ndarray):
+        raise PluginError(f"{where}: its kernel must return 0.0 (it writes w), got {type(r).__name__}")
