@@ -5,7 +5,8 @@ Public API, by layer (the README's layer diagram):
 * model: :class:`Plant`, :func:`inverted_pendulum`, :class:`PendulumParams`, :func:`dc_motor`,
   :class:`MotorParams`, :func:`register_plant`; plants with n degrees of freedom :class:`VectorPlant`,
   :class:`LagrangianPlant`, :func:`two_link_arm` (:class:`ArmParams`), :func:`surface_vessel`
-  (:class:`VesselParams`); signals
+  (:class:`VesselParams`); underactuated (m < n) :func:`cart_pole`, :func:`overhead_crane`,
+  :func:`double_pendulum_cart`; signals
   :class:`Signal`, :func:`constant`, :func:`sine`, :func:`pulse`; :class:`Sensor`, :class:`Actuator`,
   :class:`Estimator` (output feedback);
 * controllers: :class:`APIDTOSMC`, :class:`APIDSOSMC`, :class:`ATOSMC`, :class:`SMC`, :class:`SuperTwisting`,
@@ -25,6 +26,7 @@ from . import joint_batch, joint_loop, metrics, resources  # noqa: F401 - they r
 from ._version import __version__
 from .arm import ArmParams, two_link_arm
 from .batch import BatchResult, run_batch
+from .cart_pole import CartPoleParams, cart_pole, cart_pole_energy, pole_energy
 from .controllers import (
     APIDSOSMC,
     APIDTOSMC,
@@ -39,6 +41,8 @@ from .controllers import (
     register_controller,
 )  # fmt: skip
 from .controllers import REGISTRY as CONTROLLERS
+from .crane import CraneParams, crane_energy, overhead_crane
+from .double_pendulum import DoublePendulumParams, double_pendulum_cart, double_pendulum_energy
 from .motor import MotorParams, dc_motor
 from .pendulum import PendulumParams, inverted_pendulum
 from .plant import Plant
@@ -59,5 +63,6 @@ __all__ = [
     "VectorPlant", "LagrangianPlant", "ArmParams", "two_link_arm", "VesselParams", "surface_vessel",
     "Actuator", "Sensor", "Estimator", "run_batch", "BatchResult",
     "SimResult", "Status", "Pulse", "Signal", "Sine", "constant", "pulse", "sine", "zero", "simulate",
-    "per_channel",
+    "per_channel", "CartPoleParams", "cart_pole", "cart_pole_energy", "pole_energy", "CraneParams", "overhead_crane",
+    "crane_energy", "DoublePendulumParams", "double_pendulum_cart", "double_pendulum_energy",
 ]  # fmt: skip

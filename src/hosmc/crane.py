@@ -18,9 +18,9 @@ and solved for the accelerations, with ``D = M + m sin^2(theta)``::
     theta'' = -((u - b_x x' + m l theta'^2 sin(theta)) cos(theta) + (M + m) g sin(theta)) / (l D)
 
 This is the model of D. Qian and J. Yi, *Hierarchical Sliding Mode Control for Under-actuated Cranes*,
-Springer, 2015 (the single-pendulum crane, eq. 2.16 as OpenSMC cites it), with the parameters of their Table 4.1 as defaults
-(``M = 37.32`` kg, ``m = 5`` kg, ``l = 1.05`` m, ``g = 9.81``) and an optional viscous trolley friction
-``b_x`` (theirs has none; default 0). With ``b_x = 0`` it is the same model as OpenSMC's
+Springer, 2015 (the single-pendulum crane, eq. 2.16 as OpenSMC cites it), with the parameters of their
+Table 4.1 as defaults (``M = 37.32`` kg, ``m = 5`` kg, ``l = 1.05`` m, ``g = 9.81``) and an optional viscous
+trolley friction ``b_x`` (theirs has none; default 0). With ``b_x = 0`` it is the same model as OpenSMC's
 ``SinglePendulumCrane`` (its state ordered ``(x, x', theta, theta')``).
 
 Valid region (hosmc's choice, not the book's): the trolley on its rail, ``|x| <= x_max`` with ``x_max = 5`` m
