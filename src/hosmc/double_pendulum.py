@@ -34,7 +34,8 @@ The default parameters are the physical parameters of the configuration of the d
 (github.com/theSadeQ/dip-smc-pso, ``config.yaml``, section ``physics``): ``mc = 1.5`` kg, ``m1 = 0.2``,
 ``m2 = 0.15`` kg, ``L1 = 0.4``, ``L2 = 0.3`` m, ``lc1 = 0.2``, ``lc2 = 0.15`` m, ``I1 = 0.0081``,
 ``I2 = 0.0034`` kg m^2, ``g = 9.81``, cart friction 0.2, joint frictions 0.005 and 0.004, with its force
-limit of 150 N (:data:`FORCE_LIMIT`, for the actuator: the plant itself does not limit ``u``). The equations
+limit of 150 N (:data:`FORCE_LIMIT`, for the actuator: the plant itself does not limit ``u``). The inertias
+are those of its later configurations (earlier ones had ``I1 = 0.00265``, ``I2 = 0.00115``). The equations
 are derived here, not taken from that project. Two differences of convention from it: its angles grow
 towards ``+x`` (``theta`` there is ``-theta`` here), and its joint-2 friction acts on ``theta2'`` rather
 than on the joint's relative rate.
