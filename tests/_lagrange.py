@@ -107,3 +107,40 @@ def power_balance(energy, plant, q, qd, u, eps=1e-6):
     up = energy(plant.params, q + eps * qd, qd + eps * qdd)
     down = energy(plant.params, q - eps * qd, qd - eps * qdd)
     return (up - down) / (2.0 * eps)
+
+
+def check_run_leaves_valid_region(plant, rhs, margin, q0, qd0, u0, *, T, Ts=1e-3, n_sub=5, atol=1e-9):
+    """An open-loop run of ``plant`` through :func:`hosmc.simulate` with the constant input ``u0`` stops when it
+    leaves the valid region: status ``left_valid_region``, every recorded sample inside, the state at the stop
+    outside, the stop time on the RK4 sub-step grid within one sub-step after the crossing of ``margin(q) = 0``
+    by :func:`scipy.integrate.solve_ivp` (DOP853, rtol 1e-12) on the reference right-hand side ``rhs(t, s)``,
+    whose trajectory the recorded samples follow to ``atol``. Returns ``(result, crossing time)``."""
+    import math
+
+    from scipy.integrate import solve_ivp
+
+    import hosmc
+    from hosmc.controllers.underactuated import ZeroInput
+
+    n = plant.n
+    res = hosmc.simulate(plant, ZeroInput(u0=u0), x0=(q0, qd0), T=T, Ts=Ts, n_sub=n_sub)
+    assert res.status == "left_valid_region", res
+    assert all(plant.is_valid(0.0, q, qd) for q, qd in zip(res["q"], res["q_dot"], strict=True))
+    q_fail, qd_fail = (np.asarray(v) for v in res.state_fail)
+    assert not plant.is_valid(res.t_fail, q_fail, qd_fail)
+
+    def event(t, s):
+        return margin(s[:n])
+
+    event.terminal = True
+    sol = solve_ivp(rhs, (0.0, T), [*q0, *qd0], method="DOP853", rtol=1e-12, atol=1e-12, events=event,
+                    dense_output=True)  # fmt: skip
+    assert sol.status == 1, "the reference run does not leave the valid region"
+    t_star = float(sol.t_events[0][0])
+    h = Ts / n_sub
+    assert t_star - 1e-9 <= res.t_fail < t_star + h + 1e-9, (res.t_fail, t_star)
+    assert math.isclose(res.t_fail, round(res.t_fail / h) * h, abs_tol=1e-12)  # on the sub-step grid
+    ref = sol.sol(res.t).T
+    err = max(abs(res["q"] - ref[:, :n]).max(), abs(res["q_dot"] - ref[:, n:]).max())
+    assert err < atol, err
+    return res, t_star

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _lagrange import energy_drift_slope, power_balance, ref_M, ref_qdd, rk4
+from _lagrange import check_run_leaves_valid_region, energy_drift_slope, power_balance, ref_M, ref_qdd, rk4
 
 from hosmc.cart_pole import CartPoleParams, cart_pole, cart_pole_energy, cart_pole_M, pole_energy
 from hosmc.pendulum import PendulumParams, pendulum_F, pendulum_G
@@ -135,6 +135,20 @@ def test_valid_region_is_the_rail():
     assert plant.is_valid(0.0, [-1.0, -2.0], [0.0, 0.0])
     assert not plant.is_valid(0.0, [1.0 + 1e-12, 0.0], [0.0, 0.0])
     assert not plant.is_valid(0.0, [-1.5, 0.0], [0.0, 0.0])
+
+
+def test_a_run_stops_at_the_end_of_the_rail():
+    """A constant force pushes the cart to the end of a 0.5 m rail while the pole swings: the loop's run follows
+    solve_ivp until it stops there, with the status and the time."""
+    P = CartPoleParams(x_max=0.5, **FRICTION)
+    u = 2.0
+
+    def rhs(t, s):
+        return np.concatenate([s[2:], ref_qdd(kinematics(P), s[:2], s[2:], P.g, [u, 0.0], dissipation(P))])
+
+    res, t_star = check_run_leaves_valid_region(cart_pole(P), rhs, lambda q: P.x_max - abs(q[0]), [0.0, 0.1],
+                                                [0.0, 0.0], u, T=3.0)  # fmt: skip
+    assert res.state_fail[0][0] > P.x_max and 0.5 < t_star < 1.0
 
 
 def test_labels_defaults_and_bad_parameters():

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _lagrange import energy_drift_slope, power_balance, ref_M, ref_qdd, rk4
+from _lagrange import check_run_leaves_valid_region, energy_drift_slope, power_balance, ref_M, ref_qdd, rk4
 
 from hosmc.crane import CraneParams, crane_energy, crane_M, overhead_crane
 from hosmc.validation import InputError
@@ -126,6 +126,27 @@ def test_valid_region_is_the_rail_and_the_load_below_the_trolley():
     assert not plant.is_valid(0.0, [3.0 + 1e-12, 0.0], [0.0, 0.0])
     assert not plant.is_valid(0.0, [0.0, 0.5 * np.pi], [0.0, 0.0])
     assert not plant.is_valid(0.0, [0.0, -2.0], [0.0, 0.0])
+
+
+@pytest.mark.parametrize(("u", "swing", "which"), [(60.0, 0.0, "rail"), (0.0, 5.0, "angle")])
+def test_a_run_stops_when_it_leaves_the_valid_region(u, swing, which):
+    """60 N runs the trolley off a 1 m rail; an initial swing rate of 5 rad/s (kinetic energy above m g l)
+    lifts the load above the trolley's height first. The loop's run follows solve_ivp until it stops there,
+    with the status and the time."""
+    P = CraneParams(x_max=1.0, b_x=2.0)
+
+    def rhs(t, s):
+        return np.concatenate([s[2:], ref_qdd(kinematics(P), s[:2], s[2:], P.g, [u, 0.0], dissipation(P))])
+
+    def margin(q):
+        return min(P.x_max - abs(q[0]), 0.5 * np.pi - abs(q[1]))
+
+    res, _ = check_run_leaves_valid_region(overhead_crane(P), rhs, margin, [0.0, 0.0], [0.0, swing], u, T=3.0)
+    q_fail = res.state_fail[0]
+    if which == "rail":
+        assert abs(q_fail[0]) > P.x_max and abs(q_fail[1]) < 0.5 * np.pi
+    else:
+        assert abs(q_fail[0]) < P.x_max and abs(q_fail[1]) >= 0.5 * np.pi
 
 
 def test_labels_defaults_and_bad_parameters():

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _lagrange import energy_drift_slope, power_balance, ref_M, ref_qdd, rk4
+from _lagrange import check_run_leaves_valid_region, energy_drift_slope, power_balance, ref_M, ref_qdd, rk4
 
 from hosmc.double_pendulum import (
     FORCE_LIMIT,
@@ -124,6 +124,20 @@ def test_valid_region_is_the_rail():
     plant = double_pendulum_cart(x_max=0.5)
     assert plant.is_valid(0.0, [0.5, 3.0, -3.0], [5.0, 5.0, 5.0])
     assert not plant.is_valid(0.0, [-0.5 - 1e-12, 0.0, 0.0], [0.0, 0.0, 0.0])
+
+
+def test_a_run_stops_at_the_end_of_the_rail():
+    """A constant force pushes the cart to the end of a 0.3 m rail while both links fall: the loop's run follows
+    solve_ivp until it stops there, with the status and the time."""
+    P = DoublePendulumParams(x_max=0.3)
+    u = 3.0
+
+    def rhs(t, s):
+        return np.concatenate([s[3:], ref_qdd(kinematics(P), s[:3], s[3:], P.g, [u, 0.0, 0.0], dissipation(P))])
+
+    res, t_star = check_run_leaves_valid_region(double_pendulum_cart(P), rhs, lambda q: P.x_max - abs(q[0]),
+                                                [0.0, 0.1, -0.05], [0.0, 0.0, 0.3], u, T=3.0)  # fmt: skip
+    assert res.state_fail[0][0] > P.x_max
 
 
 def test_labels_defaults_and_bad_parameters():
