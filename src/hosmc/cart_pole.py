@@ -29,7 +29,8 @@ Eliminating ``x''`` from the two rows gives, with ``S = l (4/3 - m cos^2(theta) 
 which, for ``b_c = b_p = 0``, is the paper's scalar pendulum of :mod:`hosmc.pendulum` (Liu's model) at every
 state: that model is this plant's pole row with the cart's motion left out of the state. The default
 parameters are Liu's (``mc = 1``, ``m = 0.1``, ``l = 0.5``, ``g = 9.8``), which are also the values of
-Barto, Sutton and Anderson's benchmark. With cart friction the pole sees the force ``u - b_c x'``.
+Barto, Sutton and Anderson's benchmark. With cart friction the pole sees the force ``u - b_c x'``. (OpenSMC's
+``InvertedPendulum`` is another model: a point-mass pole at ``l``, without the rod's ``4/3``.)
 
 Valid region: the cart on its rail, ``|x| <= x_max``. The default ``x_max = 2.4`` m is the track of Barto,
 Sutton and Anderson's benchmark (a choice: Liu's model has no rail). The pole angle is free (swing-up goes
