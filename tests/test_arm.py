@@ -9,6 +9,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from _lagrange import rk4  # RK4 of the plant's compiled kernel
 
 from hosmc.arm import ArmParams, arm_energy, arm_M, two_link_arm, two_link_arm_explicit
 
@@ -65,37 +66,6 @@ def ref_h(t, q, qd, P):
 
 def ref_qdd(t, q, qd, u, P):
     return np.linalg.solve(ref_M(t, q, P), u - ref_h(t, q, qd, P))
-
-
-# -- the integration of the plant's kernel ------------------------------------------------------------------
-def rk4(plant, q0, qd0, u, h, n_steps, *, nominal=False):
-    """Classic RK4 of ``q'' = F + G u`` with the plant's compiled dynamics kernel; ``[(t, q, q'), ...]``."""
-    p = plant.p_nominal if nominal else plant.p_true
-    dyn = plant.kernels.dynamics
-    F = np.zeros(plant.n)
-    G = np.zeros((plant.n, plant.m))
-    W = np.zeros(max(plant.n_work, 1))
-    u = np.asarray(u, dtype=float)
-
-    def acc(t, q, qd):
-        dyn(t, q, qd, p, F, G, W)
-        return F + G @ u
-
-    q, qd = np.array(q0, dtype=float), np.array(qd0, dtype=float)
-    out = [(0.0, q.copy(), qd.copy())]
-    for k in range(n_steps):
-        t = k * h
-        a1 = acc(t, q, qd)
-        v2 = qd + 0.5 * h * a1
-        a2 = acc(t + 0.5 * h, q + 0.5 * h * qd, v2)
-        v3 = qd + 0.5 * h * a2
-        a3 = acc(t + 0.5 * h, q + 0.5 * h * v2, v3)
-        v4 = qd + h * a3
-        a4 = acc(t + h, q + h * v3, v4)
-        q = q + h / 6.0 * (qd + 2.0 * v2 + 2.0 * v3 + v4)
-        qd = qd + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        out.append(((k + 1) * h, q.copy(), qd.copy()))
-    return out
 
 
 FRICTION = dict(b1=0.2, b2=0.1, fc1=0.05, fc2=0.02)
