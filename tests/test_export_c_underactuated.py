@@ -247,6 +247,26 @@ CRANE_RUN = dict(x0=((0.0, 0.0), (0.0, 0.0)), T=0.3, Ts=Ts, reference=[hosmc.con
                  sensor=[Sensor(quant_x=1e-4), Sensor(quant_x=1e-4)])  # fmt: skip
 
 
+@pytest.mark.parametrize("factory", ["cart_pole", "overhead_crane", "double_pendulum_cart"])
+def test_shipped_plants_nominal_model_bit_identical(factory: str, compiled) -> None:
+    """``NAME_model`` of each underactuated plant (its M, h, B translated, F_n = -M^-1 h and G_n = M^-1 B by
+    the LU solves) gives the plant's own F_n, G_n bit for bit across the state space."""
+    make = getattr(hosmc, factory, None)
+    if make is None:
+        pytest.skip(f"hosmc.{factory} is not in this tree")
+    plant = make()
+    cc = compiled(f"model_{factory}", ZeroInput(u0=0.3), plant)
+    rng = np.random.default_rng(11)
+    for _ in range(100):
+        t = float(rng.uniform(0.0, 2.0))
+        q, qd = rng.normal(size=plant.n), rng.normal(size=plant.n) * 2.0
+        F, G = plant.evaluate(t, q, qd, nominal=True)
+        Fc, Gc = cc.nominal(t, q, qd)
+        assert Fc.view(np.int64).tolist() == F.view(np.int64).tolist()
+        assert Gc.view(np.int64).tolist() == G.view(np.int64).tolist()
+    assert cc.step(0.0, np.zeros(plant.n), np.zeros(plant.n)).tolist() == [0.3]
+
+
 @pytest.mark.parametrize("name", ["aggregated_hsmc", "incremental_hsmc", "combining_hsmc"])
 def test_hierarchical_laws_on_the_crane_bit_identical(name: str, compiled) -> None:
     """The three hierarchical laws (their gains of the crane benchmark), explicit and implicit, on the crane
