@@ -1,0 +1,223 @@
+"""The LQR-surface sliding-mode law: the design (CARE, linearisation, stability on the surface), the kernel
+against a plain re-statement, and the closed loop on a cart-pole regulated from an offset."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+
+import numpy as np
+import pytest
+from _underactuated_helpers import CartPoleParams, cart_pole, cart_pole_linear, run_loop
+
+from hosmc import _jit
+from hosmc.controllers.lqr_surface import LQRSurfaceSMC, linearize, lqr_design, lqr_smc_step, lqr_surface
+from hosmc.validation import InputError, ParameterError
+
+Q_CP = [1.0, 10.0, 1.0, 1.0]
+R_CP = 0.1
+
+
+@pytest.fixture(scope="module")
+def plant():  # noqa: ANN201
+    return cart_pole()
+
+
+@pytest.fixture(scope="module")
+def kernel():  # noqa: ANN201
+    return _jit.njit(lqr_smc_step)
+
+
+# -- design ----------------------------------------------------------------------------------------------------
+def test_linearisation_matches_the_hand_derived_one(plant) -> None:  # noqa: ANN001
+    A, B = linearize(plant)
+    A0, B0 = cart_pole_linear(CartPoleParams())
+    np.testing.assert_allclose(A, A0, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(B, B0, rtol=1e-12, atol=0.0)
+
+
+def test_care_solution_and_the_stability_it_promises(plant) -> None:  # noqa: ANN001
+    d = lqr_design(plant, Q=Q_CP, R=R_CP)
+    A, B, P, Q, R = d.A, d.B, d.P, d.Q, d.R
+    residual = A.T @ P + P @ A - P @ B @ B.T @ P / R + Q
+    assert np.max(np.abs(residual)) < 1e-9 * np.max(np.abs(P))
+    assert np.all(np.linalg.eigvalsh(P) > 0.0)
+    np.testing.assert_allclose(d.K, (B.T @ P).ravel() / R, rtol=1e-14)
+    Acl = A - B @ d.K.reshape(1, -1)
+    assert np.all(np.linalg.eigvals(Acl).real < 0.0)  # the LQR closes a stable loop
+    # the motion on s = K x = 0: x' = (I - B (K B)^-1 K) A x; V = x^T P x decreases as -x^T Q x there
+    K = d.K.reshape(1, -1)
+    Aeq = (np.eye(4) - B @ K / (K @ B)[0, 0]) @ A
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x = rng.normal(size=4)
+        x -= (K @ x)[0] / (K @ K.T)[0, 0] * K.ravel()  # onto the surface
+        assert abs((K @ x)[0]) < 1e-12
+        V_dot = 2.0 * x @ P @ (Aeq @ x)
+        assert V_dot == pytest.approx(-x @ Q @ x, rel=1e-9)
+        assert abs((K @ Aeq @ x)[0]) < 1e-9  # the motion stays on the surface
+    assert d.sliding_poles.shape == (3,) and np.all(d.sliding_poles.real < 0.0)
+    assert (K @ B)[0, 0] > 0.0  # the input enters s' at the equilibrium
+
+
+def test_analytic_linearisation_gives_the_same_surface(plant) -> None:  # noqa: ANN001
+    A0, B0 = cart_pole_linear(CartPoleParams())
+    law_num = lqr_surface(plant, Q=Q_CP, R=R_CP)
+    law_ana = lqr_surface(plant, Q=Q_CP, R=R_CP, A=A0, B=B0)
+    np.testing.assert_allclose(law_num.coefficients, law_ana.coefficients, rtol=1e-6)
+    K = lqr_design(plant, Q=Q_CP, R=R_CP).K
+    assert law_num.surface(2) == pytest.approx(K, rel=1e-15)
+    assert law_num.c3 == 0.0 and law_num.d3 == 0.0
+
+
+def test_design_refuses_bad_input(plant) -> None:  # noqa: ANN001
+    with pytest.raises(InputError, match="not an equilibrium"):
+        lqr_design(plant, q_eq=[0.0, 0.3])
+    with pytest.raises(InputError, match="Q must be"):
+        lqr_design(plant, Q=[1.0, 1.0])
+    with pytest.raises(InputError, match="positive semi-definite"):
+        lqr_design(plant, Q=[1.0, -1.0, 1.0, 1.0])
+    with pytest.raises(ParameterError, match="R"):
+        lqr_design(plant, R=0.0)
+    with pytest.raises(InputError, match="come from the design"):
+        lqr_surface(plant, c1=1.0)
+
+
+def test_design_without_scipy_says_how_to_install_it(plant, monkeypatch) -> None:  # noqa: ANN001
+    monkeypatch.setitem(sys.modules, "scipy.linalg", None)
+    with pytest.raises(ModuleNotFoundError, match=r"hosmc\[stats\]") as err:
+        lqr_design(plant)
+    assert err.value.name == "scipy"
+
+
+def test_check_plant(plant) -> None:  # noqa: ANN001
+    law = lqr_surface(plant, Q=Q_CP, R=R_CP)
+    law.check_plant(plant)
+    with pytest.raises(ParameterError, match="c3"):
+        dataclasses.replace(law, c3=1.0).check_plant(plant)
+    with pytest.raises(InputError, match="velocity coefficient"):
+        dataclasses.replace(law, d1=0.0, d2=0.0).check_plant(plant)
+
+    class TwoInputs:
+        n, m = 2, 2
+
+    with pytest.raises(InputError, match="one input"):
+        law.check_plant(TwoInputs())
+
+
+# -- kernel against a re-statement ---------------------------------------------------------------------------
+def _restated(law: LQRSurfaceSMC, state, dt, q, qd, R, F, G):  # noqa: ANN001, ANN202
+    """``(u, v_next)`` of the module docstring's equations, written out again."""
+    n = q.size
+    c = law.surface(n)
+    x = np.concatenate([q - R[:, 0], qd - R[:, 1]])
+    s = c @ x
+    a = c[:n] @ (qd - R[:, 1]) + c[n:] @ (F - R[:, 2])
+    b = c[n:] @ G[:, 0]
+    v = state[0]
+    sg = math.copysign(1.0, s) if s != 0.0 else 0.0
+    if law.reaching == "super_twisting" and law.discretization == "explicit":
+        return (-a - law.alpha * math.sqrt(abs(s)) * sg + v) / b, v - dt * law.beta * sg, s, a, b
+    if law.reaching == "smc":
+        if law.discretization == "explicit":
+            xi = sg
+        else:
+            xi = min(1.0, max(-1.0, (s - dt * law.k_s * s) / (dt * law.K)))
+        return (-a - law.K * xi - law.k_s * s) / b, v, s, a, b
+    return None, None, s, a, b  # implicit super-twisting: checked through its defining relation
+
+
+@pytest.mark.parametrize("reaching,disc", [("super_twisting", "explicit"), ("super_twisting", "implicit"),
+                                           ("smc", "explicit"), ("smc", "implicit")])  # fmt: skip
+def test_kernel_against_restatement(plant, kernel, reaching, disc) -> None:  # noqa: ANN001
+    law = lqr_surface(plant, Q=Q_CP, R=R_CP, reaching=reaching, discretization=disc, K=3.0, k_s=0.5)
+    rng = np.random.default_rng(11)
+    dt = 1e-3
+    for _ in range(50):
+        q = rng.normal(scale=[0.5, 0.3])
+        qd = rng.normal(scale=[0.5, 0.5])
+        R = np.column_stack([rng.normal(scale=0.3, size=2), rng.normal(scale=0.1, size=2),
+                             rng.normal(scale=0.1, size=2)])  # fmt: skip
+        F, G = plant.evaluate(0.0, q, qd, nominal=True)
+        # a small s now and then, so the implicit laws are met inside their band too
+        if rng.random() < 0.3:
+            c = law.surface(2)
+            q[0] -= (c @ np.concatenate([q - R[:, 0], qd - R[:, 1]])) / c[0] * (1.0 - 1e-6)
+        state0 = np.array([rng.normal(scale=0.2), 0.0, 0.0, 0.0])
+        u_exp, v_exp, s, a, b = _restated(law, state0, dt, q, qd, R, F, G)
+        outs = []
+        for fn in (lqr_smc_step, kernel):
+            state = state0.copy()
+            u = np.zeros(1)
+            info = np.zeros(len(law.INFO_NAMES))
+            assert fn(law.pack(), state, 0.0, dt, q, qd, R, F, G, np.zeros(1), u, info) == 0.0
+            outs.append((u[0], state.copy(), info.copy()))
+        (u_py, st_py, info_py), (u_jit, st_jit, info_jit) = outs
+        assert u_py == u_jit and np.array_equal(st_py, st_jit) and np.array_equal(info_py, info_jit)
+        assert info_py[0] == pytest.approx(s, rel=1e-12, abs=1e-12)  # s cancels when placed near 0
+        assert info_py[5] == pytest.approx(b, rel=1e-12)
+        assert info_py[2] == pytest.approx(-a / b, rel=1e-12, abs=1e-12)
+        assert info_py[2] + info_py[3] == pytest.approx(u_py, rel=1e-12, abs=1e-12)
+        if u_exp is not None:
+            assert u_py == pytest.approx(u_exp, rel=1e-10, abs=1e-10)
+            if reaching == "super_twisting":
+                assert st_py[0] == pytest.approx(v_exp, rel=1e-12, abs=1e-15)
+        else:
+            # implicit super-twisting: s_{k+1} = s_k + dt s'_cmd with s'_cmd = a + b u must solve
+            # s_{k+1} = s_k + dt (-alpha |s_{k+1}|^(1/2) xi + v_{k+1}), v_{k+1} = v_k - dt beta xi, xi in Sgn(s_{k+1})
+            s_next = s + dt * (a + b * u_py)
+            v_next = st_py[0]
+            xi = (state0[0] - v_next) / (dt * law.beta)
+            assert -1.0 - 1e-9 <= xi <= 1.0 + 1e-9
+            if abs(s_next) > 1e-12:
+                assert xi == pytest.approx(math.copysign(1.0, s_next), abs=1e-9)
+            rhs = s + dt * (-law.alpha * math.sqrt(abs(s_next)) * xi + v_next)
+            assert s_next == pytest.approx(rhs, rel=1e-9, abs=1e-12)
+
+
+def test_vanishing_input_gain_gives_a_non_finite_control(plant, kernel) -> None:  # noqa: ANN001
+    """At theta = 90 degrees the pole's row of G vanishes, and so does b if the surface has no cart-velocity
+    term: the compiled kernel must return a non-finite u (the loop stops the run), never a clipped one."""
+    law = dataclasses.replace(lqr_surface(plant, Q=Q_CP, R=R_CP), d1=0.0)
+    q = np.array([0.1, 0.5 * math.pi])
+    qd = np.array([0.2, 0.1])
+    F, G = plant.evaluate(0.0, q, qd, nominal=True)
+    assert abs(G[1, 0]) < 1e-12
+    G[1, 0] = 0.0
+    u = np.zeros(1)
+    kernel(law.pack(), law.initial_state(), 0.0, 1e-3, q, qd, np.zeros((2, 3)), F, G, np.zeros(1), u,
+           np.zeros(len(law.INFO_NAMES)))  # fmt: skip
+    assert not math.isfinite(u[0])
+
+
+# -- closed loop on the cart-pole ----------------------------------------------------------------------------
+@pytest.mark.parametrize("reaching,extra", [("super_twisting", {}), ("super_twisting", {"discretization": "implicit"}),
+                                            ("smc", {"K": 5.0, "k_s": 2.0}),
+                                            ("smc", {"K": 5.0, "k_s": 2.0, "discretization": "implicit"})])  # fmt: skip
+def test_cart_pole_regulated_from_an_offset(plant, kernel, reaching, extra) -> None:  # noqa: ANN001
+    """Cart at 0.5 m, pole at 0.2 rad, at rest: s reaches 0, both axes converge, the cart stays on its rail."""
+    law = lqr_surface(plant, Q=Q_CP, R=R_CP, reaching=reaching, **extra)
+    T, dt = 12.0, 1e-3
+    out = run_loop(plant, law, kernel, [0.5, 0.2], T, dt)
+    q, s, t = out["q"], out["info"][:, 0], out["t"]
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(out["u"]))
+    assert np.max(np.abs(q[:, 0])) < CartPoleParams().rail  # on the rail throughout
+    off = np.abs(s) >= 1e-3 * abs(s[0])
+    assert not off[-1]
+    t_reach = t[np.nonzero(off)[0][-1] + 1]  # from here on |s| < 1e-3 |s(0)|
+    assert t_reach < 4.0
+    late = t >= T - 2.0
+    assert np.max(np.abs(q[late, 0])) < 0.01 and np.max(np.abs(q[late, 1])) < 0.005
+
+
+def test_implicit_reaching_removes_the_chattering_band(plant, kernel) -> None:  # noqa: ANN001
+    """First-order reaching: explicit sampling leaves |s| up to dt K on the surface, the implicit one nearly 0."""
+    dt, K = 1e-3, 5.0
+    band = {}
+    for disc in ("explicit", "implicit"):
+        law = lqr_surface(plant, Q=Q_CP, R=R_CP, reaching="smc", K=K, k_s=2.0, discretization=disc)
+        out = run_loop(plant, law, kernel, [0.5, 0.2], 4.0, dt)
+        band[disc] = np.max(np.abs(out["info"][out["t"] >= 2.0, 0]))
+    assert 0.1 * dt * K < band["explicit"] <= 1.1 * dt * K
+    assert band["implicit"] < 1e-3 * dt * K
