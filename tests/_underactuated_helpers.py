@@ -104,3 +104,32 @@ def run_loop(plant: Any, law: Any, kernel: Any, q0: Any, T: float, dt: float) ->
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             break
     return out
+
+
+@dataclass(frozen=True)
+class CraneParams:
+    """Qian and Yi's single-pendulum crane (2015, Table 4.1); ``theta = 0`` hanging."""
+
+    M: float = 37.32
+    m: float = 5.0
+    l: float = 1.05  # noqa: E741 - the rope length's usual name
+    g: float = 9.81
+
+
+def crane_M(t, q, p, out):  # noqa: ANN001, ANN201
+    c = math.cos(q[1])
+    out[0, 0] = p.M + p.m
+    out[0, 1] = p.m * p.l * c
+    out[1, 0] = p.m * p.l * c
+    out[1, 1] = p.m * p.l * p.l
+
+
+def crane_h(t, q, qd, p, out):  # noqa: ANN001, ANN201
+    out[0] = -p.m * p.l * math.sin(q[1]) * qd[1] * qd[1]
+    out[1] = p.m * p.g * p.l * math.sin(q[1])
+
+
+def crane(**kw: float) -> LagrangianPlant:
+    """The test crane, ``q = (x, theta)``, ``u`` the trolley force [N]."""
+    return LagrangianPlant("crane_test", crane_M, crane_h, cp_B, CraneParams(**kw), n=2, m=1,
+                           labels=("x", "theta"), input_labels=("F",))  # fmt: skip
