@@ -11,10 +11,10 @@ at zero. The coefficients come from the linear-quadratic regulator of the linear
     A = [[0, I], [dF/dq, dF/dq']],   B = [[0], [G(q*, 0)]],
     A^T P + P A - P B R^-1 B^T P + Q = 0,   K = R^-1 B^T P,   c = K^T.
 
-The surface is the hyperplane of the LQR gain, ``s = K x = B^T P x / R`` (for one input, the surface
-``B^T P x`` of Edwards and Spurgeon, 1998, ch. 4, up to the factor ``1 / R``). Why this one: on ``s = 0`` the
-equivalent-control motion is ``x' = (I - B (K B)^-1 K) A x`` and, with ``V = x^T P x``,
-``V' = x^T (P A + A^T P) x = s^2 / R - x^T Q x = -x^T Q x`` (``x^T P B = R s = 0`` on the surface): the
+The surface is the hyperplane of the LQR gain, ``s = K x = B^T P x / R`` (for one input the planes ``K x`` and
+``B^T P x`` coincide). Why this one (derived here, not quoted): on ``s = 0`` the equivalent-control motion is
+``x' = (I - B (K B)^-1 K) A x`` (Edwards and Spurgeon, 1998, ch. 4) and, with ``V = x^T P x``,
+``V' = x^T (P A + A^T P) x = R s^2 - x^T Q x = -x^T Q x`` (``x^T P B = R s = 0`` on the surface): the
 motion on the surface is asymptotically stable for every ``Q > 0``, without a second design, and
 ``c^T [0; G] = K B = B^T P B / R > 0``, so the input always enters ``s'`` at the equilibrium. (Utkin and Young's
 optimal surface, which minimises ``int x^T Q x`` over the sliding motion itself, needs the regular form and a
@@ -47,7 +47,7 @@ those of absent axes 0 (:meth:`LQRSurfaceSMC.check_plant` refuses a non-zero one
 References
 ----------
 C. Edwards, S. K. Spurgeon, *Sliding Mode Control: Theory and Applications*, Taylor & Francis, 1998, ch. 4
-(hyperplane design; the LQR-based hyperplane). K. D. Young, V. I. Utkin, U. Ozguner, "A control engineer's
+(hyperplane design, the equivalent-control motion). K. D. Young, V. I. Utkin, U. Ozguner, "A control engineer's
 guide to sliding mode control", IEEE Trans. Control Systems Technology 7(3), 328-342, 1999 (LQ design of
 sliding surfaces). V. I. Utkin, K. D. Young, "Methods for constructing discontinuity planes in
 multidimensional variable structure systems", Automation and Remote Control 39(10), 1466-1470, 1978.
