@@ -51,9 +51,9 @@ def test_validation_and_plant_check(plant) -> None:  # noqa: ANN001
     AggregatedAPIDTOSMC().check_plant(plant)
 
     class ThreeAxes:
-        n, m = 3, 1
+        n, m, name = 3, 1, "three_axes"
 
-    with pytest.raises(InputError, match="two axes and one input"):
+    with pytest.raises(InputError, match="written for a plant with 2 axes and 1 input; plant 'three_axes'"):
         AggregatedAPIDTOSMC().check_plant(ThreeAxes())
 
 

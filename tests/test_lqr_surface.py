@@ -11,8 +11,12 @@ import numpy as np
 import pytest
 from _underactuated_helpers import CartPoleParams, cart_pole, cart_pole_linear, run_loop
 
+import hosmc
 from hosmc import _jit
+from hosmc.controllers import get_controller
 from hosmc.controllers.lqr_surface import LQRSurfaceSMC, linearize, lqr_design, lqr_smc_step, lqr_surface
+from hosmc.controllers.underactuated import trial_ua_step
+from hosmc.results import Status
 from hosmc.validation import InputError, ParameterError
 
 Q_CP = [1.0, 10.0, 1.0, 1.0]
@@ -100,9 +104,9 @@ def test_check_plant(plant) -> None:  # noqa: ANN001
         dataclasses.replace(law, d1=0.0, d2=0.0).check_plant(plant)
 
     class TwoInputs:
-        n, m = 2, 2
+        n, m, name = 2, 2, "two_inputs"
 
-    with pytest.raises(InputError, match="one input"):
+    with pytest.raises(InputError, match="one input; plant 'two_inputs' has 2 axes and 2 inputs"):
         law.check_plant(TwoInputs())
 
 
@@ -191,18 +195,29 @@ def test_vanishing_input_gain_gives_a_non_finite_control(plant, kernel) -> None:
     assert not math.isfinite(u[0])
 
 
+# -- registration and the loop -----------------------------------------------------------------------------
+def test_registered_and_refused_where_it_does_not_fit(plant) -> None:  # noqa: ANN001
+    law = lqr_surface(plant, Q=Q_CP, R=R_CP)
+    assert get_controller("lqr_smc") is LQRSurfaceSMC
+    trial_ua_step(LQRSurfaceSMC, law)  # the designed law's step within its declared arrays
+    with pytest.raises(InputError, match="1 to 3 axes and one input; plant 'two_link_arm'"):
+        hosmc.simulate(hosmc.two_link_arm(), law, x0=((0, 0), (0, 0)), T=0.01, Ts=1e-3)
+    with pytest.raises(TypeError):
+        LQRSurfaceSMC()  # no surface without a design
+
+
 # -- closed loop on the cart-pole ----------------------------------------------------------------------------
 @pytest.mark.parametrize("reaching,extra", [("super_twisting", {}), ("super_twisting", {"discretization": "implicit"}),
                                             ("smc", {"K": 5.0, "k_s": 2.0}),
                                             ("smc", {"K": 5.0, "k_s": 2.0, "discretization": "implicit"})])  # fmt: skip
-def test_cart_pole_regulated_from_an_offset(plant, kernel, reaching, extra) -> None:  # noqa: ANN001
+def test_cart_pole_regulated_from_an_offset(plant, reaching, extra) -> None:  # noqa: ANN001
     """Cart at 0.5 m, pole at 0.2 rad, at rest: s reaches 0, both axes converge, the cart stays on its rail."""
     law = lqr_surface(plant, Q=Q_CP, R=R_CP, reaching=reaching, **extra)
-    T, dt = 12.0, 1e-3
-    out = run_loop(plant, law, kernel, [0.5, 0.2], T, dt)
-    q, s, t = out["q"], out["info"][:, 0], out["t"]
-    assert np.all(np.isfinite(q)) and np.all(np.isfinite(out["u"]))
-    assert np.max(np.abs(q[:, 0])) < CartPoleParams().rail  # on the rail throughout
+    T = 12.0
+    res = hosmc.simulate(plant, law, x0=((0.5, 0.2), (0.0, 0.0)), T=T, Ts=1e-3)
+    assert res.status is Status.OK  # the rail is the plant's valid region: leaving it stops the run
+    q, s, t = res["q"], res["ctrl.s"], res.t
+    assert np.max(np.abs(q[:, 0])) < CartPoleParams().rail
     off = np.abs(s) >= 1e-3 * abs(s[0])
     assert not off[-1]
     t_reach = t[np.nonzero(off)[0][-1] + 1]  # from here on |s| < 1e-3 |s(0)|
@@ -211,13 +226,23 @@ def test_cart_pole_regulated_from_an_offset(plant, kernel, reaching, extra) -> N
     assert np.max(np.abs(q[late, 0])) < 0.01 and np.max(np.abs(q[late, 1])) < 0.005
 
 
-def test_implicit_reaching_removes_the_chattering_band(plant, kernel) -> None:  # noqa: ANN001
+def test_implicit_reaching_removes_the_chattering_band(plant) -> None:  # noqa: ANN001
     """First-order reaching: explicit sampling leaves |s| up to dt K on the surface, the implicit one nearly 0."""
     dt, K = 1e-3, 5.0
     band = {}
     for disc in ("explicit", "implicit"):
         law = lqr_surface(plant, Q=Q_CP, R=R_CP, reaching="smc", K=K, k_s=2.0, discretization=disc)
-        out = run_loop(plant, law, kernel, [0.5, 0.2], 4.0, dt)
-        band[disc] = np.max(np.abs(out["info"][out["t"] >= 2.0, 0]))
+        res = hosmc.simulate(plant, law, x0=((0.5, 0.2), (0.0, 0.0)), T=4.0, Ts=dt)
+        assert res.status is Status.OK
+        band[disc] = np.max(np.abs(res["ctrl.s"][res.t >= 2.0]))
     assert 0.1 * dt * K < band["explicit"] <= 1.1 * dt * K
     assert band["implicit"] < 1e-3 * dt * K
+
+
+def test_the_loop_runs_the_kernel_as_written(plant, kernel) -> None:  # noqa: ANN001
+    """The loop's run and the plain loop of the tests (the kernel called directly, RK4 with u held) agree."""
+    law = lqr_surface(plant, Q=Q_CP, R=R_CP)
+    res = hosmc.simulate(plant, law, x0=((0.5, 0.2), (0.0, 0.0)), T=1.0, Ts=1e-3)
+    out = run_loop(plant, law, kernel, [0.5, 0.2], 1.0, 1e-3)
+    np.testing.assert_allclose(res["q"][:-1], out["q"], rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(res["u"][:-1, 0], out["u"], rtol=0.0, atol=1e-9)

@@ -12,6 +12,7 @@ from typing import Any
 
 from ..plugins import PluginError, Registry
 from ..validation import InputError
+from . import aggregated_apid, lqr_surface  # noqa: F401 - they register their underactuated laws
 from .apid_sosmc import APIDSOSMC
 from .apid_tosmc import APIDTOSMC
 from .atosmc import ATOSMC

@@ -52,8 +52,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import _jit
-from ..validation import InputError, check_number
+from ..validation import check_number
 from .apid_tosmc import APIDTOSMC
+from .underactuated import UnderactuatedLaw, field_index, register_underactuated
 
 __all__ = ["AggregatedAPIDTOSMC", "aggregated_apid_step", "EXTENSION_LABEL"]
 
@@ -95,8 +96,9 @@ def aggregated_apid_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, inf
 _N_AGG_INFO = 4  # S, s1, s2, sigma; then APID-TOSMC's own signals
 
 
+@register_underactuated
 @dataclass(frozen=True)
-class AggregatedAPIDTOSMC(APIDTOSMC):
+class AggregatedAPIDTOSMC(UnderactuatedLaw, APIDTOSMC):
     """APID-TOSMC on the aggregated surface ``S = alpha s_1 + s_2`` (hosmc's extension, module docstring).
 
     The fields of :class:`~hosmc.controllers.apid_tosmc.APIDTOSMC` come first, in its order and with its
@@ -120,7 +122,6 @@ class AggregatedAPIDTOSMC(APIDTOSMC):
         "hosmc's extension, not the paper's: APID-TOSMC run on the integral of the aggregated surface of "
         "hierarchical SMC (docs/lqr_surface.md)"
     )
-    UNDERACTUATED: ClassVar[bool] = True
     #: ``sigma = int S``, then APID-TOSMC's state
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("sigma", *APIDTOSMC.STATE_NAMES)
     #: the aggregated surface and its parts, ``sigma``, then APID-TOSMC's signals on the channel ``(sigma, S)``
@@ -140,9 +141,7 @@ class AggregatedAPIDTOSMC(APIDTOSMC):
 
     def check_plant(self, plant: Any) -> None:
         """Raise :class:`~hosmc.validation.InputError` unless ``plant`` has two axes and one input."""
-        if int(plant.n) != 2 or int(plant.m) != 1:
-            raise InputError(f"{self.LABEL}: the plant must have two axes and one input (q = (x, theta), m = 1), "
-                             f"got n = {plant.n}, m = {plant.m}")  # fmt: skip
+        self.require_axes(plant, 2, 1)
 
     def time_scaled(self, c: float) -> AggregatedAPIDTOSMC:
         """The same law for a plant ``c`` times faster: APID-TOSMC's rule
@@ -160,9 +159,9 @@ class AggregatedAPIDTOSMC(APIDTOSMC):
         return np.concatenate([[0.0], super().initial_state()])
 
 
-_C1 = [f.name for f in dataclasses.fields(AggregatedAPIDTOSMC)].index("c1")
-_C2 = _C1 + 1
-_ALPHA = _C1 + 2
+_C1 = field_index(AggregatedAPIDTOSMC, "c1")
+_C2 = field_index(AggregatedAPIDTOSMC, "c2")
+_ALPHA = field_index(AggregatedAPIDTOSMC, "alpha")
 assert [f.name for f in dataclasses.fields(AggregatedAPIDTOSMC)][:_N_APID] == [  # noqa: S101
     f.name for f in dataclasses.fields(APIDTOSMC)
 ]  # the scalar step reads its fields at the same positions

@@ -56,7 +56,6 @@ B. D. O. Anderson, J. B. Moore, *Optimal Control: Linear Quadratic Methods*, Pre
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -65,9 +64,10 @@ import numpy as np
 
 from .. import _jit
 from ..validation import InputError, ParameterError, check_number
-from .base import DISCRETIZATION, SWITCHING, ControllerParams, fields_view
+from .base import DISCRETIZATION, SWITCHING, fields_view
 from .smc import SMC, smc_step
 from .super_twisting import SuperTwisting, super_twisting_step
+from .underactuated import UnderactuatedLaw, field_index, register_underactuated
 
 __all__ = ["LQRSurfaceSMC", "LQRDesign", "REACHING", "MAX_DOF", "lqr_design", "lqr_surface", "lqr_smc_step",
            "linearize"]  # fmt: skip
@@ -76,11 +76,6 @@ __all__ = ["LQRSurfaceSMC", "LQRDesign", "REACHING", "MAX_DOF", "lqr_design", "l
 REACHING = {"super_twisting": 0.0, "smc": 1.0}
 #: Largest number of degrees of freedom the fixed coefficient fields cover.
 MAX_DOF = 3
-
-
-def _index(cls: type, name: str) -> int:
-    """Position of field ``name`` in ``cls``'s packed parameters (the kernel reads ``cp`` by it)."""
-    return [f.name for f in dataclasses.fields(cls)].index(name)
 
 
 # the reaching laws' kernels, inlined into this one (as the loop's counted step inlines a scalar kernel)
@@ -123,15 +118,16 @@ def lqr_smc_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):  # n
     return 0.0
 
 
+@register_underactuated
 @dataclass(frozen=True)
-class LQRSurfaceSMC(ControllerParams):
+class LQRSurfaceSMC(UnderactuatedLaw):
     """Parameters of the LQR-surface sliding-mode law (module docstring); :func:`lqr_surface` designs them.
 
     Attributes
     ----------
     c1, c2, c3 : float
         Coefficients of the position errors ``e_1, e_2, e_3`` in ``s`` [s-units per q-unit]; 0 for an axis the
-        plant does not have. From the design: ``c_i = K_i``.
+        plant does not have. From the design: ``c_i = K_i``. No defaults: a surface is designed for a plant.
     d1, d2, d3 : float
         Coefficients of the velocity errors ``e_1', e_2', e_3'`` [s-units per q-unit/s]; ``d_i = K_(n+i)``.
     reaching : {"super_twisting", "smc"}
@@ -155,7 +151,6 @@ class LQRSurfaceSMC(ControllerParams):
     NAME: ClassVar[str] = "lqr_smc"
     LABEL: ClassVar[str] = "LQR-surface SMC"
     DESCRIPTION: ClassVar[str] = "sliding mode on the LQR-gain surface s = K x of the linearisation (m = 1, n <= 3)"
-    UNDERACTUATED: ClassVar[bool] = True
     #: super-twisting's state (unused by ``reaching = "smc"``)
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("v", "s_prev", "c_prev", "primed")
     #: ``s``; the super-twisting integral ``v``; ``-a / b``; ``nu / b``; super-twisting's estimate (0 here);
@@ -166,12 +161,12 @@ class LQRSurfaceSMC(ControllerParams):
     }  # fmt: skip
     ua_kernel = staticmethod(lqr_smc_step)
 
-    c1: float = 0.0
-    c2: float = 0.0
-    c3: float = 0.0
-    d1: float = 0.0
-    d2: float = 0.0
-    d3: float = 0.0
+    c1: float
+    c2: float
+    c3: float
+    d1: float
+    d2: float
+    d3: float
     reaching: str = "super_twisting"
     alpha: float = 1.5 * math.sqrt(5.0)
     beta: float = 5.5
@@ -205,10 +200,9 @@ class LQRSurfaceSMC(ControllerParams):
         """Raise :class:`~hosmc.validation.InputError` unless ``plant`` has one input, at most three axes, no
         coefficient on an axis it lacks, and a velocity coefficient (without one ``u`` does not enter ``s'``)."""
         n, m = int(plant.n), int(plant.m)
-        if m != 1:
-            raise InputError(f"{self.LABEL}: the plant must have one input (m = 1), got m = {m}")
-        if not 1 <= n <= MAX_DOF:
-            raise InputError(f"{self.LABEL}: the plant must have 1 to {MAX_DOF} axes, got n = {n}")
+        if m != 1 or not 1 <= n <= MAX_DOF:
+            raise InputError(f"{self.LABEL} is written for a plant with 1 to {MAX_DOF} axes and one input; plant "
+                             f"'{plant.name}' has {n} axes and {m} input{'s' if m > 1 else ''}")  # fmt: skip
         for i in range(n, MAX_DOF):
             for name in (f"c{i + 1}", f"d{i + 1}"):
                 if getattr(self, name) != 0.0:
@@ -222,17 +216,17 @@ class LQRSurfaceSMC(ControllerParams):
         return np.array([self.v0, 0.0, 0.0, 0.0])
 
 
-_C1 = _index(LQRSurfaceSMC, "c1")
-_D1 = _index(LQRSurfaceSMC, "d1")
-_REACHING = _index(LQRSurfaceSMC, "reaching")
-_ALPHA = _index(LQRSurfaceSMC, "alpha")
-_BETA = _index(LQRSurfaceSMC, "beta")
-_V0 = _index(LQRSurfaceSMC, "v0")
-_K = _index(LQRSurfaceSMC, "K")
-_K_S = _index(LQRSurfaceSMC, "k_s")
-_PHI = _index(LQRSurfaceSMC, "phi")
-_SWITCHING = _index(LQRSurfaceSMC, "switching")
-_DISC = _index(LQRSurfaceSMC, "discretization")
+_C1 = field_index(LQRSurfaceSMC, "c1")
+_D1 = field_index(LQRSurfaceSMC, "d1")
+_REACHING = field_index(LQRSurfaceSMC, "reaching")
+_ALPHA = field_index(LQRSurfaceSMC, "alpha")
+_BETA = field_index(LQRSurfaceSMC, "beta")
+_V0 = field_index(LQRSurfaceSMC, "v0")
+_K = field_index(LQRSurfaceSMC, "K")
+_K_S = field_index(LQRSurfaceSMC, "k_s")
+_PHI = field_index(LQRSurfaceSMC, "phi")
+_SWITCHING = field_index(LQRSurfaceSMC, "switching")
+_DISC = field_index(LQRSurfaceSMC, "discretization")
 assert _D1 == _C1 + MAX_DOF  # the kernel reads c_i at _C1 + i and d_i at _D1 + i  # noqa: S101
 
 
@@ -439,7 +433,8 @@ def lqr_surface(
     if bad:
         raise InputError(f"lqr_surface: {', '.join(bad)} come from the design; give Q and R instead")
     K = lqr_design(plant, Q, R, q_eq, A=A, B=B).K
-    coeffs = {f"c{i + 1}": float(K[i]) for i in range(n)} | {f"d{i + 1}": float(K[n + i]) for i in range(n)}
+    coeffs = {f"c{i + 1}": float(K[i]) if i < n else 0.0 for i in range(MAX_DOF)}
+    coeffs |= {f"d{i + 1}": float(K[n + i]) if i < n else 0.0 for i in range(MAX_DOF)}
     law = LQRSurfaceSMC(reaching=reaching, **coeffs, **gains)
     law.check_plant(plant)
     return law
