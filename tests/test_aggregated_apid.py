@@ -10,9 +10,12 @@ import numpy as np
 import pytest
 from _underactuated_helpers import cart_pole, crane, run_loop
 
+import hosmc
 from hosmc import _jit
+from hosmc.controllers import get_controller
 from hosmc.controllers.aggregated_apid import EXTENSION_LABEL, AggregatedAPIDTOSMC, aggregated_apid_step
 from hosmc.controllers.apid_tosmc import APIDTOSMC, singular_term
+from hosmc.results import Status
 from hosmc.validation import InputError, ParameterError
 
 
@@ -130,17 +133,16 @@ def test_vanishing_channel_gain_gives_a_non_finite_control(kernel) -> None:  # n
     assert not math.isfinite(u[0])
 
 
-def test_crane_reaches_the_aggregated_surface(plant, kernel) -> None:  # noqa: ANN001
+def test_crane_reaches_the_aggregated_surface(plant) -> None:  # noqa: ANN001
     """The crane 2 m from its target at rest, the scalar law's defaults (the paper's gains) and the aggregated
     gains of OpenSMC's crane benchmark: S reaches 0 and the trolley and the swing settle."""
-    dt = 1e-3
     reach = {}
     # the explicit third-order law keeps a chattering band on s'' (about 0.1 in S here), the implicit one not
     for disc, tol in (("explicit", 5e-2), ("implicit", 1e-3)):
         law = AggregatedAPIDTOSMC(discretization=disc)
-        out = run_loop(plant, law, kernel, [-2.0, 0.0], 15.0, dt)
-        t, q, S = out["t"], out["q"], out["info"][:, 0]
-        assert np.all(np.isfinite(q)) and np.all(np.isfinite(out["u"]))
+        res = hosmc.simulate(plant, law, x0=((-2.0, 0.0), (0.0, 0.0)), T=15.0, Ts=1e-3)
+        assert res.status is Status.OK
+        t, q, S = res.t, res["q"], res["ctrl.S"]
         band = np.abs(S) >= tol * abs(S[0])
         assert not band[-1]
         reach[disc] = t[np.nonzero(band)[0][-1] + 1]  # from here on |S| < tol |S(0)|
@@ -149,6 +151,21 @@ def test_crane_reaches_the_aggregated_surface(plant, kernel) -> None:  # noqa: A
         if disc == "implicit":
             assert np.max(np.abs(S[late])) < 1e-5 * abs(S[0])  # no chattering band left
     assert reach["explicit"] < 3.0 and reach["implicit"] < 3.0
+
+
+def test_the_loop_runs_the_kernel_as_written(plant, kernel) -> None:  # noqa: ANN001
+    """The loop's run and the plain loop of the tests (the kernel called directly, RK4 with u held) agree, and
+    the registry knows the law; a plant of another shape is refused before the run."""
+    assert get_controller("aggregated_apid_tosmc") is AggregatedAPIDTOSMC
+    law = AggregatedAPIDTOSMC(discretization="implicit")
+    res = hosmc.simulate(plant, law, x0=((-2.0, 0.0), (0.0, 0.0)), T=1.0, Ts=1e-3)
+    out = run_loop(plant, law, kernel, [-2.0, 0.0], 1.0, 1e-3)
+    np.testing.assert_allclose(res["q"][:-1], out["q"], rtol=0.0, atol=1e-10)
+    np.testing.assert_allclose(res["ctrl.S"][:-1], out["info"][:, 0], rtol=0.0, atol=1e-9)
+    with pytest.raises(InputError, match="written for a plant with 2 axes and 1 input; plant 'two_link_arm'"):
+        hosmc.simulate(hosmc.two_link_arm(), law, x0=((0, 0), (0, 0)), T=0.01, Ts=1e-3)
+    with pytest.raises(AttributeError, match="has no scalar step"):
+        AggregatedAPIDTOSMC.step  # noqa: B018 - the scalar law's step is not this law's
 
 
 def test_runs_on_the_cart_pole_shape() -> None:
