@@ -18,6 +18,7 @@ from hosmc.controllers.lqr_surface import LQRSurfaceSMC, linearize, lqr_design, 
 from hosmc.controllers.underactuated import trial_ua_step
 from hosmc.results import Status
 from hosmc.validation import InputError, ParameterError
+from hosmc.vector_plant import VectorPlant
 
 Q_CP = [1.0, 10.0, 1.0, 1.0]
 R_CP = 0.1
@@ -246,3 +247,45 @@ def test_the_loop_runs_the_kernel_as_written(plant, kernel) -> None:  # noqa: AN
     out = run_loop(plant, law, kernel, [0.5, 0.2], 1.0, 1e-3)
     np.testing.assert_allclose(res["q"][:-1], out["q"], rtol=0.0, atol=1e-12)
     np.testing.assert_allclose(res["u"][:-1, 0], out["u"], rtol=0.0, atol=1e-9)
+
+
+# -- three axes: the layout's third coefficients ------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class ChainParams:
+    k: float = 4.0  # spring stiffness over mass [1/s^2]
+    b: float = 1.0  # input gain of the first mass [1/(kg)]
+
+
+def chain_F(t, q, qd, p, out):  # noqa: ANN001, ANN201
+    out[0] = -p.k * (2.0 * q[0] - q[1])
+    out[1] = -p.k * (2.0 * q[1] - q[0] - q[2])
+    out[2] = -p.k * (q[2] - q[1])
+
+
+def chain_G(t, q, qd, p, out):  # noqa: ANN001, ANN201
+    out[0, 0] = p.b
+
+
+def test_three_axes_use_the_third_coefficients() -> None:
+    """Three masses on springs, the force on the first only (m = 1 < n = 3): the design fills c1..c3, d1..d3,
+    the kernel matches the re-statement, and the loop brings s and all three masses to rest."""
+    chain = VectorPlant("chain3", chain_F, chain_G, ChainParams(), n=3, m=1)
+    law = lqr_surface(chain, Q=np.ones(6), R=0.01, reaching="smc", K=2.0, k_s=5.0, discretization="implicit")
+    assert all(v != 0.0 for v in law.coefficients)
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q, qd = rng.normal(size=3), rng.normal(size=3)
+        F, G = chain.evaluate(0.0, q, qd, nominal=True)
+        R = np.zeros((3, 3))
+        state, u, info = law.initial_state(), np.zeros(1), np.zeros(len(law.INFO_NAMES))
+        lqr_smc_step(law.pack(), state, 0.0, 1e-3, q, qd, R, F, G, np.zeros(1), u, info)
+        u_exp, _, s, _, _ = _restated(law, law.initial_state(), 1e-3, q, qd, R, F, G)
+        assert info[0] == pytest.approx(s, rel=1e-12) and u[0] == pytest.approx(u_exp, rel=1e-10, abs=1e-10)
+    res = hosmc.simulate(chain, law, x0=((0.3, -0.2, 0.1), (0.0, 0.0, 0.0)), T=20.0, Ts=1e-3)
+    assert res.status is Status.OK
+    s, t, q = res["ctrl.s"], res.t, res["q"]
+    assert np.max(np.abs(s[t >= 5.0])) < 1e-6 * abs(s[0])
+    # on the surface the masses decay at the designed rate: the slowest pole of the motion on s = 0
+    slow = np.max(lqr_design(chain, Q=np.ones(6), R=0.01).sliding_poles.real)
+    early, late = np.max(np.abs(q[(t >= 8.0) & (t < 10.0)])), np.max(np.abs(q[t >= 18.0]))
+    assert late < 3.0 * math.exp(10.0 * slow) * early and late < 1e-3
