@@ -4,7 +4,12 @@ re-statement, the paper's closed-loop identity on that channel, and the crane re
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -187,3 +192,28 @@ def test_runs_on_the_cart_pole_shape() -> None:
     # Eq. (8) on the channel at rest with s = s' = 0, z_I = 0, sigma = 0
     s_dd = k_d * S
     assert r_eq == pytest.approx((law.beta2 * s_dd - k_d * F_S - law.k_p_hat0 * S) / den, rel=1e-12)
+
+
+PLAIN = """
+import json, sys
+sys.path.insert(0, {tests!r})
+import hosmc
+from hosmc.controllers.aggregated_apid import AggregatedAPIDTOSMC
+from _underactuated_helpers import crane
+r = hosmc.simulate(crane(), AggregatedAPIDTOSMC(discretization={disc!r}), x0=((-2.0, 0.0), (0.0, 0.0)), T=0.1,
+                   Ts=1e-3)
+print(json.dumps([r["q"].tolist(), r["u"].tolist(), r["ctrl.S"].tolist(), r["ctrl.k_d_hat"].tolist()]))
+"""
+
+
+@pytest.mark.parametrize("disc", ["explicit", "implicit"])
+def test_plain_python_gives_the_compiled_bits(plant, disc) -> None:  # noqa: ANN001
+    env = {**os.environ, "HOSMC_DISABLE_JIT": "1", "PYTHONPATH": str(Path(hosmc.__file__).parents[1])}
+    code = PLAIN.format(tests=str(Path(__file__).parent), disc=disc)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    q, u, S, k_d = json.loads(out.stdout.strip().splitlines()[-1])
+    res = hosmc.simulate(plant, AggregatedAPIDTOSMC(discretization=disc), x0=((-2.0, 0.0), (0.0, 0.0)), T=0.1,
+                         Ts=1e-3)  # fmt: skip
+    assert np.array_equal(np.array(q), res["q"]) and np.array_equal(np.array(u), res["u"])
+    assert np.array_equal(np.array(S), res["ctrl.S"]) and np.array_equal(np.array(k_d), res["ctrl.k_d_hat"])

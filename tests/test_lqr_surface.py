@@ -4,8 +4,12 @@ against a plain re-statement, and the closed loop on a cart-pole regulated from 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
+import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -289,3 +293,28 @@ def test_three_axes_use_the_third_coefficients() -> None:
     slow = np.max(lqr_design(chain, Q=np.ones(6), R=0.01).sliding_poles.real)
     early, late = np.max(np.abs(q[(t >= 8.0) & (t < 10.0)])), np.max(np.abs(q[t >= 18.0]))
     assert late < 3.0 * math.exp(10.0 * slow) * early and late < 1e-3
+
+
+PLAIN = """
+import json, sys
+sys.path.insert(0, {tests!r})
+import hosmc
+from hosmc.controllers.lqr_surface import LQRSurfaceSMC
+from _underactuated_helpers import cart_pole
+law = LQRSurfaceSMC(**{fields!r})
+r = hosmc.simulate(cart_pole(), law, x0=((0.5, 0.2), (0.0, 0.0)), T=0.1, Ts=1e-3)
+print(json.dumps([r["q"].tolist(), r["u"].tolist(), r["ctrl.s"].tolist()]))
+"""
+
+
+@pytest.mark.parametrize("reaching", ["super_twisting", "smc"])
+def test_plain_python_gives_the_compiled_bits(plant, reaching) -> None:  # noqa: ANN001
+    law = lqr_surface(plant, Q=Q_CP, R=R_CP, reaching=reaching, discretization="implicit")
+    env = {**os.environ, "HOSMC_DISABLE_JIT": "1", "PYTHONPATH": str(Path(hosmc.__file__).parents[1])}
+    code = PLAIN.format(tests=str(Path(__file__).parent), fields=dataclasses.asdict(law))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    q, u, s = json.loads(out.stdout.strip().splitlines()[-1])
+    res = hosmc.simulate(plant, law, x0=((0.5, 0.2), (0.0, 0.0)), T=0.1, Ts=1e-3)
+    assert np.array_equal(np.array(q), res["q"]) and np.array_equal(np.array(u), res["u"])
+    assert np.array_equal(np.array(s), res["ctrl.s"])
