@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _underactuated_helpers import cart_pole, crane, run_loop
+from _underactuated_helpers import run_loop
 
 import hosmc
 from hosmc import _jit
@@ -26,7 +26,7 @@ from hosmc.validation import InputError, ParameterError
 
 @pytest.fixture(scope="module")
 def plant():  # noqa: ANN201
-    return crane()
+    return hosmc.overhead_crane()
 
 
 @pytest.fixture(scope="module")
@@ -176,7 +176,7 @@ def test_the_loop_runs_the_kernel_as_written(plant, kernel) -> None:  # noqa: AN
 def test_runs_on_the_cart_pole_shape() -> None:
     """The law needs only two axes and one input: on the (unstable) cart-pole it is accepted, and the channel
     gain it divides by is alpha b1 + b2 of that plant."""
-    plant = cart_pole()
+    plant = hosmc.cart_pole()
     law = AggregatedAPIDTOSMC()
     law.check_plant(plant)
     F, G = plant.evaluate(0.0, [0.0, 0.1], [0.0, 0.0], nominal=True)
@@ -199,9 +199,8 @@ import json, sys
 sys.path.insert(0, {tests!r})
 import hosmc
 from hosmc.controllers.aggregated_apid import AggregatedAPIDTOSMC
-from _underactuated_helpers import crane
-r = hosmc.simulate(crane(), AggregatedAPIDTOSMC(discretization={disc!r}), x0=((-2.0, 0.0), (0.0, 0.0)), T=0.1,
-                   Ts=1e-3)
+law = AggregatedAPIDTOSMC(discretization={disc!r})
+r = hosmc.simulate(hosmc.overhead_crane(), law, x0=((-2.0, 0.0), (0.0, 0.0)), T=0.1, Ts=1e-3)
 print(json.dumps([r["q"].tolist(), r["u"].tolist(), r["ctrl.S"].tolist(), r["ctrl.k_d_hat"].tolist()]))
 """
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _underactuated_helpers import CartPoleParams, cart_pole, cart_pole_linear, run_loop
+from _underactuated_helpers import run_loop
 
 import hosmc
 from hosmc import _jit
@@ -22,7 +22,6 @@ from hosmc.controllers.lqr_surface import LQRSurfaceSMC, linearize, lqr_design, 
 from hosmc.controllers.underactuated import trial_ua_step
 from hosmc.results import Status
 from hosmc.validation import InputError, ParameterError
-from hosmc.vector_plant import VectorPlant
 
 Q_CP = [1.0, 10.0, 1.0, 1.0]
 R_CP = 0.1
@@ -30,7 +29,22 @@ R_CP = 0.1
 
 @pytest.fixture(scope="module")
 def plant():  # noqa: ANN201
-    return cart_pole()
+    return hosmc.cart_pole()
+
+
+def cart_pole_linear(p: hosmc.CartPoleParams) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of :mod:`hosmc.cart_pole` at the upright equilibrium, by hand: with
+    ``M0 = [[mc + m, -m l], [-m l, 4/3 m l^2]]`` the linear terms of ``h`` are ``(b_c x', -m g l theta + b_p theta')``,
+    so ``q'' = M0^-1 ((0, m g l theta) - (b_c x', b_p theta') + (u, 0))``."""
+    M0 = np.array([[p.mc + p.m, -p.m * p.l], [-p.m * p.l, 4.0 / 3.0 * p.m * p.l * p.l]])
+    Minv = np.linalg.inv(M0)
+    A = np.zeros((4, 4))
+    A[0, 2] = A[1, 3] = 1.0
+    A[2:, 1] = Minv @ np.array([0.0, p.m * p.g * p.l])
+    A[2:, 2:] = -Minv @ np.diag([p.b_c, p.b_p])
+    B = np.zeros((4, 1))
+    B[2:, 0] = Minv @ np.array([1.0, 0.0])
+    return A, B
 
 
 @pytest.fixture(scope="module")
@@ -39,9 +53,11 @@ def kernel():  # noqa: ANN201
 
 
 # -- design ----------------------------------------------------------------------------------------------------
-def test_linearisation_matches_the_hand_derived_one(plant) -> None:  # noqa: ANN001
-    A, B = linearize(plant)
-    A0, B0 = cart_pole_linear(CartPoleParams())
+def test_linearisation_matches_the_hand_derived_one() -> None:
+    rough = hosmc.cart_pole(b_c=0.3, b_p=0.02)  # friction: the velocity columns of dF too
+    A, B = linearize(rough)
+    A0, B0 = cart_pole_linear(rough.nominal)
+    assert A0[2, 2] != 0.0 and A0[3, 3] != 0.0
     np.testing.assert_allclose(A, A0, rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(B, B0, rtol=1e-12, atol=0.0)
 
@@ -71,7 +87,7 @@ def test_care_solution_and_the_stability_it_promises(plant) -> None:  # noqa: AN
 
 
 def test_analytic_linearisation_gives_the_same_surface(plant) -> None:  # noqa: ANN001
-    A0, B0 = cart_pole_linear(CartPoleParams())
+    A0, B0 = cart_pole_linear(plant.nominal)
     law_num = lqr_surface(plant, Q=Q_CP, R=R_CP)
     law_ana = lqr_surface(plant, Q=Q_CP, R=R_CP, A=A0, B=B0)
     np.testing.assert_allclose(law_num.coefficients, law_ana.coefficients, rtol=1e-6)
@@ -222,7 +238,7 @@ def test_cart_pole_regulated_from_an_offset(plant, reaching, extra) -> None:  # 
     res = hosmc.simulate(plant, law, x0=((0.5, 0.2), (0.0, 0.0)), T=T, Ts=1e-3)
     assert res.status is Status.OK  # the rail is the plant's valid region: leaving it stops the run
     q, s, t = res["q"], res["ctrl.s"], res.t
-    assert np.max(np.abs(q[:, 0])) < CartPoleParams().rail
+    assert np.max(np.abs(q[:, 0])) < plant.params.x_max
     off = np.abs(s) >= 1e-3 * abs(s[0])
     assert not off[-1]
     t_reach = t[np.nonzero(off)[0][-1] + 1]  # from here on |s| < 1e-3 |s(0)|
@@ -254,45 +270,37 @@ def test_the_loop_runs_the_kernel_as_written(plant, kernel) -> None:  # noqa: AN
 
 
 # -- three axes: the layout's third coefficients ------------------------------------------------------------
-@dataclasses.dataclass(frozen=True)
-class ChainParams:
-    k: float = 4.0  # spring stiffness over mass [1/s^2]
-    b: float = 1.0  # input gain of the first mass [1/(kg)]
-
-
-def chain_F(t, q, qd, p, out):  # noqa: ANN001, ANN201
-    out[0] = -p.k * (2.0 * q[0] - q[1])
-    out[1] = -p.k * (2.0 * q[1] - q[0] - q[2])
-    out[2] = -p.k * (q[2] - q[1])
-
-
-def chain_G(t, q, qd, p, out):  # noqa: ANN001, ANN201
-    out[0, 0] = p.b
-
-
-def test_three_axes_use_the_third_coefficients() -> None:
-    """Three masses on springs, the force on the first only (m = 1 < n = 3): the design fills c1..c3, d1..d3,
-    the kernel matches the re-statement, and the loop brings s and all three masses to rest."""
-    chain = VectorPlant("chain3", chain_F, chain_G, ChainParams(), n=3, m=1)
-    law = lqr_surface(chain, Q=np.ones(6), R=0.01, reaching="smc", K=2.0, k_s=5.0, discretization="implicit")
+def test_double_pendulum_on_a_cart_uses_the_third_coefficients() -> None:
+    """The double inverted pendulum on a cart (n = 3, one force): the design fills c1..c3, d1..d3, the kernel
+    matches the re-statement, and the loop brings s to 0 and cart and links upright, on the rail, the links
+    decaying at the designed rate of the motion on the surface."""
+    dip = hosmc.double_pendulum_cart()
+    Q, R = [1.0, 10.0, 10.0, 1.0, 1.0, 1.0], 0.1
+    law = lqr_surface(dip, Q=Q, R=R, alpha=30.0, beta=100.0, discretization="implicit")
     assert all(v != 0.0 for v in law.coefficients)
     rng = np.random.default_rng(2)
-    for _ in range(10):
-        q, qd = rng.normal(size=3), rng.normal(size=3)
-        F, G = chain.evaluate(0.0, q, qd, nominal=True)
-        R = np.zeros((3, 3))
-        state, u, info = law.initial_state(), np.zeros(1), np.zeros(len(law.INFO_NAMES))
-        lqr_smc_step(law.pack(), state, 0.0, 1e-3, q, qd, R, F, G, np.zeros(1), u, info)
-        u_exp, _, s, _, _ = _restated(law, law.initial_state(), 1e-3, q, qd, R, F, G)
-        assert info[0] == pytest.approx(s, rel=1e-12) and u[0] == pytest.approx(u_exp, rel=1e-10, abs=1e-10)
-    res = hosmc.simulate(chain, law, x0=((0.3, -0.2, 0.1), (0.0, 0.0, 0.0)), T=20.0, Ts=1e-3)
+    for reaching in ("super_twisting", "smc"):
+        probe = dataclasses.replace(law, reaching=reaching, discretization="explicit")
+        for _ in range(10):
+            q, qd = rng.normal(scale=[0.3, 0.1, 0.1]), rng.normal(scale=0.2, size=3)
+            F, G = dip.evaluate(0.0, q, qd, nominal=True)
+            R3 = np.zeros((3, 3))
+            state = np.array([rng.normal(), 0.0, 0.0, 0.0])
+            u_exp, v_exp, s, _, _ = _restated(probe, state, 1e-3, q, qd, R3, F, G)
+            u, info = np.zeros(1), np.zeros(len(law.INFO_NAMES))
+            lqr_smc_step(probe.pack(), state, 0.0, 1e-3, q, qd, R3, F, G, np.zeros(1), u, info)
+            assert info[0] == pytest.approx(s, rel=1e-12) and u[0] == pytest.approx(u_exp, rel=1e-10, abs=1e-10)
+            assert state[0] == pytest.approx(v_exp, rel=1e-12)
+    res = hosmc.simulate(dip, law, x0=((0.3, 0.05, -0.05), (0.0, 0.0, 0.0)), T=15.0, Ts=1e-3)
     assert res.status is Status.OK
     s, t, q = res["ctrl.s"], res.t, res["q"]
-    assert np.max(np.abs(s[t >= 5.0])) < 1e-6 * abs(s[0])
-    # on the surface the masses decay at the designed rate: the slowest pole of the motion on s = 0
-    slow = np.max(lqr_design(chain, Q=np.ones(6), R=0.01).sliding_poles.real)
-    early, late = np.max(np.abs(q[(t >= 8.0) & (t < 10.0)])), np.max(np.abs(q[t >= 18.0]))
-    assert late < 3.0 * math.exp(10.0 * slow) * early and late < 1e-3
+    assert np.max(np.abs(q[:, 0])) < dip.params.x_max
+    off = np.abs(s) >= 1e-3 * abs(s[0])
+    assert not off[-1] and t[np.nonzero(off)[0][-1] + 1] < 2.0
+    slow = np.max(lqr_design(dip, Q=Q, R=R).sliding_poles.real)
+    early, late = np.max(np.abs(q[(t >= 5.0) & (t < 7.0)])), np.max(np.abs(q[t >= 13.0]))
+    assert late < 3.0 * math.exp(8.0 * slow) * early
+    assert np.max(np.abs(q[t >= 13.0, 0])) < 0.02 and np.max(np.abs(q[t >= 13.0, 1:])) < 5e-3
 
 
 PLAIN = """
@@ -300,9 +308,8 @@ import json, sys
 sys.path.insert(0, {tests!r})
 import hosmc
 from hosmc.controllers.lqr_surface import LQRSurfaceSMC
-from _underactuated_helpers import cart_pole
 law = LQRSurfaceSMC(**{fields!r})
-r = hosmc.simulate(cart_pole(), law, x0=((0.5, 0.2), (0.0, 0.0)), T=0.1, Ts=1e-3)
+r = hosmc.simulate(hosmc.cart_pole(), law, x0=((0.5, 0.2), (0.0, 0.0)), T=0.1, Ts=1e-3)
 print(json.dumps([r["q"].tolist(), r["u"].tolist(), r["ctrl.s"].tolist()]))
 """
 
