@@ -260,6 +260,24 @@ def test_implicit_reaching_removes_the_chattering_band(plant) -> None:  # noqa: 
     assert band["implicit"] < 1e-3 * dt * K
 
 
+def test_the_reaching_law_rejects_a_model_error() -> None:
+    """A pole 50 % heavier than the model and unknown cart and joint friction: super-twisting still holds s at 0
+    and brings cart and pole to rest; without its switching term (first order, K = 0) s stays away from 0."""
+    nominal = hosmc.CartPoleParams()
+    wrong = hosmc.cart_pole(params=dataclasses.replace(nominal, m=0.15, b_c=0.2, b_p=0.002), nominal=nominal)
+    runs = {}
+    for name, gains in (("st", {}), ("linear", {"reaching": "smc", "K": 0.0, "k_s": 2.0})):
+        law = lqr_surface(wrong, Q=Q_CP, R=R_CP, **gains)
+        res = hosmc.simulate(wrong, law, x0=((0.5, 0.2), (0.0, 0.0)), T=12.0, Ts=1e-3)
+        assert res.status is Status.OK
+        runs[name] = res
+    st, lin = runs["st"], runs["linear"]
+    s0 = abs(st["ctrl.s"][0])
+    assert np.max(np.abs(st["ctrl.s"][st.t >= 4.0])) < 1e-5 * s0
+    assert np.max(np.abs(st["q"][st.t >= 10.0, 0])) < 0.01 and np.max(np.abs(st["q"][st.t >= 10.0, 1])) < 0.005
+    assert np.max(np.abs(lin["ctrl.s"][(lin.t >= 2.0) & (lin.t < 5.0)])) > 1e-2 * s0
+
+
 def test_the_loop_runs_the_kernel_as_written(plant, kernel) -> None:  # noqa: ANN001
     """The loop's run and the plain loop of the tests (the kernel called directly, RK4 with u held) agree."""
     law = lqr_surface(plant, Q=Q_CP, R=R_CP)
