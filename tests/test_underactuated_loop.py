@@ -14,6 +14,7 @@ import pytest
 
 import hosmc
 from hosmc.controllers import SMC, register_controller
+from hosmc.controllers.lqr_surface import lqr_design
 from hosmc.controllers.underactuated import ZeroInput
 from hosmc.metrics import MetricSpec, evaluate_channels
 from hosmc.plugins import PluginError
@@ -29,25 +30,10 @@ X0 = ((0.2, 0.1), (0.0, 0.0))
 
 
 def _lqr_gains(plant) -> tuple[float, ...]:  # noqa: ANN001
-    """The LQR gain of the linearisation at the upright equilibrium (central differences of the plant's
-    evaluate), Q = I, R = 1: a stabilising state feedback for the tests."""
-    linalg = pytest.importorskip("scipy.linalg")
-    n = plant.n
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    h = 1e-6
-    for j in range(2 * n):
-        x = np.zeros(2 * n)
-        x[j] = h
-        Fp, _ = plant.evaluate(0.0, x[:n], x[n:])
-        Fm, _ = plant.evaluate(0.0, -x[:n], -x[n:])
-        A[n:, j] = (Fp - Fm) / (2 * h)
-    _, G0 = plant.evaluate(0.0, np.zeros(n), np.zeros(n))
-    B = np.vstack([np.zeros((n, 1)), G0])
-    P = linalg.solve_continuous_are(A, B, np.eye(2 * n), np.eye(1))
-    K = (B.T @ P)[0]
-    assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)
-    return tuple(float(k) for k in K)
+    """The LQR gain of the linearisation at the upright equilibrium (Q = I, R = 1): a stabilising state feedback
+    for the tests (hosmc.controllers.lqr_surface's design, which checks that A - B K is Hurwitz)."""
+    pytest.importorskip("scipy.linalg")
+    return tuple(float(k) for k in lqr_design(plant).K)
 
 
 @pytest.fixture(scope="module")

@@ -175,6 +175,12 @@ class ControllerParams:
         }
 
 
+def field_index(cls: type, name: str) -> int:
+    """Position of field ``name`` in ``cls``'s packed parameters (:meth:`ControllerParams.pack`; the kernels
+    of the laws over every axis read ``cp`` by it)."""
+    return [f.name for f in dataclasses.fields(cls)].index(name)
+
+
 @functools.cache
 def fields_view(cls: type[ControllerParams]) -> type:
     """The attribute view of ``cls``'s parameters inside a kernel: a namedtuple of its field names."""

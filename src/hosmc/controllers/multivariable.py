@@ -60,7 +60,7 @@ import numpy as np
 from .. import _jit
 from ..plugins import PluginError
 from ..validation import ParameterError
-from .base import ControllerParams, _Bounded, _OutOfBoundsError, _plain, _where, check_initial_state
+from .base import ControllerParams, _Bounded, _OutOfBoundsError, _plain, _where, check_initial_state, field_index
 
 __all__ = [
     "MultivariableLaw", "MVSuperTwisting", "UnitVectorSMC", "MV_STEP_SIG", "mv_super_twisting_step",
@@ -114,11 +114,6 @@ class MultivariableLaw(ControllerParams):
             if any(v != values[0] for v in values):
                 raise ParameterError(cls.LABEL, name, "be one number for every channel (a gain of the whole law)",
                                      tuple(values))  # fmt: skip
-
-
-def _index(cls: type, name: str) -> int:
-    """Position of field ``name`` in ``cls``'s packed parameters (the kernels read ``cp`` by it)."""
-    return [f.name for f in dataclasses.fields(cls)].index(name)
 
 
 @_jit.njit(inline="always")
@@ -241,9 +236,9 @@ class MVSuperTwisting(MultivariableLaw):
         return np.array([self.v0])
 
 
-_ST_LAM = _index(MVSuperTwisting, "lam")
-_ST_K1 = _index(MVSuperTwisting, "k1")
-_ST_K2 = _index(MVSuperTwisting, "k2")
+_ST_LAM = field_index(MVSuperTwisting, "lam")
+_ST_K1 = field_index(MVSuperTwisting, "k1")
+_ST_K2 = field_index(MVSuperTwisting, "k2")
 
 
 # -- unit-vector SMC ----------------------------------------------------------------------------------------
@@ -304,8 +299,8 @@ class UnitVectorSMC(MultivariableLaw):
         return np.zeros(0)
 
 
-_UV_LAM = _index(UnitVectorSMC, "lam")
-_UV_K = _index(UnitVectorSMC, "K")
+_UV_LAM = field_index(UnitVectorSMC, "lam")
+_UV_K = field_index(UnitVectorSMC, "K")
 
 
 # -- the step behind the loop's error counter ---------------------------------------------------------------

@@ -44,7 +44,7 @@ import numpy as np
 from .. import _jit
 from ..plugins import PluginError
 from ..validation import InputError
-from .base import ControllerParams, _Bounded, _OutOfBoundsError, _plain, _where, check_initial_state
+from .base import ControllerParams, _Bounded, _OutOfBoundsError, _plain, _where, check_initial_state, field_index
 
 __all__ = [
     "UnderactuatedLaw", "ZeroInput", "UA_STEP_SIG", "TRIAL_UA_SAMPLE", "field_index", "counted_ua_step",
@@ -125,11 +125,6 @@ def register_underactuated(cls: type) -> type:
     if cls not in UNDERACTUATED_LAWS:
         UNDERACTUATED_LAWS.append(cls)
     return cls
-
-
-def field_index(cls: type, name: str) -> int:
-    """Position of field ``name`` in ``cls``'s packed parameters (the kernels read ``cp`` by it)."""
-    return [f.name for f in dataclasses.fields(cls)].index(name)
 
 
 # -- the step behind the loop's error counter ---------------------------------------------------------------
