@@ -1,0 +1,184 @@
+"""The energy-based swing-up of Astrom and Furuta: the kernel against a re-statement of the paper's law, the
+energy it pumps into the pole from hanging (measured on a cart-pole), its parameter checks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hosmc import _jit
+from hosmc.controllers.swing_up import EnergySwingUp, energy_swing_up_step, pendulum_energy
+from hosmc.validation import InputError, ParameterError
+
+# Liu's cart-pole (hosmc.pendulum's parameters) with the cart as a coordinate: a uniform pole
+MC, M, L, G = 1.0, 0.1, 0.5, 9.8
+J = 4.0 / 3.0 * M * L * L
+
+
+def cart_pole_FG(q, q_dot, sigma=1.0, mc=MC, m=M, l=L, g=G, J=J):  # noqa: ANN001, ANN201, E741
+    """``q'' = F + G u`` of a cart with a pole, ``q = (x, theta)``, ``theta = 0`` upright, from the Lagrangian
+    (``M(q) q'' = [u + sigma m l sin(theta) theta'^2, m g l sin(theta)]``, ``M = [[mc + m, sigma m l cos],
+    [sigma m l cos, J]]``); ``sigma = +1``: a positive ``theta`` tilts the pole towards positive ``x``."""
+    c, s = math.cos(q[1]), math.sin(q[1])
+    A, B = mc + m, sigma * m * l * c
+    det = A * J - B * B
+    r1, r2 = sigma * m * l * s * q_dot[1] ** 2, m * g * l * s
+    F = np.array([(J * r1 - B * r2) / det, (-B * r1 + A * r2) / det])
+    Gm = np.array([[J / det], [-B / det]])
+    return F, Gm
+
+
+def simulate_cart_pole(step, cp, state, q0, q_dot0, T, dt, sigma=1.0, n_info=4, n_sub=1):  # noqa: ANN001, ANN201
+    """A sampled loop of ``step`` (signature of an underactuated law's kernel) on :func:`cart_pole_FG`, RK4
+    with the input held; the references are 0. Returns (t, q, q_dot, u, info), one row per sample."""
+    n_steps = int(round(T / dt))
+    q, qd = np.array(q0, float), np.array(q_dot0, float)
+    R = np.zeros((2, 3))
+    u = np.zeros(1)
+    u_prev = np.zeros(1)
+    info = np.zeros(max(n_info, 1))
+    out_q, out_qd, out_u, out_info = [], [], [], []
+    h = dt / n_sub
+
+    def f(qq, vv, uu):  # noqa: ANN001, ANN202
+        F, Gm = cart_pole_FG(qq, vv, sigma)
+        return vv, F + Gm[:, 0] * uu
+
+    for k in range(n_steps + 1):
+        F, Gm = cart_pole_FG(q, qd, sigma)
+        step(cp, state, k * dt, dt, q, qd, R, F, Gm, u_prev, u, info)
+        out_q.append(q.copy())
+        out_qd.append(qd.copy())
+        out_u.append(u[0])
+        out_info.append(info.copy())
+        u_prev[0] = u[0]
+        if k == n_steps:
+            break
+        for _ in range(n_sub):
+            a1, b1 = f(q, qd, u[0])
+            a2, b2 = f(q + 0.5 * h * a1, qd + 0.5 * h * b1, u[0])
+            a3, b3 = f(q + 0.5 * h * a2, qd + 0.5 * h * b2, u[0])
+            a4, b4 = f(q + h * a3, qd + h * b3, u[0])
+            q = q + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+            qd = qd + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+    t = np.arange(len(out_u)) * dt
+    return t, np.array(out_q), np.array(out_qd), np.array(out_u), np.array(out_info)
+
+
+def restated(law, q, q_dot, R, sigma):  # noqa: ANN001, ANN201
+    """Astrom and Furuta's law as they write it, for the pivot acceleration of a pole whose ``theta``
+    points along ``sigma x``: ``a = sat_{n g}(k (E - E0) sigma sgn(theta' cos(theta)))``, plus the PD on the
+    cart, then the force that gives this cart acceleration in the model."""
+    E = 0.5 * law.J * q_dot[1] ** 2 + law.m * law.g * law.l * math.cos(q[1])
+    E0 = law.m * law.g * law.l
+    a = law.k * (E - E0) * sigma * np.sign(q_dot[1] * math.cos(q[1]))
+    a = min(max(a, -law.n_g * law.g), law.n_g * law.g)
+    a += -law.kx * (q[0] - R[0, 0]) - law.kv * (q_dot[0] - R[0, 1])
+    F, Gm = cart_pole_FG(q, q_dot, sigma)
+    return (a - F[0]) / Gm[0, 0], E - E0
+
+
+@pytest.fixture(scope="module")
+def compiled_step():
+    return _jit.njit(energy_swing_up_step)
+
+
+@pytest.mark.parametrize("sigma", [1.0, -1.0])
+@pytest.mark.parametrize("compiled", [False, True])
+def test_kernel_is_astrom_furuta_law(sigma, compiled, compiled_step):
+    """Either orientation of theta: the kernel (reading the coupling's sign from G_n) is the paper's law."""
+    step = compiled_step if compiled else energy_swing_up_step
+    law = EnergySwingUp(k=12.0, n_g=0.7, kx=0.8, kv=1.1)
+    cp = law.pack()
+    rng = np.random.default_rng(7)
+    saturated = unsaturated = 0
+    for _ in range(200):
+        q = np.array([rng.uniform(-1, 1), rng.uniform(-math.pi, math.pi)])
+        qd = np.array([rng.uniform(-2, 2), rng.uniform(-8, 8)])
+        R = np.zeros((2, 3))
+        R[0, :2] = rng.uniform(-0.5, 0.5, 2)
+        F, Gm = cart_pole_FG(q, qd, sigma)
+        u = np.zeros(1)
+        info = np.zeros(4)
+        assert step(cp, np.zeros(1), 0.0, 1e-3, q, qd, R, F, Gm, np.zeros(1), u, info) == 0.0
+        want, e_err = restated(law, q, qd, R, sigma)
+        assert u[0] == pytest.approx(want, rel=1e-12, abs=1e-12)
+        assert info[0] == pytest.approx(e_err, rel=1e-12, abs=1e-14)
+        assert info[3] == pytest.approx(info[1] + info[2], rel=1e-15, abs=1e-15)
+        if abs(info[1]) == law.n_g * law.g:
+            saturated += 1
+        else:
+            unsaturated += 1
+    assert saturated > 20 and unsaturated > 20  # both branches of the saturation were exercised
+
+
+def test_energy_is_the_poles_energy():
+    """``E - E0`` is 0 upright at rest, ``-2 m g l`` hanging at rest, and its rate along the free motion of the
+    model's pole is what the derivation says: ``d(E - E0)/dt = -sigma m l a theta' cos(theta)``."""
+    law = EnergySwingUp()
+    assert law.energy(0.0, 0.0) == 0.0
+    assert law.energy(math.pi, 0.0) == pytest.approx(-2 * M * G * L, rel=1e-15)
+    assert pendulum_energy(0.3, -1.2, M, L, G, J) == law.energy(0.3, -1.2)
+    q, qd = np.array([0.0, 0.4]), np.array([0.0, -1.5])
+    for sigma in (1.0, -1.0):
+        F, Gm = cart_pole_FG(q, qd, sigma)
+        u = 2.0
+        acc = F + Gm[:, 0] * u
+        dE = J * qd[1] * acc[1] - M * G * L * math.sin(q[1]) * qd[1]
+        assert dE == pytest.approx(-sigma * M * L * acc[0] * qd[1] * math.cos(q[1]), rel=1e-12)
+
+
+@pytest.mark.parametrize("sigma", [1.0, -1.0])
+def test_energy_rises_to_upright_from_hanging(sigma, compiled_step):
+    """From hanging (0.01 rad off) the law brings ``E - E0`` from ``-2 m g l`` to within 2 % of it, and the
+    cart stays within 1 m (measured: about 3 s and 0.85 m with the defaults on Liu's cart-pole)."""
+    law = EnergySwingUp()
+    t, q, qd, u, info = simulate_cart_pole(compiled_step, law.pack(), np.zeros(1), [0.0, math.pi - 0.01],
+                                           [0.0, 0.0], T=6.0, dt=2e-3, sigma=sigma)  # fmt: skip
+    e = info[:, 0]
+    assert e[0] == pytest.approx(-2 * M * G * L, rel=1e-3)
+    band = 0.02 * 2 * M * G * L
+    reached = np.flatnonzero(np.abs(e) < band)
+    assert reached.size and t[reached[0]] < 4.5, "the energy did not reach E0"
+    assert np.all(np.abs(e[reached[0]:]) < 0.1 * 2 * M * G * L)  # and stays near it
+    assert np.abs(q[:, 0]).max() < 1.0
+    # the energy grows while the law is saturated: |E - E0| never rises by more than a sample's worth
+    v = np.abs(e[: reached[0]])
+    assert np.all(np.diff(v) < 1e-3 * 2 * M * G * L)
+
+
+def test_without_centring_the_cart_drifts(compiled_step):
+    """The centring PD is what keeps the cart near its rail's centre: without it the same swing-up moves
+    the cart an order of magnitude further."""
+    kw = dict(T=6.0, dt=2e-3)
+    x_with = simulate_cart_pole(compiled_step, EnergySwingUp().pack(), np.zeros(1), [0.0, math.pi - 0.01],
+                                [0.0, 0.0], **kw)[1][:, 0]  # fmt: skip
+    x_without = simulate_cart_pole(compiled_step, EnergySwingUp(kx=0.0, kv=0.0).pack(), np.zeros(1),
+                                   [0.0, math.pi - 0.01], [0.0, 0.0], **kw)[1][:, 0]  # fmt: skip
+    assert np.abs(x_without).max() > 5 * np.abs(x_with).max()
+
+
+def test_vanishing_input_gain_gives_non_finite_force(compiled_step):
+    u = np.zeros(1)
+    compiled_step(EnergySwingUp().pack(), np.zeros(1), 0.0, 1e-3, np.array([0.0, 1.0]), np.array([0.0, 1.0]),
+                  np.zeros((2, 3)), np.zeros(2), np.zeros((2, 1)), np.zeros(1), u, np.zeros(4))  # fmt: skip
+    assert not math.isfinite(u[0])
+
+
+@pytest.mark.parametrize(("field", "value"), [("m", 0.0), ("l", -1.0), ("J", 0.0), ("n_g", 0.0), ("k", -1.0),
+                                              ("kx", -0.1), ("kv", math.nan), ("g", math.inf)])  # fmt: skip
+def test_bad_parameters_are_refused(field, value):
+    with pytest.raises(ParameterError, match=field):
+        EnergySwingUp(**{field: value})
+
+
+def test_plant_must_be_a_cart_with_a_pole():
+    class P:
+        name, n, m = "double", 3, 1
+
+    with pytest.raises(InputError, match="n = 3"):
+        EnergySwingUp().check_plant(P())
+    P.n = 2
+    EnergySwingUp().check_plant(P())
