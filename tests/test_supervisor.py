@@ -299,7 +299,7 @@ def test_layout_pickle_replace_and_checks(sup):
         Supervisor(Counter(), Counter(), angle_first=1, angle_last=2).check_plant(P())
     Supervisor(EnergySwingUp(), Counter()).check_plant(P())
     P.n = 3
-    with pytest.raises(InputError, match="n = 3"):  # the swing-up refuses the plant through the supervisor
+    with pytest.raises(InputError, match="3 axes"):  # the swing-up refuses the plant through the supervisor
         Supervisor(EnergySwingUp(), Counter()).check_plant(P())
 
 

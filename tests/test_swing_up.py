@@ -178,7 +178,7 @@ def test_plant_must_be_a_cart_with_a_pole():
     class P:
         name, n, m = "double", 3, 1
 
-    with pytest.raises(InputError, match="n = 3"):
+    with pytest.raises(InputError, match="3 axes"):
         EnergySwingUp().check_plant(P())
     P.n = 2
     EnergySwingUp().check_plant(P())

@@ -37,10 +37,12 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import inspect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -193,6 +195,10 @@ class Supervisor(UnderactuatedLaw):
             obj.__init__(*args, **kwargs)
         return obj
 
+    def __repr__(self) -> str:
+        fields = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in dataclasses.fields(self))
+        return f"Supervisor({fields})"
+
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickled as ``Supervisor(**fields)``: the pair class is rebuilt, not looked up by name."""
         return (_rebuild, ({f.name: getattr(self, f.name) for f in dataclasses.fields(self)},))
@@ -309,6 +315,24 @@ def _ua_kernel(cls: type) -> Callable[..., float]:
     return getattr(kernel, "py_func", kernel)
 
 
+def _code_digest(*kernels: Any) -> str:
+    """A digest of the kernels' names and source files, in the pair class's name.
+
+    The compiled step is cached on disk by its name (numba keys the cache by the name and checks the stamp
+    of one file, ``supervisor.py``): with the digest, an edit of either law's file gives a new name, so a
+    step compiled from the laws' old code is never loaded for the new."""
+    h = hashlib.sha256()
+    for k in kernels:
+        k = getattr(k, "py_func", k)
+        h.update(f"{k.__module__}.{k.__qualname__}".encode())
+        try:
+            h.update(Path(inspect.getfile(k)).read_bytes())
+        except (OSError, TypeError):  # no file (an interactive session): the bytecode stands for it
+            h.update(k.__code__.co_code)
+            h.update(repr(k.__code__.co_consts).encode())
+    return h.hexdigest()[:16]
+
+
 def _names(first: tuple[str, ...], second: tuple[str, ...]) -> tuple[str, ...]:
     """``("mode", "first_<name>", ..., "second_<name>", ...)``."""
     return ("mode", *(f"first_{n}" for n in first), *(f"second_{n}" for n in second))
@@ -344,7 +368,7 @@ def supervisor_class(first: type[UnderactuatedLaw], second: type[UnderactuatedLa
                           "math": math}  # fmt: skip
     exec(compile(src, inspect.getfile(Supervisor), "exec"), ns)  # noqa: S102 - generated from sizes only
     step = ns["supervisor_step"]
-    name = f"Supervisor_{first.__name__}_{second.__name__}"
+    name = f"Supervisor_{first.__name__}_{second.__name__}_{_code_digest(k1, k2)}"
     step.__qualname__ = f"{name}.supervisor_step"
     step.__module__ = __name__
     attrs = {
@@ -357,7 +381,7 @@ def supervisor_class(first: type[UnderactuatedLaw], second: type[UnderactuatedLa
         "__qualname__": name,
     }  # fmt: skip
     # a frozen dataclass without fields of its own: the fields, __init__ and checks are Supervisor's
-    return dataclass(frozen=True)(type(name, (Supervisor,), attrs))
+    return dataclass(frozen=True, repr=False)(type(name, (Supervisor,), attrs))
 
 
 # -- the switch times of a run ------------------------------------------------------------------------------

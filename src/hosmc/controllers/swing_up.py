@@ -50,10 +50,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import _jit
-from ..validation import InputError
 from .base import sgn
-from .multivariable import _index
-from .underactuated import UnderactuatedLaw, register_underactuated
+from .underactuated import UnderactuatedLaw, field_index, register_underactuated
 
 __all__ = ["EnergySwingUp", "energy_swing_up_step", "pendulum_energy"]
 
@@ -149,9 +147,7 @@ class EnergySwingUp(UnderactuatedLaw):
 
     def check_plant(self, plant: Any) -> None:
         """A pendulum on a cart: ``q = (x, theta)`` and one input (the force on the cart)."""
-        if plant.n != 2 or plant.m != 1:
-            raise InputError(f"{self.LABEL} swings up a pendulum on a cart (q = (x, theta), one input); plant "
-                             f"'{plant.name}' has n = {plant.n}, m = {plant.m}")  # fmt: skip
+        self.require_axes(plant, 2, 1)
 
     def energy(self, theta: Any, theta_dot: Any) -> Any:
         """``E - E0`` [J] of the pole at ``(theta, theta')`` (arrays allowed), with this law's ``m, l, g, J``."""
@@ -159,11 +155,11 @@ class EnergySwingUp(UnderactuatedLaw):
         return energy(np.asarray(theta, float), np.asarray(theta_dot, float), self.m, self.l, self.g, self.J)
 
 
-_M = _index(EnergySwingUp, "m")
-_L = _index(EnergySwingUp, "l")
-_G = _index(EnergySwingUp, "g")
-_J = _index(EnergySwingUp, "J")
-_K = _index(EnergySwingUp, "k")
-_NG = _index(EnergySwingUp, "n_g")
-_KX = _index(EnergySwingUp, "kx")
-_KV = _index(EnergySwingUp, "kv")
+_M = field_index(EnergySwingUp, "m")
+_L = field_index(EnergySwingUp, "l")
+_G = field_index(EnergySwingUp, "g")
+_J = field_index(EnergySwingUp, "J")
+_K = field_index(EnergySwingUp, "k")
+_NG = field_index(EnergySwingUp, "n_g")
+_KX = field_index(EnergySwingUp, "kx")
+_KV = field_index(EnergySwingUp, "kv")
