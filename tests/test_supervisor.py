@@ -22,7 +22,8 @@ from test_swing_up import cart_pole_FG, simulate_cart_pole
 from hosmc import _jit
 from hosmc.controllers.supervisor import Supervisor, Switch, mode_switches, supervisor_class, switch_times, wrap_angle
 from hosmc.controllers.swing_up import EnergySwingUp
-from hosmc.controllers.underactuated import UA_STEP_SIG, UnderactuatedLaw
+from hosmc.controllers.underactuated import UA_STEP_SIG, UnderactuatedLaw, counted_ua_step
+from hosmc.loop_table import with_controller_counter
 from hosmc.validation import InputError, ParameterError
 
 
@@ -357,3 +358,35 @@ def test_swing_up_then_catch_from_hanging():
     assert abs(th_end) < 1e-3 and abs(qd[-1, 1]) < 1e-2
     assert np.abs(q[:, 0]).max() < 1.0  # on a rail of +-1 m
     assert abs(q[-1, 0]) < 0.05
+
+
+def raising_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):  # noqa: ANN001, ANN201
+    raise RuntimeError("a law that fails")
+
+
+@dataclass(frozen=True)
+class Raising(UnderactuatedLaw):
+    """TEST DOUBLE: a law whose step raises."""
+
+    NAME: ClassVar[str] = "test_raising"
+    LABEL: ClassVar[str] = "Raising"
+    ua_kernel = staticmethod(raising_step)
+    a: float = 5.0
+
+
+def test_the_loops_error_counter_sits_after_the_whole_packed_vector():
+    """The loop appends its error counter after ``pack()``: the counted step raises that slot (not a slot of
+    the laws' parameters) when a law's step raises, and leaves the parameters as they were."""
+    sup = Supervisor(Integral(), Raising(), theta_on=0.3)
+    cp = with_controller_counter(sup.pack())
+    step = counted_ua_step(type(sup))  # the wrapper the loop compiles (plain Python here, the step inside jitted)
+    args = (0.0, DT, np.array([0.0, 2.0]), np.zeros(2), np.zeros((2, 3)), np.zeros(2), np.ones((2, 1)), np.zeros(1),
+            np.zeros(1), np.zeros(len(type(sup).INFO_NAMES)))  # fmt: skip
+    state = sup.initial_state()
+    step(cp, state, *args)  # mode 0: Integral runs
+    assert cp.tolist() == [*sup.pack(), 0.0]
+    args[2][1] = 0.1  # catch: the raising law runs
+    with pytest.raises(RuntimeError, match="fails"):
+        step(cp, state, *args)
+    assert cp[-1] == 1.0
+    assert cp[:-1].tolist() == sup.pack().tolist()
