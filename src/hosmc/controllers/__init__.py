@@ -12,6 +12,7 @@ from typing import Any
 
 from ..plugins import PluginError, Registry
 from ..validation import InputError
+from . import supervisor, swing_up  # noqa: F401 - registers the supervisor and the energy swing-up
 from .apid_sosmc import APIDSOSMC
 from .apid_tosmc import APIDTOSMC
 from .atosmc import ATOSMC

@@ -167,7 +167,8 @@ def counted_ua_step(cls: type[UnderactuatedLaw]) -> Callable[..., float]:
     except TypeError:
         filename = "<generated>"
     ns: dict[str, Any] = {"step": _jit.njit(kernel, cache=False, inline="always") if _jit.JIT_ENABLED else kernel}
-    src = _COUNTED_SRC.format(n=len(dataclasses.fields(cls)))
+    # the counter follows pack(): a composite law (hosmc.controllers.supervisor) packs more than its fields
+    src = _COUNTED_SRC.format(n=getattr(cls, "PACKED_SIZE", None) or len(dataclasses.fields(cls)))
     exec(compile(src, filename, "exec"), ns)  # noqa: S102 - generated from the number of fields only
     out = ns["counted_ua_step"]
     out.__qualname__ = f"{cls.__qualname__}.counted_ua_step"
