@@ -390,3 +390,39 @@ def test_the_loops_error_counter_sits_after_the_whole_packed_vector():
         step(cp, state, *args)
     assert cp[-1] == 1.0
     assert cp[:-1].tolist() == sup.pack().tolist()
+
+
+def test_swing_up_and_catch_in_the_loop():
+    """The same task through :func:`hosmc.simulate` (the compiled loop, the supervisor as a first-class step) on
+    the underactuated loop's test cart-pole (a point-mass pole, ``J = m l^2``): one catch, recorded by
+    :func:`switch_times`, the pole upright and the cart on a +-2 m rail at the end."""
+    import hosmc
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from _ua_models import LinearFeedback as UALinear
+    from _ua_models import test_cart_pole
+
+    plant = test_cart_pole()
+    linalg = pytest.importorskip("scipy.linalg")
+    A = np.zeros((4, 4))
+    A[0, 2] = A[1, 3] = 1.0
+    for j in range(4):
+        x = np.zeros(4)
+        x[j] = 1e-6
+        Fp, _ = plant.evaluate(0.0, x[:2], x[2:])
+        Fm, _ = plant.evaluate(0.0, -x[:2], -x[2:])
+        A[2:, j] = (Fp - Fm) / 2e-6
+    _, G0 = plant.evaluate(0.0, np.zeros(2), np.zeros(2))
+    B = np.vstack([np.zeros((2, 1)), G0])
+    K = (B.T @ linalg.solve_continuous_are(A, B, np.diag([1.0, 10.0, 1.0, 1.0]), np.eye(1)))[0]
+    pole = {"m": 0.1, "l": 0.5, "g": 9.8, "J": 0.1 * 0.5**2}  # the plant's pole: a point mass at l
+    sup = Supervisor(EnergySwingUp(**pole), UALinear(*K), theta_on=0.3, theta_off=0.6)
+    res = hosmc.simulate(plant, sup, x0=((0.0, math.pi - 0.01), (0.0, 0.0)), T=10.0, Ts=2e-3)
+    assert res.ok, res.message
+    sw = switch_times(res)
+    assert len(sw) == 1 and (sw[0].before, sw[0].after) == (0, 1), sw
+    mode = res["ctrl.mode"]
+    assert np.all(mode[: sw[0].k] == 0.0) and np.all(mode[sw[0].k :] == 1.0)
+    assert np.isnan(res["ctrl.first_E_err"][sw[0].k :]).all() and np.isnan(res["ctrl.second_s"][: sw[0].k]).all()
+    assert abs(wrap_angle(res["theta"][sw[0].k])) < 0.3 <= abs(wrap_angle(res["theta"][sw[0].k - 1]))
+    assert abs(wrap_angle(res["theta"][-1])) < 1e-3 and np.abs(res["x"]).max() < 2.0
