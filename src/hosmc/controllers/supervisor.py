@@ -20,7 +20,9 @@ Only the active law runs. The other law's state is held while it is inactive (no
 does not act on), and a law that becomes active is restarted from its initial state
 (``initial_state()`` of the law as given): a super-twisting integral or an adaptive gain of a catch law
 starts afresh at every catch, as in a run of that law alone, never from what a previous, failed catch left.
-The inactive law's info signals are NaN at that sample (it computed nothing).
+The inactive law's info signals are NaN at that sample (it computed nothing). With ``wrap_laws`` (default)
+the laws see each angle coordinate within ``pi`` of its reference, ``q_d,i + wrap(q_i - q_d,i)``, so a catch
+law is not handed ``theta = 2 pi + 0.1`` after the pole went round once.
 
 The packed parameters are ``[own fields, first.pack(), second.pack(), first.initial_state(),
 second.initial_state()]`` (the initial states are what a restart copies), the state is ``[mode, first's
