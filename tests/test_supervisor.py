@@ -392,12 +392,9 @@ def test_the_loops_error_counter_sits_after_the_whole_packed_vector():
     assert cp[:-1].tolist() == sup.pack().tolist()
 
 
-def test_swing_up_and_catch_in_the_loop():
-    """The same task through :func:`hosmc.simulate` (the compiled loop, the supervisor as a first-class step) on
-    the underactuated loop's test cart-pole (a point-mass pole, ``J = m l^2``): one catch, recorded by
-    :func:`switch_times`, the pole upright and the cart on a +-2 m rail at the end."""
-    import hosmc
-
+def _in_loop_setup():
+    """The underactuated loop's test cart-pole (a point-mass pole, ``J = m l^2``, no rail) and a supervisor of
+    the swing-up and an LQR state feedback (Q = diag(1, 10, 1, 1), R = 1) on it."""
     sys.path.insert(0, str(Path(__file__).parent))
     from _ua_models import LinearFeedback as UALinear
     from _ua_models import test_cart_pole
@@ -416,7 +413,15 @@ def test_swing_up_and_catch_in_the_loop():
     B = np.vstack([np.zeros((2, 1)), G0])
     K = (B.T @ linalg.solve_continuous_are(A, B, np.diag([1.0, 10.0, 1.0, 1.0]), np.eye(1)))[0]
     pole = {"m": 0.1, "l": 0.5, "g": 9.8, "J": 0.1 * 0.5**2}  # the plant's pole: a point mass at l
-    sup = Supervisor(EnergySwingUp(**pole), UALinear(*K), theta_on=0.3, theta_off=0.6)
+    return plant, Supervisor(EnergySwingUp(**pole), UALinear(*K), theta_on=0.3, theta_off=0.6)
+
+
+def test_swing_up_and_catch_in_the_loop():
+    """The same task through :func:`hosmc.simulate` (the compiled loop, the supervisor as a first-class step):
+    one catch, recorded by :func:`switch_times`, the pole upright and the cart within 2 m at the end."""
+    import hosmc
+
+    plant, sup = _in_loop_setup()
     res = hosmc.simulate(plant, sup, x0=((0.0, math.pi - 0.01), (0.0, 0.0)), T=10.0, Ts=2e-3)
     assert res.ok, res.message
     sw = switch_times(res)
@@ -426,3 +431,22 @@ def test_swing_up_and_catch_in_the_loop():
     assert np.isnan(res["ctrl.first_E_err"][sw[0].k :]).all() and np.isnan(res["ctrl.second_s"][: sw[0].k]).all()
     assert abs(wrap_angle(res["theta"][sw[0].k])) < 0.3 <= abs(wrap_angle(res["theta"][sw[0].k - 1]))
     assert abs(wrap_angle(res["theta"][-1])) < 1e-3 and np.abs(res["x"]).max() < 2.0
+
+
+def test_knocked_out_the_pole_is_released_swung_up_and_caught_again():
+    """A pulse on the pole (100 rad/s^2 for 0.1 s at t = 6 s) throws it out of the catch law's band: the
+    supervisor releases it to the swing-up (above theta_off), which brings it back and hands it over again
+    (measured: release at 6.63 s, catch at 8.02 s); the pole ends upright."""
+    import hosmc
+    from hosmc.signals import pulse, zero
+
+    plant, sup = _in_loop_setup()
+    res = hosmc.simulate(plant, sup, x0=((0.0, math.pi - 0.01), (0.0, 0.0)), T=16.0, Ts=2e-3,
+                         rho=[zero(), pulse(100.0, 6.0, 0.1)])  # fmt: skip
+    assert res.ok, res.message
+    sw = switch_times(res)
+    assert [(s.before, s.after) for s in sw] == [(0, 1), (1, 0), (0, 1)], sw
+    assert sw[0].t < 6.0 < sw[1].t < sw[2].t
+    th = np.abs([wrap_angle(a) for a in res["theta"]])
+    assert th[sw[1].k] > 0.6 >= th[sw[1].k - 1]  # released at the first sample above theta_off
+    assert abs(wrap_angle(res["theta"][-1])) < 1e-3
