@@ -392,14 +392,9 @@ def test_the_loops_error_counter_sits_after_the_whole_packed_vector():
     assert cp[:-1].tolist() == sup.pack().tolist()
 
 
-def _in_loop_setup():
-    """The underactuated loop's test cart-pole (a point-mass pole, ``J = m l^2``, no rail) and a supervisor of
-    the swing-up and an LQR state feedback (Q = diag(1, 10, 1, 1), R = 1) on it."""
-    sys.path.insert(0, str(Path(__file__).parent))
-    from _ua_models import LinearFeedback as UALinear
-    from _ua_models import test_cart_pole
-
-    plant = test_cart_pole()
+def _lqr_of(plant):  # noqa: ANN001, ANN202
+    """LQR gain (Q = diag(1, 10, 1, 1), R = 1) of ``plant``'s linearisation at upright rest (central
+    differences of its nominal model): the gains of the catch law, a test double."""
     linalg = pytest.importorskip("scipy.linalg")
     A = np.zeros((4, 4))
     A[0, 2] = A[1, 3] = 1.0
@@ -411,9 +406,19 @@ def _in_loop_setup():
         A[2:, j] = (Fp - Fm) / 2e-6
     _, G0 = plant.evaluate(0.0, np.zeros(2), np.zeros(2))
     B = np.vstack([np.zeros((2, 1)), G0])
-    K = (B.T @ linalg.solve_continuous_are(A, B, np.diag([1.0, 10.0, 1.0, 1.0]), np.eye(1)))[0]
+    return (B.T @ linalg.solve_continuous_are(A, B, np.diag([1.0, 10.0, 1.0, 1.0]), np.eye(1)))[0]
+
+
+def _in_loop_setup():
+    """The underactuated loop's test cart-pole (a point-mass pole, ``J = m l^2``, no rail) and a supervisor of
+    the swing-up and an LQR state feedback on it."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from _ua_models import LinearFeedback as UALinear
+    from _ua_models import test_cart_pole
+
+    plant = test_cart_pole()
     pole = {"m": 0.1, "l": 0.5, "g": 9.8, "J": 0.1 * 0.5**2}  # the plant's pole: a point mass at l
-    return plant, Supervisor(EnergySwingUp(**pole), UALinear(*K), theta_on=0.3, theta_off=0.6)
+    return plant, Supervisor(EnergySwingUp(**pole), UALinear(*_lqr_of(plant)), theta_on=0.3, theta_off=0.6)
 
 
 def test_swing_up_and_catch_in_the_loop():
