@@ -24,6 +24,7 @@ from hosmc.controllers.supervisor import Supervisor, Switch, mode_switches, supe
 from hosmc.controllers.swing_up import EnergySwingUp
 from hosmc.controllers.underactuated import UA_STEP_SIG, UnderactuatedLaw, counted_ua_step
 from hosmc.loop_table import with_controller_counter
+from hosmc.results import Reason
 from hosmc.validation import InputError, ParameterError
 
 
@@ -455,3 +456,26 @@ def test_knocked_out_the_pole_is_released_swung_up_and_caught_again():
     th = np.abs([wrap_angle(a) for a in res["theta"]])
     assert th[sw[1].k] > 0.6 >= th[sw[1].k - 1]  # released at the first sample above theta_off
     assert abs(wrap_angle(res["theta"][-1])) < 1e-3
+
+
+def test_swing_up_and_catch_on_the_cart_pole_within_its_rail():
+    """On hosmc's cart-pole (Liu's parameters, theta positive towards -x, the 2.4 m rail its valid region):
+    swing-up then catch by an LQR state feedback; the run ends ok (the rail is never left), the pole upright;
+    the swing-up alone without its centring term leaves the rail (measured: at 1.07 s)."""
+    import hosmc
+    from hosmc.cart_pole import cart_pole
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from _ua_models import LinearFeedback as UALinear
+
+    plant = cart_pole()
+    K = _lqr_of(plant)
+    sup = Supervisor(EnergySwingUp(), UALinear(*K), theta_on=0.3, theta_off=0.6)
+    x0 = ((0.0, math.pi - 0.01), (0.0, 0.0))
+    res = hosmc.simulate(plant, sup, x0=x0, T=10.0, Ts=2e-3)
+    assert res.ok, res.message
+    sw = switch_times(res)
+    assert [(s.before, s.after) for s in sw] == [(0, 1)]
+    assert abs(wrap_angle(res["theta"][-1])) < 1e-3 and np.abs(res["x"]).max() < 1.0
+    drift = hosmc.simulate(plant, EnergySwingUp(kx=0.0, kv=0.0), x0=x0, T=10.0, Ts=2e-3)
+    assert drift.reason is Reason.LEFT_VALID_REGION

@@ -182,3 +182,22 @@ def test_plant_must_be_a_cart_with_a_pole():
         EnergySwingUp().check_plant(P())
     P.n = 2
     EnergySwingUp().check_plant(P())
+
+
+def test_on_hosmcs_cart_pole_the_energy_is_the_plants_and_reaches_upright():
+    """Through the loop on :func:`hosmc.cart_pole.cart_pole` (theta positive towards -x, ``sigma = -1``): the
+    energy the law reports is the plant's own statement of the pole energy at every sample, and the run is this
+    file's test double with ``sigma = -1`` sample for sample (two independent models of one cart-pole)."""
+    import hosmc
+    from hosmc.cart_pole import CartPoleParams, cart_pole, pole_energy
+
+    law = EnergySwingUp()
+    res = hosmc.simulate(cart_pole(), law, x0=((0.0, math.pi - 0.01), (0.0, 0.0)), T=6.0, Ts=2e-3)
+    assert res.ok, res.message
+    p = CartPoleParams()
+    plant_e = [pole_energy(p, th, w) for th, w in zip(res["theta"], res["theta_dot"], strict=True)]
+    np.testing.assert_allclose(res["ctrl.E_err"], plant_e, rtol=1e-12, atol=1e-15)
+    t, q, _, _, info = simulate_cart_pole(_jit.njit(energy_swing_up_step), law.pack(), np.zeros(1),
+                                          [0.0, math.pi - 0.01], [0.0, 0.0], T=6.0, dt=2e-3, sigma=-1.0)  # fmt: skip
+    np.testing.assert_allclose(res["ctrl.E_err"], info[:, 0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(res["x"], q[:, 0], rtol=1e-9, atol=1e-12)
