@@ -214,26 +214,41 @@ def test_first_class_function_of_the_loops_signature(sup):
     assert u[0] == pytest.approx(0.7 + DT * 100.0)
 
 
+#: a short supervised run on hosmc's cart-pole that catches after a few samples: both laws act in it
+SHORT = {"x0": ((0.0, 0.4), (0.0, -2.0)), "T": 0.2, "Ts": 2e-3}
+
+
 def test_plain_python_mode_gives_the_same_bits(sup, compiled):
-    """Under HOSMC_DISABLE_JIT=1 the generated step runs the plain kernels: the same modes, inputs, states."""
+    """Under HOSMC_DISABLE_JIT=1 the generated step runs the plain kernels: the same modes, inputs, states, and
+    a supervised run through :func:`hosmc.simulate` gives the compiled run's bits."""
+    import hosmc
+    from hosmc.cart_pole import cart_pole
+
+    K = tuple(float(k) for k in _lqr_of(cart_pole()))
     code = (
-        "import json, numpy as np, test_supervisor as ts\n"
+        "import json, numpy as np, test_supervisor as ts, hosmc\n"
         "from hosmc import _jit\n"
+        "from hosmc.cart_pole import cart_pole\n"
         "assert not _jit.JIT_ENABLED\n"
         "s = ts.Supervisor(ts.Counter(c=-1.0), ts.Integral(v0=0.7, rate=100.0), theta_on=0.3, theta_off=0.6)\n"
         "rows = ts.run_script(type(s).ua_kernel, s)\n"
-        "print(json.dumps([[r[0].tolist(), r[1].tolist(), r[2]] for r in rows]))\n"
+        f"r = hosmc.simulate(cart_pole(), ts.Supervisor(ts.EnergySwingUp(), ts.LinearFeedback(*{K!r})), **ts.SHORT)\n"
+        "print(json.dumps([[[r[0].tolist(), r[1].tolist(), r[2]] for r in rows],\n"
+        "                  [r['q'].tolist(), r['u'].tolist(), r['ctrl.mode'].tolist()]]))\n"
     )
     here = Path(__file__).parent
     env = dict(os.environ, HOSMC_DISABLE_JIT="1", PYTHONPATH=os.pathsep.join([str(here), *sys.path]))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300,
                          check=True)  # fmt: skip
-    plain = json.loads(out.stdout.replace("NaN", '"nan"'))
+    plain, (q, u, mode) = json.loads(out.stdout.strip().splitlines()[-1].replace("NaN", '"nan"'))
     rows = run_script(compiled, sup)
-    for (info, state, u), (p_info, p_state, p_u) in zip(rows, plain, strict=True):
+    for (info, state, uk), (p_info, p_state, p_u) in zip(rows, plain, strict=True):
         assert [("nan" if math.isnan(v) else v) for v in info.tolist()] == p_info
         assert state.tolist() == p_state
-        assert u == p_u
+        assert uk == p_u
+    res = hosmc.simulate(cart_pole(), Supervisor(EnergySwingUp(), LinearFeedback(*K)), **SHORT)
+    assert res["ctrl.mode"][0] == 0.0 and res["ctrl.mode"][-1] == 1.0  # both laws acted
+    assert np.array_equal(res["q"], q) and np.array_equal(res["u"], u) and np.array_equal(res["ctrl.mode"], mode)
 
 
 def test_several_angle_coordinates_and_the_rate_band():
