@@ -26,7 +26,8 @@ law is not handed ``theta = 2 pi + 0.1`` after the pole went round once.
 
 The packed parameters are ``[own fields, first.pack(), second.pack(), first.initial_state(),
 second.initial_state()]`` (the initial states are what a restart copies), the state is ``[mode, first's
-state, second's state]``, the info ``[mode, first's info, second's info]`` (``first.NAME`` ...). The step
+state, second's state]``, the info ``[mode, first's info, second's info]`` (named ``mode``, ``first_<name>``,
+``second_<name>``). The step
 is generated per pair of law classes (:func:`supervisor_class`): it calls the two laws' kernels on slices of
 ``cp``, ``state`` and ``info``, compiled (the kernels inlined) or in plain Python alike.
 
@@ -52,7 +53,7 @@ import numpy as np
 from .. import _jit
 from ..validation import InputError, ParameterError
 from .base import ONOFF, ControllerParams
-from .underactuated import UnderactuatedLaw, register_underactuated
+from .underactuated import UnderactuatedLaw, register_underactuated, ua_kernel_function
 
 __all__ = ["Supervisor", "supervisor_class", "wrap_angle", "switch_mode", "Switch", "switch_times", "mode_switches"]
 
@@ -308,12 +309,8 @@ def supervisor_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
 
 
 def _ua_kernel(cls: type) -> Callable[..., float]:
-    """The Python function behind ``cls.ua_kernel`` (a staticmethod unwrapped)."""
-    kernel = cls.__dict__.get("ua_kernel", None) or getattr(cls, "ua_kernel", None)
-    if isinstance(kernel, staticmethod):
-        kernel = kernel.__func__
-    if not callable(kernel):
-        raise AttributeError(f"underactuated law {cls.__name__} has no ua_kernel")
+    """The Python function of ``cls``'s step (a jitted one's own function: the pair's step compiles it)."""
+    kernel = ua_kernel_function(cls)
     return getattr(kernel, "py_func", kernel)
 
 
