@@ -17,14 +17,12 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
-from test_swing_up import cart_pole_FG, simulate_cart_pole
 
 from hosmc import _jit
 from hosmc.controllers.supervisor import Supervisor, Switch, mode_switches, supervisor_class, switch_times, wrap_angle
 from hosmc.controllers.swing_up import EnergySwingUp
 from hosmc.controllers.underactuated import UA_STEP_SIG, UnderactuatedLaw, counted_ua_step
 from hosmc.loop_table import with_controller_counter
-from hosmc.results import Reason
 from hosmc.validation import InputError, ParameterError
 
 
@@ -334,48 +332,7 @@ def test_switch_times_of_a_result():
         switch_times(Res())
 
 
-# -- closed loop: swing-up, then catch ----------------------------------------------------------------------
-def lqr_gains():
-    """LQR on the upright linearisation of the cart-pole of :func:`cart_pole_FG` (Q = diag(1, 10, 1, 1), R = 1)."""
-    scipy_linalg = pytest.importorskip("scipy.linalg")
-    z = np.zeros(2)
-    F0, G0 = cart_pole_FG(z, z)
-    A = np.zeros((4, 4))
-    A[0, 2] = A[1, 3] = 1.0
-    eps = 1e-6
-    for j in range(4):
-        x = np.zeros(4)
-        x[j] = eps
-        F, _ = cart_pole_FG(x[:2], x[2:])
-        A[2:, j] = (F - F0) / eps
-    B = np.zeros((4, 1))
-    B[2:, 0] = G0[:, 0]
-    P = scipy_linalg.solve_continuous_are(A, B, np.diag([1.0, 10.0, 1.0, 1.0]), np.eye(1))
-    return (B.T @ P)[0]
-
-
-def test_swing_up_then_catch_from_hanging():
-    """From hanging at rest (0.01 rad off), the swing-up pumps the energy, the supervisor switches once to the
-    stabilising law near upright, and the pole ends upright with the cart back near the centre of its rail."""
-    K = lqr_gains()
-    catch = LinearFeedback(k_x=K[0], k_th=K[1], k_xd=K[2], k_thd=K[3])
-    sup = Supervisor(EnergySwingUp(), catch, theta_on=0.3, theta_off=0.6)
-    step = _jit.njit(type(sup).ua_kernel)
-    t, q, qd, u, info = simulate_cart_pole(step, sup.pack(), sup.initial_state(), [0.0, math.pi - 0.01],
-                                           [0.0, 0.0], T=10.0, dt=2e-3, n_info=len(type(sup).INFO_NAMES))  # fmt: skip
-    sw = mode_switches(t, info[:, 0])
-    assert len(sw) == 1 and (sw[0].before, sw[0].after) == (0, 1), sw
-    k = sw[0].k
-    assert abs(wrap_angle(q[k, 1])) < 0.3 <= abs(wrap_angle(q[k - 1, 1]))  # switched at the first sample inside
-    assert 1.0 < sw[0].t < 8.0
-    # the swing-up's energy error at the catch is small: the pole arrives near upright, slowly
-    assert abs(info[k - 1, 1]) < 0.1 * 2 * 0.1 * 9.8 * 0.5
-    th_end = wrap_angle(q[-1, 1])
-    assert abs(th_end) < 1e-3 and abs(qd[-1, 1]) < 1e-2
-    assert np.abs(q[:, 0]).max() < 1.0  # on a rail of +-1 m
-    assert abs(q[-1, 0]) < 0.05
-
-
+# -- the error counter, the closed loop ------------------------------------------------------------------
 def raising_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):  # noqa: ANN001, ANN201
     raise RuntimeError("a law that fails")
 
@@ -475,8 +432,7 @@ def test_knocked_out_the_pole_is_released_swung_up_and_caught_again():
 
 def test_swing_up_and_catch_on_the_cart_pole_within_its_rail():
     """On hosmc's cart-pole (Liu's parameters, theta positive towards -x, the 2.4 m rail its valid region):
-    swing-up then catch by an LQR state feedback; the run ends ok (the rail is never left), the pole upright;
-    the swing-up alone without its centring term leaves the rail (measured: at 1.07 s)."""
+    swing-up then catch by an LQR state feedback; the run ends ok (the rail is never left), the pole upright."""
     import hosmc
     from hosmc.cart_pole import cart_pole
 
@@ -492,5 +448,3 @@ def test_swing_up_and_catch_on_the_cart_pole_within_its_rail():
     sw = switch_times(res)
     assert [(s.before, s.after) for s in sw] == [(0, 1)]
     assert abs(wrap_angle(res["theta"][-1])) < 1e-3 and np.abs(res["x"]).max() < 1.0
-    drift = hosmc.simulate(plant, EnergySwingUp(kx=0.0, kv=0.0), x0=x0, T=10.0, Ts=2e-3)
-    assert drift.reason is Reason.LEFT_VALID_REGION

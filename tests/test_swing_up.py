@@ -1,15 +1,20 @@
-"""The energy-based swing-up of Astrom and Furuta: the kernel against a re-statement of the paper's law, the
-energy it pumps into the pole from hanging (measured on a cart-pole), its parameter checks."""
+"""The energy-based swing-up of Astrom and Furuta: the kernel against a re-statement of the paper's law for
+either orientation of theta, the energy it pumps into the pole from hanging (measured through the loop on two
+cart-poles), the cart-centring term, its parameter checks."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hosmc import _jit
 from hosmc.controllers.swing_up import EnergySwingUp, energy_swing_up_step, pendulum_energy
+from hosmc.results import Reason
 from hosmc.validation import InputError, ParameterError
 
 # Liu's cart-pole (hosmc.pendulum's parameters) with the cart as a coordinate: a uniform pole
@@ -28,43 +33,6 @@ def cart_pole_FG(q, q_dot, sigma=1.0, mc=MC, m=M, l=L, g=G, J=J):  # noqa: ANN00
     F = np.array([(J * r1 - B * r2) / det, (-B * r1 + A * r2) / det])
     Gm = np.array([[J / det], [-B / det]])
     return F, Gm
-
-
-def simulate_cart_pole(step, cp, state, q0, q_dot0, T, dt, sigma=1.0, n_info=4, n_sub=1):  # noqa: ANN001, ANN201
-    """A sampled loop of ``step`` (signature of an underactuated law's kernel) on :func:`cart_pole_FG`, RK4
-    with the input held; the references are 0. Returns (t, q, q_dot, u, info), one row per sample."""
-    n_steps = int(round(T / dt))
-    q, qd = np.array(q0, float), np.array(q_dot0, float)
-    R = np.zeros((2, 3))
-    u = np.zeros(1)
-    u_prev = np.zeros(1)
-    info = np.zeros(max(n_info, 1))
-    out_q, out_qd, out_u, out_info = [], [], [], []
-    h = dt / n_sub
-
-    def f(qq, vv, uu):  # noqa: ANN001, ANN202
-        F, Gm = cart_pole_FG(qq, vv, sigma)
-        return vv, F + Gm[:, 0] * uu
-
-    for k in range(n_steps + 1):
-        F, Gm = cart_pole_FG(q, qd, sigma)
-        step(cp, state, k * dt, dt, q, qd, R, F, Gm, u_prev, u, info)
-        out_q.append(q.copy())
-        out_qd.append(qd.copy())
-        out_u.append(u[0])
-        out_info.append(info.copy())
-        u_prev[0] = u[0]
-        if k == n_steps:
-            break
-        for _ in range(n_sub):
-            a1, b1 = f(q, qd, u[0])
-            a2, b2 = f(q + 0.5 * h * a1, qd + 0.5 * h * b1, u[0])
-            a3, b3 = f(q + 0.5 * h * a2, qd + 0.5 * h * b2, u[0])
-            a4, b4 = f(q + h * a3, qd + h * b3, u[0])
-            q = q + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-            qd = qd + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
-    t = np.arange(len(out_u)) * dt
-    return t, np.array(out_q), np.array(out_qd), np.array(out_u), np.array(out_info)
 
 
 def restated(law, q, q_dot, R, sigma):  # noqa: ANN001, ANN201
@@ -130,34 +98,50 @@ def test_energy_is_the_poles_energy():
         assert dE == pytest.approx(-sigma * M * L * acc[0] * qd[1] * math.cos(q[1]), rel=1e-12)
 
 
-@pytest.mark.parametrize("sigma", [1.0, -1.0])
-def test_energy_rises_to_upright_from_hanging(sigma, compiled_step):
-    """From hanging (0.01 rad off) the law brings ``E - E0`` from ``-2 m g l`` to within 2 % of it, and the
-    cart stays within 1 m (measured: about 3 s and 0.85 m with the defaults on Liu's cart-pole)."""
-    law = EnergySwingUp()
-    t, q, qd, u, info = simulate_cart_pole(compiled_step, law.pack(), np.zeros(1), [0.0, math.pi - 0.01],
-                                           [0.0, 0.0], T=6.0, dt=2e-3, sigma=sigma)  # fmt: skip
-    e = info[:, 0]
+def _plants():
+    """hosmc's cart-pole (``theta`` positive towards ``-x``, a uniform pole, the 2.4 m rail) and the loop tests'
+    cart-pole (``theta`` positive towards ``+x``, a point-mass pole, no rail), each with the swing-up of its pole."""
+    from hosmc.cart_pole import cart_pole
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from _ua_models import test_cart_pole
+
+    return {"cart_pole": (cart_pole(), EnergySwingUp()),
+            "point_mass": (test_cart_pole(), EnergySwingUp(J=M * L * L))}  # fmt: skip
+
+
+HANGING = ((0.0, math.pi - 0.01), (0.0, 0.0))
+
+
+@pytest.mark.parametrize("which", ["cart_pole", "point_mass"])
+def test_energy_rises_to_upright_from_hanging(which):
+    """From hanging (0.01 rad off) the law brings ``E - E0`` from ``-2 m g l`` to within 2 % of it and keeps it
+    there, the cart within 1 m; both orientations of theta (measured: 3.2 s and 2.8 s, 0.85 m and 0.72 m)."""
+    import hosmc
+
+    plant, law = _plants()[which]
+    res = hosmc.simulate(plant, law, x0=HANGING, T=6.0, Ts=2e-3)
+    assert res.ok, res.message
+    t, e = res.t, res["ctrl.E_err"]
     assert e[0] == pytest.approx(-2 * M * G * L, rel=1e-3)
     band = 0.02 * 2 * M * G * L
     reached = np.flatnonzero(np.abs(e) < band)
-    assert reached.size and t[reached[0]] < 4.5, "the energy did not reach E0"
-    assert np.all(np.abs(e[reached[0]:]) < 0.1 * 2 * M * G * L)  # and stays near it
-    assert np.abs(q[:, 0]).max() < 1.0
-    # the energy grows while the law is saturated: |E - E0| never rises by more than a sample's worth
-    v = np.abs(e[: reached[0]])
-    assert np.all(np.diff(v) < 1e-3 * 2 * M * G * L)
+    assert reached.size and t[reached[0]] < 4.0, "the energy did not reach E0"
+    assert np.all(np.abs(e[reached[0] :]) < band)  # and stays near it
+    assert np.abs(res["x"]).max() < 1.0
+    # the energy error shrinks all the way: |E - E0| never rises by more than a sample's worth
+    assert np.all(np.diff(np.abs(e[: reached[0]])) < 1e-5 * 2 * M * G * L)
 
 
-def test_without_centring_the_cart_drifts(compiled_step):
-    """The centring PD is what keeps the cart near its rail's centre: without it the same swing-up moves
-    the cart an order of magnitude further."""
-    kw = dict(T=6.0, dt=2e-3)
-    x_with = simulate_cart_pole(compiled_step, EnergySwingUp().pack(), np.zeros(1), [0.0, math.pi - 0.01],
-                                [0.0, 0.0], **kw)[1][:, 0]  # fmt: skip
-    x_without = simulate_cart_pole(compiled_step, EnergySwingUp(kx=0.0, kv=0.0).pack(), np.zeros(1),
-                                   [0.0, math.pi - 0.01], [0.0, 0.0], **kw)[1][:, 0]  # fmt: skip
-    assert np.abs(x_without).max() > 5 * np.abs(x_with).max()
+def test_without_centring_the_cart_leaves_the_rail():
+    """The centring PD is what keeps the cart on hosmc's cart-pole's rail: without it the same swing-up
+    drives the cart off it (the run stops, status and time; measured at 1.07 s)."""
+    import hosmc
+
+    plant, law = _plants()["cart_pole"]
+    assert hosmc.simulate(plant, law, x0=HANGING, T=6.0, Ts=2e-3).ok
+    drift = hosmc.simulate(plant, dataclasses.replace(law, kx=0.0, kv=0.0), x0=HANGING, T=6.0, Ts=2e-3)
+    assert drift.reason is Reason.LEFT_VALID_REGION and drift.t_fail < 2.0
 
 
 def test_vanishing_input_gain_gives_non_finite_force(compiled_step):
@@ -184,20 +168,15 @@ def test_plant_must_be_a_cart_with_a_pole():
     EnergySwingUp().check_plant(P())
 
 
-def test_on_hosmcs_cart_pole_the_energy_is_the_plants_and_reaches_upright():
-    """Through the loop on :func:`hosmc.cart_pole.cart_pole` (theta positive towards -x, ``sigma = -1``): the
-    energy the law reports is the plant's own statement of the pole energy at every sample, and the run is this
-    file's test double with ``sigma = -1`` sample for sample (two independent models of one cart-pole)."""
+def test_the_energy_is_the_plants_pole_energy():
+    """Through the loop on :func:`hosmc.cart_pole.cart_pole`: the energy the law reports is the plant's own
+    statement of the pole energy at every sample of a swing-up."""
     import hosmc
     from hosmc.cart_pole import CartPoleParams, cart_pole, pole_energy
 
     law = EnergySwingUp()
-    res = hosmc.simulate(cart_pole(), law, x0=((0.0, math.pi - 0.01), (0.0, 0.0)), T=6.0, Ts=2e-3)
+    res = hosmc.simulate(cart_pole(), law, x0=HANGING, T=6.0, Ts=2e-3)
     assert res.ok, res.message
     p = CartPoleParams()
     plant_e = [pole_energy(p, th, w) for th, w in zip(res["theta"], res["theta_dot"], strict=True)]
     np.testing.assert_allclose(res["ctrl.E_err"], plant_e, rtol=1e-12, atol=1e-15)
-    t, q, _, _, info = simulate_cart_pole(_jit.njit(energy_swing_up_step), law.pack(), np.zeros(1),
-                                          [0.0, math.pi - 0.01], [0.0, 0.0], T=6.0, dt=2e-3, sigma=-1.0)  # fmt: skip
-    np.testing.assert_allclose(res["ctrl.E_err"], info[:, 0], rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(res["x"], q[:, 0], rtol=1e-9, atol=1e-12)
