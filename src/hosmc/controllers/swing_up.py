@@ -50,8 +50,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import _jit
-from .base import sgn
-from .underactuated import UnderactuatedLaw, field_index, register_underactuated
+from .base import field_index, sgn
+from .underactuated import UnderactuatedLaw, register_underactuated
 
 __all__ = ["EnergySwingUp", "energy_swing_up_step", "pendulum_energy"]
 
