@@ -411,40 +411,53 @@ def test_swing_up_and_catch_in_the_loop():
     assert abs(wrap_angle(res["theta"][-1])) < 1e-3 and np.abs(res["x"]).max() < 2.0
 
 
-def test_knocked_out_the_pole_is_released_swung_up_and_caught_again():
-    """A pulse on the pole (100 rad/s^2 for 0.1 s at t = 6 s) throws it out of the catch law's band: the
-    supervisor releases it to the swing-up (above theta_off), which brings it back and hands it over again
-    (measured: release at 6.63 s, catch at 8.02 s); the pole ends upright."""
+def _lqr_supervisor(plant, **gains):  # noqa: ANN001, ANN003, ANN202
+    """The swing-up handing over to hosmc's LQR-surface law with super-twisting reaching (Q = diag(1, 10, 1, 1),
+    R = 1)."""
+    from hosmc.controllers.lqr_surface import lqr_surface
+
+    law = lqr_surface(plant, Q=[1.0, 10.0, 1.0, 1.0], R=1.0, reaching="super_twisting", **gains)
+    return Supervisor(EnergySwingUp(), law, theta_on=0.3, theta_off=0.6)
+
+
+def test_swing_up_and_catch_by_the_lqr_surface_law_on_the_cart_pole():
+    """On hosmc's cart-pole (Liu's parameters, theta positive towards -x, the 2.4 m rail its valid region):
+    swing-up, then the LQR-surface super-twisting law catches; the run ends ok (the rail is never left), the
+    sliding variable reaches its manifold after the catch and the pole ends upright (measured: catch at 3.87 s,
+    |s| < 1e-2 from 4.25 s, |s| <= 1.3e-5 over the last 5 s, theta 1.4e-3 rad at 10 s)."""
     import hosmc
+    from hosmc.cart_pole import cart_pole
+
+    plant = cart_pole()
+    res = hosmc.simulate(plant, _lqr_supervisor(plant), x0=((0.0, math.pi - 0.01), (0.0, 0.0)), T=10.0, Ts=2e-3)
+    assert res.ok, res.message
+    sw = switch_times(res)
+    assert [(s.before, s.after) for s in sw] == [(0, 1)]
+    s = res["ctrl.second_s"]
+    assert abs(s[sw[0].k]) > 1.0 and np.abs(s[-2500:]).max() < 1e-4
+    assert abs(wrap_angle(res["theta"][-1])) < 5e-3 and np.abs(res["x"]).max() < 1.0
+
+
+def test_knocked_out_the_pole_is_released_swung_up_and_caught_again():
+    """A pulse on the pole (60 rad/s^2 for 0.1 s at t = 6 s) throws it out of the catch band: the supervisor
+    releases it to the swing-up at the first sample above theta_off, which brings it back and hands it over
+    again (measured: release at 6.21 s, catch at 8.89 s), within the rail. The super-twisting integral of the
+    catch law, -1.12 when released, restarts from its initial value v0 = 0.3 at the second catch."""
+    import hosmc
+    from hosmc.cart_pole import cart_pole
     from hosmc.signals import pulse, zero
 
-    plant, sup = _in_loop_setup()
-    res = hosmc.simulate(plant, sup, x0=((0.0, math.pi - 0.01), (0.0, 0.0)), T=16.0, Ts=2e-3,
-                         rho=[zero(), pulse(100.0, 6.0, 0.1)])  # fmt: skip
+    plant = cart_pole()
+    res = hosmc.simulate(plant, _lqr_supervisor(plant, v0=0.3), x0=((0.0, math.pi - 0.01), (0.0, 0.0)), T=14.0,
+                         Ts=2e-3, rho=[zero(), pulse(60.0, 6.0, 0.1)])  # fmt: skip
     assert res.ok, res.message
     sw = switch_times(res)
     assert [(s.before, s.after) for s in sw] == [(0, 1), (1, 0), (0, 1)], sw
     assert sw[0].t < 6.0 < sw[1].t < sw[2].t
     th = np.abs([wrap_angle(a) for a in res["theta"]])
     assert th[sw[1].k] > 0.6 >= th[sw[1].k - 1]  # released at the first sample above theta_off
-    assert abs(wrap_angle(res["theta"][-1])) < 1e-3
-
-
-def test_swing_up_and_catch_on_the_cart_pole_within_its_rail():
-    """On hosmc's cart-pole (Liu's parameters, theta positive towards -x, the 2.4 m rail its valid region):
-    swing-up then catch by an LQR state feedback; the run ends ok (the rail is never left), the pole upright."""
-    import hosmc
-    from hosmc.cart_pole import cart_pole
-
-    sys.path.insert(0, str(Path(__file__).parent))
-    from _ua_models import LinearFeedback as UALinear
-
-    plant = cart_pole()
-    K = _lqr_of(plant)
-    sup = Supervisor(EnergySwingUp(), UALinear(*K), theta_on=0.3, theta_off=0.6)
-    x0 = ((0.0, math.pi - 0.01), (0.0, 0.0))
-    res = hosmc.simulate(plant, sup, x0=x0, T=10.0, Ts=2e-3)
-    assert res.ok, res.message
-    sw = switch_times(res)
-    assert [(s.before, s.after) for s in sw] == [(0, 1)]
-    assert abs(wrap_angle(res["theta"][-1])) < 1e-3 and np.abs(res["x"]).max() < 1.0
+    v = res["ctrl.second_v"]
+    assert v[sw[0].k] == 0.3 and v[sw[2].k] == 0.3  # v at t_k, before the step: the initial value at each catch
+    assert abs(v[sw[1].k - 1] - 0.3) > 1.0  # it had moved far from it before the release
+    assert np.isnan(v[sw[1].k : sw[2].k]).all()  # and computed nothing while released
+    assert abs(wrap_angle(res["theta"][-1])) < 5e-3
