@@ -180,3 +180,15 @@ def test_the_energy_is_the_plants_pole_energy():
     p = CartPoleParams()
     plant_e = [pole_energy(p, th, w) for th, w in zip(res["theta"], res["theta_dot"], strict=True)]
     np.testing.assert_allclose(res["ctrl.E_err"], plant_e, rtol=1e-12, atol=1e-15)
+
+
+def test_exact_hanging_rest_is_not_left(compiled_step):
+    """At exact hanging rest, cart centred, the law pushes nothing (``sgn(0) = 0``): a perturbation starts the
+    swing (docs/supervisor.md)."""
+    q, qd = np.array([0.0, math.pi]), np.zeros(2)
+    F, Gm = cart_pole_FG(q, qd)
+    u, info = np.zeros(1), np.zeros(4)
+    compiled_step(EnergySwingUp().pack(), np.zeros(1), 0.0, 1e-3, q, qd, np.zeros((2, 3)), F, Gm, np.zeros(1), u,
+                  info)  # fmt: skip
+    assert info[1] == 0.0 and u[0] == pytest.approx(0.0, abs=1e-15)
+    assert info[0] == pytest.approx(-2 * M * G * L, rel=1e-15)

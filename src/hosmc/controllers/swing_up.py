@@ -114,7 +114,7 @@ class EnergySwingUp(UnderactuatedLaw):
         within 0.9 m of its start; ``n_g = 1`` takes 2 s and 1.7 m, ``n_g = 2`` 1.1 s and 2.3 m).
     kx : float
         Cart-centring stiffness [1/s^2]. Default 1 (GUESS, a choice: weak against the pole's
-        ``sqrt(m g l / J) ~ 4.3 rad/s``).
+        ``sqrt(m g l / J) ~ 3.8 rad/s``).
     kv : float
         Cart-centring damping [1/s]. Default 2 (GUESS: ``2 sqrt(kx)``, a critically damped cart).
     """
