@@ -366,20 +366,11 @@ def test_the_loops_error_counter_sits_after_the_whole_packed_vector():
 
 
 def _lqr_of(plant):  # noqa: ANN001, ANN202
-    """LQR gain (Q = diag(1, 10, 1, 1), R = 1) of ``plant``'s linearisation at upright rest (central
-    differences of its nominal model): the gains of the catch law, a test double."""
-    linalg = pytest.importorskip("scipy.linalg")
-    A = np.zeros((4, 4))
-    A[0, 2] = A[1, 3] = 1.0
-    for j in range(4):
-        x = np.zeros(4)
-        x[j] = 1e-6
-        Fp, _ = plant.evaluate(0.0, x[:2], x[2:])
-        Fm, _ = plant.evaluate(0.0, -x[:2], -x[2:])
-        A[2:, j] = (Fp - Fm) / 2e-6
-    _, G0 = plant.evaluate(0.0, np.zeros(2), np.zeros(2))
-    B = np.vstack([np.zeros((2, 1)), G0])
-    return (B.T @ linalg.solve_continuous_are(A, B, np.diag([1.0, 10.0, 1.0, 1.0]), np.eye(1)))[0]
+    """The LQR gain (Q = diag(1, 10, 1, 1), R = 1) of ``plant`` at upright rest (:func:`lqr_design`): the gains
+    of the linear catch law, a test double."""
+    from hosmc.controllers.lqr_surface import lqr_design
+
+    return tuple(float(k) for k in lqr_design(plant, Q=[1.0, 10.0, 1.0, 1.0], R=1.0).K)
 
 
 def _in_loop_setup():
