@@ -300,6 +300,65 @@ def _section_arm(r: dict[str, Any]) -> list[str]:
     return L
 
 
+def _section_crane(r: dict[str, Any]) -> list[str]:
+    c = r.get("crane") or {}
+    title = "## 2c. The overhead crane: hierarchical sliding modes against OpenSMC"
+    if "runs" not in c:
+        return [title, "", f"Not available: {c.get('status', 'not run')}", ""]
+    text = re.sub(r":\w+:`([^`]+)`", r"`\1`", c["scenario"]).replace("``", "`")
+    L = [title, "", text + (f" **{c['note']}.**" if c.get("note") else ""), ""]
+    names = {"aggregated_hsmc": "aggregated", "incremental_hsmc": "incremental", "combining_hsmc": "combining"}
+    keys = ("rmse", "settling_time", "overshoot", "control_effort", "max_swing_deg", "residual_swing_deg",
+            "residual_swing_max_deg")  # fmt: skip
+    fmts = ("{:.2f}", "{:.2f}", "{:.1f}", "{:.0f}", "{:.1f}", "{:.2f}", "{:.2f}")
+
+    def cells(m: dict[str, float]) -> list[str]:
+        return [f.format(m[k]) if k in m and _num(m[k]) else ("inf" if m.get(k) == math.inf else "-")
+                for k, f in zip(keys, fmts, strict=True)]  # fmt: skip
+
+    header = ["controller", "source", "RMSE", "settling [s]", "overshoot [%]", "effort [N^2 s]", "max swing [deg]",
+              "residual swing, RMS [deg]", "residual swing, max [deg]"]  # fmt: skip
+    T_long = f"{max(c['horizons']):g}"
+    for run, what in (("paper/nominal", f"the published table's gains (`{c['configs']['paper']['source']}`), nominal"),
+                      ("script/nominal", f"the script's gains (`{c['configs']['script']['source']}`), nominal"),
+                      ("script/force", "the script's gains, d on the force (OpenSMC's Python semantics)"),
+                      ("script/matlab", "the script's gains, OpenSMC: d on every state derivative (its MATLAB "
+                                        "semantics); hosmc: d on both accelerations only")):  # fmt: skip
+        if run not in c["runs"]:
+            continue
+        rows = []
+        for law, row in c["runs"][run].items():
+            if run == "paper/nominal" and T_long == "15":
+                rows.append([names[law], "published (OpenSMC, MATLAB)", *cells(c["published"][law])])
+            for T in sorted(row["metrics"], key=float, reverse=True):
+                m = row["metrics"][T]
+                rows.append([names[law], f"OpenSMC (Python), T = {T} s", *cells(m["opensmc"])])
+                rows.append([names[law], f"hosmc, T = {T} s", *cells(m["hosmc"])])
+        L += [f"**{what}**:", ""] + _table(header, rows)
+    arows = []
+    for run, laws in c["runs"].items():
+        for law, row in laws.items():
+            g = row["agreement"]
+            growth = ", ".join(f"{v:.1e} ({k} s)" for k, v in g["max_abs_dx_up_to_t"].items())
+            arows.append([run, names[law], row["hosmc_status"], "yes" if g["bit_identical"] else "no",
+                          f"{g['max_abs_dx']:.2e}", f"{g['max_abs_dtheta']:.2e}", f"{g['max_abs_du']:.2e}",
+                          "-" if g["first_differing_sample_t"] is None else f"{g['first_differing_sample_t']:g}",
+                          growth])  # fmt: skip
+    L += ["Trajectories, hosmc against OpenSMC sample by sample (max over the run of the absolute differences; the "
+          "position difference's growth as max |dx| up to the time given):", ""]  # fmt: skip
+    L += _table(["run", "law", "hosmc status", "bit-identical", "max abs dx [m]", "max abs dtheta [rad]",
+                 "max abs du [N]", "first differing t [s]", "max abs dx up to t"], arows)  # fmt: skip
+    srows = [[names[law], fmt_s(v["opensmc"]["median"]), fmt_s(v["hosmc"]["median"]),
+              _x(v["ratio_hosmc_to_opensmc"], 4), _x(v["speedup_vs_opensmc"], 0)]
+             for law, v in c["speed"].items()]  # fmt: skip
+    L += [f"Speed: the script's nominal 8 s run ({next(iter(c['speed'].values()))['steps']:,} steps), OpenSMC's run "
+          "then three of hosmc's "
+          "(`simulate()` end to end, compiled), medians:", ""]  # fmt: skip
+    L += _table(["law", "OpenSMC", "hosmc", "hosmc / OpenSMC", "speed-up"], srows)
+    L += CRANE_NOTES
+    return L
+
+
 def _section_batch(r: dict[str, Any]) -> list[str]:
     b = r.get("batch") or {}
     L = ["## 3. Batch throughput", ""]
@@ -696,6 +755,8 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
     return L
 
 
+CRANE_NOTES: list[str] = []  # the crane section's explanations (filled below)
+
 SRC_CHANGES = [
     "## What the shared stages and the loop table cost the scalar loop",
     "",
@@ -880,6 +941,7 @@ def write_markdown(results: dict[str, Any], path: Path) -> None:
     L += _section_single(results)
     L += _section_peers(results)
     L += _section_arm(results)
+    L += _section_crane(results)
     L += _section_batch(results)
     L += _section_latency(results)
     L += _section_implicit(results)

@@ -27,6 +27,7 @@ SECTIONS = {
     "single": "single_run",
     "peers": "peers",
     "arm": "arm",
+    "crane": "crane",
     "latency": "step_latency_us",
     "startup": "startup_s",
     "batch": "batch",

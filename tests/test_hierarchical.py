@@ -272,3 +272,16 @@ def test_opensmc_falls_back_to_its_default_crane_without_get_fb() -> None:
     F1, B1, F2, B2 = big.get_dynamics_components(x)
     u_right, _ = peer.compute(0.0, x, xref, _FB(F1, F2, B1, B2))
     assert abs(u_right - u_big) > 1.0
+
+
+# -- closed loop on the overhead crane (hosmc's loop) -------------------------------------------------------
+def crane_run(law, T: float, Ts: float = 1e-3, **kw):  # noqa: ANN001, ANN201
+    import hosmc
+    from hosmc.crane import overhead_crane
+
+    return hosmc.simulate(overhead_crane(), law, x0=((0.0, 0.0), (0.0, 0.0)), T=T, Ts=Ts,
+                          reference=(hosmc.Signal(offset=2.0), hosmc.Signal()), **kw)  # fmt: skip
+
+
+def info_of(r, name: str) -> np.ndarray:  # noqa: ANN001
+    return np.asarray(r[f"ctrl.{name}"]).reshape(len(r.t), -1)[:, 0]
