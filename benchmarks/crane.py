@@ -141,9 +141,9 @@ def crane_plant() -> Any:
 
 def law_of(name: str, config: str = "script") -> Any:
     """hosmc's law ``name`` with the gains of ``config`` (:data:`CONFIGS`; "script": its defaults)."""
-    from hosmc.controllers.underactuated import get_underactuated
+    from hosmc.controllers import get_controller
 
-    return get_underactuated(name)(**CONFIGS[config]["gains"][name])
+    return get_controller(name)(**CONFIGS[config]["gains"][name])
 
 
 def hosmc_kwargs(name: str, case: str, T: float, config: str = "script") -> dict[str, Any]:

@@ -207,7 +207,7 @@ def test_check_plant_needs_two_axes_and_one_input(cls) -> None:
 
     cls().check_plant(P(2, 1))
     for n, m in ((3, 1), (2, 2), (1, 1)):
-        with pytest.raises(InputError, match=f"n = {n}, m = {m}"):
+        with pytest.raises(InputError, match=f"has {n} axes and {m} input"):
             cls().check_plant(P(n, m))
 
 
@@ -276,8 +276,9 @@ def test_opensmc_falls_back_to_its_default_crane_without_get_fb() -> None:
 
 # -- closed loop on the overhead crane (hosmc's loop) -------------------------------------------------------
 def crane_run(law, T: float, Ts: float = 1e-3, **kw):  # noqa: ANN001, ANN201
-    import hosmc
     from hosmc.crane import overhead_crane
+
+    import hosmc
 
     return hosmc.simulate(overhead_crane(), law, x0=((0.0, 0.0), (0.0, 0.0)), T=T, Ts=Ts,
                           reference=(hosmc.Signal(offset=2.0), hosmc.Signal()), **kw)  # fmt: skip

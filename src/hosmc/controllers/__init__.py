@@ -12,6 +12,7 @@ from typing import Any
 
 from ..plugins import PluginError, Registry
 from ..validation import InputError
+from . import hierarchical as _hierarchical  # noqa: F401 - registers the hierarchical laws
 from .apid_sosmc import APIDSOSMC
 from .apid_tosmc import APIDTOSMC
 from .atosmc import ATOSMC

@@ -53,7 +53,6 @@ D. Qian, J. Yi, *Hierarchical Sliding Mode Control for Under-actuated Cranes*, S
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -61,10 +60,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .._jit import njit
-from ..validation import InputError
 from .base import DISCRETIZATION, sgn
 from .implicit import implicit_sgn
-from .underactuated import UnderactuatedLaw, register_underactuated
+from .underactuated import UnderactuatedLaw, field_index, register_underactuated
 
 __all__ = [
     "AggregatedHSMC", "IncrementalHSMC", "CombiningHSMC", "aggregated_hsmc_step", "incremental_hsmc_step",
@@ -72,21 +70,12 @@ __all__ = [
 ]  # fmt: skip
 
 
-def _index(cls: type, name: str) -> int:
-    """Position of field ``name`` in ``cls``'s packed parameters (the kernels read ``cp`` by it)."""
-    return [f.name for f in dataclasses.fields(cls)].index(name)
-
-
 class _TwoByOne(UnderactuatedLaw):
     """What the three laws share: a plant with two degrees of freedom and one input."""
 
     def check_plant(self, plant: Any) -> None:
         """Refuse a plant that is not ``n = 2``, ``m = 1`` (the laws split it into two subsystems on one input)."""
-        n, m = int(plant.n), int(plant.m)
-        if n != 2 or m != 1:
-            raise InputError(f"{self.LABEL} needs a plant with 2 degrees of freedom and 1 input (q = (q1, q2), "
-                             f"q1'' = f1 + b1 u, q2'' = f2 + b2 u); plant '{getattr(plant, 'name', plant)}' has "
-                             f"n = {n}, m = {m}")  # fmt: skip
+        self.require_axes(plant, 2, 1)
 
     def _validate(self) -> None:
         for n in ("kappa", "eta"):
@@ -191,12 +180,12 @@ class AggregatedHSMC(_TwoByOne):
             self._require(n, getattr(self, n) > 0.0, "> 0")
 
 
-_AG_C1 = _index(AggregatedHSMC, "c1")
-_AG_C2 = _index(AggregatedHSMC, "c2")
-_AG_ALPHA = _index(AggregatedHSMC, "alpha")
-_AG_KAPPA = _index(AggregatedHSMC, "kappa")
-_AG_ETA = _index(AggregatedHSMC, "eta")
-_AG_DISC = _index(AggregatedHSMC, "discretization")
+_AG_C1 = field_index(AggregatedHSMC, "c1")
+_AG_C2 = field_index(AggregatedHSMC, "c2")
+_AG_ALPHA = field_index(AggregatedHSMC, "alpha")
+_AG_KAPPA = field_index(AggregatedHSMC, "kappa")
+_AG_ETA = field_index(AggregatedHSMC, "eta")
+_AG_DISC = field_index(AggregatedHSMC, "discretization")
 
 
 # -- incremental --------------------------------------------------------------------------------------------
@@ -278,12 +267,12 @@ class IncrementalHSMC(_TwoByOne):
         self._require("c3", self.c3 > 0.0, "> 0")
 
 
-_IN_C1 = _index(IncrementalHSMC, "c1")
-_IN_C2 = _index(IncrementalHSMC, "c2")
-_IN_C3 = _index(IncrementalHSMC, "c3")
-_IN_KAPPA = _index(IncrementalHSMC, "kappa")
-_IN_ETA = _index(IncrementalHSMC, "eta")
-_IN_DISC = _index(IncrementalHSMC, "discretization")
+_IN_C1 = field_index(IncrementalHSMC, "c1")
+_IN_C2 = field_index(IncrementalHSMC, "c2")
+_IN_C3 = field_index(IncrementalHSMC, "c3")
+_IN_KAPPA = field_index(IncrementalHSMC, "kappa")
+_IN_ETA = field_index(IncrementalHSMC, "eta")
+_IN_DISC = field_index(IncrementalHSMC, "discretization")
 
 
 # -- combining ----------------------------------------------------------------------------------------------
@@ -359,8 +348,8 @@ class CombiningHSMC(_TwoByOne):
         self._require("alpha", self.alpha > 0.0, "> 0")
 
 
-_CO_C = _index(CombiningHSMC, "c")
-_CO_ALPHA = _index(CombiningHSMC, "alpha")
-_CO_KAPPA = _index(CombiningHSMC, "kappa")
-_CO_ETA = _index(CombiningHSMC, "eta")
-_CO_DISC = _index(CombiningHSMC, "discretization")
+_CO_C = field_index(CombiningHSMC, "c")
+_CO_ALPHA = field_index(CombiningHSMC, "alpha")
+_CO_KAPPA = field_index(CombiningHSMC, "kappa")
+_CO_ETA = field_index(CombiningHSMC, "eta")
+_CO_DISC = field_index(CombiningHSMC, "discretization")
