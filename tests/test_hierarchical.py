@@ -4,6 +4,7 @@ reaching law they impose, their discretisations, OpenSMC's implementation, and t
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -275,14 +276,105 @@ def test_opensmc_falls_back_to_its_default_crane_without_get_fb() -> None:
 
 
 # -- closed loop on the overhead crane (hosmc's loop) -------------------------------------------------------
-def crane_run(law, T: float, Ts: float = 1e-3, **kw):  # noqa: ANN001, ANN201
-    from hosmc.crane import overhead_crane
+# A test double of Qian and Yi's crane (M = 37.32 kg, m = 5 kg, l = 1.05 m), the Lagrangian form of the shipped
+# plant, so that these tests of the laws do not depend on the plant module.
+@dataclass(frozen=True)
+class _Crane:
+    M: float = 37.32
+    m: float = 5.0
+    l: float = 1.05
+    g: float = 9.81
 
+
+def _crane_M(t, q, p, out):  # noqa: ANN001, ANN202
+    out[0, 0] = p.M + p.m
+    out[0, 1] = p.m * p.l * math.cos(q[1])
+    out[1, 0] = out[0, 1]
+    out[1, 1] = p.m * p.l * p.l
+
+
+def _crane_h(t, q, qd, p, out):  # noqa: ANN001, ANN202
+    out[0] = -p.m * p.l * math.sin(q[1]) * qd[1] * qd[1]
+    out[1] = p.m * p.g * p.l * math.sin(q[1])
+
+
+def _crane_B(t, q, p, out):  # noqa: ANN001, ANN202
+    out[0, 0] = 1.0
+
+
+def crane_run(law, T: float, Ts: float = 1e-4, **kw):  # noqa: ANN001, ANN201
+    import hosmc
+    from hosmc.vector_plant import LagrangianPlant
+
+    plant = LagrangianPlant("test_crane", _crane_M, _crane_h, _crane_B, _Crane(), n=2, m=1)
+    r = hosmc.simulate(plant, law, x0=((0.0, 0.0), (0.0, 0.0)), T=T, Ts=Ts,
+                       reference=(hosmc.Signal(offset=2.0), hosmc.Signal()), **kw)  # fmt: skip
+    assert r.ok, r.status
+    return r
+
+
+def reaching_law_residual(law, r) -> float:  # noqa: ANN001
+    """max |(S_k+1 - S_k) / Ts - (-kappa S_k - eta xi_k)| over the steps in which nothing switched (the
+    coefficient, the sign of S) and the force was not clipped: the closed loop's reaching law, which the law's
+    u imposes at each sample on the true (= nominal) crane, up to the drift of S' over the held step."""
+    S = np.asarray(r[f"ctrl.{type(law).INFO_NAMES[2]}"])
+    xi = np.asarray(r["ctrl.xi"])
+    Ts = r.t[1] - r.t[0]
+    res = (S[1:] - S[:-1]) / Ts + law.kappa * S[:-1] + law.eta * xi[:-1]
+    keep = (np.sign(S[1:]) == np.sign(S[:-1])) & (r["u_applied"][:-1, 0] == r["u"][:-1, 0])
+    if not isinstance(law, AggregatedHSMC):
+        c = np.asarray(r[f"ctrl.{type(law).INFO_NAMES[3]}"])
+        keep &= c[1:] == c[:-1]
+    assert keep.sum() >= 1000  # enough steps to judge
+    return float(np.max(np.abs(res[keep])))
+
+
+@pytest.mark.parametrize("disc", ["explicit", "implicit"])
+def test_aggregated_reaches_its_manifold_and_stays_on_it(disc: str) -> None:
+    law = AggregatedHSMC(discretization=disc)
+    r = crane_run(law, 10.0)
+    S = np.asarray(r["ctrl.S"])
+    # the reaching law from S(0) = alpha c1 (0 - 2) gives S = 0 at t_r = ln(1 + kappa S0 / eta) / kappa
+    S0 = law.alpha * law.c1 * -2.0
+    assert S[0] == pytest.approx(S0)
+    t_r = math.log(1.0 + law.kappa * S0 / law.eta) / law.kappa
+    reached = r.t[np.argmax(np.abs(S) < 1e-6)]
+    assert abs(reached - t_r) < 0.01
+    after = np.abs(S[r.t > t_r + 0.1]).max()
+    if disc == "explicit":
+        assert after < 2.0 * 1e-4 * law.eta  # the sampled sign overshoots S = 0 by about Ts eta a sample
+    else:
+        assert after < 1e-2 * 1e-4 * law.eta  # no switching: the prediction lands on S = 0
+    q = r["q"]
+    assert abs(q[-1, 0] - 2.0) < 1e-3  # the trolley at 2 m
+    tail = np.abs(q[int(0.8 * len(r.t)):, 1]).max()  # residual swing over the last 20 %
+    assert tail < 1e-2 * np.abs(q[:, 1]).max()
+
+
+@pytest.mark.parametrize("cls", LAWS, ids=lambda c: c.NAME)
+def test_closed_loop_obeys_the_reaching_law_to_first_order_in_Ts(cls) -> None:
+    """Between switches, (S_k+1 - S_k)/Ts = -kappa S_k - eta xi_k + O(Ts) on the crane: the residual falls
+    tenfold with Ts."""
+    law = cls()
+    res = [reaching_law_residual(law, crane_run(law, 4.0, Ts)) for Ts in (1e-3, 1e-4)]
+    assert 5.0 < res[0] / res[1] < 20.0
+    assert res[1] < 0.2 * law.eta
+
+
+@pytest.mark.parametrize(("cls", "gains"), [
+    (IncrementalHSMC, {"eta": 0.03}), (CombiningHSMC, {"c": 0.1, "kappa": 0.5, "eta": 0.05}),
+])  # fmt: skip
+def test_switched_laws_bring_the_trolley_to_2_m(cls, gains) -> None:
+    """The gains of OpenSMC's published table (with its 500 N clip): the trolley within 4 cm of 2 m by 15 s (its
+    2 % settling criterion), the residual swing measured and below the maximum swing; the switched coefficient
+    keeps kicking S off its manifold (its jumps are measured: |dS| up to 2 |c| (alpha |e2| + |e2'|))."""
     import hosmc
 
-    return hosmc.simulate(overhead_crane(), law, x0=((0.0, 0.0), (0.0, 0.0)), T=T, Ts=Ts,
-                          reference=(hosmc.Signal(offset=2.0), hosmc.Signal()), **kw)  # fmt: skip
-
-
-def info_of(r, name: str) -> np.ndarray:  # noqa: ANN001
-    return np.asarray(r[f"ctrl.{name}"]).reshape(len(r.t), -1)[:, 0]
+    law = cls(**gains)
+    r = crane_run(law, 15.0, actuator=(hosmc.Actuator(u_max=500.0),))
+    q = r["q"]
+    assert abs(q[-1, 0] - 2.0) < 0.04
+    tail = np.abs(q[int(0.8 * len(r.t)):, 1]).max()
+    assert 0.0 < tail < np.abs(q[:, 1]).max()
+    c = np.asarray(r[f"ctrl.{cls.INFO_NAMES[3]}"])
+    assert np.count_nonzero(np.diff(c)) > 10
