@@ -97,7 +97,8 @@ def matlab_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, xref: np.ndarray
       over the samples ``round(0.8 N) .. N`` (1-based, so the last 20 % plus one sample), both in degrees.
 
     Also ``residual_swing_max_deg``: OpenSMC's Python definition (``opensmc.metrics.residual_swing``), the
-    maximum of ``|theta|`` over ``x[int(0.8 N):]``.
+    maximum of ``|theta|`` over ``x[int(0.8 N):]``; and ``position_overshoot``, the overshoot of the trolley's
+    position alone (on the same scale).
     """
     e = (xref - x)[:2]
     rmse = float(np.sqrt(np.mean(e**2)))
@@ -122,6 +123,7 @@ def matlab_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, xref: np.ndarray
         "max_swing_deg": math.degrees(float(np.max(np.abs(x[2])))),
         "residual_swing_deg": math.degrees(float(np.sqrt(np.mean(tail**2)))),
         "residual_swing_max_deg": math.degrees(float(np.max(np.abs(x[2, int(0.8 * n):])))),
+        "position_overshoot": 0.0 if ref_scale < 1e-10 else max(float(np.max(x[0] - xref[0])) / ref_scale * 100, 0.0),
     }
 
 
@@ -252,6 +254,11 @@ def agreement(h: dict[str, np.ndarray], p: dict[str, np.ndarray]) -> dict[str, A
     }
 
 
+def _json(m: dict[str, float]) -> dict[str, float | str]:
+    """Metrics for results.json: MATLAB's ``Inf`` (a run that ends unsettled) as the string ``"inf"``."""
+    return {k: "inf" if v == math.inf else v for k, v in m.items()}
+
+
 def _timed(fn: Any) -> tuple[float, Any]:
     t0 = time.perf_counter()
     out = fn()
@@ -286,8 +293,8 @@ def main(quick: bool) -> dict[str, Any]:
             p = opensmc_run(name, case, T_long, config)
             row: dict[str, Any] = {"hosmc_status": str(r.status), "agreement": agreement(h, p), "metrics": {}}
             for T in horizons:
-                row["metrics"][f"{T:g}"] = {"hosmc": matlab_metrics(**window(h, T)),
-                                            "opensmc": matlab_metrics(**window(p, T))}  # fmt: skip
+                row["metrics"][f"{T:g}"] = {"hosmc": _json(matlab_metrics(**window(h, T))),
+                                            "opensmc": _json(matlab_metrics(**window(p, T)))}  # fmt: skip
             rows[name] = row
         out["runs"][f"{config}/{case}"] = rows
     for name in LAWS:  # speed: the script's 8 s run, nominal, OpenSMC then hosmc (paired)

@@ -308,15 +308,16 @@ def _section_crane(r: dict[str, Any]) -> list[str]:
     text = re.sub(r":\w+:`([^`]+)`", r"`\1`", c["scenario"]).replace("``", "`")
     L = [title, "", text + (f" **{c['note']}.**" if c.get("note") else ""), ""]
     names = {"aggregated_hsmc": "aggregated", "incremental_hsmc": "incremental", "combining_hsmc": "combining"}
-    keys = ("rmse", "settling_time", "overshoot", "control_effort", "max_swing_deg", "residual_swing_deg",
-            "residual_swing_max_deg")  # fmt: skip
-    fmts = ("{:.2f}", "{:.2f}", "{:.1f}", "{:.0f}", "{:.1f}", "{:.2f}", "{:.2f}")
+    keys = ("rmse", "settling_time", "overshoot", "position_overshoot", "control_effort", "max_swing_deg",
+            "residual_swing_deg", "residual_swing_max_deg")  # fmt: skip
+    fmts = ("{:.2f}", "{:.2f}", "{:.1f}", "{:.1f}", "{:.0f}", "{:.1f}", "{:.2f}", "{:.2f}")
 
     def cells(m: dict[str, float]) -> list[str]:
-        return [f.format(m[k]) if k in m and _num(m[k]) else ("inf" if m.get(k) == math.inf else "-")
+        return [f.format(m[k]) if k in m and _num(m[k]) else ("inf" if m.get(k) in (math.inf, "inf") else "-")
                 for k, f in zip(keys, fmts, strict=True)]  # fmt: skip
 
-    header = ["controller", "source", "RMSE", "settling [s]", "overshoot [%]", "effort [N^2 s]", "max swing [deg]",
+    header = ["controller", "source", "RMSE", "settling [s]", "overshoot [%]", "position overshoot [%]",
+              "effort [N^2 s]", "max swing [deg]",
               "residual swing, RMS [deg]", "residual swing, max [deg]"]  # fmt: skip
     T_long = f"{max(c['horizons']):g}"
     for run, what in (("paper/nominal", f"the published table's gains (`{c['configs']['paper']['source']}`), nominal"),
@@ -755,7 +756,52 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
     return L
 
 
-CRANE_NOTES: list[str] = []  # the crane section's explanations (filled below)
+#: The crane section's explanations: every difference between the published table, OpenSMC and hosmc.
+CRANE_NOTES = [
+    "Where the numbers differ, and why:",
+    "",
+    "* **The published table is not the script's run.** It was made by OpenSMC's `examples/run_final_tables.m` "
+    "(the commit that filled the table added it), whose incremental and combining gains differ from "
+    "`example_benchmark_crane.m` and from the paper's own listing (incremental `eta = 0.03` instead of 0.02, "
+    "combining `c = 0.1`, `kappa = 0.5` instead of 0.242 and 1.0) and which clips both laws' force at 500 N. "
+    "With those gains both tools give every published figure to its printed digits (first table). With the "
+    "script's gains (second table) the incremental law takes longer and swings more, and the combining law has "
+    "not settled after 15 s.",
+    "* **T = 8 s or 15 s.** The paper says 15 s, the script runs 8 s; the 8 s run is the first 8 s of the 15 s "
+    "one. RMSE is a mean over the run, so the same transient gives a larger RMSE over 8 s; the settling time is "
+    "`inf` when the run ends unsettled; the residual swing is taken over a different last 20 %.",
+    "* **What the metrics measure** (OpenSMC's MATLAB `Metrics.m`, restated in `benchmarks/crane.py`): every error "
+    "metric takes the rows `e(1:n/2)` of the interleaved state `(x, x', theta, theta')`, i.e. the trolley's "
+    "position and velocity errors, not the two positions; the overshoot includes the velocity row, so the "
+    "aggregated law's 46.5 % is its peak trolley speed (0.93 m/s) over the 2 m reference, while its position "
+    "never passes 2 m (`position overshoot` 0); the residual swing is the RMS over the last 20 % in MATLAB and the "
+    "maximum in OpenSMC's Python `metrics.residual_swing` (both columns); the effort is `trapz(t, u^2)` in MATLAB "
+    "(OpenSMC's Python sums `u^2 dt`, which differs by about `u(0)^2 dt / 2`).",
+    "* **hosmc against OpenSMC, nominal:** the same method (force held over the sample, one RK4 step) on the same "
+    "model, but not the same operations, so not bit-identical from the first step: hosmc's crane solves its mass "
+    "matrix (`M q'' = B u - h`, LU) where OpenSMC writes the accelerations as closed-form fractions, and hosmc's "
+    "laws form their numerator without dividing by `b1`, `b2` (OpenSMC computes `alpha b1 (-(c1 x' + f1) / b1)`). "
+    "The differences stay at rounding level over the whole run (max |dx| of order 1e-13 m or below), also for "
+    "the incremental law whose `c2` switches tens of thousands of times: a last-bit difference changes a switch "
+    "only where its condition is within rounding of 0, and none did.",
+    "* **Disturbance, `force`:** OpenSMC holds `d(t_k)` over the step; hosmc evaluates the sine at the RK4 "
+    "stages (a smooth disturbance is a function of time in hosmc's plant). The held sine lags the true one by "
+    "half a step on average, about `5 pi Ts / 2 = 8e-4 N`: differences of order 1e-6 m, the size that lag "
+    "predicts, and no more.",
+    "* **Disturbance, `matlab`:** OpenSMC's MATLAB crane adds `d` to all four state derivatives, the kinematic "
+    "rows `x' = v + d`, `theta' = omega + d` included (its Python crane adds `d` to the force instead, and its "
+    "Python simulator passes a vector the crane cannot take). hosmc's plant class has no term for a velocity "
+    "that is not the derivative of the position; its closest case, `rho = (d, d)` on the accelerations, is "
+    "another plant, and the table shows how far apart the two are.",
+    "* **What OpenSMC 2.0.0's Python package needed to run this at all** (supplied by the benchmark's subclass of "
+    "its crane, `benchmarks/crane.py`): its HSMC classes call `plant.get_fb(x)`, which its `SinglePendulumCrane` "
+    "does not have, and then silently control a different crane (M = 1 kg, m = 0.8 kg, l = 0.305 m); its "
+    "`get_dynamics_components` returns `(f1, b1, f2, b2)` where `get_fb` is unpacked as `(f1, f2, b1, b2)`; its "
+    "crane's `dynamics` calls `float()` on the simulator's shape-(1,) control and shape-(4,) disturbance arrays, "
+    "an error under NumPy 2; its Python laws clip at `u_max = 50 N` by default (MATLAB: no clip).",
+    "",
+]
+
 
 SRC_CHANGES = [
     "## What the shared stages and the loop table cost the scalar loop",

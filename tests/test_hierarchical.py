@@ -378,3 +378,21 @@ def test_switched_laws_bring_the_trolley_to_2_m(cls, gains) -> None:
     assert 0.0 < tail < np.abs(q[:, 1]).max()
     c = np.asarray(r[f"ctrl.{cls.INFO_NAMES[3]}"])
     assert np.count_nonzero(np.diff(c)) > 10
+
+
+def test_a_vanishing_denominator_stops_the_run() -> None:
+    """alpha = -b2 / b1 at rest makes alpha b1 + b2 = 0 at the first sample: u is NaN and the loop stops there
+    as a non-finite control (OpenSMC's aggregated law would divide by zero too; its combining law clamps)."""
+    import hosmc
+    from hosmc.results import Reason
+    from hosmc.vector_plant import LagrangianPlant
+
+    plant = LagrangianPlant("test_crane", _crane_M, _crane_h, _crane_B, _Crane(), n=2, m=1)
+    _, G = plant.evaluate(0.0, [0.0, 0.0], [0.0, 0.0])
+    law = AggregatedHSMC(alpha=float(-G[1, 0] / G[0, 0]))
+    assert law.alpha * G[0, 0] + G[1, 0] == 0.0
+    r = hosmc.simulate(plant, law, x0=((0.0, 0.0), (0.0, 0.0)), T=1.0, Ts=1e-4,
+                       reference=(hosmc.Signal(offset=2.0), hosmc.Signal()))  # fmt: skip
+    assert not r.ok
+    assert r.reason == Reason.NON_FINITE_CONTROL
+    assert r.t[-1] == 0.0
