@@ -165,11 +165,12 @@ def hosmc_kwargs(name: str, case: str, T: float, config: str = "script") -> dict
     return kw
 
 
-def hosmc_run(name: str, case: str, T: float, config: str = "script") -> Any:
-    """hosmc's run of law ``name`` on the crane."""
+def hosmc_run(name: str, case: str, T: float, config: str = "script", specialize: bool = False) -> Any:
+    """hosmc's run of law ``name`` on the crane (``specialize``: the loop compiled for this plant and law)."""
     import hosmc
 
-    return hosmc.simulate(crane_plant(), law_of(name, config), **hosmc_kwargs(name, case, T, config))
+    return hosmc.simulate(crane_plant(), law_of(name, config), specialize=specialize,
+                          **hosmc_kwargs(name, case, T, config))  # fmt: skip
 
 
 def hosmc_arrays(r: Any) -> dict[str, np.ndarray]:
@@ -291,25 +292,30 @@ def main(quick: bool) -> dict[str, Any]:
             r = hosmc_run(name, case, T_long, config)
             h = hosmc_arrays(r)
             p = opensmc_run(name, case, T_long, config)
-            row: dict[str, Any] = {"hosmc_status": str(r.status), "agreement": agreement(h, p), "metrics": {}}
+            row: dict[str, Any] = {"hosmc_status": str(r.status), "hosmc_t_end": float(r.t[-1]),
+                                   "agreement": agreement(h, p), "metrics": {}}  # fmt: skip
             for T in horizons:
                 row["metrics"][f"{T:g}"] = {"hosmc": _json(matlab_metrics(**window(h, T))),
                                             "opensmc": _json(matlab_metrics(**window(p, T)))}  # fmt: skip
             rows[name] = row
         out["runs"][f"{config}/{case}"] = rows
-    for name in LAWS:  # speed: the script's 8 s run, nominal, OpenSMC then hosmc (paired)
-        ratios, th, tp = [], [], []
-        _timed(lambda name=name: hosmc_run(name, "nominal", T_SCRIPT))  # compiles
+    for name in LAWS:  # speed: the script's 8 s run, nominal, OpenSMC then hosmc's two loops (paired)
+        tp, th, ths = [], [], []
+        for spec in (False, True):
+            _timed(lambda name=name, spec=spec: hosmc_run(name, "nominal", T_SCRIPT, specialize=spec))  # compiles
         for _ in range(reps):
-            a, _ = _timed(lambda name=name: opensmc_run(name, "nominal", T_SCRIPT))
-            b = statistics.median(_timed(lambda name=name: hosmc_run(name, "nominal", T_SCRIPT))[0] for _ in range(3))
-            tp.append(a)
-            th.append(b)
-            ratios.append(b / a)
+            tp.append(_timed(lambda name=name: opensmc_run(name, "nominal", T_SCRIPT))[0])
+            for spec, acc in ((False, th), (True, ths)):
+                acc.append(statistics.median(
+                    _timed(lambda name=name, spec=spec: hosmc_run(name, "nominal", T_SCRIPT, specialize=spec))[0]
+                    for _ in range(3)))  # fmt: skip
         out["speed"][name] = {
-            "opensmc": summary(tp), "hosmc": summary(th), "steps": round(T_SCRIPT / TS),
-            "ratio_hosmc_to_opensmc": statistics.median(ratios),
-            "speedup_vs_opensmc": statistics.median(1.0 / v for v in ratios),
+            "opensmc": summary(tp), "hosmc": summary(th), "hosmc_specialized": summary(ths),
+            "steps": round(T_SCRIPT / TS),
+            "ratio_hosmc_to_opensmc": statistics.median(a / b for a, b in zip(th, tp, strict=True)),
+            "ratio_specialized_to_opensmc": statistics.median(a / b for a, b in zip(ths, tp, strict=True)),
+            "speedup_vs_opensmc": statistics.median(b / a for a, b in zip(th, tp, strict=True)),
+            "speedup_specialized_vs_opensmc": statistics.median(b / a for a, b in zip(ths, tp, strict=True)),
         }  # fmt: skip
     out["note"] = "quick mode: T = 8 s only, one OpenSMC repeat" if quick else None
     return out

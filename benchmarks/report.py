@@ -341,7 +341,10 @@ def _section_crane(r: dict[str, Any]) -> list[str]:
         for law, row in laws.items():
             g = row["agreement"]
             growth = ", ".join(f"{v:.1e} ({k} s)" for k, v in g["max_abs_dx_up_to_t"].items())
-            arows.append([run, names[law], row["hosmc_status"], "yes" if g["bit_identical"] else "no",
+            status = row["hosmc_status"]
+            if status != "ok":
+                status += f" at t = {row['hosmc_t_end']:.3f} s"
+            arows.append([run, names[law], status, "yes" if g["bit_identical"] else "no",
                           f"{g['max_abs_dx']:.2e}", f"{g['max_abs_dtheta']:.2e}", f"{g['max_abs_du']:.2e}",
                           "-" if g["first_differing_sample_t"] is None else f"{g['first_differing_sample_t']:g}",
                           growth])  # fmt: skip
@@ -350,12 +353,16 @@ def _section_crane(r: dict[str, Any]) -> list[str]:
     L += _table(["run", "law", "hosmc status", "bit-identical", "max abs dx [m]", "max abs dtheta [rad]",
                  "max abs du [N]", "first differing t [s]", "max abs dx up to t"], arows)  # fmt: skip
     srows = [[names[law], fmt_s(v["opensmc"]["median"]), fmt_s(v["hosmc"]["median"]),
-              _x(v["ratio_hosmc_to_opensmc"], 4), _x(v["speedup_vs_opensmc"], 0)]
+              fmt_s(v["hosmc_specialized"]["median"]), _x(v["ratio_hosmc_to_opensmc"], 4),
+              _x(v["ratio_specialized_to_opensmc"], 4),
+              f"{v['speedup_vs_opensmc']:.0f}x / {v['speedup_specialized_vs_opensmc']:.0f}x"]
              for law, v in c["speed"].items()]  # fmt: skip
     L += [f"Speed: the script's nominal 8 s run ({next(iter(c['speed'].values()))['steps']:,} steps), OpenSMC's run "
-          "then three of hosmc's "
-          "(`simulate()` end to end, compiled), medians:", ""]  # fmt: skip
-    L += _table(["law", "OpenSMC", "hosmc", "hosmc / OpenSMC", "speed-up"], srows)
+          "then three of each of hosmc's loops (`simulate()` end to end, compiled: the default loop, and the loop "
+          "specialised to the plant and law with `specialize=True`), medians; the ratio is hosmc's time over "
+          "OpenSMC's:", ""]  # fmt: skip
+    L += _table(["law", "OpenSMC", "hosmc default", "hosmc specialised", "hosmc / OpenSMC",
+                 "specialised / OpenSMC", "speed-up default / specialised"], srows)  # fmt: skip
     L += CRANE_NOTES
     return L
 
@@ -786,13 +793,20 @@ CRANE_NOTES = [
     "only where its condition is within rounding of 0, and none did.",
     "* **Disturbance, `force`:** OpenSMC holds `d(t_k)` over the step; hosmc evaluates the sine at the RK4 "
     "stages (a smooth disturbance is a function of time in hosmc's plant). The held sine lags the true one by "
-    "half a step on average, about `5 pi Ts / 2 = 8e-4 N`: differences of order 1e-6 m, the size that lag "
-    "predicts, and no more.",
+    "half a step on average, about `5 pi Ts / 2 = 8e-4 N`, which moves the trolley by about 1e-6 m over the "
+    "first half second (asserted in `tests/test_bench_crane.py`). Once the laws switch (the sign of `S`, and "
+    "`c2` or `c`), two trajectories that far apart meet the switching conditions at different samples, and "
+    "each such sample differs by a whole switch of the force (up to `2 eta / |den|` for the sign, "
+    "`2 |c2 e2'| / |den|` for the incremental law's `c2`): the max |du| column. The position differences stay "
+    "small (see the table) and the metrics agree to three or four digits.",
     "* **Disturbance, `matlab`:** OpenSMC's MATLAB crane adds `d` to all four state derivatives, the kinematic "
     "rows `x' = v + d`, `theta' = omega + d` included (its Python crane adds `d` to the force instead, and its "
     "Python simulator passes a vector the crane cannot take). hosmc's plant class has no term for a velocity "
     "that is not the derivative of the position; its closest case, `rho = (d, d)` on the accelerations, is "
-    "another plant, and the table shows how far apart the two are.",
+    "another plant, and the table shows how far apart the two are. OpenSMC's case drives the swing angle "
+    "itself at 5 rad/s: its load swings over the top (max swings of thousands of degrees); in hosmc's the "
+    "incremental and combining laws let the load reach the horizontal, where the run stops (`left_valid_region`: "
+    "the crane's valid region is `|theta| < pi/2`) and the metrics cover the run up to there.",
     "* **What OpenSMC 2.0.0's Python package needed to run this at all** (supplied by the benchmark's subclass of "
     "its crane, `benchmarks/crane.py`): its HSMC classes call `plant.get_fb(x)`, which its `SinglePendulumCrane` "
     "does not have, and then silently control a different crane (M = 1 kg, m = 0.8 kg, l = 0.305 m); its "
