@@ -68,3 +68,17 @@ def test_matlab_metrics_restated() -> None:
     assert m["residual_swing_max_deg"] == pytest.approx(9.0)
     # settling: ||e(1:2)|| / 2 < 0.02 only at the last sample -> t(last unsettled + 1) = t[9]
     assert m["settling_time"] == pytest.approx(0.9)
+
+
+@pytest.mark.parametrize("name", crane.LAWS)
+def test_hosmc_gives_the_published_table(name: str) -> None:
+    """With the gains and the 500 N clip of the script that made OpenSMC's published table
+    (examples/run_final_tables.m), T = 15 s and its MATLAB metrics, hosmc's run gives every published figure to
+    its printed digits."""
+    r = crane.hosmc_run(name, "nominal", crane.T_PAPER, "paper")
+    assert r.ok, r.status
+    m = crane.matlab_metrics(**crane.hosmc_arrays(r))
+    digits = {"rmse": 2, "settling_time": 2, "overshoot": 1, "control_effort": 0, "max_swing_deg": 1,
+              "residual_swing_deg": 2}  # fmt: skip
+    for key, nd in digits.items():
+        assert round(m[key], nd) == pytest.approx(crane.PUBLISHED[name][key], abs=1e-9), key
