@@ -367,7 +367,7 @@ def test_closed_loop_obeys_the_reaching_law_to_first_order_in_Ts(cls) -> None:
 def test_switched_laws_bring_the_trolley_to_2_m(cls, gains) -> None:
     """The gains of OpenSMC's published table (with its 500 N clip): the trolley within 4 cm of 2 m by 15 s (its
     2 % settling criterion), the residual swing measured and below the maximum swing; the switched coefficient
-    keeps kicking S off its manifold (its jumps are measured: |dS| up to 2 |c| (alpha |e2| + |e2'|))."""
+    changes sign again and again (each change is a jump of S: the reason S does not stay on its manifold)."""
     import hosmc
 
     law = cls(**gains)
