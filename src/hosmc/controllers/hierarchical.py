@@ -40,9 +40,9 @@ Discretisation (option ``discretization``): ``"explicit"`` samples ``sgn(S_k)``;
 
 A vanishing denominator (``alpha b1 + b2``, ``b1 + c3 b2``, ``b1 + c b2``) is not guarded: near zero the law
 asks for a large force, and at exactly zero ``u`` is NaN, so the loop stops the run with its status, time and
-state. (OpenSMC's combining law clamps ``|den|`` to ``1e-10`` instead; its other two divide unguarded.) The
-info signals ``u_eq1``, ``u_eq2`` of the aggregated law are NaN where ``b1`` or ``b2`` is 0; ``u`` itself is
-computed without dividing by them.
+state. (OpenSMC's Python combining law clamps ``|den|`` to ``1e-10`` instead; its MATLAB one and its other
+two laws divide unguarded.) The info signals ``u_eq1``, ``u_eq2`` of the aggregated law are NaN where ``b1`` or
+``b2`` is 0; ``u`` itself is computed without dividing by them.
 
 References
 ----------
