@@ -35,6 +35,7 @@ The table uses OpenSMC's MATLAB metric definitions (``+benchmark/Metrics.m``), r
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 import time
@@ -93,8 +94,9 @@ def matlab_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, xref: np.ndarray
       (``inf`` if that is the last sample, 0 if none);
     * overshoot ``100 max(0, max((x(1:2, :) - xref(1:2, :)) / max|xref(1:2, :)|))``, the velocity row included
       (a trolley speed of 0.9 m/s towards a 2 m target reads as 45 %);
-    * effort ``trapz(t, u^2)`` [N^2 s]; maximum swing ``max |theta|``; residual swing the RMS of ``theta``
-      over the samples ``round(0.8 N) .. N`` (1-based, so the last 20 % plus one sample), both in degrees.
+    * effort ``trapz(t, u^2)`` [N^2 s]; chattering index ``sum |u_k+1 - u_k| / (t_N - t_1)`` [N/s];
+      maximum swing ``max |theta|``; residual swing the RMS of ``theta`` over the samples ``round(0.8 N) .. N``
+      (1-based, so the last 20 % plus one sample), both in degrees.
 
     Also ``residual_swing_max_deg``: OpenSMC's Python definition (``opensmc.metrics.residual_swing``), the
     maximum of ``|theta|`` over ``x[int(0.8 N):]``; and ``position_overshoot``, the overshoot of the trolley's
@@ -120,6 +122,7 @@ def matlab_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, xref: np.ndarray
         "settling_time": settling,
         "overshoot": overshoot,
         "control_effort": float(np.trapezoid(u**2, t)),
+        "chattering_index": float(np.sum(np.abs(np.diff(u))) / (t[-1] - t[0])),
         "max_swing_deg": math.degrees(float(np.max(np.abs(x[2])))),
         "residual_swing_deg": math.degrees(float(np.sqrt(np.mean(tail**2)))),
         "residual_swing_max_deg": math.degrees(float(np.max(np.abs(x[2, int(0.8 * n):])))),
@@ -209,8 +212,6 @@ def peer_crane(mode: str = "none") -> Any:
 def peer_law(name: str, config: str = "script") -> Any:
     """OpenSMC's Python HSMC class for ``name`` with the gains of ``config`` (the same as hosmc's) and its clip
     (``u_max``; ``inf`` for none)."""
-    import dataclasses
-
     from opensmc.controllers import hsmc
 
     gains = {k: v for k, v in dataclasses.asdict(law_of(name, config)).items() if k != "discretization"}
@@ -284,6 +285,7 @@ def main(quick: bool) -> dict[str, Any]:
         "configs": CONFIGS,
         "horizons": list(horizons),
         "runs": {},
+        "implicit": {},
         "speed": {},
     }
     for config, case in RUNS:
@@ -299,6 +301,16 @@ def main(quick: bool) -> dict[str, Any]:
                                             "opensmc": _json(matlab_metrics(**window(p, T)))}  # fmt: skip
             rows[name] = row
         out["runs"][f"{config}/{case}"] = rows
+    for name in LAWS:  # what OpenSMC has not: the implicit sign law (hosmc only), the script's gains, nominal
+        row = {}
+        for disc in ("explicit", "implicit"):
+            law = law_of(name, "script")
+            r = hosmc.simulate(crane_plant(), type(law)(**{**dataclasses.asdict(law), "discretization": disc}),
+                               **hosmc_kwargs(name, "nominal", T_long))  # fmt: skip
+            S = np.asarray(r[f"ctrl.{type(law).INFO_NAMES[2]}"])
+            row[disc] = {"status": str(r.status), **_json(matlab_metrics(**hosmc_arrays(r))),
+                         "max_abs_S_last_20pc": float(np.max(np.abs(S[int(0.8 * len(S)):])))}  # fmt: skip
+        out["implicit"][name] = row
     for name in LAWS:  # speed: the script's 8 s run, nominal, OpenSMC then hosmc's two loops (paired)
         tp, th, ths = [], [], []
         for spec in (False, True):

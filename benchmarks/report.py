@@ -352,6 +352,18 @@ def _section_crane(r: dict[str, Any]) -> list[str]:
           "position difference's growth as max |dx| up to the time given):", ""]  # fmt: skip
     L += _table(["run", "law", "hosmc status", "bit-identical", "max abs dx [m]", "max abs dtheta [rad]",
                  "max abs du [N]", "first differing t [s]", "max abs dx up to t"], arows)  # fmt: skip
+    if c.get("implicit"):
+        irows = []
+        for law, row in c["implicit"].items():
+            for disc in ("explicit", "implicit"):
+                m = row[disc]
+                irows.append([names[law], disc, m["status"], *cells(m)[:2], f"{m['chattering_index']:.3g}",
+                              f"{m['max_abs_S_last_20pc']:.2e}"])  # fmt: skip
+        L += [f"What OpenSMC has not: the implicit discretisation of the sign law (`discretization = \"implicit\"`, "
+              f"`docs/hierarchical_smc.md`), hosmc alone, the script's gains, nominal, T = {T_long} s; chattering "
+              "index: MATLAB's `sum |du| / T` [N/s]:", ""]  # fmt: skip
+        L += _table(["law", "sign law", "status", "RMSE", "settling [s]", "chattering index [N/s]",
+                     "max abs S over the last 20 %"], irows)  # fmt: skip
     srows = [[names[law], fmt_s(v["opensmc"]["median"]), fmt_s(v["hosmc"]["median"]),
               fmt_s(v["hosmc_specialized"]["median"]), _x(v["ratio_hosmc_to_opensmc"], 4),
               _x(v["ratio_specialized_to_opensmc"], 4),
@@ -807,6 +819,12 @@ CRANE_NOTES = [
     "itself at 5 rad/s: its load swings over the top (max swings of thousands of degrees); in hosmc's the "
     "incremental and combining laws let the load reach the horizontal, where the run stops (`left_valid_region`: "
     "the crane's valid region is `|theta| < pi/2`) and the metrics cover the run up to there.",
+    "* **The implicit sign law** (hosmc only): it removes the aggregated law's chattering (the sliding variable "
+    "stays at rounding level instead of overshooting by about `Ts eta` each sample; the chattering index falls by "
+    "three orders of magnitude) and leaves its trajectory metrics unchanged. The incremental and combining runs are "
+    "the same to the last digit with either law: their `S` never enters the band `|(1 - Ts kappa) S| <= Ts eta` "
+    "at a sample (the switched coefficient keeps moving it), where alone the implicit selection differs from "
+    "`sgn(S)`; the incremental law's large chattering index is the switching of `c2`, not of the sign.",
     "* **What OpenSMC 2.0.0's Python package needed to run this at all** (supplied by the benchmark's subclass of "
     "its crane, `benchmarks/crane.py`): its HSMC classes call `plant.get_fb(x)`, which its `SinglePendulumCrane` "
     "does not have, and then silently control a different crane (M = 1 kg, m = 0.8 kg, l = 0.305 m); its "
