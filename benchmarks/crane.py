@@ -312,17 +312,19 @@ def main(quick: bool) -> dict[str, Any]:
                          "max_abs_S_last_20pc": float(np.max(np.abs(S[int(0.8 * len(S)):])))}  # fmt: skip
         out["implicit"][name] = row
     for name in LAWS:  # speed: the script's 8 s run, nominal, OpenSMC then hosmc's two loops (paired)
-        tp, th, ths = [], [], []
+        tp, th, ths, tl = [], [], [], []
         for spec in (False, True):
             _timed(lambda name=name, spec=spec: hosmc_run(name, "nominal", T_SCRIPT, specialize=spec))  # compiles
         for _ in range(reps):
             tp.append(_timed(lambda name=name: opensmc_run(name, "nominal", T_SCRIPT))[0])
             for spec, acc in ((False, th), (True, ths)):
-                acc.append(statistics.median(
-                    _timed(lambda name=name, spec=spec: hosmc_run(name, "nominal", T_SCRIPT, specialize=spec))[0]
-                    for _ in range(3)))  # fmt: skip
+                runs = [_timed(lambda name=name, spec=spec: hosmc_run(name, "nominal", T_SCRIPT, specialize=spec))
+                        for _ in range(3)]  # fmt: skip
+                acc.append(statistics.median(w for w, _ in runs))
+                if not spec:
+                    tl.append(statistics.median(r.wall_time_s for _, r in runs))
         out["speed"][name] = {
-            "opensmc": summary(tp), "hosmc": summary(th), "hosmc_specialized": summary(ths),
+            "opensmc": summary(tp), "hosmc": summary(th), "hosmc_specialized": summary(ths), "hosmc_loop": summary(tl),
             "steps": round(T_SCRIPT / TS),
             "ratio_hosmc_to_opensmc": statistics.median(a / b for a, b in zip(th, tp, strict=True)),
             "ratio_specialized_to_opensmc": statistics.median(a / b for a, b in zip(ths, tp, strict=True)),

@@ -365,7 +365,8 @@ def _section_crane(r: dict[str, Any]) -> list[str]:
         L += _table(["law", "sign law", "status", "RMSE", "settling [s]", "chattering index [N/s]",
                      "max abs S over the last 20 %"], irows)  # fmt: skip
     srows = [[names[law], fmt_s(v["opensmc"]["median"]), fmt_s(v["hosmc"]["median"]),
-              fmt_s(v["hosmc_specialized"]["median"]), _x(v["ratio_hosmc_to_opensmc"], 4),
+              fmt_s(v["hosmc_specialized"]["median"]), fmt_s(v["hosmc_loop"]["median"]),
+              f"{1e9 * v['hosmc_loop']['median'] / v['steps']:.0f}", _x(v["ratio_hosmc_to_opensmc"], 4),
               _x(v["ratio_specialized_to_opensmc"], 4),
               f"{v['speedup_vs_opensmc']:.0f}x / {v['speedup_specialized_vs_opensmc']:.0f}x"]
              for law, v in c["speed"].items()]  # fmt: skip
@@ -373,7 +374,8 @@ def _section_crane(r: dict[str, Any]) -> list[str]:
           "then three of each of hosmc's loops (`simulate()` end to end, compiled: the default loop, and the loop "
           "specialised to the plant and law with `specialize=True`), medians; the ratio is hosmc's time over "
           "OpenSMC's:", ""]  # fmt: skip
-    L += _table(["law", "OpenSMC", "hosmc default", "hosmc specialised", "hosmc / OpenSMC",
+    L += _table(["law", "OpenSMC", "hosmc default", "hosmc specialised", "hosmc default, loop alone", "ns/step (loop)",
+                 "hosmc / OpenSMC",
                  "specialised / OpenSMC", "speed-up default / specialised"], srows)  # fmt: skip
     L += CRANE_NOTES
     return L
