@@ -4,7 +4,6 @@ reaching law they impose, their discretisations, OpenSMC's implementation, and t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -275,39 +274,12 @@ def test_opensmc_falls_back_to_its_default_crane_without_get_fb() -> None:
     assert abs(u_right - u_big) > 1.0
 
 
-# -- closed loop on the overhead crane (hosmc's loop) -------------------------------------------------------
-# A test double of Qian and Yi's crane (M = 37.32 kg, m = 5 kg, l = 1.05 m), the Lagrangian form of the shipped
-# plant, so that these tests of the laws do not depend on the plant module.
-@dataclass(frozen=True)
-class _Crane:
-    M: float = 37.32
-    m: float = 5.0
-    l: float = 1.05
-    g: float = 9.81
-
-
-def _crane_M(t, q, p, out):  # noqa: ANN001, ANN202
-    out[0, 0] = p.M + p.m
-    out[0, 1] = p.m * p.l * math.cos(q[1])
-    out[1, 0] = out[0, 1]
-    out[1, 1] = p.m * p.l * p.l
-
-
-def _crane_h(t, q, qd, p, out):  # noqa: ANN001, ANN202
-    out[0] = -p.m * p.l * math.sin(q[1]) * qd[1] * qd[1]
-    out[1] = p.m * p.g * p.l * math.sin(q[1])
-
-
-def _crane_B(t, q, p, out):  # noqa: ANN001, ANN202
-    out[0, 0] = 1.0
-
-
+# -- closed loop on the overhead crane (hosmc's loop, hosmc.crane: Qian and Yi's M = 37.32 kg, m = 5 kg, l = 1.05 m)
 def crane_run(law, T: float, Ts: float = 1e-4, **kw):  # noqa: ANN001, ANN201
     import hosmc
-    from hosmc.vector_plant import LagrangianPlant
+    from hosmc.crane import overhead_crane
 
-    plant = LagrangianPlant("test_crane", _crane_M, _crane_h, _crane_B, _Crane(), n=2, m=1)
-    r = hosmc.simulate(plant, law, x0=((0.0, 0.0), (0.0, 0.0)), T=T, Ts=Ts,
+    r = hosmc.simulate(overhead_crane(), law, x0=((0.0, 0.0), (0.0, 0.0)), T=T, Ts=Ts,
                        reference=(hosmc.Signal(offset=2.0), hosmc.Signal()), **kw)  # fmt: skip
     assert r.ok, r.status
     return r
@@ -384,10 +356,10 @@ def test_a_vanishing_denominator_stops_the_run() -> None:
     """alpha = -b2 / b1 at rest makes alpha b1 + b2 = 0 at the first sample: u is NaN and the loop stops there
     as a non-finite control (OpenSMC's aggregated law would divide by zero too; its combining law clamps)."""
     import hosmc
+    from hosmc.crane import overhead_crane
     from hosmc.results import Reason
-    from hosmc.vector_plant import LagrangianPlant
 
-    plant = LagrangianPlant("test_crane", _crane_M, _crane_h, _crane_B, _Crane(), n=2, m=1)
+    plant = overhead_crane()
     _, G = plant.evaluate(0.0, [0.0, 0.0], [0.0, 0.0])
     law = AggregatedHSMC(alpha=float(-G[1, 0] / G[0, 0]))
     assert law.alpha * G[0, 0] + G[1, 0] == 0.0
