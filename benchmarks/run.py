@@ -62,7 +62,9 @@ def main(argv: list[str] | None = None) -> int:
     results.update(
         {
             "suite": "hosmc benchmark suite",
-            "mode": "quick" if a.quick else "full",
+            # a partial run keeps the suite's mode (each section records its own): the other sections' figures
+            # are still the earlier run's
+            "mode": results.get("mode", "quick" if a.quick else "full") if a.only else ("quick" if a.quick else "full"),
             "date": now,
             "rerun_sections": only if a.only else [],
             "machine": machine_info(),
