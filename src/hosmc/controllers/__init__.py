@@ -12,7 +12,7 @@ from typing import Any
 
 from ..plugins import PluginError, Registry
 from ..validation import InputError
-from . import hierarchical as _hierarchical  # noqa: F401 - registers the hierarchical laws
+from . import aggregated_apid, hierarchical, lqr_surface  # noqa: F401 - they register their underactuated laws
 from .apid_sosmc import APIDSOSMC
 from .apid_tosmc import APIDTOSMC
 from .atosmc import ATOSMC

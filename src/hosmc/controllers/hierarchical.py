@@ -60,9 +60,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .._jit import njit
-from .base import DISCRETIZATION, sgn
+from .base import DISCRETIZATION, field_index, sgn
 from .implicit import implicit_sgn
-from .underactuated import UnderactuatedLaw, field_index, register_underactuated
+from .underactuated import UnderactuatedLaw, register_underactuated
 
 __all__ = [
     "AggregatedHSMC", "IncrementalHSMC", "CombiningHSMC", "aggregated_hsmc_step", "incremental_hsmc_step",
