@@ -63,11 +63,16 @@ def test_a_full_state_law_regulates_cart_and_pole_and_w_is_the_nominal_map_of_u(
     assert res["ctrl.s"][k] == -res["u"][k, 0]
 
 
-def test_first_class_specialised_and_batch_give_the_same_bits(plant, law):
+@pytest.mark.slow  # the specialised loop compiles for every process (the batch test below keeps the rule fast)
+def test_the_specialised_loop_gives_the_first_class_bits(plant, law):
     a = hosmc.simulate(plant, law, x0=X0, T=1.0, Ts=1e-3)
     b = hosmc.simulate(plant, law, x0=X0, T=1.0, Ts=1e-3, specialize=True)
     for k in ("q", "q_dot", "u", "w", "ctrl.s"):
         assert np.array_equal(a[k], b[k]), k
+
+
+def test_a_batch_gives_the_bits_and_the_metrics_of_single_runs(plant, law):
+    a = hosmc.simulate(plant, law, x0=X0, T=1.0, Ts=1e-3)
     setups = [prepare_vector(plant, law, x0=((x, 0.1), (0.0, 0.0)), T=1.0, Ts=1e-3) for x in (0.2, -0.1, 0.0)]
     batch = hosmc.run_batch(setups, workers=2, keep_traces=True)
     assert np.array_equal(batch.traces[0]["q"], a["q"])
