@@ -14,6 +14,10 @@ loop, in its order:
 3. ``u = G_n^-1 w`` by :func:`hosmc.linalg.lu_factor` and :func:`hosmc.linalg.lu_solve` (translated), NaN
    and the code ``NAME_SINGULAR_INPUT_MAP`` when ``G_n`` is singular.
 
+An underactuated law (one law on the whole state, ``m <= n``) gets the module of
+:mod:`hosmc.export.underactuated`, which shares this module's plant side, header, manifest and harness
+(:class:`PlantModule`, :func:`header_head`, :func:`model_code`, ...).
+
 The C API (``docs/export_c.md``)::
 
     void NAME_init(NAME_params *p, NAME_state *s);
