@@ -370,6 +370,9 @@ def generate_vector_sources(
         return generate_underactuated_sources(laws[0], plant, name=name, real=real)
     n, m = int(plant.n), int(plant.m)
     cls = type(laws[0])
+    if getattr(cls, "MULTIVARIABLE", False):
+        raise ExportError(f"controller {cls.__name__} is a multivariable law (one law on the sliding vector): the C "
+                          "export has per-channel and underactuated laws only")  # fmt: skip
     nm = ModuleNames.of(name or cls.NAME)
     N, P, R, L, NA, NU = nm.N, nm.P, nm.R, nm.L, nm.NA, nm.NU
     cvals = [param_fields(law) for law in laws]
