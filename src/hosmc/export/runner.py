@@ -469,7 +469,7 @@ class CVectorController:
 
     @property
     def info(self) -> dict[str, np.ndarray]:
-        """The info signals of the last step by name, each (n,) (a 0-d array for an underactuated law; a copy)."""
+        """The info signals of the last step by name, each (n,) (one number for an underactuated law; a copy)."""
         a = self.info_array()
         return {name: a[..., j].copy() for j, name in enumerate(self.manifest["info_names"])}
 
