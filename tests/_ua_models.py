@@ -121,3 +121,20 @@ class OverflowingLaw(UnderactuatedLaw):
 
     def _validate(self) -> None:
         pass
+
+
+def half_info_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):  # noqa: ANN001, ANN201
+    u[0] = 0.0
+    info[0] = t  # "unwritten" is never written
+    return 0.0
+
+
+@dataclass(frozen=True)
+class HalfInfoLaw(UnderactuatedLaw):
+    NAME: ClassVar[str] = "ua_test_half_info"
+    LABEL: ClassVar[str] = "Test law writing one of its two signals"
+    INFO_NAMES: ClassVar[tuple[str, ...]] = ("t", "unwritten")
+    ua_kernel = staticmethod(half_info_step)
+
+    def _validate(self) -> None:
+        pass

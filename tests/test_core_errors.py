@@ -8,6 +8,10 @@ import math
 import pytest
 
 import hosmc
+from hosmc.cart_pole import cart_pole
+from hosmc.controllers.lqr_surface import lqr_surface
+from hosmc.controllers.supervisor import Supervisor
+from hosmc.controllers.swing_up import EnergySwingUp
 
 PLANT = hosmc.inverted_pendulum()
 OK = dict(x0=(0.1, 0.0), T=0.01, Ts=1e-3)
@@ -66,8 +70,18 @@ def test_k_d_hat0_not_positive(cls, v):
         cls(k_d_hat0=v)
 
 
+def _example(cls):
+    """Valid parameters of ``cls``: its defaults, or, for a law that has none for some fields (a surface designed
+    for a plant, a supervisor of two laws), an instance built for the cart-pole."""
+    if cls.NAME == "lqr_smc":
+        return lqr_surface(cart_pole())
+    if cls.NAME == "supervisor":
+        return Supervisor(EnergySwingUp(), lqr_surface(cart_pole()))
+    return cls()
+
+
 def _numeric_fields(cls):
-    return [f.name for f in dataclasses.fields(cls) if f.name not in cls.OPTIONS]
+    return [f.name for f in dataclasses.fields(cls) if f.name not in cls.OPTIONS and f.name not in ("first", "second")]
 
 
 @pytest.mark.parametrize(
@@ -77,7 +91,7 @@ def _numeric_fields(cls):
 )
 def test_nan_in_any_controller_parameter(cls, field):
     with pytest.raises(ValueError, match=rf"parameter '{field}' must be finite"):
-        cls(**{field: math.nan})
+        dataclasses.replace(_example(cls), **{field: math.nan})
 
 
 @pytest.mark.parametrize(
@@ -87,7 +101,7 @@ def test_nan_in_any_controller_parameter(cls, field):
 )
 def test_unknown_option_value(cls, option):
     with pytest.raises(ValueError, match=rf"parameter '{option}' must be one of"):
-        cls(**{option: "foo"})
+        dataclasses.replace(_example(cls), **{option: "foo"})
 
 
 def test_option_cases_cover_the_documented_options():

@@ -23,7 +23,7 @@ from hosmc.validation import InputError
 from hosmc.vector_loop import prepare_vector
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _ua_models import FailingLaw, LinearFeedback, OverflowingLaw, test_cart_pole  # noqa: E402
+from _ua_models import FailingLaw, HalfInfoLaw, LinearFeedback, OverflowingLaw, test_cart_pole  # noqa: E402
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 X0 = ((0.2, 0.1), (0.0, 0.0))
@@ -99,6 +99,12 @@ def test_a_non_finite_input_stops_the_run(plant):
     assert res.t_fail == pytest.approx(0.05)
     # the law's state advanced once per applied sample before it failed
     assert res.controller_state == {"samples": 51.0}
+
+
+def test_a_signal_the_law_never_writes_is_nan(plant):
+    res = hosmc.simulate(plant, HalfInfoLaw(), x0=X0, T=0.01, Ts=1e-3)
+    assert np.array_equal(res["ctrl.t"], res.t)
+    assert np.isnan(res["ctrl.unwritten"]).all()  # it was whatever the loop's buffer held
 
 
 def test_writes_past_the_inputs_are_refused_before_the_run(plant):

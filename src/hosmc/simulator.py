@@ -178,7 +178,7 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
     # The controller writes its info signals into one scratch row that is copied into the trace: a view
     # ``T_info[k]`` per sample would cost a reference-count round trip (two atomics) at every step.
     n_info = T_info.shape[1]
-    info = np.empty(n_info)
+    info = np.full(n_info, np.nan)  # a signal a law never writes is NaN, not uninitialised memory
     am = inp.act_mem  # the actuator's memory (hosmc.realism.ACTUATOR_MEMORY): zeros for a run from rest
     # the limiter's output (clip, rate limit), held over the period as the lag's input; at the next sample
     # the controller receives it as u_prev

@@ -222,7 +222,7 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
     T_info = tr.info
     final = tr.final
     n_info = T_info.shape[2]
-    infos = np.empty((n, n_info))
+    infos = np.full((n, n_info), np.nan)  # a signal a law never writes is NaN, not uninitialised memory
     R = np.empty((n, 3))
     h = Ts / n_sub
     q = inp.x0[0].copy()
