@@ -29,7 +29,8 @@ both tools); ``matlab`` (OpenSMC with MATLAB's every-derivative disturbance, and
 half ``rho``, which is not the same plant: the difference is reported, not asserted).
 
 The table uses OpenSMC's MATLAB metric definitions (``+benchmark/Metrics.m``), restated once in
-:func:`matlab_metrics`, on both tools' trajectories.
+:func:`hosmc.suites.crane_metrics.matlab_metrics` (the underactuated report uses the same), on both tools'
+trajectories.
 """
 
 from __future__ import annotations
@@ -42,6 +43,8 @@ from typing import Any
 
 import numpy as np
 
+from hosmc.suites.crane_metrics import METRICS, PUBLISHED, matlab_metrics, opensmc_layout  # noqa: F401 - METRICS re-exported
+
 from .common import emit, summary
 
 CRANE = {"M": 37.32, "m": 5.0, "l": 1.05, "g": 9.81}  # Qian and Yi's crane [kg, kg, m, m/s^2]
@@ -53,16 +56,6 @@ LAWS = ("aggregated_hsmc", "incremental_hsmc", "combining_hsmc")
 PEER_CLASS = {"aggregated_hsmc": "AggregatedHSMC", "incremental_hsmc": "IncrementalHSMC",
               "combining_hsmc": "CombiningHSMC"}  # fmt: skip
 CASES = ("nominal", "force", "matlab")
-METRICS = ("rmse", "settling_time", "overshoot", "control_effort", "max_swing_deg", "residual_swing_deg")
-
-#: OpenSMC's paper draft (docs/softwarex_paper.tex, table "crane", nominal, T = 15 s): RMSE, settling time [s],
-#: overshoot [%], effort [N^2 s], max swing [deg], residual swing [deg].
-PUBLISHED = {
-    "aggregated_hsmc": dict(zip(METRICS, (0.45, 5.38, 46.5, 2463.0, 8.1, 0.00), strict=True)),
-    "incremental_hsmc": dict(zip(METRICS, (0.52, 13.06, 113.0, 219713.0, 17.7, 0.42), strict=True)),
-    "combining_hsmc": dict(zip(METRICS, (0.58, 11.31, 18.9, 336.0, 4.1, 2.29), strict=True)),
-}
-
 #: The two gain sets of OpenSMC's repository. "script": examples/example_benchmark_crane.m (hosmc's defaults,
 #: no force limit). "paper": examples/run_final_tables.m, the script that made the published table: other
 #: gains for the incremental and combining laws and a 500 N clip inside those two laws.
@@ -79,52 +72,6 @@ CONFIGS: dict[str, dict[str, Any]] = {
 def disturbance(t: float) -> float:
     """OpenSMC's sinusoidal disturbance ``5 sin(2 pi 0.5 t)``."""
     return D_AMP * math.sin(2.0 * math.pi * D_FREQ * t)
-
-
-# -- the metrics (OpenSMC's MATLAB +benchmark/Metrics.m) ------------------------------------------------------
-def matlab_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, xref: np.ndarray) -> dict[str, float]:
-    """OpenSMC's MATLAB metrics of one run, restated (samples ``t`` (N,); ``x``, ``xref`` (4, N) in the crane's
-    interleaved order ``(x, x', theta, theta')``; ``u`` (N,)).
-
-    * ``e = xref - x``, and every error metric takes the rows ``e(1:n/2)``: for the crane the trolley's
-      position AND velocity errors, not the positions of both axes;
-    * RMSE ``sqrt(mean(e(1:2, :)(:)^2))``;
-    * settling time: the sample after the last one with ``||e(1:2, k)|| / max_k ||xref(1:2, k)|| >= 0.02``
-      (``inf`` if that is the last sample, 0 if none);
-    * overshoot ``100 max(0, max((x(1:2, :) - xref(1:2, :)) / max|xref(1:2, :)|))``, the velocity row included
-      (a trolley speed of 0.9 m/s towards a 2 m target reads as 45 %);
-    * effort ``trapz(t, u^2)`` [N^2 s]; maximum swing ``max |theta|``; residual swing the RMS of ``theta``
-      over the samples ``round(0.8 N) .. N`` (1-based, so the last 20 % plus one sample), both in degrees.
-
-    Also ``residual_swing_max_deg``: OpenSMC's Python definition (``opensmc.metrics.residual_swing``), the
-    maximum of ``|theta|`` over ``x[int(0.8 N):]``; and ``position_overshoot``, the overshoot of the trolley's
-    position alone (on the same scale).
-    """
-    e = (xref - x)[:2]
-    rmse = float(np.sqrt(np.mean(e**2)))
-    err = np.sqrt(np.sum(e**2, axis=0))
-    ref_norm = float(np.max(np.sqrt(np.sum(xref[:2] ** 2, axis=0)))) or 1.0
-    not_settled = np.flatnonzero(~(err / ref_norm < 0.02))
-    if not_settled.size == 0:
-        settling = 0.0
-    elif not_settled[-1] >= len(t) - 1:
-        settling = math.inf
-    else:
-        settling = float(t[not_settled[-1] + 1])
-    ref_scale = float(np.max(np.abs(xref[:2])))
-    overshoot = 0.0 if ref_scale < 1e-10 else max(float(np.max((x[:2] - xref[:2]) / ref_scale)) * 100.0, 0.0)
-    n = x.shape[1]
-    tail = x[2, int(round(0.8 * n)) - 1:]  # MATLAB's round(0.8 N):N, 1-based
-    return {
-        "rmse": rmse,
-        "settling_time": settling,
-        "overshoot": overshoot,
-        "control_effort": float(np.trapezoid(u**2, t)),
-        "max_swing_deg": math.degrees(float(np.max(np.abs(x[2])))),
-        "residual_swing_deg": math.degrees(float(np.sqrt(np.mean(tail**2)))),
-        "residual_swing_max_deg": math.degrees(float(np.max(np.abs(x[2, int(0.8 * n):])))),
-        "position_overshoot": 0.0 if ref_scale < 1e-10 else max(float(np.max(x[0] - xref[0])) / ref_scale * 100, 0.0),
-    }
 
 
 def window(run: dict[str, np.ndarray], T: float) -> dict[str, np.ndarray]:
@@ -173,13 +120,8 @@ def hosmc_run(name: str, case: str, T: float, config: str = "script") -> Any:
 
 
 def hosmc_arrays(r: Any) -> dict[str, np.ndarray]:
-    """A hosmc result in OpenSMC's layout: ``t``, ``x`` and ``xref`` (4, N) as ``(x, x', theta, theta')`` and the
-    applied force ``u`` (OpenSMC records the force after its law's clip)."""
-    q, qd = np.asarray(r["q"]), np.asarray(r["q_dot"])
-    x = np.stack([q[:, 0], qd[:, 0], q[:, 1], qd[:, 1]])
-    xref = np.zeros_like(x)
-    xref[0] = X_TARGET
-    return {"t": np.asarray(r.t, dtype=float), "x": x, "u": np.asarray(r["u_applied"])[:, 0], "xref": xref}
+    """A hosmc result in OpenSMC's layout (:func:`hosmc.suites.crane_metrics.opensmc_layout`)."""
+    return opensmc_layout(r)
 
 
 # -- OpenSMC -------------------------------------------------------------------------------------------------

@@ -15,6 +15,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from .arm import ArmParams, two_link_arm
+from .cart_pole import CartPoleParams, cart_pole
+from .crane import CraneParams, overhead_crane
+from .double_pendulum import DoublePendulumParams, double_pendulum_cart
 from .motor import MotorParams, dc_motor
 from .pendulum import PendulumParams, inverted_pendulum
 from .plant import Plant
@@ -152,4 +155,25 @@ register_plant(
     surface_vessel,
     "CyberShip II, Fossen's 3-DOF ship model (Skjetne et al. 2004), n = m = 3, q = (x, y, psi) in NED, "
     "surge/sway forces [N] and yaw moment [N m]",
+)
+register_plant(
+    "cart_pole",
+    CartPoleParams,
+    cart_pole,
+    "cart-pole with the cart as a state (Liu's parameters, Barto et al. 1983), q = (x, theta), theta = 0 upright, "
+    "n = 2, m = 1, force [N], rail |x| <= x_max",
+)
+register_plant(
+    "overhead_crane",
+    CraneParams,
+    overhead_crane,
+    "single-pendulum overhead crane of Qian and Yi 2015 (M = 37.32 kg, m = 5 kg, l = 1.05 m), q = (x, theta), "
+    "theta = 0 hanging, n = 2, m = 1, force [N]",
+)
+register_plant(
+    "double_pendulum_cart",
+    DoublePendulumParams,
+    double_pendulum_cart,
+    "double inverted pendulum on a cart (dip-smc-pso's parameters), q = (x, theta1, theta2), absolute angles, "
+    "n = 3, m = 1, force [N]",
 )
