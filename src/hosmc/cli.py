@@ -4,7 +4,7 @@ Subcommands::
 
     hosmc run SCENARIO.toml [--out DIR] [--force] [--set KEY=VALUE ...] [--horizon T] [--no-plots]
     hosmc check SCENARIO.toml ... [--set KEY=VALUE ...] [--horizon T]
-    hosmc reproduce [--out DIR] [--horizon T] [--no-pdf] [--no-variants]
+    hosmc reproduce [--suite paper|underactuated] [--out DIR] [--horizon T] [--no-pdf] [--no-variants]
     hosmc list
     hosmc sweep ...            (robustness studies, see hosmc.study)
     hosmc tune STUDY.toml --out DIR [--workers N] [--force]   (gain tuning, see hosmc.study.tune)
@@ -174,12 +174,18 @@ def build_parser(
 
     rp = sub.add_parser(
         "reproduce",
-        help="reproduce the paper: figures, tables, sensitivity, REPORT.md",
-        description="Run the paper's two experiments and every variant in scenarios/variants/, "
-        "and write figures, tables and a claim-by-claim report (REPORT.md) into DIR, and nowhere else "
-        "('make reproduce' copies the report into the repository).",
+        help="reproduce the paper (or --suite underactuated): figures, tables, sensitivity, REPORT.md",
+        description="Run the paper's two experiments and every variant in scenarios/variants/ (--suite paper, the "
+        "default), or the crane, cart-pole and double-pendulum experiments of scenarios/underactuated/ (--suite "
+        "underactuated), and write figures, tables and a report (REPORT.md) into DIR, and nowhere else "
+        "('make reproduce' copies the reports into the repository).",
     )
-    rp.add_argument("--out", default="results/paper", help="output directory (default results/paper)")
+    from .suites import DEFAULT_SUITE, SUITES
+
+    rp.add_argument("--suite", choices=tuple(SUITES), default=DEFAULT_SUITE,
+                    help="what to reproduce: " + "; ".join(f"{k}: {v}" for k, v in SUITES.items())
+                    + f" (default {DEFAULT_SUITE})")  # fmt: skip
+    rp.add_argument("--out", default=None, help="output directory (default results/paper, results/underactuated)")
     rp.add_argument("--scenarios", metavar="DIR", help="directory of setpoint.toml, path_following.toml, variants/")
     rp.add_argument(
         "--horizon",
@@ -197,6 +203,8 @@ def build_parser(
         "compare them on held-out draws with paired statistics, then again with the same trials per tuned "
         "parameter for every controller (needs the 'tune' extra; minutes)",
     )  # fmt: skip
+    rp.add_argument("--draws", type=_positive_int, default=None, metavar="N",
+                    help="--suite underactuated: draws of each paired study (default: the suite's, see its report)")
     rp.add_argument("--tuned-budget", type=_positive_int, default=None, metavar="N",
                     help="trials per controller and experiment for --tuned (default 64; APID-TOSMC's second "
                          "budget is 4x)")  # fmt: skip
@@ -503,12 +511,41 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce_underactuated(args: argparse.Namespace) -> int:
+    """``hosmc reproduce --suite underactuated``: written only under ``--out`` (:mod:`hosmc.suites.underactuated`)."""
+    from .study.progress import format_duration
+    from .suites import underactuated as ua
+
+    for flag, given in (("--tuned", args.tuned), ("--tuned-budget", args.tuned_budget is not None),
+                        ("--no-variants", args.no_variants)):  # fmt: skip
+        if given:
+            raise InputError(f"{flag} is an option of --suite paper")
+    cmd = f"hosmc reproduce --suite underactuated --out {args.out}"
+    cmd += "" if args.horizon is None else f" --horizon {args.horizon:g}"
+    cmd += "" if args.draws is None else f" --draws {args.draws}"
+    if args.draws is not None and args.draws < 2:
+        raise InputError(f"--draws must be at least 2 (a paired comparison needs two pairs), got {args.draws}")
+    res = ua.reproduce(args.out, scenario_dir=args.scenarios, horizon=args.horizon,
+                       formats=("png",) if args.no_pdf else ("png", "pdf"), traces=not args.no_traces,
+                       progress=not args.quiet, command=cmd, draws=args.draws)  # fmt: skip
+    names = {Path(os.path.relpath(f, res.out)).parts[0] for f in res.files}
+    outdir.record(Path(args.out), ua.COMMAND, names)
+    print(f"wrote {len(res.files)} files to {res.out}/ in {format_duration(res.wall_time_s)} ({res.runs} runs)")
+    return 0
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``hosmc reproduce``: the whole paper, written only under ``--out``."""
     from .paper import reproduce
     from .paper.pipeline import broken_plugins, check_inputs
     from .study.progress import format_duration
 
+    if args.out is None:
+        args.out = f"results/{args.suite}"
+    if args.suite == "underactuated":
+        return _reproduce_underactuated(args)
+    if args.draws is not None:
+        raise InputError("--draws is an option of --suite underactuated")
     t0 = time.perf_counter()
     shown: set[str] = set()
 

@@ -71,6 +71,8 @@ class Outcome:
     envelopes: dict[str, Envelope] = field(default_factory=dict)
     result: SimResult | None = None
     reruns: int = 0
+    #: other data of the run (the supervisor's switch times), plain data
+    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -88,7 +90,8 @@ class Outcome:
     def as_dict(self) -> dict[str, Any]:
         """Plain data (JSON)."""
         return {"case": self.key, "status": self.status, "t_fail": self.t_fail, "metrics": self.metrics,
-                "envelopes": {m: e.as_dict() for m, e in self.envelopes.items()}, "reruns": self.reruns}  # fmt: skip
+                "envelopes": {m: e.as_dict() for m, e in self.envelopes.items()}, "reruns": self.reruns,
+                **self.extra}  # fmt: skip
 
 
 def run_metrics(res: SimResult, spec: MetricSpec, opensmc: bool = False) -> dict[str, float]:
@@ -99,8 +102,8 @@ def run_metrics(res: SimResult, spec: MetricSpec, opensmc: bool = False) -> dict
       measure) and ``hf_share`` over the chattering window; ``u_max`` [N] over the run (commanded);
     * ``residual_swing_deg``: the largest ``|e_i|`` of the angle axes (every axis but the first) over the
       chattering window, in degrees;
-    * ``max_abs_x`` [m]: the largest ``|q_1|`` over the run (the rail's use), ``final_abs_e.<axis>``: ``|e_i|``
-      at the end;
+    * ``max_abs_x`` [m]: the largest ``|q_1|`` over the run (the rail's use);
+    * ``final_abs_e.<axis>``: ``|e_i|`` at the end;
     * with ``opensmc``, OpenSMC's crane metrics prefixed ``opensmc.``.
 
     A run that stopped early has NaN wherever it did not cover the window (the rule of :mod:`hosmc.metrics`).
@@ -137,26 +140,31 @@ def run_setups(setups: Sequence[VectorSetup], each: Callable[[int, SimResult], N
             each(i0 + j, res)
 
 
+def _run_case(c: Case) -> Outcome:
+    """One case and its reruns."""
+    pert = perturbed_setups(c.setup) if c.envelope else []
+    setups = [c.setup] + [p for _, _, p in pert]
+    got: dict[int, dict[str, float]] = {}
+    first: list[SimResult] = []
+
+    def each(i: int, res: SimResult) -> None:
+        got[i] = run_metrics(res, c.spec, c.opensmc)
+        if i == 0:
+            first.append(res)
+
+    run_setups(setups, each)
+    r0 = first[0]
+    nominal = got[0]
+    envs = {m: envelope(v, [got[i][m] for i in range(1, len(setups))]) for m, v in nominal.items()} if pert else {}
+    t_fail = math.nan if r0.t_fail is None else float(r0.t_fail)
+    return Outcome(c.key, r0.status.value, t_fail, nominal, envs, r0 if c.keep else None, len(pert))
+
+
 def run_cases(cases: Sequence[Case], tick: Callable[[str], None] | None = None) -> dict[str, Outcome]:
     """Run every case and its reruns; the outcomes by key (with the run where the case keeps it)."""
     out: dict[str, Outcome] = {}
     for c in cases:
-        pert = perturbed_setups(c.setup) if c.envelope else []
-        setups = [c.setup] + [p for _, _, p in pert]
-        got: dict[int, dict[str, float]] = {}
-        keep: dict[int, SimResult] = {}
-
-        def each(i: int, res: SimResult, c: Case = c) -> None:
-            got[i] = run_metrics(res, c.spec, c.opensmc)
-            if i == 0 and c.keep:
-                keep[0] = res
-            if i == 0:
-                got[-1] = {"status": res.status.value, "t_fail": math.nan if res.t_fail is None else float(res.t_fail)}
-
-        run_setups(setups, each)
-        nominal = got[0]
-        envs = {m: envelope(v, [got[i][m] for i in range(1, len(setups))]) for m, v in nominal.items()} if pert else {}
-        out[c.key] = Outcome(c.key, got[-1]["status"], got[-1]["t_fail"], nominal, envs, keep.get(0), len(pert))
+        out[c.key] = _run_case(c)
         if tick is not None:
             tick(c.key)
     return out

@@ -1,0 +1,363 @@
+"""The underactuated suite's tables (rows for CSV and Markdown, from the runs' outcomes) and its ``REPORT.md``.
+
+Every number shown is read from the outcomes of :func:`hosmc.suites.ua_runs.run_cases`; the CSV files and the
+Markdown tables are made from the same rows. Verdicts are :mod:`hosmc.stats`'s: single runs within the sum of
+their measured spreads (:func:`hosmc.stats.compare_single`, :func:`hosmc.stats.ordering`), paired draws with a
+bootstrap interval and the tie rule (:func:`hosmc.stats.compare_paired`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..paper.fmt import g, label, md_table, status_text, verdict_text
+from ..results import atomic_write_text, to_jsonable
+from ..stats import Verdict, ordering
+from .crane_metrics import METRIC_LABELS, METRICS, PUBLISHED, PUBLISHED_SOURCE
+from .ua_runs import Outcome
+
+__all__ = ["PUBLISHED_DECIMALS", "HOSMC_METRICS", "Tables", "write_csv", "render"]
+
+#: Decimals of each published number: a value agrees with it within half a unit of its last digit.
+PUBLISHED_DECIMALS = {"rmse": 2, "settling_time": 2, "overshoot": 1, "control_effort": 0, "max_swing_deg": 1,
+                      "residual_swing_deg": 2}  # fmt: skip
+#: hosmc's metrics shown for every run, with their headers.
+HOSMC_METRICS = {
+    "IAE.x": "IAE x (m·s)", "IAE.theta": "IAE θ (rad·s)", "effort": "effort ∫F² (N²s, chattering window)",
+    "TV": "TV of F (N, chattering window)", "residual_swing_deg": "residual swing max|θ| (deg, chattering window)",
+    "u_max": "max |F| (N)",
+}  # fmt: skip
+
+
+def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:
+    """Rows as CSV, the union of their keys as columns in order of appearance, floats at full precision."""
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([repr(v) if isinstance(v, float) else v for v in (r.get(c, "") for c in cols)])
+    atomic_write_text(path, buf.getvalue())
+    return path
+
+
+def _pm(o: Outcome, m: str, digits: int = 4) -> str:
+    v = o.metrics.get(m, math.nan)
+    s = o.spread(m)
+    if not math.isfinite(v):
+        return "–"
+    return g(v, digits) + (f" ± {g(s, 2)}" if s > 0 else "")
+
+
+class Tables:
+    """The suite's tables from the outcomes; ``single`` is :func:`hosmc.suites.underactuated.single_verdict`."""
+
+    def __init__(
+        self, scs: Mapping[str, Any], res: Mapping[str, Outcome], crane_spread: dict[str, Any],
+        cart_spread: dict[str, Any], single: Callable[[Outcome, Outcome, str], Verdict | None],
+    ) -> None:  # fmt: skip
+        self.scs, self.res, self.single = scs, res, single
+        self.crane_spread, self.cart_spread = crane_spread, cart_spread
+
+    def of(self, scenario: str) -> dict[str, Outcome]:
+        """The outcomes of a scenario's controllers, by controller."""
+        return {c: self.res[f"{scenario}/{c}"] for c in self.scs[scenario].controllers}
+
+    # -- the crane -----------------------------------------------------------------------------------
+    def crane_opensmc_rows(self) -> list[dict[str, Any]]:
+        """OpenSMC's metrics of hosmc's runs, beside the published ones (nominal) and whether they agree."""
+        rows = []
+        for sc in ("crane_step", "crane_step_disturbance"):
+            for c, o in self.of(sc).items():
+                row: dict[str, Any] = {"scenario": sc, "controller": c, "status": o.status}
+                for m in METRICS:
+                    v = o.metrics[f"opensmc.{m}"]
+                    row[m] = v
+                    row[f"{m}_spread"] = o.spread(f"opensmc.{m}")
+                    if sc == "crane_step":
+                        p = PUBLISHED[c][m]
+                        row[f"{m}_published"] = p
+                        tol = 0.5 * 10.0 ** -PUBLISHED_DECIMALS[m] + row[f"{m}_spread"]
+                        row[f"{m}_agrees"] = bool(math.isfinite(v) and abs(v - p) <= tol)
+                rows.append(row)
+        return rows
+
+    def crane_hosmc_rows(self, scenarios: Sequence[str]) -> list[dict[str, Any]]:
+        """hosmc's metrics of each law in each scenario (with envelopes), and, beyond the nominal, the verdict of
+        each scenario's run against the nominal run of the same law on IAE x and the residual swing."""
+        rows = []
+        nominal = self.of("crane_step")
+        for sc in scenarios:
+            for c, o in self.of(sc).items():
+                row: dict[str, Any] = {"scenario": sc, "controller": c, "status": o.status, "t_fail": o.t_fail}
+                for m in HOSMC_METRICS:
+                    row[m] = o.metrics[m]
+                    row[f"{m}_spread"] = o.spread(m)
+                if sc != "crane_step":
+                    for m in ("IAE.x", "residual_swing_deg", "TV"):
+                        v = self.single(o, nominal[c], m)
+                        row[f"{m}_vs_nominal"] = "–" if v is None else v.outcome
+                rows.append(row)
+        return rows
+
+    def ranking(self, scenario: str, metric: str) -> str:
+        """The laws of ``scenario`` best first on ``metric``, ``<`` decided, ``≈`` a tie (failed runs last)."""
+        runs = self.of(scenario)
+        vals = {c: o.metrics[metric] for c, o in runs.items() if o.ok}
+        order = ordering(vals, {c: runs[c].spread(metric) for c in vals})
+        text = ""
+        for i, (c, rel) in enumerate(order):
+            text += (f" {rel} " if i else "") + label(c)
+        failed = [label(c) for c, o in runs.items() if not o.ok]
+        return text + (f" (failed: {', '.join(failed)})" if failed else "")
+
+    # -- the paired studies --------------------------------------------------------------------------
+    @staticmethod
+    def paired_rows(study: Mapping[str, Any]) -> list[dict[str, Any]]:
+        """One row per pair of laws and metric."""
+        rows = []
+        for p in study["pairs"]:
+            for m, v in p["verdicts"].items():
+                d = v.as_dict() if isinstance(v, Verdict) else None
+                rows.append({"a": p["a"], "b": p["b"], "pairs": p["pairs"], "metric": m,
+                             "outcome": d["outcome"] if d else "–", "reason": d["reason"] if d else "too few pairs",
+                             "mean_a": d["a"] if d else math.nan, "mean_b": d["b"] if d else math.nan,
+                             "mean_difference": d["difference"] if d else math.nan,
+                             "ci_low": d["ci"][0] if d else math.nan, "ci_high": d["ci"][1] if d else math.nan,
+                             "sensitivity": d["sensitivity"] if d else math.nan})  # fmt: skip
+        return rows
+
+    # -- cart-pole, swing-up, double pendulum --------------------------------------------------------
+    def plain_rows(self, keys: Sequence[str]) -> list[dict[str, Any]]:
+        """Status, metrics and envelopes of the outcomes ``keys``."""
+        rows = []
+        for k in keys:
+            o = self.res[k]
+            row: dict[str, Any] = {"case": k, "status": o.status, "t_fail": o.t_fail}
+            for m, v in o.metrics.items():
+                if not m.startswith("opensmc."):
+                    row[m] = v
+                    if o.envelopes:
+                        row[f"{m}_spread"] = o.spread(m)
+            rows.append(row)
+        return rows
+
+    def tolerance_keys(self, prefix: str) -> list[str]:
+        return [k for k in self.res if k.startswith(prefix)]
+
+    def csv_tables(self) -> dict[str, list[dict[str, Any]]]:
+        """Every table by file stem."""
+        return {
+            "crane_opensmc_metrics": self.crane_opensmc_rows(),
+            "crane_hosmc_metrics": self.crane_hosmc_rows(("crane_step", "crane_step_disturbance",
+                                                          *self._beyond())),
+            "crane_spread_paired": self.paired_rows(self.crane_spread),
+            "cart_pole": self.plain_rows([f"cart_pole_offset/{c}" for c in self.scs["cart_pole_offset"].controllers]),
+            "cart_pole_spread_paired": self.paired_rows(self.cart_spread),
+            "swing_up": self.plain_rows(["cart_pole_swing_up/supervisor"]),
+            "double_pendulum": self.plain_rows(["double_pendulum_offset/lqr_smc", *self.tolerance_keys("dp_")]),
+        }  # fmt: skip
+
+    def _beyond(self) -> list[str]:
+        return [k for k in self.scs if k.startswith("crane_") and k not in ("crane_step", "crane_step_disturbance")]
+
+    def verdicts_data(self) -> dict[str, Any]:
+        """The verdicts as data (``verdicts.json``)."""
+        return to_jsonable({
+            "crane_published": [{k: v for k, v in r.items() if k.endswith("_agrees") or k in ("controller",)}
+                                for r in self.crane_opensmc_rows() if r["scenario"] == "crane_step"],
+            "crane_rankings": {sc: {m: self.ranking(sc, m) for m in HOSMC_METRICS}
+                               for sc in ("crane_step", "crane_step_disturbance", *self._beyond())},
+            "crane_spread": self.paired_rows(self.crane_spread),
+            "cart_pole_spread": self.paired_rows(self.cart_spread),
+            "cart_pole_rankings": {m: self.ranking("cart_pole_offset", m) for m in ("IAE.x", "IAE.theta", "TV")},
+        })  # fmt: skip
+
+
+# -- Markdown ------------------------------------------------------------------------------------------
+def _fig(stem: str, caption: str) -> str:
+    return f"![{caption}]({stem}.png)\n\n*{caption}*\n"
+
+
+def _crane_section(t: Tables) -> str:
+    rows = t.crane_opensmc_rows()
+    md = ["## 1. The overhead crane: OpenSMC's benchmark\n",
+          "Qian and Yi's crane (M = 37.32 kg, m = 5 kg, l = 1.05 m), the trolley from rest to 2 m with zero swing, "
+          "Ts = 1e-4 s, T = 15 s (`crane_step.toml`); the three hierarchical laws with the gains of OpenSMC's "
+          "script (hosmc's defaults: EXACT, not tuned here). The disturbance case (`crane_step_disturbance.toml`) "
+          "adds OpenSMC's 5 sin(πt) N to the force.\n",
+          f"### 1.1 OpenSMC's metrics, recomputed by hosmc, beside the published numbers ({PUBLISHED_SOURCE})\n",
+          "The metrics are OpenSMC's own definitions (its MATLAB `+benchmark/Metrics.m`, restated once in "
+          "`hosmc.suites.crane_metrics`): RMSE over the trolley's position AND velocity errors, the overshoot over "
+          "the same two rows (a trolley speed counts), the residual swing the RMS of θ over the last 20 % of the "
+          "samples. Each hosmc value is shown ± its numerical sensitivity (spread over rounding-level reruns, "
+          "`hosmc.stats.envelope`); **agrees** means within half a unit of the published number's last digit plus "
+          "that spread, otherwise the difference is given.\n"]
+    header = ["law", "case", *(METRIC_LABELS[m] for m in METRICS)]
+    body = []
+    for r in rows:
+        cells = [label(r["controller"]), "nominal" if r["scenario"] == "crane_step" else "disturbance"]
+        for m in METRICS:
+            v, s = r[m], r[f"{m}_spread"]
+            txt = "–" if not math.isfinite(v) else g(v, 4) + (f" ± {g(s, 2)}" if s > 0 else "")
+            if r["scenario"] == "crane_step":
+                p = r[f"{m}_published"]
+                txt += f" (pub. {g(p, 6)}: " + ("agrees)" if r[f"{m}_agrees"] else f"differs by {g(v - p, 3)})")
+            cells.append(txt)
+        body.append(cells)
+    md.append(md_table(header, body))
+    n_ag = sum(r[f"{m}_agrees"] for r in rows if r["scenario"] == "crane_step" for m in METRICS)
+    md.append(f"\n{n_ag} of {3 * len(METRICS)} published numbers are reproduced. The published table was made "
+              "by OpenSMC's `run_final_tables.m` with other gains for the incremental and combining laws and a "
+              "500 N clip inside them (see `benchmarks/crane.py`, which runs OpenSMC itself on the same plant and "
+              "explains each difference); this table uses the script's gains, as hosmc's defaults do. No gain was "
+              "changed to approach the published numbers.\n")
+    md.append(_fig("ua_crane_nominal", "Crane, nominal: trolley position, swing angle, error norm, force of each law"))
+    md.append(_fig("ua_crane_disturbance", "Crane with the 5 N sinusoidal force disturbance"))
+    md.append("### 1.2 hosmc's metrics, and what OpenSMC cannot run\n")
+    md.append("hosmc's own metrics (`hosmc.metrics`; chattering window 12–15 s). Beyond OpenSMC's benchmark: "
+              "`crane_noise` (Gaussian sensor noise, 1 mm / 1 mrad, GUESS), `crane_force_limit` (the force limited "
+              "to 50 N in the actuator), `crane_implicit` (the implicit sign of every law), `crane_output_feedback` "
+              "(rates from a Levant differentiator, order 2, L = 50, GUESS). The columns *vs nominal* compare each "
+              "run with the nominal run of the same law (`hosmc.stats.compare_single`, within both envelopes): "
+              "better / worse / tie.\n")
+    hrows = t.crane_hosmc_rows(("crane_step", "crane_step_disturbance", *t._beyond()))
+    header = ["case", "law", "status", *HOSMC_METRICS.values(), "IAE x vs nominal", "residual swing vs nominal",
+              "TV vs nominal"]
+    body = []
+    for r in hrows:
+        o = t.res[f"{r['scenario']}/{r['controller']}"]
+        body.append([r["scenario"], label(r["controller"]), status_text(o.status, o.t_fail),
+                     *(_pm(o, m) for m in HOSMC_METRICS),
+                     *(r.get(f"{m}_vs_nominal", "") for m in ("IAE.x", "residual_swing_deg", "TV"))])  # fmt: skip
+    md.append(md_table(header, body))
+    md.append("\nRankings of the three laws (best first; `≈` a tie within the measured sensitivity, "
+              "`hosmc.stats.ordering`):\n")
+    body = [[sc, HOSMC_METRICS[m], t.ranking(sc, m)] for sc in ("crane_step", "crane_step_disturbance", *t._beyond())
+            for m in ("IAE.x", "IAE.theta", "residual_swing_deg", "TV")]  # fmt: skip
+    md.append(md_table(["case", "metric", "ranking"], body))
+    md.append(_paired_section(t.crane_spread, "### 1.3 Parameter spread: payload mass and cable length",
+                              "true payload mass m ~ U(2.5, 7.5) kg and cable length l ~ U(0.8, 1.3) m (GUESS ranges); "
+                              "the laws keep the nominal model (m = 5 kg, l = 1.05 m)"))  # fmt: skip
+    return "\n".join(md)
+
+
+def _paired_section(study: Mapping[str, Any], title: str, what: str) -> str:
+    n = study["draws"]
+    md = [f"{title}\n",
+          f"{n} draws of the {what}, the same draws for every law (common random numbers); every pair of laws "
+          "compared on each metric over the draws both finished: the mean of the per-draw differences `a − b` with "
+          "a 95 % BCa bootstrap interval (seeded), a **tie** when the interval covers 0 or the mean is within the "
+          "numerical sensitivity (each law's largest relative spread over rounding-level reruns of the first "
+          f"draws, times its mean; `hosmc.stats.compare_paired`). Failed runs (of {n}): "
+          + ", ".join(f"{label(c)} {k}" for c, k in study["failed"].items()) + ".\n"]
+    body = []
+    for p in study["pairs"]:
+        for m, v in p["verdicts"].items():
+            body.append([f"{label(p['a'])} vs {label(p['b'])}", HOSMC_METRICS.get(m, m), p["pairs"],
+                         "–" if v is None else g(v.a, 4), "–" if v is None else g(v.b, 4), verdict_text(v)])
+    md.append(md_table(["pair a vs b", "metric", "pairs", "mean a", "mean b", "verdict for a"], body))
+    return "\n".join(md)
+
+
+def _cart_section(t: Tables) -> str:
+    runs = t.of("cart_pole_offset")
+    md = ["## 2. The cart-pole with its cart\n",
+          "Liu's cart-pole (mc = 1 kg, m = 0.1 kg, l = 0.5 m) with the cart as a state and a 2.4 m half-rail "
+          "(`cart_pole_offset.toml`), from x = 0.5 m, θ = 0.2 rad at rest, Ts = 1 ms, T = 10 s; cart AND pole to "
+          "rest at 0. Laws: the LQR-surface law (`lqr_smc`, surface from the LQR gain with Q = diag(1, 10, 1, 1), "
+          "R = 0.1: a design, not tuned; super-twisting reaching law with its default gains, GUESS), the "
+          "aggregated HSMC (hand-picked gains c1 = 1, c2 = 10, α = −0.2, GUESS) and APID-TOSMC on the aggregated "
+          "surface (hosmc's extension, not the paper's; the paper's APID-TOSMC gains, the same aggregated gains, "
+          "GUESS).\n"]
+    body = []
+    for c, o in runs.items():
+        body.append([label(c), status_text(o.status, o.t_fail), _pm(o, "IAE.x"), _pm(o, "IAE.theta"),
+                     g(o.metrics["max_abs_x"], 3), g(o.metrics["final_abs_e.x"], 3),
+                     g(o.metrics["final_abs_e.theta"], 3), _pm(o, "u_max"), _pm(o, "TV")])  # fmt: skip
+    md.append(md_table(["law", "status", "IAE x (m·s)", "IAE θ (rad·s)", "max |x| (m)", "|x(T)| (m)", "|θ(T)| (rad)",
+                        "max |F| (N)", "TV of F (N, 8–10 s)"], body))  # fmt: skip
+    bad = [c for c, o in runs.items() if not o.ok]
+    drift = [c for c, o in runs.items() if o.ok and o.metrics["final_abs_e.x"] > 0.05]
+    notes = []
+    for c in bad:
+        o = runs[c]
+        notes.append(f"**{label(c)} does not work here**: the run stops ({status_text(o.status, o.t_fail)}).")
+    for c in drift:
+        notes.append(f"**{label(c)} keeps the pole up but does not bring the cart back**: |x(T)| = "
+                     f"{g(runs[c].metrics['final_abs_e.x'], 3)} m after {g(t.scs['cart_pole_offset'].T, 3)} s.")
+    if notes:
+        md.append("\n" + " ".join(notes) + "\n")
+    md.append(_fig("ua_cart_pole_offset", "Cart-pole from x = 0.5 m, θ = 0.2 rad: cart, pole, error norm, force"))
+    md.append(_paired_section(t.cart_spread, "### 2.1 Robustness: pole mass, cart friction, a force pulse",
+                              "true pole mass m ~ U(0.05, 0.2) kg, cart friction b_c ~ U(0, 0.5) N s/m and a force "
+                              "pulse on the cart of U(−10, 10) N for 0.1 s at T/2 (GUESS ranges); the laws keep the "
+                              "nominal model"))  # fmt: skip
+    o = t.res["cart_pole_swing_up/supervisor"]
+    md.append("\n### 2.2 Swing-up and catch from hanging\n")
+    md.append("The energy swing-up of Astrom and Furuta with a cart-centring PD (`cart_pole_swing_up.toml`, the "
+              "law's defaults, GUESS) from θ = π − 0.01 rad, under the supervisor (`hosmc.controllers.supervisor`, "
+              "θ_on = 0.3 rad, θ_off = 0.6 rad, GUESS) that hands over to the LQR-surface law of section 2 near "
+              "upright. The supervisor is built in Python by the suite: a scenario file cannot yet name its two "
+              "laws.\n")
+    body = [["switch times (s)", "; ".join(f"{g(x['t'], 5)} ({x['kind']})" for x in o.extra.get("switches", []))
+             or "none"],
+            ["status", status_text(o.status, o.t_fail)], ["|x(T)| (m)", g(o.metrics["final_abs_e.x"], 3)],
+            ["|θ(T)| (rad)", g(o.metrics["final_abs_e.theta"], 3)], ["max |x| (m)", g(o.metrics["max_abs_x"], 3)],
+            ["max |F| (N)", _pm(o, "u_max")]]  # fmt: skip
+    md.append(md_table(["quantity", "value"], body))
+    md.append(_fig("ua_swing_up", "Swing-up and catch: cart, pole, error norm, force; switch times dotted"))
+    return "\n".join(md)
+
+
+def _dp_section(t: Tables) -> str:
+    o = t.res["double_pendulum_offset/lqr_smc"]
+    md = ["## 3. The double inverted pendulum on a cart\n",
+          "dip-smc-pso's parameters (`double_pendulum_offset.toml`), force limited to 150 N, both links from "
+          "0.05 rad at rest, Ts = 1 ms, T = 10 s; the LQR-surface law (n = 3) with Q = diag(1, 10, 10, 1, 1, 1), "
+          "R = 0.1 (a design) and super-twisting with its default gains (GUESS).\n"]
+    body = [["0.05 rad (base)", "1", status_text(o.status, o.t_fail), _pm(o, "IAE.theta1"), _pm(o, "IAE.theta2"),
+             g(o.metrics["max_abs_x"], 3), g(o.metrics["final_abs_e.theta1"], 3), _pm(o, "u_max")]]
+    for k in t.tolerance_keys("dp_"):
+        r = t.res[k]
+        off, scale = (k.split("/")[1] + " rad", "1") if k.startswith("dp_offset") else ("0.05 rad", k.split("/")[1])
+        body.append([off, scale, status_text(r.status, r.t_fail), _pm(r, "IAE.theta1"), _pm(r, "IAE.theta2"),
+                     g(r.metrics["max_abs_x"], 3), g(r.metrics["final_abs_e.theta1"], 3), _pm(r, "u_max")])
+    md.append(md_table(["initial offset", "true m2 / nominal", "status", "IAE θ1 (rad·s)", "IAE θ2 (rad·s)",
+                        "max |x| (m)", "|θ1(T)| (rad)", "max |F| (N)"], body))  # fmt: skip
+    caught = [float(k.split("/")[1]) for k in t.tolerance_keys("dp_offset") if t.res[k].ok
+              and t.res[k].metrics["final_abs_e.theta1"] < 0.01]  # fmt: skip
+    lost = [float(k.split("/")[1]) for k in t.tolerance_keys("dp_offset") if float(k.split("/")[1]) not in caught]
+    md.append(f"\nCaught (|θ1(T)| < 0.01 rad) from offsets {', '.join(g(x, 3) for x in caught) or 'none'} rad; "
+              f"not from {', '.join(g(x, 3) for x in lost) or 'none of those tried'} rad.\n")
+    md.append(_fig("ua_double_pendulum", "Double pendulum on a cart from 0.05 rad: cart, links, error norm, force"))
+    return "\n".join(md)
+
+
+def render(
+    t: Tables, *, horizon: float | None, command: str, n_runs: int, formats: Sequence[str], wall_s: float
+) -> str:
+    """The whole ``REPORT.md``."""
+    head = ["# Underactuated systems: the crane, the cart-pole with its cart, the double pendulum\n",
+            f"Generated by `{command}` ({n_runs} simulated runs, the rounding-level reruns included; "
+            f"{wall_s / 60:.1f} min until the report). Every file is under the output directory; figures are "
+            f"{', '.join(formats).upper()}.\n"]
+    if horizon is not None:
+        head.append(f"**Smoke run: every scenario shortened to T = {g(horizon)} s.** The numbers below are NOT "
+                    "those of the experiments described.\n")
+    head.append("Verdict rules, as in the paper's report (docs/verdicts.md): a single run against another is a "
+                "tie when the difference is within the sum of their numerical sensitivities (spreads over reruns "
+                "with inputs scaled by 1 ± k·1e-13); paired draws are compared with a bootstrap interval of the mean "
+                "difference and the same tie rule. GUESS marks every gain or range chosen here; nothing was tuned "
+                "to reach a published number. Data: `metrics.json` (every run, its metrics and envelopes), "
+                "`verdicts.json`, the tables as CSV; traces of the cart-pole and double-pendulum runs under "
+                "`runs/` (the crane's 150,001-sample runs are not written: `hosmc run` of their scenario files "
+                "writes them).\n")
+    return "\n".join([*head, _crane_section(t), _cart_section(t), _dp_section(t)]) + "\n"
