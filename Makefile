@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: venv test test-all test-wheel test-boundscheck lint docs reproduce publish-report clean
+.PHONY: venv test test-all test-wheel test-boundscheck lint docs reproduce publish-report publish-underactuated clean
 
 # what `make test` and `make reproduce` need: the package editable, the CLI, the adapters, the test tools
 $(STAMP): pyproject.toml
@@ -53,9 +53,17 @@ docs: $(DOCS_STAMP)
 PAPER_OUT ?= results/paper
 FIG_DIR   := docs/reproduction
 
+# The underactuated suite (crane, cart-pole with its cart, double pendulum): `hosmc reproduce --suite
+# underactuated` writes only under $(UA_OUT); `publish-underactuated` copies its report to UNDERACTUATED.md
+# and its PNG figures to docs/underactuated/.
+UA_OUT     ?= results/underactuated
+UA_FIG_DIR := docs/underactuated
+
 reproduce: $(STAMP)
 	$(VENV)/bin/hosmc reproduce --tuned --out $(PAPER_OUT)
 	$(MAKE) --no-print-directory publish-report PAPER_OUT=$(PAPER_OUT)
+	$(VENV)/bin/hosmc reproduce --suite underactuated --out $(UA_OUT)
+	$(MAKE) --no-print-directory publish-underactuated UA_OUT=$(UA_OUT)
 
 publish-report:
 	test -f $(PAPER_OUT)/REPORT.md
@@ -64,6 +72,14 @@ publish-report:
 	cp $(PAPER_OUT)/fig*.png $(FIG_DIR)/
 	sed -e 's#](\(fig[0-9][0-9]_[A-Za-z0-9_]*\.png\))#]($(FIG_DIR)/\1)#' $(PAPER_OUT)/REPORT.md > REPRODUCTION.md.tmp
 	mv REPRODUCTION.md.tmp REPRODUCTION.md
+
+publish-underactuated:
+	test -f $(UA_OUT)/REPORT.md
+	mkdir -p $(UA_FIG_DIR)
+	rm -f $(UA_FIG_DIR)/ua_*.png
+	cp $(UA_OUT)/ua_*.png $(UA_FIG_DIR)/
+	sed -e 's#](\(ua_[A-Za-z0-9_]*\.png\))#]($(UA_FIG_DIR)/\1)#' $(UA_OUT)/REPORT.md > UNDERACTUATED.md.tmp
+	mv UNDERACTUATED.md.tmp UNDERACTUATED.md
 
 .PHONY: bench bench-quick
 

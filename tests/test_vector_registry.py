@@ -9,7 +9,8 @@ import pytest
 import hosmc
 from hosmc.registry import PLANTS, get_plant
 
-SHIPPED = {"two_link_arm": (2, 2, ("tau1", "tau2")), "surface_vessel": (3, 3, ("X", "Y", "N"))}
+SHIPPED = {"two_link_arm": (2, 2, ("tau1", "tau2")), "surface_vessel": (3, 3, ("X", "Y", "N")),
+           "cart_pole": (2, 1, ("F",)), "overhead_crane": (2, 1, ("F",)), "double_pendulum_cart": (3, 1, ("F",))}
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))

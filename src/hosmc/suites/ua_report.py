@@ -30,7 +30,7 @@ PUBLISHED_DECIMALS = {"rmse": 2, "settling_time": 2, "overshoot": 1, "control_ef
 HOSMC_METRICS = {
     "IAE.x": "IAE x (m·s)", "IAE.theta": "IAE θ (rad·s)", "effort": "effort ∫F² (N²s, chattering window)",
     "TV": "TV of F (N, chattering window)", "residual_swing_deg": "residual swing max|θ| (deg, chattering window)",
-    "u_max": "max |F| (N)",
+    "u_max": "max |F| commanded (N)",
 }  # fmt: skip
 
 
@@ -51,6 +51,8 @@ def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:
 def _pm(o: Outcome, m: str, digits: int = 4) -> str:
     v = o.metrics.get(m, math.nan)
     s = o.spread(m)
+    if v == math.inf:
+        return "∞"
     if not math.isfinite(v):
         return "–"
     return g(v, digits) + (f" ± {g(s, 2)}" if s > 0 else "")
@@ -206,10 +208,12 @@ def _crane_section(t: Tables) -> str:
         cells = [label(r["controller"]), "nominal" if r["scenario"] == "crane_step" else "disturbance"]
         for m in METRICS:
             v, s = r[m], r[f"{m}_spread"]
-            txt = "–" if not math.isfinite(v) else g(v, 4) + (f" ± {g(s, 2)}" if s > 0 else "")
+            txt = "∞ (not settled)" if v == math.inf else "–" if not math.isfinite(v) else g(v, 4) + (
+                f" ± {g(s, 2)}" if s > 0 else "")
             if r["scenario"] == "crane_step":
                 p = r[f"{m}_published"]
-                txt += f" (pub. {g(p, 6)}: " + ("agrees)" if r[f"{m}_agrees"] else f"differs by {g(v - p, 3)})")
+                diff = "differs)" if not math.isfinite(v) else f"differs by {g(v - p, 3)})"
+                txt += f" (pub. {g(p, 6)}: " + ("agrees)" if r[f"{m}_agrees"] else diff)
             cells.append(txt)
         body.append(cells)
     md.append(md_table(header, body))
@@ -335,8 +339,10 @@ def _dp_section(t: Tables) -> str:
     caught = [float(k.split("/")[1]) for k in t.tolerance_keys("dp_offset") if t.res[k].ok
               and t.res[k].metrics["final_abs_e.theta1"] < 0.01]  # fmt: skip
     lost = [float(k.split("/")[1]) for k in t.tolerance_keys("dp_offset") if float(k.split("/")[1]) not in caught]
-    md.append(f"\nCaught (|θ1(T)| < 0.01 rad) from offsets {', '.join(g(x, 3) for x in caught) or 'none'} rad; "
-              f"not from {', '.join(g(x, 3) for x in lost) or 'none of those tried'} rad.\n")
+    md.append(f"\nCaught (|θ1(T)| < 0.01 rad at the end) from the offsets {', '.join(g(x, 3) for x in caught) or '–'} "
+              f"rad; lost from {', '.join(g(x, 3) for x in lost) or 'none of those tried'}"
+              f"{' rad' if lost else ''}. The true upper-link mass may differ from the model's by the factors of "
+              "the table's second column.\n")
     md.append(_fig("ua_double_pendulum", "Double pendulum on a cart from 0.05 rad: cart, links, error norm, force"))
     return "\n".join(md)
 

@@ -131,40 +131,55 @@ def run_metrics(res: SimResult, spec: MetricSpec, opensmc: bool = False) -> dict
     return out
 
 
+def _group(s: VectorSetup) -> tuple[Any, ...]:
+    """What one vector batch call needs in common (:func:`hosmc.vector_batch.run_vector_batch`)."""
+    return (s.plant.kernels, type(s.laws[0]), s.Ts, s.n_steps, s.n_sub, s.plant.n, s.plant.m)
+
+
 def run_setups(setups: Sequence[VectorSetup], each: Callable[[int, SimResult], None]) -> None:
-    """Run ``setups`` :data:`CHUNK` at a time with their traces; call ``each(i, result)`` for every run."""
-    for i0 in range(0, len(setups), CHUNK):
-        chunk = list(setups[i0:i0 + CHUNK])
-        b = run_batch(chunk, keep_traces=True, hf_share=True, workers=min(len(chunk), 2))
-        for j, res in enumerate(b.traces or []):
-            each(i0 + j, res)
-
-
-def _run_case(c: Case) -> Outcome:
-    """One case and its reruns."""
-    pert = perturbed_setups(c.setup) if c.envelope else []
-    setups = [c.setup] + [p for _, _, p in pert]
-    got: dict[int, dict[str, float]] = {}
-    first: list[SimResult] = []
-
-    def each(i: int, res: SimResult) -> None:
-        got[i] = run_metrics(res, c.spec, c.opensmc)
-        if i == 0:
-            first.append(res)
-
-    run_setups(setups, each)
-    r0 = first[0]
-    nominal = got[0]
-    envs = {m: envelope(v, [got[i][m] for i in range(1, len(setups))]) for m, v in nominal.items()} if pert else {}
-    t_fail = math.nan if r0.t_fail is None else float(r0.t_fail)
-    return Outcome(c.key, r0.status.value, t_fail, nominal, envs, r0 if c.keep else None, len(pert))
+    """Run ``setups`` with their traces, :data:`CHUNK` at a time (consecutive runs of one group), on two threads;
+    call ``each(i, result)`` for every run, in order."""
+    i = 0
+    while i < len(setups):
+        key = _group(setups[i])
+        j = i + 1
+        while j < len(setups) and j - i < CHUNK and _group(setups[j]) == key:
+            j += 1
+        b = run_batch(list(setups[i:j]), keep_traces=True, hf_share=True, workers=min(j - i, 2))
+        for k, res in enumerate(b.traces or []):
+            each(i + k, res)
+        i = j
 
 
 def run_cases(cases: Sequence[Case], tick: Callable[[str], None] | None = None) -> dict[str, Outcome]:
-    """Run every case and its reruns; the outcomes by key (with the run where the case keeps it)."""
-    out: dict[str, Outcome] = {}
-    for c in cases:
-        out[c.key] = _run_case(c)
-        if tick is not None:
+    """Run every case and its reruns, pooled into batch calls; the outcomes by key (with the run where the case
+    keeps it). ``tick(key)`` after each case."""
+    flat: list[tuple[int, VectorSetup]] = []  # (case, setup): the case's run first, then its reruns
+    n_pert = []
+    for ci, c in enumerate(cases):
+        pert = perturbed_setups(c.setup) if c.envelope else []
+        n_pert.append(len(pert))
+        flat += [(ci, c.setup)] + [(ci, p) for _, _, p in pert]
+    got: list[list[dict[str, float]]] = [[] for _ in cases]
+    first: dict[int, SimResult] = {}  # the kept runs only: a crane run's traces are ~10^2 MB
+    status: dict[int, tuple[str, float]] = {}
+
+    def each(i: int, res: SimResult) -> None:
+        ci = flat[i][0]
+        c = cases[ci]
+        if not got[ci]:
+            status[ci] = (res.status.value, math.nan if res.t_fail is None else float(res.t_fail))
+            if c.keep:
+                first[ci] = res
+        got[ci].append(run_metrics(res, c.spec, c.opensmc))
+        if len(got[ci]) == 1 + n_pert[ci] and tick is not None:
             tick(c.key)
+
+    run_setups([s for _, s in flat], each)
+    out: dict[str, Outcome] = {}
+    for ci, c in enumerate(cases):
+        vals = got[ci]
+        nominal = vals[0]
+        envs = {m: envelope(v, [x[m] for x in vals[1:]]) for m, v in nominal.items()} if n_pert[ci] else {}
+        out[c.key] = Outcome(c.key, *status[ci], nominal, envs, first.get(ci), n_pert[ci])
     return out

@@ -83,7 +83,7 @@ CART_SPREAD = {"n": 48, "seed": 20261221, "m": (0.05, 0.2), "b_c": (0.0, 0.5), "
 #: Draws whose rounding-level reruns measure the numerical sensitivity of a paired study (as hosmc.paper.fair).
 SENSITIVITY_DRAWS = 2
 #: Double pendulum: initial offsets of both links [rad] and scales of the true upper-link mass m2 tried.
-DP_OFFSETS = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3)
+DP_OFFSETS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 DP_MASS_SCALES = (0.5, 1.5, 2.0, 3.0)
 #: Metrics of the paired comparisons (lower is better).
 PAIRED_METRICS = ("IAE.x", "IAE.theta", "TV", "residual_swing_deg")
@@ -300,7 +300,7 @@ def reproduce(
     scs = load_scenarios(scenario_dir, horizon)  # every file validated before anything is written
     claim(out, COMMAND, ())
     crane = _cases(scs["crane_step"], opensmc=True) + _cases(scs["crane_step_disturbance"], opensmc=True)
-    beyond = [c for f in CRANE_BEYOND for c in _cases(scs[f], opensmc=True)]
+    beyond = [c for f in CRANE_BEYOND for c in _cases(scs[f], opensmc=True, keep=False)]
     spread, crane_draws = crane_spread_cases(scs["crane_step"], draws)
     cart = _cases(scs["cart_pole_offset"])
     cart_sp, cart_draws = cart_spread_cases(scs["cart_pole_offset"], draws)

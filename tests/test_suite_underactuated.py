@@ -1,0 +1,128 @@
+"""``hosmc reproduce --suite underactuated``: it writes only under --out, its tables are its runs', its inputs are
+checked before anything runs, and a bad suite name is one line with exit code 2."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hosmc import cli
+from hosmc.outdir import MARKER, OutputDirError, write_marker
+from hosmc.paper.fmt import g
+from hosmc.scenario import ScenarioError
+from hosmc.suites import underactuated as ua
+from hosmc.suites.ua_figures import FIGURES
+
+ROOT = Path(__file__).resolve().parents[1]
+#: A smoke run: every scenario cut to this horizon [s], two draws per paired study.
+HORIZON = 0.05
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, ua.UAResult]:
+    """One smoke run through the command line, from an empty working directory beside --out."""
+    base = tmp_path_factory.mktemp("ua")
+    cwd, out = base / "cwd", base / "out"
+    cwd.mkdir()
+    old = os.getcwd()
+    os.chdir(cwd)
+    try:
+        rc = cli.main(["reproduce", "--suite", "underactuated", "--out", str(out), "--horizon", str(HORIZON),
+                       "--draws", "2", "--no-pdf", "-q", "--scenarios", str(ROOT / "scenarios")])  # fmt: skip
+    finally:
+        os.chdir(old)
+    assert rc == 0
+    return base, cwd, out
+
+
+def test_writes_only_under_out(smoke: tuple[Path, Path, Path]) -> None:
+    base, cwd, out = smoke
+    assert sorted(p.name for p in base.iterdir()) == ["cwd", "out"]
+    assert list(cwd.iterdir()) == []  # nothing in the working directory
+    marker = json.loads((out / MARKER).read_text())
+    assert marker["command"] == ua.COMMAND
+    top = {p.name for p in out.iterdir()} - {MARKER}
+    assert top == set(marker["files"])  # every name it wrote is recorded as its own
+    assert {"REPORT.md", "cart_pole.csv", "crane_opensmc_metrics.csv", "metrics.json", "runs",
+            "ua_crane_nominal.png", "ua_swing_up.png"} <= top  # fmt: skip
+    assert "Smoke run: every scenario shortened" in (out / "REPORT.md").read_text()
+
+
+def test_table_is_the_runs(smoke: tuple[Path, Path, Path]) -> None:
+    """IAE of the cart position recomputed from the written trace equals the CSV table's and the report's."""
+    _, _, out = smoke
+    with (out / "runs" / "cart_pole_offset" / "lqr_smc.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    t = np.array([float(r["t"]) for r in rows])
+    e = np.array([float(r["e_x"]) for r in rows])
+    iae = float(np.trapezoid(np.abs(e), t))  # the metric window is the whole run
+    with (out / "cart_pole.csv").open() as f:
+        table = {r["case"]: r for r in csv.DictReader(f)}
+    have = float(table["cart_pole_offset/lqr_smc"]["IAE.x"])
+    assert math.isclose(have, iae, rel_tol=1e-9)
+    report = (out / "REPORT.md").read_text()
+    line = next(ln for ln in report.splitlines() if ln.startswith("| LQR-surface SMC | ok"))
+    assert line.split(" | ")[2].split(" ±")[0] == g(iae, 4)
+    # and the swing-up's switch times in the report are the trace's mode changes
+    with (out / "runs" / "cart_pole_swing_up" / "supervisor.csv").open() as f:
+        sw = list(csv.DictReader(f))
+    mode = np.array([float(r["ctrl.mode"]) for r in sw])
+    assert report.count("(catch)") == int(np.sum(np.diff(mode) > 0))
+
+
+def test_refuses_a_paper_directory(tmp_path: Path) -> None:
+    """The suite never writes into (never replaces the REPORT.md of) the paper's output directory."""
+    write_marker(tmp_path, "reproduce", ["REPORT.md"])
+    (tmp_path / "REPORT.md").write_text("the paper's report\n")
+    with pytest.raises(OutputDirError, match="hosmc reproduce"):
+        ua.reproduce(tmp_path, scenario_dir=ROOT / "scenarios", horizon=HORIZON, progress=False)
+    assert (tmp_path / "REPORT.md").read_text() == "the paper's report\n"
+
+
+def test_designed_coefficients_are_checked(tmp_path: Path) -> None:
+    """A scenario file whose LQR-surface coefficient is not the design is refused, naming the file and the key."""
+    sdir = tmp_path / "scenarios"
+    shutil.copytree(ROOT / "scenarios" / "underactuated", sdir / "underactuated")
+    f = sdir / "underactuated" / "cart_pole_offset.toml"
+    f.write_text(f.read_text().replace("c2 = 49.5071684188436", "c2 = 49.6"))
+    with pytest.raises(ScenarioError, match=r"cart_pole_offset\.toml.*controllers\.lqr_smc\.c2.*49\.6"):
+        ua.load_scenarios(sdir)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv, must", [
+    (["reproduce", "--suite", "nope"], "invalid choice: 'nope'"),
+    (["reproduce", "--suite", "underactuated", "--tuned"], "--tuned is an option of --suite paper"),
+    (["reproduce", "--draws", "3"], "--draws is an option of --suite underactuated"),
+])  # fmt: skip
+def test_bad_suite_arguments_are_one_line_exit_2(argv: list[str], must: str, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    rc = cli.main([*argv, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert len(err.strip().splitlines()) == 1 and must in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_makefile_publishes_the_report_with_working_links(smoke: tuple[Path, Path, Path], tmp_path: Path) -> None:
+    """``make publish-underactuated`` (the last step of ``make reproduce``) copies the report and its figures."""
+    if shutil.which("make") is None:
+        pytest.skip("make is not installed")
+    _, _, out = smoke
+    subprocess.run(["make", "-s", "-C", str(tmp_path), "-f", str(ROOT / "Makefile"), "publish-underactuated",
+                    f"UA_OUT={out}"], check=True, capture_output=True)  # fmt: skip
+    copy = (tmp_path / "UNDERACTUATED.md").read_text()
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", copy)
+    assert len(links) == len(FIGURES)
+    for link in links:
+        assert link.startswith("docs/underactuated/ua_") and (tmp_path / link).is_file(), link
+    assert re.sub(r"\]\(docs/underactuated/(ua_)", r"](\1", copy) == (out / "REPORT.md").read_text()
