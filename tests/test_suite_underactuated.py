@@ -70,7 +70,8 @@ def test_table_is_the_runs(smoke: tuple[Path, Path, Path]) -> None:
     have = float(table["cart_pole_offset/lqr_smc"]["IAE.x"])
     assert math.isclose(have, iae, rel_tol=1e-9)
     report = (out / "REPORT.md").read_text()
-    line = next(ln for ln in report.splitlines() if ln.startswith("| LQR-surface SMC | ok"))
+    row = "| LQR-surface SMC [surface DESIGN, reaching GUESS] | ok"
+    line = next(ln for ln in report.splitlines() if ln.startswith(row))
     assert line.split(" | ")[2].split(" ±")[0] == g(iae, 4)
     # and the swing-up's switch times in the report are the trace's mode changes
     with (out / "runs" / "cart_pole_swing_up" / "supervisor.csv").open() as f:

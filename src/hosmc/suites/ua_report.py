@@ -21,7 +21,7 @@ from ..stats import Verdict, ordering
 from .crane_metrics import METRIC_LABELS, METRICS, PUBLISHED, PUBLISHED_SOURCE
 from .ua_runs import Outcome
 
-__all__ = ["PUBLISHED_DECIMALS", "HOSMC_METRICS", "Tables", "write_csv", "render"]
+__all__ = ["PUBLISHED_DECIMALS", "HOSMC_METRICS", "GAINS", "Tables", "write_csv", "render"]
 
 #: Decimals of each published number: a value agrees with it within half a unit of its last digit.
 PUBLISHED_DECIMALS = {"rmse": 2, "settling_time": 2, "overshoot": 1, "control_effort": 0, "max_swing_deg": 1,
@@ -32,6 +32,21 @@ HOSMC_METRICS = {
     "TV": "TV of F (N, chattering window)", "residual_swing_deg": "residual swing max|θ| (deg, chattering window)",
     "u_max": "max |F| commanded (N)",
 }  # fmt: skip
+
+
+#: Where each law's gains come from, shown beside its name wherever its results are: EXACT (OpenSMC's benchmark),
+#: DESIGN (computed, not tuned), GUESS (chosen here).
+GAINS = {
+    "crane": {"aggregated_hsmc": "EXACT", "incremental_hsmc": "EXACT", "combining_hsmc": "EXACT"},
+    "cart_pole_offset": {"lqr_smc": "surface DESIGN, reaching GUESS", "aggregated_hsmc": "GUESS",
+                         "aggregated_apid_tosmc": "GUESS"},
+    "double_pendulum_offset": {"lqr_smc": "surface DESIGN, reaching GUESS"},
+}  # fmt: skip
+
+
+def _law(c: str, where: str) -> str:
+    """A law's label with the origin of its gains (:data:`GAINS`)."""
+    return f"{label(c)} [{GAINS[where][c]}]"
 
 
 def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:
@@ -205,7 +220,7 @@ def _crane_section(t: Tables) -> str:
     header = ["law", "case", *(METRIC_LABELS[m] for m in METRICS)]
     body = []
     for r in rows:
-        cells = [label(r["controller"]), "nominal" if r["scenario"] == "crane_step" else "disturbance"]
+        cells = [_law(r["controller"], "crane"), "nominal" if r["scenario"] == "crane_step" else "disturbance"]
         for m in METRICS:
             v, s = r[m], r[f"{m}_spread"]
             txt = "∞ (not settled)" if v == math.inf else "–" if not math.isfinite(v) else g(v, 4) + (
@@ -238,7 +253,7 @@ def _crane_section(t: Tables) -> str:
     body = []
     for r in hrows:
         o = t.res[f"{r['scenario']}/{r['controller']}"]
-        body.append([r["scenario"], label(r["controller"]), status_text(o.status, o.t_fail),
+        body.append([r["scenario"], _law(r["controller"], "crane"), status_text(o.status, o.t_fail),
                      *(_pm(o, m) for m in HOSMC_METRICS),
                      *(r.get(f"{m}_vs_nominal", "") for m in ("IAE.x", "residual_swing_deg", "TV"))])  # fmt: skip
     md.append(md_table(header, body))
@@ -249,11 +264,11 @@ def _crane_section(t: Tables) -> str:
     md.append(md_table(["case", "metric", "ranking"], body))
     md.append(_paired_section(t.crane_spread, "### 1.3 Parameter spread: payload mass and cable length",
                               "true payload mass m ~ U(2.5, 7.5) kg and cable length l ~ U(0.8, 1.3) m (GUESS ranges); "
-                              "the laws keep the nominal model (m = 5 kg, l = 1.05 m)"))  # fmt: skip
+                              "the laws keep the nominal model (m = 5 kg, l = 1.05 m)", "crane"))  # fmt: skip
     return "\n".join(md)
 
 
-def _paired_section(study: Mapping[str, Any], title: str, what: str) -> str:
+def _paired_section(study: Mapping[str, Any], title: str, what: str, where: str) -> str:
     n = study["draws"]
     md = [f"{title}\n",
           f"{n} draws of the {what}, the same draws for every law (common random numbers); every pair of laws "
@@ -265,7 +280,7 @@ def _paired_section(study: Mapping[str, Any], title: str, what: str) -> str:
     body = []
     for p in study["pairs"]:
         for m, v in p["verdicts"].items():
-            body.append([f"{label(p['a'])} vs {label(p['b'])}", HOSMC_METRICS.get(m, m), p["pairs"],
+            body.append([f"{_law(p['a'], where)} vs {_law(p['b'], where)}", HOSMC_METRICS.get(m, m), p["pairs"],
                          "–" if v is None else g(v.a, 4), "–" if v is None else g(v.b, 4), verdict_text(v)])
     md.append(md_table(["pair a vs b", "metric", "pairs", "mean a", "mean b", "verdict for a"], body))
     return "\n".join(md)
@@ -283,7 +298,7 @@ def _cart_section(t: Tables) -> str:
           "GUESS).\n"]
     body = []
     for c, o in runs.items():
-        body.append([label(c), status_text(o.status, o.t_fail), _pm(o, "IAE.x"), _pm(o, "IAE.theta"),
+        body.append([_law(c, "cart_pole_offset"), status_text(o.status, o.t_fail), _pm(o, "IAE.x"), _pm(o, "IAE.theta"),
                      g(o.metrics["max_abs_x"], 3), g(o.metrics["final_abs_e.x"], 3),
                      g(o.metrics["final_abs_e.theta"], 3), _pm(o, "u_max"), _pm(o, "TV")])  # fmt: skip
     md.append(md_table(["law", "status", "IAE x (m·s)", "IAE θ (rad·s)", "max |x| (m)", "|x(T)| (m)", "|θ(T)| (rad)",
@@ -303,7 +318,7 @@ def _cart_section(t: Tables) -> str:
     md.append(_paired_section(t.cart_spread, "### 2.1 Robustness: pole mass, cart friction, a force pulse",
                               "true pole mass m ~ U(0.05, 0.2) kg, cart friction b_c ~ U(0, 0.5) N s/m and a force "
                               "pulse on the cart of U(−10, 10) N for 0.1 s at T/2 (GUESS ranges); the laws keep the "
-                              "nominal model"))  # fmt: skip
+                              "nominal model", "cart_pole_offset"))  # fmt: skip
     o = t.res["cart_pole_swing_up/supervisor"]
     md.append("\n### 2.2 Swing-up and catch from hanging\n")
     md.append("The energy swing-up of Astrom and Furuta with a cart-centring PD (`cart_pole_swing_up.toml`, the "
@@ -313,6 +328,7 @@ def _cart_section(t: Tables) -> str:
               "laws.\n")
     body = [["switch times (s)", "; ".join(f"{g(x['t'], 5)} ({x['kind']})" for x in o.extra.get("switches", []))
              or "none"],
+            ["first catch (s), ± its numerical sensitivity", _pm(o, "first_catch_t")],
             ["status", status_text(o.status, o.t_fail)], ["|x(T)| (m)", g(o.metrics["final_abs_e.x"], 3)],
             ["|θ(T)| (rad)", g(o.metrics["final_abs_e.theta"], 3)], ["max |x| (m)", g(o.metrics["max_abs_x"], 3)],
             ["max |F| (N)", _pm(o, "u_max")]]  # fmt: skip
@@ -327,6 +343,7 @@ def _dp_section(t: Tables) -> str:
           "dip-smc-pso's parameters (`double_pendulum_offset.toml`), force limited to 150 N, both links from "
           "0.05 rad at rest, Ts = 1 ms, T = 10 s; the LQR-surface law (n = 3) with Q = diag(1, 10, 10, 1, 1, 1), "
           "R = 0.1 (a design) and super-twisting with its default gains (GUESS).\n"]
+    md.append(f"Law: {_law('lqr_smc', 'double_pendulum_offset')}.\n")
     body = [["0.05 rad (base)", "1", status_text(o.status, o.t_fail), _pm(o, "IAE.theta1"), _pm(o, "IAE.theta2"),
              g(o.metrics["max_abs_x"], 3), g(o.metrics["final_abs_e.theta1"], 3), _pm(o, "u_max")]]
     for k in t.tolerance_keys("dp_"):
@@ -339,10 +356,15 @@ def _dp_section(t: Tables) -> str:
     caught = [float(k.split("/")[1]) for k in t.tolerance_keys("dp_offset") if t.res[k].ok
               and t.res[k].metrics["final_abs_e.theta1"] < 0.01]  # fmt: skip
     lost = [float(k.split("/")[1]) for k in t.tolerance_keys("dp_offset") if float(k.split("/")[1]) not in caught]
+    kept = [k.split("/")[1] for k in t.tolerance_keys("dp_mass") if t.res[k].ok
+            and t.res[k].metrics["final_abs_e.theta1"] < 0.01]  # fmt: skip
+    dropped = [k.split("/")[1] for k in t.tolerance_keys("dp_mass") if k.split("/")[1] not in kept]
     md.append(f"\nCaught (|θ1(T)| < 0.01 rad at the end) from the offsets {', '.join(g(x, 3) for x in caught) or '–'} "
               f"rad; lost from {', '.join(g(x, 3) for x in lost) or 'none of those tried'}"
-              f"{' rad' if lost else ''}. The true upper-link mass may differ from the model's by the factors of "
-              "the table's second column.\n")
+              f"{' rad' if lost else ''} (a run that leaves its valid region has the cart at the end of its 5 m "
+              "half-rail). With the true upper-link mass m2 scaled against the model's: caught at "
+              f"{', '.join(kept) or 'none'}, lost at {', '.join(dropped) or 'none'} (the law has no robustness "
+              "margin beyond its super-twisting gains, GUESS).\n")
     md.append(_fig("ua_double_pendulum", "Double pendulum on a cart from 0.05 rad: cart, links, error norm, force"))
     return "\n".join(md)
 

@@ -104,6 +104,7 @@ def run_metrics(res: SimResult, spec: MetricSpec, opensmc: bool = False) -> dict
       chattering window, in degrees;
     * ``max_abs_x`` [m]: the largest ``|q_1|`` over the run (the rail's use);
     * ``final_abs_e.<axis>``: ``|e_i|`` at the end;
+    * for a supervised run (signal ``ctrl.mode``), ``first_catch_t`` [s]: the first sample in a higher mode;
     * with ``opensmc``, OpenSMC's crane metrics prefixed ``opensmc.``.
 
     A run that stopped early has NaN wherever it did not cover the window (the rule of :mod:`hosmc.metrics`).
@@ -123,6 +124,10 @@ def run_metrics(res: SimResult, spec: MetricSpec, opensmc: bool = False) -> dict
     out["max_abs_x"] = float(np.max(np.abs(q[:, 0])))
     for i, lab in enumerate(labels):
         out[f"final_abs_e.{lab}"] = float(abs(e[-1, i])) if complete else math.nan
+    if "ctrl.mode" in res.signals:  # a supervised run: the first catch (the first change to a higher mode)
+        mode = np.asarray(res["ctrl.mode"], dtype=float)
+        up = np.flatnonzero(np.diff(mode) > 0)
+        out["first_catch_t"] = float(t[up[0] + 1]) if up.size else math.nan
     if opensmc:
         om = matlab_metrics(**opensmc_layout(res)) if complete else {}
         for k in ("rmse", "settling_time", "overshoot", "control_effort", "max_swing_deg", "residual_swing_deg",
