@@ -36,6 +36,7 @@ trajectories.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 import time
@@ -112,11 +113,12 @@ def hosmc_kwargs(name: str, case: str, T: float, config: str = "script") -> dict
     return kw
 
 
-def hosmc_run(name: str, case: str, T: float, config: str = "script") -> Any:
-    """hosmc's run of law ``name`` on the crane."""
+def hosmc_run(name: str, case: str, T: float, config: str = "script", specialize: bool = False) -> Any:
+    """hosmc's run of law ``name`` on the crane (``specialize``: the loop compiled for this plant and law)."""
     import hosmc
 
-    return hosmc.simulate(crane_plant(), law_of(name, config), **hosmc_kwargs(name, case, T, config))
+    return hosmc.simulate(crane_plant(), law_of(name, config), specialize=specialize,
+                          **hosmc_kwargs(name, case, T, config))  # fmt: skip
 
 
 def hosmc_arrays(r: Any) -> dict[str, np.ndarray]:
@@ -150,8 +152,6 @@ def peer_crane(mode: str = "none") -> Any:
 def peer_law(name: str, config: str = "script") -> Any:
     """OpenSMC's Python HSMC class for ``name`` with the gains of ``config`` (the same as hosmc's) and its clip
     (``u_max``; ``inf`` for none)."""
-    import dataclasses
-
     from opensmc.controllers import hsmc
 
     gains = {k: v for k, v in dataclasses.asdict(law_of(name, config)).items() if k != "discretization"}
@@ -225,6 +225,7 @@ def main(quick: bool) -> dict[str, Any]:
         "configs": CONFIGS,
         "horizons": list(horizons),
         "runs": {},
+        "implicit": {},
         "speed": {},
     }
     for config, case in RUNS:
@@ -233,25 +234,42 @@ def main(quick: bool) -> dict[str, Any]:
             r = hosmc_run(name, case, T_long, config)
             h = hosmc_arrays(r)
             p = opensmc_run(name, case, T_long, config)
-            row: dict[str, Any] = {"hosmc_status": str(r.status), "agreement": agreement(h, p), "metrics": {}}
+            row: dict[str, Any] = {"hosmc_status": str(r.status), "hosmc_t_end": float(r.t[-1]),
+                                   "agreement": agreement(h, p), "metrics": {}}  # fmt: skip
             for T in horizons:
                 row["metrics"][f"{T:g}"] = {"hosmc": _json(matlab_metrics(**window(h, T))),
                                             "opensmc": _json(matlab_metrics(**window(p, T)))}  # fmt: skip
             rows[name] = row
         out["runs"][f"{config}/{case}"] = rows
-    for name in LAWS:  # speed: the script's 8 s run, nominal, OpenSMC then hosmc (paired)
-        ratios, th, tp = [], [], []
-        _timed(lambda name=name: hosmc_run(name, "nominal", T_SCRIPT))  # compiles
+    for name in LAWS:  # what OpenSMC has not: the implicit sign law (hosmc only), the script's gains, nominal
+        row = {}
+        for disc in ("explicit", "implicit"):
+            law = law_of(name, "script")
+            r = hosmc.simulate(crane_plant(), type(law)(**{**dataclasses.asdict(law), "discretization": disc}),
+                               **hosmc_kwargs(name, "nominal", T_long))  # fmt: skip
+            S = np.asarray(r[f"ctrl.{type(law).INFO_NAMES[2]}"])
+            row[disc] = {"status": str(r.status), **_json(matlab_metrics(**hosmc_arrays(r))),
+                         "max_abs_S_last_20pc": float(np.max(np.abs(S[int(0.8 * len(S)):])))}  # fmt: skip
+        out["implicit"][name] = row
+    for name in LAWS:  # speed: the script's 8 s run, nominal, OpenSMC then hosmc's two loops (paired)
+        tp, th, ths, tl = [], [], [], []
+        for spec in (False, True):
+            _timed(lambda name=name, spec=spec: hosmc_run(name, "nominal", T_SCRIPT, specialize=spec))  # compiles
         for _ in range(reps):
-            a, _ = _timed(lambda name=name: opensmc_run(name, "nominal", T_SCRIPT))
-            b = statistics.median(_timed(lambda name=name: hosmc_run(name, "nominal", T_SCRIPT))[0] for _ in range(3))
-            tp.append(a)
-            th.append(b)
-            ratios.append(b / a)
+            tp.append(_timed(lambda name=name: opensmc_run(name, "nominal", T_SCRIPT))[0])
+            for spec, acc in ((False, th), (True, ths)):
+                runs = [_timed(lambda name=name, spec=spec: hosmc_run(name, "nominal", T_SCRIPT, specialize=spec))
+                        for _ in range(3)]  # fmt: skip
+                acc.append(statistics.median(w for w, _ in runs))
+                if not spec:
+                    tl.append(statistics.median(r.wall_time_s for _, r in runs))
         out["speed"][name] = {
-            "opensmc": summary(tp), "hosmc": summary(th), "steps": round(T_SCRIPT / TS),
-            "ratio_hosmc_to_opensmc": statistics.median(ratios),
-            "speedup_vs_opensmc": statistics.median(1.0 / v for v in ratios),
+            "opensmc": summary(tp), "hosmc": summary(th), "hosmc_specialized": summary(ths), "hosmc_loop": summary(tl),
+            "steps": round(T_SCRIPT / TS),
+            "ratio_hosmc_to_opensmc": statistics.median(a / b for a, b in zip(th, tp, strict=True)),
+            "ratio_specialized_to_opensmc": statistics.median(a / b for a, b in zip(ths, tp, strict=True)),
+            "speedup_vs_opensmc": statistics.median(b / a for a, b in zip(th, tp, strict=True)),
+            "speedup_specialized_vs_opensmc": statistics.median(b / a for a, b in zip(ths, tp, strict=True)),
         }  # fmt: skip
     out["note"] = "quick mode: T = 8 s only, one OpenSMC repeat" if quick else None
     return out

@@ -41,8 +41,9 @@ def matlab_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, xref: np.ndarray
       (``inf`` if that is the last sample, 0 if none);
     * overshoot ``100 max(0, max((x(1:2, :) - xref(1:2, :)) / max|xref(1:2, :)|))``, the velocity row included
       (a trolley speed of 0.9 m/s towards a 2 m target reads as 45 %);
-    * effort ``trapz(t, u^2)`` [N^2 s]; maximum swing ``max |theta|``; residual swing the RMS of ``theta``
-      over the samples ``round(0.8 N) .. N`` (1-based, so the last 20 % plus one sample), both in degrees.
+    * effort ``trapz(t, u^2)`` [N^2 s]; chattering index ``sum |u_k+1 - u_k| / (t_N - t_1)`` [N/s];
+      maximum swing ``max |theta|``; residual swing the RMS of ``theta`` over the samples ``round(0.8 N) .. N``
+      (1-based, so the last 20 % plus one sample), both in degrees.
 
     Also ``residual_swing_max_deg``: OpenSMC's Python definition (``opensmc.metrics.residual_swing``), the
     maximum of ``|theta|`` over ``x[int(0.8 N):]``; and ``position_overshoot``, the overshoot of the trolley's
@@ -68,6 +69,7 @@ def matlab_metrics(t: np.ndarray, x: np.ndarray, u: np.ndarray, xref: np.ndarray
         "settling_time": settling,
         "overshoot": overshoot,
         "control_effort": float(np.trapezoid(u**2, t)),
+        "chattering_index": float(np.sum(np.abs(np.diff(u))) / (t[-1] - t[0])),
         "max_swing_deg": math.degrees(float(np.max(np.abs(x[2])))),
         "residual_swing_deg": math.degrees(float(np.sqrt(np.mean(tail**2)))),
         "residual_swing_max_deg": math.degrees(float(np.max(np.abs(x[2, int(0.8 * n):])))),
