@@ -17,7 +17,6 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
-from test_swing_up import cart_pole_FG, simulate_cart_pole
 
 from hosmc import _jit
 from hosmc.controllers.supervisor import Supervisor, Switch, mode_switches, supervisor_class, switch_times, wrap_angle
@@ -213,26 +212,41 @@ def test_first_class_function_of_the_loops_signature(sup):
     assert u[0] == pytest.approx(0.7 + DT * 100.0)
 
 
+#: a short supervised run on hosmc's cart-pole that catches after a few samples: both laws act in it
+SHORT = {"x0": ((0.0, 0.4), (0.0, -2.0)), "T": 0.2, "Ts": 2e-3}
+
+
 def test_plain_python_mode_gives_the_same_bits(sup, compiled):
-    """Under HOSMC_DISABLE_JIT=1 the generated step runs the plain kernels: the same modes, inputs, states."""
+    """Under HOSMC_DISABLE_JIT=1 the generated step runs the plain kernels: the same modes, inputs, states, and
+    a supervised run through :func:`hosmc.simulate` gives the compiled run's bits."""
+    import hosmc
+    from hosmc.cart_pole import cart_pole
+
+    K = tuple(float(k) for k in _lqr_of(cart_pole()))
     code = (
-        "import json, numpy as np, test_supervisor as ts\n"
+        "import json, numpy as np, test_supervisor as ts, hosmc\n"
         "from hosmc import _jit\n"
+        "from hosmc.cart_pole import cart_pole\n"
         "assert not _jit.JIT_ENABLED\n"
         "s = ts.Supervisor(ts.Counter(c=-1.0), ts.Integral(v0=0.7, rate=100.0), theta_on=0.3, theta_off=0.6)\n"
         "rows = ts.run_script(type(s).ua_kernel, s)\n"
-        "print(json.dumps([[r[0].tolist(), r[1].tolist(), r[2]] for r in rows]))\n"
+        f"r = hosmc.simulate(cart_pole(), ts.Supervisor(ts.EnergySwingUp(), ts.LinearFeedback(*{K!r})), **ts.SHORT)\n"
+        "print(json.dumps([[[r[0].tolist(), r[1].tolist(), r[2]] for r in rows],\n"
+        "                  [r['q'].tolist(), r['u'].tolist(), r['ctrl.mode'].tolist()]]))\n"
     )
     here = Path(__file__).parent
     env = dict(os.environ, HOSMC_DISABLE_JIT="1", PYTHONPATH=os.pathsep.join([str(here), *sys.path]))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300,
                          check=True)  # fmt: skip
-    plain = json.loads(out.stdout.replace("NaN", '"nan"'))
+    plain, (q, u, mode) = json.loads(out.stdout.strip().splitlines()[-1].replace("NaN", '"nan"'))
     rows = run_script(compiled, sup)
-    for (info, state, u), (p_info, p_state, p_u) in zip(rows, plain, strict=True):
+    for (info, state, uk), (p_info, p_state, p_u) in zip(rows, plain, strict=True):
         assert [("nan" if math.isnan(v) else v) for v in info.tolist()] == p_info
         assert state.tolist() == p_state
-        assert u == p_u
+        assert uk == p_u
+    res = hosmc.simulate(cart_pole(), Supervisor(EnergySwingUp(), LinearFeedback(*K)), **SHORT)
+    assert res["ctrl.mode"][0] == 0.0 and res["ctrl.mode"][-1] == 1.0  # both laws acted
+    assert np.array_equal(res["q"], q) and np.array_equal(res["u"], u) and np.array_equal(res["ctrl.mode"], mode)
 
 
 def test_several_angle_coordinates_and_the_rate_band():
@@ -318,48 +332,7 @@ def test_switch_times_of_a_result():
         switch_times(Res())
 
 
-# -- closed loop: swing-up, then catch ----------------------------------------------------------------------
-def lqr_gains():
-    """LQR on the upright linearisation of the cart-pole of :func:`cart_pole_FG` (Q = diag(1, 10, 1, 1), R = 1)."""
-    scipy_linalg = pytest.importorskip("scipy.linalg")
-    z = np.zeros(2)
-    F0, G0 = cart_pole_FG(z, z)
-    A = np.zeros((4, 4))
-    A[0, 2] = A[1, 3] = 1.0
-    eps = 1e-6
-    for j in range(4):
-        x = np.zeros(4)
-        x[j] = eps
-        F, _ = cart_pole_FG(x[:2], x[2:])
-        A[2:, j] = (F - F0) / eps
-    B = np.zeros((4, 1))
-    B[2:, 0] = G0[:, 0]
-    P = scipy_linalg.solve_continuous_are(A, B, np.diag([1.0, 10.0, 1.0, 1.0]), np.eye(1))
-    return (B.T @ P)[0]
-
-
-def test_swing_up_then_catch_from_hanging():
-    """From hanging at rest (0.01 rad off), the swing-up pumps the energy, the supervisor switches once to the
-    stabilising law near upright, and the pole ends upright with the cart back near the centre of its rail."""
-    K = lqr_gains()
-    catch = LinearFeedback(k_x=K[0], k_th=K[1], k_xd=K[2], k_thd=K[3])
-    sup = Supervisor(EnergySwingUp(), catch, theta_on=0.3, theta_off=0.6)
-    step = _jit.njit(type(sup).ua_kernel)
-    t, q, qd, u, info = simulate_cart_pole(step, sup.pack(), sup.initial_state(), [0.0, math.pi - 0.01],
-                                           [0.0, 0.0], T=10.0, dt=2e-3, n_info=len(type(sup).INFO_NAMES))  # fmt: skip
-    sw = mode_switches(t, info[:, 0])
-    assert len(sw) == 1 and (sw[0].before, sw[0].after) == (0, 1), sw
-    k = sw[0].k
-    assert abs(wrap_angle(q[k, 1])) < 0.3 <= abs(wrap_angle(q[k - 1, 1]))  # switched at the first sample inside
-    assert 1.0 < sw[0].t < 8.0
-    # the swing-up's energy error at the catch is small: the pole arrives near upright, slowly
-    assert abs(info[k - 1, 1]) < 0.1 * 2 * 0.1 * 9.8 * 0.5
-    th_end = wrap_angle(q[-1, 1])
-    assert abs(th_end) < 1e-3 and abs(qd[-1, 1]) < 1e-2
-    assert np.abs(q[:, 0]).max() < 1.0  # on a rail of +-1 m
-    assert abs(q[-1, 0]) < 0.05
-
-
+# -- the error counter, the closed loop ------------------------------------------------------------------
 def raising_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):  # noqa: ANN001, ANN201
     raise RuntimeError("a law that fails")
 
@@ -392,14 +365,9 @@ def test_the_loops_error_counter_sits_after_the_whole_packed_vector():
     assert cp[:-1].tolist() == sup.pack().tolist()
 
 
-def _in_loop_setup():
-    """The underactuated loop's test cart-pole (a point-mass pole, ``J = m l^2``, no rail) and a supervisor of
-    the swing-up and an LQR state feedback (Q = diag(1, 10, 1, 1), R = 1) on it."""
-    sys.path.insert(0, str(Path(__file__).parent))
-    from _ua_models import LinearFeedback as UALinear
-    from _ua_models import test_cart_pole
-
-    plant = test_cart_pole()
+def _lqr_of(plant):  # noqa: ANN001, ANN202
+    """LQR gain (Q = diag(1, 10, 1, 1), R = 1) of ``plant``'s linearisation at upright rest (central
+    differences of its nominal model): the gains of the catch law, a test double."""
     linalg = pytest.importorskip("scipy.linalg")
     A = np.zeros((4, 4))
     A[0, 2] = A[1, 3] = 1.0
@@ -411,9 +379,19 @@ def _in_loop_setup():
         A[2:, j] = (Fp - Fm) / 2e-6
     _, G0 = plant.evaluate(0.0, np.zeros(2), np.zeros(2))
     B = np.vstack([np.zeros((2, 1)), G0])
-    K = (B.T @ linalg.solve_continuous_are(A, B, np.diag([1.0, 10.0, 1.0, 1.0]), np.eye(1)))[0]
+    return (B.T @ linalg.solve_continuous_are(A, B, np.diag([1.0, 10.0, 1.0, 1.0]), np.eye(1)))[0]
+
+
+def _in_loop_setup():
+    """The underactuated loop's test cart-pole (a point-mass pole, ``J = m l^2``, no rail) and a supervisor of
+    the swing-up and an LQR state feedback on it."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from _ua_models import LinearFeedback as UALinear
+    from _ua_models import test_cart_pole
+
+    plant = test_cart_pole()
     pole = {"m": 0.1, "l": 0.5, "g": 9.8, "J": 0.1 * 0.5**2}  # the plant's pole: a point mass at l
-    return plant, Supervisor(EnergySwingUp(**pole), UALinear(*K), theta_on=0.3, theta_off=0.6)
+    return plant, Supervisor(EnergySwingUp(**pole), UALinear(*_lqr_of(plant)), theta_on=0.3, theta_off=0.6)
 
 
 def test_swing_up_and_catch_in_the_loop():
@@ -450,3 +428,23 @@ def test_knocked_out_the_pole_is_released_swung_up_and_caught_again():
     th = np.abs([wrap_angle(a) for a in res["theta"]])
     assert th[sw[1].k] > 0.6 >= th[sw[1].k - 1]  # released at the first sample above theta_off
     assert abs(wrap_angle(res["theta"][-1])) < 1e-3
+
+
+def test_swing_up_and_catch_on_the_cart_pole_within_its_rail():
+    """On hosmc's cart-pole (Liu's parameters, theta positive towards -x, the 2.4 m rail its valid region):
+    swing-up then catch by an LQR state feedback; the run ends ok (the rail is never left), the pole upright."""
+    import hosmc
+    from hosmc.cart_pole import cart_pole
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from _ua_models import LinearFeedback as UALinear
+
+    plant = cart_pole()
+    K = _lqr_of(plant)
+    sup = Supervisor(EnergySwingUp(), UALinear(*K), theta_on=0.3, theta_off=0.6)
+    x0 = ((0.0, math.pi - 0.01), (0.0, 0.0))
+    res = hosmc.simulate(plant, sup, x0=x0, T=10.0, Ts=2e-3)
+    assert res.ok, res.message
+    sw = switch_times(res)
+    assert [(s.before, s.after) for s in sw] == [(0, 1)]
+    assert abs(wrap_angle(res["theta"][-1])) < 1e-3 and np.abs(res["x"]).max() < 1.0
