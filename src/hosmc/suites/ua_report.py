@@ -388,4 +388,43 @@ def render(
                 "`verdicts.json`, the tables as CSV; traces of the cart-pole and double-pendulum runs under "
                 "`runs/` (the crane's 150,001-sample runs are not written: `hosmc run` of their scenario files "
                 "writes them).\n")
-    return "\n".join([*head, _crane_section(t), _cart_section(t), _dp_section(t)]) + "\n"
+    return "\n".join([*head, _summary(t), _crane_section(t), _cart_section(t), _dp_section(t)]) + "\n"
+
+
+def _summary(t: Tables) -> str:
+    """The main results in a few lines, each read from the tables below."""
+    rows = [r for r in t.crane_opensmc_rows() if r["scenario"] == "crane_step"]
+    agree = {r["controller"]: sum(r[f"{m}_agrees"] for m in METRICS) for r in rows}
+    lines = ["## Main results\n",
+             "* Crane, OpenSMC's metrics: published numbers reproduced, of " + str(len(METRICS)) + " per law: "
+             + ", ".join(f"{label(c)} {k}" for c, k in agree.items()) + " (section 1.1 says where and by how much "
+             "the others differ)."]
+    nom, imp = t.of("crane_step"), t.of("crane_implicit")
+    for c in nom:
+        a, b = nom[c].metrics["TV"], imp[c].metrics["TV"]
+        if nom[c].ok and imp[c].ok and math.isfinite(a) and math.isfinite(b) and b > 0 and a / b > 10:
+            lines.append(f"* Crane, {label(c)}: the implicit sign cuts the chattering (TV of F over 12–15 s) from "
+                         f"{g(a, 3)} N to {g(b, 3)} N at the same IAE x ({_pm(nom[c], 'IAE.x')} against "
+                         f"{_pm(imp[c], 'IAE.x')} m·s).")
+    for sc in t._beyond():
+        for c, o in t.of(sc).items():
+            if not o.ok:
+                lines.append(f"* {sc}: {label(c)} fails ({status_text(o.status, o.t_fail)}).")
+    cart = t.of("cart_pole_offset")
+    for c, o in cart.items():
+        state = status_text(o.status, o.t_fail) if not o.ok else (
+            f"after {g(t.scs['cart_pole_offset'].T, 3)} s |θ| = {g(o.metrics['final_abs_e.theta'], 2)} rad and the "
+            f"cart {g(o.metrics['final_abs_e.x'], 2)} m from centre, TV of F {_pm(o, 'TV', 3)} N over the last 2 s"
+        )  # fmt: skip
+        lines.append(f"* Cart-pole from x = 0.5 m, θ = 0.2 rad, {_law(c, 'cart_pole_offset')}: {state}.")
+    sw = t.res["cart_pole_swing_up/supervisor"]
+    lines.append(f"* Swing-up from hanging: caught at {_pm(sw, 'first_catch_t')} s, "
+                 f"{len(sw.extra.get('switches', []))} switch(es), "
+                 f"|θ(T)| = {g(sw.metrics['final_abs_e.theta'], 2)} rad, "
+                 f"max |x| = {g(sw.metrics['max_abs_x'], 3)} m.")  # fmt: skip
+    caught = [k.split("/")[1] for k in t.tolerance_keys("dp_offset") if t.res[k].ok
+              and t.res[k].metrics["final_abs_e.theta1"] < 0.01]  # fmt: skip
+    top = f"{max(float(x) for x in caught):g} rad" if caught else "none of the offsets"
+    lines.append(f"* Double pendulum on a cart, LQR-surface law: caught from both links at up to {top} of those "
+                 "tried (section 3).")
+    return "\n".join(lines) + "\n"
