@@ -404,7 +404,7 @@ def _summary(t: Tables) -> str:
         a, b = nom[c].metrics["TV"], imp[c].metrics["TV"]
         if nom[c].ok and imp[c].ok and math.isfinite(a) and math.isfinite(b) and b > 0 and a / b > 10:
             lines.append(f"* Crane, {label(c)}: the implicit sign cuts the chattering (TV of F over 12–15 s) from "
-                         f"{g(a, 3)} N to {g(b, 3)} N at the same IAE x ({_pm(nom[c], 'IAE.x')} against "
+                         f"{g(a, 3)} N to {g(b, 3)} N, IAE x {_pm(nom[c], 'IAE.x')} against "
                          f"{_pm(imp[c], 'IAE.x')} m·s).")
     for sc in t._beyond():
         for c, o in t.of(sc).items():
