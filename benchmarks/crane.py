@@ -44,7 +44,8 @@ from typing import Any
 
 import numpy as np
 
-from hosmc.suites.crane_metrics import METRICS, PUBLISHED, matlab_metrics, opensmc_layout  # noqa: F401 - METRICS re-exported
+# CONFIGS (the script's and the published table's gain sets), METRICS and PUBLISHED re-exported
+from hosmc.suites.crane_metrics import CONFIGS, METRICS, PUBLISHED, matlab_metrics, opensmc_layout  # noqa: F401
 
 from .common import emit, summary
 
@@ -57,17 +58,6 @@ LAWS = ("aggregated_hsmc", "incremental_hsmc", "combining_hsmc")
 PEER_CLASS = {"aggregated_hsmc": "AggregatedHSMC", "incremental_hsmc": "IncrementalHSMC",
               "combining_hsmc": "CombiningHSMC"}  # fmt: skip
 CASES = ("nominal", "force", "matlab")
-#: The two gain sets of OpenSMC's repository. "script": examples/example_benchmark_crane.m (hosmc's defaults,
-#: no force limit). "paper": examples/run_final_tables.m, the script that made the published table: other
-#: gains for the incremental and combining laws and a 500 N clip inside those two laws.
-CONFIGS: dict[str, dict[str, Any]] = {
-    "script": {"source": "examples/example_benchmark_crane.m",
-               "gains": {n: {} for n in LAWS}, "u_max": {n: math.inf for n in LAWS}},
-    "paper": {"source": "examples/run_final_tables.m",
-              "gains": {"aggregated_hsmc": {}, "incremental_hsmc": {"eta": 0.03},
-                        "combining_hsmc": {"c": 0.1, "kappa": 0.5, "eta": 0.05}},
-              "u_max": {"aggregated_hsmc": math.inf, "incremental_hsmc": 500.0, "combining_hsmc": 500.0}},
-}  # fmt: skip
 
 
 def disturbance(t: float) -> float:

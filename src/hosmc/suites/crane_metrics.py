@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["METRICS", "METRIC_LABELS", "PUBLISHED", "PUBLISHED_SOURCE", "matlab_metrics", "opensmc_layout"]
+__all__ = ["METRICS", "METRIC_LABELS", "PUBLISHED", "PUBLISHED_SOURCE", "CONFIGS", "law_gains", "matlab_metrics",
+           "opensmc_layout"]
 
 #: OpenSMC's metrics, in the order of its table.
 METRICS = ("rmse", "settling_time", "overshoot", "control_effort", "max_swing_deg", "residual_swing_deg")
@@ -27,6 +28,30 @@ PUBLISHED = {
     "incremental_hsmc": dict(zip(METRICS, (0.52, 13.06, 113.0, 219713.0, 17.7, 0.42), strict=True)),
     "combining_hsmc": dict(zip(METRICS, (0.58, 11.31, 18.9, 336.0, 4.1, 2.29), strict=True)),
 }
+
+#: The two gain sets of OpenSMC's repository for the crane's three laws: ``gains`` the overrides of hosmc's
+#: defaults (:mod:`hosmc.controllers.hierarchical`, whose defaults are the script's gains), ``u_max`` [N] the
+#: clip OpenSMC applies inside the law (``inf``: none). "script": examples/example_benchmark_crane.m, no force
+#: limit. "paper": examples/run_final_tables.m, the script that made :data:`PUBLISHED`: other gains for the
+#: incremental and combining laws and a 500 N clip inside those two laws.
+CONFIGS: dict[str, dict[str, Any]] = {
+    "script": {"source": "examples/example_benchmark_crane.m",
+               "gains": {n: {} for n in PUBLISHED}, "u_max": {n: math.inf for n in PUBLISHED}},
+    "paper": {"source": "examples/run_final_tables.m",
+              "gains": {"aggregated_hsmc": {}, "incremental_hsmc": {"eta": 0.03},
+                        "combining_hsmc": {"c": 0.1, "kappa": 0.5, "eta": 0.05}},
+              "u_max": {"aggregated_hsmc": math.inf, "incremental_hsmc": 500.0, "combining_hsmc": 500.0}},
+}  # fmt: skip
+
+
+def law_gains(name: str, config: str) -> dict[str, Any]:
+    """Every parameter of hosmc's law ``name`` under the gain set ``config`` of :data:`CONFIGS` (its defaults
+    with the set's overrides), by field name."""
+    import dataclasses
+
+    from ..controllers import get_controller
+
+    return dataclasses.asdict(get_controller(name)(**CONFIGS[config]["gains"][name]))
 
 
 

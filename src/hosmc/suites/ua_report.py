@@ -18,10 +18,18 @@ from typing import Any
 from ..paper.fmt import g, label, md_table, status_text, verdict_text
 from ..results import atomic_write_text, to_jsonable
 from ..stats import Verdict, ordering
-from .crane_metrics import METRIC_LABELS, METRICS, PUBLISHED, PUBLISHED_SOURCE
+from .crane_metrics import CONFIGS, METRIC_LABELS, METRICS, PUBLISHED, PUBLISHED_SOURCE
 from .ua_runs import Outcome
 
-__all__ = ["PUBLISHED_DECIMALS", "HOSMC_METRICS", "GAINS", "Tables", "write_csv", "render"]
+__all__ = ["PUBLISHED_DECIMALS", "PUBLISHED_RUNS", "CRANE_PUBLISHED", "HOSMC_METRICS", "GAINS", "Tables",
+           "write_csv", "render"]
+
+#: The scenario file of the incremental and combining laws with the gains of OpenSMC's published table.
+CRANE_PUBLISHED = "crane_published"
+#: The run of each law with the gains that made OpenSMC's published table (``CONFIGS["paper"]``): the
+#: aggregated law's are the script's, so its row is ``crane_step``'s.
+PUBLISHED_RUNS = {"aggregated_hsmc": "crane_step", "incremental_hsmc": CRANE_PUBLISHED,
+                  "combining_hsmc": CRANE_PUBLISHED}  # fmt: skip
 
 #: Decimals of each published number: a value agrees with it within half a unit of its last digit.
 PUBLISHED_DECIMALS = {"rmse": 2, "settling_time": 2, "overshoot": 1, "control_effort": 0, "max_swing_deg": 1,
@@ -89,22 +97,31 @@ class Tables:
 
     # -- the crane -----------------------------------------------------------------------------------
     def crane_opensmc_rows(self) -> list[dict[str, Any]]:
-        """OpenSMC's metrics of hosmc's runs, beside the published ones (nominal) and whether they agree."""
+        """OpenSMC's metrics of hosmc's runs, beside the published ones (nominal runs) and whether they agree:
+        first the runs with the gains that made the published table (``gains = "paper"``, :data:`PUBLISHED_RUNS`),
+        then those with the gains of OpenSMC's example script (``"script"``, nominal and disturbance)."""
+        runs = [("paper", PUBLISHED_RUNS[c], c) for c in PUBLISHED]
+        runs += [("script", sc, c) for sc in ("crane_step", "crane_step_disturbance") for c in self.scs[sc].controllers]
         rows = []
-        for sc in ("crane_step", "crane_step_disturbance"):
-            for c, o in self.of(sc).items():
-                row: dict[str, Any] = {"scenario": sc, "controller": c, "status": o.status}
-                for m in METRICS:
-                    v = o.metrics[f"opensmc.{m}"]
-                    row[m] = v
-                    row[f"{m}_spread"] = o.spread(f"opensmc.{m}")
-                    if sc == "crane_step":
-                        p = PUBLISHED[c][m]
-                        row[f"{m}_published"] = p
-                        tol = 0.5 * 10.0 ** -PUBLISHED_DECIMALS[m] + row[f"{m}_spread"]
-                        row[f"{m}_agrees"] = bool(math.isfinite(v) and abs(v - p) <= tol)
-                rows.append(row)
+        for gains, sc, c in runs:
+            o = self.res[f"{sc}/{c}"]
+            row: dict[str, Any] = {"gains": gains, "scenario": sc, "controller": c, "status": o.status}
+            for m in METRICS:
+                v = o.metrics[f"opensmc.{m}"]
+                row[m] = v
+                row[f"{m}_spread"] = o.spread(f"opensmc.{m}")
+                if sc != "crane_step_disturbance":
+                    p = PUBLISHED[c][m]
+                    row[f"{m}_published"] = p
+                    tol = 0.5 * 10.0 ** -PUBLISHED_DECIMALS[m] + row[f"{m}_spread"]
+                    row[f"{m}_agrees"] = bool(math.isfinite(v) and abs(v - p) <= tol)
+            rows.append(row)
         return rows
+
+    def published_agreement(self, gains: str) -> dict[str, int]:
+        """How many of each law's published numbers its nominal run with ``gains`` reproduces."""
+        return {r["controller"]: sum(r[f"{m}_agrees"] for m in METRICS) for r in self.crane_opensmc_rows()
+                if r["gains"] == gains and r["scenario"] != "crane_step_disturbance"}  # fmt: skip
 
     def crane_hosmc_rows(self, scenarios: Sequence[str]) -> list[dict[str, Any]]:
         """hosmc's metrics of each law in each scenario (with envelopes), and, beyond the nominal, the verdict of
@@ -173,7 +190,7 @@ class Tables:
         """Every table by file stem."""
         return {
             "crane_opensmc_metrics": self.crane_opensmc_rows(),
-            "crane_hosmc_metrics": self.crane_hosmc_rows(("crane_step", "crane_step_disturbance",
+            "crane_hosmc_metrics": self.crane_hosmc_rows(("crane_step", "crane_step_disturbance", CRANE_PUBLISHED,
                                                           *self._beyond())),
             "crane_spread_paired": self.paired_rows(self.crane_spread),
             "cart_pole": self.plain_rows([f"cart_pole_offset/{c}" for c in self.scs["cart_pole_offset"].controllers]),
@@ -183,13 +200,14 @@ class Tables:
         }  # fmt: skip
 
     def _beyond(self) -> list[str]:
-        return [k for k in self.scs if k.startswith("crane_") and k not in ("crane_step", "crane_step_disturbance")]
+        return [k for k in self.scs if k.startswith("crane_")
+                and k not in ("crane_step", "crane_step_disturbance", CRANE_PUBLISHED)]  # fmt: skip
 
     def verdicts_data(self) -> dict[str, Any]:
         """The verdicts as data (``verdicts.json``)."""
         return to_jsonable({
-            "crane_published": [{k: v for k, v in r.items() if k.endswith("_agrees") or k in ("controller",)}
-                                for r in self.crane_opensmc_rows() if r["scenario"] == "crane_step"],
+            "crane_published": [{k: v for k, v in r.items() if k.endswith("_agrees") or k in ("gains", "controller")}
+                                for r in self.crane_opensmc_rows() if r["scenario"] != "crane_step_disturbance"],
             "crane_rankings": {sc: {m: self.ranking(sc, m) for m in HOSMC_METRICS}
                                for sc in ("crane_step", "crane_step_disturbance", *self._beyond())},
             "crane_spread": self.paired_rows(self.crane_spread),
@@ -203,51 +221,87 @@ def _fig(stem: str, caption: str) -> str:
     return f"![{caption}]({stem}.png)\n\n*{caption}*\n"
 
 
-def _crane_section(t: Tables) -> str:
-    rows = t.crane_opensmc_rows()
-    md = ["## 1. The overhead crane: OpenSMC's benchmark\n",
-          "Qian and Yi's crane (M = 37.32 kg, m = 5 kg, l = 1.05 m), the trolley from rest to 2 m with zero swing, "
-          "Ts = 1e-4 s, T = 15 s (`crane_step.toml`); the three hierarchical laws with the gains of OpenSMC's "
-          "script (hosmc's defaults: EXACT, not tuned here). The disturbance case (`crane_step_disturbance.toml`) "
-          "adds OpenSMC's 5 sin(πt) N to the force.\n",
-          f"### 1.1 OpenSMC's metrics, recomputed by hosmc, beside the published numbers ({PUBLISHED_SOURCE})\n",
-          "The metrics are OpenSMC's own definitions (its MATLAB `+benchmark/Metrics.m`, restated once in "
-          "`hosmc.suites.crane_metrics`): RMSE over the trolley's position AND velocity errors, the overshoot over "
-          "the same two rows (a trolley speed counts), the residual swing the RMS of θ over the last 20 % of the "
-          "samples. Each hosmc value is shown ± its numerical sensitivity (spread over rounding-level reruns, "
-          "`hosmc.stats.envelope`); **agrees** means within half a unit of the published number's last digit plus "
-          "that spread, otherwise the difference is given.\n"]
+def _opensmc_table(t: Tables, rows: Sequence[Mapping[str, Any]]) -> str:
+    """OpenSMC's metrics of ``rows`` (of :meth:`Tables.crane_opensmc_rows`), the published number beside each
+    nominal one."""
     header = ["law", "case", *(METRIC_LABELS[m] for m in METRICS)]
     body = []
     for r in rows:
-        cells = [_law(r["controller"], "crane"), "nominal" if r["scenario"] == "crane_step" else "disturbance"]
+        where = {"crane_step": "nominal", "crane_step_disturbance": "disturbance"}.get(r["scenario"], "nominal")
+        cells = [_law(r["controller"], "crane"), f"{where} (`{r['scenario']}`)"]
         for m in METRICS:
             v, s = r[m], r[f"{m}_spread"]
             txt = "∞ (not settled)" if v == math.inf else "–" if not math.isfinite(v) else g(v, 4) + (
                 f" ± {g(s, 2)}" if s > 0 else "")
-            if r["scenario"] == "crane_step":
+            if f"{m}_published" in r:
                 p = r[f"{m}_published"]
                 diff = "differs)" if not math.isfinite(v) else f"differs by {g(v - p, 3)})"
                 txt += f" (pub. {g(p, 6)}: " + ("agrees)" if r[f"{m}_agrees"] else diff)
             cells.append(txt)
         body.append(cells)
-    md.append(md_table(header, body))
-    n_ag = sum(r[f"{m}_agrees"] for r in rows if r["scenario"] == "crane_step" for m in METRICS)
-    md.append(f"\n{n_ag} of {3 * len(METRICS)} published numbers are reproduced. The published table was made "
-              "by OpenSMC's `run_final_tables.m` with other gains for the incremental and combining laws and a "
-              "500 N clip inside them (see `benchmarks/crane.py`, which runs OpenSMC itself on the same plant and "
-              "explains each difference); this table uses the script's gains, as hosmc's defaults do. No gain was "
-              "changed to approach the published numbers.\n")
+    return md_table(header, body)
+
+
+def _gains_text(config: str, laws: Sequence[str]) -> str:
+    """The overrides of hosmc's defaults and the force limit of gain set ``config`` for ``laws``."""
+    parts = []
+    for c in laws:
+        over = ", ".join(f"{k} = {g(v)}" for k, v in CONFIGS[config]["gains"][c].items()) or "hosmc's defaults"
+        u = CONFIGS[config]["u_max"][c]
+        parts.append(f"{label(c)}: {over}" + (f", force clipped at {g(u)} N" if math.isfinite(u) else ", no clip"))
+    return "; ".join(parts)
+
+
+def _crane_section(t: Tables) -> str:
+    rows = t.crane_opensmc_rows()
+    paper = [r for r in rows if r["gains"] == "paper"]
+    script = [r for r in rows if r["gains"] == "script"]
+    n_paper, n_script = sum(t.published_agreement("paper").values()), sum(t.published_agreement("script").values())
+    n_pub = len(PUBLISHED) * len(METRICS)
+    md = ["## 1. The overhead crane: OpenSMC's benchmark\n",
+          "Qian and Yi's crane (M = 37.32 kg, m = 5 kg, l = 1.05 m), the trolley from rest to 2 m with zero swing, "
+          "Ts = 1e-4 s, T = 15 s (`crane_step.toml`); the three hierarchical laws with the gains of OpenSMC's "
+          f"example script ({CONFIGS['script']['source']}; hosmc's defaults: EXACT, not tuned here). The "
+          "disturbance case (`crane_step_disturbance.toml`) adds OpenSMC's 5 sin(πt) N to the force. OpenSMC's "
+          f"published table was made by another of its scripts, {CONFIGS['paper']['source']}, with other gains "
+          f"for two of the laws ({_gains_text('paper', PUBLISHED)}): `crane_published.toml` runs those two with "
+          "them. Both gain sets are written once, in `hosmc.suites.crane_metrics.CONFIGS`, and the suite refuses "
+          "a scenario file whose copy differs.\n",
+          f"### 1.1 OpenSMC's metrics, recomputed by hosmc, beside the published numbers ({PUBLISHED_SOURCE})\n",
+          "The metrics are OpenSMC's own definitions (its MATLAB `+benchmark/Metrics.m`, restated once in "
+          "`hosmc.suites.crane_metrics`): RMSE over the trolley's position AND velocity errors, the overshoot over "
+          "the same two rows (a trolley speed counts), the residual swing the RMS of θ over the last 20 % of the "
+          "samples; the effort ∫u² dt of the force the trolley received (after the clip: OpenSMC's u is its "
+          "clipped force; hosmc clips in the actuator and records the commanded force too). Each hosmc value is "
+          "shown ± its numerical sensitivity (spread over rounding-level reruns, `hosmc.stats.envelope`); "
+          "**agrees** means within half a unit of the published number's last digit plus that spread, otherwise "
+          "the difference is given.\n",
+          f"**With the gains that made the published table** ({CONFIGS['paper']['source']}): the aggregated law's "
+          "row is the run of `crane_step.toml` (that script gives it the example's gains, no clip), the other two "
+          "are `crane_published.toml`'s.\n",
+          _opensmc_table(t, paper),
+          f"\n{n_paper} of {n_pub} published numbers are reproduced with these gains. No gain was changed to "
+          "approach a published number: they are OpenSMC's, read from its script.\n",
+          f"**With the gains of OpenSMC's example script** ({CONFIGS['script']['source']}, hosmc's defaults), the "
+          "benchmark as its example runs it: these are not the runs of the published table, so for the incremental "
+          "and combining laws the published numbers are shown only to say how far the example's gains are from "
+          "them (another gain, a different run, not an error of either tool). The disturbance case has no published "
+          "numbers.\n",
+          _opensmc_table(t, script),
+          f"\n{n_script} of {n_pub} published numbers are reproduced with the example script's gains (per law: "
+          + ", ".join(f"{label(c)} {k}" for c, k in t.published_agreement("script").items()) + "). "
+          "`benchmarks/crane.py` runs OpenSMC itself on the same plant with both gain sets, sample by sample.\n"]
     md.append(_fig("ua_crane_nominal", "Crane, nominal: trolley position, swing angle, error norm, force of each law"))
     md.append(_fig("ua_crane_disturbance", "Crane with the 5 N sinusoidal force disturbance"))
     md.append("### 1.2 hosmc's metrics, and what OpenSMC cannot run\n")
     md.append("hosmc's own metrics (`hosmc.metrics`; chattering window 12–15 s). Beyond OpenSMC's benchmark: "
               "`crane_noise` (Gaussian sensor noise, 1 mm / 1 mrad, GUESS), `crane_force_limit` (the force limited "
               "to 50 N in the actuator), `crane_implicit` (the implicit sign of every law), `crane_output_feedback` "
-              "(rates from a Levant differentiator, order 2, L = 50, GUESS). The columns *vs nominal* compare each "
-              "run with the nominal run of the same law (`hosmc.stats.compare_single`, within both envelopes): "
-              "better / worse / tie.\n")
-    hrows = t.crane_hosmc_rows(("crane_step", "crane_step_disturbance", *t._beyond()))
+              "(rates from a Levant differentiator, order 2, L = 50, GUESS); `crane_published` is the published "
+              "table's gains and 500 N clip (its max |F| is the commanded force, before the clip). The columns *vs "
+              "nominal* compare each run with the nominal run (`crane_step`) of the same law "
+              "(`hosmc.stats.compare_single`, within both envelopes): better / worse / tie.\n")
+    hrows = t.crane_hosmc_rows(("crane_step", "crane_step_disturbance", CRANE_PUBLISHED, *t._beyond()))
     header = ["case", "law", "status", *HOSMC_METRICS.values(), "IAE x vs nominal", "residual swing vs nominal",
               "TV vs nominal"]
     body = []
@@ -393,12 +447,13 @@ def render(
 
 def _summary(t: Tables) -> str:
     """The main results in a few lines, each read from the tables below."""
-    rows = [r for r in t.crane_opensmc_rows() if r["scenario"] == "crane_step"]
-    agree = {r["controller"]: sum(r[f"{m}_agrees"] for m in METRICS) for r in rows}
+    paper, script = t.published_agreement("paper"), t.published_agreement("script")
     lines = ["## Main results\n",
-             "* Crane, OpenSMC's metrics: published numbers reproduced, of " + str(len(METRICS)) + " per law: "
-             + ", ".join(f"{label(c)} {k}" for c, k in agree.items()) + " (section 1.1 says where and by how much "
-             "the others differ)."]
+             "* Crane, OpenSMC's metrics, published numbers reproduced (of " + str(len(METRICS)) + " per law) with "
+             f"the gains that made OpenSMC's published table ({CONFIGS['paper']['source']}): "
+             + ", ".join(f"{label(c)} {k}" for c, k in paper.items()) + "; with the gains of its example script "
+             f"({CONFIGS['script']['source']}, hosmc's defaults): "
+             + ", ".join(f"{label(c)} {k}" for c, k in script.items()) + " (section 1.1)."]
     nom, imp = t.of("crane_step"), t.of("crane_implicit")
     for c in nom:
         a, b = nom[c].metrics["TV"], imp[c].metrics["TV"]

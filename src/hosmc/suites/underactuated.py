@@ -5,11 +5,13 @@ Plants with fewer inputs than axes under the laws for them, with the verdict rul
 bootstrap interval and the tie rule). It reads the scenario files of ``scenarios/underactuated/`` and writes,
 only under ``DIR``:
 
-* the crane (``crane_step*.toml``): the three hierarchical laws with OpenSMC's gains on Qian and Yi's crane,
-  nominal and with OpenSMC's disturbance, scored by OpenSMC's metrics (:mod:`hosmc.suites.crane_metrics`)
-  beside its published numbers and by hosmc's; the same benchmark with sensor noise, a force limit, the implicit
-  laws and output feedback (``crane_noise``, ``crane_force_limit``, ``crane_implicit``,
-  ``crane_output_feedback``); a parameter-spread study (payload mass and cable length drawn, the laws paired);
+* the crane (``crane_step*.toml``): the three hierarchical laws with the gains of OpenSMC's example script on
+  Qian and Yi's crane, nominal and with OpenSMC's disturbance, and (``crane_published.toml``) the incremental
+  and combining laws with the gains and the 500 N clip of the script that made OpenSMC's published table,
+  scored by OpenSMC's metrics (:mod:`hosmc.suites.crane_metrics`) beside its published numbers and by hosmc's;
+  the same benchmark with sensor noise, a force limit, the implicit laws and output feedback (``crane_noise``,
+  ``crane_force_limit``, ``crane_implicit``, ``crane_output_feedback``); a parameter-spread study (payload
+  mass and cable length drawn, the laws paired);
 * the cart-pole with its cart (``cart_pole_offset.toml``): cart and pole from an offset, robustness to the pole
   mass, cart friction and a force pulse (paired draws), and the swing-up and catch from hanging
   (``cart_pole_swing_up.toml``'s swing-up under :class:`hosmc.controllers.supervisor.Supervisor` with the
@@ -24,7 +26,9 @@ only under ``DIR``:
 
 The LQR-surface coefficients in the scenario files are the design of :data:`DESIGNS` (``Q``, ``R``), copied
 there so that ``hosmc run`` runs the files; the suite recomputes the design and refuses a file whose
-coefficients differ from it (:func:`check_designs`).
+coefficients differ from it (:func:`check_designs`). Likewise the crane files' gains and force limit are
+copies of OpenSMC's gain sets (:data:`hosmc.suites.crane_metrics.CONFIGS`): :func:`check_gains` refuses a copy
+that differs.
 """
 
 from __future__ import annotations
@@ -52,16 +56,19 @@ from .ua_runs import Case, Outcome, run_cases
 
 __all__ = [
     "COMMAND", "FILES", "DESIGNS", "CRANE_CASES", "CRANE_BEYOND", "CRANE_SPREAD", "CART_SPREAD", "DP_OFFSETS",
-    "DP_MASS_SCALES", "SENSITIVITY_DRAWS", "UAResult", "check_designs", "load_scenarios", "reproduce",
+    "DP_MASS_SCALES", "SENSITIVITY_DRAWS", "GAIN_SETS", "UAResult", "check_designs", "check_gains", "load_scenarios",
+    "reproduce",
 ]  # fmt: skip
 
 #: The command that owns an output directory of this suite (:mod:`hosmc.outdir`): not the paper's, so neither
 #: suite writes into the other's directory.
 COMMAND = "reproduce --suite underactuated"
 SUBDIR = "underactuated"
-CRANE_CASES = ("crane_step", "crane_step_disturbance")
+CRANE_CASES = ("crane_step", "crane_step_disturbance", rep.CRANE_PUBLISHED)
 CRANE_BEYOND = ("crane_noise", "crane_force_limit", "crane_implicit", "crane_output_feedback")
 FILES = (*CRANE_CASES, *CRANE_BEYOND, "cart_pole_offset", "cart_pole_swing_up", "double_pendulum_offset")
+#: The gain set of :data:`hosmc.suites.crane_metrics.CONFIGS` each crane file's laws copy (gains and force limit).
+GAIN_SETS = {"crane_step": "script", "crane_step_disturbance": "script", rep.CRANE_PUBLISHED: "paper"}
 
 #: The LQR-surface designs (:func:`hosmc.controllers.lqr_surface.lqr_surface`) whose coefficients the scenario
 #: files hold: ``{file: {controller: (Q diagonal, R)}}``.  GUESS weights (not tuned to any result).
@@ -122,6 +129,36 @@ def check_designs(scenarios: Mapping[str, Scenario]) -> None:
                                         f"diag{Q}, R = {R}, which gives {b!r}", a)  # fmt: skip
 
 
+def _check_law(sc: Scenario, name: str, config: str) -> None:
+    """Refuse ``sc`` unless its law ``name`` has every parameter and the force limit of gain set ``config``."""
+    from .crane_metrics import CONFIGS, law_gains
+
+    where = f"OpenSMC's {config} gain set ({CONFIGS[config]['source']}, hosmc.suites.crane_metrics.CONFIGS)"
+    if name not in sc.controllers:
+        raise ScenarioError(sc.source, "scenario.controllers", f"must hold {name} (its row of {where})",
+                            list(sc.controllers))  # fmt: skip
+    have = dataclasses.asdict(sc.controllers[name])
+    for k, want in law_gains(name, config).items():
+        if have[k] != want:
+            raise ScenarioError(sc.source, f"controllers.{name}.{k}", f"must be {want!r}, the value of {where}",
+                                have[k])  # fmt: skip
+    want_u = CONFIGS[config]["u_max"][name]
+    acts = sc.actuator if isinstance(sc.actuator, tuple) else (sc.actuator,)
+    if acts[0].u_max != want_u:
+        raise ScenarioError(sc.source, "actuator.u_max", f"must be {want_u!r} N for {name}, the force limit of "
+                            f"{where}", acts[0].u_max)  # fmt: skip
+
+
+def check_gains(scenarios: Mapping[str, Scenario]) -> None:
+    """Refuse a crane file whose gains or force limit are not the gain set of :data:`GAIN_SETS`, and a file of
+    :data:`hosmc.suites.ua_report.PUBLISHED_RUNS` whose law is not the published table's (``"paper"``)."""
+    for key, config in GAIN_SETS.items():
+        for name in scenarios[key].controllers:
+            _check_law(scenarios[key], name, config)
+    for name, key in rep.PUBLISHED_RUNS.items():
+        _check_law(scenarios[key], name, "paper")
+
+
 def load_scenarios(
     scenario_dir: str | os.PathLike[str] | None = None, horizon: float | None = None
 ) -> dict[str, Scenario]:
@@ -129,6 +166,7 @@ def load_scenarios(
     sdir = find_scenario_dir(scenario_dir, required=tuple(f"{SUBDIR}/{f}.toml" for f in FILES))
     scs = {f: load(sdir / SUBDIR / f"{f}.toml", horizon=horizon) for f in FILES}
     check_designs(scs)
+    check_gains(scs)
     return scs
 
 
@@ -299,7 +337,7 @@ def reproduce(
     out = Path(out)
     scs = load_scenarios(scenario_dir, horizon)  # every file validated before anything is written
     claim(out, COMMAND, ())
-    crane = _cases(scs["crane_step"], opensmc=True) + _cases(scs["crane_step_disturbance"], opensmc=True)
+    crane = [c for f in CRANE_CASES for c in _cases(scs[f], opensmc=True, keep=f != rep.CRANE_PUBLISHED)]
     beyond = [c for f in CRANE_BEYOND for c in _cases(scs[f], opensmc=True, keep=False)]
     spread, crane_draws = crane_spread_cases(scs["crane_step"], draws)
     cart = _cases(scs["cart_pole_offset"])
