@@ -4,6 +4,7 @@ checked before anything runs, and a bad suite name is one line with exit code 2.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -20,7 +21,9 @@ from hosmc.outdir import MARKER, OutputDirError, write_marker
 from hosmc.paper.fmt import g
 from hosmc.scenario import ScenarioError
 from hosmc.suites import underactuated as ua
+from hosmc.suites.crane_metrics import CONFIGS, PUBLISHED, law_gains
 from hosmc.suites.ua_figures import FIGURES
+from hosmc.suites.ua_report import PUBLISHED_RUNS
 
 ROOT = Path(__file__).resolve().parents[1]
 #: A smoke run: every scenario cut to this horizon [s], two draws per paired study.
@@ -98,6 +101,45 @@ def test_designed_coefficients_are_checked(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match=r"cart_pole_offset\.toml.*controllers\.lqr_smc\.c2.*49\.6"):
         ua.load_scenarios(sdir)
     assert not (tmp_path / "out").exists()
+
+
+def test_published_rows_are_the_runs_with_the_published_tables_gains(smoke: tuple[Path, Path, Path]) -> None:
+    """The rows set beside the published table are the runs with the gains and clip of the script that made it
+    (CONFIGS["paper"]): the incremental and combining laws' come from crane_published.toml, not from the example
+    script's gains of crane_step.toml, and the scenario's laws and force limit are that gain set."""
+    _, _, out = smoke
+    with (out / "crane_opensmc_metrics.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["gains"] == "paper"]
+    assert {r["controller"]: r["scenario"] for r in rows} == PUBLISHED_RUNS
+    assert set(PUBLISHED_RUNS) == set(PUBLISHED)
+    assert PUBLISHED_RUNS["combining_hsmc"] == "crane_published"
+    scs = ua.load_scenarios(ROOT / "scenarios")
+    for name, key in PUBLISHED_RUNS.items():
+        sc = scs[key]
+        assert dataclasses.asdict(sc.controllers[name]) == law_gains(name, "paper"), (key, name)
+        assert sc.actuator[0].u_max == CONFIGS["paper"]["u_max"][name], (key, name)
+    # and the two gain sets differ where the published table's script departs from the example's
+    assert law_gains("combining_hsmc", "paper") != law_gains("combining_hsmc", "script")
+    # and the report shows them as the table of those gains
+    report = (out / "REPORT.md").read_text()
+    assert "**With the gains that made the published table** (examples/run_final_tables.m)" in report
+
+
+@pytest.mark.parametrize("old, new, key", [
+    ("eta = 0.03", "eta = 0.04", r"controllers\.incremental_hsmc\.eta.*0\.03.*got 0\.04"),
+    ("u_max = 500.0", "u_max = 400.0", r"actuator\.u_max.*500\.0.*got 400\.0"),
+])  # fmt: skip
+def test_published_gain_copies_are_checked(old: str, new: str, key: str, tmp_path: Path) -> None:
+    """crane_published.toml's gains and force limit are copies of CONFIGS["paper"]: a differing copy is refused,
+    naming the file and the key, before anything runs."""
+    sdir = tmp_path / "scenarios"
+    shutil.copytree(ROOT / "scenarios" / "underactuated", sdir / "underactuated")
+    f = sdir / "underactuated" / "crane_published.toml"
+    text = f.read_text()
+    assert old in text
+    f.write_text(text.replace(old, new))
+    with pytest.raises(ScenarioError, match=r"crane_published\.toml.*" + key):
+        ua.load_scenarios(sdir)
 
 
 @pytest.mark.parametrize("argv, must", [
