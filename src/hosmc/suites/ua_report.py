@@ -36,8 +36,9 @@ PUBLISHED_DECIMALS = {"rmse": 2, "settling_time": 2, "overshoot": 1, "control_ef
                       "residual_swing_deg": 2}  # fmt: skip
 #: hosmc's metrics shown for every run, with their headers.
 HOSMC_METRICS = {
-    "IAE.x": "IAE x (m·s)", "IAE.theta": "IAE θ (rad·s)", "effort": "effort ∫F² (N²s, chattering window)",
-    "TV": "TV of F (N, chattering window)", "residual_swing_deg": "residual swing max|θ| (deg, chattering window)",
+    "IAE.x": "IAE x (m·s)", "IAE.theta": "IAE θ (rad·s)", "effort": "effort ∫F² commanded (N²s, chattering window)",
+    "TV": "TV of F commanded (N, chattering window)",
+    "residual_swing_deg": "residual swing max|θ| (deg, chattering window)",
     "u_max": "max |F| commanded (N)",
 }  # fmt: skip
 
