@@ -8,7 +8,6 @@ exactly as the vector batch does, and a run in a batch gives the bits of the sam
 
 from __future__ import annotations
 
-import types
 from collections.abc import Sequence
 from typing import Any
 
@@ -19,9 +18,7 @@ from .joint_loop import joint_loop
 __all__ = ["joint_batch_kernels"]
 
 # the vector batch's builder, reading the joint loop where it reads the vector loop
-_build = types.FunctionType(_vb._build.__code__, {**vars(_vb), "vector_loop": joint_loop}, "_build")
-_batch_parallel = _build("_joint_batch_parallel", True)
-_batch_serial = _build("_joint_batch_serial", False)
+_batch_parallel, _batch_serial = _vb.batch_kernels_with_loop(joint_loop, "_joint_batch")
 
 
 def joint_batch_kernels(setups: Sequence[Any]) -> tuple[Any, Any, Any]:

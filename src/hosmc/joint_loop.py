@@ -13,7 +13,6 @@ integration and the stopping rules are therefore the vector loop's, operation fo
 from __future__ import annotations
 
 import math
-import types
 from typing import Any
 
 import numpy as np
@@ -71,15 +70,7 @@ def control_joint(
     return solve_decoupled(code, p_nom, Gn, Gp, w, A, piv, u)
 
 
-def _rebuilt(name: str) -> Any:
-    """:func:`hosmc.vector_loop._vector_loop` with :func:`control_joint` as its control stage (plain Python)."""
-    fn = types.FunctionType(_vl._vector_loop.__code__, {**vars(_vl), "control_channels": control_joint}, name)
-    fn.__qualname__ = name  # numba's disk cache is keyed by name and line: its own entry
-    fn.__doc__ = _vl._vector_loop.__doc__
-    return fn
-
-
-_joint_loop_py = _rebuilt("_joint_loop")
+_joint_loop_py = _vl.loop_with_stage(control_joint, "_joint_loop")
 #: The joint loop compiled once for every plant and multivariable law (first-class function arguments),
 #: cached on disk.
 joint_loop = _jit.njit(_joint_loop_py)

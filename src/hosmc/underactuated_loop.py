@@ -19,7 +19,6 @@ nominal input map; the law's signals are one row (``ctrl.NAME`` is a 1-D signal)
 from __future__ import annotations
 
 import math
-import types
 from typing import Any
 
 import numpy as np
@@ -94,15 +93,7 @@ def control_underactuated(
     return code
 
 
-def _rebuilt(name: str) -> Any:
-    """:func:`hosmc.vector_loop._vector_loop` with :func:`control_underactuated` as its control stage."""
-    fn = types.FunctionType(_vl._vector_loop.__code__, {**vars(_vl), "control_channels": control_underactuated}, name)
-    fn.__qualname__ = name  # numba's disk cache is keyed by name and line: its own entry
-    fn.__doc__ = _vl._vector_loop.__doc__
-    return fn
-
-
-_underactuated_loop_py = _rebuilt("_underactuated_loop")
+_underactuated_loop_py = _vl.loop_with_stage(control_underactuated, "_underactuated_loop")
 #: The loop compiled once for every plant and underactuated law (first-class function arguments), cached on disk.
 underactuated_loop = _jit.njit(_underactuated_loop_py)
 #: The same loop specialised per plant and law (callees inlined), compiled once per process.
@@ -145,9 +136,7 @@ def underactuated_loop_for(setup: Any, specialize: bool) -> tuple[Any, Any, Any,
 
 
 # -- batches: the vector batch's kernels around this loop ----------------------------------------------------
-_build = types.FunctionType(_vb._build.__code__, {**vars(_vb), "vector_loop": underactuated_loop}, "_build")
-_batch_parallel = _build("_underactuated_batch_parallel", True)
-_batch_serial = _build("_underactuated_batch_serial", False)
+_batch_parallel, _batch_serial = _vb.batch_kernels_with_loop(underactuated_loop, "_underactuated_batch")
 
 
 def underactuated_batch_kernels(setups: Any) -> tuple[Any, Any, Any]:

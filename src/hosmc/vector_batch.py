@@ -125,6 +125,14 @@ def _build(name: str, parallel: bool) -> Any:
     return _jit.njit(fn, nogil=True, parallel=parallel)
 
 
+def batch_kernels_with_loop(loop: Any, prefix: str) -> tuple[Any, Any]:
+    """The parallel and serial batch kernels of this module around another compiled loop of the vector loop's
+    signature (:mod:`hosmc.joint_batch`, :mod:`hosmc.underactuated_loop`): the builder rebound, not copied, so
+    every run is packed, run and measured as here; ``prefix`` names the kernels (numba's cache keys)."""
+    build = types.FunctionType(_build.__code__, {**globals(), "vector_loop": loop}, "_build")
+    return build(f"{prefix}_parallel", True), build(f"{prefix}_serial", False)
+
+
 _LOOP = vector_loop
 _THREAD_ID = numba.get_thread_id
 _batch_parallel = _build("_vector_batch_parallel", True)

@@ -30,6 +30,7 @@ import dataclasses
 import math
 import numbers
 import time
+import types
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -646,6 +647,17 @@ def new_vector_traces(samples: int, n: int, m: int, n_info: int) -> VectorTraces
 
 
 # -- compiling and running -------------------------------------------------------------------------------
+def loop_with_stage(stage: Any, name: str) -> Any:
+    """:func:`_vector_loop` (plain Python) with ``stage`` as its control stage: the loop of the laws that are not
+    per channel (:mod:`hosmc.joint_loop`, :mod:`hosmc.underactuated_loop`), whose stage takes the arguments of
+    :func:`control_channels`. The body is rebound, not copied, so sensing, references, actuators, integration
+    and the stopping rules stay this loop's, operation for operation."""
+    fn = types.FunctionType(_vector_loop.__code__, {**globals(), "control_channels": stage}, name)
+    fn.__qualname__ = name  # numba's disk cache is keyed by name and line: its own entry
+    fn.__doc__ = _vector_loop.__doc__
+    return fn
+
+
 #: Signatures of the plant's functions as first-class functions of the cached loop:
 #: ``dynamics(t, q, q_dot, p, F, G, W) -> 0.0`` (fills F and G) and ``valid(t, q, q_dot, p) -> 1.0 / 0.0``.
 DYNAMICS_SIG = _jit.types.float64(

@@ -240,15 +240,36 @@ def packed_step(cls: type[ControllerParams]) -> Callable[..., float]:
 # an exception inside a first-class function (and returns 0.0), and a ``try`` there would cost several times
 # the call. The loop then stops the run as ``user_error``. Arrays without the slot are never written.
 _COUNTED_SRC = """
-def counted_step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info):
-    counted = cp.shape[0] > {n}
+def {name}({args}):
+    counted = cp.shape[{axis}] > {n}
     if counted:
-        cp[{n}] += 1.0
-    u = step(cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
+        cp[{row}{n}] += 1.0
+    r = step({args})
     if counted:
-        cp[{n}] -= 1.0
-    return u
+        cp[{row}{n}] -= 1.0
+    return r
 """
+
+
+def behind_counter(cls: type, step: Any, name: str, args: str, n: int, *, rows: bool = False,
+                   source: Any = None) -> Callable[..., float]:  # fmt: skip
+    """``step`` behind the loop's error counter: the slot after the ``n`` packed parameters (of row 0 when
+    ``rows``: the laws whose parameters are one row per channel) is raised before the step and lowered after
+    it, so it stays up when the step raised. The one generator of the counted steps of every kind of law
+    (scalar, multivariable, underactuated); ``args`` is the step's argument list, ``source`` the function whose
+    file the generated code is attributed to (numba caches it there)."""
+    fn = source if source is not None else step
+    try:
+        filename = inspect.getfile(getattr(fn, "py_func", fn))
+    except TypeError:
+        filename = "<generated>"
+    ns: dict[str, Any] = {"step": _jit.njit(step, cache=False, inline="always") if _jit.JIT_ENABLED else step}
+    src = _COUNTED_SRC.format(name=name, args=args, n=n, axis=1 if rows else 0, row="0, " if rows else "")
+    exec(compile(src, filename, "exec"), ns)  # noqa: S102 - generated from names and a count only
+    out = ns[name]
+    out.__qualname__ = f"{cls.__qualname__}.{name}"
+    out.__module__ = cls.__module__
+    return out
 
 
 @functools.cache
@@ -257,17 +278,8 @@ def counted_step(cls: type[ControllerParams]) -> Callable[..., float]:
     left non-zero when the step raised (plain Python, compiled or first-class alike)."""
     step = getattr(cls.step, "py_func", cls.step)
     fn = kernel_function(cls) if "step" not in cls.__dict__ else step
-    try:
-        filename = inspect.getfile(getattr(fn, "py_func", fn))
-    except TypeError:
-        filename = "<generated>"
-    ns: dict[str, Any] = {"step": _jit.njit(step, cache=False, inline="always") if _jit.JIT_ENABLED else step}
-    src = _COUNTED_SRC.format(n=len(dataclasses.fields(cls)))
-    exec(compile(src, filename, "exec"), ns)  # noqa: S102 - generated from the number of fields only
-    out = ns["counted_step"]
-    out.__qualname__ = f"{cls.__qualname__}.counted_step"
-    out.__module__ = cls.__module__
-    return out
+    args = "cp, state, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info"
+    return behind_counter(cls, step, "counted_step", args, len(dataclasses.fields(cls)), source=fn)
 
 
 @functools.cache
@@ -376,6 +388,35 @@ def check_initial_state(cls: type[ControllerParams], state: Any) -> None:
         raise PluginError(f"{where}: initial_state() has {state.dtype} entries, not float64 ({names})")
 
 
+#: What :func:`run_trial` returns when the trial step met a float error (compiled code gives inf or NaN there).
+_FLOAT_ERROR = object()
+
+
+def run_trial(cls: type, call: Callable[[], Any], declared: dict[str, tuple[str, tuple[str, ...]]], at: str) -> Any:
+    """The result of ``call()``, one plain-Python step of ``cls`` on bounds-checked arrays (:class:`_Bounded`);
+    the one rule of every trial step (scalar, multivariable, underactuated laws): an index outside an array's
+    declared size, or a step that raises, is a :class:`~hosmc.plugins.PluginError` naming the law; a float
+    error gives :data:`_FLOAT_ERROR` (the run that meets it reports it). ``declared`` names the declaration of
+    the arrays other than ``p``, ``state`` and ``info`` (e.g. ``{"u": ("inputs of the plant", ("u1",))}``);
+    ``at`` ends the message of a step that raised."""
+    where = _where(cls)
+    try:
+        return call()
+    except _OutOfBoundsError as err:
+        names = {"state": ("STATE_NAMES", cls.STATE_NAMES), "info": ("INFO_NAMES", cls.INFO_NAMES),
+                 "p": ("fields", tuple(f.name for f in dataclasses.fields(cls))), **declared}[err.array]  # fmt: skip
+        raise PluginError(
+            f"{where}: its kernel {'writes' if err.write else 'reads'} {err.array}[{err.index}], outside the "
+            f"{err.size} entries its {names[0]} declare ({', '.join(names[1]) or 'none'})"
+        ) from None
+    except ArithmeticError:
+        return _FLOAT_ERROR
+    except Exception as err:  # noqa: BLE001 - a user's kernel: any failure is reported as one line
+        if isinstance(err, ValueError) and str(err) == "math domain error":
+            return _FLOAT_ERROR
+        raise PluginError(f"{where}: its kernel raises {type(err).__name__}: {err}{at}") from None
+
+
 def trial_step(cls: type[ControllerParams], ctrl: ControllerParams | None = None) -> None:
     """Run one step of ``cls`` (with the parameters ``ctrl``, by default its defaults) in plain Python at
     :data:`TRIAL_SAMPLE`; refuse what breaks its contract with a :class:`~hosmc.plugins.PluginError` naming
@@ -401,31 +442,20 @@ def trial_step(cls: type[ControllerParams], ctrl: ControllerParams | None = None
     info = _Bounded.of(np.zeros(len(cls.INFO_NAMES)), "info")
     kernel = kernel_function(cls)
     memo: dict[Any, Any] = {}
-    try:
+
+    def call() -> Any:
         if kernel is not None and "step" not in cls.__dict__:
             # by the kernel's own argument names: a kernel may leave out u_prev (the export reads them so)
             sample = dict(zip(_SAMPLE_NAMES, TRIAL_SAMPLE, strict=True))
             names = list(inspect.signature(kernel).parameters)[2:-1]
             args = [sample[n] if n in sample else math.nan for n in names]
-            u = _plain(kernel, memo)(fields_view(cls)(*ctrl.pack()), state, *args, info)
-        else:
-            u = _plain(cls.step, memo)(cp, state, *TRIAL_SAMPLE, info)
-    except _OutOfBoundsError as err:
-        declared = {"state": ("STATE_NAMES", cls.STATE_NAMES), "info": ("INFO_NAMES", cls.INFO_NAMES),
-                    "p": ("fields", tuple(f.name for f in dataclasses.fields(cls)))}[err.array]  # fmt: skip
-        raise PluginError(
-            f"{where}: its kernel {'writes' if err.write else 'reads'} {err.array}[{err.index}], outside the "
-            f"{err.size} entries its {declared[0]} declare ({', '.join(declared[1]) or 'none'})"
-        ) from None
-    except ArithmeticError:
+            return _plain(kernel, memo)(fields_view(cls)(*ctrl.pack()), state, *args, info)
+        return _plain(cls.step, memo)(cp, state, *TRIAL_SAMPLE, info)
+
+    at = f" at the trial step (t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev) = {TRIAL_SAMPLE}"
+    u = run_trial(cls, call, {}, at)
+    if u is _FLOAT_ERROR:
         return
-    except Exception as err:  # noqa: BLE001 - a user's kernel: any failure is reported as one line
-        if isinstance(err, ValueError) and str(err) == "math domain error":
-            return
-        raise PluginError(
-            f"{where}: its kernel raises {type(err).__name__}: {err} at the trial step "
-            f"(t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev) = {TRIAL_SAMPLE}"
-        ) from None
     if not isinstance(u, numbers.Real) or isinstance(u, np.ndarray):
         got = "an array" if isinstance(u, np.ndarray) else type(u).__name__
         raise PluginError(f"{where}: its kernel must return the control u as one real number, got {got}")

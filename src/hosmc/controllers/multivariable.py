@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import inspect
 import math
 import numbers
 from collections.abc import Callable, Sequence
@@ -60,7 +59,17 @@ import numpy as np
 from .. import _jit
 from ..plugins import PluginError
 from ..validation import ParameterError
-from .base import ControllerParams, _Bounded, _OutOfBoundsError, _plain, _where, check_initial_state, field_index
+from .base import (
+    _FLOAT_ERROR,
+    ControllerParams,
+    _Bounded,
+    _plain,
+    _where,
+    behind_counter,
+    check_initial_state,
+    field_index,
+    run_trial,
+)  # fmt: skip
 
 __all__ = [
     "MultivariableLaw", "MVSuperTwisting", "UnitVectorSMC", "MV_STEP_SIG", "mv_super_twisting_step",
@@ -304,40 +313,17 @@ _UV_K = field_index(UnitVectorSMC, "K")
 
 
 # -- the step behind the loop's error counter ---------------------------------------------------------------
-# As hosmc.controllers.base.counted_step for the scalar signature: the counter after row 0's fields is raised
-# before the step and lowered after it, so it stays up when the step raised (numba swallows an exception
-# inside a first-class function); the loop then stops the run as user_error.
-_COUNTED_SRC = """
-def counted_mv_step(cp, state, t, dt, q, q_dot, R, F_n, w_prev, w, info):
-    counted = cp.shape[1] > {n}
-    if counted:
-        cp[0, {n}] += 1.0
-    r = step(cp, state, t, dt, q, q_dot, R, F_n, w_prev, w, info)
-    if counted:
-        cp[0, {n}] -= 1.0
-    return r
-"""
-
-
 @functools.cache
 def counted_mv_step(cls: type[MultivariableLaw]) -> Callable[..., float]:
-    """``cls.mv_kernel`` behind the loop's error counter (plain Python, compiled or first-class alike)."""
+    """``cls.mv_kernel`` behind the loop's error counter after the fields of row 0
+    (:func:`hosmc.controllers.base.behind_counter`; plain Python, compiled or first-class alike)."""
     kernel = cls.__dict__.get("mv_kernel", None) or getattr(cls, "mv_kernel", None)
     if isinstance(kernel, staticmethod):
         kernel = kernel.__func__
     if not callable(kernel):
         raise AttributeError(f"multivariable law {cls.__name__} has no mv_kernel")
-    try:
-        filename = inspect.getfile(kernel)
-    except TypeError:
-        filename = "<generated>"
-    ns: dict[str, Any] = {"step": _jit.njit(kernel, cache=False, inline="always") if _jit.JIT_ENABLED else kernel}
-    src = _COUNTED_SRC.format(n=len(dataclasses.fields(cls)))
-    exec(compile(src, filename, "exec"), ns)  # noqa: S102 - generated from the number of fields only
-    out = ns["counted_mv_step"]
-    out.__qualname__ = f"{cls.__qualname__}.counted_mv_step"
-    out.__module__ = cls.__module__
-    return out
+    args = "cp, state, t, dt, q, q_dot, R, F_n, w_prev, w, info"
+    return behind_counter(cls, kernel, "counted_mv_step", args, len(dataclasses.fields(cls)), rows=True)
 
 
 @functools.cache
@@ -372,20 +358,10 @@ def trial_mv_step(cls: type[MultivariableLaw], n: int = 2) -> None:
     w = _Bounded.of(np.zeros(n), "w")
     q = np.array([0.1 * (-1) ** i for i in range(n)])
     args = (q, np.full(n, 0.02), np.zeros((n, 3)), np.full(n, 0.1), np.zeros(n))
-    try:
-        r = _plain(getattr(cls.__dict__.get("mv_kernel"), "__func__", None) or cls.mv_kernel, {})(
-            cp, state, 0.0, 1e-3, *args, w, info)  # fmt: skip
-    except _OutOfBoundsError as err:
-        declared = {"state": ("STATE_NAMES", cls.STATE_NAMES), "info": ("INFO_NAMES", cls.INFO_NAMES),
-                    "p": ("fields", tuple(f.name for f in dataclasses.fields(cls))),
-                    "w": ("channels", tuple(f"w{i + 1}" for i in range(n)))}[err.array]  # fmt: skip
-        raise PluginError(
-            f"{where}: its kernel {'writes' if err.write else 'reads'} {err.array}[{err.index}], outside the "
-            f"{err.size} entries its {declared[0]} declare ({', '.join(declared[1]) or 'none'})"
-        ) from None
-    except ArithmeticError:
+    kernel = getattr(cls.__dict__.get("mv_kernel"), "__func__", None) or cls.mv_kernel
+    r = run_trial(cls, lambda: _plain(kernel, {})(cp, state, 0.0, 1e-3, *args, w, info),
+                  {"w": ("channels", tuple(f"w{i + 1}" for i in range(n)))}, " at the trial step")  # fmt: skip
+    if r is _FLOAT_ERROR:
         return
-    except Exception as err:  # noqa: BLE001 - a user's kernel: any failure is reported as one line
-        raise PluginError(f"{where}: its kernel raises {type(err).__name__}: {err} at the trial step") from None
     if not isinstance(r, numbers.Real) or isinstance(r, np.ndarray):
         raise PluginError(f"{where}: its kernel must return 0.0 (it writes w), got {type(r).__name__}")

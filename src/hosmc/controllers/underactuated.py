@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import inspect
 import math
 import numbers
 from collections.abc import Callable
@@ -44,7 +43,17 @@ import numpy as np
 from .. import _jit
 from ..plugins import PluginError
 from ..validation import InputError
-from .base import ControllerParams, _Bounded, _OutOfBoundsError, _plain, _where, check_initial_state, field_index
+from .base import (
+    _FLOAT_ERROR,
+    ControllerParams,
+    _Bounded,
+    _plain,
+    _where,
+    behind_counter,
+    check_initial_state,
+    field_index,
+    run_trial,
+)  # fmt: skip
 
 __all__ = [
     "UnderactuatedLaw", "ZeroInput", "UA_STEP_SIG", "TRIAL_UA_SAMPLE", "field_index", "counted_ua_step",
@@ -128,21 +137,6 @@ def register_underactuated(cls: type) -> type:
 
 
 # -- the step behind the loop's error counter ---------------------------------------------------------------
-# As hosmc.controllers.base.counted_step for the scalar signature: the counter after the fields is raised
-# before the step and lowered after it, so it stays up when the step raised (numba swallows an exception
-# inside a first-class function); the loop then stops the run as user_error.
-_COUNTED_SRC = """
-def counted_ua_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
-    counted = cp.shape[0] > {n}
-    if counted:
-        cp[{n}] += 1.0
-    r = step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info)
-    if counted:
-        cp[{n}] -= 1.0
-    return r
-"""
-
-
 def ua_kernel_function(cls: type) -> Callable[..., float]:
     """The Python function named by ``cls.ua_kernel`` (a staticmethod unwrapped)."""
     kernel = cls.__dict__.get("ua_kernel", None) or getattr(cls, "ua_kernel", None)
@@ -155,20 +149,12 @@ def ua_kernel_function(cls: type) -> Callable[..., float]:
 
 @functools.cache
 def counted_ua_step(cls: type[UnderactuatedLaw]) -> Callable[..., float]:
-    """``cls.ua_kernel`` behind the loop's error counter (plain Python, compiled or first-class alike)."""
-    kernel = ua_kernel_function(cls)
-    try:
-        filename = inspect.getfile(kernel)
-    except TypeError:
-        filename = "<generated>"
-    ns: dict[str, Any] = {"step": _jit.njit(kernel, cache=False, inline="always") if _jit.JIT_ENABLED else kernel}
+    """``cls.ua_kernel`` behind the loop's error counter (:func:`hosmc.controllers.base.behind_counter`; plain
+    Python, compiled or first-class alike)."""
     # the counter follows pack(): a composite law (hosmc.controllers.supervisor) packs more than its fields
-    src = _COUNTED_SRC.format(n=getattr(cls, "PACKED_SIZE", None) or len(dataclasses.fields(cls)))
-    exec(compile(src, filename, "exec"), ns)  # noqa: S102 - generated from the number of fields only
-    out = ns["counted_ua_step"]
-    out.__qualname__ = f"{cls.__qualname__}.counted_ua_step"
-    out.__module__ = cls.__module__
-    return out
+    n = getattr(cls, "PACKED_SIZE", None) or len(dataclasses.fields(cls))
+    args = "cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info"
+    return behind_counter(cls, ua_kernel_function(cls), "counted_ua_step", args, n)
 
 
 @functools.cache
@@ -221,23 +207,12 @@ def trial_ua_step(cls: type[UnderactuatedLaw], law: UnderactuatedLaw | None = No
     }  # fmt: skip
     args = (np.array(q, dtype=np.float64), np.array(qd, dtype=np.float64), np.array(R, dtype=np.float64),
             np.array(Fn, dtype=np.float64), np.array(Gn, dtype=np.float64), np.array(up, dtype=np.float64))  # fmt: skip
-    try:
-        step = _plain(ua_kernel_function(cls), {})
-        r = step(arrays["cp"], arrays["state"], t, dt, *args, arrays["u"], arrays["info"])
-    except _OutOfBoundsError as err:
-        declared = {"state": ("STATE_NAMES", cls.STATE_NAMES), "info": ("INFO_NAMES", cls.INFO_NAMES),
-                    "p": ("fields", tuple(f.name for f in dataclasses.fields(cls))),
-                    "u": ("inputs of the plant", tuple(f"u{j + 1}" for j in range(m)))}[err.array]  # fmt: skip
-        raise PluginError(
-            f"{where}: its kernel {'writes' if err.write else 'reads'} {err.array}[{err.index}], outside the "
-            f"{err.size} entries its {declared[0]} declare ({', '.join(declared[1]) or 'none'})"
-        ) from None
-    except ArithmeticError:
+    step = _plain(ua_kernel_function(cls), {})
+    declared = {"u": ("inputs of the plant", tuple(f"u{j + 1}" for j in range(m)))}
+    r = run_trial(cls, lambda: step(arrays["cp"], arrays["state"], t, dt, *args, arrays["u"], arrays["info"]),
+                  declared, " at the trial step")  # fmt: skip
+    if r is _FLOAT_ERROR:
         return
-    except Exception as err:  # noqa: BLE001 - a user's kernel: any failure is reported as one line
-        if isinstance(err, ValueError) and str(err) == "math domain error":
-            return
-        raise PluginError(f"{where}: its kernel raises {type(err).__name__}: {err} at the trial step") from None
     if not isinstance(r, numbers.Real) or isinstance(r, np.ndarray):
         raise PluginError(f"{where}: its kernel must return 0.0 (it writes u), got {type(r).__name__}")
 
