@@ -85,3 +85,42 @@ def test_a_scenario_giving_a_joint_gain_per_channel_is_one_line(tmp_path, capsys
     assert cli.main(["check", str(path)]) == cli.EXIT_USAGE
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(path) in err[0] and "k1" in err[0] and "(20.0, 30.0)" in err[0], err
+
+
+# -- a law made of laws in a scenario file: the supervisor's two laws as sub-tables ------------------------------
+SUPERVISED = Path(__file__).resolve().parents[1] / "scenarios" / "underactuated" / "cart_pole_supervised.toml"
+
+
+def test_a_scenario_names_the_supervisors_two_laws_in_sub_tables():
+    from hosmc.controllers.lqr_surface import LQRSurfaceSMC
+    from hosmc.controllers.supervisor import Supervisor
+    from hosmc.controllers.swing_up import EnergySwingUp
+
+    law = load(SUPERVISED).controllers["supervisor"]
+    assert isinstance(law, Supervisor) and (law.theta_on, law.theta_off) == (0.3, 0.6)
+    assert law.first == EnergySwingUp()
+    assert isinstance(law.second, LQRSurfaceSMC) and law.second.c2 == 49.5071684188436
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key", "shown"),
+    [('name = "energy_swing_up"', 'name = "energy_swing_upp"', "controllers.supervisor.first.name",
+      "energy_swing_upp"),
+     ('name = "energy_swing_up"\n', "k = 20.0\n", "controllers.supervisor.first.name", "is required"),
+     ("c2 = 49.5071684188436", "c2 = nan", "controllers.supervisor.second.c2", "nan")],
+)  # fmt: skip
+def test_a_bad_sub_table_of_a_law_is_one_line(tmp_path, capsys, old, new, key, shown):
+    text = SUPERVISED.read_text()
+    assert old in text
+    path = tmp_path / "sup.toml"
+    path.write_text(text.replace(old, new, 1))
+    assert cli.main(["check", str(path)]) == cli.EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(path) in err[0] and key in err[0] and shown in err[0], err
+
+
+def test_run_prints_each_axis_with_the_one_force_of_an_underactuated_plant(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert cli.main(["run", str(SUPERVISED), "--horizon", "0.05", "--out", str(out), "--quiet"]) == 0
+    table = capsys.readouterr().out
+    assert "x/F" in table and "theta/F" in table and "|e|_2" in table, table

@@ -405,9 +405,13 @@ def _saturation_warning(m: dict[str, Any], sc: Any) -> str | None:
 
     if not sc.is_vector:
         return hm.saturation_warning(m, sc.metrics)
-    inputs = sc.plant.input_labels
-    hits = [(inputs[j], hm.saturation_warning(m[label], sc.metrics)) for j, label in enumerate(sc.plant.labels)]
-    return "; ".join(f"input {name}: {w}" for name, w in hits if w) or None
+    inputs, labels = sc.plant.input_labels, sc.plant.labels
+    hits = {}  # each input once, from the row whose input metrics are that input's (hosmc.metrics.channel_input)
+    for i, label in enumerate(labels):
+        j = hm.channel_input(i, len(labels), len(inputs))
+        if j >= 0 and inputs[j] not in hits:
+            hits[inputs[j]] = hm.saturation_warning(m[label], sc.metrics)
+    return "; ".join(f"input {name}: {w}" for name, w in hits.items() if w) or None
 
 
 def _fmt_share(v: float) -> str:
@@ -417,7 +421,7 @@ def _fmt_share(v: float) -> str:
 def _print_table(names: list[str], results: dict[str, Any], summary: dict[str, Any], sc: Any) -> None:
     """The metric table of ``hosmc run``: a row per controller, or per controller and channel (and the error
     norm) for a plant with several axes."""
-    from .metrics import NORM_ROW, NORM_ROW_NAN
+    from .metrics import NORM_ROW, NORM_ROW_NAN, channel_input
 
     def status(n: str) -> str:
         res = results[n]
@@ -436,7 +440,11 @@ def _print_table(names: list[str], results: dict[str, Any], summary: dict[str, A
         for n in names:
             print(f"{n:<{w}}  {status(n):<32} {row(summary[n]['metrics'])}")
         return
-    pairs = {lab: f"{lab}/{inp}" for lab, inp in zip(sc.plant.labels, sc.plant.input_labels, strict=True)}
+    labels, inputs = sc.plant.labels, sc.plant.input_labels
+    pairs = {}  # each axis with the input whose metrics its row holds (hosmc.metrics.channel_input)
+    for i, lab in enumerate(labels):
+        j = channel_input(i, len(labels), len(inputs))
+        pairs[lab] = f"{lab}/{inputs[j] if j >= 0 else '|u|_2'}"
     pairs[NORM_ROW] = "|e|_2"
     wc = max(len(v) for v in pairs.values())
     print(f"{'controller':<{w}}  {'status':<32} {'channel':<{wc}} {cols}")

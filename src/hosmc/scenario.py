@@ -384,7 +384,9 @@ def _dataclass_from(
         key = f"{prefix}.{k}"
         ftype = str(fields[k].type)
         opts = getattr(cls, "OPTIONS", {}).get(k)
-        if opts is not None:
+        if "Law" in ftype:  # a law inside a law (a supervisor's two): its own table, named by `name`
+            kwargs[k] = _law_table(src, key, v)
+        elif opts is not None:
             try:
                 kwargs[k] = check_choice(prefix, k, v, opts)
             except ParameterError as err:
@@ -403,6 +405,19 @@ def _dataclass_from(
         raise
     except ValueError as err:  # InputError, or a class that does not use hosmc.validation
         raise ScenarioError(src, prefix, str(err)) from None
+
+
+def _law_table(src: str, key: str, v: Any) -> Any:
+    """The law of a sub-table ``{ name = "...", <its parameters> }`` (a law that is a parameter of another, such
+    as a supervisor's ``first`` and ``second``), built with the rules of every law's table."""
+    table = _table(src, key, v)
+    if "name" not in table:
+        raise ScenarioError(src, f"{key}.name", "is required (the registered name of the law)")
+    name = _string(src, f"{key}.name", table["name"])
+    if name not in CONTROLLERS:
+        raise ScenarioError(src, f"{key}.name", f"unknown controller; valid: {', '.join(sorted(CONTROLLERS))}", name)
+    rest = {k: x for k, x in table.items() if k != "name"}
+    return _dataclass_from(src, key, CONTROLLERS[name], rest)
 
 
 def _signal(
@@ -797,6 +812,18 @@ def _channel_laws(src: str, prefix: str, cls: type, table: dict[str, Any], count
     return tuple(laws)
 
 
+def _check_trace_size(src: str, laws: list[Any], n: int, n_steps: int, Ts: float, T: float) -> None:
+    """Refuse a run of ``n`` channels whose traces would exceed :data:`MAX_TRACE_BYTES` (``laws``: names or
+    classes; the largest number of info signals counts)."""
+    n_info = max(len((CONTROLLERS[c] if isinstance(c, str) else c).INFO_NAMES) for c in laws)
+    nbytes = trace_bytes(n_steps, n_info) * n
+    if nbytes > MAX_TRACE_BYTES:
+        raise ScenarioError(
+            src, "scenario.T", f"gives {n_steps} samples of {n} channels at Ts = {Ts:g} s, ~{_gib(nbytes)} of traces "
+            f"per run; at most {_gib(MAX_TRACE_BYTES)} are allowed", T,
+        )  # fmt: skip
+
+
 def _vector_scenario(
     src: str, doc: dict[str, Any], plant: Any, names: list[str], sampling: tuple[float, float, int, int], seed: int,
     name: str, description: str,
@@ -813,13 +840,7 @@ def _vector_scenario(
         raise ScenarioError(src, "plant.model", f"has {n} axes and {m} inputs: controller '{per_channel[0]}' is a "
                             "per-channel law, which needs a fully actuated plant (as many inputs as axes)",
                             plant.name)  # fmt: skip
-    n_info = max(len(CONTROLLERS[c].INFO_NAMES) for c in names)
-    nbytes = trace_bytes(n_steps, n_info) * n
-    if nbytes > MAX_TRACE_BYTES:
-        raise ScenarioError(
-            src, "scenario.T", f"gives {n_steps} samples of {n} channels at Ts = {Ts:g} s, ~{_gib(nbytes)} of traces "
-            f"per run; at most {_gib(MAX_TRACE_BYTES)} are allowed", T,
-        )  # fmt: skip
+    _check_trace_size(src, names, n, n_steps, Ts, T)
     ini = _table(src, "initial", doc.get("initial", {}))
     _keys(src, "initial", ini, {"q", "q_dot"})
     q0 = _numbers_of(src, "initial.q", ini.get("q", 0.0), n, "axis")
@@ -839,6 +860,8 @@ def _vector_scenario(
                        lambda k, t: _dataclass_from(src, k, Estimator, t))  # fmt: skip
     laws = {c: _channel_laws(src, f"controllers.{c}", CONTROLLERS[c], over, 1 if one_law[c] else n)
             for c, over in _controller_tables(src, doc, names).items()}  # fmt: skip
+    # the traces of the laws as built (a supervisor's signals are its two laws' too)
+    _check_trace_size(src, [type(row[0]) for row in laws.values()], n, n_steps, Ts, T)
     for c, row in laws.items():
         if one_law[c]:
             try:

@@ -379,8 +379,8 @@ def _cart_section(t: Tables) -> str:
     md.append("The energy swing-up of Astrom and Furuta with a cart-centring PD (`cart_pole_swing_up.toml`, the "
               "law's defaults, GUESS) from θ = π − 0.01 rad, under the supervisor (`hosmc.controllers.supervisor`, "
               "θ_on = 0.3 rad, θ_off = 0.6 rad, GUESS) that hands over to the LQR-surface law of section 2 near "
-              "upright. The supervisor is built in Python by the suite: a scenario file cannot yet name its two "
-              "laws.\n")
+              "upright. The suite builds the supervisor from the two files; `cart_pole_supervised.toml` states the "
+              "same supervisor in one file (its two laws as sub-tables).\n")
     body = [["switch times (s)", "; ".join(f"{g(x['t'], 5)} ({x['kind']})" for x in o.extra.get("switches", []))
              or "none"],
             ["first catch (s), ± its numerical sensitivity", _pm(o, "first_catch_t")],

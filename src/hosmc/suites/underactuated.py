@@ -15,7 +15,7 @@ only under ``DIR``:
 * the cart-pole with its cart (``cart_pole_offset.toml``): cart and pole from an offset, robustness to the pole
   mass, cart friction and a force pulse (paired draws), and the swing-up and catch from hanging
   (``cart_pole_swing_up.toml``'s swing-up under :class:`hosmc.controllers.supervisor.Supervisor` with the
-  offset file's ``lqr_smc``; run from Python: a scenario file cannot yet name a supervisor's two laws);
+  offset file's ``lqr_smc``, built from the two files; ``cart_pole_supervised.toml`` is the same in one file);
 * the double pendulum on a cart (``double_pendulum_offset.toml``): the LQR-surface law (n = 3) from a small
   offset, and the offsets and mass mismatches it tolerates;
 * ``REPORT.md``, the tables as CSV, ``metrics.json`` (every run's metrics and envelopes), ``verdicts.json``,
