@@ -144,3 +144,24 @@ def check_run_leaves_valid_region(plant, rhs, margin, q0, qd0, u0, *, T, Ts=1e-3
     err = max(abs(res["q"] - ref[:, :n]).max(), abs(res["q_dot"] - ref[:, n:]).max())
     assert err < atol, err
     return res, t_star
+
+
+def open_loop_against_solve_ivp(plant, kin, g, dissipation, u, q0, qd0, T, h, every=500):
+    """The plant's RK4 open loop (constant input ``u``, step ``h``) beside ``solve_ivp`` (DOP853, rtol 1e-12) of
+    the independent reference ``ref_qdd`` (input on the first axis); returns ``(max error, our samples)``, the
+    samples every ``every`` steps as rows ``(q, q')``."""
+    from scipy import integrate
+
+    n = len(q0)
+    traj = rk4(plant, q0, qd0, u, h, int(round(T / h)))
+    tau = [u[0]] + [0.0] * (n - 1)
+
+    def rhs(t, s):
+        return np.concatenate([s[n:], ref_qdd(kin, s[:n], s[n:], g, tau, dissipation)])
+
+    ts = np.array([s[0] for s in traj])
+    sol = integrate.solve_ivp(rhs, (0.0, T), [*q0, *qd0], method="DOP853", rtol=1e-12, atol=1e-12,
+                              t_eval=ts[::every])  # fmt: skip
+    assert sol.success
+    ours = np.array([np.concatenate([q, qd]) for _, q, qd in traj[::every]])
+    return abs(ours - sol.y.T).max(), ours

@@ -6,7 +6,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _lagrange import check_run_leaves_valid_region, energy_drift_slope, power_balance, ref_M, ref_qdd, rk4
+from _lagrange import (
+    check_run_leaves_valid_region,
+    energy_drift_slope,
+    open_loop_against_solve_ivp,
+    power_balance,
+    ref_M,
+    ref_qdd,
+    rk4,
+)  # fmt: skip
 
 from hosmc.cart_pole import CartPoleParams, cart_pole, cart_pole_energy, cart_pole_M, pole_energy
 from hosmc.pendulum import PendulumParams, pendulum_F, pendulum_G
@@ -74,17 +82,7 @@ def test_open_loop_matches_solve_ivp():
     plant = cart_pole(P)
     u = np.array([0.8])
     q0, qd0, T, h = [0.0, 0.3], [0.0, -0.5], 1.0, 2e-4
-    traj = rk4(plant, q0, qd0, u, h, int(round(T / h)))
-
-    def rhs(t, s):
-        return np.concatenate([s[2:], ref_qdd(kinematics(P), s[:2], s[2:], P.g, [u[0], 0.0], dissipation(P))])
-
-    ts = np.array([s[0] for s in traj])
-    sol = scipy_integrate.solve_ivp(rhs, (0.0, T), [*q0, *qd0], method="DOP853", rtol=1e-12, atol=1e-12,
-                                    t_eval=ts[::500])  # fmt: skip
-    assert sol.success
-    ours = np.array([np.concatenate([q, qd]) for _, q, qd in traj[::500]])
-    err = abs(ours - sol.y.T).max()
+    err, ours = open_loop_against_solve_ivp(plant, kinematics(P), P.g, dissipation(P), u, q0, qd0, T, h)
     assert err < 1e-9, err
     assert abs(ours[-1, :2] - ours[0, :2]).min() > 0.1  # cart and pole both moved
 

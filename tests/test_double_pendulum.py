@@ -6,7 +6,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _lagrange import check_run_leaves_valid_region, energy_drift_slope, power_balance, ref_M, ref_qdd, rk4
+from _lagrange import (
+    check_run_leaves_valid_region,
+    energy_drift_slope,
+    open_loop_against_solve_ivp,
+    power_balance,
+    ref_M,
+    ref_qdd,
+    rk4,
+)  # fmt: skip
 
 from hosmc.double_pendulum import (
     FORCE_LIMIT,
@@ -91,17 +99,7 @@ def test_open_loop_matches_solve_ivp():
     plant = double_pendulum_cart(P)
     u = np.array([2.0])
     q0, qd0, T, h = [0.0, 0.1, -0.05], [0.0, 0.0, 0.3], 1.0, 2e-4
-    traj = rk4(plant, q0, qd0, u, h, int(round(T / h)))
-
-    def rhs(t, s):
-        return np.concatenate([s[3:], ref_qdd(kinematics(P), s[:3], s[3:], P.g, [u[0], 0.0, 0.0], dissipation(P))])
-
-    ts = np.array([s[0] for s in traj])
-    sol = scipy_integrate.solve_ivp(rhs, (0.0, T), [*q0, *qd0], method="DOP853", rtol=1e-12, atol=1e-12,
-                                    t_eval=ts[::500])  # fmt: skip
-    assert sol.success
-    ours = np.array([np.concatenate([q, qd]) for _, q, qd in traj[::500]])
-    err = abs(ours - sol.y.T).max()
+    err, ours = open_loop_against_solve_ivp(plant, kinematics(P), P.g, dissipation(P), u, q0, qd0, T, h)
     assert err < 1e-9, err
     assert abs(ours[-1, :3] - ours[0, :3]).min() > 0.1  # the cart ran, both links fell
 
