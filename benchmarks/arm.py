@@ -43,7 +43,8 @@ from typing import Any
 import numpy as np
 
 from . import single
-from .common import BENCH_DIR, emit, run_section, summary
+from .common import BENCH_DIR, batch_scaling, dynamics_ns, emit, summary
+from .common import batch_child as common_batch_child
 from .single import C_FLAGS, IAE_TOL, c_params, run_c
 
 C_SOURCE = BENCH_DIR / "arm_ref.c"
@@ -412,48 +413,10 @@ DYNAMICS_CALLS = 1_000_000
 BATCH_RUNS, BATCH_RUNS_QUICK = 10_000, 400
 
 
-def _hosmc_dynamics_loop() -> Any:
-    """A compiled loop of :data:`DYNAMICS_CALLS` evaluations of the arm's dynamics kernel (what the vector loop
-    calls five times a sample), the same evaluations as ``arm_ref``'s ``dynamics`` mode."""
-    from hosmc._jit import njit
-
-    dyn = two_link_arm().kernels.dynamics
-
-    @njit(cache=False)
-    def loop(calls, t0, q0, qd0, p, W):  # noqa: ANN001, ANN202 - numba types
-        n = q0.shape[0]
-        q = np.empty(n)
-        qd = np.empty(n)
-        F = np.empty(n)
-        G = np.zeros((n, n))
-        acc = 0.0
-        for k in range(calls):
-            for i in range(n):
-                q[i] = q0[i] + 1e-7 * k
-                qd[i] = qd0[i]
-            dyn(t0, q, qd, p, F, G, W)
-            acc += F[0] + G[0, n - 1]
-        return acc
-
-    return loop
-
-
 def _dynamics_cost(exe: Path, repeats: int) -> dict[str, Any]:
     """ns per evaluation of the arm's dynamics (M, h, B, LU, F and G) in hosmc's kernel and in C."""
-    from hosmc.simulator import with_error_counters
-
     setup = setup_of("smc")
-    plant = setup.plant
-    p = with_error_counters(plant.p_true)
-    W = np.zeros(max(int(plant.n_work), 1))
-    q0, qd0 = np.array(setup.x0[0]), np.array(setup.x0[1])
-    loop = _hosmc_dynamics_loop()
-    loop(10, setup.t0, q0, qd0, p, W)  # compiles
-    ours = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        loop(DYNAMICS_CALLS, setup.t0, q0, qd0, p, W)
-        ours.append((time.perf_counter() - t0) * 1e9 / DYNAMICS_CALLS)
+    ours = dynamics_ns(setup.plant, setup.x0, setup.t0, DYNAMICS_CALLS, repeats)
     c = run_c(exe, c_input(setup, "dynamics", repeats))
     h, cc = summary(ours), summary(c["ns_per_call"])
     return {"calls": DYNAMICS_CALLS, "hosmc_ns": h, "c_ns": cc, "ratio": h["median"] / cc["median"],
@@ -480,33 +443,14 @@ def make_batch_setups(n: int, seed: int = 2022) -> list:
 
 
 def batch_child(runs: int, workers: int, repeats: int) -> dict[str, Any]:
-    """One batch configuration in this (fresh) process: build, warm up (compiles), time ``repeats`` batches."""
-    import hosmc.batch as hb
-
-    t0 = time.perf_counter()
-    setups = make_batch_setups(runs)
-    t_setups = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    hb.run_batch(setups[: max(2 * workers, 4)], workers=workers)  # compiles the kernels
-    t_warm = time.perf_counter() - t0
-    times, res = [], None
-    for _ in range(repeats):
-        res = None
-        t0 = time.perf_counter()
-        res = hb.run_batch(setups, workers=workers)
-        times.append(time.perf_counter() - t0)
-    return {
-        "runs": runs, "workers": workers, "steps": sum(s.n_steps for s in setups), "wall": summary(times),
-        "setups_build_s": t_setups, "warmup_compile_s": t_warm,
-        "runs_ok": int(np.sum(np.asarray(res.status) == 0)),
-    }  # fmt: skip
+    """One batch configuration of :func:`make_batch_setups` in this (fresh) process
+    (:func:`benchmarks.common.batch_child`)."""
+    return common_batch_child(make_batch_setups, runs, workers, repeats)
 
 
 def _batch(quick: bool) -> dict[str, Any]:
     """Throughput of ``hosmc.batch.run_batch`` on arm runs on one core and on all, each in a fresh process
-    (:mod:`benchmarks.batch`'s method); when ``run_batch`` refuses a vector-loop run, that is the result."""
-    import os
-
+    (:func:`benchmarks.common.batch_scaling`); when ``run_batch`` refuses a vector-loop run, that is the result."""
     import hosmc.batch as hb
 
     try:
@@ -515,28 +459,9 @@ def _batch(quick: bool) -> dict[str, Any]:
         return {"supported": False,
                 "status": f"not supported: hosmc.batch.run_batch refuses a vector-loop run ({type(exc).__name__}: "
                           f"{str(exc).splitlines()[0][:160]})"}  # fmt: skip
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     runs = BATCH_RUNS_QUICK if quick else BATCH_RUNS
-    res = {}
-    for name, w in (("single_core", 1), ("all_cores", cores)):
-        res[name] = run_section("arm", ["--batch-child", str(runs), str(w), "1" if quick else "2"], timeout=3600)
-        if "status" in res[name]:
-            return {"supported": True, "status": f"failed in {name}: {res[name]['status']}", "configs": res}
-    one, many = res["single_core"], res["all_cores"]
-    sps_1, sps_n = one["steps"] / one["wall"]["median"], many["steps"] / many["wall"]["median"]
-    return {
-        "supported": True,
-        "status": "ok",
-        "runs": runs,
-        "cores": cores,
-        "wall_s": many["wall"]["median"],
-        "single_core_wall_s": one["wall"]["median"],
-        "steps_per_s": sps_n,
-        "single_core_steps_per_s": sps_1,
-        "parallel_efficiency": sps_n / (cores * sps_1),
-        "configs": res,
-        "note": f"quick mode: {runs:,} runs (the full suite runs {BATCH_RUNS:,})" if quick else None,
-    }
+    note = f"quick mode: {runs:,} runs (the full suite runs {BATCH_RUNS:,})" if quick else None
+    return batch_scaling("arm", runs, 1 if quick else 2, note)
 
 
 def main(quick: bool) -> dict[str, Any]:

@@ -235,3 +235,106 @@ def fmt_s(v: float | None) -> str:
     if v < 1.0:
         return f"{v * 1e3:.2f} ms"
     return f"{v:.2f} s"
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity mask; ``os.cpu_count()`` where there is none)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def batch_child(make_setups: Callable[[int], Sequence[Any]], runs: int, workers: int, repeats: int) -> dict[str, Any]:
+    """One batch configuration in this (fresh) process: build ``runs`` setups with ``make_setups``, warm up
+    (a small batch that compiles the kernels), then time ``repeats`` batches of all of them through
+    :func:`hosmc.batch.run_batch` on ``workers`` threads."""
+    import numpy as np
+
+    import hosmc.batch as hb
+
+    t0 = time.perf_counter()
+    setups = make_setups(runs)
+    t_setups = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    hb.run_batch(setups[: max(2 * workers, 4)], workers=workers)  # compiles the kernels
+    t_warm = time.perf_counter() - t0
+    times, res = [], None
+    for _ in range(repeats):
+        res = None
+        t0 = time.perf_counter()
+        res = hb.run_batch(setups, workers=workers)
+        times.append(time.perf_counter() - t0)
+    return {
+        "runs": runs, "workers": workers, "steps": sum(s.n_steps for s in setups), "wall": summary(times),
+        "setups_build_s": t_setups, "warmup_compile_s": t_warm,
+        "runs_ok": int(np.sum(np.asarray(res.status) == 0)),
+    }  # fmt: skip
+
+
+def batch_scaling(section: str, runs: int, repeats: int, note: str | None = None) -> dict[str, Any]:
+    """Throughput of a section's batch on one core and on all usable cores, each configuration in a fresh
+    process (``python -m benchmarks.<section> --batch-child RUNS WORKERS REPEATS``, which calls
+    :func:`batch_child`): wall time, runs/s, steps/s and the parallel efficiency (steps/s on all cores over
+    the number of cores times steps/s on one)."""
+    cores = usable_cores()
+    res = {}
+    for name, w in (("single_core", 1), ("all_cores", cores)):
+        res[name] = run_section(section, ["--batch-child", str(runs), str(w), str(repeats)], timeout=3600)
+        if "status" in res[name]:
+            return {"supported": True, "status": f"failed in {name}: {res[name]['status']}", "configs": res}
+    one, many = res["single_core"], res["all_cores"]
+    sps_1, sps_n = one["steps"] / one["wall"]["median"], many["steps"] / many["wall"]["median"]
+    return {
+        "supported": True,
+        "status": "ok",
+        "runs": runs,
+        "cores": cores,
+        "wall_s": many["wall"]["median"],
+        "single_core_wall_s": one["wall"]["median"],
+        "runs_per_s": runs / many["wall"]["median"],
+        "single_core_runs_per_s": runs / one["wall"]["median"],
+        "steps_per_s": sps_n,
+        "single_core_steps_per_s": sps_1,
+        "parallel_efficiency": sps_n / (cores * sps_1),
+        "configs": res,
+        "note": note,
+    }
+
+
+def dynamics_ns(plant: Any, x0: Any, t0: float, calls: int, repeats: int) -> list[float]:
+    """ns per evaluation of a vector plant's dynamics kernel (``F`` and ``G`` at a state; what the vector loop
+    calls ``1 + 4 n_sub`` times a sample: the nominal model and the RK4 stages), in a compiled loop of ``calls``
+    evaluations at ``q = q0 + 1e-7 k``, ``q' = q0'`` and the true parameters (the C references' ``dynamics``
+    mode makes the same evaluations); one figure per repeat, after a compiling call."""
+    import numpy as np
+
+    from hosmc._jit import njit
+    from hosmc.simulator import with_error_counters
+
+    dyn = plant.kernels.dynamics
+    n_in = plant.m
+
+    @njit(cache=False)
+    def loop(calls, t0, q0, qd0, p, W):  # noqa: ANN001, ANN202 - numba types
+        n = q0.shape[0]
+        q = np.empty(n)
+        qd = np.empty(n)
+        F = np.empty(n)
+        G = np.zeros((n, n_in))
+        acc = 0.0
+        for k in range(calls):
+            for i in range(n):
+                q[i] = q0[i] + 1e-7 * k
+                qd[i] = qd0[i]
+            dyn(t0, q, qd, p, F, G, W)
+            acc += F[0] + G[0, n_in - 1]
+        return acc
+
+    p = with_error_counters(plant.p_true)
+    W = np.zeros(max(int(plant.n_work), 1))
+    q0, qd0 = np.array(x0[0], dtype=float), np.array(x0[1], dtype=float)
+    loop(10, t0, q0, qd0, p, W)  # compiles
+    out = []
+    for _ in range(repeats):
+        t_start = time.perf_counter()
+        loop(calls, t0, q0, qd0, p, W)
+        out.append((time.perf_counter() - t_start) * 1e9 / calls)
+    return out

@@ -37,9 +37,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import math
+import shutil
 import statistics
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -47,7 +51,8 @@ import numpy as np
 # CONFIGS (the script's and the published table's gain sets), METRICS and PUBLISHED re-exported
 from hosmc.suites.crane_metrics import CONFIGS, METRICS, PUBLISHED, matlab_metrics, opensmc_layout  # noqa: F401
 
-from .common import emit, summary
+from .common import BENCH_DIR, batch_child, batch_scaling, dynamics_ns, emit, interleaved, summary
+from .single import C_FLAGS
 
 CRANE = {"M": 37.32, "m": 5.0, "l": 1.05, "g": 9.81}  # Qian and Yi's crane [kg, kg, m, m/s^2]
 TS = 1e-4
@@ -160,6 +165,116 @@ def opensmc_run(name: str, case: str, T: float, config: str = "script") -> dict[
     return {"t": res["t"], "x": res["x"].T.copy(), "u": res["u"][:, 0].copy(), "xref": res["xref"].T.copy()}
 
 
+# -- C -------------------------------------------------------------------------------------------------------
+C_SOURCE = BENCH_DIR / "crane_ref.c"
+#: The crane's parameters the C program reads, in the positions it reads them (re-ordered by name here, so that
+#: hosmc's field order is free to change).
+C_CRANE_PARAMS = ("M", "m", "l", "g", "b_x", "x_max")
+#: Each law's gains in the order the C program reads them (it implements the explicit sign law only).
+C_GAINS = {"aggregated_hsmc": ("c1", "c2", "alpha", "kappa", "eta"),
+           "incremental_hsmc": ("c1", "c2", "c3", "kappa", "eta"),
+           "combining_hsmc": ("c", "alpha", "kappa", "eta")}  # fmt: skip
+
+
+def compile_reference(workdir: Path) -> tuple[Path, list[str]]:
+    """Compile ``crane_ref.c`` with the system ``cc`` (``-O3 -ffp-contract=off``, as the other references)."""
+    from .single import compile_reference as compile_c
+
+    return compile_c(workdir, C_SOURCE)
+
+
+def setup_of(name: str, case: str = "nominal", T: float = T_SCRIPT, config: str = "script") -> Any:
+    """The prepared hosmc run of law ``name`` (:func:`hosmc.vector_loop.prepare_vector`): what the C program is
+    fed, and what :func:`hosmc_run` runs."""
+    from hosmc.vector_loop import prepare_vector
+
+    return prepare_vector(crane_plant(), law_of(name, config), **hosmc_kwargs(name, case, T, config))
+
+
+def c_input(setup: Any, mode: str, repeats: int, path: Path | None = None) -> str:
+    """The C program's stdin for a prepared crane run, every number as a C99 hex float; refuses what the C
+    reference does not implement (it would not be the same run): another plant or law, a sensor, actuator or
+    estimator that is not ideal, the implicit sign law."""
+    from hosmc.realism import Actuator, Estimator, Sensor
+
+    plant, law = setup.plant, setup.laws[0]
+    if plant.name != "overhead_crane":
+        raise ValueError(f"the C reference implements the overhead crane only, not plant '{plant.name}'")
+    if law.NAME not in C_GAINS or law.discretization != "explicit":
+        raise ValueError(f"the C reference implements {', '.join(C_GAINS)} with the explicit sign law only")
+    ideal = (
+        all(np.array_equal(a.pack(), Actuator().pack(), equal_nan=True) for a in setup.actuators)
+        and all(np.array_equal(s.pack(), Sensor().pack()) for s in setup.sensors)
+        and all(np.array_equal(e.pack(), Estimator().pack()) for e in setup.estimators)
+    )
+    if not ideal:
+        raise ValueError("the crane's C reference implements the ideal sensor and actuator only")
+    hx = float.hex
+    toks = [mode, str(repeats), law.NAME]
+    toks += [hx(float(v)) for v in (*setup.x0[0], *setup.x0[1], setup.t0, setup.Ts)]
+    toks += [str(setup.n_steps), str(setup.n_sub), hx(float(setup.blowup))]
+
+    def arr(values: Any) -> None:
+        values = [float(v) for v in values]
+        toks.extend([str(len(values)), *(hx(v) for v in values)])
+
+    arr(getattr(plant.params, k) for k in C_CRANE_PARAMS)
+    arr(getattr(plant.nominal, k) for k in C_CRANE_PARAMS)
+    arr(getattr(law, k) for k in C_GAINS[law.NAME])
+    for sig in (*setup.references, *setup.rho, *setup.d_u):
+        arr(sig.pack())
+    toks.append("-" if path is None else str(path))
+    return " ".join(toks)
+
+
+def run_c(exe: Path, stdin: str) -> dict[str, Any]:
+    """Run the C reference once (it repeats internally) and parse its JSON line."""
+    from .single import run_c as run_program
+
+    return run_program(exe, stdin)
+
+
+def c_traces(exe: Path, setup: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The C program's run of ``setup`` (one repeat, traces mode) and its trajectory: ``q`` (samples, 2),
+    ``q_dot`` (samples, 2) and ``u`` (samples,) [m, rad; m/s, rad/s; N]."""
+    with tempfile.TemporaryDirectory(prefix="hosmc-crane-c-") as d:
+        path = Path(d) / "traces.f64"
+        out = run_c(exe, c_input(setup, "traces", 1, path))
+        raw = np.fromfile(path, dtype=np.float64)
+    n = int(out["n_recorded"])
+    if raw.shape != (5 * n,):
+        raise RuntimeError(f"crane_ref wrote {raw.shape[0]} numbers for {n} samples (expected {5 * n})")
+    return out, {"q": raw[: 2 * n].reshape(n, 2), "q_dot": raw[2 * n : 4 * n].reshape(n, 2), "u": raw[4 * n :]}
+
+
+def c_agreement(r: Any, c_out: dict[str, Any], c_tr: dict[str, np.ndarray]) -> dict[str, Any]:
+    """hosmc's run ``r`` against the C program's, sample by sample: the same number of samples and status, the
+    max ``|dq|``, ``|dq'|``, ``|du|`` over the run, bit identity, and each axis' IAE in both."""
+    from hosmc.metrics import iae
+
+    q, qd, u = np.asarray(r["q"]), np.asarray(r["q_dot"]), np.asarray(r["u"])[:, 0]
+    n = min(len(q), len(c_tr["q"]))
+    dq = np.abs(c_tr["q"][:n] - q[:n])
+    dv = np.abs(c_tr["q_dot"][:n] - qd[:n])
+    du = np.abs(c_tr["u"][:n] - u[:n])
+    same = (c_tr["q"][:n] == q[:n]).all() and (c_tr["q_dot"][:n] == qd[:n]).all() and (c_tr["u"][:n] == u[:n]).all()
+    e = np.asarray(r["e"])
+    iae_h = [float(iae(r.t, e[:, i])) for i in range(2)]
+    return {
+        "samples_hosmc": len(q),
+        "samples_c": len(c_tr["q"]),
+        "status_hosmc": str(r.status),
+        "status_c": int(c_out["status"]),
+        "bit_identical": bool(same) and len(q) == len(c_tr["q"]),
+        "max_abs_dq": [float(v) for v in dq.max(axis=0)],
+        "max_abs_dq_dot": [float(v) for v in dv.max(axis=0)],
+        "max_abs_du": float(du.max()),
+        "iae_hosmc": iae_h,
+        "iae_c": [float(v) for v in c_out["iae"]],
+        "iae_max_abs_diff": max(abs(a - b) for a, b in zip(iae_h, c_out["iae"], strict=True)),
+    }
+
+
 # -- comparison ----------------------------------------------------------------------------------------------
 def agreement(h: dict[str, np.ndarray], p: dict[str, np.ndarray]) -> dict[str, Any]:
     """Sample by sample: max ``|dx|``, ``|dtheta|`` (and the rates, ``|du|``) over the common samples, where
@@ -197,6 +312,114 @@ def _timed(fn: Any) -> tuple[float, Any]:
     return time.perf_counter() - t0, out
 
 
+# -- speed ---------------------------------------------------------------------------------------------------
+def _speed(exe: Path, name: str, rounds: int) -> dict[str, Any]:
+    """The script's nominal 8 s run of law ``name`` in C, hosmc's two loops and OpenSMC, in interleaved rounds
+    (:func:`benchmarks.common.interleaved`; one warm-up round that also compiles hosmc's loops), and the C
+    program's trajectory against hosmc's. Per round: hosmc's time over OpenSMC's (the speed ratio), OpenSMC's
+    over C's (the ceiling: the speed-up of the C loop) and C's over hosmc's (hosmc's share of the ceiling,
+    ``(OpenSMC / hosmc) / (OpenSMC / C)``); medians over the rounds. C's figure in a round is the median of its
+    internal repeats after the first (its warm-up); its "run" is trace allocation + loop, hosmc's
+    ``simulate()`` end to end."""
+    setup = setup_of(name)
+    r = hosmc_run(name, "nominal", T_SCRIPT)
+    c_out, c_tr = c_traces(exe, setup)
+    same = c_agreement(r, c_out, c_tr)
+    del r, c_tr
+    stdin, stdin_iae = c_input(setup, "traces", 4), c_input(setup, "iae", 4)
+    loops: dict[str, list[float]] = {"c_reference": [], "c_iae_only": [], "hosmc": [], "hosmc_specialized": []}
+
+    def c_run(stdin: str, key: str) -> float:
+        d = run_c(exe, stdin)
+        loops[key].append(statistics.median(d["loop_times_s"][1:]))
+        return statistics.median(d["times_s"][1:])
+
+    def h_run(spec: bool, key: str) -> float:
+        gc.collect()  # a collection the earlier calls left pending is not charged to this one
+        t0 = time.perf_counter()
+        res = hosmc_run(name, "nominal", T_SCRIPT, specialize=spec)
+        wall = time.perf_counter() - t0
+        loops[key].append(res.wall_time_s)
+        return wall
+
+    times = interleaved({
+        "c_reference": lambda: c_run(stdin, "c_reference"),
+        "c_iae_only": lambda: c_run(stdin_iae, "c_iae_only"),
+        "hosmc": lambda: h_run(False, "hosmc"),
+        "hosmc_specialized": lambda: h_run(True, "hosmc_specialized"),
+        "opensmc": lambda: _none(opensmc_run(name, "nominal", T_SCRIPT)),
+    }, rounds)  # fmt: skip
+    loops = {k: v[1:] for k, v in loops.items()}  # the warm-up round's entries
+    p, c, h, hs = times["opensmc"], times["c_reference"], times["hosmc"], times["hosmc_specialized"]
+
+    def med(a: list[float], b: list[float]) -> float:
+        return statistics.median(x / y for x, y in zip(a, b, strict=True))
+
+    steps = setup.n_steps
+    return {
+        "steps": steps, "rounds": rounds,
+        "opensmc": summary(p), "c_reference": summary(c), "hosmc": summary(h), "hosmc_specialized": summary(hs),
+        "c_reference_loop": summary(loops["c_reference"]), "c_iae_only_loop": summary(loops["c_iae_only"]),
+        "hosmc_loop": summary(loops["hosmc"]), "hosmc_specialized_loop": summary(loops["hosmc_specialized"]),
+        "ns_per_step": {k: 1e9 * statistics.median(v) / steps for k, v in (*times.items(), *(
+            (f"{k}_loop", v) for k, v in loops.items()))},
+        "ratio_hosmc_to_opensmc": med(h, p), "ratio_specialized_to_opensmc": med(hs, p),
+        "speedup_vs_opensmc": med(p, h), "speedup_specialized_vs_opensmc": med(p, hs),
+        "ceiling_vs_opensmc": med(p, c),
+        "share_of_c_ceiling": med(c, h), "share_of_c_ceiling_specialized": med(c, hs),
+        "share_of_c_loop": med(loops["c_reference"], loops["hosmc"]),
+        "share_of_c_loop_specialized": med(loops["c_reference"], loops["hosmc_specialized"]),
+        "c_agreement": same,
+    }  # fmt: skip
+
+
+def _none(_: Any) -> None:
+    """Discard a result (:func:`benchmarks.common.interleaved` then times the call)."""
+
+
+DYNAMICS_CALLS = 1_000_000
+
+
+def _dynamics_cost(exe: Path, repeats: int) -> dict[str, Any]:
+    """ns per evaluation of the crane's dynamics (``M, h, B``, the solve, ``F`` and ``G``) in hosmc's kernel and
+    in C (:func:`benchmarks.common.dynamics_ns`; five evaluations a sample)."""
+    setup = setup_of("aggregated_hsmc")
+    ours = dynamics_ns(setup.plant, setup.x0, setup.t0, DYNAMICS_CALLS, repeats)
+    c = run_c(exe, c_input(setup, "dynamics", repeats))
+    h, cc = summary(ours), summary(c["ns_per_call"])
+    return {"calls": DYNAMICS_CALLS, "hosmc_ns": h, "c_ns": cc, "ratio": h["median"] / cc["median"],
+            "per_sample": 1 + 4 * setup.n_sub}  # fmt: skip
+
+
+# -- batch ---------------------------------------------------------------------------------------------------
+BATCH_RUNS, BATCH_RUNS_QUICK = 10_000, 400
+BATCH_LAW = "aggregated_hsmc"
+BATCH_T, BATCH_TS = 8.0, 1e-3  # the script's horizon; a coarser sample time than the single runs' 1e-4
+#: The spread of the draws, uniform: the load's mass and the rope's length relative to the nominal crane's, and
+#: the trolley's viscous friction [N s/m] (the nominal model the law uses has none).
+BATCH_SPREAD = {"m": (0.8, 1.2), "l": (0.8, 1.2), "b_x": (0.0, 5.0)}
+
+
+def make_batch_setups(n: int, seed: int = 2022) -> list:
+    """``n`` draws of the crane's step to 2 m under the aggregated law (the script's gains) on a true crane with
+    the load's mass, the rope's length and the trolley's friction drawn from :data:`BATCH_SPREAD` (seeded); the
+    law's nominal model is Qian and Yi's crane."""
+    from hosmc.crane import CraneParams, overhead_crane
+    from hosmc.vector_loop import prepare_vector
+
+    rng = np.random.default_rng(seed)
+    base = CraneParams(**CRANE)
+    law = law_of(BATCH_LAW)
+    kw = {**hosmc_kwargs(BATCH_LAW, "nominal", BATCH_T), "Ts": BATCH_TS}
+    out = []
+    for _ in range(n):
+        (m_lo, m_hi), (l_lo, l_hi), (b_lo, b_hi) = BATCH_SPREAD["m"], BATCH_SPREAD["l"], BATCH_SPREAD["b_x"]
+        true = dataclasses.replace(base, m=base.m * float(rng.uniform(m_lo, m_hi)),
+                                   l=base.l * float(rng.uniform(l_lo, l_hi)), b_x=float(rng.uniform(b_lo, b_hi)))
+        out.append(prepare_vector(overhead_crane(params=true, nominal=base), law, **kw))
+    return out
+
+
 #: (configuration, case) pairs run: the script's gains in every case, the paper's nominal.
 RUNS = (("script", "nominal"), ("script", "force"), ("script", "matlab"), ("paper", "nominal"))
 
@@ -208,7 +431,6 @@ def main(quick: bool) -> dict[str, Any]:
 
     T_long = T_SCRIPT if quick else T_PAPER
     horizons = (T_SCRIPT,) if quick else (T_SCRIPT, T_PAPER)
-    reps = 1 if quick else 3
     out: dict[str, Any] = {
         "scenario": __doc__.split("\n\n")[1].replace("\n", " "),
         "published": PUBLISHED,
@@ -241,31 +463,29 @@ def main(quick: bool) -> dict[str, Any]:
             row[disc] = {"status": str(r.status), **_json(matlab_metrics(**hosmc_arrays(r))),
                          "max_abs_S_last_20pc": float(np.max(np.abs(S[int(0.8 * len(S)):])))}  # fmt: skip
         out["implicit"][name] = row
-    for name in LAWS:  # speed: the script's 8 s run, nominal, OpenSMC then hosmc's two loops (paired)
-        tp, th, ths, tl = [], [], [], []
-        for spec in (False, True):
-            _timed(lambda name=name, spec=spec: hosmc_run(name, "nominal", T_SCRIPT, specialize=spec))  # compiles
-        for _ in range(reps):
-            tp.append(_timed(lambda name=name: opensmc_run(name, "nominal", T_SCRIPT))[0])
-            for spec, acc in ((False, th), (True, ths)):
-                runs = [_timed(lambda name=name, spec=spec: hosmc_run(name, "nominal", T_SCRIPT, specialize=spec))
-                        for _ in range(3)]  # fmt: skip
-                acc.append(statistics.median(w for w, _ in runs))
-                if not spec:
-                    tl.append(statistics.median(r.wall_time_s for _, r in runs))
-        out["speed"][name] = {
-            "opensmc": summary(tp), "hosmc": summary(th), "hosmc_specialized": summary(ths), "hosmc_loop": summary(tl),
-            "steps": round(T_SCRIPT / TS),
-            "ratio_hosmc_to_opensmc": statistics.median(a / b for a, b in zip(th, tp, strict=True)),
-            "ratio_specialized_to_opensmc": statistics.median(a / b for a, b in zip(ths, tp, strict=True)),
-            "speedup_vs_opensmc": statistics.median(b / a for a, b in zip(th, tp, strict=True)),
-            "speedup_specialized_vs_opensmc": statistics.median(b / a for a, b in zip(ths, tp, strict=True)),
-        }  # fmt: skip
-    out["note"] = "quick mode: T = 8 s only, one OpenSMC repeat" if quick else None
+    workdir = Path(tempfile.mkdtemp(prefix="hosmc-bench-crane-"))
+    try:
+        exe, _ = compile_reference(workdir)
+        out["c_compile_command"] = " ".join(["cc", *C_FLAGS, "-o", "crane_ref", "crane_ref.c", "-lm"])
+        for name in LAWS:
+            out["speed"][name] = _speed(exe, name, 3 if quick else 7)
+        out["dynamics"] = _dynamics_cost(exe, 3 if quick else 7)
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+    out["c_bit_identical"] = all(v["c_agreement"]["bit_identical"] for v in out["speed"].values())
+    if not out["c_bit_identical"]:
+        out["status"] = "the C reference's trajectory differs from hosmc's: it is not the same work"
+    runs = BATCH_RUNS_QUICK if quick else BATCH_RUNS
+    note = f"quick mode: {runs:,} draws (the full suite runs {BATCH_RUNS:,})" if quick else None
+    out["batch"] = {**batch_scaling("crane", runs, 1 if quick else 2, note), "law": BATCH_LAW, "T": BATCH_T,
+                    "Ts": BATCH_TS, "spread": BATCH_SPREAD}  # fmt: skip
+    out["note"] = "quick mode: T = 8 s only, 3 timing rounds" if quick else None
     return out
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
-    emit(main(ap.parse_args().quick))
+    ap.add_argument("--batch-child", nargs=3, type=int, metavar=("RUNS", "WORKERS", "REPEATS"), help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    emit(batch_child(make_batch_setups, *a.batch_child) if a.batch_child else main(a.quick))

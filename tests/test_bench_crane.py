@@ -3,7 +3,10 @@ gains, sample by sample (``benchmarks/crane.py`` runs the full 8 s and 15 s)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,3 +85,92 @@ def test_hosmc_gives_the_published_table(name: str) -> None:
               "residual_swing_deg": 2}  # fmt: skip
     for key, nd in digits.items():
         assert round(m[key], nd) == pytest.approx(crane.PUBLISHED[name][key], abs=1e-9), key
+
+
+# -- the C reference ----------------------------------------------------------------------------------------
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc)")
+
+
+@pytest.fixture(scope="module")
+def crane_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return crane.compile_reference(tmp_path_factory.mktemp("crane_ref"))[0]
+
+
+def _disturbed(name: str) -> object:
+    """The step with every term of the C loop in use: a true crane with friction, a heavier load and a longer
+    rope than the law's nominal model, a smooth d_u with a pulse on the force and a smooth rho on both axes."""
+    import hosmc
+    from hosmc.crane import CraneParams, overhead_crane
+    from hosmc.vector_loop import prepare_vector
+
+    base = CraneParams(**crane.CRANE)
+    plant = overhead_crane(params=dataclasses.replace(base, m=6.0, l=1.2, b_x=2.0), nominal=base)
+    kw = {**crane.hosmc_kwargs(name, "nominal", T),
+          "d_u": (hosmc.Signal(offset=0.5, sines=(hosmc.Sine(3.0, 4.0, 0.2),),
+                               pulses=(hosmc.Pulse(50.0, 0.2, 1e-3),)),),
+          "rho": (hosmc.Signal(sines=(hosmc.Sine(0.1, 2.0),)), hosmc.Signal(offset=0.01))}  # fmt: skip
+    return prepare_vector(plant, crane.law_of(name), **kw)
+
+
+def _off_the_rail(name: str) -> object:
+    """A step to 6 m from 4.99 m: the trolley leaves its 5 m rail and both loops stop at the same sample."""
+    import hosmc
+    from hosmc.vector_loop import prepare_vector
+
+    kw = {**crane.hosmc_kwargs(name, "nominal", T), "x0": ((4.99, 0.0), (0.0, 0.0)),
+          "reference": (hosmc.Signal(offset=6.0), hosmc.Signal())}  # fmt: skip
+    return prepare_vector(crane.crane_plant(), crane.law_of(name), **kw)
+
+
+@needs_cc
+@pytest.mark.parametrize("case", ["benchmark", "disturbed", "off_the_rail"])
+@pytest.mark.parametrize("name", crane.LAWS)
+def test_c_reference_gives_hosmcs_trajectory_bit_for_bit(crane_exe: Path, name: str, case: str) -> None:
+    """crane_ref.c, written from the equations, and hosmc's loop do the same arithmetic in the same order: the
+    trajectory (q, q', u) is equal sample by sample to the bit, the runs stop at the same sample with the same
+    status, and the IAE of both axes agrees to 1e-9 (what makes the benchmark's ratio hosmc / C mean something)."""
+    from hosmc.vector_loop import run_vector
+
+    setup = {"benchmark": lambda: crane.setup_of(name, T=T), "disturbed": lambda: _disturbed(name),
+             "off_the_rail": lambda: _off_the_rail(name)}[case]()  # fmt: skip
+    r = run_vector(setup)
+    out, tr = crane.c_traces(crane_exe, setup)
+    g = crane.c_agreement(r, out, tr)
+    assert g["samples_c"] == g["samples_hosmc"]
+    assert (g["status_hosmc"], g["status_c"]) == (("left_valid_region", 2) if case == "off_the_rail" else ("ok", 0))
+    if case != "off_the_rail":
+        assert g["samples_c"] == round(T / crane.TS) + 1
+    assert g["bit_identical"], g
+    assert g["iae_max_abs_diff"] <= 1e-9
+    assert abs(tr["q"][-1, 0] - tr["q"][0, 0]) > 1e-3  # the trolley has moved
+
+
+@needs_cc
+def test_c_reference_refuses_what_it_does_not_implement() -> None:
+    """A run the C program would not reproduce (the implicit sign law, a force limit) is refused, not timed."""
+    import hosmc
+    from hosmc.vector_loop import prepare_vector
+
+    law = dataclasses.replace(crane.law_of("aggregated_hsmc"), discretization="implicit")
+    implicit = prepare_vector(crane.crane_plant(), law, **crane.hosmc_kwargs("aggregated_hsmc", "nominal", T))
+    with pytest.raises(ValueError, match="explicit sign law"):
+        crane.c_input(implicit, "traces", 1)
+    limited = prepare_vector(crane.crane_plant(), crane.law_of("aggregated_hsmc"),
+                             **{**crane.hosmc_kwargs("aggregated_hsmc", "nominal", T),
+                                "actuator": (hosmc.Actuator(u_max=100.0),)})  # fmt: skip
+    with pytest.raises(ValueError, match="ideal sensor and actuator"):
+        crane.c_input(limited, "traces", 1)
+
+
+def test_batch_draws_stay_within_the_stated_spread() -> None:
+    """The batch study's draws: the true crane's load mass, rope length and friction within BATCH_SPREAD (each
+    drawn, not constant), the law's nominal model the benchmark's crane, the batch sample time and horizon."""
+    setups = crane.make_batch_setups(40)
+    base = crane.crane_plant().params
+    for key, (lo, hi) in crane.BATCH_SPREAD.items():
+        vals = np.array([getattr(s.plant.params, key) for s in setups])
+        ref = 1.0 if key == "b_x" else getattr(base, key)
+        assert np.all(vals >= lo * ref) and np.all(vals <= hi * ref), key
+        assert np.ptp(vals) > 0.25 * (hi - lo) * ref, key
+    assert all(s.plant.nominal == base for s in setups)
+    assert {(s.Ts, s.n_steps) for s in setups} == {(crane.BATCH_TS, round(crane.BATCH_T / crane.BATCH_TS))}
