@@ -10,6 +10,11 @@ disturbance ``d(t) = 5 sin(2 pi 0.5 t)``.
 
 * **hosmc**: :func:`hosmc.simulate` on :func:`hosmc.crane.overhead_crane` with the laws of
   :mod:`hosmc.controllers.hierarchical` (their defaults are these gains).
+* **C**: ``crane_ref.c``, the same closed loop written in C from the equations (the crane's ``M, h, B`` solved
+  by a 2x2 elimination with pivoting, the three laws, RK4, ZOH), compiled here with ``cc -O3
+  -ffp-contract=off``; its trajectory must be hosmc's bit for bit (checked every run, and in
+  ``tests/test_bench_crane.py``), which makes it the same work: the floor of any implementation, and OpenSMC's
+  time over C's the ceiling of any speed-up over OpenSMC.
 * **OpenSMC** (``opensmc`` on PyPI, 2.0.0): its ``Simulator(dt, T, method="rk4")`` and its Python HSMC classes
   (``opensmc.controllers.hsmc``, ``u_max = inf``: its default clip at 50 N is not in the MATLAB benchmark)
   on a subclass of its ``SinglePendulumCrane`` (:class:`PeerCrane`) that adds two things the peer lacks:
@@ -27,6 +32,10 @@ instead (``u + d``). hosmc's plant is ``q'' = F + G (u + d_u) + rho``: ``d_u`` i
 velocity that is not the derivative of the position). Cases run: ``nominal``; ``force`` (``d`` on the force,
 both tools); ``matlab`` (OpenSMC with MATLAB's every-derivative disturbance, and hosmc with its acceleration
 half ``rho``, which is not the same plant: the difference is reported, not asserted).
+
+Speed: the script's nominal 8 s run in C, hosmc's two loops and OpenSMC in interleaved rounds; the plant kernel's
+cost in hosmc and in C; and the throughput of a 10,000-draw study (the load's mass, the rope's length and the
+trolley's friction drawn; :func:`make_batch_setups`) through :func:`hosmc.batch.run_batch` on one core and all.
 
 The table uses OpenSMC's MATLAB metric definitions (``+benchmark/Metrics.m``), restated once in
 :func:`hosmc.suites.crane_metrics.matlab_metrics` (the underactuated report uses the same), on both tools'
@@ -472,6 +481,8 @@ def main(quick: bool) -> dict[str, Any]:
         out["dynamics"] = _dynamics_cost(exe, 3 if quick else 7)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
+    for key in ("share_of_c_ceiling", "share_of_c_ceiling_specialized"):  # the worst law's: the target's figure
+        out[key] = min(v[key] for v in out["speed"].values())
     out["c_bit_identical"] = all(v["c_agreement"]["bit_identical"] for v in out["speed"].values())
     if not out["c_bit_identical"]:
         out["status"] = "the C reference's trajectory differs from hosmc's: it is not the same work"

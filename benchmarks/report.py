@@ -36,6 +36,10 @@ TARGETS = (
     ("arm: hosmc / C (APID-TOSMC, default loop)", "arm.ratio_to_c", "<=", 1.3, "x"),
     ("arm: hosmc / C (APID-TOSMC, specialize=True)", "arm.ratio_to_c_specialized", "<=", 1.3, "x"),
     ("arm batch: parallel efficiency", "arm.batch.parallel_efficiency", ">=", 0.8, ""),
+    ("crane: hosmc's share of the C ceiling (worst law, default loop)", "crane.share_of_c_ceiling", ">=", 0.8, ""),
+    ("crane: hosmc's share of the C ceiling (worst law, specialize=True)", "crane.share_of_c_ceiling_specialized",
+     ">=", 0.8, ""),
+    ("crane batch: parallel efficiency", "crane.batch.parallel_efficiency", ">=", 0.8, ""),
     ("batch: parallel efficiency", "batch.parallel_efficiency", ">=", 0.8, ""),
     ("batch: 10,000 runs wall time", "batch.wall_s", "<", 15.0, "s"),
     ("step latency: median", "step_latency_us.median", "<=", 2.0, "us"),
@@ -364,19 +368,7 @@ def _section_crane(r: dict[str, Any]) -> list[str]:
               "index: MATLAB's `sum |du| / T` [N/s]:", ""]  # fmt: skip
         L += _table(["law", "sign law", "status", "RMSE", "settling [s]", "chattering index [N/s]",
                      "max abs S over the last 20 %"], irows)  # fmt: skip
-    srows = [[names[law], fmt_s(v["opensmc"]["median"]), fmt_s(v["hosmc"]["median"]),
-              fmt_s(v["hosmc_specialized"]["median"]), fmt_s(v["hosmc_loop"]["median"]),
-              f"{1e9 * v['hosmc_loop']['median'] / v['steps']:.0f}", _x(v["ratio_hosmc_to_opensmc"], 4),
-              _x(v["ratio_specialized_to_opensmc"], 4),
-              f"{v['speedup_vs_opensmc']:.0f}x / {v['speedup_specialized_vs_opensmc']:.0f}x"]
-             for law, v in c["speed"].items()]  # fmt: skip
-    L += [f"Speed: the script's nominal 8 s run ({next(iter(c['speed'].values()))['steps']:,} steps), OpenSMC's run "
-          "then three of each of hosmc's loops (`simulate()` end to end, compiled: the default loop, and the loop "
-          "specialised to the plant and law with `specialize=True`), medians; the ratio is hosmc's time over "
-          "OpenSMC's:", ""]  # fmt: skip
-    L += _table(["law", "OpenSMC", "hosmc default", "hosmc specialised", "hosmc default, loop alone", "ns/step (loop)",
-                 "hosmc / OpenSMC",
-                 "specialised / OpenSMC", "speed-up default / specialised"], srows)  # fmt: skip
+    L += _crane_speed(c, names)
     L += CRANE_NOTES
     return L
 
@@ -774,6 +766,75 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
             "tens of ns per sample.",
         ]
     L += [""]
+    return L
+
+
+def _crane_speed(c: dict[str, Any], names: dict[str, str]) -> list[str]:
+    """The crane section's speed: C, hosmc's two loops and OpenSMC side by side, the plant kernel, the batch."""
+    sp = c.get("speed") or {}
+    if not sp or "c_reference" not in next(iter(sp.values())):
+        return []
+    first = next(iter(sp.values()))
+    L = [f"Speed: the script's nominal 8 s run ({first['steps']:,} steps) in C (`benchmarks/crane_ref.c`, the same "
+         f"loop written in C from the equations, `{c.get('c_compile_command', 'cc -O3 -ffp-contract=off')}`), "
+         "hosmc's two loops (`simulate()` end to end: the default loop, and `specialize=True`) and OpenSMC, in "
+         f"{first['rounds']} interleaved rounds after a warm-up round; medians, and per-round ratios' medians. The "
+         "ceiling is OpenSMC's time over C's (the speed-up of the C loop); hosmc's share of it is C's time over "
+         "hosmc's (`(OpenSMC / hosmc) / (OpenSMC / C)`, target >= 0.8):", ""]  # fmt: skip
+    rows = [[names[law], fmt_s(v["opensmc"]["median"]), fmt_s(v["c_reference"]["median"]),
+             fmt_s(v["hosmc"]["median"]), fmt_s(v["hosmc_specialized"]["median"]),
+             f"{v['ns_per_step']['c_reference_loop']:.0f} / {v['ns_per_step']['hosmc_loop']:.0f} / "
+             f"{v['ns_per_step']['hosmc_specialized_loop']:.0f}",
+             _x(v["ratio_hosmc_to_opensmc"], 4),
+             f"{v['speedup_vs_opensmc']:.0f}x / {v['speedup_specialized_vs_opensmc']:.0f}x",
+             f"{v['ceiling_vs_opensmc']:.0f}x",
+             f"**{v['share_of_c_ceiling']:.2f}** / {v['share_of_c_ceiling_specialized']:.2f}",
+             f"{v['share_of_c_loop']:.2f} / {v['share_of_c_loop_specialized']:.2f}"]
+            for law, v in sp.items()]  # fmt: skip
+    L += _table(["law", "OpenSMC", "C", "hosmc default", "hosmc specialised", "ns/step, loops (C / default / spec.)",
+                 "hosmc / OpenSMC", "speed-up default / spec.", "C ceiling over OpenSMC",
+                 "share of the ceiling (default / spec.)", "share, loops alone"], rows)  # fmt: skip
+    ag = [(law, v["c_agreement"]) for law, v in sp.items()]
+    if all(g["bit_identical"] for _, g in ag):
+        L += ["Same work: the C program's trajectory (`x, theta`, their rates and the force, all "
+              f"{ag[0][1]['samples_c']:,} samples) is hosmc's bit for bit for the three laws (max |dq| = 0), and "
+              "so is each axis' IAE (`tests/test_bench_crane.py` checks it on the benchmark's run, on one with "
+              "friction, model error, disturbances and a pulse, and on one that leaves the rail).", ""]  # fmt: skip
+    else:
+        L += ["**The C program's trajectory differs from hosmc's** (so the ratios do not compare the same work): "
+              + "; ".join(f"{names[law]}: max |dq| {max(g['max_abs_dq']):.2e}, max |du| {g['max_abs_du']:.2e}, "
+                          f"samples {g['samples_c']} / {g['samples_hosmc']}" for law, g in ag) + ".", ""]  # fmt: skip
+    d = c.get("dynamics")
+    if d:
+        ns_h = first["ns_per_step"]["hosmc_loop"]
+        L += [f"Where hosmc's time goes: one evaluation of the crane's dynamics (`M, h, B`, the 2x2 solve, `F` and "
+              f"`G`; {d['per_sample']} a sample: the nominal model and four RK4 stages) costs "
+              f"{d['hosmc_ns']['median']:.0f} ns in hosmc's kernel and {d['c_ns']['median']:.0f} ns in C "
+              f"({_x(d['ratio'], 0)}; {d['calls']:,} calls, medians of {d['hosmc_ns']['n']}): "
+              f"{d['per_sample'] * d['hosmc_ns']['median']:.0f} of the {ns_h:.0f} ns of a sample of hosmc's default "
+              f"loop ({names[next(iter(sp))]}), the rest the loop's stages (sensing, references, actuation, "
+              "integration), its traces and the law.", ""]  # fmt: skip
+    b = c.get("batch") or {}
+    if b.get("status") == "ok":
+        one, many = b["configs"]["single_core"], b["configs"]["all_cores"]
+        spread = ", ".join(f"{k} x [{lo:g}, {hi:g}]" if k != "b_x" else f"b_x in [{lo:g}, {hi:g}] N s/m"
+                           for k, (lo, hi) in b["spread"].items())  # fmt: skip
+        L += [f"Batch: a {b['runs']:,}-draw study of the crane's step under the {names[b['law']]} law (T = "
+              f"{b['T']:g} s at Ts = {b['Ts']:g} s; true crane: {spread} of the nominal one, uniform, seeded; the "
+              "law's model is the nominal crane) through `hosmc.batch.run_batch(setups, workers=N)`, each "
+              "configuration in a fresh process, timed after a warm-up batch that compiles the kernels"
+              + (f" (**{b['note']}**)" if b.get("note") else "") + ":", ""]  # fmt: skip
+        L += _table(["workers", "wall (median)", "runs/s", "steps/s", "warm-up (compile)", "building setups",
+                     "runs ok"], [
+            ["1", fmt_s(one["wall"]["median"]), f"{b['single_core_runs_per_s']:,.0f}",
+             f"{b['single_core_steps_per_s']:,.0f}", fmt_s(one["warmup_compile_s"]), fmt_s(one["setups_build_s"]),
+             f"{one['runs_ok']:,}"],
+            [str(b["cores"]), fmt_s(many["wall"]["median"]), f"{b['runs_per_s']:,.0f}", f"{b['steps_per_s']:,.0f}",
+             fmt_s(many["warmup_compile_s"]), fmt_s(many["setups_build_s"]), f"{many['runs_ok']:,}"],
+        ])  # fmt: skip
+        L += [f"Parallel efficiency: **{b['parallel_efficiency']:.2f}**.", ""]
+    elif b:
+        L += [f"Batch: {b.get('status', 'not run')}.", ""]
     return L
 
 

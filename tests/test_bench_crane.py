@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from benchmarks import crane
+from hosmc.metrics import iae as crane_iae
 
 T = 0.5
 
@@ -174,3 +175,21 @@ def test_batch_draws_stay_within_the_stated_spread() -> None:
         assert np.ptp(vals) > 0.25 * (hi - lo) * ref, key
     assert all(s.plant.nominal == base for s in setups)
     assert {(s.Ts, s.n_steps) for s in setups} == {(crane.BATCH_TS, round(crane.BATCH_T / crane.BATCH_TS))}
+
+
+def test_c_agreement_sees_a_one_ulp_difference() -> None:
+    """The same-work check itself: a trajectory that differs from hosmc's in one bit of one sample's force is not
+    bit-identical, and the difference is reported where it is; the same trajectory is."""
+    from hosmc.vector_loop import run_vector
+
+    r = run_vector(crane.setup_of("aggregated_hsmc", T=0.05))
+    tr = {"q": np.asarray(r["q"]).copy(), "q_dot": np.asarray(r["q_dot"]).copy(), "u": np.asarray(r["u"])[:, 0].copy()}
+    e = np.asarray(r["e"])
+    iae = [float(crane_iae(r.t, e[:, i])) for i in range(2)]
+    out = {"status": 0, "iae": iae}
+    assert crane.c_agreement(r, out, tr)["bit_identical"]
+    tr["u"][100] = np.nextafter(tr["u"][100], np.inf)
+    g = crane.c_agreement(r, out, tr)
+    assert not g["bit_identical"]
+    assert g["max_abs_du"] == abs(tr["u"][100] - np.asarray(r["u"])[100, 0]) > 0.0
+    assert g["max_abs_dq"] == [0.0, 0.0]
