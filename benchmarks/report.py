@@ -817,10 +817,10 @@ def _crane_speed(c: dict[str, Any], names: dict[str, str]) -> list[str]:
     b = c.get("batch") or {}
     if b.get("status") == "ok":
         one, many = b["configs"]["single_core"], b["configs"]["all_cores"]
-        spread = ", ".join(f"{k} x [{lo:g}, {hi:g}]" if k != "b_x" else f"b_x in [{lo:g}, {hi:g}] N s/m"
+        spread = ", ".join(f"{k} in [{lo:g}, {hi:g}] N s/m" if k == "b_x" else f"{k} = [{lo:g}, {hi:g}] x nominal"
                            for k, (lo, hi) in b["spread"].items())  # fmt: skip
         L += [f"Batch: a {b['runs']:,}-draw study of the crane's step under the {names[b['law']]} law (T = "
-              f"{b['T']:g} s at Ts = {b['Ts']:g} s; true crane: {spread} of the nominal one, uniform, seeded; the "
+              f"{b['T']:g} s at Ts = {b['Ts']:g} s; the true crane's {spread}, uniform, seeded; the "
               "law's model is the nominal crane) through `hosmc.batch.run_batch(setups, workers=N)`, each "
               "configuration in a fresh process, timed after a warm-up batch that compiles the kernels"
               + (f" (**{b['note']}**)" if b.get("note") else "") + ":", ""]  # fmt: skip
