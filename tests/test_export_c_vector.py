@@ -10,6 +10,7 @@ controller's view (``q_hat``, ``q_dot_hat``), the references and the limited inp
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import subprocess
@@ -21,6 +22,7 @@ import hosmc
 from hosmc.arm import ArmParams, two_link_arm
 from hosmc.export import CController, CVectorController, ExportError, export_c, generate_sources
 from hosmc.realism import Actuator
+from hosmc.resources import scenario_dir
 from hosmc.results import Reason
 from hosmc.vector_loop import per_channel
 from hosmc.vector_plant import VectorPlant
@@ -60,10 +62,12 @@ def compiled(tmp_path_factory: pytest.TempPathFactory):
     return get
 
 
-def replay(cc: CVectorController, res: hosmc.SimResult) -> None:
-    """Every sample of ``res`` through the C step: u and the info signals bit for bit."""
+def replay(cc: CVectorController, res: hosmc.SimResult, reload: bool = True) -> None:
+    """Every sample of ``res`` through the C step: u and the info signals bit for bit (``reload``: the run's
+    laws loaded into the C struct first; else the values the export compiled in)."""
     laws = res.setup.laws
-    cc.set_params(laws)
+    if reload:
+        cc.set_params(laws)
     n_info = len(laws[0].INFO_NAMES)
     u_c = np.empty_like(res["u"])
     info = np.empty((len(res.t), cc.n, n_info))
@@ -331,15 +335,37 @@ def test_cli_export_vector_bad_input_one_line(argv, match, tmp_path, capsys, mon
     assert not (tmp_path / "X").exists()
 
 
-def test_cli_export_from_a_scenario_of_a_vector_plant_is_one_line(tmp_path, capsys) -> None:
-    """``--from`` a scenario of a plant with several axes is refused in one line (export-c takes such a plant by
-    name, ``--plant two_link_arm``), and nothing is written."""
+@pytest.mark.parametrize(("path", "name"), [("arm/tracking.toml", "smc"), ("vessel/move.toml", "super_twisting")])
+def test_cli_export_from_a_scenario_of_a_vector_plant_bit_identical(path: str, name: str, tmp_path) -> None:
+    """``--from`` a scenario of a plant with several axes exports its laws with their per-channel values (the
+    vessel's ``lam = [2, 2, 4]``, a ``--set`` of one per channel on top) and its plant's nominal model (the
+    vessel's damping 30 % low): the C replays the scenario's own run bit for bit, with the values the export
+    compiled in (not reloaded from Python)."""
+    from hosmc import scenario_io
+    from hosmc.cli import main
+
+    src = str(scenario_dir() / path)
+    out = tmp_path / "out"
+    sets = {"smc": "K=[4, 6]", "super_twisting": "alpha=[1.5, 2.0, 1.0]"}[name]
+    assert main(["export-c", name, "--from", src, "--set", sets, "--out", str(out)]) == 0
+    key, vals = sets.split("=")
+    sc = scenario_io.load(src, horizon=1.0, overrides={f"controllers.{name}.{key}": json.loads(vals)})
+    res = sc.run(name)
+    assert res.ok, res.status_line()
+    cc = CVectorController(out, Ts)
+    assert [getattr(cc.params.law[i], key) for i in range(cc.n)] == json.loads(vals)
+    nominal = cc.manifest["plant"]["values"]
+    assert nominal == [float(v) for v in sc.plant.p_nominal[: len(nominal)]]
+    replay(cc, res, reload=False)
+
+
+def test_cli_export_from_a_vector_scenario_without_the_law_is_one_line(tmp_path, capsys) -> None:
     from hosmc.cli import main
 
     f = tmp_path / "arm.toml"
     f.write_text('[scenario]\nname = "arm"\nT = 1.0\nTs = 0.001\ncontrollers = ["smc"]\n\n'
                  '[plant]\nmodel = "two_link_arm"\n')  # fmt: skip
-    assert main(["export-c", "smc", "--from", str(f), "--plant", "--out", str(tmp_path / "X")]) == 2
+    assert main(["export-c", "super_twisting", "--from", str(f), "--out", str(tmp_path / "X")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "plant.model" in err and "has 2 axes" in err and "arm.toml" in err
+    assert err.count("\n") == 0 and "has no 'super_twisting'" in err and "arm.toml" in err
     assert not (tmp_path / "X").exists()

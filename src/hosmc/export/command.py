@@ -86,18 +86,22 @@ def resolve(
     estimator = Estimator()
     table: dict[str, Any] = {}
     per: dict[str, Any] = {}  # one value per channel: laws of a plant with several axes
+    plant_arg = args.plant
     if args.source is not None:
         doc = _read_toml(args.source)
         if "scenario" in doc or "base" in doc:
             from .. import scenario_io
 
             sc = scenario_io.load(args.source, overrides={f"controllers.{name}.{k}": v for k, v in ctrl_sets.items()})
-            sc.require_one_axis("hosmc export-c")
             if name not in sc.controllers:
                 raise InputError(f"{args.source}: scenario.controllers has no '{name}' ({', '.join(sc.controllers)})")
-            ctrl = sc.controllers[name]
+            # a plant with several axes: the scenario's laws, one per channel as it built them (their
+            # per-channel values included); their module always holds the plant's model
+            ctrl = sc.laws[name] if sc.is_vector else sc.controllers[name]
             ctrl_sets = {}
             plant, estimator = sc.plant, sc.estimator
+            if sc.is_vector and plant_arg is None:
+                plant_arg = ""
         else:
             tables = doc.get("controllers", {})
             if not isinstance(tables, dict) or not isinstance(tables.get(name, {}), dict):
@@ -112,11 +116,11 @@ def resolve(
             ctrl = make_controller(name, **{k: v for k, v in kw.items() if k not in per})
         except TypeError as err:
             raise InputError(f"controller '{name}': {err}") from None
-    if args.plant is not None:
-        if args.plant != "" or plant is None:
+    if plant_arg is not None:
+        if plant_arg != "" or plant is None:
             from ..registry import get_plant
 
-            entry = get_plant(args.plant or "inverted_pendulum")
+            entry = get_plant(plant_arg or "inverted_pendulum")
             plant = entry.factory(entry.params_type(), entry.params_type())
         if plant_sets:
             valid = {f.name for f in dataclasses.fields(plant.nominal)}
