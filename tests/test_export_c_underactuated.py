@@ -232,10 +232,6 @@ def test_loaders_and_sizes(plant, compiled, tmp_path) -> None:
         CController(cc.directory, Ts)
     with pytest.raises(ExportError, match="is a law for a plant with several axes: export it with its plant"):
         generate_sources(law)
-    from hosmc.controllers.multivariable import MVSuperTwisting
-
-    with pytest.raises(ExportError, match="MVSuperTwisting is a multivariable law .*per-channel and underactuated"):
-        generate_sources(MVSuperTwisting(), plant=hosmc.two_link_arm())
     # the law's check of the plant, as the loop's
     with pytest.raises(ExportError, match="written for a plant with 2 axes and 1 input; plant 'two_link_arm'"):
         generate_sources(law, plant=hosmc.two_link_arm())

@@ -21,9 +21,10 @@ import pytest
 import hosmc
 from hosmc.arm import ArmParams, two_link_arm
 from hosmc.export import CController, CVectorController, ExportError, export_c, generate_sources
-from hosmc.realism import Actuator
+from hosmc.realism import Actuator, Estimator, Sensor
 from hosmc.resources import scenario_dir
 from hosmc.results import Reason
+from hosmc.validation import InputError
 from hosmc.vector_loop import per_channel
 from hosmc.vector_plant import VectorPlant
 from hosmc.vessel import surface_vessel
@@ -62,9 +63,10 @@ def compiled(tmp_path_factory: pytest.TempPathFactory):
     return get
 
 
-def replay(cc: CVectorController, res: hosmc.SimResult, reload: bool = True) -> None:
+def replay(cc: CVectorController, res: hosmc.SimResult, reload: bool = True, view: str = "hat") -> None:
     """Every sample of ``res`` through the C step: u and the info signals bit for bit (``reload``: the run's
-    laws loaded into the C struct first; else the values the export compiled in)."""
+    laws loaded into the C struct first; else the values the export compiled in). ``view = "meas"``: the
+    measurements go in (an export with the estimator stage estimates them), else the controller's view."""
     laws = res.setup.laws
     if reload:
         cc.set_params(laws)
@@ -73,8 +75,8 @@ def replay(cc: CVectorController, res: hosmc.SimResult, reload: bool = True) -> 
     info = np.empty((len(res.t), cc.n, n_info))
     for k in range(len(res.t)):
         u_prev = res["u_limited"][k - 1] if k else np.zeros(cc.m)
-        u_c[k] = cc.step(0.0 + k * Ts, res["q_hat"][k], res["q_dot_hat"][k], res["q_d"][k], res["q_d_dot"][k],
-                         res["q_d_ddot"][k], u_prev=u_prev)  # fmt: skip
+        u_c[k] = cc.step(0.0 + k * Ts, res[f"q_{view}"][k], res[f"q_dot_{view}"][k], res["q_d"][k],
+                         res["q_d_dot"][k], res["q_d_ddot"][k], u_prev=u_prev)  # fmt: skip
         info[k] = cc.info_array()
         assert cc.code == 0, k
     assert u_c.view(np.int64).tolist() == res["u"].view(np.int64).tolist()
@@ -100,6 +102,83 @@ def test_vessel_bit_identical_to_the_vector_loop(compiled) -> None:
     assert res.ok, res.status_line()
     assert np.any(res["u"] != res["u_limited"])
     replay(compiled("ship_apid_tosmc", law, SHIP), res)
+
+
+# the multivariable laws (one law on the sliding vector): a surface slope per joint, limits that act
+MV_LAWS = {
+    "mv_super_twisting": (per_channel("mv_super_twisting", 2, lam=(10.0, 6.0)), (20.0, 4.0)),
+    "unit_vector_smc": (per_channel("unit_vector_smc", 2, lam=(10.0, 6.0), K=25.0), (40.0, 10.0)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MV_LAWS))
+def test_multivariable_law_on_the_arm_bit_identical_to_the_joint_loop(name: str, compiled) -> None:
+    """The law's mv_kernel translated (its norm over the column s of the 2-D info table included), the glue
+    of hosmc.joint_loop.control_joint: u and every info signal of the run, bit for bit."""
+    laws, limits = MV_LAWS[name]
+    res = hosmc.simulate(ARM, laws, actuator=[Actuator(u_max=v) for v in limits], **ARM_RUN)
+    assert res.ok, res.status_line()
+    assert np.any(res["u"][:, 1] != res["u_limited"][:, 1])
+    cc = compiled(f"arm_{name}", laws, ARM)
+    assert cc.manifest["step_codes"]["CONTROLLER_RAISED"] == 2 and cc.n == 2
+    replay(cc, res)
+
+
+def test_multivariable_law_on_the_vessel_bit_identical(compiled) -> None:
+    law = per_channel("mv_super_twisting", 3, lam=(2.0, 2.0, 4.0), k1=1.5, k2=1.0)
+    res = hosmc.simulate(SHIP, law, **SHIP_RUN)
+    assert res.ok, res.status_line()
+    assert np.any(res["u"] != res["u_limited"])
+    replay(compiled("ship_mv_super_twisting", law, SHIP), res)
+
+
+def test_multivariable_export_refuses_joint_gains_per_channel() -> None:
+    """The loop refuses a joint gain that differs between channels; so does the export, in one line."""
+    with pytest.raises(ExportError, match=r"export of plant 'two_link_arm': .*'K' must be one number for every"):
+        generate_sources(per_channel("unit_vector_smc", 2, K=(20.0, 30.0)), plant=ARM)
+    with pytest.raises(InputError, match=r"'K' must be one number for every"):
+        hosmc.simulate(ARM, per_channel("unit_vector_smc", 2, K=(20.0, 30.0)), **ARM_RUN)
+
+
+# -- the estimator stage: one Levant differentiator per channel ---------------------------------------------
+def test_estimator_per_channel_on_the_arm_bit_identical(tmp_path) -> None:
+    """Noisy joint angles, a Levant differentiator per joint (another L on each): NAME_step_model estimates
+    each channel from its measurement (hosmc.realism.estimate translated, the scalar module's), then the model
+    at the estimates and the laws; u and the info signals of the run, bit for bit, from the measurements."""
+    ests = [Estimator("levant", L=40.0), Estimator("levant", L=60.0, order=3)]
+    law = per_channel("smc", 2, K=(30.0, 25.0))
+    res = hosmc.simulate(ARM, law, sensor=Sensor(sigma_x=1e-4), estimator=ests, seed=3,
+                         actuator=[Actuator(u_max=40.0), Actuator(u_max=10.0)], **ARM_RUN)  # fmt: skip
+    assert res.ok, res.status_line()
+    assert not np.array_equal(res["q_hat"], res["q_meas"]) and not np.array_equal(res["q_dot_hat"], res["q_dot_meas"])
+    cc = CVectorController(law, Ts, plant=ARM, estimator=ests, workdir=tmp_path)
+    assert [e["L"] for e in cc.manifest["estimator"]] == [40.0, 60.0]
+    replay(cc, res, view="meas")
+
+
+def test_estimator_on_some_channels_with_a_multivariable_law(tmp_path) -> None:
+    """The vessel under the multivariable super-twisting law, the heading estimated and the positions not."""
+    ests = [Estimator(), Estimator(), Estimator("levant", L=5.0)]
+    law = per_channel("mv_super_twisting", 3, lam=(2.0, 2.0, 4.0), k1=1.5, k2=1.0)
+    res = hosmc.simulate(SHIP, law, estimator=ests, **SHIP_RUN)
+    assert res.ok, res.status_line()
+    assert np.array_equal(res["q_hat"][:, :2], res["q_meas"][:, :2])
+    assert not np.array_equal(res["q_dot_hat"][:, 2], res["q_dot_meas"][:, 2])
+    replay(CVectorController(law, Ts, plant=SHIP, estimator=ests, workdir=tmp_path), res, view="meas")
+
+
+def test_estimator_export_refuses_what_the_loop_refuses() -> None:
+    """A law that cannot run on the estimator's output is refused as the loop refuses it; so is an estimator
+    with an underactuated law (its stage is not exported) and a list of the wrong length."""
+    st = hosmc.SuperTwisting(discretization="implicit_compensated")
+    lev = Estimator("levant", L=40.0)
+    with pytest.raises(InputError) as loop_err:
+        hosmc.simulate(ARM, st, estimator=lev, **ARM_RUN)
+    with pytest.raises(ExportError, match="export of plant 'two_link_arm': ") as exp_err:
+        generate_sources(st, plant=ARM, estimator=lev)
+    assert str(loop_err.value) in str(exp_err.value)
+    with pytest.raises(ExportError, match=r"'estimator' must be one Estimator or 2 \(one per channel"):
+        generate_sources(hosmc.SMC(), plant=ARM, estimator=[lev] * 3)
 
 
 @pytest.mark.parametrize("which", ["arm", "vessel"])
@@ -286,8 +365,6 @@ def test_translator_refuses_an_index_outside_the_shape(tmp_path) -> None:
 
 
 def test_export_refuses_what_the_loop_refuses() -> None:
-    with pytest.raises(ExportError, match="estimator stage is exported for plants with one only"):
-        generate_sources(hosmc.SMC(), plant=ARM, estimator=hosmc.realism.Estimator("levant", L=5000.0))
     with pytest.raises(ExportError, match=r"be a law, a name or 2 laws of one class"):
         generate_sources([hosmc.SMC()] * 3, plant=ARM)
     with pytest.raises(ExportError, match=r"laws of one class"):
@@ -311,6 +388,24 @@ def test_cli_export_of_the_arm_with_a_gain_per_channel(tmp_path) -> None:
         assert cc.step(*args).tolist() == same.step(*args).tolist()
 
 
+def test_cli_export_with_the_estimator_of_every_channel(tmp_path) -> None:
+    from hosmc.cli import main
+
+    out = tmp_path / "out"
+    argv = ["export-c", "smc", "--plant", "two_link_arm", "--estimator", "--set", "estimator.kind=levant",
+            "--set", "estimator.L=40", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    cc = CVectorController(out, Ts)
+    assert [(e["kind"], e["L"]) for e in cc.manifest["estimator"]] == [("levant", 40.0)] * 2
+    same = CVectorController(hosmc.SMC(), Ts, plant=two_link_arm(), estimator=Estimator("levant", L=40.0),
+                             workdir=tmp_path / "api")  # fmt: skip
+    for k in range(5):  # the estimators' states evolve: the samples must follow each other in both
+        args = (k * Ts, [0.2, 0.1 * k], [0.0, -0.3], [0.1, 0.0])
+        assert cc.step(*args).tolist() == same.step(*args).tolist()
+    assert cc.step(5 * Ts, [0.2, 0.5], [0.0, 0.0]).tolist() != CVectorController(
+        hosmc.SMC(), Ts, plant=two_link_arm(), workdir=tmp_path / "none").step(5 * Ts, [0.2, 0.5], [0.0, 0.0]).tolist()
+
+
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
@@ -319,8 +414,6 @@ def test_cli_export_of_the_arm_with_a_gain_per_channel(tmp_path) -> None:
         (["--plant", "two_link_arm", "--set", "Q=[1, 2]"], "'Q' must be one of the parameters"),
         (["--set", "K=[1, 2]"], "one value per channel needs a plant with several axes"),
         (["--plant", "surface_vessel", "--set", "plant.zz=1"], "--set plant.zz: plant 'surface_vessel' has"),
-        (["--plant", "two_link_arm", "--estimator", "--set", "estimator.kind=levant", "--set", "estimator.L=5000"],
-         "plant 'two_link_arm' has 2 axes: the estimator stage is exported for plants with one only"),
         (["--plant", "surface_vessel", "--real", "float", "--set", "K=1e39"],
          "controller SMC (channel 1): K = 1e+39 is outside the range of float"),
     ],

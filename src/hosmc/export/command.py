@@ -6,8 +6,9 @@
                    [--estimator] [--real double|float] [--name CNAME] [--force]
 
 ``--set k3=40`` sets a controller parameter, ``--set plant.m=0.2`` a nominal plant parameter and
-``--set estimator.kind=levant`` a field of the estimator stage. With a plant of several axes
-(``--plant two_link_arm``) the law runs on every channel, and a parameter may take one value per channel
+``--set estimator.kind=levant`` a field of the estimator stage (of every channel's, on a plant with several axes).
+With a plant of several axes (``--plant two_link_arm``) the law runs on every channel, and a parameter may take
+one value per channel
 (``--set K=[30, 20]``, :func:`hosmc.vector_loop.per_channel`); an underactuated law
 (:mod:`hosmc.controllers.underactuated`, e.g. on a cart-pole with ``m < n``) is one law on the whole state.
 ``--from`` reads the ``[controllers.NAME]``
@@ -133,13 +134,17 @@ def resolve(
     else:
         plant = None
     if args.estimator:
-        fields = {f.name: getattr(estimator, f.name) for f in dataclasses.fields(estimator)}
-        for k in est_sets:
-            if k not in fields:
-                raise InputError(f"--set estimator.{k}: the estimator has {', '.join(fields)}")
-        estimator = Estimator(**{**fields, **est_sets})
-        if estimator.kind == "none":
+        # a scenario of a plant with several axes gives one estimator per channel: --set changes every one
+        ests = []
+        for one in estimator if isinstance(estimator, tuple) else (estimator,):
+            fields = {f.name: getattr(one, f.name) for f in dataclasses.fields(one)}
+            for k in est_sets:
+                if k not in fields:
+                    raise InputError(f"--set estimator.{k}: the estimator has {', '.join(fields)}")
+            ests.append(Estimator(**{**fields, **est_sets}))
+        if all(e.kind == "none" for e in ests):
             raise InputError("--estimator: the estimator kind is 'none'; set estimator.kind=levant (or from --from)")
+        estimator = ests[0] if len(ests) == 1 else tuple(ests)
     elif est_sets:
         raise InputError("--set estimator.* needs --estimator")
     if isinstance(plant, VectorPlant) and is_underactuated(cls):

@@ -261,9 +261,10 @@ def scenario_controller(scenario: Any, name: str | None = None, *, real: str = "
     return CController(setup.controller, setup.Ts, plant=setup.plant, estimator=est, real=real, workdir=workdir)
 
 
-def _manifest_of(source: Any, plant: Any, workdir: Any, real: str) -> Path:
-    """The manifest of an export: of ``source`` laws exported now with ``plant`` into ``workdir`` (default a
-    fresh temporary directory), or the ``NAME.json`` (or its directory) ``source`` names."""
+def _manifest_of(source: Any, plant: Any, workdir: Any, real: str, estimator: Any = None) -> Path:
+    """The manifest of an export: of ``source`` laws exported now with ``plant`` (and ``estimator``) into
+    ``workdir`` (default a fresh temporary directory), or the ``NAME.json`` (or its directory) ``source``
+    names."""
     if isinstance(source, ControllerParams) or (
         isinstance(source, Sequence) and not isinstance(source, str) and source
         and all(isinstance(c, ControllerParams) for c in source)
@@ -271,10 +272,10 @@ def _manifest_of(source: Any, plant: Any, workdir: Any, real: str) -> Path:
         if not isinstance(plant, VectorPlant):
             raise ExportError(f"CVectorController: 'plant' must be a VectorPlant, got {type(plant).__name__}")
         d = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="hosmc_export_"))
-        res = export_c(source, d, plant=plant, real=real)
+        res = export_c(source, d, plant=plant, estimator=estimator, real=real)
         return d / f"{res.name}.json"
-    if plant is not None:
-        raise ExportError("the plant is fixed by the export; give it with parameters only")
+    if plant is not None or estimator is not None:
+        raise ExportError("the plant and the estimator are fixed by the export; give them with parameters only")
     return _existing_manifest(source)
 
 
@@ -306,6 +307,9 @@ class CVectorController:
         The real type the library is compiled with.
     workdir : path, optional
         Where to export laws (default: a fresh temporary directory).
+    estimator : Estimator or sequence of Estimator, optional
+        With laws: the estimator stage compiled in (one for every channel or one per channel); :meth:`step`
+        then takes the measurements and estimates the states channel by channel before the model and the laws.
 
     Notes
     -----
@@ -319,10 +323,11 @@ class CVectorController:
     def __init__(
         self, source: ControllerParams | Sequence[ControllerParams] | str | os.PathLike[str], Ts: float, *,
         plant: VectorPlant | None = None, real: str = "double", workdir: str | os.PathLike[str] | None = None,
+        estimator: Any = None,
     ) -> None:  # fmt: skip
         if real not in ("double", "float"):
             raise ExportError(f"real type must be 'double' or 'float', got {real!r}")
-        manifest_path = _manifest_of(source, plant, workdir, real)
+        manifest_path = _manifest_of(source, plant, workdir, real, estimator)
         if not (isinstance(Ts, float | int) and math.isfinite(Ts) and Ts > 0):
             raise ExportError(f"'Ts' must be a positive number of seconds, got {Ts!r}")
         m = json.loads(Path(manifest_path).read_text())
@@ -348,13 +353,17 @@ class CVectorController:
         class PlantStruct(ctypes.Structure):
             _fields_ = [(f, cr) for f in m["plant"]["params"]]
 
+        # the estimator stage, when exported: its packed fields per channel, its states and the started flag
+        est = [("estimator", (cr * 4) * n)] if m.get("estimator") else []
+        est_state = [("est", (cr * m["estimator_state"]) * n), ("started", ctypes.c_int)] if est else []
+
         class Params(ctypes.Structure):
-            _fields_ = [("law", Law if self.underactuated else Law * n), ("plant", PlantStruct)]
+            _fields_ = [("law", Law if self.underactuated else Law * n), ("plant", PlantStruct), *est]
 
         class State(ctypes.Structure):  # NAME_state: the laws' states (and the decoupling's memory)
             _fields_ = [("x", cr * max(n_state, 1))] if self.underactuated else [
                 ("x", (cr * max(n_state, 1)) * n), ("w_prev", cr * n), ("u_cmd", cr * self.m),
-                ("G_prev", cr * (n * self.m))]  # fmt: skip
+                ("G_prev", cr * (n * self.m)), *est_state]  # fmt: skip
 
         self.params = Params()
         self._state = State()

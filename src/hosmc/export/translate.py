@@ -50,7 +50,8 @@ MAX_TYPE_PASSES: int | None = None
 # of reals as return types only. A 1-D array of a known length is "arr1:<n>" ("carr1:<n>" read-only): its
 # shape[0] is a constant and a constant index is checked against it. A 2-D array of a known shape is
 # "arr2:<rows>:<cols>" ("carr2:..." read-only; R *, row-major): its entry out[i, j] is element i * cols + j,
-# and its shape is a constant.
+# and its shape is a constant. A column ``a[:, j]`` of a 2-D array is "arrs:<rows>:<cols>" ("carrs:..."): the
+# pointer ``a + j`` whose entry i is element ``i * cols`` (the strided view NumPy gives, writes included).
 CType = str
 
 
@@ -66,8 +67,14 @@ def array2(rows: int, cols: int, const: bool = False) -> CType:
 
 
 def _shape1(t: CType) -> int | None:
-    """The length of a 1-D array type of a known length, None for any other type."""
-    return int(t.split(":")[1]) if t.startswith(("arr1:", "carr1:")) else None
+    """The length of a 1-D array type of a known length (a column of a 2-D array too), None for any other type."""
+    return int(t.split(":")[1]) if t.startswith(("arr1:", "carr1:", "arrs:", "carrs:")) else None
+
+
+def _stride(t: CType) -> int:
+    """The distance in entries between consecutive entries of a 1-D array type: the row length of a column
+    of a 2-D array, else 1."""
+    return int(t.split(":")[2]) if t.startswith(("arrs:", "carrs:")) else 1
 
 
 def _shape2(t: CType) -> tuple[int, int] | None:
@@ -84,7 +91,7 @@ def _is_array1(t: CType) -> bool:
 
 def _mutable(t: CType) -> bool:
     """Whether an array type may be written (``R *``, not ``const R *``)."""
-    return t == "arr" or t.startswith(("arr1:", "arr2:"))
+    return t == "arr" or t.startswith(("arr1:", "arr2:", "arrs:"))
 
 #: The keywords of C99.
 C_KEYWORDS = frozenset(
@@ -757,6 +764,8 @@ class Translator:
                 raise self._error_at(sc.fn, e, "subscript", "indexing something that is not a float64 array")
             if isinstance(e.slice, ast.Slice):
                 return self._slice(sc, e, base, bt)
+            if isinstance(e.slice, ast.Tuple) and any(isinstance(x, ast.Slice) for x in e.slice.elts):
+                return self._column(sc, e, base, bt)
             return f"{base}[{self._index(sc, e, base, bt)}]", "real"
         raise self._error_at(sc.fn, e, type(e).__name__, "an expression outside the supported subset")
 
@@ -766,8 +775,8 @@ class Translator:
         never copied."""
         sl = e.slice
         assert isinstance(sl, ast.Slice)
-        if _shape2(bt) is not None or sl.step is not None:
-            raise self._error_at(sc.fn, e, "slice", "array slicing other than a[lo:hi] of a 1-D array")
+        if _shape2(bt) is not None or _stride(bt) != 1 or sl.step is not None:
+            raise self._error_at(sc.fn, e, "slice", "array slicing other than a[lo:hi] of a 1-D array or a[:, j]")
         lo = 0 if sl.lower is None else self._const(sc, sl.lower)
         hi = None if sl.upper is None else self._const(sc, sl.upper)
         length = _shape1(bt)
@@ -782,6 +791,23 @@ class Translator:
         const = "" if _mutable(bt) else "c"
         t = f"{const}arr" if hi is None else f"{const}arr1:{hi - lo}"
         return (base if lo == 0 else f"({base} + {lo}L)"), t
+
+    def _column(self, sc: _Scope, e: ast.Subscript, base: str, bt: CType) -> tuple[str, CType]:
+        """``a[:, j]`` of a 2-D array with a constant ``j``: the strided view NumPy gives, the pointer ``a + j``
+        whose entry ``i`` is ``a[i * cols]`` in C; it is passed to a function, never copied."""
+        shape = _shape2(bt)
+        assert isinstance(e.slice, ast.Tuple)
+        elts = e.slice.elts
+        full = len(elts) == 2 and isinstance(elts[0], ast.Slice) and all(
+            x is None for x in (elts[0].lower, elts[0].upper, elts[0].step))  # fmt: skip
+        if shape is None or not full or isinstance(elts[1], ast.Slice):
+            raise self._error_at(sc.fn, e, "slice", "array slicing other than a[lo:hi] of a 1-D array or a[:, j]")
+        j = self._const(sc, elts[1])
+        if type(j) is not int or not -shape[1] <= j < shape[1]:
+            raise self._error_at(sc.fn, e, "slice", f"a column index that is not a constant within {shape[1]} columns")
+        j %= shape[1]
+        const = "" if _mutable(bt) else "c"
+        return (base if j == 0 else f"({base} + {j}L)"), f"{const}arrs:{shape[0]}:{shape[1]}"
 
     def _index(self, sc: _Scope, e: ast.Subscript, base: str, bt: CType = "arr") -> str:
         """The C index of ``base[...]``. Python counts a negative index from the end, C reads before the
@@ -809,8 +835,11 @@ class Translator:
                     f"index {k} counts from the end of an array whose length is not known here; "
                     "write it from the start (state[n - 1] for the last of n)",
                 )  # fmt: skip
-            return f"{length + k}L"
-        return _strip(idx)
+            k = length + k
+        stride = _stride(bt)
+        if isinstance(k, int) and not isinstance(k, bool):
+            return f"{k * stride}L"
+        return _strip(idx) if stride == 1 else f"({_strip(idx)}) * {stride}L"
 
     def _index2(self, sc: _Scope, e: ast.Subscript, shape: tuple[int, int]) -> str:
         """The C index of ``a[i, j]`` into a 2-D array of ``shape``, row-major: ``i * cols + j``. A constant

@@ -33,6 +33,7 @@ The C API (``docs/export_c.md``)::
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -43,14 +44,16 @@ import numpy as np
 from .._version import __version__
 from ..controllers import ControllerParams
 from ..controllers.base import trial_step
+from ..controllers.multivariable import trial_mv_step
 from ..controllers.underactuated import is_underactuated
 from ..linalg import SINGULAR_TOL, lu_factor, lu_solve, lu_solve_columns
-from ..realism import Estimator
+from ..loop_rules import check_measurement
+from ..realism import ESTIMATOR_STATE, Estimator, Sensor, estimate
 from ..validation import InputError
 from ..vector_loop import channel_laws
 from ..vector_plant import VectorPlant
 from .common import CFLAGS, check_float_range, check_ident, kernel_arguments, kernel_fn, makefile, param_fields
-from .translate import C_KEYWORDS, ExportError, OpCount, Translator, array2, real_literal
+from .translate import C_KEYWORDS, ExportError, OpCount, Translator, array1, array2, real_literal
 
 __all__ = ["generate_vector_sources", "STEP_CODES"]
 
@@ -312,14 +315,20 @@ def base_manifest(pm: PlantModule, cls: type, real: str, codes: Sequence[str]) -
     }  # fmt: skip
 
 
-def check_module_args(plant: VectorPlant, estimator: Estimator | None, real: str) -> None:
-    """What every module of a plant with several axes refuses: another real type, an estimator."""
+def check_module_args(plant: VectorPlant, estimator: Any, real: str) -> tuple[Estimator, ...] | None:
+    """What every module of a plant with several axes checks: the real type, and the estimator stage, one
+    :class:`~hosmc.realism.Estimator` for every channel or a sequence of ``n`` (one per channel), as
+    :func:`hosmc.simulate` takes it; returns the ``n`` estimators, or None when every one is of kind "none"."""
     if real not in ("double", "float"):
         raise ExportError(f"real type must be 'double' or 'float', got {real!r}")
-    if estimator is not None and estimator.kind != "none":
-        raise ExportError(
-            f"plant '{plant.name}' has {plant.n} axes: the estimator stage is exported for plants with one only"
-        )
+    if estimator is None:
+        return None
+    n = int(plant.n)
+    ests = (estimator,) * n if isinstance(estimator, Estimator) else estimator
+    if not (isinstance(ests, Sequence) and len(ests) == n and all(isinstance(e, Estimator) for e in ests)):
+        raise ExportError(f"'estimator' must be one Estimator or {n} (one per channel of plant '{plant.name}'), "
+                          f"got {estimator!r}")  # fmt: skip
+    return None if all(e.kind == "none" for e in ests) else tuple(ests)
 
 
 def generate_vector_sources(
@@ -339,8 +348,10 @@ def generate_vector_sources(
         for per-channel laws.
     name : str, optional
         Module name and prefix of every C identifier (default: the law's ``NAME``).
-    estimator : Estimator, optional
-        Refused unless of kind ``"none"``: the estimator stage is exported for plants with one axis only.
+    estimator : Estimator or sequence of Estimator, optional
+        The estimator stage, one for every channel or ``n`` (one per channel), as :func:`hosmc.simulate` takes
+        it: ``NAME_step_model`` then estimates each channel from its measurements (:func:`hosmc.realism.estimate`)
+        before the model and the laws. Refused for an underactuated law.
     real : {"double", "float"}
         The default real type of the module.
 
@@ -357,9 +368,10 @@ def generate_vector_sources(
     ------
     ExportError
         A law or plant function outside the translatable subset (naming the file and the line), laws the loop
-        refuses, a parameter ``float`` cannot hold (``real="float"``), an estimator.
+        refuses (an estimator whose output a law cannot run on included), a parameter ``float`` cannot hold
+        (``real="float"``), an estimator with an underactuated law.
     """
-    check_module_args(plant, estimator, real)
+    ests = check_module_args(plant, estimator, real)
     try:
         laws = channel_laws(plant, ctrl)
     except InputError as err:  # laws the loop refuses, a plant an underactuated law does not fit (check_plant)
@@ -367,36 +379,55 @@ def generate_vector_sources(
     if is_underactuated(laws[0]):
         from .underactuated import generate_underactuated_sources
 
+        if ests is not None:
+            raise ExportError(f"{laws[0].LABEL} is one law on the whole state of plant '{plant.name}': its estimator "
+                              "stage is not exported (estimate the states on the target before the step)")  # fmt: skip
+
         return generate_underactuated_sources(laws[0], plant, name=name, real=real)
     n, m = int(plant.n), int(plant.m)
     cls = type(laws[0])
-    if getattr(cls, "MULTIVARIABLE", False):
-        raise ExportError(f"controller {cls.__name__} is a multivariable law (one law on the sliding vector): the C "
-                          "export has per-channel and underactuated laws only")  # fmt: skip
+    mv = bool(getattr(cls, "MULTIVARIABLE", False))  # one law on the sliding vector (hosmc.joint_loop)
+    if mv:
+        try:
+            cls.check_channels(laws)  # its joint gains are one number for every channel, as the loop requires
+        except InputError as err:
+            raise ExportError(f"export of plant '{plant.name}': {err}") from None
+    if ests is not None:
+        try:  # the loop's rule: a law that cannot run on its estimator's output (the target's sensor its own)
+            for law, est in zip(laws, ests, strict=True):
+                check_measurement(law, Sensor(), est)
+        except InputError as err:
+            raise ExportError(f"export of plant '{plant.name}': {err}") from None
     nm = ModuleNames.of(name or cls.NAME)
     N, P, R, L, NA, NU = nm.N, nm.P, nm.R, nm.L, nm.NA, nm.NU
     cvals = [param_fields(law) for law in laws]
     cnames = [f for f, _ in cvals[0]]
     check_fields([(f"controller {cls.__name__}", cnames),
                   (f"plant '{plant.name}'", [f.name for f in dataclasses.fields(plant.nominal)])])  # fmt: skip
-    args = kernel_arguments(cls)
+    args = [] if mv else kernel_arguments(cls)
     unknown = [a for a in args if a not in _CHANNEL_ARGS]
     if unknown:
         raise ExportError(f"controller {cls.__name__}: kernel argument '{unknown[0]}' is not one of the loop's "
                           f"({', '.join(_CHANNEL_ARGS)})")  # fmt: skip
     tr = Translator(N, {nm.law: tuple(cnames), nm.plant: tuple(f.name for f in dataclasses.fields(plant.nominal))})
     tr.reserve(*(f"{N}_{s}" for s in OWN_NAMES))
-    kernel = tr.function(kernel_fn(cls), ["params:" + nm.law, "arr", *["real"] * len(args), "arr"],
-                         name=f"{N}_kernel")  # fmt: skip
-    if kernel.returns not in ("real", "int", "bool"):
-        raise ExportError(f"controller {cls.__name__}: its kernel must return the control u as one number")
-    for law in dict.fromkeys(laws):  # each distinct parameter set once
-        trial_step(cls, law)
+    n_state = len(cls.STATE_NAMES)
+    n_info = len(cls.INFO_NAMES)
+    if mv:
+        kernel = _mv_kernel(tr, cls, nm, n, len(cnames), n_state, n_info)
+    else:
+        kernel = tr.function(kernel_fn(cls), ["params:" + nm.law, "arr", *["real"] * len(args), "arr"],
+                             name=f"{N}_kernel")  # fmt: skip
+        if kernel.returns not in ("real", "int", "bool"):
+            raise ExportError(f"controller {cls.__name__}: its kernel must return the control u as one number")
+        for law in dict.fromkeys(laws):  # each distinct parameter set once
+            trial_step(cls, law)
     pm = translate_plant(tr, plant, nm)
     # the decoupling's solve (n x n: m == n), the Lagrangian model's own
     fac, sol = lu_functions(tr, nm, n)
-    n_state = len(cls.STATE_NAMES)
-    n_info = len(cls.INFO_NAMES)
+    # the estimator stage, channel by channel: hosmc.realism.estimate, as the loop and the scalar module run it
+    fE = None if ests is None else tr.function(estimate, ["carr", "arr", "bool", "real", "real", "real"],
+                                               name=f"{N}_estimate")  # fmt: skip
     states0 = []
     for law in laws:
         s0 = np.asarray(law.initial_state(), dtype=np.float64)
@@ -409,101 +440,228 @@ def generate_vector_sources(
             check_float_range(owner, law_vals)
             check_float_range(owner, [(f"initial {s}", float(v)) for s, v in zip(cls.STATE_NAMES, s0, strict=True)])
         check_float_range(f"plant '{plant.name}'", pm.fields)
-    uses_u_prev = "u_prev" in args
-    ops_step = _sum(_times(kernel.ops, n), fac.ops, sol.ops)
+        if ests is not None:
+            check_float_range("estimator", [(f"L (channel {i + 1})", float(e.L)) for i, e in enumerate(ests)
+                                            if e.kind != "none"])  # fmt: skip
+    uses_u_prev = mv or "u_prev" in args  # a multivariable law always gets G_n u_prev
+    ops_step = _sum(kernel.ops if mv else _times(kernel.ops, n), fac.ops, sol.ops)
     if uses_u_prev:
         ops_step += OpCount(add=n * m, mul=n * m)
     ns1 = max(n_state, 1)
-    codes = ("OK", "SINGULAR_INPUT_MAP")
+    codes = ("OK", "SINGULAR_INPUT_MAP", "CONTROLLER_RAISED") if mv else ("OK", "SINGULAR_INPUT_MAP")
     _, step_sig, _ = nm.signatures()
 
     # -- header ------------------------------------------------------------------------------------
-    h = header_head(pm, cls, f"on each of the {n} axes of plant '{plant.name}', decoupled by its nominal model",
-                    n_state, n_info, codes, real)  # fmt: skip
-    h += ["typedef struct {", f"    {nm.law} law[{NA}]; /* channel i's law */", f"    {nm.plant} plant;",
-          f"}} {nm.params};", ""]  # fmt: skip
+    what = (f"one law on the sliding vector of the {n} axes of plant '{plant.name}'" if mv
+            else f"on each of the {n} axes of plant '{plant.name}'")  # fmt: skip
+    h = header_head(pm, cls, f"{what}, decoupled by its nominal model", n_state, n_info, codes, real)
+    h += ["typedef struct {", f"    {nm.law} law[{NA}]; /* channel i's law */", f"    {nm.plant} plant;"]
+    if ests is not None:
+        h.append(f"    {R} estimator[{NA}][4]; /* per channel: kind, order, L, discretization (Estimator.pack) */")
+    h += [f"}} {nm.params};", ""]
     h += ["typedef struct {", f"    {R} x[{NA}][{ns1}]; /* per channel: {', '.join(cls.STATE_NAMES) or 'no state'} */",
           f"    {R} w_prev[{NA}]; /* the previous sample's virtual inputs w */",
           f"    {R} u_cmd[{NU}]; /* the previous sample's commanded inputs u */",
-          f"    {R} G_prev[{NA} * {NU}]; /* the nominal input map the previous sample used (row-major) */",
-          f"}} {N}_state;", ""]  # fmt: skip
+          f"    {R} G_prev[{NA} * {NU}]; /* the nominal input map the previous sample used (row-major) */"]
+    if ests is not None:
+        h += [f"    {R} est[{NA}][{ESTIMATOR_STATE}]; /* per channel: the estimator's state */",
+              "    int started; /* a sample was seen */"]  # fmt: skip
+    h += [f"}} {N}_state;", ""]
     h += header_functions(nm, [
-        "/* one sample at t = t_k with the model values given: each channel's law on its virtual input, then",
-        f"   u = G_n^-1 w; returns {P}_OK, or {P}_SINGULAR_INPUT_MAP with u NaN. Advances s to t_k + dt, writes",
+        "/* one sample at t = t_k with the model values given: "
+        + ("the law on every channel's virtual input, then" if mv else "each channel's law on its virtual input, then"),
+        f"   u = G_n^-1 w; returns {P}_OK, or {P}_SINGULAR_INPUT_MAP with u NaN"
+        + (f" ({P}_CONTROLLER_RAISED: the law raised)" if mv else "") + ". Advances s to t_k + dt, writes",
         f"   {P}_N_INFO signals per channel to info[i * {P}_N_INFO + j] (info may be NULL). u_prev: the inputs",
         "   the actuators applied over the previous sample (0 at the first). */",
     ])  # fmt: skip
 
     # -- source ------------------------------------------------------------------------------------
-    kf = kernel_fn(cls)
+    kf = _mv_kernel_function(cls) if mv else kernel_fn(cls)
     c = source_head(pm, tr, [
-        f"/* {N}.c: {cls.LABEL} per channel on plant '{plant.name}', exported by hosmc {__version__}; the",
+        f"/* {N}.c: {cls.LABEL}{'' if mv else ' per channel'} on plant '{plant.name}', exported by hosmc "
+        f"{__version__}; the",
         f"   control law is translated from the Python kernel {kf.__module__}.{kf.__qualname__}, the model from",
         "   the plant's functions, the solves from hosmc.linalg; the glue follows",
-        f"   hosmc.vector_loop.control_channels. Compile with {' '.join(CFLAGS)}:",
+        f"   hosmc.{'joint_loop.control_joint' if mv else 'vector_loop.control_channels'}. Compile with "
+        f"{' '.join(CFLAGS)}:",
         "   bit-identical to hosmc in double. */",
     ])  # fmt: skip
-    c.append(f"void {N}_reset({N}_state *s)\n{{\n    int i;")
+    c.append(f"void {N}_reset({N}_state *s)\n{{\n    int i;" + ("\n    int j;" if ests is not None else ""))
     for i, s0 in enumerate(states0):
         c += [f"    s->x[{i}][{j}] = {real_literal(v, L)};" for j, v in enumerate(s0)]
         if n_state == 0:
             c.append(f"    s->x[{i}][0] = {L}(0.0);")
     c += [f"    for (i = 0; i < {NA}; ++i) {{", f"        s->w_prev[i] = {L}(0.0);", "    }",
           f"    for (i = 0; i < {NU}; ++i) {{", f"        s->u_cmd[i] = {L}(0.0);", "    }",
-          f"    for (i = 0; i < {NA} * {NU}; ++i) {{", f"        s->G_prev[i] = {L}(0.0);", "    }", "}\n"]
+          f"    for (i = 0; i < {NA} * {NU}; ++i) {{", f"        s->G_prev[i] = {L}(0.0);", "    }"]
+    if ests is not None:
+        c += [f"    for (i = 0; i < {NA}; ++i) {{", f"        for (j = 0; j < {ESTIMATOR_STATE}; ++j) {{",
+              f"            s->est[i][j] = {L}(0.0);", "        }", "    }", "    s->started = 0;"]  # fmt: skip
+    c.append("}\n")
     c.append(f"void {N}_init({nm.params} *p, {N}_state *s)\n{{")
     for i, (law, vals) in enumerate(zip(laws, cvals, strict=True)):
         c += [f"    p->law[{i}].{f} = {real_literal(v, L)}; /* {getattr(law, f)!r} */" for f, v in vals]
     c += [f"    p->plant.{f} = {real_literal(v, L)};" for f, v in pm.fields]
+    for i, est in enumerate(ests or ()):
+        c += [f"    p->estimator[{i}][{j}] = {real_literal(v, L)};" for j, v in enumerate(est.pack())]
     c += [f"    {N}_reset(s);", "}\n"]
     c += model_code(pm)
-    # the sample: hosmc.vector_loop.control_channels after its model call
-    kargs = ", ".join(["&p->law[i]", "s->x[i]", *[_CHANNEL_ARGS[a] or f"{L}(0x1.0000000000000p+0)" for a in args],
-                       f"info + i * {P}_N_INFO"])  # fmt: skip
-    c += [f"int {N}_step({step_sig})", "{",
-          f"    {R} scratch[{NA} * {max(n_info, 1)}];", f"    {R} w[{NA}];", f"    {R} A[{NA} * {NA}];",
-          f"    {R} piv[{NA}];", "    int i;", "    int j;", "    int code;"]  # fmt: skip
-    if uses_u_prev:
-        c += [f"    {R} wp;", "    int limited = 0;"]
-    used = {a for a in args if _CHANNEL_ARGS[a] is not None}
-    c += [f"    (void){v};" for v, k in (("dt", "dt"), ("q", "x"), ("q_dot", "x_dot"), ("q_d", "x_d"),
-                                         ("q_d_dot", "x_d_dot"), ("q_d_ddot", "x_d_ddot"), ("F_n", "F_n"),
-                                         ("u_prev", "u_prev"), ("t", "t")) if k not in used]  # fmt: skip
-    c += ["    if (info == 0) { /* no info wanted: a scratch array (only <math.h> is included: no NULL) */",
-          "        info = scratch;", "    }"]  # fmt: skip
-    if uses_u_prev:  # hosmc.decoupling.any_limited: did the limiter change an input at the previous sample?
-        c += [f"    for (j = 0; j < {NU}; ++j) {{", "        if (u_prev[j] != s->u_cmd[j]) {",
-              "            limited = 1;", "        }", "    }"]  # fmt: skip
-    c += [f"    for (i = 0; i < {NA}; ++i) {{"]
-    if uses_u_prev:  # hosmc.decoupling.previous_virtual: the previous control in channel i's coordinates
-        c += ["        wp = s->w_prev[i]; /* nothing limited: the channel's own previous w, exactly */",
-              "        if (limited) { /* (G_n u_prev)_i with the G_n of the previous sample */",
-              f"            wp = {L}(0x0.0p+0);",
-              f"            for (j = 0; j < {NU}; ++j) {{",
-              f"                wp = wp + (s->G_prev[i * {NU} + j] * u_prev[j]);",
-              "            }", "        }"]  # fmt: skip
-    c += [f"        w[i] = {N}_kernel({kargs});", "    }",
-          "    /* the decoupling u = G_n^-1 w (an LU solve, never an inverse) */",
-          f"    for (i = 0; i < {NA}; ++i) {{", f"        for (j = 0; j < {NA}; ++j) {{",
-          f"            A[i * {NA} + j] = G_n[i * {NU} + j];", "        }", "    }",
-          f"    code = {P}_SINGULAR_INPUT_MAP;",
-          f"    if ({N}_lu_factor(A, piv)) {{", f"        for (i = 0; i < {NA}; ++i) {{", "            u[i] = w[i];",
-          "        }", f"        {N}_lu_solve(A, piv, u);", f"        code = {P}_OK;", "    } else {",
-          f"        for (j = 0; j < {NU}; ++j) {{", "            u[j] = NAN;", "        }", "    }",
+    c += _mv_step_code(nm, cnames, n_info) if mv else _channels_step_code(nm, args, n_info, uses_u_prev)
+    c += step_model_code(nm) if ests is None else _estimating_step_model(nm)
+
+    ops_model = _sum(ops_step, pm.ops)
+    if fE is not None:
+        ops_model += _times(fE.ops, sum(e.kind != "none" for e in ests))
+    manifest = {
+        **base_manifest(pm, cls, real, codes),
+        "estimator": None if ests is None else [dataclasses.asdict(e) for e in ests],
+        "estimator_state": ESTIMATOR_STATE,
+        "values": [[v for _, v in vals] for vals in cvals],
+        "initial_state": [[float(v) for v in s0] for s0 in states0], "step_args": args,
+        "ops_step": ops_step.as_dict(), "ops_step_model": ops_model.as_dict(),
+    }  # fmt: skip
+    return module_files(pm, h, c, manifest, n), manifest, ops_step
+
+
+def _mv_kernel_function(cls: type) -> Any:
+    """The Python function named by a multivariable law's ``mv_kernel`` (a staticmethod unwrapped)."""
+    return getattr(cls.__dict__.get("mv_kernel"), "__func__", None) or cls.mv_kernel
+
+
+def _mv_kernel(tr: Translator, cls: type, nm: ModuleNames, n: int, n_p: int, n_state: int, n_info: int) -> Any:
+    """A multivariable law's ``mv_kernel`` translated on ``n`` channels (:data:`hosmc.controllers.multivariable.
+    MV_STEP_SIG`): the 2-D tables as the loop passes them, ``cp`` with the error counter after each row's
+    fields (a ``raise`` sets row 0's), then the trial step of registration on these sizes."""
+    kf = _mv_kernel_function(cls)
+    names = list(inspect.signature(kf).parameters)
+    if len(names) != 11:
+        raise ExportError(f"controller {cls.__name__}: its mv_kernel must take the 11 arguments "
+                          "(cp, state, t, dt, q, q_dot, R, F_n, w_prev, w, info)")  # fmt: skip
+    types = [array2(n, n_p + 1), array2(n, max(n_state, 1)), "real", "real", array1(n, True), array1(n, True),
+             array2(n, 3, True), array1(n, True), array1(n, True), array1(n), array2(n, max(n_info, 1))]  # fmt: skip
+    kernel = tr.function(kf, types, name=f"{nm.N}_kernel", on_raise=(names[0], n_p))
+    trial_mv_step(cls, n)  # what registration refuses (an index outside the tables), on this plant's size
+    return kernel
+
+
+def _step_head(nm: ModuleNames, n_info: int, extra: list[str]) -> list[str]:
+    """The start of ``NAME_step``: its declarations (``extra`` after the common ones) and the scratch info."""
+    R, NA = nm.R, nm.NA
+    return [f"int {nm.N}_step({nm.signatures()[1]})", "{",
+            f"    {R} scratch[{NA} * {max(n_info, 1)}];", f"    {R} w[{NA}];", f"    {R} A[{NA} * {NA}];",
+            f"    {R} piv[{NA}];", "    int i;", "    int j;", "    int code;", *extra]  # fmt: skip
+
+
+def _info_scratch() -> list[str]:
+    return ["    if (info == 0) { /* no info wanted: a scratch array (only <math.h> is included: no NULL) */",
+            "        info = scratch;", "    }"]  # fmt: skip
+
+
+def _previous_virtual(nm: ModuleNames, target: str, ind: str) -> list[str]:
+    """hosmc.decoupling.any_limited and previous_virtual: the previous control in channel i's coordinates into
+    ``target`` (inside the loop over the channels; ``limited`` computed before it)."""
+    L, NU = nm.L, nm.NU
+    return [f"{ind}{target} = s->w_prev[i]; /* nothing limited: the channel's own previous w, exactly */",
+            f"{ind}if (limited) {{ /* (G_n u_prev)_i with the G_n of the previous sample */",
+            f"{ind}    {target} = {L}(0x0.0p+0);",
+            f"{ind}    for (j = 0; j < {NU}; ++j) {{",
+            f"{ind}        {target} = {target} + (s->G_prev[i * {NU} + j] * u_prev[j]);",
+            f"{ind}    }}", f"{ind}}}"]  # fmt: skip
+
+
+def _any_limited(nm: ModuleNames) -> list[str]:
+    """hosmc.decoupling.any_limited: did the limiter change an input at the previous sample?"""
+    return [f"    for (j = 0; j < {nm.NU}; ++j) {{", "        if (u_prev[j] != s->u_cmd[j]) {",
+            "            limited = 1;", "        }", "    }"]  # fmt: skip
+
+
+def _decoupling_tail(nm: ModuleNames, raised: bool) -> list[str]:
+    """hosmc.decoupling.solve_decoupled after the laws: ``u = G_n^-1 w`` unless the code is already an error
+    (``raised``: the step may have set NAME_CONTROLLER_RAISED), then what the next sample reads."""
+    N, P, NA, NU = nm.N, nm.P, nm.NA, nm.NU
+    c = ["    /* the decoupling u = G_n^-1 w (an LU solve, never an inverse) */"]
+    ind = "    "
+    if raised:
+        c.append(f"    if (code == {P}_OK) {{")
+        ind = "        "
+    c += [f"{ind}for (i = 0; i < {NA}; ++i) {{", f"{ind}    for (j = 0; j < {NA}; ++j) {{",
+          f"{ind}        A[i * {NA} + j] = G_n[i * {NU} + j];", f"{ind}    }}", f"{ind}}}",
+          f"{ind}code = {P}_SINGULAR_INPUT_MAP;",
+          f"{ind}if ({N}_lu_factor(A, piv)) {{", f"{ind}    for (i = 0; i < {NA}; ++i) {{",
+          f"{ind}        u[i] = w[i];", f"{ind}    }}", f"{ind}    {N}_lu_solve(A, piv, u);",
+          f"{ind}    code = {P}_OK;", f"{ind}}}"]  # fmt: skip
+    if raised:
+        c.append("    }")
+    c += [f"    if (code != {P}_OK) {{", f"        for (j = 0; j < {NU}; ++j) {{", "            u[j] = NAN;",
+          "        }", "    }",
           "    /* what the next sample's previous control is made of */",
           f"    for (i = 0; i < {NA} * {NU}; ++i) {{", "        s->G_prev[i] = G_n[i];", "    }",
           f"    for (i = 0; i < {NA}; ++i) {{", "        s->w_prev[i] = w[i];", "    }",
           f"    for (j = 0; j < {NU}; ++j) {{", "        s->u_cmd[j] = u[j];", "    }",
           "    return code;", "}\n"]  # fmt: skip
-    c += step_model_code(nm)
+    return c
 
-    manifest = {
-        **base_manifest(pm, cls, real, codes),
-        "values": [[v for _, v in vals] for vals in cvals],
-        "initial_state": [[float(v) for v in s0] for s0 in states0], "step_args": args,
-        "ops_step": ops_step.as_dict(), "ops_step_model": _sum(ops_step, pm.ops).as_dict(),
-    }  # fmt: skip
-    return module_files(pm, h, c, manifest, n), manifest, ops_step
+
+def _channels_step_code(nm: ModuleNames, args: list[str], n_info: int, uses_u_prev: bool) -> list[str]:
+    """``NAME_step`` of per-channel laws: hosmc.vector_loop.control_channels after its model call."""
+    N, P, R, L, NA = nm.N, nm.P, nm.R, nm.L, nm.NA
+    kargs = ", ".join(["&p->law[i]", "s->x[i]", *[_CHANNEL_ARGS[a] or f"{L}(0x1.0000000000000p+0)" for a in args],
+                       f"info + i * {P}_N_INFO"])  # fmt: skip
+    c = _step_head(nm, n_info, [f"    {R} wp;", "    int limited = 0;"] if uses_u_prev else [])
+    used = {a for a in args if _CHANNEL_ARGS[a] is not None}
+    c += [f"    (void){v};" for v, k in (("dt", "dt"), ("q", "x"), ("q_dot", "x_dot"), ("q_d", "x_d"),
+                                         ("q_d_dot", "x_d_dot"), ("q_d_ddot", "x_d_ddot"), ("F_n", "F_n"),
+                                         ("u_prev", "u_prev"), ("t", "t")) if k not in used]  # fmt: skip
+    c += _info_scratch()
+    if uses_u_prev:
+        c += _any_limited(nm)
+    c += [f"    for (i = 0; i < {NA}; ++i) {{"]
+    if uses_u_prev:
+        c += _previous_virtual(nm, "wp", "        ")
+    c += [f"        w[i] = {N}_kernel({kargs});", "    }"]
+    return c + _decoupling_tail(nm, raised=False)
+
+
+def _mv_step_code(nm: ModuleNames, cnames: list[str], n_info: int) -> list[str]:
+    """``NAME_step`` of a multivariable law: hosmc.joint_loop.control_joint after its model call (the law's
+    parameters packed as the loop packs them, one row per channel with the error counter after its fields)."""
+    N, P, R, L, NA = nm.N, nm.P, nm.R, nm.L, nm.NA
+    n_p = len(cnames)
+    row = n_p + 1
+    c = _step_head(nm, n_info, [f"    {R} wp[{NA}]; /* the previous control in channel coordinates */",
+                                f"    {R} cp[{NA} * {row}]; /* the parameters as the loop packs them */",
+                                f"    {R} Rq[{NA} * 3]; /* the reference rows (q_d, q_d', q_d'') */",
+                                "    int limited = 0;"])  # fmt: skip
+    c += _info_scratch()
+    c += _any_limited(nm)
+    c += [f"    for (i = 0; i < {NA}; ++i) {{", *_previous_virtual(nm, "wp[i]", "        ")]
+    c += [f"        cp[i * {row} + {k}] = p->law[i].{f};" for k, f in enumerate(cnames)]
+    c += [f"        cp[i * {row} + {n_p}] = {L}(0x0.0p+0);", "        Rq[i * 3] = q_d[i];",
+          "        Rq[i * 3 + 1] = q_d_dot[i];", "        Rq[i * 3 + 2] = q_d_ddot[i];", "    }",
+          f"    {N}_kernel(cp, &s->x[0][0], t, dt, q, q_dot, Rq, F_n, wp, w, info);",
+          f"    code = {P}_OK;",
+          f"    if (cp[{n_p}] != {L}(0x0.0p+0)) {{ /* the law raised: its inputs and signals are undefined */",
+          f"        code = {P}_CONTROLLER_RAISED;",
+          f"        for (i = 0; i < {NA}; ++i) {{", "            w[i] = NAN;", "        }",
+          f"        for (i = 0; i < {NA} * {P}_N_INFO; ++i) {{", "            info[i] = NAN;", "        }", "    }"]
+    return c + _decoupling_tail(nm, raised=True)
+
+
+def _estimating_step_model(nm: ModuleNames) -> list[str]:
+    """``NAME_step_model`` with the estimator stage: channel by channel the estimates at t_k from the
+    measurements ``q``, ``q_dot`` (hosmc.realism.estimate, as the loop's sense stage), then the model at the
+    estimates and ``NAME_step`` on them."""
+    N, R, NA, NU, L = nm.N, nm.R, nm.NA, nm.NU, nm.L
+    return [f"int {N}_step_model({nm.signatures()[2]})", "{", f"    {R} qh[{NA}];", f"    {R} qdh[{NA}];",
+            f"    {R} F_n[{NA}];", f"    {R} G_n[{NA} * {NU}];", "    int i;",
+            f"    for (i = 0; i < {NA}; ++i) {{", "        qh[i] = q[i];", "        qdh[i] = q_dot[i];",
+            f"        if (p->estimator[i][0] != {L}(0.0)) {{",
+            f"            {N}_estimate(p->estimator[i], s->est[i], s->started == 0, q[i], q_dot[i], dt, &qh[i], "
+            "&qdh[i]);", "        }", "    }", "    s->started = 1;",
+            f"    {N}_model(p, t, qh, qdh, F_n, G_n);",
+            f"    return {N}_step(p, s, t, dt, qh, qdh, q_d, q_d_dot, q_d_ddot, F_n, G_n, u_prev, u, info);",
+            "}\n"]  # fmt: skip
 
 
 def _harness(N: str, P: str, R: str, n: int, m: int, n_info: int, rows: int) -> str:
