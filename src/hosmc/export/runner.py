@@ -248,15 +248,21 @@ class CController:
 
 
 def scenario_controller(scenario: Any, name: str | None = None, *, real: str = "double",
-                        workdir: str | os.PathLike[str] | None = None) -> CController:  # fmt: skip
+                        workdir: str | os.PathLike[str] | None = None) -> CController | CVectorController:  # fmt: skip
     """The exported C controller of one of a scenario's controllers (default its first): its parameters, the
-    plant's nominal model and the scenario's estimator compiled in, the scenario's ``Ts``.
+    plant's nominal model and the scenario's estimator compiled in, the scenario's ``Ts``; for a plant with
+    several axes the :class:`CVectorController` of its laws (one per channel, or its one law on the whole
+    state) and its estimators.
 
     Its signature is that of a ``hosmc hil control --factory`` function, so the real-time loop runs the C:
     ``hosmc hil control SCENARIO --controller NAME --token TOKEN --factory hosmc.export:scenario_controller``.
     """
     name = next(iter(scenario.controllers)) if name is None else name
     setup = scenario.setup(name)
+    if isinstance(setup.plant, VectorPlant):
+        ests = setup.estimators if any(e.kind != "none" for e in setup.estimators) else None
+        return CVectorController(setup.laws, setup.Ts, plant=setup.plant, estimator=ests, real=real,
+                                 workdir=workdir)  # fmt: skip
     est = setup.estimator if setup.estimator.kind != "none" else None
     return CController(setup.controller, setup.Ts, plant=setup.plant, estimator=est, real=real, workdir=workdir)
 

@@ -35,7 +35,7 @@ import numpy as np
 from ..realtime import RealtimeController
 from ..scenario import Scenario
 from ..signals import reference_eval
-from ..validation import check_number
+from ..validation import InputError, check_number
 from ..vector_realtime import VectorRealtimeController
 from .link import MAX_WAIT_S, Endpoint, Impairment, format_address, local_for
 from .plant import check_scenario, scenario_session, scenario_shape
@@ -114,6 +114,19 @@ class ControlReport:
         return asdict(self)
 
 
+def _check_inputs(u: Any, shape: tuple[int, int], name: str) -> None:
+    """Refuse a controller whose step does not return the plant's ``m`` inputs (one line, exit 2)."""
+    m = shape[1]
+    try:
+        size = len(u)
+    except TypeError:
+        size = None
+    if size != m:
+        got = f"{size} numbers" if size is not None else type(u).__name__
+        raise InputError(f"hil control: controller '{name}' returned {got} at its first sample; the scenario's plant "
+                         f"has {shape[0]} axes and {m} inputs (a controller of another plant?)")  # fmt: skip
+
+
 class ControlClient:
     """The controller side: say hello to the plant, then answer every measurement until the plant stops.
 
@@ -159,6 +172,7 @@ class ControlClient:
         if not callable(getattr(self.controller, "step", None)):
             raise TypeError(f"'controller' must have a step method, got {type(self.controller).__name__}")
         self.scenario = scenario
+        self._name = name
         self.session = scenario_session(scenario, name, setup)
         self.plant = plant
         self.startup_timeout, self.idle_timeout, self.hello_interval = (
@@ -237,6 +251,8 @@ class ControlClient:
                         args = (p.t, np.array(p.q), np.array(p.q_dot), R[:, 0], R[:, 1], R[:, 2])
                         u = step(*args, u_prev=np.array(p.u)) if with_u_prev else step(*args)
                         c = (clock() - c0) * 1e-9
+                        if count == 0:  # a controller of another plant: say so once, before any datagram
+                            _check_inputs(u, self.shape, self._name)
                         ep.send(VectorPacket(control, sess, 0, p.k, p.t, u=tuple(map(float, u)), value=c), plant)
                         compute.append(c)
                         count += 1
