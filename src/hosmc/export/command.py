@@ -13,8 +13,9 @@ one value per channel
 (:mod:`hosmc.controllers.underactuated`, e.g. on a cart-pole with ``m < n``) is one law on the whole state.
 ``--from`` reads the ``[controllers.NAME]``
 table of a TOML file: a scenario (then its plant and ``[estimator]`` are the defaults of ``--plant`` and
-``--estimator``) or an override file such as the ``best.toml`` that tuning writes. Everything is validated
-before a file is written; existing exported files in ``DIR`` are replaced only with ``--force``.
+``--estimator``; a scenario of a plant with several axes exports its laws as it builds them, one per channel,
+with its plant's model, ``--plant`` implied) or an override file such as the ``best.toml`` that tuning writes.
+Everything is validated before a file is written; existing exported files in ``DIR`` are replaced only with ``--force``.
 """
 
 from __future__ import annotations
