@@ -6,14 +6,16 @@
                    [--estimator] [--real double|float] [--name CNAME] [--force]
 
 ``--set k3=40`` sets a controller parameter, ``--set plant.m=0.2`` a nominal plant parameter and
-``--set estimator.kind=levant`` a field of the estimator stage. With a plant of several axes
-(``--plant two_link_arm``) the law runs on every channel, and a parameter may take one value per channel
+``--set estimator.kind=levant`` a field of the estimator stage (of every channel's, on a plant with several axes).
+With a plant of several axes (``--plant two_link_arm``) the law runs on every channel, and a parameter may take
+one value per channel
 (``--set K=[30, 20]``, :func:`hosmc.vector_loop.per_channel`); an underactuated law
 (:mod:`hosmc.controllers.underactuated`, e.g. on a cart-pole with ``m < n``) is one law on the whole state.
 ``--from`` reads the ``[controllers.NAME]``
 table of a TOML file: a scenario (then its plant and ``[estimator]`` are the defaults of ``--plant`` and
-``--estimator``) or an override file such as the ``best.toml`` that tuning writes. Everything is validated
-before a file is written; existing exported files in ``DIR`` are replaced only with ``--force``.
+``--estimator``; a scenario of a plant with several axes exports its laws as it builds them, one per channel,
+with its plant's model, ``--plant`` implied) or an override file such as the ``best.toml`` that tuning writes.
+Everything is validated before a file is written; existing exported files in ``DIR`` are replaced only with ``--force``.
 """
 
 from __future__ import annotations
@@ -86,18 +88,22 @@ def resolve(
     estimator = Estimator()
     table: dict[str, Any] = {}
     per: dict[str, Any] = {}  # one value per channel: laws of a plant with several axes
+    plant_arg = args.plant
     if args.source is not None:
         doc = _read_toml(args.source)
         if "scenario" in doc or "base" in doc:
             from .. import scenario_io
 
             sc = scenario_io.load(args.source, overrides={f"controllers.{name}.{k}": v for k, v in ctrl_sets.items()})
-            sc.require_one_axis("hosmc export-c")
             if name not in sc.controllers:
                 raise InputError(f"{args.source}: scenario.controllers has no '{name}' ({', '.join(sc.controllers)})")
-            ctrl = sc.controllers[name]
+            # a plant with several axes: the scenario's laws, one per channel as it built them (their
+            # per-channel values included); their module always holds the plant's model
+            ctrl = sc.laws[name] if sc.is_vector else sc.controllers[name]
             ctrl_sets = {}
             plant, estimator = sc.plant, sc.estimator
+            if sc.is_vector and plant_arg is None:
+                plant_arg = ""
         else:
             tables = doc.get("controllers", {})
             if not isinstance(tables, dict) or not isinstance(tables.get(name, {}), dict):
@@ -112,11 +118,11 @@ def resolve(
             ctrl = make_controller(name, **{k: v for k, v in kw.items() if k not in per})
         except TypeError as err:
             raise InputError(f"controller '{name}': {err}") from None
-    if args.plant is not None:
-        if args.plant != "" or plant is None:
+    if plant_arg is not None:
+        if plant_arg != "" or plant is None:
             from ..registry import get_plant
 
-            entry = get_plant(args.plant or "inverted_pendulum")
+            entry = get_plant(plant_arg or "inverted_pendulum")
             plant = entry.factory(entry.params_type(), entry.params_type())
         if plant_sets:
             valid = {f.name for f in dataclasses.fields(plant.nominal)}
@@ -129,13 +135,17 @@ def resolve(
     else:
         plant = None
     if args.estimator:
-        fields = {f.name: getattr(estimator, f.name) for f in dataclasses.fields(estimator)}
-        for k in est_sets:
-            if k not in fields:
-                raise InputError(f"--set estimator.{k}: the estimator has {', '.join(fields)}")
-        estimator = Estimator(**{**fields, **est_sets})
-        if estimator.kind == "none":
+        # a scenario of a plant with several axes gives one estimator per channel: --set changes every one
+        ests = []
+        for one in estimator if isinstance(estimator, tuple) else (estimator,):
+            fields = {f.name: getattr(one, f.name) for f in dataclasses.fields(one)}
+            for k in est_sets:
+                if k not in fields:
+                    raise InputError(f"--set estimator.{k}: the estimator has {', '.join(fields)}")
+            ests.append(Estimator(**{**fields, **est_sets}))
+        if all(e.kind == "none" for e in ests):
             raise InputError("--estimator: the estimator kind is 'none'; set estimator.kind=levant (or from --from)")
+        estimator = ests[0] if len(ests) == 1 else tuple(ests)
     elif est_sets:
         raise InputError("--set estimator.* needs --estimator")
     if isinstance(plant, VectorPlant) and is_underactuated(cls):
