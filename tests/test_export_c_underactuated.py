@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -104,7 +105,17 @@ def test_the_law_run_by_the_loop_on_the_c_gives_the_trajectory_of_simulate(plant
     law = LinearFeedback(**GAINS)
     cc = compiled("feedback", law)
     res = hosmc.simulate(plant, law, **{**RUN, "T": 0.2})
-    code = CLOSED_LOOP.format(tests=str(Path(__file__).parent), directory=str(cc.directory), gains=GAINS, Ts=Ts)
+    closed_loop_on_the_c(cc, res, law=f"LinearFeedback(**{GAINS!r})", plant="test_cart_pole()",
+                         run="x0=((0.2, 0.1), (0.0, 0.0)), T=0.2, reference=[hosmc.sine(0.05, 2.0), "
+                             "hosmc.constant(0.0)], actuator=Actuator(u_max=2.0), sensor=[Sensor(quant_x=1e-4), "
+                             "Sensor(quant_x=1e-4)]")  # fmt: skip
+
+
+def closed_loop_on_the_c(cc: CVectorController, res: hosmc.SimResult, *, law: str, plant: str, run: str) -> None:
+    """The loop in plain Python (``HOSMC_DISABLE_JIT``) on ``plant`` with the C module ``cc`` loaded with ``law``
+    (both Python expressions) as its law, run with the keywords ``run``: q, q', u equal ``res``'s bit for bit."""
+    code = CLOSED_LOOP.format(tests=str(Path(__file__).parent), directory=str(cc.directory), Ts=Ts, law=law,
+                              plant=plant, run=run)  # fmt: skip
     env = {**os.environ, "HOSMC_DISABLE_JIT": "1", "PYTHONPATH": str(SRC)}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
@@ -119,11 +130,15 @@ import json, sys
 from dataclasses import dataclass
 from typing import ClassVar
 sys.path.insert(0, {tests!r})
+import math
 import numpy as np
 import hosmc
+from hosmc.controllers import get_controller
 from hosmc.controllers.underactuated import UnderactuatedLaw
 from hosmc.export import CVectorController
 from hosmc.realism import Actuator, Sensor
+from hosmc.controllers.supervisor import Supervisor
+from hosmc.controllers.lqr_surface import lqr_surface
 from _ua_models import LinearFeedback, test_cart_pole
 
 CC = CVectorController({directory!r}, {Ts!r})
@@ -141,17 +156,15 @@ def c_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
 class InC(UnderactuatedLaw):
     NAME: ClassVar[str] = "in_c"
     LABEL: ClassVar[str] = "the exported law"
-    INFO_NAMES: ClassVar[tuple] = ("s", "b2")
+    INFO_NAMES: ClassVar[tuple] = tuple(CC.manifest["info_names"])
     ua_kernel = staticmethod(c_step)
 
     def _validate(self):
         pass
 
 
-CC.set_params(LinearFeedback(**{gains!r}))
-res = hosmc.simulate(test_cart_pole(), InC(), x0=((0.2, 0.1), (0.0, 0.0)), T=0.2, Ts={Ts!r},
-                     reference=[hosmc.sine(0.05, 2.0), hosmc.constant(0.0)], actuator=Actuator(u_max=2.0),
-                     sensor=[Sensor(quant_x=1e-4), Sensor(quant_x=1e-4)])
+CC.set_params({law})
+res = hosmc.simulate({plant}, InC(), Ts={Ts!r}, {run})
 assert res.ok, res.status_line()
 print(json.dumps([res["q"].tolist(), res["q_dot"].tolist(), res["u"].tolist(), CALLS[0]]))
 """
@@ -323,16 +336,53 @@ def test_energy_swing_up_on_the_cart_pole_bit_identical(compiled) -> None:
     assert replay(compiled("cart_swing_up", law, cart), res) == [0] * len(res.t)
 
 
-def test_a_supervisor_is_refused_in_one_line(compiled) -> None:
-    """A supervisor packs the parameters and initial states of the two laws it switches between after its own
-    fields: refused before anything is translated (its generated step also returns a copy of q, which C
-    cannot)."""
+#: a supervised cart-pole that switches both ways in a short run: the pole starts a turn away from upright (the
+#: laws see it wrapped), the angle's reference oscillates across the catch and release bands, a force limit acts
+SUP_RUN = dict(x0=((0.1, 2.0 * math.pi + 0.1), (0.0, 0.0)), T=0.3, Ts=Ts,
+               reference=[hosmc.constant(0.0), hosmc.sine(0.3, 30.0)], actuator=Actuator(u_max=5.0))  # fmt: skip
+SUP_LAW = ("Supervisor(get_controller('energy_swing_up')(), lqr_surface(hosmc.cart_pole()), theta_on=0.15, "
+           "theta_off=0.25{extra})")  # fmt: skip
+
+
+def _supervisor(**extra: object):  # noqa: ANN202
+    """The supervisor of SUP_LAW (the energy swing-up, then the LQR-surface law with its super-twisting state)."""
     sup = _shipped("hosmc.controllers.supervisor")
+    lqr = _shipped("hosmc.controllers.lqr_surface")
     _shipped("hosmc.controllers.swing_up")
+    pytest.importorskip("scipy")
+    ns = {"Supervisor": sup.Supervisor, "get_controller": get_controller, "lqr_surface": lqr.lqr_surface,
+          "hosmc": hosmc}  # fmt: skip
+    return eval(SUP_LAW.format(extra="".join(f", {k}={v!r}" for k, v in extra.items())), ns)  # noqa: S307
+
+
+@pytest.mark.parametrize("extra", [{}, {"wrap_laws": False}, {"rate_check": True, "rate_on": 2.0, "rate_off": 4.0}])
+def test_supervisor_bit_identical_to_the_loop(extra: dict, compiled) -> None:
+    """A supervisor's C (the two laws' translated kernels in its translated core, the switching rule, the restart
+    of the law that becomes active, the wrapped view of the angles) replays the loop's run bit for bit: u, each
+    law's info (NaN while inactive), the mode and the composite state. The options are numbers of one compiled
+    module."""
+    from hosmc.controllers.supervisor import switch_times
+
     cart = _shipped("hosmc.cart_pole").cart_pole()
-    law = sup.Supervisor(get_controller("energy_swing_up")(), get_controller("energy_swing_up")())
-    with pytest.raises(ExportError, match=r"packs \d+ numbers for its \d+ fields .*a law composed of laws is not"):
-        generate_sources(law, plant=cart)
+    law = _supervisor(**extra)
+    res = hosmc.simulate(cart, law, **SUP_RUN)
+    assert res.ok, res.status_line()
+    switches = switch_times(res)
+    assert {s.after for s in switches} == {0, 1}  # caught and released
+    cc = compiled("supervisor", law, cart)
+    assert cc.manifest["params"] == list(type(law).PACKED_NAMES) and len(type(law).PACKED_NAMES) == len(law.pack())
+    assert replay(cc, res) == [0] * len(res.t)
+
+
+def test_supervisor_run_by_the_loop_on_the_c_gives_the_trajectory_of_simulate(compiled) -> None:
+    cart = _shipped("hosmc.cart_pole").cart_pole()
+    law = _supervisor()
+    res = hosmc.simulate(cart, law, **{**SUP_RUN, "T": 0.2})
+    assert res.ok, res.status_line()
+    closed_loop_on_the_c(compiled("supervisor", law, cart), res, law=SUP_LAW.format(extra=""),
+                         plant="hosmc.cart_pole()",
+                         run="x0=((0.1, 2.0 * math.pi + 0.1), (0.0, 0.0)), T=0.2, reference=[hosmc.constant(0.0), "
+                             "hosmc.sine(0.3, 30.0)], actuator=Actuator(u_max=5.0)")  # fmt: skip
 
 
 # -- what a law's kernel may call: the scalar laws (their packed steps, their kernels on a view), slices ---------

@@ -55,7 +55,8 @@ from ..validation import InputError, ParameterError
 from .base import ONOFF, ControllerParams
 from .underactuated import UnderactuatedLaw, register_underactuated, ua_kernel_function
 
-__all__ = ["Supervisor", "supervisor_class", "wrap_angle", "switch_mode", "Switch", "switch_times", "mode_switches"]
+__all__ = ["Supervisor", "supervisor_class", "packed_names", "laws_view_into", "wrap_angle", "switch_mode", "Switch",
+           "switch_times", "mode_switches"]
 
 #: the two modes, as the ``mode`` state and info signal hold them
 FIRST = 0.0
@@ -109,9 +110,8 @@ def switch_mode(prev, q, q_dot, R, theta_on, theta_off, first, last, rate_check,
 
 
 @_jit.njit(inline="always")
-def wrapped_view(q, R, first, last):  # noqa: ANN001, ANN201
-    """``q`` with each angle coordinate ``i`` replaced by ``q_d,i + wrap(q_i - q_d,i)`` (within ``pi`` of its
-    reference): ``q`` itself when every angle is already there (no copy), else a wrapped copy."""
+def angles_inside(q, R, first, last):  # noqa: ANN001, ANN201
+    """Whether every angle coordinate ``i`` of ``q`` is within ``pi`` of its reference (``wrap(e) = e``)."""
     n = q.shape[0]
     lo = int(first)
     hi = int(last) if last >= 0.0 else n - 1
@@ -120,11 +120,34 @@ def wrapped_view(q, R, first, last):  # noqa: ANN001, ANN201
         e = q[i] - R[i, 0]
         if not -math.pi < e <= math.pi:
             inside = False
-    if inside:
+    return inside
+
+
+@_jit.njit(inline="always")
+def wrap_into(q, R, first, last, out):  # noqa: ANN001, ANN201
+    """Write the ``q`` the laws see into ``out``: ``q`` itself when every angle is within ``pi`` of its
+    reference, else ``q`` with each angle coordinate ``i`` replaced by ``q_d,i + wrap(q_i - q_d,i)``.
+
+    The one statement of the rule: :func:`wrapped_view` and the exported C both write through it."""
+    n = q.shape[0]
+    for i in range(n):
+        out[i] = q[i]
+    if not angles_inside(q, R, first, last):
+        lo = int(first)
+        hi = int(last) if last >= 0.0 else n - 1
+        for i in range(lo, hi + 1):
+            out[i] = R[i, 0] + wrap_angle(q[i] - R[i, 0])
+
+
+@_jit.njit(inline="always")
+def wrapped_view(q, R, first, last):  # noqa: ANN001, ANN201
+    """``q`` with each angle coordinate ``i`` replaced by ``q_d,i + wrap(q_i - q_d,i)`` (within ``pi`` of its
+    reference): ``q`` itself when every angle is already there (no copy), else a wrapped copy
+    (:func:`wrap_into`)."""
+    if angles_inside(q, R, first, last):
         return q
     out = q.copy()
-    for i in range(lo, hi + 1):
-        out[i] = R[i, 0] + wrap_angle(q[i] - R[i, 0])
+    wrap_into(q, R, first, last, out)
     return out
 
 
@@ -176,6 +199,11 @@ class Supervisor(UnderactuatedLaw):
     PAIR: ClassVar[tuple[type, type] | None] = None
     #: the length of ``pack()`` of a pair class (None on :class:`Supervisor` itself)
     PACKED_SIZE: ClassVar[int | None] = None
+    #: the name of every number of ``pack()`` of a pair class (None on :class:`Supervisor` itself)
+    PACKED_NAMES: ClassVar[tuple[str, ...] | None] = None
+    #: the core of a pair class's step, on the ``q`` the laws see as a 13th argument (None on
+    #: :class:`Supervisor` itself; the C export translates it)
+    CORE: ClassVar[Callable[..., float] | None] = None
 
     first: UnderactuatedLaw
     second: UnderactuatedLaw
@@ -281,9 +309,16 @@ _RON = _OWN.index("rate_on")
 _ROFF = _OWN.index("rate_off")
 
 # The step of one pair of law classes, generated from the sizes of their parameters, states and infos only
-# (never user text). The two kernels are called on slices of the arrays: views, no copy.
+# (never user text). The two kernels are called on slices of the arrays: views, no copy. The step is the core
+# on the q the laws see; the core takes that q as an argument so that the exported C (which has no arrays
+# that come and go) writes it into an array of its own (laws_view_into) and translates the core as it is.
 _STEP_SRC = """
 def supervisor_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
+    qw = wrapped_view(q, R, cp[{a0}], cp[{a1}]) if cp[{wl}] != 0.0 else q
+    return supervisor_core(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info, qw)
+"""
+_CORE_SRC = """
+def supervisor_core(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info, qw):
     prev = state[0]
     mode = switch_mode(prev, q, q_dot, R, cp[{on}], cp[{off}], cp[{a0}], cp[{a1}], cp[{rc}], cp[{ron}], cp[{roff}])
     if mode != prev:
@@ -293,7 +328,6 @@ def supervisor_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
         else:
             for j in range({s2}):
                 state[{b2} + j] = cp[{z2} + j]
-    qw = wrapped_view(q, R, cp[{a0}], cp[{a1}]) if cp[{wl}] != 0.0 else q
     if mode == 0.0:
         first(cp[{o1}:{o2}], state[1:{b2}], t, dt, qw, q_dot, R, F_n, G_n, u_prev, u, info[1:{c2}])
         for j in range({n2}):
@@ -306,6 +340,18 @@ def supervisor_step(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info):
     info[0] = mode
     return 0.0
 """
+
+
+@_jit.njit(inline="always")
+def laws_view_into(cp, q, R, out):  # noqa: ANN001, ANN201
+    """The ``q`` the two laws of a supervisor with packed parameters ``cp`` see, written into ``out``: wrapped
+    (:func:`wrap_into`) with ``wrap_laws``, else ``q`` itself. What the exported C passes as ``qw`` to the
+    core of the step (the compiled step passes :func:`wrapped_view`'s, the same numbers without a copy)."""
+    if cp[_WL] != 0.0:
+        wrap_into(q, R, cp[_A0], cp[_A1], out)
+    else:
+        for i in range(q.shape[0]):
+            out[i] = q[i]
 
 
 def _ua_kernel(cls: type) -> Callable[..., float]:
@@ -343,6 +389,20 @@ def packed_size(cls: type) -> int:
     return len(dataclasses.fields(cls)) if size is None else int(size)
 
 
+def packed_names(cls: type) -> tuple[str, ...]:
+    """The name of every number of ``pack()`` of a law class: its fields, or a supervisor pair's
+    ``PACKED_NAMES``."""
+    names = getattr(cls, "PACKED_NAMES", None)
+    return tuple(f.name for f in dataclasses.fields(cls)) if names is None else tuple(names)
+
+
+def _packed_names(first: type, second: type) -> tuple[str, ...]:
+    """``pack()``'s layout by name: the own fields, ``first_<name>`` and ``second_<name>`` of each law's
+    packed numbers, then ``first_init_<state>`` and ``second_init_<state>`` of their initial states."""
+    return (*_OWN, *(f"first_{n}" for n in packed_names(first)), *(f"second_{n}" for n in packed_names(second)),
+            *(f"first_init_{n}" for n in first.STATE_NAMES), *(f"second_init_{n}" for n in second.STATE_NAMES))
+
+
 @functools.cache
 def supervisor_class(first: type[UnderactuatedLaw], second: type[UnderactuatedLaw]) -> type[Supervisor]:
     """The :class:`Supervisor` subclass of one pair of law classes: its generated step (``ua_kernel``),
@@ -359,23 +419,33 @@ def supervisor_class(first: type[UnderactuatedLaw], second: type[UnderactuatedLa
     z1 = o2 + p2
     sizes = {"s1": s1, "s2": s2, "n1": n1, "n2": n2, "o1": o1, "o2": o2, "z1": z1, "z2": z1 + s1,
              "b2": 1 + s1, "b3": 1 + s1 + s2, "c2": 1 + n1, "c3": 1 + n1 + n2}  # fmt: skip
-    src = _STEP_SRC.format(on=_ON, off=_OFF, a0=_A0, a1=_A1, rc=_RC, ron=_RON, roff=_ROFF, wl=_WL, **sizes)
+    idx = {"on": _ON, "off": _OFF, "a0": _A0, "a1": _A1, "rc": _RC, "ron": _RON, "roff": _ROFF, "wl": _WL}
     k1, k2 = _ua_kernel(first), _ua_kernel(second)
     if _jit.JIT_ENABLED:  # inlined at the level of numba IR: the pair's step is one function
         k1, k2 = _jit.njit(k1, cache=False, inline="always"), _jit.njit(k2, cache=False, inline="always")
     ns: dict[str, Any] = {"first": k1, "second": k2, "switch_mode": switch_mode, "wrapped_view": wrapped_view,
                           "math": math}  # fmt: skip
-    exec(compile(src, inspect.getfile(Supervisor), "exec"), ns)  # noqa: S102 - generated from sizes only
-    step = ns["supervisor_step"]
     name = f"Supervisor_{first.__name__}_{second.__name__}_{_code_digest(k1, k2)}"
-    step.__qualname__ = f"{name}.supervisor_step"
-    step.__module__ = __name__
+    fns = {}
+    for fname, template in (("supervisor_core", _CORE_SRC), ("supervisor_step", _STEP_SRC)):
+        src = template.format(**idx, **sizes)
+        exec(compile(src, inspect.getfile(Supervisor), "exec"), ns)  # noqa: S102 - generated from sizes only
+        fn = ns[fname]
+        fn.__hosmc_source__ = src  # its source for the C export (hosmc.export.translate)
+        fn.__qualname__ = f"{name}.{fname}"
+        fn.__module__ = __name__
+        fns[fname] = fn
+        if fname == "supervisor_core" and _jit.JIT_ENABLED:  # the step calls it inlined, as the laws' kernels
+            ns[fname] = _jit.njit(fn, cache=False, inline="always")
+    step = fns["supervisor_step"]
     attrs = {
         "PAIR": (first, second),
-        "PACKED_SIZE": z1 + s1 + s2,
+        "PACKED_SIZE": z1 + s1 + s2,  # len(PACKED_NAMES)
         "STATE_NAMES": _names(first.STATE_NAMES, second.STATE_NAMES),
         "INFO_NAMES": _names(first.INFO_NAMES, second.INFO_NAMES),
         "ua_kernel": staticmethod(step),
+        "CORE": staticmethod(fns["supervisor_core"]),
+        "PACKED_NAMES": _packed_names(first, second),
         "__module__": __name__,
         "__qualname__": name,
     }  # fmt: skip

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
+from ..controllers.supervisor import Supervisor, laws_view_into, packed_names
 from ..controllers.underactuated import UnderactuatedLaw, trial_ua_step, ua_kernel_function
 from ..vector_plant import VectorPlant
 from .common import CFLAGS, check_float_range, param_fields
@@ -70,17 +71,21 @@ def generate_underactuated_sources(
     n, m = int(plant.n), int(plant.m)
     nm = ModuleNames.of(name or cls.NAME)
     N, P, R, L, NA, NU = nm.N, nm.P, nm.R, nm.L, nm.NA, nm.NU
+    composite = isinstance(law, Supervisor)
     n_packed = len(law.pack())
-    if n_packed != len(dataclasses.fields(cls)):  # a law made of laws (a supervisor) packs theirs too
+    if not composite and n_packed != len(dataclasses.fields(cls)):  # a law made of laws of another kind
         raise ExportError(f"controller {cls.__name__}: packs {n_packed} numbers for its "
                           f"{len(dataclasses.fields(cls))} fields (the laws it is made of); the C module holds one "
-                          "number per field, so a law composed of laws is not exported")  # fmt: skip
-    cvals = param_fields(law)
+                          "number per field, so a law composed of laws other than a supervisor is not "
+                          "exported")  # fmt: skip
+    # a supervisor: one struct field per packed number, named by its layout (its own fields, then each law's)
+    cvals = list(zip(packed_names(cls), law.pack().tolist(), strict=True)) if composite else param_fields(law)
     cnames = [f for f, _ in cvals]
     plnames = [f.name for f in dataclasses.fields(plant.nominal)]
     check_fields([(f"controller {cls.__name__}", cnames), (f"plant '{plant.name}'", plnames)])
-    kf = ua_kernel_function(cls)
-    if len(inspect.signature(kf).parameters) != _UA_ARGS:
+    # a supervisor's step is its core on the q its laws see (the core's last argument, which the C writes)
+    kf = cls.CORE if composite else ua_kernel_function(cls)
+    if len(inspect.signature(kf).parameters) != _UA_ARGS + composite:
         raise ExportError(f"controller {cls.__name__}: its ua_kernel must take the {_UA_ARGS} arguments "
                           "(cp, state, t, dt, q, q_dot, R, F_n, G_n, u_prev, u, info)")  # fmt: skip
     n_p, n_state, n_info = len(cnames), len(cls.STATE_NAMES), len(cls.INFO_NAMES)
@@ -92,7 +97,13 @@ def generate_underactuated_sources(
     # the reference rows, the model, the inputs and the one row of signals; a raise sets the counter
     types = [array1(n_p + 1), array1(ns1), "real", "real", array1(n, True), array1(n, True), array2(n, 3, True),
              array1(n, True), array2(n, m, True), array1(m, True), array1(m), array1(n_info)]  # fmt: skip
+    if composite:
+        types.append(array1(n, True))
     kernel = tr.function(kf, types, name=f"{N}_kernel", on_raise=(cp_name, n_p))
+    ops = kernel.ops
+    if composite:
+        view = tr.function(laws_view_into, [array1(n_p + 1), array1(n, True), array2(n, 3, True), array1(n)])
+        ops = _sum(kernel.ops, view.ops)
     # after the translation (its errors name the file and the line): what registration refuses, on this
     # plant's sizes (an index outside the arrays would write over other memory in C)
     trial_ua_step(cls, law, n=n, m=m)
@@ -134,7 +145,7 @@ def generate_underactuated_sources(
         c.append(f"    s->x[0] = {L}(0.0);")
     c.append("}\n")
     c.append(f"void {N}_init({nm.params} *p, {N}_state *s)\n{{")
-    c += [f"    p->law.{f} = {real_literal(v, L)}; /* {getattr(law, f)!r} */" for f, v in cvals]
+    c += [f"    p->law.{f} = {real_literal(v, L)}; /* {getattr(law, f, v)!r} */" for f, v in cvals]
     c += [f"    p->plant.{f} = {real_literal(v, L)};" for f, v in pm.fields]
     c += [f"    {N}_reset(s);", "}\n"]
     c += model_code(pm)
@@ -143,6 +154,7 @@ def generate_underactuated_sources(
           f"    {R} scratch[{max(n_info, 1)}];",
           f"    {R} cp[{P}_N_PARAMS + 1]; /* the parameters as the loop packs them, then the error counter */",
           f"    {R} Rq[{NA} * 3]; /* the reference rows (q_d, q_d', q_d'') */",
+          *([f"    {R} qw[{NA}]; /* the q the supervisor's laws see (wrapped angles) */"] if composite else []),
           "    int i;", "    int j;", "    int code;",
           "    if (info == 0) { /* no info wanted: a scratch array (only <math.h> is included: no NULL) */",
           "        info = scratch;", "    }"]  # fmt: skip
@@ -150,7 +162,9 @@ def generate_underactuated_sources(
     c += [f"    cp[{n_p}] = {L}(0x0.0p+0);",
           f"    for (i = 0; i < {NA}; ++i) {{", "        Rq[i * 3] = q_d[i];", "        Rq[i * 3 + 1] = q_d_dot[i];",
           "        Rq[i * 3 + 2] = q_d_ddot[i];", "    }",
-          f"    {N}_kernel(cp, s->x, t, dt, q, q_dot, Rq, F_n, G_n, u_prev, u, info);",
+          *([f"    {view.name}(cp, q, Rq, qw);",
+             f"    {N}_kernel(cp, s->x, t, dt, q, q_dot, Rq, F_n, G_n, u_prev, u, info, qw);"] if composite else
+            [f"    {N}_kernel(cp, s->x, t, dt, q, q_dot, Rq, F_n, G_n, u_prev, u, info);"]),
           f"    code = {P}_OK;",
           f"    if (cp[{n_p}] != {L}(0x0.0p+0)) {{ /* the law raised: its inputs and signals are undefined */",
           f"        code = {P}_CONTROLLER_RAISED;",
@@ -163,6 +177,6 @@ def generate_underactuated_sources(
         **base_manifest(pm, cls, real, codes), "underactuated": True,
         "values": [[v for _, v in cvals]], "initial_state": [[float(v) for v in s0]],
         "step_args": ["cp", "state", "t", "dt", "q", "q_dot", "R", "F_n", "G_n", "u_prev", "u", "info"],
-        "ops_step": kernel.ops.as_dict(), "ops_step_model": _sum(kernel.ops, pm.ops).as_dict(),
+        "ops_step": ops.as_dict(), "ops_step_model": _sum(ops, pm.ops).as_dict(),
     }  # fmt: skip
-    return module_files(pm, h, c, manifest, 1), manifest, kernel.ops
+    return module_files(pm, h, c, manifest, 1), manifest, ops

@@ -43,6 +43,7 @@ import numpy as np
 from .._version import __version__
 from ..controllers import ControllerParams
 from ..controllers.base import trial_step
+from ..controllers.supervisor import packed_names
 from ..controllers.underactuated import is_underactuated
 from ..linalg import SINGULAR_TOL, lu_factor, lu_solve, lu_solve_columns
 from ..realism import Estimator
@@ -197,7 +198,7 @@ def header_head(pm: PlantModule, cls: type, what: str, n_state: int, n_info: int
         float_default + f"#ifdef {P}_USE_FLOAT", f"typedef float {R};", "#else", f"typedef double {R};", "#endif", "",
         f"#define {nm.NA} {plant.n} /* degrees of freedom: entries of q ({', '.join(plant.labels)}) */",
         f"#define {nm.NU} {plant.m} /* inputs: entries of u ({', '.join(plant.input_labels)}) */",
-        f"#define {P}_N_PARAMS {len(dataclasses.fields(cls))}", f"#define {P}_N_STATE {n_state}",
+        f"#define {P}_N_PARAMS {len(packed_names(cls))}", f"#define {P}_N_STATE {n_state}",
         f"#define {P}_N_INFO {n_info}",
     ]  # fmt: skip
     h += [f"#define {P}_STATE_{s} {i}" for i, s in enumerate(cls.STATE_NAMES)]
@@ -211,7 +212,7 @@ def header_head(pm: PlantModule, cls: type, what: str, n_state: int, n_info: int
     h += [f"/* the nominal parameters of plant '{plant.name}' (the controller's model F_n, G_n) */"]
     h += ["typedef struct {"] + [f"    {R} {f};" for f, _ in pm.fields] + [f"}} {nm.plant};", ""]
     h += ["/* the law's parameters, in the declaration order of the Python class (options as numbers) */"]
-    h += ["typedef struct {"] + [f"    {R} {f.name};" for f in dataclasses.fields(cls)] + [f"}} {nm.law};", ""]
+    h += ["typedef struct {"] + [f"    {R} {f};" for f in packed_names(cls)] + [f"}} {nm.law};", ""]
     return h
 
 
@@ -304,7 +305,7 @@ def base_manifest(pm: PlantModule, cls: type, real: str, codes: Sequence[str]) -
         "hosmc_version": __version__, "name": pm.names.N, "controller": cls.NAME, "label": cls.LABEL,
         "vector": {"n": int(plant.n), "m": int(plant.m), "form": plant.form, "labels": list(plant.labels),
                    "input_labels": list(plant.input_labels)},
-        "params": [f.name for f in dataclasses.fields(cls)],
+        "params": list(packed_names(cls)),
         "options": {k: {str(a): float(b) for a, b in t.items()} for k, t in cls.OPTIONS.items()},
         "state_names": list(cls.STATE_NAMES), "info_names": list(cls.INFO_NAMES),
         "plant": {"name": plant.name, "params": [f for f, _ in pm.fields], "values": [v for _, v in pm.fields]},
