@@ -169,3 +169,25 @@ def test_makefile_publishes_the_report_with_working_links(smoke: tuple[Path, Pat
     for link in links:
         assert link.startswith("docs/underactuated/ua_") and (tmp_path / link).is_file(), link
     assert re.sub(r"\]\(docs/underactuated/(ua_)", r"](\1", copy) == (out / "REPORT.md").read_text()
+
+
+def test_tuning_under_spread_is_reported_and_paired_on_held_out_draws(smoke: tuple[Path, Path, Path]) -> None:
+    """The aggregated law tuned by hosmc tune (its directory under --out), the gains the report and verdicts.json
+    give are those of the tuning run's summary and best.toml, and the tuned law ran on every draw of the spread
+    study, paired with OpenSMC's gains on each metric."""
+    _, _, out = smoke
+    summary = json.loads((out / ua.TUNING / "summary.json").read_text())
+    best = summary["best_params"]
+    assert set(best) == {"c1", "c2", "alpha", "kappa", "eta"}
+    best_toml = (out / ua.TUNING / "best.toml").read_text()
+    for k, v in best.items():
+        assert f"{k} = {v!r}" in best_toml
+    tuned = json.loads((out / "verdicts.json").read_text())["crane_tuned"]
+    assert tuned["tuning"]["best"] == best and tuned["tuning"]["start"] == summary["start_params"]
+    assert {(r["a"], r["b"]) for r in tuned["pairs"]} == {(ua.TUNED, "aggregated_hsmc")}
+    assert {r["metric"] for r in tuned["pairs"]} == set(ua.PAIRED_METRICS)
+    keys = {r["case"] for r in json.loads((out / "metrics.json").read_text())}
+    assert {f"crane_spread/{ua.TUNED}/{j}" for j in range(2)} <= keys
+    report = (out / "REPORT.md").read_text()
+    assert "### 1.4 Tuning under parameter spread" in report
+    assert f"| c1 | {g(summary['start_params']['c1'], 4)} | {g(best['c1'], 4)} |" in report

@@ -53,9 +53,19 @@ GAINS = {
 }  # fmt: skip
 
 
+#: The name of the tuned aggregated law in the tuned-against-published comparison (``crane_spread/<TUNED>/<j>``).
+TUNED = "aggregated_hsmc_tuned"
+GAINS["crane"][TUNED] = "TUNED under the spread"
+
+
+def _label(c: str) -> str:
+    """A law's label; the tuned aggregated law's is the aggregated law's, marked tuned."""
+    return f"{label('aggregated_hsmc')} (tuned)" if c == TUNED else label(c)
+
+
 def _law(c: str, where: str) -> str:
     """A law's label with the origin of its gains (:data:`GAINS`)."""
-    return f"{label(c)} [{GAINS[where][c]}]"
+    return f"{_label(c)} [{GAINS[where][c]}]"
 
 
 def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:
@@ -88,9 +98,12 @@ class Tables:
     def __init__(
         self, scs: Mapping[str, Any], res: Mapping[str, Outcome], crane_spread: dict[str, Any],
         cart_spread: dict[str, Any], single: Callable[[Outcome, Outcome, str], Verdict | None],
+        crane_tuned: dict[str, Any],
     ) -> None:  # fmt: skip
         self.scs, self.res, self.single = scs, res, single
         self.crane_spread, self.cart_spread = crane_spread, cart_spread
+        #: the tuned aggregated law against OpenSMC's gains on the spread draws, with its "tuning" record
+        self.crane_tuned = crane_tuned
 
     def of(self, scenario: str) -> dict[str, Outcome]:
         """The outcomes of a scenario's controllers, by controller."""
@@ -194,6 +207,7 @@ class Tables:
             "crane_hosmc_metrics": self.crane_hosmc_rows(("crane_step", "crane_step_disturbance", CRANE_PUBLISHED,
                                                           *self._beyond())),
             "crane_spread_paired": self.paired_rows(self.crane_spread),
+            "crane_tuned_paired": self.paired_rows(self.crane_tuned),
             "cart_pole": self.plain_rows([f"cart_pole_offset/{c}" for c in self.scs["cart_pole_offset"].controllers]),
             "cart_pole_spread_paired": self.paired_rows(self.cart_spread),
             "swing_up": self.plain_rows(["cart_pole_swing_up/supervisor"]),
@@ -212,6 +226,7 @@ class Tables:
             "crane_rankings": {sc: {m: self.ranking(sc, m) for m in HOSMC_METRICS}
                                for sc in ("crane_step", "crane_step_disturbance", *self._beyond())},
             "crane_spread": self.paired_rows(self.crane_spread),
+            "crane_tuned": {"tuning": self.crane_tuned["tuning"], "pairs": self.paired_rows(self.crane_tuned)},
             "cart_pole_spread": self.paired_rows(self.cart_spread),
             "cart_pole_rankings": {m: self.ranking("cart_pole_offset", m) for m in ("IAE.x", "IAE.theta", "TV")},
         })  # fmt: skip
@@ -320,6 +335,41 @@ def _crane_section(t: Tables) -> str:
     md.append(_paired_section(t.crane_spread, "### 1.3 Parameter spread: payload mass and cable length",
                               "true payload mass m ~ U(2.5, 7.5) kg and cable length l ~ U(0.8, 1.3) m (GUESS ranges); "
                               "the laws keep the nominal model (m = 5 kg, l = 1.05 m)", "crane"))  # fmt: skip
+    md.append(_tuning_section(t.crane_tuned))
+    return "\n".join(md)
+
+
+def _vary_text(v: Mapping[str, Any]) -> str:
+    if v.get("dist") == "uniform":
+        return f"`{v['key']}` ~ U({g(v['low'])}, {g(v['high'])})"
+    return f"`{v['key']}` ({', '.join(f'{k} = {x}' for k, x in v.items() if k not in ('key', 'label'))})"
+
+
+def _tuning_section(study: Mapping[str, Any]) -> str:
+    """The aggregated law tuned under the spread (hosmc tune), then paired with OpenSMC's gains on held-out
+    draws."""
+    tu = study["tuning"]
+    law = tu["controller"]
+    cost = " + ".join(f"{g(w)} × {HOSMC_METRICS.get(m, m)}" for m, w in tu["cost"].items() if w > 0.0)
+    agg = (f"the mean plus {g(tu['worst_weight'])} × the worst over the draws" if tu["aggregate"] == "mean_worst"
+           else f"the CVaR at level {g(tu['cvar_level'])} over the draws")  # fmt: skip
+    md = ["### 1.4 Tuning under parameter spread: the aggregated law\n",
+          f"{label(law)}'s gains tuned by `hosmc tune` (`{Path(tu['source']).name}`, the suite's scenario files; "
+          f"its trials, `best.toml` and summary under `{tu['directory']}/`) on {tu['train_draws']} training draws "
+          f"(seed {tu['train_seed']}) of " + ", ".join(_vary_text(v) for v in tu["vary"])
+          + " (the spread of section 1.3; the law keeps the nominal model). Choices (GUESS, stated in the study "
+          f"file): cost per run {cost} (a failed run costs {g(tu['penalty'])}), per candidate {agg}; "
+          f"{tu['sampler']} (seed {tu['seed']}), {tu['trials']} of a budget of {tu['budget']} candidates in rounds "
+          f"of {tu['batch']}, the first being OpenSMC's gains; {g(tu['wall_time_s'], 3)} s of tuning. Training "
+          f"cost: {g(tu['train_cost']['start'], 4)} (OpenSMC's gains) → {g(tu['train_cost']['best'], 4)} (tuned); "
+          f"on the tuner's own {tu['test_draws']} held-out draws (seed {tu['test_seed']}): "
+          f"{g(tu['test_cost']['start'], 4)} → {g(tu['test_cost']['best'], 4)}.\n"]
+    body = [[p, g(tu["start"][p], 4), g(tu["best"][p], 4), f"[{g(lo)}, {g(hi)}]{' (log)' if log else ''}"]
+            for p, (lo, hi, log) in tu["bounds"].items()]  # fmt: skip
+    md.append(md_table(["gain", "OpenSMC's", "tuned", "search range"], body))
+    md.append("")
+    md.append(_paired_section(study, "Tuned against OpenSMC's gains on held-out draws",
+                              "spread study of section 1.3 (its seed, none of them seen by the tuning)", "crane"))
     return "\n".join(md)
 
 
@@ -331,7 +381,7 @@ def _paired_section(study: Mapping[str, Any], title: str, what: str, where: str)
           "a 95 % BCa bootstrap interval (seeded), a **tie** when the interval covers 0 or the mean is within the "
           "numerical sensitivity (each law's largest relative spread over rounding-level reruns of the first "
           f"draws, times its mean; `hosmc.stats.compare_paired`). Failed runs (of {n}): "
-          + ", ".join(f"{label(c)} {k}" for c, k in study["failed"].items()) + ".\n"]
+          + ", ".join(f"{_label(c)} {k}" for c, k in study["failed"].items()) + ".\n"]
     body = []
     for p in study["pairs"]:
         for m, v in p["verdicts"].items():
@@ -466,6 +516,15 @@ def _summary(t: Tables) -> str:
         for c, o in t.of(sc).items():
             if not o.ok:
                 lines.append(f"* {sc}: {label(c)} fails ({status_text(o.status, o.t_fail)}).")
+    tu = t.crane_tuned
+    pair = tu["pairs"][0] if tu["pairs"] else None
+    if pair is not None:
+        said = ", ".join(f"{HOSMC_METRICS.get(m, m)} {v.outcome if v is not None else '–'}"
+                         for m, v in pair["verdicts"].items())  # fmt: skip
+        lines.append(f"* Crane, {label(tu['tuning']['controller'])} tuned under the payload and cable spread "
+                     f"({tu['tuning']['trials']} candidates on {tu['tuning']['train_draws']} draws), against "
+                     f"OpenSMC's gains on {pair['pairs']} held-out draws, verdict for the tuned gains: {said} "
+                     "(section 1.4).")  # fmt: skip
     cart = t.of("cart_pole_offset")
     for c, o in cart.items():
         state = status_text(o.status, o.t_fail) if not o.ok else (

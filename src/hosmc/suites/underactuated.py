@@ -11,7 +11,9 @@ only under ``DIR``:
   scored by OpenSMC's metrics (:mod:`hosmc.suites.crane_metrics`) beside its published numbers and by hosmc's;
   the same benchmark with sensor noise, a force limit, the implicit laws and output feedback (``crane_noise``,
   ``crane_force_limit``, ``crane_implicit``, ``crane_output_feedback``); a parameter-spread study (payload
-  mass and cable length drawn, the laws paired);
+  mass and cable length drawn, the laws paired); the aggregated law's gains tuned under that spread
+  (``tune_crane.toml``, :func:`hosmc.study.tune.tune`, written under ``DIR/tune_crane/``) and the tuned gains
+  paired with OpenSMC's on the spread study's draws, which the tuning never saw;
 * the cart-pole with its cart (``cart_pole_offset.toml``): cart and pole from an offset, robustness to the pole
   mass, cart friction and a force pulse (paired draws), and the swing-up and catch from hanging
   (``cart_pole_swing_up.toml``'s swing-up under :class:`hosmc.controllers.supervisor.Supervisor` with the
@@ -56,8 +58,8 @@ from .ua_runs import Case, Outcome, run_cases
 
 __all__ = [
     "COMMAND", "FILES", "DESIGNS", "CRANE_CASES", "CRANE_BEYOND", "CRANE_SPREAD", "CART_SPREAD", "DP_OFFSETS",
-    "DP_MASS_SCALES", "SENSITIVITY_DRAWS", "GAIN_SETS", "UAResult", "check_designs", "check_gains", "load_scenarios",
-    "reproduce",
+    "DP_MASS_SCALES", "SENSITIVITY_DRAWS", "GAIN_SETS", "TUNING", "TUNED", "UAResult", "check_designs", "check_gains",
+    "load_scenarios", "load_tuning", "tune_crane", "reproduce",
 ]  # fmt: skip
 
 #: The command that owns an output directory of this suite (:mod:`hosmc.outdir`): not the paper's, so neither
@@ -67,6 +69,10 @@ SUBDIR = "underactuated"
 CRANE_CASES = ("crane_step", "crane_step_disturbance", rep.CRANE_PUBLISHED)
 CRANE_BEYOND = ("crane_noise", "crane_force_limit", "crane_implicit", "crane_output_feedback")
 FILES = (*CRANE_CASES, *CRANE_BEYOND, "cart_pole_offset", "cart_pole_swing_up", "double_pendulum_offset")
+#: The tuning study of the crane (a study file with a [tune] table, beside the scenario files): its base is
+#: ``crane_step.toml``, its draws those of :data:`CRANE_SPREAD`'s ranges with another seed.
+TUNING = "tune_crane"
+TUNED = rep.TUNED
 #: The gain set of :data:`hosmc.suites.crane_metrics.CONFIGS` each crane file's laws copy (gains and force limit).
 GAIN_SETS = {"crane_step": "script", "crane_step_disturbance": "script", rep.CRANE_PUBLISHED: "paper"}
 
@@ -178,19 +184,67 @@ def _draws(spec: Mapping[str, Any], n: int | None) -> tuple[int, np.random.Gener
     return (int(spec["n"]) if n is None else int(n)), np.random.default_rng(int(spec["seed"]))
 
 
-def crane_spread_cases(sc: Scenario, n: int | None = None) -> tuple[list[Case], list[dict[str, float]]]:
+def crane_spread_cases(
+    sc: Scenario, n: int | None = None, laws: Mapping[str, Any] | None = None
+) -> tuple[list[Case], list[dict[str, float]]]:
     """The crane's spread study: ``n`` draws (default :data:`CRANE_SPREAD`) of the true ``m`` and ``l``, every law
-    on every draw; the first :data:`SENSITIVITY_DRAWS` draws with their rounding-level reruns."""
+    on every draw; the first :data:`SENSITIVITY_DRAWS` draws with their rounding-level reruns.
+
+    ``laws``: the setups by name (default every controller of ``sc``); the same draws for any laws."""
     n, rng = _draws(CRANE_SPREAD, n)
     draws = [{"m": float(rng.uniform(*CRANE_SPREAD["m"])), "l": float(rng.uniform(*CRANE_SPREAD["l"]))}
              for _ in range(n)]  # fmt: skip
+    bases = {c: sc.setup(c) for c in sc.controllers} if laws is None else laws
     cases = []
-    for c in sc.controllers:
-        base = sc.setup(c)
+    for c, base in bases.items():
         for j, d in enumerate(draws):
             s = dataclasses.replace(base, plant=base.plant.with_true(**d))
             cases.append(Case(f"crane_spread/{c}/{j}", s, sc.metrics, False, j < SENSITIVITY_DRAWS, False))
     return cases, draws
+
+
+def load_tuning(scenario_dir: str | os.PathLike[str] | None = None, horizon: float | None = None,
+                draws: int | None = None) -> Any:  # fmt: skip
+    """The crane's tuning study (:data:`TUNING`), validated; ``horizon`` shortens its runs as
+    :func:`hosmc.scenario_io.load` does (a ``[set]`` of :func:`~hosmc.scenario_io.horizon_overrides`), ``draws``
+    caps its training and held-out draws (smoke runs)."""
+    from ..scenario import read_toml
+    from ..scenario_io import horizon_overrides
+    from ..study.tune_spec import parse_tune
+
+    sdir = find_scenario_dir(scenario_dir, required=(f"{SUBDIR}/{TUNING}.toml",))
+    path = sdir / SUBDIR / f"{TUNING}.toml"
+    doc = read_toml(path, "study file")
+    if horizon is not None:
+        base = path.parent / doc["study"]["base"]
+        nested: dict[str, Any] = {}
+        for key, v in horizon_overrides(read_toml(base, "scenario file"), horizon, str(base)).items():
+            *head, last = key.split(".")
+            node = nested
+            for h in head:
+                node = node.setdefault(h, {})
+            node[last] = v
+        doc["set"] = nested
+    if draws is not None:
+        doc["study"]["samples"] = min(int(doc["study"]["samples"]), int(draws))
+        doc["tune"]["test_samples"] = min(int(doc["tune"].get("test_samples", draws)), int(draws))
+    return parse_tune(doc, str(path), path.parent)
+
+
+def tune_crane(spec: Any, out: Path) -> Any:
+    """Run the tuning study ``spec`` into ``out`` (:func:`hosmc.study.tune.tune`; a rerun of the same study
+    resumes it). A tuning directory of another study (an earlier run of the suite with another horizon or draws)
+    is the suite's own earlier output and is replaced."""
+    import shutil
+
+    from ..outdir import owner
+    from ..study.tune import tune
+    from ..study.tune_dir import TUNE_JSON
+
+    tj = out / TUNE_JSON
+    if tj.exists() and owner(out) == "tune" and json.loads(tj.read_text()).get("hash") != spec.hash:
+        shutil.rmtree(out)
+    return tune(spec, out, plots=False)
 
 
 def cart_spread_cases(sc: Scenario, n: int | None = None) -> tuple[list[Case], list[dict[str, float]]]:
@@ -208,6 +262,24 @@ def cart_spread_cases(sc: Scenario, n: int | None = None) -> tuple[list[Case], l
             s = dataclasses.replace(base, plant=base.plant.with_true(m=d["m"], b_c=d["b_c"]), d_u=du)
             cases.append(Case(f"cart_spread/{c}/{j}", s, sc.metrics, False, j < SENSITIVITY_DRAWS, False))
     return cases, draws
+
+
+def tuning_record(spec: Any, tuned: Any, where: Path) -> dict[str, Any]:
+    """What the report says of a tuning run: the study's choices (spread, cost, budget) and what it found."""
+    train, test = spec.train, spec.test
+    return {
+        "source": spec.source, "directory": where.name, "controller": spec.controller, "budget": spec.budget,
+        "batch": spec.batch, "sampler": spec.sampler, "seed": spec.seed,
+        "train_draws": train.n_samples, "train_seed": train.seed, "test_draws": test.n_samples,
+        "test_seed": test.seed, "vary": [v.describe() if hasattr(v, "describe") else str(v) for v in train.vary],
+        "cost": dict(spec.cost), "aggregate": spec.aggregate, "worst_weight": spec.worst_weight,
+        "cvar_level": spec.cvar_level, "penalty": spec.penalty,
+        "bounds": {p.name: [p.low, p.high, p.log] for p in spec.params},
+        "start": dict(tuned.start_params), "best": dict(tuned.best_params),
+        "train_cost": {"start": tuned.start_train_cost, "best": tuned.train_cost},
+        "test_cost": {"start": tuned.start_test_cost, "best": tuned.test_cost},
+        "trials": tuned.n_trials, "wall_time_s": tuned.wall_time_s,
+    }  # fmt: skip
 
 
 def paired_verdicts(
@@ -336,6 +408,7 @@ def reproduce(
     t_start = time.perf_counter()
     out = Path(out)
     scs = load_scenarios(scenario_dir, horizon)  # every file validated before anything is written
+    tspec = load_tuning(scenario_dir, horizon, draws)
     claim(out, COMMAND, ())
     crane = [c for f in CRANE_CASES for c in _cases(scs[f], opensmc=True, keep=f != rep.CRANE_PUBLISHED)]
     beyond = [c for f in CRANE_BEYOND for c in _cases(scs[f], opensmc=True, keep=False)]
@@ -345,9 +418,16 @@ def reproduce(
     swing = swing_up_case(scs["cart_pole_swing_up"], scs["cart_pole_offset"])
     dp = _cases(scs["double_pendulum_offset"])
     dp_tol = dp_tolerance_cases(scs["double_pendulum_offset"])
-    everything = [*crane, *beyond, *spread, *cart, *cart_sp, swing, *dp, *dp_tol]
-    bar, tick = _progress(len(everything) + 2, progress)
+    bar, tick = _progress(len(crane) + len(beyond) + 2 * len(spread) // 3 + len(cart) + len(cart_sp) + 1
+                          + len(dp) + len(dp_tol) + 3, progress)  # fmt: skip
     try:
+        # the aggregated law tuned under the spread, then run with the tuned gains on the spread study's draws
+        tuned = tune_crane(tspec, out / TUNING)
+        tick("tuning")
+        agg = scs["crane_step"].setup(tspec.controller)
+        law = dataclasses.replace(agg.laws[0], **tuned.best_params)
+        tuned_cases, _ = crane_spread_cases(scs["crane_step"], draws, {TUNED: dataclasses.replace(agg, laws=(law,))})
+        everything = [*crane, *beyond, *spread, *tuned_cases, *cart, *cart_sp, swing, *dp, *dp_tol]
         res = run_cases(everything, tick)
         from ..controllers.supervisor import switch_times
 
@@ -356,7 +436,7 @@ def reproduce(
             sw.extra["switches"] = [{"t": x.t, "k": x.k, "kind": "catch" if x.after > x.before else "release"}
                                     for x in switch_times(sw.result)]  # fmt: skip
         n_runs = sum(1 + o.reruns for o in res.values())
-        files: list[Path] = []
+        files: list[Path] = [tuned.best_toml, tuned.summary_json, tuned.summary_md]
         from .ua_figures import make_figures
 
         files += make_figures(out, scs, res, formats)
@@ -367,7 +447,9 @@ def reproduce(
         cart_laws = list(scs["cart_pole_offset"].controllers)
         csp = paired_verdicts(res, "cart_spread", cart_laws, len(cart_draws))
         csp["draws_values"] = cart_draws
-        tables = rep.Tables(scs, res, sp, csp, single_verdict)
+        tsp = paired_verdicts(res, "crane_spread", [TUNED, tspec.controller], len(crane_draws))  # a: the tuned
+        tsp["tuning"] = tuning_record(tspec, tuned, out / TUNING)
+        tables = rep.Tables(scs, res, sp, csp, single_verdict, tsp)
         for stem, rows in tables.csv_tables().items():
             files.append(rep.write_csv(out / f"{stem}.csv", rows))
         if traces:
