@@ -99,7 +99,7 @@ def test_analytic_linearisation_gives_the_same_surface(plant) -> None:  # noqa: 
 def test_design_refuses_bad_input(plant) -> None:  # noqa: ANN001
     with pytest.raises(InputError, match="not an equilibrium"):
         lqr_design(plant, q_eq=[0.0, 0.3])
-    with pytest.raises(InputError, match="Q must be"):
+    with pytest.raises(InputError, match="parameter .Q. must be a symmetric"):
         lqr_design(plant, Q=[1.0, 1.0])
     with pytest.raises(InputError, match="positive semi-definite"):
         lqr_design(plant, Q=[1.0, -1.0, 1.0, 1.0])

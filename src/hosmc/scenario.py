@@ -812,6 +812,27 @@ def _channel_laws(src: str, prefix: str, cls: type, table: dict[str, Any], count
     return tuple(laws)
 
 
+def _designed(src: str, prefix: str, cls: type, table: dict[str, Any], plant: Any) -> dict[str, Any]:
+    """``table`` with the keys a law designs from (its class's ``DESIGN_KEYS``, e.g. the LQR surface's ``lqr_Q``,
+    ``lqr_R``) replaced by the fields its ``design_fields(plant, given)`` computes on the scenario's plant; a
+    field also written in the table is refused (it would be overwritten)."""
+    keys = getattr(cls, "DESIGN_KEYS", ())
+    given = {k: table[k] for k in keys if k in table}
+    if not given:
+        return table
+    try:
+        fields = cls.design_fields(plant, given)
+    except ParameterError as err:
+        if err.parameter == "plant":
+            raise ScenarioError(src, "plant.model", f"must {err.problem} ({prefix})", err.value) from None
+        raise _rekeyed(src, prefix, err) from None
+    both = sorted(set(fields) & set(table))
+    if both:
+        raise ScenarioError(src, f"{prefix}.{both[0]}", f"comes from the design ({', '.join(given)}); give the "
+                            "weights or the coefficients, not both", table[both[0]])  # fmt: skip
+    return {**{k: v for k, v in table.items() if k not in keys}, **fields}
+
+
 def _check_trace_size(src: str, laws: list[Any], n: int, n_steps: int, Ts: float, T: float) -> None:
     """Refuse a run of ``n`` channels whose traces would exceed :data:`MAX_TRACE_BYTES` (``laws``: names or
     classes; the largest number of info signals counts)."""
@@ -858,8 +879,10 @@ def _vector_scenario(
                       lambda k, t: _dataclass_from(src, k, Actuator, t, finite=False))  # fmt: skip
     estimators = _each(src, "estimator", doc.get("estimator", {}), n, "channel",
                        lambda k, t: _dataclass_from(src, k, Estimator, t))  # fmt: skip
+    tables = {c: _designed(src, f"controllers.{c}", CONTROLLERS[c], over, plant) if one_law[c] else over
+              for c, over in _controller_tables(src, doc, names).items()}  # fmt: skip
     laws = {c: _channel_laws(src, f"controllers.{c}", CONTROLLERS[c], over, 1 if one_law[c] else n)
-            for c, over in _controller_tables(src, doc, names).items()}  # fmt: skip
+            for c, over in tables.items()}  # fmt: skip
     # the traces of the laws as built (a supervisor's signals are its two laws' too)
     _check_trace_size(src, [type(row[0]) for row in laws.values()], n, n_steps, Ts, T)
     for c, row in laws.items():

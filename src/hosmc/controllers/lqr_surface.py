@@ -69,8 +69,8 @@ from .smc import SMC, smc_step
 from .super_twisting import SuperTwisting, super_twisting_step
 from .underactuated import UnderactuatedLaw, field_index, register_underactuated
 
-__all__ = ["LQRSurfaceSMC", "LQRDesign", "REACHING", "MAX_DOF", "lqr_design", "lqr_surface", "lqr_smc_step",
-           "linearize"]  # fmt: skip
+__all__ = ["LQRSurfaceSMC", "LQRDesign", "REACHING", "MAX_DOF", "DESIGN_KEYS", "lqr_design", "lqr_surface",
+           "lqr_smc_step", "lqr_weights", "linearize", "design_fields", "surface_fields", "uncontrollable_modes"]
 
 #: Reaching laws of the surface, as kernel numbers.
 REACHING = {"super_twisting": 0.0, "smc": 1.0}
@@ -160,6 +160,8 @@ class LQRSurfaceSMC(UnderactuatedLaw):
         "reaching": REACHING, "switching": SWITCHING, "discretization": DISCRETIZATION,
     }  # fmt: skip
     ua_kernel = staticmethod(lqr_smc_step)
+    #: the keys of a scenario file's table that design c1..d3 on the scenario's plant (:meth:`design_fields`)
+    DESIGN_KEYS: ClassVar[tuple[str, ...]] = ("lqr_Q", "lqr_R", "lqr_q_eq")
 
     c1: float
     c2: float
@@ -210,6 +212,11 @@ class LQRSurfaceSMC(UnderactuatedLaw):
         if not any(getattr(self, f"d{i + 1}") != 0.0 for i in range(n)):
             raise InputError(f"{self.LABEL}: every velocity coefficient d1..d{n} is 0, so the input does not "
                              "enter s' (design the surface with lqr_surface)")  # fmt: skip
+
+    @staticmethod
+    def design_fields(plant: Any, given: dict[str, Any]) -> dict[str, float]:
+        """The fields c1..d3 a scenario file's ``lqr_Q``, ``lqr_R`` (``lqr_q_eq``) design (:func:`design_fields`)."""
+        return design_fields(plant, given)
 
     def initial_state(self) -> np.ndarray:
         """``[v, s_prev, c_prev, primed]`` at ``t0`` (super-twisting's; no previous sample yet)."""
@@ -371,14 +378,7 @@ def lqr_design(
     if A.shape != (2 * n, 2 * n) or B.shape != (2 * n, 1) or not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
         raise InputError(f"lqr_surface: A must be {2 * n} x {2 * n} and B {2 * n} x 1 finite numbers, got shapes "
                          f"{A.shape}, {B.shape}")  # fmt: skip
-    Qm = np.eye(2 * n) if Q is None else np.asarray(Q, dtype=np.float64)
-    if Qm.ndim == 1:
-        Qm = np.diag(Qm)
-    if Qm.shape != (2 * n, 2 * n) or not np.all(np.isfinite(Qm)) or not np.allclose(Qm, Qm.T):
-        raise InputError(f"lqr_surface: Q must be a symmetric {2 * n} x {2 * n} matrix (or its diagonal), got {Q!r}")
-    if np.min(np.linalg.eigvalsh(Qm)) < -1e-12 * max(1.0, float(np.max(np.abs(Qm)))):
-        raise InputError(f"lqr_surface: Q must be positive semi-definite, got {Q!r}")
-    R = check_number("lqr_surface", "R", R, lo=0.0, lo_open=True)
+    Qm, R = lqr_weights(n, Q, R)
     P = _solve_care(A, B, Qm, R)
     K = (B.T @ P).reshape(-1) / R
     closed = np.linalg.eigvals(A - B @ K.reshape(1, -1))
@@ -387,6 +387,44 @@ def lqr_design(
         raise InputError(f"lqr_surface: the design is not stable (poles of A - B K {closed}, on the surface "
                          f"{sliding}); choose Q > 0")  # fmt: skip
     return LQRDesign(q0, A, B, Qm, R, P, K, closed, sliding)
+
+
+def lqr_weights(n: int, Q: Any, R: Any, names: tuple[str, str] = ("Q", "R")) -> tuple[np.ndarray, float]:
+    """The LQR weights of a plant with ``n`` axes, checked: ``Q`` a symmetric positive semi-definite
+    ``2n x 2n`` matrix (a vector: its diagonal; None: the identity), ``R > 0``.
+
+    Raises :class:`~hosmc.validation.ParameterError` naming ``names[0]`` or ``names[1]`` (a scenario file's keys
+    are ``lqr_Q``, ``lqr_R``)."""
+    qn, rn = names
+    try:
+        Qm = np.eye(2 * n) if Q is None else np.asarray(Q, dtype=np.float64)
+    except (TypeError, ValueError):
+        Qm = np.full((0,), np.nan)  # not an array of numbers (ragged rows, text): refused below
+    if Qm.ndim == 1 and Qm.shape[0] == 2 * n:
+        Qm = np.diag(Qm)
+    if Qm.shape != (2 * n, 2 * n) or not np.all(np.isfinite(Qm)) or not np.allclose(Qm, Qm.T):
+        raise ParameterError("lqr_surface", qn, f"be a symmetric {2 * n} x {2 * n} matrix of finite numbers or its "
+                             f"diagonal ({2 * n} numbers: the plant has {n} axes)", Q)  # fmt: skip
+    lo = float(np.min(np.linalg.eigvalsh(Qm)))
+    if lo < -1e-12 * max(1.0, float(np.max(np.abs(Qm)))):
+        raise ParameterError("lqr_surface", qn, f"be positive semi-definite (its smallest eigenvalue is {lo:.6g})", Q)
+    if isinstance(R, bool) or not isinstance(R, (int, float, np.floating, np.integer)):
+        raise ParameterError("lqr_surface", rn, "be a number > 0", R)
+    return Qm, check_number("lqr_surface", rn, float(R), lo=0.0, lo_open=True)
+
+
+def uncontrollable_modes(A: np.ndarray, B: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """The eigenvalues ``lam`` of ``A`` with ``Re lam >= 0`` that ``B`` does not reach (the PBH test: the rank of
+    ``[A - lam I, B]`` below ``2n``); empty when ``(A, B)`` is stabilisable."""
+    k = A.shape[0]
+    bad = []
+    for lam in np.linalg.eigvals(A):
+        if lam.real < -tol:
+            continue
+        sv = np.linalg.svd(np.hstack([A - lam * np.eye(k), B]), compute_uv=False)
+        if sv[-1] <= tol * max(1.0, float(sv[0])):
+            bad.append(lam)
+    return np.array(bad)
 
 
 def sliding_poles(A: np.ndarray, B: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -432,9 +470,58 @@ def lqr_surface(
     bad = sorted(taken & set(gains))
     if bad:
         raise InputError(f"lqr_surface: {', '.join(bad)} come from the design; give Q and R instead")
-    K = lqr_design(plant, Q, R, q_eq, A=A, B=B).K
-    coeffs = {f"c{i + 1}": float(K[i]) if i < n else 0.0 for i in range(MAX_DOF)}
-    coeffs |= {f"d{i + 1}": float(K[n + i]) if i < n else 0.0 for i in range(MAX_DOF)}
+    coeffs = surface_fields(lqr_design(plant, Q, R, q_eq, A=A, B=B).K, n)
     law = LQRSurfaceSMC(reaching=reaching, **coeffs, **gains)
     law.check_plant(plant)
     return law
+
+
+def surface_fields(K: np.ndarray, n: int) -> dict[str, float]:
+    """The fields ``c1..c3, d1..d3`` of the surface ``s = K x`` of a plant with ``n`` axes (0 on absent axes)."""
+    coeffs = {f"c{i + 1}": float(K[i]) if i < n else 0.0 for i in range(MAX_DOF)}
+    return coeffs | {f"d{i + 1}": float(K[n + i]) if i < n else 0.0 for i in range(MAX_DOF)}
+
+
+#: The keys of a scenario file's controller table that design the surface instead of giving c1..d3
+#: (:func:`design_fields`): the weights and, optionally, the equilibrium.
+DESIGN_KEYS = LQRSurfaceSMC.DESIGN_KEYS
+
+
+def design_fields(plant: Any, given: dict[str, Any]) -> dict[str, float]:
+    """The coefficient fields of the LQR design that a scenario file's ``lqr_Q``, ``lqr_R`` (and ``lqr_q_eq``)
+    state for ``plant``: :func:`lqr_design`'s ``K`` as :func:`lqr_surface` sets it.
+
+    Raises :class:`~hosmc.validation.ParameterError` naming the key (``lqr_Q``: not a symmetric ``2n x 2n``
+    matrix or its diagonal, not positive semi-definite, or ``(A, Q)`` not detectable; ``lqr_R``: not > 0;
+    ``lqr_q_eq``: not ``n`` numbers or not an equilibrium), or naming ``plant`` (its linearisation is not
+    stabilisable: the uncontrollable modes in the problem)."""
+    n = int(plant.n)
+    if "lqr_Q" not in given or "lqr_R" not in given:
+        missing = "lqr_R" if "lqr_Q" in given else "lqr_Q"
+        raise ParameterError("lqr_surface", missing, "be given with " + ("lqr_Q" if missing == "lqr_R" else "lqr_R")
+                             + " (the LQR weights design the surface together)")  # fmt: skip
+    if int(plant.m) != 1 or not 1 <= n <= MAX_DOF:
+        raise ParameterError("lqr_surface", "plant", f"have one input and 1 to {MAX_DOF} axes for an LQR surface, "
+                             f"it has {n} axes and {plant.m} inputs", plant.name)  # fmt: skip
+    Qm, R = lqr_weights(n, given["lqr_Q"], given["lqr_R"], ("lqr_Q", "lqr_R"))
+    q_eq = given.get("lqr_q_eq")
+    try:
+        q0 = _q_eq(plant, q_eq)
+        A, B = linearize(plant, q0)
+    except InputError as err:
+        raise ParameterError("lqr_surface", "lqr_q_eq", f"be an equilibrium of the plant ({err})", q_eq) from None
+    bad = uncontrollable_modes(A, B)
+    if bad.size:
+        modes = ", ".join(f"{complex(x).real:.6g}" + (f"{complex(x).imag:+.6g}j" if abs(complex(x).imag) > 0 else "")
+                          for x in bad)  # fmt: skip
+        raise ParameterError("lqr_surface", "plant", "have a stabilisable linearisation at q_eq = "
+                             f"{q0.tolist()} for an LQR surface; the input does not reach its modes {modes} "
+                             "(Re >= 0)", plant.name)  # fmt: skip
+    try:
+        design = lqr_design(plant, Qm, R, q0, A=A, B=B)
+    except ParameterError:
+        raise
+    except InputError as err:
+        raise ParameterError("lqr_surface", "lqr_Q", f"give a stabilising design ({err})", given["lqr_Q"]) from None
+    return surface_fields(design.K, n)
+
