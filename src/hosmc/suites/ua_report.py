@@ -350,7 +350,8 @@ def _tuning_section(study: Mapping[str, Any]) -> str:
     draws."""
     tu = study["tuning"]
     law = tu["controller"]
-    cost = " + ".join(f"{g(w)} × {HOSMC_METRICS.get(m, m)}" for m, w in tu["cost"].items() if w > 0.0)
+    cost = " + ".join(f"{g(w)} × {HOSMC_METRICS.get(m, HOSMC_METRICS.get(m.split('.')[0], m))}"
+                      for m, w in tu["cost"].items() if w > 0.0)  # fmt: skip
     agg = (f"the mean plus {g(tu['worst_weight'])} × the worst over the draws" if tu["aggregate"] == "mean_worst"
            else f"the CVaR at level {g(tu['cvar_level'])} over the draws")  # fmt: skip
     md = ["### 1.4 Tuning under parameter spread: the aggregated law\n",
@@ -368,7 +369,7 @@ def _tuning_section(study: Mapping[str, Any]) -> str:
             for p, (lo, hi, log) in tu["bounds"].items()]  # fmt: skip
     md.append(md_table(["gain", "OpenSMC's", "tuned", "search range"], body))
     md.append("")
-    md.append(_paired_section(study, "Tuned against OpenSMC's gains on held-out draws",
+    md.append(_paired_section(study, "#### Tuned against OpenSMC's gains on held-out draws",
                               "spread study of section 1.3 (its seed, none of them seen by the tuning)", "crane"))
     return "\n".join(md)
 
