@@ -48,6 +48,10 @@ from typing import Any
 
 import numba
 import numpy as np
+from numba.core import types as nb_types
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic, overload
+from numba.np.arrayobj import make_array, populate_array
 
 from . import _jit
 from .linalg import SINGULAR_TOL, lu_factor, lu_solve, lu_solve_columns
@@ -205,16 +209,68 @@ def _valid_kernel(fn: Callable, view: Callable, slot: int, last: int, errors: di
     return pyvalid
 
 
+def square_view(W: np.ndarray, n: int) -> np.ndarray:
+    """The first ``n * n`` floats of the 1-D work array ``W`` as an ``n x n`` C-contiguous matrix (a view).
+
+    Compiled, the view is built in place (:func:`_square_view`): numba's ``reshape`` calls a C helper at
+    every use, which cost a fifth of the arm's dynamics kernel, and hides the constant shape from the
+    compiler. ``W`` must hold at least ``n * n`` floats (the kernels' ``n_work``); compiled, that is not
+    checked.
+    """
+    return W[: n * n].reshape((n, n))
+
+
+@intrinsic
+def _square_view(typingctx, W, n):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202, ARG001 - numba API
+    """:func:`square_view` in compiled code: the array struct of the view written directly (data, meminfo and
+    parent of ``W``, shape ``(n, n)``, strides ``(8 n, 8)``), as numba's own ``as_strided`` does, but C-contiguous."""
+    if not (isinstance(W, nb_types.Array) and W.ndim == 1 and W.layout == "C" and isinstance(n, nb_types.Integer)):
+        return None
+    sig = W.copy(ndim=2, layout="C")(W, n)
+
+    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
+        ary = make_array(sig.args[0])(context, builder, args[0])
+        out = make_array(sig.return_type)(context, builder)
+        nn = context.cast(builder, args[1], sig.args[1], nb_types.intp)
+        item = ary.itemsize
+        populate_array(out, data=ary.data, shape=[nn, nn], strides=[builder.mul(nn, item), item], itemsize=item,
+                       meminfo=ary.meminfo, parent=ary.parent)  # fmt: skip
+        return impl_ret_borrowed(context, builder, sig.return_type, out._getvalue())
+
+    return sig, codegen
+
+
+@overload(square_view, inline="always")
+def _square_view_overload(W, n):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
+    return lambda W, n: _square_view(W, n)
+
+
+@_jit.njit(inline="always")
+def _fill1(a: np.ndarray, value: float) -> None:
+    """``a.fill(value)`` for a 1-D array: ``fill`` compiled goes through numba's slice assignment, several times
+    the cost of this loop on the few entries of a plant's arrays."""
+    for i in range(a.shape[0]):
+        a[i] = value
+
+
+@_jit.njit(inline="always")
+def _fill2(a: np.ndarray, value: float) -> None:
+    """``a.fill(value)`` for a 2-D array (see :func:`_fill1`)."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            a[i, j] = value
+
+
 def _general_dynamics(view: Callable, call_F: Callable, call_G: Callable) -> Callable:
     """The kernel of the general form: ``F`` and ``G`` straight from the user's functions."""
 
     def dynamics(t, q, qd, p, F, G, W):  # type: ignore[no-untyped-def]
         v = view(p)
-        F.fill(0.0)
-        G.fill(0.0)
+        _fill1(F, 0.0)
+        _fill2(G, 0.0)
         if not (call_F(t, q, qd, v, F, p) and call_G(t, q, qd, v, G, p)):
-            F.fill(math.nan)
-            G.fill(math.nan)
+            _fill1(F, math.nan)
+            _fill2(G, math.nan)
 
     return _jit.njit(dynamics, cache=False)
 
@@ -226,17 +282,17 @@ def _lagrangian_dynamics(view: Callable, call_M: Callable, call_h: Callable, cal
 
     def dynamics(t, q, qd, p, F, G, W):  # type: ignore[no-untyped-def]
         v = view(p)
-        Mw = W[:nn].reshape((n, n))
+        Mw = square_view(W, n)
         piv = W[nn : nn + n]
-        Mw.fill(0.0)
-        F.fill(0.0)
-        G.fill(0.0)
+        _fill2(Mw, 0.0)
+        _fill1(F, 0.0)
+        _fill2(G, 0.0)
         ok = call_M(t, q, qd, v, Mw, p) and call_h(t, q, qd, v, F, p) and call_B(t, q, qd, v, G, p)
         if ok:
             ok = lu_factor(Mw, piv, SINGULAR_TOL)
         if not ok:
-            F.fill(math.nan)
-            G.fill(math.nan)
+            _fill1(F, math.nan)
+            _fill2(G, math.nan)
             return
         lu_solve(Mw, piv, F)
         for i in range(n):
