@@ -81,6 +81,9 @@ class PlantKernels:
     valid_inline: Any = None
     #: plain-Python mode: the last exception text per function ("F", "G", "valid")
     errors: dict[str, str] = dataclasses.field(default_factory=dict)
+    #: the template of each inlinable wrapper (:data:`INLINE_TEMPLATES`), by function: what the disk-cached
+    #: specialised loops (:mod:`hosmc.specialize_cache`) generate again
+    inline_templates: dict[str, str] = dataclasses.field(default_factory=dict)
 
     def last_error(self, function: str | None) -> str | None:
         """The text of the last exception ``function`` raised (plain-Python mode only), or None."""
@@ -104,7 +107,7 @@ def error_slots(n_fields: int) -> tuple[int, int, int]:
 _KERNEL_CACHE: dict[tuple[Any, ...], PlantKernels] = {}
 
 _WRAP_CFUNC = """
-def wrapped(t, x, xd, p):
+def {wrapped}(t, x, xd, p):
     if p.shape[0] > {last}:
         p[{slot}] += 1.0
         r = {ret}
@@ -116,7 +119,7 @@ def wrapped(t, x, xd, p):
 """
 
 _WRAP_TRY = """
-def wrapped(t, x, xd, p):
+def {wrapped}(t, x, xd, p):
     try:
         r = {ret}
     except Exception:
@@ -129,7 +132,7 @@ def wrapped(t, x, xd, p):
 # the inlinable wrapper of a function that returns None on some path (numba types it Optional): None is
 # the user's error, and the product by 1.0 (exact for every float) makes the value a float64 again
 _WRAP_TRY_OPTIONAL = """
-def wrapped(t, x, xd, p):
+def {wrapped}(t, x, xd, p):
     try:
         v = {ret}
     except Exception:
@@ -142,7 +145,7 @@ def wrapped(t, x, xd, p):
 """
 
 _WRAP_PY = """
-def wrapped(t, x, xd, p):
+def {wrapped}(t, x, xd, p):
     try:
         r = {ret}
     except ArithmeticError:
@@ -157,25 +160,40 @@ def wrapped(t, x, xd, p):
 """
 
 
+#: The templates of the inlinable wrappers by name (:attr:`PlantKernels.inline_templates`).
+INLINE_TEMPLATES = {"try": _WRAP_TRY, "try_optional": _WRAP_TRY_OPTIONAL}
+
+
+def wrapper_source(which: str, n: int, template: str, *, fn: str = "fn", nt: str = "NT", name: str = "wrapped") -> str:
+    """The source of the wrapper ``name(t, x, xd, p_array)`` of the function ``which`` ("F", "G", "valid") of a
+    plant with ``n`` fields: it calls the global ``fn(t, x, xd, nt(p[0], ..., p[n-1]))``. The one generator of
+    the wrappers, executed here and written into the disk-cached specialised loops
+    (:mod:`hosmc.specialize_cache`)."""
+    args = ", ".join(f"p[{i}]" for i in range(n))
+    call = f"{fn}(t, x, xd, {nt}({args}))"
+    as_valid = which == "valid"
+    ret = f"1.0 if {call} else 0.0" if as_valid else call if _jit.JIT_ENABLED else f"float({call})"
+    return template.format(
+        ret=ret, last=n + N_ERROR_SLOTS - 1, slot=n + _SLOT[which], fail="0.0" if as_valid else "math.nan",
+        name=which, wrapped=name,
+    )  # fmt: skip
+
+
 def _wrap(
     fn: Callable[..., Any], nt: type, n: int, which: str, errors: dict[str, str], template: str
 ) -> Callable[..., float]:
     """Turn ``fn(t, x, xd, params)`` into ``wrapped(t, x, xd, p_array)`` for a fixed arity ``n``."""
-    args = ", ".join(f"p[{i}]" for i in range(n))
-    call = f"fn(t, x, xd, NT({args}))"
-    as_valid = which == "valid"
-    ret = f"1.0 if {call} else 0.0" if as_valid else call if _jit.JIT_ENABLED else f"float({call})"
-    src = template.format(
-        ret=ret, last=n + N_ERROR_SLOTS - 1, slot=n + _SLOT[which], fail="0.0" if as_valid else "math.nan",
-        name=which,
-    )  # fmt: skip
     ns: dict[str, Any] = {"fn": fn, "NT": nt, "math": math, "errors": errors}
-    exec(src, ns)  # noqa: S102 - generated from field names only, never user text
+    exec(wrapper_source(which, n, template), ns)  # noqa: S102 - generated from field names only, never user text
     return ns["wrapped"]
 
 
-def _always_valid(t: float, x: float, xd: float, p: Any) -> bool:
+def always_valid(t: float, x: float, xd: float, p: Any) -> bool:
+    """The valid-region test of a plant that has none."""
     return True
+
+
+_always_valid = always_valid  # its earlier name (hosmc.vector_plant)
 
 
 def _trial_call(
@@ -248,10 +266,11 @@ def _compile_kernels(
     names = [f.name for f in dataclasses.fields(param_type)]
     nt = namedtuple(f"{param_type.__name__}Tuple", names)  # noqa: PYI024
     _check_functions(name, {"F": F, "G": G, "valid": valid}, params, nt, sample)
-    valid_fn = valid if valid is not None else _always_valid
+    valid_fn = valid if valid is not None else always_valid
     n = len(names)
     errors: dict[str, str] = {}
     built: dict[str, tuple[Any, Any]] = {}
+    templates: dict[str, str] = {}
     for which, fn in (("F", F), ("G", G), ("valid", valid_fn)):
         try:
             if _jit.JIT_ENABLED:
@@ -261,8 +280,8 @@ def _compile_kernels(
                 cf = _jit.cfunc(_jit.PLANT_FN_SIG, _wrap(fj, nt, n, which, errors, _WRAP_CFUNC), cache=False)
                 # compiled when a specialised loop first needs it (the cfunc above has checked fn compiles)
                 optional = any(isinstance(sig.return_type, numba.types.Optional) for sig in fj.nopython_signatures)
-                template = _WRAP_TRY_OPTIONAL if optional and which != "valid" else _WRAP_TRY
-                inl = _jit.njit(_wrap(fj, nt, n, which, errors, template), cache=False)
+                templates[which] = "try_optional" if optional and which != "valid" else "try"
+                inl = _jit.njit(_wrap(fj, nt, n, which, errors, INLINE_TEMPLATES[templates[which]]), cache=False)
             else:
                 cf = inl = _wrap(fn, nt, n, which, errors, _WRAP_PY)
         except Exception as err:
@@ -274,6 +293,7 @@ def _compile_kernels(
     kern = PlantKernels(
         F=built["F"][0], G=built["G"][0], valid=built["valid"][0],
         F_inline=built["F"][1], G_inline=built["G"][1], valid_inline=built["valid"][1], errors=errors,
+        inline_templates=templates,
     )  # fmt: skip
     _KERNEL_CACHE[key] = kern
     return kern

@@ -28,9 +28,10 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import numba
 import numpy as np
 
-from . import _jit
+from . import _jit, specialize_cache
 from .controllers import ControllerParams, get_controller, njit_step_of
 from .loop_rules import check_measurement, is_float_error
 from .plant import Plant
@@ -43,39 +44,50 @@ __all__ = ["RealtimeController"]
 
 #: Compiled step kernels by (controller class, plant F, plant G, buffer layout); one per process.
 _KERNELS: dict[tuple[Any, ...], Callable[..., float]] = {}
+#: The signature of the compiled step: ``(buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev) -> u``.
+RT_SIG = numba.types.float64(numba.types.float64[::1], *([numba.types.float64] * 8))
+
+
+def rt_body(step, F, G, o1, o2, o3, o4, o5, o6, buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev):
+    """The simulator's sample as one call: its stage :func:`hosmc.stages.observe` (estimator, ``F_n, G_n`` at
+    what the controller sees), then ``u = step(cp, state, ..., F_n, G_n, u_prev, info)``. ``o1 .. o6`` are the
+    ends of cp, state, p_nom, info, estimator parameters and estimator state in ``buf``."""
+    cp = buf[:o1]
+    state = buf[o1:o2]
+    p_nom = buf[o2:o3]
+    info = buf[o3:o4]
+    est = buf[o4:o5]
+    if buf[o6 + 2] != 0.0:  # stopped: the controller's state is undefined after its step raised
+        return math.nan
+    first = buf[o6] == 0.0  # the estimator starts at the first measurement
+    buf[o6] += 1.0  # samples seen
+    if math.isnan(u_prev):  # not given: the previous command was applied as computed
+        u_prev = buf[o6 + 1]
+    # the simulator's stage, the same function: estimator -> F_n, G_n at what the controller sees
+    xh, xdh, F_n, G_n = observe(F, G, p_nom, est, buf[o5:o6], first, t, dt, x, x_dot)
+    u = math.nan
+    try:  # a real call (the step is not inlined), so the try catches what the step raises
+        u = step(cp, state, t, dt, xh, xdh, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
+    except Exception:  # noqa: BLE001 - the user's step: recorded in the flag, reported by the wrapper
+        buf[o6 + 2] = 1.0
+    buf[o6 + 1] = u
+    return u
+
+
+#: :func:`rt_body` inlined (numba IR) into its callers, which pass the step and the plant functions as globals
+#: or constants (a function passed as a value would be a dynamic global, which numba cannot cache)
+rt_body_inline = _jit.njit(rt_body, cache=False, inline="always")
 
 
 def _build_kernel(step: Callable[..., float], F: Callable, G: Callable, layout: tuple[int, ...]) -> Any:
-    """Compile the simulator's sample as one call: its stage :func:`hosmc.stages.observe` (estimator, ``F_n, G_n``
-    at what the controller sees), then ``u = step(cp, state, ..., F_n, G_n, u_prev, info)``."""
-    o1, o2, o3, o4, o5, o6 = layout  # ends of cp, state, p_nom, info, estimator params, estimator state
-
-    def rt_step(buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev):
-        cp = buf[:o1]
-        state = buf[o1:o2]
-        p_nom = buf[o2:o3]
-        info = buf[o3:o4]
-        est = buf[o4:o5]
-        if buf[o6 + 2] != 0.0:  # stopped: the controller's state is undefined after its step raised
-            return math.nan
-        first = buf[o6] == 0.0  # the estimator starts at the first measurement
-        buf[o6] += 1.0  # samples seen
-        if math.isnan(u_prev):  # not given: the previous command was applied as computed
-            u_prev = buf[o6 + 1]
-        # the simulator's stage, the same function: estimator -> F_n, G_n at what the controller sees
-        xh, xdh, F_n, G_n = observe(F, G, p_nom, est, buf[o5:o6], first, t, dt, x, x_dot)
-        u = math.nan
-        try:  # a real call (the step is not inlined), so the try catches what the step raises
-            u = step(cp, state, t, dt, xh, xdh, x_d, x_d_dot, x_d_ddot, F_n, G_n, u_prev, info)
-        except Exception:  # noqa: BLE001 - the user's step: recorded in the flag, reported by the wrapper
-            buf[o6 + 2] = 1.0
-        buf[o6 + 1] = u
-        return u
+    """:func:`rt_body` of one controller, plant and buffer layout, compiled in this process (the fallback of a
+    plant or controller whose specialisation cannot be cached, :mod:`hosmc.specialize_cache`)."""
+    o1, o2, o3, o4, o5, o6 = layout
 
     if not _jit.JIT_ENABLED:
         py_step = step
 
-        def step(*args):  # noqa: ANN002, ANN202 - float errors give NaN, as compiled IEEE arithmetic does
+        def safe_step(*args):  # noqa: ANN002, ANN202 - float errors give NaN, as compiled IEEE arithmetic does
             try:
                 return py_step(*args)
             except Exception as err:
@@ -83,14 +95,19 @@ def _build_kernel(step: Callable[..., float], F: Callable, G: Callable, layout: 
                     return math.nan
                 raise
 
-        return rt_step
-    import numba
-    from numba import types
+        def rt_py(buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev):
+            return rt_body(safe_step, F, G, o1, o2, o3, o4, o5, o6, buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot,
+                           u_prev)  # fmt: skip
 
-    sig = types.float64(types.float64[::1], *([types.float64] * 8))
+        return rt_py
+
+    def rt_step(buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot, u_prev):
+        return rt_body_inline(step, F, G, o1, o2, o3, o4, o5, o6, buf, t, dt, x, x_dot, x_d, x_d_dot, x_d_ddot,
+                              u_prev)  # fmt: skip
+
     # eager compilation with an explicit signature: the first step is not slowed by compilation, and
     # integer arguments (x = 0) are converted instead of triggering a second specialisation
-    return numba.njit(sig, cache=False, error_model=_jit.ERROR_MODEL)(rt_step)
+    return numba.njit(RT_SIG, cache=False, error_model=_jit.ERROR_MODEL)(rt_step)
 
 
 class RealtimeController:
@@ -175,11 +192,14 @@ class RealtimeController:
         self._info = self._buf[layout[2] : layout[3]]
         self._state0 = state0.copy()
         self._est = self._buf[layout[4] :]  # the estimator's state and the sample count
-        kern = plant.kernels
         key = (cls, plant.F, plant.G, type(plant.params), layout)
         kernel = _KERNELS.get(key)
         if kernel is None:
-            kernel = _build_kernel(njit_step_of(cls), kern.F_inline, kern.G_inline, layout)
+            # compiled once per plant, controller, layout and version of the code, then loaded from disk
+            kernel = specialize_cache.realtime_step(plant, cls, layout)
+            if kernel is None:  # a specialisation that cannot be cached: compiled in this process
+                kern = plant.kernels
+                kernel = _build_kernel(njit_step_of(cls), kern.F_inline, kern.G_inline, layout)
             _KERNELS[key] = kernel
         self._kernel = kernel
 

@@ -44,7 +44,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import _jit, rng
+from . import _jit, rng, specialize_cache
 from ._jit import njit
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .controllers.base import check_initial_state
@@ -60,14 +60,18 @@ from .validation import MAX_SUBSTEPS, InputError, ParameterError, check_number
 __all__ = [
     "simulate", "LoopSetup", "LoopInputs", "LoopTraces", "prepare", "run_setup", "loop_inputs", "new_traces",
     "result_of", "closed_loop", "closed_loop_specialized", "n_samples", "DEFAULT_SPECIALIZE", "SIGNAL_ROWS",
-    "with_controller_counter", "with_error_counters",
+    "with_controller_counter", "with_error_counters", "specialized",
 ]  # fmt: skip
 
 #: The default of ``specialize`` for :func:`simulate`, :func:`run_setup`, :func:`hosmc.batch.run_batch` and
-#: :meth:`hosmc.scenario.Scenario.run` (which take it from here): the loop compiled once and cached on disk,
-#: so a new process starts fast. ``True`` trades a per-process compilation for cheaper steps; results are
-#: identical.
-DEFAULT_SPECIALIZE = False
+#: :meth:`hosmc.scenario.Scenario.run` (which take it from here) on a plant with one axis: the loop specialised
+#: to the plant and the controller (their functions inlined), compiled once per plant, controller and version
+#: of the code and then loaded from disk by every process (:mod:`hosmc.specialize_cache`). Where the plant's
+#: functions or the controller cannot be imported again by another process (a lambda, a function of an
+#: interactive session), the first-class loop runs instead: compiled once for every plant and controller,
+#: cached on disk, with dearer steps. ``False`` always runs the first-class loop. Results are identical.
+#: Plants with several axes (:mod:`hosmc.vector_loop`) run their first-class loop unless ``specialize=True``.
+DEFAULT_SPECIALIZE = True
 
 #: Rows of :attr:`LoopTraces.sig`, in order (the remaining traces are ``ref`` and ``info``).
 #: ``u_limited`` is the limiter's output (clip, rate limit: what the controller receives as ``u_prev`` next).
@@ -323,9 +327,9 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
 
 #: The loop compiled once for every plant and controller (first-class function arguments), cached on disk.
 closed_loop = njit(_closed_loop)
-#: The same loop specialised per plant and controller (callees inlined): faster steps, compiled per
-#: process. Selected by ``simulate(..., specialize=True)``.
-closed_loop_specialized = njit(_closed_loop, cache=False)
+#: The same loop specialised per plant and controller (callees inlined): faster steps. Called by the generated
+#: modules of :mod:`hosmc.specialize_cache` with the functions as globals, which cache it on disk.
+closed_loop_specialized = njit(_closed_loop, cache=False, inline="always")
 
 
 
@@ -394,8 +398,15 @@ def new_traces(n_samples_: int, n_info: int, fill: float | None = None) -> LoopT
     )  # fmt: skip
 
 
+def specialized(setup: LoopSetup) -> Any:
+    """The disk-cached module of the loop specialised to the setup's plant and controller
+    (:func:`hosmc.specialize_cache.loop_module`), or None where there is none: the first-class loop runs."""
+    return specialize_cache.loop_module(setup.plant, type(setup.controller))
+
+
 def loop_functions(setup: LoopSetup, specialize: bool) -> tuple[Any, Any, Any, Any, Any]:
-    """The loop and the plant/controller functions to pass it (first-class or inlinable)."""
+    """The loop and the plant/controller functions to pass it (first-class or inlinable; the inlinable ones
+    compile the specialised loop in this process: :func:`specialized` is its disk-cached form)."""
     kern = setup.plant.kernels
     cls = type(setup.controller)
     if specialize:
@@ -450,35 +461,43 @@ def result_of(
         controller_state=dict(zip(c.STATE_NAMES, map(float, cstate[: len(c.STATE_NAMES)]), strict=True)),
         setup=setup,
         wall_time_s=wall_time_s,
-        fail_reason=code.describe(
-            setup.plant.name, error or setup.plant.kernels.last_error(code.function), setup.controller.NAME
-        ),
+        fail_reason=code.describe(setup.plant.name, error or _plain_error(setup, code.function), setup.controller.NAME),
         reason=code,
     )
+
+
+def _plain_error(setup: LoopSetup, function: str | None) -> str | None:
+    # the exception texts of plant functions are recorded in plain-Python mode only (hosmc.plant.PlantKernels)
+    return None if function is None or _jit.JIT_ENABLED else setup.plant.kernels.last_error(function)
 
 
 def run_setup(setup: LoopSetup, specialize: bool = DEFAULT_SPECIALIZE) -> SimResult:
     """Simulate a prepared run and return its traces and status.
 
-    A controller step that raises inside the specialised loop (where its exception leaves the compiled
-    code, no ``try`` can catch it in the inlined step and one around it would cost every step) is run again
-    with the first-class loop, whose results are identical and which stops the run as ``user_error``.
+    ``specialize`` (default :data:`DEFAULT_SPECIALIZE`): the disk-cached specialised loop where there is one
+    (:func:`specialized`), else the first-class loop. A controller step that raises inside the specialised loop
+    (where its exception leaves the compiled code, no ``try`` can catch it in the inlined step and one around
+    it would cost every step) is run again with the first-class loop, whose results are identical and which
+    stops the run as ``user_error``.
     """
-    loop, F, G, valid, ctrl = loop_functions(setup, specialize)
+    spec = specialized(setup) if specialize else None
+    if spec is None:
+        loop, F, G, valid, ctrl = loop_functions(setup, False)
+        setup.plant.kernels.clear_errors()
     inp = loop_inputs(setup)
     tr = new_traces(setup.n_steps + 1, len(setup.controller.INFO_NAMES))
-    kern = setup.plant.kernels
-    kern.clear_errors()
     with _jit.capture_cfunc_errors() as raised:
         wall0 = time.perf_counter()
-        try:
+        if spec is None:
             reason, n_rec, t_end = loop(F, G, valid, ctrl, inp, tr)
-        except Exception:
-            if not (specialize and _jit.JIT_ENABLED):
-                raise
-            return run_setup(setup, specialize=False)
+        else:
+            try:
+                reason, n_rec, t_end = spec.run(inp, tr)
+            except Exception:
+                return run_setup(setup, specialize=False)
         wall = time.perf_counter() - wall0
-    texts = raised.here + getattr(ctrl, "errors", [])  # compiled: numba's swallowed text; plain: the step's
+    # compiled: numba's swallowed text; plain: the step's
+    texts = raised.here + (getattr(ctrl, "errors", []) if spec is None else [])
     return result_of(setup, tr, reason, n_rec, t_end, inp.cstate, wall, texts[0] if texts else None)
 
 
@@ -537,8 +556,12 @@ def prepare(
         if sig is not None and sig.pieces:  # the disturbance kernels evaluate offset, sines and pulses only
             raise ParameterError("simulation", name, "have no pieces (steps, ramps, tables are references)", sig.pieces)
     x0 = (float(x0[0]), float(x0[1]))
-    plant.compile(t0, *x0)  # checks F, G and valid once in plain Python at x0, then compiles them
-    if not plant.is_valid(t0, *x0):
+    # the first time: F, G and valid checked once in plain Python at x0, then compiled (their disk-cached
+    # wrappers of the specialised loops, else the first-class kernels)
+    fns = specialize_cache.plant_module(plant, (t0, *x0))
+    if fns is None:
+        plant.compile(t0, *x0)
+    if not (fns.valid_at(t0, *x0, plant.p_true) > 0.5 if fns is not None else plant.is_valid(t0, *x0)):
         raise InputError(f"simulation parameter 'x0' = {x0} is outside the valid region of plant '{plant.name}'")
     rng.seed_state(seed)  # validates the seed
     blowup = check_number("simulation", "blowup", blowup, lo=0.0, lo_open=True, finite=False)
@@ -570,7 +593,7 @@ def simulate(
     seed: int = 0,
     blowup: float = 1e8,
     estimator: Estimator | None = None,
-    specialize: bool = DEFAULT_SPECIALIZE,
+    specialize: bool | None = None,
 ) -> SimResult:
     """Simulate one closed-loop run.
 
@@ -606,10 +629,15 @@ def simulate(
     blowup : float, optional
         ``|x|`` or ``|x'|`` above this counts as divergence (default 1e8).
     specialize : bool, optional
-        False (default, :data:`DEFAULT_SPECIALIZE`): the loop compiled once for all plants and controllers
-        and cached on disk, so a new process starts fast. True: a loop specialised to this plant and
-        controller, with their functions inlined; each step is cheaper, but it compiles once per process.
-        Results are identical.
+        The loop. True (the default for a plant with one axis, :data:`DEFAULT_SPECIALIZE`): the loop specialised
+        to this plant and controller, their functions inlined; compiled at the first run of a plant and
+        controller with this version of hosmc, cached on disk and loaded by every later process
+        (:mod:`hosmc.specialize_cache`; a change of the plant's code compiles it again). Where the plant's
+        functions or the controller cannot be imported again by another process (a lambda, a function of an
+        interactive session or inside another function), the first-class loop runs instead. False: the
+        first-class loop, compiled once for all plants and controllers and cached on disk, with dearer steps.
+        A plant with several axes runs its first-class loop unless ``specialize=True`` (then compiled once
+        per process). Results are identical.
 
     Returns
     -------
@@ -623,9 +651,9 @@ def simulate(
         return run_vector(prepare_vector(
             plant, controller, x0=x0, T=T, Ts=Ts, n_sub=n_sub, t0=t0, reference=reference, rho=rho, d_u=d_u,
             actuator=actuator, sensor=sensor, seed=seed, blowup=blowup, estimator=estimator,
-        ), specialize=specialize)  # fmt: skip
+        ), specialize=bool(specialize))  # fmt: skip
     setup = prepare(
         plant, controller, x0=x0, T=T, Ts=Ts, n_sub=n_sub, t0=t0, reference=reference, rho=rho, d_u=d_u,
         actuator=actuator, sensor=sensor, seed=seed, blowup=blowup, estimator=estimator,
     )  # fmt: skip
-    return run_setup(setup, specialize=specialize)
+    return run_setup(setup, specialize=DEFAULT_SPECIALIZE if specialize is None else specialize)
