@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..simulator import DEFAULT_SPECIALIZE
 from .spec import load_study
 from .summary import _fmt, summary_rows
 from .sweep import run_sweep
@@ -44,8 +45,10 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--specialize",
-        action="store_true",
-        help="compile the loop specialised per controller: faster steps, slower start (same results)",
+        action=argparse.BooleanOptionalAction,
+        default=DEFAULT_SPECIALIZE,
+        help="the loop specialised per plant and controller, compiled once and cached on disk (default); "
+        "--no-specialize: the first-class loop (same results)",
     )
     parser.add_argument(
         "--force",

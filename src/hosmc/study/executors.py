@@ -17,6 +17,7 @@ from ..scenario import (
     Scenario,
     ScenarioError,
 )
+from ..simulator import DEFAULT_SPECIALIZE
 from ..vector_loop import VectorSetup
 from .spec import Study
 
@@ -102,7 +103,9 @@ def _compute_chunk(ch: _Chunk, workers: int, specialize: bool, names: tuple[str,
     return cols
 
 
-def run_chunk(study: Study, start: int, stop: int, workers: int = 1, specialize: bool = False) -> dict[str, Any]:
+def run_chunk(
+    study: Study, start: int, stop: int, workers: int = 1, specialize: bool = DEFAULT_SPECIALIZE
+) -> dict[str, Any]:
     """Simulate runs ``start .. stop-1`` of ``study``; return their columns (see :func:`columns_of`).
 
     Module-level and deterministic, so a Dask worker can run it: the result depends only on the study and

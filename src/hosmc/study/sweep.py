@@ -15,6 +15,7 @@ from ..batch import max_workers
 from ..scenario import (
     ScenarioError,
 )
+from ..simulator import DEFAULT_SPECIALIZE
 from .executors import _run_dask, _run_local
 from .progress import progress_bar
 from .spec import Study
@@ -48,7 +49,7 @@ def run_sweep(
     scheduler: str | None = None,
     workers: int | None = None,
     chunk_size: int | None = None,
-    specialize: bool = False,
+    specialize: bool = DEFAULT_SPECIALIZE,
     progress: bool = True,
     plots: bool = True,
     on_chunk: Callable[[int, int], None] | None = None,
@@ -74,8 +75,8 @@ def run_sweep(
     chunk_size : int, optional
         Runs per chunk (default: the study's ``chunk_size``); it does not change the results.
     specialize : bool
-        Use the per-process specialised loop (faster steps, a few seconds of compilation per controller and
-        process) instead of the disk-cached one. Results are identical.
+        The loop specialised per plant and controller, compiled once and cached on disk (default,
+        :data:`hosmc.simulator.DEFAULT_SPECIALIZE`), or the first-class loop. Results are identical.
     progress : bool
         Show a progress bar (runs done, rate, ETA) on stderr.
     plots : bool

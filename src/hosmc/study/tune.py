@@ -69,6 +69,7 @@ from typing import Any
 from ..batch import max_workers
 from ..results import atomic_write_text, dumps_json
 from ..scenario import ScenarioError
+from ..simulator import DEFAULT_SPECIALIZE
 from .progress import progress_bar
 from .store import StoreError
 from .tune_best import best_toml
@@ -136,7 +137,7 @@ def tune(
     workers: int | None = None,
     progress: bool = False,
     force: bool = False,
-    specialize: bool = False,
+    specialize: bool = DEFAULT_SPECIALIZE,
     plots: bool = True,
     budget: int | None = None,
     on_round: Callable[[int], None] | None = None,
@@ -158,7 +159,8 @@ def tune(
         Write into a directory of files no hosmc command wrote (kept; refused if one bears the name of an
         output, :func:`hosmc.outdir.claim`).
     specialize : bool
-        Use the loop specialised per controller (faster steps, compiled per process); same results.
+        The loop specialised per plant and controller, cached on disk (default,
+        :data:`hosmc.simulator.DEFAULT_SPECIALIZE`), or the first-class loop; same results.
     plots : bool
         Write the plots.
     budget : int, optional
@@ -272,7 +274,9 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         help="write into --out even though it holds files no hosmc command wrote (kept; refused if one bears the "
         "name of an output of the tuning run)",
     )
-    parser.add_argument("--specialize", action="store_true", help="specialised compiled loop (same results)")
+    parser.add_argument("--specialize", action=argparse.BooleanOptionalAction, default=DEFAULT_SPECIALIZE,
+                        help="the specialised loop, cached on disk (default); --no-specialize: the first-class loop "
+                        "(same results)")  # fmt: skip
     parser.add_argument("--no-plots", action="store_true", help="do not write plots")
     parser.add_argument("--allow-large", action="store_true",
                         help="run a study whose estimated work exceeds the limits (1e11 simulated samples, 1e6 "

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..batch import run_batch
 from ..metrics import MetricSpec
+from ..simulator import DEFAULT_SPECIALIZE
 from ..validation import ParameterError
 from .executors import run_grouped
 from .spec import Study
@@ -75,7 +76,7 @@ def evaluate_candidates(
     candidates: Sequence[dict[str, float]],
     *,
     workers: int | None = None,
-    specialize: bool = False,
+    specialize: bool = DEFAULT_SPECIALIZE,
     hf_share: bool = False,
 ) -> list[CandidateEval]:
     """Simulate every candidate on every run of ``runs`` in one batch call; the cost of each candidate."""
