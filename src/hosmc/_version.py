@@ -16,7 +16,8 @@ __version__ = "0.1.0"
 
 @functools.cache
 def code_fingerprint() -> str:
-    """SHA-256 (hex) of hosmc's Python sources: every ``*.py`` file of the package, by relative path.
+    """SHA-256 (hex) of hosmc's Python sources: every ``*.py`` file of the package, by relative path, outside
+    ``__pycache__`` (where the compiled cache keeps the modules it generates, :mod:`hosmc.specialize_cache`).
 
     Any change to the code that computes a run changes it; so do changes that do not (a docstring), which
     costs a recomputation, never a wrong result. Computed once per process (about 150 files).
@@ -24,6 +25,8 @@ def code_fingerprint() -> str:
     root = Path(__file__).parent
     h = hashlib.sha256()
     for p in sorted(root.rglob("*.py")):
+        if "__pycache__" in p.relative_to(root).parts:
+            continue
         rel = p.relative_to(root).as_posix().encode()
         data = p.read_bytes()
         h.update(len(rel).to_bytes(8, "little") + rel + len(data).to_bytes(8, "little") + data)

@@ -224,6 +224,7 @@ def _write(path: Path, text: str) -> None:
 
 
 def _import(path: Path, name: str) -> Any:
+    """The generated module ``name`` at ``path``, imported once per process."""
     mod = sys.modules.get(name)
     if mod is not None:
         return mod
@@ -237,6 +238,15 @@ def _import(path: Path, name: str) -> Any:
         del sys.modules[name]
         raise
     return mod
+
+
+def _import_or_none(path: Path, name: str) -> Any:
+    # a user module found here by its name but not importable as such (its directory left sys.path, or its
+    # object renamed since): no specialisation, the first-class loop runs
+    try:
+        return _import(path, name)
+    except (ImportError, AttributeError):
+        return None
 
 
 def load(name: str) -> Any:
@@ -313,7 +323,7 @@ def plant_module(plant: Plant, sample: tuple[float, float, float] = (0.0, 0.0, 0
                 ]  # fmt: skip
                 _write(path, _PLANT_SRC.format(plant=plant.name, nt_name=f"{type(plant.params).__name__}Tuple",
                                                fields=fields, functions="".join(parts)))  # fmt: skip
-            mod = _import(path, name)
+            mod = _import_or_none(path, name)
         _PLANTS[ident] = mod
         return mod
 
@@ -387,7 +397,7 @@ def loop_module(plant: Plant, cls: type) -> Any:
             path = d / f"{name}.py"
             _write(path, _LOOP_SRC.format(plant=plant.name, ctrl=cls.__name__, plant_module=pm.__name__,
                                           module=module, qualname=qualname))  # fmt: skip
-            mod = _import(path, name)
+            mod = _import_or_none(path, name)
         _LOOPS[ident] = mod
         return mod
 
