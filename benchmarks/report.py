@@ -627,7 +627,9 @@ def _section_startup(r: dict[str, Any]) -> list[str]:
         "",
     ]
     rows = []
-    for name in ("default", "specialized"):
+    for name in ("default", "first_class", "specialized"):
+        if name not in s:
+            continue
         d = s[name]
         b = d["cached_breakdown_median"]
         rows.append([name, fmt_s(d["cold_s"]), fmt_s(d["cached_s"]), _spread(d["cached"]), fmt_s(b["import_s"]),
@@ -639,6 +641,16 @@ def _section_startup(r: dict[str, Any]) -> list[str]:
               f"the first process after any edit of the package pays: {fmt_s(d['cold_s'])} for the default loop "
               f"against {fmt_s(d['cached_s'])} once cached. An edit never runs machine code compiled from the "
               "code before it.", ""]  # fmt: skip
+    pc = s.get("plant_change")
+    if pc:
+        L += [f"A user plant in its own file, edited between two processes: the first process after the edit takes "
+              f"{fmt_s(pc['after_edit_s'])} ({fmt_s(pc['compile_after_edit_s'])} more than with its loop cached, "
+              f"{fmt_s(pc['cached_s'])}: the compilation of the new plant's specialised loop); the next one "
+              f"{fmt_s(pc['cached_after_edit_s'])}.", ""]  # fmt: skip
+    if "numba_floor_s" in s:
+        L += [f"Any process pays {fmt_s(s['numba_floor_s']['median'])} before its first cached numba function "
+              "returns (numba's import, compiler and extension start-up, one trivial function loaded from disk).",
+              ""]  # fmt: skip
     return L
 
 

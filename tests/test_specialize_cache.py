@@ -105,15 +105,15 @@ def test_a_user_plant_edited_between_processes_runs_its_new_code(tmp_path):
     module = tmp_path / "hosmc_probe_user_plant.py"
     prelude = "import hosmc_probe_user_plant as m\nplant = hosmc.Plant('probe', m.F, m.G, m.P())"
     runs = []
-    # a global constant the function reads, then the function's own code
-    for K, extra in (("1.0", ""), ("2.5", ""), ("2.5", "0.5 * xd + ")):
+    # the function's own code changes (a constant it reads: test_the_digest_follows_code_constants_and_helpers)
+    for K, extra in (("1.0", ""), ("1.0", "0.5 * xd + ")):
         module.write_text(USER_PLANT.format(K=K, F_extra=extra))
         out = _child(tmp_path, prelude, first_class=True)
         assert out["specialized"]
         assert out["x"] == out["x_first_class"]  # the specialised loop runs the file as it is now
         runs.append(out)
-    assert len({r["file"] for r in runs}) == 3
-    assert runs[0]["x"] != runs[1]["x"] != runs[2]["x"]
+    assert runs[0]["file"] != runs[1]["file"]
+    assert runs[0]["x"] != runs[1]["x"]
 
 
 @dataclass(frozen=True)
