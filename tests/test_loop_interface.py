@@ -16,6 +16,7 @@ import pytest
 import hosmc
 from hosmc import batch
 from hosmc.results import STATUS_NAMES, Reason, Status
+from hosmc.scenario import Scenario
 from hosmc.simulator import DEFAULT_SPECIALIZE, prepare, run_setup, simulate
 
 RHO = hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, math.pi / 2),))
@@ -34,7 +35,10 @@ def test_simulate_has_prepares_explicit_keyword_only_signature():
 
 
 def test_one_default_for_specialize():
-    assert inspect.signature(simulate).parameters["specialize"].default is DEFAULT_SPECIALIZE
+    # simulate and Scenario.run dispatch to the loops of plants with several axes too: None stands for
+    # DEFAULT_SPECIALIZE on a plant with one axis and for the first-class loop on one with several
+    assert inspect.signature(simulate).parameters["specialize"].default is None
+    assert inspect.signature(Scenario.run).parameters["specialize"].default is None
     assert inspect.signature(run_setup).parameters["specialize"].default is DEFAULT_SPECIALIZE
     assert inspect.signature(batch.run_batch).parameters["specialize"].default is DEFAULT_SPECIALIZE
 
