@@ -89,7 +89,7 @@ def test_kernel_reads_fields_by_name_whatever_their_order(cls, path):
 def test_user_controller_in_the_loop_and_in_realtime():
     """The packed-array contract is unchanged for the simulator, its specialised loop and RealtimeController."""
     plant = hosmc.inverted_pendulum()
-    a = hosmc.simulate(plant, SmallBig(big=0.5, small=0.0), x0=(0.1, 0.0), T=0.05, Ts=1e-3)
+    a = hosmc.simulate(plant, SmallBig(big=0.5, small=0.0), x0=(0.1, 0.0), T=0.05, Ts=1e-3, specialize=False)
     b = hosmc.simulate(plant, SmallBig(big=0.5, small=0.0), x0=(0.1, 0.0), T=0.05, Ts=1e-3, specialize=True)
     np.testing.assert_array_equal(a["u"], b["u"])
     assert a["u"][0] == 0.5 - 0.1 and np.array_equal(a["ctrl.big"], np.full(len(a.t), 0.5))

@@ -90,11 +90,12 @@ def test_compiled_and_python_paths_agree(tmp_path):
 
 @pytest.mark.parametrize("name", ["apid_tosmc", "atosmc"])
 def test_specialize_is_bit_identical(name):
-    """simulate(..., specialize=True) (callees inlined) gives exactly the same bits as the default loop."""
+    """simulate(..., specialize=True) (callees inlined, the default) gives exactly the same bits as the
+    first-class loop."""
     plant = hosmc.inverted_pendulum()
     rho = hosmc.Signal(offset=1.0, sines=(hosmc.Sine(1.0, np.pi / 2),))
     kw = dict(x0=(np.pi / 8, 0.0), T=1.0, Ts=1e-3, rho=rho, d_u=hosmc.pulse(1000.0, 0.5, 1e-3))
-    a = hosmc.simulate(plant, name, **kw)
+    a = hosmc.simulate(plant, name, specialize=False, **kw)
     b = hosmc.simulate(plant, name, specialize=True, **kw)
     assert a.status == b.status == "ok"
     assert a.signals.keys() == b.signals.keys()
