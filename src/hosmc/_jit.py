@@ -4,10 +4,11 @@ Every kernel in hosmc is a plain Python function. At import time it is compiled 
 ``HOSMC_DISABLE_JIT=1`` (or numba's own ``NUMBA_DISABLE_JIT=1``) is set, in which case the very same
 function runs as Python. Nothing is written twice, so the two paths can be compared bit for bit.
 
-Plant functions and controller steps enter the simulation loop as numba first-class functions
-(``cfunc`` objects of a fixed signature). The loop is then compiled once, cached on disk, and reused for
-every plant and controller, including user-defined ones: a new plant compiles only its own small
-functions, never the loop again.
+Plant functions and controller steps enter the first-class loop as numba first-class functions (``cfunc``
+objects of a fixed signature). That loop is compiled once, cached on disk, and reused for every plant and
+controller, including user-defined ones: a new plant compiles only its own small functions, never the loop
+again. The default loop is specialised to one plant and controller instead and cached per pair
+(:mod:`hosmc.specialize_cache`, which writes its generated modules under :func:`cache_dir`).
 
 The disk cache follows the code (:func:`cache_dir`). numba's own cache checks only the source file of the
 function it compiles, not the modules whose functions it calls (and inlines): after an edit of

@@ -27,8 +27,11 @@ How a run ends is one :class:`hosmc.results.Reason` code returned by the kernel:
 * a controller step that raised is ``user_error`` too, naming the controller, at the sample where it raised
   (its error counter is the slot after the packed parameters, :func:`hosmc.controllers.base.counted_step`).
 
-The loop kernel takes the plant functions and the controller step as numba first-class functions, so it is
-compiled once (and cached on disk) for every plant and controller. Its inputs are one
+The loop kernel is one function compiled two ways: specialised to a plant and a controller (their functions
+inlined; the default, cached on disk per plant and controller by :mod:`hosmc.specialize_cache`), and with the
+plant functions and the controller step as numba first-class functions, compiled once (and cached on disk)
+for every plant and controller (``specialize=False``, and where a specialisation cannot be cached). Its inputs
+are one
 :class:`LoopInputs` and its outputs one :class:`LoopTraces`, both built here (:func:`loop_inputs`,
 :func:`new_traces`) and turned into a :class:`~hosmc.results.SimResult` in one place
 (:func:`result_of`) for single runs, batches and the adapters alike.
