@@ -53,6 +53,8 @@ def imported_units(path: Path) -> set[str]:
 def graph() -> dict[str, set[str]]:
     g: dict[str, set[str]] = {}
     for p in SRC.rglob("*.py"):
+        if "__pycache__" in p.relative_to(SRC).parts:  # the compiled cache's generated modules are no units
+            continue
         u = unit_of(p)
         g.setdefault(u, set()).update(imported_units(p) - {u})
     return g
