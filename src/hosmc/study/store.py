@@ -45,6 +45,9 @@ _META_HASH = b"hosmc.study_hash"
 STUDY_JSON, LOCK_FILE, MANIFEST = "study.json", "sweep.lock", "manifest.jsonl"
 #: Files the sweep writes directly into the output directory (replaced on every sweep).
 OUTPUTS = (STUDY_JSON, LOCK_FILE, "runs.parquet", "summary.csv", "summary.md", "levels.csv", "chunks", "plots")
+#: Runs per row group of ``runs.parquet`` (and per batch its readers take): the memory of assembling and of
+#: summarising is bounded by it, not by the number of runs.
+ROW_GROUP = 1 << 16
 _SHA_RE = re.compile(r"^[0-9a-f]{64}$")
 _NAME_IN_LINE = re.compile(r"chunk-\d{10}-\d{10}\.parquet")
 _RANGE_IN_LINE = re.compile(r'"start":(\d+),"stop":(\d+)')
@@ -415,30 +418,59 @@ class ChunkStore:
         return path
 
     def assemble(self) -> Path:
-        """Concatenate the verified chunks in run-id order into ``runs.parquet`` (atomically)."""
-        import pyarrow as pa
+        """Stream the verified chunks in run-id order into ``runs.parquet`` (atomically).
+
+        One chunk is in memory at a time, plus one row group of :data:`ROW_GROUP` runs: the row groups of
+        ``runs.parquet`` are cut at multiples of it whatever the chunk size, so the file is the same bytes for
+        any chunking (and its memory does not grow with the number of runs)."""
         import pyarrow.parquet as pq
 
-        tables = []
-        for _, e in sorted(self.done.items()):
-            path = self.chunks / e.file
-            try:
-                data = path.read_bytes()
-            except OSError as err:
-                raise StoreError(path, f"cannot be read ({err.strerror or err}); rerun the sweep") from None
-            if len(data) != e.size or _sha256(data) != e.sha256:
-                raise StoreError(path, "changed while the sweep ran (checksum mismatch); rerun the sweep")
-            tables.append(pq.read_table(pa.BufferReader(data)))
-        table = pa.concat_tables(tables) if tables else _table(self.study, {n: [] for n, _ in columns_of(self.study)})
-        rid = table.column("run_id").to_numpy()
-        if not np.array_equal(rid, np.arange(self.study.n_runs)):
+        entries = [e for _, e in sorted(self.done.items())]
+        cur = 0
+        for e in entries:  # the manifest must tile the runs before any byte is read
+            if e.start != cur:
+                break
+            cur = e.stop
+        if cur != self.study.n_runs or not entries:
             raise StoreError(
                 self.chunks, f"the chunks do not cover runs 0..{self.study.n_runs - 1} exactly once; rerun the sweep"
             )
-        table = table.replace_schema_metadata({_META_HASH: self.study.hash.encode()})
+        schema = _table(self.study, {n: [] for n, _ in columns_of(self.study)}).schema  # carries the study hash
+
+        def write(f: IO[bytes]) -> None:
+            import pyarrow as pa
+
+            with pq.ParquetWriter(f, schema, compression="zstd") as w:
+                pending = None
+                for e in entries:
+                    t = self._read_chunk(e)
+                    pending = t if pending is None else pa.concat_tables([pending, t])
+                    while pending.num_rows >= ROW_GROUP:
+                        w.write_table(pending.slice(0, ROW_GROUP).combine_chunks(), row_group_size=ROW_GROUP)
+                        pending = pending.slice(ROW_GROUP)
+                if pending is not None and pending.num_rows:
+                    w.write_table(pending.combine_chunks(), row_group_size=ROW_GROUP)
+
         path = self.out / "runs.parquet"
-        atomic_write(path, _parquet_bytes(table))
+        atomic_write(path, write)
         return path
+
+    def _read_chunk(self, e: _Entry) -> Any:
+        """The table of a chunk file, checked again against its manifest entry and its run ids."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        path = self.chunks / e.file
+        try:
+            data = path.read_bytes()
+        except OSError as err:
+            raise StoreError(path, f"cannot be read ({err.strerror or err}); rerun the sweep") from None
+        if len(data) != e.size or _sha256(data) != e.sha256:
+            raise StoreError(path, "changed while the sweep ran (checksum mismatch); rerun the sweep")
+        table = pq.read_table(pa.BufferReader(data)).replace_schema_metadata({_META_HASH: self.study.hash.encode()})
+        if not np.array_equal(table.column("run_id").to_numpy(), np.arange(e.start, e.stop)):
+            raise StoreError(path, f"does not hold runs {e.start}..{e.stop - 1}; rerun the sweep")
+        return table
 
     def n_chunk_files(self) -> int:
         """Chunk files the sweep has written and verified (for messages)."""
