@@ -83,7 +83,8 @@ def test_shipped_studies_load_with_their_base_inside_the_package() -> None:
     for f in sorted(resources.study_dir().glob("*.toml")):
         if f.name in tuning:
             continue
-        st = load_study(f)
+        # the base is what is checked; every sample of a million-run study would take a quarter of an hour
+        st = load_study(f, validate=f.name != "million_setpoint.toml")
         assert st.base == "../scenarios/setpoint.toml", f
     pytest.importorskip("optuna")
     from hosmc.study import load_tune

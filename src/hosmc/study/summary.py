@@ -14,20 +14,22 @@ from ..controllers import REGISTRY as CONTROLLERS
 from ..metrics import NORM_ROW, MetricSpec
 from ..results import atomic_write_text
 from .spec import Study, _value_type
-from .store import ROW_GROUP
 
 #: Metrics the summary reports (TV is the chattering: total variation over the chattering window).
 SUMMARY_METRICS: tuple[str, ...] = ("IAE", "ISE", "TV")
 
 
 def _batches(runs: Path, columns: Sequence[str]) -> Iterator[dict[str, np.ndarray]]:
-    """The columns of ``runs.parquet``, a row group at a time (:data:`~hosmc.study.store.ROW_GROUP` runs):
-    every summary reads the file this way, so its memory does not grow with the number of runs."""
+    """The columns of ``runs.parquet``, a row group at a time (:data:`~hosmc.study.store.ROW_GROUP` runs, as
+    :meth:`hosmc.study.store.ChunkStore.assemble` writes it): every summary reads the file this way, so its
+    memory does not grow with the number of runs."""
     import pyarrow.parquet as pq
 
     with pq.ParquetFile(runs) as pf:
-        for b in pf.iter_batches(batch_size=ROW_GROUP, columns=list(columns)):
-            yield {c: b.column(c).to_numpy(zero_copy_only=False) for c in columns}
+        # read_row_group, not iter_batches: the latter reads ahead and grows with the file
+        for i in range(pf.num_row_groups):
+            t = pf.read_row_group(i, columns=list(columns))
+            yield {c: t.column(c).to_numpy(zero_copy_only=False) for c in columns}
 
 
 #: A selection of values by group in one batch of columns: ``{group: finite values of the batch}``.
