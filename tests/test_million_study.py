@@ -144,7 +144,8 @@ print(json.dumps(peaks))
 def test_assembling_and_summarising_take_memory_independent_of_the_runs(tmp_path):
     """runs.parquet and the summary of 8192 and of 32,768 runs (chunks of 1024, row groups of 2048), in a fresh
     process: the peak of the Python heap (tracemalloc, numpy included) and of Arrow's memory pool while
-    assembling, summarising and reading the plotted distributions does not grow with the runs. Holding every run's columns would take 4x more."""
+    assembling, summarising and reading the plotted distributions does not grow with the runs. Holding every
+    run's columns would take 4x more."""
     p = subprocess.run([sys.executable, "-c", MEASURE, str(tmp_path), str(Path(__file__).parent)],
                        capture_output=True, text=True, timeout=600)  # fmt: skip
     assert p.returncode == 0, p.stderr[-2000:]
@@ -175,3 +176,54 @@ def test_order_statistics_are_numpy_s_median_and_percentile(tmp_path):
             got = summary_mod._stats_of(*stats[k])
             want = (np.median(v), np.percentile(v, 90.0), np.max(v)) if len(v) else (math.nan,) * 3
             np.testing.assert_array_equal(got, want)
+
+
+SMALL = f"""
+[study]
+name = "resume_small"
+base = "{ROOT / 'scenarios' / 'setpoint.toml'}"
+controllers = ["apid_tosmc"]
+mode = "monte_carlo"
+samples = 4
+seed = SEED
+chunk_size = 2
+
+[set.scenario]
+T = 1.0
+[set.metrics]
+chattering_window = [0.5, 1.0]
+[set.disturbance.d_u]
+pulses = [{{ magnitude = 1000.0, start = 0.5, duration = 1e-3 }}]
+
+[[vary]]
+key = "plant.true.mc"
+dist = "relative"
+pct = 30.0
+"""
+
+
+def test_a_resumed_sweep_does_not_validate_every_sample_again(tmp_path, monkeypatch, capsys):
+    """hosmc sweep parses every sample before it begins (a quarter of an hour for the million-run study), not
+    again when it resumes the same study; another study in the directory is validated, then refused."""
+    from hosmc.cli import main
+    from hosmc.study import command, spec
+
+    calls = []
+    real = spec._validate_samples
+
+    def counted(study, progress=False):
+        calls.append(study.n_samples)
+        return real(study, progress)
+
+    monkeypatch.setattr(spec, "_validate_samples", counted)
+    monkeypatch.setattr(command, "_validate_samples", counted, raising=False)
+    f, out = tmp_path / "s.toml", tmp_path / "out"
+    f.write_text(SMALL.replace("SEED", "1"))
+    argv = ["sweep", str(f), "--out", str(out), "--quiet", "--no-plots"]
+    assert main(argv) == 0 and calls == [4]
+    (out / "runs.parquet").unlink()
+    assert main(argv) == 0 and calls == [4]  # resumed: nothing validated, nothing computed
+    assert "(0 computed)" in capsys.readouterr().out
+    f.write_text(SMALL.replace("SEED", "2"))
+    assert main(argv) == 2 and calls == [4, 4]
+    assert "holds a different study" in capsys.readouterr().err

@@ -7,7 +7,8 @@ import sys
 import time
 from pathlib import Path
 
-from .spec import load_study
+from .spec import _validate_samples, load_study
+from .store import validated_before
 from .summary import _fmt, summary_rows
 from .sweep import run_sweep
 
@@ -59,8 +60,10 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Run ``hosmc sweep``: validate the study, run or resume it, write the results; return the exit code."""
-    study = load_study(args.study, progress=not args.quiet)
+    study = load_study(args.study, validate=False)
     out = Path(args.out) if args.out else Path("results") / study.name
+    if not validated_before(study, out):  # a resumed sweep was validated when it began
+        _validate_samples(study, progress=not args.quiet)
     t0 = time.perf_counter()
     try:
         res = run_sweep(

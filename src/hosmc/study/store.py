@@ -185,6 +185,20 @@ def _recorded(sj: Path) -> tuple[str, dict[str, Any]]:
     return digest, rec
 
 
+def validated_before(study: Study, out: str | os.PathLike[str]) -> bool:
+    """Whether ``out`` holds a sweep of this very study (its hash, which covers hosmc's code, in ``study.json``).
+
+    ``hosmc sweep`` validates every sample before it begins a sweep; resuming the same study into the same
+    directory need not parse them all again (a quarter of an hour for 10^6 samples)."""
+    sj = Path(out) / STUDY_JSON
+    if not sj.is_file():
+        return False
+    try:
+        return _recorded(sj)[0] == study.hash
+    except StoreError:
+        return False  # corrupt: the sweep itself reports it, after the validation
+
+
 def lock_output_dir(
     out: Path, lock_name: str, command: str, outputs: Collection[str], force: bool, writer: str
 ) -> Any:
