@@ -409,6 +409,36 @@ def _section_batch(r: dict[str, Any]) -> list[str]:
     return L
 
 
+def _section_study(r: dict[str, Any]) -> list[str]:
+    s = r.get("million_study") or {}
+    L = ["## 3a. A study at a million runs", ""]
+    if s.get("status") != "ok":
+        return [*L, f"Not measured: {s.get('status', 'not run')}.", ""]
+    c = s["configs"]
+    L += [
+        f"`{s['study']}` (10^6 draws of the setpoint scenario under parameter spread, sensor noise and an actuator "
+        "fault, one controller) swept by `hosmc.study.run_sweep` on its first draws (local backend, no plots), each "
+        "configuration in a fresh process after a warm-up sweep; the wall time covers the simulation, the chunk "
+        f"files, the streamed `runs.parquet` and the summary. **{s['note']}.**",
+        "",
+    ]
+    rows = [[f"{v['draws']:,}", v["workers"], fmt_s(v["wall_s"]), f"{v['runs_per_s']:,.0f}",
+             f"{v['runs_per_s'] / v['workers']:,.0f}", f"{v['peak_rss_mb']:.0f}", f"{v['output_mb']:.1f}"]
+            for v in (c["one_worker"], c["all_cores_small"], c["all_cores"])]  # fmt: skip
+    L += _table(["draws", "workers", "wall", "runs/s", "runs/s/core", "peak RSS [MB]", "output [MB]"], rows)
+    L += [
+        f"Runs per second per core on {s['cores']} cores: **{s['runs_per_s_per_core']:,.0f}** (parallel efficiency "
+        f"{s['parallel_efficiency']:.2f}); peak RSS {s['peak_rss_mb']:.0f} MB for {c['all_cores']['draws']:,} draws "
+        f"and {s['peak_rss_mb_small']:.0f} MB for {c['all_cores_small']['draws']:,} "
+        f"(ratio {s['peak_rss_ratio_large_to_small']:.2f}). Validating each sample before the sweep: "
+        f"{1e3 * s['validation_s_per_sample']:.2f} ms. At this rate the whole study takes "
+        f"{s['projected_full_study_s'] / 3600:.1f} h here (validation included); 10^8 runs in one hour need "
+        f"**{s['cores_for_1e8_in_1h']:,.0f} such cores**, 10^6 runs in one minute {s['cores_for_1e6_in_1min']:,.0f}.",
+        "",
+    ]
+    return L
+
+
 def _section_latency(r: dict[str, Any]) -> list[str]:
     s = r.get("step_latency_us") or {}
     if "all_us" not in s:
@@ -1023,6 +1053,7 @@ def write_markdown(results: dict[str, Any], path: Path) -> None:
     L += _section_arm(results)
     L += _section_crane(results)
     L += _section_batch(results)
+    L += _section_study(results)
     L += _section_latency(results)
     L += _section_implicit(results)
     L += _section_tune(results)

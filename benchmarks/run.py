@@ -31,6 +31,7 @@ SECTIONS = {
     "latency": "step_latency_us",
     "startup": "startup_s",
     "batch": "batch",
+    "study": "million_study",
     "implicit": "implicit_laws",
     "tune": "tune",
     "hil": "hil_loop",
