@@ -2,12 +2,13 @@
 
 The study's first draws (a slice: the same draws as the whole study's first ones, ``[study] samples``
 lowered) are swept by :func:`hosmc.study.run_sweep` (local backend, the disk-cached loop, no plots) into a
-fresh directory: quick mode 5,000 draws on 1 worker and 5,000 and 20,000 on every core, full mode 20,000 and
-100,000. Each configuration runs in its own fresh process, after a warm-up sweep of a few draws that loads
-the kernels; its peak RSS mark is reset after the warm-up, so the peak is the sweep's (the chunk pipeline,
-the chunk files, the streamed ``runs.parquet`` and the summary). Two slice sizes 4-5x apart show whether the
-memory grows with the runs. The wall time is that of ``run_sweep`` (simulation, chunk files, assembly,
-summary); the validation of every sample that ``hosmc sweep`` does first is measured apart, per sample.
+fresh directory, in chunks of 1000 runs: quick mode 5,000 draws on 1 worker and 5,000 and 20,000 on every
+core, full mode 20,000 and 100,000. Each configuration runs in its own fresh process, after a warm-up sweep
+of a few draws that loads the kernels; its peak RSS mark is reset after the warm-up, so the peak is the
+sweep's (the chunk pipeline, the chunk files, the streamed ``runs.parquet`` and the summary). Two slice
+sizes 4-5x apart show whether the memory grows with the runs. The wall time is that of ``run_sweep``
+(simulation, chunk files, assembly, summary); the validation of every sample that ``hosmc sweep`` does
+first is measured apart, per sample. The parallel efficiency compares the two sweeps of the smaller slice.
 
 From the rate per core on every core: the cores needed for 10^8 runs in one hour and for 10^6 in one minute
 (a cluster of such cores, no overhead counted), and the wall time of the whole 10^6-run study here.
@@ -25,6 +26,9 @@ from typing import Any
 from .common import ROOT, emit, peak_rss_mb, reset_peak_rss, run_section
 
 STUDY = ROOT / "studies" / "million_setpoint.toml"
+#: Runs per chunk in the benchmark (the study's own is 5000): a slice of a few chunks only would time the
+#: first chunk's preparation, which the pipeline overlaps with the simulation of the previous one afterwards.
+CHUNK = 1000
 
 
 def _slice(samples: int, validate: bool = False) -> Any:
@@ -43,13 +47,13 @@ def child(draws: int, workers: int) -> dict[str, Any]:
         run_sweep(_slice(2 * workers), Path(tmp) / "warm", workers=workers, progress=False, plots=False)
         study = _slice(draws)
         reset_ok = reset_peak_rss()
-        res = run_sweep(study, Path(tmp) / "run", workers=workers, progress=False, plots=False)
+        res = run_sweep(study, Path(tmp) / "run", workers=workers, chunk_size=CHUNK, progress=False, plots=False)
         size = sum(p.stat().st_size for p in (Path(tmp) / "run").rglob("*") if p.is_file())
     return {
         "draws": draws,
         "runs": res.n_runs,
         "workers": workers,
-        "chunk_size": study.chunk_size,
+        "chunk_size": CHUNK,
         "wall_s": res.wall_time_s,
         "runs_per_s": res.n_runs / res.wall_time_s,
         "peak_rss_mb": peak_rss_mb(),
