@@ -417,7 +417,8 @@ def _section_study(r: dict[str, Any]) -> list[str]:
     c = s["configs"]
     L += [
         f"`{s['study']}` (10^6 draws of the setpoint scenario under parameter spread, sensor noise and an actuator "
-        "fault, one controller) swept by `hosmc.study.run_sweep` on its first draws (local backend, no plots), each "
+        "fault, one controller) swept by `hosmc.study.run_sweep` on its first draws (local backend, no plots, "
+        f"chunks of {c['all_cores']['chunk_size']:,} runs), each "
         "configuration in a fresh process after a warm-up sweep; the wall time covers the simulation, the chunk "
         f"files, the streamed `runs.parquet` and the summary. **{s['note']}.**",
         "",
