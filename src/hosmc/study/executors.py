@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ..batch import run_batch
+from ..batch import max_workers, run_batch
 from ..metrics import MetricSpec
 from ..results import STATUS_NAMES
 from ..scenario import (
@@ -131,6 +131,116 @@ def _run_local(
             finished(running[0], running[1], running[2].result())
 
 
+def check_backend(backend: str, scheduler: str | None, workers: int | None) -> None:
+    """The options of a command that runs on this process or on Dask (``hosmc sweep``, ``hosmc tune``).
+
+    ``workers``: threads of the local batch (at most :func:`hosmc.batch.max_workers`), or worker processes
+    of the LocalCluster the dask backend starts when no ``scheduler`` is given.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the option and the value.
+    """
+    if backend not in ("local", "dask"):
+        raise ScenarioError("--backend", "backend", "must be 'local' or 'dask'", backend)
+    if scheduler is not None and backend != "dask":
+        raise ScenarioError("--scheduler", "scheduler", "needs --backend dask", scheduler)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ScenarioError("--workers", "workers", "must be an integer >= 1", workers)
+    if backend == "local" and workers is not None and workers > max_workers():
+        raise ScenarioError(
+            "--workers", "workers", f"at most {max_workers()} threads here (NUMBA_NUM_THREADS)", workers
+        )
+
+
+#: Seconds to wait for a Dask scheduler given by address before reporting it unreachable.
+CONNECT_TIMEOUT_S = 10.0
+
+
+class DaskPool:
+    """A dask.distributed client for chunks of runs, and the LocalCluster it started when no scheduler was given.
+
+    Used as a context manager (the client, and the cluster it started, are closed on exit). A chunk is a
+    module-level, deterministic function of a shared object (scattered once to every worker) and a few
+    small arguments, so a chunk whose worker died is simply run again elsewhere: the scheduler reschedules
+    the tasks of a lost worker, and ``retries`` reruns a task that raised.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a running scheduler (``tcp://host:8786``); default a LocalCluster on this host.
+    workers : int, optional
+        Worker processes of that LocalCluster (default every core), each single-threaded: a chunk runs the
+        serial kernel, numba's threads never nest.
+
+    Raises
+    ------
+    ScenarioError
+        dask.distributed is not installed, or the scheduler cannot be reached (one line).
+    """
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None) -> None:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise ScenarioError(
+                "--backend", "backend", "'dask' needs the optional extra: pip install 'hosmc[dask]'", "dask"
+            ) from None
+        self.cluster = None
+        self._shared: dict[str, Any] = {}
+        if scheduler is None:
+            n = workers or os.cpu_count() or 1
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            self.client = Client(self.cluster)
+            return
+        try:
+            self.client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, ValueError, TypeError) as err:  # refused, timed out, not an address
+            reason = " ".join(str(err).split())[:160]
+            raise ScenarioError("--scheduler", "scheduler", f"cannot reach the Dask scheduler ({reason})",
+                                scheduler) from None  # fmt: skip
+
+    def __enter__(self) -> DaskPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the client, and the LocalCluster if this pool started it."""
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+    def threads(self) -> int:
+        """Worker threads of the cluster now (at least 1)."""
+        return max(1, sum(self.client.nthreads().values()))
+
+    def shared(self, key: str, obj: Any) -> Any:
+        """``obj`` scattered to every worker once per pool (``key`` names it, e.g. a study's hash)."""
+        if key not in self._shared:
+            self._shared[key] = self.client.scatter(obj, broadcast=True)
+        return self._shared[key]
+
+    def run(
+        self, fn: Callable[..., Any], shared: Any, calls: Sequence[tuple[Any, ...]], keys: Sequence[str]
+    ) -> Iterator[tuple[int, Any]]:
+        """``fn(shared, *calls[i])`` for every ``i`` as tasks named ``keys[i]``; yield ``(i, result)`` as
+        they complete (in any order). A task that raised is retried three times, then its error propagates."""
+        from dask.distributed import as_completed
+
+        index: dict[str, int] = {}
+        pending = []
+        for i, (args, key) in enumerate(zip(calls, keys, strict=True)):
+            f = self.client.submit(fn, shared, *args, key=key, retries=3, pure=False)
+            index[f.key] = i
+            pending.append(f)
+        for fut, res in as_completed(pending, with_results=True):
+            yield index[fut.key], res
+            fut.release()
+
+
 def _run_dask(
     study: Study,
     todo: list[tuple[int, int]],
@@ -139,36 +249,9 @@ def _run_dask(
     specialize: bool,
     finished: Callable[[int, int, dict[str, Any]], None],
 ) -> None:
-    try:
-        from dask.distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise ScenarioError(
-            "--backend", "backend", "'dask' needs the optional extra: pip install 'hosmc[dask]'", "dask"
-        ) from None
-    cluster = None
-    if scheduler is None:
-        n = workers or os.cpu_count() or 1
-        # one single-threaded process per core: each chunk runs the serial kernel, numba never nests
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
-    try:
-        st = client.scatter(study, broadcast=True)
-        spans: dict[str, tuple[int, int]] = {}
-        pending = []
-        for a, b in todo:
-            # retries: a task whose worker died is rescheduled (the scheduler also does so on its own)
-            f = client.submit(
-                run_chunk, st, a, b, 1, specialize, key=f"hosmc-{study.hash[:12]}-{a}-{b}", retries=3, pure=False
-            )
-            spans[f.key] = (a, b)
-            pending.append(f)
-        for fut, cols in as_completed(pending, with_results=True):
-            a, b = spans[fut.key]
-            finished(a, b, cols)
-            fut.release()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    """The chunks of a sweep as tasks of a :class:`DaskPool`; each result is written as it arrives."""
+    with DaskPool(scheduler, workers) as pool:
+        st = pool.shared(study.hash, study)
+        keys = [f"hosmc-{study.hash[:12]}-{a}-{b}" for a, b in todo]
+        for i, cols in pool.run(run_chunk, st, [(a, b, 1, specialize) for a, b in todo], keys):
+            finished(*todo[i], cols)

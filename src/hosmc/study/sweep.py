@@ -15,7 +15,7 @@ from ..batch import max_workers
 from ..scenario import (
     ScenarioError,
 )
-from .executors import _run_dask, _run_local
+from .executors import _run_dask, _run_local, check_backend
 from .progress import progress_bar
 from .spec import Study
 from .store import ChunkStore
@@ -97,16 +97,7 @@ def run_sweep(
         file in it cannot be recovered (the message names the file).
     """
     t0 = time.perf_counter()
-    if backend not in ("local", "dask"):
-        raise ScenarioError("--backend", "backend", "must be 'local' or 'dask'", backend)
-    if scheduler is not None and backend != "dask":
-        raise ScenarioError("--scheduler", "scheduler", "needs --backend dask", scheduler)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ScenarioError("--workers", "workers", "must be an integer >= 1", workers)
-    if backend == "local" and workers is not None and workers > max_workers():
-        raise ScenarioError(
-            "--workers", "workers", f"at most {max_workers()} threads here (NUMBA_NUM_THREADS)", workers
-        )
+    check_backend(backend, scheduler, workers)
     cs = study.chunk_size if chunk_size is None else chunk_size
     if isinstance(cs, bool) or not isinstance(cs, int) or cs < 1:
         raise ScenarioError("--chunk-size", "chunk_size", "must be an integer >= 1", cs)

@@ -66,15 +66,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..batch import max_workers
 from ..results import atomic_write_text, dumps_json
 from ..scenario import ScenarioError
+from .executors import DaskPool, check_backend
 from .progress import progress_bar
 from .store import StoreError
 from .tune_best import best_toml
-from .tune_cost import _RunSet, candidate_cost, evaluate_candidates
+from .tune_cost import DaskCandidates, _RunSet, candidate_cost, evaluate_candidates
 from .tune_dir import TUNE_JSON, TUNE_LOCK, _TuneDir
-from .tune_optuna import STORAGE, STUDY_NAME, _open_study, _optimise, _optuna
+from .tune_optuna import STORAGE, STUDY_NAME, _open_study, _optimise, _optuna, journal_storage, tune_objective
 from .tune_plots import _plots
 from .tune_record import RECORD, TrialRecord
 from .tune_spec import TuneSpec, load_tune
@@ -82,7 +82,8 @@ from .tune_summary import REPORT_METRICS, _fmt, _summary_md, _table_of, _trials_
 
 __all__ = [
     "TuneResult", "tune", "evaluate_candidates", "candidate_cost", "add_tune_arguments", "tune_command",
-    "TUNE_JSON", "TUNE_LOCK", "STORAGE", "STUDY_NAME", "REPORT_METRICS", "best_toml",
+    "TUNE_JSON", "TUNE_LOCK", "STORAGE", "STUDY_NAME", "REPORT_METRICS", "best_toml", "journal_storage",
+    "tune_objective",
 ]  # fmt: skip
 
 
@@ -141,6 +142,9 @@ def tune(
     budget: int | None = None,
     on_round: Callable[[int], None] | None = None,
     allow_large: bool = False,
+    backend: str = "local",
+    scheduler: str | None = None,
+    chunk_size: int | None = None,
 ) -> TuneResult:
     """Tune a controller's parameters for the robust cost of a tuning study, or resume a tuning run.
 
@@ -151,7 +155,8 @@ def tune(
     out_dir : path
         Output directory (see the module docstring). A rerun into it resumes the trials in its storage.
     workers : int, optional
-        Threads of the batch engine (default every core). The results do not depend on it.
+        Local: threads of the batch engine (default every core). Dask LocalCluster: worker processes
+        (default every core). The results do not depend on it.
     progress : bool
         Show a progress bar of the trials on stderr (on a terminal).
     force : bool
@@ -170,6 +175,16 @@ def tune(
     allow_large : bool
         Run a study whose estimated work exceeds the limits of :class:`hosmc.study.tune_spec.TuneWork`
         (when ``study`` is a path; a TuneSpec was checked when it was parsed).
+    backend : {"local", "dask"}
+        ``local``: each round's candidates x draws in one batch call on this process's cores. ``dask``: the
+        same runs as chunks on the workers of a dask.distributed cluster (a LocalCluster of ``workers``
+        single-threaded processes unless ``scheduler`` is given); Optuna's study and storage stay in this
+        process. The trials, their values and the best equal those of a local run with the same seed.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``); dask backend only.
+    chunk_size : int, optional
+        Dask: runs per task, a block of draws x candidates (default: a round split evenly over the
+        cluster's worker threads); it does not change the results.
 
     Returns
     -------
@@ -177,11 +192,11 @@ def tune(
     """
     t0 = time.perf_counter()
     spec = study if isinstance(study, TuneSpec) else load_tune(study, allow_large=allow_large)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ScenarioError("--workers", "workers", "must be an integer >= 1", workers)
-    if workers is not None and workers > max_workers():
-        raise ScenarioError("--workers", "workers", f"at most {max_workers()} threads here (NUMBA_NUM_THREADS)",
-                            workers)  # fmt: skip
+    check_backend(backend, scheduler, workers)
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
+        raise ScenarioError("--chunk-size", "chunk_size", "must be an integer >= 1", chunk_size)
+    if chunk_size is not None and backend != "dask":
+        raise ScenarioError("--chunk-size", "chunk_size", "needs --backend dask", chunk_size)
     stop = spec.budget if budget is None else budget
     if isinstance(stop, bool) or not isinstance(stop, int) or not 1 <= stop <= spec.budget:
         raise ScenarioError("budget", "budget", f"must be an integer in [1, {spec.budget}]", budget)
@@ -190,7 +205,11 @@ def tune(
     import sqlalchemy.exc
 
     try:
-        return _tune(optuna, spec, out, t0, workers, progress, force, specialize, plots, stop, on_round)
+        if backend == "local":
+            return _tune(optuna, spec, out, t0, workers, progress, force, specialize, plots, stop, on_round, None)
+        with DaskPool(scheduler, workers) as pool:
+            dask = DaskCandidates(pool, chunk_size)
+            return _tune(optuna, spec, out, t0, None, progress, force, specialize, plots, stop, on_round, dask)
     except (sqlalchemy.exc.SQLAlchemyError, optuna.exceptions.StorageInternalError) as err:
         # a damaged storage file, a full disk: one line naming the file, never the driver's traceback
         reason = " ".join(str(getattr(err, "orig", None) or err).split())[:160]
@@ -200,7 +219,7 @@ def tune(
 
 def _tune(
     optuna: Any, spec: TuneSpec, out: Path, t0: float, workers: int | None, progress: bool, force: bool,
-    specialize: bool, plots: bool, stop: int, on_round: Callable[[int], None] | None,
+    specialize: bool, plots: bool, stop: int, on_round: Callable[[int], None] | None, dask: DaskCandidates | None,
 ) -> TuneResult:
     """:func:`tune` once its arguments are checked."""
     with _TuneDir(spec, out, force):
@@ -210,7 +229,7 @@ def _tune(
         n0 = sum(t.state.is_finished() for t in ostudy.get_trials(deepcopy=False))
         bar = progress_bar(spec.budget, f"tune {spec.controller}", "trial", progress, initial=min(n0, spec.budget))
         try:
-            computed = _optimise(optuna, spec, ostudy, record, train, workers, specialize, bar, on_round, stop)
+            computed = _optimise(optuna, spec, ostudy, record, train, workers, specialize, bar, on_round, stop, dask)
         finally:
             bar.close()
             record.close()
@@ -229,7 +248,7 @@ def _tune(
         costs: dict[str, dict[str, float]] = {}
         for name, runs in (("train", train), ("test", _RunSet.of(spec.test, spec.controller))):
             start_ev, best_ev = evaluate_candidates(spec, runs, [spec.start, best], workers=workers,
-                                                    specialize=specialize, hf_share=True)  # fmt: skip
+                                                    specialize=specialize, hf_share=True, dask=dask)  # fmt: skip
             tables[name] = {"start": _table_of(start_ev, names), "best": _table_of(best_ev, names)}
             costs[name] = {"start": start_ev.cost, "best": best_ev.cost}
         summary = {
@@ -265,7 +284,16 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", metavar="DIR", required=True, help="output directory; rerun the same command to resume"
     )
-    parser.add_argument("--workers", metavar="N", type=int, default=None, help="threads (default: every core)")
+    parser.add_argument("--backend", choices=("local", "dask"), default="local",
+                        help="local: each round in one batch on this process's cores (default); dask: each round's "
+                        "runs in chunks on a dask.distributed cluster (the same trials)")  # fmt: skip
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="address of a running Dask scheduler (default: start a LocalCluster)")  # fmt: skip
+    parser.add_argument("--workers", metavar="N", type=int, default=None,
+                        help="local: threads; Dask LocalCluster: worker processes (default: every core)")  # fmt: skip
+    parser.add_argument("--chunk-size", metavar="RUNS", type=int, default=None,
+                        help="dask: runs per task, a block of draws x candidates (default: a round split evenly "
+                        "over the workers); results do not depend on it")  # fmt: skip
     parser.add_argument(
         "--force",
         action="store_true",
@@ -286,7 +314,8 @@ def tune_command(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         res = tune(args.study, args.out, workers=args.workers, progress=args.progress, force=args.force,
-                   specialize=args.specialize, plots=not args.no_plots, allow_large=args.allow_large)  # fmt: skip
+                   specialize=args.specialize, plots=not args.no_plots, allow_large=args.allow_large,
+                   backend=args.backend, scheduler=args.scheduler, chunk_size=args.chunk_size)  # fmt: skip
     except KeyboardInterrupt:
         print(f"hosmc tune: interrupted after {time.perf_counter() - t0:.1f} s; the trials are kept in "
               f"{Path(args.out) / STORAGE}; rerun the same command to resume", file=sys.stderr)  # fmt: skip

@@ -4,6 +4,7 @@ per-run cost and the robust aggregate (:mod:`hosmc.study.tune`, "Cost")."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -14,29 +15,51 @@ import numpy as np
 from ..batch import run_batch
 from ..metrics import MetricSpec
 from ..validation import ParameterError
-from .executors import run_grouped
+from .executors import DaskPool, run_grouped
 from .spec import Study
 from .tune_spec import TuneSpec, channel_values, split_params
 
-__all__ = ["CandidateEval", "candidate_cost", "evaluate_candidates"]
+__all__ = ["CandidateEval", "DaskCandidates", "candidate_cost", "candidates_chunk", "evaluate_candidates"]
 
 
 @dataclass
 class _RunSet:
-    """The prepared runs of a study (one per draw) for the tuned controller."""
+    """The runs of draws ``lo .. hi-1`` of a study (one per draw) for the tuned controller, prepared on first
+    use (a coordinator whose rounds run on Dask never prepares them)."""
 
     study: Study
-    setups: list[Any]
-    specs: list[MetricSpec]
+    controller: str
+    lo: int = 0
+    hi: int = -1
+
+    def __post_init__(self) -> None:
+        if self.hi < 0:
+            self.hi = self.study.n_samples
 
     @classmethod
-    def of(cls, study: Study, controller: str) -> _RunSet:
+    def of(cls, study: Study, controller: str, lo: int = 0, hi: int = -1) -> _RunSet:
+        return cls(study, controller, lo, hi)
+
+    @property
+    def n(self) -> int:
+        return self.hi - self.lo
+
+    @functools.cached_property
+    def _prepared(self) -> tuple[list[Any], list[MetricSpec]]:
         setups, specs = [], []
-        for j in range(study.n_samples):
-            sc = study.scenario(j)
-            setups.append(sc.setup(controller))
+        for j in range(self.lo, self.hi):
+            sc = self.study.scenario(j)
+            setups.append(sc.setup(self.controller))
             specs.append(sc.metrics)
-        return cls(study, setups, specs)
+        return setups, specs
+
+    @property
+    def setups(self) -> list[Any]:
+        return self._prepared[0]
+
+    @property
+    def specs(self) -> list[MetricSpec]:
+        return self._prepared[1]
 
 
 @dataclass
@@ -69,17 +92,13 @@ def candidate_cost(spec: TuneSpec, status: np.ndarray, metrics: dict[str, np.nda
     return agg, c
 
 
-def evaluate_candidates(
-    spec: TuneSpec,
-    runs: _RunSet,
-    candidates: Sequence[dict[str, float]],
-    *,
-    workers: int | None = None,
-    specialize: bool = False,
-    hf_share: bool = False,
-) -> list[CandidateEval]:
-    """Simulate every candidate on every run of ``runs`` in one batch call; the cost of each candidate."""
-    n = len(runs.setups)
+def _simulate(
+    runs: _RunSet, candidates: Sequence[dict[str, float]], workers: int | None, specialize: bool, hf: bool
+) -> tuple[dict[int, str], np.ndarray, dict[str, np.ndarray]]:
+    """Every candidate on every run of ``runs`` in one batch call: ``(refused, status, metrics)``, with
+    ``status[i, j]`` and ``metrics[name][i, j]`` of candidate ``i`` on run ``j`` and ``refused[i]`` the
+    message of a candidate the controller refuses (its row: status 3, metrics NaN)."""
+    n = runs.n
     setups: list[Any] = []
     specs: list[MetricSpec] = []
     accepted: list[int] = []
@@ -108,25 +127,110 @@ def evaluate_candidates(
         accepted.append(i)
         setups += mine
         specs += runs.specs
-    hf = hf_share or spec.cost.get("hf_share", 0.0) > 0.0  # the FFT only when something reads it
     names = runs.study.metric_columns
+    k = len(candidates)
+    status = np.full((k, n), 3, dtype=np.int8)
+    mets = {m: np.full((k, n), np.nan) for m in names}
     res = None
     if setups and runs.study.is_vector:  # the vector batch runs one group per call: run_grouped groups them
         res = run_grouped(setups, specs, workers=workers, specialize=specialize, hf_share=hf)
     elif setups:
         b = run_batch(setups, metrics=specs, workers=workers, specialize=specialize, hf_share=hf)
         res = (b.status, b.t_fail, b.metrics)
+    if res is not None:
+        status[accepted] = res[0].reshape(len(accepted), n)
+        for m in names:
+            mets[m][accepted] = res[2][m].reshape(len(accepted), n)
+    return refused, status, mets
+
+
+#: Prepared run sets a Dask worker keeps between rounds (the same draws come back every round), keyed by the
+#: scattered study object itself (held here, so its id is not reused): a new tuning run scatters a new one.
+_WORKER_RUNS: dict[tuple[int, str, int, int], tuple[Study, _RunSet]] = {}
+_WORKER_RUNS_MAX = 64
+
+
+def candidates_chunk(
+    study: Study, controller: str, lo: int, hi: int, candidates: Sequence[dict[str, float]], specialize: bool,
+    hf: bool,
+) -> tuple[dict[int, str], np.ndarray, dict[str, np.ndarray]]:
+    """:func:`_simulate` of ``candidates`` on draws ``lo .. hi-1`` of ``study``, the serial kernel: the task
+    of a Dask worker (module-level and deterministic, so a chunk whose worker died is run again elsewhere)."""
+    key = (id(study), controller, lo, hi)
+    hit = _WORKER_RUNS.get(key)
+    if hit is not None and hit[0] is study:
+        runs = hit[1]
+    else:
+        if len(_WORKER_RUNS) >= _WORKER_RUNS_MAX:
+            _WORKER_RUNS.pop(next(iter(_WORKER_RUNS)))
+        runs = _RunSet.of(study, controller, lo, hi)
+        _WORKER_RUNS[key] = (study, runs)
+    return _simulate(runs, candidates, 1, specialize, hf)
+
+
+@dataclass
+class DaskCandidates:
+    """The candidates of a round on the workers of a :class:`hosmc.study.executors.DaskPool`, in chunks of
+    draws x candidates of about ``chunk_size`` runs (default: the round split evenly over the cluster's
+    worker threads). The results do not depend on the chunks: each run is simulated alone."""
+
+    pool: DaskPool
+    chunk_size: int | None = None
+    _round: int = 0
+
+    def simulate(
+        self, runs: _RunSet, candidates: Sequence[dict[str, float]], specialize: bool, hf: bool
+    ) -> tuple[dict[int, str], np.ndarray, dict[str, np.ndarray]]:
+        """What :func:`_simulate` returns, the chunks computed on the cluster."""
+        k, n = len(candidates), runs.n
+        cs = self.chunk_size or max(1, math.ceil(k * n / self.pool.threads()))
+        cb = min(k, cs)  # candidates per chunk, then draws per chunk to make about cs runs
+        db = max(1, cs // cb)
+        blocks = [(c0, min(c0 + cb, k), d0, min(d0 + db, n)) for c0 in range(0, k, cb) for d0 in range(0, n, db)]
+        self._round += 1
+        tag = f"hosmc-tune-{runs.study.hash[:12]}-{self._round}"
+        st = self.pool.shared(runs.study.hash, runs.study)
+        calls = [(runs.controller, runs.lo + d0, runs.lo + d1, list(candidates[c0:c1]), specialize, hf)
+                 for c0, c1, d0, d1 in blocks]  # fmt: skip
+        names = runs.study.metric_columns
+        status = np.empty((k, n), dtype=np.int8)
+        mets = {m: np.empty((k, n)) for m in names}
+        first: dict[int, tuple[int, str]] = {}  # a refused candidate: the message of its first draw, as locally
+        for i, (ref, st_i, me) in self.pool.run(candidates_chunk, st, calls, [f"{tag}-{b[0]}-{b[2]}" for b in blocks]):
+            c0, c1, d0, d1 = blocks[i]
+            status[c0:c1, d0:d1] = st_i
+            for m in names:
+                mets[m][c0:c1, d0:d1] = me[m]
+            for c, msg in ref.items():
+                if c0 + c not in first or d0 < first[c0 + c][0]:
+                    first[c0 + c] = (d0, msg)
+        for c in first:  # refused on some draws: refused on all (its row as :func:`_simulate` writes it)
+            status[c] = 3
+            for m in names:
+                mets[m][c] = np.nan
+        return {c: msg for c, (_, msg) in sorted(first.items())}, status, mets
+
+
+def evaluate_candidates(
+    spec: TuneSpec,
+    runs: _RunSet,
+    candidates: Sequence[dict[str, float]],
+    *,
+    workers: int | None = None,
+    specialize: bool = False,
+    hf_share: bool = False,
+    dask: DaskCandidates | None = None,
+) -> list[CandidateEval]:
+    """Simulate every candidate on every run of ``runs`` in one batch call (or in chunks on the Dask
+    workers of ``dask``: the same numbers); the cost of each candidate."""
+    hf = hf_share or spec.cost.get("hf_share", 0.0) > 0.0  # the FFT only when something reads it
+    if dask is None:
+        refused, status, mets = _simulate(runs, candidates, workers, specialize, hf)
+    else:
+        refused, status, mets = dask.simulate(runs, candidates, specialize, hf)
     out = []
     for i, cand in enumerate(candidates):
-        if i in refused:
-            status = np.full(n, 3, dtype=np.int8)
-            mets = {m: np.full(n, np.nan) for m in names}
-        else:
-            assert res is not None
-            k = accepted.index(i)
-            sl = slice(k * n, (k + 1) * n)
-            status = res[0][sl]
-            mets = {m: res[2][m][sl] for m in names}
-        agg, c = candidate_cost(spec, status, mets)
-        out.append(CandidateEval(dict(cand), agg, c, status, mets, refused.get(i, "")))
+        row = {m: v[i] for m, v in mets.items()}
+        agg, c = candidate_cost(spec, status[i], row)
+        out.append(CandidateEval(dict(cand), agg, c, status[i], row, refused.get(i, "")))
     return out

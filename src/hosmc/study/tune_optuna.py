@@ -13,11 +13,11 @@ from typing import Any
 import numpy as np
 
 from .store import StoreError
-from .tune_cost import _RunSet, evaluate_candidates
+from .tune_cost import DaskCandidates, _RunSet, evaluate_candidates
 from .tune_record import TrialRecord, reconcile
 from .tune_spec import TuneSpec, is_within
 
-__all__ = ["STORAGE", "STUDY_NAME"]
+__all__ = ["STORAGE", "STUDY_NAME", "journal_storage", "tune_objective"]
 
 STORAGE, STUDY_NAME = "optuna.db", "hosmc-tune"
 
@@ -145,9 +145,11 @@ def _optimise(
     bar: Any,
     on_round: Callable[[int], None] | None,
     stop: int,
+    dask: DaskCandidates | None = None,
 ) -> int:
     """Run the rounds still missing, until ``stop`` trials are told (whole rounds); return the number of
-    trials computed by this call."""
+    trials computed by this call. ``dask``: the rounds' runs on a Dask cluster (the same values); the study
+    and its storage stay in this process."""
     TS = optuna.trial.TrialState
     dists = _distributions(optuna, spec)
     computed = 0
@@ -171,7 +173,7 @@ def _optimise(
             record.asked(number, t.params)
         batch = [t for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number) if n_fin <= t.number < end]
         evals = evaluate_candidates(spec, train, [dict(t.params) for t in batch], workers=workers,
-                                    specialize=specialize)  # fmt: skip
+                                    specialize=specialize, dask=dask)  # fmt: skip
         record.told([(t.number, dict(t.params), ev.cost) for t, ev in zip(batch, evals, strict=True)])
         for t, ev in zip(batch, evals, strict=True):
             study.tell(t.number, ev.cost)
@@ -179,3 +181,62 @@ def _optimise(
             bar.update(1)
         if on_round is not None:
             on_round(end)
+
+
+# -- several processes on one study ----------------------------------------------------------------
+
+
+def journal_storage(path: str | os.PathLike[str]) -> Any:
+    """Optuna's journal storage in the file ``path``, shared by every process that opens it on one machine
+    (or on a file system with working locks): Optuna's ``JournalFileBackend`` (``JournalFileStorage``
+    before Optuna 4)."""
+    optuna = _optuna()
+    journal = getattr(optuna.storages, "journal", None)
+    backend = getattr(journal, "JournalFileBackend", None) if journal is not None else None
+    if backend is None:  # Optuna 3
+        backend = optuna.storages.JournalFileStorage
+    return optuna.storages.JournalStorage(backend(str(path)))
+
+
+def tune_objective(
+    spec: TuneSpec, *, workers: int | None = None, specialize: bool = False
+) -> Callable[[Any], float]:
+    """An objective for ``optuna.Study.optimize``: the cost of a trial's parameters on the training draws.
+
+    The way to run several tuning processes on one Optuna study: each process opens the same study in a
+    storage they share (:func:`journal_storage`, or an RDB URL such as ``sqlite:///tune.db`` or a
+    PostgreSQL server) and calls ``study.optimize(tune_objective(spec), n_trials=...)``; Optuna's storage
+    keeps every trial of every process. The search space is the study's ``[tune.params]``, the cost its
+    ``[tune.cost]`` and aggregate, the same as :func:`hosmc.study.tune.tune` computes for the same
+    parameters. Which parameters are tried depends on the order in which the processes ask, so such a
+    study is not reproducible trial by trial; ``hosmc tune`` is, and writes its own storage.
+
+    Parameters
+    ----------
+    spec : TuneSpec
+        From :func:`hosmc.study.tune_spec.load_tune`.
+    workers : int, optional
+        Threads of the batch engine per trial (default every core; several processes on one machine share
+        the cores).
+    specialize : bool
+        The loop specialised per controller (same costs).
+
+    Returns
+    -------
+    callable
+        ``objective(trial) -> cost``; the trial's user attribute ``failed_runs`` counts the runs that failed
+        (``refused``: the controller's message, when it refuses the parameters).
+    """
+    optuna = _optuna()
+    dists = _distributions(optuna, spec)
+    train = _RunSet.of(spec.train, spec.controller)
+
+    def objective(trial: Any) -> float:
+        params = {k: trial.suggest_float(k, d.low, d.high, log=d.log) for k, d in dists.items()}
+        ev = evaluate_candidates(spec, train, [params], workers=workers, specialize=specialize)[0]
+        trial.set_user_attr("failed_runs", int((ev.status != 0).sum()))
+        if ev.refused:
+            trial.set_user_attr("refused", ev.refused)
+        return ev.cost
+
+    return objective
