@@ -611,9 +611,17 @@ def _section_tune(r: dict[str, Any]) -> list[str]:
         f"the held-out evaluation, the summary files): {fmt_s(w['tune']['median'])}, "
         f"{t['tune_trials_per_s']:.1f} trials/s; one trial costs {t['tune_trial_over_round_candidate']:.2f}x one "
         "candidate of a round (the sampler, the storage, parsing the draws and the final evaluations are the rest).",
-        "",
     ]
-    return L
+    if "dask_over_round" in t:
+        d = t["dask_start"]
+        L += [
+            f"* The same round on a Dask LocalCluster of {t['dask_workers']} single-threaded worker processes "
+            f"(`hosmc tune --backend dask`, one chunk of draws x candidates per worker): "
+            f"{fmt_s(w['dask_round']['median'])}, **{t['dask_over_round']:.2f}x** the local batch on the same runs "
+            f"({t['dask_round_runs_per_s']:,.0f} runs/s); the cluster started in {d['cluster_start_s']:.1f} s and "
+            f"its first round (imports and preparing the draws on the workers) took {d['first_round_s']:.1f} s.",
+        ]
+    return [*L, ""]
 
 
 def _section_startup(r: dict[str, Any]) -> list[str]:

@@ -12,13 +12,19 @@ interleaved rounds, in this one process, after a warm-up that compiles every ker
   building, no cost);
 * ``simulate_loop``: the same 64 runs as a Python loop of :func:`hosmc.simulate` and
   :func:`hosmc.metrics.evaluate`, one run after another;
+* ``dask_round``: the same round on a Dask LocalCluster of 2 single-threaded worker processes (what a round
+  of ``hosmc tune --backend dask`` does: the runs in 2 chunks of draws x candidates, one per worker, the
+  prepared runs kept on the workers between rounds), started once beforehand (its start-up, and the first
+  round that imports and prepares on the workers, are reported apart); skipped without dask.distributed;
 * ``tune``: :func:`hosmc.study.tune.tune` end to end (Optuna's CMA-ES sampler, its SQLite storage, the
   rounds, the held-out evaluation and the summary files; no plots) with a budget of 12 trials, timed once
   per round of the comparison in a fresh directory.
 
-The costs of every candidate from ``round``, ``per_candidate`` and ``simulate_loop`` are checked to be
-equal (the same work, bit for bit). ``python -m benchmarks.tune`` prints the JSON result;
-``python -m benchmarks.run --only tune`` stores it in ``results.json`` and ``BENCHMARKS.md``.
+The costs of every candidate from ``round``, ``per_candidate``, ``simulate_loop`` and ``dask_round`` are
+checked to be equal (the same work, bit for bit); ``dask_over_round`` is the Dask round's wall time over the
+local batch's on the same runs (the overhead of the cluster, as a ratio). ``python -m benchmarks.tune``
+prints the JSON result; ``python -m benchmarks.run --only tune`` stores it in ``results.json`` and
+``BENCHMARKS.md``.
 """
 
 from __future__ import annotations
@@ -61,6 +67,7 @@ def main(quick: bool) -> dict[str, Any]:
     from hosmc import metrics as hm
     from hosmc.batch import max_workers, run_batch
     from hosmc.resources import study_dir
+    from hosmc.scenario import ScenarioError
     from hosmc.study import tune as tm
     from hosmc.study.tune_spec import load_tune
 
@@ -100,6 +107,18 @@ def main(quick: bool) -> dict[str, Any]:
         tune_dirs.append(d)
         tm.tune(dataclasses.replace(spec, budget=12), d / "out", plots=False, workers=cores)
 
+    pool = dask_cands = None
+    dask_start: dict[str, float] = {}
+    try:
+        from hosmc.study.executors import DaskPool
+        from hosmc.study.tune_cost import DaskCandidates
+
+        t0 = time.perf_counter()
+        pool = DaskPool(None, 2)  # a LocalCluster of 2 single-threaded worker processes
+        dask_start["cluster_start_s"] = time.perf_counter() - t0
+        dask_cands = DaskCandidates(pool)
+    except (ImportError, ScenarioError):  # dask.distributed is not installed: the local rows only
+        pass
     t0 = time.perf_counter()
     same = {
         "round": [e.cost for e in tm.evaluate_candidates(spec, train, cands, workers=cores)],
@@ -107,6 +126,10 @@ def main(quick: bool) -> dict[str, Any]:
         "simulate_loop": loop_costs(),
     }
     warm = time.perf_counter() - t0
+    if dask_cands is not None:
+        t0 = time.perf_counter()
+        same["dask_round"] = [e.cost for e in tm.evaluate_candidates(spec, train, cands, dask=dask_cands)]
+        dask_start["first_round_s"] = time.perf_counter() - t0
     fns = {
         "round": lambda: tm.evaluate_candidates(spec, train, cands, workers=cores) and None,
         "round_1_core": lambda: tm.evaluate_candidates(spec, train, cands, workers=1) and None,
@@ -115,11 +138,15 @@ def main(quick: bool) -> dict[str, Any]:
         "simulate_loop": lambda: loop_costs() and None,
         "tune": run_tune,
     }
+    if dask_cands is not None:
+        fns["dask_round"] = lambda: tm.evaluate_candidates(spec, train, cands, dask=dask_cands) and None
     try:
         times = interleaved(fns, rounds, warmup=1)
     finally:
         for d in tune_dirs:
             shutil.rmtree(d, ignore_errors=True)
+        if pool is not None:
+            pool.close()
     med = {k: summary(v)["median"] for k, v in times.items()}
     out: dict[str, Any] = {
         "status": "ok",
@@ -132,7 +159,7 @@ def main(quick: bool) -> dict[str, Any]:
         "rounds": rounds,
         "warmup_s": warm,
         "wall": {k: summary(v) for k, v in times.items()},
-        "same_costs": bool(same["round"] == same["per_candidate"] == same["simulate_loop"]),
+        "same_costs": all(v == same["round"] for v in same.values()),
         "costs": same,
         "tune_budget": 12,
     }
@@ -140,6 +167,11 @@ def main(quick: bool) -> dict[str, Any]:
         out[f"{k}_evals_per_s"] = len(cands) / med[k]
         out[f"{k}_runs_per_s"] = n_runs / med[k]
     out["tune_trials_per_s"] = 12 / med["tune"]
+    if "dask_round" in times:
+        out["dask_round_evals_per_s"] = len(cands) / med["dask_round"]
+        out["dask_round_runs_per_s"] = n_runs / med["dask_round"]
+        out["dask_workers"] = 2
+        out["dask_start"] = dask_start
 
     # ratios within each round of the comparison (the load drifts between rounds)
     def ratio(a: str, b: str) -> float:
@@ -149,6 +181,8 @@ def main(quick: bool) -> dict[str, Any]:
     out["round_over_batch"] = ratio("round", "batch")
     out["per_candidate_over_round"] = ratio("per_candidate", "round")
     out["parallel_speedup_round"] = ratio("round_1_core", "round")
+    if "dask_round" in times:  # the cluster's overhead on the same runs (> 1: slower than the local batch)
+        out["dask_over_round"] = ratio("dask_round", "round")
     # one trial of tune() (sampler, storage, share of the held-out evaluation) against one candidate of a round
     out["tune_trial_over_round_candidate"] = (med["tune"] / 12) / (med["round"] / len(cands))
     out["note"] = "quick mode: 3 rounds" if quick else None

@@ -7,7 +7,8 @@ Subcommands::
     hosmc reproduce [--suite paper|underactuated] [--out DIR] [--horizon T] [--no-pdf] [--no-variants]
     hosmc list
     hosmc sweep ...            (robustness studies, see hosmc.study)
-    hosmc tune STUDY.toml --out DIR [--workers N] [--force]   (gain tuning, see hosmc.study.tune)
+    hosmc tune STUDY.toml --out DIR [--backend local|dask [--scheduler ADDRESS]] [--workers N] [--force]
+                               (gain tuning, see hosmc.study.tune)
     hosmc hil plant|control    (a real-time loop over UDP, see hosmc.hil)
     hosmc export-c NAME --out DIR ...   (the controller as C99 code, see hosmc.export)
 

@@ -4,7 +4,11 @@ A tuning study (:mod:`hosmc.study.tune_spec`) names a controller, the parameters
 bounds, a cost and a budget. Every candidate set of parameters is simulated on every training draw by one
 call of the batch engine (:func:`hosmc.batch.run_batch`); the candidates of one round (``batch`` of them,
 asked of the sampler together) share that call, so the compiled loop runs ``batch x draws`` runs on all
-cores at once.
+cores at once. With ``backend="dask"`` (``hosmc tune --backend dask [--scheduler ADDRESS]``) the same runs
+are tasks on a dask.distributed cluster, in blocks of draws x candidates
+(:class:`hosmc.study.tune_cost.DaskCandidates`), while the Optuna study and its storage stay in this
+process; the numbers are the same. Several processes can also share one Optuna study of their own
+(:func:`~hosmc.study.tune_optuna.tune_objective`, :func:`~hosmc.study.tune_optuna.journal_storage`).
 
 Cost
 ----
