@@ -102,6 +102,22 @@ def test_refused_candidates_are_refused_on_the_cluster_too(local, cluster, tmp_p
                     assert np.array_equal(a.metrics[m], b.metrics[m], equal_nan=True), m
 
 
+def test_evaluations_on_one_cluster_never_share_results(local, cluster) -> None:
+    """Fresh evaluations of other candidates, one after another on one client (as a rerun, or another tuning
+    run of the same study on the same scheduler, asks them in its round 1): each gets its own results."""
+    spec, _ = local
+    runs = tm._RunSet.of(spec.train, spec.controller)
+    first = next(iter(spec.start))
+    scaled = [spec.start | {first: f * spec.start[first]} for f in (1.0, 2.0, 3.0)]
+    sets = [scaled[:2], scaled[2:]]
+    want = [[ev.cost for ev in tm.evaluate_candidates(spec, runs, c)] for c in sets]
+    with executors.DaskPool(cluster.scheduler_address) as pool:
+        for _ in range(4):
+            for c, w in zip(sets, want, strict=True):
+                got = tm.evaluate_candidates(spec, runs, c, dask=tune_cost.DaskCandidates(pool, 4))
+                assert [ev.cost for ev in got] == w
+
+
 def test_a_worker_lost_mid_round_changes_nothing(local, cluster, tmp_path, monkeypatch) -> None:
     """The first chunk closes the worker running it, mid-round: its chunk is run again on the other worker,
     and the tuning run equals the local one."""

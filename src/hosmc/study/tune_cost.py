@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -177,6 +178,7 @@ class DaskCandidates:
     pool: DaskPool
     chunk_size: int | None = None
     _round: int = 0
+    _token: str = dataclasses.field(default_factory=lambda: uuid.uuid4().hex[:12])
 
     def simulate(
         self, runs: _RunSet, candidates: Sequence[dict[str, float]], specialize: bool, hf: bool
@@ -188,7 +190,9 @@ class DaskCandidates:
         db = max(1, cs // cb)
         blocks = [(c0, min(c0 + cb, k), d0, min(d0 + db, n)) for c0 in range(0, k, cb) for d0 in range(0, n, db)]
         self._round += 1
-        tag = f"hosmc-tune-{runs.study.hash[:12]}-{self._round}"
+        # a task's key names its result on the cluster: unique to this evaluation (another tuning run of the
+        # same study on the same scheduler, or a rerun of this one, asks other candidates in its round 1)
+        tag = f"hosmc-tune-{runs.study.hash[:12]}-{self._token}-{self._round}"
         st = self.pool.shared(runs.study.hash, runs.study)
         calls = [(runs.controller, runs.lo + d0, runs.lo + d1, list(candidates[c0:c1]), specialize, hf)
                  for c0, c1, d0, d1 in blocks]  # fmt: skip
