@@ -6,8 +6,10 @@ Usage::
                             [--controller NAME] [--estimator-order N]
 
 Each round runs one child process per tree (their order alternating), each timing the paper's setpoint
-run (100,000 steps; default loop and ``specialize=True``, best of 7) and a batch of 1,000 such runs of 1 s
-on all cores (best of 2); ``--reference sine`` tracks ``x_d = 0.5 sin 2t`` instead of the set-point 0 (what a
+run (100,000 steps, best of 7) in the default loop (``single``: specialised to the plant and controller and
+cached on disk; asked for as ``specialize=True``, which older trees also take to mean the specialised loop) and
+in the first-class loop (``single_first_class``: ``specialize=False``), and a batch of 1,000 such runs of 1 s on
+all cores (best of 2); ``--reference sine`` tracks ``x_d = 0.5 sin 2t`` instead of the set-point 0 (what a
 reference of sines costs). ``--controller`` runs another registered controller than APID-TOSMC, and
 ``--estimator-order N`` puts a Levant differentiator of order ``N`` (L = 2000) in the estimator stage. The
 figure is the median over rounds of the per-round ratio. Used to measure what a change to the loop costs
@@ -52,12 +54,12 @@ from hosmc.batch import run_batch
 from hosmc.simulator import prepare
 P, C, kw = case(hosmc)
 out = {}
-for spec in (False, True):
+for spec in (True, False):
     hosmc.simulate(P, C, specialize=spec, **kw)
     ts = []
     for _ in range(7):
         t0 = time.perf_counter(); hosmc.simulate(P, C, specialize=spec, **kw); ts.append(time.perf_counter() - t0)
-    out["single_specialized" if spec else "single"] = min(ts)
+    out["single" if spec else "single_first_class"] = min(ts)
 setups = [prepare(P.with_true(mc=0.7 + 0.6 * i / 999), C, **(kw | {"T": 1.0, "Ts": 1e-3})) for i in range(1000)]
 run_batch(setups[:10], specialize=True)
 ts = []
@@ -87,7 +89,7 @@ import importlib
 order = (first, "new" if first == "old" else "old")  # which tree is imported and compiled first
 trees = {n: importlib.import_module(f"hosmc_ab_{n}") for n in order}
 out = {}
-for spec in (False, True):
+for spec in (True, False):
     kws = {}
     for name in order:
         kws[name] = case(trees[name])
@@ -98,7 +100,7 @@ for spec in (False, True):
             P, C, kw = kws[name]
             t0 = time.perf_counter(); trees[name].simulate(P, C, specialize=spec, **kw)
             ts[name].append(time.perf_counter() - t0)
-    key = "single_specialized" if spec else "single"
+    key = "single" if spec else "single_first_class"
     out[key] = {"median_ratio": statistics.median(a / b for a, b in zip(ts["new"], ts["old"])),
                 "ratio_of_minima": min(ts["new"]) / min(ts["old"]), "old_min_s": min(ts["old"]),
                 "new_min_s": min(ts["new"])}

@@ -7,7 +7,8 @@ super-twisting (``alpha = 1.5 sqrt 5``, ``beta = 5.5``), both with the model-bas
 A constant disturbance is the one every tool can express exactly (OpenSMC holds its disturbance over a
 step, hosmc evaluates smooth ones at the RK4 stages: for a constant they agree).
 
-* **hosmc**: :func:`hosmc.simulate` (default loop and ``specialize=True``).
+* **hosmc**: :func:`hosmc.simulate`, its default loop (specialised to the plant and controller, cached on disk)
+  and its first-class loop (``specialize=False``).
 * **C**: ``closed_loop_ref.c`` (see :mod:`benchmarks.single`) on the same prepared run, which must give the same
   IAE bit for bit: the floor any implementation of this loop could reach, hence the ceiling of any speed-up.
 * **OpenSMC** (``opensmc`` on PyPI): its ``Simulator(dt=Ts, method="rk4")``, a user plant subclass for the
@@ -48,6 +49,8 @@ X0 = (math.pi / 8, 0.0)
 RHO = 1.0  # constant acceleration disturbance [rad/s^2]
 LAM, K_SMC = 10.0, 5.0  # hosmc.SMC() defaults
 ALPHA, BETA = 1.5 * math.sqrt(5.0), 5.5  # hosmc.SuperTwisting() defaults
+#: The peers whose speed-up the C loop's bounds (the ceiling): those that run the same numerical method.
+CEILING_PEERS = ("opensmc", "python_control")
 
 
 def _sgn(v: float) -> float:
@@ -73,7 +76,7 @@ def _setup(ctrl: str, T: float, Ts: float) -> Any:
     return hosmc.simulator.prepare(hosmc.inverted_pendulum(), c, x0=X0, T=T, Ts=Ts, rho=hosmc.constant(RHO))
 
 
-def hosmc_run(ctrl: str, T: float, Ts: float, specialize: bool) -> dict[str, np.ndarray]:
+def hosmc_run(ctrl: str, T: float, Ts: float, specialize: bool | None) -> dict[str, np.ndarray]:
     """hosmc's ``simulate()`` of the loop (validation and result assembly included in any timing)."""
     import hosmc
 
@@ -272,18 +275,18 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
             reps_fast = 5 if quick else 9
             reps_slow = 1 if quick else (3 if Ts == 1e-3 else 2)
 
-            ref = hosmc_run(ctrl, T_full, Ts, False)
+            ref = hosmc_run(ctrl, T_full, Ts, None)
             times: dict[str, Any] = {}
             # the same loop in C (benchmarks/closed_loop_ref.c): the floor any implementation could reach
             c_stdin = c_input(_setup(ctrl, T_full, Ts), "traces", 3)
             case["c_reference_iae_equal"] = run_c(exe, c_stdin)["iae"] == iae(ref["t"], ref["x"])
             c_times = [v for _ in range(reps_fast // 2 + 1) for v in run_c(exe, c_stdin)["times_s"][1:]]
             times["c_reference"] = {"horizon_s": T_full, "scale": 1.0, **summary(c_times)}
-            for key, spec in (("hosmc", False), ("hosmc_specialized", True)):
+            for key, spec in (("hosmc", None), ("hosmc_first_class", False)):
                 ts, r = _timed(lambda c=ctrl, dt=Ts, spec=spec: hosmc_run(c, T_full, dt, spec), reps_fast)
                 times[key] = {"horizon_s": T_full, "scale": 1.0, **summary(ts)}
-                if spec:
-                    case["agreement_specialized"] = _agreement(ref, r)
+                if spec is False:
+                    case["agreement_first_class"] = _agreement(ref, r)
             peers = (
                 ("opensmc", opensmc_run, slow_T, reps_slow),
                 ("python_control", control_discrete_run, slow_T, reps_slow),
@@ -293,19 +296,20 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
             paired: dict[str, dict[str, list[float]]] = {}
             for key, fn, T_run, reps in peers:
                 scale = T_full / T_run
-                ts, hs, hss, cs, r = [], [], [], [], None
+                ts, hs, hfs, cs, r = [], [], [], [], None
                 for _ in range(reps):
                     t0 = time.perf_counter()
                     r = fn(ctrl, T_run, Ts)
                     ts.append((time.perf_counter() - t0) * scale)
                     # hosmc right after each peer run, so that each speed-up compares runs under the same load
-                    hs.append(statistics.median(_timed(lambda c=ctrl, dt=Ts: hosmc_run(c, T_full, dt, False), 3, 0)[0]))
-                    hss.append(statistics.median(_timed(lambda c=ctrl, dt=Ts: hosmc_run(c, T_full, dt, True), 3, 0)[0]))
+                    for acc, spec in ((hs, None), (hfs, False)):
+                        acc.append(statistics.median(
+                            _timed(lambda c=ctrl, dt=Ts, spec=spec: hosmc_run(c, T_full, dt, spec), 3, 0)[0]))
                     cs.append(statistics.median(run_c(exe, c_stdin)["times_s"][1:]))
                 times[key] = {"horizon_s": T_run, "scale": scale, **summary(ts)}
                 paired[key] = {
                     "default": [a / b for a, b in zip(ts, hs, strict=True)],
-                    "specialized": [a / b for a, b in zip(ts, hss, strict=True)],
+                    "first_class": [a / b for a, b in zip(ts, hfs, strict=True)],
                     "c_reference": [a / b for a, b in zip(ts, cs, strict=True)],
                 }
                 agreement[key] = _agreement(ref, r)
@@ -316,29 +320,39 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
             case["speedup_vs_opensmc"] = sp["opensmc"]["default"]
             case["speedup_vs_python_control"] = sp["python_control"]["default"]
             case["speedup_vs_python_control_continuous"] = sp["python_control_continuous"]["default"]
-            case["speedup_specialized_vs_opensmc"] = sp["opensmc"]["specialized"]
-            case["speedup_specialized_vs_python_control"] = sp["python_control"]["specialized"]
-            case["speedup_specialized_vs_python_control_continuous"] = sp["python_control_continuous"]["specialized"]
+            case["speedup_first_class_vs_opensmc"] = sp["opensmc"]["first_class"]
+            case["speedup_first_class_vs_python_control"] = sp["python_control"]["first_class"]
+            case["speedup_first_class_vs_python_control_continuous"] = sp["python_control_continuous"]["first_class"]
             case["ceiling_vs_opensmc"] = sp["opensmc"]["c_reference"]
             case["ceiling_vs_python_control"] = sp["python_control"]["c_reference"]
+            # hosmc's share of the C ceiling against each peer that runs the same method: speed-up / ceiling, i.e.
+            # C's time over hosmc's as measured right after that peer's runs; the case's figure is the worse one
+            for loop, tag in (("default", ""), ("first_class", "_first_class")):
+                share = {k: sp[k][loop] / sp[k]["c_reference"] for k in CEILING_PEERS}
+                case[f"share_of_c_ceiling{tag}_by_peer"] = share
+                case[f"share_of_c_ceiling{tag}"] = min(share.values())
             case["paired_speedups"] = paired
             med = {k: v["median"] for k, v in times.items()}
             case["steps_per_s"] = {k: steps / v for k, v in med.items()}
             out["cases"][f"{ctrl}@Ts={Ts:g}"] = case
     head = out["cases"]["smc@Ts=0.0001"]
+    for tag in ("", "_first_class"):  # the worst configuration: what the target is judged on
+        worst = min(out["cases"], key=lambda k, tag=tag: out["cases"][k][f"share_of_c_ceiling{tag}"])
+        out[f"share_of_c_ceiling{tag}"] = out["cases"][worst][f"share_of_c_ceiling{tag}"]
+        out[f"share_of_c_ceiling{tag}_case"] = worst
     out.update(
         {
             "headline_case": "smc@Ts=0.0001",
             "hosmc_s": head["times"]["hosmc"]["median"],
-            "hosmc_specialized_s": head["times"]["hosmc_specialized"]["median"],
+            "hosmc_first_class_s": head["times"]["hosmc_first_class"]["median"],
             "opensmc_s": head["times"]["opensmc"]["median"],
             "python_control_s": head["times"]["python_control"]["median"],
             "python_control_continuous_s": head["times"]["python_control_continuous"]["median"],
             "speedup_vs_opensmc": head["speedup_vs_opensmc"],
             "speedup_vs_python_control": head["speedup_vs_python_control"],
             "speedup_vs_python_control_continuous": head["speedup_vs_python_control_continuous"],
-            "speedup_specialized_vs_opensmc": head["speedup_specialized_vs_opensmc"],
-            "speedup_specialized_vs_python_control": head["speedup_specialized_vs_python_control"],
+            "speedup_first_class_vs_opensmc": head["speedup_first_class_vs_opensmc"],
+            "speedup_first_class_vs_python_control": head["speedup_first_class_vs_python_control"],
             "speedup_note": "median over the peer's repeats of (peer run / median of 3 hosmc runs right after it)",
             "c_reference_s": head["times"]["c_reference"]["median"],
             "ceiling_vs_opensmc": head["ceiling_vs_opensmc"],

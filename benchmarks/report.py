@@ -29,22 +29,25 @@ def _num(v: Any) -> bool:
 
 #: (name, results path, comparison, goal, unit) of every performance target the suite checks.
 TARGETS = (
-    ("single run: hosmc / C (default loop)", "single_run.ratio_to_c", "<=", 1.5, "x"),
-    ("single run: hosmc / C (specialize=True)", "single_run.ratio_to_c_specialized", "<=", 1.5, "x"),
-    ("peers: speed-up vs OpenSMC (SMC, Ts=1e-4)", "peers.speedup_vs_opensmc", ">=", 100.0, "x"),
-    ("peers: speed-up vs python-control (SMC, Ts=1e-4)", "peers.speedup_vs_python_control", ">=", 300.0, "x"),
-    ("arm: hosmc / C (APID-TOSMC, default loop)", "arm.ratio_to_c", "<=", 1.3, "x"),
+    ("single run: hosmc / C (default: specialised, cached on disk)", "single_run.ratio_to_c", "<=", 1.1, "x"),
+    ("single run: hosmc / C (first-class loop, specialize=False)", "single_run.ratio_to_c_first_class", "<=", 1.5,
+     "x"),
+    ("peers: hosmc's share of the C ceiling (worst configuration, default loop)", "peers.share_of_c_ceiling", ">=",
+     0.9, ""),
+    ("arm: hosmc / C (APID-TOSMC, default loop)", "arm.ratio_to_c", "<=", 1.2, "x"),
     ("arm: hosmc / C (APID-TOSMC, specialize=True)", "arm.ratio_to_c_specialized", "<=", 1.3, "x"),
     ("arm batch: parallel efficiency", "arm.batch.parallel_efficiency", ">=", 0.8, ""),
     ("crane: hosmc's share of the C ceiling (worst law, default loop)", "crane.share_of_c_ceiling", ">=", 0.8, ""),
     ("crane: hosmc's share of the C ceiling (worst law, specialize=True)", "crane.share_of_c_ceiling_specialized",
      ">=", 0.8, ""),
     ("crane batch: parallel efficiency", "crane.batch.parallel_efficiency", ">=", 0.8, ""),
-    ("batch: parallel efficiency", "batch.parallel_efficiency", ">=", 0.8, ""),
+    ("batch: parallel efficiency", "batch.parallel_efficiency", ">=", 0.9, ""),
     ("batch: 10,000 runs wall time", "batch.wall_s", "<", 15.0, "s"),
     ("step latency: median", "step_latency_us.median", "<=", 2.0, "us"),
     ("step latency: p99.9", "step_latency_us.p999", "<=", 20.0, "us"),
-    ("start-up with a warm cache", "startup_s.cached", "<", 2.0, "s"),
+    ("start-up with a warm cache: first simulate() in a new process (default loop)",
+     "startup_s.default.cached_breakdown_median.first_run_s", "<=", 0.3, "s"),
+    ("start-up with a warm cache: the whole process to its first result", "startup_s.cached", "<", 2.0, "s"),
     ("implicit / explicit sign law, worst of four", "implicit_laws.worst_ratio", "<=", 1.5, "x"),
     ("3rd-order differentiator: extra ns per sample",
      "implicit_laws.estimator.levant_order3_super_twisting.extra_ns_per_sample", "<=", 100.0, "ns"),
@@ -52,17 +55,34 @@ TARGETS = (
 )
 
 
+#: A key each section has had since its figures were renamed for the default loop's specialisation (``default``
+#: = specialised and cached, ``first_class`` = ``specialize=False``): a section stored before has the same keys
+#: with other meanings (``ratio_to_c`` was the first-class loop's), so its targets get no verdict.
+LAYOUT_MARKERS = {"single_run": "ratio_to_c_first_class", "peers": "share_of_c_ceiling", "startup_s": "first_class"}
+
+
+def goal_of(path: str) -> float:
+    """The goal of the target on ``path`` (:data:`TARGETS`), for the text that explains it."""
+    return next(g for _, p, _, g, _ in TARGETS if p == path)
+
+
 def evaluate_targets(results: dict[str, Any]) -> list[dict[str, Any]]:
     """Each target with its measured value and whether it is met (``None``: not measured)."""
     out = []
     for name, path, op, goal, unit in TARGETS:
-        v = _get(results, path)
+        sec = results.get(path.split(".")[0])
+        marker = LAYOUT_MARKERS.get(path.split(".")[0])
+        # a section that ran (no failure status) but lacks its marker was stored under the old meanings
+        stale = bool(marker and isinstance(sec, dict) and sec.get("status", "ok") == "ok" and marker not in sec)
+        v = None if stale else _get(results, path)
         met: bool | None = None
         if _num(v):
             met = {"<=": v <= goal, ">=": v >= goal, "<": v < goal}[op]
         if path == "batch.wall_s" and _num(v) and _get(results, "batch.runs") != 10_000:
             met = None  # quick mode runs fewer: no verdict on the 10,000-run target
         text = "not measured" if v is None else (f"{v:.3g} {unit}".strip() if _num(v) else str(v))
+        if stale:
+            text = "stored under the loops' former names: rerun the section"
         out.append(
             {"name": name, "path": path, "goal": f"{op} {goal:g} {unit}".strip(), "value": v, "value_text": text,
              "met": met}
@@ -96,6 +116,9 @@ def _section_single(r: dict[str, Any]) -> list[str]:
     s = r.get("single_run") or {}
     if "timings" not in s:
         return ["## 1. Single run against the limit", "", f"Not available: {s.get('status', 'not run')}", ""]
+    if "hf_run" not in s["timings"]:  # stored by the benchmark before its loops were renamed
+        return ["## 1. Single run against the limit", "", "Not available: the stored results predate the default "
+                "loop's specialisation; rerun `python -m benchmarks.run --only single`.", ""]  # fmt: skip
     t = s["timings"]
     steps = s["steps"]
     ns = s["ns_per_step"]
@@ -113,11 +136,11 @@ def _section_single(r: dict[str, Any]) -> list[str]:
          _spread(t["c_run"]), fmt_s(s["c_reference_loop_s"]), f"{ns['c_loop']:.0f}", "1.00x"],
         ["C reference, IAE only (no traces: the floor)", "", "", fmt_s(s["c_reference_iae_only_loop_s"]),
          f"{ns['c_iae_only_loop']:.0f}", _x(s["c_reference_iae_only_loop_s"] / s["c_reference_loop_s"], 2) + " (loop)"],
-        ["hosmc, default loop (cached first-class functions)", fmt_s(s["hosmc_s"]), _spread(t["h_run"]),
+        ["hosmc, default (specialised, cached on disk)", fmt_s(s["hosmc_s"]), _spread(t["h_run"]),
          fmt_s(s["hosmc_loop_s"]), f"{ns['h_loop']:.0f}", _x(s["ratio_to_c"], 2)],
-        ["hosmc, `specialize=True` (inlined, compiled per process)", fmt_s(s["hosmc_specialized_s"]),
-         _spread(t["hs_run"]), fmt_s(s["hosmc_specialized_loop_s"]), f"{ns['hs_loop']:.0f}",
-         _x(s["ratio_to_c_specialized"], 2)],
+        ["hosmc, first-class loop (`specialize=False`)", fmt_s(s["hosmc_first_class_s"]),
+         _spread(t["hf_run"]), fmt_s(s["hosmc_first_class_loop_s"]), f"{ns['hf_loop']:.0f}",
+         _x(s["ratio_to_c_first_class"], 2)],
         ["hosmc, plain Python (`HOSMC_DISABLE_JIT=1`)", fmt_s(s["plain_python_s"]),
          _spread(t["plain_python_run_scaled"]), "", "", _x(s["plain_python_s"] / s["c_reference_s"], 0)],
     ]  # fmt: skip
@@ -127,10 +150,10 @@ def _section_single(r: dict[str, Any]) -> list[str]:
     L += [
         "* Ratios are medians over the rounds of hosmc / C within a round (the load on this shared machine "
         "drifts between rounds); ratios of the medians: run "
-        f"{_x(s['ratio_of_medians']['run'], 2)} default, {_x(s['ratio_of_medians']['run_specialized'], 2)} "
-        f"specialised; of the fastest repeats: {_x(s['ratio_of_minima']['run'], 2)} and "
-        f"{_x(s['ratio_of_minima']['run_specialized'], 2)}. Loop-only ratios: default "
-        f"{_x(s['ratio_loop_to_c_loop'], 2)}, specialised {_x(s['ratio_loop_to_c_loop_specialized'], 2)} of the "
+        f"{_x(s['ratio_of_medians']['run'], 2)} default, {_x(s['ratio_of_medians']['run_first_class'], 2)} "
+        f"first-class; of the fastest repeats: {_x(s['ratio_of_minima']['run'], 2)} and "
+        f"{_x(s['ratio_of_minima']['run_first_class'], 2)}. Loop-only ratios: default "
+        f"{_x(s['ratio_loop_to_c_loop'], 2)}, first-class {_x(s['ratio_loop_to_c_loop_first_class'], 2)} of the "
         "C loop.",
         f"* Compiled hosmc is {_x(s['speedup_vs_plain_python'], 0)} faster than the same code as plain Python. "
         f"Plain Python: {pp['note']}; its IAE on that horizon equals the compiled one bit for bit: "
@@ -138,22 +161,29 @@ def _section_single(r: dict[str, Any]) -> list[str]:
         f"* Same work: IAE of every implementation = `{s['iae']['default']!r}` (hex `{s['iae_hex']['default']}`); "
         f"max |difference| = {s['iae_max_abs_diff']:.3g} (required <= 1e-9): "
         f"{'OK' if s['iae_match'] else 'MISMATCH'}.",
-        f"* First call in this process: default loop {fmt_s(s['first_call_default_s'])} (loaded from the disk "
-        f"cache), specialised {fmt_s(s['first_call_specialized_s'])} (compiled).",
+        f"* First call in this process: default {fmt_s(s['first_call_default_s'])} (its specialisation for this "
+        f"plant and controller loaded from the disk cache), first-class loop "
+        f"{fmt_s(s['first_call_first_class_s'])} (its cfunc kernels loaded from the disk cache).",
         "",
     ]
     return L
+
+
+_PEER_SHORT = {"opensmc": "against OpenSMC", "python_control": "against python-control (discrete)"}
 
 
 def _section_peers(r: dict[str, Any]) -> list[str]:
     p = r.get("peers") or {}
     if "cases" not in p:
         return ["## 2. Against the peers", "", f"Not available: {p.get('status', 'not run')}", ""]
+    if "share_of_c_ceiling" not in p:  # stored by the benchmark before its loops were renamed
+        return ["## 2. Against the peers", "", "Not available: the stored results predate the default loop's "
+                "specialisation; rerun `python -m benchmarks.run --only peers`.", ""]  # fmt: skip
     L = ["## 2. Against the peers", "", p["scenario"], ""]
     names = {
         "c_reference": "C reference (the same loop, `cc -O3`)",
-        "hosmc": "hosmc, default loop",
-        "hosmc_specialized": "hosmc, `specialize=True`",
+        "hosmc": "hosmc, default (specialised, cached on disk)",
+        "hosmc_first_class": "hosmc, first-class loop (`specialize=False`)",
         "opensmc": "OpenSMC `Simulator` (rk4)",
         "python_control": "python-control, discrete `nlsys` + RK4 inside",
         "python_control_continuous": "python-control, continuous `nlsys`, `input_output_response` (RK45)",
@@ -168,21 +198,24 @@ def _section_peers(r: dict[str, Any]) -> list[str]:
                 note += " (a lower bound: its cost grows faster than the horizon once sliding starts)"
             sp = c["paired_speedups"].get(impl)
             speed = (
-                f"{statistics.median(sp['default']):.0f}x / {statistics.median(sp['specialized']):.0f}x" if sp else ""
+                f"{statistics.median(sp['default']):.0f}x / {statistics.median(sp['first_class']):.0f}x" if sp else ""
             )
             rows.append([names[impl], fmt_s(tt["median"]), _spread(tt), f"{c['steps_per_s'][impl]:,.0f}",
                          _x(tt["median"] / h, 1), speed, note])  # fmt: skip
         L += _table(["implementation", "10 s run (median)", "spread", "steps/s", "time / hosmc default",
-                     "speed-up of hosmc default / specialised (paired)", "note"], rows)  # fmt: skip
+                     "speed-up of hosmc default / first-class (paired)", "note"], rows)  # fmt: skip
         arows = []
-        for impl, a in [("hosmc_specialized", c["agreement_specialized"]), *c["agreement"].items()]:
+        for impl, a in [("hosmc_first_class", c["agreement_first_class"]), *c["agreement"].items()]:
             arows.append([names[impl], "yes" if a["bit_identical"] else "no", f"{a['max_abs_dtheta']:.3g}",
                           f"{a['max_abs_dtheta_dot']:.3g}", f"{a['iae_rel_diff']:.3g}",
                           a.get("first_differing_sample_t") if a.get("first_differing_sample_t") is not None else "-",
                           a["samples"]])  # fmt: skip
         L += [f"The C reference gives hosmc's IAE bit for bit: {c['c_reference_iae_equal']}. Ceiling (the C loop's "
               f"paired speed-up): {_x(c['ceiling_vs_opensmc'], 0)} over OpenSMC, "
-              f"{_x(c['ceiling_vs_python_control'], 0)} over python-control.", ""]  # fmt: skip
+              f"{_x(c['ceiling_vs_python_control'], 0)} over python-control. hosmc's share of that ceiling "
+              "(speed-up / ceiling, i.e. C's time over hosmc's): "
+              + "; ".join(f"{_PEER_SHORT[k]} **{v:.2f}** default, {c['share_of_c_ceiling_first_class_by_peer'][k]:.2f} "
+                          "first-class" for k, v in c["share_of_c_ceiling_by_peer"].items()) + ".", ""]  # fmt: skip
         L += ["Trajectory against hosmc's (default loop), sample by sample:", ""]
         L += _table(["implementation", "bit-identical", "max abs d theta [rad]", "max abs d theta' [rad/s]",
                      "IAE rel. diff.", "first differing t [s]", "samples"], arows)  # fmt: skip
@@ -191,11 +224,14 @@ def _section_peers(r: dict[str, Any]) -> list[str]:
         f"(**{_x(p['speedup_vs_opensmc'], 0)}**), python-control discrete {fmt_s(p['python_control_s'])} "
         f"(**{_x(p['speedup_vs_python_control'], 0)}**), python-control continuous "
         f"{fmt_s(p['python_control_continuous_s'])} ({_x(p['speedup_vs_python_control_continuous'], 0)}); "
-        f"with `specialize=True` (hosmc {fmt_s(p['hosmc_specialized_s'])}): "
-        f"{_x(p['speedup_specialized_vs_opensmc'], 0)} and {_x(p['speedup_specialized_vs_python_control'], 0)}. "
+        f"with the first-class loop (`specialize=False`, hosmc {fmt_s(p['hosmc_first_class_s'])}): "
+        f"{_x(p['speedup_first_class_vs_opensmc'], 0)} and {_x(p['speedup_first_class_vs_python_control'], 0)}. "
         f"Speed-ups are the {p['speedup_note']}; the time columns are medians of separate blocks. The same loop "
         f"in C ({fmt_s(p['c_reference_s'])}) would be {_x(p['ceiling_vs_opensmc'], 0)} faster than OpenSMC and "
-        f"{_x(p['ceiling_vs_python_control'], 0)} faster than python-control: the ceiling of any implementation.",
+        f"{_x(p['ceiling_vs_python_control'], 0)} faster than python-control: the ceiling of any implementation. "
+        f"hosmc's share of the ceiling in the worst configuration ({p['share_of_c_ceiling_case']}): "
+        f"**{p['share_of_c_ceiling']:.2f}** (default); the first-class loop's worst "
+        f"{p['share_of_c_ceiling_first_class']:.2f} ({p['share_of_c_ceiling_first_class_case']}).",
         "* Where the methods are the same (hosmc, OpenSMC, python-control discrete: zero-order hold, one RK4 "
         "step per sample, explicit-Euler controller state, the same operations) the trajectories are equal bit "
         "for bit, with one exception: OpenSMC's super-twisting law computes `abs(s) ** 0.5` (a `pow`) where "
@@ -733,49 +769,44 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
         "figure (ratio of medians, of minima) disagrees, it is said below.",
         "",
     ]
-    single_missed = "single_run.ratio_to_c" in missed or "single_run.ratio_to_c_specialized" in missed
+    single_missed = "single_run.ratio_to_c" in missed or "single_run.ratio_to_c_first_class" in missed
     # "borderline": met by the paired median, but not by every estimator of the ratio
-    borderline = bool(s.get("ratio_of_minima")) and max(s["ratio_of_minima"]["run"], s["ratio_of_medians"]["run"]) > 1.5
-    if single_missed or borderline:
+    borderline = bool(s.get("ratio_of_minima")) and bool(s.get("ratio_of_medians")) and max(
+        s["ratio_of_minima"]["run"], s["ratio_of_medians"]["run"]) > goal_of("single_run.ratio_to_c")
+    if (single_missed or borderline) and "ratio_to_c_first_class" in s:
         mins = s["ratio_of_minima"]
-        s_loop = s["ratio_loop_to_c_loop_specialized"]
         head = "" if single_missed else "Met, but borderline: "
         L += [
-            f"* **{head}hosmc / C = {s['ratio_to_c']:.2f} (default loop), {s['ratio_to_c_specialized']:.2f} "
-            f"(specialised), paired medians; ratio of the medians {s['ratio_of_medians']['run']:.2f} and "
-            f"{s['ratio_of_medians']['run_specialized']:.2f}.** The loops alone: {s['ratio_loop_to_c_loop']:.2f}x and "
-            f"{s['ratio_loop_to_c_loop_specialized']:.2f}x the C loop (fastest repeats: {mins['loop']:.2f}x and "
-            f"{mins['loop_specialized']:.2f}x; end to end {mins['run']:.2f}x and {mins['run_specialized']:.2f}x). "
+            f"* **{head}hosmc / C = {s['ratio_to_c']:.2f} (default: specialised, cached on disk), "
+            f"{s['ratio_to_c_first_class']:.2f} (first-class loop), paired medians; ratio of the medians "
+            f"{s['ratio_of_medians']['run']:.2f} and {s['ratio_of_medians']['run_first_class']:.2f}.** The loops "
+            f"alone: {s['ratio_loop_to_c_loop']:.2f}x and {s['ratio_loop_to_c_loop_first_class']:.2f}x the C loop "
+            f"(fastest repeats: {mins['loop']:.2f}x and {mins['loop_first_class']:.2f}x; end to end "
+            f"{mins['run']:.2f}x and {mins['run_first_class']:.2f}x). "
             f"Outside the loop `simulate()` spends {fmt_s(s['hosmc_s'] - s['hosmc_loop_s'])} (validation, "
             "allocating and NaN-filling 25 trace arrays of 100,001 samples, assembling the result) where C spends "
             f"{fmt_s(s['c_reference_s'] - s['c_reference_loop_s'])} allocating and filling the same traces. "
-            f"The specialised loop runs at {s_loop:.2f}x the C loop. The default loop's remaining cost is its plant "
-            "interface: it calls "
-            "F and G through function pointers (which is what lets it compile once, be cached on disk and serve "
-            "every plant), so G cannot share F's sine and cosine and every RK4 stage computes one more `cos`, "
-            "five a step; the specialised loop inlines both and computes one `sincos` per stage. Closing that gap "
-            "needs a plant interface that returns F and G from one call (a change of the Plant API, not made "
-            "here). The rest of the spread is the load on this shared machine.",
+            "The first-class loop's extra cost is its plant interface: it calls F and G through function pointers "
+            "(which is what lets it compile once and serve every plant), so G cannot share F's sine and cosine "
+            "and every RK4 stage computes one more `cos`, five a step; the default loop inlines both and computes "
+            "one `sincos` per stage. The rest of the spread is the load on this shared machine.",
         ]
-    if "peers.speedup_vs_opensmc" in missed or "peers.speedup_vs_python_control" in missed:
-        osps = p["cases"][p["headline_case"]]["steps_per_s"]["opensmc"]
-        need_o = p["opensmc_s"] / 100.0
-        need_p = p["python_control_s"] / 300.0
+    if "peers.share_of_c_ceiling" in missed:
+        case = p["cases"][p["share_of_c_ceiling_case"]]
+        osps = case["steps_per_s"]["opensmc"]
         L += [
-            f"* **Peers: {p['speedup_vs_opensmc']:.0f}x OpenSMC, {p['speedup_vs_python_control']:.0f}x "
-            f"python-control.** 100x OpenSMC needs hosmc at <= {fmt_s(need_o)} and 300x python-control at "
-            f"<= {fmt_s(need_p)} for these 100,000 steps; hosmc takes {fmt_s(p['hosmc_s'])} "
-            f"({fmt_s(p['hosmc_specialized_s'])} specialised). The same loop in C takes "
-            f"{fmt_s(p['c_reference_s'])}: measured in the same rounds, C itself is only "
-            f"{p['ceiling_vs_opensmc']:.0f}x faster than OpenSMC and {p['ceiling_vs_python_control']:.0f}x faster "
-            "than python-control, so a target above those ceilings cannot be met by any implementation of this "
-            "loop, compiled or not. The cost per step is set by the "
-            "arithmetic every implementation must do: five evaluations of the pendulum (a `sincos` each) per "
-            "RK4 step, plus writing the traces. The peers here are at their best: the user plant and laws "
-            "written for them use `math` on floats, not NumPy arrays; OpenSMC runs this loop at "
-            f"{osps:,.0f} steps/s. The "
-            "ratios therefore measure how fast the peers are more than how slow hosmc is: hosmc's specialised "
-            "loop is at the C loop, the default one within the factor of section 1.",
+            f"* **Peers: hosmc's share of the C ceiling is {p['share_of_c_ceiling']:.2f} in the worst configuration "
+            f"({p['share_of_c_ceiling_case']}; required >= {goal_of('peers.share_of_c_ceiling'):g}).** There hosmc "
+            f"runs the loop in {fmt_s(case['times']['hosmc']['median'])} against C's "
+            f"{fmt_s(case['times']['c_reference']['median'])} (medians of separate blocks); the share is the paired "
+            f"speed-up over each peer divided by C's, measured right after the same peer runs ("
+            + "; ".join(f"{_PEER_SHORT[k]} {v:.2f}" for k, v in case["share_of_c_ceiling_by_peer"].items())
+            + "). The ceiling itself is set by the arithmetic every implementation must do: five evaluations of "
+            "the pendulum (a `sincos` each) per RK4 step, plus writing the traces; the peers are at their best "
+            f"here (the user plant and laws written for them use `math` on floats; OpenSMC runs {osps:,.0f} "
+            "steps/s), so a share below 1 is hosmc's own cost over the C loop, as in section 1; the fixed cost of a "
+            "`simulate()` call (validation, result assembly) is the same at Ts = 1e-3 (10,000 steps) as at 1e-4 "
+            "(100,000), so its share of the run is ten times larger there.",
         ]
     if "arm.ratio_to_c" in missed or "arm.ratio_to_c_specialized" in missed:
         a = r["arm"]
@@ -783,8 +814,9 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
         ns = c["ns_per_step"]
         gap = d["per_sample"] * (d["hosmc_ns"]["median"] - d["c_ns"]["median"]) if d else math.nan
         L += [
-            f"* **Arm: hosmc / C = {a['ratio_to_c']:.2f} (default loop), {a['ratio_to_c_specialized']:.2f} "
-            f"(specialised).** The loops alone take {ns['h_loop']:.0f} and {ns['hs_loop']:.0f} ns a sample against "
+            f"* **Arm: hosmc / C = {a['ratio_to_c']:.2f} (default loop: first-class, the arm's default; "
+            f"required <= {goal_of('arm.ratio_to_c'):g}), {a['ratio_to_c_specialized']:.2f} (specialize=True).** "
+            f"The loops alone take {ns['h_loop']:.0f} and {ns['hs_loop']:.0f} ns a sample against "
             f"C's {ns['c_loop']:.0f}."
             + (f" The plant's dynamics kernel accounts for {d['per_sample']} x ({d['hosmc_ns']['median']:.0f} - "
                f"{d['c_ns']['median']:.0f}) = {gap:.0f} ns of that gap "

@@ -2,8 +2,10 @@
 
 APID-TOSMC on the pendulum, 10 s at Ts = 1e-4 (100,000 steps, RK4, one sub-step), in
 
-* hosmc, default loop (plant and controller as first-class functions; compiled once, cached on disk);
-* hosmc, ``specialize=True`` (plant and controller inlined; compiled per process);
+* hosmc, the default loop (``specialize=None``: plant and controller inlined, compiled once per plant and
+  controller and cached on disk);
+* hosmc, the first-class loop (``specialize=False``: plant and controller as numba first-class functions,
+  cached on disk; the fallback where a specialisation cannot be cached);
 * ``closed_loop_ref.c``, the same closed loop in C, compiled here with the system ``cc -O3``; it must give
   the same IAE as hosmc to 1e-9 (it gives the same bits), which is what makes it the same work;
 * the plain-Python path: the same hosmc code with ``HOSMC_DISABLE_JIT=1``, in a child process.
@@ -37,6 +39,9 @@ C_SOURCE = BENCH_DIR / "closed_loop_ref.c"
 #: on targets whose base ISA has FMA (aarch64) cc would otherwise fuse and change the bits.
 C_FLAGS = ["-O3", "-ffp-contract=off"]
 IAE_TOL = 1e-9
+#: The two compiled loops every scalar benchmark times side by side, as (name in the results, ``specialize``):
+#: the default (``None``: specialised to the plant and controller, cached on disk) and the first-class loop.
+LOOPS = (("default", None), ("first_class", False))
 
 
 def compile_reference(workdir: Path, source: Path = C_SOURCE) -> tuple[Path, list[str]]:
@@ -117,10 +122,11 @@ def main(quick: bool) -> dict[str, Any]:
     setup = hosmc.simulator.prepare(P, C, **kw)
     steps = setup.n_steps
 
-    # hosmc, both compiled loops: the first call compiles (specialised) or loads the cache (default)
+    # hosmc, both compiled loops: each first call loads its machine code from the disk cache (the default's
+    # specialisation for this plant and controller, the first-class loop's cfunc kernels)
     results: dict[str, Any] = {}
     iae: dict[str, float] = {}
-    for name, spec in (("default", False), ("specialized", True)):
+    for name, spec in LOOPS:
         t0 = time.perf_counter()
         r = hosmc.simulate(P, C, specialize=spec, **kw)
         results[f"first_call_{name}_s"] = time.perf_counter() - t0
@@ -139,15 +145,15 @@ def main(quick: bool) -> dict[str, Any]:
 
         # interleaved rounds: per round, the C program (3 internal repeats, the first dropped as warm-up)
         # and one simulate() call of each hosmc loop; garbage from the previous call is freed first
-        t = {k: [] for k in ("c_run", "c_loop", "c_iae_only_loop", "h_run", "h_loop", "hs_run", "hs_loop")}
-        paired = {k: [] for k in ("h_run", "h_loop", "hs_run", "hs_loop")}
+        t = {k: [] for k in ("c_run", "c_loop", "c_iae_only_loop", "h_run", "h_loop", "hf_run", "hf_loop")}
+        paired = {k: [] for k in ("h_run", "h_loop", "hf_run", "hf_loop")}
         for _ in range(rounds):
             d = run_c(exe, stdin_tr)
             c_run, c_loop = d["times_s"][1:], d["loop_times_s"][1:]
             t["c_run"] += c_run
             t["c_loop"] += c_loop
             t["c_iae_only_loop"] += run_c(exe, stdin_iae)["loop_times_s"][1:]
-            for key, spec in (("h", False), ("hs", True)):
+            for key, spec in (("h", None), ("hf", False)):
                 gc.collect()
                 t0 = time.perf_counter()
                 r = hosmc.simulate(P, C, specialize=spec, **kw)
@@ -183,8 +189,8 @@ def main(quick: bool) -> dict[str, Any]:
             "steps": steps,
             "hosmc_s": med["h_run"],
             "hosmc_loop_s": med["h_loop"],
-            "hosmc_specialized_s": med["hs_run"],
-            "hosmc_specialized_loop_s": med["hs_loop"],
+            "hosmc_first_class_s": med["hf_run"],
+            "hosmc_first_class_loop_s": med["hf_loop"],
             "c_reference_s": med["c_run"],
             "c_reference_loop_s": med["c_loop"],
             "c_reference_iae_only_loop_s": med["c_iae_only_loop"],
@@ -192,22 +198,22 @@ def main(quick: bool) -> dict[str, Any]:
             # ratios: median over the rounds of (hosmc / C in the same round), robust to load that drifts
             # between rounds; the ratios of the medians are kept alongside
             "ratio_to_c": statistics.median(paired["h_run"]),
-            "ratio_to_c_specialized": statistics.median(paired["hs_run"]),
+            "ratio_to_c_first_class": statistics.median(paired["hf_run"]),
             "ratio_loop_to_c_loop": statistics.median(paired["h_loop"]),
-            "ratio_loop_to_c_loop_specialized": statistics.median(paired["hs_loop"]),
+            "ratio_loop_to_c_loop_first_class": statistics.median(paired["hf_loop"]),
             "ratio_of_medians": {
                 "run": med["h_run"] / med["c_run"],
-                "run_specialized": med["hs_run"] / med["c_run"],
+                "run_first_class": med["hf_run"] / med["c_run"],
                 "loop": med["h_loop"] / med["c_loop"],
-                "loop_specialized": med["hs_loop"] / med["c_loop"],
+                "loop_first_class": med["hf_loop"] / med["c_loop"],
             },
             "paired_ratios": {k: summary(v) for k, v in paired.items()},
             # the fastest of the repeats: closest to the intrinsic cost when the load is bursty
             "ratio_of_minima": {
                 "run": s["h_run"]["min"] / s["c_run"]["min"],
-                "run_specialized": s["hs_run"]["min"] / s["c_run"]["min"],
+                "run_first_class": s["hf_run"]["min"] / s["c_run"]["min"],
                 "loop": s["h_loop"]["min"] / s["c_loop"]["min"],
-                "loop_specialized": s["hs_loop"]["min"] / s["c_loop"]["min"],
+                "loop_first_class": s["hf_loop"]["min"] / s["c_loop"]["min"],
             },
             "speedup_vs_plain_python": plain_s["median"] / med["h_run"],
             "ns_per_step": {k: 1e9 * v / steps for k, v in med.items()},
