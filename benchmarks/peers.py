@@ -325,12 +325,7 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
             case["speedup_first_class_vs_python_control_continuous"] = sp["python_control_continuous"]["first_class"]
             case["ceiling_vs_opensmc"] = sp["opensmc"]["c_reference"]
             case["ceiling_vs_python_control"] = sp["python_control"]["c_reference"]
-            # hosmc's share of the C ceiling against each peer that runs the same method: speed-up / ceiling, i.e.
-            # C's time over hosmc's as measured right after that peer's runs; the case's figure is the worse one
-            for loop, tag in (("default", ""), ("first_class", "_first_class")):
-                share = {k: sp[k][loop] / sp[k]["c_reference"] for k in CEILING_PEERS}
-                case[f"share_of_c_ceiling{tag}_by_peer"] = share
-                case[f"share_of_c_ceiling{tag}"] = min(share.values())
+            case.update(ceiling_shares(sp))
             case["paired_speedups"] = paired
             med = {k: v["median"] for k, v in times.items()}
             case["steps_per_s"] = {k: steps / v for k, v in med.items()}
@@ -359,6 +354,30 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
             "ceiling_vs_python_control": head["ceiling_vs_python_control"],
         }
     )
+    return out
+
+
+def ceiling_shares(speedups: dict[str, dict[str, float]]) -> dict[str, Any]:
+    """hosmc's share of the C ceiling in one configuration, for each loop.
+
+    Parameters
+    ----------
+    speedups : dict
+        Per peer, the paired speed-ups (peer time / time, dimensionless) of ``default`` (hosmc's default loop),
+        ``first_class`` (``specialize=False``) and ``c_reference`` (the C loop: the ceiling).
+
+    Returns
+    -------
+    dict
+        ``share_of_c_ceiling`` (default loop) and ``share_of_c_ceiling_first_class``: the worse over
+        :data:`CEILING_PEERS` of speed-up / ceiling (C's time over hosmc's, 1 = as fast as C), and the
+        ``..._by_peer`` dicts of which they are the minimum.
+    """
+    out: dict[str, Any] = {}
+    for loop, tag in (("default", ""), ("first_class", "_first_class")):
+        share = {k: speedups[k][loop] / speedups[k]["c_reference"] for k in CEILING_PEERS}
+        out[f"share_of_c_ceiling{tag}_by_peer"] = share
+        out[f"share_of_c_ceiling{tag}"] = min(share.values())
     return out
 
 

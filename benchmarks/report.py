@@ -162,8 +162,9 @@ def _section_single(r: dict[str, Any]) -> list[str]:
         f"max |difference| = {s['iae_max_abs_diff']:.3g} (required <= 1e-9): "
         f"{'OK' if s['iae_match'] else 'MISMATCH'}.",
         f"* First call in this process: default {fmt_s(s['first_call_default_s'])} (its specialisation for this "
-        f"plant and controller loaded from the disk cache), first-class loop "
-        f"{fmt_s(s['first_call_first_class_s'])} (its cfunc kernels loaded from the disk cache).",
+        f"plant and controller), first-class loop {fmt_s(s['first_call_first_class_s'])} (its cfunc kernels): "
+        "each loads its machine code from the disk cache when the cache is warm and compiles it when it is not "
+        "(after an edit of hosmc's code, for one); section 5 times a new process with a warm cache.",
         "",
     ]
     return L
@@ -777,7 +778,7 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
         mins = s["ratio_of_minima"]
         head = "" if single_missed else "Met, but borderline: "
         L += [
-            f"* **{head}hosmc / C = {s['ratio_to_c']:.2f} (default: specialised, cached on disk), "
+            f"* **{head}Single run: hosmc / C = {s['ratio_to_c']:.2f} (default: specialised, cached on disk), "
             f"{s['ratio_to_c_first_class']:.2f} (first-class loop), paired medians; ratio of the medians "
             f"{s['ratio_of_medians']['run']:.2f} and {s['ratio_of_medians']['run_first_class']:.2f}.** The loops "
             f"alone: {s['ratio_loop_to_c_loop']:.2f}x and {s['ratio_loop_to_c_loop_first_class']:.2f}x the C loop "

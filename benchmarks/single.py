@@ -123,7 +123,8 @@ def main(quick: bool) -> dict[str, Any]:
     steps = setup.n_steps
 
     # hosmc, both compiled loops: each first call loads its machine code from the disk cache (the default's
-    # specialisation for this plant and controller, the first-class loop's cfunc kernels)
+    # specialisation for this plant and controller, the first-class loop's cfunc kernels), or compiles it
+    # where the cache is cold
     results: dict[str, Any] = {}
     iae: dict[str, float] = {}
     for name, spec in LOOPS:
