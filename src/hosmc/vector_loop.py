@@ -172,26 +172,6 @@ def control_channels(
     return solve_decoupled(code, p_nom, Gn, Gp, w, A, piv, u)
 
 
-@_jit.njit(inline="always")
-def _acceleration(
-    dyn: Any, ts: float, qs: np.ndarray, qds: np.ndarray, p_true: np.ndarray, F: np.ndarray, G: np.ndarray,
-    W: np.ndarray, ua: np.ndarray, du: np.ndarray, rho: np.ndarray, pdv: np.ndarray, prv: np.ndarray,
-    dsm: np.ndarray, out: np.ndarray,
-) -> None:  # fmt: skip
-    """``out = F + G (u_a + d_u) + rho`` at one RK4 stage ``(ts, qs, qds)``, the true plant, with the applied
-    input ``ua`` of that stage; the pulses' averages over the sub-step are ``pdv`` (per input) and ``prv`` (per
-    axis). The operand order is the scalar loop's, channel by channel (``((F + G (u_a + d_u_smooth + d_u_pulse))
-    + rho_smooth) + rho_pulse``), so that one axis gives its bits. ``F, G, W, dsm`` are scratch."""
-    dyn(ts, qs, qds, p_true, F, G, W)
-    for j in range(ua.shape[0]):
-        dsm[j] = ua[j] + signal_smooth(du[j], ts) + pdv[j]
-    for i in range(out.shape[0]):
-        a = F[i]
-        for j in range(ua.shape[0]):
-            a = a + G[i, j] * dsm[j]
-        out[i] = a + signal_smooth(rho[i], ts) + prv[i]
-
-
 def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0912, PLR0915 - the loop body
     """Run the vector closed loop of one :class:`VectorInputs` into :class:`VectorTraces`; return
     ``(reason, n_recorded, t_end)`` as the scalar loop does (see the module docstring for the order)."""
@@ -277,14 +257,9 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
     F = np.empty(n)
     G = np.empty((n, m))
     qs = np.empty(n)
-    k1x = np.empty(n)
-    k1v = np.empty(n)
-    k2x = np.empty(n)
-    k2v = np.empty(n)
-    k3x = np.empty(n)
-    k3v = np.empty(n)
-    k4x = np.empty(n)
-    k4v = np.empty(n)
+    qds = np.empty(n)
+    kx = np.empty((4, n))  # the RK4 slopes of q and q', one row per stage
+    kv = np.empty((4, n))
     qn = np.empty(n)
     qdn = np.empty(n)
     for k in range(n_steps + 1):
@@ -371,26 +346,40 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
                 pdv[j] = signal_pulse_average(du[j], ta, tb)
             for i in range(n):
                 prv[i] = signal_pulse_average(rho[i], ta, tb)
-            # the four RK4 stages (_acceleration: q'' = F + G (u_a + d_u) + rho at one stage)
-            for i in range(n):
-                k1x[i] = qd[i]
-            _acceleration(dyn, ta, q, qd, p_true, F, G, W, ua_a, du, rho, pdv, prv, dsm, k1v)
-            for i in range(n):
-                qs[i] = q[i] + 0.5 * h * k1x[i]
-                k2x[i] = qd[i] + 0.5 * h * k1v[i]
-            _acceleration(dyn, tm, qs, k2x, p_true, F, G, W, ua_m, du, rho, pdv, prv, dsm, k2v)
-            for i in range(n):
-                qs[i] = q[i] + 0.5 * h * k2x[i]
-                k3x[i] = qd[i] + 0.5 * h * k2v[i]
-            _acceleration(dyn, tm, qs, k3x, p_true, F, G, W, ua_m, du, rho, pdv, prv, dsm, k3v)
-            for i in range(n):
-                qs[i] = q[i] + h * k3x[i]
-                k4x[i] = qd[i] + h * k3v[i]
-            _acceleration(dyn, tb, qs, k4x, p_true, F, G, W, ua_b, du, rho, pdv, prv, dsm, k4v)
+            # the four RK4 stages, (ta, q, q'), (tm, q + h/2 k1x, q' + h/2 k1v), (tm, .. k2), (tb, q + h k3x, ..):
+            # q'' = F + G (u_a + d_u) + rho of the true plant with the applied input of the stage (the lag's output)
+            # and the pulses' averages over the sub-step (pdv per input, prv per axis). The operand order is the
+            # scalar loop's, channel by channel (((F + G (u_a + d_u_smooth + d_u_pulse)) + rho_smooth) + rho_pulse),
+            # so that one axis gives its bits. Written once for the four stages in the loop body, not as a function
+            # inlined four times: numba counts a reference for every array argument of an inlined call (atomic
+            # increments and decrements that cost more than the stage's arithmetic).
+            for st in range(4):
+                if st == 0:
+                    ts = ta
+                    for i in range(n):
+                        qs[i] = q[i]
+                        qds[i] = qd[i]
+                else:
+                    c = h if st == 3 else 0.5 * h
+                    ts = tb if st == 3 else tm
+                    for i in range(n):
+                        qs[i] = q[i] + c * kx[st - 1, i]
+                        qds[i] = qd[i] + c * kv[st - 1, i]
+                for i in range(n):
+                    kx[st, i] = qds[i]
+                dyn(ts, qs, qds, p_true, F, G, W)
+                for j in range(m):
+                    uas = ua_a[j] if st == 0 else (ua_b[j] if st == 3 else ua_m[j])
+                    dsm[j] = uas + signal_smooth(du[j], ts) + pdv[j]
+                for i in range(n):
+                    a = F[i]
+                    for j in range(m):
+                        a = a + G[i, j] * dsm[j]
+                    kv[st, i] = a + signal_smooth(rho[i], ts) + prv[i]
             bad = False
             for i in range(n):
-                qn[i] = q[i] + (h / 6.0) * (k1x[i] + 2.0 * k2x[i] + 2.0 * k3x[i] + k4x[i])
-                qdn[i] = qd[i] + (h / 6.0) * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
+                qn[i] = q[i] + (h / 6.0) * (kx[0, i] + 2.0 * kx[1, i] + 2.0 * kx[2, i] + kx[3, i])
+                qdn[i] = qd[i] + (h / 6.0) * (kv[0, i] + 2.0 * kv[1, i] + 2.0 * kv[2, i] + kv[3, i])
                 if not (math.isfinite(qn[i]) and math.isfinite(qdn[i])) or abs(qn[i]) > blowup or abs(qdn[i]) > blowup:
                     bad = True
             if p_true[e_true] + p_true[e_true + 1] != 0.0:
