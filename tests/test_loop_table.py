@@ -175,7 +175,7 @@ def test_the_loop_and_the_realtime_step_share_the_observe_stage():
     from hosmc import realtime, simulator, stages
 
     assert _python_order() == stages.CONTROL_ORDER == ("estimate", "F", "G", "ctrl")
-    for fn, step in ((simulator._closed_loop, "ctrl"), (realtime._build_kernel, "step")):
+    for fn, step in ((simulator._closed_loop, "ctrl"), (realtime.rt_body, "step")):
         calls = _calls(fn)
         names = [c.func.id for c in calls]
         assert "estimate" not in names, fn.__name__

@@ -156,6 +156,7 @@ def test_list_shows_the_shipped_studies(capsys: pytest.CaptureFixture[str]) -> N
     studies = out[out.index("\nstudies:\n") + 1 :].splitlines()[1:]
     assert [line.split()[0].rsplit("/", 1)[-1] for line in studies] == [
         "fault_tolerance.toml",
+        "million_setpoint.toml",
         "monte_carlo_setpoint.toml",
         "tune_motor.toml",
         "tune_path.toml",

@@ -126,7 +126,8 @@ def test_docs_list_every_controller_parameter(name: str) -> None:
     m = re.search(rf"^### `\[controllers\.{name}\]`.*?(?=^##)", text, re.M | re.S)
     assert m, f"docs/scenarios.md has no section for controller '{name}'"
     documented = set(re.findall(r"^\| `(\w+)` \|", m.group(0), re.M))
-    fields = {f.name for f in dataclasses.fields(REGISTRY[name])}
+    # a law's fields and the scenario keys it designs them from (the LQR surface's weights)
+    fields = {f.name for f in dataclasses.fields(REGISTRY[name])} | set(getattr(REGISTRY[name], "DESIGN_KEYS", ()))
     assert fields == documented, (sorted(fields - documented), sorted(documented - fields))
 
 

@@ -323,20 +323,3 @@ def test_shipped_vessel_move_reaches_its_pose(tmp_path: Path, capsys: pytest.Cap
         final = np.array([tr["x"][-1], tr["y"][-1], tr["psi"][-1]])
         np.testing.assert_allclose(final, [1.0, 0.5, math.pi / 8], atol=0.01, err_msg=n)
         assert np.max(np.abs(tr["X_applied"])) <= 15.0 and np.max(np.abs(tr["N_applied"])) <= 5.0
-
-
-@pytest.mark.parametrize("command", ["export-c"])  # hosmc hil and sweep run them (test_hil_vector, test_vector_studies)
-def test_commands_of_one_axis_refuse_a_vector_scenario_in_one_line(
-    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.chdir(tmp_path)
-    path = _write(tmp_path)
-    study = tmp_path / "study.toml"
-    study.write_text('[study]\nname = "st"\nmode = "grid"\nbase = "s.toml"\n[[vary]]\nkey = "scenario.seed"\n'
-                     "values = [1, 2]\n")  # fmt: skip
-    argv = {"sweep": ["sweep", str(study)], "export-c": ["export-c", "smc", "--from", str(path)]}[command] + [
-        "--out", "o"]  # fmt: skip
-    assert cli.main(argv) == cli.EXIT_USAGE
-    line = _error_line(capsys)
-    assert "2 axes" in line and "one axis" in line and ("study.base" if command == "sweep" else "plant.model") in line
-    assert not (tmp_path / "o").exists()

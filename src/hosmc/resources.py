@@ -19,8 +19,9 @@ Examples
 >>> from hosmc import resources
 >>> (resources.scenario_dir() / "setpoint.toml").is_file()
 True
->>> sorted(p.name for p in resources.study_dir().glob("*.toml"))
-['fault_tolerance.toml', 'monte_carlo_setpoint.toml', 'tune_motor.toml', 'tune_path.toml', 'tune_setpoint.toml']
+>>> sorted(p.name for p in resources.study_dir().glob("*.toml"))  # doctest: +NORMALIZE_WHITESPACE
+['fault_tolerance.toml', 'million_setpoint.toml', 'monte_carlo_setpoint.toml', 'tune_motor.toml',
+ 'tune_path.toml', 'tune_setpoint.toml']
 """
 
 from __future__ import annotations
