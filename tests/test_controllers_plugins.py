@@ -160,8 +160,8 @@ def test_entry_points_load_lazily_and_once(tmp_path, monkeypatch):
     assert reg["demo_pid"] is cls and sys.modules[PKG].LOADS == [1]
 
 
-def test_user_plant_and_controller_in_run_sweep_and_list(tmp_path):
-    """A scenario names the other package's plant and controller; run, sweep and list use them."""
+def test_user_plant_and_controller_in_run_and_list(tmp_path):
+    """A scenario names the other package's plant and controller; run and list use them (sweep: below)."""
     site = _site(tmp_path)
     (tmp_path / "spring.toml").write_text(SCENARIO)
     (tmp_path / "study.toml").write_text(STUDY)
@@ -193,6 +193,13 @@ def test_user_plant_and_controller_in_run_sweep_and_list(tmp_path):
     assert float(rows[-1].split(",")[col]) == pytest.approx(float(res["u"][-1]), rel=1e-12, abs=1e-12)
     assert abs(res["x"][-1]) < 0.01  # the PD law brings x from 0.5 m to rest: a real controller, not a constant
 
+
+@pytest.mark.slow  # a fresh process compiles the batch kernels specialised to the plug-in's plant and law
+def test_user_plant_and_controller_in_a_sweep(tmp_path):
+    """A study over a scenario that names the other package's plant and controller runs with hosmc sweep."""
+    site = _site(tmp_path)
+    (tmp_path / "spring.toml").write_text(SCENARIO)
+    (tmp_path / "study.toml").write_text(STUDY)
     sweep = hosmc_cli(["sweep", "study.toml", "--out", "sw", "--no-plots", "--quiet", "--workers", "1"], tmp_path, site)
     assert sweep.returncode == 0, sweep.stderr
     assert (tmp_path / "sw" / "runs.parquet").is_file()

@@ -82,5 +82,6 @@ def test_a_controller_of_another_plant_is_refused_in_one_line(tmp_path: Path) ->
                         (TwoInputs(), "hil control: controller 'smc' returned 2 numbers at its first sample; the "
                          "scenario's plant has 3 axes and 3 inputs")):  # fmt: skip
         with pytest.raises(InputError) as err:
-            run_loop(ship, "smc", controller=ctrl, ctrl_kw={"name": "smc"}, plant_kw={"timeout": 0.5})
+            # the plant holds its fallback for this long at each sample of the horizon
+            run_loop(ship, "smc", controller=ctrl, ctrl_kw={"name": "smc"}, plant_kw={"timeout": 0.02})
         assert "\n" not in str(err.value) and match in str(err.value), str(err.value)
