@@ -153,6 +153,7 @@ def test_list_shows_the_shipped_studies(capsys: pytest.CaptureFixture[str]) -> N
 
     assert main(["list"]) == 0
     out = capsys.readouterr().out
+    assert "INVALID" not in out  # every shipped scenario and study file reads
     studies = out[out.index("\nstudies:\n") + 1 :].splitlines()[1:]
     assert [line.split()[0].rsplit("/", 1)[-1] for line in studies] == [
         "fault_tolerance.toml",

@@ -629,9 +629,15 @@ def cmd_list(args: argparse.Namespace) -> int:
     files = sorted(sdir.glob("*.toml")) + sorted(sdir.glob("*/*.toml"))  # variants/, motor/
     shown = [display_path(f) for f in files]
     w = max((len(s) for s in shown), default=0)
+    from .scenario import read_toml
+
     for f, s in zip(files, shown, strict=True):
         try:
-            desc = _one_line(load(f).description) or "(no description)"
+            study = read_toml(f, "scenario file").get("study")
+            if isinstance(study, dict):  # a study kept beside its scenarios (the underactuated suite's tuning)
+                desc = "study (hosmc tune/sweep): " + _one_line(str(study.get("description") or "(no description)"))
+            else:
+                desc = _one_line(load(f).description) or "(no description)"
         except InputError as err:
             desc = f"INVALID: {_one_line(str(err))}"
         print(f"  {s:<{w}}  {desc}")
