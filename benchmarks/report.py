@@ -715,10 +715,21 @@ def _section_startup(r: dict[str, Any]) -> list[str]:
               f"{fmt_s(pc['after_edit_s'])} ({fmt_s(pc['compile_after_edit_s'])} more than with its loop cached, "
               f"{fmt_s(pc['cached_s'])}: the compilation of the new plant's specialised loop); the next one "
               f"{fmt_s(pc['cached_after_edit_s'])}.", ""]  # fmt: skip
-    if "numba_floor_s" in s:
-        L += [f"Any process pays {fmt_s(s['numba_floor_s']['median'])} before its first cached numba function "
-              "returns (numba's import, compiler and extension start-up, one trivial function loaded from disk).",
-              ""]  # fmt: skip
+    fl = s.get("numba_floor_s")
+    if fl:
+        L += [f"Any process pays {fmt_s(fl['median'])} before its first cached numba function returns (numba's "
+              "import, compiler and extension start-up, one trivial function loaded from disk)."]
+        if "after_import_s" in fl:
+            first, loop = d["cached_breakdown_median"]["first_run_s"], d["cached_breakdown_median"]["loop_s"]
+            L[-1] += (f" Of it, `import numba` takes {fmt_s(fl['import_numba_s'])}; the rest, "
+                      f"{fmt_s(fl['after_import_s'])}, comes after the import: the `numba_extensions` entry points of "
+                      f"the installed packages ({fmt_s(fl['extensions_s'])}; rocket-fft, which imports `scipy.fft` "
+                      f"when SciPy is installed) and numba's typing and target set-up at its first call "
+                      f"({fmt_s(fl['first_cached_call_s'])}). A first `simulate()` after `import hosmc` pays that "
+                      f"part too: of its {fmt_s(first)}, {fmt_s(fl['after_import_s'])} is numba's and "
+                      f"{fmt_s(loop)} the loop, which leaves {fmt_s(max(first - fl['after_import_s'] - loop, 0.0))} "
+                      "for hosmc's own work (validation, loading its cached loop, the result).")  # fmt: skip
+        L.append("")
     return L
 
 

@@ -17,6 +17,9 @@ Three cases:
   the first run after the edit compiles the specialised loop of the new plant (the rest of the cache stays
   warm), and the run after that loads it.
 
+``core_install`` is the default case in a fresh venv with only hosmc's core dependencies (numpy, numba,
+rocket-fft, the versions of this environment): without SciPy, which rocket-fft imports when it is there.
+
 ``numba_floor_s`` is what any process pays before its first cached numba function returns (importing numba,
 initialising its compiler and its extensions, loading one trivial function from the disk cache): no hosmc
 start can be shorter.
@@ -85,20 +88,26 @@ FLOOR = r"""
 import time
 t0 = time.monotonic()
 import numba
+t1 = time.monotonic()
+from numba.core import entrypoints
+entrypoints.init_all()  # what numba runs before its first compilation or cache load: every numba_extensions hook
+t2 = time.monotonic()
 from floor_probe import f
 f(1.0)
-print(time.monotonic() - t0, sum(f.stats.cache_hits.values()))
+t3 = time.monotonic()
+print(t3 - t0, sum(f.stats.cache_hits.values()), t1 - t0, t2 - t1, t3 - t2)
 """
 FLOOR_MODULE = "import numba\n\n\n@numba.njit(cache=True)\ndef f(x):\n    return x + 1.0\n"
 
 
-def _start(spec: bool, cache_dir: str, plant: str = PENDULUM, path: str | None = None) -> dict[str, float]:
+def _start(spec: bool, cache_dir: str, plant: str = PENDULUM, path: str | None = None,
+           python: str = sys.executable) -> dict[str, float]:  # fmt: skip
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
     if path is not None:
         env["PYTHONPATH"] = os.pathsep.join([path, env.get("PYTHONPATH", "")])
     env.pop("HOSMC_DISABLE_JIT", None)
     t0 = time.monotonic()
-    proc = subprocess.run([sys.executable, "-c", CHILD.format(spec=spec, plant=plant)], cwd=ROOT, env=env,
+    proc = subprocess.run([python, "-c", CHILD.format(spec=spec, plant=plant)], cwd=ROOT, env=env,
                           capture_output=True, text=True, check=True)  # fmt: skip
     t_end = time.monotonic()
     d = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -113,27 +122,36 @@ def _start(spec: bool, cache_dir: str, plant: str = PENDULUM, path: str | None =
 
 
 def _floor(reps: int) -> dict[str, Any]:
+    """numba's own start: the whole probe process's time to its first cached call, and its parts (``import
+    numba``; the ``numba_extensions`` entry points of the installed packages, e.g. rocket-fft, which numba loads
+    before its first compilation or cache load; then the first call of one trivial cached function, which pays
+    numba's typing and target set-up). ``after_import_s`` (extensions + first call) is the part comparable with
+    a first ``simulate()`` after ``import hosmc``."""
     tmp = Path(tempfile.mkdtemp(prefix="hosmc-numba-floor-"))
     try:
         (tmp / "floor_probe.py").write_text(FLOOR_MODULE)
         env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "cache"), PYTHONPATH=str(tmp))
-        times = []
+        rows = []
         for i in range(reps + 1):
             out = subprocess.run([sys.executable, "-c", FLOOR], cwd=tmp, env=env, capture_output=True, text=True,
                                  check=True).stdout.split()  # fmt: skip
             if i:  # the first fills the cache
                 assert out[1] == "1", "the probe was not loaded from the cache"
-                times.append(float(out[0]))
-        return summary(times)
+                rows.append([float(v) for v in (out[0], out[2], out[3], out[4])])
+        out_d = summary([r[0] for r in rows])
+        for j, key in ((1, "import_numba_s"), (2, "extensions_s"), (3, "first_cached_call_s")):
+            out_d[key] = summary([r[j] for r in rows])["median"]
+        out_d["after_import_s"] = summary([r[2] + r[3] for r in rows])["median"]
+        return out_d
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _case(spec: bool, reps: int) -> dict[str, Any]:
+def _case(spec: bool, reps: int, path: str | None = None, python: str = sys.executable) -> dict[str, Any]:
     cache = tempfile.mkdtemp(prefix="hosmc-numba-cache-")
     try:
-        cold = _start(spec, cache)
-        warm = [_start(spec, cache) for _ in range(reps)]
+        cold = _start(spec, cache, path=path, python=python)
+        warm = [_start(spec, cache, path=path, python=python) for _ in range(reps)]
     finally:
         shutil.rmtree(cache, ignore_errors=True)
     parts = {k: summary([w[k] for w in warm])["median"] for k in warm[0]}
@@ -171,11 +189,41 @@ def _plant_change() -> dict[str, Any]:
     }
 
 
+#: The core install (README): hosmc needs these and nothing else.
+CORE = ("numpy", "numba", "rocket-fft")
+
+
+def _core_install(reps: int) -> dict[str, Any]:
+    """The default case again in a fresh venv holding only the core dependencies, at the versions of this
+    environment (hosmc from the source tree): the start a user of the core install gets, without SciPy, whose
+    presence makes rocket-fft import ``scipy.fft`` when numba loads its extensions."""
+    from importlib.metadata import version
+
+    tmp = Path(tempfile.mkdtemp(prefix="hosmc-core-venv-"))
+    try:
+        venv = tmp / "venv"
+        subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, capture_output=True)
+        py = str(venv / "bin" / "python")
+        pins = [f"{name}=={version(name)}" for name in CORE]
+        pip = subprocess.run([py, "-m", "pip", "install", "--quiet", *pins], capture_output=True, text=True)
+        if pip.returncode != 0:
+            return {"status": f"not run: pip install {' '.join(pins)} failed ({pip.stderr.strip()[-200:]})"}
+        probe = subprocess.run([py, "-c", "import importlib.util as u; print(u.find_spec('scipy') is None)"],
+                               capture_output=True, text=True, check=True)  # fmt: skip
+        out = _case(True, reps, path=str(ROOT / "src"), python=py)
+        out["packages"] = pins
+        out["scipy_absent"] = probe.stdout.strip() == "True"
+        return out
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def main(quick: bool) -> dict[str, Any]:
     reps = 3 if quick else 7
     out: dict[str, Any] = {"default": _case(True, reps), "first_class": _case(False, reps)}
     out["plant_change"] = _plant_change()
     out["numba_floor_s"] = _floor(reps)
+    out["core_install"] = _core_install(reps)
     out["cached"] = out["default"]["cached_s"]
     out["cold"] = out["default"]["cold_s"]
     out["note"] = (
