@@ -107,7 +107,7 @@ def test_a_scenario_names_the_supervisors_two_laws_in_sub_tables():
     [('name = "energy_swing_up"', 'name = "energy_swing_upp"', "controllers.supervisor.first.name",
       "energy_swing_upp"),
      ('name = "energy_swing_up"\n', "k = 20.0\n", "controllers.supervisor.first.name", "is required"),
-     ("c2 = 49.5071684188436", "c2 = nan", "controllers.supervisor.second.c2", "nan")],
+     ("lqr_R = 0.1", "lqr_R = nan", "controllers.supervisor.second.lqr_R", "nan")],
 )  # fmt: skip
 def test_a_bad_sub_table_of_a_law_is_one_line(tmp_path, capsys, old, new, key, shown):
     text = SUPERVISED.read_text()

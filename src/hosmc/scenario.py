@@ -384,7 +384,7 @@ def _dataclass_from(
         key = f"{prefix}.{k}"
         ftype = str(fields[k].type)
         opts = getattr(cls, "OPTIONS", {}).get(k)
-        if "Law" in ftype:  # a law inside a law (a supervisor's two): its own table, named by `name`
+        if _is_law(fields[k]):  # a law inside a law (a supervisor's two): its own table, named by `name`
             kwargs[k] = _law_table(src, key, v)
         elif opts is not None:
             try:
@@ -405,6 +405,12 @@ def _dataclass_from(
         raise
     except ValueError as err:  # InputError, or a class that does not use hosmc.validation
         raise ScenarioError(src, prefix, str(err)) from None
+
+
+def _is_law(field: dataclasses.Field[Any]) -> bool:
+    """Whether a parameter field holds a law (a supervisor's ``first``, ``second``): a sub-table of the law's
+    table, ``{ name = "...", <its parameters> }`` (:func:`_law_table`)."""
+    return "Law" in str(field.type)
 
 
 def _law_table(src: str, key: str, v: Any) -> Any:
@@ -820,7 +826,18 @@ def _channel_laws(src: str, prefix: str, cls: type, table: dict[str, Any], count
 def _designed(src: str, prefix: str, cls: type, table: dict[str, Any], plant: Any) -> dict[str, Any]:
     """``table`` with the keys a law designs from (its class's ``DESIGN_KEYS``, e.g. the LQR surface's ``lqr_Q``,
     ``lqr_R``) replaced by the fields its ``design_fields(plant, given)`` computes on the scenario's plant; a
-    field also written in the table is refused (it would be overwritten)."""
+    field also written in the table is refused (it would be overwritten). The same in the sub-table of each law
+    inside the law (a supervisor's ``first``, ``second``, at any depth), its keys named with their path
+    (``controllers.supervisor.second.lqr_Q``); a sub-table without a registered ``name`` is left to
+    :func:`_law_table`, which names the problem."""
+    subs = {}
+    for f in dataclasses.fields(cls) if dataclasses.is_dataclass(cls) else ():
+        sub = table.get(f.name)
+        name = sub.get("name") if isinstance(sub, dict) else None
+        if _is_law(f) and isinstance(name, str) and name in CONTROLLERS:
+            rest = {k: v for k, v in sub.items() if k != "name"}
+            subs[f.name] = {"name": name, **_designed(src, f"{prefix}.{f.name}", CONTROLLERS[name], rest, plant)}
+    table = {**table, **subs}
     keys = getattr(cls, "DESIGN_KEYS", ())
     given = {k: table[k] for k in keys if k in table}
     if not given:
