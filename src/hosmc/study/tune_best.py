@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import copy
-import dataclasses
 import os
 from pathlib import Path
 from typing import Any
 
 from ..scenario import load_document
-from .tune_spec import TuneSpec, channel_values, split_params
+from .tune_spec import ESTIMATOR_PREFIX, TuneSpec, channel_values, with_values
 
 __all__ = ["best_toml"]
 
@@ -32,18 +31,18 @@ def best_toml(spec: TuneSpec, best: dict[str, float], out: Path, set_table: dict
     listed = list(load_document(base).get("scenario", {}).get("controllers", []))
     if spec.controller not in listed:
         doc["scenario"]["controllers"] = [*listed, spec.controller]
-    own, est = split_params(best)
-    ctab = doc.setdefault("controllers", {})
-    if spec.train.is_vector:  # one value per field, or an array of one per channel where the channels differ
-        laws = spec.train.scenario(0).laws[spec.controller]
-        tuned = [dataclasses.replace(law, **ch) for law, ch in zip(laws, channel_values(own, len(laws)), strict=True)]
-        own = {}
-        for f in dict.fromkeys(k.split(".")[0] for k in split_params(best)[0]):
-            vals = [float(getattr(law, f)) for law in tuned]
-            own[f] = vals[0] if len(set(vals)) == 1 else vals
-    ctab.setdefault(spec.controller, {}).update({k: v if isinstance(v, list) else float(v) for k, v in own.items()})
-    if est:  # the tuned estimator, which every controller of the scenario then runs with
-        doc.setdefault("estimator", {}).update({k: float(v) for k, v in est.items()})
+    sc = spec.train.scenario(0)
+    vector = sc.is_vector
+    laws = tuple(sc.laws[spec.controller]) if vector else (sc.controllers[spec.controller],)
+    tuned = with_values(laws, best)
+    # each tuned field as one value, or (a plant with several axes) an array of one per channel where they differ
+    fields = dict.fromkeys(k.split(".")[0] for k in best if not k.startswith(ESTIMATOR_PREFIX))
+    own: dict[str, Any] = {}
+    for f in fields:
+        vals = [float(getattr(law, f)) for law in tuned]
+        own[f] = vals[0] if len(set(vals)) == 1 else vals
+    doc.setdefault("controllers", {}).setdefault(spec.controller, {}).update(own)
+    _write_estimator(doc, spec, best, len(sc.estimator) if vector else 1)
     import tomli_w
 
     head = [
@@ -51,3 +50,22 @@ def best_toml(spec: TuneSpec, best: dict[str, float], out: Path, set_table: dict
         '# Run it: hosmc run best.toml; or start a scenario of your own from it with base = "<path to this file>".',
     ]
     return "\n".join(head) + "\n" + tomli_w.dumps({"base": rel, **doc})
+
+
+def _write_estimator(doc: dict[str, Any], spec: TuneSpec, best: dict[str, float], n: int) -> None:
+    """The tuned estimator fields of ``best`` into ``doc`` (``best.toml``), which every controller of the scenario
+    then runs with: into its ``[estimator]`` table where the study's scenario has one table for every channel and
+    the channels' values agree, else as an array of ``n`` complete tables (an array replaces the base's), each
+    the study's (base and ``[set]``) with its channel's values."""
+    ests = channel_values(best, n, ESTIMATOR_PREFIX)
+    if not any(ests):
+        return
+    given = spec.train.document.get("estimator", {})
+    if isinstance(given, dict) and all(e == ests[0] for e in ests):
+        table = doc.get("estimator")
+        if not isinstance(table, dict):
+            table = doc["estimator"] = {}
+        table.update({k: float(v) for k, v in ests[0].items()})
+        return
+    rows = [copy.deepcopy(given) for _ in range(n)] if isinstance(given, dict) else copy.deepcopy(list(given))
+    doc["estimator"] = [{**row, **{k: float(v) for k, v in e.items()}} for row, e in zip(rows, ests, strict=True)]

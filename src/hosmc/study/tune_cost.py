@@ -19,7 +19,7 @@ from ..simulator import DEFAULT_SPECIALIZE
 from ..validation import ParameterError
 from .executors import DaskPool, run_grouped
 from .spec import Study
-from .tune_spec import TuneSpec, channel_values, split_params
+from .tune_spec import ESTIMATOR_PREFIX, TuneSpec, with_values
 
 __all__ = ["CandidateEval", "DaskCandidates", "candidate_cost", "candidates_chunk", "evaluate_candidates"]
 
@@ -94,6 +94,19 @@ def candidate_cost(spec: TuneSpec, status: np.ndarray, metrics: dict[str, np.nda
     return agg, c
 
 
+def _with_candidate(s: Any, values: dict[str, float], vector: bool, memo: dict[Any, Any]) -> Any:
+    """The prepared run ``s`` with a candidate's values: its controller's and its estimator's fields, of every
+    channel or of the channel a name ``P.I`` (``estimator.P.I``) tunes on a plant with several axes."""
+    laws, ests = (s.laws, s.estimators) if vector else ((s.controller,), (s.estimator,))
+    for objs, prefix in ((laws, ""), (ests, ESTIMATOR_PREFIX)):  # the laws and the estimators memoised apart
+        if (prefix, objs) not in memo:
+            memo[prefix, objs] = with_values(objs, values, prefix)
+    laws, ests = memo["", laws], memo[ESTIMATOR_PREFIX, ests]
+    if vector:
+        return dataclasses.replace(s, laws=laws, estimators=ests)
+    return dataclasses.replace(s, controller=laws[0], estimator=ests[0])
+
+
 def _simulate(
     runs: _RunSet, candidates: Sequence[dict[str, float]], workers: int | None, specialize: bool, hf: bool
 ) -> tuple[dict[int, str], np.ndarray, dict[str, np.ndarray]]:
@@ -106,23 +119,9 @@ def _simulate(
     accepted: list[int] = []
     refused: dict[int, str] = {}
     for i, cand in enumerate(candidates):
-        memo: dict[Any, Any] = {}  # one controller object per distinct base controller: packed once
-        own, est = split_params(cand)
+        memo: dict[Any, Any] = {}  # one law / estimator object per distinct base one: packed once
         try:
-            mine = []
-            for s in runs.setups:
-                if runs.study.is_vector:  # the laws of every channel (a name P.I tunes channel I's P)
-                    key = s.laws
-                    if key not in memo:
-                        memo[key] = tuple(dataclasses.replace(law, **ch) for law, ch
-                                          in zip(s.laws, channel_values(own, len(s.laws)), strict=True))  # fmt: skip
-                    mine.append(dataclasses.replace(s, laws=memo[key]))
-                    continue
-                ctrl = memo.get(s.controller)
-                if ctrl is None:
-                    ctrl = memo[s.controller] = dataclasses.replace(s.controller, **own)
-                change = {"estimator": dataclasses.replace(s.estimator, **est)} if est else {}
-                mine.append(dataclasses.replace(s, controller=ctrl, **change))
+            mine = [_with_candidate(s, cand, runs.study.is_vector, memo) for s in runs.setups]
         except ParameterError as err:
             refused[i] = str(err)
             continue

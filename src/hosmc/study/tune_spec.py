@@ -52,7 +52,8 @@ from .spec import Study, _canonical, _finite, _int, _str, parse_study
 
 __all__ = [
     "Param", "TuneSpec", "TuneWork", "MAX_TUNE_SAMPLES", "MAX_PREPARED_RUNS", "DEFAULT_SPACES", "default_space",
-    "load_tune", "parse_tune", "split_params", "channel_values", "SAMPLERS", "AGGREGATES", "ESTIMATOR_PARAMS",
+    "load_tune", "parse_tune", "channel_values", "with_values", "SAMPLERS", "AGGREGATES", "ESTIMATOR_PARAMS",
+    "ESTIMATOR_PREFIX",
 ]  # fmt: skip
 
 SAMPLERS = ("cmaes", "tpe")
@@ -194,10 +195,24 @@ def _bool(src: str, key: str, v: Any) -> bool:
 ESTIMATOR_PARAMS = tuple(f.name for f in dataclasses.fields(Estimator) if "float" in str(f.type))
 #: Estimator kinds whose behaviour the tunable fields change.
 _USES_L = ("levant",)
+#: The prefix of a tuned name that sets a field of the estimator (``estimator.L``, ``estimator.L.1``).
+ESTIMATOR_PREFIX = "estimator."
+
+
+def _by_channel(name: str, spec: Any) -> dict[str, Any]:
+    """``{name: spec}``, with each channel table of ``spec`` (``[tune.params.lam.1]``) as ``{name.I: table}``: a
+    table that holds both the bounds and channel tables gives both names (which :meth:`_Group.check` refuses)."""
+    if not isinstance(spec, dict):
+        return {name: spec}
+    channels = {k: v for k, v in spec.items() if k.isdigit() and isinstance(v, dict)}
+    rest = {k: v for k, v in spec.items() if k not in channels}
+    return ({name: rest} if rest or not channels else {}) | {f"{name}.{k}": v for k, v in channels.items()}
 
 
 def _flatten_params(src: str, table: dict[str, Any]) -> dict[str, Any]:
-    """``[tune.params]`` with the estimator's nested table ``estimator.NAME`` as names ``"estimator.NAME"``."""
+    """``[tune.params]`` with the estimator's nested table ``estimator.NAME`` as names ``"estimator.NAME"`` and
+    a table of channel tables ``NAME.I`` (``[tune.params.lam.1]``, ``[tune.params.estimator.L.1]``) as names
+    ``"NAME.I"``."""
     out: dict[str, Any] = {}
     for name, spec in table.items():
         if name == "estimator":
@@ -206,54 +221,126 @@ def _flatten_params(src: str, table: dict[str, Any]) -> dict[str, Any]:
                 raise ScenarioError(src, "tune.params.estimator", "expected one table per tuned field of the "
                                     f"estimator, e.g. [tune.params.estimator.L] (fields: "
                                     f"{', '.join(ESTIMATOR_PARAMS)})", spec)  # fmt: skip
-            out.update({f"estimator.{k}": v for k, v in est.items()})
-        elif isinstance(spec, dict) and spec and all(k.isdigit() and isinstance(v, dict) for k, v in spec.items()):
-            out.update({f"{name}.{k}": v for k, v in spec.items()})  # [tune.params.lam.1]: channel 1's lam
+            for k, v in est.items():
+                out.update(_by_channel(f"{ESTIMATOR_PREFIX}{k}", v))
         else:
-            out[name] = spec
+            out.update(_by_channel(name, spec))
     return out
 
 
-def _check_estimator_param(src: str, key: str, name: str, estimator: Estimator) -> None:
-    field = name.split(".", 1)[1]
-    if field not in ESTIMATOR_PARAMS:
-        why = "is not a field" if field not in {f.name for f in dataclasses.fields(Estimator)} else "cannot be tuned"
-        raise ScenarioError(src, key, f"{why} of the estimator; tunable fields: {', '.join(ESTIMATOR_PARAMS)} "
-                            "(fix the others in [set.estimator])")  # fmt: skip
-    if estimator.kind not in _USES_L:
-        raise ScenarioError(src, key, f"tunes the estimator, but the scenario's estimator is '{estimator.kind}', "
-                            f"which has no {field}; set [set.estimator] kind = 'levant'", estimator.kind)  # fmt: skip
+def _parts(name: str) -> tuple[str, str, str]:
+    """``(prefix, field, channel)`` of a tuned name: ``"lam"`` -> ("", lam, ""), ``"lam.1"`` -> ("", lam, 1),
+    ``"estimator.L.1"`` -> ("estimator.", L, 1)."""
+    prefix = ESTIMATOR_PREFIX if name.startswith(ESTIMATOR_PREFIX) else ""
+    field, _, i = name[len(prefix) :].partition(".")
+    return prefix, field, i
 
 
-def channel_values(values: Mapping[str, float], n: int) -> list[dict[str, float]]:
-    """The controller fields of each of ``n`` channels from a candidate's values (a plant with several axes):
-    a name ``P`` sets ``P`` of every channel, ``P.I`` of channel ``I`` only (estimator fields excluded)."""
+def channel_values(values: Mapping[str, float], n: int, prefix: str = "") -> list[dict[str, float]]:
+    """The fields of each of ``n`` channels from a candidate's values: of the controller's laws (``prefix``
+    "") or of the estimators (``prefix`` :data:`ESTIMATOR_PREFIX`). A name ``P`` sets ``P`` of every channel,
+    ``P.I`` of channel ``I`` only; on a plant with one axis ``n`` is 1 and no name has a channel."""
     out: list[dict[str, float]] = [{} for _ in range(n)]
-    for k, v in split_params(dict(values))[0].items():
-        name, _, i = k.partition(".")
-        for c in range(n) if not i else (int(i),):
-            out[c][name] = v
+    for k, v in values.items():
+        p, field, i = _parts(k)
+        if p == prefix:
+            for c in range(n) if not i else (int(i),):
+                out[c][field] = v
     return out
 
 
-def _split_channel(src: str, key: str, name: str, n: int) -> tuple[str, int | None]:
-    """``(field, channel)`` of a tuned name: ``"lam"`` -> (lam, None), ``"lam.1"`` -> (lam, 1)."""
-    field, dot, i = name.partition(".")
-    if not dot:
-        return name, None
-    if not n:
-        raise ScenarioError(src, key, "names a channel, but the scenario's plant has one axis (tune the field "
-                            f"'{field}' itself)")  # fmt: skip
-    if not (i.isascii() and i.isdigit()) or int(i) >= n:
-        raise ScenarioError(src, key, f"channel must be an integer below {n} (the plant's axes)", i)
-    return field, int(i)
+def with_values(objs: tuple[Any, ...], values: Mapping[str, float], prefix: str = "") -> tuple[Any, ...]:
+    """Each channel's object of ``objs`` (laws, or estimators with ``prefix`` :data:`ESTIMATOR_PREFIX`) with
+    its fields of a candidate's ``values`` (:func:`channel_values`); an object without one is kept as it is.
+    Raises the ParameterError of an object that refuses its values."""
+    own = channel_values(values, len(objs), prefix)
+    return tuple(dataclasses.replace(o, **ch) if ch else o for o, ch in zip(objs, own, strict=True))
 
 
-def _params(src: str, controller: str, table: Any, start: Any, estimator: Estimator,
-            laws: tuple[Any, ...] = ()) -> tuple[Param, ...]:  # fmt: skip
-    """The tuned parameters; ``laws``: the per-channel laws of a plant with several axes (empty: one axis)."""
-    cls = CONTROLLERS[controller]
-    numeric = [f.name for f in dataclasses.fields(cls) if f.name not in cls.OPTIONS]
+@dataclass(frozen=True)
+class _Group:
+    """What one kind of tuned name sets, with the rules every name of it must pass (:meth:`check`): the
+    controller's laws (names ``P``, ``P.I``) or the estimators (``estimator.P``, ``estimator.P.I``).
+
+    ``objs`` holds the starting object of each channel (one on a plant with one axis, or for a law on the
+    whole state); ``per_channel``: names may address a channel (a plant with several axes)."""
+
+    prefix: str
+    objs: tuple[Any, ...]
+    per_channel: bool
+    what: str  # in errors: "controller 'smc'" or "the estimator" (whose field), "the controller" or "the
+    owner: str  # estimator" (who refuses a bound)
+
+    def field_problem(self, field: str) -> str:
+        """Why ``field`` cannot be tuned ("" if it can)."""
+        cls = type(self.objs[0])
+        names = {f.name for f in dataclasses.fields(cls)}
+        if self.prefix:  # the estimator: its real-valued fields
+            if field in ESTIMATOR_PARAMS:
+                return ""
+            why = "is not a field" if field not in names else "cannot be tuned (an integer or an option)"
+            return (f"{why} of the estimator; tunable fields: {', '.join(ESTIMATOR_PARAMS)} (fix the others in "
+                    "[set.estimator])")
+        options = getattr(cls, "OPTIONS", {})
+        numeric = [f.name for f in dataclasses.fields(cls) if f.name not in options]
+        if field in numeric:
+            return ""
+        why = "is an option, not a number" if field in options else "is not a parameter"
+        return f"{why} of {self.what}; numeric parameters: {', '.join(numeric)}"
+
+    def check(self, src: str, key: str, name: str, tuned: set[str]) -> None:
+        """Refuse ``name`` (``key`` in errors) unless its field can be tuned on the channels it names, from one
+        starting value where it names every channel, and is not also tuned per channel / for every channel
+        (``tuned``: the names before it)."""
+        _, field, i = _parts(name)
+        problem = self.field_problem(field)
+        if problem:
+            raise ScenarioError(src, key, problem)
+        n = len(self.objs)
+        if i and not self.per_channel:
+            raise ScenarioError(src, key, "names a channel, but the scenario's plant has one axis (tune "
+                                f"'{self.prefix}{field}' itself)")  # fmt: skip
+        if i and (not (i.isascii() and i.isdigit()) or int(i) >= n):
+            raise ScenarioError(src, key, f"channel must be an integer below {n} (the plant's axes)", i)
+        channels = range(n) if not i else (int(i),)
+        if self.prefix:  # the estimator of each channel it tunes must have the field
+            for c in channels:
+                kind = self.objs[c].kind
+                if kind not in _USES_L:
+                    where = f" of channel {c}" if self.per_channel else ""
+                    raise ScenarioError(src, key, f"tunes the estimator, but the scenario's estimator{where} is "
+                                        f"'{kind}', which has no {field}; set [set.estimator] kind = 'levant'",
+                                        kind)  # fmt: skip
+        starts = [getattr(o, field) for o in self.objs]
+        if not i and len(set(starts)) > 1:
+            raise ScenarioError(src, key, f"tunes one value for every channel, but the channels start from "
+                                f"different values {starts}; tune "
+                                f"{', '.join(f'{self.prefix}{field}.{c}' for c in range(n))} instead")  # fmt: skip
+        base = f"{self.prefix}{field}"
+        if i and base in tuned or not i and any(o.startswith(f"{base}.") for o in tuned):
+            raise ScenarioError(src, key, f"is tuned both for every channel ('{base}') and per channel")
+
+    def replaced(self, values: Mapping[str, float]) -> tuple[Any, ...]:
+        """The object of each channel with the group's fields of ``values`` (a ParameterError if refused)."""
+        return with_values(self.objs, values, self.prefix)
+
+    def start(self, name: str) -> float:
+        """The starting value of a tuned name of the group (channel 0's where it names every channel)."""
+        _, field, i = _parts(name)
+        return float(getattr(self.objs[int(i or 0)], field))
+
+
+def _groups(controller: str, sc: Any) -> dict[str, _Group]:
+    """The two groups of tuned names of ``controller`` on the starting scenario ``sc``, by prefix."""
+    vector = sc.is_vector
+    laws = tuple(sc.laws[controller]) if vector else (sc.controllers[controller],)
+    ests = tuple(sc.estimator) if vector else (sc.estimator,)
+    return {"": _Group("", laws, vector, f"controller '{controller}'", "the controller"),
+            ESTIMATOR_PREFIX: _Group(ESTIMATOR_PREFIX, ests, vector, "the estimator", "the estimator")}  # fmt: skip
+
+
+def _params(src: str, controller: str, table: Any, groups: dict[str, _Group]) -> tuple[Param, ...]:
+    """The tuned parameters, each checked against its group (:func:`_groups`)."""
     if table is MISSING:
         space = default_space(controller)
         if not space:
@@ -266,29 +353,11 @@ def _params(src: str, controller: str, table: Any, start: Any, estimator: Estima
         if not table:
             raise ScenarioError(src, "tune.params", "names no parameter; leave it out for the default search space")
         out_l = []
-        out_names: set[str] = set()
+        tuned: set[str] = set()
         for name, spec in _flatten_params(src, table).items():
             key = f"tune.params.{name}"
-            field = name
-            if name.startswith("estimator."):
-                if laws:
-                    raise ScenarioError(src, key, "tunes the estimator: not supported on a plant with several axes "
-                                        "(fix it in [set.estimator])")  # fmt: skip
-                _check_estimator_param(src, key, name, estimator)
-            else:
-                field, ch = _split_channel(src, key, name, len(laws))
-                if ch is None and laws and len({getattr(law, field, None) for law in laws}) > 1:
-                    raise ScenarioError(src, key, f"tunes one value for every channel, but the channels start from "
-                                        f"different values {[getattr(law, field) for law in laws]}; tune "
-                                        f"{', '.join(f'{field}.{i}' for i in range(len(laws)))} instead")  # fmt: skip
-            if field != name and field in out_names or any(o.startswith(f"{name}.") for o in out_names):
-                raise ScenarioError(src, key, f"is tuned both for every channel ('{field}') and per channel")
-            out_names.add(name)
-            if not name.startswith("estimator.") and field not in numeric:
-                why = "is an option, not a number" if field in cls.OPTIONS else "is not a parameter"
-                raise ScenarioError(
-                    src, key, f"{why} of controller '{controller}'; numeric parameters: {', '.join(numeric)}"
-                )
+            groups[_parts(name)[0]].check(src, key, name, tuned)
+            tuned.add(name)
             spec = _table(src, key, spec)
             for k in spec:
                 if k not in _PARAM_KEYS:
@@ -310,21 +379,15 @@ def _params(src: str, controller: str, table: Any, start: Any, estimator: Estima
                 raise ScenarioError(src, f"{key}.low", "must be > 0 on a log scale (log = true)", spec["low"])
             out_l.append(Param(name, lo, hi, log))
         out = tuple(out_l)
-    # each bound must be a value the controller accepts (with the other parameters at their start)
+    # each bound must be a value the controller (the estimator) accepts, with the other parameters at their start
     for p in out:
+        group = groups[_parts(p.name)[0]]
         for which, v in (("low", p.low), ("high", p.high)):
             try:
-                if p.name.startswith("estimator."):
-                    dataclasses.replace(estimator, **{p.name.split(".", 1)[1]: v})
-                elif laws:
-                    for law, own in zip(laws, channel_values({p.name: v}, len(laws)), strict=True):
-                        if own:
-                            dataclasses.replace(law, **own)
-                else:
-                    dataclasses.replace(start, **{p.name: v})
+                group.replaced({p.name: v})
             except ParameterError as err:
                 raise ScenarioError(
-                    src, f"tune.params.{p.name}.{which}", f"is refused by the controller: {err.parameter} must "
+                    src, f"tune.params.{p.name}.{which}", f"is refused by {group.owner}: {err.parameter} must "
                     f"{err.problem}", v,
                 ) from None  # fmt: skip
     return out
@@ -517,23 +580,16 @@ def parse_tune(
         train = parse_study(sdoc, src, root, validate=True)
         test = parse_study(tdoc, src, root, validate=True)
 
-    start_sc = train.scenario(0)
-    start_ctrl, start_est = start_sc.controllers[controller], start_sc.estimator
-    laws = start_sc.laws[controller] if start_sc.is_vector else ()
-    params = _params(src, controller, tt.get("params", MISSING), start_ctrl, start_est, laws)
-    tuned = {p.name for p in params} | {p.name.split(".")[0] for p in params if not p.name.startswith("estimator.")}
+    groups = _groups(controller, train.scenario(0))
+    params = _params(src, controller, tt.get("params", MISSING), groups)
+    # a varied key that a tuned name sets (on any channel): controllers.NAME.FIELD[.I], estimator[.I].FIELD
+    tuned = {_parts(p.name)[0] + _parts(p.name)[1] for p in params}
     for v in train.vary:
         parts = v.key.split(".")
-        if v.key.startswith(f"controllers.{controller}.") and parts[2] in tuned or v.key in tuned:
+        own = v.key.startswith(f"controllers.{controller}.") and parts[2] in tuned
+        if own or parts[0] == "estimator" and f"{ESTIMATOR_PREFIX}{parts[-1]}" in tuned:
             raise ScenarioError(src, f"vary.{v.index}.key", "varies a parameter that is tuned", v.key)
-
-    def _start(name: str) -> float:
-        if name.startswith("estimator."):
-            return float(getattr(start_est, name.split(".", 1)[1]))
-        field, _, i = name.partition(".")
-        return float(getattr(laws[int(i or 0)], field) if laws else getattr(start_ctrl, name))
-
-    start = {p.name: _start(p.name) for p in params}
+    start = {p.name: groups[_parts(p.name)[0]].start(p.name) for p in params}
     root_s = str(Path(root).resolve())
     spec = TuneSpec(
         src, controller, params, start, cost, aggregate, w, level, penalty, budget, batch, seed, sampler, train,
@@ -546,11 +602,3 @@ def parse_tune(
 def is_within(spec: TuneSpec, values: dict[str, float]) -> bool:
     """Whether every value lies within its parameter's bounds."""
     return all(p.low <= values[p.name] <= p.high for p in spec.params)
-
-
-def split_params(values: dict[str, float]) -> tuple[dict[str, float], dict[str, float]]:
-    """A candidate's values as ``(controller fields, estimator fields)``: names ``estimator.NAME`` go to the
-    estimator (without the prefix), every other one to the controller."""
-    ctrl = {k: v for k, v in values.items() if not k.startswith("estimator.")}
-    est = {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith("estimator.")}
-    return ctrl, est
