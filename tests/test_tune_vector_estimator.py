@@ -265,21 +265,30 @@ def test_tune_writes_the_best_estimator_back(tmp_path: Path, capsys, est: str, p
     assert capsys.readouterr().err == ""
 
 
-def test_a_dask_round_of_estimator_candidates_equals_the_local_one(tmp_path: Path) -> None:
-    """Per-channel estimator candidates on a two-worker cluster: the local evaluation, bit for bit."""
+def test_a_dask_tuning_run_of_estimator_candidates_equals_the_local_one(tmp_path: Path) -> None:
+    """Per-channel estimator candidates on a two-worker cluster: the local evaluation, bit for bit, in chunks
+    that cut the candidates; and a whole tuning run gives the local run's trials and files."""
+    pytest.importorskip("optuna")
     pytest.importorskip("dask.distributed")
     from dask.distributed import LocalCluster
 
     from hosmc.study import executors, tune_cost
+    from hosmc.study import tune as tm
 
     spec = _spec(tmp_path, EACH, L_1)
     runs = _RunSet.of(spec.train, "smc")
     cands = [{"K": 25.0, "estimator.L.1": 300.0}, {"K": 40.0, "estimator.L.1": 8.0}, dict(spec.start)]
     loc = evaluate_candidates(spec, runs, cands, workers=1)
+    ref = tm.tune(spec, tmp_path / "local", plots=False, workers=1)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c:
         with executors.DaskPool(c.scheduler_address) as pool:
             got = evaluate_candidates(spec, runs, cands, dask=tune_cost.DaskCandidates(pool, 2))
+        res = tm.tune(spec, tmp_path / "dask", plots=False, backend="dask", scheduler=c.scheduler_address)
     for a, b in zip(loc, got, strict=True):
         assert a.cost == b.cost and np.array_equal(a.run_costs, b.run_costs)
         for m in a.metrics:
             assert np.array_equal(a.metrics[m], b.metrics[m], equal_nan=True), m
+    assert res.trial_values == ref.trial_values and res.best_params == ref.best_params
+    assert len(set(ref.trial_values)) > 1  # the sampler moved
+    for name in ("trials.csv", "best.toml", "summary.json"):
+        assert (res.out / name).read_bytes() == (ref.out / name).read_bytes(), name
