@@ -262,14 +262,24 @@ class _Group:
     """What one kind of tuned name sets, with the rules every name of it must pass (:meth:`check`): the
     controller's laws (names ``P``, ``P.I``) or the estimators (``estimator.P``, ``estimator.P.I``).
 
-    ``objs`` holds the starting object of each channel (one on a plant with one axis, or for a law on the
-    whole state); ``per_channel``: names may address a channel (a plant with several axes)."""
+    Attributes
+    ----------
+    prefix : str
+        ``""`` (the controller) or :data:`ESTIMATOR_PREFIX`.
+    objs : tuple
+        The starting object of each channel (one on a plant with one axis, or for a law on the whole state).
+    per_channel : bool
+        Names may address a channel (a plant with several axes).
+    what, owner : str
+        In errors: whose field it is (``"controller 'smc'"``, ``"the estimator"``) and who refuses a bound
+        (``"the controller"``, ``"the estimator"``).
+    """
 
     prefix: str
     objs: tuple[Any, ...]
     per_channel: bool
-    what: str  # in errors: "controller 'smc'" or "the estimator" (whose field), "the controller" or "the
-    owner: str  # estimator" (who refuses a bound)
+    what: str
+    owner: str
 
     def field_problem(self, field: str) -> str:
         """Why ``field`` cannot be tuned ("" if it can)."""
