@@ -26,7 +26,9 @@ import numpy as np
 from . import _jit
 from .validation import InputError, check_number, short_repr
 
-__all__ = ["Plant", "PlantKernels", "PlantFunctionError", "pack_params", "error_slots", "N_ERROR_SLOTS"]
+__all__ = [
+    "Plant", "PlantKernels", "PlantFunctionError", "pack_params", "error_slots", "N_ERROR_SLOTS", "valid_in_python",
+]  # fmt: skip
 
 
 def _check_params(params: Any, where: str) -> None:
@@ -226,6 +228,39 @@ def _trial_call(
         return False, None
 
 
+def valid_in_python(valid: Callable | None, params: Any, args: tuple[Any, ...]) -> bool:
+    """``valid(*args, p)`` in plain Python, ``p`` the attribute view of ``params`` (their values as floats, as
+    the compiled kernels see them): a plant's valid-region test at one state with nothing compiled.
+
+    The checks before a run (a scenario's initial state, :func:`hosmc.simulate`'s, an environment's reset) use
+    it, so that validating a file (``hosmc check``, ``hosmc list``) does not compile every plant it names; the
+    loop makes the same test, compiled, after every step. The user's function itself runs (its Python function
+    where it is a numba dispatcher). No test (``valid`` None): True. A test that raises is outside (False), as
+    the compiled test returns for a state where it raises.
+    """
+    if valid is None:
+        return True
+    fn = getattr(valid, "py_func", valid)
+    names = [f.name for f in dataclasses.fields(params)]
+    p = _view_type(type(params))(*(float(getattr(params, k)) for k in names))
+    try:
+        return bool(fn(*args, p))
+    except Exception:  # noqa: BLE001 - outside, as compiled
+        return False
+
+
+_VIEW_TYPES: dict[type, type] = {}
+
+
+def _view_type(param_type: type) -> type:
+    """The attribute view's namedtuple class of a parameter dataclass (one per class)."""
+    nt = _VIEW_TYPES.get(param_type)
+    if nt is None:
+        names = [f.name for f in dataclasses.fields(param_type)]
+        nt = _VIEW_TYPES[param_type] = namedtuple(f"{param_type.__name__}Tuple", names)  # noqa: PYI024
+    return nt
+
+
 def _check_functions(
     plant: str, fns: dict[str, Callable | None], params: Any, nt: type, sample: tuple[float, float, float]
 ) -> None:
@@ -416,8 +451,9 @@ class Plant:
         return float(k.F(t, x, x_dot, p)), float(k.G(t, x, x_dot, p))
 
     def is_valid(self, t: float, x: float, x_dot: float) -> bool:
-        """The plant's valid-region test at one state (true parameters)."""
-        return bool(self.kernels.valid(t, x, x_dot, self.p_true) > 0.5)
+        """The plant's valid-region test at one state (true parameters), in plain Python
+        (:func:`valid_in_python`: nothing is compiled)."""
+        return valid_in_python(self.valid, self.params, (float(t), float(x), float(x_dot)))
 
     def describe(self) -> dict[str, Any]:
         """Plain-data description for metadata files."""

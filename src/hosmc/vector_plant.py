@@ -64,6 +64,7 @@ from .plant import (
     _trial_call,
     error_slots,
     pack_params,
+    valid_in_python,
 )  # fmt: skip
 from .validation import InputError, check_integer, short_repr
 
@@ -561,10 +562,11 @@ class VectorPlant:
         return F, G
 
     def is_valid(self, t: float, q: Any, q_dot: Any) -> bool:
-        """The plant's valid-region test at one state (true parameters)."""
+        """The plant's valid-region test at one state (true parameters), in plain Python
+        (:func:`hosmc.plant.valid_in_python`: nothing is compiled)."""
         qv = np.ascontiguousarray(q, dtype=np.float64).reshape(self.n)
         qdv = np.ascontiguousarray(q_dot, dtype=np.float64).reshape(self.n)
-        return bool(self.kernels.valid(float(t), qv, qdv, self.p_true) > 0.5)
+        return valid_in_python(self.valid, self.params, (float(t), qv, qdv))
 
     def describe(self) -> dict[str, Any]:
         """Plain-data description for metadata files."""
