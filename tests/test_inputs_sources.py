@@ -171,7 +171,9 @@ def test_source_is_relative_to_the_file_that_names_it_through_a_base_chain(tmp_p
     sc = load(tmp_path / "variant.toml")
     assert sc.plant.name == "src_spring" and sc.x0 == (0.2, 0.0)
     assert type(sc.plant.params).__name__ == "SpringParams"
-    res = sc.run("smc")
+    # the first-class loop (cached on disk, the same bits): a specialised loop would be compiled for the module
+    # of every new temporary directory, which is not what this test is about
+    res = sc.run("smc", specialize=False)
     assert res.ok and abs(res["x"][-1]) < abs(res["x"][0])  # the spring's own dynamics, under control
 
 
@@ -192,7 +194,7 @@ def test_a_controller_from_a_file_runs_beside_the_built_in_ones(tmp_path: Path) 
     p = _scenario(tmp_path, controllers='"src_pd", "smc"', extra=extra)
     sc = load(p)
     assert list(sc.controllers) == ["src_pd", "smc"] and sc.controllers["src_pd"].kp == 9.0
-    assert sc.run("src_pd").ok
+    assert sc.run("src_pd", specialize=False).ok  # first-class loop: see the base-chain test above
 
 
 def test_a_study_set_names_a_plant_file_relative_to_the_study(tmp_path: Path) -> None:

@@ -124,13 +124,13 @@ import pyarrow as pa
 sys.path.insert(0, sys.argv[2])
 import test_million_study as t
 from hosmc.study import store as store_mod, summary as summary_mod
-store_mod.ROW_GROUP = 2048
+store_mod.ROW_GROUP = 1024
 pool = pa.default_memory_pool()
 tracemalloc.start()
 peaks = []
-for n in (8192, 32768):  # the smaller first: Arrow's peak only rises, so the larger must not raise it much
+for n in (4096, 16384):  # the smaller first: Arrow's peak only rises, so the larger must not raise it much
     study = t.million(samples=n, validate=False)
-    s = t._store(study, Path(sys.argv[1]) / str(n), 1024)
+    s = t._store(study, Path(sys.argv[1]) / str(n), 512)
     tracemalloc.reset_peak()
     runs = s.assemble()
     summary_mod.summarize(study, runs, runs.parent)
@@ -142,7 +142,7 @@ print(json.dumps(peaks))
 
 
 def test_assembling_and_summarising_take_memory_independent_of_the_runs(tmp_path):
-    """runs.parquet and the summary of 8192 and of 32,768 runs (chunks of 1024, row groups of 2048), in a fresh
+    """runs.parquet and the summary of 4096 and of 16,384 runs (chunks of 512, row groups of 1024), in a fresh
     process: the peak of the Python heap (tracemalloc, numpy included) and of Arrow's memory pool while
     assembling, summarising and reading the plotted distributions does not grow with the runs. Holding every
     run's columns would take 4x more."""

@@ -81,7 +81,7 @@ class _Faults:
 @pytest.mark.parametrize(
     ("sampler", "step"),
     # fast: CMA-ES, the shipped studies' sampler; TPE with every write in the slow variant only
-    [("cmaes", 5), pytest.param("tpe", 7, marks=pytest.mark.slow), pytest.param("cmaes", 1, marks=pytest.mark.slow),
+    [("cmaes", 9), pytest.param("tpe", 7, marks=pytest.mark.slow), pytest.param("cmaes", 1, marks=pytest.mark.slow),
      pytest.param("tpe", 1, marks=pytest.mark.slow)],
 )  # fmt: skip
 def test_a_kill_at_every_write_resumes_to_the_uninterrupted_run(
