@@ -393,24 +393,6 @@ def test_a_function_numba_cannot_compile_is_named_when_compiled():
 
 
 # -- the work array's matrix view ---------------------------------------------------------------------------
-def test_square_view_is_a_c_contiguous_view_of_the_work_array():
-    numba = pytest.importorskip("numba")
-    from hosmc.vector_plant import square_view
-
-    @numba.njit
-    def write(W, n):
-        M = square_view(W, n)
-        for i in range(n):
-            for j in range(n):
-                M[i, j] = 10.0 * i + j
-        return M.shape[0], M.shape[1], M.strides[0], M.strides[1]
-
-    for fn in (write, write.py_func):
-        W = np.full(3 * 3 + 3, -1.0)
-        assert fn(W, 3) == (3, 3, 24, 8)
-        np.testing.assert_array_equal(W, [0.0, 1.0, 2.0, 10.0, 11.0, 12.0, 20.0, 21.0, 22.0, -1.0, -1.0, -1.0])
-
-
 def test_the_lagrangian_kernel_builds_its_matrix_view_without_a_runtime_reshape(lagrangian):
     # numba's reshape calls a C helper at each use (a fifth of the arm's kernel); the kernel's view is built inline
     from hosmc import _jit

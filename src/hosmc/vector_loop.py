@@ -21,7 +21,10 @@ the scalar loop (:mod:`hosmc.simulator`) channel by channel, with the same stage
 With ``n = m = 1`` and ``G_n = 1`` the arithmetic is the scalar loop's, operation for operation: the tests
 run scalar plants through both loops and compare the bits. The loop is compiled once for every plant and law
 (their functions first-class arguments) and cached on disk; ``specialize=True`` inlines them into a loop
-compiled once per process, with the same bits.
+compiled once per process, with the same bits. The loop holds its tables and its own arrays *borrowed*
+(:mod:`hosmc.borrow`): no reference is counted in the sample loop (a row view, a slice or an array argument
+would each cost an atomic increment and decrement); its own arrays are owned by a tuple it keeps up to each
+return.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import _jit, rng
+from .borrow import borrowed, kept
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .controllers.underactuated import is_underactuated
 from .decoupling import any_limited, previous_virtual, solve_decoupled
@@ -175,33 +179,33 @@ def control_channels(
 def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0912, PLR0915 - the loop body
     """Run the vector closed loop of one :class:`VectorInputs` into :class:`VectorTraces`; return
     ``(reason, n_recorded, t_end)`` as the scalar loop does (see the module docstring for the order)."""
-    p_true = inp.p_true
-    p_nom = inp.p_nom
-    cp = inp.cp
-    cstate = inp.cstate
+    p_true = borrowed(inp.p_true)
+    p_nom = borrowed(inp.p_nom)
+    cp = borrowed(inp.cp)
+    cstate = borrowed(inp.cstate)
     t0 = inp.t0
     Ts = inp.Ts
     n_steps = inp.n_steps
     n_sub = inp.n_sub
     blowup = inp.blowup
-    ref = inp.ref
-    rho = inp.rho
-    du = inp.du
-    act = inp.act
-    sens = inp.sens
-    rng_state = inp.rng
-    est = inp.est
-    z = inp.est_state
-    am = inp.act_mem
-    W = inp.work
+    ref = borrowed(inp.ref)
+    rho = borrowed(inp.rho)
+    du = borrowed(inp.du)
+    act = borrowed(inp.act)
+    sens = borrowed(inp.sens)
+    rng_state = borrowed(inp.rng)
+    est = borrowed(inp.est)
+    z = borrowed(inp.est_state)
+    am = borrowed(inp.act_mem)
+    W = borrowed(inp.work)
     n = inp.x0.shape[1]
     m = act.shape[0]
     e_true = p_true.shape[0] - N_ERROR_SLOTS
-    T_n = tr.sig_n
-    T_m = tr.sig_m
-    T_ref = tr.ref
-    T_info = tr.info
-    final = tr.final
+    T_n = borrowed(tr.sig_n)
+    T_m = borrowed(tr.sig_m)
+    T_ref = borrowed(tr.ref)
+    T_info = borrowed(tr.info)
+    final = borrowed(tr.final)
     n_info = T_info.shape[2]
     infos = np.full((n, n_info), np.nan)  # a signal a law never writes is NaN, not uninitialised memory
     R = np.empty((n, 3))
@@ -262,6 +266,21 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
     kv = np.empty((4, n))
     qn = np.empty(n)
     qdn = np.empty(n)
+    # the loop's own arrays, borrowed (hosmc.borrow: no reference counts in the sample loop); owned by this tuple,
+    # which kept() holds up to each return
+    owners = (infos, R, q, qd, nb, off, buf_x, buf_xd, e_half, e_full, u_c, u_rl, u_l, ua_prev, stuck_hold,
+        stuck_set, loe_on, bias_on, qh, qdh, qm, qdm, Fn, Gn, Gp, A, piv, w, u, ua, ua_a, ua_m, ua_b, um_, ub_, dsm,
+        pdv, prv, F, G, qs, qds, kx, kv, qn, qdn)
+    infos, R, q, qd, nb, off = borrowed(infos), borrowed(R), borrowed(q), borrowed(qd), borrowed(nb), borrowed(off)
+    buf_x, buf_xd, e_half, e_full = borrowed(buf_x), borrowed(buf_xd), borrowed(e_half), borrowed(e_full)
+    u_c, u_rl, u_l, ua_prev = borrowed(u_c), borrowed(u_rl), borrowed(u_l), borrowed(ua_prev)
+    stuck_hold, stuck_set, loe_on = borrowed(stuck_hold), borrowed(stuck_set), borrowed(loe_on)
+    bias_on, qh, qdh, qm, qdm = borrowed(bias_on), borrowed(qh), borrowed(qdh), borrowed(qm), borrowed(qdm)
+    Fn, Gn, Gp, A, piv, w = borrowed(Fn), borrowed(Gn), borrowed(Gp), borrowed(A), borrowed(piv), borrowed(w)
+    u, ua, ua_a, ua_m, ua_b = borrowed(u), borrowed(ua), borrowed(ua_a), borrowed(ua_m), borrowed(ua_b)
+    um_, ub_, dsm, pdv, prv, F = borrowed(um_), borrowed(ub_), borrowed(dsm), borrowed(pdv), borrowed(prv), borrowed(F)
+    G, qs, qds, kx, kv, qn = borrowed(G), borrowed(qs), borrowed(qds), borrowed(kx), borrowed(kv), borrowed(qn)
+    qdn = borrowed(qdn)
     for k in range(n_steps + 1):
         t = t0 + k * Ts
         # 1. sense and estimate, channel by channel
@@ -328,6 +347,7 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
             for i in range(n):
                 final[0, i] = q[i]
                 final[1, i] = qd[i]
+            kept(owners)
             return (_CONTROL if code == _OK else code), k + 1, t
         if k == n_steps:
             break
@@ -386,11 +406,13 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
                 for i in range(n):
                     final[0, i] = q[i]
                     final[1, i] = qd[i]
+                kept(owners)
                 return _flag(p_true, p_nom), k + 1, ta
             if bad:
                 for i in range(n):
                     final[0, i] = qn[i]
                     final[1, i] = qdn[i]
+                kept(owners)
                 return _STATE, k + 1, tb
             for i in range(n):
                 q[i] = qn[i]
@@ -400,11 +422,14 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
                     final[0, i] = q[i]
                     final[1, i] = qd[i]
                 if p_true[e_true + 2] != 0.0:
+                    kept(owners)
                     return _USER0 + 2, k + 1, tb
+                kept(owners)
                 return _REGION, k + 1, tb
     for i in range(n):
         final[0, i] = q[i]
         final[1, i] = qd[i]
+    kept(owners)
     return _OK, n_steps + 1, math.nan
 
 

@@ -48,12 +48,9 @@ from typing import Any
 
 import numba
 import numpy as np
-from numba.core import types as nb_types
-from numba.core.imputils import impl_ret_borrowed
-from numba.extending import intrinsic, overload
-from numba.np.arrayobj import make_array, populate_array
 
 from . import _jit
+from .borrow import borrowed, borrowed_as
 from .linalg import SINGULAR_TOL, lu_factor, lu_solve, lu_solve_columns
 from .plant import (
     N_ERROR_SLOTS,
@@ -209,42 +206,6 @@ def _valid_kernel(fn: Callable, view: Callable, slot: int, last: int, errors: di
     return pyvalid
 
 
-def square_view(W: np.ndarray, n: int) -> np.ndarray:
-    """The first ``n * n`` floats of the 1-D work array ``W`` as an ``n x n`` C-contiguous matrix (a view).
-
-    Compiled, the view is built in place (:func:`_square_view`): numba's ``reshape`` calls a C helper at
-    every use, which cost a fifth of the arm's dynamics kernel, and hides the constant shape from the
-    compiler. ``W`` must hold at least ``n * n`` floats (the kernels' ``n_work``); compiled, that is not
-    checked.
-    """
-    return W[: n * n].reshape((n, n))
-
-
-@intrinsic
-def _square_view(typingctx, W, n):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202, ARG001 - numba API
-    """:func:`square_view` in compiled code: the array struct of the view written directly (data, meminfo and
-    parent of ``W``, shape ``(n, n)``, strides ``(8 n, 8)``), as numba's own ``as_strided`` does, but C-contiguous."""
-    if not (isinstance(W, nb_types.Array) and W.ndim == 1 and W.layout == "C" and isinstance(n, nb_types.Integer)):
-        return None
-    sig = W.copy(ndim=2, layout="C")(W, n)
-
-    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
-        ary = make_array(sig.args[0])(context, builder, args[0])
-        out = make_array(sig.return_type)(context, builder)
-        nn = context.cast(builder, args[1], sig.args[1], nb_types.intp)
-        item = ary.itemsize
-        populate_array(out, data=ary.data, shape=[nn, nn], strides=[builder.mul(nn, item), item], itemsize=item,
-                       meminfo=ary.meminfo, parent=ary.parent)  # fmt: skip
-        return impl_ret_borrowed(context, builder, sig.return_type, out._getvalue())
-
-    return sig, codegen
-
-
-@overload(square_view, inline="always")
-def _square_view_overload(W, n):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
-    return lambda W, n: _square_view(W, n)
-
-
 @_jit.njit(inline="always")
 def _fill1(a: np.ndarray, value: float) -> None:
     """``a.fill(value)`` for a 1-D array: ``fill`` compiled goes through numba's slice assignment, several times
@@ -261,10 +222,13 @@ def _fill2(a: np.ndarray, value: float) -> None:
             a[i, j] = value
 
 
-def _general_dynamics(view: Callable, call_F: Callable, call_G: Callable) -> Callable:
+def _general_dynamics(view: Callable, call_F: Callable, call_G: Callable, n: int, m: int) -> Callable:
     """The kernel of the general form: ``F`` and ``G`` straight from the user's functions."""
 
     def dynamics(t, q, qd, p, F, G, W):  # type: ignore[no-untyped-def]
+        # borrowed, with the plant's sizes as constants (hosmc.borrow): no reference counts, no bounds to test
+        q, qd, p = borrowed_as(q, (n,)), borrowed_as(qd, (n,)), borrowed(p)
+        F, G = borrowed_as(F, (n,)), borrowed_as(G, (n, m))
         v = view(p)
         _fill1(F, 0.0)
         _fill2(G, 0.0)
@@ -275,14 +239,20 @@ def _general_dynamics(view: Callable, call_F: Callable, call_G: Callable) -> Cal
     return _jit.njit(dynamics, cache=False)
 
 
-def _lagrangian_dynamics(view: Callable, call_M: Callable, call_h: Callable, call_B: Callable, n: int) -> Callable:
+def _lagrangian_dynamics(
+    view: Callable, call_M: Callable, call_h: Callable, call_B: Callable, n: int, m: int
+) -> Callable:
     """The kernel of the Lagrangian form: ``M``, ``h``, ``B`` from the user's functions (``M`` and its pivots
     in ``W``, ``h`` in ``F``, ``B`` in ``G``), then ``F = -M^{-1} h``, ``G = M^{-1} B`` in place."""
     nn = n * n
 
     def dynamics(t, q, qd, p, F, G, W):  # type: ignore[no-untyped-def]
+        # borrowed, with the plant's sizes as constants (hosmc.borrow): no reference counts, no bounds to test
+        q, qd, p = borrowed_as(q, (n,)), borrowed_as(qd, (n,)), borrowed(p)
+        F, G = borrowed_as(F, (n,)), borrowed_as(G, (n, m))
+        W = borrowed(W)
         v = view(p)
-        Mw = square_view(W, n)
+        Mw = borrowed_as(W, (n, n))
         piv = W[nn : nn + n]
         _fill2(Mw, 0.0)
         _fill1(F, 0.0)
@@ -429,7 +399,7 @@ class VectorPlant:
         return (self.form, self.F, self.G, self.valid, type(self.params), self.n, self.m)
 
     def _build_dynamics(self, view: Callable, calls: dict[str, Callable]) -> Callable:
-        return _general_dynamics(view, calls["F"], calls["G"])
+        return _general_dynamics(view, calls["F"], calls["G"], self.n, self.m)
 
     def _rebuild(self, params: Any, nominal: Any) -> VectorPlant:
         return VectorPlant(
@@ -661,7 +631,7 @@ class LagrangianPlant(VectorPlant):
         return (self.form, self.M, self.h, self.B, self.valid, type(self.params), self.n, self.m)
 
     def _build_dynamics(self, view: Callable, calls: dict[str, Callable]) -> Callable:
-        return _lagrangian_dynamics(view, calls["M"], calls["h"], calls["B"], self.n)
+        return _lagrangian_dynamics(view, calls["M"], calls["h"], calls["B"], self.n, self.m)
 
     def _rebuild(self, params: Any, nominal: Any) -> LagrangianPlant:
         return LagrangianPlant(
