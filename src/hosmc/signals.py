@@ -704,7 +704,7 @@ def _piece_count_at(sig: np.ndarray) -> int:
     return j0 + 1 + _PULSE_WIDTH * int(sig[j0])
 
 
-@njit
+@njit(inline="always")
 def signal_smooth(sig: np.ndarray, t: float) -> float:
     """Smooth part (offset + sines) of a packed signal at time ``t``."""
     y = sig[0]
@@ -714,7 +714,7 @@ def signal_smooth(sig: np.ndarray, t: float) -> float:
     return y
 
 
-@njit
+@njit(inline="always")
 def signal_pulse_average(sig: np.ndarray, ta: float, tb: float) -> float:
     """Average of the signal's pulses over ``[ta, tb]`` (exact impulse over a sub-step)."""
     j0 = _pulse_count_at(sig)
@@ -728,7 +728,7 @@ def signal_pulse_average(sig: np.ndarray, ta: float, tb: float) -> float:
     return acc / (tb - ta)
 
 
-@njit
+@njit(inline="always")
 def signal_point(sig: np.ndarray, t: float) -> float:
     """Point value, pulses included (recorded in traces)."""
     y = signal_smooth(sig, t)

@@ -43,7 +43,8 @@ def measure(
 
     ``m_k = quantise(x_k + sigma n_k)`` (one normal draw for ``x``, then one for ``x'``, when either sigma is
     non-zero), then the delay line: the value stored ``delay`` samples ago (``m_0`` before that). The delay
-    line of the channel is ``buf_x[off : off + delay + 1]`` (and ``buf_xd``), written here.
+    line of the channel is ``buf_x[off : off + delay + 1]`` (and ``buf_xd``), written here (not used when
+    ``delay`` is 0).
 
     Parameters
     ----------
@@ -71,6 +72,8 @@ def measure(
         mx = q_x * math.floor(mx / q_x + 0.5)
     if q_xd > 0.0:
         mxd = q_xd * math.floor(mxd / q_xd + 0.5)
+    if delay == 0:  # the line would give back what it stores: no integer divisions for the common case
+        return mx, mxd
     nb = delay + 1
     buf_x[off + k % nb] = mx
     buf_xd[off + k % nb] = mxd
