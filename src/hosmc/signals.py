@@ -704,7 +704,7 @@ def _piece_count_at(sig: np.ndarray) -> int:
     return j0 + 1 + _PULSE_WIDTH * int(sig[j0])
 
 
-@njit(inline="always")
+@njit
 def signal_smooth(sig: np.ndarray, t: float) -> float:
     """Smooth part (offset + sines) of a packed signal at time ``t``."""
     y = sig[0]
@@ -714,7 +714,7 @@ def signal_smooth(sig: np.ndarray, t: float) -> float:
     return y
 
 
-@njit(inline="always")
+@njit
 def signal_pulse_average(sig: np.ndarray, ta: float, tb: float) -> float:
     """Average of the signal's pulses over ``[ta, tb]`` (exact impulse over a sub-step)."""
     j0 = _pulse_count_at(sig)
@@ -728,7 +728,7 @@ def signal_pulse_average(sig: np.ndarray, ta: float, tb: float) -> float:
     return acc / (tb - ta)
 
 
-@njit(inline="always")
+@njit
 def signal_point(sig: np.ndarray, t: float) -> float:
     """Point value, pulses included (recorded in traces)."""
     y = signal_smooth(sig, t)
@@ -738,6 +738,17 @@ def signal_point(sig: np.ndarray, t: float) -> float:
         if start <= t < start + dur:
             y += mag
     return y
+
+
+#: :func:`signal_smooth`, :func:`signal_pulse_average` and :func:`signal_point`, the same functions compiled to be
+#: inlined (numba ``inline="always"``) for the loop of plants with several axes, which evaluates them (n + m) times
+#: at each RK4 stage: one implementation, compiled two ways (inlined into the scalar loop they made its specialised
+#: form about 3 % slower; called from the vector loop they cost a call with an array struct each time).
+signal_smooth_inline = njit(getattr(signal_smooth, "py_func", signal_smooth), cache=False, inline="always")
+signal_pulse_average_inline = njit(
+    getattr(signal_pulse_average, "py_func", signal_pulse_average), cache=False, inline="always"
+)
+signal_point_inline = njit(getattr(signal_point, "py_func", signal_point), cache=False, inline="always")
 
 
 @njit

@@ -50,7 +50,15 @@ from .loop_table import with_controller_counter, with_error_counters
 from .plant import N_ERROR_SLOTS
 from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor, actuator_memory, estimate
 from .results import Reason, SimResult, Status
-from .signals import NO_PULSES, Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
+from .signals import (
+    NO_PULSES,
+    Signal,
+    constant,
+    reference_eval,
+    signal_point_inline,
+    signal_pulse_average_inline,
+    signal_smooth_inline,
+)
 from .stages import faults, lag_stages, limit, measure, stuck_at
 from .validation import MAX_SUBSTEPS, InputError, ParameterError, check_number
 
@@ -331,7 +339,7 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
             T_m[_U, k, j] = u[j]
             T_m[_UA, k, j] = ua[j]
             T_m[_UL, k, j] = u_c[j]
-            T_m[_DU, k, j] = signal_point(du[j], t)
+            T_m[_DU, k, j] = signal_point_inline(du[j], t)
             if not (math.isfinite(u[j]) and math.isfinite(ua[j])):
                 finite = False
         for i in range(n):
@@ -341,7 +349,7 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
             T_n[_QDM, k, i] = qdm[i]
             T_n[_QH, k, i] = qh[i]
             T_n[_QDH, k, i] = qdh[i]
-            T_n[_RHO, k, i] = signal_point(rho[i], t)
+            T_n[_RHO, k, i] = signal_point_inline(rho[i], t)
             T_n[_W, k, i] = w[i]
         if code != _OK or not finite:
             for i in range(n):
@@ -363,9 +371,9 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
                     ua_m[j] = faults(um_[j], loe_on[j], act[j, 2], bias_on[j], act[j, 4], stuck_set[j], stuck_hold[j])
                     ua_b[j] = faults(ub_[j], loe_on[j], act[j, 2], bias_on[j], act[j, 4], stuck_set[j], stuck_hold[j])
                     u_l[j] = ub_[j]
-                pdv[j] = signal_pulse_average(du[j], ta, tb)
+                pdv[j] = signal_pulse_average_inline(du[j], ta, tb)
             for i in range(n):
-                prv[i] = signal_pulse_average(rho[i], ta, tb)
+                prv[i] = signal_pulse_average_inline(rho[i], ta, tb)
             # the four RK4 stages, (ta, q, q'), (tm, q + h/2 k1x, q' + h/2 k1v), (tm, .. k2), (tb, q + h k3x, ..):
             # q'' = F + G (u_a + d_u) + rho of the true plant with the applied input of the stage (the lag's output)
             # and the pulses' averages over the sub-step (pdv per input, prv per axis). The operand order is the
@@ -390,12 +398,12 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
                 dyn(ts, qs, qds, p_true, F, G, W)
                 for j in range(m):
                     uas = ua_a[j] if st == 0 else (ua_b[j] if st == 3 else ua_m[j])
-                    dsm[j] = uas + signal_smooth(du[j], ts) + pdv[j]
+                    dsm[j] = uas + signal_smooth_inline(du[j], ts) + pdv[j]
                 for i in range(n):
                     a = F[i]
                     for j in range(m):
                         a = a + G[i, j] * dsm[j]
-                    kv[st, i] = a + signal_smooth(rho[i], ts) + prv[i]
+                    kv[st, i] = a + signal_smooth_inline(rho[i], ts) + prv[i]
             bad = False
             for i in range(n):
                 qn[i] = q[i] + (h / 6.0) * (kx[0, i] + 2.0 * kx[1, i] + 2.0 * kx[2, i] + kx[3, i])
