@@ -740,6 +740,17 @@ def signal_point(sig: np.ndarray, t: float) -> float:
     return y
 
 
+#: :func:`signal_smooth`, :func:`signal_pulse_average` and :func:`signal_point`, the same functions compiled to be
+#: inlined (numba ``inline="always"``) for the loop of plants with several axes, which evaluates them (n + m) times
+#: at each RK4 stage: one implementation, compiled two ways (inlined into the scalar loop they made its specialised
+#: form about 3 % slower; called from the vector loop they cost a call with an array struct each time).
+signal_smooth_inline = njit(getattr(signal_smooth, "py_func", signal_smooth), cache=False, inline="always")
+signal_pulse_average_inline = njit(
+    getattr(signal_pulse_average, "py_func", signal_pulse_average), cache=False, inline="always"
+)
+signal_point_inline = njit(getattr(signal_point, "py_func", signal_point), cache=False, inline="always")
+
+
 @njit
 def _pieces_eval(sig: np.ndarray, j: int, t: float) -> tuple[float, float, float]:
     """Sum of ``(x, x', x'')`` at ``t`` of the packed pieces whose count is at ``sig[j]`` (layout of
