@@ -367,8 +367,8 @@ def run_batch(
         and controller, compiled once per plant, controller and version of the code and loaded from disk
         afterwards (:mod:`hosmc.specialize_cache`), or the first-class loop where a specialisation cannot be
         cached (a plant function of an interactive session, a lambda). False: the first-class loop, compiled
-        once for all plants and controllers and cached on disk. Results are identical. (Plants with several
-        axes run their first-class batch whatever ``specialize`` says.)
+        once for all plants and controllers and cached on disk. Results are identical. The same for plants
+        with several axes (:func:`hosmc.vector_batch.run_vector_batch`).
     hf_share : bool, optional
         Compute the FFT-based high-frequency share (default True); False reports NaN and saves its cost.
 
@@ -386,7 +386,8 @@ def run_batch(
     setups = list(setups)
     if setups and isinstance(setups[0], VectorSetup):  # a plant with several axes: hosmc.vector_batch
         return BatchResult(**run_vector_batch(
-            setups, metrics=metrics, workers=_resolve_workers(workers), keep_traces=keep_traces, hf_share=hf_share
+            setups, metrics=metrics, workers=_resolve_workers(workers), keep_traces=keep_traces, hf_share=hf_share,
+            specialize=specialize,
         ))  # fmt: skip
     for i, s in enumerate(setups):
         if not isinstance(s, LoopSetup):

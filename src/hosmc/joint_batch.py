@@ -1,8 +1,9 @@
 """Batches of runs under a multivariable law: :mod:`hosmc.vector_batch`'s kernel with the joint loop in each run.
 
 :mod:`hosmc.vector_batch` builds its parallel and serial kernels from one body whose loop is the global
-``_LOOP``. Here its builder is rebound to globals in which the vector loop is :data:`hosmc.joint_loop.joint_loop`
-(the cached, first-class joint loop), so a batch of multivariable runs packs, runs and measures every run
+``_LOOP``. Here that body reads :data:`hosmc.joint_loop.joint_loop` (the cached, first-class joint loop) and
+:data:`hosmc.joint_loop.joint_loop_specialized` (the disk-cached specialised loop's) where it reads the vector
+loop, so a batch of multivariable runs packs, runs and measures every run
 exactly as the vector batch does, and a run in a batch gives the bits of the same run alone.
 """
 
@@ -13,12 +14,15 @@ from typing import Any
 
 from . import vector_batch as _vb
 from .controllers.multivariable import mv_kernel_of
-from .joint_loop import joint_loop
+from .joint_loop import joint_loop, joint_loop_specialized
 
-__all__ = ["joint_batch_kernels"]
+__all__ = ["joint_batch_kernels", "batch_parallel_specialized", "batch_serial_specialized"]
 
-# the vector batch's builder, reading the joint loop where it reads the vector loop
-_batch_parallel, _batch_serial = _vb.batch_kernels_with_loop(joint_loop, "_joint_batch")
+# the vector batch's body, reading the joint loop where it reads the vector loop (first-class and specialised:
+# the latter for the disk-cached modules of hosmc.specialize_cache)
+_batch_parallel, _batch_serial, batch_parallel_specialized, batch_serial_specialized = _vb.batch_kernels_with_loop(
+    joint_loop, joint_loop_specialized, "_joint_batch"
+)
 
 
 def joint_batch_kernels(setups: Sequence[Any]) -> tuple[Any, Any, Any]:

@@ -6,7 +6,8 @@ law (:mod:`hosmc.controllers.multivariable`) needs every channel at once, so its
 not copied: :func:`hosmc.vector_loop._vector_loop`'s code object is rebound to globals in which
 ``control_channels`` names :func:`control_joint` (as :mod:`hosmc.batch` rebinds its loop), and compiled twice
 like the vector loop: once with first-class plant and law functions, cached on disk (:data:`joint_loop`), and
-once specialised to the plant and the law (:data:`joint_loop_specialized`). Sensing, references, actuators,
+once specialised to the plant and the law (:data:`joint_loop_specialized`, the default, cached on disk per plant
+and law by :mod:`hosmc.specialize_cache`). Sensing, references, actuators,
 integration and the stopping rules are therefore the vector loop's, operation for operation.
 """
 
@@ -74,8 +75,9 @@ _joint_loop_py = _vl.loop_with_stage(control_joint, "_joint_loop")
 #: The joint loop compiled once for every plant and multivariable law (first-class function arguments),
 #: cached on disk.
 joint_loop = _jit.njit(_joint_loop_py)
-#: The same loop specialised per plant and law (callees inlined), compiled once per process.
-joint_loop_specialized = _jit.njit(_joint_loop_py, cache=False)
+#: The same loop specialised per plant and law (callees inlined): called by the generated modules of
+#: :mod:`hosmc.specialize_cache`, which cache it on disk.
+joint_loop_specialized = _jit.njit(_joint_loop_py, cache=False, inline="always")
 
 
 def py_safe_joint(step: Any) -> Any:

@@ -683,13 +683,11 @@ class Scenario:
 
     def run(self, controller: str, specialize: bool | None = None) -> SimResult:
         """Simulate one controller; the result's metadata names this scenario. ``specialize``: as for
-        :func:`hosmc.simulator.simulate` (None: :data:`~hosmc.simulator.DEFAULT_SPECIALIZE` for a plant with one
-        axis, the first-class loop for a plant with several)."""
+        :func:`hosmc.simulator.simulate` (None: :data:`~hosmc.simulator.DEFAULT_SPECIALIZE`, whatever the number
+        of axes)."""
         setup = self.setup(controller)
-        if self.is_vector:
-            res = run_vector(setup, bool(specialize))
-        else:
-            res = run_setup(setup, specialize=DEFAULT_SPECIALIZE if specialize is None else specialize)
+        specialize = DEFAULT_SPECIALIZE if specialize is None else bool(specialize)
+        res = run_vector(setup, specialize) if self.is_vector else run_setup(setup, specialize=specialize)
         res.extra_meta["scenario"] = {"name": self.name, "source": self.source, "document": self.document}
         return res
 

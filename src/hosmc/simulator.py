@@ -66,14 +66,16 @@ __all__ = [
     "with_controller_counter", "with_error_counters", "specialized",
 ]  # fmt: skip
 
-#: The default of ``specialize`` for :func:`simulate`, :func:`run_setup`, :func:`hosmc.batch.run_batch` and
-#: :meth:`hosmc.scenario.Scenario.run` (which take it from here) on a plant with one axis: the loop specialised
-#: to the plant and the controller (their functions inlined), compiled once per plant, controller and version
-#: of the code and then loaded from disk by every process (:mod:`hosmc.specialize_cache`). Where the plant's
-#: functions or the controller cannot be imported again by another process (a lambda, a function of an
-#: interactive session), the first-class loop runs instead: compiled once for every plant and controller,
-#: cached on disk, with dearer steps. ``False`` always runs the first-class loop. Results are identical.
-#: Plants with several axes (:mod:`hosmc.vector_loop`) run their first-class loop unless ``specialize=True``.
+#: The default of ``specialize`` for :func:`simulate`, :func:`run_setup`, :func:`hosmc.batch.run_batch`,
+#: :meth:`hosmc.scenario.Scenario.run`, :func:`hosmc.vector_loop.run_vector` and the studies' sweeps and tuning
+#: (which take it from here), on plants with one axis and with several alike: the loop specialised to the plant
+#: and the controller (their functions inlined), compiled once per plant, controller and version of the code
+#: and then loaded from disk by every process (:mod:`hosmc.specialize_cache`; for several axes the per-channel,
+#: multivariable and underactuated laws' loops, their batches and the real-time step of
+#: :class:`hosmc.vector_realtime.VectorRealtimeController`). Where the plant's functions or the controller
+#: cannot be imported again by another process (a lambda, a closure, a function of an interactive session),
+#: the first-class loop runs instead: compiled once for every plant and controller, cached on disk, with
+#: dearer steps. ``False`` always runs the first-class loop. Results are identical.
 DEFAULT_SPECIALIZE = True
 
 #: Rows of :attr:`LoopTraces.sig`, in order (the remaining traces are ``ref`` and ``info``).
@@ -632,15 +634,14 @@ def simulate(
     blowup : float, optional
         ``|x|`` or ``|x'|`` above this counts as divergence (default 1e8).
     specialize : bool, optional
-        The loop. True (the default for a plant with one axis, :data:`DEFAULT_SPECIALIZE`): the loop specialised
+        The loop. True (the default, :data:`DEFAULT_SPECIALIZE`): the loop specialised
         to this plant and controller, their functions inlined; compiled at the first run of a plant and
         controller with this version of hosmc, cached on disk and loaded by every later process
         (:mod:`hosmc.specialize_cache`; a change of the plant's code compiles it again). Where the plant's
         functions or the controller cannot be imported again by another process (a lambda, a function of an
         interactive session or inside another function), the first-class loop runs instead. False: the
         first-class loop, compiled once for all plants and controllers and cached on disk, with dearer steps.
-        A plant with several axes runs its first-class loop unless ``specialize=True`` (then compiled once
-        per process). Results are identical.
+        The same default for a plant with several axes (every kind of law). Results are identical.
 
     Returns
     -------
@@ -654,7 +655,7 @@ def simulate(
         return run_vector(prepare_vector(
             plant, controller, x0=x0, T=T, Ts=Ts, n_sub=n_sub, t0=t0, reference=reference, rho=rho, d_u=d_u,
             actuator=actuator, sensor=sensor, seed=seed, blowup=blowup, estimator=estimator,
-        ), specialize=bool(specialize))  # fmt: skip
+        ), specialize=DEFAULT_SPECIALIZE if specialize is None else bool(specialize))  # fmt: skip
     setup = prepare(
         plant, controller, x0=x0, T=T, Ts=Ts, n_sub=n_sub, t0=t0, reference=reference, rho=rho, d_u=d_u,
         actuator=actuator, sensor=sensor, seed=seed, blowup=blowup, estimator=estimator,

@@ -249,6 +249,19 @@ def _import_or_none(path: Path, name: str) -> Any:
         return None
 
 
+def _generated(prefix: str, key: str, source: Callable[[], str]) -> Any:
+    """The generated module ``{prefix}_{key}`` of this code's cache directory: written from ``source()`` when
+    it does not exist yet (:func:`_write`), then imported (None where it cannot be imported again)."""
+    d = _directory()
+    if d is None:
+        return None
+    name = f"{prefix}_{key}"
+    path = d / f"{name}.py"
+    if not path.exists():
+        _write(path, source())
+    return _import_or_none(path, name)
+
+
 def load(name: str) -> Any:
     """The generated module ``name`` of this code's cache directory (generated modules import each other so)."""
     d = _directory()
@@ -302,28 +315,27 @@ def plant_module(plant: Plant, sample: tuple[float, float, float] = (0.0, 0.0, 0
         if ident in _PLANTS:
             return _PLANTS[ident]
         mod = None
-        d = _directory()
         try:
-            key, located = _plant_key(plant) if d is not None else (None, [])
+            key, located = _plant_key(plant)
         except NotCacheableError:
             key = None
-        if key is not None and d is not None:
-            name = f"hosmc_plant_{key}"
-            path = d / f"{name}.py"
-            if not path.exists():
-                templates = plant.compile(*sample).inline_templates  # checks the functions, gives the templates
-                fields = [f.name for f in dataclasses.fields(plant.params)]
-                parts = [
-                    _PLANT_FN_SRC.format(
-                        which=w, module=loc[0], qualname=loc[1],
-                        wrapper=wrapper_source(w, len(fields), INLINE_TEMPLATES[templates[w]], fn=f"{w}_fn",
-                                               name=f"{w}_w"),
-                    )
-                    for w, _, loc in located
-                ]  # fmt: skip
-                _write(path, _PLANT_SRC.format(plant=plant.name, nt_name=f"{type(plant.params).__name__}Tuple",
-                                               fields=fields, functions="".join(parts)))  # fmt: skip
-            mod = _import_or_none(path, name)
+
+        def source() -> str:
+            templates = plant.compile(*sample).inline_templates  # checks the functions, gives the templates
+            fields = [f.name for f in dataclasses.fields(plant.params)]
+            parts = [
+                _PLANT_FN_SRC.format(
+                    which=w, module=loc[0], qualname=loc[1],
+                    wrapper=wrapper_source(w, len(fields), INLINE_TEMPLATES[templates[w]], fn=f"{w}_fn",
+                                           name=f"{w}_w"),
+                )
+                for w, _, loc in located
+            ]  # fmt: skip
+            return _PLANT_SRC.format(plant=plant.name, nt_name=f"{type(plant.params).__name__}Tuple", fields=fields,
+                                     functions="".join(parts))  # fmt: skip
+
+        if key is not None:
+            mod = _generated("hosmc_plant", key, source)
         _PLANTS[ident] = mod
         return mod
 
@@ -391,13 +403,9 @@ def loop_module(plant: Plant, cls: type) -> Any:
             module, qualname, code = _controller_key(cls)
         except NotCacheableError:
             module = None
-        d = _directory()
-        if module is not None and d is not None:
-            name = f"hosmc_loop_{_key('loop', pm.__name__, module, qualname, code)}"
-            path = d / f"{name}.py"
-            _write(path, _LOOP_SRC.format(plant=plant.name, ctrl=cls.__name__, plant_module=pm.__name__,
-                                          module=module, qualname=qualname))  # fmt: skip
-            mod = _import_or_none(path, name)
+        if module is not None:
+            mod = _generated("hosmc_loop", _key("loop", pm.__name__, module, qualname, code), lambda: _LOOP_SRC.format(
+                plant=plant.name, ctrl=cls.__name__, plant_module=pm.__name__, module=module, qualname=qualname))
         _LOOPS[ident] = mod
         return mod
 
@@ -429,10 +437,209 @@ def realtime_step(plant: Plant, cls: type, layout: tuple[int, ...]) -> Any:
     if lm is None:
         return None
     with _lock:
-        d = _directory()
-        assert d is not None
-        name = f"hosmc_rt_{_key('realtime', lm.__name__, tuple(layout))}"
-        path = d / f"{name}.py"
-        _write(path, _RT_SRC.format(plant=plant.name, ctrl=cls.__name__, layout=tuple(layout),
-                                    loop_module=lm.__name__, offsets=", ".join(map(str, layout))))  # fmt: skip
-        return _import(path, name).step
+        mod = _generated("hosmc_rt", _key("realtime", lm.__name__, tuple(layout)), lambda: _RT_SRC.format(
+            plant=plant.name, ctrl=cls.__name__, layout=tuple(layout), loop_module=lm.__name__,
+            offsets=", ".join(map(str, layout))))
+        return None if mod is None else mod.step
+
+
+# -- plants with several axes -----------------------------------------------------------------------------
+#: Per kind of law on a plant with several axes (:func:`hosmc.vector_loop.law_kind`): the module of its
+#: specialised loop, that loop, the law's step as the loop inlines it (by class), and the module of the
+#: specialised batch kernels (``batch_parallel_specialized``, ``batch_serial_specialized``).
+VECTOR_LAWS = {
+    "channels": ("hosmc.vector_loop", "vector_loop_specialized", "njit_step_of", "hosmc.vector_batch"),
+    "multivariable": ("hosmc.joint_loop", "joint_loop_specialized", "mv_njit_step_of", "hosmc.joint_batch"),
+    "underactuated": ("hosmc.underactuated_loop", "underactuated_loop_specialized", "ua_njit_step_of",
+                      "hosmc.underactuated_loop"),
+}  # fmt: skip
+
+_VPLANTS: dict[tuple[Any, ...], Any] = {}
+_VLOOPS: dict[tuple[Any, ...], Any] = {}
+
+
+def vector_kernels(plant_class: tuple[str, str], params_class: tuple[str, str], functions: dict[str, Any], n: int,
+                   m: int) -> Any:  # fmt: skip
+    """The kernels (:class:`hosmc.vector_plant.VectorPlantKernels`) of a plant with several axes, built in a
+    generated module from names only: the plant class, the parameter dataclass and the user's functions
+    (``{attribute: (module, qualname) or None}``), each imported again. Nothing is compiled here (the
+    functions compiled when the module was generated; numba compiles them where a loop first uses them), and
+    the kernels are those the process's own plant of these functions gets (:meth:`~hosmc.vector_plant.
+    VectorPlant.compile` keeps them by the same key)."""
+    cls = resolve(*plant_class)
+    pcls = resolve(*params_class)
+    params = object.__new__(pcls)  # a stand-in of the field layout: only the fields' names are read
+    for f in dataclasses.fields(pcls):
+        object.__setattr__(params, f.name, 0.0)
+    shell = object.__new__(cls)
+    shell.__dict__.update(name=plant_class[1], n=n, m=m, params=params,
+                          **{w: None if loc is None else resolve(*loc) for w, loc in functions.items()})  # fmt: skip
+    return shell.compile(check=False)
+
+
+_VPLANT_SRC = '''"""Generated by hosmc.specialize_cache: the kernels of plant {plant!r} ({n} axes, {m} inputs).
+Do not edit."""
+from hosmc import specialize_cache as _sc
+from hosmc._jit import njit as _njit
+
+kernels = _sc.vector_kernels({plant_class!r}, {params_class!r}, {functions!r}, {n}, {m})
+dynamics, valid = kernels.dynamics, kernels.valid
+
+
+@_njit
+def valid_at(t, q, q_dot, p):
+    return valid(t, q, q_dot, p)
+'''
+
+
+def _vector_plant_key(plant: Any) -> tuple[str, dict[str, tuple[str, str] | None], tuple[str, str], tuple[str, str]]:
+    from .vector_plant import LagrangianPlant, VectorPlant
+
+    if type(plant) not in (VectorPlant, LagrangianPlant):  # a class of its own: its methods are not keyed
+        raise NotCacheableError(f"{type(plant).__qualname__}: a plant class other than VectorPlant, LagrangianPlant")
+    fns = {w: spec[0] for w, spec in plant._functions().items()}
+    located = {w: None if f is None else locate(f) for w, f in fns.items()}
+    plant_class = locate(type(plant))
+    params_class = locate(type(plant.params))
+    code = [(w, located[w], None if f is None else digest(f)) for w, f in fns.items()]
+    key = _key("vector plant", plant_class, params_class, digest(type(plant.params)), plant.n, plant.m, code)
+    return key, located, plant_class, params_class
+
+
+def vector_plant_module(plant: Any) -> Any:
+    """The generated module of the kernels of ``plant``, a :class:`hosmc.vector_plant.VectorPlant` or
+    :class:`~hosmc.vector_plant.LagrangianPlant` (``dynamics``, ``valid``: the kernels of
+    :meth:`~hosmc.vector_plant.VectorPlant.compile`; ``valid_at``, cached); None where they cannot be cached
+    (the rules of :func:`plant_module`; a parameter dataclass another process cannot import; a plant class of
+    its own) or nothing is compiled. Its first generation compiles the plant's kernels (:meth:`~hosmc.
+    vector_plant.VectorPlant.compile`: a function numba cannot compile raises its error here)."""
+    if not _jit.JIT_ENABLED:
+        return None
+    try:
+        ident: tuple[Any, ...] = plant._kernel_key()
+    except AttributeError:  # not a plant of several axes (a stand-in)
+        return None
+    with _lock:
+        if ident in _VPLANTS:
+            return _VPLANTS[ident]
+        mod = None
+        try:
+            key, located, plant_class, params_class = _vector_plant_key(plant)
+        except NotCacheableError:
+            key = None
+
+        def source() -> str:
+            plant.compile()  # checks and compiles the functions: a file exists only for code that compiles
+            return _VPLANT_SRC.format(plant=plant.name, n=plant.n, m=plant.m, plant_class=plant_class,
+                                      params_class=params_class, functions=located)  # fmt: skip
+
+        if key is not None:
+            mod = _generated("hosmc_vplant", key, source)
+        _VPLANTS[ident] = mod
+        return mod
+
+
+def _vector_controller_key(cls: type, kind: str) -> tuple[str, str, str]:
+    """``(module, qualname, digest)`` of a law on a plant with several axes: the per-channel laws as the scalar
+    ones (:func:`_controller_key`), the others by their counted step (whose globals reach the law's kernel)."""
+    if kind == "channels":
+        return _controller_key(cls)
+    from .controllers.multivariable import counted_mv_step
+    from .controllers.underactuated import counted_ua_step
+
+    loc = locate(cls)
+    step = counted_mv_step(cls) if kind == "multivariable" else counted_ua_step(cls)
+    return loc[0], loc[1], digest(cls) + digest(step)
+
+
+_VLOOP_SRC = '''"""Generated by hosmc.specialize_cache: the loop of plant {plant!r} (several axes), law {ctrl!r}
+({kind}). Do not edit."""
+from hosmc import specialize_cache as _sc
+from hosmc._jit import njit as _njit
+from {loop_module} import {loop} as _loop, {step_of} as _step_of
+from {batch_module} import batch_parallel_specialized as _parallel, batch_serial_specialized as _serial
+
+_plant = _sc.load({plant_module!r})
+dyn, valid = _plant.dynamics, _plant.valid
+ctrl = _step_of(_sc.resolve({module!r}, {qualname!r}))
+
+
+@_njit
+def run(inp, tr):
+    return _loop(dyn, valid, ctrl, inp, tr)
+
+
+@_njit(nogil=True, parallel=True)
+def batch_parallel(args):
+    _parallel(dyn, valid, ctrl, args)
+
+
+@_njit(nogil=True)
+def batch_serial(args):
+    _serial(dyn, valid, ctrl, args)
+'''
+
+
+def vector_loop_module(plant: Any, cls: type, kind: str) -> Any:
+    """The generated module of the loop of a plant with several axes specialised to ``plant`` and the law
+    class ``cls`` of kind ``kind`` (:data:`VECTOR_LAWS`): ``run(inp, tr)`` (:func:`hosmc.vector_loop.run_vector`),
+    ``batch_parallel`` and ``batch_serial`` (:func:`hosmc.vector_batch.run_vector_batch`, the kernels' argument
+    after ``dyn, valid, ctrl``), each compiled at its first call with this code and loaded from disk afterwards.
+    None where the plant or the law cannot be cached (the caller runs the first-class loop)."""
+    pm = vector_plant_module(plant)
+    if pm is None:
+        return None
+    ident = (plant._kernel_key(), cls, kind)
+    with _lock:
+        if ident in _VLOOPS:
+            return _VLOOPS[ident]
+        mod = None
+        try:
+            module, qualname, code = _vector_controller_key(cls, kind)
+        except NotCacheableError:
+            module = None
+        if module is not None:
+            loop_module, loop, step_of, batch_module = VECTOR_LAWS[kind]
+            mod = _generated("hosmc_vloop", _key("vector loop", kind, pm.__name__, module, qualname, code),
+                             lambda: _VLOOP_SRC.format(
+                                 plant=plant.name, ctrl=cls.__name__, kind=kind, loop_module=loop_module, loop=loop,
+                                 step_of=step_of, batch_module=batch_module, plant_module=pm.__name__, module=module,
+                                 qualname=qualname))  # fmt: skip
+        _VLOOPS[ident] = mod
+        return mod
+
+
+_VRT_SRC = '''"""Generated by hosmc.specialize_cache: the real-time step of plant {plant!r} (several axes), law
+{ctrl!r}, buffer layout {layout}. Do not edit."""
+from hosmc import specialize_cache as _sc
+from hosmc._jit import njit as _njit
+from hosmc.vector_realtime import RT_SIG, rt_body_of as _body_of
+
+_loop = _sc.load({loop_module!r})
+dyn = _loop.dyn
+_body, ctrl = _body_of(_sc.resolve({module!r}, {qualname!r}))
+
+
+@_njit
+def step(buf, t, dt, q, q_dot, r0, r1, r2, u_prev):
+    return _body(dyn, ctrl, {layout}, buf, t, dt, q, q_dot, r0, r1, r2, u_prev)
+
+
+step.compile(RT_SIG)  # eagerly (loaded from disk after the first time): the first real step pays nothing
+'''
+
+
+def vector_realtime_step(plant: Any, cls: type, kind: str, layout: tuple[int, ...]) -> Any:
+    """The compiled step of :class:`hosmc.vector_realtime.VectorRealtimeController` for ``plant``, the law class
+    ``cls`` of kind ``kind`` and the buffer ``layout`` (the sizes and ends of
+    :func:`hosmc.vector_realtime.rt_body`), compiled once per version of the code and loaded from disk
+    afterwards; None where the loop cannot be cached (:func:`vector_loop_module`)."""
+    lm = vector_loop_module(plant, cls, kind)
+    if lm is None:
+        return None
+    loc = locate(cls)
+    with _lock:
+        mod = _generated("hosmc_vrt", _key("vector realtime", lm.__name__, tuple(layout)), lambda: _VRT_SRC.format(
+            plant=plant.name, ctrl=cls.__name__, layout=tuple(layout), loop_module=lm.__name__, module=loc[0],
+            qualname=loc[1]))  # fmt: skip
+        return None if mod is None else mod.step

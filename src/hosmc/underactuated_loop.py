@@ -8,7 +8,8 @@ so its stage, :func:`control_underactuated`, takes the same arguments as
 copied: :func:`hosmc.vector_loop._vector_loop`'s code object is rebound to globals in which
 ``control_channels`` names :func:`control_underactuated` (as :mod:`hosmc.joint_loop` does for the
 multivariable laws), and compiled twice: with first-class plant and law functions, cached on disk
-(:data:`underactuated_loop`), and specialised to the plant and the law (:data:`underactuated_loop_specialized`).
+(:data:`underactuated_loop`), and specialised to the plant and the law (:data:`underactuated_loop_specialized`,
+the default, cached on disk per plant and law by :mod:`hosmc.specialize_cache`).
 Sensing, references, actuators, integration and the stopping rules are the vector loop's, operation for
 operation.
 
@@ -33,7 +34,7 @@ from .results import Reason
 
 __all__ = [
     "control_underactuated", "underactuated_loop", "underactuated_loop_specialized", "underactuated_loop_for",
-    "py_safe_underactuated", "underactuated_batch_kernels",
+    "py_safe_underactuated", "underactuated_batch_kernels", "batch_parallel_specialized", "batch_serial_specialized",
 ]  # fmt: skip
 
 _OK = int(Reason.OK)
@@ -96,8 +97,9 @@ def control_underactuated(
 _underactuated_loop_py = _vl.loop_with_stage(control_underactuated, "_underactuated_loop")
 #: The loop compiled once for every plant and underactuated law (first-class function arguments), cached on disk.
 underactuated_loop = _jit.njit(_underactuated_loop_py)
-#: The same loop specialised per plant and law (callees inlined), compiled once per process.
-underactuated_loop_specialized = _jit.njit(_underactuated_loop_py, cache=False)
+#: The same loop specialised per plant and law (callees inlined): called by the generated modules of
+#: :mod:`hosmc.specialize_cache`, which cache it on disk.
+underactuated_loop_specialized = _jit.njit(_underactuated_loop_py, cache=False, inline="always")
 
 
 def py_safe_underactuated(step: Any) -> Any:
@@ -136,7 +138,9 @@ def underactuated_loop_for(setup: Any, specialize: bool) -> tuple[Any, Any, Any,
 
 
 # -- batches: the vector batch's kernels around this loop ----------------------------------------------------
-_batch_parallel, _batch_serial = _vb.batch_kernels_with_loop(underactuated_loop, "_underactuated_batch")
+_batch_parallel, _batch_serial, batch_parallel_specialized, batch_serial_specialized = _vb.batch_kernels_with_loop(
+    underactuated_loop, underactuated_loop_specialized, "_underactuated_batch"
+)
 
 
 def underactuated_batch_kernels(setups: Any) -> tuple[Any, Any, Any]:

@@ -29,6 +29,7 @@ from . import _jit
 from .controllers import kernel_of
 from .metrics import NORM_ROW_NAN, MetricSpec, channel_input, metric_params, metrics_row
 from .results import Reason, SimResult
+from .simulator import DEFAULT_SPECIALIZE
 from .vector_loop import (
     SIG_M_ROWS,
     SIG_N_ROWS,
@@ -36,8 +37,11 @@ from .vector_loop import (
     VectorSetup,
     VectorTraces,
     _first_class,
+    law_kind,
+    specialized,
     vector_inputs,
     vector_loop,
+    vector_loop_specialized,
     vector_result,
 )  # fmt: skip
 
@@ -55,9 +59,11 @@ def channel_metric_names(labels: Sequence[str]) -> list[str]:
     return [f"{k}.{lab}" for lab in labels for k in MetricSpec.NAMES] + list(MetricSpec.NAMES)
 
 
-def _body(dyn, valid, ctrl, PT, PN, CP, CS, X0, FP, REF, RHO, DU, ACT, SENS, RNG, EST, ESTS, AM, WRK, Ts, n_steps,
-          n_sub, MIP, MFP, keep, TN, TM, TREF, TINFO, TFIN, WT, WE, WU, WUA, WUL, WORK, st, nr, tf, mo):  # fmt: skip
-    """Runs ``0 .. N-1`` in parallel; one row of outputs each (see :func:`run_vector_batch`)."""
+def _body(dyn, valid, ctrl, args):  # noqa: ANN001, ANN202 - numba types
+    """Runs ``0 .. N-1`` in parallel; one row of outputs each (see :func:`run_vector_batch`). ``args`` is one
+    tuple (a call of more than 30 arguments is one numba cannot inline into the generated entry points)."""
+    (PT, PN, CP, CS, X0, FP, REF, RHO, DU, ACT, SENS, RNG, EST, ESTS, AM, WRK, Ts, n_steps, n_sub, MIP, MFP, keep, TN,
+     TM, TREF, TINFO, TFIN, WT, WE, WU, WUA, WUL, WORK, st, nr, tf, mo) = args  # fmt: skip
     N = PT.shape[0]
     n = X0.shape[2]
     m = ACT.shape[1]
@@ -117,28 +123,39 @@ def _thread_zero() -> int:
     return 0
 
 
-def _build(name: str, parallel: bool) -> Any:
-    # each build its own code object and name: numba's disk cache is keyed by name and line (hosmc.batch)
-    tid = numba.get_thread_id if parallel else _thread_zero
-    fn = types.FunctionType(_body.__code__, {**globals(), "_LOOP": vector_loop, "_THREAD_ID": tid}, name)
+def _build(name: str, loop: Any, *, threads: bool = False, **flags: Any) -> Any:
+    # each build its own code object and name: numba's disk cache is keyed by name and line (hosmc.batch); a
+    # serial build reads thread slot 0 (numba.get_thread_id is meant for parallel regions)
+    tid = numba.get_thread_id if threads or flags.get("parallel") else _thread_zero
+    fn = types.FunctionType(_body.__code__, {**globals(), "_LOOP": loop, "_THREAD_ID": tid}, name)
     fn.__qualname__ = name
-    return _jit.njit(fn, nogil=True, parallel=parallel)
+    return _jit.njit(fn, nogil=True, **flags)
 
 
-def batch_kernels_with_loop(loop: Any, prefix: str) -> tuple[Any, Any]:
-    """The parallel and serial batch kernels of this module around another compiled loop of the vector loop's
-    signature (:mod:`hosmc.joint_batch`, :mod:`hosmc.underactuated_loop`): the builder rebound, not copied, so
-    every run is packed, run and measured as here; ``prefix`` names the kernels (numba's cache keys)."""
-    build = types.FunctionType(_build.__code__, {**globals(), "vector_loop": loop}, "_build")
-    return build(f"{prefix}_parallel", True), build(f"{prefix}_serial", False)
+def batch_kernels_with_loop(loop: Any, specialized_loop: Any, prefix: str) -> tuple[Any, Any, Any, Any]:
+    """The batch kernels of this module around another loop of the vector loop's signature
+    (:mod:`hosmc.joint_batch`, :mod:`hosmc.underactuated_loop`): the body rebound, not copied, so every run is
+    packed, run and measured as here; ``prefix`` names the kernels (numba's cache keys).
+
+    Returns the parallel and serial kernels around the first-class ``loop`` (compiled once, cached on disk),
+    then those around ``specialized_loop``, inlined (numba IR) into the entry points of the modules generated
+    by :mod:`hosmc.specialize_cache`, which pass the plant's and the law's functions as globals and are cached
+    on disk (there the parallel entry point is compiled with ``parallel=True``)."""
+    return (
+        _build(f"{prefix}_parallel", loop, parallel=True), _build(f"{prefix}_serial", loop),
+        _build(f"{prefix}_parallel_sp", specialized_loop, threads=True, cache=False, inline="always"),
+        _build(f"{prefix}_serial_sp", specialized_loop, cache=False, inline="always"),
+    )  # fmt: skip
 
 
 _LOOP = vector_loop
 _THREAD_ID = numba.get_thread_id
-_batch_parallel = _build("_vector_batch_parallel", True)
-_batch_serial = _build("_vector_batch_serial", False)
-#: Batch kernels of laws that are not per channel, by kind: ``"multivariable"`` is filled by
-#: :mod:`hosmc.joint_batch`, which rebuilds this module's kernels around the joint loop (it imports this module).
+_batch_parallel, _batch_serial, batch_parallel_specialized, batch_serial_specialized = batch_kernels_with_loop(
+    vector_loop, vector_loop_specialized, "_vector_batch"
+)
+#: First-class batch kernels of laws that are not per channel, by kind: ``"multivariable"`` is filled by
+#: :mod:`hosmc.joint_batch`, ``"underactuated"`` by :mod:`hosmc.underactuated_loop`, which rebuild this module's
+#: kernels around their loops (they import this module).
 BATCH_KERNELS: dict[str, Any] = {}
 
 
@@ -155,10 +172,12 @@ def _stack(blocks: list[np.ndarray], written: bool = False, dtype: Any = np.floa
 
 def run_vector_batch(
     setups: Sequence[VectorSetup], *, metrics: MetricSpec | Sequence[MetricSpec] | None = None,
-    workers: int, keep_traces: bool = False, hf_share: bool = True,
+    workers: int, keep_traces: bool = False, hf_share: bool = True, specialize: bool = DEFAULT_SPECIALIZE,
 ) -> dict[str, Any]:  # fmt: skip
     """Simulate runs of one plant with several axes (same plant functions, law class, ``Ts``, horizon and
     ``n_sub``) in one compiled call; called by :func:`hosmc.batch.run_batch`, whose parameters these are.
+    ``specialize``: the batch kernels of the disk-cached specialised loop (:func:`hosmc.vector_loop.specialized`)
+    where there is one, else those of the first-class loop; the same bits.
 
     Returns the fields of a :class:`hosmc.batch.BatchResult` (which ``run_batch`` builds): ``final_x``,
     ``final_x_dot`` are runs x n, ``metrics`` has the columns of :func:`channel_metric_names`.
@@ -213,14 +232,19 @@ def run_vector_batch(
     nr = np.empty(N, dtype=np.int64)
     tf = np.empty(N)
     mo = np.full((N, n + 1, _NM + _PAD), np.nan)
-    dyn, valid = _first_class(plant.kernels)
-    if getattr(cls, "MULTIVARIABLE", False):  # a law on the whole sliding vector: the joint loop in each run
-        par, ser, ctrl = BATCH_KERNELS["multivariable"](setups)
-    elif getattr(cls, "UNDERACTUATED", False):  # one law on the whole state: its control stage in each run
-        par, ser, ctrl = BATCH_KERNELS["underactuated"](setups)
+    kind = law_kind(cls)
+    if kind == "multivariable":  # its joint gains one number for every channel (hosmc.joint_batch)
+        for s in setups:
+            cls.check_channels(s.laws)
+    spec = specialized(first) if specialize else None
+    if spec is not None:
+        kern, fns = (spec.batch_parallel if nw > 1 else spec.batch_serial), ()
     else:
-        par, ser, ctrl = _batch_parallel, _batch_serial, kernel_of(cls)
-    kern = par if nw > 1 else ser
+        if kind != "channels":  # the joint loop or the underactuated law's control stage in each run
+            par, ser, ctrl = BATCH_KERNELS[kind](setups)
+        else:
+            par, ser, ctrl = _batch_parallel, _batch_serial, kernel_of(cls)
+        kern, fns = (par if nw > 1 else ser), (*_first_class(plant.kernels), ctrl)
     sched = numba.parallel_chunksize(1) if (_jit.JIT_ENABLED and nw > 1) else contextlib.nullcontext()
     prev = numba.get_num_threads() if (_jit.JIT_ENABLED and nw > 1) else None
     try:
@@ -228,9 +252,16 @@ def run_vector_batch(
             numba.set_num_threads(nw)
         with sched, warnings.catch_warnings(), _jit.capture_cfunc_errors():
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
-            kern(dyn, valid, ctrl, PT, PN, CP, CS, X0, FP, REF, RHO, DU, ACT, SENS, RNG, EST, ESTS, AM, WRK,
-                 float(first.Ts), int(n_steps), int(first.n_sub), MIP, MFP, keep_traces, TN, TM, TREF, TINFO, TFIN,
-                 WT, WE, WU, WUA, WUL, WORK, st, nr, tf, mo)  # fmt: skip
+            kern(*fns, (PT, PN, CP, CS, X0, FP, REF, RHO, DU, ACT, SENS, RNG, EST, ESTS, AM, WRK, float(first.Ts),
+                        int(n_steps), int(first.n_sub), MIP, MFP, keep_traces, TN, TM, TREF, TINFO, TFIN, WT, WE, WU,
+                        WUA, WUL, WORK, st, nr, tf, mo))  # fmt: skip
+    except Exception:
+        if spec is None:
+            raise
+        # a law or a plant function raised out of the specialised loop (hosmc.vector_loop.run_vector): the
+        # first-class loop gives the same results and stops that run as user_error
+        return run_vector_batch(setups, metrics=metrics, workers=workers, keep_traces=keep_traces, hf_share=hf_share,
+                                specialize=False)  # fmt: skip
     finally:
         if prev is not None:
             numba.set_num_threads(prev)

@@ -19,9 +19,10 @@ the scalar loop (:mod:`hosmc.simulator`) channel by channel, with the same stage
    stage), disturbances per channel as in the scalar loop.
 
 With ``n = m = 1`` and ``G_n = 1`` the arithmetic is the scalar loop's, operation for operation: the tests
-run scalar plants through both loops and compare the bits. The loop is compiled once for every plant and law
-(their functions first-class arguments) and cached on disk; ``specialize=True`` inlines them into a loop
-compiled once per process, with the same bits.
+run scalar plants through both loops and compare the bits. By default the loop is specialised to the plant and
+the law (their functions inlined) and cached on disk per plant and law (:mod:`hosmc.specialize_cache`);
+``specialize=False``, and a plant or law another process cannot import again, run the loop compiled once for
+every plant and law (their functions first-class arguments, cached on disk), with the same bits.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import _jit, rng
+from . import _jit, rng, specialize_cache
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .controllers.underactuated import is_underactuated
 from .decoupling import any_limited, previous_virtual, solve_decoupled
@@ -47,12 +48,13 @@ from .plant import N_ERROR_SLOTS
 from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor, actuator_memory, estimate
 from .results import Reason, SimResult, Status
 from .signals import NO_PULSES, Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
+from .simulator import DEFAULT_SPECIALIZE
 from .stages import faults, lag_stages, limit, measure, stuck_at
 from .validation import MAX_SUBSTEPS, InputError, ParameterError, check_number
 
 __all__ = [
     "VectorSetup", "prepare_vector", "run_vector", "per_channel", "channel_laws", "control_channels", "vector_inputs",
-    "new_vector_traces", "vector_result", "SIG_N_ROWS", "SIG_M_ROWS",
+    "new_vector_traces", "vector_result", "SIG_N_ROWS", "SIG_M_ROWS", "law_kind", "specialized",
 ]  # fmt: skip
 
 #: Rows of the n-sized traces (samples x n each) and of the m-sized ones.
@@ -580,7 +582,12 @@ def prepare_vector(
     for law, sen, est in zip(laws * n if len(laws) == 1 else laws, senss, ests, strict=True):
         check_measurement(law, sen, est)
     x0t = (tuple(float(v) for v in q0[0]), tuple(float(v) for v in q0[1]))
-    if not plant.is_valid(t0, q0[0], q0[1]):
+    # the first time: the plant's functions checked and compiled (the kernels of its disk-cached specialised
+    # loops, whose valid-region test is cached too; else the kernels compiled in this process)
+    fns = specialize_cache.vector_plant_module(plant)
+    q0 = np.ascontiguousarray(q0)
+    inside = fns.valid_at(t0, q0[0], q0[1], plant.p_true) > 0.5 if fns is not None else plant.is_valid(t0, q0[0], q0[1])
+    if not inside:
         raise InputError(f"simulation parameter 'x0' = {x0t} is outside the valid region of plant '{plant.name}'")
     rng.seed_state(seed)
     blowup = check_number("simulation", "blowup", blowup, lo=0.0, lo_open=True, finite=False)
@@ -659,8 +666,11 @@ VALID_SIG = _jit.types.float64(
 
 #: The vector loop compiled once for every plant and law (first-class function arguments), cached on disk.
 vector_loop = _jit.njit(_vector_loop)
-#: The same loop specialised per plant and law (callees inlined), compiled once per process.
-vector_loop_specialized = _jit.njit(_vector_loop, cache=False)
+#: The same loop specialised per plant and law (callees inlined): inlined (numba IR) into the entry points of
+#: the generated modules of :mod:`hosmc.specialize_cache`, which pass the functions as globals and are cached on
+#: disk (a function passed as a value would be a dynamic global, which numba cannot cache); the adapters'
+#: steppers compile it in their process.
+vector_loop_specialized = _jit.njit(_vector_loop, cache=False, inline="always")
 _FIRST_CLASS: dict[int, tuple[Any, Any]] = {}
 #: Loops of laws that are not per channel, by kind: ``"multivariable"`` (laws on the whole sliding vector) is
 #: filled by :mod:`hosmc.joint_loop`, ``"underactuated"`` (one law on the whole state, ``m <= n``) by
@@ -687,15 +697,33 @@ def _first_class(kern: Any) -> tuple[Any, Any]:
     return hit
 
 
+def law_kind(cls: type) -> str:
+    """The kind of a law class on a plant with several axes, which picks its loop: ``"multivariable"`` (a law on
+    the whole sliding vector, :mod:`hosmc.joint_loop`), ``"underactuated"`` (one law on the whole state,
+    :mod:`hosmc.underactuated_loop`) or ``"channels"`` (a scalar law per channel, this module's loop)."""
+    if getattr(cls, "MULTIVARIABLE", False):
+        return "multivariable"
+    if is_underactuated(cls):
+        return "underactuated"
+    return "channels"
+
+
+def specialized(setup: VectorSetup) -> Any:
+    """The disk-cached module of the loop specialised to the setup's plant and law
+    (:func:`hosmc.specialize_cache.vector_loop_module`), or None where there is none: the first-class loop runs."""
+    cls = type(setup.laws[0])
+    return specialize_cache.vector_loop_module(setup.plant, cls, law_kind(cls))
+
+
 def _loop_for(setup: VectorSetup, specialize: bool) -> tuple[Any, Any, Any, Any]:
     """``(loop, dynamics, valid, step)``: the cached loop with first-class functions, or the loop
-    specialised to the plant's kernels and the law."""
+    specialised to the plant's kernels and the law, compiled in this process (the adapters' steppers; a run
+    takes its disk-cached form, :func:`specialized`)."""
     kern = setup.plant.kernels
     cls = type(setup.laws[0])
-    if getattr(cls, "MULTIVARIABLE", False):  # a law on the whole sliding vector: the loop of its joint stage
-        return LAW_LOOPS["multivariable"](setup, specialize)
-    if is_underactuated(cls):  # one law on the whole state: the loop of its control stage
-        return LAW_LOOPS["underactuated"](setup, specialize)
+    kind = law_kind(cls)
+    if kind != "channels":  # a law on the whole sliding vector or on the whole state: the loop of its stage
+        return LAW_LOOPS[kind](setup, specialize)
     if not _jit.JIT_ENABLED:
         return _vector_loop, kern.dynamics, kern.valid, py_safe(kernel_of(cls))
     if specialize:
@@ -703,27 +731,32 @@ def _loop_for(setup: VectorSetup, specialize: bool) -> tuple[Any, Any, Any, Any]
     return (vector_loop, *_first_class(kern), kernel_of(cls))
 
 
-def run_vector(setup: VectorSetup, specialize: bool = False) -> SimResult:
+def run_vector(setup: VectorSetup, specialize: bool = DEFAULT_SPECIALIZE) -> SimResult:
     """Simulate a prepared run of a plant with several axes.
 
-    A law that raises inside the specialised loop (its exception leaves the compiled code) is run again
+    ``specialize`` (default :data:`hosmc.simulator.DEFAULT_SPECIALIZE`): the disk-cached specialised loop
+    where there is one (:func:`specialized`), else the first-class loop; the same bits. A law or a plant
+    function that raises inside the specialised loop (its exception leaves the compiled code) is run again
     with the first-class loop, whose results are identical and which stops the run as ``user_error``.
     """
-    loop, dyn, valid, ctrl = _loop_for(setup, specialize)
+    spec = specialized(setup) if specialize else None
+    if spec is None:
+        loop, dyn, valid, ctrl = _loop_for(setup, False)
     inp = vector_inputs(setup)
     plant = setup.plant
     cls = type(setup.laws[0])
     tr = new_vector_traces(setup.n_steps + 1, plant.n, plant.m, len(cls.INFO_NAMES))
     with _jit.capture_cfunc_errors() as raised:
         wall0 = time.perf_counter()
-        try:
+        if spec is None:
             reason, n_rec, t_end = loop(dyn, valid, ctrl, inp, tr)
-        except Exception:
-            if not (specialize and _jit.JIT_ENABLED):
-                raise
-            return run_vector(setup, specialize=False)
+        else:
+            try:
+                reason, n_rec, t_end = spec.run(inp, tr)
+            except Exception:
+                return run_vector(setup, specialize=False)
         wall = time.perf_counter() - wall0
-    texts = raised.here + getattr(ctrl, "errors", [])
+    texts = raised.here + (getattr(ctrl, "errors", []) if spec is None else [])
     return vector_result(setup, tr, reason, n_rec, t_end, inp.cstate, wall, texts[0] if texts else None)
 
 

@@ -470,10 +470,12 @@ class VectorPlant:
                     f"got {type(r).__name__}",
                 )  # fmt: skip
 
-    def compile(self) -> VectorPlantKernels:
+    def compile(self, check: bool = True) -> VectorPlantKernels:
         """The kernels, compiled once per process for the same functions, dataclass type, n and m.
 
-        Raises :class:`PlantFunctionError` naming a function numba cannot compile.
+        Raises :class:`PlantFunctionError` naming a function numba cannot compile. ``check=False`` builds the
+        kernels without compiling them (numba compiles them where they are first used): the disk-cached
+        specialised loops (:mod:`hosmc.specialize_cache`), whose functions compiled when they were generated.
         """
         key = self._kernel_key()
         hit = _KERNEL_CACHE.get(key)
@@ -492,11 +494,10 @@ class VectorPlant:
         for which, (fn, with_qd, shape, slot) in self._functions().items():
             if fn is None:
                 continue
-            fj = fn
-            if _jit.JIT_ENABLED:
+            # indices checked as plain Python does: a write outside out is an IndexError (user_error)
+            fj = _jit.njit(fn, cache=False, boundscheck=True) if _jit.JIT_ENABLED else fn
+            if _jit.JIT_ENABLED and check:
                 try:
-                    # indices checked as plain Python does: a write outside out is an IndexError (user_error)
-                    fj = _jit.njit(fn, cache=False, boundscheck=True)
                     out_t = None if shape is None else (_ARR1 if len(shape) == 1 else _ARR2)
                     sig = (numba.types.float64, _ARR1) + ((_ARR1,) if with_qd else ()) + (view_type,)
                     fj.compile(sig if out_t is None else (*sig, out_t))
@@ -513,7 +514,7 @@ class VectorPlant:
             valid_fn = _jit.njit(_always_valid, cache=False)
         dyn = self._build_dynamics(view, calls)
         valid = _valid_kernel(valid_fn, view, slots[2], last, errors)
-        if _jit.JIT_ENABLED:
+        if _jit.JIT_ENABLED and check:
             dyn.compile((numba.types.float64, _ARR1, _ARR1, _ARR1, _ARR1, _ARR2, _ARR1))
             valid.compile((numba.types.float64, _ARR1, _ARR1, _ARR1))
         kern = VectorPlantKernels(dynamics=dyn, valid=valid, slot_names=names, errors=errors)

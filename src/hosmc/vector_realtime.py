@@ -31,30 +31,32 @@ from __future__ import annotations
 
 import functools
 import math
+import types
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from . import _jit
+from . import _jit, specialize_cache
 from .controllers import ControllerParams
 from .controllers.base import counted_step
 from .controllers.multivariable import mv_njit_step_of
-from .controllers.underactuated import is_underactuated, ua_njit_step_of
+from .controllers.underactuated import ua_njit_step_of
 from .joint_loop import control_joint
 from .plant import N_ERROR_SLOTS
 from .realism import Estimator, estimate
 from .results import Reason, Status
 from .underactuated_loop import control_underactuated
 from .validation import InputError, check_number
-from .vector_loop import _loop_for, control_channels, prepare_vector, vector_inputs
+from .vector_loop import _loop_for, control_channels, law_kind, prepare_vector, vector_inputs
 
-__all__ = ["VectorRealtimeController"]
+__all__ = ["VectorRealtimeController", "rt_body", "rt_body_of", "step_of", "layout", "RT_SIG"]
 
 _OK = int(Reason.OK)
 _CTRL_RAISED = int(Reason.CONTROLLER_RAISED)
 _USER0 = int(Reason.F_RAISED)  # + 0 the F side (F, or M or h), + 1 the G side (G, or B)
-#: Compiled step kernels by (law class, plant kernels, buffer layout); one per process.
+_ARR = _jit.types.float64[::1]
+#: Compiled step kernels by (law class, plant functions, buffer layout); one per process.
 _KERNELS: dict[tuple[Any, ...], Callable[..., float]] = {}
 
 
@@ -93,93 +95,128 @@ def _layout(sizes: Sequence[int]) -> tuple[int, ...]:
     return tuple(int(v) for v in np.cumsum(sizes))
 
 
-def _stage_and_step(setup: Any) -> tuple[Callable, Callable]:
-    """The loop's control stage for the setup's law and the law's step as the real-time kernel calls it, by the
-    law's kind as the loop chooses (:func:`hosmc.vector_loop._loop_for`): the per-channel laws'
+def _stage_of(kind: str) -> Callable:
+    """The loop's control stage of a law kind (:func:`hosmc.vector_loop.law_kind`): the per-channel laws'
     :func:`control_channels`, a multivariable law's :func:`control_joint` or an underactuated law's
-    :func:`control_underactuated` (the same arguments); the step behind its error counter, compiled as an
-    ordinary function (raising, it leaves the counter up and its exception leaves the kernel), or in plain
-    Python as the loop runs it there (float errors give NaN, others are counted)."""
-    cls = type(setup.laws[0])
-    if is_underactuated(cls):
-        stage, njit_step = control_underactuated, ua_njit_step_of
-    elif getattr(cls, "MULTIVARIABLE", False):
-        stage, njit_step = control_joint, mv_njit_step_of
-    else:
-        stage, njit_step = control_channels, _counted_njit
-    if not _jit.JIT_ENABLED:
-        return stage, _loop_for(setup, False)[3]
-    return stage, njit_step(cls)
+    :func:`control_underactuated` (the same arguments)."""
+    return {"channels": control_channels, "multivariable": control_joint, "underactuated": control_underactuated}[kind]
 
 
-def _build_kernel(dyn: Callable, stage: Callable, ctrl: Callable, n: int, m: int, rows: int,
-                  widths: tuple[int, ...]) -> Any:  # fmt: skip
-    """Compile one sample: the estimators, then the control ``stage`` (:func:`control_channels` or
-    :func:`control_underactuated`), on views of one buffer; ``rows`` laws (n per channel, or 1)."""
+def step_of(cls: type) -> Callable:
+    """The law's step as the real-time kernel calls it: behind its error counter, compiled as an ordinary function
+    (raising, it leaves the counter up and its exception leaves the kernel)."""
+    kind = law_kind(cls)
+    if kind == "underactuated":
+        return ua_njit_step_of(cls)
+    if kind == "multivariable":
+        return mv_njit_step_of(cls)
+    return _counted_njit(cls)
+
+
+def rt_body(dyn, ctrl, L, buf, t, dt, q, qd, r0, r1, r2, u_prev):  # noqa: ANN001, ANN201 - numba types
+    """One sample: the estimators, then the control stage ``_STAGE`` (:func:`rt_body_of` binds it), on views of
+    one buffer. ``L`` (:func:`layout`, a tuple: a call of more than 30 arguments is one numba cannot inline):
+    ``rows`` laws (n per channel, or 1) of row widths ``kc`` (parameters), ``ks`` (state), ``ki`` (info),
+    ``ke``, ``kz`` (estimator, its state), then the ends ``e_*`` of the buffer's parts."""
+    (n, m, rows, kc, ks, ki, ke, kz, e_cp, e_st, e_p, e_in, e_es, e_z, e_fn, e_gn, e_w, e_a, e_pv, e_ww, e_u, e_r,
+     e_qh, e_qdh, e_gp, e_ul) = L  # fmt: skip
+    cp = buf[:e_cp].reshape((rows, kc))
+    state = buf[e_cp:e_st].reshape((rows, ks))
+    p_nom = buf[e_st:e_p]
+    infos = buf[e_p:e_in].reshape((n, ki))
+    est = buf[e_in:e_es].reshape((n, ke))
+    z = buf[e_es:e_z].reshape((n, kz))
+    Fn = buf[e_z:e_fn]
+    Gn = buf[e_fn:e_gn].reshape((n, m))
+    W = buf[e_gn:e_w]
+    A = buf[e_w:e_a].reshape((n, n))
+    piv = buf[e_a:e_pv]
+    w = buf[e_pv:e_ww]
+    u = buf[e_ww:e_u]
+    R = buf[e_u:e_r].reshape((n, 3))
+    qh = buf[e_r:e_qh]
+    qdh = buf[e_qh:e_qdh]
+    Gp = buf[e_qdh:e_gp].reshape((n, m))  # the previous sample's G_n (control_channels' memory, with w and u)
+    u_last = buf[e_gp:e_ul]
+    slots = buf[e_ul:]  # samples seen, the reason that stopped the controller, spare
+    if slots[1] != 0.0:  # stopped: the laws' states are undefined after the sample that failed
+        for j in range(m):
+            u[j] = math.nan
+        return slots[1]
+    first = slots[0] == 0.0
+    for i in range(n):
+        x = q[i]
+        xd = qd[i]
+        if est[i, 0] != 0.0:  # the estimator stage of the loop, the same function
+            x, xd = estimate(est[i], z[i], first, x, xd, dt)
+        qh[i] = x
+        qdh[i] = xd
+        R[i, 0] = r0[i]
+        R[i, 1] = r1[i]
+        R[i, 2] = r2[i]
+    slots[0] += 1.0
+    up = u_prev
+    if u_prev[0] != u_prev[0]:  # not given (NaN): the previous inputs were applied as computed
+        up = u_last
+    # a law that raises leaves the compiled call with its exception (caught by the wrapper: no try here,
+    # which would cost seconds of compilation per law)
+    code = _STAGE(dyn, ctrl, t, dt, qh, qdh, R, p_nom, cp, state, up, False, Fn, Gn, Gp, W, A, piv, w, u, infos)
+    if code != _OK:
+        for j in range(m):
+            u[j] = math.nan
+        slots[1] = code
+    for j in range(m):
+        u_last[j] = u[j]
+    return float(code)
+
+
+_STAGE = control_channels
+
+
+@functools.cache
+def _body_of_kind(kind: str) -> Any:
+    fn = types.FunctionType(rt_body.__code__, {**globals(), "_STAGE": _stage_of(kind)}, f"_rt_body_{kind}")
+    fn.__qualname__ = f"_rt_body_{kind}"
+    # inlined (numba IR) into its callers, which pass the plant's and the law's functions as globals (a function
+    # passed as a value would be a dynamic global, which numba cannot cache)
+    return _jit.njit(fn, cache=False, inline="always") if _jit.JIT_ENABLED else fn
+
+
+def rt_body_of(cls: type) -> tuple[Any, Callable]:
+    """``(body, step)``: :func:`rt_body` with the control stage of the law class ``cls`` (inlinable), and the
+    law's step (:func:`step_of`); the generated real-time modules of :mod:`hosmc.specialize_cache` call them."""
+    return _body_of_kind(law_kind(cls)), step_of(cls)
+
+
+#: The kernel's signature: ``(buf, t, dt, q, q_dot, q_d, q_d_dot, q_d_ddot, u_prev) -> reason``.
+RT_SIG = _jit.types.float64(_ARR, _jit.types.float64, _jit.types.float64, _ARR, _ARR, _ARR, _ARR, _ARR, _ARR)
+
+
+def layout(n: int, m: int, rows: int, widths: tuple[int, ...]) -> tuple[int, ...]:
+    """The layout argument ``L`` of :func:`rt_body`: the sizes, then the ends of the buffer's parts (the laws'
+    parameters, states, the nominal parameters, infos, estimators, their states, then scratch)."""
     kc, ks, kp, ki, ke, kz, kw = widths  # row widths of cp, state, info, estimator, its state; p_nom, work
     sizes = (rows * kc, rows * ks, kp, n * ki, n * ke, n * kz, n, n * m, kw, n * n, n, n, m, n * 3, n, n, n * m, m, 3)
-    ends = _layout(sizes)
-    (e_cp, e_st, e_p, e_in, e_es, e_z, e_fn, e_gn, e_w, e_a, e_pv, e_ww, e_u, e_r, e_qh, e_qdh, e_gp, e_ul, _) = ends
+    return (n, m, rows, kc, ks, ki, ke, kz, *_layout(sizes)[:-1])
+
+
+def _build_kernel(dyn: Callable, cls: type, consts: tuple[int, ...], py_step: Callable | None = None) -> Any:
+    """Compile one sample (:func:`rt_body` with the law's stage and step) in this process: the fallback of a plant
+    or law whose specialisation cannot be cached (:mod:`hosmc.specialize_cache`); in plain Python with the step
+    ``py_step`` as the loop runs it there (float errors give NaN, others are counted)."""
+    body, ctrl = rt_body_of(cls)
+    if py_step is not None:
+        ctrl = py_step
 
     def rt_step(buf, t, dt, q, qd, r0, r1, r2, u_prev):  # noqa: ANN001, ANN202 - numba types
-        cp = buf[:e_cp].reshape((rows, kc))
-        state = buf[e_cp:e_st].reshape((rows, ks))
-        p_nom = buf[e_st:e_p]
-        infos = buf[e_p:e_in].reshape((n, ki))
-        est = buf[e_in:e_es].reshape((n, ke))
-        z = buf[e_es:e_z].reshape((n, kz))
-        Fn = buf[e_z:e_fn]
-        Gn = buf[e_fn:e_gn].reshape((n, m))
-        W = buf[e_gn:e_w]
-        A = buf[e_w:e_a].reshape((n, n))
-        piv = buf[e_a:e_pv]
-        w = buf[e_pv:e_ww]
-        u = buf[e_ww:e_u]
-        R = buf[e_u:e_r].reshape((n, 3))
-        qh = buf[e_r:e_qh]
-        qdh = buf[e_qh:e_qdh]
-        Gp = buf[e_qdh:e_gp].reshape((n, m))  # the previous sample's G_n (control_channels' memory, with w and u)
-        u_last = buf[e_gp:e_ul]
-        slots = buf[e_ul:]  # samples seen, the reason that stopped the controller, spare
-        if slots[1] != 0.0:  # stopped: the laws' states are undefined after the sample that failed
-            for j in range(m):
-                u[j] = math.nan
-            return slots[1]
-        first = slots[0] == 0.0
-        for i in range(n):
-            x = q[i]
-            xd = qd[i]
-            if est[i, 0] != 0.0:  # the estimator stage of the loop, the same function
-                x, xd = estimate(est[i], z[i], first, x, xd, dt)
-            qh[i] = x
-            qdh[i] = xd
-            R[i, 0] = r0[i]
-            R[i, 1] = r1[i]
-            R[i, 2] = r2[i]
-        slots[0] += 1.0
-        up = u_prev
-        if u_prev[0] != u_prev[0]:  # not given (NaN): the previous inputs were applied as computed
-            up = u_last
-        # a law that raises leaves the compiled call with its exception (caught by the wrapper: no try here,
-        # which would cost seconds of compilation per law)
-        code = stage(dyn, ctrl, t, dt, qh, qdh, R, p_nom, cp, state, up, False, Fn, Gn, Gp, W, A, piv, w, u, infos)
-        if code != _OK:
-            for j in range(m):
-                u[j] = math.nan
-            slots[1] = code
-        for j in range(m):
-            u_last[j] = u[j]
-        return float(code)
+        return body(dyn, ctrl, consts, buf, t, dt, q, qd, r0, r1, r2, u_prev)
 
     if not _jit.JIT_ENABLED:
         return rt_step
-    from numba import types
-
     # compiled now, for its one signature: the first step is not slowed by compilation, and a law numba
     # cannot compile fails here, not as a step that "raised"
-    arr = types.float64[::1]
     kernel = _jit.njit(rt_step, cache=False)
-    kernel.compile(types.float64(arr, types.float64, types.float64, arr, arr, arr, arr, arr, arr))
+    kernel.compile(RT_SIG)
     return kernel
 
 
@@ -279,17 +316,18 @@ class VectorRealtimeController:
         self.status = Status.OK
         self.fail_reason = ""
         self.t_fail: float | None = None
-        kern = plant.kernels
-        stage, step = _stage_and_step(setup)
+        consts = layout(n, m, rows, widths)
         if _jit.JIT_ENABLED:
-            key = (cls, id(kern), widths, n, m)
+            key = (cls, plant._kernel_key(), consts)
             kernel = _KERNELS.get(key)
             if kernel is None:
-                kernel = _build_kernel(kern.dynamics, stage, step, n, m, rows, widths)
+                # compiled once per plant, law, layout and version of the code, then loaded from disk
+                kernel = specialize_cache.vector_realtime_step(plant, cls, law_kind(cls), consts)
+                if kernel is None:  # a specialisation that cannot be cached: compiled in this process
+                    kernel = _build_kernel(plant.kernels.dynamics, cls, consts)
                 _KERNELS[key] = kernel
-                kernel.__hosmc_kernels__ = kern  # type: ignore[attr-defined] - keeps the kernels alive
         else:
-            kernel = _build_kernel(kern.dynamics, stage, step, n, m, rows, widths)
+            kernel = _build_kernel(plant.kernels.dynamics, cls, consts, _loop_for(setup, False)[3])
         self._kernel = kernel
 
     def step(
