@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import hosmc
-from hosmc import _jit, batch, simulator, specialize_cache, vector_batch, vector_loop
+from hosmc import _jit, batch, simulator, specialize_cache, vector_batch, vector_loop, vector_realtime
 from hosmc.vector_plant import VectorPlant
 from hosmc.vector_realtime import VectorRealtimeController
 
@@ -213,6 +213,11 @@ def test_the_specialised_loop_is_the_default_of_vector_runs_batches_and_the_real
     for fn in (vector_loop.run_vector, vector_batch.run_vector_batch):
         assert inspect.signature(fn).parameters["specialize"].default is simulator.DEFAULT_SPECIALIZE is True
     setup = _setups()["arm"]
+    # the real-time controller's stand-in of the plant (every state valid) is no plant to cache, and leaves the
+    # plant's specialisation alone (in a process that has not looked it up yet)
+    monkeypatch.setattr(specialize_cache, "_VPLANTS", {})
+    monkeypatch.setattr(specialize_cache, "_VLOOPS", {})
+    assert specialize_cache.vector_plant_module(vector_realtime._AnyState(setup.plant)) is None
     spec = vector_loop.specialized(setup)
     assert spec is not None
     calls: list[str] = []

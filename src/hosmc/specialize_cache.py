@@ -493,10 +493,6 @@ def valid_at(t, q, q_dot, p):
 
 
 def _vector_plant_key(plant: Any) -> tuple[str, dict[str, tuple[str, str] | None], tuple[str, str], tuple[str, str]]:
-    from .vector_plant import LagrangianPlant, VectorPlant
-
-    if type(plant) not in (VectorPlant, LagrangianPlant):  # a class of its own: its methods are not keyed
-        raise NotCacheableError(f"{type(plant).__qualname__}: a plant class other than VectorPlant, LagrangianPlant")
     fns = {w: spec[0] for w, spec in plant._functions().items()}
     located = {w: None if f is None else locate(f) for w, f in fns.items()}
     plant_class = locate(type(plant))
@@ -513,12 +509,12 @@ def vector_plant_module(plant: Any) -> Any:
     (the rules of :func:`plant_module`; a parameter dataclass another process cannot import; a plant class of
     its own) or nothing is compiled. Its first generation compiles the plant's kernels (:meth:`~hosmc.
     vector_plant.VectorPlant.compile`: a function numba cannot compile raises its error here)."""
-    if not _jit.JIT_ENABLED:
+    from .vector_plant import LagrangianPlant, VectorPlant
+
+    # a plant class of its own (its methods are not keyed) or a stand-in for one: nothing cached, nothing kept
+    if not _jit.JIT_ENABLED or type(plant) not in (VectorPlant, LagrangianPlant):
         return None
-    try:
-        ident: tuple[Any, ...] = plant._kernel_key()
-    except AttributeError:  # not a plant of several axes (a stand-in)
-        return None
+    ident = plant._kernel_key()
     with _lock:
         if ident in _VPLANTS:
             return _VPLANTS[ident]
