@@ -22,6 +22,15 @@ The file is named by a key (SHA-256) of:
 
 So a user plant whose code or constants change gets a new key and is compiled again; it is never run stale.
 
+Plants with several axes (:mod:`hosmc.vector_plant`) have modules of their own, keyed the same way by the
+plant's functions (``F``, ``G`` or ``M``, ``h``, ``B``, and ``valid``), its parameter dataclass, ``n`` and
+``m``: the plant's kernels rebuilt from the functions by name (:func:`vector_plant_module`), the loop of the
+law's kind (per channel, multivariable or underactuated, :data:`VECTOR_LAWS`) with its batch kernels
+(:func:`vector_loop_module`), and the step of :class:`hosmc.vector_realtime.VectorRealtimeController` per
+buffer layout (:func:`vector_realtime_step`). A plant class of its own (deriving from
+:class:`~hosmc.vector_plant.VectorPlant`, whose methods are not keyed) and a parameter dataclass another
+process cannot import are not cached.
+
 Not tracked (documented limits): a global constant reassigned in the running process after its first
 specialised run there (the process keeps the machine code it compiled, as numba itself does); attributes read
 through an object that is not a module, a class or a constant.
@@ -56,7 +65,10 @@ import numpy as np
 from . import _jit
 from .plant import INLINE_TEMPLATES, Plant, always_valid, wrapper_source
 
-__all__ = ["NotCacheableError", "plant_module", "loop_module", "locate", "digest", "resolve", "controller_step"]
+__all__ = [
+    "NotCacheableError", "plant_module", "loop_module", "locate", "digest", "resolve", "controller_step",
+    "vector_plant_module", "vector_loop_module", "vector_realtime_step", "vector_kernels", "VECTOR_LAWS",
+]  # fmt: skip
 
 #: Subdirectory of :func:`hosmc._jit.cache_dir` holding the generated modules.
 SUBDIR = "specialized"
