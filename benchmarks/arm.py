@@ -6,7 +6,9 @@ from rest at ``q = (0, 0)``, tracking ``q_d = (sin t, cos t)`` rad; 10 s at ``Ts
 one RK4 step per sample, ideal sensor and actuator. Each joint runs its own scalar law on the virtual input
 ``w_i`` (``q_i'' = F_n,i + w_i``) and the torques are ``u = G_n^{-1} w`` (:mod:`hosmc.vector_loop`).
 
-* **hosmc**: :func:`hosmc.simulate` on the arm (the cached loop and ``specialize=True``).
+* **hosmc**: :func:`hosmc.simulate` on the arm, the default loop (``specialize=None``: plant and laws inlined,
+  compiled once per plant and law and cached on disk) and the first-class loop (``specialize=False``: the
+  fallback where a specialisation cannot be cached).
 * **C**: ``arm_ref.c``, the same loop in C (the arm's ``M, h, B``, the LU of :mod:`hosmc.linalg`, the laws of
   ``laws_ref.h``), compiled here with ``cc -O3 -ffp-contract=off``; it must give hosmc's per-joint IAE to
   1e-9 (the bits are meant to be equal), which makes it the same work: the floor of any implementation.
@@ -152,7 +154,7 @@ def setup_of(name: str, T: float = T_FULL, Ts: float = TS) -> Any:
     return prepare_vector(two_link_arm(), laws(name), **run_kwargs(T, Ts))
 
 
-def hosmc_run(name: str, T: float = T_FULL, Ts: float = TS, specialize: bool = False) -> Any:
+def hosmc_run(name: str, T: float = T_FULL, Ts: float = TS, specialize: bool | None = None) -> Any:
     """hosmc's ``simulate()`` of the arm (validation and result assembly included in any timing)."""
 
     import hosmc
@@ -313,7 +315,7 @@ def _c_vs_hosmc(exe: Path, name: str, rounds: int) -> dict[str, Any]:
     out: dict[str, Any] = {"law": name, "steps": setup.n_steps}
     first = {}
     iae: dict[str, list[float]] = {}
-    for key, spec in (("default", False), ("specialized", True)):
+    for key, spec in (("default", None), ("first_class", False)):
         t0 = time.perf_counter()
         r = hosmc_run(name, specialize=spec)
         first[key] = time.perf_counter() - t0
@@ -325,15 +327,15 @@ def _c_vs_hosmc(exe: Path, name: str, rounds: int) -> dict[str, Any]:
     stdin_tr, stdin_iae = c_input(setup, "traces", 3), c_input(setup, "iae", 3)
     c_tr, c_iae = run_c(exe, stdin_tr), run_c(exe, stdin_iae)
     iae["c_traces"], iae["c_iae_only"] = c_tr["iae"], c_iae["iae"]
-    t = {k: [] for k in ("c_run", "c_loop", "c_iae_only_loop", "h_run", "h_loop", "hs_run", "hs_loop")}
-    paired = {k: [] for k in ("h_run", "h_loop", "hs_run", "hs_loop")}
+    t = {k: [] for k in ("c_run", "c_loop", "c_iae_only_loop", "h_run", "h_loop", "hf_run", "hf_loop")}
+    paired = {k: [] for k in ("h_run", "h_loop", "hf_run", "hf_loop")}
     for _ in range(rounds):
         d = run_c(exe, stdin_tr)
         c_run, c_loop = d["times_s"][1:], d["loop_times_s"][1:]  # the first internal repeat is the warm-up
         t["c_run"] += c_run
         t["c_loop"] += c_loop
         t["c_iae_only_loop"] += run_c(exe, stdin_iae)["loop_times_s"][1:]
-        for key, spec in (("h", False), ("hs", True)):
+        for key, spec in (("h", None), ("hf", False)):
             gc.collect()
             t0 = time.perf_counter()
             r = hosmc_run(name, specialize=spec)
@@ -354,12 +356,12 @@ def _c_vs_hosmc(exe: Path, name: str, rounds: int) -> dict[str, Any]:
             "iae_bit_identical": all(iae[k] == iae["default"] for k in iae),
             "q_final_bit_identical": [float.fromhex(h) for h in c_tr["q_final_hex"]] == q_final,
             "ratio_to_c": statistics.median(paired["h_run"]),
-            "ratio_to_c_specialized": statistics.median(paired["hs_run"]),
+            "ratio_to_c_first_class": statistics.median(paired["hf_run"]),
             "ratio_loop_to_c_loop": statistics.median(paired["h_loop"]),
-            "ratio_loop_to_c_loop_specialized": statistics.median(paired["hs_loop"]),
+            "ratio_loop_to_c_loop_first_class": statistics.median(paired["hf_loop"]),
             "ratio_of_minima": {
                 "run": s["h_run"]["min"] / s["c_run"]["min"],
-                "run_specialized": s["hs_run"]["min"] / s["c_run"]["min"],
+                "run_first_class": s["hf_run"]["min"] / s["c_run"]["min"],
             },
             "paired_ratios": {k: summary(v) for k, v in paired.items()},
             "ns_per_step": {k: 1e9 * v["median"] / setup.n_steps for k, v in s.items()},
@@ -376,12 +378,12 @@ def _opensmc_case(exe: Path, name: str, reps: int) -> dict[str, Any]:
     assert ref.ok, ref.status
     peer = opensmc_run(name)
     stdin = c_input(setup_of(name), "traces", 3)
-    ts, hs, hss, cs = [], [], [], []
+    ts, hs, hfs, cs = [], [], [], []
     for _ in range(reps):
         t0 = time.perf_counter()
         opensmc_run(name)
         ts.append(time.perf_counter() - t0)
-        for spec, acc in ((False, hs), (True, hss)):
+        for spec, acc in ((None, hs), (False, hfs)):
             rr = []
             for _ in range(3):
                 t0 = time.perf_counter()
@@ -391,15 +393,15 @@ def _opensmc_case(exe: Path, name: str, reps: int) -> dict[str, Any]:
         cs.append(statistics.median(run_c(exe, stdin)["times_s"][1:]))
     sp = {
         "default": [a / b for a, b in zip(ts, hs, strict=True)],
-        "specialized": [a / b for a, b in zip(ts, hss, strict=True)],
+        "first_class": [a / b for a, b in zip(ts, hfs, strict=True)],
         "c_reference": [a / b for a, b in zip(ts, cs, strict=True)],
     }
     return {
         "law": name,
-        "times": {"opensmc": summary(ts), "hosmc": summary(hs), "hosmc_specialized": summary(hss),
+        "times": {"opensmc": summary(ts), "hosmc": summary(hs), "hosmc_first_class": summary(hfs),
                   "c_reference": summary(cs)},  # fmt: skip
         "speedup_vs_opensmc": statistics.median(sp["default"]),
-        "speedup_specialized_vs_opensmc": statistics.median(sp["specialized"]),
+        "speedup_first_class_vs_opensmc": statistics.median(sp["first_class"]),
         "ceiling_vs_opensmc": statistics.median(sp["c_reference"]),
         # OpenSMC's speed as a fraction of the C loop's (1 = at the ceiling)
         "opensmc_fraction_of_c": statistics.median(1.0 / v for v in sp["c_reference"]),
@@ -493,11 +495,11 @@ def main(quick: bool) -> dict[str, Any]:
     out.update(
         {
             "ratio_to_c": head["ratio_to_c"],
-            "ratio_to_c_specialized": head["ratio_to_c_specialized"],
+            "ratio_to_c_first_class": head["ratio_to_c_first_class"],
             "iae_match": all(v["iae_match"] for v in out["laws"].values()),
             "iae_bit_identical": all(v["iae_bit_identical"] for v in out["laws"].values()),
             "speedup_vs_opensmc": peer["speedup_vs_opensmc"],
-            "speedup_specialized_vs_opensmc": peer["speedup_specialized_vs_opensmc"],
+            "speedup_first_class_vs_opensmc": peer["speedup_first_class_vs_opensmc"],
             "ceiling_vs_opensmc": peer["ceiling_vs_opensmc"],
             "opensmc_fraction_of_c": peer["opensmc_fraction_of_c"],
             "note": f"quick mode: {rounds} rounds, {reps} OpenSMC repeats" if quick else None,

@@ -117,8 +117,9 @@ def hosmc_kwargs(name: str, case: str, T: float, config: str = "script") -> dict
     return kw
 
 
-def hosmc_run(name: str, case: str, T: float, config: str = "script", specialize: bool = False) -> Any:
-    """hosmc's run of law ``name`` on the crane (``specialize``: the loop compiled for this plant and law)."""
+def hosmc_run(name: str, case: str, T: float, config: str = "script", specialize: bool | None = None) -> Any:
+    """hosmc's run of law ``name`` on the crane (``specialize``: None the default loop, specialised to this plant
+    and law and cached on disk; False the first-class loop)."""
     import hosmc
 
     return hosmc.simulate(crane_plant(), law_of(name, config), specialize=specialize,
@@ -336,14 +337,14 @@ def _speed(exe: Path, name: str, rounds: int) -> dict[str, Any]:
     same = c_agreement(r, c_out, c_tr)
     del r, c_tr
     stdin, stdin_iae = c_input(setup, "traces", 4), c_input(setup, "iae", 4)
-    loops: dict[str, list[float]] = {"c_reference": [], "c_iae_only": [], "hosmc": [], "hosmc_specialized": []}
+    loops: dict[str, list[float]] = {"c_reference": [], "c_iae_only": [], "hosmc": [], "hosmc_first_class": []}
 
     def c_run(stdin: str, key: str) -> float:
         d = run_c(exe, stdin)
         loops[key].append(statistics.median(d["loop_times_s"][1:]))
         return statistics.median(d["times_s"][1:])
 
-    def h_run(spec: bool, key: str) -> float:
+    def h_run(spec: bool | None, key: str) -> float:
         gc.collect()  # a collection the earlier calls left pending is not charged to this one
         t0 = time.perf_counter()
         res = hosmc_run(name, "nominal", T_SCRIPT, specialize=spec)
@@ -354,12 +355,12 @@ def _speed(exe: Path, name: str, rounds: int) -> dict[str, Any]:
     times = interleaved({
         "c_reference": lambda: c_run(stdin, "c_reference"),
         "c_iae_only": lambda: c_run(stdin_iae, "c_iae_only"),
-        "hosmc": lambda: h_run(False, "hosmc"),
-        "hosmc_specialized": lambda: h_run(True, "hosmc_specialized"),
+        "hosmc": lambda: h_run(None, "hosmc"),
+        "hosmc_first_class": lambda: h_run(False, "hosmc_first_class"),
         "opensmc": lambda: _none(opensmc_run(name, "nominal", T_SCRIPT)),
     }, rounds)  # fmt: skip
     loops = {k: v[1:] for k, v in loops.items()}  # the warm-up round's entries
-    p, c, h, hs = times["opensmc"], times["c_reference"], times["hosmc"], times["hosmc_specialized"]
+    p, c, h, hf = times["opensmc"], times["c_reference"], times["hosmc"], times["hosmc_first_class"]
 
     def med(a: list[float], b: list[float]) -> float:
         return statistics.median(x / y for x, y in zip(a, b, strict=True))
@@ -367,17 +368,17 @@ def _speed(exe: Path, name: str, rounds: int) -> dict[str, Any]:
     steps = setup.n_steps
     return {
         "steps": steps, "rounds": rounds,
-        "opensmc": summary(p), "c_reference": summary(c), "hosmc": summary(h), "hosmc_specialized": summary(hs),
+        "opensmc": summary(p), "c_reference": summary(c), "hosmc": summary(h), "hosmc_first_class": summary(hf),
         "c_reference_loop": summary(loops["c_reference"]), "c_iae_only_loop": summary(loops["c_iae_only"]),
-        "hosmc_loop": summary(loops["hosmc"]), "hosmc_specialized_loop": summary(loops["hosmc_specialized"]),
+        "hosmc_loop": summary(loops["hosmc"]), "hosmc_first_class_loop": summary(loops["hosmc_first_class"]),
         "ns_per_step": {k: 1e9 * statistics.median(v) / steps for k, v in (*times.items(), *(
             (f"{k}_loop", v) for k, v in loops.items()))},
-        "ratio_hosmc_to_opensmc": med(h, p), "ratio_specialized_to_opensmc": med(hs, p),
-        "speedup_vs_opensmc": med(p, h), "speedup_specialized_vs_opensmc": med(p, hs),
+        "ratio_hosmc_to_opensmc": med(h, p), "ratio_first_class_to_opensmc": med(hf, p),
+        "speedup_vs_opensmc": med(p, h), "speedup_first_class_vs_opensmc": med(p, hf),
         "ceiling_vs_opensmc": med(p, c),
-        "share_of_c_ceiling": med(c, h), "share_of_c_ceiling_specialized": med(c, hs),
+        "share_of_c_ceiling": med(c, h), "share_of_c_ceiling_first_class": med(c, hf),
         "share_of_c_loop": med(loops["c_reference"], loops["hosmc"]),
-        "share_of_c_loop_specialized": med(loops["c_reference"], loops["hosmc_specialized"]),
+        "share_of_c_loop_first_class": med(loops["c_reference"], loops["hosmc_first_class"]),
         "c_agreement": same,
     }  # fmt: skip
 
@@ -481,7 +482,7 @@ def main(quick: bool) -> dict[str, Any]:
         out["dynamics"] = _dynamics_cost(exe, 3 if quick else 7)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
-    for key in ("share_of_c_ceiling", "share_of_c_ceiling_specialized"):  # the worst law's: the target's figure
+    for key in ("share_of_c_ceiling", "share_of_c_ceiling_first_class"):  # the worst law's: the target's figure
         out[key] = min(v[key] for v in out["speed"].values())
     out["c_bit_identical"] = all(v["c_agreement"]["bit_identical"] for v in out["speed"].values())
     if not out["c_bit_identical"]:

@@ -35,10 +35,11 @@ TARGETS = (
     ("peers: hosmc's share of the C ceiling (worst configuration, default loop)", "peers.share_of_c_ceiling", ">=",
      0.9, ""),
     ("arm: hosmc / C (APID-TOSMC, default loop)", "arm.ratio_to_c", "<=", 1.2, "x"),
-    ("arm: hosmc / C (APID-TOSMC, specialize=True)", "arm.ratio_to_c_specialized", "<=", 1.3, "x"),
+    ("arm: hosmc / C (APID-TOSMC, first-class loop, specialize=False)", "arm.ratio_to_c_first_class", "<=", 1.3,
+     "x"),
     ("arm batch: parallel efficiency", "arm.batch.parallel_efficiency", ">=", 0.8, ""),
     ("crane: hosmc's share of the C ceiling (worst law, default loop)", "crane.share_of_c_ceiling", ">=", 0.8, ""),
-    ("crane: hosmc's share of the C ceiling (worst law, specialize=True)", "crane.share_of_c_ceiling_specialized",
+    ("crane: hosmc's share of the C ceiling (worst law, first-class loop)", "crane.share_of_c_ceiling_first_class",
      ">=", 0.8, ""),
     ("crane batch: parallel efficiency", "crane.batch.parallel_efficiency", ">=", 0.8, ""),
     ("batch: parallel efficiency", "batch.parallel_efficiency", ">=", 0.9, ""),
@@ -58,7 +59,8 @@ TARGETS = (
 #: A key each section has had since its figures were renamed for the default loop's specialisation (``default``
 #: = specialised and cached, ``first_class`` = ``specialize=False``): a section stored before has the same keys
 #: with other meanings (``ratio_to_c`` was the first-class loop's), so its targets get no verdict.
-LAYOUT_MARKERS = {"single_run": "ratio_to_c_first_class", "peers": "share_of_c_ceiling", "startup_s": "first_class"}
+LAYOUT_MARKERS = {"single_run": "ratio_to_c_first_class", "peers": "share_of_c_ceiling", "startup_s": "first_class",
+                  "arm": "ratio_to_c_first_class", "crane": "share_of_c_ceiling_first_class"}
 
 
 def goal_of(path: str) -> float:
@@ -254,6 +256,9 @@ def _section_arm(r: dict[str, Any]) -> list[str]:
     title = "## 2b. The two-link arm: the vector loop against the limit and OpenSMC"
     if "laws" not in a:
         return [title, "", f"Not available: {a.get('status', 'not run')}", ""]
+    if "ratio_to_c_first_class" not in a:  # stored by the benchmark before its loops were renamed
+        return [title, "", "Not available: the stored results predate the default loop's specialisation on plants "
+                "with several axes; rerun `python -m benchmarks.run --only arm`.", ""]  # fmt: skip
     text = re.sub(r":\w+:`([^`]+)`", r"`\1`", a["scenario"]).replace("``", "`")  # the docstring's reST roles
     L = [title, "", text + (f" **{a['note']}.**" if a.get("note") else ""), ""]
     rows = []
@@ -266,27 +271,28 @@ def _section_arm(r: dict[str, Any]) -> list[str]:
              f"{ns['c_iae_only_loop']:.0f}", ""],
             [f"{name}: hosmc, default loop", fmt_s(t["h_run"]["median"]), _spread(t["h_run"]),
              fmt_s(t["h_loop"]["median"]), f"{ns['h_loop']:.0f}", _x(c["ratio_to_c"], 2)],
-            [f"{name}: hosmc, `specialize=True`", fmt_s(t["hs_run"]["median"]), _spread(t["hs_run"]),
-             fmt_s(t["hs_loop"]["median"]), f"{ns['hs_loop']:.0f}", _x(c["ratio_to_c_specialized"], 2)],
+            [f"{name}: hosmc, first-class loop (`specialize=False`)", fmt_s(t["hf_run"]["median"]),
+             _spread(t["hf_run"]), fmt_s(t["hf_loop"]["median"]), f"{ns['hf_loop']:.0f}",
+             _x(c["ratio_to_c_first_class"], 2)],
         ]  # fmt: skip
     L += _table(["implementation", "run (median)", "run spread", "loop (median)", "ns/step (loop)",
                  "run ratio to C (paired)"], rows)  # fmt: skip
     for name, c in a["laws"].items():
         L += [
             f"* {name}: {c['rounds']} interleaved rounds; loop-only ratios {_x(c['ratio_loop_to_c_loop'], 2)} "
-            f"(default) and {_x(c['ratio_loop_to_c_loop_specialized'], 2)} (specialised). Same work: per-joint "
+            f"(default) and {_x(c['ratio_loop_to_c_loop_first_class'], 2)} (first-class). Same work: per-joint "
             f"IAE `{c['iae']['default']}` in every implementation to {c['iae_max_abs_diff']:.3g} (required <= "
             f"1e-9: {'OK' if c['iae_match'] else 'MISMATCH'}); bit-identical IAE: {c['iae_bit_identical']}, "
             f"final state: {c['q_final_bit_identical']}. First call in the process: default loop "
-            f"{fmt_s(c['first_call_s']['default'])}, specialised {fmt_s(c['first_call_s']['specialized'])}.",
+            f"{fmt_s(c['first_call_s']['default'])}, first-class {fmt_s(c['first_call_s']['first_class'])}.",
         ]
     L += [""]
     rows, arows = [], []
     for name, c in a["opensmc"].items():
         tt = c["times"]
         rows += [[name, fmt_s(tt["opensmc"]["median"]), fmt_s(tt["hosmc"]["median"]),
-                  fmt_s(tt["hosmc_specialized"]["median"]), fmt_s(tt["c_reference"]["median"]),
-                  f"{c['speedup_vs_opensmc']:.0f}x / {c['speedup_specialized_vs_opensmc']:.0f}x",
+                  fmt_s(tt["hosmc_first_class"]["median"]), fmt_s(tt["c_reference"]["median"]),
+                  f"{c['speedup_vs_opensmc']:.0f}x / {c['speedup_first_class_vs_opensmc']:.0f}x",
                   f"{c['ceiling_vs_opensmc']:.0f}x", f"{100 * c['opensmc_fraction_of_c']:.2f} %"]]  # fmt: skip
         g = c["agreement"]
         arows += [[name, "yes" if g["bit_identical"] else "no", ", ".join(f"{v:.3g}" for v in g["max_abs_dq"]),
@@ -809,19 +815,19 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
             "`simulate()` call (validation, result assembly) is the same at Ts = 1e-3 (10,000 steps) as at 1e-4 "
             "(100,000), so its share of the run is ten times larger there.",
         ]
-    if "arm.ratio_to_c" in missed or "arm.ratio_to_c_specialized" in missed:
+    if ("arm.ratio_to_c" in missed or "arm.ratio_to_c_first_class" in missed) and "ratio_to_c_first_class" in r["arm"]:
         a = r["arm"]
         c, d = a["laws"]["apid_tosmc"], a.get("dynamics") or {}
         ns = c["ns_per_step"]
         gap = d["per_sample"] * (d["hosmc_ns"]["median"] - d["c_ns"]["median"]) if d else math.nan
         L += [
-            f"* **Arm: hosmc / C = {a['ratio_to_c']:.2f} (default loop: first-class, the arm's default; "
-            f"required <= {goal_of('arm.ratio_to_c'):g}), {a['ratio_to_c_specialized']:.2f} (specialize=True).** "
-            f"The loops alone take {ns['h_loop']:.0f} and {ns['hs_loop']:.0f} ns a sample against "
+            f"* **Arm: hosmc / C = {a['ratio_to_c']:.2f} (default loop: specialised, cached on disk; "
+            f"required <= {goal_of('arm.ratio_to_c'):g}), {a['ratio_to_c_first_class']:.2f} (first-class loop).** "
+            f"The loops alone take {ns['h_loop']:.0f} and {ns['hf_loop']:.0f} ns a sample against "
             f"C's {ns['c_loop']:.0f}."
             + (f" The plant's dynamics kernel accounts for {d['per_sample']} x ({d['hosmc_ns']['median']:.0f} - "
                f"{d['c_ns']['median']:.0f}) = {gap:.0f} ns of that gap "
-               f"({100 * gap / (ns['hs_loop'] - ns['c_loop']):.0f} % of the specialised loop's): the evaluation "
+               f"({100 * gap / (ns['h_loop'] - ns['c_loop']):.0f} % of the default loop's): the evaluation "
                "of `F` and `G` (`M`, `h`, `B` and the LU), five times a sample. The C program fixes n = m = 2 at "
                "compile time, as C written for one arm would; hosmc's kernel and loop are written for any n."
                if d else ""),
@@ -859,25 +865,30 @@ def _crane_speed(c: dict[str, Any], names: dict[str, str]) -> list[str]:
     if not sp or "c_reference" not in next(iter(sp.values())):
         return []
     first = next(iter(sp.values()))
+    if "hosmc_first_class" not in first:  # stored by the benchmark before its loops were renamed
+        return ["Speed: not available, the stored results predate the default loop's specialisation on plants with "
+                "several axes; rerun `python -m benchmarks.run --only crane`.", ""]  # fmt: skip
     L = [f"Speed: the script's nominal 8 s run ({first['steps']:,} steps) in C (`benchmarks/crane_ref.c`, the same "
          f"loop written in C from the equations, `{c.get('c_compile_command', 'cc -O3 -ffp-contract=off')}`), "
-         "hosmc's two loops (`simulate()` end to end: the default loop, and `specialize=True`) and OpenSMC, in "
+         "hosmc's two loops (`simulate()` end to end: the default loop, specialised and cached on disk, and the "
+         "first-class loop, `specialize=False`) and OpenSMC, in "
          f"{first['rounds']} interleaved rounds after a warm-up round; medians, and per-round ratios' medians. The "
          "ceiling is OpenSMC's time over C's (the speed-up of the C loop); hosmc's share of it is C's time over "
          "hosmc's (`(OpenSMC / hosmc) / (OpenSMC / C)`, target >= 0.8):", ""]  # fmt: skip
     rows = [[names[law], fmt_s(v["opensmc"]["median"]), fmt_s(v["c_reference"]["median"]),
-             fmt_s(v["hosmc"]["median"]), fmt_s(v["hosmc_specialized"]["median"]),
+             fmt_s(v["hosmc"]["median"]), fmt_s(v["hosmc_first_class"]["median"]),
              f"{v['ns_per_step']['c_reference_loop']:.0f} / {v['ns_per_step']['hosmc_loop']:.0f} / "
-             f"{v['ns_per_step']['hosmc_specialized_loop']:.0f}",
+             f"{v['ns_per_step']['hosmc_first_class_loop']:.0f}",
              _x(v["ratio_hosmc_to_opensmc"], 4),
-             f"{v['speedup_vs_opensmc']:.0f}x / {v['speedup_specialized_vs_opensmc']:.0f}x",
+             f"{v['speedup_vs_opensmc']:.0f}x / {v['speedup_first_class_vs_opensmc']:.0f}x",
              f"{v['ceiling_vs_opensmc']:.0f}x",
-             f"**{v['share_of_c_ceiling']:.2f}** / {v['share_of_c_ceiling_specialized']:.2f}",
-             f"{v['share_of_c_loop']:.2f} / {v['share_of_c_loop_specialized']:.2f}"]
+             f"**{v['share_of_c_ceiling']:.2f}** / {v['share_of_c_ceiling_first_class']:.2f}",
+             f"{v['share_of_c_loop']:.2f} / {v['share_of_c_loop_first_class']:.2f}"]
             for law, v in sp.items()]  # fmt: skip
-    L += _table(["law", "OpenSMC", "C", "hosmc default", "hosmc specialised", "ns/step, loops (C / default / spec.)",
-                 "hosmc / OpenSMC", "speed-up default / spec.", "C ceiling over OpenSMC",
-                 "share of the ceiling (default / spec.)", "share, loops alone"], rows)  # fmt: skip
+    L += _table(["law", "OpenSMC", "C", "hosmc default", "hosmc first-class",
+                 "ns/step, loops (C / default / first-class)", "hosmc / OpenSMC", "speed-up default / first-class",
+                 "C ceiling over OpenSMC", "share of the ceiling (default / first-class)", "share, loops alone"],
+                rows)  # fmt: skip
     ag = [(law, v["c_agreement"]) for law, v in sp.items()]
     if all(g["bit_identical"] for _, g in ag):
         L += ["Same work: the C program's trajectory (`x, theta`, their rates and the force, all "
