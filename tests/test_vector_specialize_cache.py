@@ -233,3 +233,42 @@ def test_the_specialised_loop_is_the_default_of_vector_runs_batches_and_the_real
     rt = VectorRealtimeController(setup.plant, law, Ts=setup.Ts)
     assert rt._kernel.__module__.startswith("hosmc_vrt_")  # the step of a generated, disk-cached module
     assert all(math.isfinite(v) for v in rt.step(0.0, [0.2, 0.8], [0.0, 0.0]))
+
+
+def test_the_kernels_of_two_plants_have_names_of_their_own_in_the_cached_loops():
+    """numba names a compiled function by its module, name, argument types and a counter of the process that
+    compiled it, and a cached loop carries its callees under those names: the kernels of every vector plant are
+    the same closures of hosmc.vector_plant, so each plant's module gives them its own name (else a process that
+    loads two plants' loops compiled elsewhere may link one plant's kernel into the other's loop)."""
+    setups = _setups()  # the arm and the crane: their plant modules, loaded in this process
+    mods = {name: specialize_cache.vector_plant_module(s.plant) for name, s in setups.items()}
+
+    def names(fn, seen):  # noqa: ANN001, ANN202 - (module, qualname) of the functions a kernel is built of
+        py = getattr(fn, "py_func", fn)
+        if not hasattr(py, "__code__") or id(py) in seen:
+            return []
+        seen.add(id(py))
+        out = [(py.__module__, py.__qualname__)]
+        for cell in py.__closure__ or ():
+            out += names(cell.cell_contents, seen)
+        return out
+
+    for name in ("arm", "crane"):
+        pm = mods[name]
+        seen: set[int] = set()
+        found = names(pm.dynamics, seen) + names(pm.valid, seen)
+        modules = {m for m, _ in found}
+        assert "hosmc.vector_plant" not in modules and None not in modules, (name, found)
+        own = [q for m, q in found if m == pm.__name__]
+        assert own and len(set(own)) == len(own), (name, own)  # M's and B's callers too: a name each
+    # the sequence that linked the crane's valid-region test into the arm's loop: the crane's module loaded
+    # first, then a loop of the arm under another law (left_valid_region at t = 0.52 s instead of ok)
+    from hosmc.arm import two_link_arm
+    from hosmc.controllers.multivariable import UnitVectorSMC
+
+    ref = [hosmc.sine(1.0, 1.0), hosmc.sine(1.0, 1.0, phase=math.pi / 2)]
+    kw = dict(x0=([0.2, 0.8], [0.0, 0.0]), T=0.6, Ts=2e-3, reference=ref)
+    default = hosmc.simulate(two_link_arm(m_p=0.5), UnitVectorSMC(), **kw)
+    first_class = hosmc.simulate(two_link_arm(m_p=0.5), UnitVectorSMC(), specialize=False, **kw)
+    assert default.ok and first_class.ok
+    assert _hex(default["q"]) == _hex(first_class["q"])

@@ -186,9 +186,10 @@ def run_vector_batch(
     setups = list(setups)
     first = setups[0]
     plant = first.plant
-    key = (first.plant.kernels, type(first.laws[0]), first.Ts, first.n_steps, first.n_sub, plant.n, plant.m)
+    # the plant's functions (not its kernels: the specialised path never compiles them in this process)
+    key = (first.plant._kernel_key(), type(first.laws[0]), first.Ts, first.n_steps, first.n_sub, plant.n, plant.m)
     for j, s in enumerate(setups):
-        if (s.plant.kernels, type(s.laws[0]), s.Ts, s.n_steps, s.n_sub, s.plant.n, s.plant.m) != key:
+        if (s.plant._kernel_key(), type(s.laws[0]), s.Ts, s.n_steps, s.n_sub, s.plant.n, s.plant.m) != key:
             raise ValueError(
                 f"batch: setups[{j}] differs from setups[0] in its plant model, law class, Ts, horizon or n_sub "
                 "(a batch of plants with several axes runs one group)"

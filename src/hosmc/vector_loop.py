@@ -793,7 +793,7 @@ def vector_result(
     else:
         state = {f"{name}.{labels[i]}": float(cstate[i, j]) for i in range(plant.n) for j, name in enumerate(names)}
     slot = {Reason.F_RAISED: 0, Reason.G_RAISED: 1, Reason.VALID_RAISED: 2}.get(code)
-    fail = code.describe(plant.name, error, cls.NAME, None if slot is None else plant.kernels.slot_names[slot])
+    fail = code.describe(plant.name, error, cls.NAME, None if slot is None else plant.slot_names[slot])
     return SimResult(
         t=t, signals=sig, status=status, t_fail=None if status is Status.OK else float(t_end),
         state_fail=None if status is Status.OK else final, final_state=final, controller_state=state, setup=setup,

@@ -474,11 +474,12 @@ class VectorPlant:
         """The kernels, compiled once per process for the same functions, dataclass type, n and m.
 
         Raises :class:`PlantFunctionError` naming a function numba cannot compile. ``check=False`` builds the
-        kernels without compiling them (numba compiles them where they are first used): the disk-cached
-        specialised loops (:mod:`hosmc.specialize_cache`), whose functions compiled when they were generated.
+        kernels without compiling them (numba compiles them where they are first used), new ones each call and
+        not kept: the disk-cached specialised loops (:mod:`hosmc.specialize_cache`), whose functions compiled when
+        they were generated and which give them names of their own.
         """
         key = self._kernel_key()
-        hit = _KERNEL_CACHE.get(key)
+        hit = _KERNEL_CACHE.get(key) if check else None
         if hit is not None:
             return hit
         nt = self._view_type()
@@ -510,6 +511,9 @@ class VectorPlant:
                 valid_fn = fj
             else:
                 calls[which] = _caller(fj, with_qd, slots[slot], last, names[slot], errors)
+                # a name per function: numba names a compiled function by its module, name and argument types
+                # (M's and B's callers have the same types), which cached loops carry (hosmc.specialize_cache)
+                getattr(calls[which], "py_func", calls[which]).__qualname__ = f"_caller.<locals>.call_{which}"
         if self.valid is None and _jit.JIT_ENABLED:
             valid_fn = _jit.njit(_always_valid, cache=False)
         dyn = self._build_dynamics(view, calls)
@@ -518,7 +522,8 @@ class VectorPlant:
             dyn.compile((numba.types.float64, _ARR1, _ARR1, _ARR1, _ARR1, _ARR2, _ARR1))
             valid.compile((numba.types.float64, _ARR1, _ARR1, _ARR1))
         kern = VectorPlantKernels(dynamics=dyn, valid=valid, slot_names=names, errors=errors)
-        _KERNEL_CACHE[key] = kern
+        if check:
+            _KERNEL_CACHE[key] = kern
         return kern
 
     @property
