@@ -441,13 +441,16 @@ class VectorPlant:
                     f"got {type(r).__name__}",
                 )  # fmt: skip
 
-    def compile(self) -> VectorPlantKernels:
+    def compile(self, check: bool = True) -> VectorPlantKernels:
         """The kernels, compiled once per process for the same functions, dataclass type, n and m.
 
-        Raises :class:`PlantFunctionError` naming a function numba cannot compile.
+        Raises :class:`PlantFunctionError` naming a function numba cannot compile. ``check=False`` builds the
+        kernels without compiling them (numba compiles them where they are first used), new ones each call and
+        not kept: the disk-cached specialised loops (:mod:`hosmc.specialize_cache`), whose functions compiled when
+        they were generated and which give them names of their own.
         """
         key = self._kernel_key()
-        hit = _KERNEL_CACHE.get(key)
+        hit = _KERNEL_CACHE.get(key) if check else None
         if hit is not None:
             return hit
         nt = self._view_type()
@@ -463,11 +466,10 @@ class VectorPlant:
         for which, (fn, with_qd, shape, slot) in self._functions().items():
             if fn is None:
                 continue
-            fj = fn
-            if _jit.JIT_ENABLED:
+            # indices checked as plain Python does: a write outside out is an IndexError (user_error)
+            fj = _jit.njit(fn, cache=False, boundscheck=True) if _jit.JIT_ENABLED else fn
+            if _jit.JIT_ENABLED and check:
                 try:
-                    # indices checked as plain Python does: a write outside out is an IndexError (user_error)
-                    fj = _jit.njit(fn, cache=False, boundscheck=True)
                     out_t = None if shape is None else (_ARR1 if len(shape) == 1 else _ARR2)
                     sig = (numba.types.float64, _ARR1) + ((_ARR1,) if with_qd else ()) + (view_type,)
                     fj.compile(sig if out_t is None else (*sig, out_t))
@@ -480,15 +482,19 @@ class VectorPlant:
                 valid_fn = fj
             else:
                 calls[which] = _caller(fj, with_qd, slots[slot], last, names[slot], errors)
+                # a name per function: numba names a compiled function by its module, name and argument types
+                # (M's and B's callers have the same types), which cached loops carry (hosmc.specialize_cache)
+                getattr(calls[which], "py_func", calls[which]).__qualname__ = f"_caller.<locals>.call_{which}"
         if self.valid is None and _jit.JIT_ENABLED:
             valid_fn = _jit.njit(_always_valid, cache=False)
         dyn = self._build_dynamics(view, calls)
         valid = _valid_kernel(valid_fn, view, slots[2], last, errors)
-        if _jit.JIT_ENABLED:
+        if _jit.JIT_ENABLED and check:
             dyn.compile((numba.types.float64, _ARR1, _ARR1, _ARR1, _ARR1, _ARR2, _ARR1))
             valid.compile((numba.types.float64, _ARR1, _ARR1, _ARR1))
         kern = VectorPlantKernels(dynamics=dyn, valid=valid, slot_names=names, errors=errors)
-        _KERNEL_CACHE[key] = kern
+        if check:
+            _KERNEL_CACHE[key] = kern
         return kern
 
     @property
