@@ -170,6 +170,16 @@ def _stack(blocks: list[np.ndarray], written: bool = False, dtype: Any = np.floa
     return out
 
 
+def _model_key(plant: Any) -> Any:
+    """What a batch's runs must share of their plant: its functions (not its kernels: the specialised path never
+    compiles them in this process); for an object with the vector loop's interface that is not a
+    :class:`~hosmc.vector_plant.VectorPlant`, its compiled kernels themselves."""
+    key = getattr(plant, "_kernel_key", None)
+    if key is not None:
+        return key()
+    return type(plant), plant.kernels.dynamics, plant.kernels.valid
+
+
 def run_vector_batch(
     setups: Sequence[VectorSetup], *, metrics: MetricSpec | Sequence[MetricSpec] | None = None,
     workers: int, keep_traces: bool = False, hf_share: bool = True, specialize: bool = DEFAULT_SPECIALIZE,
@@ -186,10 +196,9 @@ def run_vector_batch(
     setups = list(setups)
     first = setups[0]
     plant = first.plant
-    # the plant's functions (not its kernels: the specialised path never compiles them in this process)
-    key = (first.plant._kernel_key(), type(first.laws[0]), first.Ts, first.n_steps, first.n_sub, plant.n, plant.m)
+    key = (_model_key(plant), type(first.laws[0]), first.Ts, first.n_steps, first.n_sub, plant.n, plant.m)
     for j, s in enumerate(setups):
-        if (s.plant._kernel_key(), type(s.laws[0]), s.Ts, s.n_steps, s.n_sub, s.plant.n, s.plant.m) != key:
+        if (_model_key(s.plant), type(s.laws[0]), s.Ts, s.n_steps, s.n_sub, s.plant.n, s.plant.m) != key:
             raise ValueError(
                 f"batch: setups[{j}] differs from setups[0] in its plant model, law class, Ts, horizon or n_sub "
                 "(a batch of plants with several axes runs one group)"
