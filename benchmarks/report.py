@@ -695,12 +695,20 @@ def _section_startup(r: dict[str, Any]) -> list[str]:
         "",
         f"Fresh `python` process to the first finished run of the paper's scenario (10 s at Ts = 1e-4). {s['note']}.",
         "",
+        "`arm_default`, `arm_first_class`: the two-link arm of section 2b (APID-TOSMC per joint, 10 s at Ts = 1e-3), "
+        "a plant with several axes. `core_install`: the default case in a fresh venv holding only the core "
+        "dependencies (numpy, numba, rocket-fft at this environment's versions), without SciPy."
+        + (f" The core install did not run: {s['core_install']['status']}." if "status" in s.get("core_install", {})
+           else ""),
+        "",
     ]
     rows = []
-    for name in ("default", "first_class", "specialized"):
+    for name in ("default", "first_class", "specialized", "arm_default", "arm_first_class", "core_install"):
         if name not in s:
             continue
         d = s[name]
+        if "cached_breakdown_median" not in d:  # a case that did not run (the core install needs pip)
+            continue
         b = d["cached_breakdown_median"]
         rows.append([name, fmt_s(d["cold_s"]), fmt_s(d["cached_s"]), _spread(d["cached"]), fmt_s(b["import_s"]),
                      fmt_s(b["first_run_s"]), fmt_s(b["loop_s"])])  # fmt: skip

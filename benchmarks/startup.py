@@ -17,6 +17,9 @@ Three cases:
   the first run after the edit compiles the specialised loop of the new plant (the rest of the cache stays
   warm), and the run after that loads it.
 
+``arm_default`` and ``arm_first_class``: the same for the two-link arm of :mod:`benchmarks.arm` (a plant with
+several axes; its first-class loop is ``specialize=False``).
+
 ``core_install`` is the default case in a fresh venv with only hosmc's core dependencies (numpy, numba,
 rocket-fft, the versions of this environment): without SciPy, which rocket-fft imports when it is there.
 
@@ -57,6 +60,22 @@ print(json.dumps({{"t_start": t_start, "t_import": t_import, "t_done": t_done, "
 """
 
 PENDULUM = "plant = hosmc.inverted_pendulum()"
+
+# the two-link arm of benchmarks/arm.py (APID-TOSMC per joint, 10 s at Ts = 1e-3): the start of a plant with
+# several axes; the benchmark module's own import is timed apart and not counted in the first run
+ARM_CHILD = r"""
+import time
+t_start = time.monotonic()
+import hosmc
+t_import = time.monotonic()
+from benchmarks import arm
+t_bench = time.monotonic()
+r = arm.hosmc_run("apid_tosmc", specialize={spec})
+t_done = time.monotonic()
+import json
+print(json.dumps({{"t_start": t_start, "t_import": t_import, "t_done": t_done - (t_bench - t_import),
+                  "loop_s": r.wall_time_s, "status": r.status}}))
+"""
 USER = "import bench_user_plant as m\nplant = hosmc.Plant('user_pendulum', m.F, m.G, m.Params())"
 
 # the pendulum's equations in a user's file; {edit} changes F between the runs
@@ -101,13 +120,13 @@ FLOOR_MODULE = "import numba\n\n\n@numba.njit(cache=True)\ndef f(x):\n    return
 
 
 def _start(spec: bool, cache_dir: str, plant: str = PENDULUM, path: str | None = None,
-           python: str = sys.executable) -> dict[str, float]:  # fmt: skip
+           python: str = sys.executable, child: str = CHILD) -> dict[str, float]:  # fmt: skip
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
     if path is not None:
         env["PYTHONPATH"] = os.pathsep.join([path, env.get("PYTHONPATH", "")])
     env.pop("HOSMC_DISABLE_JIT", None)
     t0 = time.monotonic()
-    proc = subprocess.run([python, "-c", CHILD.format(spec=spec, plant=plant)], cwd=ROOT, env=env,
+    proc = subprocess.run([python, "-c", child.format(spec=spec, plant=plant)], cwd=ROOT, env=env,
                           capture_output=True, text=True, check=True)  # fmt: skip
     t_end = time.monotonic()
     d = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -147,11 +166,12 @@ def _floor(reps: int) -> dict[str, Any]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _case(spec: bool, reps: int, path: str | None = None, python: str = sys.executable) -> dict[str, Any]:
+def _case(spec: bool | None, reps: int, path: str | None = None, python: str = sys.executable,
+          child: str = CHILD) -> dict[str, Any]:  # fmt: skip
     cache = tempfile.mkdtemp(prefix="hosmc-numba-cache-")
     try:
-        cold = _start(spec, cache, path=path, python=python)
-        warm = [_start(spec, cache, path=path, python=python) for _ in range(reps)]
+        cold = _start(spec, cache, path=path, python=python, child=child)
+        warm = [_start(spec, cache, path=path, python=python, child=child) for _ in range(reps)]
     finally:
         shutil.rmtree(cache, ignore_errors=True)
     parts = {k: summary([w[k] for w in warm])["median"] for k in warm[0]}
@@ -220,7 +240,9 @@ def _core_install(reps: int) -> dict[str, Any]:
 
 def main(quick: bool) -> dict[str, Any]:
     reps = 3 if quick else 7
-    out: dict[str, Any] = {"default": _case(True, reps), "first_class": _case(False, reps)}
+    out: dict[str, Any] = {"default": _case(True, reps), "first_class": _case(False, reps),
+                           "arm_default": _case(None, reps, child=ARM_CHILD),
+                           "arm_first_class": _case(False, reps, child=ARM_CHILD)}  # fmt: skip
     out["plant_change"] = _plant_change()
     out["numba_floor_s"] = _floor(reps)
     out["core_install"] = _core_install(reps)
