@@ -12,7 +12,22 @@ from .controllers import ControllerParams
 from .realism import Estimator, Sensor
 from .validation import MAX_SAMPLES, TIME_GRID_RTOL, InputError, ParameterError
 
-__all__ = ["n_samples", "is_float_error", "py_safe", "measurement_conflict", "check_measurement"]
+#: The default of ``specialize`` for :func:`hosmc.simulate`, :func:`hosmc.simulator.run_setup`,
+#: :func:`hosmc.batch.run_batch`, :meth:`hosmc.scenario.Scenario.run`, :func:`hosmc.vector_loop.run_vector`
+#: and the studies' sweeps and tuning (which take it from here), on plants with one axis and with several
+#: alike: the loop specialised to the plant and the controller (their functions inlined), compiled once per
+#: plant, controller and version of the code and then loaded from disk by every process
+#: (:mod:`hosmc.specialize_cache`; for several axes the per-channel, multivariable and underactuated laws'
+#: loops, their batches and the real-time step of :class:`hosmc.vector_realtime.VectorRealtimeController`).
+#: Where the plant's functions or the controller cannot be imported again by another process (a lambda, a
+#: closure, a function of an interactive session), the first-class loop runs instead: compiled once for every
+#: plant and controller, cached on disk, with dearer steps. ``False`` always runs the first-class loop.
+#: Results are identical.
+DEFAULT_SPECIALIZE = True
+
+__all__ = [
+    "n_samples", "is_float_error", "py_safe", "measurement_conflict", "check_measurement", "DEFAULT_SPECIALIZE",
+]  # fmt: skip
 
 
 def n_samples(T: float, Ts: float) -> int:

@@ -51,7 +51,7 @@ from . import _jit, rng, specialize_cache
 from ._jit import njit
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .controllers.base import check_initial_state
-from .loop_rules import check_measurement, n_samples, py_safe
+from .loop_rules import DEFAULT_SPECIALIZE, check_measurement, n_samples, py_safe
 from .loop_table import INPUTS, LoopInputs, with_controller_counter, with_error_counters
 from .plant import N_ERROR_SLOTS, Plant
 from .realism import Actuator, Estimator, Sensor, actuator_memory
@@ -66,17 +66,7 @@ __all__ = [
     "with_controller_counter", "with_error_counters", "specialized",
 ]  # fmt: skip
 
-#: The default of ``specialize`` for :func:`simulate`, :func:`run_setup`, :func:`hosmc.batch.run_batch`,
-#: :meth:`hosmc.scenario.Scenario.run`, :func:`hosmc.vector_loop.run_vector` and the studies' sweeps and tuning
-#: (which take it from here), on plants with one axis and with several alike: the loop specialised to the plant
-#: and the controller (their functions inlined), compiled once per plant, controller and version of the code
-#: and then loaded from disk by every process (:mod:`hosmc.specialize_cache`; for several axes the per-channel,
-#: multivariable and underactuated laws' loops, their batches and the real-time step of
-#: :class:`hosmc.vector_realtime.VectorRealtimeController`). Where the plant's functions or the controller
-#: cannot be imported again by another process (a lambda, a closure, a function of an interactive session),
-#: the first-class loop runs instead: compiled once for every plant and controller, cached on disk, with
-#: dearer steps. ``False`` always runs the first-class loop. Results are identical.
-DEFAULT_SPECIALIZE = True
+#: The default of ``specialize`` everywhere (:data:`hosmc.loop_rules.DEFAULT_SPECIALIZE`, re-exported here).
 
 #: Rows of :attr:`LoopTraces.sig`, in order (the remaining traces are ``ref`` and ``info``).
 #: ``u_limited`` is the limiter's output (clip, rate limit: what the controller receives as ``u_prev`` next).

@@ -27,9 +27,9 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from . import _jit
 from .controllers import kernel_of
+from .loop_rules import DEFAULT_SPECIALIZE
 from .metrics import NORM_ROW_NAN, MetricSpec, channel_input, metric_params, metrics_row
 from .results import Reason, SimResult
-from .simulator import DEFAULT_SPECIALIZE
 from .vector_loop import (
     SIG_M_ROWS,
     SIG_N_ROWS,

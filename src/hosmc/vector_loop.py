@@ -46,7 +46,7 @@ from .borrow import borrowed, kept
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .controllers.underactuated import is_underactuated
 from .decoupling import any_limited, previous_virtual, solve_decoupled
-from .loop_rules import check_measurement, n_samples, py_safe
+from .loop_rules import DEFAULT_SPECIALIZE, check_measurement, n_samples, py_safe
 from .loop_table import with_controller_counter, with_error_counters
 from .plant import N_ERROR_SLOTS
 from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor, actuator_memory, estimate
@@ -60,7 +60,6 @@ from .signals import (
     signal_pulse_average_inline,
     signal_smooth_inline,
 )
-from .simulator import DEFAULT_SPECIALIZE
 from .stages import faults, lag_stages, limit, measure, stuck_at
 from .validation import MAX_SUBSTEPS, InputError, ParameterError, check_number
 
