@@ -1160,8 +1160,9 @@ def write_markdown(results: dict[str, Any], path: Path) -> None:
         "",
         f"{made} Figures from "
         "`benchmarks/results.json`; `python -m benchmarks.report` regenerates this file from it. Run "
-        "`make bench` (full, about 5-10 min) or `make bench-quick` (under 2 min: the slow baselines on shorter "
-        "horizons, scaled, and said so where it applies).",
+        "`make bench` (full: about 45 min on the machine below, most of it the 10,000-run arm and crane batches, "
+        "their peer baselines and the 100,000-draw slice of the million-run study) or `make bench-quick` (about "
+        "10 min: the slow baselines on shorter horizons, scaled, and said so where it applies).",
         "",
     ]
     if mode == "quick":

@@ -2,8 +2,8 @@
 
 Usage::
 
-    python -m benchmarks.run            # full suite (what `make bench` runs), about 5-10 minutes
-    python -m benchmarks.run --quick    # `make bench-quick`, under 2 minutes; scaled figures say so
+    python -m benchmarks.run            # full suite (what `make bench` runs), about 45 minutes on 2 cores
+    python -m benchmarks.run --quick    # `make bench-quick`, about 10 minutes; scaled figures say so
     python -m benchmarks.run --only single,latency   # a subset, merged into the existing results.json
 
 Each section runs in a fresh process (see :func:`benchmarks.common.run_section`), one after the other,
@@ -43,7 +43,7 @@ MARKDOWN = ROOT / "BENCHMARKS.md"
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="hosmc benchmark suite")
-    ap.add_argument("--quick", action="store_true", help="short horizons for the slow baselines (< 2 min)")
+    ap.add_argument("--quick", action="store_true", help="short horizons for the slow baselines (about 10 min)")
     ap.add_argument("--only", default="", help=f"comma-separated subset of {','.join(SECTIONS)}")
     ap.add_argument("--out", type=Path, default=RESULTS, help="results file (default benchmarks/results.json)")
     ap.add_argument("--markdown", type=Path, default=MARKDOWN, help="report file (default BENCHMARKS.md)")
