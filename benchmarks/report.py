@@ -44,6 +44,8 @@ TARGETS = (
     ("step latency: p99.9", "step_latency_us.p999", "<=", 20.0, "us"),
     ("start-up with a warm cache: first simulate() in a new process (default loop)",
      "startup_s.default.cached_breakdown_median.first_run_s", "<=", 0.3, "s"),
+    ("start-up with a warm cache: first simulate() in a new process, core install (no SciPy)",
+     "startup_s.core_install.cached_breakdown_median.first_run_s", "<=", 0.3, "s"),
     ("start-up with a warm cache: the whole process to its first result", "startup_s.cached", "<", 2.0, "s"),
     ("implicit / explicit sign law, worst of four", "implicit_laws.worst_ratio", "<=", 1.5, "x"),
     ("3rd-order differentiator: extra ns per sample",
