@@ -14,12 +14,13 @@ import numpy as np
 
 from ..controllers import ControllerParams
 from ..controllers.base import kernel_function
+from ..controllers.supervisor import packed_names
 from ..outdir import atomic_write_all
 from .translate import ExportError
 
 __all__ = [
     "CFLAGS", "ExportResult", "kernel_arguments", "kernel_fn", "param_fields", "check_ident", "check_float_range",
-    "makefile", "write_module",
+    "makefile", "write_module", "law_identity", "check_same_law",
 ]  # fmt: skip
 
 #: The compiler flags the export is verified with (no contraction into FMA, no fast-math).
@@ -63,6 +64,33 @@ def param_fields(obj: Any) -> list[tuple[str, float]]:
     names = [f.name for f in dataclasses.fields(obj)]
     vals = obj.pack() if hasattr(obj, "pack") else np.array([float(getattr(obj, n)) for n in names])
     return list(zip(names, (float(v) for v in vals), strict=True))
+
+
+def law_identity(cls: type) -> str:
+    """What a module is exported for: the controller's registered name, and for a law composed of a pair of law
+    classes (a supervisor's ``PAIR``, at any depth) that pair, e.g. ``supervisor(energy_swing_up, lqr_smc)``.
+    The compiled step is generated per pair, so two supervisors of different pairs are different modules."""
+    pair = getattr(cls, "PAIR", None)
+    name = str(getattr(cls, "NAME", cls.__name__))
+    return name if pair is None else f"{name}({law_identity(pair[0])}, {law_identity(pair[1])})"
+
+
+def check_same_law(module: str, manifest: dict[str, Any], given: Any) -> None:
+    """Refuse parameters ``given`` for the exported ``module`` (its ``manifest``) unless they are of the law it was
+    exported for: the same :func:`law_identity` (a supervisor: the same pair of law classes) and the same packed
+    layout (the manifest's ``params``, one struct field per number), so nothing is written into the struct of
+    another law. Raises a one-line :class:`ExportError` naming what was exported and what was given."""
+    exported = manifest.get("law", manifest["controller"])
+    if not isinstance(given, ControllerParams):
+        raise ExportError(f"{module}: exported for '{exported}', got {type(given).__name__} (not controller "
+                          "parameters)")  # fmt: skip
+    got = law_identity(type(given))
+    if got != exported:
+        raise ExportError(f"{module}: exported for '{exported}', got parameters of '{got}'")
+    layout = list(packed_names(type(given)))
+    if layout != list(manifest["params"]):
+        raise ExportError(f"{module}: exported for '{exported}' with the parameters ({', '.join(manifest['params'])}), "
+                          f"got {type(given).__name__} with ({', '.join(layout)})")  # fmt: skip
 
 
 def check_ident(name: str) -> str:

@@ -43,6 +43,7 @@ from .common import (
     check_ident,
     kernel_arguments,
     kernel_fn,
+    law_identity,
     makefile,
     param_fields,
     write_module,
@@ -220,7 +221,7 @@ def generate_sources(
     harness = _harness(N, P, R, args, model_args if plant is not None else None, n_info)
     mk = makefile(N, P)
     manifest = {
-        "hosmc_version": __version__, "name": N, "controller": cls.NAME, "label": cls.LABEL,
+        "hosmc_version": __version__, "name": N, "controller": cls.NAME, "law": law_identity(cls), "label": cls.LABEL,
         "params": [f for f, _ in cfields], "values": [v for _, v in cfields],
         "options": {k: {str(a): float(b) for a, b in t.items()} for k, t in cls.OPTIONS.items()},
         "state_names": list(cls.STATE_NAMES), "info_names": list(cls.INFO_NAMES),

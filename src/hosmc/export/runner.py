@@ -29,6 +29,7 @@ from ..controllers import ControllerParams, get_controller
 from ..plant import Plant
 from ..realism import Estimator
 from ..vector_plant import VectorPlant
+from .common import check_same_law
 from .generate import CFLAGS, export_c
 from .translate import ExportError
 
@@ -177,8 +178,7 @@ class CController:
     def set_params(self, ctrl: ControllerParams) -> None:
         """Load other parameters of the same controller into the struct and restart from their initial state
         (options are numbers in the struct, so one compiled module serves every option value)."""
-        if not isinstance(ctrl, ControllerParams) or ctrl.NAME != self.manifest["controller"]:
-            raise ExportError(f"{self.name}: parameters of '{self.manifest['controller']}' expected, got {ctrl!r}")
+        check_same_law(self.name, self.manifest, ctrl)
         for f, v in zip(self.manifest["params"], ctrl.pack().tolist(), strict=True):
             setattr(self.params, f, v)
         self.reset()
@@ -447,11 +447,12 @@ class CVectorController:
         underactuated export) into the struct and restart from their initial states."""
         one = laws if isinstance(laws, ControllerParams) else None
         rows = self._rows
-        seq = [one] * rows if one is not None else list(laws)
-        if len(seq) != rows or not all(isinstance(c, ControllerParams) and c.NAME == self.manifest["controller"]
-                                       for c in seq):  # fmt: skip
-            raise ExportError(f"{self.name}: {rows} law{'s' if rows > 1 else ''} of '{self.manifest['controller']}' "
-                              f"expected, got {laws!r}")  # fmt: skip
+        seq = [one] * rows if one is not None else list(laws) if isinstance(laws, Sequence) else [laws]
+        if len(seq) != rows:
+            raise ExportError(f"{self.name}: {rows} law{'s' if rows > 1 else ''} of "
+                              f"'{self.manifest.get('law', self.manifest['controller'])}' expected, got {len(seq)}")
+        for c in seq:  # every law before any is written: a refusal leaves the struct as it was
+            check_same_law(self.name, self.manifest, c)
         structs = [self.params.law] if self.underactuated else [self.params.law[i] for i in range(rows)]
         states = [self._state.x] if self.underactuated else [self._state.x[i] for i in range(rows)]
         for st, c in zip(structs, seq, strict=True):

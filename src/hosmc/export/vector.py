@@ -53,7 +53,16 @@ from ..realism import ESTIMATOR_STATE, Estimator, Sensor, estimate
 from ..validation import InputError
 from ..vector_loop import channel_laws
 from ..vector_plant import VectorPlant
-from .common import CFLAGS, check_float_range, check_ident, kernel_arguments, kernel_fn, makefile, param_fields
+from .common import (
+    CFLAGS,
+    check_float_range,
+    check_ident,
+    kernel_arguments,
+    kernel_fn,
+    law_identity,
+    makefile,
+    param_fields,
+)
 from .translate import C_KEYWORDS, ExportError, OpCount, Translator, array1, array2, real_literal
 
 __all__ = ["generate_vector_sources", "STEP_CODES"]
@@ -305,7 +314,8 @@ def base_manifest(pm: PlantModule, cls: type, real: str, codes: Sequence[str]) -
     """The manifest entries every module of a plant with several axes has."""
     plant = pm.plant
     return {
-        "hosmc_version": __version__, "name": pm.names.N, "controller": cls.NAME, "label": cls.LABEL,
+        "hosmc_version": __version__, "name": pm.names.N, "controller": cls.NAME, "law": law_identity(cls),
+        "label": cls.LABEL,
         "vector": {"n": int(plant.n), "m": int(plant.m), "form": plant.form, "labels": list(plant.labels),
                    "input_labels": list(plant.input_labels)},
         "params": list(packed_names(cls)),
