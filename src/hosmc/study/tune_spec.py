@@ -27,7 +27,9 @@ it. Example::
     log = true
 
 Without ``[tune.params]`` the controller's default search space is tuned: the ``TUNE_SPACE`` its class
-declares where it is defined (:data:`DEFAULT_SPACES` lists them). Every key is checked here, before
+declares where it is defined (:data:`DEFAULT_SPACES` lists them). On a plant with several axes each of its fields
+is one dimension for every channel where the channels start from one value, else one per channel (``lam.0``,
+``lam.1``), each from its channel's start (:meth:`_Group.default_names`). Every key is checked here, before
 anything runs: an error is one line naming the file, the key and the value.
 """
 
@@ -321,14 +323,32 @@ class _Group:
                     raise ScenarioError(src, key, f"tunes the estimator, but the scenario's estimator{where} is "
                                         f"'{kind}', which has no {field}; set [set.estimator] kind = 'levant'",
                                         kind)  # fmt: skip
-        starts = [getattr(o, field) for o in self.objs]
-        if not i and len(set(starts)) > 1:
+        if not i and not self.one_start(field):
             raise ScenarioError(src, key, f"tunes one value for every channel, but the channels start from "
-                                f"different values {starts}; tune "
-                                f"{', '.join(f'{self.prefix}{field}.{c}' for c in range(n))} instead")  # fmt: skip
+                                f"different values {self.starts(field)}; tune "
+                                f"{', '.join(self.channel_names(field))} instead")  # fmt: skip
         base = f"{self.prefix}{field}"
         if i and base in tuned or not i and any(o.startswith(f"{base}.") for o in tuned):
             raise ScenarioError(src, key, f"is tuned both for every channel ('{base}') and per channel")
+
+    def starts(self, field: str) -> list[Any]:
+        """The starting value of ``field`` on each channel."""
+        return [getattr(o, field) for o in self.objs]
+
+    def one_start(self, field: str) -> bool:
+        """Whether every channel starts ``field`` from one value: the condition for one name (``P``) to tune it on
+        every channel; otherwise each channel is tuned from its own start (``P.I``)."""
+        return len(set(self.starts(field))) <= 1
+
+    def channel_names(self, field: str) -> list[str]:
+        """The name of ``field`` of each channel (``P.0``, ``P.1``, ...)."""
+        return [f"{self.prefix}{field}.{c}" for c in range(len(self.objs))]
+
+    def default_names(self, field: str) -> list[str]:
+        """The names that tune ``field`` on every channel in a default search space: the field itself where the
+        channels start from one value (as a name ``P`` must, :meth:`check`), else one name per channel, each
+        from its own start, with the field's bounds (never one channel's start taken for all)."""
+        return [f"{self.prefix}{field}"] if self.one_start(field) else self.channel_names(field)
 
     def replaced(self, values: Mapping[str, float]) -> tuple[Any, ...]:
         """The object of each channel with the group's fields of ``values`` (a ParameterError if refused)."""
@@ -357,7 +377,14 @@ def _params(src: str, controller: str, table: Any, groups: dict[str, _Group]) ->
             raise ScenarioError(
                 src, "tune.params", f"is required: controller '{controller}' has no default search space", MISSING
             )
-        out = tuple(Param(n, float(lo), float(hi), bool(lg)) for n, (lo, hi, lg) in space.items())
+        out_d: list[Param] = []
+        seen: set[str] = set()
+        for field, (lo, hi, lg) in space.items():
+            for name in groups[""].default_names(field):  # the names an explicit table would give, checked alike
+                groups[""].check(src, f"tune.params.{name}", name, seen)
+                seen.add(name)
+                out_d.append(Param(name, float(lo), float(hi), bool(lg)))
+        out = tuple(out_d)
     else:
         table = _table(src, "tune.params", table)
         if not table:
