@@ -508,8 +508,12 @@ def parse_study(
     if "base" in set_tab:
         raise ScenarioError(src, "set.base", "is not allowed here; use study.base")
     for k, v in set_tab.items():
-        if not isinstance(v, dict):  # every part of a scenario is a table ([scenario], [plant], ...)
-            raise ScenarioError(src, f"set.{k}", "expected a table (a part of a scenario, e.g. [set.scenario])", v)
+        # every part of a scenario is a table ([scenario], [plant], ...), or on a plant with several axes an array
+        # of one table per channel or input ([[set.estimator]]): which parts take an array, and how many tables,
+        # is the scenario's rule, checked when the merged document is parsed below
+        if not isinstance(v, dict | list):
+            raise ScenarioError(src, f"set.{k}", "expected a table (a part of a scenario, e.g. [set.scenario]) or an "
+                                "array of tables (one per channel, e.g. [[set.estimator]])", v)  # fmt: skip
     if isinstance(set_tab.get("scenario"), dict) and "controllers" in set_tab["scenario"]:
         raise ScenarioError(src, "set.scenario.controllers", "is not allowed here; use study.controllers")
     _merge(document, set_tab)
