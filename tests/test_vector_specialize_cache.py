@@ -272,3 +272,19 @@ def test_the_kernels_of_two_plants_have_names_of_their_own_in_the_cached_loops()
     first_class = hosmc.simulate(two_link_arm(m_p=0.5), UnitVectorSMC(), specialize=False, **kw)
     assert default.ok and first_class.ok
     assert _hex(default["q"]) == _hex(first_class["q"])
+
+
+def test_the_cached_loop_of_a_single_run_has_the_sizes_of_its_plant_and_law_as_constants():
+    """The generated module knows the plant's n and m and the law's signal count: its single-run loop has them as
+    compile-time constants (the loops over the channels unrolled, the loop's arrays of constant shape), from the
+    same body as the first-class loop, which reads them from its arrays; the bits are the first-class loop's."""
+    for name, setup in _setups().items():
+        spec = vector_loop.specialized(setup)
+        sizes = spec.loop.py_func.__globals__["run_sizes"]
+        want = (setup.plant.n, setup.plant.m, len(type(setup.laws[0]).INFO_NAMES))
+        assert sizes.py_func(None, None) == want, name
+        assert spec.loop.py_func.__code__ is vector_loop._vector_loop.__code__, name  # one body, not a copy
+        inp = vector_loop.vector_inputs(setup)
+        assert vector_loop.run_sizes.py_func(inp, vector_loop.new_vector_traces(2, *want)) == want
+        r, ref = vector_loop.run_vector(setup), vector_loop.run_vector(setup, specialize=False)
+        assert _hex(r["q"]) == _hex(ref["q"]) and _hex(r["u"]) == _hex(ref["u"]), name

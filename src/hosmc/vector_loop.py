@@ -65,7 +65,8 @@ from .validation import MAX_SUBSTEPS, InputError, ParameterError, check_number
 
 __all__ = [
     "VectorSetup", "prepare_vector", "run_vector", "per_channel", "channel_laws", "control_channels", "vector_inputs",
-    "new_vector_traces", "vector_result", "SIG_N_ROWS", "SIG_M_ROWS", "law_kind", "specialized",
+    "new_vector_traces", "vector_result", "SIG_N_ROWS", "SIG_M_ROWS", "law_kind", "specialized", "run_sizes",
+    "sized_loop",
 ]  # fmt: skip
 
 #: Rows of the n-sized traces (samples x n each) and of the m-sized ones.
@@ -185,6 +186,13 @@ def control_channels(
     return solve_decoupled(code, p_nom, Gn, Gp, w, A, piv, u)
 
 
+@_jit.njit(inline="always")
+def run_sizes(inp: VectorInputs, tr: VectorTraces) -> tuple[int, int, int]:
+    """``(n, m, n_info)`` of a run: its axes, inputs and law signals per channel, read from its arrays (the loop
+    compiled once for every size; the specialised loop has them as compile-time constants, :func:`sized_loop`)."""
+    return inp.x0.shape[1], inp.act.shape[0], tr.info.shape[2]
+
+
 def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0912, PLR0915 - the loop body
     """Run the vector closed loop of one :class:`VectorInputs` into :class:`VectorTraces`; return
     ``(reason, n_recorded, t_end)`` as the scalar loop does (see the module docstring for the order)."""
@@ -207,15 +215,13 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
     z = borrowed(inp.est_state)
     am = borrowed(inp.act_mem)
     W = borrowed(inp.work)
-    n = inp.x0.shape[1]
-    m = act.shape[0]
+    n, m, n_info = run_sizes(inp, tr)
     e_true = p_true.shape[0] - N_ERROR_SLOTS
     T_n = borrowed(tr.sig_n)
     T_m = borrowed(tr.sig_m)
     T_ref = borrowed(tr.ref)
     T_info = borrowed(tr.info)
     final = borrowed(tr.final)
-    n_info = T_info.shape[2]
     infos = np.full((n, n_info), np.nan)  # a signal a law never writes is NaN, not uninitialised memory
     R = np.empty((n, 3))
     h = Ts / n_sub
@@ -684,6 +690,31 @@ def loop_with_stage(stage: Any, name: str) -> Any:
     fn.__qualname__ = name  # numba's disk cache is keyed by name and line: its own entry
     fn.__doc__ = _vector_loop.__doc__
     return fn
+
+
+def _constant_sizes(n: int, m: int, n_info: int) -> Any:
+    def run_sizes(inp, tr):  # noqa: ANN001, ANN202, ARG001 - numba types; the sizes are frozen constants
+        return n, m, n_info
+
+    return _jit.njit(run_sizes, cache=False, inline="always")
+
+
+def sized_loop(loop: Any, n: int, m: int, n_info: int) -> Any:
+    """The specialised ``loop`` (:data:`vector_loop_specialized` or one of :func:`loop_with_stage`'s, compiled with
+    ``inline="always"``) with a run's sizes as compile-time constants: ``n`` axes, ``m`` inputs, ``n_info`` law
+    signals per channel (:func:`run_sizes` rebound). The generated module of a plant and a law
+    (:func:`hosmc.specialize_cache.vector_loop_module`) knows them, so the loops over the channels have constant
+    trip counts (unrolled) and the loop's arrays constant shapes. The body is the same code object (one source);
+    the arithmetic and its order are unchanged, so are the bits. The loop must only be run on inputs of these
+    sizes (not checked in the compiled code)."""
+    py = getattr(loop, "py_func", loop)
+    fn = types.FunctionType(py.__code__, {**py.__globals__, "run_sizes": _constant_sizes(int(n), int(m), int(n_info))},
+                            py.__name__)  # fmt: skip
+    fn.__qualname__ = f"{py.__qualname__}_{n}x{m}x{n_info}"
+    fn.__doc__ = py.__doc__
+    if not _jit.JIT_ENABLED:
+        return fn
+    return _jit.njit(fn, cache=False, inline="always")
 
 
 #: Signatures of the plant's functions as first-class functions of the cached loop:
