@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from test_tune_vector_estimator import EACH, HEAD, L_1, PAYLOAD
+from test_tune_vector_estimator import write_study as _write
 
 from hosmc import cli
 from hosmc.scenario import ScenarioError
@@ -24,13 +25,6 @@ SWEEP = HEAD.split("\n[tune]\n")[0] + "\n"
 #: EACH (L = 40 on joint 1, 80 on joint 2) as the study's [[set.estimator]]
 SET_EACH = EACH.replace("[[estimator]]", "[[set.estimator]]")
 SETPOINT = Path(__file__).resolve().parents[1] / "scenarios" / "setpoint.toml"
-
-
-def _write(d: Path, base: str, study: str) -> Path:
-    d.mkdir(parents=True, exist_ok=True)
-    (d / "base.toml").write_text(f'base = "{PAYLOAD}"\n{base}')
-    (d / "study.toml").write_text(study)
-    return d / "study.toml"
 
 
 def _study(path: Path):  # noqa: ANN202

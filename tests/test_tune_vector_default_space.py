@@ -13,7 +13,8 @@ import tomllib
 from pathlib import Path
 
 import pytest
-from test_tune_vector_estimator import HEAD, PAYLOAD
+from test_tune_vector_estimator import HEAD
+from test_tune_vector_estimator import write_study as _write
 
 from hosmc import cli
 from hosmc.controllers import SMC
@@ -23,13 +24,6 @@ from hosmc.study.tune_spec import default_space, parse_tune
 NO_PARAMS = HEAD.replace("\n[tune.params.K]\nlow = 10.0\nhigh = 60.0\n", "\n")
 #: the payload scenario with a different lam per joint (K agrees: 30 on both)
 LAM_EACH = "[controllers.smc]\nlam = [10.0, 20.0]\n"
-
-
-def _write(d: Path, base: str, study: str) -> Path:
-    d.mkdir(parents=True, exist_ok=True)
-    (d / "base.toml").write_text(f'base = "{PAYLOAD}"\n{base}')
-    (d / "study.toml").write_text(study)
-    return d / "study.toml"
 
 
 def _spec(path: Path):  # noqa: ANN202

@@ -99,12 +99,17 @@ log = true
 """
 
 
+def write_study(d: Path, base: str, study: str) -> Path:
+    """``d/study.toml`` holding ``study``, over ``d/base.toml``: ``base`` over the payload scenario (``d`` made)."""
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "base.toml").write_text(f'base = "{PAYLOAD}"\n{base}')
+    (d / "study.toml").write_text(study)
+    return d / "study.toml"
+
+
 def _write(tmp_path: Path, est: str, params: str, head: str = HEAD) -> Path:
     """The study file (and its base scenario, ``est`` over the payload scenario) in ``tmp_path``."""
-    (tmp_path / "base.toml").write_text(f'base = "{PAYLOAD}"\n{est}')
-    path = tmp_path / "study.toml"
-    path.write_text(head + params)
-    return path
+    return write_study(tmp_path, est, head + params)
 
 
 def _spec(tmp_path: Path, est: str, params: str, head: str = HEAD):
