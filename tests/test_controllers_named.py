@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import subprocess
 import sys
 import textwrap
@@ -248,3 +249,35 @@ def test_register_controller_explains_what_is_wrong(registered, cls, message):
     assert message in str(err.value)
     assert "\n" not in str(err.value)
     assert "test_bad" not in REGISTRY
+
+
+def _with_space(space):
+    """A copy of SMC under a test name declaring ``space`` as its default search space."""
+    return dataclasses.dataclass(frozen=True)(type("Spaced", (hosmc.SMC,), {"NAME": "test_bad", "TUNE_SPACE": space}))
+
+
+@pytest.mark.parametrize(
+    ("space", "message"),
+    [
+        ([("K", (1.0, 2.0, True))], "controller Spaced: TUNE_SPACE must be a dict {field: (low, high, log)}"),
+        ({"Kx": (1.0, 2.0, True)}, "TUNE_SPACE['Kx'] is not a field; numeric fields: lam, K, k_s, phi"),
+        ({"switching": (0.0, 1.0, False)}, "TUNE_SPACE['switching'] is an option, not a number"),
+        ({"K": (1.0, 2.0)}, "TUNE_SPACE['K'] must be a tuple (low, high, log), got (1.0, 2.0)"),
+        ({"K": (1.0, 2.0, 1)}, "TUNE_SPACE['K']: log must be True or False, got 1"),
+        ({"K": ("1", 2.0, True)}, "controller Spaced: TUNE_SPACE['K'] parameter 'low' must be a real number, got '1'"),
+        ({"K": (1.0, math.inf, False)}, "controller Spaced: TUNE_SPACE['K'] parameter 'high' must be finite, got inf"),
+        ({"K": (2.0, 1.0, False)}, "TUNE_SPACE['K']: high: must be > low = 2.0, got (2.0, 1.0, False)"),
+        ({"K": (-1e308, 1e308, False)}, "TUNE_SPACE['K']: high: high - low must be a finite number"),
+        ({"k_s": (0.0, 1e2, True)}, "TUNE_SPACE['k_s']: low: must be > 0 on a log scale (log = true)"),
+    ],
+)
+def test_register_controller_refuses_a_default_search_space_tune_could_not_search(registered, space, message):
+    """The space is checked where it is declared, with the rule a study's [tune.params] follows, so the error
+    names the class and the entry (before, a bad entry surfaced only in `hosmc tune`, keyed by a study key
+    the user never wrote)."""
+    with pytest.raises(PluginError) as err:
+        register_controller(_with_space(space))
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+    assert "test_bad" not in REGISTRY
+

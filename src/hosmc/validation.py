@@ -31,9 +31,9 @@ from collections.abc import Iterable
 from typing import Any
 
 __all__ = [
-    "InputError", "ParameterError", "MISSING", "short_repr", "check_number", "check_integer", "check_choice",
-    "check_bool", "check_name", "TIME_GRID_RTOL", "SUM_PERIOD_RTOL", "MAX_SAMPLES", "MAX_SUBSTEPS", "MAX_RK4_STEPS",
-    "MAX_TRACE_BYTES", "MAX_REPR", "MAX_NAME", "FileInputError", "read_input_file",
+    "InputError", "ParameterError", "MISSING", "short_repr", "check_number", "bounds_problem", "check_integer",
+    "check_choice", "check_bool", "check_name", "TIME_GRID_RTOL", "SUM_PERIOD_RTOL", "MAX_SAMPLES", "MAX_SUBSTEPS",
+    "MAX_RK4_STEPS", "MAX_TRACE_BYTES", "MAX_REPR", "MAX_NAME", "FileInputError", "read_input_file",
 ]  # fmt: skip
 
 #: Relative tolerance with which a horizon must be a whole multiple of the sample period (``T = n Ts``).
@@ -132,6 +132,19 @@ def check_number(
     if hi is not None and (v >= hi if hi_open else v > hi):
         raise ParameterError(owner, name, f"be {'<' if hi_open else '<='} {hi:g}", value)
     return v
+
+
+def bounds_problem(low: float, high: float, log: bool) -> tuple[str, str] | None:
+    """Why ``[low, high]`` (finite floats) cannot be a search range, on a log scale if ``log``: ``(bound, reason)``
+    with ``bound`` the end at fault (``"low"`` or ``"high"``), or None if it can. The samplers draw uniformly
+    in ``[low, high]`` (in ``[log low, log high]`` on a log scale), so the width must be a finite number."""
+    if not high > low:
+        return "high", f"must be > low = {low!r}"
+    if not math.isfinite(high - low):
+        return "high", f"high - low must be a finite number (low = {low!r}); narrow the bounds or use log = true"
+    if log and not low > 0.0:
+        return "low", "must be > 0 on a log scale (log = true)"
+    return None
 
 
 def check_integer(owner: str, name: str, value: Any, *, lo: int | None = None, hi: int | None = None) -> int:

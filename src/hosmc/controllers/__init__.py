@@ -11,7 +11,7 @@ import dataclasses
 from typing import Any
 
 from ..plugins import PluginError, Registry
-from ..validation import InputError
+from ..validation import InputError, bounds_problem, check_number
 from . import aggregated_apid, hierarchical, lqr_surface, supervisor, swing_up  # noqa: F401 - they register their laws
 from .apid_sosmc import APIDSOSMC
 from .apid_tosmc import APIDTOSMC
@@ -75,6 +75,7 @@ def check_controller_class(cls: Any) -> type[ControllerParams]:
     unknown = sorted(set(cls.OPTIONS) - fields)
     if unknown:
         raise PluginError(f"{where}: OPTIONS name no field: {', '.join(unknown)}")
+    _check_tune_space(cls, where)
     if all(f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
            for f in dataclasses.fields(cls)):  # fmt: skip
         try:
@@ -84,6 +85,36 @@ def check_controller_class(cls: Any) -> type[ControllerParams]:
         # the initial state's length and type too (hosmc.controllers.base.check_initial_state)
         (trial_ua_step if underactuated else trial_mv_step if multivariable else trial_step)(cls)
     return cls
+
+
+def _check_tune_space(cls: type[ControllerParams], where: str) -> None:
+    """Refuse a ``TUNE_SPACE`` that ``hosmc tune`` could not search: each entry must name a numeric field (not an
+    option) and give ``(low, high, log)`` with finite bounds that :func:`~hosmc.validation.bounds_problem`
+    accepts, the rule a study's ``[tune.params]`` follows. Checked at registration, so the error names the
+    class that declares the space rather than a key of a study the user wrote."""
+    space = cls.TUNE_SPACE
+    if not isinstance(space, dict):
+        raise PluginError(f"{where}: TUNE_SPACE must be a dict {{field: (low, high, log)}}, got {space!r}")
+    numeric = cls.numeric_fields()
+    for name, spec in space.items():
+        entry = f"TUNE_SPACE[{name!r}]"
+        key = f"{where}: {entry}"
+        if name not in numeric:
+            why = "is an option, not a number" if name in cls.OPTIONS else "is not a field"
+            raise PluginError(f"{key} {why}; numeric fields: {', '.join(numeric)}")
+        if not (isinstance(spec, tuple) and len(spec) == 3):
+            raise PluginError(f"{key} must be a tuple (low, high, log), got {spec!r}")
+        low, high, log = spec
+        if not isinstance(log, bool):
+            raise PluginError(f"{key}: log must be True or False, got {log!r}")
+        try:
+            lo = check_number(entry, "low", low)
+            hi = check_number(entry, "high", high)
+        except InputError as err:
+            raise PluginError(f"{where}: {err}") from None
+        problem = bounds_problem(lo, hi, log)
+        if problem:
+            raise PluginError(f"{key}: {problem[0]}: {problem[1]}, got {spec!r}")
 
 
 def _adopt(name: str, obj: Any) -> type[ControllerParams]:

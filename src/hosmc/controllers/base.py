@@ -152,6 +152,12 @@ class ControllerParams:
             vals.append(self.OPTIONS[f.name][v] if f.name in self.OPTIONS else float(v))
         return np.array(vals, dtype=np.float64)
 
+    @classmethod
+    def numeric_fields(cls) -> list[str]:
+        """The fields that hold numbers (every field but the ``OPTIONS``), in declaration order: the ones a
+        tuning can vary."""
+        return [f.name for f in dataclasses.fields(cls) if f.name not in cls.OPTIONS]
+
     def initial_state(self) -> np.ndarray:  # pragma: no cover - overridden
         """State at ``t0`` (float64 array of ``len(STATE_NAMES)``)."""
         return np.zeros(len(self.STATE_NAMES))

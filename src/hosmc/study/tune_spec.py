@@ -38,7 +38,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
-import math
 import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
@@ -49,7 +48,7 @@ from ..controllers import REGISTRY as CONTROLLERS
 from ..metrics import NORM_ROW_NAN, MetricSpec
 from ..realism import Estimator
 from ..scenario import ScenarioError, _table, read_toml
-from ..validation import MISSING, ParameterError
+from ..validation import MISSING, ParameterError, bounds_problem
 from .spec import Study, _canonical, _finite, _int, _str, parse_study
 
 __all__ = [
@@ -293,11 +292,10 @@ class _Group:
             why = "is not a field" if field not in names else "cannot be tuned (an integer or an option)"
             return (f"{why} of the estimator; tunable fields: {', '.join(ESTIMATOR_PARAMS)} (fix the others in "
                     "[set.estimator])")
-        options = getattr(cls, "OPTIONS", {})
-        numeric = [f.name for f in dataclasses.fields(cls) if f.name not in options]
+        numeric = cls.numeric_fields()
         if field in numeric:
             return ""
-        why = "is an option, not a number" if field in options else "is not a parameter"
+        why = "is an option, not a number" if field in cls.OPTIONS else "is not a parameter"
         return f"{why} of {self.what}; numeric parameters: {', '.join(numeric)}"
 
     def check(self, src: str, key: str, name: str, tuned: set[str]) -> None:
@@ -407,13 +405,9 @@ def _params(src: str, controller: str, table: Any, groups: dict[str, _Group]) ->
             lo = _finite(src, f"{key}.low", spec["low"])
             hi = _finite(src, f"{key}.high", spec["high"])
             log = _bool(src, f"{key}.log", spec.get("log", False))
-            if not hi > lo:
-                raise ScenarioError(src, f"{key}.high", f"must be > low = {lo!r}", spec["high"])
-            if not math.isfinite(hi - lo):  # the samplers draw uniformly in [low, high]: its width must be a number
-                raise ScenarioError(src, f"{key}.high", f"high - low must be a finite number (low = {lo!r}); narrow "
-                                    "the bounds or use log = true", spec["high"])  # fmt: skip
-            if log and not lo > 0.0:
-                raise ScenarioError(src, f"{key}.low", "must be > 0 on a log scale (log = true)", spec["low"])
+            problem = bounds_problem(lo, hi, log)
+            if problem:
+                raise ScenarioError(src, f"{key}.{problem[0]}", problem[1], spec[problem[0]])
             out_l.append(Param(name, lo, hi, log))
         out = tuple(out_l)
     # each bound must be a value the controller (the estimator) accepts, with the other parameters at their start
