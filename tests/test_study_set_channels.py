@@ -115,3 +115,32 @@ def test_sweep_and_tune_with_the_array_in_set_give_the_base_scenarios_numbers(tm
     best = [tomllib.loads((o / "best.toml").read_text()) for o in outs]
     assert best[0] == best[1] and [e["L"] for e in best[0]["estimator"]][0] == 40.0
     capsys.readouterr()
+
+
+#: one array per part given per channel, two channels (the arm), and a bad entry of channel 1 with its key
+PARTS = {
+    "sensor": ("sigma_x = 1e-3\n", "sigma_x = 2e-3\n", "sigma_x = -1.0\n", "sigma_x", "-1.0"),
+    "actuator": ("u_max = 100.0\n", "u_max = 50.0\n", "u_max = nan\n", "u_max", "nan"),
+    "reference": ('offset = "pi/4"\n', "offset = 0.1\n", 'offset = "pie"\n', "offset", "'pie'"),
+}
+
+
+def _array(part: str, *bodies: str) -> str:
+    return "".join(f"[[{part}]]\n{b}" for b in bodies)
+
+
+@pytest.mark.parametrize("part", sorted(PARTS))
+def test_every_part_given_per_channel_takes_an_array_in_set(tmp_path: Path, part: str) -> None:
+    """[[set.sensor]], [[set.actuator]], [[set.reference]]: the scenario of every draw has the per-channel parts
+    of the study whose base holds the same array, and a bad entry of channel 1 is refused under its own key."""
+    first, second, bad, key, value = PARTS[part]
+    st = _study(_write(tmp_path / "set", "", SWEEP + _array(f"set.{part}", first, second)))
+    ref = _study(_write(tmp_path / "base", _array(part, first, second), SWEEP))
+    for j in range(st.n_samples):
+        got, want = getattr(st.scenario(j), part), getattr(ref.scenario(j), part)
+        assert len(got) == 2 and got == want and got[0] != got[1]
+    path = _write(tmp_path / "bad", "", SWEEP + _array(f"set.{part}", first, bad))
+    with pytest.raises(ScenarioError) as e:
+        _study(path)
+    assert e.value.key == f"set.{part}.1.{key}" and e.value.source == str(path), str(e.value)
+    assert f"(got {value}" in str(e.value) and "\n" not in str(e.value)
