@@ -53,7 +53,8 @@ def _storage(kind: str, tmp_path: Path):
     return url, lambda: url
 
 
-@pytest.mark.parametrize("kind", ["journal", "sqlite"])
+# SQLite (an RDB storage) is slow: the journal, Optuna's file storage for processes on one machine, keeps the rule fast
+@pytest.mark.parametrize("kind", ["journal", pytest.param("sqlite", marks=pytest.mark.slow)])
 def test_two_processes_on_one_study_keep_every_trial(tmp_path: Path, kind: str) -> None:
     import optuna
 
