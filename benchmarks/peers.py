@@ -11,6 +11,8 @@ step, hosmc evaluates smooth ones at the RK4 stages: for a constant they agree).
   and its first-class loop (``specialize=False``).
 * **C**: ``closed_loop_ref.c`` (see :mod:`benchmarks.single`) on the same prepared run, which must give the same
   IAE bit for bit: the floor any implementation of this loop could reach, hence the ceiling of any speed-up.
+  hosmc's share of that ceiling is C's time over hosmc's, measured in interleaved rounds of the two
+  (:func:`c_share_paired`); the same ratio from the speed-ups over each peer is kept beside it.
 * **OpenSMC** (``opensmc`` on PyPI): its ``Simulator(dt=Ts, method="rk4")``, a user plant subclass for the
   Liu pendulum (OpenSMC's own ``InvertedPendulum`` is a different cart-pole model, and its ``dynamics``
   fails under NumPy 2 on ``float(u)`` of a shape-(1,) array, so the subclass takes ``u[0]``), and a user
@@ -325,7 +327,8 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
             case["speedup_first_class_vs_python_control_continuous"] = sp["python_control_continuous"]["first_class"]
             case["ceiling_vs_opensmc"] = sp["opensmc"]["c_reference"]
             case["ceiling_vs_python_control"] = sp["python_control"]["c_reference"]
-            case.update(ceiling_shares(sp))
+            case["c_share_paired"] = c_share_paired(ctrl, T_full, Ts, exe, c_stdin, reps_fast)
+            case.update(ceiling_shares(sp, case["c_share_paired"]))
             case["paired_speedups"] = paired
             med = {k: v["median"] for k, v in times.items()}
             case["steps_per_s"] = {k: steps / v for k, v in med.items()}
@@ -357,27 +360,51 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
     return out
 
 
-def ceiling_shares(speedups: dict[str, dict[str, float]]) -> dict[str, Any]:
+def c_share_paired(ctrl: str, T: float, Ts: float, exe: Path, c_stdin: str, rounds: int) -> dict[str, Any]:
+    """C's run time over hosmc's in one configuration, measured directly: ``rounds`` interleaved rounds of the C
+    program (3 internal repeats, the first dropped), hosmc's default loop and its first-class loop (the order of
+    the two alternating), and per loop the median over the rounds of C / hosmc within a round (both under the
+    same load). No peer run enters it, so the peers' own noise does not either."""
+    ratios: dict[str, list[float]] = {"default": [], "first_class": []}
+    loops = (("default", None), ("first_class", False))
+    for i in range(rounds):
+        c = statistics.median(run_c(exe, c_stdin)["times_s"][1:])
+        for loop, spec in loops if i % 2 == 0 else loops[::-1]:
+            t0 = time.perf_counter()
+            hosmc_run(ctrl, T, Ts, spec)
+            ratios[loop].append(c / (time.perf_counter() - t0))
+    return {"rounds": rounds, **{k: statistics.median(v) for k, v in ratios.items()},
+            "ratios": ratios}  # fmt: skip
+
+
+def ceiling_shares(speedups: dict[str, dict[str, float]], paired: dict[str, Any] | None = None) -> dict[str, Any]:
     """hosmc's share of the C ceiling in one configuration, for each loop.
+
+    The share is C's time over hosmc's (1 = as fast as C). With ``paired`` (:func:`c_share_paired`) it is that
+    ratio measured directly; the per-peer figures, (peer / hosmc) / (peer / C) from the speed-ups, are kept
+    beside it (``..._by_peer``): mathematically the same ratio, but the peer's run enters it twice (its noise
+    does not cancel between the two medians) and only a few peer runs are made.
 
     Parameters
     ----------
     speedups : dict
         Per peer, the paired speed-ups (peer time / time, dimensionless) of ``default`` (hosmc's default loop),
         ``first_class`` (``specialize=False``) and ``c_reference`` (the C loop: the ceiling).
+    paired : dict, optional
+        The direct C / hosmc ratios of :func:`c_share_paired`; without them the share is the worse over
+        :data:`CEILING_PEERS` of the per-peer figures (the method of earlier results).
 
     Returns
     -------
     dict
-        ``share_of_c_ceiling`` (default loop) and ``share_of_c_ceiling_first_class``: the worse over
-        :data:`CEILING_PEERS` of speed-up / ceiling (C's time over hosmc's, 1 = as fast as C), and the
-        ``..._by_peer`` dicts of which they are the minimum.
+        ``share_of_c_ceiling`` (default loop) and ``share_of_c_ceiling_first_class``, and the ``..._by_peer``
+        dicts of the per-peer figures.
     """
     out: dict[str, Any] = {}
     for loop, tag in (("default", ""), ("first_class", "_first_class")):
         share = {k: speedups[k][loop] / speedups[k]["c_reference"] for k in CEILING_PEERS}
         out[f"share_of_c_ceiling{tag}_by_peer"] = share
-        out[f"share_of_c_ceiling{tag}"] = min(share.values())
+        out[f"share_of_c_ceiling{tag}"] = min(share.values()) if paired is None else paired[loop]
     return out
 
 

@@ -211,12 +211,20 @@ def _section_peers(r: dict[str, Any]) -> list[str]:
                           f"{a['max_abs_dtheta_dot']:.3g}", f"{a['iae_rel_diff']:.3g}",
                           a.get("first_differing_sample_t") if a.get("first_differing_sample_t") is not None else "-",
                           a["samples"]])  # fmt: skip
+        by_peer = "; ".join(f"{_PEER_SHORT[k]} {v:.2f} default, {c['share_of_c_ceiling_first_class_by_peer'][k]:.2f} "
+                            "first-class" for k, v in c["share_of_c_ceiling_by_peer"].items())  # fmt: skip
+        cp = c.get("c_share_paired")
+        if cp is None:  # stored before the share was measured directly
+            share = f"(speed-up / ceiling, i.e. C's time over hosmc's): {by_peer}."
+        else:
+            share = (f"(C's time over hosmc's, measured directly: the median over {cp['rounds']} interleaved rounds "
+                     f"of C's run / hosmc's run in the same round): **{cp['default']:.2f}** default, "
+                     f"{cp['first_class']:.2f} first-class. The same ratio from the speed-ups, (peer / hosmc) / "
+                     f"(peer / C), where the peer's few runs enter twice: {by_peer}.")  # fmt: skip
         L += [f"The C reference gives hosmc's IAE bit for bit: {c['c_reference_iae_equal']}. Ceiling (the C loop's "
               f"paired speed-up): {_x(c['ceiling_vs_opensmc'], 0)} over OpenSMC, "
               f"{_x(c['ceiling_vs_python_control'], 0)} over python-control. hosmc's share of that ceiling "
-              "(speed-up / ceiling, i.e. C's time over hosmc's): "
-              + "; ".join(f"{_PEER_SHORT[k]} **{v:.2f}** default, {c['share_of_c_ceiling_first_class_by_peer'][k]:.2f} "
-                          "first-class" for k, v in c["share_of_c_ceiling_by_peer"].items()) + ".", ""]  # fmt: skip
+              + share, ""]  # fmt: skip
         L += ["Trajectory against hosmc's (default loop), sample by sample:", ""]
         L += _table(["implementation", "bit-identical", "max abs d theta [rad]", "max abs d theta' [rad/s]",
                      "IAE rel. diff.", "first differing t [s]", "samples"], arows)  # fmt: skip
@@ -822,8 +830,10 @@ def _section_limits(r: dict[str, Any]) -> list[str]:
             f"* **Peers: hosmc's share of the C ceiling is {p['share_of_c_ceiling']:.2f} in the worst configuration "
             f"({p['share_of_c_ceiling_case']}; required >= {goal_of('peers.share_of_c_ceiling'):g}).** There hosmc "
             f"runs the loop in {fmt_s(case['times']['hosmc']['median'])} against C's "
-            f"{fmt_s(case['times']['c_reference']['median'])} (medians of separate blocks); the share is the paired "
-            f"speed-up over each peer divided by C's, measured right after the same peer runs ("
+            f"{fmt_s(case['times']['c_reference']['median'])} (medians of separate blocks); the share is "
+            + ("the paired speed-up over each peer divided by C's, measured right after the same peer runs ("
+               if "c_share_paired" not in case else
+               "C's time over hosmc's in interleaved rounds (from the speed-ups over each peer: ")
             + "; ".join(f"{_PEER_SHORT[k]} {v:.2f}" for k, v in case["share_of_c_ceiling_by_peer"].items())
             + "). The ceiling itself is set by the arithmetic every implementation must do: five evaluations of "
             "the pendulum (a `sincos` each) per RK4 step, plus writing the traces; the peers are at their best "

@@ -78,3 +78,12 @@ def test_the_peers_share_of_the_c_ceiling_is_the_worse_peer_of_each_loop() -> No
     v = _verdicts({"peers": {"share_of_c_ceiling": got["share_of_c_ceiling"]}})
     assert v["peers.share_of_c_ceiling"] is True
     assert _verdicts({"peers": {"share_of_c_ceiling": 0.89}})["peers.share_of_c_ceiling"] is False
+
+
+def test_the_peers_share_measured_directly_is_the_share_and_the_per_peer_figures_stay_beside_it() -> None:
+    sp = {"opensmc": {"default": 101.0, "first_class": 60.0, "c_reference": 100.0},
+          "python_control": {"default": 51.2, "first_class": 40.0, "c_reference": 80.0}}  # fmt: skip
+    got = peers.ceiling_shares(sp, {"default": 0.93, "first_class": 0.61, "rounds": 9})
+    assert got["share_of_c_ceiling"] == 0.93  # not the worse peer's 0.64
+    assert got["share_of_c_ceiling_first_class"] == 0.61
+    assert got["share_of_c_ceiling_by_peer"] == pytest.approx({"opensmc": 1.01, "python_control": 0.64})
