@@ -43,6 +43,15 @@ def test_one_default_for_specialize():
     assert inspect.signature(batch.run_batch).parameters["specialize"].default is DEFAULT_SPECIALIZE
 
 
+def test_the_defaults_of_a_run_are_built_once_not_per_call():
+    """The frozen defaults (reference 0, no disturbance, ideal actuator and sensor, no estimator) are shared by
+    every prepared run: building them anew was a tenth of a short run's Python time."""
+    a, b = (prepare(hosmc.inverted_pendulum(), "smc", x0=(0.1, 0.0), T=0.01, Ts=1e-3) for _ in range(2))
+    for name in ("reference", "rho", "d_u", "actuator", "sensor", "estimator"):
+        assert getattr(a, name) is getattr(b, name), name
+    assert a.reference == hosmc.constant(0.0) and a.rho == hosmc.Signal() and a.actuator == hosmc.Actuator()
+
+
 def test_unknown_keyword_is_a_type_error_not_swallowed():
     with pytest.raises(TypeError, match="x_0"):
         simulate(hosmc.inverted_pendulum(), "smc", x_0=(0.1, 0.0), T=0.1, Ts=1e-3)

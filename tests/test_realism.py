@@ -62,6 +62,29 @@ def test_noise_is_the_seeded_gaussian_stream(oscillator, zero_control):
     assert abs(np.corrcoef(n[:-1], n[1:])[0, 1]) < 0.1  # white
 
 
+def test_a_seed_is_expanded_once_and_every_state_is_a_new_array(monkeypatch):
+    """``seed_state`` is asked twice per run (validation, packing) and once per run of a study: the SeedSequence
+    of a seed is computed once per process, and each call still returns its own array (the loop advances it)."""
+    made = []
+    real = np.random.SeedSequence
+
+    def counted(*args, **kwargs):
+        made.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(np.random, "SeedSequence", counted)
+    seed = 918_273_645  # not used elsewhere in the suite: not yet expanded in this process
+    a = rng.seed_state(seed)
+    b = rng.seed_state(np.int64(seed))
+    assert len(made) == 1
+    assert a is not b and a.dtype == np.int64 and np.array_equal(a, b)
+    moduli = np.array([4294967087] * 3 + [4294944443] * 3)  # MRG32k3a's m1 and m2
+    expected = real(seed).generate_state(6, dtype=np.uint32).astype(np.int64) % moduli
+    assert np.array_equal(a, expected)
+    rng.uniform(a)  # advancing one stream leaves the next run's untouched
+    assert np.array_equal(rng.seed_state(seed), b)
+
+
 def test_noise_raises_chattering():
     """Measurement noise feeds the switching: ATOSMC's total variation of u grows with the noise level."""
     tv = []

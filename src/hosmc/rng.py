@@ -12,6 +12,7 @@ generators", Operations Research 47(1), 1999.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -29,10 +30,17 @@ _A23N = 1370589
 
 
 def seed_state(seed: int) -> np.ndarray:
-    """Six-word MRG32k3a state from an integer seed (through NumPy's SeedSequence)."""
+    """Six-word MRG32k3a state from an integer seed (through NumPy's SeedSequence); a new array every call."""
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    raw = np.random.SeedSequence(int(seed)).generate_state(6, dtype=np.uint32).astype(np.int64)
+    return np.array(_seeded(int(seed)), dtype=np.int64)
+
+
+@functools.lru_cache(maxsize=1024)
+def _seeded(seed: int) -> tuple[int, ...]:
+    # a pure function of the seed, and SeedSequence costs ~10 us: a single run asks for it twice (validation,
+    # packing) and a study of short runs once per run, mostly with few distinct seeds
+    raw = np.random.SeedSequence(seed).generate_state(6, dtype=np.uint32).astype(np.int64)
     st = np.empty(6, dtype=np.int64)
     st[:3] = raw[:3] % _M1
     st[3:] = raw[3:] % _M2
@@ -40,7 +48,7 @@ def seed_state(seed: int) -> np.ndarray:
         st[0] = 1
     if not st[3:].any():
         st[3] = 1
-    return st
+    return tuple(int(v) for v in st)
 
 
 @njit

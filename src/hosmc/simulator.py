@@ -84,6 +84,15 @@ _USER0 = int(Reason.F_RAISED)  # + 0 F, 1 G, 2 valid: the plant wrappers' error 
 _CTRL_RAISED = int(Reason.CONTROLLER_RAISED)
 
 
+#: The defaults of :func:`prepare`: frozen, so one object of each serves every run (building them anew cost about
+#: a tenth of a short run's Python time).
+_ZERO_REFERENCE = constant(0.0)
+_NO_SIGNAL = Signal()
+_IDEAL_ACTUATOR = Actuator()
+_IDEAL_SENSOR = Sensor()
+_NO_ESTIMATOR = Estimator()
+
+
 class LoopTraces(NamedTuple):
     """What the loop writes: ``sig`` (rows :data:`SIGNAL_ROWS` x samples), ``ref`` (samples x 3: ``x_d``
     and two derivatives), ``info`` (samples x controller info signals) and ``final``, the state where the
@@ -541,7 +550,7 @@ def prepare(
     ):
         raise ParameterError("simulation", "x0", "be two finite numbers (x, x_dot)", x0)
     t0 = check_number("simulation", "t0", t0)
-    reference = constant(0.0) if reference is None else reference
+    reference = _ZERO_REFERENCE if reference is None else reference
     for name, sig in (("reference", reference), ("rho", rho), ("d_u", d_u)):
         if sig is not None and not isinstance(sig, Signal):
             raise TypeError(f"simulation parameter '{name}' must be a hosmc Signal, got {type(sig).__name__}")
@@ -562,12 +571,13 @@ def prepare(
     blowup = check_number("simulation", "blowup", blowup, lo=0.0, lo_open=True, finite=False)
     if estimator is not None and not isinstance(estimator, Estimator):
         raise TypeError(f"simulation parameter 'estimator' must be a hosmc Estimator, got {type(estimator).__name__}")
-    check_measurement(controller, sensor or Sensor(), estimator or Estimator())
+    sensor = _IDEAL_SENSOR if sensor is None else sensor
+    estimator = _NO_ESTIMATOR if estimator is None else estimator
+    check_measurement(controller, sensor, estimator)
     return LoopSetup(
         plant, controller, x0, float(T), float(Ts), n_sub, n_steps, float(t0), reference,
-        Signal() if rho is None else rho, Signal() if d_u is None else d_u,
-        Actuator() if actuator is None else actuator, Sensor() if sensor is None else sensor,
-        int(seed), float(blowup), Estimator() if estimator is None else estimator,
+        _NO_SIGNAL if rho is None else rho, _NO_SIGNAL if d_u is None else d_u,
+        _IDEAL_ACTUATOR if actuator is None else actuator, sensor, int(seed), float(blowup), estimator,
     )  # fmt: skip
 
 
