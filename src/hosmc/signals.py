@@ -729,9 +729,10 @@ def signal_pulse_average(sig: np.ndarray, ta: float, tb: float) -> float:
 
 
 @njit
-def signal_point(sig: np.ndarray, t: float) -> float:
-    """Point value, pulses included (recorded in traces)."""
-    y = signal_smooth(sig, t)
+def signal_pulses_onto(sig: np.ndarray, t: float, y: float) -> float:
+    """``y`` plus, in order, the magnitude of each pulse of a packed signal that is on at ``t``: the point value
+    of a signal whose smooth part at ``t`` is ``y`` (a loop that has that part already need not compute it
+    again)."""
     j0 = _pulse_count_at(sig)
     for i in range(int(sig[j0])):
         mag, start, dur = _pulse(sig, j0, i)
@@ -740,15 +741,24 @@ def signal_point(sig: np.ndarray, t: float) -> float:
     return y
 
 
-#: :func:`signal_smooth`, :func:`signal_pulse_average` and :func:`signal_point`, the same functions compiled to be
-#: inlined (numba ``inline="always"``) for the loop of plants with several axes, which evaluates them (n + m) times
-#: at each RK4 stage: one implementation, compiled two ways (inlined into the scalar loop they made its specialised
-#: form about 3 % slower; called from the vector loop they cost a call with an array struct each time).
+@njit
+def signal_point(sig: np.ndarray, t: float) -> float:
+    """Point value, pulses included (recorded in traces)."""
+    return signal_pulses_onto(sig, t, signal_smooth(sig, t))
+
+
+#: :func:`signal_smooth`, :func:`signal_pulse_average`, :func:`signal_point` and :func:`signal_pulses_onto`, the same
+#: functions compiled to be inlined (numba ``inline="always"``) for the compiled loops (the scalar loop, and the loop
+#: of plants with several axes, which evaluates them (n + m) times at each RK4 stage): one implementation, compiled
+#: two ways. Called, each cost a call with an array struct (seven words) and kept the compiler from merging or
+#: hoisting anything across it: the scalar loops ran measurably slower so (benchmarks/ab.py).
 signal_smooth_inline = njit(getattr(signal_smooth, "py_func", signal_smooth), cache=False, inline="always")
 signal_pulse_average_inline = njit(
     getattr(signal_pulse_average, "py_func", signal_pulse_average), cache=False, inline="always"
 )
 signal_point_inline = njit(getattr(signal_point, "py_func", signal_point), cache=False, inline="always")
+signal_pulses_onto_inline = njit(getattr(signal_pulses_onto, "py_func", signal_pulses_onto), cache=False,
+                                 inline="always")
 
 
 @njit

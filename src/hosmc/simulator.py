@@ -56,7 +56,10 @@ from .loop_table import INPUTS, LoopInputs, with_controller_counter, with_error_
 from .plant import N_ERROR_SLOTS, Plant
 from .realism import Actuator, Estimator, Sensor, actuator_memory
 from .results import Reason, SimResult, Status
-from .signals import NO_PULSES, Signal, constant, reference_eval, signal_point, signal_pulse_average, signal_smooth
+from .signals import NO_PULSES, Signal, constant, reference_eval
+from .signals import signal_pulse_average_inline as signal_pulse_average
+from .signals import signal_pulses_onto_inline as signal_pulses_onto
+from .signals import signal_smooth_inline as signal_smooth
 from .stages import faults, lag_stages, limit, measure, observe, stuck_at
 from .validation import MAX_SUBSTEPS, InputError, ParameterError, check_number
 
@@ -203,6 +206,10 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         # 1b-2. estimator -> nominal model at what the controller sees (hosmc.stages.observe), the reference
         xh, xdh, Fn, Gn = observe(F, G, p_nom, est, z, k == 0, t, Ts, mx, mxd)
         r0, r1, r2 = reference_eval(ref, t)
+        # the smooth disturbances at t_k: recorded (with their pulses) and the first RK4 stage's (t + 0 h is t bit
+        # for bit, as t is never -0.0: t0 + 0 Ts is +0.0 for t0 = -0.0)
+        rho_a = signal_smooth(rho, t)
+        du_a = signal_smooth(du, t)
         # 3. controller
         if k < n_steps:
             u = ctrl(cp, cstate, t, Ts, xh, xdh, r0, r1, r2, Fn, Gn, u_c, info)
@@ -253,8 +260,8 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
         T_u[k] = u
         T_ua[k] = ua
         T_ul[k] = u_c
-        T_rho[k] = signal_point(rho, t)
-        T_du[k] = signal_point(du, t)
+        T_rho[k] = signal_pulses_onto(rho, t, rho_a)  # signal_point(rho, t)
+        T_du[k] = signal_pulses_onto(du, t, du_a)
         if code != _OK or not (math.isfinite(u) and math.isfinite(ua)):
             final[0] = x
             final[1] = xd
@@ -274,35 +281,41 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
             pr = signal_pulse_average(rho, ta, tb)
             pd = signal_pulse_average(du, ta, tb)
             tm = ta + 0.5 * h
+            # the smooth disturbances at the middle of the sub-step serve the second and the third stage, those at
+            # its end the fourth and the next sub-step's first (the same arguments, so the same bits)
+            du_m = signal_smooth(du, tm)
+            rho_m = signal_smooth(rho, tm)
+            du_b = signal_smooth(du, tb)
+            rho_b = signal_smooth(rho, tb)
             # x'' = F + G (u_a + d_u) + rho at each RK4 stage, written out: passing the plant functions on
             # to a second jitted function kept it from being inlined and made every stage a slow generic
             # call (the cached first-class-function loop ran 2.5x slower).
             k1x = xd
             k1v = (
                 F(ta, x, xd, p_true)
-                + G(ta, x, xd, p_true) * (ua_a + signal_smooth(du, ta) + pd)
-                + signal_smooth(rho, ta)
+                + G(ta, x, xd, p_true) * (ua_a + du_a + pd)
+                + rho_a
                 + pr
             )
             k2x = xd + 0.5 * h * k1v
             k2v = (
                 F(tm, x + 0.5 * h * k1x, k2x, p_true)
-                + G(tm, x + 0.5 * h * k1x, k2x, p_true) * (ua_m + signal_smooth(du, tm) + pd)
-                + signal_smooth(rho, tm)
+                + G(tm, x + 0.5 * h * k1x, k2x, p_true) * (ua_m + du_m + pd)
+                + rho_m
                 + pr
             )
             k3x = xd + 0.5 * h * k2v
             k3v = (
                 F(tm, x + 0.5 * h * k2x, k3x, p_true)
-                + G(tm, x + 0.5 * h * k2x, k3x, p_true) * (ua_m + signal_smooth(du, tm) + pd)
-                + signal_smooth(rho, tm)
+                + G(tm, x + 0.5 * h * k2x, k3x, p_true) * (ua_m + du_m + pd)
+                + rho_m
                 + pr
             )
             k4x = xd + h * k3v
             k4v = (
                 F(tb, x + h * k3x, k4x, p_true)
-                + G(tb, x + h * k3x, k4x, p_true) * (ua_b + signal_smooth(du, tb) + pd)
-                + signal_smooth(rho, tb)
+                + G(tb, x + h * k3x, k4x, p_true) * (ua_b + du_b + pd)
+                + rho_b
                 + pr
             )
             xn = x + (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
@@ -318,6 +331,9 @@ def _closed_loop(F, G, valid, ctrl, inp, tr):
                 return _STATE, k + 1, tb
             x = xn
             xd = xdn
+            # the next sub-step starts at this one's end, t + (i + 1) h: the same expression, so the same bits
+            rho_a = rho_b
+            du_a = du_b
             if valid(tb, x, xd, p_true) < 0.5:
                 final[0] = x
                 final[1] = xd
