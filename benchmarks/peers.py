@@ -327,7 +327,7 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
             case["speedup_first_class_vs_python_control_continuous"] = sp["python_control_continuous"]["first_class"]
             case["ceiling_vs_opensmc"] = sp["opensmc"]["c_reference"]
             case["ceiling_vs_python_control"] = sp["python_control"]["c_reference"]
-            case["c_share_paired"] = c_share_paired(ctrl, T_full, Ts, exe, c_stdin, reps_fast)
+            case["c_share_paired"] = c_share_paired(ctrl, T_full, Ts, exe, reps_fast)
             case.update(ceiling_shares(sp, case["c_share_paired"]))
             case["paired_speedups"] = paired
             med = {k: v["median"] for k, v in times.items()}
@@ -360,20 +360,24 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
     return out
 
 
-def c_share_paired(ctrl: str, T: float, Ts: float, exe: Path, c_stdin: str, rounds: int) -> dict[str, Any]:
+#: Back-to-back runs of each side in a round of :func:`c_share_paired` (the C program repeats one more, dropped).
+SHARE_REPEATS = 3
+
+
+def c_share_paired(ctrl: str, T: float, Ts: float, exe: Path, rounds: int) -> dict[str, Any]:
     """C's run time over hosmc's in one configuration, measured directly: ``rounds`` interleaved rounds of the C
-    program (3 internal repeats, the first dropped), hosmc's default loop and its first-class loop (the order of
-    the two alternating), and per loop the median over the rounds of C / hosmc within a round (both under the
-    same load). No peer run enters it, so the peers' own noise does not either."""
+    program, hosmc's default loop and its first-class loop (the order of the two alternating), each side the
+    fastest of :data:`SHARE_REPEATS` back-to-back runs (a 10,000-step run lasts a few time slices of a loaded
+    machine: one preemption doubles it), and per loop the median over the rounds of C / hosmc within a round
+    (both under the same load). No peer run enters it, so the peers' own noise does not either."""
+    c_stdin = c_input(_setup(ctrl, T, Ts), "traces", SHARE_REPEATS + 1)  # the first repeat is a warm-up
     ratios: dict[str, list[float]] = {"default": [], "first_class": []}
     loops = (("default", None), ("first_class", False))
     for i in range(rounds):
-        c = statistics.median(run_c(exe, c_stdin)["times_s"][1:])
+        c = min(run_c(exe, c_stdin)["times_s"][1:])
         for loop, spec in loops if i % 2 == 0 else loops[::-1]:
-            t0 = time.perf_counter()
-            hosmc_run(ctrl, T, Ts, spec)
-            ratios[loop].append(c / (time.perf_counter() - t0))
-    return {"rounds": rounds, **{k: statistics.median(v) for k, v in ratios.items()},
+            ratios[loop].append(c / min(_timed(lambda spec=spec: hosmc_run(ctrl, T, Ts, spec), SHARE_REPEATS, 0)[0]))
+    return {"rounds": rounds, "repeats": SHARE_REPEATS, **{k: statistics.median(v) for k, v in ratios.items()},
             "ratios": ratios}  # fmt: skip
 
 

@@ -218,7 +218,8 @@ def _section_peers(r: dict[str, Any]) -> list[str]:
             share = f"(speed-up / ceiling, i.e. C's time over hosmc's): {by_peer}."
         else:
             share = (f"(C's time over hosmc's, measured directly: the median over {cp['rounds']} interleaved rounds "
-                     f"of C's run / hosmc's run in the same round): **{cp['default']:.2f}** default, "
+                     f"of C's run / hosmc's run in the same round, each the fastest of {cp.get('repeats', 2)} "
+                     f"back-to-back runs): **{cp['default']:.2f}** default, "
                      f"{cp['first_class']:.2f} first-class. The same ratio from the speed-ups, (peer / hosmc) / "
                      f"(peer / C), where the peer's few runs enter twice: {by_peer}.")  # fmt: skip
         L += [f"The C reference gives hosmc's IAE bit for bit: {c['c_reference_iae_equal']}. Ceiling (the C loop's "
