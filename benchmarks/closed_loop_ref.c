@@ -65,10 +65,10 @@ static double pendulum_valid(double t, double x, double xd, const double *p) {
 
 /* ---- hosmc.simulator._accel and _closed_loop ---- */
 
-static double accel(const double *p, double t, double x, double xd, double u, const double *rho, const double *du,
+/* rho_s, du_s: the smooth disturbances at t, evaluated once per distinct time by the caller as hosmc's loop does */
+static double accel(const double *p, double t, double x, double xd, double u, double rho_s, double du_s,
                     double pa_rho, double pa_du) {
-    return pendulum_F(t, x, xd, p) + pendulum_G(t, x, xd, p) * (u + signal_smooth(du, t) + pa_du) +
-           signal_smooth(rho, t) + pa_rho;
+    return pendulum_F(t, x, xd, p) + pendulum_G(t, x, xd, p) * (u + du_s + pa_du) + rho_s + pa_rho;
 }
 
 typedef struct {
@@ -103,6 +103,8 @@ static inline __attribute__((always_inline)) outcome closed_loop(step_fn step, i
         double mx = x, mxd = xd; /* ideal sensor */
         double r0, r1, r2;
         reference_eval(ref, t, &r0, &r1, &r2);
+        /* the smooth disturbances at t_k: the trace's and the first RK4 stage's (t + 0 h is t) */
+        double rho_a = signal_smooth(rho, t), du_a = signal_smooth(du, t);
         double Fn = pendulum_F(t, mx, mxd, p_nom);
         double Gn = pendulum_G(t, mx, mxd, p_nom);
         double *info = T->info ? T->info + k * n_info : info_scratch;
@@ -146,8 +148,8 @@ static inline __attribute__((always_inline)) outcome closed_loop(step_fn step, i
             T->ref[3 * k + 2] = r2;
             T->u[k] = u;
             T->ua[k] = ua;
-            T->rho[k] = signal_point(rho, t);
-            T->du[k] = signal_point(du, t);
+            T->rho[k] = signal_pulses_onto(rho, t, rho_a);
+            T->du[k] = signal_pulses_onto(du, t, du_a);
         } else {
             /* same trapezoid as hosmc.metrics._integrals, sample by sample */
             double e = fabs(x - r0);
@@ -168,16 +170,21 @@ static inline __attribute__((always_inline)) outcome closed_loop(step_fn step, i
             double pr = signal_pulse_average(rho, ta, tb);
             double pd = signal_pulse_average(du, ta, tb);
             double tm = ta + 0.5 * h;
+            /* the middle of the sub-step serves stages 2 and 3, its end stage 4 and the next sub-step's first */
+            double du_m = signal_smooth(du, tm), rho_m = signal_smooth(rho, tm);
+            double du_b = signal_smooth(du, tb), rho_b = signal_smooth(rho, tb);
             double k1x = xd;
-            double k1v = accel(p_true, ta, x, xd, ua, rho, du, pr, pd);
+            double k1v = accel(p_true, ta, x, xd, ua, rho_a, du_a, pr, pd);
             double k2x = xd + 0.5 * h * k1v;
-            double k2v = accel(p_true, tm, x + 0.5 * h * k1x, k2x, ua, rho, du, pr, pd);
+            double k2v = accel(p_true, tm, x + 0.5 * h * k1x, k2x, ua, rho_m, du_m, pr, pd);
             double k3x = xd + 0.5 * h * k2v;
-            double k3v = accel(p_true, tm, x + 0.5 * h * k2x, k3x, ua, rho, du, pr, pd);
+            double k3v = accel(p_true, tm, x + 0.5 * h * k2x, k3x, ua, rho_m, du_m, pr, pd);
             double k4x = xd + h * k3v;
-            double k4v = accel(p_true, tb, x + h * k3x, k4x, ua, rho, du, pr, pd);
+            double k4v = accel(p_true, tb, x + h * k3x, k4x, ua, rho_b, du_b, pr, pd);
             x = x + (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
             xd = xd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            rho_a = rho_b;
+            du_a = du_b;
             if (!(isfinite(x) && isfinite(xd)) || fabs(x) > blowup || fabs(xd) > blowup) {
                 out.status = DIVERGED;
                 stop = 1;

@@ -81,8 +81,8 @@ static double signal_pulse_average(const double *sig, double ta, double tb) {
     return acc / (tb - ta);
 }
 
-static double signal_point(const double *sig, double t) {
-    double y = signal_smooth(sig, t);
+/* y (the smooth part at t) plus the pulses that are on at t: hosmc.signals.signal_pulses_onto */
+static double signal_pulses_onto(const double *sig, double t, double y) {
     int ns = (int)sig[1];
     int j0 = 2 + 3 * ns;
     int npl = (int)sig[j0];
@@ -92,6 +92,8 @@ static double signal_point(const double *sig, double t) {
     }
     return y;
 }
+
+static double signal_point(const double *sig, double t) { return signal_pulses_onto(sig, t, signal_smooth(sig, t)); }
 
 static void reference_eval(const double *sig, double t, double *r0, double *r1, double *r2) {
     double a0 = sig[0], a1 = 0.0, a2 = 0.0;
