@@ -227,3 +227,27 @@ def test_a_resumed_sweep_does_not_validate_every_sample_again(tmp_path, monkeypa
     f.write_text(SMALL.replace("SEED", "2"))
     assert main(argv) == 2 and calls == [4, 4]
     assert "holds a different study" in capsys.readouterr().err
+
+
+def test_preparing_a_chunk_draws_and_copies_each_sample_once(monkeypatch):
+    """The coordinator prepares the next chunk while the workers simulate, and on every core in use its work
+    is taken from theirs: a sample's draws are made once (for its scenario and its columns) and its document
+    is copied once (the copy the overrides go into is the one the scenario keeps)."""
+    import copy
+
+    from hosmc.study import executors
+    from hosmc.study.spec import Vary
+
+    study = million(samples=12, validate=False)
+    want = executors._prepare_chunk(study, 0, 12)
+    draws, copies = [], []
+    real_draw, real_copy = Vary.draw, copy.deepcopy
+    monkeypatch.setattr(Vary, "draw", lambda self, *a: draws.append(self.key) or real_draw(self, *a))
+    monkeypatch.setattr(copy, "deepcopy", lambda *a, **k: copies.append(1) or real_copy(*a, **k))
+    got = executors._prepare_chunk(study, 0, 12)
+    assert len(draws) == 12 * len(study.vary)
+    assert len(copies) == 12
+    assert got.cols.keys() == want.cols.keys()  # the same values, in the same columns
+    assert all(np.array_equal(got.cols[k], want.cols[k]) for k in want.cols)
+    assert [s.controller for s in got.setups] == [s.controller for s in want.setups]
+    assert study.sample(5)[0] == study.sample_values(5) and study.sample(5)[1].document == study.scenario(5).document

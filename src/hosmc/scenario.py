@@ -931,14 +931,16 @@ def _vector_scenario(
     )  # fmt: skip
 
 
-def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
+def parse_scenario(doc: dict[str, Any], source: str = "<scenario>", *, owned: bool = False) -> Scenario:
     """Validate a scenario document (a dict as read from TOML) into a :class:`Scenario`.
 
     ``doc`` must be resolved (:func:`load_document` follows ``base``); a ``base`` key left in it is an
-    error rather than silently ignored.
+    error rather than silently ignored. The scenario keeps a copy of ``doc``; with ``owned``, ``doc`` is a
+    copy the caller made for this call alone (a study's sample) and is kept as it is, not copied again.
     """
     src = source
-    doc = copy.deepcopy(doc)
+    if not owned:
+        doc = copy.deepcopy(doc)
     if "base" in doc:
         raise ScenarioError(src, "base", "must be resolved before validation (read the file with load_document)",
                             doc["base"])  # fmt: skip

@@ -42,11 +42,11 @@ def _prepare_chunk(study: Study, start: int, stop: int) -> _Chunk:
     setups = []
     specs = []
     values: dict[str, list[Any]] = {v.key: [] for v in study.vary}
-    cache: dict[int, tuple[Scenario, dict[str, Any]]] = {}
+    cache: dict[int, tuple[dict[str, Any], Scenario]] = {}
     for j, c in zip(samples.tolist(), cidx.tolist(), strict=True):
         if j not in cache:
-            cache = {j: (study.scenario(j), study.sample_values(j))}  # runs are sample-major: keep one
-        sc, vals = cache[j]
+            cache = {j: study.sample(j)}  # runs are sample-major: keep one
+        vals, sc = cache[j]
         setups.append(sc.setup(study.controllers[c]))
         specs.append(sc.metrics)
         for k, v in vals.items():

@@ -217,10 +217,15 @@ class Study:
 
     def scenario(self, j: int) -> Scenario:
         """The parsed scenario of sample ``j``."""
+        return self.sample(j)[1]
+
+    def sample(self, j: int) -> tuple[dict[str, Any], Scenario]:
+        """:meth:`sample_values` and :meth:`scenario` of sample ``j``, its draws made once."""
+        values = self.sample_values(j)
         doc = copy.deepcopy(self.document)
-        for k, v in self.sample_values(j).items():
+        for k, v in values.items():
             apply_override(doc, k, v, self.source)
-        return parse_scenario(doc, self.source)
+        return values, parse_scenario(doc, self.source, owned=True)  # the copy is this sample's alone
 
     def describe(self) -> dict[str, Any]:
         """Plain data: everything that determines the runs (hashed into :attr:`hash`)."""
