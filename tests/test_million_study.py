@@ -251,3 +251,27 @@ def test_preparing_a_chunk_draws_and_copies_each_sample_once(monkeypatch):
     assert all(np.array_equal(got.cols[k], want.cols[k]) for k in want.cols)
     assert [s.controller for s in got.setups] == [s.controller for s in want.setups]
     assert study.sample(5)[0] == study.sample_values(5) and study.sample(5)[1].document == study.scenario(5).document
+
+
+def test_the_next_chunk_simulates_while_a_chunk_file_is_written(tmp_path, monkeypatch):
+    """The local pipeline queues a prepared chunk before it awaits the one ahead: when a chunk's results come
+    back, the helper goes on to the next chunk at once, and writing the chunk file (Parquet, checksum, fsync)
+    happens meanwhile instead of holding every core idle between two chunks."""
+    import threading
+
+    from hosmc.study import executors
+
+    study = million(samples=120, chunk_size=40, validate=False)
+    ref = run_sweep(study, tmp_path / "ref", workers=1, progress=False, plots=False)
+    started = {a: threading.Event() for a in (0, 40, 80)}
+    real = executors._compute_chunk
+    monkeypatch.setattr(executors, "_compute_chunk", lambda ch, *a: started[ch.start].set() or real(ch, *a))
+    seen = []
+
+    def on_chunk(a, b):  # called once chunk [a, b) is on disk, in the coordinator's thread
+        if b < 120:
+            seen.append((a, started[b].wait(timeout=20.0)))
+
+    res = run_sweep(study, tmp_path / "run", workers=1, progress=False, plots=False, on_chunk=on_chunk)
+    assert seen == [(0, True), (40, True)]
+    assert res.runs.read_bytes() == ref.runs.read_bytes()

@@ -122,16 +122,29 @@ def _run_local(
     finished: Callable[[int, int, dict[str, Any]], None],
 ) -> None:
     """Chunks in order, pipelined: the next chunk's scenarios are parsed (Python) while the current one is
-    simulated (compiled, in a helper thread, without the GIL); results are written in order."""
+    simulated (compiled, in a helper thread, without the GIL); results are written in order.
+
+    A prepared chunk is queued before the one ahead of it is awaited, so the helper goes on to it the moment
+    that one is simulated: the chunk file is written while the next chunk runs, not between them. At most
+    two chunks are prepared at a time (one simulating, one queued or being parsed)."""
     with ThreadPoolExecutor(1, thread_name_prefix="hosmc-sweep") as pool:
         running: tuple[int, int, Any] | None = None
-        for a, b in todo:
-            ch = _prepare_chunk(study, a, b)
+        submitted: list[Any] = []
+        try:
+            for a, b in todo:
+                ch = _prepare_chunk(study, a, b)
+                queued = (a, b, pool.submit(_compute_chunk, ch, workers, specialize, study.metric_columns))
+                submitted = [queued[2]] + ([running[2]] if running is not None else [])
+                del ch
+                if running is not None:
+                    finished(running[0], running[1], running[2].result())
+                running = queued
             if running is not None:
                 finished(running[0], running[1], running[2].result())
-            running = (a, b, pool.submit(_compute_chunk, ch, workers, specialize, study.metric_columns))
-        if running is not None:
-            finished(running[0], running[1], running[2].result())
+        except BaseException:
+            for fut in submitted:
+                fut.cancel()  # an interrupted sweep starts no queued chunk (the one simulating runs to its end)
+            raise
 
 
 def check_backend(backend: str, scheduler: str | None, workers: int | None) -> None:
