@@ -401,3 +401,27 @@ def test_the_lagrangian_kernel_builds_its_matrix_view_without_a_runtime_reshape(
         pytest.skip("plain-Python kernels")
     ir = "".join(lagrangian.kernels.dynamics.inspect_llvm().values())
     assert "numba_attempt_nocopy_reshape" not in ir
+
+
+# -- the kernels' shape in the loops --------------------------------------------------------------------------
+def test_the_kernels_are_inlined_where_the_loops_call_them(general, lagrangian):
+    # a call of a compiled function that takes seven arrays costs more than the crane's whole solve: the loops
+    # that have the kernels as globals (the cached specialised loops) get their bodies inlined (numba IR)
+    from hosmc import _jit
+
+    if not _jit.JIT_ENABLED:
+        pytest.skip("plain-Python kernels")
+    for plant in (general, lagrangian):
+        assert plant.kernels.dynamics.targetoptions.get("inline") == "always"
+        assert plant.compile(check=False).dynamics.targetoptions.get("inline") == "always"
+
+
+def test_the_lagrangian_kernel_of_a_few_axes_keeps_no_pivot_rows_in_memory(lagrangian):
+    # n <= UNROLL_MAX_N: the solve written out for the plant's sizes (hosmc.linalg.unrolled_lu_solver), its
+    # pivots and factors locals; the general solves store the pivot rows as floats and convert them back
+    from hosmc import _jit
+
+    if not _jit.JIT_ENABLED:
+        pytest.skip("plain-Python kernels")
+    ir = "".join(lagrangian.kernels.dynamics.inspect_llvm().values())
+    assert "fptosi" not in ir

@@ -51,7 +51,7 @@ import numpy as np
 
 from . import _jit
 from .borrow import borrowed, borrowed_as
-from .linalg import SINGULAR_TOL, lu_factor, lu_solve, lu_solve_columns
+from .linalg import SINGULAR_TOL, UNROLL_MAX_N, lu_factor, lu_solve, lu_solve_columns, unrolled_lu_solver
 from .plant import (
     N_ERROR_SLOTS,
     PlantFunctionError,
@@ -237,15 +237,45 @@ def _general_dynamics(view: Callable, call_F: Callable, call_G: Callable, n: int
             _fill1(F, math.nan)
             _fill2(G, math.nan)
 
-    return _jit.njit(dynamics, cache=False)
+    # inlined into the loops that have it as a global, as the Lagrangian kernel (_lagrangian_dynamics)
+    return _jit.njit(dynamics, cache=False, inline="always")
+
+
+@_jit.njit(inline="always")
+def _factor_solve(A: np.ndarray, piv: np.ndarray, b: np.ndarray, B: np.ndarray) -> bool:
+    """``A`` factored in place (pivots in ``piv``), ``b`` and ``B`` solved in place; False when singular."""
+    if not lu_factor(A, piv, SINGULAR_TOL):
+        return False
+    lu_solve(A, piv, b)
+    lu_solve_columns(A, piv, B)
+    return True
+
+
+def _model_solver(n: int, m: int) -> Callable:
+    """``solve(A, piv, b, B) -> bool`` of the Lagrangian kernel: :func:`_factor_solve`, or for ``n <=
+    UNROLL_MAX_N`` the same solve written out for these sizes (:func:`hosmc.linalg.unrolled_lu_solver`; ``A``
+    read, ``piv`` unused)."""
+    if n > UNROLL_MAX_N:
+        return _factor_solve
+    unrolled = unrolled_lu_solver(n, m)
+
+    def solve(A, piv, b, B):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202, ARG001 - numba types
+        return unrolled(A, b, B, SINGULAR_TOL)
+
+    return _jit.njit(solve, cache=False, inline="always")
 
 
 def _lagrangian_dynamics(
     view: Callable, call_M: Callable, call_h: Callable, call_B: Callable, n: int, m: int
 ) -> Callable:
     """The kernel of the Lagrangian form: ``M``, ``h``, ``B`` from the user's functions (``M`` and its pivots
-    in ``W``, ``h`` in ``F``, ``B`` in ``G``), then ``F = -M^{-1} h``, ``G = M^{-1} B`` in place."""
+    in ``W``, ``h`` in ``F``, ``B`` in ``G``), then ``F = -M^{-1} h``, ``G = M^{-1} B`` in place: for ``n <=
+    UNROLL_MAX_N`` by the solver written out for these sizes (:func:`hosmc.linalg.unrolled_lu_solver`: the same
+    operations, every entry a local), else by :func:`~hosmc.linalg.lu_factor` and the solves. Compiled with
+    ``inline="always"``: the loops that call it with the kernel as a global (the cached specialised loops) have its
+    body in theirs (the call of a function that takes seven arrays costs more than the crane's whole solve)."""
     nn = n * n
+    solve = _model_solver(n, m)
 
     def dynamics(t, q, qd, p, F, G, W):  # type: ignore[no-untyped-def]
         # borrowed, with the plant's sizes as constants (hosmc.borrow): no reference counts, no bounds to test
@@ -260,17 +290,15 @@ def _lagrangian_dynamics(
         _fill2(G, 0.0)
         ok = call_M(t, q, qd, v, Mw, p) and call_h(t, q, qd, v, F, p) and call_B(t, q, qd, v, G, p)
         if ok:
-            ok = lu_factor(Mw, piv, SINGULAR_TOL)
+            ok = solve(Mw, piv, F, G)
         if not ok:
             _fill1(F, math.nan)
             _fill2(G, math.nan)
             return
-        lu_solve(Mw, piv, F)
         for i in range(n):
             F[i] = -F[i]
-        lu_solve_columns(Mw, piv, G)
 
-    return _jit.njit(dynamics, cache=False)
+    return _jit.njit(dynamics, cache=False, inline="always")
 
 
 def _labels(plant: str, what: str, given: Any, default: tuple[str, ...]) -> tuple[str, ...]:
