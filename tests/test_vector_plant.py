@@ -3,6 +3,7 @@ counters of the compiled dynamics kernel, and the same kernels as plain Python (
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -425,3 +426,10 @@ def test_the_lagrangian_kernel_of_a_few_axes_keeps_no_pivot_rows_in_memory(lagra
         pytest.skip("plain-Python kernels")
     ir = "".join(lagrangian.kernels.dynamics.inspect_llvm().values())
     assert "fptosi" not in ir
+
+
+def test_one_view_class_per_parameter_class(lagrangian):
+    # the attribute view of the parameters is built once per dataclass, not on every construction of a plant
+    other = lagrangian.with_true(b=1.5)
+    assert other._view_type() is lagrangian._view_type()
+    assert other._view_type()._fields == tuple(f.name for f in dataclasses.fields(Params))

@@ -103,6 +103,8 @@ class VectorPlantKernels:
 
 
 _KERNEL_CACHE: dict[tuple[Any, ...], VectorPlantKernels] = {}
+#: The parameters' attribute view (namedtuple) class of each parameter dataclass (VectorPlant._view_type).
+_VIEW_TYPES: dict[type, type] = {}
 
 _ARR1 = numba.types.float64[::1]
 _ARR2 = numba.types.float64[:, ::1]
@@ -438,8 +440,14 @@ class VectorPlant:
 
     # -- checks and kernels --------------------------------------------------------------------
     def _view_type(self) -> type:
-        names = [f.name for f in dataclasses.fields(self.params)]
-        return namedtuple(f"{type(self.params).__name__}Tuple", names)  # noqa: PYI024
+        """The attribute view of the parameters: one namedtuple class per parameter dataclass (a new class on
+        every construction cost an eighth of the Python work of a run of the arm)."""
+        cls = type(self.params)
+        names = tuple(f.name for f in dataclasses.fields(self.params))
+        hit = _VIEW_TYPES.get(cls)
+        if hit is None or hit._fields != names:  # a class redefined under the same identity: its own view
+            hit = _VIEW_TYPES[cls] = namedtuple(f"{cls.__name__}Tuple", names)  # noqa: PYI024
+        return hit
 
     def check(self, t: float = 0.0, q: Any = None, q_dot: Any = None) -> None:
         """Call each user function once in plain Python at ``(t, q, q_dot)`` (default zeros; true parameters)
