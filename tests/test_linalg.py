@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hosmc import _jit
-from hosmc.linalg import SINGULAR_TOL, UNROLL_MAX_N, lu_factor, lu_solve, lu_solve_columns, unrolled_lu_solver
+from hosmc.linalg import SINGULAR_TOL, lu_factor, lu_solve, lu_solve_columns
 
 # the same functions compiled and as plain Python (py_func: the source numba compiled)
 PATHS = {"compiled": (lu_factor, lu_solve, lu_solve_columns)}
@@ -103,50 +103,3 @@ def test_non_finite_entries_are_refused(path, bad, where):
     A[where] = bad
     assert factor(A, np.zeros(3), SINGULAR_TOL) is False
 
-
-def _general(A: np.ndarray, b: np.ndarray, B: np.ndarray, tol: float) -> tuple[bool, np.ndarray, np.ndarray]:
-    """lu_factor, lu_solve and lu_solve_columns on copies: the reference of the unrolled solver."""
-    LU, piv, x, X = A.copy(), np.zeros(A.shape[0]), b.copy(), B.copy()
-    if not lu_factor(LU, piv, tol):
-        return False, b, B
-    lu_solve(LU, piv, x)
-    lu_solve_columns(LU, piv, X)
-    return True, x, X
-
-
-def _matrices(rng: np.random.Generator, n: int) -> list[np.ndarray]:
-    """Random matrices (pivoting at every step likely), one with a tie of pivots, singular and non-finite ones."""
-    out = [rng.standard_normal((n, n)) * 10.0 ** rng.integers(-3, 4) for _ in range(30)]
-    tie = rng.standard_normal((n, n))
-    tie[:, 0] = 1.0  # every row a candidate pivot of equal size: the first wins
-    nan, inf, zero = np.eye(n), np.eye(n), np.zeros((n, n))
-    nan[n - 1, 0], inf[0, n - 1] = np.nan, np.inf
-    return [*out, tie, nan, inf, zero, np.ones((n, n))]
-
-
-@pytest.mark.parametrize("n", range(1, UNROLL_MAX_N + 1))
-@pytest.mark.parametrize("m", [1, 2, 3])
-@pytest.mark.parametrize("compiled", [True, False] if _jit.JIT_ENABLED else [False])
-def test_the_unrolled_solver_gives_the_general_solves_bits(n, m, compiled):
-    # the same pivots, the same singular test, the same floating-point operations in the same order: the same
-    # bits as lu_factor + lu_solve + lu_solve_columns (the Lagrangian plants' kernel uses it for these sizes)
-    solve = unrolled_lu_solver(n, m)
-    solve = solve if compiled else getattr(solve, "py_func", solve)
-    rng = np.random.default_rng(10 * n + m)
-    for A in _matrices(rng, n):
-        b, B = rng.standard_normal(n), rng.standard_normal((n, m))
-        ok, x, X = _general(A, b, B, SINGULAR_TOL)
-        A0, x2, X2 = A.copy(), b.copy(), B.copy()
-        assert solve(A, x2, X2, SINGULAR_TOL) is ok
-        np.testing.assert_array_equal(A, A0)  # read, not overwritten
-        if ok:
-            assert x2.tobytes() == x.tobytes() and X2.tobytes() == X.tobytes()
-        else:  # refused: the right-hand sides untouched
-            assert x2.tobytes() == b.tobytes() and X2.tobytes() == B.tobytes()
-
-
-def test_the_unrolled_solver_is_built_once_per_size_and_refuses_large_n():
-    assert unrolled_lu_solver(2, 1) is unrolled_lu_solver(2, 1)
-    assert unrolled_lu_solver(2, 1) is not unrolled_lu_solver(2, 2)
-    with pytest.raises(ValueError, match="n must be in 1..4"):
-        unrolled_lu_solver(UNROLL_MAX_N + 1, 1)

@@ -417,17 +417,6 @@ def test_the_kernels_are_inlined_where_the_loops_call_them(general, lagrangian):
         assert plant.compile(check=False).dynamics.targetoptions.get("inline") == "always"
 
 
-def test_the_lagrangian_kernel_of_a_few_axes_keeps_no_pivot_rows_in_memory(lagrangian):
-    # n <= UNROLL_MAX_N: the solve written out for the plant's sizes (hosmc.linalg.unrolled_lu_solver), its
-    # pivots and factors locals; the general solves store the pivot rows as floats and convert them back
-    from hosmc import _jit
-
-    if not _jit.JIT_ENABLED:
-        pytest.skip("plain-Python kernels")
-    ir = "".join(lagrangian.kernels.dynamics.inspect_llvm().values())
-    assert "fptosi" not in ir
-
-
 def test_one_view_class_per_parameter_class(lagrangian):
     # the attribute view of the parameters is built once per dataclass, not on every construction of a plant
     other = lagrangian.with_true(b=1.5)

@@ -34,7 +34,6 @@ array([1., 1.])
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
@@ -182,71 +181,3 @@ def lu_solve_columns(A: np.ndarray, piv: np.ndarray, B: np.ndarray) -> None:
                 s -= A[i, j] * B[j, c]
             B[i, c] = s / A[i, i]
 
-
-_UNROLLED: dict[tuple[int, int], Any] = {}
-
-#: The largest ``n`` :func:`unrolled_lu_solver` writes out (its code grows as ``n^3``).
-UNROLL_MAX_N = 4
-
-
-def _unrolled_source(n: int, m: int) -> str:
-    """The source of ``solve(A, b, B, tol) -> bool`` for :func:`unrolled_lu_solver`: every entry a local."""
-    a = [[f"a{i}_{j}" for j in range(n)] for i in range(n)]
-    rhs = [[f"b{i}"] + [f"c{i}_{c}" for c in range(m)] for i in range(n)]  # b, then the columns of B
-    ln = ["def solve(A, b, B, tol):"]
-    ln += [f"    {a[i][j]} = A[{i}, {j}]" for i in range(n) for j in range(n)]
-    ln += [f"    {rhs[i][0]} = b[{i}]" for i in range(n)]
-    ln += [f"    {rhs[i][c + 1]} = B[{i}, {c}]" for i in range(n) for c in range(m)]
-    ln.append("    amax = 0.0")
-    for i in range(n):
-        for j in range(n):
-            ln += [f"    x = abs({a[i][j]})", "    if not math.isfinite(x):", "        return False",
-                   "    if x > amax:", "        amax = x"]  # fmt: skip
-    ln.append("    thresh = tol * amax")
-    for k in range(n):
-        ln += [f"    p = {k}", f"    big = abs({a[k][k]})"]
-        for i in range(k + 1, n):
-            ln += [f"    x = abs({a[i][k]})", "    if x > big:", "        big = x", f"        p = {i}"]
-        ln += ["    if not (big > thresh) or not math.isfinite(big):", "        return False"]
-        for i in range(k + 1, n):  # the swap of rows k and p, of A (all columns) and of the right-hand sides
-            pairs = [(a[k][j], a[i][j]) for j in range(n)] + [(rhs[k][c], rhs[i][c]) for c in range(m + 1)]
-            ln.append(f"    if p == {i}:")
-            ln += [f"        {x}, {y} = {y}, {x}" for x, y in pairs]
-        for i in range(k + 1, n):
-            ln.append(f"    {a[i][k]} = {a[i][k]} / {a[k][k]}")
-            ln += [f"    {a[i][j]} -= {a[i][k]} * {a[k][j]}" for j in range(k + 1, n)]
-    for c in range(m + 1):
-        x = [rhs[i][c] for i in range(n)]
-        for i in range(1, n):  # L y = P b, forward
-            ln += [f"    {x[i]} -= {a[i][j]} * {x[j]}" for j in range(i)]
-        for i in range(n - 1, -1, -1):  # U x = y, backward
-            ln += [f"    {x[i]} -= {a[i][j]} * {x[j]}" for j in range(i + 1, n)]
-            ln.append(f"    {x[i]} = {x[i]} / {a[i][i]}")
-    ln += [f"    b[{i}] = {rhs[i][0]}" for i in range(n)]
-    ln += [f"    B[{i}, {c}] = {rhs[i][c + 1]}" for i in range(n) for c in range(m)]
-    ln.append("    return True")
-    return "\n".join(ln) + "\n"
-
-
-def unrolled_lu_solver(n: int, m: int) -> Any:
-    """``solve(A, b, B, tol) -> bool``: :func:`lu_factor` of the ``n x n`` matrix ``A`` and the solves of ``b``
-    (n,) by :func:`lu_solve` and of ``B`` (n, m) by :func:`lu_solve_columns` in place, written out for these
-    sizes with every entry in a local variable.
-
-    The same operations in the same order as those three functions (the same pivots, the same singular test,
-    the same bits); the row swaps are applied to the right-hand sides as the factorization makes them, the
-    order :func:`lu_solve` applies them in. What it saves: the loops, the pivot rows stored as floats and read
-    back as indices, and the stores and loads of the factors (the compiler keeps the locals in registers).
-    ``A`` is read, not overwritten. On False (singular or not finite) ``b`` and ``B`` are untouched. Built
-    once per ``(n, m)``, for ``n <= UNROLL_MAX_N``; compiled with ``inline="always"``.
-    """
-    key = (n, m)
-    hit = _UNROLLED.get(key)
-    if hit is None:
-        if not 1 <= n <= UNROLL_MAX_N or m < 0:
-            raise ValueError(f"unrolled_lu_solver: n must be in 1..{UNROLL_MAX_N} and m >= 0, got n={n}, m={m}")
-        ns: dict[str, Any] = {"math": math}
-        exec(_unrolled_source(n, m), ns)  # noqa: S102 - generated from the two sizes only
-        ns["solve"].__qualname__ = ns["solve"].__name__ = f"lu_solve_{n}x{n}_{m}"
-        hit = _UNROLLED[key] = _jit.njit(ns["solve"], cache=False, inline="always")
-    return hit

@@ -51,7 +51,7 @@ import numpy as np
 
 from . import _jit
 from .borrow import borrowed, borrowed_as
-from .linalg import SINGULAR_TOL, UNROLL_MAX_N, lu_factor, lu_solve, lu_solve_columns, unrolled_lu_solver
+from .linalg import SINGULAR_TOL, lu_factor, lu_solve, lu_solve_columns
 from .plant import (
     N_ERROR_SLOTS,
     PlantFunctionError,
@@ -253,31 +253,15 @@ def _factor_solve(A: np.ndarray, piv: np.ndarray, b: np.ndarray, B: np.ndarray) 
     return True
 
 
-def _model_solver(n: int, m: int) -> Callable:
-    """``solve(A, piv, b, B) -> bool`` of the Lagrangian kernel: :func:`_factor_solve`, or for ``n <=
-    UNROLL_MAX_N`` the same solve written out for these sizes (:func:`hosmc.linalg.unrolled_lu_solver`; ``A``
-    read, ``piv`` unused)."""
-    if n > UNROLL_MAX_N:
-        return _factor_solve
-    unrolled = unrolled_lu_solver(n, m)
-
-    def solve(A, piv, b, B):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202, ARG001 - numba types
-        return unrolled(A, b, B, SINGULAR_TOL)
-
-    return _jit.njit(solve, cache=False, inline="always")
-
-
 def _lagrangian_dynamics(
     view: Callable, call_M: Callable, call_h: Callable, call_B: Callable, n: int, m: int
 ) -> Callable:
     """The kernel of the Lagrangian form: ``M``, ``h``, ``B`` from the user's functions (``M`` and its pivots
-    in ``W``, ``h`` in ``F``, ``B`` in ``G``), then ``F = -M^{-1} h``, ``G = M^{-1} B`` in place: for ``n <=
-    UNROLL_MAX_N`` by the solver written out for these sizes (:func:`hosmc.linalg.unrolled_lu_solver`: the same
-    operations, every entry a local), else by :func:`~hosmc.linalg.lu_factor` and the solves. Compiled with
-    ``inline="always"``: the loops that call it with the kernel as a global (the cached specialised loops) have its
-    body in theirs (the call of a function that takes seven arrays costs more than the crane's whole solve)."""
+    in ``W``, ``h`` in ``F``, ``B`` in ``G``), then ``F = -M^{-1} h``, ``G = M^{-1} B`` in place
+    (:func:`_factor_solve`). Compiled with ``inline="always"``: the loops that call it with the kernel as a global
+    (the cached specialised loops) have its body in theirs (the call of a function that takes seven arrays costs
+    more than the crane's whole solve)."""
     nn = n * n
-    solve = _model_solver(n, m)
 
     def dynamics(t, q, qd, p, F, G, W):  # type: ignore[no-untyped-def]
         # borrowed, with the plant's sizes as constants (hosmc.borrow): no reference counts, no bounds to test
@@ -292,7 +276,7 @@ def _lagrangian_dynamics(
         _fill2(G, 0.0)
         ok = call_M(t, q, qd, v, Mw, p) and call_h(t, q, qd, v, F, p) and call_B(t, q, qd, v, G, p)
         if ok:
-            ok = solve(Mw, piv, F, G)
+            ok = _factor_solve(Mw, piv, F, G)
         if not ok:
             _fill1(F, math.nan)
             _fill2(G, math.nan)
