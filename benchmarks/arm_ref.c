@@ -461,14 +461,14 @@ int main(void) {
         for (int i = 0; i < NQ; i++) initial_state(cid, cpv[i], cstate[i]);
         traces T = {0};
         if (traces_mode) {
-            T.q = fill_nan(NQ * ns);
-            T.qd = fill_nan(NQ * ns);
-            T.ref = fill_nan(3 * NQ * ns);
-            T.u = fill_nan(NU * ns);
-            T.ua = fill_nan(NU * ns);
-            T.rho = fill_nan(NQ * ns);
-            T.du = fill_nan(NU * ns);
-            T.info = fill_nan((size_t)(NQ * n_info) * ns);
+            T.q = new_trace(NQ * ns);
+            T.qd = new_trace(NQ * ns);
+            T.ref = new_trace(3 * NQ * ns);
+            T.u = new_trace(NU * ns);
+            T.ua = new_trace(NU * ns);
+            T.rho = new_trace(NQ * ns);
+            T.du = new_trace(NU * ns);
+            T.info = new_trace((size_t)(NQ * n_info) * ns);
         }
         double w1 = now_s();
 #define RUN(fn) closed_loop(fn, n_info, p_true.v, p_nom.v, cpv, cstate, q0, qd0, t0, Ts, n_steps, n_sub, blowup, \

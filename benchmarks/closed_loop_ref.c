@@ -251,16 +251,16 @@ int main(void) {
         initial_state(cid, cp.v, cstate);
         traces T = {0};
         if (traces_mode) {
-            T.x = fill_nan(n);
-            T.xd = fill_nan(n);
-            T.xm = fill_nan(n);
-            T.xdm = fill_nan(n);
-            T.ref = fill_nan(3 * n);
-            T.u = fill_nan(n);
-            T.ua = fill_nan(n);
-            T.rho = fill_nan(n);
-            T.du = fill_nan(n);
-            T.info = fill_nan((size_t)n_info * n);
+            T.x = new_trace(n);
+            T.xd = new_trace(n);
+            T.xm = new_trace(n);
+            T.xdm = new_trace(n);
+            T.ref = new_trace(3 * n);
+            T.u = new_trace(n);
+            T.ua = new_trace(n);
+            T.rho = new_trace(n);
+            T.du = new_trace(n);
+            T.info = new_trace((size_t)n_info * n);
         }
         double w1 = now_s();
 #define RUN(fn) closed_loop(fn, n_info, p_true.v, p_nom.v, cp.v, cstate, x0, xd0, t0, Ts, n_steps, n_sub, blowup, \

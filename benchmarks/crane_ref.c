@@ -322,12 +322,12 @@ int main(void) {
         double w0 = now_s();
         traces T = {0};
         if (traces_mode) {
-            T.q = fill_nan(2 * ns);
-            T.qd = fill_nan(2 * ns);
-            T.ref = fill_nan(6 * ns);
-            T.u = fill_nan(ns);
-            T.ua = fill_nan(ns);
-            T.S = fill_nan(ns);
+            T.q = new_trace(2 * ns);
+            T.qd = new_trace(2 * ns);
+            T.ref = new_trace(6 * ns);
+            T.u = new_trace(ns);
+            T.ua = new_trace(ns);
+            T.S = new_trace(ns);
         }
         double w1 = now_s();
         res = closed_loop(id, p_true.v, p_nom.v, gains.v, q0, qd0, t0, Ts, n_steps, n_sub, blowup, refv, rhov, du.v,

@@ -247,10 +247,8 @@ static void initial_state(int cid, const double *cp, double *cstate) {
     }
 }
 
-static double *fill_nan(size_t n) {
-    double *a = malloc(sizeof(double) * (n > 0 ? n : 1));
-    for (size_t i = 0; i < n; i++) a[i] = NAN;
-    return a;
-}
+/* a trace buffer, not filled: as hosmc's (np.empty), the loop writes every row it reports (rows up to n_rec);
+   filling it first would add a pass over every trace that hosmc does not make */
+static double *new_trace(size_t n) { return malloc(sizeof(double) * (n > 0 ? n : 1)); }
 
 #endif /* HOSMC_LAWS_REF_H */
