@@ -73,7 +73,9 @@ def main(argv: list[str] | None = None) -> int:
         }
     )
     timings = results.setdefault("section_wall_s", {})
+    dates = results.setdefault("section_dates", {})  # when each section was last run (a partial run keeps the rest)
     for sec in only:
+        dates[sec] = now
         key = SECTIONS[sec]
         print(f"[bench] {sec} ...", file=sys.stderr, flush=True)
         t0 = time.perf_counter()
