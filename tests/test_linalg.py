@@ -102,4 +102,3 @@ def test_non_finite_entries_are_refused(path, bad, where):
     A = np.eye(3) + 0.1
     A[where] = bad
     assert factor(A, np.zeros(3), SINGULAR_TOL) is False
-

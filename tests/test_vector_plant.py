@@ -404,19 +404,6 @@ def test_the_lagrangian_kernel_builds_its_matrix_view_without_a_runtime_reshape(
     assert "numba_attempt_nocopy_reshape" not in ir
 
 
-# -- the kernels' shape in the loops --------------------------------------------------------------------------
-def test_the_kernels_are_inlined_where_the_loops_call_them(general, lagrangian):
-    # a call of a compiled function that takes seven arrays costs more than the crane's whole solve: the loops
-    # that have the kernels as globals (the cached specialised loops) get their bodies inlined (numba IR)
-    from hosmc import _jit
-
-    if not _jit.JIT_ENABLED:
-        pytest.skip("plain-Python kernels")
-    for plant in (general, lagrangian):
-        assert plant.kernels.dynamics.targetoptions.get("inline") == "always"
-        assert plant.compile(check=False).dynamics.targetoptions.get("inline") == "always"
-
-
 def test_one_view_class_per_parameter_class(lagrangian):
     # the attribute view of the parameters is built once per dataclass, not on every construction of a plant
     other = lagrangian.with_true(b=1.5)

@@ -180,4 +180,3 @@ def lu_solve_columns(A: np.ndarray, piv: np.ndarray, B: np.ndarray) -> None:
             for j in range(i + 1, n):
                 s -= A[i, j] * B[j, c]
             B[i, c] = s / A[i, i]
-

@@ -239,28 +239,14 @@ def _general_dynamics(view: Callable, call_F: Callable, call_G: Callable, n: int
             _fill1(F, math.nan)
             _fill2(G, math.nan)
 
-    # inlined into the loops that have it as a global, as the Lagrangian kernel (_lagrangian_dynamics)
-    return _jit.njit(dynamics, cache=False, inline="always")
-
-
-@_jit.njit(inline="always")
-def _factor_solve(A: np.ndarray, piv: np.ndarray, b: np.ndarray, B: np.ndarray) -> bool:
-    """``A`` factored in place (pivots in ``piv``), ``b`` and ``B`` solved in place; False when singular."""
-    if not lu_factor(A, piv, SINGULAR_TOL):
-        return False
-    lu_solve(A, piv, b)
-    lu_solve_columns(A, piv, B)
-    return True
+    return _jit.njit(dynamics, cache=False)
 
 
 def _lagrangian_dynamics(
     view: Callable, call_M: Callable, call_h: Callable, call_B: Callable, n: int, m: int
 ) -> Callable:
     """The kernel of the Lagrangian form: ``M``, ``h``, ``B`` from the user's functions (``M`` and its pivots
-    in ``W``, ``h`` in ``F``, ``B`` in ``G``), then ``F = -M^{-1} h``, ``G = M^{-1} B`` in place
-    (:func:`_factor_solve`). Compiled with ``inline="always"``: the loops that call it with the kernel as a global
-    (the cached specialised loops) have its body in theirs (the call of a function that takes seven arrays costs
-    more than the crane's whole solve)."""
+    in ``W``, ``h`` in ``F``, ``B`` in ``G``), then ``F = -M^{-1} h``, ``G = M^{-1} B`` in place."""
     nn = n * n
 
     def dynamics(t, q, qd, p, F, G, W):  # type: ignore[no-untyped-def]
@@ -276,15 +262,17 @@ def _lagrangian_dynamics(
         _fill2(G, 0.0)
         ok = call_M(t, q, qd, v, Mw, p) and call_h(t, q, qd, v, F, p) and call_B(t, q, qd, v, G, p)
         if ok:
-            ok = _factor_solve(Mw, piv, F, G)
+            ok = lu_factor(Mw, piv, SINGULAR_TOL)
         if not ok:
             _fill1(F, math.nan)
             _fill2(G, math.nan)
             return
+        lu_solve(Mw, piv, F)
         for i in range(n):
             F[i] = -F[i]
+        lu_solve_columns(Mw, piv, G)
 
-    return _jit.njit(dynamics, cache=False, inline="always")
+    return _jit.njit(dynamics, cache=False)
 
 
 def _labels(plant: str, what: str, given: Any, default: tuple[str, ...]) -> tuple[str, ...]:
