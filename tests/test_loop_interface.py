@@ -52,6 +52,52 @@ def test_the_defaults_of_a_run_are_built_once_not_per_call():
     assert a.reference == hosmc.constant(0.0) and a.rho == hosmc.Signal() and a.actuator == hosmc.Actuator()
 
 
+
+def test_the_defaults_are_packed_once_and_each_run_gets_its_own_copy(monkeypatch):
+    """The packs of the frozen defaults are made once: a run with only defaults packs none of them again, and
+    gets the same values as a fresh pack in arrays of its own (a change to one run's array reaches no other)."""
+    setup = prepare(hosmc.inverted_pendulum(), "smc", x0=(0.1, 0.0), T=0.01, Ts=1e-3)
+    fresh = {"ref": setup.reference.pack(), "rho": setup.rho.pack(), "du": setup.d_u.pack(),
+             "act": setup.actuator.pack(), "sens": setup.sensor.pack(), "est": setup.estimator.pack()}  # fmt: skip
+
+    def no_pack(self):
+        raise AssertionError(f"{type(self).__name__} packed again")
+
+    for cls in (hosmc.Signal, hosmc.Actuator, hosmc.Sensor, hosmc.realism.Estimator):
+        monkeypatch.setattr(cls, "pack", no_pack)
+    a, b = setup.arrays(), setup.arrays()
+    for name, want in fresh.items():
+        assert a[name].tobytes() == want.tobytes() and a[name].dtype == want.dtype, name
+        assert a[name] is not b[name], name
+        a[name][:] = np.nan
+        assert b[name].tobytes() == want.tobytes(), name
+    monkeypatch.undo()
+    # a signal of the user's own is packed as before
+    own = prepare(hosmc.inverted_pendulum(), "smc", x0=(0.1, 0.0), T=0.01, Ts=1e-3, rho=hosmc.constant(2.0))
+    assert own.arrays()["rho"].tobytes() == hosmc.constant(2.0).pack().tobytes()
+
+
+@pytest.mark.parametrize("specialize", [True, False])
+def test_derived_signals_are_numpys_expressions_bit_for_bit(specialize):
+    """``t``, ``e``, ``e_dot`` and the estimate errors (computed in one compiled pass) are the NumPy expressions
+    of the traces bit for bit: a start time that is not 0, an estimator, and a run that stops early."""
+    est = hosmc.realism.Estimator("levant", order=2, L=2000.0)
+    for kw in (dict(t0=0.37, reference=hosmc.sine(0.5, 2.0), estimator=est, sensor=hosmc.Sensor(sigma_x=1e-3)),
+               dict(t0=0.1, blowup=0.25)):  # fmt: skip
+        r = simulate(hosmc.inverted_pendulum(), "super_twisting", x0=(0.2, 0.1), T=0.5, Ts=1e-3, specialize=specialize,
+                     **kw)  # fmt: skip
+        s = r.signals
+        want = {
+            "t": r.setup.t0 + np.arange(len(s["x"])) * r.setup.Ts, "e": s["x"] - s["x_d"],
+            "e_dot": s["x_dot"] - s["x_d_dot"], "x_hat_error": s["x_hat"] - s["x"],
+            "x_dot_hat_error": s["x_dot_hat"] - s["x_dot"],
+        }  # fmt: skip
+        assert r.ok == ("estimator" in kw), r.status
+        for name, v in want.items():
+            got = r.t if name == "t" else s[name]
+            assert got.shape == v.shape and got.tobytes() == v.tobytes(), name
+        assert np.any(s["x_hat_error"] != 0.0) == ("estimator" in kw)
+
 def test_unknown_keyword_is_a_type_error_not_swallowed():
     with pytest.raises(TypeError, match="x_0"):
         simulate(hosmc.inverted_pendulum(), "smc", x_0=(0.1, 0.0), T=0.1, Ts=1e-3)

@@ -156,6 +156,8 @@ def _poly_derivs(c: np.ndarray, tau: float, n: int) -> list[float]:
 
 
 def _items(owner: str, name: str, items: Any, classes: tuple[type, ...]) -> tuple:
+    if type(items) is tuple and not items:  # the default of every field: nothing to check (most signals)
+        return items
     what = " or ".join(c.__name__ for c in classes)
     if isinstance(items, str | bytes) or not hasattr(items, "__iter__"):
         raise ParameterError(owner, name, f"be a sequence of {what}", items)

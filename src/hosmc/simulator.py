@@ -376,8 +376,25 @@ class LoopSetup:
 
     def arrays(self) -> dict[str, Any]:
         """The parameter packs of :data:`hosmc.loop_table.INPUTS` (``param`` rows) by input name: the plant
-        parameters without the error-counter slots, the controller's with its error counter."""
-        return {r.name: r.pack(getattr(self, r.source)) for r in INPUTS if r.param}
+        parameters without the error-counter slots, the controller's with its error counter. The packs of
+        :func:`prepare`'s frozen defaults are made once (:data:`_DEFAULT_PACKS`) and copied."""
+        out = {}
+        for r in _PARAM_ROWS:
+            v = getattr(self, r.source)
+            packed = _DEFAULT_PACKS.get((r.name, id(v)))
+            out[r.name] = r.pack(v) if packed is None else packed.copy()
+        return out
+
+
+_PARAM_ROWS = tuple(r for r in INPUTS if r.param)
+#: The packs of the defaults of :func:`prepare` by (input, object id), by the table's own ``pack``: the defaults are
+#: frozen and live as long as this module (so the id stays theirs), and packing them anew was a fifth of the
+#: Python time of packing a run's inputs.
+_DEFAULTS = {"reference": _ZERO_REFERENCE, "rho": _NO_SIGNAL, "d_u": _NO_SIGNAL, "actuator": _IDEAL_ACTUATOR,
+             "sensor": _IDEAL_SENSOR, "estimator": _NO_ESTIMATOR}  # fmt: skip
+_DEFAULT_PACKS: dict[tuple[str, int], np.ndarray] = {
+    (r.name, id(_DEFAULTS[r.source])): r.pack(_DEFAULTS[r.source]) for r in _PARAM_ROWS if r.source in _DEFAULTS
+}
 
 
 def loop_inputs(
@@ -438,6 +455,26 @@ def loop_functions(setup: LoopSetup, specialize: bool) -> tuple[Any, Any, Any, A
     return (loop, *plant_fns, njit_step_of(cls) if specialize else kernel_of(cls))
 
 
+def _derived(sig, ref, t0, Ts, m, xh, xdh):
+    """The derived signals of the first ``m`` samples, in one pass into one array: the rows ``t = t0 + k Ts`` (the
+    loop's own expression), ``e = x - x_d``, ``e' = x' - x_d'``, ``x_hat - x`` and ``x_hat' - x'`` (``xh``, ``xdh``:
+    the rows of :data:`SIGNAL_ROWS` the controller saw). The same operations as NumPy's on the traces, so the same
+    bits; five NumPy expressions made five passes over the traces (a strided one over ``ref``) and five arrays."""
+    out = np.empty((5, m))
+    for k in range(m):
+        x = sig[_X, k]
+        xd = sig[_XD, k]
+        out[0, k] = t0 + k * Ts
+        out[1, k] = x - ref[k, 0]
+        out[2, k] = xd - ref[k, 1]
+        out[3, k] = sig[xh, k] - x
+        out[4, k] = sig[xdh, k] - xd
+    return out
+
+
+_derived = njit(_derived)
+
+
 def result_of(
     setup: LoopSetup, tr: LoopTraces, reason: int, n_rec: int, t_end: float, cstate: np.ndarray,
     wall_time_s: float = math.nan, error: str | None = None,
@@ -450,22 +487,23 @@ def result_of(
     """
     c = setup.controller
     m = int(n_rec)
-    t = setup.t0 + np.arange(m) * setup.Ts
     sig, ref = tr.sig, tr.ref
+    # the loop writes the estimates only when there is an estimator; otherwise they are the measurements
+    estimated = setup.estimator.kind != "none"
+    xh, xdh = (_XH, _XDH) if estimated else (_XM, _XDM)
+    t, e, e_dot, x_hat_error, x_dot_hat_error = _derived(sig, ref, float(setup.t0), float(setup.Ts), m, xh, xdh)
     signals = {
         "x": sig[_X, :m], "x_dot": sig[_XD, :m], "x_d": ref[:m, 0], "x_d_dot": ref[:m, 1],
-        "x_d_ddot": ref[:m, 2], "e": sig[_X, :m] - ref[:m, 0], "e_dot": sig[_XD, :m] - ref[:m, 1],
+        "x_d_ddot": ref[:m, 2], "e": e, "e_dot": e_dot,
         "u": sig[_U, :m], "u_applied": sig[_UA, :m], "u_limited": sig[_UL, :m], "rho": sig[_RHO, :m],
         "d_u": sig[_DU, :m],
         "x_meas": sig[_XM, :m], "x_dot_meas": sig[_XDM, :m],
     }  # fmt: skip
-    # the loop writes the estimates only when there is an estimator; otherwise they are the measurements
-    estimated = setup.estimator.kind != "none"
     signals["x_hat"] = sig[_XH, :m] if estimated else signals["x_meas"]
     signals["x_dot_hat"] = sig[_XDH, :m] if estimated else signals["x_dot_meas"]
     # what the controller's view is off by (sensor and estimator together)
-    signals["x_hat_error"] = signals["x_hat"] - signals["x"]
-    signals["x_dot_hat_error"] = signals["x_dot_hat"] - signals["x_dot"]
+    signals["x_hat_error"] = x_hat_error
+    signals["x_dot_hat_error"] = x_dot_hat_error
     for i, name in enumerate(c.INFO_NAMES):
         signals[f"ctrl.{name}"] = tr.info[:m, i]
     code = Reason(int(reason))
