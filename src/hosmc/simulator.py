@@ -600,7 +600,8 @@ def prepare(
         isinstance(x0, str | bytes)
         or not hasattr(x0, "__len__")
         or len(x0) != 2
-        or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) for v in x0)
+        or not all((type(v) is float or isinstance(v, numbers.Real) and not isinstance(v, bool)) and math.isfinite(v)
+                   for v in x0)
     ):
         raise ParameterError("simulation", "x0", "be two finite numbers (x, x_dot)", x0)
     t0 = check_number("simulation", "t0", t0)
