@@ -225,6 +225,15 @@ def _fill2(a: np.ndarray, value: float) -> None:
             a[i, j] = value
 
 
+#: The dynamics kernels are compiled with LLVM's ``alwaysinline`` (numba's ``forceinline``): a loop that calls one
+#: directly (the specialised loops, five evaluations a sample) gets the kernel's body instead of a call that passes
+#: seven arrays field by field, which cost about 40 % of the crane's kernel. The inlining is LLVM's, on the
+#: optimised module, not numba's ``inline="always"``, which deep-copies the kernel's numba IR at every call site
+#: (again in every batch kernel that inlines the loop) and made a cold compile of a suite of plants and laws run for
+#: more than half an hour. The first-class loop calls the kernel through a pointer, which nothing inlines.
+KERNEL_JIT_OPTIONS = {"cache": False, "forceinline": True}
+
+
 def _general_dynamics(view: Callable, call_F: Callable, call_G: Callable, n: int, m: int) -> Callable:
     """The kernel of the general form: ``F`` and ``G`` straight from the user's functions."""
 
@@ -239,7 +248,7 @@ def _general_dynamics(view: Callable, call_F: Callable, call_G: Callable, n: int
             _fill1(F, math.nan)
             _fill2(G, math.nan)
 
-    return _jit.njit(dynamics, cache=False)
+    return _jit.njit(dynamics, **KERNEL_JIT_OPTIONS)
 
 
 def _lagrangian_dynamics(
@@ -272,7 +281,7 @@ def _lagrangian_dynamics(
             F[i] = -F[i]
         lu_solve_columns(Mw, piv, G)
 
-    return _jit.njit(dynamics, cache=False)
+    return _jit.njit(dynamics, **KERNEL_JIT_OPTIONS)
 
 
 def _labels(plant: str, what: str, given: Any, default: tuple[str, ...]) -> tuple[str, ...]:
