@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from . import single
-from .common import BENCH_DIR, batch_scaling, dynamics_ns, emit, summary
+from .common import BENCH_DIR, batch_scaling, c_share_paired, dynamics_ns, emit, summary
 from .common import batch_child as common_batch_child
 from .single import C_FLAGS, IAE_TOL, c_params, run_c
 
@@ -372,8 +372,21 @@ def _c_vs_hosmc(exe: Path, name: str, rounds: int) -> dict[str, Any]:
     return out
 
 
-def _opensmc_case(exe: Path, name: str, reps: int) -> dict[str, Any]:
-    """Classic SMC: OpenSMC's run against hosmc's and C's right after it (paired), and the trajectories."""
+def c_share(exe: Path, name: str, rounds: int, T: float = T_FULL, Ts: float = TS) -> dict[str, Any]:
+    """hosmc's share of the C ceiling under one law, measured directly: C's run time over hosmc's in
+    interleaved rounds of the C reference and hosmc's default and first-class loops
+    (:func:`benchmarks.common.c_share_paired`, the method of the peers' section)."""
+    setup = setup_of(name, T, Ts)
+    return c_share_paired(
+        lambda repeats: run_c(exe, c_input(setup, "traces", repeats))["times_s"],
+        {"default": lambda: hosmc_run(name, T, Ts), "first_class": lambda: hosmc_run(name, T, Ts, False)},
+        rounds,
+    )
+
+
+def _opensmc_case(exe: Path, name: str, reps: int, share_rounds: int) -> dict[str, Any]:
+    """One law: OpenSMC's run against hosmc's and C's right after it (paired), the trajectories, and hosmc's
+    share of the C ceiling measured directly (:func:`c_share`)."""
     ref = hosmc_run(name)
     assert ref.ok, ref.status
     peer = opensmc_run(name)
@@ -391,6 +404,7 @@ def _opensmc_case(exe: Path, name: str, reps: int) -> dict[str, Any]:
                 rr.append(time.perf_counter() - t0)
             acc.append(statistics.median(rr))
         cs.append(statistics.median(run_c(exe, stdin)["times_s"][1:]))
+    share = c_share(exe, name, share_rounds)
     sp = {
         "default": [a / b for a, b in zip(ts, hs, strict=True)],
         "first_class": [a / b for a, b in zip(ts, hfs, strict=True)],
@@ -406,9 +420,26 @@ def _opensmc_case(exe: Path, name: str, reps: int) -> dict[str, Any]:
         # OpenSMC's speed as a fraction of the C loop's (1 = at the ceiling)
         "opensmc_fraction_of_c": statistics.median(1.0 / v for v in sp["c_reference"]),
         "paired_speedups": sp,
+        # C's time over hosmc's (1 = as fast as C), measured directly; the same ratio from the speed-ups over
+        # OpenSMC, (OpenSMC / hosmc) / (OpenSMC / C), is kept beside it (OpenSMC's few runs enter it twice)
+        "c_share_paired": share,
+        "share_of_c_ceiling": share["default"],
+        "share_of_c_ceiling_first_class": share["first_class"],
+        "share_of_c_ceiling_by_opensmc": statistics.median(sp["default"]) / statistics.median(sp["c_reference"]),
+        "share_of_c_ceiling_first_class_by_opensmc": (statistics.median(sp["first_class"])
+                                                      / statistics.median(sp["c_reference"])),
         "agreement": agreement(ref, peer),
         "c_reference_iae_equal": run_c(exe, stdin)["iae"] == iae_per_joint(ref),
     }
+
+
+def worst_share(cases: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The worst law's share of the C ceiling, per loop (the target's figure), and that law."""
+    out: dict[str, Any] = {}
+    for key in ("share_of_c_ceiling", "share_of_c_ceiling_first_class"):
+        law = min(cases, key=lambda k: cases[k][key])
+        out[key], out[f"{key}_law"] = cases[law][key], law
+    return out
 
 
 DYNAMICS_CALLS = 1_000_000
@@ -486,7 +517,7 @@ def main(quick: bool) -> dict[str, Any]:
         for name in ("apid_tosmc", "smc"):
             out["laws"][name] = _c_vs_hosmc(exe, name, rounds if name == "apid_tosmc" else max(3, rounds // 3))
         for name in ("apid_tosmc", "smc", "smc_sat"):
-            out["opensmc"][name] = _opensmc_case(exe, name, reps)
+            out["opensmc"][name] = _opensmc_case(exe, name, reps, rounds)
         out["dynamics"] = _dynamics_cost(exe, 3 if quick else 7)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
@@ -502,6 +533,7 @@ def main(quick: bool) -> dict[str, Any]:
             "speedup_first_class_vs_opensmc": peer["speedup_first_class_vs_opensmc"],
             "ceiling_vs_opensmc": peer["ceiling_vs_opensmc"],
             "opensmc_fraction_of_c": peer["opensmc_fraction_of_c"],
+            **worst_share(out["opensmc"]),
             "note": f"quick mode: {rounds} rounds, {reps} OpenSMC repeats" if quick else None,
         }
     )

@@ -102,6 +102,44 @@ def interleaved(fns: dict[str, Callable[[], float | None]], rounds: int, warmup:
     return times
 
 
+#: Back-to-back runs of each side in a round of :func:`c_share_paired` (the C program repeats one more, dropped).
+SHARE_REPEATS = 3
+
+
+def c_share_paired(c_program: Callable[[int], Sequence[float]], loops: dict[str, Callable[[], Any]],
+                   rounds: int) -> dict[str, Any]:  # fmt: skip
+    """C's run time over hosmc's in one configuration, measured directly (hosmc's share of the C ceiling).
+
+    ``rounds`` interleaved rounds of the C program and of each of hosmc's ``loops`` (their order reversed every
+    other round), each side the fastest of :data:`SHARE_REPEATS` back-to-back runs (a 10,000-step run lasts a
+    few time slices of a loaded machine: one preemption doubles it), and per loop the median over the rounds of
+    C / hosmc within a round (both under the same load). No peer run enters it, so no peer's noise does either.
+
+    Parameters
+    ----------
+    c_program : callable
+        ``c_program(repeats)`` runs the C reference once, repeating the run ``repeats`` times inside the
+        process, and gives the ``repeats`` run times [s]; the first is a warm-up and is dropped.
+    loops : dict
+        hosmc's runs by loop name (e.g. ``"default"``, ``"first_class"``), each a call of one whole run.
+    rounds : int
+        Interleaved rounds.
+
+    Returns
+    -------
+    dict
+        ``rounds``, ``repeats``, per loop the median ratio (1 = as fast as C) and ``ratios``, the per-round ones.
+    """
+    ratios: dict[str, list[float]] = {k: [] for k in loops}
+    order = list(loops.items())
+    for i in range(rounds):
+        c = min(list(c_program(SHARE_REPEATS + 1))[1:])
+        for loop, fn in order if i % 2 == 0 else order[::-1]:
+            ratios[loop].append(c / min(repeat(fn, SHARE_REPEATS, 0)[0]))
+    return {"rounds": rounds, "repeats": SHARE_REPEATS, **{k: statistics.median(v) for k, v in ratios.items()},
+            "ratios": ratios}  # fmt: skip
+
+
 def machine_info() -> dict[str, Any]:
     """CPU, core count, memory, OS, compiler and Python: the facts a reader needs to place the figures."""
     cpu = platform.processor() or platform.machine()

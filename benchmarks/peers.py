@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from .common import c_share_paired as common_c_share_paired
 from .common import emit, summary
 from .single import c_input, compile_reference, run_c
 
@@ -360,25 +361,15 @@ def _main(quick: bool, exe: Path, iae: Callable) -> dict[str, Any]:
     return out
 
 
-#: Back-to-back runs of each side in a round of :func:`c_share_paired` (the C program repeats one more, dropped).
-SHARE_REPEATS = 3
-
-
 def c_share_paired(ctrl: str, T: float, Ts: float, exe: Path, rounds: int) -> dict[str, Any]:
-    """C's run time over hosmc's in one configuration, measured directly: ``rounds`` interleaved rounds of the C
-    program, hosmc's default loop and its first-class loop (the order of the two alternating), each side the
-    fastest of :data:`SHARE_REPEATS` back-to-back runs (a 10,000-step run lasts a few time slices of a loaded
-    machine: one preemption doubles it), and per loop the median over the rounds of C / hosmc within a round
-    (both under the same load). No peer run enters it, so the peers' own noise does not either."""
-    c_stdin = c_input(_setup(ctrl, T, Ts), "traces", SHARE_REPEATS + 1)  # the first repeat is a warm-up
-    ratios: dict[str, list[float]] = {"default": [], "first_class": []}
-    loops = (("default", None), ("first_class", False))
-    for i in range(rounds):
-        c = min(run_c(exe, c_stdin)["times_s"][1:])
-        for loop, spec in loops if i % 2 == 0 else loops[::-1]:
-            ratios[loop].append(c / min(_timed(lambda spec=spec: hosmc_run(ctrl, T, Ts, spec), SHARE_REPEATS, 0)[0]))
-    return {"rounds": rounds, "repeats": SHARE_REPEATS, **{k: statistics.median(v) for k, v in ratios.items()},
-            "ratios": ratios}  # fmt: skip
+    """C's run time over hosmc's in one configuration, measured directly (:func:`benchmarks.common.c_share_paired`,
+    on the C reference and hosmc's default and first-class loops)."""
+    setup = _setup(ctrl, T, Ts)
+    return common_c_share_paired(
+        lambda repeats: run_c(exe, c_input(setup, "traces", repeats))["times_s"],
+        {"default": lambda: hosmc_run(ctrl, T, Ts, None), "first_class": lambda: hosmc_run(ctrl, T, Ts, False)},
+        rounds,
+    )
 
 
 def ceiling_shares(speedups: dict[str, dict[str, float]], paired: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -35,6 +35,7 @@ TARGETS = (
     ("peers: hosmc's share of the C ceiling (worst configuration, default loop)", "peers.share_of_c_ceiling", ">=",
      0.9, ""),
     ("arm: hosmc / C (APID-TOSMC, default loop)", "arm.ratio_to_c", "<=", 1.2, "x"),
+    ("arm: hosmc's share of the C ceiling (worst law, default loop)", "arm.share_of_c_ceiling", ">=", 0.8, ""),
     ("arm batch: parallel efficiency", "arm.batch.parallel_efficiency", ">=", 0.8, ""),
     ("crane: hosmc's share of the C ceiling (worst law, default loop)", "crane.share_of_c_ceiling", ">=", 0.8, ""),
     ("crane batch: parallel efficiency", "crane.batch.parallel_efficiency", ">=", 0.8, ""),
@@ -258,6 +259,32 @@ def _section_peers(r: dict[str, Any]) -> list[str]:
     return L
 
 
+def _arm_share(a: dict[str, Any]) -> list[str]:
+    """The arm's share of the C ceiling per law and the worst law's against its target (measured directly where
+    the results hold it, else from the speed-ups over OpenSMC)."""
+    goal = goal_of("arm.share_of_c_ceiling")
+    cases = a["opensmc"]
+    if not all("c_share_paired" in c for c in cases.values()):  # stored before the share was measured directly
+        per = "; ".join(f"{k} {c['speedup_vs_opensmc'] / c['ceiling_vs_opensmc']:.2f} default, "
+                        f"{c['speedup_first_class_vs_opensmc'] / c['ceiling_vs_opensmc']:.2f} first-class"
+                        for k, c in cases.items())  # fmt: skip
+        return [f"hosmc's share of the C ceiling (target >= {goal:g}), from the speed-ups over OpenSMC only (these "
+                f"results predate its direct measurement; OpenSMC's few runs enter it twice): {per}.", ""]
+    cp = next(iter(cases.values()))["c_share_paired"]
+    per = "; ".join(f"{k} **{c['share_of_c_ceiling']:.2f}** default, {c['share_of_c_ceiling_first_class']:.2f} "
+                    f"first-class (from the speed-ups over OpenSMC: {c['share_of_c_ceiling_by_opensmc']:.2f}, "
+                    f"{c['share_of_c_ceiling_first_class_by_opensmc']:.2f})" for k, c in cases.items())  # fmt: skip
+    worst = a.get("share_of_c_ceiling")
+    verdict = "" if not _num(worst) else (
+        f" Worst law: {a['share_of_c_ceiling_law']}, **{worst:.2f}** (target >= {goal:g}: "
+        f"{'met' if worst >= goal else f'missed by {goal - worst:.2f}'}); the first-class loop's worst "
+        f"{a['share_of_c_ceiling_first_class']:.2f} ({a['share_of_c_ceiling_first_class_law']}).")  # fmt: skip
+    return [f"hosmc's share of the C ceiling, per law: C's run time over hosmc's (1 = as fast as C), measured "
+            f"directly as the median over {cp['rounds']} interleaved rounds of C's run / hosmc's run in the same "
+            f"round, each side the fastest of {cp['repeats']} back-to-back runs (the method of the peers' section; "
+            f"no OpenSMC run enters it): {per}.{verdict}", ""]
+
+
 def _section_arm(r: dict[str, Any]) -> list[str]:
     a = r.get("arm") or {}
     title = "## 2b. The two-link arm: the vector loop against the limit and OpenSMC"
@@ -311,8 +338,9 @@ def _section_arm(r: dict[str, Any]) -> list[str]:
           "reaching laws; APID-TOSMC, which OpenSMC lacks, as hosmc's compiled step inside an OpenSMC `Controller`), "
           "against hosmc and the C loop (speed-ups: median over OpenSMC's repeats of its run / the runs right "
           "after it):", ""]  # fmt: skip
-    L += _table(["law", "OpenSMC", "hosmc default", "hosmc specialised", "C reference",
-                 "speed-up default / specialised", "C ceiling over OpenSMC", "OpenSMC's speed / C's"], rows)
+    L += _table(["law", "OpenSMC", "hosmc default", "hosmc first-class", "C reference",
+                 "speed-up default / first-class", "C ceiling over OpenSMC", "OpenSMC's speed / C's"], rows)
+    L += _arm_share(a)
     same = a["same_arm_as_opensmc"]
     L += [f"Trajectories against hosmc's (default loop), per joint (q1, q2); arm parameters equal to OpenSMC's "
           f"field by field: {same['equal']}.", ""]  # fmt: skip

@@ -1,11 +1,14 @@
-"""The benchmark report's words and verdicts for the scalar loops: the default (specialised, cached on disk)
-against the first-class loop (``specialize=False``), from results alone (nothing is timed here)."""
+"""The benchmark report's words and verdicts: the scalar loops' default (specialised, cached on disk)
+against the first-class loop (``specialize=False``) and the arm's share of the C ceiling, from results alone
+(nothing is timed here; the share's method runs on a fake clock)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
-from benchmarks import peers, report
+from benchmarks import arm, common, peers, report
 
 
 def _s(median: float) -> dict[str, float]:
@@ -87,3 +90,70 @@ def test_the_peers_share_measured_directly_is_the_share_and_the_per_peer_figures
     assert got["share_of_c_ceiling"] == 0.93  # not the worse peer's 0.64
     assert got["share_of_c_ceiling_first_class"] == 0.61
     assert got["share_of_c_ceiling_by_peer"] == pytest.approx({"opensmc": 1.01, "python_control": 0.64})
+
+
+def _arm_case(share: float, share_fc: float, by_opensmc: float = 0.7) -> dict:
+    """One law of the arm's OpenSMC comparison as ``benchmarks/arm.py`` stores it (the fields the share needs)."""
+    cp = {"rounds": 7, "repeats": 3, "default": share, "first_class": share_fc,
+          "ratios": {"default": [share] * 7, "first_class": [share_fc] * 7}}  # fmt: skip
+    return {"speedup_vs_opensmc": 100.0 * by_opensmc, "speedup_first_class_vs_opensmc": 50.0,
+            "ceiling_vs_opensmc": 100.0, "c_share_paired": cp, "share_of_c_ceiling": share,
+            "share_of_c_ceiling_first_class": share_fc, "share_of_c_ceiling_by_opensmc": by_opensmc,
+            "share_of_c_ceiling_first_class_by_opensmc": 0.5}  # fmt: skip
+
+
+def test_the_arm_share_of_the_c_ceiling_is_the_worst_law_measured_directly_against_its_target() -> None:
+    cases = {"apid_tosmc": _arm_case(0.86, 0.55), "smc": _arm_case(0.79, 0.6), "smc_sat": _arm_case(0.9, 0.52)}
+    worst = arm.worst_share(cases)
+    assert worst == {"share_of_c_ceiling": 0.79, "share_of_c_ceiling_law": "smc",
+                     "share_of_c_ceiling_first_class": 0.52, "share_of_c_ceiling_first_class_law": "smc_sat"}
+    a = {"opensmc": cases, **worst}
+    text = "\n".join(report._arm_share(a))
+    assert "apid_tosmc **0.86** default, 0.55 first-class (from the speed-ups over OpenSMC: 0.70, 0.50)" in text
+    assert "7 interleaved rounds" in text and "fastest of 3 back-to-back runs" in text
+    assert "Worst law: smc, **0.79** (target >= 0.8: missed by 0.01)" in text
+    assert _verdicts({"arm": {"ratio_to_c_first_class": 1.3, **worst}})["arm.share_of_c_ceiling"] is False
+    a["opensmc"]["smc"] = _arm_case(0.84, 0.6)
+    a.update(arm.worst_share(a["opensmc"]))
+    assert "Worst law: smc, **0.84** (target >= 0.8: met)" in "\n".join(report._arm_share(a))
+    assert _verdicts({"arm": {"ratio_to_c_first_class": 1.3, **a}})["arm.share_of_c_ceiling"] is True
+
+
+def test_an_arm_section_stored_before_the_direct_share_says_so_and_gets_no_verdict() -> None:
+    old = {k: {kk: v for kk, v in _arm_case(0.9, 0.6).items() if kk == "c_share_paired" or "share" not in kk}
+           for k in ("apid_tosmc", "smc")}  # fmt: skip
+    for c in old.values():
+        del c["c_share_paired"]
+    text = "\n".join(report._arm_share({"opensmc": old}))
+    assert "from the speed-ups over OpenSMC only" in text and "apid_tosmc 0.70 default, 0.50 first-class" in text
+    assert _verdicts({"arm": {"ratio_to_c_first_class": 1.3}})["arm.share_of_c_ceiling"] is None
+
+
+def test_the_c_share_is_c_over_each_loop_per_round_fastest_of_the_repeats_median_over_rounds(monkeypatch) -> None:
+    """:func:`benchmarks.common.c_share_paired` on a clock that each call advances by a known time: C's fastest
+    repeat (its first dropped) over each loop's fastest of ``SHARE_REPEATS`` runs, the order alternating."""
+    clock = [0.0]
+    monkeypatch.setattr(common.time, "perf_counter", lambda: clock[0])
+    calls: list[str] = []
+    c_rounds = iter([[9.0, 2.0, 1.0, 3.0], [9.0, 1.5, 2.0, 2.5], [9.0, 4.0, 4.0, 4.0]])
+
+    def c_program(repeats: int) -> list[float]:
+        assert repeats == common.SHARE_REPEATS + 1
+        calls.append("c")
+        return next(c_rounds)
+
+    def loop(name: str, times: list[float]) -> Any:
+        it = iter(times)
+
+        def run() -> None:
+            calls.append(name)
+            clock[0] += next(it)
+
+        return run
+
+    got = common.c_share_paired(c_program, {"a": loop("a", [2.0, 1.0, 4.0] * 3), "b": loop("b", [0.5, 2.0, 2.0] * 3)},
+                                3)  # fmt: skip
+    assert calls == ["c", *"aaabbb", "c", *"bbbaaa", "c", *"aaabbb"]
+    # per round: C's fastest of its repeats 2..4 over the loop's fastest of its 3 runs
+    assert got["ratios"] == {"a": [1.0, 1.5, 4.0], "b": [2.0, 3.0, 8.0]}
+    assert got["a"] == 1.5 and got["b"] == 3.0 and got["rounds"] == 3 and got["repeats"] == common.SHARE_REPEATS
