@@ -18,10 +18,11 @@ import pytest
 import hosmc
 from hosmc import _jit
 from hosmc import signals as sg
+from hosmc.controllers import APIDTOSMC
 from hosmc.plant import Plant
 from hosmc.realism import Actuator, Estimator, Sensor
 from hosmc.validation import ParameterError
-from hosmc.vector_loop import per_channel, prepare_vector, run_vector
+from hosmc.vector_loop import per_channel, prepare_vector, row_norm, run_vector
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,6 +126,29 @@ def test_per_channel_parameters():
         per_channel("smc", 2, lam=(1.0, -2.0))
     with pytest.raises(ParameterError, match="x0"):
         prepare_vector(ONE, "smc", x0=(0.2, 0.0), T=0.1, Ts=1e-3)
+
+
+def test_one_law_for_every_channel_is_one_object_validated_once(monkeypatch):
+    """The same parameters on every channel build and check the law once (a frozen law, shared); a bad value
+    still names the first channel."""
+    laws = per_channel("apid_tosmc", 3, anti_windup="none", gamma_p=2.0)
+    assert laws[0] is laws[1] is laws[2] and laws[0].gamma_p == 2.0 and laws[0].anti_windup == "none"
+    law, built = APIDTOSMC(), []
+    real = APIDTOSMC._validate
+    monkeypatch.setattr(APIDTOSMC, "_validate", lambda self: (built.append(self), real(self)))
+    per_channel(law, 2, gamma_p=2.0)
+    assert len(built) == 1
+    with pytest.raises(ParameterError, match=r"channel 1\).*gamma_p"):
+        per_channel("apid_tosmc", 2, gamma_p=-1.0)
+    assert [law.lam for law in per_channel("smc", 2, lam=(1.0, 2.0))] == [1.0, 2.0]  # per channel: its own laws
+
+
+@pytest.mark.parametrize("n", range(1, 10))
+def test_the_error_norm_has_the_bits_of_the_sum_of_squares_over_each_row(n):
+    e = np.random.default_rng(n).standard_normal((257, n)) * np.logspace(-3, 3, n)
+    e[5] = np.nan
+    got, want = row_norm(e), np.sqrt(np.sum(e**2, axis=1))
+    assert np.array_equal(got, want, equal_nan=True) and got.shape == (257,)
 
 
 def test_a_vector_batch_gives_the_single_runs_bits_and_metrics():

@@ -409,3 +409,28 @@ def test_one_view_class_per_parameter_class(lagrangian):
     other = lagrangian.with_true(b=1.5)
     assert other._view_type() is lagrangian._view_type()
     assert other._view_type()._fields == tuple(f.name for f in dataclasses.fields(Params))
+
+
+def test_a_plant_built_again_from_the_same_functions_and_parameters_is_not_checked_again():
+    """The construction check calls the user's functions once per functions, sizes and true parameters; new
+    parameters are checked again (a function that cannot work with them is still named at construction)."""
+    calls = []
+
+    def F_counted(t, q, qd, p, out):
+        calls.append(p.a)
+        if p.a > 100.0:
+            raise ValueError("a > 100")
+        F_ok(t, q, qd, p, out)
+
+    for _ in range(3):
+        VectorPlant("counted", F_counted, G_ok, Params(), n=2, m=2, nominal=Params(a=1.0))
+    assert calls == [2.0]
+    VectorPlant("counted", F_counted, G_ok, Params(a=5.0), n=2, m=2)
+    assert calls == [2.0, 5.0]
+    for _ in range(2):  # a failed check is not remembered
+        with pytest.raises(PlantFunctionError, match="a > 100"):
+            VectorPlant("counted", F_counted, G_ok, Params(a=101.0), n=2, m=2)
+    assert calls == [2.0, 5.0, 101.0, 101.0]
+    calls.clear()
+    VectorPlant("counted", F_counted, G_ok, Params(), n=2, m=2).check(q=(1.0, 0.0))  # another state: checked
+    assert calls == [2.0]

@@ -115,12 +115,15 @@ def check_number(
     ``bool`` is not a number here. ``finite`` rejects ``inf``; ``allow_nan`` admits NaN (as a marker),
     which then skips the bounds.
     """
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    if type(value) is float:  # the common case, without the ABC checks of numbers.Real
+        v = value
+    elif isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ParameterError(owner, name, "be a real number", value)
-    try:
-        v = float(value)
-    except (OverflowError, ValueError):  # an integer beyond the float range
-        raise ParameterError(owner, name, "be a real number within the float range", value) from None
+    else:
+        try:
+            v = float(value)
+        except (OverflowError, ValueError):  # an integer beyond the float range
+            raise ParameterError(owner, name, "be a real number within the float range", value) from None
     if math.isnan(v):
         if allow_nan:
             return v

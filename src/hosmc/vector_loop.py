@@ -31,6 +31,7 @@ owned by a tuple it keeps up to each return.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 import time
@@ -449,6 +450,12 @@ def _vector_loop(dyn, valid, ctrl, inp, tr):  # noqa: ANN001, ANN202, C901, PLR0
 
 
 # -- per-channel laws --------------------------------------------------------------------------------------
+@functools.cache
+def default_law(cls: type[ControllerParams]) -> ControllerParams:
+    """The law class's defaults, built and checked once (a frozen law, shared by every run that names it)."""
+    return cls()
+
+
 def per_channel(
     law: ControllerParams | str | type[ControllerParams], n: int, **gains: Any
 ) -> tuple[ControllerParams, ...]:
@@ -471,9 +478,9 @@ def per_channel(
         A sequence whose length is not ``n``, or a value the law refuses (the message names the channel).
     """
     if isinstance(law, str):
-        law = get_controller(law)()
+        law = default_law(get_controller(law))
     elif isinstance(law, type) and issubclass(law, ControllerParams):
-        law = law()
+        law = default_law(law)
     if not isinstance(law, ControllerParams):
         raise TypeError(f"'law' must be controller parameters, a controller class or a name, got {type(law).__name__}")
     n = int(n)
@@ -483,14 +490,16 @@ def per_channel(
             raise ParameterError(law.LABEL, key, f"be one of the parameters {', '.join(sorted(names))}", v)
         if _is_sequence(v) and len(v) != n:
             raise ParameterError(law.LABEL, key, f"be one number or {n} numbers (one per channel)", v)
+    # the same parameters on every channel: one law (frozen), validated once and shared by the channels
+    shared = not any(_is_sequence(v) for v in gains.values())
     out = []
-    for i in range(n):
+    for i in range(1 if shared else n):
         changes = {k: (v[i] if _is_sequence(v) else v) for k, v in gains.items()}
         try:
-            out.append(dataclasses.replace(law, **changes))
+            out.append(dataclasses.replace(law, **changes) if changes else law)
         except ParameterError as err:
             raise ParameterError(f"{err.owner} (channel {i + 1})", err.parameter, err.problem, err.value) from None
-    return tuple(out)
+    return tuple(out) * n if shared else tuple(out)
 
 
 def channel_laws(plant: Any, controller: Any) -> tuple[ControllerParams, ...]:
@@ -500,7 +509,7 @@ def channel_laws(plant: Any, controller: Any) -> tuple[ControllerParams, ...]:
     result is ``(law,)``, after its :meth:`~hosmc.controllers.underactuated.UnderactuatedLaw.check_plant`."""
     n, m = int(plant.n), int(plant.m)
     if isinstance(controller, str):
-        controller = get_controller(controller)()
+        controller = default_law(get_controller(controller))
     if _is_sequence(controller) and len(controller) == 1 and is_underactuated(controller[0]):
         controller = controller[0]  # the laws of a setup: the one law of the whole plant
     if is_underactuated(controller) and isinstance(controller, ControllerParams):
@@ -580,6 +589,12 @@ class VectorSetup:
         }  # fmt: skip
 
 
+# the defaults of the per-channel keywords (frozen: shared by every run rather than built and checked in each)
+_ZERO_REFERENCE = constant(0.0)
+_NO_SIGNAL = Signal()
+_IDEAL_ACTUATOR, _IDEAL_SENSOR, _NO_ESTIMATOR = Actuator(), Sensor(), Estimator()
+
+
 def prepare_vector(
     plant: Any, controller: Any, *, x0: Any, T: float, Ts: float, n_sub: int = 1, t0: float = 0.0,
     reference: Any = None, rho: Any = None, d_u: Any = None, actuator: Any = None, sensor: Any = None,
@@ -603,9 +618,9 @@ def prepare_vector(
     if q0 is None or q0.shape != (2, n) or not np.isfinite(q0).all():
         raise ParameterError("simulation", "x0", f"be (q, q_dot): two sequences of {n} finite numbers", x0)
     t0 = check_number("simulation", "t0", t0)
-    refs = _channels("reference", reference, n, Signal, constant(0.0))
-    rhos = _channels("rho", rho, n, Signal, Signal())
-    dus = _channels("d_u", d_u, m, Signal, Signal())
+    refs = _channels("reference", reference, n, Signal, _ZERO_REFERENCE)
+    rhos = _channels("rho", rho, n, Signal, _NO_SIGNAL)
+    dus = _channels("d_u", d_u, m, Signal, _NO_SIGNAL)
     for i, sig in enumerate(refs):
         if not sig.is_smooth:
             raise ParameterError("simulation", f"reference[{i}]", NO_PULSES, sig.pulses)
@@ -614,9 +629,9 @@ def prepare_vector(
             if sig.pieces:
                 why = "have no pieces (steps, ramps, tables are references)"
                 raise ParameterError("simulation", f"{name}[{i}]", why, sig.pieces)
-    acts = _channels("actuator", actuator, m, Actuator, Actuator())
-    senss = _channels("sensor", sensor, n, Sensor, Sensor())
-    ests = _channels("estimator", estimator, n, Estimator, Estimator())
+    acts = _channels("actuator", actuator, m, Actuator, _IDEAL_ACTUATOR)
+    senss = _channels("sensor", sensor, n, Sensor, _IDEAL_SENSOR)
+    ests = _channels("estimator", estimator, n, Estimator, _NO_ESTIMATOR)
     for law, sen, est in zip(laws * n if len(laws) == 1 else laws, senss, ests, strict=True):
         check_measurement(law, sen, est)
     x0t = (tuple(float(v) for v in q0[0]), tuple(float(v) for v in q0[1]))
@@ -840,7 +855,7 @@ def vector_result(
     sig["q_d"], sig["q_d_dot"], sig["q_d_ddot"] = ref[:, :, 0], ref[:, :, 1], ref[:, :, 2]
     sig["e"] = sn[_Q] - ref[:, :, 0]
     sig["e_dot"] = sn[_QD] - ref[:, :, 1]
-    sig["e_norm"] = np.sqrt(np.sum(sig["e"] ** 2, axis=1))
+    sig["e_norm"] = row_norm(sig["e"])
     for r, name in enumerate(SIG_M_ROWS):
         sig[name] = sm[r]
     one_law = is_underactuated(cls)  # one law on the whole state: one row of signals and of state
@@ -862,6 +877,22 @@ def vector_result(
         state_fail=None if status is Status.OK else final, final_state=final, controller_state=state, setup=setup,
         wall_time_s=wall_time_s, fail_reason=fail, reason=code, channels=channel_aliases(plant),
     )  # fmt: skip
+
+
+def row_norm(e: np.ndarray) -> np.ndarray:
+    """The Euclidean norm of each row of ``e`` (samples x channels), ``sqrt(sum_j e_j^2)``.
+
+    The bits of ``np.sqrt(np.sum(e ** 2, axis=1))``, which sums each row from left to right when it has fewer
+    than 8 entries (its pairwise sum takes blocks of 8): so with fewer than 8 channels the squares are summed
+    column after column, whole columns at a time. ``np.sum`` over rows of 2 entries runs its reduction loop
+    once per sample, about 8 times the cost of the two column operations on the arm's 10,001 samples.
+    """
+    if e.shape[1] >= 8:
+        return np.sqrt(np.sum(e**2, axis=1))
+    acc = e[:, 0] ** 2
+    for j in range(1, e.shape[1]):
+        acc += e[:, j] ** 2
+    return np.sqrt(acc, out=acc)
 
 
 def channel_aliases(plant: Any) -> dict[str, tuple[str, int]]:

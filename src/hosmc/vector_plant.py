@@ -105,6 +105,10 @@ class VectorPlantKernels:
 _KERNEL_CACHE: dict[tuple[Any, ...], VectorPlantKernels] = {}
 #: The parameters' attribute view (namedtuple) class of each parameter dataclass (VectorPlant._view_type).
 _VIEW_TYPES: dict[type, type] = {}
+#: Plants whose construction check passed (:meth:`VectorPlant.check`), by functions, sizes and true parameters;
+#: emptied when it reaches :data:`_CHECKED_MAX` entries (a Monte Carlo of many parameter draws)
+_CHECKED: set[tuple[Any, ...]] = set()
+_CHECKED_MAX = 1024
 
 _ARR1 = numba.types.float64[::1]
 _ARR2 = numba.types.float64[:, ::1]
@@ -424,10 +428,17 @@ class VectorPlant:
     def check(self, t: float = 0.0, q: Any = None, q_dot: Any = None) -> None:
         """Call each user function once in plain Python at ``(t, q, q_dot)`` (default zeros; true parameters)
         and raise :class:`PlantFunctionError` naming what cannot work. Nothing is compiled."""
+        values = tuple(float(getattr(self.params, f.name)) for f in dataclasses.fields(self.params))
+        # the construction check (at the zero state) depends on the functions, the sizes and the true parameters
+        # only: a plant built again from the same ones (a run of a script, a benchmark) has passed it already
+        key = (type(self), tuple((k, v[0]) for k, v in self._functions().items()), self.n, self.m,
+               type(self.params), values) if t == 0.0 and q is None and q_dot is None else None  # fmt: skip
+        if key is not None and key in _CHECKED:
+            return
         qv = np.zeros(self.n) if q is None else np.array(q, dtype=np.float64)
         qdv = np.zeros(self.n) if q_dot is None else np.array(q_dot, dtype=np.float64)
         nt = self._view_type()
-        p = nt(*(float(getattr(self.params, f.name)) for f in dataclasses.fields(self.params)))
+        p = nt(*values)
         shown = f"t={t!r}, q={qv.tolist()}, q_dot={qdv.tolist()}"
         for which, (fn, with_qd, shape, _) in self._functions().items():
             if fn is None:
@@ -448,6 +459,10 @@ class VectorPlant:
                     self.name, which, f"must fill its out array (shape {shape}) and return nothing, "
                     f"got {type(r).__name__}",
                 )  # fmt: skip
+        if key is not None:
+            if len(_CHECKED) >= _CHECKED_MAX:
+                _CHECKED.clear()
+            _CHECKED.add(key)
 
     def compile(self, check: bool = True) -> VectorPlantKernels:
         """The kernels, compiled once per process for the same functions, dataclass type, n and m.
