@@ -60,7 +60,7 @@ import numpy as np
 # CONFIGS (the script's and the published table's gain sets), METRICS and PUBLISHED re-exported
 from hosmc.suites.crane_metrics import CONFIGS, METRICS, PUBLISHED, matlab_metrics, opensmc_layout  # noqa: F401
 
-from .common import BENCH_DIR, batch_child, batch_scaling, dynamics_ns, emit, interleaved, summary
+from .common import BENCH_DIR, batch_child, batch_scaling, c_share_paired, dynamics_ns, emit, interleaved, summary
 from .single import C_FLAGS
 
 CRANE = {"M": 37.32, "m": 5.0, "l": 1.05, "g": 9.81}  # Qian and Yi's crane [kg, kg, m, m/s^2]
@@ -366,6 +366,14 @@ def _speed(exe: Path, name: str, rounds: int) -> dict[str, Any]:
         return statistics.median(x / y for x, y in zip(a, b, strict=True))
 
     steps = setup.n_steps
+    # hosmc's share of the C ceiling, the target's figure: C's time over hosmc's in rounds of the two alone (the
+    # method of the peers' and the arm's sections); the interleaved rounds' figure is kept beside it
+    paired = c_share_paired(
+        lambda repeats: run_c(exe, c_input(setup, "traces", repeats))["times_s"],
+        {"default": lambda: hosmc_run(name, "nominal", T_SCRIPT),
+         "first_class": lambda: hosmc_run(name, "nominal", T_SCRIPT, specialize=False)},
+        rounds,
+    )  # fmt: skip
     return {
         "steps": steps, "rounds": rounds,
         "opensmc": summary(p), "c_reference": summary(c), "hosmc": summary(h), "hosmc_first_class": summary(hf),
@@ -376,7 +384,9 @@ def _speed(exe: Path, name: str, rounds: int) -> dict[str, Any]:
         "ratio_hosmc_to_opensmc": med(h, p), "ratio_first_class_to_opensmc": med(hf, p),
         "speedup_vs_opensmc": med(p, h), "speedup_first_class_vs_opensmc": med(p, hf),
         "ceiling_vs_opensmc": med(p, c),
-        "share_of_c_ceiling": med(c, h), "share_of_c_ceiling_first_class": med(c, hf),
+        "c_share_paired": paired,
+        "share_of_c_ceiling": paired["default"], "share_of_c_ceiling_first_class": paired["first_class"],
+        "share_of_c_ceiling_interleaved": med(c, h), "share_of_c_ceiling_first_class_interleaved": med(c, hf),
         "share_of_c_loop": med(loops["c_reference"], loops["hosmc"]),
         "share_of_c_loop_first_class": med(loops["c_reference"], loops["hosmc_first_class"]),
         "c_agreement": same,

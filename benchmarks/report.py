@@ -933,7 +933,12 @@ def _crane_speed(c: dict[str, Any], names: dict[str, str]) -> list[str]:
          "first-class loop, `specialize=False`) and OpenSMC, in "
          f"{first['rounds']} interleaved rounds after a warm-up round; medians, and per-round ratios' medians. The "
          "ceiling is OpenSMC's time over C's (the speed-up of the C loop); hosmc's share of it is C's time over "
-         "hosmc's (`(OpenSMC / hosmc) / (OpenSMC / C)`, target >= 0.8):", ""]  # fmt: skip
+         + ("hosmc's, target >= 0.8, measured directly (the method of the peers' and the arm's sections: "
+            f"{first['c_share_paired']['rounds']} rounds of the C program and hosmc's two loops alone, each side the "
+            f"fastest of {first['c_share_paired']['repeats']} back-to-back runs, the median of C / hosmc over the "
+            "rounds); in parentheses the same ratio from the interleaved rounds above, `(OpenSMC / hosmc) / "
+            "(OpenSMC / C)`:" if "c_share_paired" in first else
+            "hosmc's (`(OpenSMC / hosmc) / (OpenSMC / C)`, target >= 0.8):"), ""]  # fmt: skip
     rows = [[names[law], fmt_s(v["opensmc"]["median"]), fmt_s(v["c_reference"]["median"]),
              fmt_s(v["hosmc"]["median"]), fmt_s(v["hosmc_first_class"]["median"]),
              f"{v['ns_per_step']['c_reference_loop']:.0f} / {v['ns_per_step']['hosmc_loop']:.0f} / "
@@ -941,7 +946,9 @@ def _crane_speed(c: dict[str, Any], names: dict[str, str]) -> list[str]:
              _x(v["ratio_hosmc_to_opensmc"], 4),
              f"{v['speedup_vs_opensmc']:.0f}x / {v['speedup_first_class_vs_opensmc']:.0f}x",
              f"{v['ceiling_vs_opensmc']:.0f}x",
-             f"**{v['share_of_c_ceiling']:.2f}** / {v['share_of_c_ceiling_first_class']:.2f}",
+             f"**{v['share_of_c_ceiling']:.2f}** / {v['share_of_c_ceiling_first_class']:.2f}"
+             + (f" ({v['share_of_c_ceiling_interleaved']:.2f} / {v['share_of_c_ceiling_first_class_interleaved']:.2f})"
+                if "c_share_paired" in v else ""),
              f"{v['share_of_c_loop']:.2f} / {v['share_of_c_loop_first_class']:.2f}"]
             for law, v in sp.items()]  # fmt: skip
     L += _table(["law", "OpenSMC", "C", "hosmc default", "hosmc first-class",
