@@ -972,7 +972,7 @@ def _crane_speed(c: dict[str, Any], names: dict[str, str]) -> list[str]:
               f"`G`; {d['per_sample']} a sample: the nominal model and four RK4 stages) costs "
               f"{d['hosmc_ns']['median']:.0f} ns in hosmc's kernel (inlined by LLVM into the measuring loop, as "
               f"into the specialised loop) and {d['c_ns']['median']:.0f} ns in C "
-              f"({_x(d['ratio'], 0)}; {d['calls']:,} calls, medians of {d['hosmc_ns']['n']}): "
+              f"({_x(d['ratio'], 1)}; {d['calls']:,} calls, medians of {d['hosmc_ns']['n']}): "
               f"{d['per_sample'] * d['hosmc_ns']['median']:.0f} of the {ns_h:.0f} ns of a sample of hosmc's default "
               f"loop ({names[next(iter(sp))]}), the rest the loop's stages (sensing, references, actuation, "
               "integration), its traces and the law.", ""]  # fmt: skip
