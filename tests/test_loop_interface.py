@@ -52,7 +52,6 @@ def test_the_defaults_of_a_run_are_built_once_not_per_call():
     assert a.reference == hosmc.constant(0.0) and a.rho == hosmc.Signal() and a.actuator == hosmc.Actuator()
 
 
-
 def test_the_defaults_are_packed_once_and_each_run_gets_its_own_copy(monkeypatch):
     """The packs of the frozen defaults are made once: a run with only defaults packs none of them again, and
     gets the same values as a fresh pack in arrays of its own (a change to one run's array reaches no other)."""
@@ -97,6 +96,7 @@ def test_derived_signals_are_numpys_expressions_bit_for_bit(specialize):
             got = r.t if name == "t" else s[name]
             assert got.shape == v.shape and got.tobytes() == v.tobytes(), name
         assert np.any(s["x_hat_error"] != 0.0) == ("estimator" in kw)
+
 
 def test_unknown_keyword_is_a_type_error_not_swallowed():
     with pytest.raises(TypeError, match="x_0"):

@@ -9,8 +9,18 @@ import numbers
 from typing import Any
 
 from .controllers import ControllerParams
-from .realism import Estimator, Sensor
+from .realism import Actuator, Estimator, Sensor
+from .signals import Signal, constant
 from .validation import MAX_SAMPLES, TIME_GRID_RTOL, InputError, ParameterError
+
+#: The defaults of a run's inputs (the scalar loop's :func:`hosmc.simulator.prepare` and the per-channel ones of
+#: :func:`hosmc.vector_loop.prepare_vector`): frozen, so one object of each serves every run (building them anew
+#: cost about a tenth of a short run's Python time).
+ZERO_REFERENCE = constant(0.0)
+NO_SIGNAL = Signal()
+IDEAL_ACTUATOR = Actuator()
+IDEAL_SENSOR = Sensor()
+NO_ESTIMATOR = Estimator()
 
 #: The default of ``specialize`` for :func:`hosmc.simulate`, :func:`hosmc.simulator.run_setup`,
 #: :func:`hosmc.batch.run_batch`, :meth:`hosmc.scenario.Scenario.run`, :func:`hosmc.vector_loop.run_vector`

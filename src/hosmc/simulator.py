@@ -51,12 +51,22 @@ from . import _jit, rng, specialize_cache
 from ._jit import njit
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .controllers.base import check_initial_state
-from .loop_rules import DEFAULT_SPECIALIZE, check_measurement, n_samples, py_safe
+from .loop_rules import (
+    DEFAULT_SPECIALIZE,
+    IDEAL_ACTUATOR,
+    IDEAL_SENSOR,
+    NO_ESTIMATOR,
+    NO_SIGNAL,
+    ZERO_REFERENCE,
+    check_measurement,
+    n_samples,
+    py_safe,
+)
 from .loop_table import INPUTS, LoopInputs, with_controller_counter, with_error_counters
 from .plant import N_ERROR_SLOTS, Plant
 from .realism import Actuator, Estimator, Sensor, actuator_memory
 from .results import Reason, SimResult, Status
-from .signals import NO_PULSES, Signal, constant, reference_eval
+from .signals import NO_PULSES, Signal, reference_eval
 from .signals import signal_pulse_average_inline as signal_pulse_average
 from .signals import signal_pulses_onto_inline as signal_pulses_onto
 from .signals import signal_smooth_inline as signal_smooth
@@ -87,13 +97,6 @@ _USER0 = int(Reason.F_RAISED)  # + 0 F, 1 G, 2 valid: the plant wrappers' error 
 _CTRL_RAISED = int(Reason.CONTROLLER_RAISED)
 
 
-#: The defaults of :func:`prepare`: frozen, so one object of each serves every run (building them anew cost about
-#: a tenth of a short run's Python time).
-_ZERO_REFERENCE = constant(0.0)
-_NO_SIGNAL = Signal()
-_IDEAL_ACTUATOR = Actuator()
-_IDEAL_SENSOR = Sensor()
-_NO_ESTIMATOR = Estimator()
 
 
 class LoopTraces(NamedTuple):
@@ -390,8 +393,8 @@ _PARAM_ROWS = tuple(r for r in INPUTS if r.param)
 #: The packs of the defaults of :func:`prepare` by (input, object id), by the table's own ``pack``: the defaults are
 #: frozen and live as long as this module (so the id stays theirs), and packing them anew was a fifth of the
 #: Python time of packing a run's inputs.
-_DEFAULTS = {"reference": _ZERO_REFERENCE, "rho": _NO_SIGNAL, "d_u": _NO_SIGNAL, "actuator": _IDEAL_ACTUATOR,
-             "sensor": _IDEAL_SENSOR, "estimator": _NO_ESTIMATOR}  # fmt: skip
+_DEFAULTS = {"reference": ZERO_REFERENCE, "rho": NO_SIGNAL, "d_u": NO_SIGNAL, "actuator": IDEAL_ACTUATOR,
+             "sensor": IDEAL_SENSOR, "estimator": NO_ESTIMATOR}  # fmt: skip
 _DEFAULT_PACKS: dict[tuple[str, int], np.ndarray] = {
     (r.name, id(_DEFAULTS[r.source])): r.pack(_DEFAULTS[r.source]) for r in _PARAM_ROWS if r.source in _DEFAULTS
 }
@@ -605,7 +608,7 @@ def prepare(
     ):
         raise ParameterError("simulation", "x0", "be two finite numbers (x, x_dot)", x0)
     t0 = check_number("simulation", "t0", t0)
-    reference = _ZERO_REFERENCE if reference is None else reference
+    reference = ZERO_REFERENCE if reference is None else reference
     for name, sig in (("reference", reference), ("rho", rho), ("d_u", d_u)):
         if sig is not None and not isinstance(sig, Signal):
             raise TypeError(f"simulation parameter '{name}' must be a hosmc Signal, got {type(sig).__name__}")
@@ -626,13 +629,13 @@ def prepare(
     blowup = check_number("simulation", "blowup", blowup, lo=0.0, lo_open=True, finite=False)
     if estimator is not None and not isinstance(estimator, Estimator):
         raise TypeError(f"simulation parameter 'estimator' must be a hosmc Estimator, got {type(estimator).__name__}")
-    sensor = _IDEAL_SENSOR if sensor is None else sensor
-    estimator = _NO_ESTIMATOR if estimator is None else estimator
+    sensor = IDEAL_SENSOR if sensor is None else sensor
+    estimator = NO_ESTIMATOR if estimator is None else estimator
     check_measurement(controller, sensor, estimator)
     return LoopSetup(
         plant, controller, x0, float(T), float(Ts), n_sub, n_steps, float(t0), reference,
-        _NO_SIGNAL if rho is None else rho, _NO_SIGNAL if d_u is None else d_u,
-        _IDEAL_ACTUATOR if actuator is None else actuator, sensor, int(seed), float(blowup), estimator,
+        NO_SIGNAL if rho is None else rho, NO_SIGNAL if d_u is None else d_u,
+        IDEAL_ACTUATOR if actuator is None else actuator, sensor, int(seed), float(blowup), estimator,
     )  # fmt: skip
 
 

@@ -47,7 +47,17 @@ from .borrow import borrowed, kept
 from .controllers import ControllerParams, get_controller, kernel_of, njit_step_of
 from .controllers.underactuated import is_underactuated
 from .decoupling import any_limited, previous_virtual, solve_decoupled
-from .loop_rules import DEFAULT_SPECIALIZE, check_measurement, n_samples, py_safe
+from .loop_rules import (
+    DEFAULT_SPECIALIZE,
+    IDEAL_ACTUATOR,
+    IDEAL_SENSOR,
+    NO_ESTIMATOR,
+    NO_SIGNAL,
+    ZERO_REFERENCE,
+    check_measurement,
+    n_samples,
+    py_safe,
+)
 from .loop_table import with_controller_counter, with_error_counters
 from .plant import N_ERROR_SLOTS
 from .realism import ESTIMATOR_STATE, Actuator, Estimator, Sensor, actuator_memory, estimate
@@ -55,7 +65,6 @@ from .results import Reason, SimResult, Status
 from .signals import (
     NO_PULSES,
     Signal,
-    constant,
     reference_eval,
     signal_point_inline,
     signal_pulse_average_inline,
@@ -589,12 +598,6 @@ class VectorSetup:
         }  # fmt: skip
 
 
-# the defaults of the per-channel keywords (frozen: shared by every run rather than built and checked in each)
-_ZERO_REFERENCE = constant(0.0)
-_NO_SIGNAL = Signal()
-_IDEAL_ACTUATOR, _IDEAL_SENSOR, _NO_ESTIMATOR = Actuator(), Sensor(), Estimator()
-
-
 def prepare_vector(
     plant: Any, controller: Any, *, x0: Any, T: float, Ts: float, n_sub: int = 1, t0: float = 0.0,
     reference: Any = None, rho: Any = None, d_u: Any = None, actuator: Any = None, sensor: Any = None,
@@ -618,9 +621,9 @@ def prepare_vector(
     if q0 is None or q0.shape != (2, n) or not np.isfinite(q0).all():
         raise ParameterError("simulation", "x0", f"be (q, q_dot): two sequences of {n} finite numbers", x0)
     t0 = check_number("simulation", "t0", t0)
-    refs = _channels("reference", reference, n, Signal, _ZERO_REFERENCE)
-    rhos = _channels("rho", rho, n, Signal, _NO_SIGNAL)
-    dus = _channels("d_u", d_u, m, Signal, _NO_SIGNAL)
+    refs = _channels("reference", reference, n, Signal, ZERO_REFERENCE)
+    rhos = _channels("rho", rho, n, Signal, NO_SIGNAL)
+    dus = _channels("d_u", d_u, m, Signal, NO_SIGNAL)
     for i, sig in enumerate(refs):
         if not sig.is_smooth:
             raise ParameterError("simulation", f"reference[{i}]", NO_PULSES, sig.pulses)
@@ -629,9 +632,9 @@ def prepare_vector(
             if sig.pieces:
                 why = "have no pieces (steps, ramps, tables are references)"
                 raise ParameterError("simulation", f"{name}[{i}]", why, sig.pieces)
-    acts = _channels("actuator", actuator, m, Actuator, _IDEAL_ACTUATOR)
-    senss = _channels("sensor", sensor, n, Sensor, _IDEAL_SENSOR)
-    ests = _channels("estimator", estimator, n, Estimator, _NO_ESTIMATOR)
+    acts = _channels("actuator", actuator, m, Actuator, IDEAL_ACTUATOR)
+    senss = _channels("sensor", sensor, n, Sensor, IDEAL_SENSOR)
+    ests = _channels("estimator", estimator, n, Estimator, NO_ESTIMATOR)
     for law, sen, est in zip(laws * n if len(laws) == 1 else laws, senss, ests, strict=True):
         check_measurement(law, sen, est)
     x0t = (tuple(float(v) for v in q0[0]), tuple(float(v) for v in q0[1]))
